@@ -1,0 +1,1 @@
+# firmware rules: filled in by the firmware work.

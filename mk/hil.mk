@@ -1,0 +1,1 @@
+# hil rules: filled in by the hil work.

@@ -1,0 +1,1 @@
+# mcu rules: filled in by the mcu work.
