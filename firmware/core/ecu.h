@@ -1,0 +1,214 @@
+/*
+ * ecu.h - public API of the active-suspension ECU core (fixed-point LQR + TDC force loop,
+ * input validation, supervisor). Pure C11, no I/O, no heap, no floats, no recursion.
+ *
+ * Contract with the float golden model: docs/control-law.md. Bus contract: dbc/suspension.dbc.
+ * Port interface types: ecu_port.h. Fixed-point helpers and Q-format types: fxp.h.
+ *
+ * Usage (one instance per ECU; all state lives in the ecu_t the port allocates statically):
+ *
+ *     #include "ecu.h"
+ *     #include "ctl_config.h"                     generated: CTL_CONFIG_INIT initialiser
+ *     static ecu_t ecu;
+ *     static const ecu_config_t cfg = CTL_CONFIG_INIT;
+ *     if (ecu_init(&ecu, &cfg) != ECU_OK) { keep the valve at 0 V, do not call ecu_step }
+ *     on every CAN frame:   (void)ecu_receive(&ecu, &frame, now_us);
+ *     every 1 ms:           n = ecu_step(&ecu, now_us, tx, ECU_TX_MAX);  send tx[0..n-1];
+ *                           valve <- ecu_valve_mv(&ecu)
+ *
+ * Units of the configuration (all integers; write them with plant_sim/cheader.py):
+ *   - LQR gains act on raw CAN signal counts (DBC scales): k[i] is N per count of x_i in
+ *     Q(31-k_frac).k_frac, i.e. k_n_per_count[i] = K_i[SI] * scale_i * 2^k_frac, where
+ *     scale = {1e-5 m, 1e-4 m/s, 1e-6 m, 2e-4 m/s} for x1..x4.
+ *   - forces are Q16.16 N, voltages Q16.16 mV (1 count of CMD_Voltage = 1 mV),
+ *   - ratios T/tau are Q2.30 (1.0 = 2^30),
+ *   - piston velocity vrel = x2 - x4 is carried in counts of 1e-4 m/s (vrel = x2c - 2*x4c, exact).
+ *
+ * Thread safety: ecu_receive() and ecu_step() must not run concurrently on one ecu_t (a port
+ * that receives in an ISR queues frames and drains them before ecu_step, or masks the CAN IRQ).
+ */
+#ifndef ECU_H
+#define ECU_H
+
+#include <stdint.h>
+#include <stdbool.h>
+#include "ecu_port.h"
+#include "fxp.h"
+
+/* ---- return codes -------------------------------------------------------------------- */
+typedef enum {
+    ECU_OK = 0,
+    ECU_ERR_NULL = 1,          /* a pointer argument was NULL */
+    ECU_ERR_CONFIG = 2,        /* a configuration value out of its documented range */
+    ECU_ERR_UNSTABLE = 3       /* TDC gains outside the discrete stability bound */
+} ecu_status_t;
+
+/* Result of ecu_receive() for one frame. */
+typedef enum {
+    ECU_RX_ACCEPTED = 0,       /* valid; its signals are the newest data */
+    ECU_RX_IGNORED = 1,        /* ID not in the RX table (default-deny); not counted */
+    ECU_RX_BAD_DLC = 2,
+    ECU_RX_BAD_CRC = 3,
+    ECU_RX_BAD_COUNTER = 4,    /* repeat (delta 0) or jump beyond max_delta_counter */
+    ECU_RX_IMPLAUSIBLE = 5,    /* a signal outside its plausibility limit */
+    ECU_RX_SENSOR_FAULT = 6,   /* integrity ok, but the sender flags its sensor faulty */
+    ECU_RX_NULL = 7
+} ecu_rx_result_t;
+
+/* ---- supervisor ----------------------------------------------------------------------- */
+/*
+ * Values equal ST_State in the DBC. Transitions (evaluated once per ecu_step):
+ *   INIT     -> ACTIVE    inputs valid continuously for qual_us (controller initialised then)
+ *   ACTIVE   -> DEGRADED  inputs invalid: a row timed out (no valid frame for timeout_us) or
+ *                         its newest frame carries the sensor-fault bit
+ *   DEGRADED -> FAILSAFE  fail-safe ramp reached 0 V (at most v_max_mv/ramp_mv_per_step steps)
+ *   DEGRADED -> ACTIVE    inputs valid again for qual_us before the ramp ended (bumpless:
+ *                         the controller restarts from the ramped voltage)
+ *   FAILSAFE -> ACTIVE    inputs valid continuously for qual_us (controller re-initialised,
+ *                         u_a = 0, xm = F)
+ * In INIT and FAILSAFE the valve command is 0 V (passive damper). A single bad frame does not
+ * leave ACTIVE: the step uses the previous valid sample until the row's timeout expires.
+ * Worst case from last valid data to 0 V: timeout_us + 1 ms + v_max_mv/ramp_mv_per_step ms.
+ */
+typedef enum {
+    ECU_STATE_INIT = 0,
+    ECU_STATE_ACTIVE = 1,
+    ECU_STATE_DEGRADED = 2,
+    ECU_STATE_FAILSAFE = 3
+} ecu_state_t;
+
+/* Force-loop mode (config) and ST_LoopMode value reported. */
+typedef enum {
+    ECU_MODE_TDC = 0,
+    ECU_MODE_OPEN_LOOP = 1,
+    ECU_MODE_PASSIVE = 2       /* reported only: valve not controlled (INIT/DEGRADED/FAILSAFE) */
+} ecu_mode_t;
+
+/* ---- fault flags: ST_FaultFlags bits, latched since the previous ECU_Status -------------- */
+#define ECU_FAULT_CHS_TIMEOUT      (0x0001U)  /* PLANT_Chassis: no valid frame for timeout */
+#define ECU_FAULT_ACT_TIMEOUT      (0x0002U)  /* PLANT_Actuator: no valid frame for timeout */
+#define ECU_FAULT_DLC              (0x0004U)  /* a listed ID arrived with a wrong DLC */
+#define ECU_FAULT_CRC              (0x0008U)  /* CRC-8/data-ID mismatch */
+#define ECU_FAULT_COUNTER          (0x0010U)  /* alive counter repeat or jump: frame rejected */
+#define ECU_FAULT_COUNTER_GAP      (0x0020U)  /* 1..max_delta-1 frames lost: frame accepted */
+#define ECU_FAULT_IMPLAUSIBLE      (0x0040U)  /* signal outside plausibility limits */
+#define ECU_FAULT_CHS_SENSOR       (0x0080U)  /* CHS_SensorFault = 1 */
+#define ECU_FAULT_ACT_SENSOR       (0x0100U)  /* ACT_SensorFault = 1 */
+#define ECU_FAULT_FORCE_SAT        (0x0200U)  /* LQR reference clipped at +/-force_limit */
+#define ECU_FAULT_VALVE_SAT        (0x0400U)  /* valve command clipped at +/-v_max */
+#define ECU_FAULT_STEP_LATE        (0x0800U)  /* ecu_step called > 1.5 periods after the last */
+#define ECU_FAULT_TX_CAP           (0x1000U)  /* tx capacity too small: a frame was dropped */
+#define ECU_FAULT_RAMP             (0x2000U)  /* fail-safe ramp active this window */
+
+/* ---- RX policy table --------------------------------------------------------------------- */
+#define ECU_RX_CHASSIS   (0U)       /* row index of PLANT_Chassis (0x101) */
+#define ECU_RX_ACTUATOR  (1U)       /* row index of PLANT_Actuator (0x102) */
+#define ECU_RX_ROWS      (2U)
+
+/* The table ecu_receive() enforces (for hardware acceptance filters); *rows <- ECU_RX_ROWS. */
+const ecu_rx_policy_t *ecu_rx_table(uint8_t *rows);
+
+/* ---- configuration -------------------------------------------------------------------- */
+#define ECU_STEP_PERIOD_US (1000U)  /* T = 1 ms for both loops */
+
+typedef struct {
+    /* LQR: r = sat(-sum k[i]*x_i, +/-force_limit); x in CAN counts (see top of file). */
+    int32_t k_n_per_count[4];       /* Q(31-k_frac).k_frac N per count */
+    uint8_t k_frac;                 /* 16..30 */
+    q16_16_t force_limit_n;         /* (0, 32767] N */
+    /* valve */
+    int32_t v_max_mv;               /* (0, 10000] mV: CMD_Voltage range */
+    /* TDC (docs/control-law.md step 2..6) */
+    uint8_t mode;                   /* ecu_mode_t: ECU_MODE_TDC or ECU_MODE_OPEN_LOOP */
+    q2_30_t t_over_tau_m;           /* T/tau_m in (0, 1] */
+    q2_30_t t_over_tau_e;           /* T/tau_e in (0, 1] */
+    q16_16_t g_mv_per_n;            /* g = 1/(B_hat*T) > 0, mV per N */
+    q16_16_t ct_n_per_vcount;       /* c_hat*T, N per (1e-4 m/s) of vrel; 0 = compensation off */
+    q16_16_t gamma_max_n_per_v;     /* largest one-period plant gain over the parameter range */
+    /* open loop: u = ol_gain*r + ol_piston*vrel */
+    q16_16_t ol_gain_mv_per_n;      /* a_hat/b_hat in mV per N */
+    q16_16_t ol_piston_mv_per_vcount; /* c_hat/b_hat in mV per (1e-4 m/s); 0 = off */
+    /* supervisor */
+    uint32_t qual_us;               /* valid-data qualification time, >= 1 period */
+    int32_t ramp_mv_per_step;       /* fail-safe ramp slope, (0, v_max_mv] mV per step */
+    /* plausibility: |signal| <= limit, in counts (x1..x4, then F) */
+    int16_t x_limit_counts[4];
+    int16_t f_limit_counts;
+} ecu_config_t;
+
+/* ---- state (allocate statically; fields are private to the core) ------------------------- */
+typedef struct {
+    uint32_t last_valid_us;         /* time of the newest accepted frame */
+    uint8_t last_counter;           /* alive counter of the newest accepted frame */
+    bool seen;                      /* a valid frame arrived since init / the last timeout */
+    bool sensor_fault;              /* newest valid frame had its sensor-fault bit set */
+} ecu_rx_state_t;
+
+typedef struct {
+    q16_16_t xm_n;                  /* reference-model state xm(k) */
+    q16_16_t f_prev_n;              /* F(k-1) */
+    int32_t vrel_prev;              /* vrel(k-1), counts of 1e-4 m/s */
+    q16_16_t ua_mv;                 /* u_a(k-1): applied, saturated, ramped */
+} ecu_tdc_state_t;
+
+typedef struct {
+    const ecu_config_t *cfg;
+    ecu_rx_state_t rx[ECU_RX_ROWS];
+    int16_t x_counts[4];            /* newest valid x1..x4 (CAN counts) */
+    int16_t f_counts;               /* newest valid ACT_Force (N) */
+    uint8_t chs_counter;            /* CHS_Counter of the newest valid chassis frame */
+    ecu_tdc_state_t tdc;
+    q16_16_t r_n;                   /* LQR reference of the last step */
+    q16_16_t u_mv;                  /* applied valve voltage of the last step (fine) */
+    uint8_t state;                  /* ecu_state_t */
+    bool qualifying;                /* inputs valid since qual_start_us */
+    uint32_t qual_start_us;
+    uint32_t last_step_us;
+    bool stepped;                   /* ecu_step ran at least once */
+    uint32_t step_count;
+    uint8_t cmd_counter;
+    uint8_t status_counter;
+    uint16_t fault_flags;           /* latched since last ECU_Status */
+    uint16_t reject_count;          /* saturating */
+    uint8_t fault_count;            /* entries into DEGRADED/FAILSAFE, saturating */
+    ecu_can_health_t health;
+} ecu_t;
+
+/* ---- calls ------------------------------------------------------------------------------ */
+
+/*
+ * Validate cfg and reset ecu to INIT (valve 0 V). cfg must outlive ecu (it is kept by pointer).
+ * Rejects with ECU_ERR_UNSTABLE when gamma_max*g*(2 + T/tau_e) >= 2 (docs/control-law.md).
+ */
+ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg);
+
+/* Validate one received frame against the RX table and keep its signals if valid. */
+ecu_rx_result_t ecu_receive(ecu_t *ecu, const ecu_frame_t *frame, uint32_t now_us);
+
+/*
+ * One 1 ms control period: timeouts, supervisor, LQR, TDC (or open loop), saturation,
+ * fail-safe ramp; packs ECU_ValveCmd into tx[0] and, every 10th step (the first step included),
+ * ECU_Status into tx[1]. Returns the number of frames written (<= cap). With cap 0 or tx NULL
+ * the control step still runs (ECU_FAULT_TX_CAP is latched).
+ */
+uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap);
+
+/* Report CAN controller health (copied into the next ECU_Status). */
+void ecu_set_can_health(ecu_t *ecu, const ecu_can_health_t *health);
+
+/* Applied valve voltage of the last step, mV (rounded; what CMD_Voltage carried). */
+int16_t ecu_valve_mv(const ecu_t *ecu);
+
+/* Applied valve voltage of the last step at full internal resolution (Q16.16 mV). */
+q16_16_t ecu_valve_q16_mv(const ecu_t *ecu);
+
+/* LQR force reference of the last step (Q16.16 N; 0 when not ACTIVE). */
+q16_16_t ecu_force_ref_q16_n(const ecu_t *ecu);
+
+/* Supervisor state (ecu_state_t value). */
+uint8_t ecu_state(const ecu_t *ecu);
+
+/* Fault flags latched since the last ECU_Status (not cleared by this call). */
+uint16_t ecu_fault_flags(const ecu_t *ecu);
+
+#endif /* ECU_H */
