@@ -1,0 +1,348 @@
+"""Controller design: LQR main loop (paper eqs 10-13) and the discrete TDC force loop's constants.
+
+`lqr_gain(A, B, rho, ms)` solves the paper's cross-weighted index
+    J = E[zs''^2 + sum rho_i x_i^2] = E[x'Qx + 2 x'M fa + r fa^2],
+    Q = A[1]'A[1] + diag(rho), M = A[1]'/ms, r = 1/ms^2,
+with `scipy.linalg.solve_continuous_are(A, B, Q, R, s=M)`, K = r^-1 (B'P + M'), fa* = -K x.
+
+`controller_config(params)` returns the float, SI configuration shared by the golden model
+(`plant_sim.golden`) and the fixed-point header (`plant_sim.cheader.write_header`); its keys are a
+contract with the firmware (docs/control-law.md). It refuses (DesignError) a configuration that
+violates the discrete stability condition of docs/control-law.md.
+
+CLI:  python -m plant_sim.design --params seed --json [--header PATH] [--explain]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tomllib
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import scipy.linalg as sla
+
+PARAMS_DIR = Path(__file__).resolve().parent / "params"
+TUNING_DIR = Path(__file__).resolve().parent / "tuning"   # not parameter sets: kept apart from params/
+WEIGHTS_FILE = TUNING_DIR / "lqr_weights.toml"
+CONTROLLER_FILE = TUNING_DIR / "controller.toml"
+
+CONFIG_KEYS = (
+    "K", "force_limit_N", "v_max_V", "T_s", "tau_m_s", "tau_e_s", "tdc_gain_V_per_N",
+    "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
+    "gamma_max_N_per_V", "mode",
+)
+MODES = ("tdc", "open_loop")
+
+
+class DesignError(ValueError):
+    """A weight/tuning file or a configuration is unusable (named key, violated condition)."""
+
+
+# --------------------------------------------------------------------------------------------
+# parameters (the plant engineer's plant_sim.params; a plain TOML reader until it exists)
+# --------------------------------------------------------------------------------------------
+def load(params):
+    """Accept a Params object, a set name or a TOML path."""
+    if not isinstance(params, (str, Path)):
+        return params
+    try:
+        from plant_sim.params import load_params  # type: ignore
+    except ImportError:  # pragma: no cover - only before params.py exists
+        load_params = None
+    if load_params is not None:
+        return load_params(params)
+    p = Path(params)
+    if not p.suffix:
+        p = PARAMS_DIR / f"{params}.toml"
+    d = tomllib.loads(p.read_text())
+    return SimpleNamespace(name=d.get("name", p.stem), vehicle=SimpleNamespace(**d["vehicle"]),
+                           actuator=SimpleNamespace(**d["actuator"]),
+                           sensors=SimpleNamespace(**d.get("sensors", {})))
+
+
+def _get(obj, key):
+    return obj[key] if isinstance(obj, dict) else getattr(obj, key)
+
+
+def linear_model(vehicle):
+    """(A, B, L) of paper eqs 1-4 (seed-parameters.md); the plant's quarter_car.linear_model
+    is used when present, this copy is the fallback and the cross-check."""
+    ms, mu, bs, bt, ks, kt = (float(_get(vehicle, k)) for k in ("ms", "mu", "bs", "bt", "ks", "kt"))
+    A = np.array([[0.0, 1.0, 0.0, -1.0],
+                  [-ks / ms, -bs / ms, 0.0, bs / ms],
+                  [0.0, 0.0, 0.0, 1.0],
+                  [ks / mu, bs / mu, -kt / mu, -(bs + bt) / mu]])
+    B = np.array([[0.0], [1.0 / ms], [0.0], [-1.0 / mu]])
+    L = np.array([[0.0], [0.0], [-1.0], [bt / mu]])
+    return A, B, L
+
+
+def actuator_linear(act, kc_factor=1.0, stiffness_factor=1.0, flow_gain_factor=1.0):
+    """Linearised force dynamics dF/dt = -a F + b u - c vrel (docs/control-law.md), with the
+    documented V/(4 beta) compressibility; the factors scale kc, 4 beta/V and kq."""
+    beta, V, L, kc, kq = (float(_get(act, k)) for k in ("beta", "V", "leakage", "kc", "kq"))
+    Ap, ka, ksv, kas = (float(_get(act, k)) for k in ("Ap", "ka", "ksv", "kas"))
+    s = 4.0 * beta / V * stiffness_factor
+    a = s * (kc * kc_factor + L)
+    b = s * Ap * kq * flow_gain_factor * ksv * ka
+    c = s * Ap * Ap * kas
+    return dict(a=a, b=b, c=c, gain_static=b / a)
+
+
+def one_period_gain(a, b, T):
+    """ZOH one-period input gain gamma = b (1 - exp(-aT)) / a [N/V] and phi = exp(-aT)."""
+    phi = math.exp(-a * T)
+    return b * (1.0 - phi) / a, phi
+
+
+# --------------------------------------------------------------------------------------------
+# LQR
+# --------------------------------------------------------------------------------------------
+def load_weights(path=WEIGHTS_FILE):
+    d = tomllib.loads(Path(path).read_text())
+    try:
+        w = d["weights"]
+        rho = [float(w[f"rho{i}"]) for i in range(1, 5)]
+    except KeyError as e:
+        raise DesignError(f"{path}: missing key {e.args[0]!r}") from None
+    except (TypeError, ValueError):
+        raise DesignError(f"{path}: non-numeric weight") from None
+    if any(r < 0 or not math.isfinite(r) for r in rho):
+        raise DesignError(f"{path}: weights must be finite and >= 0, got {rho}")
+    return rho
+
+
+def lqr_matrices(A, B, rho, ms):
+    A1 = A[1:2, :]
+    Q = A1.T @ A1 + np.diag(rho)
+    M = A1.T / ms
+    r = 1.0 / ms ** 2
+    return Q, M, r
+
+
+def lqr_gain(A, B, rho, ms):
+    """K (1x4 array) for fa* = -K x, and the Riccati solution P."""
+    Q, M, r = lqr_matrices(A, B, rho, ms)
+    P = sla.solve_continuous_are(A, B, Q, np.array([[r]]), s=M)
+    K = (B.T @ P + M.T) / r
+    return K.ravel(), P
+
+
+def lqr_for(params, weights_path=WEIGHTS_FILE):
+    p = load(params)
+    A, B, _ = _abl(p.vehicle)
+    rho = load_weights(weights_path)
+    K, _ = lqr_gain(A, B, rho, float(_get(p.vehicle, "ms")))
+    return K, rho
+
+
+def _abl(vehicle):
+    try:
+        from plant_sim.quarter_car import linear_model as lm  # type: ignore
+    except ImportError:  # pragma: no cover
+        lm = linear_model
+    A, B, L = (np.asarray(m, float) for m in lm(vehicle))
+    return A, B.reshape(4, 1), L.reshape(4, 1)
+
+
+def lyapunov_rms(A, B, L, K, intensity=1.0):
+    """Stationary RMS of [zs'', zs-zu, zu-zr, fa] under white road velocity of the given
+    two-sided intensity (m^2/s^2 per Hz... any scale: ratios are what the design uses)."""
+    K = np.atleast_2d(K)
+    Acl = A - B @ K
+    ms_inv = B[1, 0]
+    C = np.vstack([A[1:2, :] - ms_inv * K, [[1, 0, 0, 0]], [[0, 0, 1, 0]], -K])
+    X = sla.solve_continuous_lyapunov(Acl, -intensity * (L @ L.T))
+    return np.sqrt(np.maximum(np.diag(C @ X @ C.T), 0.0))
+
+
+# --------------------------------------------------------------------------------------------
+# force loop
+# --------------------------------------------------------------------------------------------
+def load_controller(path=CONTROLLER_FILE):
+    d = tomllib.loads(Path(path).read_text())
+    req = {"loop": ("T_s", "tau_m_s", "tau_e_s"), "tdc": ("bhat_margin", "piston_comp"),
+           "range": ("kc_factor_min", "stiffness_factor_max")}
+    out = {"mode": d.get("mode", "tdc")}
+    for sect, keys in req.items():
+        for k in keys:
+            try:
+                out[k] = d[sect][k]
+            except KeyError:
+                raise DesignError(f"{path}: missing key [{sect}].{k}") from None
+    for k, v in out.items():
+        if k in ("mode", "piston_comp"):
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise DesignError(f"{path}: key {k} must be a number, got {v!r}")
+        out[k] = float(v)
+    if not isinstance(out["piston_comp"], bool):
+        raise DesignError(f"{path}: key [tdc].piston_comp must be true/false")
+    if out["mode"] not in MODES:
+        raise DesignError(f"{path}: mode must be one of {MODES}, got {out['mode']!r}")
+    return out
+
+
+def flow_gain_factor_max(act):
+    """Largest orifice flow gain relative to the printed kq (linearised at P0): the orifice law
+    q = kv xv sqrt(Ps - sgn(xv) Pl), kv = kq/sqrt(Ps - P0), with |Pl| up to the relief setting."""
+    Ps, P0 = float(_get(act, "Ps")), float(_get(act, "P0"))
+    p_max = float(_get(act, "p_relief")) if _has(act, "p_relief") else Ps
+    return math.sqrt((Ps + p_max) / (Ps - P0))
+
+
+def _has(obj, key):
+    return (key in obj) if isinstance(obj, dict) else hasattr(obj, key)
+
+
+def gamma_max(act, T, rng):
+    """Declared worst one-period plant gain over the documented range (controller.toml [range]).
+    gamma = b(1-exp(-aT))/a increases with kq and 4beta/V and decreases with kc: take the corner."""
+    lin = actuator_linear(act, kc_factor=rng["kc_factor_min"],
+                          stiffness_factor=rng["stiffness_factor_max"],
+                          flow_gain_factor=flow_gain_factor_max(act))
+    return one_period_gain(lin["a"], lin["b"], T)[0]
+
+
+def stability_margin(gamma, g, T, tau_e):
+    """gamma g (2 + T/tau_e) / 2: the condition of docs/control-law.md holds iff this is < 1."""
+    return gamma * g * (2.0 + T / tau_e) / 2.0
+
+
+def check_config(cfg):
+    """Raise DesignError unless cfg satisfies the discrete stability condition (the same check
+    the firmware makes at configuration time)."""
+    T, tm, te = cfg["T_s"], cfg["tau_m_s"], cfg["tau_e_s"]
+    if not (T > 0 and tm > 0 and te > 0):
+        raise DesignError("T_s, tau_m_s, tau_e_s must be > 0")
+    if not (T / tm <= 1.0 + 1e-12):
+        raise DesignError(f"T/tau_m = {T / tm:.3g} > 1 (reference model unstable/overshooting)")
+    if not (T / te <= 1.0 + 1e-12):
+        raise DesignError(f"T/tau_e = {T / te:.3g} > 1")
+    g = cfg["tdc_gain_V_per_N"]
+    if not g > 0:
+        raise DesignError("tdc_gain_V_per_N must be > 0")
+    m = stability_margin(cfg["gamma_max_N_per_V"], g, T, te)
+    if not m < 1.0:
+        raise DesignError(f"TDC stability condition violated: gamma_max*g*(2+T/tau_e) = {2 * m:.4g}"
+                          f" >= 2 (gamma_max = {cfg['gamma_max_N_per_V']:.4g} N/V, "
+                          f"g = {g:.4g} V/N, T/tau_e = {T / te:.3g})")
+    if cfg["mode"] not in MODES:
+        raise DesignError(f"mode must be one of {MODES}")
+    return m
+
+
+def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_path=CONTROLLER_FILE,
+                      **override):
+    """Float SI configuration for the golden model and the header (keys: CONFIG_KEYS, plus
+    informational extras prefixed by nothing the firmware needs: 'params', 'rho', 'design')."""
+    p = load(params)
+    act = p.actuator
+    ctl = load_controller(controller_path)
+    ctl.update({k: v for k, v in override.items() if k in ctl})
+    T, tau_m, tau_e = ctl["T_s"], ctl["tau_m_s"], ctl["tau_e_s"]
+    K, rho = lqr_for(p, weights_path)
+    lin = actuator_linear(act)
+    a, b, c = lin["a"], lin["b"], lin["c"]
+    gam_nom, phi_nom = one_period_gain(a, b, T)
+    gmax = gamma_max(act, T, ctl)
+    b_min = gmax * (2.0 + T / tau_e) / (2.0 * T)       # B_hat bound from the condition
+    b_hat = ctl["bhat_margin"] * b_min
+    g = 1.0 / (b_hat * T)
+    # Piston-velocity compensation: the one-step-exact value is c_hat*T*B_hat/b_hat (see
+    # docs/control-law.md, "Piston-velocity compensation"), i.e. g*cT_hat = c_hat/b_hat volts per
+    # m/s, the same coefficient the open-loop inverse uses.
+    cT_hat = c * T * b_hat / b if ctl["piston_comp"] else 0.0
+    v_max = float(_get(act, "v_max"))
+    f_lim = min(v_max * b / a, float(_get(act, "Ps")) * float(_get(act, "Ap")))
+    cfg = {
+        "K": [float(k) for k in K],
+        "force_limit_N": float(f_lim),
+        "v_max_V": v_max,
+        "T_s": T,
+        "tau_m_s": tau_m,
+        "tau_e_s": tau_e,
+        "tdc_gain_V_per_N": g,
+        "piston_comp_N_per_mps": cT_hat,
+        "open_loop_gain_V_per_N": a / b,
+        "open_loop_piston_V_per_mps": (c / b) if ctl["piston_comp"] else 0.0,
+        "gamma_max_N_per_V": gmax,
+        "mode": mode or ctl["mode"],
+        # informational (not needed by the firmware)
+        "params": str(getattr(p, "name", "?")),
+        "rho": rho,
+        "design": {"a_per_s": a, "b_N_per_sV": b, "c_N_per_m": c, "phi_nom": phi_nom,
+                   "gamma_nom_N_per_V": gam_nom, "B_hat_N_per_sV": b_hat, "B_min_N_per_sV": b_min,
+                   "bhat_margin": ctl["bhat_margin"], "kappa_nom": gam_nom * g,
+                   "stability_margin": stability_margin(gmax, g, T, tau_e)},
+    }
+    check_config(cfg)
+    return cfg
+
+
+# --------------------------------------------------------------------------------------------
+# CLI
+# --------------------------------------------------------------------------------------------
+def write_header(cfg, path):
+    try:
+        from plant_sim.cheader import write_header as wh  # type: ignore
+    except ImportError as e:
+        raise DesignError("--header needs plant_sim/cheader.py (write_header(config, path), owned by "
+                          f"the firmware core); it is not available yet: {e}") from None
+    wh(cfg, path)
+
+
+def explain(p, cfg):
+    A, B, L = _abl(p.vehicle)
+    K = np.array(cfg["K"])
+    pas = lyapunov_rms(A, B, L, np.zeros(4))
+    act = lyapunov_rms(A, B, L, K)
+    d = cfg["design"]
+    lines = [
+        f"params={cfg['params']}  rho={cfg['rho']}",
+        f"K = {np.round(K, 2).tolist()}  (fa* = -K x, SI)",
+        "white road velocity (Lyapunov), active/passive RMS: "
+        f"accel {act[0] / pas[0]:.3f}, travel {act[1] / pas[1]:.3f}, tyre {act[2] / pas[2]:.3f}",
+        f"actuator: a={d['a_per_s']:.4g} 1/s  b={d['b_N_per_sV']:.4g} N/(s V)  c={d['c_N_per_m']:.4g} "
+        f"N/m  phi={d['phi_nom']:.3g}  gamma_nom={d['gamma_nom_N_per_V']:.4g} N/V",
+        f"gamma_max={cfg['gamma_max_N_per_V']:.4g} N/V  B_min={d['B_min_N_per_sV']:.4g}  "
+        f"B_hat={d['B_hat_N_per_sV']:.4g} (x{d['bhat_margin']})  kappa_nom={d['kappa_nom']:.3f}  "
+        f"condition gamma_max*g*(2+T/tau_e)/2={d['stability_margin']:.3f} (<1)",
+        f"F_lim={cfg['force_limit_N']:.1f} N  open loop a/b={cfg['open_loop_gain_V_per_N']:.4g} V/N, "
+        f"c/b={cfg['open_loop_piston_V_per_mps']:.4g} V/(m/s); TDC piston comp "
+        f"{cfg['piston_comp_N_per_mps']:.4g} N/(m/s)",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.design", description=__doc__.split("\n")[0])
+    ap.add_argument("--params", default="seed", help="parameter set name or TOML path")
+    ap.add_argument("--weights", default=str(WEIGHTS_FILE))
+    ap.add_argument("--controller", default=str(CONTROLLER_FILE))
+    ap.add_argument("--mode", choices=MODES)
+    ap.add_argument("--json", action="store_true", help="print K, rho and the controller config")
+    ap.add_argument("--header", metavar="PATH", help="write the fixed-point header (plant_sim.cheader)")
+    ap.add_argument("--explain", action="store_true", help="print the design numbers")
+    a = ap.parse_args(argv)
+    try:
+        p = load(a.params)
+        cfg = controller_config(p, mode=a.mode, weights_path=a.weights, controller_path=a.controller)
+        if a.json or not (a.header or a.explain):
+            print(json.dumps(cfg, indent=2))
+        if a.explain:
+            print(explain(p, cfg), file=sys.stderr if a.json else sys.stdout)
+        if a.header:
+            write_header(cfg, a.header)
+    except DesignError as e:
+        print(f"design: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

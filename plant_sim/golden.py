@@ -1,0 +1,104 @@
+"""Float golden model of the controller in docs/control-law.md (LQR + discrete TDC force loop).
+
+The fixed-point firmware core is tested against this class through tests/vectors/*.csv, so the
+steps below follow the contract one for one, in its order. Inputs are the decoded (quantised) bus
+values in SI units; outputs r [N] and u [V] (u = u_a, saturated, before any supervisor ramp).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+MODES = ("tdc", "open_loop")
+
+
+def _sat(v, lim):
+    return lim if v > lim else (-lim if v < -lim else v)
+
+
+class GoldenController:
+    def __init__(self, config: dict):
+        c = config
+        self.K = np.asarray(c["K"], float).reshape(4)
+        self.F_lim = float(c["force_limit_N"])
+        self.v_max = float(c["v_max_V"])
+        self.T = float(c["T_s"])
+        self.km = self.T / float(c["tau_m_s"])          # T/tau_m
+        self.ke = self.T / float(c["tau_e_s"])          # T/tau_e
+        self.g = float(c["tdc_gain_V_per_N"])
+        self.cT = float(c["piston_comp_N_per_mps"])
+        self.ol_gain = float(c["open_loop_gain_V_per_N"])
+        self.ol_piston = float(c["open_loop_piston_V_per_mps"])
+        self.mode = c["mode"]
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if not (0.0 < self.km <= 1.0 and 0.0 < self.ke <= 1.0):
+            raise ValueError("need 0 < T/tau_m <= 1 and 0 < T/tau_e <= 1")
+        self.reset()
+
+    def reset(self):
+        self._started = False
+        self.xm = 0.0
+        self.u_a = 0.0
+        self.F_prev = 0.0
+        self.vrel_prev = 0.0
+        self.saturated = False   # u was clipped in the last step
+        self.r_saturated = False  # r was clipped in the last step
+
+    def set_applied(self, u_a: float):
+        """The supervisor lowered the command (fail-safe ramp): the estimate must use what the
+        valve actually got (contract step 5)."""
+        self.u_a = float(u_a)
+
+    def step(self, x_meas, force_meas):
+        x = x_meas
+        F = float(force_meas)
+        vrel = float(x[1]) - float(x[3])
+        if not self._started:           # initial state of the contract
+            self.xm = F
+            self.u_a = 0.0
+            self.F_prev = F
+            self.vrel_prev = vrel
+            self._started = True
+        # 1. LQR reference
+        r_raw = -(self.K[0] * x[0] + self.K[1] * x[1] + self.K[2] * x[2] + self.K[3] * x[3])
+        r = _sat(float(r_raw), self.F_lim)
+        self.r_saturated = r != r_raw
+        # 2. reference model
+        dxm = self.km * (r - self.xm)
+        # 3. error
+        e = self.xm - F
+        # 4. force loop
+        if self.mode == "tdc":
+            u = self.u_a + self.g * (-(F - self.F_prev) + dxm + self.ke * e
+                                     + self.cT * (vrel - self.vrel_prev))
+        else:
+            u = self.ol_gain * r + self.ol_piston * vrel
+        # 5. saturation / anti-windup
+        u_a = _sat(u, self.v_max)
+        self.saturated = u_a != u
+        # 6. state update
+        self.xm += dxm
+        self.F_prev = F
+        self.vrel_prev = vrel
+        self.u_a = u_a
+        return r, u_a
+
+
+def error_recursion_roots(kappa: float, phi: float, T_over_tau_e: float):
+    """Roots of z^2 - (1+phi-kappa-kappa*T/tau_e) z + (phi-kappa) (docs/control-law.md)."""
+    a1 = -(1.0 + phi - kappa - kappa * T_over_tau_e)
+    a0 = phi - kappa
+    return np.roots([1.0, a1, a0])
+
+
+def jury_stable(kappa: float, phi: float, T_over_tau_e: float) -> bool:
+    return (0.0 < kappa < 2.0 * (1.0 + phi) / (2.0 + T_over_tau_e)) and abs(phi - kappa) < 1.0
+
+
+def nyquist_share(sig) -> float:
+    """Share of a signal's variance at the Nyquist rate (for the oscillation test)."""
+    s = np.asarray(sig, float)
+    alt = s * np.where(np.arange(len(s)) % 2 == 0, 1.0, -1.0)
+    return float(abs(alt.mean()) ** 2 / max(np.mean(s ** 2), 1e-300)) if len(s) else math.nan

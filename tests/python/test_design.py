@@ -1,0 +1,146 @@
+"""LQR design and TDC stability condition (plant_sim.design)."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from plant_sim import design
+from plant_sim.golden import error_recursion_roots, jury_stable
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _hamiltonian_lqr(A, B, Q, M, r):
+    """Independent solution: stable invariant subspace of the Hamiltonian of the cross-weighted
+    problem (eliminate the cross term: A_ = A - B r^-1 M', Q_ = Q - M r^-1 M')."""
+    Ri = 1.0 / r
+    A_ = A - Ri * B @ M.T
+    Q_ = Q - Ri * M @ M.T
+    H = np.block([[A_, -Ri * B @ B.T], [-Q_, -A_.T]])
+    w, V = np.linalg.eig(H)
+    Vs = V[:, w.real < 0]
+    assert Vs.shape[1] == 4
+    P = np.real(Vs[4:, :] @ np.linalg.inv(Vs[:4, :]))
+    return (Ri * (B.T @ P + M.T)).ravel()
+
+
+@pytest.mark.parametrize("pset", ["seed", "low_leak"])
+def test_lqr_matches_independent_riccati(pset):
+    p = design.load(pset)
+    A, B, _ = design._abl(p.vehicle)
+    rho = design.load_weights()
+    K, P = design.lqr_gain(A, B, rho, p.vehicle.ms)
+    Q, M, r = design.lqr_matrices(A, B, rho, p.vehicle.ms)
+    K_h = _hamiltonian_lqr(A, B, Q, M, r)
+    assert np.max(np.abs(K - K_h) / np.abs(K_h)) < 1e-6
+    control = pytest.importorskip("control")
+    K_c, _, _ = control.lqr(A, B, Q, np.array([[r]]), M)
+    assert np.max(np.abs(K - np.ravel(K_c)) / np.abs(np.ravel(K_c))) < 1e-6
+    # closed loop stable
+    assert np.all(np.linalg.eigvals(A - B @ K.reshape(1, 4)).real < 0)
+
+
+def test_local_models_match_plant_modules():
+    from plant_sim import actuator, quarter_car
+    p = design.load("seed")
+    A, B, L = quarter_car.linear_model(p.vehicle)
+    A2, B2, L2 = design.linear_model(p.vehicle)
+    assert np.allclose(A, A2) and np.allclose(B, B2.ravel()) and np.allclose(L, L2.ravel())
+    lin, mine = actuator.linearised(p.actuator), design.actuator_linear(p.actuator)
+    for k in ("a", "b", "c", "gain_static"):
+        assert mine[k] == pytest.approx(lin[k], rel=1e-12)
+
+
+def test_lqr_target_lyapunov():
+    """The design point (white road velocity, ideal force): >=15 % less sprung acceleration,
+    <=15 % more tyre deflection (the sim checks the same on the synthesised road)."""
+    p = design.load("seed")
+    A, B, L = design._abl(p.vehicle)
+    K, _ = design.lqr_for(p)
+    pas, act = design.lyapunov_rms(A, B, L, np.zeros(4)), design.lyapunov_rms(A, B, L, K)
+    assert act[0] / pas[0] <= 0.85
+    assert act[2] / pas[2] <= 1.15
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.2, 0.85])
+def test_stability_condition_matches_eigenvalues(phi):
+    """Jury's condition of docs/control-law.md equals |roots| < 1 of the error recursion, and the
+    configuration check (phi = 0 worst case) never accepts an unstable loop."""
+    for ke in (0.1, 0.5, 1.0):
+        for kappa in np.linspace(0.02, 2.0, 100):
+            rad = np.max(np.abs(error_recursion_roots(kappa, phi, ke)))
+            if abs(rad - 1.0) < 1e-9:
+                continue          # on the boundary: floating-point coin toss
+            stable = rad < 1.0
+            assert jury_stable(kappa, phi, ke) == stable, (kappa, phi, ke)
+            accepted = design.stability_margin(kappa, 1.0, 1.0, 1.0 / ke) < 1.0
+            if accepted:
+                assert stable
+
+
+def _simulate_regulation(kappa, phi, ke, n=400):
+    """Fast-actuator plant F(k+1) = phi F + gamma u, TDC golden model regulating to 0 from F0."""
+    from plant_sim.golden import GoldenController
+    gamma, T = 100.0, 1e-3
+    cfg = dict(K=[0, 0, 0, 0], force_limit_N=1e6, v_max_V=1e9, T_s=T, tau_m_s=T, tau_e_s=T / ke,
+               tdc_gain_V_per_N=kappa / gamma, piston_comp_N_per_mps=0.0,
+               open_loop_gain_V_per_N=0.0, open_loop_piston_V_per_mps=0.0,
+               gamma_max_N_per_V=gamma, mode="tdc")
+    ctl = GoldenController(cfg)
+    F, Fs = 0.0, []
+    x = np.zeros(4)
+    for k in range(n):
+        # reference r = 0 from step 1; start with an initial force error via xm = F(0) = 0 and
+        # a disturbance step at k = 5
+        d = 100.0 if k >= 5 else 0.0
+        _, u = ctl.step(x, F)
+        F = phi * F + gamma * u + d * (1 - phi)
+        Fs.append(F)
+    return np.array(Fs)
+
+
+def test_config_inside_converges_outside_rejected():
+    cfg = design.controller_config("seed")
+    m = cfg["design"]["stability_margin"]
+    assert m < 1.0
+    # inside: the worst-case plant of the declared range (phi = 0, gamma = gamma_max) converges
+    kappa = cfg["gamma_max_N_per_V"] * cfg["tdc_gain_V_per_N"]
+    ke = cfg["T_s"] / cfg["tau_e_s"]
+    F = _simulate_regulation(kappa, 0.0, ke)
+    assert abs(F[-1]) < 1e-6 * 100 and np.max(np.abs(error_recursion_roots(kappa, 0.0, ke))) < 1
+    # outside: a margin below 1 is refused at configuration time ...
+    with pytest.raises(design.DesignError, match="stability condition"):
+        design.controller_config("seed", bhat_margin=0.95)
+    # ... and such a loop indeed diverges on the worst-case plant
+    kappa_bad = kappa * 1.2 / 0.95
+    assert np.max(np.abs(error_recursion_roots(kappa_bad, 0.0, ke))) > 1
+    F = _simulate_regulation(kappa_bad, 0.0, ke)
+    assert np.max(np.abs(F[-50:])) > 1e3
+
+
+def test_check_config_rejects_bad_time_constants():
+    cfg = design.controller_config("seed")
+    for k, v in (("tau_e_s", 0.5e-3), ("tau_m_s", 0.5e-3), ("tdc_gain_V_per_N", -1.0)):
+        with pytest.raises(design.DesignError):
+            design.check_config({**cfg, k: v})
+
+
+def test_config_keys_and_cli_json():
+    out = subprocess.run([sys.executable, "-m", "plant_sim.design", "--params", "seed", "--json"],
+                         cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    d = json.loads(out)
+    for k in design.CONFIG_KEYS + ("rho",):
+        assert k in d
+    assert len(d["K"]) == 4 and len(d["rho"]) == 4
+    assert d["K"] == pytest.approx(design.lqr_for("seed")[0].tolist(), rel=1e-12)
+
+
+def test_bad_weight_file_named(tmp_path):
+    f = tmp_path / "w.toml"
+    f.write_text("[weights]\nrho1 = 1.0\nrho2 = 1.0\nrho3 = 1.0\n")
+    with pytest.raises(design.DesignError, match="rho4"):
+        design.load_weights(f)

@@ -1,0 +1,112 @@
+"""Float golden model of docs/control-law.md (plant_sim.golden)."""
+import numpy as np
+import pytest
+
+from plant_sim import design
+from plant_sim.golden import GoldenController, error_recursion_roots, nyquist_share
+
+T = 1e-3
+
+
+def _cfg(**kw):
+    base = dict(K=[0.0, 0.0, 0.0, 0.0], force_limit_N=1e5, v_max_V=1e6, T_s=T, tau_m_s=T, tau_e_s=T,
+                tdc_gain_V_per_N=0.01, piston_comp_N_per_mps=0.0, open_loop_gain_V_per_N=0.01,
+                open_loop_piston_V_per_mps=0.0, gamma_max_N_per_V=50.0, mode="tdc")
+    base.update(kw)
+    return base
+
+
+def _run(cfg, n, phi, gamma, r_of_k, F0=0.0):
+    """Discrete fast actuator F(k+1) = phi F + gamma u; the reference is injected through K
+    (x = [1,0,0,0], K1 = -r)."""
+    ctl = GoldenController(cfg)
+    F, Fs, us = F0, [], []
+    for k in range(n):
+        cfg_r = r_of_k(k)
+        ctl.K[0] = -cfg_r
+        _, u = ctl.step(np.array([1.0, 0.0, 0.0, 0.0]), F)
+        us.append(u)
+        F = phi * F + gamma * u
+        Fs.append(F)
+    return np.array(Fs), np.array(us), ctl
+
+
+def test_step_response_converges():
+    gamma = 70.0
+    cfg = _cfg(tdc_gain_V_per_N=0.5 / gamma)
+    F, u, _ = _run(cfg, 200, 0.0, gamma, lambda k: 0.0 if k < 10 else 500.0)
+    assert F[-1] == pytest.approx(500.0, abs=1e-6)
+    assert np.all(np.abs(F[60:] - 500.0) < 1.0)
+
+
+def test_paper_example_kappa1_oscillates_kappa05_converges():
+    """docs/control-law.md: tau_e = T, B_hat = gamma/T (kappa = 1): roots -1.618, 0.618, oscillation
+    at the Nyquist rate; B_hat = 2 gamma/T (kappa = 0.5): roots +/-0.707, converges."""
+    gamma = 70.0
+    assert sorted(error_recursion_roots(1.0, 0.0, 1.0).real) == pytest.approx([-1.618034, 0.618034], abs=1e-6)
+    assert np.abs(error_recursion_roots(0.5, 0.0, 1.0)) == pytest.approx([0.7071068] * 2, abs=1e-6)
+    step = lambda k: 0.0 if k < 5 else 100.0
+    F1, _, _ = _run(_cfg(tdc_gain_V_per_N=1.0 / gamma), 60, 0.0, gamma, step)
+    F05, _, _ = _run(_cfg(tdc_gain_V_per_N=0.5 / gamma), 200, 0.0, gamma, step)
+    e1 = F1 - 100.0
+    assert np.abs(e1[-1]) > 1e3 * 100.0              # diverges ...
+    assert nyquist_share(e1[-20:]) > 0.9             # ... alternating sign each period
+    assert np.all(np.sign(e1[-20:-1]) != np.sign(e1[-19:]))
+    assert abs(F05[-1] - 100.0) < 1e-9
+
+
+def test_saturation_and_anti_windup():
+    """With u clipped, the estimate uses the applied (clipped) command: after a long saturated
+    episode the loop comes back without the overshoot a wound-up integrator would give."""
+    gamma = 70.0
+    cfg = _cfg(tdc_gain_V_per_N=0.4 / gamma, v_max_V=10.0, force_limit_N=2000.0)
+    ref = lambda k: 1500.0 if 10 <= k < 300 else 300.0     # 1500 N needs 21 V: saturates
+    F, u, _ = _run(cfg, 600, 0.0, gamma, ref)
+    assert np.max(np.abs(u)) == pytest.approx(10.0)
+    assert np.all(np.abs(u) <= 10.0)
+    assert np.all(F[20:300] == pytest.approx(700.0))        # held at the authority
+    assert abs(F[-1] - 300.0) < 1e-6
+    assert np.max(F[300:]) <= 700.0 + 1e-9                  # no wind-up overshoot
+    assert np.all(np.abs(F[330:] - 300.0) < 1.0)            # recovers within ~30 periods
+
+
+def test_force_reference_saturated():
+    cfg = _cfg(force_limit_N=600.0)
+    ctl = GoldenController(cfg)
+    ctl.K = np.array([-1e6, 0, 0, 0])
+    r, _ = ctl.step(np.array([1.0, 0, 0, 0]), 0.0)
+    assert r == 600.0 and ctl.r_saturated
+
+
+def test_open_loop_mode_is_static_inverse():
+    cfg = _cfg(mode="open_loop", open_loop_gain_V_per_N=0.02, open_loop_piston_V_per_mps=17.0,
+               v_max_V=10.0)
+    ctl = GoldenController(cfg)
+    ctl.K = np.array([-100.0, 0, 0, 0])
+    r, u = ctl.step(np.array([1.0, 0.3, 0.0, 0.1]), 0.0)
+    assert r == pytest.approx(100.0)
+    assert u == pytest.approx(0.02 * 100 + 17.0 * 0.2)
+
+
+def test_piston_compensation_cancels_vrel_change():
+    """On the discrete linear actuator with disturbance -(c/a)(1-phi) vrel, the compensation
+    value of design.controller_config (c_hat T B_hat / b_hat) cancels a vrel step exactly in
+    the period after it; without it the force is knocked off."""
+    cfg = design.controller_config("seed")
+    d = cfg["design"]
+    a, b, c = d["a_per_s"], d["b_N_per_sV"], d["c_N_per_m"]
+    phi = np.exp(-a * T)
+    gamma = b * (1 - phi) / a
+    errs = {}
+    for comp in (True, False):
+        cc = dict(cfg, K=[0.0] * 4, piston_comp_N_per_mps=cfg["piston_comp_N_per_mps"] if comp else 0.0)
+        ctl = GoldenController(cc)
+        F, err = 0.0, []
+        for k in range(100):
+            vrel = 0.0 if k < 50 else 0.2
+            _, u = ctl.step(np.array([0.0, vrel, 0.0, 0.0]), F)
+            F = phi * F + gamma * u - (c / a) * (1 - phi) * vrel
+            err.append(F)
+        errs[comp] = np.max(np.abs(err[50:]))
+    assert errs[True] < 1e-6
+    assert errs[False] > 100.0
