@@ -1,1 +1,100 @@
-# firmware rules: filled in by the firmware work.
+# firmware rules: the portable core (firmware/core), generated code (firmware/generated) and its
+# checks. Variables below are reused by mk/mcu.mk and mk/hil.mk:
+#   CORE_SRCS  core C sources           GEN_SRCS  cantools C sources
+#   CORE_INC   -I flags for core + generated headers      GEN_HDRS  generated headers (order-only prerequisite)
+#   FW_WARN    the strict warning set every C build of the core uses
+#   FW_GEN     firmware/generated       CTL_CONFIG  firmware/generated/ctl_config.h (PARAMS set)
+# Targets: generated  test-firmware  test-vectors  misra  coverage  bench
+.PHONY: generated test-firmware test-vectors misra test-misra coverage bench
+
+FW_CORE    := firmware/core
+FW_GEN     := firmware/generated
+CORE_SRCS  := $(wildcard $(FW_CORE)/*.c)
+CORE_HDRS  := $(wildcard $(FW_CORE)/*.h)
+GEN_SRCS   := $(FW_GEN)/suspension.c
+CTL_CONFIG := $(FW_GEN)/ctl_config.h
+GEN_HDRS   := $(FW_GEN)/suspension.h $(CTL_CONFIG)
+CORE_INC   := -I$(FW_CORE) -I$(FW_GEN)
+FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wstrict-prototypes \
+              -Wmissing-prototypes -Wundef -Wcast-qual -Wdouble-promotion -Wfloat-equal -Werror
+FW_CC      ?= gcc
+FW_BUILD   := $(BUILD)/fw
+CANTOOLS   := $(VENV)/bin/cantools
+CTL_DEPS   := plant_sim/cheader.py plant_sim/design.py $(wildcard plant_sim/tuning/*.toml) \
+              $(wildcard plant_sim/params/*.toml)
+
+TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
+
+# ---- generated code -------------------------------------------------------------------------
+$(FW_GEN)/suspension.c $(FW_GEN)/suspension.h &: dbc/suspension.dbc | $(SETUP_STAMP)
+	$(CANTOOLS) generate_c_source --no-floating-point-numbers -o $(FW_GEN) $<
+
+$(CTL_CONFIG): $(CTL_DEPS) | $(SETUP_STAMP)
+	$(PY) -m plant_sim.design --params $(PARAMS) --header $@
+
+generated: $(GEN_SRCS) $(GEN_HDRS)
+
+# ---- cmocka unit tests (strict warnings; then ASan+UBSan) ------------------------------------
+FW_TESTS     := $(basename $(notdir $(wildcard tests/firmware/test_*.c)))
+FW_TEST_LIBS := -lcmocka
+FW_TEST_INC  := $(CORE_INC) -Itests/firmware
+
+define fw_test_build
+$(FW_BUILD)/$(1)/%: tests/firmware/%.c $(CORE_SRCS) $(CORE_HDRS) tests/firmware/fw_test.h $(GEN_SRCS) $(GEN_HDRS)
+	@mkdir -p $$(@D)
+	$(FW_CC) $(FW_WARN) $(2) $(FW_TEST_INC) -o $$@ $$< $(CORE_SRCS) $(GEN_SRCS) $(FW_TEST_LIBS)
+endef
+$(eval $(call fw_test_build,strict,-O2 -g))
+$(eval $(call fw_test_build,asan,-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all))
+$(eval $(call fw_test_build,cov,-O0 -g --coverage))
+
+test-firmware: $(addprefix $(FW_BUILD)/strict/,$(FW_TESTS)) $(addprefix $(FW_BUILD)/asan/,$(FW_TESTS))
+	@set -e; for t in $(FW_TESTS); do \
+	  echo "== $$t (strict -O2)"; $(FW_BUILD)/strict/$$t; \
+	  echo "== $$t (asan+ubsan)"; ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1 $(FW_BUILD)/asan/$$t; \
+	done
+	@echo "test-firmware: $(words $(FW_TESTS)) cmocka suites passed, strict and sanitized"
+
+# ---- golden vectors ---------------------------------------------------------------------------
+test-vectors: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
+	$(PY) tests/firmware/run_vectors.py --build $(FW_BUILD)/vectors --cc $(FW_CC)
+
+# ---- MISRA C:2012 (cppcheck misra addon) -----------------------------------------------------
+MISRA_PY   := $(firstword $(wildcard /usr/share/cppcheck/addons/misra.py /usr/lib/x86_64-linux-gnu/cppcheck/addons/misra.py))
+MISRA_SUPP := firmware/misra/suppressions.txt
+MISRA_RUN   = cppcheck --quiet --error-exitcode=1 --std=c11 --language=c --platform=unix32 \
+              --addon=$(FW_BUILD)/misra/misra.json --suppressions-list=$(MISRA_SUPP) \
+              --inline-suppr -D__GNUC__ $(CORE_INC) --cppcheck-build-dir=$(FW_BUILD)/misra/$(1) \
+              --template='{file}:{line}: {severity}: {id}: {message}'
+
+$(FW_BUILD)/misra/misra.json: mk/firmware.mk
+	@mkdir -p $(@D)
+	@echo '{"script": "$(MISRA_PY)", "args": ["--rule-texts=$(abspath firmware/misra/rule-texts.txt)"]}' > $@
+
+misra: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
+	@test -n "$(MISRA_PY)" || { echo "misra: misra.py not found (cppcheck addons)"; exit 1; }
+	@mkdir -p $(FW_BUILD)/misra/core $(FW_BUILD)/misra/gen
+	$(call MISRA_RUN,core) $(CORE_SRCS)
+	$(call MISRA_RUN,gen) $(GEN_SRCS)
+	@echo "misra: 0 unsuppressed findings in firmware/core and firmware/generated (deviations: firmware/misra/deviations.md)"
+
+# The check must be able to fail: a file with known violations has to produce findings.
+test-misra: $(FW_BUILD)/misra/misra.json
+	@mkdir -p $(FW_BUILD)/misra/neg
+	@if $(call MISRA_RUN,neg) tests/firmware/misra/violation.c > $(FW_BUILD)/misra/neg.log 2>&1; then \
+	  echo "test-misra: FAILED, cppcheck accepted a file with known violations"; exit 1; fi
+	@grep -q 'misra-c2012-15.5\|misra-c2012-17.7\|misra-c2012-10.4' $(FW_BUILD)/misra/neg.log || \
+	  { cat $(FW_BUILD)/misra/neg.log; echo "test-misra: expected rule not reported"; exit 1; }
+	@echo "test-misra: the MISRA check rejects tests/firmware/misra/violation.c ($$(grep -c misra-c2012 $(FW_BUILD)/misra/neg.log) findings)"
+
+# ---- coverage -----------------------------------------------------------------------------------
+coverage: $(addprefix $(FW_BUILD)/cov/,$(FW_TESTS))
+	@find $(FW_BUILD)/cov -name '*.gcda' -delete
+	@set -e; for t in $(FW_TESTS); do (cd $(FW_BUILD)/cov && ./$$t > /dev/null); done
+	gcovr --root $(ROOT) --filter '$(FW_CORE)/' --object-directory $(FW_BUILD)/cov \
+	  --fail-under-line 95 --print-summary --txt $(FW_BUILD)/cov/coverage.txt $(FW_BUILD)/cov
+	@cat $(FW_BUILD)/cov/coverage.txt
+
+# ---- benchmark (not a test) -----------------------------------------------------------------------
+bench: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
+	bash scripts/bench_step.sh

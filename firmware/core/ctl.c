@@ -1,0 +1,119 @@
+/*
+ * ctl.c - fixed-point control law (docs/control-law.md, "One control step k").
+ *
+ * Formats: forces Q16.16 N, voltages Q16.16 mV, T/tau Q2.30, gains Q16.16 (mV/N, N per
+ * vcount) or Q(31-k_frac).k_frac (N per count). Intermediate sums are int64 (fxp_acc_t); the
+ * bound of each is written next to it. ecu_init() guarantees the config ranges used here.
+ */
+#include "ctl.h"
+
+/* |bracket| clamp, Q16.16 N (2^22 N). Physical inputs stay below ~2^19 N; the clamp only keeps
+ * g * bracket < 2^24 * 2^38 = 2^62 for every int input. */
+#define CTL_BRACKET_LIM ((fxp_acc_t)1 << 38)
+
+static fxp_acc_t clamp64(fxp_acc_t v, fxp_acc_t lim)
+{
+    fxp_acc_t r = v;
+    if (v > lim) {
+        r = lim;
+    } else if (v < -lim) {
+        r = -lim;
+    } else {
+        /* inside */
+    }
+    return r;
+}
+
+/* Saturate a Q16.16 mV voltage to +/-v_max (v_max <= 10000 mV, so the result fits int32). */
+static q16_16_t sat_voltage(fxp_acc_t u_mv, int32_t v_max_mv, bool *sat)
+{
+    const fxp_acc_t lim = (fxp_acc_t)v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
+    const fxp_acc_t c = clamp64(u_mv, lim);
+    *sat = (c != u_mv);
+    return (q16_16_t)c;
+}
+
+int32_t ctl_vrel(int16_t x2_counts, int16_t x4_counts)
+{
+    /* |result| <= 32768 + 2*32768 < 2^17 */
+    return (int32_t)x2_counts - (2 * (int32_t)x4_counts);
+}
+
+q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat)
+{
+    fxp_acc_t acc = 0;
+    for (uint8_t i = 0U; i < 4U; i++) {
+        acc = fxp_mac(acc, cfg->k_n_per_count[i], (int32_t)x_counts[i]);
+    }
+    /* Q(k_frac) -> Q16.16, negate (fa* = -K x); |acc| < 2^48 so neither step overflows */
+    const fxp_acc_t r = fxp_rshift_round(-acc, (uint8_t)(cfg->k_frac - 16U));
+    const fxp_acc_t c = clamp64(r, (fxp_acc_t)cfg->force_limit_n);
+    *sat = (c != r);
+    return (q16_16_t)c;
+}
+
+void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
+{
+    s->xm_n = fxp_i32_to_q16((int32_t)f_counts);
+    s->f_prev_n = s->xm_n;
+    s->vrel_prev = vrel;
+    s->ua_mv = ua_mv;
+}
+
+/* Step 2: dxm = (T/tau_m)(r - xm). |r - xm| <= 2*force_limit < 2^32, times Q2.30 <= 1.0
+ * -> < 2^62 before the shift; result |dxm| <= |r - xm|. */
+static fxp_acc_t ref_model_delta(const ecu_config_t *cfg, q16_16_t r_n, q16_16_t xm_n)
+{
+    const fxp_acc_t d = (fxp_acc_t)r_n - (fxp_acc_t)xm_n;
+    return fxp_rshift_round(d * (fxp_acc_t)cfg->t_over_tau_m, 30U);
+}
+
+/* Step 4, TDC: the bracket of u(k) = u_a(k-1) + g * (bracket), Q16.16 N.
+ * Terms: -(F(k)-F(k-1)) < 2^32, dxm < 2^32, (T/tau_e) e < 2^33, cT*(dvrel) < 2^20 * 2^18. */
+static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
+                             fxp_acc_t dxm, q16_16_t f_n, int32_t vrel)
+{
+    const fxp_acc_t e = (fxp_acc_t)s->xm_n - (fxp_acc_t)f_n;
+    const fxp_acc_t e_term = fxp_rshift_round(e * (fxp_acc_t)cfg->t_over_tau_e, 30U);
+    const fxp_acc_t df = (fxp_acc_t)f_n - (fxp_acc_t)s->f_prev_n;
+    const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
+    const fxp_acc_t v_term = (fxp_acc_t)cfg->ct_n_per_vcount * dv;
+    return clamp64((dxm + e_term + v_term) - df, CTL_BRACKET_LIM);
+}
+
+/* Step 4, TDC: u = u_a(k-1) + g * bracket; g <= 2^24 (Q16.16 mV/N), so |g*bracket| < 2^62. */
+static fxp_acc_t tdc_voltage(const ecu_config_t *cfg, const ecu_tdc_state_t *s, fxp_acc_t bracket)
+{
+    const fxp_acc_t du = fxp_rshift_round((fxp_acc_t)cfg->g_mv_per_n * bracket, 16U);
+    return (fxp_acc_t)s->ua_mv + du;
+}
+
+/* Step 4, open loop: u = (a/b) r + (c/b) vrel. |ol_gain * r| < 2^24 * 2^31 = 2^55;
+ * |ol_piston * vrel| < 2^24 * 2^17 (both gains <= 2^24 by ecu_init). */
+static fxp_acc_t open_loop_voltage(const ecu_config_t *cfg, q16_16_t r_n, int32_t vrel)
+{
+    const fxp_acc_t ur = fxp_rshift_round((fxp_acc_t)cfg->ol_gain_mv_per_n * (fxp_acc_t)r_n, 16U);
+    const fxp_acc_t uv = (fxp_acc_t)cfg->ol_piston_mv_per_vcount * (fxp_acc_t)vrel;
+    return ur + uv;
+}
+
+q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
+                        int16_t f_counts, int32_t vrel, bool *sat)
+{
+    const q16_16_t f_n = fxp_i32_to_q16((int32_t)f_counts);
+    const fxp_acc_t dxm = ref_model_delta(cfg, r_n, s->xm_n);
+    fxp_acc_t u;
+    if (cfg->mode == (uint8_t)ECU_MODE_OPEN_LOOP) {
+        u = open_loop_voltage(cfg, r_n, vrel);
+    } else {
+        u = tdc_voltage(cfg, s, tdc_bracket(cfg, s, dxm, f_n, vrel));
+    }
+    /* Step 5: anti-windup, the estimate of the next step uses the applied value */
+    const q16_16_t ua = sat_voltage(u, cfg->v_max_mv, sat);
+    /* Step 6: xm stays within the hull of past r (T/tau_m <= 1), so it fits Q16.16 */
+    s->xm_n = fxp_sat32((fxp_acc_t)s->xm_n + dxm);
+    s->f_prev_n = f_n;
+    s->vrel_prev = vrel;
+    s->ua_mv = ua;
+    return ua;
+}

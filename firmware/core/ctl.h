@@ -1,0 +1,33 @@
+/*
+ * ctl.h - control law of docs/control-law.md in fixed point: LQR reference, reference model,
+ * TDC force loop, open-loop inverse, saturation with anti-windup. No supervisor logic here.
+ */
+#ifndef CTL_H
+#define CTL_H
+
+#include <stdint.h>
+#include <stdbool.h>
+#include "ecu.h"
+
+/* Piston velocity vrel = x2 - x4 in counts of 1e-4 m/s (x2: 1e-4 m/s, x4: 2e-4 m/s). Exact. */
+int32_t ctl_vrel(int16_t x2_counts, int16_t x4_counts);
+
+/*
+ * Step 1: r = sat(-K.x, +/-force_limit), Q16.16 N. x in CAN counts.
+ * Accumulator: |k| < 2^31, |x| <= 2^15, 4 terms -> |sum| < 2^48 in Q(k_frac) N, no overflow.
+ * *sat <- true when the limit clipped r.
+ */
+q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat);
+
+/* Initial state of control-law.md: xm = F, F(-1) = F, vrel(-1) = vrel, u_a = ua_mv. */
+void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv);
+
+/*
+ * Steps 2..6 for one period in cfg->mode (TDC or open loop): returns u_a(k) = sat(u(k),
+ * +/-v_max) in Q16.16 mV and advances s (xm, F(k-1), vrel(k-1), u_a(k-1)).
+ * *sat <- true when the valve limit clipped u.
+ */
+q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
+                        int16_t f_counts, int32_t vrel, bool *sat);
+
+#endif /* CTL_H */

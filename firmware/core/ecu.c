@@ -1,0 +1,231 @@
+/*
+ * ecu.c - the public entry points: configuration check, the 1 ms step, frame packing.
+ */
+#include <stddef.h>
+#include "ecu.h"
+#include "crc8.h"
+#include "ctl.h"
+#include "rx.h"
+#include "sup.h"
+#include "suspension.h"
+
+#define ECU_STATUS_EVERY_STEPS (10U)          /* ECU_Status period 10 ms */
+#define ECU_LATE_US            (1500U)        /* 1.5 periods */
+#define ECU_GAIN_MAX_Q16       (1 << 24)      /* 256 mV/N or 256 N per vcount */
+#define ECU_CT_MAX_Q16         (1 << 20)      /* 16 N per (1e-4 m/s) */
+#define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
+#define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
+
+static bool in_range(int32_t v, int32_t lo, int32_t hi)
+{
+    return (v >= lo) && (v <= hi);
+}
+
+/* Ranges that ctl.c relies on for its overflow bounds. */
+static bool config_ranges_ok(const ecu_config_t *c)
+{
+    bool ok = (c->k_frac >= 16U) && (c->k_frac <= 30U);
+    ok = ok && in_range(c->force_limit_n, 1, 32767 * FXP_Q16_ONE);
+    ok = ok && in_range(c->v_max_mv, 1, ECU_V_MAX_MV);
+    ok = ok && ((c->mode == (uint8_t)ECU_MODE_TDC) || (c->mode == (uint8_t)ECU_MODE_OPEN_LOOP));
+    ok = ok && in_range(c->t_over_tau_m, 1, FXP_Q30_ONE);
+    ok = ok && in_range(c->t_over_tau_e, 1, FXP_Q30_ONE);
+    ok = ok && in_range(c->g_mv_per_n, 1, ECU_GAIN_MAX_Q16);
+    ok = ok && in_range(c->ct_n_per_vcount, 0, ECU_CT_MAX_Q16);
+    ok = ok && in_range(c->gamma_max_n_per_v, 1, INT32_MAX);
+    ok = ok && in_range(c->ol_gain_mv_per_n, 0, ECU_GAIN_MAX_Q16);
+    ok = ok && in_range(c->ol_piston_mv_per_vcount, 0, ECU_GAIN_MAX_Q16);
+    ok = ok && (c->qual_us >= ECU_STEP_PERIOD_US) && (c->qual_us <= ECU_QUAL_MAX_US);
+    ok = ok && in_range(c->ramp_mv_per_step, 1, c->v_max_mv);
+    for (uint8_t i = 0U; i < 4U; i++) {
+        ok = ok && (c->x_limit_counts[i] > 0);
+    }
+    ok = ok && (c->f_limit_counts > 0);
+    return ok;
+}
+
+/*
+ * docs/control-law.md, discrete stability with the worst case phi = 0:
+ *     kappa = gamma_max * g < 2 / (2 + T/tau_e)   <=>   kappa * (2 + T/tau_e) < 2.
+ * gamma_max [N/V, Q16.16] * g [mV/N, Q16.16] = kappa * 1000 in Q32; /4000 -> kappa in Q30,
+ * rounded up so the check never errs on the unstable side. Ranges: gamma < 2^31, g <= 2^24
+ * -> product < 2^55; kappa_q30 < 2^31 checked first, so kappa * (2^31 + alpha) < 2^63.
+ */
+static bool tdc_stable(const ecu_config_t *c)
+{
+    const uint64_t p = (uint64_t)c->gamma_max_n_per_v * (uint64_t)c->g_mv_per_n;
+    const uint64_t kappa_q30 = (p + 3999U) / 4000U;
+    bool ok = false;
+    if (kappa_q30 < ((uint64_t)1U << 31U)) {
+        const uint64_t two_plus_alpha = ((uint64_t)1U << 31U) + (uint64_t)c->t_over_tau_e;
+        ok = ((kappa_q30 * two_plus_alpha) < ((uint64_t)1U << 61U));
+    }
+    return ok;
+}
+
+ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
+{
+    ecu_status_t st = ECU_OK;
+    if ((ecu == NULL) || (cfg == NULL)) {
+        st = ECU_ERR_NULL;
+    } else if (!config_ranges_ok(cfg)) {
+        st = ECU_ERR_CONFIG;
+    } else if (!tdc_stable(cfg)) {
+        st = ECU_ERR_UNSTABLE;
+    } else {
+        /* field by field: no memset, so the core stays free of library calls */
+        rx_reset(ecu);
+        for (uint8_t i = 0U; i < 4U; i++) {
+            ecu->x_counts[i] = 0;
+        }
+        ecu->f_counts = 0;
+        ecu->chs_counter = 0U;
+        ctl_reset(&ecu->tdc, 0, 0, 0);
+        ecu->r_n = 0;
+        ecu->u_mv = 0;
+        ecu->state = (uint8_t)ECU_STATE_INIT;
+        ecu->qualifying = false;
+        ecu->qual_start_us = 0U;
+        ecu->last_step_us = 0U;
+        ecu->stepped = false;
+        ecu->step_count = 0U;
+        ecu->cmd_counter = 0U;
+        ecu->status_counter = 0U;
+        ecu->fault_flags = 0U;
+        ecu->reject_count = 0U;
+        ecu->fault_count = 0U;
+        ecu->health.rx_overflow = false;
+        ecu->health.error_passive = false;
+        ecu->health.bus_off_count = 0U;
+        ecu->cfg = cfg;
+    }
+    if ((st != ECU_OK) && (ecu != NULL)) {
+        ecu->cfg = NULL;       /* ecu_receive/ecu_step refuse to run on a rejected config */
+    }
+    return st;
+}
+
+/* Byte 0 <- CRC-8 over data ID and bytes 1..dlc-1. */
+static void seal(ecu_frame_t *f, uint16_t data_id)
+{
+    f->data[0] = ecu_crc8_e2e(data_id, &f->data[1], (uint8_t)(f->dlc - 1U));
+}
+
+static void pack_valve_cmd(ecu_t *ecu, ecu_frame_t *f)
+{
+    struct suspension_ecu_valve_cmd_t m;
+    m.cmd_crc = 0U;
+    m.cmd_counter = ecu->cmd_counter;
+    m.cmd_sensor_counter = ecu->chs_counter;
+    m.cmd_voltage = fxp_q16_to_i16(ecu->u_mv);
+    m.cmd_force_ref = fxp_q16_to_i16(ecu->r_n);
+    f->id = SUSPENSION_ECU_VALVE_CMD_FRAME_ID;
+    f->dlc = SUSPENSION_ECU_VALVE_CMD_LENGTH;
+    f->data[6] = 0U;
+    f->data[7] = 0U;
+    (void)suspension_ecu_valve_cmd_pack(f->data, &m, (size_t)SUSPENSION_ECU_VALVE_CMD_LENGTH);
+    seal(f, (uint16_t)SUSPENSION_ECU_VALVE_CMD_FRAME_ID);
+    ecu->cmd_counter = (uint8_t)((ecu->cmd_counter + 1U) & 0x0FU);
+}
+
+/* Status frame; the latched flags and the overflow bit restart after being reported. */
+static void pack_status(ecu_t *ecu, ecu_frame_t *f)
+{
+    struct suspension_ecu_status_t m;
+    m.st_crc = 0U;
+    m.st_counter = ecu->status_counter;
+    m.st_state = ecu->state;
+    m.st_fault_flags = ecu->fault_flags;
+    m.st_reject_count = ecu->reject_count;
+    m.st_fault_count = ecu->fault_count;
+    m.st_loop_mode = sup_loop_mode(ecu);
+    m.st_rx_overflow = ecu->health.rx_overflow ? 1U : 0U;
+    m.st_can_error_passive = ecu->health.error_passive ? 1U : 0U;
+    m.st_bus_off_count = (ecu->health.bus_off_count > 15U) ? 15U : ecu->health.bus_off_count;
+    f->id = SUSPENSION_ECU_STATUS_FRAME_ID;
+    f->dlc = SUSPENSION_ECU_STATUS_LENGTH;
+    (void)suspension_ecu_status_pack(f->data, &m, (size_t)SUSPENSION_ECU_STATUS_LENGTH);
+    seal(f, (uint16_t)SUSPENSION_ECU_STATUS_FRAME_ID);
+    ecu->status_counter = (uint8_t)((ecu->status_counter + 1U) & 0x0FU);
+    ecu->fault_flags = 0U;
+    ecu->health.rx_overflow = false;
+}
+
+static void check_period(ecu_t *ecu, uint32_t now_us)
+{
+    if (ecu->stepped && ((uint32_t)(now_us - ecu->last_step_us) > ECU_LATE_US)) {
+        ecu->fault_flags |= ECU_FAULT_STEP_LATE;
+    }
+    ecu->stepped = true;
+    ecu->last_step_us = now_us;
+}
+
+/* Pack the step's frames into tx[0..cap-1]; ValveCmd first (it has the higher priority). */
+static uint8_t emit(ecu_t *ecu, ecu_frame_t *tx, uint8_t cap)
+{
+    const bool want_status = ((ecu->step_count % ECU_STATUS_EVERY_STEPS) == 0U);
+    const uint8_t want = want_status ? 2U : 1U;
+    const uint8_t room = (tx == NULL) ? 0U : cap;
+    uint8_t n = 0U;
+    if (room < want) {
+        ecu->fault_flags |= ECU_FAULT_TX_CAP;
+    }
+    if (room >= 1U) {
+        pack_valve_cmd(ecu, &tx[0]);
+        n = 1U;
+    }
+    if (want_status && (room >= 2U)) {
+        pack_status(ecu, &tx[1]);
+        n = 2U;
+    }
+    return n;
+}
+
+uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
+{
+    uint8_t n = 0U;
+    if ((ecu != NULL) && (ecu->cfg != NULL)) {
+        check_period(ecu, now_us);
+        const bool ok = rx_inputs_valid(ecu, now_us);
+        sup_transition(ecu, ok, now_us);
+        sup_output(ecu);
+        n = emit(ecu, tx, cap);
+        ecu->step_count++;
+    }
+    return n;
+}
+
+void ecu_set_can_health(ecu_t *ecu, const ecu_can_health_t *health)
+{
+    if ((ecu != NULL) && (health != NULL)) {
+        /* overflow is sticky until reported; the others mirror the driver */
+        ecu->health.rx_overflow = ecu->health.rx_overflow || health->rx_overflow;
+        ecu->health.error_passive = health->error_passive;
+        ecu->health.bus_off_count = health->bus_off_count;
+    }
+}
+
+int16_t ecu_valve_mv(const ecu_t *ecu)
+{
+    return (ecu == NULL) ? 0 : fxp_q16_to_i16(ecu->u_mv);
+}
+
+q16_16_t ecu_valve_q16_mv(const ecu_t *ecu)
+{
+    return (ecu == NULL) ? 0 : ecu->u_mv;
+}
+
+q16_16_t ecu_force_ref_q16_n(const ecu_t *ecu)
+{
+    return (ecu == NULL) ? 0 : ecu->r_n;
+}
+
+uint8_t ecu_state(const ecu_t *ecu)
+{
+    return (ecu == NULL) ? (uint8_t)ECU_STATE_INIT : ecu->state;
+}
+
+uint16_t ecu_fault_flags(const ecu_t *ecu)
+{
+    return (ecu == NULL) ? 0U : ecu->fault_flags;
+}

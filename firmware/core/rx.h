@@ -1,0 +1,19 @@
+/* rx.h - receive-side checks shared by ecu.c (ecu_receive itself lives in rx.c). */
+#ifndef RX_H
+#define RX_H
+
+#include <stdint.h>
+#include <stdbool.h>
+#include "ecu.h"
+
+/*
+ * Per-step input check: latches timeout/sensor flags and returns true when both rows have a
+ * valid, fault-free frame no older than their timeout. A row that timed out forgets its counter
+ * (the next frame resynchronises).
+ */
+bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us);
+
+/* Reset the receive state of every row (used by ecu_init). */
+void rx_reset(ecu_t *ecu);
+
+#endif /* RX_H */

@@ -1,0 +1,156 @@
+"""Fixed-point controller header for the firmware core (firmware/generated/ctl_config.h).
+
+`write_header(config, path)` converts the design's float SI `controller_config(params)` dict
+(plant_sim.design) into the integer `ecu_config_t` of firmware/core/ecu.h and writes it as a
+C initialiser `CTL_CONFIG_INIT`. `to_fixed(config)` returns the same integers as a dict (tests).
+
+Formats (see firmware/core/fxp.h and ecu.h):
+  LQR gains      N per CAN count, Q(31-k_frac).k_frac, k_frac = largest in 16..30 that fits.
+                 The LQR multiplies raw counts: K_count = K_SI * scale (DBC factor of x_i).
+  forces         Q16.16 N           voltages  Q16.16 mV (v_max as integer mV)
+  T/tau          Q2.30 (1.0 = 2^30)
+  vrel           counts of 1e-4 m/s (x2c - 2*x4c); cT_hat in Q16.16 N per vcount,
+                 c_hat/b_hat in Q16.16 mV per vcount
+  gamma_max      Q16.16 N/V         g = 1/(B_hat T) in Q16.16 mV/N
+
+Supervisor and plausibility values are not part of the design dict; defaults below, overridable
+with optional keys qual_s, ramp_V_per_s, plaus_x_SI (4 values), plaus_F_N.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+# DBC factors of x1..x4 (CHS_SuspDefl, CHS_BodyVel, CHS_TireDefl, ACT_WheelVel)
+X_SCALE = (1e-5, 1e-4, 1e-6, 2e-4)
+VREL_SCALE = 1e-4           # m/s per vcount
+Q16 = 1 << 16
+Q30 = 1 << 30
+INT32_MAX = (1 << 31) - 1
+T_FIXED = 1e-3              # the core's period (ECU_STEP_PERIOD_US)
+
+DEFAULTS = {
+    "qual_s": 0.020,                         # 20 ms of valid data before (re)activation
+    "ramp_V_per_s": 200.0,                   # 10 V -> 0 V in 50 ms
+    "plaus_x_SI": (0.10, 3.0, 0.030, 6.0),   # |x| limits: m, m/s, m, m/s (stroke 0.08 m)
+    "plaus_F_N": 30000.0,                    # Ps*Ap = 28 350 N
+}
+MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
+
+
+class HeaderError(ValueError):
+    """The config cannot be represented in the core's fixed-point ranges."""
+
+
+def _q(value, one, name, lo=-(1 << 31), hi=INT32_MAX):
+    v = int(round(float(value) * one))
+    if not (lo <= v <= hi):
+        raise HeaderError(f"{name} = {value!r} does not fit its fixed-point range")
+    return v
+
+
+def _k_frac(k_counts):
+    m = max(abs(k) for k in k_counts)
+    for frac in range(30, 15, -1):
+        if round(m * (1 << frac)) <= INT32_MAX:
+            return frac
+    raise HeaderError(f"LQR gain {m:.4g} N/count too large for Q15.16")
+
+
+def to_fixed(config: dict) -> dict:
+    c = {**DEFAULTS, **config}
+    T = float(c["T_s"])
+    if abs(T - T_FIXED) > 1e-12:
+        raise HeaderError(f"T_s = {T} but the core runs at a fixed 1 ms period")
+    if c["mode"] not in MODES:
+        raise HeaderError(f"mode must be one of {tuple(MODES)}, got {c['mode']!r}")
+    k_counts = [float(k) * s for k, s in zip(c["K"], X_SCALE)]
+    if len(k_counts) != 4:
+        raise HeaderError("K must have 4 entries")
+    frac = _k_frac(k_counts)
+    out = {
+        "k_n_per_count": [_q(k, 1 << frac, "K") for k in k_counts],
+        "k_frac": frac,
+        "force_limit_n": _q(c["force_limit_N"], Q16, "force_limit_N", 1, 32767 * Q16),
+        "v_max_mv": _q(c["v_max_V"], 1000, "v_max_V", 1, 10000),
+        "mode": MODES[c["mode"]],
+        "t_over_tau_m": _q(T / float(c["tau_m_s"]), Q30, "T/tau_m", 1, Q30),
+        "t_over_tau_e": _q(T / float(c["tau_e_s"]), Q30, "T/tau_e", 1, Q30),
+        "g_mv_per_n": _q(float(c["tdc_gain_V_per_N"]) * 1000.0, Q16, "tdc_gain", 1, 1 << 24),
+        "ct_n_per_vcount": _q(float(c["piston_comp_N_per_mps"]) * VREL_SCALE, Q16,
+                              "piston_comp", 0, 1 << 20),
+        "gamma_max_n_per_v": _q(c["gamma_max_N_per_V"], Q16, "gamma_max", 1),
+        "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
+        "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
+                                      Q16, "ol_piston", 0, 1 << 24),
+        "qual_us": _q(c["qual_s"], 1e6, "qual_s", 1000, 10_000_000),
+        "ramp_mv_per_step": max(1, _q(float(c["ramp_V_per_s"]) * T, 1000, "ramp", 1, 10000)),
+        "x_limit_counts": [_q(x / s, 1, "plaus_x", 1, 32767) for x, s in zip(c["plaus_x_SI"], X_SCALE)],
+        "f_limit_counts": _q(c["plaus_F_N"], 1, "plaus_F_N", 1, 32767),
+    }
+    return out
+
+
+def _stability(fx) -> float:
+    """kappa_max (2 + T/tau_e) / 2 as the firmware computes it (< 1 required)."""
+    kappa = fx["gamma_max_n_per_v"] * fx["g_mv_per_n"] / (Q16 * Q16 * 1000.0)
+    return kappa * (2.0 + fx["t_over_tau_e"] / Q30) / 2.0
+
+
+def render(config: dict) -> str:
+    fx = to_fixed(config)
+    frac = fx["k_frac"]
+    kmax = max(abs(k) for k in fx["k_n_per_count"])
+    acc_max = 4 * kmax * 32768
+    name = config.get("params", "?")
+    arr = lambda v: "{ " + ", ".join(str(int(x)) for x in v) + " }"
+    fields = [
+        (".k_n_per_count", arr(fx["k_n_per_count"]), f"K [SI] = {[round(float(k), 4) for k in config['K']]}"),
+        (".k_frac", f"{frac}U", f"Q{31 - frac}.{frac} N per count"),
+        (".force_limit_n", str(fx["force_limit_n"]), f"{float(config['force_limit_N']):.4f} N"),
+        (".v_max_mv", str(fx["v_max_mv"]), f"{float(config['v_max_V'])} V"),
+        (".mode", f"(uint8_t){fx['mode']}", ""),
+        (".t_over_tau_m", str(fx["t_over_tau_m"]), f"tau_m = {config['tau_m_s']} s"),
+        (".t_over_tau_e", str(fx["t_over_tau_e"]), f"tau_e = {config['tau_e_s']} s"),
+        (".g_mv_per_n", str(fx["g_mv_per_n"]), f"g = {float(config['tdc_gain_V_per_N']):.6g} V/N"),
+        (".ct_n_per_vcount", str(fx["ct_n_per_vcount"]), f"cT_hat = {float(config['piston_comp_N_per_mps']):.6g} N/(m/s)"),
+        (".gamma_max_n_per_v", str(fx["gamma_max_n_per_v"]), f"{float(config['gamma_max_N_per_V']):.6g} N/V"),
+        (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
+        (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
+        (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),
+        (".ramp_mv_per_step", str(fx["ramp_mv_per_step"]), "fail-safe ramp"),
+        (".x_limit_counts", arr(fx["x_limit_counts"]), "plausibility |x1..x4|, counts"),
+        (".f_limit_counts", str(fx["f_limit_counts"]), "plausibility |F|, N"),
+    ]
+    body = "\n".join(f"    {k} = {v}, {'/* ' + c + ' */' if c else ''}".rstrip() for k, v, c in fields)
+    return f"""/*
+ * ctl_config.h - GENERATED by plant_sim/cheader.py from plant_sim.design.controller_config
+ * (parameter set '{name}', mode '{config['mode']}'). Do not edit; `make` regenerates it.
+ *
+ * Fixed-point formats (firmware/core/ecu.h): LQR gains Q{31 - frac}.{frac} N per CAN count;
+ * forces Q16.16 N; voltages Q16.16 mV; T/tau Q2.30; vrel in counts of 1e-4 m/s.
+ * Worst-case accumulators with these values:
+ *   LQR   |sum k_i x_i| <= 4 * {kmax} * 2^15 = {acc_max} (< 2^{math.log2(acc_max):.1f}; int64 holds 2^63)
+ *   TDC   |g * bracket| <= {fx['g_mv_per_n']} * 2^38 (bracket clamp) < 2^{math.log2(fx['g_mv_per_n'] * 2.0**38):.1f}
+ *   open  |ol_gain * r| <= {fx['ol_gain_mv_per_n']} * {fx['force_limit_n']} < 2^{math.log2(max(1, fx['ol_gain_mv_per_n']) * fx['force_limit_n']):.1f}
+ * Discrete stability (docs/control-law.md): gamma_max*g*(2+T/tau_e)/2 = {_stability(fx):.4f} (< 1).
+ */
+#ifndef CTL_CONFIG_H
+#define CTL_CONFIG_H
+
+#include "ecu.h"
+
+#define CTL_PARAMS_NAME "{name}"
+
+#define CTL_CONFIG_INIT {{ \\
+{body.replace(chr(10), ' ' + chr(92) + chr(10))} \\
+}}
+
+#endif /* CTL_CONFIG_H */
+"""
+
+
+def write_header(config: dict, path) -> None:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(render(config))

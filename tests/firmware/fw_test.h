@@ -1,0 +1,83 @@
+/* fw_test.h - shared helpers for the cmocka suites of firmware/core (test code: stdio ok). */
+#ifndef FW_TEST_H
+#define FW_TEST_H
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "ecu.h"
+#include "crc8.h"
+#include "suspension.h"
+
+/* Seed-like configuration (values of plant_sim.design for 'seed', rounded). */
+static inline ecu_config_t fw_cfg(void)
+{
+    ecu_config_t c = {
+        .k_n_per_count = { 126914191, 260361921, -50726650, 155680302 },
+        .k_frac = 30U,
+        .force_limit_n = 684 * FXP_Q16_ONE,
+        .v_max_mv = 10000,
+        .mode = (uint8_t)ECU_MODE_TDC,
+        .t_over_tau_m = FXP_Q30_ONE,
+        .t_over_tau_e = FXP_Q30_ONE,
+        .g_mv_per_n = 345446,
+        .ct_n_per_vcount = 21180,
+        .gamma_max_n_per_v = 6907291,
+        .ol_gain_mv_per_n = 957660,
+        .ol_piston_mv_per_vcount = 111641,
+        .qual_us = 20000U,
+        .ramp_mv_per_step = 200,
+        .x_limit_counts = { 10000, 30000, 30000, 30000 },
+        .f_limit_counts = 30000,
+    };
+    return c;
+}
+
+/* Sealed PLANT_Chassis frame. */
+static inline ecu_frame_t fw_chassis(uint8_t counter, int16_t x1, int16_t x2, int16_t x3, uint8_t fault)
+{
+    struct suspension_plant_chassis_t m = { 0U, (uint8_t)(counter & 15U), fault, x1, x2, x3 };
+    ecu_frame_t f = { SUSPENSION_PLANT_CHASSIS_FRAME_ID, 8U, { 0U } };
+    (void)suspension_plant_chassis_pack(f.data, &m, 8U);
+    f.data[0] = ecu_crc8_e2e(0x0101U, &f.data[1], 7U);
+    return f;
+}
+
+/* Sealed PLANT_Actuator frame. */
+static inline ecu_frame_t fw_actuator(uint8_t counter, int16_t x4, int16_t force, uint8_t fault)
+{
+    struct suspension_plant_actuator_t m = { 0U, (uint8_t)(counter & 15U), fault, x4, force };
+    ecu_frame_t f = { SUSPENSION_PLANT_ACTUATOR_FRAME_ID, 6U, { 0U } };
+    (void)suspension_plant_actuator_pack(f.data, &m, 6U);
+    f.data[0] = ecu_crc8_e2e(0x0102U, &f.data[1], 5U);
+    return f;
+}
+
+/* Feed one valid pair of sensor frames with sequence number seq at time t. */
+static inline void fw_feed(ecu_t *e, uint32_t seq, uint32_t t_us, const int16_t x[4], int16_t force)
+{
+    ecu_frame_t c = fw_chassis((uint8_t)(seq & 15U), x[0], x[1], x[2], 0U);
+    ecu_frame_t a = fw_actuator((uint8_t)(seq & 15U), x[3], force, 0U);
+    assert_int_equal(ecu_receive(e, &c, t_us), ECU_RX_ACCEPTED);
+    assert_int_equal(ecu_receive(e, &a, t_us), ECU_RX_ACCEPTED);
+}
+
+/* Run `steps` periods of valid data from step index *k on; returns the last step's frame count. */
+static inline uint8_t fw_run(ecu_t *e, uint32_t *k, uint32_t steps, const int16_t x[4], int16_t force)
+{
+    ecu_frame_t tx[ECU_TX_MAX];
+    uint8_t n = 0U;
+    for (uint32_t i = 0U; i < steps; i++) {
+        const uint32_t t = *k * 1000U;
+        fw_feed(e, *k, t, x, force);
+        n = ecu_step(e, t + 100U, tx, (uint8_t)ECU_TX_MAX);
+        (*k)++;
+    }
+    return n;
+}
+
+#endif /* FW_TEST_H */
