@@ -1,0 +1,351 @@
+"""Full nonlinear plant: 2-DOF quarter car + electro-hydraulic actuator (docs/architecture.md).
+
+State s = [x1, x2, x3, x4, Pl] with x = [zs-zu, zs', zu-zr, zu'] from static equilibrium (gravity is
+balanced by the springs there, so it only appears in the tyre lift-off threshold) and Pl the load
+pressure. Between events the plant is linear in s except for the orifice flow q(Pl):
+
+    x' = A_m x + B Ap Pl + L_m zr' + c_m          (A_m, L_m, c_m: the mode's quarter car)
+    Pl' = (4 beta/V) (q - L Pl - Ap kas (x2 - x4))
+
+Piecewise-linear modes ("events"), each an exact linear system:
+  * end-stop contact when |x1| > stroke: a stiff contact spring k_stop acts in parallel with ks;
+  * tyre lift-off: the tyre cannot pull, so when kt x3 + bt (x4 - zr') reaches the static load
+    (ms+mu) g the tyre force is replaced by the constant static load (wheel in free flight);
+  * relief: at |Pl| = p_relief with the flow still pushing outward, Pl is held (cross-port relief
+    valve); the bound p_relief < Ps keeps sqrt(Ps - sgn(xv) Pl) real.
+
+Integrator (exponential, "ETD2"): within a (sub)step of length h with u and zr' held, the linear part
+is propagated exactly by the precomputed matrix exponential of the augmented system [s; q; zr'; 1]
+(zero-order hold for zr' and constants). The orifice flow q(Pl(t)) is the only non-held input: it is
+taken as a first-order hold between q(Pl_start) and q(Pl_end predicted), again integrated exactly
+(second-order accurate in the weak q-Pl coupling; the stiff pressure pole itself is exact). One 1 ms
+step is taken in one piece when it starts and ends in the nominal mode; otherwise it is redone in
+EVENT_SUBSTEPS sub-steps with mode detection at each sub-step start (event time error <= dt/substeps).
+All per-step arithmetic is scalar Python floats: numpy call overhead would dominate at this size.
+"""
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from scipy.linalg import expm
+
+from .actuator import valve_coefficient
+from .params import Params
+from .quarter_car import static_tyre_load
+
+# Numerical settings (not physics, so not in the parameter files).
+EVENT_SUBSTEPS = 10  # sub-steps of a step that meets an event: 100 us event timing at dt = 1 ms
+
+
+class Plant:
+    """Quarter car + actuator. `actuator="hydraulic"`: u is the valve voltage (V); `"ideal"`: u is
+    the actuator force (N), applied exactly (Pl = u/Ap held over the step)."""
+
+    def __init__(
+        self,
+        params: Params,
+        dt: float = 1e-3,
+        actuator: Literal["hydraulic", "ideal"] = "hydraulic",
+    ) -> None:
+        if actuator not in ("hydraulic", "ideal"):
+            raise ValueError(f"actuator must be 'hydraulic' or 'ideal', got {actuator!r}")
+        if not dt > 0.0:
+            raise ValueError("dt must be > 0")
+        self.params = params
+        self.dt = float(dt)
+        self.actuator = actuator
+        self._hydraulic = actuator == "hydraulic"
+        veh, act = params.vehicle, params.actuator
+        self._ms, self._mu = veh.ms, veh.mu
+        self._ks, self._bs, self._kt, self._bt = veh.ks, veh.bs, veh.kt, veh.bt
+        self._Ap = act.Ap
+        self._kv = valve_coefficient(act)
+        self._xv_per_volt = act.ksv * act.ka
+        self._Ps = act.Ps
+        self._v_max = act.v_max
+        self._stroke = act.stroke
+        self._k_stop = act.k_stop
+        # The ideal actuator has no hydraulics, hence no relief limit on its force.
+        self._p_relief = act.p_relief if self._hydraulic else math.inf
+        self._kP = 4.0 * act.beta / act.V
+        self._leak = act.leakage
+        self._piston = act.Ap * act.kas
+        self._F_static = static_tyre_load(veh)
+        self._cache: dict[tuple, tuple] = {}
+        self._h_sub = self.dt / EVENT_SUBSTEPS
+        self._nominal_full = self._coeffs(self.dt, 0, True, not self._hydraulic)
+        self.reset()
+
+    # ------------------------------------------------------------------ discretisation
+    def _continuous(self, stop: int, tyre_on: bool, frozen: bool) -> np.ndarray:
+        """Augmented continuous matrix of [x1, x2, x3, x4, Pl | q, zr', 1] for one mode."""
+        ms, mu, bs = self._ms, self._mu, self._bs
+        ks = self._ks + (self._k_stop if stop else 0.0)
+        f0 = stop * self._k_stop * self._stroke  # contact spring preload at the stop: N
+        kt = self._kt if tyre_on else 0.0
+        bt = self._bt if tyre_on else 0.0
+        lift = 0.0 if tyre_on else self._F_static  # airborne: tyre deviation force = static load
+        M = np.zeros((8, 8))
+        M[0, 1], M[0, 3] = 1.0, -1.0
+        M[1, :5] = [-ks / ms, -bs / ms, 0.0, bs / ms, self._Ap / ms]
+        M[1, 7] = f0 / ms
+        M[2, 3], M[2, 6] = 1.0, -1.0
+        M[3, :5] = [ks / mu, bs / mu, -kt / mu, -(bs + bt) / mu, -self._Ap / mu]
+        M[3, 6] = bt / mu
+        M[3, 7] = (-f0 - lift) / mu
+        if not frozen:
+            kP = self._kP
+            M[4, :5] = [0.0, -kP * self._piston, 0.0, kP * self._piston, -kP * self._leak]
+            M[4, 5] = kP
+        return M
+
+    def _coeffs(self, h: float, stop: int, tyre_on: bool, frozen: bool) -> tuple:
+        """Flat tuple: Phi (25, row-major), then per row (q ZOH, zr', const, q ramp) (20)."""
+        key = (h, stop, tyre_on, frozen)
+        c = self._cache.get(key)
+        if c is not None:
+            return c
+        M = self._continuous(stop, tyre_on, frozen)
+        E = expm(M * h)
+        # First-order hold of q: extra state w with w' = 1/h, w(0) = 0, feeding the q column.
+        M9 = np.zeros((9, 9))
+        M9[:5, :5] = M[:5, :5]
+        M9[:5, 5] = M[:5, 5]
+        M9[5, 8] = 1.0 / h
+        ramp = expm(M9 * h)[:5, 8]
+        out = []
+        for i in range(5):
+            out.extend(float(E[i, j]) for j in range(5))
+        for i in range(5):
+            out.extend((float(E[i, 5]), float(E[i, 6]), float(E[i, 7]), float(ramp[i])))
+        c = tuple(out)
+        self._cache[key] = c
+        return c
+
+    # ------------------------------------------------------------------ state
+    def reset(self, x0: np.ndarray | None = None, p_load: float = 0.0) -> None:
+        """Back to t = 0 at static equilibrium (or at x0 / p_load), with event counters cleared."""
+        if x0 is None:
+            self._s = [0.0, 0.0, 0.0, 0.0, float(p_load)]
+        else:
+            x = [float(v) for v in x0]
+            if len(x) != 4:
+                raise ValueError("x0 must have 4 elements")
+            self._s = x + [float(p_load)]
+        self._t = 0.0
+        self._k = 0
+        self._zrd = 0.0
+        self._force = self._Ap * self._s[4]
+        self._saturated = False
+        self.events = {"valve_saturation": 0, "end_stop": 0, "relief": 0, "lift_off": 0}
+        self._update_outputs()
+
+    @property
+    def x(self) -> np.ndarray:
+        s = self._s
+        return np.array(s[:4])
+
+    @property
+    def state(self) -> tuple[float, float, float, float]:
+        """x as a tuple of floats (cheaper than .x inside per-step loops)."""
+        s = self._s
+        return (s[0], s[1], s[2], s[3])
+
+    @property
+    def force(self) -> float:
+        return self._force
+
+    @property
+    def p_load(self) -> float:
+        return self._s[4]
+
+    @property
+    def sprung_accel(self) -> float:
+        return self._accel
+
+    @property
+    def tyre_force(self) -> float:
+        """N, total tyre-road contact force (>= 0; 0 while airborne)."""
+        return self._tyre_force
+
+    @property
+    def t(self) -> float:
+        return self._t
+
+    @property
+    def saturated(self) -> bool:
+        return self._saturated
+
+    def _stop_side(self, x1: float) -> int:
+        if x1 > self._stroke:
+            return 1
+        if x1 < -self._stroke:
+            return -1
+        return 0
+
+    def _update_outputs(self) -> None:
+        x1, x2, x3, x4, P = self._s
+        f_stop = 0.0
+        side = self._stop_side(x1)
+        if side:
+            f_stop = -self._k_stop * (x1 - side * self._stroke)
+        self._accel = (-self._ks * x1 - self._bs * (x2 - x4) + self._Ap * P + f_stop) / self._ms
+        dev = self._kt * x3 + self._bt * (x4 - self._zrd)
+        self._tyre_force = max(0.0, self._F_static - dev)
+
+    # ------------------------------------------------------------------ integration
+    def _flow(self, xv: float, P: float) -> float:
+        if xv >= 0.0:
+            return self._kv * xv * math.sqrt(self._Ps - P)
+        return self._kv * xv * math.sqrt(self._Ps + P)
+
+    def step(self, u: float, zr_dot: float) -> None:
+        """Advance one dt with u (V or N) and the road velocity zr_dot (m/s) held."""
+        s = self._s
+        self._zrd = zr_dot
+        if self._hydraulic:
+            v = u
+            if v > self._v_max:
+                v = self._v_max
+                self.events["valve_saturation"] += 1
+                valve_sat = True
+            elif v < -self._v_max:
+                v = -self._v_max
+                self.events["valve_saturation"] += 1
+                valve_sat = True
+            else:
+                valve_sat = False
+            xv = self._xv_per_volt * v
+            # sgn(xv) is fixed for the whole step: pick the orifice branch once.
+            if xv >= 0.0:
+                kvx, sg = self._kv * xv, 1.0
+            else:
+                kvx, sg = self._kv * xv, -1.0
+        else:
+            valve_sat = False
+            s[4] = u / self._Ap
+            kvx, sg = 0.0, 1.0
+        x1, x2, x3, x4, P = s
+        stroke = self._stroke
+        # Fast path: nominal mode at the start (no stop contact, tyre on road, Pl inside relief).
+        if (
+            -stroke <= x1 <= stroke
+            and self._kt * x3 + self._bt * (x4 - zr_dot) < self._F_static
+            and -self._p_relief <= P <= self._p_relief
+        ):
+            c = self._nominal_full
+            q0 = kvx * math.sqrt(self._Ps - sg * P)
+            n4 = (c[20] * x1 + c[21] * x2 + c[22] * x3 + c[23] * x4 + c[24] * P
+                  + c[41] * q0 + c[42] * zr_dot + c[43])
+            if -self._p_relief <= n4 <= self._p_relief:
+                dq = kvx * math.sqrt(self._Ps - sg * n4) - q0
+                n0 = (c[0] * x1 + c[1] * x2 + c[2] * x3 + c[3] * x4 + c[4] * P
+                      + c[25] * q0 + c[26] * zr_dot + c[27] + c[28] * dq)
+                n1 = (c[5] * x1 + c[6] * x2 + c[7] * x3 + c[8] * x4 + c[9] * P
+                      + c[29] * q0 + c[30] * zr_dot + c[31] + c[32] * dq)
+                n2 = (c[10] * x1 + c[11] * x2 + c[12] * x3 + c[13] * x4 + c[14] * P
+                      + c[33] * q0 + c[34] * zr_dot + c[35] + c[36] * dq)
+                n3 = (c[15] * x1 + c[16] * x2 + c[17] * x3 + c[18] * x4 + c[19] * P
+                      + c[37] * q0 + c[38] * zr_dot + c[39] + c[40] * dq)
+                n4 = n4 + c[44] * dq
+                if (
+                    -stroke <= n0 <= stroke
+                    and self._kt * n2 + self._bt * (n3 - zr_dot) < self._F_static
+                    and -self._p_relief <= n4 <= self._p_relief
+                ):
+                    s[0], s[1], s[2], s[3], s[4] = n0, n1, n2, n3, n4
+                    self._finish(valve_sat, False)
+                    return
+        self._finish(valve_sat, self._substeps(kvx, sg, zr_dot))
+
+    def _substeps(self, kvx: float, sg: float, zrd: float) -> bool:
+        """The step in EVENT_SUBSTEPS pieces with mode detection; True if an end-stop or the relief
+        limit was active (lift-off is counted in .events but is not a saturation)."""
+        s = self._s
+        h = self._h_sub
+        pr = self._p_relief
+        flags = {"end_stop": False, "relief": False, "lift_off": False}
+        for _ in range(EVENT_SUBSTEPS):
+            x1, x2, x3, x4, P = s
+            stop = self._stop_side(x1)
+            tyre_on = self._kt * x3 + self._bt * (x4 - zrd) < self._F_static
+            frozen = not self._hydraulic
+            q0 = kvx * math.sqrt(self._Ps - sg * P)
+            if self._hydraulic and abs(P) >= pr:
+                rate = q0 - self._leak * P - self._piston * (x2 - x4)
+                if rate * P >= 0.0:  # still pushing outward: the relief valve holds Pl
+                    frozen = True
+                    flags["relief"] = True
+            if stop:
+                flags["end_stop"] = True
+            if not tyre_on:
+                flags["lift_off"] = True
+            c = self._coeffs(h, stop, tyre_on, frozen)
+            if frozen:
+                q0 = 0.0
+            n4 = (c[20] * x1 + c[21] * x2 + c[22] * x3 + c[23] * x4 + c[24] * P
+                  + c[41] * q0 + c[42] * zrd + c[43])
+            dq = 0.0
+            if not frozen:
+                p_end = min(max(n4, -pr), pr)
+                dq = kvx * math.sqrt(self._Ps - sg * p_end) - q0
+            new = []
+            for i in range(5):
+                r, k = 5 * i, 25 + 4 * i
+                new.append(c[r] * x1 + c[r + 1] * x2 + c[r + 2] * x3 + c[r + 3] * x4
+                           + c[r + 4] * P + c[k] * q0 + c[k + 1] * zrd + c[k + 2] + c[k + 3] * dq)
+            if new[4] > pr or new[4] < -pr:
+                new[4] = min(max(new[4], -pr), pr)
+                flags["relief"] = True
+            s[:] = new
+        for name, hit in flags.items():
+            if hit:
+                self.events[name] += 1
+        return flags["end_stop"] or flags["relief"]
+
+    def _finish(self, valve_sat: bool, event: bool) -> None:
+        self._k += 1
+        self._t = self._k * self.dt
+        self._force = self._Ap * self._s[4]
+        self._saturated = valve_sat or event
+        x1, x2, x3, x4, P = self._s
+        # Outputs at the end of the step (inline of _update_outputs for the nominal case).
+        if -self._stroke <= x1 <= self._stroke:
+            self._accel = (-self._ks * x1 - self._bs * (x2 - x4) + self._Ap * P) / self._ms
+            dev = self._kt * x3 + self._bt * (x4 - self._zrd)
+            self._tyre_force = self._F_static - dev if dev < self._F_static else 0.0
+        else:
+            self._update_outputs()
+
+
+def reference_rhs(params: Params, actuator: str, s: np.ndarray, u: float, zr_dot: float) -> list[float]:
+    """ds/dt of the same model written directly from the equations (no matrices, no modes): the
+    reference for solve_ivp in tests and in scripts/bench_plant.py. Relief is not modelled here
+    (the reference is for runs that stay inside it); u is saturated like the plant does."""
+    veh, act = params.vehicle, params.actuator
+    x1, x2, x3, x4, P = (float(v) for v in s)
+    if actuator == "ideal":
+        fa, dP = u, 0.0
+    else:
+        v = min(max(u, -act.v_max), act.v_max)
+        xv = act.ksv * act.ka * v
+        sg = 1.0 if xv >= 0.0 else -1.0
+        q = valve_coefficient(act) * xv * math.sqrt(act.Ps - sg * P)
+        dP = 4.0 * act.beta / act.V * (q - act.leakage * P - act.Ap * act.kas * (x2 - x4))
+        fa = act.Ap * P
+    f_stop = 0.0
+    if x1 > act.stroke:
+        f_stop = -act.k_stop * (x1 - act.stroke)
+    elif x1 < -act.stroke:
+        f_stop = -act.k_stop * (x1 + act.stroke)
+    f_susp = veh.ks * x1 + veh.bs * (x2 - x4) - f_stop  # N, spring + damper + stop, pushing apart
+    f_tyre = min(veh.kt * x3 + veh.bt * (x4 - zr_dot), static_tyre_load(veh))  # cannot pull
+    return [
+        x2 - x4,
+        (-f_susp + fa) / veh.ms,
+        x4 - zr_dot,
+        (f_susp - fa - f_tyre) / veh.mu,
+        dP,
+    ]

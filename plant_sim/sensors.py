@@ -1,0 +1,115 @@
+"""Sensor models: true value + bias + white Gaussian noise, then saturation to the CAN signal's range
+and quantisation to its scale. Scales and ranges are read from dbc/suspension.dbc (via cantools), so
+the plant never measures more resolution or range than the bus carries. A value outside the range
+is clipped to it, counted in `Sensors.saturation_counts` and reported with a warning (once per
+signal, then counted only): nothing is lost silently.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import cantools
+import numpy as np
+
+from .params import SensorParams
+
+DBC_PATH = Path(__file__).resolve().parents[1] / "dbc" / "suspension.dbc"
+
+# Which DBC signal carries which measured quantity (names are the bus contract).
+# (parameter suffix in [sensors], message, signal)
+CHANNELS: tuple[tuple[str, str, str], ...] = (
+    ("susp_defl", "PLANT_Chassis", "CHS_SuspDefl"),  # x1 = zs - zu
+    ("body_vel", "PLANT_Chassis", "CHS_BodyVel"),  # x2 = zs'
+    ("tire_defl", "PLANT_Chassis", "CHS_TireDefl"),  # x3 = zu - zr
+    ("wheel_vel", "PLANT_Actuator", "ACT_WheelVel"),  # x4 = zu'
+    ("force", "PLANT_Actuator", "ACT_Force"),  # fa = Ap Pl
+)
+
+
+class SensorRangeWarning(UserWarning):
+    """A measurement was clipped to its CAN signal's range."""
+
+
+@dataclass(frozen=True)
+class Measurement:
+    x: np.ndarray  # [zs-zu, zs', zu-zr, zu'], quantised, SI
+    force: float  # N, quantised
+
+
+@dataclass(frozen=True)
+class SignalFormat:
+    """Scale and raw-integer range of one DBC signal."""
+    name: str
+    scale: float
+    offset: float
+    raw_min: int
+    raw_max: int
+
+    @property
+    def minimum(self) -> float:
+        return self.raw_min * self.scale + self.offset
+
+    @property
+    def maximum(self) -> float:
+        return self.raw_max * self.scale + self.offset
+
+    def quantise(self, value: float) -> tuple[float, bool]:
+        """(value on the signal's grid, clipped?)."""
+        raw = round((value - self.offset) / self.scale)
+        clipped = False
+        if raw > self.raw_max:
+            raw, clipped = self.raw_max, True
+        elif raw < self.raw_min:
+            raw, clipped = self.raw_min, True
+        return raw * self.scale + self.offset, clipped
+
+
+def signal_format(db: cantools.database.can.Database, message: str, signal: str) -> SignalFormat:
+    sig = db.get_message_by_name(message).get_signal_by_name(signal)
+    # Raw range: the signal's declared physical range mapped onto integers (the DBC ranges here
+    # are exactly the int16 range times the scale, but do not assume it).
+    raw_lo = math.ceil(round((sig.minimum - sig.offset) / sig.scale, 6))
+    raw_hi = math.floor(round((sig.maximum - sig.offset) / sig.scale, 6))
+    bits_lo = -(1 << (sig.length - 1)) if sig.is_signed else 0
+    bits_hi = (1 << (sig.length - 1)) - 1 if sig.is_signed else (1 << sig.length) - 1
+    return SignalFormat(signal, float(sig.scale), float(sig.offset),
+                        max(raw_lo, bits_lo), min(raw_hi, bits_hi))
+
+
+class Sensors:
+    """`Sensors(params.sensors, seed)`; `.measure(plant) -> Measurement`."""
+
+    def __init__(self, params: SensorParams, seed: int = 0, dbc_path: str | Path = DBC_PATH) -> None:
+        self.params = params
+        db = cantools.database.load_file(str(dbc_path))
+        self.formats = [signal_format(db, msg, sig) for _, msg, sig in CHANNELS]
+        self._noise = [getattr(params, "noise_" + key) for key, _, _ in CHANNELS]
+        self._bias = [getattr(params, "bias_" + key) for key, _, _ in CHANNELS]
+        self._rng = np.random.default_rng(seed)
+        self.saturation_counts: dict[str, int] = {f.name: 0 for f in self.formats}
+
+    def quantise(self, values: list[float]) -> list[float]:
+        """Saturate + quantise five values (x1..x4, force) to their signals, counting clips."""
+        out = []
+        for fmt, v in zip(self.formats, values):
+            qv, clipped = fmt.quantise(v)
+            if clipped:
+                if self.saturation_counts[fmt.name] == 0:
+                    warnings.warn(
+                        f"{fmt.name}: {v:.6g} outside the signal range "
+                        f"[{fmt.minimum:g}, {fmt.maximum:g}], clipped (further clips only counted)",
+                        SensorRangeWarning, stacklevel=3)
+                self.saturation_counts[fmt.name] += 1
+            out.append(qv)
+        return out
+
+    def measure(self, plant) -> Measurement:
+        x1, x2, x3, x4 = plant.state
+        true = (x1, x2, x3, x4, plant.force)
+        noise = self._rng.standard_normal(len(true))
+        raw = [t + b + s * n for t, b, s, n in zip(true, self._bias, self._noise, noise)]
+        q = self.quantise(raw)
+        return Measurement(x=np.array(q[:4]), force=q[4])
