@@ -42,7 +42,7 @@ FW_TEST_INC  := $(CORE_INC) -Itests/firmware
 define fw_test_build
 $(FW_BUILD)/$(1)/%: tests/firmware/%.c $(CORE_SRCS) $(CORE_HDRS) tests/firmware/fw_test.h $(GEN_SRCS) $(GEN_HDRS)
 	@mkdir -p $$(@D)
-	$(FW_CC) $(FW_WARN) $(2) $(FW_TEST_INC) -o $$@ $$< $(CORE_SRCS) $(GEN_SRCS) $(FW_TEST_LIBS)
+	$(FW_CC) $(FW_WARN) $(2) $(FW_TEST_INC) -o $$@ $$< $(CORE_SRCS) $(GEN_SRCS) $(FW_TEST_LIBS) -lm
 endef
 $(eval $(call fw_test_build,strict,-O2 -g))
 $(eval $(call fw_test_build,asan,-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all))

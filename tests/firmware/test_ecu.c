@@ -1,0 +1,203 @@
+/* test_ecu.c - configuration rejection (ranges, stability bound), step output frames, status. */
+#include "fw_test.h"
+
+static ecu_config_t cfg;
+static ecu_t ecu;
+
+static int setup(void **state)
+{
+    (void)state;
+    cfg = fw_cfg();
+    return (ecu_init(&ecu, &cfg) == ECU_OK) ? 0 : -1;
+}
+
+static ecu_status_t init_with(const ecu_config_t *c)
+{
+    static ecu_t e;
+    return ecu_init(&e, c);
+}
+
+static void test_null_args(void **state)
+{
+    (void)state;
+    assert_int_equal(ecu_init(NULL, &cfg), ECU_ERR_NULL);
+    assert_int_equal(ecu_init(&ecu, NULL), ECU_ERR_NULL);
+    assert_int_equal(ecu_step(NULL, 0U, NULL, 0U), 0);
+    ecu_set_can_health(NULL, NULL);
+    ecu_set_can_health(&ecu, NULL);
+    assert_int_equal(ecu_valve_mv(NULL), 0);
+    assert_int_equal(ecu_valve_q16_mv(NULL), 0);
+    assert_int_equal(ecu_force_ref_q16_n(NULL), 0);
+    assert_int_equal(ecu_state(NULL), ECU_STATE_INIT);
+    assert_int_equal(ecu_fault_flags(NULL), 0);
+}
+
+#define REJECT(field, value) do { ecu_config_t c_ = fw_cfg(); c_.field = (value); \
+    assert_int_equal(init_with(&c_), ECU_ERR_CONFIG); } while (0)
+#define ACCEPT(field, value) do { ecu_config_t c_ = fw_cfg(); c_.field = (value); \
+    assert_int_equal(init_with(&c_), ECU_OK); } while (0)
+
+static void test_config_ranges(void **state)
+{
+    (void)state;
+    REJECT(k_frac, 15U);            ACCEPT(k_frac, 16U);
+    REJECT(k_frac, 31U);
+    REJECT(force_limit_n, 0);       REJECT(force_limit_n, INT32_MAX); ACCEPT(force_limit_n, 32767 * FXP_Q16_ONE);
+    REJECT(v_max_mv, 0);            REJECT(v_max_mv, 10001);    ACCEPT(v_max_mv, 10000);
+    REJECT(mode, 2U);               ACCEPT(mode, (uint8_t)ECU_MODE_OPEN_LOOP);
+    REJECT(t_over_tau_m, 0);        REJECT(t_over_tau_m, FXP_Q30_ONE + 1);
+    REJECT(t_over_tau_e, 0);        REJECT(t_over_tau_e, -1);
+    REJECT(g_mv_per_n, 0);          REJECT(g_mv_per_n, (1 << 24) + 1);
+    REJECT(ct_n_per_vcount, -1);    REJECT(ct_n_per_vcount, (1 << 20) + 1);
+    ACCEPT(ct_n_per_vcount, 0);
+    REJECT(gamma_max_n_per_v, 0);
+    REJECT(ol_gain_mv_per_n, -1);   REJECT(ol_piston_mv_per_vcount, (1 << 24) + 1);
+    REJECT(qual_us, 999U);          REJECT(qual_us, 10000001U);
+    REJECT(ramp_mv_per_step, 0);    REJECT(ramp_mv_per_step, 10001);
+    REJECT(x_limit_counts[2], 0);   REJECT(f_limit_counts, 0);
+    /* a rejected config leaves the instance inert */
+    ecu_config_t bad = fw_cfg();
+    bad.v_max_mv = 0;
+    ecu_frame_t tx[2];
+    assert_int_equal(ecu_init(&ecu, &bad), ECU_ERR_CONFIG);
+    assert_int_equal(ecu_step(&ecu, 0U, tx, 2U), 0);
+    ecu_frame_t f = fw_chassis(0U, 0, 0, 0, 0U);
+    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_NULL);
+}
+
+/* gamma_max * g * (2 + T/tau_e) < 2, kappa in Q30 rounded up. */
+static void test_stability_bound_rejection(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    /* seed design: gamma_max 105.4 N/V, g 5.271 mV/N, tau_e = T: 0.5555*3 = 1.667 < 2 */
+    assert_int_equal(init_with(&c), ECU_OK);
+    /* literal B_hat = gamma/T with tau_e = T: kappa = 1 -> 3 >= 2, rejected */
+    c.gamma_max_n_per_v = 68 * FXP_Q16_ONE;
+    c.g_mv_per_n = (q16_16_t)((1000.0 / 68.0) * 65536.0);
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+    /* B_hat = 2 gamma / T: kappa = 0.5 -> 1.5 < 2, accepted */
+    c.g_mv_per_n = (q16_16_t)((1000.0 / 136.0) * 65536.0);
+    assert_int_equal(init_with(&c), ECU_OK);
+    /* just at the bound: kappa = 2/3 with tau_e = T is rejected (strict inequality) ... */
+    c.gamma_max_n_per_v = 1000 * FXP_Q16_ONE;
+    c.g_mv_per_n = (2 * FXP_Q16_ONE) / 3 + 1;       /* 0.66667 mV/N -> kappa 0.666672 */
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+    c.g_mv_per_n = (2 * FXP_Q16_ONE) / 3 - 1;       /* ... just inside is accepted */
+    assert_int_equal(init_with(&c), ECU_OK);
+    /* a slower error dynamics (tau_e = 4T) allows a larger kappa: 0.8 * 2.25 = 1.8 < 2 */
+    c.t_over_tau_e = FXP_Q30_ONE / 4;
+    c.g_mv_per_n = (4 * FXP_Q16_ONE) / 5;
+    assert_int_equal(init_with(&c), ECU_OK);
+    /* kappa >= 2 short-circuits before the product */
+    c.gamma_max_n_per_v = INT32_MAX;
+    c.g_mv_per_n = 1 << 24;
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+}
+
+static void test_step_frames(void **state)
+{
+    (void)state;
+    ecu_frame_t tx[ECU_TX_MAX];
+    const int16_t x[4] = { -2000, 0, 0, 0 };
+    uint32_t k = 0U;
+    for (uint32_t i = 0U; i < 25U; i++) {
+        fw_feed(&ecu, k, k * 1000U, x, 0);
+        const uint8_t n = ecu_step(&ecu, k * 1000U + 100U, tx, 2U);
+        assert_int_equal(n, ((k % 10U) == 0U) ? 2 : 1);
+        assert_int_equal(tx[0].id, 0x080);
+        assert_int_equal(tx[0].dlc, 6);
+        assert_int_equal(tx[0].data[0], ecu_crc8_e2e(0x0080U, &tx[0].data[1], 5U));
+        struct suspension_ecu_valve_cmd_t m;
+        assert_int_equal(suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 6U), 0);
+        assert_int_equal(m.cmd_counter, k & 15U);
+        assert_int_equal(m.cmd_sensor_counter, k & 15U);
+        assert_int_equal(m.cmd_voltage, ecu_valve_mv(&ecu));
+        if (n == 2U) {
+            assert_int_equal(tx[1].id, 0x300);
+            assert_int_equal(tx[1].dlc, 8);
+            assert_int_equal(tx[1].data[0], ecu_crc8_e2e(0x0300U, &tx[1].data[1], 7U));
+        }
+        k++;
+    }
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    struct suspension_ecu_valve_cmd_t m;
+    (void)suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 6U);
+    assert_int_equal(m.cmd_force_ref, 236);               /* -K1 * (-0.02 m) = 236.4 N */
+    assert_true(m.cmd_voltage > 0);
+}
+
+static void test_status_content(void **state)
+{
+    (void)state;
+    ecu_frame_t tx[ECU_TX_MAX];
+    struct suspension_ecu_status_t s;
+    ecu_can_health_t h = { true, true, 20U };
+    ecu_set_can_health(&ecu, &h);
+    h.rx_overflow = false;
+    ecu_set_can_health(&ecu, &h);                         /* overflow stays latched */
+    ecu_frame_t bad = fw_chassis(0U, 0, 0, 0, 0U);
+    bad.dlc = 3U;
+    (void)ecu_receive(&ecu, &bad, 0U);
+    assert_int_equal(ecu_step(&ecu, 100U, tx, 2U), 2);
+    assert_int_equal(suspension_ecu_status_unpack(&s, tx[1].data, 8U), 0);
+    assert_int_equal(s.st_state, ECU_STATE_INIT);
+    assert_int_equal(s.st_loop_mode, ECU_MODE_PASSIVE);
+    assert_int_equal(s.st_reject_count, 1);
+    assert_int_equal(s.st_fault_count, 0);
+    assert_int_equal(s.st_rx_overflow, 1);
+    assert_int_equal(s.st_can_error_passive, 1);
+    assert_int_equal(s.st_bus_off_count, 15);             /* saturates at the 4-bit field */
+    assert_int_equal(s.st_counter, 0);
+    assert_true((s.st_fault_flags & ECU_FAULT_DLC) != 0U);
+    assert_true((s.st_fault_flags & ECU_FAULT_CHS_TIMEOUT) != 0U);
+    /* flags are latched per window and restart after being reported */
+    assert_int_equal(ecu_fault_flags(&ecu), 0);
+    uint32_t k = 1U;
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    (void)fw_run(&ecu, &k, 39U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 0U);
+    ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+    (void)ecu_receive(&ecu, &c, k * 1000U);
+    (void)ecu_receive(&ecu, &a, k * 1000U);
+    assert_int_equal(ecu_step(&ecu, k * 1000U + 100U, tx, 2U), 2);   /* step 40 */
+    (void)suspension_ecu_status_unpack(&s, tx[1].data, 8U);
+    assert_int_equal(s.st_state, ECU_STATE_ACTIVE);
+    assert_int_equal(s.st_loop_mode, ECU_MODE_TDC);
+    assert_int_equal(s.st_rx_overflow, 0);
+    assert_int_equal(s.st_counter, 4);
+}
+
+static void test_tx_capacity_and_late_step(void **state)
+{
+    (void)state;
+    ecu_frame_t tx[ECU_TX_MAX];
+    assert_int_equal(ecu_step(&ecu, 0U, NULL, 2U), 0);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_TX_CAP) != 0U);
+    assert_int_equal(ecu_step(&ecu, 1000U, tx, 0U), 0);
+    assert_int_equal(ecu_step(&ecu, 2000U, tx, 1U), 1);   /* no status due: fits */
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_STEP_LATE) == 0U);
+    assert_int_equal(ecu_step(&ecu, 3501U, tx, 1U), 1);   /* 1.501 ms later: late */
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_STEP_LATE) != 0U);
+    for (uint32_t i = 0U; i < 6U; i++) {
+        (void)ecu_step(&ecu, 4000U + i * 1000U, tx, 1U);
+    }
+    /* step 10 wants the status but only one slot: ValveCmd wins, TX_CAP latched */
+    assert_int_equal(ecu_step(&ecu, 10000U, tx, 1U), 1);
+    assert_int_equal(tx[0].id, 0x080);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_TX_CAP) != 0U);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_null_args, setup),
+        cmocka_unit_test_setup(test_config_ranges, setup),
+        cmocka_unit_test_setup(test_stability_bound_rejection, setup),
+        cmocka_unit_test_setup(test_step_frames, setup),
+        cmocka_unit_test_setup(test_status_content, setup),
+        cmocka_unit_test_setup(test_tx_capacity_and_late_step, setup),
+    };
+    return cmocka_run_group_tests_name("ecu", tests, NULL, NULL);
+}

@@ -1,0 +1,179 @@
+/* test_sup.c - every supervisor transition, the bounded fail-safe ramp, qualification. */
+#include "fw_test.h"
+
+static ecu_config_t cfg;
+static ecu_t ecu;
+static uint32_t k;                      /* step index; step k runs at t = k ms + 100 us */
+static const int16_t x_push[4] = { -2000, 0, 0, 0 };   /* r = +236 N: TDC drives u positive */
+
+static int setup(void **state)
+{
+    (void)state;
+    cfg = fw_cfg();
+    k = 0U;
+    return (ecu_init(&ecu, &cfg) == ECU_OK) ? 0 : -1;
+}
+
+/* Steps without any received frame. */
+static void run_silent(uint32_t steps)
+{
+    ecu_frame_t tx[ECU_TX_MAX];
+    for (uint32_t i = 0U; i < steps; i++) {
+        (void)ecu_step(&ecu, k * 1000U + 100U, tx, (uint8_t)ECU_TX_MAX);
+        k++;
+    }
+}
+
+static void go_active(void)
+{
+    (void)fw_run(&ecu, &k, 20U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_INIT);     /* 19.x ms < qual 20 ms */
+    (void)fw_run(&ecu, &k, 1U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+}
+
+static void test_init_passive_until_qualified(void **state)
+{
+    (void)state;
+    run_silent(50U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_INIT);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    go_active();
+    assert_true(ecu_valve_mv(&ecu) > 0);
+    assert_true(ecu_force_ref_q16_n(&ecu) > 0);
+}
+
+static void test_active_to_degraded_to_failsafe_bounded(void **state)
+{
+    (void)state;
+    go_active();
+    (void)fw_run(&ecu, &k, 100U, x_push, 0);              /* actuator never responds: u saturates */
+    assert_int_equal(ecu_valve_mv(&ecu), 10000);
+    const uint32_t t_last_data = (k - 1U) * 1000U;
+    /* data stops: 3 silent steps within the 3.5 ms timeout keep ACTIVE on the last sample */
+    run_silent(3U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    run_silent(1U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_int_equal(ecu_valve_mv(&ecu), 10000 - 200);     /* ramp started this step */
+    assert_int_equal(ecu_force_ref_q16_n(&ecu), 0);
+    assert_int_equal(ecu.fault_count, 1);
+    uint32_t steps = 1U;
+    while ((ecu_state(&ecu) == ECU_STATE_DEGRADED) && (steps < 1000U)) {
+        run_silent(1U);
+        steps++;
+    }
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    assert_int_equal(steps, 10000 / 200);                  /* v_max / ramp steps */
+    /* bound: last data -> 0 V within timeout + 1 period + v_max/ramp periods */
+    const uint32_t t_zero = (k - 1U) * 1000U + 100U;
+    assert_true((t_zero - t_last_data) <= (3500U + 1000U + 50U * 1000U));
+    assert_int_equal(ecu.fault_count, 2);
+    run_silent(100U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);
+}
+
+static void test_failsafe_to_active_after_qualification(void **state)
+{
+    (void)state;
+    go_active();
+    run_silent(100U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    /* valid data, but interrupted before 20 ms: stays FAILSAFE */
+    (void)fw_run(&ecu, &k, 15U, x_push, 0);
+    run_silent(5U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    /* 20 ms without interruption: ACTIVE, loop restarted from 0 V */
+    (void)fw_run(&ecu, &k, 20U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    (void)fw_run(&ecu, &k, 1U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu.tdc.ua_mv, ecu.u_mv);
+}
+
+static void test_degraded_to_active_bumpless(void **state)
+{
+    (void)state;
+    go_active();
+    (void)fw_run(&ecu, &k, 100U, x_push, 0);
+    /* a sensor-fault frame pair: DEGRADED at once (no timeout wait) */
+    ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 1U);
+    ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+    ecu_frame_t tx[ECU_TX_MAX];
+    (void)ecu_receive(&ecu, &c, k * 1000U);
+    (void)ecu_receive(&ecu, &a, k * 1000U);
+    (void)ecu_step(&ecu, k * 1000U + 100U, tx, 2U);
+    k++;
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    /* valid again: ramp continues during qualification, then ACTIVE from the ramped value */
+    (void)fw_run(&ecu, &k, 20U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    const q16_16_t ramped = ecu.u_mv;
+    assert_int_equal(fxp_q16_to_i16(ramped), 10000 - 21 * 200);
+    (void)fw_run(&ecu, &k, 1U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    /* the first active step starts from u_a = ramped value, not from 0 */
+    assert_true(ecu.u_mv > ramped);
+}
+
+static void test_single_bad_frame_tolerated(void **state)
+{
+    (void)state;
+    go_active();
+    ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 0U);
+    c.data[3] ^= 1U;                                      /* CRC error */
+    ecu_frame_t tx[ECU_TX_MAX];
+    (void)ecu_receive(&ecu, &c, k * 1000U);
+    (void)ecu_step(&ecu, k * 1000U + 100U, tx, 2U);
+    k++;
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    (void)fw_run(&ecu, &k, 5U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu.reject_count, 1);
+}
+
+static void test_negative_ramp_and_degraded_at_zero(void **state)
+{
+    (void)state;
+    const int16_t x_pull[4] = { 2000, 0, 0, 0 };
+    go_active();
+    (void)fw_run(&ecu, &k, 100U, x_pull, 0);
+    assert_int_equal(ecu_valve_mv(&ecu), -10000);
+    run_silent(4U);
+    assert_int_equal(ecu_valve_mv(&ecu), -9800);
+    run_silent(49U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    /* ACTIVE at exactly 0 V when data stops: DEGRADED and FAILSAFE in the same step */
+    const int16_t zero[4] = { 0, 0, 0, 0 };
+    (void)fw_run(&ecu, &k, 21U, zero, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    run_silent(4U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_int_equal(ecu.fault_count, 4);
+}
+
+static void test_fault_count_saturates(void **state)
+{
+    (void)state;
+    ecu.fault_count = 254U;
+    go_active();
+    run_silent(100U);
+    assert_int_equal(ecu.fault_count, 255);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_init_passive_until_qualified, setup),
+        cmocka_unit_test_setup(test_active_to_degraded_to_failsafe_bounded, setup),
+        cmocka_unit_test_setup(test_failsafe_to_active_after_qualification, setup),
+        cmocka_unit_test_setup(test_degraded_to_active_bumpless, setup),
+        cmocka_unit_test_setup(test_single_bad_frame_tolerated, setup),
+        cmocka_unit_test_setup(test_negative_ramp_and_degraded_at_zero, setup),
+        cmocka_unit_test_setup(test_fault_count_saturates, setup),
+    };
+    return cmocka_run_group_tests_name("sup", tests, NULL, NULL);
+}
