@@ -1,1 +1,133 @@
-# mcu rules: filled in by the mcu work.
+# mcu rules: the flash-ready STM32F446RE image and the processor-in-the-loop (PIL) check.
+#   make firmware     build/firmware/ecu-stm32f446.{elf,hex,bin,map} + size report + budgets
+#                     (flash, RAM, core flash, stack, no FPU / soft-float in the core)
+#   make pil          core + harness on qemu-system-arm -M mps2-an386 (Cortex-M4, semihosting):
+#                     golden vectors in, outputs bit-identical to the host build of the same code
+#   make misra-mcu    cppcheck misra addon over firmware/port/stm32f446 (deviations documented
+#                     in firmware/port/stm32f446/misra-deviations.md)
+#   make test-mcu     all three (in TEST_TARGETS)
+# Options: MCU_LOCKSTEP=1 builds the HIL-rig variant (steps on RIG_Tick; never for a vehicle).
+.PHONY: firmware pil misra-mcu test-mcu mcu-clean
+
+MCU_DIR     := firmware/port/stm32f446
+MCU_TOOLS   := $(MCU_DIR)/tools
+MCU_OUT     := $(BUILD)/firmware
+MCU_OBJ     := $(MCU_OUT)/stm32f446
+MCU_NAME    := ecu-stm32f446
+MCU_ELF     := $(MCU_OUT)/$(MCU_NAME).elf
+PIL_OUT     := $(BUILD)/pil
+MCU_LOCKSTEP ?= 0
+
+# Core and generated sources, include flags and the strict warning set: from mk/firmware.mk.
+MCU_CORE_DIR  := $(FW_CORE)
+MCU_GEN_DIR   := $(FW_GEN)
+MCU_CORE_SRCS := $(CORE_SRCS)
+MCU_GEN_SRCS  := $(filter %.c,$(GEN_SRCS))
+MCU_GEN_DEPS  := $(GEN_SRCS) $(GEN_HDRS)
+
+ARM_PREFIX := arm-none-eabi-
+ARM_CC     := $(ARM_PREFIX)gcc
+ARM_OBJCOPY := $(ARM_PREFIX)objcopy
+ARM_SIZE   := $(ARM_PREFIX)size
+ARM_OBJDUMP := $(ARM_PREFIX)objdump
+
+# Whole image soft-float ABI and FPU off: the core has no floats by contract, the port none
+# either; -mfloat-abi=soft makes the compiler unable to emit FPU instructions at all.
+MCU_CPU    := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft
+MCU_WARN   := $(FW_WARN)
+MCU_OPT    := -O2 -g3 -ffunction-sections -fdata-sections -ffreestanding -fno-common \
+              -fstack-usage -fcallgraph-info=su
+MCU_INC    := $(CORE_INC) -I$(MCU_DIR)
+# The core and generated code: exactly these flags for the flash image AND the PIL image.
+MCU_CORE_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) $(MCU_INC)
+MCU_PORT_CFLAGS := $(MCU_CORE_CFLAGS) -DPORT_LOCKSTEP=$(MCU_LOCKSTEP)
+# Generated cantools code: same flags minus the ones its output is not written for.
+MCU_GEN_CFLAGS  := $(filter-out -Wconversion -Wsign-conversion,$(MCU_CORE_CFLAGS))
+MCU_LDFLAGS := $(MCU_CPU) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--print-memory-usage \
+               -T $(MCU_DIR)/stm32f446re.ld -Wl,-Map=$(MCU_OUT)/$(MCU_NAME).map -Wl,--cref
+
+MCU_PORT_SRCS := $(addprefix $(MCU_DIR)/,startup.c main.c clock.c timebase.c can_bxcan.c valve_dac.c iwdg.c)
+MCU_CORE_OBJS := $(patsubst %.c,$(MCU_OBJ)/core/%.o,$(notdir $(MCU_CORE_SRCS)))
+MCU_GEN_OBJS  := $(patsubst %.c,$(MCU_OBJ)/gen/%.o,$(notdir $(MCU_GEN_SRCS)))
+MCU_PORT_OBJS := $(patsubst %.c,$(MCU_OBJ)/port/%.o,$(notdir $(MCU_PORT_SRCS)))
+
+# Budgets (issue 5)
+MCU_FLASH_MAX := 32768
+MCU_RAM_MAX   := 8192
+MCU_CORE_FLASH_MAX := 8192
+MCU_STACK_MAX := 1024
+
+
+$(MCU_OBJ)/core/%.o: $(MCU_CORE_DIR)/%.c | $(MCU_GEN_DEPS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_CORE_CFLAGS) -MMD -c $< -o $@
+$(MCU_OBJ)/gen/%.o: $(MCU_GEN_DIR)/%.c | $(MCU_GEN_DEPS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_GEN_CFLAGS) -MMD -c $< -o $@
+$(MCU_OBJ)/port/%.o: $(MCU_DIR)/%.c $(MAKEFILE_LIST) | $(MCU_GEN_DEPS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_PORT_CFLAGS) -MMD -c $< -o $@
+-include $(wildcard $(MCU_OBJ)/*/*.d)
+
+$(MCU_ELF): $(MCU_PORT_OBJS) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(MCU_DIR)/stm32f446re.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_LDFLAGS) $(MCU_PORT_OBJS) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -Wl,--start-group -lc_nano -lgcc -Wl,--end-group -o $@
+$(MCU_OUT)/$(MCU_NAME).hex: $(MCU_ELF)
+	$(ARM_OBJCOPY) -O ihex $< $@
+$(MCU_OUT)/$(MCU_NAME).bin: $(MCU_ELF)
+	$(ARM_OBJCOPY) -O binary $< $@
+
+firmware: $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).hex $(MCU_OUT)/$(MCU_NAME).bin
+	@echo "== size report ($(MCU_NAME), STM32F446RE: 512 KiB flash, 128 KiB SRAM)"
+	$(ARM_SIZE) -A -d $(MCU_ELF) | grep -E '^(section|\.isr|\.text|\.ARM|\.data|\.bss|\.stack|Total)'
+	$(ARM_SIZE) -B -d $(MCU_ELF) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS)
+	python3 $(MCU_TOOLS)/check_nofpu.py --self-test $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) --image $(MCU_ELF)
+	python3 $(MCU_TOOLS)/budget.py --elf $(MCU_ELF) --map $(MCU_OUT)/$(MCU_NAME).map \
+	    --core-dirs $(MCU_OBJ)/core $(MCU_OBJ)/gen --report $(MCU_OUT)/budget.txt \
+	    --flash-max $(MCU_FLASH_MAX) --ram-max $(MCU_RAM_MAX) --core-flash-max $(MCU_CORE_FLASH_MAX)
+	python3 $(MCU_TOOLS)/stack_usage.py $(MCU_OBJ) --elf $(MCU_ELF) --max $(MCU_STACK_MAX) \
+	    --report $(MCU_OUT)/stack.txt --entry Reset_Handler \
+	    --isr CAN1_RX0_IRQHandler --isr TIM6_DAC_IRQHandler --fault HardFault_Handler --fault Default_Handler
+	@echo "firmware: $(MCU_ELF) (.hex .bin .map beside it); budgets in $(MCU_OUT)/budget.txt, stack.txt"
+
+# ---- PIL: the same core objects linked into a qemu mps2-an386 harness -------------------
+PIL_SRCS_ARM := $(MCU_DIR)/pil/pil_arm.c $(MCU_DIR)/pil/vector_runner.c
+PIL_OBJS_ARM := $(patsubst %.c,$(PIL_OUT)/arm/%.o,$(notdir $(PIL_SRCS_ARM)))
+PIL_ELF      := $(PIL_OUT)/pil-mps2-an386.elf
+PIL_HOST     := $(PIL_OUT)/pil-host
+PIL_VECTORS  := $(sort $(wildcard tests/vectors/*.csv))
+PIL_HOST_CFLAGS := $(FW_WARN) -O2 $(MCU_INC)
+PIL_QEMU := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none \
+            -semihosting-config enable=on,target=native -icount shift=0
+
+$(PIL_OUT)/arm/%.o: $(MCU_DIR)/pil/%.c | $(MCU_GEN_DEPS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections $(MCU_INC) -MMD -c $< -o $@
+-include $(wildcard $(PIL_OUT)/arm/*.d)
+
+$(PIL_ELF): $(PIL_OBJS_ARM) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(MCU_DIR)/pil/mps2_an386.ld
+	$(ARM_CC) $(MCU_CPU) --specs=rdimon.specs -nostartfiles -Wl,--gc-sections \
+	    -T $(MCU_DIR)/pil/mps2_an386.ld -Wl,-Map=$(PIL_OUT)/pil.map \
+	    $(PIL_OBJS_ARM) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $@
+
+$(PIL_HOST): $(MCU_DIR)/pil/pil_host.c $(MCU_DIR)/pil/vector_runner.c $(MCU_DIR)/pil/vector_runner.h \
+             $(MCU_CORE_SRCS) $(MCU_GEN_SRCS) | $(MCU_GEN_DEPS)
+	@mkdir -p $(@D)
+	gcc $(PIL_HOST_CFLAGS) $(MCU_DIR)/pil/pil_host.c $(MCU_DIR)/pil/vector_runner.c $(MCU_CORE_SRCS) \
+	    $(MCU_GEN_SRCS) -o $@
+
+pil: $(PIL_ELF) $(PIL_HOST)
+	bash $(MCU_TOOLS)/pil.sh "$(PIL_QEMU)" $(PIL_ELF) $(PIL_HOST) $(PIL_OUT) $(PIL_VECTORS)
+
+# ---- MISRA (cppcheck misra addon) over the port ------------------------------------------
+MISRA_MCU_OUT := $(BUILD)/misra-mcu
+misra-mcu: | $(MCU_GEN_DEPS)
+	bash $(MCU_TOOLS)/misra.sh $(MISRA_MCU_OUT) $(MCU_DIR) "$(MCU_INC)" $(MCU_PORT_SRCS)
+
+test-mcu: firmware pil misra-mcu
+	@echo "test-mcu: firmware budgets, PIL bit-identity and MISRA (port) passed"
+
+TEST_TARGETS += test-mcu
+
+mcu-clean:
+	rm -rf $(MCU_OUT)/stm32f446 $(MCU_ELF) $(PIL_OUT) $(MISRA_MCU_OUT)

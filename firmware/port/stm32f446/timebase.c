@@ -1,0 +1,59 @@
+/*
+ * timebase.c - time for the core and the 1 kHz control tick (RM0390 ch. 17 TIM2, ch. 19 TIM6).
+ *
+ *   TIM2 (32 bit): PSC = 90 - 1 -> 1 MHz from the 90 MHz APB1 timer clock, ARR = 0xFFFFFFFF:
+ *                  free-running microseconds, wraps every 71.6 min (the core only uses
+ *                  differences, ecu_port.h).
+ *   TIM6 (basic):  PSC = 90 - 1 -> 1 MHz, ARR = 1000 - 1 -> update event every 1.000 ms
+ *                  (exact: both timers share the HSE-derived clock), IRQ TIM6_DAC (position 54).
+ * The TIM6 ISR only counts; the control step runs in thread mode (main.c), so a long step can
+ * never nest and a missed tick shows up as ECU_FAULT_STEP_LATE in the core.
+ */
+#include "board.h"
+#include "regs.h"
+
+#define TIM_PSC_1MHZ   ((BOARD_TIMCLK1_HZ / 1000000UL) - 1UL)
+#define TICK_ARR       (1000UL - 1UL)
+#define IRQ_PRIO_TICK  (4U)     /* same level as CAN RX: the two ISRs never preempt each other */
+
+static volatile uint32_t s_ticks;
+
+void timebase_init(void)
+{
+    RCC_APB1ENR |= RCC_APB1ENR_TIM2EN | RCC_APB1ENR_TIM6EN;
+
+    TIM_PSC(TIM2_BASE) = TIM_PSC_1MHZ;
+    TIM_ARR(TIM2_BASE) = 0xFFFFFFFFUL;
+    TIM_EGR(TIM2_BASE) = TIM_EGR_UG;           /* load PSC now */
+    TIM_CR1(TIM2_BASE) = TIM_CR1_CEN;
+
+    TIM_PSC(TIM6_BASE) = TIM_PSC_1MHZ;
+    TIM_ARR(TIM6_BASE) = TICK_ARR;
+    TIM_CR1(TIM6_BASE) = TIM_CR1_URS;          /* UG below must not raise the IRQ */
+    TIM_EGR(TIM6_BASE) = TIM_EGR_UG;
+    TIM_SR(TIM6_BASE) = 0UL;
+    TIM_DIER(TIM6_BASE) = TIM_DIER_UIE;
+    NVIC_IPR_BYTE(IRQ_TIM6_DAC) = (uint8_t)(IRQ_PRIO_TICK << (8U - NVIC_PRIO_BITS));
+    NVIC_ISER(IRQ_TIM6_DAC / 32U) = 1UL << (IRQ_TIM6_DAC % 32U);
+    TIM_CR1(TIM6_BASE) = TIM_CR1_URS | TIM_CR1_CEN;
+}
+
+uint32_t timebase_now_us(void)
+{
+    return TIM_CNT(TIM2_BASE);
+}
+
+uint32_t timebase_ticks(void)
+{
+    return s_ticks;
+}
+
+/* Vector table entry (startup.c). */
+void TIM6_DAC_IRQHandler(void);
+void TIM6_DAC_IRQHandler(void)
+{
+    if ((TIM_SR(TIM6_BASE) & TIM_SR_UIF) != 0UL) {
+        TIM_SR(TIM6_BASE) = ~TIM_SR_UIF;       /* rc_w0: write 0 clears, 1 leaves */
+        s_ticks = s_ticks + 1UL;
+    }
+}
