@@ -200,12 +200,19 @@ def _has(obj, key):
 
 
 def gamma_max(act, T, rng):
-    """Declared worst one-period plant gain over the documented range (controller.toml [range]).
-    gamma = b(1-exp(-aT))/a increases with kq and 4beta/V and decreases with kc: take the corner."""
+    """Declared worst effective one-period plant gain over the documented range (controller.toml
+    [range]), the number the firmware's check gamma_max*g*(2+T/tau_e) < 2 uses.
+
+    Jury's condition for a first-order plant (phi, gamma) is gamma*g*(2+T/tau_e) < 2*(1+phi), i.e.
+    [gamma/(1+phi)]*g*(2+T/tau_e) < 2: the effective gain is gamma/(1+phi) = (b/a) tanh(aT/2)
+    (= gamma when phi ~ 0, the fast seed actuator). It grows with b (kq, 4beta/V) and shrinks with
+    a (kc, leakage), so the worst case is the corner kc = kc_factor_min*kc, 4beta/V and kq at
+    their maxima. Returns (gamma_eff_max, gamma_at_corner, phi_at_corner)."""
     lin = actuator_linear(act, kc_factor=rng["kc_factor_min"],
                           stiffness_factor=rng["stiffness_factor_max"],
                           flow_gain_factor=flow_gain_factor_max(act))
-    return one_period_gain(lin["a"], lin["b"], T)[0]
+    gam, phi = one_period_gain(lin["a"], lin["b"], T)
+    return gam / (1.0 + phi), gam, phi
 
 
 def stability_margin(gamma, g, T, tau_e):
@@ -249,7 +256,7 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
     lin = actuator_linear(act)
     a, b, c = lin["a"], lin["b"], lin["c"]
     gam_nom, phi_nom = one_period_gain(a, b, T)
-    gmax = gamma_max(act, T, ctl)
+    gmax, gam_corner, phi_corner = gamma_max(act, T, ctl)
     b_min = gmax * (2.0 + T / tau_e) / (2.0 * T)       # B_hat bound from the condition
     b_hat = ctl["bhat_margin"] * b_min
     g = 1.0 / (b_hat * T)
@@ -277,6 +284,7 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
         "rho": rho,
         "design": {"a_per_s": a, "b_N_per_sV": b, "c_N_per_m": c, "phi_nom": phi_nom,
                    "gamma_nom_N_per_V": gam_nom, "B_hat_N_per_sV": b_hat, "B_min_N_per_sV": b_min,
+                   "gamma_corner_N_per_V": gam_corner, "phi_corner": phi_corner,
                    "bhat_margin": ctl["bhat_margin"], "kappa_nom": gam_nom * g,
                    "stability_margin": stability_margin(gmax, g, T, tau_e)},
     }
@@ -309,7 +317,8 @@ def explain(p, cfg):
         f"accel {act[0] / pas[0]:.3f}, travel {act[1] / pas[1]:.3f}, tyre {act[2] / pas[2]:.3f}",
         f"actuator: a={d['a_per_s']:.4g} 1/s  b={d['b_N_per_sV']:.4g} N/(s V)  c={d['c_N_per_m']:.4g} "
         f"N/m  phi={d['phi_nom']:.3g}  gamma_nom={d['gamma_nom_N_per_V']:.4g} N/V",
-        f"gamma_max={cfg['gamma_max_N_per_V']:.4g} N/V  B_min={d['B_min_N_per_sV']:.4g}  "
+        f"gamma_max(eff)={cfg['gamma_max_N_per_V']:.4g} N/V (corner gamma={d['gamma_corner_N_per_V']:.4g}, "
+        f"phi={d['phi_corner']:.3g})  B_min={d['B_min_N_per_sV']:.4g}  "
         f"B_hat={d['B_hat_N_per_sV']:.4g} (x{d['bhat_margin']})  kappa_nom={d['kappa_nom']:.3f}  "
         f"condition gamma_max*g*(2+T/tau_e)/2={d['stability_margin']:.3f} (<1)",
         f"F_lim={cfg['force_limit_N']:.1f} N  open loop a/b={cfg['open_loop_gain_V_per_N']:.4g} V/N, "

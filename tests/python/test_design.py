@@ -55,15 +55,17 @@ def test_local_models_match_plant_modules():
         assert mine[k] == pytest.approx(lin[k], rel=1e-12)
 
 
-def test_lqr_target_lyapunov():
-    """The design point (white road velocity, ideal force): >=15 % less sprung acceleration,
-    <=15 % more tyre deflection (the sim checks the same on the synthesised road)."""
+def test_design_point_lyapunov():
+    """The weights' design point on white road velocity (ideal force, Lyapunov): less sprung
+    acceleration, bounded tyre deflection and travel (the 15 %/15 % target itself is checked on
+    the ISO 8608 road by tests/python/test_sim.py)."""
     p = design.load("seed")
     A, B, L = design._abl(p.vehicle)
     K, _ = design.lqr_for(p)
     pas, act = design.lyapunov_rms(A, B, L, np.zeros(4)), design.lyapunov_rms(A, B, L, K)
-    assert act[0] / pas[0] <= 0.85
-    assert act[2] / pas[2] <= 1.15
+    assert act[0] / pas[0] < 0.87
+    assert act[2] / pas[2] < 1.12
+    assert act[1] / pas[1] < 1.02
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.2, 0.85])
@@ -103,22 +105,26 @@ def _simulate_regulation(kappa, phi, ke, n=400):
     return np.array(Fs)
 
 
-def test_config_inside_converges_outside_rejected():
-    cfg = design.controller_config("seed")
-    m = cfg["design"]["stability_margin"]
-    assert m < 1.0
-    # inside: the worst-case plant of the declared range (phi = 0, gamma = gamma_max) converges
-    kappa = cfg["gamma_max_N_per_V"] * cfg["tdc_gain_V_per_N"]
-    ke = cfg["T_s"] / cfg["tau_e_s"]
-    F = _simulate_regulation(kappa, 0.0, ke)
-    assert abs(F[-1]) < 1e-6 * 100 and np.max(np.abs(error_recursion_roots(kappa, 0.0, ke))) < 1
+@pytest.mark.parametrize("pset", ["seed", "low_leak"])
+def test_config_inside_converges_outside_rejected(pset):
+    cfg = design.controller_config(pset)
+    d = cfg["design"]
+    assert d["stability_margin"] < 1.0
+    g, ke = cfg["tdc_gain_V_per_N"], cfg["T_s"] / cfg["tau_e_s"]
+    # inside: the worst plant of the declared range (its corner, and the phi = 0 plant with the
+    # declared effective gain) has its error recursion inside the unit circle and converges
+    for gamma, phi in ((d["gamma_corner_N_per_V"], d["phi_corner"]), (cfg["gamma_max_N_per_V"], 0.0)):
+        assert np.max(np.abs(error_recursion_roots(gamma * g, phi, ke))) < 1.0
+        F = _simulate_regulation(gamma * g, phi, ke)
+        assert abs(F[-1]) < 1e-6
     # outside: a margin below 1 is refused at configuration time ...
     with pytest.raises(design.DesignError, match="stability condition"):
-        design.controller_config("seed", bhat_margin=0.95)
-    # ... and such a loop indeed diverges on the worst-case plant
-    kappa_bad = kappa * 1.2 / 0.95
-    assert np.max(np.abs(error_recursion_roots(kappa_bad, 0.0, ke))) > 1
-    F = _simulate_regulation(kappa_bad, 0.0, ke)
+        design.controller_config(pset, bhat_margin=0.95)
+    # ... and that gain is indeed unstable on the corner plant: it diverges
+    g_bad = g * d["bhat_margin"] / 0.95
+    kappa_bad = d["gamma_corner_N_per_V"] * g_bad
+    assert np.max(np.abs(error_recursion_roots(kappa_bad, d["phi_corner"], ke))) > 1.0
+    F = _simulate_regulation(kappa_bad, d["phi_corner"], ke)
     assert np.max(np.abs(F[-50:])) > 1e3
 
 

@@ -1,0 +1,101 @@
+"""Shared ride and force-tracking metrics (offline sim, HIL reports, tests).
+
+Force-tracking error (the definition issue 4 asks for, used by `make sim` and `make hil`):
+
+    e(k) = F(k+1) - r_c(k),    r_c(k) = clip(r(k), F_lo(k), F_hi(k))
+
+  * r(k) is the force reference issued by the controller at the start of period k (after its
+    own +/-F_lim saturation, i.e. what goes into CMD_ForceRef), F(k+1) the force at the end of that
+    period (the next sample);
+  * [F_lo(k), F_hi(k)] is what the actuator can deliver at that instant: the force reached at the
+    end of the period with the valve held fully open (-v_max / +v_max) for the whole period,
+    starting from the force F(k) and with the piston velocity vrel(k) held, integrated on the
+    nonlinear actuator model (orifice law eq 5, continuity eq 6 with leakage, relief limit) by
+    `reachable_force`. A reference outside that band cannot be met by any command, so it is not
+    counted as a tracking error; whatever the controller loses inside the band is.
+  * reported beside it: the same error against the unclipped reference (r(k) vs F(k+1)) and the
+    undelayed one (r(k) vs F(k), the force at the instant the reference is issued), and
+    rms_force_error_rel = RMS(e) / RMS(r_c).
+
+Saturation share: share of control periods in which the valve command was at +/-v_max, or the plant
+reported an end-stop / relief limit, or the force reference was clipped to +/-F_lim.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def rms(x) -> float:
+    x = np.asarray(x, float)
+    return float(np.sqrt(np.mean(x * x))) if x.size else math.nan
+
+
+def _get(obj, key):
+    return obj[key] if isinstance(obj, dict) else getattr(obj, key)
+
+
+def reachable_force(act, F, vrel, T=1e-3, substeps=8):
+    """(F_lo, F_hi) arrays: force after one period T with the valve at -v_max / +v_max, from force
+    F and piston velocity vrel (held), on the nonlinear actuator of plant_sim.actuator
+    (q = kv xv sqrt(Ps - sgn(xv) Pl), dPl/dt = 4beta/V (q - L Pl - Ap kas vrel), |Pl| <= p_relief).
+    RK4 with `substeps` sub-steps; vectorised over F and vrel."""
+    Ap, Ps, P0 = float(_get(act, "Ap")), float(_get(act, "Ps")), float(_get(act, "P0"))
+    kv = float(_get(act, "kq")) / math.sqrt(Ps - P0)
+    kP = 4.0 * float(_get(act, "beta")) / float(_get(act, "V"))
+    leak = float(_get(act, "leakage"))
+    pist = Ap * float(_get(act, "kas"))
+    p_rel = float(_get(act, "p_relief")) if hasattr(act, "p_relief") or (
+        isinstance(act, dict) and "p_relief" in act) else Ps
+    xv_max = float(_get(act, "ksv")) * float(_get(act, "ka")) * float(_get(act, "v_max"))
+    F = np.asarray(F, float)
+    vrel = np.broadcast_to(np.asarray(vrel, float), F.shape)
+    h = T / substeps
+    out = []
+    for xv in (-xv_max, xv_max):
+        sg = 1.0 if xv >= 0 else -1.0
+        P = np.clip(F / Ap, -p_rel, p_rel)
+
+        def f(P):
+            return kP * (kv * xv * np.sqrt(np.maximum(Ps - sg * P, 0.0)) - leak * P - pist * vrel)
+
+        for _ in range(substeps):
+            k1 = f(P)
+            k2 = f(P + 0.5 * h * k1)
+            k3 = f(P + 0.5 * h * k2)
+            k4 = f(P + h * k3)
+            P = np.clip(P + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4), -p_rel, p_rel)
+        out.append(P * Ap)
+    return out[0], out[1]
+
+
+def force_tracking(act, r, F, vrel, T=1e-3):
+    """Force-tracking metrics from per-period arrays r(k), F(k), vrel(k), k = 0..n (F has the
+    sample after the last reference, or the last reference is dropped). Returns a dict (SI)."""
+    r = np.asarray(r, float)
+    F = np.asarray(F, float)
+    vrel = np.asarray(vrel, float)
+    n = min(len(r), len(F) - 1)
+    if n <= 0:
+        return dict(rms_force_error=math.nan, rms_force_error_unclipped=math.nan,
+                    rms_force_error_undelayed=math.nan, rms_force_error_rel=math.nan,
+                    rms_force_ref_clipped=math.nan, reference_unreachable_share=math.nan)
+    r, F0, F1, v = r[:n], F[:n], F[1:n + 1], vrel[:n]
+    lo, hi = reachable_force(act, F0, v, T)
+    rc = np.clip(r, lo, hi)
+    e = F1 - rc
+    rrc = rms(rc)
+    return dict(
+        rms_force_error=rms(e),
+        rms_force_error_unclipped=rms(F1 - r),
+        rms_force_error_undelayed=rms(F0 - r),
+        rms_force_error_rel=rms(e) / rrc if rrc > 0 else math.nan,
+        rms_force_ref_clipped=rrc,
+        reference_unreachable_share=float(np.mean(rc != r)),
+    )
+
+
+def ride(sprung_accel, susp_travel, tire_deflection) -> dict:
+    return dict(rms_sprung_accel=rms(sprung_accel), rms_susp_travel=rms(susp_travel),
+                rms_tire_deflection=rms(tire_deflection))

@@ -1,0 +1,364 @@
+"""Offline closed loop (`make sim`): passive vs ideal-force LQR vs LQR through the hydraulic actuator
+with (a) the open-loop static inverse ("TDC OFF") and (b) the TDC force loop (float golden model).
+
+    python -m plant_sim.sim --params seed --out build/sim [--road iso8608:C:20:10:1] [--no-plots]
+
+All runs use the same road and the same sensor noise seed. Controllers see the sensor measurements
+(plant_sim.sensors: noise, bias, quantisation to the DBC scales), never the true state. Ride metrics
+are RMS of the true plant signals (sprung acceleration, suspension travel x1, tyre deflection x3)
+over all samples; force tracking and saturation are defined in plant_sim.metrics.
+
+Per control period k (t = k T):  measure -> controller step -> plant.step(u, zr_dot[k]).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import design, metrics
+from .golden import GoldenController
+from .params import load_params
+from .plant import Plant
+from .roads import from_spec
+from .sensors import Sensors
+
+DEFAULT_ROAD = "iso8608:C:20:10:1"
+RUNS = ("passive", "lqr_ideal", "open_loop", "tdc")
+SENSOR_SEED = 7
+
+
+class _Progress:
+    def __init__(self, label, n, enabled=True, every_s=1.0, dt=1e-3):
+        self.label, self.n, self.enabled = label, n, enabled
+        self.every = max(1, int(round(every_s / dt)))
+        self.t0 = time.perf_counter()
+
+    def __call__(self, k):
+        if self.enabled and (k % self.every == 0 or k == self.n):
+            frac = k / self.n if self.n else 1.0
+            el = time.perf_counter() - self.t0
+            sys.stderr.write(f"\r  {self.label:<10s} {100 * frac:5.1f}%  {el:5.1f} s")
+            if k == self.n:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progress=False,
+                x0=None, round_inputs=None):
+    """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc.
+    Returns a dict of per-sample arrays (length n = len(road); F and the true state also at n).
+    round_inputs: optional callable turning the measured (x, F) into the exact values the
+    controller sees (the golden-vector writer passes its CSV formatter here)."""
+    n = len(road)
+    dt = road.dt
+    hydraulic = run in ("open_loop", "tdc")
+    plant = Plant(params, dt=dt, actuator="hydraulic" if hydraulic else "ideal")
+    if x0 is not None:
+        plant.reset(x0=np.asarray(x0, float))
+    sens = Sensors(params.sensors, seed=sensor_seed)
+    if config is None and run != "passive":
+        config = design.controller_config(params)
+    ctl = None
+    if hydraulic:
+        ctl = GoldenController(dict(config, mode=run))
+    K = np.asarray(config["K"], float) if config is not None else np.zeros(4)
+    f_lim = float(config["force_limit_N"]) if config is not None else 0.0
+    v_max = float(params.actuator.v_max)
+    xs = np.empty((n + 1, 4))
+    F = np.empty(n + 1)
+    acc = np.empty(n)
+    xm_rec = np.empty((n, 4))
+    Fm_rec = np.empty(n)
+    r_rec = np.zeros(n)
+    u_rec = np.zeros(n)
+    sat = np.zeros(n, bool)
+    r_sat = np.zeros(n, bool)
+    v_sat = np.zeros(n, bool)
+    p_sat = np.zeros(n, bool)
+    zrd = road.zr_dot
+    prog = _Progress(run, n, progress, dt=dt)
+    xs[0] = plant.x
+    F[0] = plant.force
+    for k in range(n):
+        m = sens.measure(plant)
+        x_m, F_m = m.x, m.force
+        if round_inputs is not None:
+            x_m, F_m = round_inputs(x_m, F_m)
+        xm_rec[k] = x_m
+        Fm_rec[k] = F_m
+        if run == "passive":
+            u = 0.0
+        elif run == "lqr_ideal":
+            u = -float(K @ x_m)
+            r_rec[k] = u
+        elif run == "lqr_ideal_limited":
+            raw = -float(K @ x_m)
+            u = min(max(raw, -f_lim), f_lim)
+            r_rec[k] = u
+            r_sat[k] = u != raw
+        else:
+            r, u = ctl.step(x_m, F_m)
+            r_rec[k] = r
+            r_sat[k] = ctl.r_saturated
+            v_sat[k] = ctl.saturated or abs(u) >= v_max
+        u_rec[k] = u
+        plant.step(u, zrd[k])
+        p_sat[k] = plant.saturated if hydraulic else False
+        acc[k] = plant.sprung_accel
+        xs[k + 1] = plant.state
+        F[k + 1] = plant.force
+        prog(k + 1)
+    sat = r_sat | v_sat | p_sat
+    return dict(run=run, t=np.arange(n + 1) * dt, x=xs, F=F, accel=acc, x_meas=xm_rec,
+                F_meas=Fm_rec, r=r_rec, u=u_rec, sat=sat, r_sat=r_sat, v_sat=v_sat, p_sat=p_sat,
+                events=dict(plant.events), sensor_clips=dict(sens.saturation_counts), config=config)
+
+
+def run_metrics(params, res):
+    x = res["x"][1:]
+    m = metrics.ride(res["accel"], x[:, 0], x[:, 2])
+    vrel = res["x"][:, 1] - res["x"][:, 3]
+    if res["run"] == "passive":
+        ft = dict(rms_force_error=None, rms_force_error_unclipped=None,
+                  rms_force_error_undelayed=None, rms_force_error_rel=None,
+                  rms_force_ref_clipped=None, reference_unreachable_share=None)
+    elif res["run"].startswith("lqr_ideal"):
+        # the ideal actuator delivers r(k) over period k exactly: F(k+1) = r(k)
+        ft = metrics.force_tracking(params.actuator, res["r"], res["F"], vrel, res["t"][1])
+        ft["reference_unreachable_share"] = 0.0
+        ft["rms_force_error"] = ft["rms_force_error_unclipped"]
+        ft["rms_force_error_rel"] = (ft["rms_force_error"] / metrics.rms(res["r"])
+                                     if metrics.rms(res["r"]) > 0 else None)
+    else:
+        ft = metrics.force_tracking(params.actuator, res["r"], res["F"], vrel, res["t"][1])
+    m.update(ft)
+    m.update(
+        saturation_share=float(np.mean(res["sat"])),
+        valve_saturation_share=float(np.mean(res["v_sat"])),
+        reference_saturation_share=float(np.mean(res["r_sat"])),
+        plant_limit_share=float(np.mean(res["p_sat"])),
+        rms_force=metrics.rms(res["F"][1:]),
+        rms_force_ref=metrics.rms(res["r"]) if res["run"] != "passive" else None,
+        rms_valve_voltage=metrics.rms(res["u"]) if res["run"] in ("open_loop", "tdc") else None,
+        max_abs_susp_travel=float(np.max(np.abs(x[:, 0]))),
+        plant_events=res["events"],
+    )
+    return m
+
+
+def simulate(pset="seed", road_spec=DEFAULT_ROAD, runs=RUNS, progress=True, config=None):
+    params = load_params(pset)
+    road = from_spec(road_spec)
+    cfg = config or design.controller_config(params)
+    results, mets = {}, {}
+    for run in runs:
+        res = closed_loop(params, road, run, None if run == "passive" else cfg, progress=progress)
+        results[run] = res
+        mets[run] = run_metrics(params, res)
+    return params, road, cfg, results, mets
+
+
+def road_info(road):
+    return dict(spec=road.spec, dt=road.dt, duration_s=len(road) * road.dt,
+                rms_height=metrics.rms(road.zr - np.mean(road.zr)),
+                rms_velocity=metrics.rms(road.zr_dot))
+
+
+def summary(pset, road, cfg, mets):
+    pas = mets.get("passive")
+    out = {"road": road_info(road), "params": pset, "runs": mets,
+           "controller": {k: cfg[k] for k in design.CONFIG_KEYS},
+           "design": cfg.get("design"), "rho": cfg.get("rho")}
+    if pas:
+        rel = {}
+        for run, m in mets.items():
+            if run == "passive":
+                continue
+            rel[run] = {k: m[k] / pas[k] - 1.0 for k in
+                        ("rms_sprung_accel", "rms_susp_travel", "rms_tire_deflection")}
+        out["relative_to_passive"] = rel
+        if "lqr_ideal" in rel:
+            li = rel["lqr_ideal"]
+            out["lqr_target"] = {"accel_reduction": -li["rms_sprung_accel"],
+                                 "tyre_increase": li["rms_tire_deflection"],
+                                 "met": bool(-li["rms_sprung_accel"] >= 0.15
+                                             and li["rms_tire_deflection"] <= 0.15)}
+    return out
+
+
+def table(summ) -> str:
+    mets = summ["runs"]
+    pas = mets.get("passive")
+    hdr = (f"{'run':<18s}{'accel m/s2':>11s}{'  vs pas':>8s}{'travel mm':>11s}{'tyre mm':>9s}"
+           f"{'  vs pas':>8s}{'F err N':>9s}{'F err rel':>10s}{'unclip N':>10s}{'sat %':>7s}")
+    lines = [f"params={summ['params']}  road={summ['road']['spec']}", hdr, "-" * len(hdr)]
+
+    for run, m in mets.items():
+        da = (m["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1) * 100 if pas else float("nan")
+        dt = (m["rms_tire_deflection"] / pas["rms_tire_deflection"] - 1) * 100 if pas else float("nan")
+        fe = m["rms_force_error"]
+        fr = m["rms_force_error_rel"]
+        fu = m["rms_force_error_unclipped"]
+        lines.append(
+            f"{run:<18s}{m['rms_sprung_accel']:11.3f}{da:+7.1f}%{1e3 * m['rms_susp_travel']:11.2f}"
+            f"{1e3 * m['rms_tire_deflection']:9.3f}{dt:+7.1f}%"
+            + (f"{fe:9.1f}" if fe is not None else f"{'-':>9s}")
+            + (f"{100 * fr:9.1f}%" if fr is not None else f"{'-':>10s}")
+            + (f"{fu:10.1f}" if fu is not None else f"{'-':>10s}")
+            + f"{100 * m['saturation_share']:7.1f}")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------ plots
+def plots(outdir, params, road, cfg, results, mets):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy import signal
+
+    outdir = Path(outdir)
+    files = []
+    A, B, L = design._abl(params.vehicle)
+    K = np.asarray(cfg["K"])
+    f = np.logspace(-1, math.log10(60), 400)
+    w = 2 * np.pi * f
+
+    def fr(Kx):
+        Acl = A - B @ Kx.reshape(1, 4)
+        Ca = A[1:2] - B[1, 0] * Kx.reshape(1, 4)
+        out_a, out_t = [], []
+        for wi in w:
+            X = np.linalg.solve(1j * wi * np.eye(4) - Acl, L)   # per unit road velocity
+            # per unit road displacement: zr' = j w zr
+            out_a.append(abs((Ca @ X)[0, 0] * 1j * wi))
+            out_t.append(abs(X[2, 0] * 1j * wi))
+        return np.array(out_a), np.array(out_t)
+
+    pa, pt = fr(np.zeros(4))
+    aa, at = fr(K)
+    fs = 1.0 / road.dt
+    nper = 2048
+    colors = {"passive": "k", "lqr_ideal": "C0", "open_loop": "C3", "tdc": "C2"}
+    fig, ax = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
+    ax[0].loglog(f, pa, "k-", lw=2, label="passive (linear model)")
+    ax[0].loglog(f, aa, "C0-", lw=2, label="LQR ideal force (linear model)")
+    ax[1].loglog(f, pt, "k-", lw=2, label="passive (linear model)")
+    ax[1].loglog(f, at, "C0-", lw=2, label="LQR ideal force (linear model)")
+    for run, res in results.items():
+        zr = road.zr - np.mean(road.zr)
+        fw, pxx = signal.welch(zr, fs, nperseg=nper)
+        _, pxa = signal.csd(zr, res["accel"], fs, nperseg=nper)
+        _, pxt = signal.csd(zr, res["x"][1:, 2], fs, nperseg=nper)
+        sel = (fw > 0.3) & (fw <= 57)
+        ax[0].loglog(fw[sel], np.abs(pxa[sel] / pxx[sel]), "--", color=colors.get(run, None),
+                     lw=1, label=f"{run} (sim, Welch H1)")
+        ax[1].loglog(fw[sel], np.abs(pxt[sel] / pxx[sel]), "--", color=colors.get(run, None),
+                     lw=1, label=f"{run} (sim, Welch H1)")
+    ax[0].set_ylabel("|zs''/zr|  (1/s^2)")
+    ax[0].set_title(f"Sprung acceleration per road height  ({params.name}, {road.spec})")
+    ax[1].set_ylabel("|(zu-zr)/zr|")
+    ax[1].set_title("Tyre deflection per road height")
+    ax[1].set_xlabel("frequency (Hz)")
+    for a in ax:
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    p = outdir / "frequency_response.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    files.append(p)
+
+    # force tracking
+    t0, t1 = 2.0, 2.5
+    fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for i, run in enumerate(("open_loop", "tdc")):
+        if run not in results:
+            continue
+        res = results[run]
+        t = res["t"]
+        n = len(res["r"])
+        sel = (t[:n] >= t0) & (t[:n] < t1)
+        vrel = res["x"][:n, 1] - res["x"][:n, 3]
+        lo, hi = metrics.reachable_force(params.actuator, res["F"][:n], vrel, road.dt)
+        rc = np.clip(res["r"], lo, hi)
+        ax[i].plot(t[:n][sel] + road.dt, res["r"][sel], "C0-", lw=1, label="reference r(k) (drawn at k+1)")
+        ax[i].plot(t[:n][sel] + road.dt, rc[sel], "C1:", lw=1.2, label="r clipped to reachable")
+        ax[i].plot(t[1:n + 1][sel], res["F"][1:n + 1][sel], "C3-", lw=1, label="actuator force F(k+1)")
+        m = mets[run]
+        ax[i].set_title(f"{run}: RMS error {m['rms_force_error']:.0f} N "
+                        f"({100 * m['rms_force_error_rel']:.0f} % of clipped ref), "
+                        f"saturation {100 * m['saturation_share']:.0f} %")
+        ax[i].set_ylabel("force (N)")
+        ax[i].legend(fontsize=7, loc="upper right")
+        ax[i].grid(alpha=0.3)
+    ax[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    p = outdir / "force_tracking.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    files.append(p)
+
+    # time traces
+    t0, t1 = 2.0, 4.0
+    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    for run, res in results.items():
+        t = res["t"][1:]
+        sel = (t >= t0) & (t < t1)
+        c = colors.get(run)
+        ax[0].plot(t[sel], res["accel"][sel], color=c, lw=0.8, label=run)
+        ax[1].plot(t[sel], 1e3 * res["x"][1:, 0][sel], color=c, lw=0.8, label=run)
+        ax[2].plot(t[sel], 1e3 * res["x"][1:, 2][sel], color=c, lw=0.8, label=run)
+        if run != "passive":
+            ax[3].plot(t[sel], res["F"][1:][sel], color=c, lw=0.8, label=run)
+    for a, lab in zip(ax, ("sprung accel (m/s^2)", "susp travel (mm)", "tyre defl (mm)", "force (N)")):
+        a.set_ylabel(lab)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7, loc="upper right", ncol=4)
+    ax[-1].set_xlabel("t (s)")
+    ax[0].set_title(f"Time traces ({params.name}, {road.spec})")
+    fig.tight_layout()
+    p = outdir / "time_traces.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    files.append(p)
+    return files
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.sim", description=__doc__.split("\n")[0])
+    ap.add_argument("--params", default="seed")
+    ap.add_argument("--out", default="build/sim")
+    ap.add_argument("--road", default=DEFAULT_ROAD, help="road spec (plant_sim.roads.from_spec)")
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    ap.add_argument("--extra", action="store_true", help="also run LQR ideal with the force limit")
+    a = ap.parse_args(argv)
+    runs = RUNS + (("lqr_ideal_limited",) if a.extra else ())
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not a.quiet:
+        print(f"sim: params={a.params} road={a.road} -> {out}", file=sys.stderr)
+    params, road, cfg, results, mets = simulate(a.params, a.road, runs, progress=not a.quiet)
+    summ = summary(params.name, road, cfg, mets)
+    (out / "metrics.json").write_text(json.dumps(summ, indent=2, default=float) + "\n")
+    print(table(summ))
+    if "lqr_target" in summ:
+        t = summ["lqr_target"]
+        print(f"LQR target (ideal force: accel >= 15 % below passive, tyre <= 15 % above): "
+              f"{100 * t['accel_reduction']:.1f} % / {100 * t['tyre_increase']:+.1f} % -> "
+              f"{'met' if t['met'] else 'NOT met'}")
+    if not a.no_plots:
+        files = plots(out, params, road, cfg, results, mets)
+        print("plots: " + ", ".join(str(p) for p in files))
+    print(f"metrics: {out / 'metrics.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
