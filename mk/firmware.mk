@@ -62,19 +62,21 @@ test-vectors: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
 # ---- MISRA C:2012 (cppcheck misra addon) -----------------------------------------------------
 MISRA_PY   := $(firstword $(wildcard /usr/share/cppcheck/addons/misra.py /usr/lib/x86_64-linux-gnu/cppcheck/addons/misra.py))
 MISRA_SUPP := firmware/misra/suppressions.txt
+# 32-bit int like the Cortex-M target; no --inline-suppr: every deviation sits in MISRA_SUPP.
 MISRA_RUN   = cppcheck --quiet --error-exitcode=1 --std=c11 --language=c --platform=unix32 \
               --addon=$(FW_BUILD)/misra/misra.json --suppressions-list=$(MISRA_SUPP) \
-              --inline-suppr -D__GNUC__ $(CORE_INC) --cppcheck-build-dir=$(FW_BUILD)/misra/$(1) \
+              $(CORE_INC) --cppcheck-build-dir=$(FW_BUILD)/misra/$(1) \
               --template='{file}:{line}: {severity}: {id}: {message}'
 
+# The addon's rule texts are copyrighted and not shipped: findings print the rule number only.
 $(FW_BUILD)/misra/misra.json: mk/firmware.mk
 	@mkdir -p $(@D)
-	@echo '{"script": "$(MISRA_PY)", "args": ["--rule-texts=$(abspath firmware/misra/rule-texts.txt)"]}' > $@
+	@echo '{"script": "$(MISRA_PY)"}' > $@
 
 misra: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 	@test -n "$(MISRA_PY)" || { echo "misra: misra.py not found (cppcheck addons)"; exit 1; }
 	@mkdir -p $(FW_BUILD)/misra/core $(FW_BUILD)/misra/gen
-	$(call MISRA_RUN,core) $(CORE_SRCS)
+	$(call MISRA_RUN,core) --enable=warning,style,portability $(CORE_SRCS)
 	$(call MISRA_RUN,gen) $(GEN_SRCS)
 	@echo "misra: 0 unsuppressed findings in firmware/core and firmware/generated (deviations: firmware/misra/deviations.md)"
 

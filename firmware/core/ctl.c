@@ -9,7 +9,7 @@
 
 /* |bracket| clamp, Q16.16 N (2^22 N). Physical inputs stay below ~2^19 N; the clamp only keeps
  * g * bracket < 2^24 * 2^38 = 2^62 for every int input. */
-#define CTL_BRACKET_LIM ((fxp_acc_t)1 << 38)
+#define CTL_BRACKET_LIM (INT64_C(274877906944))   /* 2^38 */
 
 static fxp_acc_t clamp64(fxp_acc_t v, fxp_acc_t lim)
 {

@@ -11,8 +11,8 @@
 
 #define ECU_STATUS_EVERY_STEPS (10U)          /* ECU_Status period 10 ms */
 #define ECU_LATE_US            (1500U)        /* 1.5 periods */
-#define ECU_GAIN_MAX_Q16       (1 << 24)      /* 256 mV/N or 256 N per vcount */
-#define ECU_CT_MAX_Q16         (1 << 20)      /* 16 N per (1e-4 m/s) */
+#define ECU_GAIN_MAX_Q16       (16777216)     /* 2^24: 256 mV/N or 256 mV per vcount */
+#define ECU_CT_MAX_Q16         (1048576)      /* 2^20: 16 N per (1e-4 m/s) */
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
 #define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
 

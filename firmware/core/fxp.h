@@ -29,7 +29,7 @@ static inline int32_t fxp_sat32(fxp_acc_t v)
     if (v > (fxp_acc_t)INT32_MAX) {
         r = INT32_MAX;
     } else if (v < (fxp_acc_t)INT32_MIN) {
-        r = INT32_MIN;
+        r = (int32_t)INT32_MIN;
     } else {
         r = (int32_t)v;
     }
@@ -71,13 +71,16 @@ static inline fxp_acc_t fxp_rshift_round(fxp_acc_t v, uint8_t sh)
 {
     fxp_acc_t r = v;
     if (sh > 0U) {
-        const fxp_acc_t half = (fxp_acc_t)((uint64_t)1U << (sh - 1U));
-        const fxp_acc_t t = v + half;
+        const uint8_t sh1 = (uint8_t)(sh - 1U);
+        const uint64_t half_u = (uint64_t)1U << sh1;
+        const fxp_acc_t t = v + (fxp_acc_t)half_u;
         if (t >= 0) {
-            r = (fxp_acc_t)((uint64_t)t >> sh);
+            const uint64_t q = (uint64_t)t >> sh;
+            r = (fxp_acc_t)q;
         } else {
-            /* floor(t / 2^sh) = -ceil(-t / 2^sh) = -(((-t) - 1) >> sh) - 1, all in range */
-            r = -(fxp_acc_t)((uint64_t)(-(t + 1)) >> sh) - 1;
+            /* floor(t / 2^sh) = -(((-t) - 1) >> sh) - 1: every operand stays in range */
+            const uint64_t q = (uint64_t)(-(t + 1)) >> sh;
+            r = -(fxp_acc_t)q - 1;
         }
     }
     return r;

@@ -20,8 +20,7 @@ static const ecu_rx_policy_t rx_table[ECU_RX_ROWS] = {
       (uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID, 1000U, 3500U, 3U }
 };
 
-/* Per-row fault bits: [row] = {timeout, sensor}. */
-static const uint16_t rx_timeout_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_TIMEOUT, ECU_FAULT_ACT_TIMEOUT };
+/* Per-row sensor-fault bit (the timeout bits live in rx_inputs_valid). */
 static const uint16_t rx_sensor_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_SENSOR, ECU_FAULT_ACT_SENSOR };
 
 const ecu_rx_policy_t *ecu_rx_table(uint8_t *rows)
@@ -182,6 +181,7 @@ ecu_rx_result_t ecu_receive(ecu_t *ecu, const ecu_frame_t *frame, uint32_t now_u
 
 bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us)
 {
+    static const uint16_t rx_timeout_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_TIMEOUT, ECU_FAULT_ACT_TIMEOUT };
     bool ok = true;
     for (uint8_t i = 0U; i < (uint8_t)ECU_RX_ROWS; i++) {
         ecu_rx_state_t *st = &ecu->rx[i];
