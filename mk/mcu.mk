@@ -97,8 +97,7 @@ PIL_ELF      := $(PIL_OUT)/pil-mps2-an386.elf
 PIL_HOST     := $(PIL_OUT)/pil-host
 PIL_VECTORS  := $(sort $(wildcard tests/vectors/*.csv))
 PIL_HOST_CFLAGS := $(FW_WARN) -O2 $(MCU_INC)
-PIL_QEMU := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none \
-            -semihosting-config enable=on,target=native -icount shift=0
+PIL_QEMU := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -icount shift=0
 
 $(PIL_OUT)/arm/%.o: $(MCU_DIR)/pil/%.c | $(MCU_GEN_DEPS)
 	@mkdir -p $(@D)

@@ -1,0 +1,303 @@
+/*
+ * vector_runner.c - see vector_runner.h. Harness code: may use double for parsing the CSV (both
+ * targets parse with a correctly rounded strtod and round with IEEE-754 double arithmetic, so
+ * the integer CAN counts fed to the core are identical); the core itself sees only frames.
+ */
+#include <stdlib.h>
+#include <string.h>
+#include "vector_runner.h"
+#include "ecu.h"
+#include "crc8.h"
+#include "ctl_config.h"
+#include "suspension.h"
+
+#define VR_LINE_MAX 512
+
+typedef struct {
+    uint32_t n;
+    uint64_t sum;
+    uint32_t max;
+    uint32_t max_k;
+} vr_stat_t;
+
+typedef struct {
+    ecu_t ecu;
+    ecu_config_t cfg;
+    uint16_t id_chs;
+    uint16_t id_act;
+    vr_stat_t t_all;       /* receive x2 + step, every step */
+    vr_stat_t t_active;    /* same, steps in ACTIVE (LQR + TDC actually computed) */
+    vr_stat_t t_step;      /* ecu_step alone, ACTIVE */
+    uint32_t overhead;
+} vr_ctx_t;
+
+static void stat_add(vr_stat_t *s, uint32_t v, uint32_t k)
+{
+    s->n++;
+    s->sum += v;
+    if (v > s->max) {
+        s->max = v;
+        s->max_k = k;
+    }
+}
+
+static uint32_t clk_now(const vr_timing_t *t)
+{
+    return ((t != NULL) && (t->clock != NULL)) ? t->clock() : 0U;
+}
+
+static uint32_t clk_delta(const vr_timing_t *t, uint32_t a, uint32_t b, uint32_t overhead)
+{
+    uint32_t d = 0U;
+    if ((t != NULL) && (t->clock != NULL)) {
+        d = (t->clock_down != 0) ? ((a - b) & t->clock_mask) : ((b - a) & t->clock_mask);
+        d = (d > overhead) ? (d - overhead) : 0U;
+    }
+    return d;
+}
+
+static int ctx_init(vr_ctx_t *c, int open_loop, FILE *out, const vr_timing_t *t)
+{
+    static const ecu_config_t base = CTL_CONFIG_INIT;
+    memset(c, 0, sizeof(*c));
+    c->cfg = base;
+    if (open_loop >= 0) {
+        c->cfg.mode = (uint8_t)((open_loop != 0) ? ECU_MODE_OPEN_LOOP : ECU_MODE_TDC);
+    }
+    const ecu_status_t st = ecu_init(&c->ecu, &c->cfg);
+    uint8_t rows = 0U;
+    const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
+    c->id_chs = (uint16_t)tab[ECU_RX_CHASSIS].data_id;
+    c->id_act = (uint16_t)tab[ECU_RX_ACTUATOR].data_id;
+    if ((t != NULL) && (t->clock != NULL)) {
+        const uint32_t a = t->clock();
+        const uint32_t b = t->clock();
+        c->overhead = clk_delta(t, a, b, 0U);
+    }
+    fprintf(out, "# config params=%s mode=%u init=%d\n", CTL_PARAMS_NAME, (unsigned)c->cfg.mode, (int)st);
+    return (st == ECU_OK) ? 0 : 1;
+}
+
+static void make_chassis(const vr_ctx_t *c, ecu_frame_t *f, uint8_t counter, const int16_t x[3])
+{
+    struct suspension_plant_chassis_t m;
+    (void)suspension_plant_chassis_init(&m);
+    m.chs_counter = (uint8_t)(counter & 0xFU);
+    m.chs_susp_defl = x[0];
+    m.chs_body_vel = x[1];
+    m.chs_tire_defl = x[2];
+    f->id = SUSPENSION_PLANT_CHASSIS_FRAME_ID;
+    f->dlc = SUSPENSION_PLANT_CHASSIS_LENGTH;
+    (void)suspension_plant_chassis_pack(f->data, &m, sizeof(f->data));
+    f->data[0] = ecu_crc8_e2e(c->id_chs, &f->data[1], (uint8_t)(f->dlc - 1U));
+}
+
+static void make_actuator(const vr_ctx_t *c, ecu_frame_t *f, uint8_t counter, int16_t x4, int16_t force)
+{
+    struct suspension_plant_actuator_t m;
+    (void)suspension_plant_actuator_init(&m);
+    m.act_counter = (uint8_t)(counter & 0xFU);
+    m.act_wheel_vel = x4;
+    m.act_force = force;
+    f->id = SUSPENSION_PLANT_ACTUATOR_FRAME_ID;
+    f->dlc = SUSPENSION_PLANT_ACTUATOR_LENGTH;
+    (void)suspension_plant_actuator_pack(f->data, &m, sizeof(f->data));
+    f->data[0] = ecu_crc8_e2e(c->id_act, &f->data[1], (uint8_t)(f->dlc - 1U));
+}
+
+/* One step: the frames given (NULL = not sent this period), then ecu_step; print everything. */
+static void run_step(vr_ctx_t *c, uint32_t k, const ecu_frame_t *chs, const ecu_frame_t *act,
+                     FILE *out, const vr_timing_t *t)
+{
+    const uint32_t now = 1000U * k;
+    ecu_frame_t tx[ECU_TX_MAX];
+    const int was_active = (ecu_state(&c->ecu) == (uint8_t)ECU_STATE_ACTIVE);
+    const uint32_t t0 = clk_now(t);
+    int r1 = -1;
+    int r2 = -1;
+    if (chs != NULL) {
+        r1 = (int)ecu_receive(&c->ecu, chs, now);
+    }
+    if (act != NULL) {
+        r2 = (int)ecu_receive(&c->ecu, act, now);
+    }
+    const uint32_t t1 = clk_now(t);
+    const uint8_t n = ecu_step(&c->ecu, now, tx, (uint8_t)ECU_TX_MAX);
+    const uint32_t t2 = clk_now(t);
+    if ((t != NULL) && (t->clock != NULL)) {
+        const uint32_t all = clk_delta(t, t0, t2, 2U * c->overhead);
+        stat_add(&c->t_all, all, k);
+        if (was_active && (ecu_state(&c->ecu) == (uint8_t)ECU_STATE_ACTIVE)) {
+            stat_add(&c->t_active, all, k);
+            stat_add(&c->t_step, clk_delta(t, t1, t2, c->overhead), k);
+        }
+    }
+    fprintf(out, "%lu,%d,%d,%u,%ld,%ld,%d,%u", (unsigned long)k, r1, r2, (unsigned)ecu_state(&c->ecu),
+            (long)ecu_force_ref_q16_n(&c->ecu), (long)ecu_valve_q16_mv(&c->ecu),
+            (int)ecu_valve_mv(&c->ecu), (unsigned)ecu_fault_flags(&c->ecu));
+    for (uint8_t i = 0U; i < n; i++) {
+        fprintf(out, ",%03lx:", (unsigned long)tx[i].id);
+        for (uint8_t j = 0U; j < tx[i].dlc; j++) {
+            fprintf(out, "%02x", (unsigned)tx[i].data[j]);
+        }
+    }
+    fputc('\n', out);
+}
+
+static void print_stat(FILE *out, const char *name, const vr_stat_t *s)
+{
+    if (s->n > 0U) {
+        fprintf(out, "#t %s n=%lu sum=%llu mean=%lu max=%lu at_k=%lu (SysTick ticks)\n", name, (unsigned long)s->n, (unsigned long long)s->sum,
+                (unsigned long)(s->sum / s->n), (unsigned long)s->max, (unsigned long)s->max_k);
+    }
+}
+
+static void finish(vr_ctx_t *c, FILE *out, const vr_timing_t *t)
+{
+    if ((t != NULL) && (t->clock != NULL)) {
+        fprintf(out, "#t overhead=%lu\n", (unsigned long)c->overhead);
+        print_stat(out, "rx2+step", &c->t_all);
+        print_stat(out, "rx2+step_active", &c->t_active);
+        print_stat(out, "step_active", &c->t_step);
+    }
+}
+
+static int16_t to_counts(const char *s, double scale, int *ok)
+{
+    char *end = NULL;
+    const double v = strtod(s, &end);
+    if ((end == s) || (end == NULL)) {
+        *ok = 0;
+    }
+    const double q = v / scale;
+    double r = (q >= 0.0) ? (q + 0.5) : (q - 0.5);
+    if (r > 32767.0) {
+        r = 32767.0;
+    } else if (r < -32768.0) {
+        r = -32768.0;
+    } else {
+        /* in range */
+    }
+    return (int16_t)(long)r;   /* truncation toward zero of q +/- 0.5: round half away */
+}
+
+int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing)
+{
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        fprintf(out, "# cannot open %s\n", path);
+        return 2;
+    }
+    char line[VR_LINE_MAX];
+    int open_loop = -1;
+    int rc = 0;
+    int started = 0;
+    static vr_ctx_t s_ctx;
+    vr_ctx_t *c = &s_ctx;
+    const char *base = strrchr(path, '/');
+    fprintf(out, "# vector %s\n", (base != NULL) ? (base + 1) : path);
+    uint32_t rows = 0U;
+    while (fgets(line, (int)sizeof(line), f) != NULL) {
+        if (line[0] == '#') {
+            if (strstr(line, "mode=open_loop") != NULL) {
+                open_loop = 1;
+            } else if (strstr(line, "mode=tdc") != NULL) {
+                open_loop = 0;
+            } else {
+                /* other comment */
+            }
+            continue;
+        }
+        if ((line[0] == 'k') || (line[0] == '\n') || (line[0] == '\r')) {
+            continue;                          /* header */
+        }
+        if (!started) {
+            rc = ctx_init(c, open_loop, out, timing);
+            started = 1;
+            if (rc != 0) {
+                break;
+            }
+        }
+        char *fld[8];
+        int nf = 0;
+        char *p = line;
+        while ((nf < 8) && (p != NULL)) {
+            fld[nf] = p;
+            nf++;
+            p = strchr(p, ',');
+            if (p != NULL) {
+                *p = '\0';
+                p++;
+            }
+        }
+        if (nf < 6) {
+            fprintf(out, "# bad row %lu\n", (unsigned long)rows);
+            rc = 4;
+            break;
+        }
+        int ok = 1;
+        const long k = strtol(fld[0], NULL, 10);
+        const int16_t xc[3] = { to_counts(fld[1], 1e-5, &ok), to_counts(fld[2], 1e-4, &ok),
+                                to_counts(fld[3], 1e-6, &ok) };
+        const int16_t x4 = to_counts(fld[4], 2e-4, &ok);
+        const int16_t fc = to_counts(fld[5], 1.0, &ok);
+        if (!ok || (k < 0)) {
+            fprintf(out, "# bad number in row %lu\n", (unsigned long)rows);
+            rc = 4;
+            break;
+        }
+        ecu_frame_t chs;
+        ecu_frame_t act;
+        make_chassis(c, &chs, (uint8_t)((uint32_t)k & 0xFU), xc);
+        make_actuator(c, &act, (uint8_t)((uint32_t)k & 0xFU), x4, fc);
+        run_step(c, (uint32_t)k, &chs, &act, out, timing);
+        rows++;
+    }
+    if (started && (rc == 0)) {
+        finish(c, out, timing);
+    }
+    fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)rows, rc);
+    fclose(f);
+    return rc;
+}
+
+/* Triangle wave in [-amp, amp] with the given period, integer only. */
+static int16_t tri(uint32_t k, uint32_t period, int32_t amp)
+{
+    const uint32_t ph = k % period;
+    const int32_t half = (int32_t)(period / 2U);
+    const int32_t p = (int32_t)ph;
+    const int32_t v = (p < half) ? (-amp + ((2 * amp * p) / half)) : (amp - ((2 * amp * (p - half)) / half));
+    return (int16_t)v;
+}
+
+int vr_run_synthetic(FILE *out, const vr_timing_t *timing)
+{
+    static vr_ctx_t c;
+    int rc = ctx_init(&c, -1, out, timing);
+    fprintf(out, "# vector synthetic (integer scenario)\n");
+    const uint32_t steps = 4000U;
+    for (uint32_t k = 0U; (k < steps) && (rc == 0); k++) {
+        const int32_t big = ((k >= 2500U) && (k < 2700U)) ? 3 : 1;   /* saturation episode */
+        const int16_t xc[3] = { tri(k, 400U, 2500 * big), tri(k + 100U, 250U, 6000 * big),
+                                tri(k, 90U, 6000 * big) };
+        const int16_t x4 = tri(k + 30U, 60U, 8000 * big);
+        const int16_t fc = tri(k, 150U, 600);
+        ecu_frame_t chs;
+        ecu_frame_t act;
+        uint8_t ctr = (uint8_t)(k & 0xFU);
+        if ((k >= 2000U) && (k < 2003U)) {
+            ctr = (uint8_t)((k + 7U) & 0xFU);                         /* counter jump */
+        }
+        make_chassis(&c, &chs, ctr, xc);
+        make_actuator(&c, &act, (uint8_t)(k & 0xFU), x4, fc);
+        if ((k % 997U) == 500U) {
+            chs.data[0] ^= 0x5AU;                                     /* bad CRC */
+        }
+        const int drop_act = ((k >= 1500U) && (k < 1560U)) ? 1 : 0;    /* dropout -> fail-safe */
+        run_step(&c, k, &chs, (drop_act != 0) ? NULL : &act, out, timing);
+    }
+    finish(&c, out, timing);
+    fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)steps, rc);
+    return rc;
+}

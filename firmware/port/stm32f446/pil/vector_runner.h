@@ -1,0 +1,34 @@
+/*
+ * vector_runner.h - drives the portable core with golden-vector inputs and prints every output
+ * bit of every step. The SAME source runs on the host (pil_host.c, gcc) and on the emulated
+ * Cortex-M4 (pil_arm.c, qemu mps2-an386 + semihosting), so the two outputs can be compared
+ * byte for byte (tools/pil.sh). Not part of the flash image.
+ *
+ * Output, one line per step:  k,state,r_q16,u_q16,valve_mv,fault_flags,<tx frames as id:hex>
+ * Lines starting with "#t " carry timing (ARM only) and are excluded from the comparison;
+ * all other "#" lines (vector names, summaries) are compared too.
+ */
+#ifndef VECTOR_RUNNER_H
+#define VECTOR_RUNNER_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+/* Optional cycle counter (ARM: SysTick). NULL on the host. Returns a free-running count. */
+typedef uint32_t (*vr_clock_fn)(void);
+
+typedef struct {
+    vr_clock_fn clock;            /* NULL: no timing */
+    uint32_t clock_mask;          /* counter width mask (SysTick: 0xFFFFFF) */
+    int clock_down;               /* 1: counter counts down */
+    uint32_t units_per_insn_div;  /* informative only, printed with the timing lines */
+} vr_timing_t;
+
+/* Run one golden-vector CSV (docs/control-law.md format). Returns 0 on success. */
+int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing);
+
+/* Run the built-in integer scenario (no vectors needed): ramps, saturation, bad CRC, counter
+ * jump, actuator dropout (DEGRADED -> FAILSAFE -> requalification). Returns 0 on success. */
+int vr_run_synthetic(FILE *out, const vr_timing_t *timing);
+
+#endif /* VECTOR_RUNNER_H */

@@ -1,0 +1,41 @@
+#!/usr/bin/env python3
+"""Cycle estimate of one control step on the Cortex-M4 from the PIL run's SysTick counts.
+
+qemu -icount shift=0 retires one instruction per virtual ns; the mps2-an386 SysTick runs at
+25 MHz, i.e. one tick per 40 instructions (the harness re-measures this with a calibrated
+loop: "#t calibration"). Instruction counts are exact to +/-1 tick per measurement.
+Cycles on a real STM32F446 differ from instructions by the CPI: Cortex-M4 executes most ALU
+ops in 1 cycle, loads 2, taken branches 2-4 (flash at 5 wait states is hidden by the ART
+accelerator's 128-bit prefetch and 1 KiB I-cache for a loop this small). We report the load
+for CPI = 1.0 (ideal), 1.5 (typical for branchy integer code) and 2.0 (pessimistic).
+"""
+import re
+import sys
+
+F_CPU = 180e6
+PERIOD = 1e-3
+
+text = open(sys.argv[1]).read()
+cal = re.search(r"calibration insns=(\d+) ticks=(\d+)", text)
+ipt = int(cal.group(1)) / int(cal.group(2)) if cal else 40.0
+best = {}
+for block in text.split("== ")[1:]:
+    name = block.split("\n", 1)[0].strip()
+    for m in re.finditer(r"#t (\S+) n=(\d+) sum=(\d+) mean=\d+ max=(\d+) at_k=(\d+)", block):
+        what, n, s, mx, k = m.group(1), int(m.group(2)), int(m.group(3)), int(m.group(4)), m.group(5)
+        mean_i, max_i = s / n * ipt, mx * ipt
+        print(f"pil cycles: {name:>12s} {what:<16s} mean {mean_i:6.0f} insns, max {max_i:5.0f} (+/-{ipt:.0f}) insns at k={k}")
+        if what == "rx2+step_active":
+            cur = best.get("max", (0, ""))
+            if max_i > cur[0]:
+                best["max"] = (max_i, name)
+            best.setdefault("means", []).append(mean_i)
+if "max" in best:
+    mx, name = best["max"]
+    mx += ipt  # round the max up by one tick of resolution
+    mean = max(best["means"])
+    print(f"pil cycles: instructions per tick {ipt:.2f} (calibrated)")
+    print(f"pil cycles: control step (2 frames validated + LQR + TDC + pack): worst {mx:.0f} insns ({name}), mean {mean:.0f}")
+    for cpi in (1.0, 1.5, 2.0):
+        c = mx * cpi
+        print(f"pil cycles:   CPI {cpi:.1f}: {c:6.0f} cycles = {c / F_CPU * 1e6:5.2f} us = {100 * c / (F_CPU * PERIOD):5.2f} % CPU at 1 kHz / 180 MHz")
