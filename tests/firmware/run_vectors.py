@@ -1,0 +1,90 @@
+"""Golden-vector test driver (`make test-vectors`).
+
+For every vector (tests/vectors/*.csv from the design, tests/firmware/vectors/*.csv self-made),
+read `# params=<set> mode=<tdc|open_loop>` from the first line, build the float controller config
+(plant_sim.design.controller_config, or a committed JSON config when params=@path), write its
+fixed-point header with plant_sim.cheader, compile tests/firmware/vector_check.c against it and
+replay the vector. Fails when any vector exceeds the tolerance or when no vector exists.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from plant_sim.cheader import write_header  # noqa: E402
+
+WARN = ["-std=c11", "-Wall", "-Wextra", "-Wconversion", "-Wsign-conversion", "-Wshadow", "-Werror"]
+
+
+def header_line(path: Path) -> tuple[str, str]:
+    first = path.open().readline()
+    m = re.match(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)", first)
+    if not m:
+        raise SystemExit(f"{path}: first line must be '# params=<set> mode=<tdc|open_loop>', got {first!r}")
+    return m.group(1), m.group(2)
+
+
+def config_for(params: str, mode: str, vector: Path) -> dict:
+    if params.startswith("@"):
+        cfg = json.loads((vector.parent / params[1:]).read_text())
+        cfg["mode"] = mode
+        return cfg
+    from plant_sim.design import controller_config
+    return controller_config(params, mode=mode)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True)
+    ap.add_argument("--cc", default="gcc")
+    a = ap.parse_args()
+    build = Path(a.build)
+    vectors = sorted((ROOT / "tests/vectors").glob("*.csv")) + sorted((ROOT / "tests/firmware/vectors").glob("*.csv"))
+    if not vectors:
+        print("test-vectors: no vectors found")
+        return 1
+    srcs = [str(p) for p in sorted((ROOT / "firmware/core").glob("*.c"))] + [str(ROOT / "firmware/generated/suspension.c")]
+    built: dict[tuple[str, str], Path] = {}
+    failed = 0
+    for v in vectors:
+        params, mode = header_line(v)
+        key = (params, mode)
+        if key not in built:
+            tag = re.sub(r"[^A-Za-z0-9_]", "_", f"{params}_{mode}")
+            d = build / tag
+            d.mkdir(parents=True, exist_ok=True)
+            write_header(config_for(params, mode, v), d / "ctl_config.h")
+            exe = d / "vector_check"
+            cmd = [a.cc, *WARN, "-O2", f"-I{d}", f"-I{ROOT}/firmware/core", f"-I{ROOT}/firmware/generated",
+                   "-o", str(exe), str(ROOT / "tests/firmware/vector_check.c"), *srcs, "-lm"]
+            subprocess.run(cmd, check=True)
+            built[key] = exe
+        r = subprocess.run([str(built[key]), str(v.relative_to(ROOT))], cwd=ROOT)
+        failed += r.returncode != 0
+    # the comparison must be able to fail: the first vector with one u perturbed by 12 mV
+    v = vectors[0]
+    lines = v.read_text().splitlines(keepends=True)
+    cols = lines[10].rstrip("\n").split(",")
+    cols[7] = repr(float(cols[7]) + 0.012)
+    lines[10] = ",".join(cols) + "\n"
+    bad = build / "perturbed.csv"
+    bad.write_text("".join(lines))
+    r = subprocess.run([str(built[header_line(v)]), str(bad)], capture_output=True, text=True)
+    if r.returncode == 0:
+        print("test-vectors: FAILED, a vector perturbed by 12 mV passed")
+        failed += 1
+    else:
+        print("test-vectors: a vector perturbed by 12 mV is rejected (as it must be)")
+    print(f"test-vectors: {len(vectors) - failed}/{len(vectors)} vectors within tolerance")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
