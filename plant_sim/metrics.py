@@ -9,10 +9,12 @@ Force-tracking error (the definition issue 4 asks for, used by `make sim` and `m
     period (the next sample);
   * [F_lo(k), F_hi(k)] is what the actuator can deliver at that instant: the force reached at the
     end of the period with the valve held fully open (-v_max / +v_max) for the whole period,
-    starting from the force F(k) and with the piston velocity vrel(k) held, integrated on the
-    nonlinear actuator model (orifice law eq 5, continuity eq 6 with leakage, relief limit) by
-    `reachable_force`. A reference outside that band cannot be met by any command, so it is not
-    counted as a tracking error; whatever the controller loses inside the band is.
+    starting from the force F(k), with the piston velocity moving linearly from vrel(k) to
+    vrel(k+1) (as the suspension actually moved; the valve cannot change that within one period),
+    integrated on the nonlinear actuator model (orifice law eq 5, continuity eq 6 with leakage,
+    relief limit) by `reachable_force`. A reference outside that band cannot be met by any
+    command, so it is not counted as a tracking error; whatever the controller loses inside the
+    band is.
   * reported beside it: the same error against the unclipped reference (r(k) vs F(k+1)) and the
     undelayed one (r(k) vs F(k), the force at the instant the reference is issued), and
     rms_force_error_rel = RMS(e) / RMS(r_c).
@@ -36,11 +38,11 @@ def _get(obj, key):
     return obj[key] if isinstance(obj, dict) else getattr(obj, key)
 
 
-def reachable_force(act, F, vrel, T=1e-3, substeps=8):
+def reachable_force(act, F, vrel, T=1e-3, substeps=8, vrel_end=None):
     """(F_lo, F_hi) arrays: force after one period T with the valve at -v_max / +v_max, from force
-    F and piston velocity vrel (held), on the nonlinear actuator of plant_sim.actuator
-    (q = kv xv sqrt(Ps - sgn(xv) Pl), dPl/dt = 4beta/V (q - L Pl - Ap kas vrel), |Pl| <= p_relief).
-    RK4 with `substeps` sub-steps; vectorised over F and vrel."""
+    F and piston velocity vrel (held, or moving linearly to vrel_end), on the nonlinear actuator of
+    plant_sim.actuator (q = kv xv sqrt(Ps - sgn(xv) Pl), dPl/dt = 4beta/V (q - L Pl - Ap kas vrel),
+    |Pl| <= p_relief). RK4 with `substeps` sub-steps; vectorised over F and vrel."""
     Ap, Ps, P0 = float(_get(act, "Ap")), float(_get(act, "Ps")), float(_get(act, "P0"))
     kv = float(_get(act, "kq")) / math.sqrt(Ps - P0)
     kP = 4.0 * float(_get(act, "beta")) / float(_get(act, "V"))
@@ -50,39 +52,42 @@ def reachable_force(act, F, vrel, T=1e-3, substeps=8):
         isinstance(act, dict) and "p_relief" in act) else Ps
     xv_max = float(_get(act, "ksv")) * float(_get(act, "ka")) * float(_get(act, "v_max"))
     F = np.asarray(F, float)
-    vrel = np.broadcast_to(np.asarray(vrel, float), F.shape)
+    v0 = np.broadcast_to(np.asarray(vrel, float), F.shape)
+    v1 = v0 if vrel_end is None else np.broadcast_to(np.asarray(vrel_end, float), F.shape)
     h = T / substeps
     out = []
     for xv in (-xv_max, xv_max):
         sg = 1.0 if xv >= 0 else -1.0
         P = np.clip(F / Ap, -p_rel, p_rel)
 
-        def f(P):
-            return kP * (kv * xv * np.sqrt(np.maximum(Ps - sg * P, 0.0)) - leak * P - pist * vrel)
+        def f(P, s):
+            vr = v0 + (v1 - v0) * s
+            return kP * (kv * xv * np.sqrt(np.maximum(Ps - sg * P, 0.0)) - leak * P - pist * vr)
 
-        for _ in range(substeps):
-            k1 = f(P)
-            k2 = f(P + 0.5 * h * k1)
-            k3 = f(P + 0.5 * h * k2)
-            k4 = f(P + h * k3)
+        for i in range(substeps):
+            s0 = i / substeps
+            k1 = f(P, s0)
+            k2 = f(P + 0.5 * h * k1, s0 + 0.5 / substeps)
+            k3 = f(P + 0.5 * h * k2, s0 + 0.5 / substeps)
+            k4 = f(P + h * k3, s0 + 1.0 / substeps)
             P = np.clip(P + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4), -p_rel, p_rel)
         out.append(P * Ap)
     return out[0], out[1]
 
 
 def force_tracking(act, r, F, vrel, T=1e-3):
-    """Force-tracking metrics from per-period arrays r(k), F(k), vrel(k), k = 0..n (F has the
-    sample after the last reference, or the last reference is dropped). Returns a dict (SI)."""
+    """Force-tracking metrics from per-period arrays r(k), F(k), vrel(k), k = 0..n (F and vrel
+    have the sample after the last reference, or the last reference is dropped). Dict (SI)."""
     r = np.asarray(r, float)
     F = np.asarray(F, float)
     vrel = np.asarray(vrel, float)
-    n = min(len(r), len(F) - 1)
+    n = min(len(r), len(F) - 1, len(vrel) - 1)
     if n <= 0:
         return dict(rms_force_error=math.nan, rms_force_error_unclipped=math.nan,
                     rms_force_error_undelayed=math.nan, rms_force_error_rel=math.nan,
                     rms_force_ref_clipped=math.nan, reference_unreachable_share=math.nan)
-    r, F0, F1, v = r[:n], F[:n], F[1:n + 1], vrel[:n]
-    lo, hi = reachable_force(act, F0, v, T)
+    r, F0, F1 = r[:n], F[:n], F[1:n + 1]
+    lo, hi = reachable_force(act, F0, vrel[:n], T, vrel_end=vrel[1:n + 1])
     rc = np.clip(r, lo, hi)
     e = F1 - rc
     rrc = rms(rc)

@@ -148,6 +148,7 @@ def run_metrics(params, res):
         rms_valve_voltage=metrics.rms(res["u"]) if res["run"] in ("open_loop", "tdc") else None,
         max_abs_susp_travel=float(np.max(np.abs(x[:, 0]))),
         plant_events=res["events"],
+        sensor_clips={k: v for k, v in res["sensor_clips"].items() if v},
     )
     return m
 
@@ -285,7 +286,8 @@ def plots(outdir, params, road, cfg, results, mets):
         n = len(res["r"])
         sel = (t[:n] >= t0) & (t[:n] < t1)
         vrel = res["x"][:n, 1] - res["x"][:n, 3]
-        lo, hi = metrics.reachable_force(params.actuator, res["F"][:n], vrel, road.dt)
+        lo, hi = metrics.reachable_force(params.actuator, res["F"][:n], vrel, road.dt,
+                                         vrel_end=res["x"][1:n + 1, 1] - res["x"][1:n + 1, 3])
         rc = np.clip(res["r"], lo, hi)
         ax[i].plot(t[:n][sel] + road.dt, res["r"][sel], "C0-", lw=1, label="reference r(k) (drawn at k+1)")
         ax[i].plot(t[:n][sel] + road.dt, rc[sel], "C1:", lw=1.2, label="r clipped to reachable")
@@ -344,7 +346,14 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     if not a.quiet:
         print(f"sim: params={a.params} road={a.road} -> {out}", file=sys.stderr)
-    params, road, cfg, results, mets = simulate(a.params, a.road, runs, progress=not a.quiet)
+    import warnings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        params, road, cfg, results, mets = simulate(a.params, a.road, runs, progress=not a.quiet)
+    clipped = sorted({str(w.message).split(":")[0] for w in caught})
+    if clipped:
+        print("sim: sensor values clipped to their CAN signal range in some runs: "
+              + ", ".join(clipped) + " (counts in metrics.json runs.*.sensor_clips)", file=sys.stderr)
     summ = summary(params.name, road, cfg, mets)
     (out / "metrics.json").write_text(json.dumps(summ, indent=2, default=float) + "\n")
     print(table(summ))

@@ -1,0 +1,147 @@
+"""Golden vectors for the firmware core (docs/control-law.md, "Golden vectors").
+
+    python -m plant_sim.vectors --out tests/vectors [--params seed low_leak] [--check]
+
+Each vector is a closed-loop run of the float golden model (plant_sim.golden) on the nonlinear
+plant with the bus-quantised sensor measurements as inputs. The CSV holds exactly the decimal
+values the firmware parses (x1 %.5f, x2 %.4f, x3 %.6f, x4 %.4f m, m/s; F %.0f N: the DBC scales,
+so every value is an integer number of CAN counts), and the golden model was fed those very
+values, so the file is self-consistent to the last digit. r and u are printed with 10 significant
+digits.
+
+Scenarios (per parameter set, per mode tdc / open_loop):
+  drive       ISO 8608 class C, 20 m/s, 10 s, road seed 1 (the `make sim` drive)
+  bump        (1-cos) bump 5 cm x 2 m at 10 m/s, 2 s
+  step        car released at rest from 40 mm suspension deflection on a flat road, 1 s: a step of
+              the LQR force reference at k = 0 and the transient after it
+  saturation  10 cm x 1 m bump at 15 m/s then a 6 cm pothole, 3 s: force-reference clipping at
+              +/-F_lim and valve saturation at +/-v_max (anti-windup) episodes
+
+The vectors are committed (tests/vectors/*.csv): the firmware's reference must not move when the
+Python environment does, and a reviewer can read them. tests/python/test_vectors.py regenerates
+them into a temporary directory and requires identical bytes, so a change to the plant, sensors,
+design or golden model that alters them fails until they are regenerated with the command above.
+"""
+from __future__ import annotations
+
+import argparse
+import filecmp
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import design, roads
+from .params import load_params
+from .sim import SENSOR_SEED, closed_loop
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_OUT = ROOT / "tests" / "vectors"
+SETS = ("seed", "low_leak")
+MODES = ("tdc", "open_loop")
+
+
+def _road_saturation():
+    b = roads.bump(0.10, 1.0, 15.0, 3.0, start=0.3)
+    p = roads.pothole(0.06, 0.6, 15.0, 3.0, start=1.6)
+    zr = b.zr + p.zr
+    return roads.Road(t=b.t, zr=zr, zr_dot=b.zr_dot + p.zr_dot,
+                      spec="bump:0.1:1:15:3:0.3+pothole:0.06:0.6:15:3:1.6")
+
+
+SCENARIOS = {
+    "drive": (lambda: roads.from_spec("iso8608:C:20:10:1"), None),
+    "bump": (lambda: roads.from_spec("bump:0.05:2:10:2:0.3"), None),
+    "step": (lambda: roads.zero(1.0), [0.04, 0.0, 0.0, 0.0]),
+    "saturation": (_road_saturation, None),
+}
+
+FMT_X = ("{:.5f}", "{:.4f}", "{:.6f}", "{:.4f}")
+FMT_F = "{:.0f}"
+
+
+def _canon(fmt, v):
+    s = fmt.format(v)
+    if float(s) == 0.0:        # no "-0.00000": the firmware parses it fine, but keep files clean
+        s = fmt.format(0.0)
+    return s
+
+
+def round_inputs(x, F):
+    xs = [float(_canon(f, v)) for f, v in zip(FMT_X, x)]
+    return np.array(xs), float(_canon(FMT_F, F))
+
+
+def vector_rows(res):
+    n = len(res["r"])
+    xm, Fm, r, u = res["x_meas"], res["F_meas"], res["r"], res["u"]
+    for k in range(n):
+        yield ",".join([str(k)] + [_canon(f, v) for f, v in zip(FMT_X, xm[k])]
+                       + [_canon(FMT_F, Fm[k]), f"{r[k]:.10g}", f"{u[k]:.10g}"])
+
+
+def write_vector(path, pset, mode, scenario):
+    params = load_params(pset)
+    road_fn, x0 = SCENARIOS[scenario]
+    road = road_fn()
+    cfg = design.controller_config(params, mode=mode)
+    res = closed_loop(params, road, mode, cfg, sensor_seed=SENSOR_SEED, x0=x0,
+                      round_inputs=round_inputs)
+    with open(path, "w", newline="\n") as fh:
+        fh.write(f"# params={pset} mode={mode} scenario={scenario} road={road.spec}"
+                 f" x0={'0' if x0 is None else ':'.join(f'{v:g}' for v in x0)}"
+                 f" sensor_seed={SENSOR_SEED} generator=plant_sim.vectors\n")
+        fh.write("k,x1,x2,x3,x4,F,r,u\n")
+        for row in vector_rows(res):
+            fh.write(row + "\n")
+    return dict(rows=len(res["r"]), r_sat=int(np.sum(res["r_sat"])), u_sat=int(np.sum(res["v_sat"])),
+                max_abs_r=float(np.max(np.abs(res["r"]))), max_abs_u=float(np.max(np.abs(res["u"]))))
+
+
+def generate(out, sets=SETS, modes=MODES, scenarios=tuple(SCENARIOS), verbose=True):
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for pset in sets:
+        for mode in modes:
+            for sc in scenarios:
+                path = out / f"{pset}_{mode}_{sc}.csv"
+                info = write_vector(path, pset, mode, sc)
+                written.append(path)
+                if verbose:
+                    print(f"{path}: {info['rows']} rows, r clipped {info['r_sat']}, u clipped "
+                          f"{info['u_sat']}, max|r| {info['max_abs_r']:.0f} N, max|u| "
+                          f"{info['max_abs_u']:.2f} V", file=sys.stderr)
+    return written
+
+
+def check(out=DEFAULT_OUT, **kw):
+    """Regenerate into a temp dir; return the list of committed files that differ or are missing."""
+    out = Path(out)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = generate(tmp, verbose=False, **kw)
+        bad = [f.name for f in files if not (out / f.name).exists()
+               or not filecmp.cmp(f, out / f.name, shallow=False)]
+    return bad
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.vectors", description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default=str(DEFAULT_OUT))
+    ap.add_argument("--params", nargs="+", default=list(SETS))
+    ap.add_argument("--check", action="store_true", help="regenerate to a temp dir and compare")
+    a = ap.parse_args(argv)
+    if a.check:
+        bad = check(a.out, sets=a.params)
+        if bad:
+            print("vectors: stale (regenerate with `python -m plant_sim.vectors`): " + ", ".join(bad))
+            return 1
+        print("vectors: up to date")
+        return 0
+    generate(a.out, sets=a.params)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

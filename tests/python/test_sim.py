@@ -1,0 +1,80 @@
+"""Offline closed loop (plant_sim.sim): metrics.json shape, LQR target, force-tracking metric."""
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plant_sim import design, metrics, sim
+from plant_sim.params import load_params
+from plant_sim.plant import Plant
+
+ROOT = Path(__file__).resolve().parents[2]
+KEYS = ("rms_sprung_accel", "rms_susp_travel", "rms_tire_deflection", "rms_force_error",
+        "saturation_share")
+
+
+def test_short_sim_cli_writes_metrics(tmp_path):
+    out = tmp_path / "sim"
+    r = subprocess.run([sys.executable, "-m", "plant_sim.sim", "--params", "seed", "--out", str(out),
+                        "--road", "iso8608:C:20:1:1", "--no-plots", "--quiet"],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    d = json.loads((out / "metrics.json").read_text())
+    assert d["params"] == "seed" and "spec" in d["road"]
+    assert set(d["runs"]) == {"passive", "lqr_ideal", "open_loop", "tdc"}
+    for run, m in d["runs"].items():
+        for k in KEYS:
+            assert k in m
+            if not (run == "passive" and k == "rms_force_error"):
+                assert isinstance(m[k], float) and np.isfinite(m[k])
+    assert "tdc" in r.stdout and "LQR target" in r.stdout
+
+
+def test_lqr_target_on_iso_road():
+    """Ideal-force LQR with the default weights: >= 15 % less RMS sprung acceleration than passive
+    with <= 15 % more RMS tyre deflection, ISO 8608 class C, 20 m/s, 10 s (the make-sim drive)."""
+    params = load_params("seed")
+    from plant_sim.roads import from_spec
+    road = from_spec(sim.DEFAULT_ROAD)
+    cfg = design.controller_config(params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pas = sim.run_metrics(params, sim.closed_loop(params, road, "passive"))
+        lqr = sim.run_metrics(params, sim.closed_loop(params, road, "lqr_ideal", cfg))
+    assert lqr["rms_sprung_accel"] <= 0.85 * pas["rms_sprung_accel"]
+    assert lqr["rms_tire_deflection"] <= 1.15 * pas["rms_tire_deflection"]
+
+
+@pytest.mark.parametrize("pset", ["seed", "low_leak"])
+def test_reachable_force_matches_plant(pset):
+    """The reachable band of the tracking metric is what the plant delivers with the valve fully
+    open for one period, given the piston motion during it (start at rest, vrel(k+1) from the
+    plant: the force itself moves the wheel within the period)."""
+    params = load_params(pset)
+    for F0 in (0.0, 300.0, -500.0):
+        for v, side in ((-params.actuator.v_max, 0), (params.actuator.v_max, 1)):
+            p = Plant(params)
+            p.reset(p_load=F0 / params.actuator.Ap)
+            p.step(v, 0.0)
+            x = p.x
+            band = metrics.reachable_force(params.actuator, np.array([F0]), np.array([0.0]),
+                                           vrel_end=np.array([x[1] - x[3]]))
+            ref = band[side][0]
+            assert p.force == pytest.approx(ref, abs=2.0 + 0.02 * abs(ref))   # FOH of vrel: ~1.5 %
+
+
+def test_force_tracking_definition():
+    act = load_params("seed").actuator
+    r = np.array([100.0, 5000.0, -200.0])
+    F = np.array([0.0, 100.0, 600.0, -150.0])
+    m = metrics.force_tracking(act, r, F, np.zeros(4))
+    lo, hi = metrics.reachable_force(act, F[:3], np.zeros(3))
+    rc = np.clip(r, lo, hi)
+    assert rc[1] < 5000.0                        # unreachable part is clipped
+    assert m["rms_force_error"] == pytest.approx(metrics.rms(F[1:] - rc))
+    assert m["rms_force_error_unclipped"] == pytest.approx(metrics.rms(F[1:] - r))
+    assert m["rms_force_error_undelayed"] == pytest.approx(metrics.rms(F[:3] - r))

@@ -1,0 +1,42 @@
+"""Golden vectors (tests/vectors/*.csv) are committed: regenerating them must give identical bytes."""
+import re
+from pathlib import Path
+
+import pytest
+
+from plant_sim import vectors
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_committed_vectors_are_up_to_date():
+    bad = vectors.check(ROOT / "tests" / "vectors")
+    assert not bad, ("golden vectors are stale; regenerate with "
+                     "`.venv/bin/python -m plant_sim.vectors --out tests/vectors`: " + ", ".join(bad))
+
+
+def test_vector_format():
+    files = sorted((ROOT / "tests" / "vectors").glob("*.csv"))
+    assert len(files) == len(vectors.SETS) * len(vectors.MODES) * len(vectors.SCENARIOS)
+    for f in files:
+        with f.open() as fh:
+            first, header, row = fh.readline(), fh.readline(), fh.readline()
+        assert re.match(r"# params=(seed|low_leak) mode=(tdc|open_loop) ", first), first
+        assert header.strip() == "k,x1,x2,x3,x4,F,r,u"
+        k, *vals = row.strip().split(",")
+        assert k == "0" and len(vals) == 7
+        # inputs are whole CAN counts of the DBC scales
+        for v, scale in zip(vals[:5], (1e-5, 1e-4, 1e-6, 2e-4, 1.0)):
+            c = float(v) / scale
+            assert abs(c - round(c)) < 1e-6
+
+
+@pytest.mark.parametrize("scenario", ["saturation"])
+def test_saturation_vectors_saturate(scenario):
+    """The saturation vectors really exercise force-reference clipping and valve saturation."""
+    for pset in vectors.SETS:
+        for mode in vectors.MODES:
+            f = ROOT / "tests" / "vectors" / f"{pset}_{mode}_{scenario}.csv"
+            rows = [l.split(",") for l in f.read_text().splitlines()[2:]]
+            u = [abs(float(r[7])) for r in rows]
+            assert max(u) == pytest.approx(10.0) and sum(x >= 10.0 for x in u) > 50
