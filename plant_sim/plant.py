@@ -37,6 +37,7 @@ from .quarter_car import static_tyre_load
 
 # Numerical settings (not physics, so not in the parameter files).
 EVENT_SUBSTEPS = 10  # sub-steps of a step that meets an event: 100 us event timing at dt = 1 ms
+_LINEAR_HOLD_LIMIT = 1e-6  # a*h below this: the exponential hold is the linear one (no 0/0)
 
 
 class Plant:
@@ -109,12 +110,27 @@ class Plant:
             return c
         M = self._continuous(stop, tyre_on, frozen)
         E = expm(M * h)
-        # First-order hold of q: extra state w with w' = 1/h, w(0) = 0, feeding the q column.
-        M9 = np.zeros((9, 9))
-        M9[:5, :5] = M[:5, :5]
-        M9[:5, 5] = M[:5, 5]
-        M9[5, 8] = 1.0 / h
-        ramp = expm(M9 * h)[:5, 8]
+        # Hold of q between q0 = q(Pl_start) and q1 = q(Pl_end): q(t) = q1 + (q0 - q1) phi(t),
+        # phi(t) = (e^{-a t} - e^{-a h}) / (1 - e^{-a h}) going 1 -> 0 with the leakage pole a:
+        # Pl (hence q) moves to its new level at that rate, and for a h -> 0 phi is the linear
+        # (first-order) hold. Response to e^{-a t}: extra state w' = -a w, w(0) = 1, feeding q.
+        a = self._kP * self._leak
+        E0 = E[:5, 5]
+        if frozen or a * h < _LINEAR_HOLD_LIMIT:
+            M9 = np.zeros((9, 9))  # first-order hold: w' = 1/h from w(0) = 0 gives the ramp t/h
+            M9[:5, :5] = M[:5, :5]
+            M9[:5, 5] = M[:5, 5]
+            M9[5, 8] = 1.0 / h
+            ramp = expm(M9 * h)[:5, 8]
+        else:
+            M6 = np.zeros((6, 6))
+            M6[:5, :5] = M[:5, :5]
+            M6[:5, 5] = M[:5, 5]
+            M6[5, 5] = -a
+            g_exp = expm(M6 * h)[:5, 5]
+            decay = math.exp(-a * h)
+            g_phi = (g_exp - decay * E0) / (1.0 - decay)
+            ramp = E0 - g_phi  # coefficient of (q1 - q0)
         out = []
         for i in range(5):
             out.extend(float(E[i, j]) for j in range(5))
@@ -309,8 +325,9 @@ class Plant:
         self._k += 1
         self._t = self._k * self.dt
         self._force = self._Ap * self._s[4]
-        self._saturated = valve_sat or event
         x1, x2, x3, x4, P = self._s
+        # An end-stop reached in the step's last sub-step counts too.
+        self._saturated = valve_sat or event or not -self._stroke <= x1 <= self._stroke
         # Outputs at the end of the step (inline of _update_outputs for the nominal case).
         if -self._stroke <= x1 <= self._stroke:
             self._accel = (-self._ks * x1 - self._bs * (x2 - x4) + self._Ap * P) / self._ms
