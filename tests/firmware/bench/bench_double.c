@@ -1,0 +1,141 @@
+/* bench_double.c - the same control step in double precision, for comparison with the
+ * fixed-point core: identical frame validation (DLC, CRC, counter, fault bit, plausibility,
+ * timeout) and packing (cantools + CRC), LQR + TDC in double per docs/control-law.md. */
+#include "bench_common.h"
+#include "ctl_config.h"
+
+typedef struct {
+    double x[4], f, xm, f_prev, vrel_prev, ua, r;
+    uint8_t last_counter[2];
+    uint32_t last_us[2];
+    uint8_t cmd_counter, chs_counter;
+    uint32_t steps;
+} dbl_t;
+
+typedef struct {
+    double k[4], f_lim, v_max, am, ae, g, ct, ol_g, ol_p;
+    double x_lim[4], f_limit;
+} dbl_cfg_t;
+
+static dbl_t d;
+static dbl_cfg_t dc;
+static const double x_scale[4] = { 1e-5, 1e-4, 1e-6, 2e-4 };
+
+static double sat(double v, double lim)
+{
+    return (v > lim) ? lim : ((v < -lim) ? -lim : v);
+}
+
+static int rx(const ecu_frame_t *f, uint32_t now)
+{
+    const int row = (f->id == 0x101U) ? 0 : ((f->id == 0x102U) ? 1 : -1);
+    if ((row < 0) || (f->dlc != ((row == 0) ? 8U : 6U)) ||
+        (ecu_crc8_e2e((uint16_t)f->id, &f->data[1], (uint8_t)(f->dlc - 1U)) != f->data[0])) {
+        return -1;
+    }
+    const uint8_t c = (uint8_t)(f->data[1] & 15U);
+    const uint8_t delta = (uint8_t)((uint8_t)(c - d.last_counter[row]) & 15U);
+    d.last_counter[row] = c;
+    if ((delta == 0U) || (delta > 3U)) {
+        return -1;
+    }
+    if (row == 0) {
+        struct suspension_plant_chassis_t m;
+        (void)suspension_plant_chassis_unpack(&m, f->data, 8U);
+        const double x1 = m.chs_susp_defl * x_scale[0], x2 = m.chs_body_vel * x_scale[1];
+        const double x3 = m.chs_tire_defl * x_scale[2];
+        if ((m.chs_sensor_fault != 0U) || (fabs(x1) > dc.x_lim[0]) || (fabs(x2) > dc.x_lim[1]) ||
+            (fabs(x3) > dc.x_lim[2])) {
+            return -1;
+        }
+        d.x[0] = x1; d.x[1] = x2; d.x[2] = x3;
+        d.chs_counter = m.chs_counter;
+    } else {
+        struct suspension_plant_actuator_t m;
+        (void)suspension_plant_actuator_unpack(&m, f->data, 6U);
+        const double x4 = m.act_wheel_vel * x_scale[3], fm = (double)m.act_force;
+        if ((m.act_sensor_fault != 0U) || (fabs(x4) > dc.x_lim[3]) || (fabs(fm) > dc.f_limit)) {
+            return -1;
+        }
+        d.x[3] = x4; d.f = fm;
+    }
+    d.last_us[row] = now;
+    return 0;
+}
+
+static int step(uint32_t now, ecu_frame_t *tx)
+{
+    const int ok = ((now - d.last_us[0]) <= 3500U) && ((now - d.last_us[1]) <= 3500U);
+    double u = 0.0;
+    d.r = 0.0;
+    if (ok) {
+        const double vrel = d.x[1] - d.x[3];
+        d.r = sat(-(dc.k[0] * d.x[0] + dc.k[1] * d.x[1] + dc.k[2] * d.x[2] + dc.k[3] * d.x[3]), dc.f_lim);
+        const double dxm = dc.am * (d.r - d.xm);
+        const double e = d.xm - d.f;
+        u = d.ua + dc.g * (-(d.f - d.f_prev) + dxm + dc.ae * e + dc.ct * (vrel - d.vrel_prev));
+        u = sat(u, dc.v_max);
+        d.xm += dxm;
+        d.f_prev = d.f;
+        d.vrel_prev = vrel;
+    }
+    d.ua = u;
+    struct suspension_ecu_valve_cmd_t m = { 0U, d.cmd_counter, d.chs_counter,
+        (int16_t)lround(u * 1000.0), (int16_t)lround(d.r) };
+    tx[0].id = 0x80U;
+    tx[0].dlc = 6U;
+    (void)suspension_ecu_valve_cmd_pack(tx[0].data, &m, 6U);
+    tx[0].data[0] = ecu_crc8_e2e(0x80U, &tx[0].data[1], 5U);
+    d.cmd_counter = (uint8_t)((d.cmd_counter + 1U) & 15U);
+    int n = 1;
+    if ((d.steps % 10U) == 0U) {
+        struct suspension_ecu_status_t s = { 0U, 0U, 1U, 0U, 0U, 0U, 0U, 0U, 0U, 0U };
+        tx[1].id = 0x300U;
+        tx[1].dlc = 8U;
+        (void)suspension_ecu_status_pack(tx[1].data, &s, 8U);
+        tx[1].data[0] = ecu_crc8_e2e(0x300U, &tx[1].data[1], 7U);
+        n = 2;
+    }
+    d.steps++;
+    return n;
+}
+
+int main(int argc, char **argv)
+{
+    static const ecu_config_t c = CTL_CONFIG_INIT;
+    ecu_frame_t tx[2];
+    long sum_mv = 0;
+    if ((argc != 2) || (bench_load(argv[1]) < 0)) {
+        return 2;
+    }
+    for (int i = 0; i < 4; i++) {
+        dc.k[i] = (double)c.k_n_per_count[i] / ldexp(1.0, c.k_frac) / x_scale[i];
+        dc.x_lim[i] = c.x_limit_counts[i] * x_scale[i];
+    }
+    dc.f_lim = c.force_limit_n / 65536.0;
+    dc.v_max = c.v_max_mv / 1000.0;
+    dc.am = c.t_over_tau_m / 1073741824.0;
+    dc.ae = c.t_over_tau_e / 1073741824.0;
+    dc.g = c.g_mv_per_n / 65536.0 / 1000.0;
+    dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
+    dc.f_limit = c.f_limit_counts;
+    for (uint32_t k = 0U; k < 30U; k++) {
+        (void)rx(&bench_in[k].chs, k * 1000U);
+        (void)rx(&bench_in[k].act, k * 1000U);
+        (void)step(k * 1000U + 100U, tx);
+    }
+    d.xm = d.f; d.f_prev = d.f; d.vrel_prev = d.x[1] - d.x[3]; d.ua = 0.0;
+    CALLGRIND_DUMP_STATS_AT("setup");
+    for (uint32_t k = 30U; k < (uint32_t)BENCH_STEPS; k++) {
+        const uint32_t t = k * 1000U;
+        CALLGRIND_TOGGLE_COLLECT;
+        (void)rx(&bench_in[k].chs, t);
+        (void)rx(&bench_in[k].act, t);
+        const int n = step(t + 100U, tx);
+        CALLGRIND_TOGGLE_COLLECT;
+        CALLGRIND_DUMP_STATS;
+        sum_mv += lround(d.ua * 1000.0) + n;
+    }
+    printf("bench_double: checksum %ld\n", sum_mv);
+    return 0;
+}
