@@ -12,11 +12,12 @@
 MCU_DIR     := firmware/port/stm32f446
 MCU_TOOLS   := $(MCU_DIR)/tools
 MCU_OUT     := $(BUILD)/firmware
-MCU_OBJ     := $(MCU_OUT)/stm32f446
-MCU_NAME    := ecu-stm32f446
+MCU_LOCKSTEP ?= 0
+MCU_VARIANT := $(if $(filter 1,$(MCU_LOCKSTEP)),-lockstep,)
+MCU_OBJ     := $(MCU_OUT)/stm32f446$(MCU_VARIANT)
+MCU_NAME    := ecu-stm32f446$(MCU_VARIANT)
 MCU_ELF     := $(MCU_OUT)/$(MCU_NAME).elf
 PIL_OUT     := $(BUILD)/pil
-MCU_LOCKSTEP ?= 0
 
 # Core and generated sources, include flags and the strict warning set: from mk/firmware.mk.
 MCU_CORE_DIR  := $(FW_CORE)
@@ -83,12 +84,12 @@ firmware: $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).hex $(MCU_OUT)/$(MCU_NAME).bin
 	$(ARM_SIZE) -B -d $(MCU_ELF) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS)
 	python3 $(MCU_TOOLS)/check_nofpu.py --self-test $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) --image $(MCU_ELF)
 	python3 $(MCU_TOOLS)/budget.py --elf $(MCU_ELF) --map $(MCU_OUT)/$(MCU_NAME).map \
-	    --core-dirs $(MCU_OBJ)/core $(MCU_OBJ)/gen --report $(MCU_OUT)/budget.txt \
+	    --core-dirs $(MCU_OBJ)/core $(MCU_OBJ)/gen --report $(MCU_OUT)/$(MCU_NAME).budget.txt \
 	    --flash-max $(MCU_FLASH_MAX) --ram-max $(MCU_RAM_MAX) --core-flash-max $(MCU_CORE_FLASH_MAX)
 	python3 $(MCU_TOOLS)/stack_usage.py $(MCU_OBJ) --elf $(MCU_ELF) --max $(MCU_STACK_MAX) \
-	    --report $(MCU_OUT)/stack.txt --entry Reset_Handler \
+	    --report $(MCU_OUT)/$(MCU_NAME).stack.txt --entry Reset_Handler \
 	    --isr CAN1_RX0_IRQHandler --isr TIM6_DAC_IRQHandler --fault HardFault_Handler --fault Default_Handler
-	@echo "firmware: $(MCU_ELF) (.hex .bin .map beside it); budgets in $(MCU_OUT)/budget.txt, stack.txt"
+	@echo "firmware: $(MCU_ELF) (.hex .bin .map beside it); budgets in $(MCU_OUT)/$(MCU_NAME).budget.txt and .stack.txt"
 
 # ---- PIL: the same core objects linked into a qemu mps2-an386 harness -------------------
 PIL_SRCS_ARM := $(MCU_DIR)/pil/pil_arm.c $(MCU_DIR)/pil/vector_runner.c
@@ -120,8 +121,10 @@ pil: $(PIL_ELF) $(PIL_HOST)
 
 # ---- MISRA (cppcheck misra addon) over the port ------------------------------------------
 MISRA_MCU_OUT := $(BUILD)/misra-mcu
-misra-mcu: | $(MCU_GEN_DEPS)
-	bash $(MCU_TOOLS)/misra.sh $(MISRA_MCU_OUT) $(MCU_DIR) "$(MCU_INC)" $(MCU_PORT_SRCS)
+# Reuses mk/firmware.mk's addon config (misra.json) and core suppression list.
+misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
+	@test -n "$(MISRA_PY)" || { echo "misra-mcu: misra.py not found (cppcheck addons)"; exit 1; }
+	bash $(MCU_TOOLS)/misra.sh $(MISRA_MCU_OUT) $(FW_BUILD)/misra/misra.json $(MISRA_SUPP) "$(MCU_INC)" $(MCU_PORT_SRCS)
 
 test-mcu: firmware pil misra-mcu
 	@echo "test-mcu: firmware budgets, PIL bit-identity and MISRA (port) passed"

@@ -34,7 +34,6 @@ uint32_t timebase_ticks(void);
 #define VALVE_DAC_MID     (2048U)
 void valve_dac_init(void);
 void valve_dac_set_mv(int16_t mv);
-uint16_t valve_dac_code(int16_t mv);         /* pure: the scaling, unit-testable on a host */
 void valve_dac_safe(void);                    /* mid-scale now; safe to call from a fault */
 
 /* ---- can_bxcan.c: CAN1, 1 Mbit/s ---------------------------------------------------------- */

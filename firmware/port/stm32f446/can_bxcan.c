@@ -1,7 +1,7 @@
 /*
  * can_bxcan.c - CAN1 (bxCAN, RM0390 ch. 30) at 1 Mbit/s on PA11 (RX) / PA12 (TX), AF9.
  *
- * Bit timing (RM0390 30.7.7), bxCAN kernel clock = APB1 = 45 MHz:
+ * Bit timing (RM0390 30.7.7), bxCAN kernel clock = APB1 = 45 MHz (BOARD_APB1_HZ):
  *   BRP = 3          -> t_q = 3 / 45 MHz = 66.7 ns
  *   bit = SYNC 1 + BS1 12 + BS2 2 = 15 t_q = 1.000 us  -> 1 Mbit/s exactly
  *   sample point = (1 + 12) / 15 = 86.7 %   (CiA 301: 87.5 %; 45 MHz has no integer 16/8 split,
@@ -26,15 +26,16 @@
 #include <stddef.h>
 #include "regs.h"
 
-#define CAN_BRP         (3UL)
+#define CAN_TQ_PER_BIT  (15UL)
+#define CAN_BITRATE     (1000000UL)
+#define CAN_BRP         (BOARD_APB1_HZ / (CAN_TQ_PER_BIT * CAN_BITRATE))   /* = 3 */
 #define CAN_BS1         (12UL)
 #define CAN_BS2         (2UL)
 #define CAN_SJW         (2UL)
-#define CAN_BTR_VALUE   (((CAN_SJW - 1UL) << CAN_BTR_SJW_POS) | ((CAN_BS2 - 1UL) << CAN_BTR_TS2_POS) | \
-                         ((CAN_BS1 - 1UL) << CAN_BTR_TS1_POS) | (CAN_BRP - 1UL))
+#define CAN_BTR_VALUE   (0x011B0002UL)   /* SJW-1 = 1 @25:24, BS2-1 = 1 @22:20, BS1-1 = 11 @19:16, BRP-1 = 2 */
 #define CAN_WAIT_LOOPS  (1000000UL)
 #define CAN_STD_ID_MASK (0x7FFUL)
-#define IRQ_PRIO_CAN    (4U)
+#define IRQ_PRIO_CAN_REG (0x40U)  /* level 4 of 16 in the upper nibble (4 bits implemented) */
 #define CAN_RXQ_MASK    (CAN_RXQ_LEN - 1U)
 #define PA11_MODER_POS  (22U)
 #define PA12_MODER_POS  (24U)
@@ -45,9 +46,12 @@ static can_rx_item_t s_rxq[CAN_RXQ_LEN];
 static volatile uint8_t s_rxq_head;     /* written by the ISR only */
 static volatile uint8_t s_rxq_tail;     /* written by the thread only */
 static volatile bool s_rx_overflow;
-static bool s_was_bus_off;
-static uint8_t s_bus_off_count;
 static uint32_t s_tx_dropped;
+
+_Static_assert((CAN_BRP * CAN_TQ_PER_BIT * CAN_BITRATE) == BOARD_APB1_HZ, "CAN bit time not exact");
+_Static_assert((1UL + CAN_BS1 + CAN_BS2) == CAN_TQ_PER_BIT, "CAN segments do not add up");
+_Static_assert(CAN_BTR_VALUE == (((CAN_SJW - 1UL) * 0x1000000UL) + ((CAN_BS2 - 1UL) * 0x100000UL) +
+                                 ((CAN_BS1 - 1UL) * 0x10000UL) + (CAN_BRP - 1UL)), "CAN_BTR encoding");
 
 static bool wait_msr(uint32_t mask, uint32_t want)
 {
@@ -66,15 +70,15 @@ static uint32_t filter16(uint32_t id)
 
 static void filters_init(const uint32_t *ids, uint8_t n)
 {
-    const uint8_t banks = (uint8_t)((n + 3U) / 4U);
+    const uint32_t banks = ((uint32_t)n + 3UL) / 4UL;
     CAN_FMR |= CAN_FMR_FINIT;
     CAN_FA1R = 0UL;
-    for (uint8_t b = 0U; (b < banks) && (b < CAN_FILTER_BANKS_CAN1); b++) {
+    for (uint32_t b = 0UL; (b < banks) && (b < CAN_FILTER_BANKS_CAN1); b++) {
         uint32_t slot[4];
-        for (uint8_t s = 0U; s < 4U; s++) {
-            uint8_t i = (uint8_t)((b * 4U) + s);
-            if (i >= n) {
-                i = (uint8_t)(n - 1U);          /* unused slot: repeat the last ID */
+        for (uint32_t s = 0UL; s < 4UL; s++) {
+            uint32_t i = (b * 4UL) + s;
+            if (i >= (uint32_t)n) {
+                i = (uint32_t)n - 1UL;          /* unused slot: repeat the last ID */
             }
             slot[s] = filter16(ids[i]);
         }
@@ -112,7 +116,7 @@ bool can_init(const uint32_t *ids, uint8_t n)
             filters_init(ids, n);
         }
         CAN_IER = CAN_IER_FMPIE0;
-        NVIC_IPR_BYTE(IRQ_CAN1_RX0) = (uint8_t)(IRQ_PRIO_CAN << (8U - NVIC_PRIO_BITS));
+        NVIC_IPR_BYTE(IRQ_CAN1_RX0) = (uint8_t)IRQ_PRIO_CAN_REG;
         NVIC_ISER(IRQ_CAN1_RX0 / 32U) = 1UL << (IRQ_CAN1_RX0 % 32U);
         /* leave init: needs 11 recessive bits on RX */
         CAN_MCR &= ~CAN_MCR_INRQ;
@@ -156,6 +160,8 @@ bool can_rx_pop(can_rx_item_t *out)
 
 void can_health(ecu_can_health_t *health)
 {
+    static bool s_was_bus_off = false;
+    static uint8_t s_bus_off_count = 0U;
     const uint32_t esr = CAN_ESR;
     const bool bus_off = ((esr & CAN_ESR_BOFF) != 0UL);
     if (bus_off && (!s_was_bus_off) && (s_bus_off_count < 255U)) {
@@ -208,9 +214,11 @@ void CAN1_RX0_IRQHandler(void)
                     dlc = ECU_FRAME_MAX_DLC;    /* DLC 9..15 means 8 data bytes */
                 }
                 it->frame.dlc = dlc;
-                for (uint8_t i = 0U; i < 4U; i++) {
-                    it->frame.data[i] = (uint8_t)((lo >> (8U * i)) & 0xFFUL);
-                    it->frame.data[i + 4U] = (uint8_t)((hi >> (8U * i)) & 0xFFUL);
+                uint32_t sh = 0U;
+                for (uint32_t i = 0UL; i < 4UL; i++) {
+                    it->frame.data[i] = (uint8_t)((lo >> sh) & 0xFFUL);
+                    it->frame.data[i + 4UL] = (uint8_t)((hi >> sh) & 0xFFUL);
+                    sh += 8U;
                 }
                 s_rxq_head = next;
             }

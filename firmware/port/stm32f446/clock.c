@@ -19,9 +19,12 @@
 
 #define CLOCK_WAIT_LOOPS (200000UL)  /* >> HSE start-up (2 ms max) even at 16 MHz HSI */
 #define PLL_N            (180UL)
-#define PLL_P_DIV2       (0UL)
 #define PLL_Q            (8UL)
 #define PLL_R            (2UL)
+#define PLL_VCO_IN_HZ    (2000000UL)
+
+_Static_assert(((PLL_VCO_IN_HZ * PLL_N) / 2UL) == BOARD_SYSCLK_HZ, "PLL does not give 180 MHz");
+_Static_assert((BOARD_SYSCLK_HZ / 4UL) == BOARD_APB1_HZ, "APB1 prescaler");
 
 static bool wait_set(volatile const uint32_t *reg, uint32_t mask)
 {
@@ -55,7 +58,7 @@ clock_source_t clock_init(void)
     PWR_CR |= PWR_CR_VOS_SCALE1;
 
     RCC_PLLCFGR = (pll_m << RCC_PLLCFGR_M_POS) | (PLL_N << RCC_PLLCFGR_N_POS) |
-                  (PLL_P_DIV2 << RCC_PLLCFGR_P_POS) | pll_src |
+                  pll_src |                  /* PLLP = 00: /2 */
                   (PLL_Q << RCC_PLLCFGR_Q_POS) | (PLL_R << RCC_PLLCFGR_R_POS);
     RCC_CR |= RCC_CR_PLLON;
     bool ok = wait_set(&RCC_CR, RCC_CR_PLLRDY);

@@ -23,10 +23,7 @@
 #ifndef PORT_LOCKSTEP
 #define PORT_LOCKSTEP 0
 #endif
-#define RIG_TICK_ID (0x7F0UL)
-
 static ecu_t s_ecu;
-static const ecu_config_t s_cfg = CTL_CONFIG_INIT;
 
 static void wait_for_interrupt(void)
 {
@@ -50,6 +47,10 @@ static void control_step(uint32_t now_us)
 
 int main(void)
 {
+    static const ecu_config_t s_cfg = CTL_CONFIG_INIT;
+#if PORT_LOCKSTEP
+    const uint32_t k_rig_tick_id = 0x7F0UL;   /* RIG_Tick, dbc/suspension.dbc */
+#endif
     valve_dac_init();
     const clock_source_t clk = clock_init();
     if (clk == CLOCK_FAILED) {
@@ -69,7 +70,7 @@ int main(void)
         n_ids++;
     }
 #if PORT_LOCKSTEP
-    ids[n_ids] = RIG_TICK_ID;
+    ids[n_ids] = k_rig_tick_id;
     n_ids++;
 #endif
     (void)can_init(ids, n_ids);   /* no bus yet is fine: the core times out and stays passive */
@@ -83,7 +84,7 @@ int main(void)
         can_rx_item_t it;
         while (can_rx_pop(&it)) {
 #if PORT_LOCKSTEP
-            if (it.frame.id == RIG_TICK_ID) {
+            if (it.frame.id == k_rig_tick_id) {
                 const uint16_t index = (uint16_t)((uint16_t)it.frame.data[0] |
                                                   (uint16_t)((uint16_t)it.frame.data[1] << 8));
                 virt_us += 1000UL * (uint32_t)(uint16_t)(index - last_index);

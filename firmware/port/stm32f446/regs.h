@@ -20,10 +20,6 @@
 
 #define REG32(addr) (*(volatile uint32_t *)(addr))
 
-/* ---- Memory (RM0390 2.2.2, 2.3.1; STM32F446RE datasheet: 512 KiB flash, 128 KiB SRAM) ---- */
-#define FLASH_MEM_BASE   (0x08000000UL)
-#define SRAM_BASE        (0x20000000UL)
-
 /* ---- FLASH interface (RM0390 3.8.1 FLASH_ACR) ---------------------------------------------- */
 #define FLASH_R_BASE     (0x40023C00UL)
 #define FLASH_ACR        REG32(FLASH_R_BASE + 0x00UL)
@@ -52,8 +48,6 @@
 #define RCC_APB1ENR      REG32(RCC_BASE + 0x40UL)   /* 6.3.13 */
 #define RCC_CSR          REG32(RCC_BASE + 0x74UL)   /* 6.3.21 */
 
-#define RCC_CR_HSION     (1UL << 0)
-#define RCC_CR_HSIRDY    (1UL << 1)
 #define RCC_CR_HSEON     (1UL << 16)
 #define RCC_CR_HSERDY    (1UL << 17)
 #define RCC_CR_HSEBYP    (1UL << 18)
@@ -62,7 +56,6 @@
 
 #define RCC_PLLCFGR_M_POS   (0U)                /* PLLM[5:0]  2..63  */
 #define RCC_PLLCFGR_N_POS   (6U)                /* PLLN[14:6] 50..432 */
-#define RCC_PLLCFGR_P_POS   (16U)               /* PLLP[17:16] 00 = /2 */
 #define RCC_PLLCFGR_SRC_HSE (1UL << 22)         /* PLLSRC */
 #define RCC_PLLCFGR_Q_POS   (24U)               /* PLLQ[27:24] 2..15 */
 #define RCC_PLLCFGR_R_POS   (28U)               /* PLLR[30:28] 2..7  */
@@ -83,8 +76,6 @@
 #define RCC_APB1ENR_PWREN   (1UL << 28)
 #define RCC_APB1ENR_DACEN   (1UL << 29)
 
-#define RCC_CSR_LSION       (1UL << 0)
-#define RCC_CSR_LSIRDY      (1UL << 1)
 #define RCC_CSR_RMVF        (1UL << 24)
 #define RCC_CSR_IWDGRSTF    (1UL << 29)
 
@@ -130,9 +121,7 @@
 #define DAC_BASE         (0x40007400UL)
 #define DAC_CR           REG32(DAC_BASE + 0x00UL)    /* 14.5.1 */
 #define DAC_DHR12R1      REG32(DAC_BASE + 0x08UL)    /* 14.5.3 */
-#define DAC_DOR1         REG32(DAC_BASE + 0x2CUL)    /* 14.5.12 */
-#define DAC_CR_EN1       (1UL << 0)
-#define DAC_CR_BOFF1     (1UL << 1)                  /* 1 = output buffer OFF; we keep it on */
+#define DAC_CR_EN1       (1UL << 0)                  /* BOFF1 (bit 1) stays 0: output buffer on */
 
 /* ---- bxCAN1 (RM0390 30.9) -------------------------------------------------------------------- */
 #define CAN1_BASE        (0x40006400UL)
@@ -177,11 +166,6 @@
 #define CAN_IER_FMPIE0   (1UL << 1)
 #define CAN_ESR_EPVF     (1UL << 1)
 #define CAN_ESR_BOFF     (1UL << 2)
-#define CAN_ESR_TEC_POS  (16U)
-#define CAN_ESR_REC_POS  (24U)
-#define CAN_BTR_TS1_POS  (16U)
-#define CAN_BTR_TS2_POS  (20U)
-#define CAN_BTR_SJW_POS  (24U)
 #define CAN_TIR_TXRQ     (1UL << 0)
 #define CAN_ID_STID_POS  (21U)                       /* STID[10:0] in TIxR/RIxR bits 31:21 */
 #define CAN_RIR_RTR      (1UL << 1)
@@ -194,18 +178,13 @@
 #define DBGMCU_APB1_FZ   REG32(0xE0042008UL)
 #define DBGMCU_IWDG_STOP (1UL << 12)
 
-/* ---- Cortex-M4 core peripherals (PM0214 4.2 NVIC, 4.4 SCB) ---------------------------------- */
-#define NVIC_ISER(n)     REG32(0xE000E100UL + (4UL * (uint32_t)(n)))   /* 4.2.2 */
+/* ---- Cortex-M4 NVIC (PM0214 4.2) ---------------------------------- */
+#define NVIC_ISER(n)     REG32(0xE000E100UL + (4UL * (n)))   /* 4.2.2 */
 #define NVIC_IPR_BYTE(irq) (*(volatile uint8_t *)(0xE000E400UL + (uint32_t)(irq)))  /* 4.2.7 */
-#define SCB_VTOR         REG32(0xE000ED08UL)                           /* 4.4.4 */
-#define SCB_AIRCR        REG32(0xE000ED0CUL)                           /* 4.4.5 */
-#define SCB_AIRCR_VECTKEY (0x05FAUL << 16)
-#define SCB_AIRCR_SYSRESETREQ (1UL << 2)
 
 /* ---- Interrupt numbers (RM0390 10.2, Table 38 "Vector table for STM32F446xx") ------------- */
 #define IRQ_CAN1_RX0     (20U)
 #define IRQ_TIM6_DAC     (54U)
 #define IRQ_COUNT        (97U)                       /* positions 0..96 */
-#define NVIC_PRIO_BITS   (4U)                        /* STM32F4: 16 levels, upper nibble */
 
 #endif /* STM32F446_REGS_H */

@@ -78,7 +78,7 @@ __attribute__((naked)) void HardFault_Handler(void)
 }
 
 __attribute__((section(".isr_vector"), used))
-const vector_t g_vectors[16U + IRQ_COUNT] = {
+static const vector_t g_vectors[16U + IRQ_COUNT] = {
     (vector_t)(uintptr_t)&_estack,             /* 0: initial MSP */
     Reset_Handler,                             /* 1 */
     HardFault_Handler,                         /* 2: NMI -> same safe state */

@@ -14,7 +14,7 @@
 
 #define TIM_PSC_1MHZ   ((BOARD_TIMCLK1_HZ / 1000000UL) - 1UL)
 #define TICK_ARR       (1000UL - 1UL)
-#define IRQ_PRIO_TICK  (4U)     /* same level as CAN RX: the two ISRs never preempt each other */
+#define IRQ_PRIO_TICK_REG (0x40U)  /* level 4, same as CAN RX: the two ISRs never preempt each other */
 
 static volatile uint32_t s_ticks;
 
@@ -33,7 +33,7 @@ void timebase_init(void)
     TIM_EGR(TIM6_BASE) = TIM_EGR_UG;
     TIM_SR(TIM6_BASE) = 0UL;
     TIM_DIER(TIM6_BASE) = TIM_DIER_UIE;
-    NVIC_IPR_BYTE(IRQ_TIM6_DAC) = (uint8_t)(IRQ_PRIO_TICK << (8U - NVIC_PRIO_BITS));
+    NVIC_IPR_BYTE(IRQ_TIM6_DAC) = (uint8_t)IRQ_PRIO_TICK_REG;
     NVIC_ISER(IRQ_TIM6_DAC / 32U) = 1UL << (IRQ_TIM6_DAC % 32U);
     TIM_CR1(TIM6_BASE) = TIM_CR1_URS | TIM_CR1_CEN;
 }

@@ -20,7 +20,7 @@
 #define DAC_MAX_CODE (4095)
 #define PA4_SHIFT    (8U)      /* MODER4 at bits 9:8 */
 
-uint16_t valve_dac_code(int16_t mv)
+static uint16_t valve_dac_code(int16_t mv)
 {
     /* mv * 128 fits easily in int32 (|mv| <= 32768); round half away from zero via +/-312 */
     const int32_t num = (int32_t)mv * 128;
