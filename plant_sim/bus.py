@@ -131,7 +131,7 @@ class Codec:
         try:
             return dict(self.db.decode_message(msg.arbitration_id, bytes(msg.data),
                                                decode_choices=False))
-        except (KeyError, ValueError) as exc:
+        except (KeyError, ValueError, cantools.database.errors.DecodeError) as exc:
             raise BusError(f"frame 0x{msg.arbitration_id:X}: {exc}") from None
 
     # ---------------------------------------------------------------- per message

@@ -1,0 +1,144 @@
+"""CAN codec: CRC-8/SAE-J1850 known answers, E2E data-ID folding, frame layouts, round trips and
+error detection for every message of dbc/suspension.dbc."""
+import re
+
+import can
+import cantools
+import numpy as np
+import pytest
+from crccheck.crc import Crc8SaeJ1850  # independent implementation for cross-checks
+
+from plant_sim.bus import AliveCounter, BusError, Codec, crc8_j1850
+from plant_sim.sensors import Measurement
+
+
+@pytest.fixture(scope="module")
+def codec():
+    return Codec()
+
+
+def _bitwise_crc(data: bytes) -> int:
+    """Textbook bit-serial CRC-8: poly 0x1D, init 0xFF, xorout 0xFF, MSB first."""
+    crc = 0xFF
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+# AUTOSAR SWS CRC library, CRC8 (SAE J1850) check values.
+@pytest.mark.parametrize("data, crc", [
+    ("313233343536373839", 0x4B),  # "123456789", the catalogue check value
+    ("00000000", 0x59), ("F20183", 0x37), ("0FAA0055", 0x79), ("00FF5511", 0xB8),
+    ("332255AABBCCDDEEFF", 0xCB), ("926B55", 0x8C), ("FFFFFFFF", 0x74),
+])
+def test_crc8_known_answers(data, crc):
+    b = bytes.fromhex(data)
+    assert crc8_j1850(b) == crc == _bitwise_crc(b) == Crc8SaeJ1850.calc(b)
+
+
+def test_data_id_folded_low_byte_first():
+    payload = bytes.fromhex("93D2049CFF")
+    assert crc8_j1850(payload, 0x0080) == _bitwise_crc(bytes([0x80, 0x00]) + payload)
+    assert crc8_j1850(payload, 0x0102) == _bitwise_crc(bytes([0x02, 0x01]) + payload)
+    assert crc8_j1850(payload, 0x0101) != crc8_j1850(payload, 0x0102)
+
+
+def test_data_id_is_frame_id_as_documented(codec):
+    """Each protected frame's DBC comment names its data ID: it equals the frame ID."""
+    protected = [m for m in codec.db.messages if codec.is_protected(m.frame_id)]
+    assert {m.name for m in protected} == {"ECU_ValveCmd", "PLANT_Chassis", "PLANT_Actuator",
+                                           "ECU_Status"}
+    for m in protected:
+        ids = re.findall(r"data ID 0x([0-9A-Fa-f]+)", m.comment)
+        assert ids and int(ids[0], 16) == m.frame_id, m.name
+    assert not codec.is_protected(codec.db.get_message_by_name("RIG_Tick").frame_id)
+
+
+def test_valve_cmd_known_frame(codec):
+    """Layout by hand from the DBC: byte1 = counter | sensor_counter << 4, voltage int16 LE at
+    1 mV, force int16 LE at 1 N, byte0 = CRC over (0x80, 0x00, bytes 1..5)."""
+    msg = codec.encode_valve_cmd(1.234, -100.0, counter=3, sensor_counter=9)
+    body = bytes([0x93, 0xD2, 0x04, 0x9C, 0xFF])
+    want = bytes([Crc8SaeJ1850.calc(bytes([0x80, 0x00]) + body)]) + body
+    assert msg.arbitration_id == 0x80 and not msg.is_extended_id and bytes(msg.data) == want
+    assert isinstance(msg, can.Message)
+
+
+def test_chassis_known_frame(codec):
+    msg = codec.encode_chassis(0.01234, -0.5, 0.001, counter=17, fault=True)  # counter mod 16
+    body = bytes([0x01 | 0x10, *(1234).to_bytes(2, "little", signed=True),
+                  *(-5000).to_bytes(2, "little", signed=True),
+                  *(1000).to_bytes(2, "little", signed=True)])
+    want = bytes([Crc8SaeJ1850.calc(bytes([0x01, 0x01]) + body)]) + body
+    assert msg.arbitration_id == 0x101 and bytes(msg.data) == want
+
+
+def test_round_trip_every_message(codec):
+    meas = Measurement(x=np.array([0.01234, -0.1234, -0.000321, 0.4562]), force=-512.0)
+    chs, act = codec.encode_sensors(meas, 7, faults={"actuator": True})
+    back = codec.measurement(chs, act)
+    np.testing.assert_allclose(back.x, meas.x, atol=1e-12)
+    assert back.force == meas.force
+    assert codec.decode(act)["ACT_SensorFault"] == 1 and codec.decode(chs)["CHS_SensorFault"] == 0
+    d = codec.decode(codec.encode_valve_cmd(-9.999, 1234.0, 15, 2))
+    assert (d["CMD_Voltage"], d["CMD_ForceRef"], d["CMD_Counter"], d["CMD_SensorCounter"]) == \
+        (pytest.approx(-9.999), 1234, 15, 2)
+    st = codec.decode(codec.encode_status(4, state=2, fault_flags=0xA5, reject_count=65535,
+                                          fault_count=3, loop_mode=1, rx_overflow=True,
+                                          can_error_passive=False, bus_off_count=15))
+    assert st == {"ST_CRC": st["ST_CRC"], "ST_Counter": 4, "ST_State": 2, "ST_FaultFlags": 0xA5,
+                  "ST_RejectCount": 65535, "ST_FaultCount": 3, "ST_LoopMode": 1,
+                  "ST_RxOverflow": 1, "ST_CanErrorPassive": 0, "ST_BusOffCount": 15}
+    assert codec.decode(codec.encode_tick(65537)) == {"TICK_Index": 1}
+
+
+def test_every_single_bit_flip_detected(codec):
+    frames = [codec.encode_valve_cmd(2.5, 300.0, 1, 1), codec.encode_status(2, 1),
+              *codec.encode_sensors(Measurement(np.array([0.01, 0.2, 0.001, -0.3]), 90.0), 5)]
+    for msg in frames:
+        assert codec.check(msg) == []
+        for byte in range(len(msg.data)):
+            for bit in range(8):
+                bad = bytearray(msg.data)
+                bad[byte] ^= 1 << bit
+                m2 = can.Message(arbitration_id=msg.arbitration_id, data=bytes(bad),
+                                 is_extended_id=False)
+                errs = codec.check(m2)
+                assert errs and "CRC" in errs[0]
+                with pytest.raises(BusError, match="CRC"):
+                    codec.decode(m2)
+
+
+def test_frame_under_wrong_id_fails(codec):
+    """The data ID in the CRC catches a payload delivered under another protected ID."""
+    act = codec.encode_actuator(0.1, 10.0, 3)
+    moved = can.Message(arbitration_id=0x80, data=act.data, is_extended_id=False)  # both 6 bytes
+    assert any("CRC" in e for e in codec.check(moved))
+
+
+def test_check_reports_dlc_unknown_counter_and_type(codec):
+    msg = codec.encode_valve_cmd(0.0, 0.0, 5, 0)
+    short = can.Message(arbitration_id=0x80, data=msg.data[:4], is_extended_id=False)
+    assert codec.check_valve_cmd(short) == ["ECU_ValveCmd: DLC 4 != 6"]
+    assert codec.check(can.Message(arbitration_id=0x123, data=b"\0")) == ["unknown frame ID 0x123"]
+    assert codec.check_valve_cmd(msg, expected_counter=6) == ["ECU_ValveCmd: alive counter 5 != 6"]
+    assert codec.check_valve_cmd(msg, expected_counter=21) == []  # compared mod 16
+    assert codec.check_status(msg) == ["expected ECU_Status, got ECU_ValveCmd"]
+    with pytest.raises(BusError, match="DLC"):
+        codec.decode(short)
+    with pytest.raises(BusError):  # even unverified, a short frame cannot be decoded
+        codec.decode(short, verify=False)
+
+
+def test_encode_refuses_out_of_range(codec):
+    with pytest.raises(cantools.database.errors.EncodeError):
+        codec.encode_valve_cmd(12.0, 0.0, 0, 0)  # beyond the +/-10 V signal range
+    with pytest.raises(BusError):
+        codec.encode_sensors(Measurement(np.zeros(4), 0.0), 0, faults={"wheel": True})
+
+
+def test_alive_counter_supervision():
+    ac = AliveCounter()
+    assert [ac.update(c) for c in (14, 15, 0, 1, 4, 4, 5)] == [0, 0, 0, 0, 2, -1, 0]
