@@ -155,6 +155,17 @@ static void test_negative_ramp_and_degraded_at_zero(void **state)
     assert_int_equal(ecu.fault_count, 4);
 }
 
+static void test_active_saturation_flags(void **state)
+{
+    (void)state;
+    const int16_t x_big[4] = { -9000, 0, 0, 0 };          /* r = +1064 N > 684 N limit */
+    go_active();
+    (void)fw_run(&ecu, &k, 29U, x_big, 0);            /* ends before the step-50 status clears flags */
+    assert_int_equal(ecu_force_ref_q16_n(&ecu), cfg.force_limit_n);
+    assert_true((ecu_fault_flags(&ecu) & (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT)) ==
+                (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT));
+}
+
 static void test_fault_count_saturates(void **state)
 {
     (void)state;
@@ -173,6 +184,7 @@ int main(void)
         cmocka_unit_test_setup(test_degraded_to_active_bumpless, setup),
         cmocka_unit_test_setup(test_single_bad_frame_tolerated, setup),
         cmocka_unit_test_setup(test_negative_ramp_and_degraded_at_zero, setup),
+        cmocka_unit_test_setup(test_active_saturation_flags, setup),
         cmocka_unit_test_setup(test_fault_count_saturates, setup),
     };
     return cmocka_run_group_tests_name("sup", tests, NULL, NULL);
