@@ -10,6 +10,7 @@
 #include "suspension.h"
 
 #define RX_COUNTER_MASK (0x0FU)
+#define RX_AGE_FUTURE   (0x80000000U)   /* ages at or above 2^31 us are timestamps ahead of now */
 
 /* The policy. Periods from the DBC (GenMsgCycleTime); timeout = 3 lost frames + 0.5 ms jitter;
  * max_delta_counter 3: up to 2 lost frames in a row are tolerated (flagged as a gap). */
@@ -185,8 +186,10 @@ bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us)
     bool ok = true;
     for (uint8_t i = 0U; i < (uint8_t)ECU_RX_ROWS; i++) {
         ecu_rx_state_t *st = &ecu->rx[i];
-        /* unsigned difference: correct across the 2^32 us wrap */
-        if (st->seen && ((uint32_t)(now_us - st->last_valid_us) > rx_table[i].timeout_us)) {
+        /* unsigned difference: correct across the 2^32 us wrap. A frame stamped after now_us
+         * (port read the clock before draining its queue) gives an age >= 2^31: fresh, not old. */
+        const uint32_t age_us = (uint32_t)(now_us - st->last_valid_us);
+        if (st->seen && (age_us < RX_AGE_FUTURE) && (age_us > rx_table[i].timeout_us)) {
             st->seen = false;
         }
         if (!st->seen) {

@@ -139,6 +139,9 @@ static void test_timeout_and_wrap_of_time(void **state)
     /* after a timeout any counter resynchronises (here: a repeat of the old counter 0) */
     fw_feed(&ecu, 0U, t0 + 5000U, x, 0);
     assert_true(rx_inputs_valid(&ecu, t0 + 5000U));
+    /* a frame stamped 200 us after the step's clock reading is fresh, not 2^32 us old */
+    fw_feed(&ecu, 1U, t0 + 5200U, x, 0);
+    assert_true(rx_inputs_valid(&ecu, t0 + 5000U));
     /* never seen: not valid */
     assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
     assert_false(rx_inputs_valid(&ecu, 0U));
