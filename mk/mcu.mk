@@ -92,32 +92,40 @@ firmware: $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).hex $(MCU_OUT)/$(MCU_NAME).bin
 	@echo "firmware: $(MCU_ELF) (.hex .bin .map beside it); budgets in $(MCU_OUT)/$(MCU_NAME).budget.txt and .stack.txt"
 
 # ---- PIL: the same core objects linked into a qemu mps2-an386 harness -------------------
-PIL_SRCS_ARM := $(MCU_DIR)/pil/pil_arm.c $(MCU_DIR)/pil/vector_runner.c
-PIL_OBJS_ARM := $(patsubst %.c,$(PIL_OUT)/arm/%.o,$(notdir $(PIL_SRCS_ARM)))
-PIL_ELF      := $(PIL_OUT)/pil-mps2-an386.elf
-PIL_HOST     := $(PIL_OUT)/pil-host
+# The core objects are parameter-independent; only the harness (vector_runner.c) includes a
+# ctl_config.h, so each parameter set gets its own harness, built with the design's header for
+# that set (the vector's own configuration, docs/control-law.md), on both ARM and host.
+PIL_SETS     := $(basename $(notdir $(wildcard plant_sim/params/*.toml)))
 PIL_VECTORS  := $(sort $(wildcard tests/vectors/*.csv))
-PIL_HOST_CFLAGS := $(FW_WARN) -O2 $(MCU_INC)
-PIL_QEMU := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -icount shift=0
+PIL_QEMU     := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -icount shift=0
+PIL_ARM_CFLAGS = $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections -I$(PIL_OUT)/gen/$(1) $(MCU_INC)
+PIL_HOST_CFLAGS = $(FW_WARN) -O2 -I$(PIL_OUT)/gen/$(1) $(MCU_INC)
+PIL_RUNNER   := $(MCU_DIR)/pil/vector_runner.c $(MCU_DIR)/pil/vector_runner.h
 
-$(PIL_OUT)/arm/%.o: $(MCU_DIR)/pil/%.c | $(MCU_GEN_DEPS)
-	@mkdir -p $(@D)
-	$(ARM_CC) $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections $(MCU_INC) -MMD -c $< -o $@
--include $(wildcard $(PIL_OUT)/arm/*.d)
+define pil_set
+$(PIL_OUT)/gen/$(1)/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
+	@mkdir -p $$(@D)
+	$(PY) -m plant_sim.design --params $(1) --header $$@
 
-$(PIL_ELF): $(PIL_OBJS_ARM) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(MCU_DIR)/pil/mps2_an386.ld
+$(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_RUNNER) $(MCU_DIR)/pil/mps2_an386.ld \
+        $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(PIL_OUT)/gen/$(1)/ctl_config.h | $(MCU_GEN_DEPS)
+	@mkdir -p $$(@D)
+	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/pil_arm.c -o $$(@D)/pil_arm.o
+	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/vector_runner.c -o $$(@D)/vector_runner.o
 	$(ARM_CC) $(MCU_CPU) --specs=rdimon.specs -nostartfiles -Wl,--gc-sections \
-	    -T $(MCU_DIR)/pil/mps2_an386.ld -Wl,-Map=$(PIL_OUT)/pil.map \
-	    $(PIL_OBJS_ARM) $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $@
+	    -T $(MCU_DIR)/pil/mps2_an386.ld -Wl,-Map=$$(@D)/pil.map \
+	    $$(@D)/pil_arm.o $$(@D)/vector_runner.o $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $$@
 
-$(PIL_HOST): $(MCU_DIR)/pil/pil_host.c $(MCU_DIR)/pil/vector_runner.c $(MCU_DIR)/pil/vector_runner.h \
-             $(MCU_CORE_SRCS) $(MCU_GEN_SRCS) | $(MCU_GEN_DEPS)
-	@mkdir -p $(@D)
-	gcc $(PIL_HOST_CFLAGS) $(MCU_DIR)/pil/pil_host.c $(MCU_DIR)/pil/vector_runner.c $(MCU_CORE_SRCS) \
-	    $(MCU_GEN_SRCS) -o $@
+$(PIL_OUT)/$(1)/pil-host: $(MCU_DIR)/pil/pil_host.c $(PIL_RUNNER) $(MCU_CORE_SRCS) $(CORE_HDRS) \
+        $(MCU_GEN_SRCS) $(PIL_OUT)/gen/$(1)/ctl_config.h | $(MCU_GEN_DEPS)
+	@mkdir -p $$(@D)
+	gcc $(call PIL_HOST_CFLAGS,$(1)) $(MCU_DIR)/pil/pil_host.c $(MCU_DIR)/pil/vector_runner.c \
+	    $(MCU_CORE_SRCS) $(MCU_GEN_SRCS) -o $$@
+endef
+$(foreach s,$(PIL_SETS),$(eval $(call pil_set,$(s))))
 
-pil: $(PIL_ELF) $(PIL_HOST)
-	bash $(MCU_TOOLS)/pil.sh "$(PIL_QEMU)" $(PIL_ELF) $(PIL_HOST) $(PIL_OUT) $(PIL_VECTORS)
+pil: $(foreach s,$(PIL_SETS),$(PIL_OUT)/$(s)/pil.elf $(PIL_OUT)/$(s)/pil-host)
+	bash $(MCU_TOOLS)/pil.sh "$(PIL_QEMU)" $(PIL_OUT) $(PARAMS) $(PIL_VECTORS)
 
 # ---- MISRA (cppcheck misra addon) over the port ------------------------------------------
 MISRA_MCU_OUT := $(BUILD)/misra-mcu

@@ -8,6 +8,7 @@
 #include "vector_runner.h"
 #include "ecu.h"
 #include "crc8.h"
+#include "ctl.h"
 #include "ctl_config.h"
 #include "suspension.h"
 
@@ -28,7 +29,13 @@ typedef struct {
     vr_stat_t t_all;       /* receive x2 + step, every step */
     vr_stat_t t_active;    /* same, steps in ACTIVE (LQR + TDC actually computed) */
     vr_stat_t t_step;      /* ecu_step alone, ACTIVE */
+    vr_stat_t t_law;       /* bare control law: ctl_lqr + ctl_force_loop */
+    ecu_tdc_state_t law;   /* the contract's control law alone, from k = 0 (as the golden model) */
+    int law_started;
     uint32_t overhead;
+    uint32_t gold_n;       /* ACTIVE steps compared with the golden r, u of the vector */
+    int64_t gold_dr_max;   /* max |r - r_golden|, Q16.16 N */
+    int64_t gold_du_max;   /* max |u - u_golden|, Q16.16 mV */
 } vr_ctx_t;
 
 static void stat_add(vr_stat_t *s, uint32_t v, uint32_t k)
@@ -141,7 +148,6 @@ static void run_step(vr_ctx_t *c, uint32_t k, const ecu_frame_t *chs, const ecu_
             fprintf(out, "%02x", (unsigned)tx[i].data[j]);
         }
     }
-    fputc('\n', out);
 }
 
 static void print_stat(FILE *out, const char *name, const vr_stat_t *s)
@@ -159,6 +165,44 @@ static void finish(vr_ctx_t *c, FILE *out, const vr_timing_t *t)
         print_stat(out, "rx2+step", &c->t_all);
         print_stat(out, "rx2+step_active", &c->t_active);
         print_stat(out, "step_active", &c->t_step);
+        print_stat(out, "law", &c->t_law);
+    }
+}
+
+static int64_t to_q16(const char *s, double unit)
+{
+    const double q = strtod(s, NULL) * unit * 65536.0;
+    return (int64_t)((q >= 0.0) ? (q + 0.5) : (q - 0.5));
+}
+
+/* The bare control law (docs/control-law.md steps 1-6, state from k = 0 like the golden model):
+ * printed as two more columns and compared with the vector's r, u. */
+static void law_step(vr_ctx_t *c, uint32_t k, const int16_t xc[3], int16_t x4, int16_t fc,
+                     const char *r_s, const char *u_s, FILE *out, const vr_timing_t *t)
+{
+    const int16_t x[4] = { xc[0], xc[1], xc[2], x4 };
+    bool sat = false;
+    const uint32_t t0 = clk_now(t);
+    const int32_t vrel = ctl_vrel(x[1], x[3]);
+    if (c->law_started == 0) {
+        ctl_reset(&c->law, fc, vrel, 0);
+        c->law_started = 1;
+    }
+    const q16_16_t r = ctl_lqr(&c->cfg, x, &sat);
+    const q16_16_t u = ctl_force_loop(&c->cfg, &c->law, r, fc, vrel, &sat);
+    const uint32_t t1 = clk_now(t);
+    if ((t != NULL) && (t->clock != NULL)) {
+        stat_add(&c->t_law, clk_delta(t, t0, t1, c->overhead), k);
+    }
+    fprintf(out, ",L%ld,%ld", (long)r, (long)u);
+    {
+        int64_t dr = (int64_t)r - to_q16(r_s, 1.0);
+        int64_t du = (int64_t)u - to_q16(u_s, 1000.0);
+        dr = (dr < 0) ? -dr : dr;
+        du = (du < 0) ? -du : du;
+        c->gold_dr_max = (dr > c->gold_dr_max) ? dr : c->gold_dr_max;
+        c->gold_du_max = (du > c->gold_du_max) ? du : c->gold_du_max;
+        c->gold_n++;
     }
 }
 
@@ -251,9 +295,15 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing)
         make_chassis(c, &chs, (uint8_t)((uint32_t)k & 0xFU), xc);
         make_actuator(c, &act, (uint8_t)((uint32_t)k & 0xFU), x4, fc);
         run_step(c, (uint32_t)k, &chs, &act, out, timing);
+        if (nf >= 8) {
+            law_step(c, (uint32_t)k, xc, x4, fc, fld[6], fld[7], out, timing);
+        }
+        fputc('\n', out);
         rows++;
     }
     if (started && (rc == 0)) {
+        fprintf(out, "# golden vs control law (%lu steps): max |r - r_golden| = %lld/65536 N, max |u - u_golden| = %lld/65536 mV\n",
+                (unsigned long)c->gold_n, (long long)c->gold_dr_max, (long long)c->gold_du_max);
         finish(c, out, timing);
     }
     fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)rows, rc);
@@ -296,6 +346,7 @@ int vr_run_synthetic(FILE *out, const vr_timing_t *timing)
         }
         const int drop_act = ((k >= 1500U) && (k < 1560U)) ? 1 : 0;    /* dropout -> fail-safe */
         run_step(&c, k, &chs, (drop_act != 0) ? NULL : &act, out, timing);
+        fputc('\n', out);
     }
     finish(&c, out, timing);
     fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)steps, rc);

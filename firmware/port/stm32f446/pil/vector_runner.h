@@ -4,7 +4,11 @@
  * Cortex-M4 (pil_arm.c, qemu mps2-an386 + semihosting), so the two outputs can be compared
  * byte for byte (tools/pil.sh). Not part of the flash image.
  *
- * Output, one line per step:  k,state,r_q16,u_q16,valve_mv,fault_flags,<tx frames as id:hex>
+ * Output, one line per step (whole ECU: frames -> ecu_receive -> ecu_step -> frames):
+ *     k,rx_result_chs,rx_result_act,state,r_q16,u_q16,valve_mv,fault_flags,<tx frames as id:hex>
+ * and, for golden vectors, the bare control law (ctl_lqr + ctl_force_loop from k = 0, exactly as
+ * the golden model and tests/firmware/vector_check.c run it):  ,L<r_q16>,<u_q16>
+ * A "# golden vs control law" line reports the largest difference to the vector's r and u.
  * Lines starting with "#t " carry timing (ARM only) and are excluded from the comparison;
  * all other "#" lines (vector names, summaries) are compared too.
  */

@@ -24,7 +24,10 @@ for block in text.split("== ")[1:]:
     for m in re.finditer(r"#t (\S+) n=(\d+) sum=(\d+) mean=\d+ max=(\d+) at_k=(\d+)", block):
         what, n, s, mx, k = m.group(1), int(m.group(2)), int(m.group(3)), int(m.group(4)), m.group(5)
         mean_i, max_i = s / n * ipt, mx * ipt
-        print(f"pil cycles: {name:>12s} {what:<16s} mean {mean_i:6.0f} insns, max {max_i:5.0f} (+/-{ipt:.0f}) insns at k={k}")
+        if what == "rx2+step_active":
+            print(f"pil cycles: {name:<26s} ACTIVE step (2 rx + step): mean {mean_i:4.0f}, max {max_i:4.0f} +/-{ipt:.0f} insns (k={k})")
+        if what == "law":
+            best["law"] = max(best.get("law", (0, 0)), (max_i, mean_i))
         if what == "rx2+step_active":
             cur = best.get("max", (0, ""))
             if max_i > cur[0]:
@@ -35,6 +38,8 @@ if "max" in best:
     mx += ipt  # round the max up by one tick of resolution
     mean = max(best["means"])
     print(f"pil cycles: instructions per tick {ipt:.2f} (calibrated)")
+    if "law" in best:
+        print(f"pil cycles: bare control law (ctl_lqr + ctl_force_loop): max {best['law'][0] + ipt:.0f} insns, mean {best['law'][1]:.0f}")
     print(f"pil cycles: control step (2 frames validated + LQR + TDC + pack): worst {mx:.0f} insns ({name}), mean {mean:.0f}")
     for cpi in (1.0, 1.5, 2.0):
         c = mx * cpi
