@@ -49,6 +49,7 @@ class Plant:
         params: Params,
         dt: float = 1e-3,
         actuator: Literal["hydraulic", "ideal"] = "hydraulic",
+        tyre_lift_off: bool = True,
     ) -> None:
         if actuator not in ("hydraulic", "ideal"):
             raise ValueError(f"actuator must be 'hydraulic' or 'ideal', got {actuator!r}")
@@ -74,6 +75,10 @@ class Plant:
         self._leak = act.leakage
         self._piston = act.Ap * act.kas
         self._F_static = static_tyre_load(veh)
+        # tyre_lift_off=False keeps the paper's linear tyre (it can pull): the lift-off threshold
+        # is never reached and tyre_force may go negative.
+        self._lift_on = bool(tyre_lift_off)
+        self._lift = self._F_static if self._lift_on else math.inf
         self._cache: dict[tuple, tuple] = {}
         self._h_sub = self.dt / EVENT_SUBSTEPS
         self._nominal_full = self._coeffs(self.dt, 0, True, not self._hydraulic)
@@ -209,7 +214,9 @@ class Plant:
             f_stop = -self._k_stop * (x1 - side * self._stroke)
         self._accel = (-self._ks * x1 - self._bs * (x2 - x4) + self._Ap * P + f_stop) / self._ms
         dev = self._kt * x3 + self._bt * (x4 - self._zrd)
-        self._tyre_force = max(0.0, self._F_static - dev)
+        self._tyre_force = self._F_static - dev
+        if self._lift_on and self._tyre_force < 0.0:
+            self._tyre_force = 0.0
 
     # ------------------------------------------------------------------ integration
     def _flow(self, xv: float, P: float) -> float:
@@ -217,45 +224,81 @@ class Plant:
             return self._kv * xv * math.sqrt(self._Ps - P)
         return self._kv * xv * math.sqrt(self._Ps + P)
 
+    def _mode(self, x1: float, x2: float, x3: float, x4: float, P: float, zrd: float,
+              q: float) -> tuple[int, bool, bool]:
+        """(stop side, tyre on road, Pl frozen) at a state; q is the orifice flow there."""
+        stroke = self._stroke
+        stop = 1 if x1 > stroke else (-1 if x1 < -stroke else 0)
+        tyre_on = self._kt * x3 + self._bt * (x4 - zrd) < self._lift
+        if not self._hydraulic:
+            return stop, tyre_on, True
+        pr = self._p_relief
+        # At the relief setting with the net flow still pushing outward the relief valve holds Pl.
+        frozen = (P >= pr or P <= -pr) and (q - self._leak * P - self._piston * (x2 - x4)) * P >= 0.0
+        return stop, tyre_on, frozen
+
+    def _advance(self, c: tuple, kvx: float, sg: float, zrd: float, frozen: bool) -> list[float]:
+        """One (sub)step with coefficients c from the current state; returns the new state."""
+        x1, x2, x3, x4, P = self._s
+        if frozen:
+            q0 = dq = 0.0
+        else:
+            q0 = kvx * math.sqrt(self._Ps - sg * P)
+        n4 = (c[20] * x1 + c[21] * x2 + c[22] * x3 + c[23] * x4 + c[24] * P
+              + c[41] * q0 + c[42] * zrd + c[43])
+        if not frozen:
+            # Predicted end pressure (clamped into the orifice's domain) gives q1 for the hold.
+            pr = self._p_relief
+            p_end = pr if n4 > pr else (-pr if n4 < -pr else n4)
+            dq = kvx * math.sqrt(self._Ps - sg * p_end) - q0
+            n4 += c[44] * dq
+        return [
+            c[0] * x1 + c[1] * x2 + c[2] * x3 + c[3] * x4 + c[4] * P
+            + c[25] * q0 + c[26] * zrd + c[27] + c[28] * dq,
+            c[5] * x1 + c[6] * x2 + c[7] * x3 + c[8] * x4 + c[9] * P
+            + c[29] * q0 + c[30] * zrd + c[31] + c[32] * dq,
+            c[10] * x1 + c[11] * x2 + c[12] * x3 + c[13] * x4 + c[14] * P
+            + c[33] * q0 + c[34] * zrd + c[35] + c[36] * dq,
+            c[15] * x1 + c[16] * x2 + c[17] * x3 + c[18] * x4 + c[19] * P
+            + c[37] * q0 + c[38] * zrd + c[39] + c[40] * dq,
+            n4,
+        ]
+
     def step(self, u: float, zr_dot: float) -> None:
         """Advance one dt with u (V or N) and the road velocity zr_dot (m/s) held."""
         s = self._s
         self._zrd = zr_dot
+        ev = self.events
         if self._hydraulic:
             v = u
+            valve_sat = False
             if v > self._v_max:
-                v = self._v_max
-                self.events["valve_saturation"] += 1
-                valve_sat = True
+                v, valve_sat = self._v_max, True
             elif v < -self._v_max:
-                v = -self._v_max
-                self.events["valve_saturation"] += 1
-                valve_sat = True
-            else:
-                valve_sat = False
-            xv = self._xv_per_volt * v
+                v, valve_sat = -self._v_max, True
+            if valve_sat:
+                ev["valve_saturation"] += 1
+            kvx = self._kv * self._xv_per_volt * v
             # sgn(xv) is fixed for the whole step: pick the orifice branch once.
-            if xv >= 0.0:
-                kvx, sg = self._kv * xv, 1.0
-            else:
-                kvx, sg = self._kv * xv, -1.0
+            sg = 1.0 if kvx >= 0.0 else -1.0
         else:
             valve_sat = False
             s[4] = u / self._Ap
             kvx, sg = 0.0, 1.0
         x1, x2, x3, x4, P = s
-        stroke = self._stroke
-        # Fast path: nominal mode at the start (no stop contact, tyre on road, Pl inside relief).
+        stroke, pr = self._stroke, self._p_relief
+        # Fast path, nominal mode (no stop contact, tyre on road, Pl inside the relief setting):
+        # one exact step, inlined (this is nearly every step of a normal drive).
         if (
             -stroke <= x1 <= stroke
-            and self._kt * x3 + self._bt * (x4 - zr_dot) < self._F_static
-            and -self._p_relief <= P <= self._p_relief
+            and self._kt * x3 + self._bt * (x4 - zr_dot) < self._lift
+            and -pr <= P <= pr
         ):
             c = self._nominal_full
             q0 = kvx * math.sqrt(self._Ps - sg * P)
             n4 = (c[20] * x1 + c[21] * x2 + c[22] * x3 + c[23] * x4 + c[24] * P
                   + c[41] * q0 + c[42] * zr_dot + c[43])
-            if -self._p_relief <= n4 <= self._p_relief:
+            if -pr <= n4 <= pr:
                 dq = kvx * math.sqrt(self._Ps - sg * n4) - q0
                 n0 = (c[0] * x1 + c[1] * x2 + c[2] * x3 + c[3] * x4 + c[4] * P
                       + c[25] * q0 + c[26] * zr_dot + c[27] + c[28] * dq)
@@ -268,58 +311,53 @@ class Plant:
                 n4 = n4 + c[44] * dq
                 if (
                     -stroke <= n0 <= stroke
-                    and self._kt * n2 + self._bt * (n3 - zr_dot) < self._F_static
-                    and -self._p_relief <= n4 <= self._p_relief
+                    and self._kt * n2 + self._bt * (n3 - zr_dot) < self._lift
+                    and -pr <= n4 <= pr
                 ):
                     s[0], s[1], s[2], s[3], s[4] = n0, n1, n2, n3, n4
                     self._finish(valve_sat, False)
                     return
-        self._finish(valve_sat, self._substeps(kvx, sg, zr_dot))
+        # Any other mode: one exact step in that mode if the mode holds at the end too,
+        # otherwise the step in sub-steps with mode detection.
+        q_start = kvx * math.sqrt(self._Ps - sg * min(max(P, -pr), pr))
+        mode = self._mode(x1, x2, x3, x4, P, zr_dot, q_start)
+        new = self._advance(self._coeffs(self.dt, *mode), kvx, sg, zr_dot, mode[2])
+        n4 = new[4]
+        q_end = kvx * math.sqrt(self._Ps - sg * min(max(n4, -pr), pr))
+        if (-pr <= n4 <= pr or mode[2]) and \
+                self._mode(new[0], new[1], new[2], new[3], n4, zr_dot, q_end) == mode:
+            s[:] = new
+            hits = (mode[0] != 0, not mode[1], mode[2] and self._hydraulic)
+        else:
+            hits = self._substeps(kvx, sg, zr_dot)
+        if hits[0]:
+            ev["end_stop"] += 1
+        if hits[1]:
+            ev["lift_off"] += 1
+        if hits[2]:
+            ev["relief"] += 1
+        self._finish(valve_sat, hits[0] or hits[2])
 
-    def _substeps(self, kvx: float, sg: float, zrd: float) -> bool:
-        """The step in EVENT_SUBSTEPS pieces with mode detection; True if an end-stop or the relief
-        limit was active (lift-off is counted in .events but is not a saturation)."""
+    def _substeps(self, kvx: float, sg: float, zrd: float) -> tuple[bool, bool, bool]:
+        """The step in EVENT_SUBSTEPS pieces with mode detection at each; returns whether an
+        end-stop, lift-off or the relief limit was active in any of them."""
         s = self._s
         h = self._h_sub
         pr = self._p_relief
-        flags = {"end_stop": False, "relief": False, "lift_off": False}
+        stop_hit = lift_hit = relief_hit = False
         for _ in range(EVENT_SUBSTEPS):
             x1, x2, x3, x4, P = s
-            stop = self._stop_side(x1)
-            tyre_on = self._kt * x3 + self._bt * (x4 - zrd) < self._F_static
-            frozen = not self._hydraulic
-            q0 = kvx * math.sqrt(self._Ps - sg * P)
-            if self._hydraulic and abs(P) >= pr:
-                rate = q0 - self._leak * P - self._piston * (x2 - x4)
-                if rate * P >= 0.0:  # still pushing outward: the relief valve holds Pl
-                    frozen = True
-                    flags["relief"] = True
-            if stop:
-                flags["end_stop"] = True
-            if not tyre_on:
-                flags["lift_off"] = True
-            c = self._coeffs(h, stop, tyre_on, frozen)
-            if frozen:
-                q0 = 0.0
-            n4 = (c[20] * x1 + c[21] * x2 + c[22] * x3 + c[23] * x4 + c[24] * P
-                  + c[41] * q0 + c[42] * zrd + c[43])
-            dq = 0.0
-            if not frozen:
-                p_end = min(max(n4, -pr), pr)
-                dq = kvx * math.sqrt(self._Ps - sg * p_end) - q0
-            new = []
-            for i in range(5):
-                r, k = 5 * i, 25 + 4 * i
-                new.append(c[r] * x1 + c[r + 1] * x2 + c[r + 2] * x3 + c[r + 3] * x4
-                           + c[r + 4] * P + c[k] * q0 + c[k + 1] * zrd + c[k + 2] + c[k + 3] * dq)
-            if new[4] > pr or new[4] < -pr:
-                new[4] = min(max(new[4], -pr), pr)
-                flags["relief"] = True
+            q = kvx * math.sqrt(self._Ps - sg * P)
+            stop, tyre_on, frozen = self._mode(x1, x2, x3, x4, P, zrd, q)
+            new = self._advance(self._coeffs(h, stop, tyre_on, frozen), kvx, sg, zrd, frozen)
+            if new[4] > pr or new[4] < -pr:  # reached the relief setting within the sub-step
+                new[4] = pr if new[4] > pr else -pr
+                relief_hit = True
             s[:] = new
-        for name, hit in flags.items():
-            if hit:
-                self.events[name] += 1
-        return flags["end_stop"] or flags["relief"]
+            stop_hit = stop_hit or stop != 0
+            lift_hit = lift_hit or not tyre_on
+            relief_hit = relief_hit or (frozen and self._hydraulic)
+        return stop_hit, lift_hit, relief_hit
 
     def _finish(self, valve_sat: bool, event: bool) -> None:
         self._k += 1
@@ -332,7 +370,7 @@ class Plant:
         if -self._stroke <= x1 <= self._stroke:
             self._accel = (-self._ks * x1 - self._bs * (x2 - x4) + self._Ap * P) / self._ms
             dev = self._kt * x3 + self._bt * (x4 - self._zrd)
-            self._tyre_force = self._F_static - dev if dev < self._F_static else 0.0
+            self._tyre_force = self._F_static - dev if dev < self._lift else 0.0
         else:
             self._update_outputs()
 

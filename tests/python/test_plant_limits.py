@@ -115,3 +115,15 @@ def test_tyre_cannot_pull_and_car_lands(seed):
     assert np.abs(plant.x).max() < 1e-4
     v = seed.vehicle
     assert plant.tyre_force == pytest.approx((v.ms + v.mu) * v.g, rel=1e-3)
+
+
+def test_linear_tyre_option_can_pull(seed):
+    """tyre_lift_off=False is the paper's linear tyre: the same bump makes the contact force
+    negative (the tyre pulls) and no lift-off is recorded."""
+    plant = Plant(seed, DT, actuator="ideal", tyre_lift_off=False)
+    road = roads.bump(0.10, 1.0, 20.0, 1.0, DT, start=0.1)
+    forces = []
+    for z in road.zr_dot:
+        plant.step(0.0, z)
+        forces.append(plant.tyre_force)
+    assert min(forces) < 0.0 and plant.events["lift_off"] == 0
