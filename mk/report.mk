@@ -1,0 +1,42 @@
+# report rules (issue 6): robustness and evaluation of the force loops, from the real firmware core.
+#   make report      full evaluation (minutes, progress on stderr) -> build/report/{report.md,results.json,*.png}
+#   make report-ci   short form (same code, fewer cases, shorter drives) + its assertions; in TEST_TARGETS
+#   make bench-all   every issue's performance figure as ratios, measured side by side in one run
+#   make fxcore-lib FXCORE_SET=<set>   the core as a shared library for plant_sim/fxcore.py
+# Reuses CORE_SRCS, CORE_HDRS, GEN_SRCS, CORE_INC, FW_WARN, FW_CC, FW_GEN from mk/firmware.mk.
+.PHONY: report report-ci test-report bench-all fxcore-lib
+
+FXCORE_DIR  := $(BUILD)/fxcore
+FXCORE_SHIM := plant_sim/evaluation/fxcore_shim.c
+FXCORE_SET  ?= $(PARAMS)
+REPORT_DIR  := $(BUILD)/report
+REPORT_ARGS ?=
+
+TEST_TARGETS += report-ci
+
+# The core's configuration is compiled in, so the library is built per parameter set:
+# build/fxcore/<set>/ctl_config.h from the design tool, then core + generated + shim -> .so.
+# A directory <set>--<tag> is a controller variant: its controller.toml (written there by
+# plant_sim.evaluation before it asks for the build) replaces plant_sim/tuning/controller.toml.
+$(FXCORE_DIR)/%/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
+	@mkdir -p $(@D)
+	@ctl=$(@D)/controller.toml; extra=""; if [ -f $$ctl ]; then extra="--controller $$ctl"; fi; \
+	  $(PY) -m plant_sim.design --params $(firstword $(subst --, ,$*)) $$extra --header $@
+
+$(FXCORE_DIR)/%/libfxcore.so: $(FXCORE_DIR)/%/ctl_config.h $(FXCORE_SHIM) $(CORE_SRCS) $(CORE_HDRS) \
+                              $(GEN_SRCS) $(FW_GEN)/suspension.h
+	$(FW_CC) $(FW_WARN) -O2 -fPIC -shared -I$(@D) $(CORE_INC) -o $@ $(FXCORE_SHIM) $(CORE_SRCS) $(GEN_SRCS)
+
+.PRECIOUS: $(FXCORE_DIR)/%/ctl_config.h
+
+fxcore-lib: $(FXCORE_DIR)/$(FXCORE_SET)/libfxcore.so
+
+report: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
+	$(PY) -m plant_sim.evaluation --out $(REPORT_DIR) $(REPORT_ARGS)
+
+report-ci: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
+	$(PY) -m plant_sim.evaluation --ci --out $(BUILD)/report-ci
+	$(PY) -m pytest -q tests/python/test_eval*.py
+
+bench-all: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
+	$(PY) -m plant_sim.evaluation.bench
