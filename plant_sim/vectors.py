@@ -18,14 +18,18 @@ Scenarios (per parameter set, per mode tdc / open_loop):
               +/-F_lim and valve saturation at +/-v_max (anti-windup) episodes
 
 The vectors are committed (tests/vectors/*.csv): the firmware's reference must not move when the
-Python environment does, and a reviewer can read them. tests/python/test_vectors.py regenerates
-them into a temporary directory and requires identical bytes, so a change to the plant, sensors,
-design or golden model that alters them fails until they are regenerated with the command above.
+Python environment or the plant model does, and a reviewer can read them. tests/python/test_vectors.py
+replays every committed vector's inputs through the golden model with the current design
+(`--check`) and requires the r and u columns to come out byte-identical, so a change to the design
+or the golden model that alters them fails until the vectors are regenerated with the command
+above. The inputs themselves come from the plant of the day: `--check-full` also re-runs the closed
+loops and compares whole files (it fails whenever the plant's numerics change, which is expected).
 """
 from __future__ import annotations
 
 import argparse
 import filecmp
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -116,7 +120,7 @@ def generate(out, sets=SETS, modes=MODES, scenarios=tuple(SCENARIOS), verbose=Tr
     return written
 
 
-def check(out=DEFAULT_OUT, **kw):
+def check_full(out=DEFAULT_OUT, **kw):
     """Regenerate into a temp dir; return the list of committed files that differ or are missing."""
     out = Path(out)
     with tempfile.TemporaryDirectory() as tmp:
@@ -126,16 +130,52 @@ def check(out=DEFAULT_OUT, **kw):
     return bad
 
 
+def replay(path):
+    """Re-run the golden model on a vector's inputs with the current design; return the first
+    mismatching line (1-based line number, expected, got) or None when r, u are identical."""
+    from .golden import GoldenController
+    lines = Path(path).read_text().splitlines()
+    m = re.match(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)", lines[0])
+    if not m or lines[1] != "k,x1,x2,x3,x4,F,r,u":
+        return (1, "'# params=<set> mode=<mode>' + header", lines[0])
+    ctl = GoldenController(design.controller_config(m.group(1), mode=m.group(2)))
+    for i, line in enumerate(lines[2:], start=3):
+        f = line.split(",")
+        r, u = ctl.step(np.array([float(v) for v in f[1:5]]), float(f[5]))
+        got = f"{r:.10g},{u:.10g}"
+        if got != ",".join(f[6:8]):
+            return (i, ",".join(f[6:8]), got)
+    return None
+
+
+def check(out=DEFAULT_OUT):
+    """Replay every committed vector; return {file name: (line, expected, got)} of mismatches."""
+    bad = {}
+    files = sorted(Path(out).glob("*.csv"))
+    if not files:
+        return {"(none)": (0, "vectors", "no files")}
+    for f in files:
+        res = replay(f)
+        if res is not None:
+            bad[f.name] = res
+    return bad
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m plant_sim.vectors", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(DEFAULT_OUT))
     ap.add_argument("--params", nargs="+", default=list(SETS))
-    ap.add_argument("--check", action="store_true", help="regenerate to a temp dir and compare")
+    ap.add_argument("--check", action="store_true",
+                    help="replay the committed vectors' inputs through the golden model and compare r, u")
+    ap.add_argument("--check-full", action="store_true",
+                    help="re-run the closed loops into a temp dir and compare whole files")
     a = ap.parse_args(argv)
-    if a.check:
-        bad = check(a.out, sets=a.params)
+    if a.check or a.check_full:
+        bad = check(a.out) if a.check else check_full(a.out, sets=a.params)
         if bad:
-            print("vectors: stale (regenerate with `python -m plant_sim.vectors`): " + ", ".join(bad))
+            print("vectors: stale (regenerate with `python -m plant_sim.vectors`): "
+                  + ", ".join(f"{k} {v}" if isinstance(bad, dict) else k for k, v in
+                              (bad.items() if isinstance(bad, dict) else ((b, None) for b in bad))))
             return 1
         print("vectors: up to date")
         return 0

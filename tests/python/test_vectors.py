@@ -1,4 +1,5 @@
-"""Golden vectors (tests/vectors/*.csv) are committed: regenerating them must give identical bytes."""
+"""Golden vectors (tests/vectors/*.csv) are committed: replaying their inputs through the golden
+model with the current design must give byte-identical r and u columns."""
 import re
 from pathlib import Path
 
@@ -11,8 +12,21 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_committed_vectors_are_up_to_date():
     bad = vectors.check(ROOT / "tests" / "vectors")
-    assert not bad, ("golden vectors are stale; regenerate with "
-                     "`.venv/bin/python -m plant_sim.vectors --out tests/vectors`: " + ", ".join(bad))
+    assert not bad, ("golden vectors are stale (design or golden model changed); regenerate with "
+                     "`.venv/bin/python -m plant_sim.vectors --out tests/vectors`: "
+                     + "; ".join(f"{k} line {v[0]}: file {v[1]} now {v[2]}" for k, v in bad.items()))
+
+
+def test_replay_detects_a_changed_output(tmp_path):
+    src = ROOT / "tests" / "vectors" / "seed_tdc_step.csv"
+    lines = src.read_text().splitlines()
+    f = lines[10].split(",")
+    f[7] = f"{float(f[7]) + 1e-6:.10g}"
+    lines[10] = ",".join(f)
+    bad = tmp_path / "seed_tdc_step.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    assert vectors.replay(bad)[0] == 11
+    assert vectors.replay(src) is None
 
 
 def test_vector_format():
