@@ -166,9 +166,14 @@ def simulate(pset="seed", road_spec=DEFAULT_ROAD, runs=RUNS, progress=True, conf
 
 
 def road_info(road):
-    return dict(spec=road.spec, dt=road.dt, duration_s=len(road) * road.dt,
-                rms_height=metrics.rms(road.zr - np.mean(road.zr)),
-                rms_velocity=metrics.rms(road.zr_dot))
+    d = dict(spec=road.spec, dt=road.dt, duration_s=len(road) * road.dt,
+             rms_height=metrics.rms(road.zr - np.mean(road.zr)),
+             rms_velocity=metrics.rms(road.zr_dot))
+    f = road.spec.split(":")
+    if f[0] == "iso8608" and len(f) >= 4:
+        d.update(kind="iso8608", road_class=f[1], speed_mps=float(f[2]),
+                 seed=int(f[4]) if len(f) > 4 else 0)
+    return d
 
 
 def summary(pset, road, cfg, mets):
@@ -186,6 +191,10 @@ def summary(pset, road, cfg, mets):
         out["relative_to_passive"] = rel
         if "lqr_ideal" in rel:
             li = rel["lqr_ideal"]
+            red = -li["rms_sprung_accel"]
+            # share of the ideal-force LQR's RMS sprung-acceleration reduction each run keeps
+            out["accel_reduction_retained"] = {
+                run: (-r["rms_sprung_accel"] / red if red > 0 else None) for run, r in rel.items()}
             out["lqr_target"] = {"accel_reduction": -li["rms_sprung_accel"],
                                  "tyre_increase": li["rms_tire_deflection"],
                                  "met": bool(-li["rms_sprung_accel"] >= 0.15
