@@ -14,13 +14,19 @@ Piecewise-linear modes ("events"), each an exact linear system:
   * relief: at |Pl| = p_relief with the flow still pushing outward, Pl is held (cross-port relief
     valve); the bound p_relief < Ps keeps sqrt(Ps - sgn(xv) Pl) real.
 
-Integrator (exponential, "ETD2"): within a (sub)step of length h with u and zr' held, the linear part
-is propagated exactly by the precomputed matrix exponential of the augmented system [s; q; zr'; 1]
-(zero-order hold for zr' and constants). The orifice flow q(Pl(t)) is the only non-held input: it is
-taken as a first-order hold between q(Pl_start) and q(Pl_end predicted), again integrated exactly
-(second-order accurate in the weak q-Pl coupling; the stiff pressure pole itself is exact). One 1 ms
-step is taken in one piece when it starts and ends in the nominal mode; otherwise it is redone in
-EVENT_SUBSTEPS sub-steps with mode detection at each sub-step start (event time error <= dt/substeps).
+Integrator (exponential, "ETD2"-like): within a (sub)step of length h with u and zr' held, the linear
+part is propagated exactly by the precomputed matrix exponential of the augmented system
+[s; q; zr'; 1] (zero-order hold for zr' and constants). The orifice flow q(Pl(t)) is the only
+non-held input; sgn(xv) is constant over the step (u is held) and q is taken as
+    q(t) = q1 + (q0 - q1) phi(t),   phi = (e^{-a t} - e^{-a h}) / (1 - e^{-a h}),  a = 4 beta L / V,
+q0 = q(Pl_start), q1 = q(Pl_end) from a predictor (q held at q0) and one corrector pass: Pl relaxes
+to its new level at the leakage pole, so q does too (for a h -> 0, phi is the linear first-order
+hold). Its response is integrated exactly as well (one extra precomputed column). The stiff pressure
+pole is therefore exact; the error is that of the hold shape in the weak q-Pl coupling. A step is
+taken in one piece when its mode (stop contact, tyre on road, relief) is the same at its start and
+end; otherwise it is redone in EVENT_SUBSTEPS sub-steps with mode detection at each sub-step start
+(event time error <= dt/EVENT_SUBSTEPS). A mode excursion that starts and ends inside one step is
+not seen (shorter than 1 ms). Measured error: tests/python/test_plant_integrator.py.
 All per-step arithmetic is scalar Python floats: numpy call overhead would dominate at this size.
 """
 from __future__ import annotations
@@ -251,6 +257,9 @@ class Plant:
             pr = self._p_relief
             p_end = pr if n4 > pr else (-pr if n4 < -pr else n4)
             dq = kvx * math.sqrt(self._Ps - sg * p_end) - q0
+            p_end = n4 + c[44] * dq  # second pass: q1 from the corrected end pressure
+            p_end = pr if p_end > pr else (-pr if p_end < -pr else p_end)
+            dq = kvx * math.sqrt(self._Ps - sg * p_end) - q0
             n4 += c[44] * dq
         return [
             c[0] * x1 + c[1] * x2 + c[2] * x3 + c[3] * x4 + c[4] * P
@@ -300,6 +309,9 @@ class Plant:
                   + c[41] * q0 + c[42] * zr_dot + c[43])
             if -pr <= n4 <= pr:
                 dq = kvx * math.sqrt(self._Ps - sg * n4) - q0
+                p1 = n4 + c[44] * dq  # second pass: q1 from the corrected end pressure
+                if -pr <= p1 <= pr:
+                    dq = kvx * math.sqrt(self._Ps - sg * p1) - q0
                 n0 = (c[0] * x1 + c[1] * x2 + c[2] * x3 + c[3] * x4 + c[4] * P
                       + c[25] * q0 + c[26] * zr_dot + c[27] + c[28] * dq)
                 n1 = (c[5] * x1 + c[6] * x2 + c[7] * x3 + c[8] * x4 + c[9] * P
