@@ -347,7 +347,7 @@ def main(argv=None):
             print(explain(p, cfg), file=sys.stderr if a.json else sys.stdout)
         if a.header:
             write_header(cfg, a.header)
-    except DesignError as e:
+    except (DesignError, ValueError, OSError) as e:   # ParamsError, HeaderError are ValueErrors
         print(f"design: error: {e}", file=sys.stderr)
         return 2
     return 0
