@@ -6,14 +6,16 @@
 #   make misra-mcu    cppcheck misra addon over firmware/port/stm32f446 (deviations documented
 #                     in firmware/port/stm32f446/misra-deviations.md)
 #   make test-mcu     all three (in TEST_TARGETS)
-# Options: MCU_LOCKSTEP=1 builds the HIL-rig variant (steps on RIG_Tick; never for a vehicle).
+# Options: MCU_LOCKSTEP=1 builds the HIL-rig variant (steps on RIG_Tick; never for a vehicle);
+#          MCU_SYNC=0 a free-running 1 kHz tick instead of the data-synchronised step (main.c).
 .PHONY: firmware pil misra-mcu test-mcu mcu-clean
 
 MCU_DIR     := firmware/port/stm32f446
 MCU_TOOLS   := $(MCU_DIR)/tools
 MCU_OUT     := $(BUILD)/firmware
 MCU_LOCKSTEP ?= 0
-MCU_VARIANT := $(if $(filter 1,$(MCU_LOCKSTEP)),-lockstep,)
+MCU_SYNC    ?= 1
+MCU_VARIANT := $(if $(filter 1,$(MCU_LOCKSTEP)),-lockstep,)$(if $(filter 0,$(MCU_SYNC)),-freerun,)
 MCU_OBJ     := $(MCU_OUT)/stm32f446$(MCU_VARIANT)
 MCU_NAME    := ecu-stm32f446$(MCU_VARIANT)
 MCU_ELF     := $(MCU_OUT)/$(MCU_NAME).elf
@@ -41,7 +43,7 @@ MCU_OPT    := -O2 -g3 -ffunction-sections -fdata-sections -ffreestanding -fno-co
 MCU_INC    := $(CORE_INC) -I$(MCU_DIR)
 # The core and generated code: exactly these flags for the flash image AND the PIL image.
 MCU_CORE_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) $(MCU_INC)
-MCU_PORT_CFLAGS := $(MCU_CORE_CFLAGS) -DPORT_LOCKSTEP=$(MCU_LOCKSTEP)
+MCU_PORT_CFLAGS := $(MCU_CORE_CFLAGS) -DPORT_LOCKSTEP=$(MCU_LOCKSTEP) -DPORT_SYNC=$(MCU_SYNC)
 # Generated cantools code: same flags minus the ones its output is not written for.
 MCU_GEN_CFLAGS  := $(filter-out -Wconversion -Wsign-conversion,$(MCU_CORE_CFLAGS))
 MCU_LDFLAGS := $(MCU_CPU) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--print-memory-usage \

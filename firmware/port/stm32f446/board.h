@@ -27,8 +27,17 @@ clock_source_t clock_init(void);
 /* ---- timebase.c: TIM2 free-running 1 MHz (now_us), TIM6 1 kHz control tick ------------- */
 void timebase_init(void);
 uint32_t timebase_now_us(void);
-/* Number of 1 ms ticks since boot (written by the TIM6 ISR). */
+/* Number of TIM6 update events since boot (written by the TIM6 ISR). */
 uint32_t timebase_ticks(void);
+/* Restart the TIM6 period now (PORT_SYNC: the next update comes PORT_TICK_US after a step). */
+void timebase_rearm(void);
+#ifndef PORT_SYNC
+#define PORT_SYNC 1
+#endif
+#define PORT_TICK_US      (1200UL)  /* PORT_SYNC fallback: step anyway 1.2 ms after the last */
+#if (PORT_SYNC != 0) && (PORT_SYNC != 1)
+#error "PORT_SYNC must be 0 or 1"
+#endif
 
 /* ---- valve_dac.c: DAC1 channel 1 on PA4, mid-scale = 0 V at the valve ------------------- */
 #define VALVE_DAC_MID     (2048U)

@@ -5,10 +5,17 @@
  * time base, core init, CAN with acceptance filters from the core's RX table.
  * Run (thread mode; ISRs only queue frames and count ticks):
  *     drain the CAN RX queue into ecu_receive() with each frame's ISR time stamp;
- *     on a new 1 ms tick: CAN health -> ecu_set_can_health(), ecu_step(), valve DAC,
+ *     on a step (see below): CAN health -> ecu_set_can_health(), ecu_step(), valve DAC,
  *     send tx[0..n-1] in order, refresh the watchdog; then sleep until the next interrupt.
  * If the core rejects its configuration or the clock does not lock, the valve stays at 0 V and
  * no control step runs (ecu.h contract).
+ *
+ * Step timing (PORT_SYNC = 1, default; the same schedule as the virtual ECU's real-time mode):
+ * the step runs as soon as both sensor frames of a new sample have been accepted, at most once
+ * per PORT_MIN_STEP_US; TIM6 is re-armed at every step and fires PORT_TICK_US after it, so the
+ * ECU keeps stepping (and times out its inputs) when data is late or missing. Latency from the
+ * sensor frames to the valve command is then the step time (~10 us), not 0..1 ms of phase.
+ * PORT_SYNC = 0 (make firmware MCU_SYNC=0): a plain free-running 1 kHz TIM6 tick.
  *
  * PORT_LOCKSTEP (make firmware MCU_LOCKSTEP=1, HIL rig only): the plant's RIG_Tick (0x7F0) is
  * accepted too and each RIG_Tick runs one step at virtual time k ms (k = TICK_Index unwrapped);
@@ -23,6 +30,7 @@
 #ifndef PORT_LOCKSTEP
 #define PORT_LOCKSTEP 0
 #endif
+#define PORT_MIN_STEP_US (800UL)   /* never two steps closer than this (a babbling sender) */
 static ecu_t s_ecu;
 
 static void wait_for_interrupt(void)
@@ -79,6 +87,10 @@ int main(void)
 #if PORT_LOCKSTEP
     uint32_t virt_us = 0UL;
     uint16_t last_index = 0U;
+#else
+    bool new_chs = false;
+    bool new_act = false;
+    uint32_t last_step_us = timebase_now_us();
 #endif
     for (;;) {
         can_rx_item_t it;
@@ -93,29 +105,45 @@ int main(void)
                     control_step(virt_us);
                 }
             } else if (core_ok) {
-                (void)ecu_receive(&s_ecu, &it.frame, virt_us);
+                /* stamped with the time of the coming step, as the virtual ECU does */
+                (void)ecu_receive(&s_ecu, &it.frame, virt_us + ECU_STEP_PERIOD_US);
             } else {
                 /* core not configured: drop */
             }
 #else
-            if (core_ok) {
-                (void)ecu_receive(&s_ecu, &it.frame, it.t_us);
+            if (core_ok && (ecu_receive(&s_ecu, &it.frame, it.t_us) == ECU_RX_ACCEPTED)) {
+                if (it.frame.id == table[ECU_RX_CHASSIS].id) {
+                    new_chs = true;
+                } else {
+                    new_act = true;
+                }
             }
 #endif
         }
         const uint32_t ticks = timebase_ticks();
-        if (ticks != done) {
-            done = ticks;     /* more than one tick behind: one step; the core flags STEP_LATE */
 #if PORT_LOCKSTEP
+        if (ticks != done) {
+            done = ticks;
             iwdg_refresh();   /* lockstep: the plant paces the steps, the timer proves liveness */
-#else
-            if (core_ok) {
-                control_step(timebase_now_us());
-            } else {
-                iwdg_refresh();   /* passive forever, no reset loop */
-            }
-#endif
         }
+#else
+        const uint32_t now = timebase_now_us();
+        const bool fresh = new_chs && new_act && (PORT_SYNC == 1);
+        if ((ticks != done) || fresh) {
+            done = ticks;
+            if ((now - last_step_us) >= PORT_MIN_STEP_US) {
+                last_step_us = now;
+                new_chs = false;
+                new_act = false;
+                timebase_rearm();
+                if (core_ok) {
+                    control_step(now);
+                } else {
+                    iwdg_refresh();   /* passive forever, no reset loop */
+                }
+            }
+        }
+#endif
         wait_for_interrupt();
     }
 }

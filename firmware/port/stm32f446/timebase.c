@@ -4,8 +4,10 @@
  *   TIM2 (32 bit): PSC = 90 - 1 -> 1 MHz from the 90 MHz APB1 timer clock, ARR = 0xFFFFFFFF:
  *                  free-running microseconds, wraps every 71.6 min (the core only uses
  *                  differences, ecu_port.h).
- *   TIM6 (basic):  PSC = 90 - 1 -> 1 MHz, ARR = 1000 - 1 -> update event every 1.000 ms
- *                  (exact: both timers share the HSE-derived clock), IRQ TIM6_DAC (position 54).
+ *   TIM6 (basic):  PSC = 90 - 1 -> 1 MHz, IRQ TIM6_DAC (position 54). PORT_SYNC = 0:
+ *                  ARR = 1000 - 1 -> update every 1.000 ms (free-running control tick).
+ *                  PORT_SYNC = 1: ARR = PORT_TICK_US - 1 and timebase_rearm() zeroes the counter
+ *                  at every step, so the update is the fallback "no fresh data" tick.
  * The TIM6 ISR only counts; the control step runs in thread mode (main.c), so a long step can
  * never nest and a missed tick shows up as ECU_FAULT_STEP_LATE in the core.
  */
@@ -13,7 +15,11 @@
 #include "regs.h"
 
 #define TIM_PSC_1MHZ   ((BOARD_TIMCLK1_HZ / 1000000UL) - 1UL)
-#define TICK_ARR       (1000UL - 1UL)
+#if (PORT_SYNC == 1)
+#define TICK_ARR       (PORT_TICK_US - 1UL)   /* fallback: fires 1.2 ms after the last step */
+#else
+#define TICK_ARR       (1000UL - 1UL)         /* free-running 1 kHz */
+#endif
 #define IRQ_PRIO_TICK_REG (0x40U)  /* level 4, same as CAN RX: the two ISRs never preempt each other */
 
 static volatile uint32_t s_ticks;
@@ -41,6 +47,11 @@ void timebase_init(void)
 uint32_t timebase_now_us(void)
 {
     return TIM_CNT(TIM2_BASE);
+}
+
+void timebase_rearm(void)
+{
+    TIM_CNT(TIM6_BASE) = 0UL;
 }
 
 uint32_t timebase_ticks(void)
