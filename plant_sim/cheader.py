@@ -32,7 +32,10 @@ T_FIXED = 1e-3              # the core's period (ECU_STEP_PERIOD_US)
 DEFAULTS = {
     "qual_s": 0.020,                         # 20 ms of valid data before (re)activation
     "ramp_V_per_s": 200.0,                   # 10 V -> 0 V in 50 ms
-    "plaus_x_SI": (0.10, 3.0, 0.030, 6.0),   # |x| limits: m, m/s, m, m/s (stroke 0.08 m)
+    # |x| limits: m, m/s, m, m/s. x1: stroke 0.08 m + margin; x2: 3 m/s body velocity;
+    # x3, x4: the DBC range itself (tyre deflection and wheel velocity reach the sensor rails on
+    # potholes: a clipped reading is still a reading, sensor faults come via the fault bit)
+    "plaus_x_SI": (0.10, 3.0, 0.032768, 6.5536),
     "plaus_F_N": 30000.0,                    # Ps*Ap = 28 350 N
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
@@ -85,8 +88,8 @@ def to_fixed(config: dict) -> dict:
                                       Q16, "ol_piston", 0, 1 << 24),
         "qual_us": _q(c["qual_s"], 1e6, "qual_s", 1000, 10_000_000),
         "ramp_mv_per_step": max(1, _q(float(c["ramp_V_per_s"]) * T, 1000, "ramp", 1, 10000)),
-        "x_limit_counts": [_q(x / s, 1, "plaus_x", 1, 32767) for x, s in zip(c["plaus_x_SI"], X_SCALE)],
-        "f_limit_counts": _q(c["plaus_F_N"], 1, "plaus_F_N", 1, 32767),
+        "x_limit_counts": [_q(x / s, 1, "plaus_x", 1, 32768) for x, s in zip(c["plaus_x_SI"], X_SCALE)],
+        "f_limit_counts": _q(c["plaus_F_N"], 1, "plaus_F_N", 1, 32768),
     }
     return out
 

@@ -15,6 +15,7 @@
 #define ECU_CT_MAX_Q16         (1048576)      /* 2^20: 16 N per (1e-4 m/s) */
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
 #define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
+#define ECU_PLAUS_MAX          (32768)        /* |int16| bound: no limit beyond the DBC range */
 
 static bool in_range(int32_t v, int32_t lo, int32_t hi)
 {
@@ -38,9 +39,9 @@ static bool config_ranges_ok(const ecu_config_t *c)
     ok = ok && (c->qual_us >= ECU_STEP_PERIOD_US) && (c->qual_us <= ECU_QUAL_MAX_US);
     ok = ok && in_range(c->ramp_mv_per_step, 1, c->v_max_mv);
     for (uint8_t i = 0U; i < 4U; i++) {
-        ok = ok && (c->x_limit_counts[i] > 0);
+        ok = ok && in_range(c->x_limit_counts[i], 1, ECU_PLAUS_MAX);
     }
-    ok = ok && (c->f_limit_counts > 0);
+    ok = ok && in_range(c->f_limit_counts, 1, ECU_PLAUS_MAX);
     return ok;
 }
 

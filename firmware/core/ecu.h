@@ -131,9 +131,10 @@ typedef struct {
     /* supervisor */
     uint32_t qual_us;               /* valid-data qualification time, >= 1 period */
     int32_t ramp_mv_per_step;       /* fail-safe ramp slope, (0, v_max_mv] mV per step */
-    /* plausibility: |signal| <= limit, in counts (x1..x4, then F) */
-    int16_t x_limit_counts[4];
-    int16_t f_limit_counts;
+    /* plausibility: |signal| <= limit, in counts (x1..x4, then F), 1..32768; 32768 = the DBC
+     * range alone (a reading at the sensor rail is still a reading; faults come via the bit) */
+    int32_t x_limit_counts[4];
+    int32_t f_limit_counts;
 } ecu_config_t;
 
 /* ---- state (allocate statically; fields are private to the core) ------------------------- */

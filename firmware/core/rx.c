@@ -87,9 +87,9 @@ static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, uint8_t counter
     return res;
 }
 
-static bool rx_in_limit(int16_t v, int16_t lim)
+static bool rx_in_limit(int16_t v, int32_t lim)
 {
-    return ((int32_t)v <= (int32_t)lim) && ((int32_t)v >= -(int32_t)lim);
+    return ((int32_t)v <= lim) && ((int32_t)v >= -lim);
 }
 
 /* Decode PLANT_Chassis into x1..x3 if plausible. */
@@ -98,7 +98,7 @@ static ecu_rx_result_t rx_chassis(ecu_t *ecu, const uint8_t *data)
     struct suspension_plant_chassis_t m;
     ecu_rx_result_t res = ECU_RX_ACCEPTED;
     (void)suspension_plant_chassis_unpack(&m, data, (size_t)SUSPENSION_PLANT_CHASSIS_LENGTH);
-    const int16_t *lim = ecu->cfg->x_limit_counts;
+    const int32_t *lim = ecu->cfg->x_limit_counts;
     if (m.chs_sensor_fault != 0U) {
         res = ECU_RX_SENSOR_FAULT;
     } else if (!rx_in_limit(m.chs_susp_defl, lim[0]) || !rx_in_limit(m.chs_body_vel, lim[1]) ||

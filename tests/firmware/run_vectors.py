@@ -40,6 +40,35 @@ def config_for(params: str, mode: str, vector: Path) -> dict:
     return controller_config(params, mode=mode)
 
 
+def end_to_end(runner: Path, cfg: dict, vector: Path) -> bool:
+    """Frames -> ecu_receive/ecu_step -> decoded ECU_ValveCmd, against the float golden model
+    (plant_sim.golden) started at the step the supervisor turned ACTIVE (after qualification).
+    Tolerances as the control-law check, on the bus values (N and mV integers)."""
+    import numpy as np
+    from plant_sim.golden import GoldenController
+    out = subprocess.run([str(runner), str(vector)], capture_output=True, text=True)
+    if out.returncode != 0:
+        print(f"{vector.relative_to(ROOT)}: end-to-end run failed: {out.stderr.strip()}")
+        return False
+    ecu = np.loadtxt(out.stdout.splitlines(), delimiter=",", ndmin=2)
+    data = np.loadtxt(vector, delimiter=",", comments="#", skiprows=2, ndmin=2)
+    active = np.flatnonzero(ecu[:, 1] == 1)
+    if active.size == 0 or np.any(ecu[active[0]:, 1] != 1):
+        print(f"{vector.relative_to(ROOT)}: end-to-end: not continuously ACTIVE after qualification")
+        return False
+    k0 = int(active[0])
+    g = GoldenController(cfg)
+    ref = np.array([g.step(row[1:5], row[5]) for row in data[k0:]])
+    dr = np.abs(ecu[k0:, 2] - np.round(ref[:, 0])).max()
+    du = np.abs(ecu[k0:, 3] / 1000.0 - ref[:, 1]).max()
+    tol_r = 1e-3 * cfg["force_limit_N"] + 1.0           # + 1 N: CMD_ForceRef is an integer
+    tol_u = 1e-3 + 1e-3 * cfg["v_max_V"]
+    ok = dr <= tol_r and du <= tol_u
+    print(f"{vector.relative_to(ROOT)}: end-to-end via frames, ACTIVE from k={k0}: max |dForceRef| = {dr:.0f} N "
+          f"(tol {tol_r:.1f}), max |dVoltage| = {du * 1e3:.2f} mV (tol {tol_u * 1e3:.1f}): {'PASS' if ok else 'FAIL'}")
+    return ok
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", required=True)
@@ -52,6 +81,8 @@ def main() -> int:
         return 1
     srcs = [str(p) for p in sorted((ROOT / "firmware/core").glob("*.c"))] + [str(ROOT / "firmware/generated/suspension.c")]
     built: dict[tuple[str, str], Path] = {}
+    runners: dict[tuple[str, str], Path] = {}
+    configs: dict[tuple[str, str], dict] = {}
     failed = 0
     for v in vectors:
         params, mode = header_line(v)
@@ -60,14 +91,17 @@ def main() -> int:
             tag = re.sub(r"[^A-Za-z0-9_]", "_", f"{params}_{mode}")
             d = build / tag
             d.mkdir(parents=True, exist_ok=True)
-            write_header(config_for(params, mode, v), d / "ctl_config.h")
-            exe = d / "vector_check"
-            cmd = [a.cc, *WARN, "-O2", f"-I{d}", f"-I{ROOT}/firmware/core", f"-I{ROOT}/firmware/generated",
-                   "-o", str(exe), str(ROOT / "tests/firmware/vector_check.c"), *srcs, "-lm"]
-            subprocess.run(cmd, check=True)
-            built[key] = exe
+            configs[key] = config_for(params, mode, v)
+            write_header(configs[key], d / "ctl_config.h")
+            for name, table in (("vector_check", built), ("frame_runner", runners)):
+                exe = d / name
+                cmd = [a.cc, *WARN, "-O2", f"-I{d}", f"-I{ROOT}/firmware/core", f"-I{ROOT}/firmware/generated",
+                       "-o", str(exe), str(ROOT / f"tests/firmware/{name}.c"), *srcs, "-lm"]
+                subprocess.run(cmd, check=True)
+                table[key] = exe
         r = subprocess.run([str(built[key]), str(v.relative_to(ROOT))], cwd=ROOT)
         failed += r.returncode != 0
+        failed += not end_to_end(runners[key], configs[key], v)
     # the comparison must be able to fail: the first vector with one u perturbed by 12 mV
     v = vectors[0]
     lines = v.read_text().splitlines(keepends=True)

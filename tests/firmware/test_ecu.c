@@ -55,6 +55,7 @@ static void test_config_ranges(void **state)
     REJECT(qual_us, 999U);          REJECT(qual_us, 10000001U);
     REJECT(ramp_mv_per_step, 0);    REJECT(ramp_mv_per_step, 10001);
     REJECT(x_limit_counts[2], 0);   REJECT(f_limit_counts, 0);
+    REJECT(x_limit_counts[3], 32769); ACCEPT(x_limit_counts[3], 32768);
     /* a rejected config leaves the instance inert */
     ecu_config_t bad = fw_cfg();
     bad.v_max_mv = 0;

@@ -124,6 +124,10 @@ static void test_sensor_fault_and_plausibility(void **state)
     /* limits themselves are plausible */
     f = fw_chassis(8U, -10000, 30000, -30000, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
+    /* limit 32768: every int16 passes, MAXNEG included */
+    cfg.x_limit_counts[2] = 32768;
+    f = fw_chassis(9U, 0, 0, INT16_MIN, 0U);
+    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
 }
 
 static void test_timeout_and_wrap_of_time(void **state)

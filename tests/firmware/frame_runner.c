@@ -1,0 +1,64 @@
+/*
+ * frame_runner.c - end-to-end replay: each vector row becomes a sealed PLANT_Chassis +
+ * PLANT_Actuator frame pair (like the plant node sends), fed through ecu_receive/ecu_step; the
+ * decoded ECU_ValveCmd of every step is printed as "k,state,force_ref_N,voltage_mV".
+ * run_vectors.py compares it with the float golden model started at the activation step.
+ * Test code (stdio, doubles). usage: frame_runner FILE.csv
+ */
+#include <math.h>
+#include <stdio.h>
+#include "ecu.h"
+#include "crc8.h"
+#include "suspension.h"
+#include "ctl_config.h"
+
+static const double x_scale[4] = { 1e-5, 1e-4, 1e-6, 2e-4 };
+
+int main(int argc, char **argv)
+{
+    static const ecu_config_t cfg = CTL_CONFIG_INIT;
+    static ecu_t ecu;
+    char line[512];
+    long row = 0;
+    if ((argc != 2) || (ecu_init(&ecu, &cfg) != ECU_OK)) {
+        return 2;
+    }
+    FILE *fp = fopen(argv[1], "r");
+    if (fp == NULL) {
+        perror(argv[1]);
+        return 2;
+    }
+    while (fgets(line, (int)sizeof line, fp) != NULL) {
+        long k;
+        double x[4], f, r, u;
+        if ((line[0] == '#') || (line[0] == 'k') ||
+            (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &k, &x[0], &x[1], &x[2], &x[3], &f, &r, &u) != 8)) {
+            continue;
+        }
+        const uint8_t ctr = (uint8_t)(row & 15);
+        struct suspension_plant_chassis_t c = { 0U, ctr, 0U, (int16_t)lround(x[0] / x_scale[0]),
+            (int16_t)lround(x[1] / x_scale[1]), (int16_t)lround(x[2] / x_scale[2]) };
+        struct suspension_plant_actuator_t a = { 0U, ctr, 0U, (int16_t)lround(x[3] / x_scale[3]),
+            (int16_t)lround(f) };
+        ecu_frame_t fc = { 0x101U, 8U, { 0U } }, fa = { 0x102U, 6U, { 0U } }, tx[ECU_TX_MAX];
+        (void)suspension_plant_chassis_pack(fc.data, &c, 8U);
+        fc.data[0] = ecu_crc8_e2e(0x0101U, &fc.data[1], 7U);
+        (void)suspension_plant_actuator_pack(fa.data, &a, 6U);
+        fa.data[0] = ecu_crc8_e2e(0x0102U, &fa.data[1], 5U);
+        const uint32_t t = (uint32_t)row * 1000U;
+        if ((ecu_receive(&ecu, &fc, t) != ECU_RX_ACCEPTED) || (ecu_receive(&ecu, &fa, t) != ECU_RX_ACCEPTED)) {
+            fprintf(stderr, "%s: row %ld rejected\n", argv[1], row);
+            return 1;
+        }
+        const uint8_t n = ecu_step(&ecu, t + 200U, tx, (uint8_t)ECU_TX_MAX);
+        struct suspension_ecu_valve_cmd_t m;
+        if ((n < 1U) || (tx[0].data[0] != ecu_crc8_e2e(0x0080U, &tx[0].data[1], 5U)) ||
+            (suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 6U) != 0)) {
+            return 1;
+        }
+        printf("%ld,%u,%d,%d\n", k, (unsigned)ecu_state(&ecu), m.cmd_force_ref, m.cmd_voltage);
+        row++;
+    }
+    fclose(fp);
+    return 0;
+}
