@@ -5,10 +5,12 @@
 #                     golden vectors in, outputs bit-identical to the host build of the same code
 #   make misra-mcu    cppcheck misra addon over firmware/port/stm32f446 (deviations documented
 #                     in firmware/port/stm32f446/misra-deviations.md)
-#   make test-mcu     all three (in TEST_TARGETS)
+#   make boot-smoke   the flash image booted on qemu netduinoplus2 (STM32F4, peripherals not
+#                     modelled): DAC 0 V before enable, clock timeout -> safe state, no fault
+#   make test-mcu     all four (in TEST_TARGETS)
 # Options: MCU_LOCKSTEP=1 builds the HIL-rig variant (steps on RIG_Tick; never for a vehicle);
 #          MCU_SYNC=0 a free-running 1 kHz tick instead of the data-synchronised step (main.c).
-.PHONY: firmware pil misra-mcu test-mcu mcu-clean
+.PHONY: firmware pil misra-mcu boot-smoke test-mcu mcu-clean
 
 MCU_DIR     := firmware/port/stm32f446
 MCU_TOOLS   := $(MCU_DIR)/tools
@@ -136,8 +138,11 @@ misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 	@test -n "$(MISRA_PY)" || { echo "misra-mcu: misra.py not found (cppcheck addons)"; exit 1; }
 	bash $(MCU_TOOLS)/misra.sh $(MISRA_MCU_OUT) $(FW_BUILD)/misra/misra.json $(MISRA_SUPP) "$(MCU_INC)" $(MCU_PORT_SRCS)
 
-test-mcu: firmware pil misra-mcu
-	@echo "test-mcu: firmware budgets, PIL bit-identity and MISRA (port) passed"
+boot-smoke: $(MCU_ELF)
+	bash $(MCU_TOOLS)/boot_smoke.sh $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).boot-smoke.log
+
+test-mcu: firmware pil misra-mcu boot-smoke
+	@echo "test-mcu: firmware budgets, no-FPU, stack, PIL bit-identity, MISRA (port) and boot smoke passed"
 
 TEST_TARGETS += test-mcu
 

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# boot_smoke.sh ELF LOG
+# Boots the real flash image on qemu's netduinoplus2 (an STM32F405: same Cortex-M4 core, same
+# flash/SRAM addresses and peripheral map as the F446 for what we use, but RCC, DAC, bxCAN and
+# IWDG are not modelled: reads return 0, writes are only logged with -d unimp). Because no
+# oscillator ever reports ready, clock_init() must time out and the image must end in its safe
+# state. Checked from the register-write log:
+#   1. the valve DAC is loaded with mid-scale (0 V) BEFORE its output is enabled, and that is
+#      the very first DAC access after reset;
+#   2. after the bounded clock waits: DAC mid-scale again, CAN1 put into init mode (off the bus)
+#      and the IWDG started (KR = 0xCCCC) - fault_safe_state();
+#   3. no exception was taken on the way (no HardFault: vector table, .data/.bss, stack fine).
+set -euo pipefail
+elf=$1; log=$2
+mkdir -p "$(dirname "$log")"
+qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
+    -kernel "$elf" -d unimp,guest_errors,int -D "$log" 2>/dev/null &
+pid=$!
+for _ in $(seq 1 200); do
+  grep -q 'value 0x0000cccc' "$log" 2>/dev/null && break
+  sleep 0.1
+done
+kill "$pid" 2>/dev/null || true
+wait "$pid" 2>/dev/null || true
+ev=$(grep -E '^(DAC|CAN1|I2S2ext|IWDG): unimplemented device write|Taking exception' "$log" || true)
+fail=0
+first_dac=$(grep -m2 '^DAC:' <<< "$ev" | sed 's/.*offset \(0x[0-9a-f]*\), value \(0x[0-9a-f]*\)).*/\1=\2/' | tr '\n' ' ')
+[ "$first_dac" = "0x008=0x00000800 0x000=0x00000001 " ] || { echo "boot-smoke: first DAC accesses '$first_dac' (want DHR12R1=0x800 then CR=EN1)"; fail=1; }
+tail_ev=$(tail -4 <<< "$ev" | sed 's/: unimplemented device write (size 4, offset /@/; s/, value /=/; s/)$//' | tr '\n' ' ')
+want="DAC@0x008=0x00000800 DAC@0x000=0x00000001 CAN1@0x014=0x00000000 CAN1@0x000=0x00000001 "
+if ! grep -q 'value 0x0000cccc' <<< "$ev"; then echo "boot-smoke: IWDG never started"; fail=1; fi
+[ "$(tail -5 <<< "$ev" | head -4 | sed 's/: unimplemented device write (size 4, offset /@/; s/, value /=/; s/)$//' | tr '\n' ' ')" = "$want" ] || \
+  { echo "boot-smoke: safe-state sequence not seen; last writes: $tail_ev"; fail=1; }
+if grep -q 'Taking exception' <<< "$ev"; then echo "boot-smoke: an exception was taken:"; grep 'Taking exception' <<< "$ev" | head -3; fail=1; fi
+[ $fail -eq 0 ] || { echo "boot-smoke: FAILED (log: $log)"; exit 1; }
+echo "boot-smoke: image boots on an emulated STM32F4 (netduinoplus2): DAC 0 V before enable; clock" \
+     "timeout -> safe state (DAC 0 V, CAN off bus, IWDG running); no exception"
