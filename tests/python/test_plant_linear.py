@@ -101,3 +101,55 @@ def test_sprung_accel_is_state_plus_feedthrough(seed, actuator, u):
         plant.step(u * math.sin(0.05 * k), 0.05 * math.cos(0.03 * k))
         expect = A[1] @ plant.x + plant.force / seed.vehicle.ms
         assert plant.sprung_accel == pytest.approx(expect, rel=1e-12, abs=1e-12)
+
+
+def test_hydraulic_small_signal_matches_linearisation_at_zero_opening(seed):
+    """Valve volts -> (x1, x3, force) of the full hydraulic plant at small signals around rest
+    against the 5-state linearisation at xv = 0, Pl = 0: orifice flow gain kv sqrt(Ps) (no kc
+    slope at zero opening), leakage pole, piston coupling Ap kas (x2 - x4), fa = Ap Pl.
+    x1, x3: against the continuous transfer function. The force follows the valve within
+    1/a ~ 60 us, i.e. it is nearly a direct feedthrough of the held input, so at a step end it
+    shows the input's hold (half a step of phase, 12% at 40 Hz); it is compared with the exact
+    zero-order-hold discretisation of the same linear model (scipy expm), evaluated at z = e^{jwT}
+    and shifted by the mid-step input sampling."""
+    act = seed.actuator
+    A, B, _ = linear_model(seed.vehicle)
+    k = 4 * act.beta / act.V
+    A5 = np.zeros((5, 5))
+    A5[:4, :4] = A
+    A5[:4, 4] = B * act.Ap
+    A5[4, 1], A5[4, 3], A5[4, 4] = -k * act.Ap * act.kas, k * act.Ap * act.kas, -k * act.leakage
+    b5 = np.zeros(5)
+    b5[4] = k * act.kq / math.sqrt(act.Ps - act.P0) * math.sqrt(act.Ps) * act.ksv * act.ka
+    C = np.zeros((3, 5))
+    C[0, 0], C[1, 2], C[2, 4] = 1.0, 1.0, act.Ap
+    from scipy.linalg import expm
+
+    aug = np.zeros((6, 6))
+    aug[:5, :5], aug[:5, 5] = A5, b5
+    E = expm(aug * DT)
+    Phi, Gam = E[:5, :5], E[:5, 5]
+    sigma = -max(np.linalg.eigvals(A5).real)
+    n_settle = int(math.log(1e5) / sigma / DT)
+    amp = 0.05  # V: Pl stays ~1e-4 of Ps, so the sqrt law is linear to ~1e-4
+    for f in (0.5, 2.0, 8.0, 20.0, 40.0):
+        w = 2 * math.pi * f
+        n_fit = max(int(2.0 / DT), int(6 / (f * DT)))
+        plant = Plant(seed, DT)
+        ys = []
+        for i in range(n_settle + n_fit):
+            plant.step(amp * math.sin(w * (i + 0.5) * DT), 0.0)
+            if i >= n_settle:
+                ys.append((plant.x[0], plant.x[2], plant.force))
+        t = np.arange(n_settle + 1, n_settle + n_fit + 1) * DT
+        basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+        coef, *_ = np.linalg.lstsq(basis, np.array(ys), rcond=None)
+        g_sim = (coef[0] + 1j * coef[1]) / amp
+        g_ref = C @ np.linalg.solve(1j * w * np.eye(5) - A5, b5)
+        z = np.exp(1j * w * DT)
+        g_zoh = C @ np.linalg.solve(z * np.eye(5) - Phi, Gam) * np.exp(0.5j * w * DT)
+        err_x = np.abs(g_sim[:2] - g_ref[:2]) / np.abs(g_ref[:2])
+        err_f = abs(g_sim[2] - g_zoh[2]) / abs(g_zoh[2])
+        print(f"hydraulic FRF {f:g} Hz: x1, x3 vs continuous {err_x.max():.1e}, "
+              f"force vs ZOH model {err_f:.1e}")
+        assert np.all(err_x < 0.01) and err_f < 0.01, (f, err_x, err_f)
