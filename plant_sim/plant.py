@@ -399,7 +399,8 @@ def reference_rhs(params: Params, actuator: str, s: np.ndarray, u: float, zr_dot
         v = min(max(u, -act.v_max), act.v_max)
         xv = act.ksv * act.ka * v
         sg = 1.0 if xv >= 0.0 else -1.0
-        q = valve_coefficient(act) * xv * math.sqrt(act.Ps - sg * P)
+        dp = act.Ps - sg * P  # > 0 in the plant (relief); trial stages of a solver may overshoot:
+        q = valve_coefficient(act) * xv * math.copysign(math.sqrt(abs(dp)), dp)  # flow reverses
         dP = 4.0 * act.beta / act.V * (q - act.leakage * P - act.Ap * act.kas * (x2 - x4))
         fa = act.Ap * P
     f_stop = 0.0

@@ -8,7 +8,7 @@ valve reversals and saturation the way a closed loop does; reading the state eac
 the timed loop.
 
     .venv/bin/python scripts/bench_plant.py [--params seed] [--road iso8608:C:20:10:1]
-        [--baseline LSODA|Radau|BDF] [--baseline-rtol 1e-6]
+        [--baseline LSODA|Radau|BDF|RK45] [--baseline-rtol 1e-6]
 """
 from __future__ import annotations
 
@@ -66,7 +66,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--road", default="iso8608:C:20:10:1")
-    ap.add_argument("--baseline", default="LSODA", choices=["LSODA", "Radau", "BDF"])
+    ap.add_argument("--baseline", default="LSODA", choices=["LSODA", "Radau", "BDF", "RK45"])
     ap.add_argument("--baseline-rtol", type=float, default=1e-6)
     args = ap.parse_args()
 
