@@ -1,0 +1,44 @@
+"""plant_sim.cheader: float design config -> fixed-point ecu_config_t (run by make test-vectors)."""
+import math
+
+import pytest
+
+from plant_sim import cheader
+from plant_sim.design import controller_config
+
+
+@pytest.fixture(scope="module")
+def seed():
+    return controller_config("seed")
+
+
+def test_round_trip_within_one_lsb(seed):
+    fx = cheader.to_fixed(seed)
+    frac = fx["k_frac"]
+    assert 16 <= frac <= 30
+    for k_si, k_fx, s in zip(seed["K"], fx["k_n_per_count"], cheader.X_SCALE):
+        assert abs(k_fx / 2 ** frac - k_si * s) <= 0.5 / 2 ** frac
+    assert abs(fx["g_mv_per_n"] / 65536 - seed["tdc_gain_V_per_N"] * 1000) <= 0.5 / 65536
+    assert abs(fx["force_limit_n"] / 65536 - seed["force_limit_N"]) <= 0.5 / 65536
+    assert fx["t_over_tau_m"] == round(seed["T_s"] / seed["tau_m_s"] * 2 ** 30)
+    assert fx["mode"] == "ECU_MODE_TDC"
+
+
+def test_stability_margin_matches_design(seed):
+    fx = cheader.to_fixed(seed)
+    assert math.isclose(cheader._stability(fx), seed["design"]["stability_margin"], rel_tol=1e-4)
+
+
+@pytest.mark.parametrize("key,value", [("T_s", 2e-3), ("mode", "pid"), ("K", [1e12, 0, 0, 0]),
+                                       ("v_max_V", 12.0), ("tau_e_s", 5e-4), ("tdc_gain_V_per_N", -1.0)])
+def test_unrepresentable_configs_raise(seed, key, value):
+    with pytest.raises(cheader.HeaderError):
+        cheader.to_fixed(dict(seed, **{key: value}))
+
+
+def test_header_text(seed, tmp_path):
+    p = tmp_path / "ctl_config.h"
+    cheader.write_header(seed, p)
+    text = p.read_text()
+    assert "#define CTL_CONFIG_INIT" in text and "Q1.30" in text
+    assert "GENERATED" in text and "(< 1)" in text
