@@ -8,6 +8,8 @@
 #   make boot-smoke   the flash image booted on qemu netduinoplus2 (STM32F4, peripherals not
 #                     modelled): DAC 0 V before enable, clock timeout -> safe state, no fault
 #   make test-mcu     all four (in TEST_TARGETS)
+# The controller configuration compiled into main.c is the design's header for PARAMS (default
+# seed), generated per set into build/firmware/gen/<set>/ctl_config.h (as mk/hil.mk does).
 # Options: MCU_LOCKSTEP=1 builds the HIL-rig variant (steps on RIG_Tick; never for a vehicle);
 #          MCU_SYNC=0 a free-running 1 kHz tick instead of the data-synchronised step (main.c).
 .PHONY: firmware pil misra-mcu boot-smoke test-mcu mcu-clean
@@ -17,7 +19,7 @@ MCU_TOOLS   := $(MCU_DIR)/tools
 MCU_OUT     := $(BUILD)/firmware
 MCU_LOCKSTEP ?= 0
 MCU_SYNC    ?= 1
-MCU_VARIANT := $(if $(filter 1,$(MCU_LOCKSTEP)),-lockstep,)$(if $(filter 0,$(MCU_SYNC)),-freerun,)
+MCU_VARIANT := $(if $(filter-out seed,$(PARAMS)),-$(PARAMS),)$(if $(filter 1,$(MCU_LOCKSTEP)),-lockstep,)$(if $(filter 0,$(MCU_SYNC)),-freerun,)
 MCU_OBJ     := $(MCU_OUT)/stm32f446$(MCU_VARIANT)
 MCU_NAME    := ecu-stm32f446$(MCU_VARIANT)
 MCU_ELF     := $(MCU_OUT)/$(MCU_NAME).elf
@@ -45,7 +47,9 @@ MCU_OPT    := -O2 -g3 -ffunction-sections -fdata-sections -ffreestanding -fno-co
 MCU_INC    := $(CORE_INC) -I$(MCU_DIR)
 # The core and generated code: exactly these flags for the flash image AND the PIL image.
 MCU_CORE_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) $(MCU_INC)
-MCU_PORT_CFLAGS := $(MCU_CORE_CFLAGS) -DPORT_LOCKSTEP=$(MCU_LOCKSTEP) -DPORT_SYNC=$(MCU_SYNC)
+MCU_CFG_DIR = $(MCU_OUT)/gen/$(1)
+MCU_PORT_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) -I$(call MCU_CFG_DIR,$(PARAMS)) $(MCU_INC) \
+                   -DPORT_LOCKSTEP=$(MCU_LOCKSTEP) -DPORT_SYNC=$(MCU_SYNC)
 # Generated cantools code: same flags minus the ones its output is not written for.
 MCU_GEN_CFLAGS  := $(filter-out -Wconversion -Wsign-conversion,$(MCU_CORE_CFLAGS))
 MCU_LDFLAGS := $(MCU_CPU) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--print-memory-usage \
@@ -69,7 +73,7 @@ $(MCU_OBJ)/core/%.o: $(MCU_CORE_DIR)/%.c | $(MCU_GEN_DEPS)
 $(MCU_OBJ)/gen/%.o: $(MCU_GEN_DIR)/%.c | $(MCU_GEN_DEPS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_GEN_CFLAGS) -MMD -c $< -o $@
-$(MCU_OBJ)/port/%.o: $(MCU_DIR)/%.c $(MAKEFILE_LIST) | $(MCU_GEN_DEPS)
+$(MCU_OBJ)/port/%.o: $(MCU_DIR)/%.c $(MAKEFILE_LIST) $(call MCU_CFG_DIR,$(PARAMS))/ctl_config.h | $(MCU_GEN_DEPS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_PORT_CFLAGS) -MMD -c $< -o $@
 -include $(wildcard $(MCU_OBJ)/*/*.d)
@@ -102,17 +106,17 @@ firmware: $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).hex $(MCU_OUT)/$(MCU_NAME).bin
 PIL_SETS     := $(basename $(notdir $(wildcard plant_sim/params/*.toml)))
 PIL_VECTORS  := $(sort $(wildcard tests/vectors/*.csv))
 PIL_QEMU     := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -icount shift=0
-PIL_ARM_CFLAGS = $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections -I$(PIL_OUT)/gen/$(1) $(MCU_INC)
-PIL_HOST_CFLAGS = $(FW_WARN) -O2 -I$(PIL_OUT)/gen/$(1) $(MCU_INC)
+PIL_ARM_CFLAGS = $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
+PIL_HOST_CFLAGS = $(FW_WARN) -O2 -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
 PIL_RUNNER   := $(MCU_DIR)/pil/vector_runner.c $(MCU_DIR)/pil/vector_runner.h
 
 define pil_set
-$(PIL_OUT)/gen/$(1)/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
+$(call MCU_CFG_DIR,$(1))/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
 	@mkdir -p $$(@D)
 	$(PY) -m plant_sim.design --params $(1) --header $$@
 
 $(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_RUNNER) $(MCU_DIR)/pil/mps2_an386.ld \
-        $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(PIL_OUT)/gen/$(1)/ctl_config.h | $(MCU_GEN_DEPS)
+        $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(1))/ctl_config.h | $(MCU_GEN_DEPS)
 	@mkdir -p $$(@D)
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/pil_arm.c -o $$(@D)/pil_arm.o
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/vector_runner.c -o $$(@D)/vector_runner.o
@@ -121,7 +125,7 @@ $(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_RUNNER) $(MCU_DIR)/pil/m
 	    $$(@D)/pil_arm.o $$(@D)/vector_runner.o $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $$@
 
 $(PIL_OUT)/$(1)/pil-host: $(MCU_DIR)/pil/pil_host.c $(PIL_RUNNER) $(MCU_CORE_SRCS) $(CORE_HDRS) \
-        $(MCU_GEN_SRCS) $(PIL_OUT)/gen/$(1)/ctl_config.h | $(MCU_GEN_DEPS)
+        $(MCU_GEN_SRCS) $(call MCU_CFG_DIR,$(1))/ctl_config.h | $(MCU_GEN_DEPS)
 	@mkdir -p $$(@D)
 	gcc $(call PIL_HOST_CFLAGS,$(1)) $(MCU_DIR)/pil/pil_host.c $(MCU_DIR)/pil/vector_runner.c \
 	    $(MCU_CORE_SRCS) $(MCU_GEN_SRCS) -o $$@
