@@ -44,6 +44,7 @@ from .quarter_car import static_tyre_load
 # Numerical settings (not physics, so not in the parameter files).
 EVENT_SUBSTEPS = 10  # sub-steps of a step that meets an event: 100 us event timing at dt = 1 ms
 _LINEAR_HOLD_LIMIT = 1e-6  # a*h below this: the exponential hold is the linear one (no 0/0)
+_COEFF_CACHE: dict[tuple, dict[tuple, tuple]] = {}
 
 
 class Plant:
@@ -85,7 +86,8 @@ class Plant:
         # is never reached and tyre_force may go negative.
         self._lift_on = bool(tyre_lift_off)
         self._lift = self._F_static if self._lift_on else math.inf
-        self._cache: dict[tuple, tuple] = {}
+        # Discretised modes are shared by every Plant of the same physics (expm is ~0.1 ms each).
+        self._cache = _COEFF_CACHE.setdefault((veh, act, self._hydraulic), {})
         self._h_sub = self.dt / EVENT_SUBSTEPS
         self._nominal_full = self._coeffs(self.dt, 0, True, not self._hydraulic)
         self.reset()
@@ -114,7 +116,8 @@ class Plant:
         return M
 
     def _coeffs(self, h: float, stop: int, tyre_on: bool, frozen: bool) -> tuple:
-        """Flat tuple: Phi (25, row-major), then per row (q ZOH, zr', const, q ramp) (20)."""
+        """Flat tuple: Phi (25, row-major), then per row the coefficients of q0 (held), zr', the
+        constant input and (q1 - q0) (the flow hold's change over the step) (20)."""
         key = (h, stop, tyre_on, frozen)
         c = self._cache.get(key)
         if c is not None:
@@ -154,6 +157,8 @@ class Plant:
     # ------------------------------------------------------------------ state
     def reset(self, x0: np.ndarray | None = None, p_load: float = 0.0) -> None:
         """Back to t = 0 at static equilibrium (or at x0 / p_load), with event counters cleared."""
+        if not abs(p_load) <= self._p_relief:
+            raise ValueError(f"|p_load| must be <= p_relief ({self._p_relief:g} Pa)")
         if x0 is None:
             self._s = [0.0, 0.0, 0.0, 0.0, float(p_load)]
         else:
@@ -293,7 +298,7 @@ class Plant:
         else:
             valve_sat = False
             s[4] = u / self._Ap
-            kvx, sg = 0.0, 1.0
+            kvx, sg = 0.0, 0.0  # no orifice: sg = 0 keeps its (unused) root real for any force
         x1, x2, x3, x4, P = s
         stroke, pr = self._stroke, self._p_relief
         # Fast path, nominal mode (no stop contact, tyre on road, Pl inside the relief setting):

@@ -30,7 +30,8 @@ def test_valve_voltage_saturates(seed):
     assert a.events["valve_saturation"] == 300 and b.events["valve_saturation"] == 0
 
 
-@pytest.mark.parametrize("force", [20000.0, -20000.0])
+# 40 kN: more than Ap * Ps, which only a hydraulic actuator would be limited to.
+@pytest.mark.parametrize("force", [20000.0, -20000.0, 40000.0])
 def test_end_stops_hold(seed, force):
     """A 20 kN ideal force step (12x what the spring needs to reach the stroke) is stopped by the
     contact spring. Energy bound on the penetration d: the force's work F (stroke + d) is at least
