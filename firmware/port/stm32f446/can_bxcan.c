@@ -45,7 +45,7 @@
 static can_rx_item_t s_rxq[CAN_RXQ_LEN];
 static volatile uint8_t s_rxq_head;     /* written by the ISR only */
 static volatile uint8_t s_rxq_tail;     /* written by the thread only */
-static volatile bool s_rx_overflow;
+static volatile uint32_t s_rx_overflows;   /* ISR-only writer: no read-modify-write race */
 static uint32_t s_tx_dropped;
 
 _Static_assert((CAN_BRP * CAN_TQ_PER_BIT * CAN_BITRATE) == BOARD_APB1_HZ, "CAN bit time not exact");
@@ -162,6 +162,8 @@ void can_health(ecu_can_health_t *health)
 {
     static bool s_was_bus_off = false;
     static uint8_t s_bus_off_count = 0U;
+    static uint32_t s_overflows_seen = 0U;
+    const uint32_t overflows = s_rx_overflows;
     const uint32_t esr = CAN_ESR;
     const bool bus_off = ((esr & CAN_ESR_BOFF) != 0UL);
     if (bus_off && (!s_was_bus_off) && (s_bus_off_count < 255U)) {
@@ -171,9 +173,9 @@ void can_health(ecu_can_health_t *health)
     if (health != NULL) {
         health->error_passive = ((esr & CAN_ESR_EPVF) != 0UL);
         health->bus_off_count = s_bus_off_count;
-        health->rx_overflow = s_rx_overflow;
+        health->rx_overflow = (overflows != s_overflows_seen);   /* since the last call */
     }
-    s_rx_overflow = false;
+    s_overflows_seen = overflows;
 }
 
 uint32_t can_tx_dropped(void)
@@ -204,7 +206,7 @@ void CAN1_RX0_IRQHandler(void)
             const uint8_t head = s_rxq_head;
             const uint8_t next = (uint8_t)((head + 1U) & CAN_RXQ_MASK);
             if (next == s_rxq_tail) {
-                s_rx_overflow = true;           /* queue full: drop the newest */
+                s_rx_overflows++;               /* queue full: drop the newest */
             } else {
                 can_rx_item_t *it = &s_rxq[head];
                 it->t_us = now;
@@ -225,7 +227,7 @@ void CAN1_RX0_IRQHandler(void)
         }
     }
     if ((CAN_RF0R & CAN_RF0R_FOVR0) != 0UL) {
-        s_rx_overflow = true;
+        s_rx_overflows++;
         CAN_RF0R = CAN_RF0R_FOVR0;              /* rc_w1 */
     }
 }
