@@ -49,6 +49,14 @@ $(eval $(call fw_test_build,asan,-O1 -g -fno-omit-frame-pointer -fsanitize=addre
 $(eval $(call fw_test_build,cov,-O0 -g --coverage))
 
 test-firmware: $(addprefix $(FW_BUILD)/strict/,$(FW_TESTS)) $(addprefix $(FW_BUILD)/asan/,$(FW_TESTS))
+	@# no floating point in the core: with -mgeneral-regs-only any float/double use is a compile error
+	@mkdir -p $(FW_BUILD)/nofloat
+	@set -e; for f in $(CORE_SRCS) $(GEN_SRCS); do \
+	  gcc $(FW_WARN) -O2 -mgeneral-regs-only $(CORE_INC) -c $$f -o $(FW_BUILD)/nofloat/$$(basename $$f .c).o; done
+	@echo 'double f(double x) { return x * 2.0; }' > $(FW_BUILD)/nofloat/probe.c
+	@if gcc -O2 -mgeneral-regs-only -c $(FW_BUILD)/nofloat/probe.c -o $(FW_BUILD)/nofloat/probe.o 2>/dev/null; then \
+	  echo "test-firmware: -mgeneral-regs-only does not reject floating point"; exit 1; fi
+	@echo "test-firmware: firmware/core + generated compile with -mgeneral-regs-only (no floating point; a float probe is rejected)"
 	@set -e; for t in $(FW_TESTS); do \
 	  echo "== $$t (strict -O2)"; $(FW_BUILD)/strict/$$t; \
 	  echo "== $$t (asan+ubsan)"; ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1 $(FW_BUILD)/asan/$$t; \
