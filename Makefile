@@ -26,6 +26,7 @@ include mk/python.mk
 include mk/firmware.mk
 include mk/mcu.mk
 include mk/hil.mk
+include mk/report.mk
 
 # TEST_TARGETS is extended by every mk/<area>.mk.
 test: $(SETUP_STAMP) $(TEST_TARGETS)

@@ -36,7 +36,7 @@ report: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
 
 report-ci: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
 	$(PY) -m plant_sim.evaluation --ci --out $(BUILD)/report-ci
-	$(PY) -m pytest -q tests/python/test_eval*.py
+	EVAL_RESULTS=$(BUILD)/report-ci/results.json $(PY) -m pytest -q tests/python/test_eval*.py
 
 bench-all: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
 	$(PY) -m plant_sim.evaluation.bench

@@ -1,0 +1,239 @@
+"""Closed-loop drives for the evaluation: one plant (possibly perturbed), one road, one force loop.
+
+Force loops (all driven by the same LQR reference r = sat(-K x_meas, +/-F_lim) of the NOMINAL
+design, on the same measured signals, at 1 kHz):
+  * tdc        the real firmware core (fixed point, plant_sim.fxcore), mode TDC, fed with the CAN
+               frames of plant_sim.bus exactly as on the rig; supervisor included (INIT 20 ms);
+  * open_loop  the same core in its open-loop mode (static inverse of the linearised actuator with
+               the piston-velocity term: the paper's "TDC OFF");
+  * pi         plant_sim.pi_loop.PIForceLoop (float, tuned on the nominal plant);
+  * passive / lqr_ideal   reference runs (valve at 0 V; ideal force actuator), no force loop.
+
+Per control period k:  measure (plant_sim.sensors) -> controller -> plant.step(u(k - extra_delay)).
+`extra_delay` (0 or 1) holds the valve command back by whole periods: one more sample of transport
+delay than the controller was designed for.
+Metrics are taken from k0 = SETTLE samples on (the core's 20 ms qualification and the start
+transient are left out for every loop alike).
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+import warnings
+
+import numpy as np
+
+from .. import metrics
+from ..params import Params
+from ..plant import Plant
+from ..sensors import SensorRangeWarning, Sensors
+from . import wk
+
+SETTLE = 50            # samples left out of every metric (core INIT 20 ms + start transient)
+SENSOR_SEED = 7
+LOOPS = ("tdc", "open_loop", "pi")
+HF_BAND_HZ = 250.0     # instability detector: share of valve-voltage power above this
+HF_UNSTABLE = 0.5      # ... above this share the loop is classed as oscillating (unstable)
+
+
+class _CoreCtl:
+    """FxCore with the attributes the drive loop records."""
+
+    def __init__(self, variant, mode, v_max, f_lim):
+        from ..fxcore import FxCore
+        self.core = FxCore(variant, mode)
+        self.v_lim = v_max - 0.5e-3
+        self.f_lim = f_lim - 1e-3
+        self.saturated = False
+        self.r_saturated = False
+
+    def step(self, x, F):
+        r, u = self.core.step(_Meas(x, F))
+        self.saturated = abs(u) >= self.v_lim
+        self.r_saturated = abs(r) >= self.f_lim
+        return r, u
+
+
+class _Meas:
+    __slots__ = ("x", "force")
+
+    def __init__(self, x, force):
+        self.x, self.force = x, force
+
+
+def make_controller(loop, cfg, variant="seed", pi_gains=None):
+    if loop in ("tdc", "open_loop"):
+        return _CoreCtl(variant, loop, float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
+    if loop == "pi":
+        from ..pi_loop import PIForceLoop
+        if pi_gains is None:
+            raise ValueError("pi loop needs pi_gains=(kp_V_per_N, ki_V_per_Ns)")
+        return PIForceLoop(cfg, *pi_gains)
+    if loop in ("tdc_golden", "open_loop_golden"):
+        from ..golden import GoldenController
+        return GoldenController(dict(cfg, mode=loop.replace("_golden", "")))
+    raise ValueError(f"unknown loop {loop!r}")
+
+
+def drive(params: Params, road, loop: str, cfg: dict, *, variant="seed", pi_gains=None,
+          sensor_seed=SENSOR_SEED, extra_delay=0, controller=None):
+    """One drive. `params`: the TRUE plant (perturbed or not); `cfg`: the nominal controller
+    design (plant_sim.design.controller_config of the nominal set). Returns per-sample arrays:
+    t, x (n+1, 4), F (n+1), accel (n), r, u (commanded), u_applied, v_sat, r_sat, p_sat, events."""
+    warnings.simplefilter("ignore", SensorRangeWarning)   # clips are counted in sensor_clips
+    n = len(road)
+    hydraulic = loop not in ("passive", "lqr_ideal")
+    plant = Plant(params, dt=road.dt, actuator="hydraulic" if hydraulic else "ideal")
+    sens = Sensors(params.sensors, seed=sensor_seed)
+    ctl = None
+    if loop not in ("passive", "lqr_ideal"):
+        ctl = controller or make_controller(loop, cfg, variant, pi_gains)
+    K = [float(k) for k in cfg["K"]]
+    xs = np.empty((n + 1, 4))
+    F = np.empty(n + 1)
+    acc = np.empty(n)
+    r_rec = np.zeros(n)
+    u_rec = np.zeros(n)
+    ua_rec = np.zeros(n)
+    v_sat = np.zeros(n, bool)
+    r_sat = np.zeros(n, bool)
+    p_sat = np.zeros(n, bool)
+    zrd = road.zr_dot
+    xs[0] = plant.state
+    F[0] = plant.force
+    pending = [0.0] * extra_delay
+    for k in range(n):
+        m = sens.measure(plant)
+        if loop == "passive":
+            u = 0.0
+        elif loop == "lqr_ideal":
+            x = m.x
+            u = -(K[0] * x[0] + K[1] * x[1] + K[2] * x[2] + K[3] * x[3])
+            r_rec[k] = u
+        else:
+            r, u = ctl.step(m.x, m.force)
+            r_rec[k] = r
+            r_sat[k] = ctl.r_saturated
+            v_sat[k] = ctl.saturated
+        u_rec[k] = u
+        if extra_delay:
+            pending.append(u)
+            u = pending.pop(0)
+        ua_rec[k] = u
+        plant.step(u, zrd[k])
+        p_sat[k] = plant.saturated if hydraulic else False
+        acc[k] = plant.sprung_accel
+        xs[k + 1] = plant.state
+        F[k + 1] = plant.force
+        if not math.isfinite(F[k + 1]):
+            xs[k + 1:] = np.nan
+            F[k + 1:] = np.nan
+            acc[k:] = np.nan
+            break
+    return dict(loop=loop, t=np.arange(n + 1) * road.dt, dt=road.dt, x=xs, F=F, accel=acc,
+                r=r_rec, u=u_rec, u_applied=ua_rec, v_sat=v_sat, r_sat=r_sat, p_sat=p_sat,
+                events=dict(plant.events), sensor_clips=dict(sens.saturation_counts))
+
+
+def hf_share(u, dt, f_cut=HF_BAND_HZ):
+    """Share of the (mean-removed) power of u above f_cut: ~0 for road-driven commands, -> 1 for a
+    loop oscillating near the Nyquist rate (the signature of a violated TDC bound)."""
+    u = np.asarray(u, float)
+    u = u - np.mean(u)
+    tot = float(np.sum(u * u))
+    if not math.isfinite(tot):
+        return 1.0
+    if tot <= 0.0:
+        return 0.0
+    U = np.abs(np.fft.rfft(u)) ** 2
+    f = np.fft.rfftfreq(len(u), dt)
+    return float(np.sum(U[f > f_cut]) / np.sum(U))
+
+
+@contextlib.contextmanager
+def _reachable_substeps(act, dt):
+    """plant_sim.metrics.reachable_force integrates the pressure with RK4 in a fixed 8 sub-steps;
+    RK4 is unstable once the pressure pole times the sub-step exceeds ~2.78, i.e. for leakage
+    above ~1.7x the printed value, and the reachable band then blows up to the relief limit
+    (the tracking error becomes ~27 kN for every loop). Until metrics.py picks its sub-steps from
+    the pole, the evaluation calls the same function with enough sub-steps (a*h <= 1)."""
+    a = 4.0 * act.beta / act.V * (act.leakage + act.kc)
+    n = max(8, int(math.ceil(a * dt)))
+    orig = metrics.reachable_force
+    metrics.reachable_force = functools.partial(orig, substeps=n)
+    try:
+        yield n
+    finally:
+        metrics.reachable_force = orig
+
+
+def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
+    """Ride, comfort, tracking, saturation and stability figures of a drive from sample k0 on.
+    Tracking is plant_sim.metrics.force_tracking (the HIL issue's definition) with the reachable
+    band of the TRUE actuator."""
+    dt = res["dt"]
+    x = res["x"][k0 + 1:]
+    acc = res["accel"][k0:]
+    finite = bool(np.all(np.isfinite(res["F"])))
+    m = metrics.ride(acc, x[:, 0], x[:, 2]) if finite else dict(
+        rms_sprung_accel=math.inf, rms_susp_travel=math.inf, rms_tire_deflection=math.inf)
+    m["rms_wk_accel"] = wk.weighted_rms(acc, 1.0 / dt) if finite else math.inf
+    m["max_abs_accel"] = float(np.max(np.abs(acc))) if finite else math.inf
+    m["max_abs_tire_deflection"] = float(np.max(np.abs(x[:, 2]))) if finite else math.inf
+    m["max_abs_susp_travel"] = float(np.max(np.abs(x[:, 0]))) if finite else math.inf
+    loop = res["loop"]
+    if loop not in ("passive", "lqr_ideal") and finite:
+        vrel = res["x"][:, 1] - res["x"][:, 3]
+        with _reachable_substeps(params.actuator, dt):
+            ft = metrics.force_tracking(params.actuator, res["r"][k0:], res["F"][k0:], vrel[k0:], dt)
+        m.update(ft)
+        sat = res["v_sat"][k0:] | res["r_sat"][k0:] | res["p_sat"][k0:]
+        m["saturation_share"] = float(np.mean(sat))
+        m["valve_saturation_share"] = float(np.mean(res["v_sat"][k0:]))
+        m["reference_saturation_share"] = float(np.mean(res["r_sat"][k0:]))
+        m["rms_valve_voltage"] = metrics.rms(res["u"][k0:])
+        m["hf_share"] = hf_share(res["u"][k0:], dt)
+        m["unstable"] = bool(m["hf_share"] > HF_UNSTABLE)
+    elif loop not in ("passive", "lqr_ideal"):
+        m.update(rms_force_error=math.inf, rms_force_error_rel=math.inf, saturation_share=1.0,
+                 hf_share=1.0, unstable=True)
+    m["diverged"] = not finite
+    m["sensor_clips"] = int(sum(res["sensor_clips"].values()))
+    m["plant_events"] = res["events"]
+    return m
+
+
+def pi_tracking_error(params, road, cfg, kp, ki, sensor_seed=SENSOR_SEED):
+    """RMS force-tracking error of the PI loop on `params` (used by plant_sim.pi_loop.tune)."""
+    res = drive(params, road, "pi", cfg, pi_gains=(kp, ki), sensor_seed=sensor_seed)
+    m = run_metrics(params, res)
+    return m["rms_force_error"] if not m["unstable"] else 1e6
+
+
+# ------------------------------------------------------------------------------ stability probe
+PROBE_S = 1.0
+
+
+def probe(params: Params, loop: str, cfg: dict, *, variant="seed", pi_gains=None, extra_delay=0,
+          duration=PROBE_S, sensor_seed=SENSOR_SEED):
+    """Small-signal stability probe: the car at rest on a flat road, the loop driven only by sensor
+    noise (the linear regime the written condition is about). A stable loop keeps the valve
+    command at noise level; an unstable one grows exponentially until the valve saturates.
+    Returns dict(unstable, growth, max_abs_u): growth = max |u| over the last quarter / max |u|
+    over the second quarter; unstable when growth > 4 or the valve reaches 90 % of its range in
+    the last quarter (a growing oscillation that the valve limit caps)."""
+    from ..roads import zero
+    road = zero(duration)
+    res = drive(params, road, loop, cfg, variant=variant, pi_gains=pi_gains,
+                extra_delay=extra_delay, sensor_seed=sensor_seed)
+    u = np.abs(res["u"])
+    n = len(u)
+    v_max = float(cfg["v_max_V"])
+    early = float(np.max(u[n // 4:n // 2])) if n >= 8 else 0.0
+    late = float(np.max(u[3 * n // 4:])) if n >= 8 else 0.0
+    growth = late / early if early > 0 else (math.inf if late > 0 else 1.0)
+    umax = float(np.max(u[SETTLE:])) if n > SETTLE else 0.0
+    unstable = (growth > 4.0 or late >= 0.9 * v_max or not bool(np.all(np.isfinite(res["F"]))))
+    return dict(unstable=bool(unstable),
+                growth=float(growth), max_abs_u=umax)

@@ -1,0 +1,389 @@
+"""Figures and the Markdown report of the evaluation (plant_sim.evaluation.run)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import design, metrics
+from ..params import load_params
+from ..roads import from_spec
+from . import loops as L
+
+COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1"}
+LABELS = {"passive": "passive", "lqr_ideal": "LQR, ideal force", "tdc": "TDC (fixed-point core)",
+          "open_loop": "open loop / TDC OFF (core)", "pi": "PI + feed-forward"}
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _fmt(v, spec=".1f", none="-"):
+    if v is None:
+        return none
+    if isinstance(v, bool):
+        return "yes" if v else "NO"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "inf"
+    return format(v, spec)
+
+
+# ------------------------------------------------------------------------------------ figures
+def figures(out, results, traces):
+    out = Path(out)
+    files = []
+    sets = list(results["sets"])
+    files.append(_fig_frequency(out, results, traces, sets))
+    files.append(_fig_tracking(out, results, traces, sets))
+    files.append(_fig_traces(out, results, traces, sets))
+    files.append(_fig_sweep(out, results, sets))
+    files.append(_fig_stability(out, results, sets))
+    files.append(_fig_roads(out, results, sets))
+    return files
+
+
+def _linear_fr(params, K, f):
+    A, B, Lm = design._abl(params.vehicle)
+    K = np.asarray(K, float).reshape(1, 4)
+    Acl = A - B @ K
+    Ca = A[1:2] - B[1, 0] * K
+    acc, tyre = [], []
+    for wi in 2 * np.pi * f:
+        X = np.linalg.solve(1j * wi * np.eye(4) - Acl, Lm)
+        acc.append(abs((Ca @ X)[0, 0] * 1j * wi))
+        tyre.append(abs(X[2, 0] * 1j * wi))
+    return np.array(acc), np.array(tyre)
+
+
+def _fig_frequency(out, results, traces, sets):
+    from scipy import signal
+    plt = _plt()
+    fig, ax = plt.subplots(2, len(sets), figsize=(6.5 * len(sets), 8), squeeze=False)
+    f = np.logspace(-1, math.log10(50), 300)
+    for j, pset in enumerate(sets):
+        p = load_params(pset)
+        K = results["sets"][pset]["controller"]["K"]
+        pa, pt = _linear_fr(p, np.zeros(4), f)
+        aa, at = _linear_fr(p, K, f)
+        ax[0, j].loglog(f, pa, "k-", lw=2, label="passive (linear model)")
+        ax[0, j].loglog(f, aa, "C0-", lw=2, label="LQR ideal force (linear model)")
+        ax[1, j].loglog(f, pt, "k-", lw=2, label="passive (linear model)")
+        ax[1, j].loglog(f, at, "C0-", lw=2, label="LQR ideal force (linear model)")
+        road = from_spec(results["sets"][pset]["nominal"]["road"])
+        zr = road.zr - np.mean(road.zr)
+        nper = min(2048, len(zr) // 4)
+        for loop in ("passive", "tdc", "open_loop", "pi"):
+            res = traces[pset].get(loop)
+            if res is None:
+                continue
+            fw, pxx = signal.welch(zr, 1 / road.dt, nperseg=nper)
+            _, pxa = signal.csd(zr, res["accel"], 1 / road.dt, nperseg=nper)
+            _, pxt = signal.csd(zr, res["x"][1:, 2], 1 / road.dt, nperseg=nper)
+            sel = (fw > 0.5) & (fw <= 45)
+            ls = "--" if loop != "passive" else ":"
+            ax[0, j].loglog(fw[sel], np.abs(pxa[sel] / pxx[sel]), ls, color=COLORS[loop], lw=1,
+                            label=f"{LABELS[loop]} (drive, H1)")
+            ax[1, j].loglog(fw[sel], np.abs(pxt[sel] / pxx[sel]), ls, color=COLORS[loop], lw=1,
+                            label=f"{LABELS[loop]} (drive, H1)")
+        ax[0, j].set_title(f"sprung acceleration / road height  [{pset}]")
+        ax[1, j].set_title(f"tyre deflection / road height  [{pset}]")
+        ax[0, j].set_ylabel("|zs''/zr| (1/s^2)")
+        ax[1, j].set_ylabel("|(zu-zr)/zr|")
+        ax[1, j].set_xlabel("frequency (Hz)")
+        for a in ax[:, j]:
+            a.grid(True, which="both", alpha=0.3)
+            a.legend(fontsize=6)
+    fig.tight_layout()
+    path = out / "frequency_response.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _window(res, t0, t1):
+    t = res["t"][:-1]
+    return (t >= t0) & (t < t1)
+
+
+def _fig_tracking(out, results, traces, sets):
+    plt = _plt()
+    lps = ("tdc", "open_loop", "pi")
+    fig, ax = plt.subplots(len(lps), len(sets), figsize=(6.5 * len(sets), 8), squeeze=False,
+                           sharex=True)
+    for j, pset in enumerate(sets):
+        p = load_params(pset)
+        for i, loop in enumerate(lps):
+            res = traces[pset][loop]
+            dur = res["t"][-1]
+            t0 = min(1.0, 0.3 * dur)
+            t1 = t0 + min(0.5, 0.4 * dur)
+            sel = _window(res, t0, t1)
+            n = len(res["r"])
+            vrel = res["x"][:n, 1] - res["x"][:n, 3]
+            lo, hi = metrics.reachable_force(p.actuator, res["F"][:n], vrel, res["dt"])
+            rc = np.clip(res["r"], lo, hi)
+            t = res["t"][:n] + res["dt"]
+            a = ax[i, j]
+            a.plot(t[sel], res["r"][sel], "C0-", lw=0.9, label="LQR reference r(k), drawn at k+1")
+            a.plot(t[sel], rc[sel], "C1:", lw=1.1, label="r clipped to the reachable band")
+            a.plot(t[sel], res["F"][1:n + 1][sel], color=COLORS[loop], lw=1.0, label="actuator force F(k+1)")
+            m = results["sets"][pset]["nominal"]["runs"][loop]
+            a.set_title(f"[{pset}] {LABELS[loop]}: RMS err {_fmt(m['rms_force_error'], '.0f')} N "
+                        f"({_fmt(100 * m['rms_force_error_rel'] if m['rms_force_error_rel'] is not None else None, '.0f')} %), "
+                        f"sat {_fmt(100 * m['saturation_share'], '.0f')} %", fontsize=9)
+            a.set_ylabel("force (N)")
+            a.grid(alpha=0.3)
+            a.legend(fontsize=6, loc="upper right")
+        ax[-1, j].set_xlabel("t (s)")
+    fig.tight_layout()
+    path = out / "force_tracking.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _fig_traces(out, results, traces, sets):
+    plt = _plt()
+    fig, ax = plt.subplots(2, len(sets), figsize=(6.5 * len(sets), 6.5), squeeze=False, sharex=True)
+    for j, pset in enumerate(sets):
+        for loop in ("passive", "open_loop", "tdc"):
+            res = traces[pset][loop]
+            dur = res["t"][-1]
+            t0, t1 = min(1.0, 0.2 * dur), min(3.0, 0.8 * dur)
+            t = res["t"][1:]
+            sel = (t >= t0) & (t < t1)
+            lab = {"open_loop": "TDC OFF (open loop)", "tdc": "TDC ON", "passive": "passive"}[loop]
+            ax[0, j].plot(t[sel], res["accel"][sel], color=COLORS[loop], lw=0.8, label=lab)
+            ax[1, j].plot(t[sel], 1e3 * res["x"][1:, 2][sel], color=COLORS[loop], lw=0.8, label=lab)
+        ax[0, j].set_title(f"[{pset}] sprung acceleration, {results['sets'][pset]['nominal']['road']}")
+        ax[1, j].set_title(f"[{pset}] tyre deflection")
+        ax[0, j].set_ylabel("m/s^2")
+        ax[1, j].set_ylabel("mm")
+        ax[1, j].set_xlabel("t (s)")
+        for a in ax[:, j]:
+            a.grid(alpha=0.3)
+            a.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    path = out / "time_traces_tdc_on_off.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _fig_sweep(out, results, sets):
+    plt = _plt()
+    fig, ax = plt.subplots(1, len(sets), figsize=(6.5 * len(sets), 4.5), squeeze=False)
+    for j, pset in enumerate(sets):
+        sw = results["sets"][pset]["sweep"]
+        data, labels = [], []
+        for loop in L.LOOPS:
+            e = [c["loops"][loop]["rms_force_error"] for c in sw["cases"]]
+            e = [x if x is not None else np.nan for x in e]
+            data.append(e)
+            nu = sum(bool(c["loops"][loop].get("unstable")) for c in sw["cases"])
+            labels.append(f"{loop}\n({nu} unstable)")
+        a = ax[0, j]
+        a.boxplot([np.asarray(d)[np.isfinite(d)] for d in data], labels=labels, whis=(5, 95))
+        for i, loop in enumerate(L.LOOPS):
+            a.plot([i + 1], [sw["nominal"]["loops"][loop]["rms_force_error"]], "r*", ms=10,
+                   label="nominal" if i == 0 else None)
+            st = sw["stats"][loop]["all"]
+            if st["p95"] is not None and math.isfinite(st["p95"]):
+                a.plot([i + 1], [st["p95"]], "bv", label="p95" if i == 0 else None)
+        a.set_yscale("log")
+        a.set_ylabel("RMS force-tracking error (N)")
+        a.set_title(f"[{pset}] uncertainty sweep, {len(sw['cases'])} cases (whiskers p5-p95)")
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    path = out / "sweep_tracking_error.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _fig_stability(out, results, sets):
+    plt = _plt()
+    fig, ax = plt.subplots(1, len(sets), figsize=(6.5 * len(sets), 4.5), squeeze=False)
+    for j, pset in enumerate(sets):
+        sw = results["sets"][pset]["sweep"]
+        b = results["sets"][pset]["boundary"]
+        a = ax[0, j]
+        for d, mk in ((0, "o"), (1, "s")):
+            cs = [c for c in sw["cases"] if c["case"]["extra_delay"] == d]
+            x = [c["predict"]["spectral_radius"] for c in cs]
+            y = [c["loops"]["tdc"]["rms_force_error"] or np.nan for c in cs]
+            col = ["C3" if c["loops"]["tdc"].get("unstable") else "C2" for c in cs]
+            a.scatter(x, y, c=col, marker=mk, s=14, label=f"extra delay {d} (red: unstable in the probe)")
+        a.axvline(1.0, color="k", ls="--", lw=1, label="predicted bound |z|max = 1")
+        a.set_yscale("log")
+        a.set_xlabel("predicted spectral radius of the TDC error recursion (true plant, nominal controller)")
+        a.set_ylabel("TDC RMS tracking error (N)")
+        bf = b.get("flow_gain_factor_d0", {})
+        a.set_title(f"[{pset}] boundary in plant gain: formula x{_fmt(bf.get('formula'), '.3f')}, "
+                    f"measured x{_fmt(bf.get('measured'), '.3f')}", fontsize=9)
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=6)
+    fig.tight_layout()
+    path = out / "tdc_stability.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _fig_roads(out, results, sets):
+    plt = _plt()
+    fig, ax = plt.subplots(1, len(sets), figsize=(6.5 * len(sets), 4.5), squeeze=False)
+    for j, pset in enumerate(sets):
+        rd = results["sets"][pset]["roads"]
+        iso = [s for s in rd if s.startswith("iso8608")]
+        a = ax[0, j]
+        xs = np.arange(len(iso))
+        w = 0.16
+        for i, loop in enumerate(("passive", "lqr_ideal", "tdc", "open_loop", "pi")):
+            v = [rd[s][loop]["rms_wk_accel"] or np.nan for s in iso]
+            a.bar(xs + (i - 2) * w, v, w, color=COLORS[loop], label=LABELS[loop])
+        a.set_xticks(xs)
+        a.set_xticklabels([":".join(s.split(":")[1:3]) for s in iso], rotation=60, fontsize=7)
+        a.set_yscale("log")
+        a.set_ylabel("ISO 2631-1 Wk-weighted RMS accel a_w (m/s^2)")
+        a.set_title(f"[{pset}] comfort by ISO 8608 class : speed (m/s)")
+        a.grid(alpha=0.3, which="both", axis="y")
+        a.legend(fontsize=6)
+    fig.tight_layout()
+    path = out / "roads_comfort.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------------ text
+def summary(results):
+    lines = [f"evaluation ({results['form']} form), {results['runtime_s']:.0f} s"]
+    for pset, t in results["targets"].items():
+        for subset in ("all", "inside_declared_range"):
+            d = t[subset]
+            lines.append(
+                f"  [{pset}/{subset}, n={d['n']}] TDC p95 {_fmt(d['tdc_p95'])} N (nominal "
+                f"{_fmt(d['tdc_nominal'])}, x{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')}); "
+                f"open loop p95 {_fmt(d['open_loop_p95'])}; PI p95 {_fmt(d['pi_p95'])}; "
+                f"<=2x nominal {_fmt(d['p95_le_2x_nominal'])}, <=OL/2 {_fmt(d['p95_le_half_open_loop'])}, "
+                f"<PI {_fmt(d['p95_lt_pi'])}; TDC unstable cases {d['tdc_unstable_cases']}")
+        lines.append(f"  [{pset}] no TDC instability inside the declared range: "
+                     f"{_fmt(t['no_instability_inside_declared_range'])}; boundary vs formula "
+                     f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
+                     f"(match within 5 %: {_fmt(t['boundary_matches_formula'])})")
+    return "\n".join(lines)
+
+
+def _ratio(a, b):
+    if a is None or b is None or not math.isfinite(a) or b == 0:
+        return None
+    return a / b
+
+
+def markdown(results):
+    o = results["options"]
+    md = [f"# Evaluation report ({results['form']} form)", "",
+          f"Generated by `make {'report-ci' if results['form'] == 'ci' else 'report'}` "
+          f"(`python -m plant_sim.evaluation`) in {results['runtime_s']:.0f} s. Definitions and method: "
+          "docs/evaluation.md. All force loops get the same LQR reference of the nominal design; TDC "
+          "and open loop are the fixed-point firmware core (plant_sim.fxcore), PI is plant_sim.pi_loop.",
+          "", f"Options: {o}", ""]
+    md += ["## Targets (issue 6)", "",
+           "| set | cases | TDC nominal N | TDC p95 N | p95/nominal | OL p95 N | PI p95 N | p95 <= 2x nom | "
+           "p95 <= OL/2 | p95 < PI | TDC unstable |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for pset, t in results["targets"].items():
+        for subset in ("all", "inside_declared_range"):
+            d = t[subset]
+            md.append(f"| {pset} ({subset.replace('_', ' ')}) | {d['n']} | {_fmt(d['tdc_nominal'])} | "
+                      f"{_fmt(d['tdc_p95'])} | {_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} | "
+                      f"{_fmt(d['open_loop_p95'])} | {_fmt(d['pi_p95'])} | {_fmt(d['p95_le_2x_nominal'])} | "
+                      f"{_fmt(d['p95_le_half_open_loop'])} | {_fmt(d['p95_lt_pi'])} | {d['tdc_unstable_cases']} |")
+    md.append("")
+    for pset, t in results["targets"].items():
+        md.append(f"- **{pset}**: no TDC instability inside the declared range: "
+                  f"{_fmt(t['no_instability_inside_declared_range'])}; measured boundary vs formula: "
+                  f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
+                  f"(within 5 %: {_fmt(t['boundary_matches_formula'])}).")
+    md.append("")
+    for pset, r in results["sets"].items():
+        md += _set_section(pset, r)
+    md += ["## Figures", ""] + [f"![{f}]({f})" for f in results.get("figures", [])] + [""]
+    return "\n".join(md)
+
+
+def _set_section(pset, r):
+    md = [f"## Parameter set `{pset}`", ""]
+    d = r["design"]
+    md.append(f"Controller (nominal, compiled into the core): g = 1/(B_hat T) = "
+              f"{r['controller']['tdc_gain_V_per_N']:.5g} V/N, declared gamma_max = "
+              f"{r['controller']['gamma_max_N_per_V']:.4g} N/V, nominal kappa (design model) = "
+              f"{d['kappa_nom']:.3f}, F_lim = {r['controller']['force_limit_N']:.0f} N.")
+    pt = r["pi_tuning"]
+    md += ["", f"PI tuning (nominal plant, {pt['road']}): Kp = {pt['kp_V_per_N']:.4g} V/N, "
+               f"Ki = {pt['ki_V_per_Ns']:.4g} V/(N s) (loop gains kp = {pt['kp_loop']:.3f}, "
+               f"ki = {pt['ki_loop']:.3f}); GM {pt['gm_db']:.1f} dB, PM {pt['pm_deg']:.0f} deg; "
+               f"{pt['candidates']} candidates; method: {pt['method']}.", ""]
+    md += [f"### Nominal drive ({r['nominal']['road']})", "",
+           "| loop | RMS accel m/s^2 | a_w (Wk) m/s^2 | RMS tyre defl mm | RMS travel mm | RMS F err N | "
+           "F err / clipped ref | unclipped N | saturation % |", "|---|---|---|---|---|---|---|---|---|"]
+    for loop, m in r["nominal"]["runs"].items():
+        md.append(f"| {LABELS[loop]} | {_fmt(m['rms_sprung_accel'], '.3f')} | {_fmt(m['rms_wk_accel'], '.3f')} | "
+                  f"{_fmt(_mm(m['rms_tire_deflection']), '.3f')} | {_fmt(_mm(m['rms_susp_travel']), '.2f')} | "
+                  f"{_fmt(m.get('rms_force_error'))} | {_fmt(_pc(m.get('rms_force_error_rel')), '.1f')} % | "
+                  f"{_fmt(m.get('rms_force_error_unclipped'))} | {_fmt(_pc(m.get('saturation_share')), '.1f')} |")
+    sw = r["sweep"]
+    md += ["", f"### Uncertainty sweep ({len(sw['cases'])} cases, {sw['road']})", "",
+           "| loop | subset | n | nominal N | p5 | p50 | p95 N | p95/nominal | unstable | accel p50/p95 | "
+           "tyre mm p50/p95 | sat % p50/p95 |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for loop in L.LOOPS:
+        for subset in ("all", "inside_declared_range", "predicted_stable"):
+            s = sw["stats"][loop][subset]
+            md.append(f"| {loop} | {subset.replace('_', ' ')} | {s['n']} | {_fmt(s['nominal'])} | {_fmt(s['p5'])} | "
+                      f"{_fmt(s['p50'])} | {_fmt(s['p95'])} | {_fmt(s['p95_over_nominal'], '.2f')} | {s['unstable']} | "
+                      f"{_fmt(s['rms_sprung_accel_p50'], '.2f')}/{_fmt(s['rms_sprung_accel_p95'], '.2f')} | "
+                      f"{_fmt(_mm(s['rms_tire_deflection_p50']), '.2f')}/{_fmt(_mm(s['rms_tire_deflection_p95']), '.2f')} | "
+                      f"{_fmt(_pc(s['saturation_share_p50']), '.0f')}/{_fmt(_pc(s['saturation_share_p95']), '.0f')} |")
+    c = sw["stats"]["tdc_prediction_vs_probe"]
+    md += ["", f"TDC: predicted unstable share of the box {_fmt(_pc(sw['stats']['tdc_predicted_unstable_share']), '.0f')} %; "
+               f"prediction vs probe: {c['tp']} unstable/unstable, {c['tn']} stable/stable, "
+               f"{c['fp']} probe-unstable but predicted stable, {c['fn']} predicted unstable but probe-stable.", ""]
+    b = r["boundary"]
+    md += ["### Instability boundary of the TDC loop", "",
+           f"Written condition (docs/control-law.md, phi ~ 0): gamma_eff g (2 + T/tau_e) < 2, i.e. "
+           f"gamma_eff < {b['gamma_eff_critical_N_per_V']:.4g} N/V with the compiled g; the design declares "
+           f"gamma_max = {b['declared_gamma_max_N_per_V']:.4g} N/V.", "",
+           "| swept plant parameter | extra delay | formula factor | measured factor (core) | diff | "
+           "kappa at formula | kappa_crit theory |", "|---|---|---|---|---|---|---|"]
+    for k, v in b.items():
+        if not isinstance(v, dict):
+            continue
+        md.append(f"| {v.get('parameter', k)} | {v.get('delay', '-')} | {_fmt(v.get('formula'), '.4g')} | "
+                  f"{_fmt(v.get('measured'), '.4g')} | {_fmt(_pc(v.get('rel_diff')), '+.1f')} % | "
+                  f"{_fmt(v.get('kappa_critical'), '.3f')} | {_fmt(v.get('kappa_critical_theory'), '.3f')} |"
+                  + (f" {v['note']}" if v.get("note") else ""))
+    md += ["", "### Roads and speeds (nominal plant)", "",
+           "| road | loop | RMS accel | a_w (Wk) | RMS tyre mm | max accel | max tyre mm | max travel mm | "
+           "RMS F err N | sat % |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for s, runs in r["roads"].items():
+        for loop, m in runs.items():
+            md.append(f"| {s} | {loop} | {_fmt(m['rms_sprung_accel'], '.3f')} | {_fmt(m['rms_wk_accel'], '.3f')} | "
+                      f"{_fmt(_mm(m['rms_tire_deflection']), '.3f')} | {_fmt(m['max_abs_accel'], '.2f')} | "
+                      f"{_fmt(_mm(m['max_abs_tire_deflection']), '.2f')} | {_fmt(_mm(m['max_abs_susp_travel']), '.1f')} | "
+                      f"{_fmt(m.get('rms_force_error'))} | {_fmt(_pc(m.get('saturation_share')), '.0f')} |")
+    md.append("")
+    return md
+
+
+def _mm(v):
+    return None if v is None else 1e3 * v
+
+
+def _pc(v):
+    return None if v is None else 100.0 * v

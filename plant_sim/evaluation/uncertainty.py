@@ -1,0 +1,126 @@
+"""Uncertainty cases (Monte Carlo, fixed seeds) and the TDC stability prediction for each.
+
+Sweep box (issue 6), sampled independently per case from numpy default_rng(seed):
+    sprung mass ms        U(300, 600) kg
+    bulk modulus beta     U(0.5, 1.5) x nominal
+    chamber volume V      U(0.5, 1.5) x nominal
+    leakage L             log-uniform x0.1 .. x10
+    flow gain             U(0.7, 1.3) x nominal: scales the valve's orifice coefficient kv (kq)
+    supply pressure Ps    U(0.8, 1.2) x nominal, with the SAME valve: kv held, so the flow gain at
+                          P0, kq = kv sqrt(Ps - P0), moves with sqrt(Ps - P0); the relief setting
+                          keeps its ratio to Ps (p_relief < Ps must hold)
+    sensor noise          log-uniform x0.5 .. x2 on every channel's standard deviation
+    sensor bias           U(-1, 1) x (1 mm, 0.01 m/s, 0.1 mm, 0.01 m/s, 20 N) on x1..x4, F
+    extra delay           0 or 1 sample (probability 1/2): the valve gets the command one period late
+The controller is NOT redesigned: it stays the nominal set's (compiled into the core).
+
+Stability prediction (docs/control-law.md): the TDC loop's error recursion with the one-period
+plant F(k+1) = phi F(k) + gamma u(k - d) and kappa = gamma g is the root set of
+    (z - phi)(z - 1) z^d + kappa ((1 + T/tau_e) z - 1) = 0,
+which for d = 0 is the written condition (Jury: 0 < kappa < 2(1+phi)/(2+T/tau_e), |phi-kappa|<1).
+gamma, phi of the TRUE plant at valve null, where the orifice has no flow-pressure slope
+(kc_eff = 0, the worst case the design also takes): a = 4 beta L / V, b = 4 beta Ap kv sqrt(Ps) ksv ka / V.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..params import Params
+
+BIAS_SCALE = dict(bias_susp_defl=1e-3, bias_body_vel=0.01, bias_tire_defl=1e-4,
+                  bias_wheel_vel=0.01, bias_force=20.0)
+NOISE_KEYS = ("noise_susp_defl", "noise_body_vel", "noise_tire_defl", "noise_wheel_vel", "noise_force")
+
+
+def sample_cases(n, seed=2026):
+    rng = np.random.default_rng(seed)
+    cases = []
+    for i in range(n):
+        c = dict(
+            index=i,
+            ms=float(rng.uniform(300.0, 600.0)),
+            beta_factor=float(rng.uniform(0.5, 1.5)),
+            volume_factor=float(rng.uniform(0.5, 1.5)),
+            leakage_factor=float(10.0 ** rng.uniform(-1.0, 1.0)),
+            flow_gain_factor=float(rng.uniform(0.7, 1.3)),
+            supply_factor=float(rng.uniform(0.8, 1.2)),
+            noise_factor=float(10.0 ** rng.uniform(math.log10(0.5), math.log10(2.0))),
+            bias={k: float(rng.uniform(-1.0, 1.0) * s) for k, s in BIAS_SCALE.items()},
+            extra_delay=int(rng.integers(0, 2)),
+            sensor_seed=int(rng.integers(0, 2 ** 31)),
+        )
+        cases.append(c)
+    return cases
+
+
+NOMINAL = dict(index=-1, ms=None, beta_factor=1.0, volume_factor=1.0, leakage_factor=1.0,
+               flow_gain_factor=1.0, supply_factor=1.0, noise_factor=1.0, bias=None, extra_delay=0,
+               sensor_seed=7)
+
+
+def perturb(params: Params, case: dict) -> Params:
+    """The true plant of a case (frozen dataclasses replaced field by field)."""
+    v, a, s = params.vehicle, params.actuator, params.sensors
+    ms = case.get("ms") or v.ms
+    Ps = a.Ps * case.get("supply_factor", 1.0)
+    kq = a.kq * case.get("flow_gain_factor", 1.0) * math.sqrt((Ps - a.P0) / (a.Ps - a.P0))
+    act = dataclasses.replace(
+        a, beta=a.beta * case.get("beta_factor", 1.0), V=a.V * case.get("volume_factor", 1.0),
+        leakage=a.leakage * case.get("leakage_factor", 1.0), kq=kq, Ps=Ps,
+        p_relief=a.p_relief * Ps / a.Ps)
+    sens = s
+    nf = case.get("noise_factor", 1.0)
+    changes = {k: getattr(s, k) * nf for k in NOISE_KEYS}
+    if case.get("bias"):
+        changes.update({k: getattr(s, k) + b for k, b in case["bias"].items()})
+    sens = dataclasses.replace(s, **changes)
+    return dataclasses.replace(params, vehicle=dataclasses.replace(v, ms=ms), actuator=act,
+                               sensors=sens, name=f"{params.name}#case{case.get('index', -1)}")
+
+
+def plant_gain(act, T=1e-3, kc_eff=0.0):
+    """(gamma [N/V], phi) of the true actuator's one-period response at valve null."""
+    kP = 4.0 * act.beta / act.V
+    kv = act.kq / math.sqrt(act.Ps - act.P0)
+    b = kP * act.Ap * kv * math.sqrt(act.Ps) * act.ksv * act.ka
+    a = kP * (act.leakage + kc_eff)
+    phi = math.exp(-a * T)
+    return b * (1.0 - phi) / a, phi
+
+
+def tdc_roots(kappa, phi, t_over_tau_e=1.0, delay=0):
+    """Roots of (z - phi)(z - 1) z^d + kappa((1 + T/tau_e) z - 1)."""
+    p = np.polymul(np.polymul([1.0, -phi], [1.0, -1.0]), [1.0] + [0.0] * delay)
+    q = np.zeros(len(p))
+    q[-2:] = [kappa * (1.0 + t_over_tau_e), -kappa]
+    return np.roots(p + q)
+
+
+def written_condition(kappa, phi, t_over_tau_e=1.0):
+    """docs/control-law.md's Jury condition (no extra delay)."""
+    return (0.0 < kappa < 2.0 * (1.0 + phi) / (2.0 + t_over_tau_e)) and abs(phi - kappa) < 1.0
+
+
+def predict(act, g_V_per_N, t_over_tau_e=1.0, delay=0, T=1e-3):
+    gamma, phi = plant_gain(act, T)
+    kappa = gamma * g_V_per_N
+    rho = float(np.max(np.abs(tdc_roots(kappa, phi, t_over_tau_e, delay))))
+    return dict(gamma_N_per_V=gamma, phi=phi, kappa=kappa, spectral_radius=rho,
+                predicted_stable=rho < 1.0,
+                written_condition=written_condition(kappa, phi, t_over_tau_e),
+                margin=kappa * (2.0 + t_over_tau_e) / (2.0 * (1.0 + phi)))
+
+
+def kappa_critical(phi, t_over_tau_e=1.0, delay=0):
+    """Smallest kappa > 0 at which the root set reaches the unit circle (bisection)."""
+    lo, hi = 0.0, 4.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.max(np.abs(tdc_roots(mid, phi, t_over_tau_e, delay))) < 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -1,0 +1,207 @@
+"""PI force loop with feed-forward: the usual industrial alternative to the TDC force loop.
+
+Same LQR reference as the firmware (r(k) = sat(-K x(k), +/-F_lim), K and F_lim from
+plant_sim.design.controller_config), same measured inputs, same valve range; float, 1 kHz:
+
+    u_ff(k) = (a_hat/b_hat) r(k) + (c_hat/b_hat) vrel(k)        static inverse, the open loop's
+    e(k)    = r(k-1) - F(k)                                      delay-aligned error: the force
+                                                                 measured now against the reference
+                                                                 issued one period ago (what it
+                                                                 could have reached; the metric's)
+    u(k)    = sat(u_ff(k) + Kp e(k) + I(k), +/-v_max)
+    I(k+1)  = I(k) + Ki T e(k), frozen while u is saturated and e pushes further into the limit
+              (conditional-integration anti-windup); |I| also clamped to v_max.
+
+Tuning (`tune()`, documented in docs/evaluation.md): on the NOMINAL plant only. Gains are searched
+in the dimensionless loop gains kp = gamma_hat Kp and ki = gamma_hat Ki T (gamma_hat = the design's
+one-period input gain, N/V) over a grid, each candidate is kept only if the linearised discrete
+loop L(z) = gamma_hat (Kp + Ki T z/(z-1)) / (z - phi_hat) has gain margin >= 6 dB and phase
+margin >= 45 deg (the usual industrial margins), the survivors are driven on the nominal plant
+(ISO 8608 class C, 20 m/s, sensors as configured) and the one with the smallest RMS
+force-tracking error (plant_sim.metrics, the HIL definition) wins; a Nelder-Mead refinement from
+there keeps the margin constraints. `python -m plant_sim.pi_loop --params seed` prints the result.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from . import design
+
+GM_MIN_DB = 6.0
+PM_MIN_DEG = 45.0
+
+
+def _sat(v, lim):
+    return lim if v > lim else (-lim if v < -lim else v)
+
+
+class PIForceLoop:
+    """Same interface as GoldenController: .step(x_meas, force_meas) -> (r, u)."""
+
+    def __init__(self, config: dict, kp_V_per_N: float, ki_V_per_Ns: float):
+        c = config
+        self.K = [float(k) for k in c["K"]]
+        self.F_lim = float(c["force_limit_N"])
+        self.v_max = float(c["v_max_V"])
+        self.T = float(c["T_s"])
+        d = c["design"]
+        self.ff_gain = d["a_per_s"] / d["b_N_per_sV"]           # a_hat/b_hat, V/N
+        self.ff_piston = d["c_N_per_m"] / d["b_N_per_sV"]       # c_hat/b_hat, V/(m/s)
+        self.kp = float(kp_V_per_N)
+        self.ki = float(ki_V_per_Ns)
+        self.reset()
+
+    def reset(self):
+        self.I = 0.0
+        self.r_prev = None
+        self.saturated = False
+        self.r_saturated = False
+
+    def step(self, x, force_meas):
+        x1, x2, x3, x4 = (float(v) for v in x)
+        F = float(force_meas)
+        K = self.K
+        r_raw = -(K[0] * x1 + K[1] * x2 + K[2] * x3 + K[3] * x4)
+        r = _sat(r_raw, self.F_lim)
+        self.r_saturated = r != r_raw
+        if self.r_prev is None:
+            self.r_prev = F
+        e = self.r_prev - F
+        u_ff = self.ff_gain * r + self.ff_piston * (x2 - x4)
+        u_raw = u_ff + self.kp * e + self.I
+        u = _sat(u_raw, self.v_max)
+        self.saturated = u != u_raw
+        if not (self.saturated and (u_raw - u) * e > 0.0):
+            self.I = _sat(self.I + self.ki * self.T * e, self.v_max)
+        self.r_prev = r
+        return r, u
+
+
+# ------------------------------------------------------------------------------------ margins
+def loop_margins(kp_V_per_N, ki_V_per_Ns, gamma, phi, T, n=20000):
+    """(gain margin dB, phase margin deg) of L(z) = gamma (Kp + Ki T z/(z-1)) / (z - phi) on the
+    upper unit circle (0 < w <= pi rad/sample). GM from every crossing of the negative real axis
+    (Im L = 0, Re L < 0; the Nyquist point z = -1 included), PM from every |L| = 1 crossing;
+    inf when there is none."""
+    w = np.linspace(1e-5, math.pi, n)
+    z = np.exp(1j * w)
+    L = gamma * (kp_V_per_N + ki_V_per_Ns * T * z / (z - 1.0)) / (z - phi)
+    gm = math.inf
+    im = L.imag
+    for i in np.where(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
+        f = im[i] / (im[i] - im[i + 1])
+        re = L.real[i] + f * (L.real[i + 1] - L.real[i])
+        if re < 0:
+            gm = min(gm, -20.0 * math.log10(-re))
+    if L.real[-1] < 0:
+        gm = min(gm, -20.0 * math.log10(abs(L[-1])))
+    mag = np.abs(L)
+    pm = math.inf
+    for i in np.where(np.sign(mag[:-1] - 1.0) != np.sign(mag[1:] - 1.0))[0]:
+        pm = min(pm, 180.0 + math.degrees(float(np.angle(L[i]))))
+    return gm, pm
+
+
+def closed_loop_poles(kp_V_per_N, ki_V_per_Ns, gamma, phi, T):
+    """Roots of (z-1)(z-phi) + gamma ((Kp + Ki T) z - Kp) = 0."""
+    a = kp_V_per_N * gamma
+    b = ki_V_per_Ns * T * gamma
+    return np.roots([1.0, -(1.0 + phi) + a + b, phi - a])
+
+
+def margins_ok(kp, ki, gamma, phi, T):
+    if np.max(np.abs(closed_loop_poles(kp, ki, gamma, phi, T))) >= 1.0:
+        return False
+    gm, pm = loop_margins(kp, ki, gamma, phi, T)
+    return gm >= GM_MIN_DB and pm >= PM_MIN_DEG
+
+
+# ------------------------------------------------------------------------------------ tuning
+def nominal_model(cfg):
+    d = cfg["design"]
+    return d["gamma_nom_N_per_V"], d["phi_nom"], cfg["T_s"]
+
+
+def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True, progress=False,
+         evaluate=None):
+    """Return dict(kp_V_per_N, ki_V_per_Ns, rms_force_error, gm_db, pm_deg, candidates, method).
+    evaluate(cfg, kp, ki) -> RMS tracking error on the nominal plant; default: a drive with
+    plant_sim.evaluation.loops (imported lazily)."""
+    from scipy.optimize import minimize
+
+    cfg = config or design.controller_config(params)
+    gamma, phi, T = nominal_model(cfg)
+    if evaluate is None:
+        from .evaluation.loops import pi_tracking_error
+        from .roads import from_spec
+        road = from_spec(road_spec)
+
+        def evaluate(c, kp, ki):
+            return pi_tracking_error(params, road, c, kp, ki)
+
+    tried = []
+    best = None
+    for kpn in np.linspace(0.0, 1.0, grid):
+        for kin in np.linspace(0.05, 1.0, grid):
+            kp, ki = kpn / gamma, kin / (gamma * T)
+            if not margins_ok(kp, ki, gamma, phi, T):
+                continue
+            err = evaluate(cfg, kp, ki)
+            tried.append((float(kpn), float(kin), float(err)))
+            if progress:
+                sys.stderr.write(f"\r  PI tuning: {len(tried)} candidates, best "
+                                 f"{min(t[2] for t in tried):.1f} N")
+                sys.stderr.flush()
+            if best is None or err < best[2]:
+                best = (kpn, kin, err)
+    if best is None:
+        raise RuntimeError("no PI gains satisfy the margins")
+    method = f"grid {grid}x{grid} (kp in [0,1], ki in [0.05,1]) under GM>={GM_MIN_DB} dB, PM>={PM_MIN_DEG} deg"
+    if refine:
+        def obj(v):
+            kpn, kin = v
+            if kpn < 0 or kin <= 0:
+                return 1e9
+            kp, ki = kpn / gamma, kin / (gamma * T)
+            if not margins_ok(kp, ki, gamma, phi, T):
+                return 1e9
+            e = evaluate(cfg, kp, ki)
+            tried.append((float(kpn), float(kin), float(e)))
+            return e
+        res = minimize(obj, [best[0], best[1]], method="Nelder-Mead",
+                       options=dict(xatol=0.01, fatol=0.05, maxfev=25, initial_simplex=[
+                           [best[0], best[1]], [best[0] + 0.06, best[1]], [best[0], best[1] + 0.06]]))
+        if res.fun < best[2]:
+            best = (res.x[0], res.x[1], res.fun)
+        method += " + Nelder-Mead refinement (<= 25 evaluations)"
+    if progress:
+        sys.stderr.write("\n")
+    kp, ki = best[0] / gamma, best[1] / (gamma * T)
+    gm, pm = loop_margins(kp, ki, gamma, phi, T)
+    return dict(kp_V_per_N=float(kp), ki_V_per_Ns=float(ki), kp_loop=float(best[0]),
+                ki_loop=float(best[1]), rms_force_error=float(best[2]), gm_db=float(gm),
+                pm_deg=float(pm), gamma_hat_N_per_V=float(gamma), phi_hat=float(phi),
+                road=road_spec, method=method, candidates=len(tried),
+                poles=[complex(p) for p in closed_loop_poles(kp, ki, gamma, phi, T)])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.pi_loop", description=__doc__.split("\n")[0])
+    ap.add_argument("--params", default="seed")
+    ap.add_argument("--grid", type=int, default=9)
+    a = ap.parse_args(argv)
+    from .params import load_params
+    p = load_params(a.params)
+    res = tune(p, grid=a.grid, progress=True)
+    res["poles"] = [str(c) for c in res["poles"]]
+    print(json.dumps(res, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

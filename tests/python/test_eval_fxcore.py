@@ -1,0 +1,74 @@
+"""The real fixed-point core through ctypes (plant_sim.fxcore), driven by plant_sim.bus frames."""
+import numpy as np
+import pytest
+
+from plant_sim import design
+from plant_sim.bus import Codec
+from plant_sim.fxcore import FxCore
+from plant_sim.golden import GoldenController
+from plant_sim.params import load_params
+from plant_sim.plant import Plant
+from plant_sim.roads import iso8608
+from plant_sim.sensors import Sensors
+
+
+@pytest.fixture(scope="module")
+def seed():
+    p = load_params("seed")
+    return p, design.controller_config(p)
+
+
+def test_compiled_config_is_the_design(seed):
+    p, cfg = seed
+    core = FxCore("seed", "tdc")
+    assert core.params_name == "seed"
+    assert core.g_V_per_N == pytest.approx(cfg["tdc_gain_V_per_N"], rel=1e-5)
+    assert core.gamma_max_N_per_V == pytest.approx(cfg["gamma_max_N_per_V"], rel=1e-5)
+    assert core.force_limit_N == pytest.approx(cfg["force_limit_N"], rel=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["tdc", "open_loop"])
+def test_core_follows_the_golden_model_in_closed_loop(seed, mode):
+    """Same plant, same measurements: the core (after its 20 ms qualification) and the float golden
+    model agree step by step to the bus resolution of the command (1 mV) plus rounding."""
+    p, cfg = seed
+    core = FxCore("seed", mode)
+    gold = GoldenController(dict(cfg, mode=mode))
+    plant, sens = Plant(p), Sensors(p.sensors, seed=3)
+    road = iso8608("C", 20, 0.6, seed=2)
+    q = int(round(core.qual_s / 1e-3))
+    states, du, dr = [], [], []
+    for k in range(len(road)):
+        m = sens.measure(plant)
+        r, u = core.step(m)
+        states.append(core.state)
+        if k >= q:
+            rg, ug = gold.step(m.x, m.force)
+            du.append(abs(u - ug))
+            dr.append(abs(r - rg))
+            gold.set_applied(u)          # keep both on the command the valve got
+        else:
+            assert u == 0.0
+        plant.step(u, road.zr_dot[k])
+    assert states[0] == "INIT" and states[-1] == "ACTIVE"
+    assert max(dr) <= 1e-3 * cfg["force_limit_N"]            # 0.1 % of full scale
+    assert max(du) <= 1e-3 + 1e-3 * cfg["v_max_V"]            # 1 mV LSB + 0.1 % FS
+
+
+def test_a_corrupted_frame_is_rejected_by_the_core():
+    core = FxCore("seed", "tdc")
+    codec = Codec()
+    from plant_sim.sensors import Measurement
+    m = Measurement(x=np.zeros(4), force=0.0)
+    chs, act = codec.encode_sensors(m, 1)
+    assert core.receive(chs, 0) == 0                          # ECU_RX_ACCEPTED
+    bad = bytearray(act.data)
+    bad[0] ^= 0x5A
+    act.data = bytes(bad)
+    assert core.receive(act, 0) == 3                          # ECU_RX_BAD_CRC
+
+
+def test_two_sets_load_side_by_side():
+    a, b = FxCore("seed", "tdc"), FxCore("low_leak", "tdc")
+    assert a.params_name == "seed" and b.params_name == "low_leak"
+    assert b.g_V_per_N < a.g_V_per_N / 5                      # low_leak has ~10x the plant gain

@@ -1,0 +1,87 @@
+"""The evaluation's own results (make report-ci writes them first and points EVAL_RESULTS here).
+
+What is asserted is what the evaluation shows holds; the issue's targets that do not hold are
+recorded in results.json["targets"] and reported, not asserted (docs/evaluation.md)."""
+import json
+import math
+import os
+from pathlib import Path
+
+import pytest
+
+RESULTS = Path(os.environ.get("EVAL_RESULTS", "build/report-ci/results.json"))
+LOOPS = ("tdc", "open_loop", "pi")
+
+pytestmark = pytest.mark.skipif(not RESULTS.exists() and "EVAL_RESULTS" not in os.environ,
+                                reason="no evaluation results (run make report-ci)")
+
+
+@pytest.fixture(scope="module")
+def res():
+    return json.loads(RESULTS.read_text())
+
+
+def test_shape(res):
+    assert set(res["sets"]) >= {"seed"}
+    for pset, r in res["sets"].items():
+        for key in ("pi_tuning", "nominal", "sweep", "boundary", "roads", "controller"):
+            assert key in r, (pset, key)
+        assert set(r["nominal"]["runs"]) == {"passive", "lqr_ideal", *LOOPS}
+        assert len(r["sweep"]["cases"]) == res["options"]["cases"]
+        for c in r["sweep"]["cases"]:
+            assert set(c["loops"]) == set(LOOPS)
+            for m in c["loops"].values():
+                assert "rms_force_error" in m and "unstable" in m and "saturation_share" in m
+        roads = r["roads"]
+        assert any(s.startswith("bump") for s in roads) and any(s.startswith("pothole") for s in roads)
+    for f in res["figures"]:
+        assert (RESULTS.parent / f).stat().st_size > 10_000
+    assert (RESULTS.parent / "report.md").exists()
+
+
+def test_nominal_loops_are_stable_and_the_ideal_lqr_improves_comfort(res):
+    for pset, r in res["sets"].items():
+        runs = r["nominal"]["runs"]
+        for loop in LOOPS:
+            assert not runs[loop]["unstable"], (pset, loop)
+            assert runs[loop]["rms_force_error"] is not None and math.isfinite(runs[loop]["rms_force_error"])
+        assert runs["lqr_ideal"]["rms_wk_accel"] < runs["passive"]["rms_wk_accel"]
+
+
+def test_no_tdc_instability_inside_the_declared_range(res):
+    for pset, r in res["sets"].items():
+        st = r["sweep"]["stats"]
+        assert st["tdc"]["inside_declared_range"]["unstable"] == 0, pset
+        # and nothing the written condition calls stable went unstable on the real core
+        assert st["tdc_prediction_vs_probe"]["fp"] == 0, pset
+
+
+def test_measured_boundary_matches_the_condition_on_b_hat(res):
+    for pset, r in res["sets"].items():
+        b = r["boundary"]["flow_gain_factor_d0"]
+        assert b["measured"] is not None, pset
+        assert abs(b["rel_diff"]) <= 0.10, (pset, b)
+        assert b["kappa_critical"] == pytest.approx(2.0 / 3.0 * (1 + b["phi_at_formula"]), rel=1e-3)
+
+
+def test_tdc_beats_the_open_loop_where_the_actuator_has_authority(res):
+    if "low_leak" not in res["sets"]:
+        pytest.skip("low_leak not evaluated")
+    st = res["sets"]["low_leak"]["sweep"]["stats"]
+    assert st["tdc"]["inside_declared_range"]["p95"] < st["open_loop"]["inside_declared_range"]["p95"]
+    nom = res["sets"]["low_leak"]["nominal"]["runs"]
+    assert nom["tdc"]["rms_force_error"] < nom["open_loop"]["rms_force_error"]
+
+
+def test_pi_was_tuned_inside_its_margins(res):
+    for pset, r in res["sets"].items():
+        t = r["pi_tuning"]
+        assert t["gm_db"] >= 6.0 - 1e-9 and t["pm_deg"] >= 45.0 - 1e-9, pset
+        assert all(math.hypot(*p) < 1.0 for p in t["poles"]), pset
+
+
+def test_targets_are_recorded(res):
+    for pset, t in res["targets"].items():
+        for subset in ("all", "inside_declared_range"):
+            for k in ("p95_le_2x_nominal", "p95_le_half_open_loop", "p95_lt_pi"):
+                assert isinstance(t[subset][k], bool)
