@@ -56,10 +56,11 @@ typedef struct {
  * Returns false if the controller did not leave initialisation mode (no transceiver/bus). */
 bool can_init(const uint32_t *ids, uint8_t n);
 bool can_send(const ecu_frame_t *frame);      /* false: no free mailbox (frame dropped) */
+void can_abort_stale(void);                   /* abort frames still pending from an earlier step */
 bool can_rx_pop(can_rx_item_t *out);          /* thread side of the ISR -> main queue */
 /* Health for the core: error passive now, bus-off rising edges, overflow since last call. */
 void can_health(ecu_can_health_t *health);
-uint32_t can_tx_dropped(void);
+uint32_t can_tx_dropped(void);               /* frames dropped or aborted (debugger aid) */
 void can_stop(void);                          /* fault path: leave the bus (INRQ) */
 
 /* ---- iwdg.c ---------------------------------------------------------------------------- */

@@ -12,6 +12,8 @@
  *                   not guaranteed for HSI (1 %).
  *   CAN_BTR = SJW-1 << 24 | BS2-1 << 20 | BS1-1 << 16 | BRP-1 = 0x011B0002.
  *
+ * Stale frames: before each step's frames are queued, can_abort_stale() aborts any mailbox still
+ * pending from an earlier period (ABRQx), so no command is ever sent late (e.g. after bus-off).
  * Mode: ABOM = 1 (automatic bus-off recovery after 128 x 11 recessive bits, RM0390 30.7.6),
  * TXFP = 1 (mailboxes sent in request order: ecu_step's tx[0..n-1] order), NART = 0
  * (automatic retransmission), DBF = 1 (frozen while the debugger halts the core).
@@ -47,6 +49,7 @@ static volatile uint8_t s_rxq_head;     /* written by the ISR only */
 static volatile uint8_t s_rxq_tail;     /* written by the thread only */
 static volatile uint32_t s_rx_overflows;   /* ISR-only writer: no read-modify-write race */
 static uint32_t s_tx_dropped;
+static uint32_t s_tx_aborts;
 
 _Static_assert((CAN_BRP * CAN_TQ_PER_BIT * CAN_BITRATE) == BOARD_APB1_HZ, "CAN bit time not exact");
 _Static_assert((1UL + CAN_BS1 + CAN_BS2) == CAN_TQ_PER_BIT, "CAN segments do not add up");
@@ -146,6 +149,16 @@ bool can_send(const ecu_frame_t *frame)
     return sent;
 }
 
+void can_abort_stale(void)
+{
+    /* A frame still pending from an earlier period (bus blocked, bus-off) must never go out
+     * late: an old valve command is worse than a missing one (the plant times it out). */
+    if ((CAN_TSR & CAN_TSR_TME_MSK) != CAN_TSR_TME_MSK) {
+        CAN_TSR = CAN_TSR_ABRQ_ALL;             /* ABRQx on empty mailboxes has no effect */
+        s_tx_aborts++;
+    }
+}
+
 bool can_rx_pop(can_rx_item_t *out)
 {
     bool got = false;
@@ -180,7 +193,7 @@ void can_health(ecu_can_health_t *health)
 
 uint32_t can_tx_dropped(void)
 {
-    return s_tx_dropped;
+    return s_tx_dropped + s_tx_aborts;
 }
 
 void can_stop(void)

@@ -47,6 +47,7 @@ static void control_step(uint32_t now_us)
     ecu_set_can_health(&s_ecu, &health);
     const uint8_t n = ecu_step(&s_ecu, now_us, tx, (uint8_t)ECU_TX_MAX);
     valve_dac_set_mv(ecu_valve_mv(&s_ecu));
+    can_abort_stale();
     for (uint8_t i = 0U; (i < n) && (i < ECU_TX_MAX); i++) {
         (void)can_send(&tx[i]);
     }

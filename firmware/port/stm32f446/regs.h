@@ -7,7 +7,9 @@
  *            (bxCAN = chapter 30, cross-checked against RM0390 Rev 4 "30.7.4 Identifier filtering").
  *   PM0214 = STM32 Cortex-M4 programming manual (ST) for the core peripherals (NVIC, SCB,
  *            SysTick), identical to the ARMv7-M architecture reference manual B3.
- * Base addresses: RM0390 2.2.2 "Memory map and register boundary addresses" (Table 1).
+ * Base addresses: RM0390 2.2.2 "Memory map and register boundary addresses" (Table 1); they are
+ * also the STM32F4 map qemu models (make boot-smoke logs each access by region name: RCC, PWR,
+ * GPIOA, DAC, CAN1, IWDG), and the bxCAN offsets match RM0090 (F405/407) 32.9 as well.
  *
  * Access: REG32(addr) is a volatile 32-bit lvalue at an absolute address. The integer-to-
  * pointer conversion is MISRA C:2012 rule 11.4 (advisory) and the function-like macro
@@ -160,6 +162,7 @@
 #define CAN_MSR_SLAK     (1UL << 1)
 #define CAN_TSR_TME0     (1UL << 26)
 #define CAN_TSR_TME_MSK  (7UL << 26)
+#define CAN_TSR_ABRQ_ALL ((1UL << 7) | (1UL << 15) | (1UL << 23))   /* ABRQ0..2 */
 #define CAN_RF0R_FMP0    (3UL << 0)
 #define CAN_RF0R_FOVR0   (1UL << 4)
 #define CAN_RF0R_RFOM0   (1UL << 5)
