@@ -48,18 +48,20 @@ static bool config_ranges_ok(const ecu_config_t *c)
 /*
  * docs/control-law.md, discrete stability with the worst case phi = 0:
  *     kappa = gamma_max * g < 2 / (2 + T/tau_e)   <=>   kappa * (2 + T/tau_e) < 2.
- * gamma_max [N/V, Q16.16] * g [mV/N, Q16.16] = kappa * 1000 in Q32; /4000 -> kappa in Q30,
- * rounded up so the check never errs on the unstable side. Ranges: gamma < 2^31, g <= 2^24
- * -> product < 2^55; kappa_q30 < 2^31 checked first, so kappa * (2^31 + alpha) < 2^63.
+ * p = gamma_max [N/V, Q16.16] * g [mV/N, Q16.16] = 1000 * kappa in Q32 (< 2^31 * 2^24 = 2^55).
+ * kappa < 2 first (p < 8000 * 2^30 < 2^43); then with p' = ceil(p / 2^11) < 2^32 (rounded up,
+ * so the check never errs on the unstable side) the condition reads
+ *     p' * (2^31 + T/tau_e[Q2.30]) < 8000 * 2^49,   left side < 2^32 * 2^32: no overflow,
+ * and no division (no 64-bit division helper pulled into the image).
  */
 static bool tdc_stable(const ecu_config_t *c)
 {
     const uint64_t p = (uint64_t)c->gamma_max_n_per_v * (uint64_t)c->g_mv_per_n;
-    const uint64_t kappa_q30 = (p + 3999U) / 4000U;
     bool ok = false;
-    if (kappa_q30 < ((uint64_t)1U << 31U)) {
+    if (p < (8000U * ((uint64_t)1U << 30U))) {
+        const uint64_t p_up = (p + 2047U) >> 11U;
         const uint64_t two_plus_alpha = ((uint64_t)1U << 31U) + (uint64_t)c->t_over_tau_e;
-        ok = ((kappa_q30 * two_plus_alpha) < ((uint64_t)1U << 61U));
+        ok = ((p_up * two_plus_alpha) < (8000U * ((uint64_t)1U << 49U)));
     }
     return ok;
 }
