@@ -7,12 +7,13 @@
 #                     in firmware/port/stm32f446/misra-deviations.md)
 #   make boot-smoke   the flash image booted on qemu netduinoplus2 (STM32F4, peripherals not
 #                     modelled): DAC 0 V before enable, clock timeout -> safe state, no fault
-#   make test-mcu     all four (in TEST_TARGETS)
+#   make mcu-unit     cmocka tests of the drivers' logic on the host (fake registers, ASan+UBSan)
+#   make test-mcu     all five (in TEST_TARGETS)
 # The controller configuration compiled into main.c is the design's header for PARAMS (default
 # seed), generated per set into build/firmware/gen/<set>/ctl_config.h (as mk/hil.mk does).
 # Options: MCU_LOCKSTEP=1 builds the HIL-rig variant (steps on RIG_Tick; never for a vehicle);
 #          MCU_SYNC=0 a free-running 1 kHz tick instead of the data-synchronised step (main.c).
-.PHONY: firmware pil misra-mcu boot-smoke test-mcu mcu-clean
+.PHONY: firmware pil misra-mcu boot-smoke mcu-unit test-mcu mcu-clean
 
 MCU_DIR     := firmware/port/stm32f446
 MCU_TOOLS   := $(MCU_DIR)/tools
@@ -145,8 +146,18 @@ misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 boot-smoke: $(MCU_ELF)
 	bash $(MCU_TOOLS)/boot_smoke.sh $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).boot-smoke.log
 
-test-mcu: firmware pil misra-mcu boot-smoke
-	@echo "test-mcu: firmware budgets, no-FPU, stack, PIL bit-identity, MISRA (port) and boot smoke passed"
+# Driver logic on the host: the real driver sources on a fake register file (REG32/REG8).
+# -Wconversion is left to the ARM build: on LP64 hosts the registers' UL constants are 64 bit.
+MCU_UNIT := $(BUILD)/firmware/host/test_drivers
+$(MCU_UNIT): $(MCU_DIR)/tests/test_drivers.c $(MCU_PORT_SRCS) $(wildcard $(MCU_DIR)/*.h) | $(MCU_GEN_DEPS)
+	@mkdir -p $(@D)
+	gcc -std=c11 -Wall -Wextra -Wshadow -Werror -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
+	    -DPORT_SYNC=1 $(MCU_INC) $< -lcmocka -o $@
+mcu-unit: $(MCU_UNIT)
+	$(MCU_UNIT)
+
+test-mcu: firmware pil misra-mcu boot-smoke mcu-unit
+	@echo "test-mcu: firmware budgets, no-FPU, stack, PIL bit-identity, MISRA (port), boot smoke and driver unit tests passed"
 
 TEST_TARGETS += test-mcu
 

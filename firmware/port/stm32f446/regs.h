@@ -11,7 +11,7 @@
  * also the STM32F4 map qemu models (make boot-smoke logs each access by region name: RCC, PWR,
  * GPIOA, DAC, CAN1, IWDG), and the bxCAN offsets match RM0090 (F405/407) 32.9 as well.
  *
- * Access: REG32(addr) is a volatile 32-bit lvalue at an absolute address. The integer-to-
+ * Access: REG32(addr) / REG8(addr) are volatile 32/8-bit lvalues at an absolute address. The integer-to-
  * pointer conversion is MISRA C:2012 rule 11.4 (advisory) and the function-like macro
  * Dir 4.9 (advisory): deviation D1 in misra-deviations.md, scope = this header only.
  */
@@ -20,7 +20,13 @@
 
 #include <stdint.h>
 
+/* A host unit test (tests/test_drivers.c) may provide its own REG32/REG8 onto fake registers. */
+#ifndef REG32
 #define REG32(addr) (*(volatile uint32_t *)(addr))
+#endif
+#ifndef REG8
+#define REG8(addr)  (*(volatile uint8_t *)(addr))
+#endif
 
 /* ---- FLASH interface (RM0390 3.8.1 FLASH_ACR) ---------------------------------------------- */
 #define FLASH_R_BASE     (0x40023C00UL)
@@ -183,7 +189,7 @@
 
 /* ---- Cortex-M4 NVIC (PM0214 4.2) ---------------------------------- */
 #define NVIC_ISER(n)     REG32(0xE000E100UL + (4UL * (n)))   /* 4.2.2 */
-#define NVIC_IPR_BYTE(irq) (*(volatile uint8_t *)(0xE000E400UL + (uint32_t)(irq)))  /* 4.2.7 */
+#define NVIC_IPR_BYTE(irq) REG8(0xE000E400UL + (uint32_t)(irq))     /* 4.2.7 */
 
 /* ---- Interrupt numbers (RM0390 10.2, Table 38 "Vector table for STM32F446xx") ------------- */
 #define IRQ_CAN1_RX0     (20U)

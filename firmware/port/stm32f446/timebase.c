@@ -64,7 +64,7 @@ void TIM6_DAC_IRQHandler(void);
 void TIM6_DAC_IRQHandler(void)
 {
     if ((TIM_SR(TIM6_BASE) & TIM_SR_UIF) != 0UL) {
-        TIM_SR(TIM6_BASE) = ~TIM_SR_UIF;       /* rc_w0: write 0 clears, 1 leaves */
+        TIM_SR(TIM6_BASE) = 0UL;               /* rc_w0; UIF is the only flag of TIM6_SR */
         s_ticks = s_ticks + 1UL;
     }
 }
