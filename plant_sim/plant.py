@@ -82,6 +82,7 @@ class Plant:
         self._leak = act.leakage
         self._piston = act.Ap * act.kas
         self._F_static = static_tyre_load(veh)
+        self._q_size = self._kv * self._xv_per_volt * self._v_max * math.sqrt(self._Ps)  # m^3/s
         # tyre_lift_off=False keeps the paper's linear tyre (it can pull): the lift-off threshold
         # is never reached and tyre_force may go negative.
         self._lift_on = bool(tyre_lift_off)
@@ -90,6 +91,9 @@ class Plant:
         self._cache = _COEFF_CACHE.setdefault((veh, act, self._hydraulic), {})
         self._h_sub = self.dt / EVENT_SUBSTEPS
         self._nominal_full = self._coeffs(self.dt, 0, True, not self._hydraulic)
+        # Per-mode coefficient lookups of this instance (mode tuple -> flat coefficients).
+        self._full: dict[tuple, tuple] = {}
+        self._sub: dict[tuple, tuple] = {}
         self.reset()
 
     # ------------------------------------------------------------------ discretisation
@@ -115,6 +119,19 @@ class Plant:
             M[4, 5] = kP
         return M
 
+    def _expm(self, M: np.ndarray, h: float) -> np.ndarray:
+        """expm(M h) computed on the balanced matrix D M D^-1 (states in units of their typical
+        size: Pl in Pa against velocities in m/s spans 1e10 and makes scaling-and-squaring slow
+        and less accurate), then transformed back: expm(M h) = D^-1 expm(D M D^-1 h) D."""
+        n = M.shape[0]
+        size = np.ones(n)
+        size[4] = self._Ps  # Pa
+        if n > 5:
+            size[5] = self._q_size  # m^3/s, orifice flow input
+        d = 1.0 / size
+        Ms = (M * d[:, None]) * size[None, :]
+        return (expm(Ms * h) * size[:, None]) * d[None, :]
+
     def _coeffs(self, h: float, stop: int, tyre_on: bool, frozen: bool) -> tuple:
         """Flat tuple: Phi (25, row-major), then per row the coefficients of q0 (held), zr', the
         constant input and (q1 - q0) (the flow hold's change over the step) (20)."""
@@ -123,7 +140,7 @@ class Plant:
         if c is not None:
             return c
         M = self._continuous(stop, tyre_on, frozen)
-        E = expm(M * h)
+        E = self._expm(M, h)
         # Hold of q between q0 = q(Pl_start) and q1 = q(Pl_end): q(t) = q1 + (q0 - q1) phi(t),
         # phi(t) = (e^{-a t} - e^{-a h}) / (1 - e^{-a h}) going 1 -> 0 with the leakage pole a:
         # Pl (hence q) moves to its new level at that rate, and for a h -> 0 phi is the linear
@@ -135,13 +152,13 @@ class Plant:
             M9[:5, :5] = M[:5, :5]
             M9[:5, 5] = M[:5, 5]
             M9[5, 8] = 1.0 / h
-            ramp = expm(M9 * h)[:5, 8]
+            ramp = self._expm(M9, h)[:5, 8]
         else:
             M6 = np.zeros((6, 6))
             M6[:5, :5] = M[:5, :5]
             M6[:5, 5] = M[:5, 5]
             M6[5, 5] = -a
-            g_exp = expm(M6 * h)[:5, 5]
+            g_exp = self._expm(M6, h)[:5, 5]
             decay = math.exp(-a * h)
             g_phi = (g_exp - decay * E0) / (1.0 - decay)
             ramp = E0 - g_phi  # coefficient of (q1 - q0)
@@ -336,13 +353,16 @@ class Plant:
                     return
         # Any other mode: one exact step in that mode if the mode holds at the end too,
         # otherwise the step in sub-steps with mode detection.
-        q_start = kvx * math.sqrt(self._Ps - sg * min(max(P, -pr), pr))
-        mode = self._mode(x1, x2, x3, x4, P, zr_dot, q_start)
-        new = self._advance(self._coeffs(self.dt, *mode), kvx, sg, zr_dot, mode[2])
+        # (|Pl| <= p_relief always holds between steps; the ideal actuator has sg = 0.)
+        mode = self._mode(x1, x2, x3, x4, P, zr_dot, kvx * math.sqrt(self._Ps - sg * P))
+        c = self._full.get(mode)
+        if c is None:
+            c = self._full[mode] = self._coeffs(self.dt, *mode)
+        new = self._advance(c, kvx, sg, zr_dot, mode[2])
         n4 = new[4]
-        q_end = kvx * math.sqrt(self._Ps - sg * min(max(n4, -pr), pr))
-        if (-pr <= n4 <= pr or mode[2]) and \
-                self._mode(new[0], new[1], new[2], new[3], n4, zr_dot, q_end) == mode:
+        if (-pr <= n4 <= pr or mode[2]) and self._mode(
+                new[0], new[1], new[2], new[3], n4, zr_dot,
+                kvx * math.sqrt(self._Ps - sg * n4)) == mode:
             s[:] = new
             hits = (mode[0] != 0, not mode[1], mode[2] and self._hydraulic)
         else:
@@ -360,13 +380,17 @@ class Plant:
         end-stop, lift-off or the relief limit was active in any of them."""
         s = self._s
         h = self._h_sub
+        sub = self._sub
         pr = self._p_relief
         stop_hit = lift_hit = relief_hit = False
         for _ in range(EVENT_SUBSTEPS):
             x1, x2, x3, x4, P = s
-            q = kvx * math.sqrt(self._Ps - sg * P)
-            stop, tyre_on, frozen = self._mode(x1, x2, x3, x4, P, zrd, q)
-            new = self._advance(self._coeffs(h, stop, tyre_on, frozen), kvx, sg, zrd, frozen)
+            mode = self._mode(x1, x2, x3, x4, P, zrd, kvx * math.sqrt(self._Ps - sg * P))
+            c = sub.get(mode)
+            if c is None:
+                c = sub[mode] = self._coeffs(h, *mode)
+            stop, tyre_on, frozen = mode
+            new = self._advance(c, kvx, sg, zrd, frozen)
             if new[4] > pr or new[4] < -pr:  # reached the relief setting within the sub-step
                 new[4] = pr if new[4] > pr else -pr
                 relief_hit = True

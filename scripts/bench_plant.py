@@ -12,12 +12,19 @@ the timed loop.
 """
 from __future__ import annotations
 
-import argparse
-import sys
-import time
-from pathlib import Path
+import os
 
-import numpy as np
+# "One core": BLAS threads would only add spin/contention to the tiny matrices here (and
+# process_time counts every thread). Must be set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -31,11 +38,12 @@ DT = 1e-3  # s, plant/ECU sample period
 
 
 def drive_plant(params, road, actuator="hydraulic"):
+    """Timed from before the Plant is built: the cost includes discretising its modes."""
+    t0 = time.process_time()
     plant = Plant(params, DT, actuator=actuator)
     v_max = params.actuator.v_max
     traj = np.empty((len(road), 5))
     zrd = road.zr_dot.tolist()
-    t0 = time.process_time()
     for k in range(len(zrd)):
         x2 = plant.state[1]
         u = min(max(-SKYHOOK_V_PER_MPS * x2, -v_max), v_max)
