@@ -6,8 +6,11 @@
 #   bash scripts/bench_step.sh [VECTOR.csv]        (make bench)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-B=build/fw/bench
-mkdir -p "$B"
+mkdir -p build/fw/bench
+# a private directory per run: concurrent `make bench`/`make test` runs in the same checkout
+# must not append to each other's callgrind files
+B=$(mktemp -d build/fw/bench/run.XXXXXX)
+trap 'rm -f "$B"/*.cg' EXIT
 VEC=${1:-}
 if [ -z "$VEC" ]; then   # the design's 10 s seed TDC drive, else the self-made vector (repeated)
   for v in tests/vectors/seed_tdc_drive.csv tests/firmware/vectors/self_seed_tdc.csv; do
@@ -32,11 +35,16 @@ run bench_double
 stats() {  # per-part totals, skipping the setup dump
   # one part per step; the setup dump and the empty final dump at exit are not steps
   awk '/^desc: Trigger: Client Request: setup/{skip=1} /^totals:/{ if (!skip && $2 > 0) print $2; skip=0 }' $B/$1.cg |
-    awk '{n++; s+=$1; if ($1>m) m=$1; if (min==""||$1<min) min=$1} END {printf "%d steps: mean %.0f, max %d, min %d instructions/step\n", n, s/n, m, min}'
+    awk '{n++; s+=$1; if ($1>m) m=$1; if (min==""||$1<min) min=$1} END {
+      if (n != 9970) { printf "ERROR: %d measured steps, expected 9970 (incomplete callgrind run?)\n", n; exit 1 }
+      printf "%d steps: mean %.0f, max %d, min %d instructions/step\n", n, s/n, m, min}'
 }
 echo "vector: $VEC (repeated to 10 s), $CC $OPT"
 echo "fixed-point core : $(stats bench_fixed)"
 echo "double precision : $(stats bench_double)"
+echo "outputs (sum of CMD_Voltage mV + frame counts over the run; equal up to 1 mV roundings):"
+$B/bench_fixed "$VEC"
+$B/bench_double "$VEC"
 
 # ---- stack per step ------------------------------------------------------------------------
 stack_report() {  # $1 = compiler, $2 = flags, $3 = tag
@@ -55,4 +63,3 @@ stack_report gcc "-O2" host-x86_64
 if command -v arm-none-eabi-gcc >/dev/null; then
   stack_report arm-none-eabi-gcc "-O2 -mcpu=cortex-m4 -mthumb -mfloat-abi=soft" cortex-m4
 fi
-$B/bench_fixed "$VEC" | grep sizeof

@@ -10,6 +10,7 @@ typedef struct {
     uint32_t last_us[2];
     uint8_t cmd_counter, chs_counter;
     uint32_t steps;
+    int active;
 } dbl_t;
 
 typedef struct {
@@ -68,7 +69,7 @@ static int step(uint32_t now, ecu_frame_t *tx)
     const int ok = ((now - d.last_us[0]) <= 3500U) && ((now - d.last_us[1]) <= 3500U);
     double u = 0.0;
     d.r = 0.0;
-    if (ok) {
+    if (ok && d.active) {
         const double vrel = d.x[1] - d.x[3];
         d.r = sat(-(dc.k[0] * d.x[0] + dc.k[1] * d.x[1] + dc.k[2] * d.x[2] + dc.k[3] * d.x[3]), dc.f_lim);
         const double dxm = dc.am * (d.r - d.xm);
@@ -119,12 +120,17 @@ int main(int argc, char **argv)
     dc.g = c.g_mv_per_n / 65536.0 / 1000.0;
     dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
     dc.f_limit = c.f_limit_counts;
+    /* same start as the core: passive until the qualification ends at step 20, then the
+     * initial state of the contract from that step's sample */
     for (uint32_t k = 0U; k < 30U; k++) {
         (void)rx(&bench_in[k].chs, k * 1000U);
         (void)rx(&bench_in[k].act, k * 1000U);
+        if (k == 20U) {
+            d.xm = d.f; d.f_prev = d.f; d.vrel_prev = d.x[1] - d.x[3]; d.ua = 0.0;
+            d.active = 1;
+        }
         (void)step(k * 1000U + 100U, tx);
     }
-    d.xm = d.f; d.f_prev = d.f; d.vrel_prev = d.x[1] - d.x[3]; d.ua = 0.0;
     CALLGRIND_DUMP_STATS_AT("setup");
     for (uint32_t k = 30U; k < (uint32_t)BENCH_STEPS; k++) {
         const uint32_t t = k * 1000U;
