@@ -297,6 +297,8 @@ class Plant:
 
     def step(self, u: float, zr_dot: float) -> None:
         """Advance one dt with u (V or N) and the road velocity zr_dot (m/s) held."""
+        if not (-math.inf < u < math.inf and -math.inf < zr_dot < math.inf):
+            raise ValueError(f"Plant.step: non-finite input u={u!r}, zr_dot={zr_dot!r}")
         s = self._s
         self._zrd = zr_dot
         ev = self.events

@@ -128,3 +128,11 @@ def test_linear_tyre_option_can_pull(seed):
         plant.step(0.0, z)
         forces.append(plant.tyre_force)
     assert min(forces) < 0.0 and plant.events["lift_off"] == 0
+
+
+@pytest.mark.parametrize("u, zrd", [(float("nan"), 0.0), (0.0, float("inf"))])
+def test_non_finite_input_refused(seed, u, zrd):
+    plant = Plant(seed, DT)
+    with pytest.raises(ValueError, match="non-finite"):
+        plant.step(u, zrd)
+    assert np.all(plant.x == 0.0)  # state untouched
