@@ -247,11 +247,6 @@ class Plant:
             self._tyre_force = 0.0
 
     # ------------------------------------------------------------------ integration
-    def _flow(self, xv: float, P: float) -> float:
-        if xv >= 0.0:
-            return self._kv * xv * math.sqrt(self._Ps - P)
-        return self._kv * xv * math.sqrt(self._Ps + P)
-
     def _mode(self, x1: float, x2: float, x3: float, x4: float, P: float, zrd: float,
               q: float) -> tuple[int, bool, bool]:
         """(stop side, tyre on road, Pl frozen) at a state; q is the orifice flow there."""
