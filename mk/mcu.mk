@@ -133,7 +133,20 @@ $(PIL_OUT)/$(1)/pil-host: $(MCU_DIR)/pil/pil_host.c $(PIL_RUNNER) $(MCU_CORE_SRC
 endef
 $(foreach s,$(PIL_SETS),$(eval $(call pil_set,$(s))))
 
-pil: $(foreach s,$(PIL_SETS),$(PIL_OUT)/$(s)/pil.elf $(PIL_OUT)/$(s)/pil-host)
+# Whole control period incl. the port's drivers (registers remapped into the AN386's SRAM).
+PIL_PORT_REMAP := -D'REG32(a)=(*(volatile uint32_t *)(((uint32_t)(a) & 0xFFFFFUL) | 0x20200000UL))' \
+                  -D'REG8(a)=(*(volatile uint8_t *)(((uint32_t)(a) & 0xFFFFFUL) | 0x20200000UL))'
+PIL_PORT_DRV  := $(addprefix $(MCU_DIR)/,can_bxcan.c timebase.c valve_dac.c iwdg.c)
+$(PIL_OUT)/port/pil-port.elf: $(MCU_DIR)/pil/pil_port.c $(PIL_RUNNER) $(PIL_PORT_DRV) $(wildcard $(MCU_DIR)/*.h) \
+        $(MCU_DIR)/pil/mps2_an386.ld $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(PARAMS))/ctl_config.h
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_CPU) -std=c11 -Wall -Wextra -Werror -O2 -g -ffunction-sections -fdata-sections \
+	    -I$(call MCU_CFG_DIR,$(PARAMS)) $(MCU_INC) -DPORT_SYNC=1 $(PIL_PORT_REMAP) \
+	    --specs=rdimon.specs -nostartfiles -Wl,--gc-sections -T $(MCU_DIR)/pil/mps2_an386.ld \
+	    $(MCU_DIR)/pil/pil_port.c $(MCU_DIR)/pil/vector_runner.c $(PIL_PORT_DRV) \
+	    $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $@
+
+pil: $(foreach s,$(PIL_SETS),$(PIL_OUT)/$(s)/pil.elf $(PIL_OUT)/$(s)/pil-host) $(PIL_OUT)/port/pil-port.elf
 	bash $(MCU_TOOLS)/pil.sh "$(PIL_QEMU)" $(PIL_OUT) $(PARAMS) $(PIL_VECTORS)
 
 # ---- MISRA (cppcheck misra addon) over the port ------------------------------------------

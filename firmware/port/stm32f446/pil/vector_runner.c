@@ -85,7 +85,7 @@ static int ctx_init(vr_ctx_t *c, int open_loop, FILE *out, const vr_timing_t *t)
     return (st == ECU_OK) ? 0 : 1;
 }
 
-static void make_chassis(const vr_ctx_t *c, ecu_frame_t *f, uint8_t counter, const int16_t x[3])
+static void make_chassis(uint16_t data_id, ecu_frame_t *f, uint8_t counter, const int16_t x[3])
 {
     struct suspension_plant_chassis_t m;
     (void)suspension_plant_chassis_init(&m);
@@ -96,10 +96,10 @@ static void make_chassis(const vr_ctx_t *c, ecu_frame_t *f, uint8_t counter, con
     f->id = SUSPENSION_PLANT_CHASSIS_FRAME_ID;
     f->dlc = SUSPENSION_PLANT_CHASSIS_LENGTH;
     (void)suspension_plant_chassis_pack(f->data, &m, sizeof(f->data));
-    f->data[0] = ecu_crc8_e2e(c->id_chs, &f->data[1], (uint8_t)(f->dlc - 1U));
+    f->data[0] = ecu_crc8_e2e(data_id, &f->data[1], (uint8_t)(f->dlc - 1U));
 }
 
-static void make_actuator(const vr_ctx_t *c, ecu_frame_t *f, uint8_t counter, int16_t x4, int16_t force)
+static void make_actuator(uint16_t data_id, ecu_frame_t *f, uint8_t counter, int16_t x4, int16_t force)
 {
     struct suspension_plant_actuator_t m;
     (void)suspension_plant_actuator_init(&m);
@@ -109,7 +109,7 @@ static void make_actuator(const vr_ctx_t *c, ecu_frame_t *f, uint8_t counter, in
     f->id = SUSPENSION_PLANT_ACTUATOR_FRAME_ID;
     f->dlc = SUSPENSION_PLANT_ACTUATOR_LENGTH;
     (void)suspension_plant_actuator_pack(f->data, &m, sizeof(f->data));
-    f->data[0] = ecu_crc8_e2e(c->id_act, &f->data[1], (uint8_t)(f->dlc - 1U));
+    f->data[0] = ecu_crc8_e2e(data_id, &f->data[1], (uint8_t)(f->dlc - 1U));
 }
 
 /* One step: the frames given (NULL = not sent this period), then ecu_step; print everything. */
@@ -292,8 +292,8 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing)
         }
         ecu_frame_t chs;
         ecu_frame_t act;
-        make_chassis(c, &chs, (uint8_t)((uint32_t)k & 0xFU), xc);
-        make_actuator(c, &act, (uint8_t)((uint32_t)k & 0xFU), x4, fc);
+        make_chassis(c->id_chs, &chs, (uint8_t)((uint32_t)k & 0xFU), xc);
+        make_actuator(c->id_act, &act, (uint8_t)((uint32_t)k & 0xFU), x4, fc);
         run_step(c, (uint32_t)k, &chs, &act, out, timing);
         if (nf >= 8) {
             law_step(c, (uint32_t)k, xc, x4, fc, fld[6], fld[7], out, timing);
@@ -321,6 +321,27 @@ static int16_t tri(uint32_t k, uint32_t period, int32_t amp)
     return (int16_t)v;
 }
 
+int vr_synthetic_frames(uint32_t k, ecu_frame_t *chs, ecu_frame_t *act)
+{
+    uint8_t rows = 0U;
+    const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
+    const int32_t big = ((k >= 2500U) && (k < 2700U)) ? 3 : 1;       /* saturation episode */
+    const int16_t xc[3] = { tri(k, 400U, 2500 * big), tri(k + 100U, 250U, 6000 * big),
+                            tri(k, 90U, 6000 * big) };
+    const int16_t x4 = tri(k + 30U, 60U, 8000 * big);
+    const int16_t fc = tri(k, 150U, 600);
+    uint8_t ctr = (uint8_t)(k & 0xFU);
+    if ((k >= 2000U) && (k < 2003U)) {
+        ctr = (uint8_t)((k + 7U) & 0xFU);                             /* counter jump */
+    }
+    make_chassis((uint16_t)tab[ECU_RX_CHASSIS].data_id, chs, ctr, xc);
+    make_actuator((uint16_t)tab[ECU_RX_ACTUATOR].data_id, act, (uint8_t)(k & 0xFU), x4, fc);
+    if ((k % 997U) == 500U) {
+        chs->data[0] ^= 0x5AU;                                         /* bad CRC */
+    }
+    return ((k >= 1500U) && (k < 1560U)) ? 0 : 1;                      /* dropout -> fail-safe */
+}
+
 int vr_run_synthetic(FILE *out, const vr_timing_t *timing)
 {
     static vr_ctx_t c;
@@ -328,24 +349,10 @@ int vr_run_synthetic(FILE *out, const vr_timing_t *timing)
     fprintf(out, "# vector synthetic (integer scenario)\n");
     const uint32_t steps = 4000U;
     for (uint32_t k = 0U; (k < steps) && (rc == 0); k++) {
-        const int32_t big = ((k >= 2500U) && (k < 2700U)) ? 3 : 1;   /* saturation episode */
-        const int16_t xc[3] = { tri(k, 400U, 2500 * big), tri(k + 100U, 250U, 6000 * big),
-                                tri(k, 90U, 6000 * big) };
-        const int16_t x4 = tri(k + 30U, 60U, 8000 * big);
-        const int16_t fc = tri(k, 150U, 600);
         ecu_frame_t chs;
         ecu_frame_t act;
-        uint8_t ctr = (uint8_t)(k & 0xFU);
-        if ((k >= 2000U) && (k < 2003U)) {
-            ctr = (uint8_t)((k + 7U) & 0xFU);                         /* counter jump */
-        }
-        make_chassis(&c, &chs, ctr, xc);
-        make_actuator(&c, &act, (uint8_t)(k & 0xFU), x4, fc);
-        if ((k % 997U) == 500U) {
-            chs.data[0] ^= 0x5AU;                                     /* bad CRC */
-        }
-        const int drop_act = ((k >= 1500U) && (k < 1560U)) ? 1 : 0;    /* dropout -> fail-safe */
-        run_step(&c, k, &chs, (drop_act != 0) ? NULL : &act, out, timing);
+        const int send_act = vr_synthetic_frames(k, &chs, &act);
+        run_step(&c, k, &chs, (send_act != 0) ? &act : NULL, out, timing);
         fputc('\n', out);
     }
     finish(&c, out, timing);

@@ -17,6 +17,7 @@
 
 #include <stdint.h>
 #include <stdio.h>
+#include "ecu_port.h"
 
 /* Optional cycle counter (ARM: SysTick). NULL on the host. Returns a free-running count. */
 typedef uint32_t (*vr_clock_fn)(void);
@@ -34,5 +35,8 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing);
 /* Run the built-in integer scenario (no vectors needed): ramps, saturation, bad CRC, counter
  * jump, actuator dropout (DEGRADED -> FAILSAFE -> requalification). Returns 0 on success. */
 int vr_run_synthetic(FILE *out, const vr_timing_t *timing);
+
+/* Frames of step k of that scenario; returns 0 when the actuator frame is not sent. */
+int vr_synthetic_frames(uint32_t k, ecu_frame_t *chs, ecu_frame_t *act);
 
 #endif /* VECTOR_RUNNER_H */

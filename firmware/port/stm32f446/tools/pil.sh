@@ -37,6 +37,16 @@ for in in "${inputs[@]}"; do
   fi
 done
 [ $# -gt 0 ] || echo "pil: no golden vectors in tests/vectors yet: built-in scenario only"
+# whole control period with the port's drivers (registers remapped into SRAM)
+if [ -f "$out/port/pil-port.elf" ]; then
+  # shellcheck disable=SC2086
+  if timeout 600 $qemu -semihosting-config enable=on,target=native -kernel "$out/port/pil-port.elf" \
+       > "$out/port.raw"; then
+    { echo "== port"; grep '^#t ' "$out/port.raw" || true; } >> "$out/timing.txt"
+  else
+    echo "pil: port period harness failed"; cat "$out/port.raw"; fail=1
+  fi
+fi
 python3 "$(dirname "$0")/pil_cycles.py" "$out/timing.txt" | tee "$out/cycles.txt"
 if [ $fail -ne 0 ]; then echo "pil: FAILED"; exit 1; fi
 echo "pil: PASSED (${#inputs[@]} inputs)"

@@ -13,6 +13,7 @@ import re
 import sys
 
 F_CPU = 180e6
+EXC_CYCLES = 12 + 12  # Cortex-M4 exception entry + exit, FPU off, zero-wait-state vector fetch
 PERIOD = 1e-3
 
 text = open(sys.argv[1]).read()
@@ -44,3 +45,16 @@ if "max" in best:
     for cpi in (1.0, 1.5, 2.0):
         c = mx * cpi
         print(f"pil cycles:   CPI {cpi:.1f}: {c:6.0f} cycles = {c / F_CPU * 1e6:5.2f} us = {100 * c / (F_CPU * PERIOD):5.2f} % CPU at 1 kHz / 180 MHz")
+
+m = re.search(r"#t port isr_sum=(\d+) isr_max=(\d+) thread_sum=(\d+) thread_max=(\d+) period_sum=(\d+) "
+              r"period_max=(\d+) steps=(\d+)", text)
+if m:
+    isr_s, isr_m, th_s, th_m, p_s, p_m, n = (int(g) for g in m.groups())
+    pmax = (p_m + 1) * ipt
+    print(f"pil cycles: whole period incl. port (2 CAN RX ISRs + TIM6 ISR + drain + step + DAC + mailboxes):"
+          f" mean {p_s / n * ipt:.0f}, max {pmax:.0f} insns (ISRs mean {isr_s / n * ipt:.0f},"
+          f" thread mean {th_s / n * ipt:.0f})")
+    for cpi in (1.0, 1.5, 2.0):
+        c = pmax * cpi + 3 * EXC_CYCLES
+        print(f"pil cycles:   period, CPI {cpi:.1f} + 3 x {EXC_CYCLES} exception cycles: {c:6.0f} cycles ="
+              f" {100 * c / (F_CPU * PERIOD):5.2f} % CPU at 1 kHz / 180 MHz")
