@@ -19,7 +19,8 @@
  *
  * PORT_LOCKSTEP (make firmware MCU_LOCKSTEP=1, HIL rig only): the plant's RIG_Tick (0x7F0) is
  * accepted too and each RIG_Tick runs one step at virtual time k ms (k = TICK_Index unwrapped);
- * frames are stamped with the virtual time of the last tick. Never for a vehicle.
+ * frames are stamped with the virtual time of the coming step (as the virtual ECU does). Never
+ * for a vehicle.
  */
 #include <stdint.h>
 #include <stdbool.h>
