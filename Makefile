@@ -11,6 +11,8 @@ VENV := $(ROOT)/.venv
 PY := $(VENV)/bin/python
 SETUP_STAMP := $(VENV)/.setup-done
 PARAMS ?= seed
+# The plant's matrices are tiny: BLAS threads only cost CPU on a 2-core machine.
+export OPENBLAS_NUM_THREADS := 1
 
 .PHONY: help setup test clean
 help:
