@@ -1,7 +1,9 @@
 # report rules (issue 6): robustness and evaluation of the force loops, from the real firmware core.
 #   make report      full evaluation (minutes, progress on stderr) -> build/report/{report.md,results.json,*.png}
 #   make report-ci   short form (same code, fewer cases, shorter drives) + its assertions; in TEST_TARGETS
-#   make bench-all   every issue's performance figure as ratios, measured side by side in one run
+#   make bench-all   every issue's performance figure as ratios, measured side by side in one run;
+#                    also run first by `make bench` (whose own recipe, in mk/firmware.mk, then prints
+#                    the firmware step benchmark in full)
 #   make fxcore-lib FXCORE_SET=<set>   the core as a shared library for plant_sim/fxcore.py
 # Reuses CORE_SRCS, CORE_HDRS, GEN_SRCS, CORE_INC, FW_WARN, FW_CC, FW_GEN from mk/firmware.mk.
 .PHONY: report report-ci test-report bench-all fxcore-lib
@@ -39,4 +41,6 @@ report-ci: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
 	EVAL_RESULTS=$(BUILD)/report-ci/results.json $(PY) -m pytest -q tests/python/test_eval*.py
 
 bench-all: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
-	$(PY) -m plant_sim.evaluation.bench
+	$(PY) -m plant_sim.evaluation.bench $(BENCH_ARGS)
+
+bench: bench-all

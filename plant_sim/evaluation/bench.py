@@ -1,0 +1,173 @@
+"""`make bench-all` (and `make bench`): every issue's performance figure as a ratio, measured one
+after the other in one run, by the owners' own benchmark scripts (nothing is re-measured here):
+
+  plant (issue 2)     scripts/bench_plant.py   full nonlinear plant vs naive solve_ivp, CPU time of a
+                                               10 s drive; real-time factor (target >= 50x)
+  firmware (issue 3)  scripts/bench_step.sh    instructions per control step (callgrind), fixed point
+                                               vs double precision (target <= 2000)
+  HIL (issue 4)       make hil-bench           lockstep sim-time / wall-time (microVM or native vcan)
+  evaluation (6)      build/report/results.json   runtime of the last full `make report`
+
+A script that is missing or fails is printed as such with its reason, never replaced by a number.
+
+    python -m plant_sim.evaluation.bench [--skip-hil] [--hil-timeout 1200]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PY = sys.executable
+
+
+def _run(cmd, timeout):
+    t0 = time.perf_counter()
+    try:
+        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None, f"timed out after {timeout} s", time.perf_counter() - t0
+    out = r.stdout + r.stderr
+    if r.returncode != 0:
+        tail = "\n".join(out.strip().splitlines()[-5:])
+        return None, f"exit {r.returncode}: {tail}", time.perf_counter() - t0
+    return out, None, time.perf_counter() - t0
+
+
+def plant(timeout=900):
+    script = ROOT / "scripts" / "bench_plant.py"
+    if not script.exists():
+        return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
+    out, err, wall = _run([PY, str(script)], timeout)
+    if err:
+        return dict(status="failed", reason=err)
+    d = dict(status="ok", wall_s=wall, output=out)
+    m = re.search(r"hydraulic.*?([\d.]+) s CPU\s+real-time factor\s+([\d.]+)x", out)
+    if m:
+        d["plant_cpu_s"], d["real_time_factor"] = float(m.group(1)), float(m.group(2))
+    m = re.search(r"solve_ivp.*?([\d.]+) s CPU", out)
+    if m:
+        d["baseline_cpu_s"] = float(m.group(1))
+    m = re.search(r"speed-up over the baseline:\s*([\d.]+)x", out)
+    if m:
+        d["speedup"] = float(m.group(1))
+    return d
+
+
+def step(timeout=900):
+    script = ROOT / "scripts" / "bench_step.sh"
+    if not script.exists():
+        return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
+    out, err, wall = _run(["bash", str(script)], timeout)
+    if err:
+        return dict(status="failed", reason=err)
+    d = dict(status="ok", wall_s=wall, output=out)
+    for key, label in (("fixed", "fixed-point core"), ("double", "double precision")):
+        m = re.search(label + r"\s*:\s*(\d+) steps: mean ([\d.]+), max (\d+)", out)
+        if m:
+            d[f"{key}_steps"], d[f"{key}_mean"], d[f"{key}_max"] = int(m.group(1)), float(m.group(2)), int(m.group(3))
+    return d
+
+
+def hil(timeout=1200):
+    if not (ROOT / "scripts" / "hil_bench.py").exists():
+        return dict(status="missing", reason="scripts/hil_bench.py not found")
+    bench_json = ROOT / "build" / "hil" / "bench.json"
+    before = bench_json.stat().st_mtime if bench_json.exists() else 0.0
+    out, err, wall = _run(["make", "--no-print-directory", "hil-bench"], timeout)
+    if err:
+        return dict(status="failed", reason=err)
+    if not bench_json.exists() or bench_json.stat().st_mtime <= before:
+        return dict(status="failed", reason="make hil-bench did not write build/hil/bench.json")
+    j = json.loads(bench_json.read_text())
+    d = dict(status="ok", wall_s=wall, in_vm=j.get("in_vm"), **{f"lockstep_{k}": v for k, v in
+                                                                j.get("lockstep", {}).items()})
+    rt = j.get("realtime")
+    if rt:
+        d.update({f"realtime_{k}": v for k, v in rt.items()})
+    return d
+
+
+def evaluation():
+    p = ROOT / "build" / "report" / "results.json"
+    if not p.exists():
+        return dict(status="missing", reason="no build/report/results.json (run make report)")
+    j = json.loads(p.read_text())
+    return dict(status="ok", form=j.get("form"), runtime_s=j.get("runtime_s"),
+                cases=j.get("options", {}).get("cases"), sets=j.get("options", {}).get("sets"))
+
+
+def table(res):
+    lines = ["", "make bench: performance figures of every issue (measured one after the other in this run)",
+             f"{'figure':<44s} {'measured':>22s} {'baseline':>22s} {'ratio':>9s}  target"]
+    p = res["plant"]
+    if p["status"] == "ok" and "speedup" in p:
+        lines.append(f"{'plant: 10 s drive, CPU (issue 2)':<44s} {p['plant_cpu_s']:>20.3f} s "
+                     f"{p.get('baseline_cpu_s', float('nan')):>20.3f} s {p['speedup']:>8.0f}x  "
+                     f"plant {p['real_time_factor']:.0f}x real time (>= 50x)")
+    else:
+        lines.append(f"{'plant vs naive solver (issue 2)':<44s} {p['status'].upper()}: {p.get('reason', 'unparsed output')}")
+    s = res["step"]
+    if s["status"] == "ok" and "fixed_mean" in s and "double_mean" in s:
+        lines.append(f"{'control step, instructions mean (issue 3)':<44s} {s['fixed_mean']:>22.0f} "
+                     f"{s['double_mean']:>22.0f} {s['fixed_mean'] / s['double_mean']:>8.2f}x  "
+                     f"fixed <= 2000 (max {s['fixed_max']}, double max {s['double_max']})")
+    else:
+        raw = [ln for ln in s.get("output", "").splitlines() if "instructions" in ln or "steps" in ln]
+        lines.append(f"{'fixed vs double step (issue 3)':<44s} {s['status'].upper()}: "
+                     f"{s.get('reason', 'output not understood: ' + ' | '.join(raw[:2]))}")
+    h = res["hil"]
+    if h["status"] == "ok" and h.get("lockstep_sim_s"):
+        where = "TCG microVM" if h.get("in_vm") else "native vcan"
+        lines.append(f"{'HIL lockstep sim-time/wall-time (issue 4)':<44s} {h['lockstep_sim_s']:>20.1f} s "
+                     f"{h['lockstep_wall_s']:>20.1f} s {h['lockstep_sim_s'] / h['lockstep_wall_s']:>8.2f}x  "
+                     f"{where}: {h.get('lockstep_target')}")
+        if "realtime_ecu_missed_deadlines" in h:
+            lines.append(f"{'HIL real time (issue 4)':<44s} missed deadlines {h['realtime_ecu_missed_deadlines']}, "
+                         f"p99 sensor->cmd {h.get('realtime_sensor_to_cmd_us_p99')} us over "
+                         f"{h.get('realtime_duration_s')} s ({where})")
+    else:
+        lines.append(f"{'HIL sim-time/wall-time (issue 4)':<44s} {h['status'].upper()}: {h.get('reason', 'no lockstep figures')}")
+    e = res["evaluation"]
+    if e["status"] == "ok":
+        lines.append(f"{'evaluation, last make report (issue 6)':<44s} {e['runtime_s']:>20.0f} s "
+                     f"{'':>22s} {'':>9s}  {e['form']} form, {e['cases']} cases x {len(e['sets'] or [])} sets")
+    else:
+        lines.append(f"{'evaluation (issue 6)':<44s} {e['status'].upper()}: {e['reason']}")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation.bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--skip-hil", action="store_true")
+    ap.add_argument("--hil-timeout", type=float, default=1200)
+    ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "bench.json"))
+    a = ap.parse_args(argv)
+    res = {}
+    for name, fn in (("plant", plant), ("step", step)):
+        sys.stderr.write(f"bench: {name} ...\n")
+        res[name] = fn()
+    if a.skip_hil:
+        res["hil"] = dict(status="skipped", reason="--skip-hil")
+    else:
+        sys.stderr.write("bench: hil (make hil-bench) ...\n")
+        res["hil"] = hil(a.hil_timeout)
+    res["evaluation"] = evaluation()
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "output"} for k, v in res.items()},
+                              indent=2) + "\n")
+    for name in ("plant", "step"):
+        if res[name].get("output"):
+            print(f"---- {name}\n{res[name]['output'].rstrip()}")
+    print(table(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
