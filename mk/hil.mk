@@ -1,1 +1,80 @@
-# hil rules: filled in by the hil work.
+# hil rules: virtual ECU (firmware/port/linux), vcan rig, microVM fallback, fuzzing, HIL tests.
+#   make hil            default lockstep drive (class C, 20 m/s, 10 s, $(PARAMS)) -> build/hil/latest
+#   make hil-faults     the same drive with every fault kind injected
+#   make test-hil       fuzz the frame-receive path, then tests/hil (inside the microVM if needed)
+#   make hil-bench      lockstep speed + real-time deadlines/latency (benchmark, not a test)
+#   make hil-vecu       just build the virtual ECU        make hil-kernel  just fetch the VM kernel
+# Where the host kernel has no vcan (CONFIG_CAN off) scripts/vm_run.sh boots Debian's stock kernel
+# (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
+.PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil hil-bench hil-trace
+TEST_TARGETS += test-hil
+.SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h
+
+HIL_BUILD  := $(BUILD)/hil
+HIL_PORT   := firmware/port/linux
+HIL_SRCS   := $(HIL_PORT)/vecu.c $(HIL_PORT)/vecu_frame.c
+HIL_HDRS   := $(wildcard $(HIL_PORT)/*.h)
+HIL_CC     ?= gcc
+# The port is Linux/glibc code: the core's strict set minus -Wconversion noise from libc macros.
+HIL_WARN   := $(filter-out -Wsign-conversion,$(FW_WARN))
+HIL_ROAD   ?= iso8608:C:20:10:1
+HIL_ARGS   ?=
+HIL_VARIANT ?= low_leak
+VM_RUN     := bash scripts/vm_run.sh
+HIL_FUZZ_S ?= 60
+
+# Per parameter set: its own ctl_config.h (the design's header for that set) and vecu binary.
+$(HIL_BUILD)/gen/%/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
+	@mkdir -p $(@D)
+	$(PY) -m plant_sim.design --params $* --header $@
+
+$(HIL_BUILD)/bin/%/vecu: $(HIL_SRCS) $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN_SRCS) $(FW_GEN)/suspension.h $(HIL_BUILD)/gen/%/ctl_config.h
+	@mkdir -p $(@D)
+	$(HIL_CC) $(HIL_WARN) -O2 -g -I$(FW_CORE) -I$(HIL_BUILD)/gen/$* -I$(FW_GEN) -I$(HIL_PORT) \
+	  -o $@ $(HIL_SRCS) $(CORE_SRCS) $(GEN_SRCS)
+
+HIL_VECU := $(HIL_BUILD)/bin/$(PARAMS)/vecu
+hil-vecu: $(HIL_VECU)
+
+$(BUILD)/vm/kernel.path: scripts/vm_kernel.sh
+	bash scripts/vm_kernel.sh
+
+hil-kernel: $(BUILD)/vm/kernel.path
+
+hil: $(SETUP_STAMP) $(HIL_VECU)
+	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) $(HIL_ARGS)
+
+hil-faults: $(SETUP_STAMP) $(HIL_VECU)
+	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) \
+	  --name faults --faults "$$($(PY) -c 'import tests.hil.scenarios as s; print(s.ALL_FAULTS_SPEC)')"
+
+# Trace inspection of the newest run (or TRACE=path).
+TRACE ?= $(HIL_BUILD)/latest/trace.log
+hil-trace: $(SETUP_STAMP)
+	$(PY) scripts/hil_trace.py $(TRACE)
+
+# ---- libFuzzer on the frame-receive path (socket checks + ecu_receive + ecu_step) --------------
+HIL_FUZZ := $(HIL_BUILD)/fuzz/fuzz_rx
+$(HIL_FUZZ): tests/hil/fuzz_rx.c $(HIL_PORT)/vecu_frame.c $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN_SRCS) $(FW_GEN)/suspension.h $(CTL_CONFIG)
+	@mkdir -p $(@D)
+	clang -g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+	  -D_GNU_SOURCE -I$(FW_CORE) -I$(FW_GEN) -I$(HIL_PORT) -o $@ tests/hil/fuzz_rx.c $(HIL_PORT)/vecu_frame.c \
+	  $(CORE_SRCS) $(GEN_SRCS)
+
+hil-fuzz: $(HIL_FUZZ)
+	@mkdir -p $(HIL_BUILD)/fuzz/corpus
+	$(PY) tests/hil/fuzz_seeds.py $(HIL_BUILD)/fuzz/corpus
+	set -o pipefail; cd $(HIL_BUILD)/fuzz && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+	  ./fuzz_rx -max_total_time=$(HIL_FUZZ_S) -max_len=512 -print_final_stats=1 corpus 2>&1 | tail -25
+	@echo "hil-fuzz: $(HIL_FUZZ_S) s of libFuzzer (ASan+UBSan) on the frame-receive path: no crash"
+
+# ---- tests: fuzz natively (no bus needed), then the bus tests in one VM boot --------------------
+test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_BUILD)/bin/$(HIL_VARIANT)/vecu hil-fuzz
+	@t0=$$(date +%s); \
+	HIL_VECU=$(HIL_VECU) HIL_VECU_VARIANT=$(HIL_BUILD)/bin/$(HIL_VARIANT)/vecu HIL_VARIANT=$(HIL_VARIANT) \
+	  $(VM_RUN) $(PY) -m pytest -q -p no:cacheprovider tests/hil; rc=$$?; \
+	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (VM boot included)"; exit $$rc
+
+# ---- benchmarks (not tests) --------------------------------------------------------------------
+hil-bench: $(SETUP_STAMP) $(HIL_VECU)
+	HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) scripts/hil_bench.py --vecu $(HIL_VECU) --params $(PARAMS)

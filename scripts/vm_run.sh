@@ -74,6 +74,7 @@ trap 'rm -rf "$rundir"' EXIT
   done
   printf 'export VM_CWD=%q\n' "$PWD"
   echo 'export PYTHONDONTWRITEBYTECODE=1 HIL_IN_VM=1'
+  printf 'export MPLCONFIGDIR=%q\n' "$ROOT/build/vm/mpl"
 } > "$rundir/env"
 # The command goes into a file (the kernel command line that carries --exec is short).
 {
@@ -86,7 +87,7 @@ t0=$(date +%s.%N)
 say "booting $(basename "$vmlinuz") (cpus ${VM_CPUS:-2}, mem ${VM_MEM:-1024M}); boot takes ~15-30 s"
 PATH="$ROOT/.venv/bin:$PATH" timeout --foreground -k 10 "${VM_TIMEOUT:-3600}" \
   "$VNG" --run "$vmlinuz" --disable-kvm --cpus "${VM_CPUS:-2}" --memory "${VM_MEM:-1024M}" \
-  --rwdir "$ROOT/build" --force-9p --verbose --append "loglevel=1" --exec "$cmd" </dev/null 2>&1 \
+  --rwdir "$ROOT/build" --force-9p --verbose --append "loglevel=1 ${VM_APPEND:-mitigations=off}" --exec "$cmd" </dev/null 2>&1 \
   | tr -d '\r' | tee "$console" | grep --line-buffered -v -E \
     '^\[ *[0-9]+\.[0-9]+\] |^virtme|KASLR using|^Probing EDD|^$' ; :
 grep -E '^\[ *[0-9]+\.[0-9]+\] .*(Kernel panic|Oops|BUG:|Out of memory)' "$console" >&2 || true

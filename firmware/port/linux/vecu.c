@@ -1,0 +1,579 @@
+/*
+ * vecu.c - virtual ECU: the firmware core (firmware/core, API in ecu.h) on a SocketCAN raw socket.
+ *
+ *   vecu [-i IFACE] [--lockstep | --realtime [--free-run] [--grace-us N] [--duration S]]
+ *        [--mode tdc|open_loop] [--stats FILE] [--rt-prio N] [-q]
+ *
+ * Lockstep (default): the rig's plant sends the sensor frames of sample k, then RIG_Tick(k); the
+ *   ECU runs ecu_step() for t = k ms when the tick arrives and sends ECU_ValveCmd (+ ECU_Status
+ *   every 10th step). Frames between ticks are stamped with the time of the coming step.
+ * Real-time: a 1 kHz schedule from a timerfd on CLOCK_MONOTONIC. By default the schedule is
+ *   synchronised to the sensor stream: the step runs as soon as both sensor frames of a new
+ *   sample are in, and the timerfd (re-armed to last step + 1 ms + grace) runs it anyway when
+ *   data is late, so the ECU never stops stepping. --free-run: a plain periodic 1 ms timerfd.
+ *   A step is "missed" when the timerfd reports more than one expiry or wakes later than
+ *   deadline + 200 us.
+ *
+ * Socket: kernel receive filters from the core's RX table (exact 11-bit IDs, data frames only;
+ * RIG_Tick added in lockstep), CAN error frames for controller health, SO_RXQ_OVFL drop
+ * counting (reported in ST_RxOverflow and the summary), every read checked for size (CAN_MTU)
+ * and flags before the core sees it. Non-blocking socket: a full TX queue drops the frame and
+ * counts it, it never blocks. SIGINT/SIGTERM: clean exit with a summary (stderr, --stats JSON).
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <inttypes.h>
+#include <net/if.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/signalfd.h>
+#include <sys/socket.h>
+#include <sys/timerfd.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
+
+#include "ecu.h"
+#include "ctl_config.h"
+#include "vecu_frame.h"
+
+#ifndef SO_RXQ_OVFL
+#define SO_RXQ_OVFL 40
+#endif
+
+#define PRE_TICK_BUF 64U
+
+typedef struct {
+    uint64_t rx_frames, rx_result[8], raw_reject[6], rx_tick, rx_err_frames;
+    uint64_t pre_tick_dropped;
+    uint64_t steps, tx_frames, tx_errors, tx_status;
+    uint64_t missed_deadlines, timer_steps, sync_steps, tick_gaps, tick_backwards;
+    uint32_t rxq_ovfl_drops;
+    int64_t max_late_us;
+    uint64_t state_changes;
+} stats_t;
+
+static const char *rx_names[8] = {"accepted", "ignored", "bad_dlc", "bad_crc", "bad_counter",
+                                  "implausible", "sensor_fault", "null"};
+static const char *raw_names[6] = {"ok", "bad_size", "extended", "rtr", "error_frame", "dlc_gt_8"};
+static const char *state_names[4] = {"INIT", "ACTIVE", "DEGRADED", "FAILSAFE"};
+
+static ecu_t ecu;
+static ecu_config_t cfg = CTL_CONFIG_INIT;
+static stats_t st;
+static int quiet;
+
+static uint64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000ULL + (uint64_t)ts.tv_nsec / 1000ULL;
+}
+
+static void usage(const char *p)
+{
+    fprintf(stderr,
+            "usage: %s [-i IFACE] [--lockstep | --realtime [--free-run] [--grace-us N] "
+            "[--duration S]] [--mode tdc|open_loop] [--stats FILE] [--rt-prio N] [-q]\n", p);
+}
+
+static int open_can(const char *ifname, int lockstep)
+{
+    int s = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    if (s < 0) {
+        perror("vecu: socket(PF_CAN)");
+        return -1;
+    }
+    unsigned int ifindex = if_nametoindex(ifname);
+    if (ifindex == 0U) {
+        fprintf(stderr, "vecu: no CAN interface '%s' (%s)\n", ifname, strerror(errno));
+        close(s);
+        return -1;
+    }
+    /* Kernel acceptance filters: the core's RX table (default-deny), data frames, 11-bit only. */
+    uint8_t rows = 0;
+    const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
+    struct can_filter flt[ECU_RX_ROWS + 1U];
+    unsigned n = 0;
+    for (uint8_t i = 0; i < rows && n < ECU_RX_ROWS; i++) {
+        flt[n].can_id = tab[i].id & CAN_SFF_MASK;
+        flt[n].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
+        n++;
+    }
+    if (lockstep) {
+        flt[n].can_id = VECU_RIG_TICK_ID;
+        flt[n].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
+        n++;
+    }
+    if (setsockopt(s, SOL_CAN_RAW, CAN_RAW_FILTER, flt, (socklen_t)(n * sizeof flt[0])) < 0) {
+        perror("vecu: CAN_RAW_FILTER");
+        close(s);
+        return -1;
+    }
+    can_err_mask_t em = CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED;
+    (void)setsockopt(s, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &em, sizeof em);
+    int one = 1;
+    if (setsockopt(s, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0) {
+        perror("vecu: SO_RXQ_OVFL (drop counting unavailable)");
+    }
+    int rcvbuf = 1 << 18;
+    (void)setsockopt(s, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    struct sockaddr_can addr;
+    memset(&addr, 0, sizeof addr);
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = (int)ifindex;
+    if (bind(s, (struct sockaddr *)&addr, sizeof addr) < 0) {
+        perror("vecu: bind");
+        close(s);
+        return -1;
+    }
+    (void)fcntl(s, F_SETFL, fcntl(s, F_GETFL) | O_NONBLOCK);
+    if (!quiet) {
+        fprintf(stderr, "vecu: %s: filters", ifname);
+        for (unsigned i = 0; i < n; i++) {
+            fprintf(stderr, " %03X", flt[i].can_id);
+        }
+        fprintf(stderr, " (+ controller error frames), SO_RXQ_OVFL on\n");
+    }
+    return s;
+}
+
+static void send_frames(int s, const ecu_frame_t *tx, uint8_t n)
+{
+    for (uint8_t i = 0; i < n; i++) {
+        struct can_frame cf;
+        memset(&cf, 0, sizeof cf);
+        cf.can_id = tx[i].id & CAN_SFF_MASK;
+        cf.can_dlc = tx[i].dlc <= CAN_MAX_DLEN ? tx[i].dlc : CAN_MAX_DLEN;
+        memcpy(cf.data, tx[i].data, cf.can_dlc);
+        ssize_t w = write(s, &cf, sizeof cf);
+        if (w != (ssize_t)sizeof cf) {
+            st.tx_errors++;
+        } else {
+            st.tx_frames++;
+        }
+    }
+}
+
+static ecu_can_health_t health;
+static int health_dirty;
+
+static void do_step(int s, uint32_t now_us)
+{
+    ecu_frame_t tx[ECU_TX_MAX];
+    uint8_t before = ecu_state(&ecu);
+    if (health_dirty) {
+        ecu_set_can_health(&ecu, &health);
+    }
+    uint8_t n = ecu_step(&ecu, now_us, tx, ECU_TX_MAX);
+    st.steps++;
+    send_frames(s, tx, n);
+    if (n >= 2U) {
+        st.tx_status++;
+        /* the overflow bit has been reported in this status frame: clear it for the next one */
+        if (health.rx_overflow) {
+            health.rx_overflow = false;
+            health_dirty = 1;
+        } else {
+            health_dirty = 0;
+        }
+    }
+    uint8_t after = ecu_state(&ecu);
+    if (after != before) {
+        st.state_changes++;
+        if (!quiet) {
+            fprintf(stderr, "vecu: t=%" PRIu32 " us state %s -> %s (faults 0x%04X)\n", now_us,
+                    state_names[before & 3U], state_names[after & 3U], ecu_fault_flags(&ecu));
+        }
+    }
+}
+
+static void handle_error_frame(const struct can_frame *cf)
+{
+    if ((cf->can_id & CAN_ERR_BUSOFF) != 0U) {
+        if (health.bus_off_count < 255U) {
+            health.bus_off_count++;
+        }
+        health_dirty = 1;
+    }
+    if ((cf->can_id & CAN_ERR_CRTL) != 0U && cf->can_dlc >= 2U) {
+        uint8_t c = cf->data[1];
+        if ((c & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) != 0U) {
+            health.error_passive = true;
+        }
+        if ((c & CAN_ERR_CRTL_ACTIVE) != 0U) {
+            health.error_passive = false;
+        }
+        if ((c & (CAN_ERR_CRTL_RX_OVERFLOW | CAN_ERR_CRTL_TX_OVERFLOW)) != 0U) {
+            health.rx_overflow = true;
+        }
+        health_dirty = 1;
+    }
+    if ((cf->can_id & CAN_ERR_RESTARTED) != 0U) {
+        health.error_passive = false;
+        health_dirty = 1;
+    }
+}
+
+static void write_stats(const char *path, const char *ifname, int lockstep, int free_run,
+                        double wall_s)
+{
+    FILE *f = stdout;
+    if (path != NULL) {
+        f = fopen(path, "w");
+        if (f == NULL) {
+            perror("vecu: --stats");
+            return;
+        }
+    }
+    fprintf(f, "{\n  \"iface\": \"%s\",\n  \"mode\": \"%s\",\n  \"loop_mode\": \"%s\",\n", ifname,
+            lockstep ? "lockstep" : (free_run ? "realtime-free-run" : "realtime-sync"),
+            cfg.mode == ECU_MODE_OPEN_LOOP ? "open_loop" : "tdc");
+    fprintf(f, "  \"wall_s\": %.3f,\n  \"steps\": %" PRIu64 ",\n  \"ticks\": %" PRIu64 ",\n", wall_s,
+            st.steps, st.rx_tick);
+    fprintf(f, "  \"rx_frames\": %" PRIu64 ",\n", st.rx_frames);
+    for (int i = 0; i < 7; i++) {
+        fprintf(f, "  \"rx_%s\": %" PRIu64 ",\n", rx_names[i], st.rx_result[i]);
+    }
+    for (int i = 1; i < 6; i++) {
+        fprintf(f, "  \"raw_%s\": %" PRIu64 ",\n", raw_names[i], st.raw_reject[i]);
+    }
+    fprintf(f, "  \"rx_error_frames\": %" PRIu64 ",\n  \"pre_tick_dropped\": %" PRIu64 ",\n",
+            st.rx_err_frames, st.pre_tick_dropped);
+    fprintf(f, "  \"rxq_ovfl_drops\": %" PRIu32 ",\n  \"tx_frames\": %" PRIu64 ",\n", st.rxq_ovfl_drops,
+            st.tx_frames);
+    fprintf(f, "  \"tx_errors\": %" PRIu64 ",\n  \"tx_status\": %" PRIu64 ",\n", st.tx_errors,
+            st.tx_status);
+    fprintf(f, "  \"missed_deadlines\": %" PRIu64 ",\n  \"max_late_us\": %" PRId64 ",\n",
+            st.missed_deadlines, st.max_late_us);
+    fprintf(f, "  \"timer_steps\": %" PRIu64 ",\n  \"sync_steps\": %" PRIu64 ",\n", st.timer_steps,
+            st.sync_steps);
+    fprintf(f, "  \"tick_gaps\": %" PRIu64 ",\n  \"tick_backwards\": %" PRIu64 ",\n", st.tick_gaps,
+            st.tick_backwards);
+    fprintf(f, "  \"state_changes\": %" PRIu64 ",\n  \"final_state\": \"%s\",\n", st.state_changes,
+            state_names[ecu_state(&ecu) & 3U]);
+    fprintf(f, "  \"final_fault_flags\": %u\n}\n", (unsigned)ecu_fault_flags(&ecu));
+    if (f != stdout) {
+        fclose(f);
+    }
+}
+
+static void arm_abs(int tfd, uint64_t at_us, uint64_t interval_us)
+{
+    struct itimerspec its;
+    memset(&its, 0, sizeof its);
+    its.it_value.tv_sec = (time_t)(at_us / 1000000ULL);
+    its.it_value.tv_nsec = (long)((at_us % 1000000ULL) * 1000ULL);
+    its.it_interval.tv_sec = (time_t)(interval_us / 1000000ULL);
+    its.it_interval.tv_nsec = (long)((interval_us % 1000000ULL) * 1000ULL);
+    (void)timerfd_settime(tfd, TFD_TIMER_ABSTIME, &its, NULL);
+}
+
+int main(int argc, char **argv)
+{
+    const char *ifname = "vcan0";
+    const char *stats_path = NULL;
+    int lockstep = 1, free_run = 0, rt_prio = 0;
+    long grace_us = 300;
+    double duration_s = 0.0;
+    const char *mode = NULL;
+
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        if ((strcmp(a, "-i") == 0 || strcmp(a, "--iface") == 0) && v) {
+            ifname = v; i++;
+        } else if (strcmp(a, "--lockstep") == 0) {
+            lockstep = 1;
+        } else if (strcmp(a, "--realtime") == 0) {
+            lockstep = 0;
+        } else if (strcmp(a, "--free-run") == 0) {
+            free_run = 1;
+        } else if (strcmp(a, "--grace-us") == 0 && v) {
+            grace_us = strtol(v, NULL, 0); i++;
+        } else if (strcmp(a, "--duration") == 0 && v) {
+            duration_s = strtod(v, NULL); i++;
+        } else if (strcmp(a, "--mode") == 0 && v) {
+            mode = v; i++;
+        } else if (strcmp(a, "--stats") == 0 && v) {
+            stats_path = v; i++;
+        } else if (strcmp(a, "--rt-prio") == 0 && v) {
+            rt_prio = atoi(v); i++;
+        } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
+            quiet = 1;
+        } else if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage(argv[0]);
+            return 0;
+        } else {
+            usage(argv[0]);
+            return 2;
+        }
+    }
+    if (grace_us < 0 || grace_us > 900) {
+        fprintf(stderr, "vecu: --grace-us must be 0..900\n");
+        return 2;
+    }
+    if (mode != NULL) {
+        if (strcmp(mode, "tdc") == 0) {
+            cfg.mode = ECU_MODE_TDC;
+        } else if (strcmp(mode, "open_loop") == 0) {
+            cfg.mode = ECU_MODE_OPEN_LOOP;
+        } else {
+            fprintf(stderr, "vecu: --mode must be tdc or open_loop\n");
+            return 2;
+        }
+    }
+    ecu_status_t es = ecu_init(&ecu, &cfg);
+    if (es != ECU_OK) {
+        /* ecu.h: keep the valve at 0 V and do not step. The ECU stays silent on the bus; the
+         * plant reports a silent ECU and drives passively. */
+        fprintf(stderr, "vecu: ecu_init rejected the configuration (status %d); valve held at 0 V, "
+                        "not stepping; exiting\n", (int)es);
+        return 3;
+    }
+
+    sigset_t mask;
+    sigemptyset(&mask);
+    sigaddset(&mask, SIGINT);
+    sigaddset(&mask, SIGTERM);
+    sigaddset(&mask, SIGHUP);
+    sigprocmask(SIG_BLOCK, &mask, NULL);
+    int sfd = signalfd(-1, &mask, SFD_NONBLOCK | SFD_CLOEXEC);
+    signal(SIGPIPE, SIG_IGN);
+
+    int s = open_can(ifname, lockstep);
+    if (s < 0) {
+        return 1;
+    }
+    if (rt_prio > 0) {
+        struct sched_param sp = {.sched_priority = rt_prio};
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+            fprintf(stderr, "vecu: SCHED_FIFO %d not granted (%s); running SCHED_OTHER\n", rt_prio,
+                    strerror(errno));
+        }
+        (void)mlockall(MCL_CURRENT | MCL_FUTURE);
+    }
+
+    int tfd = -1;
+    const uint64_t t_start = mono_us();
+    uint64_t next_deadline = 0;
+    if (!lockstep) {
+        tfd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+        if (tfd < 0) {
+            perror("vecu: timerfd_create");
+            return 1;
+        }
+        next_deadline = t_start + 1000U;
+        arm_abs(tfd, next_deadline, free_run ? 1000U : 0U);
+    }
+    if (!quiet) {
+        fprintf(stderr, "vecu: running %s, loop mode %s\n",
+                lockstep ? "lockstep (a step per RIG_Tick)"
+                         : (free_run ? "real-time, free-running 1 kHz timerfd"
+                                     : "real-time, 1 kHz timerfd synchronised to sensor frames"),
+                cfg.mode == ECU_MODE_OPEN_LOOP ? "OPEN_LOOP" : "TDC");
+    }
+
+    /* lockstep virtual clock */
+    int have_tick = 0;
+    uint32_t tick_ext = 0;
+    ecu_frame_t pre[PRE_TICK_BUF];
+    unsigned npre = 0;
+    unsigned rows_seen = 0;   /* real-time sync: bit per RX row seen since the last step */
+
+    int running = 1;
+    while (running) {
+        struct pollfd pfd[3] = {{.fd = s, .events = POLLIN},
+                                {.fd = sfd, .events = POLLIN},
+                                {.fd = tfd, .events = POLLIN}};
+        int timeout_ms = -1;
+        if (duration_s > 0.0) {
+            uint64_t end = t_start + (uint64_t)(duration_s * 1e6);
+            uint64_t now = mono_us();
+            if (now >= end) {
+                break;
+            }
+            timeout_ms = (int)((end - now) / 1000U) + 1;
+        }
+        int pr = poll(pfd, tfd >= 0 ? 3 : 2, timeout_ms);
+        if (pr < 0) {
+            if (errno == EINTR) {
+                continue;
+            }
+            perror("vecu: poll");
+            break;
+        }
+        if (pfd[1].revents & POLLIN) {
+            struct signalfd_siginfo si;
+            if (read(sfd, &si, sizeof si) > 0) {
+                if (!quiet) {
+                    fprintf(stderr, "vecu: signal %u, stopping\n", si.ssi_signo);
+                }
+                running = 0;
+            }
+        }
+        if (tfd >= 0 && (pfd[2].revents & POLLIN)) {
+            uint64_t exp = 0;
+            if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0U) {
+                uint64_t now = mono_us();
+                int64_t late = (int64_t)(now - next_deadline);
+                if (late > st.max_late_us) {
+                    st.max_late_us = late;
+                }
+                if (exp > 1U) {
+                    st.missed_deadlines += exp - 1U;
+                } else if (late > 200) {
+                    st.missed_deadlines++;
+                }
+                st.timer_steps++;
+                do_step(s, (uint32_t)now);
+                rows_seen = 0;
+                if (free_run) {
+                    next_deadline += 1000U * exp;
+                } else {
+                    next_deadline = now + 1000U + (uint64_t)grace_us;
+                    arm_abs(tfd, next_deadline, 0U);
+                }
+            }
+        }
+        if (pfd[0].revents & (POLLERR | POLLHUP | POLLNVAL)) {
+            fprintf(stderr, "vecu: socket error (interface gone?), stopping\n");
+            running = 0;
+        }
+        if (!(pfd[0].revents & POLLIN)) {
+            continue;
+        }
+        /* Drain the socket. */
+        for (int burst = 0; burst < 256; burst++) {
+            union {
+                struct can_frame cf;
+                uint8_t raw[CANFD_MTU + 16];
+            } buf;
+            char ctrl[CMSG_SPACE(sizeof(uint32_t)) + 64];
+            struct iovec iov = {.iov_base = &buf, .iov_len = sizeof buf};
+            struct msghdr msg;
+            memset(&msg, 0, sizeof msg);
+            msg.msg_iov = &iov;
+            msg.msg_iovlen = 1;
+            msg.msg_control = ctrl;
+            msg.msg_controllen = sizeof ctrl;
+            ssize_t n = recvmsg(s, &msg, 0);
+            if (n < 0) {
+                break;   /* EAGAIN: drained */
+            }
+            for (struct cmsghdr *c = CMSG_FIRSTHDR(&msg); c != NULL; c = CMSG_NXTHDR(&msg, c)) {
+                if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL &&
+                    c->cmsg_len >= CMSG_LEN(sizeof(uint32_t))) {
+                    uint32_t d;
+                    memcpy(&d, CMSG_DATA(c), sizeof d);
+                    if (d != st.rxq_ovfl_drops) {
+                        if (!quiet) {
+                            fprintf(stderr, "vecu: socket receive queue overflow: %" PRIu32
+                                            " frames dropped by the kernel so far\n", d);
+                        }
+                        st.rxq_ovfl_drops = d;
+                        health.rx_overflow = true;
+                        health_dirty = 1;
+                    }
+                }
+            }
+            st.rx_frames++;
+            if (n == (ssize_t)CAN_MTU && (buf.cf.can_id & CAN_ERR_FLAG) != 0U) {
+                st.rx_err_frames++;
+                handle_error_frame(&buf.cf);
+                continue;
+            }
+            ecu_frame_t f;
+            vecu_raw_result_t rr = vecu_frame_from_raw(&buf, n, &f);
+            if (rr != VECU_RAW_OK) {
+                st.raw_reject[rr]++;
+                continue;
+            }
+            if (lockstep && f.id == VECU_RIG_TICK_ID) {
+                uint16_t idx;
+                if (!vecu_tick_index(&f, &idx)) {
+                    st.raw_reject[VECU_RAW_DLC]++;
+                    continue;
+                }
+                st.rx_tick++;
+                uint32_t ext;
+                if (!have_tick) {
+                    ext = idx;
+                    have_tick = 1;
+                    for (unsigned i = 0; i < npre; i++) {
+                        ecu_rx_result_t r = ecu_receive(&ecu, &pre[i], ext * 1000U);
+                        st.rx_result[(unsigned)r & 7U]++;
+                    }
+                    npre = 0;
+                } else {
+                    ext = vecu_tick_extend(tick_ext, idx);
+                    int32_t d = (int32_t)(ext - tick_ext);
+                    if (d <= 0) {
+                        st.tick_backwards++;   /* plant restarted or a duplicate tick: resync */
+                    } else if (d > 1) {
+                        st.tick_gaps++;
+                    }
+                }
+                tick_ext = ext;
+                do_step(s, tick_ext * 1000U);
+                continue;
+            }
+            if (lockstep && !have_tick) {
+                if (npre < PRE_TICK_BUF) {
+                    pre[npre++] = f;
+                } else {
+                    st.pre_tick_dropped++;
+                }
+                continue;
+            }
+            uint32_t now = lockstep ? (tick_ext + 1U) * 1000U : (uint32_t)mono_us();
+            ecu_rx_result_t r = ecu_receive(&ecu, &f, now);
+            st.rx_result[(unsigned)r & 7U]++;
+            if (!lockstep && !free_run) {
+                uint8_t rows = 0;
+                const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
+                for (uint8_t i = 0; i < rows && i < 8U; i++) {
+                    if (tab[i].id == f.id) {
+                        rows_seen |= 1U << i;
+                    }
+                }
+                if (rows_seen == (1U << rows) - 1U) {
+                    uint64_t t = mono_us();
+                    st.sync_steps++;
+                    do_step(s, (uint32_t)t);
+                    rows_seen = 0;
+                    next_deadline = t + 1000U + (uint64_t)grace_us;
+                    arm_abs(tfd, next_deadline, 0U);
+                }
+            }
+        }
+    }
+    double wall = (double)(mono_us() - t_start) / 1e6;
+    if (!quiet || stats_path == NULL) {
+        fprintf(stderr,
+                "vecu: summary: %" PRIu64 " steps, %" PRIu64 " frames in (%" PRIu64 " accepted, %"
+                PRIu64 " rejected by the core), %" PRIu32 " dropped by socket overflow, %" PRIu64
+                " frames out, %" PRIu64 " tx errors, %" PRIu64 " missed deadlines, final state %s\n",
+                st.steps, st.rx_frames, st.rx_result[ECU_RX_ACCEPTED],
+                st.rx_result[2] + st.rx_result[3] + st.rx_result[4] + st.rx_result[5] + st.rx_result[6],
+                st.rxq_ovfl_drops, st.tx_frames, st.tx_errors, st.missed_deadlines,
+                state_names[ecu_state(&ecu) & 3U]);
+    }
+    if (stats_path != NULL) {
+        write_stats(stats_path, ifname, lockstep, free_run, wall);
+    }
+    close(s);
+    if (tfd >= 0) {
+        close(tfd);
+    }
+    return 0;
+}

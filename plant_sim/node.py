@@ -1,0 +1,441 @@
+"""HIL plant node: the quarter-car plant on a SocketCAN bus (python-can), lockstep or real time.
+
+Per sample k (t = k ms):
+  1. sensors measure the plant state -> PLANT_Chassis + PLANT_Actuator (plant_sim.bus codec), with
+     the fault schedule applied to the encoded frames (drop, burst loss, bad CRC, frozen counter,
+     out-of-range signal, sensor-fault bit);
+  2. lockstep: RIG_Tick(k) follows; the node waits for the ECU's ECU_ValveCmd (wall-clock timeout);
+     real time: the node runs on its own 1 ms clock and uses the newest command received;
+  3. the command's CMD_Voltage is applied to the plant for the period k -> k+1.
+If no valid command arrives, the ECU is SILENT: the valve gets 0 V, i.e. the car continues on the
+passive damper, and the node says so on the console when it happens and when the ECU returns.
+Nothing is silently dropped: every frame sent, received, rejected (bad CRC/DLC), late or foreign
+is counted and reported in the result.
+
+CLI: python -m plant_sim.node --iface vcan0 --params seed --road iso8608:C:20:10:1 [--realtime]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+DBC = ROOT / "dbc" / "suspension.dbc"
+
+ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = 0x080, 0x101, 0x102, 0x300, 0x7F0
+DATA_ID = {ID_CMD: 0x0080, ID_CHS: 0x0101, ID_ACT: 0x0102, ID_STATUS: 0x0300}
+
+# Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's).
+NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc")
+
+
+@dataclass
+class Fault:
+    """One fault window [start, end) in seconds of simulated time.
+    kind: drop (every `every`-th frame lost), burst (all frames lost), crc (CRC byte corrupted),
+          freeze (alive counter frozen), range (a signal set beyond its plausibility limit, CRC
+          valid), sensor (the SensorFault bit set), dlc (frame sent one byte short),
+          babble (a foreign-ID flood, run by the rig), kill_ecu (ECU process killed at start and
+          restarted at end, run by the rig).
+    target: chassis | actuator | both."""
+    kind: str
+    start: float
+    end: float
+    target: str = "both"
+    every: int = 1
+    params: dict = field(default_factory=dict)
+
+    def active(self, t: float) -> bool:
+        return self.start <= t < self.end
+
+    def hits(self, frame_id: int) -> bool:
+        return (self.target == "both" or (self.target == "chassis" and frame_id == ID_CHS)
+                or (self.target == "actuator" and frame_id == ID_ACT))
+
+    @staticmethod
+    def from_dict(d: dict) -> "Fault":
+        d = dict(d)
+        kind = d.pop("kind")
+        start = float(d.pop("start"))
+        end = float(d.pop("end", start + float(d.pop("duration", 0.0))))
+        target = d.pop("target", "both")
+        every = int(d.pop("every", 1))
+        return Fault(kind, start, end, target, every, d)
+
+    def to_dict(self) -> dict:
+        return dict(kind=self.kind, start=self.start, end=self.end, target=self.target,
+                    every=self.every, **self.params)
+
+
+def parse_faults(spec) -> list[Fault]:
+    """A list of dicts, a JSON string/file, or 'kind:start:end[:target[:every]]' items joined by ','."""
+    if spec is None or spec == "":
+        return []
+    if isinstance(spec, (list, tuple)):
+        return [f if isinstance(f, Fault) else Fault.from_dict(f) for f in spec]
+    s = str(spec)
+    if s.startswith("[") or s.startswith("{"):
+        d = json.loads(s)
+        return parse_faults(d if isinstance(d, list) else [d])
+    if Path(s).is_file():
+        return parse_faults(json.loads(Path(s).read_text()))
+    out = []
+    for item in s.split(","):
+        f = item.split(":")
+        out.append(Fault(f[0], float(f[1]), float(f[2]), f[3] if len(f) > 3 else "both",
+                         int(f[4]) if len(f) > 4 else 1))
+    return out
+
+
+class _CodecAdapter:
+    """Thin adapter over plant_sim.bus.Codec (the shared codec): the node calls only these."""
+
+    def __init__(self, dbc_path=DBC):
+        from plant_sim import bus
+        self.bus = bus
+        self.codec = bus.Codec(str(dbc_path))
+
+    def sensors(self, meas, counter: int, faults) -> list:
+        return list(self.codec.encode_sensors(meas, counter, faults))
+
+    def tick(self, k: int):
+        return self.codec.encode_tick(k & 0xFFFF)
+
+    def decode(self, msg) -> dict:
+        return self.codec.decode(msg, verify=False)
+
+    def crc(self, data: bytes, data_id: int) -> int:
+        return self.bus.crc8_j1850(bytes(data), data_id)
+
+    def check(self, msg) -> bool:
+        """E2E check of a received frame (DLC, CRC); the caller tracks the counter sequence."""
+        return not self.codec.check(msg)
+
+
+def _sensor_faults_arg(chs: bool, act: bool):
+    """encode_sensors' `faults` argument: the two sensor self-diagnosis bits."""
+    return {"chassis": chs, "actuator": act}
+
+
+class PlantNode:
+    def __init__(self, params, road, iface: str = "vcan0", realtime: bool = False, seed: int = 7,
+                 faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 0.25,
+                 silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0):
+        import can
+        from plant_sim.params import load_params
+        from plant_sim.plant import Plant
+        from plant_sim.sensors import Sensors
+        self.can = can
+        self.params = load_params(params) if isinstance(params, (str, Path)) else params
+        self.road = road
+        self.iface = iface
+        self.realtime = realtime
+        self.faults = parse_faults(faults)
+        self.plant = Plant(self.params, dt=1e-3, actuator=actuator)
+        self.sensors = Sensors(self.params.sensors, seed)
+        self.codec = _CodecAdapter()
+        self.ecu_timeout_s = ecu_timeout_s          # wait for a command while the ECU is alive
+        self.silent_timeout_s = silent_timeout_s    # ... and while it is silent (poll for return)
+        self.log = log or (lambda s: print(s, file=sys.stderr, flush=True))
+        self.progress_s = progress_s
+        self.bus = can.Bus(interface="socketcan", channel=iface, receive_own_messages=False,
+                           can_filters=[{"can_id": ID_CMD, "can_mask": 0x7FF, "extended": False},
+                                        {"can_id": ID_STATUS, "can_mask": 0x7FF, "extended": False}])
+        self.c = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
+                      frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0,
+                      rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_status=0,
+                      rx_status_bad=0, rx_other=0, tx_errors=0, silent_steps=0, silent_episodes=0,
+                      overruns=0)
+        self.events: list[dict] = []
+
+    # ------------------------------------------------------------------ frames
+    def _send(self, msg) -> bool:
+        try:
+            self.bus.send(msg, timeout=0.01)
+            return True
+        except self.can.CanError as e:
+            self.c["tx_errors"] += 1
+            self.log(f"node: send of 0x{msg.arbitration_id:03X} failed: {e}")
+            return False
+
+    def _sensor_frames(self, k: int, t: float):
+        meas = self.sensors.measure(self.plant)
+        active = [f for f in self.faults if f.kind in NODE_FAULTS and f.active(t)]
+        chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
+        act_bad = any(f.kind == "sensor" and f.target in ("actuator", "both") for f in active)
+        counter = k & 0xF
+        frozen = [f for f in active if f.kind == "freeze"]
+        msgs = self.codec.sensors(meas, counter, _sensor_faults_arg(chs_bad, act_bad))
+        out = []
+        for m in msgs:
+            fid = m.arbitration_id
+            data = bytearray(m.data)
+            resign = False
+            if chs_bad and fid == ID_CHS or act_bad and fid == ID_ACT:
+                self.c["sensor_fault_frames"] += 1
+            for f in frozen:
+                if f.hits(fid):
+                    fc = int(round(f.start * 1000)) & 0xF
+                    data[1] = (data[1] & 0xF0) | fc
+                    resign = True
+                    self.c["frozen_counter"] += 1
+            for f in active:
+                if f.kind == "range" and f.hits(fid):
+                    # beyond plausibility, inside the DBC range: x1 = +0.32767 m, F = 32767 N
+                    if fid == ID_CHS:
+                        data[2], data[3] = 0xFF, 0x7F
+                    else:
+                        data[4], data[5] = 0xFF, 0x7F
+                    resign = True
+                    self.c["out_of_range"] += 1
+            if resign:
+                data[0] = self.codec.crc(bytes(data[1:]), DATA_ID[fid])
+            drop = False
+            for f in active:
+                if f.kind in ("drop", "burst") and f.hits(fid):
+                    if f.kind == "burst" or (k - int(round(f.start * 1000))) % max(f.every, 1) == 0:
+                        drop = True
+                if f.kind == "crc" and f.hits(fid):
+                    data[0] ^= 0x5A
+                    self.c["corrupted_crc"] += 1
+                if f.kind == "dlc" and f.hits(fid):
+                    data = data[:-1]
+                    self.c["short_dlc"] += 1
+            if drop:
+                self.c["dropped_by_fault"] += 1
+                continue
+            m.data = data
+            m.dlc = len(data)
+            out.append(m)
+        return meas, out
+
+    def _handle_rx(self, msg, k: int, st: dict):
+        """Classify one received frame; returns the command dict for a valid ECU_ValveCmd."""
+        fid = msg.arbitration_id
+        if fid == ID_CMD:
+            if not self.codec.check(msg):
+                self.c["rx_cmd_bad"] += 1
+                return None
+            self.c["rx_cmd"] += 1
+            return self.codec.decode(msg)
+        if fid == ID_STATUS:
+            if not self.codec.check(msg):
+                self.c["rx_status_bad"] += 1
+                return None
+            self.c["rx_status"] += 1
+            d = self.codec.decode(msg)
+            st["status"] = d
+            st["status_k"] = k
+            st["flags_acc"] |= int(d.get("ST_FaultFlags", 0))
+            return None
+        self.c["rx_other"] += 1
+        return None
+
+    # ------------------------------------------------------------------ main loop
+    def run(self, duration: float | None = None, on_step=None) -> dict:
+        road = self.road
+        n = len(road.t) if duration is None else min(len(road.t), int(round(duration * 1000)))
+        rec = {name: np.zeros(n) for name in (
+            "t", "zr", "accel", "p_load", "u", "r", "saturated", "ecu_alive",
+            "st_state", "st_flags", "st_loop_mode", "rtt_us", "step_wall_us")}
+        rec["x"] = np.zeros((n + 1, 4))       # true state at samples 0..n (as plant_sim.sim)
+        rec["F"] = np.zeros(n + 1)            # true actuator force at samples 0..n
+        rec["x_meas"] = np.zeros((n, 4))
+        rec["F_meas"] = np.zeros(n)
+        st = {"status": None, "status_k": -1, "flags_acc": 0}
+        alive = True           # assume alive until the first timeout
+        silent_since = None
+        u_hold = 0.0
+        last_cmd_k = -1
+        self.plant.reset()
+        t_wall0 = time.perf_counter()
+        next_progress = self.progress_s
+        period = 1e-3
+        deadline = time.perf_counter() + period
+        mode = "real time" if self.realtime else "lockstep"
+        self.log(f"node: {mode} on {self.iface}: {n} samples ({n / 1000:.1f} s), "
+                 f"params {self.params.name}, {len(self.faults)} fault window(s)")
+        for k in range(n):
+            t = k * 1e-3
+            if on_step is not None:
+                on_step(k, t)
+            w0 = time.perf_counter()
+            meas, frames = self._sensor_frames(k, t)
+            # drain anything left over from the previous period (late commands, status)
+            while True:
+                m = self.bus.recv(0.0)
+                if m is None:
+                    break
+                cmd = self._handle_rx(m, k, st)
+                if cmd is not None:
+                    if self.realtime:
+                        u_hold = float(cmd["CMD_Voltage"])
+                        rec["r"][k] = float(cmd.get("CMD_ForceRef", 0.0))
+                        last_cmd_k = k
+                    else:
+                        self.c["rx_cmd_stale"] += 1
+            for m in frames:
+                if self._send(m):
+                    self.c["sent_chs" if m.arbitration_id == ID_CHS else "sent_act"] += 1
+            got = None
+            if not self.realtime:
+                t_send = time.perf_counter()
+                if self._send(self.codec.tick(k)):
+                    self.c["sent_tick"] += 1
+                timeout = self.ecu_timeout_s if alive else self.silent_timeout_s
+                end = t_send + timeout
+                while True:
+                    rem = end - time.perf_counter()
+                    if rem <= 0:
+                        break
+                    m = self.bus.recv(rem)
+                    if m is None:
+                        break
+                    cmd = self._handle_rx(m, k, st)
+                    if cmd is not None:
+                        if got is None:
+                            got = cmd
+                            rec["rtt_us"][k] = (time.perf_counter() - t_send) * 1e6
+                            break   # an ECU_Status of this step is read in the next drain
+                if got is not None:
+                    u_hold = float(got["CMD_Voltage"])
+                    rec["r"][k] = float(got.get("CMD_ForceRef", 0.0))
+                    last_cmd_k = k
+                ok_now = got is not None
+            else:
+                # real time: the ECU must have answered within the last few periods
+                ok_now = last_cmd_k >= k - 3 or (k < 20 and last_cmd_k < 0 and k < 3)
+            if ok_now and not alive:
+                self.log(f"node: t={t:.3f} s: ECU is back (silent for {k - silent_since} ms)")
+                self.events.append(dict(t=t, event="ecu_back", silent_ms=k - silent_since))
+                alive = True
+            elif not ok_now:
+                if alive:
+                    why = (f"no ECU_ValveCmd within {self.ecu_timeout_s * 1e3:.0f} ms of RIG_Tick"
+                           if not self.realtime else "no ECU_ValveCmd for 3 periods")
+                    self.log(f"node: t={t:.3f} s: ECU SILENT ({why}); valve at 0 V, car continues "
+                             f"on the passive damper")
+                    self.events.append(dict(t=t, event="ecu_silent"))
+                    self.c["silent_episodes"] += 1
+                    silent_since = k
+                    alive = False
+                self.c["silent_steps"] += 1
+                u_hold = 0.0
+                rec["r"][k] = 0.0
+            u = u_hold
+            rec["t"][k] = t
+            rec["zr"][k] = road.zr[k]
+            rec["x"][k] = self.plant.state
+            rec["F"][k] = self.plant.force
+            rec["p_load"][k] = self.plant.p_load
+            rec["x_meas"][k] = np.asarray(meas.x, float)
+            rec["F_meas"][k] = float(meas.force)
+            rec["u"][k] = u
+            rec["ecu_alive"][k] = 1.0 if ok_now else 0.0
+            sd = st["status"]
+            if sd is not None:
+                rec["st_state"][k] = _num(sd.get("ST_State", -1))
+                rec["st_loop_mode"][k] = _num(sd.get("ST_LoopMode", -1))
+            else:
+                rec["st_state"][k] = -1
+                rec["st_loop_mode"][k] = -1
+            rec["st_flags"][k] = st["flags_acc"]
+            if st["status_k"] == k:
+                st["flags_acc"] = 0
+            self.plant.step(u, float(road.zr_dot[k]))
+            rec["saturated"][k] = 1.0 if self.plant.saturated else 0.0
+            rec["accel"][k] = self.plant.sprung_accel
+            rec["step_wall_us"][k] = (time.perf_counter() - w0) * 1e6
+            if self.realtime:
+                now = time.perf_counter()
+                if now > deadline + period:
+                    self.c["overruns"] += 1
+                    deadline = now + period
+                else:
+                    while True:
+                        rem = deadline - time.perf_counter()
+                        if rem <= 0:
+                            break
+                        if rem > 3e-4:
+                            time.sleep(rem - 2.5e-4)
+                    deadline += period
+            if self.progress_s and t + 1e-9 >= next_progress:
+                wall = time.perf_counter() - t_wall0
+                self.log(f"node: t={t:5.1f} s  wall {wall:6.1f} s  ({t / wall if wall else 0:.2f}x real "
+                         f"time)  ECU {'ok' if alive else 'SILENT'}  cmds {self.c['rx_cmd']}  "
+                         f"status {st['status'].get('ST_State') if st['status'] else '-'}")
+                next_progress += self.progress_s
+        rec["x"][n] = self.plant.state
+        rec["F"][n] = self.plant.force
+        wall = time.perf_counter() - t_wall0
+        # collect what is still in flight (last command/status), so the counts match the trace
+        time.sleep(0.05)
+        while True:
+            m = self.bus.recv(0.0)
+            if m is None:
+                break
+            if self._handle_rx(m, n, st) is not None:
+                self.c["rx_cmd_stale"] += 1
+        self.bus.shutdown()
+        self.c["samples"] = n
+        self.c["wall_s"] = wall
+        self.c["sim_s"] = n * 1e-3
+        self.c["speed_vs_real_time"] = (n * 1e-3) / wall if wall > 0 else math.nan
+        rtt = rec["rtt_us"][rec["rtt_us"] > 0]
+        if rtt.size:
+            self.c["lockstep_rtt_us_p50"] = float(np.percentile(rtt, 50))
+            self.c["lockstep_rtt_us_p99"] = float(np.percentile(rtt, 99))
+            self.c["lockstep_rtt_us_max"] = float(rtt.max())
+        if silent_since is not None and not alive:
+            self.log(f"node: ECU still SILENT at the end of the run (since t={silent_since / 1000:.3f} s)")
+        self.log(f"node: done: {n} samples in {wall:.1f} s wall ({self.c['speed_vs_real_time']:.2f}x "
+                 f"real time); sent {self.c['sent_chs']} chassis, {self.c['sent_act']} actuator, "
+                 f"{self.c['sent_tick']} ticks; {self.c['dropped_by_fault']} dropped by fault "
+                 f"injection; commands {self.c['rx_cmd']} ok, {self.c['rx_cmd_bad']} bad, "
+                 f"{self.c['rx_cmd_stale']} late; ECU silent for {self.c['silent_steps']} steps "
+                 f"in {self.c['silent_episodes']} episode(s)")
+        return dict(rec=rec, counters=self.c, events=self.events,
+                    faults=[f.to_dict() for f in self.faults])
+
+
+def _num(v):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return float(getattr(v, "value", -1))
+
+
+def main(argv=None):
+    from plant_sim import roads
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--iface", default="vcan0")
+    ap.add_argument("--params", default="seed")
+    ap.add_argument("--road", default="iso8608:C:20:10:1")
+    ap.add_argument("--seed", type=int, default=7, help="sensor noise seed (make sim uses 7)")
+    ap.add_argument("--realtime", action="store_true", help="real-time mode (default lockstep)")
+    ap.add_argument("--faults", default="", help="JSON list / file, or kind:start:end[:target[:every]],...")
+    ap.add_argument("--ecu-timeout", type=float, default=0.25, help="lockstep wait for a command, s")
+    ap.add_argument("--out", help="write counters+events JSON and the record (.npz) here")
+    a = ap.parse_args(argv)
+    road = roads.from_spec(a.road)
+    node = PlantNode(a.params, road, iface=a.iface, realtime=a.realtime, seed=a.seed,
+                     faults=a.faults, ecu_timeout_s=a.ecu_timeout)
+    res = node.run()
+    if a.out:
+        out = Path(a.out)
+        out.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(out / "plant.npz", **res["rec"])
+        (out / "plant.json").write_text(json.dumps(
+            dict(counters=res["counters"], events=res["events"], faults=res["faults"]), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,630 @@
+"""HIL rig runner: vcan bus, candump trace, virtual ECU (C), plant node, scenario, report.
+
+    python -m plant_sim.rig [--params seed] [--road iso8608:C:20:10:1] [--duration S]
+                            [--faults SPEC] [--realtime] [--mode tdc|open_loop] [--name NAME]
+
+(`make hil` runs this through scripts/vm_run.sh, which boots a microVM when the host kernel has
+no vcan.) A run directory build/hil/<run>/ gets:
+  trace.log     candump -L of everything on the bus (cantools decode / canplayer compatible)
+  metrics.json  the keys of `make sim` (plant_sim.sim.run_metrics) for the HIL closed loop under
+                runs.hil, the offline references under runs.* (passive, tdc offline), plus
+                hil.timing, hil.bus, hil.ecu, hil.node, hil.consistency, hil.faults
+  *.png         time traces, force tracking, ECU state/faults
+  ecu.log / ecu*.json / node.json / plant.npz   raw logs of each participant
+and build/hil/latest points at it.
+
+Fault kinds (see plant_sim.node.Fault): drop, burst, crc, freeze, range, sensor, dlc (applied by
+the plant node to its frames), babble (a foreign-ID flood from cangen), kill_ecu (SIGKILL of the
+ECU at start, restart at end). SPEC: 'burst:2.0:2.05:both,sensor:4:4.1:chassis' or JSON.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build"
+HIL_OUT = BUILD / "hil"
+
+# ECU_FaultFlags bits (firmware/core/ecu.h)
+FLAG = dict(CHS_TIMEOUT=0x0001, ACT_TIMEOUT=0x0002, DLC=0x0004, CRC=0x0008, COUNTER=0x0010,
+            COUNTER_GAP=0x0020, IMPLAUSIBLE=0x0040, CHS_SENSOR=0x0080, ACT_SENSOR=0x0100,
+            FORCE_SAT=0x0200, VALVE_SAT=0x0400, STEP_LATE=0x0800, TX_CAP=0x1000, RAMP=0x2000)
+STATES = {0: "INIT", 1: "ACTIVE", 2: "DEGRADED", 3: "FAILSAFE"}
+
+# What each fault must make the ECU report, and whether the ECU must go to 0 V (passive).
+EXPECT = {
+    "drop": dict(flags=FLAG["COUNTER_GAP"], zero_v=False),      # tolerated: up to 2 lost in a row
+    "burst": dict(flags=FLAG["CHS_TIMEOUT"] | FLAG["ACT_TIMEOUT"], zero_v=True),
+    "crc": dict(flags=FLAG["CRC"], zero_v=True),
+    "freeze": dict(flags=FLAG["COUNTER"], zero_v=True),
+    "range": dict(flags=FLAG["IMPLAUSIBLE"], zero_v=True),
+    "sensor": dict(flags=FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"], zero_v=True),
+    "dlc": dict(flags=FLAG["DLC"], zero_v=True),
+    "babble": dict(flags=0, zero_v=False),                      # filtered out by the kernel
+    "kill_ecu": dict(flags=0, zero_v=True),                     # plant goes passive itself
+}
+# Bounds (ms of simulated time) from firmware/core: RX timeout 3.5 ms, status every 10 ms,
+# fail-safe ramp 10 V / 0.2 V per step = 50 ms, qualification 20 ms.
+BOUND_DETECT_MS = 3.5 + 1 + 10 + 1        # flag visible in an ECU_Status
+BOUND_ZERO_V_MS = 3.5 + 1 + 50 + 1        # valve at 0 V
+BOUND_RECOVER_MS = 20 + 1 + 10 + 1        # ACTIVE again in an ECU_Status after the fault clears
+
+
+def log(msg):
+    print(f"rig: {msg}", file=sys.stderr, flush=True)
+
+
+def iface_up(iface: str) -> bool:
+    try:
+        return Path(f"/sys/class/net/{iface}/type").read_text().strip() == "280"
+    except OSError:
+        return False
+
+
+def ensure_iface(iface: str):
+    if iface_up(iface):
+        subprocess.run(["ip", "link", "set", "up", iface], check=False)
+        return
+    r = subprocess.run(["ip", "link", "add", "dev", iface, "type", "vcan"], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"rig: cannot create {iface} ({r.stderr.strip()}); this kernel has no vcan. "
+                         f"Run through scripts/vm_run.sh (make hil does), which boots a microVM.")
+    subprocess.run(["ip", "link", "set", "up", iface], check=True)
+    log(f"created {iface} (ip link add dev {iface} type vcan)")
+
+
+def default_vecu(params: str) -> Path:
+    return HIL_OUT / "bin" / params / "vecu"
+
+
+class Proc:
+    """A child process with its stderr in a log file; stopped with SIGINT then SIGKILL."""
+
+    def __init__(self, argv, logfile, stdout=None):
+        self.argv = [str(a) for a in argv]
+        self.logfile = Path(logfile)
+        self._log = open(self.logfile, "ab")
+        self._out = open(stdout, "wb") if stdout else None
+        self.p = subprocess.Popen(self.argv, stdout=self._out or self._log, stderr=self._log,
+                                  stdin=subprocess.DEVNULL)
+
+    def alive(self):
+        return self.p.poll() is None
+
+    def stop(self, sig=signal.SIGINT, timeout=5.0):
+        if self.alive():
+            self.p.send_signal(sig)
+            try:
+                self.p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.p.kill()
+                self.p.wait()
+        self.close()
+        return self.p.returncode
+
+    def kill(self):
+        if self.alive():
+            self.p.kill()
+            self.p.wait()
+        self.close()
+
+    def close(self):
+        for f in (self._log, self._out):
+            if f and not f.closed:
+                f.close()
+
+    def wait_log(self, text, timeout=20.0):
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            if text in self.logfile.read_text(errors="replace"):
+                return True
+            if not self.alive():
+                return False
+            time.sleep(0.02)
+        return False
+
+
+def _wait_socket(pid, timeout=10.0):
+    """candump has opened its CAN socket (so no frame of the run can precede the trace)."""
+    t_end = time.time() + timeout
+    while time.time() < t_end:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                if os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:"):
+                    time.sleep(0.2)   # bind follows socket() immediately
+                    return True
+        except OSError:
+            pass
+        time.sleep(0.02)
+    return False
+
+
+def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, realtime=False,
+        mode="tdc", iface="vcan0", vecu=None, name=None, sensor_seed=None, plots=True,
+        offline=True, ecu_timeout=0.25, out_root=HIL_OUT, progress_s=1.0, analysis=True) -> dict:
+    from plant_sim import roads, sim
+    from plant_sim.node import PlantNode, parse_faults
+    from plant_sim.params import load_params
+
+    t_run0 = time.perf_counter()
+    ensure_iface(iface)
+    sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
+    faults = parse_faults(faults)
+    p = load_params(params)
+    rd = roads.from_spec(road)
+    n = len(rd) if duration is None else min(len(rd), int(round(duration * 1000)))
+    vecu = Path(vecu) if vecu else default_vecu(params)
+    if not vecu.exists():
+        raise SystemExit(f"rig: virtual ECU {vecu} not built (make -f Makefile {vecu})")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    name = name or f"{stamp}-{p.name}-{'rt' if realtime else 'lockstep'}-{mode}"
+    out = Path(out_root) / name
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    log(f"run {out}: params {p.name}, road {road} ({n / 1000:.1f} s), "
+        f"{'real-time' if realtime else 'lockstep'}, ECU loop {mode}, {len(faults)} fault(s), iface {iface}")
+
+    procs = []
+    trace_path = out / "trace.log"
+    cd = Proc(["candump", "-L", "-d", "-r", str(8 << 20), iface], out / "candump.err", stdout=trace_path)
+    procs.append(cd)
+    if not _wait_socket(cd.p.pid):
+        raise SystemExit("rig: candump did not start")
+
+    ecu_n = [0]
+
+    def start_ecu():
+        ecu_n[0] += 1
+        stats = out / (f"ecu.json" if ecu_n[0] == 1 else f"ecu-{ecu_n[0]}.json")
+        argv = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep", "--mode", mode,
+                "--stats", stats]
+        e = Proc(argv, out / "ecu.log")
+        if not e.wait_log("vecu: running", 20.0):
+            raise SystemExit(f"rig: virtual ECU did not start; see {out / 'ecu.log'}")
+        return e
+
+    ecu = start_ecu()
+    procs.append(ecu)
+    rig_events = []
+    babblers = {}
+    ecu_box = {"p": ecu}
+    rig_faults = [f for f in faults if f.kind in ("babble", "kill_ecu")]
+
+    def on_step(k, t):
+        for i, f in enumerate(rig_faults):
+            ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
+            if k == ks:
+                if f.kind == "babble":
+                    fid = f.params.get("id", "050")
+                    gap = f.params.get("gap_ms", 0.2)
+                    babblers[i] = Proc(["cangen", iface, "-I", str(fid), "-L", "8", "-D", "r",
+                                        "-g", str(gap), "-i"], out / "babble.log")
+                    log(f"t={t:.3f} s: babbling node starts flooding 0x{int(str(fid), 16):03X} "
+                        f"every {gap} ms")
+                elif f.kind == "kill_ecu":
+                    ecu_box["p"].kill()
+                    log(f"t={t:.3f} s: ECU process killed (SIGKILL)")
+                rig_events.append(dict(t=t, k=k, event=f"{f.kind}_start"))
+            if k == ke:
+                if f.kind == "babble" and i in babblers:
+                    babblers.pop(i).stop()
+                    log(f"t={t:.3f} s: babbling node stopped")
+                elif f.kind == "kill_ecu":
+                    ecu_box["p"] = start_ecu()
+                    procs.append(ecu_box["p"])
+                    log(f"t={t:.3f} s: ECU process restarted")
+                rig_events.append(dict(t=t, k=k, event=f"{f.kind}_end"))
+
+    node = PlantNode(p, rd, iface=iface, realtime=realtime, seed=sensor_seed, faults=faults,
+                     ecu_timeout_s=ecu_timeout, progress_s=progress_s)
+    try:
+        res = node.run(duration=n / 1000, on_step=on_step)
+    finally:
+        for b in babblers.values():
+            b.stop()
+        time.sleep(0.1)
+        ecu_rc = ecu_box["p"].stop(signal.SIGINT)
+        time.sleep(0.3)       # let candump take the last frames
+        cd.stop(signal.SIGINT)
+        for pr in procs:
+            pr.close()
+    wall = time.perf_counter() - t_run0
+    rec = res["rec"]
+    np.savez_compressed(out / "plant.npz", **rec)
+    scenario = dict(params=p.name, road=road, n=n, faults=[f.to_dict() for f in faults],
+                    realtime=realtime, mode=mode, iface=iface, vecu=str(vecu),
+                    sensor_seed=sensor_seed, run_wall_s=wall, ecu_exit=ecu_rc,
+                    in_vm=bool(os.environ.get("HIL_IN_VM")))
+    (out / "node.json").write_text(json.dumps(dict(counters=res["counters"], events=res["events"],
+                                                   rig_events=rig_events, faults=res["faults"],
+                                                   scenario=scenario),
+                                              indent=2, default=float))
+    _link_latest(out, out_root)
+    if not analysis:
+        log(f"bus run done in {wall:.1f} s; raw results in {out} (analysis: python -m plant_sim.rig --analyse {out})")
+        return {"out": str(out)}
+    return analyse_dir(out, plots=plots, offline=offline)
+
+
+def _link_latest(out, out_root):
+    latest = Path(out_root) / "latest"
+    try:
+        if latest.is_symlink() or latest.exists():
+            latest.unlink()
+        latest.symlink_to(Path(out).name)
+    except OSError as e:
+        log(f"cannot update {latest}: {e}")
+
+
+def analyse_dir(out, plots=True, offline=True) -> dict:
+    """Metrics, consistency, fault report and plots of a finished bus run (no bus needed)."""
+    from plant_sim.node import parse_faults
+    from plant_sim.params import load_params
+    from plant_sim import roads
+    out = Path(out).resolve()
+    nj = json.loads((out / "node.json").read_text())
+    sc = nj["scenario"]
+    p = load_params(sc["params"])
+    rd = roads.from_spec(sc["road"])
+    n = int(sc["n"])
+    rec = dict(np.load(out / "plant.npz"))
+    res = dict(rec=rec, counters=nj["counters"], events=nj["events"])
+    faults = parse_faults(sc["faults"])
+    report = analyse(out, p, rd, n, rec, res, faults, sc["realtime"], sc["mode"], offline=offline)
+    report["hil"]["timing"]["run_wall_s"] = sc["run_wall_s"]
+    report["hil"]["timing"]["in_vm"] = sc.get("in_vm", False)
+    report["hil"]["ecu_exit"] = sc["ecu_exit"]
+    (out / "metrics.json").write_text(json.dumps(report, indent=2, default=_json_default) + "\n")
+    if plots:
+        try:
+            make_plots(out, p, rec, report)
+        except Exception as e:  # noqa: BLE001 - a plot failure must not hide the run
+            log(f"plots failed: {e}")
+    print_summary(out, report)
+    return report
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+def hil_result(p, rec, cfg_limit):
+    """The node's record in plant_sim.sim.closed_loop's shape (so sim.run_metrics applies)."""
+    v_max = float(p.actuator.v_max)
+    r = rec["r"]
+    u = rec["u"]
+    r_sat = np.abs(r) >= cfg_limit - 0.5
+    v_sat = np.abs(u) >= v_max - 5e-4
+    p_sat = rec["saturated"] > 0
+    n = len(r)
+    return dict(run="tdc", t=np.arange(n + 1) * 1e-3, x=rec["x"], F=rec["F"], accel=rec["accel"],
+                x_meas=rec["x_meas"], F_meas=rec["F_meas"], r=r, u=u, sat=r_sat | v_sat | p_sat,
+                r_sat=r_sat, v_sat=v_sat, p_sat=p_sat, events={}, config=None)
+
+
+def ecu_stats(out: Path) -> list:
+    st = []
+    for f in sorted(out.glob("ecu*.json")):
+        try:
+            st.append(json.loads(f.read_text()))
+        except (OSError, ValueError):
+            st.append({"file": f.name, "error": "unreadable (ECU killed before writing it)"})
+    return st
+
+
+def consistency(tr, counters, ecus) -> dict:
+    """No frame may be lost without the trace recording it: the trace's per-ID counts must equal
+    what the senders sent and the receivers got, and no socket (candump, ECU) dropped frames."""
+    from plant_sim.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
+    cnt = tr.count()
+    c = counters
+    ecu_tx = sum(e.get("tx_frames", 0) for e in ecus)
+    ecu_status = sum(e.get("tx_status", 0) for e in ecus)
+    ecu_txerr = sum(e.get("tx_errors", 0) for e in ecus)
+    ecu_ovfl = sum(e.get("rxq_ovfl_drops", 0) for e in ecus)
+    checks = {
+        "chassis_sent_eq_trace": (c["sent_chs"], cnt.get(ID_CHS, 0)),
+        "actuator_sent_eq_trace": (c["sent_act"], cnt.get(ID_ACT, 0)),
+        "ticks_sent_eq_trace": (c["sent_tick"], cnt.get(ID_TICK, 0)),
+        "ecu_cmd_sent_eq_trace": (ecu_tx - ecu_status, cnt.get(ID_CMD, 0)),
+        "ecu_status_sent_eq_trace": (ecu_status, cnt.get(ID_STATUS, 0)),
+        "plant_cmd_received_eq_trace": (c["rx_cmd"] + c["rx_cmd_bad"] + c["rx_cmd_stale"] * 0,
+                                        cnt.get(ID_CMD, 0)),
+        "plant_status_received_eq_trace": (c["rx_status"] + c["rx_status_bad"], cnt.get(ID_STATUS, 0)),
+    }
+    out = {k: dict(sent_or_received=a, trace=b, ok=bool(a == b)) for k, (a, b) in checks.items()}
+    # plant_cmd: stale (late) commands were received and counted separately
+    a = c["rx_cmd"] + c["rx_cmd_bad"]
+    out["plant_cmd_received_eq_trace"] = dict(sent_or_received=a, trace=cnt.get(ID_CMD, 0),
+                                              ok=bool(a == cnt.get(ID_CMD, 0)))
+    out["candump_drop_lines"] = dict(value=len(tr.drop_lines), ok=not tr.drop_lines)
+    out["ecu_socket_overflow_drops"] = dict(value=ecu_ovfl, ok=ecu_ovfl == 0)
+    out["ecu_tx_errors"] = dict(value=ecu_txerr, ok=ecu_txerr == 0)
+    out["node_tx_errors"] = dict(value=c["tx_errors"], ok=c["tx_errors"] == 0)
+    out["all_ok"] = all(v["ok"] for v in out.values() if isinstance(v, dict))
+    return out
+
+
+def fault_report(tr, faults, rec, node_events) -> list:
+    """Per fault window, from the trace (lockstep: simulated step = newest RIG_Tick index):
+    detect_ms  first ECU_Status at/after the start reporting the expected flag(s)
+    left_active_ms  first ECU_Status at/after the start with ST_State != ACTIVE
+    zero_v_ms  first ECU_ValveCmd at/after the start from which CMD_Voltage stays 0 for 20 steps
+               (kill_ecu: the plant's applied voltage, the ECU being dead)
+    recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end)."""
+    from plant_sim.trace import ID_CMD, ID_STATUS, sim_step_tags
+    tags = sim_step_tags(tr)
+    st_k, st_state, st_flags = [], [], []
+    cmd_k, cmd_v = [], []
+    for f, k in zip(tr.frames, tags):
+        if f.id == ID_STATUS and len(f.data) == 8:
+            st_k.append(k)
+            st_state.append((f.data[1] >> 4) & 0xF)
+            st_flags.append(f.data[2] | (f.data[3] << 8))
+        elif f.id == ID_CMD and len(f.data) == 6:
+            cmd_k.append(k)
+            cmd_v.append(int.from_bytes(f.data[2:4], "little", signed=True))
+    st_k, st_state, st_flags = np.array(st_k), np.array(st_state), np.array(st_flags)
+    cmd_k, cmd_v = np.array(cmd_k), np.array(cmd_v)
+    reps = []
+    for f in faults:
+        ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
+        exp = dict(EXPECT.get(f.kind, dict(flags=0, zero_v=False)))
+        want = exp["flags"]
+        if f.kind == "sensor":
+            want = {"chassis": FLAG["CHS_SENSOR"], "actuator": FLAG["ACT_SENSOR"]}.get(
+                f.target, FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"])
+        r = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
+                 expect_zero_v=exp["zero_v"])
+        after = st_k >= ks
+        if want:
+            hit = after & ((st_flags & want) != 0)
+            r["detect_ms"] = int(st_k[hit][0] - ks) if hit.any() else None
+            r["flags_seen"] = int(np.bitwise_or.reduce(st_flags[(st_k >= ks) & (st_k <= ke + 60)])) \
+                if ((st_k >= ks) & (st_k <= ke + 60)).any() else 0
+        la = after & (st_state != 1) & (st_k < ke + 60)
+        r["left_active_ms"] = int(st_k[la][0] - ks) if la.any() else None
+        if f.kind == "kill_ecu":
+            u = rec["u"]
+            z = np.nonzero(np.abs(u[ks:ke]) == 0)[0]
+            r["zero_v_ms"] = int(z[0]) if z.size else None
+            r["plant_silent_steps"] = int((rec["ecu_alive"][ks:ke] == 0).sum())
+        else:
+            zk = None
+            sel = np.nonzero((cmd_k >= ks) & (cmd_k < ke + 60))[0]
+            for j in sel:
+                w = cmd_v[j:j + 20]
+                if w.size == 20 and not np.any(w):
+                    zk = int(cmd_k[j] - ks)
+                    break
+            r["zero_v_ms"] = zk
+        rec_sel = (st_k >= ke) & (st_state == 1)
+        r["recover_ms"] = int(st_k[rec_sel][0] - ke) if rec_sel.any() else None
+        # verdict
+        ok = True
+        if want:
+            ok &= r.get("detect_ms") is not None and r["detect_ms"] <= BOUND_DETECT_MS
+        if exp["zero_v"]:
+            ok &= r["zero_v_ms"] is not None and r["zero_v_ms"] <= BOUND_ZERO_V_MS
+        else:
+            ok &= r["left_active_ms"] is None      # tolerated faults must not degrade the ECU
+        if f.kind == "kill_ecu":
+            ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS + 60
+        else:
+            ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS
+        r["bounds_ms"] = dict(detect=BOUND_DETECT_MS, zero_v=BOUND_ZERO_V_MS,
+                              recover=BOUND_RECOVER_MS if f.kind != "kill_ecu" else BOUND_RECOVER_MS + 60)
+        r["ok"] = bool(ok)
+        reps.append(r)
+    return reps
+
+
+def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> dict:
+    from plant_sim import design, sim
+    from plant_sim import trace as trace_mod
+    cfg = design.controller_config(p, mode=mode)
+    hres = hil_result(p, rec, float(cfg["force_limit_N"]))
+    runs = {"hil": sim.run_metrics(p, hres)}
+    road_n = rd if n == len(rd) else _cut_road(rd, n)
+    if offline:
+        for run in ("passive", mode):
+            off = sim.closed_loop(p, road_n, run, None if run == "passive" else cfg,
+                                  sensor_seed=sim.SENSOR_SEED)
+            runs[run if run == "passive" else f"{run}_offline"] = sim.run_metrics(p, off)
+            if run != "passive":
+                np.savez_compressed(out / "offline.npz", x=off["x"], F=off["F"], accel=off["accel"],
+                                    r=off["r"], u=off["u"])
+    tr = trace_mod.read(out / "trace.log")
+    ecus = ecu_stats(out)
+    c = res["counters"]
+    bus = trace_mod.bus_load(tr)
+    lat = trace_mod.latency(tr)
+    per = trace_mod.cmd_period_stats(tr)
+    timing = dict(sim_s=c["sim_s"], node_wall_s=c["wall_s"], speed_vs_real_time=c["speed_vs_real_time"],
+                  wall_per_sim_s=c["wall_s"] / c["sim_s"] if c["sim_s"] else math.nan,
+                  in_vm=bool(os.environ.get("HIL_IN_VM")))
+    for k in ("lockstep_rtt_us_p50", "lockstep_rtt_us_p99", "lockstep_rtt_us_max"):
+        if k in c:
+            timing[k] = c[k]
+    timing.update(lat)
+    timing.update(per)
+    if realtime:
+        timing["ecu_missed_deadlines"] = sum(e.get("missed_deadlines", 0) for e in ecus)
+        timing["ecu_max_late_us"] = max([e.get("max_late_us", 0) for e in ecus] or [0])
+        timing["plant_overruns"] = c.get("overruns", 0)
+    pas = runs.get("passive")
+    rel = {}
+    if pas:
+        for run, m in runs.items():
+            if run != "passive":
+                rel[run] = {k: m[k] / pas[k] - 1.0 for k in
+                            ("rms_sprung_accel", "rms_susp_travel", "rms_tire_deflection")}
+    comparison = {}
+    if offline and f"{mode}_offline" in runs:
+        off = np.load(out / "offline.npz")
+        a_h, a_o = rec["accel"], off["accel"]
+        comparison = dict(
+            accel_rms_rel_diff=runs["hil"]["rms_sprung_accel"] / runs[f"{mode}_offline"]["rms_sprung_accel"] - 1,
+            travel_rms_rel_diff=runs["hil"]["rms_susp_travel"] / runs[f"{mode}_offline"]["rms_susp_travel"] - 1,
+            tyre_rms_rel_diff=runs["hil"]["rms_tire_deflection"] / runs[f"{mode}_offline"]["rms_tire_deflection"] - 1,
+            accel_error_rms_rel=float(np.sqrt(np.mean((a_h - a_o) ** 2)) / np.sqrt(np.mean(a_o ** 2))),
+            force_error_rms_rel=float(np.sqrt(np.mean((rec["F"] - off["F"]) ** 2)) / np.sqrt(np.mean(off["F"] ** 2))),
+            voltage_error_rms_V=float(np.sqrt(np.mean((rec["u"] - off["u"]) ** 2))),
+        )
+    report = {
+        "params": p.name, "road": sim.road_info(road_n), "mode": "realtime" if realtime else "lockstep",
+        "loop_mode": mode, "runs": runs, "relative_to_passive": rel,
+        "hil": dict(timing=timing, bus=bus, ecu=ecus, node=c, events=res["events"],
+                    consistency=consistency(tr, c, ecus),
+                    faults=fault_report(tr, faults, rec, res["events"]) if faults else [],
+                    offline_comparison=comparison,
+                    trace=dict(frames=len(tr.frames), per_id={f"0x{k:03X}": v for k, v in sorted(tr.count().items())},
+                               drop_lines=len(tr.drop_lines))),
+    }
+    return report
+
+
+def _cut_road(rd, n):
+    from plant_sim.roads import Road
+    kw = dict(t=rd.t[:n], zr=rd.zr[:n], zr_dot=rd.zr_dot[:n])
+    try:
+        return Road(**kw, spec=getattr(rd, "spec", "cut"))
+    except TypeError:
+        return Road(**kw)
+
+
+def make_plots(out, p, rec, report):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    n = len(rec["r"])
+    t = np.arange(n) * 1e-3
+    off = np.load(out / "offline.npz") if (out / "offline.npz").exists() else None
+    fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    ax[0].plot(t, rec["accel"], "C2", lw=0.7, label="HIL (firmware over vcan)")
+    if off is not None:
+        ax[0].plot(t, off["accel"], "k--", lw=0.6, label="offline golden model")
+    ax[0].set_ylabel("sprung accel (m/s²)")
+    ax[1].plot(t, rec["r"], "C0", lw=0.7, label="CMD_ForceRef r(k)")
+    ax[1].plot(t + 1e-3, rec["F"][1:], "C3", lw=0.7, label="actuator force F(k+1)")
+    ax[1].set_ylabel("force (N)")
+    ax[2].plot(t, rec["u"], "C1", lw=0.7, label="valve voltage applied")
+    ax[2].set_ylabel("valve (V)")
+    ax[3].step(t, rec["st_state"], "C4", where="post", label="ECU ST_State (0 INIT 1 ACTIVE 2 DEGR 3 FAILSAFE)")
+    ax[3].step(t, 1 - rec["ecu_alive"], "C3", where="post", lw=0.8, label="ECU silent (plant side)")
+    for f in report["hil"]["faults"]:
+        for a in ax:
+            a.axvspan(f["start_ms"] / 1000, f["end_ms"] / 1000, color="r", alpha=0.12)
+    ax[3].set_ylabel("state")
+    ax[3].set_xlabel("t (s)")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7, loc="upper right")
+    h = report["runs"]["hil"]
+    ax[0].set_title(f"HIL {report['mode']} ({p.name}, {report['road']['spec']}): RMS accel "
+                    f"{h['rms_sprung_accel']:.3f} m/s², force err {100 * (h['rms_force_error_rel'] or 0):.1f} % "
+                    f"of clipped ref, saturation {100 * h['saturation_share']:.0f} %")
+    fig.tight_layout()
+    fig.savefig(out / "time_traces.png", dpi=100)
+    plt.close(fig)
+    # zoom on force tracking
+    fig, ax = plt.subplots(figsize=(10, 4))
+    sel = (t >= 2.0) & (t < 2.3)
+    ax.plot(t[sel] + 1e-3, rec["r"][sel], "C0", label="r(k), drawn at k+1")
+    ax.plot(t[sel] + 1e-3, rec["F"][1:][sel], "C3", label="F(k+1)")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("force (N)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "force_tracking.png", dpi=100)
+    plt.close(fig)
+
+
+def print_summary(out, rep):
+    h = rep["runs"]["hil"]
+    tm = rep["hil"]["timing"]
+    bus = rep["hil"]["bus"]
+    lines = [f"HIL run: {out}"]
+    lines.append(f"  {rep['mode']}, params {rep['params']}, road {rep['road']['spec']}, "
+                 f"{tm['sim_s']:.1f} s simulated in {tm['node_wall_s']:.1f} s wall "
+                 f"({tm['speed_vs_real_time']:.2f}x real time{', in the microVM' if tm['in_vm'] else ''})")
+    for run, m in rep["runs"].items():
+        fr = m.get("rms_force_error_rel")
+        lines.append(f"  {run:<16s} RMS accel {m['rms_sprung_accel']:.3f} m/s²  travel "
+                     f"{1e3 * m['rms_susp_travel']:.2f} mm  tyre {1e3 * m['rms_tire_deflection']:.3f} mm  "
+                     + (f"force err {100 * fr:.1f} % of clipped ref  " if fr is not None else "")
+                     + f"sat {100 * m['saturation_share']:.0f} %")
+    if rep["hil"]["offline_comparison"]:
+        c = rep["hil"]["offline_comparison"]
+        lines.append(f"  HIL vs offline: accel RMS {100 * c['accel_rms_rel_diff']:+.2f} %, "
+                     f"accel error {100 * c['accel_error_rms_rel']:.2f} % RMS")
+    lines.append(f"  bus load {bus.get('bus_load_pct', 0):.1f} % at 1 Mbit/s worst-case stuffing "
+                 f"({bus.get('bus_load_pct_with_rig', 0):.1f} % with RIG_Tick)")
+    if "sensor_to_cmd_us_p99" in tm:
+        lines.append(f"  sensor->command latency p50 {tm['sensor_to_cmd_us_p50']:.0f} us, "
+                     f"p99 {tm['sensor_to_cmd_us_p99']:.0f} us (trace timestamps)")
+    cons = rep["hil"]["consistency"]
+    lines.append(f"  trace consistency: {'OK' if cons['all_ok'] else 'MISMATCH'}"
+                 + ("" if cons["all_ok"] else " " + ", ".join(k for k, v in cons.items()
+                                                                if isinstance(v, dict) and not v["ok"])))
+    for f in rep["hil"]["faults"]:
+        lines.append(f"  fault {f['kind']:<8s} {f['target']:<8s} {f['start_ms']}-{f['end_ms']} ms: "
+                     f"detect {f.get('detect_ms')} ms, left ACTIVE {f.get('left_active_ms')} ms, "
+                     f"0 V {f.get('zero_v_ms')} ms, recovered {f.get('recover_ms')} ms "
+                     f"-> {'OK' if f['ok'] else 'FAIL'}")
+    print("\n".join(lines), flush=True)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.rig", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--params", default="seed")
+    ap.add_argument("--road", default="iso8608:C:20:10:1")
+    ap.add_argument("--duration", type=float, default=None, help="s (default: the road's)")
+    ap.add_argument("--faults", default="")
+    ap.add_argument("--realtime", action="store_true")
+    ap.add_argument("--mode", default="tdc", choices=("tdc", "open_loop"))
+    ap.add_argument("--iface", default=os.environ.get("HIL_IFACE", "vcan0"))
+    ap.add_argument("--vecu", default=None)
+    ap.add_argument("--name", default=None)
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--no-offline", action="store_true")
+    ap.add_argument("--no-analysis", action="store_true",
+                    help="bus run only (make hil analyses on the host, outside the microVM)")
+    ap.add_argument("--analyse", metavar="RUN_DIR", help="analyse a finished run (no bus needed)")
+    a = ap.parse_args(argv)
+    if a.analyse:
+        rep = analyse_dir(a.analyse, plots=not a.no_plots, offline=not a.no_offline)
+    elif a.no_analysis:
+        run(params=a.params, road=a.road, duration=a.duration, faults=a.faults, realtime=a.realtime,
+            mode=a.mode, iface=a.iface, vecu=a.vecu, name=a.name, analysis=False)
+        return 0
+    else:
+        rep = run(params=a.params, road=a.road, duration=a.duration, faults=a.faults, realtime=a.realtime,
+              mode=a.mode, iface=a.iface, vecu=a.vecu, name=a.name, plots=not a.no_plots,
+                  offline=not a.no_offline)
+    ok = rep["hil"]["consistency"]["all_ok"] and all(f["ok"] for f in rep["hil"]["faults"])
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,221 @@
+"""candump -L traces of the HIL rig: parse, decode (plant_sim.bus codec), bus load, latency.
+
+A line of `candump -L` is `(1700000000.123456) vcan0 101#0011223344556677`. Lines that are not
+frames (e.g. `DROPCOUNT: ...` printed by `candump -d` when the kernel dropped frames for candump's
+socket) are kept and counted: a trace with drop lines is not a complete record.
+
+Bus load (worst-case bit stuffing, the arithmetic of can-utils' canbusload -e for classic
+11-bit data frames): bits(n) = 47 + 8n + floor((34 + 8n - 1) / 4), i.e. SOF..EOF + 3-bit
+interframe space, with a stuff bit after every 4 bits of the stuffable part (SOF..CRC).
+8 bytes -> 135 bits, 6 -> 115, 2 -> 75. RIG_Tick (0x7F0) is lockstep plumbing, never on a
+vehicle, so it is reported separately and excluded from the production bus load.
+"""
+from __future__ import annotations
+
+import re
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = 0x080, 0x101, 0x102, 0x300, 0x7F0
+NAMES = {ID_CMD: "ECU_ValveCmd", ID_CHS: "PLANT_Chassis", ID_ACT: "PLANT_Actuator",
+         ID_STATUS: "ECU_Status", ID_TICK: "RIG_Tick"}
+_LINE = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(R\d?|[0-9A-Fa-f]*)\s*$")
+
+
+@dataclass
+class Frame:
+    t: float          # s, candump timestamp
+    iface: str
+    id: int
+    ext: bool
+    rtr: bool
+    data: bytes
+
+
+@dataclass
+class Trace:
+    frames: list
+    other_lines: list     # non-frame lines (DROPCOUNT, garbage)
+
+    @property
+    def drop_lines(self) -> list:
+        return [ln for ln in self.other_lines if "DROPCOUNT" in ln]
+
+    def count(self) -> Counter:
+        return Counter(f.id for f in self.frames)
+
+
+def parse_line(line: str):
+    m = _LINE.match(line.strip())
+    if not m:
+        return None
+    t, iface, cid, data = m.groups()
+    rtr = data.startswith("R")
+    raw = b"" if rtr else bytes.fromhex(data)
+    return Frame(float(t), iface, int(cid, 16), len(cid) == 8, rtr, raw)
+
+
+def read(path) -> Trace:
+    frames, other = [], []
+    with open(path, errors="replace") as fh:
+        for line in fh:
+            if not line.strip():
+                continue
+            f = parse_line(line)
+            if f is None:
+                other.append(line.rstrip("\n"))
+            else:
+                frames.append(f)
+    return Trace(frames, other)
+
+
+def frame_bits_worst(dlc: int, ext: bool = False) -> int:
+    """Bits on the wire of a classic data frame with worst-case stuffing, incl. 3-bit IFS."""
+    if ext:
+        return 67 + 8 * dlc + (54 + 8 * dlc - 1) // 4
+    return 47 + 8 * dlc + (34 + 8 * dlc - 1) // 4
+
+
+def bus_load(trace: Trace, bitrate: float = 1e6, exclude=(ID_TICK,)) -> dict:
+    """Average bus load over the trace span, and the worst 10 ms / 100 ms windows, in percent."""
+    fr = trace.frames
+    if len(fr) < 2:
+        return dict(bus_load_pct=0.0, bus_load_pct_with_rig=0.0, span_s=0.0)
+    t = np.array([f.t for f in fr])
+    bits = np.array([frame_bits_worst(len(f.data), f.ext) for f in fr], float)
+    prod = np.array([f.id not in exclude for f in fr])
+    span = float(t[-1] - t[0])
+    out = dict(span_s=span, frames=len(fr), bitrate=bitrate)
+    out["bus_load_pct"] = 100.0 * bits[prod].sum() / (span * bitrate) if span > 0 else 0.0
+    out["bus_load_pct_with_rig"] = 100.0 * bits.sum() / (span * bitrate) if span > 0 else 0.0
+    per_id = {}
+    for cid in sorted(set(f.id for f in fr)):
+        sel = np.array([f.id == cid for f in fr])
+        per_id[f"0x{cid:03X}"] = dict(name=NAMES.get(cid, "foreign"), frames=int(sel.sum()),
+                                      load_pct=100.0 * bits[sel].sum() / (span * bitrate) if span > 0 else 0.0)
+    out["per_id"] = per_id
+    # nominal production budget from the DBC cycle times (1 ms frames + 10 ms status)
+    nominal = (frame_bits_worst(8) + frame_bits_worst(6) + frame_bits_worst(6)) * 1000 + frame_bits_worst(8) * 100
+    out["bus_load_pct_nominal"] = 100.0 * nominal / bitrate
+    for win in (0.01, 0.1):
+        edges = np.arange(t[0], t[-1] + win, win)
+        if len(edges) > 2:
+            h, _ = np.histogram(t[prod], bins=edges, weights=bits[prod])
+            out[f"bus_load_pct_peak_{int(win * 1000)}ms"] = 100.0 * float(h[:-1].max() if len(h) > 1 else h.max()) / (win * bitrate)
+    return out
+
+
+def sim_step_tags(trace: Trace) -> np.ndarray:
+    """Lockstep: the simulated step each frame belongs to = the index of the newest RIG_Tick before
+    it (sensor frames of sample k come just before tick k, so they carry k-1; the ECU's answer to
+    tick k carries k). 16-bit tick index unwrapped. -1 before the first tick."""
+    tags = np.full(len(trace.frames), -1, dtype=np.int64)
+    ext = None
+    for i, f in enumerate(trace.frames):
+        if f.id == ID_TICK and len(f.data) >= 2:
+            idx = f.data[0] | (f.data[1] << 8)
+            if ext is None:
+                ext = idx
+            else:
+                d = (idx - (ext & 0xFFFF)) & 0xFFFF
+                ext = ext + d if d < 0x8000 else ext - (0x10000 - d)
+        tags[i] = -1 if ext is None else ext
+    return tags
+
+
+def latency(trace: Trace) -> dict:
+    """Sensor-to-command latency from trace timestamps: each ECU_ValveCmd is matched to the newest
+    PLANT_Chassis before it whose alive counter equals CMD_SensorCounter (byte 1 high nibble);
+    also tick-to-command (lockstep). Percentiles in microseconds."""
+    last_chs = {}
+    last_tick = None
+    lat, tick_lat = [], []
+    for f in trace.frames:
+        if f.id == ID_CHS and len(f.data) >= 2:
+            last_chs[f.data[1] & 0x0F] = f.t
+        elif f.id == ID_TICK:
+            last_tick = f.t
+        elif f.id == ID_CMD and len(f.data) >= 2:
+            c = (f.data[1] >> 4) & 0x0F
+            if c in last_chs and 0 <= f.t - last_chs[c] < 0.016:
+                lat.append(f.t - last_chs[c])
+            if last_tick is not None:
+                tick_lat.append(f.t - last_tick)
+                last_tick = None
+    out = {}
+    for name, arr in (("sensor_to_cmd", lat), ("tick_to_cmd", tick_lat)):
+        a = np.asarray(arr) * 1e6
+        if a.size:
+            out[f"{name}_us_p50"] = float(np.percentile(a, 50))
+            out[f"{name}_us_p99"] = float(np.percentile(a, 99))
+            out[f"{name}_us_max"] = float(a.max())
+            out[f"{name}_n"] = int(a.size)
+    return out
+
+
+def cmd_period_stats(trace: Trace) -> dict:
+    """Real-time mode: spacing of consecutive ECU_ValveCmd frames (1 ms nominal); a gap > 1.5 ms
+    counts as a missed 1 kHz deadline seen on the bus."""
+    t = np.array([f.t for f in trace.frames if f.id == ID_CMD])
+    if t.size < 2:
+        return {}
+    d = np.diff(t) * 1e6
+    return dict(cmd_period_us_mean=float(d.mean()), cmd_period_us_p99=float(np.percentile(d, 99)),
+                cmd_period_us_max=float(d.max()), cmd_missed_deadlines_on_bus=int((d > 1500).sum()),
+                cmd_frames=int(t.size))
+
+
+def decode_rows(trace: Trace, codec=None, limit: int | None = None):
+    """(t, id, name, signals-dict or error string) per frame, decoded with the project codec."""
+    if codec is None:
+        from plant_sim.bus import Codec
+        codec = Codec()
+    import can
+    t0 = trace.frames[0].t if trace.frames else 0.0
+    for i, f in enumerate(trace.frames):
+        if limit is not None and i >= limit:
+            break
+        msg = can.Message(arbitration_id=f.id, data=f.data, is_extended_id=f.ext)
+        name = NAMES.get(f.id, "foreign")
+        errs = codec.check(msg) if f.id in NAMES else ["not in the DBC"]
+        try:
+            sig = codec.decode(msg, verify=False) if f.id in NAMES else {}
+        except Exception as e:  # noqa: BLE001 - a trace may hold anything
+            sig = {}
+            errs = errs + [str(e)]
+        yield f.t - t0, f.id, name, sig, errs
+
+
+def format_table(trace: Trace, limit: int | None = 60, ids=None) -> str:
+    lines = [f"{'t [s]':>10}  {'ID':>5}  {'message':<15}  signals"]
+    for t, cid, name, sig, errs in decode_rows(trace):
+        if ids and cid not in ids:
+            continue
+        sig_s = " ".join(f"{k}={_fmt(v)}" for k, v in sig.items())
+        if errs:
+            sig_s += "  !! " + "; ".join(errs)
+        lines.append(f"{t:10.6f}  0x{cid:03X}  {name:<15}  {sig_s}")
+        if limit is not None and len(lines) > limit:
+            lines.append("...")
+            break
+    return "\n".join(lines)
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+def summary(path) -> dict:
+    tr = read(path)
+    out = dict(trace=str(Path(path)), frames=len(tr.frames),
+               per_id={f"0x{k:03X}": v for k, v in sorted(tr.count().items())},
+               drop_lines=len(tr.drop_lines), other_lines=len(tr.other_lines))
+    out.update(bus_load(tr))
+    out.update(latency(tr))
+    out.update(cmd_period_stats(tr))
+    return out

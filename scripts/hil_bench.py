@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""HIL benchmarks (not timed tests): lockstep speed, real-time deadlines and latency, bus load.
+
+    scripts/vm_run.sh .venv/bin/python scripts/hil_bench.py [--lockstep-s 10] [--realtime-s 60]
+
+Run it natively on a kernel with vcan (the targets: lockstep >= 10x real time; real time: zero
+missed 1 kHz deadlines over 60 s, sensor->command p99 <= 200 us), or through scripts/vm_run.sh
+(make hil-bench) inside the TCG microVM (target there: 10 s simulated in <= 30 s wall).
+Missed deadlines are counted twice: by the ECU (timerfd expiries > 1 or wake-up > 200 us late)
+and on the bus (ECU_ValveCmd spacing > 1.5 ms in the trace). Latency is from trace timestamps:
+PLANT_Chassis -> the ECU_ValveCmd whose CMD_SensorCounter names it.
+Writes build/hil/bench.json.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+def main(argv=None):
+    from plant_sim import rig
+    from plant_sim import trace as tr
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--params", default="seed")
+    ap.add_argument("--vecu", default=None)
+    ap.add_argument("--lockstep-s", type=float, default=10.0)
+    ap.add_argument("--realtime-s", type=float, default=None,
+                    help="default 60 natively, 10 inside the microVM")
+    ap.add_argument("--skip-realtime", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "build" / "hil" / "bench.json"))
+    a = ap.parse_args(argv)
+    in_vm = bool(os.environ.get("HIL_IN_VM"))
+    rt_s = a.realtime_s if a.realtime_s is not None else (10.0 if in_vm else 60.0)
+    res = dict(in_vm=in_vm, host=os.uname().release, cpus=os.cpu_count())
+    road = f"iso8608:C:20:{max(a.lockstep_s, rt_s):g}:1"
+
+    t0 = time.perf_counter()
+    r = rig.run(params=a.params, road=road, duration=a.lockstep_s, vecu=a.vecu, name="bench-lockstep",
+                analysis=False, progress_s=2.0)
+    nj = json.loads((Path(r["out"]) / "node.json").read_text())
+    c = nj["counters"]
+    s = tr.summary(Path(r["out"]) / "trace.log")
+    res["lockstep"] = dict(sim_s=c["sim_s"], wall_s=c["wall_s"], speed_vs_real_time=c["speed_vs_real_time"],
+                           rtt_us_p50=c.get("lockstep_rtt_us_p50"), rtt_us_p99=c.get("lockstep_rtt_us_p99"),
+                           run_wall_incl_startup_s=time.perf_counter() - t0,
+                           target=("<= 30 s wall for 10 s simulated (TCG microVM)" if in_vm
+                                   else ">= 10x real time (native vcan)"),
+                           met=bool(c["wall_s"] <= 3.0 * c["sim_s"]) if in_vm else bool(c["speed_vs_real_time"] >= 10),
+                           bus_load_pct=s.get("bus_load_pct"), bus_load_pct_with_rig=s.get("bus_load_pct_with_rig"))
+    print(json.dumps({"lockstep": res["lockstep"]}, indent=2), flush=True)
+
+    if not a.skip_realtime:
+        r = rig.run(params=a.params, road=road, duration=rt_s, vecu=a.vecu, name="bench-realtime",
+                    realtime=True, analysis=False, progress_s=5.0)
+        out = Path(r["out"])
+        nj = json.loads((out / "node.json").read_text())
+        ecu = json.loads((out / "ecu.json").read_text())
+        s = tr.summary(out / "trace.log")
+        res["realtime"] = dict(
+            duration_s=rt_s, ecu_steps=ecu["steps"], ecu_missed_deadlines=ecu["missed_deadlines"],
+            ecu_max_late_us=ecu["max_late_us"], ecu_sync_steps=ecu["sync_steps"],
+            ecu_timer_steps=ecu["timer_steps"], plant_overruns=nj["counters"].get("overruns"),
+            plant_silent_steps=nj["counters"].get("silent_steps"),
+            bus_missed_deadlines=s.get("cmd_missed_deadlines_on_bus"),
+            cmd_period_us_p99=s.get("cmd_period_us_p99"), cmd_period_us_max=s.get("cmd_period_us_max"),
+            sensor_to_cmd_us_p50=s.get("sensor_to_cmd_us_p50"), sensor_to_cmd_us_p99=s.get("sensor_to_cmd_us_p99"),
+            sensor_to_cmd_us_max=s.get("sensor_to_cmd_us_max"),
+            bus_load_pct=s.get("bus_load_pct"),
+            bus_load_pct_peak_10ms=s.get("bus_load_pct_peak_10ms"),
+            targets="0 missed deadlines over 60 s, sensor->command p99 <= 200 us (native vcan kernel)",
+        )
+        res["realtime"]["met"] = bool(res["realtime"]["ecu_missed_deadlines"] == 0
+                                      and (res["realtime"]["bus_missed_deadlines"] or 0) == 0
+                                      and (res["realtime"]["sensor_to_cmd_us_p99"] or 1e9) <= 200)
+        print(json.dumps({"realtime": res["realtime"]}, indent=2), flush=True)
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps(res, indent=2) + "\n")
+    print(f"hil_bench: wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
