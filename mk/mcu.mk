@@ -156,8 +156,17 @@ misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 	@test -n "$(MISRA_PY)" || { echo "misra-mcu: misra.py not found (cppcheck addons)"; exit 1; }
 	bash $(MCU_TOOLS)/misra.sh $(MISRA_MCU_OUT) $(FW_BUILD)/misra/misra.json $(MISRA_SUPP) "$(MCU_INC)" $(MCU_PORT_SRCS)
 
-boot-smoke: $(MCU_ELF)
-	bash $(MCU_TOOLS)/boot_smoke.sh $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).boot-smoke.log
+# Fault-injection test image: the real startup.c + drivers, a main() that faults (never flashed).
+MCU_FAULT_ELF := $(MCU_OUT)/test/fault-inject.elf
+MCU_FAULT_OBJS := $(addprefix $(MCU_OBJ)/port/,startup.o valve_dac.o can_bxcan.o iwdg.o timebase.o)
+$(MCU_FAULT_ELF): $(MCU_DIR)/tests/fault_inject.c $(MCU_FAULT_OBJS) $(MCU_DIR)/stm32f446re.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_PORT_CFLAGS) -nostdlib -nostartfiles -Wl,--gc-sections -T $(MCU_DIR)/stm32f446re.ld \
+	    $< $(MCU_FAULT_OBJS) -lgcc -o $@
+
+boot-smoke: $(MCU_ELF) $(MCU_FAULT_ELF)
+	bash $(MCU_TOOLS)/boot_smoke.sh boot $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).boot-smoke.log
+	bash $(MCU_TOOLS)/boot_smoke.sh fault $(MCU_FAULT_ELF) $(MCU_OUT)/test/fault-inject.log
 
 # Driver logic on the host: the real driver sources on a fake register file (REG32/REG8).
 # -Wconversion is left to the ARM build: on LP64 hosts the registers' UL constants are 64 bit.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# boot_smoke.sh ELF LOG
+# boot_smoke.sh boot|fault ELF LOG
 # Boots the real flash image on qemu's netduinoplus2 (an STM32F405: same Cortex-M4 core, same
 # flash/SRAM addresses and peripheral map as the F446 for what we use, but RCC, DAC, bxCAN and
 # IWDG are not modelled: reads return 0, writes are only logged with -d unimp). Because no
@@ -10,8 +10,12 @@
 #   2. after the bounded clock waits: DAC mid-scale again, CAN1 put into init mode (off the bus)
 #      and the IWDG started (KR = 0xCCCC) - fault_safe_state();
 #   3. no exception was taken on the way (no HardFault: vector table, .data/.bss, stack fine).
+# Mode "fault" runs tests/fault_inject.c's image instead (valve to +5 V, then an undefined
+# instruction): exactly one exception (qemu logs the UDF as "exception 1 [Undefined Instruction]",
+# escalated to HardFault), after the +5 V DAC write, followed by the same
+# safe-state sequence from HardFault_Handler.
 set -euo pipefail
-elf=$1; log=$2
+mode=$1; elf=$2; log=$3
 mkdir -p "$(dirname "$log")"
 qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
     -kernel "$elf" -d unimp,guest_errors,int -D "$log" 2>/dev/null &
@@ -24,6 +28,18 @@ kill "$pid" 2>/dev/null || true
 wait "$pid" 2>/dev/null || true
 ev=$(grep -E '^(DAC|CAN1|I2S2ext|IWDG): unimplemented device write|Taking exception' "$log" || true)
 fail=0
+if [ "$mode" = fault ]; then
+  seq=$(sed 's/: unimplemented device write (size 4, offset /@/; s/, value /=/; s/)$//' <<< "$ev" | \
+        sed 's/^Taking exception \([0-9]*\).*/EXC\1/' | tr '\n' ' ')
+  want="DAC@0x008=0x00000800 DAC@0x000=0x00000001 DAC@0x008=0x00000c00 EXC1 DAC@0x008=0x00000800 DAC@0x000=0x00000001 CAN1@0x014=0x00000000 CAN1@0x000=0x00000001 "
+  # the IWDG start is the last write (logged as IWDG or I2S2ext: qemu maps both at 0x40003000)
+  case "$seq" in
+    "$want"*0x0000cccc*) echo "boot-smoke: fault injection: valve +5 V, undefined instruction -> HardFault ->" \
+                              "DAC 0 V, CAN off bus, IWDG running";;
+    *) echo "boot-smoke: fault injection: unexpected sequence: $seq"; echo "boot-smoke: FAILED (log: $log)"; exit 1;;
+  esac
+  exit 0
+fi
 first_dac=$(grep -m2 '^DAC:' <<< "$ev" | sed 's/.*offset \(0x[0-9a-f]*\), value \(0x[0-9a-f]*\)).*/\1=\2/' | tr '\n' ' ')
 [ "$first_dac" = "0x008=0x00000800 0x000=0x00000001 " ] || { echo "boot-smoke: first DAC accesses '$first_dac' (want DHR12R1=0x800 then CR=EN1)"; fail=1; }
 tail_ev=$(tail -4 <<< "$ev" | sed 's/: unimplemented device write (size 4, offset /@/; s/, value /=/; s/)$//' | tr '\n' ' ')
