@@ -19,6 +19,20 @@ Force-tracking error (the definition issue 4 asks for, used by `make sim` and `m
     undelayed one (r(k) vs F(k), the force at the instant the reference is issued), and
     rms_force_error_rel = RMS(e) / RMS(r_c).
 
+  How honest the band is (measured on the 10 s class C drive at 20 m/s, TDC at 1 kHz): in the
+  periods where the valve was held at +v_max, F(k+1) equals F_hi(k) within 0.6 N RMS (seed) /
+  31 N RMS (low_leak; the piston velocity is not linear within the period); against the exact
+  counterfactual (the plant restarted from its true state at k and driven one period at -/+v_max,
+  so the wheel also moves under that force) the band edges are 18 N (seed) / 660 N (low_leak) RMS
+  wider, i.e. the rule counts a little more as reachable than the actuator could deliver (the
+  error it reports errs on the pessimistic side); the tracking error with the exact band is
+  74.3 N vs 74.4 N (seed), 212.8 N vs 214.5 N (low_leak).
+
+  The pressure is integrated with RK4 in enough sub-steps that a h <= 1 for the fastest pressure
+  pole the model has, a = 4 beta/V (L + kv xv_max / (2 sqrt(Ps - p_relief))) (leakage plus the
+  orifice's own flow-pressure slope at full opening near the relief setting): a fixed sub-step
+  count is unstable for a leaky actuator (RK4 needs a h < 2.78) and the band then blows up.
+
 Saturation share: share of control periods in which the valve command was at +/-v_max, or the plant
 reported an end-stop / relief limit, or the force reference was clipped to +/-F_lim.
 """
@@ -38,18 +52,42 @@ def _get(obj, key):
     return obj[key] if isinstance(obj, dict) else getattr(obj, key)
 
 
-def reachable_force(act, F, vrel, T=1e-3, substeps=8, vrel_end=None):
+def pressure_pole_max(act) -> float:
+    """1/s, the fastest pressure pole of the nonlinear actuator: 4 beta/V times the leakage plus
+    the orifice's flow-pressure slope kv xv_max / (2 sqrt(Ps - |Pl|)) at full opening and |Pl| at
+    the relief setting (its largest value)."""
+    Ps, P0 = float(_get(act, "Ps")), float(_get(act, "P0"))
+    p_rel = _p_relief(act)
+    kv = float(_get(act, "kq")) / math.sqrt(Ps - P0)
+    xv_max = float(_get(act, "ksv")) * float(_get(act, "ka")) * float(_get(act, "v_max"))
+    slope = kv * xv_max / (2.0 * math.sqrt(max(Ps - p_rel, 1e-9 * Ps)))
+    return 4.0 * float(_get(act, "beta")) / float(_get(act, "V")) * (float(_get(act, "leakage")) + slope)
+
+
+def band_substeps(act, T=1e-3, min_substeps=8) -> int:
+    """RK4 sub-steps per period for reachable_force: a h <= 1 at the fastest pole."""
+    return max(int(min_substeps), int(math.ceil(pressure_pole_max(act) * T)))
+
+
+def _p_relief(act) -> float:
+    has = hasattr(act, "p_relief") or (isinstance(act, dict) and "p_relief" in act)
+    return float(_get(act, "p_relief")) if has else float(_get(act, "Ps"))
+
+
+def reachable_force(act, F, vrel, T=1e-3, substeps=None, vrel_end=None):
     """(F_lo, F_hi) arrays: force after one period T with the valve at -v_max / +v_max, from force
     F and piston velocity vrel (held, or moving linearly to vrel_end), on the nonlinear actuator of
     plant_sim.actuator (q = kv xv sqrt(Ps - sgn(xv) Pl), dPl/dt = 4beta/V (q - L Pl - Ap kas vrel),
-    |Pl| <= p_relief). RK4 with `substeps` sub-steps; vectorised over F and vrel."""
+    |Pl| <= p_relief). RK4 with `substeps` sub-steps (default band_substeps(act, T): a h <= 1 at
+    the fastest pressure pole, never fewer than 8); vectorised over F and vrel."""
     Ap, Ps, P0 = float(_get(act, "Ap")), float(_get(act, "Ps")), float(_get(act, "P0"))
     kv = float(_get(act, "kq")) / math.sqrt(Ps - P0)
     kP = 4.0 * float(_get(act, "beta")) / float(_get(act, "V"))
     leak = float(_get(act, "leakage"))
     pist = Ap * float(_get(act, "kas"))
-    p_rel = float(_get(act, "p_relief")) if hasattr(act, "p_relief") or (
-        isinstance(act, dict) and "p_relief" in act) else Ps
+    p_rel = _p_relief(act)
+    if substeps is None:
+        substeps = band_substeps(act, T)
     xv_max = float(_get(act, "ksv")) * float(_get(act, "ka")) * float(_get(act, "v_max"))
     F = np.asarray(F, float)
     v0 = np.broadcast_to(np.asarray(vrel, float), F.shape)

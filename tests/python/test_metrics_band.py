@@ -1,0 +1,82 @@
+"""Reachable band of the force-tracking metric (plant_sim.metrics.reachable_force): sub-steps from
+the pressure pole, and the band against the plant itself in a closed loop."""
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from plant_sim import design, metrics, sim
+from plant_sim.params import load_params
+from plant_sim.plant import Plant, reference_rhs
+from plant_sim.roads import from_spec
+
+
+def _leaky(leakage):
+    p = load_params("seed")
+    return dataclasses.replace(p, actuator=dataclasses.replace(p.actuator, leakage=leakage))
+
+
+@pytest.mark.parametrize("pset", ["seed", "low_leak", "authority"])
+def test_substeps_resolve_the_fastest_pole(pset):
+    act = load_params(pset).actuator
+    n = metrics.band_substeps(act, 1e-3)
+    assert n >= 8
+    assert metrics.pressure_pole_max(act) * 1e-3 / n <= 1.0
+    # the pole bound is at least the leakage pole (the plant's own pole at valve null)
+    assert metrics.pressure_pole_max(act) >= 4 * act.beta / act.V * act.leakage
+
+
+@pytest.mark.parametrize("leakage", [1e-8, 3e-8])
+def test_band_of_a_leaky_actuator_matches_reference_solution(leakage):
+    """10x / 30x the printed leakage: pressure pole 1.6e5 / 4.8e5 1/s. A fixed 8 RK4 sub-steps per
+    millisecond (a h = 20 / 60) is unstable there; the default sub-steps follow the pole."""
+    params = _leaky(leakage)
+    act = params.actuator
+    for F0 in (0.0, 50.0, -80.0):
+        for v, side in ((-act.v_max, 0), (act.v_max, 1)):
+            s0 = [0.0, 0.0, 0.0, 0.0, F0 / act.Ap]
+            sol = solve_ivp(lambda t, s: reference_rhs(params, "hydraulic", s, v, 0.0), (0.0, 1e-3),
+                            s0, method="Radau", rtol=1e-10, atol=1e-12)
+            s1 = sol.y[:, -1]
+            F1 = act.Ap * s1[4]
+            vend = np.array([s1[1] - s1[3]])
+            band = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), vrel_end=vend)
+            assert band[side][0] == pytest.approx(F1, abs=0.5 + 1e-3 * abs(F1))
+            old = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), substeps=8,
+                                          vrel_end=vend)
+            assert not abs(old[side][0] - F1) < 100.0     # what the fixed 8 sub-steps gave
+
+
+def test_band_is_what_the_plant_delivers_in_closed_loop():
+    """1 s of the make-sim TDC drive on the seed set: where the valve was held at +/-v_max the force
+    at the end of the period is the band's edge; and the tracking error with the band replaced by
+    the exact counterfactual (the plant restarted from its true state and driven one period with
+    the valve fully open either way) is the same within 2 %."""
+    params = load_params("seed")
+    act = params.actuator
+    road = from_spec("iso8608:C:20:1:1")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = sim.closed_loop(params, road, "tdc", design.controller_config(params))
+    n = len(res["r"])
+    vrel = res["x"][:, 1] - res["x"][:, 3]
+    lo, hi = metrics.reachable_force(act, res["F"][:n], vrel[:n], road.dt, vrel_end=vrel[1:n + 1])
+    F1 = res["F"][1:n + 1]
+    up, down = res["u"] >= act.v_max, res["u"] <= -act.v_max
+    assert up.sum() > 50 and down.sum() > 50
+    assert metrics.rms((F1 - hi)[up]) < 2.0 and metrics.rms((F1 - lo)[down]) < 2.0
+    clone = Plant(params, dt=road.dt)
+    ex = np.empty((2, n))
+    for k in range(n):
+        for i, v in enumerate((-act.v_max, act.v_max)):
+            clone.reset(x0=res["x"][k], p_load=res["F"][k] / act.Ap)
+            clone.step(v, road.zr_dot[k])
+            ex[i, k] = clone.force
+    assert np.all(ex[0] <= ex[1])
+    e_rule = metrics.rms(F1 - np.clip(res["r"], lo, hi))
+    e_exact = metrics.rms(F1 - np.clip(res["r"], ex[0], ex[1]))
+    assert e_rule == pytest.approx(e_exact, rel=0.02)
+    assert math.isfinite(e_rule) and e_rule > 0
