@@ -163,6 +163,14 @@ def main():
     total = main_d + isr_max + fault_max
     lines.append(f"WORST CASE {total} B = thread {main_d} + isr {isr_max} ({isr_name}) + fault {fault_max}"
                  f"  (limit {a.max} B)")
+    nm = subprocess.run([a.objdump.replace("objdump", "nm"), a.elf], check=True, capture_output=True,
+                        text=True).stdout
+    sym = {p[2]: int(p[0], 16) for p in (l.split() for l in nm.splitlines()) if len(p) == 3}
+    if "_sstack" in sym and "_estack" in sym:
+        reserve = sym["_estack"] - sym["_sstack"]
+        lines.append(f"stack reserve in the linker script: {reserve} B (margin {reserve - total} B)")
+        if total > reserve:
+            problems.append(f"worst case {total} B exceeds the linker's stack reserve {reserve} B")
     libs = sorted(n for n in funcs if source[n] == "prologue" and n in memo)
     if libs:
         lines.append("frames from the prologue (no .su, library code): " +
