@@ -100,6 +100,7 @@ bool can_init(const uint32_t *ids, uint8_t n)
 {
     RCC_AHB1ENR |= RCC_AHB1ENR_GPIOAEN;
     RCC_APB1ENR |= RCC_APB1ENR_CAN1EN;
+    (void)RCC_APB1ENR;                         /* read back: F4 errata "delay after an RCC peripheral clock enabling" */
 
     /* PA11 = CAN1_RX (pull-up: reads recessive without a transceiver), PA12 = CAN1_TX */
     GPIOA_MODER = (GPIOA_MODER & ~((3UL << PA11_MODER_POS) | (3UL << PA12_MODER_POS))) |

@@ -55,6 +55,7 @@ clock_source_t clock_init(void)
 
     /* voltage scale 1 must be selected before the PLL is enabled (RM0390 5.4.1 VOS note) */
     RCC_APB1ENR |= RCC_APB1ENR_PWREN;
+    (void)RCC_APB1ENR;                         /* read back: F4 errata "delay after an RCC peripheral clock enabling" */
     PWR_CR |= PWR_CR_VOS_SCALE1;
 
     RCC_PLLCFGR = (pll_m << RCC_PLLCFGR_M_POS) | (PLL_N << RCC_PLLCFGR_N_POS) |

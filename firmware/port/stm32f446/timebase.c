@@ -27,6 +27,7 @@ static volatile uint32_t s_ticks;
 void timebase_init(void)
 {
     RCC_APB1ENR |= RCC_APB1ENR_TIM2EN | RCC_APB1ENR_TIM6EN;
+    (void)RCC_APB1ENR;                         /* read back: F4 errata "delay after an RCC peripheral clock enabling" */
 
     TIM_PSC(TIM2_BASE) = TIM_PSC_1MHZ;
     TIM_ARR(TIM2_BASE) = 0xFFFFFFFFUL;

@@ -45,6 +45,7 @@ void valve_dac_init(void)
 {
     RCC_AHB1ENR |= RCC_AHB1ENR_GPIOAEN;
     RCC_APB1ENR |= RCC_APB1ENR_DACEN;
+    (void)RCC_APB1ENR;                         /* read back: F4 errata "delay after an RCC peripheral clock enabling" */
     /* PA4 analog: RM0390 14.3.3 asks for analog mode to avoid parasitic consumption */
     GPIOA_MODER |= (GPIO_MODE_ANALOG << PA4_SHIFT);
     GPIOA_PUPDR &= ~(3UL << PA4_SHIFT);
