@@ -33,6 +33,7 @@ from . import wk
 SETTLE = 50            # samples left out of every metric (core INIT 20 ms + start transient)
 SENSOR_SEED = 7
 LOOPS = ("tdc", "open_loop", "pi")
+ROBUST = "tdc_robust"  # the core with B_hat sized for the whole sweep box (variants.robust)
 HF_BAND_HZ = 250.0     # instability detector: share of valve-voltage power above this
 HF_UNSTABLE = 0.5      # ... above this share the loop is classed as oscillating (unstable)
 
@@ -65,6 +66,8 @@ class _Meas:
 def make_controller(loop, cfg, variant="seed", pi_gains=None):
     if loop in ("tdc", "open_loop"):
         return _CoreCtl(variant, loop, float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
+    if loop == "tdc_robust":          # plant_sim.evaluation.variants.robust(<set>) built first
+        return _CoreCtl(f"{variant}--robust", "tdc", float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
     if loop == "pi":
         from ..pi_loop import PIForceLoop
         if pi_gains is None:

@@ -11,9 +11,18 @@ from ..params import load_params
 from ..roads import from_spec
 from . import loops as L
 
-COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1"}
+COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1",
+          "tdc_robust": "C4"}
 LABELS = {"passive": "passive", "lqr_ideal": "LQR, ideal force", "tdc": "TDC (fixed-point core)",
-          "open_loop": "open loop / TDC OFF (core)", "pi": "PI + feed-forward"}
+          "open_loop": "open loop / TDC OFF (core)", "pi": "PI + feed-forward",
+          "tdc_robust": "TDC, B_hat for the whole box (core)"}
+SUBSETS = {"all": "TDC (nominal design), whole box",
+           "inside_declared_range": "TDC (nominal design), cases inside its declared range",
+           "robust_all": "TDC with B_hat sized for the whole box, whole box"}
+
+
+def _sweep_loops(sw):
+    return [lp for lp in L.LOOPS + (L.ROBUST,) if lp in sw["stats"]]
 
 
 def _plt():
@@ -181,7 +190,8 @@ def _fig_sweep(out, results, sets):
     for j, pset in enumerate(sets):
         sw = results["sets"][pset]["sweep"]
         data, labels = [], []
-        for loop in L.LOOPS:
+        lps = _sweep_loops(sw)
+        for loop in lps:
             e = [c["loops"][loop]["rms_force_error"] for c in sw["cases"]]
             e = [x if x is not None else np.nan for x in e]
             data.append(e)
@@ -189,7 +199,7 @@ def _fig_sweep(out, results, sets):
             labels.append(f"{loop}\n({nu} unstable)")
         a = ax[0, j]
         a.boxplot([np.asarray(d)[np.isfinite(d)] for d in data], labels=labels, whis=(5, 95))
-        for i, loop in enumerate(L.LOOPS):
+        for i, loop in enumerate(lps):
             a.plot([i + 1], [sw["nominal"]["loops"][loop]["rms_force_error"]], "r*", ms=10,
                    label="nominal" if i == 0 else None)
             st = sw["stats"][loop]["all"]
@@ -266,7 +276,7 @@ def _fig_roads(out, results, sets):
 def summary(results):
     lines = [f"evaluation ({results['form']} form), {results['runtime_s']:.0f} s"]
     for pset, t in results["targets"].items():
-        for subset in ("all", "inside_declared_range"):
+        for subset in SUBSETS:
             d = t[subset]
             lines.append(
                 f"  [{pset}/{subset}, n={d['n']}] TDC p95 {_fmt(d['tdc_p95'])} N (nominal "
@@ -299,9 +309,9 @@ def markdown(results):
            "| set | cases | TDC nominal N | TDC p95 N | p95/nominal | OL p95 N | PI p95 N | p95 <= 2x nom | "
            "p95 <= OL/2 | p95 < PI | TDC unstable |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():
-        for subset in ("all", "inside_declared_range"):
+        for subset in SUBSETS:
             d = t[subset]
-            md.append(f"| {pset} ({subset.replace('_', ' ')}) | {d['n']} | {_fmt(d['tdc_nominal'])} | "
+            md.append(f"| {pset}: {SUBSETS[subset]} | {d['n']} | {_fmt(d['tdc_nominal'])} | "
                       f"{_fmt(d['tdc_p95'])} | {_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} | "
                       f"{_fmt(d['open_loop_p95'])} | {_fmt(d['pi_p95'])} | {_fmt(d['p95_le_2x_nominal'])} | "
                       f"{_fmt(d['p95_le_half_open_loop'])} | {_fmt(d['p95_lt_pi'])} | {d['tdc_unstable_cases']} |")
@@ -325,6 +335,12 @@ def _set_section(pset, r):
               f"{r['controller']['tdc_gain_V_per_N']:.5g} V/N, declared gamma_max = "
               f"{r['controller']['gamma_max_N_per_V']:.4g} N/V, nominal kappa (design model) = "
               f"{d['kappa_nom']:.3f}, F_lim = {r['controller']['force_limit_N']:.0f} N.")
+    rv = r.get("robust_variant")
+    if rv:
+        md += ["", f"Robust variant `{rv['variant']}` (same procedure, B_hat x{rv['b_hat_factor']:.2f} so that "
+                   f"the condition covers the box corner {rv['box_corner']}, gamma_eff there "
+                   f"{rv['box_gamma_eff_N_per_V']:.4g} N/V): g = {rv['g_V_per_N']:.4g} V/N, kappa on the "
+                   f"nominal plant {rv['nominal_kappa_true_plant']:.3f}."]
     pt = r["pi_tuning"]
     md += ["", f"PI tuning (nominal plant, {pt['road']}): Kp = {pt['kp_V_per_N']:.4g} V/N, "
                f"Ki = {pt['ki_V_per_Ns']:.4g} V/(N s) (loop gains kp = {pt['kp_loop']:.3f}, "
@@ -342,7 +358,7 @@ def _set_section(pset, r):
     md += ["", f"### Uncertainty sweep ({len(sw['cases'])} cases, {sw['road']})", "",
            "| loop | subset | n | nominal N | p5 | p50 | p95 N | p95/nominal | unstable | accel p50/p95 | "
            "tyre mm p50/p95 | sat % p50/p95 |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for loop in L.LOOPS:
+    for loop in _sweep_loops(sw):
         for subset in ("all", "inside_declared_range", "predicted_stable"):
             s = sw["stats"][loop][subset]
             md.append(f"| {loop} | {subset.replace('_', ' ')} | {s['n']} | {_fmt(s['nominal'])} | {_fmt(s['p5'])} | "

@@ -33,6 +33,7 @@ SWEEP_ROAD = "iso8608:C:20:{dur:g}:3"
 NOMINAL_ROAD = "iso8608:C:20:{dur:g}:1"
 EVENT_ROADS = {"bump": "bump:0.05:2:10:{dur:g}:0.5", "pothole": "pothole:0.04:0.5:10:{dur:g}:0.5"}
 ALL_LOOPS = ("passive", "lqr_ideal") + loops.LOOPS
+SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST,)
 TRACK_KEYS = ("rms_force_error", "rms_force_error_rel", "rms_force_error_unclipped",
               "rms_force_error_undelayed", "rms_force_ref_clipped", "saturation_share",
               "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage")
@@ -108,11 +109,11 @@ def _case_job(args):
     gam, phi = U.plant_gain(pt.actuator)
     out["gamma_eff_N_per_V"] = gam / (1.0 + phi)
     out["inside_declared_range"] = bool(gam / (1.0 + phi) <= cfg["gamma_max_N_per_V"])
-    for loop in loops.LOOPS:
+    for loop in SWEEP_LOOPS:
         res = loops.drive(pt, road, loop, cfg, variant=pset, pi_gains=pi_gains,
                           sensor_seed=case["sensor_seed"], extra_delay=d)
         m = loops.run_metrics(pt, res)
-        if loop in ("tdc", "pi"):
+        if loop in ("tdc", "pi", loops.ROBUST):
             pr = loops.probe(pt, loop, cfg, variant=pset, pi_gains=pi_gains, extra_delay=d,
                              duration=probe_s, sensor_seed=case["sensor_seed"])
             m["probe"] = pr
@@ -157,10 +158,11 @@ def pi_tuning(pset, opts, quiet):
 
 def nominal(pset, opts, pi_gains, jobs, quiet):
     spec = NOMINAL_ROAD.format(dur=opts["nominal_s"])
-    prog = Progress(f"[{pset}] nominal drives {spec}", len(ALL_LOOPS), quiet)
-    items = [(pset, spec, loop, pi_gains, True) for loop in ALL_LOOPS]
+    lps = ALL_LOOPS + (loops.ROBUST,)
+    prog = Progress(f"[{pset}] nominal drives {spec}", len(lps), quiet)
+    items = [(pset, spec, loop, pi_gains, True) for loop in lps]
     out, traces = {}, {}
-    for loop, (m, res) in zip(ALL_LOOPS, _map(_drive_job, jobs, items, prog)):
+    for loop, (m, res) in zip(lps, _map(_drive_job, jobs, items, prog)):
         out[loop] = m
         traces[loop] = res
     return dict(road=spec, runs=out), traces
@@ -168,7 +170,7 @@ def nominal(pset, opts, pi_gains, jobs, quiet):
 
 def sweep(pset, opts, pi_gains, jobs, quiet, cases=None):
     cases = cases if cases is not None else U.sample_cases(opts["cases"])
-    prog = Progress(f"[{pset}] uncertainty sweep ({len(cases)} cases x {len(loops.LOOPS)} loops)",
+    prog = Progress(f"[{pset}] uncertainty sweep ({len(cases)} cases x {len(SWEEP_LOOPS)} loops)",
                     len(cases), quiet)
     items = [(pset, c, pi_gains, opts["sweep_s"], opts["probe_s"]) for c in cases]
     results = list(_map(_case_job, jobs, items, prog))
@@ -185,7 +187,7 @@ def _pct(v, q):
 
 def sweep_stats(nom, results):
     st = {}
-    for loop in loops.LOOPS:
+    for loop in SWEEP_LOOPS:
         for subset in ("all", "inside_declared_range", "predicted_stable"):
             if subset == "all":
                 rs = results
@@ -299,10 +301,12 @@ def targets(results):
     t = {}
     for pset, r in results["sets"].items():
         st = r["sweep"]["stats"]
-        tdc, ol, pi = st["tdc"], st["open_loop"], st["pi"]
+        ol, pi = st["open_loop"], st["pi"]
+        tdc = st["tdc"]
         d = {}
-        for subset in ("all", "inside_declared_range"):
-            a, o, q = tdc[subset], ol[subset], pi[subset]
+        for subset in ("all", "inside_declared_range", "robust_all"):
+            a = st[loops.ROBUST]["all"] if subset == "robust_all" else tdc[subset]
+            o, q = (ol["all"], pi["all"]) if subset == "robust_all" else (ol[subset], pi[subset])
             p95 = a["p95"]
             fin = p95 is not None and math.isfinite(p95)
             d[subset] = dict(
@@ -341,8 +345,12 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     from .. import fxcore
+    from . import variants
+    robust_info = {}
     for pset in opts["sets"]:
         fxcore.build(pset)          # before any worker starts
+        name, _, robust_info[pset] = variants.robust(pset)
+        fxcore.build(name)
     log(f"evaluation ({'CI short form' if a.ci else 'full form'}): sets {', '.join(opts['sets'])}, "
         f"{opts['cases']} cases each, jobs={a.jobs} -> {out}", a.quiet)
     results = dict(form="ci" if a.ci else "full", options={k: (list(v) if isinstance(v, tuple) else v)
@@ -350,7 +358,8 @@ def main(argv=None):
     traces = {}
     for pset in opts["sets"]:
         p, cfg = _ctx(pset)
-        r = dict(controller={k: cfg[k] for k in design.CONFIG_KEYS}, design=cfg["design"])
+        r = dict(controller={k: cfg[k] for k in design.CONFIG_KEYS}, design=cfg["design"],
+                 robust_variant=robust_info[pset])
         r["pi_tuning"] = pi_tuning(pset, opts, a.quiet)
         pi_gains = (r["pi_tuning"]["kp_V_per_N"], r["pi_tuning"]["ki_V_per_Ns"])
         r["nominal"], traces[pset] = nominal(pset, opts, pi_gains, a.jobs, a.quiet)

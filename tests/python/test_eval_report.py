@@ -26,10 +26,10 @@ def test_shape(res):
     for pset, r in res["sets"].items():
         for key in ("pi_tuning", "nominal", "sweep", "boundary", "roads", "controller"):
             assert key in r, (pset, key)
-        assert set(r["nominal"]["runs"]) == {"passive", "lqr_ideal", *LOOPS}
+        assert set(r["nominal"]["runs"]) >= {"passive", "lqr_ideal", *LOOPS}
         assert len(r["sweep"]["cases"]) == res["options"]["cases"]
         for c in r["sweep"]["cases"]:
-            assert set(c["loops"]) == set(LOOPS)
+            assert set(c["loops"]) >= set(LOOPS)
             for m in c["loops"].values():
                 assert "rms_force_error" in m and "unstable" in m and "saturation_share" in m
         roads = r["roads"]
@@ -82,6 +82,14 @@ def test_pi_was_tuned_inside_its_margins(res):
 
 def test_targets_are_recorded(res):
     for pset, t in res["targets"].items():
-        for subset in ("all", "inside_declared_range"):
+        for subset in ("all", "inside_declared_range", "robust_all"):
             for k in ("p95_le_2x_nominal", "p95_le_half_open_loop", "p95_lt_pi"):
                 assert isinstance(t[subset][k], bool)
+
+
+def test_the_robust_variant_satisfies_the_condition_over_the_whole_box(res):
+    # its FORCE loop is inside the bound everywhere; whether the whole closed loop (LQR through a
+    # slower force loop) stays stable is measured and reported, not assumed
+    for pset, r in res["sets"].items():
+        assert r["robust_variant"]["box_margin"] < 1.0
+        assert isinstance(r["sweep"]["stats"]["tdc_robust"]["all"]["unstable"], int)

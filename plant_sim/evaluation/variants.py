@@ -1,0 +1,57 @@
+"""Controller variants compiled into their own core library (build/fxcore/<set>--<tag>/).
+
+`robust`: the same design procedure (plant_sim.design, plant_sim/tuning/controller.toml) with
+B_hat scaled up until the discrete stability condition covers the WHOLE uncertainty box of the
+sweep (its worst corner: leakage x0.1, flow gain x1.3, supply x1.2, bulk modulus x1.5, volume x0.5,
+where the effective one-period gain gamma/(1+phi) = (b/a) tanh(aT/2) is largest), instead of the
+range the nominal design declares. It shows what covering the box costs in tracking.
+"""
+from __future__ import annotations
+
+import math
+import re
+
+from .. import design
+from ..fxcore import FXCORE_DIR
+from ..params import load_params
+from . import uncertainty as U
+
+BOX_CORNER = dict(leakage_factor=0.1, flow_gain_factor=1.3, supply_factor=1.2, beta_factor=1.5,
+                  volume_factor=0.5)
+
+
+def box_gamma_eff(params):
+    pc = U.perturb(params, dict(U.NOMINAL, **BOX_CORNER))
+    gam, phi = U.plant_gain(pc.actuator)
+    return gam / (1.0 + phi)
+
+
+def robust(pset):
+    """(variant name, its float config, info). Writes build/fxcore/<set>--robust/controller.toml
+    (only when its content changes, removing the stale header and library)."""
+    p = load_params(pset)
+    cfg = design.controller_config(p)
+    geff = box_gamma_eff(p)
+    factor = max(1.0, geff / cfg["gamma_max_N_per_V"])
+    margin = cfg["design"]["bhat_margin"] * factor
+    text = design.CONTROLLER_FILE.read_text()
+    new, n = re.subn(r"^bhat_margin\s*=\s*[0-9.eE+-]+", f"bhat_margin = {margin:.6g}", text, flags=re.M)
+    if n != 1:
+        raise RuntimeError("controller.toml: could not find the bhat_margin line to scale")
+    name = f"{pset}--robust"
+    d = FXCORE_DIR / name
+    d.mkdir(parents=True, exist_ok=True)
+    path = d / "controller.toml"
+    if not path.exists() or path.read_text() != new:
+        path.write_text(new)
+        for stale in ("ctl_config.h", "libfxcore.so"):
+            (d / stale).unlink(missing_ok=True)
+    cfg_r = design.controller_config(p, controller_path=path)
+    info = dict(variant=name, box_corner=BOX_CORNER, box_gamma_eff_N_per_V=geff,
+                declared_gamma_max_N_per_V=cfg["gamma_max_N_per_V"], b_hat_factor=factor,
+                bhat_margin=margin, g_V_per_N=cfg_r["tdc_gain_V_per_N"],
+                nominal_g_V_per_N=cfg["tdc_gain_V_per_N"],
+                nominal_kappa_true_plant=U.predict(p.actuator, cfg_r["tdc_gain_V_per_N"])["kappa"],
+                box_margin=geff * cfg_r["tdc_gain_V_per_N"] * (2.0 + cfg_r["T_s"] / cfg_r["tau_e_s"]) / 2.0)
+    assert math.isfinite(info["box_margin"])
+    return name, cfg_r, info
