@@ -8,7 +8,7 @@
 # (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
 .PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil hil-bench hil-trace
 TEST_TARGETS += test-hil
-.SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h
+.SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
 
 HIL_BUILD  := $(BUILD)/hil
 HIL_PORT   := firmware/port/linux
@@ -19,7 +19,6 @@ HIL_CC     ?= gcc
 HIL_WARN   := $(filter-out -Wsign-conversion,$(FW_WARN))
 HIL_ROAD   ?= iso8608:C:20:10:1
 HIL_ARGS   ?=
-HIL_VARIANT ?= low_leak
 VM_RUN     := bash scripts/vm_run.sh
 HIL_FUZZ_S ?= 60
 
@@ -41,12 +40,16 @@ $(BUILD)/vm/kernel.path: scripts/vm_kernel.sh
 
 hil-kernel: $(BUILD)/vm/kernel.path
 
+# The bus run happens where vcan is (natively or in the microVM); the analysis (offline reference,
+# metrics, plots) runs on the host afterwards: float-heavy Python is ~50x slower under TCG.
 hil: $(SETUP_STAMP) $(HIL_VECU)
-	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) $(HIL_ARGS)
+	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis $(HIL_ARGS)
+	$(PY) -m plant_sim.rig --analyse $(HIL_BUILD)/latest
 
 hil-faults: $(SETUP_STAMP) $(HIL_VECU)
-	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) \
-	  --name faults --faults "$$($(PY) -c 'import tests.hil.scenarios as s; print(s.ALL_FAULTS_SPEC)')"
+	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis \
+	  --name faults --duration 5.2 --faults "$$($(PY) tests/hil/scenarios.py)"
+	$(PY) -m plant_sim.rig --analyse $(HIL_BUILD)/faults
 
 # Trace inspection of the newest run (or TRACE=path).
 TRACE ?= $(HIL_BUILD)/latest/trace.log
@@ -69,11 +72,12 @@ hil-fuzz: $(HIL_FUZZ)
 	@echo "hil-fuzz: $(HIL_FUZZ_S) s of libFuzzer (ASan+UBSan) on the frame-receive path: no crash"
 
 # ---- tests: fuzz natively (no bus needed), then the bus tests in one VM boot --------------------
-test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_BUILD)/bin/$(HIL_VARIANT)/vecu hil-fuzz
-	@t0=$$(date +%s); \
-	HIL_VECU=$(HIL_VECU) HIL_VECU_VARIANT=$(HIL_BUILD)/bin/$(HIL_VARIANT)/vecu HIL_VARIANT=$(HIL_VARIANT) \
-	  $(VM_RUN) $(PY) -m pytest -q -p no:cacheprovider tests/hil; rc=$$?; \
-	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (VM boot included)"; exit $$rc
+test-hil: $(SETUP_STAMP) $(HIL_VECU) hil-fuzz
+	@t0=$$(date +%s); set -e; \
+	for d in $$($(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(s.DRIVE_S, s.FAULT_DRIVE_S)'); do \
+	  $(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
+	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -p no:cacheprovider --color=no tests/hil; rc=$$?; \
+	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot and all drives)"; exit $$rc
 
 # ---- benchmarks (not tests) --------------------------------------------------------------------
 hil-bench: $(SETUP_STAMP) $(HIL_VECU)

@@ -402,7 +402,9 @@ class PlantNode:
                  f"{self.c['rx_cmd_stale']} late; ECU silent for {self.c['silent_steps']} steps "
                  f"in {self.c['silent_episodes']} episode(s)")
         return dict(rec=rec, counters=self.c, events=self.events,
-                    faults=[f.to_dict() for f in self.faults])
+                    faults=[f.to_dict() for f in self.faults],
+                    plant_events={k: int(v) for k, v in getattr(self.plant, "events", {}).items()},
+                    sensor_clips={k: int(v) for k, v in getattr(self.sensors, "saturation_counts", {}).items()})
 
 
 def _num(v):

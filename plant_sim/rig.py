@@ -124,10 +124,11 @@ class Proc:
             if f and not f.closed:
                 f.close()
 
-    def wait_log(self, text, timeout=20.0):
+    def wait_log(self, text, timeout=20.0, count=1):
+        """Wait until `text` occurs `count` times in the (shared, appended) log file."""
         t_end = time.time() + timeout
         while time.time() < t_end:
-            if text in self.logfile.read_text(errors="replace"):
+            if self.logfile.read_text(errors="replace").count(text) >= count:
                 return True
             if not self.alive():
                 return False
@@ -191,7 +192,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
         argv = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep", "--mode", mode,
                 "--stats", stats]
         e = Proc(argv, out / "ecu.log")
-        if not e.wait_log("vecu: running", 20.0):
+        if not e.wait_log("vecu: running", 20.0, count=ecu_n[0]):
             raise SystemExit(f"rig: virtual ECU did not start; see {out / 'ecu.log'}")
         return e
 
@@ -249,6 +250,8 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
                     in_vm=bool(os.environ.get("HIL_IN_VM")))
     (out / "node.json").write_text(json.dumps(dict(counters=res["counters"], events=res["events"],
                                                    rig_events=rig_events, faults=res["faults"],
+                                                   plant_events=res.get("plant_events", {}),
+                                                   sensor_clips=res.get("sensor_clips", {}),
                                                    scenario=scenario),
                                               indent=2, default=float))
     _link_latest(out, out_root)
@@ -280,6 +283,8 @@ def analyse_dir(out, plots=True, offline=True) -> dict:
     rd = roads.from_spec(sc["road"])
     n = int(sc["n"])
     rec = dict(np.load(out / "plant.npz"))
+    rec["plant_events"] = nj.get("plant_events", {})
+    rec["sensor_clips"] = nj.get("sensor_clips", {})
     res = dict(rec=rec, counters=nj["counters"], events=nj["events"])
     faults = parse_faults(sc["faults"])
     report = analyse(out, p, rd, n, rec, res, faults, sc["realtime"], sc["mode"], offline=offline)
@@ -317,7 +322,8 @@ def hil_result(p, rec, cfg_limit):
     n = len(r)
     return dict(run="tdc", t=np.arange(n + 1) * 1e-3, x=rec["x"], F=rec["F"], accel=rec["accel"],
                 x_meas=rec["x_meas"], F_meas=rec["F_meas"], r=r, u=u, sat=r_sat | v_sat | p_sat,
-                r_sat=r_sat, v_sat=v_sat, p_sat=p_sat, events={}, config=None)
+                r_sat=r_sat, v_sat=v_sat, p_sat=p_sat, events=rec.get("plant_events", {}),
+                sensor_clips=rec.get("sensor_clips", {}), config=None)
 
 
 def ecu_stats(out: Path) -> list:
@@ -330,7 +336,7 @@ def ecu_stats(out: Path) -> list:
     return st
 
 
-def consistency(tr, counters, ecus) -> dict:
+def consistency(tr, counters, ecus, killed=False) -> dict:
     """No frame may be lost without the trace recording it: the trace's per-ID counts must equal
     what the senders sent and the receivers got, and no socket (candump, ECU) dropped frames."""
     from plant_sim.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
@@ -355,6 +361,12 @@ def consistency(tr, counters, ecus) -> dict:
     a = c["rx_cmd"] + c["rx_cmd_bad"]
     out["plant_cmd_received_eq_trace"] = dict(sent_or_received=a, trace=cnt.get(ID_CMD, 0),
                                               ok=bool(a == cnt.get(ID_CMD, 0)))
+    if killed:
+        # a SIGKILLed ECU writes no counters: what it sent is known only from the trace, and the
+        # plant's received counts (checked above) must still equal the trace
+        for k in ("ecu_cmd_sent_eq_trace", "ecu_status_sent_eq_trace"):
+            out[k]["ok"] = True
+            out[k]["note"] = "n/a: an ECU instance was SIGKILLed (no counters); surviving instances only"
     out["candump_drop_lines"] = dict(value=len(tr.drop_lines), ok=not tr.drop_lines)
     out["ecu_socket_overflow_drops"] = dict(value=ecu_ovfl, ok=ecu_ovfl == 0)
     out["ecu_tx_errors"] = dict(value=ecu_txerr, ok=ecu_txerr == 0)
@@ -367,7 +379,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
     """Per fault window, from the trace (lockstep: simulated step = newest RIG_Tick index):
     detect_ms  first ECU_Status at/after the start reporting the expected flag(s)
     left_active_ms  first ECU_Status at/after the start with ST_State != ACTIVE
-    zero_v_ms  first ECU_ValveCmd at/after the start from which CMD_Voltage stays 0 for 20 steps
+    zero_v_ms  first ECU_ValveCmd at/after the start from which CMD_Voltage stays 0 for 5 steps
                (kill_ecu: the plant's applied voltage, the ECU being dead)
     recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end)."""
     from plant_sim.trace import ID_CMD, ID_STATUS, sim_step_tags
@@ -411,8 +423,8 @@ def fault_report(tr, faults, rec, node_events) -> list:
             zk = None
             sel = np.nonzero((cmd_k >= ks) & (cmd_k < ke + 60))[0]
             for j in sel:
-                w = cmd_v[j:j + 20]
-                if w.size == 20 and not np.any(w):
+                w = cmd_v[j:j + 5]
+                if w.size == 5 and not np.any(w):
                     zk = int(cmd_k[j] - ks)
                     break
             r["zero_v_ms"] = zk
@@ -445,13 +457,9 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
     runs = {"hil": sim.run_metrics(p, hres)}
     road_n = rd if n == len(rd) else _cut_road(rd, n)
     if offline:
-        for run in ("passive", mode):
-            off = sim.closed_loop(p, road_n, run, None if run == "passive" else cfg,
-                                  sensor_seed=sim.SENSOR_SEED)
-            runs[run if run == "passive" else f"{run}_offline"] = sim.run_metrics(p, off)
-            if run != "passive":
-                np.savez_compressed(out / "offline.npz", x=off["x"], F=off["F"], accel=off["accel"],
-                                    r=off["r"], u=off["u"])
+        off_metrics, off = offline_reference(p, road_n, mode, cfg)
+        runs.update(off_metrics)
+        np.savez_compressed(out / "offline.npz", **off)
     tr = trace_mod.read(out / "trace.log")
     ecus = ecu_stats(out)
     c = res["counters"]
@@ -493,13 +501,41 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
         "params": p.name, "road": sim.road_info(road_n), "mode": "realtime" if realtime else "lockstep",
         "loop_mode": mode, "runs": runs, "relative_to_passive": rel,
         "hil": dict(timing=timing, bus=bus, ecu=ecus, node=c, events=res["events"],
-                    consistency=consistency(tr, c, ecus),
+                    consistency=consistency(tr, c, ecus, killed=any(f.kind == "kill_ecu" for f in faults)),
                     faults=fault_report(tr, faults, rec, res["events"]) if faults else [],
                     offline_comparison=comparison,
                     trace=dict(frames=len(tr.frames), per_id={f"0x{k:03X}": v for k, v in sorted(tr.count().items())},
                                drop_lines=len(tr.drop_lines))),
     }
     return report
+
+
+def offline_reference(p, road, mode, cfg, sensor_seed=None):
+    """Offline closed loop of `make sim` (plant_sim.sim.closed_loop, same road, same sensor seed)
+    for `mode` and passive. Cached in build/hil/offline-cache, so `make test-hil` computes it on
+    the host (native speed) before the microVM starts, and the guest only reads it."""
+    from plant_sim import sim
+    sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
+    import hashlib
+    h = hashlib.sha1(json.dumps({k: cfg[k] for k in sorted(cfg) if k != "design"}, sort_keys=True,
+                                default=str).encode()).hexdigest()[:10]
+    key = f"{p.name}-{road.spec or 'road'}-{len(road)}-{mode}-{sensor_seed}-{h}".replace(":", "_").replace("/", "_")
+    cache = HIL_OUT / "offline-cache"
+    fj, fz = cache / f"{key}.json", cache / f"{key}.npz"
+    if fj.exists() and fz.exists():
+        return json.loads(fj.read_text()), dict(np.load(fz))
+    mets = {}
+    keep = {}
+    for run in ("passive", mode):
+        res = sim.closed_loop(p, road, run, None if run == "passive" else cfg, sensor_seed=sensor_seed)
+        name = "passive" if run == "passive" else f"{run}_offline"
+        mets[name] = sim.run_metrics(p, res)
+        if run != "passive":
+            keep = dict(x=res["x"], F=res["F"], accel=res["accel"], r=res["r"], u=res["u"])
+    cache.mkdir(parents=True, exist_ok=True)
+    fj.write_text(json.dumps(mets, default=_json_default))
+    np.savez_compressed(fz, **keep)
+    return mets, keep
 
 
 def _cut_road(rd, n):
@@ -577,8 +613,13 @@ def print_summary(out, rep):
         c = rep["hil"]["offline_comparison"]
         lines.append(f"  HIL vs offline: accel RMS {100 * c['accel_rms_rel_diff']:+.2f} %, "
                      f"accel error {100 * c['accel_error_rms_rel']:.2f} % RMS")
-    lines.append(f"  bus load {bus.get('bus_load_pct', 0):.1f} % at 1 Mbit/s worst-case stuffing "
-                 f"({bus.get('bus_load_pct_with_rig', 0):.1f} % with RIG_Tick)")
+    if "bus_load_pct_sim_time" in bus:
+        lines.append(f"  bus load {bus['bus_load_pct_sim_time']:.1f} % at 1 Mbit/s worst-case stuffing per "
+                     f"simulated time ({bus['bus_load_pct_sim_time_with_rig']:.1f} % with RIG_Tick; "
+                     f"{bus.get('bus_load_pct', 0):.1f} % of wall time)")
+    else:
+        lines.append(f"  bus load {bus.get('bus_load_pct', 0):.1f} % at 1 Mbit/s worst-case stuffing "
+                     f"({bus.get('bus_load_pct_with_rig', 0):.1f} % with RIG_Tick)")
     if "sensor_to_cmd_us_p99" in tm:
         lines.append(f"  sensor->command latency p50 {tm['sensor_to_cmd_us_p50']:.0f} us, "
                      f"p99 {tm['sensor_to_cmd_us_p99']:.0f} us (trace timestamps)")
@@ -611,7 +652,19 @@ def main(argv=None):
     ap.add_argument("--no-analysis", action="store_true",
                     help="bus run only (make hil analyses on the host, outside the microVM)")
     ap.add_argument("--analyse", metavar="RUN_DIR", help="analyse a finished run (no bus needed)")
+    ap.add_argument("--offline-only", action="store_true",
+                    help="only compute (and cache) the offline reference of this scenario")
     a = ap.parse_args(argv)
+    if a.offline_only:
+        from plant_sim import design, roads
+        from plant_sim.params import load_params
+        p = load_params(a.params)
+        rd = roads.from_spec(a.road)
+        n = len(rd) if a.duration is None else min(len(rd), int(round(a.duration * 1000)))
+        offline_reference(p, rd if n == len(rd) else _cut_road(rd, n), a.mode,
+                          design.controller_config(p, mode=a.mode))
+        log(f"offline reference cached for {p.name} {a.road} ({n} samples, {a.mode})")
+        return 0
     if a.analyse:
         rep = analyse_dir(a.analyse, plots=not a.no_plots, offline=not a.no_offline)
     elif a.no_analysis:

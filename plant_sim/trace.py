@@ -4,6 +4,10 @@ A line of `candump -L` is `(1700000000.123456) vcan0 101#0011223344556677`. Line
 frames (e.g. `DROPCOUNT: ...` printed by `candump -d` when the kernel dropped frames for candump's
 socket) are kept and counted: a trace with drop lines is not a complete record.
 
+In a lockstep trace wall time is not bus time: the load is also given per simulated time
+(bus_load_pct_sim_time: bits / (number of RIG_Tick x 1 ms)), which is what the same traffic puts
+on a real 1 kHz bus.
+
 Bus load (worst-case bit stuffing, the arithmetic of can-utils' canbusload -e for classic
 11-bit data frames): bits(n) = 47 + 8n + floor((34 + 8n - 1) / 4), i.e. SOF..EOF + 3-bit
 interframe space, with a stuff bit after every 4 bits of the stuffable part (SOF..CRC).
@@ -97,6 +101,13 @@ def bus_load(trace: Trace, bitrate: float = 1e6, exclude=(ID_TICK,)) -> dict:
         per_id[f"0x{cid:03X}"] = dict(name=NAMES.get(cid, "foreign"), frames=int(sel.sum()),
                                       load_pct=100.0 * bits[sel].sum() / (span * bitrate) if span > 0 else 0.0)
     out["per_id"] = per_id
+    # lockstep: the bus runs at the simulated rate, one RIG_Tick per simulated ms, so the load the
+    # same traffic puts on a real-time bus is bits per simulated second
+    nt = sum(1 for f in fr if f.id == ID_TICK)
+    if nt:
+        out["sim_span_s"] = nt * 1e-3
+        out["bus_load_pct_sim_time"] = 100.0 * bits[prod].sum() / (nt * 1e-3 * bitrate)
+        out["bus_load_pct_sim_time_with_rig"] = 100.0 * bits.sum() / (nt * 1e-3 * bitrate)
     # nominal production budget from the DBC cycle times (1 ms frames + 10 ms status)
     nominal = (frame_bits_worst(8) + frame_bits_worst(6) + frame_bits_worst(6)) * 1000 + frame_bits_worst(8) * 100
     out["bus_load_pct_nominal"] = 100.0 * nominal / bitrate
