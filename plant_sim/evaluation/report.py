@@ -18,6 +18,7 @@ LABELS = {"passive": "passive", "lqr_ideal": "LQR, ideal force", "tdc": "TDC (fi
           "tdc_robust": "TDC, B_hat for the whole box (core)"}
 SUBSETS = {"all": "TDC (nominal design), whole box",
            "inside_declared_range": "TDC (nominal design), cases inside its declared range",
+           "inside_declared_range_no_extra_delay": "TDC (nominal design), inside its declared range, no extra delay",
            "robust_all": "TDC with B_hat sized for the whole box, whole box"}
 
 
@@ -359,7 +360,10 @@ def _set_section(pset, r):
            "| loop | subset | n | nominal N | p5 | p50 | p95 N | p95/nominal | unstable | accel p50/p95 | "
            "tyre mm p50/p95 | sat % p50/p95 |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for loop in _sweep_loops(sw):
-        for subset in ("all", "inside_declared_range", "predicted_stable"):
+        for subset in ("all", "inside_declared_range", "inside_declared_range_no_extra_delay",
+                       "inside_declared_range_extra_delay", "predicted_stable"):
+            if subset not in sw["stats"][loop]:
+                continue
             s = sw["stats"][loop][subset]
             md.append(f"| {loop} | {subset.replace('_', ' ')} | {s['n']} | {_fmt(s['nominal'])} | {_fmt(s['p5'])} | "
                       f"{_fmt(s['p50'])} | {_fmt(s['p95'])} | {_fmt(s['p95_over_nominal'], '.2f')} | {s['unstable']} | "
@@ -369,7 +373,12 @@ def _set_section(pset, r):
     c = sw["stats"]["tdc_prediction_vs_probe"]
     md += ["", f"TDC: predicted unstable share of the box {_fmt(_pc(sw['stats']['tdc_predicted_unstable_share']), '.0f')} %; "
                f"prediction vs probe: {c['tp']} unstable/unstable, {c['tn']} stable/stable, "
-               f"{c['fp']} probe-unstable but predicted stable, {c['fn']} predicted unstable but probe-stable.", ""]
+               f"{c['fp']} probe-unstable but predicted stable, {c['fn']} predicted unstable but probe-stable.",
+               "", f"TDC instabilities inside the declared range by extra delay (0 / 1 sample): "
+                   f"{sw['stats'].get('inside_declared_range_unstable_by_delay')}; of them with the written "
+                   f"(no-extra-delay) condition satisfied: "
+                   f"{sw['stats'].get('inside_declared_range_unstable_written_condition_holds')} (the prediction "
+                   "is the delay-extended root test).", ""]
     b = r["boundary"]
     md += ["### Instability boundary of the TDC loop", "",
            f"Written condition (docs/control-law.md, phi ~ 0): gamma_eff g (2 + T/tau_e) < 2, i.e. "

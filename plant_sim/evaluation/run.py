@@ -187,14 +187,16 @@ def _pct(v, q):
 
 def sweep_stats(nom, results):
     st = {}
-    for loop in SWEEP_LOOPS:
-        for subset in ("all", "inside_declared_range", "predicted_stable"):
-            if subset == "all":
-                rs = results
-            elif subset == "inside_declared_range":
-                rs = [r for r in results if r["inside_declared_range"]]
-            else:
-                rs = [r for r in results if r["predict"]["predicted_stable"]]
+    subsets = {
+        "all": lambda r: True,
+        "inside_declared_range": lambda r: r["inside_declared_range"],
+        "inside_declared_range_no_extra_delay": lambda r: r["inside_declared_range"] and r["case"]["extra_delay"] == 0,
+        "inside_declared_range_extra_delay": lambda r: r["inside_declared_range"] and r["case"]["extra_delay"] == 1,
+        "predicted_stable": lambda r: r["predict"]["predicted_stable"],
+    }
+    for loop in sorted({lp for r in results for lp in r["loops"]}, key=lambda x: SWEEP_LOOPS.index(x)):
+        for subset, keep in subsets.items():
+            rs = [r for r in results if keep(r)]
             e = [r["loops"][loop]["rms_force_error"] for r in rs]
             d = dict(n=len(rs), nominal=nom["loops"][loop]["rms_force_error"])
             for q in (5, 50, 95):
@@ -208,6 +210,12 @@ def sweep_stats(nom, results):
                 d[f"{key}_p95"] = _pct(vals, 95)
             st.setdefault(loop, {})[subset] = d
     # prediction vs probe (TDC)
+    st["inside_declared_range_unstable_by_delay"] = {
+        str(d): int(sum(bool(r["loops"]["tdc"].get("unstable")) for r in results
+                        if r["inside_declared_range"] and r["case"]["extra_delay"] == d)) for d in (0, 1)}
+    st["inside_declared_range_unstable_written_condition_holds"] = int(sum(
+        bool(r["loops"]["tdc"].get("unstable")) and r["predict_no_delay"]["predicted_stable"]
+        for r in results if r["inside_declared_range"]))
     conf = dict(tp=0, tn=0, fp=0, fn=0)
     for r in results:
         pu = not r["predict"]["predicted_stable"]
@@ -304,7 +312,7 @@ def targets(results):
         ol, pi = st["open_loop"], st["pi"]
         tdc = st["tdc"]
         d = {}
-        for subset in ("all", "inside_declared_range", "robust_all"):
+        for subset in ("all", "inside_declared_range", "inside_declared_range_no_extra_delay", "robust_all"):
             a = st[loops.ROBUST]["all"] if subset == "robust_all" else tdc[subset]
             o, q = (ol["all"], pi["all"]) if subset == "robust_all" else (ol[subset], pi[subset])
             p95 = a["p95"]
@@ -335,7 +343,11 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--rerender", action="store_true",
+                    help="recompute statistics, targets and report.md from OUT/results.json (no drives)")
     a = ap.parse_args(argv)
+    if a.rerender:
+        return rerender(Path(a.out))
     opts = dict(CI if a.ci else FULL)
     if a.sets:
         opts["sets"] = tuple(s for s in a.sets.split(",") if s)
@@ -381,6 +393,18 @@ def main(argv=None):
     (out / "report.md").write_text(report.markdown(results))
     log(f"report: {out / 'report.md'}  results: {out / 'results.json'}  "
         f"({results['runtime_s']:.0f} s)", a.quiet)
+    print(report.summary(results))
+    return 0
+
+
+def rerender(out):
+    from . import report
+    results = json.loads((out / "results.json").read_text())
+    for r in results["sets"].values():
+        r["sweep"]["stats"] = sweep_stats(r["sweep"]["nominal"], r["sweep"]["cases"])
+    results["targets"] = targets(results)
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n")
+    (out / "report.md").write_text(report.markdown(results))
     print(report.summary(results))
     return 0
 

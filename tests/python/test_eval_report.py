@@ -48,11 +48,12 @@ def test_nominal_loops_are_stable_and_the_ideal_lqr_improves_comfort(res):
         assert runs["lqr_ideal"]["rms_wk_accel"] < runs["passive"]["rms_wk_accel"]
 
 
-def test_no_tdc_instability_inside_the_declared_range(res):
+def test_no_tdc_instability_inside_the_declared_range_and_every_one_predicted(res):
     for pset, r in res["sets"].items():
         st = r["sweep"]["stats"]
-        assert st["tdc"]["inside_declared_range"]["unstable"] == 0, pset
-        # and nothing the written condition calls stable went unstable on the real core
+        # the written condition's own scope: declared gamma range, no extra delay
+        assert st["tdc"]["inside_declared_range_no_extra_delay"]["unstable"] == 0, pset
+        # nothing the (delay-extended) root test calls stable went unstable on the real core
         assert st["tdc_prediction_vs_probe"]["fp"] == 0, pset
 
 
@@ -68,7 +69,8 @@ def test_tdc_beats_the_open_loop_where_the_actuator_has_authority(res):
     if "low_leak" not in res["sets"]:
         pytest.skip("low_leak not evaluated")
     st = res["sets"]["low_leak"]["sweep"]["stats"]
-    assert st["tdc"]["inside_declared_range"]["p95"] < st["open_loop"]["inside_declared_range"]["p95"]
+    sub = "inside_declared_range_no_extra_delay"
+    assert st["tdc"][sub]["p95"] < 0.5 * st["open_loop"][sub]["p95"]
     nom = res["sets"]["low_leak"]["nominal"]["runs"]
     assert nom["tdc"]["rms_force_error"] < nom["open_loop"]["rms_force_error"]
 
@@ -82,7 +84,7 @@ def test_pi_was_tuned_inside_its_margins(res):
 
 def test_targets_are_recorded(res):
     for pset, t in res["targets"].items():
-        for subset in ("all", "inside_declared_range", "robust_all"):
+        for subset in ("all", "inside_declared_range", "inside_declared_range_no_extra_delay", "robust_all"):
             for k in ("p95_le_2x_nominal", "p95_le_half_open_loop", "p95_lt_pi"):
                 assert isinstance(t[subset][k], bool)
 
