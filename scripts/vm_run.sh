@@ -12,7 +12,7 @@
 #   files; only build/ is writable. Exit status of CMD is propagated.
 #
 # Environment: HIL_IFACE (vcan0), HIL_FORCE_VM=1 (use the VM even if the host has vcan),
-#   HIL_NO_VM=1 (fail instead of booting a VM), VM_CPUS (2), VM_MEM (1024M), VM_TIMEOUT (s, 3600),
+#   HIL_NO_VM=1 (fail instead of booting a VM), VM_CPUS (1), VM_MEM (1024M), VM_TIMEOUT (s, 3600),
 #   VM_PASS_ENV (extra variable names to pass into the guest; HIL_*, PYTEST_*, PATH always pass).
 set -uo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -84,11 +84,11 @@ trap 'rm -rf "$rundir"' EXIT
 cmd="bash $ROOT/scripts/vm_guest.sh $rundir $moddir bash $rundir/cmd"
 console="$ROOT/build/vm/console.log"
 t0=$(date +%s.%N)
-say "booting $(basename "$vmlinuz") (cpus ${VM_CPUS:-2}, mem ${VM_MEM:-1024M}); boot takes ~15-30 s"
+say "booting $(basename "$vmlinuz") (cpus ${VM_CPUS:-1}, mem ${VM_MEM:-1024M}); boot takes ~15-30 s"
 PATH="$ROOT/.venv/bin:$PATH" timeout --foreground -k 10 "${VM_TIMEOUT:-3600}" \
-  "$VNG" --run "$vmlinuz" --disable-kvm --cpus "${VM_CPUS:-2}" --memory "${VM_MEM:-1024M}" \
+  "$VNG" --run "$vmlinuz" --disable-kvm --cpus "${VM_CPUS:-1}" --memory "${VM_MEM:-1024M}" \
   --rwdir "$ROOT/build" --force-9p --verbose --append "loglevel=1 ${VM_APPEND:-mitigations=off}" --exec "$cmd" </dev/null 2>&1 \
-  | tr -d '\r' | tee "$console" | grep --line-buffered -v -E \
+  | sed -u 's/\r$//' | tee "$console" | grep --line-buffered -v -E \
     '^\[ *[0-9]+\.[0-9]+\] |^virtme|KASLR using|^Probing EDD|^$' ; :
 grep -E '^\[ *[0-9]+\.[0-9]+\] .*(Kernel panic|Oops|BUG:|Out of memory)' "$console" >&2 || true
 t1=$(date +%s.%N)
