@@ -305,7 +305,9 @@ def markdown(results):
           f"(`python -m plant_sim.evaluation`) in {results['runtime_s']:.0f} s. Definitions and method: "
           "docs/evaluation.md. All force loops get the same LQR reference of the nominal design; TDC "
           "and open loop are the fixed-point firmware core (plant_sim.fxcore), PI is plant_sim.pi_loop.",
-          "", f"Options: {o}", ""]
+          "", f"Options: {o}", "",
+          f"Code: git {results.get('git', {}).get('head')}; uncommitted files it used: "
+          f"{results.get('git', {}).get('modified') or 'none'}", ""]
     md += ["## Targets (issue 6)", "",
            "| set | cases | TDC nominal N | TDC p95 N | p95/nominal | OL p95 N | PI p95 N | p95 <= 2x nom | "
            "p95 <= OL/2 | p95 < PI | TDC unstable |", "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -381,7 +383,8 @@ def _set_section(pset, r):
                    "is the delay-extended root test).", ""]
     b = r["boundary"]
     md += ["### Instability boundary of the TDC loop", "",
-           f"Written condition (docs/control-law.md, phi ~ 0): gamma_eff g (2 + T/tau_e) < 2, i.e. "
+           f"Written condition (docs/control-law.md, phi_hat = {b.get('phi_hat', 1.0):.3g}): "
+           f"gamma_eff g (2 phi_hat + T/tau_e) < 2, i.e. "
            f"gamma_eff < {b['gamma_eff_critical_N_per_V']:.4g} N/V with the compiled g; the design declares "
            f"gamma_max = {b['declared_gamma_max_N_per_V']:.4g} N/V.", "",
            "| swept plant parameter | extra delay | formula factor | measured factor (core) | diff | "
@@ -392,7 +395,8 @@ def _set_section(pset, r):
         md.append(f"| {v.get('parameter', k)} | {v.get('delay', '-')} | {_fmt(v.get('formula'), '.4g')} | "
                   f"{_fmt(v.get('measured'), '.4g')} | {_fmt(_pc(v.get('rel_diff')), '+.1f')} % | "
                   f"{_fmt(v.get('kappa_critical'), '.3f')} | {_fmt(v.get('kappa_critical_theory'), '.3f')} |"
-                  + (f" {v['note']}" if v.get("note") else ""))
+                  + (f" {v['note']}" if v.get("note") else "")
+                  + (f" nominal plant: {v['nominal_plant']}" if v.get("nominal_plant", "stable") != "stable" else ""))
     md += ["", "### Roads and speeds (nominal plant)", "",
            "| road | loop | RMS accel | a_w (Wk) | RMS tyre mm | max accel | max tyre mm | max travel mm | "
            "RMS F err N | sat % |", "|---|---|---|---|---|---|---|---|---|---|"]

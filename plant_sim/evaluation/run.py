@@ -102,10 +102,8 @@ def _case_job(args):
     pt = U.perturb(p, case)
     road = from_spec(SWEEP_ROAD.format(dur=sweep_s))
     d = case["extra_delay"]
-    out = dict(case=case, predict=U.predict(pt.actuator, cfg["tdc_gain_V_per_N"],
-                                            cfg["T_s"] / cfg["tau_e_s"], d),
-               predict_no_delay=U.predict(pt.actuator, cfg["tdc_gain_V_per_N"],
-                                          cfg["T_s"] / cfg["tau_e_s"], 0), loops={})
+    out = dict(case=case, predict=U.predict_cfg(pt.actuator, cfg, d),
+               predict_no_delay=U.predict_cfg(pt.actuator, cfg, 0), loops={})
     gam, phi = U.plant_gain(pt.actuator)
     out["gamma_eff_N_per_V"] = gam / (1.0 + phi)
     out["inside_declared_range"] = bool(gam / (1.0 + phi) <= cfg["gamma_max_N_per_V"])
@@ -232,24 +230,35 @@ def boundary(pset, opts, quiet):
     gain: bisection on the flow-gain factor (valve kv x f, everything else nominal), and on the
     leakage factor, with 0 and 1 extra sample of delay; beside it the formula's boundary."""
     p, cfg = _ctx(pset)
-    g, te = cfg["tdc_gain_V_per_N"], cfg["T_s"] / cfg["tau_e_s"]
+    g, te, ph = U.law(cfg)
     out = {}
     sweeps = [("flow_gain_factor", 0), ("flow_gain_factor", 1), ("leakage_factor", 0)]
     prog = Progress(f"[{pset}] instability boundary (bisection, {opts['boundary_iters']} steps each)",
                     len(sweeps) * opts["boundary_iters"], quiet)
     for key, d in sweeps:
         def pred_rho(f):
-            return U.predict(U.perturb(p, dict(U.NOMINAL, **{key: f})).actuator, g, te, d)["spectral_radius"]
-        # formula: the factor where the predicted spectral radius crosses 1 (bisection, log scale)
-        if key == "flow_gain_factor":
-            lo, hi = 1.0, 20.0
+            return U.predict_cfg(U.perturb(p, dict(U.NOMINAL, **{key: f})).actuator, cfg, d)["spectral_radius"]
+        # formula: the factor where the predicted spectral radius crosses 1. Instability lies at
+        # high flow gain / low leakage: walk from the nominal plant (factor 1) in 5 % steps towards
+        # the unstable side (or, if the nominal plant is already beyond the bound, towards the
+        # stable side) until the prediction changes, then bisect. (At vanishing plant gain the
+        # roots approach the integrator's z = 1, so the walk never starts from there.)
+        up = 1.05 if key == "flow_gain_factor" else 1 / 1.05
+        f0 = 1.0
+        st0 = pred_rho(f0) < 1.0
+        step_ = up if st0 else 1.0 / up
+        f1 = f0
+        for _ in range(200):
+            f1 = f0 * step_
+            if (pred_rho(f1) < 1.0) != st0:
+                break
+            f0 = f1
         else:
-            lo, hi = 1.0, 1e-4     # leakage: smaller is less stable
-        a, b = lo, hi
-        if pred_rho(b) < 1.0:
-            out[f"{key}_d{d}"] = dict(formula=None, measured=None, note="stable over the whole range")
+            out[f"{key}_d{d}"] = dict(formula=None, measured=None, delay=d, parameter=key,
+                                      note="no crossing of the bound within x/ 17000 of nominal")
             prog.tick(opts["boundary_iters"])
             continue
+        a, b = (f0, f1) if st0 else (f1, f0)      # a: predicted stable, b: predicted unstable
         for _ in range(50):
             m = math.sqrt(a * b)
             if pred_rho(m) < 1.0:
@@ -257,11 +266,12 @@ def boundary(pset, opts, quiet):
             else:
                 b = m
         f_formula = math.sqrt(a * b)
+        nominal_side = "stable" if pred_rho(1.0) < 1.0 else "UNSTABLE (nominal plant already beyond the bound)"
         # measured: bisection with the probe on the real core, bracket around the formula's value
         a, b = f_formula / 1.5 if key == "flow_gain_factor" else f_formula * 1.5, \
             f_formula * 1.5 if key == "flow_gain_factor" else f_formula / 1.5
         if not (not _probe_unstable(p, cfg, key, a, d, pset) and _probe_unstable(p, cfg, key, b, d, pset)):
-            out[f"{key}_d{d}"] = dict(formula=f_formula, measured=None,
+            out[f"{key}_d{d}"] = dict(formula=f_formula, measured=None, delay=d, parameter=key,
                                       note="probe did not bracket the boundary within x1.5 of the formula")
             prog.tick(opts["boundary_iters"])
             continue
@@ -279,11 +289,12 @@ def boundary(pset, opts, quiet):
             formula=f_formula, measured=f_meas, measured_bracket=[a, b],
             rel_diff=f_meas / f_formula - 1.0, delay=d, parameter=key,
             gamma_at_formula_N_per_V=gam, phi_at_formula=phi, kappa_critical=gam * g,
-            kappa_critical_theory=U.kappa_critical(phi, te, d),
-            nominal_kappa=U.predict(p.actuator, g, te, d)["kappa"])
+            kappa_critical_theory=U.kappa_critical(phi, te, d, ph), nominal_plant=nominal_side,
+            nominal_kappa=U.predict_cfg(p.actuator, cfg, d)["kappa"])
     out["declared_gamma_max_N_per_V"] = cfg["gamma_max_N_per_V"]
     out["g_V_per_N"] = g
-    out["gamma_eff_critical_N_per_V"] = 2.0 / (g * (2.0 + te))
+    out["phi_hat"] = ph
+    out["gamma_eff_critical_N_per_V"] = 2.0 / (g * (2.0 * ph + te))
     return out
 
 
@@ -365,7 +376,7 @@ def main(argv=None):
         fxcore.build(name)
     log(f"evaluation ({'CI short form' if a.ci else 'full form'}): sets {', '.join(opts['sets'])}, "
         f"{opts['cases']} cases each, jobs={a.jobs} -> {out}", a.quiet)
-    results = dict(form="ci" if a.ci else "full", options={k: (list(v) if isinstance(v, tuple) else v)
+    results = dict(git=_git_state(), form="ci" if a.ci else "full", options={k: (list(v) if isinstance(v, tuple) else v)
                                                            for k, v in opts.items()}, sets={})
     traces = {}
     for pset in opts["sets"]:
@@ -395,6 +406,20 @@ def main(argv=None):
         f"({results['runtime_s']:.0f} s)", a.quiet)
     print(report.summary(results))
     return 0
+
+
+def _git_state():
+    """HEAD and the uncommitted files the evaluation depends on (so a report says what it ran)."""
+    import subprocess
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
+                              text=True, timeout=10).stdout.strip()
+        st = subprocess.run(["git", "status", "--porcelain", "--", "firmware/core", "plant_sim", "dbc"],
+                            cwd=root, capture_output=True, text=True, timeout=10).stdout.splitlines()
+    except (OSError, subprocess.SubprocessError):
+        return dict(head=None, modified=None)
+    return dict(head=head, modified=[ln[3:] for ln in st if not ln[3:].startswith("plant_sim/evaluation")])
 
 
 def rerender(out):

@@ -14,10 +14,13 @@ Sweep box (issue 6), sampled independently per case from numpy default_rng(seed)
     extra delay           0 or 1 sample (probability 1/2): the valve gets the command one period late
 The controller is NOT redesigned: it stays the nominal set's (compiled into the core).
 
-Stability prediction (docs/control-law.md): the TDC loop's error recursion with the one-period
-plant F(k+1) = phi F(k) + gamma u(k - d) and kappa = gamma g is the root set of
-    (z - phi)(z - 1) z^d + kappa ((1 + T/tau_e) z - 1) = 0,
-which for d = 0 is the written condition (Jury: 0 < kappa < 2(1+phi)/(2+T/tau_e), |phi-kappa|<1).
+Stability prediction (docs/control-law.md): the TDC law u(k) = u_a(k-1) + g(-phi_hat (F(k)-F(k-1))
++ dxm + (T/tau_e) e + ...) on the one-period plant F(k+1) = phi F(k) + gamma u(k - d), kappa = gamma g,
+regulates with the root set of
+    (z - phi)(z - 1) z^d + kappa ((phi_hat + T/tau_e) z - phi_hat) = 0,
+which for d = 0 is the written condition (Jury: 0 < kappa < 2(1+phi)/(2 phi_hat + T/tau_e),
+|phi - kappa phi_hat| < 1). phi_hat = 1 is the paper's (integrating-actuator) law; the design's
+controller_config carries phi_hat when it has one (else 1).
 gamma, phi of the TRUE plant at valve null, where the orifice has no flow-pressure slope
 (kc_eff = 0, the worst case the design also takes): a = 4 beta L / V, b = 4 beta Ap kv sqrt(Ps) ksv ka / V.
 """
@@ -91,35 +94,47 @@ def plant_gain(act, T=1e-3, kc_eff=0.0):
     return b * (1.0 - phi) / a, phi
 
 
-def tdc_roots(kappa, phi, t_over_tau_e=1.0, delay=0):
-    """Roots of (z - phi)(z - 1) z^d + kappa((1 + T/tau_e) z - 1)."""
+def tdc_roots(kappa, phi, t_over_tau_e=1.0, delay=0, phi_hat=1.0):
+    """Roots of (z - phi)(z - 1) z^d + kappa((phi_hat + T/tau_e) z - phi_hat)."""
     p = np.polymul(np.polymul([1.0, -phi], [1.0, -1.0]), [1.0] + [0.0] * delay)
     q = np.zeros(len(p))
-    q[-2:] = [kappa * (1.0 + t_over_tau_e), -kappa]
+    q[-2:] = [kappa * (phi_hat + t_over_tau_e), -kappa * phi_hat]
     return np.roots(p + q)
 
 
-def written_condition(kappa, phi, t_over_tau_e=1.0):
+def written_condition(kappa, phi, t_over_tau_e=1.0, phi_hat=1.0):
     """docs/control-law.md's Jury condition (no extra delay)."""
-    return (0.0 < kappa < 2.0 * (1.0 + phi) / (2.0 + t_over_tau_e)) and abs(phi - kappa) < 1.0
+    return ((0.0 < kappa < 2.0 * (1.0 + phi) / (2.0 * phi_hat + t_over_tau_e))
+            and abs(phi - kappa * phi_hat) < 1.0)
 
 
-def predict(act, g_V_per_N, t_over_tau_e=1.0, delay=0, T=1e-3):
+def predict(act, g_V_per_N, t_over_tau_e=1.0, delay=0, T=1e-3, phi_hat=1.0):
     gamma, phi = plant_gain(act, T)
     kappa = gamma * g_V_per_N
-    rho = float(np.max(np.abs(tdc_roots(kappa, phi, t_over_tau_e, delay))))
+    rho = float(np.max(np.abs(tdc_roots(kappa, phi, t_over_tau_e, delay, phi_hat))))
     return dict(gamma_N_per_V=gamma, phi=phi, kappa=kappa, spectral_radius=rho,
-                predicted_stable=rho < 1.0,
-                written_condition=written_condition(kappa, phi, t_over_tau_e),
-                margin=kappa * (2.0 + t_over_tau_e) / (2.0 * (1.0 + phi)))
+                predicted_stable=rho < 1.0, phi_hat=phi_hat,
+                written_condition=written_condition(kappa, phi, t_over_tau_e, phi_hat),
+                margin=kappa * (2.0 * phi_hat + t_over_tau_e) / (2.0 * (1.0 + phi)))
 
 
-def kappa_critical(phi, t_over_tau_e=1.0, delay=0):
+def law(cfg):
+    """(g, T/tau_e, phi_hat) of a controller_config (phi_hat = 1 where the law has none)."""
+    return (float(cfg["tdc_gain_V_per_N"]), float(cfg["T_s"]) / float(cfg["tau_e_s"]),
+            float(cfg.get("phi_hat", 1.0)))
+
+
+def predict_cfg(act, cfg, delay=0):
+    g, te, ph = law(cfg)
+    return predict(act, g, te, delay, float(cfg["T_s"]), ph)
+
+
+def kappa_critical(phi, t_over_tau_e=1.0, delay=0, phi_hat=1.0):
     """Smallest kappa > 0 at which the root set reaches the unit circle (bisection)."""
     lo, hi = 0.0, 4.0
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if np.max(np.abs(tdc_roots(mid, phi, t_over_tau_e, delay))) < 1.0:
+        if np.max(np.abs(tdc_roots(mid, phi, t_over_tau_e, delay, phi_hat))) < 1.0:
             lo = mid
         else:
             hi = mid

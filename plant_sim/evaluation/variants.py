@@ -51,7 +51,8 @@ def robust(pset):
                 declared_gamma_max_N_per_V=cfg["gamma_max_N_per_V"], b_hat_factor=factor,
                 bhat_margin=margin, g_V_per_N=cfg_r["tdc_gain_V_per_N"],
                 nominal_g_V_per_N=cfg["tdc_gain_V_per_N"],
-                nominal_kappa_true_plant=U.predict(p.actuator, cfg_r["tdc_gain_V_per_N"])["kappa"],
-                box_margin=geff * cfg_r["tdc_gain_V_per_N"] * (2.0 + cfg_r["T_s"] / cfg_r["tau_e_s"]) / 2.0)
+                nominal_kappa_true_plant=U.predict_cfg(p.actuator, cfg_r)["kappa"],
+                box_margin=geff * cfg_r["tdc_gain_V_per_N"]
+                * (2.0 * cfg_r.get("phi_hat", 1.0) + cfg_r["T_s"] / cfg_r["tau_e_s"]) / 2.0)
     assert math.isfinite(info["box_margin"])
     return name, cfg_r, info

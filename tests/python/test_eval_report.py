@@ -62,7 +62,8 @@ def test_measured_boundary_matches_the_condition_on_b_hat(res):
         b = r["boundary"]["flow_gain_factor_d0"]
         assert b["measured"] is not None, pset
         assert abs(b["rel_diff"]) <= 0.10, (pset, b)
-        assert b["kappa_critical"] == pytest.approx(2.0 / 3.0 * (1 + b["phi_at_formula"]), rel=1e-3)
+        ph = r["boundary"].get("phi_hat", 1.0)
+        assert b["kappa_critical"] == pytest.approx(2.0 * (1 + b["phi_at_formula"]) / (2 * ph + 1), rel=1e-3)
 
 
 def test_tdc_beats_the_open_loop_where_the_actuator_has_authority(res):

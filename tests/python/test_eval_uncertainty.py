@@ -45,3 +45,12 @@ def test_critical_gains():
 def test_nominal_seed_is_inside_the_bound():
     pr = U.predict(load_params("seed").actuator, 0.00527108, 1.0, 0)
     assert pr["predicted_stable"] and 0.3 < pr["kappa"] < 0.5
+
+
+@pytest.mark.parametrize("phi_hat", [0.0, 0.5, 1.0])
+def test_root_test_equals_the_written_condition_for_any_phi_hat(phi_hat):
+    for phi in (0.0, 0.3, 0.8):
+        for kappa in np.linspace(0.01, 3.0, 120):
+            rho = np.max(np.abs(U.tdc_roots(kappa, phi, 1.0, 0, phi_hat)))
+            if abs(rho - 1.0) > 1e-6:
+                assert (rho < 1.0) == U.written_condition(kappa, phi, 1.0, phi_hat)
