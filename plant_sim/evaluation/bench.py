@@ -80,17 +80,31 @@ def hil(timeout=1200):
     bench_json = ROOT / "build" / "hil" / "bench.json"
     before = bench_json.stat().st_mtime if bench_json.exists() else 0.0
     out, err, wall = _run(["make", "--no-print-directory", "hil-bench"], timeout)
-    if err:
-        return dict(status="failed", reason=err)
-    if not bench_json.exists() or bench_json.stat().st_mtime <= before:
-        return dict(status="failed", reason="make hil-bench did not write build/hil/bench.json")
-    j = json.loads(bench_json.read_text())
-    d = dict(status="ok", wall_s=wall, in_vm=j.get("in_vm"), **{f"lockstep_{k}": v for k, v in
-                                                                j.get("lockstep", {}).items()})
+    if err or not bench_json.exists() or bench_json.stat().st_mtime <= before:
+        # the script prints each part as JSON as soon as it is measured: keep what it did measure
+        j = _printed_json(out or err or "")
+        if "lockstep" not in j:
+            return dict(status="failed", reason=err or "make hil-bench did not write build/hil/bench.json")
+        j["note"] = f"make hil-bench failed after the lockstep part: {(err or '').splitlines()[-1:]}"
+    else:
+        j = json.loads(bench_json.read_text())
+    d = dict(status="ok", wall_s=wall, in_vm=j.get("in_vm", "HIL_IN_VM" in (out or err or "") or None),
+             note=j.get("note"), **{f"lockstep_{k}": v for k, v in j.get("lockstep", {}).items()})
     rt = j.get("realtime")
     if rt:
         d.update({f"realtime_{k}": v for k, v in rt.items()})
     return d
+
+
+def _printed_json(text):
+    """{"lockstep": {...}, "realtime": {...}} from the JSON blocks scripts/hil_bench.py prints."""
+    found = {}
+    for m in re.finditer(r'^\{\n  "(lockstep|realtime)": \{.*?^\}', text, flags=re.M | re.S):
+        try:
+            found.update(json.loads(m.group(0)))
+        except ValueError:
+            pass
+    return found
 
 
 def evaluation():
@@ -123,7 +137,7 @@ def table(res):
                      f"{s.get('reason', 'output not understood: ' + ' | '.join(raw[:2]))}")
     h = res["hil"]
     if h["status"] == "ok" and h.get("lockstep_sim_s"):
-        where = "TCG microVM" if h.get("in_vm") else "native vcan"
+        where = "TCG microVM" if (h.get("in_vm") or "TCG" in str(h.get("lockstep_target"))) else "native vcan"
         lines.append(f"{'HIL lockstep sim-time/wall-time (issue 4)':<44s} {h['lockstep_sim_s']:>20.1f} s "
                      f"{h['lockstep_wall_s']:>20.1f} s {h['lockstep_sim_s'] / h['lockstep_wall_s']:>8.2f}x  "
                      f"{where}: {h.get('lockstep_target')}")
@@ -131,6 +145,8 @@ def table(res):
             lines.append(f"{'HIL real time (issue 4)':<44s} missed deadlines {h['realtime_ecu_missed_deadlines']}, "
                          f"p99 sensor->cmd {h.get('realtime_sensor_to_cmd_us_p99')} us over "
                          f"{h.get('realtime_duration_s')} s ({where})")
+        if h.get("note"):
+            lines.append(f"{'':<44s} note: {h['note']}")
     else:
         lines.append(f"{'HIL sim-time/wall-time (issue 4)':<44s} {h['status'].upper()}: {h.get('reason', 'no lockstep figures')}")
     e = res["evaluation"]
