@@ -416,3 +416,74 @@ def _mm(v):
 
 def _pc(v):
     return None if v is None else 100.0 * v
+
+
+# ------------------------------------------------------------------------------------ docs block
+def doc_results(results):
+    """The numbers block of docs/evaluation.md (between its results markers)."""
+    g = results.get("git", {})
+    md = [f"From `make report` ({results['form']} form, {results['runtime_s']:.0f} s on this machine, 2 jobs), "
+          f"git {g.get('head')}" + (f" with uncommitted {', '.join(g['modified'])}" if g.get("modified") else "")
+          + ". Full tables: build/report/report.md.", "",
+          "### Targets", "",
+          "| set: subset | n | TDC nominal N | TDC p95 N | p95/nominal (<= 2) | open loop p95 N (TDC <= half) "
+          "| PI p95 N (TDC below) | TDC unstable |", "|---|---|---|---|---|---|---|---|"]
+    for pset, t in results["targets"].items():
+        for subset in SUBSETS:
+            d = t[subset]
+            md.append(f"| {pset}: {SUBSETS[subset]} | {d['n']} | {_fmt(d['tdc_nominal'])} | {_fmt(d['tdc_p95'])} | "
+                      f"{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} {_ok(d['p95_le_2x_nominal'])} | "
+                      f"{_fmt(d['open_loop_p95'])} {_ok(d['p95_le_half_open_loop'])} | {_fmt(d['pi_p95'])} "
+                      f"{_ok(d['p95_lt_pi'])} | {d['tdc_unstable_cases']} |")
+    md += ["", "### Nominal drive (ISO 8608 C, 20 m/s)", "",
+           "| set | loop | RMS F err N (of clipped ref) | a_w m/s^2 | RMS accel m/s^2 | RMS tyre mm | saturation % |",
+           "|---|---|---|---|---|---|---|"]
+    for pset, r in results["sets"].items():
+        for loop, m in r["nominal"]["runs"].items():
+            md.append(f"| {pset} | {LABELS[loop]} | {_fmt(m.get('rms_force_error'))} "
+                      f"({_fmt(_pc(m.get('rms_force_error_rel')), '.0f')} %) | {_fmt(m['rms_wk_accel'], '.3f')} | "
+                      f"{_fmt(m['rms_sprung_accel'], '.3f')} | {_fmt(_mm(m['rms_tire_deflection']), '.2f')} | "
+                      f"{_fmt(_pc(m.get('saturation_share')), '.0f')} |")
+    md += ["", "### Where the TDC goes unstable", "",
+           "| set | swept | extra delay | bound by the formula (x nominal) | measured on the core | diff | "
+           "kappa_crit | nominal plant |", "|---|---|---|---|---|---|---|---|"]
+    for pset, r in results["sets"].items():
+        b = r["boundary"]
+        for k, v in b.items():
+            if isinstance(v, dict):
+                md.append(f"| {pset} | {v.get('parameter', k)} | {v.get('delay', '-')} | {_fmt(v.get('formula'), '.3f')} | "
+                          f"{_fmt(v.get('measured'), '.3f')} | {_fmt(_pc(v.get('rel_diff')), '+.1f')} % | "
+                          f"{_fmt(v.get('kappa_critical'), '.3f')} | {v.get('nominal_plant') or v.get('note', '-')} |")
+    md.append("")
+    for pset, r in results["sets"].items():
+        st = r["sweep"]["stats"]
+        c = st["tdc_prediction_vs_probe"]
+        b = r["boundary"]
+        rv = r["robust_variant"]
+        md.append(f"- **{pset}**: the compiled law (g = {b['g_V_per_N']:.4g} V/N, phi_hat = {b.get('phi_hat', 1.0):.3g}) "
+                  f"is stable for gamma_eff < {b['gamma_eff_critical_N_per_V']:.4g} N/V (declared gamma_max "
+                  f"{b['declared_gamma_max_N_per_V']:.4g}); {_fmt(_pc(st['tdc_predicted_unstable_share']), '.0f')} % of "
+                  f"the sweep box is beyond it. Prediction vs the probe on the core: {c['tp']} unstable/unstable, "
+                  f"{c['tn']} stable/stable, {c['fp']} unstable but predicted stable, {c['fn']} predicted unstable "
+                  f"but stable in the probe. Inside the declared range, unstable with 0 / 1 extra sample of delay: "
+                  f"{st['inside_declared_range_unstable_by_delay']['0']} / "
+                  f"{st['inside_declared_range_unstable_by_delay']['1']}. Robust variant (B_hat x{rv['b_hat_factor']:.2f}): "
+                  f"{st['tdc_robust']['all']['unstable']} unstable cases, nominal error "
+                  f"{_fmt(st['tdc_robust']['all']['nominal'])} N vs {_fmt(st['tdc']['all']['nominal'])} N.")
+    return "\n".join(md)
+
+
+def _ok(b):
+    return "(met)" if b else "(NOT met)"
+
+
+def write_doc(results, path):
+    p = Path(path)
+    text = p.read_text()
+    a, b = "<!-- results:begin (python -m plant_sim.evaluation --rerender --doc) -->", "<!-- results:end -->"
+    block = f"{a}\n{doc_results(results)}\n{b}"
+    if a in text and b in text:
+        text = text[:text.index(a)] + block + text[text.index(b) + len(b):]
+    else:
+        text = text.replace("RESULTS_PLACEHOLDER", block)
+    p.write_text(text)

@@ -267,12 +267,20 @@ def boundary(pset, opts, quiet):
                 b = m
         f_formula = math.sqrt(a * b)
         nominal_side = "stable" if pred_rho(1.0) < 1.0 else "UNSTABLE (nominal plant already beyond the bound)"
-        # measured: bisection with the probe on the real core, bracket around the formula's value
-        a, b = f_formula / 1.5 if key == "flow_gain_factor" else f_formula * 1.5, \
-            f_formula * 1.5 if key == "flow_gain_factor" else f_formula / 1.5
-        if not (not _probe_unstable(p, cfg, key, a, d, pset) and _probe_unstable(p, cfg, key, b, d, pset)):
+        # measured: bisection with the probe on the real core, in a bracket widened from x/1.5
+        # around the formula's value until the probe is stable at one end and unstable at the other
+        sgn = 1.0 if key == "flow_gain_factor" else -1.0      # direction of instability in log f
+        a = b = None
+        for w in (1.5, 2.25, 3.4):
+            lo_f, hi_f = f_formula * w ** (-sgn), f_formula * w ** sgn
+            if not _probe_unstable(p, cfg, key, lo_f, d, pset) and _probe_unstable(p, cfg, key, hi_f, d, pset):
+                a, b = lo_f, hi_f
+                break
+        if a is None:
             out[f"{key}_d{d}"] = dict(formula=f_formula, measured=None, delay=d, parameter=key,
-                                      note="probe did not bracket the boundary within x1.5 of the formula")
+                                      nominal_plant=nominal_side,
+                                      note="the probe did not bracket a boundary within x/3.4 of the formula "
+                                           "(stable on both sides or unstable on both: another loop limits)")
             prog.tick(opts["boundary_iters"])
             continue
         for _ in range(opts["boundary_iters"]):
@@ -356,9 +364,11 @@ def main(argv=None):
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--rerender", action="store_true",
                     help="recompute statistics, targets and report.md from OUT/results.json (no drives)")
+    ap.add_argument("--doc", help="with --rerender: also rewrite the results block of this file "
+                                  "(docs/evaluation.md)")
     a = ap.parse_args(argv)
     if a.rerender:
-        return rerender(Path(a.out))
+        return rerender(Path(a.out), a.doc)
     opts = dict(CI if a.ci else FULL)
     if a.sets:
         opts["sets"] = tuple(s for s in a.sets.split(",") if s)
@@ -422,7 +432,7 @@ def _git_state():
     return dict(head=head, modified=[ln[3:] for ln in st if not ln[3:].startswith("plant_sim/evaluation")])
 
 
-def rerender(out):
+def rerender(out, doc=None):
     from . import report
     results = json.loads((out / "results.json").read_text())
     for r in results["sets"].values():
@@ -430,6 +440,8 @@ def rerender(out):
     results["targets"] = targets(results)
     (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n")
     (out / "report.md").write_text(report.markdown(results))
+    if doc:
+        report.write_doc(results, doc)
     print(report.summary(results))
     return 0
 
