@@ -8,7 +8,7 @@ Formats (see firmware/core/fxp.h and ecu.h):
   LQR gains      N per CAN count, Q(31-k_frac).k_frac, k_frac = largest in 16..30 that fits.
                  The LQR multiplies raw counts: K_count = K_SI * scale (DBC factor of x_i).
   forces         Q16.16 N           voltages  Q16.16 mV (v_max as integer mV)
-  T/tau          Q2.30 (1.0 = 2^30)
+  T/tau, phi_hat Q2.30 (1.0 = 2^30)
   vrel           counts of 1e-4 m/s (x2c - 2*x4c); cT_hat in Q16.16 N per vcount,
                  c_hat/b_hat in Q16.16 mV per vcount
   gamma_max      Q16.16 N/V         g = 1/(B_hat T) in Q16.16 mV/N
@@ -83,6 +83,7 @@ def to_fixed(config: dict) -> dict:
         "ct_n_per_vcount": _q(float(c["piston_comp_N_per_mps"]) * VREL_SCALE, Q16,
                               "piston_comp", 0, 1 << 20),
         "gamma_max_n_per_v": _q(c["gamma_max_N_per_V"], Q16, "gamma_max", 1),
+        "phi_hat": _q(c["phi_hat"], Q30, "phi_hat", 0, Q30),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
                                       Q16, "ol_piston", 0, 1 << 24),
@@ -95,9 +96,16 @@ def to_fixed(config: dict) -> dict:
 
 
 def _stability(fx) -> float:
-    """kappa_max (2 + T/tau_e) / 2 as the firmware computes it (< 1 required)."""
+    """kappa_max (2 phi_hat + T/tau_e) / 2 from the fixed-point values (< 1 required; the firmware
+    compares the same integers exactly)."""
     kappa = fx["gamma_max_n_per_v"] * fx["g_mv_per_n"] / (Q16 * Q16 * 1000.0)
-    return kappa * (2.0 + fx["t_over_tau_e"] / Q30) / 2.0
+    return kappa * (2.0 * fx["phi_hat"] / Q30 + fx["t_over_tau_e"] / Q30) / 2.0
+
+
+def stable_exact(fx) -> bool:
+    """The firmware's integer condition gamma_max*g*(2*phi_hat + T/tau_e) < 2000 * 2^62 (ecu.c)."""
+    p = fx["gamma_max_n_per_v"] * fx["g_mv_per_n"]
+    return p * (2 * fx["phi_hat"] + fx["t_over_tau_e"]) < 2000 * (1 << 62)
 
 
 def render(config: dict) -> str:
@@ -118,6 +126,7 @@ def render(config: dict) -> str:
         (".g_mv_per_n", str(fx["g_mv_per_n"]), f"g = {float(config['tdc_gain_V_per_N']):.6g} V/N"),
         (".ct_n_per_vcount", str(fx["ct_n_per_vcount"]), f"cT_hat = {float(config['piston_comp_N_per_mps']):.6g} N/(m/s)"),
         (".gamma_max_n_per_v", str(fx["gamma_max_n_per_v"]), f"{float(config['gamma_max_N_per_V']):.6g} N/V"),
+        (".phi_hat", str(fx["phi_hat"]), f"phi_hat = {float(config['phi_hat']):.6g}"),
         (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
         (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),
@@ -131,12 +140,12 @@ def render(config: dict) -> str:
  * (parameter set '{name}', mode '{config['mode']}'). Do not edit; `make` regenerates it.
  *
  * Fixed-point formats (firmware/core/ecu.h): LQR gains Q{31 - frac}.{frac} N per CAN count;
- * forces Q16.16 N; voltages Q16.16 mV; T/tau Q2.30; vrel in counts of 1e-4 m/s.
+ * forces Q16.16 N; voltages Q16.16 mV; T/tau and phi_hat Q2.30; vrel in counts of 1e-4 m/s.
  * Worst-case accumulators with these values:
  *   LQR   |sum k_i x_i| <= 4 * {kmax} * 2^15 = {acc_max} (< 2^{math.log2(acc_max):.1f}; int64 holds 2^63)
- *   TDC   |g * bracket| <= {fx['g_mv_per_n']} * 2^38 (bracket clamp) < 2^{math.log2(fx['g_mv_per_n'] * 2.0**38):.1f}
+ *   TDC   |phi_hat * dF| <= 2^30 * 2^32 = 2^62 before the shift; |g * bracket| <= {fx['g_mv_per_n']} * 2^38 (bracket clamp) < 2^{math.log2(fx['g_mv_per_n'] * 2.0**38):.1f}
  *   open  |ol_gain * r| <= {fx['ol_gain_mv_per_n']} * {fx['force_limit_n']} < 2^{math.log2(max(1, fx['ol_gain_mv_per_n']) * fx['force_limit_n']):.1f}
- * Discrete stability (docs/control-law.md): gamma_max*g*(2+T/tau_e)/2 = {_stability(fx):.4f} (< 1).
+ * Discrete stability (docs/control-law.md): gamma_max*g*(2*phi_hat+T/tau_e)/2 = {_stability(fx):.4f} (< 1).
  */
 #ifndef CTL_CONFIG_H
 #define CTL_CONFIG_H

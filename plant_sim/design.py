@@ -33,7 +33,7 @@ CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 CONFIG_KEYS = (
     "K", "force_limit_N", "v_max_V", "T_s", "tau_m_s", "tau_e_s", "tdc_gain_V_per_N",
     "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
-    "gamma_max_N_per_V", "mode",
+    "gamma_max_N_per_V", "phi_hat", "mode",
 )
 MODES = ("tdc", "open_loop")
 
@@ -175,7 +175,7 @@ def load_controller(path=CONTROLLER_FILE):
             except KeyError:
                 raise DesignError(f"{path}: missing key [{sect}].{k}") from None
     for k, v in out.items():
-        if k in ("mode", "piston_comp"):
+        if k in ("mode", "piston_comp", "phi_hat_by_set"):
             continue
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise DesignError(f"{path}: key {k} must be a number, got {v!r}")
@@ -184,7 +184,24 @@ def load_controller(path=CONTROLLER_FILE):
         raise DesignError(f"{path}: key [tdc].piston_comp must be true/false")
     if out["mode"] not in MODES:
         raise DesignError(f"{path}: mode must be one of {MODES}, got {out['mode']!r}")
+    ph = d["tdc"].get("phi_hat", {})
+    if not isinstance(ph, dict):
+        raise DesignError(f"{path}: [tdc.phi_hat] must be a table of <parameter set> = value")
+    for k, v in ph.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
+            raise DesignError(f"{path}: [tdc.phi_hat].{k} must be a number in [0, 1], got {v!r}")
+    out["phi_hat_by_set"] = {k: float(v) for k, v in ph.items()}
     return out
+
+
+def phi_hat_for(name, ctl, phi_model):
+    """The TDC's one-period pole estimate for a parameter set: controller.toml [tdc.phi_hat].<set>
+    when listed, else the design model's own pole phi = exp(-a T) (the exact one-period inverse of
+    the linearised actuator), clipped to [0, 1]."""
+    by_set = ctl.get("phi_hat_by_set", {})
+    if name in by_set:
+        return by_set[name]
+    return min(1.0, max(0.0, float(phi_model)))
 
 
 def flow_gain_factor_max(act):
@@ -201,10 +218,10 @@ def _has(obj, key):
 
 def gamma_max(act, T, rng):
     """Declared worst effective one-period plant gain over the documented range (controller.toml
-    [range]), the number the firmware's check gamma_max*g*(2+T/tau_e) < 2 uses.
+    [range]), the number the firmware's check gamma_max*g*(2*phi_hat+T/tau_e) < 2 uses.
 
-    Jury's condition for a first-order plant (phi, gamma) is gamma*g*(2+T/tau_e) < 2*(1+phi), i.e.
-    [gamma/(1+phi)]*g*(2+T/tau_e) < 2: the effective gain is gamma/(1+phi) = (b/a) tanh(aT/2)
+    Jury's condition for a first-order plant (phi, gamma) is gamma*g*(2*phi_hat+T/tau_e) < 2*(1+phi),
+    i.e. [gamma/(1+phi)]*g*(2*phi_hat+T/tau_e) < 2: the effective gain is gamma/(1+phi) = (b/a) tanh(aT/2)
     (= gamma when phi ~ 0, the fast seed actuator). It grows with b (kq, 4beta/V) and shrinks with
     a (kc, leakage), so the worst case is the corner kc = kc_factor_min*kc, 4beta/V and kq at
     their maxima. Returns (gamma_eff_max, gamma_at_corner, phi_at_corner)."""
@@ -215,9 +232,10 @@ def gamma_max(act, T, rng):
     return gam / (1.0 + phi), gam, phi
 
 
-def stability_margin(gamma, g, T, tau_e):
-    """gamma g (2 + T/tau_e) / 2: the condition of docs/control-law.md holds iff this is < 1."""
-    return gamma * g * (2.0 + T / tau_e) / 2.0
+def stability_margin(gamma, g, T, tau_e, phi_hat):
+    """gamma g (2 phi_hat + T/tau_e) / 2: the condition of docs/control-law.md holds iff this is < 1
+    (gamma = the effective gain gamma/(1+phi), i.e. gamma_max for the declared range)."""
+    return gamma * g * (2.0 * phi_hat + T / tau_e) / 2.0
 
 
 def check_config(cfg):
@@ -233,11 +251,14 @@ def check_config(cfg):
     g = cfg["tdc_gain_V_per_N"]
     if not g > 0:
         raise DesignError("tdc_gain_V_per_N must be > 0")
-    m = stability_margin(cfg["gamma_max_N_per_V"], g, T, te)
+    ph = cfg["phi_hat"]
+    if isinstance(ph, bool) or not isinstance(ph, (int, float)) or not 0.0 <= ph <= 1.0:
+        raise DesignError(f"phi_hat = {ph!r} must be in [0, 1]")
+    m = stability_margin(cfg["gamma_max_N_per_V"], g, T, te, ph)
     if not m < 1.0:
-        raise DesignError(f"TDC stability condition violated: gamma_max*g*(2+T/tau_e) = {2 * m:.4g}"
-                          f" >= 2 (gamma_max = {cfg['gamma_max_N_per_V']:.4g} N/V, "
-                          f"g = {g:.4g} V/N, T/tau_e = {T / te:.3g})")
+        raise DesignError(f"TDC stability condition violated: gamma_max*g*(2*phi_hat+T/tau_e) = "
+                          f"{2 * m:.4g} >= 2 (gamma_max = {cfg['gamma_max_N_per_V']:.4g} N/V, "
+                          f"g = {g:.4g} V/N, phi_hat = {ph:.3g}, T/tau_e = {T / te:.3g})")
     if cfg["mode"] not in MODES:
         raise DesignError(f"mode must be one of {MODES}")
     return m
@@ -256,8 +277,10 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
     lin = actuator_linear(act)
     a, b, c = lin["a"], lin["b"], lin["c"]
     gam_nom, phi_nom = one_period_gain(a, b, T)
+    name = str(getattr(p, "name", "?"))
+    phi_hat = float(override["phi_hat"]) if "phi_hat" in override else phi_hat_for(name, ctl, phi_nom)
     gmax, gam_corner, phi_corner = gamma_max(act, T, ctl)
-    b_min = gmax * (2.0 + T / tau_e) / (2.0 * T)       # B_hat bound from the condition
+    b_min = gmax * (2.0 * phi_hat + T / tau_e) / (2.0 * T)   # B_hat bound from the condition
     b_hat = ctl["bhat_margin"] * b_min
     g = 1.0 / (b_hat * T)
     # Piston-velocity compensation: the one-step-exact value is c_hat*T*B_hat/b_hat (see
@@ -278,15 +301,19 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
         "open_loop_gain_V_per_N": a / b,
         "open_loop_piston_V_per_mps": (c / b) if ctl["piston_comp"] else 0.0,
         "gamma_max_N_per_V": gmax,
+        "phi_hat": phi_hat,
         "mode": mode or ctl["mode"],
         # informational (not needed by the firmware)
-        "params": str(getattr(p, "name", "?")),
+        "params": name,
         "rho": rho,
         "design": {"a_per_s": a, "b_N_per_sV": b, "c_N_per_m": c, "phi_nom": phi_nom,
                    "gamma_nom_N_per_V": gam_nom, "B_hat_N_per_sV": b_hat, "B_min_N_per_sV": b_min,
                    "gamma_corner_N_per_V": gam_corner, "phi_corner": phi_corner,
                    "bhat_margin": ctl["bhat_margin"], "kappa_nom": gam_nom * g,
-                   "stability_margin": stability_margin(gmax, g, T, tau_e)},
+                   "phi_hat_source": ("controller.toml" if "phi_hat" not in override
+                                      and name in ctl["phi_hat_by_set"] else
+                                      "override" if "phi_hat" in override else "model"),
+                   "stability_margin": stability_margin(gmax, g, T, tau_e, phi_hat)},
     }
     check_config(cfg)
     return cfg
@@ -319,8 +346,9 @@ def explain(p, cfg):
         f"N/m  phi={d['phi_nom']:.3g}  gamma_nom={d['gamma_nom_N_per_V']:.4g} N/V",
         f"gamma_max(eff)={cfg['gamma_max_N_per_V']:.4g} N/V (corner gamma={d['gamma_corner_N_per_V']:.4g}, "
         f"phi={d['phi_corner']:.3g})  B_min={d['B_min_N_per_sV']:.4g}  "
-        f"B_hat={d['B_hat_N_per_sV']:.4g} (x{d['bhat_margin']})  kappa_nom={d['kappa_nom']:.3f}  "
-        f"condition gamma_max*g*(2+T/tau_e)/2={d['stability_margin']:.3f} (<1)",
+        f"B_hat={d['B_hat_N_per_sV']:.4g} (x{d['bhat_margin']})  kappa_nom={d['kappa_nom']:.3f}",
+        f"phi_hat={cfg['phi_hat']:.4g} ({d['phi_hat_source']})  "
+        f"condition gamma_max*g*(2*phi_hat+T/tau_e)/2={d['stability_margin']:.3f} (<1)",
         f"F_lim={cfg['force_limit_N']:.1f} N  open loop a/b={cfg['open_loop_gain_V_per_N']:.4g} V/N, "
         f"c/b={cfg['open_loop_piston_V_per_mps']:.4g} V/(m/s); TDC piston comp "
         f"{cfg['piston_comp_N_per_mps']:.4g} N/(m/s)",

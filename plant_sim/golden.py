@@ -28,6 +28,7 @@ class GoldenController:
         self.ke = self.T / float(c["tau_e_s"])          # T/tau_e
         self.g = float(c["tdc_gain_V_per_N"])
         self.cT = float(c["piston_comp_N_per_mps"])
+        self.phi_hat = float(c["phi_hat"])               # one-period pole estimate, [0, 1]
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
         self.mode = c["mode"]
@@ -35,6 +36,8 @@ class GoldenController:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
         if not (0.0 < self.km <= 1.0 and 0.0 < self.ke <= 1.0):
             raise ValueError("need 0 < T/tau_m <= 1 and 0 < T/tau_e <= 1")
+        if not 0.0 <= self.phi_hat <= 1.0:
+            raise ValueError(f"need 0 <= phi_hat <= 1, got {self.phi_hat}")
         self.reset()
 
     def reset(self):
@@ -71,7 +74,7 @@ class GoldenController:
         e = self.xm - F
         # 4. force loop
         if self.mode == "tdc":
-            u = self.u_a + self.g * (-(F - self.F_prev) + dxm + self.ke * e
+            u = self.u_a + self.g * (-self.phi_hat * (F - self.F_prev) + dxm + self.ke * e
                                      + self.cT * (vrel - self.vrel_prev))
         else:
             u = self.ol_gain * r + self.ol_piston * vrel
@@ -86,15 +89,18 @@ class GoldenController:
         return r, u_a
 
 
-def error_recursion_roots(kappa: float, phi: float, T_over_tau_e: float):
-    """Roots of z^2 - (1+phi-kappa-kappa*T/tau_e) z + (phi-kappa) (docs/control-law.md)."""
-    a1 = -(1.0 + phi - kappa - kappa * T_over_tau_e)
-    a0 = phi - kappa
+def error_recursion_roots(kappa: float, phi: float, T_over_tau_e: float, phi_hat: float = 1.0):
+    """Roots of z^2 - (1+phi-kappa*phi_hat-kappa*T/tau_e) z + (phi-kappa*phi_hat)
+    (docs/control-law.md; phi_hat = 1 is the integrating-actuator law)."""
+    a1 = -(1.0 + phi - kappa * phi_hat - kappa * T_over_tau_e)
+    a0 = phi - kappa * phi_hat
     return np.roots([1.0, a1, a0])
 
 
-def jury_stable(kappa: float, phi: float, T_over_tau_e: float) -> bool:
-    return (0.0 < kappa < 2.0 * (1.0 + phi) / (2.0 + T_over_tau_e)) and abs(phi - kappa) < 1.0
+def jury_stable(kappa: float, phi: float, T_over_tau_e: float, phi_hat: float = 1.0) -> bool:
+    """Jury's test of docs/control-law.md for the error recursion above."""
+    return ((0.0 < kappa < 2.0 * (1.0 + phi) / (2.0 * phi_hat + T_over_tau_e))
+            and abs(phi - kappa * phi_hat) < 1.0)
 
 
 def nyquist_share(sig) -> float:

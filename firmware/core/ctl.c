@@ -69,16 +69,20 @@ static fxp_acc_t ref_model_delta(const ecu_config_t *cfg, q16_16_t r_n, q16_16_t
 }
 
 /* Step 4, TDC: the bracket of u(k) = u_a(k-1) + g * (bracket), Q16.16 N.
- * Terms: -(F(k)-F(k-1)) < 2^32, dxm < 2^32, (T/tau_e) e < 2^33, cT*(dvrel) < 2^20 * 2^18. */
+ * Terms: |F(k)-F(k-1)| <= 65535 N < 2^32 (F from int16 counts), times phi_hat (Q2.30, <= 2^30 by
+ * ecu_init) < 2^62 before the rounding shift (fxp_rshift_round's bound), |phi_hat*dF| <= |dF|
+ * after it; dxm < 2^32, (T/tau_e) e < 2^33, cT*(dvrel) < 2^20 * 2^18. Sum < 2^39: no overflow. */
 static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
                              fxp_acc_t dxm, q16_16_t f_n, int32_t vrel)
 {
     const fxp_acc_t e = (fxp_acc_t)s->xm_n - (fxp_acc_t)f_n;
     const fxp_acc_t e_term = fxp_rshift_round(e * (fxp_acc_t)cfg->t_over_tau_e, 30U);
     const fxp_acc_t df = (fxp_acc_t)f_n - (fxp_acc_t)s->f_prev_n;
+    /* phi_hat*(F(k)-F(k-1)), rounded to nearest Q16.16 N (ties toward +inf): error <= 2^-17 N */
+    const fxp_acc_t df_term = fxp_rshift_round(df * (fxp_acc_t)cfg->phi_hat, 30U);
     const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
     const fxp_acc_t v_term = (fxp_acc_t)cfg->ct_n_per_vcount * dv;
-    return clamp64((dxm + e_term + v_term) - df, CTL_BRACKET_LIM);
+    return clamp64((dxm + e_term + v_term) - df_term, CTL_BRACKET_LIM);
 }
 
 /* Step 4, TDC: u = u_a(k-1) + g * bracket; g <= 2^24 (Q16.16 mV/N), so |g*bracket| < 2^62. */

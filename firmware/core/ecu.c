@@ -34,6 +34,7 @@ static bool config_ranges_ok(const ecu_config_t *c)
     ok = ok && in_range(c->g_mv_per_n, 1, ECU_GAIN_MAX_Q16);
     ok = ok && in_range(c->ct_n_per_vcount, 0, ECU_CT_MAX_Q16);
     ok = ok && in_range(c->gamma_max_n_per_v, 1, INT32_MAX);
+    ok = ok && in_range(c->phi_hat, 0, FXP_Q30_ONE);
     ok = ok && in_range(c->ol_gain_mv_per_n, 0, ECU_GAIN_MAX_Q16);
     ok = ok && in_range(c->ol_piston_mv_per_vcount, 0, ECU_GAIN_MAX_Q16);
     ok = ok && (c->qual_us >= ECU_STEP_PERIOD_US) && (c->qual_us <= ECU_QUAL_MAX_US);
@@ -46,24 +47,27 @@ static bool config_ranges_ok(const ecu_config_t *c)
 }
 
 /*
- * docs/control-law.md, discrete stability with the worst case phi = 0:
- *     kappa = gamma_max * g < 2 / (2 + T/tau_e)   <=>   kappa * (2 + T/tau_e) < 2.
- * p = gamma_max [N/V, Q16.16] * g [mV/N, Q16.16] = 1000 * kappa in Q32 (< 2^31 * 2^24 = 2^55).
- * kappa < 2 first (p < 8000 * 2^30 < 2^43); then with p' = ceil(p / 2^11) < 2^32 (rounded up,
- * so the check never errs on the unstable side) the condition reads
- *     p' * (2^31 + T/tau_e[Q2.30]) < 8000 * 2^49,   left side < 2^32 * 2^32: no overflow,
- * and no division (no 64-bit division helper pulled into the image).
+ * docs/control-law.md, discrete stability over the declared range (gamma_max = the worst
+ * effective gain gamma/(1+phi)):
+ *     gamma_max * g * (2*phi_hat + T/tau_e) < 2.
+ * p = gamma_max [N/V, Q16.16] * g [mV/N, Q16.16] = 1000 * kappa_max * 2^32, p < 2^31 * 2^24 = 2^55;
+ * s = 2*phi_hat + T/tau_e [Q2.30] <= 3 * 2^30 < 2^32. The condition is p * s < 2000 * 2^62, and the
+ * product (< 2^87) is compared exactly in two 64-bit halves, no rounding and no division (no
+ * 64-bit division helper pulled into the image):
+ *     p = p_hi * 2^32 + p_lo,   p * s = (p_hi*s + (p_lo*s >> 32)) * 2^32 + (p_lo*s mod 2^32),
+ * so p * s < C * 2^32 (C = 2000 * 2^30) iff  hi = p_hi*s + (p_lo*s >> 32) < C, because the low
+ * part is below 2^32. Bounds: p_hi < 2^23, p_hi*s < 2^55, p_lo*s < 2^64, hi < 2^56.
+ * An exact comparison of the configured integers never accepts an unstable configuration and
+ * never rejects a stable one (one LSB either side is tested in test_ecu.c).
  */
 static bool tdc_stable(const ecu_config_t *c)
 {
     const uint64_t p = (uint64_t)c->gamma_max_n_per_v * (uint64_t)c->g_mv_per_n;
-    bool ok = false;
-    if (p < (8000U * ((uint64_t)1U << 30U))) {
-        const uint64_t p_up = (p + 2047U) >> 11U;
-        const uint64_t two_plus_alpha = ((uint64_t)1U << 31U) + (uint64_t)c->t_over_tau_e;
-        ok = ((p_up * two_plus_alpha) < (8000U * ((uint64_t)1U << 49U)));
-    }
-    return ok;
+    const uint64_t s = (2U * (uint64_t)c->phi_hat) + (uint64_t)c->t_over_tau_e;
+    const uint64_t p_hi = p >> 32U;
+    const uint64_t p_lo = p & 0xFFFFFFFFU;
+    const uint64_t hi = (p_hi * s) + ((p_lo * s) >> 32U);
+    return hi < (2000U * ((uint64_t)1U << 30U));
 }
 
 ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)

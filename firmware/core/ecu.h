@@ -21,7 +21,7 @@
  *     Q(31-k_frac).k_frac, i.e. k_n_per_count[i] = K_i[SI] * scale_i * 2^k_frac, where
  *     scale = {1e-5 m, 1e-4 m/s, 1e-6 m, 2e-4 m/s} for x1..x4.
  *   - forces are Q16.16 N, voltages Q16.16 mV (1 count of CMD_Voltage = 1 mV),
- *   - ratios T/tau are Q2.30 (1.0 = 2^30),
+ *   - ratios T/tau and the pole estimate phi_hat are Q2.30 (1.0 = 2^30),
  *   - piston velocity vrel = x2 - x4 is carried in counts of 1e-4 m/s (vrel = x2c - 2*x4c, exact).
  *
  * Thread safety: ecu_receive() and ecu_step() must not run concurrently on one ecu_t (a port
@@ -118,13 +118,17 @@ typedef struct {
     q16_16_t force_limit_n;         /* (0, 32767] N */
     /* valve */
     int32_t v_max_mv;               /* (0, 10000] mV: CMD_Voltage range */
-    /* TDC (docs/control-law.md step 2..6) */
+    /* TDC (docs/control-law.md steps 2..6):
+     * u(k) = u_a(k-1) + g*(-phi_hat*(F(k)-F(k-1)) + dxm(k) + (T/tau_e)*e(k) + cT*(vrel(k)-vrel(k-1))) */
     uint8_t mode;                   /* ecu_mode_t: ECU_MODE_TDC or ECU_MODE_OPEN_LOOP */
     q2_30_t t_over_tau_m;           /* T/tau_m in (0, 1] */
     q2_30_t t_over_tau_e;           /* T/tau_e in (0, 1] */
     q16_16_t g_mv_per_n;            /* g = 1/(B_hat*T) > 0, mV per N */
     q16_16_t ct_n_per_vcount;       /* c_hat*T, N per (1e-4 m/s) of vrel; 0 = compensation off */
-    q16_16_t gamma_max_n_per_v;     /* largest one-period plant gain over the parameter range */
+    q16_16_t gamma_max_n_per_v;     /* largest effective one-period plant gain gamma/(1+phi)
+                                     * over the parameter range, N/V */
+    q2_30_t phi_hat;                /* one-period actuator pole in the time-delay estimate,
+                                     * [0, 1] (1 = integrating actuator: the previous law) */
     /* open loop: u = ol_gain*r + ol_piston*vrel */
     q16_16_t ol_gain_mv_per_n;      /* a_hat/b_hat in mV per N */
     q16_16_t ol_piston_mv_per_vcount; /* c_hat/b_hat in mV per (1e-4 m/s); 0 = off */
@@ -179,7 +183,7 @@ typedef struct {
 
 /*
  * Validate cfg and reset ecu to INIT (valve 0 V). cfg must outlive ecu (it is kept by pointer).
- * Rejects with ECU_ERR_UNSTABLE when gamma_max*g*(2 + T/tau_e) >= 2 (docs/control-law.md).
+ * Rejects with ECU_ERR_UNSTABLE when gamma_max*g*(2*phi_hat + T/tau_e) >= 2 (docs/control-law.md).
  */
 ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg);
 

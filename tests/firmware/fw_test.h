@@ -13,7 +13,8 @@
 #include "crc8.h"
 #include "suspension.h"
 
-/* Seed-like configuration (values of plant_sim.design for 'seed', rounded). */
+/* Seed-like configuration (values of plant_sim.design for 'seed', rounded; force loop with the
+ * phi_hat law: phi_hat = 0, g and cT for B_hat = 1.2 * gamma_max * (2*0 + 1)/(2T)). */
 static inline ecu_config_t fw_cfg(void)
 {
     ecu_config_t c = {
@@ -24,9 +25,10 @@ static inline ecu_config_t fw_cfg(void)
         .mode = (uint8_t)ECU_MODE_TDC,
         .t_over_tau_m = FXP_Q30_ONE,
         .t_over_tau_e = FXP_Q30_ONE,
-        .g_mv_per_n = 345446,
-        .ct_n_per_vcount = 21180,
+        .g_mv_per_n = 1036337,
+        .ct_n_per_vcount = 7060,
         .gamma_max_n_per_v = 6907291,
+        .phi_hat = 0,
         .ol_gain_mv_per_n = 957660,
         .ol_piston_mv_per_vcount = 111641,
         .qual_us = 20000U,

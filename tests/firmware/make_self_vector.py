@@ -1,8 +1,9 @@
 """Write the self-made golden vectors tests/firmware/vectors/self_seed_{tdc,open_loop}.csv.
 
 Independent float implementation of docs/control-law.md (not plant_sim.golden), on a frozen
-configuration (self_seed.json, the design's seed config at the time of writing), so these
-vectors stay valid when the design is retuned. Inputs: synthetic chassis/wheel signals (sines,
+configuration (self_seed.json, the design's seed config at the time of writing, with the
+integrating-actuator law phi_hat = 1 of that time), so these vectors stay valid when the design is
+retuned and keep the phi_hat = 1 end of the law covered while the design sets use phi_hat < 1. Inputs: synthetic chassis/wheel signals (sines,
 a bump that saturates the LQR reference, a step), quantised to the DBC scales; the force is a
 first-order actuator F(k+1) = phi F + gamma u_a - c' dvrel with measurement noise, closed around
 the reference controller. 2 s at 1 kHz.
@@ -37,7 +38,7 @@ class Ref:
         dxm = T / c["tau_m_s"] * (r - self.xm)
         e = self.xm - F
         if c["mode"] == "tdc":
-            u = self.ua + c["tdc_gain_V_per_N"] * (-(F - self.Fp) + dxm + T / c["tau_e_s"] * e
+            u = self.ua + c["tdc_gain_V_per_N"] * (-c["phi_hat"] * (F - self.Fp) + dxm + T / c["tau_e_s"] * e
                                                    + c["piston_comp_N_per_mps"] * (vrel - self.vp))
         else:
             u = c["open_loop_gain_V_per_N"] * r + c["open_loop_piston_V_per_mps"] * vrel

@@ -24,13 +24,27 @@ def test_round_trip_within_one_lsb(seed):
     assert fx["mode"] == "ECU_MODE_TDC"
 
 
-def test_stability_margin_matches_design(seed):
-    fx = cheader.to_fixed(seed)
-    assert math.isclose(cheader._stability(fx), seed["design"]["stability_margin"], rel_tol=1e-4)
+@pytest.mark.parametrize("pset", ["seed", "low_leak", "authority"])
+def test_stability_margin_matches_design(pset):
+    cfg = controller_config(pset)
+    fx = cheader.to_fixed(cfg)
+    assert math.isclose(cheader._stability(fx), cfg["design"]["stability_margin"], rel_tol=1e-4)
+    assert cheader.stable_exact(fx)
+    assert fx["phi_hat"] == round(cfg["phi_hat"] * 2 ** 30)
+    assert 0 <= fx["phi_hat"] <= 2 ** 30
+
+
+def test_stable_exact_edges(seed):
+    fx = dict(cheader.to_fixed(seed), gamma_max_n_per_v=1000 * 65536, t_over_tau_e=2 ** 30)
+    assert not cheader.stable_exact(dict(fx, g_mv_per_n=65536, phi_hat=2 ** 29))   # kappa 1, s = 2
+    assert cheader.stable_exact(dict(fx, g_mv_per_n=65536, phi_hat=2 ** 29 - 1))
+    assert not cheader.stable_exact(dict(fx, g_mv_per_n=2 * 65536, phi_hat=0))
+    assert cheader.stable_exact(dict(fx, g_mv_per_n=2 * 65536 - 1, phi_hat=0))
 
 
 @pytest.mark.parametrize("key,value", [("T_s", 2e-3), ("mode", "pid"), ("K", [1e12, 0, 0, 0]),
-                                       ("v_max_V", 12.0), ("tau_e_s", 5e-4), ("tdc_gain_V_per_N", -1.0)])
+                                       ("v_max_V", 12.0), ("tau_e_s", 5e-4), ("tdc_gain_V_per_N", -1.0),
+                                       ("phi_hat", 1.5), ("phi_hat", -0.1)])
 def test_unrepresentable_configs_raise(seed, key, value):
     with pytest.raises(cheader.HeaderError):
         cheader.to_fixed(dict(seed, **{key: value}))
@@ -42,3 +56,4 @@ def test_header_text(seed, tmp_path):
     text = p.read_text()
     assert "#define CTL_CONFIG_INIT" in text and "Q1.30" in text
     assert "GENERATED" in text and "(< 1)" in text
+    assert ".phi_hat = 0," in text

@@ -73,6 +73,9 @@ static void test_tdc_one_step(void **state)
     (void)state;
     ecu_config_t c = fw_cfg();
     c.t_over_tau_m = FXP_Q30_ONE / 4;                  /* tau_m = 4 T */
+    c.phi_hat = FXP_Q30_ONE;                           /* the integrating-actuator law */
+    c.g_mv_per_n = 345446;
+    c.ct_n_per_vcount = 21180;
     ecu_tdc_state_t s;
     bool sat = true;
     ctl_reset(&s, 100, 0, 0);
@@ -94,10 +97,56 @@ static void test_tdc_one_step(void **state)
     assert_true(fabs(Q16F(u2) - want2) < 1e-3);
 }
 
+/* The backward difference weighted by phi_hat: same step with phi_hat = 0.6, 0 (seed) and the
+ * rounding of the Q2.30 product (nearest, ties toward +inf, on the Q16.16 bracket). */
+static void test_tdc_one_step_phi_hat(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.t_over_tau_m = FXP_Q30_ONE / 4;
+    const double g = (double)c.g_mv_per_n / 65536.0, ct = (double)c.ct_n_per_vcount / 65536.0;
+    const q2_30_t ph[3] = { 644245094, 0, FXP_Q30_ONE / 3 };   /* 0.6, 0, 1/3 (rounded down) */
+    for (int i = 0; i < 3; i++) {
+        ecu_tdc_state_t s;
+        bool sat = true;
+        c.phi_hat = ph[i];
+        ctl_reset(&s, 100, 0, 0);
+        const q16_16_t u = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 110, 50, &sat);
+        const double phi = (double)ph[i] / 1073741824.0;
+        const double want = g * (-phi * 10.0 + 50.0 - 10.0 + ct * 50.0);
+        assert_false(sat);
+        assert_true(fabs(Q16F(u) - want) < 1e-3);
+        /* a falling force: -phi_hat * (-7) */
+        const q16_16_t u2 = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 103, 50, &sat);
+        const double want2 = Q16F(u) + g * (phi * 7.0 + 0.25 * 150.0 + (150.0 - 103.0));
+        assert_true(fabs(Q16F(u2) - want2) < 1e-3);
+    }
+    /* the term alone, exactly: dxm = e = dv = 0, dF = +1 N, phi_hat = 1/3 - 2^-30/3:
+     * 2^16 * (2^30/3 rounded down) / 2^30 = 21845.33.. -> rounds to 21845 (Q16.16 N) */
+    c.phi_hat = FXP_Q30_ONE / 3;
+    c.g_mv_per_n = FXP_Q16_ONE;                    /* 1 mV/N: u = -bracket */
+    c.t_over_tau_e = FXP_Q30_ONE;
+    ecu_tdc_state_t s;
+    bool sat = true;
+    ctl_reset(&s, 0, 0, 0);
+    s.xm_n = FXP_Q16_ONE;                            /* e = xm - F = 0 with F = 1 */
+    const q16_16_t u = ctl_force_loop(&c, &s, FXP_Q16_ONE, 1, 0, &sat);
+    assert_int_equal(u, -21845);
+    /* a tie rounds toward +inf: dF = +1 N, phi_hat = 2^-17 * ... choose phi_hat = 2^13 + 2^13:
+     * 2^16 * 2^14 / 2^30 = 1 exactly; phi_hat = 2^13: 0.5 -> 1 (tie up); dF = -1: -0.5 -> 0 */
+    c.phi_hat = 1 << 13;
+    ctl_reset(&s, 0, 0, 0);
+    s.xm_n = FXP_Q16_ONE;
+    assert_int_equal(ctl_force_loop(&c, &s, FXP_Q16_ONE, 1, 0, &sat), -1);
+    ctl_reset(&s, 1, 0, 0);
+    s.xm_n = 0;
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, 0, &sat), 0);
+}
+
 static void test_tdc_anti_windup(void **state)
 {
     (void)state;
-    const ecu_config_t c = fw_cfg();
+    ecu_config_t c = fw_cfg();
     ecu_tdc_state_t s;
     bool sat = false;
     ctl_reset(&s, 0, 0, 0);
@@ -110,11 +159,20 @@ static void test_tdc_anti_windup(void **state)
     /* error reverses: the command leaves saturation immediately (no wound-up integrator) */
     const q16_16_t u = ctl_force_loop(&c, &s, -c.force_limit_n, 2000, 0, &sat);
     assert_true(u < c.v_max_mv * FXP_Q16_ONE);
-    /* extreme inputs: MAXNEG/MAXPOS force jumps never overflow */
-    ctl_reset(&s, INT16_MAX, 98303, c.v_max_mv * FXP_Q16_ONE);
-    const q16_16_t ul = ctl_force_loop(&c, &s, -c.force_limit_n, INT16_MIN, -98304, &sat);
-    assert_int_equal(ul, c.v_max_mv * FXP_Q16_ONE);   /* bracket = +34079 N */
-    assert_true(sat);
+    /* extreme inputs: MAXNEG/MAXPOS force jumps never overflow, with either end of phi_hat:
+     * bracket = -33451 + 65535 - 0.1077 * 196607 (+ 65535 with phi_hat = 1) = +10904 / +76439 N */
+    for (int i = 0; i < 2; i++) {
+        c.phi_hat = (i == 0) ? 0 : FXP_Q30_ONE;
+        ctl_reset(&s, INT16_MAX, 98303, c.v_max_mv * FXP_Q16_ONE);
+        const q16_16_t ul = ctl_force_loop(&c, &s, -c.force_limit_n, INT16_MIN, -98304, &sat);
+        assert_int_equal(ul, c.v_max_mv * FXP_Q16_ONE);
+        assert_true(sat);
+        /* and the mirror image clips at -v_max */
+        ctl_reset(&s, INT16_MIN, -98304, -c.v_max_mv * FXP_Q16_ONE);
+        const q16_16_t ur = ctl_force_loop(&c, &s, c.force_limit_n, INT16_MAX, 98303, &sat);
+        assert_int_equal(ur, -c.v_max_mv * FXP_Q16_ONE);
+        assert_true(sat);
+    }
 }
 
 static void test_tdc_bracket_clamp(void **state)
@@ -149,8 +207,9 @@ static void test_open_loop(void **state)
     assert_true(sat);
 }
 
-/* Closed loop against the fast-actuator worst case F(k+1) = phi F(k) + gamma u(k). */
-static double run_loop(const ecu_config_t *c, double gamma, double *last_du_sign_changes)
+/* Closed loop against the first-order plant F(k+1) = phi F(k) + gamma u(k). */
+static double run_loop_phi(const ecu_config_t *c, double phi, double gamma, int n, double *sign_changes,
+                           double *f_trace)
 {
     ecu_tdc_state_t s;
     bool sat = false;
@@ -158,17 +217,25 @@ static double run_loop(const ecu_config_t *c, double gamma, double *last_du_sign
     double prev_u = 0.0;
     int changes = 0;
     ctl_reset(&s, 0, 0, 0);
-    for (int k = 0; k < 200; k++) {
+    for (int k = 0; k < n; k++) {
         const int16_t fc = (int16_t)lround(f);
         const double u = Q16F(ctl_force_loop(c, &s, 200 * FXP_Q16_ONE, fc, 0, &sat)) / 1000.0;
-        if ((k > 150) && ((u - 0.0) * (prev_u - 0.0) < 0.0)) {
+        if ((k > n - 50) && ((u - 0.0) * (prev_u - 0.0) < 0.0)) {
             changes++;
         }
         prev_u = u;
-        f = gamma * u;
+        f = phi * f + gamma * u;
+        if (f_trace != NULL) {
+            f_trace[k] = f;
+        }
     }
-    *last_du_sign_changes = (double)changes;
+    *sign_changes = (double)changes;
     return f;
+}
+
+static double run_loop(const ecu_config_t *c, double gamma, double *last_du_sign_changes)
+{
+    return run_loop_phi(c, 0.0, gamma, 200, last_du_sign_changes, NULL);
 }
 
 static void test_stability_bound(void **state)
@@ -177,6 +244,7 @@ static void test_stability_bound(void **state)
     const double gamma = 68.0;                   /* seed one-period gain, N/V */
     ecu_config_t c = fw_cfg();
     c.ct_n_per_vcount = 0;
+    c.phi_hat = FXP_Q30_ONE;                     /* the integrating-actuator law */
     double changes = 0.0;
     /* B_hat = 2 gamma / T: kappa = 0.5, tau_e = T -> roots +/-0.707, converges */
     c.g_mv_per_n = (q16_16_t)lround(1000.0 / (2.0 * gamma) * 65536.0);
@@ -188,14 +256,55 @@ static void test_stability_bound(void **state)
     assert_true(changes > 40.0);                  /* sign flips nearly every step */
 }
 
+/* phi_hat law: z^2 - (1 + phi - kappa phi_hat - kappa T/tau_e) z + (phi - kappa phi_hat).
+ * phi_hat = phi and kappa = 1 with tau_e = tau_m = T is deadbeat (double root at 0) for any phi;
+ * phi_hat = 0 on the memoryless plant: root 1 - kappa, stable for kappa < 2 only. */
+static void test_stability_bound_phi_hat(void **state)
+{
+    (void)state;
+    const double gamma = 68.0;
+    ecu_config_t c = fw_cfg();
+    c.ct_n_per_vcount = 0;
+    double changes = 0.0;
+    double tr[200];
+    const double phis[3] = { 0.0, 0.6, 0.85 };
+    for (int i = 0; i < 3; i++) {
+        c.phi_hat = (q2_30_t)lround(phis[i] * 1073741824.0);
+        c.g_mv_per_n = (q16_16_t)lround(1000.0 / gamma * 65536.0);           /* kappa = 1 */
+        (void)run_loop_phi(&c, phis[i], gamma, 200, &changes, tr);
+        /* r = 200 from k = 0, F(0) = xm(0) = 0: u(0) = g * dxm(0) = 200 g, so F(1) = r(0) and it
+         * stays there (tr[k] = F(k+1); 1 N for the rounding of F to whole counts) */
+        for (int k = 0; k < 200; k++) {
+            assert_true(fabs(tr[k] - 200.0) < 1.0);
+        }
+        assert_true(changes < 1.0);
+        /* the same gain with the integrating-actuator law phi_hat = 1 oscillates on this plant
+         * whenever kappa (2 + 1) >= 2 (1 + phi): 3 >= 2 (1 + phi) for phi <= 0.5 */
+        if (phis[i] <= 0.5) {
+            c.phi_hat = FXP_Q30_ONE;
+            (void)run_loop_phi(&c, phis[i], gamma, 200, &changes, NULL);
+            assert_true(changes > 40.0);
+        }
+    }
+    /* phi_hat = 0, phi = 0: kappa = 1.9 converges (root -0.9), kappa = 2.2 (root -1.2) does not */
+    c.phi_hat = 0;
+    c.g_mv_per_n = (q16_16_t)lround(1.9 * 1000.0 / gamma * 65536.0);
+    const double f_ok = run_loop_phi(&c, 0.0, gamma, 400, &changes, NULL);
+    assert_true(fabs(f_ok - 200.0) < 2.0);
+    c.g_mv_per_n = (q16_16_t)lround(2.2 * 1000.0 / gamma * 65536.0);
+    (void)run_loop_phi(&c, 0.0, gamma, 200, &changes, NULL);
+    assert_true(changes > 40.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_vrel), cmocka_unit_test(test_lqr_value_and_sign),
         cmocka_unit_test(test_lqr_saturation), cmocka_unit_test(test_reset_initial_state),
-        cmocka_unit_test(test_tdc_one_step), cmocka_unit_test(test_tdc_anti_windup),
+        cmocka_unit_test(test_tdc_one_step), cmocka_unit_test(test_tdc_one_step_phi_hat),
+        cmocka_unit_test(test_tdc_anti_windup),
         cmocka_unit_test(test_tdc_bracket_clamp), cmocka_unit_test(test_open_loop),
-        cmocka_unit_test(test_stability_bound),
+        cmocka_unit_test(test_stability_bound), cmocka_unit_test(test_stability_bound_phi_hat),
     };
     return cmocka_run_group_tests_name("ctl", tests, NULL, NULL);
 }

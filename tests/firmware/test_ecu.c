@@ -51,6 +51,16 @@ static void test_config_ranges(void **state)
     REJECT(ct_n_per_vcount, -1);    REJECT(ct_n_per_vcount, (1 << 20) + 1);
     ACCEPT(ct_n_per_vcount, 0);
     REJECT(gamma_max_n_per_v, 0);
+    REJECT(phi_hat, -1);            REJECT(phi_hat, FXP_Q30_ONE + 1);   REJECT(phi_hat, INT32_MIN);
+    ACCEPT(phi_hat, 0);
+    {   /* phi_hat = 1 is in range (with a gain the bound allows for it: the previous seed g) */
+        ecu_config_t c1 = fw_cfg();
+        c1.phi_hat = FXP_Q30_ONE;
+        c1.g_mv_per_n = 345446;
+        assert_int_equal(init_with(&c1), ECU_OK);
+        c1.phi_hat = FXP_Q30_ONE + 1;
+        assert_int_equal(init_with(&c1), ECU_ERR_CONFIG);
+    }
     REJECT(ol_gain_mv_per_n, -1);   REJECT(ol_piston_mv_per_vcount, (1 << 24) + 1);
     REJECT(qual_us, 999U);          REJECT(qual_us, 10000001U);
     REJECT(ramp_mv_per_step, 0);    REJECT(ramp_mv_per_step, 10001);
@@ -66,14 +76,17 @@ static void test_config_ranges(void **state)
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_NULL);
 }
 
-/* gamma_max * g * (2 + T/tau_e) < 2, kappa in Q30 rounded up. */
+/* gamma_max * g * (2*phi_hat + T/tau_e) < 2, compared exactly on the configured integers. */
 static void test_stability_bound_rejection(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    /* seed design: gamma_max 105.4 N/V, g 5.271 mV/N, tau_e = T: 0.5555*3 = 1.667 < 2 */
+    /* seed design: gamma_max 105.4 N/V, g 15.81 mV/N, phi_hat = 0, tau_e = T: 1.667 * 1 < 2 */
     assert_int_equal(init_with(&c), ECU_OK);
-    /* literal B_hat = gamma/T with tau_e = T: kappa = 1 -> 3 >= 2, rejected */
+    /* phi_hat = 1 (the integrating-actuator law) with the seed gain: 1.667 * 3 = 5 >= 2 */
+    c.phi_hat = FXP_Q30_ONE;
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+    /* phi_hat = 1: literal B_hat = gamma/T with tau_e = T: kappa = 1 -> 3 >= 2, rejected */
     c.gamma_max_n_per_v = 68 * FXP_Q16_ONE;
     c.g_mv_per_n = (q16_16_t)((1000.0 / 68.0) * 65536.0);
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
@@ -90,10 +103,99 @@ static void test_stability_bound_rejection(void **state)
     c.t_over_tau_e = FXP_Q30_ONE / 4;
     c.g_mv_per_n = (4 * FXP_Q16_ONE) / 5;
     assert_int_equal(init_with(&c), ECU_OK);
-    /* kappa >= 2 short-circuits before the product */
+    /* largest gains: rejected, no overflow */
     c.gamma_max_n_per_v = INT32_MAX;
     c.g_mv_per_n = 1 << 24;
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+}
+
+/* The phi_hat law's bound, one LSB either side: kappa (2 phi_hat + T/tau_e) < 2. */
+static void test_stability_bound_phi_hat_edges(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.gamma_max_n_per_v = 1000 * FXP_Q16_ONE;       /* kappa = g [mV/N] */
+    /* phi_hat = 0, tau_e = T: kappa < 2. kappa = 1 (B_hat = gamma/T, deadbeat) is accepted */
+    c.phi_hat = 0;
+    c.g_mv_per_n = FXP_Q16_ONE;
+    assert_int_equal(init_with(&c), ECU_OK);
+    c.g_mv_per_n = 2 * FXP_Q16_ONE;                 /* kappa = 2 exactly: rejected */
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+    c.g_mv_per_n = 2 * FXP_Q16_ONE - 1;             /* one LSB inside: accepted */
+    assert_int_equal(init_with(&c), ECU_OK);
+    /* kappa = 1: the bound is phi_hat < 1/2; one Q2.30 LSB either side of it */
+    c.g_mv_per_n = FXP_Q16_ONE;
+    c.phi_hat = FXP_Q30_ONE / 2;
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+    c.phi_hat = FXP_Q30_ONE / 2 - 1;
+    assert_int_equal(init_with(&c), ECU_OK);
+    /* one g LSB either side with phi_hat = 0.6 (Q30-rounded), tau_e = T: g < 2/2.2 mV/N */
+    c.phi_hat = 644245094;                          /* round(0.6 * 2^30) */
+    {
+        /* g_crit = 2 * 2^62 * 1000 / (gamma * s), s = 2 phi_hat + 2^30, in Q16 mV/N */
+        const uint64_t s = 2U * 644245094U + (uint64_t)FXP_Q30_ONE;
+        const unsigned __int128 num = (unsigned __int128)2000U << 62U;
+        const unsigned __int128 den = (unsigned __int128)(1000U * 65536U) * s;
+        const int32_t g_floor = (int32_t)(num / den);           /* largest g with g*den <= num */
+        const bool exact = ((num % den) == 0U);
+        c.g_mv_per_n = g_floor + 1;
+        assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+        c.g_mv_per_n = exact ? (g_floor - 1) : g_floor;
+        assert_int_equal(init_with(&c), ECU_OK);
+        if (exact) {
+            c.g_mv_per_n = g_floor;
+            assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+        }
+    }
+    /* tau_e = 4T, phi_hat = 0: kappa < 8, LSB either side */
+    c.phi_hat = 0;
+    c.t_over_tau_e = FXP_Q30_ONE / 4;
+    c.g_mv_per_n = 8 * FXP_Q16_ONE;
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+    c.g_mv_per_n = 8 * FXP_Q16_ONE - 1;
+    assert_int_equal(init_with(&c), ECU_OK);
+    /* largest gain product with phi_hat = 0 and T/tau_e = 1 LSB: kappa ~ 8389, kappa * 2^-30 < 2
+     * is (slowly) stable and accepted; the 2^55 * 2^32 product is compared without overflow */
+    c.gamma_max_n_per_v = INT32_MAX;
+    c.g_mv_per_n = 1 << 24;
+    c.t_over_tau_e = 1;
+    assert_int_equal(init_with(&c), ECU_OK);
+    c.phi_hat = 1;                                  /* 3 LSB: still 2.4e-5 < 2, accepted */
+    assert_int_equal(init_with(&c), ECU_OK);
+    c.phi_hat = FXP_Q30_ONE;
+    assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
+}
+
+/* ecu_init's split 64-bit comparison against a 128-bit reference, pseudo-random configurations
+ * concentrated near the bound (and across the whole range). */
+static void test_stability_bound_random(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    uint64_t x = 0x9E3779B97F4A7C15U;
+    uint32_t accepted = 0U;
+    for (uint32_t i = 0U; i < 100000U; i++) {
+        x ^= x << 13U; x ^= x >> 7U; x ^= x << 17U;
+        c.gamma_max_n_per_v = (int32_t)(1U + (uint32_t)(x % (uint64_t)INT32_MAX));
+        c.phi_hat = (int32_t)((x >> 31U) % ((uint64_t)FXP_Q30_ONE + 1U));
+        c.t_over_tau_e = (int32_t)(1U + ((x >> 17U) % (uint64_t)FXP_Q30_ONE));
+        const uint64_t s = (2U * (uint64_t)c.phi_hat) + (uint64_t)c.t_over_tau_e;
+        const unsigned __int128 rhs = (unsigned __int128)2000U << 62U;
+        /* g near the critical value for half the cases, anywhere in range for the others */
+        unsigned __int128 gcrit = rhs / ((unsigned __int128)(uint32_t)c.gamma_max_n_per_v * s);
+        if (gcrit > (1U << 24U)) { gcrit = 1U << 24U; }
+        int64_t g = ((i & 1U) == 0U) ? (int64_t)gcrit + (int64_t)((x >> 5U) % 5U) - 2
+                                     : (int64_t)(1U + ((x >> 9U) % (1U << 24U)));
+        if (g < 1) { g = 1; }
+        if (g > (1 << 24)) { g = 1 << 24; }
+        c.g_mv_per_n = (int32_t)g;
+        const unsigned __int128 lhs = (unsigned __int128)((uint64_t)(uint32_t)c.gamma_max_n_per_v *
+                                                           (uint64_t)(uint32_t)c.g_mv_per_n) * s;
+        const ecu_status_t want = (lhs < rhs) ? ECU_OK : ECU_ERR_UNSTABLE;
+        assert_int_equal(init_with(&c), want);
+        accepted += (want == ECU_OK) ? 1U : 0U;
+    }
+    assert_true((accepted > 10000U) && (accepted < 90000U));   /* both sides exercised */
 }
 
 static void test_step_frames(void **state)
@@ -196,6 +298,8 @@ int main(void)
         cmocka_unit_test_setup(test_null_args, setup),
         cmocka_unit_test_setup(test_config_ranges, setup),
         cmocka_unit_test_setup(test_stability_bound_rejection, setup),
+        cmocka_unit_test_setup(test_stability_bound_phi_hat_edges, setup),
+        cmocka_unit_test_setup(test_stability_bound_random, setup),
         cmocka_unit_test_setup(test_step_frames, setup),
         cmocka_unit_test_setup(test_status_content, setup),
         cmocka_unit_test_setup(test_tx_capacity_and_late_step, setup),

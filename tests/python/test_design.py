@@ -68,30 +68,51 @@ def test_design_point_lyapunov():
     assert act[1] / pas[1] < 1.02
 
 
+def _closed_loop_radius(kappa, phi, ke, phi_hat, km=1.0):
+    """Spectral radius of the whole regulation loop (states F(k), F(k-1), u(k-1), xm(k); plant
+    F(k+1) = phi F + gamma u with gamma = 1, g = kappa), built from the law itself rather than
+    from the polynomial of docs/control-law.md."""
+    du = np.array([-kappa * (phi_hat + ke), kappa * phi_hat, 0.0, kappa * (ke - km)])
+    uk = du + np.array([0.0, 0.0, 1.0, 0.0])
+    A = np.array([phi * np.array([1.0, 0, 0, 0]) + uk, [1.0, 0, 0, 0], uk, [0, 0, 0, 1.0 - km]])
+    return np.max(np.abs(np.linalg.eigvals(A)))
+
+
 @pytest.mark.parametrize("phi", [0.0, 0.2, 0.85])
-def test_stability_condition_matches_eigenvalues(phi):
-    """Jury's condition of docs/control-law.md equals |roots| < 1 of the error recursion, and the
-    configuration check (phi = 0 worst case) never accepts an unstable loop."""
+@pytest.mark.parametrize("phi_hat", [0.0, 0.3, 0.6, 1.0])
+def test_stability_condition_matches_eigenvalues(phi, phi_hat):
+    """Jury's condition of docs/control-law.md equals |roots| < 1 of the error recursion and of
+    the whole loop, and the configuration check (phi = 0 worst case) never accepts an unstable
+    loop."""
     for ke in (0.1, 0.5, 1.0):
-        for kappa in np.linspace(0.02, 2.0, 100):
-            rad = np.max(np.abs(error_recursion_roots(kappa, phi, ke)))
+        for kappa in np.linspace(0.02, 6.0, 150):
+            rad = np.max(np.abs(error_recursion_roots(kappa, phi, ke, phi_hat)))
             if abs(rad - 1.0) < 1e-9:
                 continue          # on the boundary: floating-point coin toss
             stable = rad < 1.0
-            assert jury_stable(kappa, phi, ke) == stable, (kappa, phi, ke)
-            accepted = design.stability_margin(kappa, 1.0, 1.0, 1.0 / ke) < 1.0
+            assert jury_stable(kappa, phi, ke, phi_hat) == stable, (kappa, phi, ke, phi_hat)
+            assert (_closed_loop_radius(kappa, phi, ke, phi_hat) < 1.0) == stable
+            accepted = design.stability_margin(kappa, 1.0, 1.0, 1.0 / ke, phi_hat) < 1.0
             if accepted:
                 assert stable
 
 
-def _simulate_regulation(kappa, phi, ke, n=400):
+def test_phi_hat_one_is_the_previous_law():
+    """phi_hat = 1 gives the polynomial z^2 - (1+phi-kappa-kappa T/tau_e) z + (phi-kappa)."""
+    for kappa, phi, ke in ((0.5, 0.0, 1.0), (1.0, 0.0, 1.0), (0.3, 0.8, 0.5)):
+        want = np.roots([1.0, -(1.0 + phi - kappa - kappa * ke), phi - kappa])
+        assert np.sort_complex(error_recursion_roots(kappa, phi, ke, 1.0)) == \
+            pytest.approx(np.sort_complex(want))
+
+
+def _simulate_regulation(kappa, phi, ke, phi_hat, n=400):
     """Fast-actuator plant F(k+1) = phi F + gamma u, TDC golden model regulating to 0 from F0."""
     from plant_sim.golden import GoldenController
     gamma, T = 100.0, 1e-3
     cfg = dict(K=[0, 0, 0, 0], force_limit_N=1e6, v_max_V=1e9, T_s=T, tau_m_s=T, tau_e_s=T / ke,
                tdc_gain_V_per_N=kappa / gamma, piston_comp_N_per_mps=0.0,
                open_loop_gain_V_per_N=0.0, open_loop_piston_V_per_mps=0.0,
-               gamma_max_N_per_V=gamma, mode="tdc")
+               gamma_max_N_per_V=gamma, phi_hat=phi_hat, mode="tdc")
     ctl = GoldenController(cfg)
     F, Fs = 0.0, []
     x = np.zeros(4)
@@ -105,17 +126,17 @@ def _simulate_regulation(kappa, phi, ke, n=400):
     return np.array(Fs)
 
 
-@pytest.mark.parametrize("pset", ["seed", "low_leak"])
+@pytest.mark.parametrize("pset", ["seed", "low_leak", "authority"])
 def test_config_inside_converges_outside_rejected(pset):
     cfg = design.controller_config(pset)
     d = cfg["design"]
     assert d["stability_margin"] < 1.0
-    g, ke = cfg["tdc_gain_V_per_N"], cfg["T_s"] / cfg["tau_e_s"]
+    g, ke, ph = cfg["tdc_gain_V_per_N"], cfg["T_s"] / cfg["tau_e_s"], cfg["phi_hat"]
     # inside: the worst plant of the declared range (its corner, and the phi = 0 plant with the
     # declared effective gain) has its error recursion inside the unit circle and converges
     for gamma, phi in ((d["gamma_corner_N_per_V"], d["phi_corner"]), (cfg["gamma_max_N_per_V"], 0.0)):
-        assert np.max(np.abs(error_recursion_roots(gamma * g, phi, ke))) < 1.0
-        F = _simulate_regulation(gamma * g, phi, ke)
+        assert np.max(np.abs(error_recursion_roots(gamma * g, phi, ke, ph))) < 1.0
+        F = _simulate_regulation(gamma * g, phi, ke, ph)
         assert abs(F[-1]) < 1e-6
     # outside: a margin below 1 is refused at configuration time ...
     with pytest.raises(design.DesignError, match="stability condition"):
@@ -123,9 +144,34 @@ def test_config_inside_converges_outside_rejected(pset):
     # ... and that gain is indeed unstable on the corner plant: it diverges
     g_bad = g * d["bhat_margin"] / 0.95
     kappa_bad = d["gamma_corner_N_per_V"] * g_bad
-    assert np.max(np.abs(error_recursion_roots(kappa_bad, d["phi_corner"], ke))) > 1.0
-    F = _simulate_regulation(kappa_bad, d["phi_corner"], ke)
+    assert np.max(np.abs(error_recursion_roots(kappa_bad, d["phi_corner"], ke, ph))) > 1.0
+    F = _simulate_regulation(kappa_bad, d["phi_corner"], ke, ph)
     assert np.max(np.abs(F[-50:])) > 1e3
+    # the design's gain with the previous law (phi_hat = 1) would be refused whenever phi_hat < 1
+    if ph < 1.0:
+        with pytest.raises(design.DesignError, match="stability condition"):
+            design.check_config({**cfg, "phi_hat": 1.0})
+
+
+def test_phi_hat_per_set_and_model_fallback(tmp_path):
+    """controller.toml [tdc.phi_hat] per set; a set not listed gets its design model's pole;
+    an override wins; values outside [0, 1] are refused."""
+    assert design.controller_config("seed")["phi_hat"] == 0.0
+    assert design.controller_config("low_leak")["phi_hat"] == 0.6
+    assert design.controller_config("authority")["phi_hat"] == 0.6
+    text = design.CONTROLLER_FILE.read_text()
+    f = tmp_path / "c.toml"
+    f.write_text(text.replace("low_leak = 0.6", "# low_leak not listed"))
+    cfg = design.controller_config("low_leak", controller_path=f)
+    assert cfg["phi_hat"] == pytest.approx(cfg["design"]["phi_nom"]) and cfg["design"]["phi_hat_source"] == "model"
+    cfg = design.controller_config("low_leak", phi_hat=0.3)
+    assert cfg["phi_hat"] == 0.3 and cfg["design"]["stability_margin"] == pytest.approx(1 / 1.2)
+    for bad in ("1.5", "-0.1", "true"):
+        f.write_text(text.replace("low_leak = 0.6", f"low_leak = {bad}"))
+        with pytest.raises(design.DesignError, match="phi_hat"):
+            design.load_controller(f)
+    with pytest.raises(design.DesignError, match="phi_hat"):
+        design.check_config({**design.controller_config("seed"), "phi_hat": 1.01})
 
 
 def test_check_config_rejects_bad_time_constants():

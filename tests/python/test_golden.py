@@ -11,7 +11,7 @@ T = 1e-3
 def _cfg(**kw):
     base = dict(K=[0.0, 0.0, 0.0, 0.0], force_limit_N=1e5, v_max_V=1e6, T_s=T, tau_m_s=T, tau_e_s=T,
                 tdc_gain_V_per_N=0.01, piston_comp_N_per_mps=0.0, open_loop_gain_V_per_N=0.01,
-                open_loop_piston_V_per_mps=0.0, gamma_max_N_per_V=50.0, mode="tdc")
+                open_loop_piston_V_per_mps=0.0, gamma_max_N_per_V=50.0, phi_hat=1.0, mode="tdc")
     base.update(kw)
     return base
 
@@ -53,6 +53,27 @@ def test_paper_example_kappa1_oscillates_kappa05_converges():
     assert nyquist_share(e1[-20:]) > 0.9             # ... alternating sign each period
     assert np.all(np.sign(e1[-20:-1]) != np.sign(e1[-19:]))
     assert abs(F05[-1] - 100.0) < 1e-9
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.5, 0.85])
+def test_phi_hat_equal_to_plant_pole_is_deadbeat(phi):
+    """docs/control-law.md step 4: with tau_m = tau_e = T, phi_hat = phi and g = 1/gamma the loop
+    is the exact one-period inverse of F(k+1) = phi F + gamma u (double root at 0): F(k+1) = r(k),
+    a step is reached one period after it is issued and held; phi_hat = 1 with that gain is not."""
+    gamma = 70.0
+    assert np.abs(error_recursion_roots(1.0, phi, 1.0, phi)) == pytest.approx([0.0, 0.0], abs=1e-6)
+    step = lambda k: 0.0 if k < 5 else 100.0
+    F, _, _ = _run(_cfg(tdc_gain_V_per_N=1.0 / gamma, phi_hat=phi), 60, phi, gamma, step)
+    assert np.all(np.abs(F[:5]) < 1e-9)
+    assert F[5:] == pytest.approx(100.0, abs=1e-9)      # F[k] is F(k+1): F(6) = r(5)
+    F1, _, _ = _run(_cfg(tdc_gain_V_per_N=1.0 / gamma, phi_hat=1.0), 60, phi, gamma, step)
+    assert np.max(np.abs(F1[6:] - 100.0)) > 10.0
+
+
+def test_phi_hat_out_of_range_refused():
+    for bad in (-0.01, 1.01):
+        with pytest.raises(ValueError, match="phi_hat"):
+            GoldenController(_cfg(phi_hat=bad))
 
 
 def test_saturation_and_anti_windup():

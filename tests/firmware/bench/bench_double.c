@@ -14,7 +14,7 @@ typedef struct {
 } dbl_t;
 
 typedef struct {
-    double k[4], f_lim, v_max, am, ae, g, ct, ol_g, ol_p;
+    double k[4], f_lim, v_max, am, ae, g, ct, ph, ol_g, ol_p;
     double x_lim[4], f_limit;
 } dbl_cfg_t;
 
@@ -74,7 +74,7 @@ static int step(uint32_t now, ecu_frame_t *tx)
         d.r = sat(-(dc.k[0] * d.x[0] + dc.k[1] * d.x[1] + dc.k[2] * d.x[2] + dc.k[3] * d.x[3]), dc.f_lim);
         const double dxm = dc.am * (d.r - d.xm);
         const double e = d.xm - d.f;
-        u = d.ua + dc.g * (-(d.f - d.f_prev) + dxm + dc.ae * e + dc.ct * (vrel - d.vrel_prev));
+        u = d.ua + dc.g * (-dc.ph * (d.f - d.f_prev) + dxm + dc.ae * e + dc.ct * (vrel - d.vrel_prev));
         u = sat(u, dc.v_max);
         d.xm += dxm;
         d.f_prev = d.f;
@@ -119,6 +119,7 @@ int main(int argc, char **argv)
     dc.ae = c.t_over_tau_e / 1073741824.0;
     dc.g = c.g_mv_per_n / 65536.0 / 1000.0;
     dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
+    dc.ph = c.phi_hat / 1073741824.0;
     dc.f_limit = c.f_limit_counts;
     /* same start as the core: passive until the qualification ends at step 20, then the
      * initial state of the contract from that step's sample */
