@@ -76,7 +76,7 @@ test-hil: $(SETUP_STAMP) $(HIL_VECU) hil-fuzz
 	@t0=$$(date +%s); set -e; \
 	for d in $$($(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(s.DRIVE_S, s.FAULT_DRIVE_S)'); do \
 	  $(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
-	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -p no:cacheprovider --color=no tests/hil; rc=$$?; \
+	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no tests/hil; rc=$$?; \
 	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot and all drives)"; exit $$rc
 
 # ---- benchmarks (not tests) --------------------------------------------------------------------

@@ -126,7 +126,7 @@ def _sensor_faults_arg(chs: bool, act: bool):
 
 class PlantNode:
     def __init__(self, params, road, iface: str = "vcan0", realtime: bool = False, seed: int = 7,
-                 faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 0.25,
+                 faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 2.0,
                  silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0):
         import can
         from plant_sim.params import load_params
@@ -423,7 +423,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=7, help="sensor noise seed (make sim uses 7)")
     ap.add_argument("--realtime", action="store_true", help="real-time mode (default lockstep)")
     ap.add_argument("--faults", default="", help="JSON list / file, or kind:start:end[:target[:every]],...")
-    ap.add_argument("--ecu-timeout", type=float, default=0.25, help="lockstep wait for a command, s")
+    ap.add_argument("--ecu-timeout", type=float, default=2.0,
+                    help="lockstep: wall-clock wait for a command before the ECU counts as silent, s")
     ap.add_argument("--out", help="write counters+events JSON and the record (.npz) here")
     a = ap.parse_args(argv)
     road = roads.from_spec(a.road)

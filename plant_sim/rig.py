@@ -153,7 +153,7 @@ def _wait_socket(pid, timeout=10.0):
 
 def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, realtime=False,
         mode="tdc", iface="vcan0", vecu=None, name=None, sensor_seed=None, plots=True,
-        offline=True, ecu_timeout=0.25, out_root=HIL_OUT, progress_s=1.0, analysis=True) -> dict:
+        offline=True, ecu_timeout=2.0, out_root=HIL_OUT, progress_s=1.0, analysis=True) -> dict:
     from plant_sim import roads, sim
     from plant_sim.node import PlantNode, parse_faults
     from plant_sim.params import load_params
@@ -497,9 +497,22 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
             force_error_rms_rel=float(np.sqrt(np.mean((rec["F"] - off["F"]) ** 2)) / np.sqrt(np.mean(off["F"] ** 2))),
             voltage_error_rms_V=float(np.sqrt(np.mean((rec["u"] - off["u"]) ** 2))),
         )
+        # Force tracking from the ECU's first ACTIVE step on (before it, the ECU is in INIT for its
+        # 20 ms qualification at 0 V with r = 0, while the offline golden model controls at once).
+        from plant_sim import metrics as mt
+        nz = np.nonzero(rec["r"])[0]
+        k0 = int(nz[0]) if nz.size else 0
+        comparison["first_active_step"] = k0
+        for name, d in (("hil", rec), ("offline", off)):
+            vrel = d["x"][:, 1] - d["x"][:, 3]
+            ft = mt.force_tracking(p.actuator, d["r"][k0:], d["F"][k0:], vrel[k0:])
+            comparison[f"force_error_rel_from_active_{name}"] = ft["rms_force_error_rel"]
+        comparison["silent_steps"] = res["counters"].get("silent_steps", 0)
     report = {
         "params": p.name, "road": sim.road_info(road_n), "mode": "realtime" if realtime else "lockstep",
         "loop_mode": mode, "runs": runs, "relative_to_passive": rel,
+        "controller": {k: cfg[k] for k in getattr(design, "CONFIG_KEYS", ()) if k in cfg},
+        "design": cfg.get("design"), "rho": cfg.get("rho"),
         "hil": dict(timing=timing, bus=bus, ecu=ecus, node=c, events=res["events"],
                     consistency=consistency(tr, c, ecus, killed=any(f.kind == "kill_ecu" for f in faults)),
                     faults=fault_report(tr, faults, rec, res["events"]) if faults else [],

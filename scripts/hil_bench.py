@@ -42,7 +42,7 @@ def main(argv=None):
     road = f"iso8608:C:20:{max(a.lockstep_s, rt_s):g}:1"
 
     t0 = time.perf_counter()
-    r = rig.run(params=a.params, road=road, duration=a.lockstep_s, vecu=a.vecu, name="bench-lockstep",
+    r = rig.run(params=a.params, road=road, duration=a.lockstep_s, vecu=a.vecu, name=f"bench-lockstep-{time.strftime('%H%M%S')}",
                 analysis=False, progress_s=2.0)
     nj = json.loads((Path(r["out"]) / "node.json").read_text())
     c = nj["counters"]
@@ -57,7 +57,7 @@ def main(argv=None):
     print(json.dumps({"lockstep": res["lockstep"]}, indent=2), flush=True)
 
     if not a.skip_realtime:
-        r = rig.run(params=a.params, road=road, duration=rt_s, vecu=a.vecu, name="bench-realtime",
+        r = rig.run(params=a.params, road=road, duration=rt_s, vecu=a.vecu, name=f"bench-realtime-{time.strftime('%H%M%S')}",
                     realtime=True, analysis=False, progress_s=5.0)
         out = Path(r["out"])
         nj = json.loads((out / "node.json").read_text())

@@ -37,7 +37,11 @@ native_vcan() {
     $SUDO ip link del dev hilprobe0 2>/dev/null
     REASON="host kernel $(uname -r) has vcan (module loaded)"; return 0
   fi
-  REASON="host kernel $(uname -r) has no vcan ('ip link add type vcan': ${err:-failed}; modprobe vcan failed; /proc/modules has no vcan)"
+  if [ -d /sys/module/vcan ] || grep -qw vcan /proc/modules 2>/dev/null; then
+    REASON="host kernel $(uname -r) has vcan but $IFACE cannot be created here ('${err:-failed}'; as root: ip link add dev $IFACE type vcan && ip link set up $IFACE)"
+  else
+    REASON="host kernel $(uname -r) has no vcan ('ip link add type vcan': ${err:-failed}; modprobe vcan failed; /proc/modules has no vcan)"
+  fi
   return 1
 }
 
@@ -85,8 +89,10 @@ cmd="bash $ROOT/scripts/vm_guest.sh $rundir $moddir bash $rundir/cmd"
 console="$ROOT/build/vm/console.log"
 t0=$(date +%s.%N)
 say "booting $(basename "$vmlinuz") (cpus ${VM_CPUS:-1}, mem ${VM_MEM:-1024M}); boot takes ~15-30 s"
+# insmod and ip link need root inside the guest (virtme-ng keeps the host user by default)
+VNG_USER=(); [ "$(id -u)" -eq 0 ] || VNG_USER=(--user root)
 PATH="$ROOT/.venv/bin:$PATH" timeout --foreground -k 10 "${VM_TIMEOUT:-3600}" \
-  "$VNG" --run "$vmlinuz" --disable-kvm --cpus "${VM_CPUS:-1}" --memory "${VM_MEM:-1024M}" \
+  "$VNG" "${VNG_USER[@]}" --run "$vmlinuz" --disable-kvm --cpus "${VM_CPUS:-1}" --memory "${VM_MEM:-1024M}" \
   --rwdir "$ROOT/build" --force-9p --verbose --append "loglevel=1 ${VM_APPEND:-mitigations=off}" --exec "$cmd" </dev/null 2>&1 \
   | sed -u 's/\r$//' | tee "$console" | grep --line-buffered -v -E \
     '^\[ *[0-9]+\.[0-9]+\] |^virtme|KASLR using|^Probing EDD|^$' ; :

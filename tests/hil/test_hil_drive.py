@@ -5,8 +5,11 @@ Tolerances (stated): the HIL loop differs from the offline golden model only by 
 arithmetic and the supervisor's start-up (INIT, 20 ms qualification at 0 V before ACTIVE), so
   - RMS sprung acceleration, suspension travel, tyre deflection: within 2 % of offline;
   - sample-by-sample sprung acceleration error: RMS <= 5 % of the offline RMS;
-  - force-tracking error (metrics.force_tracking, relative to the clipped reference): within
-    3 percentage points of offline; saturation share within 3 points.
+  - force-tracking error (metrics.force_tracking, relative to the clipped reference), from the
+    ECU's first ACTIVE step on: within 3 percentage points of offline; saturation share within
+    3 points.
+The lockstep plant waits up to 2 s of wall time per command (TCG hiccups of 240 ms were seen on a
+loaded machine), so a slow machine never turns into a "silent ECU" here.
 """
 import numpy as np
 import pytest
@@ -38,7 +41,8 @@ def test_reproduces_offline_closed_loop(drive):
         assert h[k] == pytest.approx(o[k], rel=0.02), k
     cmp_ = drive["hil"]["offline_comparison"]
     assert cmp_["accel_error_rms_rel"] <= 0.05
-    assert abs(h["rms_force_error_rel"] - o["rms_force_error_rel"]) <= 0.03
+    # from the first ACTIVE step on (the ECU's 20 ms INIT qualification has no offline counterpart)
+    assert abs(cmp_["force_error_rel_from_active_hil"] - cmp_["force_error_rel_from_active_offline"]) <= 0.03
     assert abs(h["saturation_share"] - o["saturation_share"]) <= 0.03
 
 
