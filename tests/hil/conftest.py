@@ -66,7 +66,7 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.write_line(
             f"HIL {name}: {t['sim_s']:.1f} s simulated in {t['node_wall_s']:.1f} s wall "
             f"({t['speed_vs_real_time']:.3f}x real time{', microVM' if t.get('in_vm') else ''}), "
-            f"bus load {r['hil']['bus']['bus_load_pct']:.1f} %")
+            f"bus load {r['hil']['bus'].get('bus_load_pct_sim_time', r['hil']['bus']['bus_load_pct']):.1f} % (1 Mbit/s, worst-case stuffing, per simulated time)")
         for fr in r["hil"]["faults"]:
             terminalreporter.write_line(
                 f"  {fr['kind']:<8} {fr['target']:<8} detect {fr.get('detect_ms')} ms, "
