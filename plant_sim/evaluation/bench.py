@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -27,16 +29,31 @@ PY = sys.executable
 
 
 def _run(cmd, timeout):
+    """(output, error, wall). The command runs in its own process group, which is ended as a whole
+    on timeout (a microVM holds the pipes otherwise); on any failure the error carries the output
+    so far (the HIL script prints each part as soon as it is measured)."""
     t0 = time.perf_counter()
-    try:
-        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return None, f"timed out after {timeout} s", time.perf_counter() - t0
-    out = r.stdout + r.stderr
-    if r.returncode != 0:
-        tail = "\n".join(out.strip().splitlines()[-5:])
-        return None, f"exit {r.returncode}: {tail}", time.perf_counter() - t0
+    with subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          start_new_session=True) as pr:
+        try:
+            out, _ = pr.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(pr.pid, signal.SIGTERM)
+            try:
+                out, _ = pr.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(pr.pid, signal.SIGKILL)
+                out, _ = pr.communicate()
+            return None, f"timed out after {timeout:g} s\n{out}", time.perf_counter() - t0
+    if pr.returncode != 0:
+        return None, f"exit {pr.returncode}:\n{out}", time.perf_counter() - t0
     return out, None, time.perf_counter() - t0
+
+
+def _short(err):
+    first = err.splitlines()[0] if err else ""
+    tail = [ln for ln in err.splitlines()[1:] if ln.strip()][-3:]
+    return first + (": " + " | ".join(tail) if tail else "")
 
 
 def plant(timeout=900):
@@ -45,7 +62,7 @@ def plant(timeout=900):
         return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
     out, err, wall = _run([PY, str(script)], timeout)
     if err:
-        return dict(status="failed", reason=err)
+        return dict(status="failed", reason=_short(err))
     d = dict(status="ok", wall_s=wall, output=out)
     m = re.search(r"hydraulic.*?([\d.]+) s CPU\s+real-time factor\s+([\d.]+)x", out)
     if m:
@@ -65,7 +82,7 @@ def step(timeout=900):
         return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
     out, err, wall = _run(["bash", str(script)], timeout)
     if err:
-        return dict(status="failed", reason=err)
+        return dict(status="failed", reason=_short(err))
     d = dict(status="ok", wall_s=wall, output=out)
     for key, label in (("fixed", "fixed-point core"), ("double", "double precision")):
         m = re.search(label + r"\s*:\s*(\d+) steps: mean ([\d.]+), max (\d+)", out)
@@ -84,8 +101,10 @@ def hil(timeout=1200):
         # the script prints each part as JSON as soon as it is measured: keep what it did measure
         j = _printed_json(out or err or "")
         if "lockstep" not in j:
-            return dict(status="failed", reason=err or "make hil-bench did not write build/hil/bench.json")
-        j["note"] = f"make hil-bench failed after the lockstep part: {(err or '').splitlines()[-1:]}"
+            return dict(status="failed", reason=_short(err) if err else
+                        "make hil-bench did not write build/hil/bench.json")
+        j["note"] = ("make hil-bench did not complete after its lockstep part (" +
+                     (_short(err) if err else "no bench.json") + "); lockstep figures as it printed them")
     else:
         j = json.loads(bench_json.read_text())
     d = dict(status="ok", wall_s=wall, in_vm=j.get("in_vm", "HIL_IN_VM" in (out or err or "") or None),
@@ -161,7 +180,7 @@ def table(res):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation.bench", description=__doc__.split("\n")[0])
     ap.add_argument("--skip-hil", action="store_true")
-    ap.add_argument("--hil-timeout", type=float, default=1200)
+    ap.add_argument("--hil-timeout", type=float, default=900)
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "bench.json"))
     a = ap.parse_args(argv)
     res = {}

@@ -286,9 +286,11 @@ def summary(results):
                 f"<=2x nominal {_fmt(d['p95_le_2x_nominal'])}, <=OL/2 {_fmt(d['p95_le_half_open_loop'])}, "
                 f"<PI {_fmt(d['p95_lt_pi'])}; TDC unstable cases {d['tdc_unstable_cases']}")
         lines.append(f"  [{pset}] no TDC instability inside the declared range: "
-                     f"{_fmt(t['no_instability_inside_declared_range'])}; boundary vs formula "
+                     f"{_fmt(t['no_instability_inside_declared_range'])} (without extra delay: "
+                     f"{_fmt(t.get('no_instability_inside_declared_range_no_extra_delay'))}); every instability "
+                     f"predicted: {_fmt(t.get('every_instability_predicted'))}; boundary vs formula "
                      f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
-                     f"(match within 5 %: {_fmt(t['boundary_matches_formula'])})")
+                     f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])})")
     return "\n".join(lines)
 
 
@@ -321,9 +323,12 @@ def markdown(results):
     md.append("")
     for pset, t in results["targets"].items():
         md.append(f"- **{pset}**: no TDC instability inside the declared range: "
-                  f"{_fmt(t['no_instability_inside_declared_range'])}; measured boundary vs formula: "
+                  f"{_fmt(t['no_instability_inside_declared_range'])} (without extra delay, the written "
+                  f"condition's scope: {_fmt(t.get('no_instability_inside_declared_range_no_extra_delay'))}); "
+                  f"every instability predicted by the root test: {_fmt(t.get('every_instability_predicted'))}; "
+                  f"measured boundary vs formula: "
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
-                  f"(within 5 %: {_fmt(t['boundary_matches_formula'])}).")
+                  f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])}).")
     md.append("")
     for pset, r in results["sets"].items():
         md += _set_section(pset, r)
@@ -435,6 +440,15 @@ def doc_results(results):
                       f"{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} {_ok(d['p95_le_2x_nominal'])} | "
                       f"{_fmt(d['open_loop_p95'])} {_ok(d['p95_le_half_open_loop'])} | {_fmt(d['pi_p95'])} "
                       f"{_ok(d['p95_lt_pi'])} | {d['tdc_unstable_cases']} |")
+    md.append("")
+    for pset, t in results["targets"].items():
+        md.append(f"- {pset}: no TDC instability inside the declared range "
+                  f"{_ok(t['no_instability_inside_declared_range'])}; without extra delay (the written "
+                  f"condition's scope) {_ok(t.get('no_instability_inside_declared_range_no_extra_delay'))}; "
+                  f"every instability predicted {_ok(t.get('every_instability_predicted'))}; measured boundary "
+                  f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
+                  f"from the formula (tolerance {100 * t.get('boundary_tolerance', 0.05):.0f} %) "
+                  f"{_ok(t['boundary_matches_formula'])}.")
     md += ["", "### Nominal drive (ISO 8608 C, 20 m/s)", "",
            "| set | loop | RMS F err N (of clipped ref) | a_w m/s^2 | RMS accel m/s^2 | RMS tyre mm | saturation % |",
            "|---|---|---|---|---|---|---|"]
