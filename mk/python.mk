@@ -5,5 +5,6 @@ TEST_TARGETS += test-python
 sim: $(SETUP_STAMP)
 	$(PY) -m plant_sim.sim --params $(PARAMS) --out $(BUILD)/sim
 
+# test_eval_report.py asserts on results that report-ci (mk/report.mk) writes first; it runs there.
 test-python: $(SETUP_STAMP)
-	$(PY) -m pytest -q tests/python
+	$(PY) -m pytest -q tests/python --ignore=tests/python/test_eval_report.py
