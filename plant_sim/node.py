@@ -145,6 +145,7 @@ class PlantNode:
         self.silent_timeout_s = silent_timeout_s    # ... and while it is silent (poll for return)
         self.log = log or (lambda s: print(s, file=sys.stderr, flush=True))
         self.progress_s = progress_s
+        self.max_behind_s = 2.0     # real time: stop (loudly) when this far behind the wall clock
         self.bus = can.Bus(interface="socketcan", channel=iface, receive_own_messages=False,
                            can_filters=[{"can_id": ID_CMD, "can_mask": 0x7FF, "extended": False},
                                         {"can_id": ID_STATUS, "can_mask": 0x7FF, "extended": False}])
@@ -262,14 +263,25 @@ class PlantNode:
         mode = "real time" if self.realtime else "lockstep"
         self.log(f"node: {mode} on {self.iface}: {n} samples ({n / 1000:.1f} s), "
                  f"params {self.params.name}, {len(self.faults)} fault window(s)")
+        n_done = n
         for k in range(n):
             t = k * 1e-3
+            if self.realtime and time.perf_counter() - t_wall0 > t + self.max_behind_s:
+                self.log(f"node: t={t:.3f} s: the plant is {time.perf_counter() - t_wall0 - t:.1f} s behind "
+                         f"real time ({self.c['overruns']} overruns): this machine cannot run the Python "
+                         f"plant at 1 kHz; stopping the real-time run here")
+                self.events.append(dict(t=t, event="behind_real_time"))
+                self.c["stopped_behind_real_time"] = True
+                n_done = k
+                break
             if on_step is not None:
                 on_step(k, t)
             w0 = time.perf_counter()
             meas, frames = self._sensor_frames(k, t)
-            # drain anything left over from the previous period (late commands, status)
-            while True:
+            # drain anything left over from the previous period (late commands, status); in real
+            # time at most 64 frames a period, so a plant slower than the ECU cannot spin here
+            # forever (the rest stays queued; the trace consistency check shows any loss)
+            for _ in range(64 if self.realtime else 1 << 30):
                 m = self.bus.recv(0.0)
                 if m is None:
                     break
@@ -372,6 +384,10 @@ class PlantNode:
                          f"time)  ECU {'ok' if alive else 'SILENT'}  cmds {self.c['rx_cmd']}  "
                          f"status {st['status'].get('ST_State') if st['status'] else '-'}")
                 next_progress += self.progress_s
+        if n_done < n:
+            for key in list(rec):
+                rec[key] = rec[key][:n_done + 1] if key in ("x", "F") else rec[key][:n_done]
+            n = n_done
         rec["x"][n] = self.plant.state
         rec["F"][n] = self.plant.force
         wall = time.perf_counter() - t_wall0

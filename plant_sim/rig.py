@@ -244,6 +244,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     wall = time.perf_counter() - t_run0
     rec = res["rec"]
     np.savez_compressed(out / "plant.npz", **rec)
+    n = int(res["counters"].get("samples", n))    # a real-time run may stop early (too slow)
     scenario = dict(params=p.name, road=road, n=n, faults=[f.to_dict() for f in faults],
                     realtime=realtime, mode=mode, iface=iface, vecu=str(vecu),
                     sensor_seed=sensor_seed, run_wall_s=wall, ecu_exit=ecu_rc,

@@ -32,29 +32,32 @@ def main(argv=None):
     ap.add_argument("--vecu", default=None)
     ap.add_argument("--lockstep-s", type=float, default=10.0)
     ap.add_argument("--realtime-s", type=float, default=None,
-                    help="default 60 natively, 10 inside the microVM")
+                    help="default 60 natively, 3 inside the microVM")
     ap.add_argument("--skip-realtime", action="store_true")
+    ap.add_argument("--skip-lockstep", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "build" / "hil" / "bench.json"))
     a = ap.parse_args(argv)
     in_vm = bool(os.environ.get("HIL_IN_VM"))
-    rt_s = a.realtime_s if a.realtime_s is not None else (10.0 if in_vm else 60.0)
+    rt_s = a.realtime_s if a.realtime_s is not None else (3.0 if in_vm else 60.0)
     res = dict(in_vm=in_vm, host=os.uname().release, cpus=os.cpu_count())
     road = f"iso8608:C:20:{max(a.lockstep_s, rt_s):g}:1"
 
-    t0 = time.perf_counter()
-    r = rig.run(params=a.params, road=road, duration=a.lockstep_s, vecu=a.vecu, name=f"bench-lockstep-{time.strftime('%H%M%S')}",
-                analysis=False, progress_s=2.0)
-    nj = json.loads((Path(r["out"]) / "node.json").read_text())
-    c = nj["counters"]
-    s = tr.summary(Path(r["out"]) / "trace.log")
-    res["lockstep"] = dict(sim_s=c["sim_s"], wall_s=c["wall_s"], speed_vs_real_time=c["speed_vs_real_time"],
-                           rtt_us_p50=c.get("lockstep_rtt_us_p50"), rtt_us_p99=c.get("lockstep_rtt_us_p99"),
-                           run_wall_incl_startup_s=time.perf_counter() - t0,
-                           target=("<= 30 s wall for 10 s simulated (TCG microVM)" if in_vm
-                                   else ">= 10x real time (native vcan)"),
-                           met=bool(c["wall_s"] <= 3.0 * c["sim_s"]) if in_vm else bool(c["speed_vs_real_time"] >= 10),
-                           bus_load_pct=s.get("bus_load_pct"), bus_load_pct_with_rig=s.get("bus_load_pct_with_rig"))
-    print(json.dumps({"lockstep": res["lockstep"]}, indent=2), flush=True)
+    if not a.skip_lockstep:
+        t0 = time.perf_counter()
+        r = rig.run(params=a.params, road=road, duration=a.lockstep_s, vecu=a.vecu, name=f"bench-lockstep-{time.strftime('%H%M%S')}",
+                    analysis=False, progress_s=2.0)
+        nj = json.loads((Path(r["out"]) / "node.json").read_text())
+        c = nj["counters"]
+        s = tr.summary(Path(r["out"]) / "trace.log")
+        res["lockstep"] = dict(sim_s=c["sim_s"], wall_s=c["wall_s"], speed_vs_real_time=c["speed_vs_real_time"],
+                               rtt_us_p50=c.get("lockstep_rtt_us_p50"), rtt_us_p99=c.get("lockstep_rtt_us_p99"),
+                               run_wall_incl_startup_s=time.perf_counter() - t0,
+                               target=("<= 30 s wall for 10 s simulated (TCG microVM)" if in_vm
+                                       else ">= 10x real time (native vcan)"),
+                               met=bool(c["wall_s"] <= 3.0 * c["sim_s"]) if in_vm else bool(c["speed_vs_real_time"] >= 10),
+                               bus_load_pct_sim_time=s.get("bus_load_pct_sim_time"),
+                               bus_load_pct_sim_time_with_rig=s.get("bus_load_pct_sim_time_with_rig"))
+        print(json.dumps({"lockstep": res["lockstep"]}, indent=2), flush=True)
 
     if not a.skip_realtime:
         r = rig.run(params=a.params, road=road, duration=rt_s, vecu=a.vecu, name=f"bench-realtime-{time.strftime('%H%M%S')}",
@@ -68,6 +71,8 @@ def main(argv=None):
             ecu_max_late_us=ecu["max_late_us"], ecu_sync_steps=ecu["sync_steps"],
             ecu_timer_steps=ecu["timer_steps"], plant_overruns=nj["counters"].get("overruns"),
             plant_silent_steps=nj["counters"].get("silent_steps"),
+            plant_samples_run=nj["counters"].get("samples"),
+            plant_stopped_behind_real_time=nj["counters"].get("stopped_behind_real_time", False),
             bus_missed_deadlines=s.get("cmd_missed_deadlines_on_bus"),
             cmd_period_us_p99=s.get("cmd_period_us_p99"), cmd_period_us_max=s.get("cmd_period_us_max"),
             sensor_to_cmd_us_p50=s.get("sensor_to_cmd_us_p50"), sensor_to_cmd_us_p99=s.get("sensor_to_cmd_us_p99"),
