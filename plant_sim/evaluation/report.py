@@ -458,6 +458,19 @@ def doc_results(results):
                       f"({_fmt(_pc(m.get('rms_force_error_rel')), '.0f')} %) | {_fmt(m['rms_wk_accel'], '.3f')} | "
                       f"{_fmt(m['rms_sprung_accel'], '.3f')} | {_fmt(_mm(m['rms_tire_deflection']), '.2f')} | "
                       f"{_fmt(_pc(m.get('saturation_share')), '.0f')} |")
+    md += ["", "### Roads and speeds: comfort a_w (ISO 2631-1 Wk, m/s^2) and peak tyre deflection (mm)", "",
+           "| set | road | passive | LQR ideal | TDC | open loop | PI | TDC peak tyre / passive |",
+           "|---|---|---|---|---|---|---|---|"]
+    for pset, r in results["sets"].items():
+        for spec, runs in r["roads"].items():
+            aw = [_fmt(runs.get(lp, {}).get("rms_wk_accel"), ".3f") for lp in
+                  ("passive", "lqr_ideal", "tdc", "open_loop", "pi")]
+            pt = _ratio(runs.get("tdc", {}).get("max_abs_tire_deflection"),
+                        runs.get("passive", {}).get("max_abs_tire_deflection"))
+            md.append(f"| {pset} | {spec} | " + " | ".join(aw) +
+                      f" | {_fmt(_mm(runs.get('tdc', {}).get('max_abs_tire_deflection')), '.1f')} / "
+                      f"{_fmt(_mm(runs.get('passive', {}).get('max_abs_tire_deflection')), '.1f')} "
+                      f"(x{_fmt(pt, '.2f')}) |")
     md += ["", "### Where the TDC goes unstable", "",
            "| set | swept | extra delay | bound by the formula (x nominal) | measured on the core | diff | "
            "kappa_crit | nominal plant |", "|---|---|---|---|---|---|---|---|"]
