@@ -145,7 +145,7 @@ class PlantNode:
         self.silent_timeout_s = silent_timeout_s    # ... and while it is silent (poll for return)
         self.log = log or (lambda s: print(s, file=sys.stderr, flush=True))
         self.progress_s = progress_s
-        self.max_behind_s = 2.0     # real time: stop (loudly) when this far behind the wall clock
+        self.max_behind_s = 10.0    # real time: stop (loudly) when this far behind the wall clock
         self.bus = can.Bus(interface="socketcan", channel=iface, receive_own_messages=False,
                            can_filters=[{"can_id": ID_CMD, "can_mask": 0x7FF, "extended": False},
                                         {"can_id": ID_STATUS, "can_mask": 0x7FF, "extended": False}])
@@ -266,7 +266,7 @@ class PlantNode:
         n_done = n
         for k in range(n):
             t = k * 1e-3
-            if self.realtime and time.perf_counter() - t_wall0 > t + self.max_behind_s:
+            if self.realtime and k >= 100 and time.perf_counter() - t_wall0 > t + self.max_behind_s:
                 self.log(f"node: t={t:.3f} s: the plant is {time.perf_counter() - t_wall0 - t:.1f} s behind "
                          f"real time ({self.c['overruns']} overruns): this machine cannot run the Python "
                          f"plant at 1 kHz; stopping the real-time run here")
@@ -393,7 +393,8 @@ class PlantNode:
         wall = time.perf_counter() - t_wall0
         # collect what is still in flight (last command/status), so the counts match the trace
         time.sleep(0.05)
-        while True:
+        t_end = time.perf_counter() + 1.0    # bounded: a real-time ECU keeps sending until stopped
+        while time.perf_counter() < t_end:
             m = self.bus.recv(0.0)
             if m is None:
                 break
