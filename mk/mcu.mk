@@ -110,20 +110,22 @@ PIL_QEMU     := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial n
 PIL_ARM_CFLAGS = $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
 PIL_HOST_CFLAGS = $(FW_WARN) -O2 -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
 PIL_RUNNER   := $(MCU_DIR)/pil/vector_runner.c $(MCU_DIR)/pil/vector_runner.h
+PIL_STARTUP  := $(MCU_DIR)/pil/pil_startup.c
 
 define pil_set
 $(call MCU_CFG_DIR,$(1))/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
 	@mkdir -p $$(@D)
 	$(PY) -m plant_sim.design --params $(1) --header $$@
 
-$(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_RUNNER) $(MCU_DIR)/pil/mps2_an386.ld \
+$(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_STARTUP) $(PIL_RUNNER) $(MCU_DIR)/pil/mps2_an386.ld \
         $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(1))/ctl_config.h | $(MCU_GEN_DEPS)
 	@mkdir -p $$(@D)
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/pil_arm.c -o $$(@D)/pil_arm.o
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/vector_runner.c -o $$(@D)/vector_runner.o
+	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(PIL_STARTUP) -o $$(@D)/pil_startup.o
 	$(ARM_CC) $(MCU_CPU) --specs=rdimon.specs -nostartfiles -Wl,--gc-sections \
 	    -T $(MCU_DIR)/pil/mps2_an386.ld -Wl,-Map=$$(@D)/pil.map \
-	    $$(@D)/pil_arm.o $$(@D)/vector_runner.o $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $$@
+	    $$(@D)/pil_arm.o $$(@D)/vector_runner.o $$(@D)/pil_startup.o $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $$@
 
 $(PIL_OUT)/$(1)/pil-host: $(MCU_DIR)/pil/pil_host.c $(PIL_RUNNER) $(MCU_CORE_SRCS) $(CORE_HDRS) \
         $(MCU_GEN_SRCS) $(call MCU_CFG_DIR,$(1))/ctl_config.h | $(MCU_GEN_DEPS)
@@ -137,13 +139,13 @@ $(foreach s,$(PIL_SETS),$(eval $(call pil_set,$(s))))
 PIL_PORT_REMAP := -D'REG32(a)=(*(volatile uint32_t *)(((uint32_t)(a) & 0xFFFFFUL) | 0x20200000UL))' \
                   -D'REG8(a)=(*(volatile uint8_t *)(((uint32_t)(a) & 0xFFFFFUL) | 0x20200000UL))'
 PIL_PORT_DRV  := $(addprefix $(MCU_DIR)/,can_bxcan.c timebase.c valve_dac.c iwdg.c)
-$(PIL_OUT)/port/pil-port.elf: $(MCU_DIR)/pil/pil_port.c $(PIL_RUNNER) $(PIL_PORT_DRV) $(wildcard $(MCU_DIR)/*.h) \
+$(PIL_OUT)/port/pil-port.elf: $(MCU_DIR)/pil/pil_port.c $(PIL_STARTUP) $(PIL_RUNNER) $(PIL_PORT_DRV) $(wildcard $(MCU_DIR)/*.h) \
         $(MCU_DIR)/pil/mps2_an386.ld $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(PARAMS))/ctl_config.h
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_CPU) -std=c11 -Wall -Wextra -Werror -O2 -g -ffunction-sections -fdata-sections \
 	    -I$(call MCU_CFG_DIR,$(PARAMS)) $(MCU_INC) -DPORT_SYNC=1 $(PIL_PORT_REMAP) \
 	    --specs=rdimon.specs -nostartfiles -Wl,--gc-sections -T $(MCU_DIR)/pil/mps2_an386.ld \
-	    $(MCU_DIR)/pil/pil_port.c $(MCU_DIR)/pil/vector_runner.c $(PIL_PORT_DRV) \
+	    $(MCU_DIR)/pil/pil_port.c $(PIL_STARTUP) $(MCU_DIR)/pil/vector_runner.c $(PIL_PORT_DRV) \
 	    $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $@
 
 pil: $(foreach s,$(PIL_SETS),$(PIL_OUT)/$(s)/pil.elf $(PIL_OUT)/$(s)/pil-host) $(PIL_OUT)/port/pil-port.elf

@@ -2,15 +2,14 @@
  * pil_arm.c - processor-in-the-loop harness for qemu-system-arm -M mps2-an386 (Cortex-M4).
  *
  * The core objects are the very ones linked into the flash image (same compiler, same flags);
- * this file adds a vector table at 0x0, a reset handler, semihosting I/O (newlib rdimon) and
- * SysTick as the cycle counter. Arguments arrive through the semihosting command line
+ * pil_startup.c adds the vector table at 0x0 and the reset handler; this file adds semihosting
+ * I/O (newlib rdimon) and SysTick as the cycle counter. Arguments arrive through the semihosting command line
  * (qemu -semihosting-config ...,arg=pil,arg=<csv>|--synthetic ...).
  * Timing: with -icount shift=0 qemu executes one instruction per ns and SysTick runs at the
  * 25 MHz processor clock of the AN386 model, so one tick = 40 instructions (repeatable).
  */
 #include <stdint.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 #include "vector_runner.h"
 
@@ -20,22 +19,7 @@
 #define SYS_GET_CMDLINE (0x15)
 #define CMDLINE_MAX (2048)
 
-extern uint32_t _sidata;
-extern uint32_t _sdata;
-extern uint32_t _edata;
-extern uint32_t _sbss;
-extern uint32_t _ebss;
-extern uint32_t _estack;
-extern void initialise_monitor_handles(void);
-
-void Reset_Handler(void);
-void Fault_Handler(void);
-void _init(void);
-void _fini(void);
 int main(void);
-
-void _init(void) {}
-void _fini(void) {}
 
 static uint32_t systick_now(void)
 {
@@ -93,34 +77,3 @@ int main(void)
     fflush(stdout);
     return rc;
 }
-
-void Reset_Handler(void)
-{
-    const uint32_t *src = &_sidata;
-    uint32_t *dst = &_sdata;
-    while (dst < &_edata) {
-        *dst = *src;
-        dst++;
-        src++;
-    }
-    for (dst = &_sbss; dst < &_ebss; dst++) {
-        *dst = 0UL;
-    }
-    initialise_monitor_handles();
-    exit(main());
-}
-
-void Fault_Handler(void)
-{
-    printf("# pil: FAULT\n");
-    exit(99);
-}
-
-typedef void (*vector_t)(void);
-__attribute__((section(".isr_vector"), used))
-const vector_t g_pil_vectors[16] = {
-    (vector_t)(uintptr_t)&_estack, Reset_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, Fault_Handler,
-};

@@ -12,7 +12,6 @@
  */
 #include <stdint.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include "board.h"
 #include "regs.h"
 #include "ecu.h"
@@ -24,23 +23,9 @@
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018UL)
 #define STEPS (4000U)
 
-extern uint32_t _sidata;
-extern uint32_t _sdata;
-extern uint32_t _edata;
-extern uint32_t _sbss;
-extern uint32_t _ebss;
-extern uint32_t _estack;
-extern void initialise_monitor_handles(void);
-void Reset_Handler(void);
-void Fault_Handler(void);
-void _init(void);
-void _fini(void);
 int main(void);
 void CAN1_RX0_IRQHandler(void);
 void TIM6_DAC_IRQHandler(void);
-
-void _init(void) {}
-void _fini(void) {}
 
 static ecu_t s_ecu;
 
@@ -134,34 +119,3 @@ int main(void)
            STEPS, (unsigned long)sent, (unsigned)ecu_state(&s_ecu));
     return (sent >= STEPS) ? 0 : 1;
 }
-
-void Reset_Handler(void)
-{
-    const uint32_t *src = &_sidata;
-    uint32_t *dst = &_sdata;
-    while (dst < &_edata) {
-        *dst = *src;
-        dst++;
-        src++;
-    }
-    for (dst = &_sbss; dst < &_ebss; dst++) {
-        *dst = 0UL;
-    }
-    initialise_monitor_handles();
-    exit(main());
-}
-
-void Fault_Handler(void)
-{
-    printf("# pil-port: FAULT\n");
-    exit(99);
-}
-
-typedef void (*vector_t)(void);
-__attribute__((section(".isr_vector"), used))
-const vector_t g_pil_vectors[16] = {
-    (vector_t)(uintptr_t)&_estack, Reset_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, Fault_Handler,
-};
