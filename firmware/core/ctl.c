@@ -11,24 +11,11 @@
  * g * bracket < 2^24 * 2^38 = 2^62 for every int input. */
 #define CTL_BRACKET_LIM (INT64_C(274877906944))   /* 2^38 */
 
-static fxp_acc_t clamp64(fxp_acc_t v, fxp_acc_t lim)
-{
-    fxp_acc_t r = v;
-    if (v > lim) {
-        r = lim;
-    } else if (v < -lim) {
-        r = -lim;
-    } else {
-        /* inside */
-    }
-    return r;
-}
-
 /* Saturate a Q16.16 mV voltage to +/-v_max (v_max <= 10000 mV, so the result fits int32). */
 static q16_16_t sat_voltage(fxp_acc_t u_mv, int32_t v_max_mv, bool *sat)
 {
     const fxp_acc_t lim = (fxp_acc_t)v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
-    const fxp_acc_t c = clamp64(u_mv, lim);
+    const fxp_acc_t c = fxp_clamp64(u_mv, lim);
     *sat = (c != u_mv);
     return (q16_16_t)c;
 }
@@ -47,7 +34,7 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat)
     }
     /* Q(k_frac) -> Q16.16, negate (fa* = -K x); |acc| < 2^48 so neither step overflows */
     const fxp_acc_t r = fxp_rshift_round(-acc, (uint8_t)(cfg->k_frac - 16U));
-    const fxp_acc_t c = clamp64(r, (fxp_acc_t)cfg->force_limit_n);
+    const fxp_acc_t c = fxp_clamp64(r, (fxp_acc_t)cfg->force_limit_n);
     *sat = (c != r);
     return (q16_16_t)c;
 }
@@ -82,7 +69,7 @@ static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
     const fxp_acc_t df_term = fxp_rshift_round(df * (fxp_acc_t)cfg->phi_hat, 30U);
     const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
     const fxp_acc_t v_term = (fxp_acc_t)cfg->ct_n_per_vcount * dv;
-    return clamp64((dxm + e_term + v_term) - df_term, CTL_BRACKET_LIM);
+    return fxp_clamp64((dxm + e_term + v_term) - df_term, CTL_BRACKET_LIM);
 }
 
 /* Step 4, TDC: u = u_a(k-1) + g * bracket; g <= 2^24 (Q16.16 mV/N), so |g*bracket| < 2^62. */

@@ -36,10 +36,10 @@ static inline int32_t fxp_sat32(fxp_acc_t v)
     return r;
 }
 
-/* Clamp v into [-lim, lim]; lim >= 0. */
-static inline int32_t fxp_clamp32(int32_t v, int32_t lim)
+/* Clamp a wide value v into [-lim, lim]; lim >= 0 (any Q-format, v and lim in the same one). */
+static inline fxp_acc_t fxp_clamp64(fxp_acc_t v, fxp_acc_t lim)
 {
-    int32_t r = v;
+    fxp_acc_t r = v;
     if (v > lim) {
         r = lim;
     } else if (v < -lim) {

@@ -29,9 +29,12 @@ static void test_add_sub_saturate(void **state)
 static void test_clamp(void **state)
 {
     (void)state;
-    assert_int_equal(fxp_clamp32(INT32_MAX, 10), 10);
-    assert_int_equal(fxp_clamp32(INT32_MIN, 10), -10);
-    assert_int_equal(fxp_clamp32(-3, 10), -3);
+    assert_true(fxp_clamp64(INT64_MAX, 10) == 10);
+    assert_true(fxp_clamp64(-INT64_MAX, 10) == -10);
+    assert_true(fxp_clamp64(-3, 10) == -3);
+    assert_true(fxp_clamp64(10, 10) == 10);
+    assert_true(fxp_clamp64(-10, 10) == -10);
+    assert_true(fxp_clamp64(5, 0) == 0);
 }
 
 static void test_rshift_round(void **state)
