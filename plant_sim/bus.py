@@ -6,6 +6,14 @@ E2E (AUTOSAR profile 1 style): byte 0 of a protected frame is a CRC-8/SAE-J1850 
 payload bytes 1..DLC-1; the data ID is the frame ID. A 4-bit alive counter (signal `<prefix>_Counter`)
 counts +1 mod 16 per frame. Protected frames are recognised from the DBC itself: an 8-bit signal
 named `*_CRC` at bit 0. Frames without one (RIG_Tick) carry no E2E.
+
+Speed (the HIL plant runs this every 1 ms step, ~50x slower under the TCG microVM): at
+construction each message of the DBC gets a `_Packer` derived from its cantools Message/Signal
+objects (start bit, length, byte order, signedness, scale, offset, min/max: nothing restated
+here), which packs/unpacks with plain integer arithmetic. It takes only values that cantools'
+strict encode would accept and produces the same bytes (tests/python/test_bus_fast.py proves it
+for every message); anything else (a value out of range, an unknown or missing signal, a type
+cantools treats specially) goes to cantools itself, so errors are raised exactly as before.
 """
 from __future__ import annotations
 
@@ -37,6 +45,19 @@ def _crc_table() -> tuple[int, ...]:
 _TABLE = _crc_table()
 
 
+def _crc_state(data_id: int) -> int:
+    """CRC register after the data-ID bytes (low, high): the start state of _crc_from."""
+    return _TABLE[_TABLE[CRC8_INIT ^ (data_id & 0xFF)] ^ ((data_id >> 8) & 0xFF)]
+
+
+def _crc_from(state: int, data: bytes, start: int) -> int:
+    """crc8_j1850(data[start:], data_id) given state = _crc_state(data_id)."""
+    table = _TABLE
+    for i in range(start, len(data)):
+        state = table[state ^ data[i]]
+    return state ^ CRC8_XOROUT
+
+
 def crc8_j1850(data: bytes, data_id: int | None = None) -> int:
     """CRC-8/SAE-J1850 of data; with data_id, of (id low byte, id high byte) + data (E2E P1 style).
     Check value: crc8_j1850(b"123456789") == 0x4B."""
@@ -50,6 +71,102 @@ def crc8_j1850(data: bytes, data_id: int | None = None) -> int:
 
 class BusError(ValueError):
     """A frame failed decoding or its E2E check; the message says which check."""
+
+
+_NUMERIC = (float, int, bool)   # exact types taken by the fast path; others go to cantools
+
+
+class _Packer:
+    """Fast encode/decode of one DBC message, derived from its cantools objects.
+
+    `pack(values)` returns the frame bytes cantools' `Message.encode(values, strict=True)` would
+    return, or None when it cannot vouch for that (the caller then asks cantools, which raises
+    or encodes). `unpack(data)` is `Message.decode(data, decode_choices=False)` for data of the
+    message's length. `Packer.build` returns None for messages it does not handle (multiplexed,
+    container, float signals, unknown conversion type): those always go to cantools."""
+
+    __slots__ = ("n_bytes", "names", "enc", "dec", "has_be")
+
+    def __init__(self, n_bytes, names, enc, dec, has_be):
+        self.n_bytes, self.names, self.enc, self.dec, self.has_be = n_bytes, names, enc, dec, has_be
+
+    @classmethod
+    def build(cls, m) -> "_Packer | None":
+        from cantools.database.conversion import (BaseConversion, IdentityConversion,
+                                                  LinearConversion, NamedSignalConversion)
+        if m.is_container or m.is_multiplexed() or not m.signals:
+            return None
+        n_bits = 8 * m.length
+        enc, dec = [], []
+        for sig in m.signals:
+            conv = sig.conversion
+            if conv.is_float:
+                return None
+            if isinstance(conv, NamedSignalConversion):
+                # what NamedSignalConversion delegates numeric values to
+                conv = BaseConversion.factory(scale=conv.scale, offset=conv.offset, is_float=False)
+            if isinstance(conv, IdentityConversion):
+                kind = 0                      # raw = round(v); decoded = raw
+            elif isinstance(conv, LinearConversion):
+                kind = 1                      # raw = round((v - offset) / scale); raw*scale+offset
+            else:
+                return None                   # e.g. LinearIntegerConversion: leave to cantools
+            if sig.byte_order == "little_endian":
+                be, shift = False, sig.start
+            else:
+                nb = 8 * (sig.start // 8) + (7 - sig.start % 8)   # network bit of the MSB
+                be, shift = True, n_bits - nb - sig.length
+            if shift < 0 or shift + sig.length > n_bits:
+                return None
+            mask = (1 << sig.length) - 1
+            if sig.is_signed:
+                rmin, rmax = -(1 << (sig.length - 1)), (1 << (sig.length - 1)) - 1
+            else:
+                rmin, rmax = 0, mask
+            tol = abs(sig.conversion.scale) * 1e-6    # cantools' strict-range tolerance
+            lo = None if sig.minimum is None else sig.minimum - tol
+            hi = None if sig.maximum is None else sig.maximum + tol
+            enc.append((sig.name, kind, conv.offset, conv.scale, lo, hi, rmin, rmax, mask, shift, be))
+            half = (1 << (sig.length - 1)) if sig.is_signed else 0
+            dec.append((sig.name, kind, conv.offset, conv.scale, mask, shift, be, half, 1 << sig.length))
+        has_be = any(e[-1] for e in enc)
+        return cls(m.length, frozenset(s.name for s in m.signals), tuple(enc), tuple(dec), has_be)
+
+    def pack(self, values: Mapping[str, Any]) -> bytes | None:
+        if len(values) != len(self.enc):
+            return None
+        le = bi = 0
+        for name, kind, off, scale, lo, hi, rmin, rmax, mask, shift, be in self.enc:
+            v = values.get(name)
+            if type(v) not in _NUMERIC:
+                return None                   # missing, or a type cantools treats specially
+            if (lo is not None and v < lo) or (hi is not None and v > hi):
+                return None                   # out of range: cantools raises EncodeError
+            try:
+                raw = round((v - off) / scale) if kind else round(v)
+            except (ValueError, OverflowError):
+                return None                   # NaN / infinity: cantools raises
+            if raw < rmin or raw > rmax:
+                return None                   # does not fit the bit field: cantools raises
+            if be:
+                bi |= (raw & mask) << shift
+            else:
+                le |= (raw & mask) << shift
+        n = self.n_bytes
+        if not self.has_be:
+            return le.to_bytes(n, "little")
+        return (bi | int.from_bytes(le.to_bytes(n, "little"), "big")).to_bytes(n, "big")
+
+    def unpack(self, data: bytes) -> dict[str, Any]:
+        le = int.from_bytes(data, "little")
+        bi = int.from_bytes(data, "big") if self.has_be else 0
+        out = {}
+        for name, kind, off, scale, mask, shift, be, half, full in self.dec:
+            raw = ((bi if be else le) >> shift) & mask
+            if half and raw >= half:
+                raw -= full
+            out[name] = raw * scale + off if kind else raw
+        return out
 
 
 # Short names used by the encode_*/check_* helpers.
@@ -73,6 +190,12 @@ class Codec:
             ctr = [s.name for s in m.signals if s.name.endswith("_Counter")]
             self._crc_sig[m.frame_id] = crc[0] if crc else None
             self._ctr_sig[m.frame_id] = ctr[0] if ctr else None
+        # per-step fast path (see the module docstring): lookups, packers, CRC start states
+        self._by_name = {m.name: m for m in self.db.messages}
+        self._by_id = {m.frame_id: m for m in self.db.messages if not m.is_extended_frame}
+        self._packer: dict[int, _Packer | None] = {m.frame_id: _Packer.build(m)
+                                                    for m in self.db.messages}
+        self._crc_state = {fid: _crc_state(fid) for fid in self._by_id}
 
     # ---------------------------------------------------------------- generic
     def is_protected(self, frame_id: int) -> bool:
@@ -81,7 +204,9 @@ class Codec:
     def encode(self, name: str, signals: Mapping[str, Any], counter: int | None = None) -> can.Message:
         """Frame `name` from physical signal values; fills the alive counter and the CRC.
         Values outside a signal's range raise (cantools strict): nothing is clipped here."""
-        m = self.db.get_message_by_name(name)
+        m = self._by_name.get(name)
+        if m is None:
+            m = self.db.get_message_by_name(name)
         values = dict(signals)
         crc_sig, ctr_sig = self._crc_sig[m.frame_id], self._ctr_sig[m.frame_id]
         if ctr_sig is not None:
@@ -90,34 +215,41 @@ class Codec:
             values[ctr_sig] = counter % COUNTER_MODULO
         if crc_sig is not None:
             values[crc_sig] = 0
-        data = bytearray(m.encode(values, strict=True))
+        p = self._packer.get(m.frame_id)
+        data = p.pack(values) if p is not None else None
+        if data is None:     # not vouched for by the fast path: cantools encodes or raises
+            data = m.encode(values, strict=True)
         if crc_sig is not None:
-            data[0] = crc8_j1850(bytes(data[1:]), m.frame_id)
-        return can.Message(arbitration_id=m.frame_id, data=bytes(data), is_extended_id=False)
+            data = bytes((_crc_from(self._crc_state[m.frame_id], data, 1),)) + data[1:]
+        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False)
 
     def check(self, msg: can.Message, expect: str | None = None,
               expected_counter: int | None = None) -> list[str]:
         """Every E2E/format error of a received frame (empty list = valid)."""
         errors: list[str] = []
-        try:
-            m = self.db.get_message_by_frame_id(msg.arbitration_id)
-        except KeyError:
-            return [f"unknown frame ID 0x{msg.arbitration_id:X}"]
+        m = self._by_id.get(msg.arbitration_id)
+        if m is None:
+            try:
+                m = self.db.get_message_by_frame_id(msg.arbitration_id)
+            except KeyError:
+                return [f"unknown frame ID 0x{msg.arbitration_id:X}"]
         if expect is not None and m.name != expect:
             errors.append(f"expected {expect}, got {m.name}")
         if msg.is_extended_id:
             errors.append(f"{m.name}: extended ID")
-        if len(msg.data) != m.length:
-            errors.append(f"{m.name}: DLC {len(msg.data)} != {m.length}")
+        data = msg.data
+        if len(data) != m.length:
+            errors.append(f"{m.name}: DLC {len(data)} != {m.length}")
             return errors
         crc_sig = self._crc_sig[m.frame_id]
         if crc_sig is not None:
-            want = crc8_j1850(bytes(msg.data[1:]), m.frame_id)
-            if msg.data[0] != want:
-                errors.append(f"{m.name}: CRC 0x{msg.data[0]:02X} != 0x{want:02X}")
+            state = self._crc_state.get(m.frame_id)
+            want = (_crc_from(state, data, 1) if state is not None
+                    else crc8_j1850(bytes(data[1:]), m.frame_id))
+            if data[0] != want:
+                errors.append(f"{m.name}: CRC 0x{data[0]:02X} != 0x{want:02X}")
         if expected_counter is not None and self._ctr_sig[m.frame_id] is not None:
-            got = self.db.decode_message(m.frame_id, bytes(msg.data), decode_choices=False)[
-                self._ctr_sig[m.frame_id]]
+            got = self._decode_raw(m.frame_id, bytes(data))[self._ctr_sig[m.frame_id]]
             if got != expected_counter % COUNTER_MODULO:
                 errors.append(f"{m.name}: alive counter {got} != {expected_counter % COUNTER_MODULO}")
         return errors
@@ -129,10 +261,17 @@ class Codec:
             if errors:
                 raise BusError("; ".join(errors))
         try:
-            return dict(self.db.decode_message(msg.arbitration_id, bytes(msg.data),
-                                               decode_choices=False))
+            return self._decode_raw(msg.arbitration_id, bytes(msg.data))
         except (KeyError, ValueError, cantools.database.errors.DecodeError) as exc:
             raise BusError(f"frame 0x{msg.arbitration_id:X}: {exc}") from None
+
+    def _decode_raw(self, frame_id: int, data: bytes) -> dict[str, Any]:
+        """db.decode_message(frame_id, data, decode_choices=False) as a dict, fast when it can."""
+        m = self._by_id.get(frame_id)
+        p = self._packer.get(frame_id) if m is not None else None
+        if p is not None and len(data) == m.length:
+            return p.unpack(data)
+        return dict(self.db.decode_message(frame_id, data, decode_choices=False))
 
     # ---------------------------------------------------------------- per message
     def encode_chassis(self, x1: float, x2: float, x3: float, counter: int,
