@@ -73,7 +73,8 @@ class BusError(ValueError):
     """A frame failed decoding or its E2E check; the message says which check."""
 
 
-_NUMERIC = (float, int, bool)   # exact types taken by the fast path; others go to cantools
+_NUMERIC = (float, int, bool)
+_FAULT_KEYS = frozenset(("chassis", "actuator"))  # encode_sensors' faults keys   # exact types taken by the fast path; others go to cantools
 
 
 class _Packer:
@@ -82,13 +83,15 @@ class _Packer:
     `pack(values)` returns the frame bytes cantools' `Message.encode(values, strict=True)` would
     return, or None when it cannot vouch for that (the caller then asks cantools, which raises
     or encodes). `unpack(data)` is `Message.decode(data, decode_choices=False)` for data of the
-    message's length. `Packer.build` returns None for messages it does not handle (multiplexed,
-    container, float signals, unknown conversion type): those always go to cantools."""
+    message's length. Both are straight-line Python compiled at construction from the signal
+    list (`.source` shows it); every constant in them comes from the cantools Signal objects.
+    `build` returns None for messages it does not handle (multiplexed, container, float
+    signals, conversions other than identity/linear): those always go to cantools."""
 
-    __slots__ = ("n_bytes", "names", "enc", "dec", "has_be")
+    __slots__ = ("name", "source", "pack", "unpack")
 
-    def __init__(self, n_bytes, names, enc, dec, has_be):
-        self.n_bytes, self.names, self.enc, self.dec, self.has_be = n_bytes, names, enc, dec, has_be
+    def __init__(self, name: str, source: str, pack, unpack) -> None:
+        self.name, self.source, self.pack, self.unpack = name, source, pack, unpack
 
     @classmethod
     def build(cls, m) -> "_Packer | None":
@@ -97,8 +100,16 @@ class _Packer:
         if m.is_container or m.is_multiplexed() or not m.signals:
             return None
         n_bits = 8 * m.length
-        enc, dec = [], []
-        for sig in m.signals:
+        consts: dict[str, Any] = {"_NUMERIC": _NUMERIC}
+        enc = [f"def pack(values):",
+               f"    if len(values) != {len(m.signals)}:",
+               f"        return None",
+               f"    try:"]
+        dec = [f"def unpack(data):",
+               f"    le = int.from_bytes(data, 'little')",
+               f"    be = int.from_bytes(data, 'big')"]
+        fields, out = [], []
+        for i, sig in enumerate(m.signals):
             conv = sig.conversion
             if conv.is_float:
                 return None
@@ -106,16 +117,16 @@ class _Packer:
                 # what NamedSignalConversion delegates numeric values to
                 conv = BaseConversion.factory(scale=conv.scale, offset=conv.offset, is_float=False)
             if isinstance(conv, IdentityConversion):
-                kind = 0                      # raw = round(v); decoded = raw
+                linear = False                # raw = round(v); decoded = raw
             elif isinstance(conv, LinearConversion):
-                kind = 1                      # raw = round((v - offset) / scale); raw*scale+offset
+                linear = True                 # raw = round((v - offset) / scale); raw*scale+offset
             else:
                 return None                   # e.g. LinearIntegerConversion: leave to cantools
             if sig.byte_order == "little_endian":
-                be, shift = False, sig.start
+                word, shift = "le", sig.start
             else:
                 nb = 8 * (sig.start // 8) + (7 - sig.start % 8)   # network bit of the MSB
-                be, shift = True, n_bits - nb - sig.length
+                word, shift = "be", n_bits - nb - sig.length
             if shift < 0 or shift + sig.length > n_bits:
                 return None
             mask = (1 << sig.length) - 1
@@ -124,59 +135,44 @@ class _Packer:
             else:
                 rmin, rmax = 0, mask
             tol = abs(sig.conversion.scale) * 1e-6    # cantools' strict-range tolerance
-            lo = None if sig.minimum is None else sig.minimum - tol
-            hi = None if sig.maximum is None else sig.maximum + tol
-            enc.append((sig.name, kind, conv.offset, conv.scale, lo, hi, rmin, rmax, mask, shift, be))
-            half = (1 << (sig.length - 1)) if sig.is_signed else 0
-            dec.append((sig.name, kind, conv.offset, conv.scale, mask, shift, be, half, 1 << sig.length))
-        has_be = any(e[-1] for e in enc)
-        return cls(m.length, frozenset(s.name for s in m.signals), tuple(enc), tuple(dec), has_be)
-
-    def pack(self, values: Mapping[str, Any]) -> bytes | None:
-        if len(values) != len(self.enc):
-            return None
-        le = bi = 0
-        for name, kind, off, scale, lo, hi, rmin, rmax, mask, shift, be in self.enc:
-            v = values.get(name)
-            if type(v) not in _NUMERIC:
-                return None                   # missing, or a type cantools treats specially
-            if (lo is not None and v < lo) or (hi is not None and v > hi):
-                return None                   # out of range: cantools raises EncodeError
-            try:
-                raw = round((v - off) / scale) if kind else round(v)
-            except (ValueError, OverflowError):
-                return None                   # NaN / infinity: cantools raises
-            if raw < rmin or raw > rmax:
-                return None                   # does not fit the bit field: cantools raises
-            if be:
-                bi |= (raw & mask) << shift
-            else:
-                le |= (raw & mask) << shift
-        n = self.n_bytes
-        if not self.has_be:
-            return le.to_bytes(n, "little")
-        return (bi | int.from_bytes(le.to_bytes(n, "little"), "big")).to_bytes(n, "big")
-
-    def unpack(self, data: bytes) -> dict[str, Any]:
-        le = int.from_bytes(data, "little")
-        bi = int.from_bytes(data, "big") if self.has_be else 0
-        out = {}
-        for name, kind, off, scale, mask, shift, be, half, full in self.dec:
-            raw = ((bi if be else le) >> shift) & mask
-            if half and raw >= half:
-                raw -= full
-            out[name] = raw * scale + off if kind else raw
-        return out
-
-
-# Short names used by the encode_*/check_* helpers.
-MESSAGES = {
-    "valve_cmd": "ECU_ValveCmd",
-    "chassis": "PLANT_Chassis",
-    "actuator": "PLANT_Actuator",
-    "status": "ECU_Status",
-    "tick": "RIG_Tick",
-}
+            consts[f"_off{i}"], consts[f"_sc{i}"] = conv.offset, conv.scale
+            consts[f"_lo{i}"] = None if sig.minimum is None else sig.minimum - tol
+            consts[f"_hi{i}"] = None if sig.maximum is None else sig.maximum + tol
+            consts[f"_name{i}"] = sig.name
+            v, r = f"v{i}", f"r{i}"
+            enc.append(f"        {v} = values[_name{i}]")
+            enc.append(f"        if type({v}) not in _NUMERIC:")
+            enc.append(f"            return None")
+            if sig.minimum is not None:
+                enc.append(f"        if not {v} >= _lo{i}:")     # also NaN: cantools raises
+                enc.append(f"            return None")
+            if sig.maximum is not None:
+                enc.append(f"        if not {v} <= _hi{i}:")
+                enc.append(f"            return None")
+            enc.append(f"        {r} = round(({v} - _off{i}) / _sc{i})" if linear else
+                       f"        {r} = round({v})")
+            enc.append(f"        if {r} < {rmin} or {r} > {rmax}:")   # does not fit the field
+            enc.append(f"            return None")
+            fields.append((word, f"(({r} & {mask}) << {shift})"))
+            dec.append(f"    {r} = ({word} >> {shift}) & {mask}")
+            if sig.is_signed:
+                dec.append(f"    if {r} > {rmax}:")
+                dec.append(f"        {r} -= {1 << sig.length}")
+            out.append(f"_name{i}: {r} * _sc{i} + _off{i}" if linear else f"_name{i}: {r}")
+        enc.append(f"    except (KeyError, ValueError, OverflowError, TypeError):")
+        enc.append(f"        return None                # missing signal, NaN, infinity: cantools raises")
+        le_expr = " | ".join(f for w, f in fields if w == "le") or "0"
+        be_expr = " | ".join(f for w, f in fields if w == "be")
+        if be_expr:
+            enc.append(f"    return (({be_expr}) | int.from_bytes(({le_expr}).to_bytes({m.length}, 'little'), "
+                       f"'big')).to_bytes({m.length}, 'big')")
+        else:
+            enc.append(f"    return ({le_expr}).to_bytes({m.length}, 'little')")
+            dec.pop(2)                        # no Motorola signal: no big-endian word
+        dec.append("    return {" + ", ".join(out) + "}")
+        source = "\n".join(enc + [""] + dec) + "\n"
+        exec(compile(source, f"<packer {m.name}>", "exec"), consts)
+        return cls(m.name, source, consts["pack"], consts["unpack"])
 
 
 class Codec:
@@ -196,6 +192,11 @@ class Codec:
         self._packer: dict[int, _Packer | None] = {m.frame_id: _Packer.build(m)
                                                     for m in self.db.messages}
         self._crc_state = {fid: _crc_state(fid) for fid in self._by_id}
+        self._tx = {}   # name -> what encode() needs, in one lookup
+        for m in self.db.messages:
+            p = self._packer[m.frame_id]
+            self._tx[m.name] = (m, m.frame_id, self._crc_sig[m.frame_id], self._ctr_sig[m.frame_id],
+                                None if p is None else p.pack, self._crc_state.get(m.frame_id))
 
     # ---------------------------------------------------------------- generic
     def is_protected(self, frame_id: int) -> bool:
@@ -204,24 +205,25 @@ class Codec:
     def encode(self, name: str, signals: Mapping[str, Any], counter: int | None = None) -> can.Message:
         """Frame `name` from physical signal values; fills the alive counter and the CRC.
         Values outside a signal's range raise (cantools strict): nothing is clipped here."""
-        m = self._by_name.get(name)
-        if m is None:
-            m = self.db.get_message_by_name(name)
+        tx = self._tx.get(name)
+        if tx is None:
+            self.db.get_message_by_name(name)   # raises KeyError as cantools does
+        m, fid, crc_sig, ctr_sig, pack, crc_state = tx
         values = dict(signals)
-        crc_sig, ctr_sig = self._crc_sig[m.frame_id], self._ctr_sig[m.frame_id]
         if ctr_sig is not None:
             if counter is None:
                 raise BusError(f"{name}: alive counter required")
             values[ctr_sig] = counter % COUNTER_MODULO
         if crc_sig is not None:
             values[crc_sig] = 0
-        p = self._packer.get(m.frame_id)
-        data = p.pack(values) if p is not None else None
+        data = pack(values) if pack is not None else None
         if data is None:     # not vouched for by the fast path: cantools encodes or raises
             data = m.encode(values, strict=True)
         if crc_sig is not None:
-            data = bytes((_crc_from(self._crc_state[m.frame_id], data, 1),)) + data[1:]
-        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False)
+            if crc_state is None:
+                crc_state = _crc_state(fid)
+            data = bytes((_crc_from(crc_state, data, 1),)) + data[1:]
+        return can.Message(arbitration_id=fid, data=data, is_extended_id=False)
 
     def check(self, msg: can.Message, expect: str | None = None,
               expected_counter: int | None = None) -> list[str]:
@@ -289,9 +291,8 @@ class Codec:
         """[PLANT_Chassis, PLANT_Actuator] of one sample, both with alive counter `counter`.
         faults: optional {"chassis": bool, "actuator": bool} sensor self-diagnosis bits."""
         faults = faults or {}
-        unknown = set(faults) - {"chassis", "actuator"}
-        if unknown:
-            raise BusError(f"unknown fault keys {sorted(unknown)}")
+        if not faults.keys() <= _FAULT_KEYS:
+            raise BusError(f"unknown fault keys {sorted(set(faults) - _FAULT_KEYS)}")
         x = meas.x
         return [
             self.encode_chassis(float(x[0]), float(x[1]), float(x[2]), counter,
