@@ -124,6 +124,9 @@ def _sensor_faults_arg(chs: bool, act: bool):
     return {"chassis": chs, "actuator": act}
 
 
+_NO_SENSOR_FAULTS = _sensor_faults_arg(False, False)
+
+
 class PlantNode:
     def __init__(self, params, road, iface: str = "vcan0", realtime: bool = False, seed: int = 7,
                  faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 2.0,
@@ -169,6 +172,8 @@ class PlantNode:
     def _sensor_frames(self, k: int, t: float):
         meas = self.sensors.measure(self.plant)
         active = [f for f in self.faults if f.kind in NODE_FAULTS and f.active(t)]
+        if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
+            return meas, self.codec.sensors(meas, k & 0xF, _NO_SENSOR_FAULTS)
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
         act_bad = any(f.kind == "sensor" and f.target in ("actuator", "both") for f in active)
         counter = k & 0xF
@@ -250,6 +255,12 @@ class PlantNode:
         rec["F"] = np.zeros(n + 1)            # true actuator force at samples 0..n
         rec["x_meas"] = np.zeros((n, 4))
         rec["F_meas"] = np.zeros(n)
+        # the per-step loop writes through these names (the same arrays as rec[...])
+        r_t, r_zr, r_x, r_F, r_p_load = rec["t"], rec["zr"], rec["x"], rec["F"], rec["p_load"]
+        r_x_meas, r_F_meas, r_u, r_ecu_alive = rec["x_meas"], rec["F_meas"], rec["u"], rec["ecu_alive"]
+        r_st_state, r_st_loop_mode, r_st_flags = rec["st_state"], rec["st_loop_mode"], rec["st_flags"]
+        r_saturated, r_accel, r_step_wall_us = rec["saturated"], rec["accel"], rec["step_wall_us"]
+        road_zr, road_zr_dot = road.zr, road.zr_dot
         st = {"status": None, "status_k": -1, "flags_acc": 0}
         alive = True           # assume alive until the first timeout
         silent_since = None
@@ -342,29 +353,30 @@ class PlantNode:
                 u_hold = 0.0
                 rec["r"][k] = 0.0
             u = u_hold
-            rec["t"][k] = t
-            rec["zr"][k] = road.zr[k]
-            rec["x"][k] = self.plant.state
-            rec["F"][k] = self.plant.force
-            rec["p_load"][k] = self.plant.p_load
-            rec["x_meas"][k] = np.asarray(meas.x, float)
-            rec["F_meas"][k] = float(meas.force)
-            rec["u"][k] = u
-            rec["ecu_alive"][k] = 1.0 if ok_now else 0.0
+            plant = self.plant
+            r_t[k] = t
+            r_zr[k] = road_zr[k]
+            r_x[k] = plant.state
+            r_F[k] = plant.force
+            r_p_load[k] = plant.p_load
+            r_x_meas[k] = meas.x          # float64 row (as np.asarray(meas.x, float))
+            r_F_meas[k] = float(meas.force)
+            r_u[k] = u
+            r_ecu_alive[k] = 1.0 if ok_now else 0.0
             sd = st["status"]
             if sd is not None:
-                rec["st_state"][k] = _num(sd.get("ST_State", -1))
-                rec["st_loop_mode"][k] = _num(sd.get("ST_LoopMode", -1))
+                r_st_state[k] = _num(sd.get("ST_State", -1))
+                r_st_loop_mode[k] = _num(sd.get("ST_LoopMode", -1))
             else:
-                rec["st_state"][k] = -1
-                rec["st_loop_mode"][k] = -1
-            rec["st_flags"][k] = st["flags_acc"]
+                r_st_state[k] = -1
+                r_st_loop_mode[k] = -1
+            r_st_flags[k] = st["flags_acc"]
             if st["status_k"] == k:
                 st["flags_acc"] = 0
-            self.plant.step(u, float(road.zr_dot[k]))
-            rec["saturated"][k] = 1.0 if self.plant.saturated else 0.0
-            rec["accel"][k] = self.plant.sprung_accel
-            rec["step_wall_us"][k] = (time.perf_counter() - w0) * 1e6
+            plant.step(u, float(road_zr_dot[k]))
+            r_saturated[k] = 1.0 if plant.saturated else 0.0
+            r_accel[k] = plant.sprung_accel
+            r_step_wall_us[k] = (time.perf_counter() - w0) * 1e6
             if self.realtime:
                 now = time.perf_counter()
                 if now > deadline + period:

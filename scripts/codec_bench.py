@@ -3,8 +3,11 @@
 One lockstep step as plant_sim.node does it: encode PLANT_Chassis + PLANT_Actuator
 (encode_sensors) and RIG_Tick, then E2E-check and decode one ECU_ValveCmd (and an ECU_Status
 every 10th step). Prints microseconds per step (best of --repeat runs of --steps steps).
+--cantools: the same with the fast packers switched off (every frame through cantools, as
+before them). --node N: also the whole plant-node loop (plant_sim.node.PlantNode.run, N steps)
+against an in-process fake bus that answers every RIG_Tick with a ready-made ECU_ValveCmd.
 
-    .venv/bin/python scripts/codec_bench.py [--steps 5000] [--repeat 5]
+    .venv/bin/python scripts/codec_bench.py [--steps 5000] [--repeat 5] [--cantools] [--node 5000]
 """
 import argparse
 import sys
@@ -22,8 +25,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--cantools", action="store_true", help="switch the fast packers off")
+    ap.add_argument("--node", type=int, default=0, help="also time N steps of the node loop")
     a = ap.parse_args(argv)
     codec = Codec()
+    if a.cantools:
+        codec._tx = {n: (*t[:4], None, t[5]) for n, t in codec._tx.items()}
+        codec._packer = {}
     rng = np.random.default_rng(1)
     meas = [Measurement(x=rng.uniform(-0.02, 0.02, 4), force=float(rng.uniform(-2000, 2000)))
             for _ in range(64)]
@@ -48,8 +56,49 @@ def main(argv=None):
                         codec.decode(status, verify=False)
             times.append((time.perf_counter() - t0) / a.steps * 1e6)
         best[part] = min(times)
-    print(" ".join(f"{p} {v:.1f} us/step" for p, v in best.items()))
+    print(("cantools only: " if a.cantools else "") +
+          " ".join(f"{p} {v:.1f} us/step" for p, v in best.items()))
+    if a.node:
+        print(f"node loop {node_loop(a.node, codec):.1f} us/step (fake bus, {a.node} steps)")
     return 0
+
+
+def node_loop(steps: int, codec: Codec) -> float:
+    import collections
+
+    import can
+
+    from plant_sim import node as nodemod
+    from plant_sim import roads
+    cmds = [codec.encode_valve_cmd(0.1 * (k % 50) - 2.0, float(k % 300), k & 15, k & 15)
+            for k in range(64)]
+    status = [codec.encode_status(k, state=1) for k in range(16)]
+
+    class FakeBus:
+        def __init__(self, *args, **kwargs):
+            self.q, self.k = collections.deque(), 0
+
+        def send(self, msg, timeout=None):
+            if msg.arbitration_id == nodemod.ID_TICK:
+                self.q.append(cmds[self.k & 63])
+                if self.k % 10 == 0:
+                    self.q.append(status[self.k & 15])
+                self.k += 1
+
+        def recv(self, timeout=None):
+            return self.q.popleft() if self.q else None
+
+        def shutdown(self):
+            pass
+
+    real_bus, can.Bus = can.Bus, FakeBus
+    try:
+        node = nodemod.PlantNode("seed", roads.from_spec("iso8608:C:20:10:1"), log=lambda s: None)
+        node.codec.codec = codec
+        res = node.run(duration=steps / 1000)
+    finally:
+        can.Bus = real_bus
+    return res["counters"]["wall_s"] / steps * 1e6
 
 
 if __name__ == "__main__":
