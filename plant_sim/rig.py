@@ -486,6 +486,12 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
             if run != "passive":
                 rel[run] = {k: m[k] / pas[k] - 1.0 for k in
                             ("rms_sprung_accel", "rms_susp_travel", "rms_tire_deflection")}
+    retained = {}
+    if "lqr_ideal_offline" in rel and -rel["lqr_ideal_offline"]["rms_sprung_accel"] > 0:
+        # share of the ideal-force LQR's RMS sprung-acceleration reduction each run keeps
+        # (plant_sim.sim.summary's accel_reduction_retained, same road and sensor seed)
+        red = -rel["lqr_ideal_offline"]["rms_sprung_accel"]
+        retained = {run: -r["rms_sprung_accel"] / red for run, r in rel.items()}
     comparison = {}
     if offline and f"{mode}_offline" in runs:
         off = np.load(out / "offline.npz")
@@ -508,10 +514,17 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
             vrel = d["x"][:, 1] - d["x"][:, 3]
             ft = mt.force_tracking(p.actuator, d["r"][k0:], d["F"][k0:], vrel[k0:])
             comparison[f"force_error_rel_from_active_{name}"] = ft["rms_force_error_rel"]
+            # issue 4 asks for the error against the undelayed, unclipped reference beside it:
+            # rms(F(k) - r(k)) and rms(F(k+1) - r(k)), relative to the unclipped reference's RMS
+            rr = mt.rms(d["r"][k0:])
+            ft["rms_force_error_undelayed_rel"] = ft["rms_force_error_undelayed"] / rr if rr > 0 else None
+            ft["rms_force_error_unclipped_rel"] = ft["rms_force_error_unclipped"] / rr if rr > 0 else None
+            ft["rms_force_ref"] = rr
+            comparison[f"force_tracking_from_active_{name}"] = ft
         comparison["silent_steps"] = res["counters"].get("silent_steps", 0)
     report = {
         "params": p.name, "road": sim.road_info(road_n), "mode": "realtime" if realtime else "lockstep",
-        "loop_mode": mode, "runs": runs, "relative_to_passive": rel,
+        "loop_mode": mode, "runs": runs, "relative_to_passive": rel, "accel_reduction_retained": retained,
         "controller": {k: cfg[k] for k in getattr(design, "CONFIG_KEYS", ()) if k in cfg},
         "design": cfg.get("design"), "rho": cfg.get("rho"),
         "hil": dict(timing=timing, bus=bus, ecu=ecus, node=c, events=res["events"],
@@ -537,14 +550,18 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
     cache = HIL_OUT / "offline-cache"
     fj, fz = cache / f"{key}.json", cache / f"{key}.npz"
     if fj.exists() and fz.exists():
-        return json.loads(fj.read_text()), dict(np.load(fz))
+        cached = json.loads(fj.read_text())
+        if "lqr_ideal_offline" in cached:        # older cache entries lack the ideal-force LQR run
+            return cached, dict(np.load(fz))
     mets = {}
     keep = {}
-    for run in ("passive", mode):
+    # lqr_ideal: the ideal-force LQR on the same road and sensor seed, the reference of issue 4's
+    # "Ride" target (share of its RMS sprung-acceleration reduction the HIL loop keeps)
+    for run in ("passive", mode, "lqr_ideal"):
         res = sim.closed_loop(p, road, run, None if run == "passive" else cfg, sensor_seed=sensor_seed)
         name = "passive" if run == "passive" else f"{run}_offline"
         mets[name] = sim.run_metrics(p, res)
-        if run != "passive":
+        if run == mode:
             keep = dict(x=res["x"], F=res["F"], accel=res["accel"], r=res["r"], u=res["u"])
     cache.mkdir(parents=True, exist_ok=True)
     fj.write_text(json.dumps(mets, default=_json_default))
