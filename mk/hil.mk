@@ -8,7 +8,7 @@
 # (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
 .PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil hil-bench hil-trace
 TEST_TARGETS += test-hil
-.SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
+.SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/authority/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
 
 HIL_BUILD  := $(BUILD)/hil
 HIL_PORT   := firmware/port/linux
@@ -72,10 +72,18 @@ hil-fuzz: $(HIL_FUZZ)
 	@echo "hil-fuzz: $(HIL_FUZZ_S) s of libFuzzer (ASan+UBSan) on the frame-receive path: no crash"
 
 # ---- tests: fuzz natively (no bus needed), then the bus tests in one VM boot --------------------
-test-hil: $(SETUP_STAMP) $(HIL_VECU) hil-fuzz
+# The drives (tests/hil/scenarios.py): $(PARAMS) TDC, $(PARAMS) open loop, authority TDC, faults.
+# Their offline references (closed loop, passive, ideal-force LQR) are computed here on the host.
+HIL_AUTH_VECU := $(HIL_BUILD)/bin/authority/vecu
+HIL_SCEN := $(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(
+test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) hil-fuzz
 	@t0=$$(date +%s); set -e; \
-	for d in $$($(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(s.DRIVE_S, s.FAULT_DRIVE_S)'); do \
+	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S)'); do \
 	  $(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
+	$(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --mode open_loop \
+	  --duration $$($(HIL_SCEN)s.OPEN_LOOP_DRIVE_S)'); \
+	$(PY) -m plant_sim.rig --offline-only --params $$($(HIL_SCEN)s.AUTHORITY_PARAMS)') --road $(HIL_ROAD) \
+	  --duration $$($(HIL_SCEN)s.AUTHORITY_DRIVE_S)'); \
 	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no tests/hil; rc=$$?; \
 	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot and all drives)"; exit $$rc
 

@@ -27,16 +27,21 @@ needs_vcan = pytest.mark.skipif(not _vcan(), reason=f"no {IFACE} here: run `make
                                 "(boots the microVM when the kernel has no vcan)")
 
 
-def vecu_path():
-    p = os.environ.get("HIL_VECU") or str(ROOT / "build" / "hil" / "bin" / PARAMS / "vecu")
+def vecu_path(params=None):
+    """The virtual ECU of a parameter set (one binary per set: its ctl_config.h is compiled in).
+    HIL_VECU names the $PARAMS one; others are build/hil/bin/<set>/vecu (make test-hil builds them)."""
+    params = params or PARAMS
+    p = (os.environ.get("HIL_VECU") if params == PARAMS else None) \
+        or str(ROOT / "build" / "hil" / "bin" / params / "vecu")
     if not Path(p).exists():
-        pytest.skip(f"virtual ECU {p} not built (make hil-vecu)")
+        pytest.skip(f"virtual ECU {p} not built (make hil-vecu PARAMS={params})")
     return p
 
 
-def _drive(name, **kw):
+def _drive(name, params=None, **kw):
     from plant_sim import rig
-    rig.run(params=PARAMS, road=scenarios.ROAD, vecu=vecu_path(), name=name, analysis=False,
+    params = params or PARAMS
+    rig.run(params=params, road=scenarios.ROAD, vecu=vecu_path(params), name=name, analysis=False,
             progress_s=1.0, **kw)
     return rig.analyse_dir(ROOT / "build" / "hil" / name, plots=False, offline=True)
 
@@ -55,9 +60,43 @@ def fault_drive():
     return _drive("test-faults", duration=scenarios.FAULT_DRIVE_S, faults=scenarios.FAULTS)
 
 
+@pytest.fixture(scope="session")
+def authority_drive():
+    """The same road on the `authority` set (an actuator with the authority for the LQR demand,
+    docs/actuator-authority.md): issue 4's Ride target."""
+    if not _vcan():
+        pytest.skip("no vcan")
+    return _drive("test-authority", params=scenarios.AUTHORITY_PARAMS, duration=scenarios.AUTHORITY_DRIVE_S)
+
+
+@pytest.fixture(scope="session")
+def open_loop_drive():
+    """TDC OFF (vecu --mode open_loop) on $PARAMS, same road: the comparison issue 4 asks for."""
+    if not _vcan():
+        pytest.skip("no vcan")
+    return _drive("test-open-loop", duration=scenarios.OPEN_LOOP_DRIVE_S, mode="open_loop")
+
+
+def tracking_line(r) -> str:
+    """Issue-4 figures of a drive's report: force tracking from the first ACTIVE step (clipped,
+    delayed reference; beside it the undelayed/unclipped reference), saturation, ride."""
+    cmp_ = r["hil"]["offline_comparison"]
+    ft = cmp_.get("force_tracking_from_active_hil", {})
+    h = r["runs"]["hil"]
+    ret = r.get("accel_reduction_retained", {})
+    rel = r.get("relative_to_passive", {}).get("hil", {})
+    def pct(v):
+        return "n/a" if v is None else f"{100 * v:.1f} %"
+    return (f"{r['params']} {r['loop_mode']}: tracking {pct(ft.get('rms_force_error_rel'))} of the clipped ref "
+            f"(offline {pct(cmp_.get('force_error_rel_from_active_offline'))}; vs undelayed/unclipped ref "
+            f"{pct(ft.get('rms_force_error_undelayed_rel'))} / {pct(ft.get('rms_force_error_unclipped_rel'))}), "
+            f"saturation {pct(h.get('saturation_share'))}, accel vs passive {pct(rel.get('rms_sprung_accel'))}, "
+            f"reduction retained {pct(ret.get('hil'))} of the ideal LQR's (offline {pct(ret.get(r['loop_mode'] + '_offline'))})")
+
+
 def pytest_terminal_summary(terminalreporter):
     """Print the HIL figures at the end of the session (wall times, bus load, fault timings)."""
-    for name in ("test-drive", "test-faults"):
+    for name in ("test-drive", "test-authority", "test-open-loop", "test-faults"):
         f = ROOT / "build" / "hil" / name / "metrics.json"
         if not f.exists():
             continue
@@ -67,6 +106,8 @@ def pytest_terminal_summary(terminalreporter):
             f"HIL {name}: {t['sim_s']:.1f} s simulated in {t['node_wall_s']:.1f} s wall "
             f"({t['speed_vs_real_time']:.3f}x real time{', microVM' if t.get('in_vm') else ''}), "
             f"bus load {r['hil']['bus'].get('bus_load_pct_sim_time', r['hil']['bus']['bus_load_pct']):.1f} % (1 Mbit/s, worst-case stuffing, per simulated time)")
+        if not r["hil"]["faults"] and r["hil"]["offline_comparison"]:
+            terminalreporter.write_line("  " + tracking_line(r))
         for fr in r["hil"]["faults"]:
             terminalreporter.write_line(
                 f"  {fr['kind']:<8} {fr['target']:<8} detect {fr.get('detect_ms')} ms, "

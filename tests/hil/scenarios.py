@@ -5,6 +5,9 @@ next one starts (ramp <= 50 ms, qualification 20 ms)."""
 ROAD = "iso8608:C:20:10:1"     # class C, 20 m/s, road seed 1: the road of `make sim`
 DRIVE_S = 5.0                  # clean lockstep drive (issue: >= 5 s)
 FAULT_DRIVE_S = 5.2
+AUTHORITY_PARAMS = "authority"  # the set whose actuator has the authority for the LQR demand
+AUTHORITY_DRIVE_S = 5.0        # same road and sensor seed, issue 4's Ride target
+OPEN_LOOP_DRIVE_S = 5.0        # TDC OFF on $PARAMS, same road (issue 4: report beside TDC)
 
 FAULTS = [
     dict(kind="drop", start=0.50, end=0.60, target="chassis", every=2),   # every 2nd frame lost
