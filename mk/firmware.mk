@@ -4,8 +4,8 @@
 #   CORE_INC   -I flags for core + generated headers      GEN_HDRS  generated headers (order-only prerequisite)
 #   FW_WARN    the strict warning set every C build of the core uses
 #   FW_GEN     firmware/generated       CTL_CONFIG  firmware/generated/ctl_config.h (PARAMS set)
-# Targets: generated  test-firmware  test-vectors  misra  coverage  bench
-.PHONY: generated test-firmware test-vectors misra test-misra coverage bench
+# Targets: generated  test-firmware  test-vectors  misra  coverage  bench-step
+.PHONY: generated test-firmware test-vectors misra test-misra coverage bench-step
 
 FW_CORE    := firmware/core
 FW_GEN     := firmware/generated
@@ -107,5 +107,6 @@ coverage: $(addprefix $(FW_BUILD)/cov/,$(FW_TESTS))
 	@cat $(FW_BUILD)/cov/coverage.txt
 
 # ---- benchmark (not a test) -----------------------------------------------------------------------
-bench: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
+# The step benchmark alone, in full; `make bench` (mk/report.mk) includes its figures.
+bench-step: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
 	bash scripts/bench_step.sh

@@ -1,12 +1,11 @@
 # report rules (issue 6): robustness and evaluation of the force loops, from the real firmware core.
 #   make report      full evaluation (minutes, progress on stderr) -> build/report/{report.md,results.json,*.png}
 #   make report-ci   short form (same code, fewer cases, shorter drives) + its assertions; in TEST_TARGETS
-#   make bench-all   every issue's performance figure as ratios, measured side by side in one run;
-#                    also run first by `make bench` (whose own recipe, in mk/firmware.mk, then prints
-#                    the firmware step benchmark in full)
+#   make bench-all   every issue's performance figure as ratios, measured side by side in one run
+#                    (`make bench` is the same; `make bench-step` prints the firmware step alone)
 #   make fxcore-lib FXCORE_SET=<set>   the core as a shared library for plant_sim/fxcore.py
 # Reuses CORE_SRCS, CORE_HDRS, GEN_SRCS, CORE_INC, FW_WARN, FW_CC, FW_GEN from mk/firmware.mk.
-.PHONY: report report-ci test-report bench-all fxcore-lib
+.PHONY: report report-ci test-report bench-all bench fxcore-lib
 
 FXCORE_DIR  := $(BUILD)/fxcore
 FXCORE_SHIM := plant_sim/evaluation/fxcore_shim.c

@@ -3,7 +3,7 @@
 # LQR + TDC + supervisor + pack ECU_ValveCmd/ECU_Status) with valgrind callgrind over a 10 s
 # vector run, fixed-point core vs a double-precision C build of the same step, same run.
 # Also: stack per step (-fstack-usage / -fcallgraph-info, host and Cortex-M4) and static RAM.
-#   bash scripts/bench_step.sh [VECTOR.csv]        (make bench)
+#   bash scripts/bench_step.sh [VECTOR.csv]        (make bench-step)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p build/fw/bench
