@@ -17,8 +17,6 @@ transient are left out for every loop alike).
 """
 from __future__ import annotations
 
-import contextlib
-import functools
 import math
 import warnings
 
@@ -154,23 +152,6 @@ def hf_share(u, dt, f_cut=HF_BAND_HZ):
     return float(np.sum(U[f > f_cut]) / np.sum(U))
 
 
-@contextlib.contextmanager
-def _reachable_substeps(act, dt):
-    """plant_sim.metrics.reachable_force integrates the pressure with RK4 in a fixed 8 sub-steps;
-    RK4 is unstable once the pressure pole times the sub-step exceeds ~2.78, i.e. for leakage
-    above ~1.7x the printed value, and the reachable band then blows up to the relief limit
-    (the tracking error becomes ~27 kN for every loop). Until metrics.py picks its sub-steps from
-    the pole, the evaluation calls the same function with enough sub-steps (a*h <= 1)."""
-    a = 4.0 * act.beta / act.V * (act.leakage + act.kc)
-    n = max(8, int(math.ceil(a * dt)))
-    orig = metrics.reachable_force
-    metrics.reachable_force = functools.partial(orig, substeps=n)
-    try:
-        yield n
-    finally:
-        metrics.reachable_force = orig
-
-
 def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
     """Ride, comfort, tracking, saturation and stability figures of a drive from sample k0 on.
     Tracking is plant_sim.metrics.force_tracking (the HIL issue's definition) with the reachable
@@ -188,8 +169,7 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
     loop = res["loop"]
     if loop not in ("passive", "lqr_ideal") and finite:
         vrel = res["x"][:, 1] - res["x"][:, 3]
-        with _reachable_substeps(params.actuator, dt):
-            ft = metrics.force_tracking(params.actuator, res["r"][k0:], res["F"][k0:], vrel[k0:], dt)
+        ft = metrics.force_tracking(params.actuator, res["r"][k0:], res["F"][k0:], vrel[k0:], dt)
         m.update(ft)
         sat = res["v_sat"][k0:] | res["r_sat"][k0:] | res["p_sat"][k0:]
         m["saturation_share"] = float(np.mean(sat))
