@@ -582,6 +582,7 @@ def make_plots(out, p, rec, report):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from plant_sim import metrics
     n = len(rec["r"])
     t = np.arange(n) * 1e-3
     off = np.load(out / "offline.npz") if (out / "offline.npz").exists() else None
@@ -615,8 +616,12 @@ def make_plots(out, p, rec, report):
     # zoom on force tracking
     fig, ax = plt.subplots(figsize=(10, 4))
     sel = (t >= 2.0) & (t < 2.3)
+    # The band the tracking metric clips to (plant_sim.metrics.force_tracking), from the true state.
+    vrel = rec["x"][:, 1] - rec["x"][:, 3]
+    lo, hi = metrics.reachable_force(p.actuator, rec["F"][:n], vrel[:n], 1e-3, vrel_end=vrel[1:n + 1])
     ax.plot(t[sel] + 1e-3, rec["r"][sel], "C0", label="r(k), drawn at k+1")
-    ax.plot(t[sel] + 1e-3, rec["F"][1:][sel], "C3", label="F(k+1)")
+    ax.plot(t[sel] + 1e-3, rec["F"][1:][sel], "C3", lw=2.5, alpha=0.6, label="F(k+1)")
+    ax.plot(t[sel] + 1e-3, np.clip(rec["r"], lo, hi)[sel], "k--", lw=1, label="r(k) clipped to reachable")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("force (N)")
     ax.grid(alpha=0.3)
