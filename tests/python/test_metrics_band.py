@@ -14,6 +14,17 @@ from plant_sim.plant import Plant, reference_rhs
 from plant_sim.roads import from_spec
 
 
+def _open_valve_period(params, F0, v):
+    """Reference solution (Radau) of one period from rest with force F0 and the valve held at v:
+    (F at the end of the period, vrel at the end of the period)."""
+    act = params.actuator
+    s0 = [0.0, 0.0, 0.0, 0.0, F0 / act.Ap]
+    sol = solve_ivp(lambda t, s: reference_rhs(params, "hydraulic", s, v, 0.0), (0.0, 1e-3),
+                    s0, method="Radau", rtol=1e-10, atol=1e-12)
+    s1 = sol.y[:, -1]
+    return act.Ap * s1[4], np.array([s1[1] - s1[3]])
+
+
 def _leaky(leakage):
     p = load_params("seed")
     return dataclasses.replace(p, actuator=dataclasses.replace(p.actuator, leakage=leakage))
@@ -37,17 +48,29 @@ def test_band_of_a_leaky_actuator_matches_reference_solution(leakage):
     act = params.actuator
     for F0 in (0.0, 50.0, -80.0):
         for v, side in ((-act.v_max, 0), (act.v_max, 1)):
-            s0 = [0.0, 0.0, 0.0, 0.0, F0 / act.Ap]
-            sol = solve_ivp(lambda t, s: reference_rhs(params, "hydraulic", s, v, 0.0), (0.0, 1e-3),
-                            s0, method="Radau", rtol=1e-10, atol=1e-12)
-            s1 = sol.y[:, -1]
-            F1 = act.Ap * s1[4]
-            vend = np.array([s1[1] - s1[3]])
+            F1, vend = _open_valve_period(params, F0, v)
             band = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), vrel_end=vend)
             assert band[side][0] == pytest.approx(F1, abs=0.5 + 1e-3 * abs(F1))
             old = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), substeps=8,
                                           vrel_end=vend)
             assert not abs(old[side][0] - F1) < 100.0     # what the fixed 8 sub-steps gave
+
+
+@pytest.mark.parametrize("pset", ["seed", "low_leak"])
+def test_reachable_force_matches_plant(pset):
+    """The reachable band of the tracking metric is what the plant's equations deliver with the
+    valve fully open for one period, given the piston motion during it (start at rest; vrel(T)
+    from the reference solution: the force itself moves the wheel within the period)."""
+    params = load_params(pset)
+    act = params.actuator
+    for F0 in (0.0, 300.0, -500.0):
+        for v, side in ((-act.v_max, 0), (act.v_max, 1)):
+            F1, vend = _open_valve_period(params, F0, v)
+            band = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), vrel_end=vend)
+            ref = band[side][0]
+            # vrel is not linear over the period when the force builds up from rest (~t^2): 2.6 %
+            # at the extreme (low_leak, 9 kN in one period)
+            assert F1 == pytest.approx(ref, abs=2.0 + 0.03 * abs(ref))
 
 
 def test_band_is_what_the_plant_delivers_in_closed_loop():

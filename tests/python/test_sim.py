@@ -49,30 +49,6 @@ def test_lqr_target_on_iso_road():
     assert lqr["rms_tire_deflection"] <= 1.15 * pas["rms_tire_deflection"]
 
 
-@pytest.mark.parametrize("pset", ["seed", "low_leak"])
-def test_reachable_force_matches_plant(pset):
-    """The reachable band of the tracking metric is what the plant's equations deliver with the
-    valve fully open for one period, given the piston motion during it (start at rest; vrel(T)
-    from the reference solution: the force itself moves the wheel within the period)."""
-    from scipy.integrate import solve_ivp
-    from plant_sim.plant import reference_rhs
-    params = load_params(pset)
-    act = params.actuator
-    for F0 in (0.0, 300.0, -500.0):
-        for v, side in ((-act.v_max, 0), (act.v_max, 1)):
-            s0 = [0.0, 0.0, 0.0, 0.0, F0 / act.Ap]
-            sol = solve_ivp(lambda t, s: reference_rhs(params, "hydraulic", s, v, 0.0), (0.0, 1e-3),
-                            s0, method="Radau", rtol=1e-10, atol=1e-12)
-            s1 = sol.y[:, -1]
-            F1 = act.Ap * s1[4]
-            band = metrics.reachable_force(act, np.array([F0]), np.array([0.0]),
-                                           vrel_end=np.array([s1[1] - s1[3]]))
-            ref = band[side][0]
-            # vrel is not linear over the period when the force builds up from rest (~t^2): 2.6 %
-            # at the extreme (low_leak, 9 kN in one period)
-            assert F1 == pytest.approx(ref, abs=2.0 + 0.03 * abs(ref))
-
-
 def test_force_tracking_definition():
     act = load_params("seed").actuator
     r = np.array([100.0, 5000.0, -200.0])
