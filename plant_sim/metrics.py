@@ -113,6 +113,17 @@ def reachable_force(act, F, vrel, T=1e-3, substeps=None, vrel_end=None):
     return out[0], out[1]
 
 
+def clipped_reference(act, r, F, vrel, T=1e-3):
+    """r(k) clipped to the force the actuator can reach at the end of period k from F(k)
+    (reachable_force with vrel moving from vrel(k) to vrel(k+1)): the reference the tracking
+    metric compares F(k+1) with. F and vrel need one sample more than r."""
+    n = len(r)
+    F0 = np.asarray(F, float)[:n]
+    v = np.asarray(vrel, float)
+    lo, hi = reachable_force(act, F0, v[:n], T, vrel_end=v[1:n + 1])
+    return np.clip(np.asarray(r, float), lo, hi)
+
+
 def force_tracking(act, r, F, vrel, T=1e-3):
     """Force-tracking metrics from per-period arrays r(k), F(k), vrel(k), k = 0..n (F and vrel
     have the sample after the last reference, or the last reference is dropped). Dict (SI)."""
@@ -125,8 +136,7 @@ def force_tracking(act, r, F, vrel, T=1e-3):
                     rms_force_error_undelayed=math.nan, rms_force_error_rel=math.nan,
                     rms_force_ref_clipped=math.nan, reference_unreachable_share=math.nan)
     r, F0, F1 = r[:n], F[:n], F[1:n + 1]
-    lo, hi = reachable_force(act, F0, vrel[:n], T, vrel_end=vrel[1:n + 1])
-    rc = np.clip(r, lo, hi)
+    rc = clipped_reference(act, r, F, vrel, T)
     e = F1 - rc
     rrc = rms(rc)
     return dict(

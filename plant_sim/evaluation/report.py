@@ -386,6 +386,9 @@ def _set_section(pset, r):
                    f"(no-extra-delay) condition satisfied: "
                    f"{sw['stats'].get('inside_declared_range_unstable_written_condition_holds')} (the prediction "
                    "is the delay-extended root test).", ""]
+    if "limits" in r:
+        md += [f"### What any loop is up against (nominal drive {r['limits']['road']}; sweep gains)", ""]
+        md += LIMITS_HEAD + [_limits_row(pset, r["limits"]), ""]
     b = r["boundary"]
     md += ["### Instability boundary of the TDC loop", "",
            f"Written condition (docs/control-law.md, phi_hat = {b.get('phi_hat', 1.0):.3g}): "
@@ -419,6 +422,21 @@ def _mm(v):
     return None if v is None else 1e3 * v
 
 
+LIMITS_HEAD = ["| set | gamma / nominal: min, p5, p50, p95, max (max/min) | error vs gamma: slope (n) | "
+               "nominal TDC error N | perfect loop one period late N (x nominal) | ... and extrapolating "
+               "the reference N (x nominal) |", "|---|---|---|---|---|---|"]
+
+
+def _limits_row(pset, lim):
+    """One row of the limits table (plant_sim.evaluation.limits)."""
+    g, d, e = lim["gain_spread"], lim["delay_floor"], lim["error_vs_gain"]
+    return (f"| {pset} | {g['min']:.2f}, {g['p5']:.2f}, {g['p50']:.2f}, {g['p95']:.2f}, {g['max']:.2f} "
+            f"({g['max_over_min']:.0f}x) | {_fmt(e.get('slope'), '.2f')} ({e['n']}) | "
+            f"{d['nominal_tdc_error_N']:.1f} | {d['one_period_late_N']:.1f} "
+            f"(x{d['one_period_late_over_nominal']:.1f}) | {d['extrapolated_N']:.1f} "
+            f"(x{d['extrapolated_over_nominal']:.1f}) |")
+
+
 def _pc(v):
     return None if v is None else 100.0 * v
 
@@ -449,6 +467,8 @@ def doc_results(results):
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
                   f"from the formula (tolerance {100 * t.get('boundary_tolerance', 0.05):.0f} %) "
                   f"{_ok(t['boundary_matches_formula'])}.")
+    md += ["", "### What any loop is up against (plant_sim/evaluation/limits.py)", ""] + LIMITS_HEAD
+    md += [_limits_row(pset, r["limits"]) for pset, r in results["sets"].items() if "limits" in r]
     md += ["", "### Nominal drive (ISO 8608 C, 20 m/s)", "",
            "| set | loop | RMS F err N (of clipped ref) | a_w m/s^2 | RMS accel m/s^2 | RMS tyre mm | saturation % |",
            "|---|---|---|---|---|---|---|"]

@@ -3,7 +3,7 @@
     python -m plant_sim.evaluation --out build/report [--ci] [--sets seed,low_leak] [--cases N]
                                    [--jobs J] [--quiet]
 
-Sections (each in results.json under its key): pi_tuning, nominal, sweep, boundary, roads,
+Sections (each in results.json under its key): pi_tuning, nominal, sweep, limits, boundary, roads,
 events, targets. Every number in docs/evaluation.md's tables comes from here. Progress on stderr.
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 from .. import design
 from ..params import load_params
 from ..roads import from_spec, iso8608
-from . import loops, uncertainty as U
+from . import limits, loops, uncertainty as U
 
 FULL = dict(sets=("seed", "low_leak"), cases=200, sweep_s=3.0, probe_s=1.0, nominal_s=10.0,
             road_s=4.0, classes="ABCD", speeds=(10.0, 20.0, 30.0), boundary_iters=10,
@@ -404,6 +404,7 @@ def main(argv=None):
         pi_gains = (r["pi_tuning"]["kp_V_per_N"], r["pi_tuning"]["ki_V_per_Ns"])
         r["nominal"], traces[pset] = nominal(pset, opts, pi_gains, a.jobs, a.quiet)
         r["sweep"] = sweep(pset, opts, pi_gains, a.jobs, a.quiet)
+        r["limits"] = limits.limits(p.actuator, r["nominal"], traces[pset], r["sweep"])
         r["boundary"] = boundary(pset, opts, a.quiet)
         r["roads"] = roads(pset, opts, pi_gains, a.jobs, a.quiet)
         results["sets"][pset] = r

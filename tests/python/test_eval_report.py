@@ -24,7 +24,7 @@ def res():
 def test_shape(res):
     assert set(res["sets"]) >= {"seed"}
     for pset, r in res["sets"].items():
-        for key in ("pi_tuning", "nominal", "sweep", "boundary", "roads", "controller"):
+        for key in ("pi_tuning", "nominal", "sweep", "limits", "boundary", "roads", "controller"):
             assert key in r, (pset, key)
         assert set(r["nominal"]["runs"]) >= {"passive", "lqr_ideal", *LOOPS}
         assert len(r["sweep"]["cases"]) == res["options"]["cases"]

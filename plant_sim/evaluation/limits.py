@@ -1,0 +1,69 @@
+"""What any force loop is up against in the sweep, from numbers the evaluation already has.
+
+* gain_spread: the one-period gain gamma of every case's TRUE actuator at valve null
+  (uncertainty.plant_gain) over the nominal plant's. A loop with fixed gains sees kappa = gamma g
+  move by the same factor; the written condition allows a band of about 2x (less with one extra
+  sample of delay).
+* delay_floor: from the nominal TDC drive, rc(k) = the reference clipped to the band the actuator
+  can reach in period k (the tracking metric's own comparison, metrics.clipped_reference). A loop
+  that delivers rc exactly but one period late scores RMS(rc(k) - rc(k-1)); one that also
+  extrapolates the reference linearly (2 rc(k-1) - rc(k-2)) scores the RMS second difference.
+  Both against the nominal TDC error: what one extra sample of delay costs even a perfect loop.
+* error_vs_gain: slope of log(TDC error) over log(gamma / gamma_nominal) in the cases without extra
+  delay that the root test predicts stable: how the error floor itself scales with the actuator's
+  gain (sensor noise on F and on the piston velocity goes through gamma).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import metrics
+from . import loops
+
+QUANTILES = (5, 50, 95)
+
+
+def gain_spread(nominal: dict, cases: list[dict]) -> dict:
+    g0 = nominal["predict"]["gamma_N_per_V"]
+    ratio = np.array([c["predict"]["gamma_N_per_V"] / g0 for c in cases])
+    out = dict(gamma_nominal_N_per_V=g0, min=float(ratio.min()), max=float(ratio.max()),
+               max_over_min=float(ratio.max() / ratio.min()))
+    out.update({f"p{q}": float(np.percentile(ratio, q)) for q in QUANTILES})
+    return out
+
+
+def delay_floor(act, trace: dict, nominal_error_N: float, k0: int = loops.SETTLE) -> dict:
+    n = len(trace["r"])
+    vrel = trace["x"][:, 1] - trace["x"][:, 3]
+    rc = metrics.clipped_reference(act, trace["r"][k0:n], trace["F"][k0:n + 1], vrel[k0:n + 1],
+                                   trace["dt"])
+    late = metrics.rms(np.diff(rc))
+    extrapolated = metrics.rms(rc[2:] - 2.0 * rc[1:-1] + rc[:-2])
+    return dict(one_period_late_N=late, one_period_late_over_nominal=late / nominal_error_N,
+                extrapolated_N=extrapolated, extrapolated_over_nominal=extrapolated / nominal_error_N,
+                nominal_tdc_error_N=nominal_error_N)
+
+
+def error_vs_gain(nominal: dict, cases: list[dict], loop: str = "tdc") -> dict:
+    g0 = nominal["predict"]["gamma_N_per_V"]
+    e0 = nominal["loops"][loop]["rms_force_error"]
+    pts = [(c["predict"]["gamma_N_per_V"] / g0, c["loops"][loop]["rms_force_error"]) for c in cases
+           if c["case"]["extra_delay"] == 0 and c["predict"]["predicted_stable"]
+           and c["loops"][loop].get("rms_force_error") is not None
+           and not c["loops"][loop].get("unstable")]
+    if len(pts) < 3:
+        return dict(n=len(pts), slope=None)
+    x = np.log([p[0] for p in pts])
+    y = np.log([p[1] / e0 for p in pts])
+    slope, icpt = np.polyfit(x, y, 1)
+    return dict(n=len(pts), slope=float(slope), error_at_gamma_x1=float(e0 * math.exp(icpt)))
+
+
+def limits(act, nominal: dict, nominal_traces: dict, sweep: dict) -> dict:
+    """nominal, nominal_traces: run.nominal's section and traces (the nominal drive); sweep: run.sweep's."""
+    return dict(road=nominal["road"],
+                gain_spread=gain_spread(sweep["nominal"], sweep["cases"]),
+                delay_floor=delay_floor(act, nominal_traces["tdc"], nominal["runs"]["tdc"]["rms_force_error"]),
+                error_vs_gain=error_vs_gain(sweep["nominal"], sweep["cases"]))
