@@ -17,6 +17,7 @@ LABELS = {"passive": "passive", "lqr_ideal": "LQR, ideal force", "tdc": "TDC (fi
           "open_loop": "open loop / TDC OFF (core)", "pi": "PI + feed-forward",
           "tdc_robust": "TDC, B_hat for the whole box (core)"}
 SUBSETS = {"all": "TDC (nominal design), whole box",
+           "no_extra_delay": "TDC (nominal design), whole box, no extra delay",
            "inside_declared_range": "TDC (nominal design), cases inside its declared range",
            "inside_declared_range_no_extra_delay": "TDC (nominal design), inside its declared range, no extra delay",
            "robust_all": "TDC with B_hat sized for the whole box, whole box"}
@@ -367,7 +368,7 @@ def _set_section(pset, r):
            "| loop | subset | n | nominal N | p5 | p50 | p95 N | p95/nominal | unstable | accel p50/p95 | "
            "tyre mm p50/p95 | sat % p50/p95 |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for loop in _sweep_loops(sw):
-        for subset in ("all", "inside_declared_range", "inside_declared_range_no_extra_delay",
+        for subset in ("all", "no_extra_delay", "inside_declared_range", "inside_declared_range_no_extra_delay",
                        "inside_declared_range_extra_delay", "predicted_stable"):
             if subset not in sw["stats"][loop]:
                 continue
@@ -449,13 +450,17 @@ def doc_results(results):
           f"git {g.get('head')}" + (f" with uncommitted {', '.join(g['modified'])}" if g.get("modified") else "")
           + ". Full tables: build/report/report.md.", "",
           "### Targets", "",
-          "| set: subset | n | TDC nominal N | TDC p95 N | p95/nominal (<= 2) | open loop p95 N (TDC <= half) "
-          "| PI p95 N (TDC below) | TDC unstable |", "|---|---|---|---|---|---|---|---|"]
+          "| set: subset | n | TDC nominal N | TDC p95 N | p95/nominal (<= 2) | as % of clipped ref: nominal, "
+          "p95, ratio (<= 2) | open loop p95 N (TDC <= half) | PI p95 N (TDC below) | TDC unstable |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():
         for subset in SUBSETS:
             d = t[subset]
             md.append(f"| {pset}: {SUBSETS[subset]} | {d['n']} | {_fmt(d['tdc_nominal'])} | {_fmt(d['tdc_p95'])} | "
                       f"{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} {_ok(d['p95_le_2x_nominal'])} | "
+                      f"{_fmt(_pc(d.get('tdc_nominal_rel')), '.1f')} %, {_fmt(_pc(d.get('tdc_p95_rel')), '.1f')} %, "
+                      f"{_fmt(_ratio(d.get('tdc_p95_rel'), d.get('tdc_nominal_rel')), '.2f')} "
+                      f"{_ok(d.get('p95_rel_le_2x_nominal_rel'))} | "
                       f"{_fmt(d['open_loop_p95'])} {_ok(d['p95_le_half_open_loop'])} | {_fmt(d['pi_p95'])} "
                       f"{_ok(d['p95_lt_pi'])} | {d['tdc_unstable_cases']} |")
     md.append("")

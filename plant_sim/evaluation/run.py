@@ -188,6 +188,7 @@ def sweep_stats(nom, results):
     st = {}
     subsets = {
         "all": lambda r: True,
+        "no_extra_delay": lambda r: r["case"]["extra_delay"] == 0,
         "inside_declared_range": lambda r: r["inside_declared_range"],
         "inside_declared_range_no_extra_delay": lambda r: r["inside_declared_range"] and r["case"]["extra_delay"] == 0,
         "inside_declared_range_extra_delay": lambda r: r["inside_declared_range"] and r["case"]["extra_delay"] == 1,
@@ -197,7 +198,8 @@ def sweep_stats(nom, results):
         for subset, keep in subsets.items():
             rs = [r for r in results if keep(r)]
             e = [r["loops"][loop]["rms_force_error"] for r in rs]
-            d = dict(n=len(rs), nominal=nom["loops"][loop]["rms_force_error"])
+            d = dict(n=len(rs), nominal=nom["loops"][loop]["rms_force_error"],
+                     nominal_rel=nom["loops"][loop].get("rms_force_error_rel"))
             for q in (5, 50, 95):
                 d[f"p{q}"] = _pct(e, q)
             d["p95_over_nominal"] = (d["p95"] / d["nominal"]) if d["p95"] not in (None, math.inf) and math.isfinite(d["p95"]) else None
@@ -325,6 +327,10 @@ def roads(pset, opts, pi_gains, jobs, quiet):
 
 
 # ------------------------------------------------------------------------------------ targets
+def _le2x(p95, nominal):
+    return bool(p95 is not None and nominal is not None and math.isfinite(p95) and p95 <= 2.0 * nominal)
+
+
 def targets(results):
     t = {}
     for pset, r in results["sets"].items():
@@ -332,7 +338,8 @@ def targets(results):
         ol, pi = st["open_loop"], st["pi"]
         tdc = st["tdc"]
         d = {}
-        for subset in ("all", "inside_declared_range", "inside_declared_range_no_extra_delay", "robust_all"):
+        for subset in ("all", "no_extra_delay", "inside_declared_range", "inside_declared_range_no_extra_delay",
+                       "robust_all"):
             a = st[loops.ROBUST]["all"] if subset == "robust_all" else tdc[subset]
             o, q = (ol["all"], pi["all"]) if subset == "robust_all" else (ol[subset], pi[subset])
             p95 = a["p95"]
@@ -341,6 +348,9 @@ def targets(results):
                 n=a["n"],
                 tdc_p95=p95, tdc_nominal=a["nominal"], open_loop_p95=o["p95"], pi_p95=q["p95"],
                 p95_le_2x_nominal=bool(fin and p95 <= 2.0 * a["nominal"]),
+                # the same with the error as a share of the clipped reference's RMS (issue 4's form)
+                tdc_p95_rel=a.get("rms_force_error_rel_p95"), tdc_nominal_rel=a.get("nominal_rel"),
+                p95_rel_le_2x_nominal_rel=_le2x(a.get("rms_force_error_rel_p95"), a.get("nominal_rel")),
                 p95_le_half_open_loop=bool(fin and o["p95"] is not None and p95 <= 0.5 * o["p95"]),
                 p95_lt_pi=bool(fin and q["p95"] is not None and p95 < q["p95"]),
                 tdc_unstable_cases=a["unstable"])
