@@ -56,7 +56,7 @@ MCU_GEN_CFLAGS  := $(filter-out -Wconversion -Wsign-conversion,$(MCU_CORE_CFLAGS
 MCU_LDFLAGS := $(MCU_CPU) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--print-memory-usage \
                -T $(MCU_DIR)/stm32f446re.ld -Wl,-Map=$(MCU_OUT)/$(MCU_NAME).map -Wl,--cref
 
-MCU_PORT_SRCS := $(addprefix $(MCU_DIR)/,startup.c main.c clock.c timebase.c can_bxcan.c valve_dac.c iwdg.c)
+MCU_PORT_SRCS := $(addprefix $(MCU_DIR)/,startup.c crt.c main.c clock.c timebase.c can_bxcan.c valve_dac.c iwdg.c)
 MCU_CORE_OBJS := $(patsubst %.c,$(MCU_OBJ)/core/%.o,$(notdir $(MCU_CORE_SRCS)))
 MCU_GEN_OBJS  := $(patsubst %.c,$(MCU_OBJ)/gen/%.o,$(notdir $(MCU_GEN_SRCS)))
 MCU_PORT_OBJS := $(patsubst %.c,$(MCU_OBJ)/port/%.o,$(notdir $(MCU_PORT_SRCS)))
@@ -110,7 +110,7 @@ PIL_QEMU     := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial n
 PIL_ARM_CFLAGS = $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
 PIL_HOST_CFLAGS = $(FW_WARN) -O2 -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
 PIL_RUNNER   := $(MCU_DIR)/pil/vector_runner.c $(MCU_DIR)/pil/vector_runner.h
-PIL_STARTUP  := $(MCU_DIR)/pil/pil_startup.c
+PIL_STARTUP  := $(MCU_DIR)/pil/pil_startup.c $(MCU_DIR)/crt.c
 
 define pil_set
 $(call MCU_CFG_DIR,$(1))/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
@@ -122,10 +122,11 @@ $(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_STARTUP) $(PIL_RUNNER) $
 	@mkdir -p $$(@D)
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/pil_arm.c -o $$(@D)/pil_arm.o
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/vector_runner.c -o $$(@D)/vector_runner.o
-	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(PIL_STARTUP) -o $$(@D)/pil_startup.o
+	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/pil_startup.c -o $$(@D)/pil_startup.o
+	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/crt.c -o $$(@D)/crt.o
 	$(ARM_CC) $(MCU_CPU) --specs=rdimon.specs -nostartfiles -Wl,--gc-sections \
 	    -T $(MCU_DIR)/pil/mps2_an386.ld -Wl,-Map=$$(@D)/pil.map \
-	    $$(@D)/pil_arm.o $$(@D)/vector_runner.o $$(@D)/pil_startup.o $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $$@
+	    $$(@D)/pil_arm.o $$(@D)/vector_runner.o $$(@D)/pil_startup.o $$(@D)/crt.o $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $$@
 
 $(PIL_OUT)/$(1)/pil-host: $(MCU_DIR)/pil/pil_host.c $(PIL_RUNNER) $(MCU_CORE_SRCS) $(CORE_HDRS) \
         $(MCU_GEN_SRCS) $(call MCU_CFG_DIR,$(1))/ctl_config.h | $(MCU_GEN_DEPS)
@@ -160,7 +161,7 @@ misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 
 # Fault-injection test image: the real startup.c + drivers, a main() that faults (never flashed).
 MCU_FAULT_ELF := $(MCU_OUT)/test/fault-inject.elf
-MCU_FAULT_OBJS := $(addprefix $(MCU_OBJ)/port/,startup.o valve_dac.o can_bxcan.o iwdg.o timebase.o)
+MCU_FAULT_OBJS := $(addprefix $(MCU_OBJ)/port/,startup.o crt.o valve_dac.o can_bxcan.o iwdg.o timebase.o)
 $(MCU_FAULT_ELF): $(MCU_DIR)/tests/fault_inject.c $(MCU_FAULT_OBJS) $(MCU_DIR)/stm32f446re.ld
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_PORT_CFLAGS) -nostdlib -nostartfiles -Wl,--gc-sections -T $(MCU_DIR)/stm32f446re.ld \

@@ -16,15 +16,11 @@
  */
 #include <stdint.h>
 #include "board.h"
+#include "crt.h"
 #include "regs.h"
 
 typedef void (*vector_t)(void);
 
-extern uint32_t _sidata;   /* .data load address in flash */
-extern uint32_t _sdata;
-extern uint32_t _edata;
-extern uint32_t _sbss;
-extern uint32_t _ebss;
 extern uint32_t _estack;   /* initial MSP: top of the stack region */
 
 int main(void);
@@ -36,18 +32,7 @@ void TIM6_DAC_IRQHandler(void);
 
 void Reset_Handler(void)
 {
-    const uint32_t *src = &_sidata;
-    uint32_t *dst = &_sdata;
-    while (dst < &_edata) {
-        *dst = *src;
-        dst++;
-        src++;
-    }
-    dst = &_sbss;
-    while (dst < &_ebss) {
-        *dst = 0UL;
-        dst++;
-    }
+    crt_init();
     (void)main();
     fault_safe_state();                        /* main never returns; if it does: safe state */
 }
