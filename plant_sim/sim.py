@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import design, metrics
+from .plots import pyplot, save as save_figure
 from .golden import GoldenController
 from .params import load_params
 from .plant import Plant
@@ -227,10 +228,8 @@ def table(summ) -> str:
 
 # ------------------------------------------------------------------------------------ plots
 def plots(outdir, params, road, cfg, results, mets):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from scipy import signal
+    plt = pyplot()
 
     outdir = Path(outdir)
     files = []
@@ -278,11 +277,7 @@ def plots(outdir, params, road, cfg, results, mets):
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7)
-    fig.tight_layout()
-    p = outdir / "frequency_response.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    files.append(p)
+    files.append(save_figure(fig, outdir / "frequency_response.png", dpi=110))
 
     # force tracking
     t0, t1 = 2.0, 2.5
@@ -294,10 +289,8 @@ def plots(outdir, params, road, cfg, results, mets):
         t = res["t"]
         n = len(res["r"])
         sel = (t[:n] >= t0) & (t[:n] < t1)
-        vrel = res["x"][:n, 1] - res["x"][:n, 3]
-        lo, hi = metrics.reachable_force(params.actuator, res["F"][:n], vrel, road.dt,
-                                         vrel_end=res["x"][1:n + 1, 1] - res["x"][1:n + 1, 3])
-        rc = np.clip(res["r"], lo, hi)
+        rc = metrics.clipped_reference(params.actuator, res["r"], res["F"], res["x"][:, 1] - res["x"][:, 3],
+                                       road.dt)
         ax[i].plot(t[:n][sel] + road.dt, res["r"][sel], "C0-", lw=1, label="reference r(k) (drawn at k+1)")
         ax[i].plot(t[:n][sel] + road.dt, rc[sel], "C1:", lw=1.2, label="r clipped to reachable")
         ax[i].plot(t[1:n + 1][sel], res["F"][1:n + 1][sel], "C3-", lw=1, label="actuator force F(k+1)")
@@ -309,11 +302,7 @@ def plots(outdir, params, road, cfg, results, mets):
         ax[i].legend(fontsize=7, loc="upper right")
         ax[i].grid(alpha=0.3)
     ax[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    p = outdir / "force_tracking.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    files.append(p)
+    files.append(save_figure(fig, outdir / "force_tracking.png", dpi=110))
 
     # time traces
     t0, t1 = 2.0, 4.0
@@ -333,11 +322,7 @@ def plots(outdir, params, road, cfg, results, mets):
         a.legend(fontsize=7, loc="upper right", ncol=4)
     ax[-1].set_xlabel("t (s)")
     ax[0].set_title(f"Time traces ({params.name}, {road.spec})")
-    fig.tight_layout()
-    p = outdir / "time_traces.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    files.append(p)
+    files.append(save_figure(fig, outdir / "time_traces.png", dpi=110))
     return files
 
 

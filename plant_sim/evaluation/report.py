@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import design, metrics
+from .. import design, metrics, plots
 from ..params import load_params
 from ..roads import from_spec
 from . import loops as L
@@ -28,10 +28,7 @@ def _sweep_loops(sw):
 
 
 def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+    return plots.pyplot()
 
 
 def _fmt(v, spec=".1f", none="-"):
@@ -109,11 +106,7 @@ def _fig_frequency(out, results, traces, sets):
         for a in ax[:, j]:
             a.grid(True, which="both", alpha=0.3)
             a.legend(fontsize=6)
-    fig.tight_layout()
-    path = out / "frequency_response.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return plots.save(fig, out / "frequency_response.png")
 
 
 def _window(res, t0, t1):
@@ -135,9 +128,8 @@ def _fig_tracking(out, results, traces, sets):
             t1 = t0 + min(0.5, 0.4 * dur)
             sel = _window(res, t0, t1)
             n = len(res["r"])
-            vrel = res["x"][:n, 1] - res["x"][:n, 3]
-            lo, hi = metrics.reachable_force(p.actuator, res["F"][:n], vrel, res["dt"])
-            rc = np.clip(res["r"], lo, hi)
+            rc = metrics.clipped_reference(p.actuator, res["r"], res["F"], res["x"][:, 1] - res["x"][:, 3],
+                                           res["dt"])
             t = res["t"][:n] + res["dt"]
             a = ax[i, j]
             a.plot(t[sel], res["r"][sel], "C0-", lw=0.9, label="LQR reference r(k), drawn at k+1")
@@ -151,11 +143,7 @@ def _fig_tracking(out, results, traces, sets):
             a.grid(alpha=0.3)
             a.legend(fontsize=6, loc="upper right")
         ax[-1, j].set_xlabel("t (s)")
-    fig.tight_layout()
-    path = out / "force_tracking.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return plots.save(fig, out / "force_tracking.png")
 
 
 def _fig_traces(out, results, traces, sets):
@@ -179,11 +167,7 @@ def _fig_traces(out, results, traces, sets):
         for a in ax[:, j]:
             a.grid(alpha=0.3)
             a.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    path = out / "time_traces_tdc_on_off.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return plots.save(fig, out / "time_traces_tdc_on_off.png")
 
 
 def _fig_sweep(out, results, sets):
@@ -212,11 +196,7 @@ def _fig_sweep(out, results, sets):
         a.set_title(f"[{pset}] uncertainty sweep, {len(sw['cases'])} cases (whiskers p5-p95)")
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7)
-    fig.tight_layout()
-    path = out / "sweep_tracking_error.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return plots.save(fig, out / "sweep_tracking_error.png")
 
 
 def _fig_stability(out, results, sets):
@@ -241,11 +221,7 @@ def _fig_stability(out, results, sets):
                     f"measured x{_fmt(bf.get('measured'), '.3f')}", fontsize=9)
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=6)
-    fig.tight_layout()
-    path = out / "tdc_stability.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return plots.save(fig, out / "tdc_stability.png")
 
 
 def _fig_roads(out, results, sets):
@@ -267,11 +243,7 @@ def _fig_roads(out, results, sets):
         a.set_title(f"[{pset}] comfort by ISO 8608 class : speed (m/s)")
         a.grid(alpha=0.3, which="both", axis="y")
         a.legend(fontsize=6)
-    fig.tight_layout()
-    path = out / "roads_comfort.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return plots.save(fig, out / "roads_comfort.png")
 
 
 # ------------------------------------------------------------------------------------ text
