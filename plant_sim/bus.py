@@ -205,6 +205,12 @@ class Codec:
     def encode(self, name: str, signals: Mapping[str, Any], counter: int | None = None) -> can.Message:
         """Frame `name` from physical signal values; fills the alive counter and the CRC.
         Values outside a signal's range raise (cantools strict): nothing is clipped here."""
+        fid, data = self.encode_frame(name, signals, counter)
+        return can.Message(arbitration_id=fid, data=data, is_extended_id=False)
+
+    def encode_frame(self, name: str, signals: Mapping[str, Any],
+                     counter: int | None = None) -> tuple[int, bytes]:
+        """encode() as (frame ID, payload bytes), without building a can.Message."""
         tx = self._tx.get(name)
         if tx is None:
             self.db.get_message_by_name(name)   # raises KeyError as cantools does
@@ -223,7 +229,7 @@ class Codec:
             if crc_state is None:
                 crc_state = _crc_state(fid)
             data = bytes((_crc_from(crc_state, data, 1),)) + data[1:]
-        return can.Message(arbitration_id=fid, data=data, is_extended_id=False)
+        return fid, data
 
     def check(self, msg: can.Message, expect: str | None = None,
               expected_counter: int | None = None) -> list[str]:
@@ -299,6 +305,19 @@ class Codec:
                                 bool(faults.get("chassis", False))),
             self.encode_actuator(float(x[3]), float(meas.force), counter,
                                  bool(faults.get("actuator", False))),
+        ]
+
+    def encode_sensor_frames(self, values, counter: int, chassis_fault: bool = False,
+                             actuator_fault: bool = False) -> list[tuple[int, bytes]]:
+        """encode_sensors as [(ID, bytes), (ID, bytes)] from values = [x1, x2, x3, x4, force]
+        (floats; Sensors.measure_values): the same frames, no Measurement or can.Message."""
+        return [
+            self.encode_frame("PLANT_Chassis", {"CHS_SensorFault": int(chassis_fault),
+                                                "CHS_SuspDefl": values[0], "CHS_BodyVel": values[1],
+                                                "CHS_TireDefl": values[2]}, counter),
+            self.encode_frame("PLANT_Actuator", {"ACT_SensorFault": int(actuator_fault),
+                                                 "ACT_WheelVel": values[3], "ACT_Force": values[4]},
+                              counter),
         ]
 
     def encode_valve_cmd(self, voltage: float, force_ref: float, counter: int,

@@ -12,6 +12,18 @@ passive damper, and the node says so on the console when it happens and when the
 Nothing is silently dropped: every frame sent, received, rejected (bad CRC/DLC), late or foreign
 is counted and reported in the result.
 
+Bus I/O: python-can's SocketCAN interface owns the interface (can.Bus: the CAN_RAW socket, its
+binding, the kernel receive filters for ECU_ValveCmd and ECU_Status, own-message suppression).
+The per-step hot path writes and reads `struct can_frame` bytes on that same socket
+(`bus.socket`) with one non-blocking send/recv syscall per frame, instead of `bus.send`/`bus.recv`
+(a select() before every frame, can.Message construction and ancillary-data parsing on every
+read): under the TCG microVM those cost more than the frame itself. The bytes are those python-can
+would write (`build_can_frame` layout: can_id, len, flags 0, len8_dlc = len, data zero-padded to
+8); a frame python-can has to build (extended, remote, FD) goes through `bus.send`, a full TX queue
+falls back to `bus.send(msg, timeout=0.01)` (which waits for room) and anything that is not a
+plain classic data frame on receive is turned into a can.Message as python-can would.
+`fast_io=False` uses bus.send/bus.recv throughout (same frames, same counters).
+
 CLI: python -m plant_sim.node --iface vcan0 --params seed --road iso8608:C:20:10:1 [--realtime]
 """
 from __future__ import annotations
@@ -19,6 +31,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import select
+import socket
+import struct
 import sys
 import time
 from dataclasses import dataclass, field
@@ -34,6 +49,26 @@ DATA_ID = {ID_CMD: 0x0080, ID_CHS: 0x0101, ID_ACT: 0x0102, ID_STATUS: 0x0300}
 
 # Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's).
 NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc")
+
+# struct can_frame (linux/can.h) as python-can's build_can_frame writes it for a classic frame:
+# can_id, len, flags (0), reserved, len8_dlc (= len here), data padded to 8 bytes.
+_CAN_FRAME = struct.Struct("=IBB1xB8s")
+_CAN_MTU = 16
+_CAN_EFF_FLAG, _CAN_RTR_FLAG, _CAN_ERR_FLAG = 0x80000000, 0x40000000, 0x20000000
+_DONTWAIT = getattr(socket, "MSG_DONTWAIT", 0x40)
+# per-step phases timed by the node (counters["phase_us_per_step"]): see PlantNode.run
+PHASES = ("sense", "drain", "send", "wait", "plant")
+
+
+class _RxFrame:
+    """A received classic data frame as the codec reads it (the attributes of can.Message it uses)."""
+    __slots__ = ("arbitration_id", "data", "dlc")
+    is_extended_id = False
+    is_remote_frame = False
+    is_error_frame = False
+
+    def __init__(self, fid: int, data: bytes) -> None:
+        self.arbitration_id, self.data, self.dlc = fid, data, len(data)
 
 
 @dataclass
@@ -102,11 +137,13 @@ class _CodecAdapter:
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
 
-    def sensors(self, meas, counter: int, faults) -> list:
-        return list(self.codec.encode_sensors(meas, counter, faults))
+    def sensors(self, values, counter: int, chs_fault: bool = False, act_fault: bool = False) -> list:
+        """[(ID, bytes)] of PLANT_Chassis, PLANT_Actuator from [x1, x2, x3, x4, force]."""
+        return self.codec.encode_sensor_frames(values, counter, chs_fault, act_fault)
 
     def tick(self, k: int):
-        return self.codec.encode_tick(k & 0xFFFF)
+        """(ID, bytes) of RIG_Tick(k)."""
+        return self.codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})
 
     def decode(self, msg) -> dict:
         return self.codec.decode(msg, verify=False)
@@ -119,18 +156,11 @@ class _CodecAdapter:
         return not self.codec.check(msg)
 
 
-def _sensor_faults_arg(chs: bool, act: bool):
-    """encode_sensors' `faults` argument: the two sensor self-diagnosis bits."""
-    return {"chassis": chs, "actuator": act}
-
-
-_NO_SENSOR_FAULTS = _sensor_faults_arg(False, False)
-
-
 class PlantNode:
     def __init__(self, params, road, iface: str = "vcan0", realtime: bool = False, seed: int = 7,
                  faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 2.0,
-                 silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0):
+                 silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0,
+                 fast_io: bool = True):
         import can
         from plant_sim.params import load_params
         from plant_sim.plant import Plant
@@ -141,6 +171,7 @@ class PlantNode:
         self.iface = iface
         self.realtime = realtime
         self.faults = parse_faults(faults)
+        self._node_faults = [f for f in self.faults if f.kind in NODE_FAULTS]
         self.plant = Plant(self.params, dt=1e-3, actuator=actuator)
         self.sensors = Sensors(self.params.sensors, seed)
         self.codec = _CodecAdapter()
@@ -152,6 +183,12 @@ class PlantNode:
         self.bus = can.Bus(interface="socketcan", channel=iface, receive_own_messages=False,
                            can_filters=[{"can_id": ID_CMD, "can_mask": 0x7FF, "extended": False},
                                         {"can_id": ID_STATUS, "can_mask": 0x7FF, "extended": False}])
+        # hot path on python-can's own socket (module docstring); a bus without one: python-can API
+        self._sock = getattr(self.bus, "socket", None) if fast_io else None
+        self.fast_io = self._sock is not None
+        if self.fast_io:
+            self._poll = select.poll()
+            self._poll.register(self._sock, select.POLLIN)
         self.c = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
                       frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0,
                       rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_status=0,
@@ -160,29 +197,78 @@ class PlantNode:
         self.events: list[dict] = []
 
     # ------------------------------------------------------------------ frames
-    def _send(self, msg) -> bool:
+    def _send(self, fid: int, data: bytes) -> bool:
+        """Send the classic 11-bit data frame (fid, data); False (counted, logged) if it failed."""
+        sock = self._sock
+        if sock is not None:
+            try:
+                # one syscall: the bytes python-can's build_can_frame makes for this frame
+                if sock.send(_CAN_FRAME.pack(fid, len(data), 0, len(data), data), _DONTWAIT) == _CAN_MTU:
+                    return True
+            except OSError:
+                pass            # TX queue full (ENOBUFS/EAGAIN): python-can waits for room below
         try:
-            self.bus.send(msg, timeout=0.01)
+            self.bus.send(self.can.Message(arbitration_id=fid, data=data, is_extended_id=False),
+                          timeout=0.01)
             return True
         except self.can.CanError as e:
             self.c["tx_errors"] += 1
-            self.log(f"node: send of 0x{msg.arbitration_id:03X} failed: {e}")
+            self.log(f"node: send of 0x{fid:03X} failed: {e}")
             return False
 
+    def _recv_now(self):
+        """The next received frame if one is queued, else None (never blocks)."""
+        sock = self._sock
+        if sock is None:
+            return self.bus.recv(0.0)
+        if not self._poll.poll(0):      # cheaper than a recv that raises BlockingIOError
+            return None
+        try:
+            buf = sock.recv(72, _DONTWAIT)
+        except BlockingIOError:
+            return None
+        except OSError as e:
+            raise self.can.CanOperationError(f"Error receiving: {e.strerror}", e.errno) from e
+        return self._frame_from(buf)
+
+    def _recv_wait(self, timeout: float):
+        """The next received frame within `timeout` s of wall time, else None."""
+        if self._sock is None:
+            return self.bus.recv(timeout)
+        if not self._poll.poll(max(1, math.ceil(timeout * 1000.0))):
+            return None
+        return self._recv_now()
+
+    def _frame_from(self, buf: bytes):
+        can_id = int.from_bytes(buf[0:4], sys.byteorder)
+        n = buf[4]
+        if len(buf) == _CAN_MTU and not can_id & (_CAN_EFF_FLAG | _CAN_RTR_FLAG | _CAN_ERR_FLAG) and n <= 8:
+            return _RxFrame(can_id & 0x7FF, buf[8:8 + n])
+        # anything else: a can.Message as python-can's capture_message builds it
+        from can.interfaces.socketcan.socketcan import dissect_can_frame
+        cid, dlc, flags, data = dissect_can_frame(buf)
+        ext = bool(cid & _CAN_EFF_FLAG)
+        return self.can.Message(arbitration_id=cid & (0x1FFFFFFF if ext else 0x7FF),
+                                is_extended_id=ext, is_remote_frame=bool(cid & _CAN_RTR_FLAG),
+                                is_error_frame=bool(cid & _CAN_ERR_FLAG), is_fd=len(buf) > _CAN_MTU,
+                                dlc=dlc, data=data, channel=self.iface)
+
     def _sensor_frames(self, k: int, t: float):
-        meas = self.sensors.measure(self.plant)
-        active = [f for f in self.faults if f.kind in NODE_FAULTS and f.active(t)]
+        """(measured [x1, x2, x3, x4, force], [(ID, bytes) to send]) of sample k, faults applied."""
+        meas = self.sensors.measure_values(self.plant)
+        if not self._node_faults:   # no node fault in the whole run: the codec's frames as they are
+            return meas, self.codec.sensors(meas, k & 0xF)
+        active = [f for f in self._node_faults if f.active(t)]
         if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
-            return meas, self.codec.sensors(meas, k & 0xF, _NO_SENSOR_FAULTS)
+            return meas, self.codec.sensors(meas, k & 0xF)
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
         act_bad = any(f.kind == "sensor" and f.target in ("actuator", "both") for f in active)
         counter = k & 0xF
         frozen = [f for f in active if f.kind == "freeze"]
-        msgs = self.codec.sensors(meas, counter, _sensor_faults_arg(chs_bad, act_bad))
+        msgs = self.codec.sensors(meas, counter, chs_bad, act_bad)
         out = []
-        for m in msgs:
-            fid = m.arbitration_id
-            data = bytearray(m.data)
+        for fid, raw in msgs:
+            data = bytearray(raw)
             resign = False
             if chs_bad and fid == ID_CHS or act_bad and fid == ID_ACT:
                 self.c["sensor_fault_frames"] += 1
@@ -217,9 +303,7 @@ class PlantNode:
             if drop:
                 self.c["dropped_by_fault"] += 1
                 continue
-            m.data = data
-            m.dlc = len(data)
-            out.append(m)
+            out.append((fid, bytes(data)))
         return meas, out
 
     def _handle_rx(self, msg, k: int, st: dict):
@@ -275,6 +359,7 @@ class PlantNode:
         self.log(f"node: {mode} on {self.iface}: {n} samples ({n / 1000:.1f} s), "
                  f"params {self.params.name}, {len(self.faults)} fault window(s)")
         n_done = n
+        ph_sense = ph_drain = ph_send = ph_wait = ph_plant = 0.0
         for k in range(n):
             t = k * 1e-3
             if self.realtime and k >= 100 and time.perf_counter() - t_wall0 > t + self.max_behind_s:
@@ -292,8 +377,9 @@ class PlantNode:
             # drain anything left over from the previous period (late commands, status); in real
             # time at most 64 frames a period, so a plant slower than the ECU cannot spin here
             # forever (the rest stays queued; the trace consistency check shows any loss)
+            w1 = time.perf_counter()
             for _ in range(64 if self.realtime else 1 << 30):
-                m = self.bus.recv(0.0)
+                m = self._recv_now()
                 if m is None:
                     break
                 cmd = self._handle_rx(m, k, st)
@@ -304,13 +390,15 @@ class PlantNode:
                         last_cmd_k = k
                     else:
                         self.c["rx_cmd_stale"] += 1
-            for m in frames:
-                if self._send(m):
-                    self.c["sent_chs" if m.arbitration_id == ID_CHS else "sent_act"] += 1
+            w2 = time.perf_counter()
+            for fid, data in frames:
+                if self._send(fid, data):
+                    self.c["sent_chs" if fid == ID_CHS else "sent_act"] += 1
             got = None
             if not self.realtime:
+                tick = self.codec.tick(k)
                 t_send = time.perf_counter()
-                if self._send(self.codec.tick(k)):
+                if self._send(*tick):
                     self.c["sent_tick"] += 1
                 timeout = self.ecu_timeout_s if alive else self.silent_timeout_s
                 end = t_send + timeout
@@ -318,7 +406,7 @@ class PlantNode:
                     rem = end - time.perf_counter()
                     if rem <= 0:
                         break
-                    m = self.bus.recv(rem)
+                    m = self._recv_wait(rem)
                     if m is None:
                         break
                     cmd = self._handle_rx(m, k, st)
@@ -332,7 +420,12 @@ class PlantNode:
                     rec["r"][k] = float(got.get("CMD_ForceRef", 0.0))
                     last_cmd_k = k
                 ok_now = got is not None
+                w3 = time.perf_counter()
+                ph_wait += w3 - t_send
+                ph_send += t_send - w2
             else:
+                w3 = time.perf_counter()
+                ph_send += w3 - w2
                 # real time: the ECU must have answered within the last few periods
                 ok_now = last_cmd_k >= k - 3 or (k < 20 and last_cmd_k < 0 and k < 3)
             if ok_now and not alive:
@@ -359,8 +452,8 @@ class PlantNode:
             r_x[k] = plant.state
             r_F[k] = plant.force
             r_p_load[k] = plant.p_load
-            r_x_meas[k] = meas.x          # float64 row (as np.asarray(meas.x, float))
-            r_F_meas[k] = float(meas.force)
+            r_x_meas[k] = meas[:4]
+            r_F_meas[k] = meas[4]
             r_u[k] = u
             r_ecu_alive[k] = 1.0 if ok_now else 0.0
             sd = st["status"]
@@ -376,7 +469,11 @@ class PlantNode:
             plant.step(u, float(road_zr_dot[k]))
             r_saturated[k] = 1.0 if plant.saturated else 0.0
             r_accel[k] = plant.sprung_accel
-            r_step_wall_us[k] = (time.perf_counter() - w0) * 1e6
+            w4 = time.perf_counter()
+            r_step_wall_us[k] = (w4 - w0) * 1e6
+            ph_sense += w1 - w0
+            ph_drain += w2 - w1
+            ph_plant += w4 - w3
             if self.realtime:
                 now = time.perf_counter()
                 if now > deadline + period:
@@ -407,7 +504,7 @@ class PlantNode:
         time.sleep(0.05)
         t_end = time.perf_counter() + 1.0    # bounded: a real-time ECU keeps sending until stopped
         while time.perf_counter() < t_end:
-            m = self.bus.recv(0.0)
+            m = self._recv_now()
             if m is None:
                 break
             if self._handle_rx(m, n, st) is not None:
@@ -417,6 +514,14 @@ class PlantNode:
         self.c["wall_s"] = wall
         self.c["sim_s"] = n * 1e-3
         self.c["speed_vs_real_time"] = (n * 1e-3) / wall if wall > 0 else math.nan
+        # where a step's wall time goes: sense = sensors + encode (+ node faults), drain = reading
+        # what is left of the previous period, send = the two sensor frames (+ RIG_Tick encode),
+        # wait = RIG_Tick send -> valid ECU_ValveCmd read (the ECU's step and the scheduling/bus around it),
+        # plant = recording + plant step; the remainder of wall_s is the loop itself. On one CPU a
+        # woken ECU/candump may run inside any of them (a send wakes them); see docs/hil.md
+        self.c["phase_us_per_step"] = {name: v / n * 1e6 if n else 0.0 for name, v in zip(
+            PHASES, (ph_sense, ph_drain, ph_send, ph_wait, ph_plant))}
+        self.c["fast_io"] = self.fast_io
         rtt = rec["rtt_us"][rec["rtt_us"] > 0]
         if rtt.size:
             self.c["lockstep_rtt_us_p50"] = float(np.percentile(rtt, 50))

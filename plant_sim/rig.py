@@ -27,6 +27,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -82,6 +83,24 @@ def ensure_iface(iface: str):
                          f"Run through scripts/vm_run.sh (make hil does), which boots a microVM.")
     subprocess.run(["ip", "link", "set", "up", iface], check=True)
     log(f"created {iface} (ip link add dev {iface} type vcan)")
+
+
+# Lockstep inside the microVM only: niceness of the ECU and candump against the plant node (0).
+# On the one emulated CPU every frame the node sends wakes the ECU and candump, and at equal
+# priority each wake-up preempts the node (3 ECU + 4 candump context switches per 1 ms step).
+# Niced, they run when the node blocks on the command: the ECU about once per step with its frames
+# queued, candump in batches (its receive buffer, 8 MiB asked, holds the backlog; any loss would
+# show as a DROPCOUNT line and fail the trace check). The total work is the same, the context
+# switches are fewer. Simulated time and every frame are unchanged; real time keeps equal
+# priorities, and so does a native run (candump's buffer is capped by rmem_max there).
+LOCKSTEP_NICE = {"ecu": 10, "candump": 15}
+
+
+def _lockstep_nice(pid: int, nice: int) -> None:
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, nice)
+    except OSError as e:   # not fatal: the run is only slower
+        log(f"cannot renice pid {pid} to {nice}: {e}")
 
 
 def default_vecu(params: str) -> Path:
@@ -179,10 +198,22 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
 
     procs = []
     trace_path = out / "trace.log"
-    cd = Proc(["candump", "-L", "-d", "-r", str(8 << 20), iface], out / "candump.err", stdout=trace_path)
+    # In the microVM build/ is a 9p mount from the host: candump writes its trace to the guest's
+    # tmpfs during the run (a 9p write is a round trip to qemu) and the rig moves it into the run
+    # directory afterwards.
+    in_vm = bool(os.environ.get("HIL_IN_VM"))
+    cd_path = trace_path
+    if in_vm:
+        fd, tmp = tempfile.mkstemp(prefix="hil-trace-", suffix=".log")
+        os.close(fd)
+        cd_path = Path(tmp)
+    cd = Proc(["candump", "-L", "-d", "-r", str(8 << 20), iface], out / "candump.err", stdout=cd_path)
     procs.append(cd)
     if not _wait_socket(cd.p.pid):
         raise SystemExit("rig: candump did not start")
+    renice = in_vm and not realtime
+    if renice:
+        _lockstep_nice(cd.p.pid, LOCKSTEP_NICE["candump"])
 
     ecu_n = [0]
 
@@ -192,6 +223,8 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
         argv = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep", "--mode", mode,
                 "--stats", stats]
         e = Proc(argv, out / "ecu.log")
+        if renice:
+            _lockstep_nice(e.p.pid, LOCKSTEP_NICE["ecu"])
         if not e.wait_log("vecu: running", 20.0, count=ecu_n[0]):
             raise SystemExit(f"rig: virtual ECU did not start; see {out / 'ecu.log'}")
         return e
@@ -241,6 +274,8 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
         cd.stop(signal.SIGINT)
         for pr in procs:
             pr.close()
+        if cd_path != trace_path:
+            shutil.move(str(cd_path), str(trace_path))
     wall = time.perf_counter() - t_run0
     rec = res["rec"]
     np.savez_compressed(out / "plant.npz", **rec)

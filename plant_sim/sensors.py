@@ -90,6 +90,16 @@ class Sensors:
         self._bias = [getattr(params, "bias_" + key) for key, _, _ in CHANNELS]
         self._rng = np.random.default_rng(seed)
         self.saturation_counts: dict[str, int] = {f.name: 0 for f in self.formats}
+        # Noise is drawn NOISE_BLOCK samples at a time (one numpy call instead of one per sample:
+        # the HIL node measures every 1 ms, ~50x slower under the TCG microVM). The Generator
+        # fills sequentially, so the values are the ones per-sample standard_normal(5) gives.
+        self._block: list[float] = []
+        self._pos = 0
+        # per channel: (bias, noise sd, offset, scale, raw_min, raw_max) for measure_values
+        self._chan = tuple((b, sd, f.offset, f.scale, f.raw_min, f.raw_max)
+                           for b, sd, f in zip(self._bias, self._noise, self.formats))
+
+    NOISE_BLOCK = 1000   # samples of noise drawn per numpy call
 
     def quantise(self, values: list[float]) -> list[float]:
         """Saturate + quantise five values (x1..x4, force) to their signals, counting clips."""
@@ -107,9 +117,30 @@ class Sensors:
         return out
 
     def measure(self, plant) -> Measurement:
-        x1, x2, x3, x4 = plant.state
-        true = (x1, x2, x3, x4, plant.force)
-        noise = self._rng.standard_normal(len(true))
-        raw = [t + b + s * n for t, b, s, n in zip(true, self._bias, self._noise, noise)]
-        q = self.quantise(raw)
+        q = self.measure_values(plant)
         return Measurement(x=np.array(q[:4]), force=q[4])
+
+    def measure_values(self, plant) -> list[float]:
+        """measure() as five floats [x1, x2, x3, x4, force] (same values, no array: the HIL node's
+        per-step path). Clips are counted and warned about as in quantise()."""
+        x1, x2, x3, x4 = plant.state
+        pos = self._pos
+        block = self._block
+        if pos + 5 > len(block):
+            block = self._block = self._rng.standard_normal(5 * self.NOISE_BLOCK).tolist()
+            pos = 0
+        self._pos = pos + 5
+        out = []
+        for t, n, (b, sd, off, sc, lo, hi) in zip((x1, x2, x3, x4, plant.force),
+                                                  block[pos:pos + 5], self._chan):
+            v = t + b + sd * n
+            raw = round((v - off) / sc)        # SignalFormat.quantise, inlined
+            if raw > hi or raw < lo:
+                return self._measure_clipped(x1, x2, x3, x4, plant.force, block[pos:pos + 5])
+            out.append(raw * sc + off)
+        return out
+
+    def _measure_clipped(self, x1, x2, x3, x4, force, noise) -> list[float]:
+        raw = [t + b + s * n for t, b, s, n in zip((x1, x2, x3, x4, force), self._bias,
+                                                   self._noise, noise)]
+        return self.quantise(raw)

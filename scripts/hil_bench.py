@@ -49,7 +49,16 @@ def main(argv=None):
         nj = json.loads((Path(r["out"]) / "node.json").read_text())
         c = nj["counters"]
         s = tr.summary(Path(r["out"]) / "trace.log")
+        ph = c.get("phase_us_per_step", {})
         res["lockstep"] = dict(sim_s=c["sim_s"], wall_s=c["wall_s"], speed_vs_real_time=c["speed_vs_real_time"],
+                               wall_s_per_sim_s=c["wall_s"] / c["sim_s"] if c["sim_s"] else None,
+                               ms_per_step=c["wall_s"] / c["samples"] * 1e3 if c["samples"] else None,
+                               # node's per-step phases (plant_sim.node.PHASES), ms; rest = loop overhead
+                               phase_ms_per_step=dict({k: round(v / 1e3, 3) for k, v in ph.items()},
+                                                      rest=round(c["wall_s"] / max(c["samples"], 1) * 1e3
+                                                                 - sum(ph.values()) / 1e3, 3)),
+                               fast_io=c.get("fast_io"), nice=dict(rig.LOCKSTEP_NICE) if in_vm else None,
+                               frames_in_trace=s.get("frames"), trace_drop_lines=s.get("drop_lines"),
                                rtt_us_p50=c.get("lockstep_rtt_us_p50"), rtt_us_p99=c.get("lockstep_rtt_us_p99"),
                                run_wall_incl_startup_s=time.perf_counter() - t0,
                                target=("<= 30 s wall for 10 s simulated (TCG microVM)" if in_vm
@@ -58,6 +67,12 @@ def main(argv=None):
                                bus_load_pct_sim_time=s.get("bus_load_pct_sim_time"),
                                bus_load_pct_sim_time_with_rig=s.get("bus_load_pct_sim_time_with_rig"))
         print(json.dumps({"lockstep": res["lockstep"]}, indent=2), flush=True)
+        L = res["lockstep"]
+        print(f"hil_bench: lockstep {L['sim_s']:.1f} s simulated in {L['wall_s']:.1f} s wall "
+              f"({L['ms_per_step']:.2f} ms/step, {L['speed_vs_real_time']:.3f}x real time"
+              f"{', in the TCG microVM' if in_vm else ''}); per step, ms: "
+              + ", ".join(f"{k} {v:.3f}" for k, v in L["phase_ms_per_step"].items())
+              + f"; target {L['target']}: {'met' if L['met'] else 'NOT met'}", flush=True)
 
     if not a.skip_realtime:
         r = rig.run(params=a.params, road=road, duration=rt_s, vecu=a.vecu, name=f"bench-realtime-{time.strftime('%H%M%S')}",

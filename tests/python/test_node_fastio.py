@@ -1,0 +1,61 @@
+"""The HIL node's hot path (plant_sim.node: frames on python-can's socket, codec frames without
+can.Message, block-drawn sensor noise) gives exactly what the python-can / per-sample paths give."""
+import numpy as np
+import can
+from can.interfaces.socketcan.socketcan import build_can_frame
+
+from plant_sim import node as nodemod
+from plant_sim.bus import Codec
+from plant_sim.params import load_params
+from plant_sim.plant import Plant
+from plant_sim.sensors import Measurement, Sensors
+
+
+def test_sensor_frames_equal_encode_sensors():
+    codec = Codec()
+    rng = np.random.default_rng(5)
+    for k in range(300):
+        x = rng.uniform(-0.03, 0.03, 4)
+        f = float(rng.uniform(-3000, 3000))
+        chs, act = bool(k & 1), bool(k & 2)
+        ref = codec.encode_sensors(Measurement(x=x, force=f), k & 15, {"chassis": chs, "actuator": act})
+        got = codec.encode_sensor_frames([float(v) for v in x] + [f], k & 15, chs, act)
+        assert got == [(m.arbitration_id, bytes(m.data)) for m in ref]
+
+
+def test_measure_values_is_measure_per_sample():
+    p = load_params("seed")
+    plant = Plant(p)
+    a, b = Sensors(p.sensors, 7), Sensors(p.sensors, 7)
+    rng = np.random.default_rng(7)          # the per-sample draw measure() used to make
+    for k in range(2500):                   # > one noise block
+        got = a.measure_values(plant)
+        m = b.measure(plant)
+        true = list(plant.state) + [plant.force]
+        ref = b.quantise([t + bi + s * n for t, bi, s, n in
+                          zip(true, b._bias, b._noise, rng.standard_normal(5))])
+        assert got == ref == m.x.tolist() + [m.force]
+        plant.step(2.0 * np.sin(k / 40.0), 0.3 * np.sin(k / 7.0))
+
+
+def test_raw_frames_are_python_cans():
+    for fid, data in ((0x101, bytes(range(8))), (0x102, b"\x01\x02\x03\x04\x05"), (0x7F0, b"\x00\x01"),
+                      (0x080, b"")):
+        msg = can.Message(arbitration_id=fid, data=data, is_extended_id=False)
+        assert nodemod._CAN_FRAME.pack(fid, len(data), 0, len(data), data) == build_can_frame(msg)
+
+
+def test_received_frames_parse_as_python_can():
+    node = nodemod.PlantNode.__new__(nodemod.PlantNode)
+    node.can, node.iface = can, "vcan0"
+    std = node._frame_from(build_can_frame(can.Message(arbitration_id=0x080, data=b"\x11\x22\x33",
+                                                       is_extended_id=False)))
+    assert (std.arbitration_id, std.data, std.dlc, std.is_extended_id) == (0x080, b"\x11\x22\x33", 3, False)
+    ext = node._frame_from(build_can_frame(can.Message(arbitration_id=0x080, data=b"\x01",
+                                                       is_extended_id=True)))
+    assert isinstance(ext, can.Message) and ext.is_extended_id and ext.arbitration_id == 0x080
+    rtr = node._frame_from(build_can_frame(can.Message(arbitration_id=0x300, is_remote_frame=True,
+                                                       dlc=8, is_extended_id=False)))
+    assert isinstance(rtr, can.Message) and rtr.is_remote_frame
+    codec = Codec()
+    assert codec.check(ext)            # an extended 0x080 is not a valid command
