@@ -9,9 +9,13 @@
   that delivers rc exactly but one period late scores RMS(rc(k) - rc(k-1)); one that also
   extrapolates the reference linearly (2 rc(k-1) - rc(k-2)) scores the RMS second difference.
   Both against the nominal TDC error: what one extra sample of delay costs even a perfect loop.
-* error_vs_gain: slope of log(TDC error) over log(gamma / gamma_nominal) in the cases without extra
-  delay that the root test predicts stable: how the error floor itself scales with the actuator's
-  gain (sensor noise on F and on the piston velocity goes through gamma).
+* oracle_config: the TDC law with B_hat matched to one case's TRUE plant (g scaled by
+  gamma_nominal / gamma, the piston term kept in volts). Not realisable - the loop cannot know the
+  plant - so what it scores over the sweep (loop `tdc_oracle`, float golden model) bounds what any
+  re-tuning or on-line estimate of B_hat could reach.
+* error_vs_gain: slope of log(error) over log(gamma / gamma_nominal) of that oracle loop in the cases
+  without extra delay (stable ones): how the error floor itself scales with the actuator's gain (sensor noise on
+  F and on the piston velocity, and the one-period change of the piston force, go through gamma).
 """
 from __future__ import annotations
 
@@ -20,7 +24,7 @@ import math
 import numpy as np
 
 from .. import metrics
-from . import loops
+from . import loops, uncertainty as U
 
 QUANTILES = (5, 50, 95)
 
@@ -46,12 +50,18 @@ def delay_floor(act, trace: dict, nominal_error_N: float, k0: int = loops.SETTLE
                 nominal_tdc_error_N=nominal_error_N)
 
 
-def error_vs_gain(nominal: dict, cases: list[dict], loop: str = "tdc") -> dict:
+def oracle_config(cfg: dict, nominal_act, true_act) -> dict:
+    """The nominal controller config with B_hat scaled to the true plant's one-period gain."""
+    f = U.plant_gain(true_act)[0] / U.plant_gain(nominal_act)[0]
+    return dict(cfg, mode="tdc", tdc_gain_V_per_N=cfg["tdc_gain_V_per_N"] / f,
+                piston_comp_N_per_mps=cfg["piston_comp_N_per_mps"] * f)
+
+
+def error_vs_gain(nominal: dict, cases: list[dict], loop: str = loops.ORACLE) -> dict:
     g0 = nominal["predict"]["gamma_N_per_V"]
     e0 = nominal["loops"][loop]["rms_force_error"]
     pts = [(c["predict"]["gamma_N_per_V"] / g0, c["loops"][loop]["rms_force_error"]) for c in cases
-           if c["case"]["extra_delay"] == 0 and c["predict"]["predicted_stable"]
-           and c["loops"][loop].get("rms_force_error") is not None
+           if c["case"]["extra_delay"] == 0 and c["loops"][loop].get("rms_force_error") is not None
            and not c["loops"][loop].get("unstable")]
     if len(pts) < 3:
         return dict(n=len(pts), slope=None)

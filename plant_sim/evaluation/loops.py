@@ -32,6 +32,7 @@ SETTLE = 50            # samples left out of every metric (core INIT 20 ms + sta
 SENSOR_SEED = 7
 LOOPS = ("tdc", "open_loop", "pi")
 ROBUST = "tdc_robust"  # the core with B_hat sized for the whole sweep box (variants.robust)
+ORACLE = "tdc_oracle"  # float TDC with B_hat matched to each case's true plant (limits.oracle_config)
 HF_BAND_HZ = 250.0     # instability detector: share of valve-voltage power above this
 HF_UNSTABLE = 0.5      # ... above this share the loop is classed as oscillating (unstable)
 
@@ -71,6 +72,9 @@ def make_controller(loop, cfg, variant="seed", pi_gains=None):
         if pi_gains is None:
             raise ValueError("pi loop needs pi_gains=(kp_V_per_N, ki_V_per_Ns)")
         return PIForceLoop(cfg, *pi_gains)
+    if loop == ORACLE:                # cfg: limits.oracle_config of the case
+        from ..golden import GoldenController
+        return GoldenController(cfg)
     if loop in ("tdc_golden", "open_loop_golden"):
         from ..golden import GoldenController
         return GoldenController(dict(cfg, mode=loop.replace("_golden", "")))

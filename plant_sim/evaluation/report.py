@@ -12,19 +12,21 @@ from ..roads import from_spec
 from . import loops as L
 
 COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1",
-          "tdc_robust": "C4"}
+          "tdc_robust": "C4", "tdc_oracle": "C5"}
 LABELS = {"passive": "passive", "lqr_ideal": "LQR, ideal force", "tdc": "TDC (fixed-point core)",
           "open_loop": "open loop / TDC OFF (core)", "pi": "PI + feed-forward",
-          "tdc_robust": "TDC, B_hat for the whole box (core)"}
+          "tdc_robust": "TDC, B_hat for the whole box (core)",
+          "tdc_oracle": "TDC, B_hat matched to each case's plant (oracle, float)"}
 SUBSETS = {"all": "TDC (nominal design), whole box",
            "no_extra_delay": "TDC (nominal design), whole box, no extra delay",
            "inside_declared_range": "TDC (nominal design), cases inside its declared range",
            "inside_declared_range_no_extra_delay": "TDC (nominal design), inside its declared range, no extra delay",
-           "robust_all": "TDC with B_hat sized for the whole box, whole box"}
+           "robust_all": "TDC with B_hat sized for the whole box, whole box",
+           "oracle_no_extra_delay": "TDC with B_hat matched to each case's plant (oracle), no extra delay"}
 
 
 def _sweep_loops(sw):
-    return [lp for lp in L.LOOPS + (L.ROBUST,) if lp in sw["stats"]]
+    return [lp for lp in L.LOOPS + (L.ROBUST, L.ORACLE) if lp in sw["stats"]]
 
 
 def _plt():
@@ -250,7 +252,7 @@ def _fig_roads(out, results, sets):
 def summary(results):
     lines = [f"evaluation ({results['form']} form), {results['runtime_s']:.0f} s"]
     for pset, t in results["targets"].items():
-        for subset in SUBSETS:
+        for subset in (s for s in SUBSETS if s in t):
             d = t[subset]
             lines.append(
                 f"  [{pset}/{subset}, n={d['n']}] TDC p95 {_fmt(d['tdc_p95'])} N (nominal "
@@ -287,7 +289,7 @@ def markdown(results):
            "| set | cases | TDC nominal N | TDC p95 N | p95/nominal | OL p95 N | PI p95 N | p95 <= 2x nom | "
            "p95 <= OL/2 | p95 < PI | TDC unstable |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():
-        for subset in SUBSETS:
+        for subset in (s for s in SUBSETS if s in t):
             d = t[subset]
             md.append(f"| {pset}: {SUBSETS[subset]} | {d['n']} | {_fmt(d['tdc_nominal'])} | "
                       f"{_fmt(d['tdc_p95'])} | {_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} | "
@@ -395,7 +397,7 @@ def _mm(v):
     return None if v is None else 1e3 * v
 
 
-LIMITS_HEAD = ["| set | gamma / nominal: min, p5, p50, p95, max (max/min) | error vs gamma: slope (n) | "
+LIMITS_HEAD = ["| set | gamma / nominal: min, p5, p50, p95, max (max/min) | oracle TDC error vs gamma: slope (n) | "
                "nominal TDC error N | perfect loop one period late N (x nominal) | ... and extrapolating "
                "the reference N (x nominal) |", "|---|---|---|---|---|---|"]
 
@@ -426,7 +428,7 @@ def doc_results(results):
           "p95, ratio (<= 2) | open loop p95 N (TDC <= half) | PI p95 N (TDC below) | TDC unstable |",
           "|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():
-        for subset in SUBSETS:
+        for subset in (s for s in SUBSETS if s in t):
             d = t[subset]
             md.append(f"| {pset}: {SUBSETS[subset]} | {d['n']} | {_fmt(d['tdc_nominal'])} | {_fmt(d['tdc_p95'])} | "
                       f"{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} {_ok(d['p95_le_2x_nominal'])} | "

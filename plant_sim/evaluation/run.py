@@ -34,7 +34,7 @@ BOUNDARY_TOL = 0.10
 NOMINAL_ROAD = "iso8608:C:20:{dur:g}:1"
 EVENT_ROADS = {"bump": "bump:0.05:2:10:{dur:g}:0.5", "pothole": "pothole:0.04:0.5:10:{dur:g}:0.5"}
 ALL_LOOPS = ("passive", "lqr_ideal") + loops.LOOPS
-SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST,)
+SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST, loops.ORACLE)
 TRACK_KEYS = ("rms_force_error", "rms_force_error_rel", "rms_force_error_unclipped",
               "rms_force_error_undelayed", "rms_force_ref_clipped", "saturation_share",
               "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage")
@@ -109,7 +109,8 @@ def _case_job(args):
     out["gamma_eff_N_per_V"] = gam / (1.0 + phi)
     out["inside_declared_range"] = bool(gam / (1.0 + phi) <= cfg["gamma_max_N_per_V"])
     for loop in SWEEP_LOOPS:
-        res = loops.drive(pt, road, loop, cfg, variant=pset, pi_gains=pi_gains,
+        cfg_loop = limits.oracle_config(cfg, p.actuator, pt.actuator) if loop == loops.ORACLE else cfg
+        res = loops.drive(pt, road, loop, cfg_loop, variant=pset, pi_gains=pi_gains,
                           sensor_seed=case["sensor_seed"], extra_delay=d)
         m = loops.run_metrics(pt, res)
         if loop in ("tdc", "pi", loops.ROBUST):
@@ -339,9 +340,15 @@ def targets(results):
         tdc = st["tdc"]
         d = {}
         for subset in ("all", "no_extra_delay", "inside_declared_range", "inside_declared_range_no_extra_delay",
-                       "robust_all"):
-            a = st[loops.ROBUST]["all"] if subset == "robust_all" else tdc[subset]
-            o, q = (ol["all"], pi["all"]) if subset == "robust_all" else (ol[subset], pi[subset])
+                       "robust_all", "oracle_no_extra_delay"):
+            if subset == "robust_all":
+                a, o, q = st[loops.ROBUST]["all"], ol["all"], pi["all"]
+            elif subset == "oracle_no_extra_delay":
+                if loops.ORACLE not in st:
+                    continue
+                a, o, q = st[loops.ORACLE]["no_extra_delay"], ol["no_extra_delay"], pi["no_extra_delay"]
+            else:
+                a, o, q = tdc[subset], ol[subset], pi[subset]
             p95 = a["p95"]
             fin = p95 is not None and math.isfinite(p95)
             d[subset] = dict(

@@ -26,8 +26,8 @@ def test_gain_spread_is_relative_to_the_nominal_plant():
 def test_error_vs_gain_recovers_a_power_law():
     nom = _case(50.0, 10.0)
     cases = [_case(50.0 * f, 10.0 * f ** 0.7) for f in (0.2, 0.5, 2.0, 5.0)]
-    cases += [_case(500.0, 1e6, delay=1), _case(700.0, 1e6, stable=False)]   # left out
-    e = limits.error_vs_gain(nom, cases)
+    cases += [_case(500.0, 1e6, delay=1)]   # left out
+    e = limits.error_vs_gain(nom, cases, loop="tdc")
     assert e["n"] == 4
     assert e["slope"] == pytest.approx(0.7, abs=1e-9)
     assert e["error_at_gamma_x1"] == pytest.approx(10.0, rel=1e-9)
@@ -46,3 +46,22 @@ def test_delay_floor_of_a_sine_reference():
     assert d["one_period_late_N"] == pytest.approx(A * s / math.sqrt(2), rel=2e-3)
     assert d["extrapolated_N"] == pytest.approx(A * s * s / math.sqrt(2), rel=2e-3)
     assert d["one_period_late_over_nominal"] == pytest.approx(d["one_period_late_N"])
+
+
+def test_oracle_matches_b_hat_to_the_true_plant():
+    """kappa = gamma g is the nominal design's on every plant; the piston term in volts (g cT)
+    does not move; on the nominal plant the oracle is the design itself."""
+    from plant_sim import design
+    from plant_sim.evaluation import uncertainty as U
+    p = load_params("seed")
+    cfg = design.controller_config(p)
+    assert limits.oracle_config(cfg, p.actuator, p.actuator)["tdc_gain_V_per_N"] == pytest.approx(
+        cfg["tdc_gain_V_per_N"], rel=1e-12)
+    for case in U.sample_cases(5):
+        true = U.perturb(p, case).actuator
+        o = limits.oracle_config(cfg, p.actuator, true)
+        assert U.plant_gain(true)[0] * o["tdc_gain_V_per_N"] == pytest.approx(
+            U.plant_gain(p.actuator)[0] * cfg["tdc_gain_V_per_N"], rel=1e-12)
+        assert o["tdc_gain_V_per_N"] * o["piston_comp_N_per_mps"] == pytest.approx(
+            cfg["tdc_gain_V_per_N"] * cfg["piston_comp_N_per_mps"], rel=1e-12)
+        assert o["mode"] == "tdc"
