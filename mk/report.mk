@@ -1,11 +1,12 @@
 # report rules (issue 6): robustness and evaluation of the force loops, from the real firmware core.
 #   make report      full evaluation (minutes, progress on stderr) -> build/report/{report.md,results.json,*.png}
+#   make report-docs rewrite the numbers blocks of docs/evaluation.md and README.md from build/report
 #   make report-ci   short form (same code, fewer cases, shorter drives) + its assertions; in TEST_TARGETS
 #   make bench-all   every issue's performance figure as ratios, measured side by side in one run
 #                    (`make bench` is the same; `make bench-step` prints the firmware step alone)
 #   make fxcore-lib FXCORE_SET=<set>   the core as a shared library for plant_sim/fxcore.py
 # Reuses CORE_SRCS, CORE_HDRS, GEN_SRCS, CORE_INC, FW_WARN, FW_CC, FW_GEN from mk/firmware.mk.
-.PHONY: report report-ci test-report bench-all bench fxcore-lib
+.PHONY: report report-ci report-docs test-report bench-all bench fxcore-lib
 
 FXCORE_DIR  := $(BUILD)/fxcore
 FXCORE_SHIM := plant_sim/evaluation/fxcore_shim.c
@@ -34,6 +35,10 @@ fxcore-lib: $(FXCORE_DIR)/$(FXCORE_SET)/libfxcore.so
 
 report: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
 	$(PY) -m plant_sim.evaluation --out $(REPORT_DIR) $(REPORT_ARGS)
+
+# The numbers blocks of docs/evaluation.md and README.md, rewritten from build/report/results.json.
+report-docs: | $(SETUP_STAMP)
+	$(PY) -m plant_sim.evaluation --out $(REPORT_DIR) --rerender --doc docs/evaluation.md --doc README.md
 
 report-ci: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
 	$(PY) -m plant_sim.evaluation --ci --out $(BUILD)/report-ci

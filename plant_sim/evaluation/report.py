@@ -503,13 +503,51 @@ def _ok(b):
     return "(met)" if b else "(NOT met)"
 
 
+def readme_results(results):
+    """The evaluation block of README.md (between its summary markers): the headline numbers."""
+    g = results.get("git", {})
+    md = [f"From `make report` ({results['form']} form, git {g.get('head')}); method and full tables in "
+          "[docs/evaluation.md](docs/evaluation.md). Tracking error = RMS of F(k+1) against r(k) clipped to "
+          "the reachable band.", "",
+          "| set | nominal plant, 10 s drive: TDC / open loop / PI, N | TDC p95 over the whole box, N (x the "
+          "nominal plant on the sweep road), unstable cases | inside the declared range, no extra delay | "
+          "TDC with B_hat matched to each case (oracle), no extra delay | perfect loop one period late | "
+          "instability boundary in plant gain: formula / measured |",
+          "|---|---|---|---|---|---|---|"]
+    for pset, r in results["sets"].items():
+        t = results["targets"][pset]
+        runs = r["nominal"]["runs"]
+        nom = " / ".join(_fmt(runs[lp].get("rms_force_error")) for lp in ("tdc", "open_loop", "pi"))
+        a, d = t["all"], t["inside_declared_range_no_extra_delay"]
+        o = t.get("oracle_no_extra_delay")
+        lim = r.get("limits", {}).get("delay_floor")
+        bf = r["boundary"].get("flow_gain_factor_d0", {})
+        md.append(f"| {pset} | {nom} | {_fmt(a['tdc_p95'])} (x{_fmt(_ratio(a['tdc_p95'], a['tdc_nominal']), '.1f')}), "
+                  f"{a['tdc_unstable_cases']} of {a['n']} | x{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')}, "
+                  f"{d['tdc_unstable_cases']} unstable of {d['n']} | "
+                  + (f"x{_fmt(_ratio(o['tdc_p95'], o['tdc_nominal']), '.2f')}" if o else "-") + " | "
+                  + (f"x{lim['one_period_late_over_nominal']:.1f}" if lim else "-") + " | "
+                  f"x{_fmt(bf.get('formula'), '.3f')} / x{_fmt(bf.get('measured'), '.3f')} |")
+    return "\n".join(md)
+
+
+DOC_BLOCKS = {"results": doc_results, "summary": readme_results}
+
+
 def write_doc(results, path):
+    """Rewrite every generated block found in a Markdown file: between
+    <!-- NAME:begin (python -m plant_sim.evaluation --rerender --doc) --> and <!-- NAME:end -->,
+    NAME in DOC_BLOCKS. A file without any block is an error (nothing would be written)."""
     p = Path(path)
     text = p.read_text()
-    a, b = "<!-- results:begin (python -m plant_sim.evaluation --rerender --doc) -->", "<!-- results:end -->"
-    block = f"{a}\n{doc_results(results)}\n{b}"
-    if a in text and b in text:
-        text = text[:text.index(a)] + block + text[text.index(b) + len(b):]
-    else:
-        text = text.replace("RESULTS_PLACEHOLDER", block)
+    found = 0
+    for name, render in DOC_BLOCKS.items():
+        a = f"<!-- {name}:begin (python -m plant_sim.evaluation --rerender --doc) -->"
+        b = f"<!-- {name}:end -->"
+        if a in text and b in text:
+            text = text[:text.index(a)] + f"{a}\n{render(results)}\n{b}" + text[text.index(b) + len(b):]
+            found += 1
+    if not found:
+        raise SystemExit(f"{path}: no generated-block markers (<!-- results:begin ... --> or "
+                         f"<!-- summary:begin ... -->) to rewrite")
     p.write_text(text)

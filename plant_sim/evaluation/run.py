@@ -388,8 +388,9 @@ def main(argv=None):
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--rerender", action="store_true",
                     help="recompute statistics, targets and report.md from OUT/results.json (no drives)")
-    ap.add_argument("--doc", help="with --rerender: also rewrite the results block of this file "
-                                  "(docs/evaluation.md)")
+    ap.add_argument("--doc", action="append", default=[],
+                    help="with --rerender: also rewrite the generated blocks of this Markdown file "
+                         "(docs/evaluation.md, README.md; repeatable)")
     a = ap.parse_args(argv)
     if a.rerender:
         return rerender(Path(a.out), a.doc)
@@ -457,7 +458,7 @@ def _git_state():
     return dict(head=head, modified=[ln[3:] for ln in st if not ln[3:].startswith("plant_sim/evaluation")])
 
 
-def rerender(out, doc=None):
+def rerender(out, docs=()):
     from . import report
     results = json.loads((out / "results.json").read_text())
     for r in results["sets"].values():
@@ -465,7 +466,7 @@ def rerender(out, doc=None):
     results["targets"] = targets(results)
     (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n")
     (out / "report.md").write_text(report.markdown(results))
-    if doc:
+    for doc in docs:
         report.write_doc(results, doc)
     print(report.summary(results))
     return 0

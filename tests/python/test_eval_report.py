@@ -96,3 +96,19 @@ def test_the_robust_variant_satisfies_the_condition_over_the_whole_box(res):
     for pset, r in res["sets"].items():
         assert r["robust_variant"]["box_margin"] < 1.0
         assert isinstance(r["sweep"]["stats"]["tdc_robust"]["all"]["unstable"], int)
+
+
+def test_docs_blocks_are_rewritten_from_the_results(res, tmp_path):
+    from plant_sim.evaluation import report
+    doc = tmp_path / "doc.md"
+    tag = "(python -m plant_sim.evaluation --rerender --doc)"
+    doc.write_text(f"intro\n<!-- summary:begin {tag} -->\nold\n<!-- summary:end -->\nmiddle\n"
+                   f"<!-- results:begin {tag} -->\nold\n<!-- results:end -->\nend\n")
+    report.write_doc(res, doc)
+    text = doc.read_text()
+    assert "old" not in text and text.startswith("intro\n") and text.endswith("end\n")
+    for pset in res["sets"]:
+        assert f"| {pset} |" in text
+    (tmp_path / "plain.md").write_text("no markers\n")
+    with pytest.raises(SystemExit):
+        report.write_doc(res, tmp_path / "plain.md")
