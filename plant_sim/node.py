@@ -54,7 +54,9 @@ NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc")
 # can_id, len, flags (0), reserved, len8_dlc (= len here), data padded to 8 bytes.
 _CAN_FRAME = struct.Struct("=IBB1xB8s")
 _CAN_MTU = 16
+_CAN_RX_HDR = struct.Struct("=IB")     # can_id, len
 _CAN_EFF_FLAG, _CAN_RTR_FLAG, _CAN_ERR_FLAG = 0x80000000, 0x40000000, 0x20000000
+_CAN_FLAGS = _CAN_EFF_FLAG | _CAN_RTR_FLAG | _CAN_ERR_FLAG
 _DONTWAIT = getattr(socket, "MSG_DONTWAIT", 0x40)
 # per-step phases timed by the node (counters["phase_us_per_step"]): see PlantNode.run
 PHASES = ("sense", "drain", "send", "wait", "plant")
@@ -240,10 +242,9 @@ class PlantNode:
         return self._recv_now()
 
     def _frame_from(self, buf: bytes):
-        can_id = int.from_bytes(buf[0:4], sys.byteorder)
-        n = buf[4]
-        if len(buf) == _CAN_MTU and not can_id & (_CAN_EFF_FLAG | _CAN_RTR_FLAG | _CAN_ERR_FLAG) and n <= 8:
-            return _RxFrame(can_id & 0x7FF, buf[8:8 + n])
+        can_id, n = _CAN_RX_HDR.unpack_from(buf)
+        if len(buf) == _CAN_MTU and not can_id & _CAN_FLAGS and n <= 8:
+            return _RxFrame(can_id, buf[8:8 + n])
         # anything else: a can.Message as python-can's capture_message builds it
         from can.interfaces.socketcan.socketcan import dissect_can_frame
         cid, dlc, flags, data = dissect_can_frame(buf)
@@ -339,12 +340,12 @@ class PlantNode:
         rec["F"] = np.zeros(n + 1)            # true actuator force at samples 0..n
         rec["x_meas"] = np.zeros((n, 4))
         rec["F_meas"] = np.zeros(n)
-        # the per-step loop writes through these names (the same arrays as rec[...])
-        r_t, r_zr, r_x, r_F, r_p_load = rec["t"], rec["zr"], rec["x"], rec["F"], rec["p_load"]
-        r_x_meas, r_F_meas, r_u, r_ecu_alive = rec["x_meas"], rec["F_meas"], rec["u"], rec["ecu_alive"]
-        r_st_state, r_st_loop_mode, r_st_flags = rec["st_state"], rec["st_loop_mode"], rec["st_flags"]
-        r_saturated, r_accel, r_step_wall_us = rec["saturated"], rec["accel"], rec["step_wall_us"]
-        road_zr, road_zr_dot = road.zr, road.zr_dot
+        # The per-step loop appends one tuple of Python floats per sample to `rows` (a numpy item
+        # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.
+        rows = []
+        rows_append = rows.append
+        sd_seen, st_vals = None, (-1, -1)   # ST_State, ST_LoopMode of the newest ECU_Status
+        road_zr_dot = road.zr_dot.tolist()
         st = {"status": None, "status_k": -1, "flags_acc": 0}
         alive = True           # assume alive until the first timeout
         silent_since = None
@@ -447,30 +448,18 @@ class PlantNode:
                 rec["r"][k] = 0.0
             u = u_hold
             plant = self.plant
-            r_t[k] = t
-            r_zr[k] = road_zr[k]
-            r_x[k] = plant.state
-            r_F[k] = plant.force
-            r_p_load[k] = plant.p_load
-            r_x_meas[k] = meas[:4]
-            r_F_meas[k] = meas[4]
-            r_u[k] = u
-            r_ecu_alive[k] = 1.0 if ok_now else 0.0
             sd = st["status"]
-            if sd is not None:
-                r_st_state[k] = _num(sd.get("ST_State", -1))
-                r_st_loop_mode[k] = _num(sd.get("ST_LoopMode", -1))
-            else:
-                r_st_state[k] = -1
-                r_st_loop_mode[k] = -1
-            r_st_flags[k] = st["flags_acc"]
+            if sd is not sd_seen:
+                sd_seen = sd
+                st_vals = (_num(sd.get("ST_State", -1)), _num(sd.get("ST_LoopMode", -1)))
+            flags = st["flags_acc"]
             if st["status_k"] == k:
                 st["flags_acc"] = 0
-            plant.step(u, float(road_zr_dot[k]))
-            r_saturated[k] = 1.0 if plant.saturated else 0.0
-            r_accel[k] = plant.sprung_accel
+            x_k, F_k, p_k = plant.state, plant.force, plant.p_load
+            plant.step(u, road_zr_dot[k])
             w4 = time.perf_counter()
-            r_step_wall_us[k] = (w4 - w0) * 1e6
+            rows_append((x_k, F_k, p_k, meas, u, 1.0 if ok_now else 0.0, st_vals, flags,
+                         1.0 if plant.saturated else 0.0, plant.sprung_accel, (w4 - w0) * 1e6))
             ph_sense += w1 - w0
             ph_drain += w2 - w1
             ph_plant += w4 - w3
@@ -493,6 +482,27 @@ class PlantNode:
                          f"time)  ECU {'ok' if alive else 'SILENT'}  cmds {self.c['rx_cmd']}  "
                          f"status {st['status'].get('ST_State') if st['status'] else '-'}")
                 next_progress += self.progress_s
+        m_rows = len(rows)
+        rec["t"][:m_rows] = np.arange(m_rows) * 1e-3      # = k * 1e-3, as t in the loop
+        rec["zr"][:m_rows] = road.zr[:m_rows]
+        if m_rows:
+            (c_x, c_F, c_p, c_meas, c_u, c_alive, c_st, c_flags, c_sat, c_acc, c_wall) = zip(*rows)
+            rec["x"][:m_rows] = c_x
+            rec["F"][:m_rows] = c_F
+            rec["p_load"][:m_rows] = c_p
+            meas_a = np.array(c_meas, dtype=float)
+            rec["x_meas"][:m_rows] = meas_a[:, :4]
+            rec["F_meas"][:m_rows] = meas_a[:, 4]
+            rec["u"][:m_rows] = c_u
+            rec["ecu_alive"][:m_rows] = c_alive
+            st_a = np.array(c_st, dtype=float)
+            rec["st_state"][:m_rows] = st_a[:, 0]
+            rec["st_loop_mode"][:m_rows] = st_a[:, 1]
+            rec["st_flags"][:m_rows] = c_flags
+            rec["saturated"][:m_rows] = c_sat
+            rec["accel"][:m_rows] = c_acc
+            rec["step_wall_us"][:m_rows] = c_wall
+        del rows
         if n_done < n:
             for key in list(rec):
                 rec[key] = rec[key][:n_done + 1] if key in ("x", "F") else rec[key][:n_done]

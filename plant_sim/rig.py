@@ -264,7 +264,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     node = PlantNode(p, rd, iface=iface, realtime=realtime, seed=sensor_seed, faults=faults,
                      ecu_timeout_s=ecu_timeout, progress_s=progress_s)
     try:
-        res = node.run(duration=n / 1000, on_step=on_step)
+        res = node.run(duration=n / 1000, on_step=on_step if rig_faults else None)
     finally:
         for b in babblers.values():
             b.stop()
