@@ -262,6 +262,24 @@ class Codec:
                 errors.append(f"{m.name}: alive counter {got} != {expected_counter % COUNTER_MODULO}")
         return errors
 
+    def frame_ok(self, frame_id: int, data: bytes) -> bool:
+        """`not check(msg)` for an 11-bit data frame of a DBC message (DLC, CRC), cheaper."""
+        m = self._by_id.get(frame_id)
+        if m is None:
+            return not self.check(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        if len(data) != m.length:
+            return False
+        if self._crc_sig[frame_id] is not None:
+            return data[0] == _crc_from(self._crc_state[frame_id], data, 1)
+        return True
+
+    def decode_frame(self, frame_id: int, data: bytes) -> dict[str, Any]:
+        """decode(msg, verify=False) of the 11-bit data frame (frame_id, data)."""
+        try:
+            return self._decode_raw(frame_id, bytes(data))
+        except (KeyError, ValueError, cantools.database.errors.DecodeError) as exc:
+            raise BusError(f"frame 0x{frame_id:X}: {exc}") from None
+
     def decode(self, msg: can.Message, verify: bool = True) -> dict[str, Any]:
         """Physical signal values of a frame; with verify, raises BusError on any check() error."""
         if verify:

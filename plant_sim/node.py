@@ -148,6 +148,8 @@ class _CodecAdapter:
         return self.codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})
 
     def decode(self, msg) -> dict:
+        if type(msg) is _RxFrame:
+            return self.codec.decode_frame(msg.arbitration_id, msg.data)
         return self.codec.decode(msg, verify=False)
 
     def crc(self, data: bytes, data_id: int) -> int:
@@ -155,6 +157,8 @@ class _CodecAdapter:
 
     def check(self, msg) -> bool:
         """E2E check of a received frame (DLC, CRC); the caller tracks the counter sequence."""
+        if type(msg) is _RxFrame:
+            return self.codec.frame_ok(msg.arbitration_id, msg.data)
         return not self.codec.check(msg)
 
 
@@ -225,8 +229,12 @@ class PlantNode:
             return self.bus.recv(0.0)
         if not self._poll.poll(0):      # cheaper than a recv that raises BlockingIOError
             return None
+        return self._recv_ready()
+
+    def _recv_ready(self):
+        """Read the frame poll() said is queued (None if it is gone)."""
         try:
-            buf = sock.recv(72, _DONTWAIT)
+            buf = self._sock.recv(72, _DONTWAIT)
         except BlockingIOError:
             return None
         except OSError as e:
@@ -239,7 +247,7 @@ class PlantNode:
             return self.bus.recv(timeout)
         if not self._poll.poll(max(1, math.ceil(timeout * 1000.0))):
             return None
-        return self._recv_now()
+        return self._recv_ready()
 
     def _frame_from(self, buf: bytes):
         can_id, n = _CAN_RX_HDR.unpack_from(buf)

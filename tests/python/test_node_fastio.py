@@ -59,3 +59,23 @@ def test_received_frames_parse_as_python_can():
     assert isinstance(rtr, can.Message) and rtr.is_remote_frame
     codec = Codec()
     assert codec.check(ext)            # an extended 0x080 is not a valid command
+
+
+def test_frame_ok_and_decode_frame_match_check_and_decode():
+    codec = Codec()
+    rng = np.random.default_rng(3)
+    good = [codec.encode_valve_cmd(float(v), float(f), k & 15, k & 15)
+            for k, (v, f) in enumerate(zip(rng.uniform(-9, 9, 50), rng.uniform(-3000, 3000, 50)))]
+    good += [codec.encode_status(k, state=k % 4, fault_flags=k) for k in range(16)]
+    frames = []
+    for m in good:
+        d = bytes(m.data)
+        frames += [(m.arbitration_id, d), (m.arbitration_id, bytes([d[0] ^ 1]) + d[1:]),
+                   (m.arbitration_id, d[:-1]), (m.arbitration_id, d + b"\x00")]
+    frames += [(0x7F0, b"\x01\x02"), (0x101, bytes(8))]
+    for fid, d in frames:
+        msg = can.Message(arbitration_id=fid, data=d, is_extended_id=False)
+        ok = not codec.check(msg)
+        assert codec.frame_ok(fid, d) == ok
+        if ok:
+            assert codec.decode_frame(fid, d) == codec.decode(msg, verify=False)
