@@ -103,6 +103,14 @@ def _lockstep_nice(pid: int, nice: int) -> None:
         log(f"cannot renice pid {pid} to {nice}: {e}")
 
 
+def _cpu_ns(pid) -> int | None:
+    """CPU time a task has run so far (ns, /proc/<pid>/schedstat), None where unavailable."""
+    try:
+        return int(Path(f"/proc/{pid}/schedstat").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def default_vecu(params: str) -> Path:
     return HIL_OUT / "bin" / params / "vecu"
 
@@ -263,8 +271,18 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
 
     node = PlantNode(p, rd, iface=iface, realtime=realtime, seed=sensor_seed, faults=faults,
                      ecu_timeout_s=ecu_timeout, progress_s=progress_s)
+    cpu0 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu.p.pid), "candump": _cpu_ns(cd.p.pid)}
+    cpu_ms = {}
     try:
         res = node.run(duration=n / 1000, on_step=on_step if rig_faults else None)
+        # CPU time per simulated step of each participant over the drive (+ the node's end drain);
+        # not for the ECU if it was restarted (kill_ecu)
+        cpu1 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu_box["p"].p.pid), "candump": _cpu_ns(cd.p.pid)}
+        steps = max(int(res["counters"].get("samples", n)), 1)
+        for key in cpu0:
+            if cpu0[key] is None or cpu1[key] is None or (key == "ecu" and ecu_box["p"] is not ecu):
+                continue
+            cpu_ms[key] = (cpu1[key] - cpu0[key]) / steps / 1e6
     finally:
         for b in babblers.values():
             b.stop()
@@ -283,6 +301,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     scenario = dict(params=p.name, road=road, n=n, faults=[f.to_dict() for f in faults],
                     realtime=realtime, mode=mode, iface=iface, vecu=str(vecu),
                     sensor_seed=sensor_seed, run_wall_s=wall, ecu_exit=ecu_rc,
+                    cpu_ms_per_step=cpu_ms,
                     in_vm=bool(os.environ.get("HIL_IN_VM")))
     (out / "node.json").write_text(json.dumps(dict(counters=res["counters"], events=res["events"],
                                                    rig_events=rig_events, faults=res["faults"],

@@ -57,6 +57,7 @@ def main(argv=None):
                                phase_ms_per_step=dict({k: round(v / 1e3, 3) for k, v in ph.items()},
                                                       rest=round(c["wall_s"] / max(c["samples"], 1) * 1e3
                                                                  - sum(ph.values()) / 1e3, 3)),
+                               cpu_ms_per_step=nj["scenario"].get("cpu_ms_per_step"),
                                fast_io=c.get("fast_io"), nice=dict(rig.LOCKSTEP_NICE) if in_vm else None,
                                frames_in_trace=s.get("frames"), trace_drop_lines=s.get("drop_lines"),
                                rtt_us_p50=c.get("lockstep_rtt_us_p50"), rtt_us_p99=c.get("lockstep_rtt_us_p99"),
@@ -72,6 +73,7 @@ def main(argv=None):
               f"({L['ms_per_step']:.2f} ms/step, {L['speed_vs_real_time']:.3f}x real time"
               f"{', in the TCG microVM' if in_vm else ''}); per step, ms: "
               + ", ".join(f"{k} {v:.3f}" for k, v in L["phase_ms_per_step"].items())
+              + "; CPU per step, ms: " + ", ".join(f"{k} {v:.3f}" for k, v in (L["cpu_ms_per_step"] or {}).items())
               + f"; target {L['target']}: {'met' if L['met'] else 'NOT met'}", flush=True)
 
     if not a.skip_realtime:
