@@ -29,6 +29,7 @@ CLI: python -m plant_sim.node --iface vcan0 --params seed --road iso8608:C:20:10
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import select
@@ -339,6 +340,18 @@ class PlantNode:
 
     # ------------------------------------------------------------------ main loop
     def run(self, duration: float | None = None, on_step=None) -> dict:
+        """Drive `duration` s (default: the whole road); returns records, counters, events.
+        The cyclic garbage collector is paused for the drive (the loop makes no reference cycles;
+        its gen-0 passes over the per-step tuples cost ~10 % of a step) and restored after."""
+        gc_was_on = gc.isenabled()
+        gc.disable()
+        try:
+            return self._run(duration, on_step)
+        finally:
+            if gc_was_on:
+                gc.enable()
+
+    def _run(self, duration, on_step) -> dict:
         road = self.road
         n = len(road.t) if duration is None else min(len(road.t), int(round(duration * 1000)))
         rec = {name: np.zeros(n) for name in (
