@@ -12,7 +12,7 @@ def pyplot():
     return plt
 
 
-def save(fig, path: Path, dpi: int = 100) -> Path:
+def save_figure(fig, path: Path, dpi: int = 100) -> Path:
     """Lay out, write and close a figure; returns its path."""
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)

@@ -633,9 +633,8 @@ def _cut_road(rd, n):
 
 
 def make_plots(out, p, rec, report):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plots import pyplot, save_figure
+    plt = pyplot()
     from plant_sim import metrics
     n = len(rec["r"])
     t = np.arange(n) * 1e-3
@@ -664,25 +663,20 @@ def make_plots(out, p, rec, report):
     ax[0].set_title(f"HIL {report['mode']} ({p.name}, {report['road']['spec']}): RMS accel "
                     f"{h['rms_sprung_accel']:.3f} m/s², force err {100 * (h['rms_force_error_rel'] or 0):.1f} % "
                     f"of clipped ref, saturation {100 * h['saturation_share']:.0f} %")
-    fig.tight_layout()
-    fig.savefig(out / "time_traces.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "time_traces.png")
     # zoom on force tracking
     fig, ax = plt.subplots(figsize=(10, 4))
     sel = (t >= 2.0) & (t < 2.3)
-    # The band the tracking metric clips to (plant_sim.metrics.force_tracking), from the true state.
-    vrel = rec["x"][:, 1] - rec["x"][:, 3]
-    lo, hi = metrics.reachable_force(p.actuator, rec["F"][:n], vrel[:n], 1e-3, vrel_end=vrel[1:n + 1])
+    # The reference the tracking metric compares with (plant_sim.metrics), from the true state.
+    rc = metrics.clipped_reference(p.actuator, rec["r"][:n], rec["F"], rec["x"][:, 1] - rec["x"][:, 3])
     ax.plot(t[sel] + 1e-3, rec["r"][sel], "C0", label="r(k), drawn at k+1")
     ax.plot(t[sel] + 1e-3, rec["F"][1:][sel], "C3", lw=2.5, alpha=0.6, label="F(k+1)")
-    ax.plot(t[sel] + 1e-3, np.clip(rec["r"], lo, hi)[sel], "k--", lw=1, label="r(k) clipped to reachable")
+    ax.plot(t[sel] + 1e-3, rc[sel], "k--", lw=1, label="r(k) clipped to reachable")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("force (N)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "force_tracking.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "force_tracking.png")
 
 
 def print_summary(out, rep):

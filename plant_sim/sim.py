@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import design, metrics
-from .plots import pyplot, save as save_figure
+from .plots import pyplot, save_figure
 from .golden import GoldenController
 from .params import load_params
 from .plant import Plant

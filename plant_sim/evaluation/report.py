@@ -108,7 +108,7 @@ def _fig_frequency(out, results, traces, sets):
         for a in ax[:, j]:
             a.grid(True, which="both", alpha=0.3)
             a.legend(fontsize=6)
-    return plots.save(fig, out / "frequency_response.png")
+    return plots.save_figure(fig, out / "frequency_response.png")
 
 
 def _window(res, t0, t1):
@@ -145,7 +145,7 @@ def _fig_tracking(out, results, traces, sets):
             a.grid(alpha=0.3)
             a.legend(fontsize=6, loc="upper right")
         ax[-1, j].set_xlabel("t (s)")
-    return plots.save(fig, out / "force_tracking.png")
+    return plots.save_figure(fig, out / "force_tracking.png")
 
 
 def _fig_traces(out, results, traces, sets):
@@ -169,7 +169,7 @@ def _fig_traces(out, results, traces, sets):
         for a in ax[:, j]:
             a.grid(alpha=0.3)
             a.legend(fontsize=7, loc="upper right")
-    return plots.save(fig, out / "time_traces_tdc_on_off.png")
+    return plots.save_figure(fig, out / "time_traces_tdc_on_off.png")
 
 
 def _fig_sweep(out, results, sets):
@@ -198,7 +198,7 @@ def _fig_sweep(out, results, sets):
         a.set_title(f"[{pset}] uncertainty sweep, {len(sw['cases'])} cases (whiskers p5-p95)")
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7)
-    return plots.save(fig, out / "sweep_tracking_error.png")
+    return plots.save_figure(fig, out / "sweep_tracking_error.png")
 
 
 def _fig_stability(out, results, sets):
@@ -223,7 +223,7 @@ def _fig_stability(out, results, sets):
                     f"measured x{_fmt(bf.get('measured'), '.3f')}", fontsize=9)
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=6)
-    return plots.save(fig, out / "tdc_stability.png")
+    return plots.save_figure(fig, out / "tdc_stability.png")
 
 
 def _fig_roads(out, results, sets):
@@ -245,7 +245,7 @@ def _fig_roads(out, results, sets):
         a.set_title(f"[{pset}] comfort by ISO 8608 class : speed (m/s)")
         a.grid(alpha=0.3, which="both", axis="y")
         a.legend(fontsize=6)
-    return plots.save(fig, out / "roads_comfort.png")
+    return plots.save_figure(fig, out / "roads_comfort.png")
 
 
 # ------------------------------------------------------------------------------------ text
