@@ -8,7 +8,7 @@ Formats (see firmware/core/fxp.h and ecu.h):
   LQR gains      N per CAN count, Q(31-k_frac).k_frac, k_frac = largest in 16..30 that fits.
                  The LQR multiplies raw counts: K_count = K_SI * scale (DBC factor of x_i).
   forces         Q16.16 N           voltages  Q16.16 mV (v_max as integer mV)
-  T/tau, phi_hat Q2.30 (1.0 = 2^30)
+  T/tau, phi_hat Q2.30 (1.0 = 2^30)     osc_trip Q2.30; osc_du_thr Q16.16 mV
   vrel           counts of 1e-4 m/s (x2c - 2*x4c); cT_hat in Q16.16 N per vcount,
                  c_hat/b_hat in Q16.16 mV per vcount
   gamma_max      Q16.16 N/V         g = 1/(B_hat T) in Q16.16 mV/N
@@ -84,6 +84,11 @@ def to_fixed(config: dict) -> dict:
                               "piston_comp", 0, 1 << 20),
         "gamma_max_n_per_v": _q(c["gamma_max_N_per_V"], Q16, "gamma_max", 1),
         "phi_hat": _q(c["phi_hat"], Q30, "phi_hat", 0, Q30),
+        "osc_du_thr_mv": _q(float(c["osc_du_thr_V"]) * 1000.0, Q16, "osc_du_thr_V", 1, 10000 * Q16),
+        "osc_trip": _q(c["osc_trip"], Q30, "osc_trip", 1, Q30 - 1),
+        "osc_window": _q(c["osc_window"], 1, "osc_window", 1, 64),
+        "osc_shift": _q(c["osc_shift"], 1, "osc_shift", 1, 10),
+        "osc_max_level": _q(c["osc_max_level"], 1, "osc_max_level", 0, 8),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
                                       Q16, "ol_piston", 0, 1 << 24),
@@ -127,6 +132,11 @@ def render(config: dict) -> str:
         (".ct_n_per_vcount", str(fx["ct_n_per_vcount"]), f"cT_hat = {float(config['piston_comp_N_per_mps']):.6g} N/(m/s)"),
         (".gamma_max_n_per_v", str(fx["gamma_max_n_per_v"]), f"{float(config['gamma_max_N_per_V']):.6g} N/V"),
         (".phi_hat", str(fx["phi_hat"]), f"phi_hat = {float(config['phi_hat']):.6g}"),
+        (".osc_du_thr_mv", str(fx["osc_du_thr_mv"]), f"oscillation monitor: |du| > {float(config['osc_du_thr_V']):.6g} V"),
+        (".osc_trip", str(fx["osc_trip"]), f"trip share {float(config['osc_trip']):.6g}"),
+        (".osc_window", f"{fx['osc_window']}U", "limit-to-limit window, periods"),
+        (".osc_shift", f"{fx['osc_shift']}U", f"share filter alpha = 2^-{fx['osc_shift']}"),
+        (".osc_max_level", f"{fx['osc_max_level']}U", "at most this many halvings (0 = off)"),
         (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
         (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),

@@ -33,8 +33,14 @@ CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 CONFIG_KEYS = (
     "K", "force_limit_N", "v_max_V", "T_s", "tau_m_s", "tau_e_s", "tdc_gain_V_per_N",
     "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
-    "gamma_max_N_per_V", "phi_hat", "mode",
+    "gamma_max_N_per_V", "phi_hat", "osc_du_thr_V", "osc_trip", "osc_window", "osc_shift",
+    "osc_max_level", "mode",
 )
+# controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
+MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "trip_share": ("osc_trip", 1e-9, 1.0 - 1e-9),
+                "window_periods": ("osc_window", 1, 64), "filter_shift": ("osc_shift", 1, 10),
+                "max_halvings": ("osc_max_level", 0, 8)}
+MONITOR_INT = ("osc_window", "osc_shift", "osc_max_level")
 MODES = ("tdc", "open_loop")
 
 
@@ -191,6 +197,17 @@ def load_controller(path=CONTROLLER_FILE):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
             raise DesignError(f"{path}: [tdc.phi_hat].{k} must be a number in [0, 1], got {v!r}")
     out["phi_hat_by_set"] = {k: float(v) for k, v in ph.items()}
+    mon = d.get("monitor")
+    if not isinstance(mon, dict):
+        raise DesignError(f"{path}: missing table [monitor] (oscillation monitor)")
+    for key, (name, lo, hi) in MONITOR_KEYS.items():
+        v = mon.get(key)
+        integral = name in MONITOR_INT
+        if (isinstance(v, bool) or not isinstance(v, int if integral else (int, float))
+                or not lo <= v <= hi):
+            raise DesignError(f"{path}: [monitor].{key} must be {'an integer' if integral else 'a number'} "
+                              f"in [{lo}, {hi}], got {v!r}")
+        out[name] = int(v) if integral else float(v)
     return out
 
 
@@ -302,6 +319,7 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
         "open_loop_piston_V_per_mps": (c / b) if ctl["piston_comp"] else 0.0,
         "gamma_max_N_per_V": gmax,
         "phi_hat": phi_hat,
+        **{name: ctl[name] for name, _, _ in MONITOR_KEYS.values()},
         "mode": mode or ctl["mode"],
         # informational (not needed by the firmware)
         "params": name,

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 MODES = ("tdc", "open_loop")
+AGE_MAX = 255            # periods since a valve limit, saturating (firmware/core/ctl.c)
 
 
 def _sat(v, lim):
@@ -29,6 +30,12 @@ class GoldenController:
         self.g = float(c["tdc_gain_V_per_N"])
         self.cT = float(c["piston_comp_N_per_mps"])
         self.phi_hat = float(c["phi_hat"])               # one-period pole estimate, [0, 1]
+        # oscillation monitor (docs/control-law.md, "Oscillation monitor")
+        self.osc_thr = float(c["osc_du_thr_V"])
+        self.osc_trip = float(c["osc_trip"])
+        self.osc_window = int(c["osc_window"])
+        self.osc_alpha = 2.0 ** -int(c["osc_shift"])
+        self.osc_max_level = int(c["osc_max_level"])
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
         self.mode = c["mode"]
@@ -41,7 +48,15 @@ class GoldenController:
         self.reset()
 
     def reset(self):
+        self.detune = 0          # halvings of the TDC feedback; kept by restart(), as ctl_reset
+        self.restart()
+
+    def restart(self):
+        """A new active episode (the firmware's ctl_reset): the monitor's history, not its level."""
         self._started = False
+        self.du_prev = 0.0
+        self.osc_share = 0.0
+        self.pos_age = self.neg_age = AGE_MAX
         self.xm = 0.0
         self.u_a = 0.0
         self.F_prev = 0.0
@@ -74,19 +89,40 @@ class GoldenController:
         e = self.xm - F
         # 4. force loop
         if self.mode == "tdc":
-            u = self.u_a + self.g * (-self.phi_hat * (F - self.F_prev) + dxm + self.ke * e
-                                     + self.cT * (vrel - self.vrel_prev))
+            feedback = (-self.phi_hat * (F - self.F_prev) + dxm + self.ke * e) / 2.0 ** self.detune
+            u = self.u_a + self.g * (feedback + self.cT * (vrel - self.vrel_prev))
         else:
             u = self.ol_gain * r + self.ol_piston * vrel
         # 5. saturation / anti-windup
         u_a = _sat(u, self.v_max)
         self.saturated = u_a != u
+        if self.mode == "tdc" and self.osc_max_level > 0:
+            self._monitor(u_a)
         # 6. state update
         self.xm += dxm
         self.F_prev = F
         self.vrel_prev = vrel
         self.u_a = u_a
         return r, u_a
+
+
+    def _monitor(self, u_a):
+        du = u_a - self.u_a
+        thr = self.osc_thr
+        event = (du > thr and self.du_prev < -thr) or (du < -thr and self.du_prev > thr)
+        self.pos_age = min(self.pos_age + 1, AGE_MAX)
+        self.neg_age = min(self.neg_age + 1, AGE_MAX)
+        if u_a >= self.v_max:
+            event = event or self.neg_age <= self.osc_window
+            self.pos_age = 0
+        elif u_a <= -self.v_max:
+            event = event or self.pos_age <= self.osc_window
+            self.neg_age = 0
+        self.osc_share += self.osc_alpha * ((1.0 if event else 0.0) - self.osc_share)
+        if self.osc_share > self.osc_trip and self.detune < self.osc_max_level:
+            self.detune += 1
+            self.osc_share = 0.0
+        self.du_prev = du
 
 
 def error_recursion_roots(kappa: float, phi: float, T_over_tau_e: float, phi_hat: float = 1.0):

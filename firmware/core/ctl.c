@@ -39,12 +39,25 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat)
     return (q16_16_t)c;
 }
 
+/* Saturating age counter: "longer ago than any window" stays representable. */
+#define CTL_AGE_MAX (255U)
+
 void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
 {
     s->xm_n = fxp_i32_to_q16((int32_t)f_counts);
     s->f_prev_n = s->xm_n;
     s->vrel_prev = vrel;
     s->ua_mv = ua_mv;
+    s->du_prev_mv = 0;
+    s->osc_share = 0;
+    s->pos_age = (uint8_t)CTL_AGE_MAX;
+    s->neg_age = (uint8_t)CTL_AGE_MAX;
+}
+
+void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
+{
+    ctl_reset(s, f_counts, vrel, ua_mv);
+    s->detune = 0U;
 }
 
 /* Step 2: dxm = (T/tau_m)(r - xm). |r - xm| <= 2*force_limit < 2^32, times Q2.30 <= 1.0
@@ -55,7 +68,8 @@ static fxp_acc_t ref_model_delta(const ecu_config_t *cfg, q16_16_t r_n, q16_16_t
     return fxp_rshift_round(d * (fxp_acc_t)cfg->t_over_tau_m, 30U);
 }
 
-/* Step 4, TDC: the bracket of u(k) = u_a(k-1) + g * (bracket), Q16.16 N.
+/* Step 4, TDC: the bracket of u(k) = u_a(k-1) + g * (bracket), Q16.16 N; its feedback part
+ * (all but the piston term) divided by 2^detune (oscillation monitor; detune = 0: unchanged).
  * Terms: |F(k)-F(k-1)| <= 65535 N < 2^32 (F from int16 counts), times phi_hat (Q2.30, <= 2^30 by
  * ecu_init) < 2^62 before the rounding shift (fxp_rshift_round's bound), |phi_hat*dF| <= |dF|
  * after it; dxm < 2^32, (T/tau_e) e < 2^33, cT*(dvrel) < 2^20 * 2^18. Sum < 2^39: no overflow. */
@@ -69,7 +83,43 @@ static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
     const fxp_acc_t df_term = fxp_rshift_round(df * (fxp_acc_t)cfg->phi_hat, 30U);
     const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
     const fxp_acc_t v_term = (fxp_acc_t)cfg->ct_n_per_vcount * dv;
-    return fxp_clamp64((dxm + e_term + v_term) - df_term, CTL_BRACKET_LIM);
+    const fxp_acc_t feedback = fxp_rshift_round((dxm + e_term) - df_term, s->detune);
+    return fxp_clamp64(feedback + v_term, CTL_BRACKET_LIM);
+}
+
+/* Oscillation monitor, after saturation (u_a = the applied voltage of this period).
+ * |du| <= 2 v_max < 2^31 in Q16.16 mV; the share stays in [0, 2^30]: each update moves it a
+ * fraction 2^-osc_shift of the way to 0 or 2^30. */
+static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua_mv)
+{
+    const fxp_acc_t du = (fxp_acc_t)ua_mv - (fxp_acc_t)s->ua_mv;
+    const fxp_acc_t thr = (fxp_acc_t)cfg->osc_du_thr_mv;
+    const fxp_acc_t lim = (fxp_acc_t)cfg->v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
+    const fxp_acc_t dup = (fxp_acc_t)s->du_prev_mv;
+    bool event = ((du > thr) && (dup < -thr)) || ((du < -thr) && (dup > thr));
+    if (s->pos_age < (uint8_t)CTL_AGE_MAX) {
+        s->pos_age++;
+    }
+    if (s->neg_age < (uint8_t)CTL_AGE_MAX) {
+        s->neg_age++;
+    }
+    if ((fxp_acc_t)ua_mv >= lim) {
+        event = event || (s->neg_age <= cfg->osc_window);
+        s->pos_age = 0U;
+    } else if ((fxp_acc_t)ua_mv <= -lim) {
+        event = event || (s->pos_age <= cfg->osc_window);
+        s->neg_age = 0U;
+    } else {
+        /* inside the valve range: no saturation event */
+    }
+    const fxp_acc_t target = event ? (fxp_acc_t)FXP_Q30_ONE : 0;
+    s->osc_share = (q2_30_t)((fxp_acc_t)s->osc_share
+                             + fxp_rshift_round(target - (fxp_acc_t)s->osc_share, cfg->osc_shift));
+    if ((s->osc_share > cfg->osc_trip) && (s->detune < cfg->osc_max_level)) {
+        s->detune++;
+        s->osc_share = 0;
+    }
+    s->du_prev_mv = (q16_16_t)du;
 }
 
 /* Step 4, TDC: u = u_a(k-1) + g * bracket; g <= 2^24 (Q16.16 mV/N), so |g*bracket| < 2^62. */
@@ -101,6 +151,9 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
     }
     /* Step 5: anti-windup, the estimate of the next step uses the applied value */
     const q16_16_t ua = sat_voltage(u, cfg->v_max_mv, sat);
+    if ((cfg->mode == (uint8_t)ECU_MODE_TDC) && (cfg->osc_max_level > 0U)) {
+        osc_monitor(cfg, s, ua);
+    }
     /* Step 6: xm stays within the hull of past r (T/tau_m <= 1), so it fits Q16.16 */
     s->xm_n = fxp_sat32((fxp_acc_t)s->xm_n + dxm);
     s->f_prev_n = f_n;

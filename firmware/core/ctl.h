@@ -19,12 +19,18 @@ int32_t ctl_vrel(int16_t x2_counts, int16_t x4_counts);
  */
 q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat);
 
-/* Initial state of control-law.md: xm = F, F(-1) = F, vrel(-1) = vrel, u_a = ua_mv. */
+/* Initial state of control-law.md: xm = F, F(-1) = F, vrel(-1) = vrel, u_a = ua_mv, and the
+ * oscillation monitor from scratch (no de-tune). */
+void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv);
+
+/* The same for a new active episode of an initialised state: the monitor's history restarts,
+ * its de-tune level is kept (it belongs to the actuator, not to the episode). */
 void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv);
 
 /*
  * Steps 2..6 for one period in cfg->mode (TDC or open loop): returns u_a(k) = sat(u(k),
- * +/-v_max) in Q16.16 mV and advances s (xm, F(k-1), vrel(k-1), u_a(k-1)).
+ * +/-v_max) in Q16.16 mV and advances s (xm, F(k-1), vrel(k-1), u_a(k-1)); in TDC mode also
+ * the oscillation monitor (s->detune).
  * *sat <- true when the valve limit clipped u.
  */
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,

@@ -16,6 +16,10 @@
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
 #define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
 #define ECU_PLAUS_MAX          (32768)        /* |int16| bound: no limit beyond the DBC range */
+#define ECU_OSC_THR_MAX_Q16    (655360000)    /* 10 000 mV: the valve range */
+#define ECU_OSC_WINDOW_MAX     (64U)          /* periods; below the age counter's 255 */
+#define ECU_OSC_SHIFT_MAX      (10U)          /* filter time constant up to ~1 s */
+#define ECU_OSC_LEVEL_MAX      (8U)           /* feedback down to 1/256 */
 
 static bool in_range(int32_t v, int32_t lo, int32_t hi)
 {
@@ -35,6 +39,11 @@ static bool config_ranges_ok(const ecu_config_t *c)
     ok = ok && in_range(c->ct_n_per_vcount, 0, ECU_CT_MAX_Q16);
     ok = ok && in_range(c->gamma_max_n_per_v, 1, INT32_MAX);
     ok = ok && in_range(c->phi_hat, 0, FXP_Q30_ONE);
+    ok = ok && in_range(c->osc_du_thr_mv, 1, ECU_OSC_THR_MAX_Q16);
+    ok = ok && in_range(c->osc_trip, 1, FXP_Q30_ONE - 1);
+    ok = ok && (c->osc_window >= 1U) && (c->osc_window <= ECU_OSC_WINDOW_MAX);
+    ok = ok && (c->osc_shift >= 1U) && (c->osc_shift <= ECU_OSC_SHIFT_MAX);
+    ok = ok && (c->osc_max_level <= ECU_OSC_LEVEL_MAX);
     ok = ok && in_range(c->ol_gain_mv_per_n, 0, ECU_GAIN_MAX_Q16);
     ok = ok && in_range(c->ol_piston_mv_per_vcount, 0, ECU_GAIN_MAX_Q16);
     ok = ok && (c->qual_us >= ECU_STEP_PERIOD_US) && (c->qual_us <= ECU_QUAL_MAX_US);
@@ -87,7 +96,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         }
         ecu->f_counts = 0;
         ecu->chs_counter = 0U;
-        ctl_reset(&ecu->tdc, 0, 0, 0);
+        ctl_init(&ecu->tdc, 0, 0, 0);
         ecu->r_n = 0;
         ecu->u_mv = 0;
         ecu->state = (uint8_t)ECU_STATE_INIT;

@@ -99,6 +99,8 @@ typedef enum {
 #define ECU_FAULT_STEP_LATE        (0x0800U)  /* ecu_step called > 1.5 periods after the last */
 #define ECU_FAULT_TX_CAP           (0x1000U)  /* tx capacity too small: a frame was dropped */
 #define ECU_FAULT_RAMP             (0x2000U)  /* fail-safe ramp active this window */
+#define ECU_FAULT_DETUNED          (0x4000U)  /* oscillation monitor tripped: TDC feedback
+                                               * halved (set in every window while de-tuned) */
 
 /* ---- RX policy table --------------------------------------------------------------------- */
 #define ECU_RX_CHASSIS   (0U)       /* row index of PLANT_Chassis (0x101) */
@@ -129,6 +131,17 @@ typedef struct {
                                      * over the parameter range, N/V */
     q2_30_t phi_hat;                /* one-period actuator pole in the time-delay estimate,
                                      * [0, 1] (1 = integrating actuator: the previous law) */
+    /* TDC oscillation monitor (docs/control-law.md, "Oscillation monitor"). An event is a sign
+     * change of du = u_a(k) - u_a(k-1) with |du(k)| and |du(k-1)| above osc_du_thr_mv, or the
+     * valve reaching one limit within osc_window periods of the other. share <- share +
+     * (event - share) * 2^-osc_shift; share > osc_trip halves the feedback part of the bracket
+     * (the piston term stays, it is a feed-forward in volts), at most osc_max_level times,
+     * latched until ecu_init. osc_max_level = 0 turns the monitor off. */
+    q16_16_t osc_du_thr_mv;         /* > 0 */
+    q2_30_t osc_trip;               /* (0, 1) */
+    uint8_t osc_window;             /* 1..64 periods */
+    uint8_t osc_shift;              /* 1..10 */
+    uint8_t osc_max_level;          /* 0..8 */
     /* open loop: u = ol_gain*r + ol_piston*vrel */
     q16_16_t ol_gain_mv_per_n;      /* a_hat/b_hat in mV per N */
     q16_16_t ol_piston_mv_per_vcount; /* c_hat/b_hat in mV per (1e-4 m/s); 0 = off */
@@ -154,6 +167,12 @@ typedef struct {
     q16_16_t f_prev_n;              /* F(k-1) */
     int32_t vrel_prev;              /* vrel(k-1), counts of 1e-4 m/s */
     q16_16_t ua_mv;                 /* u_a(k-1): applied, saturated, ramped */
+    /* oscillation monitor */
+    q16_16_t du_prev_mv;            /* u_a(k-1) - u_a(k-2) */
+    q2_30_t osc_share;              /* filtered event share, [0, 1] */
+    uint8_t pos_age;                /* periods since the valve was at +v_max (saturates) */
+    uint8_t neg_age;                /* periods since the valve was at -v_max (saturates) */
+    uint8_t detune;                 /* halvings of the feedback so far; kept by ctl_reset */
 } ecu_tdc_state_t;
 
 typedef struct {

@@ -89,6 +89,9 @@ void sup_output(ecu_t *ecu)
         if (sat) {
             ecu->fault_flags |= ECU_FAULT_VALVE_SAT;
         }
+        if (ecu->tdc.detune > 0U) {
+            ecu->fault_flags |= ECU_FAULT_DETUNED;
+        }
         break;
     case (uint8_t)ECU_STATE_DEGRADED:
         ecu->fault_flags |= ECU_FAULT_RAMP;

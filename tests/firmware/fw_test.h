@@ -29,6 +29,11 @@ static inline ecu_config_t fw_cfg(void)
         .ct_n_per_vcount = 7060,
         .gamma_max_n_per_v = 6907291,
         .phi_hat = 0,
+        .osc_du_thr_mv = 200 * FXP_Q16_ONE,
+        .osc_trip = 429496730,                         /* 0.4 */
+        .osc_window = 8U,
+        .osc_shift = 5U,
+        .osc_max_level = 6U,
         .ol_gain_mv_per_n = 957660,
         .ol_piston_mv_per_vcount = 111641,
         .qual_us = 20000U,

@@ -61,7 +61,7 @@ static void test_reset_initial_state(void **state)
 {
     (void)state;
     ecu_tdc_state_t s;
-    ctl_reset(&s, -321, 77, 5 * FXP_Q16_ONE);
+    ctl_init(&s, -321, 77, 5 * FXP_Q16_ONE);
     assert_int_equal(s.xm_n, -321 * FXP_Q16_ONE);
     assert_int_equal(s.f_prev_n, -321 * FXP_Q16_ONE);
     assert_int_equal(s.vrel_prev, 77);
@@ -78,7 +78,7 @@ static void test_tdc_one_step(void **state)
     c.ct_n_per_vcount = 21180;
     ecu_tdc_state_t s;
     bool sat = true;
-    ctl_reset(&s, 100, 0, 0);
+    ctl_init(&s, 100, 0, 0);
     /* F(k) = 110 (moved +10 since F(k-1) = 100), r = 300, vrel 0 -> 50:
      *  dxm = 0.25 (300 - 100) = 50, e = 100 - 110 = -10, dF = 10, cT dv = 0.32318 * 50
      *  u = g (-10 + 50 - 10 + 16.159) = 5.27108 mV/N * 46.159 N */
@@ -110,7 +110,7 @@ static void test_tdc_one_step_phi_hat(void **state)
         ecu_tdc_state_t s;
         bool sat = true;
         c.phi_hat = ph[i];
-        ctl_reset(&s, 100, 0, 0);
+        ctl_init(&s, 100, 0, 0);
         const q16_16_t u = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 110, 50, &sat);
         const double phi = (double)ph[i] / 1073741824.0;
         const double want = g * (-phi * 10.0 + 50.0 - 10.0 + ct * 50.0);
@@ -128,17 +128,17 @@ static void test_tdc_one_step_phi_hat(void **state)
     c.t_over_tau_e = FXP_Q30_ONE;
     ecu_tdc_state_t s;
     bool sat = true;
-    ctl_reset(&s, 0, 0, 0);
+    ctl_init(&s, 0, 0, 0);
     s.xm_n = FXP_Q16_ONE;                            /* e = xm - F = 0 with F = 1 */
     const q16_16_t u = ctl_force_loop(&c, &s, FXP_Q16_ONE, 1, 0, &sat);
     assert_int_equal(u, -21845);
     /* a tie rounds toward +inf: dF = +1 N, phi_hat = 2^-17 * ... choose phi_hat = 2^13 + 2^13:
      * 2^16 * 2^14 / 2^30 = 1 exactly; phi_hat = 2^13: 0.5 -> 1 (tie up); dF = -1: -0.5 -> 0 */
     c.phi_hat = 1 << 13;
-    ctl_reset(&s, 0, 0, 0);
+    ctl_init(&s, 0, 0, 0);
     s.xm_n = FXP_Q16_ONE;
     assert_int_equal(ctl_force_loop(&c, &s, FXP_Q16_ONE, 1, 0, &sat), -1);
-    ctl_reset(&s, 1, 0, 0);
+    ctl_init(&s, 1, 0, 0);
     s.xm_n = 0;
     assert_int_equal(ctl_force_loop(&c, &s, 0, 0, 0, &sat), 0);
 }
@@ -149,7 +149,7 @@ static void test_tdc_anti_windup(void **state)
     ecu_config_t c = fw_cfg();
     ecu_tdc_state_t s;
     bool sat = false;
-    ctl_reset(&s, 0, 0, 0);
+    ctl_init(&s, 0, 0, 0);
     /* a large persistent error: u clips at +v_max and the stored u_a is the clipped value */
     for (int i = 0; i < 5; i++) {
         (void)ctl_force_loop(&c, &s, c.force_limit_n, 0, 0, &sat);
@@ -163,12 +163,12 @@ static void test_tdc_anti_windup(void **state)
      * bracket = -33451 + 65535 - 0.1077 * 196607 (+ 65535 with phi_hat = 1) = +10904 / +76439 N */
     for (int i = 0; i < 2; i++) {
         c.phi_hat = (i == 0) ? 0 : FXP_Q30_ONE;
-        ctl_reset(&s, INT16_MAX, 98303, c.v_max_mv * FXP_Q16_ONE);
+        ctl_init(&s, INT16_MAX, 98303, c.v_max_mv * FXP_Q16_ONE);
         const q16_16_t ul = ctl_force_loop(&c, &s, -c.force_limit_n, INT16_MIN, -98304, &sat);
         assert_int_equal(ul, c.v_max_mv * FXP_Q16_ONE);
         assert_true(sat);
         /* and the mirror image clips at -v_max */
-        ctl_reset(&s, INT16_MIN, -98304, -c.v_max_mv * FXP_Q16_ONE);
+        ctl_init(&s, INT16_MIN, -98304, -c.v_max_mv * FXP_Q16_ONE);
         const q16_16_t ur = ctl_force_loop(&c, &s, c.force_limit_n, INT16_MAX, 98303, &sat);
         assert_int_equal(ur, -c.v_max_mv * FXP_Q16_ONE);
         assert_true(sat);
@@ -183,9 +183,9 @@ static void test_tdc_bracket_clamp(void **state)
     c.g_mv_per_n = 1 << 24;            /* largest gain */
     ecu_tdc_state_t s;
     bool sat = false;
-    ctl_reset(&s, 0, -98304, 0);
+    ctl_init(&s, 0, -98304, 0);
     assert_int_equal(ctl_force_loop(&c, &s, 0, 0, 98303, &sat), c.v_max_mv * FXP_Q16_ONE);
-    ctl_reset(&s, 0, 98303, 0);
+    ctl_init(&s, 0, 98303, 0);
     assert_int_equal(ctl_force_loop(&c, &s, 0, 0, -98304, &sat), -c.v_max_mv * FXP_Q16_ONE);
 }
 
@@ -196,7 +196,7 @@ static void test_open_loop(void **state)
     c.mode = (uint8_t)ECU_MODE_OPEN_LOOP;
     ecu_tdc_state_t s;
     bool sat = true;
-    ctl_reset(&s, 0, 0, 0);
+    ctl_init(&s, 0, 0, 0);
     const q16_16_t u = ctl_force_loop(&c, &s, 100 * FXP_Q16_ONE, 0, 1000, &sat);
     const double want = (957660.0 / 65536.0) * 100.0 + (111641.0 / 65536.0) * 1000.0;
     assert_false(sat);
@@ -216,7 +216,7 @@ static double run_loop_phi(const ecu_config_t *c, double phi, double gamma, int 
     double f = 0.0;
     double prev_u = 0.0;
     int changes = 0;
-    ctl_reset(&s, 0, 0, 0);
+    ctl_init(&s, 0, 0, 0);
     for (int k = 0; k < n; k++) {
         const int16_t fc = (int16_t)lround(f);
         const double u = Q16F(ctl_force_loop(c, &s, 200 * FXP_Q16_ONE, fc, 0, &sat)) / 1000.0;
@@ -244,6 +244,7 @@ static void test_stability_bound(void **state)
     const double gamma = 68.0;                   /* seed one-period gain, N/V */
     ecu_config_t c = fw_cfg();
     c.ct_n_per_vcount = 0;
+    c.osc_max_level = 0U;                        /* the bare law (the monitor: tests below) */
     c.phi_hat = FXP_Q30_ONE;                     /* the integrating-actuator law */
     double changes = 0.0;
     /* B_hat = 2 gamma / T: kappa = 0.5, tau_e = T -> roots +/-0.707, converges */
@@ -265,6 +266,7 @@ static void test_stability_bound_phi_hat(void **state)
     const double gamma = 68.0;
     ecu_config_t c = fw_cfg();
     c.ct_n_per_vcount = 0;
+    c.osc_max_level = 0U;                        /* the bare law (the monitor: tests below) */
     double changes = 0.0;
     double tr[200];
     const double phis[3] = { 0.0, 0.6, 0.85 };
@@ -296,6 +298,123 @@ static void test_stability_bound_phi_hat(void **state)
     assert_true(changes > 40.0);
 }
 
+/* Closed loop on F(k+1) = gamma u(k - delay) (memoryless actuator, seed-like), reference
+ * r(k) = 300 N sin(2 pi 12 Hz t) + a pseudo-random +/-5 N (road-like: the LQR reference moves
+ * smoothly, sensor noise adds a few N of white content); returns the final de-tune level and,
+ * over the last 200 steps, the largest |u(k) - u(k-1)| in V. */
+static uint8_t run_monitored(const ecu_config_t *c, double gamma, int delay, int n, double *du_tail)
+{
+    ecu_tdc_state_t s;
+    bool sat = false;
+    double u_hist[2] = { 0.0, 0.0 };
+    double f = 0.0;
+    double prev_u = 0.0;
+    uint32_t lcg = 12345U;
+    *du_tail = 0.0;
+    ctl_init(&s, 0, 0, 0);
+    for (int k = 0; k < n; k++) {
+        lcg = (lcg * 1103515245U) + 12345U;
+        const int32_t r = (int32_t)lround(300.0 * sin(2.0 * 3.14159265358979 * 12.0 * 1e-3 * (double)k))
+                          + (int32_t)((lcg >> 16) % 11U) - 5;
+        const int16_t fc = (int16_t)lround(fmax(-32768.0, fmin(32767.0, f)));
+        const double u = Q16F(ctl_force_loop(c, &s, r * FXP_Q16_ONE, fc, 0, &sat)) / 1000.0;
+        if (k >= n - 200) {
+            *du_tail = fmax(*du_tail, fabs(u - prev_u));
+        }
+        prev_u = u;
+        const double u_applied = (delay == 0) ? u : u_hist[0];
+        u_hist[0] = u;
+        f = gamma * u_applied;
+    }
+    return s.detune;
+}
+
+/* The monitor leaves a stable loop alone: kappa = 1 (deadbeat), a moving reference, 5 s. */
+static void test_monitor_quiet_on_a_stable_loop(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.ct_n_per_vcount = 0;
+    const double gamma = 1000.0 / (Q16F(c.g_mv_per_n));   /* kappa = 1 */
+    double du = 0.0;
+    assert_int_equal(run_monitored(&c, gamma, 0, 5000, &du), 0);
+}
+
+/* kappa = 3 without extra delay: the bare law oscillates at Nyquist (root 1 - kappa = -2); the
+ * monitor halves the feedback once (kappa 1.5, root -0.5) and the loop settles. */
+static void test_monitor_detunes_a_nyquist_oscillation(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.ct_n_per_vcount = 0;
+    const double gamma = 3.0 * 1000.0 / (Q16F(c.g_mv_per_n));
+    double du = 0.0;
+    assert_int_equal(run_monitored(&c, gamma, 0, 3000, &du), 1);
+    assert_true(du < 0.5);            /* the reference's own steps: <= 33 N / (1.5 gamma) V */
+    c.osc_max_level = 0U;             /* monitor off: still oscillating, bang-bang */
+    assert_int_equal(run_monitored(&c, gamma, 0, 3000, &du), 0);
+    assert_true(du > 19.0);
+}
+
+/* One extra sample of delay: z^2 - z + kappa, unstable above kappa = 1 at a sixth of the sample
+ * rate, so du does not alternate every step; the valve swings limit to limit within the window.
+ * kappa = 1.5 needs one halving (0.75: |z| = 0.87); kappa = 6 needs three (0.75 again). */
+static void test_monitor_detunes_a_delayed_oscillation(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.ct_n_per_vcount = 0;
+    const double g1 = 1000.0 / (Q16F(c.g_mv_per_n));
+    double du = 0.0;
+    assert_int_equal(run_monitored(&c, 1.5 * g1, 1, 4000, &du), 1);
+    assert_true(du < 0.5);
+    assert_int_equal(run_monitored(&c, 6.0 * g1, 1, 4000, &du), 3);
+    assert_true(du < 0.5);
+    c.osc_max_level = 2U;             /* capped: kappa 1.5 after two halvings still oscillates */
+    assert_int_equal(run_monitored(&c, 6.0 * g1, 1, 4000, &du), 2);
+    assert_true(du > 1.0);
+}
+
+/* De-tuned, the feedback part of the bracket is divided by 2^detune (rounded), the piston term
+ * is not: it is a feed-forward in volts that does not depend on the plant gain being wrong. */
+static void test_detune_scales_the_feedback_only(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.osc_max_level = 0U;             /* the level is set by hand here */
+    bool sat = false;
+    ecu_tdc_state_t a;
+    ecu_tdc_state_t b;
+    ctl_init(&a, 0, 0, 0);
+    ctl_init(&b, 0, 0, 0);
+    b.detune = 2U;
+    /* feedback only: r = 100 N, F = 0 -> bracket 100 N (dxm) + 0 (e at k = 0) */
+    const q16_16_t ua = ctl_force_loop(&c, &a, 100 * FXP_Q16_ONE, 0, 0, &sat);
+    const q16_16_t ub = ctl_force_loop(&c, &b, 100 * FXP_Q16_ONE, 0, 0, &sat);
+    assert_true(fabs(Q16F(ub) - Q16F(ua) / 4.0) < 1e-3);
+    /* piston term only: vrel steps by 1000 counts, nothing else moves */
+    ecu_tdc_state_t p;
+    ecu_tdc_state_t q;
+    ctl_init(&p, 0, 0, 0);
+    ctl_init(&q, 0, 0, 0);
+    q.detune = 3U;
+    assert_int_equal(ctl_force_loop(&c, &p, 0, 0, 1000, &sat), ctl_force_loop(&c, &q, 0, 0, 1000, &sat));
+    /* ctl_reset keeps the level (it is the actuator's, not the episode's); ctl_init clears it */
+    ctl_reset(&q, 0, 0, 0);
+    assert_int_equal(q.detune, 3U);
+    ctl_init(&q, 0, 0, 0);
+    assert_int_equal(q.detune, 0U);
+    /* open loop: no monitor, whatever the configuration */
+    c.mode = (uint8_t)ECU_MODE_OPEN_LOOP;
+    c.osc_max_level = 6U;
+    ecu_tdc_state_t o;
+    ctl_init(&o, 0, 0, 0);
+    for (int k = 0; k < 200; k++) {
+        (void)ctl_force_loop(&c, &o, ((k & 1) != 0) ? c.force_limit_n : -c.force_limit_n, 0, 0, &sat);
+    }
+    assert_int_equal(o.detune, 0U);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -305,6 +424,10 @@ int main(void)
         cmocka_unit_test(test_tdc_anti_windup),
         cmocka_unit_test(test_tdc_bracket_clamp), cmocka_unit_test(test_open_loop),
         cmocka_unit_test(test_stability_bound), cmocka_unit_test(test_stability_bound_phi_hat),
+        cmocka_unit_test(test_monitor_quiet_on_a_stable_loop),
+        cmocka_unit_test(test_monitor_detunes_a_nyquist_oscillation),
+        cmocka_unit_test(test_monitor_detunes_a_delayed_oscillation),
+        cmocka_unit_test(test_detune_scales_the_feedback_only),
     };
     return cmocka_run_group_tests_name("ctl", tests, NULL, NULL);
 }

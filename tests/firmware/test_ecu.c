@@ -61,6 +61,12 @@ static void test_config_ranges(void **state)
         c1.phi_hat = FXP_Q30_ONE + 1;
         assert_int_equal(init_with(&c1), ECU_ERR_CONFIG);
     }
+    REJECT(osc_du_thr_mv, 0);       REJECT(osc_du_thr_mv, 10000 * FXP_Q16_ONE + 1);
+    ACCEPT(osc_du_thr_mv, 10000 * FXP_Q16_ONE);
+    REJECT(osc_trip, 0);            REJECT(osc_trip, FXP_Q30_ONE);      ACCEPT(osc_trip, FXP_Q30_ONE - 1);
+    REJECT(osc_window, 0U);         REJECT(osc_window, 65U);            ACCEPT(osc_window, 64U);
+    REJECT(osc_shift, 0U);          REJECT(osc_shift, 11U);             ACCEPT(osc_shift, 10U);
+    REJECT(osc_max_level, 9U);      ACCEPT(osc_max_level, 8U);          ACCEPT(osc_max_level, 0U);
     REJECT(ol_gain_mv_per_n, -1);   REJECT(ol_piston_mv_per_vcount, (1 << 24) + 1);
     REJECT(qual_us, 999U);          REJECT(qual_us, 10000001U);
     REJECT(ramp_mv_per_step, 0);    REJECT(ramp_mv_per_step, 10001);

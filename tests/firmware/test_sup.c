@@ -166,6 +166,50 @@ static void test_active_saturation_flags(void **state)
                 (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT));
 }
 
+/* ST_FaultFlags of an ECU_Status frame (DBC: bit 16, 16 bits, little endian). */
+static uint16_t status_flags(const ecu_frame_t *f)
+{
+    return (uint16_t)((uint16_t)f->data[2] | (uint16_t)((uint16_t)f->data[3] << 8));
+}
+
+/* `steps` periods on a memoryless actuator F = gamma * u (one period late, as the plant);
+ * returns ST_FaultFlags of the last ECU_Status sent. */
+static uint16_t run_on_actuator(double gamma, uint32_t steps)
+{
+    ecu_frame_t tx[ECU_TX_MAX];
+    uint16_t flags = 0U;
+    for (uint32_t i = 0U; i < steps; i++) {
+        const double f = gamma * (double)ecu_valve_mv(&ecu) / 1000.0;
+        const int16_t fc = (int16_t)((f > 32767.0) ? 32767.0 : ((f < -32768.0) ? -32768.0 : f));
+        fw_feed(&ecu, k, k * 1000U, x_push, fc);
+        if (ecu_step(&ecu, k * 1000U + 100U, tx, (uint8_t)ECU_TX_MAX) == 2U) {
+            flags = status_flags(&tx[1]);
+        }
+        k++;
+    }
+    return flags;
+}
+
+/* An actuator three times stronger than the design's (kappa = 3, memoryless): the force loop
+ * oscillates, the monitor halves its feedback, the ECU stays ACTIVE and every ECU_Status from
+ * then on carries DETUNED; a FAILSAFE episode and re-activation keep the level. */
+static void test_oscillation_detuned_and_reported(void **state)
+{
+    (void)state;
+    const double gamma = 3.0 * 65536.0 * 1000.0 / (double)cfg.g_mv_per_n;   /* N/V */
+    go_active();
+    assert_int_equal(run_on_actuator(gamma / 3.0, 30U) & ECU_FAULT_DETUNED, 0U);  /* kappa = 1 */
+    assert_int_not_equal(run_on_actuator(gamma, 500U) & ECU_FAULT_DETUNED, 0U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu.tdc.detune, 1U);
+    run_silent(100U);                                   /* inputs lost: ramp, FAILSAFE */
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    (void)fw_run(&ecu, &k, 21U, x_push, 0);             /* qualified again */
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu.tdc.detune, 1U);
+    assert_int_not_equal(run_on_actuator(gamma, 30U) & ECU_FAULT_DETUNED, 0U);
+}
+
 static void test_fault_count_saturates(void **state)
 {
     (void)state;
@@ -185,6 +229,7 @@ int main(void)
         cmocka_unit_test_setup(test_single_bad_frame_tolerated, setup),
         cmocka_unit_test_setup(test_negative_ramp_and_degraded_at_zero, setup),
         cmocka_unit_test_setup(test_active_saturation_flags, setup),
+        cmocka_unit_test_setup(test_oscillation_detuned_and_reported, setup),
         cmocka_unit_test_setup(test_fault_count_saturates, setup),
     };
     return cmocka_run_group_tests_name("sup", tests, NULL, NULL);

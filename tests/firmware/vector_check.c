@@ -67,7 +67,7 @@ int main(int argc, char **argv)
         const int16_t fc = to_counts(f, 1.0, &rt);
         const int32_t vrel = ctl_vrel(xc[1], xc[3]);
         if (rows == 0) {
-            ctl_reset(&s, fc, vrel, 0);          /* initial state of the contract */
+            ctl_init(&s, fc, vrel, 0);          /* initial state of the contract */
         }
         bool sat = false;
         const q16_16_t r = ctl_lqr(&cfg, xc, &sat);

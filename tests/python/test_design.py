@@ -10,6 +10,8 @@ import scipy.linalg as sla
 
 from plant_sim import design
 from plant_sim.golden import error_recursion_roots, jury_stable
+# the bare law: the oscillation monitor's keys with the monitor off (its tests: test_golden.py)
+MONITOR_OFF = dict(osc_du_thr_V=0.2, osc_trip=0.4, osc_window=8, osc_shift=5, osc_max_level=0)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -112,7 +114,7 @@ def _simulate_regulation(kappa, phi, ke, phi_hat, n=400):
     cfg = dict(K=[0, 0, 0, 0], force_limit_N=1e6, v_max_V=1e9, T_s=T, tau_m_s=T, tau_e_s=T / ke,
                tdc_gain_V_per_N=kappa / gamma, piston_comp_N_per_mps=0.0,
                open_loop_gain_V_per_N=0.0, open_loop_piston_V_per_mps=0.0,
-               gamma_max_N_per_V=gamma, phi_hat=phi_hat, mode="tdc")
+               gamma_max_N_per_V=gamma, phi_hat=phi_hat, mode="tdc", **MONITOR_OFF)
     ctl = GoldenController(cfg)
     F, Fs = 0.0, []
     x = np.zeros(4)

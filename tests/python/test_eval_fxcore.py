@@ -5,7 +5,7 @@ import pytest
 from plant_sim import design
 from plant_sim.bus import Codec
 from plant_sim.fxcore import FxCore
-from plant_sim.golden import GoldenController
+from plant_sim.golden import GoldenController, nyquist_share
 from plant_sim.params import load_params
 from plant_sim.plant import Plant
 from plant_sim.roads import iso8608
@@ -53,6 +53,44 @@ def test_core_follows_the_golden_model_in_closed_loop(seed, mode):
     assert states[0] == "INIT" and states[-1] == "ACTIVE"
     assert max(dr) <= 1e-3 * cfg["force_limit_N"]            # 0.1 % of full scale
     assert max(du) <= 1e-3 + 1e-3 * cfg["v_max_V"]            # 1 mV LSB + 0.1 % FS
+
+
+def test_core_and_golden_model_detune_alike(seed):
+    """A plant whose one-period gain is ~7x the design's (leakage x0.15): the bare law would
+    oscillate at the Nyquist rate; the core's oscillation monitor and the golden model's trip at
+    the same periods, so their commands stay equal to the bus resolution throughout, and the
+    loop ends without the Nyquist-rate component the bare law has on this plant."""
+    from plant_sim.evaluation import uncertainty as U
+    p, cfg = seed
+    pt = U.perturb(p, dict(U.NOMINAL, leakage_factor=0.15))
+    core = FxCore("seed", "tdc")
+    gold = GoldenController(dict(cfg, mode="tdc"))
+    plant, sens = Plant(pt), Sensors(pt.sensors, seed=3)
+    road = iso8608("C", 20, 1.0, seed=2)
+    q = int(round(core.qual_s / 1e-3))
+    du, us = [], []
+    for k in range(len(road)):
+        m = sens.measure(plant)
+        r, u = core.step(m)
+        if k >= q:
+            _, ug = gold.step(m.x, m.force)
+            du.append(abs(u - ug))
+            gold.set_applied(u)
+        us.append(u)
+        plant.step(u, road.zr_dot[k])
+    assert gold.detune >= 1
+    assert max(du) <= 1e-3 + 1e-3 * cfg["v_max_V"]
+    bare = GoldenController(dict(cfg, mode="tdc", osc_max_level=0))
+    plant, sens = Plant(pt), Sensors(pt.sensors, seed=3)
+    ub = []
+    for k in range(len(road)):
+        m = sens.measure(plant)
+        _, u = bare.step(m.x, m.force) if k >= q else (0.0, 0.0)
+        ub.append(u)
+        plant.step(u, road.zr_dot[k])
+    print(f"Nyquist share of the last 0.5 s: monitored {nyquist_share(us[-500:]):.3g}, bare {nyquist_share(ub[-500:]):.3g}")
+    assert nyquist_share(ub[-500:]) > 0.1
+    assert nyquist_share(us[-500:]) < 1e-3
 
 
 def test_a_corrupted_frame_is_rejected_by_the_core():

@@ -6,12 +6,15 @@ from plant_sim import design
 from plant_sim.golden import GoldenController, error_recursion_roots, nyquist_share
 
 T = 1e-3
+# the bare law: the oscillation monitor's keys with the monitor off (its tests: test_golden.py)
+MONITOR_OFF = dict(osc_du_thr_V=0.2, osc_trip=0.4, osc_window=8, osc_shift=5, osc_max_level=0)
 
 
 def _cfg(**kw):
     base = dict(K=[0.0, 0.0, 0.0, 0.0], force_limit_N=1e5, v_max_V=1e6, T_s=T, tau_m_s=T, tau_e_s=T,
                 tdc_gain_V_per_N=0.01, piston_comp_N_per_mps=0.0, open_loop_gain_V_per_N=0.01,
-                open_loop_piston_V_per_mps=0.0, gamma_max_N_per_V=50.0, phi_hat=1.0, mode="tdc")
+                open_loop_piston_V_per_mps=0.0, gamma_max_N_per_V=50.0, phi_hat=1.0, mode="tdc",
+                **MONITOR_OFF)
     base.update(kw)
     return base
 
@@ -131,3 +134,33 @@ def test_piston_compensation_cancels_vrel_change():
         errs[comp] = np.max(np.abs(err[50:]))
     assert errs[True] < 1e-6
     assert errs[False] > 100.0
+
+
+def _monitored_run(kappa, delay=0, n=3000, **kw):
+    """Memoryless plant F(k+1) = gamma u(k - delay), gamma = kappa / g; a smooth 12 Hz reference
+    through the LQR row (K = [-1, 0, 0, 0]: r = x1). Returns (detune, commands)."""
+    cfg = _cfg(**{**dict(K=[-1.0, 0.0, 0.0, 0.0], v_max_V=10.0, tdc_gain_V_per_N=0.01, phi_hat=0.0,
+                         osc_max_level=6), **kw})
+    ctl = GoldenController(cfg)
+    gamma = kappa / cfg["tdc_gain_V_per_N"]
+    F, hist, us = 0.0, [0.0] * (delay + 1), []
+    for k in range(n):
+        r = 300.0 * np.sin(2 * np.pi * 12.0 * k * T)
+        _, u = ctl.step(np.array([r, 0.0, 0.0, 0.0]), F)
+        hist.append(u)
+        F = gamma * hist[-1 - delay]
+        us.append(u)
+    return ctl.detune, np.array(us)
+
+
+def test_oscillation_monitor_as_the_firmware():
+    """The firmware's cases (tests/firmware/test_ctl.c): quiet at kappa = 1, one halving for the
+    Nyquist oscillation at kappa = 3, one and three for the delayed one at kappa 1.5 and 6,
+    capped by osc_max_level, off at 0."""
+    assert _monitored_run(1.0)[0] == 0
+    d, us = _monitored_run(3.0)
+    assert d == 1 and np.max(np.abs(np.diff(us[-200:]))) < 0.5
+    assert _monitored_run(3.0, osc_max_level=0)[0] == 0
+    assert _monitored_run(1.5, delay=1, n=4000)[0] == 1
+    assert _monitored_run(6.0, delay=1, n=4000)[0] == 3
+    assert _monitored_run(6.0, delay=1, n=4000, osc_max_level=2)[0] == 2

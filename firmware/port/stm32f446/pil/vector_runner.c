@@ -185,7 +185,7 @@ static void law_step(vr_ctx_t *c, uint32_t k, const int16_t xc[3], int16_t x4, i
     const uint32_t t0 = clk_now(t);
     const int32_t vrel = ctl_vrel(x[1], x[3]);
     if (c->law_started == 0) {
-        ctl_reset(&c->law, fc, vrel, 0);
+        ctl_init(&c->law, fc, vrel, 0);
         c->law_started = 1;
     }
     const q16_16_t r = ctl_lqr(&c->cfg, x, &sat);
