@@ -1,11 +1,13 @@
 /* bench_double.c - the same control step in double precision, for comparison with the
  * fixed-point core: identical frame validation (DLC, CRC, counter, fault bit, plausibility,
- * timeout) and packing (cantools + CRC), LQR + TDC in double per docs/control-law.md. */
+ * timeout) and packing (cantools + CRC), LQR + TDC with its oscillation monitor in double per
+ * docs/control-law.md. */
 #include "bench_common.h"
 #include "ctl_config.h"
 
 typedef struct {
-    double x[4], f, xm, f_prev, vrel_prev, ua, r;
+    double x[4], f, xm, f_prev, vrel_prev, ua, r, du_prev, share;
+    int pos_age, neg_age, detune;
     uint8_t last_counter[2];
     uint32_t last_us[2];
     uint8_t cmd_counter, chs_counter;
@@ -14,7 +16,8 @@ typedef struct {
 } dbl_t;
 
 typedef struct {
-    double k[4], f_lim, v_max, am, ae, g, ct, ph, ol_g, ol_p;
+    double k[4], f_lim, v_max, am, ae, g, ct, ph, ol_g, ol_p, osc_thr, osc_trip, osc_alpha;
+    int osc_window, osc_max;
     double x_lim[4], f_limit;
 } dbl_cfg_t;
 
@@ -64,6 +67,29 @@ static int rx(const ecu_frame_t *f, uint32_t now)
     return 0;
 }
 
+/* The oscillation monitor of docs/control-law.md on the applied voltage u. */
+static void monitor(double u)
+{
+    const double du = u - d.ua;
+    int event = ((du > dc.osc_thr) && (d.du_prev < -dc.osc_thr)) ||
+                ((du < -dc.osc_thr) && (d.du_prev > dc.osc_thr));
+    d.pos_age = (d.pos_age < 255) ? d.pos_age + 1 : 255;
+    d.neg_age = (d.neg_age < 255) ? d.neg_age + 1 : 255;
+    if (u >= dc.v_max) {
+        event = event || (d.neg_age <= dc.osc_window);
+        d.pos_age = 0;
+    } else if (u <= -dc.v_max) {
+        event = event || (d.pos_age <= dc.osc_window);
+        d.neg_age = 0;
+    }
+    d.share += dc.osc_alpha * ((event ? 1.0 : 0.0) - d.share);
+    if ((d.share > dc.osc_trip) && (d.detune < dc.osc_max)) {
+        d.detune++;
+        d.share = 0.0;
+    }
+    d.du_prev = du;
+}
+
 static int step(uint32_t now, ecu_frame_t *tx)
 {
     const int ok = ((now - d.last_us[0]) <= 3500U) && ((now - d.last_us[1]) <= 3500U);
@@ -74,8 +100,12 @@ static int step(uint32_t now, ecu_frame_t *tx)
         d.r = sat(-(dc.k[0] * d.x[0] + dc.k[1] * d.x[1] + dc.k[2] * d.x[2] + dc.k[3] * d.x[3]), dc.f_lim);
         const double dxm = dc.am * (d.r - d.xm);
         const double e = d.xm - d.f;
-        u = d.ua + dc.g * (-dc.ph * (d.f - d.f_prev) + dxm + dc.ae * e + dc.ct * (vrel - d.vrel_prev));
+        const double fb = (-dc.ph * (d.f - d.f_prev) + dxm + dc.ae * e) / ldexp(1.0, d.detune);
+        u = d.ua + dc.g * (fb + dc.ct * (vrel - d.vrel_prev));
         u = sat(u, dc.v_max);
+        if (dc.osc_max > 0) {
+            monitor(u);
+        }
         d.xm += dxm;
         d.f_prev = d.f;
         d.vrel_prev = vrel;
@@ -121,6 +151,13 @@ int main(int argc, char **argv)
     dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
     dc.ph = c.phi_hat / 1073741824.0;
     dc.f_limit = c.f_limit_counts;
+    dc.osc_thr = c.osc_du_thr_mv / 65536.0 / 1000.0;
+    dc.osc_trip = c.osc_trip / 1073741824.0;
+    dc.osc_alpha = ldexp(1.0, -(int)c.osc_shift);
+    dc.osc_window = c.osc_window;
+    dc.osc_max = c.osc_max_level;
+    d.pos_age = 255;
+    d.neg_age = 255;
     /* same start as the core: passive until the qualification ends at step 20, then the
      * initial state of the contract from that step's sample */
     for (uint32_t k = 0U; k < 30U; k++) {
