@@ -10,6 +10,7 @@ from .. import design, metrics, plots
 from ..params import load_params
 from ..roads import from_spec
 from . import loops as L
+from .run import bare_unstable
 
 COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1",
           "tdc_robust": "C4", "tdc_oracle": "C5"}
@@ -212,8 +213,9 @@ def _fig_stability(out, results, sets):
             cs = [c for c in sw["cases"] if c["case"]["extra_delay"] == d]
             x = [c["predict"]["spectral_radius"] for c in cs]
             y = [c["loops"]["tdc"]["rms_force_error"] or np.nan for c in cs]
-            col = ["C3" if c["loops"]["tdc"].get("unstable") else "C2" for c in cs]
-            a.scatter(x, y, c=col, marker=mk, s=14, label=f"extra delay {d} (red: unstable in the probe)")
+            col = ["C3" if bare_unstable(c) else "C2" for c in cs]
+            a.scatter(x, y, c=col, marker=mk, s=14,
+                      label=f"extra delay {d} (red: the bare law unstable in the probe)")
         a.axvline(1.0, color="k", ls="--", lw=1, label="predicted bound |z|max = 1")
         a.set_yscale("log")
         a.set_xlabel("predicted spectral radius of the TDC error recursion (true plant, nominal controller)")

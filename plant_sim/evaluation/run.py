@@ -118,7 +118,11 @@ def _case_job(args):
                              duration=probe_s, sensor_seed=case["sensor_seed"])
             m["probe"] = pr
             m["unstable"] = bool(pr["unstable"] or m.get("unstable", False))
-        out["loops"][loop] = _clean({k: m.get(k) for k in TRACK_KEYS + RIDE_KEYS + ("probe", "diverged")})
+        if loop == "tdc":    # the bare law (monitor off), which the stability prediction is about
+            m["probe_bare"] = loops.probe(pt, loop, cfg, variant=f"{pset}--bare", extra_delay=d,
+                                          duration=probe_s, sensor_seed=case["sensor_seed"])
+        out["loops"][loop] = _clean({k: m.get(k) for k in TRACK_KEYS + RIDE_KEYS
+                                     + ("probe", "probe_bare", "diverged")})
     return out
 
 
@@ -185,6 +189,12 @@ def _pct(v, q):
     return float(np.percentile(v, q)) if v else None
 
 
+def bare_unstable(case_result) -> bool:
+    """The probe of the bare TDC law (monitor off) in one case: what the prediction is about."""
+    t = case_result["loops"]["tdc"]
+    return bool((t.get("probe_bare") or {}).get("unstable", t.get("unstable")))
+
+
 def sweep_stats(nom, results):
     st = {}
     subsets = {
@@ -216,12 +226,12 @@ def sweep_stats(nom, results):
         str(d): int(sum(bool(r["loops"]["tdc"].get("unstable")) for r in results
                         if r["inside_declared_range"] and r["case"]["extra_delay"] == d)) for d in (0, 1)}
     st["inside_declared_range_unstable_written_condition_holds"] = int(sum(
-        bool(r["loops"]["tdc"].get("unstable")) and r["predict_no_delay"]["predicted_stable"]
+        bare_unstable(r) and r["predict_no_delay"]["predicted_stable"]
         for r in results if r["inside_declared_range"]))
     conf = dict(tp=0, tn=0, fp=0, fn=0)
     for r in results:
         pu = not r["predict"]["predicted_stable"]
-        eu = bool(r["loops"]["tdc"].get("unstable"))
+        eu = bare_unstable(r)
         conf[("t" if pu == eu else "f") + ("p" if eu else "n")] += 1
     st["tdc_prediction_vs_probe"] = conf
     st["tdc_predicted_unstable_share"] = float(np.mean([not r["predict"]["predicted_stable"]
@@ -230,8 +240,8 @@ def sweep_stats(nom, results):
 
 
 def boundary(pset, opts, quiet):
-    """The instability boundary of the TDC loop (fixed-point core, controller nominal) in the plant
-    gain: bisection on the flow-gain factor (valve kv x f, everything else nominal), and on the
+    """The instability boundary of the bare TDC law (fixed-point core, controller nominal, the
+    oscillation monitor off) in the plant gain: bisection on the flow-gain factor (valve kv x f, everything else nominal), and on the
     leakage factor, with 0 and 1 extra sample of delay; beside it the formula's boundary."""
     p, cfg = _ctx(pset)
     g, te, ph = U.law(cfg)
@@ -311,8 +321,11 @@ def boundary(pset, opts, quiet):
 
 
 def _probe_unstable(p, cfg, key, f, d, pset, duration=1.5):
+    """The probe on the bare law (oscillation monitor off: variants.bare), which the written
+    condition is about; with the monitor on, the loop de-tunes itself instead."""
     pt = U.perturb(p, dict(U.NOMINAL, **{key: f}))
-    return loops.probe(pt, "tdc", cfg, variant=pset, extra_delay=d, duration=duration)["unstable"]
+    return loops.probe(pt, "tdc", cfg, variant=f"{pset}--bare", extra_delay=d,
+                       duration=duration)["unstable"]
 
 
 def roads(pset, opts, pi_gains, jobs, quiet):
@@ -409,6 +422,7 @@ def main(argv=None):
         fxcore.build(pset)          # before any worker starts
         name, _, robust_info[pset] = variants.robust(pset)
         fxcore.build(name)
+        fxcore.build(variants.bare(pset))
     log(f"evaluation ({'CI short form' if a.ci else 'full form'}): sets {', '.join(opts['sets'])}, "
         f"{opts['cases']} cases each, jobs={a.jobs} -> {out}", a.quiet)
     results = dict(git=_git_state(), form="ci" if a.ci else "full", options={k: (list(v) if isinstance(v, tuple) else v)

@@ -1,5 +1,8 @@
 """Controller variants compiled into their own core library (build/fxcore/<set>--<tag>/).
 
+`bare`: the nominal design with the oscillation monitor switched off (max_halvings = 0): the law
+the written stability condition and the instability boundary are about.
+
 `robust`: the same design procedure (plant_sim.design, plant_sim/tuning/controller.toml) with
 B_hat scaled up until the discrete stability condition covers the WHOLE uncertainty box of the
 sweep (its worst corner: leakage x0.1, flow gain x1.3, supply x1.2, bulk modulus x1.5, volume x0.5,
@@ -26,19 +29,15 @@ def box_gamma_eff(params):
     return gam / (1.0 + phi)
 
 
-def robust(pset):
-    """(variant name, its float config, info). Writes build/fxcore/<set>--robust/controller.toml
-    (only when its content changes, removing the stale header and library)."""
-    p = load_params(pset)
-    cfg = design.controller_config(p)
-    geff = box_gamma_eff(p)
-    factor = max(1.0, geff / cfg["gamma_max_N_per_V"])
-    margin = cfg["design"]["bhat_margin"] * factor
+def _variant(pset, tag, key, value):
+    """Write build/fxcore/<set>--<tag>/controller.toml: plant_sim/tuning/controller.toml with the
+    one line `key = ...` replaced (only when the content changes, removing the stale header and
+    library). Returns (variant name, its controller.toml path)."""
     text = design.CONTROLLER_FILE.read_text()
-    new, n = re.subn(r"^bhat_margin\s*=\s*[0-9.eE+-]+", f"bhat_margin = {margin:.6g}", text, flags=re.M)
+    new, n = re.subn(rf"^{key}\s*=\s*[0-9.eE+-]+", f"{key} = {value}", text, flags=re.M)
     if n != 1:
-        raise RuntimeError("controller.toml: could not find the bhat_margin line to scale")
-    name = f"{pset}--robust"
+        raise RuntimeError(f"controller.toml: could not find the {key} line to replace")
+    name = f"{pset}--{tag}"
     d = FXCORE_DIR / name
     d.mkdir(parents=True, exist_ok=True)
     path = d / "controller.toml"
@@ -46,6 +45,23 @@ def robust(pset):
         path.write_text(new)
         for stale in ("ctl_config.h", "libfxcore.so"):
             (d / stale).unlink(missing_ok=True)
+    return name, path
+
+
+def bare(pset):
+    """The nominal design with the oscillation monitor off (the bare law the written stability
+    condition is about): variant name `<set>--bare`."""
+    return _variant(pset, "bare", "max_halvings", 0)[0]
+
+
+def robust(pset):
+    """(variant name, its float config, info) of `<set>--robust`."""
+    p = load_params(pset)
+    cfg = design.controller_config(p)
+    geff = box_gamma_eff(p)
+    factor = max(1.0, geff / cfg["gamma_max_N_per_V"])
+    margin = cfg["design"]["bhat_margin"] * factor
+    name, path = _variant(pset, "robust", "bhat_margin", f"{margin:.6g}")
     cfg_r = design.controller_config(p, controller_path=path)
     info = dict(variant=name, box_corner=BOX_CORNER, box_gamma_eff_N_per_V=geff,
                 declared_gamma_max_N_per_V=cfg["gamma_max_N_per_V"], b_hat_factor=factor,
