@@ -51,38 +51,45 @@ class _Progress:
 
 
 def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progress=False,
-                x0=None, round_inputs=None):
-    """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc.
-    Returns a dict of per-sample arrays (length n = len(road); F and the true state also at n).
+                x0=None, round_inputs=None, controller=None, extra_delay=0):
+    """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc, or
+    any other name with `controller` given. Returns a dict of per-sample arrays (length
+    n = len(road); F and the true state also at n).
     round_inputs: optional callable turning the measured (x, F) into the exact values the
-    controller sees (the golden-vector writer passes its CSV formatter here)."""
+    controller sees (the golden-vector writer passes its CSV formatter here).
+    controller: the force loop for the hydraulic actuator instead of the golden model of `run`:
+    any object with step(x_meas, F_meas) -> (r, u) and the attributes saturated, r_saturated
+    (plant_sim.evaluation.loops gives the firmware core, the PI loop, ...).
+    extra_delay: the valve gets each command this many periods late (an uncertainty the
+    controller was not designed for). A drive whose force diverges stops there (NaN after)."""
     n = len(road)
     dt = road.dt
-    hydraulic = run in ("open_loop", "tdc")
+    hydraulic = controller is not None or run in ("open_loop", "tdc")
     plant = Plant(params, dt=dt, actuator="hydraulic" if hydraulic else "ideal")
     if x0 is not None:
         plant.reset(x0=np.asarray(x0, float))
     sens = Sensors(params.sensors, seed=sensor_seed)
     if config is None and run != "passive":
         config = design.controller_config(params)
-    ctl = None
-    if hydraulic:
+    ctl = controller
+    if ctl is None and hydraulic:
         ctl = GoldenController(dict(config, mode=run))
     K = np.asarray(config["K"], float) if config is not None else np.zeros(4)
     f_lim = float(config["force_limit_N"]) if config is not None else 0.0
     v_max = float(params.actuator.v_max)
-    xs = np.empty((n + 1, 4))
-    F = np.empty(n + 1)
-    acc = np.empty(n)
+    xs = np.full((n + 1, 4), np.nan)
+    F = np.full(n + 1, np.nan)
+    acc = np.full(n, np.nan)
     xm_rec = np.empty((n, 4))
     Fm_rec = np.empty(n)
     r_rec = np.zeros(n)
     u_rec = np.zeros(n)
-    sat = np.zeros(n, bool)
+    ua_rec = np.zeros(n)
     r_sat = np.zeros(n, bool)
     v_sat = np.zeros(n, bool)
     p_sat = np.zeros(n, bool)
     zrd = road.zr_dot
+    pending = [0.0] * extra_delay
     prog = _Progress(run, n, progress, dt=dt)
     xs[0] = plant.x
     F[0] = plant.force
@@ -109,16 +116,26 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
             r_sat[k] = ctl.r_saturated
             v_sat[k] = ctl.saturated or abs(u) >= v_max
         u_rec[k] = u
+        if extra_delay:
+            pending.append(u)
+            u = pending.pop(0)
+        ua_rec[k] = u
         plant.step(u, zrd[k])
         p_sat[k] = plant.saturated if hydraulic else False
         acc[k] = plant.sprung_accel
         xs[k + 1] = plant.state
         F[k + 1] = plant.force
         prog(k + 1)
+        if not math.isfinite(F[k + 1]):
+            xs[k + 1:] = np.nan
+            F[k + 1:] = np.nan
+            acc[k:] = np.nan
+            break
     sat = r_sat | v_sat | p_sat
-    return dict(run=run, t=np.arange(n + 1) * dt, x=xs, F=F, accel=acc, x_meas=xm_rec,
-                F_meas=Fm_rec, r=r_rec, u=u_rec, sat=sat, r_sat=r_sat, v_sat=v_sat, p_sat=p_sat,
-                events=dict(plant.events), sensor_clips=dict(sens.saturation_counts), config=config)
+    return dict(run=run, t=np.arange(n + 1) * dt, dt=dt, x=xs, F=F, accel=acc, x_meas=xm_rec,
+                F_meas=Fm_rec, r=r_rec, u=u_rec, u_applied=ua_rec, sat=sat, r_sat=r_sat,
+                v_sat=v_sat, p_sat=p_sat, events=dict(plant.events),
+                sensor_clips=dict(sens.saturation_counts), config=config)
 
 
 def run_metrics(params, res):

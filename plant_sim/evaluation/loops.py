@@ -22,10 +22,9 @@ import warnings
 
 import numpy as np
 
-from .. import metrics
+from .. import metrics, sim
 from ..params import Params
-from ..plant import Plant
-from ..sensors import SensorRangeWarning, Sensors
+from ..sensors import SensorRangeWarning
 from . import wk
 
 SETTLE = 50            # samples left out of every metric (core INIT 20 ms + start transient)
@@ -83,62 +82,17 @@ def make_controller(loop, cfg, variant="seed", pi_gains=None):
 
 def drive(params: Params, road, loop: str, cfg: dict, *, variant="seed", pi_gains=None,
           sensor_seed=SENSOR_SEED, extra_delay=0, controller=None):
-    """One drive. `params`: the TRUE plant (perturbed or not); `cfg`: the nominal controller
-    design (plant_sim.design.controller_config of the nominal set). Returns per-sample arrays:
-    t, x (n+1, 4), F (n+1), accel (n), r, u (commanded), u_applied, v_sat, r_sat, p_sat, events."""
+    """One drive (plant_sim.sim.closed_loop with this loop's controller). `params`: the TRUE
+    plant (perturbed or not); `cfg`: the nominal controller design (plant_sim.design.
+    controller_config of the nominal set). Returns per-sample arrays: t, x (n+1, 4), F (n+1),
+    accel (n), r, u (commanded), u_applied, v_sat, r_sat, p_sat, events."""
     warnings.simplefilter("ignore", SensorRangeWarning)   # clips are counted in sensor_clips
-    n = len(road)
-    hydraulic = loop not in ("passive", "lqr_ideal")
-    plant = Plant(params, dt=road.dt, actuator="hydraulic" if hydraulic else "ideal")
-    sens = Sensors(params.sensors, seed=sensor_seed)
     ctl = None
     if loop not in ("passive", "lqr_ideal"):
         ctl = controller or make_controller(loop, cfg, variant, pi_gains)
-    K = [float(k) for k in cfg["K"]]
-    xs = np.empty((n + 1, 4))
-    F = np.empty(n + 1)
-    acc = np.empty(n)
-    r_rec = np.zeros(n)
-    u_rec = np.zeros(n)
-    ua_rec = np.zeros(n)
-    v_sat = np.zeros(n, bool)
-    r_sat = np.zeros(n, bool)
-    p_sat = np.zeros(n, bool)
-    zrd = road.zr_dot
-    xs[0] = plant.state
-    F[0] = plant.force
-    pending = [0.0] * extra_delay
-    for k in range(n):
-        m = sens.measure(plant)
-        if loop == "passive":
-            u = 0.0
-        elif loop == "lqr_ideal":
-            x = m.x
-            u = -(K[0] * x[0] + K[1] * x[1] + K[2] * x[2] + K[3] * x[3])
-            r_rec[k] = u
-        else:
-            r, u = ctl.step(m.x, m.force)
-            r_rec[k] = r
-            r_sat[k] = ctl.r_saturated
-            v_sat[k] = ctl.saturated
-        u_rec[k] = u
-        if extra_delay:
-            pending.append(u)
-            u = pending.pop(0)
-        ua_rec[k] = u
-        plant.step(u, zrd[k])
-        p_sat[k] = plant.saturated if hydraulic else False
-        acc[k] = plant.sprung_accel
-        xs[k + 1] = plant.state
-        F[k + 1] = plant.force
-        if not math.isfinite(F[k + 1]):
-            xs[k + 1:] = np.nan
-            F[k + 1:] = np.nan
-            acc[k:] = np.nan
-            break
-    return dict(loop=loop, t=np.arange(n + 1) * road.dt, dt=road.dt, x=xs, F=F, accel=acc,
-                r=r_rec, u=u_rec, u_applied=ua_rec, v_sat=v_sat, r_sat=r_sat, p_sat=p_sat,
-                events=dict(plant.events), sensor_clips=dict(sens.saturation_counts))
+    res = sim.closed_loop(params, road, loop, cfg, sensor_seed=sensor_seed, controller=ctl,
+                          extra_delay=extra_delay)
+    return dict(res, loop=loop)
 
 
 def hf_share(u, dt, f_cut=HF_BAND_HZ):
