@@ -30,8 +30,10 @@ def _sweep_loops(sw):
     return [lp for lp in L.LOOPS + (L.ROBUST, L.ORACLE) if lp in sw["stats"]]
 
 
-def _plt():
-    return plots.pyplot()
+def _set_columns(sets, rows=1, height=4.5, **kw):
+    """(fig, ax[rows, len(sets)]): one column of panels per parameter set, as every figure here."""
+    return plots.pyplot().subplots(rows, len(sets), figsize=(6.5 * len(sets), height), squeeze=False,
+                                   **kw)
 
 
 def _fmt(v, spec=".1f", none="-"):
@@ -73,8 +75,7 @@ def _linear_fr(params, K, f):
 
 def _fig_frequency(out, results, traces, sets):
     from scipy import signal
-    plt = _plt()
-    fig, ax = plt.subplots(2, len(sets), figsize=(6.5 * len(sets), 8), squeeze=False)
+    fig, ax = _set_columns(sets, rows=2, height=8)
     f = np.logspace(-1, math.log10(50), 300)
     for j, pset in enumerate(sets):
         p = load_params(pset)
@@ -118,10 +119,8 @@ def _window(res, t0, t1):
 
 
 def _fig_tracking(out, results, traces, sets):
-    plt = _plt()
     lps = ("tdc", "open_loop", "pi")
-    fig, ax = plt.subplots(len(lps), len(sets), figsize=(6.5 * len(sets), 8), squeeze=False,
-                           sharex=True)
+    fig, ax = _set_columns(sets, rows=len(lps), height=8, sharex=True)
     for j, pset in enumerate(sets):
         p = load_params(pset)
         for i, loop in enumerate(lps):
@@ -150,8 +149,7 @@ def _fig_tracking(out, results, traces, sets):
 
 
 def _fig_traces(out, results, traces, sets):
-    plt = _plt()
-    fig, ax = plt.subplots(2, len(sets), figsize=(6.5 * len(sets), 6.5), squeeze=False, sharex=True)
+    fig, ax = _set_columns(sets, rows=2, height=6.5, sharex=True)
     for j, pset in enumerate(sets):
         for loop in ("passive", "open_loop", "tdc"):
             res = traces[pset][loop]
@@ -174,9 +172,8 @@ def _fig_traces(out, results, traces, sets):
 
 
 def _fig_sweep(out, results, sets):
-    plt = _plt()
-    fig, ax = plt.subplots(1, len(sets), figsize=(6.5 * len(sets), 4.5), squeeze=False)
-    for j, pset in enumerate(sets):
+    fig, ax = _set_columns(sets)
+    for a, pset in zip(ax[0], sets):
         sw = results["sets"][pset]["sweep"]
         data, labels = [], []
         lps = _sweep_loops(sw)
@@ -186,7 +183,6 @@ def _fig_sweep(out, results, sets):
             data.append(e)
             nu = sum(bool(c["loops"][loop].get("unstable")) for c in sw["cases"])
             labels.append(f"{loop}\n({nu} unstable)")
-        a = ax[0, j]
         a.boxplot([np.asarray(d)[np.isfinite(d)] for d in data], labels=labels, whis=(5, 95))
         for i, loop in enumerate(lps):
             a.plot([i + 1], [sw["nominal"]["loops"][loop]["rms_force_error"]], "r*", ms=10,
@@ -203,12 +199,10 @@ def _fig_sweep(out, results, sets):
 
 
 def _fig_stability(out, results, sets):
-    plt = _plt()
-    fig, ax = plt.subplots(1, len(sets), figsize=(6.5 * len(sets), 4.5), squeeze=False)
-    for j, pset in enumerate(sets):
+    fig, ax = _set_columns(sets)
+    for a, pset in zip(ax[0], sets):
         sw = results["sets"][pset]["sweep"]
         b = results["sets"][pset]["boundary"]
-        a = ax[0, j]
         for d, mk in ((0, "o"), (1, "s")):
             cs = [c for c in sw["cases"] if c["case"]["extra_delay"] == d]
             x = [c["predict"]["spectral_radius"] for c in cs]
@@ -229,12 +223,10 @@ def _fig_stability(out, results, sets):
 
 
 def _fig_roads(out, results, sets):
-    plt = _plt()
-    fig, ax = plt.subplots(1, len(sets), figsize=(6.5 * len(sets), 4.5), squeeze=False)
-    for j, pset in enumerate(sets):
+    fig, ax = _set_columns(sets)
+    for a, pset in zip(ax[0], sets):
         rd = results["sets"][pset]["roads"]
         iso = [s for s in rd if s.startswith("iso8608")]
-        a = ax[0, j]
         xs = np.arange(len(iso))
         w = 0.16
         for i, loop in enumerate(("passive", "lqr_ideal", "tdc", "open_loop", "pi")):
