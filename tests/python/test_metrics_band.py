@@ -25,6 +25,17 @@ def _open_valve_period(params, F0, v):
     return act.Ap * s1[4], np.array([s1[1] - s1[3]])
 
 
+def _open_valve_bands(params, forces):
+    """For each start force F0 and each valve limit: (F0, side, reference F at the end of the
+    period, the metric's band edge for that side, vrel at the end of the period)."""
+    act = params.actuator
+    for F0 in forces:
+        for v, side in ((-act.v_max, 0), (act.v_max, 1)):
+            F1, vend = _open_valve_period(params, F0, v)
+            band = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), vrel_end=vend)
+            yield F0, side, F1, band[side][0], vend
+
+
 def _leaky(leakage):
     p = load_params("seed")
     return dataclasses.replace(p, actuator=dataclasses.replace(p.actuator, leakage=leakage))
@@ -46,14 +57,11 @@ def test_band_of_a_leaky_actuator_matches_reference_solution(leakage):
     millisecond (a h = 20 / 60) is unstable there; the default sub-steps follow the pole."""
     params = _leaky(leakage)
     act = params.actuator
-    for F0 in (0.0, 50.0, -80.0):
-        for v, side in ((-act.v_max, 0), (act.v_max, 1)):
-            F1, vend = _open_valve_period(params, F0, v)
-            band = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), vrel_end=vend)
-            assert band[side][0] == pytest.approx(F1, abs=0.5 + 1e-3 * abs(F1))
-            old = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), substeps=8,
-                                          vrel_end=vend)
-            assert not abs(old[side][0] - F1) < 100.0     # what the fixed 8 sub-steps gave
+    for F0, side, F1, edge, vend in _open_valve_bands(params, (0.0, 50.0, -80.0)):
+        assert edge == pytest.approx(F1, abs=0.5 + 1e-3 * abs(F1))
+        old = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), substeps=8,
+                                      vrel_end=vend)
+        assert not abs(old[side][0] - F1) < 100.0     # what the fixed 8 sub-steps gave
 
 
 @pytest.mark.parametrize("pset", ["seed", "low_leak"])
@@ -61,16 +69,10 @@ def test_reachable_force_matches_plant(pset):
     """The reachable band of the tracking metric is what the plant's equations deliver with the
     valve fully open for one period, given the piston motion during it (start at rest; vrel(T)
     from the reference solution: the force itself moves the wheel within the period)."""
-    params = load_params(pset)
-    act = params.actuator
-    for F0 in (0.0, 300.0, -500.0):
-        for v, side in ((-act.v_max, 0), (act.v_max, 1)):
-            F1, vend = _open_valve_period(params, F0, v)
-            band = metrics.reachable_force(act, np.array([F0]), np.array([0.0]), vrel_end=vend)
-            ref = band[side][0]
-            # vrel is not linear over the period when the force builds up from rest (~t^2): 2.6 %
-            # at the extreme (low_leak, 9 kN in one period)
-            assert F1 == pytest.approx(ref, abs=2.0 + 0.03 * abs(ref))
+    for _, _, F1, ref, _ in _open_valve_bands(load_params(pset), (0.0, 300.0, -500.0)):
+        # vrel is not linear over the period when the force builds up from rest (~t^2): 2.6 %
+        # at the extreme (low_leak, 9 kN in one period)
+        assert F1 == pytest.approx(ref, abs=2.0 + 0.03 * abs(ref))
 
 
 def test_band_is_what_the_plant_delivers_in_closed_loop():
