@@ -300,15 +300,22 @@ class Codec:
         return dict(self.db.decode_message(frame_id, data, decode_choices=False))
 
     # ---------------------------------------------------------------- per message
+    @staticmethod
+    def _chassis_signals(x1: float, x2: float, x3: float, fault: bool) -> dict[str, Any]:
+        return {"CHS_SensorFault": int(fault), "CHS_SuspDefl": x1, "CHS_BodyVel": x2,
+                "CHS_TireDefl": x3}
+
+    @staticmethod
+    def _actuator_signals(x4: float, force: float, fault: bool) -> dict[str, Any]:
+        return {"ACT_SensorFault": int(fault), "ACT_WheelVel": x4, "ACT_Force": force}
+
     def encode_chassis(self, x1: float, x2: float, x3: float, counter: int,
                        fault: bool = False) -> can.Message:
-        return self.encode("PLANT_Chassis", {"CHS_SensorFault": int(fault), "CHS_SuspDefl": x1,
-                                             "CHS_BodyVel": x2, "CHS_TireDefl": x3}, counter)
+        return self.encode("PLANT_Chassis", self._chassis_signals(x1, x2, x3, fault), counter)
 
     def encode_actuator(self, x4: float, force: float, counter: int,
                         fault: bool = False) -> can.Message:
-        return self.encode("PLANT_Actuator", {"ACT_SensorFault": int(fault), "ACT_WheelVel": x4,
-                                              "ACT_Force": force}, counter)
+        return self.encode("PLANT_Actuator", self._actuator_signals(x4, force, fault), counter)
 
     def encode_sensors(self, meas: Measurement, counter: int,
                        faults: Mapping[str, bool] | None = None) -> list[can.Message]:
@@ -330,12 +337,11 @@ class Codec:
         """encode_sensors as [(ID, bytes), (ID, bytes)] from values = [x1, x2, x3, x4, force]
         (floats; Sensors.measure_values): the same frames, no Measurement or can.Message."""
         return [
-            self.encode_frame("PLANT_Chassis", {"CHS_SensorFault": int(chassis_fault),
-                                                "CHS_SuspDefl": values[0], "CHS_BodyVel": values[1],
-                                                "CHS_TireDefl": values[2]}, counter),
-            self.encode_frame("PLANT_Actuator", {"ACT_SensorFault": int(actuator_fault),
-                                                 "ACT_WheelVel": values[3], "ACT_Force": values[4]},
+            self.encode_frame("PLANT_Chassis",
+                              self._chassis_signals(values[0], values[1], values[2], chassis_fault),
                               counter),
+            self.encode_frame("PLANT_Actuator",
+                              self._actuator_signals(values[3], values[4], actuator_fault), counter),
         ]
 
     def encode_valve_cmd(self, voltage: float, force_ref: float, counter: int,
