@@ -266,8 +266,6 @@ class PlantNode:
     def _sensor_frames(self, k: int, t: float):
         """(measured [x1, x2, x3, x4, force], [(ID, bytes) to send]) of sample k, faults applied."""
         meas = self.sensors.measure_values(self.plant)
-        if not self._node_faults:   # no node fault in the whole run: the codec's frames as they are
-            return meas, self.codec.sensors(meas, k & 0xF)
         active = [f for f in self._node_faults if f.active(t)]
         if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
             return meas, self.codec.sensors(meas, k & 0xF)
