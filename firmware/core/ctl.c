@@ -11,11 +11,16 @@
  * g * bracket < 2^24 * 2^38 = 2^62 for every int input. */
 #define CTL_BRACKET_LIM (INT64_C(274877906944))   /* 2^38 */
 
-/* Saturate a Q16.16 mV voltage to +/-v_max (v_max <= 10000 mV, so the result fits int32). */
-static q16_16_t sat_voltage(fxp_acc_t u_mv, int32_t v_max_mv, bool *sat)
+/* The valve limit v_max in Q16.16 mV (v_max <= 10000 mV, so it fits int32). */
+static fxp_acc_t valve_limit(const ecu_config_t *cfg)
 {
-    const fxp_acc_t lim = (fxp_acc_t)v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
-    const fxp_acc_t c = fxp_clamp64(u_mv, lim);
+    return (fxp_acc_t)cfg->v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
+}
+
+/* Saturate a Q16.16 mV voltage to +/-v_max. */
+static q16_16_t sat_voltage(const ecu_config_t *cfg, fxp_acc_t u_mv, bool *sat)
+{
+    const fxp_acc_t c = fxp_clamp64(u_mv, valve_limit(cfg));
     *sat = (c != u_mv);
     return (q16_16_t)c;
 }
@@ -94,7 +99,7 @@ static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua
 {
     const fxp_acc_t du = (fxp_acc_t)ua_mv - (fxp_acc_t)s->ua_mv;
     const fxp_acc_t thr = (fxp_acc_t)cfg->osc_du_thr_mv;
-    const fxp_acc_t lim = (fxp_acc_t)cfg->v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
+    const fxp_acc_t lim = valve_limit(cfg);
     const fxp_acc_t dup = (fxp_acc_t)s->du_prev_mv;
     bool event = ((du > thr) && (dup < -thr)) || ((du < -thr) && (dup > thr));
     if (s->pos_age < (uint8_t)CTL_AGE_MAX) {
@@ -150,7 +155,7 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
         u = tdc_voltage(cfg, s, tdc_bracket(cfg, s, dxm, f_n, vrel));
     }
     /* Step 5: anti-windup, the estimate of the next step uses the applied value */
-    const q16_16_t ua = sat_voltage(u, cfg->v_max_mv, sat);
+    const q16_16_t ua = sat_voltage(cfg, u, sat);
     if ((cfg->mode == (uint8_t)ECU_MODE_TDC) && (cfg->osc_max_level > 0U)) {
         osc_monitor(cfg, s, ua);
     }

@@ -367,7 +367,7 @@ def targets(results):
             d[subset] = dict(
                 n=a["n"],
                 tdc_p95=p95, tdc_nominal=a["nominal"], open_loop_p95=o["p95"], pi_p95=q["p95"],
-                p95_le_2x_nominal=bool(fin and p95 <= 2.0 * a["nominal"]),
+                p95_le_2x_nominal=_le2x(p95, a["nominal"]),
                 # the same with the error as a share of the clipped reference's RMS (issue 4's form)
                 tdc_p95_rel=a.get("rms_force_error_rel_p95"), tdc_nominal_rel=a.get("nominal_rel"),
                 p95_rel_le_2x_nominal_rel=_le2x(a.get("rms_force_error_rel_p95"), a.get("nominal_rel")),
