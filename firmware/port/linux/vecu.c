@@ -247,19 +247,18 @@ static void write_stats(const char *path, const char *ifname, int lockstep, int 
     for (int i = 1; i < 6; i++) {
         fprintf(f, "  \"raw_%s\": %" PRIu64 ",\n", raw_names[i], st.raw_reject[i]);
     }
-    fprintf(f, "  \"rx_error_frames\": %" PRIu64 ",\n  \"pre_tick_dropped\": %" PRIu64 ",\n",
-            st.rx_err_frames, st.pre_tick_dropped);
-    fprintf(f, "  \"rxq_ovfl_drops\": %" PRIu32 ",\n  \"tx_frames\": %" PRIu64 ",\n", st.rxq_ovfl_drops,
-            st.tx_frames);
-    fprintf(f, "  \"tx_errors\": %" PRIu64 ",\n  \"tx_status\": %" PRIu64 ",\n", st.tx_errors,
-            st.tx_status);
-    fprintf(f, "  \"missed_deadlines\": %" PRIu64 ",\n  \"max_late_us\": %" PRId64 ",\n",
-            st.missed_deadlines, st.max_late_us);
-    fprintf(f, "  \"timer_steps\": %" PRIu64 ",\n  \"sync_steps\": %" PRIu64 ",\n", st.timer_steps,
-            st.sync_steps);
-    fprintf(f, "  \"tick_gaps\": %" PRIu64 ",\n  \"tick_backwards\": %" PRIu64 ",\n", st.tick_gaps,
-            st.tick_backwards);
-    fprintf(f, "  \"state_changes\": %" PRIu64 ",\n  \"final_state\": \"%s\",\n", st.state_changes,
+    const struct { const char *name; uint64_t value; } counters[] = {
+        { "rx_error_frames", st.rx_err_frames }, { "pre_tick_dropped", st.pre_tick_dropped },
+        { "rxq_ovfl_drops", st.rxq_ovfl_drops }, { "tx_frames", st.tx_frames },
+        { "tx_errors", st.tx_errors }, { "tx_status", st.tx_status },
+        { "missed_deadlines", st.missed_deadlines }, { "timer_steps", st.timer_steps },
+        { "sync_steps", st.sync_steps }, { "tick_gaps", st.tick_gaps },
+        { "tick_backwards", st.tick_backwards }, { "state_changes", st.state_changes },
+    };
+    for (size_t i = 0; i < sizeof counters / sizeof counters[0]; i++) {
+        fprintf(f, "  \"%s\": %" PRIu64 ",\n", counters[i].name, counters[i].value);
+    }
+    fprintf(f, "  \"max_late_us\": %" PRId64 ",\n  \"final_state\": \"%s\",\n", st.max_late_us,
             state_names[ecu_state(&ecu) & 3U]);
     fprintf(f, "  \"final_fault_flags\": %u\n}\n", (unsigned)ecu_fault_flags(&ecu));
     if (f != stdout) {
