@@ -48,12 +48,8 @@ class GoldenController:
         self.reset()
 
     def reset(self):
-        self.detune = 0          # halvings of the TDC feedback; kept by restart(), as ctl_reset
-        self.restart()
-
-    def restart(self):
-        """A new active episode (the firmware's ctl_reset): the monitor's history, not its level."""
         self._started = False
+        self.detune = 0          # halvings of the TDC feedback (the monitor's level)
         self.du_prev = 0.0
         self.osc_share = 0.0
         self.pos_age = self.neg_age = AGE_MAX
@@ -104,7 +100,6 @@ class GoldenController:
         self.vrel_prev = vrel
         self.u_a = u_a
         return r, u_a
-
 
     def _monitor(self, u_a):
         du = u_a - self.u_a
