@@ -84,6 +84,7 @@ def to_fixed(config: dict) -> dict:
                               "piston_comp", 0, 1 << 20),
         "gamma_max_n_per_v": _q(c["gamma_max_N_per_V"], Q16, "gamma_max", 1),
         "phi_hat": _q(c["phi_hat"], Q30, "phi_hat", 0, Q30),
+        "piston_lead": _q(c["piston_lead"], Q30, "piston_lead", 0, Q30),
         "osc_du_thr_mv": _q(float(c["osc_du_thr_V"]) * 1000.0, Q16, "osc_du_thr_V", 1, 10000 * Q16),
         "osc_trip": _q(c["osc_trip"], Q30, "osc_trip", 1, Q30 - 1),
         "osc_window": _q(c["osc_window"], 1, "osc_window", 1, 64),
@@ -132,6 +133,7 @@ def render(config: dict) -> str:
         (".ct_n_per_vcount", str(fx["ct_n_per_vcount"]), f"cT_hat = {float(config['piston_comp_N_per_mps']):.6g} N/(m/s)"),
         (".gamma_max_n_per_v", str(fx["gamma_max_n_per_v"]), f"{float(config['gamma_max_N_per_V']):.6g} N/V"),
         (".phi_hat", str(fx["phi_hat"]), f"phi_hat = {float(config['phi_hat']):.6g}"),
+        (".piston_lead", str(fx["piston_lead"]), f"piston lead = {float(config['piston_lead']):.6g} periods"),
         (".osc_du_thr_mv", str(fx["osc_du_thr_mv"]), f"oscillation monitor: |du| > {float(config['osc_du_thr_V']):.6g} V"),
         (".osc_trip", str(fx["osc_trip"]), f"trip share {float(config['osc_trip']):.6g}"),
         (".osc_window", f"{fx['osc_window']}U", "limit-to-limit window, periods"),
@@ -150,7 +152,7 @@ def render(config: dict) -> str:
  * (parameter set '{name}', mode '{config['mode']}'). Do not edit; `make` regenerates it.
  *
  * Fixed-point formats (firmware/core/ecu.h): LQR gains Q{31 - frac}.{frac} N per CAN count;
- * forces Q16.16 N; voltages Q16.16 mV; T/tau and phi_hat Q2.30; vrel in counts of 1e-4 m/s.
+ * forces Q16.16 N; voltages Q16.16 mV; T/tau, phi_hat and piston_lead Q2.30; vrel in counts of 1e-4 m/s.
  * Worst-case accumulators with these values:
  *   LQR   |sum k_i x_i| <= 4 * {kmax} * 2^15 = {acc_max} (< 2^{math.log2(acc_max):.1f}; int64 holds 2^63)
  *   TDC   |phi_hat * dF| <= 2^30 * 2^32 = 2^62 before the shift; |g * bracket| <= {fx['g_mv_per_n']} * 2^38 (bracket clamp) < 2^{math.log2(fx['g_mv_per_n'] * 2.0**38):.1f}

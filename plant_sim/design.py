@@ -33,7 +33,7 @@ CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 CONFIG_KEYS = (
     "K", "force_limit_N", "v_max_V", "T_s", "tau_m_s", "tau_e_s", "tdc_gain_V_per_N",
     "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
-    "gamma_max_N_per_V", "phi_hat", "osc_du_thr_V", "osc_trip", "osc_window", "osc_shift",
+    "gamma_max_N_per_V", "phi_hat", "piston_lead", "osc_du_thr_V", "osc_trip", "osc_window", "osc_shift",
     "osc_max_level", "mode",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
@@ -171,7 +171,7 @@ def lyapunov_rms(A, B, L, K, intensity=1.0):
 # --------------------------------------------------------------------------------------------
 def load_controller(path=CONTROLLER_FILE):
     d = tomllib.loads(Path(path).read_text())
-    req = {"loop": ("T_s", "tau_m_s", "tau_e_s"), "tdc": ("bhat_margin", "piston_comp"),
+    req = {"loop": ("T_s", "tau_m_s", "tau_e_s"), "tdc": ("bhat_margin", "piston_comp", "piston_lead"),
            "range": ("kc_factor_min", "stiffness_factor_max")}
     out = {"mode": d.get("mode", "tdc")}
     for sect, keys in req.items():
@@ -188,6 +188,8 @@ def load_controller(path=CONTROLLER_FILE):
         out[k] = float(v)
     if not isinstance(out["piston_comp"], bool):
         raise DesignError(f"{path}: key [tdc].piston_comp must be true/false")
+    if not 0.0 <= out["piston_lead"] <= 1.0:
+        raise DesignError(f"{path}: key [tdc].piston_lead must be in [0, 1] (periods), got {out['piston_lead']!r}")
     if out["mode"] not in MODES:
         raise DesignError(f"{path}: mode must be one of {MODES}, got {out['mode']!r}")
     ph = d["tdc"].get("phi_hat", {})
@@ -319,6 +321,7 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
         "open_loop_piston_V_per_mps": (c / b) if ctl["piston_comp"] else 0.0,
         "gamma_max_N_per_V": gmax,
         "phi_hat": phi_hat,
+        "piston_lead": ctl["piston_lead"],
         **{name: ctl[name] for name, _, _ in MONITOR_KEYS.values()},
         "mode": mode or ctl["mode"],
         # informational (not needed by the firmware)

@@ -30,6 +30,7 @@ class GoldenController:
         self.g = float(c["tdc_gain_V_per_N"])
         self.cT = float(c["piston_comp_N_per_mps"])
         self.phi_hat = float(c["phi_hat"])               # one-period pole estimate, [0, 1]
+        self.lead = float(c["piston_lead"])              # piston-velocity prediction, periods
         # oscillation monitor (docs/control-law.md, "Oscillation monitor")
         self.osc_thr = float(c["osc_du_thr_V"])
         self.osc_trip = float(c["osc_trip"])
@@ -57,6 +58,7 @@ class GoldenController:
         self.u_a = 0.0
         self.F_prev = 0.0
         self.vrel_prev = 0.0
+        self.dv_prev = 0.0       # vrel(k-1) - vrel(k-2)
         self.saturated = False   # u was clipped in the last step
         self.r_saturated = False  # r was clipped in the last step
 
@@ -84,9 +86,11 @@ class GoldenController:
         # 3. error
         e = self.xm - F
         # 4. force loop
+        dv = vrel - self.vrel_prev
         if self.mode == "tdc":
             feedback = (-self.phi_hat * (F - self.F_prev) + dxm + self.ke * e) / 2.0 ** self.detune
-            u = self.u_a + self.g * (feedback + self.cT * (vrel - self.vrel_prev))
+            # the change of the predicted velocity vrel + lead*dv over one period
+            u = self.u_a + self.g * (feedback + self.cT * (dv + self.lead * (dv - self.dv_prev)))
         else:
             u = self.ol_gain * r + self.ol_piston * vrel
         # 5. saturation / anti-windup
@@ -98,6 +102,7 @@ class GoldenController:
         self.xm += dxm
         self.F_prev = F
         self.vrel_prev = vrel
+        self.dv_prev = dv
         self.u_a = u_a
         return r, u_a
 

@@ -3,7 +3,8 @@
 Same LQR reference as the firmware (r(k) = sat(-K x(k), +/-F_lim), K and F_lim from
 plant_sim.design.controller_config), same measured inputs, same valve range; float, 1 kHz:
 
-    u_ff(k) = (a_hat/b_hat) r(k) + (c_hat/b_hat) vrel(k)        static inverse, the open loop's
+    u_ff(k) = (a_hat/b_hat) r(k) + (c_hat/b_hat) vp(k)          static inverse, the open loop's, with
+    vp(k)   = vrel(k) + lead (vrel(k) - vrel(k-1))               the TDC's piston-velocity lead
     e(k)    = r(k-1) - F(k)                                      delay-aligned error: the force
                                                                  measured now against the reference
                                                                  issued one period ago (what it
@@ -52,6 +53,7 @@ class PIForceLoop:
         d = c["design"]
         self.ff_gain = d["a_per_s"] / d["b_N_per_sV"]           # a_hat/b_hat, V/N
         self.ff_piston = d["c_N_per_m"] / d["b_N_per_sV"]       # c_hat/b_hat, V/(m/s)
+        self.lead = float(c["piston_lead"])                      # periods (controller.toml)
         self.kp = float(kp_V_per_N)
         self.ki = float(ki_V_per_Ns)
         self.reset()
@@ -59,6 +61,7 @@ class PIForceLoop:
     def reset(self):
         self.I = 0.0
         self.r_prev = None
+        self.vrel_prev = None
         self.saturated = False
         self.r_saturated = False
 
@@ -69,10 +72,13 @@ class PIForceLoop:
         r_raw = -(K[0] * x1 + K[1] * x2 + K[2] * x3 + K[3] * x4)
         r = _sat(r_raw, self.F_lim)
         self.r_saturated = r != r_raw
+        vrel = x2 - x4
         if self.r_prev is None:
             self.r_prev = F
+            self.vrel_prev = vrel
         e = self.r_prev - F
-        u_ff = self.ff_gain * r + self.ff_piston * (x2 - x4)
+        u_ff = self.ff_gain * r + self.ff_piston * (vrel + self.lead * (vrel - self.vrel_prev))
+        self.vrel_prev = vrel
         u_raw = u_ff + self.kp * e + self.I
         u = _sat(u_raw, self.v_max)
         self.saturated = u != u_raw

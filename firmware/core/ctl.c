@@ -52,6 +52,7 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->xm_n = fxp_i32_to_q16((int32_t)f_counts);
     s->f_prev_n = s->xm_n;
     s->vrel_prev = vrel;
+    s->dv_prev = 0;
     s->ua_mv = ua_mv;
     s->du_prev_mv = 0;
     s->osc_share = 0;
@@ -73,21 +74,32 @@ static fxp_acc_t ref_model_delta(const ecu_config_t *cfg, q16_16_t r_n, q16_16_t
     return fxp_rshift_round(d * (fxp_acc_t)cfg->t_over_tau_m, 30U);
 }
 
+/* Piston term cT*(dv + lead*(dv - dv_prev)), Q16.16 N: the change of the predicted velocity.
+ * |vrel| < 2^17 counts, so |dv| < 2^18 and |dv - dv_prev| < 2^19; lead (Q2.30, <= 2^30 by
+ * ecu_init) times that < 2^49, rounded to Q16.16 counts (< 2^35), times cT (< 2^20) < 2^55;
+ * cT*dv < 2^38. */
+static fxp_acc_t piston_term(const ecu_config_t *cfg, const ecu_tdc_state_t *s, fxp_acc_t dv)
+{
+    const fxp_acc_t ct = (fxp_acc_t)cfg->ct_n_per_vcount;
+    const fxp_acc_t ddv = dv - (fxp_acc_t)s->dv_prev;
+    const fxp_acc_t lead_q16 = fxp_rshift_round(ddv * (fxp_acc_t)cfg->piston_lead, 14U);
+    return (ct * dv) + fxp_rshift_round(ct * lead_q16, 16U);
+}
+
 /* Step 4, TDC: the bracket of u(k) = u_a(k-1) + g * (bracket), Q16.16 N; its feedback part
  * (all but the piston term) divided by 2^detune (oscillation monitor; detune = 0: unchanged).
  * Terms: |F(k)-F(k-1)| <= 65535 N < 2^32 (F from int16 counts), times phi_hat (Q2.30, <= 2^30 by
  * ecu_init) < 2^62 before the rounding shift (fxp_rshift_round's bound), |phi_hat*dF| <= |dF|
- * after it; dxm < 2^32, (T/tau_e) e < 2^33, cT*(dvrel) < 2^20 * 2^18. Sum < 2^39: no overflow. */
+ * after it; dxm < 2^32, (T/tau_e) e < 2^33, piston term < 2^56. Sum < 2^57: no overflow. */
 static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
-                             fxp_acc_t dxm, q16_16_t f_n, int32_t vrel)
+                             fxp_acc_t dxm, q16_16_t f_n, fxp_acc_t dv)
 {
     const fxp_acc_t e = (fxp_acc_t)s->xm_n - (fxp_acc_t)f_n;
     const fxp_acc_t e_term = fxp_rshift_round(e * (fxp_acc_t)cfg->t_over_tau_e, 30U);
     const fxp_acc_t df = (fxp_acc_t)f_n - (fxp_acc_t)s->f_prev_n;
     /* phi_hat*(F(k)-F(k-1)), rounded to nearest Q16.16 N (ties toward +inf): error <= 2^-17 N */
     const fxp_acc_t df_term = fxp_rshift_round(df * (fxp_acc_t)cfg->phi_hat, 30U);
-    const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
-    const fxp_acc_t v_term = (fxp_acc_t)cfg->ct_n_per_vcount * dv;
+    const fxp_acc_t v_term = piston_term(cfg, s, dv);
     const fxp_acc_t feedback = fxp_rshift_round((dxm + e_term) - df_term, s->detune);
     return fxp_clamp64(feedback + v_term, CTL_BRACKET_LIM);
 }
@@ -148,11 +160,12 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
 {
     const q16_16_t f_n = fxp_i32_to_q16((int32_t)f_counts);
     const fxp_acc_t dxm = ref_model_delta(cfg, r_n, s->xm_n);
+    const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
     fxp_acc_t u;
     if (cfg->mode == (uint8_t)ECU_MODE_OPEN_LOOP) {
         u = open_loop_voltage(cfg, r_n, vrel);
     } else {
-        u = tdc_voltage(cfg, s, tdc_bracket(cfg, s, dxm, f_n, vrel));
+        u = tdc_voltage(cfg, s, tdc_bracket(cfg, s, dxm, f_n, dv));
     }
     /* Step 5: anti-windup, the estimate of the next step uses the applied value */
     const q16_16_t ua = sat_voltage(cfg, u, sat);
@@ -163,6 +176,7 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
     s->xm_n = fxp_sat32((fxp_acc_t)s->xm_n + dxm);
     s->f_prev_n = f_n;
     s->vrel_prev = vrel;
+    s->dv_prev = fxp_sat32(dv);
     s->ua_mv = ua;
     return ua;
 }

@@ -39,6 +39,7 @@ static bool config_ranges_ok(const ecu_config_t *c)
     ok = ok && in_range(c->ct_n_per_vcount, 0, ECU_CT_MAX_Q16);
     ok = ok && in_range(c->gamma_max_n_per_v, 1, INT32_MAX);
     ok = ok && in_range(c->phi_hat, 0, FXP_Q30_ONE);
+    ok = ok && in_range(c->piston_lead, 0, FXP_Q30_ONE);
     ok = ok && in_range(c->osc_du_thr_mv, 1, ECU_OSC_THR_MAX_Q16);
     ok = ok && in_range(c->osc_trip, 1, FXP_Q30_ONE - 1);
     ok = ok && (c->osc_window >= 1U) && (c->osc_window <= ECU_OSC_WINDOW_MAX);

@@ -121,7 +121,8 @@ typedef struct {
     /* valve */
     int32_t v_max_mv;               /* (0, 10000] mV: CMD_Voltage range */
     /* TDC (docs/control-law.md steps 2..6):
-     * u(k) = u_a(k-1) + g*(-phi_hat*(F(k)-F(k-1)) + dxm(k) + (T/tau_e)*e(k) + cT*(vrel(k)-vrel(k-1))) */
+     * u(k) = u_a(k-1) + g*(-phi_hat*(F(k)-F(k-1)) + dxm(k) + (T/tau_e)*e(k) + cT*(dv(k) + lead*(dv(k)-dv(k-1))))
+     * with dv(k) = vrel(k)-vrel(k-1): the piston term follows the predicted velocity vrel + lead*dv */
     uint8_t mode;                   /* ecu_mode_t: ECU_MODE_TDC or ECU_MODE_OPEN_LOOP */
     q2_30_t t_over_tau_m;           /* T/tau_m in (0, 1] */
     q2_30_t t_over_tau_e;           /* T/tau_e in (0, 1] */
@@ -131,6 +132,7 @@ typedef struct {
                                      * over the parameter range, N/V */
     q2_30_t phi_hat;                /* one-period actuator pole in the time-delay estimate,
                                      * [0, 1] (1 = integrating actuator: the previous law) */
+    q2_30_t piston_lead;            /* piston-velocity prediction in periods, [0, 1]; 0 = none */
     /* TDC oscillation monitor (docs/control-law.md, "Oscillation monitor"). An event is a sign
      * change of du = u_a(k) - u_a(k-1) with |du(k)| and |du(k-1)| above osc_du_thr_mv, or the
      * valve reaching one limit within osc_window periods of the other. share <- share +
@@ -166,6 +168,7 @@ typedef struct {
     q16_16_t xm_n;                  /* reference-model state xm(k) */
     q16_16_t f_prev_n;              /* F(k-1) */
     int32_t vrel_prev;              /* vrel(k-1), counts of 1e-4 m/s */
+    int32_t dv_prev;                /* vrel(k-1) - vrel(k-2), counts */
     q16_16_t ua_mv;                 /* u_a(k-1): applied, saturated, ramped */
     /* oscillation monitor */
     q16_16_t du_prev_mv;            /* u_a(k-1) - u_a(k-2) */

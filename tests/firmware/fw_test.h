@@ -29,6 +29,7 @@ static inline ecu_config_t fw_cfg(void)
         .ct_n_per_vcount = 7060,
         .gamma_max_n_per_v = 6907291,
         .phi_hat = 0,
+        .piston_lead = 0,                              /* plain difference (test_ctl: the lead) */
         .osc_du_thr_mv = 200 * FXP_Q16_ONE,
         .osc_trip = 429496730,                         /* 0.4 */
         .osc_window = 8U,

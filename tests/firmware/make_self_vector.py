@@ -2,7 +2,7 @@
 
 Independent float implementation of docs/control-law.md (not plant_sim.golden), on a frozen
 configuration (self_seed.json, the design's seed config at the time of writing, with the
-integrating-actuator law phi_hat = 1 of that time), so these vectors stay valid when the design is
+integrating-actuator law phi_hat = 1 and no piston lead, piston_lead = 0, of that time), so these vectors stay valid when the design is
 retuned and keep the phi_hat = 1 end of the law covered while the design sets use phi_hat < 1. Inputs: synthetic chassis/wheel signals (sines,
 a bump that saturates the LQR reference, a step), quantised to the DBC scales; the force is a
 first-order actuator F(k+1) = phi F + gamma u_a - c' dvrel with measurement noise, closed around

@@ -189,6 +189,51 @@ static void test_tdc_bracket_clamp(void **state)
     assert_int_equal(ctl_force_loop(&c, &s, 0, 0, -98304, &sat), -c.v_max_mv * FXP_Q16_ONE);
 }
 
+/* The piston term follows the predicted velocity vrel + lead*dv: only vrel moves here (r = F = 0),
+ * so u accumulates g*cT*(dv + lead*(dv - dv_prev)); against a double reference, exactly at the
+ * ends, and without overflow at the extremes. */
+static void test_tdc_piston_lead(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.piston_lead = 375809638;                          /* 0.35 in Q2.30 */
+    const double g = Q16F(c.g_mv_per_n), ct = Q16F(c.ct_n_per_vcount);
+    const double lead = (double)c.piston_lead / (double)FXP_Q30_ONE;
+    const int32_t vrel[8] = { 0, 50, 120, 80, -200, -200, 3000, -3000 };
+    ecu_tdc_state_t s;
+    bool sat = true;
+    ctl_init(&s, 0, vrel[0], 0);
+    double u_ref = 0.0;
+    double dv_prev = 0.0;
+    for (int k = 1; k < 8; k++) {
+        const double dv = (double)vrel[k] - (double)vrel[k - 1];
+        u_ref += g * ct * (dv + lead * (dv - dv_prev));
+        dv_prev = dv;
+        const q16_16_t u = ctl_force_loop(&c, &s, 0, 0, vrel[k], &sat);
+        assert_false(sat);
+        assert_true(fabs(Q16F(u) - u_ref) < 1e-3 * (double)k);
+        assert_int_equal(s.dv_prev, vrel[k] - vrel[k - 1]);
+    }
+    /* lead = 1 from rest: a step of 100 counts acts as a plain step of 200 */
+    ecu_tdc_state_t a;
+    ecu_tdc_state_t b;
+    ctl_init(&a, 0, 0, 0);
+    ctl_init(&b, 0, 0, 0);
+    c.piston_lead = FXP_Q30_ONE;
+    const q16_16_t ua = ctl_force_loop(&c, &a, 0, 0, 100, &sat);
+    c.piston_lead = 0;
+    assert_int_equal(ua, ctl_force_loop(&c, &b, 0, 0, 200, &sat));
+    /* extremes: largest cT, gain and lead, vrel swinging rail to rail: clean saturation */
+    c.piston_lead = FXP_Q30_ONE;
+    c.ct_n_per_vcount = 1 << 20;
+    c.g_mv_per_n = 1 << 24;
+    ctl_init(&a, 0, -98304, 0);
+    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, 98303, &sat), c.v_max_mv * FXP_Q16_ONE);
+    assert_true(sat);
+    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, -98304, &sat), -c.v_max_mv * FXP_Q16_ONE);
+    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, 98303, &sat), c.v_max_mv * FXP_Q16_ONE);
+}
+
 static void test_open_loop(void **state)
 {
     (void)state;
@@ -422,7 +467,8 @@ int main(void)
         cmocka_unit_test(test_lqr_saturation), cmocka_unit_test(test_reset_initial_state),
         cmocka_unit_test(test_tdc_one_step), cmocka_unit_test(test_tdc_one_step_phi_hat),
         cmocka_unit_test(test_tdc_anti_windup),
-        cmocka_unit_test(test_tdc_bracket_clamp), cmocka_unit_test(test_open_loop),
+        cmocka_unit_test(test_tdc_bracket_clamp), cmocka_unit_test(test_tdc_piston_lead),
+        cmocka_unit_test(test_open_loop),
         cmocka_unit_test(test_stability_bound), cmocka_unit_test(test_stability_bound_phi_hat),
         cmocka_unit_test(test_monitor_quiet_on_a_stable_loop),
         cmocka_unit_test(test_monitor_detunes_a_nyquist_oscillation),

@@ -10,8 +10,8 @@ import scipy.linalg as sla
 
 from plant_sim import design
 from plant_sim.golden import error_recursion_roots, jury_stable
-# the bare law: the oscillation monitor's keys with the monitor off (its tests: test_golden.py)
-MONITOR_OFF = dict(osc_du_thr_V=0.2, osc_trip=0.4, osc_window=8, osc_shift=5, osc_max_level=0)
+
+from lawcfg import BARE_LAW
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -114,7 +114,7 @@ def _simulate_regulation(kappa, phi, ke, phi_hat, n=400):
     cfg = dict(K=[0, 0, 0, 0], force_limit_N=1e6, v_max_V=1e9, T_s=T, tau_m_s=T, tau_e_s=T / ke,
                tdc_gain_V_per_N=kappa / gamma, piston_comp_N_per_mps=0.0,
                open_loop_gain_V_per_N=0.0, open_loop_piston_V_per_mps=0.0,
-               gamma_max_N_per_V=gamma, phi_hat=phi_hat, mode="tdc", **MONITOR_OFF)
+               gamma_max_N_per_V=gamma, phi_hat=phi_hat, mode="tdc", **BARE_LAW)
     ctl = GoldenController(cfg)
     F, Fs = 0.0, []
     x = np.zeros(4)
@@ -174,6 +174,23 @@ def test_phi_hat_per_set_and_model_fallback(tmp_path):
             design.load_controller(f)
     with pytest.raises(design.DesignError, match="phi_hat"):
         design.check_config({**design.controller_config("seed"), "phi_hat": 1.01})
+
+
+def test_piston_lead_read_and_range_checked(tmp_path):
+    """[tdc].piston_lead (periods) reaches the config of every set and mode; outside [0, 1], not a
+    number, or missing, it is refused."""
+    assert {design.controller_config(s, mode=m)["piston_lead"] for s in ("seed", "low_leak")
+            for m in ("tdc", "open_loop")} == {0.35}
+    text = design.CONTROLLER_FILE.read_text()
+    assert "piston_lead = 0.35 " in text
+    f = tmp_path / "c.toml"
+    for bad, msg in (("1.5", "piston_lead"), ("-0.1", "piston_lead"), ('"x"', "piston_lead")):
+        f.write_text(text.replace("piston_lead = 0.35 ", f"piston_lead = {bad} "))
+        with pytest.raises(design.DesignError, match=msg):
+            design.load_controller(f)
+    f.write_text(text.replace("piston_lead = 0.35 ", "# piston_lead removed "))
+    with pytest.raises(design.DesignError, match=r"missing key \[tdc\].piston_lead"):
+        design.load_controller(f)
 
 
 def test_check_config_rejects_bad_time_constants():

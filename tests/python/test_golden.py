@@ -5,16 +5,16 @@ import pytest
 from plant_sim import design
 from plant_sim.golden import GoldenController, error_recursion_roots, nyquist_share
 
+from lawcfg import BARE_LAW
+
 T = 1e-3
-# the bare law: the oscillation monitor's keys with the monitor off (its tests: test_golden.py)
-MONITOR_OFF = dict(osc_du_thr_V=0.2, osc_trip=0.4, osc_window=8, osc_shift=5, osc_max_level=0)
 
 
 def _cfg(**kw):
     base = dict(K=[0.0, 0.0, 0.0, 0.0], force_limit_N=1e5, v_max_V=1e6, T_s=T, tau_m_s=T, tau_e_s=T,
                 tdc_gain_V_per_N=0.01, piston_comp_N_per_mps=0.0, open_loop_gain_V_per_N=0.01,
                 open_loop_piston_V_per_mps=0.0, gamma_max_N_per_V=50.0, phi_hat=1.0, mode="tdc",
-                **MONITOR_OFF)
+                **BARE_LAW)
     base.update(kw)
     return base
 
@@ -115,8 +115,9 @@ def test_open_loop_mode_is_static_inverse():
 def test_piston_compensation_cancels_vrel_change():
     """On the discrete linear actuator with disturbance -(c/a)(1-phi) vrel, the compensation
     value of design.controller_config (c_hat T B_hat / b_hat) cancels a vrel step exactly in
-    the period after it; without it the force is knocked off."""
-    cfg = design.controller_config("seed")
+    the period after it; without it the force is knocked off. (This toy plant has no lag to
+    predict: the plain difference, piston_lead = 0.)"""
+    cfg = dict(design.controller_config("seed"), piston_lead=0.0)
     d = cfg["design"]
     a, b, c = d["a_per_s"], d["b_N_per_sV"], d["c_N_per_m"]
     phi = np.exp(-a * T)
@@ -134,6 +135,25 @@ def test_piston_compensation_cancels_vrel_change():
         errs[comp] = np.max(np.abs(err[50:]))
     assert errs[True] < 1e-6
     assert errs[False] > 100.0
+
+
+def test_piston_lead_is_the_predicted_velocity():
+    """With lead L the law is the lead-free law fed with vp(k) = vrel(k) + L (vrel(k) - vrel(k-1))
+    (the LQR row zeroed so that x only moves the piston term)."""
+    cfg = dict(design.controller_config("seed"), K=[0.0] * 4)
+    lead = cfg["piston_lead"]
+    assert 0.0 < lead <= 1.0
+    with_lead, plain = GoldenController(cfg), GoldenController(dict(cfg, piston_lead=0.0))
+    rng = np.random.default_rng(5)
+    vrel = np.cumsum(rng.normal(0.0, 0.05, 300))
+    F = rng.normal(0.0, 30.0, 300)
+    v_prev = vrel[0]
+    for k in range(300):
+        vp = vrel[k] + lead * (vrel[k] - v_prev)
+        v_prev = vrel[k]
+        _, u1 = with_lead.step(np.array([0.0, vrel[k], 0.0, 0.0]), F[k])
+        _, u0 = plain.step(np.array([0.0, vp, 0.0, 0.0]), F[k])
+        assert u1 == pytest.approx(u0, rel=1e-9, abs=1e-12)
 
 
 def _monitored_run(kappa, delay=0, n=3000, **kw):

@@ -6,7 +6,7 @@
 #include "ctl_config.h"
 
 typedef struct {
-    double x[4], f, xm, f_prev, vrel_prev, ua, r, du_prev, share;
+    double x[4], f, xm, f_prev, vrel_prev, dv_prev, ua, r, du_prev, share;
     int pos_age, neg_age, detune;
     uint8_t last_counter[2];
     uint32_t last_us[2];
@@ -16,7 +16,7 @@ typedef struct {
 } dbl_t;
 
 typedef struct {
-    double k[4], f_lim, v_max, am, ae, g, ct, ph, ol_g, ol_p, osc_thr, osc_trip, osc_alpha;
+    double k[4], f_lim, v_max, am, ae, g, ct, ph, lead, ol_g, ol_p, osc_thr, osc_trip, osc_alpha;
     int osc_window, osc_max;
     double x_lim[4], f_limit;
 } dbl_cfg_t;
@@ -101,7 +101,9 @@ static int step(uint32_t now, ecu_frame_t *tx)
         const double dxm = dc.am * (d.r - d.xm);
         const double e = d.xm - d.f;
         const double fb = (-dc.ph * (d.f - d.f_prev) + dxm + dc.ae * e) / ldexp(1.0, d.detune);
-        u = d.ua + dc.g * (fb + dc.ct * (vrel - d.vrel_prev));
+        const double dv = vrel - d.vrel_prev;
+        u = d.ua + dc.g * (fb + dc.ct * (dv + dc.lead * (dv - d.dv_prev)));
+        d.dv_prev = dv;
         u = sat(u, dc.v_max);
         if (dc.osc_max > 0) {
             monitor(u);
@@ -149,6 +151,7 @@ int main(int argc, char **argv)
     dc.ae = c.t_over_tau_e / 1073741824.0;
     dc.g = c.g_mv_per_n / 65536.0 / 1000.0;
     dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
+    dc.lead = c.piston_lead / 1073741824.0;
     dc.ph = c.phi_hat / 1073741824.0;
     dc.f_limit = c.f_limit_counts;
     dc.osc_thr = c.osc_du_thr_mv / 65536.0 / 1000.0;
@@ -164,7 +167,7 @@ int main(int argc, char **argv)
         (void)rx(&bench_in[k].chs, k * 1000U);
         (void)rx(&bench_in[k].act, k * 1000U);
         if (k == 20U) {
-            d.xm = d.f; d.f_prev = d.f; d.vrel_prev = d.x[1] - d.x[3]; d.ua = 0.0;
+            d.xm = d.f; d.f_prev = d.f; d.vrel_prev = d.x[1] - d.x[3]; d.dv_prev = 0.0; d.ua = 0.0;
             d.active = 1;
         }
         (void)step(k * 1000U + 100U, tx);
