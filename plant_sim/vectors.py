@@ -130,9 +130,19 @@ def check_full(out=DEFAULT_OUT, **kw):
     return bad
 
 
+PRINT_RTOL = 2e-9   # two units in the 10th significant digit the vectors print: the last digit
+                    # of the LQR solve differs between CPUs' float libraries, a design change does not hide there
+
+
+def _same(printed: str, value: float) -> bool:
+    want = float(printed)
+    return abs(value - want) <= PRINT_RTOL * max(abs(want), abs(value))
+
+
 def replay(path):
     """Re-run the golden model on a vector's inputs with the current design; return the first
-    mismatching line (1-based line number, expected, got) or None when r, u are identical."""
+    mismatching line (1-based line number, expected, got) or None when r, u equal the file's to
+    its printed precision (PRINT_RTOL)."""
     from .golden import GoldenController
     lines = Path(path).read_text().splitlines()
     m = re.match(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)", lines[0])
@@ -142,9 +152,8 @@ def replay(path):
     for i, line in enumerate(lines[2:], start=3):
         f = line.split(",")
         r, u = ctl.step(np.array([float(v) for v in f[1:5]]), float(f[5]))
-        got = f"{r:.10g},{u:.10g}"
-        if got != ",".join(f[6:8]):
-            return (i, ",".join(f[6:8]), got)
+        if not (_same(f[6], r) and _same(f[7], u)):
+            return (i, ",".join(f[6:8]), f"{r:.10g},{u:.10g}")
     return None
 
 
