@@ -62,6 +62,11 @@ class GoldenController:
         self.saturated = False   # u was clipped in the last step
         self.r_saturated = False  # r was clipped in the last step
 
+    @property
+    def detuned(self) -> bool:
+        """The oscillation monitor has halved the feedback at least once."""
+        return self.detune > 0
+
     def set_applied(self, u_a: float):
         """The supervisor lowered the command (fail-safe ramp): the estimate must use what the
         valve actually got (contract step 5)."""

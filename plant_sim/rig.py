@@ -33,15 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .ecu_flags import FLAG
+
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build"
 HIL_OUT = BUILD / "hil"
 
-# ECU_FaultFlags bits (firmware/core/ecu.h)
-FLAG = dict(CHS_TIMEOUT=0x0001, ACT_TIMEOUT=0x0002, DLC=0x0004, CRC=0x0008, COUNTER=0x0010,
-            COUNTER_GAP=0x0020, IMPLAUSIBLE=0x0040, CHS_SENSOR=0x0080, ACT_SENSOR=0x0100,
-            FORCE_SAT=0x0200, VALVE_SAT=0x0400, STEP_LATE=0x0800, TX_CAP=0x1000, RAMP=0x2000,
-            DETUNED=0x4000)
 STATES = {0: "INIT", 1: "ACTIVE", 2: "DEGRADED", 3: "FAILSAFE"}
 
 # What each fault must make the ECU report, and whether the ECU must go to 0 V (passive).

@@ -23,6 +23,7 @@ import warnings
 import numpy as np
 
 from .. import metrics, sim
+from ..ecu_flags import FLAG
 from ..params import Params
 from ..sensors import SensorRangeWarning
 from . import wk
@@ -46,6 +47,11 @@ class _CoreCtl:
         self.f_lim = f_lim - 1e-3
         self.saturated = False
         self.r_saturated = False
+
+    @property
+    def detuned(self) -> bool:
+        """The oscillation monitor has tripped (ECU_Status ST_FaultFlags DETUNED)."""
+        return bool(self.core.fault_flags & FLAG["DETUNED"])
 
     def step(self, x, F):
         r, u = self.core.step(_Meas(x, F))
@@ -92,7 +98,7 @@ def drive(params: Params, road, loop: str, cfg: dict, *, variant="seed", pi_gain
         ctl = controller or make_controller(loop, cfg, variant, pi_gains)
     res = sim.closed_loop(params, road, loop, cfg, sensor_seed=sensor_seed, controller=ctl,
                           extra_delay=extra_delay)
-    return dict(res, loop=loop)
+    return dict(res, loop=loop, detuned=getattr(ctl, "detuned", None))
 
 
 def hf_share(u, dt, f_cut=HF_BAND_HZ):
@@ -140,6 +146,7 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
         m.update(rms_force_error=math.inf, rms_force_error_rel=math.inf, saturation_share=1.0,
                  hf_share=1.0, unstable=True)
     m["diverged"] = not finite
+    m["detuned"] = res.get("detuned")
     m["sensor_clips"] = int(sum(res["sensor_clips"].values()))
     m["plant_events"] = res["events"]
     return m

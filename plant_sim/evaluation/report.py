@@ -259,8 +259,18 @@ def summary(results):
                      f"{_fmt(t.get('no_instability_inside_declared_range_no_extra_delay'))}); every instability "
                      f"predicted: {_fmt(t.get('every_instability_predicted'))}; boundary vs formula "
                      f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
-                     f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])})")
+                     f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])}); "
+                     f"{_monitor_roads(t)}")
     return "\n".join(lines)
+
+
+def _monitor_roads(t):
+    """The oscillation monitor on the nominal plant's road drives (it must not trip there)."""
+    tripped = t.get("monitor_tripped_on_roads")
+    if tripped is None:
+        return "oscillation monitor on the nominal plant's roads: -"
+    return (f"oscillation monitor tripped on {len(tripped)} of the nominal plant's {t['monitor_road_drives']} "
+            f"road drives" + (f" ({', '.join(tripped)})" if tripped else ""))
 
 
 def _ratio(a, b):
@@ -297,7 +307,8 @@ def markdown(results):
                   f"every instability predicted by the root test: {_fmt(t.get('every_instability_predicted'))}; "
                   f"measured boundary vs formula: "
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
-                  f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])}).")
+                  f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])}); "
+                  f"{_monitor_roads(t)}.")
     md.append("")
     for pset, r in results["sets"].items():
         md += _set_section(pset, r)
@@ -354,7 +365,10 @@ def _set_section(pset, r):
                    f"{sw['stats'].get('inside_declared_range_unstable_by_delay')}; of them with the written "
                    f"(no-extra-delay) condition satisfied: "
                    f"{sw['stats'].get('inside_declared_range_unstable_written_condition_holds')} (the prediction "
-                   "is the delay-extended root test).", ""]
+                   "is the delay-extended root test).", "",
+               f"Oscillation monitor (TDC, ECU_Status DETUNED): tripped in {sw['stats']['tdc']['all'].get('detuned', '-')} "
+               f"of {sw['stats']['tdc']['all']['n']} cases ({sw['stats']['tdc']['no_extra_delay'].get('detuned', '-')} "
+               f"of {sw['stats']['tdc']['no_extra_delay']['n']} without extra delay).", ""]
     if "limits" in r:
         md += [f"### What any loop is up against (nominal drive {r['limits']['road']}; sweep gains)", ""]
         md += LIMITS_HEAD + [_limits_row(pset, r["limits"]), ""]
@@ -439,7 +453,8 @@ def doc_results(results):
                   f"every instability predicted {_ok(t.get('every_instability_predicted'))}; measured boundary "
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
                   f"from the formula (tolerance {100 * t.get('boundary_tolerance', 0.05):.0f} %) "
-                  f"{_ok(t['boundary_matches_formula'])}.")
+                  f"{_ok(t['boundary_matches_formula'])}; {_monitor_roads(t)} "
+                  f"{_ok(t.get('monitor_quiet_on_nominal_roads'))}.")
     md += ["", "### What any loop is up against (plant_sim/evaluation/limits.py)", ""] + LIMITS_HEAD
     md += [_limits_row(pset, r["limits"]) for pset, r in results["sets"].items() if "limits" in r]
     md += ["", "### Nominal drive (ISO 8608 C, 20 m/s)", "",

@@ -37,7 +37,7 @@ ALL_LOOPS = ("passive", "lqr_ideal") + loops.LOOPS
 SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST, loops.ORACLE)
 TRACK_KEYS = ("rms_force_error", "rms_force_error_rel", "rms_force_error_unclipped",
               "rms_force_error_undelayed", "rms_force_ref_clipped", "saturation_share",
-              "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage")
+              "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage", "detuned")
 RIDE_KEYS = ("rms_sprung_accel", "rms_wk_accel", "rms_susp_travel", "rms_tire_deflection",
              "max_abs_accel", "max_abs_tire_deflection", "max_abs_susp_travel", "sensor_clips",
              "plant_events")
@@ -215,6 +215,7 @@ def sweep_stats(nom, results):
                 d[f"p{q}"] = _pct(e, q)
             d["p95_over_nominal"] = (d["p95"] / d["nominal"]) if d["p95"] not in (None, math.inf) and math.isfinite(d["p95"]) else None
             d["unstable"] = int(sum(bool(r["loops"][loop].get("unstable")) for r in rs))
+            d["detuned"] = int(sum(bool(r["loops"][loop].get("detuned")) for r in rs))
             for key in ("rms_sprung_accel", "rms_tire_deflection", "saturation_share", "rms_wk_accel",
                         "rms_force_error_rel"):
                 vals = [r["loops"][loop].get(key) for r in rs]
@@ -385,6 +386,12 @@ def targets(results):
         d["boundary_tolerance"] = BOUNDARY_TOL
         d["boundary_matches_formula"] = bool(bf.get("rel_diff") is not None and abs(bf["rel_diff"]) <= BOUNDARY_TOL)
         d["boundary_rel_diff"] = bf.get("rel_diff")
+        # the monitor must stay out of the way of a healthy actuator: no trip on any road drive of
+        # the nominal plant (the sweep's trips are the actuators it is there for)
+        drives = dict(r["roads"], **{f"nominal drive {r['nominal']['road']}": r["nominal"]["runs"]})
+        d["monitor_road_drives"] = len(drives)
+        d["monitor_tripped_on_roads"] = sorted(s for s, m in drives.items() if m["tdc"].get("detuned"))
+        d["monitor_quiet_on_nominal_roads"] = not d["monitor_tripped_on_roads"]
         t[pset] = d
     return t
 

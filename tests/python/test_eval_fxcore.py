@@ -110,3 +110,13 @@ def test_two_sets_load_side_by_side():
     a, b = FxCore("seed", "tdc"), FxCore("low_leak", "tdc")
     assert a.params_name == "seed" and b.params_name == "low_leak"
     assert b.g_V_per_N < a.g_V_per_N / 5                      # low_leak has ~10x the plant gain
+
+
+def test_fault_flag_bits_match_ecu_h():
+    """plant_sim.ecu_flags.FLAG is firmware/core/ecu.h's ECU_FAULT_* table."""
+    import re
+    from pathlib import Path
+    from plant_sim.ecu_flags import FLAG
+    text = (Path(__file__).resolve().parents[2] / "firmware" / "core" / "ecu.h").read_text()
+    want = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"#define ECU_FAULT_(\w+)\s+\((0x[0-9A-Fa-f]+)U\)", text)}
+    assert want and FLAG == want
