@@ -135,6 +135,11 @@ def evaluation():
                 cases=j.get("options", {}).get("cases"), sets=j.get("options", {}).get("sets"))
 
 
+def _num(v, spec):
+    """A measured figure, or '-' when the script did not report it."""
+    return "-" if v is None else format(v, spec)
+
+
 def table(res):
     lines = ["", "make bench: performance figures of every issue (measured one after the other in this run)",
              f"{'figure':<44s} {'measured':>22s} {'baseline':>22s} {'ratio':>9s}  target"]
@@ -162,7 +167,7 @@ def table(res):
                      f"{where}: {h.get('lockstep_target')}")
         if "realtime_ecu_missed_deadlines" in h:
             lines.append(f"{'HIL real time (issue 4)':<44s} missed deadlines {h['realtime_ecu_missed_deadlines']}, "
-                         f"p99 sensor->cmd {h.get('realtime_sensor_to_cmd_us_p99')} us over "
+                         f"p99 sensor->cmd {_num(h.get('realtime_sensor_to_cmd_us_p99'), '.0f')} us over "
                          f"{h.get('realtime_duration_s')} s ({where})")
         if h.get("note"):
             lines.append(f"{'':<44s} note: {h['note']}")
