@@ -33,11 +33,12 @@ CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 CONFIG_KEYS = (
     "K", "force_limit_N", "v_max_V", "T_s", "tau_m_s", "tau_e_s", "tdc_gain_V_per_N",
     "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
-    "gamma_max_N_per_V", "phi_hat", "piston_lead", "osc_du_thr_V", "osc_trip", "osc_window", "osc_shift",
+    "gamma_max_N_per_V", "phi_hat", "piston_lead", "osc_du_thr_V", "osc_swing", "osc_trip", "osc_window", "osc_shift",
     "osc_max_level", "mode",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
-MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "trip_share": ("osc_trip", 1e-9, 1.0 - 1e-9),
+MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": ("osc_swing", 0.05, 1.0),
+                "trip_share": ("osc_trip", 1e-9, 1.0 - 1e-9),
                 "window_periods": ("osc_window", 1, 64), "filter_shift": ("osc_shift", 1, 10),
                 "max_halvings": ("osc_max_level", 0, 8)}
 MONITOR_INT = ("osc_window", "osc_shift", "osc_max_level")

@@ -35,6 +35,7 @@ class GoldenController:
         self.osc_thr = float(c["osc_du_thr_V"])
         self.osc_trip = float(c["osc_trip"])
         self.osc_window = int(c["osc_window"])
+        self.osc_swing = float(c["osc_swing"]) * self.v_max   # V
         self.osc_alpha = 2.0 ** -int(c["osc_shift"])
         self.osc_max_level = int(c["osc_max_level"])
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
@@ -117,12 +118,12 @@ class GoldenController:
         event = (du > thr and self.du_prev < -thr) or (du < -thr and self.du_prev > thr)
         self.pos_age = min(self.pos_age + 1, AGE_MAX)
         self.neg_age = min(self.neg_age + 1, AGE_MAX)
-        if u_a >= self.v_max:
-            event = event or self.neg_age <= self.osc_window
+        if u_a >= self.osc_swing:
             self.pos_age = 0
-        elif u_a <= -self.v_max:
-            event = event or self.pos_age <= self.osc_window
+        elif u_a <= -self.osc_swing:
             self.neg_age = 0
+        # both ends of the swing within the window: every period of a fast swing is an event
+        event = event or (self.pos_age <= self.osc_window and self.neg_age <= self.osc_window)
         self.osc_share += self.osc_alpha * ((1.0 if event else 0.0) - self.osc_share)
         if self.osc_share > self.osc_trip and self.detune < self.osc_max_level:
             self.detune += 1

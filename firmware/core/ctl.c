@@ -111,7 +111,6 @@ static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua
 {
     const fxp_acc_t du = (fxp_acc_t)ua_mv - (fxp_acc_t)s->ua_mv;
     const fxp_acc_t thr = (fxp_acc_t)cfg->osc_du_thr_mv;
-    const fxp_acc_t lim = valve_limit(cfg);
     const fxp_acc_t dup = (fxp_acc_t)s->du_prev_mv;
     bool event = ((du > thr) && (dup < -thr)) || ((du < -thr) && (dup > thr));
     if (s->pos_age < (uint8_t)CTL_AGE_MAX) {
@@ -120,15 +119,15 @@ static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua
     if (s->neg_age < (uint8_t)CTL_AGE_MAX) {
         s->neg_age++;
     }
-    if ((fxp_acc_t)ua_mv >= lim) {
-        event = event || (s->neg_age <= cfg->osc_window);
+    if (ua_mv >= cfg->osc_swing_mv) {
         s->pos_age = 0U;
-    } else if ((fxp_acc_t)ua_mv <= -lim) {
-        event = event || (s->pos_age <= cfg->osc_window);
+    } else if (ua_mv <= -cfg->osc_swing_mv) {
         s->neg_age = 0U;
     } else {
-        /* inside the valve range: no saturation event */
+        /* inside +/-osc_swing_mv: neither age restarts */
     }
+    /* both ends of the swing within the window: every period of a fast swing is an event */
+    event = event || ((s->pos_age <= cfg->osc_window) && (s->neg_age <= cfg->osc_window));
     const fxp_acc_t target = event ? (fxp_acc_t)FXP_Q30_ONE : 0;
     s->osc_share = (q2_30_t)((fxp_acc_t)s->osc_share
                              + fxp_rshift_round(target - (fxp_acc_t)s->osc_share, cfg->osc_shift));

@@ -134,12 +134,14 @@ typedef struct {
                                      * [0, 1] (1 = integrating actuator: the previous law) */
     q2_30_t piston_lead;            /* piston-velocity prediction in periods, [0, 1]; 0 = none */
     /* TDC oscillation monitor (docs/control-law.md, "Oscillation monitor"). An event is a sign
-     * change of du = u_a(k) - u_a(k-1) with |du(k)| and |du(k-1)| above osc_du_thr_mv, or the
-     * valve reaching one limit within osc_window periods of the other. share <- share +
+     * change of du = u_a(k) - u_a(k-1) with |du(k)| and |du(k-1)| above osc_du_thr_mv, or a
+     * period in which u_a has been at or beyond +osc_swing_mv and at or beyond -osc_swing_mv
+     * within the last osc_window periods (a swing across the valve range). share <- share +
      * (event - share) * 2^-osc_shift; share > osc_trip halves the feedback part of the bracket
      * (the piston term stays, it is a feed-forward in volts), at most osc_max_level times,
      * latched until ecu_init. osc_max_level = 0 turns the monitor off. */
     q16_16_t osc_du_thr_mv;         /* > 0 */
+    q16_16_t osc_swing_mv;          /* (0, v_max], Q16.16 mV */
     q2_30_t osc_trip;               /* (0, 1) */
     uint8_t osc_window;             /* 1..64 periods */
     uint8_t osc_shift;              /* 1..10 */
@@ -173,8 +175,8 @@ typedef struct {
     /* oscillation monitor */
     q16_16_t du_prev_mv;            /* u_a(k-1) - u_a(k-2) */
     q2_30_t osc_share;              /* filtered event share, [0, 1] */
-    uint8_t pos_age;                /* periods since the valve was at +v_max (saturates) */
-    uint8_t neg_age;                /* periods since the valve was at -v_max (saturates) */
+    uint8_t pos_age;                /* periods since u_a >= +osc_swing_mv (saturates) */
+    uint8_t neg_age;                /* periods since u_a <= -osc_swing_mv (saturates) */
     uint8_t detune;                 /* halvings of the feedback so far; kept by ctl_reset */
 } ecu_tdc_state_t;
 

@@ -32,6 +32,7 @@ static inline ecu_config_t fw_cfg(void)
         .piston_lead = 0,                              /* plain difference (test_ctl: the lead) */
         .osc_du_thr_mv = 200 * FXP_Q16_ONE,
         .osc_trip = 429496730,                         /* 0.4 */
+        .osc_swing_mv = 8000 * FXP_Q16_ONE,            /* 0.8 v_max */
         .osc_window = 8U,
         .osc_shift = 5U,
         .osc_max_level = 6U,

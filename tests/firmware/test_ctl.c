@@ -420,6 +420,47 @@ static void test_monitor_detunes_a_delayed_oscillation(void **state)
     assert_true(du > 1.0);
 }
 
+/* The swing event needs the valve beyond +/-osc_swing_mv, not at its limits: the slowly growing
+ * delayed oscillation (kappa 1.01, one extra sample: |z| = 1.005 per period at a sixth of the
+ * sample rate) is de-tuned before the valve first saturates with the level at 0.8 v_max; with the
+ * level at v_max (events only while saturated) it saturates first. */
+static uint32_t first_trip(const ecu_config_t *c, double *umax_before)
+{
+    ecu_tdc_state_t s;
+    bool sat = false;
+    double u_prev = 0.0;
+    double f = 0.0;
+    *umax_before = 0.0;
+    ctl_init(&s, 0, 0, 0);
+    const double gamma = 1.01 * 1000.0 / Q16F(c->g_mv_per_n);
+    for (uint32_t k = 0U; k < 2000U; k++) {
+        const int32_t r = (k < 5U) ? 200 : 0;              /* a 200 N kick, then regulation */
+        const int16_t fc = (int16_t)lround(fmax(-32768.0, fmin(32767.0, f)));
+        const double u = Q16F(ctl_force_loop(c, &s, r * FXP_Q16_ONE, fc, 0, &sat)) / 1000.0;
+        if (s.detune > 0U) {
+            return k;
+        }
+        *umax_before = fmax(*umax_before, fabs(u));
+        f = gamma * u_prev;
+        u_prev = u;
+    }
+    return UINT32_MAX;
+}
+
+static void test_monitor_sees_a_swing_below_the_limits(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.ct_n_per_vcount = 0;
+    double umax = 0.0;
+    assert_true(first_trip(&c, &umax) < 2000U);
+    assert_true(umax < 9.9);                  /* never at the 10 V limit before the trip */
+    assert_true(umax >= 8.0);                 /* it had swung beyond the level */
+    c.osc_swing_mv = c.v_max_mv * FXP_Q16_ONE;
+    assert_true(first_trip(&c, &umax) < 2000U);
+    assert_true(umax > 9.999);                /* saturated first */
+}
+
 /* De-tuned, the feedback part of the bracket is divided by 2^detune (rounded), the piston term
  * is not: it is a feed-forward in volts that does not depend on the plant gain being wrong. */
 static void test_detune_scales_the_feedback_only(void **state)
@@ -473,6 +514,7 @@ int main(void)
         cmocka_unit_test(test_monitor_quiet_on_a_stable_loop),
         cmocka_unit_test(test_monitor_detunes_a_nyquist_oscillation),
         cmocka_unit_test(test_monitor_detunes_a_delayed_oscillation),
+        cmocka_unit_test(test_monitor_sees_a_swing_below_the_limits),
         cmocka_unit_test(test_detune_scales_the_feedback_only),
     };
     return cmocka_run_group_tests_name("ctl", tests, NULL, NULL);

@@ -53,6 +53,8 @@ static void test_config_ranges(void **state)
     REJECT(gamma_max_n_per_v, 0);
     REJECT(phi_hat, -1);            REJECT(phi_hat, FXP_Q30_ONE + 1);   REJECT(phi_hat, INT32_MIN);
     ACCEPT(phi_hat, 0);
+    REJECT(osc_swing_mv, 0);        REJECT(osc_swing_mv, 10000 * FXP_Q16_ONE + 1);
+    ACCEPT(osc_swing_mv, 1);        ACCEPT(osc_swing_mv, 10000 * FXP_Q16_ONE);
     REJECT(piston_lead, -1);        REJECT(piston_lead, FXP_Q30_ONE + 1);
     ACCEPT(piston_lead, 0);         ACCEPT(piston_lead, FXP_Q30_ONE);
     {   /* phi_hat = 1 is in range (with a gain the bound allows for it: the previous seed g) */

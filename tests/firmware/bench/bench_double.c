@@ -16,7 +16,7 @@ typedef struct {
 } dbl_t;
 
 typedef struct {
-    double k[4], f_lim, v_max, am, ae, g, ct, ph, lead, ol_g, ol_p, osc_thr, osc_trip, osc_alpha;
+    double k[4], f_lim, v_max, am, ae, g, ct, ph, lead, ol_g, ol_p, osc_thr, osc_swing, osc_trip, osc_alpha;
     int osc_window, osc_max;
     double x_lim[4], f_limit;
 } dbl_cfg_t;
@@ -75,13 +75,12 @@ static void monitor(double u)
                 ((du < -dc.osc_thr) && (d.du_prev > dc.osc_thr));
     d.pos_age = (d.pos_age < 255) ? d.pos_age + 1 : 255;
     d.neg_age = (d.neg_age < 255) ? d.neg_age + 1 : 255;
-    if (u >= dc.v_max) {
-        event = event || (d.neg_age <= dc.osc_window);
+    if (u >= dc.osc_swing) {
         d.pos_age = 0;
-    } else if (u <= -dc.v_max) {
-        event = event || (d.pos_age <= dc.osc_window);
+    } else if (u <= -dc.osc_swing) {
         d.neg_age = 0;
     }
+    event = event || ((d.pos_age <= dc.osc_window) && (d.neg_age <= dc.osc_window));
     d.share += dc.osc_alpha * ((event ? 1.0 : 0.0) - d.share);
     if ((d.share > dc.osc_trip) && (d.detune < dc.osc_max)) {
         d.detune++;
@@ -155,6 +154,7 @@ int main(int argc, char **argv)
     dc.ph = c.phi_hat / 1073741824.0;
     dc.f_limit = c.f_limit_counts;
     dc.osc_thr = c.osc_du_thr_mv / 65536.0 / 1000.0;
+    dc.osc_swing = c.osc_swing_mv / 65536.0 / 1000.0;
     dc.osc_trip = c.osc_trip / 1073741824.0;
     dc.osc_alpha = ldexp(1.0, -(int)c.osc_shift);
     dc.osc_window = c.osc_window;
