@@ -64,6 +64,7 @@ void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv
 {
     ctl_reset(s, f_counts, vrel, ua_mv);
     s->detune = 0U;
+    s->osc_persists = false;
 }
 
 /* Step 2: dxm = (T/tau_m)(r - xm). |r - xm| <= 2*force_limit < 2^32, times Q2.30 <= 1.0
@@ -131,8 +132,12 @@ static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua
     const fxp_acc_t target = event ? (fxp_acc_t)FXP_Q30_ONE : 0;
     s->osc_share = (q2_30_t)((fxp_acc_t)s->osc_share
                              + fxp_rshift_round(target - (fxp_acc_t)s->osc_share, cfg->osc_shift));
-    if ((s->osc_share > cfg->osc_trip) && (s->detune < cfg->osc_max_level)) {
-        s->detune++;
+    if (s->osc_share > cfg->osc_trip) {
+        if (s->detune < cfg->osc_max_level) {
+            s->detune++;
+        } else {
+            s->osc_persists = true;     /* the supervisor takes the valve to passive */
+        }
         s->osc_share = 0;
     }
     s->du_prev_mv = (q16_16_t)du;

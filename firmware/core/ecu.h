@@ -101,6 +101,8 @@ typedef enum {
 #define ECU_FAULT_RAMP             (0x2000U)  /* fail-safe ramp active this window */
 #define ECU_FAULT_DETUNED          (0x4000U)  /* oscillation monitor tripped: TDC feedback
                                                * halved (set in every window while de-tuned) */
+#define ECU_FAULT_OSC_PERSISTS     (0x8000U)  /* still oscillating at the last de-tune level:
+                                               * ramped to passive, latched until ecu_init */
 
 /* ---- RX policy table --------------------------------------------------------------------- */
 #define ECU_RX_CHASSIS   (0U)       /* row index of PLANT_Chassis (0x101) */
@@ -178,6 +180,7 @@ typedef struct {
     uint8_t pos_age;                /* periods since u_a >= +osc_swing_mv (saturates) */
     uint8_t neg_age;                /* periods since u_a <= -osc_swing_mv (saturates) */
     uint8_t detune;                 /* halvings of the feedback so far; kept by ctl_reset */
+    bool osc_persists;              /* tripped again at detune = osc_max_level; kept by ctl_reset */
 } ecu_tdc_state_t;
 
 typedef struct {

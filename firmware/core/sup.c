@@ -1,5 +1,6 @@
 /*
- * sup.c - supervisor: INIT -> ACTIVE -> DEGRADED -> FAILSAFE (-> ACTIVE after qualification).
+ * sup.c - supervisor: INIT -> ACTIVE -> DEGRADED -> FAILSAFE (-> ACTIVE after qualification;
+ * not after an oscillation the monitor could not stop: that latches until ecu_init).
  * Bounded reaction: invalid inputs are detected within the row timeout, and the ramp reaches
  * 0 V in at most ceil(v_max_mv / ramp_mv_per_step) steps.
  */
@@ -40,18 +41,18 @@ void sup_transition(ecu_t *ecu, bool inputs_ok, uint32_t now_us)
     const bool q = qualified(ecu, inputs_ok, now_us);
     switch (ecu->state) {
     case (uint8_t)ECU_STATE_ACTIVE:
-        if (!inputs_ok) {
+        if ((!inputs_ok) || ecu->tdc.osc_persists) {
             ecu->state = (uint8_t)ECU_STATE_DEGRADED;
             count_fault_entry(ecu);
         }
         break;
     case (uint8_t)ECU_STATE_DEGRADED:
-        if (q) {
+        if (q && (!ecu->tdc.osc_persists)) {
             enter_active(ecu, ecu->u_mv);
         }
         break;
     default: /* INIT, FAILSAFE: valve at 0 V */
-        if (q) {
+        if (q && (!ecu->tdc.osc_persists)) {
             enter_active(ecu, 0);
         }
         break;
@@ -89,9 +90,6 @@ void sup_output(ecu_t *ecu)
         if (sat) {
             ecu->fault_flags |= ECU_FAULT_VALVE_SAT;
         }
-        if (ecu->tdc.detune > 0U) {
-            ecu->fault_flags |= ECU_FAULT_DETUNED;
-        }
         break;
     case (uint8_t)ECU_STATE_DEGRADED:
         ecu->fault_flags |= ECU_FAULT_RAMP;
@@ -104,6 +102,13 @@ void sup_output(ecu_t *ecu)
     default: /* INIT, FAILSAFE */
         ecu->u_mv = 0;
         break;
+    }
+    /* the monitor's findings describe the actuator: reported in every window, in every state */
+    if (ecu->tdc.detune > 0U) {
+        ecu->fault_flags |= ECU_FAULT_DETUNED;
+    }
+    if (ecu->tdc.osc_persists) {
+        ecu->fault_flags |= ECU_FAULT_OSC_PERSISTS;
     }
 }
 

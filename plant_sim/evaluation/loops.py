@@ -53,6 +53,11 @@ class _CoreCtl:
         """The oscillation monitor has tripped (ECU_Status ST_FaultFlags DETUNED)."""
         return bool(self.core.fault_flags & FLAG["DETUNED"])
 
+    @property
+    def osc_persists(self) -> bool:
+        """The monitor could not stop the oscillation: the ECU went passive (OSC_PERSISTS)."""
+        return bool(self.core.fault_flags & FLAG["OSC_PERSISTS"])
+
     def step(self, x, F):
         r, u = self.core.step(_Meas(x, F))
         self.saturated = abs(u) >= self.v_lim
@@ -98,7 +103,8 @@ def drive(params: Params, road, loop: str, cfg: dict, *, variant="seed", pi_gain
         ctl = controller or make_controller(loop, cfg, variant, pi_gains)
     res = sim.closed_loop(params, road, loop, cfg, sensor_seed=sensor_seed, controller=ctl,
                           extra_delay=extra_delay)
-    return dict(res, loop=loop, detuned=getattr(ctl, "detuned", None))
+    return dict(res, loop=loop, detuned=getattr(ctl, "detuned", None),
+                osc_persists=getattr(ctl, "osc_persists", None))
 
 
 def hf_share(u, dt, f_cut=HF_BAND_HZ):
@@ -147,6 +153,7 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
                  hf_share=1.0, unstable=True)
     m["diverged"] = not finite
     m["detuned"] = res.get("detuned")
+    m["osc_persists"] = res.get("osc_persists")
     m["sensor_clips"] = int(sum(res["sensor_clips"].values()))
     m["plant_events"] = res["events"]
     return m
@@ -168,9 +175,10 @@ def probe(params: Params, loop: str, cfg: dict, *, variant="seed", pi_gains=None
     """Small-signal stability probe: the car at rest on a flat road, the loop driven only by sensor
     noise (the linear regime the written condition is about). A stable loop keeps the valve
     command at noise level; an unstable one grows exponentially until the valve saturates.
-    Returns dict(unstable, growth, max_abs_u): growth = max |u| over the last quarter / max |u|
-    over the second quarter; unstable when growth > 4 or the valve reaches 90 % of its range in
-    the last quarter (a growing oscillation that the valve limit caps)."""
+    Returns dict(unstable, growth, max_abs_u, osc_persists): growth = max |u| over the last quarter
+    / max |u| over the second quarter; unstable when growth > 4 or the valve reaches 90 % of its
+    range in the last quarter (a growing oscillation that the valve limit caps); osc_persists: the
+    core's monitor gave up and the ECU went passive (None for loops without one)."""
     from ..roads import zero
     road = zero(duration)
     res = drive(params, road, loop, cfg, variant=variant, pi_gains=pi_gains,
@@ -184,4 +192,4 @@ def probe(params: Params, loop: str, cfg: dict, *, variant="seed", pi_gains=None
     umax = float(np.max(u[SETTLE:])) if n > SETTLE else 0.0
     unstable = (growth > 4.0 or late >= 0.9 * v_max or not bool(np.all(np.isfinite(res["F"]))))
     return dict(unstable=bool(unstable),
-                growth=float(growth), max_abs_u=umax)
+                growth=float(growth), max_abs_u=umax, osc_persists=res.get("osc_persists"))

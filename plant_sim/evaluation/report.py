@@ -253,10 +253,11 @@ def summary(results):
                 f"{_fmt(d['tdc_nominal'])}, x{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')}); "
                 f"open loop p95 {_fmt(d['open_loop_p95'])}; PI p95 {_fmt(d['pi_p95'])}; "
                 f"<=2x nominal {_fmt(d['p95_le_2x_nominal'])}, <=OL/2 {_fmt(d['p95_le_half_open_loop'])}, "
-                f"<PI {_fmt(d['p95_lt_pi'])}; TDC unstable cases {d['tdc_unstable_cases']}")
+                f"<PI {_fmt(d['p95_lt_pi'])}; TDC unstable / went passive {_up(d)}")
         lines.append(f"  [{pset}] no TDC instability inside the declared range: "
                      f"{_fmt(t['no_instability_inside_declared_range'])} (without extra delay: "
-                     f"{_fmt(t.get('no_instability_inside_declared_range_no_extra_delay'))}); every instability "
+                     f"{_fmt(t.get('no_instability_inside_declared_range_no_extra_delay'))}); no fail-safe inside it: "
+                     f"{_fmt(t.get('no_failsafe_inside_declared_range'))}; every instability "
                      f"predicted: {_fmt(t.get('every_instability_predicted'))}; boundary vs formula "
                      f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
                      f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])}); "
@@ -271,6 +272,11 @@ def _monitor_roads(t):
         return "oscillation monitor on the nominal plant's roads: -"
     return (f"oscillation monitor tripped on {len(tripped)} of the nominal plant's {t['monitor_road_drives']} "
             f"road drives" + (f" ({', '.join(tripped)})" if tripped else ""))
+
+
+def _up(d):
+    """'unstable / went passive' cases of a target subset (the monitor's OSC_PERSISTS fail-safe)."""
+    return f"{d['tdc_unstable_cases']} / {_fmt(d.get('tdc_passive_cases'), 'd')}"
 
 
 def _ratio(a, b):
@@ -291,19 +297,20 @@ def markdown(results):
           f"{results.get('git', {}).get('modified') or 'none'}", ""]
     md += ["## Targets (issue 6)", "",
            "| set | cases | TDC nominal N | TDC p95 N | p95/nominal | OL p95 N | PI p95 N | p95 <= 2x nom | "
-           "p95 <= OL/2 | p95 < PI | TDC unstable |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "p95 <= OL/2 | p95 < PI | TDC unstable / went passive |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():
         for subset in (s for s in SUBSETS if s in t):
             d = t[subset]
             md.append(f"| {pset}: {SUBSETS[subset]} | {d['n']} | {_fmt(d['tdc_nominal'])} | "
                       f"{_fmt(d['tdc_p95'])} | {_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')} | "
                       f"{_fmt(d['open_loop_p95'])} | {_fmt(d['pi_p95'])} | {_fmt(d['p95_le_2x_nominal'])} | "
-                      f"{_fmt(d['p95_le_half_open_loop'])} | {_fmt(d['p95_lt_pi'])} | {d['tdc_unstable_cases']} |")
+                      f"{_fmt(d['p95_le_half_open_loop'])} | {_fmt(d['p95_lt_pi'])} | {_up(d)} |")
     md.append("")
     for pset, t in results["targets"].items():
         md.append(f"- **{pset}**: no TDC instability inside the declared range: "
                   f"{_fmt(t['no_instability_inside_declared_range'])} (without extra delay, the written "
                   f"condition's scope: {_fmt(t.get('no_instability_inside_declared_range_no_extra_delay'))}); "
+                  f"no fail-safe (OSC_PERSISTS) inside it: {_fmt(t.get('no_failsafe_inside_declared_range'))}; "
                   f"every instability predicted by the root test: {_fmt(t.get('every_instability_predicted'))}; "
                   f"measured boundary vs formula: "
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
@@ -368,7 +375,8 @@ def _set_section(pset, r):
                    "is the delay-extended root test).", "",
                f"Oscillation monitor (TDC, ECU_Status DETUNED): tripped in {sw['stats']['tdc']['all'].get('detuned', '-')} "
                f"of {sw['stats']['tdc']['all']['n']} cases ({sw['stats']['tdc']['no_extra_delay'].get('detuned', '-')} "
-               f"of {sw['stats']['tdc']['no_extra_delay']['n']} without extra delay).", ""]
+               f"of {sw['stats']['tdc']['no_extra_delay']['n']} without extra delay); it could not stop the "
+               f"oscillation and the ECU went passive (OSC_PERSISTS) in {sw['stats']['tdc']['all'].get('passive', '-')}.", ""]
     if "limits" in r:
         md += [f"### What any loop is up against (nominal drive {r['limits']['road']}; sweep gains)", ""]
         md += LIMITS_HEAD + [_limits_row(pset, r["limits"]), ""]
@@ -433,7 +441,7 @@ def doc_results(results):
           + ". Full tables: build/report/report.md.", "",
           "### Targets", "",
           "| set: subset | n | TDC nominal N | TDC p95 N | p95/nominal (<= 2) | as % of clipped ref: nominal, "
-          "p95, ratio (<= 2) | open loop p95 N (TDC <= half) | PI p95 N (TDC below) | TDC unstable |",
+          "p95, ratio (<= 2) | open loop p95 N (TDC <= half) | PI p95 N (TDC below) | TDC unstable / went passive |",
           "|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():
         for subset in (s for s in SUBSETS if s in t):
@@ -444,12 +452,13 @@ def doc_results(results):
                       f"{_fmt(_ratio(d.get('tdc_p95_rel'), d.get('tdc_nominal_rel')), '.2f')} "
                       f"{_ok(d.get('p95_rel_le_2x_nominal_rel'))} | "
                       f"{_fmt(d['open_loop_p95'])} {_ok(d['p95_le_half_open_loop'])} | {_fmt(d['pi_p95'])} "
-                      f"{_ok(d['p95_lt_pi'])} | {d['tdc_unstable_cases']} |")
+                      f"{_ok(d['p95_lt_pi'])} | {_up(d)} |")
     md.append("")
     for pset, t in results["targets"].items():
         md.append(f"- {pset}: no TDC instability inside the declared range "
                   f"{_ok(t['no_instability_inside_declared_range'])}; without extra delay (the written "
                   f"condition's scope) {_ok(t.get('no_instability_inside_declared_range_no_extra_delay'))}; "
+                  f"no fail-safe (OSC_PERSISTS) inside it {_ok(t.get('no_failsafe_inside_declared_range'))}; "
                   f"every instability predicted {_ok(t.get('every_instability_predicted'))}; measured boundary "
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
                   f"from the formula (tolerance {100 * t.get('boundary_tolerance', 0.05):.0f} %) "
@@ -532,7 +541,8 @@ def readme_results(results):
         lim = r.get("limits", {}).get("delay_floor")
         bf = r["boundary"].get("flow_gain_factor_d0", {})
         md.append(f"| {pset} | {nom} | {_fmt(a['tdc_p95'])} (x{_fmt(_ratio(a['tdc_p95'], a['tdc_nominal']), '.1f')}), "
-                  f"{a['tdc_unstable_cases']} of {a['n']} | x{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')}, "
+                  f"{a['tdc_unstable_cases']} of {a['n']} ({_fmt(a.get('tdc_passive_cases'), 'd')} went passive) | "
+                  f"x{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')}, "
                   f"{d['tdc_unstable_cases']} unstable of {d['n']} | "
                   + (f"x{_fmt(_ratio(o['tdc_p95'], o['tdc_nominal']), '.2f')}" if o else "-") + " | "
                   + (f"x{lim['one_period_late_over_nominal']:.1f}" if lim else "-") + " | "

@@ -37,7 +37,7 @@ ALL_LOOPS = ("passive", "lqr_ideal") + loops.LOOPS
 SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST, loops.ORACLE)
 TRACK_KEYS = ("rms_force_error", "rms_force_error_rel", "rms_force_error_unclipped",
               "rms_force_error_undelayed", "rms_force_ref_clipped", "saturation_share",
-              "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage", "detuned")
+              "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage", "detuned", "osc_persists")
 RIDE_KEYS = ("rms_sprung_accel", "rms_wk_accel", "rms_susp_travel", "rms_tire_deflection",
              "max_abs_accel", "max_abs_tire_deflection", "max_abs_susp_travel", "sensor_clips",
              "plant_events")
@@ -195,6 +195,11 @@ def bare_unstable(case_result) -> bool:
     return bool((t.get("probe_bare") or {}).get("unstable", t.get("unstable")))
 
 
+def went_passive(loop_result) -> bool:
+    """The ECU latched OSC_PERSISTS (valve ramped to 0 V) in the road drive or the probe."""
+    return bool(loop_result.get("osc_persists") or (loop_result.get("probe") or {}).get("osc_persists"))
+
+
 def sweep_stats(nom, results):
     st = {}
     subsets = {
@@ -216,6 +221,7 @@ def sweep_stats(nom, results):
             d["p95_over_nominal"] = (d["p95"] / d["nominal"]) if d["p95"] not in (None, math.inf) and math.isfinite(d["p95"]) else None
             d["unstable"] = int(sum(bool(r["loops"][loop].get("unstable")) for r in rs))
             d["detuned"] = int(sum(bool(r["loops"][loop].get("detuned")) for r in rs))
+            d["passive"] = int(sum(went_passive(r["loops"][loop]) for r in rs))
             for key in ("rms_sprung_accel", "rms_tire_deflection", "saturation_share", "rms_wk_accel",
                         "rms_force_error_rel"):
                 vals = [r["loops"][loop].get(key) for r in rs]
@@ -374,12 +380,13 @@ def targets(results):
                 p95_rel_le_2x_nominal_rel=_le2x(a.get("rms_force_error_rel_p95"), a.get("nominal_rel")),
                 p95_le_half_open_loop=bool(fin and o["p95"] is not None and p95 <= 0.5 * o["p95"]),
                 p95_lt_pi=bool(fin and q["p95"] is not None and p95 < q["p95"]),
-                tdc_unstable_cases=a["unstable"])
+                tdc_unstable_cases=a["unstable"], tdc_passive_cases=a.get("passive"))
         b = r["boundary"]
         bf = b.get("flow_gain_factor_d0", {})
         d["no_instability_inside_declared_range"] = tdc["inside_declared_range"]["unstable"] == 0
         d["no_instability_inside_declared_range_no_extra_delay"] = (
             tdc["inside_declared_range_no_extra_delay"]["unstable"] == 0)
+        d["no_failsafe_inside_declared_range"] = tdc["inside_declared_range"].get("passive") == 0
         d["every_instability_predicted"] = st["tdc_prediction_vs_probe"]["fp"] == 0
         # tolerance 10 %: the one-period model leaves out the piston-velocity coupling through the
         # masses and the orifice slope away from null (measured: the formula is 0.5-6 % conservative)

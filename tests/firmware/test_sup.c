@@ -210,6 +210,40 @@ static void test_oscillation_detuned_and_reported(void **state)
     assert_int_not_equal(run_on_actuator(gamma, 30U) & ECU_FAULT_DETUNED, 0U);
 }
 
+/* The monitor allowed one halving only (osc_max_level = 1) on an actuator six times too strong:
+ * kappa 3 after the halving still oscillates, so the ECU ramps the valve to passive within the
+ * fail-safe bound, stays there although its inputs are valid, and reports OSC_PERSISTS; only
+ * ecu_init clears it. */
+static void test_oscillation_that_persists_goes_passive_and_latches(void **state)
+{
+    (void)state;
+    cfg.osc_max_level = 1U;
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    const double gamma = 6.0 * 65536.0 * 1000.0 / (double)cfg.g_mv_per_n;   /* kappa = 6 */
+    go_active();
+    uint32_t steps = 0U;
+    while ((ecu_state(&ecu) == ECU_STATE_ACTIVE) && (steps < 1000U)) {
+        (void)run_on_actuator(gamma, 1U);
+        steps++;
+    }
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_int_equal(ecu.tdc.detune, 1U);
+    assert_true(ecu.tdc.osc_persists);
+    assert_int_equal(ecu.fault_count, 1);
+    /* bounded: |u| <= 10 V falls by 200 mV a step, so 0 V within 50 steps */
+    (void)run_on_actuator(gamma, 50U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    const uint16_t flags = run_on_actuator(gamma, 200U);   /* valid inputs, qualified long since */
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    assert_int_not_equal(flags & ECU_FAULT_OSC_PERSISTS, 0U);
+    assert_int_not_equal(flags & ECU_FAULT_DETUNED, 0U);
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);       /* restart: qualifies and runs again */
+    go_active();
+    assert_false(ecu.tdc.osc_persists);
+}
+
 static void test_fault_count_saturates(void **state)
 {
     (void)state;
@@ -230,6 +264,7 @@ int main(void)
         cmocka_unit_test_setup(test_negative_ramp_and_degraded_at_zero, setup),
         cmocka_unit_test_setup(test_active_saturation_flags, setup),
         cmocka_unit_test_setup(test_oscillation_detuned_and_reported, setup),
+        cmocka_unit_test_setup(test_oscillation_that_persists_goes_passive_and_latches, setup),
         cmocka_unit_test_setup(test_fault_count_saturates, setup),
     };
     return cmocka_run_group_tests_name("sup", tests, NULL, NULL);
