@@ -87,11 +87,13 @@ def ensure_iface(iface: str):
 # On the one emulated CPU every frame the node sends wakes the ECU and candump, and at equal
 # priority each wake-up preempts the node (3 ECU + 4 candump context switches per 1 ms step).
 # Niced, they run when the node blocks on the command: the ECU about once per step with its frames
-# queued, candump in batches (its receive buffer, 8 MiB asked, holds the backlog; any loss would
-# show as a DROPCOUNT line and fail the trace check). The total work is the same, the context
+# queued, candump in batches (its receive buffer, 8 MiB asked, holds the backlog; any loss shows
+# as a DROPCOUNT line and fails the trace check). The total work is the same, the context
 # switches are fewer. Simulated time and every frame are unchanged; real time keeps equal
-# priorities, and so does a native run (candump's buffer is capped by rmem_max there).
-LOCKSTEP_NICE = {"ecu": 10, "candump": 15}
+# priorities, and so does a native run (candump's buffer is capped by rmem_max there). candump at
+# nice 15 fell behind by more than its buffer on 10 s drives (2026-12-16, kernel 6.1.0-58: 1137
+# frames dropped, trace check failed); at nice 10, the ECU's, it keeps up at the same speed.
+LOCKSTEP_NICE = {"ecu": 10, "candump": 10}
 
 
 def _lockstep_nice(pid: int, nice: int) -> None:
@@ -107,6 +109,26 @@ def _cpu_ns(pid) -> int | None:
         return int(Path(f"/proc/{pid}/schedstat").read_text().split()[0])
     except (OSError, ValueError, IndexError):
         return None
+
+
+DRAIN_IDLE_S = 0.2      # candump has taken its backlog when it ran no CPU for this long
+DRAIN_MAX_S = 30.0
+
+
+def _drain(pid: int) -> float:
+    """Let a (niced) candump empty its receive buffer before it is stopped: back to nice 0, then
+    wait until it sits idle in recv. Returns the seconds waited (the trace check reports what a
+    timeout would lose)."""
+    _lockstep_nice(pid, 0)
+    t0 = time.perf_counter()
+    last = _cpu_ns(pid)
+    while last is not None and time.perf_counter() - t0 < DRAIN_MAX_S:
+        time.sleep(DRAIN_IDLE_S)
+        now = _cpu_ns(pid)
+        if now == last:
+            break
+        last = now
+    return time.perf_counter() - t0
 
 
 def default_vecu(params: str) -> Path:
@@ -286,7 +308,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             b.stop()
         time.sleep(0.1)
         ecu_rc = ecu_box["p"].stop(signal.SIGINT)
-        time.sleep(0.3)       # let candump take the last frames
+        drain_s = _drain(cd.p.pid)      # in the VM's lockstep candump lags by seconds
         cd.stop(signal.SIGINT)
         for pr in procs:
             pr.close()
@@ -298,7 +320,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     n = int(res["counters"].get("samples", n))    # a real-time run may stop early (too slow)
     scenario = dict(params=p.name, road=road, n=n, faults=[f.to_dict() for f in faults],
                     realtime=realtime, mode=mode, iface=iface, vecu=str(vecu),
-                    sensor_seed=sensor_seed, run_wall_s=wall, ecu_exit=ecu_rc,
+                    sensor_seed=sensor_seed, run_wall_s=wall, trace_drain_s=drain_s, ecu_exit=ecu_rc,
                     cpu_ms_per_step=cpu_ms,
                     in_vm=bool(os.environ.get("HIL_IN_VM")))
     (out / "node.json").write_text(json.dumps(dict(counters=res["counters"], events=res["events"],
@@ -309,7 +331,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
                                               indent=2, default=float))
     _link_latest(out, out_root)
     if not analysis:
-        log(f"bus run done in {wall:.1f} s; raw results in {out} (analysis: python -m plant_sim.rig --analyse {out})")
+        log(f"bus run done in {wall:.1f} s (of it {drain_s:.1f} s waiting for candump to take its backlog); raw results in {out} (analysis: python -m plant_sim.rig --analyse {out})")
         return {"out": str(out)}
     return analyse_dir(out, plots=plots, offline=offline)
 
