@@ -78,7 +78,7 @@ HIL_AUTH_VECU := $(HIL_BUILD)/bin/authority/vecu
 HIL_SCEN := $(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(
 test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) hil-fuzz
 	@t0=$$(date +%s); set -e; \
-	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S)'); do \
+	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S, s.ACTUATOR_DRIVE_S)'); do \
 	  $(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
 	$(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --mode open_loop \
 	  --duration $$($(HIL_SCEN)s.OPEN_LOOP_DRIVE_S)'); \

@@ -37,6 +37,7 @@ import socket
 import struct
 import sys
 import time
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,8 +49,10 @@ DBC = ROOT / "dbc" / "suspension.dbc"
 ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = 0x080, 0x101, 0x102, 0x300, 0x7F0
 DATA_ID = {ID_CMD: 0x0080, ID_CHS: 0x0101, ID_ACT: 0x0102, ID_STATUS: 0x0300}
 
-# Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's).
+# Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's; the
+# actuator fault changes the node's plant).
 NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc")
+PLANT_FAULTS = ("actuator",)
 
 # struct can_frame (linux/can.h) as python-can's build_can_frame writes it for a classic frame:
 # can_id, len, flags (0), reserved, len8_dlc (= len here), data padded to 8 bytes.
@@ -81,7 +84,9 @@ class Fault:
           freeze (alive counter frozen), range (a signal set beyond its plausibility limit, CRC
           valid), sensor (the SensorFault bit set), dlc (frame sent one byte short),
           babble (a foreign-ID flood, run by the rig), kill_ecu (ECU process killed at start and
-          restarted at end, run by the rig).
+          restarted at end, run by the rig), actuator (the plant's actuator parameters scaled by
+          the fault's params, e.g. leakage=0.1, from start to end: a worn or swapped actuator the
+          controller was not designed for; the plant's state carries over).
     target: chassis | actuator | both."""
     kind: str
     start: float
@@ -180,6 +185,8 @@ class PlantNode:
         self.faults = parse_faults(faults)
         self._node_faults = [f for f in self.faults if f.kind in NODE_FAULTS]
         self.plant = Plant(self.params, dt=1e-3, actuator=actuator)
+        self._actuator_kind = actuator
+        self._plant_swaps = self._plant_fault_steps()
         self.sensors = Sensors(self.params.sensors, seed)
         self.codec = _CodecAdapter()
         self.ecu_timeout_s = ecu_timeout_s          # wait for a command while the ECU is alive
@@ -262,6 +269,34 @@ class PlantNode:
                                 is_extended_id=ext, is_remote_frame=bool(cid & _CAN_RTR_FLAG),
                                 is_error_frame=bool(cid & _CAN_ERR_FLAG), is_fd=len(buf) > _CAN_MTU,
                                 dlc=dlc, data=data, channel=self.iface)
+
+    def _plant_fault_steps(self) -> dict:
+        """{step: (params, label)} at which an actuator fault swaps the plant in or back out."""
+        steps = {}
+        for f in self.faults:
+            if f.kind not in PLANT_FAULTS:
+                continue
+            act = self.params.actuator
+            bad = sorted(k for k in f.params if not hasattr(act, k))
+            if bad or not f.params:
+                raise ValueError(f"actuator fault needs factors of actuator parameters "
+                                 f"(e.g. leakage=0.1), got {f.params or 'none'}")
+            scaled = dataclasses.replace(act, **{k: getattr(act, k) * float(v) for k, v in f.params.items()})
+            label = ", ".join(f"{k} x{float(v):g}" for k, v in f.params.items())
+            steps[int(round(f.start * 1000))] = (dataclasses.replace(self.params, actuator=scaled), label)
+            steps[int(round(f.end * 1000))] = (self.params, "nominal actuator")
+        return steps
+
+    def _swap_plant(self, params, label: str, t: float) -> None:
+        """Replace the plant's actuator mid-run; suspension state and load pressure carry over."""
+        from plant_sim.plant import Plant
+        old = self.plant
+        new = Plant(params, dt=1e-3, actuator=self._actuator_kind)
+        new.reset(old.x, old.p_load)
+        new.events = dict(old.events)       # the run's event counters continue
+        self.plant = new
+        self.log(f"node: t={t:.3f} s: actuator now {label}")
+        self.events.append(dict(t=t, event="actuator", actuator=label))
 
     def _sensor_frames(self, k: int, t: float):
         """(measured [x1, x2, x3, x4, force], [(ID, bytes) to send]) of sample k, faults applied."""
@@ -392,6 +427,8 @@ class PlantNode:
                 break
             if on_step is not None:
                 on_step(k, t)
+            if k in self._plant_swaps:
+                self._swap_plant(*self._plant_swaps[k], t)
             w0 = time.perf_counter()
             meas, frames = self._sensor_frames(k, t)
             # drain anything left over from the previous period (late commands, status); in real

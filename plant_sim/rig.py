@@ -52,12 +52,18 @@ EXPECT = {
     "dlc": dict(flags=FLAG["DLC"], zero_v=True),
     "babble": dict(flags=0, zero_v=False),                      # filtered out by the kernel
     "kill_ecu": dict(flags=0, zero_v=True),                     # plant goes passive itself
+    # an actuator the design did not cover: the oscillation monitor de-tunes, the ECU stays
+    # ACTIVE, and the level is the actuator's (latched until restart: nothing to recover)
+    "actuator": dict(flags=FLAG["DETUNED"], zero_v=False, latched=True),
 }
 # Bounds (ms of simulated time) from firmware/core: RX timeout 3.5 ms, status every 10 ms,
 # fail-safe ramp 10 V / 0.2 V per step = 50 ms, qualification 20 ms.
 BOUND_DETECT_MS = 3.5 + 1 + 10 + 1        # flag visible in an ECU_Status
 BOUND_ZERO_V_MS = 3.5 + 1 + 50 + 1        # valve at 0 V
 BOUND_RECOVER_MS = 20 + 1 + 10 + 1        # ACTIVE again in an ECU_Status after the fault clears
+# Monitor: an oscillation visible within 3 periods, share > 0.4 after 17 event periods (filter
+# 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
+BOUND_DETUNE_MS = 3 + 17 + 10 + 1
 
 
 def log(msg):
@@ -507,17 +513,18 @@ def fault_report(tr, faults, rec, node_events) -> list:
         r["recover_ms"] = int(st_k[rec_sel][0] - ke) if rec_sel.any() else None
         # verdict
         ok = True
+        bound_detect = BOUND_DETUNE_MS if f.kind == "actuator" else BOUND_DETECT_MS
         if want:
-            ok &= r.get("detect_ms") is not None and r["detect_ms"] <= BOUND_DETECT_MS
+            ok &= r.get("detect_ms") is not None and r["detect_ms"] <= bound_detect
         if exp["zero_v"]:
             ok &= r["zero_v_ms"] is not None and r["zero_v_ms"] <= BOUND_ZERO_V_MS
         else:
             ok &= r["left_active_ms"] is None      # tolerated faults must not degrade the ECU
         if f.kind == "kill_ecu":
             ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS + 60
-        else:
+        elif not exp.get("latched"):
             ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS
-        r["bounds_ms"] = dict(detect=BOUND_DETECT_MS, zero_v=BOUND_ZERO_V_MS,
+        r["bounds_ms"] = dict(detect=bound_detect, zero_v=BOUND_ZERO_V_MS,
                               recover=BOUND_RECOVER_MS if f.kind != "kill_ecu" else BOUND_RECOVER_MS + 60)
         r["ok"] = bool(ok)
         reps.append(r)

@@ -77,6 +77,14 @@ def open_loop_drive():
     return _drive("test-open-loop", duration=scenarios.OPEN_LOOP_DRIVE_S, mode="open_loop")
 
 
+@pytest.fixture(scope="session")
+def actuator_drive():
+    """$PARAMS with its actuator's leakage cut to a tenth mid-drive (scenarios.ACTUATOR_FAULT)."""
+    if not _vcan():
+        pytest.skip("no vcan")
+    return _drive("test-actuator", duration=scenarios.ACTUATOR_DRIVE_S, faults=[scenarios.ACTUATOR_FAULT])
+
+
 def tracking_line(r) -> str:
     """Issue-4 figures of a drive's report: force tracking from the first ACTIVE step (clipped,
     delayed reference; beside it the undelayed/unclipped reference), saturation, ride."""

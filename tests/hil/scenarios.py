@@ -22,6 +22,11 @@ FAULTS = [
     dict(kind="kill_ecu", start=4.50, end=4.70),
 ]
 
+# The actuator the design did not cover: seed's leakage x0.1 makes its one-period gain ~8x the
+# design's (kappa ~ 8.6, beyond the bound 2), from 1 s to the end of a 3 s drive.
+ACTUATOR_DRIVE_S = 3.0
+ACTUATOR_FAULT = dict(kind="actuator", start=1.0, end=ACTUATOR_DRIVE_S, leakage=0.1)
+
 ALL_FAULTS_SPEC = __import__("json").dumps(FAULTS)
 
 if __name__ == "__main__":
