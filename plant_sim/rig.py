@@ -41,7 +41,17 @@ HIL_OUT = BUILD / "hil"
 
 STATES = {0: "INIT", 1: "ACTIVE", 2: "DEGRADED", 3: "FAILSAFE"}
 
-# What each fault must make the ECU report, and whether the ECU must go to 0 V (passive).
+# Bounds (ms of simulated time) from firmware/core: RX timeout 3.5 ms, status every 10 ms,
+# fail-safe ramp 10 V / 0.2 V per step = 50 ms, qualification 20 ms.
+BOUND_DETECT_MS = 3.5 + 1 + 10 + 1        # flag visible in an ECU_Status
+BOUND_ZERO_V_MS = 3.5 + 1 + 50 + 1        # valve at 0 V
+BOUND_RECOVER_MS = 20 + 1 + 10 + 1        # ACTIVE again in an ECU_Status after the fault clears
+# Monitor: an oscillation visible within 3 periods, share > 0.4 after 17 event periods (filter
+# 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
+BOUND_DETUNE_MS = 3 + 17 + 10 + 1
+
+# What each fault must make the ECU report, whether the ECU must go to 0 V (passive), and the
+# detection bound where it is not BOUND_DETECT_MS.
 EXPECT = {
     "drop": dict(flags=FLAG["COUNTER_GAP"], zero_v=False),      # tolerated: up to 2 lost in a row
     "burst": dict(flags=FLAG["CHS_TIMEOUT"] | FLAG["ACT_TIMEOUT"], zero_v=True),
@@ -54,16 +64,8 @@ EXPECT = {
     "kill_ecu": dict(flags=0, zero_v=True),                     # plant goes passive itself
     # an actuator the design did not cover: the oscillation monitor de-tunes, the ECU stays
     # ACTIVE, and the level is the actuator's (latched until restart: nothing to recover)
-    "actuator": dict(flags=FLAG["DETUNED"], zero_v=False, latched=True),
+    "actuator": dict(flags=FLAG["DETUNED"], zero_v=False, latched=True, detect_ms=BOUND_DETUNE_MS),
 }
-# Bounds (ms of simulated time) from firmware/core: RX timeout 3.5 ms, status every 10 ms,
-# fail-safe ramp 10 V / 0.2 V per step = 50 ms, qualification 20 ms.
-BOUND_DETECT_MS = 3.5 + 1 + 10 + 1        # flag visible in an ECU_Status
-BOUND_ZERO_V_MS = 3.5 + 1 + 50 + 1        # valve at 0 V
-BOUND_RECOVER_MS = 20 + 1 + 10 + 1        # ACTIVE again in an ECU_Status after the fault clears
-# Monitor: an oscillation visible within 3 periods, share > 0.4 after 17 event periods (filter
-# 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
-BOUND_DETUNE_MS = 3 + 17 + 10 + 1
 
 
 def log(msg):
@@ -513,7 +515,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
         r["recover_ms"] = int(st_k[rec_sel][0] - ke) if rec_sel.any() else None
         # verdict
         ok = True
-        bound_detect = BOUND_DETUNE_MS if f.kind == "actuator" else BOUND_DETECT_MS
+        bound_detect = exp.get("detect_ms", BOUND_DETECT_MS)
         if want:
             ok &= r.get("detect_ms") is not None and r["detect_ms"] <= bound_detect
         if exp["zero_v"]:

@@ -41,8 +41,8 @@ static bool config_ranges_ok(const ecu_config_t *c)
     ok = ok && in_range(c->phi_hat, 0, FXP_Q30_ONE);
     ok = ok && in_range(c->piston_lead, 0, FXP_Q30_ONE);
     ok = ok && in_range(c->osc_du_thr_mv, 1, ECU_OSC_THR_MAX_Q16);
-    ok = ok && (c->osc_swing_mv >= 1)
-         && ((fxp_acc_t)c->osc_swing_mv <= ((fxp_acc_t)c->v_max_mv * (fxp_acc_t)FXP_Q16_ONE));
+    /* v_max_mv <= 10000 is checked above, so v_max in Q16.16 mV fits int32 */
+    ok = ok && in_range(c->osc_swing_mv, 1, c->v_max_mv * FXP_Q16_ONE);
     ok = ok && in_range(c->osc_trip, 1, FXP_Q30_ONE - 1);
     ok = ok && (c->osc_window >= 1U) && (c->osc_window <= ECU_OSC_WINDOW_MAX);
     ok = ok && (c->osc_shift >= 1U) && (c->osc_shift <= ECU_OSC_SHIFT_MAX);

@@ -141,7 +141,8 @@ typedef struct {
      * within the last osc_window periods (a swing across the valve range). share <- share +
      * (event - share) * 2^-osc_shift; share > osc_trip halves the feedback part of the bracket
      * (the piston term stays, it is a feed-forward in volts), at most osc_max_level times,
-     * latched until ecu_init. osc_max_level = 0 turns the monitor off. */
+     * latched until ecu_init; a trip at the last level sets osc_persists (ECU_FAULT_OSC_PERSISTS:
+     * the supervisor goes passive). osc_max_level = 0 turns the monitor off. */
     q16_16_t osc_du_thr_mv;         /* > 0 */
     q16_16_t osc_swing_mv;          /* (0, v_max], Q16.16 mV */
     q2_30_t osc_trip;               /* (0, 1) */
