@@ -20,7 +20,7 @@ FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Ws
 FW_CC      ?= gcc
 FW_BUILD   := $(BUILD)/fw
 CANTOOLS   := $(VENV)/bin/cantools
-CTL_DEPS   := plant_sim/cheader.py plant_sim/design.py $(wildcard plant_sim/tuning/*.toml) \
+CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py $(wildcard plant_sim/control/tuning/*.toml) \
               $(wildcard plant_sim/params/*.toml)
 
 TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
@@ -30,7 +30,7 @@ $(FW_GEN)/suspension.c $(FW_GEN)/suspension.h &: dbc/suspension.dbc | $(SETUP_ST
 	$(CANTOOLS) generate_c_source --no-floating-point-numbers -o $(FW_GEN) $<
 
 $(CTL_CONFIG): $(CTL_DEPS) | $(SETUP_STAMP)
-	$(PY) -m plant_sim.design --params $(PARAMS) --header $@
+	$(PY) -m plant_sim.control.design --params $(PARAMS) --header $@
 
 generated: $(GEN_SRCS) $(GEN_HDRS)
 

@@ -25,7 +25,7 @@ HIL_FUZZ_S ?= 60
 # Per parameter set: its own ctl_config.h (the design's header for that set) and vecu binary.
 $(HIL_BUILD)/gen/%/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
 	@mkdir -p $(@D)
-	$(PY) -m plant_sim.design --params $* --header $@
+	$(PY) -m plant_sim.control.design --params $* --header $@
 
 $(HIL_BUILD)/bin/%/vecu: $(HIL_SRCS) $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN_SRCS) $(FW_GEN)/suspension.h $(HIL_BUILD)/gen/%/ctl_config.h
 	@mkdir -p $(@D)
@@ -43,13 +43,13 @@ hil-kernel: $(BUILD)/vm/kernel.path
 # The bus run happens where vcan is (natively or in the microVM); the analysis (offline reference,
 # metrics, plots) runs on the host afterwards: float-heavy Python is ~50x slower under TCG.
 hil: $(SETUP_STAMP) $(HIL_VECU)
-	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis $(HIL_ARGS)
-	$(PY) -m plant_sim.rig --analyse $(HIL_BUILD)/latest
+	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis $(HIL_ARGS)
+	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/latest
 
 hil-faults: $(SETUP_STAMP) $(HIL_VECU)
-	$(VM_RUN) $(PY) -m plant_sim.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis \
+	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis \
 	  --name faults --duration 5.2 --faults "$$($(PY) tests/hil/scenarios.py)"
-	$(PY) -m plant_sim.rig --analyse $(HIL_BUILD)/faults
+	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/faults
 
 # Trace inspection of the newest run (or TRACE=path).
 TRACE ?= $(HIL_BUILD)/latest/trace.log
@@ -79,10 +79,10 @@ HIL_SCEN := $(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenar
 test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) hil-fuzz
 	@t0=$$(date +%s); set -e; \
 	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S, s.ACTUATOR_DRIVE_S)'); do \
-	  $(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
-	$(PY) -m plant_sim.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --mode open_loop \
+	  $(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
+	$(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --mode open_loop \
 	  --duration $$($(HIL_SCEN)s.OPEN_LOOP_DRIVE_S)'); \
-	$(PY) -m plant_sim.rig --offline-only --params $$($(HIL_SCEN)s.AUTHORITY_PARAMS)') --road $(HIL_ROAD) \
+	$(PY) -m plant_sim.hil.rig --offline-only --params $$($(HIL_SCEN)s.AUTHORITY_PARAMS)') --road $(HIL_ROAD) \
 	  --duration $$($(HIL_SCEN)s.AUTHORITY_DRIVE_S)'); \
 	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no tests/hil; rc=$$?; \
 	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot and all drives)"; exit $$rc

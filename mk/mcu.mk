@@ -115,7 +115,7 @@ PIL_STARTUP  := $(MCU_DIR)/pil/pil_startup.c $(MCU_DIR)/crt.c
 define pil_set
 $(call MCU_CFG_DIR,$(1))/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
 	@mkdir -p $$(@D)
-	$(PY) -m plant_sim.design --params $(1) --header $$@
+	$(PY) -m plant_sim.control.design --params $(1) --header $$@
 
 $(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_STARTUP) $(PIL_RUNNER) $(MCU_DIR)/pil/mps2_an386.ld \
         $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(1))/ctl_config.h | $(MCU_GEN_DEPS)

@@ -4,7 +4,7 @@
 #   make report-ci   short form (same code, fewer cases, shorter drives) + its assertions; in TEST_TARGETS
 #   make bench-all   every issue's performance figure as ratios, measured side by side in one run
 #                    (`make bench` is the same; `make bench-step` prints the firmware step alone)
-#   make fxcore-lib FXCORE_SET=<set>   the core as a shared library for plant_sim/fxcore.py
+#   make fxcore-lib FXCORE_SET=<set>   the core as a shared library for plant_sim/control/fxcore.py
 # Reuses CORE_SRCS, CORE_HDRS, GEN_SRCS, CORE_INC, FW_WARN, FW_CC, FW_GEN from mk/firmware.mk.
 .PHONY: report report-ci report-docs test-report bench-all bench fxcore-lib
 
@@ -19,11 +19,11 @@ TEST_TARGETS += report-ci
 # The core's configuration is compiled in, so the library is built per parameter set:
 # build/fxcore/<set>/ctl_config.h from the design tool, then core + generated + shim -> .so.
 # A directory <set>--<tag> is a controller variant: its controller.toml (written there by
-# plant_sim.evaluation before it asks for the build) replaces plant_sim/tuning/controller.toml.
+# plant_sim.evaluation before it asks for the build) replaces plant_sim/control/tuning/controller.toml.
 $(FXCORE_DIR)/%/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
 	@mkdir -p $(@D)
 	@ctl=$(@D)/controller.toml; extra=""; if [ -f $$ctl ]; then extra="--controller $$ctl"; fi; \
-	  $(PY) -m plant_sim.design --params $(firstword $(subst --, ,$*)) $$extra --header $@
+	  $(PY) -m plant_sim.control.design --params $(firstword $(subst --, ,$*)) $$extra --header $@
 
 $(FXCORE_DIR)/%/libfxcore.so: $(FXCORE_DIR)/%/ctl_config.h $(FXCORE_SHIM) $(CORE_SRCS) $(CORE_HDRS) \
                               $(GEN_SRCS) $(FW_GEN)/suspension.h

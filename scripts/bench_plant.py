@@ -29,9 +29,9 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from plant_sim.params import load_params  # noqa: E402
-from plant_sim.plant import Plant, reference_rhs  # noqa: E402
-from plant_sim.roads import from_spec  # noqa: E402
+from plant_sim.physics.params import load_params  # noqa: E402
+from plant_sim.physics.plant import Plant, reference_rhs  # noqa: E402
+from plant_sim.physics.roads import from_spec  # noqa: E402
 
 SKYHOOK_V_PER_MPS = 40.0  # V per m/s of body velocity: saturates the valve on class C peaks
 DT = 1e-3  # s, plant/ECU sample period

@@ -1,10 +1,10 @@
 """Micro-benchmark of the per-step CAN codec work of the HIL plant node (no bus needed).
 
-One lockstep step as plant_sim.node does it: encode PLANT_Chassis + PLANT_Actuator
+One lockstep step as plant_sim.hil.node does it: encode PLANT_Chassis + PLANT_Actuator
 (encode_sensors) and RIG_Tick, then E2E-check and decode one ECU_ValveCmd (and an ECU_Status
 every 10th step). Prints microseconds per step (best of --repeat runs of --steps steps).
 --cantools: the same with the fast packers switched off (every frame through cantools, as
-before them). --node N: also the whole plant-node loop (plant_sim.node.PlantNode.run, N steps)
+before them). --node N: also the whole plant-node loop (plant_sim.hil.node.PlantNode.run, N steps)
 against an in-process fake bus that answers every RIG_Tick with a ready-made ECU_ValveCmd.
 
     .venv/bin/python scripts/codec_bench.py [--steps 5000] [--repeat 5] [--cantools] [--node 5000]
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from plant_sim.bus import Codec  # noqa: E402
-from plant_sim.sensors import Measurement  # noqa: E402
+from plant_sim.bus.codec import Codec  # noqa: E402
+from plant_sim.physics.sensors import Measurement  # noqa: E402
 
 
 def main(argv=None):
@@ -68,8 +68,8 @@ def node_loop(steps: int, codec: Codec) -> float:
 
     import can
 
-    from plant_sim import node as nodemod
-    from plant_sim import roads
+    from plant_sim.hil import node as nodemod
+    from plant_sim.physics import roads
     cmds = [codec.encode_valve_cmd(0.1 * (k % 50) - 2.0, float(k % 300), k & 15, k & 15)
             for k in range(64)]
     status = [codec.encode_status(k, state=1) for k in range(16)]

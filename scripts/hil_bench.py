@@ -25,8 +25,8 @@ sys.path.insert(0, str(ROOT))
 
 
 def main(argv=None):
-    from plant_sim import rig
-    from plant_sim import trace as tr
+    from plant_sim.hil import rig
+    from plant_sim.bus.codec import trace as tr
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
     ap.add_argument("--vecu", default=None)
@@ -53,7 +53,7 @@ def main(argv=None):
         res["lockstep"] = dict(sim_s=c["sim_s"], wall_s=c["wall_s"], speed_vs_real_time=c["speed_vs_real_time"],
                                wall_s_per_sim_s=c["wall_s"] / c["sim_s"] if c["sim_s"] else None,
                                ms_per_step=c["wall_s"] / c["samples"] * 1e3 if c["samples"] else None,
-                               # node's per-step phases (plant_sim.node.PHASES), ms; rest = loop overhead
+                               # node's per-step phases (plant_sim.hil.node.PHASES), ms; rest = loop overhead
                                phase_ms_per_step=dict({k: round(v / 1e3, 3) for k, v in ph.items()},
                                                       rest=round(c["wall_s"] / max(c["samples"], 1) * 1e3
                                                                  - sum(ph.values()) / 1e3, 3)),

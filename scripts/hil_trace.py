@@ -3,7 +3,7 @@
 
     scripts/hil_trace.py build/hil/latest/trace.log [--rows 60] [--ids 080,300] [--json]
 
-Decoding uses the project codec (plant_sim.bus: cantools + the DBC, E2E CRC checked; a bad frame
+Decoding uses the project codec (plant_sim.bus.codec: cantools + the DBC, E2E CRC checked; a bad frame
 is shown with '!!'). Bus load is worst-case-stuffing arithmetic (as `canbusload -e`) at
 1 Mbit/s; RIG_Tick is rig plumbing and is excluded from the production figure.
 """
@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def main(argv=None):
-    from plant_sim import trace
+    from plant_sim.bus.codec import trace
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("trace", nargs="?", default="build/hil/latest/trace.log")
     ap.add_argument("--rows", type=int, default=40, help="decoded rows to print (0 = all)")

@@ -16,7 +16,7 @@
  *     every 1 ms:           n = ecu_step(&ecu, now_us, tx, ECU_TX_MAX);  send tx[0..n-1];
  *                           valve <- ecu_valve_mv(&ecu)
  *
- * Units of the configuration (all integers; write them with plant_sim/cheader.py):
+ * Units of the configuration (all integers; write them with plant_sim/control/header.py):
  *   - LQR gains act on raw CAN signal counts (DBC scales): k[i] is N per count of x_i in
  *     Q(31-k_frac).k_frac, i.e. k_n_per_count[i] = K_i[SI] * scale_i * 2^k_frac, where
  *     scale = {1e-5 m, 1e-4 m/s, 1e-6 m, 2e-4 m/s} for x1..x4.

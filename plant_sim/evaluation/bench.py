@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from plant_sim.paths import ROOT
 PY = sys.executable
 
 

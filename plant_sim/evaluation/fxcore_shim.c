@@ -1,10 +1,10 @@
 /*
  * fxcore_shim.c - thin entry point for running the REAL firmware core (firmware/core, fixed
- * point) from Python through ctypes (plant_sim/fxcore.py). Not part of the firmware image.
+ * point) from Python through ctypes (plant_sim/control/fxcore.py). Not part of the firmware image.
  *
  * The core's configuration is compiled in (firmware/generated/ctl_config.h is per parameter
  * set), so this file is compiled once per set, against a header written by
- * `python -m plant_sim.design --params <set> --header build/fxcore/<set>/ctl_config.h`
+ * `python -m plant_sim.control.design --params <set> --header build/fxcore/<set>/ctl_config.h`
  * (rule in mk/report.mk; the -I of that directory comes first). It only exposes the compiled-in
  * CTL_CONFIG_INIT: one copy per force-loop mode, identical except for .mode, so that the TDC
  * and the open-loop ("TDC OFF") runs use the same gains. Everything else the caller does

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .. import metrics
+from plant_sim.sim import metrics
 from . import loops, uncertainty as U
 
 QUANTILES = (5, 50, 95)

@@ -2,14 +2,14 @@
 
 Force loops (all driven by the same LQR reference r = sat(-K x_meas, +/-F_lim) of the NOMINAL
 design, on the same measured signals, at 1 kHz):
-  * tdc        the real firmware core (fixed point, plant_sim.fxcore), mode TDC, fed with the CAN
-               frames of plant_sim.bus exactly as on the rig; supervisor included (INIT 20 ms);
+  * tdc        the real firmware core (fixed point, plant_sim.control.fxcore), mode TDC, fed with the CAN
+               frames of plant_sim.bus.codec exactly as on the rig; supervisor included (INIT 20 ms);
   * open_loop  the same core in its open-loop mode (static inverse of the linearised actuator with
                the piston-velocity term: the paper's "TDC OFF");
-  * pi         plant_sim.pi_loop.PIForceLoop (float, tuned on the nominal plant);
+  * pi         plant_sim.control.pi_loop.PIForceLoop (float, tuned on the nominal plant);
   * passive / lqr_ideal   reference runs (valve at 0 V; ideal force actuator), no force loop.
 
-Per control period k:  measure (plant_sim.sensors) -> controller -> plant.step(u(k - extra_delay)).
+Per control period k:  measure (plant_sim.physics.sensors) -> controller -> plant.step(u(k - extra_delay)).
 `extra_delay` (0 or 1) holds the valve command back by whole periods: one more sample of transport
 delay than the controller was designed for.
 Metrics are taken from k0 = SETTLE samples on (the core's 20 ms qualification and the start
@@ -22,10 +22,11 @@ import warnings
 
 import numpy as np
 
-from .. import metrics, sim
-from ..ecu_flags import FLAG
-from ..params import Params
-from ..sensors import SensorRangeWarning
+from plant_sim.sim import metrics
+from plant_sim.sim import closed_loop as sim
+from plant_sim.bus.flags import FLAG
+from plant_sim.physics.params import Params
+from plant_sim.physics.sensors import SensorRangeWarning
 from . import wk
 
 SETTLE = 50            # samples left out of every metric (core INIT 20 ms + start transient)
@@ -41,7 +42,7 @@ class _CoreCtl:
     """FxCore with the attributes the drive loop records."""
 
     def __init__(self, variant, mode, v_max, f_lim):
-        from ..fxcore import FxCore
+        from plant_sim.control.fxcore import FxCore
         self.core = FxCore(variant, mode)
         self.v_lim = v_max - 0.5e-3
         self.f_lim = f_lim - 1e-3
@@ -78,15 +79,15 @@ def make_controller(loop, cfg, variant="seed", pi_gains=None):
     if loop == "tdc_robust":          # plant_sim.evaluation.variants.robust(<set>) built first
         return _CoreCtl(f"{variant}--robust", "tdc", float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
     if loop == "pi":
-        from ..pi_loop import PIForceLoop
+        from plant_sim.control.pi_loop import PIForceLoop
         if pi_gains is None:
             raise ValueError("pi loop needs pi_gains=(kp_V_per_N, ki_V_per_Ns)")
         return PIForceLoop(cfg, *pi_gains)
     if loop == ORACLE:                # cfg: limits.oracle_config of the case
-        from ..golden import GoldenController
+        from plant_sim.control.golden import GoldenController
         return GoldenController(cfg)
     if loop in ("tdc_golden", "open_loop_golden"):
-        from ..golden import GoldenController
+        from plant_sim.control.golden import GoldenController
         return GoldenController(dict(cfg, mode=loop.replace("_golden", "")))
     raise ValueError(f"unknown loop {loop!r}")
 
@@ -94,7 +95,7 @@ def make_controller(loop, cfg, variant="seed", pi_gains=None):
 def drive(params: Params, road, loop: str, cfg: dict, *, variant="seed", pi_gains=None,
           sensor_seed=SENSOR_SEED, extra_delay=0, controller=None):
     """One drive (plant_sim.sim.closed_loop with this loop's controller). `params`: the TRUE
-    plant (perturbed or not); `cfg`: the nominal controller design (plant_sim.design.
+    plant (perturbed or not); `cfg`: the nominal controller design (plant_sim.control.design.
     controller_config of the nominal set). Returns per-sample arrays: t, x (n+1, 4), F (n+1),
     accel (n), r, u (commanded), u_applied, v_sat, r_sat, p_sat, events."""
     warnings.simplefilter("ignore", SensorRangeWarning)   # clips are counted in sensor_clips
@@ -124,7 +125,7 @@ def hf_share(u, dt, f_cut=HF_BAND_HZ):
 
 def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
     """Ride, comfort, tracking, saturation and stability figures of a drive from sample k0 on.
-    Tracking is plant_sim.metrics.force_tracking (the HIL issue's definition) with the reachable
+    Tracking is plant_sim.sim.metrics.force_tracking (the HIL issue's definition) with the reachable
     band of the TRUE actuator."""
     dt = res["dt"]
     x = res["x"][k0 + 1:]
@@ -160,7 +161,7 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
 
 
 def pi_tracking_error(params, road, cfg, kp, ki, sensor_seed=SENSOR_SEED):
-    """RMS force-tracking error of the PI loop on `params` (used by plant_sim.pi_loop.tune)."""
+    """RMS force-tracking error of the PI loop on `params` (used by plant_sim.control.pi_loop.tune)."""
     res = drive(params, road, "pi", cfg, pi_gains=(kp, ki), sensor_seed=sensor_seed)
     m = run_metrics(params, res)
     return m["rms_force_error"] if not m["unstable"] else 1e6
@@ -179,7 +180,7 @@ def probe(params: Params, loop: str, cfg: dict, *, variant="seed", pi_gains=None
     / max |u| over the second quarter; unstable when growth > 4 or the valve reaches 90 % of its
     range in the last quarter (a growing oscillation that the valve limit caps); osc_persists: the
     core's monitor gave up and the ECU went passive (None for loops without one)."""
-    from ..roads import zero
+    from plant_sim.physics.roads import zero
     road = zero(duration)
     res = drive(params, road, loop, cfg, variant=variant, pi_gains=pi_gains,
                 extra_delay=extra_delay, sensor_seed=sensor_seed)

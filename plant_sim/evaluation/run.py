@@ -19,9 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import design
-from ..params import load_params
-from ..roads import from_spec, iso8608
+from plant_sim.paths import ROOT
+
+from plant_sim.control import design
+from plant_sim.physics.params import load_params
+from plant_sim.physics.roads import from_spec, iso8608
 from . import limits, loops, uncertainty as U
 
 FULL = dict(sets=("seed", "low_leak"), cases=200, sweep_s=3.0, probe_s=1.0, nominal_s=10.0,
@@ -151,7 +153,7 @@ def _map(fn, jobs, items, prog):
 
 # ------------------------------------------------------------------------------------ sections
 def pi_tuning(pset, opts, quiet):
-    from ..pi_loop import tune
+    from plant_sim.control.pi_loop import tune
     p, cfg = _ctx(pset)
     log(f"[{pset}] PI tuning on the nominal plant", quiet)
     t = tune(p, cfg, road_spec=f"iso8608:C:20:{opts['pi_road_s']:g}:11", grid=opts["pi_grid"],
@@ -429,7 +431,7 @@ def main(argv=None):
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    from .. import fxcore
+    from plant_sim.control import fxcore
     from . import variants
     robust_info = {}
     for pset in opts["sets"]:
@@ -475,7 +477,7 @@ def main(argv=None):
 def _git_state():
     """HEAD and the uncommitted files the evaluation depends on (so a report says what it ran)."""
     import subprocess
-    root = Path(__file__).resolve().parents[2]
+    root = ROOT
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
                               text=True, timeout=10).stdout.strip()

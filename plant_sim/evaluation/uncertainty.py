@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from ..params import Params
+from plant_sim.physics.params import Params
 
 BIAS_SCALE = dict(bias_susp_defl=1e-3, bias_body_vel=0.01, bias_tire_defl=1e-4,
                   bias_wheel_vel=0.01, bias_force=20.0)

@@ -3,7 +3,7 @@
 `bare`: the nominal design with the oscillation monitor switched off (max_halvings = 0): the law
 the written stability condition and the instability boundary are about.
 
-`robust`: the same design procedure (plant_sim.design, plant_sim/tuning/controller.toml) with
+`robust`: the same design procedure (plant_sim.control.design, plant_sim/control/tuning/controller.toml) with
 B_hat scaled up until the discrete stability condition covers the WHOLE uncertainty box of the
 sweep (its worst corner: leakage x0.1, flow gain x1.3, supply x1.2, bulk modulus x1.5, volume x0.5,
 where the effective one-period gain gamma/(1+phi) = (b/a) tanh(aT/2) is largest), instead of the
@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 import re
 
-from .. import design
-from ..fxcore import FXCORE_DIR
-from ..params import load_params
+from plant_sim.control import design
+from plant_sim.control.fxcore import FXCORE_DIR
+from plant_sim.physics.params import load_params
 from . import uncertainty as U
 
 BOX_CORNER = dict(leakage_factor=0.1, flow_gain_factor=1.3, supply_factor=1.2, beta_factor=1.5,
@@ -30,7 +30,7 @@ def box_gamma_eff(params):
 
 
 def _variant(pset, tag, key, value):
-    """Write build/fxcore/<set>--<tag>/controller.toml: plant_sim/tuning/controller.toml with the
+    """Write build/fxcore/<set>--<tag>/controller.toml: plant_sim/control/tuning/controller.toml with the
     one line `key = ...` replaced (only when the content changes, removing the stale header and
     library). Returns (variant name, its controller.toml path)."""
     text = design.CONTROLLER_FILE.read_text()

@@ -13,7 +13,7 @@
 #include "crc8.h"
 #include "suspension.h"
 
-/* Seed-like configuration (values of plant_sim.design for 'seed', rounded; force loop with the
+/* Seed-like configuration (values of plant_sim.control.design for 'seed', rounded; force loop with the
  * phi_hat law: phi_hat = 0, g and cT for B_hat = 1.2 * gamma_max * (2*0 + 1)/(2T)). */
 static inline ecu_config_t fw_cfg(void)
 {

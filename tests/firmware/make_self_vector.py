@@ -1,6 +1,6 @@
 """Write the self-made golden vectors tests/firmware/vectors/self_seed_{tdc,open_loop}.csv.
 
-Independent float implementation of docs/control-law.md (not plant_sim.golden), on a frozen
+Independent float implementation of docs/control-law.md (not plant_sim.control.golden), on a frozen
 configuration (self_seed.json, the design's seed config at the time of writing, with the
 integrating-actuator law phi_hat = 1 and no piston lead, piston_lead = 0, of that time), so these vectors stay valid when the design is
 retuned and keep the phi_hat = 1 end of the law covered while the design sets use phi_hat < 1. Inputs: synthetic chassis/wheel signals (sines,

@@ -2,8 +2,8 @@
 
 For every vector (tests/vectors/*.csv from the design, tests/firmware/vectors/*.csv self-made),
 read `# params=<set> mode=<tdc|open_loop>` from the first line, build the float controller config
-(plant_sim.design.controller_config, or a committed JSON config when params=@path), write its
-fixed-point header with plant_sim.cheader, compile tests/firmware/vector_check.c against it and
+(plant_sim.control.design.controller_config, or a committed JSON config when params=@path), write its
+fixed-point header with plant_sim.control.header, compile tests/firmware/vector_check.c against it and
 replay the vector. Fails when any vector exceeds the tolerance or when no vector exists.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from plant_sim.cheader import write_header  # noqa: E402
+from plant_sim.control.header import write_header  # noqa: E402
 
 WARN = ["-std=c11", "-Wall", "-Wextra", "-Wconversion", "-Wsign-conversion", "-Wshadow", "-Werror"]
 
@@ -36,16 +36,16 @@ def config_for(params: str, mode: str, vector: Path) -> dict:
         cfg = json.loads((vector.parent / params[1:]).read_text())
         cfg["mode"] = mode
         return cfg
-    from plant_sim.design import controller_config
+    from plant_sim.control.design import controller_config
     return controller_config(params, mode=mode)
 
 
 def end_to_end(runner: Path, cfg: dict, vector: Path) -> bool:
     """Frames -> ecu_receive/ecu_step -> decoded ECU_ValveCmd, against the float golden model
-    (plant_sim.golden) started at the step the supervisor turned ACTIVE (after qualification).
+    (plant_sim.control.golden) started at the step the supervisor turned ACTIVE (after qualification).
     Tolerances as the control-law check, on the bus values (N and mV integers)."""
     import numpy as np
-    from plant_sim.golden import GoldenController
+    from plant_sim.control.golden import GoldenController
     out = subprocess.run([str(runner), str(vector)], capture_output=True, text=True)
     if out.returncode != 0:
         print(f"{vector.relative_to(ROOT)}: end-to-end run failed: {out.stderr.strip()}")

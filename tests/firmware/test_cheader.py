@@ -1,10 +1,10 @@
-"""plant_sim.cheader: float design config -> fixed-point ecu_config_t (run by make test-vectors)."""
+"""plant_sim.control.header: float design config -> fixed-point ecu_config_t (run by make test-vectors)."""
 import math
 
 import pytest
 
-from plant_sim import cheader
-from plant_sim.design import controller_config
+from plant_sim.control import header as cheader
+from plant_sim.control.design import controller_config
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,7 @@ PARAMS = os.environ.get("PARAMS", "seed")
 
 
 def _vcan():
-    from plant_sim.rig import iface_up
+    from plant_sim.hil.rig import iface_up
     return iface_up(IFACE)
 
 
@@ -39,7 +39,7 @@ def vecu_path(params=None):
 
 
 def _drive(name, params=None, **kw):
-    from plant_sim import rig
+    from plant_sim.hil import rig
     params = params or PARAMS
     rig.run(params=params, road=scenarios.ROAD, vecu=vecu_path(params), name=name, analysis=False,
             progress_s=1.0, **kw)

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Seed corpus for tests/hil/fuzz_rx.c: valid lockstep sequences (frames encoded by the project
-codec, plant_sim.bus, then a RIG_Tick op) so the fuzzer starts from inputs that reach ACTIVE.
+codec, plant_sim.bus.codec, then a RIG_Tick op) so the fuzzer starts from inputs that reach ACTIVE.
 
     fuzz_seeds.py CORPUS_DIR
 """
@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from plant_sim.bus import Codec  # noqa: E402
-from plant_sim.sensors import Measurement  # noqa: E402
+from plant_sim.bus.codec import Codec  # noqa: E402
+from plant_sim.physics.sensors import Measurement  # noqa: E402
 
 
 def raw_op(msg) -> bytes:

@@ -19,7 +19,7 @@ def _nyquist_share(u):
 
 
 def test_detected_reported_and_the_ecu_stays_active(actuator_drive):
-    from plant_sim.rig import BOUND_DETUNE_MS, FLAG
+    from plant_sim.hil.rig import BOUND_DETUNE_MS, FLAG
     (r,) = actuator_drive["hil"]["faults"]
     assert r["kind"] == "actuator" and r["ok"], r
     assert r["detect_ms"] <= BOUND_DETUNE_MS
@@ -40,8 +40,8 @@ def test_the_valve_oscillated_and_is_quiet_again(actuator_drive):
 
 
 def test_trace_shows_detuned_from_then_on(actuator_drive):
-    from plant_sim import trace
-    from plant_sim.rig import FLAG
+    from plant_sim.bus.codec import trace
+    from plant_sim.hil.rig import FLAG
     tr = trace.read(ROOT / "build" / "hil" / "test-actuator" / "trace.log")
     tags = trace.sim_step_tags(tr)
     (r,) = actuator_drive["hil"]["faults"]

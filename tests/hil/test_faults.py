@@ -24,7 +24,7 @@ IDS = [f"{f['kind']}-{f.get('target', 'both')}" for f in scenarios.FAULTS]
 
 @pytest.fixture(scope="module")
 def trace_tags(fault_drive):
-    from plant_sim import trace
+    from plant_sim.bus.codec import trace
     tr = trace.read(ROOT / "build" / "hil" / "test-faults" / "trace.log")
     return tr, trace.sim_step_tags(tr)
 
@@ -45,7 +45,7 @@ def test_trace_shows_the_fault(trace_tags, i):
     win = [fr for fr, k in zip(tr.frames, tags) if ks - 1 <= k < ke - 1]
     chs = [fr for fr in win if fr.id == 0x101]
     act = [fr for fr in win if fr.id == 0x102]
-    from plant_sim.bus import crc8_j1850
+    from plant_sim.bus.codec import crc8_j1850
     kind = f["kind"]
     if kind == "drop":
         assert 0 < len(chs) < (ke - ks) and len(act) == ke - ks

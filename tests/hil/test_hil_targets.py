@@ -3,7 +3,7 @@
 
   - Force tracking: RMS of F(k+1) - clip(r(k)) <= 10 % of the clipped reference's RMS (the clip:
     what the actuator can deliver over the period from F(k) and the piston velocity,
-    plant_sim.metrics.reachable_force), on $PARAMS (seed) and on `authority`. Measured from the
+    plant_sim.sim.metrics.reachable_force), on $PARAMS (seed) and on `authority`. Measured from the
     ECU's first ACTIVE step: before it the supervisor is in INIT (20 ms qualification at 0 V,
     r = 0), the valve is not being controlled, so F(k+1) - clip(0) is the passive damper's force,
     not a tracking error of the law (the offline golden model has no INIT and controls at once).

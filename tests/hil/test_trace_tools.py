@@ -4,7 +4,7 @@ import subprocess
 import sys
 
 from conftest import ROOT
-from plant_sim import trace
+from plant_sim.bus.codec import trace
 
 
 def test_worst_case_frame_bits_match_canbusload_arithmetic():
@@ -16,8 +16,8 @@ def test_worst_case_frame_bits_match_canbusload_arithmetic():
 
 
 def _synthetic(path, n=200, drop_line=False):
-    from plant_sim.bus import Codec
-    from plant_sim.sensors import Measurement
+    from plant_sim.bus.codec import Codec
+    from plant_sim.physics.sensors import Measurement
     import numpy as np
     c = Codec()
     lines = []

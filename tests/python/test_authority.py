@@ -5,9 +5,10 @@ import warnings
 
 import pytest
 
-from plant_sim import design, sim
-from plant_sim.params import load_params
-from plant_sim.roads import from_spec
+from plant_sim.control import design
+from plant_sim.sim import closed_loop as sim
+from plant_sim.physics.params import load_params
+from plant_sim.physics.roads import from_spec
 
 
 def test_differs_from_low_leak_only_in_piston_area():

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from crccheck.crc import Crc8SaeJ1850  # independent implementation for cross-checks
 
-from plant_sim.bus import AliveCounter, BusError, Codec, crc8_j1850
-from plant_sim.sensors import Measurement
+from plant_sim.bus.codec import AliveCounter, BusError, Codec, crc8_j1850
+from plant_sim.physics.sensors import Measurement
 
 
 @pytest.fixture(scope="module")

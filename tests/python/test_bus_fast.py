@@ -1,4 +1,4 @@
-"""The codec's fast path (plant_sim.bus._Packer) against cantools itself, for every message of
+"""The codec's fast path (plant_sim.bus.codec._Packer) against cantools itself, for every message of
 dbc/suspension.dbc and of a synthetic DBC with the layouts that one lacks (Motorola byte order,
 offsets, odd bit lengths, value tables): for random, grid, rounding-tie, edge and out-of-range
 signal values the fast path gives byte-identical frames to cantools' strict encode or declines
@@ -10,8 +10,8 @@ import cantools
 import numpy as np
 import pytest
 
-from plant_sim.bus import Codec, _Packer, crc8_j1850
-from plant_sim.sensors import DBC_PATH
+from plant_sim.bus.codec import Codec, _Packer, crc8_j1850
+from plant_sim.physics.sensors import DBC_PATH
 
 SYNTH_DBC = '''VERSION ""
 BS_:

@@ -1,4 +1,4 @@
-"""LQR design and TDC stability condition (plant_sim.design)."""
+"""LQR design and TDC stability condition (plant_sim.control.design)."""
 import json
 import subprocess
 import sys
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from plant_sim import design
-from plant_sim.golden import error_recursion_roots, jury_stable
+from plant_sim.control import design
+from plant_sim.control.golden import error_recursion_roots, jury_stable
 
 from lawcfg import BARE_LAW
 
@@ -47,7 +47,8 @@ def test_lqr_matches_independent_riccati(pset):
 
 
 def test_local_models_match_plant_modules():
-    from plant_sim import actuator, quarter_car
+    from plant_sim.physics import actuator
+    from plant_sim.physics import quarter_car
     p = design.load("seed")
     A, B, L = quarter_car.linear_model(p.vehicle)
     A2, B2, L2 = design.linear_model(p.vehicle)
@@ -109,7 +110,7 @@ def test_phi_hat_one_is_the_previous_law():
 
 def _simulate_regulation(kappa, phi, ke, phi_hat, n=400):
     """Fast-actuator plant F(k+1) = phi F + gamma u, TDC golden model regulating to 0 from F0."""
-    from plant_sim.golden import GoldenController
+    from plant_sim.control.golden import GoldenController
     gamma, T = 100.0, 1e-3
     cfg = dict(K=[0, 0, 0, 0], force_limit_N=1e6, v_max_V=1e9, T_s=T, tau_m_s=T, tau_e_s=T / ke,
                tdc_gain_V_per_N=kappa / gamma, piston_comp_N_per_mps=0.0,
@@ -201,7 +202,7 @@ def test_check_config_rejects_bad_time_constants():
 
 
 def test_config_keys_and_cli_json():
-    out = subprocess.run([sys.executable, "-m", "plant_sim.design", "--params", "seed", "--json"],
+    out = subprocess.run([sys.executable, "-m", "plant_sim.control.design", "--params", "seed", "--json"],
                          cwd=ROOT, capture_output=True, text=True, check=True).stdout
     d = json.loads(out)
     for k in design.CONFIG_KEYS + ("rho",):

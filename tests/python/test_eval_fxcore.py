@@ -1,15 +1,15 @@
-"""The real fixed-point core through ctypes (plant_sim.fxcore), driven by plant_sim.bus frames."""
+"""The real fixed-point core through ctypes (plant_sim.control.fxcore), driven by plant_sim.bus.codec frames."""
 import numpy as np
 import pytest
 
-from plant_sim import design
-from plant_sim.bus import Codec
-from plant_sim.fxcore import FxCore
-from plant_sim.golden import GoldenController, nyquist_share
-from plant_sim.params import load_params
-from plant_sim.plant import Plant
-from plant_sim.roads import iso8608
-from plant_sim.sensors import Sensors
+from plant_sim.control import design
+from plant_sim.bus.codec import Codec
+from plant_sim.control.fxcore import FxCore
+from plant_sim.control.golden import GoldenController, nyquist_share
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
+from plant_sim.physics.roads import iso8608
+from plant_sim.physics.sensors import Sensors
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +96,7 @@ def test_core_and_golden_model_detune_alike(seed):
 def test_a_corrupted_frame_is_rejected_by_the_core():
     core = FxCore("seed", "tdc")
     codec = Codec()
-    from plant_sim.sensors import Measurement
+    from plant_sim.physics.sensors import Measurement
     m = Measurement(x=np.zeros(4), force=0.0)
     chs, act = codec.encode_sensors(m, 1)
     assert core.receive(chs, 0) == 0                          # ECU_RX_ACCEPTED
@@ -113,10 +113,10 @@ def test_two_sets_load_side_by_side():
 
 
 def test_fault_flag_bits_match_ecu_h():
-    """plant_sim.ecu_flags.FLAG is firmware/core/ecu.h's ECU_FAULT_* table."""
+    """plant_sim.bus.flags.FLAG is firmware/core/ecu.h's ECU_FAULT_* table."""
     import re
     from pathlib import Path
-    from plant_sim.ecu_flags import FLAG
+    from plant_sim.bus.flags import FLAG
     text = (Path(__file__).resolve().parents[2] / "firmware" / "core" / "ecu.h").read_text()
     want = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"#define ECU_FAULT_(\w+)\s+\((0x[0-9A-Fa-f]+)U\)", text)}
     assert want and FLAG == want

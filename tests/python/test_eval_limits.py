@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from plant_sim.evaluation import limits
-from plant_sim.params import load_params
+from plant_sim.physics.params import load_params
 
 T = 1e-3
 
@@ -51,7 +51,7 @@ def test_delay_floor_of_a_sine_reference():
 def test_oracle_matches_b_hat_to_the_true_plant():
     """kappa = gamma g is the nominal design's on every plant; the piston term in volts (g cT)
     does not move; on the nominal plant the oracle is the design itself."""
-    from plant_sim import design
+    from plant_sim.control import design
     from plant_sim.evaluation import uncertainty as U
     p = load_params("seed")
     cfg = design.controller_config(p)

@@ -1,12 +1,12 @@
-"""PI force loop (plant_sim.pi_loop): margins arithmetic, anti-windup, alignment of the error."""
+"""PI force loop (plant_sim.control.pi_loop): margins arithmetic, anti-windup, alignment of the error."""
 import math
 
 import numpy as np
 import pytest
 
-from plant_sim import design
-from plant_sim.params import load_params
-from plant_sim.pi_loop import PIForceLoop, closed_loop_poles, loop_margins, margins_ok
+from plant_sim.control import design
+from plant_sim.physics.params import load_params
+from plant_sim.control.pi_loop import PIForceLoop, closed_loop_poles, loop_margins, margins_ok
 
 T = 1e-3
 

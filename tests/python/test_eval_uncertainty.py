@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from plant_sim.evaluation import uncertainty as U
-from plant_sim.params import load_params
+from plant_sim.physics.params import load_params
 
 
 def test_cases_are_reproducible_and_inside_the_box():

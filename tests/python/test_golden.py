@@ -1,9 +1,9 @@
-"""Float golden model of docs/control-law.md (plant_sim.golden)."""
+"""Float golden model of docs/control-law.md (plant_sim.control.golden)."""
 import numpy as np
 import pytest
 
-from plant_sim import design
-from plant_sim.golden import GoldenController, error_recursion_roots, nyquist_share
+from plant_sim.control import design
+from plant_sim.control.golden import GoldenController, error_recursion_roots, nyquist_share
 
 from lawcfg import BARE_LAW
 

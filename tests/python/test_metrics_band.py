@@ -1,4 +1,4 @@
-"""Reachable band of the force-tracking metric (plant_sim.metrics.reachable_force): sub-steps from
+"""Reachable band of the force-tracking metric (plant_sim.sim.metrics.reachable_force): sub-steps from
 the pressure pole, and the band against the plant itself in a closed loop."""
 import dataclasses
 import math
@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from plant_sim import design, metrics, sim
-from plant_sim.params import load_params
-from plant_sim.plant import Plant, reference_rhs
-from plant_sim.roads import from_spec
+from plant_sim.control import design
+from plant_sim.sim import metrics
+from plant_sim.sim import closed_loop as sim
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant, reference_rhs
+from plant_sim.physics.roads import from_spec
 
 
 def _open_valve_period(params, F0, v):

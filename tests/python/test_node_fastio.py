@@ -1,14 +1,14 @@
-"""The HIL node's hot path (plant_sim.node: frames on python-can's socket, codec frames without
+"""The HIL node's hot path (plant_sim.hil.node: frames on python-can's socket, codec frames without
 can.Message, block-drawn sensor noise) gives exactly what the python-can / per-sample paths give."""
 import numpy as np
 import can
 from can.interfaces.socketcan.socketcan import build_can_frame
 
-from plant_sim import node as nodemod
-from plant_sim.bus import Codec
-from plant_sim.params import load_params
-from plant_sim.plant import Plant
-from plant_sim.sensors import Measurement, Sensors
+from plant_sim.hil import node as nodemod
+from plant_sim.bus.codec import Codec
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
+from plant_sim.physics.sensors import Measurement, Sensors
 
 
 def test_sensor_frames_equal_encode_sensors():

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim.params import PARAMS_DIR, ParamsError, load_params
+from plant_sim.physics.params import PARAMS_DIR, ParamsError, load_params
 
 SEED_TEXT = (PARAMS_DIR / "seed.toml").read_text()
 

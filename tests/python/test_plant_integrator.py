@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from plant_sim import roads
-from plant_sim.params import load_params
-from plant_sim.plant import Plant, reference_rhs
+from plant_sim.physics import roads
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant, reference_rhs
 
 DT = 1e-3
 N = 300  # 0.3 s per case: the reference costs ~1 ms of CPU per step

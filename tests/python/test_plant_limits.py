@@ -3,9 +3,9 @@ lift-off (the tyre cannot pull)."""
 import numpy as np
 import pytest
 
-from plant_sim import roads
-from plant_sim.params import load_params
-from plant_sim.plant import Plant
+from plant_sim.physics import roads
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
 
 DT = 1e-3
 

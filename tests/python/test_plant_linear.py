@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from plant_sim.actuator import linearised
-from plant_sim.params import load_params
-from plant_sim.plant import Plant
-from plant_sim.quarter_car import linear_model
+from plant_sim.physics.actuator import linearised
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
+from plant_sim.physics.quarter_car import linear_model
 
 DT = 1e-3
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from plant_sim import roads
-from plant_sim.params import load_params
-from plant_sim.plant import Plant
-from plant_sim.quarter_car import linear_model, static_tyre_load
+from plant_sim.physics import roads
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
+from plant_sim.physics.quarter_car import linear_model, static_tyre_load
 
 DT = 1e-3
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from plant_sim import roads
+from plant_sim.physics import roads
 
 DT = 1e-3
 

@@ -6,9 +6,9 @@ import cantools
 import numpy as np
 import pytest
 
-from plant_sim.params import load_params
-from plant_sim.plant import Plant
-from plant_sim.sensors import CHANNELS, DBC_PATH, SensorRangeWarning, Sensors
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
+from plant_sim.physics.sensors import CHANNELS, DBC_PATH, SensorRangeWarning, Sensors
 
 DB = cantools.database.load_file(str(DBC_PATH))
 SCALES = [DB.get_message_by_name(m).get_signal_by_name(s).scale for _, m, s in CHANNELS]

@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plant_sim import design, metrics, sim
-from plant_sim.params import load_params
-from plant_sim.plant import Plant
+from plant_sim.control import design
+from plant_sim.sim import metrics
+from plant_sim.sim import closed_loop as sim
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
 
 ROOT = Path(__file__).resolve().parents[2]
 KEYS = ("rms_sprung_accel", "rms_susp_travel", "rms_tire_deflection", "rms_force_error",
@@ -38,7 +40,7 @@ def test_lqr_target_on_iso_road():
     """Ideal-force LQR with the default weights: >= 15 % less RMS sprung acceleration than passive
     with <= 15 % more RMS tyre deflection, ISO 8608 class C, 20 m/s, 10 s (the make-sim drive)."""
     params = load_params("seed")
-    from plant_sim.roads import from_spec
+    from plant_sim.physics.roads import from_spec
     road = from_spec(sim.DEFAULT_ROAD)
     cfg = design.controller_config(params)
     with warnings.catch_warnings():

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim import vectors
+from plant_sim.control import vectors
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_committed_vectors_are_up_to_date():
     bad = vectors.check(ROOT / "tests" / "vectors")
     assert not bad, ("golden vectors are stale (design or golden model changed); regenerate with "
-                     "`.venv/bin/python -m plant_sim.vectors --out tests/vectors`: "
+                     "`.venv/bin/python -m plant_sim.control.vectors --out tests/vectors`: "
                      + "; ".join(f"{k} line {v[0]}: file {v[1]} now {v[2]}" for k, v in bad.items()))
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable
 
-PARAMS_DIR = Path(__file__).resolve().parent / "params"
+from plant_sim.paths import PARAMS_DIR
 
 
 class ParamsError(ValueError):

@@ -1,7 +1,7 @@
 """HIL plant node: the quarter-car plant on a SocketCAN bus (python-can), lockstep or real time.
 
 Per sample k (t = k ms):
-  1. sensors measure the plant state -> PLANT_Chassis + PLANT_Actuator (plant_sim.bus codec), with
+  1. sensors measure the plant state -> PLANT_Chassis + PLANT_Actuator (plant_sim.bus.codec codec), with
      the fault schedule applied to the encoded frames (drop, burst loss, bad CRC, frozen counter,
      out-of-range signal, sensor-fault bit);
   2. lockstep: RIG_Tick(k) follows; the node waits for the ECU's ECU_ValveCmd (wall-clock timeout);
@@ -24,7 +24,7 @@ falls back to `bus.send(msg, timeout=0.01)` (which waits for room) and anything 
 plain classic data frame on receive is turned into a can.Message as python-can would.
 `fast_io=False` uses bus.send/bus.recv throughout (same frames, same counters).
 
-CLI: python -m plant_sim.node --iface vcan0 --params seed --road iso8608:C:20:10:1 [--realtime]
+CLI: python -m plant_sim.hil.node --iface vcan0 --params seed --road iso8608:C:20:10:1 [--realtime]
 """
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+from plant_sim.paths import ROOT
 DBC = ROOT / "dbc" / "suspension.dbc"
 
 ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = 0x080, 0x101, 0x102, 0x300, 0x7F0
@@ -138,10 +138,10 @@ def parse_faults(spec) -> list[Fault]:
 
 
 class _CodecAdapter:
-    """Thin adapter over plant_sim.bus.Codec (the shared codec): the node calls only these."""
+    """Thin adapter over plant_sim.bus.codec.Codec (the shared codec): the node calls only these."""
 
     def __init__(self, dbc_path=DBC):
-        from plant_sim import bus
+        from plant_sim.bus.codec import codec as bus
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
 
@@ -174,9 +174,9 @@ class PlantNode:
                  silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0,
                  fast_io: bool = True):
         import can
-        from plant_sim.params import load_params
-        from plant_sim.plant import Plant
-        from plant_sim.sensors import Sensors
+        from plant_sim.physics.params import load_params
+        from plant_sim.physics.plant import Plant
+        from plant_sim.physics.sensors import Sensors
         self.can = can
         self.params = load_params(params) if isinstance(params, (str, Path)) else params
         self.road = road
@@ -289,7 +289,7 @@ class PlantNode:
 
     def _swap_plant(self, params, label: str, t: float) -> None:
         """Replace the plant's actuator mid-run; suspension state and load pressure carry over."""
-        from plant_sim.plant import Plant
+        from plant_sim.physics.plant import Plant
         old = self.plant
         new = Plant(params, dt=1e-3, actuator=self._actuator_kind)
         new.reset(old.x, old.p_load)
@@ -615,7 +615,7 @@ def _num(v):
 
 
 def main(argv=None):
-    from plant_sim import roads
+    from plant_sim.physics import roads
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--iface", default="vcan0")
     ap.add_argument("--params", default="seed")

@@ -37,9 +37,9 @@ from typing import Literal
 import numpy as np
 from scipy.linalg import expm
 
-from .actuator import valve_coefficient
-from .params import Params
-from .quarter_car import static_tyre_load
+from plant_sim.physics.actuator import valve_coefficient
+from plant_sim.physics.params import Params
+from plant_sim.physics.quarter_car import static_tyre_load
 
 # Numerical settings (not physics, so not in the parameter files).
 EVENT_SUBSTEPS = 10  # sub-steps of a step that meets an event: 100 us event timing at dt = 1 ms

@@ -77,7 +77,7 @@ def _p_relief(act) -> float:
 def reachable_force(act, F, vrel, T=1e-3, substeps=None, vrel_end=None):
     """(F_lo, F_hi) arrays: force after one period T with the valve at -v_max / +v_max, from force
     F and piston velocity vrel (held, or moving linearly to vrel_end), on the nonlinear actuator of
-    plant_sim.actuator (q = kv xv sqrt(Ps - sgn(xv) Pl), dPl/dt = 4beta/V (q - L Pl - Ap kas vrel),
+    plant_sim.physics.actuator (q = kv xv sqrt(Ps - sgn(xv) Pl), dPl/dt = 4beta/V (q - L Pl - Ap kas vrel),
     |Pl| <= p_relief). RK4 with `substeps` sub-steps (default band_substeps(act, T): a h <= 1 at
     the fastest pressure pole, never fewer than 8); vectorised over F and vrel."""
     Ap, Ps, P0 = float(_get(act, "Ap")), float(_get(act, "Ps")), float(_get(act, "P0"))

@@ -1,4 +1,4 @@
-"""candump -L traces of the HIL rig: parse, decode (plant_sim.bus codec), bus load, latency.
+"""candump -L traces of the HIL rig: parse, decode (plant_sim.bus.codec), bus load, latency.
 
 A line of `candump -L` is `(1700000000.123456) vcan0 101#0011223344556677`. Lines that are not
 frames (e.g. `DROPCOUNT: ...` printed by `candump -d` when the kernel dropped frames for candump's
@@ -182,7 +182,7 @@ def cmd_period_stats(trace: Trace) -> dict:
 def decode_rows(trace: Trace, codec=None, limit: int | None = None):
     """(t, id, name, signals-dict or error string) per frame, decoded with the project codec."""
     if codec is None:
-        from plant_sim.bus import Codec
+        from plant_sim.bus.codec import Codec
         codec = Codec()
     import can
     t0 = trace.frames[0].t if trace.frames else 0.0

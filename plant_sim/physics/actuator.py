@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from .params import Actuator
+from plant_sim.physics.params import Actuator
 
 
 def valve_coefficient(act: Actuator) -> float:

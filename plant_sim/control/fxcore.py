@@ -7,13 +7,13 @@ force-loop mode). Everything else goes through the public API of firmware/core/e
 a port uses it:
 
     for each sensor sample k (t = k ms):
-        frames = Codec.encode_sensors(measurement, counter=k)        # plant_sim/bus.py, from the DBC
+        frames = Codec.encode_sensors(measurement, counter=k)        # plant_sim/bus/codec.py, from the DBC
         ecu_receive(frame) for both frames, at now_us = k*1000
         n = ecu_step(now_us, tx, 2)                                    # ECU_ValveCmd (+ ECU_Status)
         u = CMD_Voltage decoded (CRC checked) from the ECU_ValveCmd frame = what the valve gets
 
     core = FxCore("seed", mode="tdc")     # or mode="open_loop" (the paper's "TDC OFF")
-    r, u = core.step(meas)                # meas: plant_sim.sensors.Measurement
+    r, u = core.step(meas)                # meas: plant_sim.physics.sensors.Measurement
 
 The supervisor is the real one: the first `qual_us` (20 ms) after reset the core is in INIT and
 commands 0 V, then ACTIVE. `r` is the LQR force reference at the core's full resolution
@@ -29,9 +29,9 @@ from pathlib import Path
 
 import can
 
-from .bus import Codec
+from plant_sim.bus.codec import Codec
 
-ROOT = Path(__file__).resolve().parents[1]
+from plant_sim.paths import ROOT
 FXCORE_DIR = ROOT / "build" / "fxcore"
 MODES = {"tdc": 0, "open_loop": 1}
 STATES = ("INIT", "ACTIVE", "DEGRADED", "FAILSAFE")
@@ -99,7 +99,7 @@ def load(variant: str = "seed") -> ctypes.CDLL:
     lib.ecu_fault_flags.restype = ctypes.c_uint16
     lib.ecu_fault_flags.argtypes = [ctypes.c_void_p]
     if lib.fxcore_sizeof_frame() != ctypes.sizeof(Frame):
-        raise FxCoreError("ecu_frame_t layout differs from plant_sim.fxcore.Frame")
+        raise FxCoreError("ecu_frame_t layout differs from plant_sim.control.fxcore.Frame")
     _libs[variant] = lib
     return lib
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import Vehicle
+from plant_sim.physics.params import Vehicle
 
 
 def linear_model(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,6 +1,6 @@
 """HIL rig runner: vcan bus, candump trace, virtual ECU (C), plant node, scenario, report.
 
-    python -m plant_sim.rig [--params seed] [--road iso8608:C:20:10:1] [--duration S]
+    python -m plant_sim.hil.rig [--params seed] [--road iso8608:C:20:10:1] [--duration S]
                             [--faults SPEC] [--realtime] [--mode tdc|open_loop] [--name NAME]
 
 (`make hil` runs this through scripts/vm_run.sh, which boots a microVM when the host kernel has
@@ -13,7 +13,7 @@ no vcan.) A run directory build/hil/<run>/ gets:
   ecu.log / ecu*.json / node.json / plant.npz   raw logs of each participant
 and build/hil/latest points at it.
 
-Fault kinds (see plant_sim.node.Fault): drop, burst, crc, freeze, range, sensor, dlc (applied by
+Fault kinds (see plant_sim.hil.node.Fault): drop, burst, crc, freeze, range, sensor, dlc (applied by
 the plant node to its frames), babble (a foreign-ID flood from cangen), kill_ecu (SIGKILL of the
 ECU at start, restart at end). SPEC: 'burst:2.0:2.05:both,sensor:4:4.1:chassis' or JSON.
 """
@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .ecu_flags import FLAG
+from plant_sim.bus.flags import FLAG
 
-ROOT = Path(__file__).resolve().parent.parent
+from plant_sim.paths import ROOT
 BUILD = ROOT / "build"
 HIL_OUT = BUILD / "hil"
 
@@ -209,9 +209,10 @@ def _wait_socket(pid, timeout=10.0):
 def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, realtime=False,
         mode="tdc", iface="vcan0", vecu=None, name=None, sensor_seed=None, plots=True,
         offline=True, ecu_timeout=2.0, out_root=HIL_OUT, progress_s=1.0, analysis=True) -> dict:
-    from plant_sim import roads, sim
-    from plant_sim.node import PlantNode, parse_faults
-    from plant_sim.params import load_params
+    from plant_sim.physics import roads
+    from plant_sim.sim import closed_loop as sim
+    from plant_sim.hil.node import PlantNode, parse_faults
+    from plant_sim.physics.params import load_params
 
     t_run0 = time.perf_counter()
     ensure_iface(iface)
@@ -339,7 +340,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
                                               indent=2, default=float))
     _link_latest(out, out_root)
     if not analysis:
-        log(f"bus run done in {wall:.1f} s (of it {drain_s:.1f} s waiting for candump to take its backlog); raw results in {out} (analysis: python -m plant_sim.rig --analyse {out})")
+        log(f"bus run done in {wall:.1f} s (of it {drain_s:.1f} s waiting for candump to take its backlog); raw results in {out} (analysis: python -m plant_sim.hil.rig --analyse {out})")
         return {"out": str(out)}
     return analyse_dir(out, plots=plots, offline=offline)
 
@@ -356,9 +357,9 @@ def _link_latest(out, out_root):
 
 def analyse_dir(out, plots=True, offline=True) -> dict:
     """Metrics, consistency, fault report and plots of a finished bus run (no bus needed)."""
-    from plant_sim.node import parse_faults
-    from plant_sim.params import load_params
-    from plant_sim import roads
+    from plant_sim.hil.node import parse_faults
+    from plant_sim.physics.params import load_params
+    from plant_sim.physics import roads
     out = Path(out).resolve()
     nj = json.loads((out / "node.json").read_text())
     sc = nj["scenario"]
@@ -422,7 +423,7 @@ def ecu_stats(out: Path) -> list:
 def consistency(tr, counters, ecus, killed=False) -> dict:
     """No frame may be lost without the trace recording it: the trace's per-ID counts must equal
     what the senders sent and the receivers got, and no socket (candump, ECU) dropped frames."""
-    from plant_sim.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
+    from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
     cnt = tr.count()
     c = counters
     ecu_tx = sum(e.get("tx_frames", 0) for e in ecus)
@@ -465,7 +466,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
     zero_v_ms  first ECU_ValveCmd at/after the start from which CMD_Voltage stays 0 for 5 steps
                (kill_ecu: the plant's applied voltage, the ECU being dead)
     recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end)."""
-    from plant_sim.trace import ID_CMD, ID_STATUS, sim_step_tags
+    from plant_sim.bus.trace import ID_CMD, ID_STATUS, sim_step_tags
     tags = sim_step_tags(tr)
     st_k, st_state, st_flags = [], [], []
     cmd_k, cmd_v = [], []
@@ -534,8 +535,9 @@ def fault_report(tr, faults, rec, node_events) -> list:
 
 
 def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> dict:
-    from plant_sim import design, sim
-    from plant_sim import trace as trace_mod
+    from plant_sim.control import design
+    from plant_sim.sim import closed_loop as sim
+    from plant_sim.bus.codec import trace as trace_mod
     cfg = design.controller_config(p, mode=mode)
     hres = hil_result(p, rec, float(cfg["force_limit_N"]))
     runs = {"hil": sim.run_metrics(p, hres)}
@@ -589,7 +591,7 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
         )
         # Force tracking from the ECU's first ACTIVE step on (before it, the ECU is in INIT for its
         # 20 ms qualification at 0 V with r = 0, while the offline golden model controls at once).
-        from plant_sim import metrics as mt
+        from plant_sim.sim import metrics as mt
         nz = np.nonzero(rec["r"])[0]
         k0 = int(nz[0]) if nz.size else 0
         comparison["first_active_step"] = k0
@@ -624,7 +626,7 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
     """Offline closed loop of `make sim` (plant_sim.sim.closed_loop, same road, same sensor seed)
     for `mode` and passive. Cached in build/hil/offline-cache, so `make test-hil` computes it on
     the host (native speed) before the microVM starts, and the guest only reads it."""
-    from plant_sim import sim
+    from plant_sim.sim import closed_loop as sim
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
     import hashlib
     h = hashlib.sha1(json.dumps({k: cfg[k] for k in sorted(cfg) if k != "design"}, sort_keys=True,
@@ -653,7 +655,7 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
 
 
 def _cut_road(rd, n):
-    from plant_sim.roads import Road
+    from plant_sim.physics.roads import Road
     kw = dict(t=rd.t[:n], zr=rd.zr[:n], zr_dot=rd.zr_dot[:n])
     try:
         return Road(**kw, spec=getattr(rd, "spec", "cut"))
@@ -662,9 +664,9 @@ def _cut_road(rd, n):
 
 
 def make_plots(out, p, rec, report):
-    from .plots import pyplot, save_figure
+    from plant_sim.sim.plots import pyplot, save_figure
     plt = pyplot()
-    from plant_sim import metrics
+    from plant_sim.sim import metrics
     n = len(rec["r"])
     t = np.arange(n) * 1e-3
     off = np.load(out / "offline.npz") if (out / "offline.npz").exists() else None
@@ -696,7 +698,7 @@ def make_plots(out, p, rec, report):
     # zoom on force tracking
     fig, ax = plt.subplots(figsize=(10, 4))
     sel = (t >= 2.0) & (t < 2.3)
-    # The reference the tracking metric compares with (plant_sim.metrics), from the true state.
+    # The reference the tracking metric compares with (plant_sim.sim.metrics), from the true state.
     rc = metrics.clipped_reference(p.actuator, rec["r"][:n], rec["F"], rec["x"][:, 1] - rec["x"][:, 3])
     ax.plot(t[sel] + 1e-3, rec["r"][sel], "C0", label="r(k), drawn at k+1")
     ax.plot(t[sel] + 1e-3, rec["F"][1:][sel], "C3", lw=2.5, alpha=0.6, label="F(k+1)")
@@ -749,7 +751,7 @@ def print_summary(out, rep):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.rig", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.hil.rig", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
     ap.add_argument("--road", default="iso8608:C:20:10:1")
@@ -769,8 +771,9 @@ def main(argv=None):
                     help="only compute (and cache) the offline reference of this scenario")
     a = ap.parse_args(argv)
     if a.offline_only:
-        from plant_sim import design, roads
-        from plant_sim.params import load_params
+        from plant_sim.control import design
+        from plant_sim.physics import roads
+        from plant_sim.physics.params import load_params
         p = load_params(a.params)
         rd = roads.from_spec(a.road)
         n = len(rd) if a.duration is None else min(len(rd), int(round(a.duration * 1000)))

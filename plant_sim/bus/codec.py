@@ -24,7 +24,7 @@ from typing import Any
 import can
 import cantools
 
-from .sensors import DBC_PATH, Measurement
+from plant_sim.physics.sensors import DBC_PATH, Measurement
 
 CRC8_POLY = 0x1D
 CRC8_INIT = 0xFF

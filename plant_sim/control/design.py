@@ -6,11 +6,11 @@
 with `scipy.linalg.solve_continuous_are(A, B, Q, R, s=M)`, K = r^-1 (B'P + M'), fa* = -K x.
 
 `controller_config(params)` returns the float, SI configuration shared by the golden model
-(`plant_sim.golden`) and the fixed-point header (`plant_sim.cheader.write_header`); its keys are a
+(`plant_sim.control.golden`) and the fixed-point header (`plant_sim.control.header.write_header`); its keys are a
 contract with the firmware (docs/control-law.md). It refuses (DesignError) a configuration that
 violates the discrete stability condition of docs/control-law.md.
 
-CLI:  python -m plant_sim.design --params seed --json [--header PATH] [--explain]
+CLI:  python -m plant_sim.control.design --params seed --json [--header PATH] [--explain]
 """
 from __future__ import annotations
 
@@ -25,8 +25,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.linalg as sla
 
-PARAMS_DIR = Path(__file__).resolve().parent / "params"
-TUNING_DIR = Path(__file__).resolve().parent / "tuning"   # not parameter sets: kept apart from params/
+from plant_sim.paths import PARAMS_DIR, TUNING_DIR
 WEIGHTS_FILE = TUNING_DIR / "lqr_weights.toml"
 CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 
@@ -50,14 +49,14 @@ class DesignError(ValueError):
 
 
 # --------------------------------------------------------------------------------------------
-# parameters (the plant engineer's plant_sim.params; a plain TOML reader until it exists)
+# parameters (the plant engineer's plant_sim.physics.params; a plain TOML reader until it exists)
 # --------------------------------------------------------------------------------------------
 def load(params):
     """Accept a Params object, a set name or a TOML path."""
     if not isinstance(params, (str, Path)):
         return params
     try:
-        from plant_sim.params import load_params  # type: ignore
+        from plant_sim.physics.params import load_params  # type: ignore
     except ImportError:  # pragma: no cover - only before params.py exists
         load_params = None
     if load_params is not None:
@@ -149,7 +148,7 @@ def lqr_for(params, weights_path=WEIGHTS_FILE):
 
 def _abl(vehicle):
     try:
-        from plant_sim.quarter_car import linear_model as lm  # type: ignore
+        from plant_sim.physics.quarter_car import linear_model as lm  # type: ignore
     except ImportError:  # pragma: no cover
         lm = linear_model
     A, B, L = (np.asarray(m, float) for m in lm(vehicle))
@@ -346,9 +345,9 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
 # --------------------------------------------------------------------------------------------
 def write_header(cfg, path):
     try:
-        from plant_sim.cheader import write_header as wh  # type: ignore
+        from plant_sim.control.header import write_header as wh  # type: ignore
     except ImportError as e:
-        raise DesignError("--header needs plant_sim/cheader.py (write_header(config, path), owned by "
+        raise DesignError("--header needs plant_sim/control/header.py (write_header(config, path), owned by "
                           f"the firmware core); it is not available yet: {e}") from None
     wh(cfg, path)
 
@@ -379,13 +378,13 @@ def explain(p, cfg):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.design", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.design", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed", help="parameter set name or TOML path")
     ap.add_argument("--weights", default=str(WEIGHTS_FILE))
     ap.add_argument("--controller", default=str(CONTROLLER_FILE))
     ap.add_argument("--mode", choices=MODES)
     ap.add_argument("--json", action="store_true", help="print K, rho and the controller config")
-    ap.add_argument("--header", metavar="PATH", help="write the fixed-point header (plant_sim.cheader)")
+    ap.add_argument("--header", metavar="PATH", help="write the fixed-point header (plant_sim.control.header)")
     ap.add_argument("--explain", action="store_true", help="print the design numbers")
     a = ap.parse_args(argv)
     try:

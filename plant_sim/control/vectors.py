@@ -1,8 +1,8 @@
 """Golden vectors for the firmware core (docs/control-law.md, "Golden vectors").
 
-    python -m plant_sim.vectors --out tests/vectors [--params seed low_leak] [--check]
+    python -m plant_sim.control.vectors --out tests/vectors [--params seed low_leak] [--check]
 
-Each vector is a closed-loop run of the float golden model (plant_sim.golden) on the nonlinear
+Each vector is a closed-loop run of the float golden model (plant_sim.control.golden) on the nonlinear
 plant with the bus-quantised sensor measurements as inputs. The CSV holds exactly the decimal
 values the firmware parses (x1 %.5f, x2 %.4f, x3 %.6f, x4 %.4f m, m/s; F %.0f N: the DBC scales,
 so every value is an integer number of CAN counts), and the golden model was fed those very
@@ -36,11 +36,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import design, roads
-from .params import load_params
-from .sim import SENSOR_SEED, closed_loop
+from plant_sim.control import design
+from plant_sim.physics import roads
+from plant_sim.physics.params import load_params
+from plant_sim.sim.closed_loop import SENSOR_SEED, closed_loop
 
-ROOT = Path(__file__).resolve().parents[1]
+from plant_sim.paths import ROOT
 DEFAULT_OUT = ROOT / "tests" / "vectors"
 SETS = ("seed", "low_leak")
 MODES = ("tdc", "open_loop")
@@ -95,7 +96,7 @@ def write_vector(path, pset, mode, scenario):
     with open(path, "w", newline="\n") as fh:
         fh.write(f"# params={pset} mode={mode} scenario={scenario} road={road.spec}"
                  f" x0={'0' if x0 is None else ':'.join(f'{v:g}' for v in x0)}"
-                 f" sensor_seed={SENSOR_SEED} generator=plant_sim.vectors\n")
+                 f" sensor_seed={SENSOR_SEED} generator=plant_sim.control.vectors\n")
         fh.write("k,x1,x2,x3,x4,F,r,u\n")
         for row in vector_rows(res):
             fh.write(row + "\n")
@@ -143,7 +144,7 @@ def replay(path):
     """Re-run the golden model on a vector's inputs with the current design; return the first
     mismatching line (1-based line number, expected, got) or None when r, u equal the file's to
     its printed precision (PRINT_RTOL)."""
-    from .golden import GoldenController
+    from plant_sim.control.golden import GoldenController
     lines = Path(path).read_text().splitlines()
     m = re.match(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)", lines[0])
     if not m or lines[1] != "k,x1,x2,x3,x4,F,r,u":
@@ -171,7 +172,7 @@ def check(out=DEFAULT_OUT):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.vectors", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.vectors", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(DEFAULT_OUT))
     ap.add_argument("--params", nargs="+", default=list(SETS))
     ap.add_argument("--check", action="store_true",
@@ -182,7 +183,7 @@ def main(argv=None):
     if a.check or a.check_full:
         bad = check(a.out) if a.check else check_full(a.out, sets=a.params)
         if bad:
-            print("vectors: stale (regenerate with `python -m plant_sim.vectors`): "
+            print("vectors: stale (regenerate with `python -m plant_sim.control.vectors`): "
                   + ", ".join(f"{k} {v}" if isinstance(bad, dict) else k for k, v in
                               (bad.items() if isinstance(bad, dict) else ((b, None) for b in bad))))
             return 1

@@ -1,7 +1,7 @@
 """PI force loop with feed-forward: the usual industrial alternative to the TDC force loop.
 
 Same LQR reference as the firmware (r(k) = sat(-K x(k), +/-F_lim), K and F_lim from
-plant_sim.design.controller_config), same measured inputs, same valve range; float, 1 kHz:
+plant_sim.control.design.controller_config), same measured inputs, same valve range; float, 1 kHz:
 
     u_ff(k) = (a_hat/b_hat) r(k) + (c_hat/b_hat) vp(k)          static inverse, the open loop's, with
     vp(k)   = vrel(k) + lead (vrel(k) - vrel(k-1))               the TDC's piston-velocity lead
@@ -19,8 +19,8 @@ one-period input gain, N/V) over a grid, each candidate is kept only if the line
 loop L(z) = gamma_hat (Kp + Ki T z/(z-1)) / (z - phi_hat) has gain margin >= 6 dB and phase
 margin >= 45 deg (the usual industrial margins), the survivors are driven on the nominal plant
 (ISO 8608 class C, 20 m/s, sensors as configured) and the one with the smallest RMS
-force-tracking error (plant_sim.metrics, the HIL definition) wins; a Nelder-Mead refinement from
-there keeps the margin constraints. `python -m plant_sim.pi_loop --params seed` prints the result.
+force-tracking error (plant_sim.sim.metrics, the HIL definition) wins; a Nelder-Mead refinement from
+there keeps the margin constraints. `python -m plant_sim.control.pi_loop --params seed` prints the result.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 
-from . import design
+from plant_sim.control import design
 
 GM_MIN_DB = 6.0
 PM_MIN_DEG = 45.0
@@ -144,7 +144,7 @@ def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True
     gamma, phi, T = nominal_model(cfg)
     if evaluate is None:
         from .evaluation.loops import pi_tracking_error
-        from .roads import from_spec
+        from plant_sim.physics.roads import from_spec
         road = from_spec(road_spec)
 
         def evaluate(c, kp, ki):
@@ -197,11 +197,11 @@ def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.pi_loop", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.pi_loop", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--grid", type=int, default=9)
     a = ap.parse_args(argv)
-    from .params import load_params
+    from plant_sim.physics.params import load_params
     p = load_params(a.params)
     res = tune(p, grid=a.grid, progress=True)
     res["poles"] = [str(c) for c in res["poles"]]

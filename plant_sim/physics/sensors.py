@@ -14,9 +14,9 @@ from pathlib import Path
 import cantools
 import numpy as np
 
-from .params import SensorParams
+from plant_sim.physics.params import SensorParams
 
-DBC_PATH = Path(__file__).resolve().parents[1] / "dbc" / "suspension.dbc"
+from plant_sim.paths import DBC_PATH
 
 # Which DBC signal carries which measured quantity (names are the bus contract).
 # (parameter suffix in [sensors], message, signal)

@@ -4,9 +4,9 @@ with (a) the open-loop static inverse ("TDC OFF") and (b) the TDC force loop (fl
     python -m plant_sim.sim --params seed --out build/sim [--road iso8608:C:20:10:1] [--no-plots]
 
 All runs use the same road and the same sensor noise seed. Controllers see the sensor measurements
-(plant_sim.sensors: noise, bias, quantisation to the DBC scales), never the true state. Ride metrics
+(plant_sim.physics.sensors: noise, bias, quantisation to the DBC scales), never the true state. Ride metrics
 are RMS of the true plant signals (sprung acceleration, suspension travel x1, tyre deflection x3)
-over all samples; force tracking and saturation are defined in plant_sim.metrics.
+over all samples; force tracking and saturation are defined in plant_sim.sim.metrics.
 
 Per control period k (t = k T):  measure -> controller step -> plant.step(u, zr_dot[k]).
 """
@@ -21,13 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import design, metrics
-from .plots import pyplot, save_figure
-from .golden import GoldenController
-from .params import load_params
-from .plant import Plant
-from .roads import from_spec
-from .sensors import Sensors
+from plant_sim.control import design
+from plant_sim.sim import metrics
+from plant_sim.sim.plots import pyplot, save_figure
+from plant_sim.control.golden import GoldenController
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
+from plant_sim.physics.roads import from_spec
+from plant_sim.physics.sensors import Sensors
 
 DEFAULT_ROAD = "iso8608:C:20:10:1"
 RUNS = ("passive", "lqr_ideal", "open_loop", "tdc")
@@ -347,7 +348,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m plant_sim.sim", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--out", default="build/sim")
-    ap.add_argument("--road", default=DEFAULT_ROAD, help="road spec (plant_sim.roads.from_spec)")
+    ap.add_argument("--road", default=DEFAULT_ROAD, help="road spec (plant_sim.physics.roads.from_spec)")
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
     ap.add_argument("--extra", action="store_true", help="also run LQR ideal with the force limit")

@@ -1,0 +1,1 @@
+"""Hardware-in-the-loop: the plant node on the bus and the rig that runs a drive."""

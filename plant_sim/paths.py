@@ -1,0 +1,9 @@
+"""Where the project's data lives: the one owner of every repository path the package reads."""
+from __future__ import annotations
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAMS_DIR = ROOT / "plant_sim" / "params"  # parameter sets, one TOML each
+TUNING_DIR = ROOT / "plant_sim" / "control" / "tuning"  # controller weights and tuning (not parameter sets)
+DBC_PATH = ROOT / "dbc" / "suspension.dbc"  # the bus contract

@@ -1,0 +1,1 @@
+"""Offline closed loop (`python -m plant_sim.sim`), its metrics and plots."""
