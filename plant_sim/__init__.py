@@ -1,17 +1,7 @@
-"""Quarter-car active suspension plant simulator, CAN codec and (design/golden/sim) tooling.
+"""Quarter-car active suspension: plant simulator, CAN codec, controller design and HIL rig.
 
-Plant-side API (docs/architecture.md): load_params, linear_model, linearised, Plant, roads, Sensors,
-Codec / crc8_j1850.
+Split by domain (docs/architecture.md): physics (parameters, quarter car, actuator, plant, roads,
+sensors), bus (codec from the DBC, traces, flags), control (design, golden model, header, vectors,
+PI loop, fxcore), sim (offline closed loop, metrics, plots), hil (plant node, rig), evaluation.
+Console command: `plant-sim` (plant_sim/cli.py). Importing the package loads nothing heavy.
 """
-from plant_sim.physics.params import Params, ParamsError, load_params
-from plant_sim.physics.quarter_car import linear_model
-from plant_sim.physics.actuator import linearised
-from plant_sim.physics.plant import Plant
-from plant_sim.physics.roads import Road, from_spec
-from plant_sim.physics.sensors import Measurement, Sensors
-from plant_sim.bus.codec import BusError, Codec, crc8_j1850
-
-__all__ = [
-    "Params", "ParamsError", "load_params", "linear_model", "linearised", "Plant", "Road",
-    "from_spec", "Measurement", "Sensors", "BusError", "Codec", "crc8_j1850",
-]

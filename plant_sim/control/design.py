@@ -75,7 +75,7 @@ def _get(obj, key):
 
 
 def linear_model(vehicle):
-    """(A, B, L) of paper eqs 1-4 (seed-parameters.md); the plant's quarter_car.linear_model
+    """(A, B, L) of paper eqs 1-4 (docs/model-reference.md); the plant's quarter_car.linear_model
     is used when present, this copy is the fallback and the cross-check."""
     ms, mu, bs, bt, ks, kt = (float(_get(vehicle, k)) for k in ("ms", "mu", "bs", "bt", "ks", "kt"))
     A = np.array([[0.0, 1.0, 0.0, -1.0],

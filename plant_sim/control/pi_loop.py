@@ -143,7 +143,7 @@ def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True
     cfg = config or design.controller_config(params)
     gamma, phi, T = nominal_model(cfg)
     if evaluate is None:
-        from .evaluation.loops import pi_tracking_error
+        from plant_sim.evaluation.loops import pi_tracking_error
         from plant_sim.physics.roads import from_spec
         road = from_spec(road_spec)
 

@@ -1,4 +1,4 @@
-"""Linear 2-DOF quarter car, paper eqs 1-4 (shared/seed-parameters.md).
+"""Linear 2-DOF quarter car, paper eqs 1-4 (docs/model-reference.md).
 
 State x = [zs - zu, zs', zu - zr, zu'] measured from static equilibrium, input fa (N, acts up on
 the sprung mass and down on the unsprung mass), disturbance zr' (road velocity, m/s):
@@ -12,7 +12,7 @@ from plant_sim.physics.params import Vehicle
 
 
 def linear_model(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A (4x4), B (4,), L (4,)) exactly as printed in seed-parameters.md."""
+    """(A (4x4), B (4,), L (4,)) exactly as printed in docs/model-reference.md."""
     ms, mu, bs, bt, ks, kt = (vehicle.ms, vehicle.mu, vehicle.bs, vehicle.bt, vehicle.ks, vehicle.kt)
     A = np.array(
         [
