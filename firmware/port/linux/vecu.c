@@ -22,6 +22,7 @@
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <getopt.h>
 #include <fcntl.h>
 #include <inttypes.h>
 #include <net/if.h>
@@ -224,15 +225,16 @@ static void handle_error_frame(const struct can_frame *cf)
     }
 }
 
-static void write_stats(const char *path, const char *ifname, int lockstep, int free_run,
-                        double wall_s)
+/* Returns 0, or -1 after perror when the file cannot be opened or written. */
+static int write_stats(const char *path, const char *ifname, int lockstep, int free_run,
+                       double wall_s)
 {
     FILE *f = stdout;
     if (path != NULL) {
         f = fopen(path, "w");
         if (f == NULL) {
             perror("vecu: --stats");
-            return;
+            return -1;
         }
     }
     fprintf(f, "{\n  \"iface\": \"%s\",\n  \"mode\": \"%s\",\n  \"loop_mode\": \"%s\",\n", ifname,
@@ -261,9 +263,14 @@ static void write_stats(const char *path, const char *ifname, int lockstep, int 
     fprintf(f, "  \"max_late_us\": %" PRId64 ",\n  \"final_state\": \"%s\",\n", st.max_late_us,
             state_names[ecu_state(&ecu) & 3U]);
     fprintf(f, "  \"final_fault_flags\": %u\n}\n", (unsigned)ecu_fault_flags(&ecu));
-    if (f != stdout) {
-        fclose(f);
+    int rc = ferror(f) ? -1 : 0;
+    if (f != stdout && fclose(f) != 0) {
+        rc = -1;
     }
+    if (rc != 0) {
+        perror("vecu: --stats: write");
+    }
+    return rc;
 }
 
 static void arm_abs(int tfd, uint64_t at_us, uint64_t interval_us)
@@ -277,48 +284,92 @@ static void arm_abs(int tfd, uint64_t at_us, uint64_t interval_us)
     (void)timerfd_settime(tfd, TFD_TIMER_ABSTIME, &its, NULL);
 }
 
+/* A whole-string integer in [lo, hi], or a one-line error naming the option and the range. */
+static int parse_long(const char *opt, const char *text, long lo, long hi, long *out)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = strtol(text, &end, 0);
+    if (errno != 0 || end == text || *end != '\0' || v < lo || v > hi) {
+        fprintf(stderr, "vecu: %s %s: expected an integer in %ld..%ld\n", opt, text, lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* A whole-string finite number in [lo, hi], or a one-line error. */
+static int parse_double(const char *opt, const char *text, double lo, double hi, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(text, &end);
+    if (errno != 0 || end == text || *end != '\0' || !(v >= lo && v <= hi)) {
+        fprintf(stderr, "vecu: %s %s: expected a number in %g..%g\n", opt, text, lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* Longest drive --duration accepts: one day (the step clock is 32-bit microseconds). */
+#define DURATION_MAX_S 86400.0
+#define GRACE_MAX_US 900L
+
 int main(int argc, char **argv)
 {
     const char *ifname = "vcan0";
     const char *stats_path = NULL;
-    int lockstep = 1, free_run = 0, rt_prio = 0;
+    int lockstep = 1, free_run = 0;
+    long rt_prio = 0;
     long grace_us = 300;
     double duration_s = 0.0;
     const char *mode = NULL;
-
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
-        if ((strcmp(a, "-i") == 0 || strcmp(a, "--iface") == 0) && v) {
-            ifname = v; i++;
-        } else if (strcmp(a, "--lockstep") == 0) {
-            lockstep = 1;
-        } else if (strcmp(a, "--realtime") == 0) {
-            lockstep = 0;
-        } else if (strcmp(a, "--free-run") == 0) {
-            free_run = 1;
-        } else if (strcmp(a, "--grace-us") == 0 && v) {
-            grace_us = strtol(v, NULL, 0); i++;
-        } else if (strcmp(a, "--duration") == 0 && v) {
-            duration_s = strtod(v, NULL); i++;
-        } else if (strcmp(a, "--mode") == 0 && v) {
-            mode = v; i++;
-        } else if (strcmp(a, "--stats") == 0 && v) {
-            stats_path = v; i++;
-        } else if (strcmp(a, "--rt-prio") == 0 && v) {
-            rt_prio = atoi(v); i++;
-        } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
-            quiet = 1;
-        } else if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            usage(argv[0]);
-            return 0;
-        } else {
-            usage(argv[0]);
-            return 2;
+    enum { OPT_LOCKSTEP = 256, OPT_REALTIME, OPT_FREE_RUN, OPT_GRACE, OPT_DURATION, OPT_MODE,
+           OPT_STATS, OPT_RT_PRIO };
+    static const struct option opts[] = {
+        { "iface", required_argument, NULL, 'i' },
+        { "lockstep", no_argument, NULL, OPT_LOCKSTEP },
+        { "realtime", no_argument, NULL, OPT_REALTIME },
+        { "free-run", no_argument, NULL, OPT_FREE_RUN },
+        { "grace-us", required_argument, NULL, OPT_GRACE },
+        { "duration", required_argument, NULL, OPT_DURATION },
+        { "mode", required_argument, NULL, OPT_MODE },
+        { "stats", required_argument, NULL, OPT_STATS },
+        { "rt-prio", required_argument, NULL, OPT_RT_PRIO },
+        { "quiet", no_argument, NULL, 'q' },
+        { "help", no_argument, NULL, 'h' },
+        { NULL, 0, NULL, 0 },
+    };
+    int opt;
+    int bad = 0;
+    while ((opt = getopt_long(argc, argv, "i:qh", opts, NULL)) != -1) {
+        switch (opt) {
+        case 'i': ifname = optarg; break;
+        case OPT_LOCKSTEP: lockstep = 1; break;
+        case OPT_REALTIME: lockstep = 0; break;
+        case OPT_FREE_RUN: free_run = 1; break;
+        case OPT_GRACE: bad |= parse_long("--grace-us", optarg, 0L, GRACE_MAX_US, &grace_us); break;
+        case OPT_DURATION:
+            bad |= parse_double("--duration", optarg, 0.0, DURATION_MAX_S, &duration_s);
+            break;
+        case OPT_MODE: mode = optarg; break;
+        case OPT_STATS: stats_path = optarg; break;
+        case OPT_RT_PRIO: bad |= parse_long("--rt-prio", optarg, 0L, 99L, &rt_prio); break;
+        case 'q': quiet = 1; break;
+        case 'h': usage(argv[0]); return 0;
+        default: usage(argv[0]); return 2;
         }
     }
-    if (grace_us < 0 || grace_us > 900) {
-        fprintf(stderr, "vecu: --grace-us must be 0..900\n");
+    if (optind < argc) {
+        fprintf(stderr, "vecu: unexpected argument %s\n", argv[optind]);
+        return 2;
+    }
+    if (bad != 0) {
+        return 2;
+    }
+    if (strlen(ifname) >= IFNAMSIZ) {
+        fprintf(stderr, "vecu: --iface %s: longer than %d characters\n", ifname, IFNAMSIZ - 1);
         return 2;
     }
     if (mode != NULL) {
@@ -327,7 +378,7 @@ int main(int argc, char **argv)
         } else if (strcmp(mode, "open_loop") == 0) {
             cfg.mode = ECU_MODE_OPEN_LOOP;
         } else {
-            fprintf(stderr, "vecu: --mode must be tdc or open_loop\n");
+            fprintf(stderr, "vecu: --mode %s: expected tdc or open_loop\n", mode);
             return 2;
         }
     }
@@ -354,9 +405,9 @@ int main(int argc, char **argv)
         return 1;
     }
     if (rt_prio > 0) {
-        struct sched_param sp = {.sched_priority = rt_prio};
+        struct sched_param sp = {.sched_priority = (int)rt_prio};
         if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-            fprintf(stderr, "vecu: SCHED_FIFO %d not granted (%s); running SCHED_OTHER\n", rt_prio,
+            fprintf(stderr, "vecu: SCHED_FIFO %d not granted (%s); running SCHED_OTHER\n", (int)rt_prio,
                     strerror(errno));
         }
         (void)mlockall(MCL_CURRENT | MCL_FUTURE);
@@ -567,12 +618,13 @@ int main(int argc, char **argv)
                 st.rxq_ovfl_drops, st.tx_frames, st.tx_errors, st.missed_deadlines,
                 state_names[ecu_state(&ecu) & 3U]);
     }
-    if (stats_path != NULL) {
-        write_stats(stats_path, ifname, lockstep, free_run, wall);
+    int rc = 0;
+    if (stats_path != NULL && write_stats(stats_path, ifname, lockstep, free_run, wall) != 0) {
+        rc = 1;
     }
     close(s);
     if (tfd >= 0) {
         close(tfd);
     }
-    return 0;
+    return rc;
 }
