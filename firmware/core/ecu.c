@@ -9,7 +9,8 @@
 #include "sup.h"
 #include "suspension.h"
 
-#define ECU_STATUS_EVERY_STEPS (10U)          /* ECU_Status period 10 ms */
+/* ECU_Status every this many ECU_ValveCmd periods (both cycle times from the DBC). */
+#define ECU_STATUS_EVERY_STEPS (SUSPENSION_ECU_STATUS_CYCLE_TIME_MS / SUSPENSION_ECU_VALVE_CMD_CYCLE_TIME_MS)
 #define ECU_LATE_US            (1500U)        /* 1.5 periods */
 #define ECU_GAIN_MAX_Q16       (16777216)     /* 2^24: 256 mV/N or 256 mV per vcount */
 #define ECU_CT_MAX_Q16         (1048576)      /* 2^20: 16 N per (1e-4 m/s) */

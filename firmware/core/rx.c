@@ -12,13 +12,24 @@
 #define RX_COUNTER_MASK (0x0FU)
 #define RX_AGE_FUTURE   (0x80000000U)   /* ages at or above 2^31 us are timestamps ahead of now */
 
-/* The policy. Periods from the DBC (GenMsgCycleTime); timeout = 3 lost frames + 0.5 ms jitter;
- * max_delta_counter 3: up to 2 lost frames in a row are tolerated (flagged as a gap). */
+/* Row timing from the DBC's GenMsgCycleTime: timeout = 3 lost frames + 0.5 ms jitter. */
+#define RX_PERIOD_US(ms)  ((uint32_t)(ms) * 1000U)
+#define RX_TIMEOUT_US(ms) ((3U * RX_PERIOD_US(ms)) + 500U)
+
+/* The policy; max_delta_counter 3: up to 2 lost frames in a row are tolerated (flagged as a gap). */
 static const ecu_rx_policy_t rx_table[ECU_RX_ROWS] = {
-    { SUSPENSION_PLANT_CHASSIS_FRAME_ID, SUSPENSION_PLANT_CHASSIS_LENGTH,
-      (uint16_t)SUSPENSION_PLANT_CHASSIS_FRAME_ID, 1000U, 3500U, 3U },
-    { SUSPENSION_PLANT_ACTUATOR_FRAME_ID, SUSPENSION_PLANT_ACTUATOR_LENGTH,
-      (uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID, 1000U, 3500U, 3U }
+    { .id = SUSPENSION_PLANT_CHASSIS_FRAME_ID,
+      .dlc = SUSPENSION_PLANT_CHASSIS_LENGTH,
+      .data_id = (uint16_t)SUSPENSION_PLANT_CHASSIS_FRAME_ID,
+      .period_us = RX_PERIOD_US(SUSPENSION_PLANT_CHASSIS_CYCLE_TIME_MS),
+      .timeout_us = RX_TIMEOUT_US(SUSPENSION_PLANT_CHASSIS_CYCLE_TIME_MS),
+      .max_delta_counter = 3U },
+    { .id = SUSPENSION_PLANT_ACTUATOR_FRAME_ID,
+      .dlc = SUSPENSION_PLANT_ACTUATOR_LENGTH,
+      .data_id = (uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID,
+      .period_us = RX_PERIOD_US(SUSPENSION_PLANT_ACTUATOR_CYCLE_TIME_MS),
+      .timeout_us = RX_TIMEOUT_US(SUSPENSION_PLANT_ACTUATOR_CYCLE_TIME_MS),
+      .max_delta_counter = 3U }
 };
 
 /* Per-row sensor-fault bit (the timeout bits live in rx_inputs_valid). */

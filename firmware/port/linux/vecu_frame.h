@@ -10,7 +10,9 @@
 #include <sys/types.h>
 #include "ecu.h"
 
-#define VECU_RIG_TICK_ID (0x7F0U)   /* RIG_Tick: lockstep plumbing, never on a vehicle */
+#include "suspension.h"
+
+#define VECU_RIG_TICK_ID SUSPENSION_RIG_TICK_FRAME_ID   /* RIG_Tick: lockstep plumbing, never on a vehicle */
 
 typedef enum {
     VECU_RAW_OK = 0,        /* classic 11-bit data frame, copied into *out */
