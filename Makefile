@@ -15,8 +15,30 @@ PARAMS ?= seed
 export OPENBLAS_NUM_THREADS := 1
 
 .PHONY: help setup test clean
+# One line per entry point; `make help` prints exactly this table.
+define HELP
+main jobs
+  make hil            lockstep HIL drive over vcan (microVM when the kernel has no vcan) -> build/hil/latest
+  make test           every test in the project (runs make setup first)
+  make sim            offline closed loop: passive, ideal LQR, open loop, TDC, table + plots (PARAMS=seed|low_leak|authority)
+  make firmware       flash-ready STM32F446RE image, size / stack / no-FPU reports
+HIL
+  make hil-faults     the HIL drive with every fault kind injected
+  make hil-trace      decode build/hil/latest/trace.log (or TRACE=file): table, bus load, latency
+  make hil-bench      lockstep speed and real-time figures (benchmark, not a test)
+evaluation and checks
+  make report         robustness evaluation, full form; make report-docs copies its numbers into README and docs
+  make report-ci      the short form with its assertions (part of make test)
+  make bench          every performance figure, measured side by side in one run
+  make misra          MISRA C:2012 on core + generated code;  make coverage  line coverage of firmware/core
+  make test-python | test-firmware | test-vectors | test-mcu | test-hil   one test group alone
+housekeeping
+  make setup          Debian packages and the pinned Python environment (.venv), idempotent
+  make clean          remove build/ and the generated firmware sources
+endef
+export HELP
 help:
-	@sed -n '2,6p' Makefile | sed 's/^# *//'
+	@echo "$$HELP"
 
 # Idempotent: re-runs when the setup script or the pins change.
 $(SETUP_STAMP): scripts/setup.sh requirements.txt
