@@ -68,3 +68,34 @@ def linearised(act: Actuator) -> dict[str, float]:
         "a_closed": a_closed,
         "gain_static_closed": b / a_closed if a_closed > 0.0 else math.inf,
     }
+
+
+# ---------------------------------------------------------------------------------------------
+# Flow demand against the valve's capacity: the one law the ECU's mode scheduler (generated
+# constants, firmware/core/ctl.c) and the sizing check use.
+# ---------------------------------------------------------------------------------------------
+def valve_capacity(act: Actuator) -> float:
+    """m^3/s, the valve's largest flow: the linearised orifice at full opening, kq ksv ka v_max
+    (at the operating load pressure P0; Table 1: 5.5e-4 m^3/s = 33 L/min)."""
+    return act.kq * act.ksv * act.ka * act.v_max
+
+
+def flow_demand(act: Actuator, vrel: float, force: float) -> float:
+    """m^3/s the valve must pass to hold `force` at piston velocity vrel (steady state of the
+    continuity eq 6, Pl = force/Ap): the piston's flow Ap kas vrel plus the leakage L force/Ap."""
+    return act.Ap * act.kas * vrel + act.leakage * force / act.Ap
+
+
+def capacity_velocity(act: Actuator) -> float:
+    """m/s, the piston velocity whose flow equals the valve's capacity (at zero force)."""
+    return valve_capacity(act) / (act.Ap * act.kas)
+
+
+def leakage_velocity_per_force(act: Actuator) -> float:
+    """m/s per N: flow_demand expressed as piston velocity, vrel + this * force."""
+    return act.leakage / (act.Ap * act.Ap * act.kas)
+
+
+def flow_demand_ratio(act: Actuator, vrel: float, force: float) -> float:
+    """|flow_demand| / valve_capacity: above 1 the valve cannot deliver (it saturates)."""
+    return abs(flow_demand(act, vrel, force)) / valve_capacity(act)

@@ -50,6 +50,14 @@ class Actuator:
 
 
 @dataclass(frozen=True)
+class Bypass:
+    """Normally-open bypass valve between the chambers: the strut's passive path."""
+    flow_coefficient: float  # m^5/(N s), laminar flow per load pressure of the fully open valve
+    open_time: float  # s, full travel closed -> open (de-energised: spring return)
+    close_time: float  # s, full travel open -> closed (energised: solenoid pull-in)
+
+
+@dataclass(frozen=True)
 class SensorParams:
     noise_susp_defl: float  # m, std dev per sample
     noise_body_vel: float  # m/s
@@ -71,6 +79,7 @@ class Params:
     actuator: Actuator
     sensors: SensorParams
     path: str
+    bypass: Bypass
 
 
 # Admissible ranges. Keys not listed here must be > 0.
@@ -96,7 +105,8 @@ for _f in fields(SensorParams):
         (_non_negative, ">= 0") if _f.name.startswith("noise_") else (_any, "finite")
     )
 
-_TABLES: dict[str, type] = {"vehicle": Vehicle, "actuator": Actuator, "sensors": SensorParams}
+_TABLES: dict[str, type] = {"vehicle": Vehicle, "actuator": Actuator, "sensors": SensorParams,
+                            "bypass": Bypass}
 _TOP_STRINGS = ("name", "description")
 
 
@@ -162,6 +172,7 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
     vehicle = _table(where, data, "vehicle", Vehicle)
     actuator = _table(where, data, "actuator", Actuator)
     sensors = _table(where, data, "sensors", SensorParams)
+    bypass = _table(where, data, "bypass", Bypass)
     # Cross-key physics: the orifice needs Ps > P0 (kv = kq/sqrt(Ps-P0)); the relief valve keeps
     # |Pl| strictly inside the supply pressure so the orifice root never changes sign.
     if not actuator.P0 < actuator.Ps:
@@ -175,4 +186,5 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
         actuator=actuator,
         sensors=sensors,
         path=where,
+        bypass=bypass,
     )

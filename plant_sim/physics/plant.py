@@ -43,6 +43,7 @@ from plant_sim.physics.quarter_car import static_tyre_load
 
 # Numerical settings (not physics, so not in the parameter files).
 EVENT_SUBSTEPS = 10  # sub-steps of a step that meets an event: 100 us event timing at dt = 1 ms
+BYPASS_LEVELS = 32  # bypass opening held per step at one of these fractions (cached matrices per level)
 _LINEAR_HOLD_LIMIT = 1e-6  # a*h below this: the exponential hold is the linear one (no 0/0)
 _COEFF_CACHE: dict[tuple, dict[tuple, tuple]] = {}
 
@@ -80,6 +81,10 @@ class Plant:
         self._p_relief = act.p_relief if self._hydraulic else math.inf
         self._kP = 4.0 * act.beta / act.V
         self._leak = act.leakage
+        byp = params.bypass
+        self._Lb = byp.flow_coefficient
+        self._b_open_rate = self.dt / byp.open_time    # opening fraction per step, commanded open
+        self._b_close_rate = self.dt / byp.close_time  # ... commanded closed
         self._piston = act.Ap * act.kas
         self._F_static = static_tyre_load(veh)
         self._q_size = self._kv * self._xv_per_volt * self._v_max * math.sqrt(self._Ps)  # m^3/s
@@ -88,13 +93,29 @@ class Plant:
         self._lift_on = bool(tyre_lift_off)
         self._lift = self._F_static if self._lift_on else math.inf
         # Discretised modes are shared by every Plant of the same physics (expm is ~0.1 ms each).
-        self._cache = _COEFF_CACHE.setdefault((veh, act, self._hydraulic), {})
+        self._cache = _COEFF_CACHE.setdefault((veh, act, byp, self._hydraulic), {})
         self._h_sub = self.dt / EVENT_SUBSTEPS
-        self._nominal_full = self._coeffs(self.dt, 0, True, not self._hydraulic)
-        # Per-mode coefficient lookups of this instance (mode tuple -> flat coefficients).
-        self._full: dict[tuple, tuple] = {}
-        self._sub: dict[tuple, tuple] = {}
+        # Per bypass level: nominal-mode coefficients and per-mode lookups of this instance
+        # (mode tuple -> flat coefficients), filled on first use.
+        self._lv_nominal: dict[int, tuple] = {}
+        self._lv_full: dict[int, dict[tuple, tuple]] = {}
+        self._lv_sub: dict[int, dict[tuple, tuple]] = {}
+        self._level = -1
+        self._set_level(0)
         self.reset()
+
+    def _set_level(self, level: int) -> None:
+        """Hold the bypass at level/BYPASS_LEVELS open for the coming step: the continuity's
+        leakage becomes L + b Lb (the exact integrator's matrices are cached per level)."""
+        self._level = level
+        self._leak_now = self._leak + (level / BYPASS_LEVELS) * self._Lb if level else self._leak
+        if level not in self._lv_nominal:
+            self._lv_full[level] = {}
+            self._lv_sub[level] = {}
+            self._lv_nominal[level] = self._coeffs(self.dt, 0, True, not self._hydraulic)
+        self._nominal_full = self._lv_nominal[level]
+        self._full = self._lv_full[level]
+        self._sub = self._lv_sub[level]
 
     # ------------------------------------------------------------------ discretisation
     def _continuous(self, stop: int, tyre_on: bool, frozen: bool) -> np.ndarray:
@@ -115,7 +136,7 @@ class Plant:
         M[3, 7] = (-f0 - lift) / mu
         if not frozen:
             kP = self._kP
-            M[4, :5] = [0.0, -kP * self._piston, 0.0, kP * self._piston, -kP * self._leak]
+            M[4, :5] = [0.0, -kP * self._piston, 0.0, kP * self._piston, -kP * self._leak_now]
             M[4, 5] = kP
         return M
 
@@ -135,7 +156,7 @@ class Plant:
     def _coeffs(self, h: float, stop: int, tyre_on: bool, frozen: bool) -> tuple:
         """Flat tuple: Phi (25, row-major), then per row the coefficients of q0 (held), zr', the
         constant input and (q1 - q0) (the flow hold's change over the step) (20)."""
-        key = (h, stop, tyre_on, frozen)
+        key = (h, stop, tyre_on, frozen, self._level)
         c = self._cache.get(key)
         if c is not None:
             return c
@@ -145,7 +166,7 @@ class Plant:
         # phi(t) = (e^{-a t} - e^{-a h}) / (1 - e^{-a h}) going 1 -> 0 with the leakage pole a:
         # Pl (hence q) moves to its new level at that rate, and for a h -> 0 phi is the linear
         # (first-order) hold. Response to e^{-a t}: extra state w' = -a w, w(0) = 1, feeding q.
-        a = self._kP * self._leak
+        a = self._kP * self._leak_now
         E0 = E[:5, 5]
         if frozen or a * h < _LINEAR_HOLD_LIMIT:
             M9 = np.zeros((9, 9))  # first-order hold: w' = 1/h from w(0) = 0 gives the ramp t/h
@@ -172,8 +193,13 @@ class Plant:
         return c
 
     # ------------------------------------------------------------------ state
-    def reset(self, x0: np.ndarray | None = None, p_load: float = 0.0) -> None:
-        """Back to t = 0 at static equilibrium (or at x0 / p_load), with event counters cleared."""
+    def reset(self, x0: np.ndarray | None = None, p_load: float = 0.0,
+              bypass_opening: float = 0.0) -> None:
+        """Back to t = 0 at static equilibrium (or at x0 / p_load), with event counters cleared;
+        the bypass valve at `bypass_opening` (0 closed .. 1 open)."""
+        if not 0.0 <= bypass_opening <= 1.0:
+            raise ValueError("bypass_opening must be in [0, 1]")
+        self._b = float(bypass_opening)
         if not abs(p_load) <= self._p_relief:
             raise ValueError(f"|p_load| must be <= p_relief ({self._p_relief:g} Pa)")
         if x0 is None:
@@ -224,6 +250,11 @@ class Plant:
         return self._t
 
     @property
+    def bypass_opening(self) -> float:
+        """Opening of the bypass valve, 0 (closed, energised) .. 1 (open, the passive path)."""
+        return self._b
+
+    @property
     def saturated(self) -> bool:
         return self._saturated
 
@@ -257,7 +288,7 @@ class Plant:
             return stop, tyre_on, True
         pr = self._p_relief
         # At the relief setting with the net flow still pushing outward the relief valve holds Pl.
-        frozen = (P >= pr or P <= -pr) and (q - self._leak * P - self._piston * (x2 - x4)) * P >= 0.0
+        frozen = (P >= pr or P <= -pr) and (q - self._leak_now * P - self._piston * (x2 - x4)) * P >= 0.0
         return stop, tyre_on, frozen
 
     def _advance(self, c: tuple, kvx: float, sg: float, zrd: float, frozen: bool) -> list[float]:
@@ -290,10 +321,25 @@ class Plant:
             n4,
         ]
 
-    def step(self, u: float, zr_dot: float) -> None:
-        """Advance one dt with u (V or N) and the road velocity zr_dot (m/s) held."""
+    def step(self, u: float, zr_dot: float, bypass_open: bool = False) -> None:
+        """Advance one dt with u (V or N) and the road velocity zr_dot (m/s) held; bypass_open
+        commands the bypass valve open (False: energised, closed). The valve travels at
+        1/open_time or 1/close_time; the step holds its mean opening over the step, quantised to
+        BYPASS_LEVELS (the ideal actuator has no hydraulics and ignores it)."""
         if not (-math.inf < u < math.inf and -math.inf < zr_dot < math.inf):
             raise ValueError(f"Plant.step: non-finite input u={u!r}, zr_dot={zr_dot!r}")
+        b0 = self._b
+        if bypass_open:
+            b1 = b0 + self._b_open_rate
+            b1 = 1.0 if b1 > 1.0 else b1
+        else:
+            b1 = b0 - self._b_close_rate
+            b1 = 0.0 if b1 < 0.0 else b1
+        self._b = b1
+        if self._hydraulic:
+            level = round(0.5 * (b0 + b1) * BYPASS_LEVELS)
+            if level != self._level:
+                self._set_level(level)
         s = self._s
         self._zrd = zr_dot
         ev = self.events
@@ -413,7 +459,8 @@ class Plant:
             self._update_outputs()
 
 
-def reference_rhs(params: Params, actuator: str, s: np.ndarray, u: float, zr_dot: float) -> list[float]:
+def reference_rhs(params: Params, actuator: str, s: np.ndarray, u: float, zr_dot: float,
+                  bypass_opening: float = 0.0) -> list[float]:
     """ds/dt of the same model written directly from the equations (no matrices, no modes): the
     reference for solve_ivp in tests and in scripts/bench_plant.py. Relief is not modelled here
     (the reference is for runs that stay inside it); u is saturated like the plant does."""
@@ -427,7 +474,8 @@ def reference_rhs(params: Params, actuator: str, s: np.ndarray, u: float, zr_dot
         sg = 1.0 if xv >= 0.0 else -1.0
         dp = act.Ps - sg * P  # > 0 in the plant (relief); trial stages of a solver may overshoot:
         q = valve_coefficient(act) * xv * math.copysign(math.sqrt(abs(dp)), dp)  # flow reverses
-        dP = 4.0 * act.beta / act.V * (q - act.leakage * P - act.Ap * act.kas * (x2 - x4))
+        leak = act.leakage + bypass_opening * params.bypass.flow_coefficient
+        dP = 4.0 * act.beta / act.V * (q - leak * P - act.Ap * act.kas * (x2 - x4))
         fa = act.Ap * P
     f_stop = 0.0
     if x1 > act.stroke:

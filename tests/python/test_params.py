@@ -98,3 +98,17 @@ def test_missing_table_and_bad_toml_and_missing_file(tmp_path):
         load_params("no_such_set")
     with pytest.raises(ParamsError, match=r"missing key 'name'"):
         load_params(_write(tmp_path, _replace_line("name", None)))
+
+
+@pytest.mark.parametrize("key", ["flow_coefficient", "open_time", "close_time"])
+def test_bypass_keys_required_and_positive(tmp_path, key):
+    with pytest.raises(ParamsError, match=rf"missing key 'bypass\.{key}'"):
+        load_params(_write(tmp_path, _replace_line(key, None)))
+    with pytest.raises(ParamsError, match=rf"'bypass\.{key}' must be > 0"):
+        load_params(_write(tmp_path, _replace_line(key, f"{key} = 0.0")))
+
+
+def test_bypass_table_required(tmp_path):
+    text = SEED_TEXT.split("[bypass]")[0]
+    with pytest.raises(ParamsError, match=r"missing table '\[bypass\]'"):
+        load_params(_write(tmp_path, text))
