@@ -27,7 +27,7 @@ from plant_sim.sim import closed_loop as sim
 from plant_sim.bus.flags import FLAG
 from plant_sim.physics.params import Params
 from plant_sim.physics.sensors import SensorRangeWarning
-from . import wk
+from plant_sim.sim import wk
 
 SETTLE = 50            # samples left out of every metric (core INIT 20 ms + start transient)
 SENSOR_SEED = 7

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from plant_sim.control import design
-from plant_sim.sim import metrics
+from plant_sim.sim import metrics, scorecard
 from plant_sim.sim.plots import pyplot, save_figure
 from plant_sim.control.golden import GoldenController
 from plant_sim.physics.params import load_params
@@ -196,51 +196,32 @@ def road_info(road):
 
 
 def summary(pset, road, cfg, mets):
-    pas = mets.get("passive")
+    """metrics.json: road, runs (every run's metrics), the ride-first scorecard
+    (plant_sim.sim.scorecard: change vs passive, one verdict per run, the outcome of the shipped
+    controller), relative_to_passive and accel_reduction_retained as before."""
+    card = scorecard.scorecard(pset, mets)
     out = {"road": road_info(road), "params": pset, "runs": mets,
+           "scorecard": scorecard.compact(card),
            "controller": {k: cfg[k] for k in design.CONFIG_KEYS},
            "design": cfg.get("design"), "rho": cfg.get("rho")}
-    if pas:
-        rel = {}
-        for run, m in mets.items():
-            if run == "passive":
-                continue
-            rel[run] = {k: m[k] / pas[k] - 1.0 for k in
-                        ("rms_sprung_accel", "rms_susp_travel", "rms_tire_deflection")}
-        out["relative_to_passive"] = rel
-        if "lqr_ideal" in rel:
-            li = rel["lqr_ideal"]
-            red = -li["rms_sprung_accel"]
-            # share of the ideal-force LQR's RMS sprung-acceleration reduction each run keeps
-            out["accel_reduction_retained"] = {
-                run: (-r["rms_sprung_accel"] / red if red > 0 else None) for run, r in rel.items()}
-            out["lqr_target"] = {"accel_reduction": -li["rms_sprung_accel"],
-                                 "tyre_increase": li["rms_tire_deflection"],
-                                 "met": bool(-li["rms_sprung_accel"] >= 0.15
-                                             and li["rms_tire_deflection"] <= 0.15)}
+    if mets.get("passive"):
+        keys = ("rms_sprung_accel", "rms_wk_accel", "rms_susp_travel", "rms_tire_deflection")
+        out["relative_to_passive"] = {run: {k: c["ride"][k]["change"] for k in keys}
+                                      for run, c in card["runs"].items() if run != "passive"}
+        out["accel_reduction_retained"] = {run: c["accel_reduction_retained"]
+                                           for run, c in card["runs"].items() if run != "passive"}
     return out
 
 
 def table(summ) -> str:
-    mets = summ["runs"]
-    pas = mets.get("passive")
-    hdr = (f"{'run':<18s}{'accel m/s2':>11s}{'  vs pas':>8s}{'travel mm':>11s}{'tyre mm':>9s}"
-           f"{'  vs pas':>8s}{'F err N':>9s}{'F err rel':>10s}{'unclip N':>10s}{'sat %':>7s}")
-    lines = [f"params={summ['params']}  road={summ['road']['spec']}", hdr, "-" * len(hdr)]
-
-    for run, m in mets.items():
-        da = (m["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1) * 100 if pas else float("nan")
-        dt = (m["rms_tire_deflection"] / pas["rms_tire_deflection"] - 1) * 100 if pas else float("nan")
-        fe = m["rms_force_error"]
-        fr = m["rms_force_error_rel"]
-        fu = m["rms_force_error_unclipped"]
-        lines.append(
-            f"{run:<18s}{m['rms_sprung_accel']:11.3f}{da:+7.1f}%{1e3 * m['rms_susp_travel']:11.2f}"
-            f"{1e3 * m['rms_tire_deflection']:9.3f}{dt:+7.1f}%"
-            + (f"{fe:9.1f}" if fe is not None else f"{'-':>9s}")
-            + (f"{100 * fr:9.1f}%" if fr is not None else f"{'-':>10s}")
-            + (f"{fu:10.1f}" if fu is not None else f"{'-':>10s}")
-            + f"{100 * m['saturation_share']:7.1f}")
+    """The printed result: the scorecard (ride vs passive and the verdicts first, then force
+    tracking as reachable error / unreachable share / unclipped error), then saturation."""
+    card = summ["scorecard"]
+    lines = [f"params={summ['params']}  road={summ['road']['spec']}",
+             scorecard.format_card(card, where="make sim")]
+    sat = [f"{run} {100 * m['saturation_share']:.1f} % (valve {100 * m['valve_saturation_share']:.1f} %)"
+           for run, m in summ["runs"].items() if run != "passive"]
+    lines.append("saturation: " + ", ".join(sat))
     return "\n".join(lines)
 
 
@@ -313,9 +294,9 @@ def plots(outdir, params, road, cfg, results, mets):
         ax[i].plot(t[:n][sel] + road.dt, rc[sel], "C1:", lw=1.2, label="r clipped to reachable")
         ax[i].plot(t[1:n + 1][sel], res["F"][1:n + 1][sel], "C3-", lw=1, label="actuator force F(k+1)")
         m = mets[run]
-        ax[i].set_title(f"{run}: RMS error {m['rms_force_error']:.0f} N "
-                        f"({100 * m['rms_force_error_rel']:.0f} % of clipped ref), "
-                        f"saturation {100 * m['saturation_share']:.0f} %")
+        ax[i].set_title(f"{run}: error where reachable {m['rms_force_error_reachable']:.0f} N, "
+                        f"unreachable {100 * m['reference_unreachable_share']:.0f} % of periods, "
+                        f"unclipped {m['rms_force_error_unclipped']:.0f} N")
         ax[i].set_ylabel("force (N)")
         ax[i].legend(fontsize=7, loc="upper right")
         ax[i].grid(alpha=0.3)
@@ -369,11 +350,6 @@ def main(argv=None):
     summ = summary(params.name, road, cfg, mets)
     (out / "metrics.json").write_text(json.dumps(summ, indent=2, default=float) + "\n")
     print(table(summ))
-    if "lqr_target" in summ:
-        t = summ["lqr_target"]
-        print(f"LQR target (ideal force: accel >= 15 % below passive, tyre <= 15 % above): "
-              f"{100 * t['accel_reduction']:.1f} % / {100 * t['tyre_increase']:+.1f} % -> "
-              f"{'met' if t['met'] else 'NOT met'}")
     if not a.no_plots:
         files = plots(out, params, road, cfg, results, mets)
         print("plots: " + ", ".join(str(p) for p in files))

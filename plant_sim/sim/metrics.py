@@ -19,6 +19,14 @@ Force-tracking error (the definition issue 4 asks for, used by `make sim` and `m
     undelayed one (r(k) vs F(k), the force at the instant the reference is issued), and
     rms_force_error_rel = RMS(e) / RMS(r_c).
 
+  The clipped error is NOT a headline or a target (issue 11): where the loop runs away, the band
+  follows the loop's own force and the error stays small. What the scorecard
+  (plant_sim.sim.scorecard) reports instead, all from the same band:
+  * rms_force_error_reachable: RMS of F(k+1) - r(k) over the periods where r(k) was inside the
+    band (r_c(k) = r(k)), i.e. where the actuator could have delivered the reference;
+  * reference_unreachable_share: the share of periods where it was not;
+  * rms_force_error_unclipped: RMS of F(k+1) - r(k) over every period.
+
   How honest the band is (measured on the 10 s class C drive at 20 m/s, TDC at 1 kHz): in the
   periods where the valve was held at +v_max, F(k+1) equals F_hi(k) within 0.6 N RMS (seed) /
   31 N RMS (low_leak; the piston velocity is not linear within the period); against the exact
@@ -41,6 +49,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from plant_sim.physics.roads import DEFAULT_DT
+from plant_sim.sim import wk
 
 
 def rms(x) -> float:
@@ -134,12 +145,16 @@ def force_tracking(act, r, F, vrel, T=1e-3):
     if n <= 0:
         return dict(rms_force_error=math.nan, rms_force_error_unclipped=math.nan,
                     rms_force_error_undelayed=math.nan, rms_force_error_rel=math.nan,
-                    rms_force_ref_clipped=math.nan, reference_unreachable_share=math.nan)
+                    rms_force_ref_clipped=math.nan, reference_unreachable_share=math.nan,
+                    rms_force_error_reachable=math.nan, rms_force_ref_reachable=math.nan)
     r, F0, F1 = r[:n], F[:n], F[1:n + 1]
     rc = clipped_reference(act, r, F, vrel, T)
     e = F1 - rc
     rrc = rms(rc)
+    reach = rc == r
     return dict(
+        rms_force_error_reachable=rms((F1 - r)[reach]) if reach.any() else math.nan,
+        rms_force_ref_reachable=rms(r[reach]) if reach.any() else math.nan,
         rms_force_error=rms(e),
         rms_force_error_unclipped=rms(F1 - r),
         rms_force_error_undelayed=rms(F0 - r),
@@ -149,6 +164,10 @@ def force_tracking(act, r, F, vrel, T=1e-3):
     )
 
 
-def ride(sprung_accel, susp_travel, tire_deflection) -> dict:
-    return dict(rms_sprung_accel=rms(sprung_accel), rms_susp_travel=rms(susp_travel),
+def ride(sprung_accel, susp_travel, tire_deflection, dt: float = DEFAULT_DT) -> dict:
+    """RMS sprung acceleration, suspension travel, tyre deflection, and the ISO 2631-1 Wk-weighted
+    acceleration a_w (plant_sim.sim.wk; NaN when the acceleration is not finite)."""
+    a = np.asarray(sprung_accel, float)
+    aw = wk.weighted_rms(a, 1.0 / dt) if a.size and np.all(np.isfinite(a)) else math.nan
+    return dict(rms_sprung_accel=rms(a), rms_wk_accel=aw, rms_susp_travel=rms(susp_travel),
                 rms_tire_deflection=rms(tire_deflection))

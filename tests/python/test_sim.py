@@ -33,7 +33,17 @@ def test_short_sim_cli_writes_metrics(tmp_path):
             assert k in m
             if not (run == "passive" and k == "rms_force_error"):
                 assert isinstance(m[k], float) and np.isfinite(m[k])
-    assert "tdc" in r.stdout and "LQR target" in r.stdout
+    assert "tdc" in r.stdout and "RIDE OUTCOME" in r.stdout and "LQR target" not in r.stdout
+    # the ride comes first: the outcome line (the shipped controller's verdict) opens the table
+    lines = r.stdout.splitlines()
+    assert lines[1].startswith("RIDE OUTCOME make sim [seed]: ")
+    card = d["scorecard"]
+    assert card["outcome"]["runs"][0] == "tdc"
+    for run in ("lqr_ideal", "open_loop", "tdc"):
+        assert set(card["runs"][run]["ride"]) >= {"rms_sprung_accel", "rms_wk_accel",
+                                                  "rms_tire_deflection", "rms_susp_travel"}
+    for k in ("rms_force_error_reachable", "reference_unreachable_share", "rms_force_error_unclipped"):
+        assert np.isfinite(d["runs"]["tdc"][k])
 
 
 def test_lqr_target_on_iso_road():

@@ -1,9 +1,9 @@
-"""ISO 2631-1 Wk weighting (plant_sim.evaluation.wk) against the standard's Table 3."""
+"""ISO 2631-1 Wk weighting (plant_sim.sim.wk) against the standard's Table 3."""
 import numpy as np
 import pytest
 from scipy import signal
 
-from plant_sim.evaluation import wk
+from plant_sim.sim import wk
 
 
 @pytest.mark.parametrize("f, factor", sorted(wk.TABLE3_WK.items()))

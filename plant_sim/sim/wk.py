@@ -15,7 +15,7 @@ z-axis) from the standard's analog definition (Annex A), and the weighted RMS ac
 
 `weighted(a, fs)` applies the analog H exactly at the FFT bins of the zero-padded signal (no
 bilinear warping near f2 = 100 Hz at fs = 1 kHz); `weighted_rms` is the standard's a_w.
-Tested in tests/python/test_eval_wk.py against the standard's tabulated Wk factors (Table 3).
+Tested in tests/python/test_wk.py against the standard's tabulated Wk factors (Table 3).
 """
 from __future__ import annotations
 
