@@ -18,7 +18,10 @@ transient are left out for every loop alike).
 from __future__ import annotations
 
 import math
+import tomllib
 import warnings
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -34,8 +37,40 @@ SENSOR_SEED = 7
 LOOPS = ("tdc", "open_loop", "pi")
 ROBUST = "tdc_robust"  # the core with B_hat sized for the whole sweep box (variants.robust)
 ORACLE = "tdc_oracle"  # float TDC with B_hat matched to each case's true plant (limits.oracle_config)
-HF_BAND_HZ = 250.0     # instability detector: share of valve-voltage power above this
-HF_UNSTABLE = 0.5      # ... above this share the loop is classed as oscillating (unstable)
+STABILITY_FILE = Path(__file__).with_name("stability.toml")
+
+
+class StabilityRuleError(ValueError):
+    """stability.toml is unusable (named key)."""
+
+
+@dataclass(frozen=True)
+class StabilityRule:
+    """When a drive or a probe counts as unstable (plant_sim/evaluation/stability.toml)."""
+    growth_max: float
+    saturation_level: float
+    oscillation_rms_min: float
+    hf_cut_Hz: float
+    hf_share_min: float
+    road_hf_share_min: float
+
+
+def load_stability_rule(path: Path = STABILITY_FILE) -> StabilityRule:
+    d = tomllib.loads(Path(path).read_text())
+    try:
+        p, r = d["probe"], d["road"]
+        return StabilityRule(float(p["growth_max"]), float(p["saturation_level"]),
+                             float(p["oscillation_rms_min"]), float(p["hf_cut_Hz"]),
+                             float(p["hf_share_min"]), float(r["hf_share_min"]))
+    except KeyError as e:
+        raise StabilityRuleError(f"{path}: missing key {e.args[0]!r}") from None
+    except (TypeError, ValueError) as e:
+        raise StabilityRuleError(f"{path}: bad value ({e})") from None
+
+
+RULE = load_stability_rule()
+HF_BAND_HZ = RULE.hf_cut_Hz          # instability detector: share of valve-voltage power above this
+HF_UNSTABLE = RULE.road_hf_share_min  # ... above this share a road drive is classed as oscillating
 
 
 class _CoreCtl:
@@ -148,7 +183,7 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
         m["reference_saturation_share"] = float(np.mean(res["r_sat"][k0:]))
         m["rms_valve_voltage"] = metrics.rms(res["u"][k0:])
         m["hf_share"] = hf_share(res["u"][k0:], dt)
-        m["unstable"] = bool(m["hf_share"] > HF_UNSTABLE)
+        m["unstable"] = bool(m["hf_share"] > RULE.road_hf_share_min)
     elif loop not in ("passive", "lqr_ideal"):
         m.update(rms_force_error=math.inf, rms_force_error_rel=math.inf, saturation_share=1.0,
                  hf_share=1.0, unstable=True)
@@ -172,25 +207,40 @@ PROBE_S = 1.0
 
 
 def probe(params: Params, loop: str, cfg: dict, *, variant="seed", pi_gains=None, extra_delay=0,
-          duration=PROBE_S, sensor_seed=SENSOR_SEED):
+          duration=PROBE_S, sensor_seed=SENSOR_SEED, rule: StabilityRule = RULE):
     """Small-signal stability probe: the car at rest on a flat road, the loop driven only by sensor
     noise (the linear regime the written condition is about). A stable loop keeps the valve
-    command at noise level; an unstable one grows exponentially until the valve saturates.
-    Returns dict(unstable, growth, max_abs_u, osc_persists): growth = max |u| over the last quarter
-    / max |u| over the second quarter; unstable when growth > 4 or the valve reaches 90 % of its
-    range in the last quarter (a growing oscillation that the valve limit caps); osc_persists: the
-    core's monitor gave up and the ECU went passive (None for loops without one)."""
+    command at noise level; an unstable one grows until the valve saturates, or settles in a
+    bounded oscillation near the sample rate (the orifice's gain falls with the pressure swing).
+    Unstable (stability.toml [probe]) when any of:
+      * growth = max |u| over the last quarter / max |u| over the second quarter > growth_max;
+      * max |u| over the last quarter >= saturation_level x v_max;
+      * a sustained near-Nyquist oscillation: over the last quarter, the share of the command's
+        power above hf_cut_Hz > hf_share_min and its RMS >= oscillation_rms_min x v_max;
+      * the drive diverged.
+    Returns dict(unstable, growth, max_abs_u, oscillation_rms_V, oscillation_hf_share,
+    nyquist_oscillation, osc_persists): osc_persists: the core's monitor gave up and the ECU went
+    passive (None for loops without one)."""
     from plant_sim.physics.roads import zero
     road = zero(duration)
     res = drive(params, road, loop, cfg, variant=variant, pi_gains=pi_gains,
                 extra_delay=extra_delay, sensor_seed=sensor_seed)
-    u = np.abs(res["u"])
+    u_cmd = np.asarray(res["u"], float)
+    u = np.abs(u_cmd)
     n = len(u)
     v_max = float(cfg["v_max_V"])
     early = float(np.max(u[n // 4:n // 2])) if n >= 8 else 0.0
     late = float(np.max(u[3 * n // 4:])) if n >= 8 else 0.0
     growth = late / early if early > 0 else (math.inf if late > 0 else 1.0)
     umax = float(np.max(u[SETTLE:])) if n > SETTLE else 0.0
-    unstable = (growth > 4.0 or late >= 0.9 * v_max or not bool(np.all(np.isfinite(res["F"]))))
-    return dict(unstable=bool(unstable),
-                growth=float(growth), max_abs_u=umax, osc_persists=res.get("osc_persists"))
+    tail = u_cmd[3 * n // 4:] if n >= 8 else u_cmd
+    osc_rms = metrics.rms(tail) if tail.size else 0.0
+    osc_hf = hf_share(tail, res["dt"], rule.hf_cut_Hz) if tail.size else 0.0
+    nyquist = bool(osc_hf > rule.hf_share_min and osc_rms >= rule.oscillation_rms_min * v_max)
+    finite = bool(np.all(np.isfinite(res["F"])))
+    unstable = (growth > rule.growth_max or late >= rule.saturation_level * v_max or nyquist
+                or not finite)
+    return dict(unstable=bool(unstable), growth=float(growth), max_abs_u=umax,
+                oscillation_rms_V=float(osc_rms) if math.isfinite(osc_rms) else None,
+                oscillation_hf_share=float(osc_hf), nyquist_oscillation=nyquist,
+                osc_persists=res.get("osc_persists"))

@@ -317,7 +317,9 @@ def markdown(results):
                   f"measured boundary vs formula: "
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
                   f"(within {100 * t.get('boundary_tolerance', 0.05):.0f} %: {_fmt(t['boundary_matches_formula'])}); "
-                  f"{_monitor_roads(t)}.")
+                  f"formula on the safe side: {_fmt(t.get('formula_on_safe_side'))}"
+                  + (f" (not at {', '.join(t['formula_not_safe_at'])})" if t.get("formula_not_safe_at") else "")
+                  + f"; {_monitor_roads(t)}.")
     md.append("")
     for pset, r in results["sets"].items():
         md += _set_section(pset, r)
@@ -464,7 +466,10 @@ def doc_results(results):
                   f"every instability predicted {_ok(t.get('every_instability_predicted'))}; measured boundary "
                   f"{_fmt(100 * t['boundary_rel_diff'] if t['boundary_rel_diff'] is not None else None, '+.1f')} % "
                   f"from the formula (tolerance {100 * t.get('boundary_tolerance', 0.05):.0f} %) "
-                  f"{_ok(t['boundary_matches_formula'])}; {_monitor_roads(t)} "
+                  f"{_ok(t['boundary_matches_formula'])}; the formula on the safe side of every measured "
+                  f"boundary without extra delay {_ok(t.get('formula_on_safe_side'))}"
+                  + (f" (not at: {', '.join(t['formula_not_safe_at'])})" if t.get("formula_not_safe_at") else "")
+                  + f"; {_monitor_roads(t)} "
                   f"{_ok(t.get('monitor_quiet_on_nominal_roads'))}.")
     md += ["", "### What any loop is up against (plant_sim/evaluation/limits.py)", ""] + LIMITS_HEAD
     md += [_limits_row(pset, r["limits"]) for pset, r in results["sets"].items() if "limits" in r]

@@ -316,9 +316,12 @@ def boundary(pset, opts, quiet):
         f_meas = math.sqrt(a * b)
         pa = U.perturb(p, dict(U.NOMINAL, **{key: f_formula})).actuator
         gam, phi = U.plant_gain(pa)
+        # on the safe side: the formula calls the loop unstable before (in the direction of
+        # instability: higher flow gain, lower leakage) the probe does
+        safe = bool(f_meas >= f_formula) if key == "flow_gain_factor" else bool(f_meas <= f_formula)
         out[f"{key}_d{d}"] = dict(
             formula=f_formula, measured=f_meas, measured_bracket=[a, b],
-            rel_diff=f_meas / f_formula - 1.0, delay=d, parameter=key,
+            rel_diff=f_meas / f_formula - 1.0, delay=d, parameter=key, formula_on_safe_side=safe,
             gamma_at_formula_N_per_V=gam, phi_at_formula=phi, kappa_critical=gam * g,
             kappa_critical_theory=U.kappa_critical(phi, te, d, ph), nominal_plant=nominal_side,
             nominal_kappa=U.predict_cfg(p.actuator, cfg, d)["kappa"])
@@ -395,6 +398,12 @@ def targets(results):
         d["boundary_tolerance"] = BOUNDARY_TOL
         d["boundary_matches_formula"] = bool(bf.get("rel_diff") is not None and abs(bf["rel_diff"]) <= BOUNDARY_TOL)
         d["boundary_rel_diff"] = bf.get("rel_diff")
+        # the written condition (no extra delay) on the safe side of every measured boundary
+        safe = [v.get("formula_on_safe_side") for v in b.values()
+                if isinstance(v, dict) and v.get("delay") == 0 and v.get("measured") is not None]
+        d["formula_on_safe_side"] = bool(safe) and all(bool(x) for x in safe)
+        d["formula_not_safe_at"] = sorted(k for k, v in b.items() if isinstance(v, dict) and v.get("delay") == 0
+                                          and v.get("formula_on_safe_side") is False)
         # the monitor must stay out of the way of a healthy actuator: no trip on any road drive of
         # the nominal plant (the sweep's trips are the actuators it is there for)
         drives = dict(r["roads"], **{f"nominal drive {r['nominal']['road']}": r["nominal"]["runs"]})
