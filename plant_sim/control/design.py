@@ -283,6 +283,13 @@ def check_config(cfg):
     return m
 
 
+def force_limit(act) -> float:
+    """N, the LQR reference's limit: the linearised actuator's static force at +-v_max (held
+    against kc + leakage), or the supply pressure on the piston, whichever is smaller."""
+    lin = actuator_linear(act)
+    return min(float(_get(act, "v_max")) * lin["b"] / lin["a"], float(_get(act, "Ps")) * float(_get(act, "Ap")))
+
+
 def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_path=CONTROLLER_FILE,
                       **override):
     """Float SI configuration for the golden model and the header (keys: CONFIG_KEYS, plus
@@ -307,7 +314,7 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
     # m/s, the same coefficient the open-loop inverse uses.
     cT_hat = c * T * b_hat / b if ctl["piston_comp"] else 0.0
     v_max = float(_get(act, "v_max"))
-    f_lim = min(v_max * b / a, float(_get(act, "Ps")) * float(_get(act, "Ap")))
+    f_lim = force_limit(act)
     cfg = {
         "K": [float(k) for k in K],
         "force_limit_N": float(f_lim),

@@ -68,3 +68,12 @@ def linearised(act: Actuator) -> dict[str, float]:
         "a_closed": a_closed,
         "gain_static_closed": b / a_closed if a_closed > 0.0 else math.inf,
     }
+
+
+def valve_flow_capacity(act: Actuator, p_load: float = 0.0) -> float:
+    """m^3/s, the most the valve passes: fully open (|v| = v_max) against a load pressure p_load
+    (Pa) that opposes the flow, q_max = kv ksv ka v_max sqrt(Ps - p_load) (eq 5 at full opening;
+    = kq ksv ka v_max sqrt((Ps - p_load)/(Ps - P0))). The one place the capacity law is written
+    (plant_sim.control.sizing uses it); p_load is clipped to [-p_relief, p_relief] like the plant."""
+    p = min(max(float(p_load), -act.p_relief), act.p_relief)
+    return orifice_flow(act, valve_opening(act, act.v_max), p)

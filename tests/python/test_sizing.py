@@ -1,0 +1,91 @@
+"""Sizing check before the drive (plant_sim.control.sizing) against time-domain drives
+(plant_sim.sim.closed_loop: LQR through the TDC force loop, golden model, hydraulic plant).
+
+Stated tolerance: the predicted share of periods with the valve at its stop is within 8 points
+(absolute) of the drive's on these roads. Measured when written (5 s, road seed 11, untuned):
+seed A:20 2.3/2.5 %, B:20 25.6/24.1 %, C:10 17.6/20.1 %, C:20 57.0/49.7 %; low_leak A:20 0.0/0.0 %,
+C:10 3.5/2.5 %; authority C:20 0.0/0.0 %, C:30 0.5/0.0 % (predicted / measured). Outside the
+linear model's reach and NOT in the tolerance: low_leak on C at 20-30 m/s and D (predicted
+37-66 %, measured 21-44 %: the saturated low-leak strut is a stiff oil spring that cuts the piston
+velocity the model assumes) - the prediction errs on the side of "cannot deliver" there.
+"""
+import dataclasses
+import math
+import warnings
+
+import pytest
+
+from plant_sim.control import design, sizing
+from plant_sim.control.golden import GoldenController
+from plant_sim.physics import actuator as A
+from plant_sim.physics.params import load_params
+from plant_sim.physics.roads import from_spec
+from plant_sim.sim import closed_loop as sim, scorecard
+
+TOL = 0.08
+CASES = [("seed", "A:20"), ("seed", "B:20"), ("seed", "C:10"), ("seed", "C:20"),
+         ("low_leak", "A:20"), ("low_leak", "C:10"), ("authority", "C:20"), ("authority", "C:30")]
+
+
+def _drive(p, spec, runs=("tdc",)):
+    cfg = design.controller_config(p)
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for run in runs:
+            ctl = GoldenController(dict(cfg, mode="tdc")) if run == "tdc" else None
+            res = sim.closed_loop(p, from_spec(spec), "sizing_tdc" if run == "tdc" else run,
+                                  None if run == "passive" else cfg, controller=ctl)
+            out[run] = sim.run_metrics(p, res)
+    return out
+
+
+@pytest.mark.parametrize("pset, road", CASES)
+def test_predicted_saturation_share_matches_the_drive(pset, road):
+    p = load_params(pset)
+    spec = f"iso8608:{road}:5:11"
+    r = sizing.check(p, spec)
+    meas = _drive(p, spec)["tdc"]["valve_saturation_share"]
+    assert abs(r["predicted_saturation_share"] - meas) <= TOL, (r["predicted_saturation_share"], meas)
+
+
+def test_capacity_law_is_the_orifice_at_full_opening():
+    act = load_params("seed").actuator
+    q0 = A.valve_flow_capacity(act)
+    assert q0 == pytest.approx(act.kq * act.ksv * act.ka * act.v_max * math.sqrt(act.Ps / (act.Ps - act.P0)))
+    assert A.valve_flow_capacity(act, act.P0) == pytest.approx(act.kq * act.ksv * act.ka * act.v_max)
+    assert A.valve_flow_capacity(act, 10 * act.Ps) == A.valve_flow_capacity(act, act.p_relief)
+
+
+def test_verdicts_of_the_three_sets():
+    """Table 1's valve cannot pass the LQR's flow on class C at 20 m/s; the authority set can."""
+    spec = "iso8608:C:20:10:1"
+    seed, ll, au = (sizing.check(load_params(s), spec) for s in ("seed", "low_leak", "authority"))
+    assert not seed["can_deliver"] and not ll["can_deliver"] and au["can_deliver"]
+    # seed: also force-limited (+-684 N against an LQR demand of ~500 N RMS)
+    assert seed["predicted_force_limit_share"] > 0.1
+    # the flow demand with the leakage is well above the piston flow on seed, not on low_leak
+    assert seed["rms_flow_demand_m3ps"] > 1.4 * seed["rms_piston_flow_m3ps"]
+    assert ll["rms_flow_demand_m3ps"] == pytest.approx(ll["rms_piston_flow_m3ps"], rel=0.05)
+
+
+def test_suggested_valve_meets_the_ride_target_in_a_drive():
+    """seed with the valve capacity the check asks for (kq x valve_factor_needed): the drive's
+    valve saturation is within the target and the shipped law's ride verdict is met."""
+    p = load_params("seed")
+    spec = "iso8608:C:20:10:11"
+    f = sizing.check(p, spec)["valve_factor_needed"]
+    assert f is not None and 2.0 < f < 10.0
+    p2 = dataclasses.replace(p, actuator=dataclasses.replace(p.actuator, kq=p.actuator.kq * f))
+    assert sizing.check(p2, spec)["can_deliver"]
+    mets = _drive(p2, spec, runs=("passive", "lqr_ideal", "tdc"))
+    assert mets["tdc"]["valve_saturation_share"] <= sizing.load_config().max_saturation_share
+    assert scorecard.scorecard("seed", mets)["runs"]["tdc"]["verdict"]["met"]
+
+
+def test_errors():
+    with pytest.raises(sizing.SizingError, match="ISO 8608"):
+        sizing.parse_road("bump:0.05:2:10:3")
+    with pytest.raises(sizing.SizingError, match="speed"):
+        sizing.parse_road("iso8608:C:x:10")
+    assert sizing.main(["--params", "seed", "--road", "white:1:1"]) == 2
