@@ -4,10 +4,10 @@
   (uncertainty.plant_gain) over the nominal plant's. A loop with fixed gains sees kappa = gamma g
   move by the same factor; the written condition allows a band of about 2x (less with one extra
   sample of delay).
-* delay_floor: from the nominal TDC drive, rc(k) = the reference clipped to the band the actuator
-  can reach in period k (the tracking metric's own comparison, metrics.clipped_reference). A loop
-  that delivers rc exactly but one period late scores RMS(rc(k) - rc(k-1)); one that also
-  extrapolates the reference linearly (2 rc(k-1) - rc(k-2)) scores the RMS second difference.
+* delay_floor: from the nominal TDC drive, over the periods k where r(k) was reachable (inside the
+  band of metrics.clipped_reference: the tracking figure's own periods, loops.TRACK_KEY). A loop
+  that delivers r exactly but one period late scores RMS(r(k) - r(k-1)) there; one that also
+  extrapolates the reference linearly (2 r(k-1) - r(k-2)) scores the RMS second difference.
   Both against the nominal TDC error: what one extra sample of delay costs even a perfect loop.
 * oracle_config: the TDC law with B_hat matched to one case's TRUE plant (g scaled by
   gamma_nominal / gamma, the piston term kept in volts). Not realisable - the loop cannot know the
@@ -41,10 +41,11 @@ def gain_spread(nominal: dict, cases: list[dict]) -> dict:
 def delay_floor(act, trace: dict, nominal_error_N: float, k0: int = loops.SETTLE) -> dict:
     n = len(trace["r"])
     vrel = trace["x"][:, 1] - trace["x"][:, 3]
-    rc = metrics.clipped_reference(act, trace["r"][k0:n], trace["F"][k0:n + 1], vrel[k0:n + 1],
-                                   trace["dt"])
-    late = metrics.rms(np.diff(rc))
-    extrapolated = metrics.rms(rc[2:] - 2.0 * rc[1:-1] + rc[:-2])
+    r = np.asarray(trace["r"][k0:n], float)
+    rc = metrics.clipped_reference(act, r, trace["F"][k0:n + 1], vrel[k0:n + 1], trace["dt"])
+    reach = rc == r
+    late = metrics.rms((r[1:] - r[:-1])[reach[1:]])
+    extrapolated = metrics.rms((r[2:] - 2.0 * r[1:-1] + r[:-2])[reach[2:]])
     return dict(one_period_late_N=late, one_period_late_over_nominal=late / nominal_error_N,
                 extrapolated_N=extrapolated, extrapolated_over_nominal=extrapolated / nominal_error_N,
                 nominal_tdc_error_N=nominal_error_N)
@@ -59,9 +60,9 @@ def oracle_config(cfg: dict, nominal_act, true_act) -> dict:
 
 def error_vs_gain(nominal: dict, cases: list[dict], loop: str = loops.ORACLE) -> dict:
     g0 = nominal["predict"]["gamma_N_per_V"]
-    e0 = nominal["loops"][loop]["rms_force_error"]
-    pts = [(c["predict"]["gamma_N_per_V"] / g0, c["loops"][loop]["rms_force_error"]) for c in cases
-           if c["case"]["extra_delay"] == 0 and c["loops"][loop].get("rms_force_error") is not None
+    e0 = nominal["loops"][loop][loops.TRACK_KEY]
+    pts = [(c["predict"]["gamma_N_per_V"] / g0, c["loops"][loop][loops.TRACK_KEY]) for c in cases
+           if c["case"]["extra_delay"] == 0 and c["loops"][loop].get(loops.TRACK_KEY) is not None
            and not c["loops"][loop].get("unstable")]
     if len(pts) < 3:
         return dict(n=len(pts), slope=None)
@@ -75,5 +76,5 @@ def limits(act, nominal: dict, nominal_traces: dict, sweep: dict) -> dict:
     """nominal, nominal_traces: run.nominal's section and traces (the nominal drive); sweep: run.sweep's."""
     return dict(road=nominal["road"],
                 gain_spread=gain_spread(sweep["nominal"], sweep["cases"]),
-                delay_floor=delay_floor(act, nominal_traces["tdc"], nominal["runs"]["tdc"]["rms_force_error"]),
+                delay_floor=delay_floor(act, nominal_traces["tdc"], nominal["runs"]["tdc"][loops.TRACK_KEY]),
                 error_vs_gain=error_vs_gain(sweep["nominal"], sweep["cases"]))

@@ -32,6 +32,11 @@ from plant_sim.physics.params import Params
 from plant_sim.physics.sensors import SensorRangeWarning
 from plant_sim.sim import wk
 
+# The tracking figure every evaluation statistic and target uses (issue 11): the error over the
+# periods where the reference was reachable (plant_sim.sim.metrics.force_tracking), not the
+# clipped error, whose band follows the loop's own force when it runs away.
+TRACK_KEY = "rms_force_error_reachable"
+TRACK_REL_KEY = "rms_force_error_reachable_rel"
 SETTLE = 50            # samples left out of every metric (core INIT 20 ms + start transient)
 SENSOR_SEED = 7
 LOOPS = ("tdc", "open_loop", "pi")
@@ -186,6 +191,8 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
         m["unstable"] = bool(m["hf_share"] > RULE.road_hf_share_min)
     elif loop not in ("passive", "lqr_ideal"):
         m.update(rms_force_error=math.inf, rms_force_error_rel=math.inf, saturation_share=1.0,
+                 rms_force_error_reachable=math.inf, rms_force_error_reachable_rel=math.inf,
+                 rms_force_error_unclipped=math.inf, reference_unreachable_share=1.0,
                  hf_share=1.0, unstable=True)
     m["diverged"] = not finite
     m["detuned"] = res.get("detuned")
@@ -196,10 +203,11 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
 
 
 def pi_tracking_error(params, road, cfg, kp, ki, sensor_seed=SENSOR_SEED):
-    """RMS force-tracking error of the PI loop on `params` (used by plant_sim.control.pi_loop.tune)."""
+    """RMS force-tracking error (TRACK_KEY: over the periods where the reference was reachable) of
+    the PI loop on `params` (used by plant_sim.control.pi_loop.tune)."""
     res = drive(params, road, "pi", cfg, pi_gains=(kp, ki), sensor_seed=sensor_seed)
     m = run_metrics(params, res)
-    return m["rms_force_error"] if not m["unstable"] else 1e6
+    return m[TRACK_KEY] if not m["unstable"] else 1e6
 
 
 # ------------------------------------------------------------------------------ stability probe

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from plant_sim.control import design
-from plant_sim.sim import metrics
+from plant_sim.sim import metrics, scorecard
 from plant_sim.sim import plots
 from plant_sim.physics.params import load_params
 from plant_sim.physics.roads import from_spec
@@ -140,9 +140,9 @@ def _fig_tracking(out, results, traces, sets):
             a.plot(t[sel], rc[sel], "C1:", lw=1.1, label="r clipped to the reachable band")
             a.plot(t[sel], res["F"][1:n + 1][sel], color=COLORS[loop], lw=1.0, label="actuator force F(k+1)")
             m = results["sets"][pset]["nominal"]["runs"][loop]
-            a.set_title(f"[{pset}] {LABELS[loop]}: RMS err {_fmt(m['rms_force_error'], '.0f')} N "
-                        f"({_fmt(100 * m['rms_force_error_rel'] if m['rms_force_error_rel'] is not None else None, '.0f')} %), "
-                        f"sat {_fmt(100 * m['saturation_share'], '.0f')} %", fontsize=9)
+            a.set_title(f"[{pset}] {LABELS[loop]}: err where reachable {_fmt(m.get(L.TRACK_KEY), '.0f')} N, "
+                        f"unreachable {_fmt(_pc(m.get('reference_unreachable_share')), '.0f')} %, "
+                        f"unclipped {_fmt(m.get('rms_force_error_unclipped'), '.0f')} N", fontsize=9)
             a.set_ylabel("force (N)")
             a.grid(alpha=0.3)
             a.legend(fontsize=6, loc="upper right")
@@ -180,20 +180,20 @@ def _fig_sweep(out, results, sets):
         data, labels = [], []
         lps = _sweep_loops(sw)
         for loop in lps:
-            e = [c["loops"][loop]["rms_force_error"] for c in sw["cases"]]
+            e = [c["loops"][loop].get(L.TRACK_KEY) for c in sw["cases"]]
             e = [x if x is not None else np.nan for x in e]
             data.append(e)
             nu = sum(bool(c["loops"][loop].get("unstable")) for c in sw["cases"])
             labels.append(f"{loop}\n({nu} unstable)")
         a.boxplot([np.asarray(d)[np.isfinite(d)] for d in data], labels=labels, whis=(5, 95))
         for i, loop in enumerate(lps):
-            a.plot([i + 1], [sw["nominal"]["loops"][loop]["rms_force_error"]], "r*", ms=10,
+            a.plot([i + 1], [sw["nominal"]["loops"][loop].get(L.TRACK_KEY)], "r*", ms=10,
                    label="nominal" if i == 0 else None)
             st = sw["stats"][loop]["all"]
             if st["p95"] is not None and math.isfinite(st["p95"]):
                 a.plot([i + 1], [st["p95"]], "bv", label="p95" if i == 0 else None)
         a.set_yscale("log")
-        a.set_ylabel("RMS force-tracking error (N)")
+        a.set_ylabel("RMS force error where reachable (N)")
         a.set_title(f"[{pset}] uncertainty sweep, {len(sw['cases'])} cases (whiskers p5-p95)")
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7)
@@ -208,14 +208,14 @@ def _fig_stability(out, results, sets):
         for d, mk in ((0, "o"), (1, "s")):
             cs = [c for c in sw["cases"] if c["case"]["extra_delay"] == d]
             x = [c["predict"]["spectral_radius"] for c in cs]
-            y = [c["loops"]["tdc"]["rms_force_error"] or np.nan for c in cs]
+            y = [c["loops"]["tdc"].get(L.TRACK_KEY) or np.nan for c in cs]
             col = ["C3" if bare_unstable(c) else "C2" for c in cs]
             a.scatter(x, y, c=col, marker=mk, s=14,
                       label=f"extra delay {d} (red: the bare law unstable in the probe)")
         a.axvline(1.0, color="k", ls="--", lw=1, label="predicted bound |z|max = 1")
         a.set_yscale("log")
         a.set_xlabel("predicted spectral radius of the TDC error recursion (true plant, nominal controller)")
-        a.set_ylabel("TDC RMS tracking error (N)")
+        a.set_ylabel("TDC RMS force error where reachable (N)")
         bf = b.get("flow_gain_factor_d0", {})
         a.set_title(f"[{pset}] boundary in plant gain: formula x{_fmt(bf.get('formula'), '.3f')}, "
                     f"measured x{_fmt(bf.get('measured'), '.3f')}", fontsize=9)
@@ -247,11 +247,15 @@ def _fig_roads(out, results, sets):
 # ------------------------------------------------------------------------------------ text
 def summary(results):
     lines = [f"evaluation ({results['form']} form), {results['runtime_s']:.0f} s"]
+    for pset, r in results["sets"].items():
+        ok, n, bad = ride_outcomes(pset, r)
+        lines.append(f"  RIDE [{pset}] shipped controller (TDC) vs passive: met on {ok} of {n} drives"
+                     + (f"; NOT met on {', '.join(bad)}" if bad else ""))
     for pset, t in results["targets"].items():
         for subset in (s for s in SUBSETS if s in t):
             d = t[subset]
             lines.append(
-                f"  [{pset}/{subset}, n={d['n']}] TDC p95 {_fmt(d['tdc_p95'])} N (nominal "
+                f"  [{pset}/{subset}, n={d['n']}] TDC p95 (error where reachable) {_fmt(d['tdc_p95'])} N (nominal "
                 f"{_fmt(d['tdc_nominal'])}, x{_fmt(_ratio(d['tdc_p95'], d['tdc_nominal']), '.2f')}); "
                 f"open loop p95 {_fmt(d['open_loop_p95'])}; PI p95 {_fmt(d['pi_p95'])}; "
                 f"<=2x nominal {_fmt(d['p95_le_2x_nominal'])}, <=OL/2 {_fmt(d['p95_le_half_open_loop'])}, "
@@ -345,14 +349,7 @@ def _set_section(pset, r):
                f"Ki = {pt['ki_V_per_Ns']:.4g} V/(N s) (loop gains kp = {pt['kp_loop']:.3f}, "
                f"ki = {pt['ki_loop']:.3f}); GM {pt['gm_db']:.1f} dB, PM {pt['pm_deg']:.0f} deg; "
                f"{pt['candidates']} candidates; method: {pt['method']}.", ""]
-    md += [f"### Nominal drive ({r['nominal']['road']})", "",
-           "| loop | RMS accel m/s^2 | a_w (Wk) m/s^2 | RMS tyre defl mm | RMS travel mm | RMS F err N | "
-           "F err / clipped ref | unclipped N | saturation % |", "|---|---|---|---|---|---|---|---|---|"]
-    for loop, m in r["nominal"]["runs"].items():
-        md.append(f"| {LABELS[loop]} | {_fmt(m['rms_sprung_accel'], '.3f')} | {_fmt(m['rms_wk_accel'], '.3f')} | "
-                  f"{_fmt(_mm(m['rms_tire_deflection']), '.3f')} | {_fmt(_mm(m['rms_susp_travel']), '.2f')} | "
-                  f"{_fmt(m.get('rms_force_error'))} | {_fmt(_pc(m.get('rms_force_error_rel')), '.1f')} % | "
-                  f"{_fmt(m.get('rms_force_error_unclipped'))} | {_fmt(_pc(m.get('saturation_share')), '.1f')} |")
+    md += [f"### Nominal drive ({r['nominal']['road']})", ""] + ride_table(pset, r["nominal"]["runs"])
     sw = r["sweep"]
     md += ["", f"### Uncertainty sweep ({len(sw['cases'])} cases, {sw['road']})", "",
            "| loop | subset | n | nominal N | p5 | p50 | p95 N | p95/nominal | unstable | accel p50/p95 | "
@@ -401,20 +398,69 @@ def _set_section(pset, r):
                   + (f" {v['note']}" if v.get("note") else "")
                   + (f" nominal plant: {v['nominal_plant']}" if v.get("nominal_plant", "stable") != "stable" else ""))
     md += ["", "### Roads and speeds (nominal plant)", "",
-           "| road | loop | RMS accel | a_w (Wk) | RMS tyre mm | max accel | max tyre mm | max travel mm | "
-           "RMS F err N | sat % |", "|---|---|---|---|---|---|---|---|---|---|"]
+           "| road | loop | verdict | RMS accel (vs passive) | a_w (Wk) | RMS tyre mm (vs passive) | max accel | "
+           "max tyre mm | max travel mm | F err where reachable N | unreachable % | unclipped N | sat % |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s, runs in r["roads"].items():
+        card = scorecard.scorecard(pset, runs)
         for loop, m in runs.items():
-            md.append(f"| {s} | {loop} | {_fmt(m['rms_sprung_accel'], '.3f')} | {_fmt(m['rms_wk_accel'], '.3f')} | "
-                      f"{_fmt(_mm(m['rms_tire_deflection']), '.3f')} | {_fmt(m['max_abs_accel'], '.2f')} | "
+            c = card["runs"][loop]
+            md.append(f"| {s} | {loop} | {_verdict(c)} | {_fmt(m['rms_sprung_accel'], '.3f')} "
+                      f"({_chg(c, 'rms_sprung_accel')}) | {_fmt(m['rms_wk_accel'], '.3f')} | "
+                      f"{_fmt(_mm(m['rms_tire_deflection']), '.3f')} ({_chg(c, 'rms_tire_deflection')}) | "
+                      f"{_fmt(m['max_abs_accel'], '.2f')} | "
                       f"{_fmt(_mm(m['max_abs_tire_deflection']), '.2f')} | {_fmt(_mm(m['max_abs_susp_travel']), '.1f')} | "
-                      f"{_fmt(m.get('rms_force_error'))} | {_fmt(_pc(m.get('saturation_share')), '.0f')} |")
+                      f"{_fmt(m.get(L.TRACK_KEY))} | {_fmt(_pc(m.get('reference_unreachable_share')), '.0f')} | "
+                      f"{_fmt(m.get('rms_force_error_unclipped'))} | {_fmt(_pc(m.get('saturation_share')), '.0f')} |")
     md.append("")
     return md
 
 
 def _mm(v):
     return None if v is None else 1e3 * v
+
+
+def _verdict(c):
+    v = c["verdict"]
+    return "reference" if v is None else ("met" if v["met"] else "**NOT met**")
+
+
+def _chg(c, key):
+    ch = c["ride"][key]["change"]
+    return "-" if ch is None else ("inf" if not math.isfinite(ch) else f"{100 * ch:+.1f} %")
+
+
+def ride_table(pset, runs, labels=None):
+    """The ride-first table of one drive (plant_sim.sim.scorecard): outcome line, then per loop the
+    verdict, ride vs passive, and force tracking as reachable error / unreachable share / unclipped."""
+    card = scorecard.scorecard(pset, runs)
+    labels = labels or LABELS
+    md = [scorecard.outcome_line(card), "",
+          "| loop | verdict | RMS accel m/s^2 (vs passive) | a_w (Wk) m/s^2 (vs passive) | RMS tyre mm (vs passive) | "
+          "RMS travel mm (vs passive) | F err where reachable N | unreachable % of periods | F err unclipped N | "
+          "saturation % |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for loop, m in runs.items():
+        c = card["runs"][loop]
+        md.append(f"| {labels.get(loop, loop)} | {_verdict(c)} | {_fmt(m['rms_sprung_accel'], '.3f')} "
+                  f"({_chg(c, 'rms_sprung_accel')}) | {_fmt(m.get('rms_wk_accel'), '.3f')} ({_chg(c, 'rms_wk_accel')}) | "
+                  f"{_fmt(_mm(m['rms_tire_deflection']), '.2f')} ({_chg(c, 'rms_tire_deflection')}) | "
+                  f"{_fmt(_mm(m['rms_susp_travel']), '.2f')} ({_chg(c, 'rms_susp_travel')}) | "
+                  f"{_fmt(m.get(L.TRACK_KEY))} | {_fmt(_pc(m.get('reference_unreachable_share')), '.0f')} | "
+                  f"{_fmt(m.get('rms_force_error_unclipped'))} | {_fmt(_pc(m.get('saturation_share')), '.0f')} |")
+    return md
+
+
+def ride_outcomes(pset, r):
+    """(met, judged, not-met road specs) of the shipped controller over the nominal drive and every road."""
+    drives = dict(r["roads"], **{r["nominal"]["road"]: r["nominal"]["runs"]})
+    bad, n = [], 0
+    for spec, runs in drives.items():
+        card = scorecard.scorecard(pset, runs)
+        if card["outcome"]["runs"]:
+            n += 1
+            if not card["outcome"]["met"]:
+                bad.append(spec)
+    return n - len(bad), n, bad
 
 
 LIMITS_HEAD = ["| set | gamma / nominal: min, p5, p50, p95, max (max/min) | oracle TDC error vs gamma: slope (n) | "
@@ -443,9 +489,14 @@ def doc_results(results):
     md = [f"From `make report` ({results['form']} form, {results['runtime_s']:.0f} s on this machine, 2 jobs), "
           f"git {g.get('head')}" + (f" with uncommitted {', '.join(g['modified'])}" if g.get("modified") else "")
           + ". Full tables: build/report/report.md.", "",
-          "### Targets", "",
-          "| set: subset | n | TDC nominal N | TDC p95 N | p95/nominal (<= 2) | as % of clipped ref: nominal, "
-          "p95, ratio (<= 2) | open loop p95 N (TDC <= half) | PI p95 N (TDC below) | TDC unstable / went passive |",
+          "### Ride against the passive car (plant_sim.sim.scorecard, plant_sim/sim/ride_targets.toml)", ""]
+    for pset, r in results["sets"].items():
+        ok, n, bad = ride_outcomes(pset, r)
+        md.append(f"- **{pset}**: the shipped controller (TDC, core) meets the ride target on {ok} of {n} "
+                  f"drives of the nominal plant" + (f"; NOT met on {', '.join(bad)}" if bad else "") + ".")
+    md += ["", "### Force-loop targets (error where the reference was reachable, loops.TRACK_KEY)", "",
+          "| set: subset | n | TDC nominal N | TDC p95 N | p95/nominal (<= 2) | as % of the reachable reference: "
+          "nominal, p95, ratio (<= 2) | open loop p95 N (TDC <= half) | PI p95 N (TDC below) | TDC unstable / went passive |",
           "|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():
         for subset in (s for s in SUBSETS if s in t):
@@ -473,22 +524,20 @@ def doc_results(results):
                   f"{_ok(t.get('monitor_quiet_on_nominal_roads'))}.")
     md += ["", "### What any loop is up against (plant_sim/evaluation/limits.py)", ""] + LIMITS_HEAD
     md += [_limits_row(pset, r["limits"]) for pset, r in results["sets"].items() if "limits" in r]
-    md += ["", "### Nominal drive (ISO 8608 C, 20 m/s)", "",
-           "| set | loop | RMS F err N (of clipped ref) | a_w m/s^2 | RMS accel m/s^2 | RMS tyre mm | saturation % |",
-           "|---|---|---|---|---|---|---|"]
+    md += ["", "### Nominal drive (ISO 8608 C, 20 m/s): ride against the passive car first", ""]
     for pset, r in results["sets"].items():
-        for loop, m in r["nominal"]["runs"].items():
-            md.append(f"| {pset} | {LABELS[loop]} | {_fmt(m.get('rms_force_error'))} "
-                      f"({_fmt(_pc(m.get('rms_force_error_rel')), '.0f')} %) | {_fmt(m['rms_wk_accel'], '.3f')} | "
-                      f"{_fmt(m['rms_sprung_accel'], '.3f')} | {_fmt(_mm(m['rms_tire_deflection']), '.2f')} | "
-                      f"{_fmt(_pc(m.get('saturation_share')), '.0f')} |")
+        md += [f"**{pset}**, {r['nominal']['road']}:", ""] + ride_table(pset, r["nominal"]["runs"]) + [""]
     md += ["", "### Roads and speeds: comfort a_w (ISO 2631-1 Wk, m/s^2) and peak tyre deflection (mm)", "",
-           "| set | road | passive | LQR ideal | TDC | open loop | PI | TDC peak tyre / passive |",
-           "|---|---|---|---|---|---|---|---|"]
+           "| set | road | TDC ride verdict (accel / tyre vs passive) | passive | LQR ideal | TDC | open loop | PI | "
+           "TDC peak tyre / passive |",
+           "|---|---|---|---|---|---|---|---|---|"]
     for pset, r in results["sets"].items():
         for spec, runs in r["roads"].items():
-            aw = [_fmt(runs.get(lp, {}).get("rms_wk_accel"), ".3f") for lp in
-                  ("passive", "lqr_ideal", "tdc", "open_loop", "pi")]
+            tc = scorecard.scorecard(pset, runs)["runs"].get("tdc")
+            vt = (f"{_verdict(tc)} ({_chg(tc, 'rms_sprung_accel')} / {_chg(tc, 'rms_tire_deflection')})"
+                  if tc else "-")
+            aw = [vt] + [_fmt(runs.get(lp, {}).get("rms_wk_accel"), ".3f") for lp in
+                         ("passive", "lqr_ideal", "tdc", "open_loop", "pi")]
             pt = _ratio(runs.get("tdc", {}).get("max_abs_tire_deflection"),
                         runs.get("passive", {}).get("max_abs_tire_deflection"))
             md.append(f"| {pset} | {spec} | " + " | ".join(aw) +
@@ -532,9 +581,18 @@ def readme_results(results):
     """The evaluation block of README.md (between its summary markers): the headline numbers."""
     g = results.get("git", {})
     md = [f"From `make report` ({results['form']} form, git {g.get('head')}); method and full tables in "
-          "[docs/evaluation.md](docs/evaluation.md). Tracking error = RMS of F(k+1) against r(k) clipped to "
-          "the reachable band.", "",
-          "| set | nominal plant, 10 s drive: TDC / open loop / PI, N | TDC p95 over the whole box, N (x the "
+          "[docs/evaluation.md](docs/evaluation.md). Ride first (plant_sim.sim.scorecard): the shipped "
+          "controller against the passive car on the nominal plant's drives.", ""]
+    for pset, r in results["sets"].items():
+        ok, n, bad = ride_outcomes(pset, r)
+        tc = scorecard.scorecard(pset, r["nominal"]["runs"])["runs"]["tdc"]
+        md.append(f"- **{pset}**: ride target met on {ok} of {n} drives; nominal drive accel "
+                  f"{_chg(tc, 'rms_sprung_accel')}, a_w {_chg(tc, 'rms_wk_accel')}, tyre "
+                  f"{_chg(tc, 'rms_tire_deflection')} vs passive -> {_verdict(tc)}.")
+    md += ["", "Force loop: error where the reference was reachable (N), share of periods where it was not, "
+           "unclipped error (N).", "",
+           "| set | nominal plant, 10 s drive, TDC / open loop / PI: reachable error N; unreachable %; unclipped N "
+           "| TDC p95 over the whole box, N (x the "
           "nominal plant on the sweep road), unstable cases | inside the declared range, no extra delay | "
           "TDC with B_hat matched to each case (oracle), no extra delay | perfect loop one period late | "
           "instability boundary in plant gain: formula / measured |",
@@ -542,7 +600,10 @@ def readme_results(results):
     for pset, r in results["sets"].items():
         t = results["targets"][pset]
         runs = r["nominal"]["runs"]
-        nom = " / ".join(_fmt(runs[lp].get("rms_force_error")) for lp in ("tdc", "open_loop", "pi"))
+        lps = ("tdc", "open_loop", "pi")
+        nom = (" / ".join(_fmt(runs[lp].get(L.TRACK_KEY)) for lp in lps) + "; "
+               + " / ".join(_fmt(_pc(runs[lp].get("reference_unreachable_share")), ".0f") for lp in lps) + "; "
+               + " / ".join(_fmt(runs[lp].get("rms_force_error_unclipped"), ".0f") for lp in lps))
         a, d = t["all"], t["inside_declared_range_no_extra_delay"]
         o = t.get("oracle_no_extra_delay")
         lim = r.get("limits", {}).get("delay_floor")

@@ -37,7 +37,8 @@ NOMINAL_ROAD = "iso8608:C:20:{dur:g}:1"
 EVENT_ROADS = {"bump": "bump:0.05:2:10:{dur:g}:0.5", "pothole": "pothole:0.04:0.5:10:{dur:g}:0.5"}
 ALL_LOOPS = ("passive", "lqr_ideal") + loops.LOOPS
 SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST, loops.ORACLE)
-TRACK_KEYS = ("rms_force_error", "rms_force_error_rel", "rms_force_error_unclipped",
+TRACK_KEYS = ("rms_force_error_reachable", "rms_force_error_reachable_rel", "reference_unreachable_share",
+              "rms_force_error", "rms_force_error_rel", "rms_force_error_unclipped",
               "rms_force_error_undelayed", "rms_force_ref_clipped", "saturation_share",
               "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage", "detuned", "osc_persists")
 RIDE_KEYS = ("rms_sprung_accel", "rms_wk_accel", "rms_susp_travel", "rms_tire_deflection",
@@ -215,9 +216,9 @@ def sweep_stats(nom, results):
     for loop in sorted({lp for r in results for lp in r["loops"]}, key=lambda x: SWEEP_LOOPS.index(x)):
         for subset, keep in subsets.items():
             rs = [r for r in results if keep(r)]
-            e = [r["loops"][loop]["rms_force_error"] for r in rs]
-            d = dict(n=len(rs), nominal=nom["loops"][loop]["rms_force_error"],
-                     nominal_rel=nom["loops"][loop].get("rms_force_error_rel"))
+            e = [r["loops"][loop].get(loops.TRACK_KEY) for r in rs]
+            d = dict(n=len(rs), nominal=nom["loops"][loop].get(loops.TRACK_KEY),
+                     nominal_rel=nom["loops"][loop].get(loops.TRACK_REL_KEY))
             for q in (5, 50, 95):
                 d[f"p{q}"] = _pct(e, q)
             d["p95_over_nominal"] = (d["p95"] / d["nominal"]) if d["p95"] not in (None, math.inf) and math.isfinite(d["p95"]) else None
@@ -225,7 +226,7 @@ def sweep_stats(nom, results):
             d["detuned"] = int(sum(bool(r["loops"][loop].get("detuned")) for r in rs))
             d["passive"] = int(sum(went_passive(r["loops"][loop]) for r in rs))
             for key in ("rms_sprung_accel", "rms_tire_deflection", "saturation_share", "rms_wk_accel",
-                        "rms_force_error_rel"):
+                        loops.TRACK_REL_KEY, "reference_unreachable_share", "rms_force_error_unclipped"):
                 vals = [r["loops"][loop].get(key) for r in rs]
                 d[f"{key}_p50"] = _pct(vals, 50)
                 d[f"{key}_p95"] = _pct(vals, 95)
@@ -380,9 +381,9 @@ def targets(results):
                 n=a["n"],
                 tdc_p95=p95, tdc_nominal=a["nominal"], open_loop_p95=o["p95"], pi_p95=q["p95"],
                 p95_le_2x_nominal=_le2x(p95, a["nominal"]),
-                # the same with the error as a share of the clipped reference's RMS (issue 4's form)
-                tdc_p95_rel=a.get("rms_force_error_rel_p95"), tdc_nominal_rel=a.get("nominal_rel"),
-                p95_rel_le_2x_nominal_rel=_le2x(a.get("rms_force_error_rel_p95"), a.get("nominal_rel")),
+                # the same with the error as a share of the reachable reference's RMS
+                tdc_p95_rel=a.get(f"{loops.TRACK_REL_KEY}_p95"), tdc_nominal_rel=a.get("nominal_rel"),
+                p95_rel_le_2x_nominal_rel=_le2x(a.get(f"{loops.TRACK_REL_KEY}_p95"), a.get("nominal_rel")),
                 p95_le_half_open_loop=bool(fin and o["p95"] is not None and p95 <= 0.5 * o["p95"]),
                 p95_lt_pi=bool(fin and q["p95"] is not None and p95 < q["p95"]),
                 tdc_unstable_cases=a["unstable"], tdc_passive_cases=a.get("passive"))

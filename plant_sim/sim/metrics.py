@@ -24,6 +24,7 @@ Force-tracking error (the definition issue 4 asks for, used by `make sim` and `m
   (plant_sim.sim.scorecard) reports instead, all from the same band:
   * rms_force_error_reachable: RMS of F(k+1) - r(k) over the periods where r(k) was inside the
     band (r_c(k) = r(k)), i.e. where the actuator could have delivered the reference;
+    (rms_force_error_reachable_rel: the same over the RMS of r(k) in those periods);
   * reference_unreachable_share: the share of periods where it was not;
   * rms_force_error_unclipped: RMS of F(k+1) - r(k) over every period.
 
@@ -146,7 +147,8 @@ def force_tracking(act, r, F, vrel, T=1e-3):
         return dict(rms_force_error=math.nan, rms_force_error_unclipped=math.nan,
                     rms_force_error_undelayed=math.nan, rms_force_error_rel=math.nan,
                     rms_force_ref_clipped=math.nan, reference_unreachable_share=math.nan,
-                    rms_force_error_reachable=math.nan, rms_force_ref_reachable=math.nan)
+                    rms_force_error_reachable=math.nan, rms_force_ref_reachable=math.nan,
+                    rms_force_error_reachable_rel=math.nan)
     r, F0, F1 = r[:n], F[:n], F[1:n + 1]
     rc = clipped_reference(act, r, F, vrel, T)
     e = F1 - rc
@@ -155,6 +157,8 @@ def force_tracking(act, r, F, vrel, T=1e-3):
     return dict(
         rms_force_error_reachable=rms((F1 - r)[reach]) if reach.any() else math.nan,
         rms_force_ref_reachable=rms(r[reach]) if reach.any() else math.nan,
+        rms_force_error_reachable_rel=(rms((F1 - r)[reach]) / rms(r[reach])
+                                       if reach.any() and rms(r[reach]) > 0 else math.nan),
         rms_force_error=rms(e),
         rms_force_error_unclipped=rms(F1 - r),
         rms_force_error_undelayed=rms(F0 - r),

@@ -12,7 +12,7 @@ T = 1e-3
 
 def _case(gamma, err, delay=0, stable=True):
     return dict(predict=dict(gamma_N_per_V=gamma, predicted_stable=stable), case=dict(extra_delay=delay),
-                loops=dict(tdc=dict(rms_force_error=err, unstable=False)))
+                loops=dict(tdc=dict(rms_force_error_reachable=err, unstable=False)))
 
 
 def test_gain_spread_is_relative_to_the_nominal_plant():

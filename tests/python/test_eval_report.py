@@ -32,6 +32,7 @@ def test_shape(res):
             assert set(c["loops"]) >= set(LOOPS)
             for m in c["loops"].values():
                 assert "rms_force_error" in m and "unstable" in m and "saturation_share" in m
+                assert "rms_force_error_reachable" in m and "reference_unreachable_share" in m
         roads = r["roads"]
         assert any(s.startswith("bump") for s in roads) and any(s.startswith("pothole") for s in roads)
     for f in res["figures"]:
@@ -45,6 +46,7 @@ def test_nominal_loops_are_stable_and_the_ideal_lqr_improves_comfort(res):
         for loop in LOOPS:
             assert not runs[loop]["unstable"], (pset, loop)
             assert runs[loop]["rms_force_error"] is not None and math.isfinite(runs[loop]["rms_force_error"])
+            assert math.isfinite(runs[loop]["rms_force_error_reachable"])
         assert runs["lqr_ideal"]["rms_wk_accel"] < runs["passive"]["rms_wk_accel"]
 
 
@@ -73,7 +75,7 @@ def test_tdc_beats_the_open_loop_where_the_actuator_has_authority(res):
     sub = "inside_declared_range_no_extra_delay"
     assert st["tdc"][sub]["p95"] < 0.5 * st["open_loop"][sub]["p95"]
     nom = res["sets"]["low_leak"]["nominal"]["runs"]
-    assert nom["tdc"]["rms_force_error"] < nom["open_loop"]["rms_force_error"]
+    assert nom["tdc"]["rms_force_error_reachable"] < nom["open_loop"]["rms_force_error_reachable"]
 
 
 def test_pi_was_tuned_inside_its_margins(res):
@@ -109,6 +111,9 @@ def test_docs_blocks_are_rewritten_from_the_results(res, tmp_path):
     assert "old" not in text and text.startswith("intro\n") and text.endswith("end\n")
     for pset in res["sets"]:
         assert f"| {pset} |" in text
+        # ride against the passive car comes first in both blocks
+        assert text.index(f"**{pset}**") < text.index(f"| {pset} |")
+    assert "clipped to the reachable band" not in text
     (tmp_path / "plain.md").write_text("no markers\n")
     with pytest.raises(SystemExit):
         report.write_doc(res, tmp_path / "plain.md")
