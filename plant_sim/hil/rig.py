@@ -609,7 +609,8 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
         comparison["silent_steps"] = res["counters"].get("silent_steps", 0)
     report = {
         "params": p.name, "road": sim.road_info(road_n), "mode": "realtime" if realtime else "lockstep",
-        "loop_mode": mode, "runs": runs, "relative_to_passive": rel, "accel_reduction_retained": retained,
+        "loop_mode": mode, "scorecard": scorecard_of(p.name, runs, mode),
+        "runs": runs, "relative_to_passive": rel, "accel_reduction_retained": retained,
         "controller": {k: cfg[k] for k in getattr(design, "CONFIG_KEYS", ()) if k in cfg},
         "design": cfg.get("design"), "rho": cfg.get("rho"),
         "hil": dict(timing=timing, bus=bus, ecu=ecus, node=c, events=res["events"],
@@ -620,6 +621,18 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
                                drop_lines=len(tr.drop_lines))),
     }
     return report
+
+
+def scorecard_of(pset, runs, mode):
+    """The ride-first scorecard (plant_sim.sim.scorecard) of a HIL run: the bus run is the shipped
+    controller when the ECU ran its TDC mode (else it is judged as an alternative controller), the
+    offline runs keep their roles (passive reference, ideal LQR, the same law offline)."""
+    from plant_sim.sim import scorecard
+    t = scorecard.default_targets()
+    names = {"hil": t.shipped if mode == t.shipped else f"hil_{mode}", "passive": t.reference,
+             "lqr_ideal_offline": t.ideal[0]}
+    mets = {names.get(run, run): m for run, m in runs.items()}
+    return scorecard.compact(scorecard.scorecard(pset, mets, t))
 
 
 def offline_reference(p, road, mode, cfg, sensor_seed=None):
@@ -691,9 +704,12 @@ def make_plots(out, p, rec, report):
         a.grid(alpha=0.3)
         a.legend(fontsize=7, loc="upper right")
     h = report["runs"]["hil"]
+    ch = (report.get("relative_to_passive") or {}).get("hil", {}).get("rms_sprung_accel")
     ax[0].set_title(f"HIL {report['mode']} ({p.name}, {report['road']['spec']}): RMS accel "
-                    f"{h['rms_sprung_accel']:.3f} m/s², force err {100 * (h['rms_force_error_rel'] or 0):.1f} % "
-                    f"of clipped ref, saturation {100 * h['saturation_share']:.0f} %")
+                    f"{h['rms_sprung_accel']:.3f} m/s²" + (f" ({100 * ch:+.1f} % vs passive)" if ch is not None else "")
+                    + f", force err where reachable {h.get('rms_force_error_reachable', float('nan')):.0f} N, "
+                    f"unreachable {100 * h.get('reference_unreachable_share', float('nan')):.0f} %, "
+                    f"unclipped {h.get('rms_force_error_unclipped', float('nan')):.0f} N")
     save_figure(fig, out / "time_traces.png")
     # zoom on force tracking
     fig, ax = plt.subplots(figsize=(10, 4))
@@ -718,16 +734,21 @@ def print_summary(out, rep):
     lines.append(f"  {rep['mode']}, params {rep['params']}, road {rep['road']['spec']}, "
                  f"{tm['sim_s']:.1f} s simulated in {tm['node_wall_s']:.1f} s wall "
                  f"({tm['speed_vs_real_time']:.2f}x real time{', in the microVM' if tm['in_vm'] else ''})")
-    for run, m in rep["runs"].items():
-        fr = m.get("rms_force_error_rel")
-        lines.append(f"  {run:<16s} RMS accel {m['rms_sprung_accel']:.3f} m/s²  travel "
-                     f"{1e3 * m['rms_susp_travel']:.2f} mm  tyre {1e3 * m['rms_tire_deflection']:.3f} mm  "
-                     + (f"force err {100 * fr:.1f} % of clipped ref  " if fr is not None else "")
-                     + f"sat {100 * m['saturation_share']:.0f} %")
+    if rep.get("scorecard"):
+        from plant_sim.sim import scorecard
+        lines += ["  " + ln for ln in scorecard.format_card(rep["scorecard"], where="HIL").splitlines()]
+    lines.append("  saturation (% of periods): " + ", ".join(
+        f"{run} {100 * m['saturation_share']:.0f}" for run, m in rep["runs"].items()))
     if rep["hil"]["offline_comparison"]:
         c = rep["hil"]["offline_comparison"]
         lines.append(f"  HIL vs offline: accel RMS {100 * c['accel_rms_rel_diff']:+.2f} %, "
                      f"accel error {100 * c['accel_error_rms_rel']:.2f} % RMS")
+        ft = c.get("force_tracking_from_active_hil")
+        if ft:
+            lines.append(f"  HIL force tracking from the first ACTIVE step: error where reachable "
+                         f"{ft.get('rms_force_error_reachable', float('nan')):.1f} N, unreachable "
+                         f"{100 * ft.get('reference_unreachable_share', float('nan')):.1f} % of periods, unclipped "
+                         f"{ft.get('rms_force_error_unclipped', float('nan')):.1f} N")
     if "bus_load_pct_sim_time" in bus:
         lines.append(f"  bus load {bus['bus_load_pct_sim_time']:.1f} % at 1 Mbit/s worst-case stuffing per "
                      f"simulated time ({bus['bus_load_pct_sim_time_with_rig']:.1f} % with RIG_Tick; "
