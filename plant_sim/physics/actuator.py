@@ -74,10 +74,19 @@ def linearised(act: Actuator) -> dict[str, float]:
 # Flow demand against the valve's capacity: the one law the ECU's mode scheduler (generated
 # constants, firmware/core/ctl.c) and the sizing check use.
 # ---------------------------------------------------------------------------------------------
+def valve_flow_capacity(act: Actuator, p_load: float = 0.0) -> float:
+    """m^3/s, the most the valve passes: fully open (|v| = v_max) against a load pressure p_load
+    (Pa) that opposes the flow, q_max = kv ksv ka v_max sqrt(Ps - p_load) (eq 5 at full opening;
+    = kq ksv ka v_max sqrt((Ps - p_load)/(Ps - P0))). The one place the capacity law is written
+    (plant_sim.control.sizing uses it); p_load is clipped to [-p_relief, p_relief] like the plant."""
+    p = min(max(float(p_load), -act.p_relief), act.p_relief)
+    return orifice_flow(act, valve_opening(act, act.v_max), p)
+
+
 def valve_capacity(act: Actuator) -> float:
-    """m^3/s, the valve's largest flow: the linearised orifice at full opening, kq ksv ka v_max
-    (at the operating load pressure P0; Table 1: 5.5e-4 m^3/s = 33 L/min)."""
-    return act.kq * act.ksv * act.ka * act.v_max
+    """m^3/s, the valve's largest flow at the operating load pressure P0: valve_flow_capacity(act,
+    P0) = kq ksv ka v_max (Table 1: 5.5e-4 m^3/s = 33 L/min), the figure the ECU scheduler uses."""
+    return valve_flow_capacity(act, act.P0)
 
 
 def flow_demand(act: Actuator, vrel: float, force: float) -> float:
