@@ -46,8 +46,13 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat)
 
 /* Saturating age counter: "longer ago than any window" stays representable. */
 #define CTL_AGE_MAX (255U)
+/* Scheduler: periods since the last switch saturate here (>= any configured dwell). */
+#define CTL_SCHED_AGE_MAX (65535U)
+#define CTL_SCHED_SHIFT_MAX (12U)
+#define CTL_SCHED_LEAK_MAX (16777216)   /* 2^24: 256 vcounts per N */
 
-void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
+/* The force loop's memory from the inputs (bumpless start from ua_mv); monitor history too. */
+static void tdc_restart(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
 {
     s->xm_n = fxp_i32_to_q16((int32_t)f_counts);
     s->f_prev_n = s->xm_n;
@@ -58,6 +63,66 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->osc_share = 0;
     s->pos_age = (uint8_t)CTL_AGE_MAX;
     s->neg_age = (uint8_t)CTL_AGE_MAX;
+}
+
+void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
+{
+    tdc_restart(s, f_counts, vrel, ua_mv);
+    s->strut_active = true;
+    s->sched_share = 0;
+    s->sched_age = (uint16_t)CTL_SCHED_AGE_MAX;
+}
+
+bool ctl_sched_config_ok(const ecu_config_t *cfg)
+{
+    bool ok = true;
+    if (cfg->sched_enabled) {
+        ok = (cfg->sched_leak_vc_per_n >= 0) && (cfg->sched_leak_vc_per_n <= CTL_SCHED_LEAK_MAX);
+        ok = ok && (cfg->sched_slow_vc > 0) && (cfg->sched_fast_vc > 0);
+        ok = ok && (cfg->sched_shift >= 1U) && (cfg->sched_shift <= CTL_SCHED_SHIFT_MAX);
+        ok = ok && (cfg->sched_off_share > 0) && (cfg->sched_off_share < FXP_Q30_ONE);
+        ok = ok && (cfg->sched_on_share >= 0) && (cfg->sched_on_share < cfg->sched_off_share);
+    }
+    return ok;
+}
+
+bool ctl_strut_active(const ecu_tdc_state_t *s)
+{
+    return s->strut_active;
+}
+
+/* Mode scheduler, one period (docs/control-law.md, "Mode scheduler"). Demand in Q16.16 vcounts:
+ * |vrel| < 2^17 counts -> < 2^33; |leak * r| <= 2^24 * 2^31 = 2^55 before the shift, < 2^39
+ * after; |d| < 2^40. The share stays in [0, 2^30] (it moves a fraction 2^-shift toward 0 or 2^30).
+ * Returns true when the strut goes from passive to active in this period. */
+static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n, int32_t vrel)
+{
+    bool to_active = false;
+    const fxp_acc_t lr = fxp_rshift_round((fxp_acc_t)cfg->sched_leak_vc_per_n * (fxp_acc_t)r_n, 16U);
+    fxp_acc_t d = ((fxp_acc_t)vrel * (fxp_acc_t)FXP_Q16_ONE) + lr;
+    if (d < 0) {
+        d = -d;
+    }
+    const fxp_acc_t target = (d > (fxp_acc_t)cfg->sched_slow_vc) ? (fxp_acc_t)FXP_Q30_ONE : 0;
+    s->sched_share = (q2_30_t)((fxp_acc_t)s->sched_share
+                               + fxp_rshift_round(target - (fxp_acc_t)s->sched_share, cfg->sched_shift));
+    if (s->sched_age < (uint16_t)CTL_SCHED_AGE_MAX) {
+        s->sched_age++;
+    }
+    const bool dwelt = (s->sched_age >= cfg->sched_dwell);
+    if (s->strut_active) {
+        if ((d > (fxp_acc_t)cfg->sched_fast_vc) || (dwelt && (s->sched_share > cfg->sched_off_share))) {
+            s->strut_active = false;
+            s->sched_age = 0U;
+        }
+    } else if (dwelt && (s->sched_share < cfg->sched_on_share)) {
+        s->strut_active = true;
+        s->sched_age = 0U;
+        to_active = true;
+    } else {
+        /* passive, and staying passive */
+    }
+    return to_active;
 }
 
 void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
@@ -162,25 +227,40 @@ static fxp_acc_t open_loop_voltage(const ecu_config_t *cfg, q16_16_t r_n, int32_
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
                         int16_t f_counts, int32_t vrel, bool *sat)
 {
-    const q16_16_t f_n = fxp_i32_to_q16((int32_t)f_counts);
-    const fxp_acc_t dxm = ref_model_delta(cfg, r_n, s->xm_n);
-    const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
-    fxp_acc_t u;
-    if (cfg->mode == (uint8_t)ECU_MODE_OPEN_LOOP) {
-        u = open_loop_voltage(cfg, r_n, vrel);
+    q16_16_t ua = 0;
+    const bool tdc = (cfg->mode == (uint8_t)ECU_MODE_TDC);
+    if (tdc && cfg->sched_enabled) {
+        if (sched_step(cfg, s, r_n, vrel)) {
+            tdc_restart(s, f_counts, vrel, 0);   /* back to active: from the valve's 0 V */
+        }
     } else {
-        u = tdc_voltage(cfg, s, tdc_bracket(cfg, s, dxm, f_n, dv));
+        s->strut_active = true;
     }
-    /* Step 5: anti-windup, the estimate of the next step uses the applied value */
-    const q16_16_t ua = sat_voltage(cfg, u, sat);
-    if ((cfg->mode == (uint8_t)ECU_MODE_TDC) && (cfg->osc_max_level > 0U)) {
-        osc_monitor(cfg, s, ua);
+    if (!s->strut_active) {
+        /* passive path: valve at 0 V, the loop's memory follows the inputs */
+        tdc_restart(s, f_counts, vrel, 0);
+        *sat = false;
+    } else {
+        const q16_16_t f_n = fxp_i32_to_q16((int32_t)f_counts);
+        const fxp_acc_t dxm = ref_model_delta(cfg, r_n, s->xm_n);
+        const fxp_acc_t dv = (fxp_acc_t)vrel - (fxp_acc_t)s->vrel_prev;
+        fxp_acc_t u;
+        if (!tdc) {
+            u = open_loop_voltage(cfg, r_n, vrel);
+        } else {
+            u = tdc_voltage(cfg, s, tdc_bracket(cfg, s, dxm, f_n, dv));
+        }
+        /* Step 5: anti-windup, the estimate of the next step uses the applied value */
+        ua = sat_voltage(cfg, u, sat);
+        if (tdc && (cfg->osc_max_level > 0U)) {
+            osc_monitor(cfg, s, ua);
+        }
+        /* Step 6: xm stays within the hull of past r (T/tau_m <= 1), so it fits Q16.16 */
+        s->xm_n = fxp_sat32((fxp_acc_t)s->xm_n + dxm);
+        s->f_prev_n = f_n;
+        s->vrel_prev = vrel;
+        s->dv_prev = fxp_sat32(dv);
+        s->ua_mv = ua;
     }
-    /* Step 6: xm stays within the hull of past r (T/tau_m <= 1), so it fits Q16.16 */
-    s->xm_n = fxp_sat32((fxp_acc_t)s->xm_n + dxm);
-    s->f_prev_n = f_n;
-    s->vrel_prev = vrel;
-    s->dv_prev = fxp_sat32(dv);
-    s->ua_mv = ua;
     return ua;
 }

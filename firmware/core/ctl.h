@@ -24,16 +24,26 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat);
 void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv);
 
 /* The same for a new active episode of an initialised state: the monitor's history restarts,
- * its de-tune level is kept (it belongs to the actuator, not to the episode). */
+ * its de-tune level is kept (it belongs to the actuator, not to the episode); the scheduler
+ * restarts active with no history (a switch allowed at once). */
 void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv);
 
 /*
  * Steps 2..6 for one period in cfg->mode (TDC or open loop): returns u_a(k) = sat(u(k),
  * +/-v_max) in Q16.16 mV and advances s (xm, F(k-1), vrel(k-1), u_a(k-1)); in TDC mode also
- * the oscillation monitor (s->detune).
+ * the oscillation monitor (s->detune) and, first, the mode scheduler (s->strut_active): while
+ * it asks for the passive path the result is 0 V and the loop's memory follows the inputs;
+ * back to active the loop restarts from 0 V as after ctl_reset.
  * *sat <- true when the valve limit clipped u.
  */
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
                         int16_t f_counts, int32_t vrel, bool *sat);
+
+/* The scheduler's configuration fields are in range (called by ecu_init's range check). */
+bool ctl_sched_config_ok(const ecu_config_t *cfg);
+
+/* The bypass request of the last ctl_force_loop: true = keep the bypass closed (strut active),
+ * false = open it (passive path; ctl_force_loop returned 0 V). */
+bool ctl_strut_active(const ecu_tdc_state_t *s);
 
 #endif /* CTL_H */

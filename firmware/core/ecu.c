@@ -55,6 +55,7 @@ static bool config_ranges_ok(const ecu_config_t *c)
         ok = ok && in_range(c->x_limit_counts[i], 1, ECU_PLAUS_MAX);
     }
     ok = ok && in_range(c->f_limit_counts, 1, ECU_PLAUS_MAX);
+    ok = ok && ctl_sched_config_ok(c);
     return ok;
 }
 

@@ -149,6 +149,21 @@ typedef struct {
     uint8_t osc_window;             /* 1..64 periods */
     uint8_t osc_shift;              /* 1..10 */
     uint8_t osc_max_level;          /* 0..8 */
+    /* Mode scheduler (docs/control-law.md, "Mode scheduler"; TDC mode only): active (bypass
+     * closed) or passive (bypass open, valve 0 V). Demand d = |vrel + sched_leak * r| in vcounts,
+     * the valve flow that holds r at this piston velocity (steady continuity) as a piston velocity.
+     * event = d > sched_slow_vc; share <- share + (event - share) * 2^-sched_shift;
+     * active -> passive when d > sched_fast_vc, or share > sched_off_share with at least
+     * sched_dwell periods in the mode; passive -> active when share < sched_on_share after
+     * sched_dwell periods. sched_enabled = false: always active (the fields are then unused). */
+    bool sched_enabled;
+    q16_16_t sched_leak_vc_per_n;   /* L/(Ap^2 kas) in vcounts per N, Q16.16, [0, 2^24] */
+    q16_16_t sched_slow_vc;         /* Q16.16 vcounts, > 0 */
+    q16_16_t sched_fast_vc;         /* Q16.16 vcounts, > 0 */
+    uint8_t sched_shift;            /* 1..12 */
+    q2_30_t sched_off_share;        /* (0, 1) */
+    q2_30_t sched_on_share;         /* [0, sched_off_share) */
+    uint16_t sched_dwell;           /* periods, 0..65535 */
     /* open loop: u = ol_gain*r + ol_piston*vrel */
     q16_16_t ol_gain_mv_per_n;      /* a_hat/b_hat in mV per N */
     q16_16_t ol_piston_mv_per_vcount; /* c_hat/b_hat in mV per (1e-4 m/s); 0 = off */
@@ -182,6 +197,13 @@ typedef struct {
     uint8_t neg_age;                /* periods since u_a <= -osc_swing_mv (saturates) */
     uint8_t detune;                 /* halvings of the feedback so far; kept by ctl_reset */
     bool osc_persists;              /* tripped again at detune = osc_max_level; kept by ctl_reset */
+    /* mode scheduler (restarted by ctl_init and ctl_reset) */
+    bool strut_active;              /* the core's bypass request: true = bypass closed, the strut
+                                     * runs active; false = bypass open (passive path), valve 0 V.
+                                     * Read it with ctl_strut_active(); the supervisor ANDs it
+                                     * with ACTIVE for the bypass command. */
+    q2_30_t sched_share;            /* filtered demand-event share, [0, 1] */
+    uint16_t sched_age;             /* periods since the last switch (saturates at 65535) */
 } ecu_tdc_state_t;
 
 typedef struct {

@@ -34,6 +34,8 @@ CONFIG_KEYS = (
     "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
     "gamma_max_N_per_V", "phi_hat", "piston_lead", "osc_du_thr_V", "osc_swing", "osc_trip", "osc_window", "osc_shift",
     "osc_max_level", "mode",
+    "sched_enabled", "sched_leak_mps_per_N", "sched_slow_mps", "sched_fast_mps", "sched_shift",
+    "sched_off_share", "sched_on_share", "sched_dwell_periods",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
 MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": ("osc_swing", 0.05, 1.0),
@@ -41,6 +43,10 @@ MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": (
                 "window_periods": ("osc_window", 1, 64), "filter_shift": ("osc_shift", 1, 10),
                 "max_halvings": ("osc_max_level", 0, 8)}
 MONITOR_INT = ("osc_window", "osc_shift", "osc_max_level")
+# controller.toml [scheduler.<set>] key -> (range); ratios are of the valve's capacity velocity
+SCHED_KEYS = {"slow_ratio": (0.05, 5.0), "fast_ratio": (0.05, 5.0), "filter_shift": (1, 12),
+              "off_share": (1e-6, 1.0 - 1e-6), "on_share": (0.0, 1.0 - 1e-6), "dwell_s": (0.0, 60.0)}
+SCHED_INT = ("filter_shift",)
 MODES = ("tdc", "open_loop")
 
 
@@ -199,6 +205,7 @@ def load_controller(path=CONTROLLER_FILE):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
             raise DesignError(f"{path}: [tdc.phi_hat].{k} must be a number in [0, 1], got {v!r}")
     out["phi_hat_by_set"] = {k: float(v) for k, v in ph.items()}
+    out["scheduler_by_set"] = _load_scheduler(path, d.get("scheduler", {}))
     mon = d.get("monitor")
     if not isinstance(mon, dict):
         raise DesignError(f"{path}: missing table [monitor] (oscillation monitor)")
@@ -211,6 +218,54 @@ def load_controller(path=CONTROLLER_FILE):
                               f"in [{lo}, {hi}], got {v!r}")
         out[name] = int(v) if integral else float(v)
     return out
+
+
+def _load_scheduler(path, sch):
+    """[scheduler.<set>] tables: enabled = true/false plus SCHED_KEYS (all required when enabled)."""
+    if not isinstance(sch, dict):
+        raise DesignError(f"{path}: [scheduler] must be a table of [scheduler.<parameter set>]")
+    out = {}
+    for name, t in sch.items():
+        if not isinstance(t, dict) or not isinstance(t.get("enabled"), bool):
+            raise DesignError(f"{path}: [scheduler.{name}] needs enabled = true/false")
+        e = {"enabled": t["enabled"]}
+        for key, (lo, hi) in SCHED_KEYS.items():
+            v = t.get(key)
+            integral = key in SCHED_INT
+            if (isinstance(v, bool) or not isinstance(v, int if integral else (int, float))
+                    or not lo <= v <= hi):
+                raise DesignError(f"{path}: [scheduler.{name}].{key} must be "
+                                  f"{'an integer' if integral else 'a number'} in [{lo}, {hi}], got {v!r}")
+            e[key] = int(v) if integral else float(v)
+        if not e["on_share"] < e["off_share"]:
+            raise DesignError(f"{path}: [scheduler.{name}] needs on_share < off_share (hysteresis)")
+        unknown = set(t) - set(SCHED_KEYS) - {"enabled"}
+        if unknown:
+            raise DesignError(f"{path}: unknown key(s) [scheduler.{name}].{sorted(unknown)}")
+        out[name] = e
+    return out
+
+
+def scheduler_for(name, act, ctl, T):
+    """Scheduler config keys for a parameter set (docs/control-law.md, "Mode scheduler"): the flow
+    demand law of plant_sim.physics.actuator in piston-velocity units, thresholds = ratio x the valve's
+    capacity velocity. A set without a [scheduler.<set>] table runs active all the time."""
+    from plant_sim.physics import actuator as hyd
+    t = ctl.get("scheduler_by_set", {}).get(name)
+    if t is None:
+        t = {"enabled": False, "slow_ratio": 1.0, "fast_ratio": 1.0, "filter_shift": 1,
+             "off_share": 0.5, "on_share": 0.0, "dwell_s": 0.0}
+    v_cap = hyd.capacity_velocity(act)
+    return {
+        "sched_enabled": bool(t["enabled"]),
+        "sched_leak_mps_per_N": hyd.leakage_velocity_per_force(act),
+        "sched_slow_mps": t["slow_ratio"] * v_cap,
+        "sched_fast_mps": t["fast_ratio"] * v_cap,
+        "sched_shift": int(t["filter_shift"]),
+        "sched_off_share": t["off_share"],
+        "sched_on_share": t["on_share"],
+        "sched_dwell_periods": int(round(t["dwell_s"] / T)),
+    }
 
 
 def phi_hat_for(name, ctl, phi_model):
@@ -324,6 +379,7 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
         "piston_lead": ctl["piston_lead"],
         **{name: ctl[name] for name, _, _ in MONITOR_KEYS.values()},
         "mode": mode or ctl["mode"],
+        **scheduler_for(name, act, ctl, T),
         # informational (not needed by the firmware)
         "params": name,
         "rho": rho,

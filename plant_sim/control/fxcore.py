@@ -96,6 +96,8 @@ def load(variant: str = "seed") -> ctypes.CDLL:
         getattr(lib, name).argtypes = [ctypes.c_void_p]
     lib.ecu_state.restype = ctypes.c_uint8
     lib.ecu_state.argtypes = [ctypes.c_void_p]
+    lib.fxcore_strut_active.restype = ctypes.c_bool
+    lib.fxcore_strut_active.argtypes = [ctypes.c_void_p]
     lib.ecu_fault_flags.restype = ctypes.c_uint16
     lib.ecu_fault_flags.argtypes = [ctypes.c_void_p]
     if lib.fxcore_sizeof_frame() != ctypes.sizeof(Frame):
@@ -184,6 +186,11 @@ class FxCore:
     @property
     def valve_V(self) -> float:
         return self.lib.ecu_valve_q16_mv(self._ecu) / Q16 / 1000.0
+
+    @property
+    def strut_active(self) -> bool:
+        """Bypass closed (strut active): the scheduler's request while ACTIVE; False = bypass open."""
+        return bool(self.lib.fxcore_strut_active(self._ecu))
 
     @property
     def state(self) -> str:

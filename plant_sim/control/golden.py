@@ -1,8 +1,11 @@
-"""Float golden model of the controller in docs/control-law.md (LQR + discrete TDC force loop).
+"""Float golden model of the controller in docs/control-law.md (LQR + discrete TDC force loop +
+the active/passive mode scheduler).
 
 The fixed-point firmware core is tested against this class through tests/vectors/*.csv, so the
 steps below follow the contract one for one, in its order. Inputs are the decoded (quantised) bus
-values in SI units; outputs r [N] and u [V] (u = u_a, saturated, before any supervisor ramp).
+values in SI units; outputs r [N] and u [V] (u = u_a, saturated, before any supervisor ramp) and
+the attribute `strut_active` after each step: the bypass request (True = bypass closed, the strut
+runs active; False = bypass open, the passive path, and u = 0).
 """
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ import numpy as np
 
 MODES = ("tdc", "open_loop")
 AGE_MAX = 255            # periods since a valve limit, saturating (firmware/core/ctl.c)
+SCHED_AGE_MAX = 65535    # periods since the last mode switch, saturating (uint16 in the core)
 
 
 def _sat(v, lim):
@@ -38,6 +42,17 @@ class GoldenController:
         self.osc_swing = float(c["osc_swing"]) * self.v_max   # V
         self.osc_alpha = 2.0 ** -int(c["osc_shift"])
         self.osc_max_level = int(c["osc_max_level"])
+        # mode scheduler (docs/control-law.md, "Mode scheduler"): demand in m/s of piston velocity
+        # (a config without the sched_* keys, e.g. a hand-made test law, runs active throughout)
+        self.sched_on = bool(c.get("sched_enabled", False))
+        if self.sched_on:
+            self.sched_leak = float(c["sched_leak_mps_per_N"])
+            self.sched_slow = float(c["sched_slow_mps"])
+            self.sched_fast = float(c["sched_fast_mps"])
+            self.sched_alpha = 2.0 ** -int(c["sched_shift"])
+            self.sched_off = float(c["sched_off_share"])
+            self.sched_on_share = float(c["sched_on_share"])
+            self.sched_dwell = int(c["sched_dwell_periods"])
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
         self.mode = c["mode"]
@@ -62,7 +77,30 @@ class GoldenController:
         self.dv_prev = 0.0       # vrel(k-1) - vrel(k-2)
         self.saturated = False   # u was clipped in the last step
         self.r_saturated = False  # r was clipped in the last step
+        self.reset_scheduler()
 
+    def reset_scheduler(self):
+        """Scheduler from scratch: strut active, no demand history, a switch allowed at once."""
+        self.strut_active = True
+        self.sched_share = 0.0
+        self.sched_age = SCHED_AGE_MAX
+
+    def _schedule(self, r, vrel):
+        """One scheduler period; returns True when the strut just went from passive to active."""
+        demand = abs(vrel + self.sched_leak * r)    # piston + leakage flow, as piston velocity
+        event = demand > self.sched_slow
+        self.sched_share += self.sched_alpha * ((1.0 if event else 0.0) - self.sched_share)
+        self.sched_age = min(self.sched_age + 1, SCHED_AGE_MAX)
+        if self.strut_active:
+            if demand > self.sched_fast or (self.sched_age >= self.sched_dwell
+                                            and self.sched_share > self.sched_off):
+                self.strut_active = False
+                self.sched_age = 0
+        elif self.sched_age >= self.sched_dwell and self.sched_share < self.sched_on_share:
+            self.strut_active = True
+            self.sched_age = 0
+            return True
+        return False
     @property
     def detuned(self) -> bool:
         """The oscillation monitor has halved the feedback at least once."""
@@ -87,6 +125,26 @@ class GoldenController:
         r_raw = -(self.K[0] * x[0] + self.K[1] * x[1] + self.K[2] * x[2] + self.K[3] * x[3])
         r = _sat(float(r_raw), self.F_lim)
         self.r_saturated = r != r_raw
+        if self.sched_on and self.mode == "tdc":
+            if self._schedule(r, vrel):
+                # passive -> active: the force loop restarts from the valve's 0 V (as ctl_reset)
+                self.xm = F
+                self.u_a = 0.0
+                self.F_prev = F
+                self.vrel_prev = vrel
+                self.dv_prev = 0.0
+                self.du_prev = 0.0
+                self.osc_share = 0.0
+                self.pos_age = self.neg_age = AGE_MAX
+            if not self.strut_active:
+                # bypass open: valve at 0 V; the loop's memory follows the measurements
+                self.saturated = False
+                self.xm = F
+                self.F_prev = F
+                self.vrel_prev = vrel
+                self.dv_prev = 0.0
+                self.u_a = 0.0
+                return r, 0.0
         # 2. reference model
         dxm = self.km * (r - self.xm)
         # 3. error

@@ -37,6 +37,10 @@ DEFAULTS = {
     # potholes: a clipped reading is still a reading, sensor faults come via the fault bit)
     "plaus_x_SI": (0.10, 3.0, 0.032768, 6.5536),
     "plaus_F_N": 30000.0,                    # Ps*Ap = 28 350 N
+    # a config without the mode scheduler (hand-made test laws): scheduler off, fields in range
+    "sched_enabled": False, "sched_leak_mps_per_N": 0.0, "sched_slow_mps": 1.0,
+    "sched_fast_mps": 1.0, "sched_shift": 1, "sched_off_share": 0.5, "sched_on_share": 0.0,
+    "sched_dwell_periods": 0,
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
 
@@ -92,6 +96,14 @@ def to_fixed(config: dict) -> dict:
         "osc_window": _q(c["osc_window"], 1, "osc_window", 1, 64),
         "osc_shift": _q(c["osc_shift"], 1, "osc_shift", 1, 10),
         "osc_max_level": _q(c["osc_max_level"], 1, "osc_max_level", 0, 8),
+        "sched_enabled": bool(c["sched_enabled"]),
+        "sched_leak_vc_per_n": _q(float(c["sched_leak_mps_per_N"]) / VREL_SCALE, Q16, "sched_leak", 0, 1 << 24),
+        "sched_slow_vc": _q(float(c["sched_slow_mps"]) / VREL_SCALE, Q16, "sched_slow", 1),
+        "sched_fast_vc": _q(float(c["sched_fast_mps"]) / VREL_SCALE, Q16, "sched_fast", 1),
+        "sched_shift": _q(c["sched_shift"], 1, "sched_shift", 1, 12),
+        "sched_off_share": _q(c["sched_off_share"], Q30, "sched_off_share", 1, Q30 - 1),
+        "sched_on_share": _q(c["sched_on_share"], Q30, "sched_on_share", 0, Q30 - 2),
+        "sched_dwell": _q(c["sched_dwell_periods"], 1, "sched_dwell", 0, 65535),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
                                       Q16, "ol_piston", 0, 1 << 24),
@@ -117,6 +129,7 @@ def stable_exact(fx) -> bool:
 
 
 def render(config: dict) -> str:
+    config = {**DEFAULTS, **config}
     fx = to_fixed(config)
     frac = fx["k_frac"]
     kmax = max(abs(k) for k in fx["k_n_per_count"])
@@ -142,6 +155,14 @@ def render(config: dict) -> str:
         (".osc_window", f"{fx['osc_window']}U", "swing window, periods"),
         (".osc_shift", f"{fx['osc_shift']}U", f"share filter alpha = 2^-{fx['osc_shift']}"),
         (".osc_max_level", f"{fx['osc_max_level']}U", "at most this many halvings (0 = off)"),
+        (".sched_enabled", "true" if fx["sched_enabled"] else "false", "mode scheduler (active/passive)"),
+        (".sched_leak_vc_per_n", str(fx["sched_leak_vc_per_n"]), f"L/(Ap^2 kas) = {float(config['sched_leak_mps_per_N']):.6g} m/s per N"),
+        (".sched_slow_vc", str(fx["sched_slow_vc"]), f"demand event above {float(config['sched_slow_mps']):.6g} m/s"),
+        (".sched_fast_vc", str(fx["sched_fast_vc"]), f"passive at once above {float(config['sched_fast_mps']):.6g} m/s"),
+        (".sched_shift", f"{fx['sched_shift']}U", f"share filter alpha = 2^-{fx['sched_shift']}"),
+        (".sched_off_share", str(fx["sched_off_share"]), f"passive above share {float(config['sched_off_share']):.6g}"),
+        (".sched_on_share", str(fx["sched_on_share"]), f"active below share {float(config['sched_on_share']):.6g}"),
+        (".sched_dwell", f"{fx['sched_dwell']}U", "minimum periods in a mode"),
         (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
         (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),

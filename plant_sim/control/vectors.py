@@ -15,7 +15,11 @@ Scenarios (per parameter set, per mode tdc / open_loop):
   step        car released at rest from 40 mm suspension deflection on a flat road, 1 s: a step of
               the LQR force reference at k = 0 and the transient after it
   saturation  10 cm x 1 m bump at 15 m/s then a 6 cm pothole, 3 s: force-reference clipping at
-              +/-F_lim and valve saturation at +/-v_max (anti-windup) episodes
+              +/-F_lim and valve saturation at +/-v_max (anti-windup) episodes. Run with the mode
+              scheduler off (header `sched=off`): the shipped scheduler opens the bypass before
+              the valve saturates (that is its job), and these vectors exist to exercise the limits.
+              The other scenarios run the shipped law, scheduler included (its switching to the
+              passive path, u = 0, and the restart are in them).
 
 The vectors are committed (tests/vectors/*.csv): the firmware's reference must not move when the
 Python environment or the plant model does, and a reviewer can read them. tests/python/test_vectors.py
@@ -62,6 +66,9 @@ SCENARIOS = {
     "saturation": (_road_saturation, None),
 }
 
+SCHEDULER_OFF = ("saturation",)
+HEADER_RE = re.compile(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)(?:\s+sched=(on|off))?")
+
 FMT_X = ("{:.5f}", "{:.4f}", "{:.6f}", "{:.4f}")
 FMT_F = "{:.0f}"
 
@@ -91,10 +98,13 @@ def write_vector(path, pset, mode, scenario):
     road_fn, x0 = SCENARIOS[scenario]
     road = road_fn()
     cfg = design.controller_config(params, mode=mode)
+    off = scenario in SCHEDULER_OFF
+    if off:
+        cfg = dict(cfg, sched_enabled=False)
     res = closed_loop(params, road, mode, cfg, sensor_seed=SENSOR_SEED, x0=x0,
                       round_inputs=round_inputs)
     with open(path, "w", newline="\n") as fh:
-        fh.write(f"# params={pset} mode={mode} scenario={scenario} road={road.spec}"
+        fh.write(f"# params={pset} mode={mode}{' sched=off' if off else ''} scenario={scenario} road={road.spec}"
                  f" x0={'0' if x0 is None else ':'.join(f'{v:g}' for v in x0)}"
                  f" sensor_seed={SENSOR_SEED} generator=plant_sim.control.vectors\n")
         fh.write("k,x1,x2,x3,x4,F,r,u\n")
@@ -146,10 +156,13 @@ def replay(path):
     its printed precision (PRINT_RTOL)."""
     from plant_sim.control.golden import GoldenController
     lines = Path(path).read_text().splitlines()
-    m = re.match(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)", lines[0])
+    m = HEADER_RE.match(lines[0])
     if not m or lines[1] != "k,x1,x2,x3,x4,F,r,u":
         return (1, "'# params=<set> mode=<mode>' + header", lines[0])
-    ctl = GoldenController(design.controller_config(m.group(1), mode=m.group(2)))
+    cfg = design.controller_config(m.group(1), mode=m.group(2))
+    if m.group(3) == "off":
+        cfg = dict(cfg, sched_enabled=False)
+    ctl = GoldenController(cfg)
     for i, line in enumerate(lines[2:], start=3):
         f = line.split(",")
         r, u = ctl.step(np.array([float(v) for v in f[1:5]]), float(f[5]))

@@ -19,6 +19,7 @@ size_t fxcore_sizeof_frame(void);
 const ecu_config_t *fxcore_config(uint8_t mode);
 const char *fxcore_params_name(void);
 int32_t fxcore_config_word(uint8_t mode, uint8_t field);
+bool fxcore_strut_active(const ecu_t *e);
 
 static ecu_config_t cfg_by_mode[2] = { CTL_CONFIG_INIT, CTL_CONFIG_INIT };
 
@@ -46,6 +47,14 @@ const ecu_config_t *fxcore_config(uint8_t mode)
 const char *fxcore_params_name(void)
 {
     return CTL_PARAMS_NAME;
+}
+
+/* The bypass command the supervisor derives from the core (interface of issue 11): the
+ * scheduler's request (ctl_strut_active) AND the state ACTIVE; false = bypass open. Read here
+ * from the state until the bus carries the command. */
+bool fxcore_strut_active(const ecu_t *e)
+{
+    return (ecu_state(e) == (uint8_t)ECU_STATE_ACTIVE) && e->tdc.strut_active;
 }
 
 /* A few compiled-in values for cross-checks from Python (0 for an unknown field):

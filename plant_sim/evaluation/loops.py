@@ -59,6 +59,11 @@ class _CoreCtl:
         """The monitor could not stop the oscillation: the ECU went passive (OSC_PERSISTS)."""
         return bool(self.core.fault_flags & FLAG["OSC_PERSISTS"])
 
+    @property
+    def strut_active(self) -> bool:
+        """Bypass request (issue 11): False = the core runs the strut passive (bypass open)."""
+        return self.core.strut_active
+
     def step(self, x, F):
         r, u = self.core.step(_Meas(x, F))
         self.saturated = abs(u) >= self.v_lim

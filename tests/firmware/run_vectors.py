@@ -23,21 +23,23 @@ from plant_sim.control.header import write_header  # noqa: E402
 WARN = ["-std=c11", "-Wall", "-Wextra", "-Wconversion", "-Wsign-conversion", "-Wshadow", "-Werror"]
 
 
-def header_line(path: Path) -> tuple[str, str]:
+def header_line(path: Path) -> tuple[str, str, bool]:
+    """(params, mode, scheduler on) of `# params=<set> mode=<tdc|open_loop> [sched=on|off]`."""
     first = path.open().readline()
-    m = re.match(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)", first)
+    m = re.match(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)(?:\s+sched=(on|off))?", first)
     if not m:
         raise SystemExit(f"{path}: first line must be '# params=<set> mode=<tdc|open_loop>', got {first!r}")
-    return m.group(1), m.group(2)
+    return m.group(1), m.group(2), m.group(3) != "off"
 
 
-def config_for(params: str, mode: str, vector: Path) -> dict:
+def config_for(params: str, mode: str, vector: Path, sched: bool = True) -> dict:
     if params.startswith("@"):
         cfg = json.loads((vector.parent / params[1:]).read_text())
         cfg["mode"] = mode
         return cfg
     from plant_sim.control.design import controller_config
-    return controller_config(params, mode=mode)
+    cfg = controller_config(params, mode=mode)
+    return cfg if sched else dict(cfg, sched_enabled=False)
 
 
 def end_to_end(runner: Path, cfg: dict, vector: Path) -> bool:
@@ -85,13 +87,13 @@ def main() -> int:
     configs: dict[tuple[str, str], dict] = {}
     failed = 0
     for v in vectors:
-        params, mode = header_line(v)
-        key = (params, mode)
+        params, mode, sched = header_line(v)
+        key = (params, mode, sched)
         if key not in built:
-            tag = re.sub(r"[^A-Za-z0-9_]", "_", f"{params}_{mode}")
+            tag = re.sub(r"[^A-Za-z0-9_]", "_", f"{params}_{mode}{'' if sched else '_nosched'}")
             d = build / tag
             d.mkdir(parents=True, exist_ok=True)
-            configs[key] = config_for(params, mode, v)
+            configs[key] = config_for(params, mode, v, sched)
             write_header(configs[key], d / "ctl_config.h")
             for name, table in (("vector_check", built), ("frame_runner", runners)):
                 exe = d / name

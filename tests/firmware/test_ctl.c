@@ -501,6 +501,176 @@ static void test_detune_scales_the_feedback_only(void **state)
     assert_int_equal(o.detune, 0U);
 }
 
+
+/* ---- mode scheduler (docs/control-law.md, "Mode scheduler") --------------------------------- */
+
+/* Seed-like scheduler: L/(Ap^2 kas) = 7.84e-4 m/s per N = 7.84 vcounts/N, v_cap = 0.587 m/s. */
+static ecu_config_t sched_cfg(void)
+{
+    ecu_config_t c = fw_cfg();
+    c.sched_enabled = true;
+    c.sched_leak_vc_per_n = 513802;                    /* 7.84 vcounts per N */
+    c.sched_slow_vc = 5870 * FXP_Q16_ONE;              /* 0.587 m/s */
+    c.sched_fast_vc = 9392 * FXP_Q16_ONE;              /* 1.6 x */
+    c.sched_shift = 5U;
+    c.sched_off_share = 268435456;                     /* 0.25 */
+    c.sched_on_share = 107374182;                      /* 0.1 */
+    c.sched_dwell = 50U;
+    return c;
+}
+
+/* Double reference of the scheduler (the golden model's _schedule). */
+typedef struct {
+    bool active;
+    double share;
+    unsigned age;
+} sched_ref_t;
+
+static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, double vrel)
+{
+    const double d = fabs(vrel + (c->sched_leak_vc_per_n / 65536.0) * r_n);
+    const double alpha = ldexp(1.0, -(int)c->sched_shift);
+    s->share += alpha * (((d > c->sched_slow_vc / 65536.0) ? 1.0 : 0.0) - s->share);
+    if (s->age < 65535U) {
+        s->age++;
+    }
+    const bool dwelt = s->age >= c->sched_dwell;
+    bool to_active = false;
+    if (s->active) {
+        if ((d > c->sched_fast_vc / 65536.0) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
+            s->active = false;
+            s->age = 0U;
+        }
+    } else if (dwelt && (s->share < c->sched_on_share / 1073741824.0)) {
+        s->active = true;
+        s->age = 0U;
+        to_active = true;
+    }
+    return to_active;
+}
+
+static uint32_t lcg(uint32_t *x)
+{
+    *x = (*x * 1664525U) + 1013904223U;
+    return *x >> 8U;
+}
+
+static void test_sched_disabled_is_always_active(void **state)
+{
+    (void)state;
+    const ecu_config_t c = fw_cfg();
+    ecu_tdc_state_t s;
+    bool sat = false;
+    ctl_init(&s, 0, 0, 0);
+    assert_true(ctl_sched_config_ok(&c));
+    for (int k = 0; k < 100; k++) {
+        (void)ctl_force_loop(&c, &s, 500 * FXP_Q16_ONE, 0, 30000, &sat);   /* 3 m/s: far above */
+        assert_true(ctl_strut_active(&s));
+    }
+}
+
+static void test_sched_config_ranges(void **state)
+{
+    (void)state;
+    ecu_config_t c = sched_cfg();
+    ecu_t e;
+    assert_true(ctl_sched_config_ok(&c));
+    assert_int_equal(ecu_init(&e, &c), ECU_OK);
+    c.sched_on_share = c.sched_off_share;               /* no hysteresis */
+    assert_false(ctl_sched_config_ok(&c));
+    assert_int_equal(ecu_init(&e, &c), ECU_ERR_CONFIG);
+    c = sched_cfg();
+    c.sched_shift = 13U;
+    assert_false(ctl_sched_config_ok(&c));
+    c = sched_cfg();
+    c.sched_slow_vc = 0;
+    assert_false(ctl_sched_config_ok(&c));
+    c = sched_cfg();
+    c.sched_leak_vc_per_n = -1;
+    assert_false(ctl_sched_config_ok(&c));
+    c = sched_cfg();
+    c.sched_off_share = FXP_Q30_ONE;
+    assert_false(ctl_sched_config_ok(&c));
+    c.sched_enabled = false;                            /* unused fields are not checked */
+    assert_true(ctl_sched_config_ok(&c));
+}
+
+/* A fast trip goes passive at once (0 V, memory following the inputs), the dwell holds it, and
+ * back to active the loop restarts from 0 V exactly as after ctl_reset. */
+static void test_sched_fast_trip_dwell_and_restart(void **state)
+{
+    (void)state;
+    const ecu_config_t c = sched_cfg();
+    ecu_tdc_state_t s;
+    ecu_tdc_state_t fresh;
+    bool sat = true;
+    ctl_init(&s, 0, 0, 0);
+    (void)ctl_force_loop(&c, &s, 100 * FXP_Q16_ONE, 0, 100, &sat);
+    assert_true(ctl_strut_active(&s));
+    const q16_16_t u = ctl_force_loop(&c, &s, 0, 40, 9393, &sat);   /* just above 1.6 v_cap */
+    assert_false(ctl_strut_active(&s));
+    assert_int_equal(u, 0);
+    assert_false(sat);
+    assert_int_equal(s.xm_n, 40 * FXP_Q16_ONE);
+    assert_int_equal(s.vrel_prev, 9393);
+    /* passive (0 V) for the dwell: the share decays long before it ends */
+    for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
+        assert_int_equal(ctl_force_loop(&c, &s, 0, 40, 0, &sat), 0);
+        assert_false(ctl_strut_active(&s));
+    }
+    /* the switching step runs the law from 0 V, as a fresh state does with the same inputs */
+    const q16_16_t ua = ctl_force_loop(&c, &s, 200 * FXP_Q16_ONE, 41, 10, &sat);
+    assert_true(ctl_strut_active(&s));
+    ecu_config_t c_off = c;
+    c_off.sched_enabled = false;
+    ctl_init(&fresh, 41, 10, 0);
+    const q16_16_t ub = ctl_force_loop(&c_off, &fresh, 200 * FXP_Q16_ONE, 41, 10, &sat);
+    assert_true(ua != 0);
+    assert_int_equal(ua, ub);
+    assert_int_equal(s.xm_n, fresh.xm_n);
+    assert_int_equal(s.ua_mv, fresh.ua_mv);
+}
+
+/* Fixed point against the double reference over a long input sequence with calm and rough
+ * stretches: the same decision in every period, the share within 1e-6. */
+static void test_sched_matches_double_reference(void **state)
+{
+    (void)state;
+    const ecu_config_t c = sched_cfg();
+    ecu_tdc_state_t s;
+    sched_ref_t ref = { true, 0.0, 65535U };
+    bool sat = false;
+    uint32_t x = 12345U;
+    uint32_t switches = 0U;
+    uint32_t passive = 0U;
+    double worst = 0.0;
+    ctl_init(&s, 0, 0, 0);
+    for (int k = 0; k < 20000; k++) {
+        /* amplitude in vcounts: calm (0.3 v_cap) and rough (1.3 v_cap) stretches of 1-3 s */
+        const int32_t amp = (((k / 1500) % 3) == 1) ? 7600 : 1800;
+        const int32_t vrel = (int32_t)(lcg(&x) % (uint32_t)(2 * amp + 1)) - amp;
+        const int32_t r_int = (int32_t)(lcg(&x) % 1369U) - 684;
+        const q16_16_t r_n = (r_int * FXP_Q16_ONE) + (int32_t)(lcg(&x) % 65536U);
+        const int16_t f = (int16_t)((int32_t)(lcg(&x) % 801U) - 400);
+        const bool was = ctl_strut_active(&s);
+        const q16_16_t u = ctl_force_loop(&c, &s, r_n, f, vrel, &sat);
+        (void)sched_ref_step(&c, &ref, r_n / 65536.0, (double)vrel);
+        assert_int_equal(ctl_strut_active(&s), ref.active);
+        if (!ref.active) {
+            assert_int_equal(u, 0);
+            passive++;
+        }
+        switches += (was != ref.active) ? 1U : 0U;
+        const double err = fabs(s.sched_share / 1073741824.0 - ref.share);
+        worst = (err > worst) ? err : worst;
+    }
+    print_message("scheduler: %u switches, %u passive periods of 20000, share error %.3g\n",
+                  switches, passive, worst);
+    assert_true(worst < 1e-6);
+    assert_true(switches >= 6U);
+    assert_true(passive > 3000U);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -516,6 +686,10 @@ int main(void)
         cmocka_unit_test(test_monitor_detunes_a_delayed_oscillation),
         cmocka_unit_test(test_monitor_sees_a_swing_below_the_limits),
         cmocka_unit_test(test_detune_scales_the_feedback_only),
+        cmocka_unit_test(test_sched_disabled_is_always_active),
+        cmocka_unit_test(test_sched_config_ranges),
+        cmocka_unit_test(test_sched_fast_trip_dwell_and_restart),
+        cmocka_unit_test(test_sched_matches_double_reference),
     };
     return cmocka_run_group_tests_name("ctl", tests, NULL, NULL);
 }
