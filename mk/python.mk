@@ -2,8 +2,9 @@
 .PHONY: sim test-python
 TEST_TARGETS += test-python
 
+# ROAD=<spec> (plant_sim.physics.roads.from_spec) replaces the default class C drive
 sim: $(SETUP_STAMP)
-	$(PY) -m plant_sim.sim --params $(PARAMS) --out $(BUILD)/sim
+	$(PY) -m plant_sim.sim --params $(PARAMS) --out $(BUILD)/sim $(if $(ROAD),--road $(ROAD))
 
 # test_eval_report.py asserts on results that report-ci (mk/report.mk) writes first; it runs there.
 test-python: $(SETUP_STAMP)

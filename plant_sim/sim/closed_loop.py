@@ -1,5 +1,7 @@
 """Offline closed loop (`make sim`): passive vs ideal-force LQR vs LQR through the hydraulic actuator
-with (a) the open-loop static inverse ("TDC OFF") and (b) the TDC force loop (float golden model).
+with (a) the open-loop static inverse ("TDC OFF") and (b) the shipped controller: the TDC force loop
+with the active/passive mode scheduler (float golden model), and (c) `failsafe`: the ECU's safe
+state from t = 0 (valve at 0 V, bypass commanded open, the strut on its passive path).
 
     python -m plant_sim.sim --params seed --out build/sim [--road iso8608:C:20:10:1] [--no-plots]
 
@@ -8,7 +10,9 @@ All runs use the same road and the same sensor noise seed. Controllers see the s
 are RMS of the true plant signals (sprung acceleration, suspension travel x1, tyre deflection x3)
 over all samples; force tracking and saturation are defined in plant_sim.sim.metrics.
 
-Per control period k (t = k T):  measure -> controller step -> plant.step(u, zr_dot[k]).
+Per control period k (t = k T):  measure -> controller step -> plant.step(u, zr_dot[k], bypass_open)
+with bypass_open = not controller.strut_active (the scheduler's request; always closed for the
+open loop and the ideal actuator).
 """
 from __future__ import annotations
 
@@ -31,7 +35,7 @@ from plant_sim.physics.roads import from_spec
 from plant_sim.physics.sensors import Sensors
 
 DEFAULT_ROAD = "iso8608:C:20:10:1"
-RUNS = ("passive", "lqr_ideal", "open_loop", "tdc")
+RUNS = ("passive", "lqr_ideal", "open_loop", "tdc", "failsafe")
 SENSOR_SEED = 7
 
 
@@ -65,15 +69,17 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     controller was not designed for). A drive whose force diverges stops there (NaN after)."""
     n = len(road)
     dt = road.dt
-    hydraulic = controller is not None or run in ("open_loop", "tdc")
+    hydraulic = controller is not None or run in ("open_loop", "tdc", "failsafe")
+    failsafe = controller is None and run == "failsafe"
     plant = Plant(params, dt=dt, actuator="hydraulic" if hydraulic else "ideal")
-    if x0 is not None:
-        plant.reset(x0=np.asarray(x0, float))
+    # the safe state from the start: a normally-open bypass is open with the ECU unpowered
+    plant.reset(x0=None if x0 is None else np.asarray(x0, float),
+                bypass_opening=1.0 if failsafe else 0.0)
     sens = Sensors(params.sensors, seed=sensor_seed)
     if config is None and run != "passive":
         config = design.controller_config(params)
     ctl = controller
-    if ctl is None and hydraulic:
+    if ctl is None and hydraulic and not failsafe:
         ctl = GoldenController(dict(config, mode=run))
     K = np.asarray(config["K"], float) if config is not None else np.zeros(4)
     f_lim = float(config["force_limit_N"]) if config is not None else 0.0
@@ -89,6 +95,8 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     r_sat = np.zeros(n, bool)
     v_sat = np.zeros(n, bool)
     p_sat = np.zeros(n, bool)
+    strut = np.zeros(n, bool)
+    bypass = np.zeros(n)
     zrd = road.zr_dot
     pending = [0.0] * extra_delay
     prog = _Progress(run, n, progress, dt=dt)
@@ -101,8 +109,11 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
             x_m, F_m = round_inputs(x_m, F_m)
         xm_rec[k] = x_m
         Fm_rec[k] = F_m
+        bypass_open = False
         if run == "passive":
             u = 0.0
+        elif failsafe:
+            u, bypass_open = 0.0, True
         elif run == "lqr_ideal":
             u = -float(K @ x_m)
             r_rec[k] = u
@@ -113,6 +124,8 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
             r_sat[k] = u != raw
         else:
             r, u = ctl.step(x_m, F_m)
+            bypass_open = not getattr(ctl, "strut_active", True)
+            strut[k] = not bypass_open
             r_rec[k] = r
             r_sat[k] = ctl.r_saturated
             v_sat[k] = ctl.saturated or abs(u) >= v_max
@@ -121,7 +134,8 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
             pending.append(u)
             u = pending.pop(0)
         ua_rec[k] = u
-        plant.step(u, zrd[k])
+        plant.step(u, zrd[k], bypass_open)
+        bypass[k] = plant.bypass_opening if hydraulic else 0.0
         p_sat[k] = plant.saturated if hydraulic else False
         acc[k] = plant.sprung_accel
         xs[k + 1] = plant.state
@@ -135,7 +149,7 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     sat = r_sat | v_sat | p_sat
     return dict(run=run, t=np.arange(n + 1) * dt, dt=dt, x=xs, F=F, accel=acc, x_meas=xm_rec,
                 F_meas=Fm_rec, r=r_rec, u=u_rec, u_applied=ua_rec, sat=sat, r_sat=r_sat,
-                v_sat=v_sat, p_sat=p_sat, events=dict(plant.events),
+                v_sat=v_sat, p_sat=p_sat, strut_active=strut, bypass_opening=bypass, events=dict(plant.events),
                 sensor_clips=dict(sens.saturation_counts), config=config)
 
 
@@ -143,7 +157,7 @@ def run_metrics(params, res):
     x = res["x"][1:]
     m = metrics.ride(res["accel"], x[:, 0], x[:, 2])
     vrel = res["x"][:, 1] - res["x"][:, 3]
-    if res["run"] == "passive":
+    if res["run"] in ("passive", "failsafe"):   # no force reference to track
         ft = dict(rms_force_error=None, rms_force_error_unclipped=None,
                   rms_force_error_undelayed=None, rms_force_error_rel=None,
                   rms_force_ref_clipped=None, reference_unreachable_share=None)
@@ -168,6 +182,8 @@ def run_metrics(params, res):
         max_abs_susp_travel=float(np.max(np.abs(x[:, 0]))),
         plant_events=res["events"],
         sensor_clips={k: v for k, v in res["sensor_clips"].items() if v},
+        strut_active_share=float(np.mean(res["strut_active"])),
+        mean_bypass_opening=float(np.mean(res["bypass_opening"])),
     )
     return m
 

@@ -27,11 +27,11 @@ def test_short_sim_cli_writes_metrics(tmp_path):
     assert r.returncode == 0, r.stderr
     d = json.loads((out / "metrics.json").read_text())
     assert d["params"] == "seed" and "spec" in d["road"]
-    assert set(d["runs"]) == {"passive", "lqr_ideal", "open_loop", "tdc"}
+    assert set(d["runs"]) == {"passive", "lqr_ideal", "open_loop", "tdc", "failsafe"}
     for run, m in d["runs"].items():
         for k in KEYS:
             assert k in m
-            if not (run == "passive" and k == "rms_force_error"):
+            if not (run in ("passive", "failsafe") and k == "rms_force_error"):
                 assert isinstance(m[k], float) and np.isfinite(m[k])
     assert "tdc" in r.stdout and "LQR target" in r.stdout
 
@@ -62,3 +62,45 @@ def test_force_tracking_definition():
     assert m["rms_force_error"] == pytest.approx(metrics.rms(F[1:] - rc))
     assert m["rms_force_error_unclipped"] == pytest.approx(metrics.rms(F[1:] - r))
     assert m["rms_force_error_undelayed"] == pytest.approx(metrics.rms(F[:3] - r))
+
+
+@pytest.mark.parametrize("name", ("seed", "low_leak", "authority"))
+def test_failsafe_rides_like_the_passive_car(name):
+    """The safe state from t = 0 (valve 0 V, bypass open) within +-10 % of the passive car (issue 11),
+    on the make-sim road shortened to 3 s; the bypass is open all the way through."""
+    from plant_sim.physics.roads import from_spec
+    params = load_params(name)
+    road = from_spec("iso8608:C:20:3:1")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pas = sim.run_metrics(params, sim.closed_loop(params, road, "passive"))
+        res = sim.closed_loop(params, road, "failsafe", design.controller_config(params))
+    fs = sim.run_metrics(params, res)
+    assert np.all(res["u"] == 0.0) and np.all(res["bypass_opening"] == 1.0)
+    for k in ("rms_sprung_accel", "rms_tire_deflection"):
+        assert abs(fs[k] / pas[k] - 1.0) <= 0.10
+
+
+def test_shipped_controller_goes_passive_where_the_valve_cannot_deliver():
+    """low_leak on class D at 30 m/s: the piston flow exceeds the valve's capacity, the scheduler
+    opens the bypass (most of the drive passive, valve 0 V there) and the ride stays near the passive
+    car's, where TDC alone rides +139 %; on class A at 10 m/s it stays active and rides better."""
+    from plant_sim.physics.roads import from_spec
+    params = load_params("low_leak")
+    cfg = design.controller_config(params)
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for spec in ("iso8608:D:30:3:11", "iso8608:A:10:3:11"):
+            road = from_spec(spec)
+            pas = sim.run_metrics(params, sim.closed_loop(params, road, "passive"))
+            res = sim.closed_loop(params, road, "tdc", cfg)
+            m = sim.run_metrics(params, res)
+            passive = ~res["strut_active"]
+            assert np.all(res["u"][passive] == 0.0)
+            out[spec] = (m["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1.0,
+                         float(np.mean(res["strut_active"])))
+    acc_d, act_d = out["iso8608:D:30:3:11"]
+    acc_a, act_a = out["iso8608:A:10:3:11"]
+    assert act_d < 0.1 and acc_d < 0.02
+    assert act_a > 0.9 and acc_a < -0.10

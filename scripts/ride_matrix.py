@@ -1,0 +1,181 @@
+#!/usr/bin/env python3
+"""Ride matrix of issue 11: the shipped controller (LQR + TDC + mode scheduler, golden model) and the
+safe state against the passive car, on roads no tuning used.
+
+    .venv/bin/python scripts/ride_matrix.py                   # report seeds 11-15, every set
+    .venv/bin/python scripts/ride_matrix.py --seeds 1 2 3     # the tuning seeds
+    .venv/bin/python scripts/ride_matrix.py --sets seed --json build/ride/seed.json
+
+Roads: ISO 8608 classes A-D at 10/20/30 m/s, 10 s, for each road seed, plus the evaluation's bump
+(5 cm, 2 m) and pothole (4 cm, 0.5 m) at 10 and 20 m/s. Runs per road: `passive` (the car without an
+actuator), `tdc` (the shipped controller), `failsafe` (valve at 0 V, bypass commanded open from
+t = 0), and `lqr_ideal` (ideal force; its reduction is the authority target's reference).
+
+Targets per row (docs/control-law.md, "Mode scheduler"; issue 11):
+  ship   tdc accel <= passive and tdc tyre <= passive + 15 %;
+  auth   authority only: tdc keeps >= 90 % of lqr_ideal's acceleration reduction (tyre as ship);
+  safe   failsafe accel and tyre within +-10 % of passive (classes B-D and the events).
+Tuning seeds of controller.toml [scheduler]: 1, 2, 3. Golden model, 2 processes: ~2 min.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+SETS = ("seed", "low_leak", "authority")
+CLASSES = ("A", "B", "C", "D")
+SPEEDS = (10, 20, 30)
+REPORT_SEEDS = (11, 12, 13, 14, 15)
+TUNING_SEEDS = (1, 2, 3)
+EVENTS = ("bump:0.05:2:{v}:3:0.5", "pothole:0.04:0.5:{v}:3:0.5")
+EVENT_SPEEDS = (10, 20)
+SHIP_TYRE_MAX = 0.15          # tyre deflection <= passive + 15 %
+AUTH_SHARE_MIN = 0.90         # authority keeps >= 90 % of the ideal LQR's accel reduction
+SAFE_BAND = 0.10              # safe state within +-10 % of passive
+SAFE_CLASSES = ("B", "C", "D")
+
+
+def roads(seeds) -> list[str]:
+    out = [f"iso8608:{c}:{v}:10:{s}" for c in CLASSES for v in SPEEDS for s in seeds]
+    out += [e.format(v=v) for e in EVENTS for v in EVENT_SPEEDS]
+    return out
+
+
+def _rms_metrics(res) -> dict:
+    x = res["x"][1:]
+    acc = res["accel"]
+    return {"accel": float(np.sqrt(np.mean(acc * acc))),
+            "tyre": float(np.sqrt(np.mean(x[:, 2] ** 2))),
+            "travel": float(np.sqrt(np.mean(x[:, 0] ** 2))),
+            "active_share": float(np.mean(res["strut_active"])),
+            "valve_sat_share": float(np.mean(res["v_sat"]))}
+
+
+def _job(args) -> tuple:
+    pset, spec, run, controller = args
+    import warnings
+    from plant_sim.control import design
+    from plant_sim.physics.params import load_params
+    from plant_sim.physics.roads import from_spec
+    from plant_sim.sim.closed_loop import closed_loop
+    params = load_params(pset)
+    kw = {"controller_path": controller} if controller else {}
+    cfg = None if run == "passive" else design.controller_config(params, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")      # sensor clips on potholes: counted in the run itself
+        res = closed_loop(params, from_spec(spec), run, cfg)
+    return pset, spec, run, _rms_metrics(res)
+
+
+def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=("tdc", "failsafe", "lqr_ideal"), controller=None,
+             workers=2) -> dict:
+    """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set."""
+    specs = roads(seeds)
+    jobs = [(sets[0], s, "passive", None) for s in specs]
+    jobs += [(p, s, r, controller) for p in sets for s in specs for r in runs
+             if not (r == "lqr_ideal" and p != sets[0])]   # ideal force: the vehicle only, too
+    out: dict = {}
+    with ProcessPoolExecutor(max_workers=workers) as ex:
+        for pset, spec, run, m in ex.map(_job, jobs, chunksize=2):
+            out.setdefault(spec, {})[(pset, run)] = m
+    table = {}
+    for p in sets:
+        for s in specs:
+            d = out[s]
+            row = {"passive": d[(sets[0], "passive")]}
+            for r in runs:
+                row[r] = d[(sets[0] if r == "lqr_ideal" else p, r)]
+            table[(p, s)] = row
+    return table
+
+
+def verdicts(pset: str, spec: str, row: dict) -> dict:
+    pas = row["passive"]
+    v = {}
+    if "tdc" in row:
+        t = row["tdc"]
+        da, dt = t["accel"] / pas["accel"] - 1.0, t["tyre"] / pas["tyre"] - 1.0
+        v.update(tdc_accel=da, tdc_tyre=dt, active_share=t["active_share"],
+                 ship=bool(da <= 0.0 and dt <= SHIP_TYRE_MAX))
+        if "lqr_ideal" in row:
+            red = 1.0 - row["lqr_ideal"]["accel"] / pas["accel"]
+            v["lqr_accel"] = -red
+            v["lqr_tyre"] = row["lqr_ideal"]["tyre"] / pas["tyre"] - 1.0
+            v["share"] = (-da / red) if red > 0 else math.nan
+            if pset == "authority":
+                v["auth"] = bool(v["share"] >= AUTH_SHARE_MIN and dt <= SHIP_TYRE_MAX)
+    if "failsafe" in row:
+        f = row["failsafe"]
+        fa, ft = f["accel"] / pas["accel"] - 1.0, f["tyre"] / pas["tyre"] - 1.0
+        v.update(fs_accel=fa, fs_tyre=ft)
+        kind = spec.split(":")
+        if kind[0] != "iso8608" or kind[1] in SAFE_CLASSES:
+            v["safe"] = bool(abs(fa) <= SAFE_BAND and abs(ft) <= SAFE_BAND)
+    return v
+
+
+def _mark(ok) -> str:
+    return "-" if ok is None else ("met" if ok else "NOT met")
+
+
+def render(table: dict) -> str:
+    hdr = (f"{'set':<10s} {'road':<28s} {'tdc accel':>9s} {'tyre':>7s} {'active':>6s} {'ship':>8s} "
+           f"{'LQR acc':>8s} {'share':>6s} {'auth':>8s} {'fs accel':>8s} {'fs tyre':>7s} {'safe':>8s}")
+    lines = [hdr, "-" * len(hdr)]
+    counts: dict = {}
+    for (p, s), row in table.items():
+        v = verdicts(p, s, row)
+        for key in ("ship", "auth", "safe"):
+            if key in v:
+                c = counts.setdefault((p, key), [0, 0])
+                c[0] += int(v[key])
+                c[1] += 1
+        share = (f"{100 * v['share']:.0f}%" if "share" in v and not math.isnan(v["share"]) else "-")
+        pct = lambda k: f"{100 * v[k]:+.1f}%" if k in v and not math.isnan(v[k]) else "-"
+        lines.append(f"{p:<10s} {s:<28s} {pct('tdc_accel'):>9s} {pct('tdc_tyre'):>7s} "
+                     f"{v.get('active_share', math.nan):6.2f} {_mark(v.get('ship')):>8s} "
+                     f"{pct('lqr_accel'):>8s} "
+                     f"{share:>6s} "
+                     f"{_mark(v.get('auth')):>8s} {pct('fs_accel'):>8s} {pct('fs_tyre'):>7s} "
+                     f"{_mark(v.get('safe')):>8s}")
+    lines.append("")
+    for (p, key), (ok, n) in counts.items():
+        lines.append(f"{p:<10s} {key:<5s} met on {ok} of {n} rows")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sets", nargs="+", default=list(SETS))
+    ap.add_argument("--seeds", nargs="+", type=int, default=list(REPORT_SEEDS))
+    ap.add_argument("--controller", help="controller.toml to use instead of the committed one")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--runs", nargs="+", default=["tdc", "failsafe", "lqr_ideal"],
+                    help="runs besides passive (tuning: tdc alone)")
+    ap.add_argument("--json", help="also write the rows as JSON")
+    a = ap.parse_args(argv)
+    used = sorted(set(a.seeds) & set(TUNING_SEEDS))
+    print(f"ride matrix: sets {a.sets}, road seeds {a.seeds}"
+          + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)"), flush=True)
+    table = evaluate(tuple(a.sets), tuple(a.seeds), runs=tuple(a.runs), controller=a.controller,
+                     workers=a.workers)
+    print(render(table))
+    if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        rows = [{"set": p, "road": s, **verdicts(p, s, row), "runs": row} for (p, s), row in table.items()]
+        Path(a.json).write_text(json.dumps(rows, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
