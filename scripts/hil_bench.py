@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 def main(argv=None):
     from plant_sim.hil import rig
-    from plant_sim.bus.codec import trace as tr
+    from plant_sim.bus import trace as tr
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
     ap.add_argument("--vecu", default=None)

@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def main(argv=None):
-    from plant_sim.bus.codec import trace
+    from plant_sim.bus import trace
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("trace", nargs="?", default="build/hil/latest/trace.log")
     ap.add_argument("--rows", type=int, default=40, help="decoded rows to print (0 = all)")

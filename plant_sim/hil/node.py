@@ -141,7 +141,7 @@ class _CodecAdapter:
     """Thin adapter over plant_sim.bus.codec.Codec (the shared codec): the node calls only these."""
 
     def __init__(self, dbc_path=DBC):
-        from plant_sim.bus.codec import codec as bus
+        from plant_sim.bus import codec as bus
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
 

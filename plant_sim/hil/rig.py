@@ -537,7 +537,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
 def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> dict:
     from plant_sim.control import design
     from plant_sim.sim import closed_loop as sim
-    from plant_sim.bus.codec import trace as trace_mod
+    from plant_sim.bus import trace as trace_mod
     cfg = design.controller_config(p, mode=mode)
     hres = hil_result(p, rec, float(cfg["force_limit_N"]))
     runs = {"hil": sim.run_metrics(p, hres)}

@@ -40,7 +40,7 @@ def test_the_valve_oscillated_and_is_quiet_again(actuator_drive):
 
 
 def test_trace_shows_detuned_from_then_on(actuator_drive):
-    from plant_sim.bus.codec import trace
+    from plant_sim.bus import trace
     from plant_sim.hil.rig import FLAG
     tr = trace.read(ROOT / "build" / "hil" / "test-actuator" / "trace.log")
     tags = trace.sim_step_tags(tr)

@@ -24,7 +24,7 @@ IDS = [f"{f['kind']}-{f.get('target', 'both')}" for f in scenarios.FAULTS]
 
 @pytest.fixture(scope="module")
 def trace_tags(fault_drive):
-    from plant_sim.bus.codec import trace
+    from plant_sim.bus import trace
     tr = trace.read(ROOT / "build" / "hil" / "test-faults" / "trace.log")
     return tr, trace.sim_step_tags(tr)
 

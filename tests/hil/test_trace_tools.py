@@ -4,7 +4,7 @@ import subprocess
 import sys
 
 from conftest import ROOT
-from plant_sim.bus.codec import trace
+from plant_sim.bus import trace
 
 
 def test_worst_case_frame_bits_match_canbusload_arithmetic():
