@@ -100,8 +100,10 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         ecu->f_counts = 0;
         ecu->chs_counter = 0U;
         ctl_init(&ecu->tdc, 0, 0, 0);
+        ecu->tdc.ride_active = true;       /* until the ride scheduler drives it (ecu.h) */
         ecu->r_n = 0;
         ecu->u_mv = 0;
+        ecu->strut_active = false;         /* bypass open until the first ACTIVE step */
         ecu->state = (uint8_t)ECU_STATE_INIT;
         ecu->qualifying = false;
         ecu->qual_start_us = 0U;
@@ -120,6 +122,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
     }
     if ((st != ECU_OK) && (ecu != NULL)) {
         ecu->cfg = NULL;       /* ecu_receive/ecu_step refuse to run on a rejected config */
+        ecu->strut_active = false;
     }
     return st;
 }
@@ -138,10 +141,13 @@ static void pack_valve_cmd(ecu_t *ecu, ecu_frame_t *f)
     m.cmd_sensor_counter = ecu->chs_counter;
     m.cmd_voltage = fxp_q16_to_i16(ecu->u_mv);
     m.cmd_force_ref = fxp_q16_to_i16(ecu->r_n);
+    m.cmd_strut_active = ecu->strut_active ? SUSPENSION_ECU_VALVE_CMD_CMD_STRUT_ACTIVE_BYPASS_CLOSED_ACTIVE_CHOICE
+                                           : SUSPENSION_ECU_VALVE_CMD_CMD_STRUT_ACTIVE_BYPASS_OPEN_PASSIVE_CHOICE;
     f->id = SUSPENSION_ECU_VALVE_CMD_FRAME_ID;
     f->dlc = SUSPENSION_ECU_VALVE_CMD_LENGTH;
-    f->data[6] = 0U;
-    f->data[7] = 0U;
+    for (uint8_t i = SUSPENSION_ECU_VALVE_CMD_LENGTH; i < ECU_FRAME_MAX_DLC; i++) {
+        f->data[i] = 0U;       /* bytes beyond the DLC: defined, never sent */
+    }
     (void)suspension_ecu_valve_cmd_pack(f->data, &m, (size_t)SUSPENSION_ECU_VALVE_CMD_LENGTH);
     seal(f, (uint16_t)SUSPENSION_ECU_VALVE_CMD_FRAME_ID);
     ecu->cmd_counter = (uint8_t)((ecu->cmd_counter + 1U) & 0x0FU);
@@ -237,6 +243,11 @@ q16_16_t ecu_valve_q16_mv(const ecu_t *ecu)
 q16_16_t ecu_force_ref_q16_n(const ecu_t *ecu)
 {
     return (ecu == NULL) ? 0 : ecu->r_n;
+}
+
+bool ecu_strut_active(const ecu_t *ecu)
+{
+    return (ecu != NULL) && (ecu->cfg != NULL) && ecu->strut_active;
 }
 
 uint8_t ecu_state(const ecu_t *ecu)

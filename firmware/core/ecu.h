@@ -14,7 +14,7 @@
  *     if (ecu_init(&ecu, &cfg) != ECU_OK) { keep the valve at 0 V, do not call ecu_step }
  *     on every CAN frame:   (void)ecu_receive(&ecu, &frame, now_us);
  *     every 1 ms:           n = ecu_step(&ecu, now_us, tx, ECU_TX_MAX);  send tx[0..n-1];
- *                           valve <- ecu_valve_mv(&ecu)
+ *                           valve <- ecu_valve_mv(&ecu); bypass solenoid <- ecu_strut_active(&ecu)
  *
  * Units of the configuration (all integers; write them with plant_sim/control/header.py):
  *   - LQR gains act on raw CAN signal counts (DBC scales): k[i] is N per count of x_i in
@@ -69,6 +69,16 @@ typedef enum {
  * In INIT and FAILSAFE the valve command is 0 V (passive damper). A single bad frame does not
  * leave ACTIVE: the step uses the previous valid sample until the row's timeout expires.
  * Worst case from last valid data to 0 V: timeout_us + 1 ms + v_max_mv/ramp_mv_per_step ms.
+ *
+ * Strut bypass (CMD_StrutActive, ecu_strut_active()): the normally-open bypass valve between the
+ * chambers is the strut's passive path. Every step:
+ *     strut_active = (state == ACTIVE) && tdc.ride_active
+ * i.e. INIT, DEGRADED (the ramp runs with the bypass already open), FAILSAFE and the
+ * OSC_PERSISTS latch (which leaves ACTIVE) de-energise the solenoid from the step the state is
+ * entered; ACTIVE energises it (bypass closed) unless the ride scheduler of the control law
+ * asks for the passive path (tdc.ride_active = false). The loop starts on the step the bypass
+ * is commanded closed, from the passive force (xm = F, F(-1) = F): while the bypass closes the
+ * time-delay estimate takes its leak as unknown dynamics.
  */
 typedef enum {
     ECU_STATE_INIT = 0,
@@ -182,6 +192,11 @@ typedef struct {
     uint8_t neg_age;                /* periods since u_a <= -osc_swing_mv (saturates) */
     uint8_t detune;                 /* halvings of the feedback so far; kept by ctl_reset */
     bool osc_persists;              /* tripped again at detune = osc_max_level; kept by ctl_reset */
+    /* Ride scheduler's request (the law's per-step result, driven by ctl.c): true = the active
+     * strut (bypass closed), false = the passive path. The supervisor closes the bypass only
+     * when ACTIVE and this is true. Until the scheduler drives it, it is always true: set true
+     * by ecu_init and at every entry to ACTIVE (sup.c), read-only for the supervisor. */
+    bool ride_active;
 } ecu_tdc_state_t;
 
 typedef struct {
@@ -193,6 +208,7 @@ typedef struct {
     ecu_tdc_state_t tdc;
     q16_16_t r_n;                   /* LQR reference of the last step */
     q16_16_t u_mv;                  /* applied valve voltage of the last step (fine) */
+    bool strut_active;              /* CMD_StrutActive of the last step: bypass solenoid energised */
     uint8_t state;                  /* ecu_state_t */
     bool qualifying;                /* inputs valid since qual_start_us */
     uint32_t qual_start_us;
@@ -237,6 +253,11 @@ q16_16_t ecu_valve_q16_mv(const ecu_t *ecu);
 
 /* LQR force reference of the last step (Q16.16 N; 0 when not ACTIVE). */
 q16_16_t ecu_force_ref_q16_n(const ecu_t *ecu);
+
+/* Bypass solenoid command of the last step (what CMD_StrutActive carried): true = energised,
+ * bypass closed, active strut; false = de-energised, bypass open, passive path (the safe state;
+ * also before the first step and for a NULL or rejected ecu). */
+bool ecu_strut_active(const ecu_t *ecu);
 
 /* Supervisor state (ecu_state_t value). */
 uint8_t ecu_state(const ecu_t *ecu);

@@ -7,7 +7,9 @@
  *     for each received frame:  (void)ecu_receive(&ecu, &frame, now_us);
  *     every 1 ms (timer tick or lockstep RIG_Tick):
  *         n = ecu_step(&ecu, now_us, tx, ECU_TX_MAX);   send tx[0..n-1] in index order;
- *         apply ecu_valve_mv(&ecu) to the valve output.
+ *         apply ecu_valve_mv(&ecu) to the valve output and ecu_strut_active(&ecu) to the
+ *         bypass solenoid (false = de-energised = bypass open: also the port's state at reset,
+ *         in its fault handlers and whenever it does not step the core).
  *     whenever the CAN driver's health changes: ecu_set_can_health(&ecu, &health);
  *
  * Time is always a parameter (microseconds, free-running, wraps at 2^32; the core only ever

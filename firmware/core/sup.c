@@ -29,10 +29,13 @@ static bool qualified(ecu_t *ecu, bool inputs_ok, uint32_t now_us)
     return q;
 }
 
-/* Bumpless (re)start of the force loop from the voltage the valve has now. */
+/* Bumpless (re)start of the force loop from the voltage the valve has now and the force the
+ * strut has now (the bypass was open: xm = F, F(-1) = F). The ride scheduler's request starts
+ * at the active strut (its owner, ctl.c, may take it over in ctl_reset). */
 static void enter_active(ecu_t *ecu, q16_16_t ua_mv)
 {
     ctl_reset(&ecu->tdc, ecu->f_counts, ctl_vrel(ecu->x_counts[1], ecu->x_counts[3]), ua_mv);
+    ecu->tdc.ride_active = true;
     ecu->state = (uint8_t)ECU_STATE_ACTIVE;
 }
 
@@ -103,6 +106,9 @@ void sup_output(ecu_t *ecu)
         ecu->u_mv = 0;
         break;
     }
+    /* bypass closed only for the active strut; every other state, and a passive-path request of
+     * the ride scheduler, leaves the solenoid de-energised (bypass open) this very step */
+    ecu->strut_active = (ecu->state == (uint8_t)ECU_STATE_ACTIVE) && ecu->tdc.ride_active;
     /* the monitor's findings describe the actuator: reported in every window, in every state */
     if (ecu->tdc.detune > 0U) {
         ecu->fault_flags |= ECU_FAULT_DETUNED;

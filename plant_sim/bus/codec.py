@@ -345,9 +345,12 @@ class Codec:
         ]
 
     def encode_valve_cmd(self, voltage: float, force_ref: float, counter: int,
-                         sensor_counter: int) -> can.Message:
+                         sensor_counter: int, strut_active: bool = False) -> can.Message:
+        """strut_active: CMD_StrutActive, True = bypass solenoid energised (bypass closed, active
+        strut); the default False is the safe state (bypass open, passive path)."""
         return self.encode("ECU_ValveCmd", {"CMD_Voltage": voltage, "CMD_ForceRef": force_ref,
-                                            "CMD_SensorCounter": sensor_counter % COUNTER_MODULO},
+                                            "CMD_SensorCounter": sensor_counter % COUNTER_MODULO,
+                                            "CMD_StrutActive": int(bool(strut_active))},
                            counter)
 
     def encode_status(self, counter: int, state: int, fault_flags: int = 0, reject_count: int = 0,

@@ -11,8 +11,9 @@ on a real 1 kHz bus.
 Bus load (worst-case bit stuffing, the arithmetic of can-utils' canbusload -e for classic
 11-bit data frames): bits(n) = 47 + 8n + floor((34 + 8n - 1) / 4), i.e. SOF..EOF + 3-bit
 interframe space, with a stuff bit after every 4 bits of the stuffable part (SOF..CRC).
-8 bytes -> 135 bits, 6 -> 115, 2 -> 75. RIG_Tick (0x7F0) is lockstep plumbing, never on a
-vehicle, so it is reported separately and excluded from the production bus load.
+8 bytes -> 135 bits, 7 -> 125, 6 -> 115, 2 -> 75. RIG_Tick (0x7F0) is lockstep plumbing, never
+on a vehicle, so it is reported separately and excluded from the production bus load. Frame IDs,
+lengths and cycle times come from dbc/suspension.dbc (nothing about the bus is restated here).
 """
 from __future__ import annotations
 
@@ -21,11 +22,17 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+import cantools
 import numpy as np
 
-ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = 0x080, 0x101, 0x102, 0x300, 0x7F0
-NAMES = {ID_CMD: "ECU_ValveCmd", ID_CHS: "PLANT_Chassis", ID_ACT: "PLANT_Actuator",
-         ID_STATUS: "ECU_Status", ID_TICK: "RIG_Tick"}
+from plant_sim.paths import DBC_PATH
+
+_DB = cantools.database.load_file(str(DBC_PATH))
+ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = (
+    _DB.get_message_by_name(name).frame_id
+    for name in ("ECU_ValveCmd", "PLANT_Chassis", "PLANT_Actuator", "ECU_Status", "RIG_Tick"))
+NAMES = {m.frame_id: m.name for m in _DB.messages}
+DLC = {m.frame_id: m.length for m in _DB.messages}
 _LINE = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(R\d?|[0-9A-Fa-f]*)\s*$")
 
 
@@ -83,6 +90,12 @@ def frame_bits_worst(dlc: int, ext: bool = False) -> int:
     return 47 + 8 * dlc + (34 + 8 * dlc - 1) // 4
 
 
+def nominal_bits_per_s(exclude=(ID_TICK,)) -> float:
+    """Worst-case bits per second of every cyclic DBC frame (GenMsgCycleTime) not in exclude."""
+    return sum(frame_bits_worst(m.length, m.is_extended_frame) * 1000.0 / m.cycle_time
+               for m in _DB.messages if m.frame_id not in exclude and m.cycle_time)
+
+
 def bus_load(trace: Trace, bitrate: float = 1e6, exclude=(ID_TICK,)) -> dict:
     """Average bus load over the trace span, and the worst 10 ms / 100 ms windows, in percent."""
     fr = trace.frames
@@ -108,9 +121,8 @@ def bus_load(trace: Trace, bitrate: float = 1e6, exclude=(ID_TICK,)) -> dict:
         out["sim_span_s"] = nt * 1e-3
         out["bus_load_pct_sim_time"] = 100.0 * bits[prod].sum() / (nt * 1e-3 * bitrate)
         out["bus_load_pct_sim_time_with_rig"] = 100.0 * bits.sum() / (nt * 1e-3 * bitrate)
-    # nominal production budget from the DBC cycle times (1 ms frames + 10 ms status)
-    nominal = (frame_bits_worst(8) + frame_bits_worst(6) + frame_bits_worst(6)) * 1000 + frame_bits_worst(8) * 100
-    out["bus_load_pct_nominal"] = 100.0 * nominal / bitrate
+    # nominal production budget from the DBC's lengths and cycle times
+    out["bus_load_pct_nominal"] = 100.0 * nominal_bits_per_s(exclude) / bitrate
     for win in (0.01, 0.1):
         edges = np.arange(t[0], t[-1] + win, win)
         if len(edges) > 2:

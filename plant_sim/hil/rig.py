@@ -46,6 +46,9 @@ STATES = {0: "INIT", 1: "ACTIVE", 2: "DEGRADED", 3: "FAILSAFE"}
 BOUND_DETECT_MS = 3.5 + 1 + 10 + 1        # flag visible in an ECU_Status
 BOUND_ZERO_V_MS = 3.5 + 1 + 50 + 1        # valve at 0 V
 BOUND_RECOVER_MS = 20 + 1 + 10 + 1        # ACTIVE again in an ECU_Status after the fault clears
+# Strut passive (CMD_StrutActive = 0, bypass open) in an ECU_ValveCmd: the supervisor opens the
+# bypass on the step it leaves ACTIVE (timeout + 1 step), seen in that step's command.
+BOUND_PASSIVE_MS = 3.5 + 1 + 1
 # Monitor: an oscillation visible within 3 periods, share > 0.4 after 17 event periods (filter
 # 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
 BOUND_DETUNE_MS = 3 + 17 + 10 + 1
@@ -465,21 +468,32 @@ def fault_report(tr, faults, rec, node_events) -> list:
     left_active_ms  first ECU_Status at/after the start with ST_State != ACTIVE
     zero_v_ms  first ECU_ValveCmd at/after the start from which CMD_Voltage stays 0 for 5 steps
                (kill_ecu: the plant's applied voltage, the ECU being dead)
-    recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end)."""
+    passive_ms first ECU_ValveCmd at/after the start with CMD_StrutActive = 0 (bypass open;
+               kill_ecu: the bypass command the plant applied)
+    strut_closed_in_safe_state  ECU_ValveCmd frames with CMD_StrutActive = 1 from passive_ms to
+               5 steps past zero_v_ms (must be 0: the strut stays passive while the valve ramps)
+    recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end).
+    Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
+    from plant_sim.bus.codec import Codec
     from plant_sim.bus.trace import ID_CMD, ID_STATUS, sim_step_tags
+    codec = Codec()
     tags = sim_step_tags(tr)
     st_k, st_state, st_flags = [], [], []
-    cmd_k, cmd_v = [], []
+    cmd_k, cmd_v, cmd_strut = [], [], []
     for f, k in zip(tr.frames, tags):
-        if f.id == ID_STATUS and len(f.data) == 8:
+        if f.id not in (ID_STATUS, ID_CMD) or f.ext or f.rtr or not codec.frame_ok(f.id, f.data):
+            continue
+        d = codec.decode_frame(f.id, f.data)
+        if f.id == ID_STATUS:
             st_k.append(k)
-            st_state.append((f.data[1] >> 4) & 0xF)
-            st_flags.append(f.data[2] | (f.data[3] << 8))
-        elif f.id == ID_CMD and len(f.data) == 6:
+            st_state.append(int(d["ST_State"]))
+            st_flags.append(int(d["ST_FaultFlags"]))
+        else:
             cmd_k.append(k)
-            cmd_v.append(int.from_bytes(f.data[2:4], "little", signed=True))
+            cmd_v.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
+            cmd_strut.append(int(d["CMD_StrutActive"]))
     st_k, st_state, st_flags = np.array(st_k), np.array(st_state), np.array(st_flags)
-    cmd_k, cmd_v = np.array(cmd_k), np.array(cmd_v)
+    cmd_k, cmd_v, cmd_strut = np.array(cmd_k), np.array(cmd_v), np.array(cmd_strut)
     reps = []
     for f in faults:
         ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
@@ -503,6 +517,12 @@ def fault_report(tr, faults, rec, node_events) -> list:
             z = np.nonzero(np.abs(u[ks:ke]) == 0)[0]
             r["zero_v_ms"] = int(z[0]) if z.size else None
             r["plant_silent_steps"] = int((rec["ecu_alive"][ks:ke] == 0).sum())
+            strut = rec.get("strut")
+            pz = np.nonzero(strut[ks:ke] == 0)[0] if strut is not None else np.zeros(0, int)
+            r["passive_ms"] = int(pz[0]) if pz.size else None
+            if pz.size:   # while the ECU is dead the plant must keep the bypass open
+                silent = rec["ecu_alive"][ks:ke] == 0
+                r["strut_closed_in_safe_state"] = int((strut[ks:ke][silent] != 0).sum())
         else:
             zk = None
             sel = np.nonzero((cmd_k >= ks) & (cmd_k < ke + 60))[0]
@@ -512,6 +532,11 @@ def fault_report(tr, faults, rec, node_events) -> list:
                     zk = int(cmd_k[j] - ks)
                     break
             r["zero_v_ms"] = zk
+            pz = sel[cmd_strut[sel] == 0]
+            r["passive_ms"] = int(cmd_k[pz[0]] - ks) if pz.size else None
+            if pz.size and zk is not None:
+                win = (cmd_k >= cmd_k[pz[0]]) & (cmd_k <= ks + zk + 5)
+                r["strut_closed_in_safe_state"] = int((cmd_strut[win] != 0).sum())
         rec_sel = (st_k >= ke) & (st_state == 1)
         r["recover_ms"] = int(st_k[rec_sel][0] - ke) if rec_sel.any() else None
         # verdict
@@ -521,13 +546,17 @@ def fault_report(tr, faults, rec, node_events) -> list:
             ok &= r.get("detect_ms") is not None and r["detect_ms"] <= bound_detect
         if exp["zero_v"]:
             ok &= r["zero_v_ms"] is not None and r["zero_v_ms"] <= BOUND_ZERO_V_MS
+            # ... and the strut on its passive path: bypass open within its bound, not closed
+            # again while the valve ramps (the trace's CMD_StrutActive; kill_ecu: the plant's own)
+            ok &= r["passive_ms"] is not None and r["passive_ms"] <= BOUND_PASSIVE_MS
+            ok &= r.get("strut_closed_in_safe_state") == 0
         else:
             ok &= r["left_active_ms"] is None      # tolerated faults must not degrade the ECU
         if f.kind == "kill_ecu":
             ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS + 60
         elif not exp.get("latched"):
             ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS
-        r["bounds_ms"] = dict(detect=bound_detect, zero_v=BOUND_ZERO_V_MS,
+        r["bounds_ms"] = dict(detect=bound_detect, zero_v=BOUND_ZERO_V_MS, passive=BOUND_PASSIVE_MS,
                               recover=BOUND_RECOVER_MS if f.kind != "kill_ecu" else BOUND_RECOVER_MS + 60)
         r["ok"] = bool(ok)
         reps.append(r)
@@ -745,7 +774,8 @@ def print_summary(out, rep):
     for f in rep["hil"]["faults"]:
         lines.append(f"  fault {f['kind']:<8s} {f['target']:<8s} {f['start_ms']}-{f['end_ms']} ms: "
                      f"detect {f.get('detect_ms')} ms, left ACTIVE {f.get('left_active_ms')} ms, "
-                     f"0 V {f.get('zero_v_ms')} ms, recovered {f.get('recover_ms')} ms "
+                     f"strut passive {f.get('passive_ms')} ms, 0 V {f.get('zero_v_ms')} ms, "
+                     f"recovered {f.get('recover_ms')} ms "
                      f"-> {'OK' if f['ok'] else 'FAIL'}")
     print("\n".join(lines), flush=True)
 

@@ -52,8 +52,15 @@ int main(int argc, char **argv)
         }
         const uint8_t n = ecu_step(&ecu, t + 200U, tx, (uint8_t)ECU_TX_MAX);
         struct suspension_ecu_valve_cmd_t m;
-        if ((n < 1U) || (tx[0].data[0] != ecu_crc8_e2e(0x0080U, &tx[0].data[1], 5U)) ||
-            (suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 6U) != 0)) {
+        if ((n < 1U) || (tx[0].dlc != SUSPENSION_ECU_VALVE_CMD_LENGTH) ||
+            (tx[0].data[0] != ecu_crc8_e2e(0x0080U, &tx[0].data[1], (uint8_t)(tx[0].dlc - 1U))) ||
+            (suspension_ecu_valve_cmd_unpack(&m, tx[0].data, tx[0].dlc) != 0)) {
+            return 1;
+        }
+        /* CMD_StrutActive: bypass closed exactly in ACTIVE (no ride scheduler request here) */
+        if (m.cmd_strut_active != ((ecu_state(&ecu) == (uint8_t)ECU_STATE_ACTIVE) ? 1U : 0U)) {
+            fprintf(stderr, "%s: row %ld CMD_StrutActive %u in state %u\n", argv[1], row,
+                    (unsigned)m.cmd_strut_active, (unsigned)ecu_state(&ecu));
             return 1;
         }
         printf("%ld,%u,%d,%d\n", k, (unsigned)ecu_state(&ecu), m.cmd_force_ref, m.cmd_voltage);

@@ -75,15 +75,42 @@ static inline void fw_feed(ecu_t *e, uint32_t seq, uint32_t t_us, const int16_t 
     assert_int_equal(ecu_receive(e, &a, t_us), ECU_RX_ACCEPTED);
 }
 
+/* The newest ECU_ValveCmd a step of fw_step_checked() sent (per test file). */
+static ecu_frame_t fw_last_cmd;
+
+/* CMD_StrutActive of an ECU_ValveCmd frame, after its DLC and CRC are checked. */
+static inline uint8_t fw_cmd_strut(const ecu_frame_t *f)
+{
+    struct suspension_ecu_valve_cmd_t m;
+    assert_int_equal(f->id, SUSPENSION_ECU_VALVE_CMD_FRAME_ID);
+    assert_int_equal(f->dlc, SUSPENSION_ECU_VALVE_CMD_LENGTH);
+    assert_int_equal(f->data[0], ecu_crc8_e2e(0x0080U, &f->data[1], (uint8_t)(f->dlc - 1U)));
+    assert_int_equal(suspension_ecu_valve_cmd_unpack(&m, f->data, f->dlc), 0);
+    return m.cmd_strut_active;
+}
+
+/* ecu_step with the bypass invariant checked on every step: the packed CMD_StrutActive equals
+ * ecu_strut_active(), and the bypass is closed only in ACTIVE with the ride request set. */
+static inline uint8_t fw_step_checked(ecu_t *e, uint32_t now_us)
+{
+    ecu_frame_t tx[ECU_TX_MAX];
+    const uint8_t n = ecu_step(e, now_us, tx, (uint8_t)ECU_TX_MAX);
+    assert_true(n >= 1U);
+    fw_last_cmd = tx[0];
+    const bool active = ecu_strut_active(e);
+    assert_int_equal(fw_cmd_strut(&tx[0]), active ? 1U : 0U);
+    assert_int_equal(active, (ecu_state(e) == (uint8_t)ECU_STATE_ACTIVE) && e->tdc.ride_active);
+    return n;
+}
+
 /* Run `steps` periods of valid data from step index *k on; returns the last step's frame count. */
 static inline uint8_t fw_run(ecu_t *e, uint32_t *k, uint32_t steps, const int16_t x[4], int16_t force)
 {
-    ecu_frame_t tx[ECU_TX_MAX];
     uint8_t n = 0U;
     for (uint32_t i = 0U; i < steps; i++) {
         const uint32_t t = *k * 1000U;
         fw_feed(e, *k, t, x, force);
-        n = ecu_step(e, t + 100U, tx, (uint8_t)ECU_TX_MAX);
+        n = fw_step_checked(e, t + 100U);
         (*k)++;
     }
     return n;

@@ -30,6 +30,31 @@ static void test_null_args(void **state)
     assert_int_equal(ecu_force_ref_q16_n(NULL), 0);
     assert_int_equal(ecu_state(NULL), ECU_STATE_INIT);
     assert_int_equal(ecu_fault_flags(NULL), 0);
+    assert_false(ecu_strut_active(NULL));                 /* no ECU: bypass open */
+}
+
+/* The bypass stays open (solenoid de-energised) before the first step, on a rejected
+ * configuration (ecu_step refuses to run: the port keeps its reset state) and after a re-init
+ * of an ECU that was active. */
+static void test_strut_passive_by_default(void **state)
+{
+    (void)state;
+    assert_false(ecu_strut_active(&ecu));                 /* after ecu_init, before a step */
+    uint32_t k = 0U;
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    (void)fw_run(&ecu, &k, 21U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_true(ecu_strut_active(&ecu));
+    ecu_config_t bad = fw_cfg();
+    bad.v_max_mv = 0;
+    assert_int_equal(ecu_init(&ecu, &bad), ECU_ERR_CONFIG);
+    assert_false(ecu_strut_active(&ecu));
+    ecu_frame_t tx[ECU_TX_MAX];
+    assert_int_equal(ecu_step(&ecu, k * 1000U, tx, 2U), 0);
+    assert_false(ecu_strut_active(&ecu));
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    assert_false(ecu_strut_active(&ecu));
+    assert_true(ecu.tdc.ride_active);                     /* the scheduler's default */
 }
 
 #define REJECT(field, value) do { ecu_config_t c_ = fw_cfg(); c_.field = (value); \
@@ -219,13 +244,19 @@ static void test_step_frames(void **state)
         const uint8_t n = ecu_step(&ecu, k * 1000U + 100U, tx, 2U);
         assert_int_equal(n, ((k % 10U) == 0U) ? 2 : 1);
         assert_int_equal(tx[0].id, 0x080);
-        assert_int_equal(tx[0].dlc, 6);
-        assert_int_equal(tx[0].data[0], ecu_crc8_e2e(0x0080U, &tx[0].data[1], 5U));
+        assert_int_equal(tx[0].dlc, 7);
+        assert_int_equal(tx[0].data[0], ecu_crc8_e2e(0x0080U, &tx[0].data[1], 6U));
         struct suspension_ecu_valve_cmd_t m;
-        assert_int_equal(suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 6U), 0);
+        assert_int_equal(suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 7U), 0);
         assert_int_equal(m.cmd_counter, k & 15U);
         assert_int_equal(m.cmd_sensor_counter, k & 15U);
         assert_int_equal(m.cmd_voltage, ecu_valve_mv(&ecu));
+        /* CMD_StrutActive (byte 6 bit 0): bypass closed exactly from the first ACTIVE step
+         * (k = 20, after the 20 ms qualification) */
+        assert_int_equal(m.cmd_strut_active, (k >= 20U) ? 1U : 0U);
+        assert_int_equal(ecu_strut_active(&ecu), k >= 20U);
+        assert_int_equal(tx[0].data[6] & 0xFEU, 0U);     /* reserved bits 49..55 sent 0 */
+        assert_int_equal(tx[0].data[7], 0U);             /* beyond the DLC: defined */
         if (n == 2U) {
             assert_int_equal(tx[1].id, 0x300);
             assert_int_equal(tx[1].dlc, 8);
@@ -235,7 +266,7 @@ static void test_step_frames(void **state)
     }
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     struct suspension_ecu_valve_cmd_t m;
-    (void)suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 6U);
+    (void)suspension_ecu_valve_cmd_unpack(&m, tx[0].data, 7U);
     assert_int_equal(m.cmd_force_ref, 236);               /* -K1 * (-0.02 m) = 236.4 N */
     assert_true(m.cmd_voltage > 0);
 }
@@ -306,6 +337,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_null_args, setup),
+        cmocka_unit_test_setup(test_strut_passive_by_default, setup),
         cmocka_unit_test_setup(test_config_ranges, setup),
         cmocka_unit_test_setup(test_stability_bound_rejection, setup),
         cmocka_unit_test_setup(test_stability_bound_phi_hat_edges, setup),

@@ -14,14 +14,20 @@ static int setup(void **state)
     return (ecu_init(&ecu, &cfg) == ECU_OK) ? 0 : -1;
 }
 
-/* Steps without any received frame. */
+/* Steps without any received frame (bypass invariant checked on each, fw_step_checked). */
 static void run_silent(uint32_t steps)
 {
-    ecu_frame_t tx[ECU_TX_MAX];
     for (uint32_t i = 0U; i < steps; i++) {
-        (void)ecu_step(&ecu, k * 1000U + 100U, tx, (uint8_t)ECU_TX_MAX);
+        (void)fw_step_checked(&ecu, k * 1000U + 100U);
         k++;
     }
+}
+
+/* The strut of the last step, from the accessor and from the frame on the bus alike. */
+static void assert_strut(bool active)
+{
+    assert_int_equal(ecu_strut_active(&ecu), active);
+    assert_int_equal(fw_cmd_strut(&fw_last_cmd), active ? 1U : 0U);
 }
 
 static void go_active(void)
@@ -38,7 +44,13 @@ static void test_init_passive_until_qualified(void **state)
     run_silent(50U);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_INIT);
     assert_int_equal(ecu_valve_mv(&ecu), 0);
-    go_active();
+    assert_strut(false);                                  /* INIT: bypass open */
+    (void)fw_run(&ecu, &k, 20U, x_push, 0);               /* qualifying: still open */
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_INIT);
+    assert_strut(false);
+    (void)fw_run(&ecu, &k, 1U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_strut(true);                                   /* closed with the loop's first step */
     assert_true(ecu_valve_mv(&ecu) > 0);
     assert_true(ecu_force_ref_q16_n(&ecu) > 0);
 }
@@ -53,8 +65,10 @@ static void test_active_to_degraded_to_failsafe_bounded(void **state)
     /* data stops: 3 silent steps within the 3.5 ms timeout keep ACTIVE on the last sample */
     run_silent(3U);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_strut(true);
     run_silent(1U);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_strut(false);                                   /* bypass open with the ramp's first step */
     assert_int_equal(ecu_valve_mv(&ecu), 10000 - 200);     /* ramp started this step */
     assert_int_equal(ecu_force_ref_q16_n(&ecu), 0);
     assert_int_equal(ecu.fault_count, 1);
@@ -73,6 +87,7 @@ static void test_active_to_degraded_to_failsafe_bounded(void **state)
     run_silent(100U);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
     assert_int_equal(ecu_valve_mv(&ecu), 0);
+    assert_strut(false);
 }
 
 static void test_failsafe_to_active_after_qualification(void **state)
@@ -88,8 +103,10 @@ static void test_failsafe_to_active_after_qualification(void **state)
     /* 20 ms without interruption: ACTIVE, loop restarted from 0 V */
     (void)fw_run(&ecu, &k, 20U, x_push, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_strut(false);
     (void)fw_run(&ecu, &k, 1U, x_push, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_strut(true);
     assert_int_equal(ecu.tdc.ua_mv, ecu.u_mv);
 }
 
@@ -101,19 +118,21 @@ static void test_degraded_to_active_bumpless(void **state)
     /* a sensor-fault frame pair: DEGRADED at once (no timeout wait) */
     ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 1U);
     ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
-    ecu_frame_t tx[ECU_TX_MAX];
     (void)ecu_receive(&ecu, &c, k * 1000U);
     (void)ecu_receive(&ecu, &a, k * 1000U);
-    (void)ecu_step(&ecu, k * 1000U + 100U, tx, 2U);
+    (void)fw_step_checked(&ecu, k * 1000U + 100U);
     k++;
     assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_strut(false);                                   /* sensor fault: bypass open at once */
     /* valid again: ramp continues during qualification, then ACTIVE from the ramped value */
     (void)fw_run(&ecu, &k, 20U, x_push, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_strut(false);                                   /* open while qualifying */
     const q16_16_t ramped = ecu.u_mv;
     assert_int_equal(fxp_q16_to_i16(ramped), 10000 - 21 * 200);
     (void)fw_run(&ecu, &k, 1U, x_push, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_strut(true);
     /* the first active step starts from u_a = ramped value, not from 0 */
     assert_true(ecu.u_mv > ramped);
 }
@@ -124,11 +143,11 @@ static void test_single_bad_frame_tolerated(void **state)
     go_active();
     ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 0U);
     c.data[3] ^= 1U;                                      /* CRC error */
-    ecu_frame_t tx[ECU_TX_MAX];
     (void)ecu_receive(&ecu, &c, k * 1000U);
-    (void)ecu_step(&ecu, k * 1000U + 100U, tx, 2U);
+    (void)fw_step_checked(&ecu, k * 1000U + 100U);
     k++;
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_strut(true);                                   /* one bad frame: strut stays active */
     (void)fw_run(&ecu, &k, 5U, x_push, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_int_equal(ecu.reject_count, 1);
@@ -152,6 +171,7 @@ static void test_negative_ramp_and_degraded_at_zero(void **state)
     assert_int_equal(ecu_valve_mv(&ecu), 0);
     run_silent(4U);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_strut(false);
     assert_int_equal(ecu.fault_count, 4);
 }
 
@@ -185,6 +205,8 @@ static uint16_t run_on_actuator(double gamma, uint32_t steps)
         if (ecu_step(&ecu, k * 1000U + 100U, tx, (uint8_t)ECU_TX_MAX) == 2U) {
             flags = status_flags(&tx[1]);
         }
+        fw_last_cmd = tx[0];
+        assert_int_equal(fw_cmd_strut(&tx[0]), ecu_strut_active(&ecu) ? 1U : 0U);
         k++;
     }
     return flags;
@@ -227,6 +249,7 @@ static void test_oscillation_that_persists_goes_passive_and_latches(void **state
         steps++;
     }
     assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_strut(false);                                  /* the latch opens the bypass at once */
     assert_int_equal(ecu.tdc.detune, 1U);
     assert_true(ecu.tdc.osc_persists);
     assert_int_equal(ecu.fault_count, 1);
@@ -239,9 +262,93 @@ static void test_oscillation_that_persists_goes_passive_and_latches(void **state
     assert_int_equal(ecu_valve_mv(&ecu), 0);
     assert_int_not_equal(flags & ECU_FAULT_OSC_PERSISTS, 0U);
     assert_int_not_equal(flags & ECU_FAULT_DETUNED, 0U);
+    assert_strut(false);                                  /* latched passive, inputs valid */
     assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);       /* restart: qualifies and runs again */
     go_active();
     assert_false(ecu.tdc.osc_persists);
+}
+
+/* Every input fault the RX table knows, held from step k on: the strut goes passive no later
+ * than the row timeout after the last valid frame (plus the step that sees it) and stays
+ * passive through the ramp and FAILSAFE; the bypass never closes again while the fault lasts. */
+typedef enum { F_SILENT, F_CRC, F_FROZEN, F_RANGE, F_DLC, F_CHS_SENSOR, F_ACT_SENSOR, F_KINDS } fault_t;
+
+static void feed_faulty(fault_t f, uint32_t seq)
+{
+    const uint32_t t = k * 1000U;
+    ecu_frame_t c = fw_chassis((uint8_t)(seq & 15U), x_push[0], x_push[1], x_push[2],
+                               (f == F_CHS_SENSOR) ? 1U : 0U);
+    ecu_frame_t a = fw_actuator((uint8_t)(seq & 15U), x_push[3], 0, (f == F_ACT_SENSOR) ? 1U : 0U);
+    if (f == F_CRC) {
+        c.data[0] ^= 0x5AU;
+    } else if (f == F_RANGE) {
+        c = fw_chassis((uint8_t)(seq & 15U), 32767, 0, 0, 0U);   /* CHS_SuspDefl beyond 0.1 m */
+    } else if (f == F_DLC) {
+        a.dlc = 5U;
+    } else {
+        /* F_FROZEN repeats the counter (seq held by the caller), sensor faults set the bit */
+    }
+    if (f != F_SILENT) {
+        (void)ecu_receive(&ecu, &c, t);
+        (void)ecu_receive(&ecu, &a, t);
+    }
+}
+
+static void test_every_input_fault_ends_with_strut_passive(void **state)
+{
+    (void)state;
+    for (uint8_t f = 0U; f < (uint8_t)F_KINDS; f++) {
+        assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+        k = 0U;
+        go_active();
+        (void)fw_run(&ecu, &k, 30U, x_push, 0);
+        assert_strut(true);
+        const uint32_t seq_frozen = k - 1U;
+        uint32_t passive_at = 0U;
+        for (uint32_t i = 1U; i <= 200U; i++) {
+            feed_faulty((fault_t)f, (f == (uint8_t)F_FROZEN) ? seq_frozen : k);
+            (void)fw_step_checked(&ecu, k * 1000U + 100U);
+            k++;
+            if ((passive_at == 0U) && !ecu_strut_active(&ecu)) {
+                passive_at = i;
+            }
+            if (passive_at != 0U) {
+                assert_strut(false);                      /* never closes again during the fault */
+                assert_int_not_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+            }
+        }
+        /* sensor bit: at once; the others: the 3.5 ms timeout after the last valid frame */
+        const uint32_t bound = ((f == (uint8_t)F_CHS_SENSOR) || (f == (uint8_t)F_ACT_SENSOR)) ? 1U : 4U;
+        assert_true((passive_at >= 1U) && (passive_at <= bound));
+        assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+        assert_int_equal(ecu_valve_mv(&ecu), 0);
+    }
+}
+
+/* The ride scheduler's passive-path request: ACTIVE with the bypass open while it lasts (the
+ * loop keeps running, the supervisor does not leave ACTIVE); the bypass closes again when the
+ * request returns, and a fault during the request leaves it open. */
+static void test_ride_request_opens_bypass_in_active(void **state)
+{
+    (void)state;
+    go_active();
+    assert_strut(true);
+    ecu.tdc.ride_active = false;                          /* what the scheduler in ctl.c will set */
+    (void)fw_run(&ecu, &k, 5U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_strut(false);
+    ecu.tdc.ride_active = true;
+    (void)fw_run(&ecu, &k, 1U, x_push, 0);
+    assert_strut(true);
+    ecu.tdc.ride_active = false;
+    run_silent(100U);                                     /* fault while passive by request */
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    assert_strut(false);
+    ecu.tdc.ride_active = false;                          /* re-entry restores the default */
+    (void)fw_run(&ecu, &k, 21U, x_push, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_true(ecu.tdc.ride_active);
+    assert_strut(true);
 }
 
 static void test_fault_count_saturates(void **state)
@@ -265,6 +372,8 @@ int main(void)
         cmocka_unit_test_setup(test_active_saturation_flags, setup),
         cmocka_unit_test_setup(test_oscillation_detuned_and_reported, setup),
         cmocka_unit_test_setup(test_oscillation_that_persists_goes_passive_and_latches, setup),
+        cmocka_unit_test_setup(test_every_input_fault_ends_with_strut_passive, setup),
+        cmocka_unit_test_setup(test_ride_request_opens_bypass_in_active, setup),
         cmocka_unit_test_setup(test_fault_count_saturates, setup),
     };
     return cmocka_run_group_tests_name("sup", tests, NULL, NULL);

@@ -10,6 +10,7 @@ from plant_sim.bus import trace
 def test_worst_case_frame_bits_match_canbusload_arithmetic():
     # 47 + 8n + floor((34 + 8n - 1) / 4): canbusload -e for classic 11-bit frames
     assert trace.frame_bits_worst(8) == 135
+    assert trace.frame_bits_worst(7) == 125
     assert trace.frame_bits_worst(6) == 115
     assert trace.frame_bits_worst(2) == 75
     assert trace.frame_bits_worst(0) == 55
@@ -45,9 +46,11 @@ def test_parse_bus_load_and_latency(tmp_path):
     tr = trace.read(_synthetic(tmp_path / "t.log"))
     assert tr.count()[0x101] == 200 and tr.count()[0x300] == 20
     bl = trace.bus_load(tr)
-    # 135 + 115 + 115 bits per ms + 135 per 10 ms = 37.85 % (the DBC's nominal budget)
-    assert abs(bl["bus_load_pct_sim_time"] - 37.85) < 0.01
-    assert abs(bl["bus_load_pct"] - 37.85) < 0.5
+    # 135 + 115 + 125 bits per ms + 135 per 10 ms = 38.85 % (the DBC's nominal budget: chassis 8,
+    # actuator 6, valve command 7 bytes every 1 ms, status 8 every 10 ms)
+    assert abs(bl["bus_load_pct_sim_time"] - 38.85) < 0.01
+    assert abs(bl["bus_load_pct"] - 38.85) < 0.5
+    assert abs(bl["bus_load_pct_nominal"] - 38.85) < 1e-9
     assert bl["bus_load_pct"] <= 40.0
     lat = trace.latency(tr)
     assert 90 <= lat["sensor_to_cmd_us_p50"] <= 110     # chassis -> cmd = 20 + 20 + 50 us + jitter

@@ -58,12 +58,24 @@ def test_data_id_is_frame_id_as_documented(codec):
 
 def test_valve_cmd_known_frame(codec):
     """Layout by hand from the DBC: byte1 = counter | sensor_counter << 4, voltage int16 LE at
-    1 mV, force int16 LE at 1 N, byte0 = CRC over (0x80, 0x00, bytes 1..5)."""
-    msg = codec.encode_valve_cmd(1.234, -100.0, counter=3, sensor_counter=9)
-    body = bytes([0x93, 0xD2, 0x04, 0x9C, 0xFF])
-    want = bytes([Crc8SaeJ1850.calc(bytes([0x80, 0x00]) + body)]) + body
-    assert msg.arbitration_id == 0x80 and not msg.is_extended_id and bytes(msg.data) == want
-    assert isinstance(msg, can.Message)
+    1 mV, force int16 LE at 1 N, byte 6 bit 0 = CMD_StrutActive (bits 1..7 reserved, 0),
+    byte0 = CRC over (0x80, 0x00, bytes 1..6)."""
+    for strut, byte6 in ((False, 0x00), (True, 0x01)):
+        msg = codec.encode_valve_cmd(1.234, -100.0, counter=3, sensor_counter=9, strut_active=strut)
+        body = bytes([0x93, 0xD2, 0x04, 0x9C, 0xFF, byte6])
+        want = bytes([Crc8SaeJ1850.calc(bytes([0x80, 0x00]) + body)]) + body
+        assert msg.arbitration_id == 0x80 and not msg.is_extended_id and bytes(msg.data) == want
+        assert isinstance(msg, can.Message)
+    # the default is the safe state: bypass open (passive path)
+    assert codec.decode(codec.encode_valve_cmd(0.0, 0.0, 0, 0))["CMD_StrutActive"] == 0
+
+
+def test_strut_active_value_table(codec):
+    """CMD_StrutActive's VAL_ names say which way the solenoid is: 1 energised (bypass closed)."""
+    sig = codec.db.get_message_by_name("ECU_ValveCmd").get_signal_by_name("CMD_StrutActive")
+    assert (sig.start, sig.length, sig.is_signed) == (48, 1, False)
+    assert {int(k): str(v) for k, v in sig.choices.items()} == {0: "BYPASS_OPEN_PASSIVE",
+                                                                 1: "BYPASS_CLOSED_ACTIVE"}
 
 
 def test_chassis_known_frame(codec):
@@ -82,9 +94,9 @@ def test_round_trip_every_message(codec):
     np.testing.assert_allclose(back.x, meas.x, atol=1e-12)
     assert back.force == meas.force
     assert codec.decode(act)["ACT_SensorFault"] == 1 and codec.decode(chs)["CHS_SensorFault"] == 0
-    d = codec.decode(codec.encode_valve_cmd(-9.999, 1234.0, 15, 2))
-    assert (d["CMD_Voltage"], d["CMD_ForceRef"], d["CMD_Counter"], d["CMD_SensorCounter"]) == \
-        (pytest.approx(-9.999), 1234, 15, 2)
+    d = codec.decode(codec.encode_valve_cmd(-9.999, 1234.0, 15, 2, strut_active=True))
+    assert (d["CMD_Voltage"], d["CMD_ForceRef"], d["CMD_Counter"], d["CMD_SensorCounter"],
+            d["CMD_StrutActive"]) == (pytest.approx(-9.999), 1234, 15, 2, 1)
     st = codec.decode(codec.encode_status(4, state=2, fault_flags=0xA5, reject_count=65535,
                                           fault_count=3, loop_mode=1, rx_overflow=True,
                                           can_error_passive=False, bus_off_count=15))
@@ -113,15 +125,15 @@ def test_every_single_bit_flip_detected(codec):
 
 def test_frame_under_wrong_id_fails(codec):
     """The data ID in the CRC catches a payload delivered under another protected ID."""
-    act = codec.encode_actuator(0.1, 10.0, 3)
-    moved = can.Message(arbitration_id=0x80, data=act.data, is_extended_id=False)  # both 6 bytes
-    assert any("CRC" in e for e in codec.check(moved))
+    chs = codec.encode_chassis(0.01, 0.1, 0.001, 3)
+    moved = can.Message(arbitration_id=0x300, data=chs.data, is_extended_id=False)  # both 8 bytes
+    assert codec.check(moved) and all("CRC" in e for e in codec.check(moved))
 
 
 def test_check_reports_dlc_unknown_counter_and_type(codec):
     msg = codec.encode_valve_cmd(0.0, 0.0, 5, 0)
     short = can.Message(arbitration_id=0x80, data=msg.data[:4], is_extended_id=False)
-    assert codec.check_valve_cmd(short) == ["ECU_ValveCmd: DLC 4 != 6"]
+    assert codec.check_valve_cmd(short) == ["ECU_ValveCmd: DLC 4 != 7"]
     assert codec.check(can.Message(arbitration_id=0x123, data=b"\0")) == ["unknown frame ID 0x123"]
     assert codec.check_valve_cmd(msg, expected_counter=6) == ["ECU_ValveCmd: alive counter 5 != 6"]
     assert codec.check_valve_cmd(msg, expected_counter=21) == []  # compared mod 16
