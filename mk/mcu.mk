@@ -56,7 +56,7 @@ MCU_GEN_CFLAGS  := $(filter-out -Wconversion -Wsign-conversion,$(MCU_CORE_CFLAGS
 MCU_LDFLAGS := $(MCU_CPU) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--print-memory-usage \
                -T $(MCU_DIR)/stm32f446re.ld -Wl,-Map=$(MCU_OUT)/$(MCU_NAME).map -Wl,--cref
 
-MCU_PORT_SRCS := $(addprefix $(MCU_DIR)/,startup.c crt.c main.c clock.c timebase.c can_bxcan.c valve_dac.c iwdg.c)
+MCU_PORT_SRCS := $(addprefix $(MCU_DIR)/,startup.c crt.c main.c clock.c timebase.c can_bxcan.c valve_dac.c bypass_gpio.c iwdg.c)
 MCU_CORE_OBJS := $(patsubst %.c,$(MCU_OBJ)/core/%.o,$(notdir $(MCU_CORE_SRCS)))
 MCU_GEN_OBJS  := $(patsubst %.c,$(MCU_OBJ)/gen/%.o,$(notdir $(MCU_GEN_SRCS)))
 MCU_PORT_OBJS := $(patsubst %.c,$(MCU_OBJ)/port/%.o,$(notdir $(MCU_PORT_SRCS)))
@@ -139,7 +139,7 @@ $(foreach s,$(PIL_SETS),$(eval $(call pil_set,$(s))))
 # Whole control period incl. the port's drivers (registers remapped into the AN386's SRAM).
 PIL_PORT_REMAP := -D'REG32(a)=(*(volatile uint32_t *)(((uint32_t)(a) & 0xFFFFFUL) | 0x20200000UL))' \
                   -D'REG8(a)=(*(volatile uint8_t *)(((uint32_t)(a) & 0xFFFFFUL) | 0x20200000UL))'
-PIL_PORT_DRV  := $(addprefix $(MCU_DIR)/,can_bxcan.c timebase.c valve_dac.c iwdg.c)
+PIL_PORT_DRV  := $(addprefix $(MCU_DIR)/,can_bxcan.c timebase.c valve_dac.c bypass_gpio.c iwdg.c)
 $(PIL_OUT)/port/pil-port.elf: $(MCU_DIR)/pil/pil_port.c $(PIL_STARTUP) $(PIL_RUNNER) $(PIL_PORT_DRV) $(wildcard $(MCU_DIR)/*.h) \
         $(MCU_DIR)/pil/mps2_an386.ld $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(PARAMS))/ctl_config.h
 	@mkdir -p $(@D)
@@ -161,7 +161,7 @@ misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 
 # Fault-injection test image: the real startup.c + drivers, a main() that faults (never flashed).
 MCU_FAULT_ELF := $(MCU_OUT)/test/fault-inject.elf
-MCU_FAULT_OBJS := $(addprefix $(MCU_OBJ)/port/,startup.o crt.o valve_dac.o can_bxcan.o iwdg.o timebase.o)
+MCU_FAULT_OBJS := $(addprefix $(MCU_OBJ)/port/,startup.o crt.o valve_dac.o bypass_gpio.o can_bxcan.o iwdg.o timebase.o)
 $(MCU_FAULT_ELF): $(MCU_DIR)/tests/fault_inject.c $(MCU_FAULT_OBJS) $(MCU_DIR)/stm32f446re.ld
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_PORT_CFLAGS) -nostdlib -nostartfiles -Wl,--gc-sections -T $(MCU_DIR)/stm32f446re.ld \
@@ -174,10 +174,13 @@ boot-smoke: $(MCU_ELF) $(MCU_FAULT_ELF)
 # Driver logic on the host: the real driver sources on a fake register file (REG32/REG8).
 # -Wconversion is left to the ARM build: on LP64 hosts the registers' UL constants are 64 bit.
 MCU_UNIT := $(BUILD)/firmware/host/test_drivers
-$(MCU_UNIT): $(MCU_DIR)/tests/test_drivers.c $(MCU_PORT_SRCS) $(wildcard $(MCU_DIR)/*.h) | $(MCU_GEN_DEPS)
+# The core is linked in (with the cmocka suites' hand-made configuration, tests/firmware/fw_test.h)
+# for the bypass test: the pin follows ecu_strut_active() as main.c's control_step drives it.
+$(MCU_UNIT): $(MCU_DIR)/tests/test_drivers.c $(MCU_PORT_SRCS) $(wildcard $(MCU_DIR)/*.h) $(CORE_SRCS) $(CORE_HDRS) \
+        tests/firmware/fw_test.h | $(MCU_GEN_DEPS)
 	@mkdir -p $(@D)
 	gcc -std=c11 -Wall -Wextra -Wshadow -Werror -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
-	    -DPORT_SYNC=1 $(MCU_INC) $< -lcmocka -o $@
+	    -DPORT_SYNC=1 $(MCU_INC) -Itests/firmware $< $(CORE_SRCS) $(GEN_SRCS) -lcmocka -o $@
 mcu-unit: $(MCU_UNIT)
 	$(MCU_UNIT)
 

@@ -2,7 +2,8 @@
  * board.h - the STM32F446RE port's drivers (Nucleo-F446RE). Each driver is one .c file here;
  * main.c glues them to the portable core (firmware/core/ecu.h). No HAL: registers in regs.h.
  *
- * Pins: CAN1_RX = PA11, CAN1_TX = PA12 (AF9); valve DAC1_OUT1 = PA4. See docs/flashing.md.
+ * Pins: CAN1_RX = PA11, CAN1_TX = PA12 (AF9); valve DAC1_OUT1 = PA4; bypass solenoid = PA8
+ * (high = energised = bypass closed). See docs/flashing.md.
  */
 #ifndef STM32F446_BOARD_H
 #define STM32F446_BOARD_H
@@ -45,6 +46,11 @@ void valve_dac_init(void);
 void valve_dac_set_mv(int16_t mv);
 void valve_dac_safe(void);                    /* mid-scale now; safe to call from a fault */
 
+/* ---- bypass_gpio.c: bypass-valve solenoid on PA8, low = de-energised = bypass open -------- */
+void bypass_init(void);                       /* pin driven low (de-energised), then output */
+void bypass_set(bool energise);               /* true only for the core's active strut */
+void bypass_safe(void);                       /* de-energised now; safe to call from a fault */
+
 /* ---- can_bxcan.c: CAN1, 1 Mbit/s ---------------------------------------------------------- */
 #define CAN_RXQ_LEN       (16U)               /* power of two */
 typedef struct {
@@ -69,6 +75,6 @@ void iwdg_refresh(void);
 bool iwdg_caused_reset(void);                 /* reads and clears the RCC reset flags */
 
 /* ---- startup.c ------------------------------------------------------------------------- */
-void fault_safe_state(void);                  /* valve 0 V, CAN off, wait for the IWDG */
+void fault_safe_state(void);                  /* bypass open, valve 0 V, CAN off, wait for the IWDG */
 
 #endif /* STM32F446_BOARD_H */

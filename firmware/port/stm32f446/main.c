@@ -1,14 +1,16 @@
 /*
  * main.c - STM32F446RE ECU: glue between the drivers (board.h) and the portable core (ecu.h).
  *
- * Boot: valve DAC to 0 V first (still on the 16 MHz reset clock), clock tree, watchdog,
- * time base, core init, CAN with acceptance filters from the core's RX table.
+ * Boot: bypass solenoid de-energised (bypass open) and valve DAC to 0 V first (still on the
+ * 16 MHz reset clock), clock tree, watchdog, time base, core init, CAN with acceptance filters
+ * from the core's RX table.
  * Run (thread mode; ISRs only queue frames and count ticks):
  *     drain the CAN RX queue into ecu_receive() with each frame's ISR time stamp;
- *     on a step (see below): CAN health -> ecu_set_can_health(), ecu_step(), valve DAC,
- *     send tx[0..n-1] in order, refresh the watchdog; then sleep until the next interrupt.
- * If the core rejects its configuration or the clock does not lock, the valve stays at 0 V and
- * no control step runs (ecu.h contract).
+ *     on a step (see below): CAN health -> ecu_set_can_health(), ecu_step(), valve DAC and
+ *     bypass solenoid (ecu_strut_active: CMD_StrutActive of this step), send tx[0..n-1] in order,
+ *     refresh the watchdog; then sleep until the next interrupt.
+ * If the core rejects its configuration or the clock does not lock, the valve stays at 0 V, the
+ * bypass open, and no control step runs (ecu.h contract).
  *
  * Step timing (PORT_SYNC = 1, default; the same schedule as the virtual ECU's real-time mode):
  * the step runs as soon as both sensor frames of a new sample have been accepted, at most once
@@ -48,6 +50,7 @@ static void control_step(uint32_t now_us)
     ecu_set_can_health(&s_ecu, &health);
     const uint8_t n = ecu_step(&s_ecu, now_us, tx, (uint8_t)ECU_TX_MAX);
     valve_dac_set_mv(ecu_valve_mv(&s_ecu));
+    bypass_set(ecu_strut_active(&s_ecu));     /* CMD_StrutActive: energised only when active */
     can_abort_stale();
     for (uint8_t i = 0U; (i < n) && (i < ECU_TX_MAX); i++) {
         (void)can_send(&tx[i]);
@@ -61,6 +64,7 @@ int main(void)
 #if PORT_LOCKSTEP
     const uint32_t k_rig_tick_id = 0x7F0UL;   /* RIG_Tick, dbc/suspension.dbc */
 #endif
+    bypass_init();
     valve_dac_init();
     const clock_source_t clk = clock_init();
     if (clk == CLOCK_FAILED) {

@@ -89,12 +89,16 @@
 
 /* ---- GPIOA (RM0390 7.4) --------------------------------------------------------------------- */
 #define GPIOA_BASE       (0x40020000UL)
-#define GPIOA_MODER      REG32(GPIOA_BASE + 0x00UL)  /* 7.4.1: 2 bits/pin, 00 in, 10 AF, 11 analog */
+#define GPIOA_MODER      REG32(GPIOA_BASE + 0x00UL)  /* 7.4.1: 2 bits/pin, 00 in, 01 out, 10 AF, 11 analog */
+#define GPIOA_OTYPER     REG32(GPIOA_BASE + 0x04UL)  /* 7.4.2: 1 bit/pin, 0 push-pull */
 #define GPIOA_OSPEEDR    REG32(GPIOA_BASE + 0x08UL)  /* 7.4.3 */
-#define GPIOA_PUPDR      REG32(GPIOA_BASE + 0x0CUL)  /* 7.4.4 */
+#define GPIOA_PUPDR      REG32(GPIOA_BASE + 0x0CUL)  /* 7.4.4: 2 bits/pin, 00 none, 10 pull-down */
+#define GPIOA_BSRR       REG32(GPIOA_BASE + 0x18UL)  /* 7.4.7: write-only, bit n sets, bit n+16 resets */
 #define GPIOA_AFRH       REG32(GPIOA_BASE + 0x24UL)  /* 7.4.10: AF of pins 8..15, 4 bits/pin */
+#define GPIO_MODE_OUTPUT (1UL)
 #define GPIO_MODE_AF     (2UL)
 #define GPIO_MODE_ANALOG (3UL)
+#define GPIO_PULL_DOWN   (2UL)
 #define GPIO_AF9_CAN1    (9UL)                       /* datasheet DS10693 Table 11: PA11/PA12 AF9 */
 
 /* ---- TIM2 (32-bit, RM0390 17.4) and TIM6 (basic, RM0390 19.4): same offsets used here ---- */

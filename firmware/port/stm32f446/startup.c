@@ -4,9 +4,10 @@
  * Vector table: 16 Cortex-M4 entries (PM0214 2.3.4) + 97 STM32F446 interrupt positions
  * (RM0390 10.2, Table 38), placed at 0x08000000 (aliased at 0 on boot from main flash).
  * Every interrupt this port does not enable points to Default_Handler, which - like NMI,
- * HardFault, MemManage, BusFault and UsageFault - ends in fault_safe_state(): valve DAC to
- * mid-scale (0 V), CAN controller off the bus, then wait for the independent watchdog to reset
- * the part. The FPU is deliberately left disabled (CPACR at reset: no access): no code in this
+ * HardFault, MemManage, BusFault and UsageFault - ends in fault_safe_state(): bypass solenoid
+ * de-energised (bypass open, strut passive), valve DAC to mid-scale (0 V), CAN controller off the
+ * bus, then wait for the independent watchdog to reset the part (after which the pin is Hi-Z and
+ * the external pull-down keeps the solenoid off). The FPU is deliberately left disabled (CPACR at reset: no access): no code in this
  * image uses it (checked by tools/check_nofpu.py), and an FPU instruction would UsageFault
  * into the same safe state.
  *
@@ -40,6 +41,7 @@ void Reset_Handler(void)
 void fault_safe_state(void)
 {
     __asm volatile ("cpsid i" ::: "memory");
+    bypass_safe();                             /* the strut's passive path first */
     valve_dac_safe();
     can_stop();
     IWDG_KR = IWDG_KEY_START;                  /* ensure the watchdog runs (no-op if it does) */

@@ -100,6 +100,7 @@ int main(void)
         timebase_rearm();
         const uint8_t n = ecu_step(&s_ecu, 1000U * k, tx, (uint8_t)ECU_TX_MAX);
         valve_dac_set_mv(ecu_valve_mv(&s_ecu));
+        bypass_set(ecu_strut_active(&s_ecu));
         can_abort_stale();
         for (uint8_t i = 0U; (i < n) && (i < ECU_TX_MAX); i++) {
             if (can_send(&tx[i])) {

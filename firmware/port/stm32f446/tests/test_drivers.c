@@ -1,7 +1,8 @@
 /*
  * test_drivers.c - host unit tests (cmocka) of the STM32F446 drivers' logic on fake registers:
  * REG32/REG8 are redirected to a sparse register file, so the real driver sources run on the
- * host unchanged. Checked: DAC scaling and its safe value, bxCAN bit timing / mode / 16-bit
+ * host unchanged. Checked: DAC scaling and its safe value, the bypass solenoid pin (de-energised
+ * after init, following the core's ecu_strut_active(), de-energised by the fault path), bxCAN bit timing / mode / 16-bit
  * list filters from the core's RX table, TX mailbox encoding and stale-frame abort, the RX ISR's
  * decoding into the queue, overflow and bus-off counting for the status frame, TIM6 ticks.
  * Not a model of the hardware: bits that hardware sets (INAK, FMP0 ...) are set by the test.
@@ -39,9 +40,12 @@ static volatile uint8_t *fake_reg8(uint32_t addr)
 #define REG8(addr)  (*fake_reg8((uint32_t)(addr)))
 
 /* the drivers under test, compiled into this file */
+#include "../bypass_gpio.c"
 #include "../valve_dac.c"
 #include "../can_bxcan.c"
 #include "../timebase.c"
+
+#include "fw_test.h"   /* the core's cmocka helpers: hand-made config, sealed sensor frames */
 
 static uint32_t rd(uint32_t addr) { return *fake_reg(addr); }
 static void wr(uint32_t addr, uint32_t v) { *fake_reg(addr) = v; }
@@ -71,6 +75,98 @@ static void test_dac_scaling(void **state)
     }
     valve_dac_safe();
     assert_int_equal(rd(DAC_BASE + 0x08U), 2048U);
+}
+
+/* PA8 (bypass solenoid): BSRR bit 8 sets the pin (energised, bypass closed), bit 24 resets it
+ * (de-energised, bypass open); MODER8/PUPDR8 at bits 17:16. */
+#define BSRR_ADDR     (GPIOA_BASE + 0x18U)
+#define BYP_ON        (1UL << 8)
+#define BYP_OFF       (1UL << 24)
+#define MODER8(v)     (((v) >> 16) & 3U)
+
+/* After reset (register file at its reset value: PA8 an input, no pull) bypass_init leaves the
+ * solenoid de-energised: latch low, push-pull output, internal pull-down; it never sets the pin. */
+static void test_bypass_init_de_energised(void **state)
+{
+    (void)state;
+    assert_int_equal(MODER8(rd(GPIOA_BASE + 0x00U)), 0U);   /* reset: input (Hi-Z): external pull-down holds it */
+    wr(GPIOA_BASE + 0x04U, 1UL << 8);                        /* even with open-drain left over */
+    bypass_init();
+    assert_int_equal(rd(BSRR_ADDR), BYP_OFF);
+    assert_int_equal(MODER8(rd(GPIOA_BASE + 0x00U)), 1U);   /* general-purpose output */
+    assert_int_equal(rd(GPIOA_BASE + 0x04U) & (1UL << 8), 0U);        /* push-pull */
+    assert_int_equal((rd(GPIOA_BASE + 0x0CU) >> 16) & 3U, 2U);        /* pull-down */
+    assert_true((rd(RCC_BASE + 0x30U) & RCC_AHB1ENR_GPIOAEN) != 0U);
+    bypass_set(true);
+    assert_int_equal(rd(BSRR_ADDR), BYP_ON);
+    bypass_set(false);
+    assert_int_equal(rd(BSRR_ADDR), BYP_OFF);
+}
+
+/* The pin follows the core exactly as main.c's control_step drives it
+ * (bypass_set(ecu_strut_active(&ecu)) after each ecu_step): de-energised while the core has no
+ * data and while it qualifies, energised from the first ACTIVE step, de-energised again on the
+ * step the inputs time out, and never energised on a configuration the core rejected. */
+static void test_bypass_follows_core(void **state)
+{
+    (void)state;
+    static ecu_t ecu;
+    static ecu_config_t cfg;
+    cfg = fw_cfg();
+    bypass_init();
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    const int16_t x[4] = { -2000, 0, 0, 0 };
+    ecu_frame_t tx[ECU_TX_MAX];
+    uint32_t k = 0U;
+    for (; k < 10U; k++) {                                   /* no sensor data */
+        (void)ecu_step(&ecu, k * 1000U + 100U, tx, (uint8_t)ECU_TX_MAX);
+        bypass_set(ecu_strut_active(&ecu));
+        assert_int_equal(rd(BSRR_ADDR), BYP_OFF);
+    }
+    uint32_t first_on = 0U;
+    for (; k < 60U; k++) {                                   /* valid data: qualify, then ACTIVE */
+        fw_feed(&ecu, k, k * 1000U, x, 0);
+        (void)ecu_step(&ecu, k * 1000U + 100U, tx, (uint8_t)ECU_TX_MAX);
+        bypass_set(ecu_strut_active(&ecu));
+        if ((first_on == 0U) && (rd(BSRR_ADDR) == BYP_ON)) {
+            first_on = k;
+        }
+        assert_int_equal(rd(BSRR_ADDR), (ecu_state(&ecu) == ECU_STATE_ACTIVE) ? BYP_ON : BYP_OFF);
+    }
+    assert_int_equal(first_on, 10U + 20U);                   /* after the 20 ms qualification */
+    uint32_t off_after = 0U;
+    for (uint32_t i = 1U; i <= 60U; i++, k++) {              /* data stops */
+        (void)ecu_step(&ecu, k * 1000U + 100U, tx, (uint8_t)ECU_TX_MAX);
+        bypass_set(ecu_strut_active(&ecu));
+        if ((off_after == 0U) && (rd(BSRR_ADDR) == BYP_OFF)) {
+            off_after = i;
+        }
+        if (off_after != 0U) {
+            assert_int_equal(rd(BSRR_ADDR), BYP_OFF);         /* stays open through ramp and FAILSAFE */
+        }
+    }
+    assert_true((off_after >= 1U) && (off_after <= 4U));     /* 3.5 ms timeout + the step */
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
+    cfg.v_max_mv = 0;                                        /* rejected: ecu_step never runs */
+    assert_int_not_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    bypass_set(ecu_strut_active(&ecu));
+    assert_int_equal(rd(BSRR_ADDR), BYP_OFF);
+}
+
+/* fault_safe_state()'s first action: pin low and an output again, from any state, with the GPIO
+ * clock re-enabled (register writes only: no stack, no clock assumptions). */
+static void test_bypass_safe_from_fault(void **state)
+{
+    (void)state;
+    bypass_init();
+    bypass_set(true);
+    wr(GPIOA_BASE + 0x00U, 0xFFFFFFFFU);                     /* MODER corrupted (analog) */
+    wr(RCC_BASE + 0x30U, 0U);                                /* GPIOA clock off */
+    bypass_safe();
+    assert_int_equal(rd(BSRR_ADDR), BYP_OFF);
+    assert_int_equal(MODER8(rd(GPIOA_BASE + 0x00U)), 1U);
+    assert_int_equal(rd(GPIOA_BASE + 0x00U) | (3UL << 16), 0xFFFFFFFFU);   /* other pins untouched */
+    assert_true((rd(RCC_BASE + 0x30U) & RCC_AHB1ENR_GPIOAEN) != 0U);
 }
 
 static void test_can_init_timing_and_filters(void **state)
@@ -207,6 +303,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_dac_scaling, reset_regs),
+        cmocka_unit_test_setup(test_bypass_init_de_energised, reset_regs),
+        cmocka_unit_test_setup(test_bypass_follows_core, reset_regs),
+        cmocka_unit_test_setup(test_bypass_safe_from_fault, reset_regs),
         cmocka_unit_test_setup(test_can_init_timing_and_filters, reset_regs),
         cmocka_unit_test_setup(test_can_send_and_abort, reset_regs),
         cmocka_unit_test_setup(test_can_rx_isr_queue_and_health, reset_regs),

@@ -9,11 +9,15 @@
 #      the very first DAC access after reset;
 #   2. after the bounded clock waits: DAC mid-scale again, CAN1 put into init mode (off the bus)
 #      and the IWDG started (KR = 0xCCCC) - fault_safe_state();
-#   3. no exception was taken on the way (no HardFault: vector table, .data/.bss, stack fine).
-# Mode "fault" runs tests/fault_inject.c's image instead (valve to +5 V, then an undefined
-# instruction): exactly one exception (qemu logs the UDF as "exception 1 [Undefined Instruction]",
-# escalated to HardFault), after the +5 V DAC write, followed by the same
-# safe-state sequence from HardFault_Handler.
+#   3. no exception was taken on the way (no HardFault: vector table, .data/.bss, stack fine);
+#   4. the bypass solenoid (PA8; GPIOA is unmodelled too, its writes are logged): the first GPIOA
+#      write after reset is BSRR = BR8 (pin low, de-energised) before PA8 becomes an output, PA8
+#      is never set (BS8) because the core never runs, and fault_safe_state() drives it low again
+#      before the DAC.
+# Mode "fault" runs tests/fault_inject.c's image instead (bypass energised, valve to +5 V, then
+# an undefined instruction): exactly one exception (qemu logs the UDF as "exception 1 [Undefined
+# Instruction]", escalated to HardFault), after the BS8 and +5 V DAC writes, followed by the same
+# safe-state sequence from HardFault_Handler, which starts with BSRR = BR8 (bypass open).
 set -euo pipefail
 mode=$1; elf=$2; log=$3
 mkdir -p "$(dirname "$log")"
@@ -27,8 +31,18 @@ done
 kill "$pid" 2>/dev/null || true
 wait "$pid" 2>/dev/null || true
 ev=$(grep -E '^(DAC|CAN1|I2S2ext|IWDG): unimplemented device write|Taking exception' "$log" || true)
+# bypass solenoid: GPIOA BSRR (0x018) and MODER (0x000) writes, exceptions, DAC writes, in order
+byp=$(grep -E '^(DAC|GPIOA): unimplemented device write \(size 4, offset 0x0(18|00)|^DAC: unimplemented device write|Taking exception' "$log" | \
+      sed 's/: unimplemented device write (size 4, offset /@/; s/, value /=/; s/)$//' | \
+      sed 's/^Taking exception \([0-9]*\).*/EXC\1/' | tr '\n' ' ' || true)
+BR8="GPIOA@0x018=0x01000000"; BS8="GPIOA@0x018=0x00000100"; PA8_OUT="GPIOA@0x000=0x00010000"
 fail=0
 if [ "$mode" = fault ]; then
+  case "$byp" in
+    "$BR8 $PA8_OUT $BS8 "*"EXC1 $BR8 $PA8_OUT DAC@0x008=0x00000800 "*) echo "boot-smoke: fault injection: bypass energised," \
+        "HardFault -> PA8 driven low (bypass open) before the DAC goes to 0 V";;
+    *) echo "boot-smoke: fault injection: bypass sequence unexpected: $byp"; echo "boot-smoke: FAILED (log: $log)"; exit 1;;
+  esac
   seq=$(sed 's/: unimplemented device write (size 4, offset /@/; s/, value /=/; s/)$//' <<< "$ev" | \
         sed 's/^Taking exception \([0-9]*\).*/EXC\1/' | tr '\n' ' ')
   want="DAC@0x008=0x00000800 DAC@0x000=0x00000001 DAC@0x008=0x00000c00 EXC1 DAC@0x008=0x00000800 DAC@0x000=0x00000001 CAN1@0x014=0x00000000 CAN1@0x000=0x00000001 "
@@ -48,6 +62,16 @@ if ! grep -q 'value 0x0000cccc' <<< "$ev"; then echo "boot-smoke: IWDG never sta
 [ "$(tail -5 <<< "$ev" | head -4 | sed 's/: unimplemented device write (size 4, offset /@/; s/, value /=/; s/)$//' | tr '\n' ' ')" = "$want" ] || \
   { echo "boot-smoke: safe-state sequence not seen; last writes: $tail_ev"; fail=1; }
 if grep -q 'Taking exception' <<< "$ev"; then echo "boot-smoke: an exception was taken:"; grep 'Taking exception' <<< "$ev" | head -3; fail=1; fi
+case "$byp" in
+  "$BR8 $PA8_OUT "*) ;;
+  *) echo "boot-smoke: first bypass writes are not BSRR=BR8 then PA8 output: $byp"; fail=1;;
+esac
+case "$byp" in *"$BS8"*) echo "boot-smoke: bypass solenoid energised (BS8) although the core never ran"; fail=1;; esac
+case "$byp" in
+  *"$BR8 $PA8_OUT DAC@0x008=0x00000800 DAC@0x000=0x00000001 ") ;;
+  *) echo "boot-smoke: safe state does not drive PA8 low before the DAC: $byp"; fail=1;;
+esac
 [ $fail -eq 0 ] || { echo "boot-smoke: FAILED (log: $log)"; exit 1; }
-echo "boot-smoke: image boots on an emulated STM32F4 (netduinoplus2): DAC 0 V before enable; clock" \
-     "timeout -> safe state (DAC 0 V, CAN off bus, IWDG running); no exception"
+echo "boot-smoke: image boots on an emulated STM32F4 (netduinoplus2): bypass pin low before output," \
+     "DAC 0 V before enable; clock timeout -> safe state (bypass open, DAC 0 V, CAN off bus, IWDG running);" \
+     "bypass never energised; no exception"
