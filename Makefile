@@ -26,6 +26,7 @@ HIL
   make hil-faults     the HIL drive with every fault kind injected
   make hil-trace      decode build/hil/latest/trace.log (or TRACE=file): table, bus load, latency
   make hil-bench      lockstep speed and real-time figures (benchmark, not a test)
+  make test-hil-safe  the safe-state HIL drives alone (low_leak, authority; HIL_PYTEST_ARGS= narrows make test-hil)
 evaluation and checks
   make report         robustness evaluation, full form; make report-docs copies its numbers into README and docs
   make report-ci      the short form with its assertions (part of make test)

@@ -6,7 +6,7 @@
 #   make hil-vecu       just build the virtual ECU        make hil-kernel  just fetch the VM kernel
 # Where the host kernel has no vcan (CONFIG_CAN off) scripts/vm_run.sh boots Debian's stock kernel
 # (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
-.PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil hil-bench hil-trace
+.PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace
 TEST_TARGETS += test-hil
 .SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/authority/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
 
@@ -76,16 +76,30 @@ hil-fuzz: $(HIL_FUZZ)
 # Their offline references (closed loop, passive, ideal-force LQR) are computed here on the host.
 HIL_AUTH_VECU := $(HIL_BUILD)/bin/authority/vecu
 HIL_SCEN := $(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(
-test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) hil-fuzz
+# Safe-state drives (tests/hil/test_safe_state.py): their sets' ECUs and offline references.
+HIL_SAFE_SETS  := low_leak authority
+HIL_SAFE_VECUS := $(foreach s,$(HIL_SAFE_SETS),$(HIL_BUILD)/bin/$(s)/vecu)
+HIL_SAFE_OFFLINE = for s in $(HIL_SAFE_SETS); do $(PY) -m plant_sim.hil.rig --offline-only --params $$s \
+	  --road $(HIL_ROAD) --duration $$($(HIL_SCEN)s.SAFE_STATE_DRIVE_S)'); done
+# pytest arguments of the VM run (default: every HIL test); e.g. HIL_PYTEST_ARGS=tests/hil/test_safe_state.py
+HIL_PYTEST_ARGS ?= tests/hil
+test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
 	@t0=$$(date +%s); set -e; \
+	$(HIL_SAFE_OFFLINE); \
 	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S, s.ACTUATOR_DRIVE_S)'); do \
 	  $(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
 	$(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --mode open_loop \
 	  --duration $$($(HIL_SCEN)s.OPEN_LOOP_DRIVE_S)'); \
 	$(PY) -m plant_sim.hil.rig --offline-only --params $$($(HIL_SCEN)s.AUTHORITY_PARAMS)') --road $(HIL_ROAD) \
 	  --duration $$($(HIL_SCEN)s.AUTHORITY_DRIVE_S)'); \
-	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no tests/hil; rc=$$?; \
+	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no $(HIL_PYTEST_ARGS); rc=$$?; \
 	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot and all drives)"; exit $$rc
+
+# The safe-state drives alone (no fuzzing, one VM boot, two drives): issue 11's HIL part.
+test-hil-safe: $(SETUP_STAMP) $(HIL_SAFE_VECUS)
+	@t0=$$(date +%s); set -e; $(HIL_SAFE_OFFLINE); \
+	set +e; $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no tests/hil/test_safe_state.py; rc=$$?; \
+	echo "test-hil-safe: wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot, 2 drives)"; exit $$rc
 
 # ---- benchmarks (not tests) --------------------------------------------------------------------
 hil-bench: $(SETUP_STAMP) $(HIL_VECU)

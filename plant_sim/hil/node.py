@@ -6,9 +6,12 @@ Per sample k (t = k ms):
      out-of-range signal, sensor-fault bit);
   2. lockstep: RIG_Tick(k) follows; the node waits for the ECU's ECU_ValveCmd (wall-clock timeout);
      real time: the node runs on its own 1 ms clock and uses the newest command received;
-  3. the command's CMD_Voltage is applied to the plant for the period k -> k+1.
-If no valid command arrives, the ECU is SILENT: the valve gets 0 V, i.e. the car continues on the
-passive damper, and the node says so on the console when it happens and when the ECU returns.
+  3. the command's CMD_Voltage is applied to the plant for the period k -> k+1, and its
+     CMD_StrutActive to the strut's bypass valve: Plant.step(u, zr_dot, bypass_open=not active).
+If no valid command arrives, the ECU is SILENT: the valve gets 0 V and the bypass is commanded
+open, i.e. the car continues on the passive path, and the node says so on the console when it
+happens and when the ECU returns. Before the first valid command the bypass is commanded open
+too (nothing received = passive), and so is a real-time node whose commands time out.
 Nothing is silently dropped: every frame sent, received, rejected (bad CRC/DLC), late or foreign
 is counted and reported in the result.
 
@@ -43,11 +46,11 @@ from pathlib import Path
 
 import numpy as np
 
-from plant_sim.paths import ROOT
-DBC = ROOT / "dbc" / "suspension.dbc"
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK  # from the DBC
+from plant_sim.paths import DBC_PATH as DBC
 
-ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = 0x080, 0x101, 0x102, 0x300, 0x7F0
-DATA_ID = {ID_CMD: 0x0080, ID_CHS: 0x0101, ID_ACT: 0x0102, ID_STATUS: 0x0300}
+# E2E data ID of each protected frame = its frame ID (dbc/suspension.dbc, CM_ BO_ comments)
+DATA_ID = {fid: fid for fid in (ID_CMD, ID_CHS, ID_ACT, ID_STATUS)}
 
 # Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's; the
 # actuator fault changes the node's plant).
@@ -292,7 +295,7 @@ class PlantNode:
         from plant_sim.physics.plant import Plant
         old = self.plant
         new = Plant(params, dt=1e-3, actuator=self._actuator_kind)
-        new.reset(old.x, old.p_load)
+        new.reset(old.x, old.p_load, bypass_opening=old.bypass_opening)
         new.events = dict(old.events)       # the run's event counters continue
         self.plant = new
         self.log(f"node: t={t:.3f} s: actuator now {label}")
@@ -389,7 +392,10 @@ class PlantNode:
         n = len(road.t) if duration is None else min(len(road.t), int(round(duration * 1000)))
         rec = {name: np.zeros(n) for name in (
             "t", "zr", "accel", "p_load", "u", "r", "saturated", "ecu_alive",
-            "st_state", "st_flags", "st_loop_mode", "rtt_us", "step_wall_us")}
+            "st_state", "st_flags", "st_loop_mode", "rtt_us", "step_wall_us",
+            "strut", "bypass_opening")}
+        # strut: the CMD_StrutActive applied for period k (1 = bypass commanded closed, 0 = open);
+        # bypass_opening: the plant's bypass valve opening at the end of period k (0 closed .. 1 open)
         rec["x"] = np.zeros((n + 1, 4))       # true state at samples 0..n (as plant_sim.sim)
         rec["F"] = np.zeros(n + 1)            # true actuator force at samples 0..n
         rec["x_meas"] = np.zeros((n, 4))
@@ -404,8 +410,10 @@ class PlantNode:
         alive = True           # assume alive until the first timeout
         silent_since = None
         u_hold = 0.0
+        strut_hold = False     # nothing received = passive: the bypass is commanded open
         last_cmd_k = -1
-        self.plant.reset()
+        # a parked car's bypass solenoid is de-energised: the drive starts with the bypass open
+        self.plant.reset(bypass_opening=1.0)
         t_wall0 = time.perf_counter()
         next_progress = self.progress_s
         period = 1e-3
@@ -443,6 +451,7 @@ class PlantNode:
                 if cmd is not None:
                     if self.realtime:
                         u_hold = float(cmd["CMD_Voltage"])
+                        strut_hold = int(cmd["CMD_StrutActive"]) == 1
                         rec["r"][k] = float(cmd.get("CMD_ForceRef", 0.0))
                         last_cmd_k = k
                     else:
@@ -474,6 +483,7 @@ class PlantNode:
                             break   # an ECU_Status of this step is read in the next drain
                 if got is not None:
                     u_hold = float(got["CMD_Voltage"])
+                    strut_hold = int(got["CMD_StrutActive"]) == 1
                     rec["r"][k] = float(got.get("CMD_ForceRef", 0.0))
                     last_cmd_k = k
                 ok_now = got is not None
@@ -493,14 +503,15 @@ class PlantNode:
                 if alive:
                     why = (f"no ECU_ValveCmd within {self.ecu_timeout_s * 1e3:.0f} ms of RIG_Tick"
                            if not self.realtime else "no ECU_ValveCmd for 3 periods")
-                    self.log(f"node: t={t:.3f} s: ECU SILENT ({why}); valve at 0 V, car continues "
-                             f"on the passive damper")
+                    self.log(f"node: t={t:.3f} s: ECU SILENT ({why}); valve at 0 V, bypass open, "
+                             f"car continues on the passive path")
                     self.events.append(dict(t=t, event="ecu_silent"))
                     self.c["silent_episodes"] += 1
                     silent_since = k
                     alive = False
                 self.c["silent_steps"] += 1
                 u_hold = 0.0
+                strut_hold = False
                 rec["r"][k] = 0.0
             u = u_hold
             plant = self.plant
@@ -512,10 +523,11 @@ class PlantNode:
             if st["status_k"] == k:
                 st["flags_acc"] = 0
             x_k, F_k, p_k = plant.state, plant.force, plant.p_load
-            plant.step(u, road_zr_dot[k])
+            plant.step(u, road_zr_dot[k], bypass_open=not strut_hold)
             w4 = time.perf_counter()
             rows_append((x_k, F_k, p_k, meas, u, 1.0 if ok_now else 0.0, st_vals, flags,
-                         1.0 if plant.saturated else 0.0, plant.sprung_accel, (w4 - w0) * 1e6))
+                         1.0 if plant.saturated else 0.0, plant.sprung_accel, (w4 - w0) * 1e6,
+                         1.0 if strut_hold else 0.0, plant.bypass_opening))
             ph_sense += w1 - w0
             ph_drain += w2 - w1
             ph_plant += w4 - w3
@@ -542,7 +554,8 @@ class PlantNode:
         rec["t"][:m_rows] = np.arange(m_rows) * 1e-3      # = k * 1e-3, as t in the loop
         rec["zr"][:m_rows] = road.zr[:m_rows]
         if m_rows:
-            (c_x, c_F, c_p, c_meas, c_u, c_alive, c_st, c_flags, c_sat, c_acc, c_wall) = zip(*rows)
+            (c_x, c_F, c_p, c_meas, c_u, c_alive, c_st, c_flags, c_sat, c_acc, c_wall, c_strut,
+             c_byp) = zip(*rows)
             rec["x"][:m_rows] = c_x
             rec["F"][:m_rows] = c_F
             rec["p_load"][:m_rows] = c_p
@@ -558,6 +571,8 @@ class PlantNode:
             rec["saturated"][:m_rows] = c_sat
             rec["accel"][:m_rows] = c_acc
             rec["step_wall_us"][:m_rows] = c_wall
+            rec["strut"][:m_rows] = c_strut
+            rec["bypass_opening"][:m_rows] = c_byp
         del rows
         if n_done < n:
             for key in list(rec):

@@ -53,6 +53,12 @@ BOUND_PASSIVE_MS = 3.5 + 1 + 1
 # 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
 BOUND_DETUNE_MS = 3 + 17 + 10 + 1
 
+# Safe-state ride (issue 11): over a fault's safe-state window (from its 0 V step, strut passive,
+# to the fault's end) RMS sprung acceleration and RMS tyre deflection within this share of the
+# passive car's on the same road window (offline, same plant, started from the HIL car's state).
+SAFE_RIDE_TOL = 0.10
+SAFE_RIDE_MIN_MS = 200      # shorter windows are not rated (RMS over a few wheel-hop periods)
+
 # What each fault must make the ECU report, whether the ECU must go to 0 V (passive), and the
 # detection bound where it is not BOUND_DETECT_MS.
 EXPECT = {
@@ -563,6 +569,33 @@ def fault_report(tr, faults, rec, node_events) -> list:
     return reps
 
 
+def safe_state_ride(p, rd, rec, frep: dict) -> dict | None:
+    """The ride during one fault's safe state against the passive car. Window: from the fault's
+    zero_v step (valve held at 0 V, CMD_StrutActive = 0) to its end, at least SAFE_RIDE_MIN_MS.
+    Passive: plant_sim.sim.closed_loop's passive run (the same vehicle without an actuator force)
+    over the same road window, started from the HIL car's true state at the window's first
+    sample, so both see the same road from the same state. Ratios HIL / passive - 1."""
+    from plant_sim.physics.roads import Road
+    from plant_sim.sim import closed_loop as sim
+    from plant_sim.sim import metrics as mt
+    if frep.get("zero_v_ms") is None:
+        return None
+    k0 = int(frep["start_ms"]) + int(frep["zero_v_ms"])
+    k1 = min(int(frep["end_ms"]), len(rec["accel"]))
+    if k1 - k0 < SAFE_RIDE_MIN_MS:
+        return None
+    seg = Road(t=rd.t[k0:k1] - rd.t[k0], zr=rd.zr[k0:k1], zr_dot=rd.zr_dot[k0:k1], spec=f"window {k0}-{k1} ms")
+    pas = sim.closed_loop(p, seg, "passive", None, x0=rec["x"][k0])
+    hil = mt.ride(rec["accel"][k0:k1], rec["x"][k0 + 1:k1 + 1, 0], rec["x"][k0 + 1:k1 + 1, 2])
+    ref = mt.ride(pas["accel"], pas["x"][1:, 0], pas["x"][1:, 2])
+    rel = {k: hil[k] / ref[k] - 1.0 for k in ("rms_sprung_accel", "rms_tire_deflection", "rms_susp_travel")}
+    byp = rec.get("bypass_opening")
+    ok = all(abs(rel[k]) <= SAFE_RIDE_TOL for k in ("rms_sprung_accel", "rms_tire_deflection"))
+    return dict(window_ms=[k0, k1], hil=hil, passive=ref, relative_to_passive=rel,
+                bypass_opening_min=float(np.min(byp[k0:k1])) if byp is not None else None,
+                valve_max_abs_V=float(np.max(np.abs(rec["u"][k0:k1]))), tolerance=SAFE_RIDE_TOL, ok=bool(ok))
+
+
 def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> dict:
     from plant_sim.control import design
     from plant_sim.sim import closed_loop as sim
@@ -636,6 +669,10 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
             ft["rms_force_ref"] = rr
             comparison[f"force_tracking_from_active_{name}"] = ft
         comparison["silent_steps"] = res["counters"].get("silent_steps", 0)
+    freps = fault_report(tr, faults, rec, res["events"]) if faults else []
+    for fr in freps:
+        if fr["expect_zero_v"]:
+            fr["safe_state_ride"] = safe_state_ride(p, rd, rec, fr)
     report = {
         "params": p.name, "road": sim.road_info(road_n), "mode": "realtime" if realtime else "lockstep",
         "loop_mode": mode, "runs": runs, "relative_to_passive": rel, "accel_reduction_retained": retained,
@@ -643,7 +680,7 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
         "design": cfg.get("design"), "rho": cfg.get("rho"),
         "hil": dict(timing=timing, bus=bus, ecu=ecus, node=c, events=res["events"],
                     consistency=consistency(tr, c, ecus, killed=any(f.kind == "kill_ecu" for f in faults)),
-                    faults=fault_report(tr, faults, rec, res["events"]) if faults else [],
+                    faults=freps,
                     offline_comparison=comparison,
                     trace=dict(frames=len(tr.frames), per_id={f"0x{k:03X}": v for k, v in sorted(tr.count().items())},
                                drop_lines=len(tr.drop_lines))),
@@ -777,6 +814,13 @@ def print_summary(out, rep):
                      f"strut passive {f.get('passive_ms')} ms, 0 V {f.get('zero_v_ms')} ms, "
                      f"recovered {f.get('recover_ms')} ms "
                      f"-> {'OK' if f['ok'] else 'FAIL'}")
+        sr = f.get("safe_state_ride")
+        if sr:
+            rl = sr["relative_to_passive"]
+            lines.append(f"    safe state {sr['window_ms'][0]}-{sr['window_ms'][1]} ms vs the passive car: "
+                         f"accel {100 * rl['rms_sprung_accel']:+.1f} %, tyre {100 * rl['rms_tire_deflection']:+.1f} %, "
+                         f"travel {100 * rl['rms_susp_travel']:+.1f} % (bound +/-{100 * sr['tolerance']:.0f} %) "
+                         f"-> {'OK' if sr['ok'] else 'FAIL'}")
     print("\n".join(lines), flush=True)
 
 

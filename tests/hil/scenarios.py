@@ -27,6 +27,20 @@ FAULTS = [
 ACTUATOR_DRIVE_S = 3.0
 ACTUATOR_FAULT = dict(kind="actuator", start=1.0, end=ACTUATOR_DRIVE_S, leakage=0.1)
 
+# The safe state on the sets where it matters (issue 11): a closed servo valve locks low_leak's
+# stiff strut; on authority the active car is far from the passive one. One drive per set with a
+# sustained fault of each side: the ECU's own safe state (chassis sensor fault bit: DEGRADED at
+# once, ramp, FAILSAFE for the rest of the 1.5 s) and the plant's (ECU process killed: no command
+# at all for 0.8 s). Each must reach the safe state within the campaign's bounds, the trace must
+# show CMD_StrutActive going to 0, and the ride over the safe-state window must be within 10 % of
+# the passive car's (plant_sim.hil.rig.safe_state_ride).
+SAFE_STATE_SETS = ("low_leak", "authority")
+SAFE_STATE_DRIVE_S = 4.2
+SAFE_STATE_FAULTS = [
+    dict(kind="sensor", start=1.0, end=2.5, target="chassis"),
+    dict(kind="kill_ecu", start=3.0, end=3.8),
+]
+
 ALL_FAULTS_SPEC = __import__("json").dumps(FAULTS)
 
 if __name__ == "__main__":
