@@ -32,7 +32,8 @@ class _Spy:
         return getattr(self._plant, name)
 
 
-def _drive(script, steps: int, realtime: bool = False):
+def _drive(script, steps: int, realtime: bool = False, ecu_timeout_s: float = 0.5,
+           silent_timeout_s: float = 0.1):
     """script(k) -> None (no answer to RIG_Tick k), or (voltage, strut_active, good_crc)."""
     codec = Codec()
 
@@ -61,7 +62,8 @@ def _drive(script, steps: int, realtime: bool = False):
     real_bus, can.Bus = can.Bus, FakeBus
     try:
         node = nodemod.PlantNode("low_leak", roads.from_spec("iso8608:C:20:1:1"), realtime=realtime,
-                                 log=lambda s: None, ecu_timeout_s=0.005, silent_timeout_s=0.001,
+                                 log=lambda s: None, ecu_timeout_s=ecu_timeout_s,
+                                 silent_timeout_s=silent_timeout_s,
                                  progress_s=0.0)
         spy = _Spy(node.plant)
         node.plant = spy
@@ -80,7 +82,8 @@ def test_lockstep_bypass_follows_command_and_opens_without_one():
         if k < 30:
             return (1.5, True, True)        # ACTIVE
         if k < 50:
-            return None                     # ECU silent
+            return None                     # ECU silent (the fake answers at once: a wait that
+                                            # ends unanswered is the scripted silence, not load)
         if k < 70:
             return (-2.0, True, True)
         if k < 75:
