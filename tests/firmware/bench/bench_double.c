@@ -112,12 +112,14 @@ static int step(uint32_t now, ecu_frame_t *tx)
         d.vrel_prev = vrel;
     }
     d.ua = u;
+    /* CMD_StrutActive: the bench double runs the law from its first step (no supervisor) */
     struct suspension_ecu_valve_cmd_t m = { 0U, d.cmd_counter, d.chs_counter,
-        (int16_t)lround(u * 1000.0), (int16_t)lround(d.r) };
-    tx[0].id = 0x80U;
-    tx[0].dlc = 6U;
-    (void)suspension_ecu_valve_cmd_pack(tx[0].data, &m, 6U);
-    tx[0].data[0] = ecu_crc8_e2e(0x80U, &tx[0].data[1], 5U);
+        (int16_t)lround(u * 1000.0), (int16_t)lround(d.r),
+        SUSPENSION_ECU_VALVE_CMD_CMD_STRUT_ACTIVE_BYPASS_CLOSED_ACTIVE_CHOICE };
+    tx[0].id = SUSPENSION_ECU_VALVE_CMD_FRAME_ID;
+    tx[0].dlc = SUSPENSION_ECU_VALVE_CMD_LENGTH;
+    (void)suspension_ecu_valve_cmd_pack(tx[0].data, &m, SUSPENSION_ECU_VALVE_CMD_LENGTH);
+    tx[0].data[0] = ecu_crc8_e2e(0x80U, &tx[0].data[1], (uint8_t)(SUSPENSION_ECU_VALVE_CMD_LENGTH - 1U));
     d.cmd_counter = (uint8_t)((d.cmd_counter + 1U) & 15U);
     int n = 1;
     if ((d.steps % 10U) == 0U) {
