@@ -29,7 +29,9 @@ static bool qualified(ecu_t *ecu, bool inputs_ok, uint32_t now_us)
     return q;
 }
 
-/* Bumpless (re)start of the force loop from the voltage the valve has now. */
+/* Bumpless (re)start of the force loop from the voltage the valve has now and the force the
+ * strut has now (the bypass was open: xm = F, F(-1) = F). ctl_reset starts the ride
+ * scheduler at the active strut. */
 static void enter_active(ecu_t *ecu, q16_16_t ua_mv)
 {
     ctl_reset(&ecu->tdc, ecu->f_counts, ctl_vrel(ecu->x_counts[1], ecu->x_counts[3]), ua_mv);
@@ -103,6 +105,9 @@ void sup_output(ecu_t *ecu)
         ecu->u_mv = 0;
         break;
     }
+    /* bypass closed only for the active strut; every other state, and a passive-path request of
+     * the ride scheduler, leaves the solenoid de-energised (bypass open) this very step */
+    ecu->strut_active = (ecu->state == (uint8_t)ECU_STATE_ACTIVE) && ctl_strut_active(&ecu->tdc);
     /* the monitor's findings describe the actuator: reported in every window, in every state */
     if (ecu->tdc.detune > 0U) {
         ecu->fault_flags |= ECU_FAULT_DETUNED;

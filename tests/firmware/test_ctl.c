@@ -504,20 +504,6 @@ static void test_detune_scales_the_feedback_only(void **state)
 
 /* ---- mode scheduler (docs/control-law.md, "Mode scheduler") --------------------------------- */
 
-/* Seed-like scheduler: L/(Ap^2 kas) = 7.84e-4 m/s per N = 7.84 vcounts/N, v_cap = 0.587 m/s. */
-static ecu_config_t sched_cfg(void)
-{
-    ecu_config_t c = fw_cfg();
-    c.sched_enabled = true;
-    c.sched_leak_vc_per_n = 513802;                    /* 7.84 vcounts per N */
-    c.sched_slow_vc = 5870 * FXP_Q16_ONE;              /* 0.587 m/s */
-    c.sched_fast_vc = 9392 * FXP_Q16_ONE;              /* 1.6 x */
-    c.sched_shift = 5U;
-    c.sched_off_share = 268435456;                     /* 0.25 */
-    c.sched_on_share = 107374182;                      /* 0.1 */
-    c.sched_dwell = 50U;
-    return c;
-}
 
 /* Double reference of the scheduler (the golden model's _schedule). */
 typedef struct {
@@ -572,23 +558,23 @@ static void test_sched_disabled_is_always_active(void **state)
 static void test_sched_config_ranges(void **state)
 {
     (void)state;
-    ecu_config_t c = sched_cfg();
+    ecu_config_t c = fw_sched_cfg();
     ecu_t e;
     assert_true(ctl_sched_config_ok(&c));
     assert_int_equal(ecu_init(&e, &c), ECU_OK);
     c.sched_on_share = c.sched_off_share;               /* no hysteresis */
     assert_false(ctl_sched_config_ok(&c));
     assert_int_equal(ecu_init(&e, &c), ECU_ERR_CONFIG);
-    c = sched_cfg();
+    c = fw_sched_cfg();
     c.sched_shift = 13U;
     assert_false(ctl_sched_config_ok(&c));
-    c = sched_cfg();
+    c = fw_sched_cfg();
     c.sched_slow_vc = 0;
     assert_false(ctl_sched_config_ok(&c));
-    c = sched_cfg();
+    c = fw_sched_cfg();
     c.sched_leak_vc_per_n = -1;
     assert_false(ctl_sched_config_ok(&c));
-    c = sched_cfg();
+    c = fw_sched_cfg();
     c.sched_off_share = FXP_Q30_ONE;
     assert_false(ctl_sched_config_ok(&c));
     c.sched_enabled = false;                            /* unused fields are not checked */
@@ -600,7 +586,7 @@ static void test_sched_config_ranges(void **state)
 static void test_sched_fast_trip_dwell_and_restart(void **state)
 {
     (void)state;
-    const ecu_config_t c = sched_cfg();
+    const ecu_config_t c = fw_sched_cfg();
     ecu_tdc_state_t s;
     ecu_tdc_state_t fresh;
     bool sat = true;
@@ -636,7 +622,7 @@ static void test_sched_fast_trip_dwell_and_restart(void **state)
 static void test_sched_matches_double_reference(void **state)
 {
     (void)state;
-    const ecu_config_t c = sched_cfg();
+    const ecu_config_t c = fw_sched_cfg();
     ecu_tdc_state_t s;
     sched_ref_t ref = { true, 0.0, 65535U };
     bool sat = false;
