@@ -87,7 +87,8 @@ def test_band_is_what_the_plant_delivers_in_closed_loop():
     road = from_spec("iso8608:C:20:1:1")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = sim.closed_loop(params, road, "tdc", design.controller_config(params))
+        # the force loop itself: the shipped scheduler would open the bypass before the valve saturates
+        res = sim.closed_loop(params, road, "tdc", dict(design.controller_config(params), sched_enabled=False))
     n = len(res["r"])
     vrel = res["x"][:, 1] - res["x"][:, 3]
     lo, hi = metrics.reachable_force(act, res["F"][:n], vrel[:n], road.dt, vrel_end=vrel[1:n + 1])

@@ -28,7 +28,9 @@ CASES = [("seed", "A:20"), ("seed", "B:20"), ("seed", "C:10"), ("seed", "C:20"),
 
 
 def _drive(p, spec, runs=("tdc",)):
-    cfg = design.controller_config(p)
+    # the force loop asked to deliver (what the sizing predicts): the shipped scheduler would
+    # take the strut passive exactly where the valve cannot deliver
+    cfg = dict(design.controller_config(p), sched_enabled=False)
     out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
