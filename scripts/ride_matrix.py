@@ -45,10 +45,13 @@ SAFE_BAND = 0.10              # safe state within +-10 % of passive
 SAFE_CLASSES = ("B", "C", "D")
 
 
+ONLY: tuple[str, ...] = ()   # --only: keep the roads whose spec contains one of these
+
+
 def roads(seeds) -> list[str]:
     out = [f"iso8608:{c}:{v}:10:{s}" for c in CLASSES for v in SPEEDS for s in seeds]
     out += [e.format(v=v) for e in EVENTS for v in EVENT_SPEEDS]
-    return out
+    return [r for r in out if not ONLY or any(o in r for o in ONLY)]
 
 
 def _rms_metrics(res) -> dict:
@@ -163,7 +166,10 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", nargs="+", default=["tdc", "failsafe", "lqr_ideal"],
                     help="runs besides passive (tuning: tdc alone)")
     ap.add_argument("--json", help="also write the rows as JSON")
+    ap.add_argument("--only", nargs="+", default=[], help="road-spec substrings to keep (tuning)")
     a = ap.parse_args(argv)
+    global ONLY
+    ONLY = tuple(a.only)
     used = sorted(set(a.seeds) & set(TUNING_SEEDS))
     print(f"ride matrix: sets {a.sets}, road seeds {a.seeds}"
           + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)"), flush=True)

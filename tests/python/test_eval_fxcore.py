@@ -80,7 +80,9 @@ def test_core_and_golden_model_detune_alike(seed):
         plant.step(u, road.zr_dot[k])
     assert gold.detune >= 1
     assert max(du) <= 1e-3 + 1e-3 * cfg["v_max_V"]
-    bare = GoldenController(dict(cfg, mode="tdc", osc_max_level=0))
+    # the bare law: no monitor, and no mode scheduler (it would open the bypass on the shaking
+    # car and end the oscillation itself)
+    bare = GoldenController(dict(cfg, mode="tdc", osc_max_level=0, sched_enabled=False))
     plant, sens = Plant(pt), Sensors(pt.sensors, seed=3)
     ub = []
     for k in range(len(road)):

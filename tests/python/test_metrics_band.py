@@ -78,7 +78,7 @@ def test_reachable_force_matches_plant(pset):
 
 
 def test_band_is_what_the_plant_delivers_in_closed_loop():
-    """1 s of the make-sim TDC drive on the seed set: where the valve was held at +/-v_max the force
+    """1 s of the make-sim TDC drive on the seed set (force loop without the scheduler): where the valve was held at +/-v_max the force
     at the end of the period is the band's edge; and the tracking error with the band replaced by
     the exact counterfactual (the plant restarted from its true state and driven one period with
     the valve fully open either way) is the same within 2 %."""
@@ -87,7 +87,10 @@ def test_band_is_what_the_plant_delivers_in_closed_loop():
     road = from_spec("iso8608:C:20:1:1")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = sim.closed_loop(params, road, "tdc", design.controller_config(params))
+        # the force loop alone (mode scheduler off): the shipped scheduler rides this road passive,
+        # and the metric's band is checked where the valve works at its limits
+        cfg = dict(design.controller_config(params), sched_enabled=False)
+        res = sim.closed_loop(params, road, "tdc", cfg)
     n = len(res["r"])
     vrel = res["x"][:, 1] - res["x"][:, 3]
     lo, hi = metrics.reachable_force(act, res["F"][:n], vrel[:n], road.dt, vrel_end=vrel[1:n + 1])
