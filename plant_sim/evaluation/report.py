@@ -430,6 +430,26 @@ def _chg(c, key):
     return "-" if ch is None else ("inf" if not math.isfinite(ch) else f"{100 * ch:+.1f} %")
 
 
+def _road_groups(roads):
+    """{'ISO 8608 C at 20 m/s' or the event spec: [road specs]} (the seeds of one class and speed)."""
+    out = {}
+    for spec in roads:
+        f = spec.split(":")
+        key = f"ISO 8608 {f[1]} at {f[2]} m/s" if f[0] == "iso8608" else spec
+        out.setdefault(key, []).append(spec)
+    return out
+
+
+def _worst(v):
+    v = [x for x in v if x is not None]
+    return max(v) if v else None
+
+
+def _mean(v):
+    v = [x for x in v if x is not None]
+    return float(np.mean(v)) if v else None
+
+
 def ride_table(pset, runs, labels=None):
     """The ride-first table of one drive (plant_sim.sim.scorecard): outcome line, then per loop the
     verdict, ride vs passive, and force tracking as reachable error / unreachable share / unclipped."""
@@ -527,23 +547,26 @@ def doc_results(results):
     md += ["", "### Nominal drive (ISO 8608 C, 20 m/s): ride against the passive car first", ""]
     for pset, r in results["sets"].items():
         md += [f"**{pset}**, {r['nominal']['road']}:", ""] + ride_table(pset, r["nominal"]["runs"]) + [""]
-    md += ["", "### Roads and speeds: comfort a_w (ISO 2631-1 Wk, m/s^2) and peak tyre deflection (mm)", "",
-           "| set | road | TDC ride verdict (accel / tyre vs passive) | passive | LQR ideal | TDC | open loop | PI | "
-           "TDC peak tyre / passive |",
-           "|---|---|---|---|---|---|---|---|---|"]
+    seeds = results.get("options", {}).get("road_seeds")
+    md += ["", "### Roads and speeds (nominal plant, road seeds never used to tune: "
+           f"{', '.join(str(x) for x in seeds) if seeds else '5'}): TDC ride verdict, comfort a_w "
+           "(ISO 2631-1 Wk, m/s^2, mean over the seeds) and peak tyre deflection (mm, worst)", "",
+           "| set | road | TDC ride target met (seeds) | TDC worst accel / tyre vs passive | passive | LQR ideal | TDC | "
+           "open loop | PI | TDC peak tyre / passive |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for pset, r in results["sets"].items():
-        for spec, runs in r["roads"].items():
-            tc = scorecard.scorecard(pset, runs)["runs"].get("tdc")
-            vt = (f"{_verdict(tc)} ({_chg(tc, 'rms_sprung_accel')} / {_chg(tc, 'rms_tire_deflection')})"
-                  if tc else "-")
-            aw = [vt] + [_fmt(runs.get(lp, {}).get("rms_wk_accel"), ".3f") for lp in
-                         ("passive", "lqr_ideal", "tdc", "open_loop", "pi")]
-            pt = _ratio(runs.get("tdc", {}).get("max_abs_tire_deflection"),
-                        runs.get("passive", {}).get("max_abs_tire_deflection"))
-            md.append(f"| {pset} | {spec} | " + " | ".join(aw) +
-                      f" | {_fmt(_mm(runs.get('tdc', {}).get('max_abs_tire_deflection')), '.1f')} / "
-                      f"{_fmt(_mm(runs.get('passive', {}).get('max_abs_tire_deflection')), '.1f')} "
-                      f"(x{_fmt(pt, '.2f')}) |")
+        for grp, specs in _road_groups(r["roads"]).items():
+            cards = [scorecard.scorecard(pset, r["roads"][s])["runs"].get("tdc") for s in specs]
+            cards = [c for c in cards if c]
+            met = sum(bool(c["verdict"] and c["verdict"]["met"]) for c in cards)
+            wa = _worst([c["ride"]["rms_sprung_accel"]["change"] for c in cards])
+            wt = _worst([c["ride"]["rms_tire_deflection"]["change"] for c in cards])
+            aw = [_fmt(_mean([r["roads"][s].get(lp, {}).get("rms_wk_accel") for s in specs]), ".3f")
+                  for lp in ("passive", "lqr_ideal", "tdc", "open_loop", "pi")]
+            pk = _worst([r["roads"][s].get("tdc", {}).get("max_abs_tire_deflection") for s in specs])
+            pp = _worst([r["roads"][s].get("passive", {}).get("max_abs_tire_deflection") for s in specs])
+            md.append(f"| {pset} | {grp} | {met} of {len(cards)} | {_fmt(_pc(wa), '+.1f')} % / {_fmt(_pc(wt), '+.1f')} % | "
+                      + " | ".join(aw) + f" | {_fmt(_mm(pk), '.1f')} / {_fmt(_mm(pp), '.1f')} |")
     md += ["", "### Where the TDC goes unstable", "",
            "| set | swept | extra delay | bound by the formula (x nominal) | measured on the core | diff | "
            "kappa_crit | nominal plant |", "|---|---|---|---|---|---|---|---|"]

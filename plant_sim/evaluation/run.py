@@ -27,10 +27,15 @@ from plant_sim.physics.roads import from_spec, iso8608
 from . import limits, loops, uncertainty as U
 
 FULL = dict(sets=("seed", "low_leak"), cases=200, sweep_s=3.0, probe_s=1.0, nominal_s=10.0,
-            road_s=4.0, classes="ABCD", speeds=(10.0, 20.0, 30.0), boundary_iters=10,
+            road_s=4.0, classes="ABCD", speeds=(10.0, 20.0, 30.0), road_seeds=(31, 32, 33), boundary_iters=10,
             pi_grid=9, pi_road_s=3.0)
 CI = dict(sets=("seed", "low_leak"), cases=10, sweep_s=1.0, probe_s=0.6, nominal_s=2.0,
-          road_s=1.0, classes="AD", speeds=(20.0,), boundary_iters=6, pi_grid=4, pi_road_s=1.0)
+          road_s=1.0, classes="AD", speeds=(20.0,), road_seeds=(31,), boundary_iters=6, pi_grid=4, pi_road_s=1.0)
+# Road seeds: which ones a choice was made on, and which ones only report (issue 11). Tuned on:
+# 1 (the make-sim drive: force-loop tuning, controller.toml; LQR weights with 2 and 3,
+# lqr_weights.toml), 3 (also the sweep road below), 4-6 (the LQR weight front,
+# control/tuning/lqr_study.toml), 11 (PI tuning). The roads-and-speeds section reports on
+# road_seeds, never used by any choice (31-33; make report-ci 31).
 SWEEP_ROAD = "iso8608:C:20:{dur:g}:3"
 BOUNDARY_TOL = 0.10
 NOMINAL_ROAD = "iso8608:C:20:{dur:g}:1"
@@ -342,7 +347,8 @@ def _probe_unstable(p, cfg, key, f, d, pset, duration=1.5):
 
 
 def roads(pset, opts, pi_gains, jobs, quiet):
-    specs = [f"iso8608:{c}:{v:g}:{opts['road_s']:g}:5" for c in opts["classes"] for v in opts["speeds"]]
+    specs = [f"iso8608:{c}:{v:g}:{opts['road_s']:g}:{sd}" for c in opts["classes"] for v in opts["speeds"]
+             for sd in opts.get("road_seeds", (5,))]
     specs += [s.format(dur=max(2.0, opts["road_s"])) for s in EVENT_ROADS.values()]
     items = [(pset, s, loop, pi_gains, False) for s in specs for loop in ALL_LOOPS]
     prog = Progress(f"[{pset}] roads and speeds ({len(specs)} roads x {len(ALL_LOOPS)} loops)",
