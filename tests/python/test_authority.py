@@ -43,7 +43,8 @@ def drive():
 
 def test_tdc_tracks_within_ten_percent_without_valve_saturation(drive):
     m = drive["tdc"]
-    assert m["rms_force_error_rel"] <= 0.10
+    # error over the periods where the reference was reachable (issue 11's tracking figure)
+    assert m["rms_force_error_reachable_rel"] <= 0.10
     assert m["valve_saturation_share"] <= 0.01
     assert m["reference_unreachable_share"] <= 0.01
 
@@ -54,3 +55,11 @@ def test_tdc_keeps_ninety_percent_of_the_ideal_lqr_reduction(drive):
     red_tdc = 1.0 - drive["tdc"]["rms_sprung_accel"] / pas
     assert red_ideal >= 0.15
     assert red_tdc >= 0.90 * red_ideal
+
+
+def test_scorecard_verdict_on_authority(drive):
+    """The whole outcome, as make sim prints it: accel <= passive, tyre <= +15 %, >= 90 % of the
+    ideal LQR's reduction (plant_sim/sim/ride_targets.toml)."""
+    from plant_sim.sim import scorecard
+    card = scorecard.scorecard("authority", drive)
+    assert card["outcome"]["met"], scorecard.outcome_line(card)
