@@ -599,6 +599,7 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
             vrel = d["x"][:, 1] - d["x"][:, 3]
             ft = mt.force_tracking(p.actuator, d["r"][k0:], d["F"][k0:], vrel[k0:])
             comparison[f"force_error_rel_from_active_{name}"] = ft["rms_force_error_rel"]
+            comparison[f"force_error_reachable_rel_from_active_{name}"] = ft["rms_force_error_reachable_rel"]
             # issue 4 asks for the error against the undelayed, unclipped reference beside it:
             # rms(F(k) - r(k)) and rms(F(k+1) - r(k)), relative to the unclipped reference's RMS
             rr = mt.rms(d["r"][k0:])

@@ -86,20 +86,27 @@ def actuator_drive():
 
 
 def tracking_line(r) -> str:
-    """Issue-4 figures of a drive's report: force tracking from the first ACTIVE step (clipped,
-    delayed reference; beside it the undelayed/unclipped reference), saturation, ride."""
+    """A drive's figures, ride first: the scorecard's outcome (plant_sim.sim.scorecard), accel vs
+    passive and the share of the ideal LQR's reduction kept, then force tracking from the first
+    ACTIVE step as error where reachable / share unreachable / unclipped, and saturation."""
     cmp_ = r["hil"]["offline_comparison"]
     ft = cmp_.get("force_tracking_from_active_hil", {})
     h = r["runs"]["hil"]
     ret = r.get("accel_reduction_retained", {})
     rel = r.get("relative_to_passive", {}).get("hil", {})
+    card = r.get("scorecard", {}).get("outcome", {})
     def pct(v):
         return "n/a" if v is None else f"{100 * v:.1f} %"
-    return (f"{r['params']} {r['loop_mode']}: tracking {pct(ft.get('rms_force_error_rel'))} of the clipped ref "
-            f"(offline {pct(cmp_.get('force_error_rel_from_active_offline'))}; vs undelayed/unclipped ref "
-            f"{pct(ft.get('rms_force_error_undelayed_rel'))} / {pct(ft.get('rms_force_error_unclipped_rel'))}), "
-            f"saturation {pct(h.get('saturation_share'))}, accel vs passive {pct(rel.get('rms_sprung_accel'))}, "
-            f"reduction retained {pct(ret.get('hil'))} of the ideal LQR's (offline {pct(ret.get(r['loop_mode'] + '_offline'))})")
+    def num(v):
+        return "n/a" if v is None else f"{v:.1f} N"
+    return (f"{r['params']} {r['loop_mode']}: ride {'met' if card.get('met') else 'NOT met'}, accel vs passive "
+            f"{pct(rel.get('rms_sprung_accel'))}, tyre {pct(rel.get('rms_tire_deflection'))}, reduction retained "
+            f"{pct(ret.get('hil'))} of the ideal LQR's (offline {pct(ret.get(r['loop_mode'] + '_offline'))}); "
+            f"tracking where reachable {num(ft.get('rms_force_error_reachable'))} "
+            f"({pct(ft.get('rms_force_error_reachable_rel'))}; offline "
+            f"{pct(cmp_.get('force_error_reachable_rel_from_active_offline'))}), unreachable "
+            f"{pct(ft.get('reference_unreachable_share'))} of periods, unclipped {num(ft.get('rms_force_error_unclipped'))}, "
+            f"saturation {pct(h.get('saturation_share'))}")
 
 
 def pytest_terminal_summary(terminalreporter):

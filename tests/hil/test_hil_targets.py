@@ -1,9 +1,10 @@
 """Issue 4's force-tracking and ride targets, checked on the real bus (lockstep HIL, class C road,
 20 m/s, 5 s, make sim's road and sensor seed):
 
-  - Force tracking: RMS of F(k+1) - clip(r(k)) <= 10 % of the clipped reference's RMS (the clip:
-    what the actuator can deliver over the period from F(k) and the piston velocity,
-    plant_sim.sim.metrics.reachable_force), on $PARAMS (seed) and on `authority`. Measured from the
+  - Force tracking (issue 11's form): RMS of F(k+1) - r(k) over the periods where r(k) was
+    reachable <= 10 % of the RMS of r(k) there (reachable: what the actuator can deliver over the
+    period from F(k) and the piston velocity, plant_sim.sim.metrics.reachable_force; the clipped
+    error is no longer the target), on $PARAMS (seed) and on `authority`. Measured from the
     ECU's first ACTIVE step: before it the supervisor is in INIT (20 ms qualification at 0 V,
     r = 0), the valve is not being controlled, so F(k+1) - clip(0) is the passive damper's force,
     not a tracking error of the law (the offline golden model has no INIT and controls at once).
@@ -26,7 +27,7 @@ RETAINED_MIN = 0.90          # issue 4
 
 
 def _tracking(rep):
-    return rep["hil"]["offline_comparison"]["force_tracking_from_active_hil"]["rms_force_error_rel"]
+    return rep["hil"]["offline_comparison"]["force_tracking_from_active_hil"]["rms_force_error_reachable_rel"]
 
 
 def _clean_run(rep):
