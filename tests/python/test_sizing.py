@@ -2,12 +2,13 @@
 (plant_sim.sim.closed_loop: LQR through the TDC force loop, golden model, hydraulic plant).
 
 Stated tolerance: the predicted share of periods with the valve at its stop is within 8 points
-(absolute) of the drive's on these roads. Measured when written (5 s, road seed 11, untuned):
-seed A:20 2.3/2.5 %, B:20 25.6/24.1 %, C:10 17.6/20.1 %, C:20 57.0/49.7 %; low_leak A:20 0.0/0.0 %,
-C:10 3.5/2.5 %; authority C:20 0.0/0.0 %, C:30 0.5/0.0 % (predicted / measured). Outside the
-linear model's reach and NOT in the tolerance: low_leak on C at 20-30 m/s and D (predicted
-37-66 %, measured 21-44 %: the saturated low-leak strut is a stiff oil spring that cuts the piston
-velocity the model assumes) - the prediction errs on the side of "cannot deliver" there.
+(absolute) of the drive's on these roads. Measured when written (5 s, road seed 11, untuned; LQR
+weights rho3 1.3e6): seed A:20 1.6/1.7 %, B:20 23.0/22.3 %, C:10 15.5/18.0 %, C:20 54.8/48.4 %;
+low_leak A:20 0.0/0.0 %, C:10 3.3/2.3 %; authority C:20 0.0/0.0 %, C:30 0.3/0.0 % (predicted /
+measured). Outside the linear model's reach and NOT in the tolerance: low_leak on C at 20-30 m/s
+and D (predicted 36-65 %, measured 21-44 %: the saturated low-leak strut is a stiff oil spring that
+cuts the piston velocity the model assumes) - the prediction errs on the side of "cannot deliver"
+there.
 """
 import dataclasses
 import math
