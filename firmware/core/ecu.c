@@ -101,7 +101,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         ecu->f_counts = 0;
         ecu->chs_counter = 0U;
         ctl_init(&ecu->tdc, 0, 0, 0);
-        ecu->tdc.ride_active = true;       /* until the ride scheduler drives it (ecu.h) */
+        ecu->tdc.strut_active = true;       /* until the ride scheduler drives it (ecu.h) */
         ecu->r_n = 0;
         ecu->u_mv = 0;
         ecu->strut_active = false;         /* bypass open until the first ACTIVE step */

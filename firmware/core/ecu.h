@@ -72,11 +72,11 @@ typedef enum {
  *
  * Strut bypass (CMD_StrutActive, ecu_strut_active()): the normally-open bypass valve between the
  * chambers is the strut's passive path. Every step:
- *     strut_active = (state == ACTIVE) && tdc.ride_active
+ *     strut_active = (state == ACTIVE) && tdc.strut_active
  * i.e. INIT, DEGRADED (the ramp runs with the bypass already open), FAILSAFE and the
  * OSC_PERSISTS latch (which leaves ACTIVE) de-energise the solenoid from the step the state is
  * entered; ACTIVE energises it (bypass closed) unless the ride scheduler of the control law
- * asks for the passive path (tdc.ride_active = false). The loop starts on the step the bypass
+ * asks for the passive path (tdc.strut_active = false). The loop starts on the step the bypass
  * is commanded closed, from the passive force (xm = F, F(-1) = F): while the bypass closes the
  * time-delay estimate takes its leak as unknown dynamics.
  */
@@ -192,11 +192,12 @@ typedef struct {
     uint8_t neg_age;                /* periods since u_a <= -osc_swing_mv (saturates) */
     uint8_t detune;                 /* halvings of the feedback so far; kept by ctl_reset */
     bool osc_persists;              /* tripped again at detune = osc_max_level; kept by ctl_reset */
-    /* Ride scheduler's request (the law's per-step result, driven by ctl.c): true = the active
-     * strut (bypass closed), false = the passive path. The supervisor closes the bypass only
-     * when ACTIVE and this is true. Until the scheduler drives it, it is always true: set true
-     * by ecu_init and at every entry to ACTIVE (sup.c), read-only for the supervisor. */
-    bool ride_active;
+    /* The control law's bypass request (its per-step result; the ride scheduler in ctl.c drives
+     * it): true = the active strut (bypass closed), false = the passive path. The supervisor
+     * closes the bypass only when ACTIVE and this is true, and never writes it but to its
+     * default: true, set by ecu_init and at every entry to ACTIVE (sup.c), until the scheduler
+     * (ctl_init / ctl_reset) owns it. Same name and meaning as the ride branch's field. */
+    bool strut_active;
 } ecu_tdc_state_t;
 
 typedef struct {

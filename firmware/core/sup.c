@@ -35,7 +35,7 @@ static bool qualified(ecu_t *ecu, bool inputs_ok, uint32_t now_us)
 static void enter_active(ecu_t *ecu, q16_16_t ua_mv)
 {
     ctl_reset(&ecu->tdc, ecu->f_counts, ctl_vrel(ecu->x_counts[1], ecu->x_counts[3]), ua_mv);
-    ecu->tdc.ride_active = true;
+    ecu->tdc.strut_active = true;
     ecu->state = (uint8_t)ECU_STATE_ACTIVE;
 }
 
@@ -108,7 +108,7 @@ void sup_output(ecu_t *ecu)
     }
     /* bypass closed only for the active strut; every other state, and a passive-path request of
      * the ride scheduler, leaves the solenoid de-energised (bypass open) this very step */
-    ecu->strut_active = (ecu->state == (uint8_t)ECU_STATE_ACTIVE) && ecu->tdc.ride_active;
+    ecu->strut_active = (ecu->state == (uint8_t)ECU_STATE_ACTIVE) && ecu->tdc.strut_active;
     /* the monitor's findings describe the actuator: reported in every window, in every state */
     if (ecu->tdc.detune > 0U) {
         ecu->fault_flags |= ECU_FAULT_DETUNED;

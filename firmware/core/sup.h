@@ -13,7 +13,7 @@ void sup_transition(ecu_t *ecu, bool inputs_ok, uint32_t now_us);
  * Valve voltage for this step in the current state, Q16.16 mV: ACTIVE runs the control law;
  * DEGRADED ramps the previous value toward 0 by ramp_mv_per_step and enters FAILSAFE at 0;
  * INIT/FAILSAFE give 0. Sets ecu->r_n, ecu->u_mv and ecu->strut_active (= state after this
- * step is ACTIVE and tdc.ride_active: the bypass solenoid command, CMD_StrutActive).
+ * step is ACTIVE and tdc.strut_active: the bypass solenoid command, CMD_StrutActive).
  */
 void sup_output(ecu_t *ecu);
 

@@ -99,7 +99,7 @@ static inline uint8_t fw_step_checked(ecu_t *e, uint32_t now_us)
     fw_last_cmd = tx[0];
     const bool active = ecu_strut_active(e);
     assert_int_equal(fw_cmd_strut(&tx[0]), active ? 1U : 0U);
-    assert_int_equal(active, (ecu_state(e) == (uint8_t)ECU_STATE_ACTIVE) && e->tdc.ride_active);
+    assert_int_equal(active, (ecu_state(e) == (uint8_t)ECU_STATE_ACTIVE) && e->tdc.strut_active);
     return n;
 }
 

@@ -54,7 +54,7 @@ static void test_strut_passive_by_default(void **state)
     assert_false(ecu_strut_active(&ecu));
     assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
     assert_false(ecu_strut_active(&ecu));
-    assert_true(ecu.tdc.ride_active);                     /* the scheduler's default */
+    assert_true(ecu.tdc.strut_active);                     /* the scheduler's default */
 }
 
 #define REJECT(field, value) do { ecu_config_t c_ = fw_cfg(); c_.field = (value); \

@@ -333,21 +333,21 @@ static void test_ride_request_opens_bypass_in_active(void **state)
     (void)state;
     go_active();
     assert_strut(true);
-    ecu.tdc.ride_active = false;                          /* what the scheduler in ctl.c will set */
+    ecu.tdc.strut_active = false;                          /* what the scheduler in ctl.c will set */
     (void)fw_run(&ecu, &k, 5U, x_push, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(false);
-    ecu.tdc.ride_active = true;
+    ecu.tdc.strut_active = true;
     (void)fw_run(&ecu, &k, 1U, x_push, 0);
     assert_strut(true);
-    ecu.tdc.ride_active = false;
+    ecu.tdc.strut_active = false;
     run_silent(100U);                                     /* fault while passive by request */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
     assert_strut(false);
-    ecu.tdc.ride_active = false;                          /* re-entry restores the default */
+    ecu.tdc.strut_active = false;                          /* re-entry restores the default */
     (void)fw_run(&ecu, &k, 21U, x_push, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
-    assert_true(ecu.tdc.ride_active);
+    assert_true(ecu.tdc.strut_active);
     assert_strut(true);
 }
 
