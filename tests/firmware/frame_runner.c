@@ -57,8 +57,10 @@ int main(int argc, char **argv)
             (suspension_ecu_valve_cmd_unpack(&m, tx[0].data, tx[0].dlc) != 0)) {
             return 1;
         }
-        /* CMD_StrutActive: bypass closed exactly in ACTIVE (no ride scheduler request here) */
-        if (m.cmd_strut_active != ((ecu_state(&ecu) == (uint8_t)ECU_STATE_ACTIVE) ? 1U : 0U)) {
+        /* CMD_StrutActive: the bypass is never closed outside ACTIVE, and the frame carries what
+         * ecu_strut_active() says (inside ACTIVE the law's scheduler may ask for the passive path) */
+        if (((m.cmd_strut_active != 0U) && (ecu_state(&ecu) != (uint8_t)ECU_STATE_ACTIVE)) ||
+            (m.cmd_strut_active != (ecu_strut_active(&ecu) ? 1U : 0U))) {
             fprintf(stderr, "%s: row %ld CMD_StrutActive %u in state %u\n", argv[1], row,
                     (unsigned)m.cmd_strut_active, (unsigned)ecu_state(&ecu));
             return 1;
