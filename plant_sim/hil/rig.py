@@ -748,6 +748,9 @@ def make_plots(out, p, rec, report):
     ax[2].set_ylabel("valve (V)")
     ax[3].step(t, rec["st_state"], "C4", where="post", label="ECU ST_State (0 INIT 1 ACTIVE 2 DEGR 3 FAILSAFE)")
     ax[3].step(t, 1 - rec["ecu_alive"], "C3", where="post", lw=0.8, label="ECU silent (plant side)")
+    if "strut" in rec:   # runs recorded before the bypass have neither
+        ax[3].step(t, rec["strut"], "C2", where="post", lw=0.8, label="CMD_StrutActive applied (1 = bypass closed)")
+        ax[3].plot(t, rec["bypass_opening"], "k", lw=0.6, label="plant bypass opening (0 closed .. 1 open)")
     for f in report["hil"]["faults"]:
         for a in ax:
             a.axvspan(f["start_ms"] / 1000, f["end_ms"] / 1000, color="r", alpha=0.12)
