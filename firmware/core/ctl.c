@@ -91,7 +91,8 @@ bool ctl_strut_active(const ecu_tdc_state_t *s)
     return s->strut_active;
 }
 
-/* Mode scheduler, one period (docs/control-law.md, "Mode scheduler"). Demand in Q16.16 vcounts:
+/* Mode scheduler, one period (docs/control-law.md, "Mode scheduler"). Demand in Q16.16 vcounts
+ * against the thresholds (whole vcounts) in Q16.16:
  * |vrel| < 2^17 counts -> < 2^33; |leak * r| <= 2^24 * 2^31 = 2^55 before the shift, < 2^39
  * after; |d| < 2^40. The share stays in [0, 2^30] (it moves a fraction 2^-shift toward 0 or 2^30).
  * Returns true when the strut goes from passive to active in this period. */
@@ -103,7 +104,9 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
     if (d < 0) {
         d = -d;
     }
-    const fxp_acc_t target = (d > (fxp_acc_t)cfg->sched_slow_vc) ? (fxp_acc_t)FXP_Q30_ONE : 0;
+    const fxp_acc_t slow = (fxp_acc_t)cfg->sched_slow_vc * (fxp_acc_t)FXP_Q16_ONE;   /* < 2^47 */
+    const fxp_acc_t fast = (fxp_acc_t)cfg->sched_fast_vc * (fxp_acc_t)FXP_Q16_ONE;
+    const fxp_acc_t target = (d > slow) ? (fxp_acc_t)FXP_Q30_ONE : 0;
     s->sched_share = (q2_30_t)((fxp_acc_t)s->sched_share
                                + fxp_rshift_round(target - (fxp_acc_t)s->sched_share, cfg->sched_shift));
     if (s->sched_age < (uint16_t)CTL_SCHED_AGE_MAX) {
@@ -111,7 +114,7 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
     }
     const bool dwelt = (s->sched_age >= cfg->sched_dwell);
     if (s->strut_active) {
-        if ((d > (fxp_acc_t)cfg->sched_fast_vc) || (dwelt && (s->sched_share > cfg->sched_off_share))) {
+        if ((d > fast) || (dwelt && (s->sched_share > cfg->sched_off_share))) {
             s->strut_active = false;
             s->sched_age = 0U;
         }

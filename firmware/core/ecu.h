@@ -158,8 +158,9 @@ typedef struct {
      * sched_dwell periods. sched_enabled = false: always active (the fields are then unused). */
     bool sched_enabled;
     q16_16_t sched_leak_vc_per_n;   /* L/(Ap^2 kas) in vcounts per N, Q16.16, [0, 2^24] */
-    q16_16_t sched_slow_vc;         /* Q16.16 vcounts, > 0 */
-    q16_16_t sched_fast_vc;         /* Q16.16 vcounts, > 0 */
+    /* thresholds in whole vcounts: up to 2^31 counts, beyond any vrel (< 2^17 counts) */
+    int32_t sched_slow_vc;          /* vcounts (1e-4 m/s), > 0 */
+    int32_t sched_fast_vc;          /* vcounts (1e-4 m/s), > 0 */
     uint8_t sched_shift;            /* 1..12 */
     q2_30_t sched_off_share;        /* (0, 1) */
     q2_30_t sched_on_share;         /* [0, sched_off_share) */

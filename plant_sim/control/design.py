@@ -255,12 +255,15 @@ def scheduler_for(name, act, ctl, T):
     if t is None:
         t = {"enabled": False, "slow_ratio": 1.0, "fast_ratio": 1.0, "filter_shift": 1,
              "off_share": 0.5, "on_share": 0.0, "dwell_s": 0.0}
+    from plant_sim.control.header import VREL_SCALE
     v_cap = hyd.capacity_velocity(act)
+    # thresholds on the measured vrel's grid (whole vcounts, as the core holds them)
+    grid = lambda v: round(v / VREL_SCALE) * VREL_SCALE
     return {
         "sched_enabled": bool(t["enabled"]),
         "sched_leak_mps_per_N": hyd.leakage_velocity_per_force(act),
-        "sched_slow_mps": t["slow_ratio"] * v_cap,
-        "sched_fast_mps": t["fast_ratio"] * v_cap,
+        "sched_slow_mps": grid(t["slow_ratio"] * v_cap),
+        "sched_fast_mps": grid(t["fast_ratio"] * v_cap),
         "sched_shift": int(t["filter_shift"]),
         "sched_off_share": t["off_share"],
         "sched_on_share": t["on_share"],

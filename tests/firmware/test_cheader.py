@@ -57,3 +57,18 @@ def test_header_text(seed, tmp_path):
     assert "#define CTL_CONFIG_INIT" in text and "Q1.30" in text
     assert "GENERATED" in text and "(< 1)" in text
     assert ".phi_hat = 0," in text
+
+
+@pytest.mark.parametrize("pset", ["seed", "low_leak", "authority"])
+def test_every_set_fits_the_core_with_its_scheduler(pset):
+    """Each parameter set's shipped law (mode scheduler included) fits the core's integer fields;
+    the scheduler's thresholds are whole vcounts, the golden model's on the same grid."""
+    from plant_sim.control.design import controller_config
+    from plant_sim.control.header import VREL_SCALE, render, to_fixed
+    cfg = controller_config(pset)
+    fx = to_fixed(cfg)
+    assert fx["sched_enabled"] is True
+    for key, fk in (("sched_slow_mps", "sched_slow_vc"), ("sched_fast_mps", "sched_fast_vc")):
+        assert fx[fk] * VREL_SCALE == pytest.approx(cfg[key], abs=1e-12)
+    assert fx["sched_on_share"] < fx["sched_off_share"]
+    assert ".sched_fast_vc" in render(cfg)

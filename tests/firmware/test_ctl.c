@@ -510,8 +510,8 @@ static ecu_config_t sched_cfg(void)
     ecu_config_t c = fw_cfg();
     c.sched_enabled = true;
     c.sched_leak_vc_per_n = 513802;                    /* 7.84 vcounts per N */
-    c.sched_slow_vc = 5870 * FXP_Q16_ONE;              /* 0.587 m/s */
-    c.sched_fast_vc = 9392 * FXP_Q16_ONE;              /* 1.6 x */
+    c.sched_slow_vc = 5870;                            /* 0.587 m/s */
+    c.sched_fast_vc = 9392;                            /* 1.6 x */
     c.sched_shift = 5U;
     c.sched_off_share = 268435456;                     /* 0.25 */
     c.sched_on_share = 107374182;                      /* 0.1 */
@@ -530,14 +530,14 @@ static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, do
 {
     const double d = fabs(vrel + (c->sched_leak_vc_per_n / 65536.0) * r_n);
     const double alpha = ldexp(1.0, -(int)c->sched_shift);
-    s->share += alpha * (((d > c->sched_slow_vc / 65536.0) ? 1.0 : 0.0) - s->share);
+    s->share += alpha * (((d > (double)c->sched_slow_vc) ? 1.0 : 0.0) - s->share);
     if (s->age < 65535U) {
         s->age++;
     }
     const bool dwelt = s->age >= c->sched_dwell;
     bool to_active = false;
     if (s->active) {
-        if ((d > c->sched_fast_vc / 65536.0) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
+        if ((d > (double)c->sched_fast_vc) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
             s->active = false;
             s->age = 0U;
         }
