@@ -53,8 +53,8 @@ static inline ecu_config_t fw_sched_cfg(void)
     ecu_config_t c = fw_cfg();
     c.sched_enabled = true;
     c.sched_leak_vc_per_n = 513802;                    /* 7.84 vcounts per N */
-    c.sched_slow_vc = 5870 * FXP_Q16_ONE;              /* 0.587 m/s */
-    c.sched_fast_vc = 9392 * FXP_Q16_ONE;              /* 1.6 x */
+    c.sched_slow_vc = 5870;                            /* 0.587 m/s */
+    c.sched_fast_vc = 9392;                            /* 1.6 x */
     c.sched_shift = 5U;
     c.sched_off_share = 268435456;                     /* 0.25 */
     c.sched_on_share = 107374182;                      /* 0.1 */

@@ -516,14 +516,14 @@ static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, do
 {
     const double d = fabs(vrel + (c->sched_leak_vc_per_n / 65536.0) * r_n);
     const double alpha = ldexp(1.0, -(int)c->sched_shift);
-    s->share += alpha * (((d > c->sched_slow_vc / 65536.0) ? 1.0 : 0.0) - s->share);
+    s->share += alpha * (((d > (double)c->sched_slow_vc) ? 1.0 : 0.0) - s->share);
     if (s->age < 65535U) {
         s->age++;
     }
     const bool dwelt = s->age >= c->sched_dwell;
     bool to_active = false;
     if (s->active) {
-        if ((d > c->sched_fast_vc / 65536.0) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
+        if ((d > (double)c->sched_fast_vc) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
             s->active = false;
             s->age = 0U;
         }
