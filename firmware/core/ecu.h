@@ -115,8 +115,8 @@ typedef enum {
                                                * ramped to passive, latched until ecu_init */
 
 /* ---- RX policy table --------------------------------------------------------------------- */
-#define ECU_RX_CHASSIS   (0U)       /* row index of PLANT_Chassis (0x101) */
-#define ECU_RX_ACTUATOR  (1U)       /* row index of PLANT_Actuator (0x102) */
+#define ECU_RX_CHASSIS   (0U)       /* row index of PLANT_Chassis */
+#define ECU_RX_ACTUATOR  (1U)       /* row index of PLANT_Actuator */
 #define ECU_RX_ROWS      (2U)
 
 /* The table ecu_receive() enforces (for hardware acceptance filters); *rows <- ECU_RX_ROWS. */

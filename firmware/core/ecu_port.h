@@ -15,7 +15,7 @@
  * Time is always a parameter (microseconds, free-running, wraps at 2^32; the core only ever
  * uses differences, so the wrap is harmless): tests fake the clock.
  *
- * RIG_Tick (0x7F0) is lockstep-rig plumbing, not application data: it is NOT in the core's RX
+ * RIG_Tick is lockstep-rig plumbing, not application data: it is NOT in the core's RX
  * table; a port that runs lockstep consumes it itself and calls ecu_step().
  */
 #ifndef ECU_PORT_H

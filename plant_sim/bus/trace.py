@@ -11,7 +11,7 @@ on a real 1 kHz bus.
 Bus load (worst-case bit stuffing, the arithmetic of can-utils' canbusload -e for classic
 11-bit data frames): bits(n) = 47 + 8n + floor((34 + 8n - 1) / 4), i.e. SOF..EOF + 3-bit
 interframe space, with a stuff bit after every 4 bits of the stuffable part (SOF..CRC).
-8 bytes -> 135 bits, 7 -> 125, 6 -> 115, 2 -> 75. RIG_Tick (0x7F0) is lockstep plumbing, never
+8 bytes -> 135 bits, 7 -> 125, 6 -> 115, 2 -> 75. RIG_Tick is lockstep plumbing, never
 on a vehicle, so it is reported separately and excluded from the production bus load. Frame IDs,
 lengths and cycle times come from dbc/suspension.dbc (nothing about the bus is restated here).
 """

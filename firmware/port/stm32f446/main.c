@@ -19,7 +19,7 @@
  * sensor frames to the valve command is then the step time (~10 us), not 0..1 ms of phase.
  * PORT_SYNC = 0 (make firmware MCU_SYNC=0): a plain free-running 1 kHz TIM6 tick.
  *
- * PORT_LOCKSTEP (make firmware MCU_LOCKSTEP=1, HIL rig only): the plant's RIG_Tick (0x7F0) is
+ * PORT_LOCKSTEP (make firmware MCU_LOCKSTEP=1, HIL rig only): the plant's RIG_Tick is
  * accepted too and each RIG_Tick runs one step at virtual time k ms (k = TICK_Index unwrapped);
  * frames are stamped with the virtual time of the coming step (as the virtual ECU does). Never
  * for a vehicle.
@@ -29,6 +29,7 @@
 #include "board.h"
 #include "ecu.h"
 #include "ctl_config.h"
+#include "suspension.h"
 
 #ifndef PORT_LOCKSTEP
 #define PORT_LOCKSTEP 0
@@ -62,7 +63,7 @@ int main(void)
 {
     static const ecu_config_t s_cfg = CTL_CONFIG_INIT;
 #if PORT_LOCKSTEP
-    const uint32_t k_rig_tick_id = 0x7F0UL;   /* RIG_Tick, dbc/suspension.dbc */
+    const uint32_t k_rig_tick_id = SUSPENSION_RIG_TICK_FRAME_ID;   /* generated from the DBC */
 #endif
     bypass_init();
     valve_dac_init();
