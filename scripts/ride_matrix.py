@@ -150,10 +150,14 @@ def render(table: dict) -> str:
                      f"{pct('lqr_accel'):>8s} "
                      f"{share:>6s} "
                      f"{_mark(v.get('auth')):>8s} {pct('fs_accel'):>8s} {pct('fs_tyre'):>7s} "
-                     f"{_mark(v.get('safe')):>8s}")
+                     f"{_mark(v.get('safe')):>8s}"
+                     + ("  (passive path)" if v.get("ship") is False and v["active_share"] < 0.05 else ""))
     lines.append("")
     for (p, key), (ok, n) in counts.items():
         lines.append(f"{p:<10s} {key:<5s} met on {ok} of {n} rows")
+    lines.append("(passive path): the scheduler rode >= 95 % of the drive on the open bypass; the open "
+                 "bypass is a 15 N s/m damper beside bs, so those rows sit +0.0..+0.4 % above the car "
+                 "without an actuator (the failsafe column is the same physics from t = 0)")
     return "\n".join(lines)
 
 
