@@ -21,6 +21,7 @@ main jobs
   make hil            lockstep HIL drive over vcan (microVM when the kernel has no vcan) -> build/hil/latest
   make test           every test in the project (runs make setup first)
   make sim            offline closed loop: passive, ideal LQR, open loop, TDC, table + plots (PARAMS=seed|low_leak|authority)
+  make sizing         sizing check before the drive: flow / force demand vs the actuator, expected saturation (PARAMS, ROAD=iso8608:C:20:10:1)
   make firmware       flash-ready STM32F446RE image, size / stack / no-FPU reports
 HIL
   make hil-faults     the HIL drive with every fault kind injected

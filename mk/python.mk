@@ -1,5 +1,5 @@
 # Python half: plant simulator, LQR design, golden model, offline closed loop.
-.PHONY: sim test-python
+.PHONY: sim sizing test-python
 TEST_TARGETS += test-python
 
 # ROAD=<spec> (plant_sim.physics.roads.from_spec) replaces the default class C drive
@@ -9,3 +9,8 @@ sim: $(SETUP_STAMP)
 # test_eval_report.py asserts on results that report-ci (mk/report.mk) writes first; it runs there.
 test-python: $(SETUP_STAMP)
 	$(PY) -m pytest -q tests/python --ignore=tests/python/test_eval_report.py
+
+# Sizing check before the drive (issue 11): can PARAMS's actuator deliver the LQR on ROAD (ISO 8608)?
+ROAD ?= iso8608:C:20:10:1
+sizing: $(SETUP_STAMP)
+	$(PY) -m plant_sim.control.sizing --params $(PARAMS) --road $(ROAD)

@@ -14,6 +14,8 @@ from collections.abc import Sequence
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("plant_sim.sim.closed_loop", "offline closed loop: passive, ideal LQR, open loop, TDC (make sim)"),
     "design": ("plant_sim.control.design", "LQR gains and controller config; --header writes ctl_config.h"),
+    "sizing": ("plant_sim.control.sizing", "sizing check before the drive: can the actuator deliver on this road (make sizing)"),
+    "weights": ("plant_sim.control.weight_study", "the ideal LQR's accel / tyre pair on untuned roads, the weight front"),
     "vectors": ("plant_sim.control.vectors", "golden vectors: write or --check"),
     "pi": ("plant_sim.control.pi_loop", "tune the PI comparison force loop"),
     "rig": ("plant_sim.hil.rig", "HIL drive over a CAN bus, or --analyse a run (make hil)"),
