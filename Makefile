@@ -43,7 +43,7 @@ help:
 	@echo "$$HELP"
 
 # Idempotent: re-runs when the setup script or the pins change.
-$(SETUP_STAMP): scripts/setup.sh requirements.txt
+$(SETUP_STAMP): scripts/setup.sh requirements.txt pyproject.toml
 	bash scripts/setup.sh
 	touch $@
 setup: $(SETUP_STAMP)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Idempotent setup: Debian packages, then a pinned Python virtual environment in .venv.
 # Safe to run again: apt and pip skip what is already there; a stamp file skips pip when
-# requirements.txt has not changed.
+# requirements.txt and pyproject.toml have not changed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -34,11 +34,13 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 stamp=.venv/.requirements.sha
-want=$(sha256sum requirements.txt | cut -d' ' -f1)
+want=$(cat requirements.txt pyproject.toml | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "setup: installing pinned Python packages"
   .venv/bin/pip install -q --upgrade pip
   .venv/bin/pip install -q -r requirements.txt
+  # The project itself, editable: the `plant-sim` console command (pyproject.toml).
+  .venv/bin/pip install -q --no-deps -e .
   echo "$want" > "$stamp"
 else
   echo "setup: Python packages up to date"
