@@ -416,7 +416,8 @@ def hil_result(p, rec, cfg_limit):
     return dict(run="tdc", t=np.arange(n + 1) * 1e-3, x=rec["x"], F=rec["F"], accel=rec["accel"],
                 x_meas=rec["x_meas"], F_meas=rec["F_meas"], r=r, u=u, sat=r_sat | v_sat | p_sat,
                 r_sat=r_sat, v_sat=v_sat, p_sat=p_sat, events=rec.get("plant_events", {}),
-                sensor_clips=rec.get("sensor_clips", {}), config=None)
+                sensor_clips=rec.get("sensor_clips", {}), config=None,
+                strut_active=np.asarray(rec["strut"]) != 0, bypass_opening=rec["bypass_opening"])
 
 
 def ecu_stats(out: Path) -> list:
@@ -659,7 +660,9 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
         comparison["first_active_step"] = k0
         for name, d in (("hil", rec), ("offline", off)):
             vrel = d["x"][:, 1] - d["x"][:, 3]
-            ft = mt.force_tracking(p.actuator, d["r"][k0:], d["F"][k0:], vrel[k0:])
+            # over the periods the force loop ran (the ride scheduler's passive ones track nothing)
+            active = np.asarray(d["strut"])[k0:] != 0 if "strut" in d else None
+            ft = mt.force_tracking(p.actuator, d["r"][k0:], d["F"][k0:], vrel[k0:], active=active)
             comparison[f"force_error_rel_from_active_{name}"] = ft["rms_force_error_rel"]
             comparison[f"force_error_reachable_rel_from_active_{name}"] = ft["rms_force_error_reachable_rel"]
             # issue 4 asks for the error against the undelayed, unclipped reference beside it:
@@ -727,7 +730,8 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
         name = "passive" if run == "passive" else f"{run}_offline"
         mets[name] = sim.run_metrics(p, res)
         if run == mode:
-            keep = dict(x=res["x"], F=res["F"], accel=res["accel"], r=res["r"], u=res["u"])
+            keep = dict(x=res["x"], F=res["F"], accel=res["accel"], r=res["r"], u=res["u"],
+                        strut=res["strut_active"].astype(np.int8))
     cache.mkdir(parents=True, exist_ok=True)
     fj.write_text(json.dumps(mets, default=_json_default))
     np.savez_compressed(fz, **keep)

@@ -168,8 +168,9 @@ def run_metrics(params, res):
         ft["rms_force_error"] = ft["rms_force_error_unclipped"]
         ft["rms_force_error_rel"] = (ft["rms_force_error"] / metrics.rms(res["r"])
                                      if metrics.rms(res["r"]) > 0 else None)
-    else:
-        ft = metrics.force_tracking(params.actuator, res["r"], res["F"], vrel, res["t"][1])
+    else:   # over the periods the force loop ran (the scheduler's passive ones track nothing)
+        ft = metrics.force_tracking(params.actuator, res["r"], res["F"], vrel, res["t"][1],
+                                    active=res["strut_active"])
     m.update(ft)
     m.update(
         saturation_share=float(np.mean(res["sat"])),

@@ -136,25 +136,32 @@ def clipped_reference(act, r, F, vrel, T=1e-3):
     return np.clip(np.asarray(r, float), lo, hi)
 
 
-def force_tracking(act, r, F, vrel, T=1e-3):
+def force_tracking(act, r, F, vrel, T=1e-3, active=None):
     """Force-tracking metrics from per-period arrays r(k), F(k), vrel(k), k = 0..n (F and vrel
-    have the sample after the last reference, or the last reference is dropped). Dict (SI)."""
+    have the sample after the last reference, or the last reference is dropped). Dict (SI).
+
+    `active` (bool per period, optional): the periods the force loop ran (bypass closed). The
+    ride scheduler's passive periods track nothing (valve at 0 V, bypass open), so every figure
+    is over the active periods only, and their complement is reported as strut_passive_share."""
     r = np.asarray(r, float)
     F = np.asarray(F, float)
     vrel = np.asarray(vrel, float)
     n = min(len(r), len(F) - 1, len(vrel) - 1)
-    if n <= 0:
+    on = np.ones(max(n, 0), bool) if active is None else np.asarray(active, bool)[:max(n, 0)]
+    if n <= 0 or not on.any():
         return dict(rms_force_error=math.nan, rms_force_error_unclipped=math.nan,
                     rms_force_error_undelayed=math.nan, rms_force_error_rel=math.nan,
                     rms_force_ref_clipped=math.nan, reference_unreachable_share=math.nan,
                     rms_force_error_reachable=math.nan, rms_force_ref_reachable=math.nan,
-                    rms_force_error_reachable_rel=math.nan)
-    r, F0, F1 = r[:n], F[:n], F[1:n + 1]
-    rc = clipped_reference(act, r, F, vrel, T)
+                    rms_force_error_reachable_rel=math.nan,
+                    strut_passive_share=1.0 if n > 0 else math.nan)
+    rc = clipped_reference(act, r[:n], F, vrel, T)[on]
+    r, F0, F1 = r[:n][on], F[:n][on], F[1:n + 1][on]
     e = F1 - rc
     rrc = rms(rc)
     reach = rc == r
     return dict(
+        strut_passive_share=float(1.0 - np.mean(on)),
         rms_force_error_reachable=rms((F1 - r)[reach]) if reach.any() else math.nan,
         rms_force_ref_reachable=rms(r[reach]) if reach.any() else math.nan,
         rms_force_error_reachable_rel=(rms((F1 - r)[reach]) / rms(r[reach])

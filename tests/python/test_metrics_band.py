@@ -110,3 +110,20 @@ def test_band_is_what_the_plant_delivers_in_closed_loop():
     e_exact = metrics.rms(F1 - np.clip(res["r"], ex[0], ex[1]))
     assert e_rule == pytest.approx(e_exact, rel=0.02)
     assert math.isfinite(e_rule) and e_rule > 0
+
+
+def test_tracking_counts_only_the_periods_the_force_loop_ran():
+    """The ride scheduler's passive periods (valve 0 V, bypass open) track nothing: with the mask,
+    an error made only there does not count, and their share is reported."""
+    act = load_params("seed").actuator
+    n = 200
+    r = np.full(n, 100.0)
+    F = np.full(n + 1, 100.0)
+    F[1 + n // 2:] = 0.0                    # the second half rides passive: F(k+1) = 0
+    vrel = np.zeros(n + 1)
+    active = np.arange(n) < n // 2
+    masked = metrics.force_tracking(act, r, F, vrel, active=active)
+    assert masked["strut_passive_share"] == 0.5
+    assert masked["rms_force_error_unclipped"] == 0.0
+    whole = metrics.force_tracking(act, r, F, vrel)
+    assert whole["strut_passive_share"] == 0.0 and whole["rms_force_error_unclipped"] > 50.0
