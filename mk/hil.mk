@@ -73,24 +73,25 @@ hil-fuzz: $(HIL_FUZZ)
 
 # ---- tests: fuzz natively (no bus needed), then the bus tests in one VM boot --------------------
 # The drives (tests/hil/scenarios.py): $(PARAMS) TDC, $(PARAMS) open loop, authority TDC, faults.
-# Their offline references (closed loop, passive, ideal-force LQR) are computed here on the host.
+# Their offline references (closed loop, passive, ideal-force LQR) are computed here on the host, on
+# the tests' road (scenarios.ROAD), not make hil's HIL_ROAD.
 HIL_AUTH_VECU := $(HIL_BUILD)/bin/authority/vecu
 HIL_SCEN := $(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(
 # Safe-state drives (tests/hil/test_safe_state.py): their sets' ECUs and offline references.
 HIL_SAFE_SETS  := low_leak authority
 HIL_SAFE_VECUS := $(foreach s,$(HIL_SAFE_SETS),$(HIL_BUILD)/bin/$(s)/vecu)
 HIL_SAFE_OFFLINE = for s in $(HIL_SAFE_SETS); do $(PY) -m plant_sim.hil.rig --offline-only --params $$s \
-	  --road $(HIL_ROAD) --duration $$($(HIL_SCEN)s.SAFE_STATE_DRIVE_S)'); done
+	  --road $$($(HIL_SCEN)s.ROAD)') --duration $$($(HIL_SCEN)s.SAFE_STATE_DRIVE_S)'); done
 # pytest arguments of the VM run (default: every HIL test); e.g. HIL_PYTEST_ARGS=tests/hil/test_safe_state.py
 HIL_PYTEST_ARGS ?= tests/hil
 test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
 	@t0=$$(date +%s); set -e; \
 	$(HIL_SAFE_OFFLINE); \
 	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S, s.ACTUATOR_DRIVE_S)'); do \
-	  $(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --duration $$d; done; \
-	$(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $(HIL_ROAD) --mode open_loop \
+	  $(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $$($(HIL_SCEN)s.ROAD)') --duration $$d; done; \
+	$(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $$($(HIL_SCEN)s.ROAD)') --mode open_loop \
 	  --duration $$($(HIL_SCEN)s.OPEN_LOOP_DRIVE_S)'); \
-	$(PY) -m plant_sim.hil.rig --offline-only --params $$($(HIL_SCEN)s.AUTHORITY_PARAMS)') --road $(HIL_ROAD) \
+	$(PY) -m plant_sim.hil.rig --offline-only --params $$($(HIL_SCEN)s.AUTHORITY_PARAMS)') --road $$($(HIL_SCEN)s.ROAD)') \
 	  --duration $$($(HIL_SCEN)s.AUTHORITY_DRIVE_S)'); \
 	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no $(HIL_PYTEST_ARGS); rc=$$?; \
 	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot and all drives)"; exit $$rc

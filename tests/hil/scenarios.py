@@ -2,7 +2,11 @@
 with every fault kind, spaced so each fault's detection, fail-safe and recovery fit before the
 next one starts (ramp <= 50 ms, qualification 20 ms)."""
 
-ROAD = "iso8608:C:20:10:1"     # class C, 20 m/s, road seed 1: the road of `make sim`
+# Class B at 10 m/s, road seed 1: a road on which every set's ride scheduler keeps the strut
+# active (scripts/ride_matrix.py: active share 0.98-1.00), so the force loop, the monitor and the
+# faults out of ACTIVE are what these drives exercise. On `make hil`'s class C at 20 m/s the seed
+# and low_leak struts ride the passive path (their valve cannot pass the piston's flow there).
+ROAD = "iso8608:B:10:10:1"
 DRIVE_S = 5.0                  # clean lockstep drive (issue: >= 5 s)
 FAULT_DRIVE_S = 5.2
 AUTHORITY_PARAMS = "authority"  # the set whose actuator has the authority for the LQR demand
