@@ -54,7 +54,7 @@ hil-faults: $(SETUP_STAMP) $(HIL_VECU)
 # Trace inspection of the newest run (or TRACE=path).
 TRACE ?= $(HIL_BUILD)/latest/trace.log
 hil-trace: $(SETUP_STAMP)
-	$(PY) scripts/hil_trace.py $(TRACE)
+	$(PY) -m plant_sim.bus.trace_cli $(TRACE)
 
 # ---- libFuzzer on the frame-receive path (socket checks + ecu_receive + ecu_step) --------------
 HIL_FUZZ := $(HIL_BUILD)/fuzz/fuzz_rx

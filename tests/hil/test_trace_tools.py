@@ -67,8 +67,8 @@ def test_trace_decodes_with_cantools_and_hil_trace(tmp_path):
     out = subprocess.run([sys.executable, "-m", "cantools", "decode", str(ROOT / "dbc" / "suspension.dbc")],
                          stdin=open(p), capture_output=True, text=True, check=True).stdout
     assert "PLANT_Chassis(" in out and "ECU_ValveCmd(" in out and "RIG_Tick(" in out
-    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "hil_trace.py"), str(p), "--rows", "5"],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run([sys.executable, "-m", "plant_sim.bus.trace_cli", str(p), "--rows", "5"],
+                         capture_output=True, text=True, check=True, cwd=ROOT).stdout
     assert "PLANT_Chassis" in out and "bus load" in out and "!!" not in out
 
 
