@@ -39,7 +39,8 @@ Q16 = 65536.0
 
 _lock = threading.Lock()
 _built: set[str] = set()
-_libs: dict[str, ctypes.CDLL] = {}
+_libs: dict[Path, ctypes.CDLL] = {}
+_installed: dict[str, Path] = {}   # variant -> a library this process was handed (use_library)
 
 
 class FxCoreError(RuntimeError):
@@ -73,10 +74,17 @@ def build(variant: str = "seed", quiet: bool = True) -> Path:
         return path
 
 
+def use_library(variant: str, path: Path) -> None:
+    """Load `variant` from `path` in this process instead of building it: a process that got the
+    library from elsewhere (a Dask worker on another machine, plant_sim.evaluation.cluster)."""
+    with _lock:
+        _installed[variant] = Path(path)
+
+
 def load(variant: str = "seed") -> ctypes.CDLL:
-    if variant in _libs:
-        return _libs[variant]
-    path = build(variant)
+    path = _installed.get(variant) or build(variant)
+    if path in _libs:
+        return _libs[path]
     lib = ctypes.CDLL(str(path), mode=os.RTLD_LOCAL)
     lib.fxcore_sizeof_ecu.restype = ctypes.c_size_t
     lib.fxcore_sizeof_frame.restype = ctypes.c_size_t
@@ -102,7 +110,7 @@ def load(variant: str = "seed") -> ctypes.CDLL:
     lib.ecu_fault_flags.argtypes = [ctypes.c_void_p]
     if lib.fxcore_sizeof_frame() != ctypes.sizeof(Frame):
         raise FxCoreError("ecu_frame_t layout differs from plant_sim.control.fxcore.Frame")
-    _libs[variant] = lib
+    _libs[path] = lib
     return lib
 
 

@@ -20,16 +20,15 @@ loop L(z) = gamma_hat (Kp + Ki T z/(z-1)) / (z - phi_hat) has gain margin >= 6 d
 margin >= 45 deg (the usual industrial margins), the survivors are driven on the nominal plant
 (ISO 8608 class C, 20 m/s, sensors as configured) and the one with the smallest RMS
 force-tracking error (plant_sim.sim.metrics, the HIL definition) wins; a Nelder-Mead refinement from
-there keeps the margin constraints. `python -m plant_sim.control.pi_loop --params seed` prints the result.
+there keeps the margin constraints. The drives themselves are the evaluation's (`make report`
+writes the result under pi_tuning in results.json): this module does not import it.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 
 import numpy as np
+from scipy.optimize import minimize
 
 from plant_sim.control import design
 
@@ -133,40 +132,21 @@ def nominal_model(cfg):
     return d["gamma_nom_N_per_V"], d["phi_nom"], cfg["T_s"]
 
 
-def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True, progress=False,
-         evaluate=None):
+def tune(params, evaluate_many, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True):
     """Return dict(kp_V_per_N, ki_V_per_Ns, rms_force_error, gm_db, pm_deg, candidates, method).
-    evaluate(cfg, kp, ki) -> RMS tracking error on the nominal plant; default: a drive with
-    plant_sim.evaluation.loops (imported lazily)."""
-    from scipy.optimize import minimize
-
+    evaluate_many(cfg, [(kp, ki), ...]) -> the RMS tracking error of each candidate on the nominal
+    plant (on `road_spec`), in order; the evaluation passes one that drives them side by side
+    (plant_sim.evaluation.run). The grid's candidates go in one call, the refinement's one at a time."""
     cfg = config or design.controller_config(params)
     gamma, phi, T = nominal_model(cfg)
-    if evaluate is None:
-        from plant_sim.evaluation.loops import pi_tracking_error
-        from plant_sim.physics.roads import from_spec
-        road = from_spec(road_spec)
-
-        def evaluate(c, kp, ki):
-            return pi_tracking_error(params, road, c, kp, ki)
-
-    tried = []
-    best = None
-    for kpn in np.linspace(0.0, 1.0, grid):
-        for kin in np.linspace(0.05, 1.0, grid):
-            kp, ki = kpn / gamma, kin / (gamma * T)
-            if not margins_ok(kp, ki, gamma, phi, T):
-                continue
-            err = evaluate(cfg, kp, ki)
-            tried.append((float(kpn), float(kin), float(err)))
-            if progress:
-                sys.stderr.write(f"\r  PI tuning: {len(tried)} candidates, best "
-                                 f"{min(t[2] for t in tried):.1f} N")
-                sys.stderr.flush()
-            if best is None or err < best[2]:
-                best = (kpn, kin, err)
-    if best is None:
+    grid_pts = [(float(kpn), float(kin)) for kpn in np.linspace(0.0, 1.0, grid)
+                for kin in np.linspace(0.05, 1.0, grid)
+                if margins_ok(kpn / gamma, kin / (gamma * T), gamma, phi, T)]
+    if not grid_pts:
         raise RuntimeError("no PI gains satisfy the margins")
+    errs = evaluate_many(cfg, [(kpn / gamma, kin / (gamma * T)) for kpn, kin in grid_pts])
+    tried = [(kpn, kin, float(e)) for (kpn, kin), e in zip(grid_pts, errs)]
+    best = min(tried, key=lambda t: t[2])        # the first of equal minima, in grid order
     method = f"grid {grid}x{grid} (kp in [0,1], ki in [0.05,1]) under GM>={GM_MIN_DB} dB, PM>={PM_MIN_DEG} deg"
     if refine:
         def obj(v):
@@ -176,8 +156,8 @@ def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True
             kp, ki = kpn / gamma, kin / (gamma * T)
             if not margins_ok(kp, ki, gamma, phi, T):
                 return 1e9
-            e = evaluate(cfg, kp, ki)
-            tried.append((float(kpn), float(kin), float(e)))
+            e = float(evaluate_many(cfg, [(kp, ki)])[0])
+            tried.append((float(kpn), float(kin), e))
             return e
         res = minimize(obj, [best[0], best[1]], method="Nelder-Mead",
                        options=dict(xatol=0.01, fatol=0.05, maxfev=25, initial_simplex=[
@@ -185,8 +165,6 @@ def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True
         if res.fun < best[2]:
             best = (res.x[0], res.x[1], res.fun)
         method += " + Nelder-Mead refinement (<= 25 evaluations)"
-    if progress:
-        sys.stderr.write("\n")
     kp, ki = best[0] / gamma, best[1] / (gamma * T)
     gm, pm = loop_margins(kp, ki, gamma, phi, T)
     return dict(kp_V_per_N=float(kp), ki_V_per_Ns=float(ki), kp_loop=float(best[0]),
@@ -194,20 +172,3 @@ def tune(params, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True
                 pm_deg=float(pm), gamma_hat_N_per_V=float(gamma), phi_hat=float(phi),
                 road=road_spec, method=method, candidates=len(tried),
                 poles=[complex(p) for p in closed_loop_poles(kp, ki, gamma, phi, T)])
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.pi_loop", description=__doc__.split("\n")[0])
-    ap.add_argument("--params", default="seed")
-    ap.add_argument("--grid", type=int, default=9)
-    a = ap.parse_args(argv)
-    from plant_sim.physics.params import load_params
-    p = load_params(a.params)
-    res = tune(p, grid=a.grid, progress=True)
-    res["poles"] = [str(c) for c in res["poles"]]
-    print(json.dumps(res, indent=2))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -28,7 +28,11 @@ import numpy as np
 from plant_sim.sim import metrics
 from plant_sim.sim import closed_loop as sim
 from plant_sim.bus.flags import FLAG
+from plant_sim.control.fxcore import FxCore
+from plant_sim.control.golden import GoldenController
+from plant_sim.control.pi_loop import PIForceLoop
 from plant_sim.physics.params import Params
+from plant_sim.physics.roads import zero
 from plant_sim.physics.sensors import SensorRangeWarning
 from plant_sim.sim import wk
 
@@ -82,7 +86,6 @@ class _CoreCtl:
     """FxCore with the attributes the drive loop records."""
 
     def __init__(self, variant, mode, v_max, f_lim):
-        from plant_sim.control.fxcore import FxCore
         self.core = FxCore(variant, mode)
         self.v_lim = v_max - 0.5e-3
         self.f_lim = f_lim - 1e-3
@@ -124,15 +127,12 @@ def make_controller(loop, cfg, variant="seed", pi_gains=None):
     if loop == "tdc_robust":          # plant_sim.evaluation.variants.robust(<set>) built first
         return _CoreCtl(f"{variant}--robust", "tdc", float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
     if loop == "pi":
-        from plant_sim.control.pi_loop import PIForceLoop
         if pi_gains is None:
             raise ValueError("pi loop needs pi_gains=(kp_V_per_N, ki_V_per_Ns)")
         return PIForceLoop(cfg, *pi_gains)
     if loop == ORACLE:                # cfg: limits.oracle_config of the case
-        from plant_sim.control.golden import GoldenController
         return GoldenController(cfg)
     if loop in ("tdc_golden", "open_loop_golden"):
-        from plant_sim.control.golden import GoldenController
         return GoldenController(dict(cfg, mode=loop.replace("_golden", "")))
     raise ValueError(f"unknown loop {loop!r}")
 
@@ -209,7 +209,7 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
 
 def pi_tracking_error(params, road, cfg, kp, ki, sensor_seed=SENSOR_SEED):
     """RMS force-tracking error (TRACK_KEY: over the periods where the reference was reachable) of
-    the PI loop on `params` (used by plant_sim.control.pi_loop.tune)."""
+    the PI loop on `params`: the objective of plant_sim.control.pi_loop.tune."""
     res = drive(params, road, "pi", cfg, pi_gains=(kp, ki), sensor_seed=sensor_seed)
     m = run_metrics(params, res)
     return m[TRACK_KEY] if not m["unstable"] else 1e6
@@ -234,7 +234,6 @@ def probe(params: Params, loop: str, cfg: dict, *, variant="seed", pi_gains=None
     Returns dict(unstable, growth, max_abs_u, oscillation_rms_V, oscillation_hf_share,
     nyquist_oscillation, osc_persists): osc_persists: the core's monitor gave up and the ECU went
     passive (None for loops without one)."""
-    from plant_sim.physics.roads import zero
     road = zero(duration)
     res = drive(params, road, loop, cfg, variant=variant, pi_gains=pi_gains,
                 extra_delay=extra_delay, sensor_seed=sensor_seed)

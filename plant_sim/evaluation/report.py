@@ -5,6 +5,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy import signal
 
 from plant_sim.control import design
 from plant_sim.sim import metrics, scorecard
@@ -12,7 +13,7 @@ from plant_sim.sim import plots
 from plant_sim.physics.params import load_params
 from plant_sim.physics.roads import from_spec
 from . import loops as L
-from .run import bare_unstable
+from .stats import bare_unstable
 
 COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1",
           "tdc_robust": "C4", "tdc_oracle": "C5"}
@@ -76,7 +77,6 @@ def _linear_fr(params, K, f):
 
 
 def _fig_frequency(out, results, traces, sets):
-    from scipy import signal
     fig, ax = _set_columns(sets, rows=2, height=8)
     f = np.logspace(-1, math.log10(50), 300)
     for j, pset in enumerate(sets):
@@ -365,6 +365,14 @@ def _set_section(pset, r):
                       f"{_fmt(s['rms_sprung_accel_p50'], '.2f')}/{_fmt(s['rms_sprung_accel_p95'], '.2f')} | "
                       f"{_fmt(_mm(s['rms_tire_deflection_p50']), '.2f')}/{_fmt(_mm(s['rms_tire_deflection_p95']), '.2f')} | "
                       f"{_fmt(_pc(s['saturation_share_p50']), '.0f')}/{_fmt(_pc(s['saturation_share_p95']), '.0f')} |")
+    md += ["", "Percentiles of the error where reachable (N) with their 95 % confidence intervals (order "
+               "statistics; '-' where the sample is too small to close one), unstable share with its 95 % "
+               "Wilson interval (plant_sim.evaluation.stats):", ""] + CI_HEAD
+    md += [_ci_row(loop, subset.replace("_", " "), sw["stats"][loop][subset]) for loop in _sweep_loops(sw)
+           for subset in ("all", "inside_declared_range_no_extra_delay") if subset in sw["stats"][loop]]
+    if "by_road" in sw["stats"]:
+        md += ["", "By road (ISO 8608 class : speed m/s), whole box:", ""] + CI_HEAD
+        md += [_ci_row(loop, grp, s) for loop, groups in sw["stats"]["by_road"].items() for grp, s in groups.items()]
     c = sw["stats"]["tdc_prediction_vs_probe"]
     md += ["", f"TDC: predicted unstable share of the box {_fmt(_pc(sw['stats']['tdc_predicted_unstable_share']), '.0f')} %; "
                f"prediction vs probe: {c['tp']} unstable/unstable, {c['tn']} stable/stable, "
@@ -414,6 +422,22 @@ def _set_section(pset, r):
                       f"{_fmt(m.get('rms_force_error_unclipped'))} | {_fmt(_pc(m.get('saturation_share')), '.0f')} |")
     md.append("")
     return md
+
+
+CI_HEAD = ["| loop | cases | n | p50 N [95 % CI] | p95 N [95 % CI] | p99 N [95 % CI] | unstable share [95 % CI] |",
+           "|---|---|---|---|---|---|---|"]
+
+
+def _ci(v, spec=".1f"):
+    return f"[{_fmt(v[0], spec)}, {_fmt(v[1], spec)}]"
+
+
+def _ci_row(loop, label, s):
+    """One row of the confidence table: percentiles and the unstable share with their intervals."""
+    q = " | ".join(f"{_fmt(s[f'p{k}'])} {_ci(s[f'p{k}_ci95'])}" for k in (50, 95, 99))
+    sh = s["unstable_share_ci95"]
+    return (f"| {loop} | {label} | {s['n']} | {q} | {_fmt(_pc(s['unstable_share']), '.1f')} % "
+            f"[{_fmt(_pc(sh[0]), '.1f')}, {_fmt(_pc(sh[1]), '.1f')}] % |")
 
 
 def _mm(v):
@@ -506,7 +530,8 @@ def _pc(v):
 def doc_results(results):
     """The numbers block of docs/evaluation.md (between its results markers)."""
     g = results.get("git", {})
-    md = [f"From `make report` ({results['form']} form, {results['runtime_s']:.0f} s on this machine, 2 jobs), "
+    md = [f"From `make report` ({results['form']} form, {results['runtime_s']:.0f} s on this machine, "
+          f"{results.get('execution', {}).get('runner', '2 jobs')}), "
           f"git {g.get('head')}" + (f" with uncommitted {', '.join(g['modified'])}" if g.get("modified") else "")
           + ". Full tables: build/report/report.md.", "",
           "### Ride against the passive car (plant_sim.sim.scorecard, plant_sim/sim/ride_targets.toml)", ""]

@@ -1,36 +1,47 @@
-"""`make report` / `make report-ci`: the whole evaluation, written to results.json, report.md, PNGs.
+"""`make report` / `make report-ci` / `make report FORM=large`: the whole evaluation, written to
+results.json, report.md, PNGs.
 
-    python -m plant_sim.evaluation --out build/report [--ci] [--sets seed,low_leak] [--cases N]
-                                   [--jobs J] [--quiet]
+    python -m plant_sim.evaluation --out build/report [--form ci|full|large] [--sets seed,low_leak]
+                                   [--cases N] [--serial | --workers N | --scheduler tcp://host:8786]
+                                   [--store DIR] [--quiet] [--no-figures]
 
 Sections (each in results.json under its key): pi_tuning, nominal, sweep, limits, boundary, roads,
 events, targets. Every number in docs/evaluation.md's tables comes from here. Progress on stderr.
+
+Every independent job (a sweep case, a road drive, a PI candidate, a boundary probe) runs on a Dask
+cluster (plant_sim.evaluation.cluster: a LocalCluster on every core unless --workers, --scheduler
+or PLANT_SIM_SCHEDULER say otherwise; --serial runs them in this process) and goes through the
+store (plant_sim.evaluation.store, default OUT/store): a killed run resumes where it was, and
+the results do not depend on the number of workers or the order they finish in.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
-import os
+import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from plant_sim.paths import ROOT
-
-from plant_sim.control import design
-from plant_sim.physics.params import load_params
-from plant_sim.physics.roads import from_spec, iso8608
-from . import limits, loops, uncertainty as U
+from plant_sim.control import design, fxcore
+from plant_sim.control.pi_loop import tune
+from . import box, cluster, jobs, limits, loops, report, stats, store as S, uncertainty as U, variants
 
 FULL = dict(sets=("seed", "low_leak"), cases=200, sweep_s=3.0, probe_s=1.0, nominal_s=10.0,
             road_s=4.0, classes="ABCD", speeds=(10.0, 20.0, 30.0), road_seeds=(31, 32, 33), boundary_iters=10,
             pi_grid=9, pi_road_s=3.0)
 CI = dict(sets=("seed", "low_leak"), cases=10, sweep_s=1.0, probe_s=0.6, nominal_s=2.0,
           road_s=1.0, classes="AD", speeds=(20.0,), road_seeds=(31,), boundary_iters=6, pi_grid=4, pi_road_s=1.0)
+# Certification form: the full form, with every box sample driven on every ISO 8608 class and speed
+# of sweep_roads (2 sets x 420 samples x 4 classes x 3 speeds = 10,080 cases), on a road seed no
+# choice was made on.
+LARGE = dict(FULL, cases=420, sweep_roads=[[c, v] for c in "ABCD" for v in (10.0, 20.0, 30.0)],
+             sweep_road_seed=31)
+FORMS = {"ci": CI, "full": FULL, "large": LARGE}
 # Road seeds: which ones a choice was made on, and which ones only report (issue 11). Tuned on:
 # 1 (the make-sim drive: force-loop tuning, controller.toml; LQR weights with 2 and 3,
 # lqr_weights.toml), 3 (also the sweep road below), 4-6 (the LQR weight front,
@@ -41,14 +52,10 @@ BOUNDARY_TOL = 0.10
 NOMINAL_ROAD = "iso8608:C:20:{dur:g}:1"
 EVENT_ROADS = {"bump": "bump:0.05:2:10:{dur:g}:0.5", "pothole": "pothole:0.04:0.5:10:{dur:g}:0.5"}
 ALL_LOOPS = ("passive", "lqr_ideal") + loops.LOOPS
-SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST, loops.ORACLE)
-TRACK_KEYS = ("rms_force_error_reachable", "rms_force_error_reachable_rel", "reference_unreachable_share",
-              "rms_force_error", "rms_force_error_rel", "rms_force_error_unclipped",
-              "rms_force_error_undelayed", "rms_force_ref_clipped", "saturation_share",
-              "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage", "detuned", "osc_persists")
-RIDE_KEYS = ("rms_sprung_accel", "rms_wk_accel", "rms_susp_travel", "rms_tire_deflection",
-             "max_abs_accel", "max_abs_tire_deflection", "max_abs_susp_travel", "sensor_clips",
-             "plant_events")
+
+
+class EvaluationError(ValueError):
+    """A command-line value the evaluation cannot run with (named, with the good ones)."""
 
 
 def log(msg, quiet=False):
@@ -57,280 +64,80 @@ def log(msg, quiet=False):
         sys.stderr.flush()
 
 
-class Progress:
-    def __init__(self, label, n, quiet=False):
-        self.label, self.n, self.quiet, self.i = label, n, quiet, 0
-        self.t0 = time.perf_counter()
+class Evaluation:
+    """One run: options, the runner its jobs go through and the store keys' salt per set."""
 
-    def tick(self, k=1):
-        self.i += k
-        if self.quiet:
-            return
-        tty = sys.stderr.isatty()
-        step = max(1, self.n // 10)
-        if not tty and self.i < self.n and (self.i // step) == ((self.i - k) // step):
-            return                                  # logs: one line per ~10 %
-        el = time.perf_counter() - self.t0
-        eta = el / self.i * (self.n - self.i) if self.i else 0.0
-        sys.stderr.write(f"{chr(13) if tty else ''}  {self.label}: {self.i}/{self.n}  {el:6.1f} s"
-                         f"  (eta {eta:5.0f} s){'' if tty else chr(10)}")
-        if tty and self.i >= self.n:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+    def __init__(self, opts: dict, runner: cluster.Runner, salts: dict[str, str], quiet: bool):
+        self.opts, self.runner, self.salts, self.quiet = opts, runner, salts, quiet
 
+    def job(self, fn, pset: str, *args) -> S.Job:
+        args = (pset,) + args
+        return S.Job(fn, args, S.job_key(fn.__name__, args, self.salts[pset]))
 
-def _clean(m):
-    out = {}
-    for k, v in m.items():
-        if isinstance(v, (bool, np.bool_)):
-            out[k] = bool(v)
-        elif isinstance(v, (float, np.floating)):
-            out[k] = float(v) if math.isfinite(v) else None
-        elif isinstance(v, dict):
-            out[k] = _clean(v)
-        else:
-            out[k] = v
-    return out
-
-
-# ------------------------------------------------------------------------------------ workers
-_CTX = {}
-
-
-def _ctx(pset):
-    if pset not in _CTX:
-        p = load_params(pset)
-        _CTX[pset] = (p, design.controller_config(p))
-    return _CTX[pset]
-
-
-def _case_job(args):
-    """One Monte Carlo case: the three force loops on the sweep road + the stability probes."""
-    pset, case, pi_gains, sweep_s, probe_s = args
-    p, cfg = _ctx(pset)
-    pt = U.perturb(p, case)
-    road = from_spec(SWEEP_ROAD.format(dur=sweep_s))
-    d = case["extra_delay"]
-    out = dict(case=case, predict=U.predict_cfg(pt.actuator, cfg, d),
-               predict_no_delay=U.predict_cfg(pt.actuator, cfg, 0), loops={})
-    gam, phi = U.plant_gain(pt.actuator)
-    out["gamma_eff_N_per_V"] = gam / (1.0 + phi)
-    out["inside_declared_range"] = bool(gam / (1.0 + phi) <= cfg["gamma_max_N_per_V"])
-    for loop in SWEEP_LOOPS:
-        cfg_loop = limits.oracle_config(cfg, p.actuator, pt.actuator) if loop == loops.ORACLE else cfg
-        res = loops.drive(pt, road, loop, cfg_loop, variant=pset, pi_gains=pi_gains,
-                          sensor_seed=case["sensor_seed"], extra_delay=d)
-        m = loops.run_metrics(pt, res)
-        if loop in ("tdc", "pi", loops.ROBUST):
-            pr = loops.probe(pt, loop, cfg, variant=pset, pi_gains=pi_gains, extra_delay=d,
-                             duration=probe_s, sensor_seed=case["sensor_seed"])
-            m["probe"] = pr
-            m["unstable"] = bool(pr["unstable"] or m.get("unstable", False))
-        if loop == "tdc":    # the bare law (monitor off), which the stability prediction is about
-            m["probe_bare"] = loops.probe(pt, loop, cfg, variant=f"{pset}--bare", extra_delay=d,
-                                          duration=probe_s, sensor_seed=case["sensor_seed"])
-        out["loops"][loop] = _clean({k: m.get(k) for k in TRACK_KEYS + RIDE_KEYS
-                                     + ("probe", "probe_bare", "diverged")})
-    return out
-
-
-def _drive_job(args):
-    pset, road_spec, loop, pi_gains, extra = args
-    p, cfg = _ctx(pset)
-    road = from_spec(road_spec)
-    res = loops.drive(p, road, loop, cfg, variant=pset, pi_gains=pi_gains)
-    m = loops.run_metrics(p, res)
-    keep = res if extra else None
-    return _clean({k: m.get(k) for k in TRACK_KEYS + RIDE_KEYS if k in m}), keep
-
-
-def _map(fn, jobs, items, prog):
-    if jobs <= 1:
-        for it in items:
-            r = fn(it)
-            prog.tick()
-            yield r
-        return
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        for r in ex.map(fn, items, chunksize=1):
-            prog.tick()
-            yield r
+    def map(self, fn, pset, arglist, label):
+        return self.runner.map([self.job(fn, pset, *a) for a in arglist], label)
 
 
 # ------------------------------------------------------------------------------------ sections
-def pi_tuning(pset, opts, quiet):
-    from plant_sim.control.pi_loop import tune
-    p, cfg = _ctx(pset)
-    log(f"[{pset}] PI tuning on the nominal plant", quiet)
-    t = tune(p, cfg, road_spec=f"iso8608:C:20:{opts['pi_road_s']:g}:11", grid=opts["pi_grid"],
-             refine=opts["pi_grid"] >= 6, progress=(not quiet) and sys.stderr.isatty())
+def pi_tuning(ev: Evaluation, pset: str):
+    p, cfg = jobs.ctx(pset)
+    road = f"iso8608:C:20:{ev.opts['pi_road_s']:g}:11"
+
+    def evaluate_many(_cfg, cands):
+        if len(cands) == 1:        # a refinement step: on the critical path
+            return [ev.runner.run(ev.job(jobs.pi_candidate, pset, road, *cands[0]))]
+        return ev.map(jobs.pi_candidate, pset, [(road, kp, ki) for kp, ki in cands],
+                      f"[{pset}] PI tuning on the nominal plant")
+
+    t = tune(p, evaluate_many, config=cfg, road_spec=road, grid=ev.opts["pi_grid"],
+             refine=ev.opts["pi_grid"] >= 6)
     t["poles"] = [[c.real, c.imag] for c in t["poles"]]
     return t
 
 
-def nominal(pset, opts, pi_gains, jobs, quiet):
-    spec = NOMINAL_ROAD.format(dur=opts["nominal_s"])
+def nominal(ev, pset, pi_gains):
+    spec = NOMINAL_ROAD.format(dur=ev.opts["nominal_s"])
     lps = ALL_LOOPS + (loops.ROBUST,)
-    prog = Progress(f"[{pset}] nominal drives {spec}", len(lps), quiet)
-    items = [(pset, spec, loop, pi_gains, True) for loop in lps]
-    out, traces = {}, {}
-    for loop, (m, res) in zip(lps, _map(_drive_job, jobs, items, prog)):
-        out[loop] = m
-        traces[loop] = res
-    return dict(road=spec, runs=out), traces
+    res = ev.map(jobs.drive, pset, [(spec, loop, pi_gains, True) for loop in lps],
+                 f"[{pset}] nominal drives {spec}")
+    return dict(road=spec, runs={lp: m for lp, (m, _) in zip(lps, res)}), {lp: tr for lp, (_, tr) in zip(lps, res)}
 
 
-def sweep(pset, opts, pi_gains, jobs, quiet, cases=None):
-    cases = cases if cases is not None else U.sample_cases(opts["cases"])
-    prog = Progress(f"[{pset}] uncertainty sweep ({len(cases)} cases x {len(SWEEP_LOOPS)} loops)",
-                    len(cases), quiet)
-    items = [(pset, c, pi_gains, opts["sweep_s"], opts["probe_s"]) for c in cases]
-    results = list(_map(_case_job, jobs, items, prog))
-    # the nominal case on the same road, for the "<= 2x nominal" target
-    nom = _case_job((pset, dict(U.NOMINAL), pi_gains, opts["sweep_s"], opts["probe_s"]))
-    return dict(road=SWEEP_ROAD.format(dur=opts["sweep_s"]), nominal=nom, cases=results,
-                stats=sweep_stats(nom, results))
+def sweep_roads(opts) -> list[str]:
+    """The sweep's road specs: the one sweep road, or (certification form) every class x speed."""
+    if "sweep_roads" not in opts:
+        return [SWEEP_ROAD.format(dur=opts["sweep_s"])]
+    return [f"iso8608:{c}:{v:g}:{opts['sweep_s']:g}:{opts['sweep_road_seed']}" for c, v in opts["sweep_roads"]]
 
 
-def _pct(v, q):
-    v = [x if x is not None else math.inf for x in v]
-    return float(np.percentile(v, q)) if v else None
+def sweep(ev, pset, pi_gains):
+    o = ev.opts
+    roads_ = sweep_roads(o)
+    cases = [(c, r) for c in box.sample_cases(o["cases"]) for r in roads_]
+    # the nominal case on the standard sweep road, for the "<= 2x nominal" target, goes first
+    nom_road = SWEEP_ROAD.format(dur=o["sweep_s"])
+    items = [(dict(U.NOMINAL), pi_gains, nom_road, o["probe_s"])]
+    items += [(c, pi_gains, r, o["probe_s"]) for c, r in cases]
+    res = ev.map(jobs.case, pset, items,
+                 f"[{pset}] uncertainty sweep ({len(cases)} cases x {len(jobs.SWEEP_LOOPS)} loops)")
+    nom, results = res[0], res[1:]
+    return dict(road=nom_road if len(roads_) == 1 else roads_, nominal=nom, cases=results,
+                stats=stats.sweep_stats(nom, results))
 
 
-def bare_unstable(case_result) -> bool:
-    """The probe of the bare TDC law (monitor off) in one case: what the prediction is about."""
-    t = case_result["loops"]["tdc"]
-    return bool((t.get("probe_bare") or {}).get("unstable", t.get("unstable")))
-
-
-def went_passive(loop_result) -> bool:
-    """The ECU latched OSC_PERSISTS (valve ramped to 0 V) in the road drive or the probe."""
-    return bool(loop_result.get("osc_persists") or (loop_result.get("probe") or {}).get("osc_persists"))
-
-
-def sweep_stats(nom, results):
-    st = {}
-    subsets = {
-        "all": lambda r: True,
-        "no_extra_delay": lambda r: r["case"]["extra_delay"] == 0,
-        "inside_declared_range": lambda r: r["inside_declared_range"],
-        "inside_declared_range_no_extra_delay": lambda r: r["inside_declared_range"] and r["case"]["extra_delay"] == 0,
-        "inside_declared_range_extra_delay": lambda r: r["inside_declared_range"] and r["case"]["extra_delay"] == 1,
-        "predicted_stable": lambda r: r["predict"]["predicted_stable"],
-    }
-    for loop in sorted({lp for r in results for lp in r["loops"]}, key=lambda x: SWEEP_LOOPS.index(x)):
-        for subset, keep in subsets.items():
-            rs = [r for r in results if keep(r)]
-            e = [r["loops"][loop].get(loops.TRACK_KEY) for r in rs]
-            d = dict(n=len(rs), nominal=nom["loops"][loop].get(loops.TRACK_KEY),
-                     nominal_rel=nom["loops"][loop].get(loops.TRACK_REL_KEY))
-            for q in (5, 50, 95):
-                d[f"p{q}"] = _pct(e, q)
-            d["p95_over_nominal"] = (d["p95"] / d["nominal"]) if d["p95"] not in (None, math.inf) and math.isfinite(d["p95"]) else None
-            d["unstable"] = int(sum(bool(r["loops"][loop].get("unstable")) for r in rs))
-            d["detuned"] = int(sum(bool(r["loops"][loop].get("detuned")) for r in rs))
-            d["passive"] = int(sum(went_passive(r["loops"][loop]) for r in rs))
-            for key in ("rms_sprung_accel", "rms_tire_deflection", "saturation_share", "rms_wk_accel",
-                        loops.TRACK_REL_KEY, "reference_unreachable_share", "rms_force_error_unclipped"):
-                vals = [r["loops"][loop].get(key) for r in rs]
-                d[f"{key}_p50"] = _pct(vals, 50)
-                d[f"{key}_p95"] = _pct(vals, 95)
-            st.setdefault(loop, {})[subset] = d
-    # prediction vs probe (TDC)
-    st["inside_declared_range_unstable_by_delay"] = {
-        str(d): int(sum(bool(r["loops"]["tdc"].get("unstable")) for r in results
-                        if r["inside_declared_range"] and r["case"]["extra_delay"] == d)) for d in (0, 1)}
-    st["inside_declared_range_unstable_written_condition_holds"] = int(sum(
-        bare_unstable(r) and r["predict_no_delay"]["predicted_stable"]
-        for r in results if r["inside_declared_range"]))
-    conf = dict(tp=0, tn=0, fp=0, fn=0)
-    for r in results:
-        pu = not r["predict"]["predicted_stable"]
-        eu = bare_unstable(r)
-        conf[("t" if pu == eu else "f") + ("p" if eu else "n")] += 1
-    st["tdc_prediction_vs_probe"] = conf
-    st["tdc_predicted_unstable_share"] = float(np.mean([not r["predict"]["predicted_stable"]
-                                                        for r in results])) if results else None
-    return st
-
-
-def boundary(pset, opts, quiet):
+def boundary(ev, pset):
     """The instability boundary of the bare TDC law (fixed-point core, controller nominal, the
-    oscillation monitor off) in the plant gain: bisection on the flow-gain factor (valve kv x f, everything else nominal), and on the
-    leakage factor, with 0 and 1 extra sample of delay; beside it the formula's boundary."""
-    p, cfg = _ctx(pset)
+    oscillation monitor off) in the plant gain: bisection on the flow-gain factor (valve kv x f,
+    everything else nominal), and on the leakage factor, with 0 and 1 extra sample of delay; beside
+    it the formula's boundary. The three bisections are independent and run side by side."""
+    p, cfg = jobs.ctx(pset)
     g, te, ph = U.law(cfg)
-    out = {}
     sweeps = [("flow_gain_factor", 0), ("flow_gain_factor", 1), ("leakage_factor", 0)]
-    prog = Progress(f"[{pset}] instability boundary (bisection, {opts['boundary_iters']} steps each)",
-                    len(sweeps) * opts["boundary_iters"], quiet)
-    for key, d in sweeps:
-        def pred_rho(f):
-            return U.predict_cfg(U.perturb(p, dict(U.NOMINAL, **{key: f})).actuator, cfg, d)["spectral_radius"]
-        # formula: the factor where the predicted spectral radius crosses 1. Instability lies at
-        # high flow gain / low leakage: walk from the nominal plant (factor 1) in 5 % steps towards
-        # the unstable side (or, if the nominal plant is already beyond the bound, towards the
-        # stable side) until the prediction changes, then bisect. (At vanishing plant gain the
-        # roots approach the integrator's z = 1, so the walk never starts from there.)
-        up = 1.05 if key == "flow_gain_factor" else 1 / 1.05
-        f0 = 1.0
-        st0 = pred_rho(f0) < 1.0
-        step_ = up if st0 else 1.0 / up
-        f1 = f0
-        for _ in range(200):
-            f1 = f0 * step_
-            if (pred_rho(f1) < 1.0) != st0:
-                break
-            f0 = f1
-        else:
-            out[f"{key}_d{d}"] = dict(formula=None, measured=None, delay=d, parameter=key,
-                                      note="no crossing of the bound within x/ 17000 of nominal")
-            prog.tick(opts["boundary_iters"])
-            continue
-        a, b = (f0, f1) if st0 else (f1, f0)      # a: predicted stable, b: predicted unstable
-        for _ in range(50):
-            m = math.sqrt(a * b)
-            if pred_rho(m) < 1.0:
-                a = m
-            else:
-                b = m
-        f_formula = math.sqrt(a * b)
-        nominal_side = "stable" if pred_rho(1.0) < 1.0 else "UNSTABLE (nominal plant already beyond the bound)"
-        # measured: bisection with the probe on the real core, in a bracket widened from x/1.5
-        # around the formula's value until the probe is stable at one end and unstable at the other
-        sgn = 1.0 if key == "flow_gain_factor" else -1.0      # direction of instability in log f
-        a = b = None
-        for w in (1.5, 2.25, 3.4):
-            lo_f, hi_f = f_formula * w ** (-sgn), f_formula * w ** sgn
-            if not _probe_unstable(p, cfg, key, lo_f, d, pset) and _probe_unstable(p, cfg, key, hi_f, d, pset):
-                a, b = lo_f, hi_f
-                break
-        if a is None:
-            out[f"{key}_d{d}"] = dict(formula=f_formula, measured=None, delay=d, parameter=key,
-                                      nominal_plant=nominal_side,
-                                      note="the probe did not bracket a boundary within x/3.4 of the formula "
-                                           "(stable on both sides or unstable on both: another loop limits)")
-            prog.tick(opts["boundary_iters"])
-            continue
-        for _ in range(opts["boundary_iters"]):
-            m = math.sqrt(a * b)
-            if _probe_unstable(p, cfg, key, m, d, pset):
-                b = m
-            else:
-                a = m
-            prog.tick()
-        f_meas = math.sqrt(a * b)
-        pa = U.perturb(p, dict(U.NOMINAL, **{key: f_formula})).actuator
-        gam, phi = U.plant_gain(pa)
-        # on the safe side: the formula calls the loop unstable before (in the direction of
-        # instability: higher flow gain, lower leakage) the probe does
-        safe = bool(f_meas >= f_formula) if key == "flow_gain_factor" else bool(f_meas <= f_formula)
-        out[f"{key}_d{d}"] = dict(
-            formula=f_formula, measured=f_meas, measured_bracket=[a, b],
-            rel_diff=f_meas / f_formula - 1.0, delay=d, parameter=key, formula_on_safe_side=safe,
-            gamma_at_formula_N_per_V=gam, phi_at_formula=phi, kappa_critical=gam * g,
-            kappa_critical_theory=U.kappa_critical(phi, te, d, ph), nominal_plant=nominal_side,
-            nominal_kappa=U.predict_cfg(p.actuator, cfg, d)["kappa"])
+    log(f"[{pset}] instability boundary (3 bisections side by side, {ev.opts['boundary_iters']} steps each)",
+        ev.quiet)
+    out = dict(zip((f"{k}_d{d}" for k, d in sweeps),
+                   ev.runner.concurrently(*[lambda k=k, d=d: _boundary_one(ev, pset, p, cfg, k, d)
+                                            for k, d in sweeps])))
     out["declared_gamma_max_N_per_V"] = cfg["gamma_max_N_per_V"]
     out["g_V_per_N"] = g
     out["phi_hat"] = ph
@@ -338,25 +145,103 @@ def boundary(pset, opts, quiet):
     return out
 
 
-def _probe_unstable(p, cfg, key, f, d, pset, duration=1.5):
-    """The probe on the bare law (oscillation monitor off: variants.bare), which the written
-    condition is about; with the monitor on, the loop de-tunes itself instead."""
-    pt = U.perturb(p, dict(U.NOMINAL, **{key: f}))
-    return loops.probe(pt, "tdc", cfg, variant=f"{pset}--bare", extra_delay=d,
-                       duration=duration)["unstable"]
+def _boundary_one(ev, pset, p, cfg, key, d):
+    g, te, ph = U.law(cfg)
+
+    def pred_rho(f):
+        return U.predict_cfg(U.perturb(p, dict(U.NOMINAL, **{key: f})).actuator, cfg, d)["spectral_radius"]
+
+    def unstable(*factors):
+        return ev.runner.map([ev.job(jobs.boundary_probe, pset, key, f, d) for f in factors],
+                             priority=cluster.CHAIN_PRIORITY)
+
+    # formula: the factor where the predicted spectral radius crosses 1. Instability lies at
+    # high flow gain / low leakage: walk from the nominal plant (factor 1) in 5 % steps towards
+    # the unstable side (or, if the nominal plant is already beyond the bound, towards the
+    # stable side) until the prediction changes, then bisect. (At vanishing plant gain the
+    # roots approach the integrator's z = 1, so the walk never starts from there.)
+    up = 1.05 if key == "flow_gain_factor" else 1 / 1.05
+    f0 = 1.0
+    st0 = pred_rho(f0) < 1.0
+    step_ = up if st0 else 1.0 / up
+    f1 = f0
+    for _ in range(200):
+        f1 = f0 * step_
+        if (pred_rho(f1) < 1.0) != st0:
+            break
+        f0 = f1
+    else:
+        return dict(formula=None, measured=None, delay=d, parameter=key,
+                    note="no crossing of the bound within x/ 17000 of nominal")
+    a, b = (f0, f1) if st0 else (f1, f0)      # a: predicted stable, b: predicted unstable
+    for _ in range(50):
+        m = math.sqrt(a * b)
+        if pred_rho(m) < 1.0:
+            a = m
+        else:
+            b = m
+    f_formula = math.sqrt(a * b)
+    nominal_side = "stable" if pred_rho(1.0) < 1.0 else "UNSTABLE (nominal plant already beyond the bound)"
+    # measured: bisection with the probe on the real core, in a bracket widened from x/1.5
+    # around the formula's value until the probe is stable at one end and unstable at the other
+    # (both ends of a bracket probed side by side)
+    sgn = 1.0 if key == "flow_gain_factor" else -1.0      # direction of instability in log f
+    a = b = None
+    for w in (1.5, 2.25, 3.4):
+        lo_f, hi_f = f_formula * w ** (-sgn), f_formula * w ** sgn
+        lo_u, hi_u = unstable(lo_f, hi_f)
+        if not lo_u and hi_u:
+            a, b = lo_f, hi_f
+            break
+    if a is None:
+        return dict(formula=f_formula, measured=None, delay=d, parameter=key, nominal_plant=nominal_side,
+                    note="the probe did not bracket a boundary within x/3.4 of the formula "
+                         "(stable on both sides or unstable on both: another loop limits)")
+    for _ in range(ev.opts["boundary_iters"]):
+        m = math.sqrt(a * b)
+        if unstable(m)[0]:
+            b = m
+        else:
+            a = m
+    f_meas = math.sqrt(a * b)
+    pa = U.perturb(p, dict(U.NOMINAL, **{key: f_formula})).actuator
+    gam, phi = U.plant_gain(pa)
+    # on the safe side: the formula calls the loop unstable before (in the direction of
+    # instability: higher flow gain, lower leakage) the probe does
+    safe = bool(f_meas >= f_formula) if key == "flow_gain_factor" else bool(f_meas <= f_formula)
+    return dict(
+        formula=f_formula, measured=f_meas, measured_bracket=[a, b],
+        rel_diff=f_meas / f_formula - 1.0, delay=d, parameter=key, formula_on_safe_side=safe,
+        gamma_at_formula_N_per_V=gam, phi_at_formula=phi, kappa_critical=gam * g,
+        kappa_critical_theory=U.kappa_critical(phi, te, d, ph), nominal_plant=nominal_side,
+        nominal_kappa=U.predict_cfg(p.actuator, cfg, d)["kappa"])
 
 
-def roads(pset, opts, pi_gains, jobs, quiet):
-    specs = [f"iso8608:{c}:{v:g}:{opts['road_s']:g}:{sd}" for c in opts["classes"] for v in opts["speeds"]
-             for sd in opts.get("road_seeds", (5,))]
-    specs += [s.format(dur=max(2.0, opts["road_s"])) for s in EVENT_ROADS.values()]
-    items = [(pset, s, loop, pi_gains, False) for s in specs for loop in ALL_LOOPS]
-    prog = Progress(f"[{pset}] roads and speeds ({len(specs)} roads x {len(ALL_LOOPS)} loops)",
-                    len(items), quiet)
+def roads(ev, pset, pi_gains):
+    o = ev.opts
+    specs = [f"iso8608:{c}:{v:g}:{o['road_s']:g}:{sd}" for c in o["classes"] for v in o["speeds"]
+             for sd in o.get("road_seeds", (5,))]
+    specs += [s.format(dur=max(2.0, o["road_s"])) for s in EVENT_ROADS.values()]
+    items = [(s, loop, pi_gains, False) for s in specs for loop in ALL_LOOPS]
+    res = ev.map(jobs.drive, pset, items, f"[{pset}] roads and speeds ({len(specs)} roads x {len(ALL_LOOPS)} loops)")
     out = {}
-    for (ps, s, loop, _, _), (m, _) in zip(items, _map(_drive_job, jobs, items, prog)):
+    for (s, loop, _, _), (m, _) in zip(items, res):
         out.setdefault(s, {})[loop] = m
     return out
+
+
+def evaluate_set(ev, pset, robust_info):
+    """Everything of one parameter set but the boundary: PI tuning first (the other loops' drives
+    need its gains), then the nominal drives, the sweep and the roads side by side."""
+    p, cfg = jobs.ctx(pset)
+    r = dict(controller={k: cfg[k] for k in design.CONFIG_KEYS}, design=cfg["design"],
+             robust_variant=robust_info)
+    r["pi_tuning"] = pi_tuning(ev, pset)
+    pi_gains = (r["pi_tuning"]["kp_V_per_N"], r["pi_tuning"]["ki_V_per_Ns"])
+    (r["nominal"], traces), r["sweep"], r["roads"] = ev.runner.concurrently(
+        lambda: nominal(ev, pset, pi_gains), lambda: sweep(ev, pset, pi_gains), lambda: roads(ev, pset, pi_gains))
+    r["limits"] = limits.limits(p.actuator, r["nominal"], traces, r["sweep"])
+    return r, traces
 
 
 # ------------------------------------------------------------------------------------ targets
@@ -422,13 +307,29 @@ def targets(results):
 
 
 # ------------------------------------------------------------------------------------ main
-def main(argv=None):
+def build_libraries(sets) -> tuple[dict[str, bytes], dict[str, dict]]:
+    """Build every core library the jobs load (one per set and variant) here, before any worker
+    starts: (variant -> library bytes, set -> robust variant info)."""
+    libs, robust_info = {}, {}
+    for pset in sets:
+        name, _, robust_info[pset] = variants.robust(pset)
+        for v in (pset, name, variants.bare(pset)):
+            libs[v] = fxcore.build(v).read_bytes()
+    return libs, robust_info
+
+
+def _parser():
     ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="build/report")
-    ap.add_argument("--ci", action="store_true", help="short form (CI): fewer cases, shorter drives")
+    ap.add_argument("--form", default="full", help=f"one of {', '.join(FORMS)} (default full)")
+    ap.add_argument("--ci", action="store_true", help="the same as --form ci (short form, CI)")
     ap.add_argument("--sets", help="comma-separated parameter sets (default: seed,low_leak)")
-    ap.add_argument("--cases", type=int, help="Monte Carlo cases per set")
-    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--cases", type=int, help="Monte Carlo box samples per set (the form's number otherwise)")
+    where = ap.add_mutually_exclusive_group()
+    where.add_argument("--serial", action="store_true", help="every job in this process, no Dask")
+    where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: every core)")
+    where.add_argument("--scheduler", help=f"a running Dask scheduler, tcp://host:8786 (or ${cluster.SCHEDULER_ENV})")
+    ap.add_argument("--store", help="finished jobs, one file each (default OUT/store); a run resumes from it")
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--rerender", action="store_true",
@@ -436,79 +337,94 @@ def main(argv=None):
     ap.add_argument("--doc", action="append", default=[],
                     help="with --rerender: also rewrite the generated blocks of this Markdown file "
                          "(docs/evaluation.md, README.md; repeatable)")
+    return ap
+
+
+def options(a) -> dict:
+    form = "ci" if a.ci else a.form
+    if form not in FORMS:
+        raise EvaluationError(f"--form {form!r}: not a form; the forms are {', '.join(FORMS)}")
+    opts = dict(FORMS[form], form=form)
+    if a.sets:
+        opts["sets"] = tuple(s for s in a.sets.split(",") if s)
+    if a.cases is not None:
+        if a.cases < 1:
+            raise EvaluationError(f"--cases {a.cases}: must be >= 1")
+        opts["cases"] = a.cases
+    if a.workers is not None and a.workers < 1:
+        raise EvaluationError(f"--workers {a.workers}: must be >= 1")
+    return opts
+
+
+def main(argv=None):
+    ap = _parser()
     a = ap.parse_args(argv)
     if a.rerender:
         return rerender(Path(a.out), a.doc)
-    opts = dict(CI if a.ci else FULL)
-    if a.sets:
-        opts["sets"] = tuple(s for s in a.sets.split(",") if s)
-    if a.cases:
-        opts["cases"] = a.cases
+    try:
+        opts = options(a)
+    except EvaluationError as e:
+        ap.error(str(e))
+    form = opts.pop("form")
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    from plant_sim.control import fxcore
-    from . import variants
-    robust_info = {}
-    for pset in opts["sets"]:
-        fxcore.build(pset)          # before any worker starts
-        name, _, robust_info[pset] = variants.robust(pset)
-        fxcore.build(name)
-        fxcore.build(variants.bare(pset))
-    log(f"evaluation ({'CI short form' if a.ci else 'full form'}): sets {', '.join(opts['sets'])}, "
-        f"{opts['cases']} cases each, jobs={a.jobs} -> {out}", a.quiet)
-    results = dict(git=_git_state(), form="ci" if a.ci else "full", options={k: (list(v) if isinstance(v, tuple) else v)
-                                                           for k, v in opts.items()}, sets={})
-    traces = {}
-    for pset in opts["sets"]:
-        p, cfg = _ctx(pset)
-        r = dict(controller={k: cfg[k] for k in design.CONFIG_KEYS}, design=cfg["design"],
-                 robust_variant=robust_info[pset])
-        r["pi_tuning"] = pi_tuning(pset, opts, a.quiet)
-        pi_gains = (r["pi_tuning"]["kp_V_per_N"], r["pi_tuning"]["ki_V_per_Ns"])
-        r["nominal"], traces[pset] = nominal(pset, opts, pi_gains, a.jobs, a.quiet)
-        r["sweep"] = sweep(pset, opts, pi_gains, a.jobs, a.quiet)
-        r["limits"] = limits.limits(p.actuator, r["nominal"], traces[pset], r["sweep"])
-        r["boundary"] = boundary(pset, opts, a.quiet)
-        r["roads"] = roads(pset, opts, pi_gains, a.jobs, a.quiet)
-        results["sets"][pset] = r
+    libs, robust_info = build_libraries(opts["sets"])
+    code = S.code_hash()
+    salts = {ps: code + S.set_hash(ps, libs) for ps in opts["sets"]}
+    store = S.Store(Path(a.store) if a.store else out / "store")
+    runner = cluster.open_runner(store, libs, serial=a.serial, workers=a.workers, scheduler=a.scheduler,
+                                 quiet=a.quiet)
+    try:
+        n_sweep = opts["cases"] * len(sweep_roads(opts))
+        log(f"evaluation ({form} form): sets {', '.join(opts['sets'])}, {n_sweep} sweep cases each; "
+            f"{runner.describe()}; store {store.root} ({len(store)} jobs) -> {out}", a.quiet)
+        ev = Evaluation(opts, runner, salts, a.quiet)
+        results = dict(git=_git_state(), form=form, options={k: (list(v) if isinstance(v, tuple) else v)
+                                                             for k, v in opts.items()}, sets={})
+        sets = list(opts["sets"])
+        done = runner.concurrently(*[lambda ps=ps: evaluate_set(ev, ps, robust_info[ps]) for ps in sets],
+                                   *[lambda ps=ps: boundary(ev, ps) for ps in sets])
+        traces = {}
+        for ps, (r, tr), b in zip(sets, done[:len(sets)], done[len(sets):]):
+            r["boundary"] = b
+            results["sets"][ps] = r
+            traces[ps] = tr
+        results["execution"] = dict(runner=runner.describe(), store=str(store.root), jobs_loaded=runner.loaded,
+                                    jobs_computed=runner.computed)
+    finally:
+        runner.close()
     results["targets"] = targets(results)
-    results["runtime_s"] = time.perf_counter() - t0
     figs = []
     if not a.no_figures:
-        from . import report
         log("figures", a.quiet)
         figs = report.figures(out, results, traces)
     results["figures"] = [f.name for f in figs]
     results["runtime_s"] = time.perf_counter() - t0
     (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n")
-    from . import report
     (out / "report.md").write_text(report.markdown(results))
-    log(f"report: {out / 'report.md'}  results: {out / 'results.json'}  "
-        f"({results['runtime_s']:.0f} s)", a.quiet)
+    log(f"report: {out / 'report.md'}  results: {out / 'results.json'}  ({results['runtime_s']:.0f} s; "
+        f"jobs: {runner.computed} computed, {runner.loaded} from the store)", a.quiet)
     print(report.summary(results))
     return 0
 
 
 def _git_state():
     """HEAD and the uncommitted files the evaluation depends on (so a report says what it ran)."""
-    import subprocess
-    root = ROOT
     try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                               text=True, timeout=10).stdout.strip()
         st = subprocess.run(["git", "status", "--porcelain", "--", "firmware/core", "plant_sim", "dbc"],
-                            cwd=root, capture_output=True, text=True, timeout=10).stdout.splitlines()
+                            cwd=ROOT, capture_output=True, text=True, timeout=10).stdout.splitlines()
     except (OSError, subprocess.SubprocessError):
         return dict(head=None, modified=None)
     return dict(head=head, modified=[ln[3:] for ln in st if not ln[3:].startswith("plant_sim/evaluation")])
 
 
 def rerender(out, docs=()):
-    from . import report
     results = json.loads((out / "results.json").read_text())
     for r in results["sets"].values():
-        r["sweep"]["stats"] = sweep_stats(r["sweep"]["nominal"], r["sweep"]["cases"])
+        r["sweep"]["stats"] = stats.sweep_stats(r["sweep"]["nominal"], r["sweep"]["cases"])
     results["targets"] = targets(results)
     (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n")
     (out / "report.md").write_text(report.markdown(results))

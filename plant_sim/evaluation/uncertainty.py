@@ -1,18 +1,7 @@
-"""Uncertainty cases (Monte Carlo, fixed seeds) and the TDC stability prediction for each.
+"""The true plant of an uncertainty case and the TDC stability prediction for each.
 
-Sweep box (issue 6), sampled independently per case from numpy default_rng(seed):
-    sprung mass ms        U(300, 600) kg
-    bulk modulus beta     U(0.5, 1.5) x nominal
-    chamber volume V      U(0.5, 1.5) x nominal
-    leakage L             log-uniform x0.1 .. x10
-    flow gain             U(0.7, 1.3) x nominal: scales the valve's orifice coefficient kv (kq)
-    supply pressure Ps    U(0.8, 1.2) x nominal, with the SAME valve: kv held, so the flow gain at
-                          P0, kq = kv sqrt(Ps - P0), moves with sqrt(Ps - P0); the relief setting
-                          keeps its ratio to Ps (p_relief < Ps must hold)
-    sensor noise          log-uniform x0.5 .. x2 on every channel's standard deviation
-    sensor bias           U(-1, 1) x (1 mm, 0.01 m/s, 0.1 mm, 0.01 m/s, 20 N) on x1..x4, F
-    extra delay           0 or 1 sample (probability 1/2): the valve gets the command one period late
-The controller is NOT redesigned: it stays the nominal set's (compiled into the core).
+A case is a point of the sweep box (plant_sim.evaluation.box, issue 6); perturb() turns a case into
+the true plant. The controller is NOT redesigned: it stays the nominal set's (compiled into the core).
 
 Stability prediction (docs/control-law.md): the TDC law u(k) = u_a(k-1) + g(-phi_hat (F(k)-F(k-1))
 + dxm + (T/tau_e) e + ...) on the one-period plant F(k+1) = phi F(k) + gamma u(k - d), kappa = gamma g,
@@ -33,31 +22,7 @@ import numpy as np
 
 from plant_sim.physics.params import Params
 
-BIAS_SCALE = dict(bias_susp_defl=1e-3, bias_body_vel=0.01, bias_tire_defl=1e-4,
-                  bias_wheel_vel=0.01, bias_force=20.0)
 NOISE_KEYS = ("noise_susp_defl", "noise_body_vel", "noise_tire_defl", "noise_wheel_vel", "noise_force")
-
-
-def sample_cases(n, seed=2026):
-    rng = np.random.default_rng(seed)
-    cases = []
-    for i in range(n):
-        c = dict(
-            index=i,
-            ms=float(rng.uniform(300.0, 600.0)),
-            beta_factor=float(rng.uniform(0.5, 1.5)),
-            volume_factor=float(rng.uniform(0.5, 1.5)),
-            leakage_factor=float(10.0 ** rng.uniform(-1.0, 1.0)),
-            flow_gain_factor=float(rng.uniform(0.7, 1.3)),
-            supply_factor=float(rng.uniform(0.8, 1.2)),
-            noise_factor=float(10.0 ** rng.uniform(math.log10(0.5), math.log10(2.0))),
-            bias={k: float(rng.uniform(-1.0, 1.0) * s) for k, s in BIAS_SCALE.items()},
-            extra_delay=int(rng.integers(0, 2)),
-            sensor_seed=int(rng.integers(0, 2 ** 31)),
-        )
-        cases.append(c)
-    return cases
-
 
 NOMINAL = dict(index=-1, ms=None, beta_factor=1.0, volume_factor=1.0, leakage_factor=1.0,
                flow_gain_factor=1.0, supply_factor=1.0, noise_factor=1.0, bias=None, extra_delay=0,

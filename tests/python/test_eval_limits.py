@@ -52,12 +52,12 @@ def test_oracle_matches_b_hat_to_the_true_plant():
     """kappa = gamma g is the nominal design's on every plant; the piston term in volts (g cT)
     does not move; on the nominal plant the oracle is the design itself."""
     from plant_sim.control import design
-    from plant_sim.evaluation import uncertainty as U
+    from plant_sim.evaluation import box, uncertainty as U
     p = load_params("seed")
     cfg = design.controller_config(p)
     assert limits.oracle_config(cfg, p.actuator, p.actuator)["tdc_gain_V_per_N"] == pytest.approx(
         cfg["tdc_gain_V_per_N"], rel=1e-12)
-    for case in U.sample_cases(5):
+    for case in box.sample_cases(5):
         true = U.perturb(p, case).actuator
         o = limits.oracle_config(cfg, p.actuator, true)
         assert U.plant_gain(true)[0] * o["tdc_gain_V_per_N"] == pytest.approx(

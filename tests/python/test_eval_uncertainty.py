@@ -4,12 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from plant_sim.evaluation import uncertainty as U
+from plant_sim.evaluation import box, uncertainty as U
 from plant_sim.physics.params import load_params
 
 
 def test_cases_are_reproducible_and_inside_the_box():
-    a, b = U.sample_cases(50, seed=3), U.sample_cases(50, seed=3)
+    a, b = box.sample_cases(50, seed=3), box.sample_cases(50, seed=3)
     assert a == b
     for c in a:
         assert 300 <= c["ms"] <= 600
