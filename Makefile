@@ -29,7 +29,7 @@ HIL
   make hil-bench      lockstep speed and real-time figures (benchmark, not a test)
   make test-hil-safe  the safe-state HIL drives alone (low_leak, authority; HIL_PYTEST_ARGS= narrows make test-hil)
 evaluation and checks
-  make report         robustness evaluation, full form; make report-docs copies its numbers into README and docs
+  make report         robustness evaluation, full form (FORM=large: 10,080-case certification form, resumable); make report-docs copies its numbers into README and docs
   make report-ci      the short form with its assertions (part of make test)
   make bench          every performance figure, measured side by side in one run
   make misra          MISRA C:2012 on core + generated code;  make coverage  line coverage of firmware/core

@@ -1,5 +1,8 @@
 # report rules (issue 6): robustness and evaluation of the force loops, from the real firmware core.
 #   make report      full evaluation (minutes, progress on stderr) -> build/report/{report.md,results.json,*.png}
+#                    FORM=large: the certification form (10,080 cases; hours) -> build/report-large/
+#                    runs on a Dask LocalCluster on every core, or on PLANT_SIM_SCHEDULER=tcp://host:8786;
+#                    every finished job is kept in <out>/store, so a killed run resumes where it was
 #   make report-docs rewrite the numbers blocks of docs/evaluation.md and README.md from build/report
 #   make report-ci   short form (same code, fewer cases, shorter drives) + its assertions; in TEST_TARGETS
 #   make bench-all   every issue's performance figure as ratios, measured side by side in one run
@@ -11,7 +14,8 @@
 FXCORE_DIR  := $(BUILD)/fxcore
 FXCORE_SHIM := plant_sim/evaluation/fxcore_shim.c
 FXCORE_SET  ?= $(PARAMS)
-REPORT_DIR  := $(BUILD)/report
+FORM        ?= full
+REPORT_DIR  := $(BUILD)/report$(if $(filter-out full,$(FORM)),-$(FORM))
 REPORT_ARGS ?=
 
 TEST_TARGETS += report-ci
@@ -34,7 +38,7 @@ $(FXCORE_DIR)/%/libfxcore.so: $(FXCORE_DIR)/%/ctl_config.h $(FXCORE_SHIM) $(CORE
 fxcore-lib: $(FXCORE_DIR)/$(FXCORE_SET)/libfxcore.so
 
 report: $(GEN_SRCS) $(FW_GEN)/suspension.h | $(SETUP_STAMP)
-	$(PY) -m plant_sim.evaluation --out $(REPORT_DIR) $(REPORT_ARGS)
+	$(PY) -m plant_sim.evaluation --form $(FORM) --out $(REPORT_DIR) $(REPORT_ARGS)
 
 # The numbers blocks of docs/evaluation.md and README.md, rewritten from build/report/results.json.
 report-docs: | $(SETUP_STAMP)

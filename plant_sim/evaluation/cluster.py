@@ -65,12 +65,26 @@ class FxCoreLibraries(WorkerPlugin):
 
 
 class Runner:
-    """Runs jobs (plant_sim.evaluation.store.Job) through the store; subclasses compute."""
+    """Runs jobs (plant_sim.evaluation.store.Job, first argument the parameter set) through the
+    store; subclasses compute."""
 
     def __init__(self, store: S.Store, quiet: bool = False):
         self.store, self.quiet = store, quiet
-        self.loaded = self.computed = 0
+        self.counts: dict[str, dict[str, int]] = {}   # parameter set -> jobs loaded / computed
         self._lock = threading.Lock()
+
+    def _count(self, job: S.Job, what: str) -> None:
+        with self._lock:
+            c = self.counts.setdefault(job.args[0], dict(loaded=0, computed=0))
+            c[what] += 1
+
+    @property
+    def loaded(self) -> int:
+        return sum(c["loaded"] for c in self.counts.values())
+
+    @property
+    def computed(self) -> int:
+        return sum(c["computed"] for c in self.counts.values())
 
     def map(self, jobs: list[S.Job], label: str | None = None, priority: int = 0) -> list:
         """Results of `jobs` in their order; finished ones from the store, the rest computed and
@@ -80,16 +94,14 @@ class Runner:
         for i, j in enumerate(jobs):
             if j.key in self.store:
                 results[i] = self.store.get(j.key)
+                self._count(j, "loaded")
             else:
                 todo.append(i)
-        with self._lock:
-            self.loaded += len(jobs) - len(todo)
         prog = Progress(label, len(jobs), done=len(jobs) - len(todo), quiet=self.quiet or label is None)
         for k, r in self._compute([jobs[i] for i in todo], priority):
             self.store.put(jobs[todo[k]].key, r)
             results[todo[k]] = r
-            with self._lock:
-                self.computed += 1
+            self._count(jobs[todo[k]], "computed")
             prog.tick()
         prog.close()
         return results

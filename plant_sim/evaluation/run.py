@@ -391,7 +391,7 @@ def main(argv=None):
             results["sets"][ps] = r
             traces[ps] = tr
         results["execution"] = dict(runner=runner.describe(), store=str(store.root), jobs_loaded=runner.loaded,
-                                    jobs_computed=runner.computed)
+                                    jobs_computed=runner.computed, jobs_by_set=runner.counts)
     finally:
         runner.close()
     results["targets"] = targets(results)
