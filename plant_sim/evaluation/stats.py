@@ -14,8 +14,8 @@ import numpy as np
 from scipy import stats as sps
 
 from . import loops
+from .jobs import SWEEP_LOOPS
 
-SWEEP_LOOPS = loops.LOOPS + (loops.ROBUST, loops.ORACLE)
 QUANTILES = (5, 50, 95, 99)
 CI_QUANTILES = (50, 95, 99)
 CONFIDENCE = 0.95

@@ -1,0 +1,81 @@
+#!/usr/bin/env python3
+"""Throughput of the evaluation's sweep on 1 vs 2 Dask workers, side by side in one run (issue 15).
+
+A benchmark, not a test: it prints numbers. The same full-form sweep cases (plant_sim.evaluation
+jobs.case, parameter set seed) run on a LocalCluster of 1 worker and one of 2, alternately, each
+rep with an empty store (nothing is read back); every cluster first runs one warm-up case per
+worker (library hand-over, design) that is not timed. Prints cases/s per rep, the medians, their
+ratio (target >= 1.8x on 2 cores) and the load average before and after, since the machine is
+shared.
+
+    .venv/bin/python scripts/bench_eval_workers.py [--cases 12] [--reps 3] [--workers 1,2]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from plant_sim.evaluation import box, cluster, jobs, run, store as S, uncertainty as U
+
+PSET = "seed"
+
+
+def measure(n_workers, libs, salts, items, warm):
+    with tempfile.TemporaryDirectory() as tmp:
+        runner = cluster.open_runner(S.Store(Path(tmp)), libs, workers=n_workers, quiet=True)
+        try:
+            ev = run.Evaluation(run.FULL, runner, salts, quiet=True)
+            ev.map(jobs.case, PSET, warm[:n_workers], None)
+            t0 = time.perf_counter()
+            ev.map(jobs.case, PSET, items, None)
+            return len(items) / (time.perf_counter() - t0)
+        finally:
+            runner.close()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", type=int, default=12, help="timed sweep cases per rep")
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--workers", default="1,2", help="comma-separated worker counts, alternated")
+    a = ap.parse_args(argv)
+    counts = [int(w) for w in a.workers.split(",")]
+    opts = run.FULL
+    libs, _ = run.build_libraries((PSET,))
+    salts = {PSET: S.code_hash() + S.set_hash(PSET, libs)}
+    # PI gains from the CI form's tuning (in this process): any stable gains time the same
+    with tempfile.TemporaryDirectory() as tmp:
+        serial = cluster.SerialRunner(S.Store(Path(tmp)), quiet=True)
+        t = run.pi_tuning(run.Evaluation(run.CI, serial, salts, quiet=True), PSET)
+    gains = (t["kp_V_per_N"], t["ki_V_per_Ns"])
+    road = run.sweep_roads(opts)[0]
+    cases = box.sample_cases(a.cases + max(counts))
+    warm = [(dict(U.NOMINAL, index=-2 - i), gains, road, opts["probe_s"]) for i in range(max(counts))]
+    items = [(c, gains, road, opts["probe_s"]) for c in cases[:a.cases]]
+    load0 = os.getloadavg()
+    rates = {w: [] for w in counts}
+    for rep in range(a.reps):
+        for w in counts:
+            r = measure(w, libs, salts, items, warm)
+            rates[w].append(r)
+            print(f"rep {rep + 1}: {w} worker(s): {a.cases} full-form cases at {r:.3f} cases/s", flush=True)
+    load1 = os.getloadavg()
+    print(f"\nsweep throughput, {a.cases} full-form cases ({opts['sweep_s']:g} s drives, 5 loops, 4 probes) "
+          f"per rep, {a.reps} reps alternated, on {os.cpu_count()} cores")
+    base = statistics.median(rates[counts[0]])
+    for w in counts:
+        med = statistics.median(rates[w])
+        print(f"  {w} worker(s): median {med:.3f} cases/s ({1.0 / med:.2f} s per case)  "
+              f"x{med / base:.2f} of {counts[0]} worker(s)   reps: " + ", ".join(f"{r:.3f}" for r in rates[w]))
+    print(f"  load average (1/5/15 min) before {load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f}, "
+          f"after {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
