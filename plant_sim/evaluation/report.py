@@ -13,7 +13,7 @@ from plant_sim.sim import plots
 from plant_sim.physics.params import load_params
 from plant_sim.physics.roads import from_spec
 from . import loops as L
-from .stats import bare_unstable
+from .stats import bare_unstable, road_group
 
 COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1",
           "tdc_robust": "C4", "tdc_oracle": "C5"}
@@ -351,7 +351,10 @@ def _set_section(pset, r):
                f"{pt['candidates']} candidates; method: {pt['method']}.", ""]
     md += [f"### Nominal drive ({r['nominal']['road']})", ""] + ride_table(pset, r["nominal"]["runs"])
     sw = r["sweep"]
-    md += ["", f"### Uncertainty sweep ({len(sw['cases'])} cases, {sw['road']})", "",
+    road = sw["road"] if isinstance(sw["road"], str) else (
+        f"{len(sw['road'])} roads, ISO 8608 class:speed {', '.join(road_group(r) for r in sw['road'])}, "
+        f"{sw['road'][0].split(':')[3]} s, seed {sw['road'][0].split(':')[4]}")
+    md += ["", f"### Uncertainty sweep ({len(sw['cases'])} cases, {road})", "",
            "| loop | subset | n | nominal N | p5 | p50 | p95 N | p95/nominal | unstable | accel p50/p95 | "
            "tyre mm p50/p95 | sat % p50/p95 |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for loop in _sweep_loops(sw):

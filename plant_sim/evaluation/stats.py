@@ -36,8 +36,14 @@ def _finite_or_inf(v):
 
 
 def _pct(v, q):
+    """The q-th percentile, +inf where it falls among the infinite ones (numpy's interpolation
+    gives nan there: inf - inf)."""
     v = _finite_or_inf(v)
-    return float(np.percentile(v, q)) if v else None
+    if not v:
+        return None
+    with np.errstate(invalid="ignore"):
+        r = float(np.percentile(v, q))
+    return math.inf if math.isnan(r) else r
 
 
 def quantile_ci(v, q: float, confidence: float = CONFIDENCE):
