@@ -7,6 +7,7 @@ after the other in one run, by the owners' own benchmark scripts (nothing is re-
                                                vs double precision (target <= 2000)
   HIL (issue 4)       make hil-bench           lockstep sim-time / wall-time (microVM or native vcan)
   evaluation (6)      build/report/results.json   runtime of the last full `make report`
+  eval workers (15)   scripts/bench_eval_workers.py  sweep throughput, 2 Dask workers vs 1 (target >= 1.8x)
 
 A script that is missing or fails is printed as such with its reason, never replaced by a number.
 
@@ -126,6 +127,24 @@ def _printed_json(text):
     return found
 
 
+def workers(timeout=1800):
+    script = ROOT / "scripts" / "bench_eval_workers.py"
+    if not script.exists():
+        return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
+    out, err, wall = _run([PY, str(script)], timeout)
+    if err:
+        return dict(status="failed", reason=_short(err))
+    d = dict(status="ok", wall_s=wall, output=out)
+    for w in (1, 2):
+        m = re.search(rf"{w} worker\(s\): median ([\d.]+) cases/s", out)
+        if m:
+            d[f"w{w}_cases_per_s"] = float(m.group(1))
+    m = re.search(r"load average \(1/5/15 min\) before ([\d.]+)/.*after ([\d.]+)/", out)
+    if m:
+        d["load_before"], d["load_after"] = float(m.group(1)), float(m.group(2))
+    return d
+
+
 def evaluation():
     p = ROOT / "build" / "report" / "results.json"
     if not p.exists():
@@ -173,6 +192,13 @@ def table(res):
             lines.append(f"{'':<44s} note: {h['note']}")
     else:
         lines.append(f"{'HIL sim-time/wall-time (issue 4)':<44s} {h['status'].upper()}: {h.get('reason', 'no lockstep figures')}")
+    w = res["workers"]
+    if w["status"] == "ok" and "w1_cases_per_s" in w and "w2_cases_per_s" in w:
+        lines.append(f"{'eval sweep cases/s, 2 vs 1 workers (15)':<44s} {w['w2_cases_per_s']:>22.3f} "
+                     f"{w['w1_cases_per_s']:>22.3f} {w['w2_cases_per_s'] / w['w1_cases_per_s']:>8.2f}x  "
+                     f">= 1.8x (load {_num(w.get('load_before'), '.1f')} -> {_num(w.get('load_after'), '.1f')})")
+    else:
+        lines.append(f"{'eval workers (issue 15)':<44s} {w['status'].upper()}: {w.get('reason', 'unparsed output')}")
     e = res["evaluation"]
     if e["status"] == "ok":
         lines.append(f"{'evaluation, last make report (issue 6)':<44s} {e['runtime_s']:>20.0f} s "
@@ -189,7 +215,7 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "bench.json"))
     a = ap.parse_args(argv)
     res = {}
-    for name, fn in (("plant", plant), ("step", step)):
+    for name, fn in (("plant", plant), ("step", step), ("workers", workers)):
         sys.stderr.write(f"bench: {name} ...\n")
         res[name] = fn()
     if a.skip_hil:
@@ -202,7 +228,7 @@ def main(argv=None):
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "output"} for k, v in res.items()},
                               indent=2) + "\n")
-    for name in ("plant", "step"):
+    for name in ("plant", "step", "workers"):
         if res[name].get("output"):
             print(f"---- {name}\n{res[name]['output'].rstrip()}")
     print(table(res))
