@@ -57,14 +57,23 @@ def _short(err):
     return first + (": " + " | ".join(tail) if tail else "")
 
 
-def plant(timeout=900):
-    script = ROOT / "scripts" / "bench_plant.py"
+def _script(name, runner, timeout):
+    """dict(status, wall_s, output) of one owner's script in scripts/ (missing / failed with the
+    reason otherwise)."""
+    script = ROOT / "scripts" / name
     if not script.exists():
         return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
-    out, err, wall = _run([PY, str(script)], timeout)
+    out, err, wall = _run([runner, str(script)], timeout)
     if err:
         return dict(status="failed", reason=_short(err))
-    d = dict(status="ok", wall_s=wall, output=out)
+    return dict(status="ok", wall_s=wall, output=out)
+
+
+def plant(timeout=900):
+    d = _script("bench_plant.py", PY, timeout)
+    if d["status"] != "ok":
+        return d
+    out = d["output"]
     m = re.search(r"hydraulic.*?([\d.]+) s CPU\s+real-time factor\s+([\d.]+)x", out)
     if m:
         d["plant_cpu_s"], d["real_time_factor"] = float(m.group(1)), float(m.group(2))
@@ -78,13 +87,10 @@ def plant(timeout=900):
 
 
 def step(timeout=900):
-    script = ROOT / "scripts" / "bench_step.sh"
-    if not script.exists():
-        return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
-    out, err, wall = _run(["bash", str(script)], timeout)
-    if err:
-        return dict(status="failed", reason=_short(err))
-    d = dict(status="ok", wall_s=wall, output=out)
+    d = _script("bench_step.sh", "bash", timeout)
+    if d["status"] != "ok":
+        return d
+    out = d["output"]
     for key, label in (("fixed", "fixed-point core"), ("double", "double precision")):
         m = re.search(label + r"\s*:\s*(\d+) steps: mean ([\d.]+), max (\d+)", out)
         if m:
@@ -128,13 +134,10 @@ def _printed_json(text):
 
 
 def workers(timeout=1800):
-    script = ROOT / "scripts" / "bench_eval_workers.py"
-    if not script.exists():
-        return dict(status="missing", reason=f"{script.relative_to(ROOT)} not found")
-    out, err, wall = _run([PY, str(script)], timeout)
-    if err:
-        return dict(status="failed", reason=_short(err))
-    d = dict(status="ok", wall_s=wall, output=out)
+    d = _script("bench_eval_workers.py", PY, timeout)
+    if d["status"] != "ok":
+        return d
+    out = d["output"]
     for w in (1, 2):
         m = re.search(rf"{w} worker\(s\): median ([\d.]+) cases/s", out)
         if m:
