@@ -17,7 +17,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sizing": ("plant_sim.control.sizing", "sizing check before the drive: can the actuator deliver on this road (make sizing)"),
     "weights": ("plant_sim.control.weight_study", "the ideal LQR's accel / tyre pair on untuned roads, the weight front"),
     "vectors": ("plant_sim.control.vectors", "golden vectors: write or --check"),
-    "pi": ("plant_sim.control.pi_loop", "tune the PI comparison force loop"),
+    "pi": ("plant_sim.evaluation.pi_tuning", "tune the PI comparison force loop"),
     "rig": ("plant_sim.hil.rig", "HIL drive over a CAN bus, or --analyse a run (make hil)"),
     "node": ("plant_sim.hil.node", "the plant node alone on a CAN interface"),
     "trace": ("plant_sim.bus.trace_cli", "decode a candump trace: table, bus load, latency (make hil-trace)"),

@@ -20,8 +20,9 @@ loop L(z) = gamma_hat (Kp + Ki T z/(z-1)) / (z - phi_hat) has gain margin >= 6 d
 margin >= 45 deg (the usual industrial margins), the survivors are driven on the nominal plant
 (ISO 8608 class C, 20 m/s, sensors as configured) and the one with the smallest RMS
 force-tracking error (plant_sim.sim.metrics, the HIL definition) wins; a Nelder-Mead refinement from
-there keeps the margin constraints. The drives themselves are the evaluation's (`make report`
-writes the result under pi_tuning in results.json): this module does not import it.
+there keeps the margin constraints. The drives themselves are the evaluation's: `make report`
+writes the result under pi_tuning in results.json, `plant-sim pi --params seed`
+(plant_sim.evaluation.pi_tuning) prints it; this module does not import the evaluation.
 """
 from __future__ import annotations
 

@@ -33,7 +33,7 @@ ORCHESTRATION = frozenset({
     "plant_sim/evaluation/box.py", "plant_sim/evaluation/run.py", "plant_sim/evaluation/report.py",
     "plant_sim/evaluation/stats.py", "plant_sim/evaluation/store.py",
     "plant_sim/evaluation/cluster.py", "plant_sim/evaluation/progress.py",
-    "plant_sim/evaluation/bench.py", "plant_sim/evaluation/__main__.py",
+    "plant_sim/evaluation/bench.py", "plant_sim/evaluation/pi_tuning.py", "plant_sim/evaluation/__main__.py",
     "plant_sim/evaluation/__init__.py",
 })
 
@@ -46,13 +46,15 @@ def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def code_hash(package: Path = PACKAGE) -> str:
-    """SHA-256 of the sources and data the drives read (module docstring), path by path."""
+def code_hash(root: Path = ROOT) -> str:
+    """SHA-256 of the sources and data the drives read (module docstring), path by path, in the
+    checkout at `root`."""
     h = hashlib.sha256()
+    package, params = root / PACKAGE.relative_to(ROOT), root / PARAMS_DIR.relative_to(ROOT)
     files = sorted(p for ext in ("*.py", "*.toml") for p in package.rglob(ext))
-    for p in files + [DBC_PATH]:
-        rel = p.relative_to(ROOT).as_posix()
-        if rel in ORCHESTRATION or p.parent == PARAMS_DIR:
+    for p in files + [root / DBC_PATH.relative_to(ROOT)]:
+        rel = p.relative_to(root).as_posix()
+        if rel in ORCHESTRATION or p.parent == params:
             continue
         h.update(rel.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
