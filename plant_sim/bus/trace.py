@@ -1,30 +1,37 @@
-"""candump -L traces of the HIL rig: parse, decode (plant_sim.bus.codec), bus load, latency.
+"""HIL traces: read (python-can's LogReader), decode (plant_sim.bus.codec), bus load, latency,
+and the exports users open: Vector ASC/BLF and a candump -L copy on simulated time.
 
-A line of `candump -L` is `(1700000000.123456) vcan0 101#0011223344556677`. Lines that are not
-frames (e.g. `DROPCOUNT: ...` printed by `candump -d` when the kernel dropped frames for candump's
-socket) are kept and counted: a trace with drop lines is not a complete record.
+Reading: any format python-can's `can.LogReader` opens by suffix (.log = candump -L, with or without
+the R/T direction suffix of python-can and asc2log; .asc; .blf; .gz of those). A .log line that is
+not a frame (e.g. `DROPCOUNT: ...` printed by `candump -d` when the kernel dropped frames for
+candump's socket, or garbage) is kept and counted, never skipped: a trace with such lines is not a
+complete record. A trace with no frame at all raises TraceError.
 
 In a lockstep trace wall time is not bus time: the load is also given per simulated time
-(bus_load_pct_sim_time: bits / (number of RIG_Tick x 1 ms)), which is what the same traffic puts
-on a real 1 kHz bus.
+(bus_load_pct_sim_time: bits / (number of RIG_Tick x the tick's DBC cycle time)), which is what the
+same traffic puts on a real 1 kHz bus; `sim_time_messages` restamps every frame on that clock
+(written as trace_sim.log by `export`), so plotting, bus-load and replay tools see the real bus.
 
 Bus load (worst-case bit stuffing, the arithmetic of can-utils' canbusload -e for classic
 11-bit data frames): bits(n) = 47 + 8n + floor((34 + 8n - 1) / 4), i.e. SOF..EOF + 3-bit
 interframe space, with a stuff bit after every 4 bits of the stuffable part (SOF..CRC).
 8 bytes -> 135 bits, 7 -> 125, 6 -> 115, 2 -> 75. RIG_Tick is lockstep plumbing, never
 on a vehicle, so it is reported separately and excluded from the production bus load. Frame IDs,
-lengths and cycle times come from dbc/suspension.dbc (nothing about the bus is restated here).
+lengths, senders and cycle times come from dbc/suspension.dbc (nothing about the bus is restated here).
 """
 from __future__ import annotations
 
-import re
+import os
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import can
 import cantools
 import numpy as np
 
+from plant_sim.bus.codec import Codec
 from plant_sim.paths import DBC_PATH
 
 _DB = cantools.database.load_file(str(DBC_PATH))
@@ -33,12 +40,23 @@ ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = (
     for name in ("ECU_ValveCmd", "PLANT_Chassis", "PLANT_Actuator", "ECU_Status", "RIG_Tick"))
 NAMES = {m.frame_id: m.name for m in _DB.messages}
 DLC = {m.frame_id: m.length for m in _DB.messages}
-_LINE = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(R\d?|[0-9A-Fa-f]*)\s*$")
+# the lockstep clock: one RIG_Tick per simulated period (its DBC cycle time)
+TICK_PERIOD_S = _DB.get_message_by_frame_id(ID_TICK).cycle_time * 1e-3
+# frames the plant sends for sample k before RIG_Tick(k) (DBC senders): on the simulated clock
+# they belong to period k, not to the period of the newest tick before them
+_PLANT_TX = frozenset(m.frame_id for m in _DB.messages if "PLANT" in m.senders)
+BITRATE = 1e6            # the bus of the DBC: 1 Mbit/s classic CAN
+FILE_MODE = 0o644        # traces are readable by others
+EXPORTS = ("trace.asc", "trace.blf", "trace_sim.log")
+
+
+class TraceError(ValueError):
+    """A trace file that cannot be read or holds no CAN frame; the message names the file."""
 
 
 @dataclass
 class Frame:
-    t: float          # s, candump timestamp
+    t: float          # s, the trace's timestamp
     iface: str
     id: int
     ext: bool
@@ -49,7 +67,8 @@ class Frame:
 @dataclass
 class Trace:
     frames: list
-    other_lines: list     # non-frame lines (DROPCOUNT, garbage)
+    other_lines: list     # .log lines that are not frames (DROPCOUNT, garbage), kept verbatim
+    error_frames: int = 0
 
     @property
     def drop_lines(self) -> list:
@@ -59,28 +78,65 @@ class Trace:
         return Counter(f.id for f in self.frames)
 
 
-def parse_line(line: str):
-    m = _LINE.match(line.strip())
-    if not m:
-        return None
-    t, iface, cid, data = m.groups()
-    rtr = data.startswith("R")
-    raw = b"" if rtr else bytes.fromhex(data)
-    return Frame(float(t), iface, int(cid, 16), len(cid) == 8, rtr, raw)
+class _Lines:
+    """The text file under a python-can reader, remembering the line it handed out last (the one
+    a reader raised on)."""
+
+    def __init__(self, fh) -> None:
+        self.fh, self.last = fh, ""
+
+    def __iter__(self) -> Iterator[str]:
+        for line in self.fh:
+            self.last = line
+            yield line
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+def _messages(path: Path, other: list) -> Iterator[can.Message]:
+    """Every message python-can's LogReader finds in `path`; for a line-based reader (candump
+    -L .log) a line it cannot parse goes to `other` and reading goes on after it."""
+    reader = can.LogReader(path)
+    fh = getattr(reader, "file", None)
+    if not isinstance(reader, can.CanutilsLogReader) or fh is None:
+        with reader:
+            yield from reader
+        return
+    lines = _Lines(fh)
+    reader.file = lines
+    with reader:
+        while True:
+            try:
+                yield from iter(reader)     # a fresh generator resumes after the bad line
+                return
+            except UnicodeDecodeError:
+                raise TraceError(f"{path}: not a text trace (candump -L .log)") from None
+            except (ValueError, IndexError):
+                other.append(lines.last.rstrip("\n"))
 
 
 def read(path) -> Trace:
-    frames, other = [], []
-    with open(path, errors="replace") as fh:
-        for line in fh:
-            if not line.strip():
+    """The frames of a trace file (any python-can LogReader format) and its unparseable lines.
+    Raises TraceError (a ValueError) for an unknown suffix, an unreadable file or no frame."""
+    path = Path(path)
+    frames, other, errors = [], [], 0
+    try:
+        for msg in _messages(path, other):
+            if msg.is_error_frame:
+                errors += 1
                 continue
-            f = parse_line(line)
-            if f is None:
-                other.append(line.rstrip("\n"))
-            else:
-                frames.append(f)
-    return Trace(frames, other)
+            frames.append(Frame(float(msg.timestamp), str(msg.channel), int(msg.arbitration_id),
+                                bool(msg.is_extended_id), bool(msg.is_remote_frame),
+                                b"" if msg.is_remote_frame else bytes(msg.data)))
+    except OSError as exc:
+        raise TraceError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    except ValueError as exc:     # can.LogReader: unknown suffix; a reader on a corrupt file
+        raise TraceError(f"cannot read {str(path)!r}: {exc}") from None
+    if not frames:
+        raise TraceError(f"{path}: 0 CAN frames ({len(other)} unparseable line(s)"
+                         + (f", first: {other[0][:60]!r}" if other else "") + ")")
+    return Trace(frames, other, errors)
 
 
 def frame_bits_worst(dlc: int, ext: bool = False) -> int:
@@ -96,7 +152,7 @@ def nominal_bits_per_s(exclude=(ID_TICK,)) -> float:
                for m in _DB.messages if m.frame_id not in exclude and m.cycle_time)
 
 
-def bus_load(trace: Trace, bitrate: float = 1e6, exclude=(ID_TICK,)) -> dict:
+def bus_load(trace: Trace, bitrate: float = BITRATE, exclude=(ID_TICK,)) -> dict:
     """Average bus load over the trace span, and the worst 10 ms / 100 ms windows, in percent."""
     fr = trace.frames
     if len(fr) < 2:
@@ -118,9 +174,9 @@ def bus_load(trace: Trace, bitrate: float = 1e6, exclude=(ID_TICK,)) -> dict:
     # same traffic puts on a real-time bus is bits per simulated second
     nt = sum(1 for f in fr if f.id == ID_TICK)
     if nt:
-        out["sim_span_s"] = nt * 1e-3
-        out["bus_load_pct_sim_time"] = 100.0 * bits[prod].sum() / (nt * 1e-3 * bitrate)
-        out["bus_load_pct_sim_time_with_rig"] = 100.0 * bits.sum() / (nt * 1e-3 * bitrate)
+        out["sim_span_s"] = nt * TICK_PERIOD_S
+        out["bus_load_pct_sim_time"] = 100.0 * bits[prod].sum() / (nt * TICK_PERIOD_S * bitrate)
+        out["bus_load_pct_sim_time_with_rig"] = 100.0 * bits.sum() / (nt * TICK_PERIOD_S * bitrate)
     # nominal production budget from the DBC's lengths and cycle times
     out["bus_load_pct_nominal"] = 100.0 * nominal_bits_per_s(exclude) / bitrate
     for win in (0.01, 0.1):
@@ -194,9 +250,7 @@ def cmd_period_stats(trace: Trace) -> dict:
 def decode_rows(trace: Trace, codec=None, limit: int | None = None):
     """(t, id, name, signals-dict or error string) per frame, decoded with the project codec."""
     if codec is None:
-        from plant_sim.bus.codec import Codec
         codec = Codec()
-    import can
     t0 = trace.frames[0].t if trace.frames else 0.0
     for i, f in enumerate(trace.frames):
         if limit is not None and i >= limit:
@@ -233,12 +287,74 @@ def _fmt(v):
     return str(v)
 
 
-def summary(path) -> dict:
-    tr = read(path)
+def summary(path, tr: Trace | None = None) -> dict:
+    """Counts, bus load, latency and command spacing of a trace file (`tr`: it, already read)."""
+    tr = read(path) if tr is None else tr
     out = dict(trace=str(Path(path)), frames=len(tr.frames),
                per_id={f"0x{k:03X}": v for k, v in sorted(tr.count().items())},
-               drop_lines=len(tr.drop_lines), other_lines=len(tr.other_lines))
+               drop_lines=len(tr.drop_lines), other_lines=len(tr.other_lines),
+               error_frames=tr.error_frames)
     out.update(bus_load(tr))
     out.update(latency(tr))
     out.update(cmd_period_stats(tr))
     return out
+
+
+# ------------------------------------------------------------------ exports
+def sim_time_stamps(trace: Trace, bitrate: float = BITRATE) -> np.ndarray:
+    """Timestamps of a lockstep trace on the simulated clock: period k starts at k x the tick's
+    cycle time (k = RIG_Tick's unwrapped index, sim_step_tags; the plant's sensor frames of sample
+    k, sent before RIG_Tick(k), belong to period k) and each frame ends as on a real bus at
+    `bitrate`: it starts when its period has begun and the previous frame has left the bus, and
+    takes its worst-case bits (frame_bits_worst). Raises TraceError if there is no RIG_Tick."""
+    tags = sim_step_tags(trace)
+    if not (tags >= 0).any():
+        raise TraceError("no RIG_Tick in the trace: it has no simulated clock (a real-time run)")
+    out = np.empty(len(trace.frames))
+    busy_until = 0.0
+    for i, (f, k) in enumerate(zip(trace.frames, tags)):
+        period = k + 1 if f.id in _PLANT_TX else k
+        start = max(max(int(period), 0) * TICK_PERIOD_S, busy_until)
+        busy_until = start + frame_bits_worst(len(f.data), f.ext) / bitrate
+        out[i] = busy_until
+    return out
+
+
+def messages(trace: Trace, stamps=None, channel=None) -> list[can.Message]:
+    """The trace's frames as python-can messages (timestamps `stamps`, default the trace's)."""
+    ts = [f.t for f in trace.frames] if stamps is None else stamps
+    return [can.Message(timestamp=float(t), arbitration_id=f.id, is_extended_id=f.ext,
+                        is_remote_frame=f.rtr, dlc=len(f.data) if not f.rtr else 0,
+                        data=None if f.rtr else f.data,
+                        channel=f.iface if channel is None else channel)
+            for f, t in zip(trace.frames, ts)]
+
+
+def candump_line(msg: can.Message) -> str:
+    """`candump -L` of one frame, as can-utils prints it (no direction suffix: canplayer, log2asc
+    and cantools read it)."""
+    cid = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
+    payload = "R" if msg.is_remote_frame else bytes(msg.data).hex().upper()
+    return f"({msg.timestamp:.6f}) {msg.channel} {cid}#{payload}"
+
+
+def export(trace: Trace, out_dir, bitrate: float = BITRATE) -> dict[str, Path]:
+    """Write trace.asc and trace.blf (Vector, python-can's writers, channel 1, trace timestamps)
+    and, for a lockstep trace, trace_sim.log (candump -L on the simulated clock, sim_time_stamps);
+    all mode 0644. Returns {file name: path} of what was written."""
+    out_dir = Path(out_dir)
+    msgs = messages(trace, channel=1)
+    written = {}
+    for name, writer in (("trace.asc", can.ASCWriter), ("trace.blf", can.BLFWriter)):
+        with writer(out_dir / name, channel=1) as w:
+            for m in msgs:
+                w.on_message_received(m)
+        written[name] = out_dir / name
+    if (sim_step_tags(trace) >= 0).any():
+        path = out_dir / "trace_sim.log"
+        path.write_text("".join(candump_line(m) + "\n" for m in
+                                messages(trace, sim_time_stamps(trace, bitrate))))
+        written["trace_sim.log"] = path
+    for path in written.values():
+        os.chmod(path, FILE_MODE)
+    return written

@@ -1,6 +1,11 @@
-"""Inspect a HIL trace (candump -L format): decoded table, per-ID counts, bus load, latency.
+"""Inspect a HIL trace: decoded table, per-ID counts, bus load, latency; export it.
 
-    plant-sim trace build/hil/latest/trace.log [--rows 60] [--ids 080,300] [--json]
+    plant-sim trace build/hil/latest/trace.log [--rows 60] [--ids 080,300] [--json] [--export DIR]
+
+Any format python-can's LogReader opens: candump -L .log (with or without the R/T direction
+suffix), Vector .asc / .blf. Lines that are not frames are counted and reported; a trace with no
+frame is an error (exit 2). --export DIR writes trace.asc, trace.blf and, for a lockstep trace,
+trace_sim.log (candump -L on the simulated 1 kHz clock) into DIR.
 
 Decoding uses the project codec (plant_sim.bus.codec: cantools + the DBC, E2E CRC checked; a bad frame
 is shown with '!!'). Bus load is worst-case-stuffing arithmetic (as `canbusload -e`) at
@@ -12,6 +17,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from plant_sim.bus import trace
 
@@ -24,13 +30,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--ids", default="", help="only these IDs in the table, hex, comma separated")
     ap.add_argument("--bitrate", type=float, default=1e6)
     ap.add_argument("--json", action="store_true", help="print the summary as JSON only")
+    ap.add_argument("--export", metavar="DIR", help="write trace.asc, trace.blf, trace_sim.log here")
     a = ap.parse_args(argv)
     try:
         tr = trace.read(a.trace)
-        summ = trace.summary(a.trace)
-    except OSError as e:
-        print(f"plant-sim trace: error: cannot read {a.trace!r}: {e.strerror or e}", file=sys.stderr)
+    except trace.TraceError as e:
+        print(f"plant-sim trace: error: {e}", file=sys.stderr)
         return 2
+    summ = trace.summary(a.trace, tr)
+    if a.export:
+        try:
+            Path(a.export).mkdir(parents=True, exist_ok=True)
+            written = trace.export(tr, a.export, a.bitrate)
+        except OSError as e:
+            print(f"plant-sim trace: error: cannot write into {a.export!r}: {e.strerror or e}",
+                  file=sys.stderr)
+            return 2
+        print(f"plant-sim trace: wrote {', '.join(str(p) for p in written.values())}", file=sys.stderr)
     if a.bitrate != 1e6:
         summ.update(trace.bus_load(tr, a.bitrate))
     if a.json:
@@ -42,7 +58,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     span = summ.get("span_s", 0.0)
     print(f"{a.trace}: {len(tr.frames)} frames over {span:.3f} s"
           + (f", {len(tr.drop_lines)} DROPCOUNT line(s): the trace is INCOMPLETE" if tr.drop_lines else
-             ", no drops reported by candump"))
+             ", no drops reported by candump")
+          + (f"; {len(tr.other_lines)} line(s) that are not frames" if tr.other_lines else "")
+          + (f"; {tr.error_frames} error frame(s)" if tr.error_frames else ""))
     print(f"{'ID':>6}  {'message':<15} {'frames':>8} {'rate/s':>9} {'load %':>7}")
     for cid, d in trace.bus_load(tr, a.bitrate).get("per_id", {}).items():
         rate = d["frames"] / span if span else 0.0

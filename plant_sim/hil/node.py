@@ -1,4 +1,4 @@
-"""HIL plant node: the quarter-car plant on a SocketCAN bus (python-can), lockstep or real time.
+"""HIL plant node: the quarter-car plant on a CAN bus (python-can, any adapter), lockstep or real time.
 
 Per sample k (t = k ms):
   1. sensors measure the plant state -> PLANT_Chassis + PLANT_Actuator (plant_sim.bus.codec codec), with
@@ -27,7 +27,10 @@ falls back to `bus.send(msg, timeout=0.01)` (which waits for room) and anything 
 plain classic data frame on receive is turned into a can.Message as python-can would.
 `fast_io=False` uses bus.send/bus.recv throughout (same frames, same counters).
 
-CLI: python -m plant_sim.hil.node --iface vcan0 --params seed --road iso8608:C:20:10:1 [--realtime]
+CLI: python -m plant_sim.hil.node --channel vcan0 --params seed --road iso8608:C:20:10:1 [--realtime]
+     python -m plant_sim.hil.node --interface pcan --channel PCAN_USBBUS1 --bitrate 1000000 --realtime
+(python-can's interface/channel/bitrate: any adapter python-can drives; the raw-socket fast path
+below only on SocketCAN.)
 """
 from __future__ import annotations
 
@@ -44,8 +47,15 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import can
 import numpy as np
+from can.interfaces.socketcan.socketcan import dissect_can_frame
 
+from plant_sim.bus import codec as bus
+from plant_sim.physics import roads
+from plant_sim.physics.params import load_params
+from plant_sim.physics.plant import Plant
+from plant_sim.physics.sensors import Sensors
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
 
@@ -144,7 +154,6 @@ class _CodecAdapter:
     """Thin adapter over plant_sim.bus.codec.Codec (the shared codec): the node calls only these."""
 
     def __init__(self, dbc_path=DBC):
-        from plant_sim.bus import codec as bus
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
 
@@ -171,19 +180,57 @@ class _CodecAdapter:
         return not self.codec.check(msg)
 
 
+# python-can's adapter selection (`can.Bus(interface=..., channel=..., bitrate=...)`): the raw-socket
+# fast path exists only on SocketCAN, every other interface goes through python-can's API.
+SOCKETCAN = "socketcan"
+DEFAULT_INTERFACE, DEFAULT_CHANNEL = SOCKETCAN, "vcan0"
+INTERFACES = tuple(sorted(can.VALID_INTERFACES))
+# what the node receives: the ECU's frames (kernel filters on SocketCAN, python-can's elsewhere)
+RX_FILTERS = [{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in (ID_CMD, ID_STATUS)]
+
+
+class AdapterError(ValueError):
+    """A python-can interface that does not exist or a bus that could not be opened."""
+
+
+def open_bus(interface: str = DEFAULT_INTERFACE, channel: str = DEFAULT_CHANNEL,
+             bitrate: int | None = None) -> can.BusABC:
+    """The node's python-can bus on any adapter (`--interface pcan --channel PCAN_USBBUS1
+    --bitrate 1000000`, `--interface virtual` in tests). On SocketCAN the bitrate belongs to the
+    interface (`ip link set can0 type can bitrate 1000000`), so python-can is not given one."""
+    if interface not in INTERFACES:
+        raise AdapterError(f"unknown python-can interface {interface!r}; valid: {', '.join(INTERFACES)}")
+    kw = {} if bitrate is None or interface == SOCKETCAN else {"bitrate": int(bitrate)}
+    try:
+        return can.Bus(interface=interface, channel=channel, receive_own_messages=False,
+                       can_filters=RX_FILTERS, **kw)
+    except (can.CanError, OSError, ImportError, ValueError) as e:
+        raise AdapterError(f"cannot open {interface} channel {channel!r}: {e}") from None
+
+
+def add_bus_arguments(ap: argparse.ArgumentParser, channel: str = DEFAULT_CHANNEL) -> None:
+    """--interface / --channel / --bitrate, python-can's names for the adapter (node and rig)."""
+    ap.add_argument("--interface", default=DEFAULT_INTERFACE, choices=INTERFACES, metavar="NAME",
+                    help=f"python-can interface (default {DEFAULT_INTERFACE}; e.g. pcan, kvaser, "
+                         f"vector, slcan, gs_usb, virtual)")
+    ap.add_argument("--channel", "--iface", default=channel,
+                    help=f"the interface's channel (default {channel}; e.g. can0, PCAN_USBBUS1)")
+    ap.add_argument("--bitrate", type=int, default=None,
+                    help="bit/s for adapters python-can configures (e.g. 1000000); SocketCAN "
+                         "interfaces get theirs from ip link")
+
+
 class PlantNode:
-    def __init__(self, params, road, iface: str = "vcan0", realtime: bool = False, seed: int = 7,
-                 faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 2.0,
+    def __init__(self, params, road, channel: str = DEFAULT_CHANNEL, realtime: bool = False,
+                 seed: int = 7, faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 2.0,
                  silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0,
-                 fast_io: bool = True):
-        import can
-        from plant_sim.physics.params import load_params
-        from plant_sim.physics.plant import Plant
-        from plant_sim.physics.sensors import Sensors
+                 fast_io: bool = True, interface: str = DEFAULT_INTERFACE,
+                 bitrate: int | None = None):
         self.can = can
         self.params = load_params(params) if isinstance(params, (str, Path)) else params
         self.road = road
-        self.iface = iface
+        self.iface = channel
+        self.interface = interface
         self.realtime = realtime
         self.faults = parse_faults(faults)
         self._node_faults = [f for f in self.faults if f.kind in NODE_FAULTS]
@@ -197,11 +244,10 @@ class PlantNode:
         self.log = log or (lambda s: print(s, file=sys.stderr, flush=True))
         self.progress_s = progress_s
         self.max_behind_s = 10.0    # real time: stop (loudly) when this far behind the wall clock
-        self.bus = can.Bus(interface="socketcan", channel=iface, receive_own_messages=False,
-                           can_filters=[{"can_id": ID_CMD, "can_mask": 0x7FF, "extended": False},
-                                        {"can_id": ID_STATUS, "can_mask": 0x7FF, "extended": False}])
-        # hot path on python-can's own socket (module docstring); a bus without one: python-can API
-        self._sock = getattr(self.bus, "socket", None) if fast_io else None
+        self.bus = open_bus(interface, channel, bitrate)
+        # hot path on python-can's own SocketCAN socket (module docstring); any other adapter:
+        # python-can's API
+        self._sock = getattr(self.bus, "socket", None) if fast_io and interface == SOCKETCAN else None
         self.fast_io = self._sock is not None
         if self.fast_io:
             self._poll = select.poll()
@@ -265,7 +311,6 @@ class PlantNode:
         if len(buf) == _CAN_MTU and not can_id & _CAN_FLAGS and n <= 8:
             return _RxFrame(can_id, buf[8:8 + n])
         # anything else: a can.Message as python-can's capture_message builds it
-        from can.interfaces.socketcan.socketcan import dissect_can_frame
         cid, dlc, flags, data = dissect_can_frame(buf)
         ext = bool(cid & _CAN_EFF_FLAG)
         return self.can.Message(arbitration_id=cid & (0x1FFFFFFF if ext else 0x7FF),
@@ -292,7 +337,6 @@ class PlantNode:
 
     def _swap_plant(self, params, label: str, t: float) -> None:
         """Replace the plant's actuator mid-run; suspension state and load pressure carry over."""
-        from plant_sim.physics.plant import Plant
         old = self.plant
         new = Plant(params, dt=1e-3, actuator=self._actuator_kind)
         new.reset(old.x, old.p_load, bypass_opening=old.bypass_opening)
@@ -419,7 +463,7 @@ class PlantNode:
         period = 1e-3
         deadline = time.perf_counter() + period
         mode = "real time" if self.realtime else "lockstep"
-        self.log(f"node: {mode} on {self.iface}: {n} samples ({n / 1000:.1f} s), "
+        self.log(f"node: {mode} on {self.interface} {self.iface}: {n} samples ({n / 1000:.1f} s), "
                  f"params {self.params.name}, {len(self.faults)} fault window(s)")
         n_done = n
         ph_sense = ph_drain = ph_send = ph_wait = ph_plant = 0.0
@@ -630,9 +674,8 @@ def _num(v):
 
 
 def main(argv=None):
-    from plant_sim.physics import roads
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--iface", default="vcan0")
+    add_bus_arguments(ap)
     ap.add_argument("--params", default="seed")
     ap.add_argument("--road", default="iso8608:C:20:10:1")
     ap.add_argument("--seed", type=int, default=7, help="sensor noise seed (make sim uses 7)")
@@ -643,8 +686,9 @@ def main(argv=None):
     ap.add_argument("--out", help="write counters+events JSON and the record (.npz) here")
     a = ap.parse_args(argv)
     road = roads.from_spec(a.road)
-    node = PlantNode(a.params, road, iface=a.iface, realtime=a.realtime, seed=a.seed,
-                     faults=a.faults, ecu_timeout_s=a.ecu_timeout)
+    node = PlantNode(a.params, road, channel=a.channel, realtime=a.realtime, seed=a.seed,
+                     faults=a.faults, ecu_timeout_s=a.ecu_timeout, interface=a.interface,
+                     bitrate=a.bitrate)
     res = node.run()
     if a.out:
         out = Path(a.out)

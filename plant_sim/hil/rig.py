@@ -20,6 +20,7 @@ ECU at start, restart at end). SPEC: 'burst:2.0:2.05:both,sensor:4:4.1:chassis' 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -33,9 +34,21 @@ from pathlib import Path
 
 import numpy as np
 
+from plant_sim.bus import trace as trace_mod
+from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG
-
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, sim_step_tags
+from plant_sim.control import design
+from plant_sim.hil.node import SOCKETCAN, AdapterError, PlantNode, add_bus_arguments, parse_faults
 from plant_sim.paths import ROOT
+from plant_sim.physics import roads
+from plant_sim.physics.params import load_params
+from plant_sim.physics.roads import Road
+from plant_sim.sim import closed_loop as sim
+from plant_sim.sim import metrics as mt
+from plant_sim.sim import scorecard
+from plant_sim.sim.plots import pyplot, save_figure
+
 BUILD = ROOT / "build"
 HIL_OUT = BUILD / "hil"
 
@@ -77,6 +90,10 @@ EXPECT = {
 }
 
 
+class RigError(RuntimeError):
+    """The rig cannot run (no vcan, no virtual ECU, a participant did not start, not SocketCAN)."""
+
+
 def log(msg):
     print(f"rig: {msg}", file=sys.stderr, flush=True)
 
@@ -94,8 +111,8 @@ def ensure_iface(iface: str):
         return
     r = subprocess.run(["ip", "link", "add", "dev", iface, "type", "vcan"], capture_output=True, text=True)
     if r.returncode != 0:
-        raise SystemExit(f"rig: cannot create {iface} ({r.stderr.strip()}); this kernel has no vcan. "
-                         f"Run through scripts/vm_run.sh (make hil does), which boots a microVM.")
+        raise RigError(f"cannot create {iface} ({r.stderr.strip()}); this kernel has no vcan. "
+                       f"Run through scripts/vm_run.sh (make hil does), which boots a microVM.")
     subprocess.run(["ip", "link", "set", "up", iface], check=True)
     log(f"created {iface} (ip link add dev {iface} type vcan)")
 
@@ -217,11 +234,14 @@ def _wait_socket(pid, timeout=10.0):
 
 def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, realtime=False,
         mode="tdc", iface="vcan0", vecu=None, name=None, sensor_seed=None, plots=True,
-        offline=True, ecu_timeout=2.0, out_root=HIL_OUT, progress_s=1.0, analysis=True) -> dict:
-    from plant_sim.physics import roads
-    from plant_sim.sim import closed_loop as sim
-    from plant_sim.hil.node import PlantNode, parse_faults
-    from plant_sim.physics.params import load_params
+        offline=True, ecu_timeout=2.0, out_root=HIL_OUT, progress_s=1.0, analysis=True,
+        interface=SOCKETCAN, latest=True) -> dict:
+    """One HIL drive on SocketCAN channel `iface`; latest=False leaves build/hil/latest alone
+    (benchmarks: `make hil-trace` keeps showing the user's drive)."""
+    if interface != SOCKETCAN:
+        raise RigError(f"interface {interface!r}: the rig's virtual ECU, candump and cangen run on "
+                       f"SocketCAN only (--channel can0 with a USB adapter); to drive a real ECU on "
+                       f"{interface} run the plant node: plant-sim node --interface {interface} ...")
 
     t_run0 = time.perf_counter()
     ensure_iface(iface)
@@ -232,7 +252,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     n = len(rd) if duration is None else min(len(rd), int(round(duration * 1000)))
     vecu = Path(vecu) if vecu else default_vecu(params)
     if not vecu.exists():
-        raise SystemExit(f"rig: virtual ECU {vecu} not built (make -f Makefile {vecu})")
+        raise RigError(f"virtual ECU {vecu} not built (make -f Makefile {vecu})")
     stamp = time.strftime("%Y%m%d-%H%M%S")
     name = name or f"{stamp}-{p.name}-{'rt' if realtime else 'lockstep'}-{mode}"
     out = Path(out_root) / name
@@ -256,7 +276,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     cd = Proc(["candump", "-L", "-d", "-r", str(8 << 20), iface], out / "candump.err", stdout=cd_path)
     procs.append(cd)
     if not _wait_socket(cd.p.pid):
-        raise SystemExit("rig: candump did not start")
+        raise RigError("candump did not start")
     renice = in_vm and not realtime
     if renice:
         _lockstep_nice(cd.p.pid, LOCKSTEP_NICE["candump"])
@@ -272,7 +292,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
         if renice:
             _lockstep_nice(e.p.pid, LOCKSTEP_NICE["ecu"])
         if not e.wait_log("vecu: running", 20.0, count=ecu_n[0]):
-            raise SystemExit(f"rig: virtual ECU did not start; see {out / 'ecu.log'}")
+            raise RigError(f"virtual ECU did not start; see {out / 'ecu.log'}")
         return e
 
     ecu = start_ecu()
@@ -307,7 +327,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
                     log(f"t={t:.3f} s: ECU process restarted")
                 rig_events.append(dict(t=t, k=k, event=f"{f.kind}_end"))
 
-    node = PlantNode(p, rd, iface=iface, realtime=realtime, seed=sensor_seed, faults=faults,
+    node = PlantNode(p, rd, channel=iface, realtime=realtime, seed=sensor_seed, faults=faults,
                      ecu_timeout_s=ecu_timeout, progress_s=progress_s)
     cpu0 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu.p.pid), "candump": _cpu_ns(cd.p.pid)}
     cpu_ms = {}
@@ -332,6 +352,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             pr.close()
         if cd_path != trace_path:
             shutil.move(str(cd_path), str(trace_path))
+        os.chmod(trace_path, trace_mod.FILE_MODE)      # mkstemp's and a umask's 0600: readable by others
     wall = time.perf_counter() - t_run0
     rec = res["rec"]
     np.savez_compressed(out / "plant.npz", **rec)
@@ -347,7 +368,8 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
                                                    sensor_clips=res.get("sensor_clips", {}),
                                                    scenario=scenario),
                                               indent=2, default=float))
-    _link_latest(out, out_root)
+    if latest:
+        _link_latest(out, out_root)
     if not analysis:
         log(f"bus run done in {wall:.1f} s (of it {drain_s:.1f} s waiting for candump to take its backlog); raw results in {out} (analysis: python -m plant_sim.hil.rig --analyse {out})")
         return {"out": str(out)}
@@ -366,9 +388,6 @@ def _link_latest(out, out_root):
 
 def analyse_dir(out, plots=True, offline=True) -> dict:
     """Metrics, consistency, fault report and plots of a finished bus run (no bus needed)."""
-    from plant_sim.hil.node import parse_faults
-    from plant_sim.physics.params import load_params
-    from plant_sim.physics import roads
     out = Path(out).resolve()
     nj = json.loads((out / "node.json").read_text())
     sc = nj["scenario"]
@@ -380,7 +399,11 @@ def analyse_dir(out, plots=True, offline=True) -> dict:
     rec["sensor_clips"] = nj.get("sensor_clips", {})
     res = dict(rec=rec, counters=nj["counters"], events=nj["events"])
     faults = parse_faults(sc["faults"])
-    report = analyse(out, p, rd, n, rec, res, faults, sc["realtime"], sc["mode"], offline=offline)
+    tr = trace_mod.read(out / "trace.log")
+    os.chmod(out / "trace.log", trace_mod.FILE_MODE)
+    exported = trace_mod.export(tr, out)     # trace.asc, trace.blf, trace_sim.log (simulated clock)
+    log(f"trace: {len(tr.frames)} frames; wrote " + ", ".join(exported))
+    report = analyse(out, p, rd, n, rec, res, faults, sc["realtime"], sc["mode"], offline=offline, tr=tr)
     report["hil"]["timing"]["run_wall_s"] = sc["run_wall_s"]
     report["hil"]["timing"]["in_vm"] = sc.get("in_vm", False)
     report["hil"]["ecu_exit"] = sc["ecu_exit"]
@@ -433,7 +456,6 @@ def ecu_stats(out: Path) -> list:
 def consistency(tr, counters, ecus, killed=False) -> dict:
     """No frame may be lost without the trace recording it: the trace's per-ID counts must equal
     what the senders sent and the receivers got, and no socket (candump, ECU) dropped frames."""
-    from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
     cnt = tr.count()
     c = counters
     ecu_tx = sum(e.get("tx_frames", 0) for e in ecus)
@@ -481,8 +503,6 @@ def fault_report(tr, faults, rec, node_events) -> list:
                5 steps past zero_v_ms (must be 0: the strut stays passive while the valve ramps)
     recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end).
     Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
-    from plant_sim.bus.codec import Codec
-    from plant_sim.bus.trace import ID_CMD, ID_STATUS, sim_step_tags
     codec = Codec()
     tags = sim_step_tags(tr)
     st_k, st_state, st_flags = [], [], []
@@ -576,9 +596,6 @@ def safe_state_ride(p, rd, rec, frep: dict) -> dict | None:
     Passive: plant_sim.sim.closed_loop's passive run (the same vehicle without an actuator force)
     over the same road window, started from the HIL car's true state at the window's first
     sample, so both see the same road from the same state. Ratios HIL / passive - 1."""
-    from plant_sim.physics.roads import Road
-    from plant_sim.sim import closed_loop as sim
-    from plant_sim.sim import metrics as mt
     if frep.get("zero_v_ms") is None:
         return None
     k0 = int(frep["start_ms"]) + int(frep["zero_v_ms"])
@@ -597,10 +614,7 @@ def safe_state_ride(p, rd, rec, frep: dict) -> dict | None:
                 valve_max_abs_V=float(np.max(np.abs(rec["u"][k0:k1]))), tolerance=SAFE_RIDE_TOL, ok=bool(ok))
 
 
-def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> dict:
-    from plant_sim.control import design
-    from plant_sim.sim import closed_loop as sim
-    from plant_sim.bus import trace as trace_mod
+def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True, tr=None) -> dict:
     cfg = design.controller_config(p, mode=mode)
     hres = hil_result(p, rec, float(cfg["force_limit_N"]))
     runs = {"hil": sim.run_metrics(p, hres)}
@@ -609,7 +623,7 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
         off_metrics, off = offline_reference(p, road_n, mode, cfg)
         runs.update(off_metrics)
         np.savez_compressed(out / "offline.npz", **off)
-    tr = trace_mod.read(out / "trace.log")
+    tr = trace_mod.read(out / "trace.log") if tr is None else tr
     ecus = ecu_stats(out)
     c = res["counters"]
     bus = trace_mod.bus_load(tr)
@@ -654,7 +668,6 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True) -> di
         )
         # Force tracking from the ECU's first ACTIVE step on (before it, the ECU is in INIT for its
         # 20 ms qualification at 0 V with r = 0, while the offline golden model controls at once).
-        from plant_sim.sim import metrics as mt
         nz = np.nonzero(rec["r"])[0]
         k0 = int(nz[0]) if nz.size else 0
         comparison["first_active_step"] = k0
@@ -697,7 +710,6 @@ def scorecard_of(pset, runs, mode):
     """The ride-first scorecard (plant_sim.sim.scorecard) of a HIL run: the bus run is the shipped
     controller when the ECU ran its TDC mode (else it is judged as an alternative controller), the
     offline runs keep their roles (passive reference, ideal LQR, the same law offline)."""
-    from plant_sim.sim import scorecard
     t = scorecard.default_targets()
     names = {"hil": t.shipped if mode == t.shipped else f"hil_{mode}", "passive": t.reference,
              "lqr_ideal_offline": t.ideal[0]}
@@ -709,9 +721,7 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
     """Offline closed loop of `make sim` (plant_sim.sim.closed_loop, same road, same sensor seed)
     for `mode` and passive. Cached in build/hil/offline-cache, so `make test-hil` computes it on
     the host (native speed) before the microVM starts, and the guest only reads it."""
-    from plant_sim.sim import closed_loop as sim
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
-    import hashlib
     h = hashlib.sha1(json.dumps({k: cfg[k] for k in sorted(cfg) if k != "design"}, sort_keys=True,
                                 default=str).encode()).hexdigest()[:10]
     key = f"{p.name}-{road.spec or 'road'}-{len(road)}-{mode}-{sensor_seed}-{h}".replace(":", "_").replace("/", "_")
@@ -739,7 +749,6 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
 
 
 def _cut_road(rd, n):
-    from plant_sim.physics.roads import Road
     kw = dict(t=rd.t[:n], zr=rd.zr[:n], zr_dot=rd.zr_dot[:n])
     try:
         return Road(**kw, spec=getattr(rd, "spec", "cut"))
@@ -748,9 +757,7 @@ def _cut_road(rd, n):
 
 
 def make_plots(out, p, rec, report):
-    from plant_sim.sim.plots import pyplot, save_figure
     plt = pyplot()
-    from plant_sim.sim import metrics
     n = len(rec["r"])
     t = np.arange(n) * 1e-3
     off = np.load(out / "offline.npz") if (out / "offline.npz").exists() else None
@@ -789,7 +796,7 @@ def make_plots(out, p, rec, report):
     fig, ax = plt.subplots(figsize=(10, 4))
     sel = (t >= 2.0) & (t < 2.3)
     # The reference the tracking metric compares with (plant_sim.sim.metrics), from the true state.
-    rc = metrics.clipped_reference(p.actuator, rec["r"][:n], rec["F"], rec["x"][:, 1] - rec["x"][:, 3])
+    rc = mt.clipped_reference(p.actuator, rec["r"][:n], rec["F"], rec["x"][:, 1] - rec["x"][:, 3])
     ax.plot(t[sel] + 1e-3, rec["r"][sel], "C0", label="r(k), drawn at k+1")
     ax.plot(t[sel] + 1e-3, rec["F"][1:][sel], "C3", lw=2.5, alpha=0.6, label="F(k+1)")
     ax.plot(t[sel] + 1e-3, rc[sel], "k--", lw=1, label="r(k) clipped to reachable")
@@ -809,7 +816,6 @@ def print_summary(out, rep):
                  f"{tm['sim_s']:.1f} s simulated in {tm['node_wall_s']:.1f} s wall "
                  f"({tm['speed_vs_real_time']:.2f}x real time{', in the microVM' if tm['in_vm'] else ''})")
     if rep.get("scorecard"):
-        from plant_sim.sim import scorecard
         lines += ["  " + ln for ln in scorecard.format_card(rep["scorecard"], where="HIL").splitlines()]
     lines.append("  saturation (% of periods): " + ", ".join(
         f"{run} {100 * m['saturation_share']:.0f}" for run, m in rep["runs"].items()))
@@ -874,9 +880,6 @@ def main(argv=None):
                     help="only compute (and cache) the offline reference of this scenario")
     a = ap.parse_args(argv)
     if a.offline_only:
-        from plant_sim.control import design
-        from plant_sim.physics import roads
-        from plant_sim.physics.params import load_params
         p = load_params(a.params)
         rd = roads.from_spec(a.road)
         n = len(rd) if a.duration is None else min(len(rd), int(round(a.duration * 1000)))
