@@ -51,6 +51,7 @@ import can
 import numpy as np
 from can.interfaces.socketcan.socketcan import dissect_can_frame
 
+from plant_sim import console
 from plant_sim.bus import codec as bus
 from plant_sim.physics import roads
 from plant_sim.physics.params import load_params
@@ -66,6 +67,13 @@ DATA_ID = {fid: fid for fid in (ID_CMD, ID_CHS, ID_ACT, ID_STATUS)}
 # actuator fault changes the node's plant).
 NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc")
 PLANT_FAULTS = ("actuator",)
+RIG_FAULTS = ("babble", "kill_ecu")
+FAULT_KINDS = NODE_FAULTS + PLANT_FAULTS + RIG_FAULTS
+FAULT_TARGETS = ("chassis", "actuator", "both")
+
+
+class FaultError(ValueError):
+    """A fault spec that cannot be parsed or names an unknown kind/target."""
 
 # struct can_frame (linux/can.h) as python-can's build_can_frame writes it for a classic frame:
 # can_id, len, flags (0), reserved, len8_dlc (= len here), data padded to 8 bytes.
@@ -131,7 +139,22 @@ class Fault:
 
 
 def parse_faults(spec) -> list[Fault]:
-    """A list of dicts, a JSON string/file, or 'kind:start:end[:target[:every]]' items joined by ','."""
+    """A list of dicts, a JSON string/file, or 'kind:start:end[:target[:every]]' items joined by ','.
+    Raises FaultError naming the bad item and the valid kinds / targets."""
+    try:
+        faults = _parse_faults(spec)
+    except (ValueError, KeyError, IndexError, TypeError) as e:
+        raise FaultError(f"fault spec {str(spec)[:80]!r}: {e!r}; expected kind:start:end[:target[:every]] "
+                         f"or JSON") from None
+    for f in faults:
+        if f.kind not in FAULT_KINDS:
+            raise FaultError(f"unknown fault kind {f.kind!r}; valid: {', '.join(FAULT_KINDS)}")
+        if f.target not in FAULT_TARGETS:
+            raise FaultError(f"unknown fault target {f.target!r}; valid: {', '.join(FAULT_TARGETS)}")
+    return faults
+
+
+def _parse_faults(spec) -> list[Fault]:
     if spec is None or spec == "":
         return []
     if isinstance(spec, (list, tuple)):
@@ -139,9 +162,9 @@ def parse_faults(spec) -> list[Fault]:
     s = str(spec)
     if s.startswith("[") or s.startswith("{"):
         d = json.loads(s)
-        return parse_faults(d if isinstance(d, list) else [d])
+        return _parse_faults(d if isinstance(d, list) else [d])
     if Path(s).is_file():
-        return parse_faults(json.loads(Path(s).read_text()))
+        return _parse_faults(json.loads(Path(s).read_text()))
     out = []
     for item in s.split(","):
         f = item.split(":")
@@ -674,7 +697,8 @@ def _num(v):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = console.ArgumentParser(prog="plant-sim node", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     add_bus_arguments(ap)
     ap.add_argument("--params", default="seed")
     ap.add_argument("--road", default="iso8608:C:20:10:1")
@@ -685,10 +709,13 @@ def main(argv=None):
                     help="lockstep: wall-clock wait for a command before the ECU counts as silent, s")
     ap.add_argument("--out", help="write counters+events JSON and the record (.npz) here")
     a = ap.parse_args(argv)
-    road = roads.from_spec(a.road)
-    node = PlantNode(a.params, road, channel=a.channel, realtime=a.realtime, seed=a.seed,
-                     faults=a.faults, ecu_timeout_s=a.ecu_timeout, interface=a.interface,
-                     bitrate=a.bitrate)
+    try:
+        road = roads.from_spec(a.road)
+        node = PlantNode(a.params, road, channel=a.channel, realtime=a.realtime, seed=a.seed,
+                         faults=a.faults, ecu_timeout_s=a.ecu_timeout, interface=a.interface,
+                         bitrate=a.bitrate)
+    except console.USER_ERRORS + (AdapterError, FaultError) as e:
+        return console.fail("plant-sim node", e)
     res = node.run()
     if a.out:
         out = Path(a.out)

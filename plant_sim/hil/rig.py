@@ -39,7 +39,9 @@ from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, sim_step_tags
 from plant_sim.control import design
-from plant_sim.hil.node import SOCKETCAN, AdapterError, PlantNode, add_bus_arguments, parse_faults
+from plant_sim import console
+from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, FaultError, PlantNode,
+                                add_bus_arguments, parse_faults)
 from plant_sim.paths import ROOT
 from plant_sim.physics import roads
 from plant_sim.physics.params import load_params
@@ -244,11 +246,11 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
                        f"{interface} run the plant node: plant-sim node --interface {interface} ...")
 
     t_run0 = time.perf_counter()
-    ensure_iface(iface)
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
     faults = parse_faults(faults)
     p = load_params(params)
     rd = roads.from_spec(road)
+    ensure_iface(iface)
     n = len(rd) if duration is None else min(len(rd), int(round(duration * 1000)))
     vecu = Path(vecu) if vecu else default_vecu(params)
     if not vecu.exists():
@@ -300,7 +302,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     rig_events = []
     babblers = {}
     ecu_box = {"p": ecu}
-    rig_faults = [f for f in faults if f.kind in ("babble", "kill_ecu")]
+    rig_faults = [f for f in faults if f.kind in RIG_FAULTS]
 
     def on_step(k, t):
         for i, f in enumerate(rig_faults):
@@ -860,15 +862,15 @@ def print_summary(out, rep):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.hil.rig", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = console.ArgumentParser(prog="plant-sim rig", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
     ap.add_argument("--road", default="iso8608:C:20:10:1")
     ap.add_argument("--duration", type=float, default=None, help="s (default: the road's)")
     ap.add_argument("--faults", default="")
     ap.add_argument("--realtime", action="store_true")
     ap.add_argument("--mode", default="tdc", choices=("tdc", "open_loop"))
-    ap.add_argument("--iface", default=os.environ.get("HIL_IFACE", "vcan0"))
+    add_bus_arguments(ap, channel=os.environ.get("HIL_IFACE", "vcan0"))
     ap.add_argument("--vecu", default=None)
     ap.add_argument("--name", default=None)
     ap.add_argument("--no-plots", action="store_true")
@@ -879,6 +881,13 @@ def main(argv=None):
     ap.add_argument("--offline-only", action="store_true",
                     help="only compute (and cache) the offline reference of this scenario")
     a = ap.parse_args(argv)
+    try:
+        return _main(a)
+    except console.USER_ERRORS + (RigError, AdapterError, FaultError) as e:
+        return console.fail("plant-sim rig", e)
+
+
+def _main(a) -> int:
     if a.offline_only:
         p = load_params(a.params)
         rd = roads.from_spec(a.road)
@@ -891,12 +900,13 @@ def main(argv=None):
         rep = analyse_dir(a.analyse, plots=not a.no_plots, offline=not a.no_offline)
     elif a.no_analysis:
         run(params=a.params, road=a.road, duration=a.duration, faults=a.faults, realtime=a.realtime,
-            mode=a.mode, iface=a.iface, vecu=a.vecu, name=a.name, analysis=False)
+            mode=a.mode, iface=a.channel, vecu=a.vecu, name=a.name, analysis=False,
+            interface=a.interface)
         return 0
     else:
         rep = run(params=a.params, road=a.road, duration=a.duration, faults=a.faults, realtime=a.realtime,
-              mode=a.mode, iface=a.iface, vecu=a.vecu, name=a.name, plots=not a.no_plots,
-                  offline=not a.no_offline)
+                  mode=a.mode, iface=a.channel, vecu=a.vecu, name=a.name, plots=not a.no_plots,
+                  offline=not a.no_offline, interface=a.interface)
     ok = rep["hil"]["consistency"]["all_ok"] and all(f["ok"] for f in rep["hil"]["faults"])
     return 0 if ok else 1
 

@@ -141,6 +141,11 @@ def _table(where: str, data: dict[str, Any], table: str, cls: type) -> Any:
     return cls(**values)
 
 
+def param_sets() -> list[str]:
+    """The names of the parameter sets shipped in plant_sim/params (the valid PARAMS=)."""
+    return sorted(p.stem for p in PARAMS_DIR.glob("*.toml"))
+
+
 def resolve(name_or_path: str | Path) -> Path:
     """A bare name ('seed') means plant_sim/params/<name>.toml; anything else is a path."""
     p = Path(name_or_path)
@@ -156,6 +161,9 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except FileNotFoundError:
+        if path.parent == PARAMS_DIR:
+            raise ParamsError(f"no parameter set {Path(name_or_path).name!r}; valid: "
+                              f"{', '.join(param_sets())}") from None
         raise ParamsError(f"{where}: no such parameter file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParamsError(f"{where}: not valid TOML: {exc}") from None

@@ -38,6 +38,10 @@ ISO8608_CLASS_HALF_WIDTH = 2.0
 DEFAULT_DT = 1e-3  # s, the plant/ECU sample period
 
 
+class RoadError(ValueError):
+    """A road spec or road parameter that cannot make a road; the message names the bad value."""
+
+
 @dataclass(frozen=True)
 class Road:
     t: np.ndarray  # s
@@ -55,7 +59,7 @@ class Road:
 
 def _samples(duration: float, dt: float) -> int:
     if not duration > 0.0 or not dt > 0.0:
-        raise ValueError("duration and dt must be > 0")
+        raise RoadError(f"duration and dt must be > 0, got duration {duration!r}, dt {dt!r}")
     return int(round(duration / dt))
 
 
@@ -76,9 +80,9 @@ def iso8608(
     """ISO 8608 class A-E road driven at `speed` (m/s) for `duration` (s), reproducible from seed."""
     road_class = road_class.upper()
     if road_class not in ISO8608_GD_N0:
-        raise ValueError(f"ISO 8608 class must be one of {sorted(ISO8608_GD_N0)}, got {road_class!r}")
+        raise RoadError(f"ISO 8608 class must be one of {sorted(ISO8608_GD_N0)}, got {road_class!r}")
     if not speed > 0.0:
-        raise ValueError("speed must be > 0")
+        raise RoadError(f"speed must be > 0 m/s, got {speed!r}")
     n_samples = _samples(duration, dt)
     length = speed * n_samples * dt  # m, one period of the synthesised profile
     dn = 1.0 / length
@@ -119,7 +123,7 @@ def pothole(
     """Flat-bottomed pothole `depth` (m, > 0 down) and `length` (m) with half-cosine edges of
     `edge` m (a vertical edge would need an infinite road velocity), entered at t = start."""
     if not 0.0 < 2.0 * edge <= length:
-        raise ValueError("pothole needs 0 < 2*edge <= length")
+        raise RoadError(f"pothole needs 0 < 2*edge <= length, got edge {edge!r}, length {length!r}")
     n_samples = _samples(duration, dt)
     t = np.arange(n_samples + 1) * dt
     s = speed * (t - start)
@@ -135,7 +139,7 @@ def sine_sweep(
 ) -> Road:
     """Exponential sine sweep of road height amplitude (m) from f_start to f_end (Hz)."""
     if not (f_start > 0.0 and f_end > 0.0):
-        raise ValueError("sweep frequencies must be > 0")
+        raise RoadError(f"sweep frequencies must be > 0 Hz, got {f_start!r}, {f_end!r}")
     n_samples = _samples(duration, dt)
     t = np.arange(n_samples + 1) * dt
     T = n_samples * dt
@@ -179,14 +183,15 @@ def from_spec(spec: str, dt: float = DEFAULT_DT) -> Road:
     'zero:5'. SI units (m, m/s, s, Hz)."""
     kind, *fields_ = spec.strip().split(":")
     if kind not in _SPECS:
-        raise ValueError(f"unknown road kind {kind!r}; one of {sorted(_SPECS)}")
+        raise RoadError(f"unknown road kind {kind!r} in {spec!r}; valid kinds: {', '.join(sorted(_SPECS))} "
+                        f"(e.g. iso8608:C:20:10:1)")
     fn, types, n_required, usage = _SPECS[kind]
     if not n_required <= len(fields_) <= len(types):
-        raise ValueError(f"road spec {spec!r}: expected {usage}")
+        raise RoadError(f"road spec {spec!r}: expected {usage}")
     try:
         args = [ty(v) for ty, v in zip(types, fields_)]
     except ValueError:
-        raise ValueError(f"road spec {spec!r}: expected {usage}") from None
+        raise RoadError(f"road spec {spec!r}: expected {usage}") from None
     if kind in ("iso8608", "white"):
         seed = args.pop() if len(args) == len(types) else 0
         return fn(*args, dt=dt, seed=seed)

@@ -16,15 +16,14 @@ open loop and the ideal actuator).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
+from plant_sim import console
 from plant_sim.control import design
 from plant_sim.sim import metrics, scorecard
 from plant_sim.sim.plots import pyplot, save_figure
@@ -39,20 +38,7 @@ RUNS = ("passive", "lqr_ideal", "open_loop", "tdc", "failsafe")
 SENSOR_SEED = 7
 
 
-class _Progress:
-    def __init__(self, label, n, enabled=True, every_s=1.0, dt=1e-3):
-        self.label, self.n, self.enabled = label, n, enabled
-        self.every = max(1, int(round(every_s / dt)))
-        self.t0 = time.perf_counter()
-
-    def __call__(self, k):
-        if self.enabled and (k % self.every == 0 or k == self.n):
-            frac = k / self.n if self.n else 1.0
-            el = time.perf_counter() - self.t0
-            sys.stderr.write(f"\r  {self.label:<10s} {100 * frac:5.1f}%  {el:5.1f} s")
-            if k == self.n:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+PROGRESS_EVERY_S = 1.0      # simulated seconds per progress update
 
 
 def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progress=False,
@@ -99,7 +85,8 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     bypass = np.zeros(n)
     zrd = road.zr_dot
     pending = [0.0] * extra_delay
-    prog = _Progress(run, n, progress, dt=dt)
+    prog = console.progress(n, f"{run:<10s}", enabled=progress)
+    prog_every = max(1, int(round(PROGRESS_EVERY_S / dt)))
     xs[0] = plant.x
     F[0] = plant.force
     for k in range(n):
@@ -140,12 +127,15 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
         acc[k] = plant.sprung_accel
         xs[k + 1] = plant.state
         F[k + 1] = plant.force
-        prog(k + 1)
+        if (k + 1) % prog_every == 0:
+            prog.update(prog_every)
         if not math.isfinite(F[k + 1]):
             xs[k + 1:] = np.nan
             F[k + 1:] = np.nan
             acc[k:] = np.nan
             break
+    prog.update(n % prog_every)
+    prog.close()
     sat = r_sat | v_sat | p_sat
     return dict(run=run, t=np.arange(n + 1) * dt, dt=dt, x=xs, F=F, accel=acc, x_meas=xm_rec,
                 F_meas=Fm_rec, r=r_rec, u=u_rec, u_applied=ua_rec, sat=sat, r_sat=r_sat,
@@ -343,7 +333,7 @@ def plots(outdir, params, road, cfg, results, mets):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.sim", description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="plant-sim sim", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--out", default="build/sim")
     ap.add_argument("--road", default=DEFAULT_ROAD, help="road spec (plant_sim.physics.roads.from_spec)")
@@ -352,6 +342,11 @@ def main(argv=None):
     ap.add_argument("--extra", action="store_true", help="also run LQR ideal with the force limit")
     a = ap.parse_args(argv)
     runs = RUNS + (("lqr_ideal_limited",) if a.extra else ())
+    try:        # a bad --params / --road: one line before anything runs
+        load_params(a.params)
+        from_spec(a.road)
+    except console.USER_ERRORS as e:
+        return console.fail("plant-sim sim", e)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if not a.quiet:

@@ -94,8 +94,10 @@ def test_missing_table_and_bad_toml_and_missing_file(tmp_path):
         load_params(_write(tmp_path, no_sensors))
     with pytest.raises(ParamsError, match="not valid TOML"):
         load_params(_write(tmp_path, SEED_TEXT + "\nbroken = = 1\n"))
-    with pytest.raises(ParamsError, match="no such parameter file"):
+    with pytest.raises(ParamsError, match=r"no parameter set 'no_such_set'; valid: authority, low_leak, seed"):
         load_params("no_such_set")
+    with pytest.raises(ParamsError, match="no such parameter file"):
+        load_params(tmp_path / "none.toml")
     with pytest.raises(ParamsError, match=r"missing key 'name'"):
         load_params(_write(tmp_path, _replace_line("name", None)))
 

@@ -1,0 +1,142 @@
+"""Traces in the formats users open (plant_sim.bus.trace): python-can's LogReader for every format,
+unparseable lines counted, and the exports of a lockstep run (trace.asc, trace.blf, trace_sim.log
+on the simulated clock) giving the DBC's periods and bus load."""
+from __future__ import annotations
+
+import re
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+import pytest
+
+from plant_sim.bus import trace
+from plant_sim.bus.codec import Codec
+from plant_sim.paths import DBC_PATH, ROOT
+from plant_sim.physics.sensors import Measurement
+
+STEPS = 1000
+DB = cantools.database.load_file(str(DBC_PATH))
+
+
+def lockstep_trace(path: Path, steps: int = STEPS, wall_per_step: float = 4e-3) -> Path:
+    """A lockstep run as candump -L records it: per sample k the plant's two sensor frames, RIG_Tick(k),
+    the ECU's ECU_ValveCmd and every 10th step its ECU_Status, on a wall clock 4x slower than the
+    simulated one (as in the microVM)."""
+    c = Codec()
+    lines, t0 = [], 1797502142.0
+    for k in range(steps):
+        t = t0 + k * wall_per_step
+        frames = [(m.arbitration_id, bytes(m.data)) for m in
+                  c.encode_sensors(Measurement(x=np.full(4, 1e-3 * (k % 7)), force=10.0 * k), k)]
+        frames.append((trace.ID_TICK, bytes(c.encode_tick(k).data)))
+        frames.append((trace.ID_CMD, bytes(c.encode_valve_cmd(0.5, 10.0, k, k).data)))
+        if k % 10 == 0:
+            frames.append((trace.ID_STATUS, bytes(c.encode_status(k, 1).data)))
+        for i, (fid, data) in enumerate(frames):
+            lines.append(f"({t + i * 3e-4:.6f}) vcan0 {fid:03X}#{data.hex().upper()}")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def periods_ms(stamps: dict[int, list[float]]) -> dict[int, float]:
+    return {fid: float(np.median(np.diff(ts))) * 1e3 for fid, ts in stamps.items()}
+
+
+def test_sim_time_copy_has_the_dbcs_periods_and_bus_load(tmp_path: Path) -> None:
+    tr = trace.read(lockstep_trace(tmp_path / "trace.log"))
+    written = trace.export(tr, tmp_path)
+    assert set(written) == set(trace.EXPORTS)
+    for path in list(written.values()):
+        assert stat.S_IMODE(path.stat().st_mode) == 0o644
+    # python-can's LogReader on the simulated-time copy: every DBC frame at its GenMsgCycleTime
+    stamps: dict[int, list[float]] = {}
+    for msg in can.LogReader(tmp_path / "trace_sim.log"):
+        stamps.setdefault(msg.arbitration_id, []).append(msg.timestamp)
+    assert len(stamps[trace.ID_CMD]) == STEPS
+    for fid, ms in periods_ms(stamps).items():
+        assert ms == pytest.approx(DB.get_message_by_frame_id(fid).cycle_time, abs=1e-9), hex(fid)
+    # the wall-clock original is 4x slower: tools reading it see a quarter of the bus
+    sim = trace.bus_load(trace.read(tmp_path / "trace_sim.log"))
+    wall = trace.bus_load(tr)
+    nominal = 100.0 * trace.nominal_bits_per_s() / trace.BITRATE       # the DBC's prediction
+    assert wall["bus_load_pct"] < 0.3 * nominal
+    # over the copy's span (first to last frame end: STEPS - 1 periods + one period's frames)
+    assert sim["bus_load_pct"] == pytest.approx(nominal, rel=2.0 / STEPS)
+    assert sim["bus_load_pct_sim_time"] == pytest.approx(nominal, abs=1e-9)
+    # frames of one period never overlap on the simulated bus and stay inside their period
+    ts = np.array([f.t for f in trace.read(tmp_path / "trace_sim.log").frames])
+    assert np.all(np.diff(ts) > 0) and ts[-1] < STEPS * trace.TICK_PERIOD_S
+
+
+def test_cantools_decode_reads_the_sim_time_copy(tmp_path: Path) -> None:
+    trace.export(trace.read(lockstep_trace(tmp_path / "trace.log", steps=50)), tmp_path)
+    with open(tmp_path / "trace_sim.log") as fh:
+        out = subprocess.run([sys.executable, "-m", "cantools", "decode", str(DBC_PATH)], stdin=fh,
+                             capture_output=True, text=True, check=True).stdout
+    cmd_t = [float(m) for m in re.findall(r"^\((\d+\.\d+)\) vcan0 080#\w+ ::", out, re.M)]
+    assert len(cmd_t) == 50 and "ECU_ValveCmd(" in out and "PLANT_Chassis(" in out
+    assert np.allclose(np.diff(cmd_t), 1e-3, atol=1e-6)
+
+
+def test_asc_and_blf_open_with_python_can(tmp_path: Path) -> None:
+    tr = trace.read(lockstep_trace(tmp_path / "trace.log", steps=100))
+    trace.export(tr, tmp_path)
+    want = [(f.id, f.data) for f in tr.frames]
+    for name in ("trace.asc", "trace.blf"):
+        got = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(tmp_path / name)]
+        assert got == want, name
+        assert [(f.id, f.data) for f in trace.read(tmp_path / name).frames] == want
+
+
+def test_direction_suffix_of_python_can_and_asc2log_is_read(tmp_path: Path) -> None:
+    tr = trace.read(lockstep_trace(tmp_path / "trace.log", steps=20))
+    suffixed = tmp_path / "rt.log"
+    with can.CanutilsLogWriter(suffixed) as w:                # writes ' R' / ' T' after each frame
+        for m in trace.messages(tr):
+            w.on_message_received(m)
+    assert suffixed.read_text().splitlines()[0].endswith(" R")
+    back = trace.read(suffixed)
+    assert [(f.id, f.data) for f in back.frames] == [(f.id, f.data) for f in tr.frames]
+    assert back.other_lines == []
+
+
+def test_lines_that_are_not_frames_are_counted_not_dropped(tmp_path: Path) -> None:
+    p = lockstep_trace(tmp_path / "trace.log", steps=20)
+    lines = p.read_text().splitlines()
+    lines.insert(5, "DROPCOUNT: dropped 3 CAN frames on 'vcan0' socket (total drops 3)")
+    lines.insert(9, "(1797502142.0) vcan0 101#ZZ")
+    p.write_text("\n".join(lines) + "\n")
+    tr = trace.read(p)
+    assert len(tr.frames) == len(lines) - 2
+    assert len(tr.other_lines) == 2 and len(tr.drop_lines) == 1
+    out = subprocess.run([sys.executable, "-m", "plant_sim.bus.trace_cli", str(p), "--rows", "0"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0
+    assert "1 DROPCOUNT line(s): the trace is INCOMPLETE" in out.stdout
+    assert "2 line(s) that are not frames" in out.stdout
+
+
+@pytest.mark.parametrize("content", ["", "garbage\nmore garbage\n", "(1.0) vcan0 101#0011 R T X\n"])
+def test_a_trace_without_frames_is_an_error(tmp_path: Path, content: str) -> None:
+    p = tmp_path / "empty.log"
+    p.write_text(content)
+    with pytest.raises(trace.TraceError, match="0 CAN frames"):
+        trace.read(p)
+    out = subprocess.run([sys.executable, "-m", "plant_sim.bus.trace_cli", str(p)],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "empty.log" in out.stderr
+
+
+def test_unknown_format_is_a_one_line_error(tmp_path: Path) -> None:
+    p = tmp_path / "trace.xyz"
+    p.write_text("x\n")
+    out = subprocess.run([sys.executable, "-m", "plant_sim.bus.trace_cli", str(p)],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "trace.xyz" in out.stderr
