@@ -13,7 +13,7 @@
 # seed), generated per set into build/firmware/gen/<set>/ctl_config.h (as mk/hil.mk does).
 # Options: MCU_LOCKSTEP=1 builds the HIL-rig variant (steps on RIG_Tick; never for a vehicle);
 #          MCU_SYNC=0 a free-running 1 kHz tick instead of the data-synchronised step (main.c).
-.PHONY: firmware pil misra-mcu boot-smoke mcu-unit test-mcu mcu-clean
+.PHONY: firmware flash pil misra-mcu boot-smoke mcu-unit test-mcu mcu-clean
 
 MCU_DIR     := firmware/port/stm32f446
 MCU_TOOLS   := $(MCU_DIR)/tools
@@ -61,6 +61,13 @@ MCU_CORE_OBJS := $(patsubst %.c,$(MCU_OBJ)/core/%.o,$(notdir $(MCU_CORE_SRCS)))
 MCU_GEN_OBJS  := $(patsubst %.c,$(MCU_OBJ)/gen/%.o,$(notdir $(MCU_GEN_SRCS)))
 MCU_PORT_OBJS := $(patsubst %.c,$(MCU_OBJ)/port/%.o,$(notdir $(MCU_PORT_SRCS)))
 
+# The target chip: DBGMCU_IDCODE.DEV_ID of the STM32F446 (RM0390 33.6.1), checked by make flash.
+MCU_DEV_ID := 0x421
+# make flash: st-flash (Debian stlink-tools) or FLASHER=openocd (Debian openocd)
+FLASHER ?= st-flash
+MCU_FLASH = python3 $(MCU_TOOLS)/flash.py --flasher $(FLASHER) --elf $(MCU_ELF) --bin $(MCU_OUT)/$(MCU_NAME).bin \
+            --ld $(MCU_DIR)/stm32f446re.ld --dev-id $(MCU_DEV_ID)
+
 # Budgets (issue 5)
 MCU_FLASH_MAX := 32768
 MCU_RAM_MAX   := 8192
@@ -99,6 +106,19 @@ firmware: $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).hex $(MCU_OUT)/$(MCU_NAME).bin
 	    --report $(MCU_OUT)/$(MCU_NAME).stack.txt --entry Reset_Handler \
 	    --isr CAN1_RX0_IRQHandler --isr TIM6_DAC_IRQHandler --fault HardFault_Handler --fault Default_Handler
 	@echo "firmware: $(MCU_ELF) (.hex .bin .map beside it); budgets in $(MCU_OUT)/$(MCU_NAME).budget.txt and .stack.txt"
+
+# The flasher is checked first, when make reads this file (a missing tool or a bad FLASHER stops
+# make with one line naming it and its package), then the image is built and checked (vector
+# table, size, entry) and, with st-flash, the probed chip id (tools/flash.py).
+ifneq ($(filter flash,$(MAKECMDGOALS)),)
+MCU_FLASH_TOOL := $(shell $(MCU_FLASH) --check-tool 2>&1)
+ifneq ($(MCU_FLASH_TOOL),ok)
+$(error $(or $(MCU_FLASH_TOOL),flash: error: python3 $(MCU_TOOLS)/flash.py did not run))
+endif
+endif
+flash:
+	@$(MAKE) --no-print-directory $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).bin
+	@$(MCU_FLASH)
 
 # ---- PIL: the same core objects linked into a qemu mps2-an386 harness -------------------
 # The core objects are parameter-independent; only the harness (vector_runner.c) includes a
