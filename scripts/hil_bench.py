@@ -45,7 +45,7 @@ def main(argv=None):
     if not a.skip_lockstep:
         t0 = time.perf_counter()
         r = rig.run(params=a.params, road=road, duration=a.lockstep_s, vecu=a.vecu, name=f"bench-lockstep-{time.strftime('%H%M%S')}",
-                    analysis=False, progress_s=2.0)
+                    analysis=False, progress_s=2.0, latest=False)
         nj = json.loads((Path(r["out"]) / "node.json").read_text())
         c = nj["counters"]
         s = tr.summary(Path(r["out"]) / "trace.log")
@@ -78,7 +78,7 @@ def main(argv=None):
 
     if not a.skip_realtime:
         r = rig.run(params=a.params, road=road, duration=rt_s, vecu=a.vecu, name=f"bench-realtime-{time.strftime('%H%M%S')}",
-                    realtime=True, analysis=False, progress_s=5.0)
+                    realtime=True, analysis=False, progress_s=5.0, latest=False)
         out = Path(r["out"])
         nj = json.loads((out / "node.json").read_text())
         ecu = json.loads((out / "ecu.json").read_text())
@@ -102,6 +102,10 @@ def main(argv=None):
                                       and (res["realtime"]["bus_missed_deadlines"] or 0) == 0
                                       and (res["realtime"]["sensor_to_cmd_us_p99"] or 1e9) <= 200)
         print(json.dumps({"realtime": res["realtime"]}, indent=2), flush=True)
+        R = res["realtime"]
+        print(f"hil_bench: real time {rt_s:g} s: ECU missed deadlines {R['ecu_missed_deadlines']}, on the bus "
+              f"{R['bus_missed_deadlines']}, sensor->command p99 {R['sensor_to_cmd_us_p99']} us; target "
+              f"{R['targets']}: {'met' if R['met'] else 'NOT met'}", flush=True)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(res, indent=2) + "\n")
     print(f"hil_bench: wrote {a.out}")
