@@ -343,7 +343,7 @@ def export(trace: Trace, out_dir, bitrate: float = BITRATE) -> dict[str, Path]:
     and, for a lockstep trace, trace_sim.log (candump -L on the simulated clock, sim_time_stamps);
     all mode 0644. Returns {file name: path} of what was written."""
     out_dir = Path(out_dir)
-    msgs = messages(trace, channel=1)
+    msgs = messages(trace, channel=0)     # python-can's writers number from 0: Vector channel 1
     written = {}
     for name, writer in (("trace.asc", can.ASCWriter), ("trace.blf", can.BLFWriter)):
         with writer(out_dir / name, channel=1) as w:

@@ -28,7 +28,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("trace", nargs="?", default="build/hil/latest/trace.log")
     ap.add_argument("--rows", type=int, default=40, help="decoded rows to print (0 = all)")
     ap.add_argument("--ids", default="", help="only these IDs in the table, hex, comma separated")
-    ap.add_argument("--bitrate", type=float, default=1e6)
+    ap.add_argument("--bitrate", type=float, default=trace.BITRATE, help="bit/s (default: the DBC bus, 1 Mbit/s)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON only")
     ap.add_argument("--export", metavar="DIR", help="write trace.asc, trace.blf, trace_sim.log here")
     a = ap.parse_args(argv)
@@ -47,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                   file=sys.stderr)
             return 2
         print(f"plant-sim trace: wrote {', '.join(str(p) for p in written.values())}", file=sys.stderr)
-    if a.bitrate != 1e6:
+    if a.bitrate != trace.BITRATE:
         summ.update(trace.bus_load(tr, a.bitrate))
     if a.json:
         print(json.dumps(summ, indent=2))

@@ -87,6 +87,7 @@ def test_asc_and_blf_open_with_python_can(tmp_path: Path) -> None:
     tr = trace.read(lockstep_trace(tmp_path / "trace.log", steps=100))
     trace.export(tr, tmp_path)
     want = [(f.id, f.data) for f in tr.frames]
+    assert "\n 0.000000 1  101 " in (tmp_path / "trace.asc").read_text()     # Vector channel 1
     for name in ("trace.asc", "trace.blf"):
         got = [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(tmp_path / name)]
         assert got == want, name
