@@ -486,6 +486,9 @@ def consistency(tr, counters, ecus, killed=False) -> dict:
             out[k]["ok"] = True
             out[k]["note"] = "n/a: an ECU instance was SIGKILLed (no counters); surviving instances only"
     out["candump_drop_lines"] = dict(value=len(tr.drop_lines), ok=not tr.drop_lines)
+    # any other line candump wrote that is not a frame: the record is not the bus either
+    other = len(tr.other_lines) - len(tr.drop_lines)
+    out["trace_lines_not_frames"] = dict(value=other, ok=other == 0)
     out["ecu_socket_overflow_drops"] = dict(value=ecu_ovfl, ok=ecu_ovfl == 0)
     out["ecu_tx_errors"] = dict(value=ecu_txerr, ok=ecu_txerr == 0)
     out["node_tx_errors"] = dict(value=c["tx_errors"], ok=c["tx_errors"] == 0)

@@ -16,6 +16,7 @@ import pytest
 
 from plant_sim.bus import trace
 from plant_sim.bus.codec import Codec
+from plant_sim.hil import rig
 from plant_sim.paths import DBC_PATH, ROOT
 from plant_sim.physics.sensors import Measurement
 
@@ -141,3 +142,15 @@ def test_unknown_format_is_a_one_line_error(tmp_path: Path) -> None:
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1 and "trace.xyz" in out.stderr
+
+
+def test_the_rigs_consistency_check_fails_on_lines_that_are_not_frames(tmp_path: Path) -> None:
+    p = lockstep_trace(tmp_path / "trace.log", steps=30)
+    n = 30
+    counters = dict(sent_chs=n, sent_act=n, sent_tick=n, rx_cmd=n, rx_cmd_bad=0, rx_cmd_stale=0,
+                    rx_status=n // 10, rx_status_bad=0, tx_errors=0)
+    ecus = [dict(tx_frames=n + n // 10, tx_status=n // 10, tx_errors=0, rxq_ovfl_drops=0)]
+    assert rig.consistency(trace.read(p), counters, ecus)["all_ok"]
+    p.write_text(p.read_text() + "(1797502142.5) vcan0 080#GARBAGE\n")
+    cons = rig.consistency(trace.read(p), counters, ecus)
+    assert cons["trace_lines_not_frames"] == dict(value=1, ok=False) and not cons["all_ok"]
