@@ -761,26 +761,41 @@ def _cut_road(rd, n):
         return Road(**kw)
 
 
-def make_plots(out, p, rec, report):
-    plt = pyplot()
-    n = len(rec["r"])
-    t = np.arange(n) * 1e-3
-    off = np.load(out / "offline.npz") if (out / "offline.npz").exists() else None
+# The zoomed time traces: a window short enough to see single periods (10 s in one figure turns
+# the force and valve panels into solid blocks): from the first fault's start (minus a lead-in)
+# or, without faults, from ZOOM_START_S.
+ZOOM_WIDTH_S = 0.25
+ZOOM_START_S = 2.0
+ZOOM_LEAD_S = 0.05
+
+
+def zoom_window(n: int, faults: list) -> tuple[float, float]:
+    """(start, end) in s of the zoomed time traces of an n-step run."""
+    t_end = n * 1e-3
+    start = faults[0]["start_ms"] / 1000 - ZOOM_LEAD_S if faults else ZOOM_START_S
+    start = min(max(start, 0.0), max(t_end - ZOOM_WIDTH_S, 0.0))
+    return start, min(start + ZOOM_WIDTH_S, t_end)
+
+
+def _time_traces(plt, t, rec, off, report, window=None):
+    """Acceleration, force, valve voltage and ECU state of a run (over `window`, (t0, t1) in s)."""
+    sel = slice(None) if window is None else slice(int(round(window[0] * 1000)), int(round(window[1] * 1000)))
     fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
-    ax[0].plot(t, rec["accel"], "C2", lw=0.7, label="HIL (firmware over vcan)")
+    lw = 0.7 if window is None else 1.2
+    ax[0].plot(t[sel], rec["accel"][sel], "C2", lw=lw, label="HIL (firmware over vcan)")
     if off is not None:
-        ax[0].plot(t, off["accel"], "k--", lw=0.6, label="offline golden model")
+        ax[0].plot(t[sel], off["accel"][sel], "k--", lw=0.6, label="offline golden model")
     ax[0].set_ylabel("sprung accel (m/s²)")
-    ax[1].plot(t, rec["r"], "C0", lw=0.7, label="CMD_ForceRef r(k)")
-    ax[1].plot(t + 1e-3, rec["F"][1:], "C3", lw=0.7, label="actuator force F(k+1)")
+    ax[1].step(t[sel], rec["r"][sel], "C0", where="post", lw=lw, label="CMD_ForceRef r(k)")
+    ax[1].plot(t[sel] + 1e-3, rec["F"][1:][sel], "C3", lw=lw, label="actuator force F(k+1)")
     ax[1].set_ylabel("force (N)")
-    ax[2].plot(t, rec["u"], "C1", lw=0.7, label="valve voltage applied")
+    ax[2].step(t[sel], rec["u"][sel], "C1", where="post", lw=lw, label="valve voltage applied (held for the period)")
     ax[2].set_ylabel("valve (V)")
-    ax[3].step(t, rec["st_state"], "C4", where="post", label="ECU ST_State (0 INIT 1 ACTIVE 2 DEGR 3 FAILSAFE)")
-    ax[3].step(t, 1 - rec["ecu_alive"], "C3", where="post", lw=0.8, label="ECU silent (plant side)")
+    ax[3].step(t[sel], rec["st_state"][sel], "C4", where="post", label="ECU ST_State (0 INIT 1 ACTIVE 2 DEGR 3 FAILSAFE)")
+    ax[3].step(t[sel], 1 - rec["ecu_alive"][sel], "C3", where="post", lw=0.8, label="ECU silent (plant side)")
     if "strut" in rec:   # runs recorded before the bypass have neither
-        ax[3].step(t, rec["strut"], "C2", where="post", lw=0.8, label="CMD_StrutActive applied (1 = bypass closed)")
-        ax[3].plot(t, rec["bypass_opening"], "k", lw=0.6, label="plant bypass opening (0 closed .. 1 open)")
+        ax[3].step(t[sel], rec["strut"][sel], "C2", where="post", lw=0.8, label="CMD_StrutActive applied (1 = bypass closed)")
+        ax[3].plot(t[sel], rec["bypass_opening"][sel], "k", lw=0.6, label="plant bypass opening (0 closed .. 1 open)")
     for f in report["hil"]["faults"]:
         for a in ax:
             a.axvspan(f["start_ms"] / 1000, f["end_ms"] / 1000, color="r", alpha=0.12)
@@ -789,14 +804,30 @@ def make_plots(out, p, rec, report):
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=7, loc="upper right")
+    if window is not None:
+        ax[3].set_xlim(*window)
+    return fig, ax
+
+
+def make_plots(out, p, rec, report):
+    plt = pyplot()
+    n = len(rec["r"])
+    t = np.arange(n) * 1e-3
+    off = np.load(out / "offline.npz") if (out / "offline.npz").exists() else None
     h = report["runs"]["hil"]
     ch = (report.get("relative_to_passive") or {}).get("hil", {}).get("rms_sprung_accel")
-    ax[0].set_title(f"HIL {report['mode']} ({p.name}, {report['road']['spec']}): RMS accel "
-                    f"{h['rms_sprung_accel']:.3f} m/s²" + (f" ({100 * ch:+.1f} % vs passive)" if ch is not None else "")
-                    + f", force err where reachable {h.get('rms_force_error_reachable', float('nan')):.0f} N, "
-                    f"unreachable {100 * h.get('reference_unreachable_share', float('nan')):.0f} %, "
-                    f"unclipped {h.get('rms_force_error_unclipped', float('nan')):.0f} N")
+    title = (f"HIL {report['mode']} ({p.name}, {report['road']['spec']}): RMS accel "
+             f"{h['rms_sprung_accel']:.3f} m/s²" + (f" ({100 * ch:+.1f} % vs passive)" if ch is not None else "")
+             + f", force err where reachable {h.get('rms_force_error_reachable', float('nan')):.0f} N, "
+             f"unreachable {100 * h.get('reference_unreachable_share', float('nan')):.0f} %, "
+             f"unclipped {h.get('rms_force_error_unclipped', float('nan')):.0f} N")
+    fig, ax = _time_traces(plt, t, rec, off, report)
+    ax[0].set_title(title)
     save_figure(fig, out / "time_traces.png")
+    window = zoom_window(n, report["hil"]["faults"])
+    fig, ax = _time_traces(plt, t, rec, off, report, window)
+    ax[0].set_title(f"{title}\nzoom {window[0]:.3f}-{window[1]:.3f} s (time_traces.png: the whole run)", fontsize=9)
+    save_figure(fig, out / "time_traces_zoom.png")
     # zoom on force tracking
     fig, ax = plt.subplots(figsize=(10, 4))
     sel = (t >= 2.0) & (t < 2.3)
