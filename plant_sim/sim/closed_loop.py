@@ -259,26 +259,30 @@ def plots(outdir, params, road, cfg, results, mets):
     aa, at = fr(K)
     fs = 1.0 / road.dt
     nper = 2048
-    colors = {"passive": "k", "lqr_ideal": "C0", "open_loop": "C3", "tdc": "C2"}
+    colors = {"passive": "k", "lqr_ideal": "C0", "open_loop": "C3", "tdc": "C2", "failsafe": "C4"}
+    def db(h):
+        return 20.0 * np.log10(np.abs(h))
+
     fig, ax = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
-    ax[0].loglog(f, pa, "k-", lw=2, label="passive (linear model)")
-    ax[0].loglog(f, aa, "C0-", lw=2, label="LQR ideal force (linear model)")
-    ax[1].loglog(f, pt, "k-", lw=2, label="passive (linear model)")
-    ax[1].loglog(f, at, "C0-", lw=2, label="LQR ideal force (linear model)")
+    ax[0].semilogx(f, db(pa), "k-", lw=2, label="passive (linear model)")
+    ax[0].semilogx(f, db(aa), "C0-", lw=2, label="LQR ideal force (linear model)")
+    ax[1].semilogx(f, db(pt), "k-", lw=2, label="passive (linear model)")
+    ax[1].semilogx(f, db(at), "C0-", lw=2, label="LQR ideal force (linear model)")
     for run, res in results.items():
         zr = road.zr - np.mean(road.zr)
         fw, pxx = signal.welch(zr, fs, nperseg=nper)
         _, pxa = signal.csd(zr, res["accel"], fs, nperseg=nper)
         _, pxt = signal.csd(zr, res["x"][1:, 2], fs, nperseg=nper)
         sel = (fw > 0.3) & (fw <= 57)
-        ax[0].loglog(fw[sel], np.abs(pxa[sel] / pxx[sel]), "--", color=colors.get(run, None),
-                     lw=1, label=f"{run} (sim, Welch H1)")
-        ax[1].loglog(fw[sel], np.abs(pxt[sel] / pxx[sel]), "--", color=colors.get(run, None),
-                     lw=1, label=f"{run} (sim, Welch H1)")
-    ax[0].set_ylabel("|zs''/zr|  (1/s^2)")
+        ax[0].semilogx(fw[sel], db(pxa[sel] / pxx[sel]), "--", color=colors.get(run, None),
+                       lw=1, label=f"{run} (sim, Welch H1)")
+        ax[1].semilogx(fw[sel], db(pxt[sel] / pxx[sel]), "--", color=colors.get(run, None),
+                       lw=1, label=f"{run} (sim, Welch H1)")
+    ax[0].set_ylabel("|zs''/zr|  (dB re 1 1/s²)")
     ax[0].set_title(f"Sprung acceleration per road height  ({params.name}, {road.spec})")
-    ax[1].set_ylabel("|(zu-zr)/zr|")
-    ax[1].set_title("Tyre deflection per road height")
+    ax[1].set_ylabel("|(zu-zr)/zr|  (dB)")
+    ax[1].set_title("Tyre deflection per road height (the simulated plant's tyre lifts off the road, "
+                    "the linear model's never does)", fontsize=9)
     ax[1].set_xlabel("frequency (Hz)")
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
