@@ -117,7 +117,7 @@ $(error $(or $(MCU_FLASH_TOOL),flash: error: python3 $(MCU_TOOLS)/flash.py did n
 endif
 endif
 flash:
-	@$(MAKE) --no-print-directory $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).bin
+	@$(MAKE) -s --no-print-directory $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).bin
 	@$(MCU_FLASH)
 
 # ---- PIL: the same core objects linked into a qemu mps2-an386 harness -------------------
