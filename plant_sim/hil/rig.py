@@ -107,10 +107,17 @@ def iface_up(iface: str) -> bool:
         return False
 
 
+VCAN_PREFIX = "vcan"     # channels the rig may create as virtual CAN (ip link add ... type vcan)
+
+
 def ensure_iface(iface: str):
     if iface_up(iface):
         subprocess.run(["ip", "link", "set", "up", iface], check=False)
         return
+    if not iface.startswith(VCAN_PREFIX):     # a real adapter's interface is not made up here
+        raise RigError(f"no SocketCAN interface {iface!r}; with a USB adapter: sudo ip link set {iface} "
+                       f"type can bitrate {int(trace_mod.BITRATE)} sample-point 0.875 && sudo ip link set {iface} up "
+                       f"(docs/flashing.md); --channel vcanN makes a virtual bus")
     r = subprocess.run(["ip", "link", "add", "dev", iface, "type", "vcan"], capture_output=True, text=True)
     if r.returncode != 0:
         raise RigError(f"cannot create {iface} ({r.stderr.strip()}); this kernel has no vcan. "

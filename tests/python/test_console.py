@@ -51,6 +51,7 @@ PY = [sys.executable, "-m"]
     (PY + ["plant_sim.hil.rig", "--faults", "zap:1:2"], ["'zap'", "burst", "kill_ecu"]),
     (PY + ["plant_sim.hil.rig", "--interface", "pcan", "--channel", "PCAN_USBBUS1"], ["pcan", "SocketCAN"]),
     (PY + ["plant_sim.hil.rig", "--analyse", "/nonexistent/run"], ["/nonexistent/run"]),
+    (PY + ["plant_sim.hil.rig", "--channel", "nosuchcan7"], ["'nosuchcan7'", "ip link set nosuchcan7 type can bitrate 1000000"]),
     (PY + ["plant_sim.hil.node", "--interface", "pcann"], ["'pcann'", "pcan", "virtual"]),
     (PY + ["plant_sim.hil.node", "--road", "bogus"], ["'bogus'", "iso8608"]),
     (PY + ["plant_sim.hil.node", "--interface", "virtual", "--params", "foo"], ["'foo'", "seed"]),
