@@ -22,6 +22,8 @@ lengths, senders and cycle times come from dbc/suspension.dbc (nothing about the
 from __future__ import annotations
 
 import os
+import struct
+import zlib
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -30,6 +32,7 @@ from pathlib import Path
 import can
 import cantools
 import numpy as np
+from can.io.blf import BLFParseError
 
 from plant_sim.bus.codec import Codec
 from plant_sim.paths import DBC_PATH
@@ -111,7 +114,7 @@ def _messages(path: Path, other: list) -> Iterator[can.Message]:
                 yield from iter(reader)     # a fresh generator resumes after the bad line
                 return
             except UnicodeDecodeError:
-                raise TraceError(f"{path}: not a text trace (candump -L .log)") from None
+                raise TraceError(f"cannot read {str(path)!r}: not a text trace (candump -L .log)") from None
             except (ValueError, IndexError):
                 other.append(lines.last.rstrip("\n"))
 
@@ -129,9 +132,12 @@ def read(path) -> Trace:
             frames.append(Frame(float(msg.timestamp), str(msg.channel), int(msg.arbitration_id),
                                 bool(msg.is_extended_id), bool(msg.is_remote_frame),
                                 b"" if msg.is_remote_frame else bytes(msg.data)))
+    except TraceError:
+        raise
     except OSError as exc:
         raise TraceError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
-    except ValueError as exc:     # can.LogReader: unknown suffix; a reader on a corrupt file
+    except (ValueError, BLFParseError, struct.error, zlib.error) as exc:
+        # can.LogReader: an unknown suffix; a reader on a corrupt or truncated file
         raise TraceError(f"cannot read {str(path)!r}: {exc}") from None
     if not frames:
         raise TraceError(f"{path}: 0 CAN frames ({len(other)} unparseable line(s)"

@@ -135,13 +135,16 @@ def test_a_trace_without_frames_is_an_error(tmp_path: Path, content: str) -> Non
     assert len(out.stderr.strip().splitlines()) == 1 and "empty.log" in out.stderr
 
 
-def test_unknown_format_is_a_one_line_error(tmp_path: Path) -> None:
-    p = tmp_path / "trace.xyz"
-    p.write_text("x\n")
+@pytest.mark.parametrize("name, content", [("trace.xyz", b"x\n"),            # no LogReader format
+                                           ("trace.blf", bytes(range(256)) * 8),   # not a BLF
+                                           ("trace.log", b"\xff\xfe\x00garbage" * 20)])  # not text
+def test_a_file_that_is_no_trace_is_a_one_line_error(tmp_path: Path, name: str, content: bytes) -> None:
+    p = tmp_path / name
+    p.write_bytes(content)
     out = subprocess.run([sys.executable, "-m", "plant_sim.bus.trace_cli", str(p)],
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2 and "Traceback" not in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1 and "trace.xyz" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and name in out.stderr
 
 
 def test_the_rigs_consistency_check_fails_on_lines_that_are_not_frames(tmp_path: Path) -> None:
