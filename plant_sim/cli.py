@@ -20,7 +20,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "pi": ("plant_sim.control.pi_loop", "tune the PI comparison force loop"),
     "rig": ("plant_sim.hil.rig", "HIL drive over a CAN bus, or --analyse a run (make hil)"),
     "node": ("plant_sim.hil.node", "the plant node alone on a CAN interface"),
-    "trace": ("plant_sim.bus.trace_cli", "decode a candump trace: table, bus load, latency (make hil-trace)"),
+    "trace": ("plant_sim.bus.trace_cli", "decode a trace (.log/.asc/.blf): table, bus load, latency; --export (make hil-trace)"),
     "report": ("plant_sim.evaluation.run", "robustness evaluation (make report)"),
     "bench": ("plant_sim.evaluation.bench", "every performance figure side by side (make bench-all)"),
 }
