@@ -68,10 +68,10 @@ def test_node_runs_over_python_can_virtual_against_the_fixed_point_core() -> Non
     assert core.state == "ACTIVE"
     active = np.nonzero(rec["st_state"] == STATES.index("ACTIVE"))[0]
     assert active.size and active[0] < 40          # the core's 20 ms qualification + one status
-    # commands come back and act: force reference and valve voltage after activation
+    # commands come back: the LQR force reference of every ACTIVE step (0 in INIT), whatever the
+    # ride scheduler then does with the valve and the bypass
+    assert np.count_nonzero(rec["r"][:20]) == 0
     assert np.count_nonzero(rec["r"][active[0]:]) > 0.9 * (STEPS - active[0])
-    assert np.abs(rec["u"][active[0]:]).max() > 0.1
-    assert rec["strut"][active[0]:].any()
 
 
 def test_unknown_interface_is_one_line_naming_the_valid_ones() -> None:
