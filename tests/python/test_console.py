@@ -16,7 +16,10 @@ import pytest
 from plant_sim import console
 from plant_sim.paths import ROOT
 
+# make, never remaking the setup stamp: these tests run after `make setup` and must not start it
+# (apt-get, pip) when requirements.txt is newer than the stamp
 MAKE = shutil.which("make") or "make"
+NO_SETUP = ["-o", str(ROOT / ".venv" / ".setup-done")]
 MAKEFILES = [ROOT / "Makefile", *sorted((ROOT / "mk").glob("*.mk"))]
 
 
@@ -62,18 +65,18 @@ def test_bad_arguments_are_one_line(argv: list[str], words: list[str]) -> None:
 
 @pytest.mark.parametrize("goal", ["sim", "firmware", "hil", "sizing", "help"])
 def test_make_with_a_bad_parameter_set_is_one_line(goal: str) -> None:
-    one_line_error(run([MAKE, "--no-print-directory", goal, "PARAMS=foo"]), 2,
+    one_line_error(run([MAKE, *NO_SETUP, "--no-print-directory", goal, "PARAMS=foo"]), 2,
                    "PARAMS=foo", "authority low_leak seed")
 
 
 def test_make_sim_with_a_bad_road_names_it_without_a_traceback() -> None:
-    r = run([MAKE, "--no-print-directory", "sim", "ROAD=bogus"])
+    r = run([MAKE, *NO_SETUP, "--no-print-directory", "sim", "ROAD=bogus"])
     assert r.returncode == 2 and "Traceback" not in r.stderr + r.stdout
     assert "plant-sim sim: error: unknown road kind 'bogus'" in r.stderr
 
 
 def test_make_hil_trace_on_a_missing_file_names_it_without_a_traceback() -> None:
-    r = run([MAKE, "--no-print-directory", "hil-trace", "TRACE=/nonexistent/trace.log"])
+    r = run([MAKE, *NO_SETUP, "--no-print-directory", "hil-trace", "TRACE=/nonexistent/trace.log"])
     assert r.returncode == 2 and "Traceback" not in r.stderr + r.stdout
     assert "plant-sim trace: error: cannot read '/nonexistent/trace.log'" in r.stderr
 
@@ -84,12 +87,12 @@ def test_make_flash_without_the_tool_is_one_line(tmp_path: Path, flasher: str, t
                                                  package: str) -> None:
     # a PATH without any flasher: only a python3 (the interpreter itself, not a launcher script)
     (tmp_path / "python3").symlink_to(os.path.realpath(sys.executable))
-    r = run([MAKE, "--no-print-directory", "flash", f"FLASHER={flasher}"], env={"PATH": str(tmp_path)})
+    r = run([MAKE, *NO_SETUP, "--no-print-directory", "flash", f"FLASHER={flasher}"], env={"PATH": str(tmp_path)})
     one_line_error(r, 2, f"{tool} not found", f"apt-get install {package}")
 
 
 def test_make_flash_with_an_unknown_flasher_lists_the_valid_ones() -> None:
-    one_line_error(run([MAKE, "--no-print-directory", "flash", "FLASHER=jlink"]), 2,
+    one_line_error(run([MAKE, *NO_SETUP, "--no-print-directory", "flash", "FLASHER=jlink"]), 2,
                    "'jlink'", "st-flash", "openocd")
 
 
@@ -100,7 +103,7 @@ def phony_targets() -> set[str]:
 
 
 def test_make_help_lists_every_target_and_nothing_else() -> None:
-    r = run([MAKE, "--no-print-directory", "help"])
+    r = run([MAKE, *NO_SETUP, "--no-print-directory", "help"])
     assert r.returncode == 0 and r.stderr == ""
     listed = set()
     for line in r.stdout.splitlines():
