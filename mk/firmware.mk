@@ -1,6 +1,6 @@
 # firmware rules: the portable core (firmware/core), generated code (firmware/generated) and its
 # checks. Variables below are reused by mk/mcu.mk and mk/hil.mk:
-#   CORE_SRCS  core C sources           GEN_SRCS  cantools C sources
+#   CORE_SRCS  core C sources           GEN_SRCS  generated C sources (cantools, plant_sim.bus.cgen)
 #   CORE_INC   -I flags for core + generated headers      GEN_HDRS  generated headers (order-only prerequisite)
 #   FW_WARN    the strict warning set every C build of the core uses
 #   FW_GEN     firmware/generated       CTL_CONFIG  firmware/generated/ctl_config.h (PARAMS set)
@@ -11,9 +11,9 @@ FW_CORE    := firmware/core
 FW_GEN     := firmware/generated
 CORE_SRCS  := $(wildcard $(FW_CORE)/*.c)
 CORE_HDRS  := $(wildcard $(FW_CORE)/*.h)
-GEN_SRCS   := $(FW_GEN)/suspension.c
+GEN_SRCS   := $(FW_GEN)/suspension.c $(FW_GEN)/suspension_flags.c
 CTL_CONFIG := $(FW_GEN)/ctl_config.h
-GEN_HDRS   := $(FW_GEN)/suspension.h $(CTL_CONFIG)
+GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(CTL_CONFIG)
 CORE_INC   := -I$(FW_CORE) -I$(FW_GEN)
 FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wstrict-prototypes \
               -Wmissing-prototypes -Wundef -Wcast-qual -Wdouble-promotion -Wfloat-equal -Werror
@@ -28,6 +28,10 @@ TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
 # ---- generated code -------------------------------------------------------------------------
 $(FW_GEN)/suspension.c $(FW_GEN)/suspension.h &: dbc/suspension.dbc | $(SETUP_STAMP)
 	$(CANTOOLS) generate_c_source --no-floating-point-numbers -o $(FW_GEN) $<
+
+# the fault word of ECU_Status (what cantools does not emit), from the same DBC
+$(FW_GEN)/suspension_flags.c $(FW_GEN)/suspension_flags.h &: dbc/suspension.dbc plant_sim/bus/cgen.py plant_sim/bus/flags.py | $(SETUP_STAMP)
+	$(PY) -m plant_sim.bus.cgen --dbc $< --out $(FW_GEN)
 
 $(CTL_CONFIG): $(CTL_DEPS) | $(SETUP_STAMP)
 	$(PY) -m plant_sim.control.design --params $(PARAMS) --header $@

@@ -21,8 +21,9 @@ CC=${CC:-gcc}
 OPT=${BENCH_OPT:--O2}
 INC="-Ifirmware/core -Ifirmware/generated -Itests/firmware/bench"
 CORE=$(ls firmware/core/*.c)
-$CC -std=c11 $OPT -g $INC -o $B/bench_fixed tests/firmware/bench/bench_fixed.c $CORE firmware/generated/suspension.c -lm
-$CC -std=c11 $OPT -g $INC -o $B/bench_double tests/firmware/bench/bench_double.c firmware/core/crc8.c firmware/generated/suspension.c -lm
+GEN=$(ls firmware/generated/*.c)
+$CC -std=c11 $OPT -g $INC -o $B/bench_fixed tests/firmware/bench/bench_fixed.c $CORE $GEN -lm
+$CC -std=c11 $OPT -g $INC -o $B/bench_double tests/firmware/bench/bench_double.c firmware/core/crc8.c $GEN -lm
 
 run() {  # $1 = name
   rm -f $B/$1.cg
@@ -50,7 +51,7 @@ $B/bench_double "$VEC"
 stack_report() {  # $1 = compiler, $2 = flags, $3 = tag
   local d=$B/stack-$3
   rm -rf "$d"; mkdir -p "$d"
-  for f in $CORE firmware/generated/suspension.c; do
+  for f in $CORE $GEN; do
     $1 -std=c11 $2 $INC -fstack-usage -fcallgraph-info=su -c "$f" -o "$d/$(basename "${f%.c}").o"
   done
   python3 scripts/stack_depth.py "$d" ecu_step ecu_receive

@@ -16,7 +16,6 @@
 #define ECU_CT_MAX_Q16         (1048576)      /* 2^20: 16 N per (1e-4 m/s) */
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
 #define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
-#define ECU_PLAUS_MAX          (32768)        /* |int16| bound: no limit beyond the DBC range */
 #define ECU_OSC_THR_MAX_Q16    (655360000)    /* 10 000 mV: the valve range */
 #define ECU_OSC_WINDOW_MAX     (64U)          /* periods; below the age counter's 255 */
 #define ECU_OSC_SHIFT_MAX      (10U)          /* filter time constant up to ~1 s */
@@ -52,10 +51,6 @@ static bool config_ranges_ok(const ecu_config_t *c)
     ok = ok && in_range(c->ol_piston_mv_per_vcount, 0, ECU_GAIN_MAX_Q16);
     ok = ok && (c->qual_us >= ECU_STEP_PERIOD_US) && (c->qual_us <= ECU_QUAL_MAX_US);
     ok = ok && in_range(c->ramp_mv_per_step, 1, c->v_max_mv);
-    for (uint8_t i = 0U; i < 4U; i++) {
-        ok = ok && in_range(c->x_limit_counts[i], 1, ECU_PLAUS_MAX);
-    }
-    ok = ok && in_range(c->f_limit_counts, 1, ECU_PLAUS_MAX);
     ok = ok && ctl_sched_config_ok(c);
     return ok;
 }
@@ -161,7 +156,7 @@ static void pack_status(ecu_t *ecu, ecu_frame_t *f)
     m.st_crc = 0U;
     m.st_counter = ecu->status_counter;
     m.st_state = ecu->state;
-    m.st_fault_flags = ecu->fault_flags;
+    suspension_ecu_status_flags_set(&m, ecu->fault_flags);
     m.st_reject_count = ecu->reject_count;
     m.st_fault_count = ecu->fault_count;
     m.st_loop_mode = sup_loop_mode(ecu);

@@ -34,6 +34,7 @@
 #include <stdbool.h>
 #include "ecu_port.h"
 #include "fxp.h"
+#include "suspension_flags.h"
 
 /* ---- return codes -------------------------------------------------------------------- */
 typedef enum {
@@ -94,25 +95,10 @@ typedef enum {
     ECU_MODE_PASSIVE = 2       /* reported only: valve not controlled (INIT/DEGRADED/FAILSAFE) */
 } ecu_mode_t;
 
-/* ---- fault flags: ST_FaultFlags bits, latched since the previous ECU_Status -------------- */
-#define ECU_FAULT_CHS_TIMEOUT      (0x0001U)  /* PLANT_Chassis: no valid frame for timeout */
-#define ECU_FAULT_ACT_TIMEOUT      (0x0002U)  /* PLANT_Actuator: no valid frame for timeout */
-#define ECU_FAULT_DLC              (0x0004U)  /* a listed ID arrived with a wrong DLC */
-#define ECU_FAULT_CRC              (0x0008U)  /* CRC-8/data-ID mismatch */
-#define ECU_FAULT_COUNTER          (0x0010U)  /* alive counter repeat or jump: frame rejected */
-#define ECU_FAULT_COUNTER_GAP      (0x0020U)  /* 1..max_delta-1 frames lost: frame accepted */
-#define ECU_FAULT_IMPLAUSIBLE      (0x0040U)  /* signal outside plausibility limits */
-#define ECU_FAULT_CHS_SENSOR       (0x0080U)  /* CHS_SensorFault = 1 */
-#define ECU_FAULT_ACT_SENSOR       (0x0100U)  /* ACT_SensorFault = 1 */
-#define ECU_FAULT_FORCE_SAT        (0x0200U)  /* LQR reference clipped at +/-force_limit */
-#define ECU_FAULT_VALVE_SAT        (0x0400U)  /* valve command clipped at +/-v_max */
-#define ECU_FAULT_STEP_LATE        (0x0800U)  /* ecu_step called > 1.5 periods after the last */
-#define ECU_FAULT_TX_CAP           (0x1000U)  /* tx capacity too small: a frame was dropped */
-#define ECU_FAULT_RAMP             (0x2000U)  /* fail-safe ramp active this window */
-#define ECU_FAULT_DETUNED          (0x4000U)  /* oscillation monitor tripped: TDC feedback
-                                               * halved (set in every window while de-tuned) */
-#define ECU_FAULT_OSC_PERSISTS     (0x8000U)  /* still oscillating at the last de-tune level:
-                                               * ramped to passive, latched until ecu_init */
+/* ---- fault flags ------------------------------------------------------------------------
+ * ECU_FAULT_<NAME> masks of the 16-bit fault word (ecu_fault_flags(), the ST_Flt* signals of
+ * ECU_Status, latched since the previous one): generated from the DBC into suspension_flags.h,
+ * with each flag's meaning. */
 
 /* ---- RX policy table --------------------------------------------------------------------- */
 #define ECU_RX_CHASSIS   (0U)       /* row index of PLANT_Chassis */
@@ -181,10 +167,7 @@ typedef struct {
     /* supervisor */
     uint32_t qual_us;               /* valid-data qualification time, >= 1 period */
     int32_t ramp_mv_per_step;       /* fail-safe ramp slope, (0, v_max_mv] mV per step */
-    /* plausibility: |signal| <= limit, in counts (x1..x4, then F), 1..32768; 32768 = the DBC
-     * range alone (a reading at the sensor rail is still a reading; faults come via the bit) */
-    int32_t x_limit_counts[4];
-    int32_t f_limit_counts;
+    /* plausibility limits are not configuration: they are the DBC's signal minimum/maximum */
 } ecu_config_t;
 
 /* ---- state (allocate statically; fields are private to the core) ------------------------- */

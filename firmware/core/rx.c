@@ -1,6 +1,7 @@
 /*
  * rx.c - input validation: the RX policy table (default-deny), DLC, CRC-8 with data ID,
- * alive counter (repeat/gap/jump with wrap mod 16), sensor-fault bit, plausibility, timeout.
+ * alive counter (repeat/gap/jump with wrap mod 16), sensor-fault bit, plausibility (the DBC's
+ * signal minimum/maximum), timeout.
  * Order of checks: ID, DLC, CRC, counter, sensor bit, plausibility (cheapest first; the counter
  * is only trusted once the CRC has matched).
  */
@@ -98,9 +99,20 @@ static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, uint8_t counter
     return res;
 }
 
-static bool rx_in_limit(int16_t v, int32_t lim)
+/* Plausibility: every signal within its DBC minimum/maximum (the generated *_is_in_range). */
+static bool rx_chassis_plausible(const struct suspension_plant_chassis_t *m)
 {
-    return ((int32_t)v <= lim) && ((int32_t)v >= -lim);
+    bool ok = suspension_plant_chassis_chs_susp_defl_is_in_range(m->chs_susp_defl);
+    ok = suspension_plant_chassis_chs_body_vel_is_in_range(m->chs_body_vel) && ok;
+    ok = suspension_plant_chassis_chs_tire_defl_is_in_range(m->chs_tire_defl) && ok;
+    return ok;
+}
+
+static bool rx_actuator_plausible(const struct suspension_plant_actuator_t *m)
+{
+    bool ok = suspension_plant_actuator_act_wheel_vel_is_in_range(m->act_wheel_vel);
+    ok = suspension_plant_actuator_act_force_is_in_range(m->act_force) && ok;
+    return ok;
 }
 
 /* Decode PLANT_Chassis into x1..x3 if plausible. */
@@ -109,11 +121,9 @@ static ecu_rx_result_t rx_chassis(ecu_t *ecu, const uint8_t *data)
     struct suspension_plant_chassis_t m;
     ecu_rx_result_t res = ECU_RX_ACCEPTED;
     (void)suspension_plant_chassis_unpack(&m, data, (size_t)SUSPENSION_PLANT_CHASSIS_LENGTH);
-    const int32_t *lim = ecu->cfg->x_limit_counts;
     if (m.chs_sensor_fault != 0U) {
         res = ECU_RX_SENSOR_FAULT;
-    } else if (!rx_in_limit(m.chs_susp_defl, lim[0]) || !rx_in_limit(m.chs_body_vel, lim[1]) ||
-               !rx_in_limit(m.chs_tire_defl, lim[2])) {
+    } else if (!rx_chassis_plausible(&m)) {
         res = ECU_RX_IMPLAUSIBLE;
     } else {
         ecu->x_counts[0] = m.chs_susp_defl;
@@ -132,8 +142,7 @@ static ecu_rx_result_t rx_actuator(ecu_t *ecu, const uint8_t *data)
     (void)suspension_plant_actuator_unpack(&m, data, (size_t)SUSPENSION_PLANT_ACTUATOR_LENGTH);
     if (m.act_sensor_fault != 0U) {
         res = ECU_RX_SENSOR_FAULT;
-    } else if (!rx_in_limit(m.act_wheel_vel, ecu->cfg->x_limit_counts[3]) ||
-               !rx_in_limit(m.act_force, ecu->cfg->f_limit_counts)) {
+    } else if (!rx_actuator_plausible(&m)) {
         res = ECU_RX_IMPLAUSIBLE;
     } else {
         ecu->x_counts[3] = m.act_wheel_vel;

@@ -24,6 +24,7 @@ from typing import Any
 import can
 import cantools
 
+from plant_sim.bus import flags
 from plant_sim.physics.sensors import DBC_PATH, Measurement
 
 CRC8_POLY = 0x1D
@@ -80,7 +81,7 @@ _FAULT_KEYS = frozenset(("chassis", "actuator"))  # encode_sensors' faults keys 
 class _Packer:
     """Fast encode/decode of one DBC message, derived from its cantools objects.
 
-    `pack(values)` returns the frame bytes cantools' `Message.encode(values, strict=True)` would
+    `pack(values, strict)` returns the frame bytes cantools' `Message.encode(values, strict)` would
     return, or None when it cannot vouch for that (the caller then asks cantools, which raises
     or encodes). `unpack(data)` is `Message.decode(data, decode_choices=False)` for data of the
     message's length. Both are straight-line Python compiled at construction from the signal
@@ -101,7 +102,7 @@ class _Packer:
             return None
         n_bits = 8 * m.length
         consts: dict[str, Any] = {"_NUMERIC": _NUMERIC}
-        enc = [f"def pack(values):",
+        enc = [f"def pack(values, strict=True):",
                f"    if len(values) != {len(m.signals)}:",
                f"        return None",
                f"    try:"]
@@ -144,10 +145,10 @@ class _Packer:
             enc.append(f"        if type({v}) not in _NUMERIC:")
             enc.append(f"            return None")
             if sig.minimum is not None:
-                enc.append(f"        if not {v} >= _lo{i}:")     # also NaN: cantools raises
+                enc.append(f"        if strict and not {v} >= _lo{i}:")   # also NaN: cantools raises
                 enc.append(f"            return None")
             if sig.maximum is not None:
-                enc.append(f"        if not {v} <= _hi{i}:")
+                enc.append(f"        if strict and not {v} <= _hi{i}:")
                 enc.append(f"            return None")
             enc.append(f"        {r} = round(({v} - _off{i}) / _sc{i})" if linear else
                        f"        {r} = round({v})")
@@ -178,6 +179,7 @@ class _Packer:
 class Codec:
     def __init__(self, dbc_path: str | Path = DBC_PATH) -> None:
         self.db = cantools.database.load_file(str(dbc_path))
+        self.flags = flags.load_flags(dbc_path)   # ECU_Status's fault word <-> its ST_Flt* signals
         self._crc_sig: dict[int, str | None] = {}
         self._ctr_sig: dict[int, str | None] = {}
         for m in self.db.messages:
@@ -202,14 +204,17 @@ class Codec:
     def is_protected(self, frame_id: int) -> bool:
         return self._crc_sig.get(frame_id) is not None
 
-    def encode(self, name: str, signals: Mapping[str, Any], counter: int | None = None) -> can.Message:
+    def encode(self, name: str, signals: Mapping[str, Any], counter: int | None = None,
+               strict: bool = True) -> can.Message:
         """Frame `name` from physical signal values; fills the alive counter and the CRC.
-        Values outside a signal's range raise (cantools strict): nothing is clipped here."""
-        fid, data = self.encode_frame(name, signals, counter)
+        Values outside a signal's minimum/maximum raise (cantools strict): nothing is clipped
+        here. strict=False takes any value that fits the signal's field: a sensor sends what it
+        reads, and the DBC's minimum/maximum is the receiver's plausibility range."""
+        fid, data = self.encode_frame(name, signals, counter, strict)
         return can.Message(arbitration_id=fid, data=data, is_extended_id=False)
 
     def encode_frame(self, name: str, signals: Mapping[str, Any],
-                     counter: int | None = None) -> tuple[int, bytes]:
+                     counter: int | None = None, strict: bool = True) -> tuple[int, bytes]:
         """encode() as (frame ID, payload bytes), without building a can.Message."""
         tx = self._tx.get(name)
         if tx is None:
@@ -222,9 +227,9 @@ class Codec:
             values[ctr_sig] = counter % COUNTER_MODULO
         if crc_sig is not None:
             values[crc_sig] = 0
-        data = pack(values) if pack is not None else None
+        data = pack(values, strict) if pack is not None else None
         if data is None:     # not vouched for by the fast path: cantools encodes or raises
-            data = m.encode(values, strict=True)
+            data = m.encode(values, strict=strict)
         if crc_sig is not None:
             if crc_state is None:
                 crc_state = _crc_state(fid)
@@ -309,13 +314,15 @@ class Codec:
     def _actuator_signals(x4: float, force: float, fault: bool) -> dict[str, Any]:
         return {"ACT_SensorFault": int(fault), "ACT_WheelVel": x4, "ACT_Force": force}
 
+    # The sensor frames carry any reading that fits the field (strict=False): the ECU, not the
+    # sender, rejects one beyond the plausibility range (the DBC's minimum/maximum).
     def encode_chassis(self, x1: float, x2: float, x3: float, counter: int,
                        fault: bool = False) -> can.Message:
-        return self.encode("PLANT_Chassis", self._chassis_signals(x1, x2, x3, fault), counter)
+        return self.encode("PLANT_Chassis", self._chassis_signals(x1, x2, x3, fault), counter, strict=False)
 
     def encode_actuator(self, x4: float, force: float, counter: int,
                         fault: bool = False) -> can.Message:
-        return self.encode("PLANT_Actuator", self._actuator_signals(x4, force, fault), counter)
+        return self.encode("PLANT_Actuator", self._actuator_signals(x4, force, fault), counter, strict=False)
 
     def encode_sensors(self, meas: Measurement, counter: int,
                        faults: Mapping[str, bool] | None = None) -> list[can.Message]:
@@ -339,9 +346,10 @@ class Codec:
         return [
             self.encode_frame("PLANT_Chassis",
                               self._chassis_signals(values[0], values[1], values[2], chassis_fault),
-                              counter),
+                              counter, strict=False),
             self.encode_frame("PLANT_Actuator",
-                              self._actuator_signals(values[3], values[4], actuator_fault), counter),
+                              self._actuator_signals(values[3], values[4], actuator_fault), counter,
+                              strict=False),
         ]
 
     def encode_valve_cmd(self, voltage: float, force_ref: float, counter: int,
@@ -356,8 +364,10 @@ class Codec:
     def encode_status(self, counter: int, state: int, fault_flags: int = 0, reject_count: int = 0,
                       fault_count: int = 0, loop_mode: int = 0, rx_overflow: bool = False,
                       can_error_passive: bool = False, bus_off_count: int = 0) -> can.Message:
+        """fault_flags: the ECU's fault word (plant_sim.bus.flags.FLAG masks), sent as the
+        ST_Flt* signals."""
         return self.encode("ECU_Status", {
-            "ST_State": state, "ST_FaultFlags": fault_flags, "ST_RejectCount": reject_count,
+            **flags.signals(fault_flags, self.flags), "ST_State": state, "ST_RejectCount": reject_count,
             "ST_FaultCount": fault_count, "ST_LoopMode": loop_mode,
             "ST_RxOverflow": int(rx_overflow), "ST_CanErrorPassive": int(can_error_passive),
             "ST_BusOffCount": bus_off_count}, counter)

@@ -13,8 +13,9 @@ Formats (see firmware/core/fxp.h and ecu.h):
                  c_hat/b_hat in Q16.16 mV per vcount
   gamma_max      Q16.16 N/V         g = 1/(B_hat T) in Q16.16 mV/N
 
-Supervisor and plausibility values are not part of the design dict; defaults below, overridable
-with optional keys qual_s, ramp_V_per_s, plaus_x_SI (4 values), plaus_F_N.
+Supervisor values are not part of the design dict; defaults below, overridable with optional keys
+qual_s, ramp_V_per_s. Plausibility limits are not configuration: the core checks the DBC's signal
+minimum/maximum (cantools' generated *_is_in_range).
 """
 from __future__ import annotations
 
@@ -32,11 +33,6 @@ T_FIXED = 1e-3              # the core's period (ECU_STEP_PERIOD_US)
 DEFAULTS = {
     "qual_s": 0.020,                         # 20 ms of valid data before (re)activation
     "ramp_V_per_s": 200.0,                   # 10 V -> 0 V in 50 ms
-    # |x| limits: m, m/s, m, m/s. x1: stroke 0.08 m + margin; x2: 3 m/s body velocity;
-    # x3, x4: the DBC range itself (tyre deflection and wheel velocity reach the sensor rails on
-    # potholes: a clipped reading is still a reading, sensor faults come via the fault bit)
-    "plaus_x_SI": (0.10, 3.0, 0.032768, 6.5536),
-    "plaus_F_N": 30000.0,                    # Ps*Ap = 28 350 N
     # a config without the mode scheduler (hand-made test laws): scheduler off, fields in range
     "sched_enabled": False, "sched_leak_mps_per_N": 0.0, "sched_slow_mps": 1.0,
     "sched_fast_mps": 1.0, "sched_shift": 1, "sched_off_share": 0.5, "sched_on_share": 0.0,
@@ -109,8 +105,6 @@ def to_fixed(config: dict) -> dict:
                                       Q16, "ol_piston", 0, 1 << 24),
         "qual_us": _q(c["qual_s"], 1e6, "qual_s", 1000, 10_000_000),
         "ramp_mv_per_step": max(1, _q(float(c["ramp_V_per_s"]) * T, 1000, "ramp", 1, 10000)),
-        "x_limit_counts": [_q(x / s, 1, "plaus_x", 1, 32768) for x, s in zip(c["plaus_x_SI"], X_SCALE)],
-        "f_limit_counts": _q(c["plaus_F_N"], 1, "plaus_F_N", 1, 32768),
     }
     return out
 
@@ -167,8 +161,6 @@ def render(config: dict) -> str:
         (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
         (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),
         (".ramp_mv_per_step", str(fx["ramp_mv_per_step"]), "fail-safe ramp"),
-        (".x_limit_counts", arr(fx["x_limit_counts"]), "plausibility |x1..x4|, counts"),
-        (".f_limit_counts", str(fx["f_limit_counts"]), "plausibility |F|, N"),
     ]
     body = "\n".join(f"    {k} = {v}, {'/* ' + c + ' */' if c else ''}".rstrip() for k, v, c in fields)
     return f"""/*

@@ -91,7 +91,7 @@ class _CoreCtl:
 
     @property
     def detuned(self) -> bool:
-        """The oscillation monitor has tripped (ECU_Status ST_FaultFlags DETUNED)."""
+        """The oscillation monitor has tripped (ECU_Status fault flag ST_FltDetuned)."""
         return bool(self.core.fault_flags & FLAG["DETUNED"])
 
     @property

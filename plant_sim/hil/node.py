@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plant_sim.bus import flags
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
 
@@ -369,7 +370,7 @@ class PlantNode:
             d = self.codec.decode(msg)
             st["status"] = d
             st["status_k"] = k
-            st["flags_acc"] |= int(d.get("ST_FaultFlags", 0))
+            st["flags_acc"] |= flags.word(d)
             return None
         self.c["rx_other"] += 1
         return None

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from plant_sim.bus.flags import FLAG
+from plant_sim.bus.flags import FLAG, word as fault_word
 
 from plant_sim.paths import ROOT
 BUILD = ROOT / "build"
@@ -494,7 +494,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
         if f.id == ID_STATUS:
             st_k.append(k)
             st_state.append(int(d["ST_State"]))
-            st_flags.append(int(d["ST_FaultFlags"]))
+            st_flags.append(fault_word(d))
         else:
             cmd_k.append(k)
             cmd_v.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV

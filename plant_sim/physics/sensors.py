@@ -1,12 +1,12 @@
-"""Sensor models: true value + bias + white Gaussian noise, then saturation to the CAN signal's range
-and quantisation to its scale. Scales and ranges are read from dbc/suspension.dbc (via cantools), so
-the plant never measures more resolution or range than the bus carries. A value outside the range
-is clipped to it, counted in `Sensors.saturation_counts` and reported with a warning (once per
-signal, then counted only): nothing is lost silently.
+"""Sensor models: true value + bias + white Gaussian noise, then saturation to the CAN signal's field
+(the sensor's rail) and quantisation to its scale. Scales and fields are read from
+dbc/suspension.dbc (via cantools), so the plant never measures more resolution or range than the
+bus carries. A value beyond the field is clipped to it, counted in `Sensors.saturation_counts` and
+reported with a warning (once per signal, then counted only): nothing is lost silently. The DBC's
+minimum/maximum is the ECU's plausibility range, not the rail: a reading beyond it is sent as read.
 """
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +30,7 @@ CHANNELS: tuple[tuple[str, str, str], ...] = (
 
 
 class SensorRangeWarning(UserWarning):
-    """A measurement was clipped to its CAN signal's range."""
+    """A measurement was clipped to its CAN signal's field (the sensor rail)."""
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class Measurement:
 
 @dataclass(frozen=True)
 class SignalFormat:
-    """Scale and raw-integer range of one DBC signal."""
+    """Scale and raw-integer range (the field) of one DBC signal."""
     name: str
     scale: float
     offset: float
@@ -69,14 +69,10 @@ class SignalFormat:
 
 def signal_format(db: cantools.database.can.Database, message: str, signal: str) -> SignalFormat:
     sig = db.get_message_by_name(message).get_signal_by_name(signal)
-    # Raw range: the signal's declared physical range mapped onto integers (the DBC ranges here
-    # are exactly the int16 range times the scale, but do not assume it).
-    raw_lo = math.ceil(round((sig.minimum - sig.offset) / sig.scale, 6))
-    raw_hi = math.floor(round((sig.maximum - sig.offset) / sig.scale, 6))
+    # Raw range: the signal's field (length, signedness); its minimum/maximum is plausibility.
     bits_lo = -(1 << (sig.length - 1)) if sig.is_signed else 0
     bits_hi = (1 << (sig.length - 1)) - 1 if sig.is_signed else (1 << sig.length) - 1
-    return SignalFormat(signal, float(sig.scale), float(sig.offset),
-                        max(raw_lo, bits_lo), min(raw_hi, bits_hi))
+    return SignalFormat(signal, float(sig.scale), float(sig.offset), bits_lo, bits_hi)
 
 
 class Sensors:

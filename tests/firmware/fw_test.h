@@ -41,8 +41,6 @@ static inline ecu_config_t fw_cfg(void)
         .ol_piston_mv_per_vcount = 111641,
         .qual_us = 20000U,
         .ramp_mv_per_step = 200,
-        .x_limit_counts = { 10000, 30000, 30000, 30000 },
-        .f_limit_counts = 30000,
     };
     return c;
 }

@@ -81,7 +81,7 @@ def main() -> int:
     if not vectors:
         print("test-vectors: no vectors found")
         return 1
-    srcs = [str(p) for p in sorted((ROOT / "firmware/core").glob("*.c"))] + [str(ROOT / "firmware/generated/suspension.c")]
+    srcs = [str(p) for p in sorted((ROOT / "firmware/core").glob("*.c")) + sorted((ROOT / "firmware/generated").glob("*.c"))]
     built: dict[tuple[str, str], Path] = {}
     runners: dict[tuple[str, str], Path] = {}
     configs: dict[tuple[str, str], dict] = {}

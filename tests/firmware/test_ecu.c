@@ -99,8 +99,6 @@ static void test_config_ranges(void **state)
     REJECT(ol_gain_mv_per_n, -1);   REJECT(ol_piston_mv_per_vcount, (1 << 24) + 1);
     REJECT(qual_us, 999U);          REJECT(qual_us, 10000001U);
     REJECT(ramp_mv_per_step, 0);    REJECT(ramp_mv_per_step, 10001);
-    REJECT(x_limit_counts[2], 0);   REJECT(f_limit_counts, 0);
-    REJECT(x_limit_counts[3], 32769); ACCEPT(x_limit_counts[3], 32768);
     /* a rejected config leaves the instance inert */
     ecu_config_t bad = fw_cfg();
     bad.v_max_mv = 0;
@@ -293,8 +291,11 @@ static void test_status_content(void **state)
     assert_int_equal(s.st_can_error_passive, 1);
     assert_int_equal(s.st_bus_off_count, 15);             /* saturates at the 4-bit field */
     assert_int_equal(s.st_counter, 0);
-    assert_true((s.st_fault_flags & ECU_FAULT_DLC) != 0U);
-    assert_true((s.st_fault_flags & ECU_FAULT_CHS_TIMEOUT) != 0U);
+    assert_int_equal(s.st_flt_dlc, 1);                    /* the flags as their own signals */
+    assert_int_equal(s.st_flt_chs_timeout, 1);
+    assert_int_equal(s.st_flt_crc, 0);
+    assert_int_equal(suspension_ecu_status_flags_get(&s), ECU_FAULT_DLC | ECU_FAULT_CHS_TIMEOUT |
+                     ECU_FAULT_ACT_TIMEOUT);
     /* flags are latched per window and restart after being reported */
     assert_int_equal(ecu_fault_flags(&ecu), 0);
     uint32_t k = 1U;

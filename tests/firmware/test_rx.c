@@ -107,26 +107,30 @@ static void test_sensor_fault_and_plausibility(void **state)
     f = fw_actuator(0U, 1, 2, 1U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_SENSOR_FAULT);
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_ACT_SENSOR) != 0U);
-    /* implausible values: each signal against its limit */
-    const int16_t bad[5][5] = {
-        { 10001, 0, 0, 0, 0 }, { 0, -30001, 0, 0, 0 }, { 0, 0, 30001, 0, 0 },
-        { 0, 0, 0, -30001, 0 }, { 0, 0, 0, 0, 30001 },
+    /* implausible values: one count beyond each plausibility range of the DBC (minimum/maximum:
+     * x1 +/-0.1 m = 10000 counts, x2 +/-3 m/s = 30000 counts, F +/-30000 N), both signs */
+    const int16_t bad[6][5] = {
+        { 10001, 0, 0, 0, 0 }, { -10001, 0, 0, 0, 0 }, { 0, -30001, 0, 0, 0 }, { 0, 30001, 0, 0, 0 },
+        { 0, 0, 0, 0, 30001 }, { 0, 0, 0, 0, -30001 },
     };
-    for (uint8_t i = 0U; i < 5U; i++) {
+    for (uint8_t i = 0U; i < 6U; i++) {
         ecu_frame_t c = fw_chassis((uint8_t)(2U + i), bad[i][0], bad[i][1], bad[i][2], 0U);
         ecu_frame_t a = fw_actuator((uint8_t)(1U + i), bad[i][3], bad[i][4], 0U);
         const ecu_rx_result_t rc = ecu_receive(&ecu, &c, 0U);
         const ecu_rx_result_t ra = ecu_receive(&ecu, &a, 0U);
-        assert_int_equal((i < 3U) ? rc : ra, ECU_RX_IMPLAUSIBLE);
-        assert_int_equal((i < 3U) ? ra : rc, ECU_RX_ACCEPTED);
+        assert_int_equal((i < 4U) ? rc : ra, ECU_RX_IMPLAUSIBLE);
+        assert_int_equal((i < 4U) ? ra : rc, ECU_RX_ACCEPTED);
     }
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_IMPLAUSIBLE) != 0U);
-    /* limits themselves are plausible */
-    f = fw_chassis(8U, -10000, 30000, -30000, 0U);
+    /* the limits themselves are plausible; x3 and x4 have no range beyond their int16 field
+     * (tyre deflection and wheel velocity reach the sensor rails on potholes), MAXNEG included */
+    f = fw_chassis(8U, -10000, 30000, INT16_MIN, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
-    /* limit 32768: every int16 passes, MAXNEG included */
-    cfg.x_limit_counts[2] = 32768;
-    f = fw_chassis(9U, 0, 0, INT16_MIN, 0U);
+    f = fw_chassis(9U, 10000, -30000, INT16_MAX, 0U);
+    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
+    f = fw_actuator(7U, INT16_MIN, -30000, 0U);
+    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
+    f = fw_actuator(8U, INT16_MAX, 30000, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
 }
 

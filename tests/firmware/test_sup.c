@@ -186,14 +186,15 @@ static void test_active_saturation_flags(void **state)
                 (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT));
 }
 
-/* ST_FaultFlags of an ECU_Status frame (DBC: bit 16, 16 bits, little endian). */
+/* The fault word as an ECU_Status frame carries it: the 16 ST_Flt* one-bit signals at start bits
+ * 16..31 (DBC), i.e. bytes 2..3 little endian, where the 16-bit field was before the split. */
 static uint16_t status_flags(const ecu_frame_t *f)
 {
     return (uint16_t)((uint16_t)f->data[2] | (uint16_t)((uint16_t)f->data[3] << 8));
 }
 
 /* `steps` periods on a memoryless actuator F = gamma * u (one period late, as the plant);
- * returns ST_FaultFlags of the last ECU_Status sent. */
+ * returns the fault word of the last ECU_Status sent. */
 static uint16_t run_on_actuator(double gamma, uint32_t steps)
 {
     ecu_frame_t tx[ECU_TX_MAX];

@@ -2,7 +2,7 @@
 
 For each fault the ECU must (stated bounds, ms of simulated time, from firmware/core: RX timeout
 3.5 ms, ECU_Status every 10 ms, fail-safe ramp 10 V at 0.2 V/step = 50 ms, qualification 20 ms):
-  detect   the expected ST_FaultFlags bit in an ECU_Status   <= 15.5 ms after the fault starts
+  detect   the expected fault flag in an ECU_Status           <= 15.5 ms after the fault starts
   0 V      CMD_Voltage held at 0 (FAILSAFE)                  <= 55.5 ms after the fault starts
   recover  ST_State ACTIVE again                             <= 32 ms after the fault clears
 Tolerated by design (no 0 V, ECU stays ACTIVE): single lost frames (counter gap, reported as

@@ -1,4 +1,5 @@
-"""The DBC owns the bus: no frame ID is written by hand outside dbc/ and firmware/generated.
+"""The DBC owns the bus: no frame ID or fault flag is written by hand outside dbc/ and
+firmware/generated.
 
 Hand-written code names frames (SUSPENSION_*_FRAME_ID in C, the codec's or the DBC's message
 objects in Python); a hexadecimal literal equal to a DBC frame ID anywhere else is a second owner
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import cantools
 
+from plant_sim.bus.flags import FLAGS, Flag
 from plant_sim.paths import DBC_PATH, ROOT
 
 # Hand-written sources that must not restate a bus fact (tests state the contract on purpose,
@@ -55,3 +57,46 @@ def test_the_guard_finds_a_planted_literal(tmp_path: Path) -> None:
     (tmp_path / "firmware" / "core" / "y.c").write_text("static const uint32_t id = 0x080U;\n#define BIT (0x0080U)\n")
     found = findings(tmp_path, literal_pattern(frame_ids()))
     assert sorted(f.split(":")[0:2] for f in found) == [["firmware/core/y.c", "1"], ["plant_sim/hil/x.py", "2"]]
+
+
+# Fault flags: their names live in the DBC (ST_Flt* signals) and the code generated from it; the
+# docs and hand-written code name a flag, never its position. Docs are scanned too.
+FLAG_SCANNED = SCANNED + ("docs/**/*.md", "README.md")
+
+
+def flag_findings(root: Path, flags: tuple[Flag, ...]) -> list[str]:
+    """Lines that define a fault flag by hand: a `#define ECU_FAULT_*`, or a flag's name beside its
+    mask in hex (0x0040), `bit <n>` or a table cell `| <n> |` with its position."""
+    define = re.compile(r"#\s*define\s+ECU_FAULT_\w+")
+    named = [(re.compile(rf"\b{f.name}\b"),
+              re.compile(rf"\b0x0*{f.mask:x}u?\b|\bbit\s+{f.bit}\b|\|\s*{f.bit}\s*\|", re.IGNORECASE))
+             for f in flags]
+    out = []
+    for glob in FLAG_SCANNED:
+        for path in sorted(root.glob(glob)):
+            if "tests" in path.relative_to(root).parts:
+                continue
+            for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+                if define.search(line) or any(a.search(line) and b.search(line) for a, b in named):
+                    out.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
+    return out
+
+
+def test_no_fault_flag_defined_by_hand_outside_the_dbc() -> None:
+    found = flag_findings(ROOT, FLAGS)
+    assert not found, "fault flags restated by hand (name the flag; plant_sim.bus.flags / ECU_FAULT_*):\n" + "\n".join(found)
+
+
+def test_the_flag_guard_finds_planted_definitions(tmp_path: Path) -> None:
+    (tmp_path / "plant_sim" / "bus").mkdir(parents=True)
+    (tmp_path / "plant_sim" / "bus" / "x.py").write_text(
+        "ok = FLAG['RAMP']\nFLAG = dict(CHS_TIMEOUT=0x0001, RAMP=0x2000)\n")
+    (tmp_path / "firmware" / "core").mkdir(parents=True)
+    (tmp_path / "firmware" / "core" / "y.h").write_text(
+        "x |= ECU_FAULT_CRC;\n#define ECU_FAULT_CRC (0x0008U)\n")
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "z.md").write_text(
+        "the DETUNED flag (ST_FltDetuned)\n| 6 | IMPLAUSIBLE | rejected |\nreported as bit 14, DETUNED\n")
+    found = flag_findings(tmp_path, FLAGS)
+    assert sorted(f.split(":")[0:2] for f in found) == [
+        ["docs/z.md", "2"], ["docs/z.md", "3"], ["firmware/core/y.h", "2"], ["plant_sim/bus/x.py", "2"]]

@@ -169,7 +169,16 @@ def test_out_of_range_still_refused_with_cantools_error():
     codec = Codec()
     with pytest.raises(cantools.database.errors.EncodeError, match="CMD_Voltage"):
         codec.encode_valve_cmd(10.0011, 0.0, 0, 0)
+    # a sensor frame takes a reading beyond the plausibility range (the DBC's minimum/maximum,
+    # x1 +/-0.1 m) as cantools' non-strict encode does, but never one beyond the field (+/-0.32767 m)
+    m = codec.db.get_message_by_name("PLANT_Chassis")
+    beyond = {"CHS_CRC": 0, "CHS_Counter": 3, "CHS_SensorFault": 0, "CHS_SuspDefl": 0.25,
+              "CHS_BodyVel": -3.1, "CHS_TireDefl": 0.0}
+    got = codec.encode_chassis(0.25, -3.1, 0.0, 3)
+    assert bytes(got.data[1:]) == m.encode(beyond, strict=False)[1:]
     with pytest.raises(cantools.database.errors.EncodeError, match="CHS_SuspDefl"):
+        codec.encode("PLANT_Chassis", {k: v for k, v in beyond.items() if k != "CHS_CRC"}, counter=3)
+    with pytest.raises(OverflowError, match="out of range"):
         codec.encode_chassis(-0.3277, 0.0, 0.0, 0)
     with pytest.raises(ValueError):
         codec.encode_chassis(math.nan, 0.0, 0.0, 0)

@@ -114,11 +114,12 @@ def test_two_sets_load_side_by_side():
     assert b.g_V_per_N < a.g_V_per_N / 5                      # low_leak has ~10x the plant gain
 
 
-def test_fault_flag_bits_match_ecu_h():
-    """plant_sim.bus.flags.FLAG is firmware/core/ecu.h's ECU_FAULT_* table."""
+def test_fault_flag_bits_match_the_generated_header():
+    """plant_sim.bus.flags.FLAG (read from the DBC) is the ECU_FAULT_* table the core is built
+    with (firmware/generated/suspension_flags.h, generated from the same DBC)."""
     import re
     from pathlib import Path
     from plant_sim.bus.flags import FLAG
-    text = (Path(__file__).resolve().parents[2] / "firmware" / "core" / "ecu.h").read_text()
+    text = (Path(__file__).resolve().parents[2] / "firmware" / "generated" / "suspension_flags.h").read_text()
     want = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"#define ECU_FAULT_(\w+)\s+\((0x[0-9A-Fa-f]+)U\)", text)}
-    assert want and FLAG == want
+    assert len(want) == 16 and FLAG == want

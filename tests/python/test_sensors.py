@@ -69,10 +69,22 @@ def test_saturation_counted_and_warned():
         m = sens.measure(fake)
     assert len(rec) == 3
     susp = DB.get_message_by_name("PLANT_Chassis").get_signal_by_name("CHS_SuspDefl")
-    assert m.x[0] == pytest.approx(susp.maximum) and m.force == 32767.0
+    assert m.x[0] == pytest.approx(32767 * susp.scale) and m.force == 32767.0   # the int16 rails
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # later clips are counted without a new warning
         for _ in range(9):
             sens.measure(fake)
     assert sens.saturation_counts == {"CHS_SuspDefl": 10, "CHS_BodyVel": 0, "CHS_TireDefl": 10,
                                       "ACT_WheelVel": 0, "ACT_Force": 10}
+
+
+def test_plausibility_range_is_not_the_rail():
+    """The DBC's minimum/maximum is the ECU's plausibility range: a reading beyond it is sent as
+    read (the ECU rejects it), only the field clips."""
+    p = load_params("seed")
+    sens = Sensors(_quiet(p), seed=0)
+    susp = DB.get_message_by_name("PLANT_Chassis").get_signal_by_name("CHS_SuspDefl")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = sens.measure(FakePlant([2 * susp.maximum, 0.0, 0.0, 0.0], 0.0))
+    assert m.x[0] == pytest.approx(2 * susp.maximum) and sens.saturation_counts["CHS_SuspDefl"] == 0

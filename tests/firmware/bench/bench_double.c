@@ -1,5 +1,5 @@
 /* bench_double.c - the same control step in double precision, for comparison with the
- * fixed-point core: identical frame validation (DLC, CRC, counter, fault bit, plausibility,
+ * fixed-point core: identical frame validation (DLC, CRC, counter, fault bit, plausibility from the DBC,
  * timeout) and packing (cantools + CRC), LQR + TDC with its oscillation monitor in double per
  * docs/control-law.md. */
 #include "bench_common.h"
@@ -18,7 +18,6 @@ typedef struct {
 typedef struct {
     double k[4], f_lim, v_max, am, ae, g, ct, ph, lead, ol_g, ol_p, osc_thr, osc_swing, osc_trip, osc_alpha;
     int osc_window, osc_max;
-    double x_lim[4], f_limit;
 } dbl_cfg_t;
 
 static dbl_t d;
@@ -48,8 +47,9 @@ static int rx(const ecu_frame_t *f, uint32_t now)
         (void)suspension_plant_chassis_unpack(&m, f->data, 8U);
         const double x1 = m.chs_susp_defl * x_scale[0], x2 = m.chs_body_vel * x_scale[1];
         const double x3 = m.chs_tire_defl * x_scale[2];
-        if ((m.chs_sensor_fault != 0U) || (fabs(x1) > dc.x_lim[0]) || (fabs(x2) > dc.x_lim[1]) ||
-            (fabs(x3) > dc.x_lim[2])) {
+        if ((m.chs_sensor_fault != 0U) || !suspension_plant_chassis_chs_susp_defl_is_in_range(m.chs_susp_defl) ||
+            !suspension_plant_chassis_chs_body_vel_is_in_range(m.chs_body_vel) ||
+            !suspension_plant_chassis_chs_tire_defl_is_in_range(m.chs_tire_defl)) {
             return -1;
         }
         d.x[0] = x1; d.x[1] = x2; d.x[2] = x3;
@@ -58,7 +58,8 @@ static int rx(const ecu_frame_t *f, uint32_t now)
         struct suspension_plant_actuator_t m;
         (void)suspension_plant_actuator_unpack(&m, f->data, 6U);
         const double x4 = m.act_wheel_vel * x_scale[3], fm = (double)m.act_force;
-        if ((m.act_sensor_fault != 0U) || (fabs(x4) > dc.x_lim[3]) || (fabs(fm) > dc.f_limit)) {
+        if ((m.act_sensor_fault != 0U) || !suspension_plant_actuator_act_wheel_vel_is_in_range(m.act_wheel_vel) ||
+            !suspension_plant_actuator_act_force_is_in_range(m.act_force)) {
             return -1;
         }
         d.x[3] = x4; d.f = fm;
@@ -144,7 +145,6 @@ int main(int argc, char **argv)
     }
     for (int i = 0; i < 4; i++) {
         dc.k[i] = (double)c.k_n_per_count[i] / ldexp(1.0, c.k_frac) / x_scale[i];
-        dc.x_lim[i] = c.x_limit_counts[i] * x_scale[i];
     }
     dc.f_lim = c.force_limit_n / 65536.0;
     dc.v_max = c.v_max_mv / 1000.0;
@@ -154,7 +154,6 @@ int main(int argc, char **argv)
     dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
     dc.lead = c.piston_lead / 1073741824.0;
     dc.ph = c.phi_hat / 1073741824.0;
-    dc.f_limit = c.f_limit_counts;
     dc.osc_thr = c.osc_du_thr_mv / 65536.0 / 1000.0;
     dc.osc_swing = c.osc_swing_mv / 65536.0 / 1000.0;
     dc.osc_trip = c.osc_trip / 1073741824.0;
