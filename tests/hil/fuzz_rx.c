@@ -9,7 +9,7 @@
  *                           reaches the counter, plausibility and sensor-fault checks)
  *   op % 5 == 2  step:      16-bit time advance in us (0..65535, may be 0 or huge) -> ecu_step
  *   op % 5 == 3  health:    overflow/passive/bus-off bits -> ecu_set_can_health
- *   op % 5 == 4  tick:      2 bytes -> vecu_tick_extend, then a step at that tick's time
+ *   op % 5 == 4  tick:      2 bytes -> ecu_tick_extend, then a step at that tick's time
  *
  * Invariants (abort() = a finding): valve command within +/-v_max, 0 V whenever the state is
  * INIT or FAILSAFE, state in 0..3, ecu_step never writes more frames than the capacity, every
@@ -26,6 +26,7 @@
 #include "crc8.h"
 #include "ctl_config.h"
 #include "ecu.h"
+#include "tick.h"
 #include "vecu_frame.h"
 
 static const ecu_config_t cfg = CTL_CONFIG_INIT;
@@ -154,8 +155,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             f.data[1] = data[i + 1];
             i += 2U;
             uint16_t idx = 0;
-            if (vecu_tick_index(&f, &idx)) {
-                tick_ext = vecu_tick_extend(tick_ext, idx);
+            if (ecu_tick_index(&f, &idx)) {
+                tick_ext = ecu_tick_extend(tick_ext, idx);
                 now = tick_ext * 1000U;
                 ecu_frame_t tx[ECU_TX_MAX];
                 uint8_t n = ecu_step(&ecu, now, tx, ECU_TX_MAX);

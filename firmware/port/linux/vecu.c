@@ -45,6 +45,7 @@
 
 #include "ecu.h"
 #include "ctl_config.h"
+#include "tick.h"
 #include "vecu_frame.h"
 
 #ifndef SO_RXQ_OVFL
@@ -550,7 +551,7 @@ int main(int argc, char **argv)
             }
             if (lockstep && f.id == VECU_RIG_TICK_ID) {
                 uint16_t idx;
-                if (!vecu_tick_index(&f, &idx)) {
+                if (!ecu_tick_index(&f, &idx)) {
                     st.raw_reject[VECU_RAW_DLC]++;
                     continue;
                 }
@@ -565,7 +566,7 @@ int main(int argc, char **argv)
                     }
                     npre = 0;
                 } else {
-                    ext = vecu_tick_extend(tick_ext, idx);
+                    ext = ecu_tick_extend(tick_ext, idx);
                     int32_t d = (int32_t)(ext - tick_ext);
                     if (d <= 0) {
                         st.tick_backwards++;   /* plant restarted or a duplicate tick: resync */

@@ -29,24 +29,3 @@ vecu_raw_result_t vecu_frame_from_raw(const void *buf, ssize_t n, ecu_frame_t *o
     memcpy(out->data, cf.data, cf.can_dlc);
     return VECU_RAW_OK;
 }
-
-int vecu_tick_index(const ecu_frame_t *f, uint16_t *idx)
-{
-    if (f == NULL || idx == NULL || f->dlc < 2U) {
-        return 0;
-    }
-    *idx = (uint16_t)((uint16_t)f->data[0] | ((uint16_t)f->data[1] << 8));
-    return 1;
-}
-
-uint32_t vecu_tick_extend(uint32_t prev_ext, uint16_t idx)
-{
-    const uint16_t fwd = (uint16_t)(idx - (uint16_t)prev_ext);   /* forward distance mod 2^16 */
-    uint32_t r;
-    if (fwd < 0x8000U) {
-        r = prev_ext + (uint32_t)fwd;
-    } else {
-        r = prev_ext - (uint32_t)(0x10000U - (uint32_t)fwd);     /* went backwards */
-    }
-    return r;
-}

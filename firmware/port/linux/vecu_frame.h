@@ -26,10 +26,4 @@ typedef enum {
 /* Check a buffer returned by read()/recvmsg() of n bytes and convert it. Never reads past n. */
 vecu_raw_result_t vecu_frame_from_raw(const void *buf, ssize_t n, ecu_frame_t *out);
 
-/* RIG_Tick payload -> 16-bit tick index; false when DLC < 2. */
-int vecu_tick_index(const ecu_frame_t *f, uint16_t *idx);
-
-/* Extend a 16-bit tick index to a monotone 32-bit tick count given the previous extended one. */
-uint32_t vecu_tick_extend(uint32_t prev_ext, uint16_t idx);
-
 #endif /* VECU_FRAME_H */

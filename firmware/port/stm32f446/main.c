@@ -30,6 +30,7 @@
 #include "ecu.h"
 #include "ctl_config.h"
 #include "suspension.h"
+#include "tick.h"
 
 #ifndef PORT_LOCKSTEP
 #define PORT_LOCKSTEP 0
@@ -93,7 +94,7 @@ int main(void)
     uint32_t done = timebase_ticks();
 #if PORT_LOCKSTEP
     uint32_t virt_us = 0UL;
-    uint16_t last_index = 0U;
+    uint32_t tick_count = 0UL;
 #else
     bool new_chs = false;
     bool new_act = false;
@@ -103,14 +104,15 @@ int main(void)
         can_rx_item_t it;
         while (can_rx_pop(&it)) {
 #if PORT_LOCKSTEP
-            if (it.frame.id == k_rig_tick_id) {
-                const uint16_t index = (uint16_t)((uint16_t)it.frame.data[0] |
-                                                  (uint16_t)((uint16_t)it.frame.data[1] << 8));
-                virt_us += 1000UL * (uint32_t)(uint16_t)(index - last_index);
-                last_index = index;
+            uint16_t index = 0U;
+            if (ecu_tick_index(&it.frame, &index)) {
+                tick_count = ecu_tick_extend(tick_count, index);
+                virt_us = tick_count * ECU_STEP_PERIOD_US;
                 if (core_ok) {
                     control_step(virt_us);
                 }
+            } else if (it.frame.id == k_rig_tick_id) {
+                /* a RIG_Tick of the wrong DLC: not a step */
             } else if (core_ok) {
                 /* stamped with the time of the coming step, as the virtual ECU does */
                 (void)ecu_receive(&s_ecu, &it.frame, virt_us + ECU_STEP_PERIOD_US);
