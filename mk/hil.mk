@@ -96,7 +96,7 @@ test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
 	set +e; HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no $(HIL_PYTEST_ARGS); rc=$$?; \
 	echo "test-hil: HIL tests wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot and all drives)"; exit $$rc
 
-# The safe-state drives alone (no fuzzing, one VM boot, two drives): issue 11's HIL part.
+# The safe-state drives alone (no fuzzing, one VM boot, two drives): the safe state on the real bus.
 test-hil-safe: $(SETUP_STAMP) $(HIL_SAFE_VECUS)
 	@t0=$$(date +%s); set -e; $(HIL_SAFE_OFFLINE); \
 	set +e; $(VM_RUN) $(PY) -m pytest -q -s -p no:cacheprovider --color=no tests/hil/test_safe_state.py; rc=$$?; \

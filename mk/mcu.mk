@@ -61,7 +61,7 @@ MCU_CORE_OBJS := $(patsubst %.c,$(MCU_OBJ)/core/%.o,$(notdir $(MCU_CORE_SRCS)))
 MCU_GEN_OBJS  := $(patsubst %.c,$(MCU_OBJ)/gen/%.o,$(notdir $(MCU_GEN_SRCS)))
 MCU_PORT_OBJS := $(patsubst %.c,$(MCU_OBJ)/port/%.o,$(notdir $(MCU_PORT_SRCS)))
 
-# Budgets (issue 5)
+# Budgets (flash, RAM, stack of the STM32F446 image)
 MCU_FLASH_MAX := 32768
 MCU_RAM_MAX   := 8192
 MCU_CORE_FLASH_MAX := 8192

@@ -10,7 +10,7 @@ sim: $(SETUP_STAMP)
 test-python: $(SETUP_STAMP)
 	$(PY) -m pytest -q tests/python --ignore=tests/python/test_eval_report.py
 
-# Sizing check before the drive (issue 11): can PARAMS's actuator deliver the LQR on ROAD (ISO 8608)?
+# Sizing check before the drive: can PARAMS's actuator deliver the LQR on ROAD (ISO 8608)?
 ROAD ?= iso8608:C:20:10:1
 sizing: $(SETUP_STAMP)
 	$(PY) -m plant_sim.control.sizing --params $(PARAMS) --road $(ROAD)

@@ -1,4 +1,4 @@
-# report rules (issue 6): robustness and evaluation of the force loops, from the real firmware core.
+# report rules: robustness and evaluation of the force loops, from the real firmware core.
 #   make report      full evaluation (minutes, progress on stderr) -> build/report/{report.md,results.json,*.png}
 #   make report-docs rewrite the numbers blocks of docs/evaluation.md and README.md from build/report
 #   make report-ci   short form (same code, fewer cases, shorter drives) + its assertions; in TEST_TARGETS

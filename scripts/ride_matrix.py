@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Ride matrix of issue 11: the shipped controller (LQR + TDC + mode scheduler, golden model) and the
+"""Ride matrix: the shipped controller (LQR + TDC + mode scheduler, golden model) and the
 safe state against the passive car, on roads no tuning used.
 
     .venv/bin/python scripts/ride_matrix.py                   # report seeds 11-15, every set
@@ -11,7 +11,7 @@ Roads: ISO 8608 classes A-D at 10/20/30 m/s, 10 s, for each road seed, plus the 
 actuator), `tdc` (the shipped controller), `failsafe` (valve at 0 V, bypass commanded open from
 t = 0), and `lqr_ideal` (ideal force; its reduction is the authority target's reference).
 
-Targets per row (docs/control-law.md, "Mode scheduler"; issue 11):
+Targets per row (docs/control-law.md, "Mode scheduler"):
   ship   tdc accel <= passive and tdc tyre <= passive + 15 %;
   auth   authority only: tdc keeps >= 90 % of lqr_ideal's acceleration reduction (tyre as ship);
   safe   failsafe accel and tyre within +-10 % of passive (classes B-D and the events).

@@ -1,6 +1,6 @@
 """Shared ride and force-tracking metrics (offline sim, HIL reports, tests).
 
-Force-tracking error (the definition issue 4 asks for, used by `make sim` and `make hil`):
+Force-tracking error (the HIL targets' definition, used by `make sim` and `make hil`):
 
     e(k) = F(k+1) - r_c(k),    r_c(k) = clip(r(k), F_lo(k), F_hi(k))
 
@@ -19,7 +19,7 @@ Force-tracking error (the definition issue 4 asks for, used by `make sim` and `m
     undelayed one (r(k) vs F(k), the force at the instant the reference is issued), and
     rms_force_error_rel = RMS(e) / RMS(r_c).
 
-  The clipped error is NOT a headline or a target (issue 11): where the loop runs away, the band
+  The clipped error is NOT a headline or a target: where the loop runs away, the band
   follows the loop's own force and the error stays small. What the scorecard
   (plant_sim.sim.scorecard) reports instead, all from the same band:
   * rms_force_error_reachable: RMS of F(k+1) - r(k) over the periods where r(k) was inside the

@@ -1,4 +1,4 @@
-"""Ride-first scorecard (issue 11): what every printed result leads with.
+"""Ride-first scorecard: what every printed result leads with.
 
 For each run of one road (make sim, the HIL rig's analysis, the evaluation report):
   1. ride against the passive car on the same road and sensor seed - RMS sprung acceleration,

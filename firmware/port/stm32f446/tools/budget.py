@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Flash / RAM budgets of the STM32F446 image (issue 5), from the ELF and the linker map.
+"""Flash / RAM budgets of the STM32F446 image, from the ELF and the linker map.
 
   flash  = .isr_vector + .text + .ARM.exidx + .data (load image)          <= --flash-max
   RAM    = .data + .bss + .stack (the reserved main stack)                <= --ram-max

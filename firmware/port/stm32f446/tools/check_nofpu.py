@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""No FPU instructions and no soft-float library calls in the core (issue 5).
+"""No FPU instructions and no soft-float library calls in the core.
 
 For every object given: disassemble (objdump -d) and reject
   - any VFP/NEON instruction (Thumb-2 mnemonics v*, e.g. vadd.f32, vmov, vldr, vpush, vmrs),
