@@ -9,6 +9,16 @@
 #include "sup.h"
 #include "suspension.h"
 
+/* The core's enums are the DBC's value tables (VAL_ of ST_State, ST_LoopMode): a DBC change that
+ * moves a value stops the build here. */
+_Static_assert((uint32_t)ECU_STATE_INIT == SUSPENSION_ECU_STATUS_ST_STATE_INIT_CHOICE, "ST_State INIT");
+_Static_assert((uint32_t)ECU_STATE_ACTIVE == SUSPENSION_ECU_STATUS_ST_STATE_ACTIVE_CHOICE, "ST_State ACTIVE");
+_Static_assert((uint32_t)ECU_STATE_DEGRADED == SUSPENSION_ECU_STATUS_ST_STATE_DEGRADED_CHOICE, "ST_State DEGRADED");
+_Static_assert((uint32_t)ECU_STATE_FAILSAFE == SUSPENSION_ECU_STATUS_ST_STATE_FAILSAFE_CHOICE, "ST_State FAILSAFE");
+_Static_assert((uint32_t)ECU_MODE_TDC == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_TDC_CHOICE, "ST_LoopMode TDC");
+_Static_assert((uint32_t)ECU_MODE_OPEN_LOOP == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_OPEN_LOOP_CHOICE, "ST_LoopMode OPEN_LOOP");
+_Static_assert((uint32_t)ECU_MODE_PASSIVE == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_PASSIVE_CHOICE, "ST_LoopMode PASSIVE");
+
 /* ECU_Status every this many ECU_ValveCmd periods (both cycle times from the DBC). */
 #define ECU_STATUS_EVERY_STEPS (SUSPENSION_ECU_STATUS_CYCLE_TIME_MS / SUSPENSION_ECU_VALVE_CMD_CYCLE_TIME_MS)
 #define ECU_LATE_US            (1500U)        /* 1.5 periods */
