@@ -327,7 +327,7 @@ class PlantNode:
                     self.c["frozen_counter"] += 1
             for f in active:
                 if f.kind == "range" and f.hits(fid):
-                    # beyond plausibility, inside the DBC range: x1 = +0.32767 m, F = 32767 N
+                    # beyond plausibility (the DBC minimum/maximum), inside the field: x1 = +0.32767 m, F = 32767 N
                     if fid == ID_CHS:
                         data[2], data[3] = 0xFF, 0x7F
                     else:
