@@ -8,6 +8,7 @@ fail proves nothing)."""
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from pathlib import Path
 
 import cantools
@@ -32,16 +33,18 @@ def literal_pattern(ids: set[int]) -> re.Pattern[str]:
     return re.compile(rf"\b0x(?:{'|'.join(alts)})[ul]*\b", re.IGNORECASE)
 
 
-def findings(root: Path, pattern: re.Pattern[str]) -> list[str]:
-    out = []
-    for glob in SCANNED:
+def scanned_lines(root: Path, globs: tuple[str, ...]) -> Iterator[tuple[str, str]]:
+    """("path:line", text) of every line of the scanned hand-written files (tests excluded)."""
+    for glob in globs:
         for path in sorted(root.glob(glob)):
             if "tests" in path.relative_to(root).parts:
                 continue
             for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
-                if pattern.search(line):
-                    out.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
-    return out
+                yield f"{path.relative_to(root)}:{n}", line
+
+
+def findings(root: Path, pattern: re.Pattern[str]) -> list[str]:
+    return [f"{where}: {line.strip()}" for where, line in scanned_lines(root, SCANNED) if pattern.search(line)]
 
 
 def test_no_frame_id_written_by_hand_outside_the_dbc() -> None:
@@ -71,15 +74,8 @@ def flag_findings(root: Path, flags: tuple[Flag, ...]) -> list[str]:
     named = [(re.compile(rf"\b{f.name}\b"),
               re.compile(rf"\b0x0*{f.mask:x}u?\b|\bbit\s+{f.bit}\b|\|\s*{f.bit}\s*\|", re.IGNORECASE))
              for f in flags]
-    out = []
-    for glob in FLAG_SCANNED:
-        for path in sorted(root.glob(glob)):
-            if "tests" in path.relative_to(root).parts:
-                continue
-            for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
-                if define.search(line) or any(a.search(line) and b.search(line) for a, b in named):
-                    out.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
-    return out
+    return [f"{where}: {line.strip()}" for where, line in scanned_lines(root, FLAG_SCANNED)
+            if define.search(line) or any(a.search(line) and b.search(line) for a, b in named)]
 
 
 def test_no_fault_flag_defined_by_hand_outside_the_dbc() -> None:
