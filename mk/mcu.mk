@@ -68,7 +68,7 @@ FLASHER ?= st-flash
 MCU_FLASH = python3 $(MCU_TOOLS)/flash.py --flasher $(FLASHER) --elf $(MCU_ELF) --bin $(MCU_OUT)/$(MCU_NAME).bin \
             --ld $(MCU_DIR)/stm32f446re.ld --dev-id $(MCU_DEV_ID)
 
-# Budgets (issue 5)
+# Budgets (flash, RAM, stack of the STM32F446 image)
 MCU_FLASH_MAX := 32768
 MCU_RAM_MAX   := 8192
 MCU_CORE_FLASH_MAX := 8192

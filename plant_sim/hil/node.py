@@ -53,6 +53,7 @@ from can.interfaces.socketcan.socketcan import dissect_can_frame
 
 from plant_sim import console
 from plant_sim.bus import codec as bus
+from plant_sim.bus import flags
 from plant_sim.physics import roads
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
@@ -393,7 +394,7 @@ class PlantNode:
                     self.c["frozen_counter"] += 1
             for f in active:
                 if f.kind == "range" and f.hits(fid):
-                    # beyond plausibility, inside the DBC range: x1 = +0.32767 m, F = 32767 N
+                    # beyond plausibility (the DBC minimum/maximum), inside the field: x1 = +0.32767 m, F = 32767 N
                     if fid == ID_CHS:
                         data[2], data[3] = 0xFF, 0x7F
                     else:
@@ -436,7 +437,7 @@ class PlantNode:
             d = self.codec.decode(msg)
             st["status"] = d
             st["status_k"] = k
-            st["flags_acc"] |= int(d.get("ST_FaultFlags", 0))
+            st["flags_acc"] |= flags.word(d)
             return None
         self.c["rx_other"] += 1
         return None

@@ -36,7 +36,7 @@ import numpy as np
 
 from plant_sim.bus import trace as trace_mod
 from plant_sim.bus.codec import Codec
-from plant_sim.bus.flags import FLAG
+from plant_sim.bus.flags import FLAG, word as fault_word
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, sim_step_tags
 from plant_sim.control import design
 from plant_sim import console
@@ -526,7 +526,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
         if f.id == ID_STATUS:
             st_k.append(k)
             st_state.append(int(d["ST_State"]))
-            st_flags.append(int(d["ST_FaultFlags"]))
+            st_flags.append(fault_word(d))
         else:
             cmd_k.append(k)
             cmd_v.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
