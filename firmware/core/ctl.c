@@ -218,13 +218,18 @@ static fxp_acc_t tdc_voltage(const ecu_config_t *cfg, const ecu_tdc_state_t *s, 
     return (fxp_acc_t)s->ua_mv + du;
 }
 
-/* Step 4, open loop: u = (a/b) r + (c/b) vrel. |ol_gain * r| < 2^24 * 2^31 = 2^55;
- * |ol_piston * vrel| < 2^24 * 2^17 (both gains <= 2^24 by ecu_init). */
+/* The voltage whose valve flow equals the piston's own flow: (c/b) vrel, Q16.16 mV.
+ * |ol_piston * vrel| < 2^24 * 2^17 = 2^41 (the gain <= 2^24 by ecu_init). */
+static fxp_acc_t piston_flow_voltage(const ecu_config_t *cfg, int32_t vrel)
+{
+    return (fxp_acc_t)cfg->ol_piston_mv_per_vcount * (fxp_acc_t)vrel;
+}
+
+/* Step 4, open loop: u = (a/b) r + (c/b) vrel. |ol_gain * r| < 2^24 * 2^31 = 2^55. */
 static fxp_acc_t open_loop_voltage(const ecu_config_t *cfg, q16_16_t r_n, int32_t vrel)
 {
     const fxp_acc_t ur = fxp_rshift_round((fxp_acc_t)cfg->ol_gain_mv_per_n * (fxp_acc_t)r_n, 16U);
-    const fxp_acc_t uv = (fxp_acc_t)cfg->ol_piston_mv_per_vcount * (fxp_acc_t)vrel;
-    return ur + uv;
+    return ur + piston_flow_voltage(cfg, vrel);
 }
 
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
@@ -234,14 +239,19 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
     const bool tdc = (cfg->mode == (uint8_t)ECU_MODE_TDC);
     if (tdc && cfg->sched_enabled) {
         if (sched_step(cfg, s, r_n, vrel)) {
-            tdc_restart(s, f_counts, vrel, 0);   /* back to active: from the valve's 0 V */
+            /* back to active: bumpless from the voltage the valve has (the last flow-follow) */
+            tdc_restart(s, f_counts, vrel, s->ua_mv);
         }
     } else {
         s->strut_active = true;
     }
     if (!s->strut_active) {
-        /* passive path: valve at 0 V, the loop's memory follows the inputs */
-        tdc_restart(s, f_counts, vrel, 0);
+        /* passive path (bypass open, no fault): the valve follows the piston's own flow, so the
+         * bypass carries almost none and the strut is nearly force-free; nothing is tracked (a
+         * clipped follow is the scheduler's reason to be here, not a valve fault: sat = false)
+         * and the loop's memory follows the inputs */
+        ua = (q16_16_t)fxp_clamp64(piston_flow_voltage(cfg, vrel), valve_limit(cfg));
+        tdc_restart(s, f_counts, vrel, ua);
         *sat = false;
     } else {
         const q16_16_t f_n = fxp_i32_to_q16((int32_t)f_counts);

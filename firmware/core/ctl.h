@@ -32,9 +32,10 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
  * Steps 2..6 for one period in cfg->mode (TDC or open loop): returns u_a(k) = sat(u(k),
  * +/-v_max) in Q16.16 mV and advances s (xm, F(k-1), vrel(k-1), u_a(k-1)); in TDC mode also
  * the oscillation monitor (s->detune) and, first, the mode scheduler (s->strut_active): while
- * it asks for the passive path the result is 0 V and the loop's memory follows the inputs;
- * back to active the loop restarts from 0 V as after ctl_reset.
- * *sat <- true when the valve limit clipped u.
+ * it asks for the passive path the result is the flow-follow voltage sat((c/b) vrel) (the valve
+ * passes the piston's own flow, the strut is nearly force-free) and the loop's memory follows
+ * the inputs; back to active the loop restarts, bumpless, from that voltage.
+ * *sat <- true when the valve limit clipped u of the active loop (never on the passive path).
  */
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
                         int16_t f_counts, int32_t vrel, bool *sat);

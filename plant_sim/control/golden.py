@@ -5,7 +5,7 @@ The fixed-point firmware core is tested against this class through tests/vectors
 steps below follow the contract one for one, in its order. Inputs are the decoded (quantised) bus
 values in SI units; outputs r [N] and u [V] (u = u_a, saturated, before any supervisor ramp) and
 the attribute `strut_active` after each step: the bypass request (True = bypass closed, the strut
-runs active; False = bypass open, the passive path, and u = 0).
+runs active; False = bypass open, the passive path, and u = the flow-follow voltage c/b vrel).
 """
 from __future__ import annotations
 
@@ -127,9 +127,9 @@ class GoldenController:
         self.r_saturated = r != r_raw
         if self.sched_on and self.mode == "tdc":
             if self._schedule(r, vrel):
-                # passive -> active: the force loop restarts from the valve's 0 V (as ctl_reset)
+                # passive -> active: the force loop restarts, bumpless, from the voltage the
+                # valve has (the last flow-follow command; as tdc_restart in the core)
                 self.xm = F
-                self.u_a = 0.0
                 self.F_prev = F
                 self.vrel_prev = vrel
                 self.dv_prev = 0.0
@@ -137,14 +137,17 @@ class GoldenController:
                 self.osc_share = 0.0
                 self.pos_age = self.neg_age = AGE_MAX
             if not self.strut_active:
-                # bypass open: valve at 0 V; the loop's memory follows the measurements
+                # bypass open, the passive path: the healthy valve follows the piston's own flow
+                # (c/b vrel), so the bypass carries almost none and the strut is nearly force-free;
+                # nothing is tracked, the loop's memory follows the measurements
+                u_ff = _sat(self.ol_piston * vrel, self.v_max)
                 self.saturated = False
                 self.xm = F
                 self.F_prev = F
                 self.vrel_prev = vrel
                 self.dv_prev = 0.0
-                self.u_a = 0.0
-                return r, 0.0
+                self.u_a = u_ff
+                return r, u_ff
         # 2. reference model
         dxm = self.km * (r - self.xm)
         # 3. error

@@ -141,7 +141,8 @@ def force_tracking(act, r, F, vrel, T=1e-3, active=None):
     have the sample after the last reference, or the last reference is dropped). Dict (SI).
 
     `active` (bool per period, optional): the periods the force loop ran (bypass closed). The
-    ride scheduler's passive periods track nothing (valve at 0 V, bypass open), so every figure
+    ride scheduler's passive periods track nothing (bypass open, the valve following the piston's
+    flow), so every figure
     is over the active periods only, and their complement is reported as strut_passive_share."""
     r = np.asarray(r, float)
     F = np.asarray(F, float)

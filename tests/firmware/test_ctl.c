@@ -581,8 +581,9 @@ static void test_sched_config_ranges(void **state)
     assert_true(ctl_sched_config_ok(&c));
 }
 
-/* A fast trip goes passive at once (0 V, memory following the inputs), the dwell holds it, and
- * back to active the loop restarts from 0 V exactly as after ctl_reset. */
+/* A fast trip goes passive at once (the valve following the piston's flow, clipped at v_max
+ * without a saturation flag; memory following the inputs), the dwell holds it, and back to active
+ * the loop restarts from the last flow-follow voltage exactly as ctl_reset from that voltage. */
 static void test_sched_fast_trip_dwell_and_restart(void **state)
 {
     (void)state;
@@ -595,21 +596,25 @@ static void test_sched_fast_trip_dwell_and_restart(void **state)
     assert_true(ctl_strut_active(&s));
     const q16_16_t u = ctl_force_loop(&c, &s, 0, 40, 9393, &sat);   /* just above 1.6 v_cap */
     assert_false(ctl_strut_active(&s));
-    assert_int_equal(u, 0);
+    assert_int_equal(u, c.v_max_mv * FXP_Q16_ONE);     /* (c/b) vrel = 16.0 V, clipped */
     assert_false(sat);
     assert_int_equal(s.xm_n, 40 * FXP_Q16_ONE);
     assert_int_equal(s.vrel_prev, 9393);
-    /* passive (0 V) for the dwell: the share decays long before it ends */
+    /* passive for the dwell, the valve following vrel: the share decays long before it ends */
+    const int32_t v_follow = 1000;                    /* 0.1 m/s: (c/b) vrel = 1.70 V */
+    const q16_16_t u_follow = c.ol_piston_mv_per_vcount * v_follow;
     for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
-        assert_int_equal(ctl_force_loop(&c, &s, 0, 40, 0, &sat), 0);
+        assert_int_equal(ctl_force_loop(&c, &s, 0, 40, v_follow, &sat), u_follow);
         assert_false(ctl_strut_active(&s));
+        assert_false(sat);
     }
-    /* the switching step runs the law from 0 V, as a fresh state does with the same inputs */
+    /* the switching step runs the law from the last flow-follow voltage, as a fresh state does
+     * with the same inputs */
     const q16_16_t ua = ctl_force_loop(&c, &s, 200 * FXP_Q16_ONE, 41, 10, &sat);
     assert_true(ctl_strut_active(&s));
     ecu_config_t c_off = c;
     c_off.sched_enabled = false;
-    ctl_init(&fresh, 41, 10, 0);
+    ctl_init(&fresh, 41, 10, u_follow);
     const q16_16_t ub = ctl_force_loop(&c_off, &fresh, 200 * FXP_Q16_ONE, 41, 10, &sat);
     assert_true(ua != 0);
     assert_int_equal(ua, ub);
@@ -643,7 +648,10 @@ static void test_sched_matches_double_reference(void **state)
         (void)sched_ref_step(&c, &ref, r_n / 65536.0, (double)vrel);
         assert_int_equal(ctl_strut_active(&s), ref.active);
         if (!ref.active) {
-            assert_int_equal(u, 0);
+            /* the flow-follow voltage, computed in double and clipped at v_max */
+            double u_ref = (c.ol_piston_mv_per_vcount / 65536.0) * (double)vrel;
+            u_ref = (u_ref > c.v_max_mv) ? c.v_max_mv : ((u_ref < -c.v_max_mv) ? -c.v_max_mv : u_ref);
+            assert_true(fabs((u / 65536.0) - u_ref) < 1e-3);
             passive++;
         }
         switches += (was != ref.active) ? 1U : 0U;

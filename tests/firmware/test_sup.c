@@ -328,7 +328,7 @@ static void test_every_input_fault_ends_with_strut_passive(void **state)
 
 /* The ride scheduler's passive-path request, from the real scheduler (fw_sched_cfg): a piston
  * flow demand beyond 1.6x the valve's capacity opens the bypass at once while the supervisor stays
- * ACTIVE and the loop keeps running; after the dwell on gentle inputs the bypass closes again;
+ * ACTIVE and the valve follows the piston's flow; after the dwell on gentle inputs the bypass closes again;
  * a fault during the request leaves it open, and re-entry restarts the scheduler active. */
 static void test_ride_request_opens_bypass_in_active(void **state)
 {
@@ -341,7 +341,7 @@ static void test_ride_request_opens_bypass_in_active(void **state)
     (void)fw_run(&ecu, &k, 1U, x_rough, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(false);
-    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    assert_int_equal(ecu_valve_mv(&ecu), cfg.v_max_mv);  /* following 1.0 m/s: 17 V, clipped */
     (void)fw_run(&ecu, &k, 5U, x_push, 0);                /* within the dwell: still passive */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(false);
@@ -352,6 +352,7 @@ static void test_ride_request_opens_bypass_in_active(void **state)
     run_silent(100U);                                     /* fault while passive by request */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
     assert_strut(false);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);              /* the safe state: 0 V, not the follow */
     (void)fw_run(&ecu, &k, 21U, x_push, 0);               /* re-entry restarts the scheduler */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(true);

@@ -93,8 +93,9 @@ def test_failsafe_rides_like_the_passive_car(name):
 
 def test_shipped_controller_goes_passive_where_the_valve_cannot_deliver():
     """low_leak on class D at 30 m/s: the piston flow exceeds the valve's capacity, the scheduler
-    opens the bypass (most of the drive passive, valve 0 V there) and the ride stays near the passive
-    car's, where TDC alone rides +139 %; on class A at 10 m/s it stays active and rides better."""
+    opens the bypass (most of the drive passive, the valve following the piston's flow there) and
+    the ride stays near the passive car's, where TDC alone rides +139 %; on class A at 10 m/s it
+    stays active and rides better."""
     from plant_sim.physics.roads import from_spec
     params = load_params("low_leak")
     cfg = design.controller_config(params)
@@ -107,7 +108,10 @@ def test_shipped_controller_goes_passive_where_the_valve_cannot_deliver():
             res = sim.closed_loop(params, road, "tdc", cfg)
             m = sim.run_metrics(params, res)
             passive = ~res["strut_active"]
-            assert np.all(res["u"][passive] == 0.0)
+            xm = res["x_meas"][passive]
+            follow = np.clip(cfg["open_loop_piston_V_per_mps"] * (xm[:, 1] - xm[:, 3]),
+                             -params.actuator.v_max, params.actuator.v_max)
+            assert np.allclose(res["u"][passive], follow, rtol=1e-12, atol=1e-12)
             out[spec] = (m["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1.0,
                          float(np.mean(res["strut_active"])))
     acc_d, act_d = out["iso8608:D:30:3:11"]
