@@ -155,10 +155,44 @@ def render(table: dict) -> str:
     lines.append("")
     for (p, key), (ok, n) in counts.items():
         lines.append(f"{p:<10s} {key:<5s} met on {ok} of {n} rows")
-    lines.append("(passive path): the scheduler rode >= 95 % of the drive on the open bypass; the open "
-                 "bypass is a 15 N s/m damper beside bs, so those rows sit +0.0..+0.4 % above the car "
-                 "without an actuator (the failsafe column is the same physics from t = 0)")
+    lines.append("(passive path): the scheduler rode >= 95 % of the drive on the open bypass, the valve "
+                 "following the piston's flow; what remains above the car without an actuator is the "
+                 "flow the valve cannot follow (beyond its capacity, and its lag)")
     return "\n".join(lines)
+
+
+def _span(vals, fmt="{:+.1f}") -> str:
+    """min..max of a list of fractions in percent points, one number when they round alike."""
+    lo, hi = fmt.format(100 * min(vals)), fmt.format(100 * max(vals))
+    return lo if lo == hi else f"{lo}..{hi}"
+
+
+def markdown(table: dict) -> str:
+    """The table of docs/control-law.md ("Ride matrix on untuned roads"): per set and road class,
+    min..max over the road seeds at each speed; the events one value each."""
+    rows = {}
+    for (p, s), row in table.items():
+        v = verdicts(p, s, row)
+        kind = s.split(":")
+        key = (p, kind[1] if kind[0] == "iso8608" else "events")
+        rows.setdefault(key, {}).setdefault(kind[2] if kind[0] == "iso8608" else s, []).append(v)
+    out = ["| set | road | tdc accel | tdc tyre (max) | active | ship | share | auth | failsafe accel / tyre |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for (p, cls), by in rows.items():
+        cols = list(by.values())
+        name = (f"{cls} {'/'.join(by)}" if cls != "events"
+                else ", ".join(f"{k.split(':')[0]} {k.split(':')[3]}" for k in by))
+        acc = " / ".join(_span([v["tdc_accel"] for v in c]) for c in cols) + " %"
+        tyre = " / ".join(f"{100 * max(v['tdc_tyre'] for v in c):+.1f}" for c in cols) + " %"
+        act = " / ".join(f"{np.mean([v['active_share'] for v in c]):.2f}" for c in cols)
+        ship = " / ".join(str(sum(v["ship"] for v in c)) for c in cols)
+        shares = [[v["share"] for v in c if not math.isnan(v.get("share", math.nan))] for c in cols]
+        share = " / ".join(_span(x, "{:.0f}") if x else "-" for x in shares) + " %"
+        auth = (" / ".join(str(sum(v["auth"] for v in c)) for c in cols) if p == "authority" else "-")
+        fs = [v for c in cols for v in c]
+        fsa = f"{_span([v['fs_accel'] for v in fs])} / {_span([v['fs_tyre'] for v in fs])} %"
+        out.append(f"| {p} | {name} | {acc} | {tyre} | {act} | {ship} | {share} | {auth} | {fsa} |")
+    return "\n".join(out)
 
 
 def main(argv=None) -> int:
@@ -170,6 +204,7 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", nargs="+", default=["tdc", "failsafe", "lqr_ideal"],
                     help="runs besides passive (tuning: tdc alone)")
     ap.add_argument("--json", help="also write the rows as JSON")
+    ap.add_argument("--markdown", help="also write the docs' per-class table (Markdown) here")
     ap.add_argument("--only", nargs="+", default=[], help="road-spec substrings to keep (tuning)")
     a = ap.parse_args(argv)
     global ONLY
@@ -180,6 +215,9 @@ def main(argv=None) -> int:
     table = evaluate(tuple(a.sets), tuple(a.seeds), runs=tuple(a.runs), controller=a.controller,
                      workers=a.workers)
     print(render(table))
+    if a.markdown:
+        Path(a.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.markdown).write_text(markdown(table) + "\n")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         rows = [{"set": p, "road": s, **verdicts(p, s, row), "runs": row} for (p, s), row in table.items()]

@@ -146,7 +146,8 @@ typedef struct {
     uint8_t osc_shift;              /* 1..10 */
     uint8_t osc_max_level;          /* 0..8 */
     /* Mode scheduler (docs/control-law.md, "Mode scheduler"; TDC mode only): active (bypass
-     * closed) or passive (bypass open, valve 0 V). Demand d = |vrel + sched_leak * r| in vcounts,
+     * closed) or passive (bypass open, the valve following the piston's flow, ol_piston * vrel).
+     * Demand d = |vrel + sched_leak * r| in vcounts,
      * the valve flow that holds r at this piston velocity (steady continuity) as a piston velocity.
      * event = d > sched_slow_vc; share <- share + (event - share) * 2^-sched_shift;
      * active -> passive when d > sched_fast_vc, or share > sched_off_share with at least
@@ -193,7 +194,8 @@ typedef struct {
     bool osc_persists;              /* tripped again at detune = osc_max_level; kept by ctl_reset */
     /* mode scheduler (restarted by ctl_init and ctl_reset) */
     bool strut_active;              /* the core's bypass request: true = bypass closed, the strut
-                                     * runs active; false = bypass open (passive path), valve 0 V.
+                                     * runs active; false = bypass open (passive path), the
+                                     * valve following the piston's flow.
                                      * Read it with ctl_strut_active(); the supervisor ANDs it
                                      * with ACTIVE for the bypass command. */
     q2_30_t sched_share;            /* filtered demand-event share, [0, 1] */
