@@ -71,6 +71,7 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->strut_active = true;
     s->sched_share = 0;
     s->sched_age = (uint16_t)CTL_SCHED_AGE_MAX;
+    s->close_age = 0U;
 }
 
 bool ctl_sched_config_ok(const ecu_config_t *cfg)
@@ -239,17 +240,23 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
     const bool tdc = (cfg->mode == (uint8_t)ECU_MODE_TDC);
     if (tdc && cfg->sched_enabled) {
         if (sched_step(cfg, s, r_n, vrel)) {
-            /* back to active: bumpless from the voltage the valve has (the last flow-follow) */
+            /* back to active: bumpless from the voltage the valve has (the last follow); the
+             * bypass shuts first */
             tdc_restart(s, f_counts, vrel, s->ua_mv);
+            s->close_age = 0U;
         }
     } else {
         s->strut_active = true;
     }
-    if (!s->strut_active) {
-        /* passive path (bypass open, no fault): the valve follows the piston's own flow, so the
-         * bypass carries almost none and the strut is nearly force-free; nothing is tracked (a
-         * clipped follow is the scheduler's reason to be here, not a valve fault: sat = false)
-         * and the loop's memory follows the inputs */
+    const bool closing = s->strut_active && (s->close_age < cfg->bypass_close_periods);
+    if (closing) {
+        s->close_age++;
+    }
+    if (!s->strut_active || closing) {
+        /* passive path (bypass open, no fault), or the bypass still shutting: the valve follows
+         * the piston's own flow, so the bypass carries almost none and the strut is nearly
+         * force-free; nothing is tracked (a clipped follow is no valve fault: sat = false) and the
+         * loop's memory follows the inputs, so the loop starts bumpless from the follow voltage */
         ua = (q16_16_t)fxp_clamp64(piston_flow_voltage(cfg, vrel), valve_limit(cfg));
         tdc_restart(s, f_counts, vrel, ua);
         *sat = false;

@@ -34,7 +34,8 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
  * the oscillation monitor (s->detune) and, first, the mode scheduler (s->strut_active): while
  * it asks for the passive path the result is the flow-follow voltage sat((c/b) vrel) (the valve
  * passes the piston's own flow, the strut is nearly force-free) and the loop's memory follows
- * the inputs; back to active the loop restarts, bumpless, from that voltage.
+ * the inputs; the same for the first cfg->bypass_close_periods periods after ctl_reset and after
+ * each switch back to active (the bypass shutting); the loop then starts bumpless from it.
  * *sat <- true when the valve limit clipped u of the active loop (never on the passive path).
  */
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,

@@ -162,6 +162,10 @@ typedef struct {
     q2_30_t sched_off_share;        /* (0, 1) */
     q2_30_t sched_on_share;         /* [0, sched_off_share) */
     uint16_t sched_dwell;           /* periods, 0..65535 */
+    /* Activation (every ACTIVE entry and every passive -> active switch): for this many periods,
+     * the time the bypass takes to shut, the valve follows the piston's flow and the loop's
+     * memory follows the inputs; the loop then starts bumpless. 0 = the loop starts at once. */
+    uint8_t bypass_close_periods;   /* periods, 0..255 */
     /* open loop: u = ol_gain*r + ol_piston*vrel */
     q16_16_t ol_gain_mv_per_n;      /* a_hat/b_hat in mV per N */
     q16_16_t ol_piston_mv_per_vcount; /* c_hat/b_hat in mV per (1e-4 m/s); 0 = off */
@@ -200,6 +204,7 @@ typedef struct {
                                      * with ACTIVE for the bypass command. */
     q2_30_t sched_share;            /* filtered demand-event share, [0, 1] */
     uint16_t sched_age;             /* periods since the last switch (saturates at 65535) */
+    uint8_t close_age;              /* periods since the bypass was commanded shut (saturates) */
 } ecu_tdc_state_t;
 
 typedef struct {

@@ -35,7 +35,7 @@ CONFIG_KEYS = (
     "gamma_max_N_per_V", "phi_hat", "piston_lead", "osc_du_thr_V", "osc_swing", "osc_trip", "osc_window", "osc_shift",
     "osc_max_level", "mode",
     "sched_enabled", "sched_leak_mps_per_N", "sched_slow_mps", "sched_fast_mps", "sched_shift",
-    "sched_off_share", "sched_on_share", "sched_dwell_periods",
+    "sched_off_share", "sched_on_share", "sched_dwell_periods", "bypass_close_periods",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
 MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": ("osc_swing", 0.05, 1.0),
@@ -390,6 +390,8 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
         **{name: ctl[name] for name, _, _ in MONITOR_KEYS.values()},
         "mode": mode or ctl["mode"],
         **scheduler_for(name, act, ctl, T),
+        # every activation holds the valve at the flow-follow voltage until the bypass is shut
+        "bypass_close_periods": math.ceil(p.bypass.close_time / T - 1e-9),
         # informational (not needed by the firmware)
         "params": name,
         "rho": rho,

@@ -53,6 +53,7 @@ class GoldenController:
             self.sched_off = float(c["sched_off_share"])
             self.sched_on_share = float(c["sched_on_share"])
             self.sched_dwell = int(c["sched_dwell_periods"])
+        self.close_periods = int(c.get("bypass_close_periods", 0))
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
         self.mode = c["mode"]
@@ -84,6 +85,7 @@ class GoldenController:
         self.strut_active = True
         self.sched_share = 0.0
         self.sched_age = SCHED_AGE_MAX
+        self.close_age = 0       # periods since the bypass was commanded shut
 
     def _schedule(self, r, vrel):
         """One scheduler period; returns True when the strut just went from passive to active."""
@@ -127,8 +129,8 @@ class GoldenController:
         self.r_saturated = r != r_raw
         if self.sched_on and self.mode == "tdc":
             if self._schedule(r, vrel):
-                # passive -> active: the force loop restarts, bumpless, from the voltage the
-                # valve has (the last flow-follow command; as tdc_restart in the core)
+                # passive -> active: bumpless from the voltage the valve has (the last follow,
+                # as tdc_restart in the core); the bypass shuts first
                 self.xm = F
                 self.F_prev = F
                 self.vrel_prev = vrel
@@ -136,18 +138,26 @@ class GoldenController:
                 self.du_prev = 0.0
                 self.osc_share = 0.0
                 self.pos_age = self.neg_age = AGE_MAX
-            if not self.strut_active:
-                # bypass open, the passive path: the healthy valve follows the piston's own flow
-                # (c/b vrel), so the bypass carries almost none and the strut is nearly force-free;
-                # nothing is tracked, the loop's memory follows the measurements
-                u_ff = _sat(self.ol_piston * vrel, self.v_max)
-                self.saturated = False
-                self.xm = F
-                self.F_prev = F
-                self.vrel_prev = vrel
-                self.dv_prev = 0.0
-                self.u_a = u_ff
-                return r, u_ff
+                self.close_age = 0
+        closing = self.strut_active and self.close_age < self.close_periods
+        if closing:
+            self.close_age += 1
+        if not self.strut_active or closing:
+            # bypass open (the passive path) or still shutting: the healthy valve follows the
+            # piston's own flow (c/b vrel), so the bypass carries almost none and the strut is
+            # nearly force-free; nothing is tracked, the loop's memory follows the measurements
+            # (the loop then starts bumpless from the follow voltage, as tdc_restart in the core)
+            u_ff = _sat(self.ol_piston * vrel, self.v_max)
+            self.saturated = False
+            self.xm = F
+            self.F_prev = F
+            self.vrel_prev = vrel
+            self.dv_prev = 0.0
+            self.du_prev = 0.0
+            self.osc_share = 0.0
+            self.pos_age = self.neg_age = AGE_MAX
+            self.u_a = u_ff
+            return r, u_ff
         # 2. reference model
         dxm = self.km * (r - self.xm)
         # 3. error

@@ -36,7 +36,7 @@ DEFAULTS = {
     # a config without the mode scheduler (hand-made test laws): scheduler off, fields in range
     "sched_enabled": False, "sched_leak_mps_per_N": 0.0, "sched_slow_mps": 1.0,
     "sched_fast_mps": 1.0, "sched_shift": 1, "sched_off_share": 0.5, "sched_on_share": 0.0,
-    "sched_dwell_periods": 0,
+    "sched_dwell_periods": 0, "bypass_close_periods": 0,
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
 
@@ -100,6 +100,7 @@ def to_fixed(config: dict) -> dict:
         "sched_off_share": _q(c["sched_off_share"], Q30, "sched_off_share", 1, Q30 - 1),
         "sched_on_share": _q(c["sched_on_share"], Q30, "sched_on_share", 0, Q30 - 2),
         "sched_dwell": _q(c["sched_dwell_periods"], 1, "sched_dwell", 0, 65535),
+        "bypass_close_periods": _q(c["bypass_close_periods"], 1, "bypass_close_periods", 0, 255),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
                                       Q16, "ol_piston", 0, 1 << 24),
@@ -157,6 +158,7 @@ def render(config: dict) -> str:
         (".sched_off_share", str(fx["sched_off_share"]), f"passive above share {float(config['sched_off_share']):.6g}"),
         (".sched_on_share", str(fx["sched_on_share"]), f"active below share {float(config['sched_on_share']):.6g}"),
         (".sched_dwell", f"{fx['sched_dwell']}U", "minimum periods in a mode"),
+        (".bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
         (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
         (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),

@@ -622,6 +622,48 @@ static void test_sched_fast_trip_dwell_and_restart(void **state)
     assert_int_equal(s.ua_mv, fresh.ua_mv);
 }
 
+/* Activation: for bypass_close_periods periods after ctl_reset (and after a switch back to
+ * active) the valve follows the piston flow with the bypass request closed and nothing clipped
+ * flagged; the next period runs the law exactly as a state started then, with no hold, from the
+ * follow voltage. */
+static void test_activation_follows_flow_while_bypass_shuts(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.bypass_close_periods = 10U;
+    ecu_config_t c_now = c;
+    c_now.bypass_close_periods = 0U;
+    ecu_tdc_state_t s;
+    ecu_tdc_state_t fresh;
+    bool sat = true;
+    const int32_t v = 1000;                            /* 0.1 m/s: 1.70 V follow */
+    const q16_16_t u_follow = c.ol_piston_mv_per_vcount * v;
+    ctl_init(&s, 0, 0, 0);
+    for (uint32_t k = 0U; k < 10U; k++) {
+        const q16_16_t u = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, (int16_t)(5 + k), v, &sat);
+        assert_true(ctl_strut_active(&s));
+        assert_int_equal(u, u_follow);
+        assert_false(sat);
+    }
+    ctl_init(&fresh, 14, v, u_follow);
+    const q16_16_t ua = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 15, v, &sat);
+    const q16_16_t ub = ctl_force_loop(&c_now, &fresh, 300 * FXP_Q16_ONE, 15, v, &sat);
+    assert_true(ua != u_follow);
+    assert_int_equal(ua, ub);
+    assert_int_equal(s.xm_n, fresh.xm_n);
+    /* a switch back to active holds again: trip passive (fast), dwell, return */
+    (void)ctl_force_loop(&c, &s, 0, 40, 9393, &sat);
+    assert_false(ctl_strut_active(&s));
+    for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
+        (void)ctl_force_loop(&c, &s, 0, 40, v, &sat);
+    }
+    for (uint32_t k = 0U; k < 10U; k++) {
+        assert_int_equal(ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 40, v, &sat), u_follow);
+        assert_true(ctl_strut_active(&s));
+    }
+    assert_true(ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 40, v, &sat) != u_follow);
+}
+
 /* Fixed point against the double reference over a long input sequence with calm and rough
  * stretches: the same decision in every period, the share within 1e-6. */
 static void test_sched_matches_double_reference(void **state)
@@ -669,6 +711,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_vrel), cmocka_unit_test(test_lqr_value_and_sign),
+        cmocka_unit_test(test_activation_follows_flow_while_bypass_shuts),
         cmocka_unit_test(test_lqr_saturation), cmocka_unit_test(test_reset_initial_state),
         cmocka_unit_test(test_tdc_one_step), cmocka_unit_test(test_tdc_one_step_phi_hat),
         cmocka_unit_test(test_tdc_anti_windup),

@@ -139,8 +139,10 @@ def test_piston_compensation_cancels_vrel_change():
 
 def test_piston_lead_is_the_predicted_velocity():
     """With lead L the law is the lead-free law fed with vp(k) = vrel(k) + L (vrel(k) - vrel(k-1))
-    (the LQR row zeroed so that x only moves the piston term; the force law alone, no scheduler)."""
-    cfg = dict(design.controller_config("seed"), K=[0.0] * 4, sched_enabled=False)
+    (the LQR row zeroed so that x only moves the piston term; the force law alone: no scheduler,
+    no activation hold)."""
+    cfg = dict(design.controller_config("seed"), K=[0.0] * 4, sched_enabled=False,
+               bypass_close_periods=0)
     lead = cfg["piston_lead"]
     assert 0.0 < lead <= 1.0
     with_lead, plain = GoldenController(cfg), GoldenController(dict(cfg, piston_lead=0.0))
