@@ -1,9 +1,12 @@
 """Controller variants compiled into their own core library (build/fxcore/<set>--<tag>/).
 
-`bare`: the nominal design with the oscillation monitor switched off (max_halvings = 0): the law
+`loop`: the shipped law with its mode scheduler off: the force loop (LQR + TDC + oscillation
+monitor) on the active strut throughout, whose tracking and stability the sweep measures.
+
+`bare`: the force loop with the oscillation monitor switched off too (max_halvings = 0): the law
 the written stability condition and the instability boundary are about.
 
-`robust`: the same design procedure (plant_sim.control.design, plant_sim/control/tuning/controller.toml) with
+`robust`: the force loop from the same design procedure (plant_sim.control.design, plant_sim/control/tuning/controller.toml) with
 B_hat scaled up until the discrete stability condition covers the WHOLE uncertainty box of the
 sweep (its worst corner: leakage x0.1, flow gain x1.3, supply x1.2, bulk modulus x1.5, volume x0.5,
 where the effective one-period gain gamma/(1+phi) = (b/a) tanh(aT/2) is largest), instead of the
@@ -29,29 +32,53 @@ def box_gamma_eff(params):
     return gam / (1.0 + phi)
 
 
-def _variant(pset, tag, key, value):
-    """Write build/fxcore/<set>--<tag>/controller.toml: plant_sim/control/tuning/controller.toml with the
-    one line `key = ...` replaced (only when the content changes, removing the stale header and
-    library). Returns (variant name, its controller.toml path)."""
-    text = design.CONTROLLER_FILE.read_text()
+def _set_number(text, key, value):
+    """controller.toml text with its one line `key = <number>` replaced."""
     new, n = re.subn(rf"^{key}\s*=\s*[0-9.eE+-]+", f"{key} = {value}", text, flags=re.M)
     if n != 1:
         raise RuntimeError(f"controller.toml: could not find the {key} line to replace")
+    return new
+
+
+def _scheduler_off(text, pset):
+    """controller.toml text with the mode scheduler of `pset` switched off (its table's
+    `enabled = true`); a set without a table already runs active throughout."""
+    table = re.search(rf"^\[scheduler\.{re.escape(pset)}\]\s*$(.*?)(?=^\[|\Z)", text, flags=re.M | re.S)
+    if table is None:
+        return text
+    body, n = re.subn(r"^enabled\s*=\s*true\b", "enabled = false", table.group(1), flags=re.M)
+    if n != 1:
+        raise RuntimeError(f"controller.toml: [scheduler.{pset}] has no `enabled = true` line")
+    return text[:table.start(1)] + body + text[table.end(1):]
+
+
+def _variant(pset, tag, text):
+    """Write build/fxcore/<set>--<tag>/controller.toml with `text` (only when the content changes,
+    removing the stale header and library). Returns (variant name, its controller.toml path)."""
     name = f"{pset}--{tag}"
     d = FXCORE_DIR / name
     d.mkdir(parents=True, exist_ok=True)
     path = d / "controller.toml"
-    if not path.exists() or path.read_text() != new:
-        path.write_text(new)
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
         for stale in ("ctl_config.h", "libfxcore.so"):
             (d / stale).unlink(missing_ok=True)
     return name, path
 
 
+def force_loop(pset):
+    """The shipped law with the mode scheduler off: LQR + TDC + monitor on the bypass-closed strut
+    all the time, the force loop whose tracking and stability the sweep measures (the shipped
+    controller would ride passive where the valve cannot deliver and track nothing there):
+    variant name `<set>--loop`."""
+    return _variant(pset, "loop", _scheduler_off(design.CONTROLLER_FILE.read_text(), pset))[0]
+
+
 def bare(pset):
-    """The nominal design with the oscillation monitor off (the bare law the written stability
+    """The force loop with the oscillation monitor off too (the bare law the written stability
     condition is about): variant name `<set>--bare`."""
-    return _variant(pset, "bare", "max_halvings", 0)[0]
+    text = _scheduler_off(design.CONTROLLER_FILE.read_text(), pset)
+    return _variant(pset, "bare", _set_number(text, "max_halvings", 0))[0]
 
 
 def robust(pset):
@@ -61,7 +88,8 @@ def robust(pset):
     geff = box_gamma_eff(p)
     factor = max(1.0, geff / cfg["gamma_max_N_per_V"])
     margin = cfg["design"]["bhat_margin"] * factor
-    name, path = _variant(pset, "robust", "bhat_margin", f"{margin:.6g}")
+    text = _scheduler_off(design.CONTROLLER_FILE.read_text(), pset)
+    name, path = _variant(pset, "robust", _set_number(text, "bhat_margin", f"{margin:.6g}"))
     cfg_r = design.controller_config(p, controller_path=path)
     info = dict(variant=name, box_corner=BOX_CORNER, box_gamma_eff_N_per_V=geff,
                 declared_gamma_max_N_per_V=cfg["gamma_max_N_per_V"], b_hat_factor=factor,

@@ -38,7 +38,7 @@ def _clean_run(rep):
     assert ecu["final_state"] == "ACTIVE" and ecu["state_changes"] == 1
 
 
-ACTIVATION_TRANSIENT = pytest.mark.xfail(strict=True, reason="NOT met (issue 11): the loop starts on the step the bypass is commanded closed, so its first 50 ms push against a closing bypass; on the tests' class B road at 10 m/s that transient takes the error where reachable over 10 % (measured: seed 10.8 %, authority 13.1 % from the first ACTIVE step; 7.9 % and 5.0 % from 50 ms later)")
+ACTIVATION_TRANSIENT = pytest.mark.xfail(strict=True, reason="NOT met: seed's error where reachable from the first ACTIVE step is 10.4 % on the tests' class B road at 10 m/s (offline, which starts active, 7.9 %); the 10 periods of the activation hold, where the valve follows the piston flow while the bypass shuts and nothing tracks the reference, count in it (authority 8.2 %, met; both 10.8 / 13.1 % before the hold)")
 
 
 @ACTIVATION_TRANSIENT
@@ -55,7 +55,6 @@ def test_authority_drive_clean_and_reproduces_offline(authority_drive):
     assert cmp_["accel_error_rms_rel"] <= 0.05
 
 
-@ACTIVATION_TRANSIENT
 def test_authority_force_tracking_within_target(authority_drive):
     assert _tracking(authority_drive) <= TRACKING_MAX
 
