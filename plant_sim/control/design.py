@@ -20,12 +20,16 @@ import math
 import sys
 import tomllib
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import scipy.linalg as sla
 
-from plant_sim.paths import PARAMS_DIR, TUNING_DIR
+from plant_sim.control import header
+from plant_sim.control.header import VREL_SCALE
+from plant_sim.paths import TUNING_DIR
+from plant_sim.physics import actuator as hyd
+from plant_sim.physics.params import load_params
+from plant_sim.physics.quarter_car import linear_model
 WEIGHTS_FILE = TUNING_DIR / "lqr_weights.toml"
 CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 
@@ -55,42 +59,15 @@ class DesignError(ValueError):
 
 
 # --------------------------------------------------------------------------------------------
-# parameters (the plant engineer's plant_sim.physics.params; a plain TOML reader until it exists)
+# parameters
 # --------------------------------------------------------------------------------------------
 def load(params):
     """Accept a Params object, a set name or a TOML path."""
-    if not isinstance(params, (str, Path)):
-        return params
-    try:
-        from plant_sim.physics.params import load_params  # type: ignore
-    except ImportError:  # pragma: no cover - only before params.py exists
-        load_params = None
-    if load_params is not None:
-        return load_params(params)
-    p = Path(params)
-    if not p.suffix:
-        p = PARAMS_DIR / f"{params}.toml"
-    d = tomllib.loads(p.read_text())
-    return SimpleNamespace(name=d.get("name", p.stem), vehicle=SimpleNamespace(**d["vehicle"]),
-                           actuator=SimpleNamespace(**d["actuator"]),
-                           sensors=SimpleNamespace(**d.get("sensors", {})))
+    return load_params(params) if isinstance(params, (str, Path)) else params
 
 
 def _get(obj, key):
     return obj[key] if isinstance(obj, dict) else getattr(obj, key)
-
-
-def linear_model(vehicle):
-    """(A, B, L) of paper eqs 1-4 (docs/model-reference.md); the plant's quarter_car.linear_model
-    is used when present, this copy is the fallback and the cross-check."""
-    ms, mu, bs, bt, ks, kt = (float(_get(vehicle, k)) for k in ("ms", "mu", "bs", "bt", "ks", "kt"))
-    A = np.array([[0.0, 1.0, 0.0, -1.0],
-                  [-ks / ms, -bs / ms, 0.0, bs / ms],
-                  [0.0, 0.0, 0.0, 1.0],
-                  [ks / mu, bs / mu, -kt / mu, -(bs + bt) / mu]])
-    B = np.array([[0.0], [1.0 / ms], [0.0], [-1.0 / mu]])
-    L = np.array([[0.0], [0.0], [-1.0], [bt / mu]])
-    return A, B, L
 
 
 def actuator_linear(act, kc_factor=1.0, stiffness_factor=1.0, flow_gain_factor=1.0):
@@ -153,11 +130,7 @@ def lqr_for(params, weights_path=WEIGHTS_FILE):
 
 
 def _abl(vehicle):
-    try:
-        from plant_sim.physics.quarter_car import linear_model as lm  # type: ignore
-    except ImportError:  # pragma: no cover
-        lm = linear_model
-    A, B, L = (np.asarray(m, float) for m in lm(vehicle))
+    A, B, L = (np.asarray(m, float) for m in linear_model(vehicle))
     return A, B.reshape(4, 1), L.reshape(4, 1)
 
 
@@ -250,12 +223,10 @@ def scheduler_for(name, act, ctl, T):
     """Scheduler config keys for a parameter set (docs/control-law.md, "Mode scheduler"): the flow
     demand law of plant_sim.physics.actuator in piston-velocity units, thresholds = ratio x the valve's
     capacity velocity. A set without a [scheduler.<set>] table runs active all the time."""
-    from plant_sim.physics import actuator as hyd
     t = ctl.get("scheduler_by_set", {}).get(name)
     if t is None:
         t = {"enabled": False, "slow_ratio": 1.0, "fast_ratio": 1.0, "filter_shift": 1,
              "off_share": 0.5, "on_share": 0.0, "dwell_s": 0.0}
-    from plant_sim.control.header import VREL_SCALE
     v_cap = hyd.capacity_velocity(act)
     # thresholds on the measured vrel's grid (whole vcounts, as the core holds them)
     grid = lambda v: round(v / VREL_SCALE) * VREL_SCALE
@@ -412,12 +383,7 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
 # CLI
 # --------------------------------------------------------------------------------------------
 def write_header(cfg, path):
-    try:
-        from plant_sim.control.header import write_header as wh  # type: ignore
-    except ImportError as e:
-        raise DesignError("--header needs plant_sim/control/header.py (write_header(config, path), owned by "
-                          f"the firmware core); it is not available yet: {e}") from None
-    wh(cfg, path)
+    header.write_header(cfg, path)
 
 
 def explain(p, cfg):

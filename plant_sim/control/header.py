@@ -22,9 +22,30 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-# DBC factors of x1..x4 (CHS_SuspDefl, CHS_BodyVel, CHS_TireDefl, ACT_WheelVel)
-X_SCALE = (1e-5, 1e-4, 1e-6, 2e-4)
-VREL_SCALE = 1e-4           # m/s per vcount
+import cantools
+
+from plant_sim.paths import DBC_PATH
+
+class HeaderError(ValueError):
+    """The config cannot be represented in the core's fixed-point ranges."""
+
+
+# The LQR multiplies raw counts: the DBC's factors of x1..x4, read from the DBC (its one owner)
+STATE_SIGNALS = ("CHS_SuspDefl", "CHS_BodyVel", "CHS_TireDefl", "ACT_WheelVel")
+
+
+def _state_scales() -> tuple[float, ...]:
+    db = cantools.database.load_file(str(DBC_PATH))
+    by_name = {sig.name: float(sig.scale) for m in db.messages for sig in m.signals}
+    scales = tuple(by_name[n] for n in STATE_SIGNALS)
+    if scales[3] != 2.0 * scales[1]:
+        raise HeaderError(f"the core's vrel = x2c - 2 x4c needs ACT_WheelVel's factor = 2 x "
+                          f"CHS_BodyVel's; the DBC has {scales[3]} and {scales[1]}")
+    return scales
+
+
+X_SCALE = _state_scales()
+VREL_SCALE = X_SCALE[1]     # m/s per vcount: the core's vrel = x2c - 2 x4c counts of the body scale
 Q16 = 1 << 16
 Q30 = 1 << 30
 INT32_MAX = (1 << 31) - 1
@@ -39,10 +60,6 @@ DEFAULTS = {
     "sched_dwell_periods": 0, "bypass_close_periods": 0,
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
-
-
-class HeaderError(ValueError):
-    """The config cannot be represented in the core's fixed-point ranges."""
 
 
 def _q(value, one, name, lo=-(1 << 31), hi=INT32_MAX):

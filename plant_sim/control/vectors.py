@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from plant_sim.control import design
+from plant_sim.control.golden import GoldenController
 from plant_sim.physics import roads
 from plant_sim.physics.params import load_params
 from plant_sim.sim.closed_loop import SENSOR_SEED, closed_loop
@@ -154,7 +155,6 @@ def replay(path):
     """Re-run the golden model on a vector's inputs with the current design; return the first
     mismatching line (1-based line number, expected, got) or None when r, u equal the file's to
     its printed precision (PRINT_RTOL)."""
-    from plant_sim.control.golden import GoldenController
     lines = Path(path).read_text().splitlines()
     m = HEADER_RE.match(lines[0])
     if not m or lines[1] != "k,x1,x2,x3,x4,F,r,u":

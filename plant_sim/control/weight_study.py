@@ -28,6 +28,9 @@ import numpy as np
 
 from plant_sim.control import design
 from plant_sim.paths import TUNING_DIR
+from plant_sim.physics.params import load_params
+from plant_sim.physics.roads import from_spec
+from plant_sim.sim import closed_loop as sim
 
 STUDY_FILE = TUNING_DIR / "lqr_study.toml"
 SEED_SETS = ("previous", "tune", "report")
@@ -70,7 +73,6 @@ def load_study(path: Path = STUDY_FILE) -> Study:
 
 
 def gain(rho) -> list[float]:
-    from plant_sim.physics.params import load_params
     p = load_params("seed")                 # the vehicle is the same in every parameter set
     A, B, _ = design._abl(p.vehicle)
     K, _ = design.lqr_gain(A, B, list(rho), float(p.vehicle.ms))
@@ -79,9 +81,6 @@ def gain(rho) -> list[float]:
 
 def _job(args):
     spec, run, K, sensor_seed = args
-    from plant_sim.physics.params import load_params
-    from plant_sim.physics.roads import from_spec
-    from plant_sim.sim import closed_loop as sim
     p = load_params("seed")
     cfg = None
     if run != "passive":
