@@ -7,6 +7,7 @@ every number the plant uses comes from the file.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -108,6 +109,7 @@ for _f in fields(SensorParams):
 _TABLES: dict[str, type] = {"vehicle": Vehicle, "actuator": Actuator, "sensors": SensorParams,
                             "bypass": Bypass}
 _TOP_STRINGS = ("name", "description")
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 def _number(where: str, key: str, value: Any) -> float:
@@ -177,6 +179,14 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
         if not isinstance(data[key], str):
             raise ParamsError(f"{where}: key '{key}' must be a string")
         strings[key] = data[key]
+    # both strings reach generated C (ctl_config.h comments) and file names: nothing that can end a
+    # comment or a line there
+    if not _NAME_RE.fullmatch(strings["name"]):
+        raise ParamsError(f"{where}: key 'name' must be an identifier ([A-Za-z_][A-Za-z0-9_]*), "
+                          f"got {strings['name']!r}")
+    if not strings["description"].isprintable() or "*/" in strings["description"]:
+        raise ParamsError(f"{where}: key 'description' must be one printable line without '*/', "
+                          f"got {strings['description']!r}")
     vehicle = _table(where, data, "vehicle", Vehicle)
     actuator = _table(where, data, "actuator", Actuator)
     sensors = _table(where, data, "sensors", SensorParams)

@@ -38,7 +38,7 @@ def _write(tmp_path: Path, text: str) -> Path:
 def _replace_line(key: str, new: str | None) -> str:
     pat = re.compile(rf"^{re.escape(key)}\s*=.*$", re.M)
     assert pat.search(SEED_TEXT), key
-    return pat.sub(new if new is not None else "", SEED_TEXT, count=1)
+    return pat.sub(lambda _: new if new is not None else "", SEED_TEXT, count=1)
 
 
 @pytest.mark.parametrize("key, table", [("kq", "actuator"), ("ms", "vehicle"),
@@ -114,3 +114,15 @@ def test_bypass_table_required(tmp_path):
     text = SEED_TEXT.split("[bypass]")[0]
     with pytest.raises(ParamsError, match=r"missing table '\[bypass\]'"):
         load_params(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize("line, key", [
+    ('name = "seed\\"\\n#error injected"', "name"),   # a quote and a newline: would reach ctl_config.h
+    ('name = "9lives"', "name"),
+    ('name = "a b"', "name"),
+    ('description = "ends a comment */ here"', "description"),
+    ('description = "two\\nlines"', "description"),
+])
+def test_strings_that_reach_generated_c_are_refused(tmp_path, line, key):
+    with pytest.raises(ParamsError, match=rf"key '{key}' must be"):
+        load_params(_write(tmp_path, _replace_line(key, line)))
