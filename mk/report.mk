@@ -1,4 +1,4 @@
-# report rules (issue 6): robustness and evaluation of the force loops, from the real firmware core.
+# report rules: robustness and evaluation of the force loops, from the real firmware core.
 #   make report      full evaluation (minutes, progress on stderr) -> build/report/{report.md,results.json,*.png}
 #                    FORM=large: the certification form (10,080 cases; hours) -> build/report-large/
 #                    runs on a Dask LocalCluster on every core, or on PLANT_SIM_SCHEDULER=tcp://host:8786;

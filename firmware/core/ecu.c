@@ -9,6 +9,16 @@
 #include "sup.h"
 #include "suspension.h"
 
+/* The core's enums are the DBC's value tables (VAL_ of ST_State, ST_LoopMode): a DBC change that
+ * moves a value stops the build here. */
+_Static_assert((uint32_t)ECU_STATE_INIT == SUSPENSION_ECU_STATUS_ST_STATE_INIT_CHOICE, "ST_State INIT");
+_Static_assert((uint32_t)ECU_STATE_ACTIVE == SUSPENSION_ECU_STATUS_ST_STATE_ACTIVE_CHOICE, "ST_State ACTIVE");
+_Static_assert((uint32_t)ECU_STATE_DEGRADED == SUSPENSION_ECU_STATUS_ST_STATE_DEGRADED_CHOICE, "ST_State DEGRADED");
+_Static_assert((uint32_t)ECU_STATE_FAILSAFE == SUSPENSION_ECU_STATUS_ST_STATE_FAILSAFE_CHOICE, "ST_State FAILSAFE");
+_Static_assert((uint32_t)ECU_MODE_TDC == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_TDC_CHOICE, "ST_LoopMode TDC");
+_Static_assert((uint32_t)ECU_MODE_OPEN_LOOP == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_OPEN_LOOP_CHOICE, "ST_LoopMode OPEN_LOOP");
+_Static_assert((uint32_t)ECU_MODE_PASSIVE == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_PASSIVE_CHOICE, "ST_LoopMode PASSIVE");
+
 /* ECU_Status every this many ECU_ValveCmd periods (both cycle times from the DBC). */
 #define ECU_STATUS_EVERY_STEPS (SUSPENSION_ECU_STATUS_CYCLE_TIME_MS / SUSPENSION_ECU_VALVE_CMD_CYCLE_TIME_MS)
 #define ECU_LATE_US            (1500U)        /* 1.5 periods */
@@ -16,7 +26,6 @@
 #define ECU_CT_MAX_Q16         (1048576)      /* 2^20: 16 N per (1e-4 m/s) */
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
 #define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
-#define ECU_PLAUS_MAX          (32768)        /* |int16| bound: no limit beyond the DBC range */
 #define ECU_OSC_THR_MAX_Q16    (655360000)    /* 10 000 mV: the valve range */
 #define ECU_OSC_WINDOW_MAX     (64U)          /* periods; below the age counter's 255 */
 #define ECU_OSC_SHIFT_MAX      (10U)          /* filter time constant up to ~1 s */
@@ -52,10 +61,6 @@ static bool config_ranges_ok(const ecu_config_t *c)
     ok = ok && in_range(c->ol_piston_mv_per_vcount, 0, ECU_GAIN_MAX_Q16);
     ok = ok && (c->qual_us >= ECU_STEP_PERIOD_US) && (c->qual_us <= ECU_QUAL_MAX_US);
     ok = ok && in_range(c->ramp_mv_per_step, 1, c->v_max_mv);
-    for (uint8_t i = 0U; i < 4U; i++) {
-        ok = ok && in_range(c->x_limit_counts[i], 1, ECU_PLAUS_MAX);
-    }
-    ok = ok && in_range(c->f_limit_counts, 1, ECU_PLAUS_MAX);
     ok = ok && ctl_sched_config_ok(c);
     return ok;
 }
@@ -161,7 +166,7 @@ static void pack_status(ecu_t *ecu, ecu_frame_t *f)
     m.st_crc = 0U;
     m.st_counter = ecu->status_counter;
     m.st_state = ecu->state;
-    m.st_fault_flags = ecu->fault_flags;
+    suspension_ecu_status_flags_set(&m, ecu->fault_flags);
     m.st_reject_count = ecu->reject_count;
     m.st_fault_count = ecu->fault_count;
     m.st_loop_mode = sup_loop_mode(ecu);

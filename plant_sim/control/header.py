@@ -13,17 +13,39 @@ Formats (see firmware/core/fxp.h and ecu.h):
                  c_hat/b_hat in Q16.16 mV per vcount
   gamma_max      Q16.16 N/V         g = 1/(B_hat T) in Q16.16 mV/N
 
-Supervisor and plausibility values are not part of the design dict; defaults below, overridable
-with optional keys qual_s, ramp_V_per_s, plaus_x_SI (4 values), plaus_F_N.
+Supervisor values are not part of the design dict; defaults below, overridable with optional keys
+qual_s, ramp_V_per_s. Plausibility limits are not configuration: the core checks the DBC's signal
+minimum/maximum (cantools' generated *_is_in_range).
 """
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
-# DBC factors of x1..x4 (CHS_SuspDefl, CHS_BodyVel, CHS_TireDefl, ACT_WheelVel)
-X_SCALE = (1e-5, 1e-4, 1e-6, 2e-4)
-VREL_SCALE = 1e-4           # m/s per vcount
+import cantools
+
+from plant_sim.paths import DBC_PATH
+
+class HeaderError(ValueError):
+    """The config cannot be represented in the core's fixed-point ranges."""
+
+
+# The LQR multiplies raw counts: the DBC's factors of x1..x4, read from the DBC (its one owner)
+STATE_SIGNALS = ("CHS_SuspDefl", "CHS_BodyVel", "CHS_TireDefl", "ACT_WheelVel")
+
+
+def _state_scales() -> tuple[float, ...]:
+    db = cantools.database.load_file(str(DBC_PATH))
+    by_name = {sig.name: float(sig.scale) for m in db.messages for sig in m.signals}
+    scales = tuple(by_name[n] for n in STATE_SIGNALS)
+    if scales[3] != 2.0 * scales[1]:
+        raise HeaderError(f"the core's vrel = x2c - 2 x4c needs ACT_WheelVel's factor = 2 x "
+                          f"CHS_BodyVel's; the DBC has {scales[3]} and {scales[1]}")
+    return scales
+
+
+X_SCALE = _state_scales()
+VREL_SCALE = X_SCALE[1]     # m/s per vcount: the core's vrel = x2c - 2 x4c counts of the body scale
 Q16 = 1 << 16
 Q30 = 1 << 30
 INT32_MAX = (1 << 31) - 1
@@ -32,21 +54,12 @@ T_FIXED = 1e-3              # the core's period (ECU_STEP_PERIOD_US)
 DEFAULTS = {
     "qual_s": 0.020,                         # 20 ms of valid data before (re)activation
     "ramp_V_per_s": 200.0,                   # 10 V -> 0 V in 50 ms
-    # |x| limits: m, m/s, m, m/s. x1: stroke 0.08 m + margin; x2: 3 m/s body velocity;
-    # x3, x4: the DBC range itself (tyre deflection and wheel velocity reach the sensor rails on
-    # potholes: a clipped reading is still a reading, sensor faults come via the fault bit)
-    "plaus_x_SI": (0.10, 3.0, 0.032768, 6.5536),
-    "plaus_F_N": 30000.0,                    # Ps*Ap = 28 350 N
     # a config without the mode scheduler (hand-made test laws): scheduler off, fields in range
     "sched_enabled": False, "sched_leak_mps_per_N": 0.0, "sched_slow_mps": 1.0,
     "sched_fast_mps": 1.0, "sched_shift": 1, "sched_off_share": 0.5, "sched_on_share": 0.0,
-    "sched_dwell_periods": 0,
+    "sched_dwell_periods": 0, "bypass_close_periods": 0,
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
-
-
-class HeaderError(ValueError):
-    """The config cannot be represented in the core's fixed-point ranges."""
 
 
 def _q(value, one, name, lo=-(1 << 31), hi=INT32_MAX):
@@ -104,13 +117,12 @@ def to_fixed(config: dict) -> dict:
         "sched_off_share": _q(c["sched_off_share"], Q30, "sched_off_share", 1, Q30 - 1),
         "sched_on_share": _q(c["sched_on_share"], Q30, "sched_on_share", 0, Q30 - 2),
         "sched_dwell": _q(c["sched_dwell_periods"], 1, "sched_dwell", 0, 65535),
+        "bypass_close_periods": _q(c["bypass_close_periods"], 1, "bypass_close_periods", 0, 255),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
                                       Q16, "ol_piston", 0, 1 << 24),
         "qual_us": _q(c["qual_s"], 1e6, "qual_s", 1000, 10_000_000),
         "ramp_mv_per_step": max(1, _q(float(c["ramp_V_per_s"]) * T, 1000, "ramp", 1, 10000)),
-        "x_limit_counts": [_q(x / s, 1, "plaus_x", 1, 32768) for x, s in zip(c["plaus_x_SI"], X_SCALE)],
-        "f_limit_counts": _q(c["plaus_F_N"], 1, "plaus_F_N", 1, 32768),
     }
     return out
 
@@ -163,12 +175,11 @@ def render(config: dict) -> str:
         (".sched_off_share", str(fx["sched_off_share"]), f"passive above share {float(config['sched_off_share']):.6g}"),
         (".sched_on_share", str(fx["sched_on_share"]), f"active below share {float(config['sched_on_share']):.6g}"),
         (".sched_dwell", f"{fx['sched_dwell']}U", "minimum periods in a mode"),
+        (".bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
         (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
         (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),
         (".ramp_mv_per_step", str(fx["ramp_mv_per_step"]), "fail-safe ramp"),
-        (".x_limit_counts", arr(fx["x_limit_counts"]), "plausibility |x1..x4|, counts"),
-        (".f_limit_counts", str(fx["f_limit_counts"]), "plausibility |F|, N"),
     ]
     body = "\n".join(f"    {k} = {v}, {'/* ' + c + ' */' if c else ''}".rstrip() for k, v, c in fields)
     return f"""/*

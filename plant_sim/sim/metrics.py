@@ -1,6 +1,6 @@
 """Shared ride and force-tracking metrics (offline sim, HIL reports, tests).
 
-Force-tracking error (the definition issue 4 asks for, used by `make sim` and `make hil`):
+Force-tracking error (the HIL targets' definition, used by `make sim` and `make hil`):
 
     e(k) = F(k+1) - r_c(k),    r_c(k) = clip(r(k), F_lo(k), F_hi(k))
 
@@ -19,7 +19,7 @@ Force-tracking error (the definition issue 4 asks for, used by `make sim` and `m
     undelayed one (r(k) vs F(k), the force at the instant the reference is issued), and
     rms_force_error_rel = RMS(e) / RMS(r_c).
 
-  The clipped error is NOT a headline or a target (issue 11): where the loop runs away, the band
+  The clipped error is NOT a headline or a target: where the loop runs away, the band
   follows the loop's own force and the error stays small. What the scorecard
   (plant_sim.sim.scorecard) reports instead, all from the same band:
   * rms_force_error_reachable: RMS of F(k+1) - r(k) over the periods where r(k) was inside the
@@ -141,7 +141,8 @@ def force_tracking(act, r, F, vrel, T=1e-3, active=None):
     have the sample after the last reference, or the last reference is dropped). Dict (SI).
 
     `active` (bool per period, optional): the periods the force loop ran (bypass closed). The
-    ride scheduler's passive periods track nothing (valve at 0 V, bypass open), so every figure
+    ride scheduler's passive periods track nothing (bypass open, the valve following the piston's
+    flow), so every figure
     is over the active periods only, and their complement is reported as strut_passive_share."""
     r = np.asarray(r, float)
     F = np.asarray(F, float)

@@ -581,8 +581,9 @@ static void test_sched_config_ranges(void **state)
     assert_true(ctl_sched_config_ok(&c));
 }
 
-/* A fast trip goes passive at once (0 V, memory following the inputs), the dwell holds it, and
- * back to active the loop restarts from 0 V exactly as after ctl_reset. */
+/* A fast trip goes passive at once (the valve following the piston's flow, clipped at v_max
+ * without a saturation flag; memory following the inputs), the dwell holds it, and back to active
+ * the loop restarts from the last flow-follow voltage exactly as ctl_reset from that voltage. */
 static void test_sched_fast_trip_dwell_and_restart(void **state)
 {
     (void)state;
@@ -595,26 +596,72 @@ static void test_sched_fast_trip_dwell_and_restart(void **state)
     assert_true(ctl_strut_active(&s));
     const q16_16_t u = ctl_force_loop(&c, &s, 0, 40, 9393, &sat);   /* just above 1.6 v_cap */
     assert_false(ctl_strut_active(&s));
-    assert_int_equal(u, 0);
+    assert_int_equal(u, c.v_max_mv * FXP_Q16_ONE);     /* (c/b) vrel = 16.0 V, clipped */
     assert_false(sat);
     assert_int_equal(s.xm_n, 40 * FXP_Q16_ONE);
     assert_int_equal(s.vrel_prev, 9393);
-    /* passive (0 V) for the dwell: the share decays long before it ends */
+    /* passive for the dwell, the valve following vrel: the share decays long before it ends */
+    const int32_t v_follow = 1000;                    /* 0.1 m/s: (c/b) vrel = 1.70 V */
+    const q16_16_t u_follow = c.ol_piston_mv_per_vcount * v_follow;
     for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
-        assert_int_equal(ctl_force_loop(&c, &s, 0, 40, 0, &sat), 0);
+        assert_int_equal(ctl_force_loop(&c, &s, 0, 40, v_follow, &sat), u_follow);
         assert_false(ctl_strut_active(&s));
+        assert_false(sat);
     }
-    /* the switching step runs the law from 0 V, as a fresh state does with the same inputs */
+    /* the switching step runs the law from the last flow-follow voltage, as a fresh state does
+     * with the same inputs */
     const q16_16_t ua = ctl_force_loop(&c, &s, 200 * FXP_Q16_ONE, 41, 10, &sat);
     assert_true(ctl_strut_active(&s));
     ecu_config_t c_off = c;
     c_off.sched_enabled = false;
-    ctl_init(&fresh, 41, 10, 0);
+    ctl_init(&fresh, 41, 10, u_follow);
     const q16_16_t ub = ctl_force_loop(&c_off, &fresh, 200 * FXP_Q16_ONE, 41, 10, &sat);
     assert_true(ua != 0);
     assert_int_equal(ua, ub);
     assert_int_equal(s.xm_n, fresh.xm_n);
     assert_int_equal(s.ua_mv, fresh.ua_mv);
+}
+
+/* Activation: for bypass_close_periods periods after ctl_reset (and after a switch back to
+ * active) the valve follows the piston flow with the bypass request closed and nothing clipped
+ * flagged; the next period runs the law exactly as a state started then, with no hold, from the
+ * follow voltage. */
+static void test_activation_follows_flow_while_bypass_shuts(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.bypass_close_periods = 10U;
+    ecu_config_t c_now = c;
+    c_now.bypass_close_periods = 0U;
+    ecu_tdc_state_t s;
+    ecu_tdc_state_t fresh;
+    bool sat = true;
+    const int32_t v = 1000;                            /* 0.1 m/s: 1.70 V follow */
+    const q16_16_t u_follow = c.ol_piston_mv_per_vcount * v;
+    ctl_init(&s, 0, 0, 0);
+    for (uint32_t k = 0U; k < 10U; k++) {
+        const q16_16_t u = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, (int16_t)(5 + k), v, &sat);
+        assert_true(ctl_strut_active(&s));
+        assert_int_equal(u, u_follow);
+        assert_false(sat);
+    }
+    ctl_init(&fresh, 14, v, u_follow);
+    const q16_16_t ua = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 15, v, &sat);
+    const q16_16_t ub = ctl_force_loop(&c_now, &fresh, 300 * FXP_Q16_ONE, 15, v, &sat);
+    assert_true(ua != u_follow);
+    assert_int_equal(ua, ub);
+    assert_int_equal(s.xm_n, fresh.xm_n);
+    /* a switch back to active holds again: trip passive (fast), dwell, return */
+    (void)ctl_force_loop(&c, &s, 0, 40, 9393, &sat);
+    assert_false(ctl_strut_active(&s));
+    for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
+        (void)ctl_force_loop(&c, &s, 0, 40, v, &sat);
+    }
+    for (uint32_t k = 0U; k < 10U; k++) {
+        assert_int_equal(ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 40, v, &sat), u_follow);
+        assert_true(ctl_strut_active(&s));
+    }
+    assert_true(ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 40, v, &sat) != u_follow);
 }
 
 /* Fixed point against the double reference over a long input sequence with calm and rough
@@ -643,7 +690,10 @@ static void test_sched_matches_double_reference(void **state)
         (void)sched_ref_step(&c, &ref, r_n / 65536.0, (double)vrel);
         assert_int_equal(ctl_strut_active(&s), ref.active);
         if (!ref.active) {
-            assert_int_equal(u, 0);
+            /* the flow-follow voltage, computed in double and clipped at v_max */
+            double u_ref = (c.ol_piston_mv_per_vcount / 65536.0) * (double)vrel;
+            u_ref = (u_ref > c.v_max_mv) ? c.v_max_mv : ((u_ref < -c.v_max_mv) ? -c.v_max_mv : u_ref);
+            assert_true(fabs((u / 65536.0) - u_ref) < 1e-3);
             passive++;
         }
         switches += (was != ref.active) ? 1U : 0U;
@@ -661,6 +711,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_vrel), cmocka_unit_test(test_lqr_value_and_sign),
+        cmocka_unit_test(test_activation_follows_flow_while_bypass_shuts),
         cmocka_unit_test(test_lqr_saturation), cmocka_unit_test(test_reset_initial_state),
         cmocka_unit_test(test_tdc_one_step), cmocka_unit_test(test_tdc_one_step_phi_hat),
         cmocka_unit_test(test_tdc_anti_windup),

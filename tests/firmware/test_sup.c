@@ -186,14 +186,15 @@ static void test_active_saturation_flags(void **state)
                 (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT));
 }
 
-/* ST_FaultFlags of an ECU_Status frame (DBC: bit 16, 16 bits, little endian). */
+/* The fault word as an ECU_Status frame carries it: the 16 ST_Flt* one-bit signals at start bits
+ * 16..31 (DBC), i.e. bytes 2..3 little endian, where the 16-bit field was before the split. */
 static uint16_t status_flags(const ecu_frame_t *f)
 {
     return (uint16_t)((uint16_t)f->data[2] | (uint16_t)((uint16_t)f->data[3] << 8));
 }
 
 /* `steps` periods on a memoryless actuator F = gamma * u (one period late, as the plant);
- * returns ST_FaultFlags of the last ECU_Status sent. */
+ * returns the fault word of the last ECU_Status sent. */
 static uint16_t run_on_actuator(double gamma, uint32_t steps)
 {
     ecu_frame_t tx[ECU_TX_MAX];
@@ -327,7 +328,7 @@ static void test_every_input_fault_ends_with_strut_passive(void **state)
 
 /* The ride scheduler's passive-path request, from the real scheduler (fw_sched_cfg): a piston
  * flow demand beyond 1.6x the valve's capacity opens the bypass at once while the supervisor stays
- * ACTIVE and the loop keeps running; after the dwell on gentle inputs the bypass closes again;
+ * ACTIVE and the valve follows the piston's flow; after the dwell on gentle inputs the bypass closes again;
  * a fault during the request leaves it open, and re-entry restarts the scheduler active. */
 static void test_ride_request_opens_bypass_in_active(void **state)
 {
@@ -340,7 +341,7 @@ static void test_ride_request_opens_bypass_in_active(void **state)
     (void)fw_run(&ecu, &k, 1U, x_rough, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(false);
-    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    assert_int_equal(ecu_valve_mv(&ecu), cfg.v_max_mv);  /* following 1.0 m/s: 17 V, clipped */
     (void)fw_run(&ecu, &k, 5U, x_push, 0);                /* within the dwell: still passive */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(false);
@@ -351,6 +352,7 @@ static void test_ride_request_opens_bypass_in_active(void **state)
     run_silent(100U);                                     /* fault while passive by request */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
     assert_strut(false);
+    assert_int_equal(ecu_valve_mv(&ecu), 0);              /* the safe state: 0 V, not the follow */
     (void)fw_run(&ecu, &k, 21U, x_push, 0);               /* re-entry restarts the scheduler */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(true);

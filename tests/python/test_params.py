@@ -38,7 +38,7 @@ def _write(tmp_path: Path, text: str) -> Path:
 def _replace_line(key: str, new: str | None) -> str:
     pat = re.compile(rf"^{re.escape(key)}\s*=.*$", re.M)
     assert pat.search(SEED_TEXT), key
-    return pat.sub(new if new is not None else "", SEED_TEXT, count=1)
+    return pat.sub(lambda _: new if new is not None else "", SEED_TEXT, count=1)
 
 
 @pytest.mark.parametrize("key, table", [("kq", "actuator"), ("ms", "vehicle"),
@@ -94,8 +94,10 @@ def test_missing_table_and_bad_toml_and_missing_file(tmp_path):
         load_params(_write(tmp_path, no_sensors))
     with pytest.raises(ParamsError, match="not valid TOML"):
         load_params(_write(tmp_path, SEED_TEXT + "\nbroken = = 1\n"))
-    with pytest.raises(ParamsError, match="no such parameter file"):
+    with pytest.raises(ParamsError, match=r"no parameter set 'no_such_set'; valid: authority, low_leak, seed"):
         load_params("no_such_set")
+    with pytest.raises(ParamsError, match="no such parameter file"):
+        load_params(tmp_path / "none.toml")
     with pytest.raises(ParamsError, match=r"missing key 'name'"):
         load_params(_write(tmp_path, _replace_line("name", None)))
 
@@ -112,3 +114,15 @@ def test_bypass_table_required(tmp_path):
     text = SEED_TEXT.split("[bypass]")[0]
     with pytest.raises(ParamsError, match=r"missing table '\[bypass\]'"):
         load_params(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize("line, key", [
+    ('name = "seed\\"\\n#error injected"', "name"),   # a quote and a newline: would reach ctl_config.h
+    ('name = "9lives"', "name"),
+    ('name = "a b"', "name"),
+    ('description = "ends a comment */ here"', "description"),
+    ('description = "two\\nlines"', "description"),
+])
+def test_strings_that_reach_generated_c_are_refused(tmp_path, line, key):
+    with pytest.raises(ParamsError, match=rf"key '{key}' must be"):
+        load_params(_write(tmp_path, _replace_line(key, line)))
