@@ -65,12 +65,14 @@ def case(pset: str, case_: dict, pi_gains, road_spec: str, probe_s: float) -> di
     out["gamma_eff_N_per_V"] = gam / (1.0 + phi)
     out["inside_declared_range"] = bool(gam / (1.0 + phi) <= cfg["gamma_max_N_per_V"])
     for loop in SWEEP_LOOPS:
+        # the sweep measures the force loop: its `tdc` is the law with the scheduler off
+        ctl = loops.FORCE_LOOP if loop == "tdc" else loop
         cfg_loop = limits.oracle_config(cfg, p.actuator, pt.actuator) if loop == loops.ORACLE else cfg
-        res = loops.drive(pt, road, loop, cfg_loop, variant=pset, pi_gains=pi_gains,
+        res = loops.drive(pt, road, ctl, cfg_loop, variant=pset, pi_gains=pi_gains,
                           sensor_seed=case_["sensor_seed"], extra_delay=d)
         m = loops.run_metrics(pt, res)
         if loop in ("tdc", "pi", loops.ROBUST):
-            pr = loops.probe(pt, loop, cfg, variant=pset, pi_gains=pi_gains, extra_delay=d,
+            pr = loops.probe(pt, ctl, cfg, variant=pset, pi_gains=pi_gains, extra_delay=d,
                              duration=probe_s, sensor_seed=case_["sensor_seed"])
             m["probe"] = pr
             m["unstable"] = bool(pr["unstable"] or m.get("unstable", False))

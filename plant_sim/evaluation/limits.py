@@ -52,9 +52,10 @@ def delay_floor(act, trace: dict, nominal_error_N: float, k0: int = loops.SETTLE
 
 
 def oracle_config(cfg: dict, nominal_act, true_act) -> dict:
-    """The nominal controller config with B_hat scaled to the true plant's one-period gain."""
+    """The nominal controller config with B_hat scaled to the true plant's one-period gain (the
+    force loop: mode scheduler off, as the sweep's other TDC loops)."""
     f = U.plant_gain(true_act)[0] / U.plant_gain(nominal_act)[0]
-    return dict(cfg, mode="tdc", tdc_gain_V_per_N=cfg["tdc_gain_V_per_N"] / f,
+    return dict(cfg, mode="tdc", sched_enabled=False, tdc_gain_V_per_N=cfg["tdc_gain_V_per_N"] / f,
                 piston_comp_N_per_mps=cfg["piston_comp_N_per_mps"] * f)
 
 

@@ -45,6 +45,10 @@ SETTLE = 50            # samples left out of every metric (core INIT 20 ms + sta
 SENSOR_SEED = 7
 LOOPS = ("tdc", "open_loop", "pi")
 ROBUST = "tdc_robust"  # the core with B_hat sized for the whole sweep box (variants.robust)
+# The force loop alone (variants.force_loop: the shipped law with the mode scheduler off): what the
+# sweep, the probes and the tracking table measure. `tdc` on a nominal or road drive is the shipped
+# controller, which rides passive where the valve cannot deliver and tracks nothing there.
+FORCE_LOOP = "tdc_loop"
 ORACLE = "tdc_oracle"  # float TDC with B_hat matched to each case's true plant (limits.oracle_config)
 STABILITY_FILE = Path(__file__).with_name("stability.toml")
 
@@ -124,6 +128,8 @@ class _Meas:
 def make_controller(loop, cfg, variant="seed", pi_gains=None):
     if loop in ("tdc", "open_loop"):
         return _CoreCtl(variant, loop, float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
+    if loop == FORCE_LOOP:            # plant_sim.evaluation.variants.force_loop(<set>) built first
+        return _CoreCtl(f"{variant}--loop", "tdc", float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
     if loop == "tdc_robust":          # plant_sim.evaluation.variants.robust(<set>) built first
         return _CoreCtl(f"{variant}--robust", "tdc", float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
     if loop == "pi":

@@ -15,9 +15,10 @@ from plant_sim.physics.roads import from_spec
 from . import loops as L
 from .stats import bare_unstable, road_group
 
-COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "open_loop": "C3", "pi": "C1",
+COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "tdc_loop": "C2", "open_loop": "C3", "pi": "C1",
           "tdc_robust": "C4", "tdc_oracle": "C5"}
-LABELS = {"passive": "passive", "lqr_ideal": "LQR, ideal force", "tdc": "TDC (fixed-point core)",
+LABELS = {"passive": "passive", "lqr_ideal": "LQR, ideal force", "tdc": "shipped: LQR + TDC + scheduler (core)",
+          "tdc_loop": "TDC force loop, scheduler off (core)",
           "open_loop": "open loop / TDC OFF (core)", "pi": "PI + feed-forward",
           "tdc_robust": "TDC, B_hat for the whole box (core)",
           "tdc_oracle": "TDC, B_hat matched to each case's plant (oracle, float)"}
@@ -120,8 +121,14 @@ def _window(res, t0, t1):
     return (t >= t0) & (t < t1)
 
 
+def _force_loops(runs) -> tuple[str, ...]:
+    """The loops of the force-tracking figures: TDC as the force loop alone (scheduler off) where
+    the drive has it, the shipped controller otherwise (older results)."""
+    return ((L.FORCE_LOOP if L.FORCE_LOOP in runs else "tdc"), "open_loop", "pi")
+
+
 def _fig_tracking(out, results, traces, sets):
-    lps = ("tdc", "open_loop", "pi")
+    lps = _force_loops(traces[sets[0]])
     fig, ax = _set_columns(sets, rows=len(lps), height=8, sharex=True)
     for j, pset in enumerate(sets):
         p = load_params(pset)
@@ -642,7 +649,7 @@ def readme_results(results):
                   f"{_chg(tc, 'rms_tire_deflection')} vs passive -> {_verdict(tc)}.")
     md += ["", "Force loop: error where the reference was reachable (N), share of periods where it was not, "
            "unclipped error (N).", "",
-           "| set | nominal plant, 10 s drive, TDC / open loop / PI: reachable error N; unreachable %; unclipped N "
+           "| set | nominal plant, 10 s drive, TDC force loop (scheduler off) / open loop / PI: reachable error N; unreachable %; unclipped N "
            "| TDC p95 over the whole box, N (x the "
           "nominal plant on the sweep road), unstable cases | inside the declared range, no extra delay | "
           "TDC with B_hat matched to each case (oracle), no extra delay | perfect loop one period late | "
@@ -651,7 +658,7 @@ def readme_results(results):
     for pset, r in results["sets"].items():
         t = results["targets"][pset]
         runs = r["nominal"]["runs"]
-        lps = ("tdc", "open_loop", "pi")
+        lps = _force_loops(runs)
         nom = (" / ".join(_fmt(runs[lp].get(L.TRACK_KEY)) for lp in lps) + "; "
                + " / ".join(_fmt(_pc(runs[lp].get("reference_unreachable_share")), ".0f") for lp in lps) + "; "
                + " / ".join(_fmt(runs[lp].get("rms_force_error_unclipped"), ".0f") for lp in lps))

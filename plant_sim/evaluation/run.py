@@ -97,7 +97,7 @@ def pi_tuning(ev: Evaluation, pset: str):
 
 def nominal(ev, pset, pi_gains):
     spec = NOMINAL_ROAD.format(dur=ev.opts["nominal_s"])
-    lps = ALL_LOOPS + (loops.ROBUST,)
+    lps = ALL_LOOPS + (loops.ROBUST, loops.FORCE_LOOP)
     res = ev.map(jobs.drive, pset, [(spec, loop, pi_gains, True) for loop in lps],
                  f"[{pset}] nominal drives {spec}")
     return dict(road=spec, runs={lp: m for lp, (m, _) in zip(lps, res)}), {lp: tr for lp, (_, tr) in zip(lps, res)}
@@ -313,7 +313,7 @@ def build_libraries(sets) -> tuple[dict[str, bytes], dict[str, dict]]:
     libs, robust_info = {}, {}
     for pset in sets:
         name, _, robust_info[pset] = variants.robust(pset)
-        for v in (pset, name, variants.bare(pset)):
+        for v in (pset, name, variants.bare(pset), variants.force_loop(pset)):
             libs[v] = fxcore.build(v).read_bytes()
     return libs, robust_info
 

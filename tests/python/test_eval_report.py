@@ -43,7 +43,7 @@ def test_shape(res):
 def test_nominal_loops_are_stable_and_the_ideal_lqr_improves_comfort(res):
     for pset, r in res["sets"].items():
         runs = r["nominal"]["runs"]
-        for loop in LOOPS:
+        for loop in LOOPS + ("tdc_loop",):
             assert not runs[loop]["unstable"], (pset, loop)
             assert runs[loop]["rms_force_error"] is not None and math.isfinite(runs[loop]["rms_force_error"])
             assert math.isfinite(runs[loop]["rms_force_error_reachable"])
@@ -75,7 +75,8 @@ def test_tdc_beats_the_open_loop_where_the_actuator_has_authority(res):
     sub = "inside_declared_range_no_extra_delay"
     assert st["tdc"][sub]["p95"] < 0.5 * st["open_loop"][sub]["p95"]
     nom = res["sets"]["low_leak"]["nominal"]["runs"]
-    assert nom["tdc"]["rms_force_error_reachable"] < nom["open_loop"]["rms_force_error_reachable"]
+    # the force loop alone: the shipped controller rides passive where the valve cannot deliver
+    assert nom["tdc_loop"]["rms_force_error_reachable"] < nom["open_loop"]["rms_force_error_reachable"]
 
 
 def test_pi_was_tuned_inside_its_margins(res):
