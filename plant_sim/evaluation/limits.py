@@ -74,8 +74,10 @@ def error_vs_gain(nominal: dict, cases: list[dict], loop: str = loops.ORACLE) ->
 
 
 def limits(act, nominal: dict, nominal_traces: dict, sweep: dict) -> dict:
-    """nominal, nominal_traces: run.nominal's section and traces (the nominal drive); sweep: run.sweep's."""
+    """nominal, nominal_traces: run.nominal's section and traces (the nominal drive); sweep: run.sweep's.
+    The delay floor compares with the force loop alone (the shipped controller may ride passive)."""
+    force = loops.FORCE_LOOP if loops.FORCE_LOOP in nominal["runs"] else "tdc"
     return dict(road=nominal["road"],
                 gain_spread=gain_spread(sweep["nominal"], sweep["cases"]),
-                delay_floor=delay_floor(act, nominal_traces["tdc"], nominal["runs"]["tdc"][loops.TRACK_KEY]),
+                delay_floor=delay_floor(act, nominal_traces[force], nominal["runs"][force][loops.TRACK_KEY]),
                 error_vs_gain=error_vs_gain(sweep["nominal"], sweep["cases"]))
