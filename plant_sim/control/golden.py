@@ -103,6 +103,18 @@ class GoldenController:
             self.sched_age = 0
             return True
         return False
+    def _restart(self, F, vrel, u_a):
+        """The force loop's memory from the inputs, bumpless from u_a, the monitor's history
+        restarted (tdc_restart in firmware/core/ctl.c)."""
+        self.xm = F
+        self.F_prev = F
+        self.vrel_prev = vrel
+        self.dv_prev = 0.0
+        self.u_a = u_a
+        self.du_prev = 0.0
+        self.osc_share = 0.0
+        self.pos_age = self.neg_age = AGE_MAX
+
     @property
     def detuned(self) -> bool:
         """The oscillation monitor has halved the feedback at least once."""
@@ -118,10 +130,7 @@ class GoldenController:
         F = float(force_meas)
         vrel = float(x[1]) - float(x[3])
         if not self._started:           # initial state of the contract
-            self.xm = F
-            self.u_a = 0.0
-            self.F_prev = F
-            self.vrel_prev = vrel
+            self._restart(F, vrel, 0.0)
             self._started = True
         # 1. LQR reference
         r_raw = -(self.K[0] * x[0] + self.K[1] * x[1] + self.K[2] * x[2] + self.K[3] * x[3])
@@ -129,15 +138,9 @@ class GoldenController:
         self.r_saturated = r != r_raw
         if self.sched_on and self.mode == "tdc":
             if self._schedule(r, vrel):
-                # passive -> active: bumpless from the voltage the valve has (the last follow,
-                # as tdc_restart in the core); the bypass shuts first
-                self.xm = F
-                self.F_prev = F
-                self.vrel_prev = vrel
-                self.dv_prev = 0.0
-                self.du_prev = 0.0
-                self.osc_share = 0.0
-                self.pos_age = self.neg_age = AGE_MAX
+                # passive -> active: bumpless from the voltage the valve has (the last follow);
+                # the bypass shuts first
+                self._restart(F, vrel, self.u_a)
                 self.close_age = 0
         closing = self.strut_active and self.close_age < self.close_periods
         if closing:
@@ -146,17 +149,10 @@ class GoldenController:
             # bypass open (the passive path) or still shutting: the healthy valve follows the
             # piston's own flow (c/b vrel), so the bypass carries almost none and the strut is
             # nearly force-free; nothing is tracked, the loop's memory follows the measurements
-            # (the loop then starts bumpless from the follow voltage, as tdc_restart in the core)
+            # (the loop then starts bumpless from the follow voltage)
             u_ff = _sat(self.ol_piston * vrel, self.v_max)
             self.saturated = False
-            self.xm = F
-            self.F_prev = F
-            self.vrel_prev = vrel
-            self.dv_prev = 0.0
-            self.du_prev = 0.0
-            self.osc_share = 0.0
-            self.pos_age = self.neg_age = AGE_MAX
-            self.u_a = u_ff
+            self._restart(F, vrel, u_ff)
             return r, u_ff
         # 2. reference model
         dxm = self.km * (r - self.xm)
