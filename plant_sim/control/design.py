@@ -183,14 +183,17 @@ def load_controller(path=CONTROLLER_FILE):
     if not isinstance(mon, dict):
         raise DesignError(f"{path}: missing table [monitor] (oscillation monitor)")
     for key, (name, lo, hi) in MONITOR_KEYS.items():
-        v = mon.get(key)
-        integral = name in MONITOR_INT
-        if (isinstance(v, bool) or not isinstance(v, int if integral else (int, float))
-                or not lo <= v <= hi):
-            raise DesignError(f"{path}: [monitor].{key} must be {'an integer' if integral else 'a number'} "
-                              f"in [{lo}, {hi}], got {v!r}")
-        out[name] = int(v) if integral else float(v)
+        out[name] = _ranged(path, f"[monitor].{key}", mon.get(key), lo, hi, name in MONITOR_INT)
     return out
+
+
+def _ranged(path, where, v, lo, hi, integral):
+    """A controller.toml number within [lo, hi] (an integer where `integral`), else DesignError."""
+    if (isinstance(v, bool) or not isinstance(v, int if integral else (int, float))
+            or not lo <= v <= hi):
+        raise DesignError(f"{path}: {where} must be {'an integer' if integral else 'a number'} "
+                          f"in [{lo}, {hi}], got {v!r}")
+    return int(v) if integral else float(v)
 
 
 def _load_scheduler(path, sch):
@@ -203,13 +206,7 @@ def _load_scheduler(path, sch):
             raise DesignError(f"{path}: [scheduler.{name}] needs enabled = true/false")
         e = {"enabled": t["enabled"]}
         for key, (lo, hi) in SCHED_KEYS.items():
-            v = t.get(key)
-            integral = key in SCHED_INT
-            if (isinstance(v, bool) or not isinstance(v, int if integral else (int, float))
-                    or not lo <= v <= hi):
-                raise DesignError(f"{path}: [scheduler.{name}].{key} must be "
-                                  f"{'an integer' if integral else 'a number'} in [{lo}, {hi}], got {v!r}")
-            e[key] = int(v) if integral else float(v)
+            e[key] = _ranged(path, f"[scheduler.{name}].{key}", t.get(key), lo, hi, key in SCHED_INT)
         if not e["on_share"] < e["off_share"]:
             raise DesignError(f"{path}: [scheduler.{name}] needs on_share < off_share (hysteresis)")
         unknown = set(t) - set(SCHED_KEYS) - {"enabled"}
