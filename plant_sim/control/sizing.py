@@ -34,13 +34,13 @@ import dataclasses
 import json
 import math
 import sys
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.special import erfc, ndtr
 
+from plant_sim.datafile import load_toml
 from plant_sim.control import design
 from plant_sim.paths import TUNING_DIR
 from plant_sim.physics import roads
@@ -66,17 +66,13 @@ class SizingConfig:
 
 
 def load_config(path: Path = SIZING_FILE) -> SizingConfig:
-    d = tomllib.loads(Path(path).read_text())
-    try:
+    def build(d):
         t, m = d["target"], d["model"]
         return SizingConfig(float(t["max_saturation_share"]), int(m["frequency_points"]),
                             int(m["load_points"]), float(m["load_sigmas"]),
                             tuple(float(x) for x in m["valve_factor_range"]),
                             tuple(float(x) for x in m["piston_factor_range"]), int(m["piston_points"]))
-    except KeyError as e:
-        raise SizingError(f"{path}: missing key {e.args[0]!r}") from None
-    except (TypeError, ValueError) as e:
-        raise SizingError(f"{path}: bad value ({e})") from None
+    return load_toml(path, build, SizingError)
 
 
 def parse_road(spec: str) -> tuple[str, float]:

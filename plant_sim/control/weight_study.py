@@ -18,7 +18,6 @@ import argparse
 import itertools
 import json
 import sys
-import tomllib
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plant_sim.datafile import load_toml
 from plant_sim.control import design
 from plant_sim.paths import TUNING_DIR
 from plant_sim.physics.params import load_params
@@ -57,8 +57,7 @@ class Study:
 
 
 def load_study(path: Path = STUDY_FILE) -> Study:
-    d = tomllib.loads(Path(path).read_text())
-    try:
+    def build(d):
         t, r, f = d["target"], d["roads"], d["front"]
         front = tuple((float(f["rho1"]), float(f["rho2"]), float(a), float(b))
                       for a, b in itertools.product(f["rho3"], f["rho4"]))
@@ -66,10 +65,7 @@ def load_study(path: Path = STUDY_FILE) -> Study:
                      tuple(str(c) for c in r["classes"]), tuple(float(v) for v in r["speeds_mps"]),
                      float(r["duration_s"]), int(r["sensor_seed"]),
                      {k: tuple(int(s) for s in r[f"{k}_seeds"]) for k in SEED_SETS}, front)
-    except KeyError as e:
-        raise StudyError(f"{path}: missing key {e.args[0]!r}") from None
-    except (TypeError, ValueError) as e:
-        raise StudyError(f"{path}: bad value ({e})") from None
+    return load_toml(path, build, StudyError)
 
 
 def gain(rho) -> list[float]:

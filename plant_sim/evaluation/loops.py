@@ -18,13 +18,13 @@ transient are left out for every loop alike).
 from __future__ import annotations
 
 import math
-import tomllib
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from plant_sim.datafile import load_toml
 from plant_sim.sim import metrics
 from plant_sim.sim import closed_loop as sim
 from plant_sim.bus.flags import FLAG
@@ -69,16 +69,12 @@ class StabilityRule:
 
 
 def load_stability_rule(path: Path = STABILITY_FILE) -> StabilityRule:
-    d = tomllib.loads(Path(path).read_text())
-    try:
+    def build(d):
         p, r = d["probe"], d["road"]
         return StabilityRule(float(p["growth_max"]), float(p["saturation_level"]),
                              float(p["oscillation_rms_min"]), float(p["hf_cut_Hz"]),
                              float(p["hf_share_min"]), float(r["hf_share_min"]))
-    except KeyError as e:
-        raise StabilityRuleError(f"{path}: missing key {e.args[0]!r}") from None
-    except (TypeError, ValueError) as e:
-        raise StabilityRuleError(f"{path}: bad value ({e})") from None
+    return load_toml(path, build, StabilityRuleError)
 
 
 RULE = load_stability_rule()

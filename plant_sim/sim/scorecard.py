@@ -20,11 +20,11 @@ is one): no ideal-actuator figure can stand in for it.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from plant_sim.datafile import load_toml
 from plant_sim.paths import RIDE_TARGETS
 
 # (metrics key, label, display scale, unit)
@@ -72,8 +72,7 @@ class Targets:
 
 
 def load_targets(path: Path = RIDE_TARGETS) -> Targets:
-    d = tomllib.loads(Path(path).read_text())
-    try:
+    def build(d):
         ro, c, a, i, f = d["roles"], d["controller"], d["authority"], d["ideal"], d["failsafe"]
         return Targets(
             reference=str(ro["reference"]), ideal=tuple(str(x) for x in ro["ideal"]),
@@ -83,10 +82,7 @@ def load_targets(path: Path = RIDE_TARGETS) -> Targets:
             authority_retained_min=float(a["accel_reduction_retained_min"]),
             ideal_accel_max=float(i["accel_change_max"]), ideal_tyre_max=float(i["tyre_change_max"]),
             failsafe_accel_band=float(f["accel_band"]), failsafe_tyre_band=float(f["tyre_band"]))
-    except KeyError as e:
-        raise ScorecardError(f"{path}: missing key {e.args[0]!r}") from None
-    except (TypeError, ValueError) as e:
-        raise ScorecardError(f"{path}: bad value ({e})") from None
+    return load_toml(path, build, ScorecardError)
 
 
 _DEFAULT: Targets | None = None
