@@ -198,6 +198,32 @@ class GoldenController:
         self.du_prev = du
 
 
+LAW_STATE = ("xm", "F_prev", "vrel_prev", "dv_prev", "u_a")   # the TDC loop's memory, in this order
+
+
+def linear_law(config: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The TDC law of `config` as a discrete state space, read off GoldenController.step itself
+    (no second copy of the law): s(k+1) = Ac s(k) + Bc y(k), u(k) = Cc s(k) + Dc y(k), with
+    s = LAW_STATE and y = [x1..x4, F] the measurements. Small signal: no saturation, the
+    scheduler and the oscillation monitor off (the law is then linear, so one probe per column
+    is exact)."""
+    cfg = dict(config, mode="tdc", sched_enabled=False, bypass_close_periods=0, osc_max_level=0,
+               v_max_V=math.inf, force_limit_N=math.inf)
+    n_s, n_y = len(LAW_STATE), 5
+    cols = []
+    for j in range(n_s + n_y):
+        z = np.zeros(n_s + n_y)
+        z[j] = 1.0
+        ctl = GoldenController(cfg)
+        ctl._started = True
+        for name, v in zip(LAW_STATE, z[:n_s]):
+            setattr(ctl, name, float(v))
+        _, u = ctl.step(z[n_s:n_s + 4], z[n_s + 4])
+        cols.append(np.array([getattr(ctl, name) for name in LAW_STATE] + [u]))
+    M = np.array(cols).T                          # rows: s(k+1), u(k); columns: s(k), y(k)
+    return M[:n_s, :n_s], M[:n_s, n_s:], M[n_s:, :n_s], M[n_s:, n_s:]
+
+
 def error_recursion_roots(kappa: float, phi: float, T_over_tau_e: float, phi_hat: float = 1.0):
     """Roots of z^2 - (1+phi-kappa*phi_hat-kappa*T/tau_e) z + (phi-kappa*phi_hat)
     (docs/control-law.md; phi_hat = 1 is the integrating-actuator law)."""

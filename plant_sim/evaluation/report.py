@@ -7,11 +7,10 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from plant_sim.control import design
 from plant_sim.sim import metrics, scorecard
-from plant_sim.sim import plots
+from plant_sim.sim import plots, response
 from plant_sim.physics.params import load_params
-from plant_sim.physics.roads import from_spec
+from plant_sim.physics.roads import event_start, from_spec
 from . import loops as L
 from .stats import bare_unstable, road_group
 
@@ -51,44 +50,35 @@ def _fmt(v, spec=".1f", none="-"):
 
 
 # ------------------------------------------------------------------------------------ figures
-def figures(out, results, traces):
+def figures(out, results, drives):
+    """drives: per set, {"nominal": {loop: trace}, "events": {road spec: {loop: trace}}}."""
     out = Path(out)
     files = []
     sets = list(results["sets"])
+    traces = {ps: drives[ps]["nominal"] for ps in sets}
     files.append(_fig_frequency(out, results, traces, sets))
     files.append(_fig_tracking(out, results, traces, sets))
     files.append(_fig_traces(out, results, traces, sets))
     files.append(_fig_sweep(out, results, sets))
     files.append(_fig_stability(out, results, sets))
     files.append(_fig_roads(out, results, sets))
+    files.append(_fig_events(out, {ps: drives[ps]["events"] for ps in sets}, sets))
     return files
 
 
-def _linear_fr(params, K, f):
-    A, B, Lm = design._abl(params.vehicle)
-    K = np.asarray(K, float).reshape(1, 4)
-    Acl = A - B @ K
-    Ca = A[1:2] - B[1, 0] * K
-    acc, tyre = [], []
-    for wi in 2 * np.pi * f:
-        X = np.linalg.solve(1j * wi * np.eye(4) - Acl, Lm)
-        acc.append(abs((Ca @ X)[0, 0] * 1j * wi))
-        tyre.append(abs(X[2, 0] * 1j * wi))
-    return np.array(acc), np.array(tyre)
-
-
 def _fig_frequency(out, results, traces, sets):
-    fig, ax = _set_columns(sets, rows=2, height=8)
+    """Per set: the analytic curves of the linear model (sim.response) and the drives' H1
+    estimates, in dB on one scale per row, so that the sets compare at a glance."""
+    fig, ax = _set_columns(sets, rows=2, height=8, sharey="row")
     f = np.logspace(-1, math.log10(50), 300)
+    db = response.db
     for j, pset in enumerate(sets):
         p = load_params(pset)
-        K = results["sets"][pset]["controller"]["K"]
-        pa, pt = _linear_fr(p, np.zeros(4), f)
-        aa, at = _linear_fr(p, K, f)
-        ax[0, j].loglog(f, pa, "k-", lw=2, label="passive (linear model)")
-        ax[0, j].loglog(f, aa, "C0-", lw=2, label="LQR ideal force (linear model)")
-        ax[1, j].loglog(f, pt, "k-", lw=2, label="passive (linear model)")
-        ax[1, j].loglog(f, at, "C0-", lw=2, label="LQR ideal force (linear model)")
+        for curve, hs in response.linear_responses(p, results["sets"][pset]["controller"], f).items():
+            ls = ":" if curve == "closed_loop" else "-"
+            color = COLORS["tdc" if curve == "closed_loop" else curve]
+            for a, h in zip(ax[:, j], hs):
+                a.semilogx(f, db(h), ls, color=color, lw=2, label=response.LABELS[curve])
         road = from_spec(results["sets"][pset]["nominal"]["road"])
         zr = road.zr - np.mean(road.zr)
         nper = min(2048, len(zr) // 4)
@@ -100,15 +90,15 @@ def _fig_frequency(out, results, traces, sets):
             _, pxa = signal.csd(zr, res["accel"], 1 / road.dt, nperseg=nper)
             _, pxt = signal.csd(zr, res["x"][1:, 2], 1 / road.dt, nperseg=nper)
             sel = (fw > 0.5) & (fw <= 45)
-            ls = "--" if loop != "passive" else ":"
-            ax[0, j].loglog(fw[sel], np.abs(pxa[sel] / pxx[sel]), ls, color=COLORS[loop], lw=1,
-                            label=f"{LABELS[loop]} (drive, H1)")
-            ax[1, j].loglog(fw[sel], np.abs(pxt[sel] / pxx[sel]), ls, color=COLORS[loop], lw=1,
-                            label=f"{LABELS[loop]} (drive, H1)")
+            ls = "--" if loop != "passive" else (0, (1, 3))
+            for a, pxy in zip(ax[:, j], (pxa, pxt)):
+                a.semilogx(fw[sel], db(pxy[sel] / pxx[sel]), linestyle=ls, color=COLORS[loop], lw=1,
+                           label=f"{LABELS[loop]} (drive, H1)")
         ax[0, j].set_title(f"sprung acceleration / road height  [{pset}]")
-        ax[1, j].set_title(f"tyre deflection / road height  [{pset}]")
-        ax[0, j].set_ylabel("|zs''/zr| (1/s^2)")
-        ax[1, j].set_ylabel("|(zu-zr)/zr|")
+        ax[1, j].set_title(f"tyre deflection / road height  [{pset}]\n(the drive's tyre lifts off "
+                           f"the road, the linear model's never does)", fontsize=9)
+        ax[0, j].set_ylabel("|zs''/zr| (dB re 1 1/s^2)")
+        ax[1, j].set_ylabel("|(zu-zr)/zr| (dB)")
         ax[1, j].set_xlabel("frequency (Hz)")
         for a in ax[:, j]:
             a.grid(True, which="both", alpha=0.3)
@@ -178,6 +168,36 @@ def _fig_traces(out, results, traces, sets):
             a.grid(alpha=0.3)
             a.legend(fontsize=7, loc="upper right")
     return plots.save_figure(fig, out / "time_traces_tdc_on_off.png")
+
+
+EVENT_LOOPS = ("passive", "lqr_ideal", "tdc")
+
+
+def _fig_events(out, events, sets):
+    """Bump and pothole: sprung acceleration and tyre deflection against time, one column per set,
+    one shared scale per row (the same event reads the same on every set)."""
+    specs = list(events[sets[0]])
+    rows = [(spec, sig) for spec in specs for sig in ("accel", "tyre")]
+    fig, ax = _set_columns(sets, rows=len(rows), height=2.6 * len(rows), sharex=True, sharey="row")
+    for j, pset in enumerate(sets):
+        for i, (spec, sig) in enumerate(rows):
+            start = event_start(from_spec(spec)) or 0.0
+            a = ax[i, j]
+            for loop in EVENT_LOOPS:
+                res = events[pset][spec].get(loop)
+                if res is None:
+                    continue
+                t = res["t"][1:] - start
+                sel = (t >= plots.EVENT_WINDOW_S[0]) & (t < plots.EVENT_WINDOW_S[1])
+                y = res["accel"] if sig == "accel" else 1e3 * res["x"][1:, 2]
+                a.plot(t[sel], y[sel], color=COLORS[loop], lw=1.0, label=LABELS[loop])
+            a.set_title(f"[{pset}] {spec}: " + ("sprung acceleration" if sig == "accel" else "tyre deflection"),
+                        fontsize=9)
+            a.set_ylabel("m/s^2" if sig == "accel" else "mm")
+            a.grid(alpha=0.3)
+            a.legend(fontsize=6, loc="upper right")
+        ax[-1, j].set_xlabel("t from the event's start (s)")
+    return plots.save_figure(fig, out / "event_responses.png")
 
 
 def _fig_sweep(out, results, sets):

@@ -221,13 +221,18 @@ def roads(ev, pset, pi_gains):
     o = ev.opts
     specs = [f"iso8608:{c}:{v:g}:{o['road_s']:g}:{sd}" for c in o["classes"] for v in o["speeds"]
              for sd in o.get("road_seeds", (5,))]
-    specs += [s.format(dur=max(2.0, o["road_s"])) for s in EVENT_ROADS.values()]
-    items = [(s, loop, pi_gains, False) for s in specs for loop in ALL_LOOPS]
+    events = [s.format(dur=max(2.0, o["road_s"])) for s in EVENT_ROADS.values()]
+    specs += events
+    # the events' time responses are figures: their traces are kept
+    items = [(s, loop, pi_gains, s in events) for s in specs for loop in ALL_LOOPS]
     res = ev.map(jobs.drive, pset, items, f"[{pset}] roads and speeds ({len(specs)} roads x {len(ALL_LOOPS)} loops)")
-    out = {}
-    for (s, loop, _, _), (m, _) in zip(items, res):
+    out: dict = {}
+    event_traces: dict = {}
+    for (s, loop, _, keep), (m, tr) in zip(items, res):
         out.setdefault(s, {})[loop] = m
-    return out
+        if keep:
+            event_traces.setdefault(s, {})[loop] = tr
+    return out, event_traces
 
 
 def evaluate_set(ev, pset, robust_info):
@@ -238,10 +243,10 @@ def evaluate_set(ev, pset, robust_info):
              robust_variant=robust_info)
     r["pi_tuning"] = pi_tuning(ev, pset)
     pi_gains = (r["pi_tuning"]["kp_V_per_N"], r["pi_tuning"]["ki_V_per_Ns"])
-    (r["nominal"], traces), r["sweep"], r["roads"] = ev.runner.concurrently(
+    (r["nominal"], traces), r["sweep"], (r["roads"], events) = ev.runner.concurrently(
         lambda: nominal(ev, pset, pi_gains), lambda: sweep(ev, pset, pi_gains), lambda: roads(ev, pset, pi_gains))
     r["limits"] = limits.limits(p.actuator, r["nominal"], traces, r["sweep"])
-    return r, traces
+    return r, dict(nominal=traces, events=events)
 
 
 # ------------------------------------------------------------------------------------ targets

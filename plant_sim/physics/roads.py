@@ -57,6 +57,19 @@ class Road:
         return len(self.t)
 
 
+EVENT_LEAD_MIN_S = 0.05   # a level lead-in at least this long marks an event road (bump, pothole)
+
+
+def event_start(road: Road) -> float | None:
+    """s, where a road with a level lead-in (a bump, a pothole) leaves level; None for a road that
+    is uneven from the start (ISO 8608, sweeps)."""
+    moved = np.flatnonzero(road.zr != 0.0)
+    if len(moved) == 0:
+        return None
+    t0 = float(road.t[moved[0]])
+    return t0 if t0 >= EVENT_LEAD_MIN_S else None
+
+
 def _samples(duration: float, dt: float) -> int:
     if not duration > 0.0 or not dt > 0.0:
         raise RoadError(f"duration and dt must be > 0, got duration {duration!r}, dt {dt!r}")

@@ -25,12 +25,12 @@ import numpy as np
 
 from plant_sim import console
 from plant_sim.control import design
-from plant_sim.sim import metrics, scorecard
-from plant_sim.sim.plots import pyplot, save_figure
+from plant_sim.sim import metrics, response, scorecard
+from plant_sim.sim.plots import EVENT_WINDOW_S, pyplot, save_figure
 from plant_sim.control.golden import GoldenController
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.roads import from_spec
+from plant_sim.physics.roads import event_start, from_spec
 from plant_sim.physics.sensors import Sensors
 
 DEFAULT_ROAD = "iso8608:C:20:10:1"
@@ -239,35 +239,19 @@ def plots(outdir, params, road, cfg, results, mets):
 
     outdir = Path(outdir)
     files = []
-    A, B, L = design._abl(params.vehicle)
-    K = np.asarray(cfg["K"])
     f = np.logspace(-1, math.log10(60), 400)
-    w = 2 * np.pi * f
-
-    def fr(Kx):
-        Acl = A - B @ Kx.reshape(1, 4)
-        Ca = A[1:2] - B[1, 0] * Kx.reshape(1, 4)
-        out_a, out_t = [], []
-        for wi in w:
-            X = np.linalg.solve(1j * wi * np.eye(4) - Acl, L)   # per unit road velocity
-            # per unit road displacement: zr' = j w zr
-            out_a.append(abs((Ca @ X)[0, 0] * 1j * wi))
-            out_t.append(abs(X[2, 0] * 1j * wi))
-        return np.array(out_a), np.array(out_t)
-
-    pa, pt = fr(np.zeros(4))
-    aa, at = fr(K)
+    lin = response.linear_responses(params, cfg, f)
     fs = 1.0 / road.dt
     nper = 2048
-    colors = {"passive": "k", "lqr_ideal": "C0", "open_loop": "C3", "tdc": "C2", "failsafe": "C4"}
-    def db(h):
-        return 20.0 * np.log10(np.abs(h))
+    colors = {"passive": "k", "lqr_ideal": "C0", "open_loop": "C3", "tdc": "C2", "failsafe": "C4",
+              "closed_loop": "C2"}
+    db = response.db
 
     fig, ax = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
-    ax[0].semilogx(f, db(pa), "k-", lw=2, label="passive (linear model)")
-    ax[0].semilogx(f, db(aa), "C0-", lw=2, label="LQR ideal force (linear model)")
-    ax[1].semilogx(f, db(pt), "k-", lw=2, label="passive (linear model)")
-    ax[1].semilogx(f, db(at), "C0-", lw=2, label="LQR ideal force (linear model)")
+    for curve, (h_acc, h_tyre) in lin.items():
+        ls = ":" if curve == "closed_loop" else "-"
+        for a, h in zip(ax, (h_acc, h_tyre)):
+            a.semilogx(f, db(h), ls, color=colors[curve], lw=2, label=response.LABELS[curve])
     for run, res in results.items():
         zr = road.zr - np.mean(road.zr)
         fw, pxx = signal.welch(zr, fs, nperseg=nper)
@@ -289,8 +273,14 @@ def plots(outdir, params, road, cfg, results, mets):
         a.legend(fontsize=7)
     files.append(save_figure(fig, outdir / "frequency_response.png", dpi=110))
 
+    # windows: around the event on a bump or pothole, inside the drive on an uneven road
+    start = event_start(road)
+    track_window = (start, start + 0.5) if start is not None else (2.0, 2.5)
+    trace_window = ((start + EVENT_WINDOW_S[0], start + EVENT_WINDOW_S[1]) if start is not None
+                    else (2.0, 4.0))
+
     # force tracking
-    t0, t1 = 2.0, 2.5
+    t0, t1 = track_window
     fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
     for i, run in enumerate(("open_loop", "tdc")):
         if run not in results:
@@ -315,7 +305,7 @@ def plots(outdir, params, road, cfg, results, mets):
     files.append(save_figure(fig, outdir / "force_tracking.png", dpi=110))
 
     # time traces
-    t0, t1 = 2.0, 4.0
+    t0, t1 = trace_window
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     for run, res in results.items():
         t = res["t"][1:]

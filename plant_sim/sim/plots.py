@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+EVENT_WINDOW_S = (-0.1, 1.4)   # s around a bump's or pothole's start: the hit and the body settling
+
 
 def pyplot():
     import matplotlib

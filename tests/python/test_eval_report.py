@@ -109,7 +109,7 @@ def test_docs_blocks_are_rewritten_from_the_results(res, tmp_path):
                    f"<!-- results:begin {tag} -->\nold\n<!-- results:end -->\nend\n")
     report.write_doc(res, doc)
     text = doc.read_text()
-    assert "old" not in text and text.startswith("intro\n") and text.endswith("end\n")
+    assert "\nold\n" not in text and text.startswith("intro\n") and text.endswith("end\n")
     for pset in res["sets"]:
         assert f"| {pset} |" in text
         # ride against the passive car comes first in both blocks

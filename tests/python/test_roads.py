@@ -107,3 +107,10 @@ def test_white_velocity_intensity():
 def test_from_spec_rejects(bad):
     with pytest.raises(ValueError):
         roads.from_spec(bad)
+
+
+def test_event_start_marks_the_level_lead_in_only():
+    event_start, from_spec = roads.event_start, roads.from_spec
+    assert event_start(from_spec("bump:0.05:2:10:3:0.5")) == pytest.approx(0.5, abs=2e-3)
+    assert event_start(from_spec("pothole:0.04:0.5:20:3:0.8")) == pytest.approx(0.8, abs=2e-3)
+    assert event_start(from_spec("iso8608:C:20:2:1")) is None
