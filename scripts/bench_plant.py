@@ -29,6 +29,7 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from plant_sim.evaluation.bench import load_targets  # noqa: E402
 from plant_sim.physics.params import load_params  # noqa: E402
 from plant_sim.physics.plant import Plant, reference_rhs  # noqa: E402
 from plant_sim.physics.roads import from_spec  # noqa: E402
@@ -99,7 +100,7 @@ def main() -> int:
     names = ["x1", "x2", "x3", "x4", "Pl"]
     print("max |Plant - baseline| / max |baseline|: "
           + "  ".join(f"{n} {d:.1e}" for n, d in zip(names, diff)))
-    target = 50.0
+    target = load_targets().plant_rtf_min
     ok = duration / cpu >= target
     print(f"target >= {target:g}x real time: {'met' if ok else 'NOT met'}")
     return 0

@@ -1,13 +1,14 @@
-"""`make bench-all` (and `make bench`): every issue's performance figure as a ratio, measured one
-after the other in one run, by the owners' own benchmark scripts (nothing is re-measured here):
+"""`make bench-all` (and `make bench`): the performance figures as ratios, measured one after the
+other in one run by the owners' own benchmark scripts (nothing is re-measured here), each with its
+verdict against bench_targets.toml (the HIL figures against hil_bench.py's own targets):
 
-  plant (issue 2)     scripts/bench_plant.py   full nonlinear plant vs naive solve_ivp, CPU time of a
-                                               10 s drive; real-time factor (target >= 50x)
-  firmware (issue 3)  scripts/bench_step.sh    instructions per control step (callgrind), fixed point
-                                               vs double precision (target <= 2000)
-  HIL (issue 4)       make hil-bench           lockstep sim-time / wall-time (microVM or native vcan)
-  evaluation (6)      build/report/results.json   runtime of the last full `make report`
-  eval workers (15)   scripts/bench_eval_workers.py  sweep throughput, 2 Dask workers vs 1 (target >= 1.8x)
+  plant         scripts/bench_plant.py         full nonlinear plant vs naive solve_ivp, CPU time of
+                                               a 10 s drive; real-time factor
+  firmware      scripts/bench_step.sh          instructions per control step (callgrind), fixed
+                                               point vs double precision
+  HIL           make hil-bench                 lockstep sim-time / wall-time (microVM or native vcan)
+  evaluation    build/report/results.json      runtime of the last full `make report` (no target)
+  eval workers  scripts/bench_eval_workers.py  sweep throughput, 2 Dask workers vs 1
 
 A script that is missing or fails is printed as such with its reason, never replaced by a number.
 
@@ -23,8 +24,10 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
+from plant_sim.datafile import load_toml
 from plant_sim.paths import ROOT
 PY = sys.executable
 
@@ -157,58 +160,114 @@ def evaluation():
                 cases=j.get("options", {}).get("cases"), sets=j.get("options", {}).get("sets"))
 
 
+TARGETS_FILE = Path(__file__).with_name("bench_targets.toml")
+
+
+class BenchError(ValueError):
+    """The benchmark targets file is missing a key or has a bad value (named)."""
+
+
+@dataclass(frozen=True)
+class Targets:
+    plant_rtf_min: float
+    step_mean_max: float
+    workers_speedup_min: float
+
+
+def load_targets(path: Path = TARGETS_FILE) -> Targets:
+    return load_toml(path, lambda d: Targets(float(d["plant"]["real_time_factor_min"]),
+                                             float(d["step"]["fixed_mean_instructions_max"]),
+                                             float(d["workers"]["speedup_min"])), BenchError)
+
+
 def _num(v, spec):
     """A measured figure, or '-' when the script did not report it."""
     return "-" if v is None else format(v, spec)
 
 
-def table(res):
-    lines = ["", "make bench: performance figures of every issue (measured one after the other in this run)",
-             f"{'figure':<44s} {'measured':>22s} {'baseline':>22s} {'ratio':>9s}  target"]
+def _verdict(met) -> str:
+    return "-" if met is None else ("met" if met else "NOT met")
+
+
+@dataclass(frozen=True)
+class Row:
+    figure: str
+    measured: str = ""
+    baseline: str = ""
+    ratio: str = ""
+    target: str = ""
+    met: bool | None = None      # None: a figure without a target
+    failure: str = ""            # the script's status and reason when it gave no figure
+
+    def line(self) -> str:
+        if self.failure:
+            return f"{self.figure:<40s} {self.failure}"
+        return (f"{self.figure:<40s} {self.measured:>22s} {self.baseline:>22s} {self.ratio:>9s}  "
+                f"{_verdict(self.met):<8s} {self.target}")
+
+
+def _failed(figure, d, what="unparsed output") -> Row:
+    return Row(figure, failure=f"{d['status'].upper()}: {d.get('reason', what)}")
+
+
+def _rows(res, tg: Targets) -> list[Row]:
+    rows = []
     p = res["plant"]
     if p["status"] == "ok" and "speedup" in p:
-        lines.append(f"{'plant: 10 s drive, CPU (issue 2)':<44s} {p['plant_cpu_s']:>20.3f} s "
-                     f"{p.get('baseline_cpu_s', float('nan')):>20.3f} s {p['speedup']:>8.0f}x  "
-                     f"plant {p['real_time_factor']:.0f}x real time (>= 50x)")
+        rows.append(Row("plant: 10 s drive, CPU", f"{p['plant_cpu_s']:.3f} s",
+                        f"{p.get('baseline_cpu_s', float('nan')):.3f} s", f"{p['speedup']:.0f}x",
+                        f"plant {p['real_time_factor']:.0f}x real time (>= {tg.plant_rtf_min:g}x)",
+                        p["real_time_factor"] >= tg.plant_rtf_min))
     else:
-        lines.append(f"{'plant vs naive solver (issue 2)':<44s} {p['status'].upper()}: {p.get('reason', 'unparsed output')}")
+        rows.append(_failed("plant vs naive solver", p))
     s = res["step"]
     if s["status"] == "ok" and "fixed_mean" in s and "double_mean" in s:
-        lines.append(f"{'control step, instructions mean (issue 3)':<44s} {s['fixed_mean']:>22.0f} "
-                     f"{s['double_mean']:>22.0f} {s['fixed_mean'] / s['double_mean']:>8.2f}x  "
-                     f"fixed <= 2000 (max {s['fixed_max']}, double max {s['double_max']})")
+        rows.append(Row("control step, instructions mean", f"{s['fixed_mean']:.0f}", f"{s['double_mean']:.0f}",
+                        f"{s['fixed_mean'] / s['double_mean']:.2f}x",
+                        f"fixed <= {tg.step_mean_max:g} (max {s['fixed_max']}, double max {s['double_max']})",
+                        s["fixed_mean"] <= tg.step_mean_max))
     else:
         raw = [ln for ln in s.get("output", "").splitlines() if "instructions" in ln or "steps" in ln]
-        lines.append(f"{'fixed vs double step (issue 3)':<44s} {s['status'].upper()}: "
-                     f"{s.get('reason', 'output not understood: ' + ' | '.join(raw[:2]))}")
+        rows.append(_failed("fixed vs double step", s, "output not understood: " + " | ".join(raw[:2])))
     h = res["hil"]
     if h["status"] == "ok" and h.get("lockstep_sim_s"):
         where = "TCG microVM" if (h.get("in_vm") or "TCG" in str(h.get("lockstep_target"))) else "native vcan"
-        lines.append(f"{'HIL lockstep sim-time/wall-time (issue 4)':<44s} {h['lockstep_sim_s']:>20.1f} s "
-                     f"{h['lockstep_wall_s']:>20.1f} s {h['lockstep_sim_s'] / h['lockstep_wall_s']:>8.2f}x  "
-                     f"{where}: {h.get('lockstep_target')}")
+        rows.append(Row("HIL lockstep sim-time/wall-time", f"{h['lockstep_sim_s']:.1f} s",
+                        f"{h['lockstep_wall_s']:.1f} s", f"{h['lockstep_sim_s'] / h['lockstep_wall_s']:.2f}x",
+                        f"{where}: {h.get('lockstep_target')}", h.get("lockstep_met")))
         if "realtime_ecu_missed_deadlines" in h:
-            lines.append(f"{'HIL real time (issue 4)':<44s} missed deadlines {h['realtime_ecu_missed_deadlines']}, "
-                         f"p99 sensor->cmd {_num(h.get('realtime_sensor_to_cmd_us_p99'), '.0f')} us over "
-                         f"{h.get('realtime_duration_s')} s ({where})")
+            rows.append(Row("HIL real time", f"{h['realtime_ecu_missed_deadlines']} missed",
+                            f"p99 {_num(h.get('realtime_sensor_to_cmd_us_p99'), '.0f')} us", "",
+                            f"{where}, {h.get('realtime_duration_s')} s: {h.get('realtime_targets')}",
+                            h.get("realtime_met")))
         if h.get("note"):
-            lines.append(f"{'':<44s} note: {h['note']}")
+            rows.append(Row("", failure=f"note: {h['note']}"))
     else:
-        lines.append(f"{'HIL sim-time/wall-time (issue 4)':<44s} {h['status'].upper()}: {h.get('reason', 'no lockstep figures')}")
+        rows.append(_failed("HIL sim-time/wall-time", h, "no lockstep figures"))
     w = res["workers"]
     if w["status"] == "ok" and "w1_cases_per_s" in w and "w2_cases_per_s" in w:
-        lines.append(f"{'eval sweep cases/s, 2 vs 1 workers (15)':<44s} {w['w2_cases_per_s']:>22.3f} "
-                     f"{w['w1_cases_per_s']:>22.3f} {w['w2_cases_per_s'] / w['w1_cases_per_s']:>8.2f}x  "
-                     f">= 1.8x (load {_num(w.get('load_before'), '.1f')} -> {_num(w.get('load_after'), '.1f')})")
+        ratio = w["w2_cases_per_s"] / w["w1_cases_per_s"]
+        rows.append(Row("eval sweep cases/s, 2 vs 1 workers", f"{w['w2_cases_per_s']:.3f}",
+                        f"{w['w1_cases_per_s']:.3f}", f"{ratio:.2f}x",
+                        f">= {tg.workers_speedup_min:g}x (load {_num(w.get('load_before'), '.1f')} -> "
+                        f"{_num(w.get('load_after'), '.1f')})", ratio >= tg.workers_speedup_min))
     else:
-        lines.append(f"{'eval workers (issue 15)':<44s} {w['status'].upper()}: {w.get('reason', 'unparsed output')}")
+        rows.append(_failed("eval workers", w))
     e = res["evaluation"]
     if e["status"] == "ok":
-        lines.append(f"{'evaluation, last make report (issue 6)':<44s} {e['runtime_s']:>20.0f} s "
-                     f"{'':>22s} {'':>9s}  {e['form']} form, {e['cases']} cases x {len(e['sets'] or [])} sets")
+        rows.append(Row("evaluation, last make report", f"{e['runtime_s']:.0f} s", "", "",
+                        f"no target: the run time the docs quote ({e['form']} form, {e['cases']} cases x "
+                        f"{len(e['sets'] or [])} sets)"))
     else:
-        lines.append(f"{'evaluation (issue 6)':<44s} {e['status'].upper()}: {e['reason']}")
-    return "\n".join(lines)
+        rows.append(_failed("evaluation", e))
+    return rows
+
+
+def table(res, targets: Targets | None = None) -> str:
+    rows = _rows(res, targets or load_targets())
+    head = (f"{'figure':<40s} {'measured':>22s} {'baseline':>22s} {'ratio':>9s}  {'verdict':<8s} target")
+    return "\n".join(["", "make bench: the performance figures, measured one after the other in this run",
+                      head] + [r.line() for r in rows])
 
 
 def main(argv=None):
