@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Throughput of the evaluation's sweep on 1 vs 2 Dask workers, side by side in one run (issue 15).
+"""Throughput of the evaluation's sweep on 1 vs 2 Dask workers, side by side in one run.
 
 A benchmark, not a test: it prints numbers. The same full-form sweep cases (plant_sim.evaluation
 jobs.case, parameter set seed) run on a LocalCluster of 1 worker and one of 2, alternately, each

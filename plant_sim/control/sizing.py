@@ -1,4 +1,4 @@
-"""Sizing check before the drive (issue 11 part 3): can this actuator deliver the LQR on this road?
+"""Sizing check before the drive: can this actuator deliver the LQR on this road?
 
     python -m plant_sim.control.sizing --params seed --road iso8608:C:20:10:1 [--json]
 

@@ -1,4 +1,4 @@
-"""Robustness and evaluation of the force loops (issue 6), from the real firmware core.
+"""Robustness and evaluation of the force loops, from the real firmware core.
 
 Modules: loops (closed-loop drives: TDC and open loop on the fixed-point core via plant_sim.control.fxcore,
 PI via plant_sim.control.pi_loop), uncertainty (Monte Carlo cases, stability prediction), run

@@ -1,4 +1,4 @@
-"""The sweep box (issue 6): Monte Carlo cases, sampled independently per case from numpy
+"""The sweep box: Monte Carlo cases, sampled independently per case from numpy
 default_rng(seed); what each drawn factor does to the plant is plant_sim.evaluation.uncertainty.perturb:
     sprung mass ms        U(300, 600) kg
     bulk modulus beta     U(0.5, 1.5) x nominal

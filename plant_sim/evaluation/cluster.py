@@ -1,4 +1,4 @@
-"""Where the evaluation's jobs run (issue 15): this process (serial) or a Dask cluster.
+"""Where the evaluation's jobs run: this process (serial) or a Dask cluster.
 
     runner = open_runner(store, libs, serial=False, workers=None, scheduler=None)
 

@@ -49,7 +49,7 @@ const char *fxcore_params_name(void)
     return CTL_PARAMS_NAME;
 }
 
-/* The bypass command the supervisor derives from the core (interface of issue 11): the
+/* The bypass command the supervisor derives from the core: the
  * scheduler's request (ctl_strut_active) AND the state ACTIVE; false = bypass open. Read here
  * from the state until the bus carries the command. */
 bool fxcore_strut_active(const ecu_t *e)

@@ -1,4 +1,4 @@
-"""The evaluation's independent work, one function per kind of job (issue 15).
+"""The evaluation's independent work, one function per kind of job.
 
 Each function is pure in its arguments: it reads the parameter set, the controller design and the
 fixed-point core library of the process it runs in (a Dask worker gets the library from

@@ -36,7 +36,7 @@ from plant_sim.physics.roads import zero
 from plant_sim.physics.sensors import SensorRangeWarning
 from plant_sim.sim import wk
 
-# The tracking figure every evaluation statistic and target uses (issue 11): the error over the
+# The tracking figure every evaluation statistic and target uses: the error over the
 # periods where the reference was reachable (plant_sim.sim.metrics.force_tracking), not the
 # clipped error, whose band follows the loop's own force when it runs away.
 TRACK_KEY = "rms_force_error_reachable"
@@ -104,7 +104,7 @@ class _CoreCtl:
 
     @property
     def strut_active(self) -> bool:
-        """Bypass request (issue 11): False = the core runs the strut passive (bypass open)."""
+        """Bypass request: False = the core runs the strut passive (bypass open)."""
         return self.core.strut_active
 
     def step(self, x, F):

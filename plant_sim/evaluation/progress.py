@@ -1,4 +1,4 @@
-"""Progress of a batch of jobs on stderr: jobs done, rate, ETA (issue 15).
+"""Progress of a batch of jobs on stderr: jobs done, rate, ETA.
 
 In a terminal a tqdm bar; in a log (CI, `make report > log`) whole lines in tqdm's format, one per
 LOG_EVERY_S seconds or per tenth of the batch, whichever comes first, and one at the end; no

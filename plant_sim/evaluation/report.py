@@ -328,7 +328,7 @@ def markdown(results):
           "", f"Options: {o}", "",
           f"Code: git {results.get('git', {}).get('head')}; uncommitted files it used: "
           f"{results.get('git', {}).get('modified') or 'none'}", ""]
-    md += ["## Targets (issue 6)", "",
+    md += ["## Targets", "",
            "| set | cases | TDC nominal N | TDC p95 N | p95/nominal | OL p95 N | PI p95 N | p95 <= 2x nom | "
            "p95 <= OL/2 | p95 < PI | TDC unstable / went passive |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for pset, t in results["targets"].items():

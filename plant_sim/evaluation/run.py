@@ -42,7 +42,7 @@ CI = dict(sets=("seed", "low_leak"), cases=10, sweep_s=1.0, probe_s=0.6, nominal
 LARGE = dict(FULL, cases=420, sweep_roads=[[c, v] for c in "ABCD" for v in (10.0, 20.0, 30.0)],
              sweep_road_seed=31)
 FORMS = {"ci": CI, "full": FULL, "large": LARGE}
-# Road seeds: which ones a choice was made on, and which ones only report (issue 11). Tuned on:
+# Road seeds: which ones a choice was made on, and which ones only report. Tuned on:
 # 1 (the make-sim drive: force-loop tuning, controller.toml; LQR weights with 2 and 3,
 # lqr_weights.toml), 3 (also the sweep road below), 4-6 (the LQR weight front,
 # control/tuning/lqr_study.toml), 11 (PI tuning). The roads-and-speeds section reports on

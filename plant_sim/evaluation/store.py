@@ -1,4 +1,4 @@
-"""The evaluation's result store: one file per job, written the moment the job finishes (issue 15).
+"""The evaluation's result store: one file per job, written the moment the job finishes.
 
 A job (one sweep case, one road drive, one PI candidate, one boundary probe) is keyed by the
 SHA-256 of everything its result depends on:

@@ -1,6 +1,6 @@
 """The true plant of an uncertainty case and the TDC stability prediction for each.
 
-A case is a point of the sweep box (plant_sim.evaluation.box, issue 6); perturb() turns a case into
+A case is a point of the sweep box (plant_sim.evaluation.box); perturb() turns a case into
 the true plant. The controller is NOT redesigned: it stays the nominal set's (compiled into the core).
 
 Stability prediction (docs/control-law.md): the TDC law u(k) = u_a(k-1) + g(-phi_hat (F(k)-F(k-1))

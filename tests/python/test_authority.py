@@ -1,5 +1,5 @@
 """The `authority` parameter set (docs/actuator-authority.md): Table 1's valve with a piston sized
-for the LQR demand. What it changes, and that the committed 1 kHz TDC loop meets issue 4's force
+for the LQR demand. What it changes, and that the committed 1 kHz TDC loop meets its force
 tracking and ride targets on it (short drive here; the 10 s figures are in the doc)."""
 import warnings
 
@@ -43,7 +43,7 @@ def drive():
 
 def test_tdc_tracks_within_ten_percent_without_valve_saturation(drive):
     m = drive["tdc"]
-    # error over the periods where the reference was reachable (issue 11's tracking figure)
+    # error over the periods where the reference was reachable (the tracking figure)
     assert m["rms_force_error_reachable_rel"] <= 0.10
     assert m["valve_saturation_share"] <= 0.01
     assert m["reference_unreachable_share"] <= 0.01

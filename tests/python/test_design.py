@@ -66,7 +66,7 @@ def test_design_point_lyapunov():
     A, B, L = design._abl(p.vehicle)
     K, _ = design.lqr_for(p)
     pas, act = design.lyapunov_rms(A, B, L, np.zeros(4)), design.lyapunov_rms(A, B, L, K)
-    # design point of lqr_weights.toml (rho3 1.3e6, grip first since issue 11): accel 0.879,
+    # design point of lqr_weights.toml (rho3 1.3e6, grip first): accel 0.879,
     # tyre 1.084, travel 0.974 (rho3 1.2e6 before: 0.860, 1.100, 0.986). The pins follow the
     # chosen point: a little less acceleration reduction, less tyre deflection.
     assert act[0] / pas[0] < 0.89

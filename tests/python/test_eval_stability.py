@@ -1,5 +1,5 @@
 """The evaluation's instability rule (plant_sim/evaluation/stability.toml, loops.probe): a bounded
-oscillation at the sample rate is unstable (issue 11), on the bare law (oscillation monitor off)."""
+oscillation at the sample rate is unstable, on the bare law (oscillation monitor off)."""
 import warnings
 
 import pytest
@@ -25,7 +25,7 @@ def _probe(p, cfg, f):
 
 def test_bounded_nyquist_limit_cycle_is_unstable(seed_bare):
     """x1.78 plant gain: the bare seed law settles in a ~6-8 V cycle at 500 Hz. It neither grows
-    (growth ~1) nor reaches 90 % of the valve range, which the rule before issue 11 needed."""
+    (growth ~1) nor reaches 90 % of the valve range, which the earlier rule needed."""
     p, cfg = seed_bare
     pr = _probe(p, cfg, 1.78)
     assert pr["growth"] < loops.RULE.growth_max

@@ -1,4 +1,4 @@
-"""Bypass valve (normally open, between the chambers: the strut's passive path, issue 11).
+"""Bypass valve (normally open, between the chambers: the strut's passive path).
 
 * closed (the default, bypass_open=False) the plant is the one without a bypass, bit for bit;
 * the opening follows the command with the parameter file's open/close times;

@@ -19,7 +19,7 @@ IDEAL = _m(2.70, 3.75e-3)          # -16.9 %, +13.6 %
 
 
 def test_ideal_met_cannot_hide_a_worse_shipped_controller():
-    """The low_leak case of issue 11: the ideal LQR meets its pair beside TDC +64 % accel."""
+    """The low_leak case: the ideal LQR meets its pair beside TDC +64 % accel."""
     card = scorecard.scorecard("low_leak", {"passive": PAS, "lqr_ideal": IDEAL,
                                             "tdc": _m(1.64 * 3.25, 0.82 * 3.3e-3)})
     assert card["runs"]["lqr_ideal"]["verdict"]["met"]

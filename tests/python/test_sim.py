@@ -76,7 +76,7 @@ def test_force_tracking_definition():
 
 @pytest.mark.parametrize("name", ("seed", "low_leak", "authority"))
 def test_failsafe_rides_like_the_passive_car(name):
-    """The safe state from t = 0 (valve 0 V, bypass open) within +-10 % of the passive car (issue 11),
+    """The safe state from t = 0 (valve 0 V, bypass open) within +-10 % of the passive car,
     on the make-sim road shortened to 3 s; the bypass is open all the way through."""
     from plant_sim.physics.roads import from_spec
     params = load_params(name)

@@ -1,4 +1,4 @@
-"""The evaluation on Dask (issue 15): the same results serially and on two workers, case by case,
+"""The evaluation on Dask: the same results serially and on two workers, case by case,
 and a sweep killed halfway resumes with only the jobs in flight computed again.
 
 Each run is the real CLI (`python -m plant_sim.evaluation --ci`) in a subprocess with its own
