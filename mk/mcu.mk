@@ -7,7 +7,8 @@
 #                     in firmware/port/stm32f446/misra-deviations.md)
 #   make boot-smoke   the flash image booted on qemu netduinoplus2 (STM32F4, peripherals not
 #                     modelled): DAC 0 V before enable, clock timeout -> safe state, no fault
-#   make mcu-unit     cmocka tests of the drivers' logic on the host (fake registers, ASan+UBSan)
+#   make mcu-unit     cmocka tests on the host (ASan+UBSan): the drivers' logic on fake registers,
+#                     main.c's boot and loop against driver fakes and the real core
 #   make test-mcu     all five (in TEST_TARGETS)
 # The controller configuration compiled into main.c is the design's header for PARAMS (default
 # seed), generated per set into build/firmware/gen/<set>/ctl_config.h (as mk/hil.mk does).
@@ -201,8 +202,18 @@ $(MCU_UNIT): $(MCU_DIR)/tests/test_drivers.c $(MCU_PORT_SRCS) $(wildcard $(MCU_D
 	@mkdir -p $(@D)
 	gcc -std=c11 -Wall -Wextra -Wshadow -Werror -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
 	    -DPORT_SYNC=1 $(MCU_INC) -Itests/firmware $< $(CORE_SRCS) $(GEN_SRCS) -lcmocka -o $@
-mcu-unit: $(MCU_UNIT)
+# main.c itself (boot order, the loop's step schedule, lost data, rate limit, clock failure, the
+# stall check's reports), compiled unchanged against driver fakes and the real core with the
+# design's configuration for seed (tests/test_main.c).
+MCU_MAIN_UNIT := $(BUILD)/firmware/host/test_main
+$(MCU_MAIN_UNIT): $(MCU_DIR)/tests/test_main.c $(MCU_DIR)/main.c $(wildcard $(MCU_DIR)/*.h) $(CORE_SRCS) $(CORE_HDRS) \
+        tests/firmware/fw_test.h $(call MCU_CFG_DIR,seed)/ctl_config.h | $(MCU_GEN_DEPS)
+	@mkdir -p $(@D)
+	gcc -std=c11 -Wall -Wextra -Wshadow -Werror -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
+	    -DPORT_SYNC=1 -I$(call MCU_CFG_DIR,seed) $(MCU_INC) -Itests/firmware $< $(CORE_SRCS) $(GEN_SRCS) -lcmocka -o $@
+mcu-unit: $(MCU_UNIT) $(MCU_MAIN_UNIT)
 	$(MCU_UNIT)
+	$(MCU_MAIN_UNIT)
 
 test-mcu: firmware pil misra-mcu boot-smoke mcu-unit
 	@echo "test-mcu: firmware budgets, no-FPU, stack, PIL bit-identity, MISRA (port), boot smoke and driver unit tests passed"

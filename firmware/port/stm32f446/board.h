@@ -32,6 +32,9 @@ uint32_t timebase_now_us(void);
 uint32_t timebase_ticks(void);
 /* Restart the TIM6 period now (PORT_SYNC: the next update comes PORT_TICK_US after a step). */
 void timebase_rearm(void);
+/* The main loop has seen the tick count `ticks` (arms the stall check, timebase.c). */
+void timebase_serviced(uint32_t ticks);
+#define PORT_STALL_TICKS  (2UL)     /* ticks unseen by the loop: outputs safe (before the IWDG) */
 #ifndef PORT_SYNC
 #define PORT_SYNC 1
 #endif
@@ -76,5 +79,6 @@ bool iwdg_caused_reset(void);                 /* reads and clears the RCC reset 
 
 /* ---- startup.c ------------------------------------------------------------------------- */
 void fault_safe_state(void);                  /* bypass open, valve 0 V, CAN off, wait for the IWDG */
+void cpu_sleep(void);                         /* WFI until the next interrupt (main loop) */
 
 #endif /* STM32F446_BOARD_H */

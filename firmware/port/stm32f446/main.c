@@ -8,7 +8,9 @@
  *     drain the CAN RX queue into ecu_receive() with each frame's ISR time stamp;
  *     on a step (see below): CAN health -> ecu_set_can_health(), ecu_step(), valve DAC and
  *     bypass solenoid (ecu_strut_active: CMD_StrutActive of this step), send tx[0..n-1] in order,
- *     refresh the watchdog; then sleep until the next interrupt.
+ *     refresh the watchdog; report the ticks seen to the stall check (timebase.c: outputs safe
+ *     when the loop misses PORT_STALL_TICKS, before the watchdog fires); sleep until the next
+ *     interrupt (cpu_sleep). No assembly here: tests/test_main.c runs this file on the host.
  * If the core rejects its configuration or the clock does not lock, the valve stays at 0 V, the
  * bypass open, and no control step runs (ecu.h contract).
  *
@@ -37,12 +39,6 @@
 #endif
 #define PORT_MIN_STEP_US (800UL)   /* never two steps closer than this (a babbling sender) */
 static ecu_t s_ecu;
-
-static void wait_for_interrupt(void)
-{
-    /* PRIMASK set around the check-then-sleep: an IRQ pending since the check still wakes WFI */
-    __asm volatile ("cpsid i\n wfi\n cpsie i" ::: "memory");
-}
 
 static void control_step(uint32_t now_us)
 {
@@ -92,6 +88,7 @@ int main(void)
     (void)can_init(ids, n_ids);   /* no bus yet is fine: the core times out and stays passive */
 
     uint32_t done = timebase_ticks();
+    timebase_serviced(done);     /* the loop starts: the stall check is armed from here */
 #if PORT_LOCKSTEP
     uint32_t virt_us = 0UL;
     uint32_t tick_count = 0UL;
@@ -133,6 +130,7 @@ int main(void)
 #if PORT_LOCKSTEP
         if (ticks != done) {
             done = ticks;
+            timebase_serviced(done);
             iwdg_refresh();   /* lockstep: the plant paces the steps, the timer proves liveness */
         }
 #else
@@ -140,6 +138,7 @@ int main(void)
         const bool fresh = new_chs && new_act && (PORT_SYNC == 1);
         if ((ticks != done) || fresh) {
             done = ticks;
+            timebase_serviced(done);
             if ((now - last_step_us) >= PORT_MIN_STEP_US) {
                 last_step_us = now;
                 new_chs = false;
@@ -153,6 +152,6 @@ int main(void)
             }
         }
 #endif
-        wait_for_interrupt();
+        cpu_sleep();
     }
 }

@@ -38,6 +38,12 @@ void Reset_Handler(void)
     fault_safe_state();                        /* main never returns; if it does: safe state */
 }
 
+void cpu_sleep(void)
+{
+    /* PRIMASK set around the check-then-sleep: an IRQ pending since the check still wakes WFI */
+    __asm volatile ("cpsid i\n wfi\n cpsie i" ::: "memory");
+}
+
 void fault_safe_state(void)
 {
     __asm volatile ("cpsid i" ::: "memory");

@@ -29,6 +29,16 @@ void TIM6_DAC_IRQHandler(void);
 
 static ecu_t s_ecu;
 
+/* timebase.c's stall check ends in the image's fault path (startup.c); this harness never arms
+ * it (no timebase_serviced), so reaching it is a harness failure. */
+void fault_safe_state(void);
+void fault_safe_state(void)
+{
+    printf("# pil-port: fault_safe_state reached\n");
+    for (;;) {
+    }
+}
+
 static void fifo_put(const ecu_frame_t *f)
 {
     uint32_t lo = 0U;

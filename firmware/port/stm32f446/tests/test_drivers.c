@@ -39,6 +39,14 @@ static volatile uint8_t *fake_reg8(uint32_t addr)
 #define REG32(addr) (*fake_reg((uint32_t)(addr)))
 #define REG8(addr)  (*fake_reg8((uint32_t)(addr)))
 
+/* startup.c's fault path, faked: the stall check (timebase.c) calls it */
+static int g_fault_calls;
+void fault_safe_state(void);
+void fault_safe_state(void)
+{
+    g_fault_calls++;
+}
+
 /* the drivers under test, compiled into this file */
 #include "../bypass_gpio.c"
 #include "../valve_dac.c"
@@ -299,6 +307,43 @@ static void test_timebase(void **state)
     assert_int_equal(rd(TIM6_BASE + 0x24U), 0U);
 }
 
+static void tick(void)
+{
+    wr(TIM6_BASE + 0x10U, TIM_SR_UIF);
+    TIM6_DAC_IRQHandler();
+}
+
+/* The stall check: unarmed during initialisation; armed, PORT_STALL_TICKS ticks the loop has not
+ * seen take the outputs safe (fault_safe_state), and a loop that keeps reporting never does. */
+static void test_timebase_stall_check(void **state)
+{
+    (void)state;
+    timebase_init();
+    g_fault_calls = 0;
+    for (int i = 0; i < 10; i++) {
+        tick();                                    /* e.g. can_init waiting for the bus */
+    }
+    assert_int_equal(g_fault_calls, 0);
+    timebase_serviced(timebase_ticks());           /* main's loop starts */
+    for (int i = 0; i < 100; i++) {
+        tick();
+        timebase_serviced(timebase_ticks());       /* the loop sees every tick */
+    }
+    assert_int_equal(g_fault_calls, 0);
+    tick();                                        /* one unseen tick: a slow step, no stall */
+    assert_int_equal(g_fault_calls, 0);
+    timebase_serviced(timebase_ticks());
+    for (uint32_t i = 0U; i + 1U < PORT_STALL_TICKS; i++) {
+        tick();
+    }
+    assert_int_equal(g_fault_calls, 0);
+    tick();                                        /* PORT_STALL_TICKS unseen: stalled */
+    assert_int_equal(g_fault_calls, 1);
+    /* TIM6 preempts CAN RX (a lower number is a higher priority): a stuck CAN ISR is caught */
+    assert_int_equal(*fake_reg8(0xE000E400U + IRQ_TIM6_DAC), IRQ_PRIO_TICK_REG);
+    assert_true(IRQ_PRIO_TICK_REG < IRQ_PRIO_CAN_REG);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -310,6 +355,7 @@ int main(void)
         cmocka_unit_test_setup(test_can_send_and_abort, reset_regs),
         cmocka_unit_test_setup(test_can_rx_isr_queue_and_health, reset_regs),
         cmocka_unit_test_setup(test_timebase, reset_regs),
+        cmocka_unit_test_setup(test_timebase_stall_check, reset_regs),
     };
     return cmocka_run_group_tests_name("stm32f446 drivers (host, fake registers)", tests, NULL, NULL);
 }

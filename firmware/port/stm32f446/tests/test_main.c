@@ -1,0 +1,291 @@
+/*
+ * test_main.c - main.c's own boot sequence and loop on the host (cmocka): main.c is compiled
+ * into this file unchanged and linked against fakes of its drivers (board.h) and the real
+ * core with the design's configuration for seed (ctl_config.h), so the loop that runs on the
+ * STM32 runs here. The drivers themselves are tested on fake registers (test_drivers.c).
+ *
+ * The fakes form a small simulator: a microsecond clock, the TIM6 fallback tick (PORT_SYNC = 1:
+ * PORT_TICK_US after the last re-arm), a sensor-frame script delivered into the CAN RX queue,
+ * and cpu_sleep() (the loop's WFI) advancing the clock to the next event. A run ends by longjmp
+ * from cpu_sleep at the scenario's end time, or from fault_safe_state (which never returns on
+ * the target).
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <string.h>
+#include <cmocka.h>
+
+#define main stm32_main        /* the port's entry point, called by the tests below */
+#include "../main.c"
+#undef main
+
+#include "fw_test.h"
+
+/* ---- the simulated board -------------------------------------------------------------------- */
+#define LOG_MAX 64
+typedef enum { EV_BYPASS_INIT, EV_DAC_INIT, EV_CLOCK, EV_IWDG_INIT, EV_TIMEBASE_INIT, EV_CAN_INIT,
+               EV_FAULT } event_t;
+
+static struct {
+    uint32_t now_us, end_us, next_tick_us, ticks, serviced;
+    /* sensor script: pairs of frames every period_us from first_us until stop_us */
+    uint32_t first_us, period_us, stop_us, next_frame_us, seq;
+    int16_t x[4], force;
+    can_rx_item_t rxq[CAN_RXQ_LEN];
+    uint32_t rx_head, rx_tail;
+    clock_source_t clock;
+    bool bypass_energised, dac_enabled;
+    int16_t dac_mv;
+    uint32_t iwdg_refreshes, steps, last_step_us, min_step_gap_us, fault_calls;
+    uint32_t last_refresh_us, max_refresh_gap_us;
+    uint32_t active_steps, nonzero_dac_steps, energised_steps, frame_steps;
+    uint32_t last_frame_us;
+    event_t log[LOG_MAX];
+    uint32_t nlog;
+    jmp_buf out;
+} g;
+
+static void log_event(event_t e)
+{
+    if (g.nlog < LOG_MAX) {
+        g.log[g.nlog] = e;
+        g.nlog++;
+    }
+}
+
+void bypass_init(void) { log_event(EV_BYPASS_INIT); g.bypass_energised = false; }
+void bypass_set(bool energise) { g.bypass_energised = energise; }
+void bypass_safe(void) { g.bypass_energised = false; }
+void valve_dac_init(void) { log_event(EV_DAC_INIT); g.dac_mv = 0; g.dac_enabled = true; }
+void valve_dac_set_mv(int16_t mv) { g.dac_mv = mv; }
+void valve_dac_safe(void) { g.dac_mv = 0; }
+clock_source_t clock_init(void) { log_event(EV_CLOCK); return g.clock; }
+void iwdg_init(void) { log_event(EV_IWDG_INIT); g.last_refresh_us = g.now_us; }
+bool iwdg_caused_reset(void) { return false; }
+void iwdg_refresh(void)
+{
+    const uint32_t gap = g.now_us - g.last_refresh_us;
+    if ((g.iwdg_refreshes > 0U) && (gap > g.max_refresh_gap_us)) {
+        g.max_refresh_gap_us = gap;
+    }
+    g.last_refresh_us = g.now_us;
+    g.iwdg_refreshes++;
+}
+void timebase_init(void) { log_event(EV_TIMEBASE_INIT); g.next_tick_us = g.now_us + PORT_TICK_US; }
+uint32_t timebase_now_us(void) { return g.now_us; }
+uint32_t timebase_ticks(void) { return g.ticks; }
+void timebase_rearm(void) { g.next_tick_us = g.now_us + PORT_TICK_US; }
+void timebase_serviced(uint32_t ticks) { g.serviced = ticks; }
+bool can_init(const uint32_t *ids, uint8_t n) { (void)ids; (void)n; log_event(EV_CAN_INIT); return true; }
+void can_abort_stale(void) { }
+uint32_t can_tx_dropped(void) { return 0U; }
+void can_stop(void) { }
+void can_health(ecu_can_health_t *health) { memset(health, 0, sizeof(*health)); }
+bool can_rx_pop(can_rx_item_t *out)
+{
+    if (g.rx_tail == g.rx_head) {
+        return false;
+    }
+    *out = g.rxq[g.rx_tail % CAN_RXQ_LEN];
+    g.rx_tail++;
+    return true;
+}
+
+/* Every ECU_ValveCmd the loop sends marks one control step: its time, and what the outputs were
+ * set to by that step (main.c sets the DAC and the solenoid before it sends). */
+bool can_send(const ecu_frame_t *frame)
+{
+    if (frame->id == SUSPENSION_ECU_VALVE_CMD_FRAME_ID) {
+        if (g.steps > 0U) {
+            const uint32_t gap = g.now_us - g.last_step_us;
+            if (gap < g.min_step_gap_us) {
+                g.min_step_gap_us = gap;
+            }
+        }
+        g.last_step_us = g.now_us;
+        g.steps++;
+        g.frame_steps += (g.now_us == g.last_frame_us) ? 1U : 0U;   /* stepped on fresh data */
+        const bool active = ecu_state(&s_ecu) == (uint8_t)ECU_STATE_ACTIVE;
+        g.active_steps += active ? 1U : 0U;
+        g.nonzero_dac_steps += (g.dac_mv != 0) ? 1U : 0U;
+        g.energised_steps += g.bypass_energised ? 1U : 0U;
+        /* the solenoid is energised only in ACTIVE, and it is what the frame says */
+        assert_true(!g.bypass_energised || active);
+        assert_int_equal(fw_cmd_strut(frame), g.bypass_energised ? 1U : 0U);
+    }
+    return true;
+}
+
+void fault_safe_state(void)
+{
+    log_event(EV_FAULT);
+    g.fault_calls++;
+    g.bypass_energised = false;
+    g.dac_mv = 0;
+    longjmp(g.out, 2);
+}
+
+static void deliver(can_rx_item_t it)
+{
+    assert_true(g.rx_head - g.rx_tail < CAN_RXQ_LEN);   /* the loop keeps up: no overflow */
+    g.rxq[g.rx_head % CAN_RXQ_LEN] = it;
+    g.rx_head++;
+}
+
+/* The loop's WFI: advance the clock to the next event (a sensor pair or the TIM6 tick). */
+void cpu_sleep(void)
+{
+    const bool frames = (g.period_us > 0U) && (g.next_frame_us < g.stop_us);
+    const uint32_t t_next = (frames && (g.next_frame_us < g.next_tick_us)) ? g.next_frame_us : g.next_tick_us;
+    if (t_next >= g.end_us) {
+        longjmp(g.out, 1);
+    }
+    g.now_us = t_next;
+    if (frames && (g.next_frame_us == t_next)) {
+        const can_rx_item_t c = { fw_chassis((uint8_t)(g.seq & 15U), g.x[0], g.x[1], g.x[2], 0U), t_next };
+        const can_rx_item_t a = { fw_actuator((uint8_t)(g.seq & 15U), g.x[3], g.force, 0U), t_next };
+        deliver(c);
+        deliver(a);
+        g.last_frame_us = t_next;
+        g.seq++;
+        g.next_frame_us += g.period_us;
+    }
+    if (g.next_tick_us == t_next) {
+        g.ticks++;
+        g.next_tick_us += PORT_TICK_US;
+    }
+}
+
+static void board_reset(uint32_t period_us, uint32_t stop_us, uint32_t end_us)
+{
+    memset(&g, 0, sizeof(g));
+    memset(&s_ecu, 0, sizeof(s_ecu));
+    g.clock = CLOCK_HSE_PLL;
+    g.first_us = 300U;
+    g.next_frame_us = g.first_us;
+    g.period_us = period_us;
+    g.stop_us = stop_us;
+    g.end_us = end_us;
+    g.min_step_gap_us = UINT32_MAX;
+    const int16_t x[4] = { 120, 300, -40, -250 };   /* a body moving on its spring: r != 0 */
+    memcpy(g.x, x, sizeof(x));
+    g.force = 0;
+}
+
+static int run(void)
+{
+    const int why = setjmp(g.out);
+    if (why == 0) {
+        (void)stm32_main();
+    }
+    return why;
+}
+
+/* ---- scenarios ----------------------------------------------------------------------------- */
+
+/* Boot order: the outputs are made safe first (solenoid pin low, DAC at 0 V), on the reset
+ * clock, before the clock tree, the watchdog, the time base and CAN. */
+static void test_boot_makes_outputs_safe_first(void **state)
+{
+    (void)state;
+    board_reset(1000U, 0U, 5000U);
+    assert_int_equal(run(), 1);
+    const event_t want[] = { EV_BYPASS_INIT, EV_DAC_INIT, EV_CLOCK, EV_IWDG_INIT, EV_TIMEBASE_INIT, EV_CAN_INIT };
+    assert_true(g.nlog >= 6U);
+    for (size_t i = 0U; i < sizeof(want) / sizeof(want[0]); i++) {
+        assert_int_equal(g.log[i], want[i]);
+    }
+    assert_false(g.bypass_energised);
+    assert_int_equal(g.dac_mv, 0);
+}
+
+/* Sensor pairs every 1 ms: one step per pair, right after it (not on the fallback tick) once the
+ * first PORT_MIN_STEP_US after boot have passed, the watchdog refreshed by every step, ACTIVE
+ * after the qualification with a valve command. */
+static void test_steps_follow_the_sensor_frames(void **state)
+{
+    (void)state;
+    board_reset(1000U, UINT32_MAX, 300000U);
+    assert_int_equal(run(), 1);
+    assert_int_equal(g.fault_calls, 0U);
+    assert_in_range(g.steps, 295U, 301U);
+    assert_true(g.ticks <= 2U);                           /* only while the schedule locks on */
+    assert_true(g.frame_steps >= g.steps - 2U);          /* then every step on fresh data */
+    assert_true(g.min_step_gap_us >= PORT_MIN_STEP_US);
+    assert_int_equal(g.iwdg_refreshes, g.steps);
+    assert_true(g.max_refresh_gap_us <= PORT_TICK_US);   /* < the IWDG's 3.4 ms at its fastest */
+    assert_true(g.active_steps >= g.steps - 30U);          /* qualification 20 ms, then ACTIVE */
+    assert_true(g.nonzero_dac_steps >= g.active_steps - 10U);
+    assert_true(g.energised_steps > 0U);
+}
+
+/* The sensor frames stop: the loop keeps stepping on the TIM6 fallback tick (every
+ * PORT_TICK_US), the core times its inputs out, and the outputs end safe: valve at 0 V, the
+ * solenoid de-energised (bypass open), with the watchdog still refreshed (no reset loop). */
+static void test_lost_data_ends_in_the_safe_state(void **state)
+{
+    (void)state;
+    board_reset(1000U, 200000U, 500000U);
+    assert_int_equal(run(), 1);
+    assert_int_equal(g.fault_calls, 0U);
+    assert_true(g.active_steps > 150U);                   /* it was active while the data came */
+    const uint32_t tick_steps = (500000U - 200000U) / PORT_TICK_US;
+    assert_in_range(g.ticks, tick_steps - 2U, tick_steps + 1U);
+    assert_in_range(g.steps, 199U + g.ticks - 1U, 201U + g.ticks);
+    assert_true(ecu_state(&s_ecu) != (uint8_t)ECU_STATE_ACTIVE);
+    assert_int_equal(g.dac_mv, 0);
+    assert_false(g.bypass_energised);
+    assert_true(g.max_refresh_gap_us <= PORT_TICK_US);
+}
+
+/* A babbling sender (sensor pairs every 200 us): never two steps closer than PORT_MIN_STEP_US. */
+static void test_steps_are_rate_limited(void **state)
+{
+    (void)state;
+    board_reset(200U, UINT32_MAX, 100000U);
+    assert_int_equal(run(), 1);
+    assert_true(g.steps > 50U);
+    assert_true(g.min_step_gap_us >= PORT_MIN_STEP_US);
+    assert_true(g.steps <= 100000U / PORT_MIN_STEP_US + 1U);
+}
+
+/* The clock tree does not lock: the safe state before the watchdog, the core never steps. */
+static void test_clock_failure_is_the_safe_state(void **state)
+{
+    (void)state;
+    board_reset(1000U, UINT32_MAX, 100000U);
+    g.clock = CLOCK_FAILED;
+    assert_int_equal(run(), 2);
+    assert_int_equal(g.fault_calls, 1U);
+    assert_int_equal(g.steps, 0U);
+    assert_int_equal(g.log[g.nlog - 1U], EV_FAULT);
+    assert_int_equal(g.log[g.nlog - 2U], EV_CLOCK);
+    assert_false(g.bypass_energised);
+    assert_int_equal(g.dac_mv, 0);
+}
+
+/* The loop reports every tick it sees to the stall check (timebase.c), so a running loop is
+ * never taken for a stalled one: after each pass, at most one tick is unreported. */
+static void test_loop_reports_ticks_to_the_stall_check(void **state)
+{
+    (void)state;
+    board_reset(1000U, 100000U, 400000U);
+    assert_int_equal(run(), 1);
+    assert_true(g.ticks > 200U);
+    assert_true(g.ticks - g.serviced < PORT_STALL_TICKS);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_boot_makes_outputs_safe_first),
+        cmocka_unit_test(test_steps_follow_the_sensor_frames),
+        cmocka_unit_test(test_lost_data_ends_in_the_safe_state),
+        cmocka_unit_test(test_steps_are_rate_limited),
+        cmocka_unit_test(test_clock_failure_is_the_safe_state),
+        cmocka_unit_test(test_loop_reports_ticks_to_the_stall_check),
+    };
+    return cmocka_run_group_tests_name("stm32f446 main.c loop (host, driver fakes)", tests, NULL, NULL);
+}
