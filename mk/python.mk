@@ -1,5 +1,5 @@
 # Python half: plant simulator, LQR design, golden model, offline closed loop.
-.PHONY: sim sizing test-python
+.PHONY: sim sizing test-python typecheck
 TEST_TARGETS += test-python
 
 # ROAD=<spec> (plant_sim.physics.roads.from_spec) replaces the default class C drive
@@ -14,3 +14,7 @@ test-python: $(SETUP_STAMP)
 ROAD ?= iso8608:C:20:10:1
 sizing: $(SETUP_STAMP)
 	$(PY) -m plant_sim.control.sizing --params $(PARAMS) --road $(ROAD)
+
+# The type checker over plant_sim (pyproject.toml [tool.mypy]).
+typecheck: $(SETUP_STAMP)
+	$(PY) -m mypy plant_sim

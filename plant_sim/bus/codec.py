@@ -19,12 +19,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import can
 import cantools
+import numpy as np
+from cantools.database.conversion import (BaseConversion, IdentityConversion, LinearConversion,
+                                          NamedSignalConversion)
 
 from plant_sim.bus import flags
+from plant_sim.dbcfile import load_dbc
 from plant_sim.physics.sensors import DBC_PATH, Measurement
 
 CRC8_POLY = 0x1D
@@ -51,7 +55,7 @@ def _crc_state(data_id: int) -> int:
     return _TABLE[_TABLE[CRC8_INIT ^ (data_id & 0xFF)] ^ ((data_id >> 8) & 0xFF)]
 
 
-def _crc_from(state: int, data: bytes, start: int) -> int:
+def _crc_from(state: int, data: bytes | bytearray, start: int) -> int:
     """crc8_j1850(data[start:], data_id) given state = _crc_state(data_id)."""
     table = _TABLE
     for i in range(start, len(data)):
@@ -96,8 +100,6 @@ class _Packer:
 
     @classmethod
     def build(cls, m) -> "_Packer | None":
-        from cantools.database.conversion import (BaseConversion, IdentityConversion,
-                                                  LinearConversion, NamedSignalConversion)
         if m.is_container or m.is_multiplexed() or not m.signals:
             return None
         n_bits = 8 * m.length
@@ -178,7 +180,7 @@ class _Packer:
 
 class Codec:
     def __init__(self, dbc_path: str | Path = DBC_PATH) -> None:
-        self.db = cantools.database.load_file(str(dbc_path))
+        self.db = load_dbc(dbc_path)
         self.flags = flags.load_flags(dbc_path)   # ECU_Status's fault word <-> its ST_Flt* signals
         self._crc_sig: dict[int, str | None] = {}
         self._ctr_sig: dict[int, str | None] = {}
@@ -216,10 +218,9 @@ class Codec:
     def encode_frame(self, name: str, signals: Mapping[str, Any],
                      counter: int | None = None, strict: bool = True) -> tuple[int, bytes]:
         """encode() as (frame ID, payload bytes), without building a can.Message."""
-        tx = self._tx.get(name)
-        if tx is None:
+        if name not in self._tx:
             self.db.get_message_by_name(name)   # raises KeyError as cantools does
-        m, fid, crc_sig, ctr_sig, pack, crc_state = tx
+        m, fid, crc_sig, ctr_sig, pack, crc_state = self._tx[name]
         values = dict(signals)
         if ctr_sig is not None:
             if counter is None:
@@ -261,8 +262,9 @@ class Codec:
                     else crc8_j1850(bytes(data[1:]), m.frame_id))
             if data[0] != want:
                 errors.append(f"{m.name}: CRC 0x{data[0]:02X} != 0x{want:02X}")
-        if expected_counter is not None and self._ctr_sig[m.frame_id] is not None:
-            got = self._decode_raw(m.frame_id, bytes(data))[self._ctr_sig[m.frame_id]]
+        ctr_sig = self._ctr_sig[m.frame_id]
+        if expected_counter is not None and ctr_sig is not None:
+            got = self._decode_raw(m.frame_id, bytes(data))[ctr_sig]
             if got != expected_counter % COUNTER_MODULO:
                 errors.append(f"{m.name}: alive counter {got} != {expected_counter % COUNTER_MODULO}")
         return errors
@@ -300,9 +302,10 @@ class Codec:
         """db.decode_message(frame_id, data, decode_choices=False) as a dict, fast when it can."""
         m = self._by_id.get(frame_id)
         p = self._packer.get(frame_id) if m is not None else None
-        if p is not None and len(data) == m.length:
+        if m is not None and p is not None and len(data) == m.length:
             return p.unpack(data)
-        return dict(self.db.decode_message(frame_id, data, decode_choices=False))
+        # a plain (not container) message: cantools returns its signal dict
+        return dict(cast(Mapping[str, Any], self.db.decode_message(frame_id, data, decode_choices=False)))
 
     # ---------------------------------------------------------------- per message
     @staticmethod
@@ -392,8 +395,6 @@ class Codec:
 
     def measurement(self, chassis: can.Message, actuator: can.Message) -> Measurement:
         """Inverse of encode_sensors (verifies both frames)."""
-        import numpy as np
-
         c, a = self.decode(chassis), self.decode(actuator)
         return Measurement(
             x=np.array([c["CHS_SuspDefl"], c["CHS_BodyVel"], c["CHS_TireDefl"], a["ACT_WheelVel"]]),

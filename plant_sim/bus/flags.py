@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cantools
 
+from plant_sim.dbcfile import load_dbc
 from plant_sim.paths import DBC_PATH
 
 STATUS_MESSAGE = "ECU_Status"
@@ -47,7 +47,7 @@ def flag_name(signal: str) -> str:
 
 def load_flags(dbc_path: str | Path = DBC_PATH) -> tuple[Flag, ...]:
     """The fault flags of the DBC, in fault-word order; FlagError when they do not fit it."""
-    msg = cantools.database.load_file(str(dbc_path)).get_message_by_name(STATUS_MESSAGE)
+    msg = load_dbc(dbc_path).get_message_by_name(STATUS_MESSAGE)
     sigs = sorted((s for s in msg.signals if s.name.startswith(FLAG_PREFIX)), key=lambda s: s.start)
     if not 0 < len(sigs) <= WORD_BITS:
         raise FlagError(f"{STATUS_MESSAGE}: {len(sigs)} {FLAG_PREFIX}* signals; the fault word holds 1..{WORD_BITS}")

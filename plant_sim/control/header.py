@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import cantools
 
+from plant_sim.dbcfile import load_dbc
 from plant_sim.paths import DBC_PATH
 
 class HeaderError(ValueError):
@@ -35,7 +35,7 @@ STATE_SIGNALS = ("CHS_SuspDefl", "CHS_BodyVel", "CHS_TireDefl", "ACT_WheelVel")
 
 
 def _state_scales() -> tuple[float, ...]:
-    db = cantools.database.load_file(str(DBC_PATH))
+    db = load_dbc(DBC_PATH)
     by_name = {sig.name: float(sig.scale) for m in db.messages for sig in m.signals}
     scales = tuple(by_name[n] for n in STATE_SIGNALS)
     if scales[3] != 2.0 * scales[1]:

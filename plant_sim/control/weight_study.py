@@ -94,7 +94,7 @@ def evaluate(study: Study, which: str, weight_sets, jobs: int = 1, passive_cache
     cache = json.loads(passive_cache.read_text()) if passive_cache and passive_cache.exists() else {}
     key = lambda s: f"{s}@{study.sensor_seed}"
     todo = [s for s in roads if key(s) not in cache]
-    items = [(s, "passive", None, study.sensor_seed) for s in todo]
+    items: list[tuple[str, str, list[float] | None, int]] = [(s, "passive", None, study.sensor_seed) for s in todo]
     Ks = [gain(w) for w in weight_sets]
     items += [(s, "lqr_ideal", K, study.sensor_seed) for K in Ks for s in roads]
     if jobs > 1:
@@ -107,13 +107,13 @@ def evaluate(study: Study, which: str, weight_sets, jobs: int = 1, passive_cache
         passive_cache.write_text(json.dumps(cache) + "\n")
     res = [cache[key(s)] for s in roads] + res[len(todo):]
     pas = dict(zip(roads, res[:len(roads)]))
-    out = dict(seeds=which, seed_list=list(study.seeds[which]), roads=len(roads), weight_sets=[])
+    scored = []
     for i, w in enumerate(weight_sets):
         rr = res[len(roads) * (i + 1):len(roads) * (i + 2)]
         per = {s: dict(accel_change=m["accel"] / pas[s]["accel"] - 1.0,
                        tyre_change=m["tyre"] / pas[s]["tyre"] - 1.0) for s, m in zip(roads, rr)}
-        out["weight_sets"].append(score(study, w, Ks[i], per))
-    return out
+        scored.append(score(study, w, Ks[i], per))
+    return dict(seeds=which, seed_list=list(study.seeds[which]), roads=len(roads), weight_sets=scored)
 
 
 def score(study: Study, rho, K, per: dict) -> dict:
@@ -121,7 +121,7 @@ def score(study: Study, rho, K, per: dict) -> dict:
     t = np.array([v["tyre_change"] for v in per.values()])
     miss_a = [s for s, v in per.items() if v["accel_change"] > study.accel_change_max]
     miss_t = [s for s, v in per.items() if v["tyre_change"] > study.tyre_change_max]
-    by = {}
+    by: dict[str, list[dict[str, float]]] = {}
     for s, v in per.items():
         key = ":".join(s.split(":")[1:3])
         by.setdefault(key, []).append(v)

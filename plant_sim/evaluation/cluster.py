@@ -97,7 +97,7 @@ class Runner:
                 self._count(j, "loaded")
             else:
                 todo.append(i)
-        prog = Progress(label, len(jobs), done=len(jobs) - len(todo), quiet=self.quiet or label is None)
+        prog = Progress(label or "", len(jobs), done=len(jobs) - len(todo), quiet=self.quiet or label is None)
         for k, r in self._compute([jobs[i] for i in todo], priority):
             self.store.put(jobs[todo[k]].key, r)
             results[todo[k]] = r

@@ -9,6 +9,7 @@ what the store's keys (plant_sim.evaluation.store) and the serial-vs-parallel te
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -40,7 +41,7 @@ def ctx(pset: str):
 
 def clean(m: dict) -> dict:
     """JSON-ready copy: numpy scalars to Python, non-finite floats to None."""
-    out = {}
+    out: dict[str, Any] = {}
     for k, v in m.items():
         if isinstance(v, (bool, np.bool_)):
             out[k] = bool(v)

@@ -22,8 +22,9 @@ class Progress:
         self.label, self.total, self.quiet = label, total, quiet
         self.stream = stream or sys.stderr
         self.n = self.start = done
-        self.t0 = self.t_line = None
-        self.bar = None
+        self.t0 = self.t_line = 0.0              # set by the first finished job (tick)
+        self.started = False
+        self.bar: tqdm | None = None
         if not quiet and done:
             self.stream.write(f"{label}: {done}/{total} from the store\n")
             self.stream.flush()
@@ -39,7 +40,8 @@ class Progress:
         before, self.n = self.n, self.n + k
         if self.quiet:
             return
-        if self.t0 is None:                      # the first finished job: the clock starts here
+        if not self.started:                     # the first finished job: the clock starts here
+            self.started = True
             self.t0 = self.t_line = time.perf_counter()
             self.start = self.n
             if self.stream.isatty():

@@ -183,7 +183,7 @@ class Plant:
             decay = math.exp(-a * h)
             g_phi = (g_exp - decay * E0) / (1.0 - decay)
             ramp = E0 - g_phi  # coefficient of (q1 - q0)
-        out = []
+        out: list[float] = []
         for i in range(5):
             out.extend(float(E[i, j]) for j in range(5))
         for i in range(5):
@@ -398,10 +398,10 @@ class Plant:
         # otherwise the step in sub-steps with mode detection.
         # (|Pl| <= p_relief always holds between steps; the ideal actuator has sg = 0.)
         mode = self._mode(x1, x2, x3, x4, P, zr_dot, kvx * math.sqrt(self._Ps - sg * P))
-        c = self._full.get(mode)
-        if c is None:
-            c = self._full[mode] = self._coeffs(self.dt, *mode)
-        new = self._advance(c, kvx, sg, zr_dot, mode[2])
+        cm = self._full.get(mode)
+        if cm is None:
+            cm = self._full[mode] = self._coeffs(self.dt, *mode)
+        new = self._advance(cm, kvx, sg, zr_dot, mode[2])
         n4 = new[4]
         if (-pr <= n4 <= pr or mode[2]) and self._mode(
                 new[0], new[1], new[2], new[3], n4, zr_dot,

@@ -16,6 +16,7 @@ is periodic over the drive and its periodogram equals Gd at every harmonic.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +83,7 @@ def _from_heights(z: np.ndarray, dt: float, spec: str) -> Road:
     return Road(t=np.arange(n) * dt, zr=z[:-1].copy(), zr_dot=np.diff(z) / dt, spec=spec)
 
 
-def iso8608_psd(road_class: str, n: np.ndarray | float) -> np.ndarray | float:
+def iso8608_psd(road_class: str, n: np.ndarray | float) -> np.ndarray:
     """Gd(n), m^3: one-sided displacement PSD of the class's geometric mean."""
     return ISO8608_GD_N0[road_class] * (np.asarray(n) / ISO8608_N0) ** (-ISO8608_W)
 
@@ -180,7 +181,7 @@ def zero(duration: float, dt: float = DEFAULT_DT) -> Road:
     return _from_heights(np.zeros(_samples(duration, dt) + 1), dt, f"zero:{duration:g}")
 
 
-_SPECS = {
+_SPECS: dict[str, tuple[Callable[..., Road], tuple[type, ...], int, str]] = {
     "iso8608": (iso8608, (str, float, float, int), 3, "iso8608:CLASS:SPEED:DURATION[:SEED]"),
     "bump": (bump, (float, float, float, float, float), 4, "bump:HEIGHT:LENGTH:SPEED:DURATION[:START]"),
     "pothole": (pothole, (float,) * 6, 4, "pothole:DEPTH:LENGTH:SPEED:DURATION[:START[:EDGE]]"),

@@ -16,6 +16,7 @@ import numpy as np
 
 from plant_sim.physics.params import SensorParams
 
+from plant_sim.dbcfile import load_dbc
 from plant_sim.paths import DBC_PATH
 
 # Which DBC signal carries which measured quantity (names are the bus contract).
@@ -80,7 +81,7 @@ class Sensors:
 
     def __init__(self, params: SensorParams, seed: int = 0, dbc_path: str | Path = DBC_PATH) -> None:
         self.params = params
-        db = cantools.database.load_file(str(dbc_path))
+        db = load_dbc(dbc_path)
         self.formats = [signal_format(db, msg, sig) for _, msg, sig in CHANNELS]
         self._noise = [getattr(params, "noise_" + key) for key, _, _ in CHANNELS]
         self._bias = [getattr(params, "bias_" + key) for key, _, _ in CHANNELS]

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, TypeGuard
 
 from plant_sim.datafile import load_toml
 from plant_sim.paths import RIDE_TARGETS
@@ -105,7 +105,7 @@ def _num(v: Any) -> float | None:
     return x
 
 
-def _finite(v: float | None) -> bool:
+def _finite(v: float | None) -> TypeGuard[float]:
     return v is not None and math.isfinite(v)
 
 
@@ -177,7 +177,7 @@ def scorecard(pset: str, mets: Mapping[str, Mapping[str, Any]], targets: Targets
     rides = {run: ride(m, pas) for run, m in mets.items()}
     ideal_run = next((r for r in t.ideal if r in mets), None)
     ideal_ride = rides.get(ideal_run) if ideal_run else None
-    runs = {}
+    runs: dict[str, dict[str, Any]] = {}
     for run, m in mets.items():
         v = verdict(pset, run, rides[run], ideal_ride, t) if pas else None
         runs[run] = dict(role=t.role(run), ride=rides[run], verdict=v,
