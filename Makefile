@@ -33,6 +33,7 @@ main jobs
 HIL
   make hil-faults     the HIL drive with every fault kind injected
   make hil-trace      decode build/hil/latest/trace.log (or TRACE=file): table, bus load, latency
+  make hil-replay     replay a lockstep run (TRACE=file, default build/hil/latest/trace.log) into a fresh virtual ECU: every answer bit for bit, drops counted
   make hil-bench      lockstep speed and real-time figures (benchmark, not a test; leaves build/hil/latest alone)
   make test-hil       fuzzing, then the HIL tests over vcan (microVM when needed)
   make test-hil-safe  the safe-state HIL drives alone (low_leak, authority; HIL_PYTEST_ARGS= narrows make test-hil)

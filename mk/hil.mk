@@ -3,10 +3,11 @@
 #   make hil-faults     the same drive with every fault kind injected
 #   make test-hil       fuzz the frame-receive path, then tests/hil (inside the microVM if needed)
 #   make hil-bench      lockstep speed + real-time deadlines/latency (benchmark, not a test)
+#   make hil-replay     replay a lockstep run (TRACE=, default the newest) into a fresh ECU, bit for bit
 #   make hil-vecu       just build the virtual ECU        make hil-kernel  just fetch the VM kernel
 # Where the host kernel has no vcan (CONFIG_CAN off) scripts/vm_run.sh boots Debian's stock kernel
 # (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
-.PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace
+.PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace hil-replay
 TEST_TARGETS += test-hil
 .SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/authority/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
 
@@ -55,6 +56,11 @@ hil-faults: $(SETUP_STAMP) $(HIL_VECU)
 TRACE ?= $(HIL_BUILD)/latest/trace.log
 hil-trace: $(SETUP_STAMP)
 	$(PY) -m plant_sim.bus.trace_cli $(TRACE)
+
+# Determinism: the run's plant and rig frames into a fresh virtual ECU, paced by its answers,
+# every ECU frame compared bit for bit with the recording (plant_sim.hil.replay).
+hil-replay: $(SETUP_STAMP) $(HIL_VECU)
+	$(VM_RUN) $(PY) -m plant_sim.hil.replay $(TRACE)
 
 # ---- libFuzzer on the frame-receive path (socket checks + ecu_receive + ecu_step) --------------
 HIL_FUZZ := $(HIL_BUILD)/fuzz/fuzz_rx
