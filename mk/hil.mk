@@ -58,9 +58,9 @@ hil-trace: $(SETUP_STAMP)
 	$(PY) -m plant_sim.bus.trace_cli $(TRACE)
 
 # Determinism: the run's plant and rig frames into a fresh virtual ECU, paced by its answers,
-# every ECU frame compared bit for bit with the recording (plant_sim.hil.replay).
+# every ECU frame compared bit for bit with the recording (plant_sim.hil.lockstep_replay).
 hil-replay: $(SETUP_STAMP) $(HIL_VECU)
-	$(VM_RUN) $(PY) -m plant_sim.hil.replay $(TRACE)
+	$(VM_RUN) $(PY) -m plant_sim.hil.lockstep_replay $(TRACE)
 
 # ---- libFuzzer on the frame-receive path (socket checks + ecu_receive + ecu_step) --------------
 HIL_FUZZ := $(HIL_BUILD)/fuzz/fuzz_rx

@@ -20,7 +20,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "pi": ("plant_sim.evaluation.pi_tuning", "tune the PI comparison force loop"),
     "rig": ("plant_sim.hil.rig", "HIL drive over a CAN bus, or --analyse a run (make hil)"),
     "node": ("plant_sim.hil.node", "the plant node alone on a CAN interface"),
-    "replay": ("plant_sim.hil.replay", "replay a lockstep run into a fresh virtual ECU, every answer bit for bit (make hil-replay)"),
+    "replay": ("plant_sim.hil.lockstep_replay", "replay a lockstep run into a fresh virtual ECU, every answer bit for bit (make hil-replay)"),
     "trace": ("plant_sim.bus.trace_cli", "decode a trace (.log/.asc/.blf): table, bus load, latency; --export (make hil-trace)"),
     "report": ("plant_sim.evaluation.run", "robustness evaluation (make report)"),
     "bench": ("plant_sim.evaluation.bench", "every performance figure side by side (make bench-all)"),

@@ -1,4 +1,4 @@
-"""The lockstep replay (plant_sim.hil.replay) against a fake ECU on python-can's virtual bus: the
+"""The lockstep replay (plant_sim.hil.lockstep_replay) against a fake ECU on python-can's virtual bus: the
 trace is cut into periods by the DBC's senders, every answer is compared bit for bit, a missing
 answer is a drop, a changed bit a mismatch, and unreplayable recordings are refused."""
 import threading
@@ -8,7 +8,7 @@ import pytest
 
 from plant_sim.bus.trace import Frame, Trace
 from plant_sim.dbcfile import load_dbc
-from plant_sim.hil import replay as R
+from plant_sim.hil import lockstep_replay as R
 
 DB = load_dbc()
 ID = {m.name: m.frame_id for m in DB.messages}

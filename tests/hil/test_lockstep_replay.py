@@ -1,9 +1,9 @@
 """Determinism: the session's clean lockstep drive (conftest `drive`), replayed into a fresh
-virtual ECU paced by its answers (plant_sim.hil.replay), gives back every ECU_ValveCmd and
+virtual ECU paced by its answers (plant_sim.hil.lockstep_replay), gives back every ECU_ValveCmd and
 ECU_Status bit for bit, with no period dropped."""
 from conftest import ROOT, needs_vcan
 
-from plant_sim.hil import replay
+from plant_sim.hil import lockstep_replay as replay
 
 pytestmark = needs_vcan
 
