@@ -72,6 +72,38 @@ class SensorParams:
     bias_force: float  # N
 
 
+# The sensor parts an active-suspension strut carries (plant_sim.physics.sensors.StrutSensors):
+# per channel the white-noise density (unit/sqrt(Hz)), the bias applied in simulation (the part's
+# rated worst case), the first-order bandwidth (Hz), the range (+-, or 0..range for the pressures)
+# and the quantisation step. Values and sources: the [strut_sensors] table of each parameter file.
+STRUT_CHANNELS = ("body_accel", "wheel_accel", "height", "pressure")
+STRUT_QUANTITIES = ("noise", "bias", "bandwidth", "range", "lsb")
+
+
+@dataclass(frozen=True)
+class StrutSensorParams:
+    body_accel_noise: float  # m/s^2/sqrt(Hz), body (sprung-mass) accelerometer
+    body_accel_bias: float  # m/s^2
+    body_accel_bandwidth: float  # Hz
+    body_accel_range: float  # m/s^2, +-
+    body_accel_lsb: float  # m/s^2
+    wheel_accel_noise: float  # m/s^2/sqrt(Hz), wheel (unsprung) accelerometer
+    wheel_accel_bias: float  # m/s^2
+    wheel_accel_bandwidth: float  # Hz
+    wheel_accel_range: float  # m/s^2, +-
+    wheel_accel_lsb: float  # m/s^2
+    height_noise: float  # m/sqrt(Hz), suspension height (travel) sensor, x1 = zs - zu
+    height_bias: float  # m
+    height_bandwidth: float  # Hz
+    height_range: float  # m, +-
+    height_lsb: float  # m
+    pressure_noise: float  # Pa/sqrt(Hz), each chamber's pressure transducer
+    pressure_bias: float  # Pa, chamber A; chamber B gets -bias (worst case for the difference)
+    pressure_bandwidth: float  # Hz
+    pressure_range: float  # Pa, 0..range (gauge)
+    pressure_lsb: float  # Pa
+
+
 @dataclass(frozen=True)
 class Params:
     name: str
@@ -81,6 +113,7 @@ class Params:
     sensors: SensorParams
     path: str
     bypass: Bypass
+    strut_sensors: StrutSensorParams
 
 
 # Admissible ranges. Keys not listed here must be > 0.
@@ -106,8 +139,14 @@ for _f in fields(SensorParams):
         (_non_negative, ">= 0") if _f.name.startswith("noise_") else (_any, "finite")
     )
 
+for _f in fields(StrutSensorParams):
+    if _f.name.endswith(("_noise", "_lsb")):
+        _RULES["strut_sensors." + _f.name] = (_non_negative, ">= 0")
+    elif _f.name.endswith("_bias"):
+        _RULES["strut_sensors." + _f.name] = (_any, "finite")
+
 _TABLES: dict[str, type] = {"vehicle": Vehicle, "actuator": Actuator, "sensors": SensorParams,
-                            "bypass": Bypass}
+                            "bypass": Bypass, "strut_sensors": StrutSensorParams}
 _TOP_STRINGS = ("name", "description")
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
@@ -191,6 +230,7 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
     actuator = _table(where, data, "actuator", Actuator)
     sensors = _table(where, data, "sensors", SensorParams)
     bypass = _table(where, data, "bypass", Bypass)
+    strut = _table(where, data, "strut_sensors", StrutSensorParams)
     # Cross-key physics: the orifice needs Ps > P0 (kv = kq/sqrt(Ps-P0)); the relief valve keeps
     # |Pl| strictly inside the supply pressure so the orifice root never changes sign.
     if not actuator.P0 < actuator.Ps:
@@ -205,4 +245,5 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
         sensors=sensors,
         path=where,
         bypass=bypass,
+        strut_sensors=strut,
     )

@@ -241,6 +241,12 @@ class Plant:
         return self._accel
 
     @property
+    def unsprung_accel(self) -> float:
+        """m/s^2, zu'': the tyre's deviation from the static load is the only external force on the
+        two masses (the suspension and end-stop forces are internal), ms zs'' + mu zu'' = F_t - F_0."""
+        return (self._tyre_force - self._F_static - self._ms * self._accel) / self._mu
+
+    @property
     def tyre_force(self) -> float:
         """N, total tyre-road contact force (>= 0; 0 while airborne)."""
         return self._tyre_force

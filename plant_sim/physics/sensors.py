@@ -7,6 +7,7 @@ minimum/maximum is the ECU's plausibility range, not the rail: a reading beyond 
 """
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -140,3 +141,101 @@ class Sensors:
         raw = [t + b + s * n for t, b, s, n in zip((x1, x2, x3, x4, force), self._bias,
                                                    self._noise, noise)]
         return self.quantise(raw)
+
+
+# --------------------------------------------------------------------------------------------
+# The strut's own sensors (issue 17): what an active-suspension ECU really measures
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class StrutMeasurement:
+    """One sample of the strut's sensors, SI, as the ECU reads them (after range and LSB)."""
+    body_accel: float  # m/s^2, zs'' (+ bias, noise, lag)
+    wheel_accel: float  # m/s^2, zu''
+    travel: float  # m, x1 = zs - zu (height sensor)
+    force: float  # N, Ap (pA - pB) from the two chamber pressure transducers
+
+    @property
+    def y(self) -> tuple[float, float, float]:
+        """The estimator's measurement vector [zs'', zu'', x1]."""
+        return (self.body_accel, self.wheel_accel, self.travel)
+
+
+@dataclass(frozen=True)
+class StrutChannel:
+    """One sensor part: bias, white-noise sd per sample, first-order low-pass pole, rail, LSB."""
+    name: str
+    bias: float
+    sd: float
+    pole: float  # exp(-2 pi bandwidth T)
+    lo: float
+    hi: float
+    lsb: float
+
+    def read(self, filtered: float) -> tuple[float, bool]:
+        """(the quantised, rail-clipped reading of the filtered signal, clipped?)."""
+        v = min(max(filtered, self.lo), self.hi)
+        q = round(v / self.lsb) * self.lsb if self.lsb > 0.0 else v
+        return q, v != filtered
+
+
+STRUT_SIGNALS = ("body_accel", "wheel_accel", "height", "pressure_a", "pressure_b")
+
+
+def strut_channels(params, T: float) -> tuple[StrutChannel, ...]:
+    """The five parts of `params.strut_sensors` at sample period T (pressure B: bias of the
+    opposite sign, the worst case for the difference)."""
+    s = params.strut_sensors
+    out = []
+    for name in STRUT_SIGNALS:
+        key = "pressure" if name.startswith("pressure") else name
+        bias = getattr(s, key + "_bias") * (-1.0 if name == "pressure_b" else 1.0)
+        rng = getattr(s, key + "_range")
+        lo = 0.0 if key == "pressure" else -rng
+        out.append(StrutChannel(name, bias, getattr(s, key + "_noise") / math.sqrt(2.0 * T),
+                                math.exp(-2.0 * math.pi * getattr(s, key + "_bandwidth") * T),
+                                lo, rng, getattr(s, key + "_lsb")))
+    return tuple(out)
+
+
+def measured_noise_sd(ch: StrutChannel) -> float:
+    """sd of a channel's reading about the lagged true value: the white noise through the
+    first-order low-pass ((1-p)/(1+p) of its variance) plus the LSB's uniform error."""
+    p = ch.pole
+    return math.sqrt(ch.sd ** 2 * (1.0 - p) / (1.0 + p) + ch.lsb ** 2 / 12.0)
+
+
+class StrutSensors:
+    """`StrutSensors(params, seed, T)`; `.measure(plant) -> StrutMeasurement`. The true values are
+    the plant's (plant.sprung_accel, plant.unsprung_accel, x1, Pl); the chamber pressures of a
+    symmetric servo valve are pA,B = (Ps +- Pl)/2. Each low-pass starts at its first input."""
+
+    def __init__(self, params, seed: int = 0, T: float = 1e-3) -> None:
+        self.channels = strut_channels(params, T)
+        self._Ap = params.actuator.Ap
+        self._Ps = params.actuator.Ps
+        self._rng = np.random.default_rng(seed)
+        self._state: list[float] | None = None
+        self.saturation_counts: dict[str, int] = {c.name: 0 for c in self.channels}
+
+    def measure(self, plant) -> StrutMeasurement:
+        x1 = plant.state[0]
+        P = plant.p_load
+        true = (plant.sprung_accel, plant.unsprung_accel, x1,
+                0.5 * (self._Ps + P), 0.5 * (self._Ps - P))
+        noise = self._rng.standard_normal(len(self.channels))
+        raw = [t + c.bias + c.sd * n for t, c, n in zip(true, self.channels, noise)]
+        if self._state is None:
+            self._state = [t + c.bias for t, c in zip(true, self.channels)]
+        st = self._state
+        out = []
+        for i, c in enumerate(self.channels):
+            st[i] = c.pole * st[i] + (1.0 - c.pole) * raw[i]
+            q, clipped = c.read(st[i])
+            if clipped:
+                if self.saturation_counts[c.name] == 0:
+                    warnings.warn(f"{c.name}: {st[i]:.6g} outside the part's range "
+                                  f"[{c.lo:g}, {c.hi:g}], clipped (further clips only counted)",
+                                  SensorRangeWarning, stacklevel=2)
+                self.saturation_counts[c.name] += 1
+            out.append(q)
+        return StrutMeasurement(out[0], out[1], out[2], self._Ap * (out[3] - out[4]))

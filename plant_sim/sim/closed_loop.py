@@ -27,14 +27,19 @@ from plant_sim import console
 from plant_sim.control import design
 from plant_sim.sim import metrics, scorecard
 from plant_sim.sim.plots import pyplot, save_figure
+from plant_sim.control.estimator import Estimator, estimator_design
 from plant_sim.control.golden import GoldenController
+from plant_sim.control.lqg import GoldenLqgController
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
 from plant_sim.physics.roads import from_spec
-from plant_sim.physics.sensors import Sensors
+from plant_sim.physics.sensors import Sensors, StrutSensors
 
 DEFAULT_ROAD = "iso8608:C:20:10:1"
 RUNS = ("passive", "lqr_ideal", "open_loop", "tdc", "failsafe")
+# closed on the state estimate from the strut's own sensors (issue 17): the shipped law (golden
+# model, plant_sim.control.lqg) and the ideal-force LQR
+ESTIMATED_RUNS = ("lqg", "lqg_ideal")
 SENSOR_SEED = 7
 
 
@@ -43,8 +48,11 @@ PROGRESS_EVERY_S = 1.0      # simulated seconds per progress update
 
 def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progress=False,
                 x0=None, round_inputs=None, controller=None, extra_delay=0):
-    """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc, or
-    any other name with `controller` given. Returns a dict of per-sample arrays (length
+    """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc |
+    lqg | lqg_ideal, or any other name with `controller` given. lqg / lqg_ideal: the controller
+    sees only the strut's sensors (StrutSensors, same sensor seed) through the estimator; the
+    result then also has x_est (n x 7, the a-posteriori estimate the controller used).
+    Returns a dict of per-sample arrays (length
     n = len(road); F and the true state also at n).
     round_inputs: optional callable turning the measured (x, F) into the exact values the
     controller sees (the golden-vector writer passes its CSV formatter here).
@@ -55,7 +63,7 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     controller was not designed for). A drive whose force diverges stops there (NaN after)."""
     n = len(road)
     dt = road.dt
-    hydraulic = controller is not None or run in ("open_loop", "tdc", "failsafe")
+    hydraulic = controller is not None or run in ("open_loop", "tdc", "failsafe", "lqg")
     failsafe = controller is None and run == "failsafe"
     plant = Plant(params, dt=dt, actuator="hydraulic" if hydraulic else "ideal")
     # the safe state from the start: a normally-open bypass is open with the ECU unpowered
@@ -65,8 +73,18 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     if config is None and run != "passive":
         config = design.controller_config(params)
     ctl = controller
-    if ctl is None and hydraulic and not failsafe:
+    strut_sens = est = None
+    if controller is None and run in ESTIMATED_RUNS:
+        strut_sens = StrutSensors(params, seed=sensor_seed, T=dt)
+        design_est = estimator_design(params, T=dt)
+        if run == "lqg":
+            ctl = GoldenLqgController(dict(config, mode="tdc"), design_est)
+            est = ctl.estimator
+        else:
+            est = Estimator(design_est)
+    elif ctl is None and hydraulic and not failsafe:
         ctl = GoldenController(dict(config, mode=run))
+    x_est = np.full((n, len(est.z)), np.nan) if est is not None else None
     K = np.asarray(config["K"], float) if config is not None else np.zeros(4)
     f_lim = float(config["force_limit_N"]) if config is not None else 0.0
     v_max = float(params.actuator.v_max)
@@ -97,7 +115,22 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
         xm_rec[k] = x_m
         Fm_rec[k] = F_m
         bypass_open = False
-        if run == "passive":
+        if strut_sens is not None:
+            ym = strut_sens.measure(plant)
+            if run == "lqg_ideal":
+                x_est[k] = est.update(ym.y, ym.force)
+                u = -float(K @ est.x)
+                est.predict(u)         # the ideal actuator applies u over the period exactly
+                r_rec[k] = u
+            else:
+                r, u = ctl.step(ym.y, ym.force)
+                x_est[k] = ctl.x_hat
+                bypass_open = not ctl.strut_active
+                strut[k] = not bypass_open
+                r_rec[k] = r
+                r_sat[k] = ctl.r_saturated
+                v_sat[k] = ctl.saturated or abs(u) >= v_max
+        elif run == "passive":
             u = 0.0
         elif failsafe:
             u, bypass_open = 0.0, True
@@ -140,7 +173,9 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     return dict(run=run, t=np.arange(n + 1) * dt, dt=dt, x=xs, F=F, accel=acc, x_meas=xm_rec,
                 F_meas=Fm_rec, r=r_rec, u=u_rec, u_applied=ua_rec, sat=sat, r_sat=r_sat,
                 v_sat=v_sat, p_sat=p_sat, strut_active=strut, bypass_opening=bypass, events=dict(plant.events),
-                sensor_clips=dict(sens.saturation_counts), config=config)
+                sensor_clips=dict(sens.saturation_counts, **(strut_sens.saturation_counts
+                                                              if strut_sens is not None else {})),
+                config=config, **({} if x_est is None else {"x_est": x_est}))
 
 
 def run_metrics(params, res):
