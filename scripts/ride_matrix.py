@@ -54,14 +54,28 @@ def roads(seeds) -> list[str]:
     return [r for r in out if not ONLY or any(o in r for o in ONLY)]
 
 
-def _rms_metrics(res) -> dict:
+def _rms_metrics(res, lift_deflection: float = math.inf) -> dict:
+    """RMS ride of a drive; for an estimated-state run (x_est) also the RMS estimation error
+    per state (est_x1..est_x4, over the drive; est_x3_road / est_x3_lifted split at the tyre
+    deflection where the tyre leaves the road) and the bias estimates at the end."""
     x = res["x"][1:]
     acc = res["accel"]
-    return {"accel": float(np.sqrt(np.mean(acc * acc))),
-            "tyre": float(np.sqrt(np.mean(x[:, 2] ** 2))),
-            "travel": float(np.sqrt(np.mean(x[:, 0] ** 2))),
-            "active_share": float(np.mean(res["strut_active"])),
-            "valve_sat_share": float(np.mean(res["v_sat"]))}
+    out = {"accel": float(np.sqrt(np.mean(acc * acc))),
+           "tyre": float(np.sqrt(np.mean(x[:, 2] ** 2))),
+           "travel": float(np.sqrt(np.mean(x[:, 0] ** 2))),
+           "active_share": float(np.mean(res["strut_active"])),
+           "valve_sat_share": float(np.mean(res["v_sat"]))}
+    if "x_est" in res:
+        truth = res["x"][:-1]            # x(k), the state the estimate x_hat(k) is of
+        err = res["x_est"][:, :4] - truth
+        rms = np.sqrt(np.mean(err ** 2, axis=0))
+        out.update({f"est_x{i + 1}": float(rms[i]) for i in range(4)})
+        lifted = truth[:, 2] >= lift_deflection
+        for key, sel in (("est_x3_road", ~lifted), ("est_x3_lifted", lifted)):
+            out[key] = float(np.sqrt(np.mean(err[sel, 2] ** 2))) if sel.any() else math.nan
+        out["lifted_share"] = float(np.mean(lifted))
+        out["bias_body_end"], out["bias_wheel_end"] = (float(v) for v in res["x_est"][-1, 4:6])
+    return out
 
 
 def _job(args) -> tuple:
@@ -70,6 +84,7 @@ def _job(args) -> tuple:
     from plant_sim.control import design
     from plant_sim.physics.params import load_params
     from plant_sim.physics.roads import from_spec
+    from plant_sim.physics.quarter_car import static_tyre_deflection
     from plant_sim.sim.closed_loop import closed_loop
     params = load_params(pset)
     kw = {"controller_path": controller} if controller else {}
@@ -77,7 +92,7 @@ def _job(args) -> tuple:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # sensor clips on potholes: counted in the run itself
         res = closed_loop(params, from_spec(spec), run, cfg)
-    return pset, spec, run, _rms_metrics(res)
+    return pset, spec, run, _rms_metrics(res, static_tyre_deflection(params.vehicle))
 
 
 def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=("tdc", "failsafe", "lqr_ideal"), controller=None,

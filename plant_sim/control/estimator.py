@@ -4,9 +4,12 @@ with the measured actuator force as a known input.
 
 Measurements y = [zs'', zu'', x1] from the strut's sensors (plant_sim.physics.sensors.StrutSensors);
 the force F (from the chamber pressures) is the known input. Filter state
-    z = [x1, x2, x3, x4, b_s, b_u, w]
+    z = [x1, x2, x3, x4, b_s, b_u, f0, w]
 x the LQR's state, b_s / b_u the body / wheel accelerometer biases (random walks: a constant bias
-is estimated, so the velocities do not drift with it), w = zr' of the last period (the road
+is estimated, so the velocities do not drift with it), f0 a constant strut-force offset (random
+walk: the pressure transducers' bias and the height sensor's, ks x its offset, appear as one; without
+it their static mismatch has no consistent explanation at rest and the common velocity of the two
+masses, seen only through the stiff tyre, creeps off), w = zr' of the last period (the road
 velocity, white: it drives x and appears in zu'' through the tyre damping bt, so it is a state
 instead of a correlated noise). Per period k (current-estimator form: x_hat(k) uses y(k)):
     predict  z-(k) = Phi z+(k-1) + Gam F(k-1) + E d(z+(k-1))
@@ -33,7 +36,7 @@ from plant_sim.physics.roads import ISO8608_GD_N0, ISO8608_N0
 from plant_sim.physics.sensors import measured_noise_sd, strut_channels
 
 ESTIMATOR_FILE = TUNING_DIR / "estimator.toml"
-STATES = ("x1", "x2", "x3", "x4", "b_s", "b_u", "w")
+STATES = ("x1", "x2", "x3", "x4", "b_s", "b_u", "f0", "w")
 N_X = 4          # the LQR's state
 N_Z = len(STATES)
 
@@ -43,19 +46,21 @@ class EstimatorError(ValueError):
 
 
 def load_estimator(path: str | Path = ESTIMATOR_FILE) -> dict:
-    """estimator.toml as {road_class, speed_mps, body_bias_walk, wheel_bias_walk, lift_off}."""
+    """estimator.toml as {road_class, speed_mps, body_bias_walk, wheel_bias_walk,
+    force_offset_walk, lift_off}."""
     d = tomllib.loads(Path(path).read_text())
     try:
         pr, mo = d["process"], d["model"]
         out = {"road_class": pr["road_class"], "speed_mps": pr["speed_mps"],
                "body_bias_walk": pr["body_bias_walk"], "wheel_bias_walk": pr["wheel_bias_walk"],
+               "force_offset_walk": pr["force_offset_walk"],
                "lift_off": mo["lift_off"]}
     except KeyError as e:
         raise EstimatorError(f"{path}: missing key {e.args[0]!r}") from None
     if out["road_class"] not in ISO8608_GD_N0:
         raise EstimatorError(f"{path}: [process].road_class {out['road_class']!r} is not one of "
                              f"{', '.join(ISO8608_GD_N0)}")
-    for k in ("speed_mps", "body_bias_walk", "wheel_bias_walk"):
+    for k in ("speed_mps", "body_bias_walk", "wheel_bias_walk", "force_offset_walk"):
         v = out[k]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
             raise EstimatorError(f"{path}: [process].{k} must be a number > 0, got {v!r}")
@@ -87,7 +92,8 @@ def estimator_design(params, T: float = 1e-3, path: str | Path = ESTIMATOR_FILE)
     Ad, ins = _zoh(A, np.column_stack([B, L, E]), T)
     Phi = np.zeros((N_Z, N_Z))
     Phi[:N_X, :N_X] = Ad
-    Phi[4, 4] = Phi[5, 5] = 1.0                          # biases: random walks
+    Phi[4, 4] = Phi[5, 5] = Phi[6, 6] = 1.0              # biases, force offset: random walks
+    Phi[:N_X, 6] = ins[:, 0]                             # f0 acts as the actuator force does
     Gam = np.zeros(N_Z)
     Gam[:N_X] = ins[:, 0]
     Ed = np.zeros(N_Z)
@@ -96,15 +102,16 @@ def estimator_design(params, T: float = 1e-3, path: str | Path = ESTIMATOR_FILE)
     # walks, the force's error over the period (the measured F(k) held instead of the true force)
     chans = {c.name: c for c in strut_channels(params, T)}
     sd_f = params.actuator.Ap * math.sqrt(2.0) * measured_noise_sd(chans["pressure_a"])
-    G = np.zeros((N_Z, 4))
-    G[:N_X, 0], G[6, 0] = ins[:, 1], 1.0
-    G[4, 1] = G[5, 2] = 1.0
-    G[:N_X, 3] = ins[:, 0]
+    G = np.zeros((N_Z, 5))
+    G[:N_X, 0], G[7, 0] = ins[:, 1], 1.0
+    G[4, 1] = G[5, 2] = G[6, 3] = 1.0
+    G[:N_X, 4] = ins[:, 0]
     q_road = road_velocity_psd(cfg["road_class"], cfg["speed_mps"]) / (2.0 * T)
-    Q = np.diag([q_road, cfg["body_bias_walk"] ** 2 * T, cfg["wheel_bias_walk"] ** 2 * T, sd_f ** 2])
+    Q = np.diag([q_road, cfg["body_bias_walk"] ** 2 * T, cfg["wheel_bias_walk"] ** 2 * T,
+                 cfg["force_offset_walk"] ** 2 * T, sd_f ** 2])
     C = np.zeros((3, N_Z))
-    C[0, :N_X], C[0, 4] = A[1], 1.0
-    C[1, :N_X], C[1, 5], C[1, 6] = A[3], 1.0, L[3]
+    C[0, :N_X], C[0, 4], C[0, 6] = A[1], 1.0, B[1]
+    C[1, :N_X], C[1, 5], C[1, 6], C[1, 7] = A[3], 1.0, B[3], L[3]
     C[2, 0] = 1.0
     D = np.array([B[1], B[3], 0.0])
     H = np.array([0.0, 1.0 / v.mu, 0.0])
@@ -154,7 +161,7 @@ class Estimator:
         """d(z): the linear tyre force beyond the static load, which a lifted tyre does not pull."""
         if not self.lift_off:
             return 0.0
-        return max(0.0, self.kt * z[2] + self.bt * (z[3] - z[6]) - self.F0)
+        return max(0.0, self.kt * z[2] + self.bt * (z[3] - z[7]) - self.F0)
 
     def update(self, y, F: float) -> np.ndarray:
         z = self.z

@@ -36,7 +36,7 @@ class GoldenLqgController:
 
     @property
     def x_hat(self) -> np.ndarray:
-        """The a-posteriori estimate the last step used, [x1, x2, x3, x4, b_s, b_u, w]."""
+        """The a-posteriori estimate the last step used, [x1, x2, x3, x4, b_s, b_u, f0, w]."""
         return self.estimator.posterior
 
     @property

@@ -51,7 +51,7 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc |
     lqg | lqg_ideal, or any other name with `controller` given. lqg / lqg_ideal: the controller
     sees only the strut's sensors (StrutSensors, same sensor seed) through the estimator; the
-    result then also has x_est (n x 7, the a-posteriori estimate the controller used).
+    result then also has x_est (n x 8, the a-posteriori estimate the controller used).
     Returns a dict of per-sample arrays (length
     n = len(road); F and the true state also at n).
     round_inputs: optional callable turning the measured (x, F) into the exact values the
