@@ -98,18 +98,11 @@ def summary(table: dict) -> list[str]:
 
 def markdown(table: dict) -> str:
     """Per set and road class: lqg / tdc accel change (min..max over seeds per speed), share, met."""
-    rows: dict = {}
-    for (p, s), row in table.items():
-        v = verdict(row)
-        kind = s.split(":")
-        key = (p, kind[1] if kind[0] == "iso8608" else "events")
-        rows.setdefault(key, {}).setdefault(kind[2] if kind[0] == "iso8608" else s, []).append(v)
     out = ["| set | road | tdc accel | lqg accel | share | lqg tyre (max) | met | est x2 / x3 / x4 |",
            "|---|---|---|---|---|---|---|---|"]
-    for (p, cls), by in rows.items():
+    for (p, cls), by in rm.by_class(table, lambda _p, _s, row: verdict(row)).items():
         cols = list(by.values())
-        name = (f"{cls} {'/'.join(by)}" if cls != "events"
-                else ", ".join(f"{k.split(':')[0]} {k.split(':')[3]}" for k in by))
+        name = rm.class_name(cls, by)
         acc = lambda key: " / ".join(rm._span([v[key] for v in c]) for c in cols) + " %"
         shares = [[v["share"] for v in c if v["applies"]] for c in cols]
         share = " / ".join(rm._span(x, "{:.0f}") if x else "-" for x in shares) + " %"

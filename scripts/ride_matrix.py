@@ -182,21 +182,32 @@ def _span(vals, fmt="{:+.1f}") -> str:
     return lo if lo == hi else f"{lo}..{hi}"
 
 
+def by_class(table: dict, verdict) -> dict:
+    """{(set, road class or "events"): {speed or event spec: [verdict(set, spec, row), ...]}}: the
+    docs tables' grouping (one column per speed, the road seeds within it)."""
+    rows: dict = {}
+    for (p, s), row in table.items():
+        kind = s.split(":")
+        key = (p, kind[1] if kind[0] == "iso8608" else "events")
+        rows.setdefault(key, {}).setdefault(kind[2] if kind[0] == "iso8608" else s, []).append(
+            verdict(p, s, row))
+    return rows
+
+
+def class_name(cls: str, by: dict) -> str:
+    """A docs table's road cell: "C 10/20/30", or the events as "bump 10, pothole 20"."""
+    return (f"{cls} {'/'.join(by)}" if cls != "events"
+            else ", ".join(f"{k.split(':')[0]} {k.split(':')[3]}" for k in by))
+
+
 def markdown(table: dict) -> str:
     """The table of docs/control-law.md ("Ride matrix on untuned roads"): per set and road class,
     min..max over the road seeds at each speed; the events one value each."""
-    rows = {}
-    for (p, s), row in table.items():
-        v = verdicts(p, s, row)
-        kind = s.split(":")
-        key = (p, kind[1] if kind[0] == "iso8608" else "events")
-        rows.setdefault(key, {}).setdefault(kind[2] if kind[0] == "iso8608" else s, []).append(v)
     out = ["| set | road | tdc accel | tdc tyre (max) | active | ship | share | auth | failsafe accel / tyre |",
            "|---|---|---|---|---|---|---|---|---|"]
-    for (p, cls), by in rows.items():
+    for (p, cls), by in by_class(table, verdicts).items():
         cols = list(by.values())
-        name = (f"{cls} {'/'.join(by)}" if cls != "events"
-                else ", ".join(f"{k.split(':')[0]} {k.split(':')[3]}" for k in by))
+        name = class_name(cls, by)
         acc = " / ".join(_span([v["tdc_accel"] for v in c]) for c in cols) + " %"
         tyre = " / ".join(f"{100 * max(v['tdc_tyre'] for v in c):+.1f}" for c in cols) + " %"
         act = " / ".join(f"{np.mean([v['active_share'] for v in c]):.2f}" for c in cols)
