@@ -3,7 +3,11 @@ filter on the discrete quarter car (the LQR's model, plant_sim.physics.quarter_c
 with the measured actuator force as a known input.
 
 Measurements y = [zs'', zu'', x1] from the strut's sensors (plant_sim.physics.sensors.StrutSensors);
-the force F (from the chamber pressures) is the known input. Filter state
+the force F (from the chamber pressures) is the known input. Each sensor's first-order low-pass
+(pole p = exp(-2 pi f T), f its bandwidth in [strut_sensors]) is inverted before the update,
+y~(k) = (y(k) - p y(k-1)) / (1 - p): the reading is the filter's state, so the inversion is exact
+up to the LSB (whose error it amplifies, in R); uninverted, the 70 Hz body accelerometer's lag
+cost ~10 points of the acceleration reduction (seed A 10 m/s: 87 -> 97 % of the full-state one). Filter state
     z = [x1, x2, x3, x4, b_s, b_u, f0, w]
 x the LQR's state, b_s / b_u the body / wheel accelerometer biases (random walks: a constant bias
 is estimated, so the velocities do not drift with it), f0 a constant strut-force offset (random
@@ -33,7 +37,7 @@ import scipy.linalg as sla
 from plant_sim.paths import TUNING_DIR
 from plant_sim.physics.quarter_car import linear_model, static_tyre_load
 from plant_sim.physics.roads import ISO8608_GD_N0, ISO8608_N0
-from plant_sim.physics.sensors import measured_noise_sd, strut_channels
+from plant_sim.physics.sensors import delagged_noise_sd, measured_noise_sd, strut_channels
 
 ESTIMATOR_FILE = TUNING_DIR / "estimator.toml"
 STATES = ("x1", "x2", "x3", "x4", "b_s", "b_u", "f0", "w")
@@ -115,9 +119,10 @@ def estimator_design(params, T: float = 1e-3, path: str | Path = ESTIMATOR_FILE)
     C[2, 0] = 1.0
     D = np.array([B[1], B[3], 0.0])
     H = np.array([0.0, 1.0 / v.mu, 0.0])
-    sd_y = np.array([math.hypot(measured_noise_sd(chans["body_accel"]), sd_f * B[1]),
-                     math.hypot(measured_noise_sd(chans["wheel_accel"]), sd_f * B[3]),
-                     measured_noise_sd(chans["height"])])
+    lag = [chans[name].pole for name in ("body_accel", "wheel_accel", "height")]
+    sd_y = np.array([math.hypot(delagged_noise_sd(chans["body_accel"]), sd_f * B[1]),
+                     math.hypot(delagged_noise_sd(chans["wheel_accel"]), sd_f * B[3]),
+                     delagged_noise_sd(chans["height"])])
     R = np.diag(sd_y ** 2)
     try:
         P = sla.solve_discrete_are(Phi.T, C.T, G @ Q @ G.T, R)
@@ -131,7 +136,7 @@ def estimator_design(params, T: float = 1e-3, path: str | Path = ESTIMATOR_FILE)
         raise EstimatorError(f"estimator not stable for {params.name}: spectral radius {rho:.6f}")
     P_post = (np.eye(N_Z) - M @ C) @ P
     return {"T_s": T, "Phi": Phi.tolist(), "Gam": Gam.tolist(), "E": Ed.tolist(), "C": C.tolist(),
-            "D": D.tolist(), "H": H.tolist(), "M": M.tolist(),
+            "D": D.tolist(), "H": H.tolist(), "M": M.tolist(), "lag_poles": lag,
             "kt": v.kt, "bt": v.bt, "F0": static_tyre_load(v), "lift_off": cfg["lift_off"],
             "sd_y": sd_y.tolist(), "sd_force": sd_f, "q_road": q_road,
             "spectral_radius": rho, "sd_post": np.sqrt(np.diag(P_post)).tolist(), "design": cfg}
@@ -151,11 +156,13 @@ class Estimator:
         self.M = np.asarray(design["M"], float)
         self.kt, self.bt, self.F0 = float(design["kt"]), float(design["bt"]), float(design["F0"])
         self.lift_off = bool(design["lift_off"])
+        self.lag = np.asarray(design["lag_poles"], float)
         self.reset()
 
     def reset(self) -> None:
         self.z = np.zeros(N_Z)          # the prior z-(k); the car at rest, biases unknown (0)
         self.posterior = self.z.copy()  # z+(k) of the last update
+        self.y_prev: np.ndarray | None = None   # the last readings (the sensors' filter states)
 
     def lift(self, z: np.ndarray) -> float:
         """d(z): the linear tyre force beyond the static load, which a lifted tyre does not pull."""
@@ -165,7 +172,11 @@ class Estimator:
 
     def update(self, y, F: float) -> np.ndarray:
         z = self.z
-        innov = np.asarray(y, float) - self.C @ z - self.D * F - self.H * self.lift(z)
+        y = np.asarray(y, float)
+        prev = y if self.y_prev is None else self.y_prev
+        self.y_prev = y
+        y_fast = (y - self.lag * prev) / (1.0 - self.lag)
+        innov = y_fast - self.C @ z - self.D * F - self.H * self.lift(z)
         self.z = z + self.M @ innov
         self.posterior = self.z.copy()
         return self.posterior

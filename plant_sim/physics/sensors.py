@@ -197,6 +197,13 @@ def strut_channels(params, T: float) -> tuple[StrutChannel, ...]:
     return tuple(out)
 
 
+def delagged_noise_sd(ch: StrutChannel) -> float:
+    """sd of (reading(k) - p reading(k-1)) / (1 - p), the reading with its low-pass inverted:
+    the white noise itself plus the LSB's error, amplified by the inversion."""
+    p = ch.pole
+    return math.sqrt(ch.sd ** 2 + ch.lsb ** 2 / 12.0 * (1.0 + p * p) / (1.0 - p) ** 2)
+
+
 def measured_noise_sd(ch: StrutChannel) -> float:
     """sd of a channel's reading about the lagged true value: the white noise through the
     first-order low-pass ((1-p)/(1+p) of its variance) plus the LSB's uniform error."""
