@@ -39,6 +39,9 @@ from plant_sim.physics.roads import from_spec  # noqa: E402
 from plant_sim.sim.closed_loop import closed_loop  # noqa: E402
 
 SHARE_MIN = 0.90                      # issue 17: >= 90 % of the full-state accel reduction
+# Below this reduction by the full-state controller (the passive-path rows, within 1 % of the
+# car without an actuator) the share is a ratio of two noise-level numbers: counted apart too.
+SMALL_REDUCTION = 0.01
 EST_KEYS = ("est_x1", "est_x2", "est_x3", "est_x4", "est_x3_road", "est_x3_lifted")
 DRIFT_ROAD = "iso8608:A:20:60:11"     # 60 s, untuned seed
 DRIFT_WINDOW_S = 10.0
@@ -84,8 +87,13 @@ def summary(table: dict) -> list[str]:
         met = sum(bool(v["met"]) for v in app)
         shares = [v["share"] for v in app]
         est = {k: float(np.sqrt(np.nanmean([v[k] ** 2 for v in vs]))) for k in EST_KEYS}
+        big = [v for v in app if -v["tdc_accel"] >= SMALL_REDUCTION]
+        small = [v for v in app if -v["tdc_accel"] < SMALL_REDUCTION]
         out.append(f"{p:<10s} target met on {met} of {len(app)} rows where tdc improves on passive"
-                   f" ({len(vs)} rows); share min {100 * min(shares, default=math.nan):.0f} %, "
+                   f" ({len(vs)} rows); on {sum(bool(v['met']) for v in big)} of {len(big)} where it "
+                   f"improves by >= {100 * SMALL_REDUCTION:.0f} %; the other {len(small)}: lqg accel "
+                   + (rm._span([v["lqg_accel"] for v in small]) + " %" if small else "-"))
+        out.append(f"{'':<10s} share min {100 * min(shares, default=math.nan):.0f} %, "
                    f"median {100 * float(np.median(shares)) if shares else math.nan:.0f} %; "
                    f"lqg tyre max {100 * max(v['lqg_tyre'] for v in vs):+.1f} % (tdc "
                    f"{100 * max(v['tdc_tyre'] for v in vs):+.1f} %)")
