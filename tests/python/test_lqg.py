@@ -225,3 +225,20 @@ def test_matrix_verdict():
     assert lqg_matrix.verdict(row)["met"] is True
     row["tdc"]["accel"] = 1.01                            # tdc no better than passive: not scored
     assert lqg_matrix.verdict(row)["met"] is None
+
+
+def test_estimated_ideal_force_lqr_keeps_most_of_the_ideal_reduction():
+    """lqg_ideal: the ideal force actuator driven by -K x_hat, beside lqr_ideal (-K x_meas):
+    the estimator's own cost, without the force loop."""
+    p = load_params("seed")
+    road = from_spec("iso8608:B:10:10:12")
+    cfg = design.controller_config(p)
+    rms = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for run in ("passive", "lqr_ideal", "lqg_ideal"):
+            res = closed_loop(p, road, run, None if run == "passive" else cfg)
+            rms[run] = float(np.sqrt(np.mean(res["accel"] ** 2)))
+    assert "x_est" in res
+    share = (1 - rms["lqg_ideal"] / rms["passive"]) / (1 - rms["lqr_ideal"] / rms["passive"])
+    assert share >= lqg_matrix.SHARE_MIN
