@@ -17,7 +17,6 @@ the estimated velocities' error mean over the first and the last 10 s and its sl
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -33,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 import ride_matrix as rm  # noqa: E402
+from plant_sim import console  # noqa: E402
 from plant_sim.control import design  # noqa: E402
 from plant_sim.physics.params import load_params  # noqa: E402
 from plant_sim.physics.roads import from_spec  # noqa: E402
@@ -170,7 +170,7 @@ def render_drift(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="lqg_matrix", description=__doc__.split("\n")[0])
     ap.add_argument("--sets", nargs="+", default=list(rm.SETS))
     ap.add_argument("--seeds", nargs="+", type=int, default=list(rm.REPORT_SEEDS))
     ap.add_argument("--workers", type=int, default=2)

@@ -24,20 +24,27 @@ M is the steady-state gain of the linear (tyre on the road) model from the DARE.
 
 `estimator_design(params)` returns the matrices (a dict of floats, the contract a fixed-point
 port mirrors); `Estimator(design)` runs it.
+
+CLI (the design numbers of docs/estimator.md, the fixed-point scaling check included):
+    python -m plant_sim.control.estimator --params seed [--bits 16 20 24 30]
 """
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
 
+from plant_sim import console
 from plant_sim.paths import TUNING_DIR
+from plant_sim.physics.params import load_params
 from plant_sim.physics.quarter_car import linear_model, static_tyre_load
 from plant_sim.physics.roads import ISO8608_GD_N0, ISO8608_N0
-from plant_sim.physics.sensors import delagged_noise_sd, measured_noise_sd, strut_channels
+from plant_sim.physics.sensors import (CHANNELS, Sensors, delagged_noise_sd, measured_noise_sd,
+                                       strut_channels)
 
 ESTIMATOR_FILE = TUNING_DIR / "estimator.toml"
 STATES = ("x1", "x2", "x3", "x4", "b_s", "b_u", "f0", "w")
@@ -189,3 +196,78 @@ class Estimator:
     def x(self) -> np.ndarray:
         """The LQR's state estimate [x1, x2, x3, x4]."""
         return self.z[:N_X]
+
+
+# --------------------------------------------------------------------------------------------
+# fixed-point scaling (docs/estimator.md, "Fixed-point plan") and the CLI
+# --------------------------------------------------------------------------------------------
+def count_scales(params) -> tuple[np.ndarray, np.ndarray]:
+    """(state counts, measurement counts) of the fixed-point plan: x1..x4 in their DBC signals'
+    scales, the biases in the accelerometers' LSBs, f0 in the force signal's, w in x4's; the
+    measurements in the parts' LSBs."""
+    dbc = {key: f.scale for (key, _, _), f in zip(CHANNELS, Sensors(params.sensors).formats)}
+    s = params.strut_sensors
+    z = np.array([dbc["susp_defl"], dbc["body_vel"], dbc["tire_defl"], dbc["wheel_vel"],
+                  s.body_accel_lsb, s.wheel_accel_lsb, dbc["force"], dbc["wheel_vel"]])
+    y = np.array([s.body_accel_lsb, s.wheel_accel_lsb, s.height_lsb])
+    return z, y
+
+
+def scaled(design: dict, params) -> dict:
+    """The design's matrices in counts (Phi - I, Gam, E, C, M) as the fixed-point port holds them."""
+    zs, ys = count_scales(params)
+    Phi, M, C = (np.asarray(design[k], float) for k in ("Phi", "M", "C"))
+    return {"Phi - I": Phi * zs[None, :] / zs[:, None] - np.eye(N_Z),
+            "Gam": np.asarray(design["Gam"]) / zs, "E": np.asarray(design["E"]) / zs,
+            "C": C * zs[None, :] / ys[:, None], "M": M * ys[None, :] / zs[:, None]}
+
+
+def rounded_radius(mats: dict, bits: int | None) -> float:
+    """Spectral radius of the error dynamics (I - M C) Phi with the scaled Phi - I, C and M
+    rounded to `bits` fractional bits (None: unrounded)."""
+    q = (lambda X: X) if bits is None else (lambda X: np.round(X * 2.0 ** bits) / 2.0 ** bits)
+    Phi = q(mats["Phi - I"]) + np.eye(N_Z)
+    return float(max(abs(np.linalg.eigvals((np.eye(N_Z) - q(mats["M"]) @ q(mats["C"])) @ Phi))))
+
+
+def explain(design: dict, params, bits=(16, 20, 24, 30)) -> str:
+    Phi, M, C = (np.asarray(design[k], float) for k in ("Phi", "M", "C"))
+    ev = np.linalg.eigvals((np.eye(N_Z) - M @ C) @ Phi)
+    taus = sorted((-design["T_s"] / math.log(abs(e)) for e in ev if 0.0 < abs(e) < 1.0), reverse=True)
+    mats = scaled(design, params)
+    lines = [f"params={params.name}  design={design['design']}",
+             f"spectral radius {design['spectral_radius']:.7f}; slowest time constants "
+             + ", ".join(f"{t:.3g} s" for t in taus[:4]),
+             "a-posteriori sd: " + ", ".join(f"{n} {v:.3g}" for n, v in zip(STATES, design["sd_post"])),
+             "measurement sd (de-lagged, force noise through D): "
+             + ", ".join(f"{v:.3g}" for v in design["sd_y"])
+             + f"; force sd {design['sd_force']:.3g} N; road velocity variance {design['q_road']:.3g} "
+               "(m/s)^2 per sample",
+             "low-pass poles (body, wheel, height): " + ", ".join(f"{p:.4f}" for p in design["lag_poles"])]
+    for name, X in mats.items():
+        nz = np.abs(X[np.abs(X) > 0.0])
+        lines.append(f"scaled to counts: {name:<7s} max |entry| {nz.max():.3g}, smallest non-zero {nz.min():.3g}")
+    ref = rounded_radius(mats, None)
+    lines.append("error dynamics with Phi - I, C, M rounded: " + ", ".join(
+        f"{b} bits {rounded_radius(mats, b):.8f}" for b in bits) + f" (unrounded {ref:.8f})")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = console.ArgumentParser(prog="python -m plant_sim.control.estimator",
+                                description="steady-state Kalman filter design numbers")
+    ap.add_argument("--params", default="seed", help="parameter set name or TOML path")
+    ap.add_argument("--estimator", default=str(ESTIMATOR_FILE), help="estimator.toml to use")
+    ap.add_argument("--bits", nargs="+", type=int, default=[16, 20, 24, 30],
+                    help="fractional bits for the coefficient-rounding check")
+    a = ap.parse_args(argv)
+    try:
+        p = load_params(a.params)
+        print(explain(estimator_design(p, path=a.estimator), p, a.bits))
+    except (EstimatorError, *console.USER_ERRORS) as e:
+        return console.fail("estimator", e)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

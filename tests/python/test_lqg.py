@@ -12,6 +12,7 @@ import pytest
 import scipy.linalg as sla
 
 from plant_sim.control import design
+from plant_sim.control import estimator as estimator_cli
 from plant_sim.control.estimator import (N_X, STATES, Estimator, EstimatorError, estimator_design,
                                          load_estimator)
 from plant_sim.control.golden import GoldenController
@@ -242,3 +243,12 @@ def test_estimated_ideal_force_lqr_keeps_most_of_the_ideal_reduction():
     assert "x_est" in res
     share = (1 - rms["lqg_ideal"] / rms["passive"]) / (1 - rms["lqr_ideal"] / rms["passive"])
     assert share >= lqg_matrix.SHARE_MIN
+
+
+def test_estimator_cli_prints_the_design_and_names_a_bad_set(capsys):
+    assert estimator_cli.main(["--params", "authority", "--bits", "20"]) == 0
+    out = capsys.readouterr().out
+    assert "spectral radius 0.99958" in out and "20 bits" in out
+    assert estimator_cli.main(["--params", "nope"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "'nope'" in err and "authority, low_leak, seed" in err
