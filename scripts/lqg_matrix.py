@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Estimated-state controller (LQG, issue 17 phase 1) beside the full-state one on untuned roads,
+"""Estimated-state controller (LQG, docs/estimator.md) beside the full-state one on untuned roads,
 and the accelerometer-bias drift test.
 
     .venv/bin/python scripts/lqg_matrix.py                        # seeds 11-15, every set
@@ -38,7 +38,7 @@ from plant_sim.physics.params import load_params  # noqa: E402
 from plant_sim.physics.roads import from_spec  # noqa: E402
 from plant_sim.sim.closed_loop import closed_loop  # noqa: E402
 
-SHARE_MIN = 0.90                      # issue 17: >= 90 % of the full-state accel reduction
+SHARE_MIN = 0.90                      # the target: >= 90 % of the full-state accel reduction
 # Below this reduction by the full-state controller (the passive-path rows, within 1 % of the
 # car without an actuator) the share is a ratio of two noise-level numbers: counted apart too.
 SMALL_REDUCTION = 0.01
@@ -160,8 +160,8 @@ def render_drift(rows: list[dict]) -> str:
     for r in rows:
         lines.append(
             f"  {r['set']:<10s} bias {r['bias_body']:+.2f} / {r['bias_wheel']:+.2f} m/s^2: "
-            f"x2 {r['x2_mean_first']:+.4f} / {r['x2_mean_last']:+.4f} m/s ({1e3 * r['x2_slope_per_s']:+.3f} mm/s "
-            f"per s), x4 {r['x4_mean_first']:+.4f} / {r['x4_mean_last']:+.4f} m/s "
+            f"x2 {r['x2_mean_first']:+.4f} / {r['x2_mean_last']:+.4f} m/s "
+            f"({1e3 * r['x2_slope_per_s']:+.3f} mm/s per s), x4 {r['x4_mean_first']:+.4f} / {r['x4_mean_last']:+.4f} m/s "
             f"({1e3 * r['x4_slope_per_s']:+.3f} mm/s per s); bias estimates at 60 s "
             f"{r['bias_body_est_end']:+.3f} / {r['bias_wheel_est_end']:+.3f}")
     lines.append(f"  (a velocity integrated from the raw body accelerometer would be off by "

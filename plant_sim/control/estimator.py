@@ -1,4 +1,4 @@
-"""State estimator for the estimated-state controller (issue 17, phase 1): a steady-state Kalman
+"""State estimator of the estimated-state controller: a steady-state Kalman
 filter on the discrete quarter car (the LQR's model, plant_sim.physics.quarter_car.linear_model)
 with the measured actuator force as a known input.
 
@@ -246,11 +246,15 @@ def explain(design: dict, params, bits=(16, 20, 24, 30)) -> str:
              "low-pass poles (body, wheel, height): " + ", ".join(f"{p:.4f}" for p in design["lag_poles"])]
     for name, X in mats.items():
         nz = np.abs(X[np.abs(X) > 0.0])
-        lines.append(f"scaled to counts: {name:<7s} max |entry| {nz.max():.3g}, smallest non-zero {nz.min():.3g}")
+        lines.append(f"scaled to counts: {name:<7s} max |entry| {nz.max():.3g}, "
+                     f"smallest non-zero {nz.min():.3g}")
     ref = rounded_radius(mats, None)
     lines.append("error dynamics with Phi - I, C, M rounded: " + ", ".join(
         f"{b} bits {rounded_radius(mats, b):.8f}" for b in bits) + f" (unrounded {ref:.8f})")
     return "\n".join(lines)
+
+
+CLI_ERRORS: tuple[type[Exception], ...] = (EstimatorError, *console.USER_ERRORS)
 
 
 def main(argv=None) -> int:
@@ -264,7 +268,7 @@ def main(argv=None) -> int:
     try:
         p = load_params(a.params)
         print(explain(estimator_design(p, path=a.estimator), p, a.bits))
-    except (EstimatorError, *console.USER_ERRORS) as e:
+    except CLI_ERRORS as e:
         return console.fail("estimator", e)
     return 0
 

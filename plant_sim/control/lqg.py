@@ -1,4 +1,4 @@
-"""Golden (double-precision) estimated-state controller (issue 17, phase 1): the shipped golden
+"""Golden (double-precision) estimated-state controller (docs/estimator.md): the shipped golden
 controller (plant_sim.control.golden.GoldenController, unchanged) closed on the state estimate of
 plant_sim.control.estimator instead of the bus's full state.
 

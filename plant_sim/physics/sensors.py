@@ -144,7 +144,7 @@ class Sensors:
 
 
 # --------------------------------------------------------------------------------------------
-# The strut's own sensors (issue 17): what an active-suspension ECU really measures
+# The strut's own sensors: what an active-suspension ECU really measures
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StrutMeasurement:

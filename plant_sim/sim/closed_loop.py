@@ -37,7 +37,7 @@ from plant_sim.physics.sensors import Sensors, StrutSensors
 
 DEFAULT_ROAD = "iso8608:C:20:10:1"
 RUNS = ("passive", "lqr_ideal", "open_loop", "tdc", "failsafe")
-# closed on the state estimate from the strut's own sensors (issue 17): the shipped law (golden
+# closed on the state estimate from the strut's own sensors: the shipped law (golden
 # model, plant_sim.control.lqg) and the ideal-force LQR
 ESTIMATED_RUNS = ("lqg", "lqg_ideal")
 SENSOR_SEED = 7

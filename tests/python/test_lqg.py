@@ -1,4 +1,4 @@
-"""Issue 17 phase 1: the strut's sensors, the steady-state Kalman estimator and the golden
+"""The estimated-state controller: the strut's sensors, the steady-state Kalman estimator and the golden
 estimated-state controller (plant_sim.physics.sensors.StrutSensors, plant_sim.control.estimator,
 plant_sim.control.lqg)."""
 import dataclasses
@@ -158,7 +158,7 @@ def _rest_drive(pset: str, sign: float, seconds: float) -> tuple[np.ndarray, np.
 
 @pytest.mark.parametrize("sign", (1.0, -1.0))
 def test_velocities_do_not_drift_with_the_rated_worst_accelerometer_bias(sign):
-    """Issue 17: no drift of the estimated velocities over 60 s with a constant bias at the rated
+    """The target: no drift of the estimated velocities over 60 s with a constant bias at the rated
     worst value. The true velocities are 0; a raw integral would be off by 29 m/s (body)."""
     t, z = _rest_drive("seed", sign, 60.0)
     last = t >= 50.0
