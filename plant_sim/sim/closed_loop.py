@@ -47,7 +47,7 @@ PROGRESS_EVERY_S = 1.0      # simulated seconds per progress update
 
 
 def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progress=False,
-                x0=None, round_inputs=None, controller=None, extra_delay=0):
+                x0=None, round_inputs=None, controller=None, extra_delay=0, estimator=None):
     """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc |
     lqg | lqg_ideal, or any other name with `controller` given. lqg / lqg_ideal: the controller
     sees only the strut's sensors (StrutSensors, same sensor seed) through the estimator; the
@@ -60,7 +60,10 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     any object with step(x_meas, F_meas) -> (r, u) and the attributes saturated, r_saturated
     (plant_sim.evaluation.loops gives the firmware core, the PI loop, ...).
     extra_delay: the valve gets each command this many periods late (an uncertainty the
-    controller was not designed for). A drive whose force diverges stops there (NaN after)."""
+    controller was not designed for). A drive whose force diverges stops there (NaN after).
+    estimator: the estimator design lqg / lqg_ideal use (plant_sim.control.estimator's dict;
+    default: designed for `params`), e.g. one designed for the nominal sensors on a plant whose
+    sensors differ."""
     n = len(road)
     dt = road.dt
     hydraulic = controller is not None or run in ("open_loop", "tdc", "failsafe", "lqg")
@@ -76,7 +79,7 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     strut_sens = est = None
     if controller is None and run in ESTIMATED_RUNS:
         strut_sens = StrutSensors(params, seed=sensor_seed, T=dt)
-        design_est = estimator_design(params, T=dt)
+        design_est = estimator if estimator is not None else estimator_design(params, T=dt)
         if run == "lqg":
             ctl = GoldenLqgController(dict(config, mode="tdc"), design_est)
             est = ctl.estimator

@@ -252,3 +252,20 @@ def test_estimator_cli_prints_the_design_and_names_a_bad_set(capsys):
     assert estimator_cli.main(["--params", "nope"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "'nope'" in err and "authority, low_leak, seed" in err
+
+
+def test_closed_loop_uses_the_estimator_design_it_is_given():
+    """closed_loop(estimator=...): the default is the design for `params`; a design for other
+    sensors (a mismatch study) is the one the drive runs."""
+    p = load_params("seed")
+    road = from_spec("iso8608:B:10:1:2")
+    cfg = design.controller_config(p)
+    mism = dataclasses.replace(p, strut_sensors=dataclasses.replace(p.strut_sensors,
+                                                                     body_accel_bandwidth=50.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        base = closed_loop(p, road, "lqg", cfg)
+        same = closed_loop(p, road, "lqg", cfg, estimator=estimator_design(p, T))
+        other = closed_loop(p, road, "lqg", cfg, estimator=estimator_design(mism, T))
+    assert np.array_equal(base["x_est"], same["x_est"])
+    assert not np.array_equal(base["x_est"], other["x_est"])
