@@ -34,6 +34,7 @@ import numpy as np  # noqa: E402
 import ride_matrix as rm  # noqa: E402
 from plant_sim import console  # noqa: E402
 from plant_sim.control import design  # noqa: E402
+from plant_sim.control.estimator import estimator_design  # noqa: E402
 from plant_sim.physics.params import load_params  # noqa: E402
 from plant_sim.physics.roads import from_spec  # noqa: E402
 from plant_sim.sim.closed_loop import closed_loop  # noqa: E402
@@ -132,13 +133,15 @@ def with_bias_sign(params, sign: float):
         s, body_accel_bias=sign * abs(s.body_accel_bias), wheel_accel_bias=sign * abs(s.wheel_accel_bias)))
 
 
-def drift(pset: str, sign: float, road_spec: str = DRIFT_ROAD) -> dict:
-    """Velocity-estimate error of a 60 s lqg drive with the biases at sign x the rated worst."""
+def drift(pset: str, sign: float, road_spec: str = DRIFT_ROAD, estimator: str | None = None) -> dict:
+    """Velocity-estimate error of a 60 s lqg drive with the biases at sign x the rated worst
+    (estimator: an estimator.toml instead of the committed one)."""
     p = with_bias_sign(load_params(pset), sign)
     road = from_spec(road_spec)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = closed_loop(p, road, "lqg", design.controller_config(p))
+        res = closed_loop(p, road, "lqg", design.controller_config(p),
+                          estimator=estimator_design(p, path=estimator) if estimator else None)
     t = res["t"][:-1]
     out = {"set": pset, "sign": sign, "road": road_spec,
            "bias_body": p.strut_sensors.body_accel_bias, "bias_wheel": p.strut_sensors.wheel_accel_bias}
@@ -175,6 +178,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", nargs="+", type=int, default=list(rm.REPORT_SEEDS))
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", nargs="+", default=[], help="road-spec substrings to keep")
+    ap.add_argument("--estimator", help="estimator.toml to use instead of the committed one")
     ap.add_argument("--json", help="also write rows and the drift test as JSON")
     ap.add_argument("--markdown", help="also write the docs' per-class table here")
     ap.add_argument("--drift-only", action="store_true", help="only the 60 s bias-drift drives")
@@ -190,14 +194,16 @@ def main(argv=None) -> int:
         used = sorted(set(a.seeds) & set(rm.TUNING_SEEDS))
         print(f"lqg matrix: sets {a.sets}, road seeds {a.seeds}"
               + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)"), flush=True)
-        table = rm.evaluate(tuple(a.sets), tuple(a.seeds), runs=("tdc", "lqg"), workers=a.workers)
+        table = rm.evaluate(tuple(a.sets), tuple(a.seeds), runs=("tdc", "lqg"), workers=a.workers,
+                            estimator=a.estimator)
         print(render(table), flush=True)
         out["rows"] = [{"set": p, "road": s, **verdict(row), "runs": row} for (p, s), row in table.items()]
         if a.markdown:
             Path(a.markdown).parent.mkdir(parents=True, exist_ok=True)
             Path(a.markdown).write_text(markdown(table) + "\n")
     if not a.no_drift:
-        rows = [drift(p, sign) for p in DRIFT_SETS if p in a.sets for sign in (1.0, -1.0)]
+        rows = [drift(p, sign, estimator=a.estimator)
+                for p in DRIFT_SETS if p in a.sets for sign in (1.0, -1.0)]
         if rows:
             print(render_drift(rows))
         out["drift"] = rows

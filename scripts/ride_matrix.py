@@ -79,9 +79,10 @@ def _rms_metrics(res, lift_deflection: float = math.inf) -> dict:
 
 
 def _job(args) -> tuple:
-    pset, spec, run, controller = args
+    pset, spec, run, controller, estimator = args
     import warnings
     from plant_sim.control import design
+    from plant_sim.control.estimator import estimator_design
     from plant_sim.physics.params import load_params
     from plant_sim.physics.roads import from_spec
     from plant_sim.physics.quarter_car import static_tyre_deflection
@@ -91,16 +92,19 @@ def _job(args) -> tuple:
     cfg = None if run == "passive" else design.controller_config(params, **kw)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # sensor clips on potholes: counted in the run itself
-        res = closed_loop(params, from_spec(spec), run, cfg)
+        res = closed_loop(params, from_spec(spec), run, cfg, estimator=(
+            estimator_design(params, path=estimator) if estimator else None))
     return pset, spec, run, _rms_metrics(res, static_tyre_deflection(params.vehicle))
 
 
 def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=("tdc", "failsafe", "lqr_ideal"), controller=None,
-             workers=2) -> dict:
-    """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set."""
+             workers=2, estimator=None) -> dict:
+    """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set.
+    controller / estimator: controller.toml / estimator.toml paths instead of the committed ones
+    (the estimator's is used by the estimated-state runs)."""
     specs = roads(seeds)
-    jobs = [(sets[0], s, "passive", None) for s in specs]
-    jobs += [(p, s, r, controller) for p in sets for s in specs for r in runs
+    jobs = [(sets[0], s, "passive", None, None) for s in specs]
+    jobs += [(p, s, r, controller, estimator) for p in sets for s in specs for r in runs
              if not (r == "lqr_ideal" and p != sets[0])]   # ideal force: the vehicle only, too
     out: dict = {}
     with ProcessPoolExecutor(max_workers=workers) as ex:
