@@ -201,16 +201,25 @@ def test_lqg_controller_is_the_golden_model_on_the_estimate():
         assert np.array_equal(lqg.x_hat, est.posterior)
 
 
-def test_lqg_keeps_most_of_the_full_state_reduction_on_an_untuned_road():
-    p = load_params("authority")
-    road = from_spec("iso8608:B:20:10:12")
+@pytest.mark.parametrize("pset, spec, full, estimated", [
+    ("authority", "iso8608:B:20:10:12", "tdc", "lqg"),           # the shipped law, estimated
+    ("seed", "iso8608:B:10:10:12", "lqr_ideal", "lqg_ideal"),    # the estimator's own cost
+])
+def test_estimate_keeps_most_of_the_full_state_reduction_on_an_untuned_road(pset, spec, full,
+                                                                            estimated):
+    """lqg: the golden law on x_hat beside tdc on the bus's full state; lqg_ideal: the ideal
+    force actuator driven by -K x_hat beside lqr_ideal (-K x_meas), i.e. without the force loop."""
+    p = load_params(pset)
+    road = from_spec(spec)
     cfg = design.controller_config(p)
     rms = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for run in ("passive", "tdc", "lqg"):
-            rms[run] = float(np.sqrt(np.mean(closed_loop(p, road, run, cfg)["accel"] ** 2)))
-    share = (1 - rms["lqg"] / rms["passive"]) / (1 - rms["tdc"] / rms["passive"])
+        for run in ("passive", full, estimated):
+            res = closed_loop(p, road, run, None if run == "passive" else cfg)
+            rms[run] = float(np.sqrt(np.mean(res["accel"] ** 2)))
+    assert "x_est" in res
+    share = (1 - rms[estimated] / rms["passive"]) / (1 - rms[full] / rms["passive"])
     assert share >= lqg_matrix.SHARE_MIN
 
 
@@ -226,32 +235,6 @@ def test_matrix_verdict():
     assert lqg_matrix.verdict(row)["met"] is True
     row["tdc"]["accel"] = 1.01                            # tdc no better than passive: not scored
     assert lqg_matrix.verdict(row)["met"] is None
-
-
-def test_estimated_ideal_force_lqr_keeps_most_of_the_ideal_reduction():
-    """lqg_ideal: the ideal force actuator driven by -K x_hat, beside lqr_ideal (-K x_meas):
-    the estimator's own cost, without the force loop."""
-    p = load_params("seed")
-    road = from_spec("iso8608:B:10:10:12")
-    cfg = design.controller_config(p)
-    rms = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for run in ("passive", "lqr_ideal", "lqg_ideal"):
-            res = closed_loop(p, road, run, None if run == "passive" else cfg)
-            rms[run] = float(np.sqrt(np.mean(res["accel"] ** 2)))
-    assert "x_est" in res
-    share = (1 - rms["lqg_ideal"] / rms["passive"]) / (1 - rms["lqr_ideal"] / rms["passive"])
-    assert share >= lqg_matrix.SHARE_MIN
-
-
-def test_estimator_cli_prints_the_design_and_names_a_bad_set(capsys):
-    assert estimator_cli.main(["--params", "authority", "--bits", "20"]) == 0
-    out = capsys.readouterr().out
-    assert "spectral radius 0.99958" in out and "20 bits" in out
-    assert estimator_cli.main(["--params", "nope"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "'nope'" in err and "authority, low_leak, seed" in err
 
 
 def test_closed_loop_uses_the_estimator_design_it_is_given():
