@@ -54,38 +54,57 @@ def roads(seeds) -> list[str]:
     return [r for r in out if not ONLY or any(o in r for o in ONLY)]
 
 
-def _rms_metrics(res) -> dict:
+def _rms_metrics(res, lift_deflection: float = math.inf) -> dict:
+    """RMS ride of a drive; for an estimated-state run (x_est) also the RMS estimation error
+    per state (est_x1..est_x4, over the drive; est_x3_road / est_x3_lifted split at the tyre
+    deflection where the tyre leaves the road) and the bias estimates at the end."""
     x = res["x"][1:]
     acc = res["accel"]
-    return {"accel": float(np.sqrt(np.mean(acc * acc))),
-            "tyre": float(np.sqrt(np.mean(x[:, 2] ** 2))),
-            "travel": float(np.sqrt(np.mean(x[:, 0] ** 2))),
-            "active_share": float(np.mean(res["strut_active"])),
-            "valve_sat_share": float(np.mean(res["v_sat"]))}
+    out = {"accel": float(np.sqrt(np.mean(acc * acc))),
+           "tyre": float(np.sqrt(np.mean(x[:, 2] ** 2))),
+           "travel": float(np.sqrt(np.mean(x[:, 0] ** 2))),
+           "active_share": float(np.mean(res["strut_active"])),
+           "valve_sat_share": float(np.mean(res["v_sat"]))}
+    if "x_est" in res:
+        truth = res["x"][:-1]            # x(k), the state the estimate x_hat(k) is of
+        err = res["x_est"][:, :4] - truth
+        rms = np.sqrt(np.mean(err ** 2, axis=0))
+        out.update({f"est_x{i + 1}": float(rms[i]) for i in range(4)})
+        lifted = truth[:, 2] >= lift_deflection
+        for key, sel in (("est_x3_road", ~lifted), ("est_x3_lifted", lifted)):
+            out[key] = float(np.sqrt(np.mean(err[sel, 2] ** 2))) if sel.any() else math.nan
+        out["lifted_share"] = float(np.mean(lifted))
+        out["bias_body_end"], out["bias_wheel_end"] = (float(v) for v in res["x_est"][-1, 4:6])
+    return out
 
 
 def _job(args) -> tuple:
-    pset, spec, run, controller = args
+    pset, spec, run, controller, estimator = args
     import warnings
     from plant_sim.control import design
+    from plant_sim.control.estimator import estimator_design
     from plant_sim.physics.params import load_params
     from plant_sim.physics.roads import from_spec
+    from plant_sim.physics.quarter_car import static_tyre_deflection
     from plant_sim.sim.closed_loop import closed_loop
     params = load_params(pset)
     kw = {"controller_path": controller} if controller else {}
     cfg = None if run == "passive" else design.controller_config(params, **kw)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # sensor clips on potholes: counted in the run itself
-        res = closed_loop(params, from_spec(spec), run, cfg)
-    return pset, spec, run, _rms_metrics(res)
+        res = closed_loop(params, from_spec(spec), run, cfg, estimator=(
+            estimator_design(params, path=estimator) if estimator else None))
+    return pset, spec, run, _rms_metrics(res, static_tyre_deflection(params.vehicle))
 
 
 def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=("tdc", "failsafe", "lqr_ideal"), controller=None,
-             workers=2) -> dict:
-    """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set."""
+             workers=2, estimator=None) -> dict:
+    """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set.
+    controller / estimator: controller.toml / estimator.toml paths instead of the committed ones
+    (the estimator's is used by the estimated-state runs)."""
     specs = roads(seeds)
-    jobs = [(sets[0], s, "passive", None) for s in specs]
-    jobs += [(p, s, r, controller) for p in sets for s in specs for r in runs
+    jobs = [(sets[0], s, "passive", None, None) for s in specs]
+    jobs += [(p, s, r, controller, estimator) for p in sets for s in specs for r in runs
              if not (r == "lqr_ideal" and p != sets[0])]   # ideal force: the vehicle only, too
     out: dict = {}
     with ProcessPoolExecutor(max_workers=workers) as ex:
@@ -167,21 +186,32 @@ def _span(vals, fmt="{:+.1f}") -> str:
     return lo if lo == hi else f"{lo}..{hi}"
 
 
+def by_class(table: dict, verdict) -> dict:
+    """{(set, road class or "events"): {speed or event spec: [verdict(set, spec, row), ...]}}: the
+    docs tables' grouping (one column per speed, the road seeds within it)."""
+    rows: dict = {}
+    for (p, s), row in table.items():
+        kind = s.split(":")
+        key = (p, kind[1] if kind[0] == "iso8608" else "events")
+        rows.setdefault(key, {}).setdefault(kind[2] if kind[0] == "iso8608" else s, []).append(
+            verdict(p, s, row))
+    return rows
+
+
+def class_name(cls: str, by: dict) -> str:
+    """A docs table's road cell: "C 10/20/30", or the events as "bump 10, pothole 20"."""
+    return (f"{cls} {'/'.join(by)}" if cls != "events"
+            else ", ".join(f"{k.split(':')[0]} {k.split(':')[3]}" for k in by))
+
+
 def markdown(table: dict) -> str:
     """The table of docs/control-law.md ("Ride matrix on untuned roads"): per set and road class,
     min..max over the road seeds at each speed; the events one value each."""
-    rows = {}
-    for (p, s), row in table.items():
-        v = verdicts(p, s, row)
-        kind = s.split(":")
-        key = (p, kind[1] if kind[0] == "iso8608" else "events")
-        rows.setdefault(key, {}).setdefault(kind[2] if kind[0] == "iso8608" else s, []).append(v)
     out = ["| set | road | tdc accel | tdc tyre (max) | active | ship | share | auth | failsafe accel / tyre |",
            "|---|---|---|---|---|---|---|---|---|"]
-    for (p, cls), by in rows.items():
+    for (p, cls), by in by_class(table, verdicts).items():
         cols = list(by.values())
-        name = (f"{cls} {'/'.join(by)}" if cls != "events"
-                else ", ".join(f"{k.split(':')[0]} {k.split(':')[3]}" for k in by))
+        name = class_name(cls, by)
         acc = " / ".join(_span([v["tdc_accel"] for v in c]) for c in cols) + " %"
         tyre = " / ".join(f"{100 * max(v['tdc_tyre'] for v in c):+.1f}" for c in cols) + " %"
         act = " / ".join(f"{np.mean([v['active_share'] for v in c]):.2f}" for c in cols)
