@@ -22,6 +22,9 @@ _Static_assert((uint32_t)ECU_MODE_PASSIVE == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_
 /* ECU_Status every this many ECU_ValveCmd periods (both cycle times from the DBC). */
 #define ECU_STATUS_EVERY_STEPS (SUSPENSION_ECU_STATUS_CYCLE_TIME_MS / SUSPENSION_ECU_VALVE_CMD_CYCLE_TIME_MS)
 #define ECU_LATE_US            (1500U)        /* 1.5 periods */
+#define ECU_EARLY_US           (500U)         /* 0.5 periods */
+#define ECU_TIME_BACK_US       (0x80000000U)  /* step differences >= 2^31 us are steps back */
+#define ECU_PERIODS_MAX        (255U)         /* elapsed periods counted up to this */
 #define ECU_GAIN_MAX_Q16       (16777216)     /* 2^24: 256 mV/N or 256 mV per vcount */
 #define ECU_CT_MAX_Q16         (1048576)      /* 2^20: 16 N per (1e-4 m/s) */
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
@@ -115,6 +118,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         ecu->qual_start_us = 0U;
         ecu->last_step_us = 0U;
         ecu->stepped = false;
+        ecu->time_fault = false;
         ecu->step_count = 0U;
         ecu->cmd_counter = 0U;
         ecu->status_counter = 0U;
@@ -182,13 +186,35 @@ static void pack_status(ecu_t *ecu, ecu_frame_t *f)
     ecu->health.rx_overflow = false;
 }
 
-static void check_period(ecu_t *ecu, uint32_t now_us)
+/* Step timing: late and early steps are flagged; a step not after the previous one is a clock
+ * fault (every row forgotten, the step's inputs invalid). Returns the whole periods elapsed
+ * (rounded; 1 for the first step and after a clock fault), the frames each row owes. */
+static uint32_t check_period(ecu_t *ecu, uint32_t now_us)
 {
-    if (ecu->stepped && ((uint32_t)(now_us - ecu->last_step_us) > ECU_LATE_US)) {
-        ecu->fault_flags |= ECU_FAULT_STEP_LATE;
+    uint32_t periods = 1U;
+    if (ecu->stepped) {
+        const uint32_t dt = (uint32_t)(now_us - ecu->last_step_us);
+        if ((dt == 0U) || (dt >= ECU_TIME_BACK_US)) {
+            ecu->fault_flags |= ECU_FAULT_CLOCK_BACK;
+            rx_forget(ecu);
+            ecu->time_fault = true;
+        } else {
+            if (dt > ECU_LATE_US) {
+                ecu->fault_flags |= ECU_FAULT_STEP_LATE;
+            } else if (dt < ECU_EARLY_US) {
+                ecu->fault_flags |= ECU_FAULT_STEP_EARLY;
+            } else {
+                /* on time */
+            }
+            periods = (dt + (ECU_STEP_PERIOD_US / 2U)) / ECU_STEP_PERIOD_US;
+            if (periods > ECU_PERIODS_MAX) {
+                periods = ECU_PERIODS_MAX;
+            }
+        }
     }
     ecu->stepped = true;
     ecu->last_step_us = now_us;
+    return periods;
 }
 
 /* Pack the step's frames into tx[0..cap-1]; ValveCmd first (it has the higher priority). */
@@ -216,8 +242,11 @@ uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
 {
     uint8_t n = 0U;
     if ((ecu != NULL) && (ecu->cfg != NULL)) {
-        check_period(ecu, now_us);
-        const bool ok = rx_inputs_valid(ecu, now_us);
+        const uint32_t periods = check_period(ecu, now_us);
+        const bool rx_ok = rx_inputs_valid(ecu, now_us, periods);
+        /* a clock fault since the last step: nothing received before it is known to be fresh */
+        const bool ok = rx_ok && (!ecu->time_fault);
+        ecu->time_fault = false;
         sup_transition(ecu, ok, now_us);
         sup_output(ecu);
         n = emit(ecu, tx, cap);
@@ -261,7 +290,16 @@ uint8_t ecu_state(const ecu_t *ecu)
     return (ecu == NULL) ? (uint8_t)ECU_STATE_INIT : ecu->state;
 }
 
-uint16_t ecu_fault_flags(const ecu_t *ecu)
+uint32_t ecu_fault_flags(const ecu_t *ecu)
 {
     return (ecu == NULL) ? 0U : ecu->fault_flags;
+}
+
+void ecu_clock_fault(ecu_t *ecu)
+{
+    if ((ecu != NULL) && (ecu->cfg != NULL)) {
+        ecu->fault_flags |= ECU_FAULT_TICK_BACK;
+        rx_forget(ecu);
+        ecu->time_fault = true;
+    }
 }

@@ -71,6 +71,13 @@ typedef enum {
  * leave ACTIVE: the step uses the previous valid sample until the row's timeout expires.
  * Worst case from last valid data to 0 V: timeout_us + 1 ms + v_max_mv/ramp_mv_per_step ms.
  *
+ * Time (ecu_step's now_us and ecu_receive's stamps) must run forward. The core checks it: a step
+ * not after the previous one (ECU_FAULT_CLOCK_BACK), a frame stamped after the step that uses it
+ * or before its row's newest frame (ECU_FAULT_STAMP_AHEAD) and a port-reported jump
+ * (ecu_clock_fault, ECU_FAULT_TICK_BACK) each forget every affected row and make that step's
+ * inputs invalid: ACTIVE -> DEGRADED at once, and qualification starts again from fresh frames.
+ * Steps less than half a period apart are flagged (ECU_FAULT_STEP_EARLY) as late ones are.
+ *
  * Strut bypass (CMD_StrutActive, ecu_strut_active()): the normally-open bypass valve between the
  * chambers is the strut's passive path. Every step:
  *     strut_active = (state == ACTIVE) && ctl_strut_active(&tdc)
@@ -96,7 +103,7 @@ typedef enum {
 } ecu_mode_t;
 
 /* ---- fault flags ------------------------------------------------------------------------
- * ECU_FAULT_<NAME> masks of the 16-bit fault word (ecu_fault_flags(), the ST_Flt* signals of
+ * ECU_FAULT_<NAME> masks of the 32-bit fault word (ecu_fault_flags(), the ST_Flt* signals of
  * ECU_Status, latched since the previous one): generated from the DBC into suspension_flags.h,
  * with each flag's meaning. */
 
@@ -176,11 +183,20 @@ typedef struct {
 } ecu_config_t;
 
 /* ---- state (allocate statically; fields are private to the core) ------------------------- */
+/* Per-row receive state: freshness and the E2E state machine (rx.c, docs/firmware-core.md). */
 typedef struct {
     uint32_t last_valid_us;         /* time of the newest accepted frame */
     uint8_t last_counter;           /* alive counter of the newest accepted frame */
+    uint8_t last_crc;               /* byte 0 of that frame: a same-counter frame with another
+                                     * CRC is a sequence conflict (second sender) */
     bool seen;                      /* a valid frame arrived since init / the last timeout */
     bool sensor_fault;              /* newest valid frame had its sensor-fault bit set */
+    /* E2E state machine: VALID, or ERROR (e2e_error) until the tallies drain */
+    bool e2e_error;
+    uint8_t wrong_tally;            /* +1 per repeated or jumped counter, -1 per in-sequence frame */
+    uint8_t rx_in_step;             /* frames with an accepted counter since the last step */
+    uint16_t loss_share;            /* filtered share of lost samples (counter steps), Q0.16 */
+    uint16_t rate_share;            /* filtered share of steps whose frame count != elapsed periods */
 } ecu_rx_state_t;
 
 typedef struct {
@@ -222,11 +238,12 @@ typedef struct {
     uint32_t qual_start_us;
     uint32_t last_step_us;
     bool stepped;                   /* ecu_step ran at least once */
+    bool time_fault;                /* a clock fault since the last step: its inputs are invalid */
     uint32_t step_count;
     uint8_t cmd_counter;
     uint8_t status_counter;
-    uint16_t fault_flags;           /* latched since last ECU_Status */
-    uint16_t reject_count;          /* saturating */
+    uint32_t fault_flags;           /* latched since last ECU_Status */
+    uint8_t reject_count;           /* saturating (ST_RejectCount is 8 bits) */
     uint8_t fault_count;            /* entries into DEGRADED/FAILSAFE, saturating */
     ecu_can_health_t health;
 } ecu_t;
@@ -271,6 +288,13 @@ bool ecu_strut_active(const ecu_t *ecu);
 uint8_t ecu_state(const ecu_t *ecu);
 
 /* Fault flags latched since the last ECU_Status (not cleared by this call). */
-uint16_t ecu_fault_flags(const ecu_t *ecu);
+uint32_t ecu_fault_flags(const ecu_t *ecu);
+
+/*
+ * The port's time base jumped: its step trigger went back or repeated (tick.h: a RIG_Tick index
+ * behind the previous one), or its clock was reset. Latches ECU_FAULT_TICK_BACK, forgets every
+ * row and makes the next step's inputs invalid (qualification restarts from there).
+ */
+void ecu_clock_fault(ecu_t *ecu);
 
 #endif /* ECU_H */

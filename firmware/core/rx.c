@@ -1,9 +1,18 @@
 /*
  * rx.c - input validation: the RX policy table (default-deny), DLC, CRC-8 with data ID,
  * alive counter (repeat/gap/jump with wrap mod 16), sensor-fault bit, plausibility (the DBC's
- * signal minimum/maximum), timeout.
- * Order of checks: ID, DLC, CRC, counter, sensor bit, plausibility (cheapest first; the counter
- * is only trusted once the CRC has matched).
+ * signal minimum/maximum), timeout, time stamps, and the per-row E2E state machine.
+ * Order of checks: ID, DLC, CRC, stamp order, counter, sensor bit, plausibility (cheapest first;
+ * the counter is only trusted once the CRC has matched).
+ *
+ * E2E state machine per row (docs/firmware-core.md, "E2E policy"): VALID or ERROR. Three tallies
+ * feed it: the wrong-counter tally (+1 per repeated or out-of-window counter, -1 per accepted
+ * counter; a same-counter frame with other contents sets it to the trip value at once), the
+ * lost-sample share (counter steps, filtered over 2^RX_SHARE_SHIFT samples) and the frame-rate
+ * share (steps whose frame count differs from the periods elapsed). ERROR when the tally reaches
+ * RX_TALLY_TRIP or a share exceeds RX_SHARE_TRIP; VALID again when the tally is 0 and both shares
+ * are below RX_SHARE_CLEAR. An out-of-window counter never moves the reference, so one injected
+ * frame per period is rejected while the genuine stream keeps being accepted.
  */
 #include <stddef.h>
 #include "rx.h"
@@ -12,6 +21,11 @@
 
 #define RX_COUNTER_MASK (0x0FU)
 #define RX_AGE_FUTURE   (0x80000000U)   /* ages at or above 2^31 us are timestamps ahead of now */
+#define RX_TALLY_TRIP   (4U)            /* wrong counters (net of accepted ones) that trip ERROR */
+#define RX_SHARE_SHIFT  (7U)            /* share filter: about 128 samples or steps */
+#define RX_SHARE_FULL   (65535U)        /* share 1.0 in Q0.16 */
+#define RX_SHARE_TRIP   (26214U)        /* 0.4: ERROR above */
+#define RX_SHARE_CLEAR  (13107U)        /* 0.2: VALID again below (with the tally at 0) */
 
 /* Row timing from the DBC's GenMsgCycleTime: timeout = 3 lost frames + 0.5 ms jitter. */
 #define RX_PERIOD_US(ms)  ((uint32_t)(ms) * 1000U)
@@ -34,7 +48,7 @@ static const ecu_rx_policy_t rx_table[ECU_RX_ROWS] = {
 };
 
 /* Per-row sensor-fault bit (the timeout bits live in rx_inputs_valid). */
-static const uint16_t rx_sensor_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_SENSOR, ECU_FAULT_ACT_SENSOR };
+static const uint32_t rx_sensor_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_SENSOR, ECU_FAULT_ACT_SENSOR };
 
 const ecu_rx_policy_t *ecu_rx_table(uint8_t *rows)
 {
@@ -49,8 +63,42 @@ void rx_reset(ecu_t *ecu)
     for (uint8_t i = 0U; i < (uint8_t)ECU_RX_ROWS; i++) {
         ecu->rx[i].last_valid_us = 0U;
         ecu->rx[i].last_counter = 0U;
+        ecu->rx[i].last_crc = 0U;
         ecu->rx[i].seen = false;
         ecu->rx[i].sensor_fault = false;
+        ecu->rx[i].e2e_error = false;
+        ecu->rx[i].wrong_tally = 0U;
+        ecu->rx[i].rx_in_step = 0U;
+        ecu->rx[i].loss_share = 0U;
+        ecu->rx[i].rate_share = 0U;
+    }
+}
+
+void rx_forget(ecu_t *ecu)
+{
+    for (uint8_t i = 0U; i < (uint8_t)ECU_RX_ROWS; i++) {
+        ecu->rx[i].seen = false;
+        ecu->rx[i].rx_in_step = 0U;
+    }
+}
+
+/* One sample of a share filter: share <- share + (event - share) * 2^-RX_SHARE_SHIFT. */
+static uint16_t rx_share(uint16_t share, bool event)
+{
+    const uint32_t s = (uint32_t)share;
+    uint32_t r;
+    if (event) {
+        r = s + ((RX_SHARE_FULL - s) >> RX_SHARE_SHIFT);
+    } else {
+        r = s - (s >> RX_SHARE_SHIFT);
+    }
+    return (uint16_t)r;
+}
+
+static void rx_tally_up(ecu_rx_state_t *st)
+{
+    if (st->wrong_tally < RX_TALLY_TRIP) {
+        st->wrong_tally++;
     }
 }
 
@@ -66,33 +114,49 @@ static uint8_t rx_find(uint32_t id)
     return row;
 }
 
-static void rx_reject(ecu_t *ecu, uint16_t flag)
+static void rx_reject(ecu_t *ecu, uint32_t flag)
 {
     ecu->fault_flags |= flag;
-    if (ecu->reject_count < UINT16_MAX) {
+    if (ecu->reject_count < UINT8_MAX) {
         ecu->reject_count++;
     }
 }
 
 /*
  * Alive counter. delta = (new - last) mod 16: 1 ok; 2..max_delta ok but frames were lost (gap);
- * 0 = repeat (rejected, reference kept); > max_delta = jump (rejected, reference resynchronised
- * so the next in-sequence frame is accepted again). The first frame after init/timeout syncs.
+ * 0 = repeat (rejected, reference kept; with other contents than the newest frame a sequence
+ * conflict: two senders); > max_delta = jump (rejected, reference kept: the genuine stream goes
+ * on being accepted, a restarted sender resynchronises after the row's timeout). The first frame
+ * after init/timeout syncs. Feeds the wrong-counter tally and the lost-sample share.
  */
-static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, uint8_t counter)
+static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, const ecu_frame_t *frame)
 {
     ecu_rx_state_t *st = &ecu->rx[row];
     ecu_rx_result_t res = ECU_RX_ACCEPTED;
     if (st->seen) {
+        const uint8_t counter = (uint8_t)(frame->data[1] & RX_COUNTER_MASK);
         const uint8_t delta = (uint8_t)((uint8_t)(counter - st->last_counter) & RX_COUNTER_MASK);
         if (delta == 0U) {
             res = ECU_RX_BAD_COUNTER;
+            if (frame->data[0] != st->last_crc) {
+                ecu->fault_flags |= ECU_FAULT_SEQ_CONFLICT;
+                st->wrong_tally = (uint8_t)RX_TALLY_TRIP;
+            } else {
+                rx_tally_up(st);
+            }
         } else if (delta > rx_table[row].max_delta_counter) {
             res = ECU_RX_BAD_COUNTER;
-            st->last_counter = counter;
+            rx_tally_up(st);
         } else {
             if (delta > 1U) {
                 ecu->fault_flags |= ECU_FAULT_COUNTER_GAP;
+            }
+            for (uint8_t i = 1U; i < delta; i++) {
+                st->loss_share = rx_share(st->loss_share, true);
+            }
+            st->loss_share = rx_share(st->loss_share, false);
+            if (st->wrong_tally > 0U) {
+                st->wrong_tally--;
             }
         }
     }
@@ -158,6 +222,10 @@ static ecu_rx_result_t rx_accept(ecu_t *ecu, uint8_t row, const ecu_frame_t *fra
     const ecu_rx_result_t res = (row == (uint8_t)ECU_RX_CHASSIS) ? rx_chassis(ecu, frame->data)
                                                                   : rx_actuator(ecu, frame->data);
     st->last_counter = (uint8_t)(frame->data[1] & RX_COUNTER_MASK);
+    st->last_crc = frame->data[0];
+    if (st->rx_in_step < UINT8_MAX) {
+        st->rx_in_step++;
+    }
     if (res == ECU_RX_IMPLAUSIBLE) {
         rx_reject(ecu, ECU_FAULT_IMPLAUSIBLE);
     } else {
@@ -170,6 +238,18 @@ static ecu_rx_result_t rx_accept(ecu_t *ecu, uint8_t row, const ecu_frame_t *fra
         }
     }
     return res;
+}
+
+/* A stamp before the row's newest accepted frame: the port's clock went back. The row is
+ * forgotten (this frame resynchronises it) and the next step's inputs are invalid. */
+static void rx_check_stamp(ecu_t *ecu, uint8_t row, uint32_t now_us)
+{
+    ecu_rx_state_t *st = &ecu->rx[row];
+    if (st->seen && ((uint32_t)(now_us - st->last_valid_us) >= RX_AGE_FUTURE)) {
+        ecu->fault_flags |= ECU_FAULT_STAMP_AHEAD;
+        st->seen = false;
+        ecu->time_fault = true;
+    }
 }
 
 ecu_rx_result_t ecu_receive(ecu_t *ecu, const ecu_frame_t *frame, uint32_t now_us)
@@ -189,7 +269,8 @@ ecu_rx_result_t ecu_receive(ecu_t *ecu, const ecu_frame_t *frame, uint32_t now_u
             res = ECU_RX_BAD_CRC;
             rx_reject(ecu, ECU_FAULT_CRC);
         } else {
-            res = rx_check_counter(ecu, row, (uint8_t)(frame->data[1] & RX_COUNTER_MASK));
+            rx_check_stamp(ecu, row, now_us);
+            res = rx_check_counter(ecu, row, frame);
             if (res == ECU_RX_ACCEPTED) {
                 res = rx_accept(ecu, row, frame, now_us);
             } else {
@@ -200,18 +281,43 @@ ecu_rx_result_t ecu_receive(ecu_t *ecu, const ecu_frame_t *frame, uint32_t now_u
     return res;
 }
 
-bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us)
+/* E2E state of a row after this step's tallies (hysteresis between trip and clear). */
+static bool rx_e2e_error(const ecu_rx_state_t *st)
 {
-    static const uint16_t rx_timeout_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_TIMEOUT, ECU_FAULT_ACT_TIMEOUT };
+    bool err;
+    if (st->e2e_error) {
+        err = (st->wrong_tally > 0U) || (st->loss_share >= RX_SHARE_CLEAR) ||
+              (st->rate_share >= RX_SHARE_CLEAR);
+    } else {
+        err = (st->wrong_tally >= RX_TALLY_TRIP) || (st->loss_share > RX_SHARE_TRIP) ||
+              (st->rate_share > RX_SHARE_TRIP);
+    }
+    return err;
+}
+
+bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us, uint32_t periods)
+{
+    static const uint32_t rx_timeout_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_TIMEOUT, ECU_FAULT_ACT_TIMEOUT };
+    static const uint32_t rx_e2e_flag[ECU_RX_ROWS] = { ECU_FAULT_CHS_E2E, ECU_FAULT_ACT_E2E };
     bool ok = true;
     for (uint8_t i = 0U; i < (uint8_t)ECU_RX_ROWS; i++) {
         ecu_rx_state_t *st = &ecu->rx[i];
-        /* unsigned difference: correct across the 2^32 us wrap. A frame stamped after now_us
-         * (port read the clock before draining its queue) gives an age >= 2^31: fresh, not old. */
+        /* unsigned difference: correct across the 2^32 us wrap. An age >= 2^31 is a frame
+         * stamped after this step: the clocks disagree, the sample is not known to be fresh. */
         const uint32_t age_us = (uint32_t)(now_us - st->last_valid_us);
-        if (st->seen && (age_us < RX_AGE_FUTURE) && (age_us > rx_table[i].timeout_us)) {
+        if (st->seen && (age_us >= RX_AGE_FUTURE)) {
+            ecu->fault_flags |= ECU_FAULT_STAMP_AHEAD;
             st->seen = false;
+        } else if (st->seen && (age_us > rx_table[i].timeout_us)) {
+            st->seen = false;
+        } else if (st->seen) {
+            /* the rate tally runs while the row is alive (a timeout covers total loss) */
+            st->rate_share = rx_share(st->rate_share, (uint32_t)st->rx_in_step != periods);
+        } else {
+            /* not alive: timeout below */
         }
+        st->rx_in_step = 0U;
+        st->e2e_error = rx_e2e_error(st);
         if (!st->seen) {
             ecu->fault_flags |= rx_timeout_flag[i];
             ok = false;
@@ -220,6 +326,10 @@ bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us)
             ok = false;
         } else {
             /* fresh and fault-free */
+        }
+        if (st->e2e_error) {
+            ecu->fault_flags |= rx_e2e_flag[i];
+            ok = false;
         }
     }
     return ok;

@@ -1,7 +1,7 @@
 """The C code of the DBC facts cantools' generator does not emit: the fault word of ECU_Status.
 
 `cantools generate_c_source` gives one struct field per ST_Flt* signal; the core keeps the flags
-as one 16-bit word. This writes firmware/generated/suspension_flags.{h,c}: an `ECU_FAULT_<NAME>`
+as one 32-bit word. This writes firmware/generated/suspension_flags.{h,c}: an `ECU_FAULT_<NAME>`
 mask per flag (the order and names of plant_sim.bus.flags) and the two copies between the word
 and the struct fields, so the core never names a flag position.
 
@@ -32,12 +32,12 @@ def render(flags: Sequence[Flag], database: str, dbc_name: str) -> tuple[str, st
     setter = f"{database}_{camel_to_snake_case(STATUS_MESSAGE)}_flags_set"
     getter = f"{database}_{camel_to_snake_case(STATUS_MESSAGE)}_flags_get"
     guard = f"{BASENAME.upper()}_H"
-    masks = "\n".join(f"#define ECU_FAULT_{f.name} (0x{f.mask:04X}U)  /* {f.signal} (start bit {f.start}): "
+    masks = "\n".join(f"#define ECU_FAULT_{f.name} (0x{f.mask:08X}U)  /* {f.signal} (start bit {f.start}): "
                       f"{_comment(f.comment)} */" for f in flags)
     head = f"""/*
  * {BASENAME}.h - GENERATED from {dbc_name} by plant_sim/bus/cgen.py. Do not edit; `make` regenerates it.
  *
- * The ECU's fault word (uint16_t): bit i is the i-th one-bit ST_Flt* signal of {STATUS_MESSAGE} in
+ * The ECU's fault word (uint32_t): bit i is the i-th one-bit ST_Flt* signal of {STATUS_MESSAGE} in
  * start-bit order, latched from one {STATUS_MESSAGE} to the next.
  */
 #ifndef {guard}
@@ -49,10 +49,10 @@ def render(flags: Sequence[Flag], database: str, dbc_name: str) -> tuple[str, st
 {masks}
 
 /* The ST_Flt* fields of msg_p <- the bits of fault_word. */
-void {setter}({struct} *msg_p, uint16_t fault_word);
+void {setter}({struct} *msg_p, uint32_t fault_word);
 
 /* The fault word of an unpacked {STATUS_MESSAGE}. */
-uint16_t {getter}(const {struct} *msg_p);
+uint32_t {getter}(const {struct} *msg_p);
 
 #endif /* {guard} */
 """
@@ -65,14 +65,14 @@ uint16_t {getter}(const {struct} *msg_p);
  */
 #include "{BASENAME}.h"
 
-void {setter}({struct} *msg_p, uint16_t fault_word)
+void {setter}({struct} *msg_p, uint32_t fault_word)
 {{
 {sets}
 }}
 
-uint16_t {getter}(const {struct} *msg_p)
+uint32_t {getter}(const {struct} *msg_p)
 {{
-    uint16_t fault_word = 0U;
+    uint32_t fault_word = 0U;
 {gets}
     return fault_word;
 }}

@@ -1,6 +1,6 @@
 """ECU_Status fault flags, read from the DBC: its one-bit signals `ST_Flt<Name>`.
 
-The ECU keeps the flags as one 16-bit fault word (`ecu_fault_flags()`); flag i of that word is
+The ECU keeps the flags as one 32-bit fault word (`ecu_fault_flags()`); flag i of that word is
 the i-th `ST_Flt*` signal of ECU_Status in start-bit order, and its name is the signal name after
 the prefix in upper snake case (`ST_FltCounterGap` -> `COUNTER_GAP`, mask `FLAG["COUNTER_GAP"]`).
 The C side is generated from the same rule (`plant_sim.bus.cgen`, `ECU_FAULT_<NAME>` in
@@ -20,7 +20,7 @@ from plant_sim.paths import DBC_PATH
 
 STATUS_MESSAGE = "ECU_Status"
 FLAG_PREFIX = "ST_Flt"
-WORD_BITS = 16          # the core's fault word is a uint16_t
+WORD_BITS = 32          # the core's fault word is a uint32_t
 
 
 class FlagError(ValueError):

@@ -334,6 +334,45 @@ static void test_tx_capacity_and_late_step(void **state)
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_TX_CAP) != 0U);
 }
 
+/* Issue 14: "the core flags late steps, never early ones: a host test stepped it at 5 kHz without
+ * a flag". Early steps are flagged like late ones; a step at the previous step's time is a
+ * clock fault. */
+static void test_early_and_repeated_steps(void **state)
+{
+    (void)state;
+    ecu_frame_t tx[ECU_TX_MAX];
+    (void)ecu_step(&ecu, 1000U, tx, 2U);
+    (void)ecu_step(&ecu, 1500U, tx, 2U);                  /* exactly half a period: not early */
+    assert_int_equal(ecu_fault_flags(&ecu) & (ECU_FAULT_STEP_EARLY | ECU_FAULT_CLOCK_BACK), 0U);
+    for (uint32_t i = 1U; i <= 5U; i++) {
+        (void)ecu_step(&ecu, 1500U + (i * 200U), tx, 2U);  /* 5 kHz */
+    }
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_STEP_EARLY) != 0U);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_CLOCK_BACK) == 0U);
+    (void)ecu_step(&ecu, 2500U, tx, 2U);                  /* same time again */
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_CLOCK_BACK) != 0U);
+}
+
+/* ecu_clock_fault (a port's RIG_Tick went back): the rows are forgotten, ACTIVE ends at the next
+ * step, ST_FltTickBack reported; NULL and unconfigured instances are ignored. */
+static void test_port_clock_fault(void **state)
+{
+    (void)state;
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    uint32_t k = 0U;
+    (void)fw_run(&ecu, &k, 30U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    fw_feed(&ecu, k, k * 1000U, x, 0);
+    ecu_clock_fault(&ecu);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_TICK_BACK) != 0U);
+    (void)fw_step_checked(&ecu, (k * 1000U) + 100U);
+    assert_int_not_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);   /* u was 0 V: FAILSAFE at once */
+    ecu_clock_fault(NULL);
+    static ecu_t unconfigured;
+    ecu_clock_fault(&unconfigured);
+    assert_int_equal(unconfigured.fault_flags, 0U);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -346,6 +385,8 @@ int main(void)
         cmocka_unit_test_setup(test_step_frames, setup),
         cmocka_unit_test_setup(test_status_content, setup),
         cmocka_unit_test_setup(test_tx_capacity_and_late_step, setup),
+        cmocka_unit_test_setup(test_early_and_repeated_steps, setup),
+        cmocka_unit_test_setup(test_port_clock_fault, setup),
     };
     return cmocka_run_group_tests_name("ecu", tests, NULL, NULL);
 }

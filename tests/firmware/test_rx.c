@@ -1,5 +1,7 @@
 /* test_rx.c - RX policy: default-deny, DLC, CRC, alive counter (wrap/repeat/gap/jump),
- * sensor-fault bit, plausibility, timeout, reject counter saturation. */
+ * sensor-fault bit, plausibility, timeout, reject counter saturation, time stamps, and the E2E
+ * state machine against the attacks of issue 14 (masquerade, injected jumps, partial loss, low
+ * rate, replay). */
 #include "fw_test.h"
 #include "rx.h"
 
@@ -84,13 +86,15 @@ static void test_counter_wrap_and_gaps(void **state)
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_COUNTER_GAP) != 0U);
     f = fw_chassis(15U, 0, 0, 0, 0U);               /* 3 -> 15 across wrap... delta 12: jump */
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_BAD_COUNTER);
-    f = fw_chassis(0U, 0, 0, 0, 0U);                /* resynchronised on 15: 0 is in sequence */
-    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
-    f = fw_chassis(3U, 0, 0, 0, 0U);                /* 0 -> 3: delta 3 = max, accepted */
-    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
-    f = fw_chassis(7U, 0, 0, 0, 0U);                /* delta 4: jump */
+    f = fw_chassis(0U, 0, 0, 0, 0U);                /* the reference stays 3: 3 -> 0 is a jump too */
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_BAD_COUNTER);
-    assert_int_equal(ecu.reject_count, 3);
+    f = fw_chassis(4U, 0, 0, 0, 0U);                /* in sequence with 3 */
+    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
+    f = fw_chassis(7U, 0, 0, 0, 0U);                /* 4 -> 7: delta 3 = max, accepted */
+    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
+    f = fw_chassis(11U, 0, 0, 0, 0U);               /* delta 4: jump */
+    assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_BAD_COUNTER);
+    assert_int_equal(ecu.reject_count, 4);
 }
 
 static void test_sensor_fault_and_plausibility(void **state)
@@ -102,7 +106,7 @@ static void test_sensor_fault_and_plausibility(void **state)
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_SENSOR_FAULT);
     assert_int_equal(ecu.x_counts[0], 5);             /* faulty values are not taken */
     assert_true(ecu.rx[ECU_RX_CHASSIS].sensor_fault);
-    assert_false(rx_inputs_valid(&ecu, 0U));
+    assert_false(rx_inputs_valid(&ecu, 0U, 1U));
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_CHS_SENSOR) != 0U);
     f = fw_actuator(0U, 1, 2, 1U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_SENSOR_FAULT);
@@ -140,19 +144,206 @@ static void test_timeout_and_wrap_of_time(void **state)
     const int16_t x[4] = { 0, 0, 0, 0 };
     const uint32_t t0 = 0xFFFFF000U;                     /* 4 ms before the 2^32 us wrap */
     fw_feed(&ecu, 0U, t0, x, 0);
-    assert_true(rx_inputs_valid(&ecu, t0 + 3500U));      /* exactly the timeout: still valid */
-    assert_false(rx_inputs_valid(&ecu, t0 + 3501U));     /* across the wrap: timed out */
+    assert_true(rx_inputs_valid(&ecu, t0 + 3500U, 1U));  /* exactly the timeout: still valid */
+    assert_false(rx_inputs_valid(&ecu, t0 + 3501U, 1U)); /* across the wrap: timed out */
     assert_true((ecu_fault_flags(&ecu) & (ECU_FAULT_CHS_TIMEOUT | ECU_FAULT_ACT_TIMEOUT)) ==
                 (ECU_FAULT_CHS_TIMEOUT | ECU_FAULT_ACT_TIMEOUT));
     /* after a timeout any counter resynchronises (here: a repeat of the old counter 0) */
     fw_feed(&ecu, 0U, t0 + 5000U, x, 0);
-    assert_true(rx_inputs_valid(&ecu, t0 + 5000U));
-    /* a frame stamped 200 us after the step's clock reading is fresh, not 2^32 us old */
-    fw_feed(&ecu, 1U, t0 + 5200U, x, 0);
-    assert_true(rx_inputs_valid(&ecu, t0 + 5000U));
+    assert_true(rx_inputs_valid(&ecu, t0 + 5000U, 1U));
     /* never seen: not valid */
     assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
-    assert_false(rx_inputs_valid(&ecu, 0U));
+    assert_false(rx_inputs_valid(&ecu, 0U, 1U));
+}
+
+/* Issue 14: "one frame stamped 600 s in the future" was fresh for 600 s (a future stamp counted
+ * as age 0). Any stamp after the step's time is a clock fault: the row is forgotten at once. */
+static void test_stamp_ahead_of_the_step_is_not_fresh(void **state)
+{
+    (void)state;
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    const uint32_t t = 0xFFFFF000U;                      /* also across the 2^32 us wrap */
+    fw_feed(&ecu, 0U, t, x, 0);
+    assert_true(rx_inputs_valid(&ecu, t, 1U));           /* stamped at the step's time: fresh */
+    fw_feed(&ecu, 1U, t + 600000000U, x, 0);             /* 600 s ahead */
+    assert_false(rx_inputs_valid(&ecu, t + 1000U, 1U));
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_STAMP_AHEAD) != 0U);
+    assert_false(ecu.rx[ECU_RX_CHASSIS].seen);
+    assert_false(ecu.rx[ECU_RX_ACTUATOR].seen);
+    assert_false(rx_inputs_valid(&ecu, t + 2000U, 1U));  /* nothing fresh is left */
+    /* one us ahead is ahead too (the old code took up to 2^31 us as fresh) */
+    fw_feed(&ecu, 2U, t + 3001U, x, 0);
+    assert_false(rx_inputs_valid(&ecu, t + 3000U, 1U));
+}
+
+/* A frame stamped before its row's newest accepted frame: the port's clock went back (issue 14,
+ * "clock 5 s back"). The row restarts from this frame and the next step's inputs are invalid. */
+static void test_stamp_behind_the_row_is_a_clock_fault(void **state)
+{
+    (void)state;
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    fw_feed(&ecu, 0U, 10000000U, x, 0);
+    assert_false(ecu.time_fault);
+    fw_feed(&ecu, 1U, 5000000U, x, 0);                   /* 5 s back */
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_STAMP_AHEAD) != 0U);
+    assert_true(ecu.time_fault);
+    assert_int_equal(ecu.rx[ECU_RX_CHASSIS].last_valid_us, 5000000U);
+}
+
+/* The stream of one sender: counter seq, at times t (the step after each frame at t + 100 us). */
+static void genuine(uint32_t seq, uint32_t t_us)
+{
+    const int16_t x[4] = { 100, 0, 0, 0 };
+    fw_feed(&ecu, seq, t_us, x, 0);
+}
+
+static uint32_t e2e_flags(void)
+{
+    return ecu_fault_flags(&ecu) & (ECU_FAULT_CHS_E2E | ECU_FAULT_ACT_E2E);
+}
+
+/* Issue 14: "one frame with counter +8 before each genuine frame": every genuine frame was rejected
+ * (the jump resynchronised the reference). Now the reference stays: 1000 periods of it, every
+ * genuine frame accepted, the E2E state VALID throughout, the injected frames counted. */
+static void test_injected_jump_per_period_does_not_win(void **state)
+{
+    (void)state;
+    for (uint32_t k = 0U; k < 1000U; k++) {
+        const uint32_t t = k * 1000U;
+        if (k > 0U) {
+            ecu_frame_t bad = fw_chassis((uint8_t)((k + 8U) & 15U), 9999, 0, 0, 0U);
+            assert_int_equal(ecu_receive(&ecu, &bad, t), ECU_RX_BAD_COUNTER);
+        }
+        genuine(k, t);                                    /* asserts ACCEPTED for both rows */
+        assert_true(rx_inputs_valid(&ecu, t + 100U, 1U));
+    }
+    assert_int_equal(ecu.x_counts[0], 100);               /* the genuine data, never 9999 */
+    assert_int_equal(e2e_flags(), 0U);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_COUNTER) != 0U);
+}
+
+/* Issue 14: "a masquerading sender sends the next counter before the genuine frame": 0 of 4,000
+ * genuine frames accepted, ACTIVE on the attacker's data. The genuine frame now arrives as a
+ * same-counter frame with other contents: a sequence conflict, E2E ERROR at the next step. */
+static void test_masquerade_is_a_sequence_conflict(void **state)
+{
+    (void)state;
+    for (uint32_t k = 0U; k < 30U; k++) {
+        genuine(k, k * 1000U);
+        assert_true(rx_inputs_valid(&ecu, (k * 1000U) + 100U, 1U));
+    }
+    const uint32_t k = 30U;
+    const uint32_t t = k * 1000U;
+    ecu_frame_t fake = fw_chassis((uint8_t)(k & 15U), -10000, 0, 0, 0U);
+    assert_int_equal(ecu_receive(&ecu, &fake, t), ECU_RX_ACCEPTED);   /* first: indistinguishable */
+    ecu_frame_t real = fw_chassis((uint8_t)(k & 15U), 100, 0, 0, 0U);
+    assert_int_equal(ecu_receive(&ecu, &real, t), ECU_RX_BAD_COUNTER);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_SEQ_CONFLICT) != 0U);
+    ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+    assert_int_equal(ecu_receive(&ecu, &a, t), ECU_RX_ACCEPTED);
+    assert_false(rx_inputs_valid(&ecu, t + 100U, 1U));
+    assert_int_equal(e2e_flags(), ECU_FAULT_CHS_E2E);      /* which input failed */
+    /* the attacker keeps it up: ERROR throughout */
+    for (uint32_t j = 31U; j < 100U; j++) {
+        ecu_frame_t f1 = fw_chassis((uint8_t)(j & 15U), -10000, 0, 0, 0U);
+        ecu_frame_t f2 = fw_chassis((uint8_t)(j & 15U), 100, 0, 0, 0U);
+        ecu_frame_t f3 = fw_actuator((uint8_t)(j & 15U), 0, 0, 0U);
+        (void)ecu_receive(&ecu, &f1, j * 1000U);
+        (void)ecu_receive(&ecu, &f2, j * 1000U);
+        (void)ecu_receive(&ecu, &f3, j * 1000U);
+        assert_false(rx_inputs_valid(&ecu, (j * 1000U) + 100U, 1U));
+    }
+    /* attacker gone: VALID again once the tally has drained (RX_TALLY_TRIP in-sequence frames) */
+    uint32_t valid_at = 0U;
+    for (uint32_t j = 100U; (j < 200U) && (valid_at == 0U); j++) {
+        genuine(j, j * 1000U);
+        if (rx_inputs_valid(&ecu, (j * 1000U) + 100U, 1U)) {
+            valid_at = j;
+        }
+    }
+    assert_int_equal(valid_at, 103U);
+}
+
+/* One genuine row stream with counter step `step` per frame and a frame every `every` periods,
+ * the other row nominal; the step index at which the chassis row's E2E state went to ERROR
+ * (0 = never within n steps). */
+static uint32_t chassis_error_after(uint8_t step, uint32_t every, uint32_t n)
+{
+    uint32_t seq = 0U;
+    for (uint32_t k = 0U; k < n; k++) {
+        const uint32_t t = k * 1000U;
+        if ((k % every) == 0U) {
+            ecu_frame_t c = fw_chassis((uint8_t)(seq & 15U), 0, 0, 0, 0U);
+            assert_int_equal(ecu_receive(&ecu, &c, t), ECU_RX_ACCEPTED);
+            seq += step;
+        }
+        ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+        assert_int_equal(ecu_receive(&ecu, &a, t), ECU_RX_ACCEPTED);
+        (void)rx_inputs_valid(&ecu, t + 100U, 1U);
+        if (ecu.rx[ECU_RX_CHASSIS].e2e_error) {
+            assert_int_equal(e2e_flags(), ECU_FAULT_CHS_E2E);
+            return k;
+        }
+    }
+    return 0U;
+}
+
+/* Issue 14: "counter +2/+3 forever, 2 of 3 frames lost forever, a sender at 1/3 rate: ACTIVE
+ * forever". Each now goes to E2E ERROR within its stated bound (docs/firmware-core.md); the
+ * campaign's 100 ms of every 2nd frame lost stays tolerated. */
+static void test_partial_loss_and_low_rate_escalate(void **state)
+{
+    (void)state;
+    const uint32_t plus2 = chassis_error_after(2U, 1U, 1000U);    /* half the samples lost */
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    const uint32_t plus3 = chassis_error_after(3U, 1U, 1000U);    /* 2 of 3 lost (counter) */
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    const uint32_t lost23 = chassis_error_after(3U, 3U, 1000U);   /* 2 of 3 lost on the bus */
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    const uint32_t rate13 = chassis_error_after(1U, 3U, 1000U);   /* sender at 1/3 rate */
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    const uint32_t half = chassis_error_after(2U, 2U, 100U);      /* campaign: every 2nd, 100 ms */
+    print_message("E2E ERROR after: +2 %u, +3 %u, 2/3 lost %u, 1/3 rate %u steps; 1/2 for 100 ms: %u\n",
+                  plus2, plus3, lost23, rate13, half);
+    assert_true((plus2 > 100U) && (plus2 <= 210U));
+    assert_true((plus3 > 0U) && (plus3 <= 120U));
+    assert_true((lost23 > 0U) && (lost23 <= 120U));
+    assert_true((rate13 > 0U) && (rate13 <= 120U));
+    assert_int_equal(half, 0U);
+}
+
+/* Issue 14: "replay of old valid frames: 53 stale frames accepted, then ... blamed on the
+ * actuator". Replayed old frames between the genuine ones: a replay is either outside the counter
+ * window (rejected, the genuine stream goes on), or in it and then the genuine frame conflicts
+ * with it: the chassis input is reported, never the actuator. No replayed value is used after
+ * the first conflict. */
+static void test_replay_is_rejected_or_blamed_on_its_input(void **state)
+{
+    (void)state;
+    ecu_frame_t rec[16];
+    for (uint32_t k = 0U; k < 16U; k++) {
+        rec[k] = fw_chassis((uint8_t)k, (int16_t)(5000 + (int16_t)k), 0, 0, 0U);
+        genuine(k, k * 1000U);
+        (void)rx_inputs_valid(&ecu, (k * 1000U) + 100U, 1U);
+    }
+    uint32_t used_replay = 0U;
+    bool conflict = false;
+    for (uint32_t k = 16U; k < 2000U; k++) {
+        const uint32_t t = k * 1000U;
+        const ecu_rx_result_t r = ecu_receive(&ecu, &rec[(k * 7U) % 16U], t);   /* replay */
+        ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 100, 0, 0, 0U);
+        ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+        (void)ecu_receive(&ecu, &c, t);
+        assert_int_equal(ecu_receive(&ecu, &a, t), ECU_RX_ACCEPTED);
+        conflict = conflict || ((ecu_fault_flags(&ecu) & ECU_FAULT_SEQ_CONFLICT) != 0U);
+        const bool ok = rx_inputs_valid(&ecu, t + 100U, 1U);
+        if ((r == ECU_RX_ACCEPTED) && ok && (ecu.x_counts[0] != 100)) {
+            used_replay++;
+        }
+        assert_true((e2e_flags() & ECU_FAULT_ACT_E2E) == 0U);
+    }
+    assert_int_equal(used_replay, 0U);
+    assert_true(conflict);
 }
 
 static void test_reject_count_saturates(void **state)
@@ -160,11 +351,11 @@ static void test_reject_count_saturates(void **state)
     (void)state;
     ecu_frame_t f = fw_chassis(0U, 0, 0, 0, 0U);
     f.dlc = 2U;
-    ecu.reject_count = 65534U;
+    ecu.reject_count = 254U;
     (void)ecu_receive(&ecu, &f, 0U);
     (void)ecu_receive(&ecu, &f, 0U);
     (void)ecu_receive(&ecu, &f, 0U);
-    assert_int_equal(ecu.reject_count, 65535);
+    assert_int_equal(ecu.reject_count, 255);
 }
 
 int main(void)
@@ -177,6 +368,12 @@ int main(void)
         cmocka_unit_test_setup(test_sensor_fault_and_plausibility, setup),
         cmocka_unit_test_setup(test_timeout_and_wrap_of_time, setup),
         cmocka_unit_test_setup(test_reject_count_saturates, setup),
+        cmocka_unit_test_setup(test_stamp_ahead_of_the_step_is_not_fresh, setup),
+        cmocka_unit_test_setup(test_stamp_behind_the_row_is_a_clock_fault, setup),
+        cmocka_unit_test_setup(test_injected_jump_per_period_does_not_win, setup),
+        cmocka_unit_test_setup(test_masquerade_is_a_sequence_conflict, setup),
+        cmocka_unit_test_setup(test_partial_loss_and_low_rate_escalate, setup),
+        cmocka_unit_test_setup(test_replay_is_rejected_or_blamed_on_its_input, setup),
     };
     return cmocka_run_group_tests_name("rx", tests, NULL, NULL);
 }

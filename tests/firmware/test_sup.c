@@ -186,19 +186,20 @@ static void test_active_saturation_flags(void **state)
                 (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT));
 }
 
-/* The fault word as an ECU_Status frame carries it: the 16 ST_Flt* one-bit signals at start bits
- * 16..31 (DBC), i.e. bytes 2..3 little endian, where the 16-bit field was before the split. */
-static uint16_t status_flags(const ecu_frame_t *f)
+/* The fault word as an ECU_Status frame carries it (its ST_Flt* signals, unpacked). */
+static uint32_t status_flags(const ecu_frame_t *f)
 {
-    return (uint16_t)((uint16_t)f->data[2] | (uint16_t)((uint16_t)f->data[3] << 8));
+    struct suspension_ecu_status_t m;
+    assert_int_equal(suspension_ecu_status_unpack(&m, f->data, f->dlc), 0);
+    return suspension_ecu_status_flags_get(&m);
 }
 
 /* `steps` periods on a memoryless actuator F = gamma * u (one period late, as the plant);
  * returns the fault word of the last ECU_Status sent. */
-static uint16_t run_on_actuator(double gamma, uint32_t steps)
+static uint32_t run_on_actuator(double gamma, uint32_t steps)
 {
     ecu_frame_t tx[ECU_TX_MAX];
-    uint16_t flags = 0U;
+    uint32_t flags = 0U;
     for (uint32_t i = 0U; i < steps; i++) {
         const double f = gamma * (double)ecu_valve_mv(&ecu) / 1000.0;
         const int16_t fc = (int16_t)((f > 32767.0) ? 32767.0 : ((f < -32768.0) ? -32768.0 : f));
@@ -258,7 +259,7 @@ static void test_oscillation_that_persists_goes_passive_and_latches(void **state
     (void)run_on_actuator(gamma, 50U);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
     assert_int_equal(ecu_valve_mv(&ecu), 0);
-    const uint16_t flags = run_on_actuator(gamma, 200U);   /* valid inputs, qualified long since */
+    const uint32_t flags = run_on_actuator(gamma, 200U);   /* valid inputs, qualified long since */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
     assert_int_equal(ecu_valve_mv(&ecu), 0);
     assert_int_not_equal(flags & ECU_FAULT_OSC_PERSISTS, 0U);
@@ -367,6 +368,101 @@ static void test_fault_count_saturates(void **state)
     assert_int_equal(ecu.fault_count, 255);
 }
 
+/* Valid frames and a step per period on a clock that starts at t0_us (step i at t0 + i ms + 100 us,
+ * frames at t0 + i ms); sequence numbers continue from k. Returns the steps run until ACTIVE
+ * (0 = not within n). */
+static uint32_t run_on_clock(uint32_t t0_us, uint32_t n)
+{
+    for (uint32_t i = 0U; i < n; i++) {
+        fw_feed(&ecu, k, t0_us + (i * 1000U), x_push, 0);
+        (void)fw_step_checked(&ecu, t0_us + (i * 1000U) + 100U);
+        k++;
+        if (ecu_state(&ecu) == (uint8_t)ECU_STATE_ACTIVE) {
+            return i + 1U;
+        }
+    }
+    return 0U;
+}
+
+/* Issue 14: "clock back during the 20 ms qualification: ACTIVE after 2 ms" (now - qual_start
+ * wrapped to a huge age). The step back is a clock fault and qualification restarts: ACTIVE
+ * only after 20 ms of valid data on the new clock. */
+static void test_clock_back_during_qualification_restarts_it(void **state)
+{
+    (void)state;
+    assert_int_equal(run_on_clock(100000U, 11U), 0U);       /* 11 ms into the qualification */
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_INIT);
+    assert_int_equal(run_on_clock(95000U, 1U), 0U);          /* the clock 5 ms back */
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_CLOCK_BACK) != 0U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_INIT);
+    /* the next step starts the qualification, 20 ms later the ECU is ACTIVE */
+    assert_int_equal(run_on_clock(96000U, 100U), 21U);
+}
+
+/* Issue 14: "core: clock 5 s back: ACTIVE for 5,003 ms without data". The step back forgets
+ * every row: DEGRADED on that step, 0 V within the ramp's bound, no data since. */
+static void test_clock_back_while_active_goes_safe(void **state)
+{
+    (void)state;
+    go_active();
+    (void)fw_run(&ecu, &k, 50U, x_push, 0);
+    const uint32_t back = (k * 1000U) - 5000000U;
+    (void)fw_step_checked(&ecu, back);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_strut(false);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_CLOCK_BACK) != 0U);
+    uint32_t steps = 1U;
+    while ((ecu_state(&ecu) != (uint8_t)ECU_STATE_FAILSAFE) && (steps < 5000U)) {
+        (void)fw_step_checked(&ecu, back + (steps * 1000U));
+        assert_int_not_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+        steps++;
+    }
+    assert_true(steps <= 51U);                               /* 1 + v_max/ramp steps */
+    assert_int_equal(ecu_valve_mv(&ecu), 0);
+    /* a step at the same time as the previous one is a clock fault too */
+    (void)fw_step_checked(&ecu, back + ((steps - 1U) * 1000U));
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_CLOCK_BACK) != 0U);
+    /* data on the new clock: back to ACTIVE after a full qualification only */
+    assert_int_equal(run_on_clock(back + (steps * 1000U), 100U), 21U);
+}
+
+/* Issue 14: "one frame stamped 600 s in the future: ACTIVE for 600 s without data". */
+static void test_future_frame_while_active_goes_safe(void **state)
+{
+    (void)state;
+    go_active();
+    ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 0U);
+    ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+    assert_int_equal(ecu_receive(&ecu, &c, (k * 1000U) + 600000000U), ECU_RX_ACCEPTED);
+    assert_int_equal(ecu_receive(&ecu, &a, k * 1000U), ECU_RX_ACCEPTED);
+    (void)fw_step_checked(&ecu, (k * 1000U) + 100U);
+    k++;
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_STAMP_AHEAD) != 0U);
+    assert_strut(false);
+    /* the genuine stream goes on: never ACTIVE before a fresh qualification */
+    const uint32_t steps = run_on_clock(k * 1000U, 100U);
+    assert_int_equal(steps, 21U);
+}
+
+/* Issue 14, table row "a masquerading sender": ACTIVE on the attacker's data commanding -10 V.
+ * The conflict trips the chassis row's E2E state: DEGRADED on that step, ST_FltChsE2e. */
+static void test_masquerade_leaves_active(void **state)
+{
+    (void)state;
+    go_active();
+    ecu_frame_t fake = fw_chassis((uint8_t)(k & 15U), 10000, 0, 0, 0U);
+    ecu_frame_t real = fw_chassis((uint8_t)(k & 15U), -2000, 0, 0, 0U);
+    ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+    (void)ecu_receive(&ecu, &fake, k * 1000U);
+    (void)ecu_receive(&ecu, &real, k * 1000U);
+    (void)ecu_receive(&ecu, &a, k * 1000U);
+    (void)fw_step_checked(&ecu, (k * 1000U) + 100U);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_DEGRADED);
+    assert_int_equal(ecu_fault_flags(&ecu) & (ECU_FAULT_CHS_E2E | ECU_FAULT_ACT_E2E), ECU_FAULT_CHS_E2E);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_SEQ_CONFLICT) != 0U);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -382,6 +478,10 @@ int main(void)
         cmocka_unit_test_setup(test_every_input_fault_ends_with_strut_passive, setup),
         cmocka_unit_test_setup(test_ride_request_opens_bypass_in_active, setup),
         cmocka_unit_test_setup(test_fault_count_saturates, setup),
+        cmocka_unit_test_setup(test_clock_back_during_qualification_restarts_it, setup),
+        cmocka_unit_test_setup(test_clock_back_while_active_goes_safe, setup),
+        cmocka_unit_test_setup(test_future_frame_while_active_goes_safe, setup),
+        cmocka_unit_test_setup(test_masquerade_leaves_active, setup),
     };
     return cmocka_run_group_tests_name("sup", tests, NULL, NULL);
 }

@@ -64,12 +64,88 @@ static void test_extend_backwards_and_repeats(void **state)
     assert_int_equal(ecu_tick_extend(0xFFFFFFFFU, 0U), 0U);
 }
 
+static void test_tick_clock_is_monotonic(void **state)
+{
+    (void)state;
+    ecu_tick_clock_t c;
+    uint32_t now = 7U;
+    ecu_tick_clock_init(&c);
+    assert_int_equal(ecu_tick_clock(&c, 500U, &now), ECU_TICK_FIRST);
+    assert_int_equal(now, 500000U);
+    assert_int_equal(ecu_tick_clock(&c, 501U, &now), ECU_TICK_NEXT);
+    assert_int_equal(now, 501000U);
+    assert_int_equal(ecu_tick_clock(&c, 504U, &now), ECU_TICK_GAP);
+    assert_int_equal(now, 504000U);
+    assert_int_equal(ecu_tick_clock(&c, 504U, &now), ECU_TICK_BACK);     /* repeat */
+    assert_int_equal(now, 505000U);
+    assert_int_equal(ecu_tick_clock(&c, 0U, &now), ECU_TICK_BACK);       /* plant restart */
+    assert_int_equal(now, 506000U);
+    assert_int_equal(ecu_tick_clock(&c, 1U, &now), ECU_TICK_NEXT);       /* counts from 0 */
+    assert_int_equal(now, 507000U);
+    assert_int_equal(ecu_tick_clock(&c, 0x8001U, &now), ECU_TICK_BACK);  /* 32768 ahead = behind */
+    assert_int_equal(now, 508000U);
+    assert_int_equal(ecu_tick_clock(&c, 0xFFFFU, &now), ECU_TICK_GAP);   /* 32766 ahead: forward */
+    assert_int_equal(now, 508000U + (0x7FFEU * 1000U));
+    /* across the 16-bit wrap of the index */
+    ecu_tick_clock_init(&c);
+    (void)ecu_tick_clock(&c, 0xFFFFU, &now);
+    assert_int_equal(ecu_tick_clock(&c, 0U, &now), ECU_TICK_NEXT);
+    assert_int_equal(now, 0x10000U * 1000U);
+    /* NULL arguments: a fault, nothing written */
+    now = 3U;
+    assert_int_equal(ecu_tick_clock(NULL, 1U, &now), ECU_TICK_BACK);
+    assert_int_equal(ecu_tick_clock(&c, 1U, NULL), ECU_TICK_BACK);
+    assert_int_equal(now, 3U);
+    ecu_tick_clock_init(NULL);
+}
+
+/* Issue 14: "the tick index restarts at 0 (plant restart): ECU ACTIVE for 2,010 ticks with no
+ * fresh sensor data". The lockstep port loop (as vecu runs it): frames stamped with the coming
+ * step's time, a step per tick, a tick that goes back reported with ecu_clock_fault. The plant
+ * restarts and sends ticks without sensor frames: the ECU is never ACTIVE without a frame
+ * accepted within the timeout of the core's time. */
+static void test_lockstep_plant_restart_is_not_fresh(void **state)
+{
+    (void)state;
+    static ecu_t e;
+    const ecu_config_t cfg = fw_cfg();
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    ecu_tick_clock_t c;
+    ecu_frame_t tx[ECU_TX_MAX];
+    uint32_t now = 0U;
+    uint32_t last_fresh = 0U;
+    assert_int_equal(ecu_init(&e, &cfg), ECU_OK);
+    ecu_tick_clock_init(&c);
+    for (uint32_t k = 1U; k <= 3000U; k++) {
+        fw_feed(&e, k, c.now_us + 1000U, x, 0);
+        last_fresh = c.now_us + 1000U;
+        (void)ecu_tick_clock(&c, (uint16_t)k, &now);
+        (void)ecu_step(&e, now, tx, ECU_TX_MAX);
+    }
+    assert_int_equal(ecu_state(&e), ECU_STATE_ACTIVE);
+    uint32_t active_steps = 0U;
+    for (uint32_t k = 0U; k < 2010U; k++) {                  /* restarted plant: ticks only */
+        if (ecu_tick_clock(&c, (uint16_t)k, &now) == ECU_TICK_BACK) {
+            ecu_clock_fault(&e);
+        }
+        (void)ecu_step(&e, now, tx, ECU_TX_MAX);
+        if (ecu_state(&e) == (uint8_t)ECU_STATE_ACTIVE) {
+            active_steps++;
+            assert_true((uint32_t)(now - last_fresh) <= 3500U);
+        }
+    }
+    assert_int_equal(active_steps, 0U);
+    assert_int_equal(ecu_state(&e), ECU_STATE_FAILSAFE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_index_of_a_tick_frame), cmocka_unit_test(test_other_frames_are_not_ticks),
         cmocka_unit_test(test_extend_forward_across_the_16_bit_wrap),
         cmocka_unit_test(test_extend_backwards_and_repeats),
+        cmocka_unit_test(test_tick_clock_is_monotonic),
+        cmocka_unit_test(test_lockstep_plant_restart_is_not_fresh),
     };
     return cmocka_run_group_tests_name("tick", tests, NULL, NULL);
 }
