@@ -20,7 +20,7 @@ HIL_WARN   := $(filter-out -Wsign-conversion,$(FW_WARN))
 HIL_ROAD   ?= iso8608:C:20:10:1
 HIL_ARGS   ?=
 VM_RUN     := bash scripts/vm_run.sh
-HIL_FUZZ_S ?= 60
+HIL_FUZZ_RUNS ?= 1000000
 
 # Per parameter set: its own ctl_config.h (the design's header for that set) and vecu binary.
 $(HIL_BUILD)/gen/%/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
@@ -68,8 +68,8 @@ hil-fuzz: $(HIL_FUZZ)
 	@mkdir -p $(HIL_BUILD)/fuzz/corpus
 	$(PY) tests/hil/fuzz_seeds.py $(HIL_BUILD)/fuzz/corpus
 	set -o pipefail; cd $(HIL_BUILD)/fuzz && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-	  ./fuzz_rx -max_total_time=$(HIL_FUZZ_S) -max_len=512 -print_final_stats=1 corpus 2>&1 | tail -25
-	@echo "hil-fuzz: $(HIL_FUZZ_S) s of libFuzzer (ASan+UBSan) on the frame-receive path: no crash"
+	  ./fuzz_rx -runs=$(HIL_FUZZ_RUNS) -max_len=4096 -print_final_stats=1 corpus 2>&1 | tail -8
+	@echo "hil-fuzz: $(HIL_FUZZ_RUNS) libFuzzer inputs (ASan+UBSan) on the frame-receive path: no crash, no oracle finding"
 
 # ---- tests: fuzz natively (no bus needed), then the bus tests in one VM boot --------------------
 # The drives (tests/hil/scenarios.py): $(PARAMS) TDC, $(PARAMS) open loop, authority TDC, faults.

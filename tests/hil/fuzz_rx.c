@@ -1,23 +1,36 @@
 /*
  * fuzz_rx.c - libFuzzer target on the virtual ECU's frame-receive path: the socket-side checks
- * (vecu_frame_from_raw, RIG_Tick parsing/extension) and the core's ecu_receive()/ecu_step(),
- * driven by an arbitrary byte string interpreted as a sequence of operations:
+ * (vecu_frame_from_raw, RIG_Tick parsing and the lockstep clock) and the core's
+ * ecu_receive()/ecu_step(), driven by an arbitrary byte string interpreted as a sequence of
+ * operations on a clock the fuzzer moves both ways:
  *
- *   op % 5 == 0  raw read:  n (1 byte) then n bytes as returned by read() -> vecu_frame_from_raw
- *   op % 5 == 1  frame:     id selector, dlc, 8 data bytes, "fix CRC" bit -> ecu_receive
- *                           (with the fix bit, byte 0 gets the correct E2E CRC, so the fuzzer
- *                           reaches the counter, plausibility and sensor-fault checks)
- *   op % 5 == 2  step:      16-bit time advance in us (0..65535, may be 0 or huge) -> ecu_step
- *   op % 5 == 3  health:    overflow/passive/bus-off bits -> ecu_set_can_health
- *   op % 5 == 4  tick:      2 bytes -> ecu_tick_extend, then a step at that tick's time
+ *   op % 6 == 0  raw read:  n (1 byte) then n bytes as returned by read() -> vecu_frame_from_raw,
+ *                           then ecu_receive stamped now
+ *   op % 6 == 1  frame:     id selector, dlc, 8 data bytes, a byte whose bit 0 is "fix CRC" (byte 0
+ *                           gets the correct E2E CRC, so the fuzzer reaches the counter, E2E,
+ *                           plausibility and sensor checks) and bits 1..7 a signed stamp offset
+ *                           (-64..63) x 100 us from now (63: 600 s ahead) -> ecu_receive
+ *   op % 6 == 2  step:      16-bit time advance in us (0..65535, bit 15: x 1000) -> ecu_step
+ *   op % 6 == 3  health:    overflow/passive/bus-off bits -> ecu_set_can_health
+ *   op % 6 == 4  tick:      2 bytes TICK_Index -> ecu_tick_clock (ecu_clock_fault when it goes
+ *                           back, as vecu does), then a step at the clock's time
+ *   op % 6 == 5  clock back: 16-bit amount (as op 2) subtracted from now -> ecu_step
  *
- * Invariants (abort() = a finding): valve command within +/-v_max, 0 V whenever the state is
- * INIT or FAILSAFE, state in 0..3, ecu_step never writes more frames than the capacity, every
- * emitted frame has DLC <= 8 and an 11-bit ID, and a correct CRC (E2E of our own frames).
+ * Oracles (abort() = a finding), after every step, on the frames the step sent:
+ *   freshness  ACTIVE only if each RX row had a frame ecu_receive() returned ECU_RX_ACCEPTED for,
+ *              stamped at most timeout_us before the step's time and not after it (uint32 ages,
+ *              the core's own time; a stamp ahead is an age >= 2^31, never fresh);
+ *   passive    not ACTIVE: CMD_StrutActive 0 and CMD_ForceRef 0; INIT and FAILSAFE command 0 V;
+ *              DEGRADED only ramps: |CMD_Voltage| never grows and never changes sign. (In ACTIVE
+ *              the ride scheduler's passive path may command the flow-follow voltage.)
+ *   limits     |CMD_Voltage| <= v_max, CMD_Voltage = ecu_valve_mv(); state in 0..3; at most
+ *              cap frames, DLC 2..8, 11-bit IDs, our own E2E CRC correct.
  * Build: clang -fsanitize=fuzzer,address,undefined (mk/hil.mk, target hil-fuzz).
  */
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -26,12 +39,63 @@
 #include "crc8.h"
 #include "ctl_config.h"
 #include "ecu.h"
+#include "suspension.h"
 #include "tick.h"
 #include "vecu_frame.h"
 
 static const ecu_config_t cfg = CTL_CONFIG_INIT;
 
-static void check_tx(const ecu_t *ecu, const ecu_frame_t *tx, uint8_t n, uint8_t cap)
+#define STAMP_FAR_AHEAD_US (600000000U)   /* op 1 offset 63: the "600 s in the future" */
+
+/* Steps per state over the whole run, printed at exit: the oracles are only as good as the share
+ * of steps they see in ACTIVE and DEGRADED. */
+static uint64_t steps_in[4];
+
+__attribute__((destructor)) static void print_coverage(void)
+{
+    fprintf(stderr, "fuzz_rx: steps checked by the oracles: INIT %llu, ACTIVE %llu, DEGRADED %llu, "
+                    "FAILSAFE %llu\n", (unsigned long long)steps_in[0], (unsigned long long)steps_in[1],
+            (unsigned long long)steps_in[2], (unsigned long long)steps_in[3]);
+}
+
+/* What the fuzzer itself saw accepted, per RX row: the freshness oracle's reference. */
+typedef struct {
+    bool accepted[ECU_RX_ROWS];
+    uint32_t stamp_us[ECU_RX_ROWS];
+    int16_t prev_mv;                  /* CMD_Voltage of the previous ValveCmd */
+} shadow_t;
+
+static void receive(ecu_t *ecu, shadow_t *sh, const ecu_frame_t *f, uint32_t stamp_us)
+{
+    if (ecu_receive(ecu, f, stamp_us) == ECU_RX_ACCEPTED) {
+        uint8_t rows = 0U;
+        const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
+        for (uint8_t r = 0U; r < rows; r++) {
+            if (tab[r].id == f->id) {
+                sh->accepted[r] = true;
+                sh->stamp_us[r] = stamp_us;
+            }
+        }
+    }
+}
+
+static void oracle_fresh(const ecu_t *ecu, const shadow_t *sh, uint32_t now_us)
+{
+    if (ecu_state(ecu) != (uint8_t)ECU_STATE_ACTIVE) {
+        return;
+    }
+    uint8_t rows = 0U;
+    const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
+    for (uint8_t r = 0U; r < rows; r++) {
+        const uint32_t age = now_us - sh->stamp_us[r];
+        if (!sh->accepted[r] || age > tab[r].timeout_us) {
+            abort();   /* ACTIVE without a frame accepted within the timeout of the step's time */
+        }
+    }
+}
+
+static void check_tx(const ecu_t *ecu, shadow_t *sh, const ecu_frame_t *tx, uint8_t n, uint8_t cap,
+                     uint32_t now_us)
 {
     if (n > cap) {
         abort();
@@ -55,6 +119,38 @@ static void check_tx(const ecu_t *ecu, const ecu_frame_t *tx, uint8_t n, uint8_t
     if ((s == (uint8_t)ECU_STATE_INIT || s == (uint8_t)ECU_STATE_FAILSAFE) && mv != 0) {
         abort();
     }
+    oracle_fresh(ecu, sh, now_us);
+    steps_in[s]++;
+    if (n >= 1U) {
+        struct suspension_ecu_valve_cmd_t m;
+        if (tx[0].id != SUSPENSION_ECU_VALVE_CMD_FRAME_ID ||
+            suspension_ecu_valve_cmd_unpack(&m, tx[0].data, tx[0].dlc) != 0 || m.cmd_voltage != mv) {
+            abort();
+        }
+        if (s != (uint8_t)ECU_STATE_ACTIVE) {
+            const int32_t prev = sh->prev_mv;
+            const int32_t cur = m.cmd_voltage;
+            if (m.cmd_strut_active != 0U || m.cmd_force_ref != 0) {
+                abort();   /* a command while not ACTIVE */
+            }
+            if ((cur > 0 && (prev < cur)) || (cur < 0 && (prev > cur))) {
+                abort();   /* DEGRADED may only ramp toward 0 */
+            }
+        }
+        sh->prev_mv = m.cmd_voltage;
+    } else {
+        sh->prev_mv = mv;
+    }
+}
+
+/* 16-bit amount of ops 2 and 5: microseconds, bit 15 set: (low 15 bits) x 1 ms. */
+static uint32_t amount_us(const uint8_t *p)
+{
+    uint32_t d = (uint32_t)p[0] | ((uint32_t)p[1] << 8);
+    if (d & 0x8000U) {
+        d = (d & 0x7FFFU) * 1000U;   /* large jumps, including multi-second gaps */
+    }
+    return d;
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -65,12 +161,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (ecu_init(&ecu, &cfg) != ECU_OK) {
         abort();   /* the generated configuration must always be accepted */
     }
+    shadow_t sh;
+    memset(&sh, 0, sizeof sh);
+    ecu_tick_clock_t clk;
+    ecu_tick_clock_init(&clk);
     uint32_t now = 0;
-    uint32_t tick_ext = 0;
     size_t i = 0;
     while (i < size) {
         uint8_t op = data[i++];
-        switch (op % 5U) {
+        switch (op % 6U) {
         case 0: {
             if (i >= size) {
                 return 0;
@@ -90,7 +189,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 if (f.dlc > 8U || f.id > 0x7FFU) {
                     abort();
                 }
-                (void)ecu_receive(&ecu, &f, now);
+                receive(&ecu, &sh, &f, now);
             }
             free(buf);
             i += n;
@@ -109,27 +208,27 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if ((data[i + 10] & 1U) && f.dlc >= 1U) {
                 f.data[0] = ecu_crc8_e2e((uint16_t)f.id, &f.data[1], (uint8_t)(f.dlc - 1U));
             }
-            (void)ecu_receive(&ecu, &f, now);
+            const int32_t off = (int32_t)(int8_t)data[i + 10] / 2;
+            const uint32_t stamp = (off == 63) ? now + STAMP_FAR_AHEAD_US : now + (uint32_t)(off * 100);
+            receive(&ecu, &sh, &f, stamp);
             i += 11U;
             break;
         }
-        case 2: {
+        case 2:
+        case 5: {
             if (size - i < 2U) {
                 return 0;
             }
-            uint32_t d = (uint32_t)data[i] | ((uint32_t)data[i + 1] << 8);
+            const uint32_t d = amount_us(&data[i]);
             i += 2U;
-            if (d & 0x8000U) {
-                d = (d & 0x7FFFU) * 1000U;   /* large jumps, including multi-second gaps */
-            }
-            now += d;
+            now = ((op % 6U) == 2U) ? now + d : now - d;
             ecu_frame_t tx[ECU_TX_MAX];
             uint8_t cap = (uint8_t)(op >> 6);   /* 0..3: exercise small and NULL-free capacities */
             if (cap > ECU_TX_MAX) {
                 cap = ECU_TX_MAX;
             }
             uint8_t n = ecu_step(&ecu, now, tx, cap);
-            check_tx(&ecu, tx, n, cap);
+            check_tx(&ecu, &sh, tx, n, cap, now);
             break;
         }
         case 3: {
@@ -156,11 +255,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             i += 2U;
             uint16_t idx = 0;
             if (ecu_tick_index(&f, &idx)) {
-                tick_ext = ecu_tick_extend(tick_ext, idx);
-                now = tick_ext * 1000U;
+                /* as vecu: the lockstep clock stays monotonic, a tick back is reported */
+                if (ecu_tick_clock(&clk, idx, &now) == ECU_TICK_BACK) {
+                    ecu_clock_fault(&ecu);
+                }
                 ecu_frame_t tx[ECU_TX_MAX];
                 uint8_t n = ecu_step(&ecu, now, tx, ECU_TX_MAX);
-                check_tx(&ecu, tx, n, ECU_TX_MAX);
+                check_tx(&ecu, &sh, tx, n, ECU_TX_MAX, now);
             }
             break;
         }
