@@ -103,3 +103,27 @@ def test_sigterm_clean_exit_with_summary(ecu):
     st = _stop(p, stats)
     assert st["steps"] == 3 and st["tx_frames"] == 4    # 3 commands + the first status
     assert "summary" in (tmp / "ecu.log").read_text()
+
+
+def test_error_frames_from_user_space_are_not_controller_health(ecu):
+    # issue 14: an error frame any process can write (bus-off, controller error passive) was
+    # counted as the controller's; only the kernel's own reports count (MSG_DONTROUTE unset)
+    p, bus, stats, tmp = ecu
+    for spec in ("20000040#0000000000000000", "20000004#0030000000000000"):
+        for _ in range(3):
+            subprocess.run(["cansend", IFACE, spec], check=False, capture_output=True)
+    status = []
+    for k in range(12):
+        _tick(bus, k)
+        t_end = time.time() + 2
+        while time.time() < t_end:
+            m = bus.recv(0.5)
+            if m is None:
+                continue
+            if m.arbitration_id == 0x300:
+                status.append(m)
+            if m.arbitration_id == 0x080:
+                break
+    st = _stop(p, stats)
+    assert st["rx_error_frames"] == 0 and st["rx_error_frames_forged"] == 6
+    assert status and all((m.data[7] >> 3) == 0 for m in status)   # CanErrorPassive, BusOffCount

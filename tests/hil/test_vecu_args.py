@@ -31,3 +31,12 @@ def test_bad_argument_is_a_one_line_error(args, named):
 def test_help_exits_zero():
     r = subprocess.run([vecu_path(), "--help"], capture_output=True, text=True, timeout=10)
     assert r.returncode == 0
+
+
+def test_unwritable_stats_is_an_error_before_the_run(tmp_path):
+    path = tmp_path / "no-such-dir" / "stats.json"
+    r = subprocess.run([vecu_path(), "--stats", str(path), "-i", "vcan-none"], capture_output=True,
+                       text=True, timeout=10)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"--stats {path}" in lines[0], r.stderr

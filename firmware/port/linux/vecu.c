@@ -5,17 +5,23 @@
  *        [--mode tdc|open_loop] [--stats FILE] [--rt-prio N] [-q]
  *
  * Lockstep (default): the rig's plant sends the sensor frames of sample k, then RIG_Tick(k); the
- *   ECU runs ecu_step() for t = k ms when the tick arrives and sends ECU_ValveCmd (+ ECU_Status
- *   every 10th step). Frames between ticks are stamped with the time of the coming step.
+ *   ECU runs ecu_step() when the tick arrives and sends ECU_ValveCmd (+ ECU_Status every 10th
+ *   step). The core's time is the lockstep clock of tick.h (ecu_tick_clock), monotonic by
+ *   construction: k ms while the ticks run forward; a tick that repeats or goes back (plant
+ *   restart, forged RIG_Tick) advances it by one period and is reported (ecu_clock_fault,
+ *   ST_FltTickBack). Frames between ticks are stamped with the time of the coming step.
  * Real-time: a 1 kHz schedule from a timerfd on CLOCK_MONOTONIC. By default the schedule is
  *   synchronised to the sensor stream: the step runs as soon as both sensor frames of a new
  *   sample are in, and the timerfd (re-armed to last step + 1 ms + grace) runs it anyway when
  *   data is late, so the ECU never stops stepping. --free-run: a plain periodic 1 ms timerfd.
  *   A step is "missed" when the timerfd reports more than one expiry or wakes later than
- *   deadline + 200 us.
+ *   deadline + 200 us. Two steps are never closer than VECU_MIN_STEP_US (as the STM32 port): a
+ *   sample completed sooner (a sender faster than 1 kHz) waits for the timerfd.
  *
  * Socket: kernel receive filters from the core's RX table (exact 11-bit IDs, data frames only;
- * RIG_Tick added in lockstep), CAN error frames for controller health, SO_RXQ_OVFL drop
+ * RIG_Tick added in lockstep), CAN error frames for controller health (CAN_RAW_ERR_FILTER: only
+ * the classes asked for, and only reports of the kernel: an error frame another socket wrote,
+ * MSG_DONTROUTE on recvmsg, is counted as forged and ignored), SO_RXQ_OVFL drop
  * counting (reported in ST_RxOverflow and the summary), every read checked for size (CAN_MTU)
  * and flags before the core sees it. Non-blocking socket: a full TX queue drops the frame and
  * counts it, it never blocks. SIGINT/SIGTERM: clean exit with a summary (stderr, --stats JSON).
@@ -53,12 +59,15 @@
 #endif
 
 #define PRE_TICK_BUF 64U
+#define VECU_MIN_STEP_US 800U   /* real time: never two steps closer (as PORT_MIN_STEP_US) */
+/* The controller error classes vecu asks the kernel for (CAN_RAW_ERR_FILTER). */
+#define VECU_ERR_MASK (CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED)
 
 typedef struct {
-    uint64_t rx_frames, rx_result[8], raw_reject[6], rx_tick, rx_err_frames;
+    uint64_t rx_frames, rx_result[8], raw_reject[6], rx_tick, rx_err_frames, rx_err_forged;
     uint64_t pre_tick_dropped;
     uint64_t steps, tx_frames, tx_errors, tx_status;
-    uint64_t missed_deadlines, timer_steps, sync_steps, tick_gaps, tick_backwards;
+    uint64_t missed_deadlines, timer_steps, sync_steps, tick_gaps, tick_backwards, early_deferred;
     uint32_t rxq_ovfl_drops;
     int64_t max_late_us;
     uint64_t state_changes;
@@ -121,8 +130,10 @@ static int open_can(const char *ifname, int lockstep)
         close(s);
         return -1;
     }
-    can_err_mask_t em = CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED;
-    (void)setsockopt(s, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &em, sizeof em);
+    can_err_mask_t em = VECU_ERR_MASK;
+    if (setsockopt(s, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &em, sizeof em) < 0) {
+        perror("vecu: CAN_RAW_ERR_FILTER (controller health unavailable)");
+    }
     int one = 1;
     if (setsockopt(s, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0) {
         perror("vecu: SO_RXQ_OVFL (drop counting unavailable)");
@@ -193,10 +204,19 @@ static void do_step(int s, uint32_t now_us)
     if (after != before) {
         st.state_changes++;
         if (!quiet) {
-            fprintf(stderr, "vecu: t=%" PRIu32 " us state %s -> %s (faults 0x%04X)\n", now_us,
+            fprintf(stderr, "vecu: t=%" PRIu32 " us state %s -> %s (faults 0x%08" PRIX32 ")\n", now_us,
                     state_names[before & 3U], state_names[after & 3U], ecu_fault_flags(&ecu));
         }
     }
+}
+
+/* An error frame the kernel itself reported for this socket: not written by another socket
+ * (raw.c sets MSG_DONTROUTE on frames that came from a local socket; a controller's reports have
+ * none), of the error-frame length, and only of the classes vecu asked for. */
+static int error_frame_from_kernel(const struct can_frame *cf, int msg_flags)
+{
+    return ((msg_flags & MSG_DONTROUTE) == 0) && (cf->can_dlc == CAN_ERR_DLC) &&
+           ((cf->can_id & CAN_ERR_MASK & ~(canid_t)VECU_ERR_MASK) == 0U);
 }
 
 static void handle_error_frame(const struct can_frame *cf)
@@ -226,18 +246,11 @@ static void handle_error_frame(const struct can_frame *cf)
     }
 }
 
-/* Returns 0, or -1 after perror when the file cannot be opened or written. */
-static int write_stats(const char *path, const char *ifname, int lockstep, int free_run,
+/* Writes the summary JSON to f (opened before the run) and closes it unless it is stdout.
+ * Returns 0, or -1 after a one-line error when a write or the close fails. */
+static int write_stats(FILE *f, const char *path, const char *ifname, int lockstep, int free_run,
                        double wall_s)
 {
-    FILE *f = stdout;
-    if (path != NULL) {
-        f = fopen(path, "w");
-        if (f == NULL) {
-            perror("vecu: --stats");
-            return -1;
-        }
-    }
     fprintf(f, "{\n  \"iface\": \"%s\",\n  \"mode\": \"%s\",\n  \"loop_mode\": \"%s\",\n", ifname,
             lockstep ? "lockstep" : (free_run ? "realtime-free-run" : "realtime-sync"),
             cfg.mode == ECU_MODE_OPEN_LOOP ? "open_loop" : "tdc");
@@ -251,7 +264,8 @@ static int write_stats(const char *path, const char *ifname, int lockstep, int f
         fprintf(f, "  \"raw_%s\": %" PRIu64 ",\n", raw_names[i], st.raw_reject[i]);
     }
     const struct { const char *name; uint64_t value; } counters[] = {
-        { "rx_error_frames", st.rx_err_frames }, { "pre_tick_dropped", st.pre_tick_dropped },
+        { "rx_error_frames", st.rx_err_frames }, { "rx_error_frames_forged", st.rx_err_forged },
+        { "pre_tick_dropped", st.pre_tick_dropped }, { "early_deferred", st.early_deferred },
         { "rxq_ovfl_drops", st.rxq_ovfl_drops }, { "tx_frames", st.tx_frames },
         { "tx_errors", st.tx_errors }, { "tx_status", st.tx_status },
         { "missed_deadlines", st.missed_deadlines }, { "timer_steps", st.timer_steps },
@@ -263,13 +277,13 @@ static int write_stats(const char *path, const char *ifname, int lockstep, int f
     }
     fprintf(f, "  \"max_late_us\": %" PRId64 ",\n  \"final_state\": \"%s\",\n", st.max_late_us,
             state_names[ecu_state(&ecu) & 3U]);
-    fprintf(f, "  \"final_fault_flags\": %u\n}\n", (unsigned)ecu_fault_flags(&ecu));
+    fprintf(f, "  \"final_fault_flags\": %" PRIu32 "\n}\n", ecu_fault_flags(&ecu));
     int rc = ferror(f) ? -1 : 0;
     if (f != stdout && fclose(f) != 0) {
         rc = -1;
     }
     if (rc != 0) {
-        perror("vecu: --stats: write");
+        fprintf(stderr, "vecu: --stats %s: write failed (%s)\n", path, strerror(errno));
     }
     return rc;
 }
@@ -383,6 +397,16 @@ int main(int argc, char **argv)
             return 2;
         }
     }
+    /* --stats is opened before anything starts: an unwritable path is an error now, not after
+     * the run (a failed write at the end is a non-zero exit too) */
+    FILE *stats_file = NULL;
+    if (stats_path != NULL) {
+        stats_file = fopen(stats_path, "w");
+        if (stats_file == NULL) {
+            fprintf(stderr, "vecu: --stats %s: cannot be written (%s)\n", stats_path, strerror(errno));
+            return 2;
+        }
+    }
     ecu_status_t es = ecu_init(&ecu, &cfg);
     if (es != ECU_OK) {
         /* ecu.h: keep the valve at 0 V and do not step. The ECU stays silent on the bus; the
@@ -434,9 +458,10 @@ int main(int argc, char **argv)
                 cfg.mode == ECU_MODE_OPEN_LOOP ? "OPEN_LOOP" : "TDC");
     }
 
-    /* lockstep virtual clock */
-    int have_tick = 0;
-    uint32_t tick_ext = 0;
+    /* lockstep clock (tick.h): monotonic, never the tick index alone */
+    ecu_tick_clock_t clk;
+    ecu_tick_clock_init(&clk);
+    uint64_t last_step_mono = 0;   /* real time: the newest step, for VECU_MIN_STEP_US */
     ecu_frame_t pre[PRE_TICK_BUF];
     unsigned npre = 0;
     unsigned rows_seen = 0;   /* real-time sync: bit per RX row seen since the last step */
@@ -487,6 +512,7 @@ int main(int argc, char **argv)
                 }
                 st.timer_steps++;
                 do_step(s, (uint32_t)now);
+                last_step_mono = now;
                 rows_seen = 0;
                 if (free_run) {
                     next_deadline += 1000U * exp;
@@ -539,8 +565,12 @@ int main(int argc, char **argv)
             }
             st.rx_frames++;
             if (n == (ssize_t)CAN_MTU && (buf.cf.can_id & CAN_ERR_FLAG) != 0U) {
-                st.rx_err_frames++;
-                handle_error_frame(&buf.cf);
+                if (error_frame_from_kernel(&buf.cf, msg.msg_flags)) {
+                    st.rx_err_frames++;
+                    handle_error_frame(&buf.cf);
+                } else {
+                    st.rx_err_forged++;
+                }
                 continue;
             }
             ecu_frame_t f;
@@ -556,29 +586,26 @@ int main(int argc, char **argv)
                     continue;
                 }
                 st.rx_tick++;
-                uint32_t ext;
-                if (!have_tick) {
-                    ext = idx;
-                    have_tick = 1;
+                uint32_t now = 0;
+                const ecu_tick_event_t ev = ecu_tick_clock(&clk, idx, &now);
+                if (ev == ECU_TICK_FIRST) {
                     for (unsigned i = 0; i < npre; i++) {
-                        ecu_rx_result_t r = ecu_receive(&ecu, &pre[i], ext * 1000U);
+                        ecu_rx_result_t r = ecu_receive(&ecu, &pre[i], now);
                         st.rx_result[(unsigned)r & 7U]++;
                     }
                     npre = 0;
+                } else if (ev == ECU_TICK_BACK) {
+                    st.tick_backwards++;   /* plant restarted, a duplicate or a forged tick */
+                    ecu_clock_fault(&ecu);
+                } else if (ev == ECU_TICK_GAP) {
+                    st.tick_gaps++;
                 } else {
-                    ext = ecu_tick_extend(tick_ext, idx);
-                    int32_t d = (int32_t)(ext - tick_ext);
-                    if (d <= 0) {
-                        st.tick_backwards++;   /* plant restarted or a duplicate tick: resync */
-                    } else if (d > 1) {
-                        st.tick_gaps++;
-                    }
+                    /* the next tick */
                 }
-                tick_ext = ext;
-                do_step(s, tick_ext * 1000U);
+                do_step(s, now);
                 continue;
             }
-            if (lockstep && !have_tick) {
+            if (lockstep && !clk.started) {
                 if (npre < PRE_TICK_BUF) {
                     pre[npre++] = f;
                 } else {
@@ -586,7 +613,7 @@ int main(int argc, char **argv)
                 }
                 continue;
             }
-            uint32_t now = lockstep ? (tick_ext + 1U) * 1000U : (uint32_t)mono_us();
+            uint32_t now = lockstep ? clk.now_us + ECU_STEP_PERIOD_US : (uint32_t)mono_us();
             ecu_rx_result_t r = ecu_receive(&ecu, &f, now);
             st.rx_result[(unsigned)r & 7U]++;
             if (!lockstep && !free_run) {
@@ -599,11 +626,19 @@ int main(int argc, char **argv)
                 }
                 if (rows_seen == (1U << rows) - 1U) {
                     uint64_t t = mono_us();
-                    st.sync_steps++;
-                    do_step(s, (uint32_t)t);
-                    rows_seen = 0;
-                    next_deadline = t + 1000U + (uint64_t)grace_us;
-                    arm_abs(tfd, next_deadline, 0U);
+                    if (t - last_step_mono < VECU_MIN_STEP_US) {
+                        /* too soon after the previous step: the timerfd runs it at the minimum */
+                        st.early_deferred++;
+                        next_deadline = last_step_mono + VECU_MIN_STEP_US;
+                        arm_abs(tfd, next_deadline, 0U);
+                    } else {
+                        st.sync_steps++;
+                        do_step(s, (uint32_t)t);
+                        last_step_mono = t;
+                        rows_seen = 0;
+                        next_deadline = t + 1000U + (uint64_t)grace_us;
+                        arm_abs(tfd, next_deadline, 0U);
+                    }
                 }
             }
         }
@@ -620,7 +655,7 @@ int main(int argc, char **argv)
                 state_names[ecu_state(&ecu) & 3U]);
     }
     int rc = 0;
-    if (stats_path != NULL && write_stats(stats_path, ifname, lockstep, free_run, wall) != 0) {
+    if (stats_file != NULL && write_stats(stats_file, stats_path, ifname, lockstep, free_run, wall) != 0) {
         rc = 1;
     }
     close(s);
