@@ -309,7 +309,10 @@ bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us, uint32_t periods)
             ecu->fault_flags |= ECU_FAULT_STAMP_AHEAD;
             st->seen = false;
         } else if (st->seen && (age_us > rx_table[i].timeout_us)) {
+            /* the timeout ends the sequence the wrong-counter tally judged: the next frame
+             * starts a new one (the shares, which measure the sender, are kept) */
             st->seen = false;
+            st->wrong_tally = 0U;
         } else if (st->seen) {
             /* the rate tally runs while the row is alive (a timeout covers total loss) */
             st->rate_share = rx_share(st->rate_share, (uint32_t)st->rx_in_step != periods);

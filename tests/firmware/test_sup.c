@@ -463,6 +463,48 @@ static void test_masquerade_leaves_active(void **state)
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_SEQ_CONFLICT) != 0U);
 }
 
+/* The HIL campaign's frozen counter (scenarios.py: actuator, 50 ms, the values still changing):
+ * now a sequence conflict. Its bounds (tests/hil/test_faults.py): flag within 15.5 ms, 0 V within
+ * 55.5 ms of the start, ACTIVE again within 32 ms of the end. */
+static void test_frozen_counter_within_the_campaign_bounds(void **state)
+{
+    (void)state;
+    go_active();
+    (void)fw_run(&ecu, &k, 100U, x_push, 0);              /* u saturated at +10 V */
+    const uint32_t k0 = k;
+    const uint8_t frozen = (uint8_t)(k0 & 15U);
+    uint32_t detect = 0U;
+    uint32_t zero = 0U;
+    for (; k < k0 + 50U; k++) {
+        {
+            ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), x_push[0], 0, 0, 0U);
+            ecu_frame_t a = fw_actuator(frozen, (int16_t)k, (int16_t)(k & 7U), 0U);
+            (void)ecu_receive(&ecu, &c, k * 1000U);
+            (void)ecu_receive(&ecu, &a, k * 1000U);
+        }
+        (void)fw_step_checked(&ecu, (k * 1000U) + 100U);
+        if ((detect == 0U) && ((ecu_fault_flags(&ecu) & ECU_FAULT_COUNTER) != 0U)) {
+            detect = k - k0 + 1U;
+        }
+        if ((zero == 0U) && (ecu_valve_mv(&ecu) == 0)) {
+            zero = k - k0 + 1U;
+        }
+    }
+    uint32_t steps = 0U;
+    while ((ecu_state(&ecu) != (uint8_t)ECU_STATE_ACTIVE) && (steps < 100U)) {
+        (void)fw_run(&ecu, &k, 1U, x_push, 0);
+        steps++;
+        if ((zero == 0U) && (ecu_valve_mv(&ecu) == 0)) {
+            zero = k - k0;
+        }
+    }
+    print_message("frozen counter: flag %u ms, 0 V %u ms after the start, ACTIVE %u ms after the end\n",
+                  detect, zero, steps);
+    assert_true((detect >= 1U) && (detect <= 2U));
+    assert_true((zero > 0U) && (zero <= 55U));
+    assert_true(steps <= 32U);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -482,6 +524,7 @@ int main(void)
         cmocka_unit_test_setup(test_clock_back_while_active_goes_safe, setup),
         cmocka_unit_test_setup(test_future_frame_while_active_goes_safe, setup),
         cmocka_unit_test_setup(test_masquerade_leaves_active, setup),
+        cmocka_unit_test_setup(test_frozen_counter_within_the_campaign_bounds, setup),
     };
     return cmocka_run_group_tests_name("sup", tests, NULL, NULL);
 }
