@@ -196,7 +196,8 @@ typedef struct {
     uint8_t wrong_tally;            /* +1 per repeated or jumped counter, -1 per in-sequence frame */
     uint8_t rx_in_step;             /* frames with an accepted counter since the last step */
     uint16_t loss_share;            /* filtered share of lost samples (counter steps), Q0.16 */
-    uint16_t rate_share;            /* filtered share of steps whose frame count != elapsed periods */
+    int8_t rate_bucket;             /* frames received minus periods elapsed, held in +/-2 */
+    uint16_t rate_share;            /* filtered share of steps that overflowed the bucket */
 } ecu_rx_state_t;
 
 typedef struct {

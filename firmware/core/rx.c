@@ -9,7 +9,8 @@
  * feed it: the wrong-counter tally (+1 per repeated or out-of-window counter, -1 per accepted
  * counter; a same-counter frame with other contents sets it to the trip value at once), the
  * lost-sample share (counter steps, filtered over 2^RX_SHARE_SHIFT samples) and the frame-rate
- * share (steps whose frame count differs from the periods elapsed). ERROR when the tally reaches
+ * share (steps on which the row ran more than RX_RATE_SLACK frames ahead of or behind the periods
+ * elapsed: frames bunched by jitter cancel out, a slow, lossy or second sender does not). ERROR when the tally reaches
  * RX_TALLY_TRIP or a share exceeds RX_SHARE_TRIP; VALID again when the tally is 0 and both shares
  * are below RX_SHARE_CLEAR. An out-of-window counter never moves the reference, so one injected
  * frame per period is rejected while the genuine stream keeps being accepted.
@@ -26,6 +27,7 @@
 #define RX_SHARE_FULL   (65535U)        /* share 1.0 in Q0.16 */
 #define RX_SHARE_TRIP   (26214U)        /* 0.4: ERROR above */
 #define RX_SHARE_CLEAR  (13107U)        /* 0.2: VALID again below (with the tally at 0) */
+#define RX_RATE_SLACK   (2)             /* frames early or late a row may run (jitter) */
 
 /* Row timing from the DBC's GenMsgCycleTime: timeout = 3 lost frames + 0.5 ms jitter. */
 #define RX_PERIOD_US(ms)  ((uint32_t)(ms) * 1000U)
@@ -70,6 +72,7 @@ void rx_reset(ecu_t *ecu)
         ecu->rx[i].wrong_tally = 0U;
         ecu->rx[i].rx_in_step = 0U;
         ecu->rx[i].loss_share = 0U;
+        ecu->rx[i].rate_bucket = 0;
         ecu->rx[i].rate_share = 0U;
     }
 }
@@ -79,6 +82,7 @@ void rx_forget(ecu_t *ecu)
     for (uint8_t i = 0U; i < (uint8_t)ECU_RX_ROWS; i++) {
         ecu->rx[i].seen = false;
         ecu->rx[i].rx_in_step = 0U;
+        ecu->rx[i].rate_bucket = 0;
     }
 }
 
@@ -93,6 +97,24 @@ static uint16_t rx_share(uint16_t share, bool event)
         r = s - (s >> RX_SHARE_SHIFT);
     }
     return (uint16_t)r;
+}
+
+/* One step of the rate tally: the bucket takes frames - periods within +/-RX_RATE_SLACK; a step
+ * that overflows it (either way) is an event of the rate share. */
+static void rx_rate(ecu_rx_state_t *st, uint32_t periods)
+{
+    const int32_t b = (int32_t)st->rate_bucket + (int32_t)st->rx_in_step - (int32_t)periods;
+    const bool event = (b > RX_RATE_SLACK) || (b < -RX_RATE_SLACK);
+    int32_t held = b;
+    if (held > RX_RATE_SLACK) {
+        held = RX_RATE_SLACK;
+    } else if (held < -RX_RATE_SLACK) {
+        held = -RX_RATE_SLACK;
+    } else {
+        /* within the slack */
+    }
+    st->rate_bucket = (int8_t)held;
+    st->rate_share = rx_share(st->rate_share, event);
 }
 
 static void rx_tally_up(ecu_rx_state_t *st)
@@ -313,9 +335,10 @@ bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us, uint32_t periods)
              * starts a new one (the shares, which measure the sender, are kept) */
             st->seen = false;
             st->wrong_tally = 0U;
+            st->rate_bucket = 0;
         } else if (st->seen) {
             /* the rate tally runs while the row is alive (a timeout covers total loss) */
-            st->rate_share = rx_share(st->rate_share, (uint32_t)st->rx_in_step != periods);
+            rx_rate(st, periods);
         } else {
             /* not alive: timeout below */
         }

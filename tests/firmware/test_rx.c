@@ -312,6 +312,50 @@ static void test_partial_loss_and_low_rate_escalate(void **state)
     assert_int_equal(half, 0U);
 }
 
+/* Frames bunched by scheduling jitter (0 or 2 in a step, 10,000 steps) never trip the rate
+ * share; a sender at 3x the rate (a second in-sequence sender or a babbling one) does. */
+static void test_rate_tolerates_jitter_not_a_fast_sender(void **state)
+{
+    (void)state;
+    uint32_t seq = 0U;
+    uint32_t pending = 0U;
+    for (uint32_t k = 0U; k < 10000U; k++) {
+        const uint32_t t = k * 1000U;
+        pending++;
+        const uint32_t n = (((k * 2654435761U) >> 16) & 1U) ? pending : 0U;   /* sent late or not */
+        for (uint32_t j = 0U; j < n; j++) {
+            ecu_frame_t c = fw_chassis((uint8_t)(seq & 15U), 0, 0, 0, 0U);
+            assert_int_equal(ecu_receive(&ecu, &c, t), ECU_RX_ACCEPTED);
+            seq++;
+        }
+        pending -= n;
+        if (pending > 2U) {                     /* the sender never runs more than 2 behind */
+            pending = 0U;
+        }
+        ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+        assert_int_equal(ecu_receive(&ecu, &a, t), ECU_RX_ACCEPTED);
+        (void)rx_inputs_valid(&ecu, t + 100U, 1U);
+        assert_false(ecu.rx[ECU_RX_CHASSIS].e2e_error);
+    }
+    assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+    uint32_t tripped = 0U;
+    seq = 0U;
+    for (uint32_t k = 0U; (k < 1000U) && (tripped == 0U); k++) {
+        const uint32_t t = k * 1000U;
+        for (uint32_t j = 0U; j < 3U; j++) {
+            ecu_frame_t c = fw_chassis((uint8_t)(seq & 15U), 0, 0, 0, 0U);
+            (void)ecu_receive(&ecu, &c, t);
+            seq++;
+        }
+        ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+        (void)ecu_receive(&ecu, &a, t);
+        (void)rx_inputs_valid(&ecu, t + 100U, 1U);
+        tripped = ecu.rx[ECU_RX_CHASSIS].e2e_error ? k : 0U;
+    }
+    print_message("E2E ERROR for a sender at 3x rate after %u steps\n", tripped);
+    assert_true((tripped > 0U) && (tripped <= 70U));
+}
+
 /* Issue 14: "replay of old valid frames: 53 stale frames accepted, then ... blamed on the
  * actuator". Replayed old frames between the genuine ones: a replay is either outside the counter
  * window (rejected, the genuine stream goes on), or in it and then the genuine frame conflicts
@@ -373,6 +417,7 @@ int main(void)
         cmocka_unit_test_setup(test_injected_jump_per_period_does_not_win, setup),
         cmocka_unit_test_setup(test_masquerade_is_a_sequence_conflict, setup),
         cmocka_unit_test_setup(test_partial_loss_and_low_rate_escalate, setup),
+        cmocka_unit_test_setup(test_rate_tolerates_jitter_not_a_fast_sender, setup),
         cmocka_unit_test_setup(test_replay_is_rejected_or_blamed_on_its_input, setup),
     };
     return cmocka_run_group_tests_name("rx", tests, NULL, NULL);
