@@ -104,15 +104,8 @@ static uint16_t rx_share(uint16_t share, bool event)
 static void rx_rate(ecu_rx_state_t *st, uint32_t periods)
 {
     const int32_t b = (int32_t)st->rate_bucket + (int32_t)st->rx_in_step - (int32_t)periods;
-    const bool event = (b > RX_RATE_SLACK) || (b < -RX_RATE_SLACK);
-    int32_t held = b;
-    if (held > RX_RATE_SLACK) {
-        held = RX_RATE_SLACK;
-    } else if (held < -RX_RATE_SLACK) {
-        held = -RX_RATE_SLACK;
-    } else {
-        /* within the slack */
-    }
+    const int32_t held = (int32_t)fxp_clamp64((fxp_acc_t)b, (fxp_acc_t)RX_RATE_SLACK);
+    const bool event = (held != b);
     st->rate_bucket = (int8_t)held;
     st->rate_share = rx_share(st->rate_share, event);
 }

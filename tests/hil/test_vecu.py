@@ -47,6 +47,23 @@ def _answers(bus, n_ticks, start=0, timeout=2.0):
     return got
 
 
+def _status_frames(bus, n_ticks, start=0):
+    """The ECU_Status frames of n_ticks lockstep steps (each tick waits for its ECU_ValveCmd)."""
+    status = []
+    for k in range(start, start + n_ticks):
+        _tick(bus, k)
+        t_end = time.time() + 2
+        while time.time() < t_end:
+            m = bus.recv(0.5)
+            if m is None:
+                continue
+            if m.arbitration_id == 0x300:
+                status.append(m)
+            if m.arbitration_id == 0x080:
+                break
+    return status
+
+
 def _stop(p, stats):
     p.send_signal(signal.SIGTERM)
     assert p.wait(10) == 0
@@ -80,18 +97,7 @@ def test_receive_queue_overflow_is_counted_and_reported(ecu):
                    check=False, capture_output=True)
     p.send_signal(signal.SIGCONT)
     time.sleep(0.5)
-    status = []
-    for k in range(12):
-        _tick(bus, 100 + k)
-        t_end = time.time() + 2
-        while time.time() < t_end:
-            m = bus.recv(0.5)
-            if m is None:
-                continue
-            if m.arbitration_id == 0x300:
-                status.append(m)
-            if m.arbitration_id == 0x080:
-                break
+    status = _status_frames(bus, 12, start=100)
     st = _stop(p, stats)
     assert st["rxq_ovfl_drops"] > 0
     assert any(m.data[7] & 0x04 for m in status), "ST_RxOverflow (bit 58) not reported"
@@ -112,18 +118,7 @@ def test_error_frames_from_user_space_are_not_controller_health(ecu):
     for spec in ("20000040#0000000000000000", "20000004#0030000000000000"):
         for _ in range(3):
             subprocess.run(["cansend", IFACE, spec], check=False, capture_output=True)
-    status = []
-    for k in range(12):
-        _tick(bus, k)
-        t_end = time.time() + 2
-        while time.time() < t_end:
-            m = bus.recv(0.5)
-            if m is None:
-                continue
-            if m.arbitration_id == 0x300:
-                status.append(m)
-            if m.arbitration_id == 0x080:
-                break
+    status = _status_frames(bus, 12)
     st = _stop(p, stats)
     assert st["rx_error_frames"] == 0 and st["rx_error_frames_forged"] == 6
     assert status and all((m.data[7] >> 3) == 0 for m in status)   # CanErrorPassive, BusOffCount
