@@ -20,9 +20,9 @@
  * PORT_SYNC = 0 (make firmware MCU_SYNC=0): a plain free-running 1 kHz TIM6 tick.
  *
  * PORT_LOCKSTEP (make firmware MCU_LOCKSTEP=1, HIL rig only): the plant's RIG_Tick is
- * accepted too and each RIG_Tick runs one step at virtual time k ms (k = TICK_Index unwrapped);
- * frames are stamped with the virtual time of the coming step (as the virtual ECU does). Never
- * for a vehicle.
+ * accepted too and each RIG_Tick runs one step on the lockstep clock of tick.h (k ms while the
+ * ticks run forward; a repeated or backward tick is reported with ecu_clock_fault); frames are
+ * stamped with the time of the coming step (as the virtual ECU does). Never for a vehicle.
  */
 #include <stdint.h>
 #include <stdbool.h>
@@ -93,8 +93,8 @@ int main(void)
 
     uint32_t done = timebase_ticks();
 #if PORT_LOCKSTEP
-    uint32_t virt_us = 0UL;
-    uint32_t tick_count = 0UL;
+    ecu_tick_clock_t tick_clk;
+    ecu_tick_clock_init(&tick_clk);
 #else
     bool new_chs = false;
     bool new_act = false;
@@ -106,8 +106,10 @@ int main(void)
 #if PORT_LOCKSTEP
             uint16_t index = 0U;
             if (ecu_tick_index(&it.frame, &index)) {
-                tick_count = ecu_tick_extend(tick_count, index);
-                virt_us = tick_count * ECU_STEP_PERIOD_US;
+                uint32_t virt_us = 0UL;
+                if (ecu_tick_clock(&tick_clk, index, &virt_us) == ECU_TICK_BACK) {
+                    ecu_clock_fault(&s_ecu);
+                }
                 if (core_ok) {
                     control_step(virt_us);
                 }
@@ -115,7 +117,7 @@ int main(void)
                 /* a RIG_Tick of the wrong DLC: not a step */
             } else if (core_ok) {
                 /* stamped with the time of the coming step, as the virtual ECU does */
-                (void)ecu_receive(&s_ecu, &it.frame, virt_us + ECU_STEP_PERIOD_US);
+                (void)ecu_receive(&s_ecu, &it.frame, tick_clk.now_us + ECU_STEP_PERIOD_US);
             } else {
                 /* core not configured: drop */
             }
