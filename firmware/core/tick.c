@@ -1,5 +1,5 @@
 /*
- * tick.c - RIG_Tick decoding and tick-index unwrap (see tick.h).
+ * tick.c - RIG_Tick decoding and the lockstep step clock (see tick.h).
  */
 #include <stddef.h>
 #include "tick.h"
@@ -7,7 +7,6 @@
 #include "suspension.h"
 
 #define TICK_HALF_RANGE (0x8000U)   /* forward steps below this, back steps from it */
-#define TICK_RANGE      (0x10000UL) /* TICK_Index is 16 bits */
 
 bool ecu_tick_index(const ecu_frame_t *f, uint16_t *idx)
 {
@@ -20,18 +19,6 @@ bool ecu_tick_index(const ecu_frame_t *f, uint16_t *idx)
         ok = true;
     }
     return ok;
-}
-
-uint32_t ecu_tick_extend(uint32_t prev_count, uint16_t idx)
-{
-    const uint16_t fwd = (uint16_t)(idx - (uint16_t)prev_count);   /* forward distance mod 2^16 */
-    uint32_t r;
-    if (fwd < TICK_HALF_RANGE) {
-        r = prev_count + (uint32_t)fwd;
-    } else {
-        r = prev_count - (uint32_t)(TICK_RANGE - (uint32_t)fwd);
-    }
-    return r;
 }
 
 void ecu_tick_clock_init(ecu_tick_clock_t *c)
