@@ -24,12 +24,14 @@ mkdir -p "$(dirname "$log")"
 qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
     -kernel "$elf" -d unimp,guest_errors,int -D "$log" 2>/dev/null &
 pid=$!
-for _ in $(seq 1 200); do
+# up to 60 s for the boot to reach the wait (it takes ~1 s; qemu starts slowly on a loaded machine)
+for _ in $(seq 1 600); do
   grep -q 'value 0x0000cccc' "$log" 2>/dev/null && break
   sleep 0.1
 done
 kill "$pid" 2>/dev/null || true
 wait "$pid" 2>/dev/null || true
+[ -s "$log" ] || { echo "boot-smoke: qemu wrote no log within 60 s ($log): emulator did not run"; exit 1; }
 ev=$(grep -E '^(DAC|CAN1|I2S2ext|IWDG): unimplemented device write|Taking exception' "$log" || true)
 # bypass solenoid: GPIOA BSRR (0x018) and MODER (0x000) writes, exceptions, DAC writes, in order
 byp=$(grep -E '^(DAC|GPIOA): unimplemented device write \(size 4, offset 0x0(18|00)|^DAC: unimplemented device write|Taking exception' "$log" | \
