@@ -106,7 +106,7 @@ def load(variant: str = "seed") -> ctypes.CDLL:
     lib.ecu_state.argtypes = [ctypes.c_void_p]
     lib.fxcore_strut_active.restype = ctypes.c_bool
     lib.fxcore_strut_active.argtypes = [ctypes.c_void_p]
-    lib.ecu_fault_flags.restype = ctypes.c_uint16
+    lib.ecu_fault_flags.restype = ctypes.c_uint32     # the 32-bit fault word (ecu.h)
     lib.ecu_fault_flags.argtypes = [ctypes.c_void_p]
     if lib.fxcore_sizeof_frame() != ctypes.sizeof(Frame):
         raise FxCoreError("ecu_frame_t layout differs from plant_sim.control.fxcore.Frame")

@@ -122,4 +122,15 @@ def test_fault_flag_bits_match_the_generated_header():
     from plant_sim.bus.flags import FLAG
     text = (Path(__file__).resolve().parents[2] / "firmware" / "generated" / "suspension_flags.h").read_text()
     want = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"#define ECU_FAULT_(\w+)\s+\((0x[0-9A-Fa-f]+)U\)", text)}
-    assert len(want) == 16 and FLAG == want
+    assert want and FLAG == want
+
+
+def test_fault_flags_above_bit_15_reach_python():
+    """The fault word is 32 bits (ecu_fault_flags): a step repeated at the same time is the
+    core's CLOCK_BACK (bit 16), and the binding must not truncate it."""
+    from plant_sim.bus.flags import FLAG
+    core = FxCore("seed", "tdc")
+    core.tick(1000)
+    core.tick(1000)
+    assert FLAG["CLOCK_BACK"] > 0xFFFF
+    assert core.fault_flags & FLAG["CLOCK_BACK"]
