@@ -118,7 +118,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         ecu->qual_start_us = 0U;
         ecu->last_step_us = 0U;
         ecu->stepped = false;
-        ecu->time_fault = false;
+        ecu->inputs_void = false;
         ecu->step_count = 0U;
         ecu->cmd_counter = 0U;
         ecu->status_counter = 0U;
@@ -197,7 +197,7 @@ static uint32_t check_period(ecu_t *ecu, uint32_t now_us)
         if ((dt == 0U) || (dt >= ECU_TIME_BACK_US)) {
             ecu->fault_flags |= ECU_FAULT_CLOCK_BACK;
             rx_forget(ecu);
-            ecu->time_fault = true;
+            ecu->inputs_void = true;
         } else {
             if (dt > ECU_LATE_US) {
                 ecu->fault_flags |= ECU_FAULT_STEP_LATE;
@@ -244,9 +244,10 @@ uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
     if ((ecu != NULL) && (ecu->cfg != NULL)) {
         const uint32_t periods = check_period(ecu, now_us);
         const bool rx_ok = rx_inputs_valid(ecu, now_us, periods);
-        /* a clock fault since the last step: nothing received before it is known to be fresh */
-        const bool ok = rx_ok && (!ecu->time_fault);
-        ecu->time_fault = false;
+        /* a clock fault or a bus-off since the last step: nothing received before it is known
+         * to be fresh */
+        const bool ok = rx_ok && (!ecu->inputs_void);
+        ecu->inputs_void = false;
         sup_transition(ecu, ok, now_us);
         sup_output(ecu);
         n = emit(ecu, tx, cap);
@@ -258,6 +259,12 @@ uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
 void ecu_set_can_health(ecu_t *ecu, const ecu_can_health_t *health)
 {
     if ((ecu != NULL) && (health != NULL)) {
+        /* a new bus-off: frames may have been lost both ways, nothing held is known complete */
+        if (health->bus_off_count != ecu->health.bus_off_count) {
+            ecu->fault_flags |= ECU_FAULT_BUS_OFF;
+            rx_forget(ecu);
+            ecu->inputs_void = true;
+        }
         /* overflow is sticky until reported; the others mirror the driver */
         ecu->health.rx_overflow = ecu->health.rx_overflow || health->rx_overflow;
         ecu->health.error_passive = health->error_passive;
@@ -300,6 +307,6 @@ void ecu_clock_fault(ecu_t *ecu)
     if ((ecu != NULL) && (ecu->cfg != NULL)) {
         ecu->fault_flags |= ECU_FAULT_TICK_BACK;
         rx_forget(ecu);
-        ecu->time_fault = true;
+        ecu->inputs_void = true;
     }
 }

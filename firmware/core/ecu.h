@@ -239,7 +239,8 @@ typedef struct {
     uint32_t qual_start_us;
     uint32_t last_step_us;
     bool stepped;                   /* ecu_step ran at least once */
-    bool time_fault;                /* a clock fault since the last step: its inputs are invalid */
+    bool inputs_void;               /* rows forgotten since the last step (a clock fault, a
+                                     * bus-off): that step's inputs are invalid */
     uint32_t step_count;
     uint8_t cmd_counter;
     uint8_t status_counter;

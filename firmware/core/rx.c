@@ -263,7 +263,7 @@ static void rx_check_stamp(ecu_t *ecu, uint8_t row, uint32_t now_us)
     if (st->seen && ((uint32_t)(now_us - st->last_valid_us) >= RX_AGE_FUTURE)) {
         ecu->fault_flags |= ECU_FAULT_STAMP_AHEAD;
         st->seen = false;
-        ecu->time_fault = true;
+        ecu->inputs_void = true;
     }
 }
 

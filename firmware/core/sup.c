@@ -14,11 +14,12 @@ static void count_fault_entry(ecu_t *ecu)
     }
 }
 
-/* Qualification: inputs valid without interruption for qual_us. */
+/* Qualification: inputs valid without interruption for qual_us, on a CAN controller that is not
+ * error passive (a sick bus does not qualify; an ACTIVE ECU is watched by its inputs' checks). */
 static bool qualified(ecu_t *ecu, bool inputs_ok, uint32_t now_us)
 {
     bool q = false;
-    if (!inputs_ok) {
+    if ((!inputs_ok) || ecu->health.error_passive) {
         ecu->qualifying = false;
     } else if (!ecu->qualifying) {
         ecu->qualifying = true;

@@ -294,10 +294,13 @@ static void test_status_content(void **state)
     assert_int_equal(s.st_flt_dlc, 1);                    /* the flags as their own signals */
     assert_int_equal(s.st_flt_chs_timeout, 1);
     assert_int_equal(s.st_flt_crc, 0);
+    assert_int_equal(s.st_flt_bus_off, 1);                /* 0 -> 20 bus-offs: a new one */
     assert_int_equal(suspension_ecu_status_flags_get(&s), ECU_FAULT_DLC | ECU_FAULT_CHS_TIMEOUT |
-                     ECU_FAULT_ACT_TIMEOUT);
+                     ECU_FAULT_ACT_TIMEOUT | ECU_FAULT_BUS_OFF);
     /* flags are latched per window and restart after being reported */
     assert_int_equal(ecu_fault_flags(&ecu), 0);
+    h.error_passive = false;                              /* a healthy controller qualifies */
+    ecu_set_can_health(&ecu, &h);
     uint32_t k = 1U;
     const int16_t x[4] = { 0, 0, 0, 0 };
     (void)fw_run(&ecu, &k, 39U, x, 0);
@@ -373,6 +376,51 @@ static void test_port_clock_fault(void **state)
     assert_int_equal(unconfigured.fault_flags, 0U);
 }
 
+/* CAN health feeds the supervisor: a new bus-off event leaves ACTIVE at that step with
+ * ST_FltBusOff (every row forgotten, the qualification starts again from fresh frames); an
+ * unchanged bus-off count does nothing; error passive blocks qualification but does not end
+ * ACTIVE. */
+static void test_can_health_feeds_the_supervisor(void **state)
+{
+    (void)state;
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    uint32_t k = 0U;
+    ecu_can_health_t h = { false, false, 0U };
+    (void)fw_run(&ecu, &k, 30U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    ecu_set_can_health(&ecu, &h);                              /* same count: nothing */
+    (void)fw_run(&ecu, &k, 1U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu_fault_flags(&ecu) & ECU_FAULT_BUS_OFF, 0U);
+    h.bus_off_count = 1U;                                       /* the controller went bus-off */
+    fw_feed(&ecu, k, k * 1000U, x, 0);
+    ecu_set_can_health(&ecu, &h);
+    (void)fw_step_checked(&ecu, (k * 1000U) + 100U);
+    k++;
+    assert_int_not_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_BUS_OFF) != 0U);
+    /* fresh frames again: ACTIVE after the qualification time (20 ms) and not before */
+    (void)fw_run(&ecu, &k, 20U, x, 0);
+    assert_int_not_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    (void)fw_run(&ecu, &k, 3U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    /* error passive: an ACTIVE ECU stays active ... */
+    h.error_passive = true;
+    ecu_set_can_health(&ecu, &h);
+    (void)fw_run(&ecu, &k, 50U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    /* ... but after a loss of input it does not qualify while the controller is error passive */
+    k += 10U;                                                   /* 10 periods without frames */
+    (void)fw_step_checked(&ecu, k * 1000U + 100U);
+    assert_int_not_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    (void)fw_run(&ecu, &k, 100U, x, 0);
+    assert_int_not_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    h.error_passive = false;
+    ecu_set_can_health(&ecu, &h);
+    (void)fw_run(&ecu, &k, 23U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -387,6 +435,7 @@ int main(void)
         cmocka_unit_test_setup(test_tx_capacity_and_late_step, setup),
         cmocka_unit_test_setup(test_early_and_repeated_steps, setup),
         cmocka_unit_test_setup(test_port_clock_fault, setup),
+        cmocka_unit_test_setup(test_can_health_feeds_the_supervisor, setup),
     };
     return cmocka_run_group_tests_name("ecu", tests, NULL, NULL);
 }

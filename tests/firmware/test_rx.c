@@ -183,10 +183,10 @@ static void test_stamp_behind_the_row_is_a_clock_fault(void **state)
     (void)state;
     const int16_t x[4] = { 0, 0, 0, 0 };
     fw_feed(&ecu, 0U, 10000000U, x, 0);
-    assert_false(ecu.time_fault);
+    assert_false(ecu.inputs_void);
     fw_feed(&ecu, 1U, 5000000U, x, 0);                   /* 5 s back */
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_STAMP_AHEAD) != 0U);
-    assert_true(ecu.time_fault);
+    assert_true(ecu.inputs_void);
     assert_int_equal(ecu.rx[ECU_RX_CHASSIS].last_valid_us, 5000000U);
 }
 
