@@ -9,6 +9,7 @@ import pytest
 from crccheck.crc import Crc8SaeJ1850  # independent implementation for cross-checks
 
 from plant_sim.bus.codec import AliveCounter, BusError, Codec, crc8_j1850
+from plant_sim.bus.flags import FLAG
 from plant_sim.physics.sensors import Measurement
 
 
@@ -105,7 +106,7 @@ def test_round_trip_every_message(codec):
     assert {k for k, v in got_flags.items() if v} == {"ST_FltChsTimeout", "ST_FltDlc",
                                                       "ST_FltCounterGap", "ST_FltChsSensor",
                                                       "ST_FltSeqConflict"}
-    assert len(got_flags) == 23
+    assert len(got_flags) == len(FLAG)                     # every flag of the DBC, one signal each
     assert bytes(frame.data[2:5]) == b"\xa5\x00\x40"   # the fault word's bytes, little endian
     assert {k: v for k, v in st.items() if not k.startswith("ST_Flt")} == {
         "ST_CRC": st["ST_CRC"], "ST_Counter": 4, "ST_State": 2,
