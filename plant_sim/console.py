@@ -67,7 +67,7 @@ class _LineProgress:
 
 
 def progress(total: int, desc: str, enabled: bool = True, file: TextIO | None = None,
-             every_s: float = 5.0):
+             every_s: float = 5.0) -> tqdm | _LineProgress:
     """A progress bar of `total` steps: `.update(n)`, `.close()` (or a with block)."""
     file = sys.stderr if file is None else file
     if file.isatty():

@@ -25,6 +25,7 @@ import ctypes
 import os
 import subprocess
 import threading
+from collections.abc import Mapping
 from pathlib import Path
 
 import can
@@ -32,6 +33,7 @@ import can
 from plant_sim.bus.codec import Codec
 
 from plant_sim.paths import ROOT
+from plant_sim.physics.sensors import Measurement
 FXCORE_DIR = ROOT / "build" / "fxcore"
 MODES = {"tdc": 0, "open_loop": 1}
 STATES = ("INIT", "ACTIVE", "DEGRADED", "FAILSAFE")
@@ -174,7 +176,7 @@ class FxCore:
         return [can.Message(arbitration_id=self._tx[i].id, is_extended_id=False,
                             data=bytes(self._tx[i].data[:self._tx[i].dlc])) for i in range(n)]
 
-    def step(self, meas, faults=None) -> tuple[float, float]:
+    def step(self, meas: Measurement, faults: Mapping[str, bool] | None = None) -> tuple[float, float]:
         """One control period on a measurement: encode, receive, step, decode the command.
         Returns (r [N], u [V])."""
         now = self.k * 1000

@@ -21,6 +21,7 @@ import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -178,7 +179,8 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
     x = res["x"][k0 + 1:]
     acc = res["accel"][k0:]
     finite = bool(np.all(np.isfinite(res["F"])))
-    m = metrics.ride(acc, x[:, 0], x[:, 2]) if finite else dict(
+    # the ride figures, then tracking, saturation and stability flags, counters and plant events
+    m: dict[str, Any] = metrics.ride(acc, x[:, 0], x[:, 2]) if finite else dict(
         rms_sprung_accel=math.inf, rms_susp_travel=math.inf, rms_tire_deflection=math.inf)
     m["rms_wk_accel"] = wk.weighted_rms(acc, 1.0 / dt) if finite else math.inf
     m["max_abs_accel"] = float(np.max(np.abs(acc))) if finite else math.inf

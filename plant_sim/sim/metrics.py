@@ -48,23 +48,29 @@ reported an end-stop / relief limit, or the force reference was clipped to +/-F_
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
+import numpy.typing as npt
 
+from plant_sim.physics.params import Actuator
 from plant_sim.physics.roads import DEFAULT_DT
 from plant_sim.sim import wk
 
+# The actuator parameters as the dataclass or as a plain mapping of its field names.
+ActuatorLike = Actuator | Mapping[str, float]
 
-def rms(x) -> float:
+
+def rms(x: npt.ArrayLike) -> float:
     x = np.asarray(x, float)
     return float(np.sqrt(np.mean(x * x))) if x.size else math.nan
 
 
-def _get(obj, key):
+def _get(obj: ActuatorLike, key: str) -> float:
     return obj[key] if isinstance(obj, dict) else getattr(obj, key)
 
 
-def pressure_pole_max(act) -> float:
+def pressure_pole_max(act: ActuatorLike) -> float:
     """1/s, the fastest pressure pole of the nonlinear actuator: 4 beta/V times the leakage plus
     the orifice's flow-pressure slope kv xv_max / (2 sqrt(Ps - |Pl|)) at full opening and |Pl| at
     the relief setting (its largest value)."""
@@ -76,17 +82,19 @@ def pressure_pole_max(act) -> float:
     return 4.0 * float(_get(act, "beta")) / float(_get(act, "V")) * (float(_get(act, "leakage")) + slope)
 
 
-def band_substeps(act, T=1e-3, min_substeps=8) -> int:
+def band_substeps(act: ActuatorLike, T: float = 1e-3, min_substeps: int = 8) -> int:
     """RK4 sub-steps per period for reachable_force: a h <= 1 at the fastest pole."""
     return max(int(min_substeps), int(math.ceil(pressure_pole_max(act) * T)))
 
 
-def _p_relief(act) -> float:
+def _p_relief(act: ActuatorLike) -> float:
     has = hasattr(act, "p_relief") or (isinstance(act, dict) and "p_relief" in act)
     return float(_get(act, "p_relief")) if has else float(_get(act, "Ps"))
 
 
-def reachable_force(act, F, vrel, T=1e-3, substeps=None, vrel_end=None):
+def reachable_force(act: ActuatorLike, F: npt.ArrayLike, vrel: npt.ArrayLike, T: float = 1e-3,
+                    substeps: int | None = None,
+                    vrel_end: npt.ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(F_lo, F_hi) arrays: force after one period T with the valve at -v_max / +v_max, from force
     F and piston velocity vrel (held, or moving linearly to vrel_end), on the nonlinear actuator of
     plant_sim.physics.actuator (q = kv xv sqrt(Ps - sgn(xv) Pl), dPl/dt = 4beta/V (q - L Pl - Ap kas vrel),
@@ -110,7 +118,7 @@ def reachable_force(act, F, vrel, T=1e-3, substeps=None, vrel_end=None):
         sg = 1.0 if xv >= 0 else -1.0
         P = np.clip(F / Ap, -p_rel, p_rel)
 
-        def f(P, s):
+        def f(P: np.ndarray, s: float) -> np.ndarray:
             vr = v0 + (v1 - v0) * s
             return kP * (kv * xv * np.sqrt(np.maximum(Ps - sg * P, 0.0)) - leak * P - pist * vr)
 
@@ -125,18 +133,21 @@ def reachable_force(act, F, vrel, T=1e-3, substeps=None, vrel_end=None):
     return out[0], out[1]
 
 
-def clipped_reference(act, r, F, vrel, T=1e-3):
+def clipped_reference(act: ActuatorLike, r: npt.ArrayLike, F: npt.ArrayLike, vrel: npt.ArrayLike,
+                      T: float = 1e-3) -> np.ndarray:
     """r(k) clipped to the force the actuator can reach at the end of period k from F(k)
     (reachable_force with vrel moving from vrel(k) to vrel(k+1)): the reference the tracking
     metric compares F(k+1) with. F and vrel need one sample more than r."""
-    n = len(r)
+    ra = np.asarray(r, float)
+    n = len(ra)
     F0 = np.asarray(F, float)[:n]
     v = np.asarray(vrel, float)
     lo, hi = reachable_force(act, F0, v[:n], T, vrel_end=v[1:n + 1])
-    return np.clip(np.asarray(r, float), lo, hi)
+    return np.clip(ra, lo, hi)
 
 
-def force_tracking(act, r, F, vrel, T=1e-3, active=None):
+def force_tracking(act: ActuatorLike, r: npt.ArrayLike, F: npt.ArrayLike, vrel: npt.ArrayLike,
+                   T: float = 1e-3, active: npt.ArrayLike | None = None) -> dict[str, float]:
     """Force-tracking metrics from per-period arrays r(k), F(k), vrel(k), k = 0..n (F and vrel
     have the sample after the last reference, or the last reference is dropped). Dict (SI).
 
@@ -144,10 +155,8 @@ def force_tracking(act, r, F, vrel, T=1e-3, active=None):
     ride scheduler's passive periods track nothing (bypass open, the valve following the piston's
     flow), so every figure
     is over the active periods only, and their complement is reported as strut_passive_share."""
-    r = np.asarray(r, float)
-    F = np.asarray(F, float)
-    vrel = np.asarray(vrel, float)
-    n = min(len(r), len(F) - 1, len(vrel) - 1)
+    ra, Fa, va = np.asarray(r, float), np.asarray(F, float), np.asarray(vrel, float)
+    n = min(len(ra), len(Fa) - 1, len(va) - 1)
     on = np.ones(max(n, 0), bool) if active is None else np.asarray(active, bool)[:max(n, 0)]
     if n <= 0 or not on.any():
         return dict(rms_force_error=math.nan, rms_force_error_unclipped=math.nan,
@@ -156,27 +165,28 @@ def force_tracking(act, r, F, vrel, T=1e-3, active=None):
                     rms_force_error_reachable=math.nan, rms_force_ref_reachable=math.nan,
                     rms_force_error_reachable_rel=math.nan,
                     strut_passive_share=1.0 if n > 0 else math.nan)
-    rc = clipped_reference(act, r[:n], F, vrel, T)[on]
-    r, F0, F1 = r[:n][on], F[:n][on], F[1:n + 1][on]
+    rc = clipped_reference(act, ra[:n], Fa, va, T)[on]
+    r_on, F0, F1 = ra[:n][on], Fa[:n][on], Fa[1:n + 1][on]
     e = F1 - rc
     rrc = rms(rc)
-    reach = rc == r
+    reach = rc == r_on
     return dict(
         strut_passive_share=float(1.0 - np.mean(on)),
-        rms_force_error_reachable=rms((F1 - r)[reach]) if reach.any() else math.nan,
-        rms_force_ref_reachable=rms(r[reach]) if reach.any() else math.nan,
-        rms_force_error_reachable_rel=(rms((F1 - r)[reach]) / rms(r[reach])
-                                       if reach.any() and rms(r[reach]) > 0 else math.nan),
+        rms_force_error_reachable=rms((F1 - r_on)[reach]) if reach.any() else math.nan,
+        rms_force_ref_reachable=rms(r_on[reach]) if reach.any() else math.nan,
+        rms_force_error_reachable_rel=(rms((F1 - r_on)[reach]) / rms(r_on[reach])
+                                       if reach.any() and rms(r_on[reach]) > 0 else math.nan),
         rms_force_error=rms(e),
-        rms_force_error_unclipped=rms(F1 - r),
-        rms_force_error_undelayed=rms(F0 - r),
+        rms_force_error_unclipped=rms(F1 - r_on),
+        rms_force_error_undelayed=rms(F0 - r_on),
         rms_force_error_rel=rms(e) / rrc if rrc > 0 else math.nan,
         rms_force_ref_clipped=rrc,
-        reference_unreachable_share=float(np.mean(rc != r)),
+        reference_unreachable_share=float(np.mean(rc != r_on)),
     )
 
 
-def ride(sprung_accel, susp_travel, tire_deflection, dt: float = DEFAULT_DT) -> dict:
+def ride(sprung_accel: npt.ArrayLike, susp_travel: npt.ArrayLike, tire_deflection: npt.ArrayLike,
+         dt: float = DEFAULT_DT) -> dict[str, float]:
     """RMS sprung acceleration, suspension travel, tyre deflection, and the ISO 2631-1 Wk-weighted
     acceleration a_w (plant_sim.sim.wk; NaN when the acceleration is not finite)."""
     a = np.asarray(sprung_accel, float)

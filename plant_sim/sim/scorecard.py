@@ -72,7 +72,7 @@ class Targets:
 
 
 def load_targets(path: Path = RIDE_TARGETS) -> Targets:
-    def build(d):
+    def build(d: dict[str, Any]) -> Targets:
         ro, c, a, i, f = d["roles"], d["controller"], d["authority"], d["ideal"], d["failsafe"]
         return Targets(
             reference=str(ro["reference"]), ideal=tuple(str(x) for x in ro["ideal"]),

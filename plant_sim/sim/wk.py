@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 F1, F2 = 0.4, 100.0
 Q12 = 1.0 / math.sqrt(2.0)
@@ -38,7 +39,7 @@ TABLE3_WK = {
 }
 
 
-def response(f):
+def response(f: npt.ArrayLike) -> np.ndarray:
     """Complex Wk response at frequencies f (Hz, array or scalar)."""
     s = 2j * math.pi * np.asarray(f, float)
     w1, w2, w3, w4, w5, w6 = (2 * math.pi * x for x in (F1, F2, F3, F4, F5, F6))
@@ -50,7 +51,7 @@ def response(f):
     return hh * hl * ht * hs
 
 
-def analog_tf():
+def analog_tf() -> tuple[np.ndarray, np.ndarray]:
     """(num, den) polynomial coefficients in s (highest power first) of H(s)."""
     w1, w2, w3, w4, w5, w6 = (2 * math.pi * x for x in (F1, F2, F3, F4, F5, F6))
     num = np.polymul(np.polymul([1, 0, 0], [w2 ** 2]),
@@ -60,7 +61,7 @@ def analog_tf():
     return num, den
 
 
-def weighted(a, fs):
+def weighted(a: npt.ArrayLike, fs: float) -> np.ndarray:
     """Wk-weighted acceleration (same length as a): the analog weighting applied per FFT bin of
     the signal zero-padded to twice its length (linear, not circular, filtering)."""
     a = np.asarray(a, float)
@@ -73,7 +74,7 @@ def weighted(a, fs):
     return np.fft.irfft(A * H, nfft)[:n]
 
 
-def weighted_rms(a, fs):
+def weighted_rms(a: npt.ArrayLike, fs: float) -> float:
     """a_w of ISO 2631-1 (m/s^2): RMS of the Wk-weighted acceleration."""
     aw = weighted(a, fs)
     return float(np.sqrt(np.mean(aw * aw))) if len(aw) else math.nan
