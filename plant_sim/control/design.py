@@ -19,16 +19,20 @@ import json
 import math
 import sys
 import tomllib
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import scipy.linalg as sla
 
 from plant_sim.control import header
 from plant_sim.control.header import VREL_SCALE
 from plant_sim.paths import TUNING_DIR
 from plant_sim.physics import actuator as hyd
-from plant_sim.physics.params import load_params
+from plant_sim.physics.actuator import ActuatorLike
+from plant_sim.physics.params import Actuator, Params, Vehicle, load_params
 from plant_sim.physics.quarter_car import linear_model
 WEIGHTS_FILE = TUNING_DIR / "lqr_weights.toml"
 CONTROLLER_FILE = TUNING_DIR / "controller.toml"
@@ -61,16 +65,17 @@ class DesignError(ValueError):
 # --------------------------------------------------------------------------------------------
 # parameters
 # --------------------------------------------------------------------------------------------
-def load(params):
+def load(params: Params | str | Path) -> Params:
     """Accept a Params object, a set name or a TOML path."""
     return load_params(params) if isinstance(params, (str, Path)) else params
 
 
-def _get(obj, key):
+def _get(obj: ActuatorLike | Vehicle, key: str) -> float:
     return obj[key] if isinstance(obj, dict) else getattr(obj, key)
 
 
-def actuator_linear(act, kc_factor=1.0, stiffness_factor=1.0, flow_gain_factor=1.0):
+def actuator_linear(act: ActuatorLike, kc_factor: float = 1.0, stiffness_factor: float = 1.0,
+                    flow_gain_factor: float = 1.0) -> dict[str, float]:
     """Linearised force dynamics dF/dt = -a F + b u - c vrel (docs/control-law.md), with the
     documented V/(4 beta) compressibility; the factors scale kc, 4 beta/V and kq."""
     beta, V, L, kc, kq = (float(_get(act, k)) for k in ("beta", "V", "leakage", "kc", "kq"))
@@ -82,7 +87,7 @@ def actuator_linear(act, kc_factor=1.0, stiffness_factor=1.0, flow_gain_factor=1
     return dict(a=a, b=b, c=c, gain_static=b / a)
 
 
-def one_period_gain(a, b, T):
+def one_period_gain(a: float, b: float, T: float) -> tuple[float, float]:
     """ZOH one-period input gain gamma = b (1 - exp(-aT)) / a [N/V] and phi = exp(-aT)."""
     phi = math.exp(-a * T)
     return b * (1.0 - phi) / a, phi
@@ -91,7 +96,7 @@ def one_period_gain(a, b, T):
 # --------------------------------------------------------------------------------------------
 # LQR
 # --------------------------------------------------------------------------------------------
-def load_weights(path=WEIGHTS_FILE):
+def load_weights(path: str | Path = WEIGHTS_FILE) -> list[float]:
     d = tomllib.loads(Path(path).read_text())
     try:
         w = d["weights"]
@@ -105,7 +110,8 @@ def load_weights(path=WEIGHTS_FILE):
     return rho
 
 
-def lqr_matrices(A, B, rho, ms):
+def lqr_matrices(A: np.ndarray, B: np.ndarray, rho: Sequence[float],
+                 ms: float) -> tuple[np.ndarray, np.ndarray, float]:
     A1 = A[1:2, :]
     Q = A1.T @ A1 + np.diag(rho)
     M = A1.T / ms
@@ -113,7 +119,7 @@ def lqr_matrices(A, B, rho, ms):
     return Q, M, r
 
 
-def lqr_gain(A, B, rho, ms):
+def lqr_gain(A: np.ndarray, B: np.ndarray, rho: Sequence[float], ms: float) -> tuple[np.ndarray, np.ndarray]:
     """K (1x4 array) for fa* = -K x, and the Riccati solution P."""
     Q, M, r = lqr_matrices(A, B, rho, ms)
     P = sla.solve_continuous_are(A, B, Q, np.array([[r]]), s=M)
@@ -121,7 +127,8 @@ def lqr_gain(A, B, rho, ms):
     return K.ravel(), P
 
 
-def lqr_for(params, weights_path=WEIGHTS_FILE):
+def lqr_for(params: Params | str | Path,
+            weights_path: str | Path = WEIGHTS_FILE) -> tuple[np.ndarray, list[float]]:
     p = load(params)
     A, B, _ = _abl(p.vehicle)
     rho = load_weights(weights_path)
@@ -129,18 +136,19 @@ def lqr_for(params, weights_path=WEIGHTS_FILE):
     return K, rho
 
 
-def _abl(vehicle):
+def _abl(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     A, B, L = (np.asarray(m, float) for m in linear_model(vehicle))
     return A, B.reshape(4, 1), L.reshape(4, 1)
 
 
-def lyapunov_rms(A, B, L, K, intensity=1.0):
+def lyapunov_rms(A: np.ndarray, B: np.ndarray, L: np.ndarray, K: npt.ArrayLike,
+                 intensity: float = 1.0) -> np.ndarray:
     """Stationary RMS of [zs'', zs-zu, zu-zr, fa] under white road velocity of the given
     two-sided intensity (m^2/s^2 per Hz... any scale: ratios are what the design uses)."""
-    K = np.atleast_2d(K)
-    Acl = A - B @ K
+    K2 = np.atleast_2d(K)
+    Acl = A - B @ K2
     ms_inv = B[1, 0]
-    C = np.vstack([A[1:2, :] - ms_inv * K, [[1, 0, 0, 0]], [[0, 0, 1, 0]], -K])
+    C = np.vstack([A[1:2, :] - ms_inv * K2, [[1, 0, 0, 0]], [[0, 0, 1, 0]], -K2])
     X = sla.solve_continuous_lyapunov(Acl, -intensity * (L @ L.T))
     return np.sqrt(np.maximum(np.diag(C @ X @ C.T), 0.0))
 
@@ -148,11 +156,11 @@ def lyapunov_rms(A, B, L, K, intensity=1.0):
 # --------------------------------------------------------------------------------------------
 # force loop
 # --------------------------------------------------------------------------------------------
-def load_controller(path=CONTROLLER_FILE):
+def load_controller(path: str | Path = CONTROLLER_FILE) -> dict[str, Any]:
     d = tomllib.loads(Path(path).read_text())
     req = {"loop": ("T_s", "tau_m_s", "tau_e_s"), "tdc": ("bhat_margin", "piston_comp", "piston_lead"),
            "range": ("kc_factor_min", "stiffness_factor_max")}
-    out = {"mode": d.get("mode", "tdc")}
+    out: dict[str, Any] = {"mode": d.get("mode", "tdc")}
     for sect, keys in req.items():
         for k in keys:
             try:
@@ -187,7 +195,7 @@ def load_controller(path=CONTROLLER_FILE):
     return out
 
 
-def _ranged(path, where, v, lo, hi, integral):
+def _ranged(path: str | Path, where: str, v: Any, lo: float, hi: float, integral: bool) -> float:
     """A controller.toml number within [lo, hi] (an integer where `integral`), else DesignError."""
     if (isinstance(v, bool) or not isinstance(v, int if integral else (int, float))
             or not lo <= v <= hi):
@@ -196,15 +204,15 @@ def _ranged(path, where, v, lo, hi, integral):
     return int(v) if integral else float(v)
 
 
-def _load_scheduler(path, sch):
+def _load_scheduler(path: str | Path, sch: Any) -> dict[str, dict[str, float]]:
     """[scheduler.<set>] tables: enabled = true/false plus SCHED_KEYS (all required when enabled)."""
     if not isinstance(sch, dict):
         raise DesignError(f"{path}: [scheduler] must be a table of [scheduler.<parameter set>]")
-    out = {}
+    out: dict[str, dict[str, float]] = {}
     for name, t in sch.items():
         if not isinstance(t, dict) or not isinstance(t.get("enabled"), bool):
             raise DesignError(f"{path}: [scheduler.{name}] needs enabled = true/false")
-        e = {"enabled": t["enabled"]}
+        e: dict[str, float] = {"enabled": t["enabled"]}
         for key, (lo, hi) in SCHED_KEYS.items():
             e[key] = _ranged(path, f"[scheduler.{name}].{key}", t.get(key), lo, hi, key in SCHED_INT)
         if not e["on_share"] < e["off_share"]:
@@ -216,7 +224,7 @@ def _load_scheduler(path, sch):
     return out
 
 
-def scheduler_for(name, act, ctl, T):
+def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float) -> dict[str, float]:
     """Scheduler config keys for a parameter set (docs/control-law.md, "Mode scheduler"): the flow
     demand law of plant_sim.physics.actuator in piston-velocity units, thresholds = ratio x the valve's
     capacity velocity. A set without a [scheduler.<set>] table runs active all the time."""
@@ -239,7 +247,7 @@ def scheduler_for(name, act, ctl, T):
     }
 
 
-def phi_hat_for(name, ctl, phi_model):
+def phi_hat_for(name: str, ctl: Mapping[str, Any], phi_model: float) -> float:
     """The TDC's one-period pole estimate for a parameter set: controller.toml [tdc.phi_hat].<set>
     when listed, else the design model's own pole phi = exp(-a T) (the exact one-period inverse of
     the linearised actuator), clipped to [0, 1]."""
@@ -249,7 +257,7 @@ def phi_hat_for(name, ctl, phi_model):
     return min(1.0, max(0.0, float(phi_model)))
 
 
-def flow_gain_factor_max(act):
+def flow_gain_factor_max(act: ActuatorLike) -> float:
     """Largest orifice flow gain relative to the printed kq (linearised at P0): the orifice law
     q = kv xv sqrt(Ps - sgn(xv) Pl), kv = kq/sqrt(Ps - P0), with |Pl| up to the relief setting."""
     Ps, P0 = float(_get(act, "Ps")), float(_get(act, "P0"))
@@ -257,11 +265,11 @@ def flow_gain_factor_max(act):
     return math.sqrt((Ps + p_max) / (Ps - P0))
 
 
-def _has(obj, key):
+def _has(obj: ActuatorLike, key: str) -> bool:
     return (key in obj) if isinstance(obj, dict) else hasattr(obj, key)
 
 
-def gamma_max(act, T, rng):
+def gamma_max(act: ActuatorLike, T: float, rng: Mapping[str, float]) -> tuple[float, float, float]:
     """Declared worst effective one-period plant gain over the documented range (controller.toml
     [range]), the number the firmware's check gamma_max*g*(2*phi_hat+T/tau_e) < 2 uses.
 
@@ -277,13 +285,13 @@ def gamma_max(act, T, rng):
     return gam / (1.0 + phi), gam, phi
 
 
-def stability_margin(gamma, g, T, tau_e, phi_hat):
+def stability_margin(gamma: float, g: float, T: float, tau_e: float, phi_hat: float) -> float:
     """gamma g (2 phi_hat + T/tau_e) / 2: the condition of docs/control-law.md holds iff this is < 1
     (gamma = the effective gain gamma/(1+phi), i.e. gamma_max for the declared range)."""
     return gamma * g * (2.0 * phi_hat + T / tau_e) / 2.0
 
 
-def check_config(cfg):
+def check_config(cfg: Mapping[str, Any]) -> float:
     """Raise DesignError unless cfg satisfies the discrete stability condition (the same check
     the firmware makes at configuration time)."""
     T, tm, te = cfg["T_s"], cfg["tau_m_s"], cfg["tau_e_s"]
@@ -309,15 +317,16 @@ def check_config(cfg):
     return m
 
 
-def force_limit(act) -> float:
+def force_limit(act: ActuatorLike) -> float:
     """N, the LQR reference's limit: the linearised actuator's static force at +-v_max (held
     against kc + leakage), or the supply pressure on the piston, whichever is smaller."""
     lin = actuator_linear(act)
     return min(float(_get(act, "v_max")) * lin["b"] / lin["a"], float(_get(act, "Ps")) * float(_get(act, "Ap")))
 
 
-def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_path=CONTROLLER_FILE,
-                      **override):
+def controller_config(params: Params | str | Path, mode: str | None = None,
+                      weights_path: str | Path = WEIGHTS_FILE,
+                      controller_path: str | Path = CONTROLLER_FILE, **override: float) -> dict[str, Any]:
     """Float SI configuration for the golden model and the header (keys: CONFIG_KEYS, plus
     informational extras prefixed by nothing the firmware needs: 'params', 'rho', 'design')."""
     p = load(params)
@@ -379,11 +388,11 @@ def controller_config(params, mode=None, weights_path=WEIGHTS_FILE, controller_p
 # --------------------------------------------------------------------------------------------
 # CLI
 # --------------------------------------------------------------------------------------------
-def write_header(cfg, path):
+def write_header(cfg: Mapping[str, Any], path: str | Path) -> None:
     header.write_header(cfg, path)
 
 
-def explain(p, cfg):
+def explain(p: Params, cfg: Mapping[str, Any]) -> str:
     A, B, L = _abl(p.vehicle)
     K = np.array(cfg["K"])
     pas = lyapunov_rms(A, B, L, np.zeros(4))
@@ -408,7 +417,7 @@ def explain(p, cfg):
     return "\n".join(lines)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.control.design", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed", help="parameter set name or TOML path")
     ap.add_argument("--weights", default=str(WEIGHTS_FILE))

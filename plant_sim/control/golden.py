@@ -10,15 +10,17 @@ runs active; False = bypass open, the passive path, and u = the flow-follow volt
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 MODES = ("tdc", "open_loop")
 AGE_MAX = 255            # periods since a valve limit, saturating (firmware/core/ctl.c)
 SCHED_AGE_MAX = 65535    # periods since the last mode switch, saturating (uint16 in the core)
 
 
-def _sat(v, lim):
+def _sat(v: float, lim: float) -> float:
     return lim if v > lim else (-lim if v < -lim else v)
 
 
@@ -65,7 +67,7 @@ class GoldenController:
             raise ValueError(f"need 0 <= phi_hat <= 1, got {self.phi_hat}")
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._started = False
         self.detune = 0          # halvings of the TDC feedback (the monitor's level)
         self.du_prev = 0.0
@@ -80,14 +82,14 @@ class GoldenController:
         self.r_saturated = False  # r was clipped in the last step
         self.reset_scheduler()
 
-    def reset_scheduler(self):
+    def reset_scheduler(self) -> None:
         """Scheduler from scratch: strut active, no demand history, a switch allowed at once."""
         self.strut_active = True
         self.sched_share = 0.0
         self.sched_age = SCHED_AGE_MAX
         self.close_age = 0       # periods since the bypass was commanded shut
 
-    def _schedule(self, r, vrel):
+    def _schedule(self, r: float, vrel: float) -> bool:
         """One scheduler period; returns True when the strut just went from passive to active."""
         demand = abs(vrel + self.sched_leak * r)    # piston + leakage flow, as piston velocity
         event = demand > self.sched_slow
@@ -103,7 +105,7 @@ class GoldenController:
             self.sched_age = 0
             return True
         return False
-    def _restart(self, F, vrel, u_a):
+    def _restart(self, F: float, vrel: float, u_a: float) -> None:
         """The force loop's memory from the inputs, bumpless from u_a, the monitor's history
         restarted (tdc_restart in firmware/core/ctl.c)."""
         self.xm = F
@@ -120,12 +122,12 @@ class GoldenController:
         """The oscillation monitor has halved the feedback at least once."""
         return self.detune > 0
 
-    def set_applied(self, u_a: float):
+    def set_applied(self, u_a: float) -> None:
         """The supervisor lowered the command (fail-safe ramp): the estimate must use what the
         valve actually got (contract step 5)."""
         self.u_a = float(u_a)
 
-    def step(self, x_meas, force_meas):
+    def step(self, x_meas: Sequence[float] | np.ndarray, force_meas: float) -> tuple[float, float]:
         x = x_meas
         F = float(force_meas)
         vrel = float(x[1]) - float(x[3])
@@ -179,7 +181,7 @@ class GoldenController:
         self.u_a = u_a
         return r, u_a
 
-    def _monitor(self, u_a):
+    def _monitor(self, u_a: float) -> None:
         du = u_a - self.u_a
         thr = self.osc_thr
         event = (du > thr and self.du_prev < -thr) or (du < -thr and self.du_prev > thr)
@@ -224,7 +226,7 @@ def linear_law(config: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     return M[:n_s, :n_s], M[:n_s, n_s:], M[n_s:, :n_s], M[n_s:, n_s:]
 
 
-def error_recursion_roots(kappa: float, phi: float, T_over_tau_e: float, phi_hat: float = 1.0):
+def error_recursion_roots(kappa: float, phi: float, T_over_tau_e: float, phi_hat: float = 1.0) -> np.ndarray:
     """Roots of z^2 - (1+phi-kappa*phi_hat-kappa*T/tau_e) z + (phi-kappa*phi_hat)
     (docs/control-law.md; phi_hat = 1 is the integrating-actuator law)."""
     a1 = -(1.0 + phi - kappa * phi_hat - kappa * T_over_tau_e)
@@ -238,7 +240,7 @@ def jury_stable(kappa: float, phi: float, T_over_tau_e: float, phi_hat: float = 
             and abs(phi - kappa * phi_hat) < 1.0)
 
 
-def nyquist_share(sig) -> float:
+def nyquist_share(sig: npt.ArrayLike) -> float:
     """Share of a signal's variance at the Nyquist rate (for the oscillation test)."""
     s = np.asarray(sig, float)
     alt = s * np.where(np.arange(len(s)) % 2 == 0, 1.0, -1.0)

@@ -20,7 +20,9 @@ minimum/maximum (cantools' generated *_is_in_range).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 
 from plant_sim.dbcfile import load_dbc
@@ -62,14 +64,14 @@ DEFAULTS = {
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
 
 
-def _q(value, one, name, lo=-(1 << 31), hi=INT32_MAX):
+def _q(value: float, one: float, name: str, lo: int = -(1 << 31), hi: int = INT32_MAX) -> int:
     v = int(round(float(value) * one))
     if not (lo <= v <= hi):
         raise HeaderError(f"{name} = {value!r} does not fit its fixed-point range")
     return v
 
 
-def _k_frac(k_counts):
+def _k_frac(k_counts: Sequence[float]) -> int:
     m = max(abs(k) for k in k_counts)
     for frac in range(30, 15, -1):
         if round(m * (1 << frac)) <= INT32_MAX:
@@ -77,7 +79,7 @@ def _k_frac(k_counts):
     raise HeaderError(f"LQR gain {m:.4g} N/count too large for Q15.16")
 
 
-def to_fixed(config: dict) -> dict:
+def to_fixed(config: Mapping[str, Any]) -> dict[str, Any]:
     c = {**DEFAULTS, **config}
     T = float(c["T_s"])
     if abs(T - T_FIXED) > 1e-12:
@@ -127,20 +129,20 @@ def to_fixed(config: dict) -> dict:
     return out
 
 
-def _stability(fx) -> float:
+def _stability(fx: Mapping[str, Any]) -> float:
     """kappa_max (2 phi_hat + T/tau_e) / 2 from the fixed-point values (< 1 required; the firmware
     compares the same integers exactly)."""
     kappa = fx["gamma_max_n_per_v"] * fx["g_mv_per_n"] / (Q16 * Q16 * 1000.0)
     return kappa * (2.0 * fx["phi_hat"] / Q30 + fx["t_over_tau_e"] / Q30) / 2.0
 
 
-def stable_exact(fx) -> bool:
+def stable_exact(fx: Mapping[str, Any]) -> bool:
     """The firmware's integer condition gamma_max*g*(2*phi_hat + T/tau_e) < 2000 * 2^62 (ecu.c)."""
     p = fx["gamma_max_n_per_v"] * fx["g_mv_per_n"]
     return p * (2 * fx["phi_hat"] + fx["t_over_tau_e"]) < 2000 * (1 << 62)
 
 
-def render(config: dict) -> str:
+def render(config: Mapping[str, Any]) -> str:
     config = {**DEFAULTS, **config}
     fx = to_fixed(config)
     frac = fx["k_frac"]
@@ -209,7 +211,7 @@ def render(config: dict) -> str:
 """
 
 
-def write_header(config: dict, path) -> None:
+def write_header(config: Mapping[str, Any], path: str | Path) -> None:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(render(config))

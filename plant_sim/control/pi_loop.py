@@ -27,17 +27,24 @@ writes the result under pi_tuning in results.json, `plant-sim pi --params seed`
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
 
 from plant_sim.control import design
+from plant_sim.physics.params import Params
+
+# evaluate_many(cfg, [(kp, ki), ...]) -> the RMS tracking error of each candidate, in order
+EvaluateMany = Callable[[dict[str, Any], list[tuple[float, float]]], Sequence[float]]
 
 GM_MIN_DB = 6.0
 PM_MIN_DEG = 45.0
 
 
-def _sat(v, lim):
+def _sat(v: float, lim: float) -> float:
     return lim if v > lim else (-lim if v < -lim else v)
 
 
@@ -58,14 +65,14 @@ class PIForceLoop:
         self.ki = float(ki_V_per_Ns)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self.I = 0.0
-        self.r_prev = None
-        self.vrel_prev = None
+        self.r_prev: float | None = None
+        self.vrel_prev: float | None = None
         self.saturated = False
         self.r_saturated = False
 
-    def step(self, x, force_meas):
+    def step(self, x: Sequence[float] | np.ndarray, force_meas: float) -> tuple[float, float]:
         x1, x2, x3, x4 = (float(v) for v in x)
         F = float(force_meas)
         K = self.K
@@ -73,7 +80,7 @@ class PIForceLoop:
         r = _sat(r_raw, self.F_lim)
         self.r_saturated = r != r_raw
         vrel = x2 - x4
-        if self.r_prev is None:
+        if self.r_prev is None or self.vrel_prev is None:   # the first step (both set together)
             self.r_prev = F
             self.vrel_prev = vrel
         e = self.r_prev - F
@@ -89,7 +96,8 @@ class PIForceLoop:
 
 
 # ------------------------------------------------------------------------------------ margins
-def loop_margins(kp_V_per_N, ki_V_per_Ns, gamma, phi, T, n=20000):
+def loop_margins(kp_V_per_N: float, ki_V_per_Ns: float, gamma: float, phi: float, T: float,
+                 n: int = 20000) -> tuple[float, float]:
     """(gain margin dB, phase margin deg) of L(z) = gamma (Kp + Ki T z/(z-1)) / (z - phi) on the
     upper unit circle (0 < w <= pi rad/sample). GM from every crossing of the negative real axis
     (Im L = 0, Re L < 0; the Nyquist point z = -1 included), PM from every |L| = 1 crossing;
@@ -113,14 +121,14 @@ def loop_margins(kp_V_per_N, ki_V_per_Ns, gamma, phi, T, n=20000):
     return gm, pm
 
 
-def closed_loop_poles(kp_V_per_N, ki_V_per_Ns, gamma, phi, T):
+def closed_loop_poles(kp_V_per_N: float, ki_V_per_Ns: float, gamma: float, phi: float, T: float) -> np.ndarray:
     """Roots of (z-1)(z-phi) + gamma ((Kp + Ki T) z - Kp) = 0."""
     a = kp_V_per_N * gamma
     b = ki_V_per_Ns * T * gamma
     return np.roots([1.0, -(1.0 + phi) + a + b, phi - a])
 
 
-def margins_ok(kp, ki, gamma, phi, T):
+def margins_ok(kp: float, ki: float, gamma: float, phi: float, T: float) -> bool:
     if np.max(np.abs(closed_loop_poles(kp, ki, gamma, phi, T))) >= 1.0:
         return False
     gm, pm = loop_margins(kp, ki, gamma, phi, T)
@@ -128,12 +136,13 @@ def margins_ok(kp, ki, gamma, phi, T):
 
 
 # ------------------------------------------------------------------------------------ tuning
-def nominal_model(cfg):
+def nominal_model(cfg: Mapping[str, Any]) -> tuple[float, float, float]:
     d = cfg["design"]
     return d["gamma_nom_N_per_V"], d["phi_nom"], cfg["T_s"]
 
 
-def tune(params, evaluate_many, config=None, road_spec="iso8608:C:20:3:11", grid=9, refine=True):
+def tune(params: Params | str | Path, evaluate_many: EvaluateMany, config: dict[str, Any] | None = None,
+         road_spec: str = "iso8608:C:20:3:11", grid: int = 9, refine: bool = True) -> dict[str, Any]:
     """Return dict(kp_V_per_N, ki_V_per_Ns, rms_force_error, gm_db, pm_deg, candidates, method).
     evaluate_many(cfg, [(kp, ki), ...]) -> the RMS tracking error of each candidate on the nominal
     plant (on `road_spec`), in order; the evaluation passes one that drives them side by side
@@ -150,7 +159,7 @@ def tune(params, evaluate_many, config=None, road_spec="iso8608:C:20:3:11", grid
     best = min(tried, key=lambda t: t[2])        # the first of equal minima, in grid order
     method = f"grid {grid}x{grid} (kp in [0,1], ki in [0.05,1]) under GM>={GM_MIN_DB} dB, PM>={PM_MIN_DEG} deg"
     if refine:
-        def obj(v):
+        def obj(v: np.ndarray) -> float:
             kpn, kin = v
             if kpn < 0 or kin <= 0:
                 return 1e9

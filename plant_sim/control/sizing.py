@@ -34,10 +34,13 @@ import dataclasses
 import json
 import math
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy.special import erfc, ndtr
 
 from plant_sim.datafile import load_toml
@@ -45,7 +48,7 @@ from plant_sim.control import design
 from plant_sim.paths import TUNING_DIR
 from plant_sim.physics import roads
 from plant_sim.physics.actuator import valve_flow_capacity
-from plant_sim.physics.params import Params, load_params
+from plant_sim.physics.params import Actuator, Params, load_params
 
 SIZING_FILE = TUNING_DIR / "sizing.toml"
 
@@ -65,13 +68,18 @@ class SizingConfig:
     piston_points: int
 
 
+def _range(v: Sequence[float]) -> tuple[float, float]:
+    lo, hi = (float(x) for x in v)      # a range is exactly [lo, hi] (else ValueError: bad value)
+    return lo, hi
+
+
 def load_config(path: Path = SIZING_FILE) -> SizingConfig:
-    def build(d):
+    def build(d: dict[str, Any]) -> SizingConfig:
         t, m = d["target"], d["model"]
         return SizingConfig(float(t["max_saturation_share"]), int(m["frequency_points"]),
                             int(m["load_points"]), float(m["load_sigmas"]),
-                            tuple(float(x) for x in m["valve_factor_range"]),
-                            tuple(float(x) for x in m["piston_factor_range"]), int(m["piston_points"]))
+                            _range(m["valve_factor_range"]), _range(m["piston_factor_range"]),
+                            int(m["piston_points"]))
     return load_toml(path, build, SizingError)
 
 
@@ -101,7 +109,7 @@ class Spectra:
         return float(np.trapezoid(np.real(a * np.conj(b)) * self.G, self.f))
 
 
-def spectra(params: Params, road_class: str, speed: float, K, cfg: SizingConfig,
+def spectra(params: Params, road_class: str, speed: float, K: npt.ArrayLike, cfg: SizingConfig,
             dt: float = roads.DEFAULT_DT) -> Spectra:
     f_lo = speed * roads.ISO8608_N_MIN
     f_hi = min(speed * roads.ISO8608_N_MAX, 0.5 / dt)
@@ -118,14 +126,14 @@ def spectra(params: Params, road_class: str, speed: float, K, cfg: SizingConfig,
     return Spectra(f=f, G=G, vrel=X[:, 1] - X[:, 3], force=-(X @ Kr[0]))
 
 
-def flow_demand(act, sp: Spectra) -> np.ndarray:
+def flow_demand(act: Actuator, sp: Spectra) -> np.ndarray:
     """Complex valve-flow demand per unit road height (m^3/s per m)."""
     jw = 2j * math.pi * sp.f
     return (act.Ap * act.kas * sp.vrel
             + (act.leakage / act.Ap + jw * act.V / (4.0 * act.beta * act.Ap)) * sp.force)
 
 
-def saturation_share(act, sp: Spectra, cfg: SizingConfig) -> float:
+def saturation_share(act: Actuator, sp: Spectra, cfg: SizingConfig) -> float:
     """P(the demanded flow exceeds the valve's capacity at the load pressure it works against):
     q given F is Gaussian, integrated over F (quadrature over +-load_sigmas sigma_F)."""
     q = flow_demand(act, sp)
@@ -178,7 +186,7 @@ def check(params: Params, road_spec: str, cfg: SizingConfig | None = None) -> di
     return out
 
 
-def valve_factor(act, sp: Spectra, cfg: SizingConfig) -> float | None:
+def valve_factor(act: Actuator, sp: Spectra, cfg: SizingConfig) -> float | None:
     """Smallest factor on the valve's capacity (kq) with the predicted share <= the target."""
     lo, hi = cfg.valve_factor_range
     share = lambda s: saturation_share(dataclasses.replace(act, kq=act.kq * s), sp, cfg)
@@ -237,7 +245,7 @@ def text(r: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.control.sizing", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--road", default="iso8608:C:20:10:1", help="iso8608:CLASS:SPEED[:DURATION:SEED]")

@@ -36,7 +36,9 @@ import filecmp
 import re
 import sys
 import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -52,7 +54,7 @@ SETS = ("seed", "low_leak")
 MODES = ("tdc", "open_loop")
 
 
-def _road_saturation():
+def _road_saturation() -> roads.Road:
     b = roads.bump(0.10, 1.0, 15.0, 3.0, start=0.3)
     p = roads.pothole(0.06, 0.6, 15.0, 3.0, start=1.6)
     zr = b.zr + p.zr
@@ -74,19 +76,19 @@ FMT_X = ("{:.5f}", "{:.4f}", "{:.6f}", "{:.4f}")
 FMT_F = "{:.0f}"
 
 
-def _canon(fmt, v):
+def _canon(fmt: str, v: float) -> str:
     s = fmt.format(v)
     if float(s) == 0.0:        # no "-0.00000": the firmware parses it fine, but keep files clean
         s = fmt.format(0.0)
     return s
 
 
-def round_inputs(x, F):
+def round_inputs(x: Sequence[float] | np.ndarray, F: float) -> tuple[np.ndarray, float]:
     xs = [float(_canon(f, v)) for f, v in zip(FMT_X, x)]
     return np.array(xs), float(_canon(FMT_F, F))
 
 
-def vector_rows(res):
+def vector_rows(res: Mapping[str, Any]) -> Iterator[str]:
     n = len(res["r"])
     xm, Fm, r, u = res["x_meas"], res["F_meas"], res["r"], res["u"]
     for k in range(n):
@@ -94,7 +96,7 @@ def vector_rows(res):
                        + [_canon(FMT_F, Fm[k]), f"{r[k]:.10g}", f"{u[k]:.10g}"])
 
 
-def write_vector(path, pset, mode, scenario):
+def write_vector(path: str | Path, pset: str, mode: str, scenario: str) -> dict[str, float]:
     params = load_params(pset)
     road_fn, x0 = SCENARIOS[scenario]
     road = road_fn()
@@ -115,14 +117,15 @@ def write_vector(path, pset, mode, scenario):
                 max_abs_r=float(np.max(np.abs(res["r"]))), max_abs_u=float(np.max(np.abs(res["u"]))))
 
 
-def generate(out, sets=SETS, modes=MODES, scenarios=tuple(SCENARIOS), verbose=True):
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+def generate(out: str | Path, sets: Sequence[str] = SETS, modes: Sequence[str] = MODES,
+             scenarios: Sequence[str] = tuple(SCENARIOS), verbose: bool = True) -> list[Path]:
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for pset in sets:
         for mode in modes:
             for sc in scenarios:
-                path = out / f"{pset}_{mode}_{sc}.csv"
+                path = out_dir / f"{pset}_{mode}_{sc}.csv"
                 info = write_vector(path, pset, mode, sc)
                 written.append(path)
                 if verbose:
@@ -132,13 +135,13 @@ def generate(out, sets=SETS, modes=MODES, scenarios=tuple(SCENARIOS), verbose=Tr
     return written
 
 
-def check_full(out=DEFAULT_OUT, **kw):
+def check_full(out: str | Path = DEFAULT_OUT, **kw: Sequence[str]) -> list[str]:
     """Regenerate into a temp dir; return the list of committed files that differ or are missing."""
-    out = Path(out)
+    out_dir = Path(out)
     with tempfile.TemporaryDirectory() as tmp:
         files = generate(tmp, verbose=False, **kw)
-        bad = [f.name for f in files if not (out / f.name).exists()
-               or not filecmp.cmp(f, out / f.name, shallow=False)]
+        bad = [f.name for f in files if not (out_dir / f.name).exists()
+               or not filecmp.cmp(f, out_dir / f.name, shallow=False)]
     return bad
 
 
@@ -151,7 +154,7 @@ def _same(printed: str, value: float) -> bool:
     return abs(value - want) <= PRINT_RTOL * max(abs(want), abs(value))
 
 
-def replay(path):
+def replay(path: str | Path) -> tuple[int, str, str] | None:
     """Re-run the golden model on a vector's inputs with the current design; return the first
     mismatching line (1-based line number, expected, got) or None when r, u equal the file's to
     its printed precision (PRINT_RTOL)."""
@@ -171,9 +174,9 @@ def replay(path):
     return None
 
 
-def check(out=DEFAULT_OUT):
+def check(out: str | Path = DEFAULT_OUT) -> dict[str, tuple[int, str, str]]:
     """Replay every committed vector; return {file name: (line, expected, got)} of mismatches."""
-    bad = {}
+    bad: dict[str, tuple[int, str, str]] = {}
     files = sorted(Path(out).glob("*.csv"))
     if not files:
         return {"(none)": (0, "vectors", "no files")}
@@ -184,7 +187,7 @@ def check(out=DEFAULT_OUT):
     return bad
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.control.vectors", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(DEFAULT_OUT))
     ap.add_argument("--params", nargs="+", default=list(SETS))

@@ -19,9 +19,11 @@ import itertools
 import json
 import sys
 import warnings
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +59,7 @@ class Study:
 
 
 def load_study(path: Path = STUDY_FILE) -> Study:
-    def build(d):
+    def build(d: dict[str, Any]) -> Study:
         t, r, f = d["target"], d["roads"], d["front"]
         front = tuple((float(f["rho1"]), float(f["rho2"]), float(a), float(b))
                       for a, b in itertools.product(f["rho3"], f["rho4"]))
@@ -68,14 +70,14 @@ def load_study(path: Path = STUDY_FILE) -> Study:
     return load_toml(path, build, StudyError)
 
 
-def gain(rho) -> list[float]:
+def gain(rho: Sequence[float]) -> list[float]:
     p = load_params("seed")                 # the vehicle is the same in every parameter set
     A, B, _ = design._abl(p.vehicle)
     K, _ = design.lqr_gain(A, B, list(rho), float(p.vehicle.ms))
     return [float(k) for k in K]
 
 
-def _job(args):
+def _job(args: tuple[str, str, list[float] | None, int]) -> dict[str, float]:
     spec, run, K, sensor_seed = args
     p = load_params("seed")
     cfg = None
@@ -87,7 +89,8 @@ def _job(args):
     return dict(accel=m["rms_sprung_accel"], tyre=m["rms_tire_deflection"])
 
 
-def evaluate(study: Study, which: str, weight_sets, jobs: int = 1, passive_cache: Path | None = None) -> dict:
+def evaluate(study: Study, which: str, weight_sets: Sequence[Sequence[float]], jobs: int = 1,
+             passive_cache: Path | None = None) -> dict[str, Any]:
     """passive_cache: JSON file of passive drives ({road spec: {accel, tyre}}, sensor seed in the
     key) read and extended, so that a second weight set does not drive the passive car again."""
     roads = study.roads(which)
@@ -116,7 +119,8 @@ def evaluate(study: Study, which: str, weight_sets, jobs: int = 1, passive_cache
     return dict(seeds=which, seed_list=list(study.seeds[which]), roads=len(roads), weight_sets=scored)
 
 
-def score(study: Study, rho, K, per: dict) -> dict:
+def score(study: Study, rho: Sequence[float], K: list[float],
+          per: dict[str, dict[str, float]]) -> dict[str, Any]:
     a = np.array([v["accel_change"] for v in per.values()])
     t = np.array([v["tyre_change"] for v in per.values()])
     miss_a = [s for s, v in per.items() if v["accel_change"] > study.accel_change_max]
@@ -149,7 +153,7 @@ def front(weight_sets: list[dict]) -> list[dict]:
     return sorted(out, key=lambda w: w["worst_tyre_change"])
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.control.weight_study",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--study", default=str(STUDY_FILE))

@@ -20,8 +20,13 @@ Readings (stated because the printed text is ambiguous):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 from plant_sim.physics.params import Actuator
+
+# The actuator parameters as the dataclass or as a plain mapping of its field names (what the
+# metrics and the design read field by field).
+ActuatorLike = Actuator | Mapping[str, float]
 
 
 def valve_coefficient(act: Actuator) -> float:

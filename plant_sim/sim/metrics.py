@@ -48,17 +48,13 @@ reported an end-stop / relief limit, or the force reference was clipped to +/-F_
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 
 import numpy as np
 import numpy.typing as npt
 
-from plant_sim.physics.params import Actuator
+from plant_sim.physics.actuator import ActuatorLike
 from plant_sim.physics.roads import DEFAULT_DT
 from plant_sim.sim import wk
-
-# The actuator parameters as the dataclass or as a plain mapping of its field names.
-ActuatorLike = Actuator | Mapping[str, float]
 
 
 def rms(x: npt.ArrayLike) -> float:

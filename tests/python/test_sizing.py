@@ -92,3 +92,14 @@ def test_errors():
     with pytest.raises(sizing.SizingError, match="speed"):
         sizing.parse_road("iso8608:C:x:10")
     assert sizing.main(["--params", "seed", "--road", "white:1:1"]) == 2
+
+
+def test_config_range_is_two_numbers(tmp_path):
+    # a bisection bracket / scan range of three numbers is a bad value, not silently [lo, hi, ...]
+    text = sizing.SIZING_FILE.read_text().replace("valve_factor_range = [0.01, 1000.0]",
+                                                  "valve_factor_range = [0.01, 1000.0, 5.0]")
+    bad = tmp_path / "sizing.toml"
+    bad.write_text(text)
+    with pytest.raises(sizing.SizingError, match="bad value"):
+        sizing.load_config(bad)
+    assert sizing.load_config().valve_factor_range == (0.01, 1000.0)
