@@ -19,6 +19,7 @@ re-runs exactly the cases whose values changed.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ BIAS_SCALE = dict(bias_susp_defl=1e-3, bias_body_vel=0.01, bias_tire_defl=1e-4,
                   bias_wheel_vel=0.01, bias_force=20.0)
 
 
-def sample_cases(n, seed=2026):
+def sample_cases(n: int, seed: int = 2026) -> list[dict[str, Any]]:
     rng = np.random.default_rng(seed)
     cases = []
     for i in range(n):

@@ -23,10 +23,12 @@ import hashlib
 import logging
 import os
 import threading
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any, TypeVar
 
-from dask.distributed import Client, LocalCluster, WorkerPlugin, as_completed
+from dask.distributed import Client, LocalCluster, Worker, WorkerPlugin, as_completed
 
 from plant_sim.control import fxcore
 from . import store as S
@@ -37,6 +39,8 @@ PLUGIN_NAME = "plant_sim-fxcore"
 # Work on the critical path (a bisection step, a PI refinement step) goes before queued batch jobs.
 CHAIN_PRIORITY = 10
 
+T = TypeVar("T")
+
 
 class WorkerCodeError(RuntimeError):
     """A worker's plant_sim differs from the client's (code hash named)."""
@@ -45,10 +49,10 @@ class WorkerCodeError(RuntimeError):
 class FxCoreLibraries(WorkerPlugin):
     """Hands every worker the core libraries as bytes (no shared file system assumed)."""
 
-    def __init__(self, libs: dict[str, bytes], code: str):
+    def __init__(self, libs: dict[str, bytes], code: str) -> None:
         self.libs, self.code = libs, code
 
-    def setup(self, worker):
+    def setup(self, worker: Worker) -> None:
         mine = S.code_hash()
         if mine != self.code:
             raise WorkerCodeError(f"worker {worker.address}: plant_sim code hash {mine[:12]} differs from "
@@ -68,7 +72,7 @@ class Runner:
     """Runs jobs (plant_sim.evaluation.store.Job, first argument the parameter set) through the
     store; subclasses compute."""
 
-    def __init__(self, store: S.Store, quiet: bool = False):
+    def __init__(self, store: S.Store, quiet: bool = False) -> None:
         self.store, self.quiet = store, quiet
         self.counts: dict[str, dict[str, int]] = {}   # parameter set -> jobs loaded / computed
         self._lock = threading.Lock()
@@ -86,10 +90,10 @@ class Runner:
     def computed(self) -> int:
         return sum(c["computed"] for c in self.counts.values())
 
-    def map(self, jobs: list[S.Job], label: str | None = None, priority: int = 0) -> list:
+    def map(self, jobs: list[S.Job], label: str | None = None, priority: int = 0) -> list[Any]:
         """Results of `jobs` in their order; finished ones from the store, the rest computed and
         stored one by one as they finish."""
-        results = [None] * len(jobs)
+        results: list[Any] = [None] * len(jobs)
         todo = []
         for i, j in enumerate(jobs):
             if j.key in self.store:
@@ -106,17 +110,18 @@ class Runner:
         prog.close()
         return results
 
-    def run(self, job: S.Job):
+    def run(self, job: S.Job) -> Any:
         """One job on the critical path (a bisection or refinement step)."""
         return self.map([job], priority=CHAIN_PRIORITY)[0]
 
-    def concurrently(self, *thunks):
+    def concurrently(self, *thunks: Callable[[], T]) -> list[T]:
         raise NotImplementedError
 
-    def _compute(self, jobs, priority):
+    def _compute(self, jobs: list[S.Job], priority: int) -> Iterator[tuple[int, Any]]:
+        """(index in jobs, result) of each job as it finishes."""
         raise NotImplementedError
 
-    def close(self):
+    def close(self) -> None:
         pass
 
     def describe(self) -> str:
@@ -124,39 +129,39 @@ class Runner:
 
 
 class SerialRunner(Runner):
-    def _compute(self, jobs, priority):
+    def _compute(self, jobs: list[S.Job], priority: int) -> Iterator[tuple[int, Any]]:
         for k, j in enumerate(jobs):
             yield k, j.fn(*j.args)
 
-    def concurrently(self, *thunks):
+    def concurrently(self, *thunks: Callable[[], T]) -> list[T]:
         return [t() for t in thunks]
 
-    def describe(self):
+    def describe(self) -> str:
         return "serial (this process)"
 
 
 class DaskRunner(Runner):
-    def __init__(self, store, client: Client, cluster: LocalCluster | None, quiet=False):
+    def __init__(self, store: S.Store, client: Client, cluster: LocalCluster | None, quiet: bool = False) -> None:
         super().__init__(store, quiet)
         self.client, self.cluster = client, cluster
 
-    def _compute(self, jobs, priority):
+    def _compute(self, jobs: list[S.Job], priority: int) -> Iterator[tuple[int, Any]]:
         futs = {self.client.submit(j.fn, *j.args, key=f"{j.fn.__name__}-{j.key}", pure=False,
                                    priority=priority): k for k, j in enumerate(jobs)}
         for fut in as_completed(futs):
             yield futs[fut], fut.result()
             fut.release()
 
-    def concurrently(self, *thunks):
+    def concurrently(self, *thunks: Callable[[], T]) -> list[T]:
         with ThreadPoolExecutor(max_workers=len(thunks)) as ex:
             return [f.result() for f in [ex.submit(t) for t in thunks]]
 
-    def describe(self):
+    def describe(self) -> str:
         n = len(self.client.scheduler_info(n_workers=-1)["workers"])
         where = "LocalCluster" if self.cluster is not None else f"cluster {self.client.scheduler.address}"
         return f"Dask {where}, {n} workers, dashboard {self.client.dashboard_link}"
 
-    def close(self):
+    def close(self) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()

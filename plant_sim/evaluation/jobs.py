@@ -9,12 +9,13 @@ what the store's keys (plant_sim.evaluation.store) and the serial-vs-parallel te
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from plant_sim.control import design
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.roads import from_spec
 from . import limits, loops, uncertainty as U
 
@@ -28,10 +29,10 @@ RIDE_KEYS = ("rms_sprung_accel", "rms_wk_accel", "rms_susp_travel", "rms_tire_de
              "plant_events")
 BOUNDARY_PROBE_S = 1.5     # probe length of the boundary bisection (longer than the sweep's)
 
-_CTX: dict[str, tuple] = {}
+_CTX: dict[str, tuple[Params, dict[str, Any]]] = {}
 
 
-def ctx(pset: str):
+def ctx(pset: str) -> tuple[Params, dict[str, Any]]:
     """(params, nominal controller config) of a parameter set, once per process."""
     if pset not in _CTX:
         p = load_params(pset)
@@ -54,13 +55,13 @@ def clean(m: dict) -> dict:
     return out
 
 
-def case(pset: str, case_: dict, pi_gains, road_spec: str, probe_s: float) -> dict:
+def case(pset: str, case_: dict, pi_gains: Sequence[float] | None, road_spec: str, probe_s: float) -> dict:
     """One Monte Carlo case: every sweep loop on the case's road + the stability probes."""
     p, cfg = ctx(pset)
     pt = U.perturb(p, case_)
     road = from_spec(road_spec)
     d = case_["extra_delay"]
-    out = dict(case=case_, road=road_spec, predict=U.predict_cfg(pt.actuator, cfg, d),
+    out: dict[str, Any] = dict(case=case_, road=road_spec, predict=U.predict_cfg(pt.actuator, cfg, d),
                predict_no_delay=U.predict_cfg(pt.actuator, cfg, 0), loops={})
     gam, phi = U.plant_gain(pt.actuator)
     out["gamma_eff_N_per_V"] = gam / (1.0 + phi)
@@ -85,7 +86,8 @@ def case(pset: str, case_: dict, pi_gains, road_spec: str, probe_s: float) -> di
     return out
 
 
-def drive(pset: str, road_spec: str, loop: str, pi_gains, keep_trace: bool):
+def drive(pset: str, road_spec: str, loop: str, pi_gains: Sequence[float] | None,
+          keep_trace: bool) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """(metrics, the drive's trace or None) of one loop on one road, nominal plant."""
     p, cfg = ctx(pset)
     res = loops.drive(p, from_spec(road_spec), loop, cfg, variant=pset, pi_gains=pi_gains)

@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from plant_sim.physics.params import Actuator
 from plant_sim.sim import metrics
 from . import loops, uncertainty as U
 
@@ -38,7 +39,7 @@ def gain_spread(nominal: dict, cases: list[dict]) -> dict:
     return out
 
 
-def delay_floor(act, trace: dict, nominal_error_N: float, k0: int = loops.SETTLE) -> dict:
+def delay_floor(act: Actuator, trace: dict, nominal_error_N: float, k0: int = loops.SETTLE) -> dict:
     n = len(trace["r"])
     vrel = trace["x"][:, 1] - trace["x"][:, 3]
     r = np.asarray(trace["r"][k0:n], float)
@@ -51,7 +52,7 @@ def delay_floor(act, trace: dict, nominal_error_N: float, k0: int = loops.SETTLE
                 nominal_tdc_error_N=nominal_error_N)
 
 
-def oracle_config(cfg: dict, nominal_act, true_act) -> dict:
+def oracle_config(cfg: dict, nominal_act: Actuator, true_act: Actuator) -> dict:
     """The nominal controller config with B_hat scaled to the true plant's one-period gain (the
     force loop: mode scheduler off, as the sweep's other TDC loops)."""
     f = U.plant_gain(true_act)[0] / U.plant_gain(nominal_act)[0]
@@ -73,7 +74,7 @@ def error_vs_gain(nominal: dict, cases: list[dict], loop: str = loops.ORACLE) ->
     return dict(n=len(pts), slope=float(slope), error_at_gamma_x1=float(e0 * math.exp(icpt)))
 
 
-def limits(act, nominal: dict, nominal_traces: dict, sweep: dict) -> dict:
+def limits(act: Actuator, nominal: dict, nominal_traces: dict, sweep: dict) -> dict:
     """nominal, nominal_traces: run.nominal's section and traces (the nominal drive); sweep: run.sweep's.
     The delay floor compares with the force loop alone (the shipped controller may ride passive)."""
     force = loops.FORCE_LOOP if loops.FORCE_LOOP in nominal["runs"] else "tdc"

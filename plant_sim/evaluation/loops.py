@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from plant_sim.datafile import load_toml
 from plant_sim.sim import metrics
@@ -33,8 +35,8 @@ from plant_sim.control.fxcore import FxCore
 from plant_sim.control.golden import GoldenController
 from plant_sim.control.pi_loop import PIForceLoop
 from plant_sim.physics.params import Params
-from plant_sim.physics.roads import zero
-from plant_sim.physics.sensors import SensorRangeWarning
+from plant_sim.physics.roads import Road, zero
+from plant_sim.physics.sensors import Measurement, SensorRangeWarning
 from plant_sim.sim import wk
 
 # The tracking figure every evaluation statistic and target uses: the error over the
@@ -70,7 +72,7 @@ class StabilityRule:
 
 
 def load_stability_rule(path: Path = STABILITY_FILE) -> StabilityRule:
-    def build(d):
+    def build(d: dict[str, Any]) -> StabilityRule:
         p, r = d["probe"], d["road"]
         return StabilityRule(float(p["growth_max"]), float(p["saturation_level"]),
                              float(p["oscillation_rms_min"]), float(p["hf_cut_Hz"]),
@@ -86,7 +88,7 @@ HF_UNSTABLE = RULE.road_hf_share_min  # ... above this share a road drive is cla
 class _CoreCtl:
     """FxCore with the attributes the drive loop records."""
 
-    def __init__(self, variant, mode, v_max, f_lim):
+    def __init__(self, variant: str, mode: str, v_max: float, f_lim: float) -> None:
         self.core = FxCore(variant, mode)
         self.v_lim = v_max - 0.5e-3
         self.f_lim = f_lim - 1e-3
@@ -108,21 +110,19 @@ class _CoreCtl:
         """Bypass request: False = the core runs the strut passive (bypass open)."""
         return self.core.strut_active
 
-    def step(self, x, F):
-        r, u = self.core.step(_Meas(x, F))
+    def step(self, x: np.ndarray, F: float) -> tuple[float, float]:
+        r, u = self.core.step(Measurement(x, F))
         self.saturated = abs(u) >= self.v_lim
         self.r_saturated = abs(r) >= self.f_lim
         return r, u
 
 
-class _Meas:
-    __slots__ = ("x", "force")
-
-    def __init__(self, x, force):
-        self.x, self.force = x, force
+# What make_controller builds; all three step(x_meas, force_meas) -> (r, u).
+Controller = _CoreCtl | PIForceLoop | GoldenController
 
 
-def make_controller(loop, cfg, variant="seed", pi_gains=None):
+def make_controller(loop: str, cfg: dict[str, Any], variant: str = "seed",
+                    pi_gains: Sequence[float] | None = None) -> Controller:
     if loop in ("tdc", "open_loop"):
         return _CoreCtl(variant, loop, float(cfg["v_max_V"]), float(cfg["force_limit_N"]))
     if loop == FORCE_LOOP:            # plant_sim.evaluation.variants.force_loop(<set>) built first
@@ -140,8 +140,9 @@ def make_controller(loop, cfg, variant="seed", pi_gains=None):
     raise ValueError(f"unknown loop {loop!r}")
 
 
-def drive(params: Params, road, loop: str, cfg: dict, *, variant="seed", pi_gains=None,
-          sensor_seed=SENSOR_SEED, extra_delay=0, controller=None):
+def drive(params: Params, road: Road, loop: str, cfg: dict, *, variant: str = "seed",
+          pi_gains: Sequence[float] | None = None, sensor_seed: int = SENSOR_SEED, extra_delay: int = 0,
+          controller: Controller | None = None) -> dict[str, Any]:
     """One drive (plant_sim.sim.closed_loop with this loop's controller). `params`: the TRUE
     plant (perturbed or not); `cfg`: the nominal controller design (plant_sim.control.design.
     controller_config of the nominal set). Returns per-sample arrays: t, x (n+1, 4), F (n+1),
@@ -156,18 +157,18 @@ def drive(params: Params, road, loop: str, cfg: dict, *, variant="seed", pi_gain
                 osc_persists=getattr(ctl, "osc_persists", None))
 
 
-def hf_share(u, dt, f_cut=HF_BAND_HZ):
+def hf_share(u: npt.ArrayLike, dt: float, f_cut: float = HF_BAND_HZ) -> float:
     """Share of the (mean-removed) power of u above f_cut: ~0 for road-driven commands, -> 1 for a
     loop oscillating near the Nyquist rate (the signature of a violated TDC bound)."""
-    u = np.asarray(u, float)
-    u = u - np.mean(u)
-    tot = float(np.sum(u * u))
+    u0 = np.asarray(u, float)
+    u0 = u0 - np.mean(u0)
+    tot = float(np.sum(u0 * u0))
     if not math.isfinite(tot):
         return 1.0
     if tot <= 0.0:
         return 0.0
-    U = np.abs(np.fft.rfft(u)) ** 2
-    f = np.fft.rfftfreq(len(u), dt)
+    U = np.abs(np.fft.rfft(u0)) ** 2
+    f = np.fft.rfftfreq(len(u0), dt)
     return float(np.sum(U[f > f_cut]) / np.sum(U))
 
 
@@ -211,7 +212,8 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
     return m
 
 
-def pi_tracking_error(params, road, cfg, kp, ki, sensor_seed=SENSOR_SEED):
+def pi_tracking_error(params: Params, road: Road, cfg: dict[str, Any], kp: float, ki: float,
+                      sensor_seed: int = SENSOR_SEED) -> float:
     """RMS force-tracking error (TRACK_KEY: over the periods where the reference was reachable) of
     the PI loop on `params`: the objective of plant_sim.control.pi_loop.tune."""
     res = drive(params, road, "pi", cfg, pi_gains=(kp, ki), sensor_seed=sensor_seed)
@@ -223,8 +225,9 @@ def pi_tracking_error(params, road, cfg, kp, ki, sensor_seed=SENSOR_SEED):
 PROBE_S = 1.0
 
 
-def probe(params: Params, loop: str, cfg: dict, *, variant="seed", pi_gains=None, extra_delay=0,
-          duration=PROBE_S, sensor_seed=SENSOR_SEED, rule: StabilityRule = RULE):
+def probe(params: Params, loop: str, cfg: dict, *, variant: str = "seed",
+          pi_gains: Sequence[float] | None = None, extra_delay: int = 0, duration: float = PROBE_S,
+          sensor_seed: int = SENSOR_SEED, rule: StabilityRule = RULE) -> dict[str, Any]:
     """Small-signal stability probe: the car at rest on a flat road, the loop driven only by sensor
     noise (the linear regime the written condition is about). A stable loop keeps the valve
     command at noise level; an unstable one grows until the valve saturates, or settles in a

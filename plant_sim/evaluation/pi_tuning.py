@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 from plant_sim.control import design
 from plant_sim.control.pi_loop import tune
@@ -17,7 +19,7 @@ from . import loops
 ROAD = "iso8608:C:20:3:11"     # the tuning road (seed 11: tuned on, never reported)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation.pi_tuning", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--grid", type=int, default=9)
@@ -25,7 +27,7 @@ def main(argv=None):
     p = load_params(a.params)
     road = from_spec(ROAD)
 
-    def evaluate_many(cfg, cands):
+    def evaluate_many(cfg: dict[str, Any], cands: list[tuple[float, float]]) -> list[float]:
         return [loops.pi_tracking_error(p, road, cfg, kp, ki) for kp, ki in cands]
 
     res = tune(p, evaluate_many, config=design.controller_config(p), road_spec=ROAD, grid=a.grid)

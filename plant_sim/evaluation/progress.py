@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import TextIO
 
 from tqdm import tqdm
 
@@ -18,7 +19,8 @@ LOG_STEPS = 10
 
 
 class Progress:
-    def __init__(self, label: str, total: int, done: int = 0, quiet: bool = False, stream=None):
+    def __init__(self, label: str, total: int, done: int = 0, quiet: bool = False,
+                 stream: TextIO | None = None) -> None:
         self.label, self.total, self.quiet = label, total, quiet
         self.stream = stream or sys.stderr
         self.n = self.start = done

@@ -9,6 +9,8 @@ several roads (the certification form) the same per road class and speed.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from scipy import stats as sps
@@ -31,22 +33,22 @@ SECONDARY = ("rms_sprung_accel", "rms_tire_deflection", "saturation_share", "rms
              loops.TRACK_REL_KEY, "reference_unreachable_share", "rms_force_error_unclipped")
 
 
-def _finite_or_inf(v):
+def _finite_or_inf(v: Iterable[float | None]) -> list[float]:
     return [x if x is not None else math.inf for x in v]
 
 
-def _pct(v, q):
+def _pct(v: Iterable[float | None], q: float) -> float | None:
     """The q-th percentile, +inf where it falls among the infinite ones (numpy's interpolation
     gives nan there: inf - inf)."""
-    v = _finite_or_inf(v)
-    if not v:
+    x = _finite_or_inf(v)
+    if not x:
         return None
     with np.errstate(invalid="ignore"):
-        r = float(np.percentile(v, q))
+        r = float(np.percentile(x, q))
     return math.inf if math.isnan(r) else r
 
 
-def quantile_ci(v, q: float, confidence: float = CONFIDENCE):
+def quantile_ci(v: Iterable[float | None], q: float, confidence: float = CONFIDENCE) -> list[float | None]:
     """[lo, hi] covering the q-th percentile with `confidence` (order statistics); None where the
     sample is too small for the interval to close on that side."""
     x = sorted(_finite_or_inf(v))
@@ -59,7 +61,7 @@ def quantile_ci(v, q: float, confidence: float = CONFIDENCE):
     return [x[lo - 1] if lo >= 1 else None, x[hi - 1] if hi <= n else None]
 
 
-def share_ci(k: int, n: int, confidence: float = CONFIDENCE):
+def share_ci(k: int, n: int, confidence: float = CONFIDENCE) -> list[float | None]:
     """Wilson score interval of a share k/n."""
     if n == 0:
         return [None, None]
@@ -70,25 +72,25 @@ def share_ci(k: int, n: int, confidence: float = CONFIDENCE):
     return [max(0.0, c - h), min(1.0, c + h)]
 
 
-def bare_unstable(case_result) -> bool:
+def bare_unstable(case_result: Mapping[str, Any]) -> bool:
     """The probe of the bare TDC law (monitor off) in one case: what the prediction is about."""
     t = case_result["loops"]["tdc"]
     return bool((t.get("probe_bare") or {}).get("unstable", t.get("unstable")))
 
 
-def went_passive(loop_result) -> bool:
+def went_passive(loop_result: Mapping[str, Any]) -> bool:
     """The ECU latched OSC_PERSISTS (valve ramped to 0 V) in the road drive or the probe."""
     return bool(loop_result.get("osc_persists") or (loop_result.get("probe") or {}).get("osc_persists"))
 
 
-def _finite(v):
+def _finite(v: float | None) -> bool:
     return v is not None and math.isfinite(v)
 
 
-def loop_stats(rs, loop, nominal):
+def loop_stats(rs: Sequence[Mapping[str, Any]], loop: str, nominal: Mapping[str, Any]) -> dict[str, Any]:
     """The figures of one loop over the case results `rs` (module docstring)."""
     e = [r["loops"][loop].get(loops.TRACK_KEY) for r in rs]
-    d = dict(n=len(rs), nominal=nominal["loops"][loop].get(loops.TRACK_KEY),
+    d: dict[str, Any] = dict(n=len(rs), nominal=nominal["loops"][loop].get(loops.TRACK_KEY),
              nominal_rel=nominal["loops"][loop].get(loops.TRACK_REL_KEY))
     for q in QUANTILES:
         d[f"p{q}"] = _pct(e, q)
@@ -112,8 +114,8 @@ def road_group(road_spec: str) -> str:
     return ":".join(road_spec.split(":")[1:3])
 
 
-def sweep_stats(nom, results):
-    st = {}
+def sweep_stats(nom: Mapping[str, Any], results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    st: dict[str, Any] = {}
     present = sorted({lp for r in results for lp in r["loops"]}, key=SWEEP_LOOPS.index)
     for loop in present:
         for subset, keep in SUBSETS.items():

@@ -22,8 +22,10 @@ import json
 import os
 import pickle
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from plant_sim.paths import DBC_PATH, PARAMS_DIR, ROOT
 
@@ -72,12 +74,12 @@ def set_hash(pset: str, libs: dict[str, bytes]) -> str:
 @dataclass(frozen=True)
 class Job:
     """One unit of independent work: `fn(*args)` of plant_sim.evaluation.jobs, keyed by `key`."""
-    fn: object
-    args: tuple
+    fn: Callable[..., Any]
+    args: tuple[Any, ...]
     key: str
 
 
-def job_key(kind: str, args, salt: str) -> str:
+def job_key(kind: str, args: object, salt: str) -> str:
     """Key of a job: its kind, its arguments (JSON, sorted keys) and the salt (code + set hashes)."""
     text = json.dumps([kind, args, salt], sort_keys=True, default=repr)
     return _sha(text.encode())
@@ -99,11 +101,11 @@ class Store:
     def __contains__(self, key: str) -> bool:
         return self._path(key).exists()
 
-    def get(self, key: str):
+    def get(self, key: str) -> Any:
         with self._path(key).open("rb") as f:
             return pickle.load(f)
 
-    def put(self, key: str, value) -> None:
+    def put(self, key: str, value: object) -> None:
         path = self._path(key)
         path.parent.mkdir(exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")

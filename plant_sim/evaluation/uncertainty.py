@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-from plant_sim.physics.params import Params
+from plant_sim.physics.params import Actuator, Params
 
 NOISE_KEYS = ("noise_susp_defl", "noise_body_vel", "noise_tire_defl", "noise_wheel_vel", "noise_force")
 
@@ -49,7 +51,7 @@ def perturb(params: Params, case: dict) -> Params:
                                sensors=sens, name=f"{params.name}#case{case.get('index', -1)}")
 
 
-def plant_gain(act, T=1e-3, kc_eff=0.0):
+def plant_gain(act: Actuator, T: float = 1e-3, kc_eff: float = 0.0) -> tuple[float, float]:
     """(gamma [N/V], phi) of the true actuator's one-period response at valve null."""
     kP = 4.0 * act.beta / act.V
     kv = act.kq / math.sqrt(act.Ps - act.P0)
@@ -59,7 +61,8 @@ def plant_gain(act, T=1e-3, kc_eff=0.0):
     return b * (1.0 - phi) / a, phi
 
 
-def tdc_roots(kappa, phi, t_over_tau_e=1.0, delay=0, phi_hat=1.0):
+def tdc_roots(kappa: float, phi: float, t_over_tau_e: float = 1.0, delay: int = 0,
+              phi_hat: float = 1.0) -> np.ndarray:
     """Roots of (z - phi)(z - 1) z^d + kappa((phi_hat + T/tau_e) z - phi_hat)."""
     p = np.polymul(np.polymul([1.0, -phi], [1.0, -1.0]), [1.0] + [0.0] * delay)
     q = np.zeros(len(p))
@@ -67,13 +70,14 @@ def tdc_roots(kappa, phi, t_over_tau_e=1.0, delay=0, phi_hat=1.0):
     return np.roots(p + q)
 
 
-def written_condition(kappa, phi, t_over_tau_e=1.0, phi_hat=1.0):
+def written_condition(kappa: float, phi: float, t_over_tau_e: float = 1.0, phi_hat: float = 1.0) -> bool:
     """docs/control-law.md's Jury condition (no extra delay)."""
     return ((0.0 < kappa < 2.0 * (1.0 + phi) / (2.0 * phi_hat + t_over_tau_e))
             and abs(phi - kappa * phi_hat) < 1.0)
 
 
-def predict(act, g_V_per_N, t_over_tau_e=1.0, delay=0, T=1e-3, phi_hat=1.0):
+def predict(act: Actuator, g_V_per_N: float, t_over_tau_e: float = 1.0, delay: int = 0, T: float = 1e-3,
+            phi_hat: float = 1.0) -> dict[str, Any]:
     gamma, phi = plant_gain(act, T)
     kappa = gamma * g_V_per_N
     rho = float(np.max(np.abs(tdc_roots(kappa, phi, t_over_tau_e, delay, phi_hat))))
@@ -83,18 +87,18 @@ def predict(act, g_V_per_N, t_over_tau_e=1.0, delay=0, T=1e-3, phi_hat=1.0):
                 margin=kappa * (2.0 * phi_hat + t_over_tau_e) / (2.0 * (1.0 + phi)))
 
 
-def law(cfg):
+def law(cfg: Mapping[str, Any]) -> tuple[float, float, float]:
     """(g, T/tau_e, phi_hat) of a controller_config (phi_hat = 1 where the law has none)."""
     return (float(cfg["tdc_gain_V_per_N"]), float(cfg["T_s"]) / float(cfg["tau_e_s"]),
             float(cfg.get("phi_hat", 1.0)))
 
 
-def predict_cfg(act, cfg, delay=0):
+def predict_cfg(act: Actuator, cfg: Mapping[str, Any], delay: int = 0) -> dict[str, Any]:
     g, te, ph = law(cfg)
     return predict(act, g, te, delay, float(cfg["T_s"]), ph)
 
 
-def kappa_critical(phi, t_over_tau_e=1.0, delay=0, phi_hat=1.0):
+def kappa_critical(phi: float, t_over_tau_e: float = 1.0, delay: int = 0, phi_hat: float = 1.0) -> float:
     """Smallest kappa > 0 at which the root set reaches the unit circle (bisection)."""
     lo, hi = 0.0, 4.0
     for _ in range(60):

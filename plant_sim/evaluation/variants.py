@@ -16,23 +16,25 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
+from typing import Any
 
 from plant_sim.control import design
 from plant_sim.control.fxcore import FXCORE_DIR
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import Params, load_params
 from . import uncertainty as U
 
 BOX_CORNER = dict(leakage_factor=0.1, flow_gain_factor=1.3, supply_factor=1.2, beta_factor=1.5,
                   volume_factor=0.5)
 
 
-def box_gamma_eff(params):
+def box_gamma_eff(params: Params) -> float:
     pc = U.perturb(params, dict(U.NOMINAL, **BOX_CORNER))
     gam, phi = U.plant_gain(pc.actuator)
     return gam / (1.0 + phi)
 
 
-def _set_number(text, key, value):
+def _set_number(text: str, key: str, value: float | str) -> str:
     """controller.toml text with its one line `key = <number>` replaced."""
     new, n = re.subn(rf"^{key}\s*=\s*[0-9.eE+-]+", f"{key} = {value}", text, flags=re.M)
     if n != 1:
@@ -40,7 +42,7 @@ def _set_number(text, key, value):
     return new
 
 
-def _scheduler_off(text, pset):
+def _scheduler_off(text: str, pset: str) -> str:
     """controller.toml text with the mode scheduler of `pset` switched off (its table's
     `enabled = true`); a set without a table already runs active throughout."""
     table = re.search(rf"^\[scheduler\.{re.escape(pset)}\]\s*$(.*?)(?=^\[|\Z)", text, flags=re.M | re.S)
@@ -52,7 +54,7 @@ def _scheduler_off(text, pset):
     return text[:table.start(1)] + body + text[table.end(1):]
 
 
-def _variant(pset, tag, text):
+def _variant(pset: str, tag: str, text: str) -> tuple[str, Path]:
     """Write build/fxcore/<set>--<tag>/controller.toml with `text` (only when the content changes,
     removing the stale header and library). Returns (variant name, its controller.toml path)."""
     name = f"{pset}--{tag}"
@@ -66,7 +68,7 @@ def _variant(pset, tag, text):
     return name, path
 
 
-def force_loop(pset):
+def force_loop(pset: str) -> str:
     """The shipped law with the mode scheduler off: LQR + TDC + monitor on the bypass-closed strut
     all the time, the force loop whose tracking and stability the sweep measures (the shipped
     controller would ride passive where the valve cannot deliver and track nothing there):
@@ -74,14 +76,14 @@ def force_loop(pset):
     return _variant(pset, "loop", _scheduler_off(design.CONTROLLER_FILE.read_text(), pset))[0]
 
 
-def bare(pset):
+def bare(pset: str) -> str:
     """The force loop with the oscillation monitor off too (the bare law the written stability
     condition is about): variant name `<set>--bare`."""
     text = _scheduler_off(design.CONTROLLER_FILE.read_text(), pset)
     return _variant(pset, "bare", _set_number(text, "max_halvings", 0))[0]
 
 
-def robust(pset):
+def robust(pset: str) -> tuple[str, dict[str, Any], dict[str, Any]]:
     """(variant name, its float config, info) of `<set>--robust`."""
     p = load_params(pset)
     cfg = design.controller_config(p)
