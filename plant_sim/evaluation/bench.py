@@ -24,15 +24,17 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from plant_sim.datafile import load_toml
 from plant_sim.paths import ROOT
 PY = sys.executable
 
 
-def _run(cmd, timeout):
+def _run(cmd: Sequence[str], timeout: float) -> tuple[str | None, str | None, float]:
     """(output, error, wall). The command runs in its own process group, which is ended as a whole
     on timeout (a microVM holds the pipes otherwise); on any failure the error carries the output
     so far (the HIL script prints each part as soon as it is measured)."""
@@ -54,13 +56,13 @@ def _run(cmd, timeout):
     return out, None, time.perf_counter() - t0
 
 
-def _short(err):
+def _short(err: str) -> str:
     first = err.splitlines()[0] if err else ""
     tail = [ln for ln in err.splitlines()[1:] if ln.strip()][-3:]
     return first + (": " + " | ".join(tail) if tail else "")
 
 
-def _script(name, runner, timeout):
+def _script(name: str, runner: str, timeout: float) -> dict[str, Any]:
     """dict(status, wall_s, output) of one owner's script in scripts/ (missing / failed with the
     reason otherwise)."""
     script = ROOT / "scripts" / name
@@ -72,7 +74,7 @@ def _script(name, runner, timeout):
     return dict(status="ok", wall_s=wall, output=out)
 
 
-def plant(timeout=900):
+def plant(timeout: float = 900) -> dict[str, Any]:
     d = _script("bench_plant.py", PY, timeout)
     if d["status"] != "ok":
         return d
@@ -89,7 +91,7 @@ def plant(timeout=900):
     return d
 
 
-def step(timeout=900):
+def step(timeout: float = 900) -> dict[str, Any]:
     d = _script("bench_step.sh", "bash", timeout)
     if d["status"] != "ok":
         return d
@@ -101,7 +103,7 @@ def step(timeout=900):
     return d
 
 
-def hil(timeout=1200):
+def hil(timeout: float = 1200) -> dict[str, Any]:
     if not (ROOT / "scripts" / "hil_bench.py").exists():
         return dict(status="missing", reason="scripts/hil_bench.py not found")
     bench_json = ROOT / "build" / "hil" / "bench.json"
@@ -125,9 +127,9 @@ def hil(timeout=1200):
     return d
 
 
-def _printed_json(text):
+def _printed_json(text: str) -> dict[str, Any]:
     """{"lockstep": {...}, "realtime": {...}} from the JSON blocks scripts/hil_bench.py prints."""
-    found = {}
+    found: dict[str, Any] = {}
     for m in re.finditer(r'^\{\n  "(lockstep|realtime)": \{.*?^\}', text, flags=re.M | re.S):
         try:
             found.update(json.loads(m.group(0)))
@@ -136,7 +138,7 @@ def _printed_json(text):
     return found
 
 
-def workers(timeout=1800):
+def workers(timeout: float = 1800) -> dict[str, Any]:
     d = _script("bench_eval_workers.py", PY, timeout)
     if d["status"] != "ok":
         return d
@@ -151,7 +153,7 @@ def workers(timeout=1800):
     return d
 
 
-def evaluation():
+def evaluation() -> dict[str, Any]:
     p = ROOT / "build" / "report" / "results.json"
     if not p.exists():
         return dict(status="missing", reason="no build/report/results.json (run make report)")
@@ -180,12 +182,12 @@ def load_targets(path: Path = TARGETS_FILE) -> Targets:
                                              float(d["workers"]["speedup_min"])), BenchError)
 
 
-def _num(v, spec):
+def _num(v: float | None, spec: str) -> str:
     """A measured figure, or '-' when the script did not report it."""
     return "-" if v is None else format(v, spec)
 
 
-def _verdict(met) -> str:
+def _verdict(met: bool | None) -> str:
     return "-" if met is None else ("met" if met else "NOT met")
 
 
@@ -206,11 +208,11 @@ class Row:
                 f"{_verdict(self.met):<8s} {self.target}")
 
 
-def _failed(figure, d, what="unparsed output") -> Row:
+def _failed(figure: str, d: Mapping[str, Any], what: str = "unparsed output") -> Row:
     return Row(figure, failure=f"{d['status'].upper()}: {d.get('reason', what)}")
 
 
-def _rows(res, tg: Targets) -> list[Row]:
+def _rows(res: Mapping[str, Mapping[str, Any]], tg: Targets) -> list[Row]:
     rows = []
     p = res["plant"]
     if p["status"] == "ok" and "speedup" in p:
@@ -263,20 +265,20 @@ def _rows(res, tg: Targets) -> list[Row]:
     return rows
 
 
-def table(res, targets: Targets | None = None) -> str:
+def table(res: Mapping[str, Mapping[str, Any]], targets: Targets | None = None) -> str:
     rows = _rows(res, targets or load_targets())
     head = (f"{'figure':<40s} {'measured':>22s} {'baseline':>22s} {'ratio':>9s}  {'verdict':<8s} target")
     return "\n".join(["", "make bench: the performance figures, measured one after the other in this run",
                       head] + [r.line() for r in rows])
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation.bench", description=__doc__.split("\n")[0])
     ap.add_argument("--skip-hil", action="store_true")
     ap.add_argument("--hil-timeout", type=float, default=900)
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "bench.json"))
     a = ap.parse_args(argv)
-    res = {}
+    res: dict[str, dict[str, Any]] = {}
     for name, fn in (("plant", plant), ("step", step), ("workers", workers)):
         sys.stderr.write(f"bench: {name} ...\n")
         res[name] = fn()

@@ -26,7 +26,7 @@ import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 from dask.distributed import Client, LocalCluster, Worker, WorkerPlugin, as_completed
 
@@ -38,8 +38,6 @@ SCHEDULER_ENV = "PLANT_SIM_SCHEDULER"
 PLUGIN_NAME = "plant_sim-fxcore"
 # Work on the critical path (a bisection step, a PI refinement step) goes before queued batch jobs.
 CHAIN_PRIORITY = 10
-
-T = TypeVar("T")
 
 
 class WorkerCodeError(RuntimeError):
@@ -114,7 +112,8 @@ class Runner:
         """One job on the critical path (a bisection or refinement step)."""
         return self.map([job], priority=CHAIN_PRIORITY)[0]
 
-    def concurrently(self, *thunks: Callable[[], T]) -> list[T]:
+    def concurrently(self, *thunks: Callable[[], Any]) -> list[Any]:
+        """The thunks' results in their order (the callers mix sections of different types)."""
         raise NotImplementedError
 
     def _compute(self, jobs: list[S.Job], priority: int) -> Iterator[tuple[int, Any]]:
@@ -133,7 +132,7 @@ class SerialRunner(Runner):
         for k, j in enumerate(jobs):
             yield k, j.fn(*j.args)
 
-    def concurrently(self, *thunks: Callable[[], T]) -> list[T]:
+    def concurrently(self, *thunks: Callable[[], Any]) -> list[Any]:
         return [t() for t in thunks]
 
     def describe(self) -> str:
@@ -152,7 +151,7 @@ class DaskRunner(Runner):
             yield futs[fut], fut.result()
             fut.release()
 
-    def concurrently(self, *thunks: Callable[[], T]) -> list[T]:
+    def concurrently(self, *thunks: Callable[[], Any]) -> list[Any]:
         with ThreadPoolExecutor(max_workers=len(thunks)) as ex:
             return [f.result() for f in [ex.submit(t) for t in thunks]]
 

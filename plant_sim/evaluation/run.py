@@ -22,13 +22,16 @@ import math
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from plant_sim.paths import ROOT
 from plant_sim.control import design, fxcore
 from plant_sim.control.pi_loop import tune
+from plant_sim.physics.params import Params
 from . import box, cluster, jobs, limits, loops, report, stats, store as S, uncertainty as U, variants
 
 FULL = dict(sets=("seed", "low_leak"), cases=200, sweep_s=3.0, probe_s=1.0, nominal_s=10.0,
@@ -58,7 +61,7 @@ class EvaluationError(ValueError):
     """A command-line value the evaluation cannot run with (named, with the good ones)."""
 
 
-def log(msg, quiet=False):
+def log(msg: str, quiet: bool = False) -> None:
     if not quiet:
         sys.stderr.write(msg + "\n")
         sys.stderr.flush()
@@ -67,23 +70,24 @@ def log(msg, quiet=False):
 class Evaluation:
     """One run: options, the runner its jobs go through and the store keys' salt per set."""
 
-    def __init__(self, opts: dict, runner: cluster.Runner, salts: dict[str, str], quiet: bool):
+    def __init__(self, opts: dict, runner: cluster.Runner, salts: dict[str, str], quiet: bool) -> None:
         self.opts, self.runner, self.salts, self.quiet = opts, runner, salts, quiet
 
-    def job(self, fn, pset: str, *args) -> S.Job:
+    def job(self, fn: Callable[..., Any], pset: str, *args: Any) -> S.Job:
         args = (pset,) + args
         return S.Job(fn, args, S.job_key(fn.__name__, args, self.salts[pset]))
 
-    def map(self, fn, pset, arglist, label):
+    def map(self, fn: Callable[..., Any], pset: str, arglist: Iterable[tuple[Any, ...]],
+            label: str) -> list[Any]:
         return self.runner.map([self.job(fn, pset, *a) for a in arglist], label)
 
 
 # ------------------------------------------------------------------------------------ sections
-def pi_tuning(ev: Evaluation, pset: str):
+def pi_tuning(ev: Evaluation, pset: str) -> dict[str, Any]:
     p, cfg = jobs.ctx(pset)
     road = f"iso8608:C:20:{ev.opts['pi_road_s']:g}:11"
 
-    def evaluate_many(_cfg, cands):
+    def evaluate_many(_cfg: dict[str, Any], cands: list[tuple[float, float]]) -> list[float]:
         if len(cands) == 1:        # a refinement step: on the critical path
             return [ev.runner.run(ev.job(jobs.pi_candidate, pset, road, *cands[0]))]
         return ev.map(jobs.pi_candidate, pset, [(road, kp, ki) for kp, ki in cands],
@@ -95,7 +99,8 @@ def pi_tuning(ev: Evaluation, pset: str):
     return t
 
 
-def nominal(ev, pset, pi_gains):
+def nominal(ev: Evaluation, pset: str,
+            pi_gains: Sequence[float]) -> tuple[dict[str, Any], dict[str, dict[str, Any] | None]]:
     spec = NOMINAL_ROAD.format(dur=ev.opts["nominal_s"])
     lps = ALL_LOOPS + (loops.ROBUST, loops.FORCE_LOOP)
     res = ev.map(jobs.drive, pset, [(spec, loop, pi_gains, True) for loop in lps],
@@ -103,14 +108,14 @@ def nominal(ev, pset, pi_gains):
     return dict(road=spec, runs={lp: m for lp, (m, _) in zip(lps, res)}), {lp: tr for lp, (_, tr) in zip(lps, res)}
 
 
-def sweep_roads(opts) -> list[str]:
+def sweep_roads(opts: Mapping[str, Any]) -> list[str]:
     """The sweep's road specs: the one sweep road, or (certification form) every class x speed."""
     if "sweep_roads" not in opts:
         return [SWEEP_ROAD.format(dur=opts["sweep_s"])]
     return [f"iso8608:{c}:{v:g}:{opts['sweep_s']:g}:{opts['sweep_road_seed']}" for c, v in opts["sweep_roads"]]
 
 
-def sweep(ev, pset, pi_gains):
+def sweep(ev: Evaluation, pset: str, pi_gains: Sequence[float]) -> dict[str, Any]:
     o = ev.opts
     roads_ = sweep_roads(o)
     cases = [(c, r) for c in box.sample_cases(o["cases"]) for r in roads_]
@@ -125,7 +130,7 @@ def sweep(ev, pset, pi_gains):
                 stats=stats.sweep_stats(nom, results))
 
 
-def boundary(ev, pset):
+def boundary(ev: Evaluation, pset: str) -> dict[str, Any]:
     """The instability boundary of the bare TDC law (fixed-point core, controller nominal, the
     oscillation monitor off) in the plant gain: bisection on the flow-gain factor (valve kv x f,
     everything else nominal), and on the leakage factor, with 0 and 1 extra sample of delay; beside
@@ -135,7 +140,7 @@ def boundary(ev, pset):
     sweeps = [("flow_gain_factor", 0), ("flow_gain_factor", 1), ("leakage_factor", 0)]
     log(f"[{pset}] instability boundary (3 bisections side by side, {ev.opts['boundary_iters']} steps each)",
         ev.quiet)
-    out = dict(zip((f"{k}_d{d}" for k, d in sweeps),
+    out: dict[str, Any] = dict(zip((f"{k}_d{d}" for k, d in sweeps),
                    ev.runner.concurrently(*[lambda k=k, d=d: _boundary_one(ev, pset, p, cfg, k, d)
                                             for k, d in sweeps])))
     out["declared_gamma_max_N_per_V"] = cfg["gamma_max_N_per_V"]
@@ -145,13 +150,14 @@ def boundary(ev, pset):
     return out
 
 
-def _boundary_one(ev, pset, p, cfg, key, d):
+def _boundary_one(ev: Evaluation, pset: str, p: Params, cfg: dict[str, Any], key: str,
+                  d: int) -> dict[str, Any]:
     g, te, ph = U.law(cfg)
 
-    def pred_rho(f):
+    def pred_rho(f: float) -> float:
         return U.predict_cfg(U.perturb(p, dict(U.NOMINAL, **{key: f})).actuator, cfg, d)["spectral_radius"]
 
-    def unstable(*factors):
+    def unstable(*factors: float) -> list[bool]:
         return ev.runner.map([ev.job(jobs.boundary_probe, pset, key, f, d) for f in factors],
                              priority=cluster.CHAIN_PRIORITY)
 
@@ -186,17 +192,18 @@ def _boundary_one(ev, pset, p, cfg, key, d):
     # around the formula's value until the probe is stable at one end and unstable at the other
     # (both ends of a bracket probed side by side)
     sgn = 1.0 if key == "flow_gain_factor" else -1.0      # direction of instability in log f
-    a = b = None
+    bracket: tuple[float, float] | None = None
     for w in (1.5, 2.25, 3.4):
         lo_f, hi_f = f_formula * w ** (-sgn), f_formula * w ** sgn
         lo_u, hi_u = unstable(lo_f, hi_f)
         if not lo_u and hi_u:
-            a, b = lo_f, hi_f
+            bracket = lo_f, hi_f
             break
-    if a is None:
+    if bracket is None:
         return dict(formula=f_formula, measured=None, delay=d, parameter=key, nominal_plant=nominal_side,
                     note="the probe did not bracket a boundary within x/3.4 of the formula "
                          "(stable on both sides or unstable on both: another loop limits)")
+    a, b = bracket
     for _ in range(ev.opts["boundary_iters"]):
         m = math.sqrt(a * b)
         if unstable(m)[0]:
@@ -217,7 +224,8 @@ def _boundary_one(ev, pset, p, cfg, key, d):
         nominal_kappa=U.predict_cfg(p.actuator, cfg, d)["kappa"])
 
 
-def roads(ev, pset, pi_gains):
+def roads(ev: Evaluation, pset: str, pi_gains: Sequence[float]) -> tuple[dict[str, dict[str, Any]],
+                                                                        dict[str, dict[str, Any]]]:
     o = ev.opts
     specs = [f"iso8608:{c}:{v:g}:{o['road_s']:g}:{sd}" for c in o["classes"] for v in o["speeds"]
              for sd in o.get("road_seeds", (5,))]
@@ -226,8 +234,8 @@ def roads(ev, pset, pi_gains):
     # the events' time responses are figures: their traces are kept
     items = [(s, loop, pi_gains, s in events) for s in specs for loop in ALL_LOOPS]
     res = ev.map(jobs.drive, pset, items, f"[{pset}] roads and speeds ({len(specs)} roads x {len(ALL_LOOPS)} loops)")
-    out: dict = {}
-    event_traces: dict = {}
+    out: dict[str, dict[str, Any]] = {}
+    event_traces: dict[str, dict[str, Any]] = {}
     for (s, loop, _, keep), (m, tr) in zip(items, res):
         out.setdefault(s, {})[loop] = m
         if keep:
@@ -235,11 +243,11 @@ def roads(ev, pset, pi_gains):
     return out, event_traces
 
 
-def evaluate_set(ev, pset, robust_info):
+def evaluate_set(ev: Evaluation, pset: str, robust_info: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """Everything of one parameter set but the boundary: PI tuning first (the other loops' drives
     need its gains), then the nominal drives, the sweep and the roads side by side."""
     p, cfg = jobs.ctx(pset)
-    r = dict(controller={k: cfg[k] for k in design.CONFIG_KEYS}, design=cfg["design"],
+    r: dict[str, Any] = dict(controller={k: cfg[k] for k in design.CONFIG_KEYS}, design=cfg["design"],
              robust_variant=robust_info)
     r["pi_tuning"] = pi_tuning(ev, pset)
     pi_gains = (r["pi_tuning"]["kp_V_per_N"], r["pi_tuning"]["ki_V_per_Ns"])
@@ -250,17 +258,17 @@ def evaluate_set(ev, pset, robust_info):
 
 
 # ------------------------------------------------------------------------------------ targets
-def _le2x(p95, nominal):
+def _le2x(p95: float | None, nominal: float | None) -> bool:
     return bool(p95 is not None and nominal is not None and math.isfinite(p95) and p95 <= 2.0 * nominal)
 
 
-def targets(results):
-    t = {}
+def targets(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    t: dict[str, dict[str, Any]] = {}
     for pset, r in results["sets"].items():
         st = r["sweep"]["stats"]
         ol, pi = st["open_loop"], st["pi"]
         tdc = st["tdc"]
-        d = {}
+        d: dict[str, Any] = {}
         for subset in ("all", "no_extra_delay", "inside_declared_range", "inside_declared_range_no_extra_delay",
                        "robust_all", "oracle_no_extra_delay"):
             if subset == "robust_all":
@@ -312,10 +320,11 @@ def targets(results):
 
 
 # ------------------------------------------------------------------------------------ main
-def build_libraries(sets) -> tuple[dict[str, bytes], dict[str, dict]]:
+def build_libraries(sets: Iterable[str]) -> tuple[dict[str, bytes], dict[str, dict[str, Any]]]:
     """Build every core library the jobs load (one per set and variant) here, before any worker
     starts: (variant -> library bytes, set -> robust variant info)."""
-    libs, robust_info = {}, {}
+    libs: dict[str, bytes] = {}
+    robust_info: dict[str, dict[str, Any]] = {}
     for pset in sets:
         name, _, robust_info[pset] = variants.robust(pset)
         for v in (pset, name, variants.bare(pset), variants.force_loop(pset)):
@@ -323,7 +332,7 @@ def build_libraries(sets) -> tuple[dict[str, bytes], dict[str, dict]]:
     return libs, robust_info
 
 
-def _parser():
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="build/report")
     ap.add_argument("--form", default="full", help=f"one of {', '.join(FORMS)} (default full)")
@@ -345,7 +354,7 @@ def _parser():
     return ap
 
 
-def options(a) -> dict:
+def options(a: argparse.Namespace) -> dict[str, Any]:
     form = "ci" if a.ci else a.form
     if form not in FORMS:
         raise EvaluationError(f"--form {form!r}: not a form; the forms are {', '.join(FORMS)}")
@@ -361,7 +370,7 @@ def options(a) -> dict:
     return opts
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = _parser()
     a = ap.parse_args(argv)
     if a.rerender:
@@ -385,7 +394,7 @@ def main(argv=None):
         log(f"evaluation ({form} form): sets {', '.join(opts['sets'])}, {n_sweep} sweep cases each; "
             f"{runner.describe()}; store {store.root} ({len(store)} jobs) -> {out}", a.quiet)
         ev = Evaluation(opts, runner, salts, a.quiet)
-        results = dict(git=_git_state(), form=form, options={k: (list(v) if isinstance(v, tuple) else v)
+        results: dict[str, Any] = dict(git=_git_state(), form=form, options={k: (list(v) if isinstance(v, tuple) else v)
                                                              for k, v in opts.items()}, sets={})
         sets = list(opts["sets"])
         done = runner.concurrently(*[lambda ps=ps: evaluate_set(ev, ps, robust_info[ps]) for ps in sets],
@@ -414,7 +423,7 @@ def main(argv=None):
     return 0
 
 
-def _git_state():
+def _git_state() -> dict[str, Any]:
     """HEAD and the uncommitted files the evaluation depends on (so a report says what it ran)."""
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
@@ -426,7 +435,7 @@ def _git_state():
     return dict(head=head, modified=[ln[3:] for ln in st if not ln[3:].startswith("plant_sim/evaluation")])
 
 
-def rerender(out, docs=()):
+def rerender(out: Path, docs: Iterable[str | Path] = ()) -> int:
     results = json.loads((out / "results.json").read_text())
     for r in results["sets"].values():
         r["sweep"]["stats"] = stats.sweep_stats(r["sweep"]["nominal"], r["sweep"]["cases"])
@@ -439,7 +448,7 @@ def rerender(out, docs=()):
     return 0
 
 
-def _json_default(o):
+def _json_default(o: object) -> int | float | bool | list[Any]:
     if isinstance(o, (np.floating,)):
         return float(o)
     if isinstance(o, (np.integer,)):
