@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy import signal
@@ -13,6 +15,9 @@ from plant_sim.physics.params import load_params
 from plant_sim.physics.roads import event_start, from_spec
 from . import loops as L
 from .stats import bare_unstable, road_group
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLORS = {"passive": "k", "lqr_ideal": "C0", "tdc": "C2", "tdc_loop": "C2", "open_loop": "C3", "pi": "C1",
           "tdc_robust": "C4", "tdc_oracle": "C5"}
@@ -29,17 +34,17 @@ SUBSETS = {"all": "TDC (nominal design), whole box",
            "oracle_no_extra_delay": "TDC with B_hat matched to each case's plant (oracle), no extra delay"}
 
 
-def _sweep_loops(sw):
+def _sweep_loops(sw: Mapping[str, Any]) -> list[str]:
     return [lp for lp in L.LOOPS + (L.ROBUST, L.ORACLE) if lp in sw["stats"]]
 
 
-def _set_columns(sets, rows=1, height=4.5, **kw):
+def _set_columns(sets: Sequence[str], rows: int = 1, height: float = 4.5, **kw: Any) -> tuple[Figure, np.ndarray]:
     """(fig, ax[rows, len(sets)]): one column of panels per parameter set, as every figure here."""
     return plots.pyplot().subplots(rows, len(sets), figsize=(6.5 * len(sets), height), squeeze=False,
                                    **kw)
 
 
-def _fmt(v, spec=".1f", none="-"):
+def _fmt(v: float | bool | None, spec: str = ".1f", none: str = "-") -> str:
     if v is None:
         return none
     if isinstance(v, bool):
@@ -50,23 +55,23 @@ def _fmt(v, spec=".1f", none="-"):
 
 
 # ------------------------------------------------------------------------------------ figures
-def figures(out, results, drives):
+def figures(out: str | Path, results: Mapping[str, Any], drives: Mapping[str, Mapping[str, Any]]) -> list[Path]:
     """drives: per set, {"nominal": {loop: trace}, "events": {road spec: {loop: trace}}}."""
-    out = Path(out)
+    out_dir = Path(out)
     files = []
     sets = list(results["sets"])
     traces = {ps: drives[ps]["nominal"] for ps in sets}
-    files.append(_fig_frequency(out, results, traces, sets))
-    files.append(_fig_tracking(out, results, traces, sets))
-    files.append(_fig_traces(out, results, traces, sets))
-    files.append(_fig_sweep(out, results, sets))
-    files.append(_fig_stability(out, results, sets))
-    files.append(_fig_roads(out, results, sets))
-    files.append(_fig_events(out, {ps: drives[ps]["events"] for ps in sets}, sets))
+    files.append(_fig_frequency(out_dir, results, traces, sets))
+    files.append(_fig_tracking(out_dir, results, traces, sets))
+    files.append(_fig_traces(out_dir, results, traces, sets))
+    files.append(_fig_sweep(out_dir, results, sets))
+    files.append(_fig_stability(out_dir, results, sets))
+    files.append(_fig_roads(out_dir, results, sets))
+    files.append(_fig_events(out_dir, {ps: drives[ps]["events"] for ps in sets}, sets))
     return files
 
 
-def _fig_frequency(out, results, traces, sets):
+def _fig_frequency(out: Path, results: Mapping[str, Any], traces: Mapping[str, Mapping[str, Any]], sets: Sequence[str]) -> Path:
     """Per set: the analytic curves of the linear model (sim.response) and the drives' H1
     estimates, in dB on one scale per row, so that the sets compare at a glance."""
     fig, ax = _set_columns(sets, rows=2, height=8, sharey="row")
@@ -90,9 +95,9 @@ def _fig_frequency(out, results, traces, sets):
             _, pxa = signal.csd(zr, res["accel"], 1 / road.dt, nperseg=nper)
             _, pxt = signal.csd(zr, res["x"][1:, 2], 1 / road.dt, nperseg=nper)
             sel = (fw > 0.5) & (fw <= 45)
-            ls = "--" if loop != "passive" else (0, (1, 3))
+            dash = "--" if loop != "passive" else (0, (1, 3))    # a drive; the passive one dotted
             for a, pxy in zip(ax[:, j], (pxa, pxt)):
-                a.semilogx(fw[sel], db(pxy[sel] / pxx[sel]), linestyle=ls, color=COLORS[loop], lw=1,
+                a.semilogx(fw[sel], db(pxy[sel] / pxx[sel]), linestyle=dash, color=COLORS[loop], lw=1,
                            label=f"{LABELS[loop]} (drive, H1)")
         ax[0, j].set_title(f"sprung acceleration / road height  [{pset}]")
         ax[1, j].set_title(f"tyre deflection / road height  [{pset}]\n(the drive's tyre lifts off "
@@ -106,18 +111,18 @@ def _fig_frequency(out, results, traces, sets):
     return plots.save_figure(fig, out / "frequency_response.png")
 
 
-def _window(res, t0, t1):
+def _window(res: Mapping[str, Any], t0: float, t1: float) -> np.ndarray:
     t = res["t"][:-1]
     return (t >= t0) & (t < t1)
 
 
-def _force_loops(runs) -> tuple[str, ...]:
+def _force_loops(runs: Mapping[str, Any]) -> tuple[str, ...]:
     """The loops of the force-tracking figures: TDC as the force loop alone (scheduler off) where
     the drive has it, the shipped controller otherwise (older results)."""
     return ((L.FORCE_LOOP if L.FORCE_LOOP in runs else "tdc"), "open_loop", "pi")
 
 
-def _fig_tracking(out, results, traces, sets):
+def _fig_tracking(out: Path, results: Mapping[str, Any], traces: Mapping[str, Mapping[str, Any]], sets: Sequence[str]) -> Path:
     lps = _force_loops(traces[sets[0]])
     fig, ax = _set_columns(sets, rows=len(lps), height=8, sharex=True)
     for j, pset in enumerate(sets):
@@ -147,7 +152,7 @@ def _fig_tracking(out, results, traces, sets):
     return plots.save_figure(fig, out / "force_tracking.png")
 
 
-def _fig_traces(out, results, traces, sets):
+def _fig_traces(out: Path, results: Mapping[str, Any], traces: Mapping[str, Mapping[str, Any]], sets: Sequence[str]) -> Path:
     fig, ax = _set_columns(sets, rows=2, height=6.5, sharex=True)
     for j, pset in enumerate(sets):
         for loop in ("passive", "open_loop", "tdc"):
@@ -173,7 +178,7 @@ def _fig_traces(out, results, traces, sets):
 EVENT_LOOPS = ("passive", "lqr_ideal", "tdc")
 
 
-def _fig_events(out, events, sets):
+def _fig_events(out: Path, events: Mapping[str, Mapping[str, Mapping[str, Any]]], sets: Sequence[str]) -> Path:
     """Bump and pothole: sprung acceleration and tyre deflection against time, one column per set,
     one shared scale per row (the same event reads the same on every set)."""
     specs = list(events[sets[0]])
@@ -200,7 +205,7 @@ def _fig_events(out, events, sets):
     return plots.save_figure(fig, out / "event_responses.png")
 
 
-def _fig_sweep(out, results, sets):
+def _fig_sweep(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Path:
     fig, ax = _set_columns(sets)
     for a, pset in zip(ax[0], sets):
         sw = results["sets"][pset]["sweep"]
@@ -227,7 +232,7 @@ def _fig_sweep(out, results, sets):
     return plots.save_figure(fig, out / "sweep_tracking_error.png")
 
 
-def _fig_stability(out, results, sets):
+def _fig_stability(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Path:
     fig, ax = _set_columns(sets)
     for a, pset in zip(ax[0], sets):
         sw = results["sets"][pset]["sweep"]
@@ -251,7 +256,7 @@ def _fig_stability(out, results, sets):
     return plots.save_figure(fig, out / "tdc_stability.png")
 
 
-def _fig_roads(out, results, sets):
+def _fig_roads(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Path:
     fig, ax = _set_columns(sets)
     for a, pset in zip(ax[0], sets):
         rd = results["sets"][pset]["roads"]
@@ -272,7 +277,7 @@ def _fig_roads(out, results, sets):
 
 
 # ------------------------------------------------------------------------------------ text
-def summary(results):
+def summary(results: Mapping[str, Any]) -> str:
     lines = [f"evaluation ({results['form']} form), {results['runtime_s']:.0f} s"]
     for pset, r in results["sets"].items():
         ok, n, bad = ride_outcomes(pset, r)
@@ -298,7 +303,7 @@ def summary(results):
     return "\n".join(lines)
 
 
-def _monitor_roads(t):
+def _monitor_roads(t: Mapping[str, Any]) -> str:
     """The oscillation monitor on the nominal plant's road drives (it must not trip there)."""
     tripped = t.get("monitor_tripped_on_roads")
     if tripped is None:
@@ -307,18 +312,18 @@ def _monitor_roads(t):
             f"road drives" + (f" ({', '.join(tripped)})" if tripped else ""))
 
 
-def _up(d):
+def _up(d: Mapping[str, Any]) -> str:
     """'unstable / went passive' cases of a target subset (the monitor's OSC_PERSISTS fail-safe)."""
     return f"{d['tdc_unstable_cases']} / {_fmt(d.get('tdc_passive_cases'), 'd')}"
 
 
-def _ratio(a, b):
+def _ratio(a: float | None, b: float | None) -> float | None:
     if a is None or b is None or not math.isfinite(a) or b == 0:
         return None
     return a / b
 
 
-def markdown(results):
+def markdown(results: Mapping[str, Any]) -> str:
     o = results["options"]
     md = [f"# Evaluation report ({results['form']} form)", "",
           f"Generated by `make {'report-ci' if results['form'] == 'ci' else 'report'}` "
@@ -358,7 +363,7 @@ def markdown(results):
     return "\n".join(md)
 
 
-def _set_section(pset, r):
+def _set_section(pset: str, r: Mapping[str, Any]) -> list[str]:
     md = [f"## Parameter set `{pset}`", ""]
     d = r["design"]
     md.append(f"Controller (nominal, compiled into the core): g = 1/(B_hat T) = "
@@ -458,11 +463,11 @@ CI_HEAD = ["| loop | cases | n | p50 N [95 % CI] | p95 N [95 % CI] | p99 N [95 %
            "|---|---|---|---|---|---|---|"]
 
 
-def _ci(v, spec=".1f"):
+def _ci(v: Sequence[float | None], spec: str = ".1f") -> str:
     return f"[{_fmt(v[0], spec)}, {_fmt(v[1], spec)}]"
 
 
-def _ci_row(loop, label, s):
+def _ci_row(loop: str, label: str, s: Mapping[str, Any]) -> str:
     """One row of the confidence table: percentiles and the unstable share with their intervals."""
     q = " | ".join(f"{_fmt(s[f'p{k}'])} {_ci(s[f'p{k}_ci95'])}" for k in (50, 95, 99))
     sh = s["unstable_share_ci95"]
@@ -470,23 +475,23 @@ def _ci_row(loop, label, s):
             f"[{_fmt(_pc(sh[0]), '.1f')}, {_fmt(_pc(sh[1]), '.1f')}] % |")
 
 
-def _mm(v):
+def _mm(v: float | None) -> float | None:
     return None if v is None else 1e3 * v
 
 
-def _verdict(c):
+def _verdict(c: Mapping[str, Any]) -> str:
     v = c["verdict"]
     return "reference" if v is None else ("met" if v["met"] else "**NOT met**")
 
 
-def _chg(c, key):
+def _chg(c: Mapping[str, Any], key: str) -> str:
     ch = c["ride"][key]["change"]
     return "-" if ch is None else ("inf" if not math.isfinite(ch) else f"{100 * ch:+.1f} %")
 
 
-def _road_groups(roads):
+def _road_groups(roads: Iterable[str]) -> dict[str, list[str]]:
     """{'ISO 8608 C at 20 m/s' or the event spec: [road specs]} (the seeds of one class and speed)."""
-    out = {}
+    out: dict[str, list[str]] = {}
     for spec in roads:
         f = spec.split(":")
         key = f"ISO 8608 {f[1]} at {f[2]} m/s" if f[0] == "iso8608" else spec
@@ -494,17 +499,17 @@ def _road_groups(roads):
     return out
 
 
-def _worst(v):
-    v = [x for x in v if x is not None]
-    return max(v) if v else None
+def _worst(v: Iterable[float | None]) -> float | None:
+    xs = [x for x in v if x is not None]
+    return max(xs) if xs else None
 
 
-def _mean(v):
-    v = [x for x in v if x is not None]
-    return float(np.mean(v)) if v else None
+def _mean(v: Iterable[float | None]) -> float | None:
+    xs = [x for x in v if x is not None]
+    return float(np.mean(xs)) if xs else None
 
 
-def ride_table(pset, runs, labels=None):
+def ride_table(pset: str, runs: Mapping[str, Mapping[str, Any]], labels: Mapping[str, str] | None = None) -> list[str]:
     """The ride-first table of one drive (plant_sim.sim.scorecard): outcome line, then per loop the
     verdict, ride vs passive, and force tracking as reachable error / unreachable share / unclipped."""
     card = scorecard.scorecard(pset, runs)
@@ -524,7 +529,7 @@ def ride_table(pset, runs, labels=None):
     return md
 
 
-def ride_outcomes(pset, r):
+def ride_outcomes(pset: str, r: Mapping[str, Any]) -> tuple[int, int, list[str]]:
     """(met, judged, not-met road specs) of the shipped controller over the nominal drive and every road."""
     drives = dict(r["roads"], **{r["nominal"]["road"]: r["nominal"]["runs"]})
     bad, n = [], 0
@@ -542,7 +547,7 @@ LIMITS_HEAD = ["| set | gamma / nominal: min, p5, p50, p95, max (max/min) | orac
                "the reference N (x nominal) |", "|---|---|---|---|---|---|"]
 
 
-def _limits_row(pset, lim):
+def _limits_row(pset: str, lim: Mapping[str, Any]) -> str:
     """One row of the limits table (plant_sim.evaluation.limits)."""
     g, d, e = lim["gain_spread"], lim["delay_floor"], lim["error_vs_gain"]
     return (f"| {pset} | {g['min']:.2f}, {g['p5']:.2f}, {g['p50']:.2f}, {g['p95']:.2f}, {g['max']:.2f} "
@@ -552,12 +557,12 @@ def _limits_row(pset, lim):
             f"(x{d['extrapolated_over_nominal']:.1f}) |")
 
 
-def _pc(v):
+def _pc(v: float | None) -> float | None:
     return None if v is None else 100.0 * v
 
 
 # ------------------------------------------------------------------------------------ docs block
-def doc_results(results):
+def doc_results(results: Mapping[str, Any]) -> str:
     """The numbers block of docs/evaluation.md (between its results markers)."""
     g = results.get("git", {})
     md = [f"From `make report` ({results['form']} form, {results['runtime_s']:.0f} s on this machine, "
@@ -651,11 +656,11 @@ def doc_results(results):
     return "\n".join(md)
 
 
-def _ok(b):
+def _ok(b: object) -> str:
     return "(met)" if b else "(NOT met)"
 
 
-def readme_results(results):
+def readme_results(results: Mapping[str, Any]) -> str:
     """The evaluation block of README.md (between its summary markers): the headline numbers."""
     g = results.get("git", {})
     md = [f"From `make report` ({results['form']} form, git {g.get('head')}); method and full tables in "
@@ -696,10 +701,10 @@ def readme_results(results):
     return "\n".join(md)
 
 
-DOC_BLOCKS = {"results": doc_results, "summary": readme_results}
+DOC_BLOCKS: dict[str, Callable[[Mapping[str, Any]], str]] = {"results": doc_results, "summary": readme_results}
 
 
-def write_doc(results, path):
+def write_doc(results: Mapping[str, Any], path: str | Path) -> None:
     """Rewrite every generated block found in a Markdown file: between
     <!-- NAME:begin (python -m plant_sim.evaluation --rerender --doc) --> and <!-- NAME:end -->,
     NAME in DOC_BLOCKS. A file without any block is an error (nothing would be written)."""
