@@ -35,6 +35,12 @@ $(HIL_BUILD)/bin/%/vecu: $(HIL_SRCS) $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN
 HIL_VECU := $(HIL_BUILD)/bin/$(PARAMS)/vecu
 hil-vecu: $(HIL_VECU)
 
+# The real-time check's 1 kHz frame source (plain Linux C, no core code): replays a recording.
+HIL_SOURCE := $(HIL_BUILD)/bin/frame_source
+$(HIL_SOURCE): $(HIL_PORT)/tools/frame_source.c
+	@mkdir -p $(@D)
+	$(HIL_CC) $(HIL_WARN) -O2 -g -o $@ $<
+
 $(BUILD)/vm/kernel.path: scripts/vm_kernel.sh
 	bash scripts/vm_kernel.sh
 
