@@ -32,6 +32,7 @@ main jobs
   make flash          write the image to a Nucleo-F446RE: st-flash (stlink-tools), FLASHER=openocd; refuses a wrong image or chip
 HIL
   make hil-faults     the HIL drive with every fault kind injected
+  make hil-rt         real-time check: a 10 s lockstep recording replayed at 1 kHz by a C frame source into the real-time ECU (HIL_RT_ARGS="--speed 1.25 --gap 500:20 --stop-at MS --rt-prio 50")
   make hil-trace      decode build/hil/latest/trace.log (or TRACE=file): table, bus load, latency
   make hil-bench      lockstep speed and real-time figures (benchmark, not a test; leaves build/hil/latest alone)
   make test-hil       fuzzing, then the HIL tests over vcan (microVM when needed)

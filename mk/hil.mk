@@ -6,7 +6,7 @@
 #   make hil-vecu       just build the virtual ECU        make hil-kernel  just fetch the VM kernel
 # Where the host kernel has no vcan (CONFIG_CAN off) scripts/vm_run.sh boots Debian's stock kernel
 # (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
-.PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace
+.PHONY: hil hil-rt hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace
 TEST_TARGETS += test-hil
 .SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/authority/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
 
@@ -57,6 +57,15 @@ hil-faults: $(SETUP_STAMP) $(HIL_VECU)
 	  --name faults --duration 5.2 --faults "$$($(PY) tests/hil/scenarios.py)"
 	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/faults
 
+# Real-time check without a 1 kHz Python plant: a 10 s lockstep recording replayed at 1 kHz by
+# the C frame source into vecu --realtime (natively on a vcan host; else in the microVM).
+HIL_RT_S ?= 10
+hil-rt: $(SETUP_STAMP) $(HIL_VECU) $(HIL_SOURCE)
+	$(VM_RUN) bash -c '$(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) \
+	  --no-analysis --duration $(HIL_RT_S) --name rt-recording && \
+	  $(PY) -m plant_sim.hil.replay --recording $(HIL_BUILD)/rt-recording/trace.log --vecu $(HIL_VECU) \
+	  --source $(HIL_SOURCE) --out $(HIL_BUILD)/rt-replay $(HIL_RT_ARGS)'
+
 # Trace inspection of the newest run (or TRACE=path).
 TRACE ?= $(HIL_BUILD)/latest/trace.log
 hil-trace: $(SETUP_STAMP)
@@ -90,7 +99,7 @@ HIL_SAFE_OFFLINE = for s in $(HIL_SAFE_SETS); do $(PY) -m plant_sim.hil.rig --of
 	  --road $$($(HIL_SCEN)s.ROAD)') --duration $$($(HIL_SCEN)s.SAFE_STATE_DRIVE_S)'); done
 # pytest arguments of the VM run (default: every HIL test); e.g. HIL_PYTEST_ARGS=tests/hil/test_safe_state.py
 HIL_PYTEST_ARGS ?= tests/hil
-test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
+test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_SOURCE) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
 	@t0=$$(date +%s); set -e; \
 	$(HIL_SAFE_OFFLINE); \
 	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S, s.ACTUATOR_DRIVE_S)'); do \

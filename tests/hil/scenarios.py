@@ -45,6 +45,19 @@ SAFE_STATE_FAULTS = [
     dict(kind="kill_ecu", start=3.0, end=3.8),
 ]
 
+# The real-time check (tests/hil/test_realtime.py, issue 16): a clean lockstep recording on ROAD
+# replayed at 1 kHz by the C frame source into the real-time ECU, 10 s nominal; then short replays
+# with the source perturbed (ms of the recording's time): stopped, held below and above the RX
+# timeout (3.5 ms), and 25 % fast.
+RT_RECORD_S = 10.0
+RT_PERTURB_S = 1.0
+RT_PERTURBATIONS = {
+    "stop": dict(stop_at_ms=600.0),
+    "gap_2ms": dict(gaps=((500.0, 2.0),)),
+    "gap_20ms": dict(gaps=((500.0, 20.0),)),
+    "fast_25pct": dict(speed=1.25),
+}
+
 ALL_FAULTS_SPEC = __import__("json").dumps(FAULTS)
 
 if __name__ == "__main__":

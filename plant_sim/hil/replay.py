@@ -1,0 +1,286 @@
+"""Real-time check of the virtual ECU without a 1 kHz Python plant: a recorded lockstep run's plant
+frames replayed at 1 kHz by a C frame source (firmware/port/linux/tools/frame_source.c: a timerfd
+on CLOCK_MONOTONIC) into `vecu --realtime`, and what the ECU answers measured.
+
+    python -m plant_sim.hil.replay --recording build/hil/latest/trace.log [--duration 60]
+        [--speed F] [--gap AT_MS:LEN_MS] [--stop-at MS] [--rt-prio N] [--out DIR]
+
+(through scripts/vm_run.sh where the kernel has no vcan; `make hil-rt`). Measured, per run:
+missed deadlines counted by the ECU (`vecu --stats`: timerfd expiries > 1 or a wake-up > 200 us
+late) and on the bus (ECU_ValveCmd spacing > 1.5 ms), sensor -> command latency p50/p99/max and
+command-period jitter from the source's log (candump -L: sent frames stamped before their write,
+received ones by the kernel), the source's own lateness, and the ECU's commands against the
+recording's, sample by sample: the recorded run is deterministic, so a real-time ECU that steps
+once per sample on the same frames must send the same CMD_Voltage, CMD_ForceRef and
+CMD_StrutActive; a step of its timer in between (data late) or a different INIT -> ACTIVE step
+ends the match. The perturbations (--speed, --gap, --stop-at) show the supervisor's timing:
+timeouts, STEP_LATE and the safe state, timed as the lockstep fault campaign (plant_sim.hil.rig
+BOUND_*).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from plant_sim import console
+from plant_sim.bus import trace as trace_mod
+from plant_sim.bus.codec import Codec
+from plant_sim.bus.flags import FLAG, word as fault_word
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
+from plant_sim.hil.rig import HIL_OUT, STATES, Proc, RigError, ensure_iface, log
+
+SOURCE = HIL_OUT / "bin" / "frame_source"
+PERIOD_US = trace_mod.TICK_PERIOD_S * 1e6       # the DBC's 1 ms period
+# the signals of ECU_ValveCmd that the law computes (its counter and CRC depend on the step count)
+CMD_LAW_SIGNALS = ("CMD_Voltage", "CMD_ForceRef", "CMD_StrutActive", "CMD_SensorCounter")
+TIMEOUT_FLAGS = ("CHS_TIMEOUT", "ACT_TIMEOUT")
+ACTIVE = next(k for k, v in STATES.items() if v == "ACTIVE")
+FAILSAFE = next(k for k, v in STATES.items() if v == "FAILSAFE")
+
+
+class ReplayError(RuntimeError):
+    """The frame source or the virtual ECU could not run, or the recording has nothing to replay."""
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """How the source departs from the recording's 1 kHz (ms of the recording's time)."""
+    speed: float = 1.0
+    gaps: tuple[tuple[float, float], ...] = ()      # (at_ms, len_ms)
+    stop_at_ms: float | None = None
+
+    def argv(self) -> list[str]:
+        a = ["--speed", f"{self.speed:g}"]
+        for at, ln in self.gaps:
+            a += ["--gap", f"{at:g}:{ln:g}"]
+        if self.stop_at_ms is not None:
+            a += ["--stop-at", f"{self.stop_at_ms:g}"]
+        return a
+
+
+def _hex(*ids: int) -> str:
+    return ",".join(f"{i:03X}" for i in ids)
+
+
+def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = None,
+           perturbation: Perturbation = Perturbation(), rt_prio: int = 0, mode: str = "tdc",
+           source=SOURCE) -> dict:
+    """One real-time replay of `recording` (a lockstep trace.log) into `vecu --realtime`; the
+    run's files go to `out` (replay.log, source.json, ecu.json, ecu.log). Returns analyse()."""
+    recording, vecu, source, out = Path(recording), Path(vecu), Path(source), Path(out)
+    for p, what in ((recording, "recording"), (vecu, "virtual ECU"), (source, "frame source")):
+        if not p.exists():
+            raise ReplayError(f"{what} {p} does not exist (make hil-vecu {SOURCE.relative_to(HIL_OUT.parent.parent)})")
+    ensure_iface(iface)
+    out.mkdir(parents=True, exist_ok=True)
+    for f in ("replay.log", "source.json", "ecu.json", "ecu.log", "source.log"):
+        (out / f).unlink(missing_ok=True)
+    prio = ["--rt-prio", str(rt_prio)] if rt_prio else []
+    ecu = Proc([vecu, "-i", iface, "--realtime", "--mode", mode, "--stats", out / "ecu.json", *prio],
+               out / "ecu.log")
+    try:
+        if not ecu.wait_log("vecu: running", 20.0):
+            raise ReplayError(f"virtual ECU did not start; see {out / 'ecu.log'}")
+        argv = [source, "-i", iface, "-f", recording, "-I", _hex(ID_CHS, ID_ACT), "-t", _hex(ID_TICK),
+                "-R", _hex(ID_CMD, ID_STATUS), "--period-us", f"{PERIOD_US:g}", "-o", out / "replay.log",
+                "--stats", out / "source.json", *perturbation.argv(), *prio]
+        if duration is not None:
+            argv += ["--duration", f"{duration:g}"]
+        log(f"replay: {' '.join(str(a) for a in argv)}")
+        with open(out / "source.log", "wb") as err:
+            r = subprocess.run([str(a) for a in argv], stderr=err, stdin=subprocess.DEVNULL, check=False)
+        if r.returncode != 0:
+            raise ReplayError(f"frame source exited {r.returncode}: "
+                              f"{(out / 'source.log').read_text(errors='replace').strip()[-300:]}")
+    finally:
+        ecu.stop()
+    return analyse(recording, out, perturbation)
+
+
+def recorded_commands(tr: trace_mod.Trace, codec: Codec) -> list[dict]:
+    """The law's signals of the ECU_ValveCmd answering each RIG_Tick of a lockstep trace."""
+    out, waiting = [], False
+    for f in tr.frames:
+        if f.id == ID_TICK:
+            if waiting:
+                out.append({})        # a tick without an answer: nothing to compare there
+            waiting = True
+        elif f.id == ID_CMD and waiting:
+            d = codec.decode_frame(f.id, f.data)
+            out.append({s: d[s] for s in CMD_LAW_SIGNALS})
+            waiting = False
+    return out
+
+
+def replayed_commands(tr: trace_mod.Trace, codec: Codec) -> tuple[list[list[dict]], list[float]]:
+    """Per replayed sample (a PLANT_Chassis starts one): the ECU_ValveCmds received until the
+    next sample, and the sample's send time."""
+    per, t_sample = [], []
+    for f in tr.frames:
+        if f.id == ID_CHS:
+            per.append([])
+            t_sample.append(f.t)
+        elif f.id == ID_CMD and per:
+            d = codec.decode_frame(f.id, f.data)
+            per[-1].append({s: d[s] for s in CMD_LAW_SIGNALS})
+    return per, t_sample
+
+
+def compare_commands(rec: list[dict], rep: list[list[dict]]) -> dict:
+    """Sample k's replayed command = the recording's? Compared on the samples where the ECU sent
+    exactly one command (a step per sample, as in lockstep); the match runs from sample 0 up to the
+    first difference (after it the loop's memory differs for good)."""
+    n = min(len(rec), len(rep))
+    single = [k for k in range(n) if len(rep[k]) == 1 and rec[k]]
+    equal = [k for k in single if rep[k][0] == rec[k]]
+    first_diff = next((k for k in range(n) if not (len(rep[k]) == 1 and rep[k][0] == rec[k])), None)
+    return dict(samples=n, one_command=len(single), equal=len(equal),
+                equal_share=len(equal) / n if n else None,
+                identical_prefix=n if first_diff is None else first_diff, first_difference=first_diff,
+                extra_steps=sum(max(len(c) - 1, 0) for c in rep[:n]),
+                no_command=sum(1 for c in rep[:n] if not c))
+
+
+def _timeline(tr: trace_mod.Trace, codec: Codec):
+    """(t, ECU_Status signals, fault word) and (t, ECU_ValveCmd signals) in trace order."""
+    st, cmd = [], []
+    for f in tr.frames:
+        if f.id == ID_STATUS:
+            d = codec.decode_frame(f.id, f.data)
+            st.append((f.t, d, fault_word(d)))
+        elif f.id == ID_CMD:
+            cmd.append((f.t, codec.decode_frame(f.id, f.data)))
+    return st, cmd
+
+
+def _ms(t, t0):
+    return None if t is None else round((t - t0) * 1e3, 3)
+
+
+def supervisor_timing(tr: trace_mod.Trace, codec: Codec, t_fault: float, t_clear: float | None) -> dict:
+    """The lockstep campaign's figures for an interruption of the sensor stream from t_fault (the
+    first sample that did not come) to t_clear (the first that came again): timeout flag visible
+    in an ECU_Status, strut passive and 0 V in an ECU_ValveCmd, FAILSAFE, and ACTIVE again."""
+    st, cmd = _timeline(tr, codec)
+    tmask = sum(FLAG[n] for n in TIMEOUT_FLAGS)
+    end = t_clear if t_clear is not None else float("inf")
+    detect = next((t for t, _, w in st if t_fault <= t and w & tmask), None)
+    passive = next((t for t, d in cmd if t_fault <= t < end and int(d["CMD_StrutActive"]) == 0), None)
+    zero_v = next((t for t, d in cmd if t_fault <= t < end and float(d["CMD_Voltage"]) == 0.0), None)
+    failsafe = next((t for t, d, _ in st if t_fault <= t < end and int(d["ST_State"]) == FAILSAFE), None)
+    recover = None if t_clear is None else next(
+        (t for t, d, _ in st if t >= t_clear and int(d["ST_State"]) == ACTIVE), None)
+    during = np.array([t for t, _ in cmd if t_fault <= t < end])
+    return dict(detect_ms=_ms(detect, t_fault), passive_ms=_ms(passive, t_fault),
+                zero_v_ms=_ms(zero_v, t_fault), failsafe_ms=_ms(failsafe, t_fault),
+                recover_ms=_ms(recover, t_clear) if t_clear is not None else None,
+                cmd_period_us_max_during=float(np.diff(during).max() * 1e6) if during.size > 1 else None,
+                step_late_flags=sum(1 for _, _, w in st if w & FLAG["STEP_LATE"]))
+
+
+def analyse(recording: Path, out: Path, perturbation: Perturbation = Perturbation()) -> dict:
+    """The figures of a replay directory (replay.log, source.json, ecu.json); writes replay.json."""
+    codec = Codec()
+    rtr = trace_mod.read(out / "replay.log")
+    summ = trace_mod.summary(out / "replay.log", rtr)
+    ecu = json.loads((out / "ecu.json").read_text())
+    src = json.loads((out / "source.json").read_text())
+    rec_cmds = recorded_commands(trace_mod.read(recording), codec)
+    rep_cmds, t_sample = replayed_commands(rtr, codec)
+    res = dict(recording=str(recording), perturbation=perturbation.__dict__ | {"gaps": list(perturbation.gaps)},
+               in_vm=bool(os.environ.get("HIL_IN_VM")), samples=len(t_sample), source=src,
+               ecu={k: ecu[k] for k in ("steps", "sync_steps", "timer_steps", "missed_deadlines", "max_late_us",
+                                        "rxq_ovfl_drops", "tx_errors", "final_state", "rx_accepted")},
+               bus={k: summ.get(k) for k in ("sensor_to_cmd_us_p50", "sensor_to_cmd_us_p99", "sensor_to_cmd_us_max",
+                                              "sensor_to_cmd_n", "cmd_period_us_mean", "cmd_period_us_p99",
+                                              "cmd_period_us_max", "cmd_missed_deadlines_on_bus", "cmd_frames")},
+               commands=compare_commands(rec_cmds, rep_cmds))
+    ts = np.array([f.t for f in rtr.frames if f.id == ID_CMD])
+    if ts.size > 2:
+        d = np.diff(ts) * 1e6
+        res["bus"]["cmd_period_jitter_us_std"] = float(d.std())
+        res["bus"]["cmd_period_us_p1"] = float(np.percentile(d, 1))
+    if t_sample and (perturbation.gaps or perturbation.stop_at_ms is not None):
+        dt = np.diff(t_sample)
+        period_s = PERIOD_US * 1e-6 / perturbation.speed
+        # the interruption: the longest hole in the sample stream, or the end of a stopped one
+        if perturbation.stop_at_ms is not None:
+            t_fault, t_clear = t_sample[-1] + period_s, None
+        else:
+            i = int(np.argmax(dt))
+            t_fault, t_clear = t_sample[i] + period_s, t_sample[i + 1]
+        res["interruption"] = dict(t_fault=t_fault, t_clear=t_clear,
+                                   length_ms=None if t_clear is None else (t_clear - t_fault) * 1e3,
+                                   **supervisor_timing(rtr, codec, t_fault, t_clear))
+    st, _ = _timeline(rtr, codec)
+    res["status"] = dict(frames=len(st), step_late=sum(1 for _, _, w in st if w & FLAG["STEP_LATE"]),
+                         states=sorted({STATES.get(int(d["ST_State"]), "?") for _, d, _ in st}),
+                         early_flag="STEP_EARLY" in FLAG,
+                         step_early=sum(1 for _, _, w in st if "STEP_EARLY" in FLAG and w & FLAG["STEP_EARLY"]))
+    (out / "replay.json").write_text(json.dumps(res, indent=2, default=float) + "\n")
+    return res
+
+
+def format_summary(r: dict) -> str:
+    b, e, c, s = r["bus"], r["ecu"], r["commands"], r["source"]
+    def us(v):
+        return "n/a" if v is None else f"{v:.0f} us"
+    line = (f"replay {r['samples']} samples{' (microVM)' if r['in_vm'] else ''}: ECU missed deadlines "
+            f"{e['missed_deadlines']} (max late {e['max_late_us']} us), on the bus {b['cmd_missed_deadlines_on_bus']}; "
+            f"sensor->command p50 {us(b['sensor_to_cmd_us_p50'])}, p99 {us(b['sensor_to_cmd_us_p99'])}, max "
+            f"{us(b['sensor_to_cmd_us_max'])}; command period p1 {us(b.get('cmd_period_us_p1'))} p99 "
+            f"{us(b['cmd_period_us_p99'])} max {us(b['cmd_period_us_max'])} (std {us(b.get('cmd_period_jitter_us_std'))}); "
+            f"ECU steps {e['steps']} ({e['sync_steps']} on data, {e['timer_steps']} on its timer); source late "
+            f"p99 {s['late_us_p99']} us max {s['late_us_max']} us; commands = recording: {c['equal']}/{c['samples']}, "
+            f"identical for the first {c['identical_prefix']} samples")
+    if "interruption" in r:
+        i = r["interruption"]
+        line += (f"; interruption {i['length_ms'] if i['length_ms'] is None else round(i['length_ms'], 1)} ms: "
+                 f"detect {i['detect_ms']}, passive {i['passive_ms']}, 0 V {i['zero_v_ms']}, FAILSAFE "
+                 f"{i['failsafe_ms']}, ACTIVE again {i['recover_ms']} ms")
+    return line
+
+
+def _gap(text: str) -> tuple[float, float]:
+    try:
+        at, ln = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--gap {text!r}: expected AT_MS:LEN_MS, e.g. 500:10") from None
+    return at, ln
+
+
+def main(argv=None) -> int:
+    ap = console.ArgumentParser(prog="plant-sim replay", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--recording", default=str(HIL_OUT / "latest" / "trace.log"),
+                    help="a lockstep run's trace.log (candump -L; default build/hil/latest)")
+    ap.add_argument("--vecu", default=str(HIL_OUT / "bin" / "seed" / "vecu"))
+    ap.add_argument("--source", default=str(SOURCE))
+    ap.add_argument("--channel", "--iface", default="vcan0")
+    ap.add_argument("--duration", type=float, default=None, help="s of the recording to replay (default all)")
+    ap.add_argument("--speed", type=float, default=1.0, help="> 1: faster than the recording")
+    ap.add_argument("--gap", type=_gap, action="append", default=[], help="AT_MS:LEN_MS, the source holds")
+    ap.add_argument("--stop-at", type=float, default=None, help="ms: the source stops sending")
+    ap.add_argument("--rt-prio", type=int, default=0, help="SCHED_FIFO priority of ECU and source (0: none)")
+    ap.add_argument("--mode", default="tdc", choices=("tdc", "open_loop"))
+    ap.add_argument("--out", default=str(HIL_OUT / "replay"))
+    a = ap.parse_args(argv)
+    try:
+        r = replay(a.recording, a.vecu, a.out, iface=a.channel, duration=a.duration, rt_prio=a.rt_prio,
+                   perturbation=Perturbation(a.speed, tuple(a.gap), a.stop_at), mode=a.mode, source=a.source)
+    except (ReplayError, RigError, trace_mod.TraceError, OSError) as e:
+        return console.fail("plant-sim replay", e)
+    print(format_summary(r))
+    print(f"plant-sim replay: wrote {Path(a.out) / 'replay.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
