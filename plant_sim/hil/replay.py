@@ -22,8 +22,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -82,9 +84,16 @@ def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = 
     out.mkdir(parents=True, exist_ok=True)
     for f in ("replay.log", "source.json", "ecu.json", "ecu.log", "source.log"):
         (out / f).unlink(missing_ok=True)
+    # rt_prio: SCHED_FIFO for the source, one above it for the ECU: on one CPU the ECU must
+    # preempt the source when a sample is in (on a bench they are different machines)
     prio = ["--rt-prio", str(rt_prio)] if rt_prio else []
-    ecu = Proc([vecu, "-i", iface, "--realtime", "--mode", mode, "--stats", out / "ecu.json", *prio],
-               out / "ecu.log")
+    ecu_prio = ["--rt-prio", str(rt_prio + 1)] if rt_prio else []
+    # in the microVM build/ is a 9p mount: the ECU's log (a line per state change) goes to the
+    # guest's tmpfs during the run, so a write never stalls a step (as the rig's candump trace)
+    in_vm = bool(os.environ.get("HIL_IN_VM"))
+    ecu_log = Path(tempfile.mkstemp(prefix="replay-ecu-", suffix=".log")[1]) if in_vm else out / "ecu.log"
+    ecu = Proc([vecu, "-i", iface, "--realtime", "--mode", mode, "--stats", out / "ecu.json", *ecu_prio],
+               ecu_log)
     try:
         if not ecu.wait_log("vecu: running", 20.0):
             raise ReplayError(f"virtual ECU did not start; see {out / 'ecu.log'}")
@@ -101,6 +110,8 @@ def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = 
                               f"{(out / 'source.log').read_text(errors='replace').strip()[-300:]}")
     finally:
         ecu.stop()
+        if ecu_log != out / "ecu.log":
+            shutil.move(ecu_log, out / "ecu.log")
     return analyse(recording, out, perturbation)
 
 
@@ -189,7 +200,9 @@ def analyse(recording: Path, out: Path, perturbation: Perturbation = Perturbatio
     """The figures of a replay directory (replay.log, source.json, ecu.json); writes replay.json."""
     codec = Codec()
     rtr = trace_mod.read(out / "replay.log")
-    summ = trace_mod.summary(out / "replay.log", rtr)
+    # latency and spacing only: the bus-load histogram is not needed here (and its numpy sort
+    # crashed once under TCG)
+    summ = trace_mod.latency(rtr) | trace_mod.cmd_period_stats(rtr)
     ecu = json.loads((out / "ecu.json").read_text())
     src = json.loads((out / "source.json").read_text())
     rec_cmds = recorded_commands(trace_mod.read(recording), codec)
@@ -208,14 +221,14 @@ def analyse(recording: Path, out: Path, perturbation: Perturbation = Perturbatio
         res["bus"]["cmd_period_jitter_us_std"] = float(d.std())
         res["bus"]["cmd_period_us_p1"] = float(np.percentile(d, 1))
     if t_sample and (perturbation.gaps or perturbation.stop_at_ms is not None):
-        dt = np.diff(t_sample)
         period_s = PERIOD_US * 1e-6 / perturbation.speed
-        # the interruption: the longest hole in the sample stream, or the end of a stopped one
+        # the interruption: the end of a stopped stream, or the first gap
+        # (sample k of a lockstep recording is at k periods of its time)
         if perturbation.stop_at_ms is not None:
             t_fault, t_clear = t_sample[-1] + period_s, None
         else:
-            i = int(np.argmax(dt))
-            t_fault, t_clear = t_sample[i] + period_s, t_sample[i + 1]
+            k = int(round(perturbation.gaps[0][0] * 1e3 / PERIOD_US))
+            t_fault, t_clear = t_sample[k - 1] + period_s, t_sample[k]
         res["interruption"] = dict(t_fault=t_fault, t_clear=t_clear,
                                    length_ms=None if t_clear is None else (t_clear - t_fault) * 1e3,
                                    **supervisor_timing(rtr, codec, t_fault, t_clear))

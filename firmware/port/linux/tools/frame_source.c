@@ -21,7 +21,8 @@
  * send. Lateness = send time - scheduled time, per sample.
  * Output (-o): every frame sent and received in candump -L format on CLOCK_REALTIME: a sent frame
  * is stamped just before its write() (vcan delivers it in that call), a received one by the kernel
- * (SO_TIMESTAMPNS). The log is kept in memory and written at the end (no file I/O in the loop).
+ * (SO_TIMESTAMPNS). The log is kept in memory and written at the end in time order (no file I/O in
+ * the loop).
  * --stats: the counters and lateness figures as JSON. Exit status: 0, 1 on a system error, 2 on
  * bad arguments or a recording with nothing to replay.
  */
@@ -59,6 +60,7 @@ typedef struct {
 
 typedef struct {
     struct timespec ts;      /* CLOCK_REALTIME */
+    size_t seq;              /* logging order */
     uint32_t id;
     uint8_t dlc;
     uint8_t data[CAN_MAX_DLEN];
@@ -313,6 +315,7 @@ static void log_add(log_t *lg, const struct timespec *ts, uint32_t id, uint8_t d
     }
     log_rec_t *r = &lg->rec[lg->n++];
     r->ts = *ts;
+    r->seq = lg->n - 1U;
     r->id = id;
     r->dlc = dlc;
     memcpy(r->data, data, dlc);
@@ -353,8 +356,21 @@ static int drain(int s, log_t *lg)
     }
 }
 
-static int write_log(const char *path, const char *ifname, const log_t *lg)
+/* Time order (a frame received while the source was sending is logged after the send); equal
+ * stamps keep their logging order. */
+static int cmp_rec(const void *a, const void *b)
 {
+    const log_rec_t *x = a, *y = b;
+    int64_t dx = ts_ns(&x->ts), dy = ts_ns(&y->ts);
+    if (dx != dy) {
+        return (dx > dy) - (dx < dy);
+    }
+    return (x->seq > y->seq) - (x->seq < y->seq);
+}
+
+static int write_log(const char *path, const char *ifname, log_t *lg)
+{
+    qsort(lg->rec, lg->n, sizeof lg->rec[0], cmp_rec);
     FILE *f = fopen(path, "w");
     if (f == NULL) {
         perror("frame_source: -o");
