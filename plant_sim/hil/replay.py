@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -36,11 +35,12 @@ from plant_sim.bus import trace as trace_mod
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG, word as fault_word
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
-from plant_sim.hil.rig import HIL_OUT, STATES, Proc, RigError, ensure_iface, log
+from plant_sim.hil.rig import HIL_OUT, STATES, Proc, RigError, _cpu_ns, ensure_iface, log
 
 SOURCE = HIL_OUT / "bin" / "frame_source"
 PERIOD_US = trace_mod.TICK_PERIOD_S * 1e6       # the DBC's 1 ms period
 # the signals of ECU_ValveCmd that the law computes (its counter and CRC depend on the step count)
+LEAD_S = 1.0     # from the source's "ready" to its first frame: the ECU starts in between
 CMD_LAW_SIGNALS = ("CMD_Voltage", "CMD_ForceRef", "CMD_StrutActive", "CMD_SensorCounter")
 TIMEOUT_FLAGS = ("CHS_TIMEOUT", "ACT_TIMEOUT")
 ACTIVE = next(k for k, v in STATES.items() if v == "ACTIVE")
@@ -67,6 +67,10 @@ class Perturbation:
         return a
 
 
+def _tail(path: Path) -> str:
+    return path.read_text(errors="replace").strip()[-300:] if path.exists() else "(no log)"
+
+
 def _hex(*ids: int) -> str:
     return ",".join(f"{i:03X}" for i in ids)
 
@@ -82,35 +86,44 @@ def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = 
             raise ReplayError(f"{what} {p} does not exist (make hil-vecu {SOURCE.relative_to(HIL_OUT.parent.parent)})")
     ensure_iface(iface)
     out.mkdir(parents=True, exist_ok=True)
-    for f in ("replay.log", "source.json", "ecu.json", "ecu.log", "source.log"):
+    for f in ("replay.log", "source.json", "ecu.json", "ecu.log", "source.log", "cpu.json"):
         (out / f).unlink(missing_ok=True)
-    # rt_prio: SCHED_FIFO for the source, one above it for the ECU: on one CPU the ECU must
-    # preempt the source when a sample is in (on a bench they are different machines)
-    prio = ["--rt-prio", str(rt_prio)] if rt_prio else []
-    ecu_prio = ["--rt-prio", str(rt_prio + 1)] if rt_prio else []
+    # rt_prio: SCHED_FIFO for source and ECU alike: at equal priority the source sends both frames
+    # of a sample, then the ECU runs once with both queued (one wake-up a sample; with the ECU
+    # above the source, two: measured worse in the microVM, where every switch is expensive)
+    prio = ecu_prio = ["--rt-prio", str(rt_prio)] if rt_prio else []
     # in the microVM build/ is a 9p mount: the ECU's log (a line per state change) goes to the
     # guest's tmpfs during the run, so a write never stalls a step (as the rig's candump trace)
     in_vm = bool(os.environ.get("HIL_IN_VM"))
     ecu_log = Path(tempfile.mkstemp(prefix="replay-ecu-", suffix=".log")[1]) if in_vm else out / "ecu.log"
-    ecu = Proc([vecu, "-i", iface, "--realtime", "--mode", mode, "--stats", out / "ecu.json", *ecu_prio],
-               ecu_log)
+    argv = [source, "-i", iface, "-f", recording, "-I", _hex(ID_CHS, ID_ACT), "-t", _hex(ID_TICK),
+            "-R", _hex(ID_CMD, ID_STATUS), "--period-us", f"{PERIOD_US:g}", "-o", out / "replay.log",
+            "--stats", out / "source.json", "--lead-ms", f"{LEAD_S * 1e3:g}", *perturbation.argv(), *prio]
+    if duration is not None:
+        argv += ["--duration", f"{duration:g}"]
+    log(f"replay: {' '.join(str(a) for a in argv)}")
+    # the source loads the recording first, then says it is ready and starts LEAD_S later: the ECU
+    # is started in between, so its counters cover the replay and not the loading
+    src = Proc(argv, out / "source.log")
+    ecu = None
     try:
-        if not ecu.wait_log("vecu: running", 20.0):
-            raise ReplayError(f"virtual ECU did not start; see {out / 'ecu.log'}")
-        argv = [source, "-i", iface, "-f", recording, "-I", _hex(ID_CHS, ID_ACT), "-t", _hex(ID_TICK),
-                "-R", _hex(ID_CMD, ID_STATUS), "--period-us", f"{PERIOD_US:g}", "-o", out / "replay.log",
-                "--stats", out / "source.json", *perturbation.argv(), *prio]
-        if duration is not None:
-            argv += ["--duration", f"{duration:g}"]
-        log(f"replay: {' '.join(str(a) for a in argv)}")
-        with open(out / "source.log", "wb") as err:
-            r = subprocess.run([str(a) for a in argv], stderr=err, stdin=subprocess.DEVNULL, check=False)
-        if r.returncode != 0:
-            raise ReplayError(f"frame source exited {r.returncode}: "
-                              f"{(out / 'source.log').read_text(errors='replace').strip()[-300:]}")
+        if not src.wait_log("frame_source: ready", 60.0):
+            raise ReplayError(f"frame source did not start: {_tail(out / 'source.log')}")
+        ecu = Proc([vecu, "-i", iface, "--realtime", "--mode", mode, "--stats", out / "ecu.json", *ecu_prio],
+                   ecu_log)
+        if not ecu.wait_log("vecu: running", LEAD_S):
+            raise ReplayError(f"virtual ECU not running {LEAD_S:g} s after the source was ready; see {ecu_log}")
+        rc = src.p.wait()
+        src.close()
+        ecu_cpu = _cpu_ns(ecu.p.pid)
+        (out / "cpu.json").write_text(json.dumps({"ecu_s": None if ecu_cpu is None else ecu_cpu / 1e9}) + "\n")
+        if rc != 0:
+            raise ReplayError(f"frame source exited {rc}: {_tail(out / 'source.log')}")
     finally:
-        ecu.stop()
-        if ecu_log != out / "ecu.log":
+        src.kill()
+        if ecu is not None:
+            ecu.stop()
+        if ecu_log != out / "ecu.log" and ecu_log.exists():
             shutil.move(ecu_log, out / "ecu.log")
     return analyse(recording, out, perturbation)
 
@@ -237,6 +250,11 @@ def analyse(recording: Path, out: Path, perturbation: Perturbation = Perturbatio
                          states=sorted({STATES.get(int(d["ST_State"]), "?") for _, d, _ in st}),
                          early_flag="STEP_EARLY" in FLAG,
                          step_early=sum(1 for _, _, w in st if "STEP_EARLY" in FLAG and w & FLAG["STEP_EARLY"]))
+    # CPU of each over the replay's wall time (the ECU's from its start, LEAD_S before the first frame)
+    wall = src.get("wall_s") or 0.0
+    ecu_cpu = json.loads((out / "cpu.json").read_text()).get("ecu_s") if (out / "cpu.json").exists() else None
+    res["cpu_share_of_wall"] = {"source": src.get("cpu_s", 0.0) / wall if wall else None,
+                                "ecu": ecu_cpu / (wall + src.get("lead_s", 0.0)) if ecu_cpu and wall else None}
     (out / "replay.json").write_text(json.dumps(res, indent=2, default=float) + "\n")
     return res
 
@@ -253,6 +271,9 @@ def format_summary(r: dict) -> str:
             f"ECU steps {e['steps']} ({e['sync_steps']} on data, {e['timer_steps']} on its timer); source late "
             f"p99 {s['late_us_p99']} us max {s['late_us_max']} us; commands = recording: {c['equal']}/{c['samples']}, "
             f"identical for the first {c['identical_prefix']} samples")
+    if r.get("cpu_share_of_wall"):
+        line += "; CPU share of wall: " + ", ".join(f"{k} {v:.0%}" for k, v in r["cpu_share_of_wall"].items()
+                                                    if v is not None)
     if "interruption" in r:
         i = r["interruption"]
         line += (f"; interruption {i['length_ms'] if i['length_ms'] is None else round(i['length_ms'], 1)} ms: "

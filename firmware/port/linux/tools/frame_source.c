@@ -16,9 +16,10 @@
  * (F > 1: faster than recorded); --gap AT:LEN holds the source for LEN ms before the first frame
  * at or after AT (the rest follows LEN ms later; up to 8 gaps); --stop-at AT sends nothing from AT
  * on (the source keeps listening for --tail-ms).
- * Timing: one timerfd (CLOCK_MONOTONIC, absolute) wakes the source for each sample; the same
- * poll() reads the frames of -R (kernel filters) so nothing else runs between the wake-up and the
- * send. Lateness = send time - scheduled time, per sample.
+ * Timing: one timerfd (CLOCK_MONOTONIC, absolute) wakes the source for each sample; the frames
+ * of -R (kernel filters) are read without waiting at each wake-up, with their kernel timestamps.
+ * Lateness = send time - scheduled time, per sample. Handshake: after loading the recording the
+ * source prints "frame_source: ready: ..." on stderr and sends its first frame --lead-ms later.
  * Output (-o): every frame sent and received in candump -L format on CLOCK_REALTIME: a sent frame
  * is stamped just before its write() (vcan delivers it in that call), a received one by the kernel
  * (SO_TIMESTAMPNS). The log is kept in memory and written at the end in time order (no file I/O in
@@ -38,6 +39,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 #include <sys/signalfd.h>
 #include <sys/socket.h>
 #include <sys/timerfd.h>
@@ -553,7 +555,19 @@ int main(int argc, char **argv)
         return 1;
     }
 
+    int rcvbuf = 1 << 20;    /* the answers wait in the queue until the next wake-up */
+    if (setsockopt(s, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf) != 0) {
+        perror("frame_source: setsockopt(SO_RCVBUF)");
+    }
+    struct rusage ru0;
+    if (getrusage(RUSAGE_SELF, &ru0) != 0) {
+        perror("frame_source: getrusage");
+        return 1;
+    }
     const int64_t t0 = mono_ns() + (int64_t)(lead_ms * 1e6);
+    /* the handshake line: the caller starts the ECU on it (it has lead_ms to come up) */
+    fprintf(stderr, "frame_source: ready: %ld frames to send, the first in %.0f ms\n", nsend, lead_ms);
+    fflush(stderr);
     const int64_t t_end_tail = (int64_t)(tail_ms * 1e6);
     size_t nlate = 0;
     uint64_t sent = 0, send_err = 0, late_over = 0;
@@ -578,9 +592,11 @@ int main(int argc, char **argv)
         }
         int fired = 0;
         while (!fired) {
-            struct pollfd pfd[3] = {{.fd = s, .events = POLLIN}, {.fd = tfd, .events = POLLIN},
-                                    {.fd = sfd, .events = POLLIN}};
-            if (poll(pfd, 3, -1) < 0) {
+            /* the ECU's answers are not waited for: they carry kernel timestamps and are read
+             * at the next wake-up (one wake-up a sample: under TCG every switch is costly) */
+            struct pollfd pfd[3] = {{.fd = tfd, .events = POLLIN}, {.fd = sfd, .events = POLLIN},
+                                    {.fd = s, .events = 0}};
+            if (poll(pfd, 2, -1) < 0) {
                 if (errno == EINTR) {
                     continue;
                 }
@@ -588,11 +604,7 @@ int main(int argc, char **argv)
                 rc = 1;
                 break;
             }
-            if ((pfd[0].revents & POLLIN) && drain(s, &lg) != 0) {
-                rc = 1;
-                break;
-            }
-            if (pfd[1].revents & POLLIN) {
+            if (pfd[0].revents & POLLIN) {
                 uint64_t exp;
                 if (read(tfd, &exp, sizeof exp) != (ssize_t)sizeof exp) {
                     if (errno == EAGAIN) {
@@ -604,11 +616,14 @@ int main(int argc, char **argv)
                 }
                 fired = 1;
             }
-            if (pfd[2].revents & POLLIN) {
+            if (pfd[1].revents & POLLIN) {
                 fprintf(stderr, "frame_source: signal, stopping\n");
                 rc = 1;
                 break;
             }
+        }
+        if (rc == 0 && drain(s, &lg) != 0) {
+            rc = 1;
         }
         if (rc != 0 || i >= nsend) {
             break;
@@ -642,6 +657,13 @@ int main(int argc, char **argv)
         } while (i < nsend && t0 + fr[i].offset_ns <= mono_ns());
     }
     double wall_s = (double)(mono_ns() - t0) / 1e9;
+    struct rusage ru1;
+    if (getrusage(RUSAGE_SELF, &ru1) != 0) {
+        perror("frame_source: getrusage");
+        rc = 1;
+    }
+    double cpu_s = (double)(ru1.ru_utime.tv_sec - ru0.ru_utime.tv_sec + ru1.ru_stime.tv_sec - ru0.ru_stime.tv_sec) +
+                   (double)(ru1.ru_utime.tv_usec - ru0.ru_utime.tv_usec + ru1.ru_stime.tv_usec - ru0.ru_stime.tv_usec) / 1e6;
     qsort(late, nlate, sizeof late[0], cmp_i64);
     if (!quiet) {
         fprintf(stderr, "frame_source: %" PRIu64 " frames sent (%" PRIu64 " errors) in %zu wake-ups, %" PRIu64
@@ -663,10 +685,11 @@ int main(int argc, char **argv)
                        "  \"frames_received\": %" PRIu64 ",\n  \"log_full\": %zu,\n  \"late_us_p50\": %" PRId64 ",\n"
                        "  \"late_us_p99\": %" PRId64 ",\n  \"late_us_max\": %" PRId64 ",\n  \"late_over_%d_us\": %" PRIu64 ",\n"
                        "  \"period_us\": %g,\n  \"speed\": %g,\n  \"gaps\": %u,\n  \"stop_at_ms\": %g,\n  \"wall_s\": %.6f,\n"
+                       "  \"lead_s\": %.3f,\n  \"cpu_s\": %.6f,\n"
                        "  \"exit\": %d\n}\n",
                     in_path, nfr, nsend, sent, send_err, nlate, lg.rx, lg.full, pct(late, nlate, 50),
                     pct(late, nlate, 99), late_max, LATE_US, late_over, period_us, speed, ngaps, stop_at_ms,
-                    wall_s, rc);
+                    wall_s, lead_ms / 1e3, cpu_s, rc);
             if (fclose(f) != 0) {
                 perror("frame_source: --stats: write");
                 rc = 1;
