@@ -2,6 +2,7 @@
 """HIL benchmarks (not timed tests): lockstep speed, real-time deadlines and latency, bus load.
 
     scripts/vm_run.sh .venv/bin/python scripts/hil_bench.py [--lockstep-s 10] [--realtime-s 60]
+    scripts/vm_run.sh .venv/bin/python scripts/hil_bench.py --baseline REV [--pairs 3] [--lockstep-s 10]
 
 Run it natively on a kernel with vcan (the targets: lockstep >= 10x real time; real time: zero
 missed 1 kHz deadlines over 60 s, sensor->command p99 <= 200 us), or through scripts/vm_run.sh
@@ -9,6 +10,12 @@ missed 1 kHz deadlines over 60 s, sensor->command p99 <= 200 us), or through scr
 Missed deadlines are counted twice: by the ECU (timerfd expiries > 1 or wake-up > 200 us late)
 and on the bus (ECU_ValveCmd spacing > 1.5 ms in the trace). Latency is from trace timestamps:
 PLANT_Chassis -> the ECU_ValveCmd whose CMD_SensorCounter names it.
+--baseline REV: lockstep speed of this tree against git revision REV side by side in one run:
+REV's plant_sim and dbc are extracted into build/hil/bench-base/<rev> (git archive), then the
+same drive (same virtual ECU binary) alternates REV, this tree, REV, ... (--pairs times each);
+prints every run, the medians and their ratio, and whether the drives are bit-identical: every
+array of the plant record (plant.npz) except the wall-clock ones, and every frame's ID and bytes
+in the trace.
 Writes build/hil/bench.json.
 """
 from __future__ import annotations
@@ -16,12 +23,83 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+
+
+# plant.npz arrays that are wall-clock measurements, not results of the drive
+WALL_CLOCK_RECORDS = ("rtt_us", "step_wall_us")
+# one lockstep drive in a fresh interpreter on the plant_sim found on PYTHONPATH
+DRIVE = ("import sys, json; from plant_sim.hil import rig; r = rig.run(params=sys.argv[1], road=sys.argv[2], "
+         "duration=float(sys.argv[3]), vecu=sys.argv[4], name=sys.argv[5], analysis=False, progress_s=0, "
+         "latest=False); print(json.dumps(str(r['out'])))")
+
+
+def baseline_tree(rev: str) -> Path:
+    """REV's plant_sim and dbc under build/hil/bench-base/<sha> (extracted once)."""
+    sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", f"{rev}^{{commit}}"], check=True,
+                         capture_output=True, text=True).stdout.strip()
+    dest = ROOT / "build" / "hil" / "bench-base" / sha[:12]
+    if not (dest / "plant_sim").is_dir():
+        dest.mkdir(parents=True, exist_ok=True)
+        arc = subprocess.run(["git", "-C", str(ROOT), "archive", sha, "plant_sim", "dbc"], check=True,
+                             capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(dest)], input=arc, check=True)
+    return dest
+
+
+def drive(tree: Path, name: str, a) -> dict:
+    """One lockstep drive with the plant node of `tree`; its counters and run directory."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    r = subprocess.run([sys.executable, "-c", DRIVE, a.params, a.road, str(a.lockstep_s), a.vecu, name],
+                       env=env, cwd=str(tree), check=True, capture_output=True, text=True)
+    out = Path(json.loads(r.stdout.strip().splitlines()[-1]))
+    nj = json.loads((out / "node.json").read_text())
+    c = nj["counters"]
+    return dict(out=str(out), wall_s=c["wall_s"], ms_per_step=c["wall_s"] / c["samples"] * 1e3,
+                phase_ms=dict((k, v / 1e3) for k, v in c["phase_us_per_step"].items()),
+                cpu_ms=nj["scenario"].get("cpu_ms_per_step"))
+
+
+def identical(a: str, b: str) -> dict:
+    """Are two drives the same drive? The plant records but the wall-clock arrays, and the frames."""
+    import numpy as np
+    from plant_sim.bus import trace as tr
+    ra, rb = np.load(Path(a) / "plant.npz"), np.load(Path(b) / "plant.npz")
+    keys = sorted(set(ra.files) - set(WALL_CLOCK_RECORDS))
+    differ = [k for k in keys if k not in rb.files or not np.array_equal(ra[k], rb[k])]
+    fa = [(f.id, f.data) for f in tr.read(Path(a) / "trace.log").frames]
+    fb = [(f.id, f.data) for f in tr.read(Path(b) / "trace.log").frames]
+    return dict(records_compared=len(keys), records_differ=differ, frames=len(fa), frames_equal=fa == fb)
+
+
+def compare(a) -> dict:
+    base = baseline_tree(a.baseline)
+    runs = {"baseline": [], "this": []}
+    for i in range(a.pairs):
+        for label, tree in (("baseline", base), ("this", ROOT)):
+            r = drive(tree, f"bench-{label}-{i}", a)
+            runs[label].append(r)
+            print(f"hil_bench: {label:8s} run {i}: {a.lockstep_s:g} s simulated in {r['wall_s']:.1f} s wall "
+                  f"({r['ms_per_step']:.2f} ms/step); phases ms " +
+                  ", ".join(f"{k} {v:.3f}" for k, v in r["phase_ms"].items()) + "; CPU ms/step " +
+                  ", ".join(f"{k} {v:.3f}" for k, v in (r["cpu_ms"] or {}).items()), flush=True)
+    med = {k: statistics.median(r["wall_s"] for r in v) for k, v in runs.items()}
+    same = identical(runs["baseline"][0]["out"], runs["this"][0]["out"])
+    res = dict(baseline=a.baseline, pairs=a.pairs, median_wall_s=med, speedup=med["baseline"] / med["this"],
+               identical=same, runs=runs)
+    print(f"hil_bench: median {a.lockstep_s:g} s drive: baseline {a.baseline} {med['baseline']:.1f} s, this tree "
+          f"{med['this']:.1f} s: {res['speedup']:.2f}x; bit-identical: records "
+          f"{'yes' if not same['records_differ'] else 'NO ' + ','.join(same['records_differ'])} "
+          f"({same['records_compared']} arrays), frames {'yes' if same['frames_equal'] else 'NO'} "
+          f"({same['frames']})", flush=True)
+    return res
 
 
 def main(argv=None):
@@ -35,9 +113,21 @@ def main(argv=None):
                     help="default 60 natively, 3 inside the microVM")
     ap.add_argument("--skip-realtime", action="store_true")
     ap.add_argument("--skip-lockstep", action="store_true")
+    ap.add_argument("--baseline", default=None, metavar="REV",
+                    help="lockstep speed against git revision REV, side by side (no real-time part)")
+    ap.add_argument("--pairs", type=int, default=3, help="--baseline: runs of each, alternating")
+    ap.add_argument("--road", default=None, help="--baseline: road (default class C, 20 m/s, seed 1)")
     ap.add_argument("--out", default=str(ROOT / "build" / "hil" / "bench.json"))
     a = ap.parse_args(argv)
     in_vm = bool(os.environ.get("HIL_IN_VM"))
+    if a.baseline:
+        a.vecu = a.vecu or str(ROOT / "build" / "hil" / "bin" / a.params / "vecu")
+        a.road = a.road or f"iso8608:C:20:{a.lockstep_s:g}:1"
+        res = dict(in_vm=in_vm, host=os.uname().release, cpus=os.cpu_count(), compare=compare(a))
+        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.out).write_text(json.dumps(res, indent=2) + "\n")
+        print(f"hil_bench: wrote {a.out}")
+        return 0
     rt_s = a.realtime_s if a.realtime_s is not None else (3.0 if in_vm else 60.0)
     res = dict(in_vm=in_vm, host=os.uname().release, cpus=os.cpu_count())
     road = f"iso8608:C:20:{max(a.lockstep_s, rt_s):g}:1"

@@ -89,10 +89,11 @@ class _Packer:
     `build` returns None for messages it does not handle (multiplexed, container, float
     signals, conversions other than identity/linear): those always go to cantools."""
 
-    __slots__ = ("name", "source", "pack", "unpack")
+    __slots__ = ("name", "source", "pack", "unpack", "pack_fields")
 
-    def __init__(self, name: str, source: str, pack, unpack) -> None:
+    def __init__(self, name: str, source: str, pack, unpack, pack_fields) -> None:
         self.name, self.source, self.pack, self.unpack = name, source, pack, unpack
+        self.pack_fields = pack_fields
 
     @classmethod
     def build(cls, m) -> "_Packer | None":
@@ -105,6 +106,10 @@ class _Packer:
         enc = [f"def pack(values, strict=True):",
                f"    if len(values) != {len(m.signals)}:",
                f"        return None",
+               f"    try:"]
+        # pack(values, strict=False) for numeric values given in signal order, without the dict,
+        # the type and the range checks (the per-step sensor frames): the same arithmetic
+        pos = [f"def pack_fields({', '.join(f'v{i}' for i in range(len(m.signals)))}):",
                f"    try:"]
         dec = [f"def unpack(data):",
                f"    le = int.from_bytes(data, 'little')",
@@ -150,10 +155,11 @@ class _Packer:
             if sig.maximum is not None:
                 enc.append(f"        if strict and not {v} <= _hi{i}:")
                 enc.append(f"            return None")
-            enc.append(f"        {r} = round(({v} - _off{i}) / _sc{i})" if linear else
-                       f"        {r} = round({v})")
-            enc.append(f"        if {r} < {rmin} or {r} > {rmax}:")   # does not fit the field
-            enc.append(f"            return None")
+            for lines in (enc, pos):
+                lines.append(f"        {r} = round(({v} - _off{i}) / _sc{i})" if linear else
+                             f"        {r} = round({v})")
+                lines.append(f"        if {r} < {rmin} or {r} > {rmax}:")   # does not fit the field
+                lines.append(f"            return None")
             fields.append((word, f"(({r} & {mask}) << {shift})"))
             dec.append(f"    {r} = ({word} >> {shift}) & {mask}")
             if sig.is_signed:
@@ -162,18 +168,22 @@ class _Packer:
             out.append(f"_name{i}: {r} * _sc{i} + _off{i}" if linear else f"_name{i}: {r}")
         enc.append(f"    except (KeyError, ValueError, OverflowError, TypeError):")
         enc.append(f"        return None                # missing signal, NaN, infinity: cantools raises")
+        pos.append(f"    except (ValueError, OverflowError, TypeError):")
+        pos.append(f"        return None                # NaN, infinity, not a number: cantools decides")
         le_expr = " | ".join(f for w, f in fields if w == "le") or "0"
         be_expr = " | ".join(f for w, f in fields if w == "be")
-        if be_expr:
-            enc.append(f"    return (({be_expr}) | int.from_bytes(({le_expr}).to_bytes({m.length}, 'little'), "
-                       f"'big')).to_bytes({m.length}, 'big')")
-        else:
-            enc.append(f"    return ({le_expr}).to_bytes({m.length}, 'little')")
+        for lines in (enc, pos):
+            if be_expr:
+                lines.append(f"    return (({be_expr}) | int.from_bytes(({le_expr}).to_bytes({m.length}, 'little'), "
+                             f"'big')).to_bytes({m.length}, 'big')")
+            else:
+                lines.append(f"    return ({le_expr}).to_bytes({m.length}, 'little')")
+        if not be_expr:
             dec.pop(2)                        # no Motorola signal: no big-endian word
         dec.append("    return {" + ", ".join(out) + "}")
-        source = "\n".join(enc + [""] + dec) + "\n"
+        source = "\n".join(enc + [""] + pos + [""] + dec) + "\n"
         exec(compile(source, f"<packer {m.name}>", "exec"), consts)
-        return cls(m.name, source, consts["pack"], consts["unpack"])
+        return cls(m.name, source, consts["pack"], consts["unpack"], consts["pack_fields"])
 
 
 class Codec:
@@ -199,6 +209,8 @@ class Codec:
             p = self._packer[m.frame_id]
             self._tx[m.name] = (m, m.frame_id, self._crc_sig[m.frame_id], self._ctr_sig[m.frame_id],
                                 None if p is None else p.pack, self._crc_state.get(m.frame_id))
+        self._sensor_tx = (self._sensor_packer("PLANT_Chassis", self._chassis_signals(0.0, 0.0, 0.0, False)),
+                           self._sensor_packer("PLANT_Actuator", self._actuator_signals(0.0, 0.0, False)))
 
     # ---------------------------------------------------------------- generic
     def is_protected(self, frame_id: int) -> bool:
@@ -314,6 +326,16 @@ class Codec:
     def _actuator_signals(x4: float, force: float, fault: bool) -> dict[str, Any]:
         return {"ACT_SensorFault": int(fault), "ACT_WheelVel": x4, "ACT_Force": force}
 
+    def _sensor_packer(self, name: str, signals: dict[str, Any]) -> tuple | None:
+        """(frame ID, CRC start state, pack_fields) of a sensor frame whose DBC signal order is
+        CRC, counter, then the keys of `signals` (its _*_signals dict) in that order; else None
+        (encode_sensor_frames then uses encode_frame)."""
+        m, fid, crc_sig, ctr_sig, _, crc_state = self._tx[name]
+        p = self._packer[fid]
+        if p is None or crc_state is None or [sg.name for sg in m.signals] != [crc_sig, ctr_sig, *signals]:
+            return None
+        return fid, crc_state, p.pack_fields
+
     # The sensor frames carry any reading that fits the field (strict=False): the ECU, not the
     # sender, rejects one beyond the plausibility range (the DBC's minimum/maximum).
     def encode_chassis(self, x1: float, x2: float, x3: float, counter: int,
@@ -342,7 +364,17 @@ class Codec:
     def encode_sensor_frames(self, values, counter: int, chassis_fault: bool = False,
                              actuator_fault: bool = False) -> list[tuple[int, bytes]]:
         """encode_sensors as [(ID, bytes), (ID, bytes)] from values = [x1, x2, x3, x4, force]
-        (floats; Sensors.measure_values): the same frames, no Measurement or can.Message."""
+        (floats; Sensors.measure_values): the same frames, no Measurement or can.Message. The
+        per-step path: each frame is packed positionally (_Packer.pack_fields, the arithmetic of
+        encode_frame(strict=False)); a value it cannot vouch for goes through encode_frame."""
+        chs, act = self._sensor_tx
+        if chs is not None and act is not None:
+            c = counter % COUNTER_MODULO
+            d1 = chs[2](0, c, 1 if chassis_fault else 0, values[0], values[1], values[2])
+            d2 = act[2](0, c, 1 if actuator_fault else 0, values[3], values[4])
+            if d1 is not None and d2 is not None:
+                return [(chs[0], bytes((_crc_from(chs[1], d1, 1),)) + d1[1:]),
+                        (act[0], bytes((_crc_from(act[1], d2, 1),)) + d2[1:])]
         return [
             self.encode_frame("PLANT_Chassis",
                               self._chassis_signals(values[0], values[1], values[2], chassis_fault),

@@ -79,3 +79,29 @@ def test_frame_ok_and_decode_frame_match_check_and_decode():
         assert codec.frame_ok(fid, d) == ok
         if ok:
             assert codec.decode_frame(fid, d) == codec.decode(msg, verify=False)
+
+
+def test_sensor_frames_positional_equal_encode_frame():
+    """encode_sensor_frames' positional packers (_Packer.pack_fields) give encode_frame's bytes,
+    across each field's range, at its edges and beyond (where both fall back to cantools)."""
+    codec = Codec()
+    assert all(sp is not None for sp in codec._sensor_tx)     # the fast path is in use
+    rng = np.random.default_rng(11)
+    lim = [0.32767, 3.2767, 0.032767, 6.5534, 32767.0]      # each signal's field, physical units
+    errors = 0
+    for k in range(4000):
+        scale = (0.5, 1.0, 1.0001, 2.0)[k % 4]               # inside, at and beyond the field
+        values = [float(v) for v in rng.uniform(-1, 1, 5) * np.array(lim) * scale]
+        chs, act = bool(k & 1), bool(k & 2)
+        try:
+            ref = [codec.encode_frame("PLANT_Chassis", codec._chassis_signals(*values[:3], chs), k, strict=False),
+                   codec.encode_frame("PLANT_Actuator", codec._actuator_signals(*values[3:], act), k, strict=False)]
+        except Exception as e:  # noqa: BLE001 - cantools' own error for a value beyond the field
+            ref = type(e)
+        try:
+            got = codec.encode_sensor_frames(values, k, chs, act)
+        except Exception as e:  # noqa: BLE001
+            got = type(e)
+        assert got == ref, (values, k)
+        errors += any(abs(v) > lo for v, lo in zip(values, lim))
+    assert 100 < errors < 2000          # both paths were exercised: in the field and beyond it
