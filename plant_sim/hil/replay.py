@@ -144,30 +144,45 @@ def recorded_commands(tr: trace_mod.Trace, codec: Codec) -> list[dict]:
 
 
 def replayed_commands(tr: trace_mod.Trace, codec: Codec) -> tuple[list[list[dict]], list[float]]:
-    """Per replayed sample (a PLANT_Chassis starts one): the ECU_ValveCmds received until the
-    next sample, and the sample's send time."""
-    per, t_sample = [], []
+    """Per replayed sample (a PLANT_Chassis starts one): the ECU_ValveCmds that name it (the
+    newest sample sent with the alive counter their CMD_SensorCounter carries, as
+    plant_sim.bus.trace.latency matches them), and the sample's send time. Commands before the
+    first sample are the ECU's INIT steps without data: not counted."""
+    per, t_sample, newest = [], [], {}
     for f in tr.frames:
-        if f.id == ID_CHS:
+        if f.id == ID_CHS and len(f.data) >= 2:
+            newest[f.data[1] & 0x0F] = len(per)
             per.append([])
             t_sample.append(f.t)
-        elif f.id == ID_CMD and per:
+        elif f.id == ID_CMD:
             d = codec.decode_frame(f.id, f.data)
-            per[-1].append({s: d[s] for s in CMD_LAW_SIGNALS})
+            k = newest.get(int(d["CMD_SensorCounter"]))
+            if k is not None:
+                per[k].append({s: d[s] for s in CMD_LAW_SIGNALS})
     return per, t_sample
 
 
 def compare_commands(rec: list[dict], rep: list[list[dict]]) -> dict:
-    """Sample k's replayed command = the recording's? Compared on the samples where the ECU sent
-    exactly one command (a step per sample, as in lockstep); the match runs from sample 0 up to the
-    first difference (after it the loop's memory differs for good)."""
+    """Sample k's replayed command = the recording's? The timing allows the comparison up to the
+    first departure from lockstep's step pattern: a sample no step answered (the ECU was too late
+    for it), an active sample (the strut closed, the law running) answered by more than one step
+    (the ECU's timer stepped in between: its memory moved on), or a supervisor state reached at a
+    different sample (CMD_StrutActive differs: qualification and timeouts are timed). Before it
+    every command must be equal; after it the loop's memory differs for good, so from there on the
+    share of equal commands is reported, not asserted."""
     n = min(len(rec), len(rep))
-    single = [k for k in range(n) if len(rep[k]) == 1 and rec[k]]
-    equal = [k for k in single if rep[k][0] == rec[k]]
-    first_diff = next((k for k in range(n) if not (len(rep[k]) == 1 and rep[k][0] == rec[k])), None)
-    return dict(samples=n, one_command=len(single), equal=len(equal),
-                equal_share=len(equal) / n if n else None,
-                identical_prefix=n if first_diff is None else first_diff, first_difference=first_diff,
+
+    def departs(k: int) -> bool:
+        strut = rec[k].get("CMD_StrutActive")
+        return (not rep[k] or not rec[k] or any(c["CMD_StrutActive"] != strut for c in rep[k])
+                or (strut == 1 and len(rep[k]) != 1))
+
+    departure = next((k for k in range(n) if departs(k)), n)
+    before = [k for k in range(departure) if any(c != rec[k] for c in rep[k])]
+    equal = sum(1 for k in range(n) if len(rep[k]) == 1 and rep[k][0] == rec[k])
+    return dict(samples=n, timing_departure=departure, differ_before_departure=len(before),
+                first_difference_before_departure=before[0] if before else None,
+                equal=equal, equal_share=equal / n if n else None,
                 extra_steps=sum(max(len(c) - 1, 0) for c in rep[:n]),
                 no_command=sum(1 for c in rep[:n] if not c))
 
@@ -269,8 +284,9 @@ def format_summary(r: dict) -> str:
             f"{us(b['sensor_to_cmd_us_max'])}; command period p1 {us(b.get('cmd_period_us_p1'))} p99 "
             f"{us(b['cmd_period_us_p99'])} max {us(b['cmd_period_us_max'])} (std {us(b.get('cmd_period_jitter_us_std'))}); "
             f"ECU steps {e['steps']} ({e['sync_steps']} on data, {e['timer_steps']} on its timer); source late "
-            f"p99 {s['late_us_p99']} us max {s['late_us_max']} us; commands = recording: {c['equal']}/{c['samples']}, "
-            f"identical for the first {c['identical_prefix']} samples")
+            f"p99 {s['late_us_p99']} us max {s['late_us_max']} us; commands = recording: {c['equal']}/{c['samples']}; "
+            f"lockstep's step pattern kept for {c['timing_departure']} samples, "
+            f"{c['differ_before_departure']} commands differ there")
     if r.get("cpu_share_of_wall"):
         line += "; CPU share of wall: " + ", ".join(f"{k} {v:.0%}" for k, v in r["cpu_share_of_wall"].items()
                                                     if v is not None)
