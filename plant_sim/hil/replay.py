@@ -216,7 +216,10 @@ def supervisor_timing(tr: trace_mod.Trace, codec: Codec, t_fault: float, t_clear
     failsafe = next((t for t, d, _ in st if t_fault <= t < end and int(d["ST_State"]) == FAILSAFE), None)
     recover = None if t_clear is None else next(
         (t for t, d, _ in st if t >= t_clear and int(d["ST_State"]) == ACTIVE), None)
-    during = np.array([t for t, _ in cmd if t_fault <= t < end])
+    # the longest command spacing from the last sample before the interruption to the first after
+    # it (the ECU's timer keeps stepping while data is missing)
+    period_s = PERIOD_US * 1e-6
+    during = np.array([t for t, _ in cmd if t_fault - period_s <= t < end + period_s])
     return dict(detect_ms=_ms(detect, t_fault), passive_ms=_ms(passive, t_fault),
                 zero_v_ms=_ms(zero_v, t_fault), failsafe_ms=_ms(failsafe, t_fault),
                 recover_ms=_ms(recover, t_clear) if t_clear is not None else None,
