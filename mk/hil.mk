@@ -118,5 +118,7 @@ test-hil-safe: $(SETUP_STAMP) $(HIL_SAFE_VECUS)
 	echo "test-hil-safe: wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot, 2 drives)"; exit $$rc
 
 # ---- benchmarks (not tests) --------------------------------------------------------------------
+# HIL_BENCH_ARGS="--baseline REV --pairs 3": lockstep speed against revision REV, side by side
+HIL_BENCH_ARGS ?=
 hil-bench: $(SETUP_STAMP) $(HIL_VECU)
-	HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) scripts/hil_bench.py --vecu $(HIL_VECU) --params $(PARAMS)
+	HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) scripts/hil_bench.py --vecu $(HIL_VECU) --params $(PARAMS) $(HIL_BENCH_ARGS)

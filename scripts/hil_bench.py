@@ -14,8 +14,8 @@ PLANT_Chassis -> the ECU_ValveCmd whose CMD_SensorCounter names it.
 REV's plant_sim and dbc are extracted into build/hil/bench-base/<rev> (git archive), then the
 same drive (same virtual ECU binary) alternates REV, this tree, REV, ... (--pairs times each);
 prints every run, the medians and their ratio, and whether the drives are bit-identical: every
-array of the plant record (plant.npz) except the wall-clock ones, and every frame's ID and bytes
-in the trace.
+array of the plant record (plant.npz) except the wall-clock ones, and per frame ID the sequence
+of payloads in the trace (where an ECU_Status falls among the next sample's frames is scheduling).
 Writes build/hil/bench.json.
 """
 from __future__ import annotations
@@ -74,9 +74,15 @@ def identical(a: str, b: str) -> dict:
     ra, rb = np.load(Path(a) / "plant.npz"), np.load(Path(b) / "plant.npz")
     keys = sorted(set(ra.files) - set(WALL_CLOCK_RECORDS))
     differ = [k for k in keys if k not in rb.files or not np.array_equal(ra[k], rb[k])]
-    fa = [(f.id, f.data) for f in tr.read(Path(a) / "trace.log").frames]
-    fb = [(f.id, f.data) for f in tr.read(Path(b) / "trace.log").frames]
-    return dict(records_compared=len(keys), records_differ=differ, frames=len(fa), frames_equal=fa == fb)
+    # per ID: where an ECU_Status lands among the plant's next frames depends on the scheduling
+    per = []
+    for run in (a, b):
+        ids: dict[int, list[bytes]] = {}
+        for f in tr.read(Path(run) / "trace.log").frames:
+            ids.setdefault(f.id, []).append(f.data)
+        per.append(ids)
+    return dict(records_compared=len(keys), records_differ=differ, frames=sum(map(len, per[0].values())),
+                frames_equal=per[0] == per[1])
 
 
 def compare(a) -> dict:
