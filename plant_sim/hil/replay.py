@@ -23,8 +23,10 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,10 +55,12 @@ class ReplayError(RuntimeError):
 
 @dataclass(frozen=True)
 class Perturbation:
-    """How the source departs from the recording's 1 kHz (ms of the recording's time)."""
+    """How the source departs from the recording's 1 kHz (ms of the recording's time), and an ECU
+    that is not scheduled for a while (SIGSTOP .. SIGCONT; at_ms from the first frame, wall clock)."""
     speed: float = 1.0
     gaps: tuple[tuple[float, float], ...] = ()      # (at_ms, len_ms)
     stop_at_ms: float | None = None
+    ecu_pause: tuple[float, float] | None = None    # (at_ms, len_ms)
 
     def argv(self) -> list[str]:
         a = ["--speed", f"{self.speed:g}"]
@@ -65,6 +69,14 @@ class Perturbation:
         if self.stop_at_ms is not None:
             a += ["--stop-at", f"{self.stop_at_ms:g}"]
         return a
+
+
+def _pause(pid: int, at: float, length: float) -> None:
+    """Stop process `pid` at time.monotonic() `at` for `length` s (an ECU that is not scheduled)."""
+    time.sleep(max(at - time.monotonic(), 0.0))
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(length)
+    os.kill(pid, signal.SIGCONT)
 
 
 def _tail(path: Path) -> str:
@@ -109,10 +121,13 @@ def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = 
     try:
         if not src.wait_log("frame_source: ready", 60.0):
             raise ReplayError(f"frame source did not start: {_tail(out / 'source.log')}")
+        t_first = time.monotonic() + LEAD_S       # the source's first frame, within the log poll
         ecu = Proc([vecu, "-i", iface, "--realtime", "--mode", mode, "--stats", out / "ecu.json", *ecu_prio],
                    ecu_log)
         if not ecu.wait_log("vecu: running", LEAD_S):
             raise ReplayError(f"virtual ECU not running {LEAD_S:g} s after the source was ready; see {ecu_log}")
+        if perturbation.ecu_pause is not None:
+            _pause(ecu.p.pid, t_first + perturbation.ecu_pause[0] / 1e3, perturbation.ecu_pause[1] / 1e3)
         rc = src.p.wait()
         src.close()
         ecu_cpu = _cpu_ns(ecu.p.pid)
@@ -263,7 +278,15 @@ def analyse(recording: Path, out: Path, perturbation: Perturbation = Perturbatio
         res["interruption"] = dict(t_fault=t_fault, t_clear=t_clear,
                                    length_ms=None if t_clear is None else (t_clear - t_fault) * 1e3,
                                    **supervisor_timing(rtr, codec, t_fault, t_clear))
-    st, _ = _timeline(rtr, codec)
+    st, cmd = _timeline(rtr, codec)
+    if perturbation.ecu_pause is not None and len(cmd) > 1:
+        tc = np.array([t for t, _ in cmd])
+        i = int(np.argmax(np.diff(tc)))
+        after = next(((t, w) for t, _, w in st if t > tc[i + 1]), None)
+        res["ecu_pause"] = dict(silent_ms=float((tc[i + 1] - tc[i]) * 1e3),
+                                status_after_ms=None if after is None else float((after[0] - tc[i + 1]) * 1e3),
+                                step_late_after=bool(after and after[1] & FLAG["STEP_LATE"]),
+                                timeout_after=bool(after and after[1] & sum(FLAG[n] for n in TIMEOUT_FLAGS)))
     res["status"] = dict(frames=len(st), step_late=sum(1 for _, _, w in st if w & FLAG["STEP_LATE"]),
                          states=sorted({STATES.get(int(d["ST_State"]), "?") for _, d, _ in st}),
                          early_flag="STEP_EARLY" in FLAG,

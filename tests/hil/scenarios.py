@@ -48,7 +48,7 @@ SAFE_STATE_FAULTS = [
 # The real-time check (tests/hil/test_realtime.py, issue 16): a clean lockstep recording on ROAD
 # replayed at 1 kHz by the C frame source into the real-time ECU, 10 s nominal; then short replays
 # with the source perturbed (ms of the recording's time): stopped, held below and above the RX
-# timeout (3.5 ms), and 25 % fast.
+# timeout (3.5 ms), and 25 % fast; and the ECU itself stopped (SIGSTOP) for 20 ms.
 RT_RECORD_S = 10.0
 RT_PERTURB_S = 1.0
 RT_PERTURBATIONS = {
@@ -56,6 +56,7 @@ RT_PERTURBATIONS = {
     "gap_2ms": dict(gaps=((500.0, 2.0),)),
     "gap_20ms": dict(gaps=((500.0, 20.0),)),
     "fast_25pct": dict(speed=1.25),
+    "ecu_paused_20ms": dict(ecu_pause=(500.0, 20.0)),    # the ECU not scheduled: STEP_LATE
 }
 
 ALL_FAULTS_SPEC = __import__("json").dumps(FAULTS)

@@ -101,7 +101,7 @@ def test_perturbed_source(perturbed):
     timeout, strut passive, then ACTIVE again; a 2 ms hold (below the 3.5 ms RX timeout): the ECU
     keeps stepping on its timer through it (and natively raises no timeout); 25 % fast: the ECU
     follows the source, a step per sample (no early-step flag exists yet: if the DBC gains one,
-    it must be raised here)."""
+    it must be raised here); the ECU stopped for 20 ms: STEP_LATE in its next ECU_Status."""
     kind, r = perturbed
     _every_sample_reached_the_ecu(r)
     detect, passive, zero_v, recover = _bounds(r)
@@ -121,6 +121,13 @@ def test_perturbed_source(perturbed):
         assert r["ecu"]["timer_steps"] > 0
         if not IN_VM:
             assert i["detect_ms"] is None and i["passive_ms"] is None, i
+    elif kind == "ecu_paused_20ms":
+        # as a gap in lockstep's ticks: the first ECU_Status after the ECU is back carries
+        # STEP_LATE, and the ECU counted the deadlines it missed
+        p = r["ecu_pause"]
+        assert p["silent_ms"] >= 15.0, p
+        assert p["step_late_after"], p
+        assert r["ecu"]["missed_deadlines"] >= 1, r["ecu"]
     elif kind == "fast_25pct":
         e = r["ecu"]
         assert e["sync_steps"] >= 0.95 * r["samples"], e
