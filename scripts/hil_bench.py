@@ -36,9 +36,11 @@ sys.path.insert(0, str(ROOT))
 # plant.npz arrays that are wall-clock measurements, not results of the drive
 WALL_CLOCK_RECORDS = ("rtt_us", "step_wall_us")
 # one lockstep drive in a fresh interpreter on the plant_sim found on PYTHONPATH
-DRIVE = ("import sys, json; from plant_sim.hil import rig; r = rig.run(params=sys.argv[1], road=sys.argv[2], "
-         "duration=float(sys.argv[3]), vecu=sys.argv[4], name=sys.argv[5], analysis=False, progress_s=0, "
-         "latest=False); print(json.dumps(str(r['out'])))")
+# (and the node process's user / system CPU over the drive: its Python vs the kernel's CAN work)
+DRIVE = ("import os, sys, json; from plant_sim.hil import rig; t0 = os.times(); r = rig.run(params=sys.argv[1], "
+         "road=sys.argv[2], duration=float(sys.argv[3]), vecu=sys.argv[4], name=sys.argv[5], analysis=False, "
+         "progress_s=0, latest=False); t1 = os.times(); "
+         "print(json.dumps([str(r['out']), t1.user - t0.user, t1.system - t0.system]))")
 
 
 def baseline_tree(rev: str) -> Path:
@@ -59,10 +61,12 @@ def drive(tree: Path, name: str, a) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
     r = subprocess.run([sys.executable, "-c", DRIVE, a.params, a.road, str(a.lockstep_s), a.vecu, name],
                        env=env, cwd=str(tree), check=True, capture_output=True, text=True)
-    out = Path(json.loads(r.stdout.strip().splitlines()[-1]))
+    out, user_s, sys_s = json.loads(r.stdout.strip().splitlines()[-1])
+    out = Path(out)
     nj = json.loads((out / "node.json").read_text())
     c = nj["counters"]
     return dict(out=str(out), wall_s=c["wall_s"], ms_per_step=c["wall_s"] / c["samples"] * 1e3,
+                node_user_sys_ms=(user_s / c["samples"] * 1e3, sys_s / c["samples"] * 1e3),
                 phase_ms=dict((k, v / 1e3) for k, v in c["phase_us_per_step"].items()),
                 cpu_ms=nj["scenario"].get("cpu_ms_per_step"))
 
@@ -95,7 +99,8 @@ def compare(a) -> dict:
             print(f"hil_bench: {label:8s} run {i}: {a.lockstep_s:g} s simulated in {r['wall_s']:.1f} s wall "
                   f"({r['ms_per_step']:.2f} ms/step); phases ms " +
                   ", ".join(f"{k} {v:.3f}" for k, v in r["phase_ms"].items()) + "; CPU ms/step " +
-                  ", ".join(f"{k} {v:.3f}" for k, v in (r["cpu_ms"] or {}).items()), flush=True)
+                  ", ".join(f"{k} {v:.3f}" for k, v in (r["cpu_ms"] or {}).items()) +
+                  " (node user {:.3f} + system {:.3f})".format(*r["node_user_sys_ms"]), flush=True)
     med = {k: statistics.median(r["wall_s"] for r in v) for k, v in runs.items()}
     same = identical(runs["baseline"][0]["out"], runs["this"][0]["out"])
     res = dict(baseline=a.baseline, pairs=a.pairs, median_wall_s=med, speedup=med["baseline"] / med["this"],
