@@ -93,9 +93,10 @@ def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = 
     """One real-time replay of `recording` (a lockstep trace.log) into `vecu --realtime`; the
     run's files go to `out` (replay.log, source.json, ecu.json, ecu.log). Returns analyse()."""
     recording, vecu, source, out = Path(recording), Path(vecu), Path(source), Path(out)
-    for p, what in ((recording, "recording"), (vecu, "virtual ECU"), (source, "frame source")):
+    for p, what, hint in ((recording, "recording", "a lockstep run's trace.log: make hil"),
+                          (vecu, "virtual ECU", "make hil-vecu"), (source, "frame source", "make hil-rt builds it")):
         if not p.exists():
-            raise ReplayError(f"{what} {p} does not exist (make hil-vecu {SOURCE.relative_to(HIL_OUT.parent.parent)})")
+            raise ReplayError(f"{what} {p} does not exist ({hint})")
     ensure_iface(iface)
     out.mkdir(parents=True, exist_ok=True)
     for f in ("replay.log", "source.json", "ecu.json", "ecu.log", "source.log", "cpu.json"):
