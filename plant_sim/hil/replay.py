@@ -43,6 +43,9 @@ SOURCE = HIL_OUT / "bin" / "frame_source"
 PERIOD_US = trace_mod.TICK_PERIOD_S * 1e6       # the DBC's 1 ms period
 # the signals of ECU_ValveCmd that the law computes (its counter and CRC depend on the step count)
 LEAD_S = 1.0     # from the source's "ready" to its first frame: the ECU starts in between
+# after the last frame the source listens this long: a stopped stream's FAILSAFE comes after the
+# RX timeout, the 50 ms ramp and the next ECU_Status (~65 ms; in the microVM up to ~15 ms later)
+TAIL_S = 0.3
 CMD_LAW_SIGNALS = ("CMD_Voltage", "CMD_ForceRef", "CMD_StrutActive", "CMD_SensorCounter")
 TIMEOUT_FLAGS = ("CHS_TIMEOUT", "ACT_TIMEOUT")
 ACTIVE = next(k for k, v in STATES.items() if v == "ACTIVE")
@@ -111,7 +114,8 @@ def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = 
     ecu_log = Path(tempfile.mkstemp(prefix="replay-ecu-", suffix=".log")[1]) if in_vm else out / "ecu.log"
     argv = [source, "-i", iface, "-f", recording, "-I", _hex(ID_CHS, ID_ACT), "-t", _hex(ID_TICK),
             "-R", _hex(ID_CMD, ID_STATUS), "--period-us", f"{PERIOD_US:g}", "-o", out / "replay.log",
-            "--stats", out / "source.json", "--lead-ms", f"{LEAD_S * 1e3:g}", *perturbation.argv(), *prio]
+            "--stats", out / "source.json", "--lead-ms", f"{LEAD_S * 1e3:g}", "--tail-ms", f"{TAIL_S * 1e3:g}",
+            *perturbation.argv(), *prio]
     if duration is not None:
         argv += ["--duration", f"{duration:g}"]
     log(f"replay: {' '.join(str(a) for a in argv)}")

@@ -78,7 +78,11 @@ def test_nominal_replay_keeps_1khz(nominal):
     assert e["sync_steps"] >= 0.99 * n, e          # a step on (nearly) every sample's data
     assert e["missed_deadlines"] <= LIMITS["missed_share"] * e["steps"], nominal
     assert b["cmd_missed_deadlines_on_bus"] <= LIMITS["bus_missed_share"] * b["cmd_frames"], nominal
-    assert b["sensor_to_cmd_us_p50"] <= LIMITS["p50_us"], nominal
+    # in the VM plus the guest's own wake-up delay at the time, measured by the source's median
+    # lateness in the same replay (0.2 ms at host load 3, 2.3 ms at load 7): a host stall delays
+    # source and ECU alike; an ECU waiting for its timer instead of the data adds > 1 ms on top
+    stall_us = nominal["source"]["late_us_p50"] if IN_VM else 0.0
+    assert b["sensor_to_cmd_us_p50"] <= LIMITS["p50_us"] + stall_us, nominal
     if LIMITS["p99_us"] is not None:
         assert b["sensor_to_cmd_us_p99"] <= LIMITS["p99_us"], nominal
 
