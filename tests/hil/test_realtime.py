@@ -25,10 +25,11 @@ IN_VM = bool(os.environ.get("HIL_IN_VM"))
 RT_PRIO = 50 if os.geteuid() == 0 else 0
 # Native targets (issue 16; 10 s here, `make hil-rt HIL_RT_S=60` for the 60 s figure).
 NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_us=200.0, recover_ms=None)
-# The TCG microVM, measured in 4 nominal 10 s replays on this 2-core host shared with other jobs
-# (load 3-6, docs/hil.md): ECU missed 10.9-21.9 % of its steps, the bus 8.1-14.6 % of the command
-# periods, sensor->command p50 425-612 us, p99 6.9-15 ms (the emulated CPU is stalled for
-# milliseconds whenever the host runs something else), every sample stepped on data. The limits
+# The TCG microVM, measured in 5 nominal 10 s replays on this 2-core host shared with other jobs
+# (load 3-7, docs/hil.md): ECU missed 10.9-21.9 % of its steps, the bus 8.1-17.1 % of the command
+# periods, sensor->command p50 425-612 us at load 3-5 and 4.4 ms at load 7, p99 6.9-15 ms (the
+# emulated CPU is stalled for milliseconds whenever the host runs something else), every sample
+# but 6 stepped on data. The limits
 # catch a broken real-time path (an ECU that waits for its timer instead of the data, p50 >= 1.3
 # ms; one that stops stepping; a source that cannot keep 1 kHz), not a slow host; p99 and the
 # absence of a timeout below 3.5 ms are asserted natively only (the VM's own stalls exceed them).
