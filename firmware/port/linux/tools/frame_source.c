@@ -18,7 +18,8 @@
  * on (the source keeps listening for --tail-ms).
  * Timing: one timerfd (CLOCK_MONOTONIC, absolute) wakes the source for each sample; the frames
  * of -R (kernel filters) are read without waiting at each wake-up, with their kernel timestamps.
- * Lateness = send time - scheduled time, per sample. Handshake: after loading the recording the
+ * Lateness = send time - scheduled time of the first frame a wake-up sends (a late wake-up sends
+ * every frame that is due by then). Handshake: after loading the recording the
  * source prints "frame_source: ready: ..." on stderr and sends its first frame --lead-ms later.
  * Output (-o): every frame sent and received in candump -L format on CLOCK_REALTIME: a sent frame
  * is stamped just before its write() (vcan delivers it in that call), a received one by the kernel
