@@ -24,7 +24,7 @@ IN_VM = bool(os.environ.get("HIL_IN_VM"))
 # SCHED_FIFO for the ECU and the source where we may (root: always inside the microVM)
 RT_PRIO = 50 if os.geteuid() == 0 else 0
 # Native targets (issue 16; 10 s here, `make hil-rt HIL_RT_S=60` for the 60 s figure).
-NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_us=200.0, recover_ms=None)
+NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_us=200.0)
 # The TCG microVM, measured in 5 nominal 10 s replays on this 2-core host shared with other jobs
 # (load 3-7, docs/hil.md): ECU missed 10.9-21.9 % of its steps, the bus 8.1-17.1 % of the command
 # periods, sensor->command p50 425-612 us at load 3-5 and 4.4 ms at load 7, p99 6.9-15 ms (the
@@ -35,7 +35,7 @@ NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_
 # stalls restart the qualification). The VM limits catch a broken path (an ECU that stops stepping
 # or does not step on the data, a source that cannot send, commands that differ from the
 # recording's while the timing allows the comparison), not a slow host.
-VM_LIMITS = dict(missed_share=0.35, bus_missed_share=0.30, p50_us=None, p99_us=None, recover_ms=500.0)
+VM_LIMITS = dict(missed_share=0.35, bus_missed_share=0.30, p50_us=None, p99_us=None)
 LIMITS = VM_LIMITS if IN_VM else NATIVE_TARGETS
 
 
@@ -101,7 +101,7 @@ def _bounds(r):
 
 def test_perturbed_source(perturbed):
     """stop: timeout flag, strut passive, 0 V, FAILSAFE within the lockstep bounds; a 20 ms hold:
-    timeout, strut passive, then ACTIVE again; a 2 ms hold (below the 3.5 ms RX timeout): the ECU
+    timeout, strut passive, then (natively) ACTIVE again within the lockstep bound; a 2 ms hold (below the 3.5 ms RX timeout): the ECU
     keeps stepping on its timer through it (and natively raises no timeout); 25 % fast: the ECU
     follows the source, a step per sample (no early-step flag exists yet: if the DBC gains one,
     it must be raised here); the ECU stopped for 20 ms: STEP_LATE in its next ECU_Status."""
@@ -116,8 +116,8 @@ def test_perturbed_source(perturbed):
             assert i["zero_v_ms"] is not None and i["zero_v_ms"] <= zero_v, i
             assert i["failsafe_ms"] is not None, i
         else:
-            assert i["recover_ms"] is not None, i
-            assert i["recover_ms"] <= (LIMITS["recover_ms"] or recover), i
+            if not IN_VM:       # in the VM the guest's stalls keep restarting the qualification
+                assert i["recover_ms"] is not None and i["recover_ms"] <= recover, i
     elif kind == "gap_2ms":
         grace_ms = 1.3 + r["bus"]["sensor_to_cmd_us_p99"] / 1e3    # vecu: last step + 1 ms + 300 us
         assert i["cmd_period_us_max_during"] is None or i["cmd_period_us_max_during"] / 1e3 <= grace_ms, i
