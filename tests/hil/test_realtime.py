@@ -16,7 +16,7 @@ import os
 import pytest
 
 import scenarios
-from conftest import needs_vcan, vecu_path, ROOT
+from conftest import needs_vcan, vecu_path, PARAMS, ROOT
 
 pytestmark = needs_vcan
 
@@ -43,14 +43,14 @@ LIMITS = VM_LIMITS if IN_VM else NATIVE_TARGETS
 def recording():
     from plant_sim.hil import rig
     name = "test-rt-recording"
-    rig.run(params="seed", road=scenarios.ROAD, vecu=vecu_path("seed"), name=name, analysis=False,
+    rig.run(params=PARAMS, road=scenarios.ROAD, vecu=vecu_path(), name=name, analysis=False,
             duration=scenarios.RT_RECORD_S, progress_s=2.0, latest=False)
     return ROOT / "build" / "hil" / name / "trace.log"
 
 
 def _replay(recording, name, duration=None, **pert):
     from plant_sim.hil import replay as rp
-    r = rp.replay(recording, vecu_path("seed"), ROOT / "build" / "hil" / name, duration=duration,
+    r = rp.replay(recording, vecu_path(), ROOT / "build" / "hil" / name, duration=duration,
                   perturbation=rp.Perturbation(**pert), rt_prio=RT_PRIO)
     print("\n" + rp.format_summary(r))
     return r
