@@ -25,11 +25,11 @@ IN_VM = bool(os.environ.get("HIL_IN_VM"))
 RT_PRIO = 50 if os.geteuid() == 0 else 0
 # Native targets (issue 16; 10 s here, `make hil-rt HIL_RT_S=60` for the 60 s figure).
 NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_us=200.0)
-# The TCG microVM, measured in 5 nominal 10 s replays on this 2-core host shared with other jobs
-# (load 3-7, docs/hil.md): ECU missed 10.9-21.9 % of its steps, the bus 8.1-17.1 % of the command
-# periods, sensor->command p50 425-612 us at load 3-5 and 4.4 ms at load 7, p99 6.9-15 ms (the
+# The TCG microVM, measured in 7 nominal 10 s replays on this 2-core host shared with other jobs
+# (load 2-7, docs/hil.md): ECU missed 8.1-21.9 % of its steps, the bus 6.9-17.1 % of the command
+# periods, sensor->command p50 312-612 us at load 2-5 and 4.4-6.8 ms at load 7, p99 5.1-15.6 ms (the
 # emulated CPU is stalled for milliseconds whenever the host runs something else), every sample
-# but 6 stepped on data. The latency follows the host's load (p50 0.43 ms at load 3, 6.8 ms
+# but 6 stepped on data. The latency follows the host's load (p50 0.31 ms at load 2, 6.8 ms
 # at load 7, when the source itself woke 5.3 ms late in the median): it is reported in the VM and
 # asserted natively, as are the absence of a timeout below 3.5 ms and the 32 ms recovery (the VM's
 # stalls restart the qualification). The VM limits catch a broken path (an ECU that stops stepping
