@@ -7,7 +7,7 @@
 #   make hil-vecu       just build the virtual ECU        make hil-kernel  just fetch the VM kernel
 # Where the host kernel has no vcan (CONFIG_CAN off) scripts/vm_run.sh boots Debian's stock kernel
 # (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
-.PHONY: hil hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace hil-replay
+.PHONY: hil hil-rt hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace hil-replay
 TEST_TARGETS += test-hil
 .SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/authority/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
 
@@ -36,6 +36,12 @@ $(HIL_BUILD)/bin/%/vecu: $(HIL_SRCS) $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN
 HIL_VECU := $(HIL_BUILD)/bin/$(PARAMS)/vecu
 hil-vecu: $(HIL_VECU)
 
+# The real-time check's 1 kHz frame source (plain Linux C, no core code): replays a recording.
+HIL_SOURCE := $(HIL_BUILD)/bin/frame_source
+$(HIL_SOURCE): $(HIL_PORT)/tools/frame_source.c
+	@mkdir -p $(@D)
+	$(HIL_CC) $(HIL_WARN) -O2 -g -o $@ $<
+
 $(BUILD)/vm/kernel.path: scripts/vm_kernel.sh
 	bash scripts/vm_kernel.sh
 
@@ -51,6 +57,15 @@ hil-faults: $(SETUP_STAMP) $(HIL_VECU)
 	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis \
 	  --name faults --duration 5.2 --faults "$$($(PY) tests/hil/scenarios.py)"
 	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/faults
+
+# Real-time check without a 1 kHz Python plant: a 10 s lockstep recording replayed at 1 kHz by
+# the C frame source into vecu --realtime (natively on a vcan host; else in the microVM).
+HIL_RT_S ?= 10
+hil-rt: $(SETUP_STAMP) $(HIL_VECU) $(HIL_SOURCE)
+	$(VM_RUN) bash -c '$(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) \
+	  --no-analysis --duration $(HIL_RT_S) --name rt-recording && \
+	  $(PY) -m plant_sim.hil.replay --recording $(HIL_BUILD)/rt-recording/trace.log --vecu $(HIL_VECU) \
+	  --source $(HIL_SOURCE) --out $(HIL_BUILD)/rt-replay $(HIL_RT_ARGS)'
 
 # Trace inspection of the newest run (or TRACE=path).
 TRACE ?= $(HIL_BUILD)/latest/trace.log
@@ -90,7 +105,7 @@ HIL_SAFE_OFFLINE = for s in $(HIL_SAFE_SETS); do $(PY) -m plant_sim.hil.rig --of
 	  --road $$($(HIL_SCEN)s.ROAD)') --duration $$($(HIL_SCEN)s.SAFE_STATE_DRIVE_S)'); done
 # pytest arguments of the VM run (default: every HIL test); e.g. HIL_PYTEST_ARGS=tests/hil/test_safe_state.py
 HIL_PYTEST_ARGS ?= tests/hil
-test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
+test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_SOURCE) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
 	@t0=$$(date +%s); set -e; \
 	$(HIL_SAFE_OFFLINE); \
 	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S, s.ACTUATOR_DRIVE_S)'); do \
@@ -109,5 +124,7 @@ test-hil-safe: $(SETUP_STAMP) $(HIL_SAFE_VECUS)
 	echo "test-hil-safe: wall time $$(( $$(date +%s) - t0 )) s (offline references, VM boot, 2 drives)"; exit $$rc
 
 # ---- benchmarks (not tests) --------------------------------------------------------------------
+# HIL_BENCH_ARGS="--baseline REV --pairs 3": lockstep speed against revision REV, side by side
+HIL_BENCH_ARGS ?=
 hil-bench: $(SETUP_STAMP) $(HIL_VECU)
-	HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) scripts/hil_bench.py --vecu $(HIL_VECU) --params $(PARAMS)
+	HIL_VECU=$(HIL_VECU) $(VM_RUN) $(PY) scripts/hil_bench.py --vecu $(HIL_VECU) --params $(PARAMS) $(HIL_BENCH_ARGS)
