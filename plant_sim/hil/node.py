@@ -58,7 +58,7 @@ from plant_sim.physics import roads
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
 from plant_sim.physics.sensors import Sensors
-from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK  # from the DBC
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, NAMES  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
 
 # E2E data ID of each protected frame = its frame ID (dbc/suspension.dbc, CM_ BO_ comments)
@@ -204,13 +204,45 @@ class _CodecAdapter:
         return not self.codec.check(msg)
 
 
+# What the node accepts as ECU_ValveCmd, besides its E2E check (DLC, CRC): the node checks the ECU
+# as the ECU checks the plant.
+# - CMD_Counter: +1 per command (DBC). A repeat is a second sender or a replay and is rejected; a
+#   jump is counted and resynchronised on (an ECU restart starts again at 0).
+# - CMD_SensorCounter (the PLANT_Chassis counter the command was computed from): a command that
+#   closes the bypass (CMD_StrutActive = 1) must echo a chassis frame this node sent within the last
+#   ECHO_MAX_AGE periods, the ECU's own tolerance for lost frames (DBC: ST_FltChsTimeout, 3 periods
+#   + 0.5 ms); an older echo is a command computed on data the ECU itself would call stale, or
+#   one that answers somebody else's sensor frames. Passive commands (the ECU's fail-safe ramp on
+#   stale data) pass.
+# - Lockstep: the ECU answers each RIG_Tick with exactly one command. A second CRC-valid command for
+#   the same tick, or a repeated counter, is a second sender of ECU_ValveCmd: reported (log line,
+#   event, counters) and, for CONFLICT_HOLD periods after the last sign of it, no command is applied
+#   (0 V, bypass open: the passive path), since the node cannot tell which sender is the ECU.
+#   Trade-off: an attacker who gets one frame in per period keeps the strut passive (safe) for as
+#   long as it does; it can never make the node apply its command for more than the one period in
+#   which its frame came first.
+# - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick) is never
+#   the node's (own frames are not received): a second sender of a node ID, reported.
+ECHO_MAX_AGE = 3
+CONFLICT_HOLD = 20       # periods, the ECU's 20 ms qualification after a fault
+# frames read before a period's sensor frames: bounded, so a flood cannot hold the loop (the rest
+# stays queued or overflows the socket, and an overflow is counted: rx_lost)
+DRAIN_MAX = 64
+# SO_RXQ_OVFL (linux/asm-generic/socket.h; Python's socket module has no name for it): each
+# received frame carries the socket's count of frames dropped for a full receive queue
+_SO_RXQ_OVFL = 40
+_OVFL_CMSG = struct.Struct("=I")
+
 # python-can's adapter selection (`can.Bus(interface=..., channel=..., bitrate=...)`): the raw-socket
 # fast path exists only on SocketCAN, every other interface goes through python-can's API.
 SOCKETCAN = "socketcan"
 DEFAULT_INTERFACE, DEFAULT_CHANNEL = SOCKETCAN, "vcan0"
 INTERFACES = tuple(sorted(can.VALID_INTERFACES))
-# what the node receives: the ECU's frames (kernel filters on SocketCAN, python-can's elsewhere)
-RX_FILTERS = [{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in (ID_CMD, ID_STATUS)]
+# what the node receives (kernel filters on SocketCAN, python-can's elsewhere): the ECU's frames,
+# and its own IDs, which only another sender can put there (own frames are not received)
+OWN_IDS = (ID_CHS, ID_ACT, ID_TICK)
+RX_FILTERS = [{"can_id": fid, "can_mask": 0x7FF, "extended": False}
+              for fid in (ID_CMD, ID_STATUS) + OWN_IDS]
 
 
 class AdapterError(ValueError):
@@ -276,12 +308,29 @@ class PlantNode:
         if self.fast_io:
             self._poll = select.poll()
             self._poll.register(self._sock, select.POLLIN)
+            self._sock.setsockopt(socket.SOL_SOCKET, _SO_RXQ_OVFL, 1)
+            self._anc_size = socket.CMSG_SPACE(_OVFL_CMSG.size)
+        # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
+        # rx_cmd: commands accepted; rx_cmd_bad: E2E (DLC, CRC) failed; rx_cmd_repeated /
+        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict: rejected by the checks above;
+        # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN; None elsewhere)
         self.c = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
                       frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0,
-                      rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_status=0,
-                      rx_status_bad=0, rx_other=0, tx_errors=0, silent_steps=0, silent_episodes=0,
-                      overruns=0)
+                      rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_cmd_repeated=0,
+                      rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0,
+                      rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
+                      rx_other=0, rx_lost=0 if self.fast_io else None,
+                      second_sender_frames={NAMES[fid]: 0 for fid in (ID_CMD, ID_STATUS) + OWN_IDS},
+                      conflict_steps=0, tx_errors=0, silent_steps=0, silent_episodes=0, overruns=0,
+                      **{f"rx_frames_{NAMES[fid]}": 0 for fid in (ID_CMD, ID_STATUS) + OWN_IDS})
         self.events: list[dict] = []
+        # receive-side state of the checks (module comment above ECHO_MAX_AGE)
+        self._chs_sent_k = [-(1 << 30)] * 16     # step at which each chassis counter value was sent last
+        self._tick_sent = -1                     # index of the newest RIG_Tick sent (lockstep)
+        self._cmd_ctr = self._st_ctr = None      # counters of the newest accepted command / status
+        self._cmd_tick = self._st_tick = -2      # tick the newest accepted command / status answered
+        self._conflict_until = -1                # no command applied before this step
+        self._reported: set = set()
 
     # ------------------------------------------------------------------ frames
     def _send(self, fid: int, data: bytes) -> bool:
@@ -313,13 +362,16 @@ class PlantNode:
         return self._recv_ready()
 
     def _recv_ready(self):
-        """Read the frame poll() said is queued (None if it is gone)."""
+        """Read the frame poll() said is queued (None if it is gone); its SO_RXQ_OVFL count
+        updates rx_lost."""
         try:
-            buf = self._sock.recv(72, _DONTWAIT)
+            buf, anc, _, _ = self._sock.recvmsg(72, self._anc_size, _DONTWAIT)
         except BlockingIOError:
             return None
         except OSError as e:
             raise self.can.CanOperationError(f"Error receiving: {e.strerror}", e.errno) from e
+        if anc:
+            self.c["rx_lost"] = _OVFL_CMSG.unpack_from(anc[0][2])[0]
         return self._frame_from(buf)
 
     def _recv_wait(self, timeout: float):
@@ -421,26 +473,94 @@ class PlantNode:
         return meas, out
 
     def _handle_rx(self, msg, k: int, st: dict):
-        """Classify one received frame; returns the command dict for a valid ECU_ValveCmd."""
+        """Classify one received frame; returns the command dict for an accepted ECU_ValveCmd.
+        st["answered"] is set when a CRC-valid command answers the current tick, accepted or not
+        (lockstep: the wait for this tick is over)."""
         fid = msg.arbitration_id
+        c = self.c
         if fid == ID_CMD:
+            c["rx_frames_ECU_ValveCmd"] += 1
             if not self.codec.check(msg):
-                self.c["rx_cmd_bad"] += 1
+                c["rx_cmd_bad"] += 1
                 return None
-            self.c["rx_cmd"] += 1
-            return self.codec.decode(msg)
+            return self._check_cmd(self.codec.decode(msg), k, st)
         if fid == ID_STATUS:
+            c["rx_frames_ECU_Status"] += 1
             if not self.codec.check(msg):
-                self.c["rx_status_bad"] += 1
+                c["rx_status_bad"] += 1
                 return None
-            self.c["rx_status"] += 1
             d = self.codec.decode(msg)
+            ctr = int(d["ST_Counter"])
+            if ctr == self._st_ctr and self._tick_sent - self._st_tick <= 1 or (
+                    not self.realtime and self._st_tick == self._tick_sent):
+                c["rx_status_repeated" if ctr == self._st_ctr else "rx_status_extra"] += 1
+                self._second_sender(fid, k, "repeated ST_Counter" if ctr == self._st_ctr
+                                    else "two ECU_Status for one RIG_Tick")
+                return None
+            self._st_ctr, self._st_tick = ctr, self._tick_sent
+            c["rx_status"] += 1
             st["status"] = d
             st["status_k"] = k
             st["flags_acc"] |= flags.word(d)
             return None
-        self.c["rx_other"] += 1
+        if fid in OWN_IDS:
+            c[f"rx_frames_{NAMES[fid]}"] += 1
+            self._second_sender(fid, k, "a frame with the plant node's own ID")
+            return None
+        c["rx_other"] += 1
         return None
+
+    def _check_cmd(self, d: dict, k: int, st: dict):
+        """Counter, one-per-tick and sensor-echo checks of a CRC-valid ECU_ValveCmd (module
+        comment above ECHO_MAX_AGE); returns d if the command is to be applied."""
+        c = self.c
+        ctr = int(d["CMD_Counter"])
+        tick = k if self.realtime else self._tick_sent
+        st["answered"] = True
+        if not self.realtime and self._cmd_tick == tick:
+            c["rx_cmd_extra"] += 1
+            self._second_sender(ID_CMD, k, "two ECU_ValveCmd for one RIG_Tick")
+            return None
+        if ctr == self._cmd_ctr and tick - self._cmd_tick <= 1:   # after a silence: a restart
+            c["rx_cmd_repeated"] += 1
+            self._second_sender(ID_CMD, k, "repeated CMD_Counter")
+            return None
+        if self._cmd_ctr is not None and ctr != (self._cmd_ctr + 1) & 0x0F:
+            c["rx_cmd_counter_jumps"] += 1
+        self._cmd_ctr, self._cmd_tick = ctr, tick
+        if int(d["CMD_StrutActive"]) == 1 and tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] > ECHO_MAX_AGE:
+            c["rx_cmd_echo_stale"] += 1
+            self._report(k, "cmd_echo_stale", f"ECU_ValveCmd closes the bypass on CMD_SensorCounter "
+                         f"{int(d['CMD_SensorCounter'])}, no PLANT_Chassis of the last {ECHO_MAX_AGE} "
+                         f"periods; commands like it are not applied")
+            st["why"] = "its command echoes no recent PLANT_Chassis"
+            return None
+        if k < self._conflict_until:
+            c["rx_cmd_in_conflict"] += 1
+            st["why"] = "a second sender of ECU_ValveCmd"
+            return None
+        c["rx_cmd"] += 1
+        return d
+
+    def _second_sender(self, fid: int, k: int, why: str) -> None:
+        """Count (and report once per ID and reason) a sign of a second sender of `fid`; for
+        ECU_ValveCmd, hold the passive path for CONFLICT_HOLD periods."""
+        name = NAMES[fid]
+        self.c["second_sender_frames"][name] += 1
+        if fid == ID_CMD:
+            self._conflict_until = k + CONFLICT_HOLD
+        self._report(k, "second_sender", f"a second sender of {name} (0x{fid:03X}): {why}"
+                     + ("; no command applied while it lasts (valve 0 V, bypass open)" if fid == ID_CMD else ""),
+                     id=name, why=why)
+
+    def _report(self, k: int, event: str, text: str, **kw) -> None:
+        """Log and record an event the first time (event, kw) happens; later ones are counted."""
+        key = (event, tuple(sorted(kw.items())))
+        if key in self._reported:
+            return
+        self._reported.add(key)
+        self.log(f"node: t={k * 1e-3:.3f} s: {text}")
+        self.events.append(dict(t=k * 1e-3, event=event, **kw))
 
     # ------------------------------------------------------------------ main loop
     def run(self, duration: float | None = None, on_step=None) -> dict:
@@ -474,7 +594,7 @@ class PlantNode:
         rows_append = rows.append
         sd_seen, st_vals = None, (-1, -1)   # ST_State, ST_LoopMode of the newest ECU_Status
         road_zr_dot = road.zr_dot.tolist()
-        st = {"status": None, "status_k": -1, "flags_acc": 0}
+        st = {"status": None, "status_k": -1, "flags_acc": 0, "answered": False}
         alive = True           # assume alive until the first timeout
         silent_since = None
         u_hold = 0.0
@@ -507,11 +627,11 @@ class PlantNode:
                 self._swap_plant(*self._plant_swaps[k], t)
             w0 = time.perf_counter()
             meas, frames = self._sensor_frames(k, t)
-            # drain anything left over from the previous period (late commands, status); in real
-            # time at most 64 frames a period, so a plant slower than the ECU cannot spin here
-            # forever (the rest stays queued; the trace consistency check shows any loss)
+            # drain anything left over from the previous period (late commands, status): at most
+            # DRAIN_MAX frames a period, so neither a plant slower than the ECU nor a flood can
+            # spin here (the rest stays queued; a socket overflow is counted in rx_lost)
             w1 = time.perf_counter()
-            for _ in range(64 if self.realtime else 1 << 30):
+            for _ in range(DRAIN_MAX):
                 m = self._recv_now()
                 if m is None:
                     break
@@ -527,13 +647,19 @@ class PlantNode:
             w2 = time.perf_counter()
             for fid, data in frames:
                 if self._send(fid, data):
-                    self.c["sent_chs" if fid == ID_CHS else "sent_act"] += 1
+                    if fid == ID_CHS:
+                        self.c["sent_chs"] += 1
+                        self._chs_sent_k[data[1] & 0x0F] = k     # for the command's sensor echo
+                    else:
+                        self.c["sent_act"] += 1
             got = None
             if not self.realtime:
                 tick = self.codec.tick(k)
                 t_send = time.perf_counter()
                 if self._send(*tick):
                     self.c["sent_tick"] += 1
+                self._tick_sent = k
+                st["answered"] = False
                 timeout = self.ecu_timeout_s if alive else self.silent_timeout_s
                 end = t_send + timeout
                 while True:
@@ -545,10 +671,11 @@ class PlantNode:
                         break
                     cmd = self._handle_rx(m, k, st)
                     if cmd is not None:
-                        if got is None:
-                            got = cmd
-                            rec["rtt_us"][k] = (time.perf_counter() - t_send) * 1e6
-                            break   # an ECU_Status of this step is read in the next drain
+                        got = cmd
+                        rec["rtt_us"][k] = (time.perf_counter() - t_send) * 1e6
+                        break   # an ECU_Status of this step is read in the next drain
+                    if st["answered"]:
+                        break   # a command for this tick the checks did not accept
                 if got is not None:
                     u_hold = float(got["CMD_Voltage"])
                     strut_hold = int(got["CMD_StrutActive"]) == 1
@@ -563,14 +690,18 @@ class PlantNode:
                 ph_send += w3 - w2
                 # real time: the ECU must have answered within the last few periods
                 ok_now = last_cmd_k >= k - 3 or (k < 20 and last_cmd_k < 0 and k < 3)
+            why_rx = st.pop("why", None)     # a command this period was rejected: why
             if ok_now and not alive:
                 self.log(f"node: t={t:.3f} s: ECU is back (silent for {k - silent_since} ms)")
                 self.events.append(dict(t=t, event="ecu_back", silent_ms=k - silent_since))
                 alive = True
             elif not ok_now:
+                if k < self._conflict_until:
+                    self.c["conflict_steps"] += 1
                 if alive:
-                    why = (f"no ECU_ValveCmd within {self.ecu_timeout_s * 1e3:.0f} ms of RIG_Tick"
-                           if not self.realtime else "no ECU_ValveCmd for 3 periods")
+                    why = why_rx or (
+                        f"no ECU_ValveCmd within {self.ecu_timeout_s * 1e3:.0f} ms of RIG_Tick"
+                        if not self.realtime else "no ECU_ValveCmd for 3 periods")
                     self.log(f"node: t={t:.3f} s: ECU SILENT ({why}); valve at 0 V, bypass open, "
                              f"car continues on the passive path")
                     self.events.append(dict(t=t, event="ecu_silent"))

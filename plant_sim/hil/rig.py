@@ -477,15 +477,14 @@ def consistency(tr, counters, ecus, killed=False) -> dict:
         "ticks_sent_eq_trace": (c["sent_tick"], cnt.get(ID_TICK, 0)),
         "ecu_cmd_sent_eq_trace": (ecu_tx - ecu_status, cnt.get(ID_CMD, 0)),
         "ecu_status_sent_eq_trace": (ecu_status, cnt.get(ID_STATUS, 0)),
-        "plant_cmd_received_eq_trace": (c["rx_cmd"] + c["rx_cmd_bad"] + c["rx_cmd_stale"] * 0,
+        # every frame the node received, accepted or not (runs recorded before the node counted
+        # them per ID: accepted + failed E2E)
+        "plant_cmd_received_eq_trace": (c.get("rx_frames_ECU_ValveCmd", c["rx_cmd"] + c["rx_cmd_bad"]),
                                         cnt.get(ID_CMD, 0)),
-        "plant_status_received_eq_trace": (c["rx_status"] + c["rx_status_bad"], cnt.get(ID_STATUS, 0)),
+        "plant_status_received_eq_trace": (c.get("rx_frames_ECU_Status", c["rx_status"] + c["rx_status_bad"]),
+                                           cnt.get(ID_STATUS, 0)),
     }
     out = {k: dict(sent_or_received=a, trace=b, ok=bool(a == b)) for k, (a, b) in checks.items()}
-    # plant_cmd: stale (late) commands were received and counted separately
-    a = c["rx_cmd"] + c["rx_cmd_bad"]
-    out["plant_cmd_received_eq_trace"] = dict(sent_or_received=a, trace=cnt.get(ID_CMD, 0),
-                                              ok=bool(a == cnt.get(ID_CMD, 0)))
     if killed:
         # a SIGKILLed ECU writes no counters: what it sent is known only from the trace, and the
         # plant's received counts (checked above) must still equal the trace
@@ -499,6 +498,11 @@ def consistency(tr, counters, ecus, killed=False) -> dict:
     out["ecu_socket_overflow_drops"] = dict(value=ecu_ovfl, ok=ecu_ovfl == 0)
     out["ecu_tx_errors"] = dict(value=ecu_txerr, ok=ecu_txerr == 0)
     out["node_tx_errors"] = dict(value=c["tx_errors"], ok=c["tx_errors"] == 0)
+    # the node's receive queue overflowed (SocketCAN's SO_RXQ_OVFL count), and frames of a second
+    # sender of an ECU or node ID (plant_sim.hil.node): the bus was not the rig's alone
+    out["node_rx_lost"] = dict(value=c.get("rx_lost"), ok=not c.get("rx_lost"))
+    second = sum(c.get("second_sender_frames", {}).values())
+    out["second_senders"] = dict(value=second, per_id=c.get("second_sender_frames", {}), ok=second == 0)
     out["all_ok"] = all(v["ok"] for v in out.values() if isinstance(v, dict))
     return out
 
