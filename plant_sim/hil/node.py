@@ -71,6 +71,9 @@ PLANT_FAULTS = ("actuator",)
 RIG_FAULTS = ("babble", "kill_ecu")
 FAULT_KINDS = NODE_FAULTS + PLANT_FAULTS + RIG_FAULTS
 FAULT_TARGETS = ("chassis", "actuator", "both")
+# keys a fault spec may have beside kind/start/end/duration/target/every (None: the actuator's
+# parameter factors, checked against the actuator when the plant is built)
+FAULT_KEYS = {"babble": ("id", "gap_ms"), "actuator": None}
 
 
 class FaultError(ValueError):
@@ -152,6 +155,16 @@ def parse_faults(spec) -> list[Fault]:
             raise FaultError(f"unknown fault kind {f.kind!r}; valid: {', '.join(FAULT_KINDS)}")
         if f.target not in FAULT_TARGETS:
             raise FaultError(f"unknown fault target {f.target!r}; valid: {', '.join(FAULT_TARGETS)}")
+        if not (math.isfinite(f.start) and math.isfinite(f.end) and 0.0 <= f.start < f.end):
+            raise FaultError(f"fault {f.kind} window {f.start!r}..{f.end!r} s: needs 0 <= start < end, "
+                             f"finite")
+        if f.every < 1:
+            raise FaultError(f"fault {f.kind}: every must be >= 1 (every n-th frame), got {f.every}")
+        keys = FAULT_KEYS.get(f.kind, ())
+        bad = sorted(k for k in f.params if k not in keys) if keys is not None else []
+        if bad:
+            raise FaultError(f"fault {f.kind} has no key {bad[0]!r}; its keys: kind, start, end, "
+                             f"duration, target, every" + "".join(f", {k}" for k in keys))
     return faults
 
 
@@ -403,7 +416,7 @@ class PlantNode:
             act = self.params.actuator
             bad = sorted(k for k in f.params if not hasattr(act, k))
             if bad or not f.params:
-                raise ValueError(f"actuator fault needs factors of actuator parameters "
+                raise FaultError(f"actuator fault needs factors of actuator parameters "
                                  f"(e.g. leakage=0.1), got {f.params or 'none'}")
             scaled = dataclasses.replace(act, **{k: getattr(act, k) * float(v) for k, v in f.params.items()})
             label = ", ".join(f"{k} x{float(v):g}" for k, v in f.params.items())
@@ -841,6 +854,8 @@ def main(argv=None):
                     help="lockstep: wall-clock wait for a command before the ECU counts as silent, s")
     ap.add_argument("--out", help="write counters+events JSON and the record (.npz) here")
     a = ap.parse_args(argv)
+    if not (math.isfinite(a.ecu_timeout) and a.ecu_timeout > 0):
+        ap.error(f"--ecu-timeout {a.ecu_timeout!r}: must be > 0 s")
     try:
         road = roads.from_spec(a.road)
         node = PlantNode(a.params, road, channel=a.channel, realtime=a.realtime, seed=a.seed,

@@ -37,14 +37,14 @@ import numpy as np
 from plant_sim.bus import trace as trace_mod
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG, word as fault_word
-from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, sim_step_tags
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, TICK_PERIOD_S, sim_step_tags
 from plant_sim.control import design
 from plant_sim import console
 from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, FaultError, PlantNode,
                                 add_bus_arguments, parse_faults)
-from plant_sim.paths import ROOT
+from plant_sim.paths import PARAMS_DIR, ROOT
 from plant_sim.physics import roads
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import load_params, param_sets, resolve as resolve_params
 from plant_sim.physics.roads import Road
 from plant_sim.sim import closed_loop as sim
 from plant_sim.sim import metrics as mt
@@ -175,7 +175,38 @@ def _drain(pid: int) -> float:
 
 
 def default_vecu(params: str) -> Path:
-    return HIL_OUT / "bin" / params / "vecu"
+    """The virtual ECU `make hil-vecu PARAMS=<set>` builds for a stock set (its gains compiled
+    in); a parameter file elsewhere has none by default (RigError: pass --vecu)."""
+    if resolve_params(params).parent != PARAMS_DIR:
+        raise RigError(f"--params {params!r} is a file, not a stock set ({', '.join(param_sets())}): "
+                       f"the virtual ECU has its set's gains compiled in, so give the one built for "
+                       f"this file with --vecu")
+    return HIL_OUT / "bin" / Path(params).stem / "vecu"
+
+
+def params_digest(p) -> str:
+    """What identifies a parameter set's values (not its name): the offline cache key, and the
+    check that the analysis reads the file the drive ran with."""
+    return hashlib.sha1(repr((p.vehicle, p.actuator, p.sensors, p.bypass)).encode()).hexdigest()[:12]
+
+
+def scenario_inputs(params, road, duration, faults):
+    """(Params, Road, samples, faults) of a drive, every input checked before anything starts:
+    ParamsError, RoadError, FaultError or RigError naming the bad value."""
+    faults = parse_faults(faults)
+    p = load_params(params)
+    rd = roads.from_spec(road)
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise RigError(f"--duration {duration!r}: must be > 0 s (default: the road's "
+                       f"{len(rd) * TICK_PERIOD_S:g} s)")
+    n = len(rd) if duration is None else min(len(rd), int(round(duration / TICK_PERIOD_S)))
+    if n < 1:
+        raise RigError(f"--duration {duration!r}: shorter than one {TICK_PERIOD_S * 1e3:g} ms step")
+    for f in faults:
+        if f.start >= n * TICK_PERIOD_S:
+            raise RigError(f"fault {f.kind} starts at {f.start:g} s, at or after the end of the "
+                           f"{n * TICK_PERIOD_S:g} s drive: it would inject nothing")
+    return p, rd, n, faults
 
 
 class Proc:
@@ -254,12 +285,9 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
 
     t_run0 = time.perf_counter()
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
-    faults = parse_faults(faults)
-    p = load_params(params)
-    rd = roads.from_spec(road)
-    ensure_iface(iface)
-    n = len(rd) if duration is None else min(len(rd), int(round(duration * 1000)))
+    p, rd, n, faults = scenario_inputs(params, road, duration, faults)
     vecu = Path(vecu) if vecu else default_vecu(params)
+    ensure_iface(iface)
     if not vecu.exists():
         raise RigError(f"virtual ECU {vecu} not built (make -f Makefile {vecu})")
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -366,7 +394,8 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     rec = res["rec"]
     np.savez_compressed(out / "plant.npz", **rec)
     n = int(res["counters"].get("samples", n))    # a real-time run may stop early (too slow)
-    scenario = dict(params=p.name, road=road, n=n, faults=[f.to_dict() for f in faults],
+    scenario = dict(params=p.name, params_path=p.path, params_digest=params_digest(p),
+                    road=road, n=n, faults=[f.to_dict() for f in faults],
                     realtime=realtime, mode=mode, iface=iface, vecu=str(vecu),
                     sensor_seed=sensor_seed, run_wall_s=wall, trace_drain_s=drain_s, ecu_exit=ecu_rc,
                     cpu_ms_per_step=cpu_ms,
@@ -400,7 +429,10 @@ def analyse_dir(out, plots=True, offline=True) -> dict:
     out = Path(out).resolve()
     nj = json.loads((out / "node.json").read_text())
     sc = nj["scenario"]
-    p = load_params(sc["params"])
+    p = load_params(sc.get("params_path", sc["params"]))    # the file the drive ran with
+    if sc.get("params_digest", params_digest(p)) != params_digest(p):
+        raise RigError(f"{p.path} changed since the drive in {out} (digest {params_digest(p)}, the "
+                       f"drive's {sc['params_digest']}): its analysis would compare another car")
     rd = roads.from_spec(sc["road"])
     n = int(sc["n"])
     rec = dict(np.load(out / "plant.npz"))
@@ -740,7 +772,8 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
     h = hashlib.sha1(json.dumps({k: cfg[k] for k in sorted(cfg) if k != "design"}, sort_keys=True,
                                 default=str).encode()).hexdigest()[:10]
-    key = f"{p.name}-{road.spec or 'road'}-{len(road)}-{mode}-{sensor_seed}-{h}".replace(":", "_").replace("/", "_")
+    key = (f"{p.name}-{params_digest(p)}-{road.spec or 'road'}-{len(road)}-{mode}-{sensor_seed}-{h}"
+           .replace(":", "_").replace("/", "_"))
     cache = HIL_OUT / "offline-cache"
     fj, fz = cache / f"{key}.json", cache / f"{key}.npz"
     if fj.exists() and fz.exists():
@@ -934,9 +967,7 @@ def main(argv=None):
 
 def _main(a) -> int:
     if a.offline_only:
-        p = load_params(a.params)
-        rd = roads.from_spec(a.road)
-        n = len(rd) if a.duration is None else min(len(rd), int(round(a.duration * 1000)))
+        p, rd, n, _ = scenario_inputs(a.params, a.road, a.duration, a.faults)
         offline_reference(p, rd if n == len(rd) else _cut_road(rd, n), a.mode,
                           design.controller_config(p, mode=a.mode))
         log(f"offline reference cached for {p.name} {a.road} ({n} samples, {a.mode})")

@@ -1,7 +1,8 @@
 """Parameter sets: TOML files in plant_sim/params/ loaded into frozen dataclasses.
 
 A file is refused (ParamsError naming the key) when a table or key is missing or unknown, a value
-is not a finite number, or a physical quantity is out of its admissible range. Nothing is defaulted:
+is not a finite number, or a physical quantity is out of its admissible sign or its physical range
+(plant_sim/physics/ranges.toml, named with the range in the message). Nothing is defaulted:
 every number the plant uses comes from the file.
 """
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from plant_sim.paths import PARAMS_DIR
+from plant_sim.physics.ranges import outside
 
 
 class ParamsError(ValueError):
@@ -122,6 +124,9 @@ def _number(where: str, key: str, value: Any) -> float:
     check, text = _RULES.get(key, (_positive, "> 0"))
     if not check(v):
         raise ParamsError(f"{where}: key '{key}' must be {text}, got {value!r}")
+    bad = outside("params", key, v)
+    if bad:
+        raise ParamsError(f"{where}: key {bad}")
     return v
 
 

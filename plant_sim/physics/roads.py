@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from plant_sim.physics.ranges import outside
+
 # ISO 8608:2016, displacement PSD: geometric mean Gd(n0) per class, m^3 (= m^2 per cycle/m).
 ISO8608_GD_N0: dict[str, float] = {
     "A": 16e-6,
@@ -167,13 +169,20 @@ def zero(duration: float, dt: float = DEFAULT_DT) -> Road:
     return _from_heights(np.zeros(_samples(duration, dt) + 1), dt, f"zero:{duration:g}")
 
 
+# kind: (function, field types, required fields, usage, each field's key in ranges.toml [road]
+# (None: not a physical quantity))
 _SPECS = {
-    "iso8608": (iso8608, (str, float, float, int), 3, "iso8608:CLASS:SPEED:DURATION[:SEED]"),
-    "bump": (bump, (float, float, float, float, float), 4, "bump:HEIGHT:LENGTH:SPEED:DURATION[:START]"),
-    "pothole": (pothole, (float,) * 6, 4, "pothole:DEPTH:LENGTH:SPEED:DURATION[:START[:EDGE]]"),
-    "sweep": (sine_sweep, (float,) * 4, 4, "sweep:AMPLITUDE:F_START:F_END:DURATION"),
-    "white": (white_velocity, (float, float, int), 2, "white:INTENSITY:DURATION[:SEED]"),
-    "zero": (zero, (float,), 1, "zero:DURATION"),
+    "iso8608": (iso8608, (str, float, float, int), 3, "iso8608:CLASS:SPEED:DURATION[:SEED]",
+                (None, "speed", "duration", None)),
+    "bump": (bump, (float, float, float, float, float), 4, "bump:HEIGHT:LENGTH:SPEED:DURATION[:START]",
+             ("height", "length", "speed", "duration", "start")),
+    "pothole": (pothole, (float,) * 6, 4, "pothole:DEPTH:LENGTH:SPEED:DURATION[:START[:EDGE]]",
+                ("depth", "length", "speed", "duration", "start", "edge")),
+    "sweep": (sine_sweep, (float,) * 4, 4, "sweep:AMPLITUDE:F_START:F_END:DURATION",
+              ("amplitude", "frequency", "frequency", "duration")),
+    "white": (white_velocity, (float, float, int), 2, "white:INTENSITY:DURATION[:SEED]",
+              ("intensity", "duration", None)),
+    "zero": (zero, (float,), 1, "zero:DURATION", ("duration",)),
 }
 
 
@@ -185,13 +194,17 @@ def from_spec(spec: str, dt: float = DEFAULT_DT) -> Road:
     if kind not in _SPECS:
         raise RoadError(f"unknown road kind {kind!r} in {spec!r}; valid kinds: {', '.join(sorted(_SPECS))} "
                         f"(e.g. iso8608:C:20:10:1)")
-    fn, types, n_required, usage = _SPECS[kind]
+    fn, types, n_required, usage, keys = _SPECS[kind]
     if not n_required <= len(fields_) <= len(types):
         raise RoadError(f"road spec {spec!r}: expected {usage}")
     try:
         args = [ty(v) for ty, v in zip(types, fields_)]
     except ValueError:
         raise RoadError(f"road spec {spec!r}: expected {usage}") from None
+    for key, val in zip(keys, args):
+        bad = key and outside("road", key, val)
+        if bad:
+            raise RoadError(f"road spec {spec!r}: {bad}")
     if kind in ("iso8608", "white"):
         seed = args.pop() if len(args) == len(types) else 0
         return fn(*args, dt=dt, seed=seed)
