@@ -2,10 +2,13 @@
 and the exports users open: Vector ASC/BLF and a candump -L copy on simulated time.
 
 Reading: any format python-can's `can.LogReader` opens by suffix (.log = candump -L, with or without
-the R/T direction suffix of python-can and asc2log; .asc; .blf; .gz of those). A .log line that is
-not a frame (e.g. `DROPCOUNT: ...` printed by `candump -d` when the kernel dropped frames for
-candump's socket, or garbage) is kept and counted, never skipped: a trace with such lines is not a
-complete record. A trace with no frame at all raises TraceError.
+the R/T direction suffix of python-can and asc2log; .asc; .blf; .gz of those). Nothing is dropped:
+a .log line that is not a frame (e.g. `DROPCOUNT: ...` printed by `candump -d` when the kernel
+dropped frames for candump's socket, or garbage) is kept verbatim and counted (a trace with such
+lines is not a complete record); an error frame (candump -e; any error class, CAN_ERR_FLAG in the
+ID, which python-can's .log reader turns into a data frame unless it is a bus error) is kept in
+`errors`; a CAN FD frame is kept with fd=True (the DBC's bus is classic CAN: the rig's check
+fails on one). A trace with no frame at all raises TraceError.
 
 In a lockstep trace wall time is not bus time: the load is also given per simulated time
 (bus_load_pct_sim_time: bits / (number of RIG_Tick x the tick's DBC cycle time)), which is what the
@@ -26,7 +29,7 @@ import struct
 import zlib
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import can
@@ -57,21 +60,33 @@ class TraceError(ValueError):
     """A trace file that cannot be read or holds no CAN frame; the message names the file."""
 
 
+CAN_ERR_FLAG = 0x20000000      # linux/can.h: an error frame's can_id (error class in the low bits)
+
+
 @dataclass
 class Frame:
     t: float          # s, the trace's timestamp
     iface: str
-    id: int
+    id: int           # error frames: the error class bits (linux/can/error.h)
     ext: bool
     rtr: bool
     data: bytes
+    fd: bool = False  # a CAN FD frame
 
 
 @dataclass
 class Trace:
     frames: list
     other_lines: list     # .log lines that are not frames (DROPCOUNT, garbage), kept verbatim
-    error_frames: int = 0
+    errors: list = field(default_factory=list)    # error frames (Frame, id = error class)
+
+    @property
+    def error_frames(self) -> int:
+        return len(self.errors)
+
+    @property
+    def fd_frames(self) -> int:
+        return sum(1 for f in self.frames if f.fd)
 
     @property
     def drop_lines(self) -> list:
@@ -97,21 +112,37 @@ class _Lines:
         self.fh.close()
 
 
-def _messages(path: Path, other: list) -> Iterator[can.Message]:
-    """Every message python-can's LogReader finds in `path`; for a line-based reader (candump
-    -L .log) a line it cannot parse goes to `other` and reading goes on after it."""
+def _log_error_frame(line: str) -> Frame | None:
+    """The error frame a candump -L line holds (CAN_ERR_FLAG in its ID), else None."""
+    fields = line.split()
+    cid, _, data = fields[2].partition("#") if len(fields) >= 3 else ("", "", "")
+    try:
+        if len(cid) != 8 or not int(cid, 16) & CAN_ERR_FLAG:
+            return None
+        return Frame(float(fields[0].strip("()")), fields[1], int(cid, 16) & ~CAN_ERR_FLAG, True,
+                     False, bytes.fromhex(data))
+    except ValueError:
+        return None
+
+
+def _messages(path: Path, other: list) -> Iterator[tuple[can.Message, str | None]]:
+    """(message, its .log line or None) for every message python-can's LogReader finds in
+    `path`; for a line-based reader (candump -L .log) a line it cannot parse goes to `other` and
+    reading goes on after it."""
     reader = can.LogReader(path)
     fh = getattr(reader, "file", None)
     if not isinstance(reader, can.CanutilsLogReader) or fh is None:
         with reader:
-            yield from reader
+            for msg in reader:
+                yield msg, None
         return
     lines = _Lines(fh)
     reader.file = lines
     with reader:
         while True:
             try:
-                yield from iter(reader)     # a fresh generator resumes after the bad line
+                for msg in reader:          # a fresh generator resumes after the bad line
+                    yield msg, lines.last
                 return
             except UnicodeDecodeError:
                 raise TraceError(f"cannot read {str(path)!r}: not a text trace (candump -L .log)") from None
@@ -123,15 +154,19 @@ def read(path) -> Trace:
     """The frames of a trace file (any python-can LogReader format) and its unparseable lines.
     Raises TraceError (a ValueError) for an unknown suffix, an unreadable file or no frame."""
     path = Path(path)
-    frames, other, errors = [], [], 0
+    frames, other, errors = [], [], []
     try:
-        for msg in _messages(path, other):
-            if msg.is_error_frame:
-                errors += 1
+        for msg, line in _messages(path, other):
+            err = _log_error_frame(line) if line is not None else None
+            if err is None and msg.is_error_frame:
+                err = Frame(float(msg.timestamp), str(msg.channel), int(msg.arbitration_id), True,
+                            False, bytes(msg.data or b""))
+            if err is not None:
+                errors.append(err)
                 continue
             frames.append(Frame(float(msg.timestamp), str(msg.channel), int(msg.arbitration_id),
                                 bool(msg.is_extended_id), bool(msg.is_remote_frame),
-                                b"" if msg.is_remote_frame else bytes(msg.data)))
+                                b"" if msg.is_remote_frame else bytes(msg.data), bool(msg.is_fd)))
     except TraceError:
         raise
     except OSError as exc:
@@ -140,7 +175,7 @@ def read(path) -> Trace:
         # can.LogReader: an unknown suffix; a reader on a corrupt or truncated file
         raise TraceError(f"cannot read {str(path)!r}: {exc}") from None
     if not frames:
-        raise TraceError(f"{path}: 0 CAN frames ({len(other)} unparseable line(s)"
+        raise TraceError(f"{path}: 0 CAN frames ({len(errors)} error frame(s), {len(other)} unparseable line(s)"
                          + (f", first: {other[0][:60]!r}" if other else "") + ")")
     return Trace(frames, other, errors)
 
@@ -299,7 +334,7 @@ def summary(path, tr: Trace | None = None) -> dict:
     out = dict(trace=str(Path(path)), frames=len(tr.frames),
                per_id={f"0x{k:03X}": v for k, v in sorted(tr.count().items())},
                drop_lines=len(tr.drop_lines), other_lines=len(tr.other_lines),
-               error_frames=tr.error_frames)
+               error_frames=tr.error_frames, fd_frames=tr.fd_frames)
     out.update(bus_load(tr))
     out.update(latency(tr))
     out.update(cmd_period_stats(tr))
@@ -331,7 +366,7 @@ def messages(trace: Trace, stamps=None, channel=None) -> list[can.Message]:
     ts = [f.t for f in trace.frames] if stamps is None else stamps
     return [can.Message(timestamp=float(t), arbitration_id=f.id, is_extended_id=f.ext,
                         is_remote_frame=f.rtr, dlc=len(f.data) if not f.rtr else 0,
-                        data=None if f.rtr else f.data,
+                        data=None if f.rtr else f.data, is_fd=f.fd,
                         channel=f.iface if channel is None else channel)
             for f, t in zip(trace.frames, ts)]
 
@@ -341,6 +376,8 @@ def candump_line(msg: can.Message) -> str:
     and cantools read it)."""
     cid = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
     payload = "R" if msg.is_remote_frame else bytes(msg.data).hex().upper()
+    if msg.is_fd:       # candump's FD form: ID##<flags nibble><data>
+        payload = f"#{int(msg.bitrate_switch) | int(msg.error_state_indicator) << 1:X}{payload}"
     return f"({msg.timestamp:.6f}) {msg.channel} {cid}#{payload}"
 
 

@@ -3,8 +3,8 @@
     plant-sim trace build/hil/latest/trace.log [--rows 60] [--ids 080,300] [--json] [--export DIR]
 
 Any format python-can's LogReader opens: candump -L .log (with or without the R/T direction
-suffix), Vector .asc / .blf. Lines that are not frames are counted and reported; a trace with no
-frame is an error (exit 2). --export DIR writes trace.asc, trace.blf and, for a lockstep trace,
+suffix), Vector .asc / .blf. Nothing is dropped: lines that are not frames, error frames (candump
+-e) and CAN FD frames are counted and reported; a trace with no frame is an error (exit 2). --export DIR writes trace.asc, trace.blf and, for a lockstep trace,
 trace_sim.log (candump -L on the simulated 1 kHz clock) into DIR.
 
 Decoding uses the project codec (plant_sim.bus.codec: cantools + the DBC, E2E CRC checked; a bad frame
@@ -60,7 +60,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           + (f", {len(tr.drop_lines)} DROPCOUNT line(s): the trace is INCOMPLETE" if tr.drop_lines else
              ", no drops reported by candump")
           + (f"; {len(tr.other_lines)} line(s) that are not frames" if tr.other_lines else "")
-          + (f"; {tr.error_frames} error frame(s)" if tr.error_frames else ""))
+          + (f"; {tr.error_frames} error frame(s)" if tr.error_frames else "")
+          + (f"; {tr.fd_frames} CAN FD frame(s) (the DBC's bus is classic CAN)" if tr.fd_frames else ""))
     print(f"{'ID':>6}  {'message':<15} {'frames':>8} {'rate/s':>9} {'load %':>7}")
     for cid, d in trace.bus_load(tr, a.bitrate).get("per_id", {}).items():
         rate = d["frames"] / span if span else 0.0

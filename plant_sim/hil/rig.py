@@ -154,6 +154,10 @@ def _cpu_ns(pid) -> int | None:
         return None
 
 
+# the trace: candump -L (log format), -d (a DROPCOUNT line when the kernel dropped frames for its
+# socket), -e (error frames too), an 8 MiB receive buffer (-r)
+CANDUMP = ("candump", "-L", "-d", "-e", "-r", str(8 << 20))
+
 DRAIN_IDLE_S = 0.2      # candump has taken its backlog when it ran no CPU for this long
 DRAIN_MAX_S = 30.0
 
@@ -310,7 +314,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
         fd, tmp = tempfile.mkstemp(prefix="hil-trace-", suffix=".log")
         os.close(fd)
         cd_path = Path(tmp)
-    cd = Proc(["candump", "-L", "-d", "-r", str(8 << 20), iface], out / "candump.err", stdout=cd_path)
+    cd = Proc([*CANDUMP, iface], out / "candump.err", stdout=cd_path)
     procs.append(cd)
     if not _wait_socket(cd.p.pid):
         raise RigError("candump did not start")
@@ -527,6 +531,10 @@ def consistency(tr, counters, ecus, killed=False) -> dict:
     # any other line candump wrote that is not a frame: the record is not the bus either
     other = len(tr.other_lines) - len(tr.drop_lines)
     out["trace_lines_not_frames"] = dict(value=other, ok=other == 0)
+    # the DBC's bus is classic CAN: an FD frame is not the rig's; error frames (candump -e) are
+    # recorded, not a loss: reported here, and the ECU's own error state is in its status
+    out["trace_fd_frames"] = dict(value=tr.fd_frames, ok=tr.fd_frames == 0)
+    out["trace_error_frames"] = dict(value=tr.error_frames, ok=True)
     out["ecu_socket_overflow_drops"] = dict(value=ecu_ovfl, ok=ecu_ovfl == 0)
     out["ecu_tx_errors"] = dict(value=ecu_txerr, ok=ecu_txerr == 0)
     out["node_tx_errors"] = dict(value=c["tx_errors"], ok=c["tx_errors"] == 0)
@@ -749,7 +757,8 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True, tr=No
                     faults=freps,
                     offline_comparison=comparison,
                     trace=dict(frames=len(tr.frames), per_id={f"0x{k:03X}": v for k, v in sorted(tr.count().items())},
-                               drop_lines=len(tr.drop_lines))),
+                               drop_lines=len(tr.drop_lines), error_frames=tr.error_frames,
+                               fd_frames=tr.fd_frames)),
     }
     return report
 

@@ -157,3 +157,41 @@ def test_the_rigs_consistency_check_fails_on_lines_that_are_not_frames(tmp_path:
     p.write_text(p.read_text() + "(1797502142.5) vcan0 080#GARBAGE\n")
     cons = rig.consistency(trace.read(p), counters, ecus)
     assert cons["trace_lines_not_frames"] == dict(value=1, ok=False) and not cons["all_ok"]
+
+
+# candump -L -e lines of error frames (CAN_ERR_FLAG 0x20000000 in the ID): a controller problem
+# (class 0x004, error passive in data[1]) and a protocol/bus error (0x088), as candump prints them
+ERROR_LINES = ["(1797502142.100000) vcan0 20000004#0010000000000000",
+               "(1797502142.200000) vcan0 20000088#0000190000000000"]
+FD_LINE = "(1797502142.300000) vcan0 080##1" + "11" * 12
+
+
+def test_error_and_fd_frames_are_kept_and_flagged_never_dropped(tmp_path: Path) -> None:
+    """Issue 14: candump records error frames (-e); the parser keeps them (python-can's .log reader
+    alone turns the controller one into an extended data frame 0x4) and keeps CAN FD frames
+    flagged; the CLI reports both and the rig's check fails on an FD frame."""
+    p = lockstep_trace(tmp_path / "trace.log", steps=30)
+    clean = trace.read(p)
+    p.write_text(p.read_text() + "\n".join(ERROR_LINES + [FD_LINE]) + "\n")
+    tr = trace.read(p)
+    assert [(e.id, e.data[:3]) for e in tr.errors] == [(0x004, b"\x00\x10\x00"), (0x088, b"\x00\x00\x19")]
+    assert tr.error_frames == 2 and not any(f.id == 0x004 for f in tr.frames)
+    fd = [f for f in tr.frames if f.fd]
+    assert len(fd) == 1 and fd[0].id == 0x080 and fd[0].data == b"\x11" * 12
+    assert len(tr.frames) == len(clean.frames) + 1 and tr.other_lines == []
+    summ = trace.summary(p, tr)
+    assert summ["error_frames"] == 2 and summ["fd_frames"] == 1
+    out = subprocess.run([sys.executable, "-m", "plant_sim.bus.trace_cli", str(p), "--rows", "1"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0 and "2 error frame(s)" in out.stdout and "1 CAN FD frame(s)" in out.stdout
+    n = 30
+    counters = dict(sent_chs=n, sent_act=n, sent_tick=n, rx_frames_ECU_ValveCmd=n + 1, rx_cmd=n,
+                    rx_cmd_bad=0, rx_cmd_stale=0, rx_status=n // 10, rx_status_bad=0, tx_errors=0)
+    ecus = [dict(tx_frames=n + n // 10 + 1, tx_status=n // 10, tx_errors=0, rxq_ovfl_drops=0)]
+    cons = rig.consistency(tr, counters, ecus)
+    assert cons["trace_fd_frames"] == dict(value=1, ok=False) and not cons["all_ok"]
+    assert cons["trace_error_frames"]["value"] == 2
+    # the FD frame survives the exports (python-can's writers, candump -L on the simulated clock)
+    trace.export(tr, tmp_path)
+    assert sum(f.fd for f in trace.read(tmp_path / "trace_sim.log").frames) == 1
+
