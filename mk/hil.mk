@@ -44,7 +44,7 @@ hil-kernel: $(BUILD)/vm/kernel.path
 # metrics, plots) runs on the host afterwards: float-heavy Python is ~50x slower under TCG.
 hil: $(SETUP_STAMP) $(HIL_VECU)
 	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis $(HIL_ARGS)
-	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/latest
+	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/last-drive
 
 hil-faults: $(SETUP_STAMP) $(HIL_VECU)
 	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis \

@@ -34,7 +34,26 @@ if [ "$ok" != 1 ]; then
 fi
 echo "vm_guest: ${HIL_IFACE:-vcan0} up inside the microVM (kernel $(uname -r), guest uptime ${t_guest}s)"
 cd "${VM_CWD:-/}" || true
-"$@"
+# The command in its own process group; when the host asks ($rundir/stop, scripts/vm_run.sh), it
+# gets SIGINT (the rig ends its drive and keeps it, marked incomplete; pytest ends its session),
+# then SIGTERM after 30 s, and its whole group SIGKILL after 60 s.
+set -m
+"$@" &
+cmd=$!
+set +m
+asked=0
+while kill -0 "$cmd" 2>/dev/null; do
+  if [ -f "$rundir/stop" ]; then
+    case $asked in
+      0) echo "vm_guest: stop asked by the host: SIGINT to the command" >&2; kill -INT "$cmd" ;;
+      60) kill -TERM "$cmd" ;;
+      120) kill -KILL -- "-$cmd" ;;
+    esac
+    asked=$((asked + 1))
+  fi
+  sleep 0.5
+done
+wait "$cmd"
 rc=$?
 echo "$rc" > "$rundir/rc"
 exit "$rc"

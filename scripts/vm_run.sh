@@ -11,9 +11,16 @@
 #   are insmod-ed in the guest, vcan0 is brought up and CMD runs inside. The guest sees the host's
 #   files; only build/ is writable. Exit status of CMD is propagated.
 #
+# Interrupted (SIGINT, SIGTERM, SIGHUP) or past VM_TIMEOUT, the command inside is asked to stop
+#   (scripts/vm_guest.sh sends it SIGINT: the rig ends its drive, keeps the partial trace in the
+#   run directory and marks it incomplete), up to VM_STOP_GRACE s; then the whole VM (vng, qemu
+#   and this script's pipeline, one process group) is killed. Nothing of the VM outlives this
+#   script; the exit status is then 128 + the signal (124 for the timeout).
+#
 # Environment: HIL_IFACE (vcan0), HIL_FORCE_VM=1 (use the VM even if the host has vcan),
 #   HIL_NO_VM=1 (fail instead of booting a VM), VM_CPUS (1), VM_MEM (1024M), VM_TIMEOUT (s, 3600),
-#   VM_PASS_ENV (extra variable names to pass into the guest; HIL_*, PYTEST_*, PATH always pass).
+#   VM_STOP_GRACE (s, 60), VM_PASS_ENV (extra variable names to pass into the guest; HIL_*,
+#   PYTEST_*, PATH always pass).
 set -uo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 IFACE=${HIL_IFACE:-vcan0}
@@ -80,9 +87,10 @@ trap 'rm -rf "$rundir"' EXIT
   echo 'export PYTHONDONTWRITEBYTECODE=1 HIL_IN_VM=1'
   printf 'export MPLCONFIGDIR=%q\n' "$ROOT/build/vm/mpl"
 } > "$rundir/env"
-# The command goes into a file (the kernel command line that carries --exec is short).
+# The command goes into a file (the kernel command line that carries --exec is short); exec, so
+# the signal vm_guest.sh sends reaches the command itself.
 {
-  printf '#!/bin/bash\n'
+  printf '#!/bin/bash\nexec '
   printf '%q ' "$@"; echo
 } > "$rundir/cmd"
 cmd="bash $ROOT/scripts/vm_guest.sh $rundir $moddir bash $rundir/cmd"
@@ -91,13 +99,44 @@ t0=$(date +%s.%N)
 say "booting $(basename "$vmlinuz") (cpus ${VM_CPUS:-1}, mem ${VM_MEM:-1024M}); boot takes ~15-30 s"
 # insmod and ip link need root inside the guest (virtme-ng keeps the host user by default)
 VNG_USER=(); [ "$(id -u)" -eq 0 ] || VNG_USER=(--user root)
-PATH="$ROOT/.venv/bin:$PATH" timeout --foreground -k 10 "${VM_TIMEOUT:-3600}" \
+# The VM runs as a background job in its own process group (set -m): a Ctrl-C on the terminal
+# reaches this script only, which stops the guest's command first (it keeps its partial run),
+# and one kill of the group ends vng, qemu and the filters.
+stop_sig=""
+trap 'stop_sig=INT' INT; trap 'stop_sig=TERM' TERM; trap 'stop_sig=HUP' HUP
+set -m
+( PATH="$ROOT/.venv/bin:$PATH" \
   "$VNG" "${VNG_USER[@]}" --run "$vmlinuz" --disable-kvm --cpus "${VM_CPUS:-1}" --memory "${VM_MEM:-1024M}" \
   --rwdir "$ROOT/build" --force-9p --verbose --append "loglevel=1 ${VM_APPEND:-mitigations=off}" --exec "$cmd" </dev/null 2>&1 \
   | sed -u 's/\r$//' | tee "$console" | grep --line-buffered -v -E \
-    '^\[ *[0-9]+\.[0-9]+\] |^virtme|KASLR using|^Probing EDD|^$' ; :
+    '^\[ *[0-9]+\.[0-9]+\] |^virtme|KASLR using|^Probing EDD|^$' ; : ) &
+vm=$!
+set +m
+deadline=$(( $(date +%s) + ${VM_TIMEOUT:-3600} ))
+timed_out=""
+while kill -0 "$vm" 2>/dev/null; do
+  if [ -z "$stop_sig" ] && [ "$(date +%s)" -ge "$deadline" ]; then timed_out=1; stop_sig=TIMEOUT; fi
+  if [ -n "$stop_sig" ]; then
+    say "$stop_sig: asking the command in the microVM to stop (up to ${VM_STOP_GRACE:-60} s)"
+    : > "$rundir/stop"
+    grace_end=$(( $(date +%s) + ${VM_STOP_GRACE:-60} ))
+    while kill -0 "$vm" 2>/dev/null && [ ! -f "$rundir/rc" ] && [ "$(date +%s)" -lt "$grace_end" ]; do
+      sleep 0.5
+    done
+    kill -TERM -- "-$vm" 2>/dev/null
+    for _ in 1 2 3 4 5 6 7 8 9 10; do kill -0 -- "-$vm" 2>/dev/null || break; sleep 0.5; done
+    kill -KILL -- "-$vm" 2>/dev/null
+    break
+  fi
+  sleep 0.5
+done
+wait "$vm" 2>/dev/null
 grep -E '^\[ *[0-9]+\.[0-9]+\] .*(Kernel panic|Oops|BUG:|Out of memory)' "$console" >&2 || true
 t1=$(date +%s.%N)
+if [ -n "$stop_sig" ]; then
+  say "microVM stopped ($stop_sig) after $(awk "BEGIN{printf \"%.1f\", $t1 - $t0}") s; the command's exit: $(cat "$rundir/rc" 2>/dev/null || echo none)"
+  case $stop_sig in INT) exit 130 ;; TERM) exit 143 ;; HUP) exit 129 ;; *) exit 124 ;; esac
+fi
 if [ -f "$rundir/rc" ]; then
   rc=$(cat "$rundir/rc")
   say "microVM finished: exit $rc, wall $(awk "BEGIN{printf \"%.1f\", $t1 - $t0}") s"

@@ -344,6 +344,7 @@ class PlantNode:
         self._cmd_tick = self._st_tick = -2      # tick the newest accepted command / status answered
         self._conflict_until = -1                # no command applied before this step
         self._reported: set = set()
+        self._stop_reason: str | None = None     # stop(): end the drive at the next step
 
     # ------------------------------------------------------------------ frames
     def _send(self, fid: int, data: bytes) -> bool:
@@ -575,6 +576,11 @@ class PlantNode:
         self.log(f"node: t={k * 1e-3:.3f} s: {text}")
         self.events.append(dict(t=k * 1e-3, event=event, **kw))
 
+    def stop(self, reason: str) -> None:
+        """End a running drive at its next step (a signal, a participant that died); the result
+        is that of the steps done, counters["stopped"] = reason."""
+        self._stop_reason = reason
+
     # ------------------------------------------------------------------ main loop
     def run(self, duration: float | None = None, on_step=None) -> dict:
         """Drive `duration` s (default: the whole road); returns records, counters, events.
@@ -626,6 +632,12 @@ class PlantNode:
         ph_sense = ph_drain = ph_send = ph_wait = ph_plant = 0.0
         for k in range(n):
             t = k * 1e-3
+            if self._stop_reason is not None:
+                self.log(f"node: t={t:.3f} s: stopped ({self._stop_reason}) after {k} of {n} steps")
+                self.events.append(dict(t=t, event="stopped", reason=self._stop_reason))
+                self.c["stopped"] = self._stop_reason
+                n_done = k
+                break
             if self.realtime and k >= 100 and time.perf_counter() - t_wall0 > t + self.max_behind_s:
                 self.log(f"node: t={t:.3f} s: the plant is {time.perf_counter() - t_wall0 - t:.1f} s behind "
                          f"real time ({self.c['overruns']} overruns): this machine cannot run the Python "

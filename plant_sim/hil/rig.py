@@ -20,6 +20,8 @@ ECU at start, restart at end). SPEC: 'burst:2.0:2.05:both,sensor:4:4.1:chassis' 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
 import hashlib
 import json
 import math
@@ -28,7 +30,7 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -213,16 +215,49 @@ def scenario_inputs(params, road, duration, faults):
     return p, rd, n, faults
 
 
-class Proc:
-    """A child process with its stderr in a log file; stopped with SIGINT then SIGKILL."""
+_LIBC = ctypes.CDLL(None, use_errno=True)
+_PR_SET_PDEATHSIG = 1      # linux/prctl.h
 
-    def __init__(self, argv, logfile, stdout=None):
+
+def _die_with(parent: int):
+    """preexec_fn: the child gets SIGTERM when the rig dies, however it dies (SIGKILL too), so no
+    ECU, candump or babbler outlives it."""
+    def f() -> None:
+        _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent:     # the rig died before prctl took effect
+            os._exit(1)
+    return f
+
+
+class Proc:
+    """A child process with its stderr in a log file; stopped with SIGINT then SIGKILL, and
+    SIGTERM-ed by the kernel if the rig dies first. pipe_to: argv of a sink that reads the child's
+    stdout and writes `stdout` (it ends on the child's EOF, so it writes all it has read: it is
+    not tied to the rig's life, it outlives the child by one write)."""
+
+    def __init__(self, argv, logfile, stdout=None, pipe_to=None):
         self.argv = [str(a) for a in argv]
         self.logfile = Path(logfile)
         self._log = open(self.logfile, "ab")
         self._out = open(stdout, "wb") if stdout else None
-        self.p = subprocess.Popen(self.argv, stdout=self._out or self._log, stderr=self._log,
-                                  stdin=subprocess.DEVNULL)
+        self.sink = None
+        if pipe_to:
+            self.p = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=self._log,
+                                      stdin=subprocess.DEVNULL, preexec_fn=_die_with(os.getpid()))
+            self.sink = subprocess.Popen([str(a) for a in pipe_to], stdin=self.p.stdout,
+                                         stdout=self._out, stderr=self._log)
+            self.p.stdout.close()
+        else:
+            self.p = subprocess.Popen(self.argv, stdout=self._out or self._log, stderr=self._log,
+                                      stdin=subprocess.DEVNULL, preexec_fn=_die_with(os.getpid()))
+
+    @property
+    def children(self) -> list[dict]:
+        """pid and program of the child (and of its sink)."""
+        out = [dict(pid=self.p.pid, cmd=Path(self.argv[0]).name)]
+        if self.sink is not None:
+            out.append(dict(pid=self.sink.pid, cmd=Path(str(self.sink.args[0])).name))
+        return out
 
     def alive(self):
         return self.p.poll() is None
@@ -245,6 +280,12 @@ class Proc:
         self.close()
 
     def close(self):
+        if self.sink is not None and self.sink.poll() is None:
+            try:        # the child is gone: the sink writes what it has and ends on EOF
+                self.sink.wait(10.0)
+            except subprocess.TimeoutExpired:
+                self.sink.kill()
+                self.sink.wait()
         for f in (self._log, self._out):
             if f and not f.closed:
                 f.close()
@@ -259,6 +300,96 @@ class Proc:
                 return False
             time.sleep(0.02)
         return False
+
+
+class Interrupted(RuntimeError):
+    """The drive was stopped before its end (a signal, a participant that died): the run directory
+    keeps what was recorded and its run.json says incomplete and why."""
+
+
+WATCH_STEPS = 100           # the rig checks that candump and the ECU still run every this many steps
+TRACE_BLOCK = 64 << 10      # in the microVM: the trace reaches the run directory in blocks this big
+LAST_DRIVE = "last-drive"   # build/hil/last-drive: the newest complete bus run (make hil analyses it)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class RunStatus:
+    """run.json in a run directory: state running | complete | incomplete (with the reason), and
+    the pids of the rig and its children. A run directory whose state is not complete, or that
+    has no run.json, is not a complete run: the analysis refuses it and latest never points at it."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / "run.json"
+        self.started = time.strftime("%Y-%m-%dT%H:%M:%S")
+
+    def _write(self, state: str, procs, **kw) -> None:
+        d = dict(state=state, started=self.started, rig_pid=os.getpid(),
+                 children=[c for pr in procs for c in pr.children], **kw)
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(d, indent=2) + "\n")
+        os.replace(tmp, self.path)
+
+    def running(self, procs) -> None:
+        self._write("running", procs)
+
+    def complete(self, procs) -> None:
+        self._write("complete", procs, ended=time.strftime("%Y-%m-%dT%H:%M:%S"))
+
+    def incomplete(self, reason: str, procs) -> None:
+        self._write("incomplete", procs, reason=reason, ended=time.strftime("%Y-%m-%dT%H:%M:%S"))
+
+    @staticmethod
+    def read(out: Path) -> dict:
+        """The run's state; a run directory from before run.json (trace and node.json written at
+        the end only) counts as complete if it has its node.json."""
+        f = Path(out) / "run.json"
+        if f.exists():
+            return json.loads(f.read_text())
+        return dict(state="complete" if (Path(out) / "node.json").exists() else "incomplete",
+                    reason="no run.json")
+
+
+class _Stopper:
+    """SIGINT, SIGTERM, SIGHUP during a drive: the node ends the drive at its next step (the rig
+    then stops the ECU and candump as at the end of any drive and keeps everything recorded);
+    before the node runs, Interrupted is raised (the rig's finally stops what has started); while
+    the rig is stopping and saving, a signal is only recorded. Handlers are restored after."""
+
+    def __init__(self) -> None:
+        self.node = None
+        self.reason = None
+        self._defer = False
+
+    def stop(self, reason: str) -> None:
+        self.reason = self.reason or reason
+        if self.node is not None:
+            self.node.stop(reason)
+
+    def _on_signal(self, signum, frame) -> None:
+        name = signal.Signals(signum).name
+        log(f"{name}: stopping the drive")
+        self.stop(name)
+        if self.node is None and not self._defer:
+            raise Interrupted(name)
+
+    @contextlib.contextmanager
+    def signals(self):
+        if threading.current_thread() is not threading.main_thread():
+            yield       # signal handlers belong to the main thread; PDEATHSIG still covers children
+            return
+        # restored by deferred(), once the children are stopped and the run saved
+        self._old = {sig: signal.signal(sig, self._on_signal) for sig in STOP_SIGNALS}
+        yield
+
+    @contextlib.contextmanager
+    def deferred(self):
+        self._defer = True
+        self.node = None
+        try:
+            yield
+        finally:
+            for sig, h in getattr(self, "_old", {}).items():
+                signal.signal(sig, h)
 
 
 def _wait_socket(pid, timeout=10.0):
@@ -303,26 +434,23 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     log(f"run {out}: params {p.name}, road {road} ({n / 1000:.1f} s), "
         f"{'real-time' if realtime else 'lockstep'}, ECU loop {mode}, {len(faults)} fault(s), iface {iface}")
 
+    status = RunStatus(out)
+    stopper = _Stopper()
     procs = []
     trace_path = out / "trace.log"
-    # In the microVM build/ is a 9p mount from the host: candump writes its trace to the guest's
-    # tmpfs during the run (a 9p write is a round trip to qemu) and the rig moves it into the run
-    # directory afterwards.
+    # In the microVM build/ is a 9p mount from the host (it survives the VM): candump writes into a
+    # pipe and dd writes the trace into the run directory in TRACE_BLOCK blocks (a 9p write per
+    # frame would be a round trip to qemu each); at most one block is in flight if the VM itself
+    # dies, nothing if the rig or the drive is stopped. Natively candump writes the file itself.
     in_vm = bool(os.environ.get("HIL_IN_VM"))
-    cd_path = trace_path
-    if in_vm:
-        fd, tmp = tempfile.mkstemp(prefix="hil-trace-", suffix=".log")
-        os.close(fd)
-        cd_path = Path(tmp)
-    cd = Proc([*CANDUMP, iface], out / "candump.err", stdout=cd_path)
-    procs.append(cd)
-    if not _wait_socket(cd.p.pid):
-        raise RigError("candump did not start")
     renice = in_vm and not realtime
-    if renice:
-        _lockstep_nice(cd.p.pid, LOCKSTEP_NICE["candump"])
-
     ecu_n = [0]
+    ecu_box = {"p": None}
+    rig_events = []
+    babblers = {}
+    rig_faults = [f for f in faults if f.kind in RIG_FAULTS]
+    kill_windows = [(int(round(f.start * 1000)), int(round(f.end * 1000))) for f in rig_faults
+                    if f.kind == "kill_ecu"]
 
     def start_ecu():
         ecu_n[0] += 1
@@ -330,18 +458,13 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
         argv = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep", "--mode", mode,
                 "--stats", stats]
         e = Proc(argv, out / "ecu.log")
+        procs.append(e)
+        status.running(procs)
         if renice:
             _lockstep_nice(e.p.pid, LOCKSTEP_NICE["ecu"])
         if not e.wait_log("vecu: running", 20.0, count=ecu_n[0]):
             raise RigError(f"virtual ECU did not start; see {out / 'ecu.log'}")
         return e
-
-    ecu = start_ecu()
-    procs.append(ecu)
-    rig_events = []
-    babblers = {}
-    ecu_box = {"p": ecu}
-    rig_faults = [f for f in faults if f.kind in RIG_FAULTS]
 
     def on_step(k, t):
         for i, f in enumerate(rig_faults):
@@ -364,73 +487,120 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
                     log(f"t={t:.3f} s: babbling node stopped")
                 elif f.kind == "kill_ecu":
                     ecu_box["p"] = start_ecu()
-                    procs.append(ecu_box["p"])
                     log(f"t={t:.3f} s: ECU process restarted")
                 rig_events.append(dict(t=t, k=k, event=f"{f.kind}_end"))
+        # a participant that died on its own ends the drive (incomplete): a dead candump loses
+        # the trace, a dead ECU (outside a kill_ecu window) makes the rest of the drive meaningless
+        if k % WATCH_STEPS == 0:
+            if not cd.alive():
+                stopper.stop(f"candump exited ({cd.p.returncode}) at t={t:.3f} s")
+            elif not ecu_box["p"].alive() and not any(ks <= k <= ke for ks, ke in kill_windows):
+                stopper.stop(f"the virtual ECU exited ({ecu_box['p'].p.returncode}) at t={t:.3f} s")
 
-    node = PlantNode(p, rd, channel=iface, realtime=realtime, seed=sensor_seed, faults=faults,
-                     ecu_timeout_s=ecu_timeout, progress_s=progress_s)
-    cpu0 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu.p.pid), "candump": _cpu_ns(cd.p.pid)}
-    cpu_ms = {}
+    cpu_ms, res, drain_s, ecu_rc, failure = {}, None, 0.0, None, None
     try:
-        res = node.run(duration=n / 1000, on_step=on_step if rig_faults else None)
-        # CPU time per simulated step of each participant over the drive (+ the node's end drain);
-        # not for the ECU if it was restarted (kill_ecu)
-        cpu1 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu_box["p"].p.pid), "candump": _cpu_ns(cd.p.pid)}
-        steps = max(int(res["counters"].get("samples", n)), 1)
-        for key in cpu0:
-            if cpu0[key] is None or cpu1[key] is None or (key == "ecu" and ecu_box["p"] is not ecu):
-                continue
-            cpu_ms[key] = (cpu1[key] - cpu0[key]) / steps / 1e6
+        with stopper.signals():
+            if in_vm:
+                cd = Proc([*CANDUMP, iface], out / "candump.err", stdout=trace_path,
+                          pipe_to=["dd", f"bs={TRACE_BLOCK}", "iflag=fullblock", "status=none"])
+            else:
+                cd = Proc([*CANDUMP, iface], out / "candump.err", stdout=trace_path)
+            procs.append(cd)
+            status.running(procs)
+            if not _wait_socket(cd.p.pid):
+                raise RigError("candump did not start")
+            if renice:
+                _lockstep_nice(cd.p.pid, LOCKSTEP_NICE["candump"])
+            ecu = ecu_box["p"] = start_ecu()
+            node = PlantNode(p, rd, channel=iface, realtime=realtime, seed=sensor_seed, faults=faults,
+                             ecu_timeout_s=ecu_timeout, progress_s=progress_s)
+            cpu0 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu.p.pid), "candump": _cpu_ns(cd.p.pid)}
+            stopper.node = node
+            res = node.run(duration=n / 1000, on_step=on_step)
+            stopper.node = None
+            # CPU time per simulated step of each participant over the drive (+ the node's end
+            # drain); not for the ECU if it was restarted (kill_ecu)
+            cpu1 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu_box["p"].p.pid), "candump": _cpu_ns(cd.p.pid)}
+            steps = max(int(res["counters"].get("samples", n)), 1)
+            for key in cpu0:
+                if cpu0[key] is None or cpu1[key] is None or (key == "ecu" and ecu_box["p"] is not ecu):
+                    continue
+                cpu_ms[key] = (cpu1[key] - cpu0[key]) / steps / 1e6
+    except (Interrupted, KeyboardInterrupt) as e:
+        stopper.stop(str(e) or "SIGINT")
+    except BaseException as e:
+        failure = e
+        stopper.stop(f"the rig failed: {type(e).__name__}: {e}")
     finally:
-        for b in babblers.values():
-            b.stop()
-        time.sleep(0.1)
-        ecu_rc = ecu_box["p"].stop(signal.SIGINT)
-        drain_s = _drain(cd.p.pid)      # in the VM's lockstep candump lags by seconds
-        cd.stop(signal.SIGINT)
-        for pr in procs:
-            pr.close()
-        if cd_path != trace_path:
-            shutil.move(str(cd_path), str(trace_path))
-        os.chmod(trace_path, trace_mod.FILE_MODE)      # mkstemp's and a umask's 0600: readable by others
+        with stopper.deferred():        # stopping and saving are not interrupted again
+            for b in babblers.values():
+                b.stop()
+            time.sleep(0.1)
+            if ecu_box["p"] is not None:
+                ecu_rc = ecu_box["p"].stop(signal.SIGINT)
+            if procs and procs[0].alive():
+                drain_s = _drain(procs[0].p.pid)      # in the VM's lockstep candump lags by seconds
+            for pr in procs:
+                pr.stop(signal.SIGINT)
+            if trace_path.exists():
+                os.chmod(trace_path, trace_mod.FILE_MODE)   # a umask's 0600: readable by others
+            reason = stopper.reason or (res or {}).get("counters", {}).get("stopped")
+            if res is None:
+                status.incomplete(reason or "the drive did not run", procs)
+    if res is None:
+        log(f"run {out} INCOMPLETE ({stopper.reason}); its partial trace: {trace_path}")
+        if failure is not None:
+            raise failure
+        raise Interrupted(stopper.reason)
     wall = time.perf_counter() - t_run0
     rec = res["rec"]
     np.savez_compressed(out / "plant.npz", **rec)
-    n = int(res["counters"].get("samples", n))    # a real-time run may stop early (too slow)
+    n_done = int(res["counters"].get("samples", n))    # a stopped or too slow run ends early
     scenario = dict(params=p.name, params_path=p.path, params_digest=params_digest(p),
-                    road=road, n=n, faults=[f.to_dict() for f in faults],
+                    road=road, n=n_done, faults=[f.to_dict() for f in faults],
                     realtime=realtime, mode=mode, iface=iface, vecu=str(vecu),
                     sensor_seed=sensor_seed, run_wall_s=wall, trace_drain_s=drain_s, ecu_exit=ecu_rc,
                     cpu_ms_per_step=cpu_ms,
-                    in_vm=bool(os.environ.get("HIL_IN_VM")))
+                    in_vm=in_vm)
     (out / "node.json").write_text(json.dumps(dict(counters=res["counters"], events=res["events"],
                                                    rig_events=rig_events, faults=res["faults"],
                                                    plant_events=res.get("plant_events", {}),
                                                    sensor_clips=res.get("sensor_clips", {}),
                                                    scenario=scenario),
                                               indent=2, default=float))
-    if latest:
-        _link_latest(out, out_root)
+    if reason:
+        status.incomplete(reason, procs)
+        log(f"run {out} INCOMPLETE ({reason}) after {n_done} of {n} steps; its partial trace: {trace_path}")
+        raise Interrupted(reason)
+    status.complete(procs)
     if not analysis:
+        if latest:
+            _link(out, Path(out_root) / LAST_DRIVE)
         log(f"bus run done in {wall:.1f} s (of it {drain_s:.1f} s waiting for candump to take its backlog); raw results in {out} (analysis: python -m plant_sim.hil.rig --analyse {out})")
         return {"out": str(out)}
-    return analyse_dir(out, plots=plots, offline=offline)
+    return analyse_dir(out, plots=plots, offline=offline, latest=latest)
 
 
-def _link_latest(out, out_root):
-    latest = Path(out_root) / "latest"
+def _link(out, link: Path) -> None:
+    """Point `link` at the run directory `out` (a sibling), replacing it atomically."""
+    tmp = link.with_name(f".{link.name}.{os.getpid()}")
     try:
-        if latest.is_symlink() or latest.exists():
-            latest.unlink()
-        latest.symlink_to(Path(out).name)
+        if tmp.is_symlink() or tmp.exists():
+            tmp.unlink()
+        tmp.symlink_to(Path(out).name)
+        os.replace(tmp, link)
     except OSError as e:
-        log(f"cannot update {latest}: {e}")
+        log(f"cannot update {link}: {e}")
 
 
-def analyse_dir(out, plots=True, offline=True) -> dict:
-    """Metrics, consistency, fault report and plots of a finished bus run (no bus needed)."""
+def analyse_dir(out, plots=True, offline=True, latest=True) -> dict:
+    """Metrics, consistency, fault report and plots of a finished bus run (no bus needed); then,
+    with latest, <its parent>/latest points at it. RigError for an incomplete run."""
     out = Path(out).resolve()
+    state = RunStatus.read(out)
+    if state["state"] != "complete":
+        raise RigError(f"run {out} is incomplete ({state.get('reason') or state['state']}): nothing "
+                       f"to analyse; its partial trace is {out / 'trace.log'}")
     nj = json.loads((out / "node.json").read_text())
     sc = nj["scenario"]
     p = load_params(sc.get("params_path", sc["params"]))    # the file the drive ran with
@@ -459,6 +629,8 @@ def analyse_dir(out, plots=True, offline=True) -> dict:
         except Exception as e:  # noqa: BLE001 - a plot failure must not hide the run
             log(f"plots failed: {e}")
     print_summary(out, report)
+    if latest:
+        _link(out, out.parent / "latest")
     return report
 
 
@@ -964,12 +1136,16 @@ def main(argv=None):
     ap.add_argument("--no-offline", action="store_true")
     ap.add_argument("--no-analysis", action="store_true",
                     help="bus run only (make hil analyses on the host, outside the microVM)")
-    ap.add_argument("--analyse", metavar="RUN_DIR", help="analyse a finished run (no bus needed)")
+    ap.add_argument("--analyse", metavar="RUN_DIR", help="analyse a finished run (no bus needed); "
+                    "build/hil/latest then points at it")
     ap.add_argument("--offline-only", action="store_true",
                     help="only compute (and cache) the offline reference of this scenario")
     a = ap.parse_args(argv)
     try:
         return _main(a)
+    except Interrupted as e:      # the run directory is kept and marked incomplete (logged)
+        sig = {s.name: s for s in STOP_SIGNALS}.get(str(e))
+        return 128 + sig if sig else 1
     except console.USER_ERRORS + (RigError, AdapterError, FaultError) as e:
         return console.fail("plant-sim rig", e)
 
