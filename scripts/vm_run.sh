@@ -69,10 +69,10 @@ say "MICROVM path: $REASON; booting Debian's kernel under virtme-ng/qemu (TCG, n
 for tool in qemu-system-x86_64 busybox; do
   command -v "$tool" >/dev/null || { say "missing $tool: run 'make setup' (scripts/setup.sh)"; exit 1; }
 done
-VNG="$ROOT/.venv/bin/vng"
+VNG=${VM_VNG:-$ROOT/.venv/bin/vng}     # VM_VNG, VM_KERNEL: stand-ins (tests/python/test_vm_run.py)
 [ -x "$VNG" ] || { say "missing $VNG: run 'make setup'"; exit 1; }
 
-vmlinuz=$("$ROOT/scripts/vm_kernel.sh" | tail -n1) || { say "kernel fetch failed"; exit 1; }
+vmlinuz=${VM_KERNEL:-$("$ROOT/scripts/vm_kernel.sh" | tail -n1)} || { say "kernel fetch failed"; exit 1; }
 kver=${vmlinuz##*/vmlinuz-}
 moddir="$(dirname "$(dirname "$vmlinuz")")/lib/modules/$kver"
 
