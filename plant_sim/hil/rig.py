@@ -339,6 +339,13 @@ class RunStatus:
         self._write("incomplete", procs, reason=reason, ended=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
     @staticmethod
+    def survivors(out: Path) -> list[dict]:
+        """The run's processes (rig and children, run.json) still alive: none once it is over."""
+        state = RunStatus.read(out)
+        procs = state.get("children", []) + ([dict(pid=state["rig_pid"], cmd="rig")] if "rig_pid" in state else [])
+        return [pr for pr in procs if _alive(pr["pid"])]
+
+    @staticmethod
     def read(out: Path) -> dict:
         """The run's state; a run directory from before run.json (trace and node.json written at
         the end only) counts as complete if it has its node.json."""
@@ -347,6 +354,14 @@ class RunStatus:
             return json.loads(f.read_text())
         return dict(state="complete" if (Path(out) / "node.json").exists() else "incomplete",
                     reason="no run.json")
+
+
+def _alive(pid: int) -> bool:
+    """A process that exists and is not a zombie (/proc/<pid>/stat)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[-1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
 class _Stopper:

@@ -107,21 +107,12 @@ def _start(tmp_path: Path, fake_vecu: Path, name: str, duration: float = 20.0, i
     pytest.fail(err.read_text(errors="replace")[-3000:])
 
 
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def _no_orphans(out: Path) -> dict:
-    state = json.loads((out / "run.json").read_text())
-    pids = [c["pid"] for c in state["children"]] + [state["rig_pid"]]
     t_end = time.time() + 15
-    while time.time() < t_end and any(_alive(p) for p in pids):
+    while time.time() < t_end and rig.RunStatus.survivors(out):
         time.sleep(0.05)
-    assert not [p for p in pids if _alive(p)], state
-    return state
+    assert not rig.RunStatus.survivors(out)
+    return json.loads((out / "run.json").read_text())
 
 
 def _ticks(out: Path) -> int:
