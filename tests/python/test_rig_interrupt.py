@@ -45,6 +45,7 @@ DRIVER = textwrap.dedent('''
             time.sleep(0.002)
         else:
             time.sleep(1.0)
+    print(f"wrote {{k}}", file=sys.stderr)
     """]
 
     class FakeNode:
@@ -115,9 +116,11 @@ def _no_orphans(out: Path) -> dict:
     return json.loads((out / "run.json").read_text())
 
 
-def _ticks(out: Path) -> int:
+def _all_of_candump_in_the_trace(out: Path) -> None:
+    """Every line the (stand-in) candump wrote, > 0, is in the run's trace.log."""
     from plant_sim.bus import trace
-    return trace.read(out / "trace.log").count()[trace.ID_TICK]
+    wrote = int((out / "candump.err").read_text().split("wrote ")[-1])
+    assert wrote > 0 and trace.read(out / "trace.log").count()[trace.ID_TICK] == wrote
 
 
 def _refused_and_unlinked(out: Path) -> None:
@@ -139,7 +142,7 @@ def test_a_signal_stops_the_drive_keeps_it_and_leaves_no_process(tmp_path, fake_
     assert ("dd" in {c["cmd"] for c in state["children"]}) == in_vm
     node = json.loads((out / "node.json").read_text())
     assert node["counters"]["stopped"] == sig.name and node["scenario"]["n"] > 1000
-    assert _ticks(out) > 1000
+    _all_of_candump_in_the_trace(out)
     assert "INCOMPLETE" in err.read_text()
     _refused_and_unlinked(out)
 
@@ -151,7 +154,7 @@ def test_a_killed_rig_takes_its_children_with_it_and_keeps_the_trace(tmp_path, f
     p.wait(30)
     state = _no_orphans(out)
     assert state["state"] == "running"
-    assert _ticks(out) > 1000          # candump ran past 1 s; the trace writer flushed on its EOF
+    _all_of_candump_in_the_trace(out)      # the trace writer wrote it all on candump's EOF
     _refused_and_unlinked(out)
 
 
