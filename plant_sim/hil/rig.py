@@ -524,8 +524,9 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             status.running(procs)
             if not _wait_socket(cd.p.pid):
                 raise RigError("candump did not start")
-            if renice:
-                _lockstep_nice(cd.p.pid, LOCKSTEP_NICE["candump"])
+            if renice:      # the trace writer with candump: woken per candump write, it batches
+                for pid in [c["pid"] for c in cd.children]:
+                    _lockstep_nice(pid, LOCKSTEP_NICE["candump"])
             ecu = ecu_box["p"] = start_ecu()
             node = PlantNode(p, rd, channel=iface, realtime=realtime, seed=sensor_seed, faults=faults,
                              ecu_timeout_s=ecu_timeout, progress_s=progress_s)
