@@ -157,8 +157,10 @@ def _cpu_ns(pid) -> int | None:
 
 
 # the trace: candump -L (log format), -d (a DROPCOUNT line when the kernel dropped frames for its
-# socket), -e (error frames too), an 8 MiB receive buffer (-r)
-CANDUMP = ("candump", "-L", "-d", "-e", "-r", str(8 << 20))
+# socket), an 8 MiB receive buffer (-r); on the interface every data frame (filter 0:0) and every
+# error frame (error mask #FFFFFFFF; candump's -e would print them human-readable, which -L refuses)
+CANDUMP = ("candump", "-L", "-d", "-r", str(8 << 20))
+CANDUMP_FILTER = ",0:0,#FFFFFFFF"
 
 DRAIN_IDLE_S = 0.2      # candump has taken its backlog when it ran no CPU for this long
 DRAIN_MAX_S = 30.0
@@ -516,10 +518,10 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     try:
         with stopper.signals():
             if in_vm:
-                cd = Proc([*CANDUMP, iface], out / "candump.err", stdout=trace_path,
+                cd = Proc([*CANDUMP, iface + CANDUMP_FILTER], out / "candump.err", stdout=trace_path,
                           pipe_to=["dd", f"bs={TRACE_BLOCK}", "iflag=fullblock", "status=none"])
             else:
-                cd = Proc([*CANDUMP, iface], out / "candump.err", stdout=trace_path)
+                cd = Proc([*CANDUMP, iface + CANDUMP_FILTER], out / "candump.err", stdout=trace_path)
             procs.append(cd)
             status.running(procs)
             if not _wait_socket(cd.p.pid):

@@ -3,7 +3,7 @@ killed outright (the plant node dies with it), an ECU that dies mid-drive. In ea
 of the rig outlives it (candump, the virtual ECU, the trace writer), the partial trace is in the
 run directory (all of it after a signal: the trace's counts equal what the node sent), run.json
 says the run is incomplete, the analysis refuses it and build/hil/latest and last-drive never
-point at it. Also: candump records error frames (-e), and the node counts the frames its socket
+point at it. Also: candump records error frames, and the node counts the frames its socket
 dropped (SO_RXQ_OVFL)."""
 from __future__ import annotations
 
@@ -143,7 +143,7 @@ def test_candump_records_error_frames(tmp_path):
     from plant_sim.hil import rig
     log = tmp_path / "trace.log"
     with open(log, "wb") as fh:
-        cd = subprocess.Popen([*rig.CANDUMP, IFACE], stdout=fh, stderr=subprocess.DEVNULL)
+        cd = subprocess.Popen([*rig.CANDUMP, IFACE + rig.CANDUMP_FILTER], stdout=fh, stderr=subprocess.DEVNULL)
         time.sleep(1.0)
         for frame in ("123#00", "20000004#0010000000000000", "123#01"):
             subprocess.run(["cansend", IFACE, frame], check=True)

@@ -167,7 +167,7 @@ FD_LINE = "(1797502142.300000) vcan0 080##1" + "11" * 12
 
 
 def test_error_and_fd_frames_are_kept_and_flagged_never_dropped(tmp_path: Path) -> None:
-    """Issue 14: candump records error frames (-e); the parser keeps them (python-can's .log reader
+    """Issue 14: candump records error frames (error mask #FFFFFFFF); the parser keeps them (python-can's .log reader
     alone turns the controller one into an extended data frame 0x4) and keeps CAN FD frames
     flagged; the CLI reports both and the rig's check fails on an FD frame."""
     p = lockstep_trace(tmp_path / "trace.log", steps=30)
