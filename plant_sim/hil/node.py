@@ -228,7 +228,8 @@ class _CodecAdapter:
 #   one that answers somebody else's sensor frames. Passive commands (the ECU's fail-safe ramp on
 #   stale data) pass.
 # - Lockstep: the ECU answers each RIG_Tick with exactly one command. A second CRC-valid command for
-#   the same tick, or a repeated counter, is a second sender of ECU_ValveCmd: reported (log line,
+#   the same tick (unless it carries the next counter: the ECU's late answer to the tick before, then
+#   its answer to this one), or a repeated counter, is a second sender of ECU_ValveCmd: reported (log line,
 #   event, counters) and, for CONFLICT_HOLD periods after the last sign of it, no command is applied
 #   (0 V, bypass open: the passive path), since the node cannot tell which sender is the ECU.
 #   Trade-off: an attacker who gets one frame in per period keeps the strut passive (safe) for as
@@ -322,7 +323,8 @@ class PlantNode:
             self._poll = select.poll()
             self._poll.register(self._sock, select.POLLIN)
             self._sock.setsockopt(socket.SOL_SOCKET, _SO_RXQ_OVFL, 1)
-            self._anc_size = socket.CMSG_SPACE(_OVFL_CMSG.size)
+            # room for python-can's SO_TIMESTAMPNS (a struct timespec) and the overflow count
+            self._anc_size = socket.CMSG_SPACE(16) + socket.CMSG_SPACE(_OVFL_CMSG.size)
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
         # rx_cmd: commands accepted; rx_cmd_bad: E2E (DLC, CRC) failed; rx_cmd_repeated /
         # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict: rejected by the checks above;
@@ -384,8 +386,9 @@ class PlantNode:
             return None
         except OSError as e:
             raise self.can.CanOperationError(f"Error receiving: {e.strerror}", e.errno) from e
-        if anc:
-            self.c["rx_lost"] = _OVFL_CMSG.unpack_from(anc[0][2])[0]
+        for level, kind, data in anc:
+            if level == socket.SOL_SOCKET and kind == _SO_RXQ_OVFL:
+                self.c["rx_lost"] = _OVFL_CMSG.unpack_from(data)[0]
         return self._frame_from(buf)
 
     def _recv_wait(self, timeout: float):
@@ -505,8 +508,9 @@ class PlantNode:
                 return None
             d = self.codec.decode(msg)
             ctr = int(d["ST_Counter"])
+            succ = self._st_ctr is not None and ctr == (self._st_ctr + 1) & 0x0F
             if ctr == self._st_ctr and self._tick_sent - self._st_tick <= 1 or (
-                    not self.realtime and self._st_tick == self._tick_sent):
+                    not self.realtime and self._st_tick == self._tick_sent and not succ):
                 c["rx_status_repeated" if ctr == self._st_ctr else "rx_status_extra"] += 1
                 self._second_sender(fid, k, "repeated ST_Counter" if ctr == self._st_ctr
                                     else "two ECU_Status for one RIG_Tick")
@@ -531,15 +535,18 @@ class PlantNode:
         ctr = int(d["CMD_Counter"])
         tick = k if self.realtime else self._tick_sent
         st["answered"] = True
-        if not self.realtime and self._cmd_tick == tick:
-            c["rx_cmd_extra"] += 1
-            self._second_sender(ID_CMD, k, "two ECU_ValveCmd for one RIG_Tick")
-            return None
+        succ = self._cmd_ctr is not None and ctr == (self._cmd_ctr + 1) & 0x0F
         if ctr == self._cmd_ctr and tick - self._cmd_tick <= 1:   # after a silence: a restart
             c["rx_cmd_repeated"] += 1
             self._second_sender(ID_CMD, k, "repeated CMD_Counter")
             return None
-        if self._cmd_ctr is not None and ctr != (self._cmd_ctr + 1) & 0x0F:
+        # a second command for one tick with the next counter is the ECU catching up (its answer
+        # to the tick before came after the node's wait); with any other counter, another sender
+        if not self.realtime and self._cmd_tick == tick and not succ:
+            c["rx_cmd_extra"] += 1
+            self._second_sender(ID_CMD, k, "two ECU_ValveCmd for one RIG_Tick")
+            return None
+        if self._cmd_ctr is not None and not succ:
             c["rx_cmd_counter_jumps"] += 1
         self._cmd_ctr, self._cmd_tick = ctr, tick
         if int(d["CMD_StrutActive"]) == 1 and tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] > ECHO_MAX_AGE:

@@ -220,3 +220,36 @@ def test_repeated_counter_is_refused_and_a_restart_resynchronises():
     assert np.all(rec["u"][20:20 + nodemod.CONFLICT_HOLD] == 0.0)
     assert np.all(rec["u"][20 + nodemod.CONFLICT_HOLD:45] == 1.0)
     assert np.all(rec["u"][50:] == 1.0) and c["rx_cmd_counter_jumps"] >= 1 and c["rx_cmd_repeated"] == 1
+
+
+def test_a_late_answer_then_the_next_is_the_ecu_catching_up_not_a_second_sender():
+    """Lockstep under load: the ECU's answer to tick 30 comes after the node's wait, together with
+    its answer to tick 31 (consecutive counters): no second sender, no conflict."""
+    def answer(k, last_chs):
+        if k == 30:
+            return []
+        if k == 31:
+            return [(30 & 15, last_chs, 1.0, True), (31 & 15, last_chs, 1.0, True)]
+        return [(k & 15, last_chs, 1.0, True)]
+
+    res = _scripted(answer)
+    c = res["counters"]
+    assert c["rx_cmd_extra"] == c["rx_cmd_repeated"] == c["conflict_steps"] == 0
+    assert not [e for e in res["events"] if e["event"] == "second_sender"]
+
+
+def test_the_overflow_count_is_read_beside_python_cans_timestamp():
+    """SocketCAN hands each frame its SO_TIMESTAMPNS (python-can asks for it) and the SO_RXQ_OVFL
+    count: rx_lost is the latter."""
+    import socket
+    import struct
+
+    class Sock:
+        def recvmsg(self, n, anc, flags):
+            frame = nodemod._CAN_FRAME.pack(ID_CMD, 0, 0, 0, b"")
+            return frame, [(socket.SOL_SOCKET, 35, struct.pack("=qq", 1797524185, 5)),
+                           (socket.SOL_SOCKET, nodemod._SO_RXQ_OVFL, struct.pack("=I", 7))], 0, None
+
+    node = nodemod.PlantNode.__new__(nodemod.PlantNode)
+    node.can, node.iface, node._sock, node._anc_size, node.c = can, "vcan0", Sock(), 64, {"rx_lost": 0}
+    assert node._recv_ready().arbitration_id == ID_CMD and node.c["rx_lost"] == 7
