@@ -24,7 +24,8 @@ IN_VM = bool(os.environ.get("HIL_IN_VM"))
 # SCHED_FIFO for the ECU and the source where we may (root: always inside the microVM)
 RT_PRIO = 50 if os.geteuid() == 0 else 0
 # Native targets (issue 16; 10 s here, `make hil-rt HIL_RT_S=60` for the 60 s figure).
-NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_us=200.0)
+NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_us=200.0,
+                      sync_share=0.99, fast_sync_share=0.95)
 # The TCG microVM, measured in 7 nominal 10 s replays on this 2-core host shared with other jobs
 # (load 2-7, docs/hil.md): ECU missed 8.1-21.9 % of its steps, the bus 6.9-17.1 % of the command
 # periods, sensor->command p50 312-612 us at load 2-5 and 4.4-6.8 ms at load 7, p99 5.1-15.6 ms (the
@@ -35,7 +36,14 @@ NATIVE_TARGETS = dict(missed_share=0.0, bus_missed_share=0.0, p50_us=200.0, p99_
 # stalls restart the qualification). The VM limits catch a broken path (an ECU that stops stepping
 # or does not step on the data, a source that cannot send, commands that differ from the
 # recording's while the timing allows the comparison), not a slow host.
-VM_LIMITS = dict(missed_share=0.35, bus_missed_share=0.30, p50_us=None, p99_us=None)
+# Steps on the samples' data: since vecu keeps two sample-driven steps >= half a period apart (a
+# sender faster than 1 kHz must not drive the core faster, issue 14), the bursts the VM's stalls
+# make (the source catching up: samples microseconds apart) are deferred to the timerfd: measured
+# 92.1 % of the 10,000 samples stepped on their data (73 % with the STM32's 0.8 ms limit), 1.25 kHz
+# source the same order, at host load ~5 (four engineers and a VM on 2 cores). 0.5 still catches an
+# ECU that does not step on the data (~0).
+VM_LIMITS = dict(missed_share=0.35, bus_missed_share=0.30, p50_us=None, p99_us=None,
+                 sync_share=0.5, fast_sync_share=0.5)
 LIMITS = VM_LIMITS if IN_VM else NATIVE_TARGETS
 
 
@@ -78,7 +86,7 @@ def test_nominal_replay_keeps_1khz(nominal):
     e, b, n = nominal["ecu"], nominal["bus"], nominal["samples"]
     assert n == int(scenarios.RT_RECORD_S * 1000)
     _every_sample_reached_the_ecu(nominal)
-    assert e["sync_steps"] >= 0.99 * n, e          # a step on (nearly) every sample's data
+    assert e["sync_steps"] >= LIMITS["sync_share"] * n, e     # a step on (nearly) every sample's data
     assert e["missed_deadlines"] <= LIMITS["missed_share"] * e["steps"], nominal
     assert b["cmd_missed_deadlines_on_bus"] <= LIMITS["bus_missed_share"] * b["cmd_frames"], nominal
     for q in ("p50", "p99"):
@@ -133,6 +141,6 @@ def test_perturbed_source(perturbed):
         assert r["ecu"]["missed_deadlines"] >= 1, r["ecu"]
     elif kind == "fast_25pct":
         e = r["ecu"]
-        assert e["sync_steps"] >= 0.95 * r["samples"], e
+        assert e["sync_steps"] >= LIMITS["fast_sync_share"] * r["samples"], e
         if r["status"]["early_flag"]:
             assert r["status"]["step_early"] > 0, r["status"]

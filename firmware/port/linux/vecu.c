@@ -15,8 +15,10 @@
  *   sample are in, and the timerfd (re-armed to last step + 1 ms + grace) runs it anyway when
  *   data is late, so the ECU never stops stepping. --free-run: a plain periodic 1 ms timerfd.
  *   A step is "missed" when the timerfd reports more than one expiry or wakes later than
- *   deadline + 200 us. Two steps are never closer than VECU_MIN_STEP_US (as the STM32 port): a
- *   sample completed sooner (a sender faster than 1 kHz) waits for the timerfd.
+ *   deadline + 200 us. Two sample-driven steps are never closer than VECU_MIN_STEP_US: a sample
+ *   completed sooner (a sender faster than 1 kHz) waits for the timerfd. A sample that completes
+ *   just after a timerfd step (late data: that step had nothing new) runs at once, else a late
+ *   stream locks the steps behind the fallback timer and misses its samples.
  *
  * Socket: kernel receive filters from the core's RX table (exact 11-bit IDs, data frames only;
  * RIG_Tick added in lockstep), CAN error frames for controller health (CAN_RAW_ERR_FILTER: only
@@ -59,7 +61,7 @@
 #endif
 
 #define PRE_TICK_BUF 64U
-#define VECU_MIN_STEP_US 800U   /* real time: never two steps closer (as PORT_MIN_STEP_US) */
+#define VECU_MIN_STEP_US (ECU_STEP_PERIOD_US / 2U)   /* real time: never two sample steps closer: the core flags closer ones early */
 /* The controller error classes vecu asks the kernel for (CAN_RAW_ERR_FILTER). */
 #define VECU_ERR_MASK (CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED)
 
@@ -461,7 +463,7 @@ int main(int argc, char **argv)
     /* lockstep clock (tick.h): monotonic, never the tick index alone */
     ecu_tick_clock_t clk;
     ecu_tick_clock_init(&clk);
-    uint64_t last_step_mono = 0;   /* real time: the newest step, for VECU_MIN_STEP_US */
+    uint64_t last_sync_mono = 0;   /* real time: the newest sample-driven step (VECU_MIN_STEP_US) */
     ecu_frame_t pre[PRE_TICK_BUF];
     unsigned npre = 0;
     unsigned rows_seen = 0;   /* real-time sync: bit per RX row seen since the last step */
@@ -512,7 +514,6 @@ int main(int argc, char **argv)
                 }
                 st.timer_steps++;
                 do_step(s, (uint32_t)now);
-                last_step_mono = now;
                 rows_seen = 0;
                 if (free_run) {
                     next_deadline += 1000U * exp;
@@ -626,15 +627,15 @@ int main(int argc, char **argv)
                 }
                 if (rows_seen == (1U << rows) - 1U) {
                     uint64_t t = mono_us();
-                    if (t - last_step_mono < VECU_MIN_STEP_US) {
+                    if (t - last_sync_mono < VECU_MIN_STEP_US) {
                         /* too soon after the previous step: the timerfd runs it at the minimum */
                         st.early_deferred++;
-                        next_deadline = last_step_mono + VECU_MIN_STEP_US;
+                        next_deadline = last_sync_mono + VECU_MIN_STEP_US;
                         arm_abs(tfd, next_deadline, 0U);
                     } else {
                         st.sync_steps++;
                         do_step(s, (uint32_t)t);
-                        last_step_mono = t;
+                        last_sync_mono = t;
                         rows_seen = 0;
                         next_deadline = t + 1000U + (uint64_t)grace_us;
                         arm_abs(tfd, next_deadline, 0U);

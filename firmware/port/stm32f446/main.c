@@ -37,7 +37,8 @@
 #ifndef PORT_LOCKSTEP
 #define PORT_LOCKSTEP 0
 #endif
-#define PORT_MIN_STEP_US (800UL)   /* never two steps closer than this (a babbling sender) */
+#define PORT_MIN_STEP_US (ECU_STEP_PERIOD_US / 2UL)   /* never two steps closer (a babbling sender):
+                                                       * the core flags closer ones early */
 static ecu_t s_ecu;
 
 static void control_step(uint32_t now_us)
