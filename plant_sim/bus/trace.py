@@ -31,23 +31,27 @@ from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO, cast
 
 import can
-import cantools
 import numpy as np
 from can.io.blf import BLFParseError
 
 from plant_sim.bus.codec import Codec
+from plant_sim.dbcfile import DbcError, load_dbc
 from plant_sim.paths import DBC_PATH
 
-_DB = cantools.database.load_file(str(DBC_PATH))
+_DB = load_dbc(DBC_PATH)
 ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = (
     _DB.get_message_by_name(name).frame_id
     for name in ("ECU_ValveCmd", "PLANT_Chassis", "PLANT_Actuator", "ECU_Status", "RIG_Tick"))
 NAMES = {m.frame_id: m.name for m in _DB.messages}
 DLC = {m.frame_id: m.length for m in _DB.messages}
 # the lockstep clock: one RIG_Tick per simulated period (its DBC cycle time)
-TICK_PERIOD_S = _DB.get_message_by_frame_id(ID_TICK).cycle_time * 1e-3
+_TICK_CYCLE_MS = _DB.get_message_by_frame_id(ID_TICK).cycle_time
+if _TICK_CYCLE_MS is None:
+    raise DbcError(f"{DBC_PATH}: RIG_Tick has no cycle time (GenMsgCycleTime): no lockstep clock")
+TICK_PERIOD_S = _TICK_CYCLE_MS * 1e-3
 # frames the plant sends for sample k before RIG_Tick(k) (DBC senders): on the simulated clock
 # they belong to period k, not to the period of the newest tick before them
 _PLANT_TX = frozenset(m.frame_id for m in _DB.messages if "PLANT" in m.senders)
@@ -76,9 +80,9 @@ class Frame:
 
 @dataclass
 class Trace:
-    frames: list
-    other_lines: list     # .log lines that are not frames (DROPCOUNT, garbage), kept verbatim
-    errors: list = field(default_factory=list)    # error frames (Frame, id = error class)
+    frames: list[Frame]
+    other_lines: list[str]     # .log lines that are not frames (DROPCOUNT, garbage), kept verbatim
+    errors: list[Frame] = field(default_factory=list)    # error frames (id = error class)
 
     @property
     def error_frames(self) -> int:
@@ -89,10 +93,10 @@ class Trace:
         return sum(1 for f in self.frames if f.fd)
 
     @property
-    def drop_lines(self) -> list:
+    def drop_lines(self) -> list[str]:
         return [ln for ln in self.other_lines if "DROPCOUNT" in ln]
 
-    def count(self) -> Counter:
+    def count(self) -> Counter[int]:
         return Counter(f.id for f in self.frames)
 
 
@@ -125,7 +129,7 @@ def _log_error_frame(line: str) -> Frame | None:
         return None
 
 
-def _messages(path: Path, other: list) -> Iterator[tuple[can.Message, str | None]]:
+def _messages(path: Path, other: list[str]) -> Iterator[tuple[can.Message, str | None]]:
     """(message, its .log line or None) for every message python-can's LogReader finds in
     `path`; for a line-based reader (candump -L .log) a line it cannot parse goes to `other` and
     reading goes on after it."""
@@ -137,7 +141,7 @@ def _messages(path: Path, other: list) -> Iterator[tuple[can.Message, str | None
                 yield msg, None
         return
     lines = _Lines(fh)
-    reader.file = lines
+    reader.file = cast(TextIO, lines)     # the reader only iterates over its file and closes it
     with reader:
         while True:
             try:
@@ -154,7 +158,9 @@ def read(path) -> Trace:
     """The frames of a trace file (any python-can LogReader format) and its unparseable lines.
     Raises TraceError (a ValueError) for an unknown suffix, an unreadable file or no frame."""
     path = Path(path)
-    frames, other, errors = [], [], []
+    frames: list[Frame] = []
+    other: list[str] = []
+    errors: list[Frame] = []
     try:
         for msg, line in _messages(path, other):
             err = _log_error_frame(line) if line is not None else None
@@ -193,6 +199,9 @@ def nominal_bits_per_s(exclude=(ID_TICK,)) -> float:
                for m in _DB.messages if m.frame_id not in exclude and m.cycle_time)
 
 
+_IdLoad = dict[str, str | int | float]     # name, frames, load_pct of one frame ID
+
+
 def bus_load(trace: Trace, bitrate: float = BITRATE, exclude=(ID_TICK,)) -> dict:
     """Average bus load over the trace span, and the worst 10 ms / 100 ms windows, in percent."""
     fr = trace.frames
@@ -202,10 +211,10 @@ def bus_load(trace: Trace, bitrate: float = BITRATE, exclude=(ID_TICK,)) -> dict
     bits = np.array([frame_bits_worst(len(f.data), f.ext) for f in fr], float)
     prod = np.array([f.id not in exclude for f in fr])
     span = float(t[-1] - t[0])
-    out = dict(span_s=span, frames=len(fr), bitrate=bitrate)
+    out: dict[str, float | dict[str, _IdLoad]] = dict(span_s=span, frames=len(fr), bitrate=bitrate)
     out["bus_load_pct"] = 100.0 * bits[prod].sum() / (span * bitrate) if span > 0 else 0.0
     out["bus_load_pct_with_rig"] = 100.0 * bits.sum() / (span * bitrate) if span > 0 else 0.0
-    per_id = {}
+    per_id: dict[str, _IdLoad] = {}
     for cid in sorted(set(f.id for f in fr)):
         sel = np.array([f.id == cid for f in fr])
         per_id[f"0x{cid:03X}"] = dict(name=NAMES.get(cid, "foreign"), frames=int(sel.sum()),
