@@ -150,7 +150,8 @@ def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = 
 
 def recorded_commands(tr: trace_mod.Trace, codec: Codec) -> list[dict]:
     """The law's signals of the ECU_ValveCmd answering each RIG_Tick of a lockstep trace."""
-    out, waiting = [], False
+    out: list[dict] = []
+    waiting = False
     for f in tr.frames:
         if f.id == ID_TICK:
             if waiting:
@@ -168,7 +169,9 @@ def replayed_commands(tr: trace_mod.Trace, codec: Codec) -> tuple[list[list[dict
     newest sample sent with the alive counter their CMD_SensorCounter carries, as
     plant_sim.bus.trace.latency matches them), and the sample's send time. Commands before the
     first sample are the ECU's INIT steps without data: not counted."""
-    per, t_sample, newest = [], [], {}
+    per: list[list[dict]] = []
+    t_sample: list[float] = []
+    newest: dict[int, int] = {}         # alive counter -> the newest sample sent with it
     for f in tr.frames:
         if f.id == ID_CHS and len(f.data) >= 2:
             newest[f.data[1] & 0x0F] = len(per)
