@@ -46,6 +46,7 @@ import time
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, NotRequired, TypedDict
 
 import can
 import numpy as np
@@ -55,8 +56,8 @@ from plant_sim import console
 from plant_sim.bus import codec as bus
 from plant_sim.bus import flags
 from plant_sim.physics import roads
-from plant_sim.physics.params import load_params
-from plant_sim.physics.plant import Plant
+from plant_sim.physics.params import Params, load_params
+from plant_sim.physics.plant import ActuatorKind, Plant
 from plant_sim.physics.sensors import Sensors
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, NAMES  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
@@ -73,7 +74,24 @@ FAULT_KINDS = NODE_FAULTS + PLANT_FAULTS + RIG_FAULTS
 FAULT_TARGETS = ("chassis", "actuator", "both")
 # keys a fault spec may have beside kind/start/end/duration/target/every (None: the actuator's
 # parameter factors, checked against the actuator when the plant is built)
-FAULT_KEYS = {"babble": ("id", "gap_ms"), "actuator": None}
+FAULT_KEYS: dict[str, tuple[str, ...] | None] = {"babble": ("id", "gap_ms"), "actuator": None}
+
+
+class _RxState(TypedDict):
+    """What the receive checks leave for the step loop: the newest ECU_Status (decoded) and its
+    step, its fault flags ORed since, whether the current tick was answered, and why a command
+    of this period was rejected."""
+    status: dict[str, Any] | None
+    status_k: int
+    flags_acc: int
+    answered: bool
+    why: NotRequired[str]
+
+
+# one sample of the step loop: state, force, load pressure, measurement, u, ECU alive,
+# (ST_State, ST_LoopMode), fault flags, saturated, sprung accel, step wall us, strut, bypass opening
+_Row = tuple[tuple[float, float, float, float], float, float, list[float], float, float,
+             tuple[float, float], int, float, float, float, float, float]
 
 
 class FaultError(ValueError):
@@ -88,6 +106,9 @@ _CAN_EFF_FLAG, _CAN_RTR_FLAG, _CAN_ERR_FLAG = 0x80000000, 0x40000000, 0x20000000
 _CAN_FLAGS = _CAN_EFF_FLAG | _CAN_RTR_FLAG | _CAN_ERR_FLAG
 _DONTWAIT = getattr(socket, "MSG_DONTWAIT", 0x40)
 # per-step phases timed by the node (counters["phase_us_per_step"]): see PlantNode.run
+# a value of the run's counters: a count, a measurement, a reason, rx_lost (None off SocketCAN), a
+# count per message name or a time per phase
+CounterValue = int | float | str | None | dict[str, int] | dict[str, float]
 PHASES = ("sense", "drain", "send", "wait", "plant")
 
 
@@ -161,7 +182,9 @@ def parse_faults(spec) -> list[Fault]:
         if f.every < 1:
             raise FaultError(f"fault {f.kind}: every must be >= 1 (every n-th frame), got {f.every}")
         keys = FAULT_KEYS.get(f.kind, ())
-        bad = sorted(k for k in f.params if k not in keys) if keys is not None else []
+        if keys is None:        # the actuator's parameter factors: checked when the plant is built
+            continue
+        bad = sorted(k for k in f.params if k not in keys)
         if bad:
             raise FaultError(f"fault {f.kind} has no key {bad[0]!r}; its keys: kind, start, end, "
                              f"duration, target, every" + "".join(f", {k}" for k in keys))
@@ -270,7 +293,8 @@ def open_bus(interface: str = DEFAULT_INTERFACE, channel: str = DEFAULT_CHANNEL,
     interface (`ip link set can0 type can bitrate 1000000`), so python-can is not given one."""
     if interface not in INTERFACES:
         raise AdapterError(f"unknown python-can interface {interface!r}; valid: {', '.join(INTERFACES)}")
-    kw = {} if bitrate is None or interface == SOCKETCAN else {"bitrate": int(bitrate)}
+    # adapter options are python-can's **kwargs (typed Any there)
+    kw: dict[str, Any] = {} if bitrate is None or interface == SOCKETCAN else {"bitrate": int(bitrate)}
     try:
         return can.Bus(interface=interface, channel=channel, receive_own_messages=False,
                        can_filters=RX_FILTERS, **kw)
@@ -292,7 +316,7 @@ def add_bus_arguments(ap: argparse.ArgumentParser, channel: str = DEFAULT_CHANNE
 
 class PlantNode:
     def __init__(self, params, road, channel: str = DEFAULT_CHANNEL, realtime: bool = False,
-                 seed: int = 7, faults=None, actuator: str = "hydraulic", ecu_timeout_s: float = 2.0,
+                 seed: int = 7, faults=None, actuator: ActuatorKind = "hydraulic", ecu_timeout_s: float = 2.0,
                  silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0,
                  fast_io: bool = True, interface: str = DEFAULT_INTERFACE,
                  bitrate: int | None = None):
@@ -317,9 +341,10 @@ class PlantNode:
         self.bus = open_bus(interface, channel, bitrate)
         # hot path on python-can's own SocketCAN socket (module docstring); any other adapter:
         # python-can's API
-        self._sock = getattr(self.bus, "socket", None) if fast_io and interface == SOCKETCAN else None
+        self._sock: socket.socket | None = (getattr(self.bus, "socket", None)
+                                            if fast_io and interface == SOCKETCAN else None)
         self.fast_io = self._sock is not None
-        if self.fast_io:
+        if self._sock is not None:
             self._poll = select.poll()
             self._poll.register(self._sock, select.POLLIN)
             self._sock.setsockopt(socket.SOL_SOCKET, _SO_RXQ_OVFL, 1)
@@ -328,21 +353,23 @@ class PlantNode:
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
         # rx_cmd: commands accepted; rx_cmd_bad: E2E (DLC, CRC) failed; rx_cmd_repeated /
         # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict: rejected by the checks above;
-        # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN; None elsewhere)
-        self.c = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
+        # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN only: the run's
+        # counters give None elsewhere); second_sender_frames per message name
+        self.c: dict[str, int] = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
                       frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0,
                       rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_cmd_repeated=0,
                       rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0,
                       rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
-                      rx_other=0, rx_lost=0 if self.fast_io else None,
-                      second_sender_frames={NAMES[fid]: 0 for fid in (ID_CMD, ID_STATUS) + OWN_IDS},
+                      rx_other=0, **({"rx_lost": 0} if self.fast_io else {}),
                       conflict_steps=0, tx_errors=0, silent_steps=0, silent_episodes=0, overruns=0,
                       **{f"rx_frames_{NAMES[fid]}": 0 for fid in (ID_CMD, ID_STATUS) + OWN_IDS})
+        self.second_sender_frames = {NAMES[fid]: 0 for fid in (ID_CMD, ID_STATUS) + OWN_IDS}
         self.events: list[dict] = []
         # receive-side state of the checks (module comment above ECHO_MAX_AGE)
         self._chs_sent_k = [-(1 << 30)] * 16     # step at which each chassis counter value was sent last
         self._tick_sent = -1                     # index of the newest RIG_Tick sent (lockstep)
-        self._cmd_ctr = self._st_ctr = None      # counters of the newest accepted command / status
+        self._cmd_ctr: int | None = None          # counters of the newest accepted command / status
+        self._st_ctr: int | None = None
         self._cmd_tick = self._st_tick = -2      # tick the newest accepted command / status answered
         self._conflict_until = -1                # no command applied before this step
         self._reported: set = set()
@@ -411,9 +438,9 @@ class PlantNode:
                                 is_error_frame=bool(cid & _CAN_ERR_FLAG), is_fd=len(buf) > _CAN_MTU,
                                 dlc=dlc, data=data, channel=self.iface)
 
-    def _plant_fault_steps(self) -> dict:
+    def _plant_fault_steps(self) -> dict[int, tuple[Params, str]]:
         """{step: (params, label)} at which an actuator fault swaps the plant in or back out."""
-        steps = {}
+        steps: dict[int, tuple[Params, str]] = {}
         for f in self.faults:
             if f.kind not in PLANT_FAULTS:
                 continue
@@ -428,7 +455,7 @@ class PlantNode:
             steps[int(round(f.end * 1000))] = (self.params, "nominal actuator")
         return steps
 
-    def _swap_plant(self, params, label: str, t: float) -> None:
+    def _swap_plant(self, params: Params, label: str, t: float) -> None:
         """Replace the plant's actuator mid-run; suspension state and load pressure carry over."""
         old = self.plant
         new = Plant(params, dt=1e-3, actuator=self._actuator_kind)
@@ -489,7 +516,7 @@ class PlantNode:
             out.append((fid, bytes(data)))
         return meas, out
 
-    def _handle_rx(self, msg, k: int, st: dict):
+    def _handle_rx(self, msg, k: int, st: _RxState):
         """Classify one received frame; returns the command dict for an accepted ECU_ValveCmd.
         st["answered"] is set when a CRC-valid command answers the current tick, accepted or not
         (lockstep: the wait for this tick is over)."""
@@ -528,7 +555,7 @@ class PlantNode:
         c["rx_other"] += 1
         return None
 
-    def _check_cmd(self, d: dict, k: int, st: dict):
+    def _check_cmd(self, d: dict, k: int, st: _RxState):
         """Counter, one-per-tick and sensor-echo checks of a CRC-valid ECU_ValveCmd (module
         comment above ECHO_MAX_AGE); returns d if the command is to be applied."""
         c = self.c
@@ -567,7 +594,7 @@ class PlantNode:
         """Count (and report once per ID and reason) a sign of a second sender of `fid`; for
         ECU_ValveCmd, hold the passive path for CONFLICT_HOLD periods."""
         name = NAMES[fid]
-        self.c["second_sender_frames"][name] += 1
+        self.second_sender_frames[name] += 1
         if fid == ID_CMD:
             self._conflict_until = k + CONFLICT_HOLD
         self._report(k, "second_sender", f"a second sender of {name} (0x{fid:03X}): {why}"
@@ -616,13 +643,13 @@ class PlantNode:
         rec["F_meas"] = np.zeros(n)
         # The per-step loop appends one tuple of Python floats per sample to `rows` (a numpy item
         # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.
-        rows = []
+        rows: list[_Row] = []
         rows_append = rows.append
         sd_seen, st_vals = None, (-1, -1)   # ST_State, ST_LoopMode of the newest ECU_Status
         road_zr_dot = road.zr_dot.tolist()
-        st = {"status": None, "status_k": -1, "flags_acc": 0, "answered": False}
+        st: _RxState = {"status": None, "status_k": -1, "flags_acc": 0, "answered": False}
         alive = True           # assume alive until the first timeout
-        silent_since = None
+        silent_since = -1      # the step the current silence began (while not alive)
         u_hold = 0.0
         strut_hold = False     # nothing received = passive: the bypass is commanded open
         last_cmd_k = -1
@@ -636,13 +663,15 @@ class PlantNode:
         self.log(f"node: {mode} on {self.interface} {self.iface}: {n} samples ({n / 1000:.1f} s), "
                  f"params {self.params.name}, {len(self.faults)} fault window(s)")
         n_done = n
+        stopped: str | None = None          # why the drive ended early, if it did
+        behind_real_time = False
         ph_sense = ph_drain = ph_send = ph_wait = ph_plant = 0.0
         for k in range(n):
             t = k * 1e-3
             if self._stop_reason is not None:
                 self.log(f"node: t={t:.3f} s: stopped ({self._stop_reason}) after {k} of {n} steps")
                 self.events.append(dict(t=t, event="stopped", reason=self._stop_reason))
-                self.c["stopped"] = self._stop_reason
+                stopped = self._stop_reason
                 n_done = k
                 break
             if self.realtime and k >= 100 and time.perf_counter() - t_wall0 > t + self.max_behind_s:
@@ -650,7 +679,7 @@ class PlantNode:
                          f"real time ({self.c['overruns']} overruns): this machine cannot run the Python "
                          f"plant at 1 kHz; stopping the real-time run here")
                 self.events.append(dict(t=t, event="behind_real_time"))
-                self.c["stopped_behind_real_time"] = True
+                behind_real_time = True
                 n_done = k
                 break
             if on_step is not None:
@@ -747,7 +776,7 @@ class PlantNode:
             u = u_hold
             plant = self.plant
             sd = st["status"]
-            if sd is not sd_seen:
+            if sd is not None and sd is not sd_seen:
                 sd_seen = sd
                 st_vals = (_num(sd.get("ST_State", -1)), _num(sd.get("ST_LoopMode", -1)))
             flags = st["flags_acc"]
@@ -822,32 +851,37 @@ class PlantNode:
             if self._handle_rx(m, n, st) is not None:
                 self.c["rx_cmd_stale"] += 1
         self.bus.shutdown()
-        self.c["samples"] = n
-        self.c["wall_s"] = wall
-        self.c["sim_s"] = n * 1e-3
-        self.c["speed_vs_real_time"] = (n * 1e-3) / wall if wall > 0 else math.nan
+        counters: dict[str, CounterValue] = dict(self.c)
+        counters["rx_lost"] = self.c.get("rx_lost")
+        counters["second_sender_frames"] = self.second_sender_frames
+        if stopped is not None:
+            counters["stopped"] = stopped
+        if behind_real_time:
+            counters["stopped_behind_real_time"] = True
+        speed = (n * 1e-3) / wall if wall > 0 else math.nan
+        counters.update(samples=n, wall_s=wall, sim_s=n * 1e-3, speed_vs_real_time=speed)
         # where a step's wall time goes: sense = sensors + encode (+ node faults), drain = reading
         # what is left of the previous period, send = the two sensor frames (+ RIG_Tick encode),
         # wait = RIG_Tick send -> valid ECU_ValveCmd read (the ECU's step and the scheduling/bus around it),
         # plant = recording + plant step; the remainder of wall_s is the loop itself. On one CPU a
         # woken ECU/candump may run inside any of them (a send wakes them); see docs/hil.md
-        self.c["phase_us_per_step"] = {name: v / n * 1e6 if n else 0.0 for name, v in zip(
+        counters["phase_us_per_step"] = {name: v / n * 1e6 if n else 0.0 for name, v in zip(
             PHASES, (ph_sense, ph_drain, ph_send, ph_wait, ph_plant))}
-        self.c["fast_io"] = self.fast_io
+        counters["fast_io"] = self.fast_io
         rtt = rec["rtt_us"][rec["rtt_us"] > 0]
         if rtt.size:
-            self.c["lockstep_rtt_us_p50"] = float(np.percentile(rtt, 50))
-            self.c["lockstep_rtt_us_p99"] = float(np.percentile(rtt, 99))
-            self.c["lockstep_rtt_us_max"] = float(rtt.max())
-        if silent_since is not None and not alive:
+            counters["lockstep_rtt_us_p50"] = float(np.percentile(rtt, 50))
+            counters["lockstep_rtt_us_p99"] = float(np.percentile(rtt, 99))
+            counters["lockstep_rtt_us_max"] = float(rtt.max())
+        if not alive:
             self.log(f"node: ECU still SILENT at the end of the run (since t={silent_since / 1000:.3f} s)")
-        self.log(f"node: done: {n} samples in {wall:.1f} s wall ({self.c['speed_vs_real_time']:.2f}x "
+        self.log(f"node: done: {n} samples in {wall:.1f} s wall ({speed:.2f}x "
                  f"real time); sent {self.c['sent_chs']} chassis, {self.c['sent_act']} actuator, "
                  f"{self.c['sent_tick']} ticks; {self.c['dropped_by_fault']} dropped by fault "
                  f"injection; commands {self.c['rx_cmd']} ok, {self.c['rx_cmd_bad']} bad, "
                  f"{self.c['rx_cmd_stale']} late; ECU silent for {self.c['silent_steps']} steps "
                  f"in {self.c['silent_episodes']} episode(s)")
-        return dict(rec=rec, counters=self.c, events=self.events,
+        return dict(rec=rec, counters=counters, events=self.events,
                     faults=[f.to_dict() for f in self.faults],
                     plant_events={k: int(v) for k, v in getattr(self.plant, "events", {}).items()},
                     sensor_clips={k: int(v) for k, v in getattr(self.sensors, "saturation_counts", {}).items()})

@@ -48,6 +48,9 @@ _LINEAR_HOLD_LIMIT = 1e-6  # a*h below this: the exponential hold is the linear 
 _COEFF_CACHE: dict[tuple, dict[tuple, tuple]] = {}
 
 
+ActuatorKind = Literal["hydraulic", "ideal"]    # u is the valve voltage / the force
+
+
 class Plant:
     """Quarter car + actuator. `actuator="hydraulic"`: u is the valve voltage (V); `"ideal"`: u is
     the actuator force (N), applied exactly (Pl = u/Ap held over the step)."""
@@ -56,7 +59,7 @@ class Plant:
         self,
         params: Params,
         dt: float = 1e-3,
-        actuator: Literal["hydraulic", "ideal"] = "hydraulic",
+        actuator: ActuatorKind = "hydraulic",
         tyre_lift_off: bool = True,
     ) -> None:
         if actuator not in ("hydraulic", "ideal"):
