@@ -373,8 +373,8 @@ class _Stopper:
     the rig is stopping and saving, a signal is only recorded. Handlers are restored after."""
 
     def __init__(self) -> None:
-        self.node = None
-        self.reason = None
+        self.node: PlantNode | None = None
+        self.reason: str | None = None
         self._defer = False
 
     def stop(self, reason: str) -> None:
@@ -462,14 +462,14 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     in_vm = bool(os.environ.get("HIL_IN_VM"))
     renice = in_vm and not realtime
     ecu_n = [0]
-    ecu_box = {"p": None}
+    ecu_box: dict[str, Proc] = {}    # "p": the ECU process, once started (kill_ecu replaces it)
     rig_events = []
     babblers = {}
     rig_faults = [f for f in faults if f.kind in RIG_FAULTS]
     kill_windows = [(int(round(f.start * 1000)), int(round(f.end * 1000))) for f in rig_faults
                     if f.kind == "kill_ecu"]
 
-    def start_ecu():
+    def start_ecu() -> Proc:
         ecu_n[0] += 1
         stats = out / (f"ecu.json" if ecu_n[0] == 1 else f"ecu-{ecu_n[0]}.json")
         argv = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep", "--mode", mode,
@@ -540,10 +540,11 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             # drain); not for the ECU if it was restarted (kill_ecu)
             cpu1 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu_box["p"].p.pid), "candump": _cpu_ns(cd.p.pid)}
             steps = max(int(res["counters"].get("samples", n)), 1)
-            for key in cpu0:
-                if cpu0[key] is None or cpu1[key] is None or (key == "ecu" and ecu_box["p"] is not ecu):
+            for key, ns0 in cpu0.items():
+                ns1 = cpu1[key]
+                if ns0 is None or ns1 is None or (key == "ecu" and ecu_box["p"] is not ecu):
                     continue
-                cpu_ms[key] = (cpu1[key] - cpu0[key]) / steps / 1e6
+                cpu_ms[key] = (ns1 - ns0) / steps / 1e6
     except (Interrupted, KeyboardInterrupt) as e:
         stopper.stop(str(e) or "SIGINT")
     except BaseException as e:
@@ -554,7 +555,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             for b in babblers.values():
                 b.stop()
             time.sleep(0.1)
-            if ecu_box["p"] is not None:
+            if "p" in ecu_box:
                 ecu_rc = ecu_box["p"].stop(signal.SIGINT)
             if procs and procs[0].alive():
                 drain_s = _drain(procs[0].p.pid)      # in the VM's lockstep candump lags by seconds
@@ -733,8 +734,7 @@ def consistency(tr, counters, ecus, killed=False) -> dict:
     out["node_rx_lost"] = dict(value=c.get("rx_lost"), ok=not c.get("rx_lost"))
     second = sum(c.get("second_sender_frames", {}).values())
     out["second_senders"] = dict(value=second, per_id=c.get("second_sender_frames", {}), ok=second == 0)
-    out["all_ok"] = all(v["ok"] for v in out.values() if isinstance(v, dict))
-    return out
+    return {**out, "all_ok": all(v["ok"] for v in out.values())}
 
 
 def fault_report(tr, faults, rec, node_events) -> list:
@@ -751,22 +751,26 @@ def fault_report(tr, faults, rec, node_events) -> list:
     Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
     codec = Codec()
     tags = sim_step_tags(tr)
-    st_k, st_state, st_flags = [], [], []
-    cmd_k, cmd_v, cmd_strut = [], [], []
+    st_kl: list[int] = []
+    st_state_l: list[int] = []
+    st_flags_l: list[int] = []
+    cmd_kl: list[int] = []
+    cmd_v_l: list[int] = []
+    cmd_strut_l: list[int] = []
     for f, k in zip(tr.frames, tags):
         if f.id not in (ID_STATUS, ID_CMD) or f.ext or f.rtr or not codec.frame_ok(f.id, f.data):
             continue
         d = codec.decode_frame(f.id, f.data)
         if f.id == ID_STATUS:
-            st_k.append(k)
-            st_state.append(int(d["ST_State"]))
-            st_flags.append(fault_word(d))
+            st_kl.append(k)
+            st_state_l.append(int(d["ST_State"]))
+            st_flags_l.append(fault_word(d))
         else:
-            cmd_k.append(k)
-            cmd_v.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
-            cmd_strut.append(int(d["CMD_StrutActive"]))
-    st_k, st_state, st_flags = np.array(st_k), np.array(st_state), np.array(st_flags)
-    cmd_k, cmd_v, cmd_strut = np.array(cmd_k), np.array(cmd_v), np.array(cmd_strut)
+            cmd_kl.append(k)
+            cmd_v_l.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
+            cmd_strut_l.append(int(d["CMD_StrutActive"]))
+    st_k, st_state, st_flags = np.array(st_kl), np.array(st_state_l), np.array(st_flags_l)
+    cmd_k, cmd_v, cmd_strut = np.array(cmd_kl), np.array(cmd_v_l), np.array(cmd_strut_l)
     reps = []
     for f in faults:
         ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
@@ -927,10 +931,11 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True, tr=No
             # issue 4 asks for the error against the undelayed, unclipped reference beside it:
             # rms(F(k) - r(k)) and rms(F(k+1) - r(k)), relative to the unclipped reference's RMS
             rr = mt.rms(d["r"][k0:])
-            ft["rms_force_error_undelayed_rel"] = ft["rms_force_error_undelayed"] / rr if rr > 0 else None
-            ft["rms_force_error_unclipped_rel"] = ft["rms_force_error_unclipped"] / rr if rr > 0 else None
-            ft["rms_force_ref"] = rr
-            comparison[f"force_tracking_from_active_{name}"] = ft
+            tracking: dict[str, float | None] = dict(ft)
+            tracking["rms_force_error_undelayed_rel"] = ft["rms_force_error_undelayed"] / rr if rr > 0 else None
+            tracking["rms_force_error_unclipped_rel"] = ft["rms_force_error_unclipped"] / rr if rr > 0 else None
+            tracking["rms_force_ref"] = rr
+            comparison[f"force_tracking_from_active_{name}"] = tracking
         comparison["silent_steps"] = res["counters"].get("silent_steps", 0)
     freps = fault_report(tr, faults, rec, res["events"]) if faults else []
     for fr in freps:
