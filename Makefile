@@ -56,7 +56,7 @@ evaluation and checks
   make generated      the DBC's C code in firmware/generated (cantools)
 tests
   make test-python    pytest tests/python
-  make typecheck      mypy over plant_sim (pyproject.toml [tool.mypy]; not yet in make test: plant_sim/hil and bus/trace.py have findings)
+  make typecheck      mypy over plant_sim (pyproject.toml [tool.mypy]; in make test)
   make test-firmware  cmocka suites, strict and sanitized;  make test-vectors  golden vectors
   make test-mcu       firmware + pil + misra-mcu + boot-smoke + mcu-unit
 housekeeping

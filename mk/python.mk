@@ -1,6 +1,6 @@
 # Python half: plant simulator, LQR design, golden model, offline closed loop.
 .PHONY: sim sizing test-python typecheck
-TEST_TARGETS += test-python
+TEST_TARGETS += test-python typecheck
 
 # ROAD=<spec> (plant_sim.physics.roads.from_spec) replaces the default class C drive
 sim: $(SETUP_STAMP)
