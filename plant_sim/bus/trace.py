@@ -28,10 +28,10 @@ import os
 import struct
 import zlib
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Collection, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO, cast
+from typing import Any, TextIO, cast
 
 import can
 import numpy as np
@@ -104,7 +104,7 @@ class _Lines:
     """The text file under a python-can reader, remembering the line it handed out last (the one
     a reader raised on)."""
 
-    def __init__(self, fh) -> None:
+    def __init__(self, fh: TextIO) -> None:
         self.fh, self.last = fh, ""
 
     def __iter__(self) -> Iterator[str]:
@@ -154,7 +154,7 @@ def _messages(path: Path, other: list[str]) -> Iterator[tuple[can.Message, str |
                 other.append(lines.last.rstrip("\n"))
 
 
-def read(path) -> Trace:
+def read(path: str | os.PathLike[str]) -> Trace:
     """The frames of a trace file (any python-can LogReader format) and its unparseable lines.
     Raises TraceError (a ValueError) for an unknown suffix, an unreadable file or no frame."""
     path = Path(path)
@@ -193,7 +193,7 @@ def frame_bits_worst(dlc: int, ext: bool = False) -> int:
     return 47 + 8 * dlc + (34 + 8 * dlc - 1) // 4
 
 
-def nominal_bits_per_s(exclude=(ID_TICK,)) -> float:
+def nominal_bits_per_s(exclude: Collection[int] = (ID_TICK,)) -> float:
     """Worst-case bits per second of every cyclic DBC frame (GenMsgCycleTime) not in exclude."""
     return sum(frame_bits_worst(m.length, m.is_extended_frame) * 1000.0 / m.cycle_time
                for m in _DB.messages if m.frame_id not in exclude and m.cycle_time)
@@ -202,7 +202,8 @@ def nominal_bits_per_s(exclude=(ID_TICK,)) -> float:
 _IdLoad = dict[str, str | int | float]     # name, frames, load_pct of one frame ID
 
 
-def bus_load(trace: Trace, bitrate: float = BITRATE, exclude=(ID_TICK,)) -> dict:
+def bus_load(trace: Trace, bitrate: float = BITRATE,
+             exclude: Collection[int] = (ID_TICK,)) -> dict[str, Any]:
     """Average bus load over the trace span, and the worst 10 ms / 100 ms windows, in percent."""
     fr = trace.frames
     if len(fr) < 2:
@@ -297,7 +298,8 @@ def cmd_period_stats(trace: Trace) -> dict:
                 cmd_frames=int(t.size))
 
 
-def decode_rows(trace: Trace, codec=None, limit: int | None = None):
+def decode_rows(trace: Trace, codec: Codec | None = None, limit: int | None = None
+                ) -> Iterator[tuple[float, int, str, dict[str, Any], list[str]]]:
     """(t, id, name, signals-dict or error string) per frame, decoded with the project codec."""
     if codec is None:
         codec = Codec()
@@ -316,7 +318,7 @@ def decode_rows(trace: Trace, codec=None, limit: int | None = None):
         yield f.t - t0, f.id, name, sig, errs
 
 
-def format_table(trace: Trace, limit: int | None = 60, ids=None) -> str:
+def format_table(trace: Trace, limit: int | None = 60, ids: Collection[int] | None = None) -> str:
     lines = [f"{'t [s]':>10}  {'ID':>5}  {'message':<15}  signals"]
     for t, cid, name, sig, errs in decode_rows(trace):
         if ids and cid not in ids:
@@ -331,13 +333,13 @@ def format_table(trace: Trace, limit: int | None = 60, ids=None) -> str:
     return "\n".join(lines)
 
 
-def _fmt(v):
+def _fmt(v: object) -> str:
     if isinstance(v, float):
         return f"{v:.6g}"
     return str(v)
 
 
-def summary(path, tr: Trace | None = None) -> dict:
+def summary(path: str | os.PathLike[str], tr: Trace | None = None) -> dict[str, Any]:
     """Counts, bus load, latency and command spacing of a trace file (`tr`: it, already read)."""
     tr = read(path) if tr is None else tr
     out = dict(trace=str(Path(path)), frames=len(tr.frames),
@@ -370,7 +372,8 @@ def sim_time_stamps(trace: Trace, bitrate: float = BITRATE) -> np.ndarray:
     return out
 
 
-def messages(trace: Trace, stamps=None, channel=None) -> list[can.Message]:
+def messages(trace: Trace, stamps: Iterable[float] | None = None,
+             channel: int | str | None = None) -> list[can.Message]:
     """The trace's frames as python-can messages (timestamps `stamps`, default the trace's)."""
     ts = [f.t for f in trace.frames] if stamps is None else stamps
     return [can.Message(timestamp=float(t), arbitration_id=f.id, is_extended_id=f.ext,
@@ -390,7 +393,7 @@ def candump_line(msg: can.Message) -> str:
     return f"({msg.timestamp:.6f}) {msg.channel} {cid}#{payload}"
 
 
-def export(trace: Trace, out_dir, bitrate: float = BITRATE) -> dict[str, Path]:
+def export(trace: Trace, out_dir: str | os.PathLike[str], bitrate: float = BITRATE) -> dict[str, Path]:
     """Write trace.asc and trace.blf (Vector, python-can's writers, channel 1, trace timestamps)
     and, for a lockstep trace, trace_sim.log (candump -L on the simulated clock, sim_time_stamps);
     all mode 0644. Returns {file name: path} of what was written."""
