@@ -46,11 +46,14 @@ import time
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Callable, Sequence
 from typing import Any, NotRequired, TypedDict
 
 import can
 import numpy as np
 from can.interfaces.socketcan.socketcan import dissect_can_frame
+from cantools.database.namedsignalvalue import NamedSignalValue
+from cantools.typechecking import SignalValueType
 
 from plant_sim import console
 from plant_sim.bus import codec as bus
@@ -58,6 +61,7 @@ from plant_sim.bus import flags
 from plant_sim.physics import roads
 from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.plant import ActuatorKind, Plant
+from plant_sim.physics.roads import Road
 from plant_sim.physics.sensors import Sensors
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, NAMES  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
@@ -163,7 +167,13 @@ class Fault:
                     every=self.every, **self.params)
 
 
-def parse_faults(spec) -> list[Fault]:
+# a received frame: the fast path's _RxFrame or python-can's Message
+RxMessage = _RxFrame | can.Message
+# what parse_faults takes: 'kind:start:end,...', a JSON string or file, Faults or their dicts
+FaultSpec = str | Path | Sequence[Fault | dict[str, Any]] | None
+
+
+def parse_faults(spec: FaultSpec) -> list[Fault]:
     """A list of dicts, a JSON string/file, or 'kind:start:end[:target[:every]]' items joined by ','.
     Raises FaultError naming the bad item and the valid kinds / targets."""
     try:
@@ -191,7 +201,7 @@ def parse_faults(spec) -> list[Fault]:
     return faults
 
 
-def _parse_faults(spec) -> list[Fault]:
+def _parse_faults(spec: FaultSpec) -> list[Fault]:
     if spec is None or spec == "":
         return []
     if isinstance(spec, (list, tuple)):
@@ -202,7 +212,7 @@ def _parse_faults(spec) -> list[Fault]:
         return _parse_faults(d if isinstance(d, list) else [d])
     if Path(s).is_file():
         return _parse_faults(json.loads(Path(s).read_text()))
-    out = []
+    out: list[Fault] = []
     for item in s.split(","):
         f = item.split(":")
         out.append(Fault(f[0], float(f[1]), float(f[2]), f[3] if len(f) > 3 else "both",
@@ -213,29 +223,30 @@ def _parse_faults(spec) -> list[Fault]:
 class _CodecAdapter:
     """Thin adapter over plant_sim.bus.codec.Codec (the shared codec): the node calls only these."""
 
-    def __init__(self, dbc_path=DBC):
+    def __init__(self, dbc_path: str | Path = DBC) -> None:
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
 
-    def sensors(self, values, counter: int, chs_fault: bool = False, act_fault: bool = False) -> list:
+    def sensors(self, values: Sequence[float], counter: int, chs_fault: bool = False,
+                act_fault: bool = False) -> list[tuple[int, bytes]]:
         """[(ID, bytes)] of PLANT_Chassis, PLANT_Actuator from [x1, x2, x3, x4, force]."""
         return self.codec.encode_sensor_frames(values, counter, chs_fault, act_fault)
 
-    def tick(self, k: int):
+    def tick(self, k: int) -> tuple[int, bytes]:
         """(ID, bytes) of RIG_Tick(k)."""
         return self.codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})
 
-    def decode(self, msg) -> dict:
-        if type(msg) is _RxFrame:
+    def decode(self, msg: RxMessage) -> dict[str, Any]:
+        if isinstance(msg, _RxFrame):
             return self.codec.decode_frame(msg.arbitration_id, msg.data)
         return self.codec.decode(msg, verify=False)
 
     def crc(self, data: bytes, data_id: int) -> int:
         return self.bus.crc8_j1850(bytes(data), data_id)
 
-    def check(self, msg) -> bool:
+    def check(self, msg: RxMessage) -> bool:
         """E2E check of a received frame (DLC, CRC); the caller tracks the counter sequence."""
-        if type(msg) is _RxFrame:
+        if isinstance(msg, _RxFrame):
             return self.codec.frame_ok(msg.arbitration_id, msg.data)
         return not self.codec.check(msg)
 
@@ -315,11 +326,12 @@ def add_bus_arguments(ap: argparse.ArgumentParser, channel: str = DEFAULT_CHANNE
 
 
 class PlantNode:
-    def __init__(self, params, road, channel: str = DEFAULT_CHANNEL, realtime: bool = False,
-                 seed: int = 7, faults=None, actuator: ActuatorKind = "hydraulic", ecu_timeout_s: float = 2.0,
-                 silent_timeout_s: float = 0.003, log=None, progress_s: float = 1.0,
+    def __init__(self, params: Params | str | Path, road: Road, channel: str = DEFAULT_CHANNEL, realtime: bool = False,
+                 seed: int = 7, faults: FaultSpec = None, actuator: ActuatorKind = "hydraulic", ecu_timeout_s: float = 2.0,
+                 silent_timeout_s: float = 0.003,
+                 log: Callable[[str], None] | None = None, progress_s: float = 1.0,
                  fast_io: bool = True, interface: str = DEFAULT_INTERFACE,
-                 bitrate: int | None = None):
+                 bitrate: int | None = None) -> None:
         self.can = can
         self.params = load_params(params) if isinstance(params, (str, Path)) else params
         self.road = road
@@ -395,7 +407,7 @@ class PlantNode:
             self.log(f"node: send of 0x{fid:03X} failed: {e}")
             return False
 
-    def _recv_now(self):
+    def _recv_now(self) -> RxMessage | None:
         """The next received frame if one is queued, else None (never blocks)."""
         sock = self._sock
         if sock is None:
@@ -404,11 +416,13 @@ class PlantNode:
             return None
         return self._recv_ready()
 
-    def _recv_ready(self):
+    def _recv_ready(self) -> RxMessage | None:
         """Read the frame poll() said is queued (None if it is gone); its SO_RXQ_OVFL count
         updates rx_lost."""
+        sock = self._sock
+        assert sock is not None, "fast I/O only: poll() said the socket has a frame"
         try:
-            buf, anc, _, _ = self._sock.recvmsg(72, self._anc_size, _DONTWAIT)
+            buf, anc, _, _ = sock.recvmsg(72, self._anc_size, _DONTWAIT)
         except BlockingIOError:
             return None
         except OSError as e:
@@ -418,7 +432,7 @@ class PlantNode:
                 self.c["rx_lost"] = _OVFL_CMSG.unpack_from(data)[0]
         return self._frame_from(buf)
 
-    def _recv_wait(self, timeout: float):
+    def _recv_wait(self, timeout: float) -> RxMessage | None:
         """The next received frame within `timeout` s of wall time, else None."""
         if self._sock is None:
             return self.bus.recv(timeout)
@@ -426,7 +440,7 @@ class PlantNode:
             return None
         return self._recv_ready()
 
-    def _frame_from(self, buf: bytes):
+    def _frame_from(self, buf: bytes) -> RxMessage:
         can_id, n = _CAN_RX_HDR.unpack_from(buf)
         if len(buf) == _CAN_MTU and not can_id & _CAN_FLAGS and n <= 8:
             return _RxFrame(can_id, buf[8:8 + n])
@@ -465,7 +479,7 @@ class PlantNode:
         self.log(f"node: t={t:.3f} s: actuator now {label}")
         self.events.append(dict(t=t, event="actuator", actuator=label))
 
-    def _sensor_frames(self, k: int, t: float):
+    def _sensor_frames(self, k: int, t: float) -> tuple[list[float], list[tuple[int, bytes]]]:
         """(measured [x1, x2, x3, x4, force], [(ID, bytes) to send]) of sample k, faults applied."""
         meas = self.sensors.measure_values(self.plant)
         active = [f for f in self._node_faults if f.active(t)]
@@ -516,7 +530,7 @@ class PlantNode:
             out.append((fid, bytes(data)))
         return meas, out
 
-    def _handle_rx(self, msg, k: int, st: _RxState):
+    def _handle_rx(self, msg: RxMessage, k: int, st: _RxState) -> dict[str, Any] | None:
         """Classify one received frame; returns the command dict for an accepted ECU_ValveCmd.
         st["answered"] is set when a CRC-valid command answers the current tick, accepted or not
         (lockstep: the wait for this tick is over)."""
@@ -555,7 +569,7 @@ class PlantNode:
         c["rx_other"] += 1
         return None
 
-    def _check_cmd(self, d: dict, k: int, st: _RxState):
+    def _check_cmd(self, d: dict[str, Any], k: int, st: _RxState) -> dict[str, Any] | None:
         """Counter, one-per-tick and sensor-echo checks of a CRC-valid ECU_ValveCmd (module
         comment above ECHO_MAX_AGE); returns d if the command is to be applied."""
         c = self.c
@@ -601,7 +615,7 @@ class PlantNode:
                      + ("; no command applied while it lasts (valve 0 V, bypass open)" if fid == ID_CMD else ""),
                      id=name, why=why)
 
-    def _report(self, k: int, event: str, text: str, **kw) -> None:
+    def _report(self, k: int, event: str, text: str, **kw: str) -> None:
         """Log and record an event the first time (event, kw) happens; later ones are counted."""
         key = (event, tuple(sorted(kw.items())))
         if key in self._reported:
@@ -616,7 +630,8 @@ class PlantNode:
         self._stop_reason = reason
 
     # ------------------------------------------------------------------ main loop
-    def run(self, duration: float | None = None, on_step=None) -> dict:
+    def run(self, duration: float | None = None,
+            on_step: Callable[[int, float], None] | None = None) -> dict[str, Any]:
         """Drive `duration` s (default: the whole road); returns records, counters, events.
         The cyclic garbage collector is paused for the drive (the loop makes no reference cycles;
         its gen-0 passes over the per-step tuples cost ~10 % of a step) and restored after."""
@@ -628,7 +643,8 @@ class PlantNode:
             if gc_was_on:
                 gc.enable()
 
-    def _run(self, duration, on_step) -> dict:
+    def _run(self, duration: float | None,
+             on_step: Callable[[int, float], None] | None) -> dict[str, Any]:
         road = self.road
         n = len(road.t) if duration is None else min(len(road.t), int(round(duration * 1000)))
         rec = {name: np.zeros(n) for name in (
@@ -645,7 +661,8 @@ class PlantNode:
         # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.
         rows: list[_Row] = []
         rows_append = rows.append
-        sd_seen, st_vals = None, (-1, -1)   # ST_State, ST_LoopMode of the newest ECU_Status
+        sd_seen: dict[str, Any] | None = None
+        st_vals: tuple[float, float] = (-1, -1)     # ST_State, ST_LoopMode of the newest ECU_Status
         road_zr_dot = road.zr_dot.tolist()
         st: _RxState = {"status": None, "status_k": -1, "flags_acc": 0, "answered": False}
         alive = True           # assume alive until the first timeout
@@ -887,14 +904,17 @@ class PlantNode:
                     sensor_clips={k: int(v) for k, v in getattr(self.sensors, "saturation_counts", {}).items()})
 
 
-def _num(v):
+def _num(v: SignalValueType) -> float:
+    """A decoded signal as a number (a named value: its raw value; any other text: -1)."""
+    if isinstance(v, NamedSignalValue):
+        return float(v.value)
     try:
         return float(v)
     except (TypeError, ValueError):
-        return float(getattr(v, "value", -1))
+        return -1.0
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = console.ArgumentParser(prog="plant-sim node", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     add_bus_arguments(ap)
