@@ -28,7 +28,9 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -90,9 +92,10 @@ def _hex(*ids: int) -> str:
     return ",".join(f"{i:03X}" for i in ids)
 
 
-def replay(recording, vecu, out, iface: str = "vcan0", duration: float | None = None,
+def replay(recording: str | os.PathLike[str], vecu: str | os.PathLike[str],
+           out: str | os.PathLike[str], iface: str = "vcan0", duration: float | None = None,
            perturbation: Perturbation = Perturbation(), rt_prio: int = 0, mode: str = "tdc",
-           source=SOURCE) -> dict:
+           source: str | os.PathLike[str] = SOURCE) -> dict:
     """One real-time replay of `recording` (a lockstep trace.log) into `vecu --realtime`; the
     run's files go to `out` (replay.log, source.json, ecu.json, ecu.log). Returns analyse()."""
     recording, vecu, source, out = Path(recording), Path(vecu), Path(source), Path(out)
@@ -210,9 +213,11 @@ def compare_commands(rec: list[dict], rep: list[list[dict]]) -> dict:
                 no_command=sum(1 for c in rep[:n] if not c))
 
 
-def _timeline(tr: trace_mod.Trace, codec: Codec):
+def _timeline(tr: trace_mod.Trace, codec: Codec
+              ) -> tuple[list[tuple[float, dict[str, Any], int]], list[tuple[float, dict[str, Any]]]]:
     """(t, ECU_Status signals, fault word) and (t, ECU_ValveCmd signals) in trace order."""
-    st, cmd = [], []
+    st: list[tuple[float, dict[str, Any], int]] = []
+    cmd: list[tuple[float, dict[str, Any]]] = []
     for f in tr.frames:
         if f.id == ID_STATUS:
             d = codec.decode_frame(f.id, f.data)
@@ -222,7 +227,7 @@ def _timeline(tr: trace_mod.Trace, codec: Codec):
     return st, cmd
 
 
-def _ms(t, t0):
+def _ms(t: float | None, t0: float) -> float | None:
     return None if t is None else round((t - t0) * 1e3, 3)
 
 
@@ -310,7 +315,7 @@ def analyse(recording: Path, out: Path, perturbation: Perturbation = Perturbatio
 
 def format_summary(r: dict) -> str:
     b, e, c, s = r["bus"], r["ecu"], r["commands"], r["source"]
-    def us(v):
+    def us(v: float | None) -> str:
         return "n/a" if v is None else f"{v:.0f} us"
     line = (f"replay {r['samples']} samples{' (microVM)' if r['in_vm'] else ''}: ECU missed deadlines "
             f"{e['missed_deadlines']} (max late {e['max_late_us']} us), on the bus {b['cmd_missed_deadlines_on_bus']}; "
@@ -340,7 +345,7 @@ def _gap(text: str) -> tuple[float, float]:
     return at, ln
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = console.ArgumentParser(prog="plant-sim replay", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--recording", default=str(HIL_OUT / "latest" / "trace.log"),
