@@ -115,7 +115,8 @@ def replay(recording: str | os.PathLike[str], vecu: str | os.PathLike[str],
     # guest's tmpfs during the run, so a write never stalls a step (as the rig's candump trace)
     in_vm = bool(os.environ.get("HIL_IN_VM"))
     ecu_log = Path(tempfile.mkstemp(prefix="replay-ecu-", suffix=".log")[1]) if in_vm else out / "ecu.log"
-    argv = [source, "-i", iface, "-f", recording, "-I", _hex(ID_CHS, ID_ACT), "-t", _hex(ID_TICK),
+    argv: list[str | os.PathLike[str]] = [
+            source, "-i", iface, "-f", recording, "-I", _hex(ID_CHS, ID_ACT), "-t", _hex(ID_TICK),
             "-R", _hex(ID_CMD, ID_STATUS), "--period-us", f"{PERIOD_US:g}", "-o", out / "replay.log",
             "--stats", out / "source.json", "--lead-ms", f"{LEAD_S * 1e3:g}", "--tail-ms", f"{TAIL_S * 1e3:g}",
             *perturbation.argv(), *prio]

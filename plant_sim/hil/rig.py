@@ -32,7 +32,9 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from types import FrameType
 
 import numpy as np
 
@@ -42,11 +44,11 @@ from plant_sim.bus.flags import FLAG, word as fault_word
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, TICK_PERIOD_S, sim_step_tags
 from plant_sim.control import design
 from plant_sim import console
-from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, FaultError, PlantNode,
-                                add_bus_arguments, parse_faults)
+from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, Fault, FaultError, FaultSpec,
+                                PlantNode, add_bus_arguments, parse_faults)
 from plant_sim.paths import PARAMS_DIR, ROOT
 from plant_sim.physics import roads
-from plant_sim.physics.params import load_params, param_sets, resolve as resolve_params
+from plant_sim.physics.params import Params, load_params, param_sets, resolve as resolve_params
 from plant_sim.physics.roads import Road
 from plant_sim.sim import closed_loop as sim
 from plant_sim.sim import metrics as mt
@@ -98,7 +100,7 @@ class RigError(RuntimeError):
     """The rig cannot run (no vcan, no virtual ECU, a participant did not start, not SocketCAN)."""
 
 
-def log(msg):
+def log(msg: str) -> None:
     print(f"rig: {msg}", file=sys.stderr, flush=True)
 
 
@@ -112,7 +114,7 @@ def iface_up(iface: str) -> bool:
 VCAN_PREFIX = "vcan"     # channels the rig may create as virtual CAN (ip link add ... type vcan)
 
 
-def ensure_iface(iface: str):
+def ensure_iface(iface: str) -> None:
     if iface_up(iface):
         subprocess.run(["ip", "link", "set", "up", iface], check=False)
         return
@@ -148,7 +150,7 @@ def _lockstep_nice(pid: int, nice: int) -> None:
         log(f"cannot renice pid {pid} to {nice}: {e}")
 
 
-def _cpu_ns(pid) -> int | None:
+def _cpu_ns(pid: int | str) -> int | None:
     """CPU time a task has run so far (ns, /proc/<pid>/schedstat), None where unavailable."""
     try:
         return int(Path(f"/proc/{pid}/schedstat").read_text().split()[0])
@@ -192,13 +194,14 @@ def default_vecu(params: str) -> Path:
     return HIL_OUT / "bin" / Path(params).stem / "vecu"
 
 
-def params_digest(p) -> str:
+def params_digest(p: Params) -> str:
     """What identifies a parameter set's values (not its name): the offline cache key, and the
     check that the analysis reads the file the drive ran with."""
     return hashlib.sha1(repr((p.vehicle, p.actuator, p.sensors, p.bypass)).encode()).hexdigest()[:12]
 
 
-def scenario_inputs(params, road, duration, faults):
+def scenario_inputs(params: str | Path, road: str, duration: float | None,
+                    faults: FaultSpec) -> tuple[Params, Road, int, list[Fault]]:
     """(Params, Road, samples, faults) of a drive, every input checked before anything starts:
     ParamsError, RoadError, FaultError or RigError naming the bad value."""
     faults = parse_faults(faults)
@@ -221,7 +224,7 @@ _LIBC = ctypes.CDLL(None, use_errno=True)
 _PR_SET_PDEATHSIG = 1      # linux/prctl.h
 
 
-def _die_with(parent: int):
+def _die_with(parent: int) -> Callable[[], None]:
     """preexec_fn: the child gets SIGTERM when the rig dies, however it dies (SIGKILL too), so no
     ECU, candump or babbler outlives it."""
     def f() -> None:
@@ -237,18 +240,22 @@ class Proc:
     stdout and writes `stdout` (it ends on the child's EOF, so it writes all it has read: it is
     not tied to the rig's life, it outlives the child by one write)."""
 
-    def __init__(self, argv, logfile, stdout=None, pipe_to=None):
+    def __init__(self, argv: Sequence[str | os.PathLike[str]], logfile: str | os.PathLike[str],
+                 stdout: str | os.PathLike[str] | None = None,
+                 pipe_to: Sequence[str] | None = None) -> None:
         self.argv = [str(a) for a in argv]
         self.logfile = Path(logfile)
         self._log = open(self.logfile, "ab")
         self._out = open(stdout, "wb") if stdout else None
-        self.sink = None
+        self.sink: subprocess.Popen[bytes] | None = None
+        self.sink_argv = [str(a) for a in pipe_to or ()]
         if pipe_to:
             self.p = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=self._log,
                                       stdin=subprocess.DEVNULL, preexec_fn=_die_with(os.getpid()))
-            self.sink = subprocess.Popen([str(a) for a in pipe_to], stdin=self.p.stdout,
+            self.sink = subprocess.Popen(self.sink_argv, stdin=self.p.stdout,
                                          stdout=self._out, stderr=self._log)
-            self.p.stdout.close()
+            if self.p.stdout is not None:       # always, with stdout=PIPE: the sink reads it
+                self.p.stdout.close()
         else:
             self.p = subprocess.Popen(self.argv, stdout=self._out or self._log, stderr=self._log,
                                       stdin=subprocess.DEVNULL, preexec_fn=_die_with(os.getpid()))
@@ -258,13 +265,13 @@ class Proc:
         """pid and program of the child (and of its sink)."""
         out = [dict(pid=self.p.pid, cmd=Path(self.argv[0]).name)]
         if self.sink is not None:
-            out.append(dict(pid=self.sink.pid, cmd=Path(str(self.sink.args[0])).name))
+            out.append(dict(pid=self.sink.pid, cmd=Path(self.sink_argv[0]).name))
         return out
 
-    def alive(self):
+    def alive(self) -> bool:
         return self.p.poll() is None
 
-    def stop(self, sig=signal.SIGINT, timeout=5.0):
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> int:
         if self.alive():
             self.p.send_signal(sig)
             try:
@@ -275,13 +282,13 @@ class Proc:
         self.close()
         return self.p.returncode
 
-    def kill(self):
+    def kill(self) -> None:
         if self.alive():
             self.p.kill()
             self.p.wait()
         self.close()
 
-    def close(self):
+    def close(self) -> None:
         if self.sink is not None and self.sink.poll() is None:
             try:        # the child is gone: the sink writes what it has and ends on EOF
                 self.sink.wait(10.0)
@@ -292,7 +299,7 @@ class Proc:
             if f and not f.closed:
                 f.close()
 
-    def wait_log(self, text, timeout=20.0, count=1):
+    def wait_log(self, text: str, timeout: float = 20.0, count: int = 1) -> bool:
         """Wait until `text` occurs `count` times in the (shared, appended) log file."""
         t_end = time.time() + timeout
         while time.time() < t_end:
@@ -324,20 +331,20 @@ class RunStatus:
         self.path = Path(out) / "run.json"
         self.started = time.strftime("%Y-%m-%dT%H:%M:%S")
 
-    def _write(self, state: str, procs, **kw) -> None:
+    def _write(self, state: str, procs: Sequence[Proc], **kw: str) -> None:
         d = dict(state=state, started=self.started, rig_pid=os.getpid(),
                  children=[c for pr in procs for c in pr.children], **kw)
         tmp = self.path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(d, indent=2) + "\n")
         os.replace(tmp, self.path)
 
-    def running(self, procs) -> None:
+    def running(self, procs: Sequence[Proc]) -> None:
         self._write("running", procs)
 
-    def complete(self, procs) -> None:
+    def complete(self, procs: Sequence[Proc]) -> None:
         self._write("complete", procs, ended=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
-    def incomplete(self, reason: str, procs) -> None:
+    def incomplete(self, reason: str, procs: Sequence[Proc]) -> None:
         self._write("incomplete", procs, reason=reason, ended=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
     @staticmethod
@@ -382,7 +389,7 @@ class _Stopper:
         if self.node is not None:
             self.node.stop(reason)
 
-    def _on_signal(self, signum, frame) -> None:
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         name = signal.Signals(signum).name
         log(f"{name}: stopping the drive")
         self.stop(name)
@@ -390,7 +397,7 @@ class _Stopper:
             raise Interrupted(name)
 
     @contextlib.contextmanager
-    def signals(self):
+    def signals(self) -> Iterator[None]:
         if threading.current_thread() is not threading.main_thread():
             yield       # signal handlers belong to the main thread; PDEATHSIG still covers children
             return
@@ -399,7 +406,7 @@ class _Stopper:
         yield
 
     @contextlib.contextmanager
-    def deferred(self):
+    def deferred(self) -> Iterator[None]:
         self._defer = True
         self.node = None
         try:
@@ -409,7 +416,7 @@ class _Stopper:
                 signal.signal(sig, h)
 
 
-def _wait_socket(pid, timeout=10.0):
+def _wait_socket(pid: int, timeout: float = 10.0) -> bool:
     """candump has opened its CAN socket (so no frame of the run can precede the trace)."""
     t_end = time.time() + timeout
     while time.time() < t_end:
