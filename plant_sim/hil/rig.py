@@ -35,13 +35,15 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 import numpy as np
 
 from plant_sim.bus import trace as trace_mod
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG, word as fault_word
-from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, TICK_PERIOD_S, sim_step_tags
+from plant_sim.bus.trace import (ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, TICK_PERIOD_S, Trace,
+                                 sim_step_tags)
 from plant_sim.control import design
 from plant_sim import console
 from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, Fault, FaultError, FaultSpec,
@@ -607,7 +609,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     return analyse_dir(out, plots=plots, offline=offline, latest=latest)
 
 
-def _link(out, link: Path) -> None:
+def _link(out: str | os.PathLike[str], link: Path) -> None:
     """Point `link` at the run directory `out` (a sibling), replacing it atomically."""
     tmp = link.with_name(f".{link.name}.{os.getpid()}")
     try:
@@ -619,7 +621,8 @@ def _link(out, link: Path) -> None:
         log(f"cannot update {link}: {e}")
 
 
-def analyse_dir(out, plots=True, offline=True, latest=True) -> dict:
+def analyse_dir(out: str | os.PathLike[str], plots: bool = True, offline: bool = True,
+                latest: bool = True) -> dict:
     """Metrics, consistency, fault report and plots of a finished bus run (no bus needed); then,
     with latest, <its parent>/latest points at it. RigError for an incomplete run."""
     out = Path(out).resolve()
@@ -660,7 +663,7 @@ def analyse_dir(out, plots=True, offline=True, latest=True) -> dict:
     return report
 
 
-def _json_default(o):
+def _json_default(o: object) -> object:
     if isinstance(o, (np.integer,)):
         return int(o)
     if isinstance(o, (np.floating,)):
@@ -696,7 +699,8 @@ def ecu_stats(out: Path) -> list:
     return st
 
 
-def consistency(tr, counters, ecus, killed=False) -> dict:
+def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, Any]],
+                killed: bool = False) -> dict:
     """No frame may be lost without the trace recording it: the trace's per-ID counts must equal
     what the senders sent and the receivers got, and no socket (candump, ECU) dropped frames."""
     cnt = tr.count()
@@ -744,7 +748,8 @@ def consistency(tr, counters, ecus, killed=False) -> dict:
     return {**out, "all_ok": all(v["ok"] for v in out.values())}
 
 
-def fault_report(tr, faults, rec, node_events) -> list:
+def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
+                 node_events: Sequence[dict[str, Any]]) -> list:
     """Per fault window, from the trace (lockstep: simulated step = newest RIG_Tick index):
     detect_ms  first ECU_Status at/after the start reporting the expected flag(s)
     left_active_ms  first ECU_Status at/after the start with ST_State != ACTIVE
@@ -764,11 +769,11 @@ def fault_report(tr, faults, rec, node_events) -> list:
     cmd_kl: list[int] = []
     cmd_v_l: list[int] = []
     cmd_strut_l: list[int] = []
-    for f, k in zip(tr.frames, tags):
-        if f.id not in (ID_STATUS, ID_CMD) or f.ext or f.rtr or not codec.frame_ok(f.id, f.data):
+    for fr, k in zip(tr.frames, tags):
+        if fr.id not in (ID_STATUS, ID_CMD) or fr.ext or fr.rtr or not codec.frame_ok(fr.id, fr.data):
             continue
-        d = codec.decode_frame(f.id, f.data)
-        if f.id == ID_STATUS:
+        d = codec.decode_frame(fr.id, fr.data)
+        if fr.id == ID_STATUS:
             st_kl.append(k)
             st_state_l.append(int(d["ST_State"]))
             st_flags_l.append(fault_word(d))
@@ -786,8 +791,8 @@ def fault_report(tr, faults, rec, node_events) -> list:
         if f.kind == "sensor":
             want = {"chassis": FLAG["CHS_SENSOR"], "actuator": FLAG["ACT_SENSOR"]}.get(
                 f.target, FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"])
-        r = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
-                 expect_zero_v=exp["zero_v"])
+        r: dict[str, Any] = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
+                                 expect_zero_v=exp["zero_v"])
         after = st_k >= ks
         if want:
             hit = after & ((st_flags & want) != 0)
@@ -804,7 +809,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
             strut = rec.get("strut")
             pz = np.nonzero(strut[ks:ke] == 0)[0] if strut is not None else np.zeros(0, int)
             r["passive_ms"] = int(pz[0]) if pz.size else None
-            if pz.size:   # while the ECU is dead the plant must keep the bypass open
+            if strut is not None and pz.size:   # while the ECU is dead the plant must keep the bypass open
                 silent = rec["ecu_alive"][ks:ke] == 0
                 r["strut_closed_in_safe_state"] = int((strut[ks:ke][silent] != 0).sum())
         else:
@@ -1098,7 +1103,7 @@ def make_plots(out, p, rec, report):
     save_figure(fig, out / "force_tracking.png")
 
 
-def print_summary(out, rep):
+def print_summary(out: str | os.PathLike[str], rep: dict[str, Any]) -> None:
     h = rep["runs"]["hil"]
     tm = rep["hil"]["timing"]
     bus = rep["hil"]["bus"]
@@ -1150,7 +1155,7 @@ def print_summary(out, rep):
     print("\n".join(lines), flush=True)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = console.ArgumentParser(prog="plant-sim rig", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
@@ -1180,7 +1185,7 @@ def main(argv=None):
         return console.fail("plant-sim rig", e)
 
 
-def _main(a) -> int:
+def _main(a: argparse.Namespace) -> int:
     if a.offline_only:
         p, rd, n, _ = scenario_inputs(a.params, a.road, a.duration, a.faults)
         offline_reference(p, rd if n == len(rd) else _cut_road(rd, n), a.mode,
