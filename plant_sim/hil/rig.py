@@ -781,8 +781,9 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
             cmd_kl.append(k)
             cmd_v_l.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
             cmd_strut_l.append(int(d["CMD_StrutActive"]))
-    st_k, st_state, st_flags = np.array(st_kl), np.array(st_state_l), np.array(st_flags_l)
-    cmd_k, cmd_v, cmd_strut = np.array(cmd_kl), np.array(cmd_v_l), np.array(cmd_strut_l)
+    # integer arrays even when empty (a trace without an ECU_Status or command: flags are masked)
+    st_k, st_state, st_flags = (np.array(x, dtype=np.int64) for x in (st_kl, st_state_l, st_flags_l))
+    cmd_k, cmd_v, cmd_strut = (np.array(x, dtype=np.int64) for x in (cmd_kl, cmd_v_l, cmd_strut_l))
     reps = []
     for f in faults:
         ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
