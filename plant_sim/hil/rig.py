@@ -32,21 +32,25 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from types import FrameType
+from typing import Any
 
 import numpy as np
 
 from plant_sim.bus import trace as trace_mod
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG, word as fault_word
-from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, TICK_PERIOD_S, sim_step_tags
+from plant_sim.bus.trace import (ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, TICK_PERIOD_S, Trace,
+                                 sim_step_tags)
 from plant_sim.control import design
 from plant_sim import console
-from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, FaultError, PlantNode,
-                                add_bus_arguments, parse_faults)
+from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, Fault, FaultError, FaultSpec,
+                                PlantNode, add_bus_arguments, parse_faults)
 from plant_sim.paths import PARAMS_DIR, ROOT
 from plant_sim.physics import roads
-from plant_sim.physics.params import load_params, param_sets, resolve as resolve_params
+from plant_sim.physics.params import Params, load_params, param_sets, resolve as resolve_params
 from plant_sim.physics.roads import Road
 from plant_sim.sim import closed_loop as sim
 from plant_sim.sim import metrics as mt
@@ -98,7 +102,7 @@ class RigError(RuntimeError):
     """The rig cannot run (no vcan, no virtual ECU, a participant did not start, not SocketCAN)."""
 
 
-def log(msg):
+def log(msg: str) -> None:
     print(f"rig: {msg}", file=sys.stderr, flush=True)
 
 
@@ -112,7 +116,7 @@ def iface_up(iface: str) -> bool:
 VCAN_PREFIX = "vcan"     # channels the rig may create as virtual CAN (ip link add ... type vcan)
 
 
-def ensure_iface(iface: str):
+def ensure_iface(iface: str) -> None:
     if iface_up(iface):
         subprocess.run(["ip", "link", "set", "up", iface], check=False)
         return
@@ -148,7 +152,7 @@ def _lockstep_nice(pid: int, nice: int) -> None:
         log(f"cannot renice pid {pid} to {nice}: {e}")
 
 
-def _cpu_ns(pid) -> int | None:
+def _cpu_ns(pid: int | str) -> int | None:
     """CPU time a task has run so far (ns, /proc/<pid>/schedstat), None where unavailable."""
     try:
         return int(Path(f"/proc/{pid}/schedstat").read_text().split()[0])
@@ -192,13 +196,14 @@ def default_vecu(params: str) -> Path:
     return HIL_OUT / "bin" / Path(params).stem / "vecu"
 
 
-def params_digest(p) -> str:
+def params_digest(p: Params) -> str:
     """What identifies a parameter set's values (not its name): the offline cache key, and the
     check that the analysis reads the file the drive ran with."""
     return hashlib.sha1(repr((p.vehicle, p.actuator, p.sensors, p.bypass)).encode()).hexdigest()[:12]
 
 
-def scenario_inputs(params, road, duration, faults):
+def scenario_inputs(params: str | Path, road: str, duration: float | None,
+                    faults: FaultSpec) -> tuple[Params, Road, int, list[Fault]]:
     """(Params, Road, samples, faults) of a drive, every input checked before anything starts:
     ParamsError, RoadError, FaultError or RigError naming the bad value."""
     faults = parse_faults(faults)
@@ -221,7 +226,7 @@ _LIBC = ctypes.CDLL(None, use_errno=True)
 _PR_SET_PDEATHSIG = 1      # linux/prctl.h
 
 
-def _die_with(parent: int):
+def _die_with(parent: int) -> Callable[[], None]:
     """preexec_fn: the child gets SIGTERM when the rig dies, however it dies (SIGKILL too), so no
     ECU, candump or babbler outlives it."""
     def f() -> None:
@@ -237,18 +242,22 @@ class Proc:
     stdout and writes `stdout` (it ends on the child's EOF, so it writes all it has read: it is
     not tied to the rig's life, it outlives the child by one write)."""
 
-    def __init__(self, argv, logfile, stdout=None, pipe_to=None):
+    def __init__(self, argv: Sequence[str | os.PathLike[str]], logfile: str | os.PathLike[str],
+                 stdout: str | os.PathLike[str] | None = None,
+                 pipe_to: Sequence[str] | None = None) -> None:
         self.argv = [str(a) for a in argv]
         self.logfile = Path(logfile)
         self._log = open(self.logfile, "ab")
         self._out = open(stdout, "wb") if stdout else None
-        self.sink = None
+        self.sink: subprocess.Popen[bytes] | None = None
+        self.sink_argv = [str(a) for a in pipe_to or ()]
         if pipe_to:
             self.p = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=self._log,
                                       stdin=subprocess.DEVNULL, preexec_fn=_die_with(os.getpid()))
-            self.sink = subprocess.Popen([str(a) for a in pipe_to], stdin=self.p.stdout,
+            self.sink = subprocess.Popen(self.sink_argv, stdin=self.p.stdout,
                                          stdout=self._out, stderr=self._log)
-            self.p.stdout.close()
+            if self.p.stdout is not None:       # always, with stdout=PIPE: the sink reads it
+                self.p.stdout.close()
         else:
             self.p = subprocess.Popen(self.argv, stdout=self._out or self._log, stderr=self._log,
                                       stdin=subprocess.DEVNULL, preexec_fn=_die_with(os.getpid()))
@@ -258,13 +267,13 @@ class Proc:
         """pid and program of the child (and of its sink)."""
         out = [dict(pid=self.p.pid, cmd=Path(self.argv[0]).name)]
         if self.sink is not None:
-            out.append(dict(pid=self.sink.pid, cmd=Path(str(self.sink.args[0])).name))
+            out.append(dict(pid=self.sink.pid, cmd=Path(self.sink_argv[0]).name))
         return out
 
-    def alive(self):
+    def alive(self) -> bool:
         return self.p.poll() is None
 
-    def stop(self, sig=signal.SIGINT, timeout=5.0):
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> int:
         if self.alive():
             self.p.send_signal(sig)
             try:
@@ -275,13 +284,13 @@ class Proc:
         self.close()
         return self.p.returncode
 
-    def kill(self):
+    def kill(self) -> None:
         if self.alive():
             self.p.kill()
             self.p.wait()
         self.close()
 
-    def close(self):
+    def close(self) -> None:
         if self.sink is not None and self.sink.poll() is None:
             try:        # the child is gone: the sink writes what it has and ends on EOF
                 self.sink.wait(10.0)
@@ -292,7 +301,7 @@ class Proc:
             if f and not f.closed:
                 f.close()
 
-    def wait_log(self, text, timeout=20.0, count=1):
+    def wait_log(self, text: str, timeout: float = 20.0, count: int = 1) -> bool:
         """Wait until `text` occurs `count` times in the (shared, appended) log file."""
         t_end = time.time() + timeout
         while time.time() < t_end:
@@ -324,20 +333,20 @@ class RunStatus:
         self.path = Path(out) / "run.json"
         self.started = time.strftime("%Y-%m-%dT%H:%M:%S")
 
-    def _write(self, state: str, procs, **kw) -> None:
+    def _write(self, state: str, procs: Sequence[Proc], **kw: str) -> None:
         d = dict(state=state, started=self.started, rig_pid=os.getpid(),
                  children=[c for pr in procs for c in pr.children], **kw)
         tmp = self.path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(d, indent=2) + "\n")
         os.replace(tmp, self.path)
 
-    def running(self, procs) -> None:
+    def running(self, procs: Sequence[Proc]) -> None:
         self._write("running", procs)
 
-    def complete(self, procs) -> None:
+    def complete(self, procs: Sequence[Proc]) -> None:
         self._write("complete", procs, ended=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
-    def incomplete(self, reason: str, procs) -> None:
+    def incomplete(self, reason: str, procs: Sequence[Proc]) -> None:
         self._write("incomplete", procs, reason=reason, ended=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
     @staticmethod
@@ -373,8 +382,8 @@ class _Stopper:
     the rig is stopping and saving, a signal is only recorded. Handlers are restored after."""
 
     def __init__(self) -> None:
-        self.node = None
-        self.reason = None
+        self.node: PlantNode | None = None
+        self.reason: str | None = None
         self._defer = False
 
     def stop(self, reason: str) -> None:
@@ -382,7 +391,7 @@ class _Stopper:
         if self.node is not None:
             self.node.stop(reason)
 
-    def _on_signal(self, signum, frame) -> None:
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         name = signal.Signals(signum).name
         log(f"{name}: stopping the drive")
         self.stop(name)
@@ -390,7 +399,7 @@ class _Stopper:
             raise Interrupted(name)
 
     @contextlib.contextmanager
-    def signals(self):
+    def signals(self) -> Iterator[None]:
         if threading.current_thread() is not threading.main_thread():
             yield       # signal handlers belong to the main thread; PDEATHSIG still covers children
             return
@@ -399,7 +408,7 @@ class _Stopper:
         yield
 
     @contextlib.contextmanager
-    def deferred(self):
+    def deferred(self) -> Iterator[None]:
         self._defer = True
         self.node = None
         try:
@@ -409,7 +418,7 @@ class _Stopper:
                 signal.signal(sig, h)
 
 
-def _wait_socket(pid, timeout=10.0):
+def _wait_socket(pid: int, timeout: float = 10.0) -> bool:
     """candump has opened its CAN socket (so no frame of the run can precede the trace)."""
     t_end = time.time() + timeout
     while time.time() < t_end:
@@ -462,14 +471,14 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     in_vm = bool(os.environ.get("HIL_IN_VM"))
     renice = in_vm and not realtime
     ecu_n = [0]
-    ecu_box = {"p": None}
+    ecu_box: dict[str, Proc] = {}    # "p": the ECU process, once started (kill_ecu replaces it)
     rig_events = []
     babblers = {}
     rig_faults = [f for f in faults if f.kind in RIG_FAULTS]
     kill_windows = [(int(round(f.start * 1000)), int(round(f.end * 1000))) for f in rig_faults
                     if f.kind == "kill_ecu"]
 
-    def start_ecu():
+    def start_ecu() -> Proc:
         ecu_n[0] += 1
         stats = out / (f"ecu.json" if ecu_n[0] == 1 else f"ecu-{ecu_n[0]}.json")
         argv = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep", "--mode", mode,
@@ -540,10 +549,11 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             # drain); not for the ECU if it was restarted (kill_ecu)
             cpu1 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu_box["p"].p.pid), "candump": _cpu_ns(cd.p.pid)}
             steps = max(int(res["counters"].get("samples", n)), 1)
-            for key in cpu0:
-                if cpu0[key] is None or cpu1[key] is None or (key == "ecu" and ecu_box["p"] is not ecu):
+            for key, ns0 in cpu0.items():
+                ns1 = cpu1[key]
+                if ns0 is None or ns1 is None or (key == "ecu" and ecu_box["p"] is not ecu):
                     continue
-                cpu_ms[key] = (cpu1[key] - cpu0[key]) / steps / 1e6
+                cpu_ms[key] = (ns1 - ns0) / steps / 1e6
     except (Interrupted, KeyboardInterrupt) as e:
         stopper.stop(str(e) or "SIGINT")
     except BaseException as e:
@@ -554,7 +564,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             for b in babblers.values():
                 b.stop()
             time.sleep(0.1)
-            if ecu_box["p"] is not None:
+            if "p" in ecu_box:
                 ecu_rc = ecu_box["p"].stop(signal.SIGINT)
             if procs and procs[0].alive():
                 drain_s = _drain(procs[0].p.pid)      # in the VM's lockstep candump lags by seconds
@@ -599,7 +609,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     return analyse_dir(out, plots=plots, offline=offline, latest=latest)
 
 
-def _link(out, link: Path) -> None:
+def _link(out: str | os.PathLike[str], link: Path) -> None:
     """Point `link` at the run directory `out` (a sibling), replacing it atomically."""
     tmp = link.with_name(f".{link.name}.{os.getpid()}")
     try:
@@ -611,7 +621,8 @@ def _link(out, link: Path) -> None:
         log(f"cannot update {link}: {e}")
 
 
-def analyse_dir(out, plots=True, offline=True, latest=True) -> dict:
+def analyse_dir(out: str | os.PathLike[str], plots: bool = True, offline: bool = True,
+                latest: bool = True) -> dict:
     """Metrics, consistency, fault report and plots of a finished bus run (no bus needed); then,
     with latest, <its parent>/latest points at it. RigError for an incomplete run."""
     out = Path(out).resolve()
@@ -652,7 +663,7 @@ def analyse_dir(out, plots=True, offline=True, latest=True) -> dict:
     return report
 
 
-def _json_default(o):
+def _json_default(o: object) -> object:
     if isinstance(o, (np.integer,)):
         return int(o)
     if isinstance(o, (np.floating,)):
@@ -688,7 +699,8 @@ def ecu_stats(out: Path) -> list:
     return st
 
 
-def consistency(tr, counters, ecus, killed=False) -> dict:
+def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, Any]],
+                killed: bool = False) -> dict:
     """No frame may be lost without the trace recording it: the trace's per-ID counts must equal
     what the senders sent and the receivers got, and no socket (candump, ECU) dropped frames."""
     cnt = tr.count()
@@ -733,11 +745,11 @@ def consistency(tr, counters, ecus, killed=False) -> dict:
     out["node_rx_lost"] = dict(value=c.get("rx_lost"), ok=not c.get("rx_lost"))
     second = sum(c.get("second_sender_frames", {}).values())
     out["second_senders"] = dict(value=second, per_id=c.get("second_sender_frames", {}), ok=second == 0)
-    out["all_ok"] = all(v["ok"] for v in out.values() if isinstance(v, dict))
-    return out
+    return {**out, "all_ok": all(v["ok"] for v in out.values())}
 
 
-def fault_report(tr, faults, rec, node_events) -> list:
+def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
+                 node_events: Sequence[dict[str, Any]]) -> list:
     """Per fault window, from the trace (lockstep: simulated step = newest RIG_Tick index):
     detect_ms  first ECU_Status at/after the start reporting the expected flag(s)
     left_active_ms  first ECU_Status at/after the start with ST_State != ACTIVE
@@ -751,22 +763,27 @@ def fault_report(tr, faults, rec, node_events) -> list:
     Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
     codec = Codec()
     tags = sim_step_tags(tr)
-    st_k, st_state, st_flags = [], [], []
-    cmd_k, cmd_v, cmd_strut = [], [], []
-    for f, k in zip(tr.frames, tags):
-        if f.id not in (ID_STATUS, ID_CMD) or f.ext or f.rtr or not codec.frame_ok(f.id, f.data):
+    st_kl: list[int] = []
+    st_state_l: list[int] = []
+    st_flags_l: list[int] = []
+    cmd_kl: list[int] = []
+    cmd_v_l: list[int] = []
+    cmd_strut_l: list[int] = []
+    for fr, k in zip(tr.frames, tags):
+        if fr.id not in (ID_STATUS, ID_CMD) or fr.ext or fr.rtr or not codec.frame_ok(fr.id, fr.data):
             continue
-        d = codec.decode_frame(f.id, f.data)
-        if f.id == ID_STATUS:
-            st_k.append(k)
-            st_state.append(int(d["ST_State"]))
-            st_flags.append(fault_word(d))
+        d = codec.decode_frame(fr.id, fr.data)
+        if fr.id == ID_STATUS:
+            st_kl.append(k)
+            st_state_l.append(int(d["ST_State"]))
+            st_flags_l.append(fault_word(d))
         else:
-            cmd_k.append(k)
-            cmd_v.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
-            cmd_strut.append(int(d["CMD_StrutActive"]))
-    st_k, st_state, st_flags = np.array(st_k), np.array(st_state), np.array(st_flags)
-    cmd_k, cmd_v, cmd_strut = np.array(cmd_k), np.array(cmd_v), np.array(cmd_strut)
+            cmd_kl.append(k)
+            cmd_v_l.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
+            cmd_strut_l.append(int(d["CMD_StrutActive"]))
+    # integer arrays even when empty (a trace without an ECU_Status or command: flags are masked)
+    st_k, st_state, st_flags = (np.array(x, dtype=np.int64) for x in (st_kl, st_state_l, st_flags_l))
+    cmd_k, cmd_v, cmd_strut = (np.array(x, dtype=np.int64) for x in (cmd_kl, cmd_v_l, cmd_strut_l))
     reps = []
     for f in faults:
         ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
@@ -775,8 +792,8 @@ def fault_report(tr, faults, rec, node_events) -> list:
         if f.kind == "sensor":
             want = {"chassis": FLAG["CHS_SENSOR"], "actuator": FLAG["ACT_SENSOR"]}.get(
                 f.target, FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"])
-        r = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
-                 expect_zero_v=exp["zero_v"])
+        r: dict[str, Any] = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
+                                 expect_zero_v=exp["zero_v"])
         after = st_k >= ks
         if want:
             hit = after & ((st_flags & want) != 0)
@@ -793,7 +810,7 @@ def fault_report(tr, faults, rec, node_events) -> list:
             strut = rec.get("strut")
             pz = np.nonzero(strut[ks:ke] == 0)[0] if strut is not None else np.zeros(0, int)
             r["passive_ms"] = int(pz[0]) if pz.size else None
-            if pz.size:   # while the ECU is dead the plant must keep the bypass open
+            if strut is not None and pz.size:   # while the ECU is dead the plant must keep the bypass open
                 silent = rec["ecu_alive"][ks:ke] == 0
                 r["strut_closed_in_safe_state"] = int((strut[ks:ke][silent] != 0).sum())
         else:
@@ -927,10 +944,11 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True, tr=No
             # issue 4 asks for the error against the undelayed, unclipped reference beside it:
             # rms(F(k) - r(k)) and rms(F(k+1) - r(k)), relative to the unclipped reference's RMS
             rr = mt.rms(d["r"][k0:])
-            ft["rms_force_error_undelayed_rel"] = ft["rms_force_error_undelayed"] / rr if rr > 0 else None
-            ft["rms_force_error_unclipped_rel"] = ft["rms_force_error_unclipped"] / rr if rr > 0 else None
-            ft["rms_force_ref"] = rr
-            comparison[f"force_tracking_from_active_{name}"] = ft
+            tracking: dict[str, float | None] = dict(ft)
+            tracking["rms_force_error_undelayed_rel"] = ft["rms_force_error_undelayed"] / rr if rr > 0 else None
+            tracking["rms_force_error_unclipped_rel"] = ft["rms_force_error_unclipped"] / rr if rr > 0 else None
+            tracking["rms_force_ref"] = rr
+            comparison[f"force_tracking_from_active_{name}"] = tracking
         comparison["silent_steps"] = res["counters"].get("silent_steps", 0)
     freps = fault_report(tr, faults, rec, res["events"]) if faults else []
     for fr in freps:
@@ -1086,7 +1104,7 @@ def make_plots(out, p, rec, report):
     save_figure(fig, out / "force_tracking.png")
 
 
-def print_summary(out, rep):
+def print_summary(out: str | os.PathLike[str], rep: dict[str, Any]) -> None:
     h = rep["runs"]["hil"]
     tm = rep["hil"]["timing"]
     bus = rep["hil"]["bus"]
@@ -1138,7 +1156,7 @@ def print_summary(out, rep):
     print("\n".join(lines), flush=True)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = console.ArgumentParser(prog="plant-sim rig", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
@@ -1168,7 +1186,7 @@ def main(argv=None):
         return console.fail("plant-sim rig", e)
 
 
-def _main(a) -> int:
+def _main(a: argparse.Namespace) -> int:
     if a.offline_only:
         p, rd, n, _ = scenario_inputs(a.params, a.road, a.duration, a.faults)
         offline_reference(p, rd if n == len(rd) else _cut_road(rd, n), a.mode,
