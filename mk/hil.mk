@@ -13,7 +13,7 @@ TEST_TARGETS += test-hil
 
 HIL_BUILD  := $(BUILD)/hil
 HIL_PORT   := firmware/port/linux
-HIL_SRCS   := $(HIL_PORT)/vecu.c $(HIL_PORT)/vecu_frame.c
+HIL_SRCS   := $(HIL_PORT)/vecu.c $(HIL_PORT)/vecu_frame.c $(HIL_PORT)/port_args.c
 HIL_HDRS   := $(wildcard $(HIL_PORT)/*.h)
 HIL_CC     ?= gcc
 # The port is Linux/glibc code: the core's strict set minus -Wconversion noise from libc macros.
@@ -38,9 +38,9 @@ hil-vecu: $(HIL_VECU)
 
 # The real-time check's 1 kHz frame source (plain Linux C, no core code): replays a recording.
 HIL_SOURCE := $(HIL_BUILD)/bin/frame_source
-$(HIL_SOURCE): $(HIL_PORT)/tools/frame_source.c
+$(HIL_SOURCE): $(HIL_PORT)/tools/frame_source.c $(HIL_PORT)/port_args.c $(HIL_PORT)/port_args.h
 	@mkdir -p $(@D)
-	$(HIL_CC) $(HIL_WARN) -O2 -g -o $@ $<
+	$(HIL_CC) $(HIL_WARN) -O2 -g -I$(HIL_PORT) -o $@ $(HIL_PORT)/tools/frame_source.c $(HIL_PORT)/port_args.c
 
 $(BUILD)/vm/kernel.path: scripts/vm_kernel.sh
 	bash scripts/vm_kernel.sh

@@ -55,6 +55,7 @@
 #include "ctl_config.h"
 #include "tick.h"
 #include "vecu_frame.h"
+#include "port_args.h"
 
 #ifndef SO_RXQ_OVFL
 #define SO_RXQ_OVFL 40
@@ -301,34 +302,6 @@ static void arm_abs(int tfd, uint64_t at_us, uint64_t interval_us)
     (void)timerfd_settime(tfd, TFD_TIMER_ABSTIME, &its, NULL);
 }
 
-/* A whole-string integer in [lo, hi], or a one-line error naming the option and the range. */
-static int parse_long(const char *opt, const char *text, long lo, long hi, long *out)
-{
-    char *end = NULL;
-    errno = 0;
-    long v = strtol(text, &end, 0);
-    if (errno != 0 || end == text || *end != '\0' || v < lo || v > hi) {
-        fprintf(stderr, "vecu: %s %s: expected an integer in %ld..%ld\n", opt, text, lo, hi);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
-/* A whole-string finite number in [lo, hi], or a one-line error. */
-static int parse_double(const char *opt, const char *text, double lo, double hi, double *out)
-{
-    char *end = NULL;
-    errno = 0;
-    double v = strtod(text, &end);
-    if (errno != 0 || end == text || *end != '\0' || !(v >= lo && v <= hi)) {
-        fprintf(stderr, "vecu: %s %s: expected a number in %g..%g\n", opt, text, lo, hi);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
 /* Longest drive --duration accepts: one day (the step clock is 32-bit microseconds). */
 #define DURATION_MAX_S 86400.0
 #define GRACE_MAX_US 900L
@@ -366,13 +339,13 @@ int main(int argc, char **argv)
         case OPT_LOCKSTEP: lockstep = 1; break;
         case OPT_REALTIME: lockstep = 0; break;
         case OPT_FREE_RUN: free_run = 1; break;
-        case OPT_GRACE: bad |= parse_long("--grace-us", optarg, 0L, GRACE_MAX_US, &grace_us); break;
+        case OPT_GRACE: bad |= port_parse_long("vecu", "--grace-us", optarg, 0L, GRACE_MAX_US, &grace_us); break;
         case OPT_DURATION:
-            bad |= parse_double("--duration", optarg, 0.0, DURATION_MAX_S, &duration_s);
+            bad |= port_parse_double("vecu", "--duration", optarg, 0.0, DURATION_MAX_S, &duration_s);
             break;
         case OPT_MODE: mode = optarg; break;
         case OPT_STATS: stats_path = optarg; break;
-        case OPT_RT_PRIO: bad |= parse_long("--rt-prio", optarg, 0L, 99L, &rt_prio); break;
+        case OPT_RT_PRIO: bad |= port_parse_long("vecu", "--rt-prio", optarg, 0L, 99L, &rt_prio); break;
         case 'q': quiet = 1; break;
         case 'h': usage(argv[0]); return 0;
         default: usage(argv[0]); return 2;

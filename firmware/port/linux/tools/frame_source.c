@@ -50,6 +50,8 @@
 #include <linux/can.h>
 #include <linux/can/raw.h>
 
+#include "port_args.h"
+
 #define MAX_IDS 8
 #define MAX_GAPS 8
 #define LATE_US 200          /* a sample sent later than this after its slot counts as late */
@@ -121,19 +123,6 @@ static int parse_ids(const char *opt, const char *text, uint32_t *ids, unsigned 
         fprintf(stderr, "frame_source: %s %s: no ID\n", opt, text);
         return -1;
     }
-    return 0;
-}
-
-static int parse_num(const char *opt, const char *text, double lo, double hi, double *out)
-{
-    char *end = NULL;
-    errno = 0;
-    double v = strtod(text, &end);
-    if (errno != 0 || end == text || *end != '\0' || !(v >= lo && v <= hi)) {
-        fprintf(stderr, "frame_source: %s %s: expected a number in %g..%g\n", opt, text, lo, hi);
-        return -1;
-    }
-    *out = v;
     return 0;
 }
 
@@ -435,9 +424,9 @@ int main(int argc, char **argv)
             break;
         }
         case 'o': out_path = optarg; break;
-        case OPT_PERIOD: bad |= parse_num("--period-us", optarg, 100.0, 1e6, &period_us); break;
-        case OPT_SPACING: bad |= parse_num("--spacing-us", optarg, 0.0, 1e5, &spacing_us); break;
-        case OPT_SPEED: bad |= parse_num("--speed", optarg, 0.1, 10.0, &speed); break;
+        case OPT_PERIOD: bad |= port_parse_double("frame_source", "--period-us", optarg, 100.0, 1e6, &period_us); break;
+        case OPT_SPACING: bad |= port_parse_double("frame_source", "--spacing-us", optarg, 0.0, 1e5, &spacing_us); break;
+        case OPT_SPEED: bad |= port_parse_double("frame_source", "--speed", optarg, 0.1, 10.0, &speed); break;
         case OPT_GAP:
             colon = strchr(optarg, ':');
             if (colon == NULL || ngaps >= MAX_GAPS) {
@@ -447,8 +436,8 @@ int main(int argc, char **argv)
                 break;
             }
             *colon = '\0';
-            if (parse_num("--gap AT", optarg, 0.0, 86400e3, &v) == 0 &&
-                parse_num("--gap LEN", colon + 1, 0.0, 86400e3, &len) == 0) {
+            if (port_parse_double("frame_source", "--gap AT", optarg, 0.0, 86400e3, &v) == 0 &&
+                port_parse_double("frame_source", "--gap LEN", colon + 1, 0.0, 86400e3, &len) == 0) {
                 gaps[ngaps].at_ns = (int64_t)(v * 1e6);
                 gaps[ngaps].len_ns = (int64_t)(len * 1e6);
                 ngaps++;
@@ -456,12 +445,12 @@ int main(int argc, char **argv)
                 bad = 1;
             }
             break;
-        case OPT_STOP: bad |= parse_num("--stop-at", optarg, 0.0, 86400e3, &stop_at_ms); break;
-        case OPT_DURATION: bad |= parse_num("--duration", optarg, 0.0, 86400.0, &duration_s); break;
-        case OPT_LEAD: bad |= parse_num("--lead-ms", optarg, 0.0, 60e3, &lead_ms); break;
-        case OPT_TAIL: bad |= parse_num("--tail-ms", optarg, 0.0, 60e3, &tail_ms); break;
+        case OPT_STOP: bad |= port_parse_double("frame_source", "--stop-at", optarg, 0.0, 86400e3, &stop_at_ms); break;
+        case OPT_DURATION: bad |= port_parse_double("frame_source", "--duration", optarg, 0.0, 86400.0, &duration_s); break;
+        case OPT_LEAD: bad |= port_parse_double("frame_source", "--lead-ms", optarg, 0.0, 60e3, &lead_ms); break;
+        case OPT_TAIL: bad |= port_parse_double("frame_source", "--tail-ms", optarg, 0.0, 60e3, &tail_ms); break;
         case OPT_STATS: stats_path = optarg; break;
-        case OPT_PRIO: bad |= parse_num("--rt-prio", optarg, 0.0, 99.0, &rt_prio); break;
+        case OPT_PRIO: bad |= port_parse_double("frame_source", "--rt-prio", optarg, 0.0, 99.0, &rt_prio); break;
         case 'q': quiet = 1; break;
         case 'h': usage(argv[0]); return 0;
         default: usage(argv[0]); return 2;
