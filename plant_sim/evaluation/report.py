@@ -183,10 +183,11 @@ def _fig_events(out: Path, events: Mapping[str, Mapping[str, Mapping[str, Any]]]
     one shared scale per row (the same event reads the same on every set)."""
     specs = list(events[sets[0]])
     rows = [(spec, sig) for spec in specs for sig in ("accel", "tyre")]
+    starts = {spec: event_start(from_spec(spec)) or 0.0 for spec in specs}    # one road build each
     fig, ax = _set_columns(sets, rows=len(rows), height=2.6 * len(rows), sharex=True, sharey="row")
     for j, pset in enumerate(sets):
         for i, (spec, sig) in enumerate(rows):
-            start = event_start(from_spec(spec)) or 0.0
+            start = starts[spec]
             a = ax[i, j]
             for loop in EVENT_LOOPS:
                 res = events[pset][spec].get(loop)
