@@ -532,8 +532,8 @@ class PlantNode:
 
     def _handle_rx(self, msg: RxMessage, k: int, st: _RxState) -> dict[str, Any] | None:
         """Classify one received frame; returns the command dict for an accepted ECU_ValveCmd.
-        st["answered"] is set when a CRC-valid command answers the current tick, accepted or not
-        (lockstep: the wait for this tick is over)."""
+        st["answered"] is set when a CRC-valid command in the ECU's sequence answers the current
+        tick, accepted or not (lockstep: the wait for this tick is over)."""
         fid = msg.arbitration_id
         c = self.c
         if fid == ID_CMD:
@@ -575,7 +575,6 @@ class PlantNode:
         c = self.c
         ctr = int(d["CMD_Counter"])
         tick = k if self.realtime else self._tick_sent
-        st["answered"] = True
         succ = self._cmd_ctr is not None and ctr == (self._cmd_ctr + 1) & 0x0F
         if ctr == self._cmd_ctr and tick - self._cmd_tick <= 1:   # after a silence: a restart
             c["rx_cmd_repeated"] += 1
@@ -587,6 +586,9 @@ class PlantNode:
             c["rx_cmd_extra"] += 1
             self._second_sender(ID_CMD, k, "two ECU_ValveCmd for one RIG_Tick")
             return None
+        # only now is it this tick's answer; a second sender's frame must not end the wait for
+        # the genuine one (a flood would otherwise run the node ahead of the ECU)
+        st["answered"] = True
         if self._cmd_ctr is not None and not succ:
             c["rx_cmd_counter_jumps"] += 1
         self._cmd_ctr, self._cmd_tick = ctr, tick
