@@ -18,7 +18,8 @@ HIL_HDRS   := $(wildcard $(HIL_PORT)/*.h)
 HIL_CC     ?= gcc
 # The port is Linux/glibc code: the core's strict set minus -Wconversion noise from libc macros.
 HIL_WARN   := $(filter-out -Wsign-conversion,$(FW_WARN))
-HIL_ROAD   ?= iso8608:C:20:10:1
+HIL_ROAD   ?=
+HIL_ROAD_ARG = $(if $(HIL_ROAD),--road $(HIL_ROAD))
 HIL_ARGS   ?=
 VM_RUN     := bash scripts/vm_run.sh
 HIL_FUZZ_RUNS ?= 1000000
@@ -50,11 +51,11 @@ hil-kernel: $(BUILD)/vm/kernel.path
 # The bus run happens where vcan is (natively or in the microVM); the analysis (offline reference,
 # metrics, plots) runs on the host afterwards: float-heavy Python is ~50x slower under TCG.
 hil: $(SETUP_STAMP) $(HIL_VECU)
-	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis $(HIL_ARGS)
+	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) --no-analysis $(HIL_ARGS)
 	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/last-drive
 
 hil-faults: $(SETUP_STAMP) $(HIL_VECU)
-	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) --no-analysis \
+	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) --no-analysis \
 	  --name faults --duration 5.2 --faults "$$($(PY) tests/hil/scenarios.py)"
 	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/faults
 
@@ -62,7 +63,7 @@ hil-faults: $(SETUP_STAMP) $(HIL_VECU)
 # the C frame source into vecu --realtime (natively on a vcan host; else in the microVM).
 HIL_RT_S ?= 10
 hil-rt: $(SETUP_STAMP) $(HIL_VECU) $(HIL_SOURCE)
-	$(VM_RUN) bash -c '$(PY) -m plant_sim.hil.rig --params $(PARAMS) --road $(HIL_ROAD) --vecu $(HIL_VECU) \
+	$(VM_RUN) bash -c '$(PY) -m plant_sim.hil.rig --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) \
 	  --no-analysis --duration $(HIL_RT_S) --name rt-recording && \
 	  $(PY) -m plant_sim.hil.replay --recording $(HIL_BUILD)/rt-recording/trace.log --vecu $(HIL_VECU) \
 	  --source $(HIL_SOURCE) --out $(HIL_BUILD)/rt-replay $(HIL_RT_ARGS)'

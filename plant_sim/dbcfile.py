@@ -27,3 +27,11 @@ def load_dbc(path: str | Path = DBC_PATH) -> Database:
     """cantools' database of the DBC at `path` (default: the project's bus contract)."""
     p = Path(path).resolve()
     return _load(str(p), p.stat().st_mtime_ns)
+
+
+def value_table(message: str, signal: str, path: str | Path = DBC_PATH) -> dict[int, str]:
+    """The DBC's VAL_ table of `signal` in `message`, e.g. ST_State: {0: "INIT", 1: "ACTIVE", ...}."""
+    choices = load_dbc(path).get_message_by_name(message).get_signal_by_name(signal).choices
+    if not choices:
+        raise DbcError(f"{path}: {message}.{signal} has no VAL_ table")
+    return {int(k): str(v) for k, v in choices.items()}

@@ -31,12 +31,13 @@ from pathlib import Path
 import can
 
 from plant_sim.bus.codec import Codec
+from plant_sim.dbcfile import value_table
 
 from plant_sim.paths import ROOT
 from plant_sim.physics.sensors import Measurement
 FXCORE_DIR = ROOT / "build" / "fxcore"
 MODES = {"tdc": 0, "open_loop": 1}
-STATES = ("INIT", "ACTIVE", "DEGRADED", "FAILSAFE")
+STATES = value_table("ECU_Status", "ST_State")
 Q16 = 65536.0
 
 _lock = threading.Lock()

@@ -39,17 +39,19 @@ from plant_sim.bus import trace as trace_mod
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG, word as fault_word
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
-from plant_sim.hil.rig import HIL_OUT, STATES, Proc, RigError, _cpu_ns, ensure_iface, log
+from plant_sim.dbcfile import value_table
+from plant_sim.hil.rig import HIL_OUT, Proc, RigError, _cpu_ns, ensure_iface, log
 
 SOURCE = HIL_OUT / "bin" / "frame_source"
 PERIOD_US = trace_mod.TICK_PERIOD_S * 1e6       # the DBC's 1 ms period
-# the signals of ECU_ValveCmd that the law computes (its counter and CRC depend on the step count)
 LEAD_S = 1.0     # from the source's "ready" to its first frame: the ECU starts in between
 # after the last frame the source listens this long: a stopped stream's FAILSAFE comes after the
 # RX timeout, the 50 ms ramp and the next ECU_Status (~65 ms; in the microVM up to ~15 ms later)
 TAIL_S = 0.3
+# the signals of ECU_ValveCmd that the law computes (its counter and CRC depend on the step count)
 CMD_LAW_SIGNALS = ("CMD_Voltage", "CMD_ForceRef", "CMD_StrutActive", "CMD_SensorCounter")
 TIMEOUT_FLAGS = ("CHS_TIMEOUT", "ACT_TIMEOUT")
+STATES = value_table("ECU_Status", "ST_State")
 ACTIVE = next(k for k, v in STATES.items() if v == "ACTIVE")
 FAILSAFE = next(k for k, v in STATES.items() if v == "FAILSAFE")
 

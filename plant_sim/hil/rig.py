@@ -1,6 +1,6 @@
 """HIL rig runner: vcan bus, candump trace, virtual ECU (C), plant node, scenario, report.
 
-    python -m plant_sim.hil.rig [--params seed] [--road iso8608:C:20:10:1] [--duration S]
+    python -m plant_sim.hil.rig [--params seed] [--road SPEC] [--duration S]
                             [--faults SPEC] [--realtime] [--mode tdc|open_loop] [--name NAME]
 
 (`make hil` runs this through scripts/vm_run.sh, which boots a microVM when the host kernel has
@@ -60,7 +60,8 @@ from plant_sim.sim.plots import pyplot, save_figure
 BUILD = ROOT / "build"
 HIL_OUT = BUILD / "hil"
 
-STATES = {0: "INIT", 1: "ACTIVE", 2: "DEGRADED", 3: "FAILSAFE"}
+# make hil's road: ISO 8608 class C at 20 m/s, 10 s, road seed 1 (a tuning seed, README)
+DEFAULT_ROAD = "iso8608:C:20:10:1"
 
 # Bounds (ms of simulated time) from firmware/core: RX timeout 3.5 ms, status every 10 ms,
 # fail-safe ramp 10 V / 0.2 V per step = 50 ms, qualification 20 ms.
@@ -433,7 +434,7 @@ def _wait_socket(pid: int, timeout: float = 10.0) -> bool:
     return False
 
 
-def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, realtime=False,
+def run(params="seed", road=DEFAULT_ROAD, duration=None, faults=None, realtime=False,
         mode="tdc", iface="vcan0", vecu=None, name=None, sensor_seed=None, plots=True,
         offline=True, ecu_timeout=2.0, out_root=HIL_OUT, progress_s=1.0, analysis=True,
         interface=SOCKETCAN, latest=True) -> dict:
@@ -1160,7 +1161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = console.ArgumentParser(prog="plant-sim rig", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
-    ap.add_argument("--road", default="iso8608:C:20:10:1")
+    ap.add_argument("--road", default=DEFAULT_ROAD)
     ap.add_argument("--duration", type=float, default=None, help="s (default: the road's)")
     ap.add_argument("--faults", default="")
     ap.add_argument("--realtime", action="store_true")

@@ -38,10 +38,10 @@ def vecu_path(params=None):
     return p
 
 
-def _drive(name, params=None, **kw):
+def _drive(name, params=None, road=scenarios.ROAD, **kw):
     from plant_sim.hil import rig
     params = params or PARAMS
-    rig.run(params=params, road=scenarios.ROAD, vecu=vecu_path(params), name=name, analysis=False,
+    rig.run(params=params, road=road, vecu=vecu_path(params), name=name, analysis=False,
             progress_s=1.0, **kw)
     return rig.analyse_dir(ROOT / "build" / "hil" / name, plots=False, offline=True)
 
@@ -51,6 +51,15 @@ def drive():
     if not _vcan():
         pytest.skip("no vcan")
     return _drive("test-drive", duration=scenarios.DRIVE_S)
+
+
+@pytest.fixture(scope="session")
+def make_hil_drive():
+    """What `make hil` drives: its road (rig.DEFAULT_ROAD, 10 s) on $PARAMS."""
+    if not _vcan():
+        pytest.skip("no vcan")
+    from plant_sim.hil import rig
+    return _drive("test-make-hil", road=rig.DEFAULT_ROAD)
 
 
 @pytest.fixture(scope="session")
@@ -111,7 +120,7 @@ def tracking_line(r) -> str:
 
 def pytest_terminal_summary(terminalreporter):
     """Print the HIL figures at the end of the session (wall times, bus load, fault timings)."""
-    for name in ("test-drive", "test-authority", "test-open-loop", "test-faults"):
+    for name in ("test-make-hil", "test-drive", "test-authority", "test-open-loop", "test-faults"):
         f = ROOT / "build" / "hil" / name / "metrics.json"
         if not f.exists():
             continue
