@@ -86,21 +86,30 @@ $(FW_BUILD)/misra/misra.json: mk/firmware.mk
 	@mkdir -p $(@D)
 	@echo '{"script": "$(MISRA_PY)"}' > $@
 
+# cppcheck's exit code misses some addon findings (rule 2.5 comes with exit code 0): the gate is
+# "no finding printed". $(1): build subdirectory, $(2): options and files.
+MISRA_CORE_OPTS := --enable=warning,style,portability
+misra_gate = $(call MISRA_RUN,$(1)) $(2) > $(FW_BUILD)/misra/$(1).log 2>&1; rc=$$?; \
+  cat $(FW_BUILD)/misra/$(1).log; [ $$rc -eq 0 ] && ! grep -q ': misra-c2012-' $(FW_BUILD)/misra/$(1).log
+
 misra: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 	@test -n "$(MISRA_PY)" || { echo "misra: misra.py not found (cppcheck addons)"; exit 1; }
 	@mkdir -p $(FW_BUILD)/misra/core $(FW_BUILD)/misra/gen
-	$(call MISRA_RUN,core) --enable=warning,style,portability $(CORE_SRCS)
-	$(call MISRA_RUN,gen) $(GEN_SRCS)
+	@$(call misra_gate,core,$(MISRA_CORE_OPTS) $(CORE_SRCS)) || { echo "misra: findings in firmware/core"; exit 1; }
+	@$(call misra_gate,gen,$(GEN_SRCS)) || { echo "misra: findings in firmware/generated"; exit 1; }
 	@echo "misra: 0 unsuppressed findings in firmware/core and firmware/generated (deviations: firmware/misra/deviations.md)"
 
-# The check must be able to fail: a file with known violations has to produce findings.
+# The check must be able to fail: a file with known violations has to produce findings, and one
+# whose only finding cppcheck reports with exit code 0 (an unused macro) must fail the gate too.
 test-misra: $(FW_BUILD)/misra/misra.json
-	@mkdir -p $(FW_BUILD)/misra/neg
-	@if $(call MISRA_RUN,neg) tests/firmware/misra/violation.c > $(FW_BUILD)/misra/neg.log 2>&1; then \
-	  echo "test-misra: FAILED, cppcheck accepted a file with known violations"; exit 1; fi
+	@mkdir -p $(FW_BUILD)/misra/neg $(FW_BUILD)/misra/neg25
+	@if ($(call misra_gate,neg,tests/firmware/misra/violation.c)) > /dev/null; then \
+	  echo "test-misra: FAILED, the gate accepted a file with known violations"; exit 1; fi
 	@grep -q 'misra-c2012-15.5\|misra-c2012-17.7\|misra-c2012-10.4' $(FW_BUILD)/misra/neg.log || \
 	  { cat $(FW_BUILD)/misra/neg.log; echo "test-misra: expected rule not reported"; exit 1; }
-	@echo "test-misra: the MISRA check rejects tests/firmware/misra/violation.c ($$(grep -c misra-c2012 $(FW_BUILD)/misra/neg.log) findings)"
+	@if ($(call misra_gate,neg25,tests/firmware/misra/unused_macro.c)) > /dev/null; then \
+	  echo "test-misra: FAILED, the gate accepted an unused macro (2.5)"; exit 1; fi
+	@echo "test-misra: the MISRA gate rejects tests/firmware/misra/violation.c ($$(grep -c misra-c2012 $(FW_BUILD)/misra/neg.log) findings) and unused_macro.c (rule 2.5, reported with exit code 0)"
 
 # ---- coverage -----------------------------------------------------------------------------------
 coverage: $(addprefix $(FW_BUILD)/cov/,$(FW_TESTS))

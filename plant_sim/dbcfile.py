@@ -30,7 +30,7 @@ def load_dbc(path: str | Path = DBC_PATH) -> Database:
 
 
 def value_table(message: str, signal: str, path: str | Path = DBC_PATH) -> dict[int, str]:
-    """The DBC's VAL_ table of `signal` in `message`, e.g. ST_State: {0: "INIT", 1: "ACTIVE", ...}."""
+    """The DBC's VAL_ table of `signal` in `message`, e.g. ST_State: value -> state name."""
     choices = load_dbc(path).get_message_by_name(message).get_signal_by_name(signal).choices
     if not choices:
         raise DbcError(f"{path}: {message}.{signal} has no VAL_ table")

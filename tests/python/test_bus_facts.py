@@ -96,3 +96,29 @@ def test_the_flag_guard_finds_planted_definitions(tmp_path: Path) -> None:
     found = flag_findings(tmp_path, FLAGS)
     assert sorted(f.split(":")[0:2] for f in found) == [
         ["docs/z.md", "2"], ["docs/z.md", "3"], ["firmware/core/y.h", "2"], ["plant_sim/bus/x.py", "2"]]
+
+
+# Value tables (VAL_: ST_State, ST_LoopMode, CMD_StrutActive): a hand-written line quoting two or
+# more names of one table is that table restated (read it with plant_sim.dbcfile.value_table).
+def value_tables() -> list[tuple[str, ...]]:
+    return [tuple(str(v) for v in s.choices.values())
+            for m in cantools.database.load_file(str(DBC_PATH)).messages for s in m.signals if s.choices]
+
+
+def table_findings(root: Path, tables: list[tuple[str, ...]]) -> list[str]:
+    quoted = [[re.compile(rf"[\"']{re.escape(name)}[\"']") for name in t] for t in tables]
+    return [f"{where}: {line.strip()}" for where, line in scanned_lines(root, SCANNED)
+            if any(sum(bool(p.search(line)) for p in t) >= 2 for t in quoted)]
+
+
+def test_no_value_table_restated_by_hand() -> None:
+    found = table_findings(ROOT, value_tables())
+    assert not found, "DBC value tables restated by hand (dbcfile.value_table):\n" + "\n".join(found)
+
+
+def test_the_table_guard_finds_a_planted_table(tmp_path: Path) -> None:
+    (tmp_path / "plant_sim" / "hil").mkdir(parents=True)
+    (tmp_path / "plant_sim" / "hil" / "x.py").write_text(
+        'if state == "ACTIVE":\nSTATES = ("INIT", "ACTIVE", "DEGRADED", "FAILSAFE")\n')
+    found = table_findings(tmp_path, value_tables())
+    assert [f.split(":")[0:2] for f in found] == [["plant_sim/hil/x.py", "2"]]

@@ -53,6 +53,7 @@
 
 #include "ecu.h"
 #include "ctl_config.h"
+#include "suspension_flags.h"
 #include "tick.h"
 #include "vecu_frame.h"
 #include "port_args.h"
@@ -79,7 +80,14 @@ typedef struct {
 static const char *rx_names[8] = {"accepted", "ignored", "bad_dlc", "bad_crc", "bad_counter",
                                   "implausible", "sensor_fault", "null"};
 static const char *raw_names[6] = {"ok", "bad_size", "extended", "rtr", "error_frame", "dlc_gt_8"};
-static const char *state_names[4] = {"INIT", "ACTIVE", "DEGRADED", "FAILSAFE"};
+static const char *const state_names[SUSPENSION_ST_STATE_COUNT] = SUSPENSION_ST_STATE_NAMES;
+static const char *const mode_names[SUSPENSION_ST_LOOP_MODE_COUNT] = SUSPENSION_ST_LOOP_MODE_NAMES;
+
+/* A DBC value-table name, "?" outside the table. */
+static const char *table_name(const char *const *names, uint32_t count, uint32_t value)
+{
+    return (value < count) ? names[value] : "?";
+}
 
 static ecu_t ecu;
 static ecu_config_t cfg = CTL_CONFIG_INIT;
@@ -208,7 +216,8 @@ static void do_step(int s, uint32_t now_us)
         st.state_changes++;
         if (!quiet) {
             fprintf(stderr, "vecu: t=%" PRIu32 " us state %s -> %s (faults 0x%08" PRIX32 ")\n", now_us,
-                    state_names[before & 3U], state_names[after & 3U], ecu_fault_flags(&ecu));
+                    table_name(state_names, SUSPENSION_ST_STATE_COUNT, before),
+                    table_name(state_names, SUSPENSION_ST_STATE_COUNT, after), ecu_fault_flags(&ecu));
         }
     }
 }
@@ -279,7 +288,7 @@ static int write_stats(FILE *f, const char *path, const char *ifname, int lockst
         fprintf(f, "  \"%s\": %" PRIu64 ",\n", counters[i].name, counters[i].value);
     }
     fprintf(f, "  \"max_late_us\": %" PRId64 ",\n  \"final_state\": \"%s\",\n", st.max_late_us,
-            state_names[ecu_state(&ecu) & 3U]);
+            table_name(state_names, SUSPENSION_ST_STATE_COUNT, ecu_state(&ecu)));
     fprintf(f, "  \"final_fault_flags\": %" PRIu32 "\n}\n", ecu_fault_flags(&ecu));
     int rc = ferror(f) ? -1 : 0;
     if (f != stdout && fclose(f) != 0) {
@@ -430,7 +439,7 @@ int main(int argc, char **argv)
                 lockstep ? "lockstep (a step per RIG_Tick)"
                          : (free_run ? "real-time, free-running 1 kHz timerfd"
                                      : "real-time, 1 kHz timerfd synchronised to sensor frames"),
-                cfg.mode == ECU_MODE_OPEN_LOOP ? "OPEN_LOOP" : "TDC");
+                table_name(mode_names, SUSPENSION_ST_LOOP_MODE_COUNT, cfg.mode));
     }
 
     /* lockstep clock (tick.h): monotonic, never the tick index alone */
@@ -626,7 +635,7 @@ int main(int argc, char **argv)
                 st.steps, st.rx_frames, st.rx_result[ECU_RX_ACCEPTED],
                 st.rx_result[2] + st.rx_result[3] + st.rx_result[4] + st.rx_result[5] + st.rx_result[6],
                 st.rxq_ovfl_drops, st.tx_frames, st.tx_errors, st.missed_deadlines,
-                state_names[ecu_state(&ecu) & 3U]);
+                table_name(state_names, SUSPENSION_ST_STATE_COUNT, ecu_state(&ecu)));
     }
     int rc = 0;
     if (stats_file != NULL && write_stats(stats_file, stats_path, ifname, lockstep, free_run, wall) != 0) {
