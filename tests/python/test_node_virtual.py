@@ -66,7 +66,7 @@ def test_node_runs_over_python_can_virtual_against_the_fixed_point_core() -> Non
     assert c["rx_cmd"] == STEPS and c["rx_cmd_bad"] == 0 and c["silent_steps"] == 0
     assert c["rx_status"] == STEPS // 10 and c["rx_status_bad"] == 0
     assert core.state == "ACTIVE"
-    active = np.nonzero(rec["st_state"] == STATES.index("ACTIVE"))[0]
+    active = np.nonzero(rec["st_state"] == next(k for k, v in STATES.items() if v == "ACTIVE"))[0]
     assert active.size and active[0] < 40          # the core's 20 ms qualification + one status
     # commands come back: the LQR force reference of every ACTIVE step (0 in INIT), whatever the
     # ride scheduler then does with the valve and the bypass
