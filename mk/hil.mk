@@ -96,7 +96,7 @@ hil-fuzz: $(HIL_FUZZ)
 # ---- tests: fuzz natively (no bus needed), then the bus tests in one VM boot --------------------
 # The drives (tests/hil/scenarios.py): $(PARAMS) TDC, $(PARAMS) open loop, authority TDC, faults.
 # Their offline references (closed loop, passive, ideal-force LQR) are computed here on the host, on
-# the tests' road (scenarios.ROAD), not make hil's HIL_ROAD.
+# the tests' road (scenarios.ROAD), and for the replayed make-hil drive on make hil's default road.
 HIL_AUTH_VECU := $(HIL_BUILD)/bin/authority/vecu
 HIL_SCEN := $(PY) -c 'import sys; sys.path.insert(0, "tests/hil"); import scenarios as s; print(
 # Safe-state drives (tests/hil/test_safe_state.py): their sets' ECUs and offline references.
@@ -109,6 +109,7 @@ HIL_PYTEST_ARGS ?= tests/hil
 test-hil: $(SETUP_STAMP) $(HIL_VECU) $(HIL_SOURCE) $(HIL_AUTH_VECU) $(HIL_SAFE_VECUS) hil-fuzz
 	@t0=$$(date +%s); set -e; \
 	$(HIL_SAFE_OFFLINE); \
+	$(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS); \
 	for d in $$($(HIL_SCEN)s.DRIVE_S, s.FAULT_DRIVE_S, s.ACTUATOR_DRIVE_S)'); do \
 	  $(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $$($(HIL_SCEN)s.ROAD)') --duration $$d; done; \
 	$(PY) -m plant_sim.hil.rig --offline-only --params $(PARAMS) --road $$($(HIL_SCEN)s.ROAD)') --mode open_loop \

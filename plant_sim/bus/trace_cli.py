@@ -19,11 +19,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from plant_sim import console
 from plant_sim.bus import trace
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="plant-sim trace", description=__doc__,
+    ap = console.ArgumentParser(prog="plant-sim trace", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("trace", nargs="?", default="build/hil/latest/trace.log")
     ap.add_argument("--rows", type=int, default=40, help="decoded rows to print (0 = all)")

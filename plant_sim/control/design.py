@@ -14,7 +14,6 @@ CLI:  python -m plant_sim.control.design --params seed --json [--header PATH] [-
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -27,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.linalg as sla
 
+from plant_sim import console
 from plant_sim.control import header
 from plant_sim.control.header import VREL_SCALE
 from plant_sim.paths import TUNING_DIR
@@ -418,7 +418,7 @@ def explain(p: Params, cfg: Mapping[str, Any]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.design", description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="plant-sim design", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed", help="parameter set name or TOML path")
     ap.add_argument("--weights", default=str(WEIGHTS_FILE))
     ap.add_argument("--controller", default=str(CONTROLLER_FILE))

@@ -29,7 +29,6 @@ drive.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -43,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.special import erfc, ndtr
 
+from plant_sim import console
 from plant_sim.datafile import load_toml
 from plant_sim.control import design
 from plant_sim.paths import TUNING_DIR
@@ -246,7 +246,7 @@ def text(r: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.sizing", description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="plant-sim sizing", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--road", default="iso8608:C:20:10:1", help="iso8608:CLASS:SPEED[:DURATION:SEED]")
     ap.add_argument("--config", default=str(SIZING_FILE))

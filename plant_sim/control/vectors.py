@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from plant_sim import console
 from plant_sim.control import design
 from plant_sim.control.golden import GoldenController
 from plant_sim.physics import roads
@@ -188,7 +189,7 @@ def check(out: str | Path = DEFAULT_OUT) -> dict[str, tuple[int, str, str]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.vectors", description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="plant-sim vectors", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(DEFAULT_OUT))
     ap.add_argument("--params", nargs="+", default=list(SETS))
     ap.add_argument("--check", action="store_true",
@@ -196,6 +197,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--check-full", action="store_true",
                     help="re-run the closed loops into a temp dir and compare whole files")
     a = ap.parse_args(argv)
+    try:
+        return _run(a)
+    except console.USER_ERRORS as e:
+        return console.fail("plant-sim vectors", e)
+
+
+def _run(a: argparse.Namespace) -> int:
     if a.check or a.check_full:
         bad = check(a.out) if a.check else check_full(a.out, sets=a.params)
         if bad:

@@ -14,7 +14,6 @@ file's business (tune_seeds); report_seeds are only ever reported.
 """
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import sys
@@ -27,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from plant_sim import console
 from plant_sim.datafile import load_toml
 from plant_sim.control import design
 from plant_sim.paths import TUNING_DIR
@@ -154,7 +154,7 @@ def front(weight_sets: list[dict]) -> list[dict]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.weight_study",
+    ap = console.ArgumentParser(prog="plant-sim weights",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--study", default=str(STUDY_FILE))
     ap.add_argument("--seeds", choices=SEED_SETS, default="report")

@@ -16,7 +16,6 @@ A script that is missing or fails is printed as such with its reason, never repl
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
@@ -29,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from plant_sim import console
 from plant_sim.datafile import load_toml
 from plant_sim.paths import ROOT
 PY = sys.executable
@@ -273,7 +273,7 @@ def table(res: Mapping[str, Mapping[str, Any]], targets: Targets | None = None) 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation.bench", description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="plant-sim bench", description=__doc__.split("\n")[0])
     ap.add_argument("--skip-hil", action="store_true")
     ap.add_argument("--hil-timeout", type=float, default=900)
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "bench.json"))

@@ -4,12 +4,12 @@ as JSON. `make report` runs the same tuning with its candidates on the cluster (
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections.abc import Sequence
 from typing import Any
 
+from plant_sim import console
 from plant_sim.control import design
 from plant_sim.control.pi_loop import tune
 from plant_sim.physics.params import load_params
@@ -20,11 +20,14 @@ ROAD = "iso8608:C:20:3:11"     # the tuning road (seed 11: tuned on, never repor
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation.pi_tuning", description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="plant-sim pi", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--grid", type=int, default=9)
     a = ap.parse_args(argv)
-    p = load_params(a.params)
+    try:
+        p = load_params(a.params)
+    except console.USER_ERRORS as e:
+        return console.fail("plant-sim pi", e)
     road = from_spec(ROAD)
 
     def evaluate_many(cfg: dict[str, Any], cands: list[tuple[float, float]]) -> list[float]:

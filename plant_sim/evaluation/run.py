@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from plant_sim import console
 from plant_sim.paths import ROOT
 from plant_sim.control import design, fxcore
 from plant_sim.control.pi_loop import tune
@@ -333,7 +334,7 @@ def build_libraries(sets: Iterable[str]) -> tuple[dict[str, bytes], dict[str, di
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.evaluation", description=__doc__.split("\n")[0])
+    ap = console.ArgumentParser(prog="plant-sim report", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="build/report")
     ap.add_argument("--form", default="full", help=f"one of {', '.join(FORMS)} (default full)")
     ap.add_argument("--ci", action="store_true", help="the same as --form ci (short form, CI)")
@@ -382,11 +383,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     form = opts.pop("form")
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        store = S.Store(Path(a.store) if a.store else out / "store")
+    except S.StoreError as e:
+        return console.fail("plant-sim report", e)
     t0 = time.perf_counter()
     libs, robust_info = build_libraries(opts["sets"])
     code = S.code_hash()
     salts = {ps: code + S.set_hash(ps, libs) for ps in opts["sets"]}
-    store = S.Store(Path(a.store) if a.store else out / "store")
     runner = cluster.open_runner(store, libs, serial=a.serial, workers=a.workers, scheduler=a.scheduler,
                                  quiet=a.quiet)
     try:

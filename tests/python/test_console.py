@@ -58,7 +58,11 @@ PY = [sys.executable, "-m"]
     (PY + ["plant_sim.hil.node", "--interface", "pcann"], ["'pcann'", "pcan", "virtual"]),
     (PY + ["plant_sim.hil.node", "--road", "bogus"], ["'bogus'", "iso8608"]),
     (PY + ["plant_sim.hil.node", "--interface", "virtual", "--params", "foo"], ["'foo'", "seed"]),
-])
+    (PY + ["plant_sim.cli", "vectors", "--params", "foo"], ["plant-sim vectors", "'foo'", "seed"]),
+    (PY + ["plant_sim.cli", "pi", "--params", "foo"], ["plant-sim pi", "'foo'", "seed"]),
+    (PY + ["plant_sim.cli", "report", "--ci", "--store", "/proc/nope"], ["plant-sim report", "/proc/nope"]),
+] + [(PY + ["plant_sim.cli", cmd, "--no-such-option"], [f"plant-sim {cmd}", "--no-such-option", "--help"])
+     for cmd in ("weights", "bench", "sizing", "design", "trace", "vectors", "pi", "report")])
 def test_bad_arguments_are_one_line(argv: list[str], words: list[str]) -> None:
     one_line_error(run(argv), 2, *words)
 
