@@ -3,6 +3,7 @@ unparseable lines counted, and the exports of a lockstep run (trace.asc, trace.b
 on the simulated clock) giving the DBC's periods and bus load."""
 from __future__ import annotations
 
+import os
 import re
 import stat
 import subprocess
@@ -82,6 +83,16 @@ def test_cantools_decode_reads_the_sim_time_copy(tmp_path: Path) -> None:
     cmd_t = [float(m) for m in re.findall(r"^\((\d+\.\d+)\) vcan0 080#\w+ ::", out, re.M)]
     assert len(cmd_t) == 50 and "ECU_ValveCmd(" in out and "PLANT_Chassis(" in out
     assert np.allclose(np.diff(cmd_t), 1e-3, atol=1e-6)
+
+
+def test_cantools_plot_draws_the_sim_time_copy(tmp_path: Path) -> None:
+    trace.export(trace.read(lockstep_trace(tmp_path / "trace.log", steps=50)), tmp_path)
+    png = tmp_path / "voltage.png"
+    with open(tmp_path / "trace_sim.log") as fh:
+        r = subprocess.run([sys.executable, "-m", "cantools", "plot", str(DBC_PATH), "CMD_Voltage", "-o", str(png)],
+                           stdin=fh, capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert r.returncode == 0 and "Failed to parse" not in r.stdout + r.stderr, r.stderr
+    assert png.stat().st_size > 0
 
 
 def test_asc_and_blf_open_with_python_can(tmp_path: Path) -> None:
