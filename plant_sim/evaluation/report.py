@@ -207,7 +207,7 @@ def _fig_events(out: Path, events: Mapping[str, Mapping[str, Mapping[str, Any]]]
 
 
 def _fig_sweep(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Path:
-    fig, ax = _set_columns(sets)
+    fig, ax = _set_columns(sets, sharey=True)
     for a, pset in zip(ax[0], sets):
         sw = results["sets"][pset]["sweep"]
         data, labels = [], []
@@ -234,7 +234,7 @@ def _fig_sweep(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Pa
 
 
 def _fig_stability(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Path:
-    fig, ax = _set_columns(sets)
+    fig, ax = _set_columns(sets, sharex=True, sharey=True)
     for a, pset in zip(ax[0], sets):
         sw = results["sets"][pset]["sweep"]
         b = results["sets"][pset]["boundary"]
@@ -258,21 +258,25 @@ def _fig_stability(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -
 
 
 def _fig_roads(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Path:
-    fig, ax = _set_columns(sets)
+    """Comfort against the passive car (bars from 0 on a linear axis, one scale for every set):
+    below the zero line rides better than passive."""
+    fig, ax = _set_columns(sets, sharey=True)
+    loops = ("lqr_ideal", "tdc", "open_loop", "pi")
     for a, pset in zip(ax[0], sets):
         rd = results["sets"][pset]["roads"]
         iso = [s for s in rd if s.startswith("iso8608")]
         xs = np.arange(len(iso))
-        w = 0.16
-        for i, loop in enumerate(("passive", "lqr_ideal", "tdc", "open_loop", "pi")):
-            v = [rd[s][loop]["rms_wk_accel"] or np.nan for s in iso]
-            a.bar(xs + (i - 2) * w, v, w, color=COLORS[loop], label=LABELS[loop])
+        w = 0.8 / len(loops)
+        for i, loop in enumerate(loops):
+            v = [100.0 * (rd[s][loop]["rms_wk_accel"] / rd[s]["passive"]["rms_wk_accel"] - 1.0)
+                 if rd[s][loop]["rms_wk_accel"] and rd[s]["passive"]["rms_wk_accel"] else np.nan for s in iso]
+            a.bar(xs + (i - (len(loops) - 1) / 2) * w, v, w, color=COLORS[loop], label=LABELS[loop])
+        a.axhline(0.0, color=COLORS["passive"], lw=1.2, label=LABELS["passive"])
         a.set_xticks(xs)
         a.set_xticklabels([":".join(s.split(":")[1:3]) for s in iso], rotation=60, fontsize=7)
-        a.set_yscale("log")
-        a.set_ylabel("ISO 2631-1 Wk-weighted RMS accel a_w (m/s^2)")
-        a.set_title(f"[{pset}] comfort by ISO 8608 class : speed (m/s)")
-        a.grid(alpha=0.3, which="both", axis="y")
+        a.set_ylabel("ISO 2631-1 Wk-weighted RMS accel a_w vs passive (%)")
+        a.set_title(f"[{pset}] comfort vs passive by ISO 8608 class : speed (m/s)")
+        a.grid(alpha=0.3, axis="y")
         a.legend(fontsize=6)
     return plots.save_figure(fig, out / "roads_comfort.png")
 

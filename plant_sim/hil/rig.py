@@ -55,6 +55,7 @@ from plant_sim.physics.roads import Road
 from plant_sim.sim import closed_loop as sim
 from plant_sim.sim import metrics as mt
 from plant_sim.sim import scorecard
+from plant_sim.hil import targets as hil_targets
 from plant_sim.sim.plots import pyplot, save_figure
 
 BUILD = ROOT / "build"
@@ -1109,31 +1110,49 @@ def print_summary(out: str | os.PathLike[str], rep: dict[str, Any]) -> None:
     h = rep["runs"]["hil"]
     tm = rep["hil"]["timing"]
     bus = rep["hil"]["bus"]
+    tg = hil_targets.TARGETS
     lines = [f"HIL run: {out}"]
+    if rep["mode"] == "realtime":
+        speed = ""
+    elif tm["in_vm"]:
+        speed = (f"; target wall <= {tg.lockstep_vm_wall_per_sim_max:g}x simulated in the microVM: "
+                 + hil_targets.verdict(tm["node_wall_s"] <= tg.lockstep_vm_wall_per_sim_max * tm["sim_s"]))
+    else:
+        speed = (f"; target >= {tg.lockstep_native_speed_min:g}x real time: "
+                 + hil_targets.verdict(tm["speed_vs_real_time"] >= tg.lockstep_native_speed_min))
     lines.append(f"  {rep['mode']}, params {rep['params']}, road {rep['road']['spec']}, "
                  f"{tm['sim_s']:.1f} s simulated in {tm['node_wall_s']:.1f} s wall "
-                 f"({tm['speed_vs_real_time']:.2f}x real time{', in the microVM' if tm['in_vm'] else ''})")
+                 f"({tm['speed_vs_real_time']:.2f}x real time{', in the microVM' if tm['in_vm'] else ''}{speed})")
     if rep.get("scorecard"):
         lines += ["  " + ln for ln in scorecard.format_card(rep["scorecard"], where="HIL").splitlines()]
     lines.append("  saturation (% of periods): " + ", ".join(
         f"{run} {100 * m['saturation_share']:.0f}" for run, m in rep["runs"].items()))
     if rep["hil"]["offline_comparison"]:
         c = rep["hil"]["offline_comparison"]
+        same = (abs(c["accel_rms_rel_diff"]) <= tg.offline_accel_rms_rel_diff_max
+                and c["accel_error_rms_rel"] <= tg.offline_accel_error_rms_rel_max)
         lines.append(f"  HIL vs offline: accel RMS {100 * c['accel_rms_rel_diff']:+.2f} %, "
-                     f"accel error {100 * c['accel_error_rms_rel']:.2f} % RMS")
+                     f"accel error {100 * c['accel_error_rms_rel']:.2f} % RMS (targets within "
+                     f"+/-{100 * tg.offline_accel_rms_rel_diff_max:g} % and <= "
+                     f"{100 * tg.offline_accel_error_rms_rel_max:g} %: {hil_targets.verdict(same)})")
         ft = c.get("force_tracking_from_active_hil")
         if ft:
+            rel = ft.get("rms_force_error_reachable_rel", float("nan"))
             lines.append(f"  HIL force tracking from the first ACTIVE step: error where reachable "
-                         f"{ft.get('rms_force_error_reachable', float('nan')):.1f} N, unreachable "
+                         f"{ft.get('rms_force_error_reachable', float('nan')):.1f} N ({100 * rel:.1f} %, target "
+                         f"<= {100 * tg.tracking_reachable_rel_max:g} %: "
+                         f"{hil_targets.verdict(rel <= tg.tracking_reachable_rel_max)}), unreachable "
                          f"{100 * ft.get('reference_unreachable_share', float('nan')):.1f} % of periods, unclipped "
                          f"{ft.get('rms_force_error_unclipped', float('nan')):.1f} N")
     if "bus_load_pct_sim_time" in bus:
         lines.append(f"  bus load {bus['bus_load_pct_sim_time']:.1f} % at 1 Mbit/s worst-case stuffing per "
                      f"simulated time ({bus['bus_load_pct_sim_time_with_rig']:.1f} % with RIG_Tick; "
-                     f"{bus.get('bus_load_pct', 0):.1f} % of wall time)")
+                     f"{bus.get('bus_load_pct', 0):.1f} % of wall time; target <= {tg.bus_load_pct_max:g} %: "
+                     f"{hil_targets.verdict(bus['bus_load_pct_sim_time'] <= tg.bus_load_pct_max)})")
     else:
         lines.append(f"  bus load {bus.get('bus_load_pct', 0):.1f} % at 1 Mbit/s worst-case stuffing "
-                     f"({bus.get('bus_load_pct_with_rig', 0):.1f} % with RIG_Tick)")
+                     f"({bus.get('bus_load_pct_with_rig', 0):.1f} % with RIG_Tick; target <= "
+                     f"{tg.bus_load_pct_max:g} %: {hil_targets.verdict(bus.get('bus_load_pct', 0) <= tg.bus_load_pct_max)})")
     if "sensor_to_cmd_us_p99" in tm:
         lines.append(f"  sensor->command latency p50 {tm['sensor_to_cmd_us_p50']:.0f} us, "
                      f"p99 {tm['sensor_to_cmd_us_p99']:.0f} us (trace timestamps)")

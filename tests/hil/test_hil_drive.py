@@ -16,6 +16,8 @@ import pytest
 
 from conftest import needs_vcan
 
+from plant_sim.hil.targets import TARGETS
+
 pytestmark = needs_vcan
 
 
@@ -54,7 +56,7 @@ def test_ride_not_worse_than_what_the_design_achieves_offline(drive):
 
 def test_bus_load_within_budget(drive):
     bus = drive["hil"]["bus"]
-    assert bus["bus_load_pct_sim_time"] <= 40.0     # production frames, 1 Mbit/s, worst-case stuffing
+    assert bus["bus_load_pct_sim_time"] <= TARGETS.bus_load_pct_max
     assert bus["per_id"]["0x101"]["frames"] == drive["hil"]["node"]["samples"]
 
 

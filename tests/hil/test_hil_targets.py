@@ -1,4 +1,4 @@
-"""Issue 4's force-tracking and ride targets, checked on the real bus (lockstep HIL, class C road,
+"""The force-tracking and ride targets (plant_sim/hil/targets.toml), checked on the real bus (lockstep HIL, class C road,
 20 m/s, 5 s, make sim's road and sensor seed):
 
   - Force tracking (issue 11's form): RMS of F(k+1) - r(k) over the periods where r(k) was
@@ -20,10 +20,12 @@ import pytest
 
 from conftest import needs_vcan, tracking_line
 
+from plant_sim.hil.targets import TARGETS
+
 pytestmark = needs_vcan
 
-TRACKING_MAX = 0.10          # issue 4
-RETAINED_MIN = 0.90          # issue 4
+TRACKING_MAX = TARGETS.tracking_reachable_rel_max
+RETAINED_MIN = TARGETS.ride_retained_min
 
 
 def _tracking(rep):
@@ -51,8 +53,8 @@ def test_authority_drive_clean_and_reproduces_offline(authority_drive):
     print("\n  " + tracking_line(authority_drive))
     _clean_run(authority_drive)
     cmp_ = authority_drive["hil"]["offline_comparison"]
-    assert abs(cmp_["accel_rms_rel_diff"]) <= 0.02
-    assert cmp_["accel_error_rms_rel"] <= 0.05
+    assert abs(cmp_["accel_rms_rel_diff"]) <= TARGETS.offline_accel_rms_rel_diff_max
+    assert cmp_["accel_error_rms_rel"] <= TARGETS.offline_accel_error_rms_rel_max
 
 
 def test_authority_force_tracking_within_target(authority_drive):
