@@ -5,6 +5,8 @@ safe state against the passive car, on roads no tuning used.
     .venv/bin/python scripts/ride_matrix.py                   # report seeds 11-15, every set
     .venv/bin/python scripts/ride_matrix.py --seeds 1 2 3     # the tuning seeds
     .venv/bin/python scripts/ride_matrix.py --sets seed --json build/ride/seed.json
+    .venv/bin/python scripts/ride_matrix.py --before OLD.toml   # + before/after of the rows not met
+    .venv/bin/python scripts/ride_matrix.py --fresh-events      # + event roads no choice used
 
 Roads: ISO 8608 classes A-D at 10/20/30 m/s, 10 s, for each road seed, plus the evaluation's bump
 (5 cm, 2 m) and pothole (4 cm, 0.5 m) at 10 and 20 m/s. Runs per road: `passive` (the car without an
@@ -39,6 +41,10 @@ REPORT_SEEDS = (11, 12, 13, 14, 15)
 TUNING_SEEDS = (1, 2, 3)
 EVENTS = ("bump:0.05:2:{v}:3:0.5", "pothole:0.04:0.5:{v}:3:0.5")
 EVENT_SPEEDS = (10, 20)
+# --fresh-events: potholes of other depths, lengths and speeds that no choice was made on (the
+# events above are the same roads in tuning and report)
+FRESH_EVENTS = ("pothole:0.03:1.0:15:3:0.5", "pothole:0.06:0.8:25:3:0.5", "pothole:0.02:0.3:30:3:0.5",
+                "pothole:0.05:0.6:12:3:0.5")
 SHIP_TYRE_MAX = 0.15          # tyre deflection <= passive + 15 %
 AUTH_SHARE_MIN = 0.90         # authority keeps >= 90 % of the ideal LQR's accel reduction
 SAFE_BAND = 0.10              # safe state within +-10 % of passive
@@ -46,11 +52,13 @@ SAFE_CLASSES = ("B", "C", "D")
 
 
 ONLY: tuple[str, ...] = ()   # --only: keep the roads whose spec contains one of these
+BEFORE_RUN = "tdc_before"    # --before: the shipped controller with another controller.toml
 
 
-def roads(seeds) -> list[str]:
+def roads(seeds, fresh_events: bool = False) -> list[str]:
     out = [f"iso8608:{c}:{v}:10:{s}" for c in CLASSES for v in SPEEDS for s in seeds]
     out += [e.format(v=v) for e in EVENTS for v in EVENT_SPEEDS]
+    out += list(FRESH_EVENTS) if fresh_events else []
     return [r for r in out if not ONLY or any(o in r for o in ONLY)]
 
 
@@ -92,19 +100,23 @@ def _job(args) -> tuple:
     cfg = None if run == "passive" else design.controller_config(params, **kw)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # sensor clips on potholes: counted in the run itself
-        res = closed_loop(params, from_spec(spec), run, cfg, estimator=(
+        res = closed_loop(params, from_spec(spec), "tdc" if run == BEFORE_RUN else run, cfg, estimator=(
             estimator_design(params, path=estimator) if estimator else None))
     return pset, spec, run, _rms_metrics(res, static_tyre_deflection(params.vehicle))
 
 
 def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=("tdc", "failsafe", "lqr_ideal"), controller=None,
-             workers=2, estimator=None) -> dict:
+             workers=2, estimator=None, before=None, fresh_events=False) -> dict:
     """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set.
     controller / estimator: controller.toml / estimator.toml paths instead of the committed ones
-    (the estimator's is used by the estimated-state runs)."""
-    specs = roads(seeds)
+    (the estimator's is used by the estimated-state runs). before: a controller.toml whose
+    shipped controller is also driven, as run BEFORE_RUN (the same roads, the same code)."""
+    specs = roads(seeds, fresh_events)
+    if before:
+        runs = tuple(runs) + (BEFORE_RUN,)
     jobs = [(sets[0], s, "passive", None, None) for s in specs]
-    jobs += [(p, s, r, controller, estimator) for p in sets for s in specs for r in runs
+    jobs += [(p, s, r, before if r == BEFORE_RUN else controller, estimator)
+             for p in sets for s in specs for r in runs
              if not (r == "lqr_ideal" and p != sets[0])]   # ideal force: the vehicle only, too
     out: dict = {}
     with ProcessPoolExecutor(max_workers=workers) as ex:
@@ -144,6 +156,36 @@ def verdicts(pset: str, spec: str, row: dict) -> dict:
         if kind[0] != "iso8608" or kind[1] in SAFE_CLASSES:
             v["safe"] = bool(abs(fa) <= SAFE_BAND and abs(ft) <= SAFE_BAND)
     return v
+
+
+def compare(table: dict) -> str:
+    """Before (BEFORE_RUN) and after (tdc) side by side, every row whose ship or auth verdict is
+    not met in either, accel and tyre vs passive to 0.01 %."""
+    hdr = (f"{'set':<10s} {'road':<28s} | {'before accel':>12s} {'tyre':>7s} {'ship':>8s} {'auth':>8s} "
+           f"| {'after accel':>11s} {'tyre':>7s} {'ship':>8s} {'auth':>8s}")
+    lines = [hdr, "-" * len(hdr)]
+    counts: dict = {}
+    for (p, s), row in table.items():
+        v_after = verdicts(p, s, row)
+        v_before = verdicts(p, s, dict(row, tdc=row[BEFORE_RUN]))
+        for tag, v in (("before", v_before), ("after", v_after)):
+            for key in ("ship", "auth"):
+                if key in v:
+                    c = counts.setdefault((p, key, tag), [0, 0])
+                    c[0] += int(v[key])
+                    c[1] += 1
+        if all(v.get(k, True) for v in (v_before, v_after) for k in ("ship", "auth")):
+            continue
+        cell = lambda v: (f"{100 * v['tdc_accel']:+11.2f}% {100 * v['tdc_tyre']:+6.2f}% "
+                          f"{_mark(v.get('ship')):>8s} {_mark(v.get('auth')):>8s}")
+        lines.append(f"{p:<10s} {s:<28s} | {cell(v_before)} | {cell(v_after)}")
+    lines.append("")
+    for p in dict.fromkeys(p for p, _ in table):
+        for key in ("ship", "auth"):
+            if (p, key, "before") in counts:
+                (b, n), (a, _) = counts[(p, key, "before")], counts[(p, key, "after")]
+                lines.append(f"{p:<10s} {key:<5s} met on {b} -> {a} of {n} rows (before -> after)")
+    return "\n".join(lines)
 
 
 def _mark(ok) -> str:
@@ -236,6 +278,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="also write the rows as JSON")
     ap.add_argument("--markdown", help="also write the docs' per-class table (Markdown) here")
     ap.add_argument("--only", nargs="+", default=[], help="road-spec substrings to keep (tuning)")
+    ap.add_argument("--before", help="controller.toml of a 'before' shipped controller: also print "
+                                     "the rows not met before or after, side by side")
+    ap.add_argument("--fresh-events", action="store_true",
+                    help=f"add the event roads no choice was made on: {', '.join(FRESH_EVENTS)}")
     a = ap.parse_args(argv)
     global ONLY
     ONLY = tuple(a.only)
@@ -243,8 +289,12 @@ def main(argv=None) -> int:
     print(f"ride matrix: sets {a.sets}, road seeds {a.seeds}"
           + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)"), flush=True)
     table = evaluate(tuple(a.sets), tuple(a.seeds), runs=tuple(a.runs), controller=a.controller,
-                     workers=a.workers)
+                     workers=a.workers, before=a.before, fresh_events=a.fresh_events)
     print(render(table))
+    if a.before:
+        print(f"\nbefore ({a.before}) / after ({a.controller or 'committed controller.toml'}), "
+              "rows not met in either:")
+        print(compare(table))
     if a.markdown:
         Path(a.markdown).parent.mkdir(parents=True, exist_ok=True)
         Path(a.markdown).write_text(markdown(table) + "\n")

@@ -72,6 +72,21 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->sched_share = 0;
     s->sched_age = (uint16_t)CTL_SCHED_AGE_MAX;
     s->close_age = 0U;
+    s->x3_prev = 0;
+    s->x3_valid = false;
+    s->road_step = false;
+}
+
+void ctl_observe_tyre(const ecu_config_t *cfg, ecu_tdc_state_t *s, int16_t x3_counts)
+{
+    /* |x3(k) - x3(k-1)| <= 65535: exact in int32 */
+    int32_t d = (int32_t)x3_counts - (int32_t)s->x3_prev;
+    if (d < 0) {
+        d = -d;
+    }
+    s->road_step = s->x3_valid && (d > cfg->sched_step_tc);
+    s->x3_prev = x3_counts;
+    s->x3_valid = true;
 }
 
 bool ctl_sched_config_ok(const ecu_config_t *cfg)
@@ -83,6 +98,7 @@ bool ctl_sched_config_ok(const ecu_config_t *cfg)
         ok = ok && (cfg->sched_shift >= 1U) && (cfg->sched_shift <= CTL_SCHED_SHIFT_MAX);
         ok = ok && (cfg->sched_off_share > 0) && (cfg->sched_off_share < FXP_Q30_ONE);
         ok = ok && (cfg->sched_on_share >= 0) && (cfg->sched_on_share < cfg->sched_off_share);
+        ok = ok && (cfg->sched_step_tc > 0);
     }
     return ok;
 }
@@ -96,6 +112,7 @@ bool ctl_strut_active(const ecu_tdc_state_t *s)
  * against the thresholds (whole vcounts) in Q16.16:
  * |vrel| < 2^17 counts -> < 2^33; |leak * r| <= 2^24 * 2^31 = 2^55 before the shift, < 2^39
  * after; |d| < 2^40. The share stays in [0, 2^30] (it moves a fraction 2^-shift toward 0 or 2^30).
+ * A road step (s->road_step, the last ctl_observe_tyre) goes passive at once and restarts the dwell.
  * Returns true when the strut goes from passive to active in this period. */
 static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n, int32_t vrel)
 {
@@ -115,10 +132,12 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
     }
     const bool dwelt = (s->sched_age >= cfg->sched_dwell);
     if (s->strut_active) {
-        if ((d > fast) || (dwelt && (s->sched_share > cfg->sched_off_share))) {
+        if (s->road_step || (d > fast) || (dwelt && (s->sched_share > cfg->sched_off_share))) {
             s->strut_active = false;
             s->sched_age = 0U;
         }
+    } else if (s->road_step) {
+        s->sched_age = 0U;              /* passive for a dwell after the last road step */
     } else if (dwelt && (s->sched_share < cfg->sched_on_share)) {
         s->strut_active = true;
         s->sched_age = 0U;

@@ -41,6 +41,12 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
                         int16_t f_counts, int32_t vrel, bool *sat);
 
+/* The mode scheduler's road-step detector (docs/control-law.md, "Mode scheduler"): call once per
+ * period before ctl_force_loop with the newest tyre deflection x3 (CHS_TireDefl counts).
+ * s->road_step <- |x3 - x3 of the last call| > cfg->sched_step_tc (false on the first call after
+ * ctl_reset / ctl_init); the next ctl_force_loop's scheduler then goes passive at once. */
+void ctl_observe_tyre(const ecu_config_t *cfg, ecu_tdc_state_t *s, int16_t x3_counts);
+
 /* The scheduler's configuration fields are in range (called by ecu_init's range check). */
 bool ctl_sched_config_ok(const ecu_config_t *cfg);
 

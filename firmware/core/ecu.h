@@ -169,6 +169,9 @@ typedef struct {
     q2_30_t sched_off_share;        /* (0, 1) */
     q2_30_t sched_on_share;         /* [0, sched_off_share) */
     uint16_t sched_dwell;           /* periods, 0..65535 */
+    int32_t sched_step_tc;          /* road step: passive at once when |x3(k) - x3(k-1)| exceeds
+                                     * this many CHS_TireDefl counts, and each further step
+                                     * restarts the passive dwell; > 0 */
     /* Activation (every ACTIVE entry and every passive -> active switch): for this many periods,
      * the time the bypass takes to shut, the valve follows the piston's flow and the loop's
      * memory follows the inputs; the loop then starts bumpless. 0 = the loop starts at once. */
@@ -222,6 +225,9 @@ typedef struct {
     q2_30_t sched_share;            /* filtered demand-event share, [0, 1] */
     uint16_t sched_age;             /* periods since the last switch (saturates at 65535) */
     uint8_t close_age;              /* periods since the bypass was commanded shut (saturates) */
+    int16_t x3_prev;                /* tyre deflection of the last ctl_observe_tyre, counts */
+    bool x3_valid;                  /* x3_prev holds an observation since ctl_reset */
+    bool road_step;                 /* the last observation was a road step (sched_step_tc) */
 } ecu_tdc_state_t;
 
 typedef struct {

@@ -88,6 +88,7 @@ void sup_output(ecu_t *ecu)
         if (sat) {
             ecu->fault_flags |= ECU_FAULT_FORCE_SAT;
         }
+        ctl_observe_tyre(cfg, &ecu->tdc, ecu->x_counts[2]);
         ecu->u_mv = ctl_force_loop(cfg, &ecu->tdc, ecu->r_n, ecu->f_counts,
                                    ctl_vrel(ecu->x_counts[1], ecu->x_counts[3]), &sat);
         if (sat) {

@@ -28,7 +28,7 @@ import numpy.typing as npt
 import scipy.linalg as sla
 
 from plant_sim.control import header
-from plant_sim.control.header import VREL_SCALE
+from plant_sim.control.header import VREL_SCALE, X_SCALE
 from plant_sim.paths import TUNING_DIR
 from plant_sim.physics import actuator as hyd
 from plant_sim.physics.actuator import ActuatorLike
@@ -37,13 +37,14 @@ from plant_sim.physics.quarter_car import linear_model
 WEIGHTS_FILE = TUNING_DIR / "lqr_weights.toml"
 CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 
+X3_SCALE = X_SCALE[2]       # m per count of the tyre deflection (CHS_TireDefl)
 CONFIG_KEYS = (
     "K", "force_limit_N", "v_max_V", "T_s", "tau_m_s", "tau_e_s", "tdc_gain_V_per_N",
     "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
     "gamma_max_N_per_V", "phi_hat", "piston_lead", "osc_du_thr_V", "osc_swing", "osc_trip", "osc_window", "osc_shift",
     "osc_max_level", "mode",
     "sched_enabled", "sched_leak_mps_per_N", "sched_slow_mps", "sched_fast_mps", "sched_shift",
-    "sched_off_share", "sched_on_share", "sched_dwell_periods", "bypass_close_periods",
+    "sched_off_share", "sched_on_share", "sched_dwell_periods", "sched_step_m", "bypass_close_periods",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
 MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": ("osc_swing", 0.05, 1.0),
@@ -53,7 +54,11 @@ MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": (
 MONITOR_INT = ("osc_window", "osc_shift", "osc_max_level")
 # controller.toml [scheduler.<set>] key -> (range); ratios are of the valve's capacity velocity
 SCHED_KEYS = {"slow_ratio": (0.05, 5.0), "fast_ratio": (0.05, 5.0), "filter_shift": (1, 12),
-              "off_share": (1e-6, 1.0 - 1e-6), "on_share": (0.0, 1.0 - 1e-6), "dwell_s": (0.0, 60.0)}
+              "off_share": (1e-6, 1.0 - 1e-6), "on_share": (0.0, 1.0 - 1e-6), "dwell_s": (0.0, 60.0),
+              "step_rate_mps": (0.5, 1000.0)}
+# [scheduler.<set>] keys that may be left out, and the value then used. No road-step detector:
+# 1000 m/s is 1 m of tyre deflection per period, beyond CHS_TireDefl's +-32.8 mm range.
+SCHED_OPTIONAL = {"step_rate_mps": 1000.0}
 SCHED_INT = ("filter_shift",)
 MODES = ("tdc", "open_loop")
 
@@ -205,7 +210,8 @@ def _ranged(path: str | Path, where: str, v: Any, lo: float, hi: float, integral
 
 
 def _load_scheduler(path: str | Path, sch: Any) -> dict[str, dict[str, float]]:
-    """[scheduler.<set>] tables: enabled = true/false plus SCHED_KEYS (all required when enabled)."""
+    """[scheduler.<set>] tables: enabled = true/false plus SCHED_KEYS (required when enabled, but
+    SCHED_OPTIONAL)."""
     if not isinstance(sch, dict):
         raise DesignError(f"{path}: [scheduler] must be a table of [scheduler.<parameter set>]")
     out: dict[str, dict[str, float]] = {}
@@ -214,7 +220,8 @@ def _load_scheduler(path: str | Path, sch: Any) -> dict[str, dict[str, float]]:
             raise DesignError(f"{path}: [scheduler.{name}] needs enabled = true/false")
         e: dict[str, float] = {"enabled": t["enabled"]}
         for key, (lo, hi) in SCHED_KEYS.items():
-            e[key] = _ranged(path, f"[scheduler.{name}].{key}", t.get(key), lo, hi, key in SCHED_INT)
+            e[key] = _ranged(path, f"[scheduler.{name}].{key}", t.get(key, SCHED_OPTIONAL.get(key)),
+                             lo, hi, key in SCHED_INT)
         if not e["on_share"] < e["off_share"]:
             raise DesignError(f"{path}: [scheduler.{name}] needs on_share < off_share (hysteresis)")
         unknown = set(t) - set(SCHED_KEYS) - {"enabled"}
@@ -231,7 +238,7 @@ def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float) ->
     t = ctl.get("scheduler_by_set", {}).get(name)
     if t is None:
         t = {"enabled": False, "slow_ratio": 1.0, "fast_ratio": 1.0, "filter_shift": 1,
-             "off_share": 0.5, "on_share": 0.0, "dwell_s": 0.0}
+             "off_share": 0.5, "on_share": 0.0, "dwell_s": 0.0, **SCHED_OPTIONAL}
     v_cap = hyd.capacity_velocity(act)
     # thresholds on the measured vrel's grid (whole vcounts, as the core holds them)
     grid = lambda v: round(v / VREL_SCALE) * VREL_SCALE
@@ -244,6 +251,8 @@ def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float) ->
         "sched_off_share": t["off_share"],
         "sched_on_share": t["on_share"],
         "sched_dwell_periods": int(round(t["dwell_s"] / T)),
+        # a road step: the tyre deflection's change in one period, on its grid (whole counts)
+        "sched_step_m": round(t["step_rate_mps"] * T / X3_SCALE) * X3_SCALE,
     }
 
 

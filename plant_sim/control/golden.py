@@ -55,6 +55,7 @@ class GoldenController:
             self.sched_off = float(c["sched_off_share"])
             self.sched_on_share = float(c["sched_on_share"])
             self.sched_dwell = int(c["sched_dwell_periods"])
+            self.sched_step = float(c["sched_step_m"])   # road step: |x3(k) - x3(k-1)|, m
         self.close_periods = int(c.get("bypass_close_periods", 0))
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
@@ -88,18 +89,25 @@ class GoldenController:
         self.sched_share = 0.0
         self.sched_age = SCHED_AGE_MAX
         self.close_age = 0       # periods since the bypass was commanded shut
+        self.x3_prev: float | None = None   # tyre deflection of the last scheduler period
 
-    def _schedule(self, r: float, vrel: float) -> bool:
+    def _schedule(self, r: float, vrel: float, x3: float) -> bool:
         """One scheduler period; returns True when the strut just went from passive to active."""
         demand = abs(vrel + self.sched_leak * r)    # piston + leakage flow, as piston velocity
+        # a road step (pothole edge, kerb): the tyre deflection moved more in one period than
+        # any ISO 8608 road moves it
+        step = self.x3_prev is not None and abs(x3 - self.x3_prev) > self.sched_step
+        self.x3_prev = x3
         event = demand > self.sched_slow
         self.sched_share += self.sched_alpha * ((1.0 if event else 0.0) - self.sched_share)
         self.sched_age = min(self.sched_age + 1, SCHED_AGE_MAX)
         if self.strut_active:
-            if demand > self.sched_fast or (self.sched_age >= self.sched_dwell
-                                            and self.sched_share > self.sched_off):
+            if step or demand > self.sched_fast or (self.sched_age >= self.sched_dwell
+                                                    and self.sched_share > self.sched_off):
                 self.strut_active = False
                 self.sched_age = 0
+        elif step:
+            self.sched_age = 0       # passive for a dwell after the last step
         elif self.sched_age >= self.sched_dwell and self.sched_share < self.sched_on_share:
             self.strut_active = True
             self.sched_age = 0
@@ -139,7 +147,7 @@ class GoldenController:
         r = _sat(float(r_raw), self.F_lim)
         self.r_saturated = r != r_raw
         if self.sched_on and self.mode == "tdc":
-            if self._schedule(r, vrel):
+            if self._schedule(r, vrel, float(x[2])):
                 # passive -> active: bumpless from the voltage the valve has (the last follow);
                 # the bypass shuts first
                 self._restart(F, vrel, self.u_a)

@@ -60,6 +60,7 @@ DEFAULTS = {
     "sched_enabled": False, "sched_leak_mps_per_N": 0.0, "sched_slow_mps": 1.0,
     "sched_fast_mps": 1.0, "sched_shift": 1, "sched_off_share": 0.5, "sched_on_share": 0.0,
     "sched_dwell_periods": 0, "bypass_close_periods": 0,
+    "sched_step_m": 1.0,                     # no road step: beyond CHS_TireDefl's range
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
 
@@ -119,6 +120,7 @@ def to_fixed(config: Mapping[str, Any]) -> dict[str, Any]:
         "sched_off_share": _q(c["sched_off_share"], Q30, "sched_off_share", 1, Q30 - 1),
         "sched_on_share": _q(c["sched_on_share"], Q30, "sched_on_share", 0, Q30 - 2),
         "sched_dwell": _q(c["sched_dwell_periods"], 1, "sched_dwell", 0, 65535),
+        "sched_step_tc": _q(float(c["sched_step_m"]) / X_SCALE[2], 1, "sched_step", 1),
         "bypass_close_periods": _q(c["bypass_close_periods"], 1, "bypass_close_periods", 0, 255),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
@@ -177,6 +179,7 @@ def render(config: Mapping[str, Any]) -> str:
         (".sched_off_share", str(fx["sched_off_share"]), f"passive above share {float(config['sched_off_share']):.6g}"),
         (".sched_on_share", str(fx["sched_on_share"]), f"active below share {float(config['sched_on_share']):.6g}"),
         (".sched_dwell", f"{fx['sched_dwell']}U", "minimum periods in a mode"),
+        (".sched_step_tc", str(fx["sched_step_tc"]), f"road step: passive at once when |dx3| > {float(config['sched_step_m']):.6g} m per period"),
         (".bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
         (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),

@@ -57,6 +57,7 @@ static inline ecu_config_t fw_sched_cfg(void)
     c.sched_off_share = 268435456;                     /* 0.25 */
     c.sched_on_share = 107374182;                      /* 0.1 */
     c.sched_dwell = 50U;
+    c.sched_step_tc = 8000;                            /* 8 mm of tyre deflection per period */
     return c;
 }
 

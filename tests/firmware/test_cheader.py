@@ -72,3 +72,8 @@ def test_every_set_fits_the_core_with_its_scheduler(pset):
         assert fx[fk] * VREL_SCALE == pytest.approx(cfg[key], abs=1e-12)
     assert fx["sched_on_share"] < fx["sched_off_share"]
     assert ".sched_fast_vc" in render(cfg)
+    # the road step on the tyre deflection's grid (whole CHS_TireDefl counts), within its range
+    from plant_sim.control.header import X_SCALE
+    assert fx["sched_step_tc"] * X_SCALE[2] == pytest.approx(cfg["sched_step_m"], abs=1e-12)
+    assert 0 < fx["sched_step_tc"] < 32768
+    assert ".sched_step_tc" in render(cfg)

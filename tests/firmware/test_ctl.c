@@ -510,10 +510,15 @@ typedef struct {
     bool active;
     double share;
     unsigned age;
+    bool x3_valid;
+    double x3_prev;
 } sched_ref_t;
 
-static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, double vrel)
+static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, double vrel, double x3)
 {
+    const bool step = s->x3_valid && (fabs(x3 - s->x3_prev) > (double)c->sched_step_tc);
+    s->x3_valid = true;
+    s->x3_prev = x3;
     const double d = fabs(vrel + (c->sched_leak_vc_per_n / 65536.0) * r_n);
     const double alpha = ldexp(1.0, -(int)c->sched_shift);
     s->share += alpha * (((d > (double)c->sched_slow_vc) ? 1.0 : 0.0) - s->share);
@@ -523,10 +528,12 @@ static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, do
     const bool dwelt = s->age >= c->sched_dwell;
     bool to_active = false;
     if (s->active) {
-        if ((d > (double)c->sched_fast_vc) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
+        if (step || (d > (double)c->sched_fast_vc) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
             s->active = false;
             s->age = 0U;
         }
+    } else if (step) {
+        s->age = 0U;
     } else if (dwelt && (s->share < c->sched_on_share / 1073741824.0)) {
         s->active = true;
         s->age = 0U;
@@ -575,6 +582,9 @@ static void test_sched_config_ranges(void **state)
     c.sched_leak_vc_per_n = -1;
     assert_false(ctl_sched_config_ok(&c));
     c = fw_sched_cfg();
+    c.sched_step_tc = 0;
+    assert_false(ctl_sched_config_ok(&c));
+    c = fw_sched_cfg();
     c.sched_off_share = FXP_Q30_ONE;
     assert_false(ctl_sched_config_ok(&c));
     c.sched_enabled = false;                            /* unused fields are not checked */
@@ -620,6 +630,50 @@ static void test_sched_fast_trip_dwell_and_restart(void **state)
     assert_int_equal(ua, ub);
     assert_int_equal(s.xm_n, fresh.xm_n);
     assert_int_equal(s.ua_mv, fresh.ua_mv);
+}
+
+/* A road step (|dx3| > sched_step_tc) goes passive at once whatever the demand; each further
+ * step restarts the dwell; the first observation after ctl_reset is never a step; a step of
+ * exactly the threshold is none. */
+static void test_sched_road_step(void **state)
+{
+    (void)state;
+    const ecu_config_t c = fw_sched_cfg();
+    ecu_tdc_state_t s;
+    bool sat = false;
+    ctl_init(&s, 0, 0, 0);
+    ctl_observe_tyre(&c, &s, 20000);                   /* first observation: no history */
+    assert_false(s.road_step);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_true(ctl_strut_active(&s));
+    ctl_observe_tyre(&c, &s, (int16_t)(20000 - c.sched_step_tc));   /* exactly the threshold */
+    assert_false(s.road_step);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_true(ctl_strut_active(&s));
+    ctl_observe_tyre(&c, &s, (int16_t)(20000 - (2 * c.sched_step_tc) - 1));   /* one count more */
+    assert_true(s.road_step);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);      /* calm demand, yet passive */
+    assert_false(ctl_strut_active(&s));
+    /* half a dwell later another step: the dwell restarts from it */
+    for (uint32_t k = 1U; k < ((uint32_t)c.sched_dwell / 2U); k++) {
+        ctl_observe_tyre(&c, &s, 0);
+        (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    }
+    ctl_observe_tyre(&c, &s, 9000);
+    assert_true(s.road_step);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
+        ctl_observe_tyre(&c, &s, 9000);
+        (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+        assert_false(ctl_strut_active(&s));
+    }
+    ctl_observe_tyre(&c, &s, 9000);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_true(ctl_strut_active(&s));
+    /* ctl_reset forgets the last observation */
+    ctl_reset(&s, 0, 0, 0);
+    ctl_observe_tyre(&c, &s, -20000);
+    assert_false(s.road_step);
 }
 
 /* Activation: for bypass_close_periods periods after ctl_reset (and after a switch back to
@@ -671,7 +725,9 @@ static void test_sched_matches_double_reference(void **state)
     (void)state;
     const ecu_config_t c = fw_sched_cfg();
     ecu_tdc_state_t s;
-    sched_ref_t ref = { true, 0.0, 65535U };
+    sched_ref_t ref = { true, 0.0, 65535U, false, 0.0 };
+    int32_t x3 = 0;
+    uint32_t steps = 0U;
     bool sat = false;
     uint32_t x = 12345U;
     uint32_t switches = 0U;
@@ -685,9 +741,17 @@ static void test_sched_matches_double_reference(void **state)
         const int32_t r_int = (int32_t)(lcg(&x) % 1369U) - 684;
         const q16_16_t r_n = (r_int * FXP_Q16_ONE) + (int32_t)(lcg(&x) % 65536U);
         const int16_t f = (int16_t)((int32_t)(lcg(&x) % 801U) - 400);
+        /* tyre deflection: a walk of up to +-2 mm per period, and a road step (> 8 mm) every
+         * ~1.4 s on average */
+        const bool jump = (lcg(&x) % 1400U) == 0U;
+        x3 += (int32_t)(lcg(&x) % 4001U) - 2000;
+        x3 = jump ? ((x3 > 0) ? (x3 - 12000) : (x3 + 12000)) : x3;
+        x3 = (x3 > 30000) ? 30000 : ((x3 < -30000) ? -30000 : x3);
+        ctl_observe_tyre(&c, &s, (int16_t)x3);
+        steps += s.road_step ? 1U : 0U;
         const bool was = ctl_strut_active(&s);
         const q16_16_t u = ctl_force_loop(&c, &s, r_n, f, vrel, &sat);
-        (void)sched_ref_step(&c, &ref, r_n / 65536.0, (double)vrel);
+        (void)sched_ref_step(&c, &ref, r_n / 65536.0, (double)vrel, (double)x3);
         assert_int_equal(ctl_strut_active(&s), ref.active);
         if (!ref.active) {
             /* the flow-follow voltage, computed in double and clipped at v_max */
@@ -700,8 +764,9 @@ static void test_sched_matches_double_reference(void **state)
         const double err = fabs(s.sched_share / 1073741824.0 - ref.share);
         worst = (err > worst) ? err : worst;
     }
-    print_message("scheduler: %u switches, %u passive periods of 20000, share error %.3g\n",
-                  switches, passive, worst);
+    print_message("scheduler: %u switches, %u passive periods of 20000, %u road steps, share error %.3g\n",
+                  switches, passive, steps, worst);
+    assert_true(steps >= 5U);
     assert_true(worst < 1e-6);
     assert_true(switches >= 6U);
     assert_true(passive > 3000U);
@@ -726,6 +791,7 @@ int main(void)
         cmocka_unit_test(test_sched_disabled_is_always_active),
         cmocka_unit_test(test_sched_config_ranges),
         cmocka_unit_test(test_sched_fast_trip_dwell_and_restart),
+        cmocka_unit_test(test_sched_road_step),
         cmocka_unit_test(test_sched_matches_double_reference),
     };
     return cmocka_run_group_tests_name("ctl", tests, NULL, NULL);

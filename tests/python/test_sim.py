@@ -118,3 +118,27 @@ def test_shipped_controller_goes_passive_where_the_valve_cannot_deliver():
     acc_a, act_a = out["iso8608:A:10:3:11"]
     assert act_d < 0.1 and acc_d < 0.02
     assert act_a > 0.9 and acc_a < -0.10
+
+
+def test_road_step_goes_passive_before_the_strut_locks():
+    """The evaluation's pothole (4 cm x 0.5 m) at 20 m/s on low_leak: the tyre deflection jumps
+    more in one period than any ISO 8608 road moves it, the scheduler opens the bypass on the
+    edge's first period (before the demand trips it) and the ride stays near the passive car's;
+    without the road-step detector the strut locks before the bypass is open (+10 %)."""
+    from plant_sim.physics.roads import event_start, from_spec
+    params = load_params("low_leak")
+    cfg = design.controller_config(params)
+    off = dict(cfg, sched_step_m=1.0)          # the detector off: beyond CHS_TireDefl's range
+    road = from_spec("pothole:0.04:0.5:20:3:0.5")
+    k_edge = int(round(event_start(road) / road.dt))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pas = sim.run_metrics(params, sim.closed_loop(params, road, "passive"))
+        res = sim.closed_loop(params, road, "tdc", cfg)
+        res_off = sim.closed_loop(params, road, "tdc", off)
+    acc = sim.run_metrics(params, res)["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1.0
+    acc_off = sim.run_metrics(params, res_off)["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1.0
+    first_passive = int(np.argmax(~res["strut_active"]))
+    first_passive_off = int(np.argmax(~res_off["strut_active"]))
+    assert k_edge <= first_passive <= k_edge + 2 < first_passive_off
+    assert acc <= 0.005 and acc_off > 0.05
