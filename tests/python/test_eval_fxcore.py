@@ -1,4 +1,6 @@
 """The real fixed-point core through ctypes (plant_sim.control.fxcore), driven by plant_sim.bus.codec frames."""
+import warnings
+
 import numpy as np
 import pytest
 
@@ -6,9 +8,11 @@ from plant_sim.control import design
 from plant_sim.bus.codec import Codec
 from plant_sim.control.fxcore import FxCore
 from plant_sim.control.golden import GoldenController, nyquist_share
+from plant_sim.evaluation.loops import make_controller
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.roads import iso8608
+from plant_sim.physics.roads import event_start, from_spec, iso8608
+from plant_sim.sim.closed_loop import closed_loop
 from plant_sim.physics.sensors import Sensors
 
 
@@ -134,3 +138,22 @@ def test_fault_flags_above_bit_15_reach_python():
     core.tick(1000)
     assert FLAG["CLOCK_BACK"] > 0xFFFF
     assert core.fault_flags & FLAG["CLOCK_BACK"]
+
+
+def test_core_and_golden_model_open_the_bypass_on_the_same_road_step():
+    """The evaluation's pothole at 20 m/s on low_leak: the core's road-step detector
+    (ctl_observe_tyre) and the golden model's ask for the passive path on the same period, and
+    the drives ride alike (accel within 0.05 % of the passive car's RMS)."""
+    p = load_params("low_leak")
+    cfg = design.controller_config(p)
+    road = from_spec("pothole:0.04:0.5:20:3:0.5")
+    k_edge = int(round(event_start(road) / road.dt))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pas = closed_loop(p, road, "passive")
+        gold = closed_loop(p, road, "tdc", cfg)
+        core = closed_loop(p, road, "tdc_core", cfg, controller=make_controller("tdc", cfg, "low_leak"))
+    first = [k_edge + int(np.argmax(~r["strut_active"][k_edge:])) for r in (gold, core)]
+    assert first[0] == first[1] <= k_edge + 2
+    rms = lambda r: float(np.sqrt(np.mean(r["accel"] ** 2)))
+    assert abs(rms(core) - rms(gold)) <= 5e-4 * rms(pas)
