@@ -158,32 +158,37 @@ def verdicts(pset: str, spec: str, row: dict) -> dict:
     return v
 
 
+def _count(counts: dict, key_prefix: tuple, v: dict, keys=("ship", "auth", "safe")) -> None:
+    """Tally the verdicts `keys` of one row into counts[key_prefix + (key,)] = [met, rows]."""
+    for key in keys:
+        if key in v:
+            c = counts.setdefault(key_prefix + (key,), [0, 0])
+            c[0] += int(v[key])
+            c[1] += 1
+
+
 def compare(table: dict) -> str:
     """Before (BEFORE_RUN) and after (tdc) side by side, every row whose ship or auth verdict is
     not met in either, accel and tyre vs passive to 0.01 %."""
-    hdr = (f"{'set':<10s} {'road':<28s} | {'before accel':>12s} {'tyre':>7s} {'ship':>8s} {'auth':>8s} "
-           f"| {'after accel':>11s} {'tyre':>7s} {'ship':>8s} {'auth':>8s}")
-    lines = [hdr, "-" * len(hdr)]
     counts: dict = {}
+    body = []
     for (p, s), row in table.items():
         v_after = verdicts(p, s, row)
         v_before = verdicts(p, s, dict(row, tdc=row[BEFORE_RUN]))
         for tag, v in (("before", v_before), ("after", v_after)):
-            for key in ("ship", "auth"):
-                if key in v:
-                    c = counts.setdefault((p, key, tag), [0, 0])
-                    c[0] += int(v[key])
-                    c[1] += 1
+            _count(counts, (p, tag), v, ("ship", "auth"))
         if all(v.get(k, True) for v in (v_before, v_after) for k in ("ship", "auth")):
             continue
         cell = lambda v: (f"{100 * v['tdc_accel']:+11.2f}% {100 * v['tdc_tyre']:+6.2f}% "
                           f"{_mark(v.get('ship')):>8s} {_mark(v.get('auth')):>8s}")
-        lines.append(f"{p:<10s} {s:<28s} | {cell(v_before)} | {cell(v_after)}")
-    lines.append("")
+        body.append(f"{p:<10s} {s:<28s} | {cell(v_before)} | {cell(v_after)}")
+    hdr = (f"{'set':<10s} {'road':<28s} | {'before accel':>12s} {'tyre':>7s} {'ship':>8s} {'auth':>8s} "
+           f"| {'after accel':>11s} {'tyre':>7s} {'ship':>8s} {'auth':>8s}")
+    lines = [hdr, "-" * len(hdr), *body, ""]
     for p in dict.fromkeys(p for p, _ in table):
         for key in ("ship", "auth"):
-            if (p, key, "before") in counts:
-                (b, n), (a, _) = counts[(p, key, "before")], counts[(p, key, "after")]
+            if (p, "before", key) in counts:
+                (b, n), (a, _) = counts[(p, "before", key)], counts[(p, "after", key)]
                 lines.append(f"{p:<10s} {key:<5s} met on {b} -> {a} of {n} rows (before -> after)")
     return "\n".join(lines)
 
@@ -199,11 +204,7 @@ def render(table: dict) -> str:
     counts: dict = {}
     for (p, s), row in table.items():
         v = verdicts(p, s, row)
-        for key in ("ship", "auth", "safe"):
-            if key in v:
-                c = counts.setdefault((p, key), [0, 0])
-                c[0] += int(v[key])
-                c[1] += 1
+        _count(counts, (p,), v)
         share = (f"{100 * v['share']:.0f}%" if "share" in v and not math.isnan(v["share"]) else "-")
         pct = lambda k: f"{100 * v[k]:+.1f}%" if k in v and not math.isnan(v[k]) else "-"
         lines.append(f"{p:<10s} {s:<28s} {pct('tdc_accel'):>9s} {pct('tdc_tyre'):>7s} "
