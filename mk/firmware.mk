@@ -4,6 +4,7 @@
 #   CORE_INC   -I flags for core + generated headers      GEN_HDRS  generated headers (order-only prerequisite)
 #   FW_WARN    the strict warning set every C build of the core uses
 #   FW_GEN     firmware/generated       CTL_CONFIG  firmware/generated/ctl_config.h (PARAMS set)
+#   EST_CONFIG firmware/generated/est_config.h (the estimator's gains, PARAMS set)
 # Targets: generated  test-firmware  test-vectors  misra  coverage  bench-step
 .PHONY: generated test-firmware test-vectors misra test-misra coverage bench-step
 
@@ -13,7 +14,8 @@ CORE_SRCS  := $(wildcard $(FW_CORE)/*.c)
 CORE_HDRS  := $(wildcard $(FW_CORE)/*.h)
 GEN_SRCS   := $(FW_GEN)/suspension.c $(FW_GEN)/suspension_flags.c
 CTL_CONFIG := $(FW_GEN)/ctl_config.h
-GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(CTL_CONFIG)
+EST_CONFIG := $(FW_GEN)/est_config.h
+GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(CTL_CONFIG) $(EST_CONFIG)
 CORE_INC   := -I$(FW_CORE) -I$(FW_GEN)
 FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wstrict-prototypes \
               -Wmissing-prototypes -Wundef -Wcast-qual -Wdouble-promotion -Wfloat-equal -Werror
@@ -22,6 +24,8 @@ FW_BUILD   := $(BUILD)/fw
 CANTOOLS   := $(VENV)/bin/cantools
 CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py $(wildcard plant_sim/control/tuning/*.toml) \
               $(wildcard plant_sim/params/*.toml)
+EST_DEPS   := plant_sim/control/est_header.py plant_sim/control/estimator.py plant_sim/physics/sensors.py \
+              plant_sim/physics/quarter_car.py $(wildcard plant_sim/control/tuning/*.toml) $(wildcard plant_sim/params/*.toml)
 
 TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
 
@@ -35,6 +39,10 @@ $(FW_GEN)/suspension_flags.c $(FW_GEN)/suspension_flags.h &: dbc/suspension.dbc 
 
 $(CTL_CONFIG): $(CTL_DEPS) | $(SETUP_STAMP)
 	$(PY) -m plant_sim.control.design --params $(PARAMS) --header $@
+
+# the estimator's gains (firmware/core/est.h's est_config_t) from plant_sim.control.estimator
+$(EST_CONFIG): $(EST_DEPS) | $(SETUP_STAMP)
+	$(PY) -m plant_sim.control.est_header --params $(PARAMS) --header $@
 
 generated: $(GEN_SRCS) $(GEN_HDRS)
 
@@ -70,7 +78,7 @@ test-firmware: $(addprefix $(FW_BUILD)/strict/,$(FW_TESTS)) $(addprefix $(FW_BUI
 # ---- golden vectors ---------------------------------------------------------------------------
 test-vectors: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
 	$(PY) tests/firmware/run_vectors.py --build $(FW_BUILD)/vectors --cc $(FW_CC)
-	$(PY) -m pytest -q -p no:cacheprovider tests/firmware/test_cheader.py
+	$(PY) -m pytest -q -p no:cacheprovider tests/firmware/test_cheader.py tests/python/test_est_golden.py
 
 # ---- MISRA C:2012 (cppcheck misra addon) -----------------------------------------------------
 MISRA_PY   := $(firstword $(wildcard /usr/share/cppcheck/addons/misra.py /usr/lib/x86_64-linux-gnu/cppcheck/addons/misra.py))

@@ -214,12 +214,14 @@ def count_scales(params) -> tuple[np.ndarray, np.ndarray]:
 
 
 def scaled(design: dict, params) -> dict:
-    """The design's matrices in counts (Phi - I, Gam, E, C, M) as the fixed-point port holds them."""
+    """The design's matrices in counts (Phi - I, Gam, E, C, D, H, M) as the fixed-point core
+    holds them (plant_sim.control.est_header): per state / sensor count, per N of force."""
     zs, ys = count_scales(params)
     Phi, M, C = (np.asarray(design[k], float) for k in ("Phi", "M", "C"))
     return {"Phi - I": Phi * zs[None, :] / zs[:, None] - np.eye(N_Z),
             "Gam": np.asarray(design["Gam"]) / zs, "E": np.asarray(design["E"]) / zs,
-            "C": C * zs[None, :] / ys[:, None], "M": M * ys[None, :] / zs[:, None]}
+            "C": C * zs[None, :] / ys[:, None], "D": np.asarray(design["D"]) / ys,
+            "H": np.asarray(design["H"]) / ys, "M": M * ys[None, :] / zs[:, None]}
 
 
 def rounded_radius(mats: dict, bits: int | None) -> float:
