@@ -154,6 +154,8 @@ class StrutMeasurement:
     wheel_accel: float  # m/s^2, zu''
     travel: float  # m, x1 = zs - zu (height sensor)
     force: float  # N, Ap (pA - pB) from the two chamber pressure transducers
+    pressure_a: float = 0.0  # Pa, chamber A's reading (the fixed-point estimator's input)
+    pressure_b: float = 0.0  # Pa, chamber B's
 
     @property
     def y(self) -> tuple[float, float, float]:
@@ -246,4 +248,4 @@ class StrutSensors:
                                   SensorRangeWarning, stacklevel=2)
                 self.saturation_counts[c.name] += 1
             out.append(q)
-        return StrutMeasurement(out[0], out[1], out[2], self._Ap * (out[3] - out[4]))
+        return StrutMeasurement(out[0], out[1], out[2], self._Ap * (out[3] - out[4]), out[3], out[4])

@@ -88,6 +88,8 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     elif ctl is None and hydraulic and not failsafe:
         ctl = GoldenController(dict(config, mode=run))
     x_est = np.full((n, len(est.z)), np.nan) if est is not None else None
+    # the strut's readings the estimator got: body, wheel accel, travel, pressure A, B (SI)
+    strut_rec = np.full((n, 5), np.nan) if est is not None else None
     K = np.asarray(config["K"], float) if config is not None else np.zeros(4)
     f_lim = float(config["force_limit_N"]) if config is not None else 0.0
     v_max = float(params.actuator.v_max)
@@ -120,6 +122,7 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
         bypass_open = False
         if strut_sens is not None:
             ym = strut_sens.measure(plant)
+            strut_rec[k] = (*ym.y, ym.pressure_a, ym.pressure_b)
             if run == "lqg_ideal":
                 x_est[k] = est.update(ym.y, ym.force)
                 u = -float(K @ est.x)
@@ -178,7 +181,7 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
                 v_sat=v_sat, p_sat=p_sat, strut_active=strut, bypass_opening=bypass, events=dict(plant.events),
                 sensor_clips=dict(sens.saturation_counts, **(strut_sens.saturation_counts
                                                               if strut_sens is not None else {})),
-                config=config, **({} if x_est is None else {"x_est": x_est}))
+                config=config, **({} if x_est is None else {"x_est": x_est, "strut_meas": strut_rec}))
 
 
 def run_metrics(params, res):

@@ -119,7 +119,50 @@ def main() -> int:
     else:
         print("test-vectors: a vector perturbed by 12 mV is rejected (as it must be)")
     print(f"test-vectors: {len(vectors) - failed}/{len(vectors)} vectors within tolerance")
-    return 1 if failed else 0
+    est_failed = est_vectors(build, a.cc)
+    return 1 if (failed or est_failed) else 0
+
+
+def est_vectors(build: Path, cc: str) -> int:
+    """The estimator's vectors (tests/vectors/est): the C est_step against the bit-exact golden
+    model's outputs, per parameter set with its generated est_config.h (est.c alone: the estimator
+    needs no other core file). Returns the failures."""
+    from plant_sim.control.est_header import write_header as write_est_header
+    from plant_sim.physics.params import load_params
+    vectors = sorted((ROOT / "tests/vectors/est").glob("*.csv"))
+    if not vectors:
+        print("test-vectors: no estimator vectors found")
+        return 1
+    exes: dict[str, Path] = {}
+    failed = 0
+    for v in vectors:
+        pset = v.open().readline().split()[1].split("=", 1)[1]
+        if pset not in exes:
+            d = build / f"est_{pset}"
+            d.mkdir(parents=True, exist_ok=True)
+            write_est_header(load_params(pset), d / "est_config.h")
+            exe = d / "est_vector_check"
+            subprocess.run([cc, *WARN, "-O2", f"-I{d}", f"-I{ROOT}/firmware/core", f"-I{ROOT}/firmware/generated",
+                            "-o", str(exe), str(ROOT / "tests/firmware/est_vector_check.c"), str(ROOT / "firmware/core/est.c")],
+                           check=True)
+            exes[pset] = exe
+        failed += subprocess.run([str(exes[pset]), str(v.relative_to(ROOT))], cwd=ROOT).returncode != 0
+    # the comparison must be able to fail: one posterior value off by one raw LSB
+    v = vectors[0]
+    lines = v.read_text().splitlines(keepends=True)
+    cols = lines[10].rstrip("\n").split(",")
+    cols[-1] = str(int(cols[-1]) + 1)
+    lines[10] = ",".join(cols) + "\n"
+    bad = build / "est_perturbed.csv"
+    bad.write_text("".join(lines))
+    pset = v.open().readline().split()[1].split("=", 1)[1]
+    if subprocess.run([str(exes[pset]), str(bad)], capture_output=True).returncode == 0:
+        print("test-vectors: FAILED, an estimator vector off by one LSB passed")
+        failed += 1
+    else:
+        print("test-vectors: an estimator vector off by one LSB is rejected (as it must be)")
+    print(f"test-vectors: estimator {len(vectors) - failed}/{len(vectors)} vectors bit-identical (C == golden)")
+    return failed
 
 
 if __name__ == "__main__":

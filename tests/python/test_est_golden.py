@@ -1,0 +1,87 @@
+"""The fixed-point estimator's golden model (plant_sim.control.est_golden) and its header
+(plant_sim.control.est_header): the committed vectors replay bit for bit, the fixed point follows
+the double-precision filter within the rounding bound, and the header refuses what the core
+cannot hold. (C == golden bit for bit: tests/firmware/run_vectors.py, `make test-vectors`.)"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plant_sim.control import est_header
+from plant_sim.control.est_golden import FixedEstimator, rshift_round
+from plant_sim.control.est_vectors import DEFAULT_OUT, compare_float, replay
+from plant_sim.control.estimator import STATES, estimator_design
+from plant_sim.physics.params import load_params
+
+VECTORS = sorted(DEFAULT_OUT.glob("*.csv"))
+# docs/estimator.md, "Fixed-point plan": the rounding per period (<= 8 x 2^-17 counts) through
+# the slowest mode (2420 periods) builds at most ~0.15 count of offset.
+RMS_TOL_COUNTS = 0.15
+MAX_TOL_COUNTS = 0.5
+
+
+def test_vectors_exist():
+    assert {p.stem for p in VECTORS} >= {"seed_drive", "seed_pothole", "authority_drive", "authority_pothole"}
+
+
+@pytest.mark.parametrize("path", VECTORS, ids=lambda p: p.stem)
+def test_golden_replays_vector_bit_for_bit(path):
+    assert replay(path) is None
+
+
+@pytest.mark.parametrize("path", VECTORS, ids=lambda p: p.stem)
+def test_fixed_point_follows_float_filter(path):
+    r = compare_float(path)
+    for name, rms, mx in zip(STATES, r["rms"], r["max"]):
+        assert rms <= RMS_TOL_COUNTS, f"{name}: RMS {rms:.3g} counts"
+        assert mx <= MAX_TOL_COUNTS, f"{name}: max {mx:.3g} counts"
+    assert r["clipped"] <= 1      # the pothole's one clipped w; the drives none
+
+
+def test_rshift_round_ties_up():
+    assert [rshift_round(v, 1) for v in (-3, -2, -1, 0, 1, 2, 3)] == [-1, -1, 0, 0, 1, 1, 2]
+    assert rshift_round(-5, 0) == -5
+
+
+def _fx(pset="seed"):
+    p = load_params(pset)
+    return est_header.to_fixed(estimator_design(p), p), p
+
+
+def test_header_formats_and_bounds():
+    fx, _ = _fx()
+    assert fx["c_q28"][0][4] == 1 << 28          # b_s enters zs'' with 1.0 (Q4.28)
+    assert fx["phi_q30"][7][7] == -(1 << 30)     # w predicted 0: Phi - I = -1
+    assert fx["lift_off"] is True
+    text = est_header.render(estimator_design(load_params("seed")), load_params("seed"))
+    assert "#define EST_CONFIG_INIT" in text and "Do not edit" in text
+
+
+def test_header_rejects_overflowing_gain():
+    p = load_params("seed")
+    d = estimator_design(p)
+    M = np.asarray(d["M"]) * 1.14   # every entry fits Q6.26 (< 32), the w row sum does not
+    with pytest.raises(est_header.EstHeaderError, match="M row 7"):
+        est_header.to_fixed(dict(d, M=M.tolist()), p)
+
+
+def test_header_cli_one_line_error(capsys, tmp_path):
+    assert est_header.main(["--params", "nope", "--header", str(tmp_path / "h.h")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("est_header: error:") and "\n" not in err
+
+
+def test_constant_bias_at_rest_no_drift():
+    """At rest with both accelerometers at their rated worst bias the velocities stay at 0
+    (60 s), the bias states take the bias (the golden model; the C: tests/firmware/test_est.c)."""
+    fx, p = _fx()
+    s = p.strut_sensors
+    body = round(s.body_accel_bias / s.body_accel_lsb)
+    wheel = round(s.wheel_accel_bias / s.wheel_accel_lsb)
+    est = FixedEstimator(fx)
+    x2 = []
+    for _ in range(60000):
+        x, _st = est.step((body, wheel, 0), 0, 0)
+        x2.append(est.post[1] / 65536.0)
+    last = np.asarray(x2[-10000:])
+    assert abs(last.mean()) < 1.0 and abs(est.post[4] / 65536.0 - body) < 0.5
