@@ -38,7 +38,7 @@ static fxp_acc_t row_l1(const int32_t v[], uint8_t n)
     return s;
 }
 
-/* Scaling and overflow: sums of at most 11 magnitudes < 2^31 each (< 2^35), exact in int64. */
+/* Scaling and overflow: sums of at most 9 magnitudes < 2^31 each (< 2^35), exact in int64. */
 static bool config_ok(const est_config_t *cfg)
 {
     bool ok = true;
@@ -47,8 +47,12 @@ static bool config_ok(const est_config_t *cfg)
         ok = ok && (c < EST_ROW_LIM) && (cfg->delag_q28[i] >= 0);
     }
     for (uint8_t j = 0U; j < EST_NZ; j++) {
-        const fxp_acc_t p = row_l1(cfg->phi_q30[j], (uint8_t)EST_NZ) + abs64(cfg->gam_q30[j]);
-        ok = ok && (row_l1(cfg->m_q26[j], (uint8_t)EST_NY) < EST_ROW_LIM) && (p < EST_ROW_LIM);
+        ok = ok && (row_l1(cfg->m_q26[j], (uint8_t)EST_NY) < EST_ROW_LIM);
+    }
+    for (uint8_t j = 0U; j < EST_NX; j++) {
+        /* Gam multiplies F_in and f0: counted twice */
+        const fxp_acc_t p = row_l1(cfg->phi_q30[j], (uint8_t)EST_NX) + (2 * abs64(cfg->gam_q30[j]));
+        ok = ok && (p < EST_ROW_LIM);
     }
     ok = ok && ((abs64(cfg->kt_q24) + (2 * abs64(cfg->bt_q24))) < EST_LIFT_LIM);
     ok = ok && (cfg->f0_static_n >= 0);
@@ -136,7 +140,8 @@ static fxp_acc_t delag(int32_t c_q28, int16_t y, int16_t y_prev)
  * Innovation e_i = y~_i - (C_i z- + D_i F + H_i d), Q16.16 sensor counts, saturated to int32.
  * Scaling and overflow: C, D Q4.28 times Q16.16 -> Q44; row sum |C_i| + |D_i| < 2^31 (config_ok)
  * with |z|, |F| <= 2^31 -> < 2^62, rounded to Q16.16 (shift 28) < 2^34. H Q4.28 times d Q20.12
- * -> Q40, one product < 2^62, rounded (shift 24) < 2^38. |y~| < 2^36: the difference < 2^39.
+ * -> Q40, one product < 2^62, rounded (shift 24) < 2^38 (skipped when d = 0, exact). |y~| < 2^36:
+ * the difference < 2^39.
  */
 static void innovation(const est_config_t *cfg, const q16_16_t z[EST_NZ], const fxp_acc_t y_fast[EST_NY],
                        q16_16_t f_n, int32_t d_q12, int32_t e[EST_NY], bool *sat)
@@ -147,9 +152,11 @@ static void innovation(const est_config_t *cfg, const q16_16_t z[EST_NZ], const 
             acc = fxp_mac(acc, cfg->c_q28[i][j], z[j]);
         }
         acc = fxp_mac(acc, cfg->d_q28[i], f_n);
-        const fxp_acc_t pred = fxp_rshift_round(acc, (uint8_t)EST_C_FRAC)
-            + fxp_rshift_round((fxp_acc_t)cfg->h_q28[i] * (fxp_acc_t)d_q12,
-                               (uint8_t)((EST_C_FRAC + EST_D_FRAC) - EST_Y_FRAC));
+        fxp_acc_t pred = fxp_rshift_round(acc, (uint8_t)EST_C_FRAC);
+        if (d_q12 != 0) {
+            pred += fxp_rshift_round((fxp_acc_t)cfg->h_q28[i] * (fxp_acc_t)d_q12,
+                                     (uint8_t)((EST_C_FRAC + EST_D_FRAC) - EST_Y_FRAC));
+        }
         e[i] = sat_note(y_fast[i] - pred, sat);
     }
 }
@@ -172,35 +179,46 @@ static void correct(const est_config_t *cfg, est_state_t *s, const int32_t e[EST
 }
 
 /*
- * Predict z-_i = z+_i + (Phi - I)_i z+ + Gam_i F_in + E_i d(z+), Q16.16 counts, saturated.
- * Scaling and overflow: Phi - I, Gam Q2.30 times Q16.16 -> Q46; row sum < 2^31 (config_ok) with
- * |z+|, |F| <= 2^31 -> < 2^62, rounded (shift 30) < 2^32. E Q2.30 times d Q20.12 -> Q42, one
- * product < 2^62, rounded (shift 26) < 2^36. Sum with |z+| <= 2^31: < 2^37.
+ * Predict x-_i = x+_i + (Phi - I)_i x+ + Gam_i (F_in + f0+) + E_i d(z+), Q16.16 counts, saturated;
+ * b_s, b_u, f0 unchanged, w = 0 (the structure in est.h).
+ * Scaling and overflow: Phi - I, Gam Q2.30 times Q16.16 -> Q46; row sum |Phi_i| + 2|Gam_i| < 2^31
+ * (config_ok) with |x+|, |F_in|, |f0| <= 2^31 -> < 2^62, rounded (shift 30) < 2^32. E Q2.30 times
+ * d Q20.12 -> Q42, one product < 2^62, rounded (shift 26) < 2^36 (skipped when d = 0, exact).
+ * Sum with |x+| <= 2^31: < 2^37.
  */
 static void predict(const est_config_t *cfg, est_state_t *s, q16_16_t f_in_n, int32_t d_q12, bool *sat)
 {
-    for (uint8_t i = 0U; i < EST_NZ; i++) {
+    for (uint8_t i = 0U; i < EST_NX; i++) {
         fxp_acc_t acc = 0;
-        for (uint8_t j = 0U; j < EST_NZ; j++) {
+        for (uint8_t j = 0U; j < EST_NX; j++) {
             acc = fxp_mac(acc, cfg->phi_q30[i][j], s->post[j]);
         }
         acc = fxp_mac(acc, cfg->gam_q30[i], f_in_n);
-        const fxp_acc_t dz = fxp_rshift_round(acc, (uint8_t)EST_PHI_FRAC)
-            + fxp_rshift_round((fxp_acc_t)cfg->e_q30[i] * (fxp_acc_t)d_q12,
-                               (uint8_t)((EST_PHI_FRAC + EST_D_FRAC) - EST_Y_FRAC));
+        acc = fxp_mac(acc, cfg->gam_q30[i], s->post[EST_Z_F0]);
+        fxp_acc_t dz = fxp_rshift_round(acc, (uint8_t)EST_PHI_FRAC);
+        if (d_q12 != 0) {
+            dz += fxp_rshift_round((fxp_acc_t)cfg->e_q30[i] * (fxp_acc_t)d_q12,
+                                   (uint8_t)((EST_PHI_FRAC + EST_D_FRAC) - EST_Y_FRAC));
+        }
         s->z[i] = sat_note((fxp_acc_t)s->post[i] + dz, sat);
     }
+    for (uint8_t i = EST_NX; i < EST_Z_W; i++) {
+        s->z[i] = s->post[i];
+    }
+    s->z[EST_Z_W] = 0;
 }
 
-/* Scaling and overflow: Q16.16 counts -> nearest int16 count (fxp_q16_to_i16), a clip noted. */
+/* Scaling and overflow: Q16.16 counts -> nearest count (|c| <= 2^15, exact), clamped to int16
+ * (only +32768 can clip: the rounding of a value within 2^-17 of the Q16.16 rail), a clip noted. */
 static void output(const est_state_t *s, int16_t x_hat_counts[EST_NX], bool *sat)
 {
     for (uint8_t i = 0U; i < EST_NX; i++) {
-        const fxp_acc_t c = fxp_rshift_round((fxp_acc_t)s->post[i], (uint8_t)EST_Y_FRAC);
-        x_hat_counts[i] = fxp_q16_to_i16(s->post[i]);
-        if ((fxp_acc_t)x_hat_counts[i] != c) {
+        fxp_acc_t c = fxp_rshift_round((fxp_acc_t)s->post[i], (uint8_t)EST_Y_FRAC);
+        if (c > (fxp_acc_t)INT16_MAX) {
+            c = (fxp_acc_t)INT16_MAX;
             *sat = true;
         }
+        x_hat_counts[i] = (int16_t)c;
     }
 }
 

@@ -6,7 +6,7 @@
  *   de-lag   y~ = y + c (y - y(k-1))              c = p/(1-p) of each sensor's first-order low-pass
  *   update   z+ = z- + M (y~ - C z- - D F - H d(z-))
  *   output   x_hat = z+[0..3] in the LQR's CAN counts (ctl_lqr's input)
- *   predict  z-(k+1) = z+ + (Phi - I) z+ + Gam F_in + E d(z+)
+ *   predict  z-(k+1) = z+ + (Phi - I) z+ + Gam F_in + E d(z+)   (structure below)
  *
  * d(z) = max(0, kt x3 + bt (x4 - w) - F0): the linear tyre's pull beyond the static load, which a
  * lifted tyre does not give (cfg->lift_off; 0 with it off).
@@ -21,13 +21,19 @@
  *   delag_q28      c = p/(1-p)                 Q4.28   (< 8: bandwidth > 18.7 Hz at 1 kHz)
  *   c_q28, d_q28, h_q28   measurement model    Q4.28   sensor counts per state count / per N
  *   m_q26          Kalman gain                 Q6.26   state counts per sensor count
- *   phi_q30        Phi - I                     Q2.30   state counts per state count
- *   gam_q30, e_q30 force / lift-off inputs     Q2.30   state counts per N
+ *   phi_q30        Phi - I of x (4 x 4)        Q2.30   state counts per state count
+ *   gam_q30, e_q30 force / lift-off inputs     Q2.30   x counts per N
  *   kt_q24, bt_q24 tyre stiffness / damping    Q8.24   N per x3 / x4 count
  *   f0_static_n    static tyre load            Q16.16  N
  *   ap_lsb_q16     piston area x pressure LSB  Q16.16  N per pressure count
  * est_init rejects a configuration whose row sums could overflow the int64 accumulators
  * (bounds in est.c, per function).
+ *
+ * Structure of the filter (plant_sim.control.estimator; est_header refuses a design without it):
+ * b_s, b_u and f0 are random walks (predicted unchanged), w is white (predicted 0), f0 acts on x
+ * as the actuator force does (its column of Phi is Gam), and neither b_s, b_u nor w enters the
+ * dynamics of x. The prediction therefore only propagates x, through the 4 x 4 Phi - I of x and
+ * Gam (F_in + f0) + E d.
  */
 #ifndef EST_H
 #define EST_H
@@ -44,6 +50,7 @@
 /* indices into z */
 #define EST_Z_X3 (2U)
 #define EST_Z_X4 (3U)
+#define EST_Z_F0 (6U)
 #define EST_Z_W  (7U)
 
 typedef enum {
@@ -59,9 +66,9 @@ typedef struct {
     int32_t d_q28[EST_NY];
     int32_t h_q28[EST_NY];
     int32_t m_q26[EST_NZ][EST_NY];
-    int32_t phi_q30[EST_NZ][EST_NZ];
-    int32_t gam_q30[EST_NZ];
-    int32_t e_q30[EST_NZ];
+    int32_t phi_q30[EST_NX][EST_NX];
+    int32_t gam_q30[EST_NX];
+    int32_t e_q30[EST_NX];
     int32_t kt_q24;
     int32_t bt_q24;
     q16_16_t f0_static_n;

@@ -18,7 +18,7 @@ from typing import Any
 from plant_sim.control.est_header import FRAC
 
 N_Z, N_Y, N_X = 8, 3, 4
-X3, X4, W = 2, 3, 7
+X3, X4, F0, W = 2, 3, 6, 7
 Y_FRAC = FRAC["q16"]
 D_FRAC = 12          # the lift-off term d in Q20.12 N (est.c EST_D_FRAC)
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
@@ -92,9 +92,10 @@ class FixedEstimator:
                 self._sat = True
             x.append(xc)
         d = self.lift(post)
+        # x through Phi - I, Gam (F_in + f0), E d; b_s, b_u, f0 unchanged; w = 0 (est.h)
         self.z = [self._sat32(post[i] + rshift_round(sum(p * v for p, v in zip(fx["phi_q30"][i], post))
-                                                     + fx["gam_q30"][i] * f_in, pf)
+                                                     + fx["gam_q30"][i] * (f_in + post[F0]), pf)
                               + rshift_round(fx["e_q30"][i] * d, pf + D_FRAC - Y_FRAC))
-                  for i in range(N_Z)]
+                  for i in range(N_X)] + post[N_X:W] + [0]
         self.post = post
         return x, (EST_SATURATED if self._sat else EST_OK)

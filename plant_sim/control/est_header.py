@@ -5,7 +5,7 @@ scaled to counts by `estimator.scaled`) into the integers of `est_config_t` (fir
 `write_header(params, path)` writes them as the C initialiser `EST_CONFIG_INIT`. The same dict
 drives the bit-exact golden model (plant_sim.control.est_golden).
 
-Formats (est.h): de-lag c = p/(1-p), C, D, H in Q4.28; M Q6.26; Phi - I, Gam, E Q2.30;
+Formats (est.h): de-lag c = p/(1-p), C, D, H in Q4.28; M Q6.26; Phi - I (of x), Gam, E Q2.30;
 kt, bt Q8.24 N per count; F0 Q16.16 N; Ap x pressure LSB Q16.16 N per count. The row-sum bounds
 est_init checks are checked here first, with the offending row named.
 
@@ -26,6 +26,7 @@ from plant_sim.control.estimator import (ESTIMATOR_FILE, N_Z, STATES, EstimatorE
 from plant_sim.physics.params import load_params
 
 N_Y = 3
+N_X = 4          # the LQR's state: the part of z the prediction propagates
 FRAC = {"delag": 28, "c": 28, "m": 26, "phi": 30, "lift": 24, "q16": 16}
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
 ROW_LIM = 1 << 31      # est.c EST_ROW_LIM: row sums of |raw coefficients| stay below it
@@ -58,6 +59,27 @@ def _check_rows(name: str, rows: Sequence[Sequence[int]]) -> None:
                                  "could overflow the core's accumulator")
 
 
+def _check_structure(mats: Mapping[str, Any]) -> None:
+    """The structure est.c relies on (est.h): b_s, b_u, f0 random walks, w white, f0 acting on x
+    as the force does, neither the biases nor w in x's dynamics."""
+    P, G, E = (np.asarray(mats[k], float) for k in ("Phi - I", "Gam", "E"))
+    walks, w = [STATES.index(n) for n in ("b_s", "b_u", "f0")], STATES.index("w")
+    f0 = STATES.index("f0")
+    w_row = np.zeros(N_Z)
+    w_row[w] = -1.0
+    checks = {
+        "b_s, b_u, f0 predicted unchanged (rows of Phi - I zero, no Gam / E)":
+            not P[walks].any() and not G[N_X:].any() and not E[N_X:].any(),
+        "w predicted 0 (its row of Phi - I is -1 on the diagonal only)": np.array_equal(P[w], w_row),
+        "b_s, b_u, w outside x's dynamics (their columns of Phi - I zero for x)":
+            not P[:N_X, [STATES.index("b_s"), STATES.index("b_u"), w]].any(),
+        "f0 acts on x as the force does (its column of Phi is Gam)": np.array_equal(P[:N_X, f0], G[:N_X]),
+    }
+    bad = [k for k, ok in checks.items() if not ok]
+    if bad:
+        raise EstHeaderError("the design lacks the structure the core relies on: " + "; ".join(bad))
+
+
 def to_fixed(design: Mapping[str, Any], params) -> dict[str, Any]:
     """est_config_t's fields as Python ints (nested lists for the arrays)."""
     if len(STATES) != N_Z or np.asarray(design["C"]).shape != (N_Y, N_Z):
@@ -67,6 +89,7 @@ def to_fixed(design: Mapping[str, Any], params) -> dict[str, Any]:
     if zs[STATES.index("w")] != zs[STATES.index("x4")]:
         raise EstHeaderError("the core's lift term bt (x4 - w) needs w in x4's counts")
     mats = scaled(design, params)
+    _check_structure(mats)
     delag = [p / (1.0 - p) for p in design["lag_poles"]]
     fx = {
         "delag_q28": _qm(delag, FRAC["delag"], "delag"),
@@ -74,9 +97,9 @@ def to_fixed(design: Mapping[str, Any], params) -> dict[str, Any]:
         "d_q28": _qm(mats["D"], FRAC["c"], "D"),
         "h_q28": _qm(mats["H"], FRAC["c"], "H"),
         "m_q26": _qm(mats["M"], FRAC["m"], "M"),
-        "phi_q30": _qm(mats["Phi - I"], FRAC["phi"], "Phi - I"),
-        "gam_q30": _qm(mats["Gam"], FRAC["phi"], "Gam"),
-        "e_q30": _qm(mats["E"], FRAC["phi"], "E"),
+        "phi_q30": _qm(np.asarray(mats["Phi - I"])[:N_X, :N_X], FRAC["phi"], "Phi - I"),
+        "gam_q30": _qm(mats["Gam"][:N_X], FRAC["phi"], "Gam"),
+        "e_q30": _qm(mats["E"][:N_X], FRAC["phi"], "E"),
         "kt_q24": _q(design["kt"] * zs[STATES.index("x3")], FRAC["lift"], "kt"),
         "bt_q24": _q(design["bt"] * zs[STATES.index("x4")], FRAC["lift"], "bt"),
         "f0_static_n": _q(design["F0"], FRAC["q16"], "F0"),
@@ -87,7 +110,7 @@ def to_fixed(design: Mapping[str, Any], params) -> dict[str, Any]:
         raise EstHeaderError(f"de-lag coefficients must be >= 0, got {delag}")
     _check_rows("C | D", [c + [d] for c, d in zip(fx["c_q28"], fx["d_q28"])])
     _check_rows("M", fx["m_q26"])
-    _check_rows("Phi - I | Gam", [p + [g] for p, g in zip(fx["phi_q30"], fx["gam_q30"])])
+    _check_rows("Phi - I | Gam | Gam", [p + [g, g] for p, g in zip(fx["phi_q30"], fx["gam_q30"])])
     if abs(fx["kt_q24"]) + 2 * abs(fx["bt_q24"]) >= LIFT_LIM:
         raise EstHeaderError(f"kt + 2 bt = {(abs(fx['kt_q24']) + 2 * abs(fx['bt_q24'])) / 2 ** 24:.4g} "
                              "N per count: at most 64 fits the lift-off accumulator")

@@ -51,7 +51,7 @@ def _fx(pset="seed"):
 def test_header_formats_and_bounds():
     fx, _ = _fx()
     assert fx["c_q28"][0][4] == 1 << 28          # b_s enters zs'' with 1.0 (Q4.28)
-    assert fx["phi_q30"][7][7] == -(1 << 30)     # w predicted 0: Phi - I = -1
+    assert fx["phi_q30"][0][0] < 0 and len(fx["phi_q30"]) == 4   # x's Phi - I only (est.h)
     assert fx["lift_off"] is True
     text = est_header.render(estimator_design(load_params("seed")), load_params("seed"))
     assert "#define EST_CONFIG_INIT" in text and "Do not edit" in text
@@ -85,3 +85,12 @@ def test_constant_bias_at_rest_no_drift():
         x2.append(est.post[1] / 65536.0)
     last = np.asarray(x2[-10000:])
     assert abs(last.mean()) < 1.0 and abs(est.post[4] / 65536.0 - body) < 0.5
+
+
+def test_header_rejects_design_without_the_cores_structure():
+    p = load_params("seed")
+    d = estimator_design(p)
+    Phi = np.asarray(d["Phi"])
+    Phi[1, 4] = 1e-3                             # the body-accelerometer bias in x2's dynamics
+    with pytest.raises(est_header.EstHeaderError, match="outside x's dynamics"):
+        est_header.to_fixed(dict(d, Phi=Phi.tolist()), p)
