@@ -8,7 +8,8 @@ int main(int argc, char **argv)
     int rc = 0;
     for (int i = 1; i < argc; i++) {
         const int r = (strcmp(argv[i], "--synthetic") == 0) ? vr_run_synthetic(stdout, NULL)
-                                                            : vr_run_csv(argv[i], stdout, NULL);
+                      : (strstr(argv[i], "/est/") != NULL)    ? vr_run_est_csv(argv[i], stdout, NULL)
+                                                              : vr_run_csv(argv[i], stdout, NULL);
         if (r != 0) {
             rc = 1;
         }

@@ -10,6 +10,8 @@
 #include "crc8.h"
 #include "ctl.h"
 #include "ctl_config.h"
+#include "est.h"
+#include "est_config.h"
 #include "suspension.h"
 
 #define VR_LINE_MAX 512
@@ -358,4 +360,88 @@ int vr_run_synthetic(FILE *out, const vr_timing_t *timing)
     finish(&c, out, timing);
     fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)steps, rc);
     return rc;
+}
+
+/* One row of an estimator vector: k, 5 input counts, then the golden status, x_hat[4], z+[8]. */
+#define VR_EST_COLS (19)
+
+static int parse_ints(char *line, long long v[], int n)
+{
+    char *p = line;
+    int i = 0;
+    while ((i < n) && (p != NULL)) {
+        char *end = NULL;
+        v[i] = strtoll(p, &end, 10);
+        if (end == p) {
+            break;
+        }
+        i++;
+        p = (*end == ',') ? (end + 1) : NULL;
+    }
+    return i;
+}
+
+int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing)
+{
+    static const est_config_t cfg = EST_CONFIG_INIT;
+    static est_state_t s;
+    vr_stat_t t_est;
+    memset(&t_est, 0, sizeof(t_est));
+    uint32_t overhead = 0U;
+    if ((timing != NULL) && (timing->clock != NULL)) {
+        const uint32_t a = timing->clock();
+        const uint32_t b = timing->clock();
+        overhead = clk_delta(timing, a, b, 0U);
+    }
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        fprintf(out, "# cannot open %s\n", path);
+        return 2;
+    }
+    const char *base = strrchr(path, '/');
+    fprintf(out, "# est vector %s params=%s init=%d\n", (base != NULL) ? (base + 1) : path, EST_PARAMS_NAME,
+            (int)est_init(&cfg, &s));
+    char line[VR_LINE_MAX];
+    uint32_t rows = 0U;
+    uint32_t diff = 0U;
+    int rc = 0;
+    while (fgets(line, (int)sizeof(line), f) != NULL) {
+        if ((line[0] == '#') || (line[0] == 'k') || (line[0] == '\n')) {
+            continue;
+        }
+        long long v[VR_EST_COLS];
+        if (parse_ints(line, v, VR_EST_COLS) != VR_EST_COLS) {
+            fprintf(out, "# bad row %lu\n", (unsigned long)rows);
+            rc = 4;
+            break;
+        }
+        const est_meas_t y = { (int16_t)v[1], (int16_t)v[2], (int16_t)v[3] };
+        int16_t x[EST_NX];
+        const uint32_t t0 = clk_now(timing);
+        const q16_16_t fn = est_force_n(&cfg, (uint16_t)v[4], (uint16_t)v[5]);
+        const est_status_t st = est_step(&cfg, &s, &y, fn, fn, x);
+        const uint32_t t1 = clk_now(timing);
+        if ((timing != NULL) && (timing->clock != NULL)) {
+            stat_add(&t_est, clk_delta(timing, t0, t1, overhead), (uint32_t)v[0]);
+        }
+        fprintf(out, "%lld,%d", v[0], (int)st);
+        diff += ((long long)st != v[6]) ? 1U : 0U;
+        for (uint8_t i = 0U; i < EST_NX; i++) {
+            fprintf(out, ",%d", (int)x[i]);
+            diff += ((long long)x[i] != v[7U + i]) ? 1U : 0U;
+        }
+        for (uint8_t i = 0U; i < EST_NZ; i++) {
+            fprintf(out, ",%ld", (long)s.post[i]);
+            diff += ((long long)s.post[i] != v[11U + i]) ? 1U : 0U;
+        }
+        fputc('\n', out);
+        rows++;
+    }
+    fclose(f);
+    fprintf(out, "# est vs golden model (%lu steps): %lu values differ\n", (unsigned long)rows, (unsigned long)diff);
+    if ((timing != NULL) && (timing->clock != NULL)) {
+        print_stat(out, "est", &t_est);
+    }
+    fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)rows, rc);
+    return ((rc == 0) && (diff == 0U) && (rows > 0U)) ? 0 : 1;
 }

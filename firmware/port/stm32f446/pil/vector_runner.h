@@ -32,6 +32,13 @@ typedef struct {
 /* Run one golden-vector CSV (docs/control-law.md format). Returns 0 on success. */
 int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing);
 
+/* Run one estimator vector (tests/vectors/est, plant_sim.control.est_vectors): est_force_n +
+ * est_step per row with the set's est_config.h, one line per step
+ *     k,status,x_hat[4],z+[8]
+ * and a count of the values that differ from the vector's golden columns (0 required). Timing
+ * (ARM): "#t est" for est_force_n + est_step. Returns 0 when every value matches. */
+int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing);
+
 /* Run the built-in integer scenario (no vectors needed): ramps, saturation, bad CRC, counter
  * jump, actuator dropout (DEGRADED -> FAILSAFE -> requalification). Returns 0 on success. */
 int vr_run_synthetic(FILE *out, const vr_timing_t *timing);

@@ -27,8 +27,9 @@ for block in text.split("== ")[1:]:
         mean_i, max_i = s / n * ipt, mx * ipt
         if what == "rx2+step_active":
             print(f"pil cycles: {name:<26s} ACTIVE step (2 rx + step): mean {mean_i:4.0f}, max {max_i:4.0f} +/-{ipt:.0f} insns (k={k})")
-        if what == "law":
-            best["law"] = max(best.get("law", (0, 0)), (max_i, mean_i))
+        if what in ("law", "est"):
+            best[what] = max(best.get(what, (0, 0)), (max_i, mean_i))
+            best[what + "_mean"] = max(best.get(what + "_mean", 0.0), mean_i)
         if what == "rx2+step_active":
             cur = best.get("max", (0, ""))
             if max_i > cur[0]:
@@ -45,6 +46,12 @@ if "max" in best:
     for cpi in (1.0, 1.5, 2.0):
         c = mx * cpi
         print(f"pil cycles:   CPI {cpi:.1f}: {c:6.0f} cycles = {c / F_CPU * 1e6:5.2f} us = {100 * c / (F_CPU * PERIOD):5.2f} % CPU at 1 kHz / 180 MHz")
+    if "est" in best:
+        # the estimator is not in ecu_step yet (issue 17): its step measured alone on the
+        # estimator vectors, added to the control step's (worst + worst, mean + mean)
+        emx, emean = best["est"][0] + ipt, best["est_mean"]
+        print(f"pil cycles: estimator step (est_force_n + est_step): max {emx:.0f} insns, mean {emean:.0f}")
+        print(f"pil cycles: control step + estimator step: worst {mx + emx:.0f} insns, mean {mean + emean:.0f}")
 
 m = re.search(r"#t port isr_sum=(\d+) isr_max=(\d+) thread_sum=(\d+) thread_max=(\d+) period_sum=(\d+) "
               r"period_max=(\d+) steps=(\d+)", text)
