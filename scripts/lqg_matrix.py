@@ -5,6 +5,7 @@ and the accelerometer-bias drift test.
     .venv/bin/python scripts/lqg_matrix.py                        # seeds 11-15, every set
     .venv/bin/python scripts/lqg_matrix.py --sets authority --seeds 11 --workers 1
     .venv/bin/python scripts/lqg_matrix.py --drift-only           # the 60 s bias test alone
+    .venv/bin/python scripts/lqg_matrix.py --run lqg_fx           # on the fixed-point estimator
 
 Rows: scripts/ride_matrix.py's roads (ISO 8608 A-D x 10/20/30 m/s x road seeds, bump and pothole
 at 10/20 m/s) and its machinery (evaluate: passive, tdc = the shipped full-state controller, lqg =
@@ -47,6 +48,7 @@ EST_KEYS = ("est_x1", "est_x2", "est_x3", "est_x4", "est_x3_road", "est_x3_lifte
 DRIFT_ROAD = "iso8608:A:20:60:11"     # 60 s, untuned seed
 DRIFT_WINDOW_S = 10.0
 DRIFT_SETS = ("seed", "authority")
+ESTIMATED = ("lqg", "lqg_fx")         # closed_loop's estimated-state runs with the force loop
 
 
 def verdict(row: dict) -> dict:
@@ -133,14 +135,15 @@ def with_bias_sign(params, sign: float):
         s, body_accel_bias=sign * abs(s.body_accel_bias), wheel_accel_bias=sign * abs(s.wheel_accel_bias)))
 
 
-def drift(pset: str, sign: float, road_spec: str = DRIFT_ROAD, estimator: str | None = None) -> dict:
-    """Velocity-estimate error of a 60 s lqg drive with the biases at sign x the rated worst
-    (estimator: an estimator.toml instead of the committed one)."""
+def drift(pset: str, sign: float, road_spec: str = DRIFT_ROAD, estimator: str | None = None,
+          run: str = "lqg") -> dict:
+    """Velocity-estimate error of a 60 s lqg (or lqg_fx) drive with the biases at sign x the rated
+    worst (estimator: an estimator.toml instead of the committed one)."""
     p = with_bias_sign(load_params(pset), sign)
     road = from_spec(road_spec)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = closed_loop(p, road, "lqg", design.controller_config(p),
+        res = closed_loop(p, road, run, design.controller_config(p),
                           estimator=estimator_design(p, path=estimator) if estimator else None)
     t = res["t"][:-1]
     out = {"set": pset, "sign": sign, "road": road_spec,
@@ -179,6 +182,9 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", nargs="+", default=[], help="road-spec substrings to keep")
     ap.add_argument("--estimator", help="estimator.toml to use instead of the committed one")
+    ap.add_argument("--run", choices=ESTIMATED, default="lqg",
+                    help="the estimated-state run in the lqg column: lqg (double-precision estimator) "
+                         "or lqg_fx (the fixed-point core's, plant_sim.control.est_golden)")
     ap.add_argument("--json", help="also write rows and the drift test as JSON")
     ap.add_argument("--markdown", help="also write the docs' per-class table here")
     ap.add_argument("--drift-only", action="store_true", help="only the 60 s bias-drift drives")
@@ -194,15 +200,17 @@ def main(argv=None) -> int:
         used = sorted(set(a.seeds) & set(rm.TUNING_SEEDS))
         print(f"lqg matrix: sets {a.sets}, road seeds {a.seeds}"
               + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)"), flush=True)
-        table = rm.evaluate(tuple(a.sets), tuple(a.seeds), runs=("tdc", "lqg"), workers=a.workers,
+        table = rm.evaluate(tuple(a.sets), tuple(a.seeds), runs=("tdc", a.run), workers=a.workers,
                             estimator=a.estimator)
+        for row in table.values():
+            row["lqg"] = row.pop(a.run)
         print(render(table), flush=True)
         out["rows"] = [{"set": p, "road": s, **verdict(row), "runs": row} for (p, s), row in table.items()]
         if a.markdown:
             Path(a.markdown).parent.mkdir(parents=True, exist_ok=True)
             Path(a.markdown).write_text(markdown(table) + "\n")
     if not a.no_drift:
-        rows = [drift(p, sign, estimator=a.estimator)
+        rows = [drift(p, sign, estimator=a.estimator, run=a.run)
                 for p in DRIFT_SETS if p in a.sets for sign in (1.0, -1.0)]
         if rows:
             print(render_drift(rows))

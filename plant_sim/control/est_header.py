@@ -88,10 +88,10 @@ def to_fixed(design: Mapping[str, Any], params) -> dict[str, Any]:
     zs, _ = count_scales(params)
     if zs[STATES.index("w")] != zs[STATES.index("x4")]:
         raise EstHeaderError("the core's lift term bt (x4 - w) needs w in x4's counts")
-    mats = scaled(design, params)
+    mats = scaled(dict(design), params)
     _check_structure(mats)
     delag = [p / (1.0 - p) for p in design["lag_poles"]]
-    fx = {
+    fx: dict[str, Any] = {
         "delag_q28": _qm(delag, FRAC["delag"], "delag"),
         "c_q28": _qm(mats["C"], FRAC["c"], "C"),
         "d_q28": _qm(mats["D"], FRAC["c"], "D"),

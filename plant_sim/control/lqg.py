@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from plant_sim.control.estimator import Estimator
+from plant_sim.control.est_golden import FixedEstimator
+from plant_sim.control.est_header import to_fixed
+from plant_sim.control.estimator import Estimator, count_scales
 from plant_sim.control.golden import GoldenController
 
 
@@ -53,3 +55,35 @@ class GoldenLqgController:
 
     def set_applied(self, u_a: float) -> None:
         self.inner.set_applied(u_a)
+
+
+class FixedLqgController(GoldenLqgController):
+    """The same golden law on the fixed-point estimate (plant_sim.control.est_golden, bit-exact
+    with firmware/core/est.c): the readings y (whole LSBs) and the force F = Ap LSB_p (cA - cB)
+    go in as the core's counts, x_hat comes back in the LQR's CAN counts (as ctl_lqr gets it)
+    and is handed to the law in SI. `step(y, F)` as GoldenLqgController's."""
+
+    def __init__(self, config: dict, design: dict, params) -> None:
+        self.inner = GoldenController(config)
+        self.fixed = FixedEstimator(to_fixed(design, params))
+        s = params.strut_sensors
+        self._y_lsb = np.array([s.body_accel_lsb, s.wheel_accel_lsb, s.height_lsb])
+        self._f_lsb = params.actuator.Ap * s.pressure_lsb
+        self._z_scale, _ = count_scales(params)
+        self._x = np.zeros(4)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.fixed.reset()
+
+    def step(self, y, F: float) -> tuple[float, float]:
+        counts = [int(v) for v in np.rint(np.asarray(y, float) / self._y_lsb)]
+        dp = int(round(F / self._f_lsb))
+        f = self.fixed.force_n(max(dp, 0), max(-dp, 0))
+        x_counts, _status = self.fixed.step(counts, f, f)
+        self._x = np.asarray(x_counts, float) * self._z_scale[:4]
+        return self.inner.step(self._x, F)
+
+    @property
+    def x_hat(self) -> np.ndarray:
+        return np.asarray(self.fixed.post, float) / 65536.0 * self._z_scale

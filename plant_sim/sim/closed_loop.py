@@ -29,7 +29,7 @@ from plant_sim.sim import metrics, response, scorecard
 from plant_sim.sim.plots import EVENT_WINDOW_S, pyplot, save_figure
 from plant_sim.control.estimator import Estimator, estimator_design
 from plant_sim.control.golden import GoldenController
-from plant_sim.control.lqg import GoldenLqgController
+from plant_sim.control.lqg import FixedLqgController, GoldenLqgController
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
 from plant_sim.physics.roads import event_start, from_spec
@@ -39,7 +39,7 @@ DEFAULT_ROAD = "iso8608:C:20:10:1"
 RUNS = ("passive", "lqr_ideal", "open_loop", "tdc", "failsafe")
 # closed on the state estimate from the strut's own sensors: the shipped law (golden
 # model, plant_sim.control.lqg) and the ideal-force LQR
-ESTIMATED_RUNS = ("lqg", "lqg_ideal")
+ESTIMATED_RUNS = ("lqg", "lqg_ideal", "lqg_fx")   # lqg_fx: the fixed-point estimator (est_golden)
 SENSOR_SEED = 7
 
 
@@ -49,9 +49,11 @@ PROGRESS_EVERY_S = 1.0      # simulated seconds per progress update
 def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progress=False,
                 x0=None, round_inputs=None, controller=None, extra_delay=0, estimator=None):
     """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc |
-    lqg | lqg_ideal, or any other name with `controller` given. lqg / lqg_ideal: the controller
-    sees only the strut's sensors (StrutSensors, same sensor seed) through the estimator; the
-    result then also has x_est (n x 8, the a-posteriori estimate the controller used).
+    lqg | lqg_ideal | lqg_fx, or any other name with `controller` given. lqg / lqg_ideal / lqg_fx:
+    the controller sees only the strut's sensors (StrutSensors, same sensor seed) through the
+    estimator (lqg_fx: the fixed-point one, plant_sim.control.est_golden); the result then also
+    has x_est (n x 8, the a-posteriori estimate the controller used) and strut_meas (n x 5, the
+    readings: body, wheel acceleration, travel, pressure A, B).
     Returns a dict of per-sample arrays (length
     n = len(road); F and the true state also at n).
     round_inputs: optional callable turning the measured (x, F) into the exact values the
@@ -66,7 +68,7 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     sensors differ."""
     n = len(road)
     dt = road.dt
-    hydraulic = controller is not None or run in ("open_loop", "tdc", "failsafe", "lqg")
+    hydraulic = controller is not None or run in ("open_loop", "tdc", "failsafe", "lqg", "lqg_fx")
     failsafe = controller is None and run == "failsafe"
     plant = Plant(params, dt=dt, actuator="hydraulic" if hydraulic else "ideal")
     # the safe state from the start: a normally-open bypass is open with the ECU unpowered
@@ -83,6 +85,9 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
         if run == "lqg":
             ctl = GoldenLqgController(dict(config, mode="tdc"), design_est)
             est = ctl.estimator
+        elif run == "lqg_fx":
+            ctl = FixedLqgController(dict(config, mode="tdc"), design_est, params)
+            est = Estimator(design_est)      # not run: sizes the x_est record
         else:
             est = Estimator(design_est)
     elif ctl is None and hydraulic and not failsafe:

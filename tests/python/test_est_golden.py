@@ -94,3 +94,24 @@ def test_header_rejects_design_without_the_cores_structure():
     Phi[1, 4] = 1e-3                             # the body-accelerometer bias in x2's dynamics
     with pytest.raises(est_header.EstHeaderError, match="outside x's dynamics"):
         est_header.to_fixed(dict(d, Phi=Phi.tolist()), p)
+
+
+def test_closed_loop_on_the_fixed_point_estimate():
+    """lqg_fx (the golden law on the fixed-point estimate) rides as lqg (on the double one):
+    2 s of ISO C at 20 m/s, seed set. The two closed loops part after the first LSB flip, so the
+    estimates are compared by their error against the true state: RMS per state within 2 % (+
+    half a count) of the double filter's."""
+    import warnings
+
+    from plant_sim.physics.roads import from_spec
+    from plant_sim.sim.closed_loop import closed_loop
+    p = load_params("seed")
+    road = from_spec("iso8608:C:20:2:12")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fl, fx = (closed_loop(p, road, run) for run in ("lqg", "lqg_fx"))
+    acc = [float(np.sqrt(np.mean(r["accel"] ** 2))) for r in (fl, fx)]
+    assert abs(acc[1] / acc[0] - 1.0) < 5e-3
+    scale = np.array([1e-5, 1e-4, 1e-6, 2e-4])
+    err = [np.sqrt(np.mean((r["x_est"][:, :4] - r["x"][:-1]) ** 2, axis=0)) for r in (fl, fx)]
+    assert np.all(err[1] <= 1.02 * err[0] + 0.5 * scale), (err[0] / scale, err[1] / scale)
