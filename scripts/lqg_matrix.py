@@ -146,7 +146,7 @@ def drift(pset: str, sign: float, road_spec: str = DRIFT_ROAD, estimator: str | 
         res = closed_loop(p, road, run, design.controller_config(p),
                           estimator=estimator_design(p, path=estimator) if estimator else None)
     t = res["t"][:-1]
-    out = {"set": pset, "sign": sign, "road": road_spec,
+    out = {"set": pset, "sign": sign, "road": road_spec, "run": run,
            "bias_body": p.strut_sensors.body_accel_bias, "bias_wheel": p.strut_sensors.wheel_accel_bias}
     first, last = t < DRIFT_WINDOW_S, t >= t[-1] - DRIFT_WINDOW_S
     later = t >= DRIFT_WINDOW_S
@@ -160,7 +160,7 @@ def drift(pset: str, sign: float, road_spec: str = DRIFT_ROAD, estimator: str | 
 
 
 def render_drift(rows: list[dict]) -> str:
-    lines = [f"bias drift ({rows[0]['road']}, lqg, both accelerometer biases at +-rated worst; "
+    lines = [f"bias drift ({rows[0]['road']}, {rows[0]['run']}, both accelerometer biases at +-rated worst; "
              f"velocity-estimate error mean over the first / last {DRIFT_WINDOW_S:.0f} s, slope after "
              f"{DRIFT_WINDOW_S:.0f} s):"]
     for r in rows:
