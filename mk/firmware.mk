@@ -57,7 +57,10 @@ $(FW_BUILD)/$(1)/%: tests/firmware/%.c $(CORE_SRCS) $(CORE_HDRS) tests/firmware/
 	$(FW_CC) $(FW_WARN) $(2) $(FW_TEST_INC) -o $$@ $$< $(CORE_SRCS) $(GEN_SRCS) $(FW_TEST_LIBS) -lm
 endef
 $(eval $(call fw_test_build,strict,-O2 -g))
-$(eval $(call fw_test_build,asan,-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all))
+# the sanitizer flags through a variable: a comma written inside $(call ...) splits the argument
+# (the asan build got -fsanitize=address alone, no UBSan, before)
+FW_SAN_FLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+$(eval $(call fw_test_build,asan,$(FW_SAN_FLAGS)))
 $(eval $(call fw_test_build,cov,-O0 -g --coverage))
 
 test-firmware: $(addprefix $(FW_BUILD)/strict/,$(FW_TESTS)) $(addprefix $(FW_BUILD)/asan/,$(FW_TESTS))
