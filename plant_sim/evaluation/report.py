@@ -705,10 +705,14 @@ def readme_results(results: Mapping[str, Any]) -> str:
 DOC_BLOCKS: dict[str, Callable[[Mapping[str, Any]], str]] = {"results": doc_results, "summary": readme_results}
 
 
+class DocError(ValueError):
+    """A Markdown file given to write_doc has no generated block to rewrite."""
+
+
 def write_doc(results: Mapping[str, Any], path: str | Path) -> None:
     """Rewrite every generated block found in a Markdown file: between
     <!-- NAME:begin (python -m plant_sim.evaluation --rerender --doc) --> and <!-- NAME:end -->,
-    NAME in DOC_BLOCKS. A file without any block is an error (nothing would be written)."""
+    NAME in DOC_BLOCKS. A file without any block raises DocError (nothing would be written)."""
     p = Path(path)
     text = p.read_text()
     found = 0
@@ -719,6 +723,6 @@ def write_doc(results: Mapping[str, Any], path: str | Path) -> None:
             text = text[:text.index(a)] + f"{a}\n{render(results)}\n{b}" + text[text.index(b) + len(b):]
             found += 1
     if not found:
-        raise SystemExit(f"{path}: no generated-block markers (<!-- results:begin ... --> or "
-                         f"<!-- summary:begin ... -->) to rewrite")
+        raise DocError(f"{path}: no generated-block markers to rewrite; valid blocks: "
+                       + ", ".join(f"<!-- {n}:begin ... --> .. <!-- {n}:end -->" for n in DOC_BLOCKS))
     p.write_text(text)

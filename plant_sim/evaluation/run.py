@@ -374,7 +374,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = _parser()
     a = ap.parse_args(argv)
     if a.rerender:
-        return rerender(Path(a.out), a.doc)
+        try:
+            return rerender(Path(a.out), a.doc)
+        except (report.DocError, OSError) as e:
+            print(f"{ap.prog}: error: {e}", file=sys.stderr)
+            return 2
     try:
         opts = options(a)
     except EvaluationError as e:

@@ -116,5 +116,18 @@ def test_docs_blocks_are_rewritten_from_the_results(res, tmp_path):
         assert text.index(f"**{pset}**") < text.index(f"| {pset} |")
     assert "clipped to the reachable band" not in text
     (tmp_path / "plain.md").write_text("no markers\n")
-    with pytest.raises(SystemExit):
+    with pytest.raises(report.DocError, match="results:begin"):
         report.write_doc(res, tmp_path / "plain.md")
+
+
+def test_rerender_cli_gives_a_one_line_error(res, tmp_path, capsys):
+    """A --doc without generated blocks: the CLI says so in one line (exit 2), naming the file and
+    the valid blocks; the library raised report.DocError."""
+    from plant_sim.evaluation import run
+    (tmp_path / "results.json").write_text(json.dumps(res))
+    plain = tmp_path / "plain.md"
+    plain.write_text("no markers\n")
+    assert run.main(["--rerender", "--out", str(tmp_path), "--doc", str(plain)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(plain) in err and "summary:begin" in err
+    assert plain.read_text() == "no markers\n"
