@@ -89,8 +89,11 @@ $(FW_BUILD)/misra/misra.json: mk/firmware.mk
 misra: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
 	@test -n "$(MISRA_PY)" || { echo "misra: misra.py not found (cppcheck addons)"; exit 1; }
 	@mkdir -p $(FW_BUILD)/misra/core $(FW_BUILD)/misra/gen
-	$(call MISRA_RUN,core) --enable=warning,style,portability $(CORE_SRCS)
-	$(call MISRA_RUN,gen) $(GEN_SRCS)
+	@# cppcheck's exit code misses the whole-program rules (8.7 and the like): any finding fails
+	set -o pipefail; $(call MISRA_RUN,core) --enable=warning,style,portability $(CORE_SRCS) 2>&1 | tee $(FW_BUILD)/misra/core.log
+	set -o pipefail; $(call MISRA_RUN,gen) $(GEN_SRCS) 2>&1 | tee $(FW_BUILD)/misra/gen.log
+	@! grep -h 'misra-c2012\|: error:' $(FW_BUILD)/misra/core.log $(FW_BUILD)/misra/gen.log > /dev/null || \
+	  { echo "misra: unsuppressed findings above"; exit 1; }
 	@echo "misra: 0 unsuppressed findings in firmware/core and firmware/generated (deviations: firmware/misra/deviations.md)"
 
 # The check must be able to fail: a file with known violations has to produce findings.

@@ -14,7 +14,7 @@
 /* The valve limit v_max in Q16.16 mV (v_max <= 10000 mV, so it fits int32). */
 static fxp_acc_t valve_limit(const ecu_config_t *cfg)
 {
-    return (fxp_acc_t)cfg->v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
+    return (fxp_acc_t)cfg->valve.v_max_mv * (fxp_acc_t)FXP_Q16_ONE;
 }
 
 /* Saturate a Q16.16 mV voltage to +/-v_max. */
@@ -35,11 +35,11 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat)
 {
     fxp_acc_t acc = 0;
     for (uint8_t i = 0U; i < 4U; i++) {
-        acc = fxp_mac(acc, cfg->k_n_per_count[i], (int32_t)x_counts[i]);
+        acc = fxp_mac(acc, cfg->lqr.k_n_per_count[i], (int32_t)x_counts[i]);
     }
     /* Q(k_frac) -> Q16.16, negate (fa* = -K x); |acc| < 2^48 so neither step overflows */
-    const fxp_acc_t r = fxp_rshift_round(-acc, (uint8_t)(cfg->k_frac - 16U));
-    const fxp_acc_t c = fxp_clamp64(r, (fxp_acc_t)cfg->force_limit_n);
+    const fxp_acc_t r = fxp_rshift_round(-acc, (uint8_t)(cfg->lqr.k_frac - 16U));
+    const fxp_acc_t c = fxp_clamp64(r, (fxp_acc_t)cfg->lqr.force_limit_n);
     *sat = (c != r);
     return (q16_16_t)c;
 }
@@ -48,8 +48,6 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat)
 #define CTL_AGE_MAX (255U)
 /* Scheduler: periods since the last switch saturate here (>= any configured dwell). */
 #define CTL_SCHED_AGE_MAX (65535U)
-#define CTL_SCHED_SHIFT_MAX (12U)
-#define CTL_SCHED_LEAK_MAX (16777216)   /* 2^24: 256 vcounts per N */
 
 /* The force loop's memory from the inputs (bumpless start from ua_mv); monitor history too. */
 static void tdc_restart(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
@@ -74,19 +72,6 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->close_age = 0U;
 }
 
-bool ctl_sched_config_ok(const ecu_config_t *cfg)
-{
-    bool ok = true;
-    if (cfg->sched_enabled) {
-        ok = (cfg->sched_leak_vc_per_n >= 0) && (cfg->sched_leak_vc_per_n <= CTL_SCHED_LEAK_MAX);
-        ok = ok && (cfg->sched_slow_vc > 0) && (cfg->sched_fast_vc > 0);
-        ok = ok && (cfg->sched_shift >= 1U) && (cfg->sched_shift <= CTL_SCHED_SHIFT_MAX);
-        ok = ok && (cfg->sched_off_share > 0) && (cfg->sched_off_share < FXP_Q30_ONE);
-        ok = ok && (cfg->sched_on_share >= 0) && (cfg->sched_on_share < cfg->sched_off_share);
-    }
-    return ok;
-}
-
 bool ctl_strut_active(const ecu_tdc_state_t *s)
 {
     return s->strut_active;
@@ -100,26 +85,26 @@ bool ctl_strut_active(const ecu_tdc_state_t *s)
 static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n, int32_t vrel)
 {
     bool to_active = false;
-    const fxp_acc_t lr = fxp_rshift_round((fxp_acc_t)cfg->sched_leak_vc_per_n * (fxp_acc_t)r_n, 16U);
+    const fxp_acc_t lr = fxp_rshift_round((fxp_acc_t)cfg->sched.sched_leak_vc_per_n * (fxp_acc_t)r_n, 16U);
     fxp_acc_t d = ((fxp_acc_t)vrel * (fxp_acc_t)FXP_Q16_ONE) + lr;
     if (d < 0) {
         d = -d;
     }
-    const fxp_acc_t slow = (fxp_acc_t)cfg->sched_slow_vc * (fxp_acc_t)FXP_Q16_ONE;   /* < 2^47 */
-    const fxp_acc_t fast = (fxp_acc_t)cfg->sched_fast_vc * (fxp_acc_t)FXP_Q16_ONE;
+    const fxp_acc_t slow = (fxp_acc_t)cfg->sched.sched_slow_vc * (fxp_acc_t)FXP_Q16_ONE;   /* < 2^47 */
+    const fxp_acc_t fast = (fxp_acc_t)cfg->sched.sched_fast_vc * (fxp_acc_t)FXP_Q16_ONE;
     const fxp_acc_t target = (d > slow) ? (fxp_acc_t)FXP_Q30_ONE : 0;
     s->sched_share = (q2_30_t)((fxp_acc_t)s->sched_share
-                               + fxp_rshift_round(target - (fxp_acc_t)s->sched_share, cfg->sched_shift));
+                               + fxp_rshift_round(target - (fxp_acc_t)s->sched_share, cfg->sched.sched_shift));
     if (s->sched_age < (uint16_t)CTL_SCHED_AGE_MAX) {
         s->sched_age++;
     }
-    const bool dwelt = (s->sched_age >= cfg->sched_dwell);
+    const bool dwelt = (s->sched_age >= cfg->sched.sched_dwell);
     if (s->strut_active) {
-        if ((d > fast) || (dwelt && (s->sched_share > cfg->sched_off_share))) {
+        if ((d > fast) || (dwelt && (s->sched_share > cfg->sched.sched_off_share))) {
             s->strut_active = false;
             s->sched_age = 0U;
         }
-    } else if (dwelt && (s->sched_share < cfg->sched_on_share)) {
+    } else if (dwelt && (s->sched_share < cfg->sched.sched_on_share)) {
         s->strut_active = true;
         s->sched_age = 0U;
         to_active = true;
@@ -141,7 +126,7 @@ void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv
 static fxp_acc_t ref_model_delta(const ecu_config_t *cfg, q16_16_t r_n, q16_16_t xm_n)
 {
     const fxp_acc_t d = (fxp_acc_t)r_n - (fxp_acc_t)xm_n;
-    return fxp_rshift_round(d * (fxp_acc_t)cfg->t_over_tau_m, 30U);
+    return fxp_rshift_round(d * (fxp_acc_t)cfg->tdc.t_over_tau_m, 30U);
 }
 
 /* Piston term cT*(dv + lead*(dv - dv_prev)), Q16.16 N: the change of the predicted velocity.
@@ -150,9 +135,9 @@ static fxp_acc_t ref_model_delta(const ecu_config_t *cfg, q16_16_t r_n, q16_16_t
  * cT*dv < 2^38. */
 static fxp_acc_t piston_term(const ecu_config_t *cfg, const ecu_tdc_state_t *s, fxp_acc_t dv)
 {
-    const fxp_acc_t ct = (fxp_acc_t)cfg->ct_n_per_vcount;
+    const fxp_acc_t ct = (fxp_acc_t)cfg->tdc.ct_n_per_vcount;
     const fxp_acc_t ddv = dv - (fxp_acc_t)s->dv_prev;
-    const fxp_acc_t lead_q16 = fxp_rshift_round(ddv * (fxp_acc_t)cfg->piston_lead, 14U);
+    const fxp_acc_t lead_q16 = fxp_rshift_round(ddv * (fxp_acc_t)cfg->tdc.piston_lead, 14U);
     return (ct * dv) + fxp_rshift_round(ct * lead_q16, 16U);
 }
 
@@ -165,10 +150,10 @@ static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
                              fxp_acc_t dxm, q16_16_t f_n, fxp_acc_t dv)
 {
     const fxp_acc_t e = (fxp_acc_t)s->xm_n - (fxp_acc_t)f_n;
-    const fxp_acc_t e_term = fxp_rshift_round(e * (fxp_acc_t)cfg->t_over_tau_e, 30U);
+    const fxp_acc_t e_term = fxp_rshift_round(e * (fxp_acc_t)cfg->tdc.t_over_tau_e, 30U);
     const fxp_acc_t df = (fxp_acc_t)f_n - (fxp_acc_t)s->f_prev_n;
     /* phi_hat*(F(k)-F(k-1)), rounded to nearest Q16.16 N (ties toward +inf): error <= 2^-17 N */
-    const fxp_acc_t df_term = fxp_rshift_round(df * (fxp_acc_t)cfg->phi_hat, 30U);
+    const fxp_acc_t df_term = fxp_rshift_round(df * (fxp_acc_t)cfg->tdc.phi_hat, 30U);
     const fxp_acc_t v_term = piston_term(cfg, s, dv);
     const fxp_acc_t feedback = fxp_rshift_round((dxm + e_term) - df_term, s->detune);
     return fxp_clamp64(feedback + v_term, CTL_BRACKET_LIM);
@@ -180,7 +165,7 @@ static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
 static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua_mv)
 {
     const fxp_acc_t du = (fxp_acc_t)ua_mv - (fxp_acc_t)s->ua_mv;
-    const fxp_acc_t thr = (fxp_acc_t)cfg->osc_du_thr_mv;
+    const fxp_acc_t thr = (fxp_acc_t)cfg->monitor.osc_du_thr_mv;
     const fxp_acc_t dup = (fxp_acc_t)s->du_prev_mv;
     bool event = ((du > thr) && (dup < -thr)) || ((du < -thr) && (dup > thr));
     if (s->pos_age < (uint8_t)CTL_AGE_MAX) {
@@ -189,20 +174,20 @@ static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua
     if (s->neg_age < (uint8_t)CTL_AGE_MAX) {
         s->neg_age++;
     }
-    if (ua_mv >= cfg->osc_swing_mv) {
+    if (ua_mv >= cfg->monitor.osc_swing_mv) {
         s->pos_age = 0U;
-    } else if (ua_mv <= -cfg->osc_swing_mv) {
+    } else if (ua_mv <= -cfg->monitor.osc_swing_mv) {
         s->neg_age = 0U;
     } else {
         /* inside +/-osc_swing_mv: neither age restarts */
     }
     /* both ends of the swing within the window: every period of a fast swing is an event */
-    event = event || ((s->pos_age <= cfg->osc_window) && (s->neg_age <= cfg->osc_window));
+    event = event || ((s->pos_age <= cfg->monitor.osc_window) && (s->neg_age <= cfg->monitor.osc_window));
     const fxp_acc_t target = event ? (fxp_acc_t)FXP_Q30_ONE : 0;
     s->osc_share = (q2_30_t)((fxp_acc_t)s->osc_share
-                             + fxp_rshift_round(target - (fxp_acc_t)s->osc_share, cfg->osc_shift));
-    if (s->osc_share > cfg->osc_trip) {
-        if (s->detune < cfg->osc_max_level) {
+                             + fxp_rshift_round(target - (fxp_acc_t)s->osc_share, cfg->monitor.osc_shift));
+    if (s->osc_share > cfg->monitor.osc_trip) {
+        if (s->detune < cfg->monitor.osc_max_level) {
             s->detune++;
         } else {
             s->osc_persists = true;     /* the supervisor takes the valve to passive */
@@ -215,7 +200,7 @@ static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua
 /* Step 4, TDC: u = u_a(k-1) + g * bracket; g <= 2^24 (Q16.16 mV/N), so |g*bracket| < 2^62. */
 static fxp_acc_t tdc_voltage(const ecu_config_t *cfg, const ecu_tdc_state_t *s, fxp_acc_t bracket)
 {
-    const fxp_acc_t du = fxp_rshift_round((fxp_acc_t)cfg->g_mv_per_n * bracket, 16U);
+    const fxp_acc_t du = fxp_rshift_round((fxp_acc_t)cfg->tdc.g_mv_per_n * bracket, 16U);
     return (fxp_acc_t)s->ua_mv + du;
 }
 
@@ -223,13 +208,13 @@ static fxp_acc_t tdc_voltage(const ecu_config_t *cfg, const ecu_tdc_state_t *s, 
  * |ol_piston * vrel| < 2^24 * 2^17 = 2^41 (the gain <= 2^24 by ecu_init). */
 static fxp_acc_t piston_flow_voltage(const ecu_config_t *cfg, int32_t vrel)
 {
-    return (fxp_acc_t)cfg->ol_piston_mv_per_vcount * (fxp_acc_t)vrel;
+    return (fxp_acc_t)cfg->open_loop.ol_piston_mv_per_vcount * (fxp_acc_t)vrel;
 }
 
 /* Step 4, open loop: u = (a/b) r + (c/b) vrel. |ol_gain * r| < 2^24 * 2^31 = 2^55. */
 static fxp_acc_t open_loop_voltage(const ecu_config_t *cfg, q16_16_t r_n, int32_t vrel)
 {
-    const fxp_acc_t ur = fxp_rshift_round((fxp_acc_t)cfg->ol_gain_mv_per_n * (fxp_acc_t)r_n, 16U);
+    const fxp_acc_t ur = fxp_rshift_round((fxp_acc_t)cfg->open_loop.ol_gain_mv_per_n * (fxp_acc_t)r_n, 16U);
     return ur + piston_flow_voltage(cfg, vrel);
 }
 
@@ -237,8 +222,8 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
                         int16_t f_counts, int32_t vrel, bool *sat)
 {
     q16_16_t ua = 0;
-    const bool tdc = (cfg->mode == (uint8_t)ECU_MODE_TDC);
-    if (tdc && cfg->sched_enabled) {
+    const bool tdc = (cfg->valve.mode == (uint8_t)ECU_MODE_TDC);
+    if (tdc && cfg->sched.sched_enabled) {
         if (sched_step(cfg, s, r_n, vrel)) {
             /* back to active: bumpless from the voltage the valve has (the last follow); the
              * bypass shuts first */
@@ -248,7 +233,7 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
     } else {
         s->strut_active = true;
     }
-    const bool closing = s->strut_active && (s->close_age < cfg->bypass_close_periods);
+    const bool closing = s->strut_active && (s->close_age < cfg->sched.bypass_close_periods);
     if (closing) {
         s->close_age++;
     }
@@ -272,7 +257,7 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
         }
         /* Step 5: anti-windup, the estimate of the next step uses the applied value */
         ua = sat_voltage(cfg, u, sat);
-        if (tdc && (cfg->osc_max_level > 0U)) {
+        if (tdc && (cfg->monitor.osc_max_level > 0U)) {
             osc_monitor(cfg, s, ua);
         }
         /* Step 6: xm stays within the hull of past r (T/tau_m <= 1), so it fits Q16.16 */

@@ -41,9 +41,6 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
                         int16_t f_counts, int32_t vrel, bool *sat);
 
-/* The scheduler's configuration fields are in range (called by ecu_init's range check). */
-bool ctl_sched_config_ok(const ecu_config_t *cfg);
-
 /* The bypass request of the last ctl_force_loop: true = keep the bypass closed (strut active),
  * false = open it (passive path; ctl_force_loop returned 0 V). */
 bool ctl_strut_active(const ecu_tdc_state_t *s);

@@ -27,45 +27,154 @@ _Static_assert((uint32_t)ECU_MODE_PASSIVE == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_
 #define ECU_PERIODS_MAX        (255U)         /* elapsed periods counted up to this */
 #define ECU_GAIN_MAX_Q16       (16777216)     /* 2^24: 256 mV/N or 256 mV per vcount */
 #define ECU_CT_MAX_Q16         (1048576)      /* 2^20: 16 N per (1e-4 m/s) */
+#define ECU_FORCE_MAX_Q16      (32767 * FXP_Q16_ONE)  /* CMD_ForceRef range */
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
 #define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
 #define ECU_OSC_THR_MAX_Q16    (655360000)    /* 10 000 mV: the valve range */
 #define ECU_OSC_WINDOW_MAX     (64U)          /* periods; below the age counter's 255 */
 #define ECU_OSC_SHIFT_MAX      (10U)          /* filter time constant up to ~1 s */
 #define ECU_OSC_LEVEL_MAX      (8U)           /* feedback down to 1/256 */
+#define ECU_SCHED_SHIFT_MAX    (12U)          /* filter time constant up to ~4 s */
+#define ECU_SCHED_LEAK_MAX_Q16 (16777216)     /* 2^24: 256 vcounts per N */
 
-static bool in_range(int32_t v, int32_t lo, int32_t hi)
+/* One row of a range table: the field, its value and its inclusive range. A bound computed from
+ * another field uses one that an earlier table (or an earlier row's guard) has bounded. */
+typedef struct {
+    ecu_cfg_field_t field;
+    int32_t value;
+    int32_t lo;
+    int32_t hi;
+} ecu_cfg_range_t;
+
+#define ECU_CFG_ROWS(t) ((uint8_t)(sizeof(t) / sizeof((t)[0])))
+
+/* The first row out of its range, or ECU_CFG_OK. */
+static ecu_cfg_field_t cfg_first_out(const ecu_cfg_range_t *rows, uint8_t n)
 {
-    return (v >= lo) && (v <= hi);
+    ecu_cfg_field_t bad = ECU_CFG_OK;
+    for (uint8_t i = 0U; i < n; i++) {
+        if ((bad == ECU_CFG_OK) && ((rows[i].value < rows[i].lo) || (rows[i].value > rows[i].hi))) {
+            bad = rows[i].field;
+        }
+    }
+    return bad;
 }
 
-/* Ranges that ctl.c relies on for its overflow bounds. */
-static bool config_ranges_ok(const ecu_config_t *c)
+/* The range tables: what ctl.c and sup.c rely on for their overflow bounds. */
+static ecu_cfg_field_t cfg_lqr(const ecu_lqr_config_t *c)
 {
-    bool ok = (c->k_frac >= 16U) && (c->k_frac <= 30U);
-    ok = ok && in_range(c->force_limit_n, 1, 32767 * FXP_Q16_ONE);
-    ok = ok && in_range(c->v_max_mv, 1, ECU_V_MAX_MV);
-    ok = ok && ((c->mode == (uint8_t)ECU_MODE_TDC) || (c->mode == (uint8_t)ECU_MODE_OPEN_LOOP));
-    ok = ok && in_range(c->t_over_tau_m, 1, FXP_Q30_ONE);
-    ok = ok && in_range(c->t_over_tau_e, 1, FXP_Q30_ONE);
-    ok = ok && in_range(c->g_mv_per_n, 1, ECU_GAIN_MAX_Q16);
-    ok = ok && in_range(c->ct_n_per_vcount, 0, ECU_CT_MAX_Q16);
-    ok = ok && in_range(c->gamma_max_n_per_v, 1, INT32_MAX);
-    ok = ok && in_range(c->phi_hat, 0, FXP_Q30_ONE);
-    ok = ok && in_range(c->piston_lead, 0, FXP_Q30_ONE);
-    ok = ok && in_range(c->osc_du_thr_mv, 1, ECU_OSC_THR_MAX_Q16);
-    /* v_max_mv <= 10000 is checked above, so v_max in Q16.16 mV fits int32 */
-    ok = ok && in_range(c->osc_swing_mv, 1, c->v_max_mv * FXP_Q16_ONE);
-    ok = ok && in_range(c->osc_trip, 1, FXP_Q30_ONE - 1);
-    ok = ok && (c->osc_window >= 1U) && (c->osc_window <= ECU_OSC_WINDOW_MAX);
-    ok = ok && (c->osc_shift >= 1U) && (c->osc_shift <= ECU_OSC_SHIFT_MAX);
-    ok = ok && (c->osc_max_level <= ECU_OSC_LEVEL_MAX);
-    ok = ok && in_range(c->ol_gain_mv_per_n, 0, ECU_GAIN_MAX_Q16);
-    ok = ok && in_range(c->ol_piston_mv_per_vcount, 0, ECU_GAIN_MAX_Q16);
-    ok = ok && (c->qual_us >= ECU_STEP_PERIOD_US) && (c->qual_us <= ECU_QUAL_MAX_US);
-    ok = ok && in_range(c->ramp_mv_per_step, 1, c->v_max_mv);
-    ok = ok && ctl_sched_config_ok(c);
-    return ok;
+    const ecu_cfg_range_t t[] = {
+        { ECU_CFG_LQR_K_FRAC,        (int32_t)c->k_frac,        16, 30 },
+        { ECU_CFG_LQR_FORCE_LIMIT_N, c->force_limit_n,          1,  ECU_FORCE_MAX_Q16 },
+    };
+    return cfg_first_out(t, ECU_CFG_ROWS(t));
+}
+
+static ecu_cfg_field_t cfg_valve(const ecu_valve_config_t *c)
+{
+    const ecu_cfg_range_t t[] = {
+        { ECU_CFG_VALVE_V_MAX_MV, c->v_max_mv,          1, ECU_V_MAX_MV },
+        { ECU_CFG_VALVE_MODE,     (int32_t)c->mode,     (int32_t)ECU_MODE_TDC, (int32_t)ECU_MODE_OPEN_LOOP },
+    };
+    return cfg_first_out(t, ECU_CFG_ROWS(t));
+}
+
+static ecu_cfg_field_t cfg_tdc(const ecu_tdc_config_t *c)
+{
+    const ecu_cfg_range_t t[] = {
+        { ECU_CFG_TDC_T_OVER_TAU_M,      c->t_over_tau_m,               1, FXP_Q30_ONE },
+        { ECU_CFG_TDC_T_OVER_TAU_E,      c->t_over_tau_e,               1, FXP_Q30_ONE },
+        { ECU_CFG_TDC_G_MV_PER_N,        c->g_mv_per_n,                 1, ECU_GAIN_MAX_Q16 },
+        { ECU_CFG_TDC_CT_N_PER_VCOUNT,   c->ct_n_per_vcount,            0, ECU_CT_MAX_Q16 },
+        { ECU_CFG_TDC_GAMMA_MAX_N_PER_V, c->gamma_max_n_per_v,          1, INT32_MAX },
+        { ECU_CFG_TDC_PHI_HAT,           c->phi_hat,                    0, FXP_Q30_ONE },
+        { ECU_CFG_TDC_PISTON_LEAD,       c->piston_lead,                0, FXP_Q30_ONE },
+    };
+    return cfg_first_out(t, ECU_CFG_ROWS(t));
+}
+
+static ecu_cfg_field_t cfg_monitor(const ecu_monitor_config_t *c, int32_t v_max_mv)
+{
+    const ecu_cfg_range_t t[] = {
+        { ECU_CFG_MONITOR_OSC_DU_THR_MV, c->osc_du_thr_mv,          1, ECU_OSC_THR_MAX_Q16 },
+        { ECU_CFG_MONITOR_OSC_SWING_MV,  c->osc_swing_mv,           1, v_max_mv * FXP_Q16_ONE },
+        { ECU_CFG_MONITOR_OSC_TRIP,      c->osc_trip,               1, FXP_Q30_ONE - 1 },
+        { ECU_CFG_MONITOR_OSC_WINDOW,    (int32_t)c->osc_window,    1, (int32_t)ECU_OSC_WINDOW_MAX },
+        { ECU_CFG_MONITOR_OSC_SHIFT,     (int32_t)c->osc_shift,     1, (int32_t)ECU_OSC_SHIFT_MAX },
+        { ECU_CFG_MONITOR_OSC_MAX_LEVEL, (int32_t)c->osc_max_level, 0, (int32_t)ECU_OSC_LEVEL_MAX },
+    };
+    return cfg_first_out(t, ECU_CFG_ROWS(t));
+}
+
+/* Checked only when the scheduler is on (its fields are unused otherwise); sched_dwell and
+ * bypass_close_periods use their whole types. */
+static ecu_cfg_field_t cfg_sched(const ecu_sched_config_t *c)
+{
+    const ecu_cfg_range_t t[] = {
+        { ECU_CFG_SCHED_LEAK_VC_PER_N, c->sched_leak_vc_per_n,          0, ECU_SCHED_LEAK_MAX_Q16 },
+        { ECU_CFG_SCHED_SLOW_VC,       c->sched_slow_vc,                1, INT32_MAX },
+        { ECU_CFG_SCHED_FAST_VC,       c->sched_fast_vc,                1, INT32_MAX },
+        { ECU_CFG_SCHED_SHIFT,         (int32_t)c->sched_shift,         1, (int32_t)ECU_SCHED_SHIFT_MAX },
+        { ECU_CFG_SCHED_OFF_SHARE,     c->sched_off_share,              1, FXP_Q30_ONE - 1 },
+        /* below off_share (the row above rejects an off_share <= 0 first) */
+        { ECU_CFG_SCHED_ON_SHARE,      c->sched_on_share,               0,
+          (c->sched_off_share > 0) ? (c->sched_off_share - 1) : 0 },
+    };
+    return c->sched_enabled ? cfg_first_out(t, ECU_CFG_ROWS(t)) : ECU_CFG_OK;
+}
+
+static ecu_cfg_field_t cfg_open_loop(const ecu_open_loop_config_t *c)
+{
+    const ecu_cfg_range_t t[] = {
+        { ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N,        c->ol_gain_mv_per_n,                 0, ECU_GAIN_MAX_Q16 },
+        { ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT, c->ol_piston_mv_per_vcount,          0, ECU_GAIN_MAX_Q16 },
+    };
+    return cfg_first_out(t, ECU_CFG_ROWS(t));
+}
+
+static ecu_cfg_field_t cfg_supervisor(const ecu_supervisor_config_t *c, int32_t v_max_mv)
+{
+    const ecu_cfg_range_t t[] = {
+        /* qual_us is unsigned: a value above the range is any value above it */
+        { ECU_CFG_SUPERVISOR_QUAL_US, (c->qual_us > ECU_QUAL_MAX_US) ? INT32_MAX : (int32_t)c->qual_us,
+          (int32_t)ECU_STEP_PERIOD_US, (int32_t)ECU_QUAL_MAX_US },
+        { ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP, c->ramp_mv_per_step, 1, v_max_mv },
+    };
+    return cfg_first_out(t, ECU_CFG_ROWS(t));
+}
+
+/* Groups in order; a group whose bounds use v_max_mv runs after the valve group accepted it. */
+static ecu_cfg_field_t cfg_check(const ecu_config_t *cfg)
+{
+    ecu_cfg_field_t bad = ECU_CFG_NULL;
+    if (cfg != NULL) {
+        bad = cfg_lqr(&cfg->lqr);
+        if (bad == ECU_CFG_OK) {
+            bad = cfg_valve(&cfg->valve);
+        }
+        if (bad == ECU_CFG_OK) {
+            bad = cfg_tdc(&cfg->tdc);
+        }
+        if (bad == ECU_CFG_OK) {
+            bad = cfg_monitor(&cfg->monitor, cfg->valve.v_max_mv);
+        }
+        if (bad == ECU_CFG_OK) {
+            bad = cfg_sched(&cfg->sched);
+        }
+        if (bad == ECU_CFG_OK) {
+            bad = cfg_open_loop(&cfg->open_loop);
+        }
+        if (bad == ECU_CFG_OK) {
+            bad = cfg_supervisor(&cfg->supervisor, cfg->valve.v_max_mv);
+        }
+    }
+    return bad;
+}
+
+/* The public name of cfg_check (ecu_init uses the static one: one translation unit, MISRA 8.7). */
+ecu_cfg_field_t ecu_config_check(const ecu_config_t *cfg)
+{
+    return cfg_check(cfg);
 }
 
 /*
@@ -84,8 +193,8 @@ static bool config_ranges_ok(const ecu_config_t *c)
  */
 static bool tdc_stable(const ecu_config_t *c)
 {
-    const uint64_t p = (uint64_t)c->gamma_max_n_per_v * (uint64_t)c->g_mv_per_n;
-    const uint64_t s = (2U * (uint64_t)c->phi_hat) + (uint64_t)c->t_over_tau_e;
+    const uint64_t p = (uint64_t)c->tdc.gamma_max_n_per_v * (uint64_t)c->tdc.g_mv_per_n;
+    const uint64_t s = (2U * (uint64_t)c->tdc.phi_hat) + (uint64_t)c->tdc.t_over_tau_e;
     const uint64_t p_hi = p >> 32U;
     const uint64_t p_lo = p & 0xFFFFFFFFU;
     const uint64_t hi = (p_hi * s) + ((p_lo * s) >> 32U);
@@ -97,7 +206,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
     ecu_status_t st = ECU_OK;
     if ((ecu == NULL) || (cfg == NULL)) {
         st = ECU_ERR_NULL;
-    } else if (!config_ranges_ok(cfg)) {
+    } else if (cfg_check(cfg) != ECU_CFG_OK) {
         st = ECU_ERR_CONFIG;
     } else if (!tdc_stable(cfg)) {
         st = ECU_ERR_UNSTABLE;

@@ -115,20 +115,31 @@ typedef enum {
 /* The table ecu_receive() enforces (for hardware acceptance filters); *rows <- ECU_RX_ROWS. */
 const ecu_rx_policy_t *ecu_rx_table(uint8_t *rows);
 
-/* ---- configuration -------------------------------------------------------------------- */
+/* ---- configuration --------------------------------------------------------------------
+ * Grouped by concern. Each group has one range table in ecu.c (ecu_config_check): a value out of
+ * its range makes ecu_init return ECU_ERR_CONFIG, and ecu_config_check names the field as
+ * ECU_CFG_<GROUP>_<FIELD> (group in the high byte). Plausibility limits are not configuration:
+ * their one table is the DBC's signal minimum/maximum (rx.c checks the generated *_is_in_range).
+ */
 #define ECU_STEP_PERIOD_US (1000U)  /* T = 1 ms for both loops */
 
+/* LQR: r = sat(-sum k[i]*x_i, +/-force_limit); x in CAN counts (see top of file). */
 typedef struct {
-    /* LQR: r = sat(-sum k[i]*x_i, +/-force_limit); x in CAN counts (see top of file). */
     int32_t k_n_per_count[4];       /* Q(31-k_frac).k_frac N per count */
     uint8_t k_frac;                 /* 16..30 */
     q16_16_t force_limit_n;         /* (0, 32767] N */
-    /* valve */
+} ecu_lqr_config_t;
+
+/* The valve and the force loop that drives it. */
+typedef struct {
     int32_t v_max_mv;               /* (0, 10000] mV: CMD_Voltage range */
-    /* TDC (docs/control-law.md steps 2..6):
-     * u(k) = u_a(k-1) + g*(-phi_hat*(F(k)-F(k-1)) + dxm(k) + (T/tau_e)*e(k) + cT*(dv(k) + lead*(dv(k)-dv(k-1))))
-     * with dv(k) = vrel(k)-vrel(k-1): the piston term follows the predicted velocity vrel + lead*dv */
     uint8_t mode;                   /* ecu_mode_t: ECU_MODE_TDC or ECU_MODE_OPEN_LOOP */
+} ecu_valve_config_t;
+
+/* TDC (docs/control-law.md steps 2..6):
+ * u(k) = u_a(k-1) + g*(-phi_hat*(F(k)-F(k-1)) + dxm(k) + (T/tau_e)*e(k) + cT*(dv(k) + lead*(dv(k)-dv(k-1))))
+ * with dv(k) = vrel(k)-vrel(k-1): the piston term follows the predicted velocity vrel + lead*dv */
+typedef struct {
     q2_30_t t_over_tau_m;           /* T/tau_m in (0, 1] */
     q2_30_t t_over_tau_e;           /* T/tau_e in (0, 1] */
     q16_16_t g_mv_per_n;            /* g = 1/(B_hat*T) > 0, mV per N */
@@ -138,28 +149,37 @@ typedef struct {
     q2_30_t phi_hat;                /* one-period actuator pole in the time-delay estimate,
                                      * [0, 1] (1 = integrating actuator: the previous law) */
     q2_30_t piston_lead;            /* piston-velocity prediction in periods, [0, 1]; 0 = none */
-    /* TDC oscillation monitor (docs/control-law.md, "Oscillation monitor"). An event is a sign
-     * change of du = u_a(k) - u_a(k-1) with |du(k)| and |du(k-1)| above osc_du_thr_mv, or a
-     * period in which u_a has been at or beyond +osc_swing_mv and at or beyond -osc_swing_mv
-     * within the last osc_window periods (a swing across the valve range). share <- share +
-     * (event - share) * 2^-osc_shift; share > osc_trip halves the feedback part of the bracket
-     * (the piston term stays, it is a feed-forward in volts), at most osc_max_level times,
-     * latched until ecu_init; a trip at the last level sets osc_persists (ECU_FAULT_OSC_PERSISTS:
-     * the supervisor goes passive). osc_max_level = 0 turns the monitor off. */
+} ecu_tdc_config_t;
+
+/* TDC oscillation monitor (docs/control-law.md, "Oscillation monitor"). An event is a sign
+ * change of du = u_a(k) - u_a(k-1) with |du(k)| and |du(k-1)| above osc_du_thr_mv, or a
+ * period in which u_a has been at or beyond +osc_swing_mv and at or beyond -osc_swing_mv
+ * within the last osc_window periods (a swing across the valve range). share <- share +
+ * (event - share) * 2^-osc_shift; share > osc_trip halves the feedback part of the bracket
+ * (the piston term stays, it is a feed-forward in volts), at most osc_max_level times,
+ * latched until ecu_init; a trip at the last level sets osc_persists (ECU_FAULT_OSC_PERSISTS:
+ * the supervisor goes passive). osc_max_level = 0 turns the monitor off. */
+typedef struct {
     q16_16_t osc_du_thr_mv;         /* > 0 */
     q16_16_t osc_swing_mv;          /* (0, v_max], Q16.16 mV */
     q2_30_t osc_trip;               /* (0, 1) */
     uint8_t osc_window;             /* 1..64 periods */
     uint8_t osc_shift;              /* 1..10 */
     uint8_t osc_max_level;          /* 0..8 */
-    /* Mode scheduler (docs/control-law.md, "Mode scheduler"; TDC mode only): active (bypass
-     * closed) or passive (bypass open, the valve following the piston's flow, ol_piston * vrel).
-     * Demand d = |vrel + sched_leak * r| in vcounts,
-     * the valve flow that holds r at this piston velocity (steady continuity) as a piston velocity.
-     * event = d > sched_slow_vc; share <- share + (event - share) * 2^-sched_shift;
-     * active -> passive when d > sched_fast_vc, or share > sched_off_share with at least
-     * sched_dwell periods in the mode; passive -> active when share < sched_on_share after
-     * sched_dwell periods. sched_enabled = false: always active (the fields are then unused). */
+} ecu_monitor_config_t;
+
+/* Mode scheduler (docs/control-law.md, "Mode scheduler"; TDC mode only): active (bypass
+ * closed) or passive (bypass open, the valve following the piston's flow, ol_piston * vrel).
+ * Demand d = |vrel + sched_leak * r| in vcounts,
+ * the valve flow that holds r at this piston velocity (steady continuity) as a piston velocity.
+ * event = d > sched_slow_vc; share <- share + (event - share) * 2^-sched_shift;
+ * active -> passive when d > sched_fast_vc, or share > sched_off_share with at least
+ * sched_dwell periods in the mode; passive -> active when share < sched_on_share after
+ * sched_dwell periods. sched_enabled = false: always active (the sched_* fields are then unused).
+ * Activation (every ACTIVE entry and every passive -> active switch): for bypass_close_periods
+ * periods, the time the bypass takes to shut, the valve follows the piston's flow and the loop's
+ * memory follows the inputs; the loop then starts bumpless. 0 = the loop starts at once. */
+typedef struct {
     bool sched_enabled;
     q16_16_t sched_leak_vc_per_n;   /* L/(Ap^2 kas) in vcounts per N, Q16.16, [0, 2^24] */
     /* thresholds in whole vcounts: up to 2^31 counts, beyond any vrel (< 2^17 counts) */
@@ -169,18 +189,72 @@ typedef struct {
     q2_30_t sched_off_share;        /* (0, 1) */
     q2_30_t sched_on_share;         /* [0, sched_off_share) */
     uint16_t sched_dwell;           /* periods, 0..65535 */
-    /* Activation (every ACTIVE entry and every passive -> active switch): for this many periods,
-     * the time the bypass takes to shut, the valve follows the piston's flow and the loop's
-     * memory follows the inputs; the loop then starts bumpless. 0 = the loop starts at once. */
     uint8_t bypass_close_periods;   /* periods, 0..255 */
-    /* open loop: u = ol_gain*r + ol_piston*vrel */
-    q16_16_t ol_gain_mv_per_n;      /* a_hat/b_hat in mV per N */
-    q16_16_t ol_piston_mv_per_vcount; /* c_hat/b_hat in mV per (1e-4 m/s); 0 = off */
-    /* supervisor */
-    uint32_t qual_us;               /* valid-data qualification time, >= 1 period */
+} ecu_sched_config_t;
+
+/* Open loop: u = ol_gain*r + ol_piston*vrel (ol_piston is also the passive path's flow follow). */
+typedef struct {
+    q16_16_t ol_gain_mv_per_n;      /* a_hat/b_hat in mV per N, [0, 2^24] */
+    q16_16_t ol_piston_mv_per_vcount; /* c_hat/b_hat in mV per (1e-4 m/s), [0, 2^24]; 0 = off */
+} ecu_open_loop_config_t;
+
+/* Supervisor (see "supervisor" above). */
+typedef struct {
+    uint32_t qual_us;               /* valid-data qualification time, [1 period, 10 s] */
     int32_t ramp_mv_per_step;       /* fail-safe ramp slope, (0, v_max_mv] mV per step */
-    /* plausibility limits are not configuration: they are the DBC's signal minimum/maximum */
+} ecu_supervisor_config_t;
+
+typedef struct {
+    ecu_lqr_config_t lqr;
+    ecu_valve_config_t valve;
+    ecu_tdc_config_t tdc;
+    ecu_monitor_config_t monitor;
+    ecu_sched_config_t sched;
+    ecu_open_loop_config_t open_loop;
+    ecu_supervisor_config_t supervisor;
 } ecu_config_t;
+
+/* ecu_config_check() result: ECU_CFG_OK or the first field out of its range, in table order
+ * (the group in the high byte: ECU_CFG_GROUP(field) is one of the ECU_CFG_GROUP_* values). */
+#define ECU_CFG_GROUP(field)  ((uint16_t)(field) >> 8U)
+#define ECU_CFG_GROUP_LQR        (1U)
+#define ECU_CFG_GROUP_VALVE      (2U)
+#define ECU_CFG_GROUP_TDC        (3U)
+#define ECU_CFG_GROUP_MONITOR    (4U)
+#define ECU_CFG_GROUP_SCHED      (5U)
+#define ECU_CFG_GROUP_OPEN_LOOP  (6U)
+#define ECU_CFG_GROUP_SUPERVISOR (7U)
+typedef enum {
+    ECU_CFG_OK = 0x000,
+    ECU_CFG_NULL = 0x001,                       /* cfg was NULL */
+    ECU_CFG_LQR_K_FRAC = 0x101,
+    ECU_CFG_LQR_FORCE_LIMIT_N = 0x102,
+    ECU_CFG_VALVE_V_MAX_MV = 0x201,
+    ECU_CFG_VALVE_MODE = 0x202,
+    ECU_CFG_TDC_T_OVER_TAU_M = 0x301,
+    ECU_CFG_TDC_T_OVER_TAU_E = 0x302,
+    ECU_CFG_TDC_G_MV_PER_N = 0x303,
+    ECU_CFG_TDC_CT_N_PER_VCOUNT = 0x304,
+    ECU_CFG_TDC_GAMMA_MAX_N_PER_V = 0x305,
+    ECU_CFG_TDC_PHI_HAT = 0x306,
+    ECU_CFG_TDC_PISTON_LEAD = 0x307,
+    ECU_CFG_MONITOR_OSC_DU_THR_MV = 0x401,
+    ECU_CFG_MONITOR_OSC_SWING_MV = 0x402,
+    ECU_CFG_MONITOR_OSC_TRIP = 0x403,
+    ECU_CFG_MONITOR_OSC_WINDOW = 0x404,
+    ECU_CFG_MONITOR_OSC_SHIFT = 0x405,
+    ECU_CFG_MONITOR_OSC_MAX_LEVEL = 0x406,
+    ECU_CFG_SCHED_LEAK_VC_PER_N = 0x501,        /* the sched_* rows apply when sched_enabled */
+    ECU_CFG_SCHED_SLOW_VC = 0x502,
+    ECU_CFG_SCHED_FAST_VC = 0x503,
+    ECU_CFG_SCHED_SHIFT = 0x504,
+    ECU_CFG_SCHED_OFF_SHARE = 0x505,
+    ECU_CFG_SCHED_ON_SHARE = 0x506,
+    ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x601,
+    ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x602,
+    ECU_CFG_SUPERVISOR_QUAL_US = 0x701,
+    ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP = 0x702
+} ecu_cfg_field_t;
 
 /* ---- state (allocate statically; fields are private to the core) ------------------------- */
 /* Per-row receive state: freshness and the E2E state machine (rx.c, docs/firmware-core.md). */
@@ -251,6 +325,10 @@ typedef struct {
 } ecu_t;
 
 /* ---- calls ------------------------------------------------------------------------------ */
+
+/* The range tables of every group, in order: ECU_CFG_OK, ECU_CFG_NULL or the first field out of
+ * its range. ecu_init() returns ECU_ERR_CONFIG exactly when this is not ECU_CFG_OK. */
+ecu_cfg_field_t ecu_config_check(const ecu_config_t *cfg);
 
 /*
  * Validate cfg and reset ecu to INIT (valve 0 V). cfg must outlive ecu (it is kept by pointer).

@@ -25,7 +25,7 @@ static bool qualified(ecu_t *ecu, bool inputs_ok, uint32_t now_us)
         ecu->qualifying = true;
         ecu->qual_start_us = now_us;
     } else {
-        q = ((uint32_t)(now_us - ecu->qual_start_us) >= ecu->cfg->qual_us);
+        q = ((uint32_t)(now_us - ecu->qual_start_us) >= ecu->cfg->supervisor.qual_us);
     }
     return q;
 }
@@ -96,7 +96,7 @@ void sup_output(ecu_t *ecu)
         break;
     case (uint8_t)ECU_STATE_DEGRADED:
         ecu->fault_flags |= ECU_FAULT_RAMP;
-        ecu->u_mv = ramp_toward_zero(ecu->u_mv, cfg->ramp_mv_per_step);
+        ecu->u_mv = ramp_toward_zero(ecu->u_mv, cfg->supervisor.ramp_mv_per_step);
         if (ecu->u_mv == 0) {
             ecu->state = (uint8_t)ECU_STATE_FAILSAFE;
             count_fault_entry(ecu);
@@ -122,7 +122,7 @@ uint8_t sup_loop_mode(const ecu_t *ecu)
 {
     uint8_t m = (uint8_t)ECU_MODE_PASSIVE;
     if (ecu->state == (uint8_t)ECU_STATE_ACTIVE) {
-        m = ecu->cfg->mode;
+        m = ecu->cfg->valve.mode;
     }
     return m;
 }

@@ -62,6 +62,18 @@ DEFAULTS = {
     "sched_dwell_periods": 0, "bypass_close_periods": 0,
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
+# ecu_config_t's groups (firmware/core/ecu.h), each with its fields in declaration order
+GROUPS = {
+    "lqr": ("k_n_per_count", "k_frac", "force_limit_n"),
+    "valve": ("v_max_mv", "mode"),
+    "tdc": ("t_over_tau_m", "t_over_tau_e", "g_mv_per_n", "ct_n_per_vcount", "gamma_max_n_per_v",
+            "phi_hat", "piston_lead"),
+    "monitor": ("osc_du_thr_mv", "osc_swing_mv", "osc_trip", "osc_window", "osc_shift", "osc_max_level"),
+    "sched": ("sched_enabled", "sched_leak_vc_per_n", "sched_slow_vc", "sched_fast_vc", "sched_shift",
+              "sched_off_share", "sched_on_share", "sched_dwell", "bypass_close_periods"),
+    "open_loop": ("ol_gain_mv_per_n", "ol_piston_mv_per_vcount"),
+    "supervisor": ("qual_us", "ramp_mv_per_step"),
+}
 
 
 def _q(value: float, one: float, name: str, lo: int = -(1 << 31), hi: int = INT32_MAX) -> int:
@@ -151,39 +163,49 @@ def render(config: Mapping[str, Any]) -> str:
     name = config.get("params", "?")
     arr = lambda v: "{ " + ", ".join(str(int(x)) for x in v) + " }"
     fields = [
-        (".k_n_per_count", arr(fx["k_n_per_count"]), f"K [SI] = {[round(float(k), 4) for k in config['K']]}"),
-        (".k_frac", f"{frac}U", f"Q{31 - frac}.{frac} N per count"),
-        (".force_limit_n", str(fx["force_limit_n"]), f"{float(config['force_limit_N']):.4f} N"),
-        (".v_max_mv", str(fx["v_max_mv"]), f"{float(config['v_max_V'])} V"),
-        (".mode", f"(uint8_t){fx['mode']}", ""),
-        (".t_over_tau_m", str(fx["t_over_tau_m"]), f"tau_m = {config['tau_m_s']} s"),
-        (".t_over_tau_e", str(fx["t_over_tau_e"]), f"tau_e = {config['tau_e_s']} s"),
-        (".g_mv_per_n", str(fx["g_mv_per_n"]), f"g = {float(config['tdc_gain_V_per_N']):.6g} V/N"),
-        (".ct_n_per_vcount", str(fx["ct_n_per_vcount"]), f"cT_hat = {float(config['piston_comp_N_per_mps']):.6g} N/(m/s)"),
-        (".gamma_max_n_per_v", str(fx["gamma_max_n_per_v"]), f"{float(config['gamma_max_N_per_V']):.6g} N/V"),
-        (".phi_hat", str(fx["phi_hat"]), f"phi_hat = {float(config['phi_hat']):.6g}"),
-        (".piston_lead", str(fx["piston_lead"]), f"piston lead = {float(config['piston_lead']):.6g} periods"),
-        (".osc_du_thr_mv", str(fx["osc_du_thr_mv"]), f"oscillation monitor: |du| > {float(config['osc_du_thr_V']):.6g} V"),
-        (".osc_trip", str(fx["osc_trip"]), f"trip share {float(config['osc_trip']):.6g}"),
-        (".osc_swing_mv", str(fx["osc_swing_mv"]), f"swing level = {float(config['osc_swing']):.3g} x v_max"),
-        (".osc_window", f"{fx['osc_window']}U", "swing window, periods"),
-        (".osc_shift", f"{fx['osc_shift']}U", f"share filter alpha = 2^-{fx['osc_shift']}"),
-        (".osc_max_level", f"{fx['osc_max_level']}U", "at most this many halvings (0 = off)"),
-        (".sched_enabled", "true" if fx["sched_enabled"] else "false", "mode scheduler (active/passive)"),
-        (".sched_leak_vc_per_n", str(fx["sched_leak_vc_per_n"]), f"L/(Ap^2 kas) = {float(config['sched_leak_mps_per_N']):.6g} m/s per N"),
-        (".sched_slow_vc", str(fx["sched_slow_vc"]), f"demand event above {float(config['sched_slow_mps']):.6g} m/s"),
-        (".sched_fast_vc", str(fx["sched_fast_vc"]), f"passive at once above {float(config['sched_fast_mps']):.6g} m/s"),
-        (".sched_shift", f"{fx['sched_shift']}U", f"share filter alpha = 2^-{fx['sched_shift']}"),
-        (".sched_off_share", str(fx["sched_off_share"]), f"passive above share {float(config['sched_off_share']):.6g}"),
-        (".sched_on_share", str(fx["sched_on_share"]), f"active below share {float(config['sched_on_share']):.6g}"),
-        (".sched_dwell", f"{fx['sched_dwell']}U", "minimum periods in a mode"),
-        (".bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
-        (".ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
-        (".ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
-        (".qual_us", f"{fx['qual_us']}U", "valid-data qualification"),
-        (".ramp_mv_per_step", str(fx["ramp_mv_per_step"]), "fail-safe ramp"),
+        ("k_n_per_count", arr(fx["k_n_per_count"]), f"K [SI] = {[round(float(k), 4) for k in config['K']]}"),
+        ("k_frac", f"{frac}U", f"Q{31 - frac}.{frac} N per count"),
+        ("force_limit_n", str(fx["force_limit_n"]), f"{float(config['force_limit_N']):.4f} N"),
+        ("v_max_mv", str(fx["v_max_mv"]), f"{float(config['v_max_V'])} V"),
+        ("mode", f"(uint8_t){fx['mode']}", ""),
+        ("t_over_tau_m", str(fx["t_over_tau_m"]), f"tau_m = {config['tau_m_s']} s"),
+        ("t_over_tau_e", str(fx["t_over_tau_e"]), f"tau_e = {config['tau_e_s']} s"),
+        ("g_mv_per_n", str(fx["g_mv_per_n"]), f"g = {float(config['tdc_gain_V_per_N']):.6g} V/N"),
+        ("ct_n_per_vcount", str(fx["ct_n_per_vcount"]), f"cT_hat = {float(config['piston_comp_N_per_mps']):.6g} N/(m/s)"),
+        ("gamma_max_n_per_v", str(fx["gamma_max_n_per_v"]), f"{float(config['gamma_max_N_per_V']):.6g} N/V"),
+        ("phi_hat", str(fx["phi_hat"]), f"phi_hat = {float(config['phi_hat']):.6g}"),
+        ("piston_lead", str(fx["piston_lead"]), f"piston lead = {float(config['piston_lead']):.6g} periods"),
+        ("osc_du_thr_mv", str(fx["osc_du_thr_mv"]), f"oscillation monitor: |du| > {float(config['osc_du_thr_V']):.6g} V"),
+        ("osc_trip", str(fx["osc_trip"]), f"trip share {float(config['osc_trip']):.6g}"),
+        ("osc_swing_mv", str(fx["osc_swing_mv"]), f"swing level = {float(config['osc_swing']):.3g} x v_max"),
+        ("osc_window", f"{fx['osc_window']}U", "swing window, periods"),
+        ("osc_shift", f"{fx['osc_shift']}U", f"share filter alpha = 2^-{fx['osc_shift']}"),
+        ("osc_max_level", f"{fx['osc_max_level']}U", "at most this many halvings (0 = off)"),
+        ("sched_enabled", "true" if fx["sched_enabled"] else "false", "mode scheduler (active/passive)"),
+        ("sched_leak_vc_per_n", str(fx["sched_leak_vc_per_n"]), f"L/(Ap^2 kas) = {float(config['sched_leak_mps_per_N']):.6g} m/s per N"),
+        ("sched_slow_vc", str(fx["sched_slow_vc"]), f"demand event above {float(config['sched_slow_mps']):.6g} m/s"),
+        ("sched_fast_vc", str(fx["sched_fast_vc"]), f"passive at once above {float(config['sched_fast_mps']):.6g} m/s"),
+        ("sched_shift", f"{fx['sched_shift']}U", f"share filter alpha = 2^-{fx['sched_shift']}"),
+        ("sched_off_share", str(fx["sched_off_share"]), f"passive above share {float(config['sched_off_share']):.6g}"),
+        ("sched_on_share", str(fx["sched_on_share"]), f"active below share {float(config['sched_on_share']):.6g}"),
+        ("sched_dwell", f"{fx['sched_dwell']}U", "minimum periods in a mode"),
+        ("bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
+        ("ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
+        ("ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),
+        ("qual_us", f"{fx['qual_us']}U", "valid-data qualification"),
+        ("ramp_mv_per_step", str(fx["ramp_mv_per_step"]), "fail-safe ramp"),
     ]
-    body = "\n".join(f"    {k} = {v}, {'/* ' + c + ' */' if c else ''}".rstrip() for k, v, c in fields)
+    by_name = {k: (v, c) for k, v, c in fields}
+    if sorted(by_name) != sorted(f for names in GROUPS.values() for f in names):
+        raise HeaderError("render's fields and GROUPS (ecu_config_t's layout) disagree")
+    lines = []
+    for group, names in GROUPS.items():
+        lines.append(f"    .{group} = {{")
+        for k in names:
+            v, c = by_name[k]
+            lines.append(f"        .{k} = {v}, {'/* ' + c + ' */' if c else ''}".rstrip())
+        lines.append("    },")
+    body = "\n".join(lines)
     return f"""/*
  * ctl_config.h - GENERATED by plant_sim/control/header.py from plant_sim.control.design.controller_config
  * (parameter set '{name}', mode '{config['mode']}'). Do not edit; `make` regenerates it.

@@ -38,7 +38,7 @@ const ecu_config_t *fxcore_config(uint8_t mode)
 {
     const ecu_config_t *c = NULL;
     if (mode <= (uint8_t)ECU_MODE_OPEN_LOOP) {
-        cfg_by_mode[mode].mode = mode;
+        cfg_by_mode[mode].valve.mode = mode;
         c = &cfg_by_mode[mode];
     }
     return c;
@@ -65,12 +65,12 @@ int32_t fxcore_config_word(uint8_t mode, uint8_t field)
     int32_t v = 0;
     if (c != NULL) {
         switch (field) {
-        case 0U: v = c->g_mv_per_n; break;
-        case 1U: v = c->gamma_max_n_per_v; break;
-        case 2U: v = c->force_limit_n; break;
-        case 3U: v = c->v_max_mv; break;
-        case 4U: v = c->t_over_tau_e; break;
-        case 5U: v = (int32_t)c->qual_us; break;
+        case 0U: v = c->tdc.g_mv_per_n; break;
+        case 1U: v = c->tdc.gamma_max_n_per_v; break;
+        case 2U: v = c->lqr.force_limit_n; break;
+        case 3U: v = c->valve.v_max_mv; break;
+        case 4U: v = c->tdc.t_over_tau_e; break;
+        case 5U: v = (int32_t)c->supervisor.qual_us; break;
         default: v = 0; break;
         }
     }

@@ -19,28 +19,31 @@
 static inline ecu_config_t fw_cfg(void)
 {
     ecu_config_t c = {
-        .k_n_per_count = { 126914191, 260361921, -50726650, 155680302 },
-        .k_frac = 30U,
-        .force_limit_n = 684 * FXP_Q16_ONE,
-        .v_max_mv = 10000,
-        .mode = (uint8_t)ECU_MODE_TDC,
-        .t_over_tau_m = FXP_Q30_ONE,
-        .t_over_tau_e = FXP_Q30_ONE,
-        .g_mv_per_n = 1036337,
-        .ct_n_per_vcount = 7060,
-        .gamma_max_n_per_v = 6907291,
-        .phi_hat = 0,
-        .piston_lead = 0,                              /* plain difference (test_ctl: the lead) */
-        .osc_du_thr_mv = 200 * FXP_Q16_ONE,
-        .osc_trip = 429496730,                         /* 0.4 */
-        .osc_swing_mv = 8000 * FXP_Q16_ONE,            /* 0.8 v_max */
-        .osc_window = 8U,
-        .osc_shift = 5U,
-        .osc_max_level = 6U,
-        .ol_gain_mv_per_n = 957660,
-        .ol_piston_mv_per_vcount = 111641,
-        .qual_us = 20000U,
-        .ramp_mv_per_step = 200,
+        .lqr = {
+            .k_n_per_count = { 126914191, 260361921, -50726650, 155680302 },
+            .k_frac = 30U,
+            .force_limit_n = 684 * FXP_Q16_ONE,
+        },
+        .valve = { .v_max_mv = 10000, .mode = (uint8_t)ECU_MODE_TDC },
+        .tdc = {
+            .t_over_tau_m = FXP_Q30_ONE,
+            .t_over_tau_e = FXP_Q30_ONE,
+            .g_mv_per_n = 1036337,
+            .ct_n_per_vcount = 7060,
+            .gamma_max_n_per_v = 6907291,
+            .phi_hat = 0,
+            .piston_lead = 0,                          /* plain difference (test_ctl: the lead) */
+        },
+        .monitor = {
+            .osc_du_thr_mv = 200 * FXP_Q16_ONE,
+            .osc_trip = 429496730,                     /* 0.4 */
+            .osc_swing_mv = 8000 * FXP_Q16_ONE,        /* 0.8 v_max */
+            .osc_window = 8U,
+            .osc_shift = 5U,
+            .osc_max_level = 6U,
+        },
+        .open_loop = { .ol_gain_mv_per_n = 957660, .ol_piston_mv_per_vcount = 111641 },
+        .supervisor = { .qual_us = 20000U, .ramp_mv_per_step = 200 },
     };
     return c;
 }
@@ -49,14 +52,14 @@ static inline ecu_config_t fw_cfg(void)
 static inline ecu_config_t fw_sched_cfg(void)
 {
     ecu_config_t c = fw_cfg();
-    c.sched_enabled = true;
-    c.sched_leak_vc_per_n = 513802;                    /* 7.84 vcounts per N */
-    c.sched_slow_vc = 5870;                            /* 0.587 m/s */
-    c.sched_fast_vc = 9392;                            /* 1.6 x */
-    c.sched_shift = 5U;
-    c.sched_off_share = 268435456;                     /* 0.25 */
-    c.sched_on_share = 107374182;                      /* 0.1 */
-    c.sched_dwell = 50U;
+    c.sched.sched_enabled = true;
+    c.sched.sched_leak_vc_per_n = 513802;                    /* 7.84 vcounts per N */
+    c.sched.sched_slow_vc = 5870;                            /* 0.587 m/s */
+    c.sched.sched_fast_vc = 9392;                            /* 1.6 x */
+    c.sched.sched_shift = 5U;
+    c.sched.sched_off_share = 268435456;                     /* 0.25 */
+    c.sched.sched_on_share = 107374182;                      /* 0.1 */
+    c.sched.sched_dwell = 50U;
     return c;
 }
 

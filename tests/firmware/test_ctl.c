@@ -39,22 +39,22 @@ static void test_lqr_saturation(void **state)
     ecu_config_t c = fw_cfg();
     bool sat = false;
     const int16_t big[4] = { 10000, 0, 0, 0 };        /* 0.1 m -> -1182 N, beyond 684 N */
-    assert_int_equal(ctl_lqr(&c, big, &sat), -c.force_limit_n);
+    assert_int_equal(ctl_lqr(&c, big, &sat), -c.lqr.force_limit_n);
     assert_true(sat);
     const int16_t neg[4] = { -10000, 0, 0, 0 };
-    assert_int_equal(ctl_lqr(&c, neg, &sat), c.force_limit_n);
+    assert_int_equal(ctl_lqr(&c, neg, &sat), c.lqr.force_limit_n);
     assert_true(sat);
     /* MAXPOS/MAXNEG gains and counts at the coarsest k_frac: no overflow, clean saturation */
-    c.k_frac = 16U;
-    c.force_limit_n = 32767 * FXP_Q16_ONE;
+    c.lqr.k_frac = 16U;
+    c.lqr.force_limit_n = 32767 * FXP_Q16_ONE;
     for (uint8_t i = 0U; i < 4U; i++) {
-        c.k_n_per_count[i] = INT32_MIN;
+        c.lqr.k_n_per_count[i] = INT32_MIN;
     }
     const int16_t maxneg[4] = { INT16_MIN, INT16_MIN, INT16_MIN, INT16_MIN };
-    assert_int_equal(ctl_lqr(&c, maxneg, &sat), -c.force_limit_n);
+    assert_int_equal(ctl_lqr(&c, maxneg, &sat), -c.lqr.force_limit_n);
     assert_true(sat);
     const int16_t maxpos[4] = { INT16_MAX, INT16_MAX, INT16_MAX, INT16_MAX };
-    assert_int_equal(ctl_lqr(&c, maxpos, &sat), c.force_limit_n);
+    assert_int_equal(ctl_lqr(&c, maxpos, &sat), c.lqr.force_limit_n);
 }
 
 static void test_reset_initial_state(void **state)
@@ -72,10 +72,10 @@ static void test_tdc_one_step(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.t_over_tau_m = FXP_Q30_ONE / 4;                  /* tau_m = 4 T */
-    c.phi_hat = FXP_Q30_ONE;                           /* the integrating-actuator law */
-    c.g_mv_per_n = 345446;
-    c.ct_n_per_vcount = 21180;
+    c.tdc.t_over_tau_m = FXP_Q30_ONE / 4;                  /* tau_m = 4 T */
+    c.tdc.phi_hat = FXP_Q30_ONE;                           /* the integrating-actuator law */
+    c.tdc.g_mv_per_n = 345446;
+    c.tdc.ct_n_per_vcount = 21180;
     ecu_tdc_state_t s;
     bool sat = true;
     ctl_init(&s, 100, 0, 0);
@@ -103,13 +103,13 @@ static void test_tdc_one_step_phi_hat(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.t_over_tau_m = FXP_Q30_ONE / 4;
-    const double g = (double)c.g_mv_per_n / 65536.0, ct = (double)c.ct_n_per_vcount / 65536.0;
+    c.tdc.t_over_tau_m = FXP_Q30_ONE / 4;
+    const double g = (double)c.tdc.g_mv_per_n / 65536.0, ct = (double)c.tdc.ct_n_per_vcount / 65536.0;
     const q2_30_t ph[3] = { 644245094, 0, FXP_Q30_ONE / 3 };   /* 0.6, 0, 1/3 (rounded down) */
     for (int i = 0; i < 3; i++) {
         ecu_tdc_state_t s;
         bool sat = true;
-        c.phi_hat = ph[i];
+        c.tdc.phi_hat = ph[i];
         ctl_init(&s, 100, 0, 0);
         const q16_16_t u = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, 110, 50, &sat);
         const double phi = (double)ph[i] / 1073741824.0;
@@ -123,9 +123,9 @@ static void test_tdc_one_step_phi_hat(void **state)
     }
     /* the term alone, exactly: dxm = e = dv = 0, dF = +1 N, phi_hat = 1/3 - 2^-30/3:
      * 2^16 * (2^30/3 rounded down) / 2^30 = 21845.33.. -> rounds to 21845 (Q16.16 N) */
-    c.phi_hat = FXP_Q30_ONE / 3;
-    c.g_mv_per_n = FXP_Q16_ONE;                    /* 1 mV/N: u = -bracket */
-    c.t_over_tau_e = FXP_Q30_ONE;
+    c.tdc.phi_hat = FXP_Q30_ONE / 3;
+    c.tdc.g_mv_per_n = FXP_Q16_ONE;                    /* 1 mV/N: u = -bracket */
+    c.tdc.t_over_tau_e = FXP_Q30_ONE;
     ecu_tdc_state_t s;
     bool sat = true;
     ctl_init(&s, 0, 0, 0);
@@ -134,7 +134,7 @@ static void test_tdc_one_step_phi_hat(void **state)
     assert_int_equal(u, -21845);
     /* a tie rounds toward +inf: dF = +1 N, phi_hat = 2^-17 * ... choose phi_hat = 2^13 + 2^13:
      * 2^16 * 2^14 / 2^30 = 1 exactly; phi_hat = 2^13: 0.5 -> 1 (tie up); dF = -1: -0.5 -> 0 */
-    c.phi_hat = 1 << 13;
+    c.tdc.phi_hat = 1 << 13;
     ctl_init(&s, 0, 0, 0);
     s.xm_n = FXP_Q16_ONE;
     assert_int_equal(ctl_force_loop(&c, &s, FXP_Q16_ONE, 1, 0, &sat), -1);
@@ -152,25 +152,25 @@ static void test_tdc_anti_windup(void **state)
     ctl_init(&s, 0, 0, 0);
     /* a large persistent error: u clips at +v_max and the stored u_a is the clipped value */
     for (int i = 0; i < 5; i++) {
-        (void)ctl_force_loop(&c, &s, c.force_limit_n, 0, 0, &sat);
+        (void)ctl_force_loop(&c, &s, c.lqr.force_limit_n, 0, 0, &sat);
     }
     assert_true(sat);
-    assert_int_equal(s.ua_mv, c.v_max_mv * FXP_Q16_ONE);
+    assert_int_equal(s.ua_mv, c.valve.v_max_mv * FXP_Q16_ONE);
     /* error reverses: the command leaves saturation immediately (no wound-up integrator) */
-    const q16_16_t u = ctl_force_loop(&c, &s, -c.force_limit_n, 2000, 0, &sat);
-    assert_true(u < c.v_max_mv * FXP_Q16_ONE);
+    const q16_16_t u = ctl_force_loop(&c, &s, -c.lqr.force_limit_n, 2000, 0, &sat);
+    assert_true(u < c.valve.v_max_mv * FXP_Q16_ONE);
     /* extreme inputs: MAXNEG/MAXPOS force jumps never overflow, with either end of phi_hat:
      * bracket = -33451 + 65535 - 0.1077 * 196607 (+ 65535 with phi_hat = 1) = +10904 / +76439 N */
     for (int i = 0; i < 2; i++) {
-        c.phi_hat = (i == 0) ? 0 : FXP_Q30_ONE;
-        ctl_init(&s, INT16_MAX, 98303, c.v_max_mv * FXP_Q16_ONE);
-        const q16_16_t ul = ctl_force_loop(&c, &s, -c.force_limit_n, INT16_MIN, -98304, &sat);
-        assert_int_equal(ul, c.v_max_mv * FXP_Q16_ONE);
+        c.tdc.phi_hat = (i == 0) ? 0 : FXP_Q30_ONE;
+        ctl_init(&s, INT16_MAX, 98303, c.valve.v_max_mv * FXP_Q16_ONE);
+        const q16_16_t ul = ctl_force_loop(&c, &s, -c.lqr.force_limit_n, INT16_MIN, -98304, &sat);
+        assert_int_equal(ul, c.valve.v_max_mv * FXP_Q16_ONE);
         assert_true(sat);
         /* and the mirror image clips at -v_max */
-        ctl_init(&s, INT16_MIN, -98304, -c.v_max_mv * FXP_Q16_ONE);
-        const q16_16_t ur = ctl_force_loop(&c, &s, c.force_limit_n, INT16_MAX, 98303, &sat);
-        assert_int_equal(ur, -c.v_max_mv * FXP_Q16_ONE);
+        ctl_init(&s, INT16_MIN, -98304, -c.valve.v_max_mv * FXP_Q16_ONE);
+        const q16_16_t ur = ctl_force_loop(&c, &s, c.lqr.force_limit_n, INT16_MAX, 98303, &sat);
+        assert_int_equal(ur, -c.valve.v_max_mv * FXP_Q16_ONE);
         assert_true(sat);
     }
 }
@@ -179,14 +179,14 @@ static void test_tdc_bracket_clamp(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.ct_n_per_vcount = 1 << 20;       /* largest compensation ecu_init allows */
-    c.g_mv_per_n = 1 << 24;            /* largest gain */
+    c.tdc.ct_n_per_vcount = 1 << 20;       /* largest compensation ecu_init allows */
+    c.tdc.g_mv_per_n = 1 << 24;            /* largest gain */
     ecu_tdc_state_t s;
     bool sat = false;
     ctl_init(&s, 0, -98304, 0);
-    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, 98303, &sat), c.v_max_mv * FXP_Q16_ONE);
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, 98303, &sat), c.valve.v_max_mv * FXP_Q16_ONE);
     ctl_init(&s, 0, 98303, 0);
-    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, -98304, &sat), -c.v_max_mv * FXP_Q16_ONE);
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, -98304, &sat), -c.valve.v_max_mv * FXP_Q16_ONE);
 }
 
 /* The piston term follows the predicted velocity vrel + lead*dv: only vrel moves here (r = F = 0),
@@ -196,9 +196,9 @@ static void test_tdc_piston_lead(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.piston_lead = 375809638;                          /* 0.35 in Q2.30 */
-    const double g = Q16F(c.g_mv_per_n), ct = Q16F(c.ct_n_per_vcount);
-    const double lead = (double)c.piston_lead / (double)FXP_Q30_ONE;
+    c.tdc.piston_lead = 375809638;                          /* 0.35 in Q2.30 */
+    const double g = Q16F(c.tdc.g_mv_per_n), ct = Q16F(c.tdc.ct_n_per_vcount);
+    const double lead = (double)c.tdc.piston_lead / (double)FXP_Q30_ONE;
     const int32_t vrel[8] = { 0, 50, 120, 80, -200, -200, 3000, -3000 };
     ecu_tdc_state_t s;
     bool sat = true;
@@ -219,26 +219,26 @@ static void test_tdc_piston_lead(void **state)
     ecu_tdc_state_t b;
     ctl_init(&a, 0, 0, 0);
     ctl_init(&b, 0, 0, 0);
-    c.piston_lead = FXP_Q30_ONE;
+    c.tdc.piston_lead = FXP_Q30_ONE;
     const q16_16_t ua = ctl_force_loop(&c, &a, 0, 0, 100, &sat);
-    c.piston_lead = 0;
+    c.tdc.piston_lead = 0;
     assert_int_equal(ua, ctl_force_loop(&c, &b, 0, 0, 200, &sat));
     /* extremes: largest cT, gain and lead, vrel swinging rail to rail: clean saturation */
-    c.piston_lead = FXP_Q30_ONE;
-    c.ct_n_per_vcount = 1 << 20;
-    c.g_mv_per_n = 1 << 24;
+    c.tdc.piston_lead = FXP_Q30_ONE;
+    c.tdc.ct_n_per_vcount = 1 << 20;
+    c.tdc.g_mv_per_n = 1 << 24;
     ctl_init(&a, 0, -98304, 0);
-    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, 98303, &sat), c.v_max_mv * FXP_Q16_ONE);
+    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, 98303, &sat), c.valve.v_max_mv * FXP_Q16_ONE);
     assert_true(sat);
-    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, -98304, &sat), -c.v_max_mv * FXP_Q16_ONE);
-    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, 98303, &sat), c.v_max_mv * FXP_Q16_ONE);
+    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, -98304, &sat), -c.valve.v_max_mv * FXP_Q16_ONE);
+    assert_int_equal(ctl_force_loop(&c, &a, 0, 0, 98303, &sat), c.valve.v_max_mv * FXP_Q16_ONE);
 }
 
 static void test_open_loop(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.mode = (uint8_t)ECU_MODE_OPEN_LOOP;
+    c.valve.mode = (uint8_t)ECU_MODE_OPEN_LOOP;
     ecu_tdc_state_t s;
     bool sat = true;
     ctl_init(&s, 0, 0, 0);
@@ -248,7 +248,7 @@ static void test_open_loop(void **state)
     assert_true(fabs(Q16F(u) - want) < 1e-3);
     /* reference model still advances (shared state update, step 6) */
     assert_int_equal(s.xm_n, 100 * FXP_Q16_ONE);
-    (void)ctl_force_loop(&c, &s, c.force_limit_n, 0, 30000, &sat);
+    (void)ctl_force_loop(&c, &s, c.lqr.force_limit_n, 0, 30000, &sat);
     assert_true(sat);
 }
 
@@ -288,16 +288,16 @@ static void test_stability_bound(void **state)
     (void)state;
     const double gamma = 68.0;                   /* seed one-period gain, N/V */
     ecu_config_t c = fw_cfg();
-    c.ct_n_per_vcount = 0;
-    c.osc_max_level = 0U;                        /* the bare law (the monitor: tests below) */
-    c.phi_hat = FXP_Q30_ONE;                     /* the integrating-actuator law */
+    c.tdc.ct_n_per_vcount = 0;
+    c.monitor.osc_max_level = 0U;                        /* the bare law (the monitor: tests below) */
+    c.tdc.phi_hat = FXP_Q30_ONE;                     /* the integrating-actuator law */
     double changes = 0.0;
     /* B_hat = 2 gamma / T: kappa = 0.5, tau_e = T -> roots +/-0.707, converges */
-    c.g_mv_per_n = (q16_16_t)lround(1000.0 / (2.0 * gamma) * 65536.0);
+    c.tdc.g_mv_per_n = (q16_16_t)lround(1000.0 / (2.0 * gamma) * 65536.0);
     const double f_ok = run_loop(&c, gamma, &changes);
     assert_true(fabs(f_ok - 200.0) < 2.0);
     /* B_hat = gamma / T: kappa = 1, roots -1.618, 0.618 -> Nyquist-rate oscillation */
-    c.g_mv_per_n = (q16_16_t)lround(1000.0 / gamma * 65536.0);
+    c.tdc.g_mv_per_n = (q16_16_t)lround(1000.0 / gamma * 65536.0);
     (void)run_loop(&c, gamma, &changes);
     assert_true(changes > 40.0);                  /* sign flips nearly every step */
 }
@@ -310,14 +310,14 @@ static void test_stability_bound_phi_hat(void **state)
     (void)state;
     const double gamma = 68.0;
     ecu_config_t c = fw_cfg();
-    c.ct_n_per_vcount = 0;
-    c.osc_max_level = 0U;                        /* the bare law (the monitor: tests below) */
+    c.tdc.ct_n_per_vcount = 0;
+    c.monitor.osc_max_level = 0U;                        /* the bare law (the monitor: tests below) */
     double changes = 0.0;
     double tr[200];
     const double phis[3] = { 0.0, 0.6, 0.85 };
     for (int i = 0; i < 3; i++) {
-        c.phi_hat = (q2_30_t)lround(phis[i] * 1073741824.0);
-        c.g_mv_per_n = (q16_16_t)lround(1000.0 / gamma * 65536.0);           /* kappa = 1 */
+        c.tdc.phi_hat = (q2_30_t)lround(phis[i] * 1073741824.0);
+        c.tdc.g_mv_per_n = (q16_16_t)lround(1000.0 / gamma * 65536.0);           /* kappa = 1 */
         (void)run_loop_phi(&c, phis[i], gamma, 200, &changes, tr);
         /* r = 200 from k = 0, F(0) = xm(0) = 0: u(0) = g * dxm(0) = 200 g, so F(1) = r(0) and it
          * stays there (tr[k] = F(k+1); 1 N for the rounding of F to whole counts) */
@@ -328,17 +328,17 @@ static void test_stability_bound_phi_hat(void **state)
         /* the same gain with the integrating-actuator law phi_hat = 1 oscillates on this plant
          * whenever kappa (2 + 1) >= 2 (1 + phi): 3 >= 2 (1 + phi) for phi <= 0.5 */
         if (phis[i] <= 0.5) {
-            c.phi_hat = FXP_Q30_ONE;
+            c.tdc.phi_hat = FXP_Q30_ONE;
             (void)run_loop_phi(&c, phis[i], gamma, 200, &changes, NULL);
             assert_true(changes > 40.0);
         }
     }
     /* phi_hat = 0, phi = 0: kappa = 1.9 converges (root -0.9), kappa = 2.2 (root -1.2) does not */
-    c.phi_hat = 0;
-    c.g_mv_per_n = (q16_16_t)lround(1.9 * 1000.0 / gamma * 65536.0);
+    c.tdc.phi_hat = 0;
+    c.tdc.g_mv_per_n = (q16_16_t)lround(1.9 * 1000.0 / gamma * 65536.0);
     const double f_ok = run_loop_phi(&c, 0.0, gamma, 400, &changes, NULL);
     assert_true(fabs(f_ok - 200.0) < 2.0);
-    c.g_mv_per_n = (q16_16_t)lround(2.2 * 1000.0 / gamma * 65536.0);
+    c.tdc.g_mv_per_n = (q16_16_t)lround(2.2 * 1000.0 / gamma * 65536.0);
     (void)run_loop_phi(&c, 0.0, gamma, 200, &changes, NULL);
     assert_true(changes > 40.0);
 }
@@ -379,8 +379,8 @@ static void test_monitor_quiet_on_a_stable_loop(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.ct_n_per_vcount = 0;
-    const double gamma = 1000.0 / (Q16F(c.g_mv_per_n));   /* kappa = 1 */
+    c.tdc.ct_n_per_vcount = 0;
+    const double gamma = 1000.0 / (Q16F(c.tdc.g_mv_per_n));   /* kappa = 1 */
     double du = 0.0;
     assert_int_equal(run_monitored(&c, gamma, 0, 5000, &du), 0);
 }
@@ -391,12 +391,12 @@ static void test_monitor_detunes_a_nyquist_oscillation(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.ct_n_per_vcount = 0;
-    const double gamma = 3.0 * 1000.0 / (Q16F(c.g_mv_per_n));
+    c.tdc.ct_n_per_vcount = 0;
+    const double gamma = 3.0 * 1000.0 / (Q16F(c.tdc.g_mv_per_n));
     double du = 0.0;
     assert_int_equal(run_monitored(&c, gamma, 0, 3000, &du), 1);
     assert_true(du < 0.5);            /* the reference's own steps: <= 33 N / (1.5 gamma) V */
-    c.osc_max_level = 0U;             /* monitor off: still oscillating, bang-bang */
+    c.monitor.osc_max_level = 0U;             /* monitor off: still oscillating, bang-bang */
     assert_int_equal(run_monitored(&c, gamma, 0, 3000, &du), 0);
     assert_true(du > 19.0);
 }
@@ -408,14 +408,14 @@ static void test_monitor_detunes_a_delayed_oscillation(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.ct_n_per_vcount = 0;
-    const double g1 = 1000.0 / (Q16F(c.g_mv_per_n));
+    c.tdc.ct_n_per_vcount = 0;
+    const double g1 = 1000.0 / (Q16F(c.tdc.g_mv_per_n));
     double du = 0.0;
     assert_int_equal(run_monitored(&c, 1.5 * g1, 1, 4000, &du), 1);
     assert_true(du < 0.5);
     assert_int_equal(run_monitored(&c, 6.0 * g1, 1, 4000, &du), 3);
     assert_true(du < 0.5);
-    c.osc_max_level = 2U;             /* capped: kappa 1.5 after two halvings still oscillates */
+    c.monitor.osc_max_level = 2U;             /* capped: kappa 1.5 after two halvings still oscillates */
     assert_int_equal(run_monitored(&c, 6.0 * g1, 1, 4000, &du), 2);
     assert_true(du > 1.0);
 }
@@ -432,7 +432,7 @@ static uint32_t first_trip(const ecu_config_t *c, double *umax_before)
     double f = 0.0;
     *umax_before = 0.0;
     ctl_init(&s, 0, 0, 0);
-    const double gamma = 1.01 * 1000.0 / Q16F(c->g_mv_per_n);
+    const double gamma = 1.01 * 1000.0 / Q16F(c->tdc.g_mv_per_n);
     for (uint32_t k = 0U; k < 2000U; k++) {
         const int32_t r = (k < 5U) ? 200 : 0;              /* a 200 N kick, then regulation */
         const int16_t fc = (int16_t)lround(fmax(-32768.0, fmin(32767.0, f)));
@@ -451,12 +451,12 @@ static void test_monitor_sees_a_swing_below_the_limits(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.ct_n_per_vcount = 0;
+    c.tdc.ct_n_per_vcount = 0;
     double umax = 0.0;
     assert_true(first_trip(&c, &umax) < 2000U);
     assert_true(umax < 9.9);                  /* never at the 10 V limit before the trip */
     assert_true(umax >= 8.0);                 /* it had swung beyond the level */
-    c.osc_swing_mv = c.v_max_mv * FXP_Q16_ONE;
+    c.monitor.osc_swing_mv = c.valve.v_max_mv * FXP_Q16_ONE;
     assert_true(first_trip(&c, &umax) < 2000U);
     assert_true(umax > 9.999);                /* saturated first */
 }
@@ -467,7 +467,7 @@ static void test_detune_scales_the_feedback_only(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.osc_max_level = 0U;             /* the level is set by hand here */
+    c.monitor.osc_max_level = 0U;             /* the level is set by hand here */
     bool sat = false;
     ecu_tdc_state_t a;
     ecu_tdc_state_t b;
@@ -491,12 +491,12 @@ static void test_detune_scales_the_feedback_only(void **state)
     ctl_init(&q, 0, 0, 0);
     assert_int_equal(q.detune, 0U);
     /* open loop: no monitor, whatever the configuration */
-    c.mode = (uint8_t)ECU_MODE_OPEN_LOOP;
-    c.osc_max_level = 6U;
+    c.valve.mode = (uint8_t)ECU_MODE_OPEN_LOOP;
+    c.monitor.osc_max_level = 6U;
     ecu_tdc_state_t o;
     ctl_init(&o, 0, 0, 0);
     for (int k = 0; k < 200; k++) {
-        (void)ctl_force_loop(&c, &o, ((k & 1) != 0) ? c.force_limit_n : -c.force_limit_n, 0, 0, &sat);
+        (void)ctl_force_loop(&c, &o, ((k & 1) != 0) ? c.lqr.force_limit_n : -c.lqr.force_limit_n, 0, 0, &sat);
     }
     assert_int_equal(o.detune, 0U);
 }
@@ -514,20 +514,20 @@ typedef struct {
 
 static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, double vrel)
 {
-    const double d = fabs(vrel + (c->sched_leak_vc_per_n / 65536.0) * r_n);
-    const double alpha = ldexp(1.0, -(int)c->sched_shift);
-    s->share += alpha * (((d > (double)c->sched_slow_vc) ? 1.0 : 0.0) - s->share);
+    const double d = fabs(vrel + (c->sched.sched_leak_vc_per_n / 65536.0) * r_n);
+    const double alpha = ldexp(1.0, -(int)c->sched.sched_shift);
+    s->share += alpha * (((d > (double)c->sched.sched_slow_vc) ? 1.0 : 0.0) - s->share);
     if (s->age < 65535U) {
         s->age++;
     }
-    const bool dwelt = s->age >= c->sched_dwell;
+    const bool dwelt = s->age >= c->sched.sched_dwell;
     bool to_active = false;
     if (s->active) {
-        if ((d > (double)c->sched_fast_vc) || (dwelt && (s->share > c->sched_off_share / 1073741824.0))) {
+        if ((d > (double)c->sched.sched_fast_vc) || (dwelt && (s->share > c->sched.sched_off_share / 1073741824.0))) {
             s->active = false;
             s->age = 0U;
         }
-    } else if (dwelt && (s->share < c->sched_on_share / 1073741824.0)) {
+    } else if (dwelt && (s->share < c->sched.sched_on_share / 1073741824.0)) {
         s->active = true;
         s->age = 0U;
         to_active = true;
@@ -548,7 +548,7 @@ static void test_sched_disabled_is_always_active(void **state)
     ecu_tdc_state_t s;
     bool sat = false;
     ctl_init(&s, 0, 0, 0);
-    assert_true(ctl_sched_config_ok(&c));
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_OK);
     for (int k = 0; k < 100; k++) {
         (void)ctl_force_loop(&c, &s, 500 * FXP_Q16_ONE, 0, 30000, &sat);   /* 3 m/s: far above */
         assert_true(ctl_strut_active(&s));
@@ -560,25 +560,25 @@ static void test_sched_config_ranges(void **state)
     (void)state;
     ecu_config_t c = fw_sched_cfg();
     ecu_t e;
-    assert_true(ctl_sched_config_ok(&c));
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_OK);
     assert_int_equal(ecu_init(&e, &c), ECU_OK);
-    c.sched_on_share = c.sched_off_share;               /* no hysteresis */
-    assert_false(ctl_sched_config_ok(&c));
+    c.sched.sched_on_share = c.sched.sched_off_share;               /* no hysteresis */
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_ON_SHARE);
     assert_int_equal(ecu_init(&e, &c), ECU_ERR_CONFIG);
     c = fw_sched_cfg();
-    c.sched_shift = 13U;
-    assert_false(ctl_sched_config_ok(&c));
+    c.sched.sched_shift = 13U;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_SHIFT);
     c = fw_sched_cfg();
-    c.sched_slow_vc = 0;
-    assert_false(ctl_sched_config_ok(&c));
+    c.sched.sched_slow_vc = 0;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_SLOW_VC);
     c = fw_sched_cfg();
-    c.sched_leak_vc_per_n = -1;
-    assert_false(ctl_sched_config_ok(&c));
+    c.sched.sched_leak_vc_per_n = -1;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_LEAK_VC_PER_N);
     c = fw_sched_cfg();
-    c.sched_off_share = FXP_Q30_ONE;
-    assert_false(ctl_sched_config_ok(&c));
-    c.sched_enabled = false;                            /* unused fields are not checked */
-    assert_true(ctl_sched_config_ok(&c));
+    c.sched.sched_off_share = FXP_Q30_ONE;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_OFF_SHARE);
+    c.sched.sched_enabled = false;                            /* unused fields are not checked */
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_OK);
 }
 
 /* A fast trip goes passive at once (the valve following the piston's flow, clipped at v_max
@@ -596,14 +596,14 @@ static void test_sched_fast_trip_dwell_and_restart(void **state)
     assert_true(ctl_strut_active(&s));
     const q16_16_t u = ctl_force_loop(&c, &s, 0, 40, 9393, &sat);   /* just above 1.6 v_cap */
     assert_false(ctl_strut_active(&s));
-    assert_int_equal(u, c.v_max_mv * FXP_Q16_ONE);     /* (c/b) vrel = 16.0 V, clipped */
+    assert_int_equal(u, c.valve.v_max_mv * FXP_Q16_ONE);     /* (c/b) vrel = 16.0 V, clipped */
     assert_false(sat);
     assert_int_equal(s.xm_n, 40 * FXP_Q16_ONE);
     assert_int_equal(s.vrel_prev, 9393);
     /* passive for the dwell, the valve following vrel: the share decays long before it ends */
     const int32_t v_follow = 1000;                    /* 0.1 m/s: (c/b) vrel = 1.70 V */
-    const q16_16_t u_follow = c.ol_piston_mv_per_vcount * v_follow;
-    for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
+    const q16_16_t u_follow = c.open_loop.ol_piston_mv_per_vcount * v_follow;
+    for (uint32_t k = 1U; k < (uint32_t)c.sched.sched_dwell; k++) {
         assert_int_equal(ctl_force_loop(&c, &s, 0, 40, v_follow, &sat), u_follow);
         assert_false(ctl_strut_active(&s));
         assert_false(sat);
@@ -613,7 +613,7 @@ static void test_sched_fast_trip_dwell_and_restart(void **state)
     const q16_16_t ua = ctl_force_loop(&c, &s, 200 * FXP_Q16_ONE, 41, 10, &sat);
     assert_true(ctl_strut_active(&s));
     ecu_config_t c_off = c;
-    c_off.sched_enabled = false;
+    c_off.sched.sched_enabled = false;
     ctl_init(&fresh, 41, 10, u_follow);
     const q16_16_t ub = ctl_force_loop(&c_off, &fresh, 200 * FXP_Q16_ONE, 41, 10, &sat);
     assert_true(ua != 0);
@@ -630,14 +630,14 @@ static void test_activation_follows_flow_while_bypass_shuts(void **state)
 {
     (void)state;
     ecu_config_t c = fw_sched_cfg();
-    c.bypass_close_periods = 10U;
+    c.sched.bypass_close_periods = 10U;
     ecu_config_t c_now = c;
-    c_now.bypass_close_periods = 0U;
+    c_now.sched.bypass_close_periods = 0U;
     ecu_tdc_state_t s;
     ecu_tdc_state_t fresh;
     bool sat = true;
     const int32_t v = 1000;                            /* 0.1 m/s: 1.70 V follow */
-    const q16_16_t u_follow = c.ol_piston_mv_per_vcount * v;
+    const q16_16_t u_follow = c.open_loop.ol_piston_mv_per_vcount * v;
     ctl_init(&s, 0, 0, 0);
     for (uint32_t k = 0U; k < 10U; k++) {
         const q16_16_t u = ctl_force_loop(&c, &s, 300 * FXP_Q16_ONE, (int16_t)(5 + k), v, &sat);
@@ -654,7 +654,7 @@ static void test_activation_follows_flow_while_bypass_shuts(void **state)
     /* a switch back to active holds again: trip passive (fast), dwell, return */
     (void)ctl_force_loop(&c, &s, 0, 40, 9393, &sat);
     assert_false(ctl_strut_active(&s));
-    for (uint32_t k = 1U; k < (uint32_t)c.sched_dwell; k++) {
+    for (uint32_t k = 1U; k < (uint32_t)c.sched.sched_dwell; k++) {
         (void)ctl_force_loop(&c, &s, 0, 40, v, &sat);
     }
     for (uint32_t k = 0U; k < 10U; k++) {
@@ -691,8 +691,8 @@ static void test_sched_matches_double_reference(void **state)
         assert_int_equal(ctl_strut_active(&s), ref.active);
         if (!ref.active) {
             /* the flow-follow voltage, computed in double and clipped at v_max */
-            double u_ref = (c.ol_piston_mv_per_vcount / 65536.0) * (double)vrel;
-            u_ref = (u_ref > c.v_max_mv) ? c.v_max_mv : ((u_ref < -c.v_max_mv) ? -c.v_max_mv : u_ref);
+            double u_ref = (c.open_loop.ol_piston_mv_per_vcount / 65536.0) * (double)vrel;
+            u_ref = (u_ref > c.valve.v_max_mv) ? c.valve.v_max_mv : ((u_ref < -c.valve.v_max_mv) ? -c.valve.v_max_mv : u_ref);
             assert_true(fabs((u / 65536.0) - u_ref) < 1e-3);
             passive++;
         }

@@ -46,7 +46,7 @@ static void test_strut_passive_by_default(void **state)
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_true(ecu_strut_active(&ecu));
     ecu_config_t bad = fw_cfg();
-    bad.v_max_mv = 0;
+    bad.valve.v_max_mv = 0;
     assert_int_equal(ecu_init(&ecu, &bad), ECU_ERR_CONFIG);
     assert_false(ecu_strut_active(&ecu));
     ecu_frame_t tx[ECU_TX_MAX];
@@ -57,51 +57,92 @@ static void test_strut_passive_by_default(void **state)
     assert_true(ctl_strut_active(&ecu.tdc));              /* the scheduler's default */
 }
 
-#define REJECT(field, value) do { ecu_config_t c_ = fw_cfg(); c_.field = (value); \
-    assert_int_equal(init_with(&c_), ECU_ERR_CONFIG); } while (0)
+/* A value out of range: ecu_init refuses it, and ecu_config_check names the group and field. */
+#define REJECT(code, field, value) do { ecu_config_t c_ = fw_cfg(); c_.field = (value); \
+    assert_int_equal(init_with(&c_), ECU_ERR_CONFIG); \
+    assert_int_equal(ecu_config_check(&c_), (code)); } while (0)
 #define ACCEPT(field, value) do { ecu_config_t c_ = fw_cfg(); c_.field = (value); \
     assert_int_equal(init_with(&c_), ECU_OK); } while (0)
 
 static void test_config_ranges(void **state)
 {
     (void)state;
-    REJECT(k_frac, 15U);            ACCEPT(k_frac, 16U);
-    REJECT(k_frac, 31U);
-    REJECT(force_limit_n, 0);       REJECT(force_limit_n, INT32_MAX); ACCEPT(force_limit_n, 32767 * FXP_Q16_ONE);
-    REJECT(v_max_mv, 0);            REJECT(v_max_mv, 10001);    ACCEPT(v_max_mv, 10000);
-    REJECT(mode, 2U);               ACCEPT(mode, (uint8_t)ECU_MODE_OPEN_LOOP);
-    REJECT(t_over_tau_m, 0);        REJECT(t_over_tau_m, FXP_Q30_ONE + 1);
-    REJECT(t_over_tau_e, 0);        REJECT(t_over_tau_e, -1);
-    REJECT(g_mv_per_n, 0);          REJECT(g_mv_per_n, (1 << 24) + 1);
-    REJECT(ct_n_per_vcount, -1);    REJECT(ct_n_per_vcount, (1 << 20) + 1);
-    ACCEPT(ct_n_per_vcount, 0);
-    REJECT(gamma_max_n_per_v, 0);
-    REJECT(phi_hat, -1);            REJECT(phi_hat, FXP_Q30_ONE + 1);   REJECT(phi_hat, INT32_MIN);
-    ACCEPT(phi_hat, 0);
-    REJECT(osc_swing_mv, 0);        REJECT(osc_swing_mv, 10000 * FXP_Q16_ONE + 1);
-    ACCEPT(osc_swing_mv, 1);        ACCEPT(osc_swing_mv, 10000 * FXP_Q16_ONE);
-    REJECT(piston_lead, -1);        REJECT(piston_lead, FXP_Q30_ONE + 1);
-    ACCEPT(piston_lead, 0);         ACCEPT(piston_lead, FXP_Q30_ONE);
+    REJECT(ECU_CFG_LQR_K_FRAC, lqr.k_frac, 15U);
+    ACCEPT(lqr.k_frac, 16U);
+    REJECT(ECU_CFG_LQR_K_FRAC, lqr.k_frac, 31U);
+    REJECT(ECU_CFG_LQR_FORCE_LIMIT_N, lqr.force_limit_n, 0);
+    REJECT(ECU_CFG_LQR_FORCE_LIMIT_N, lqr.force_limit_n, INT32_MAX);
+    ACCEPT(lqr.force_limit_n, 32767 * FXP_Q16_ONE);
+    REJECT(ECU_CFG_VALVE_V_MAX_MV, valve.v_max_mv, 0);
+    REJECT(ECU_CFG_VALVE_V_MAX_MV, valve.v_max_mv, 10001);
+    ACCEPT(valve.v_max_mv, 10000);
+    REJECT(ECU_CFG_VALVE_MODE, valve.mode, 2U);
+    ACCEPT(valve.mode, (uint8_t)ECU_MODE_OPEN_LOOP);
+    REJECT(ECU_CFG_TDC_T_OVER_TAU_M, tdc.t_over_tau_m, 0);
+    REJECT(ECU_CFG_TDC_T_OVER_TAU_M, tdc.t_over_tau_m, FXP_Q30_ONE + 1);
+    REJECT(ECU_CFG_TDC_T_OVER_TAU_E, tdc.t_over_tau_e, 0);
+    REJECT(ECU_CFG_TDC_T_OVER_TAU_E, tdc.t_over_tau_e, -1);
+    REJECT(ECU_CFG_TDC_G_MV_PER_N, tdc.g_mv_per_n, 0);
+    REJECT(ECU_CFG_TDC_G_MV_PER_N, tdc.g_mv_per_n, (1 << 24) + 1);
+    REJECT(ECU_CFG_TDC_CT_N_PER_VCOUNT, tdc.ct_n_per_vcount, -1);
+    REJECT(ECU_CFG_TDC_CT_N_PER_VCOUNT, tdc.ct_n_per_vcount, (1 << 20) + 1);
+    ACCEPT(tdc.ct_n_per_vcount, 0);
+    REJECT(ECU_CFG_TDC_GAMMA_MAX_N_PER_V, tdc.gamma_max_n_per_v, 0);
+    REJECT(ECU_CFG_TDC_PHI_HAT, tdc.phi_hat, -1);
+    REJECT(ECU_CFG_TDC_PHI_HAT, tdc.phi_hat, FXP_Q30_ONE + 1);
+    REJECT(ECU_CFG_TDC_PHI_HAT, tdc.phi_hat, INT32_MIN);
+    ACCEPT(tdc.phi_hat, 0);
+    REJECT(ECU_CFG_MONITOR_OSC_SWING_MV, monitor.osc_swing_mv, 0);
+    REJECT(ECU_CFG_MONITOR_OSC_SWING_MV, monitor.osc_swing_mv, 10000 * FXP_Q16_ONE + 1);
+    ACCEPT(monitor.osc_swing_mv, 1);
+    ACCEPT(monitor.osc_swing_mv, 10000 * FXP_Q16_ONE);
+    REJECT(ECU_CFG_TDC_PISTON_LEAD, tdc.piston_lead, -1);
+    REJECT(ECU_CFG_TDC_PISTON_LEAD, tdc.piston_lead, FXP_Q30_ONE + 1);
+    ACCEPT(tdc.piston_lead, 0);
+    ACCEPT(tdc.piston_lead, FXP_Q30_ONE);
     {   /* phi_hat = 1 is in range (with a gain the bound allows for it: the previous seed g) */
         ecu_config_t c1 = fw_cfg();
-        c1.phi_hat = FXP_Q30_ONE;
-        c1.g_mv_per_n = 345446;
+        c1.tdc.phi_hat = FXP_Q30_ONE;
+        c1.tdc.g_mv_per_n = 345446;
         assert_int_equal(init_with(&c1), ECU_OK);
-        c1.phi_hat = FXP_Q30_ONE + 1;
+        c1.tdc.phi_hat = FXP_Q30_ONE + 1;
         assert_int_equal(init_with(&c1), ECU_ERR_CONFIG);
     }
-    REJECT(osc_du_thr_mv, 0);       REJECT(osc_du_thr_mv, 10000 * FXP_Q16_ONE + 1);
-    ACCEPT(osc_du_thr_mv, 10000 * FXP_Q16_ONE);
-    REJECT(osc_trip, 0);            REJECT(osc_trip, FXP_Q30_ONE);      ACCEPT(osc_trip, FXP_Q30_ONE - 1);
-    REJECT(osc_window, 0U);         REJECT(osc_window, 65U);            ACCEPT(osc_window, 64U);
-    REJECT(osc_shift, 0U);          REJECT(osc_shift, 11U);             ACCEPT(osc_shift, 10U);
-    REJECT(osc_max_level, 9U);      ACCEPT(osc_max_level, 8U);          ACCEPT(osc_max_level, 0U);
-    REJECT(ol_gain_mv_per_n, -1);   REJECT(ol_piston_mv_per_vcount, (1 << 24) + 1);
-    REJECT(qual_us, 999U);          REJECT(qual_us, 10000001U);
-    REJECT(ramp_mv_per_step, 0);    REJECT(ramp_mv_per_step, 10001);
+    REJECT(ECU_CFG_MONITOR_OSC_DU_THR_MV, monitor.osc_du_thr_mv, 0);
+    REJECT(ECU_CFG_MONITOR_OSC_DU_THR_MV, monitor.osc_du_thr_mv, 10000 * FXP_Q16_ONE + 1);
+    ACCEPT(monitor.osc_du_thr_mv, 10000 * FXP_Q16_ONE);
+    REJECT(ECU_CFG_MONITOR_OSC_TRIP, monitor.osc_trip, 0);
+    REJECT(ECU_CFG_MONITOR_OSC_TRIP, monitor.osc_trip, FXP_Q30_ONE);
+    ACCEPT(monitor.osc_trip, FXP_Q30_ONE - 1);
+    REJECT(ECU_CFG_MONITOR_OSC_WINDOW, monitor.osc_window, 0U);
+    REJECT(ECU_CFG_MONITOR_OSC_WINDOW, monitor.osc_window, 65U);
+    ACCEPT(monitor.osc_window, 64U);
+    REJECT(ECU_CFG_MONITOR_OSC_SHIFT, monitor.osc_shift, 0U);
+    REJECT(ECU_CFG_MONITOR_OSC_SHIFT, monitor.osc_shift, 11U);
+    ACCEPT(monitor.osc_shift, 10U);
+    REJECT(ECU_CFG_MONITOR_OSC_MAX_LEVEL, monitor.osc_max_level, 9U);
+    ACCEPT(monitor.osc_max_level, 8U);
+    ACCEPT(monitor.osc_max_level, 0U);
+    REJECT(ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N, open_loop.ol_gain_mv_per_n, -1);
+    REJECT(ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT, open_loop.ol_piston_mv_per_vcount, (1 << 24) + 1);
+    REJECT(ECU_CFG_SUPERVISOR_QUAL_US, supervisor.qual_us, 999U);
+    REJECT(ECU_CFG_SUPERVISOR_QUAL_US, supervisor.qual_us, 10000001U);
+    REJECT(ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP, supervisor.ramp_mv_per_step, 0);
+    REJECT(ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP, supervisor.ramp_mv_per_step, 10001);
+    assert_int_equal(ecu_config_check(NULL), ECU_CFG_NULL);
+    {   /* the first field in table order is named, with its group in the high byte */
+        ecu_config_t c2 = fw_cfg();
+        assert_int_equal(ecu_config_check(&c2), ECU_CFG_OK);
+        c2.supervisor.qual_us = 0U;
+        c2.monitor.osc_window = 0U;
+        assert_int_equal(ecu_config_check(&c2), ECU_CFG_MONITOR_OSC_WINDOW);
+        assert_int_equal(ECU_CFG_GROUP(ecu_config_check(&c2)), ECU_CFG_GROUP_MONITOR);
+        c2.monitor.osc_window = 8U;
+        assert_int_equal(ECU_CFG_GROUP(ecu_config_check(&c2)), ECU_CFG_GROUP_SUPERVISOR);
+    }
     /* a rejected config leaves the instance inert */
     ecu_config_t bad = fw_cfg();
-    bad.v_max_mv = 0;
+    bad.valve.v_max_mv = 0;
     ecu_frame_t tx[2];
     assert_int_equal(ecu_init(&ecu, &bad), ECU_ERR_CONFIG);
     assert_int_equal(ecu_step(&ecu, 0U, tx, 2U), 0);
@@ -117,28 +158,28 @@ static void test_stability_bound_rejection(void **state)
     /* seed design: gamma_max 105.4 N/V, g 15.81 mV/N, phi_hat = 0, tau_e = T: 1.667 * 1 < 2 */
     assert_int_equal(init_with(&c), ECU_OK);
     /* phi_hat = 1 (the integrating-actuator law) with the seed gain: 1.667 * 3 = 5 >= 2 */
-    c.phi_hat = FXP_Q30_ONE;
+    c.tdc.phi_hat = FXP_Q30_ONE;
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
     /* phi_hat = 1: literal B_hat = gamma/T with tau_e = T: kappa = 1 -> 3 >= 2, rejected */
-    c.gamma_max_n_per_v = 68 * FXP_Q16_ONE;
-    c.g_mv_per_n = (q16_16_t)((1000.0 / 68.0) * 65536.0);
+    c.tdc.gamma_max_n_per_v = 68 * FXP_Q16_ONE;
+    c.tdc.g_mv_per_n = (q16_16_t)((1000.0 / 68.0) * 65536.0);
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
     /* B_hat = 2 gamma / T: kappa = 0.5 -> 1.5 < 2, accepted */
-    c.g_mv_per_n = (q16_16_t)((1000.0 / 136.0) * 65536.0);
+    c.tdc.g_mv_per_n = (q16_16_t)((1000.0 / 136.0) * 65536.0);
     assert_int_equal(init_with(&c), ECU_OK);
     /* just at the bound: kappa = 2/3 with tau_e = T is rejected (strict inequality) ... */
-    c.gamma_max_n_per_v = 1000 * FXP_Q16_ONE;
-    c.g_mv_per_n = (2 * FXP_Q16_ONE) / 3 + 1;       /* 0.66667 mV/N -> kappa 0.666672 */
+    c.tdc.gamma_max_n_per_v = 1000 * FXP_Q16_ONE;
+    c.tdc.g_mv_per_n = (2 * FXP_Q16_ONE) / 3 + 1;       /* 0.66667 mV/N -> kappa 0.666672 */
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
-    c.g_mv_per_n = (2 * FXP_Q16_ONE) / 3 - 1;       /* ... just inside is accepted */
+    c.tdc.g_mv_per_n = (2 * FXP_Q16_ONE) / 3 - 1;       /* ... just inside is accepted */
     assert_int_equal(init_with(&c), ECU_OK);
     /* a slower error dynamics (tau_e = 4T) allows a larger kappa: 0.8 * 2.25 = 1.8 < 2 */
-    c.t_over_tau_e = FXP_Q30_ONE / 4;
-    c.g_mv_per_n = (4 * FXP_Q16_ONE) / 5;
+    c.tdc.t_over_tau_e = FXP_Q30_ONE / 4;
+    c.tdc.g_mv_per_n = (4 * FXP_Q16_ONE) / 5;
     assert_int_equal(init_with(&c), ECU_OK);
     /* largest gains: rejected, no overflow */
-    c.gamma_max_n_per_v = INT32_MAX;
-    c.g_mv_per_n = 1 << 24;
+    c.tdc.gamma_max_n_per_v = INT32_MAX;
+    c.tdc.g_mv_per_n = 1 << 24;
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
 }
 
@@ -147,23 +188,23 @@ static void test_stability_bound_phi_hat_edges(void **state)
 {
     (void)state;
     ecu_config_t c = fw_cfg();
-    c.gamma_max_n_per_v = 1000 * FXP_Q16_ONE;       /* kappa = g [mV/N] */
+    c.tdc.gamma_max_n_per_v = 1000 * FXP_Q16_ONE;       /* kappa = g [mV/N] */
     /* phi_hat = 0, tau_e = T: kappa < 2. kappa = 1 (B_hat = gamma/T, deadbeat) is accepted */
-    c.phi_hat = 0;
-    c.g_mv_per_n = FXP_Q16_ONE;
+    c.tdc.phi_hat = 0;
+    c.tdc.g_mv_per_n = FXP_Q16_ONE;
     assert_int_equal(init_with(&c), ECU_OK);
-    c.g_mv_per_n = 2 * FXP_Q16_ONE;                 /* kappa = 2 exactly: rejected */
+    c.tdc.g_mv_per_n = 2 * FXP_Q16_ONE;                 /* kappa = 2 exactly: rejected */
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
-    c.g_mv_per_n = 2 * FXP_Q16_ONE - 1;             /* one LSB inside: accepted */
+    c.tdc.g_mv_per_n = 2 * FXP_Q16_ONE - 1;             /* one LSB inside: accepted */
     assert_int_equal(init_with(&c), ECU_OK);
     /* kappa = 1: the bound is phi_hat < 1/2; one Q2.30 LSB either side of it */
-    c.g_mv_per_n = FXP_Q16_ONE;
-    c.phi_hat = FXP_Q30_ONE / 2;
+    c.tdc.g_mv_per_n = FXP_Q16_ONE;
+    c.tdc.phi_hat = FXP_Q30_ONE / 2;
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
-    c.phi_hat = FXP_Q30_ONE / 2 - 1;
+    c.tdc.phi_hat = FXP_Q30_ONE / 2 - 1;
     assert_int_equal(init_with(&c), ECU_OK);
     /* one g LSB either side with phi_hat = 0.6 (Q30-rounded), tau_e = T: g < 2/2.2 mV/N */
-    c.phi_hat = 644245094;                          /* round(0.6 * 2^30) */
+    c.tdc.phi_hat = 644245094;                          /* round(0.6 * 2^30) */
     {
         /* g_crit = 2 * 2^62 * 1000 / (gamma * s), s = 2 phi_hat + 2^30, in Q16 mV/N */
         const uint64_t s = 2U * 644245094U + (uint64_t)FXP_Q30_ONE;
@@ -171,31 +212,31 @@ static void test_stability_bound_phi_hat_edges(void **state)
         const unsigned __int128 den = (unsigned __int128)(1000U * 65536U) * s;
         const int32_t g_floor = (int32_t)(num / den);           /* largest g with g*den <= num */
         const bool exact = ((num % den) == 0U);
-        c.g_mv_per_n = g_floor + 1;
+        c.tdc.g_mv_per_n = g_floor + 1;
         assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
-        c.g_mv_per_n = exact ? (g_floor - 1) : g_floor;
+        c.tdc.g_mv_per_n = exact ? (g_floor - 1) : g_floor;
         assert_int_equal(init_with(&c), ECU_OK);
         if (exact) {
-            c.g_mv_per_n = g_floor;
+            c.tdc.g_mv_per_n = g_floor;
             assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
         }
     }
     /* tau_e = 4T, phi_hat = 0: kappa < 8, LSB either side */
-    c.phi_hat = 0;
-    c.t_over_tau_e = FXP_Q30_ONE / 4;
-    c.g_mv_per_n = 8 * FXP_Q16_ONE;
+    c.tdc.phi_hat = 0;
+    c.tdc.t_over_tau_e = FXP_Q30_ONE / 4;
+    c.tdc.g_mv_per_n = 8 * FXP_Q16_ONE;
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
-    c.g_mv_per_n = 8 * FXP_Q16_ONE - 1;
+    c.tdc.g_mv_per_n = 8 * FXP_Q16_ONE - 1;
     assert_int_equal(init_with(&c), ECU_OK);
     /* largest gain product with phi_hat = 0 and T/tau_e = 1 LSB: kappa ~ 8389, kappa * 2^-30 < 2
      * is (slowly) stable and accepted; the 2^55 * 2^32 product is compared without overflow */
-    c.gamma_max_n_per_v = INT32_MAX;
-    c.g_mv_per_n = 1 << 24;
-    c.t_over_tau_e = 1;
+    c.tdc.gamma_max_n_per_v = INT32_MAX;
+    c.tdc.g_mv_per_n = 1 << 24;
+    c.tdc.t_over_tau_e = 1;
     assert_int_equal(init_with(&c), ECU_OK);
-    c.phi_hat = 1;                                  /* 3 LSB: still 2.4e-5 < 2, accepted */
+    c.tdc.phi_hat = 1;                                  /* 3 LSB: still 2.4e-5 < 2, accepted */
     assert_int_equal(init_with(&c), ECU_OK);
-    c.phi_hat = FXP_Q30_ONE;
+    c.tdc.phi_hat = FXP_Q30_ONE;
     assert_int_equal(init_with(&c), ECU_ERR_UNSTABLE);
 }
 
@@ -209,21 +250,21 @@ static void test_stability_bound_random(void **state)
     uint32_t accepted = 0U;
     for (uint32_t i = 0U; i < 100000U; i++) {
         x ^= x << 13U; x ^= x >> 7U; x ^= x << 17U;
-        c.gamma_max_n_per_v = (int32_t)(1U + (uint32_t)(x % (uint64_t)INT32_MAX));
-        c.phi_hat = (int32_t)((x >> 31U) % ((uint64_t)FXP_Q30_ONE + 1U));
-        c.t_over_tau_e = (int32_t)(1U + ((x >> 17U) % (uint64_t)FXP_Q30_ONE));
-        const uint64_t s = (2U * (uint64_t)c.phi_hat) + (uint64_t)c.t_over_tau_e;
+        c.tdc.gamma_max_n_per_v = (int32_t)(1U + (uint32_t)(x % (uint64_t)INT32_MAX));
+        c.tdc.phi_hat = (int32_t)((x >> 31U) % ((uint64_t)FXP_Q30_ONE + 1U));
+        c.tdc.t_over_tau_e = (int32_t)(1U + ((x >> 17U) % (uint64_t)FXP_Q30_ONE));
+        const uint64_t s = (2U * (uint64_t)c.tdc.phi_hat) + (uint64_t)c.tdc.t_over_tau_e;
         const unsigned __int128 rhs = (unsigned __int128)2000U << 62U;
         /* g near the critical value for half the cases, anywhere in range for the others */
-        unsigned __int128 gcrit = rhs / ((unsigned __int128)(uint32_t)c.gamma_max_n_per_v * s);
+        unsigned __int128 gcrit = rhs / ((unsigned __int128)(uint32_t)c.tdc.gamma_max_n_per_v * s);
         if (gcrit > (1U << 24U)) { gcrit = 1U << 24U; }
         int64_t g = ((i & 1U) == 0U) ? (int64_t)gcrit + (int64_t)((x >> 5U) % 5U) - 2
                                      : (int64_t)(1U + ((x >> 9U) % (1U << 24U)));
         if (g < 1) { g = 1; }
         if (g > (1 << 24)) { g = 1 << 24; }
-        c.g_mv_per_n = (int32_t)g;
-        const unsigned __int128 lhs = (unsigned __int128)((uint64_t)(uint32_t)c.gamma_max_n_per_v *
-                                                           (uint64_t)(uint32_t)c.g_mv_per_n) * s;
+        c.tdc.g_mv_per_n = (int32_t)g;
+        const unsigned __int128 lhs = (unsigned __int128)((uint64_t)(uint32_t)c.tdc.gamma_max_n_per_v *
+                                                           (uint64_t)(uint32_t)c.tdc.g_mv_per_n) * s;
         const ecu_status_t want = (lhs < rhs) ? ECU_OK : ECU_ERR_UNSTABLE;
         assert_int_equal(init_with(&c), want);
         accepted += (want == ECU_OK) ? 1U : 0U;

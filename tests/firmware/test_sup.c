@@ -181,7 +181,7 @@ static void test_active_saturation_flags(void **state)
     const int16_t x_big[4] = { -9000, 0, 0, 0 };          /* r = +1064 N > 684 N limit */
     go_active();
     (void)fw_run(&ecu, &k, 29U, x_big, 0);            /* ends before the step-50 status clears flags */
-    assert_int_equal(ecu_force_ref_q16_n(&ecu), cfg.force_limit_n);
+    assert_int_equal(ecu_force_ref_q16_n(&ecu), cfg.lqr.force_limit_n);
     assert_true((ecu_fault_flags(&ecu) & (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT)) ==
                 (ECU_FAULT_FORCE_SAT | ECU_FAULT_VALVE_SAT));
 }
@@ -220,7 +220,7 @@ static uint32_t run_on_actuator(double gamma, uint32_t steps)
 static void test_oscillation_detuned_and_reported(void **state)
 {
     (void)state;
-    const double gamma = 3.0 * 65536.0 * 1000.0 / (double)cfg.g_mv_per_n;   /* N/V */
+    const double gamma = 3.0 * 65536.0 * 1000.0 / (double)cfg.tdc.g_mv_per_n;   /* N/V */
     go_active();
     assert_int_equal(run_on_actuator(gamma / 3.0, 30U) & ECU_FAULT_DETUNED, 0U);  /* kappa = 1 */
     assert_int_not_equal(run_on_actuator(gamma, 500U) & ECU_FAULT_DETUNED, 0U);
@@ -241,9 +241,9 @@ static void test_oscillation_detuned_and_reported(void **state)
 static void test_oscillation_that_persists_goes_passive_and_latches(void **state)
 {
     (void)state;
-    cfg.osc_max_level = 1U;
+    cfg.monitor.osc_max_level = 1U;
     assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
-    const double gamma = 6.0 * 65536.0 * 1000.0 / (double)cfg.g_mv_per_n;   /* kappa = 6 */
+    const double gamma = 6.0 * 65536.0 * 1000.0 / (double)cfg.tdc.g_mv_per_n;   /* kappa = 6 */
     go_active();
     uint32_t steps = 0U;
     while ((ecu_state(&ecu) == ECU_STATE_ACTIVE) && (steps < 1000U)) {
@@ -342,11 +342,11 @@ static void test_ride_request_opens_bypass_in_active(void **state)
     (void)fw_run(&ecu, &k, 1U, x_rough, 0);
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(false);
-    assert_int_equal(ecu_valve_mv(&ecu), cfg.v_max_mv);  /* following 1.0 m/s: 17 V, clipped */
+    assert_int_equal(ecu_valve_mv(&ecu), cfg.valve.v_max_mv);  /* following 1.0 m/s: 17 V, clipped */
     (void)fw_run(&ecu, &k, 5U, x_push, 0);                /* within the dwell: still passive */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
     assert_strut(false);
-    (void)fw_run(&ecu, &k, cfg.sched_dwell, x_push, 0);   /* dwell over, share low: active */
+    (void)fw_run(&ecu, &k, cfg.sched.sched_dwell, x_push, 0);   /* dwell over, share low: active */
     assert_strut(true);
     (void)fw_run(&ecu, &k, 1U, x_rough, 0);
     assert_strut(false);

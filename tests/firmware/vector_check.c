@@ -40,8 +40,8 @@ int main(int argc, char **argv)
         perror(argv[1]);
         return 2;
     }
-    const double f_lim = (double)cfg.force_limit_n / 65536.0;
-    const double v_max = (double)cfg.v_max_mv / 1000.0;
+    const double f_lim = (double)cfg.lqr.force_limit_n / 65536.0;
+    const double v_max = (double)cfg.valve.v_max_mv / 1000.0;
     const double tol_r = 1e-3 * f_lim;
     const double tol_u = 1e-3 + 1e-3 * v_max;
     char line[512];

@@ -109,7 +109,7 @@ static void check_tx(const ecu_t *ecu, shadow_t *sh, const ecu_frame_t *tx, uint
         }
     }
     int16_t mv = ecu_valve_mv(ecu);
-    if (mv > cfg.v_max_mv || mv < -cfg.v_max_mv) {
+    if (mv > cfg.valve.v_max_mv || mv < -cfg.valve.v_max_mv) {
         abort();
     }
     uint8_t s = ecu_state(ecu);

@@ -256,7 +256,7 @@ static int write_stats(FILE *f, const char *path, const char *ifname, int lockst
 {
     fprintf(f, "{\n  \"iface\": \"%s\",\n  \"mode\": \"%s\",\n  \"loop_mode\": \"%s\",\n", ifname,
             lockstep ? "lockstep" : (free_run ? "realtime-free-run" : "realtime-sync"),
-            cfg.mode == ECU_MODE_OPEN_LOOP ? "open_loop" : "tdc");
+            cfg.valve.mode == ECU_MODE_OPEN_LOOP ? "open_loop" : "tdc");
     fprintf(f, "  \"wall_s\": %.3f,\n  \"steps\": %" PRIu64 ",\n  \"ticks\": %" PRIu64 ",\n", wall_s,
             st.steps, st.rx_tick);
     fprintf(f, "  \"rx_frames\": %" PRIu64 ",\n", st.rx_frames);
@@ -364,9 +364,9 @@ int main(int argc, char **argv)
     }
     if (mode != NULL) {
         if (strcmp(mode, "tdc") == 0) {
-            cfg.mode = ECU_MODE_TDC;
+            cfg.valve.mode = ECU_MODE_TDC;
         } else if (strcmp(mode, "open_loop") == 0) {
-            cfg.mode = ECU_MODE_OPEN_LOOP;
+            cfg.valve.mode = ECU_MODE_OPEN_LOOP;
         } else {
             fprintf(stderr, "vecu: --mode %s: expected tdc or open_loop\n", mode);
             return 2;
@@ -386,8 +386,9 @@ int main(int argc, char **argv)
     if (es != ECU_OK) {
         /* ecu.h: keep the valve at 0 V and do not step. The ECU stays silent on the bus; the
          * plant reports a silent ECU and drives passively. */
-        fprintf(stderr, "vecu: ecu_init rejected the configuration (status %d); valve held at 0 V, "
-                        "not stepping; exiting\n", (int)es);
+        fprintf(stderr, "vecu: ecu_init rejected the configuration (status %d, field 0x%03X: "
+                        "ecu_cfg_field_t in ecu.h); valve held at 0 V, not stepping; exiting\n",
+                (int)es, (unsigned)ecu_config_check(&cfg));
         return 3;
     }
 
@@ -430,7 +431,7 @@ int main(int argc, char **argv)
                 lockstep ? "lockstep (a step per RIG_Tick)"
                          : (free_run ? "real-time, free-running 1 kHz timerfd"
                                      : "real-time, 1 kHz timerfd synchronised to sensor frames"),
-                cfg.mode == ECU_MODE_OPEN_LOOP ? "OPEN_LOOP" : "TDC");
+                cfg.valve.mode == ECU_MODE_OPEN_LOOP ? "OPEN_LOOP" : "TDC");
     }
 
     /* lockstep clock (tick.h): monotonic, never the tick index alone */

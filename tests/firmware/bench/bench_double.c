@@ -81,9 +81,9 @@ static void monitor(double u)
     } else if (u <= -dc.osc_swing) {
         d.neg_age = 0;
     }
-    event = event || ((d.pos_age <= dc.osc_window) && (d.neg_age <= dc.osc_window));
+    event = event || ((d.pos_age <= dc.monitor.osc_window) && (d.neg_age <= dc.monitor.osc_window));
     d.share += dc.osc_alpha * ((event ? 1.0 : 0.0) - d.share);
-    if ((d.share > dc.osc_trip) && (d.detune < dc.osc_max)) {
+    if ((d.share > dc.monitor.osc_trip) && (d.detune < dc.osc_max)) {
         d.detune++;
         d.share = 0.0;
     }
@@ -144,22 +144,22 @@ int main(int argc, char **argv)
         return 2;
     }
     for (int i = 0; i < 4; i++) {
-        dc.k[i] = (double)c.k_n_per_count[i] / ldexp(1.0, c.k_frac) / x_scale[i];
+        dc.k[i] = (double)c.lqr.k_n_per_count[i] / ldexp(1.0, c.lqr.k_frac) / x_scale[i];
     }
-    dc.f_lim = c.force_limit_n / 65536.0;
-    dc.v_max = c.v_max_mv / 1000.0;
-    dc.am = c.t_over_tau_m / 1073741824.0;
-    dc.ae = c.t_over_tau_e / 1073741824.0;
-    dc.g = c.g_mv_per_n / 65536.0 / 1000.0;
-    dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
-    dc.lead = c.piston_lead / 1073741824.0;
-    dc.ph = c.phi_hat / 1073741824.0;
-    dc.osc_thr = c.osc_du_thr_mv / 65536.0 / 1000.0;
-    dc.osc_swing = c.osc_swing_mv / 65536.0 / 1000.0;
-    dc.osc_trip = c.osc_trip / 1073741824.0;
-    dc.osc_alpha = ldexp(1.0, -(int)c.osc_shift);
-    dc.osc_window = c.osc_window;
-    dc.osc_max = c.osc_max_level;
+    dc.f_lim = c.lqr.force_limit_n / 65536.0;
+    dc.v_max = c.valve.v_max_mv / 1000.0;
+    dc.am = c.tdc.t_over_tau_m / 1073741824.0;
+    dc.ae = c.tdc.t_over_tau_e / 1073741824.0;
+    dc.g = c.tdc.g_mv_per_n / 65536.0 / 1000.0;
+    dc.ct = c.tdc.ct_n_per_vcount / 65536.0 / 1e-4;
+    dc.lead = c.tdc.piston_lead / 1073741824.0;
+    dc.ph = c.tdc.phi_hat / 1073741824.0;
+    dc.osc_thr = c.monitor.osc_du_thr_mv / 65536.0 / 1000.0;
+    dc.osc_swing = c.monitor.osc_swing_mv / 65536.0 / 1000.0;
+    dc.monitor.osc_trip = c.monitor.osc_trip / 1073741824.0;
+    dc.osc_alpha = ldexp(1.0, -(int)c.monitor.osc_shift);
+    dc.monitor.osc_window = c.monitor.osc_window;
+    dc.osc_max = c.monitor.osc_max_level;
     d.pos_age = 255;
     d.neg_age = 255;
     /* same start as the core: passive until the qualification ends at step 20, then the

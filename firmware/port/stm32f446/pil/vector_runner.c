@@ -69,7 +69,7 @@ static int ctx_init(vr_ctx_t *c, int open_loop, FILE *out, const vr_timing_t *t)
     memset(c, 0, sizeof(*c));
     c->cfg = base;
     if (open_loop >= 0) {
-        c->cfg.mode = (uint8_t)((open_loop != 0) ? ECU_MODE_OPEN_LOOP : ECU_MODE_TDC);
+        c->cfg.valve.mode = (uint8_t)((open_loop != 0) ? ECU_MODE_OPEN_LOOP : ECU_MODE_TDC);
     }
     const ecu_status_t st = ecu_init(&c->ecu, &c->cfg);
     uint8_t rows = 0U;
@@ -81,7 +81,7 @@ static int ctx_init(vr_ctx_t *c, int open_loop, FILE *out, const vr_timing_t *t)
         const uint32_t b = t->clock();
         c->overhead = clk_delta(t, a, b, 0U);
     }
-    fprintf(out, "# config params=%s mode=%u init=%d\n", CTL_PARAMS_NAME, (unsigned)c->cfg.mode, (int)st);
+    fprintf(out, "# config params=%s mode=%u init=%d\n", CTL_PARAMS_NAME, (unsigned)c->cfg.valve.mode, (int)st);
     return (st == ECU_OK) ? 0 : 1;
 }
 

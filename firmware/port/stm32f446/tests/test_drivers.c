@@ -155,7 +155,7 @@ static void test_bypass_follows_core(void **state)
     }
     assert_true((off_after >= 1U) && (off_after <= 4U));     /* 3.5 ms timeout + the step */
     assert_int_equal(ecu_state(&ecu), ECU_STATE_FAILSAFE);
-    cfg.v_max_mv = 0;                                        /* rejected: ecu_step never runs */
+    cfg.valve.v_max_mv = 0;                                        /* rejected: ecu_step never runs */
     assert_int_not_equal(ecu_init(&ecu, &cfg), ECU_OK);
     bypass_set(ecu_strut_active(&ecu));
     assert_int_equal(rd(BSRR_ADDR), BYP_OFF);
