@@ -81,9 +81,9 @@ static void monitor(double u)
     } else if (u <= -dc.osc_swing) {
         d.neg_age = 0;
     }
-    event = event || ((d.pos_age <= dc.monitor.osc_window) && (d.neg_age <= dc.monitor.osc_window));
+    event = event || ((d.pos_age <= dc.osc_window) && (d.neg_age <= dc.osc_window));
     d.share += dc.osc_alpha * ((event ? 1.0 : 0.0) - d.share);
-    if ((d.share > dc.monitor.osc_trip) && (d.detune < dc.osc_max)) {
+    if ((d.share > dc.osc_trip) && (d.detune < dc.osc_max)) {
         d.detune++;
         d.share = 0.0;
     }
@@ -156,9 +156,9 @@ int main(int argc, char **argv)
     dc.ph = c.tdc.phi_hat / 1073741824.0;
     dc.osc_thr = c.monitor.osc_du_thr_mv / 65536.0 / 1000.0;
     dc.osc_swing = c.monitor.osc_swing_mv / 65536.0 / 1000.0;
-    dc.monitor.osc_trip = c.monitor.osc_trip / 1073741824.0;
+    dc.osc_trip = c.monitor.osc_trip / 1073741824.0;
     dc.osc_alpha = ldexp(1.0, -(int)c.monitor.osc_shift);
-    dc.monitor.osc_window = c.monitor.osc_window;
+    dc.osc_window = c.monitor.osc_window;
     dc.osc_max = c.monitor.osc_max_level;
     d.pos_age = 255;
     d.neg_age = 255;
