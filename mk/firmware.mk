@@ -11,9 +11,9 @@ FW_CORE    := firmware/core
 FW_GEN     := firmware/generated
 CORE_SRCS  := $(wildcard $(FW_CORE)/*.c)
 CORE_HDRS  := $(wildcard $(FW_CORE)/*.h)
-GEN_SRCS   := $(FW_GEN)/suspension.c $(FW_GEN)/suspension_flags.c
+GEN_SRCS   := $(FW_GEN)/suspension.c $(FW_GEN)/suspension_flags.c $(FW_GEN)/suspension_plausibility.c
 CTL_CONFIG := $(FW_GEN)/ctl_config.h
-GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(CTL_CONFIG)
+GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(FW_GEN)/suspension_plausibility.h $(CTL_CONFIG)
 CORE_INC   := -I$(FW_CORE) -I$(FW_GEN)
 FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wstrict-prototypes \
               -Wmissing-prototypes -Wundef -Wcast-qual -Wdouble-promotion -Wfloat-equal -Werror
@@ -29,8 +29,8 @@ TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
 $(FW_GEN)/suspension.c $(FW_GEN)/suspension.h &: dbc/suspension.dbc | $(SETUP_STAMP)
 	$(CANTOOLS) generate_c_source --no-floating-point-numbers -o $(FW_GEN) $<
 
-# the fault word of ECU_Status (what cantools does not emit), from the same DBC
-$(FW_GEN)/suspension_flags.c $(FW_GEN)/suspension_flags.h &: dbc/suspension.dbc plant_sim/bus/cgen.py plant_sim/bus/flags.py | $(SETUP_STAMP)
+# the fault word of ECU_Status and the RX plausibility checks (what cantools does not emit)
+$(FW_GEN)/suspension_flags.c $(FW_GEN)/suspension_flags.h $(FW_GEN)/suspension_plausibility.c $(FW_GEN)/suspension_plausibility.h &: dbc/suspension.dbc plant_sim/bus/cgen.py plant_sim/bus/flags.py | $(SETUP_STAMP)
 	$(PY) -m plant_sim.bus.cgen --dbc $< --out $(FW_GEN)
 
 $(CTL_CONFIG): $(CTL_DEPS) | $(SETUP_STAMP)

@@ -118,7 +118,7 @@ const ecu_rx_policy_t *ecu_rx_table(uint8_t *rows);
 /* ---- configuration --------------------------------------------------------------------
  * Grouped by concern. Each group has one range table in ecu.c (ecu_config_check): a value out of
  * its range makes ecu_init return ECU_ERR_CONFIG, and ecu_config_check names the field as
- * ECU_CFG_<GROUP>_<FIELD> (group in the high byte). Plausibility limits are not configuration:
+ * ECU_CFG_<GROUP>_<FIELD> (group in the top nibble). Plausibility limits are not configuration:
  * their one table is the DBC's signal minimum/maximum (rx.c checks the generated *_is_in_range).
  */
 #define ECU_STEP_PERIOD_US (1000U)  /* T = 1 ms for both loops */
@@ -215,8 +215,8 @@ typedef struct {
 } ecu_config_t;
 
 /* ecu_config_check() result: ECU_CFG_OK or the first field out of its range, in table order
- * (the group in the high byte: ECU_CFG_GROUP(field) is one of the ECU_CFG_GROUP_* values). */
-#define ECU_CFG_GROUP(field)  ((uint16_t)(field) >> 8U)
+ * (the group in the top nibble: ECU_CFG_GROUP(field) is one of the ECU_CFG_GROUP_* values). */
+#define ECU_CFG_GROUP(field)  ((uint16_t)(field) >> 12U)
 #define ECU_CFG_GROUP_LQR        (1U)
 #define ECU_CFG_GROUP_VALVE      (2U)
 #define ECU_CFG_GROUP_TDC        (3U)
@@ -225,35 +225,35 @@ typedef struct {
 #define ECU_CFG_GROUP_OPEN_LOOP  (6U)
 #define ECU_CFG_GROUP_SUPERVISOR (7U)
 typedef enum {
-    ECU_CFG_OK = 0x000,
-    ECU_CFG_NULL = 0x001,                       /* cfg was NULL */
-    ECU_CFG_LQR_K_FRAC = 0x101,
-    ECU_CFG_LQR_FORCE_LIMIT_N = 0x102,
-    ECU_CFG_VALVE_V_MAX_MV = 0x201,
-    ECU_CFG_VALVE_MODE = 0x202,
-    ECU_CFG_TDC_T_OVER_TAU_M = 0x301,
-    ECU_CFG_TDC_T_OVER_TAU_E = 0x302,
-    ECU_CFG_TDC_G_MV_PER_N = 0x303,
-    ECU_CFG_TDC_CT_N_PER_VCOUNT = 0x304,
-    ECU_CFG_TDC_GAMMA_MAX_N_PER_V = 0x305,
-    ECU_CFG_TDC_PHI_HAT = 0x306,
-    ECU_CFG_TDC_PISTON_LEAD = 0x307,
-    ECU_CFG_MONITOR_OSC_DU_THR_MV = 0x401,
-    ECU_CFG_MONITOR_OSC_SWING_MV = 0x402,
-    ECU_CFG_MONITOR_OSC_TRIP = 0x403,
-    ECU_CFG_MONITOR_OSC_WINDOW = 0x404,
-    ECU_CFG_MONITOR_OSC_SHIFT = 0x405,
-    ECU_CFG_MONITOR_OSC_MAX_LEVEL = 0x406,
-    ECU_CFG_SCHED_LEAK_VC_PER_N = 0x501,        /* the sched_* rows apply when sched_enabled */
-    ECU_CFG_SCHED_SLOW_VC = 0x502,
-    ECU_CFG_SCHED_FAST_VC = 0x503,
-    ECU_CFG_SCHED_SHIFT = 0x504,
-    ECU_CFG_SCHED_OFF_SHARE = 0x505,
-    ECU_CFG_SCHED_ON_SHARE = 0x506,
-    ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x601,
-    ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x602,
-    ECU_CFG_SUPERVISOR_QUAL_US = 0x701,
-    ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP = 0x702
+    ECU_CFG_OK = 0x0000,
+    ECU_CFG_NULL = 0x0001,                      /* cfg was NULL */
+    ECU_CFG_LQR_K_FRAC = 0x1001,
+    ECU_CFG_LQR_FORCE_LIMIT_N = 0x1002,
+    ECU_CFG_VALVE_V_MAX_MV = 0x2001,
+    ECU_CFG_VALVE_MODE = 0x2002,
+    ECU_CFG_TDC_T_OVER_TAU_M = 0x3001,
+    ECU_CFG_TDC_T_OVER_TAU_E = 0x3002,
+    ECU_CFG_TDC_G_MV_PER_N = 0x3003,
+    ECU_CFG_TDC_CT_N_PER_VCOUNT = 0x3004,
+    ECU_CFG_TDC_GAMMA_MAX_N_PER_V = 0x3005,
+    ECU_CFG_TDC_PHI_HAT = 0x3006,
+    ECU_CFG_TDC_PISTON_LEAD = 0x3007,
+    ECU_CFG_MONITOR_OSC_DU_THR_MV = 0x4001,
+    ECU_CFG_MONITOR_OSC_SWING_MV = 0x4002,
+    ECU_CFG_MONITOR_OSC_TRIP = 0x4003,
+    ECU_CFG_MONITOR_OSC_WINDOW = 0x4004,
+    ECU_CFG_MONITOR_OSC_SHIFT = 0x4005,
+    ECU_CFG_MONITOR_OSC_MAX_LEVEL = 0x4006,
+    ECU_CFG_SCHED_LEAK_VC_PER_N = 0x5001,       /* the sched_* rows apply when sched_enabled */
+    ECU_CFG_SCHED_SLOW_VC = 0x5002,
+    ECU_CFG_SCHED_FAST_VC = 0x5003,
+    ECU_CFG_SCHED_SHIFT = 0x5004,
+    ECU_CFG_SCHED_OFF_SHARE = 0x5005,
+    ECU_CFG_SCHED_ON_SHARE = 0x5006,
+    ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x6001,
+    ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
+    ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
+    ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP = 0x7002
 } ecu_cfg_field_t;
 
 /* ---- state (allocate statically; fields are private to the core) ------------------------- */

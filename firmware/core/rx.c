@@ -19,6 +19,7 @@
 #include "rx.h"
 #include "crc8.h"
 #include "suspension.h"
+#include "suspension_plausibility.h"    /* generated: each frame's signals within the DBC min/max */
 
 #define RX_COUNTER_MASK (0x0FU)
 #define RX_AGE_FUTURE   (0x80000000U)   /* ages at or above 2^31 us are timestamps ahead of now */
@@ -178,22 +179,6 @@ static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, const ecu_frame
     return res;
 }
 
-/* Plausibility: every signal within its DBC minimum/maximum (the generated *_is_in_range). */
-static bool rx_chassis_plausible(const struct suspension_plant_chassis_t *m)
-{
-    bool ok = suspension_plant_chassis_chs_susp_defl_is_in_range(m->chs_susp_defl);
-    ok = suspension_plant_chassis_chs_body_vel_is_in_range(m->chs_body_vel) && ok;
-    ok = suspension_plant_chassis_chs_tire_defl_is_in_range(m->chs_tire_defl) && ok;
-    return ok;
-}
-
-static bool rx_actuator_plausible(const struct suspension_plant_actuator_t *m)
-{
-    bool ok = suspension_plant_actuator_act_wheel_vel_is_in_range(m->act_wheel_vel);
-    ok = suspension_plant_actuator_act_force_is_in_range(m->act_force) && ok;
-    return ok;
-}
-
 /* Decode PLANT_Chassis into x1..x3 if plausible. */
 static ecu_rx_result_t rx_chassis(ecu_t *ecu, const uint8_t *data)
 {
@@ -202,7 +187,7 @@ static ecu_rx_result_t rx_chassis(ecu_t *ecu, const uint8_t *data)
     (void)suspension_plant_chassis_unpack(&m, data, (size_t)SUSPENSION_PLANT_CHASSIS_LENGTH);
     if (m.chs_sensor_fault != 0U) {
         res = ECU_RX_SENSOR_FAULT;
-    } else if (!rx_chassis_plausible(&m)) {
+    } else if (!suspension_plant_chassis_plausible(&m)) {
         res = ECU_RX_IMPLAUSIBLE;
     } else {
         ecu->x_counts[0] = m.chs_susp_defl;
@@ -221,7 +206,7 @@ static ecu_rx_result_t rx_actuator(ecu_t *ecu, const uint8_t *data)
     (void)suspension_plant_actuator_unpack(&m, data, (size_t)SUSPENSION_PLANT_ACTUATOR_LENGTH);
     if (m.act_sensor_fault != 0U) {
         res = ECU_RX_SENSOR_FAULT;
-    } else if (!rx_actuator_plausible(&m)) {
+    } else if (!suspension_plant_actuator_plausible(&m)) {
         res = ECU_RX_IMPLAUSIBLE;
     } else {
         ecu->x_counts[3] = m.act_wheel_vel;

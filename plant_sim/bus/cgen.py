@@ -1,9 +1,15 @@
-"""The C code of the DBC facts cantools' generator does not emit: the fault word of ECU_Status.
+"""The C code of the DBC facts cantools' generator does not emit: the fault word of ECU_Status and
+the plausibility check of every frame the ECU receives.
 
 `cantools generate_c_source` gives one struct field per ST_Flt* signal; the core keeps the flags
 as one 32-bit word. This writes firmware/generated/suspension_flags.{h,c}: an `ECU_FAULT_<NAME>`
 mask per flag (the order and names of plant_sim.bus.flags) and the two copies between the word
 and the struct fields, so the core never names a flag position.
+
+It also writes firmware/generated/suspension_plausibility.{h,c}: per E2E-protected message the
+ECU receives, `<db>_<message>_plausible(msg_p)`, true when every signal whose DBC minimum/maximum
+is narrower than its field lies within it (cantools' `*_is_in_range`). The DBC's minimum/maximum
+is the plausibility table: a signal added there is checked by the core without a hand edit.
 
 CLI:  python -m plant_sim.bus.cgen --dbc dbc/suspension.dbc --out firmware/generated
 """
@@ -13,13 +19,18 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from cantools.database.can.c_source import camel_to_snake_case
 
 from plant_sim.bus.flags import STATUS_MESSAGE, Flag, FlagError, load_flags
+from plant_sim.dbcfile import load_dbc
 from plant_sim.paths import DBC_PATH
 
 BASENAME = "suspension_flags"
+PLAUSIBILITY = "suspension_plausibility"
+RECEIVER = "ECU"          # the node whose input validation this is
+CRC_SUFFIX = "_CRC"       # an E2E-protected frame: an 8-bit *_CRC signal at bit 0 (plant_sim.bus.codec)
 
 
 def _comment(text: str) -> str:
@@ -80,19 +91,85 @@ uint32_t {getter}(const {struct} *msg_p)
     return head, src
 
 
+def _field_range(sig: Any) -> tuple[float, float]:
+    """The physical range the signal's raw field can carry."""
+    lo = -(1 << (sig.length - 1)) if sig.is_signed else 0
+    hi = (1 << (sig.length - 1)) - 1 if sig.is_signed else (1 << sig.length) - 1
+    return lo * sig.scale + sig.offset, hi * sig.scale + sig.offset
+
+
+def plausibility_signals(message: Any) -> list[Any]:
+    """The signals of `message` whose DBC minimum/maximum is narrower than their field."""
+    out = []
+    for sig in message.signals:
+        lo, hi = _field_range(sig)
+        tol = abs(sig.scale) * 1e-6
+        if (sig.minimum is not None and sig.minimum > lo + tol) or (sig.maximum is not None and sig.maximum < hi - tol):
+            out.append(sig)
+    return out
+
+
+def checked_messages(db: Any) -> list[Any]:
+    """The E2E-protected messages the ECU receives (the rows of its RX table)."""
+    return [m for m in db.messages if RECEIVER in m.receivers
+            and any(s.name.endswith(CRC_SUFFIX) and s.start == 0 and s.length == 8 for s in m.signals)]
+
+
+def render_plausibility(db: Any, database: str, dbc_name: str) -> tuple[str, str]:
+    """(header, source) of the plausibility checks of `db` (cantools' prefix `database`)."""
+    decls, defs = [], []
+    for m in checked_messages(db):
+        msg = f"{database}_{camel_to_snake_case(m.name)}"
+        sigs = plausibility_signals(m)
+        names = ", ".join(s.name for s in sigs) or "none"
+        proto = f"bool {msg}_plausible(const struct {msg}_t *msg_p)"
+        decls.append(f"/* {m.name}: {names} within the DBC's minimum/maximum. */\n{proto};")
+        body = [f"    ok = {msg}_{camel_to_snake_case(s.name)}_is_in_range(msg_p->{camel_to_snake_case(s.name)}) && ok;"
+                for s in sigs] if sigs else ["    (void)msg_p;"]
+        defs.append(f"{proto}\n{{\n    bool ok = true;\n" + "\n".join(body) + "\n    return ok;\n}\n")
+    guard = f"{PLAUSIBILITY.upper()}_H"
+    head = f"""/*
+ * {PLAUSIBILITY}.h - GENERATED from {dbc_name} by plant_sim/bus/cgen.py. Do not edit; `make` regenerates it.
+ *
+ * Plausibility of each frame the {RECEIVER} receives: every signal whose minimum/maximum in the DBC
+ * is narrower than its field lies within it (the generated *_is_in_range on raw values).
+ */
+#ifndef {guard}
+#define {guard}
+
+#include <stdbool.h>
+#include "{database}.h"
+
+{chr(10).join(decls)}
+
+#endif /* {guard} */
+"""
+    src = f"""/*
+ * {PLAUSIBILITY}.c - GENERATED from {dbc_name} by plant_sim/bus/cgen.py. Do not edit.
+ */
+#include "{PLAUSIBILITY}.h"
+
+{chr(10).join(defs)}"""
+    return head, src
+
+
 def write(dbc_path: Path, out_dir: Path) -> list[Path]:
-    head, src = render(load_flags(dbc_path), dbc_path.stem, f"dbc/{dbc_path.name}")
+    dbc_name = f"dbc/{dbc_path.name}"
+    texts = {BASENAME: render(load_flags(dbc_path), dbc_path.stem, dbc_name),
+             PLAUSIBILITY: render_plausibility(load_dbc(dbc_path), dbc_path.stem, dbc_name)}
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / f"{BASENAME}.h", out_dir / f"{BASENAME}.c"]
-    for path, text in zip(paths, (head, src)):
-        path.write_text(text)
+    paths = []
+    for base, (head, src) in texts.items():
+        for path, text in ((out_dir / f"{base}.h", head), (out_dir / f"{base}.c", src)):
+            path.write_text(text)
+            paths.append(path)
     return paths
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plant_sim.bus.cgen", description=__doc__.splitlines()[0])
     ap.add_argument("--dbc", type=Path, default=DBC_PATH)
-    ap.add_argument("--out", type=Path, required=True, help="directory for suspension_flags.{h,c}")
+    ap.add_argument("--out", type=Path, required=True, help="directory for suspension_flags.{h,c} and suspension_plausibility.{h,c}")
     args = ap.parse_args(argv)
     try:
         for path in write(args.dbc, args.out):

@@ -36,15 +36,17 @@ int main(int argc, char **argv)
             continue;
         }
         const uint8_t ctr = (uint8_t)(row & 15);
-        struct suspension_plant_chassis_t c = { 0U, ctr, 0U, (int16_t)lround(x[0] / x_scale[0]),
-            (int16_t)lround(x[1] / x_scale[1]), (int16_t)lround(x[2] / x_scale[2]) };
-        struct suspension_plant_actuator_t a = { 0U, ctr, 0U, (int16_t)lround(x[3] / x_scale[3]),
-            (int16_t)lround(f) };
-        ecu_frame_t fc = { 0x101U, 8U, { 0U } }, fa = { 0x102U, 6U, { 0U } }, tx[ECU_TX_MAX];
-        (void)suspension_plant_chassis_pack(fc.data, &c, 8U);
-        fc.data[0] = ecu_crc8_e2e(0x0101U, &fc.data[1], 7U);
-        (void)suspension_plant_actuator_pack(fa.data, &a, 6U);
-        fa.data[0] = ecu_crc8_e2e(0x0102U, &fa.data[1], 5U);
+        struct suspension_plant_chassis_t c = { .chs_counter = ctr, .chs_susp_defl = (int16_t)lround(x[0] / x_scale[0]),
+            .chs_body_vel = (int16_t)lround(x[1] / x_scale[1]), .chs_tire_defl = (int16_t)lround(x[2] / x_scale[2]) };
+        struct suspension_plant_actuator_t a = { .act_counter = ctr, .act_wheel_vel = (int16_t)lround(x[3] / x_scale[3]),
+            .act_force = (int16_t)lround(f) };
+        ecu_frame_t fc = { SUSPENSION_PLANT_CHASSIS_FRAME_ID, SUSPENSION_PLANT_CHASSIS_LENGTH, { 0U } };
+        ecu_frame_t fa = { SUSPENSION_PLANT_ACTUATOR_FRAME_ID, SUSPENSION_PLANT_ACTUATOR_LENGTH, { 0U } };
+        ecu_frame_t tx[ECU_TX_MAX];
+        (void)suspension_plant_chassis_pack(fc.data, &c, SUSPENSION_PLANT_CHASSIS_LENGTH);
+        fc.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_CHASSIS_FRAME_ID, &fc.data[1], SUSPENSION_PLANT_CHASSIS_LENGTH - 1U);
+        (void)suspension_plant_actuator_pack(fa.data, &a, SUSPENSION_PLANT_ACTUATOR_LENGTH);
+        fa.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID, &fa.data[1], SUSPENSION_PLANT_ACTUATOR_LENGTH - 1U);
         const uint32_t t = (uint32_t)row * 1000U;
         if ((ecu_receive(&ecu, &fc, t) != ECU_RX_ACCEPTED) || (ecu_receive(&ecu, &fa, t) != ECU_RX_ACCEPTED)) {
             fprintf(stderr, "%s: row %ld rejected\n", argv[1], row);

@@ -66,20 +66,23 @@ static inline ecu_config_t fw_sched_cfg(void)
 /* Sealed PLANT_Chassis frame. */
 static inline ecu_frame_t fw_chassis(uint8_t counter, int16_t x1, int16_t x2, int16_t x3, uint8_t fault)
 {
-    struct suspension_plant_chassis_t m = { 0U, (uint8_t)(counter & 15U), fault, x1, x2, x3 };
-    ecu_frame_t f = { SUSPENSION_PLANT_CHASSIS_FRAME_ID, 8U, { 0U } };
-    (void)suspension_plant_chassis_pack(f.data, &m, 8U);
-    f.data[0] = ecu_crc8_e2e(0x0101U, &f.data[1], 7U);
+    /* designated: a signal added to the DBC starts at 0 here (and passes its plausibility range) */
+    struct suspension_plant_chassis_t m = { .chs_counter = (uint8_t)(counter & 15U), .chs_sensor_fault = fault,
+                                            .chs_susp_defl = x1, .chs_body_vel = x2, .chs_tire_defl = x3 };
+    ecu_frame_t f = { SUSPENSION_PLANT_CHASSIS_FRAME_ID, SUSPENSION_PLANT_CHASSIS_LENGTH, { 0U } };
+    (void)suspension_plant_chassis_pack(f.data, &m, SUSPENSION_PLANT_CHASSIS_LENGTH);
+    f.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_CHASSIS_FRAME_ID, &f.data[1], SUSPENSION_PLANT_CHASSIS_LENGTH - 1U);
     return f;
 }
 
 /* Sealed PLANT_Actuator frame. */
 static inline ecu_frame_t fw_actuator(uint8_t counter, int16_t x4, int16_t force, uint8_t fault)
 {
-    struct suspension_plant_actuator_t m = { 0U, (uint8_t)(counter & 15U), fault, x4, force };
-    ecu_frame_t f = { SUSPENSION_PLANT_ACTUATOR_FRAME_ID, 6U, { 0U } };
-    (void)suspension_plant_actuator_pack(f.data, &m, 6U);
-    f.data[0] = ecu_crc8_e2e(0x0102U, &f.data[1], 5U);
+    struct suspension_plant_actuator_t m = { .act_counter = (uint8_t)(counter & 15U), .act_sensor_fault = fault,
+                                             .act_wheel_vel = x4, .act_force = force };
+    ecu_frame_t f = { SUSPENSION_PLANT_ACTUATOR_FRAME_ID, SUSPENSION_PLANT_ACTUATOR_LENGTH, { 0U } };
+    (void)suspension_plant_actuator_pack(f.data, &m, SUSPENSION_PLANT_ACTUATOR_LENGTH);
+    f.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID, &f.data[1], SUSPENSION_PLANT_ACTUATOR_LENGTH - 1U);
     return f;
 }
 

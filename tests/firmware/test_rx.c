@@ -22,10 +22,10 @@ static void test_table(void **state)
     const ecu_rx_policy_t *t = ecu_rx_table(&n);
     assert_int_equal(n, 2);
     assert_int_equal(t[ECU_RX_CHASSIS].id, 0x101);
-    assert_int_equal(t[ECU_RX_CHASSIS].dlc, 8);
+    assert_int_equal(t[ECU_RX_CHASSIS].dlc, SUSPENSION_PLANT_CHASSIS_LENGTH);
     assert_int_equal(t[ECU_RX_CHASSIS].data_id, 0x0101);
     assert_int_equal(t[ECU_RX_ACTUATOR].id, 0x102);
-    assert_int_equal(t[ECU_RX_ACTUATOR].dlc, 6);
+    assert_int_equal(t[ECU_RX_ACTUATOR].dlc, SUSPENSION_PLANT_ACTUATOR_LENGTH);
     assert_int_equal(t[ECU_RX_ACTUATOR].data_id, 0x0102);
     assert_int_equal(t[ECU_RX_ACTUATOR].period_us, 1000);
     assert_true(t[ECU_RX_ACTUATOR].timeout_us > t[ECU_RX_ACTUATOR].period_us);

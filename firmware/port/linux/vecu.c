@@ -386,7 +386,7 @@ int main(int argc, char **argv)
     if (es != ECU_OK) {
         /* ecu.h: keep the valve at 0 V and do not step. The ECU stays silent on the bus; the
          * plant reports a silent ECU and drives passively. */
-        fprintf(stderr, "vecu: ecu_init rejected the configuration (status %d, field 0x%03X: "
+        fprintf(stderr, "vecu: ecu_init rejected the configuration (status %d, field 0x%04X: "
                         "ecu_cfg_field_t in ecu.h); valve held at 0 V, not stepping; exiting\n",
                 (int)es, (unsigned)ecu_config_check(&cfg));
         return 3;

@@ -47,19 +47,21 @@ static int bench_load(const char *path)
     }
     for (int k = 0; k < BENCH_STEPS; k++) {
         const double *x = rows[k % n];
-        struct suspension_plant_chassis_t c = { 0U, (uint8_t)(k & 15), 0U,
-            (int16_t)lround(x[0] / scale[0]), (int16_t)lround(x[1] / scale[1]),
-            (int16_t)lround(x[2] / scale[2]) };
-        struct suspension_plant_actuator_t a = { 0U, (uint8_t)(k & 15), 0U,
-            (int16_t)lround(x[3] / scale[3]), (int16_t)lround(x[4]) };
-        bench_in[k].chs.id = 0x101U;
-        bench_in[k].chs.dlc = 8U;
-        (void)suspension_plant_chassis_pack(bench_in[k].chs.data, &c, 8U);
-        bench_in[k].chs.data[0] = ecu_crc8_e2e(0x0101U, &bench_in[k].chs.data[1], 7U);
-        bench_in[k].act.id = 0x102U;
-        bench_in[k].act.dlc = 6U;
-        (void)suspension_plant_actuator_pack(bench_in[k].act.data, &a, 6U);
-        bench_in[k].act.data[0] = ecu_crc8_e2e(0x0102U, &bench_in[k].act.data[1], 5U);
+        struct suspension_plant_chassis_t c = { .chs_counter = (uint8_t)(k & 15),
+            .chs_susp_defl = (int16_t)lround(x[0] / scale[0]), .chs_body_vel = (int16_t)lround(x[1] / scale[1]),
+            .chs_tire_defl = (int16_t)lround(x[2] / scale[2]) };
+        struct suspension_plant_actuator_t a = { .act_counter = (uint8_t)(k & 15),
+            .act_wheel_vel = (int16_t)lround(x[3] / scale[3]), .act_force = (int16_t)lround(x[4]) };
+        bench_in[k].chs.id = SUSPENSION_PLANT_CHASSIS_FRAME_ID;
+        bench_in[k].chs.dlc = SUSPENSION_PLANT_CHASSIS_LENGTH;
+        (void)suspension_plant_chassis_pack(bench_in[k].chs.data, &c, SUSPENSION_PLANT_CHASSIS_LENGTH);
+        bench_in[k].chs.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_CHASSIS_FRAME_ID, &bench_in[k].chs.data[1],
+                                               SUSPENSION_PLANT_CHASSIS_LENGTH - 1U);
+        bench_in[k].act.id = SUSPENSION_PLANT_ACTUATOR_FRAME_ID;
+        bench_in[k].act.dlc = SUSPENSION_PLANT_ACTUATOR_LENGTH;
+        (void)suspension_plant_actuator_pack(bench_in[k].act.data, &a, SUSPENSION_PLANT_ACTUATOR_LENGTH);
+        bench_in[k].act.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID, &bench_in[k].act.data[1],
+                                               SUSPENSION_PLANT_ACTUATOR_LENGTH - 1U);
     }
     return n;
 }

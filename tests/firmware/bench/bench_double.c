@@ -44,7 +44,7 @@ static int rx(const ecu_frame_t *f, uint32_t now)
     }
     if (row == 0) {
         struct suspension_plant_chassis_t m;
-        (void)suspension_plant_chassis_unpack(&m, f->data, 8U);
+        (void)suspension_plant_chassis_unpack(&m, f->data, SUSPENSION_PLANT_CHASSIS_LENGTH);
         const double x1 = m.chs_susp_defl * x_scale[0], x2 = m.chs_body_vel * x_scale[1];
         const double x3 = m.chs_tire_defl * x_scale[2];
         if ((m.chs_sensor_fault != 0U) || !suspension_plant_chassis_chs_susp_defl_is_in_range(m.chs_susp_defl) ||
@@ -56,7 +56,7 @@ static int rx(const ecu_frame_t *f, uint32_t now)
         d.chs_counter = m.chs_counter;
     } else {
         struct suspension_plant_actuator_t m;
-        (void)suspension_plant_actuator_unpack(&m, f->data, 6U);
+        (void)suspension_plant_actuator_unpack(&m, f->data, SUSPENSION_PLANT_ACTUATOR_LENGTH);
         const double x4 = m.act_wheel_vel * x_scale[3], fm = (double)m.act_force;
         if ((m.act_sensor_fault != 0U) || !suspension_plant_actuator_act_wheel_vel_is_in_range(m.act_wheel_vel) ||
             !suspension_plant_actuator_act_force_is_in_range(m.act_force)) {
