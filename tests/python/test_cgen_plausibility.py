@@ -20,8 +20,8 @@ def test_checked_signals_are_those_with_a_range_narrower_than_the_field():
 
 def test_a_new_signal_with_a_range_is_checked_without_a_hand_edit(tmp_path):
     text = DBC_PATH.read_text().replace(
-        'BO_ 258 PLANT_Actuator: 6 PLANT\n',
-        'BO_ 258 PLANT_Actuator: 8 PLANT\n SG_ ACT_Probe : 48|16@1- (1,0) [-100|100] "" ECU\n')
+        ' SG_ ACT_CRC : 0|8@1+ (1,0) [0|255] "" ECU\n',
+        ' SG_ ACT_CRC : 0|8@1+ (1,0) [0|255] "" ECU\n SG_ ACT_Probe : 13|3@1- (1,0) [-2|2] "" ECU\n')
     dbc = tmp_path / "suspension.dbc"
     dbc.write_text(text)
     _, src = cgen.render_plausibility(cantools.database.load_file(str(dbc)), "suspension", "dbc/x.dbc")
