@@ -17,7 +17,7 @@ cantools treats specially) goes to cantools itself, so errors are raised exactly
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, cast
 
@@ -95,12 +95,13 @@ class _Packer:
 
     __slots__ = ("name", "source", "pack", "unpack", "pack_fields")
 
-    def __init__(self, name: str, source: str, pack, unpack, pack_fields) -> None:
+    def __init__(self, name: str, source: str, pack: Callable[..., bytes | None],
+                 unpack: Callable[[bytes], dict[str, Any]], pack_fields: Callable[..., bytes | None]) -> None:
         self.name, self.source, self.pack, self.unpack = name, source, pack, unpack
         self.pack_fields = pack_fields
 
     @classmethod
-    def build(cls, m) -> "_Packer | None":
+    def build(cls, m: cantools.database.can.Message) -> "_Packer | None":
         if m.is_container or m.is_multiplexed() or not m.signals:
             return None
         n_bits = 8 * m.length
@@ -364,7 +365,7 @@ class Codec:
                                  bool(faults.get("actuator", False))),
         ]
 
-    def encode_sensor_frames(self, values, counter: int, chassis_fault: bool = False,
+    def encode_sensor_frames(self, values: Sequence[float], counter: int, chassis_fault: bool = False,
                              actuator_fault: bool = False) -> list[tuple[int, bytes]]:
         """encode_sensors as [(ID, bytes), (ID, bytes)] from values = [x1, x2, x3, x4, force]
         (floats; Sensors.measure_values): the same frames, no Measurement or can.Message. The

@@ -33,14 +33,16 @@ from __future__ import annotations
 import math
 import sys
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import scipy.linalg as sla
 
 from plant_sim import console
 from plant_sim.paths import TUNING_DIR
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.quarter_car import linear_model, static_tyre_load
 from plant_sim.physics.roads import ISO8608_GD_N0, ISO8608_N0
 from plant_sim.physics.sensors import (CHANNELS, Sensors, delagged_noise_sd, measured_noise_sd,
@@ -94,7 +96,7 @@ def _zoh(A: np.ndarray, Bm: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarra
     return e[:n, :n], e[:n, n:]
 
 
-def estimator_design(params, T: float = 1e-3, path: str | Path = ESTIMATOR_FILE) -> dict:
+def estimator_design(params: Params, T: float = 1e-3, path: str | Path = ESTIMATOR_FILE) -> dict:
     """Phi, Gam, E, C, D, H, M (lists of floats) and the noise model they came from."""
     cfg = load_estimator(path)
     v = params.vehicle
@@ -177,7 +179,7 @@ class Estimator:
             return 0.0
         return max(0.0, self.kt * z[2] + self.bt * (z[3] - z[7]) - self.F0)
 
-    def update(self, y, F: float) -> np.ndarray:
+    def update(self, y: npt.ArrayLike, F: float) -> np.ndarray:
         z = self.z
         y = np.asarray(y, float)
         prev = y if self.y_prev is None else self.y_prev
@@ -201,7 +203,7 @@ class Estimator:
 # --------------------------------------------------------------------------------------------
 # fixed-point scaling (docs/estimator.md, "Fixed-point plan") and the CLI
 # --------------------------------------------------------------------------------------------
-def count_scales(params) -> tuple[np.ndarray, np.ndarray]:
+def count_scales(params: Params) -> tuple[np.ndarray, np.ndarray]:
     """(state counts, measurement counts) of the fixed-point plan: x1..x4 in their DBC signals'
     scales, the biases in the accelerometers' LSBs, f0 in the force signal's, w in x4's; the
     measurements in the parts' LSBs."""
@@ -213,7 +215,7 @@ def count_scales(params) -> tuple[np.ndarray, np.ndarray]:
     return z, y
 
 
-def scaled(design: dict, params) -> dict:
+def scaled(design: dict, params: Params) -> dict:
     """The design's matrices in counts (Phi - I, Gam, E, C, M) as the fixed-point port holds them."""
     zs, ys = count_scales(params)
     Phi, M, C = (np.asarray(design[k], float) for k in ("Phi", "M", "C"))
@@ -230,7 +232,7 @@ def rounded_radius(mats: dict, bits: int | None) -> float:
     return float(max(abs(np.linalg.eigvals((np.eye(N_Z) - q(mats["M"]) @ q(mats["C"])) @ Phi))))
 
 
-def explain(design: dict, params, bits=(16, 20, 24, 30)) -> str:
+def explain(design: dict, params: Params, bits: Sequence[int] = (16, 20, 24, 30)) -> str:
     Phi, M, C = (np.asarray(design[k], float) for k in ("Phi", "M", "C"))
     ev = np.linalg.eigvals((np.eye(N_Z) - M @ C) @ Phi)
     taus = sorted((-design["T_s"] / math.log(abs(e)) for e in ev if 0.0 < abs(e) < 1.0), reverse=True)
@@ -257,7 +259,7 @@ def explain(design: dict, params, bits=(16, 20, 24, 30)) -> str:
 CLI_ERRORS: tuple[type[Exception], ...] = (EstimatorError, *console.USER_ERRORS)
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = console.ArgumentParser(prog="python -m plant_sim.control.estimator",
                                 description="steady-state Kalman filter design numbers")
     ap.add_argument("--params", default="seed", help="parameter set name or TOML path")

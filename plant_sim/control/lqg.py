@@ -11,6 +11,7 @@ force (from the chamber pressures). Written to be mirrored in fixed point: see d
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from plant_sim.control.estimator import Estimator
 from plant_sim.control.golden import GoldenController
@@ -28,7 +29,7 @@ class GoldenLqgController:
         self.inner.reset()
         self.estimator.reset()
 
-    def step(self, y, F: float) -> tuple[float, float]:
+    def step(self, y: npt.ArrayLike, F: float) -> tuple[float, float]:
         self.estimator.update(y, F)
         out = self.inner.step(self.estimator.x, F)
         self.estimator.predict(F)

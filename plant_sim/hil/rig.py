@@ -186,7 +186,7 @@ def _drain(pid: int) -> float:
     return time.perf_counter() - t0
 
 
-def default_vecu(params: str) -> Path:
+def default_vecu(params: str | Path) -> Path:
     """The virtual ECU `make hil-vecu PARAMS=<set>` builds for a stock set (its gains compiled
     in); a parameter file elsewhere has none by default (RigError: pass --vecu)."""
     if resolve_params(params).parent != PARAMS_DIR:
@@ -433,10 +433,12 @@ def _wait_socket(pid: int, timeout: float = 10.0) -> bool:
     return False
 
 
-def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, realtime=False,
-        mode="tdc", iface="vcan0", vecu=None, name=None, sensor_seed=None, plots=True,
-        offline=True, ecu_timeout=2.0, out_root=HIL_OUT, progress_s=1.0, analysis=True,
-        interface=SOCKETCAN, latest=True) -> dict:
+def run(params: str | Path = "seed", road: str = "iso8608:C:20:10:1", duration: float | None = None,
+        faults: FaultSpec = None, realtime: bool = False, mode: str = "tdc", iface: str = "vcan0",
+        vecu: str | Path | None = None, name: str | None = None, sensor_seed: int | None = None,
+        plots: bool = True, offline: bool = True, ecu_timeout: float = 2.0,
+        out_root: str | Path = HIL_OUT, progress_s: float = 1.0, analysis: bool = True,
+        interface: str = SOCKETCAN, latest: bool = True) -> dict:
     """One HIL drive on SocketCAN channel `iface`; latest=False leaves build/hil/latest alone
     (benchmarks: `make hil-trace` keeps showing the user's drive)."""
     if interface != SOCKETCAN:
@@ -481,8 +483,8 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
     def start_ecu() -> Proc:
         ecu_n[0] += 1
         stats = out / (f"ecu.json" if ecu_n[0] == 1 else f"ecu-{ecu_n[0]}.json")
-        argv = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep", "--mode", mode,
-                "--stats", stats]
+        argv: list[str | os.PathLike[str]] = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep",
+                                              "--mode", mode, "--stats", stats]
         e = Proc(argv, out / "ecu.log")
         procs.append(e)
         status.running(procs)
@@ -492,7 +494,7 @@ def run(params="seed", road="iso8608:C:20:10:1", duration=None, faults=None, rea
             raise RigError(f"virtual ECU did not start; see {out / 'ecu.log'}")
         return e
 
-    def on_step(k, t):
+    def on_step(k: int, t: float) -> None:
         for i, f in enumerate(rig_faults):
             ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
             if k == ks:
@@ -673,7 +675,7 @@ def _json_default(o: object) -> object:
     return str(o)
 
 
-def hil_result(p, rec, cfg_limit):
+def hil_result(p: Params, rec: dict[str, Any], cfg_limit: float) -> dict[str, Any]:
     """The node's record in plant_sim.sim.closed_loop's shape (so sim.run_metrics applies)."""
     v_max = float(p.actuator.v_max)
     r = rec["r"]
@@ -853,7 +855,7 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
     return reps
 
 
-def safe_state_ride(p, rd, rec, frep: dict) -> dict | None:
+def safe_state_ride(p: Params, rd: Road, rec: dict[str, Any], frep: dict) -> dict | None:
     """The ride during one fault's safe state against the passive car. Window: from the fault's
     zero_v step (valve held at 0 V, CMD_StrutActive = 0) to its end, at least SAFE_RIDE_MIN_MS.
     Passive: plant_sim.sim.closed_loop's passive run (the same vehicle without an actuator force)
@@ -877,7 +879,9 @@ def safe_state_ride(p, rd, rec, frep: dict) -> dict | None:
                 valve_max_abs_V=float(np.max(np.abs(rec["u"][k0:k1]))), tolerance=SAFE_RIDE_TOL, ok=bool(ok))
 
 
-def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True, tr=None) -> dict:
+def analyse(out: Path, p: Params, rd: Road, n: int, rec: dict[str, Any], res: dict[str, Any],
+            faults: Sequence[Fault], realtime: bool, mode: str, offline: bool = True,
+            tr: Trace | None = None) -> dict:
     cfg = design.controller_config(p, mode=mode)
     hres = hil_result(p, rec, float(cfg["force_limit_N"]))
     runs = {"hil": sim.run_metrics(p, hres)}
@@ -971,7 +975,7 @@ def analyse(out, p, rd, n, rec, res, faults, realtime, mode, offline=True, tr=No
     return report
 
 
-def scorecard_of(pset, runs, mode):
+def scorecard_of(pset: str, runs: dict[str, Any], mode: str) -> dict[str, Any]:
     """The ride-first scorecard (plant_sim.sim.scorecard) of a HIL run: the bus run is the shipped
     controller when the ECU ran its TDC mode (else it is judged as an alternative controller), the
     offline runs keep their roles (passive reference, ideal LQR, the same law offline)."""
@@ -982,7 +986,8 @@ def scorecard_of(pset, runs, mode):
     return scorecard.compact(scorecard.scorecard(pset, mets, t))
 
 
-def offline_reference(p, road, mode, cfg, sensor_seed=None):
+def offline_reference(p: Params, road: Road, mode: str, cfg: dict[str, Any],
+                      sensor_seed: int | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """Offline closed loop of `make sim` (plant_sim.sim.closed_loop, same road, same sensor seed)
     for `mode` and passive. Cached in build/hil/offline-cache, so `make test-hil` computes it on
     the host (native speed) before the microVM starts, and the guest only reads it."""
@@ -1014,12 +1019,8 @@ def offline_reference(p, road, mode, cfg, sensor_seed=None):
     return mets, keep
 
 
-def _cut_road(rd, n):
-    kw = dict(t=rd.t[:n], zr=rd.zr[:n], zr_dot=rd.zr_dot[:n])
-    try:
-        return Road(**kw, spec=getattr(rd, "spec", "cut"))
-    except TypeError:
-        return Road(**kw)
+def _cut_road(rd: Road, n: int) -> Road:
+    return Road(t=rd.t[:n], zr=rd.zr[:n], zr_dot=rd.zr_dot[:n], spec=rd.spec)
 
 
 # The zoomed time traces: a window short enough to see single periods (10 s in one figure turns
@@ -1038,7 +1039,8 @@ def zoom_window(n: int, faults: list) -> tuple[float, float]:
     return start, min(start + ZOOM_WIDTH_S, t_end)
 
 
-def _time_traces(plt, t, rec, off, report, window=None):
+def _time_traces(plt: Any, t: np.ndarray, rec: dict[str, Any], off: Any, report: dict[str, Any],
+                 window: tuple[float, float] | None = None) -> tuple[Any, Any]:
     """Acceleration, force, valve voltage and ECU state of a run (over `window`, (t0, t1) in s)."""
     sel = slice(None) if window is None else slice(int(round(window[0] * 1000)), int(round(window[1] * 1000)))
     fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
@@ -1070,7 +1072,7 @@ def _time_traces(plt, t, rec, off, report, window=None):
     return fig, ax
 
 
-def make_plots(out, p, rec, report):
+def make_plots(out: Path, p: Params, rec: dict[str, Any], report: dict[str, Any]) -> None:
     plt = pyplot()
     n = len(rec["r"])
     t = np.arange(n) * 1e-3

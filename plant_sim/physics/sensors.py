@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import cantools
 import numpy as np
 
-from plant_sim.physics.params import SensorParams
+from plant_sim.physics.params import Params, SensorParams
 
 from plant_sim.dbcfile import load_dbc
 from plant_sim.paths import DBC_PATH
@@ -29,6 +31,29 @@ CHANNELS: tuple[tuple[str, str, str], ...] = (
     ("wheel_vel", "PLANT_Actuator", "ACT_WheelVel"),  # x4 = zu'
     ("force", "PLANT_Actuator", "ACT_Force"),  # fa = Ap Pl
 )
+
+
+class Measured(Protocol):
+    """What the sensors read of a plant (plant_sim.physics.plant.Plant; tests pass stand-ins)."""
+
+    @property
+    def state(self) -> tuple[float, float, float, float]: ...
+
+    @property
+    def force(self) -> float: ...
+
+
+class StrutMeasured(Measured, Protocol):
+    """What the strut's sensors read besides: both accelerations and the load pressure."""
+
+    @property
+    def sprung_accel(self) -> float: ...
+
+    @property
+    def unsprung_accel(self) -> float: ...
+
+    @property
+    def p_load(self) -> float: ...
 
 
 class SensorRangeWarning(UserWarning):
@@ -114,11 +139,11 @@ class Sensors:
             out.append(qv)
         return out
 
-    def measure(self, plant) -> Measurement:
+    def measure(self, plant: Measured) -> Measurement:
         q = self.measure_values(plant)
         return Measurement(x=np.array(q[:4]), force=q[4])
 
-    def measure_values(self, plant) -> list[float]:
+    def measure_values(self, plant: Measured) -> list[float]:
         """measure() as five floats [x1, x2, x3, x4, force] (same values, no array: the HIL node's
         per-step path). Clips are counted and warned about as in quantise()."""
         x1, x2, x3, x4 = plant.state
@@ -138,7 +163,8 @@ class Sensors:
             out.append(raw * sc + off)
         return out
 
-    def _measure_clipped(self, x1, x2, x3, x4, force, noise) -> list[float]:
+    def _measure_clipped(self, x1: float, x2: float, x3: float, x4: float, force: float,
+                         noise: Sequence[float]) -> list[float]:
         raw = [t + b + s * n for t, b, s, n in zip((x1, x2, x3, x4, force), self._bias,
                                                    self._noise, noise)]
         return self.quantise(raw)
@@ -182,7 +208,7 @@ class StrutChannel:
 STRUT_SIGNALS = ("body_accel", "wheel_accel", "height", "pressure_a", "pressure_b")
 
 
-def strut_channels(params, T: float) -> tuple[StrutChannel, ...]:
+def strut_channels(params: Params, T: float) -> tuple[StrutChannel, ...]:
     """The five parts of `params.strut_sensors` at sample period T (pressure B: bias of the
     opposite sign, the worst case for the difference)."""
     s = params.strut_sensors
@@ -217,7 +243,7 @@ class StrutSensors:
     the plant's (plant.sprung_accel, plant.unsprung_accel, x1, Pl); the chamber pressures of a
     symmetric servo valve are pA,B = (Ps +- Pl)/2. Each low-pass starts at its first input."""
 
-    def __init__(self, params, seed: int = 0, T: float = 1e-3) -> None:
+    def __init__(self, params: Params, seed: int = 0, T: float = 1e-3) -> None:
         self.channels = strut_channels(params, T)
         self._Ap = params.actuator.Ap
         self._Ps = params.actuator.Ps
@@ -225,7 +251,7 @@ class StrutSensors:
         self._state: list[float] | None = None
         self.saturation_counts: dict[str, int] = {c.name: 0 for c in self.channels}
 
-    def measure(self, plant) -> StrutMeasurement:
+    def measure(self, plant: StrutMeasured) -> StrutMeasurement:
         x1 = plant.state[0]
         P = plant.p_load
         true = (plant.sprung_accel, plant.unsprung_accel, x1,

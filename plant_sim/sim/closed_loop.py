@@ -19,7 +19,9 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,9 +32,9 @@ from plant_sim.sim.plots import EVENT_WINDOW_S, pyplot, save_figure
 from plant_sim.control.estimator import Estimator, estimator_design
 from plant_sim.control.golden import GoldenController
 from plant_sim.control.lqg import GoldenLqgController
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.roads import event_start, from_spec
+from plant_sim.physics.roads import Road, event_start, from_spec
 from plant_sim.physics.sensors import Sensors, StrutSensors
 
 DEFAULT_ROAD = "iso8608:C:20:10:1"
@@ -46,8 +48,11 @@ SENSOR_SEED = 7
 PROGRESS_EVERY_S = 1.0      # simulated seconds per progress update
 
 
-def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progress=False,
-                x0=None, round_inputs=None, controller=None, extra_delay=0, estimator=None):
+def closed_loop(params: Params, road: Road, run: str, config: dict[str, Any] | None = None,
+                sensor_seed: int = SENSOR_SEED, progress: bool = False, x0: Sequence[float] | None = None,
+                round_inputs: Callable[[np.ndarray, float], tuple[np.ndarray, float]] | None = None,
+                controller: Any = None, extra_delay: int = 0,
+                estimator: dict[str, Any] | None = None) -> dict[str, Any]:
     """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc |
     lqg | lqg_ideal, or any other name with `controller` given. lqg / lqg_ideal: the controller
     sees only the strut's sensors (StrutSensors, same sensor seed) through the estimator; the
@@ -75,18 +80,20 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
     sens = Sensors(params.sensors, seed=sensor_seed)
     if config is None and run != "passive":
         config = design.controller_config(params)
+    law: dict[str, Any] = config or {}     # only the passive run has no controller config
     ctl = controller
-    strut_sens = est = None
+    strut_sens: StrutSensors | None = None
+    est: Estimator | None = None
     if controller is None and run in ESTIMATED_RUNS:
         strut_sens = StrutSensors(params, seed=sensor_seed, T=dt)
         design_est = estimator if estimator is not None else estimator_design(params, T=dt)
         if run == "lqg":
-            ctl = GoldenLqgController(dict(config, mode="tdc"), design_est)
+            ctl = GoldenLqgController(dict(law, mode="tdc"), design_est)
             est = ctl.estimator
         else:
             est = Estimator(design_est)
     elif ctl is None and hydraulic and not failsafe:
-        ctl = GoldenController(dict(config, mode=run))
+        ctl = GoldenController(dict(law, mode=run))
     x_est = np.full((n, len(est.z)), np.nan) if est is not None else None
     K = np.asarray(config["K"], float) if config is not None else np.zeros(4)
     f_lim = float(config["force_limit_N"]) if config is not None else 0.0
@@ -121,11 +128,13 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
         if strut_sens is not None:
             ym = strut_sens.measure(plant)
             if run == "lqg_ideal":
+                assert est is not None and x_est is not None    # both set with strut_sens above
                 x_est[k] = est.update(ym.y, ym.force)
                 u = -float(K @ est.x)
                 est.predict(u)         # the ideal actuator applies u over the period exactly
                 r_rec[k] = u
             else:
+                assert x_est is not None                        # set with strut_sens above
                 r, u = ctl.step(ym.y, ym.force)
                 x_est[k] = ctl.x_hat
                 bypass_open = not ctl.strut_active
@@ -181,17 +190,18 @@ def closed_loop(params, road, run, config=None, sensor_seed=SENSOR_SEED, progres
                 config=config, **({} if x_est is None else {"x_est": x_est}))
 
 
-def run_metrics(params, res):
+def run_metrics(params: Params, res: Mapping[str, Any]) -> dict[str, Any]:
     x = res["x"][1:]
-    m = metrics.ride(res["accel"], x[:, 0], x[:, 2])
+    m: dict[str, Any] = dict(metrics.ride(res["accel"], x[:, 0], x[:, 2]))
     vrel = res["x"][:, 1] - res["x"][:, 3]
+    ft: dict[str, Any]
     if res["run"] in ("passive", "failsafe"):   # no force reference to track
         ft = dict(rms_force_error=None, rms_force_error_unclipped=None,
                   rms_force_error_undelayed=None, rms_force_error_rel=None,
                   rms_force_ref_clipped=None, reference_unreachable_share=None)
     elif res["run"].startswith("lqr_ideal"):
         # the ideal actuator delivers r(k) over period k exactly: F(k+1) = r(k)
-        ft = metrics.force_tracking(params.actuator, res["r"], res["F"], vrel, res["t"][1])
+        ft = dict(metrics.force_tracking(params.actuator, res["r"], res["F"], vrel, res["t"][1]))
         ft["reference_unreachable_share"] = 0.0
         ft["rms_force_error"] = ft["rms_force_error_unclipped"]
         ft["rms_force_error_rel"] = (ft["rms_force_error"] / metrics.rms(res["r"])
@@ -217,7 +227,9 @@ def run_metrics(params, res):
     return m
 
 
-def simulate(pset="seed", road_spec=DEFAULT_ROAD, runs=RUNS, progress=True, config=None):
+def simulate(pset: str = "seed", road_spec: str = DEFAULT_ROAD, runs: Sequence[str] = RUNS,
+             progress: bool = True, config: dict[str, Any] | None = None
+             ) -> tuple[Params, Road, dict[str, Any], dict[str, Any], dict[str, Any]]:
     params = load_params(pset)
     road = from_spec(road_spec)
     cfg = config or design.controller_config(params)
@@ -229,7 +241,7 @@ def simulate(pset="seed", road_spec=DEFAULT_ROAD, runs=RUNS, progress=True, conf
     return params, road, cfg, results, mets
 
 
-def road_info(road):
+def road_info(road: Road) -> dict[str, Any]:
     d = dict(spec=road.spec, dt=road.dt, duration_s=len(road) * road.dt,
              rms_height=metrics.rms(road.zr - np.mean(road.zr)),
              rms_velocity=metrics.rms(road.zr_dot))
@@ -240,7 +252,7 @@ def road_info(road):
     return d
 
 
-def summary(pset, road, cfg, mets):
+def summary(pset: str, road: Road, cfg: Mapping[str, Any], mets: Mapping[str, Any]) -> dict[str, Any]:
     """metrics.json: road, runs (every run's metrics), the ride-first scorecard
     (plant_sim.sim.scorecard: change vs passive, one verdict per run, the outcome of the shipped
     controller), relative_to_passive and accel_reduction_retained as before."""
@@ -258,7 +270,7 @@ def summary(pset, road, cfg, mets):
     return out
 
 
-def table(summ) -> str:
+def table(summ: Mapping[str, Any]) -> str:
     """The printed result: the scorecard (ride vs passive and the verdicts first, then force
     tracking as reachable error / unreachable share / unclipped error), then saturation."""
     card = summ["scorecard"]
@@ -271,7 +283,8 @@ def table(summ) -> str:
 
 
 # ------------------------------------------------------------------------------------ plots
-def plots(outdir, params, road, cfg, results, mets):
+def plots(outdir: Path, params: Params, road: Road, cfg: dict[str, Any], results: Mapping[str, Any],
+          mets: Mapping[str, Any]) -> list[Path]:
     from scipy import signal
     plt = pyplot()
 
@@ -364,7 +377,7 @@ def plots(outdir, params, road, cfg, results, mets):
     return files
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = console.ArgumentParser(prog="plant-sim sim", description=__doc__.split("\n")[0])
     ap.add_argument("--params", default="seed")
     ap.add_argument("--out", default="build/sim")
