@@ -23,7 +23,7 @@ import numpy as np
 from plant_sim import console
 from plant_sim.control.estimator import (ESTIMATOR_FILE, N_Z, STATES, EstimatorError, count_scales,
                                          estimator_design, scaled)
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import Params, load_params
 
 N_Y = 3
 N_X = 4          # the LQR's state: the part of z the prediction propagates
@@ -80,7 +80,7 @@ def _check_structure(mats: Mapping[str, Any]) -> None:
         raise EstHeaderError("the design lacks the structure the core relies on: " + "; ".join(bad))
 
 
-def to_fixed(design: Mapping[str, Any], params) -> dict[str, Any]:
+def to_fixed(design: Mapping[str, Any], params: Params) -> dict[str, Any]:
     """est_config_t's fields as Python ints (nested lists for the arrays)."""
     if len(STATES) != N_Z or np.asarray(design["C"]).shape != (N_Y, N_Z):
         raise EstHeaderError(f"the core holds {N_Z} states and {N_Y} measurements; the design has "
@@ -125,7 +125,7 @@ def _c_array(v: Any) -> str:
     return "{ " + ", ".join(str(int(x)) for x in v) + " }"
 
 
-def render(design: Mapping[str, Any], params, source: str = str(ESTIMATOR_FILE)) -> str:
+def render(design: Mapping[str, Any], params: Params, source: str = str(ESTIMATOR_FILE)) -> str:
     fx = to_fixed(design, params)
     fields = [(k, _c_array(v) if isinstance(v, list) else ("true" if v is True else "false" if v is False else str(v)))
               for k, v in fx.items()]
@@ -155,7 +155,7 @@ def render(design: Mapping[str, Any], params, source: str = str(ESTIMATOR_FILE))
 """
 
 
-def write_header(params, path: str | Path, estimator: str | Path = ESTIMATOR_FILE) -> None:
+def write_header(params: Params, path: str | Path, estimator: str | Path = ESTIMATOR_FILE) -> None:
     design = estimator_design(params, path=estimator)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)

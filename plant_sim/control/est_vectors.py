@@ -26,7 +26,7 @@ from plant_sim.control.est_header import to_fixed
 from plant_sim.control.estimator import STATES, Estimator, count_scales, estimator_design
 from plant_sim.paths import ROOT
 from plant_sim.physics import roads
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import Params, load_params
 from plant_sim.sim.closed_loop import SENSOR_SEED, closed_loop
 
 DEFAULT_OUT = ROOT / "tests" / "vectors" / "est"
@@ -40,12 +40,12 @@ COLUMNS = ("k", *INPUTS, "status", *(f"x{i + 1}" for i in range(N_X)), *(f"z_{s}
 Q16 = 65536.0
 
 
-def _lsbs(params) -> np.ndarray:
+def _lsbs(params: Params) -> np.ndarray:
     s = params.strut_sensors
     return np.array([s.body_accel_lsb, s.wheel_accel_lsb, s.height_lsb, s.pressure_lsb, s.pressure_lsb])
 
 
-def to_counts(strut_meas: np.ndarray, params) -> np.ndarray:
+def to_counts(strut_meas: np.ndarray, params: Params) -> np.ndarray:
     """The readings (n x 5, SI: quantised to the parts' LSBs) as integer counts."""
     c = np.asarray(strut_meas, float) / _lsbs(params)[None, :]
     r = np.rint(c)

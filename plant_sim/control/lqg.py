@@ -11,11 +11,13 @@ force (from the chamber pressures). Written to be mirrored in fixed point: see d
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from plant_sim.control.est_golden import FixedEstimator
 from plant_sim.control.est_header import to_fixed
 from plant_sim.control.estimator import Estimator, count_scales
 from plant_sim.control.golden import GoldenController
+from plant_sim.physics.params import Params
 
 
 class GoldenLqgController:
@@ -30,7 +32,7 @@ class GoldenLqgController:
         self.inner.reset()
         self.estimator.reset()
 
-    def step(self, y, F: float) -> tuple[float, float]:
+    def step(self, y: npt.ArrayLike, F: float) -> tuple[float, float]:
         self.estimator.update(y, F)
         out = self.inner.step(self.estimator.x, F)
         self.estimator.predict(F)
@@ -63,7 +65,7 @@ class FixedLqgController(GoldenLqgController):
     go in as the core's counts, x_hat comes back in the LQR's CAN counts (as ctl_lqr gets it)
     and is handed to the law in SI. `step(y, F)` as GoldenLqgController's."""
 
-    def __init__(self, config: dict, design: dict, params) -> None:
+    def __init__(self, config: dict, design: dict, params: Params) -> None:
         self.inner = GoldenController(config)
         self.fixed = FixedEstimator(to_fixed(design, params))
         s = params.strut_sensors
@@ -76,7 +78,7 @@ class FixedLqgController(GoldenLqgController):
         self.inner.reset()
         self.fixed.reset()
 
-    def step(self, y, F: float) -> tuple[float, float]:
+    def step(self, y: npt.ArrayLike, F: float) -> tuple[float, float]:
         counts = [int(v) for v in np.rint(np.asarray(y, float) / self._y_lsb)]
         dp = int(round(F / self._f_lsb))
         f = self.fixed.force_n(max(dp, 0), max(-dp, 0))

@@ -44,7 +44,7 @@ static int rx(const ecu_frame_t *f, uint32_t now)
     }
     if (row == 0) {
         struct suspension_plant_chassis_t m;
-        (void)suspension_plant_chassis_unpack(&m, f->data, 8U);
+        (void)suspension_plant_chassis_unpack(&m, f->data, SUSPENSION_PLANT_CHASSIS_LENGTH);
         const double x1 = m.chs_susp_defl * x_scale[0], x2 = m.chs_body_vel * x_scale[1];
         const double x3 = m.chs_tire_defl * x_scale[2];
         if ((m.chs_sensor_fault != 0U) || !suspension_plant_chassis_chs_susp_defl_is_in_range(m.chs_susp_defl) ||
@@ -56,7 +56,7 @@ static int rx(const ecu_frame_t *f, uint32_t now)
         d.chs_counter = m.chs_counter;
     } else {
         struct suspension_plant_actuator_t m;
-        (void)suspension_plant_actuator_unpack(&m, f->data, 6U);
+        (void)suspension_plant_actuator_unpack(&m, f->data, SUSPENSION_PLANT_ACTUATOR_LENGTH);
         const double x4 = m.act_wheel_vel * x_scale[3], fm = (double)m.act_force;
         if ((m.act_sensor_fault != 0U) || !suspension_plant_actuator_act_wheel_vel_is_in_range(m.act_wheel_vel) ||
             !suspension_plant_actuator_act_force_is_in_range(m.act_force)) {
@@ -144,22 +144,22 @@ int main(int argc, char **argv)
         return 2;
     }
     for (int i = 0; i < 4; i++) {
-        dc.k[i] = (double)c.k_n_per_count[i] / ldexp(1.0, c.k_frac) / x_scale[i];
+        dc.k[i] = (double)c.lqr.k_n_per_count[i] / ldexp(1.0, c.lqr.k_frac) / x_scale[i];
     }
-    dc.f_lim = c.force_limit_n / 65536.0;
-    dc.v_max = c.v_max_mv / 1000.0;
-    dc.am = c.t_over_tau_m / 1073741824.0;
-    dc.ae = c.t_over_tau_e / 1073741824.0;
-    dc.g = c.g_mv_per_n / 65536.0 / 1000.0;
-    dc.ct = c.ct_n_per_vcount / 65536.0 / 1e-4;
-    dc.lead = c.piston_lead / 1073741824.0;
-    dc.ph = c.phi_hat / 1073741824.0;
-    dc.osc_thr = c.osc_du_thr_mv / 65536.0 / 1000.0;
-    dc.osc_swing = c.osc_swing_mv / 65536.0 / 1000.0;
-    dc.osc_trip = c.osc_trip / 1073741824.0;
-    dc.osc_alpha = ldexp(1.0, -(int)c.osc_shift);
-    dc.osc_window = c.osc_window;
-    dc.osc_max = c.osc_max_level;
+    dc.f_lim = c.lqr.force_limit_n / 65536.0;
+    dc.v_max = c.valve.v_max_mv / 1000.0;
+    dc.am = c.tdc.t_over_tau_m / 1073741824.0;
+    dc.ae = c.tdc.t_over_tau_e / 1073741824.0;
+    dc.g = c.tdc.g_mv_per_n / 65536.0 / 1000.0;
+    dc.ct = c.tdc.ct_n_per_vcount / 65536.0 / 1e-4;
+    dc.lead = c.tdc.piston_lead / 1073741824.0;
+    dc.ph = c.tdc.phi_hat / 1073741824.0;
+    dc.osc_thr = c.monitor.osc_du_thr_mv / 65536.0 / 1000.0;
+    dc.osc_swing = c.monitor.osc_swing_mv / 65536.0 / 1000.0;
+    dc.osc_trip = c.monitor.osc_trip / 1073741824.0;
+    dc.osc_alpha = ldexp(1.0, -(int)c.monitor.osc_shift);
+    dc.osc_window = c.monitor.osc_window;
+    dc.osc_max = c.monitor.osc_max_level;
     d.pos_age = 255;
     d.neg_age = 255;
     /* same start as the core: passive until the qualification ends at step 20, then the
