@@ -35,6 +35,7 @@ CRC8_POLY = 0x1D
 CRC8_INIT = 0xFF
 CRC8_XOROUT = 0xFF
 COUNTER_MODULO = 16  # 4-bit alive counters
+TICK_MESSAGE, TICK_SIGNAL = "RIG_Tick", "TICK_Index"
 
 
 def _crc_table() -> tuple[int, ...]:
@@ -213,6 +214,13 @@ class Codec:
                                 None if p is None else p.pack, self._crc_state.get(m.frame_id))
         self._sensor_tx = (self._sensor_packer("PLANT_Chassis", self._chassis_signals(0.0, 0.0, 0.0, False)),
                            self._sensor_packer("PLANT_Actuator", self._actuator_signals(0.0, 0.0, False)))
+        tick = self._tx[TICK_MESSAGE]
+        tick_p = self._packer[tick[1]]
+        # RIG_Tick positionally: its only signal is the index (no CRC, no counter), modulo its field
+        self._tick_modulo = 1 << tick[0].get_signal_by_name(TICK_SIGNAL).length
+        self._tick_tx = ((tick[1], tick_p.pack_fields)
+                         if tick_p is not None and [s.name for s in tick[0].signals] == [TICK_SIGNAL]
+                         else None)
 
     # ---------------------------------------------------------------- generic
     def is_protected(self, frame_id: int) -> bool:
@@ -408,7 +416,15 @@ class Codec:
             "ST_BusOffCount": bus_off_count}, counter)
 
     def encode_tick(self, index: int) -> can.Message:
-        return self.encode("RIG_Tick", {"TICK_Index": index % (1 << 16)})
+        return self.encode(TICK_MESSAGE, {TICK_SIGNAL: index % self._tick_modulo})
+
+    def encode_tick_frame(self, index: int) -> tuple[int, bytes]:
+        """encode_tick as (ID, bytes), packed positionally (the lockstep node's per-step path)."""
+        if self._tick_tx is not None:
+            data = self._tick_tx[1](index % self._tick_modulo)
+            if data is not None:
+                return self._tick_tx[0], data
+        return self.encode_frame(TICK_MESSAGE, {TICK_SIGNAL: index % self._tick_modulo})
 
     def check_chassis(self, msg: can.Message, expected_counter: int | None = None) -> list[str]:
         return self.check(msg, "PLANT_Chassis", expected_counter)

@@ -234,7 +234,7 @@ class _CodecAdapter:
 
     def tick(self, k: int) -> tuple[int, bytes]:
         """(ID, bytes) of RIG_Tick(k)."""
-        return self.codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})
+        return self.codec.encode_tick_frame(k)
 
     def decode(self, msg: RxMessage) -> dict[str, Any]:
         if isinstance(msg, _RxFrame):
@@ -280,6 +280,7 @@ DRAIN_MAX = 64
 # received frame carries the socket's count of frames dropped for a full receive queue
 _SO_RXQ_OVFL = 40
 _OVFL_CMSG = struct.Struct("=I")
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
 
 # python-can's adapter selection (`can.Bus(interface=..., channel=..., bitrate=...)`): the raw-socket
 # fast path exists only on SocketCAN, every other interface goes through python-can's API.
@@ -343,6 +344,11 @@ class PlantNode:
         self.plant = Plant(self.params, dt=1e-3, actuator=actuator)
         self._actuator_kind = actuator
         self._plant_swaps = self._plant_fault_steps()
+        # every bypass level's matrices before the drive, not inside its timed steps (the module
+        # cache keeps them for the plants an actuator fault swaps in)
+        self.plant.discretise_levels()
+        for swap_params in {id(sp): sp for sp, _ in self._plant_swaps.values()}.values():
+            Plant(swap_params, dt=1e-3, actuator=actuator).discretise_levels()
         self.sensors = Sensors(self.params.sensors, seed)
         self.codec = _CodecAdapter()
         self.ecu_timeout_s = ecu_timeout_s          # wait for a command while the ECU is alive
@@ -360,6 +366,9 @@ class PlantNode:
             self._poll = select.poll()
             self._poll.register(self._sock, select.POLLIN)
             self._sock.setsockopt(socket.SOL_SOCKET, _SO_RXQ_OVFL, 1)
+            # python-can's receive timestamps are not read on this path: without them a frame
+            # comes with no ancillary data (but a nonzero drop count)
+            self._sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 0)
             # room for python-can's SO_TIMESTAMPNS (a struct timespec) and the overflow count
             self._anc_size = socket.CMSG_SPACE(16) + socket.CMSG_SPACE(_OVFL_CMSG.size)
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
@@ -663,6 +672,9 @@ class PlantNode:
         # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.
         rows: list[_Row] = []
         rows_append = rows.append
+        # ... and the force reference and lockstep round trip of step k (set where they arrive)
+        r_k = [0.0] * n
+        rtt_k = [0.0] * n
         sd_seen: dict[str, Any] | None = None
         st_vals: tuple[float, float] = (-1, -1)     # ST_State, ST_LoopMode of the newest ECU_Status
         road_zr_dot = road.zr_dot.tolist()
@@ -720,7 +732,7 @@ class PlantNode:
                     if self.realtime:
                         u_hold = float(cmd["CMD_Voltage"])
                         strut_hold = int(cmd["CMD_StrutActive"]) == 1
-                        rec["r"][k] = float(cmd.get("CMD_ForceRef", 0.0))
+                        r_k[k] = float(cmd.get("CMD_ForceRef", 0.0))
                         last_cmd_k = k
                     else:
                         self.c["rx_cmd_stale"] += 1
@@ -752,14 +764,14 @@ class PlantNode:
                     cmd = self._handle_rx(m, k, st)
                     if cmd is not None:
                         got = cmd
-                        rec["rtt_us"][k] = (time.perf_counter() - t_send) * 1e6
+                        rtt_k[k] = (time.perf_counter() - t_send) * 1e6
                         break   # an ECU_Status of this step is read in the next drain
                     if st["answered"]:
                         break   # a command for this tick the checks did not accept
                 if got is not None:
                     u_hold = float(got["CMD_Voltage"])
                     strut_hold = int(got["CMD_StrutActive"]) == 1
-                    rec["r"][k] = float(got.get("CMD_ForceRef", 0.0))
+                    r_k[k] = float(got.get("CMD_ForceRef", 0.0))
                     last_cmd_k = k
                 ok_now = got is not None
                 w3 = time.perf_counter()
@@ -791,7 +803,7 @@ class PlantNode:
                 self.c["silent_steps"] += 1
                 u_hold = 0.0
                 strut_hold = False
-                rec["r"][k] = 0.0
+                r_k[k] = 0.0
             u = u_hold
             plant = self.plant
             sd = st["status"]
@@ -830,6 +842,8 @@ class PlantNode:
                          f"status {st['status'].get('ST_State') if st['status'] else '-'}")
                 next_progress += self.progress_s
         m_rows = len(rows)
+        rec["r"][:] = r_k
+        rec["rtt_us"][:] = rtt_k
         rec["t"][:m_rows] = np.arange(m_rows) * 1e-3      # = k * 1e-3, as t in the loop
         rec["zr"][:m_rows] = road.zr[:m_rows]
         if m_rows:

@@ -120,6 +120,15 @@ class Plant:
         self._full = self._lv_full[level]
         self._sub = self._lv_sub[level]
 
+    def discretise_levels(self) -> None:
+        """Discretise the nominal mode of every bypass level now rather than on the level's first
+        step (two matrix exponentials each, ~2 ms natively and far more under an emulator): for a
+        timed loop such as the HIL node's. The same cached matrices, so the same results."""
+        level = self._level
+        for lv in range(BYPASS_LEVELS + 1):
+            self._set_level(lv)
+        self._set_level(level)
+
     # ------------------------------------------------------------------ discretisation
     def _continuous(self, stop: int, tyre_on: bool, frozen: bool) -> np.ndarray:
         """Augmented continuous matrix of [x1, x2, x3, x4, Pl | q, zr', 1] for one mode."""
