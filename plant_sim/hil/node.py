@@ -226,15 +226,11 @@ class _CodecAdapter:
     def __init__(self, dbc_path: str | Path = DBC) -> None:
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
-
-    def sensors(self, values: Sequence[float], counter: int, chs_fault: bool = False,
-                act_fault: bool = False) -> list[tuple[int, bytes]]:
-        """[(ID, bytes)] of PLANT_Chassis, PLANT_Actuator from [x1, x2, x3, x4, force]."""
-        return self.codec.encode_sensor_frames(values, counter, chs_fault, act_fault)
-
-    def tick(self, k: int) -> tuple[int, bytes]:
-        """(ID, bytes) of RIG_Tick(k)."""
-        return self.codec.encode_tick_frame(k)
+        # the per-step encoders are the codec's own methods (no call through a wrapper):
+        # sensors(values [x1, x2, x3, x4, force], counter, chs_fault, act_fault) -> [(ID, bytes)] of
+        # PLANT_Chassis, PLANT_Actuator; tick(k) -> (ID, bytes) of RIG_Tick(k)
+        self.sensors: Callable[..., list[tuple[int, bytes]]] = self.codec.encode_sensor_frames
+        self.tick: Callable[[int], tuple[int, bytes]] = self.codec.encode_tick_frame
 
     def decode(self, msg: RxMessage) -> dict[str, Any]:
         if isinstance(msg, _RxFrame):
@@ -491,7 +487,7 @@ class PlantNode:
     def _sensor_frames(self, k: int, t: float) -> tuple[list[float], list[tuple[int, bytes]]]:
         """(measured [x1, x2, x3, x4, force], [(ID, bytes) to send]) of sample k, faults applied."""
         meas = self.sensors.measure_values(self.plant)
-        active = [f for f in self._node_faults if f.active(t)]
+        active = [f for f in self._node_faults if f.active(t)] if self._node_faults else None
         if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
             return meas, self.codec.sensors(meas, k & 0xF)
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
