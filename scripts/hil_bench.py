@@ -60,7 +60,10 @@ def drive(tree: Path, name: str, a) -> dict:
     """One lockstep drive with the plant node of `tree`; its counters and run directory."""
     env = dict(os.environ, PYTHONPATH=str(tree))
     r = subprocess.run([sys.executable, "-c", DRIVE, a.params, a.road, str(a.lockstep_s), a.vecu, name],
-                       env=env, cwd=str(tree), check=True, capture_output=True, text=True)
+                       env=env, cwd=str(tree), capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.stderr.write(r.stderr[-4000:])
+        raise RuntimeError(f"hil_bench: the {name} drive failed (exit {r.returncode}; its stderr above)")
     out, user_s, sys_s = json.loads(r.stdout.strip().splitlines()[-1])
     out = Path(out)
     nj = json.loads((out / "node.json").read_text())
@@ -132,7 +135,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     in_vm = bool(os.environ.get("HIL_IN_VM"))
     if a.baseline:
-        a.vecu = a.vecu or str(ROOT / "build" / "hil" / "bin" / a.params / "vecu")
+        # absolute: each drive runs in its own tree's directory
+        a.vecu = str(Path(a.vecu).resolve()) if a.vecu else str(ROOT / "build" / "hil" / "bin" / a.params / "vecu")
         a.road = a.road or f"iso8608:C:20:{a.lockstep_s:g}:1"
         res = dict(in_vm=in_vm, host=os.uname().release, cpus=os.cpu_count(), compare=compare(a))
         Path(a.out).parent.mkdir(parents=True, exist_ok=True)

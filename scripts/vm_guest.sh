@@ -41,6 +41,14 @@ set -m
 "$@" &
 cmd=$!
 set +m
+# The half-second wait below is bash's own read timeout on a FIFO nobody writes: a `sleep` process
+# twice a second (fork + exec under TCG) took measurable CPU from the drive in the microVM.
+if fifo=$(mktemp -u /tmp/vm_guest.XXXXXX) && mkfifo "$fifo" 2>/dev/null; then
+  exec 9<>"$fifo"; rm -f "$fifo"
+  pause() { read -r -t 0.5 -u 9 _ || true; }
+else
+  pause() { sleep 0.5; }
+fi
 asked=0
 while kill -0 "$cmd" 2>/dev/null; do
   if [ -f "$rundir/stop" ]; then
@@ -51,7 +59,7 @@ while kill -0 "$cmd" 2>/dev/null; do
     esac
     asked=$((asked + 1))
   fi
-  sleep 0.5
+  pause
 done
 wait "$cmd"
 rc=$?
