@@ -226,15 +226,11 @@ class _CodecAdapter:
     def __init__(self, dbc_path: str | Path = DBC) -> None:
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
-
-    def sensors(self, values: Sequence[float], counter: int, chs_fault: bool = False,
-                act_fault: bool = False) -> list[tuple[int, bytes]]:
-        """[(ID, bytes)] of PLANT_Chassis, PLANT_Actuator from [x1, x2, x3, x4, force]."""
-        return self.codec.encode_sensor_frames(values, counter, chs_fault, act_fault)
-
-    def tick(self, k: int) -> tuple[int, bytes]:
-        """(ID, bytes) of RIG_Tick(k)."""
-        return self.codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})
+        # the per-step encoders are the codec's own methods (no call through a wrapper):
+        # sensors(values [x1, x2, x3, x4, force], counter, chs_fault, act_fault) -> [(ID, bytes)] of
+        # PLANT_Chassis, PLANT_Actuator; tick(k) -> (ID, bytes) of RIG_Tick(k)
+        self.sensors: Callable[..., list[tuple[int, bytes]]] = self.codec.encode_sensor_frames
+        self.tick: Callable[[int], tuple[int, bytes]] = self.codec.encode_tick_frame
 
     def decode(self, msg: RxMessage) -> dict[str, Any]:
         if isinstance(msg, _RxFrame):
@@ -280,6 +276,7 @@ DRAIN_MAX = 64
 # received frame carries the socket's count of frames dropped for a full receive queue
 _SO_RXQ_OVFL = 40
 _OVFL_CMSG = struct.Struct("=I")
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
 
 # python-can's adapter selection (`can.Bus(interface=..., channel=..., bitrate=...)`): the raw-socket
 # fast path exists only on SocketCAN, every other interface goes through python-can's API.
@@ -343,6 +340,11 @@ class PlantNode:
         self.plant = Plant(self.params, dt=1e-3, actuator=actuator)
         self._actuator_kind = actuator
         self._plant_swaps = self._plant_fault_steps()
+        # every bypass level's matrices before the drive, not inside its timed steps (the module
+        # cache keeps them for the plants an actuator fault swaps in)
+        self.plant.discretise_levels()
+        for swap_params in {id(sp): sp for sp, _ in self._plant_swaps.values()}.values():
+            Plant(swap_params, dt=1e-3, actuator=actuator).discretise_levels()
         self.sensors = Sensors(self.params.sensors, seed)
         self.codec = _CodecAdapter()
         self.ecu_timeout_s = ecu_timeout_s          # wait for a command while the ECU is alive
@@ -360,6 +362,9 @@ class PlantNode:
             self._poll = select.poll()
             self._poll.register(self._sock, select.POLLIN)
             self._sock.setsockopt(socket.SOL_SOCKET, _SO_RXQ_OVFL, 1)
+            # python-can's receive timestamps are not read on this path: without them a frame
+            # comes with no ancillary data (but a nonzero drop count)
+            self._sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 0)
             # room for python-can's SO_TIMESTAMPNS (a struct timespec) and the overflow count
             self._anc_size = socket.CMSG_SPACE(16) + socket.CMSG_SPACE(_OVFL_CMSG.size)
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
@@ -482,7 +487,7 @@ class PlantNode:
     def _sensor_frames(self, k: int, t: float) -> tuple[list[float], list[tuple[int, bytes]]]:
         """(measured [x1, x2, x3, x4, force], [(ID, bytes) to send]) of sample k, faults applied."""
         meas = self.sensors.measure_values(self.plant)
-        active = [f for f in self._node_faults if f.active(t)]
+        active = [f for f in self._node_faults if f.active(t)] if self._node_faults else None
         if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
             return meas, self.codec.sensors(meas, k & 0xF)
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
@@ -663,6 +668,9 @@ class PlantNode:
         # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.
         rows: list[_Row] = []
         rows_append = rows.append
+        # ... and the force reference and lockstep round trip of step k (set where they arrive)
+        r_k = [0.0] * n
+        rtt_k = [0.0] * n
         sd_seen: dict[str, Any] | None = None
         st_vals: tuple[float, float] = (-1, -1)     # ST_State, ST_LoopMode of the newest ECU_Status
         road_zr_dot = road.zr_dot.tolist()
@@ -720,7 +728,7 @@ class PlantNode:
                     if self.realtime:
                         u_hold = float(cmd["CMD_Voltage"])
                         strut_hold = int(cmd["CMD_StrutActive"]) == 1
-                        rec["r"][k] = float(cmd.get("CMD_ForceRef", 0.0))
+                        r_k[k] = float(cmd.get("CMD_ForceRef", 0.0))
                         last_cmd_k = k
                     else:
                         self.c["rx_cmd_stale"] += 1
@@ -752,14 +760,14 @@ class PlantNode:
                     cmd = self._handle_rx(m, k, st)
                     if cmd is not None:
                         got = cmd
-                        rec["rtt_us"][k] = (time.perf_counter() - t_send) * 1e6
+                        rtt_k[k] = (time.perf_counter() - t_send) * 1e6
                         break   # an ECU_Status of this step is read in the next drain
                     if st["answered"]:
                         break   # a command for this tick the checks did not accept
                 if got is not None:
                     u_hold = float(got["CMD_Voltage"])
                     strut_hold = int(got["CMD_StrutActive"]) == 1
-                    rec["r"][k] = float(got.get("CMD_ForceRef", 0.0))
+                    r_k[k] = float(got.get("CMD_ForceRef", 0.0))
                     last_cmd_k = k
                 ok_now = got is not None
                 w3 = time.perf_counter()
@@ -791,7 +799,7 @@ class PlantNode:
                 self.c["silent_steps"] += 1
                 u_hold = 0.0
                 strut_hold = False
-                rec["r"][k] = 0.0
+                r_k[k] = 0.0
             u = u_hold
             plant = self.plant
             sd = st["status"]
@@ -830,6 +838,8 @@ class PlantNode:
                          f"status {st['status'].get('ST_State') if st['status'] else '-'}")
                 next_progress += self.progress_s
         m_rows = len(rows)
+        rec["r"][:] = r_k
+        rec["rtt_us"][:] = rtt_k
         rec["t"][:m_rows] = np.arange(m_rows) * 1e-3      # = k * 1e-3, as t in the loop
         rec["zr"][:m_rows] = road.zr[:m_rows]
         if m_rows:
