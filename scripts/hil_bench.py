@@ -4,9 +4,10 @@
     scripts/vm_run.sh .venv/bin/python scripts/hil_bench.py [--lockstep-s 10] [--realtime-s 60]
     scripts/vm_run.sh .venv/bin/python scripts/hil_bench.py --baseline REV [--pairs 3] [--lockstep-s 10]
 
-Run it natively on a kernel with vcan (the targets: lockstep >= 10x real time; real time: zero
-missed 1 kHz deadlines over 60 s, sensor->command p99 <= 200 us), or through scripts/vm_run.sh
-(make hil-bench) inside the TCG microVM (target there: 10 s simulated in <= 30 s wall).
+Run it natively on a kernel with vcan (the targets, plant_sim/hil/targets.toml: lockstep >= 10x
+real time; real time: zero missed 1 kHz deadlines over 60 s, sensor->command p99 <= 200 us), or
+through scripts/vm_run.sh (make hil-bench) inside the TCG microVM (target there: 10 s simulated in
+<= 15 s wall).
 Missed deadlines are counted twice: by the ECU (timerfd expiries > 1 or wake-up > 200 us late)
 and on the bus (ECU_ValveCmd spacing > 1.5 ms in the trace). Latency is from trace timestamps:
 PLANT_Chassis -> the ECU_ValveCmd whose CMD_SensorCounter names it.
@@ -31,6 +32,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from plant_sim.bus import trace as tr  # noqa: E402
+from plant_sim.hil import rig  # noqa: E402
+from plant_sim.hil.targets import TARGETS as TG  # noqa: E402
 
 
 # plant.npz arrays that are wall-clock measurements, not results of the drive
@@ -76,8 +83,6 @@ def drive(tree: Path, name: str, a) -> dict:
 
 def identical(a: str, b: str) -> dict:
     """Are two drives the same drive? The plant records but the wall-clock arrays, and the frames."""
-    import numpy as np
-    from plant_sim.bus import trace as tr
     ra, rb = np.load(Path(a) / "plant.npz"), np.load(Path(b) / "plant.npz")
     keys = sorted(set(ra.files) - set(WALL_CLOCK_RECORDS))
     differ = [k for k in keys if k not in rb.files or not np.array_equal(ra[k], rb[k])]
@@ -117,8 +122,6 @@ def compare(a) -> dict:
 
 
 def main(argv=None):
-    from plant_sim.hil import rig
-    from plant_sim.bus import trace as tr
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", default="seed")
     ap.add_argument("--vecu", default=None)
@@ -167,9 +170,10 @@ def main(argv=None):
                                frames_in_trace=s.get("frames"), trace_drop_lines=s.get("drop_lines"),
                                rtt_us_p50=c.get("lockstep_rtt_us_p50"), rtt_us_p99=c.get("lockstep_rtt_us_p99"),
                                run_wall_incl_startup_s=time.perf_counter() - t0,
-                               target=("<= 30 s wall for 10 s simulated (TCG microVM)" if in_vm
-                                       else ">= 10x real time (native vcan)"),
-                               met=bool(c["wall_s"] <= 3.0 * c["sim_s"]) if in_vm else bool(c["speed_vs_real_time"] >= 10),
+                               target=(f"wall <= {TG.lockstep_vm_wall_per_sim_max:g}x simulated (TCG microVM)" if in_vm
+                                       else f">= {TG.lockstep_native_speed_min:g}x real time (native vcan)"),
+                               met=(bool(c["wall_s"] <= TG.lockstep_vm_wall_per_sim_max * c["sim_s"]) if in_vm
+                                    else bool(c["speed_vs_real_time"] >= TG.lockstep_native_speed_min)),
                                bus_load_pct_sim_time=s.get("bus_load_pct_sim_time"),
                                bus_load_pct_sim_time_with_rig=s.get("bus_load_pct_sim_time_with_rig"))
         print(json.dumps({"lockstep": res["lockstep"]}, indent=2), flush=True)
