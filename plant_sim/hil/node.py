@@ -44,6 +44,7 @@ import struct
 import sys
 import time
 import dataclasses
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from collections.abc import Callable, Sequence
@@ -71,14 +72,28 @@ DATA_ID = {fid: fid for fid in (ID_CMD, ID_CHS, ID_ACT, ID_STATUS)}
 
 # Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's; the
 # actuator fault changes the node's plant).
-NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc")
+# The attacks of issue 14 (a hostile or broken sender beside the node's own frames): masquerade
+# (a forged frame with the next counter, other data, valid CRC, before each genuine one),
+# counter_jump (a forged copy with counter +8 before each genuine one), counter_skip (the counter
+# advances `step` per frame, default 2), sparse (only every `every`-th frame sent: 2 of 3 lost
+# with every=3), slow (a sender at 1/`every` of the rate, counter +1 per frame), replay (the frame
+# the node sent `lag` samples earlier, default 16, before each genuine one), tick_restart (the
+# node's RIG_Tick index restarts at 0 at start and counts on from there: a plant restart).
+ATTACK_FAULTS = ("masquerade", "counter_jump", "counter_skip", "sparse", "slow", "replay", "tick_restart")
+NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc") + ATTACK_FAULTS
 PLANT_FAULTS = ("actuator",)
-RIG_FAULTS = ("babble", "kill_ecu")
+# tick_flood / cmd_flood: cangen floods RIG_Tick / ECU_ValveCmd with random data (a random-ID
+# flood that hits those IDs; a forged command is a CRC-8 match 1 time in 256)
+RIG_FAULTS = ("babble", "kill_ecu", "tick_flood", "cmd_flood")
 FAULT_KINDS = NODE_FAULTS + PLANT_FAULTS + RIG_FAULTS
 FAULT_TARGETS = ("chassis", "actuator", "both")
 # keys a fault spec may have beside kind/start/end/duration/target/every (None: the actuator's
 # parameter factors, checked against the actuator when the plant is built)
-FAULT_KEYS: dict[str, tuple[str, ...] | None] = {"babble": ("id", "gap_ms"), "actuator": None}
+FAULT_KEYS: dict[str, tuple[str, ...] | None] = {
+    "babble": ("id", "gap_ms"), "tick_flood": ("gap_ms",), "cmd_flood": ("gap_ms",),
+    "counter_skip": ("step",), "replay": ("lag",), "actuator": None}
+COUNTER_JUMP = 8        # counter_jump's forged frames: out of the receiver's window (delta > 3)
+REPLAY_LAG = 16         # replay's default lag: the same alive counter as the genuine frame
 
 
 class _RxState(TypedDict):
@@ -191,6 +206,12 @@ def parse_faults(spec: FaultSpec) -> list[Fault]:
                              f"finite")
         if f.every < 1:
             raise FaultError(f"fault {f.kind}: every must be >= 1 (every n-th frame), got {f.every}")
+        if f.kind in ("sparse", "slow") and f.every < 2:
+            raise FaultError(f"fault {f.kind}: every must be >= 2 (1 of every n frames sent), got {f.every}")
+        for key, lo, hi in (("step", 2, 15), ("lag", 1, 255)):
+            v = f.params.get(key)
+            if v is not None and not (isinstance(v, int) and lo <= v <= hi):
+                raise FaultError(f"fault {f.kind}: {key} must be an integer {lo}..{hi}, got {v!r}")
         keys = FAULT_KEYS.get(f.kind, ())
         if keys is None:        # the actuator's parameter factors: checked when the plant is built
             continue
@@ -368,7 +389,7 @@ class PlantNode:
         # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN only: the run's
         # counters give None elsewhere); second_sender_frames per message name
         self.c: dict[str, int] = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
-                      frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0,
+                      frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0, attack_frames=0,
                       rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_cmd_repeated=0,
                       rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0,
                       rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
@@ -386,6 +407,11 @@ class PlantNode:
         self._conflict_until = -1                # no command applied before this step
         self._reported: set = set()
         self._stop_reason: str | None = None     # stop(): end the drive at the next step
+        # attacks: the steps at which the tick index restarts, the genuine frames of the last
+        # samples (replay; None without a replay attack: nothing kept)
+        self._tick_restarts = sorted(int(round(f.start * 1000)) for f in self.faults if f.kind == "tick_restart")
+        lags = [int(f.params.get("lag", REPLAY_LAG)) for f in self.faults if f.kind == "replay"]
+        self._sent_history: deque[dict[int, bytes]] | None = deque(maxlen=max(lags) + 1) if lags else None
 
     # ------------------------------------------------------------------ frames
     def _send(self, fid: int, data: bytes) -> bool:
@@ -484,12 +510,17 @@ class PlantNode:
         meas = self.sensors.measure_values(self.plant)
         active = [f for f in self._node_faults if f.active(t)]
         if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
-            return meas, self.codec.sensors(meas, k & 0xF)
+            frames = self.codec.sensors(meas, k & 0xF)
+            if self._sent_history is not None:
+                self._sent_history.append(dict(frames))
+            return meas, frames
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
         act_bad = any(f.kind == "sensor" and f.target in ("actuator", "both") for f in active)
         counter = k & 0xF
         frozen = [f for f in active if f.kind == "freeze"]
         msgs = self.codec.sensors(meas, counter, chs_bad, act_bad)
+        if self._sent_history is not None:
+            self._sent_history.append(dict(msgs))
         out = []
         for fid, raw in msgs:
             data = bytearray(raw)
@@ -524,11 +555,57 @@ class PlantNode:
                 if f.kind == "dlc" and f.hits(fid):
                     data = data[:-1]
                     self.c["short_dlc"] += 1
+            for f in active:
+                if f.kind in ATTACK_FAULTS and f.hits(fid):
+                    forged, drop_it = self._attack(f, fid, data, k)
+                    out.extend(forged)
+                    drop |= drop_it
             if drop:
                 self.c["dropped_by_fault"] += 1
                 continue
             out.append((fid, bytes(data)))
         return meas, out
+
+    def _resign(self, fid: int, data: bytearray, counter: int | None = None) -> bytes:
+        """data with its alive counter set (if given) and a valid CRC: what any sender can make."""
+        if counter is not None:
+            data[1] = (data[1] & 0xF0) | (counter & 0x0F)
+        data[0] = self.codec.crc(bytes(data[1:]), DATA_ID[fid])
+        return bytes(data)
+
+    def _attack(self, f: Fault, fid: int, data: bytearray, k: int) -> tuple[list[tuple[int, bytes]], bool]:
+        """One attack of ATTACK_FAULTS on the node's frame `data` (edited in place) of sample k:
+        (forged frames sent before it, whether the genuine frame is withheld)."""
+        i = k - int(round(f.start * 1000))        # samples since the attack started
+        ctr = data[1] & 0x0F
+        forged: list[tuple[int, bytes]] = []
+        if f.kind == "masquerade":      # the next counter first, on other data (one x1 LSB)
+            fake = bytearray(data)
+            fake[2] ^= 0x01
+            forged.append((fid, self._resign(fid, fake, ctr + 1)))
+        elif f.kind == "counter_jump":
+            forged.append((fid, self._resign(fid, bytearray(data), ctr + COUNTER_JUMP)))
+        elif f.kind == "replay":
+            lag = int(f.params.get("lag", REPLAY_LAG))
+            hist = self._sent_history
+            if hist is not None and len(hist) > lag:
+                forged.append((fid, hist[-1 - lag][fid]))
+        elif f.kind == "counter_skip":
+            step = int(f.params.get("step", 2))
+            data[:] = self._resign(fid, data, (k - i) + step * i)
+        elif f.kind in ("sparse", "slow"):
+            if i % f.every:
+                return forged, True
+            if f.kind == "slow":
+                data[:] = self._resign(fid, data, (k - i) + i // f.every)
+        self.c["attack_frames"] += len(forged)
+        return forged, False
+
+    def _tick_index(self, k: int) -> int:
+        """The RIG_Tick index the node sends at step k: k, or k minus the step of the newest
+        tick_restart at or before k (the index restarted at 0 there)."""
+        ks = max((s for s in self._tick_restarts if s <= k), default=0)
+        return k - ks
 
     def _handle_rx(self, msg: RxMessage, k: int, st: _RxState) -> dict[str, Any] | None:
         """Classify one received frame; returns the command dict for an accepted ECU_ValveCmd.
@@ -734,7 +811,7 @@ class PlantNode:
                         self.c["sent_act"] += 1
             got = None
             if not self.realtime:
-                tick = self.codec.tick(k)
+                tick = self.codec.tick(self._tick_index(k) if self._tick_restarts else k)
                 t_send = time.perf_counter()
                 if self._send(*tick):
                     self.c["sent_tick"] += 1

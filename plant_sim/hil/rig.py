@@ -48,6 +48,7 @@ from plant_sim.control import design
 from plant_sim import console
 from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, Fault, FaultError, FaultSpec,
                                 PlantNode, add_bus_arguments, parse_faults)
+from plant_sim.dbcfile import load_dbc
 from plant_sim.paths import PARAMS_DIR, ROOT
 from plant_sim.physics import roads
 from plant_sim.physics.params import Params, load_params, param_sets, resolve as resolve_params
@@ -74,6 +75,19 @@ BOUND_PASSIVE_MS = 3.5 + 1 + 1
 # Monitor: an oscillation visible within 3 periods, share > 0.4 after 17 event periods (filter
 # 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
 BOUND_DETUNE_MS = 3 + 17 + 10 + 1
+# E2E escalation (firmware/core/rx.c, docs/firmware-core.md "E2E policy"): a sequence conflict sets
+# the wrong-counter tally to its trip (4); VALID again after 4 accepted frames, then the
+# qualification. The lost-sample and frame-rate shares (filter 2^-7) trip above 0.4: sustained loss
+# of 50 % or more within 104-206 samples (the slowest: share 0.5, 1 - (127/128)^n > 0.8 at n = 206),
+# then the next ECU_Status; they clear below 0.2, from at most 1.0 in 128 ln 5 = 206 samples, then
+# the qualification.
+E2E_TALLY_TRIP = 4
+E2E_SHARE_MS = 206
+BOUND_E2E_TALLY_RECOVER_MS = E2E_TALLY_TRIP + BOUND_RECOVER_MS
+BOUND_E2E_SHARE_MS = E2E_SHARE_MS + 1 + 10 + 1
+BOUND_E2E_SHARE_ZERO_V_MS = E2E_SHARE_MS + BOUND_ZERO_V_MS - 3.5
+BOUND_E2E_SHARE_RECOVER_MS = E2E_SHARE_MS + BOUND_RECOVER_MS
+BOUND_E2E_SHARE_PASSIVE_MS = E2E_SHARE_MS + BOUND_PASSIVE_MS - 3.5
 
 # Safe-state ride (issue 11): over a fault's safe-state window (from its 0 V step, strut passive,
 # to the fault's end) RMS sprung acceleration and RMS tyre deflection within this share of the
@@ -82,8 +96,12 @@ SAFE_RIDE_TOL = 0.10
 SAFE_RIDE_MIN_MS = 200      # shorter windows are not rated (RMS over a few wheel-hop periods)
 
 # What each fault must make the ECU report, whether the ECU must go to 0 V (passive), and the
-# detection bound where it is not BOUND_DETECT_MS.
-EXPECT = {
+# bounds where they are not BOUND_DETECT_MS, BOUND_PASSIVE_MS, BOUND_ZERO_V_MS, BOUND_RECOVER_MS;
+# degrades: leaves ACTIVE (strut passive) without a required 0 V (qualification restarts at once).
+_E2E_SHARE: dict[str, Any] = dict(flags=FLAG["CHS_E2E"] | FLAG["ACT_E2E"], zero_v=True, detect_ms=BOUND_E2E_SHARE_MS,
+                  passive_ms=BOUND_E2E_SHARE_PASSIVE_MS, zero_v_ms=BOUND_E2E_SHARE_ZERO_V_MS,
+                  recover_ms=BOUND_E2E_SHARE_RECOVER_MS)
+EXPECT: dict[str, dict[str, Any]] = {
     "drop": dict(flags=FLAG["COUNTER_GAP"], zero_v=False),      # tolerated: up to 2 lost in a row
     "burst": dict(flags=FLAG["CHS_TIMEOUT"] | FLAG["ACT_TIMEOUT"], zero_v=True),
     "crc": dict(flags=FLAG["CRC"], zero_v=True),
@@ -96,6 +114,25 @@ EXPECT = {
     # an actuator the design did not cover: the oscillation monitor de-tunes, the ECU stays
     # ACTIVE, and the level is the actuator's (latched until restart: nothing to recover)
     "actuator": dict(flags=FLAG["DETUNED"], zero_v=False, latched=True, detect_ms=BOUND_DETUNE_MS),
+    # the attacks of issue 14 (docs/firmware-core.md, E2E policy): a second sender of the row's
+    # ID, a replay in the counter window: a sequence conflict, the row's E2E ERROR at once
+    "masquerade": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
+    "replay": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
+    # one out-of-window frame before each genuine one: rejected (COUNTER), every genuine frame
+    # accepted, no fail-safe (the documented trade-off)
+    "counter_jump": dict(flags=FLAG["COUNTER"], zero_v=False),
+    # persistent loss, skipped counters, a slow sender: escalation by the lost-sample and
+    # frame-rate shares (the row's own E2E flag: CHS_E2E or ACT_E2E by target)
+    "counter_skip": _E2E_SHARE,
+    "sparse": _E2E_SHARE,
+    "slow": _E2E_SHARE,
+    # the step trigger goes back: a clock fault (rows forgotten, qualification restarts); ticks
+    # forged at random also leap the clock ahead (the rows time out)
+    "tick_restart": dict(flags=FLAG["TICK_BACK"], zero_v=False, degrades=True),
+    "tick_flood": dict(flags=FLAG["TICK_BACK"], zero_v=True),
+    # random data on ECU_ValveCmd: not the ECU's input (its filter drops it); the plant node's
+    # checks reject it (E2E, counter, echo)
+    "cmd_flood": dict(flags=0, zero_v=False),
 }
 
 
@@ -112,6 +149,18 @@ def iface_up(iface: str) -> bool:
         return Path(f"/sys/class/net/{iface}/type").read_text().strip() == "280"
     except OSError:
         return False
+
+
+# cangen floods: babble on a foreign ID (its `id`, default 050), the attacks on RIG_Tick and ECU_ValveCmd
+FLOOD_IDS: dict[str, int | None] = {"babble": None, "tick_flood": ID_TICK, "cmd_flood": ID_CMD}
+
+
+def _dlc(fid: int) -> int:
+    """The DBC's length of frame `fid` (8 for an ID the DBC does not have)."""
+    try:
+        return int(load_dbc().get_message_by_frame_id(fid).length)
+    except KeyError:
+        return 8
 
 
 VCAN_PREFIX = "vcan"     # channels the rig may create as virtual CAN (ip link add ... type vcan)
@@ -497,19 +546,19 @@ def run(params="seed", road=DEFAULT_ROAD, duration=None, faults=None, realtime=F
         for i, f in enumerate(rig_faults):
             ks, ke = int(round(f.start * 1000)), int(round(f.end * 1000))
             if k == ks:
-                if f.kind == "babble":
-                    fid = f.params.get("id", "050")
+                if f.kind in FLOOD_IDS:
+                    fid = FLOOD_IDS[f.kind] or int(str(f.params.get("id", "050")), 16)
                     gap = f.params.get("gap_ms", 0.2)
-                    babblers[i] = Proc(["cangen", iface, "-I", str(fid), "-L", "8", "-D", "r",
+                    babblers[i] = Proc(["cangen", iface, "-I", f"{fid:03X}", "-L", str(_dlc(fid)), "-D", "r",
                                         "-g", str(gap), "-i"], out / "babble.log")
-                    log(f"t={t:.3f} s: babbling node starts flooding 0x{int(str(fid), 16):03X} "
+                    log(f"t={t:.3f} s: babbling node starts flooding 0x{fid:03X} with random data "
                         f"every {gap} ms")
                 elif f.kind == "kill_ecu":
                     ecu_box["p"].kill()
                     log(f"t={t:.3f} s: ECU process killed (SIGKILL)")
                 rig_events.append(dict(t=t, k=k, event=f"{f.kind}_start"))
             if k == ke:
-                if f.kind == "babble" and i in babblers:
+                if f.kind in FLOOD_IDS and i in babblers:
                     babblers.pop(i).stop()
                     log(f"t={t:.3f} s: babbling node stopped")
                 elif f.kind == "kill_ecu":
@@ -793,6 +842,8 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
         if f.kind == "sensor":
             want = {"chassis": FLAG["CHS_SENSOR"], "actuator": FLAG["ACT_SENSOR"]}.get(
                 f.target, FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"])
+        elif EXPECT.get(f.kind) is _E2E_SHARE:      # the row's own E2E flag
+            want = {"chassis": FLAG["CHS_E2E"], "actuator": FLAG["ACT_E2E"]}.get(f.target, want)
         r: dict[str, Any] = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
                                  expect_zero_v=exp["zero_v"])
         after = st_k >= ks
@@ -835,20 +886,24 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
         bound_detect = exp.get("detect_ms", BOUND_DETECT_MS)
         if want:
             ok &= r.get("detect_ms") is not None and r["detect_ms"] <= bound_detect
+        bound_zero_v = exp.get("zero_v_ms", BOUND_ZERO_V_MS)
+        bound_passive = exp.get("passive_ms", BOUND_PASSIVE_MS)
+        bound_recover = exp.get("recover_ms", BOUND_RECOVER_MS if f.kind != "kill_ecu" else BOUND_RECOVER_MS + 60)
         if exp["zero_v"]:
-            ok &= r["zero_v_ms"] is not None and r["zero_v_ms"] <= BOUND_ZERO_V_MS
+            ok &= r["zero_v_ms"] is not None and r["zero_v_ms"] <= bound_zero_v
             # ... and the strut on its passive path: bypass open within its bound, not closed
             # again while the valve ramps (the trace's CMD_StrutActive; kill_ecu: the plant's own)
-            ok &= r["passive_ms"] is not None and r["passive_ms"] <= BOUND_PASSIVE_MS
+            ok &= r["passive_ms"] is not None and r["passive_ms"] <= bound_passive
             ok &= r.get("strut_closed_in_safe_state") == 0
+        elif exp.get("degrades"):
+            ok &= r["left_active_ms"] is not None
+            ok &= r["passive_ms"] is not None and r["passive_ms"] <= bound_passive
         else:
             ok &= r["left_active_ms"] is None      # tolerated faults must not degrade the ECU
-        if f.kind == "kill_ecu":
-            ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS + 60
-        elif not exp.get("latched"):
-            ok &= r["recover_ms"] is not None and r["recover_ms"] <= BOUND_RECOVER_MS
-        r["bounds_ms"] = dict(detect=bound_detect, zero_v=BOUND_ZERO_V_MS, passive=BOUND_PASSIVE_MS,
-                              recover=BOUND_RECOVER_MS if f.kind != "kill_ecu" else BOUND_RECOVER_MS + 60)
+        if not exp.get("latched"):
+            ok &= r["recover_ms"] is not None and r["recover_ms"] <= bound_recover
+        r["bounds_ms"] = dict(detect=bound_detect, zero_v=bound_zero_v, passive=bound_passive,
+                              recover=bound_recover)
         r["ok"] = bool(ok)
         reps.append(r)
     return reps

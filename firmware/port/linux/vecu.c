@@ -72,6 +72,7 @@ typedef struct {
     uint64_t pre_tick_dropped;
     uint64_t steps, tx_frames, tx_errors, tx_status;
     uint64_t missed_deadlines, timer_steps, sync_steps, tick_gaps, tick_backwards, early_deferred;
+    uint64_t early_steps, early_after_fallback, min_step_gap_us;
     uint32_t rxq_ovfl_drops;
     int64_t max_late_us;
     uint64_t state_changes;
@@ -258,6 +259,35 @@ static void handle_error_frame(const struct can_frame *cf)
     }
 }
 
+/* Real time: why a step runs. A fallback step of the timer (no sample came) had nothing new, so a
+ * sample completing just after it runs at once (the documented exception to the minimum interval);
+ * a deferred step is the timer running an early sample at the minimum interval. */
+typedef enum { RT_FALLBACK, RT_DEFERRED, RT_SAMPLE } rt_cause_t;
+
+/* A real-time step at now (CLOCK_MONOTONIC us): counts steps closer than VECU_MIN_STEP_US to the
+ * previous one (early_steps; early_after_fallback: those that are the exception above) and the
+ * smallest interval, then steps the core. */
+static void rt_step(int s, uint64_t now, rt_cause_t cause)
+{
+    static uint64_t last;
+    static rt_cause_t last_cause = RT_SAMPLE;
+    if (st.steps > 0U) {
+        const uint64_t gap = now - last;
+        if (gap < st.min_step_gap_us || st.steps == 1U) {
+            st.min_step_gap_us = gap;
+        }
+        if (gap < VECU_MIN_STEP_US) {
+            st.early_steps++;
+            if (cause == RT_SAMPLE && last_cause == RT_FALLBACK) {
+                st.early_after_fallback++;
+            }
+        }
+    }
+    last = now;
+    last_cause = cause;
+    do_step(s, (uint32_t)now);
+}
+
 /* Writes the summary JSON to f (opened before the run) and closes it unless it is stdout.
  * Returns 0, or -1 after a one-line error when a write or the close fails. */
 static int write_stats(FILE *f, const char *path, const char *ifname, int lockstep, int free_run,
@@ -283,6 +313,8 @@ static int write_stats(FILE *f, const char *path, const char *ifname, int lockst
         { "missed_deadlines", st.missed_deadlines }, { "timer_steps", st.timer_steps },
         { "sync_steps", st.sync_steps }, { "tick_gaps", st.tick_gaps },
         { "tick_backwards", st.tick_backwards }, { "state_changes", st.state_changes },
+        { "early_steps", st.early_steps }, { "early_after_fallback", st.early_after_fallback },
+        { "min_step_gap_us", st.min_step_gap_us },
     };
     for (size_t i = 0; i < sizeof counters / sizeof counters[0]; i++) {
         fprintf(f, "  \"%s\": %" PRIu64 ",\n", counters[i].name, counters[i].value);
@@ -446,6 +478,7 @@ int main(int argc, char **argv)
     ecu_tick_clock_t clk;
     ecu_tick_clock_init(&clk);
     uint64_t last_sync_mono = 0;   /* real time: the newest sample-driven step (VECU_MIN_STEP_US) */
+    int deferred = 0;              /* real time: an early sample waits for the timer's step */
     ecu_frame_t pre[PRE_TICK_BUF];
     unsigned npre = 0;
     unsigned rows_seen = 0;   /* real-time sync: bit per RX row seen since the last step */
@@ -495,7 +528,12 @@ int main(int argc, char **argv)
                     st.missed_deadlines++;
                 }
                 st.timer_steps++;
-                do_step(s, (uint32_t)now);
+                /* a deferred sample's step is a sample step: the minimum interval counts from it */
+                rt_step(s, now, deferred ? RT_DEFERRED : RT_FALLBACK);
+                if (deferred) {
+                    last_sync_mono = now;
+                    deferred = 0;
+                }
                 rows_seen = 0;
                 if (free_run) {
                     next_deadline += 1000U * exp;
@@ -612,12 +650,14 @@ int main(int argc, char **argv)
                     if (t - last_sync_mono < VECU_MIN_STEP_US) {
                         /* too soon after the previous step: the timerfd runs it at the minimum */
                         st.early_deferred++;
+                        deferred = 1;
                         next_deadline = last_sync_mono + VECU_MIN_STEP_US;
                         arm_abs(tfd, next_deadline, 0U);
                     } else {
                         st.sync_steps++;
-                        do_step(s, (uint32_t)t);
+                        rt_step(s, t, RT_SAMPLE);
                         last_sync_mono = t;
+                        deferred = 0;
                         rows_seen = 0;
                         next_deadline = t + 1000U + (uint64_t)grace_us;
                         arm_abs(tfd, next_deadline, 0U);

@@ -1,0 +1,178 @@
+"""The attacks of issue 14 on the bus (one lockstep drive, scenarios.ATTACKS): a masquerading sender
+of PLANT_Chassis, one +8-counter frame before each genuine one, counters +2 / +3 forever, 2 of 3
+frames lost, a sender at 1/3 rate, a replay of old valid frames, random data on ECU_ValveCmd, a
+flood of random RIG_Tick frames and a restarted tick index.
+
+Everything is read from the recorded trace: ECU_Status decoded with the project's codec, flags by
+their DBC names (plant_sim.bus.flags), judged by plant_sim.hil.rig.fault_report against its bounds
+(BOUND_*, BOUND_E2E_* for the E2E escalation: docs/firmware-core.md "E2E policy"). The simulated
+step of each frame is the index of the newest genuine RIG_Tick (the ones the plant node sent, by
+its schedule: forged ticks are left out, a restarted index is counted on), so the flood and the
+restart do not move the clock the report reads. Where the core's trade-off says an attack does not
+lead to the safe state (+8 before each genuine frame), that is what is asserted: ACTIVE throughout,
+every genuine frame accepted (no timeout, gap or E2E flag on the row)."""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import scenarios
+from conftest import needs_vcan, vecu_path, PARAMS, ROOT
+
+pytestmark = needs_vcan
+
+NAME = "test-attacks"
+IDS = [f"{a['kind']}-{a.get('target', 'both')}" for a in scenarios.ATTACKS]
+REPORT_TAIL_MS = 60      # fault_report's window after a fault's end (flags_seen, 0 V, left ACTIVE)
+
+
+def genuine_ticks(tr, restarts):
+    """(tr with only the plant node's RIG_Tick frames, each carrying its step k, number of them).
+    The node sends k at step k, or k - ks after a tick_restart at ks; any other tick is forged."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_TICK
+    codec = Codec()
+    frames, k = [], 0
+    for f in tr.frames:
+        if f.id == ID_TICK and not f.ext and not f.rtr:
+            ks = max((s for s in restarts if s <= k), default=0)
+            if codec.frame_ok(ID_TICK, f.data) and \
+                    int(codec.decode_frame(ID_TICK, f.data)["TICK_Index"]) == (k - ks) & 0xFFFF:
+                frames.append(dataclasses.replace(f, data=codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})[1]))
+                k += 1
+            continue
+        frames.append(f)
+    return dataclasses.replace(tr, frames=frames), k
+
+
+@pytest.fixture(scope="module")
+def attacks():
+    from plant_sim.bus import trace
+    from plant_sim.hil import node as nodemod
+    from plant_sim.hil import rig
+    out = ROOT / "build" / "hil" / NAME
+    rig.run(params=PARAMS, road=scenarios.ROAD, vecu=vecu_path(), name=NAME, analysis=False,
+            duration=scenarios.ATTACK_DRIVE_S, faults=scenarios.ATTACKS, progress_s=1.0, latest=False)
+    report = rig.analyse_dir(out, plots=False, offline=False, latest=False)
+    faults = nodemod.parse_faults(scenarios.ATTACKS)
+    tr = trace.read(out / "trace.log")
+    gen, n_ticks = genuine_ticks(tr, [int(round(f.start * 1000)) for f in faults if f.kind == "tick_restart"])
+    rec = dict(np.load(out / "plant.npz"))
+    node = json.loads((out / "node.json").read_text())
+    freps = rig.fault_report(gen, faults, rec, node["events"])
+    for fr in freps:
+        print(f"\nattack {fr['kind']:<12} {fr['target']:<8} {fr['start_ms']}-{fr['end_ms']} ms: detect "
+              f"{fr.get('detect_ms')} ms, left ACTIVE {fr.get('left_active_ms')}, passive {fr.get('passive_ms')}, "
+              f"0 V {fr.get('zero_v_ms')}, recovered {fr.get('recover_ms')} ms after the end (bounds "
+              f"{fr['bounds_ms']}), flags seen {fr.get('flags_seen', 0):#x}: {'ok' if fr['ok'] else 'FAIL'}")
+    return dict(report=report, trace=tr, gen=gen, n_ticks=n_ticks, freps=freps, rec=rec, node=node)
+
+
+def _status(gen):
+    """(step, ST_State, fault word) of every E2E-valid ECU_Status of the genuine-tick trace."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.flags import word
+    from plant_sim.bus.trace import ID_STATUS, sim_step_tags
+    codec = Codec()
+    out = []
+    for f, k in zip(gen.frames, sim_step_tags(gen)):
+        if f.id == ID_STATUS and codec.frame_ok(f.id, f.data):
+            d = codec.decode_frame(f.id, f.data)
+            out.append((int(k), int(d["ST_State"]), word(d)))
+    return out
+
+
+def _state(name):
+    from plant_sim.dbcfile import value_table
+    return next(k for k, v in value_table("ECU_Status", "ST_State").items() if v == name)
+
+
+def _window(attacks, i):
+    a = scenarios.ATTACKS[i]
+    ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
+    return [s for s in _status(attacks["gen"]) if ks <= s[0] <= ke + REPORT_TAIL_MS]
+
+
+def test_every_genuine_tick_found_and_the_flood_forged_some(attacks):
+    from plant_sim.bus.trace import ID_TICK
+    assert attacks["n_ticks"] == attacks["node"]["counters"]["sent_tick"] == attacks["node"]["counters"]["samples"]
+    forged = sum(1 for f in attacks["trace"].frames if f.id == ID_TICK) - attacks["n_ticks"]
+    assert forged > 0
+    # the plant node saw them too: a second sender of its own ID, reported
+    assert attacks["node"]["counters"]["second_sender_frames"]["RIG_Tick"] == forged
+
+
+@pytest.mark.parametrize("i", range(len(scenarios.ATTACKS)), ids=IDS)
+def test_attack_detected_named_safe_and_recovered(attacks, i):
+    """rig.fault_report's verdict (flag within its bound, 0 V / strut passive or ACTIVE throughout
+    as EXPECT says, ACTIVE again within its bound) on the genuine-tick trace, and the flag that
+    names the input."""
+    from plant_sim.bus.flags import FLAG
+    a, fr = scenarios.ATTACKS[i], attacks["freps"][i]
+    assert fr["kind"] == a["kind"] and fr["ok"], fr
+    seen = fr.get("flags_seen", 0)
+    row = {"chassis": "CHS", "actuator": "ACT"}.get(a.get("target", "both"))
+    names = {"masquerade": ["SEQ_CONFLICT", f"{row}_E2E"], "replay": ["SEQ_CONFLICT", f"{row}_E2E"],
+             "counter_jump": ["COUNTER"], "counter_skip": [f"{row}_E2E"], "sparse": [f"{row}_E2E"],
+             "slow": [f"{row}_E2E"], "tick_flood": ["TICK_BACK"], "tick_restart": ["TICK_BACK"],
+             "cmd_flood": []}[a["kind"]]
+    for name in names:
+        assert seen & FLAG[name], (name, hex(seen))
+    if row is not None:     # the other row's input is not blamed
+        other = "ACT" if row == "CHS" else "CHS"
+        assert not seen & (FLAG[f"{other}_E2E"] | FLAG[f"{other}_TIMEOUT"]), hex(seen)
+    if fr["expect_zero_v"]:
+        assert any(s == _state("FAILSAFE") for _, s, _ in _window(attacks, i))
+
+
+def test_counter_jump_before_each_genuine_frame_keeps_every_genuine_frame(attacks):
+    """The documented trade-off: each +8 frame rejected (COUNTER), the genuine stream accepted, so
+    the row neither times out nor loses a sample nor reaches E2E ERROR: ACTIVE throughout."""
+    from plant_sim.bus.flags import FLAG
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "counter_jump")
+    win = _window(attacks, i)
+    assert win and all(s == _state("ACTIVE") for _, s, _ in win)
+    bad = FLAG["CHS_TIMEOUT"] | FLAG["COUNTER_GAP"] | FLAG["CHS_E2E"] | FLAG["SEQ_CONFLICT"]
+    assert not any(w & bad for _, _, w in win), [hex(w) for _, _, w in win]
+
+
+def test_replay_is_not_blamed_on_the_actuator(attacks):
+    from plant_sim.bus.flags import FLAG
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "replay")
+    assert not any(w & (FLAG["DETUNED"] | FLAG["OSC_PERSISTS"]) for _, _, w in _window(attacks, i))
+
+
+def test_random_valve_commands_are_never_applied(attacks):
+    """Random data on ECU_ValveCmd: the plant node counts every such frame, rejects those that fail
+    E2E, and every voltage it applied in the window is that of a CRC-valid command of that step."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "cmd_flood")
+    a, c = scenarios.ATTACKS[i], attacks["node"]["counters"]
+    ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
+    codec = Codec()
+    gen = attacks["gen"]
+    valid: dict[int, set] = {}
+    n_cmd = 0
+    for f, k in zip(gen.frames, sim_step_tags(gen)):
+        if f.id == ID_CMD:
+            n_cmd += 1
+            if codec.frame_ok(f.id, f.data):
+                valid.setdefault(int(k), set()).add(float(codec.decode_frame(f.id, f.data)["CMD_Voltage"]))
+    assert c["rx_frames_ECU_ValveCmd"] == n_cmd and c["rx_cmd_bad"] > 0
+    rec = attacks["rec"]
+    for k in range(ks, ke):
+        if rec["ecu_alive"][k]:
+            assert float(rec["u"][k]) in valid.get(k, set()), k
+
+
+def test_attack_run_trace_consistent(attacks):
+    """Every frame the node and the ECU sent is in the trace, nothing lost on either socket; the
+    second senders are the attacks' (the checks the rig reports as not ok because of them)."""
+    cons = attacks["report"]["hil"]["consistency"]
+    # the forged RIG_Tick and ECU_ValveCmd frames are in the trace beside the node's and the ECU's
+    attacked = {"second_senders", "ecu_cmd_sent_eq_trace", "ticks_sent_eq_trace"}
+    bad = {k: v for k, v in cons.items() if isinstance(v, dict) and not v["ok"] and k not in attacked}
+    assert not bad, bad
+    assert cons["candump_drop_lines"]["ok"] and cons["node_rx_lost"]["ok"]
