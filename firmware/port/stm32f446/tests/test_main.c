@@ -42,6 +42,12 @@ static struct {
     uint32_t last_refresh_us, max_refresh_gap_us;
     uint32_t active_steps, nonzero_dac_steps, energised_steps, frame_steps;
     uint32_t last_frame_us;
+    /* CAN health: the controller goes bus-off at busoff_at_us (0: never) and again every
+     * busoff_every_us (0: once); first_step_busoff_us: the first step that saw it */
+    uint32_t busoff_at_us, busoff_every_us, first_step_busoff_us;
+    bool stepped_after_busoff, energised_after_busoff;
+    uint8_t state_after_busoff;
+    uint32_t flags_after_busoff;
     event_t log[LOG_MAX];
     uint32_t nlog;
     jmp_buf out;
@@ -82,7 +88,15 @@ bool can_init(const uint32_t *ids, uint8_t n) { (void)ids; (void)n; log_event(EV
 void can_abort_stale(void) { }
 uint32_t can_tx_dropped(void) { return 0U; }
 void can_stop(void) { }
-void can_health(ecu_can_health_t *health) { memset(health, 0, sizeof(*health)); }
+/* The bus-off count as can_bxcan.c reports it: events since start, counting up to 255. */
+void can_health(ecu_can_health_t *health)
+{
+    memset(health, 0, sizeof(*health));
+    if ((g.busoff_at_us != 0U) && (g.now_us >= g.busoff_at_us)) {
+        const uint32_t n = 1U + ((g.busoff_every_us != 0U) ? (g.now_us - g.busoff_at_us) / g.busoff_every_us : 0U);
+        health->bus_off_count = (uint8_t)((n > 255U) ? 255U : n);
+    }
+}
 bool can_rx_pop(can_rx_item_t *out)
 {
     if (g.rx_tail == g.rx_head) {
@@ -111,6 +125,13 @@ bool can_send(const ecu_frame_t *frame)
         g.active_steps += active ? 1U : 0U;
         g.nonzero_dac_steps += (g.dac_mv != 0) ? 1U : 0U;
         g.energised_steps += g.bypass_energised ? 1U : 0U;
+        if ((g.busoff_at_us != 0U) && (g.now_us >= g.busoff_at_us) && !g.stepped_after_busoff) {
+            g.stepped_after_busoff = true;        /* the first step that saw the bus-off */
+            g.first_step_busoff_us = g.now_us;
+            g.energised_after_busoff = g.bypass_energised;
+            g.state_after_busoff = ecu_state(&s_ecu);
+            g.flags_after_busoff = ecu_fault_flags(&s_ecu);
+        }
         /* the solenoid is energised only in ACTIVE, and it is what the frame says */
         assert_true(!g.bypass_energised || active);
         assert_int_equal(fw_cmd_strut(frame), g.bypass_energised ? 1U : 0U);
@@ -277,6 +298,46 @@ static void test_loop_reports_ticks_to_the_stall_check(void **state)
     assert_true(g.ticks - g.serviced < PORT_STALL_TICKS);
 }
 
+/* main.c's CAN health -> supervisor link (ecu_set_can_health before each step): a bus-off
+ * reported by the driver, while the sensor frames keep coming, opens the bypass on the first step
+ * that sees it (DEGRADED, ST_FltBusOff: every row forgotten); with the frames still arriving the
+ * ECU qualifies again and returns to ACTIVE. */
+static void test_bus_off_opens_the_bypass_at_once(void **state)
+{
+    (void)state;
+    board_reset(1000U, UINT32_MAX, 250000U);
+    g.busoff_at_us = 200000U;
+    assert_int_equal(run(), 1);
+    assert_true(g.active_steps > 150U);
+    assert_true(g.stepped_after_busoff);
+    assert_true(g.first_step_busoff_us - g.busoff_at_us <= PORT_TICK_US);
+    assert_false(g.energised_after_busoff);                /* bypass open on that very step */
+    assert_int_equal(g.state_after_busoff, (uint8_t)ECU_STATE_DEGRADED);
+    assert_true((g.flags_after_busoff & ECU_FAULT_BUS_OFF) != 0U);
+    assert_int_equal(ecu_state(&s_ecu), (uint8_t)ECU_STATE_ACTIVE);   /* requalified on fresh frames */
+}
+
+/* A controller that goes bus-off again and again (every 2 ms), the sensor frames arriving in
+ * between: each new bus-off restarts the qualification, so the valve ramps to 0 V (at most
+ * 10 V / 0.2 V per step = 50 steps) and stays there with the bypass open, FAILSAFE. */
+static void test_repeated_bus_off_ends_at_0v_with_the_bypass_open(void **state)
+{
+    (void)state;
+    board_reset(1000U, UINT32_MAX, 300000U);
+    g.busoff_at_us = 200000U;
+    g.busoff_every_us = 2000U;
+    assert_int_equal(run(), 1);
+    assert_int_equal(g.fault_calls, 0U);
+    assert_true(g.active_steps > 150U);
+    assert_false(g.energised_after_busoff);
+    assert_int_equal(g.state_after_busoff, (uint8_t)ECU_STATE_DEGRADED);
+    assert_int_equal(ecu_state(&s_ecu), (uint8_t)ECU_STATE_FAILSAFE);
+    assert_int_equal(g.dac_mv, 0);
+    assert_false(g.bypass_energised);
+    assert_true((ecu_fault_flags(&s_ecu) & ECU_FAULT_BUS_OFF) != 0U);
+    assert_true(g.frame_steps >= g.steps - 40U);           /* the data never stopped */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -286,6 +347,8 @@ int main(void)
         cmocka_unit_test(test_steps_are_rate_limited),
         cmocka_unit_test(test_clock_failure_is_the_safe_state),
         cmocka_unit_test(test_loop_reports_ticks_to_the_stall_check),
+        cmocka_unit_test(test_bus_off_opens_the_bypass_at_once),
+        cmocka_unit_test(test_repeated_bus_off_ends_at_0v_with_the_bypass_open),
     };
     return cmocka_run_group_tests_name("stm32f446 main.c loop (host, driver fakes)", tests, NULL, NULL);
 }
