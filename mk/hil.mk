@@ -50,19 +50,26 @@ hil-kernel: $(BUILD)/vm/kernel.path
 
 # The bus run happens where vcan is (natively or in the microVM); the analysis (offline reference,
 # metrics, plots) runs on the host afterwards: float-heavy Python is ~50x slower under TCG.
+# Each drive's arguments are checked on the host (rig --check-args) before the microVM boots: a
+# bad road, duration or fault spec is a one-line error in a second, not after the boot.
+HIL_CHECK = $(PY) -m plant_sim.hil.rig --check-args
 hil: $(SETUP_STAMP) $(HIL_VECU)
+	$(HIL_CHECK) --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) $(HIL_ARGS)
 	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) --no-analysis $(HIL_ARGS)
 	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/last-drive
 
+HIL_FAULTS_ARGS = --duration 5.2 --faults "$$($(PY) tests/hil/scenarios.py)"
 hil-faults: $(SETUP_STAMP) $(HIL_VECU)
+	$(HIL_CHECK) --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) $(HIL_FAULTS_ARGS)
 	$(VM_RUN) $(PY) -m plant_sim.hil.rig --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) --no-analysis \
-	  --name faults --duration 5.2 --faults "$$($(PY) tests/hil/scenarios.py)"
+	  --name faults $(HIL_FAULTS_ARGS)
 	$(PY) -m plant_sim.hil.rig --analyse $(HIL_BUILD)/faults
 
 # Real-time check without a 1 kHz Python plant: a 10 s lockstep recording replayed at 1 kHz by
 # the C frame source into vecu --realtime (natively on a vcan host; else in the microVM).
 HIL_RT_S ?= 10
 hil-rt: $(SETUP_STAMP) $(HIL_VECU) $(HIL_SOURCE)
+	$(HIL_CHECK) --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) --duration $(HIL_RT_S)
 	$(VM_RUN) bash -c '$(PY) -m plant_sim.hil.rig --params $(PARAMS) $(HIL_ROAD_ARG) --vecu $(HIL_VECU) \
 	  --no-analysis --duration $(HIL_RT_S) --name rt-recording && \
 	  $(PY) -m plant_sim.hil.replay --recording $(HIL_BUILD)/rt-recording/trace.log --vecu $(HIL_VECU) \

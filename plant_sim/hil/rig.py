@@ -483,16 +483,21 @@ def _wait_socket(pid: int, timeout: float = 10.0) -> bool:
     return False
 
 
+def check_interface(interface: str) -> None:
+    """RigError unless the rig can run on `interface` (SocketCAN only)."""
+    if interface != SOCKETCAN:
+        raise RigError(f"interface {interface!r}: the rig's virtual ECU, candump and cangen run on "
+                       f"SocketCAN only (--channel can0 with a USB adapter); to drive a real ECU on "
+                       f"{interface} run the plant node: plant-sim node --interface {interface} ...")
+
+
 def run(params="seed", road=DEFAULT_ROAD, duration=None, faults=None, realtime=False,
         mode="tdc", iface="vcan0", vecu=None, name=None, sensor_seed=None, plots=True,
         offline=True, ecu_timeout=2.0, out_root=HIL_OUT, progress_s=1.0, analysis=True,
         interface=SOCKETCAN, latest=True) -> dict:
     """One HIL drive on SocketCAN channel `iface`; latest=False leaves build/hil/latest alone
     (benchmarks: `make hil-trace` keeps showing the user's drive)."""
-    if interface != SOCKETCAN:
-        raise RigError(f"interface {interface!r}: the rig's virtual ECU, candump and cangen run on "
-                       f"SocketCAN only (--channel can0 with a USB adapter); to drive a real ECU on "
-                       f"{interface} run the plant node: plant-sim node --interface {interface} ...")
+    check_interface(interface)
 
     t_run0 = time.perf_counter()
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
@@ -1232,6 +1237,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "build/hil/latest then points at it")
     ap.add_argument("--offline-only", action="store_true",
                     help="only compute (and cache) the offline reference of this scenario")
+    ap.add_argument("--check-args", action="store_true",
+                    help="only check the drive's arguments (params, road, duration, faults, interface, "
+                         "vecu) and exit: make hil does this on the host before it boots the microVM")
     a = ap.parse_args(argv)
     try:
         return _main(a)
@@ -1243,6 +1251,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(a: argparse.Namespace) -> int:
+    if a.check_args:
+        p, _, n, faults = scenario_inputs(a.params, a.road, a.duration, a.faults)
+        check_interface(a.interface)
+        vecu = Path(a.vecu) if a.vecu else default_vecu(a.params)
+        if not vecu.exists():
+            raise RigError(f"virtual ECU {vecu} not built (make hil-vecu PARAMS={p.name})")
+        log(f"arguments OK: params {p.name}, road {a.road} ({n} samples), {len(faults)} fault(s), vecu {vecu}")
+        return 0
     if a.offline_only:
         p, rd, n, _ = scenario_inputs(a.params, a.road, a.duration, a.faults)
         offline_reference(p, rd if n == len(rd) else _cut_road(rd, n), a.mode,
