@@ -34,7 +34,9 @@ TICK_MESSAGE = "RIG_Tick"
 COMMAND_MESSAGE = "ECU_ValveCmd"
 ECU_NODE = "ECU"
 UNREPLAYABLE_FAULTS = {"kill_ecu": "the ECU was killed and restarted during the drive",
-                       "babble": "a cangen babbler's frames raced the ECU's receive queue"}
+                       "babble": "a cangen babbler's frames raced the ECU's receive queue",
+                       "tick_flood": "a cangen flood of RIG_Tick raced the ECU's receive queue",
+                       "cmd_flood": "a cangen flood of ECU_ValveCmd is in the ECU's answers"}
 DEFAULT_TIMEOUT_S = 2.0       # per period: the VM's lockstep answers in ~3 ms; a drop is far beyond
 ECU_START_S = 20.0
 

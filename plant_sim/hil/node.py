@@ -151,7 +151,8 @@ class Fault:
           babble (a foreign-ID flood, run by the rig), kill_ecu (ECU process killed at start and
           restarted at end, run by the rig), actuator (the plant's actuator parameters scaled by
           the fault's params, e.g. leakage=0.1, from start to end: a worn or swapped actuator the
-          controller was not designed for; the plant's state carries over).
+          controller was not designed for; the plant's state carries over); the attacks of
+          ATTACK_FAULTS (node) and tick_flood / cmd_flood (rig), comment above ATTACK_FAULTS.
     target: chassis | actuator | both."""
     kind: str
     start: float

@@ -15,7 +15,9 @@ and build/hil/latest points at it.
 
 Fault kinds (see plant_sim.hil.node.Fault): drop, burst, crc, freeze, range, sensor, dlc (applied by
 the plant node to its frames), babble (a foreign-ID flood from cangen), kill_ecu (SIGKILL of the
-ECU at start, restart at end). SPEC: 'burst:2.0:2.05:both,sensor:4:4.1:chassis' or JSON.
+ECU at start, restart at end); the attacks of issue 14: masquerade, counter_jump, counter_skip,
+sparse, slow, replay, tick_restart (the node), tick_flood, cmd_flood (cangen on RIG_Tick /
+ECU_ValveCmd; docs/hil.md "Fault injection"). SPEC: 'burst:2.0:2.05:both,sensor:4:4.1:chassis' or JSON.
 """
 from __future__ import annotations
 
