@@ -73,13 +73,15 @@ DATA_ID = {fid: fid for fid in (ID_CMD, ID_CHS, ID_ACT, ID_STATUS)}
 # Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's; the
 # actuator fault changes the node's plant).
 # The attacks of issue 14 (a hostile or broken sender beside the node's own frames): masquerade
-# (a forged frame with the next counter, other data, valid CRC, before each genuine one),
+# (before each genuine frame a forged one with the counter the receiver expects next, i.e. the
+# genuine frame's, on other data, valid CRC), masquerade_lead (the same, `lead` counters ahead of
+# the genuine frame, default 1: the genuine stream then looks out of window to the receiver),
 # counter_jump (a forged copy with counter +8 before each genuine one), counter_skip (the counter
 # advances `step` per frame, default 2), sparse (only every `every`-th frame sent: 2 of 3 lost
 # with every=3), slow (a sender at 1/`every` of the rate, counter +1 per frame), replay (the frame
 # the node sent `lag` samples earlier, default 16, before each genuine one), tick_restart (the
 # node's RIG_Tick index restarts at 0 at start and counts on from there: a plant restart).
-ATTACK_FAULTS = ("masquerade", "counter_jump", "counter_skip", "sparse", "slow", "replay", "tick_restart")
+ATTACK_FAULTS = ("masquerade", "masquerade_lead", "counter_jump", "counter_skip", "sparse", "slow", "replay", "tick_restart")
 NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc") + ATTACK_FAULTS
 PLANT_FAULTS = ("actuator",)
 # tick_flood / cmd_flood: cangen floods RIG_Tick / ECU_ValveCmd with random data (a random-ID
@@ -91,7 +93,7 @@ FAULT_TARGETS = ("chassis", "actuator", "both")
 # parameter factors, checked against the actuator when the plant is built)
 FAULT_KEYS: dict[str, tuple[str, ...] | None] = {
     "babble": ("id", "gap_ms"), "tick_flood": ("gap_ms",), "cmd_flood": ("gap_ms",),
-    "counter_skip": ("step",), "replay": ("lag",), "actuator": None}
+    "counter_skip": ("step",), "replay": ("lag",), "masquerade_lead": ("lead",), "actuator": None}
 COUNTER_JUMP = 8        # counter_jump's forged frames: out of the receiver's window (delta > 3)
 REPLAY_LAG = 16         # replay's default lag: the same alive counter as the genuine frame
 
@@ -209,7 +211,7 @@ def parse_faults(spec: FaultSpec) -> list[Fault]:
             raise FaultError(f"fault {f.kind}: every must be >= 1 (every n-th frame), got {f.every}")
         if f.kind in ("sparse", "slow") and f.every < 2:
             raise FaultError(f"fault {f.kind}: every must be >= 2 (1 of every n frames sent), got {f.every}")
-        for key, lo, hi in (("step", 2, 15), ("lag", 1, 255)):
+        for key, lo, hi in (("step", 2, 15), ("lag", 1, 255), ("lead", 1, 15)):
             v = f.params.get(key)
             if v is not None and not (isinstance(v, int) and lo <= v <= hi):
                 raise FaultError(f"fault {f.kind}: {key} must be an integer {lo}..{hi}, got {v!r}")
@@ -580,10 +582,11 @@ class PlantNode:
         i = k - int(round(f.start * 1000))        # samples since the attack started
         ctr = data[1] & 0x0F
         forged: list[tuple[int, bytes]] = []
-        if f.kind == "masquerade":      # the next counter first, on other data (one x1 LSB)
+        if f.kind in ("masquerade", "masquerade_lead"):     # first, on other data (one x1 LSB)
             fake = bytearray(data)
             fake[2] ^= 0x01
-            forged.append((fid, self._resign(fid, fake, ctr + 1)))
+            lead = int(f.params.get("lead", 1)) if f.kind == "masquerade_lead" else 0
+            forged.append((fid, self._resign(fid, fake, ctr + lead)))
         elif f.kind == "counter_jump":
             forged.append((fid, self._resign(fid, bytearray(data), ctr + COUNTER_JUMP)))
         elif f.kind == "replay":

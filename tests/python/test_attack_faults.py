@@ -38,13 +38,17 @@ def _chs(frames: list[tuple[int, bytes]]) -> list[bytes]:
     return [d for fid, d in frames if fid == ID_CHS]
 
 
-def test_masquerade_sends_the_next_counter_first_on_other_data(request):
-    fr = _frames(_node(dict(kind="masquerade"), request.node.name), KS - 1, KS + 3)
+@pytest.mark.parametrize("fault, lead", [(dict(kind="masquerade"), 0), (dict(kind="masquerade_lead"), 1),
+                                         (dict(kind="masquerade_lead", lead=2), 2)])
+def test_masquerade_sends_the_expected_counter_first_on_other_data(request, fault, lead):
+    """masquerade: the counter the receiver expects next (the genuine frame's) first;
+    masquerade_lead: `lead` ahead of it."""
+    fr = _frames(_node(fault, request.node.name), KS - 1, KS + 3)
     assert len(_chs(fr[KS - 1])) == 1
     for k in range(KS, KS + 3):
         fake, real = _chs(fr[k])
         assert CODEC.frame_ok(ID_CHS, fake) and CODEC.frame_ok(ID_CHS, real)
-        assert _ctr(fake) == (k + 1) & 0xF and _ctr(real) == k & 0xF and fake[2:] != real[2:]
+        assert _ctr(fake) == (k + lead) & 0xF and _ctr(real) == k & 0xF and fake[2:] != real[2:]
         assert [d for fid, d in fr[k] if fid == ID_ACT] and len(fr[k]) == 3   # actuator untouched
 
 
