@@ -140,7 +140,8 @@ static void rx_reject(ecu_t *ecu, uint32_t flag)
 /*
  * Alive counter. delta = (new - last) mod 16: 1 ok; 2..max_delta ok but frames were lost (gap);
  * 0 = repeat (rejected, reference kept; with other contents than the newest frame a sequence
- * conflict: two senders); > max_delta = jump (rejected, reference kept: the genuine stream goes
+ * conflict: two senders); 16-max_delta..15 = behind the newest (rejected, a sequence conflict:
+ * a second sender leads this one); otherwise > max_delta = jump (rejected, reference kept: the genuine stream goes
  * on being accepted, a restarted sender resynchronises after the row's timeout). The first frame
  * after init/timeout syncs. Feeds the wrong-counter tally and the lost-sample share.
  */
@@ -151,6 +152,7 @@ static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, const ecu_frame
     if (st->seen) {
         const uint8_t counter = (uint8_t)(frame->data[1] & RX_COUNTER_MASK);
         const uint8_t delta = (uint8_t)((uint8_t)(counter - st->last_counter) & RX_COUNTER_MASK);
+        const uint8_t window = rx_table[row].max_delta_counter;
         if (delta == 0U) {
             res = ECU_RX_BAD_COUNTER;
             if (frame->data[0] != st->last_crc) {
@@ -159,7 +161,14 @@ static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, const ecu_frame
             } else {
                 rx_tally_up(st);
             }
-        } else if (delta > rx_table[row].max_delta_counter) {
+        } else if (delta >= (uint8_t)(RX_COUNTER_MASK + 1U - window)) {
+            /* 1..window behind the newest accepted counter: one sender never goes back (CAN keeps
+             * a sender's order), so a second sequence is running ahead of this one (a
+             * masquerader leading the genuine stream): a sequence conflict */
+            res = ECU_RX_BAD_COUNTER;
+            ecu->fault_flags |= ECU_FAULT_SEQ_CONFLICT;
+            st->wrong_tally = (uint8_t)RX_TALLY_TRIP;
+        } else if (delta > window) {
             res = ECU_RX_BAD_COUNTER;
             rx_tally_up(st);
         } else {

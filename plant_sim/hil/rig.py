@@ -119,8 +119,8 @@ EXPECT: dict[str, dict[str, Any]] = {
     # the attacks of issue 14 (docs/firmware-core.md, E2E policy): a second sender of the row's
     # ID, a replay in the counter window: a sequence conflict, the row's E2E ERROR at once
     "masquerade": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
-    # ... ahead of the genuine stream: issue 14's target is the same (not met at 40e6504: the
-    # receiver follows the attacker and rejects the genuine frames as out of window)
+    # ... ahead of the genuine stream: the genuine frame is then behind the newest counter, also a
+    # sequence conflict (rx.c; before, the core followed the attacker, ACTIVE on its data)
     "masquerade_lead": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
     "replay": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
     # one out-of-window frame before each genuine one: rejected (COUNTER), every genuine frame

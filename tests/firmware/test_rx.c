@@ -264,6 +264,49 @@ static void test_masquerade_is_a_sequence_conflict(void **state)
     assert_int_equal(valid_at, 103U);
 }
 
+/* A masquerader leading the genuine stream by `lead` counters (its frame first, valid CRC, other
+ * data), found on the bus (tests/hil/test_attacks.py, masquerade_lead): in the window (lead 1, 2)
+ * its frames were accepted and every genuine one rejected as a jump, ACTIVE on its data. Now the
+ * genuine frame, behind the newest counter, is a sequence conflict: E2E ERROR on the first step,
+ * no attacker value used with valid inputs. Lead 3 is out of the window: the genuine stream wins
+ * (as +8 before each genuine frame). */
+static void test_leading_masquerade_is_a_sequence_conflict(void **state)
+{
+    (void)state;
+    for (uint8_t lead = 1U; lead <= 3U; lead++) {
+        assert_int_equal(ecu_init(&ecu, &cfg), ECU_OK);
+        for (uint32_t k = 0U; k < 30U; k++) {
+            genuine(k, k * 1000U);
+            assert_true(rx_inputs_valid(&ecu, (k * 1000U) + 100U, 1U));
+        }
+        uint32_t used_fake = 0U;
+        uint32_t first_invalid = 0U;
+        for (uint32_t k = 30U; k < 130U; k++) {
+            const uint32_t t = k * 1000U;
+            ecu_frame_t fake = fw_chassis((uint8_t)((k + lead) & 15U), -10000, 0, 0, 0U);
+            (void)ecu_receive(&ecu, &fake, t);
+            ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 100, 0, 0, 0U);
+            ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
+            (void)ecu_receive(&ecu, &c, t);
+            assert_int_equal(ecu_receive(&ecu, &a, t), ECU_RX_ACCEPTED);
+            const bool ok = rx_inputs_valid(&ecu, t + 100U, 1U);
+            if (!ok && (first_invalid == 0U)) {
+                first_invalid = k;
+            }
+            used_fake += (ok && (ecu.x_counts[0] == -10000)) ? 1U : 0U;
+        }
+        assert_int_equal(used_fake, 0U);
+        if (lead < 3U) {
+            assert_int_equal(first_invalid, 30U);
+            assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_SEQ_CONFLICT) != 0U);
+            assert_int_equal(e2e_flags(), ECU_FAULT_CHS_E2E);
+        } else {
+            assert_int_equal(first_invalid, 0U);
+            assert_int_equal(e2e_flags(), 0U);
+        }
+    }
+}
+
 /* One genuine row stream with counter step `step` per frame and a frame every `every` periods,
  * the other row nominal; the step index at which the chassis row's E2E state went to ERROR
  * (0 = never within n steps). */
@@ -416,6 +459,7 @@ int main(void)
         cmocka_unit_test_setup(test_stamp_behind_the_row_is_a_clock_fault, setup),
         cmocka_unit_test_setup(test_injected_jump_per_period_does_not_win, setup),
         cmocka_unit_test_setup(test_masquerade_is_a_sequence_conflict, setup),
+        cmocka_unit_test_setup(test_leading_masquerade_is_a_sequence_conflict, setup),
         cmocka_unit_test_setup(test_partial_loss_and_low_rate_escalate, setup),
         cmocka_unit_test_setup(test_rate_tolerates_jitter_not_a_fast_sender, setup),
         cmocka_unit_test_setup(test_replay_is_rejected_or_blamed_on_its_input, setup),

@@ -1,5 +1,5 @@
 """The attacks of issue 14 on the bus (one lockstep drive, scenarios.ATTACKS): a masquerading sender
-of PLANT_Chassis, one +8-counter frame before each genuine one, counters +2 / +3 forever, 2 of 3
+of PLANT_Chassis (with the counter the ECU expects next, and one counter ahead of it), one +8-counter frame before each genuine one, counters +2 / +3 forever, 2 of 3
 frames lost, a sender at 1/3 rate, a replay of old valid frames, random data on ECU_ValveCmd, a
 flood of random RIG_Tick frames and a restarted tick index.
 
@@ -134,7 +134,8 @@ def test_attack_detected_named_safe_and_recovered(attacks, i):
     assert fr["kind"] == a["kind"] and fr["ok"], fr
     seen = fr.get("flags_seen", 0)
     row = {"chassis": "CHS", "actuator": "ACT"}.get(a.get("target", "both"))
-    names = {"masquerade": ["SEQ_CONFLICT", f"{row}_E2E"], "replay": ["SEQ_CONFLICT", f"{row}_E2E"],
+    names = {"masquerade": ["SEQ_CONFLICT", f"{row}_E2E"], "masquerade_lead": ["SEQ_CONFLICT", f"{row}_E2E"],
+             "replay": ["SEQ_CONFLICT", f"{row}_E2E"],
              "counter_jump": ["COUNTER"], "counter_skip": [f"{row}_E2E"], "sparse": [f"{row}_E2E"],
              "slow": [f"{row}_E2E"], "tick_flood": ["TICK_BACK"], "tick_restart": ["TICK_BACK"],
              "cmd_flood": []}[a["kind"]]
