@@ -293,6 +293,8 @@ class _CodecAdapter:
 #   Trade-off: an attacker who gets one frame in per period keeps the strut passive (safe) for as
 #   long as it does; it can never make the node apply its command for more than the one period in
 #   which its frame came first.
+# - A CRC-valid command with a signal beyond its DBC minimum/maximum (the ECU clamps: CMD_Voltage
+#   +/-10 V) is a forged one (random data passes CRC-8 1 time in 256): a second sender, not applied.
 # - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick) is never
 #   the node's (own frames are not received): a second sender of a node ID, reported.
 ECHO_MAX_AGE = 3
@@ -388,13 +390,14 @@ class PlantNode:
             self._anc_size = socket.CMSG_SPACE(16) + socket.CMSG_SPACE(_OVFL_CMSG.size)
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
         # rx_cmd: commands accepted; rx_cmd_bad: E2E (DLC, CRC) failed; rx_cmd_repeated /
-        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict: rejected by the checks above;
+        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict / rx_cmd_implausible: rejected by
+        # the checks above;
         # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN only: the run's
         # counters give None elsewhere); second_sender_frames per message name
         self.c: dict[str, int] = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
                       frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0, attack_frames=0,
                       rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_cmd_repeated=0,
-                      rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0,
+                      rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0, rx_cmd_implausible=0,
                       rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
                       rx_other=0, **({"rx_lost": 0} if self.fast_io else {}),
                       conflict_steps=0, tx_errors=0, silent_steps=0, silent_episodes=0, overruns=0,
@@ -408,6 +411,9 @@ class PlantNode:
         self._st_ctr: int | None = None
         self._cmd_tick = self._st_tick = -2      # tick the newest accepted command / status answered
         self._conflict_until = -1                # no command applied before this step
+        self._cmd_range = {sg.name: (float(sg.minimum), float(sg.maximum)) for sg in
+                           self.codec.codec.db.get_message_by_frame_id(ID_CMD).signals
+                           if sg.minimum is not None and sg.maximum is not None}
         self._reported: set = set()
         self._stop_reason: str | None = None     # stop(): end the drive at the next step
         # attacks: the steps at which the tick index restarts, the genuine frames of the last
@@ -654,6 +660,13 @@ class PlantNode:
         """Counter, one-per-tick and sensor-echo checks of a CRC-valid ECU_ValveCmd (module
         comment above ECHO_MAX_AGE); returns d if the command is to be applied."""
         c = self.c
+        # beyond the DBC's minimum/maximum: not a command the ECU sends (it clamps), so a forged
+        # one that passed CRC-8 (1 random frame in 256): a second sender, never applied
+        bad = next((name for name, (lo, hi) in self._cmd_range.items() if not lo <= float(d[name]) <= hi), None)
+        if bad is not None:
+            c["rx_cmd_implausible"] += 1
+            self._second_sender(ID_CMD, k, f"{bad} {float(d[bad]):g} outside the DBC's range")
+            return None
         ctr = int(d["CMD_Counter"])
         tick = k if self.realtime else self._tick_sent
         succ = self._cmd_ctr is not None and ctr == (self._cmd_ctr + 1) & 0x0F

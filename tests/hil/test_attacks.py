@@ -170,25 +170,34 @@ def test_replay_is_not_blamed_on_the_actuator(attacks):
     assert all(w & FLAG["DETUNED"] == before & FLAG["DETUNED"] for _, _, w in win)
 
 
-def test_random_valve_commands_are_never_applied(attacks):
-    """Random data on ECU_ValveCmd: the plant node counts every such frame, rejects those that fail
-    E2E, and every voltage it applied in the window is that of a CRC-valid command of that step."""
+def test_random_valve_commands_are_applied_one_period_at_most(attacks):
+    """Random data on ECU_ValveCmd: the plant node rejects what fails E2E, never applies a voltage
+    beyond the DBC's range (the ECU clamps; the first run applied a forged 10.46 V), and a forged
+    in-range command that came before the ECU's answer (the node's documented trade-off,
+    plant_sim.hil.node above ECHO_MAX_AGE) is applied for that one period only: the ECU's answer
+    then shows a second sender and the node holds the passive path (no command applied)."""
     from plant_sim.bus.codec import Codec
     from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    from plant_sim.dbcfile import load_dbc
     i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "cmd_flood")
     a, c = scenarios.ATTACKS[i], attacks["node"]["counters"]
     ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
     codec = Codec()
     gen = attacks["gen"]
-    valid: dict[int, set] = {}
+    ecu_v: dict[int, set] = {}       # the voltages of CRC-valid commands answering tick k
     for f, k in zip(gen.frames, sim_step_tags(gen)):
         if f.id == ID_CMD and codec.frame_ok(f.id, f.data):
-            valid.setdefault(int(k), set()).add(float(codec.decode_frame(f.id, f.data)["CMD_Voltage"]))
+            ecu_v.setdefault(int(k), set()).add(float(codec.decode_frame(f.id, f.data)["CMD_Voltage"]))
     assert c["rx_cmd_bad"] > 0
+    v_max = load_dbc().get_message_by_name("ECU_ValveCmd").get_signal_by_name("CMD_Voltage").maximum
     rec = attacks["rec"]
-    for k in range(ks, ke):
-        if rec["ecu_alive"][k]:
-            assert float(rec["u"][k]) in valid.get(k, set()), k
+    alive, u = rec["ecu_alive"], rec["u"]
+    assert np.all(np.abs(u) <= v_max)
+    forged = [k for k in range(ks, ke + REPORT_TAIL_MS) if alive[k] and float(u[k]) not in ecu_v.get(k, set())]
+    print(f"\ncmd_flood: {c['rx_cmd_bad']} failed E2E, {c['rx_cmd_implausible']} beyond the DBC range, "
+          f"{len(forged)} forged command(s) applied for one period at {forged}")
+    for k in forged:
+        assert not alive[k + 1], k
 
 
 def test_attack_run_trace_consistent(attacks):

@@ -111,3 +111,20 @@ def test_attack_spec_errors_are_one_line(spec, words):
         nodemod.parse_faults(spec)
     msg = str(e.value)
     assert "\n" not in msg and all(w in msg for w in words), msg
+
+
+def test_node_never_applies_a_command_beyond_the_dbc_range(request):
+    """A CRC-valid ECU_ValveCmd with CMD_Voltage 10.46 V (a random frame that passed CRC-8, seen in
+    the bus test's cmd_flood): rejected and reported as a second sender; an in-range one passes."""
+    node = _node(dict(kind="drop", start=1.0, end=1.1), request.node.name)
+    node.bus.shutdown()
+    st = {"status": None, "status_k": -1, "flags_acc": 0, "answered": False}
+    node._tick_sent = 5
+    node._chs_sent_k[5] = 5
+    forged = dict(CMD_CRC=0, CMD_Counter=13, CMD_SensorCounter=5, CMD_Voltage=10.46, CMD_ForceRef=0, CMD_StrutActive=0)
+    assert node._check_cmd(forged, 5, st) is None and not st["answered"]
+    assert node.c["rx_cmd_implausible"] == 1 and node.second_sender_frames["ECU_ValveCmd"] == 1
+    assert any(e["event"] == "second_sender" and "CMD_Voltage 10.46" in e["why"] for e in node.events)
+    node._conflict_until = -1
+    ok = dict(forged, CMD_Voltage=-9.99)
+    assert node._check_cmd(ok, 5, st) == ok
