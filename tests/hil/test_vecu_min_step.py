@@ -63,9 +63,10 @@ def test_a_5khz_sender_is_deferred_to_the_minimum_interval(fast_sender):
     assert ecu["early_steps"] == ecu["early_after_fallback"], ecu
     if not IN_VM:
         assert ecu["early_steps"] == 0 and ecu["min_step_gap_us"] >= 500, ecu
-    # at most one step per half period over the replay (+1 for the interval's ends)
+    # steps on data (sample-driven and deferred): at most one per half period over the replay,
+    # +1 for the interval's ends, + the documented exceptions
     wall_us = r["source"]["wall_s"] * 1e6
-    assert ecu["sync_steps"] <= wall_us / 500 + 1, (ecu, wall_us)
+    assert ecu["sync_steps"] <= wall_us / 500 + 1 + ecu["early_after_fallback"], (ecu, wall_us)
 
 
 def test_the_core_sees_no_early_step_unless_vecu_ran_one(fast_sender):

@@ -527,8 +527,13 @@ int main(int argc, char **argv)
                 } else if (late > 200) {
                     st.missed_deadlines++;
                 }
-                st.timer_steps++;
-                /* a deferred sample's step is a sample step: the minimum interval counts from it */
+                /* a deferred sample's step is a step on its data (sync_steps), and the minimum
+                 * interval counts from it */
+                if (deferred) {
+                    st.sync_steps++;
+                } else {
+                    st.timer_steps++;
+                }
                 rt_step(s, now, deferred ? RT_DEFERRED : RT_FALLBACK);
                 if (deferred) {
                     last_sync_mono = now;
