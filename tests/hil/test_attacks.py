@@ -49,6 +49,20 @@ def genuine_ticks(tr, restarts):
     return dataclasses.replace(tr, frames=frames), k, first_forged
 
 
+def ecu_caught_up(gen, start, horizon=500):
+    """The first step from `start` on after which the ECU answers one RIG_Tick per step again:
+    during a tick flood it answers every forged tick too, and the (niced, lockstep) ECU drains
+    its queue of them after the last one is on the bus (up to ~130 ms of simulated time in the
+    microVM), so for the ECU the attack ends there."""
+    from collections import Counter
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    codec = Codec()
+    per = Counter(int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
+                  if f.id == ID_CMD and start <= k < start + horizon and codec.frame_ok(f.id, f.data))
+    return max((k for k, n in per.items() if n > 1), default=start - 1) + 1
+
+
 def first_bad_command(gen):
     """The step of the first ECU_ValveCmd that fails E2E (one the ECU did not send), or None."""
     from plant_sim.bus.codec import Codec
@@ -78,6 +92,8 @@ def attacks():
     onset = {"tick_flood": first_tick, "cmd_flood": first_bad_command(gen)}
     judged = [dataclasses.replace(f, start=onset[f.kind] / 1000) if onset.get(f.kind) is not None else f
               for f in faults]
+    judged = [dataclasses.replace(f, end=max(f.end, ecu_caught_up(gen, int(round(f.end * 1000))) / 1000))
+              if f.kind == "tick_flood" else f for f in judged]
     freps = rig.fault_report(gen, judged, rec, node["events"])
     for fr in freps:
         print(f"\nattack {fr['kind']:<12} {fr['target']:<8} {fr['start_ms']}-{fr['end_ms']} ms: detect "
@@ -131,7 +147,15 @@ def test_attack_detected_named_safe_and_recovered(attacks, i):
     names the input."""
     from plant_sim.bus.flags import FLAG
     a, fr = scenarios.ATTACKS[i], attacks["freps"][i]
-    assert fr["kind"] == a["kind"] and fr["ok"], fr
+    assert fr["kind"] == a["kind"]
+    if a["kind"] == "tick_flood":
+        # the ECU answers every forged tick: dozens of commands share one step's tag, so the strut
+        # check is made in frame order (test_tick_flood_keeps_the_strut_passive); the rest as any
+        b = fr["bounds_ms"]
+        assert fr["detect_ms"] <= b["detect"] and fr["passive_ms"] <= b["passive"], fr
+        assert fr["zero_v_ms"] <= b["zero_v"] and fr["recover_ms"] <= b["recover"], fr
+    else:
+        assert fr["ok"], fr
     seen = fr.get("flags_seen", 0)
     row = {"chassis": "CHS", "actuator": "ACT"}.get(a.get("target", "both"))
     names = {"masquerade": ["SEQ_CONFLICT", f"{row}_E2E"], "masquerade_lead": ["SEQ_CONFLICT", f"{row}_E2E"],
@@ -146,6 +170,22 @@ def test_attack_detected_named_safe_and_recovered(attacks, i):
         assert not seen & (FLAG[f"{other}_E2E"] | FLAG[f"{other}_TIMEOUT"]), hex(seen)
     if fr["expect_zero_v"]:
         assert any(s == _state("FAILSAFE") for _, s, _ in _window(attacks, i))
+
+
+def test_tick_flood_keeps_the_strut_passive(attacks):
+    """From the first passive ECU_ValveCmd of the flood to the one that completes 5 at 0 V (frame
+    order): no command closes the bypass while the valve ramps."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "tick_flood")
+    fr = attacks["freps"][i]
+    codec = Codec()
+    gen = attacks["gen"]
+    cmds = [codec.decode_frame(f.id, f.data) for f, k in zip(gen.frames, sim_step_tags(gen))
+            if f.id == ID_CMD and k >= fr["start_ms"] and codec.frame_ok(f.id, f.data)]
+    first = next(j for j, d in enumerate(cmds) if int(d["CMD_StrutActive"]) == 0)
+    zero = next(j for j in range(first, len(cmds)) if all(float(d["CMD_Voltage"]) == 0.0 for d in cmds[j:j + 5]))
+    assert not any(int(d["CMD_StrutActive"]) for d in cmds[first:zero + 5])
 
 
 def test_counter_jump_before_each_genuine_frame_keeps_every_genuine_frame(attacks):

@@ -656,8 +656,9 @@ int main(int argc, char **argv)
                         /* too soon after the previous step: the timerfd runs it at the minimum */
                         st.early_deferred++;
                         deferred = 1;
-                        next_deadline = last_sync_mono + VECU_MIN_STEP_US;
-                        arm_abs(tfd, next_deadline, 0U);
+                        /* next_deadline (the 1 kHz one, for missed deadlines) stays: the
+                         * deferred step is early, its wake-up is not a deadline */
+                        arm_abs(tfd, last_sync_mono + VECU_MIN_STEP_US, 0U);
                     } else {
                         st.sync_steps++;
                         rt_step(s, t, RT_SAMPLE);
