@@ -665,7 +665,7 @@ class PlantNode:
         bad = next((name for name, (lo, hi) in self._cmd_range.items() if not lo <= float(d[name]) <= hi), None)
         if bad is not None:
             c["rx_cmd_implausible"] += 1
-            self._second_sender(ID_CMD, k, f"{bad} {float(d[bad]):g} outside the DBC's range")
+            self._second_sender(ID_CMD, k, f"{bad} outside the DBC's range")   # reported once
             return None
         ctr = int(d["CMD_Counter"])
         tick = k if self.realtime else self._tick_sent

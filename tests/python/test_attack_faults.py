@@ -124,7 +124,7 @@ def test_node_never_applies_a_command_beyond_the_dbc_range(request):
     forged = dict(CMD_CRC=0, CMD_Counter=13, CMD_SensorCounter=5, CMD_Voltage=10.46, CMD_ForceRef=0, CMD_StrutActive=0)
     assert node._check_cmd(forged, 5, st) is None and not st["answered"]
     assert node.c["rx_cmd_implausible"] == 1 and node.second_sender_frames["ECU_ValveCmd"] == 1
-    assert any(e["event"] == "second_sender" and "CMD_Voltage 10.46" in e["why"] for e in node.events)
+    assert any(e["event"] == "second_sender" and "CMD_Voltage outside" in e["why"] for e in node.events)
     node._conflict_until = -1
     ok = dict(forged, CMD_Voltage=-9.99)
     assert node._check_cmd(ok, 5, st) == ok
