@@ -64,7 +64,7 @@ RT_PERTURBATIONS = {
 # BOUND_E2E_*) fit before the next. The escalating ones (+2/+3 counters, 2 of 3 lost, 1/3 rate)
 # last 300 ms: ERROR within 40-119 samples, then the 50 ms ramp. The tick attacks come last: a
 # restarted tick index stays restarted.
-ATTACK_DRIVE_S = 5.4
+ATTACK_DRIVE_S = 5.9
 ATTACKS = [
     dict(kind="masquerade", start=0.30, end=0.40, target="chassis"),
     dict(kind="counter_jump", start=0.60, end=0.80, target="chassis"),
@@ -75,8 +75,12 @@ ATTACKS = [
     dict(kind="replay", start=3.80, end=3.90, target="chassis", lag=16),
     dict(kind="masquerade_lead", start=4.10, end=4.20, target="chassis", lead=1),
     dict(kind="cmd_flood", start=4.40, end=4.50, gap_ms=0.5),
-    dict(kind="tick_flood", start=4.70, end=4.80, gap_ms=1.0),
-    dict(kind="tick_restart", start=5.10, end=5.11),
+    # a forged tick every 5 ms of wall time (~1 per 4-20 ms simulated in the microVM: more often
+    # than the 20 ms qualification). At 1 ms the niced lockstep ECU built a queue of forged ticks
+    # it answered for 0.2-0.4 s after the flood (VM runs 3 and 4, load-dependent), and the plant
+    # node took those answers for its own (lockstep desynchronised), reaching into the next attack
+    dict(kind="tick_flood", start=4.70, end=4.80, gap_ms=5.0),
+    dict(kind="tick_restart", start=5.60, end=5.61),
 ]
 
 ALL_FAULTS_SPEC = __import__("json").dumps(FAULTS)
