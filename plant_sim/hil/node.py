@@ -44,6 +44,7 @@ import struct
 import sys
 import time
 import dataclasses
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from collections.abc import Callable, Sequence
@@ -71,14 +72,30 @@ DATA_ID = {fid: fid for fid in (ID_CMD, ID_CHS, ID_ACT, ID_STATUS)}
 
 # Fault kinds the node applies to its own frames (others - babble, ECU kill - are the rig's; the
 # actuator fault changes the node's plant).
-NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc")
+# The attacks of issue 14 (a hostile or broken sender beside the node's own frames): masquerade
+# (before each genuine frame a forged one with the counter the receiver expects next, i.e. the
+# genuine frame's, on other data, valid CRC), masquerade_lead (the same, `lead` counters ahead of
+# the genuine frame, default 1: the genuine stream then looks out of window to the receiver),
+# counter_jump (a forged copy with counter +8 before each genuine one), counter_skip (the counter
+# advances `step` per frame, default 2), sparse (only every `every`-th frame sent: 2 of 3 lost
+# with every=3), slow (a sender at 1/`every` of the rate, counter +1 per frame), replay (the frame
+# the node sent `lag` samples earlier, default 16, before each genuine one), tick_restart (the
+# node's RIG_Tick index restarts at 0 at start and counts on from there: a plant restart).
+ATTACK_FAULTS = ("masquerade", "masquerade_lead", "counter_jump", "counter_skip", "sparse", "slow", "replay", "tick_restart")
+NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc") + ATTACK_FAULTS
 PLANT_FAULTS = ("actuator",)
-RIG_FAULTS = ("babble", "kill_ecu")
+# tick_flood / cmd_flood: cangen floods RIG_Tick / ECU_ValveCmd with random data (a random-ID
+# flood that hits those IDs; a forged command is a CRC-8 match 1 time in 256)
+RIG_FAULTS = ("babble", "kill_ecu", "tick_flood", "cmd_flood")
 FAULT_KINDS = NODE_FAULTS + PLANT_FAULTS + RIG_FAULTS
 FAULT_TARGETS = ("chassis", "actuator", "both")
 # keys a fault spec may have beside kind/start/end/duration/target/every (None: the actuator's
 # parameter factors, checked against the actuator when the plant is built)
-FAULT_KEYS: dict[str, tuple[str, ...] | None] = {"babble": ("id", "gap_ms"), "actuator": None}
+FAULT_KEYS: dict[str, tuple[str, ...] | None] = {
+    "babble": ("id", "gap_ms"), "tick_flood": ("gap_ms",), "cmd_flood": ("gap_ms",),
+    "counter_skip": ("step",), "replay": ("lag",), "masquerade_lead": ("lead",), "actuator": None}
+COUNTER_JUMP = 8        # counter_jump's forged frames: out of the receiver's window (delta > 3)
+REPLAY_LAG = 16         # replay's default lag: the same alive counter as the genuine frame
 
 
 class _RxState(TypedDict):
@@ -136,7 +153,8 @@ class Fault:
           babble (a foreign-ID flood, run by the rig), kill_ecu (ECU process killed at start and
           restarted at end, run by the rig), actuator (the plant's actuator parameters scaled by
           the fault's params, e.g. leakage=0.1, from start to end: a worn or swapped actuator the
-          controller was not designed for; the plant's state carries over).
+          controller was not designed for; the plant's state carries over); the attacks of
+          ATTACK_FAULTS (node) and tick_flood / cmd_flood (rig), comment above ATTACK_FAULTS.
     target: chassis | actuator | both."""
     kind: str
     start: float
@@ -191,6 +209,12 @@ def parse_faults(spec: FaultSpec) -> list[Fault]:
                              f"finite")
         if f.every < 1:
             raise FaultError(f"fault {f.kind}: every must be >= 1 (every n-th frame), got {f.every}")
+        if f.kind in ("sparse", "slow") and f.every < 2:
+            raise FaultError(f"fault {f.kind}: every must be >= 2 (1 of every n frames sent), got {f.every}")
+        for key, lo, hi in (("step", 2, 15), ("lag", 1, 255), ("lead", 1, 15)):
+            v = f.params.get(key)
+            if v is not None and not (isinstance(v, int) and lo <= v <= hi):
+                raise FaultError(f"fault {f.kind}: {key} must be an integer {lo}..{hi}, got {v!r}")
         keys = FAULT_KEYS.get(f.kind, ())
         if keys is None:        # the actuator's parameter factors: checked when the plant is built
             continue
@@ -265,6 +289,8 @@ class _CodecAdapter:
 #   Trade-off: an attacker who gets one frame in per period keeps the strut passive (safe) for as
 #   long as it does; it can never make the node apply its command for more than the one period in
 #   which its frame came first.
+# - A CRC-valid command with a signal beyond its DBC minimum/maximum (the ECU clamps: CMD_Voltage
+#   +/-10 V) is a forged one (random data passes CRC-8 1 time in 256): a second sender, not applied.
 # - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick) is never
 #   the node's (own frames are not received): a second sender of a node ID, reported.
 ECHO_MAX_AGE = 3
@@ -369,13 +395,14 @@ class PlantNode:
             self._anc_size = socket.CMSG_SPACE(16) + socket.CMSG_SPACE(_OVFL_CMSG.size)
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
         # rx_cmd: commands accepted; rx_cmd_bad: E2E (DLC, CRC) failed; rx_cmd_repeated /
-        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict: rejected by the checks above;
+        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict / rx_cmd_implausible: rejected by
+        # the checks above;
         # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN only: the run's
         # counters give None elsewhere); second_sender_frames per message name
         self.c: dict[str, int] = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
-                      frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0,
+                      frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0, attack_frames=0,
                       rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_cmd_repeated=0,
-                      rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0,
+                      rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0, rx_cmd_implausible=0,
                       rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
                       rx_other=0, **({"rx_lost": 0} if self.fast_io else {}),
                       conflict_steps=0, tx_errors=0, silent_steps=0, silent_episodes=0, overruns=0,
@@ -389,8 +416,16 @@ class PlantNode:
         self._st_ctr: int | None = None
         self._cmd_tick = self._st_tick = -2      # tick the newest accepted command / status answered
         self._conflict_until = -1                # no command applied before this step
+        self._cmd_range = {sg.name: (float(sg.minimum), float(sg.maximum)) for sg in
+                           self.codec.codec.db.get_message_by_frame_id(ID_CMD).signals
+                           if sg.minimum is not None and sg.maximum is not None}
         self._reported: set = set()
         self._stop_reason: str | None = None     # stop(): end the drive at the next step
+        # attacks: the steps at which the tick index restarts, the genuine frames of the last
+        # samples (replay; None without a replay attack: nothing kept)
+        self._tick_restarts = sorted(int(round(f.start * 1000)) for f in self.faults if f.kind == "tick_restart")
+        lags = [int(f.params.get("lag", REPLAY_LAG)) for f in self.faults if f.kind == "replay"]
+        self._sent_history: deque[dict[int, bytes]] | None = deque(maxlen=max(lags) + 1) if lags else None
 
     # ------------------------------------------------------------------ frames
     def _send(self, fid: int, data: bytes) -> bool:
@@ -489,12 +524,17 @@ class PlantNode:
         meas = self.sensors.measure_values(self.plant)
         active = [f for f in self._node_faults if f.active(t)] if self._node_faults else None
         if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
-            return meas, self.codec.sensors(meas, k & 0xF)
+            frames = self.codec.sensors(meas, k & 0xF)
+            if self._sent_history is not None:
+                self._sent_history.append(dict(frames))
+            return meas, frames
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
         act_bad = any(f.kind == "sensor" and f.target in ("actuator", "both") for f in active)
         counter = k & 0xF
         frozen = [f for f in active if f.kind == "freeze"]
         msgs = self.codec.sensors(meas, counter, chs_bad, act_bad)
+        if self._sent_history is not None:
+            self._sent_history.append(dict(msgs))
         out = []
         for fid, raw in msgs:
             data = bytearray(raw)
@@ -529,11 +569,58 @@ class PlantNode:
                 if f.kind == "dlc" and f.hits(fid):
                     data = data[:-1]
                     self.c["short_dlc"] += 1
+            for f in active:
+                if f.kind in ATTACK_FAULTS and f.hits(fid):
+                    forged, drop_it = self._attack(f, fid, data, k)
+                    out.extend(forged)
+                    drop |= drop_it
             if drop:
                 self.c["dropped_by_fault"] += 1
                 continue
             out.append((fid, bytes(data)))
         return meas, out
+
+    def _resign(self, fid: int, data: bytearray, counter: int | None = None) -> bytes:
+        """data with its alive counter set (if given) and a valid CRC: what any sender can make."""
+        if counter is not None:
+            data[1] = (data[1] & 0xF0) | (counter & 0x0F)
+        data[0] = self.codec.crc(bytes(data[1:]), DATA_ID[fid])
+        return bytes(data)
+
+    def _attack(self, f: Fault, fid: int, data: bytearray, k: int) -> tuple[list[tuple[int, bytes]], bool]:
+        """One attack of ATTACK_FAULTS on the node's frame `data` (edited in place) of sample k:
+        (forged frames sent before it, whether the genuine frame is withheld)."""
+        i = k - int(round(f.start * 1000))        # samples since the attack started
+        ctr = data[1] & 0x0F
+        forged: list[tuple[int, bytes]] = []
+        if f.kind in ("masquerade", "masquerade_lead"):     # first, on other data (one x1 LSB)
+            fake = bytearray(data)
+            fake[2] ^= 0x01
+            lead = int(f.params.get("lead", 1)) if f.kind == "masquerade_lead" else 0
+            forged.append((fid, self._resign(fid, fake, ctr + lead)))
+        elif f.kind == "counter_jump":
+            forged.append((fid, self._resign(fid, bytearray(data), ctr + COUNTER_JUMP)))
+        elif f.kind == "replay":
+            lag = int(f.params.get("lag", REPLAY_LAG))
+            hist = self._sent_history
+            if hist is not None and len(hist) > lag:
+                forged.append((fid, hist[-1 - lag][fid]))
+        elif f.kind == "counter_skip":
+            step = int(f.params.get("step", 2))
+            data[:] = self._resign(fid, data, (k - i) + step * i)
+        elif f.kind in ("sparse", "slow"):
+            if i % f.every:
+                return forged, True
+            if f.kind == "slow":
+                data[:] = self._resign(fid, data, (k - i) + i // f.every)
+        self.c["attack_frames"] += len(forged)
+        return forged, False
+
+    def _tick_index(self, k: int) -> int:
+        """The RIG_Tick index the node sends at step k: k, or k minus the step of the newest
+        tick_restart at or before k (the index restarted at 0 there)."""
+        ks = max((s for s in self._tick_restarts if s <= k), default=0)
+        return k - ks
 
     def _handle_rx(self, msg: RxMessage, k: int, st: _RxState) -> dict[str, Any] | None:
         """Classify one received frame; returns the command dict for an accepted ECU_ValveCmd.
@@ -578,6 +665,13 @@ class PlantNode:
         """Counter, one-per-tick and sensor-echo checks of a CRC-valid ECU_ValveCmd (module
         comment above ECHO_MAX_AGE); returns d if the command is to be applied."""
         c = self.c
+        # beyond the DBC's minimum/maximum: not a command the ECU sends (it clamps), so a forged
+        # one that passed CRC-8 (1 random frame in 256): a second sender, never applied
+        bad = next((name for name, (lo, hi) in self._cmd_range.items() if not lo <= float(d[name]) <= hi), None)
+        if bad is not None:
+            c["rx_cmd_implausible"] += 1
+            self._second_sender(ID_CMD, k, f"{bad} outside the DBC's range")   # reported once
+            return None
         ctr = int(d["CMD_Counter"])
         tick = k if self.realtime else self._tick_sent
         succ = self._cmd_ctr is not None and ctr == (self._cmd_ctr + 1) & 0x0F
@@ -742,7 +836,7 @@ class PlantNode:
                         self.c["sent_act"] += 1
             got = None
             if not self.realtime:
-                tick = self.codec.tick(k)
+                tick = self.codec.tick(self._tick_index(k) if self._tick_restarts else k)
                 t_send = time.perf_counter()
                 if self._send(*tick):
                     self.c["sent_tick"] += 1

@@ -1,0 +1,260 @@
+"""The attacks of issue 14 on the bus (one lockstep drive, scenarios.ATTACKS): a masquerading sender
+of PLANT_Chassis (with the counter the ECU expects next, and one counter ahead of it), one +8-counter frame before each genuine one, counters +2 / +3 forever, 2 of 3
+frames lost, a sender at 1/3 rate, a replay of old valid frames, random data on ECU_ValveCmd, a
+flood of random RIG_Tick frames and a restarted tick index.
+
+Everything is read from the recorded trace: ECU_Status decoded with the project's codec, flags by
+their DBC names (plant_sim.bus.flags), judged by plant_sim.hil.rig.fault_report against its bounds
+(BOUND_*, BOUND_E2E_* for the E2E escalation: docs/firmware-core.md "E2E policy"). The simulated
+step of each frame is the index of the newest genuine RIG_Tick (the ones the plant node sent, by
+its schedule: forged ticks are left out, a restarted index is counted on), so the flood and the
+restart do not move the clock the report reads. Where the core's trade-off says an attack does not
+lead to the safe state (+8 before each genuine frame), that is what is asserted: ACTIVE throughout,
+every genuine frame accepted (no timeout, gap or E2E flag on the row)."""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import scenarios
+from conftest import needs_vcan, vecu_path, PARAMS, ROOT
+
+pytestmark = needs_vcan
+
+NAME = "test-attacks"
+IDS = [f"{a['kind']}-{a.get('target', 'both')}" for a in scenarios.ATTACKS]
+REPORT_TAIL_MS = 60      # fault_report's window after a fault's end (flags_seen, 0 V, left ACTIVE)
+
+
+def genuine_ticks(tr, restarts):
+    """(tr with only the plant node's RIG_Tick frames, each carrying its step k, number of them,
+    the step of the first forged one or None). The node sends k at step k, or k - ks after a
+    tick_restart at ks; any other tick is forged."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_TICK
+    codec = Codec()
+    frames, k, first_forged = [], 0, None
+    for f in tr.frames:
+        if f.id == ID_TICK and not f.ext and not f.rtr:
+            ks = max((s for s in restarts if s <= k), default=0)
+            if codec.frame_ok(ID_TICK, f.data) and \
+                    int(codec.decode_frame(ID_TICK, f.data)["TICK_Index"]) == (k - ks) & 0xFFFF:
+                frames.append(dataclasses.replace(f, data=codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})[1]))
+                k += 1
+            elif first_forged is None:
+                first_forged = k - 1
+            continue
+        frames.append(f)
+    return dataclasses.replace(tr, frames=frames), k, first_forged
+
+
+def ecu_caught_up(gen, start, horizon=500):
+    """The first step from `start` on after which the ECU answers one RIG_Tick per step again:
+    during a tick flood it answers every forged tick too, and the (niced, lockstep) ECU drains
+    its queue of them after the last one is on the bus (up to ~130 ms of simulated time in the
+    microVM), so for the ECU the attack ends there."""
+    from collections import Counter
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    codec = Codec()
+    per = Counter(int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
+                  if f.id == ID_CMD and start <= k < start + horizon and codec.frame_ok(f.id, f.data))
+    return max((k for k, n in per.items() if n > 1), default=start - 1) + 1
+
+
+def first_bad_command(gen):
+    """The step of the first ECU_ValveCmd that fails E2E (one the ECU did not send), or None."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    codec = Codec()
+    return next((int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
+                 if f.id == ID_CMD and not codec.frame_ok(f.id, f.data)), None)
+
+
+@pytest.fixture(scope="module")
+def attacks():
+    from plant_sim.bus import trace
+    from plant_sim.hil import node as nodemod
+    from plant_sim.hil import rig
+    out = ROOT / "build" / "hil" / NAME
+    rig.run(params=PARAMS, road=scenarios.ROAD, vecu=vecu_path(), name=NAME, analysis=False,
+            duration=scenarios.ATTACK_DRIVE_S, faults=scenarios.ATTACKS, progress_s=1.0, latest=False)
+    report = rig.analyse_dir(out, plots=False, offline=False, latest=False)
+    faults = nodemod.parse_faults(scenarios.ATTACKS)
+    tr = trace.read(out / "trace.log")
+    gen, n_ticks, first_tick = genuine_ticks(tr, [int(round(f.start * 1000)) for f in faults
+                                                  if f.kind == "tick_restart"])
+    rec = dict(np.load(out / "plant.npz"))
+    node = json.loads((out / "node.json").read_text())
+    # a flood starts when its first forged frame is on the bus (cangen's start-up in the microVM
+    # takes several simulated ms after the rig launches it at the fault's start)
+    onset = {"tick_flood": first_tick, "cmd_flood": first_bad_command(gen)}
+    judged = [dataclasses.replace(f, start=onset[f.kind] / 1000) if onset.get(f.kind) is not None else f
+              for f in faults]
+    judged = [dataclasses.replace(f, end=max(f.end, ecu_caught_up(gen, int(round(f.end * 1000))) / 1000))
+              if f.kind == "tick_flood" else f for f in judged]
+    freps = rig.fault_report(gen, judged, rec, node["events"])
+    for fr in freps:
+        print(f"\nattack {fr['kind']:<12} {fr['target']:<8} {fr['start_ms']}-{fr['end_ms']} ms: detect "
+              f"{fr.get('detect_ms')} ms, left ACTIVE {fr.get('left_active_ms')}, passive {fr.get('passive_ms')}, "
+              f"0 V {fr.get('zero_v_ms')}, recovered {fr.get('recover_ms')} ms after the end (bounds "
+              f"{fr['bounds_ms']}), flags seen {fr.get('flags_seen', 0):#x}: {'ok' if fr['ok'] else 'FAIL'}")
+    return dict(report=report, trace=tr, gen=gen, n_ticks=n_ticks, freps=freps, rec=rec, node=node)
+
+
+def _status(gen):
+    """(step, ST_State, fault word) of every E2E-valid ECU_Status of the genuine-tick trace."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.flags import word
+    from plant_sim.bus.trace import ID_STATUS, sim_step_tags
+    codec = Codec()
+    out = []
+    for f, k in zip(gen.frames, sim_step_tags(gen)):
+        if f.id == ID_STATUS and codec.frame_ok(f.id, f.data):
+            d = codec.decode_frame(f.id, f.data)
+            out.append((int(k), int(d["ST_State"]), word(d)))
+    return out
+
+
+def _state(name):
+    from plant_sim.dbcfile import value_table
+    return next(k for k, v in value_table("ECU_Status", "ST_State").items() if v == name)
+
+
+def _window(attacks, i):
+    a = scenarios.ATTACKS[i]
+    ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
+    return [s for s in _status(attacks["gen"]) if ks <= s[0] <= ke + REPORT_TAIL_MS]
+
+
+def test_every_genuine_tick_found_and_the_flood_forged_some(attacks):
+    from plant_sim.bus.trace import ID_TICK
+    c = attacks["node"]["counters"]
+    assert attacks["n_ticks"] == c["sent_tick"] == c["samples"]
+    forged = sum(1 for f in attacks["trace"].frames if f.id == ID_TICK) - attacks["n_ticks"]
+    assert forged > 0
+    # the plant node saw them too: a second sender of its own ID, reported (those its receive
+    # queue did not drop during the floods, which it counts: rx_lost)
+    seen = c["second_sender_frames"]["RIG_Tick"]
+    assert 0 < seen <= forged <= seen + c["rx_lost"]
+
+
+@pytest.mark.parametrize("i", range(len(scenarios.ATTACKS)), ids=IDS)
+def test_attack_detected_named_safe_and_recovered(attacks, i):
+    """rig.fault_report's verdict (flag within its bound, 0 V / strut passive or ACTIVE throughout
+    as EXPECT says, ACTIVE again within its bound) on the genuine-tick trace, and the flag that
+    names the input."""
+    from plant_sim.bus.flags import FLAG
+    a, fr = scenarios.ATTACKS[i], attacks["freps"][i]
+    assert fr["kind"] == a["kind"]
+    if a["kind"] == "tick_flood":
+        # the ECU answers every forged tick: dozens of commands share one step's tag, so the strut
+        # check is made in frame order (test_tick_flood_keeps_the_strut_passive); the rest as any
+        b = fr["bounds_ms"]
+        assert fr["detect_ms"] <= b["detect"] and fr["passive_ms"] <= b["passive"], fr
+        assert fr["zero_v_ms"] <= b["zero_v"] and fr["recover_ms"] <= b["recover"], fr
+    else:
+        assert fr["ok"], fr
+    seen = fr.get("flags_seen", 0)
+    row = {"chassis": "CHS", "actuator": "ACT"}.get(a.get("target", "both"))
+    names = {"masquerade": ["SEQ_CONFLICT", f"{row}_E2E"], "masquerade_lead": ["SEQ_CONFLICT", f"{row}_E2E"],
+             "replay": ["SEQ_CONFLICT", f"{row}_E2E"],
+             "counter_jump": ["COUNTER"], "counter_skip": [f"{row}_E2E"], "sparse": [f"{row}_E2E"],
+             "slow": [f"{row}_E2E"], "tick_flood": ["TICK_BACK"], "tick_restart": ["TICK_BACK"],
+             "cmd_flood": []}[a["kind"]]
+    for name in names:
+        assert seen & FLAG[name], (name, hex(seen))
+    if row is not None:     # the other row's input is not blamed
+        other = "ACT" if row == "CHS" else "CHS"
+        assert not seen & (FLAG[f"{other}_E2E"] | FLAG[f"{other}_TIMEOUT"]), hex(seen)
+    if fr["expect_zero_v"]:
+        assert any(s == _state("FAILSAFE") for _, s, _ in _window(attacks, i))
+
+
+def test_tick_flood_keeps_the_strut_passive(attacks):
+    """From the first passive ECU_ValveCmd of the flood to the one that completes 5 at 0 V (frame
+    order): no command closes the bypass while the valve ramps."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "tick_flood")
+    fr = attacks["freps"][i]
+    codec = Codec()
+    gen = attacks["gen"]
+    cmds = [codec.decode_frame(f.id, f.data) for f, k in zip(gen.frames, sim_step_tags(gen))
+            if f.id == ID_CMD and k >= fr["start_ms"] and codec.frame_ok(f.id, f.data)]
+    first = next(j for j, d in enumerate(cmds) if int(d["CMD_StrutActive"]) == 0)
+    zero = next(j for j in range(first, len(cmds)) if all(float(d["CMD_Voltage"]) == 0.0 for d in cmds[j:j + 5]))
+    assert not any(int(d["CMD_StrutActive"]) for d in cmds[first:zero + 5])
+
+
+def test_counter_jump_before_each_genuine_frame_keeps_every_genuine_frame(attacks):
+    """The documented trade-off: each +8 frame rejected (COUNTER), the genuine stream accepted, so
+    the row neither times out nor loses a sample nor reaches E2E ERROR: ACTIVE throughout."""
+    from plant_sim.bus.flags import FLAG
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "counter_jump")
+    win = _window(attacks, i)
+    assert win and all(s == _state("ACTIVE") for _, s, _ in win)
+    bad = FLAG["CHS_TIMEOUT"] | FLAG["COUNTER_GAP"] | FLAG["CHS_E2E"] | FLAG["SEQ_CONFLICT"]
+    assert not any(w & bad for _, _, w in win), [hex(w) for _, _, w in win]
+
+
+def test_replay_is_not_blamed_on_the_actuator(attacks):
+    """No OSC_PERSISTS, and DETUNED (latched until restart) not newly set by the replay."""
+    from plant_sim.bus.flags import FLAG
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "replay")
+    ks = int(round(scenarios.ATTACKS[i]["start"] * 1000))
+    before = [w for k, _, w in _status(attacks["gen"]) if k < ks][-1]
+    win = _window(attacks, i)
+    assert win and not any(w & FLAG["OSC_PERSISTS"] for _, _, w in win)
+    assert all(w & FLAG["DETUNED"] == before & FLAG["DETUNED"] for _, _, w in win)
+
+
+def test_random_valve_commands_are_applied_one_period_at_most(attacks):
+    """Random data on ECU_ValveCmd: the plant node rejects what fails E2E, never applies a voltage
+    beyond the DBC's range (the ECU clamps; the first run applied a forged 10.46 V), and a forged
+    in-range command that came before the ECU's answer (the node's documented trade-off,
+    plant_sim.hil.node above ECHO_MAX_AGE) is applied for that one period only: the ECU's answer
+    then shows a second sender and the node holds the passive path (no command applied)."""
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
+    from plant_sim.dbcfile import load_dbc
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "cmd_flood")
+    a, c = scenarios.ATTACKS[i], attacks["node"]["counters"]
+    ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
+    codec = Codec()
+    gen = attacks["gen"]
+    ecu_v: dict[int, set] = {}       # the voltages of CRC-valid commands answering tick k
+    for f, k in zip(gen.frames, sim_step_tags(gen)):
+        if f.id == ID_CMD and codec.frame_ok(f.id, f.data):
+            ecu_v.setdefault(int(k), set()).add(float(codec.decode_frame(f.id, f.data)["CMD_Voltage"]))
+    assert c["rx_cmd_bad"] > 0
+    v_max = load_dbc().get_message_by_name("ECU_ValveCmd").get_signal_by_name("CMD_Voltage").maximum
+    rec = attacks["rec"]
+    alive, u = rec["ecu_alive"], rec["u"]
+    assert np.all(np.abs(u) <= v_max)
+    forged = [k for k in range(ks, ke + REPORT_TAIL_MS) if alive[k] and float(u[k]) not in ecu_v.get(k, set())]
+    print(f"\ncmd_flood: {c['rx_cmd_bad']} failed E2E, {c['rx_cmd_implausible']} beyond the DBC range, "
+          f"{len(forged)} forged command(s) applied for one period at {forged}")
+    for k in forged:
+        assert not alive[k + 1], k
+
+
+def test_attack_run_trace_consistent(attacks):
+    """Every frame the node and the ECU sent is in the trace and the trace lost nothing; the
+    plant node accounts for every frame of its receive filter that it did not send: received
+    (counted per ID) or dropped by its full receive queue in a flood (rx_lost). The checks the
+    rig reports as not ok are the attacks' (forged RIG_Tick / ECU_ValveCmd in the trace, second
+    senders, the node's queue overflow in the floods)."""
+    from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
+    cons = attacks["report"]["hil"]["consistency"]
+    # (the tick flood can fill the ECU's socket queue too: counted, ST_RxOverflow)
+    attacked = {"second_senders", "ecu_cmd_sent_eq_trace", "ticks_sent_eq_trace", "node_rx_lost",
+                "plant_cmd_received_eq_trace", "plant_status_received_eq_trace", "ecu_socket_overflow_drops"}
+    bad = {k: v for k, v in cons.items() if isinstance(v, dict) and not v["ok"] and k not in attacked}
+    assert not bad, bad
+    c = attacks["node"]["counters"]
+    ids = (ID_CMD, ID_STATUS, ID_CHS, ID_ACT, ID_TICK)
+    on_bus = sum(1 for f in attacks["trace"].frames if f.id in ids and not f.ext)
+    received = sum(v for k, v in c.items() if k.startswith("rx_frames_"))
+    assert received + c["rx_lost"] == on_bus - (c["sent_chs"] + c["sent_act"] + c["sent_tick"])
