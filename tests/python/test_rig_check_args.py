@@ -16,6 +16,14 @@ ROOT = Path(__file__).resolve().parents[2]
 VECU = ROOT / "build" / "hil" / "bin" / "seed" / "vecu"
 
 
+@pytest.fixture(scope="module")
+def built_vecu() -> Path:
+    """make hil's virtual ECU (built here when missing: make test runs this before test-hil)."""
+    if not VECU.exists():
+        subprocess.run(["make", "-C", str(ROOT), "-s", "hil-vecu"], check=True, capture_output=True, timeout=300)
+    return VECU
+
+
 @pytest.fixture()
 def vecu(tmp_path: Path) -> Path:
     """A stand-in virtual ECU file: --check-args only checks that it exists."""
@@ -58,19 +66,15 @@ def test_good_arguments_pass_and_start_nothing(vecu: Path) -> None:
 
 @pytest.mark.parametrize("target, var", [("hil", "HIL_ROAD=bogus"), ("hil-faults", "HIL_ROAD=bogus"),
                                          ("hil", "HIL_ARGS=--duration -1")])
-def test_make_hil_checks_before_the_vm(tmp_path: Path, target: str, var: str) -> None:
+def test_make_hil_checks_before_the_vm(tmp_path: Path, target: str, var: str, built_vecu: Path) -> None:
     """VM_RUN replaced by a command that leaves a mark: a bad argument never reaches it."""
-    if not VECU.exists():
-        pytest.skip(f"{VECU} not built (make hil-vecu)")
     mark = tmp_path / "vm-ran"
     r = _make(target, var, mark)
     assert r.returncode != 0 and not mark.exists(), r.stdout + r.stderr
     assert "plant-sim rig: error:" in r.stderr and "--check-args" in r.stdout
 
 
-def test_make_hil_with_good_arguments_reaches_the_vm(tmp_path: Path) -> None:
-    if not VECU.exists():
-        pytest.skip(f"{VECU} not built (make hil-vecu)")
+def test_make_hil_with_good_arguments_reaches_the_vm(tmp_path: Path, built_vecu: Path) -> None:
     mark = tmp_path / "vm-ran"
     r = _make("hil", "HIL_ROAD=iso8608:B:10:1:1", mark)
     assert mark.exists() and "arguments OK" in r.stderr, r.stdout + r.stderr
