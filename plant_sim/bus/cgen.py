@@ -26,7 +26,7 @@ from typing import Any
 from cantools.database.can.c_source import camel_to_snake_case
 
 from plant_sim.bus.flags import STATUS_MESSAGE, Flag, FlagError, load_flags
-from plant_sim.dbcfile import load_dbc
+from plant_sim.dbcfile import load_dbc, value_table
 from plant_sim.paths import DBC_PATH
 
 BASENAME = "suspension_flags"
@@ -44,10 +44,10 @@ def name_tables(dbc_path: Path) -> dict[str, list[str]]:
     tables = {}
     for sig in load_dbc(dbc_path).get_message_by_name(STATUS_MESSAGE).signals:
         if sig.choices:
-            values = sorted(int(v) for v in sig.choices)
-            if values != list(range(len(values))):
-                raise FlagError(f"{STATUS_MESSAGE}.{sig.name}: VAL_ values {values} are not 0..n-1")
-            tables[sig.name] = [str(sig.choices[v]) for v in values]
+            table = value_table(STATUS_MESSAGE, sig.name, dbc_path)
+            if sorted(table) != list(range(len(table))):
+                raise FlagError(f"{STATUS_MESSAGE}.{sig.name}: VAL_ values {sorted(table)} are not 0..n-1")
+            tables[sig.name] = [table[v] for v in range(len(table))]
     return tables
 
 
