@@ -1179,17 +1179,9 @@ def print_summary(out: str | os.PathLike[str], rep: dict[str, Any]) -> None:
     bus = rep["hil"]["bus"]
     tg = hil_targets.TARGETS
     lines = [f"HIL run: {out}"]
-    if rep["mode"] == "realtime":
-        speed = ""
-    elif tm["in_vm"]:
-        speed = (f"; target wall <= {tg.lockstep_vm_wall_per_sim_max:g}x simulated in the microVM: "
-                 + hil_targets.verdict(tm["node_wall_s"] <= tg.lockstep_vm_wall_per_sim_max * tm["sim_s"]))
-    else:
-        speed = (f"; target >= {tg.lockstep_native_speed_min:g}x real time: "
-                 + hil_targets.verdict(tm["speed_vs_real_time"] >= tg.lockstep_native_speed_min))
     lines.append(f"  {rep['mode']}, params {rep['params']}, road {rep['road']['spec']}, "
                  f"{tm['sim_s']:.1f} s simulated in {tm['node_wall_s']:.1f} s wall "
-                 f"({tm['speed_vs_real_time']:.2f}x real time{', in the microVM' if tm['in_vm'] else ''}{speed})")
+                 f"({tm['speed_vs_real_time']:.2f}x real time{', in the microVM' if tm['in_vm'] else ''})")
     if rep.get("scorecard"):
         lines += ["  " + ln for ln in scorecard.format_card(rep["scorecard"], where="HIL").splitlines()]
     lines.append("  saturation (% of periods): " + ", ".join(
@@ -1220,6 +1212,14 @@ def print_summary(out: str | os.PathLike[str], rep: dict[str, Any]) -> None:
         lines.append(f"  bus load {bus.get('bus_load_pct', 0):.1f} % at 1 Mbit/s worst-case stuffing "
                      f"({bus.get('bus_load_pct_with_rig', 0):.1f} % with RIG_Tick; target <= "
                      f"{tg.bus_load_pct_max:g} %: {hil_targets.verdict(bus.get('bus_load_pct', 0) <= tg.bus_load_pct_max)})")
+    # the rig's own speed after the ride and the bus (a target of the rig, not of the car)
+    if rep["mode"] != "realtime":
+        if tm["in_vm"]:
+            lines.append(f"  lockstep speed: target wall <= {tg.lockstep_vm_wall_per_sim_max:g}x simulated in the "
+                         f"microVM: " + hil_targets.verdict(tm["node_wall_s"] <= tg.lockstep_vm_wall_per_sim_max * tm["sim_s"]))
+        else:
+            lines.append(f"  lockstep speed: target >= {tg.lockstep_native_speed_min:g}x real time: "
+                         + hil_targets.verdict(tm["speed_vs_real_time"] >= tg.lockstep_native_speed_min))
     if "sensor_to_cmd_us_p99" in tm:
         lines.append(f"  sensor->command latency p50 {tm['sensor_to_cmd_us_p50']:.0f} us, "
                      f"p99 {tm['sensor_to_cmd_us_p99']:.0f} us (trace timestamps)")
