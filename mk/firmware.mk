@@ -5,6 +5,7 @@
 #   FW_WARN    the strict warning set every C build of the core uses
 #   FW_GEN     firmware/generated       CTL_CONFIG  firmware/generated/ctl_config.h (PARAMS set)
 #   EST_CONFIG firmware/generated/est_config.h (the estimator's gains, PARAMS set)
+#   RX_POLICY  firmware/generated/rx_policy.h (rx.c's timeout and E2E policy, every set)
 # Targets: generated  test-firmware  test-vectors  misra  coverage  bench-step
 .PHONY: generated test-firmware test-vectors misra test-misra coverage bench-step
 
@@ -15,15 +16,16 @@ CORE_HDRS  := $(wildcard $(FW_CORE)/*.h)
 GEN_SRCS   := $(FW_GEN)/suspension.c $(FW_GEN)/suspension_flags.c $(FW_GEN)/suspension_plausibility.c
 CTL_CONFIG := $(FW_GEN)/ctl_config.h
 EST_CONFIG := $(FW_GEN)/est_config.h
+RX_POLICY  := $(FW_GEN)/rx_policy.h
 GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(FW_GEN)/suspension_plausibility.h \
-              $(CTL_CONFIG) $(EST_CONFIG)
+              $(CTL_CONFIG) $(EST_CONFIG) $(RX_POLICY)
 CORE_INC   := -I$(FW_CORE) -I$(FW_GEN)
 FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wstrict-prototypes \
               -Wmissing-prototypes -Wundef -Wcast-qual -Wdouble-promotion -Wfloat-equal -Werror
 FW_CC      ?= gcc
 FW_BUILD   := $(BUILD)/fw
 CANTOOLS   := $(VENV)/bin/cantools
-CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py $(wildcard plant_sim/control/tuning/*.toml) \
+CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py plant_sim/control/supervisor.py $(wildcard plant_sim/control/tuning/*.toml) \
               $(wildcard plant_sim/params/*.toml)
 EST_DEPS   := plant_sim/control/est_header.py plant_sim/control/estimator.py plant_sim/physics/sensors.py \
               plant_sim/physics/quarter_car.py $(wildcard plant_sim/control/tuning/*.toml) $(wildcard plant_sim/params/*.toml)
@@ -44,6 +46,9 @@ $(CTL_CONFIG): $(CTL_DEPS) | $(SETUP_STAMP)
 # the estimator's gains (firmware/core/est.h's est_config_t) from plant_sim.control.estimator
 $(EST_CONFIG): $(EST_DEPS) | $(SETUP_STAMP)
 	$(PY) -m plant_sim.control.est_header --params $(PARAMS) --header $@
+
+$(RX_POLICY): plant_sim/control/supervisor.py plant_sim/control/tuning/supervisor.toml | $(SETUP_STAMP)
+	$(PY) -m plant_sim.control.supervisor --header $@
 
 generated: $(GEN_SRCS) $(GEN_HDRS)
 

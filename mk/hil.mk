@@ -29,7 +29,7 @@ $(HIL_BUILD)/gen/%/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
 	@mkdir -p $(@D)
 	$(PY) -m plant_sim.control.design --params $* --header $@
 
-$(HIL_BUILD)/bin/%/vecu: $(HIL_SRCS) $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN_SRCS) $(FW_GEN)/suspension.h $(HIL_BUILD)/gen/%/ctl_config.h
+$(HIL_BUILD)/bin/%/vecu: $(HIL_SRCS) $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN_SRCS) $(FW_GEN)/suspension.h $(RX_POLICY) $(HIL_BUILD)/gen/%/ctl_config.h
 	@mkdir -p $(@D)
 	$(HIL_CC) $(HIL_WARN) -O2 -g -I$(FW_CORE) -I$(HIL_BUILD)/gen/$* -I$(FW_GEN) -I$(HIL_PORT) \
 	  -o $@ $(HIL_SRCS) $(CORE_SRCS) $(GEN_SRCS)
@@ -87,7 +87,7 @@ hil-replay: $(SETUP_STAMP) $(HIL_VECU)
 
 # ---- libFuzzer on the frame-receive path (socket checks + ecu_receive + ecu_step) --------------
 HIL_FUZZ := $(HIL_BUILD)/fuzz/fuzz_rx
-$(HIL_FUZZ): tests/hil/fuzz_rx.c $(HIL_PORT)/vecu_frame.c $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN_SRCS) $(FW_GEN)/suspension.h $(CTL_CONFIG)
+$(HIL_FUZZ): tests/hil/fuzz_rx.c $(HIL_PORT)/vecu_frame.c $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN_SRCS) $(FW_GEN)/suspension.h $(RX_POLICY) $(CTL_CONFIG)
 	@mkdir -p $(@D)
 	clang -g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
 	  -D_GNU_SOURCE -I$(FW_CORE) -I$(FW_GEN) -I$(HIL_PORT) -o $@ tests/hil/fuzz_rx.c $(HIL_PORT)/vecu_frame.c \

@@ -30,7 +30,7 @@ $(FXCORE_DIR)/%/ctl_config.h: $(CTL_DEPS) | $(SETUP_STAMP)
 	  $(PY) -m plant_sim.control.design --params $(firstword $(subst --, ,$*)) $$extra --header $@
 
 $(FXCORE_DIR)/%/libfxcore.so: $(FXCORE_DIR)/%/ctl_config.h $(FXCORE_SHIM) $(CORE_SRCS) $(CORE_HDRS) \
-                              $(GEN_SRCS) $(FW_GEN)/suspension.h
+                              $(GEN_SRCS) $(FW_GEN)/suspension.h $(RX_POLICY)
 	$(FW_CC) $(FW_WARN) -O2 -fPIC -shared -I$(@D) $(CORE_INC) -o $@ $(FXCORE_SHIM) $(CORE_SRCS) $(GEN_SRCS)
 
 .PRECIOUS: $(FXCORE_DIR)/%/ctl_config.h

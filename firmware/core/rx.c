@@ -20,34 +20,29 @@
 #include "crc8.h"
 #include "suspension.h"
 #include "suspension_plausibility.h"    /* generated: each frame's signals within the DBC min/max */
+#include "rx_policy.h"                  /* generated: timeout and E2E escalation policy */
 
 #define RX_COUNTER_MASK (0x0FU)
 #define RX_AGE_FUTURE   (0x80000000U)   /* ages at or above 2^31 us are timestamps ahead of now */
-#define RX_TALLY_TRIP   (4U)            /* wrong counters (net of accepted ones) that trip ERROR */
-#define RX_SHARE_SHIFT  (7U)            /* share filter: about 128 samples or steps */
 #define RX_SHARE_FULL   (65535U)        /* share 1.0 in Q0.16 */
-#define RX_SHARE_TRIP   (26214U)        /* 0.4: ERROR above */
-#define RX_SHARE_CLEAR  (13107U)        /* 0.2: VALID again below (with the tally at 0) */
-#define RX_RATE_SLACK   (2)             /* frames early or late a row may run (jitter) */
 
-/* Row timing from the DBC's GenMsgCycleTime: timeout = 3 lost frames + 0.5 ms jitter. */
+/* Row timing from the DBC's GenMsgCycleTime and the policy (rx_policy.h, generated). */
 #define RX_PERIOD_US(ms)  ((uint32_t)(ms) * 1000U)
-#define RX_TIMEOUT_US(ms) ((3U * RX_PERIOD_US(ms)) + 500U)
+#define RX_TIMEOUT_US(ms) ((RX_TIMEOUT_PERIODS * RX_PERIOD_US(ms)) + RX_TIMEOUT_SLACK_US)
 
-/* The policy; max_delta_counter 3: up to 2 lost frames in a row are tolerated (flagged as a gap). */
 static const ecu_rx_policy_t rx_table[ECU_RX_ROWS] = {
     { .id = SUSPENSION_PLANT_CHASSIS_FRAME_ID,
       .dlc = SUSPENSION_PLANT_CHASSIS_LENGTH,
       .data_id = (uint16_t)SUSPENSION_PLANT_CHASSIS_FRAME_ID,
       .period_us = RX_PERIOD_US(SUSPENSION_PLANT_CHASSIS_CYCLE_TIME_MS),
       .timeout_us = RX_TIMEOUT_US(SUSPENSION_PLANT_CHASSIS_CYCLE_TIME_MS),
-      .max_delta_counter = 3U },
+      .max_delta_counter = RX_MAX_DELTA_COUNTER },
     { .id = SUSPENSION_PLANT_ACTUATOR_FRAME_ID,
       .dlc = SUSPENSION_PLANT_ACTUATOR_LENGTH,
       .data_id = (uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID,
       .period_us = RX_PERIOD_US(SUSPENSION_PLANT_ACTUATOR_CYCLE_TIME_MS),
       .timeout_us = RX_TIMEOUT_US(SUSPENSION_PLANT_ACTUATOR_CYCLE_TIME_MS),
-      .max_delta_counter = 3U }
+      .max_delta_counter = RX_MAX_DELTA_COUNTER }
 };
 
 /* Per-row sensor-fault bit (the timeout bits live in rx_inputs_valid). */

@@ -13,8 +13,8 @@ Formats (see firmware/core/fxp.h and ecu.h):
                  c_hat/b_hat in Q16.16 mV per vcount
   gamma_max      Q16.16 N/V         g = 1/(B_hat T) in Q16.16 mV/N
 
-Supervisor values are not part of the design dict; defaults below, overridable with optional keys
-qual_s, ramp_V_per_s. Plausibility limits are not configuration: the core checks the DBC's signal
+Supervisor values are not part of the design dict: qual_s and ramp_V_per_s come from
+plant_sim/control/tuning/supervisor.toml (plant_sim.control.supervisor), overridable with those keys. Plausibility limits are not configuration: the core checks the DBC's signal
 minimum/maximum (cantools' generated *_is_in_range).
 """
 from __future__ import annotations
@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 
+from plant_sim.control import supervisor
 from plant_sim.dbcfile import load_dbc
 from plant_sim.paths import DBC_PATH
 
@@ -53,9 +54,10 @@ Q30 = 1 << 30
 INT32_MAX = (1 << 31) - 1
 T_FIXED = 1e-3              # the core's period (ECU_STEP_PERIOD_US)
 
+_SUPERVISOR = supervisor.load()
 DEFAULTS = {
-    "qual_s": 0.020,                         # 20 ms of valid data before (re)activation
-    "ramp_V_per_s": 200.0,                   # 10 V -> 0 V in 50 ms
+    "qual_s": _SUPERVISOR.qual_s,
+    "ramp_V_per_s": _SUPERVISOR.ramp_V_per_s,
     # a config without the mode scheduler (hand-made test laws): scheduler off, fields in range
     "sched_enabled": False, "sched_leak_mps_per_N": 0.0, "sched_slow_mps": 1.0,
     "sched_fast_mps": 1.0, "sched_shift": 1, "sched_off_share": 0.5, "sched_on_share": 0.0,

@@ -59,6 +59,10 @@ from plant_sim.sim import closed_loop as sim
 from plant_sim.sim import metrics as mt
 from plant_sim.sim import scorecard
 from plant_sim.hil import targets as hil_targets
+from plant_sim.hil.bounds import (BOUND_DETECT_MS, BOUND_DETUNE_MS, BOUND_E2E_SHARE_MS,
+                                  BOUND_E2E_SHARE_PASSIVE_MS, BOUND_E2E_SHARE_RECOVER_MS,
+                                  BOUND_E2E_SHARE_ZERO_V_MS, BOUND_E2E_TALLY_RECOVER_MS, BOUND_PASSIVE_MS,
+                                  BOUND_RECOVER_MS, BOUND_ZERO_V_MS)
 from plant_sim.sim.plots import pyplot, save_figure
 
 BUILD = ROOT / "build"
@@ -66,31 +70,6 @@ HIL_OUT = BUILD / "hil"
 
 # make hil's road: ISO 8608 class C at 20 m/s, 10 s, road seed 1 (a tuning seed, README)
 DEFAULT_ROAD = "iso8608:C:20:10:1"
-
-# Bounds (ms of simulated time) from firmware/core: RX timeout 3.5 ms, status every 10 ms,
-# fail-safe ramp 10 V / 0.2 V per step = 50 ms, qualification 20 ms.
-BOUND_DETECT_MS = 3.5 + 1 + 10 + 1        # flag visible in an ECU_Status
-BOUND_ZERO_V_MS = 3.5 + 1 + 50 + 1        # valve at 0 V
-BOUND_RECOVER_MS = 20 + 1 + 10 + 1        # ACTIVE again in an ECU_Status after the fault clears
-# Strut passive (CMD_StrutActive = 0, bypass open) in an ECU_ValveCmd: the supervisor opens the
-# bypass on the step it leaves ACTIVE (timeout + 1 step), seen in that step's command.
-BOUND_PASSIVE_MS = 3.5 + 1 + 1
-# Monitor: an oscillation visible within 3 periods, share > 0.4 after 17 event periods (filter
-# 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
-BOUND_DETUNE_MS = 3 + 17 + 10 + 1
-# E2E escalation (firmware/core/rx.c, docs/firmware-core.md "E2E policy"): a sequence conflict sets
-# the wrong-counter tally to its trip (4); VALID again after 4 accepted frames, then the
-# qualification. The lost-sample and frame-rate shares (filter 2^-7) trip above 0.4: sustained loss
-# of 50 % or more within 104-206 samples (the slowest: share 0.5, 1 - (127/128)^n > 0.8 at n = 206),
-# then the next ECU_Status; they clear below 0.2, from at most 1.0 in 128 ln 5 = 206 samples, then
-# the qualification.
-E2E_TALLY_TRIP = 4
-E2E_SHARE_MS = 206
-BOUND_E2E_TALLY_RECOVER_MS = E2E_TALLY_TRIP + BOUND_RECOVER_MS
-BOUND_E2E_SHARE_MS = E2E_SHARE_MS + 1 + 10 + 1
-BOUND_E2E_SHARE_ZERO_V_MS = E2E_SHARE_MS + BOUND_ZERO_V_MS - 3.5
-BOUND_E2E_SHARE_RECOVER_MS = E2E_SHARE_MS + BOUND_RECOVER_MS
-BOUND_E2E_SHARE_PASSIVE_MS = E2E_SHARE_MS + BOUND_PASSIVE_MS - 3.5
 
 # Safe-state ride (issue 11): over a fault's safe-state window (from its 0 V step, strut passive,
 # to the fault's end) RMS sprung acceleration and RMS tyre deflection within this share of the
