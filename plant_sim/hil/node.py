@@ -289,6 +289,12 @@ class _CodecAdapter:
 #   Trade-off: an attacker who gets one frame in per period keeps the strut passive (safe) for as
 #   long as it does; it can never make the node apply its command for more than the one period in
 #   which its frame came first.
+# - Lockstep pairing after a wait that ended without an answer (the ECU silent, restarted or late):
+#   the next commands may be answers to earlier ticks, and taking one as this tick's answer shifts
+#   every later command by a period (an extra sample of delay: on low_leak the TDC loop then
+#   oscillates at ~170 Hz, +/-10 V within 25 ms, seen after an ECU restart in CI, 2026-12-17).
+#   Until a command echoes the chassis frame of its own tick, one that echoes an older frame is
+#   counted (rx_cmd_late), not applied, and the wait goes on for the genuine answer.
 # - A CRC-valid command with a signal beyond its DBC minimum/maximum (the ECU clamps: CMD_Voltage
 #   +/-10 V) is a forged one (random data passes CRC-8 1 time in 256): a second sender, not applied.
 # - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick) is never
@@ -395,14 +401,15 @@ class PlantNode:
             self._anc_size = socket.CMSG_SPACE(16) + socket.CMSG_SPACE(_OVFL_CMSG.size)
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
         # rx_cmd: commands accepted; rx_cmd_bad: E2E (DLC, CRC) failed; rx_cmd_repeated /
-        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict / rx_cmd_implausible: rejected by
-        # the checks above;
+        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict / rx_cmd_implausible / rx_cmd_late:
+        # rejected by the checks above;
         # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN only: the run's
         # counters give None elsewhere); second_sender_frames per message name
         self.c: dict[str, int] = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
                       frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0, attack_frames=0,
                       rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_cmd_repeated=0,
                       rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0, rx_cmd_implausible=0,
+                      rx_cmd_late=0,
                       rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
                       rx_other=0, **({"rx_lost": 0} if self.fast_io else {}),
                       conflict_steps=0, tx_errors=0, silent_steps=0, silent_episodes=0, overruns=0,
@@ -416,6 +423,7 @@ class PlantNode:
         self._st_ctr: int | None = None
         self._cmd_tick = self._st_tick = -2      # tick the newest accepted command / status answered
         self._conflict_until = -1                # no command applied before this step
+        self._repair = False                     # lockstep: a wait ended unanswered, pairing unsure
         self._cmd_range = {sg.name: (float(sg.minimum), float(sg.maximum)) for sg in
                            self.codec.codec.db.get_message_by_frame_id(ID_CMD).signals
                            if sg.minimum is not None and sg.maximum is not None}
@@ -685,12 +693,15 @@ class PlantNode:
             c["rx_cmd_extra"] += 1
             self._second_sender(ID_CMD, k, "two ECU_ValveCmd for one RIG_Tick")
             return None
-        # only now is it this tick's answer; a second sender's frame must not end the wait for
-        # the genuine one (a flood would otherwise run the node ahead of the ECU)
-        st["answered"] = True
         if self._cmd_ctr is not None and not succ:
             c["rx_cmd_counter_jumps"] += 1
         self._cmd_ctr, self._cmd_tick = ctr, tick
+        if self._repair and tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] != 0:
+            c["rx_cmd_late"] += 1        # the ECU's answer to an earlier tick: wait on for this one's
+            return None
+        # only now is it this tick's answer; a second sender's frame must not end the wait for
+        # the genuine one (a flood would otherwise run the node ahead of the ECU)
+        st["answered"] = True
         if int(d["CMD_StrutActive"]) == 1 and tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] > ECHO_MAX_AGE:
             c["rx_cmd_echo_stale"] += 1
             self._report(k, "cmd_echo_stale", f"ECU_ValveCmd closes the bypass on CMD_SensorCounter "
@@ -858,6 +869,7 @@ class PlantNode:
                         break   # an ECU_Status of this step is read in the next drain
                     if st["answered"]:
                         break   # a command for this tick the checks did not accept
+                self._repair = not st["answered"]   # unanswered: the next answers may be late ones
                 if got is not None:
                     u_hold = float(got["CMD_Voltage"])
                     strut_hold = int(got["CMD_StrutActive"]) == 1

@@ -253,3 +253,28 @@ def test_the_overflow_count_is_read_beside_python_cans_timestamp():
     node = nodemod.PlantNode.__new__(nodemod.PlantNode)
     node.can, node.iface, node._sock, node._anc_size, node.c = can, "vcan0", Sock(), 64, {"rx_lost": 0}
     assert node._recv_ready().arbitration_id == ID_CMD and node.c["rx_lost"] == 7
+
+
+def test_after_an_unanswered_tick_a_late_answer_is_not_taken_for_this_ticks():
+    """The CI case (low_leak, ECU restarted during the safe-state drive, 2026-12-17): the
+    restarted ECU's first answer came after the node's wait, and from then on the node took each
+    answer to tick k-1 as the answer to tick k, one sample of delay more than the law is designed
+    for, for ~200 periods. Here the 'ECU' is silent for ticks 45-49, its answer to tick 50 comes
+    only with its answer to tick 51: the node applies tick 51's own command, not tick 50's."""
+    def v(k):
+        return round(0.01 * k, 3)
+
+    def answer(k, last_chs):
+        if 45 <= k <= 50:
+            return []
+        if k == 51:
+            return [(0, (last_chs - 1) & 15, v(50), True), (1, last_chs, v(51), True)]
+        return [((k - 50) & 15 if k > 51 else k & 15, last_chs, v(k), True)]
+
+    res = _scripted(answer, steps=80)
+    c, rec = res["counters"], res["rec"]
+    assert c["rx_cmd_late"] == 1
+    mv = 1e-3      # CMD_Voltage's scale (DBC): the voltages below are whole mV
+    assert abs(rec["u"][51] - v(51)) < mv / 2 and rec["strut"][51] == 1
+    assert np.allclose(rec["u"][52:80], [v(k) for k in range(52, 80)], rtol=0, atol=mv / 2)
+    assert c["rx_cmd_extra"] == c["rx_cmd_repeated"] == c["conflict_steps"] == 0
