@@ -69,9 +69,8 @@ def test_trace_shows_strut_passive(params, i):
         during = [s for k, s in cmds if k_off <= k < ke]
         assert during and all(s == 0 for s in during)
     # closed again once ACTIVE: the re-activation closes the bypass (the safe state's exit). Later
-    # the ride scheduler may open it on its own (low_leak after an ECU restart, 2026-12-17: the
-    # valve saturated within 25 ms of ACTIVE and the scheduler went passive 30 periods after it):
-    # a ride decision, not the safe state, so the window is the activation's 20 periods
+    # the ride scheduler may open it on its own: a ride decision, not the safe state, so the window
+    # is the activation's 20 periods
     k_back = ke + rep["recover_ms"]
     after = [s for k, s in cmds if k_back <= k < k_back + REACTIVATION_PERIODS]
     assert after and all(s == 1 for s in after)
@@ -90,6 +89,27 @@ def test_safe_state_rides_like_the_passive_car(params, i):
     assert abs(rel["rms_sprung_accel"]) <= SAFE_RIDE_TOL
     assert abs(rel["rms_tire_deflection"]) <= SAFE_RIDE_TOL
     assert sr["ok"]
+
+
+@pytest.mark.parametrize("params,i", CASES, ids=IDS)
+def test_reactivation_is_bumpless(params, i):
+    """After the fault the strut comes back within the law's own force limit (the most the LQR
+    ever asks for) and the valve below its limit, to the end of the drive (offline the same:
+    tests/python/test_reactivation.py). CI 2026-12-17, low_leak after the ECU restart: 15 kN and
+    +-10 V, the node taking each answer to the tick before (plant_sim.hil.node, rx_cmd_late)."""
+    from plant_sim.control import design
+    from plant_sim.physics.params import load_params
+    cfg = design.controller_config(load_params(params))
+    reps = _safe_drive(params)["hil"]["faults"]
+    rep = reps[i]
+    rec = np.load(ROOT / "build" / "hil" / f"test-safe-{params}" / "plant.npz")
+    k_back = rep["end_ms"] + rep["recover_ms"]
+    k_end = reps[i + 1]["start_ms"] if i + 1 < len(reps) else len(rec["u"])   # the next fault or the end
+    F, u = np.abs(rec["F"][k_back:k_end]), np.abs(rec["u"][k_back:k_end])
+    print(f"{params} {rep['kind']}: after ACTIVE ({k_back}-{k_end} ms) max |F| {F.max():.0f} N "
+          f"(limit {cfg['force_limit_N']:.0f}), max |u| {u.max():.2f} V (limit {cfg['v_max_V']:g})")
+    assert F.max() <= cfg["force_limit_N"]
+    assert u.max() < cfg["v_max_V"]
 
 
 def test_safe_drives_trace_consistent():
