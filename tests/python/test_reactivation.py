@@ -48,9 +48,9 @@ class RestartedEcu:
         self.fresh, self.fixed, self.k_kill, self.k_restart, self.late = fresh, fixed, k_kill, k_restart, late
         self.ctl = fresh()
         self.k = 0
-        self.alive = True
         self.pending: tuple[float, float, bool] = (0.0, 0.0, False)
         self.saturated = self.r_saturated = False
+        self._strut = False
 
     @property
     def strut_active(self) -> bool:
