@@ -272,9 +272,18 @@ class _CodecAdapter:
 
 
 # What the node accepts as ECU_ValveCmd, besides its E2E check (DLC, CRC): the node checks the ECU
-# as the ECU checks the plant.
-# - CMD_Counter: +1 per command (DBC). A repeat is a second sender or a replay and is rejected; a
-#   jump is counted and resynchronised on (an ECU restart starts again at 0).
+# as the ECU checks the plant (docs/firmware-core.md "E2E policy", AUTOSAR E2E counter states).
+# - CMD_Counter: +1 per command (DBC). The reference is the counter of the newest accepted command;
+#   while it is fresh (accepted within the last ECHO_MAX_AGE periods) only its successor is applied
+#   (OK). A repeat (REPEATED) or a counter 1..CMD_BEHIND_MAX behind it is a second sender or a
+#   replay: refused, second sender. Any other counter (WRONGSEQUENCE) is refused, counted and does
+#   not move the reference (as in the core's rx.c): a forged frame with a guessed counter is never
+#   followed, and the ECU's next frame is still the successor (resynchronising on a jump let one
+#   forged frame be applied and the genuine stream come back as another 'jump', applied one period
+#   late, with no conflict seen: the cmd_flood case of tests/hil/test_attacks.py). After a break (no
+#   command accepted for ECHO_MAX_AGE periods: the start, an ECU restart) the next command sets the
+#   reference; one that closes the bypass is applied from its successor on (the first command after
+#   a break cannot be told from a forged one; a passive one is the safe state anyway).
 # - CMD_SensorCounter (the PLANT_Chassis counter the command was computed from): a command that
 #   closes the bypass (CMD_StrutActive = 1) must echo a chassis frame this node sent within the last
 #   ECHO_MAX_AGE periods, the ECU's own tolerance for lost frames (DBC: ST_FltChsTimeout, 3 periods
@@ -283,17 +292,25 @@ class _CodecAdapter:
 #   stale data) pass.
 # - Lockstep: the ECU answers each RIG_Tick with exactly one command. A second CRC-valid command for
 #   the same tick (unless it carries the next counter: the ECU's late answer to the tick before, then
-#   its answer to this one), or a repeated counter, is a second sender of ECU_ValveCmd: reported (log line,
-#   event, counters) and, for CONFLICT_HOLD periods after the last sign of it, no command is applied
-#   (0 V, bypass open: the passive path), since the node cannot tell which sender is the ECU.
+#   its answer to this one), a repeated or a behind counter, is a second sender of ECU_ValveCmd:
+#   reported (log line, event, counters) and, for CONFLICT_HOLD periods after the last sign of it, no
+#   command is applied (0 V, bypass open: the passive path), since the node cannot tell which
+#   sender is the ECU. Only a command the checks take ends a tick's wait.
+# - What this can and cannot tell apart: CRC-8 and a 4-bit counter detect corruption, loss,
+#   repetition and a sender out of sequence; they authenticate nothing. A frame with a valid CRC and
+#   exactly the expected counter (a guess: 1 random CRC-valid frame in 16; a replay of a frame 16*n
+#   periods old, whose echo fits too) that comes before the ECU's answer is applied for that period:
+#   the ECU's answer then repeats its counter (second sender) and the hold starts, so a forged
+#   command is applied for one period at most, never in two consecutive ones. Telling it apart
+#   needs authentication (SecOC-style MAC with a freshness value), not built (docs/firmware-core.md).
 #   Trade-off: an attacker who gets one frame in per period keeps the strut passive (safe) for as
-#   long as it does; it can never make the node apply its command for more than the one period in
-#   which its frame came first.
+#   long as it does.
 # - A CRC-valid command with a signal beyond its DBC minimum/maximum (the ECU clamps: CMD_Voltage
 #   +/-10 V) is a forged one (random data passes CRC-8 1 time in 256): a second sender, not applied.
 # - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick) is never
 #   the node's (own frames are not received): a second sender of a node ID, reported.
 ECHO_MAX_AGE = 3
+CMD_BEHIND_MAX = 3      # counters behind the reference that are a second sender (rx.c's window)
 CONFLICT_HOLD = 20       # periods, the ECU's 20 ms qualification after a fault
 # frames read before a period's sensor frames: bounded, so a flood cannot hold the loop (the rest
 # stays queued or overflows the socket, and an overflow is counted: rx_lost)
@@ -395,14 +412,15 @@ class PlantNode:
             self._anc_size = socket.CMSG_SPACE(16) + socket.CMSG_SPACE(_OVFL_CMSG.size)
         # rx_frames_*: every frame received per ID, whatever became of it (the trace check's count);
         # rx_cmd: commands accepted; rx_cmd_bad: E2E (DLC, CRC) failed; rx_cmd_repeated /
-        # rx_cmd_extra / rx_cmd_echo_stale / rx_cmd_in_conflict / rx_cmd_implausible: rejected by
-        # the checks above;
+        # rx_cmd_behind / rx_cmd_counter_jumps / rx_cmd_extra / rx_cmd_echo_stale /
+        # rx_cmd_in_conflict / rx_cmd_implausible: rejected by the checks above; rx_cmd_resync:
+        # references set after a break;
         # rx_lost: frames the kernel dropped for a full receive queue (SocketCAN only: the run's
         # counters give None elsewhere); second_sender_frames per message name
         self.c: dict[str, int] = dict(sent_chs=0, sent_act=0, sent_tick=0, dropped_by_fault=0, corrupted_crc=0,
                       frozen_counter=0, out_of_range=0, short_dlc=0, sensor_fault_frames=0, attack_frames=0,
                       rx_cmd=0, rx_cmd_bad=0, rx_cmd_stale=0, rx_cmd_extra=0, rx_cmd_repeated=0,
-                      rx_cmd_counter_jumps=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0, rx_cmd_implausible=0,
+                      rx_cmd_counter_jumps=0, rx_cmd_behind=0, rx_cmd_resync=0, rx_cmd_echo_stale=0, rx_cmd_in_conflict=0, rx_cmd_implausible=0,
                       rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
                       rx_other=0, **({"rx_lost": 0} if self.fast_io else {}),
                       conflict_steps=0, tx_errors=0, silent_steps=0, silent_episodes=0, overruns=0,
@@ -674,23 +692,37 @@ class PlantNode:
             return None
         ctr = int(d["CMD_Counter"])
         tick = k if self.realtime else self._tick_sent
-        succ = self._cmd_ctr is not None and ctr == (self._cmd_ctr + 1) & 0x0F
-        if ctr == self._cmd_ctr and tick - self._cmd_tick <= 1:   # after a silence: a restart
-            c["rx_cmd_repeated"] += 1
-            self._second_sender(ID_CMD, k, "repeated CMD_Counter")
-            return None
-        # a second command for one tick with the next counter is the ECU catching up (its answer
-        # to the tick before came after the node's wait); with any other counter, another sender
-        if not self.realtime and self._cmd_tick == tick and not succ:
-            c["rx_cmd_extra"] += 1
-            self._second_sender(ID_CMD, k, "two ECU_ValveCmd for one RIG_Tick")
-            return None
+        ref = self._cmd_ctr
+        resync = ref is None or tick - self._cmd_tick > ECHO_MAX_AGE
+        if ref is not None and not resync:
+            delta = (ctr - ref) & 0x0F
+            if delta == 0 or delta > 0x0F - CMD_BEHIND_MAX:
+                c["rx_cmd_repeated" if delta == 0 else "rx_cmd_behind"] += 1
+                self._second_sender(ID_CMD, k, "repeated CMD_Counter" if delta == 0
+                                    else "CMD_Counter behind the newest accepted")
+                return None
+            if delta != 1:
+                # a second command for one tick is another sender; a jump is refused and the
+                # reference kept, so the ECU's next frame is still its successor
+                if not self.realtime and self._cmd_tick == tick:
+                    c["rx_cmd_extra"] += 1
+                    self._second_sender(ID_CMD, k, "two ECU_ValveCmd for one RIG_Tick")
+                    return None
+                c["rx_cmd_counter_jumps"] += 1
+                self._report(k, "cmd_counter_jump", f"ECU_ValveCmd's CMD_Counter jumped {ref} -> "
+                             f"{ctr}: refused (the counter it follows is kept; commands like it are counted)")
+                return None
+            # delta 1: this tick's answer, or (the same tick) the ECU catching up: its answer to
+            # the tick before came after the node's wait
         # only now is it this tick's answer; a second sender's frame must not end the wait for
         # the genuine one (a flood would otherwise run the node ahead of the ECU)
         st["answered"] = True
-        if self._cmd_ctr is not None and not succ:
-            c["rx_cmd_counter_jumps"] += 1
         self._cmd_ctr, self._cmd_tick = ctr, tick
+        if resync:
+            c["rx_cmd_resync"] += 1
+            if int(d["CMD_StrutActive"]) == 1:
+                st["why"] = "a first ECU_ValveCmd after a break closes the bypass: applied from its successor on"
+                return None
         if int(d["CMD_StrutActive"]) == 1 and tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] > ECHO_MAX_AGE:
             c["rx_cmd_echo_stale"] += 1
             self._report(k, "cmd_echo_stale", f"ECU_ValveCmd closes the bypass on CMD_SensorCounter "

@@ -91,7 +91,9 @@ def test_lockstep_bypass_follows_command_and_opens_without_one():
         return (0.5, True, True)
 
     spy, res = _drive(script, 90)
-    want = [not (8 <= k < 30 or 50 <= k < 70 or k >= 75) for k in range(90)]
+    # after a silence or the bad CRCs (a break in the counter sequence) the first command only
+    # sets the node's counter reference: one closing the bypass applies from its successor on
+    want = [not (8 <= k < 30 or 51 <= k < 70 or k >= 76) for k in range(90)]
     assert spy.bypass_open == want
     assert res["rec"]["strut"].tolist() == [0.0 if w else 1.0 for w in want]
     assert all(spy.u[k] == 0.0 for k in range(90) if k < 3 or 30 <= k < 50 or 70 <= k < 75)

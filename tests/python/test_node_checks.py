@@ -11,6 +11,7 @@ import time
 
 import can
 import numpy as np
+import pytest
 
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.trace import ID_CHS, ID_CMD, ID_TICK
@@ -199,13 +200,16 @@ def test_a_command_on_stale_sensor_data_does_not_close_the_bypass():
     c, rec = res["counters"], res["rec"]
     assert c["rx_cmd_echo_stale"] == 15
     assert np.all(rec["strut"][30:45] == 0) and np.all(rec["u"][30:45] == 0.0)
-    assert np.all(rec["u"][45:] == 0.5) and np.all(rec["strut"][:30] == 1)
+    # (the scripted ECU closes the bypass from its first command, which the node applies from
+    # the second on: the first command after a break only sets the counter reference)
+    assert np.all(rec["u"][45:] == 0.5) and np.all(rec["strut"][1:30] == 1)
     assert [e["event"] for e in res["events"]].count("cmd_echo_stale") == 1
 
 
 def test_repeated_counter_is_refused_and_a_restart_resynchronises():
     """A repeated CMD_Counter in consecutive ticks is a second sender (refused, passive for the
-    hold); a counter that starts again after a silence (an ECU restart) is taken."""
+    hold); a counter that starts again after a silence (an ECU restart) sets the reference, and
+    its first command, which closes the bypass, applies from its successor on."""
     def answer(k, last_chs):
         if k == 20:
             return [(19 & 15, last_chs, 1.0, True)]     # the counter of tick 19 again
@@ -219,7 +223,10 @@ def test_repeated_counter_is_refused_and_a_restart_resynchronises():
     assert c["rx_cmd_repeated"] == 1
     assert np.all(rec["u"][20:20 + nodemod.CONFLICT_HOLD] == 0.0)
     assert np.all(rec["u"][20 + nodemod.CONFLICT_HOLD:45] == 1.0)
-    assert np.all(rec["u"][50:] == 1.0) and c["rx_cmd_counter_jumps"] >= 1 and c["rx_cmd_repeated"] == 1
+    assert rec["u"][50] == 0.0 and np.all(rec["u"][51:] == 1.0)
+    # references set: the start; tick 23 (the refused repeat kept 19 as the reference, so 21 and 22
+    # were jumps, refused: inside the hold anyway); the restart at 50
+    assert c["rx_cmd_resync"] == 3 and c["rx_cmd_counter_jumps"] == 2 and c["rx_cmd_repeated"] == 1
 
 
 def test_a_late_answer_then_the_next_is_the_ecu_catching_up_not_a_second_sender():
@@ -253,3 +260,55 @@ def test_the_overflow_count_is_read_beside_python_cans_timestamp():
     node = nodemod.PlantNode.__new__(nodemod.PlantNode)
     node.can, node.iface, node._sock, node._anc_size, node.c = can, "vcan0", Sock(), 64, {"rx_lost": 0}
     assert node._recv_ready().arbitration_id == ID_CMD and node.c["rx_lost"] == 7
+
+
+def test_a_forged_counter_jump_ahead_of_the_genuine_answer_is_never_applied():
+    """The cmd_flood case of the bus test (one run: a forged command applied at 4516 ms and a
+    command again at 4517): a forged CRC-valid ECU_ValveCmd with a counter jump is read first in
+    the wait for tick 30 (a flood frame queued before the tick) and the ECU's answer to 30 only
+    after tick 31 was sent (the node had run on). The node must neither apply the forged frame nor
+    take the genuine stream back as another 'jump': the jump is refused and the reference kept,
+    so the ECU's answer is the successor and the forged voltage is never on the valve."""
+    def answer(k, last_chs):
+        if k == 30:
+            return [((30 + 8) & 15, last_chs, V_FORGED, False)]          # forged, ahead of the ECU
+        if k == 31:
+            return [(30 & 15, last_chs, 1.0, True), (31 & 15, last_chs, 1.0, True)]
+        return [(k & 15, last_chs, 1.0, True)]
+
+    res = _scripted(answer)
+    c, rec = res["counters"], res["rec"]
+    assert not np.any(np.isclose(rec["u"], V_FORGED)), np.flatnonzero(np.isclose(rec["u"], V_FORGED))
+    assert rec["u"][30] == 0.0 and rec["strut"][30] == 0          # nothing the ECU sent for 30 in time
+    assert np.all(rec["u"][31:] == 1.0) and np.all(rec["u"][1:30] == 1.0)
+    assert c["rx_cmd_counter_jumps"] == 1
+    assert any(e["event"] == "cmd_counter_jump" for e in res["events"])
+
+
+@pytest.mark.parametrize("lag", [1, 3, 7, 16])
+def test_a_replayed_genuine_command_is_applied_only_where_e2e_cannot_tell(lag):
+    """An attacker re-sends, before the ECU's answer to tick 40, the ECU's command of `lag` ticks
+    before (valid CRC, its echo). What the counter tells: lag 1 repeats the newest counter and lag
+    2..4 lies 1..3 behind it: a second sender, the hold (nothing applied); lag 7 is a jump: refused,
+    the ECU's answer applied; lag 16 carries exactly the expected counter and a fitting echo, which
+    E2E cannot tell from the ECU's: applied for that one period, and the ECU's answer, repeating
+    its counter, starts the hold, so never in two consecutive periods."""
+    sent: dict[int, tuple[int, int, float, bool]] = {}
+
+    def answer(k, last_chs):
+        sent[k] = (k & 15, last_chs, round(1.0 + 0.01 * k, 3), True)
+        return [sent[k - lag], sent[k]] if k == 40 else [sent[k]]
+
+    res = _scripted(answer)
+    c, u = res["counters"], res["rec"]["u"]
+    assert np.allclose(u[1:40], [sent[k][2] for k in range(1, 40)], atol=5e-4)   # 1 mV LSB
+    hold = slice(41, 40 + nodemod.CONFLICT_HOLD)
+    if lag == 7:
+        assert u[40] == pytest.approx(sent[40][2], abs=5e-4)
+        assert c["rx_cmd_counter_jumps"] == 1 and c["conflict_steps"] == 0
+    elif lag == 16:
+        assert u[40] == pytest.approx(sent[24][2], abs=5e-4)
+        assert np.all(u[hold] == 0.0) and c["rx_cmd_repeated"] == 1
+    else:
+        assert np.all(u[40:60] == 0.0) and c["rx_cmd_repeated" if lag == 1 else "rx_cmd_behind"] == 1
+    assert _second_sender_events(res, "ECU_ValveCmd") or lag == 7
