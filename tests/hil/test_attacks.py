@@ -210,24 +210,53 @@ def test_replay_is_not_blamed_on_the_actuator(attacks):
     assert all(w & FLAG["DETUNED"] == before & FLAG["DETUNED"] for _, _, w in win)
 
 
-def test_random_valve_commands_are_applied_one_period_at_most(attacks):
-    """Random data on ECU_ValveCmd: the plant node rejects what fails E2E, never applies a voltage
-    beyond the DBC's range (the ECU clamps; the first run applied a forged 10.46 V), and a forged
-    in-range command that came before the ECU's answer (the node's documented trade-off,
-    plant_sim.hil.node above ECHO_MAX_AGE) is applied for that one period only: the ECU's answer
-    then shows a second sender and the node holds the passive path (no command applied)."""
+def ecu_commands(gen):
+    """[(step, CMD_Counter, CMD_Voltage)] of the ECU's own ECU_ValveCmd frames in the genuine-tick
+    trace: the E2E-valid frames within the DBC's ranges (the ECU clamps) that continue its alive
+    counter (+1 per command, from its first one). A forged frame joins the chain only with exactly
+    the expected counter, which E2E cannot tell from the ECU's (then it replaces the ECU's frame in
+    the chain and the count stays right); the test checks the count against the ECU's own."""
     from plant_sim.bus.codec import Codec
     from plant_sim.bus.trace import ID_CMD, sim_step_tags
     from plant_sim.dbcfile import load_dbc
+    codec = Codec()
+    sigs = [sg for sg in load_dbc().get_message_by_frame_id(ID_CMD).signals
+            if sg.minimum is not None and sg.maximum is not None]
+    out, prev = [], None
+    for f, k in zip(gen.frames, sim_step_tags(gen)):
+        if f.id != ID_CMD or not codec.frame_ok(f.id, f.data):
+            continue
+        d = codec.decode_frame(f.id, f.data)
+        ctr = int(d["CMD_Counter"])
+        if all(sg.minimum <= float(d[sg.name]) <= sg.maximum for sg in sigs) and (
+                prev is None or ctr == (prev + 1) & 0x0F):
+            out.append((int(k), ctr, float(d["CMD_Voltage"])))
+            prev = ctr
+    return out
+
+
+def test_random_valve_commands_are_applied_one_period_at_most(attacks):
+    """Random data on ECU_ValveCmd: the plant node rejects what fails E2E, never applies a voltage
+    beyond the DBC's range (the ECU clamps; the first run applied a forged 10.46 V), refuses a
+    counter that does not follow the ECU's (a jump: one run applied a forged frame with a jumped
+    counter and then the ECU's own answer one period late), and a forged command with exactly the
+    expected counter that came before the ECU's answer (what E2E cannot tell apart,
+    plant_sim.hil.node above ECHO_MAX_AGE) is applied for that one period only: the ECU's answer
+    then repeats its counter and the node holds the passive path (no command applied). Every
+    applied voltage is checked against the ECU's own commands (ecu_commands, the count of which
+    is the ECU's count of commands sent) of the last ECHO_MAX_AGE ticks."""
+    from plant_sim.dbcfile import load_dbc
+    from plant_sim.hil import node as nodemod
     i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "cmd_flood")
     a, c = scenarios.ATTACKS[i], attacks["node"]["counters"]
     ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
-    codec = Codec()
-    gen = attacks["gen"]
-    ecu_v: dict[int, set] = {}       # the voltages of CRC-valid commands answering tick k
-    for f, k in zip(gen.frames, sim_step_tags(gen)):
-        if f.id == ID_CMD and codec.frame_ok(f.id, f.data):
-            ecu_v.setdefault(int(k), set()).add(float(codec.decode_frame(f.id, f.data)["CMD_Voltage"]))
+    cmds = ecu_commands(attacks["gen"])
+    ecus = attacks["report"]["hil"]["ecu"]
+    assert len(cmds) == sum(e["tx_frames"] - e["tx_status"] for e in ecus)
+    ecu_v: dict[int, set] = {}       # the ECU's voltages the node may apply at step k
+    for k, _, v in cmds:
+        for j in range(k, k + nodemod.ECHO_MAX_AGE + 1):
+            ecu_v.setdefault(j, set()).add(v)
     assert c["rx_cmd_bad"] > 0
     v_max = load_dbc().get_message_by_name("ECU_ValveCmd").get_signal_by_name("CMD_Voltage").maximum
     rec = attacks["rec"]
@@ -235,7 +264,8 @@ def test_random_valve_commands_are_applied_one_period_at_most(attacks):
     assert np.all(np.abs(u) <= v_max)
     forged = [k for k in range(ks, ke + REPORT_TAIL_MS) if alive[k] and float(u[k]) not in ecu_v.get(k, set())]
     print(f"\ncmd_flood: {c['rx_cmd_bad']} failed E2E, {c['rx_cmd_implausible']} beyond the DBC range, "
-          f"{len(forged)} forged command(s) applied for one period at {forged}")
+          f"{c['rx_cmd_counter_jumps']} counter jumps refused, {c['rx_cmd_repeated']} repeated, "
+          f"{c.get('rx_cmd_behind', 0)} behind; {len(forged)} forged command(s) applied for one period at {forged}")
     for k in forged:
         assert not alive[k + 1], k
 
