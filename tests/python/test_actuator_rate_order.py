@@ -1,0 +1,143 @@
+"""Issue 14: a PLANT_Actuator sender at 1/3 rate (the bus test's `slow` attack) latches DETUNED before
+its E2E error. Which should the supervisor report first, and does the ride reach the safe state
+within the bounds either way? The whole HIL loop on the host, deterministic: the plant node on
+python-can's virtual bus against the fixed-point core (test_node_virtual.LockstepPort), the core's
+state and fault word read after every step.
+
+The decision (docs/firmware-core.md "E2E policy", the oscillation monitor): the order is right.
+The force loop runs on the newest actuator sample; held for 2 of 3 periods it oscillates, and the
+oscillation monitor is the only protection fast enough: it halves the TDC feedback ~45 ms in. The
+E2E rate share must not trip that fast (frames bunched by jitter, the campaign's 50 % loss for
+100 ms are tolerated), so it names the input (ACT_E2E) at 119 steps, within its bound, and the
+supervisor goes to 0 V and recovers within the E2E bounds. Where E2E does not trip at all (every
+2nd actuator frame lost for 100 ms, tolerated by design) the monitor is what stops the limit cycle
+(low_leak: up to 15 m/s^2 RMS sprung acceleration over 10 ms until it trips, test below). Open, not
+fixed here: the level the monitor learns from an input fault stays latched until restart (DETUNED
+in every status after, blamed on the actuator; the TDC runs de-tuned)."""
+from __future__ import annotations
+
+import os
+
+import can
+import numpy as np
+import pytest
+
+from plant_sim.bus.codec import Codec
+from plant_sim.bus.flags import FLAG, word
+from plant_sim.bus.trace import ID_STATUS, ID_TICK
+from plant_sim.control.fxcore import FxCore
+from plant_sim.hil import node as nodemod
+from plant_sim.hil import rig
+from plant_sim.physics import roads
+
+from test_node_virtual import LockstepPort
+
+ROAD = "iso8608:B:10:2:1"
+T0_MS = 500             # fault start (the core is ACTIVE from k = 20)
+
+
+class RecordingPort(LockstepPort):
+    """LockstepPort that records (k, state, fault word so far) after every step and (k, fault
+    word) of every ECU_Status it sends (the word is cleared with each status)."""
+
+    def __init__(self, bus: can.BusABC, core: FxCore) -> None:
+        super().__init__(bus, core)
+        self.log: list[tuple[int, str, int]] = []
+        self.status: list[tuple[int, int]] = []
+        self.codec = Codec()
+
+    def run(self) -> None:
+        now_us = 0
+        while not self.stop.is_set():
+            msg = self.bus.recv(0.05)
+            if msg is None:
+                continue
+            if msg.arbitration_id == ID_TICK:
+                k = msg.data[0] | (msg.data[1] << 8)
+                for tx in self.core.tick(k * 1000):
+                    self.bus.send(tx)
+                    if tx.arbitration_id == ID_STATUS:
+                        self.status.append((k, word(self.codec.decode(tx))))
+                self.log.append((k, self.core.state, self.core.fault_flags))
+                self.steps += 1
+                now_us = (k + 1) * 1000
+            elif self.core.receive(msg, now_us) != 0:
+                self.rejected += 1
+
+
+def _drive(params: str, fault: dict, duration_s: float):
+    channel = f"rate-order-{os.getpid()}-{params}-{fault['kind']}"
+    core = FxCore(params, mode="tdc")
+    ecu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    port = RecordingPort(ecu_bus, core)
+    node = nodemod.PlantNode(params, roads.from_spec(ROAD), channel=channel, interface="virtual",
+                             log=lambda s: None, progress_s=0.0, faults=[fault])
+    port.start()
+    try:
+        res = node.run(duration=duration_s)
+    finally:
+        port.stop.set()
+        port.join(5.0)
+        ecu_bus.shutdown()
+    return res, port.log, port.status
+
+
+def _first(log, name: str) -> int | None:
+    return next((k - T0_MS for k, _, f in log if k >= T0_MS and f & FLAG[name]), None)
+
+
+def test_slow_actuator_detunes_first_then_names_the_input_within_the_e2e_bounds():
+    end_ms = T0_MS + 300
+    res, log, status = _drive("seed", dict(kind="slow", start=T0_MS / 1000, end=end_ms / 1000,
+                                   target="actuator", every=3), 1.3)
+    det, e2e = _first(log, "DETUNED"), _first(log, "ACT_E2E")
+    print(f"\nslow actuator 1/3: DETUNED +{det} ms, ACT_E2E +{e2e} ms")
+    # (rig.BOUND_DETUNE_MS counts from an oscillation's onset; this one builds up from the
+    # fault's start, so only the order and the E2E bound are asserted)
+    assert det is not None and e2e is not None and det < e2e <= rig.E2E_SHARE_MS
+    # the input is named, the other row is not blamed
+    assert not any(f & (FLAG["CHS_E2E"] | FLAG["CHS_TIMEOUT"]) for _, _, f in log)
+    # the safe state within the E2E bounds: out of ACTIVE from the error on, FAILSAFE (0 V) within
+    # the ramp, never ACTIVE again before the fault ends, ACTIVE again after it
+    states = {k: s for k, s, _ in log}
+    k_err = T0_MS + e2e
+    assert states[k_err] != "ACTIVE"
+    k_fs = next(k for k in range(k_err, end_ms) if states[k] == "FAILSAFE")
+    assert k_fs - T0_MS <= rig.BOUND_E2E_SHARE_ZERO_V_MS
+    assert all(states[k] != "ACTIVE" for k in range(k_err, end_ms))
+    k_back = next(k for k in range(end_ms, max(states)) if states[k] == "ACTIVE")
+    assert k_back - end_ms <= rig.BOUND_E2E_SHARE_RECOVER_MS
+    assert np.all(res["rec"]["u"][k_fs + 1:end_ms] == 0.0)
+    # the documented open point: the level learnt from the input fault stays latched, in every
+    # ECU_Status from then on
+    assert all(w & FLAG["DETUNED"] for k, w in status if k >= T0_MS + det + 10)
+
+
+def test_tolerated_actuator_loss_is_stopped_by_the_monitor():
+    """Every 2nd PLANT_Actuator lost for 100 ms (the fault campaign's drop, on the actuator row):
+    E2E tolerates it by design, and on low_leak the force loop on the held samples goes into a
+    limit cycle; the oscillation monitor trips and brings the sprung acceleration down again
+    before the loss ends."""
+    res, log, _ = _drive("low_leak", dict(kind="drop", start=T0_MS / 1000, end=(T0_MS + 100) / 1000,
+                                       target="actuator", every=2), 0.8)
+    det = _first(log, "DETUNED")
+    assert _first(log, "ACT_E2E") is None and all(s == "ACTIVE" for k, s, _ in log if k >= 20)
+    assert det is not None and det < 100               # before the loss ends
+    acc = res["rec"]["accel"]
+    rms = [float(np.sqrt(np.mean(acc[i:i + 10] ** 2))) for i in range(T0_MS, T0_MS + 100, 10)]
+    before = float(np.sqrt(np.mean(acc[T0_MS - 200:T0_MS] ** 2)))
+    print(f"\nlow_leak, every 2nd actuator frame lost: DETUNED +{det} ms; sprung accel RMS per 10 ms "
+          f"{' '.join(f'{r:.1f}' for r in rms)} m/s^2 (before {before:.2f})")
+    assert max(rms) > 5 * before                       # the limit cycle the monitor is for
+    after = [r for i, r in enumerate(rms) if i * 10 > det + 10]
+    assert float(np.median(after)) < 0.25 * max(rms)   # brought down before the loss ends
+
+
+@pytest.mark.parametrize("params", ["seed", "authority"])
+def test_tolerated_actuator_loss_detunes_seed_not_authority(params):
+    """... while on seed it detunes too (a level latched until restart for a tolerated loss: the
+    open point above) and authority rides it out."""
+    _, log, _ = _drive(params, dict(kind="drop", start=T0_MS / 1000, end=(T0_MS + 100) / 1000,
+                                 target="actuator", every=2), 0.8)
+    det = _first(log, "DETUNED")
+    assert (det is not None) == (params == "seed"), det
