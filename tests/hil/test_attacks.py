@@ -268,6 +268,9 @@ def test_random_valve_commands_are_applied_one_period_at_most(attacks):
           f"{c.get('rx_cmd_behind', 0)} behind; {len(forged)} forged command(s) applied for one period at {forged}")
     for k in forged:
         assert not alive[k + 1], k
+    # the clear error: the node names a second sender of ECU_ValveCmd, within the flood only
+    ev = [e["t"] for e in attacks["node"]["events"] if e["event"] == "second_sender" and e["id"] == "ECU_ValveCmd"]
+    assert ev and all(ks <= round(t * 1000) <= ke + REPORT_TAIL_MS for t in ev), ev
 
 
 def test_attack_run_trace_consistent(attacks):
