@@ -24,7 +24,7 @@ import pytest
 
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG, word
-from plant_sim.bus.trace import ID_STATUS, ID_TICK
+from plant_sim.bus.trace import ID_STATUS
 from plant_sim.control.fxcore import FxCore
 from plant_sim.hil import node as nodemod
 from plant_sim.hil import rig
@@ -46,23 +46,11 @@ class RecordingPort(LockstepPort):
         self.status: list[tuple[int, int]] = []
         self.codec = Codec()
 
-    def run(self) -> None:
-        now_us = 0
-        while not self.stop.is_set():
-            msg = self.bus.recv(0.05)
-            if msg is None:
-                continue
-            if msg.arbitration_id == ID_TICK:
-                k = msg.data[0] | (msg.data[1] << 8)
-                for tx in self.core.tick(k * 1000):
-                    self.bus.send(tx)
-                    if tx.arbitration_id == ID_STATUS:
-                        self.status.append((k, word(self.codec.decode(tx))))
-                self.log.append((k, self.core.state, self.core.fault_flags))
-                self.steps += 1
-                now_us = (k + 1) * 1000
-            elif self.core.receive(msg, now_us) != 0:
-                self.rejected += 1
+    def on_step(self, k: int, txs: list[can.Message]) -> None:
+        for tx in txs:
+            if tx.arbitration_id == ID_STATUS:
+                self.status.append((k, word(self.codec.decode(tx))))
+        self.log.append((k, self.core.state, self.core.fault_flags))
 
 
 def _drive(params: str, fault: dict, duration_s: float):

@@ -29,6 +29,9 @@ class LockstepPort(threading.Thread):
         self.steps = 0
         self.rejected = 0
 
+    def on_step(self, k: int, txs: list[can.Message]) -> None:
+        """Called after the step on RIG_Tick k with the frames it sent (a hook for recorders)."""
+
     def run(self) -> None:
         now_us = 0
         while not self.stop.is_set():
@@ -37,8 +40,10 @@ class LockstepPort(threading.Thread):
                 continue
             if msg.arbitration_id == ID_TICK:
                 k = msg.data[0] | (msg.data[1] << 8)
-                for tx in self.core.tick(k * 1000):
+                txs = self.core.tick(k * 1000)
+                for tx in txs:
                     self.bus.send(tx)
+                self.on_step(k, txs)
                 self.steps += 1
                 now_us = (k + 1) * 1000          # the next sample's frames come at t = (k+1) ms
             elif self.core.receive(msg, now_us) != 0:
