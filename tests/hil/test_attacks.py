@@ -268,9 +268,19 @@ def test_random_valve_commands_are_applied_one_period_at_most(attacks):
           f"{c.get('rx_cmd_behind', 0)} behind; {len(forged)} forged command(s) applied for one period at {forged}")
     for k in forged:
         assert not alive[k + 1], k
-    # the clear error: the node names a second sender of ECU_ValveCmd, within the flood only
-    ev = [e["t"] for e in attacks["node"]["events"] if e["event"] == "second_sender" and e["id"] == "ECU_ValveCmd"]
-    assert ev and all(ks <= round(t * 1000) <= ke + REPORT_TAIL_MS for t in ev), ev
+    # the clear error: every frame that failed E2E counted (above); a forged one that passed it (1
+    # in 256: none in some runs) named by the node (a second sender, or a refused counter jump),
+    # within the flood only
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.trace import ID_CMD
+    codec = Codec()
+    passed_crc = sum(1 for f in attacks["gen"].frames if f.id == ID_CMD and codec.frame_ok(f.id, f.data))
+    ev = [e["t"] for e in attacks["node"]["events"] if e["event"] == "cmd_counter_jump"
+          or (e["event"] == "second_sender" and e["id"] == "ECU_ValveCmd")]
+    print(f"cmd_flood: {passed_crc - len(cmds)} forged frame(s) passed CRC-8; node events at {ev}")
+    assert all(ks <= round(t * 1000) <= ke + REPORT_TAIL_MS for t in ev), ev
+    assert not ev or passed_crc > len(cmds)                    # no false alarm
+    assert ev or passed_crc == len(cmds) or c["rx_lost"], ev   # every forged one seen is named
 
 
 def test_attack_run_trace_consistent(attacks):
