@@ -35,3 +35,19 @@ def value_table(message: str, signal: str, path: str | Path = DBC_PATH) -> dict[
     if not choices:
         raise DbcError(f"{path}: {message}.{signal} has no VAL_ table")
     return {int(k): str(v) for k, v in choices.items()}
+
+
+SENSOR_ATTRIBUTE = "SensorChannel"   # signal attribute: the plant sensor channel the signal carries
+
+
+def sensor_signals(path: str | Path = DBC_PATH) -> list[tuple[str, str, str]]:
+    """(message, signal, channel) of every signal with a SensorChannel attribute, in DBC order:
+    the bus's owner of which signal carries which sensor part (plant_sim.physics.sensors names
+    the channels)."""
+    out = []
+    for m in load_dbc(path).messages:
+        for s in m.signals:
+            attr = s.dbc.attributes.get(SENSOR_ATTRIBUTE) if s.dbc is not None else None
+            if attr is not None and attr.value:
+                out.append((m.name, s.name, str(attr.value)))
+    return out

@@ -168,6 +168,9 @@ static ecu_cfg_field_t cfg_check(const ecu_config_t *cfg)
         if (bad == ECU_CFG_OK) {
             bad = cfg_supervisor(&cfg->supervisor, cfg->valve.v_max_mv);
         }
+        if ((bad == ECU_CFG_OK) && (est_check(&cfg->est) != EST_OK)) {
+            bad = ECU_CFG_EST_COEFFS;
+        }
     }
     return bad;
 }
@@ -214,6 +217,12 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
     } else {
         /* field by field: no memset, so the core stays free of library calls */
         rx_reset(ecu);
+        ecu->meas.body_accel = 0;
+        ecu->meas.wheel_accel = 0;
+        ecu->meas.travel = 0;
+        ecu->p_a_counts = 0U;
+        ecu->p_b_counts = 0U;
+        (void)est_init(&cfg->est, &ecu->est);     /* EST_OK: cfg_check ran est_check */
         for (uint8_t i = 0U; i < 4U; i++) {
             ecu->x_counts[i] = 0;
         }
@@ -348,6 +357,27 @@ static uint8_t emit(ecu_t *ecu, ecu_frame_t *tx, uint8_t cap)
     return n;
 }
 
+/*
+ * The step's state estimate from the newest valid readings (est.h, docs/estimator.md): the filter
+ * runs on every step with valid inputs, in every supervisor state, so it has settled when the
+ * supervisor qualifies them; x_hat and the measured force then stand in for the state the
+ * LQR and the TDC loop read. Invalid inputs restart it: after a gap nothing of its prior is known
+ * to hold, and the first reading after it starts each sensor's de-lag afresh. EST_SATURATED is
+ * not a fault of its own: a reading that drives the filter to its rails is beyond the DBC's
+ * plausibility range, which rejects the frame first.
+ */
+static void estimate(ecu_t *ecu, bool inputs_ok)
+{
+    const est_config_t *ec = &ecu->cfg->est;
+    if (inputs_ok) {
+        const q16_16_t f_n = est_force_n(ec, ecu->p_a_counts, ecu->p_b_counts);
+        (void)est_step(ec, &ecu->est, &ecu->meas, f_n, f_n, ecu->x_counts);
+        ecu->f_counts = fxp_q16_to_i16(f_n);
+    } else {
+        (void)est_init(ec, &ecu->est);
+    }
+}
+
 uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
 {
     uint8_t n = 0U;
@@ -358,6 +388,7 @@ uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
          * to be fresh */
         const bool ok = rx_ok && (!ecu->inputs_void);
         ecu->inputs_void = false;
+        estimate(ecu, ok);
         sup_transition(ecu, ok, now_us);
         sup_output(ecu);
         n = emit(ecu, tx, cap);

@@ -17,9 +17,13 @@
  *                           valve <- ecu_valve_mv(&ecu); bypass solenoid <- ecu_strut_active(&ecu)
  *
  * Units of the configuration (all integers; write them with plant_sim/control/header.py):
- *   - LQR gains act on raw CAN signal counts (DBC scales): k[i] is N per count of x_i in
- *     Q(31-k_frac).k_frac, i.e. k_n_per_count[i] = K_i[SI] * scale_i * 2^k_frac, where
- *     scale = {1e-5 m, 1e-4 m/s, 1e-6 m, 2e-4 m/s} for x1..x4.
+ *   - the bus carries the strut's sensor readings (PLANT_Chassis: body and wheel acceleration,
+ *     travel; PLANT_Actuator: the two chamber pressures), never the state: every step the state
+ *     estimator (est.h, its gains in ecu_config_t.est) turns them into x_hat, in the core's state
+ *     counts, and the force Ap (pA - pB) (est_force_n, rounded to whole N for the TDC loop);
+ *   - LQR gains act on the state counts (plant_sim/control/tuning/state_counts.toml): k[i] is N
+ *     per count of x_i in Q(31-k_frac).k_frac, i.e. k_n_per_count[i] = K_i[SI] * scale_i * 2^k_frac,
+ *     where scale = {1e-5 m, 1e-4 m/s, 1e-6 m, 2e-4 m/s} for x1..x4.
  *   - forces are Q16.16 N, voltages Q16.16 mV (1 count of CMD_Voltage = 1 mV),
  *   - ratios T/tau and the pole estimate phi_hat are Q2.30 (1.0 = 2^30),
  *   - piston velocity vrel = x2 - x4 is carried in counts of 1e-4 m/s (vrel = x2c - 2*x4c, exact).
@@ -34,6 +38,7 @@
 #include <stdbool.h>
 #include "ecu_port.h"
 #include "fxp.h"
+#include "est.h"
 #include "suspension_flags.h"
 
 /* ---- return codes -------------------------------------------------------------------- */
@@ -215,6 +220,7 @@ typedef struct {
     ecu_sched_config_t sched;
     ecu_open_loop_config_t open_loop;
     ecu_supervisor_config_t supervisor;
+    est_config_t est;               /* the state estimator (est.h), generated with the LQR */
 } ecu_config_t;
 
 /* ecu_config_check() result: ECU_CFG_OK or the first field out of its range, in table order
@@ -227,6 +233,7 @@ typedef struct {
 #define ECU_CFG_GROUP_SCHED      (5U)
 #define ECU_CFG_GROUP_OPEN_LOOP  (6U)
 #define ECU_CFG_GROUP_SUPERVISOR (7U)
+#define ECU_CFG_GROUP_EST        (8U)
 typedef enum {
     ECU_CFG_OK = 0x0000,
     ECU_CFG_NULL = 0x0001,                      /* cfg was NULL */
@@ -257,7 +264,8 @@ typedef enum {
     ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x6001,
     ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
     ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
-    ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP = 0x7002
+    ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP = 0x7002,
+    ECU_CFG_EST_COEFFS = 0x8001                 /* est_check: an accumulator could overflow */
 } ecu_cfg_field_t;
 
 /* ---- state (allocate statically; fields are private to the core) ------------------------- */
@@ -308,8 +316,12 @@ typedef struct {
 typedef struct {
     const ecu_config_t *cfg;
     ecu_rx_state_t rx[ECU_RX_ROWS];
-    int16_t x_counts[4];            /* newest valid x1..x4 (CAN counts) */
-    int16_t f_counts;               /* newest valid ACT_Force (N) */
+    est_meas_t meas;                /* newest valid PLANT_Chassis readings (the parts' counts) */
+    uint16_t p_a_counts;            /* newest valid ACT_PressureA, ACT_PressureB (counts) */
+    uint16_t p_b_counts;
+    est_state_t est;                /* the state estimator */
+    int16_t x_counts[4];            /* x_hat of the last step with valid inputs (state counts) */
+    int16_t f_counts;               /* Ap (pA - pB) of that step, whole N */
     uint8_t chs_counter;            /* CHS_Counter of the newest valid chassis frame */
     ecu_tdc_state_t tdc;
     q16_16_t r_n;                   /* LQR reference of the last step */

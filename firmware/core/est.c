@@ -59,6 +59,15 @@ static bool config_ok(const est_config_t *cfg)
     return ok;
 }
 
+est_status_t est_check(const est_config_t *cfg)
+{
+    est_status_t st = EST_ERR_NULL;
+    if (cfg != NULL) {
+        st = config_ok(cfg) ? EST_OK : EST_ERR_CONFIG;
+    }
+    return st;
+}
+
 est_status_t est_init(const est_config_t *cfg, est_state_t *s)
 {
     est_status_t st = EST_OK;
@@ -73,9 +82,7 @@ est_status_t est_init(const est_config_t *cfg, est_state_t *s)
             s->y_prev[i] = 0;
         }
         s->started = false;
-        if (!config_ok(cfg)) {
-            st = EST_ERR_CONFIG;
-        }
+        st = est_check(cfg);
     }
     return st;
 }

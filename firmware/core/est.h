@@ -90,6 +90,10 @@ typedef struct {
     bool started;              /* y_prev valid */
 } est_state_t;
 
+/* EST_OK when cfg's coefficients keep every accumulator in range (the bounds in est.c),
+ * EST_ERR_CONFIG when not, EST_ERR_NULL for a NULL cfg. */
+est_status_t est_check(const est_config_t *cfg);
+
 /* Check cfg's accumulator bounds and start s at rest (z = 0, no previous reading). */
 est_status_t est_init(const est_config_t *cfg, est_state_t *s);
 

@@ -188,7 +188,7 @@ static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, const ecu_frame
     return res;
 }
 
-/* Decode PLANT_Chassis into x1..x3 if plausible. */
+/* Decode PLANT_Chassis into the accelerometer and travel readings if plausible. */
 static ecu_rx_result_t rx_chassis(ecu_t *ecu, const uint8_t *data)
 {
     struct suspension_plant_chassis_t m;
@@ -199,15 +199,15 @@ static ecu_rx_result_t rx_chassis(ecu_t *ecu, const uint8_t *data)
     } else if (!suspension_plant_chassis_plausible(&m)) {
         res = ECU_RX_IMPLAUSIBLE;
     } else {
-        ecu->x_counts[0] = m.chs_susp_defl;
-        ecu->x_counts[1] = m.chs_body_vel;
-        ecu->x_counts[2] = m.chs_tire_defl;
+        ecu->meas.body_accel = m.chs_body_accel;
+        ecu->meas.wheel_accel = m.chs_wheel_accel;
+        ecu->meas.travel = m.chs_travel;
         ecu->chs_counter = m.chs_counter;
     }
     return res;
 }
 
-/* Decode PLANT_Actuator into x4 and F if plausible. */
+/* Decode PLANT_Actuator into the chamber pressure readings if plausible. */
 static ecu_rx_result_t rx_actuator(ecu_t *ecu, const uint8_t *data)
 {
     struct suspension_plant_actuator_t m;
@@ -218,8 +218,8 @@ static ecu_rx_result_t rx_actuator(ecu_t *ecu, const uint8_t *data)
     } else if (!suspension_plant_actuator_plausible(&m)) {
         res = ECU_RX_IMPLAUSIBLE;
     } else {
-        ecu->x_counts[3] = m.act_wheel_vel;
-        ecu->f_counts = m.act_force;
+        ecu->p_a_counts = m.act_pressure_a;
+        ecu->p_b_counts = m.act_pressure_b;
     }
     return res;
 }

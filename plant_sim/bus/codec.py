@@ -25,11 +25,11 @@ import can
 import cantools
 import numpy as np
 from cantools.database.conversion import (BaseConversion, IdentityConversion, LinearConversion,
-                                          NamedSignalConversion)
+                                          LinearIntegerConversion, NamedSignalConversion)
 
 from plant_sim.bus import flags
-from plant_sim.dbcfile import load_dbc
-from plant_sim.physics.sensors import DBC_PATH, Measurement
+from plant_sim.dbcfile import load_dbc, sensor_signals
+from plant_sim.physics.sensors import DBC_PATH, STRUT_SIGNALS, StrutMeasurement
 
 CRC8_POLY = 0x1D
 CRC8_INIT = 0xFF
@@ -80,7 +80,10 @@ class BusError(ValueError):
 
 
 _NUMERIC = (float, int, bool)
-_FAULT_KEYS = frozenset(("chassis", "actuator"))  # encode_sensors' faults keys   # exact types taken by the fast path; others go to cantools
+_FAULT_KEYS = frozenset(("chassis", "actuator"))  # encode_sensors' faults keys
+# the two sensor frames and their self-diagnosis bits; which reading each carries is the DBC's
+# (its SensorChannel attributes)
+SENSOR_FRAMES = (("PLANT_Chassis", "CHS_SensorFault"), ("PLANT_Actuator", "ACT_SensorFault"))
 
 
 class _Packer:
@@ -128,10 +131,13 @@ class _Packer:
                 conv = BaseConversion.factory(scale=conv.scale, offset=conv.offset, is_float=False)
             if isinstance(conv, IdentityConversion):
                 linear = False                # raw = round(v); decoded = raw
-            elif isinstance(conv, LinearConversion):
-                linear = True                 # raw = round((v - offset) / scale); raw*scale+offset
+            elif isinstance(conv, (LinearConversion, LinearIntegerConversion)):
+                # raw = round((v - offset) / scale); raw*scale+offset. LinearIntegerConversion
+                # (integer scale and offset) divides exactly where divmod finds no remainder: the
+                # same raw value, and int * int decodes to the int cantools returns
+                linear = True
             else:
-                return None                   # e.g. LinearIntegerConversion: leave to cantools
+                return None                   # another conversion: leave to cantools
             if sig.byte_order == "little_endian":
                 word, shift = "le", sig.start
             else:
@@ -213,8 +219,13 @@ class Codec:
             p = self._packer[m.frame_id]
             self._tx[m.name] = (m, m.frame_id, self._crc_sig[m.frame_id], self._ctr_sig[m.frame_id],
                                 None if p is None else p.pack, self._crc_state.get(m.frame_id))
-        self._sensor_tx = (self._sensor_packer("PLANT_Chassis", self._chassis_signals(0.0, 0.0, 0.0, False)),
-                           self._sensor_packer("PLANT_Actuator", self._actuator_signals(0.0, 0.0, False)))
+        # per sensor frame: its name, fault signal, {signal: index of its reading in STRUT_SIGNALS}
+        on_bus = {sig: STRUT_SIGNALS.index(ch) for _, sig, ch in sensor_signals(dbc_path)}
+        self._sensor_layout = tuple(
+            (name, fault, {sg.name: on_bus[sg.name] for sg in self._by_name[name].signals if sg.name in on_bus})
+            for name, fault in SENSOR_FRAMES)
+        self._sensor_tx = tuple(self._sensor_packer(name, fault, list(sigs))
+                                for name, fault, sigs in self._sensor_layout)
         tick = self._tx[TICK_MESSAGE]
         tick_p = self._packer[tick[1]]
         # RIG_Tick positionally: its only signal is the index (no CRC, no counter), modulo its field
@@ -329,72 +340,57 @@ class Codec:
         return dict(cast(Mapping[str, Any], self.db.decode_message(frame_id, data, decode_choices=False)))
 
     # ---------------------------------------------------------------- per message
-    @staticmethod
-    def _chassis_signals(x1: float, x2: float, x3: float, fault: bool) -> dict[str, Any]:
-        return {"CHS_SensorFault": int(fault), "CHS_SuspDefl": x1, "CHS_BodyVel": x2,
-                "CHS_TireDefl": x3}
-
-    @staticmethod
-    def _actuator_signals(x4: float, force: float, fault: bool) -> dict[str, Any]:
-        return {"ACT_SensorFault": int(fault), "ACT_WheelVel": x4, "ACT_Force": force}
-
-    def _sensor_packer(self, name: str, signals: dict[str, Any]) -> tuple | None:
+    def _sensor_packer(self, name: str, fault: str, signals: list[str]) -> tuple | None:
         """(frame ID, CRC start state, pack_fields) of a sensor frame whose DBC signal order is
-        CRC, counter, then the keys of `signals` (its _*_signals dict) in that order; else None
-        (encode_sensor_frames then uses encode_frame)."""
+        CRC, counter, fault bit, then its sensor signals; else None (encode_sensor_frames then
+        uses encode_frame)."""
         m, fid, crc_sig, ctr_sig, _, crc_state = self._tx[name]
         p = self._packer[fid]
-        if p is None or crc_state is None or [sg.name for sg in m.signals] != [crc_sig, ctr_sig, *signals]:
+        if p is None or crc_state is None or [sg.name for sg in m.signals] != [crc_sig, ctr_sig, fault, *signals]:
             return None
         return fid, crc_state, p.pack_fields
 
+    def sensor_signals(self, readings: Sequence[float], fault: bool, frame: int) -> dict[str, Any]:
+        """The signal dict of sensor frame `frame` (0 PLANT_Chassis, 1 PLANT_Actuator) for the five
+        readings (STRUT_SIGNALS order, SI)."""
+        _, fault_sig, sigs = self._sensor_layout[frame]
+        return {fault_sig: int(fault), **{sig: readings[i] for sig, i in sigs.items()}}
+
     # The sensor frames carry any reading that fits the field (strict=False): the ECU, not the
     # sender, rejects one beyond the plausibility range (the DBC's minimum/maximum).
-    def encode_chassis(self, x1: float, x2: float, x3: float, counter: int,
-                       fault: bool = False) -> can.Message:
-        return self.encode("PLANT_Chassis", self._chassis_signals(x1, x2, x3, fault), counter, strict=False)
-
-    def encode_actuator(self, x4: float, force: float, counter: int,
-                        fault: bool = False) -> can.Message:
-        return self.encode("PLANT_Actuator", self._actuator_signals(x4, force, fault), counter, strict=False)
-
-    def encode_sensors(self, meas: Measurement, counter: int,
+    def encode_sensors(self, meas: StrutMeasurement, counter: int,
                        faults: Mapping[str, bool] | None = None) -> list[can.Message]:
-        """[PLANT_Chassis, PLANT_Actuator] of one sample, both with alive counter `counter`.
-        faults: optional {"chassis": bool, "actuator": bool} sensor self-diagnosis bits."""
+        """[PLANT_Chassis, PLANT_Actuator] of one sample of the strut's sensors, both with alive
+        counter `counter`. faults: optional {"chassis": bool, "actuator": bool} sensor
+        self-diagnosis bits."""
         faults = faults or {}
         if not faults.keys() <= _FAULT_KEYS:
             raise BusError(f"unknown fault keys {sorted(set(faults) - _FAULT_KEYS)}")
-        x = meas.x
-        return [
-            self.encode_chassis(float(x[0]), float(x[1]), float(x[2]), counter,
-                                bool(faults.get("chassis", False))),
-            self.encode_actuator(float(x[3]), float(meas.force), counter,
-                                 bool(faults.get("actuator", False))),
-        ]
+        readings = (*meas.y, meas.pressure_a, meas.pressure_b)
+        return [self.encode(name, self.sensor_signals(readings, bool(faults.get(key, False)), i),
+                            counter, strict=False)
+                for i, ((name, _), key) in enumerate(zip(SENSOR_FRAMES, ("chassis", "actuator")))]
 
     def encode_sensor_frames(self, values: Sequence[float], counter: int, chassis_fault: bool = False,
                              actuator_fault: bool = False) -> list[tuple[int, bytes]]:
-        """encode_sensors as [(ID, bytes), (ID, bytes)] from values = [x1, x2, x3, x4, force]
-        (floats; Sensors.measure_values): the same frames, no Measurement or can.Message. The
-        per-step path: each frame is packed positionally (_Packer.pack_fields, the arithmetic of
-        encode_frame(strict=False)); a value it cannot vouch for goes through encode_frame."""
-        chs, act = self._sensor_tx
-        if chs is not None and act is not None:
-            c = counter % COUNTER_MODULO
-            d1 = chs[2](0, c, 1 if chassis_fault else 0, values[0], values[1], values[2])
-            d2 = act[2](0, c, 1 if actuator_fault else 0, values[3], values[4])
-            if d1 is not None and d2 is not None:
-                return [(chs[0], bytes((_crc_from(chs[1], d1, 1),)) + d1[1:]),
-                        (act[0], bytes((_crc_from(act[1], d2, 1),)) + d2[1:])]
-        return [
-            self.encode_frame("PLANT_Chassis",
-                              self._chassis_signals(values[0], values[1], values[2], chassis_fault),
-                              counter, strict=False),
-            self.encode_frame("PLANT_Actuator",
-                              self._actuator_signals(values[3], values[4], actuator_fault), counter,
-                              strict=False),
-        ]
+        """encode_sensors as [(ID, bytes), (ID, bytes)] from the five readings (STRUT_SIGNALS
+        order, floats; StrutSensors.measure_values): the same frames, no dataclass or
+        can.Message. The per-step path: each frame is packed positionally (_Packer.pack_fields,
+        the arithmetic of encode_frame(strict=False)); a value it cannot vouch for goes through
+        encode_frame."""
+        out = []
+        c = counter % COUNTER_MODULO
+        for i, fault in enumerate((chassis_fault, actuator_fault)):
+            tx = self._sensor_tx[i]
+            data = None
+            if tx is not None:
+                data = tx[2](0, c, 1 if fault else 0, *[values[j] for j in self._sensor_layout[i][2].values()])
+            if data is not None:
+                out.append((tx[0], bytes((_crc_from(tx[1], data, 1),)) + data[1:]))
+            else:
+                out.append(self.encode_frame(SENSOR_FRAMES[i][0], self.sensor_signals(values, fault, i),
+                                             counter, strict=False))
+        return out
 
     def encode_valve_cmd(self, voltage: float, force_ref: float, counter: int,
                          sensor_counter: int, strut_active: bool = False) -> can.Message:
@@ -442,13 +438,14 @@ class Codec:
     def check_tick(self, msg: can.Message) -> list[str]:
         return self.check(msg, "RIG_Tick")
 
-    def measurement(self, chassis: can.Message, actuator: can.Message) -> Measurement:
-        """Inverse of encode_sensors (verifies both frames)."""
-        c, a = self.decode(chassis), self.decode(actuator)
-        return Measurement(
-            x=np.array([c["CHS_SuspDefl"], c["CHS_BodyVel"], c["CHS_TireDefl"], a["ACT_WheelVel"]]),
-            force=float(a["ACT_Force"]),
-        )
+    def readings(self, chassis: can.Message, actuator: can.Message) -> list[float]:
+        """Inverse of encode_sensors (verifies both frames): the five readings, STRUT_SIGNALS order."""
+        out = [0.0] * len(STRUT_SIGNALS)
+        for (_, _, sigs), msg in zip(self._sensor_layout, (chassis, actuator)):
+            d = self.decode(msg)
+            for sig, i in sigs.items():
+                out[i] = float(d[sig])
+        return out
 
 
 class AliveCounter:

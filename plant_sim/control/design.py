@@ -37,7 +37,7 @@ from plant_sim.physics.quarter_car import linear_model
 WEIGHTS_FILE = TUNING_DIR / "lqr_weights.toml"
 CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 
-X3_SCALE = X_SCALE[2]       # m per count of the tyre deflection (CHS_TireDefl)
+X3_SCALE = X_SCALE[2]       # m per count of the tyre deflection (the core's x3 count)
 CONFIG_KEYS = (
     "K", "force_limit_N", "v_max_V", "T_s", "tau_m_s", "tau_e_s", "tdc_gain_V_per_N",
     "piston_comp_N_per_mps", "open_loop_gain_V_per_N", "open_loop_piston_V_per_mps",
@@ -57,7 +57,7 @@ SCHED_KEYS = {"slow_ratio": (0.05, 5.0), "fast_ratio": (0.05, 5.0), "filter_shif
               "off_share": (1e-6, 1.0 - 1e-6), "on_share": (0.0, 1.0 - 1e-6), "dwell_s": (0.0, 60.0),
               "step_rate_mps": (0.5, 1000.0)}
 # [scheduler.<set>] keys that may be left out, and the value then used. No road-step detector:
-# 1000 m/s is 1 m of tyre deflection per period, beyond CHS_TireDefl's +-32.8 mm range.
+# 1000 m/s is 1 m of tyre deflection per period, beyond x3's +-32.8 mm count range.
 SCHED_OPTIONAL = {"step_rate_mps": 1000.0}
 SCHED_INT = ("filter_shift",)
 MODES = ("tdc", "open_loop")

@@ -32,6 +32,11 @@ def rshift_round(v: int, sh: int) -> int:
     return (v + (1 << (sh - 1))) >> sh if sh > 0 else v
 
 
+def q16_to_i16(v: int) -> int:
+    """fxp_q16_to_i16: a Q16.16 value to the nearest integer, saturated to int16."""
+    return min(max(rshift_round(v, Y_FRAC), INT16_MIN), INT16_MAX)
+
+
 def sat32(v: int) -> int:
     return INT32_MAX if v > INT32_MAX else (INT32_MIN if v < INT32_MIN else v)
 

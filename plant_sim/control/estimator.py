@@ -45,7 +45,7 @@ from plant_sim.paths import TUNING_DIR
 from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.quarter_car import linear_model, static_tyre_load
 from plant_sim.physics.roads import ISO8608_GD_N0, ISO8608_N0
-from plant_sim.physics.sensors import (CHANNELS, Sensors, delagged_noise_sd, measured_noise_sd,
+from plant_sim.physics.sensors import (delagged_noise_sd, measured_noise_sd, state_counts,
                                        strut_channels)
 
 ESTIMATOR_FILE = TUNING_DIR / "estimator.toml"
@@ -204,13 +204,13 @@ class Estimator:
 # fixed-point scaling (docs/estimator.md, "Fixed-point plan") and the CLI
 # --------------------------------------------------------------------------------------------
 def count_scales(params: Params) -> tuple[np.ndarray, np.ndarray]:
-    """(state counts, measurement counts) of the fixed-point plan: x1..x4 in their DBC signals'
-    scales, the biases in the accelerometers' LSBs, f0 in the force signal's, w in x4's; the
-    measurements in the parts' LSBs."""
-    dbc = {key: f.scale for (key, _, _), f in zip(CHANNELS, Sensors(params.sensors).formats)}
+    """(state counts, measurement counts) of the fixed-point plan: x1..x4 in the core's state
+    counts (state_counts.toml), the biases in the accelerometers' LSBs, f0 in the force count, w
+    in x4's; the measurements in the parts' LSBs."""
+    c = state_counts()
     s = params.strut_sensors
-    z = np.array([dbc["susp_defl"], dbc["body_vel"], dbc["tire_defl"], dbc["wheel_vel"],
-                  s.body_accel_lsb, s.wheel_accel_lsb, dbc["force"], dbc["wheel_vel"]])
+    z = np.array([c["x1"], c["x2"], c["x3"], c["x4"],
+                  s.body_accel_lsb, s.wheel_accel_lsb, c["force"], c["x4"]])
     y = np.array([s.body_accel_lsb, s.wheel_accel_lsb, s.height_lsb])
     return z, y
 

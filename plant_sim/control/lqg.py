@@ -10,14 +10,17 @@ force (from the chamber pressures). Written to be mirrored in fixed point: see d
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
 import numpy.typing as npt
 
-from plant_sim.control.est_golden import FixedEstimator
+from plant_sim.control.est_golden import FixedEstimator, q16_to_i16
 from plant_sim.control.est_header import to_fixed
 from plant_sim.control.estimator import Estimator, count_scales
 from plant_sim.control.golden import GoldenController
 from plant_sim.physics.params import Params
+from plant_sim.physics.sensors import StrutMeasurement
 
 
 class GoldenLqgController:
@@ -60,31 +63,56 @@ class GoldenLqgController:
 
 
 class FixedLqgController(GoldenLqgController):
-    """The same golden law on the fixed-point estimate (plant_sim.control.est_golden, bit-exact
-    with firmware/core/est.c): the readings y (whole LSBs) and the force F = Ap LSB_p (cA - cB)
-    go in as the core's counts, x_hat comes back in the LQR's CAN counts (as ctl_lqr gets it)
-    and is handed to the law in SI. `step(y, F)` as GoldenLqgController's."""
+    """The ECU's path (firmware/core/ecu.c, estimate() then the law) with the golden law: the
+    strut's readings go in as the counts the bus carries (each part's LSB), the fixed-point
+    estimate (plant_sim.control.est_golden, bit-exact with est.c) gives x_hat in the core's state
+    counts and the force Ap (pA - pB) (est_force_n) rounded to whole N as the core's TDC loop
+    reads it; the golden law gets both in SI. `step_strut(meas)` with a StrutMeasurement;
+    `step(y, F)` as GoldenLqgController's (y in SI, F split into the two pressures' difference).
+    `x_in`, `f_in` are what the law got (after round_inputs, the vector writer's formatter),
+    `counts` the step's readings in counts [body, wheel, travel, pA, pB]."""
 
-    def __init__(self, config: dict, design: dict, params: Params) -> None:
+    reads_strut = True
+
+    def __init__(self, config: dict, design: dict, params: Params,
+                 round_inputs: Callable[[np.ndarray, float], tuple[np.ndarray, float]] | None = None) -> None:
         self.inner = GoldenController(config)
         self.fixed = FixedEstimator(to_fixed(design, params))
         s = params.strut_sensors
         self._y_lsb = np.array([s.body_accel_lsb, s.wheel_accel_lsb, s.height_lsb])
+        self._p_lsb = s.pressure_lsb
         self._f_lsb = params.actuator.Ap * s.pressure_lsb
         self._z_scale, _ = count_scales(params)
-        self._x = np.zeros(4)
+        self._round = round_inputs
+        self.x_in = np.zeros(4)
+        self.f_in = 0.0
+        self.counts = [0] * 5
 
     def reset(self) -> None:
         self.inner.reset()
         self.fixed.reset()
 
+    def step_counts(self, y: Sequence[int], p_a: int, p_b: int) -> tuple[float, float]:
+        """One period on the readings in counts (as the bus carries them)."""
+        f = self.fixed.force_n(p_a, p_b)
+        x_counts, _status = self.fixed.step(y, f, f)
+        x = np.asarray(x_counts, float) * self._z_scale[:4]
+        F = float(q16_to_i16(f))
+        if self._round is not None:
+            x, F = self._round(x, F)
+        self.x_in, self.f_in = x, F
+        self.counts = [*(int(v) for v in y), p_a, p_b]
+        return self.inner.step(x, F)
+
+    def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
+        y = [int(v) for v in np.rint(np.asarray(meas.y, float) / self._y_lsb)]
+        return self.step_counts(y, int(round(meas.pressure_a / self._p_lsb)),
+                                int(round(meas.pressure_b / self._p_lsb)))
+
     def step(self, y: npt.ArrayLike, F: float) -> tuple[float, float]:
         counts = [int(v) for v in np.rint(np.asarray(y, float) / self._y_lsb)]
         dp = int(round(F / self._f_lsb))
-        f = self.fixed.force_n(max(dp, 0), max(-dp, 0))
-        x_counts, _status = self.fixed.step(counts, f, f)
-        self._x = np.asarray(x_counts, float) * self._z_scale[:4]
-        return self.inner.step(self._x, F)
+        return self.step_counts(counts, max(dp, 0), max(-dp, 0))
 
     @property
     def x_hat(self) -> np.ndarray:

@@ -2,12 +2,17 @@
 
     python -m plant_sim.control.vectors --out tests/vectors [--params seed low_leak] [--check]
 
-Each vector is a closed-loop run of the float golden model (plant_sim.control.golden) on the nonlinear
-plant with the bus-quantised sensor measurements as inputs. The CSV holds exactly the decimal
-values the firmware parses (x1 %.5f, x2 %.4f, x3 %.6f, x4 %.4f m, m/s; F %.0f N: the DBC scales,
-so every value is an integer number of CAN counts), and the golden model was fed those very
-values, so the file is self-consistent to the last digit. r and u are printed with 10 significant
-digits.
+Each vector is a closed-loop run of the ECU's path (plant_sim.control.lqg.FixedLqgController) on the
+nonlinear plant: the strut's sensor readings in the counts the bus carries (the last five columns:
+body accel, wheel accel, travel, chamber pressures A and B, as PLANT_Chassis and PLANT_Actuator
+carry them), the bit-exact fixed-point estimate of them (plant_sim.control.est_golden = est.c) and
+the float golden law (plant_sim.control.golden) on that estimate. The CSV holds exactly the
+decimal values the firmware parses (x1 %.5f, x2 %.4f, x3 %.6f, x4 %.4f m, m/s: x_hat in the core's
+state counts; F %.0f N: the force from the pressures as the TDC loop reads it), and the golden
+law was fed those very values, so the file is self-consistent to the last digit. r and u are
+printed with 10 significant digits. The control-law check (tests/firmware/vector_check.c) replays
+x_hat and F into the law; the end-to-end check (frame_runner.c, the PIL) sends the readings as
+frames, so the core's own estimate must equal x_hat bit for bit for r and u to match.
 
 Scenarios (per parameter set, per mode tdc / open_loop):
   drive       ISO 8608 class C, 20 m/s, 10 s, road seed 1 (the `make sim` drive)
@@ -74,6 +79,9 @@ SCHEDULER_OFF = ("saturation",)
 HEADER_RE = re.compile(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)(?:\s+sched=(on|off))?")
 
 FMT_X = ("{:.5f}", "{:.4f}", "{:.6f}", "{:.4f}")
+ECU_PATH = "lqg_fx"          # closed_loop's run of the ECU's path (estimate, then the law)
+LAW_COLUMNS = "k,x1,x2,x3,x4,F,r,u"       # a law-only vector (tests/firmware/vectors: no readings)
+COLUMNS = LAW_COLUMNS + ",body_accel,wheel_accel,travel,p_a,p_b"
 FMT_F = "{:.0f}"
 
 
@@ -91,10 +99,11 @@ def round_inputs(x: Sequence[float] | np.ndarray, F: float) -> tuple[np.ndarray,
 
 def vector_rows(res: Mapping[str, Any]) -> Iterator[str]:
     n = len(res["r"])
-    xm, Fm, r, u = res["x_meas"], res["F_meas"], res["r"], res["u"]
+    xm, Fm, r, u, y = res["x_meas"], res["F_meas"], res["r"], res["u"], res["strut_counts"]
     for k in range(n):
         yield ",".join([str(k)] + [_canon(f, v) for f, v in zip(FMT_X, xm[k])]
-                       + [_canon(FMT_F, Fm[k]), f"{r[k]:.10g}", f"{u[k]:.10g}"])
+                       + [_canon(FMT_F, Fm[k]), f"{r[k]:.10g}", f"{u[k]:.10g}"]
+                       + [str(int(c)) for c in y[k]])
 
 
 def write_vector(path: str | Path, pset: str, mode: str, scenario: str) -> dict[str, float]:
@@ -105,13 +114,13 @@ def write_vector(path: str | Path, pset: str, mode: str, scenario: str) -> dict[
     off = scenario in SCHEDULER_OFF
     if off:
         cfg = dict(cfg, sched_enabled=False)
-    res = closed_loop(params, road, mode, cfg, sensor_seed=SENSOR_SEED, x0=x0,
+    res = closed_loop(params, road, ECU_PATH, cfg, sensor_seed=SENSOR_SEED, x0=x0,
                       round_inputs=round_inputs)
     with open(path, "w", newline="\n") as fh:
         fh.write(f"# params={pset} mode={mode}{' sched=off' if off else ''} scenario={scenario} road={road.spec}"
                  f" x0={'0' if x0 is None else ':'.join(f'{v:g}' for v in x0)}"
                  f" sensor_seed={SENSOR_SEED} generator=plant_sim.control.vectors\n")
-        fh.write("k,x1,x2,x3,x4,F,r,u\n")
+        fh.write(COLUMNS + "\n")
         for row in vector_rows(res):
             fh.write(row + "\n")
     return dict(rows=len(res["r"]), r_sat=int(np.sum(res["r_sat"])), u_sat=int(np.sum(res["v_sat"])),
@@ -161,7 +170,7 @@ def replay(path: str | Path) -> tuple[int, str, str] | None:
     its printed precision (PRINT_RTOL)."""
     lines = Path(path).read_text().splitlines()
     m = HEADER_RE.match(lines[0])
-    if not m or lines[1] != "k,x1,x2,x3,x4,F,r,u":
+    if not m or lines[1] not in (COLUMNS, LAW_COLUMNS):
         return (1, "'# params=<set> mode=<mode>' + header", lines[0])
     cfg = design.controller_config(m.group(1), mode=m.group(2))
     if m.group(3) == "off":

@@ -1,7 +1,8 @@
 """HIL plant node: the quarter-car plant on a CAN bus (python-can, any adapter), lockstep or real time.
 
 Per sample k (t = k ms):
-  1. sensors measure the plant state -> PLANT_Chassis + PLANT_Actuator (plant_sim.bus.codec codec), with
+  1. the strut's sensors (StrutSensors: accelerometers, height, chamber pressures) read the plant ->
+     PLANT_Chassis + PLANT_Actuator (plant_sim.bus.codec codec; the true state stays in the record), with
      the fault schedule applied to the encoded frames (drop, burst loss, bad CRC, frozen counter,
      out-of-range signal, sensor-fault bit);
   2. lockstep: RIG_Tick(k) follows; the node waits for the ECU's ECU_ValveCmd (wall-clock timeout);
@@ -63,7 +64,7 @@ from plant_sim.physics import roads
 from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.plant import ActuatorKind, Plant
 from plant_sim.physics.roads import Road
-from plant_sim.physics.sensors import Sensors
+from plant_sim.physics.sensors import StrutSensors
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, NAMES  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
 
@@ -251,7 +252,7 @@ class _CodecAdapter:
         self.bus = bus
         self.codec = bus.Codec(str(dbc_path))
         # the per-step encoders are the codec's own methods (no call through a wrapper):
-        # sensors(values [x1, x2, x3, x4, force], counter, chs_fault, act_fault) -> [(ID, bytes)] of
+        # sensors(the five strut readings, counter, chs_fault, act_fault) -> [(ID, bytes)] of
         # PLANT_Chassis, PLANT_Actuator; tick(k) -> (ID, bytes) of RIG_Tick(k)
         self.sensors: Callable[..., list[tuple[int, bytes]]] = self.codec.encode_sensor_frames
         self.tick: Callable[[int], tuple[int, bytes]] = self.codec.encode_tick_frame
@@ -371,7 +372,7 @@ class PlantNode:
         self.plant.discretise_levels()
         for swap_params in {id(sp): sp for sp, _ in self._plant_swaps.values()}.values():
             Plant(swap_params, dt=1e-3, actuator=actuator).discretise_levels()
-        self.sensors = Sensors(self.params.sensors, seed)
+        self.sensors = StrutSensors(self.params, seed)
         self.codec = _CodecAdapter()
         self.ecu_timeout_s = ecu_timeout_s          # wait for a command while the ECU is alive
         self.silent_timeout_s = silent_timeout_s    # ... and while it is silent (poll for return)
@@ -520,7 +521,8 @@ class PlantNode:
         self.events.append(dict(t=t, event="actuator", actuator=label))
 
     def _sensor_frames(self, k: int, t: float) -> tuple[list[float], list[tuple[int, bytes]]]:
-        """(measured [x1, x2, x3, x4, force], [(ID, bytes) to send]) of sample k, faults applied."""
+        """(the strut's five readings (StrutSensors.measure_values), [(ID, bytes) to send]) of
+        sample k, faults applied."""
         meas = self.sensors.measure_values(self.plant)
         active = [f for f in self._node_faults if f.active(t)] if self._node_faults else None
         if not active:   # the usual step: no node fault to apply, the codec's frames go as they are
@@ -549,7 +551,8 @@ class PlantNode:
                     self.c["frozen_counter"] += 1
             for f in active:
                 if f.kind == "range" and f.hits(fid):
-                    # beyond plausibility (the DBC minimum/maximum), inside the field: x1 = +0.32767 m, F = 32767 N
+                    # beyond plausibility (the DBC minimum/maximum), inside the field: raw 0x7FFF in the
+                    # first sensor signal's bytes (CHS_BodyAccel 118.9 m/s^2) or ACT_PressureB's (280 MPa)
                     if fid == ID_CHS:
                         data[2], data[3] = 0xFF, 0x7F
                     else:
@@ -756,8 +759,8 @@ class PlantNode:
         # bypass_opening: the plant's bypass valve opening at the end of period k (0 closed .. 1 open)
         rec["x"] = np.zeros((n + 1, 4))       # true state at samples 0..n (as plant_sim.sim)
         rec["F"] = np.zeros(n + 1)            # true actuator force at samples 0..n
-        rec["x_meas"] = np.zeros((n, 4))
-        rec["F_meas"] = np.zeros(n)
+        rec["strut_meas"] = np.zeros((n, 5))  # the readings sent (StrutSensors.measure_values)
+        rec["F_meas"] = np.zeros(n)           # the measured force Ap (pA - pB) of those readings
         # The per-step loop appends one tuple of Python floats per sample to `rows` (a numpy item
         # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.
         rows: list[_Row] = []
@@ -943,8 +946,8 @@ class PlantNode:
             rec["F"][:m_rows] = c_F
             rec["p_load"][:m_rows] = c_p
             meas_a = np.array(c_meas, dtype=float)
-            rec["x_meas"][:m_rows] = meas_a[:, :4]
-            rec["F_meas"][:m_rows] = meas_a[:, 4]
+            rec["strut_meas"][:m_rows] = meas_a
+            rec["F_meas"][:m_rows] = self.params.actuator.Ap * (meas_a[:, 3] - meas_a[:, 4])
             rec["u"][:m_rows] = c_u
             rec["ecu_alive"][:m_rows] = c_alive
             st_a = np.array(c_st, dtype=float)

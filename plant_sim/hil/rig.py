@@ -746,7 +746,7 @@ def hil_result(p: Params, rec: dict[str, Any], cfg_limit: float) -> dict[str, An
     p_sat = rec["saturated"] > 0
     n = len(r)
     return dict(run="tdc", t=np.arange(n + 1) * 1e-3, x=rec["x"], F=rec["F"], accel=rec["accel"],
-                x_meas=rec["x_meas"], F_meas=rec["F_meas"], r=r, u=u, sat=r_sat | v_sat | p_sat,
+                strut_meas=rec["strut_meas"], F_meas=rec["F_meas"], r=r, u=u, sat=r_sat | v_sat | p_sat,
                 r_sat=r_sat, v_sat=v_sat, p_sat=p_sat, events=rec.get("plant_events", {}),
                 sensor_clips=rec.get("sensor_clips", {}), config=None,
                 strut_active=np.asarray(rec["strut"]) != 0, bypass_opening=rec["bypass_opening"])

@@ -1,9 +1,16 @@
-"""Sensor models: true value + bias + white Gaussian noise, then saturation to the CAN signal's field
-(the sensor's rail) and quantisation to its scale. Scales and fields are read from
-dbc/suspension.dbc (via cantools), so the plant never measures more resolution or range than the
-bus carries. A value beyond the field is clipped to it, counted in `Sensors.saturation_counts` and
-reported with a warning (once per signal, then counted only): nothing is lost silently. The DBC's
-minimum/maximum is the ECU's plausibility range, not the rail: a reading beyond it is sent as read.
+"""Sensor models.
+
+`StrutSensors`: the sensors a car's strut has (body and wheel accelerometers, height sensor, two
+chamber pressure transducers): what the plant puts on the bus (PLANT_Chassis, PLANT_Actuator of
+dbc/suspension.dbc, which names the channel each signal carries, `SensorChannel`). Each part's
+LSB is its DBC signal's scale and its rail fits the signal's field: checked at construction
+(`StrutBusError`), so the plant never reads more resolution or range than the bus carries.
+
+`Sensors`: full-state "sensors" (true value + bias + white Gaussian noise, saturated to an int16 of
+the core's state counts, plant_sim/control/tuning/state_counts.toml, and quantised to them) for the
+offline full-state comparison runs only: no car measures x2..x4, and no frame carries them. A
+value beyond the field is clipped to it, counted in `Sensors.saturation_counts` and reported with
+a warning (once per signal, then counted only): nothing is lost silently.
 """
 from __future__ import annotations
 
@@ -19,18 +26,39 @@ import numpy as np
 
 from plant_sim.physics.params import Params, SensorParams
 
-from plant_sim.dbcfile import load_dbc
-from plant_sim.paths import DBC_PATH
+from plant_sim.datafile import load_toml
+from plant_sim.dbcfile import load_dbc, sensor_signals
+from plant_sim.paths import DBC_PATH, TUNING_DIR
 
-# Which DBC signal carries which measured quantity (names are the bus contract).
-# (parameter suffix in [sensors], message, signal)
-CHANNELS: tuple[tuple[str, str, str], ...] = (
-    ("susp_defl", "PLANT_Chassis", "CHS_SuspDefl"),  # x1 = zs - zu
-    ("body_vel", "PLANT_Chassis", "CHS_BodyVel"),  # x2 = zs'
-    ("tire_defl", "PLANT_Chassis", "CHS_TireDefl"),  # x3 = zu - zr
-    ("wheel_vel", "PLANT_Actuator", "ACT_WheelVel"),  # x4 = zu'
-    ("force", "PLANT_Actuator", "ACT_Force"),  # fa = Ap Pl
+STATE_COUNTS_FILE = TUNING_DIR / "state_counts.toml"
+# The full-state channels: (parameter suffix in [sensors], key of state_counts.toml)
+CHANNELS: tuple[tuple[str, str], ...] = (
+    ("susp_defl", "x1"),  # x1 = zs - zu
+    ("body_vel", "x2"),  # x2 = zs'
+    ("tire_defl", "x3"),  # x3 = zu - zr
+    ("wheel_vel", "x4"),  # x4 = zu'
+    ("force", "force"),  # fa = Ap Pl
 )
+COUNT_BITS = 16          # the core holds each state count in an int16
+
+
+class StateCountsError(ValueError):
+    """state_counts.toml is unusable (names the key)."""
+
+
+def state_counts(path: str | Path = STATE_COUNTS_FILE) -> dict[str, float]:
+    """{x1, x2, x3, x4, force}: one count of each in SI (state_counts.toml)."""
+    def build(d: dict) -> dict[str, float]:
+        c = d["counts"]
+        out = {k: float(c[k]) for _, k in CHANNELS}
+        bad = [k for k, v in out.items() if not (math.isfinite(v) and v > 0)]
+        if bad:
+            raise StateCountsError(f"{path}: [counts] {bad[0]} must be > 0, got {out[bad[0]]!r}")
+        if out["x4"] != 2.0 * out["x2"]:
+            raise StateCountsError(f"{path}: the core's vrel = x2c - 2 x4c needs x4 = 2 x x2, got "
+                                   f"{out['x4']} and {out['x2']}")
+        return out
+    return load_toml(Path(path), build, StateCountsError)
 
 
 class Measured(Protocol):
@@ -102,15 +130,21 @@ def signal_format(db: cantools.database.can.Database, message: str, signal: str)
     return SignalFormat(signal, float(sig.scale), float(sig.offset), bits_lo, bits_hi)
 
 
+def count_formats(path: str | Path = STATE_COUNTS_FILE) -> list[SignalFormat]:
+    """The full-state channels' formats: the core's counts, int16 fields."""
+    c = state_counts(path)
+    half = 1 << (COUNT_BITS - 1)
+    return [SignalFormat(key, c[k], 0.0, -half, half - 1) for key, k in CHANNELS]
+
+
 class Sensors:
     """`Sensors(params.sensors, seed)`; `.measure(plant) -> Measurement`."""
 
-    def __init__(self, params: SensorParams, seed: int = 0, dbc_path: str | Path = DBC_PATH) -> None:
+    def __init__(self, params: SensorParams, seed: int = 0) -> None:
         self.params = params
-        db = load_dbc(dbc_path)
-        self.formats = [signal_format(db, msg, sig) for _, msg, sig in CHANNELS]
-        self._noise = [getattr(params, "noise_" + key) for key, _, _ in CHANNELS]
-        self._bias = [getattr(params, "bias_" + key) for key, _, _ in CHANNELS]
+        self.formats = count_formats()
+        self._noise = [getattr(params, "noise_" + key) for key, _ in CHANNELS]
+        self._bias = [getattr(params, "bias_" + key) for key, _ in CHANNELS]
         self._rng = np.random.default_rng(seed)
         self.saturation_counts: dict[str, int] = {f.name: 0 for f in self.formats}
         # Noise is drawn NOISE_BLOCK samples at a time (one numpy call instead of one per sample:
@@ -240,38 +274,95 @@ def measured_noise_sd(ch: StrutChannel) -> float:
     return math.sqrt(ch.sd ** 2 * (1.0 - p) / (1.0 + p) + ch.lsb ** 2 / 12.0)
 
 
+class StrutBusError(ValueError):
+    """The DBC's sensor signals do not match the strut's parts (a channel without its signal, an
+    LSB other than the signal's scale, a rail beyond its field)."""
+
+
+def strut_bus(channels: Sequence[StrutChannel], dbc_path: str | Path = DBC_PATH) -> dict[str, SignalFormat]:
+    """{channel name: its DBC signal's format}, each checked against its part: the scale is the
+    part's LSB (the reading goes on the bus in the part's counts) and the rail's counts fit the
+    field. Raises StrutBusError naming the channel."""
+    db = load_dbc(dbc_path)
+    on_bus = {ch: (msg, sig) for msg, sig, ch in sensor_signals(dbc_path)}
+    names = [c.name for c in channels]
+    if sorted(on_bus) != sorted(names):
+        raise StrutBusError(f"{dbc_path}: SensorChannel signals {sorted(on_bus)} != the strut's "
+                            f"channels {sorted(names)}")
+    out = {}
+    for c in channels:
+        f = signal_format(db, *on_bus[c.name])
+        if not math.isclose(f.scale, c.lsb, rel_tol=1e-9) or f.offset != 0.0:
+            raise StrutBusError(f"{f.name}: scale {f.scale:g} (offset {f.offset:g}) is not the "
+                                f"{c.name} part's LSB {c.lsb:g}")
+        if round(c.lo / c.lsb) < f.raw_min or round(c.hi / c.lsb) > f.raw_max:
+            raise StrutBusError(f"{f.name}: the {c.name} part's range [{c.lo:g}, {c.hi:g}] does not "
+                                f"fit the field [{f.minimum:g}, {f.maximum:g}]")
+        out[c.name] = f
+    return out
+
+
 class StrutSensors:
     """`StrutSensors(params, seed, T)`; `.measure(plant) -> StrutMeasurement`. The true values are
     the plant's (plant.sprung_accel, plant.unsprung_accel, x1, Pl); the chamber pressures of a
-    symmetric servo valve are pA,B = (Ps +- Pl)/2. Each low-pass starts at its first input."""
+    symmetric servo valve are pA,B = (Ps +- Pl)/2. Each low-pass starts at its first input.
+    The parts are checked against their DBC signals (strut_bus)."""
 
-    def __init__(self, params: Params, seed: int = 0, T: float = 1e-3) -> None:
+    NOISE_BLOCK = 1000   # samples of noise drawn per numpy call (as Sensors.NOISE_BLOCK)
+
+    def __init__(self, params: Params, seed: int = 0, T: float = 1e-3,
+                 dbc_path: str | Path = DBC_PATH) -> None:
         self.channels = strut_channels(params, T)
+        strut_bus(self.channels, dbc_path)
         self._Ap = params.actuator.Ap
         self._Ps = params.actuator.Ps
         self._rng = np.random.default_rng(seed)
         self._state: list[float] | None = None
+        self._block: list[float] = []
+        self._pos = 0
+        self._chan = tuple((c.pole, 1.0 - c.pole, c.bias, c.sd, c.lo, c.hi, c.lsb) for c in self.channels)
         self.saturation_counts: dict[str, int] = {c.name: 0 for c in self.channels}
 
     def measure(self, plant: StrutMeasured) -> StrutMeasurement:
-        x1 = plant.state[0]
+        out = self.measure_values(plant)
+        return StrutMeasurement(out[0], out[1], out[2], self.force(out), out[3], out[4])
+
+    def force(self, readings: Sequence[float]) -> float:
+        """Ap (pA - pB) of a measure_values() reading, N."""
+        return self._Ap * (readings[3] - readings[4])
+
+    def measure_values(self, plant: StrutMeasured) -> list[float]:
+        """The five readings [body accel, wheel accel, travel, pressure A, pressure B] (SI, on each
+        part's LSB grid: STRUT_SIGNALS order), as measure() gives them without the dataclass (the
+        HIL node's per-step path). Noise is drawn in blocks; the Generator fills sequentially, so
+        the values are those of one standard_normal(5) per sample."""
         P = plant.p_load
-        true = (plant.sprung_accel, plant.unsprung_accel, x1,
+        true = (plant.sprung_accel, plant.unsprung_accel, plant.state[0],
                 0.5 * (self._Ps + P), 0.5 * (self._Ps - P))
-        noise = self._rng.standard_normal(len(self.channels))
-        raw = [t + c.bias + c.sd * n for t, c, n in zip(true, self.channels, noise)]
+        n = len(self._chan)
+        pos = self._pos
+        if pos + n > len(self._block):
+            self._block = self._rng.standard_normal(n * self.NOISE_BLOCK).tolist()
+            pos = 0
+        self._pos = pos + n
+        noise = self._block[pos:pos + n]
         if self._state is None:
-            self._state = [t + c.bias for t, c in zip(true, self.channels)]
+            self._state = [t + ch[2] for t, ch in zip(true, self._chan)]
         st = self._state
         out = []
-        for i, c in enumerate(self.channels):
-            st[i] = c.pole * st[i] + (1.0 - c.pole) * raw[i]
-            q, clipped = c.read(st[i])
-            if clipped:
-                if self.saturation_counts[c.name] == 0:
-                    warnings.warn(f"{c.name}: {st[i]:.6g} outside the part's range "
-                                  f"[{c.lo:g}, {c.hi:g}], clipped (further clips only counted)",
-                                  SensorRangeWarning, stacklevel=2)
-                self.saturation_counts[c.name] += 1
-            out.append(q)
-        return StrutMeasurement(out[0], out[1], out[2], self._Ap * (out[3] - out[4]), out[3], out[4])
+        for i, (t, w, (pole, gain, bias, sd, lo, hi, lsb)) in enumerate(zip(true, noise, self._chan)):
+            f = pole * st[i] + gain * (t + bias + sd * w)
+            st[i] = f
+            v = lo if f < lo else (hi if f > hi else f)
+            if v != f:
+                self._clipped(i, f)
+            out.append(round(v / lsb) * lsb if lsb > 0.0 else v)
+        return out
+
+    def _clipped(self, i: int, value: float) -> None:
+        c = self.channels[i]
+        if self.saturation_counts[c.name] == 0:
+            warnings.warn(f"{c.name}: {value:.6g} outside the part's range "
+                          f"[{c.lo:g}, {c.hi:g}], clipped (further clips only counted)",
+                          SensorRangeWarning, stacklevel=3)
+        self.saturation_counts[c.name] += 1

@@ -92,16 +92,24 @@ def closed_loop(params: Params, road: Road, run: str, config: dict[str, Any] | N
         if run == "lqg":
             ctl = GoldenLqgController(dict(law, mode="tdc"), design_est)
             est = ctl.estimator
-        elif run == "lqg_fx":
-            ctl = FixedLqgController(dict(law, mode="tdc"), design_est, params)
+        elif run == "lqg_fx":     # the ECU's path: the law's own mode (the vectors run both)
+            ctl = FixedLqgController(dict(law, mode=law.get("mode", "tdc")), design_est, params,
+                                     round_inputs=round_inputs)
             est = Estimator(design_est)      # not run: sizes the x_est record
         else:
             est = Estimator(design_est)
     elif ctl is None and hydraulic and not failsafe:
         ctl = GoldenController(dict(law, mode=run))
+    # a controller that reads the strut's sensors (the ECU's path: the firmware core through
+    # plant_sim.control.fxcore, FixedLqgController) gets their readings, as on the bus
+    reads_strut = bool(getattr(ctl, "reads_strut", False))
+    if reads_strut and strut_sens is None:
+        strut_sens = StrutSensors(params, seed=sensor_seed, T=dt)
     x_est = np.full((n, len(est.z)), np.nan) if est is not None else None
     # the strut's readings the estimator got: body, wheel accel, travel, pressure A, B (SI)
-    strut_rec = np.full((n, 5), np.nan) if est is not None else None
+    strut_rec = np.full((n, 5), np.nan) if strut_sens is not None else None
+    # ... and in counts, as the bus carries them (the ECU's path only)
+    counts_rec = np.zeros((n, 5), np.int64) if isinstance(ctl, FixedLqgController) else None
     K = np.asarray(config["K"], float) if config is not None else np.zeros(4)
     f_lim = float(config["force_limit_N"]) if config is not None else 0.0
     v_max = float(params.actuator.v_max)
@@ -127,15 +135,28 @@ def closed_loop(params: Params, road: Road, run: str, config: dict[str, Any] | N
     for k in range(n):
         m = sens.measure(plant)
         x_m, F_m = m.x, m.force
-        if round_inputs is not None:
+        if round_inputs is not None and not reads_strut:
             x_m, F_m = round_inputs(x_m, F_m)
         xm_rec[k] = x_m
         Fm_rec[k] = F_m
         bypass_open = False
-        if strut_sens is not None:
-            ym = strut_sens.measure(plant)
-            assert strut_rec is not None                        # set with strut_sens above
+        ym = strut_sens.measure(plant) if strut_sens is not None else None
+        if strut_rec is not None and ym is not None:
             strut_rec[k] = (*ym.y, ym.pressure_a, ym.pressure_b)
+        if reads_strut and ym is not None:
+            r, u = ctl.step_strut(ym)
+            if isinstance(ctl, FixedLqgController):
+                # what the law got: x_hat and the measured force (the vectors' inputs)
+                xm_rec[k], Fm_rec[k] = ctl.x_in, ctl.f_in
+                assert counts_rec is not None and x_est is not None  # set with the controller
+                counts_rec[k] = ctl.counts
+                x_est[k] = ctl.x_hat
+            bypass_open = not getattr(ctl, "strut_active", True)
+            strut[k] = not bypass_open
+            r_rec[k] = r
+            r_sat[k] = ctl.r_saturated
+            v_sat[k] = ctl.saturated or abs(u) >= v_max
+        elif ym is not None:
             if run == "lqg_ideal":
                 assert est is not None and x_est is not None    # both set with strut_sens above
                 x_est[k] = est.update(ym.y, ym.force)
@@ -196,7 +217,9 @@ def closed_loop(params: Params, road: Road, run: str, config: dict[str, Any] | N
                 v_sat=v_sat, p_sat=p_sat, strut_active=strut, bypass_opening=bypass, events=dict(plant.events),
                 sensor_clips=dict(sens.saturation_counts, **(strut_sens.saturation_counts
                                                               if strut_sens is not None else {})),
-                config=config, **({} if x_est is None else {"x_est": x_est, "strut_meas": strut_rec}))
+                config=config, **({} if x_est is None else {"x_est": x_est}),
+                **({} if strut_rec is None else {"strut_meas": strut_rec}),
+                **({} if counts_rec is None else {"strut_counts": counts_rec}))
 
 
 def run_metrics(params: Params, res: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,8 +1,11 @@
 /*
- * frame_runner.c - end-to-end replay: each vector row becomes a sealed PLANT_Chassis +
- * PLANT_Actuator frame pair (like the plant node sends), fed through ecu_receive/ecu_step; the
- * decoded ECU_ValveCmd of every step is printed as "k,state,force_ref_N,voltage_mV".
- * run_vectors.py compares it with the float golden model started at the activation step.
+ * frame_runner.c - end-to-end replay: each vector row's sensor readings (its last five columns,
+ * counts) become a sealed PLANT_Chassis + PLANT_Actuator frame pair (like the plant node sends),
+ * fed through ecu_receive/ecu_step (the core estimates the state from them); the decoded
+ * ECU_ValveCmd of every step and the core's estimate are printed as
+ * "k,state,force_ref_N,voltage_mV,x1c,x2c,x3c,x4c,F_N". run_vectors.py compares the estimate with
+ * the vector's x_hat and F (bit for bit) and the commands with the float golden model started at
+ * the activation step. A law-only vector (8 columns, no readings) exits 3.
  * Test code (stdio, doubles). usage: frame_runner FILE.csv
  */
 #include <math.h>
@@ -11,8 +14,6 @@
 #include "crc8.h"
 #include "suspension.h"
 #include "ctl_config.h"
-
-static const double x_scale[4] = { 1e-5, 1e-4, 1e-6, 2e-4 };
 
 int main(int argc, char **argv)
 {
@@ -31,15 +32,25 @@ int main(int argc, char **argv)
     while (fgets(line, (int)sizeof line, fp) != NULL) {
         long k;
         double x[4], f, r, u;
-        if ((line[0] == '#') || (line[0] == 'k') ||
-            (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &k, &x[0], &x[1], &x[2], &x[3], &f, &r, &u) != 8)) {
+        int ya, yw, yt;
+        unsigned pa, pb;
+        if ((line[0] == '#') || (line[0] == 'k')) {
+            continue;
+        }
+        const int n_in = sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%d,%d,%d,%u,%u", &k, &x[0], &x[1], &x[2],
+                                &x[3], &f, &r, &u, &ya, &yw, &yt, &pa, &pb);
+        if (n_in == 8) {
+            fclose(fp);
+            return 3;                       /* a law-only vector: no readings to send */
+        }
+        if (n_in != 13) {
             continue;
         }
         const uint8_t ctr = (uint8_t)(row & 15);
-        struct suspension_plant_chassis_t c = { .chs_counter = ctr, .chs_susp_defl = (int16_t)lround(x[0] / x_scale[0]),
-            .chs_body_vel = (int16_t)lround(x[1] / x_scale[1]), .chs_tire_defl = (int16_t)lround(x[2] / x_scale[2]) };
-        struct suspension_plant_actuator_t a = { .act_counter = ctr, .act_wheel_vel = (int16_t)lround(x[3] / x_scale[3]),
-            .act_force = (int16_t)lround(f) };
+        struct suspension_plant_chassis_t c = { .chs_counter = ctr, .chs_body_accel = (int16_t)ya,
+            .chs_wheel_accel = (int16_t)yw, .chs_travel = (int16_t)yt };
+        struct suspension_plant_actuator_t a = { .act_counter = ctr, .act_pressure_a = (uint16_t)pa,
+            .act_pressure_b = (uint16_t)pb };
         ecu_frame_t fc = { SUSPENSION_PLANT_CHASSIS_FRAME_ID, SUSPENSION_PLANT_CHASSIS_LENGTH, { 0U } };
         ecu_frame_t fa = { SUSPENSION_PLANT_ACTUATOR_FRAME_ID, SUSPENSION_PLANT_ACTUATOR_LENGTH, { 0U } };
         ecu_frame_t tx[ECU_TX_MAX];
@@ -67,7 +78,8 @@ int main(int argc, char **argv)
                     (unsigned)m.cmd_strut_active, (unsigned)ecu_state(&ecu));
             return 1;
         }
-        printf("%ld,%u,%d,%d\n", k, (unsigned)ecu_state(&ecu), m.cmd_force_ref, m.cmd_voltage);
+        printf("%ld,%u,%d,%d,%d,%d,%d,%d,%d\n", k, (unsigned)ecu_state(&ecu), m.cmd_force_ref, m.cmd_voltage,
+               ecu.x_counts[0], ecu.x_counts[1], ecu.x_counts[2], ecu.x_counts[3], ecu.f_counts);
         row++;
     }
     fclose(fp);

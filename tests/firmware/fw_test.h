@@ -14,8 +14,37 @@
 #include "ctl.h"
 #include "suspension.h"
 
+/*
+ * A pass-through state estimator for the suites of the supervisor, the receive path and the force
+ * loop: with Phi - I = -I and no force input the prior is 0 every step, C = D = H = 0, no de-lag,
+ * so x_hat = M y: x1 = FW_X1_PER_TRAVEL x travel, x2 = body_accel, x4 = FW_X4_PER_WHEEL x
+ * wheel_accel (x3 stays 0), and the force is FW_N_PER_DP N per count of pA - pB. fw_feed() turns a
+ * wanted x and force into such readings. The real estimator (est.c, the generated gains) is
+ * tested in test_est.c, through ecu_step in test_ecu.c and on the golden vectors.
+ */
+#define FW_X1_PER_TRAVEL (8)
+#define FW_X4_PER_WHEEL  (4)
+#define FW_N_PER_DP      (8)
+#define FW_P_MID         (2048)       /* pressure counts at F = 0: pA = pB = half the range */
+#define FW_Q26_ONE       (67108864)
+
+static inline est_config_t fw_est_cfg(void)
+{
+    est_config_t e;
+    memset(&e, 0, sizeof e);
+    for (uint8_t i = 0U; i < EST_NX; i++) {
+        e.phi_q30[i][i] = -FXP_Q30_ONE;
+    }
+    e.m_q26[0][2] = FW_X1_PER_TRAVEL * FW_Q26_ONE;
+    e.m_q26[1][0] = FW_Q26_ONE;
+    e.m_q26[3][1] = FW_X4_PER_WHEEL * FW_Q26_ONE;
+    e.ap_lsb_q16 = FW_N_PER_DP * FXP_Q16_ONE;
+    return e;
+}
+
 /* Seed-like configuration (values of plant_sim.control.design for 'seed', rounded; force loop with the
- * phi_hat law: phi_hat = 0, g and cT for B_hat = 1.2 * gamma_max * (2*0 + 1)/(2T)). */
+ * phi_hat law: phi_hat = 0, g and cT for B_hat = 1.2 * gamma_max * (2*0 + 1)/(2T)); the
+ * pass-through estimator above. */
 static inline ecu_config_t fw_cfg(void)
 {
     ecu_config_t c = {
@@ -45,6 +74,7 @@ static inline ecu_config_t fw_cfg(void)
         .open_loop = { .ol_gain_mv_per_n = 957660, .ol_piston_mv_per_vcount = 111641 },
         .supervisor = { .qual_us = 20000U, .ramp_mv_per_step = 200 },
     };
+    c.est = fw_est_cfg();
     return c;
 }
 
@@ -64,34 +94,55 @@ static inline ecu_config_t fw_sched_cfg(void)
     return c;
 }
 
-/* Sealed PLANT_Chassis frame. */
-static inline ecu_frame_t fw_chassis(uint8_t counter, int16_t x1, int16_t x2, int16_t x3, uint8_t fault)
+/* Sealed PLANT_Chassis frame of the three readings (the parts' counts). */
+static inline ecu_frame_t fw_chassis(uint8_t counter, int16_t body_accel, int16_t wheel_accel, int16_t travel,
+                                     uint8_t fault)
 {
     /* designated: a signal added to the DBC starts at 0 here (and passes its plausibility range) */
     struct suspension_plant_chassis_t m = { .chs_counter = (uint8_t)(counter & 15U), .chs_sensor_fault = fault,
-                                            .chs_susp_defl = x1, .chs_body_vel = x2, .chs_tire_defl = x3 };
+                                            .chs_body_accel = body_accel, .chs_wheel_accel = wheel_accel,
+                                            .chs_travel = travel };
     ecu_frame_t f = { SUSPENSION_PLANT_CHASSIS_FRAME_ID, SUSPENSION_PLANT_CHASSIS_LENGTH, { 0U } };
     (void)suspension_plant_chassis_pack(f.data, &m, SUSPENSION_PLANT_CHASSIS_LENGTH);
     f.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_CHASSIS_FRAME_ID, &f.data[1], SUSPENSION_PLANT_CHASSIS_LENGTH - 1U);
     return f;
 }
 
-/* Sealed PLANT_Actuator frame. */
-static inline ecu_frame_t fw_actuator(uint8_t counter, int16_t x4, int16_t force, uint8_t fault)
+/* Sealed PLANT_Actuator frame of the two chamber pressure counts. */
+static inline ecu_frame_t fw_actuator(uint8_t counter, uint16_t p_a, uint16_t p_b, uint8_t fault)
 {
     struct suspension_plant_actuator_t m = { .act_counter = (uint8_t)(counter & 15U), .act_sensor_fault = fault,
-                                             .act_wheel_vel = x4, .act_force = force };
+                                             .act_pressure_a = p_a, .act_pressure_b = p_b };
     ecu_frame_t f = { SUSPENSION_PLANT_ACTUATOR_FRAME_ID, SUSPENSION_PLANT_ACTUATOR_LENGTH, { 0U } };
     (void)suspension_plant_actuator_pack(f.data, &m, SUSPENSION_PLANT_ACTUATOR_LENGTH);
     f.data[0] = ecu_crc8_e2e((uint16_t)SUSPENSION_PLANT_ACTUATOR_FRAME_ID, &f.data[1], SUSPENSION_PLANT_ACTUATOR_LENGTH - 1U);
     return f;
 }
 
-/* Feed one valid pair of sensor frames with sequence number seq at time t. */
+/* The pass-through estimator's readings of state x (x3 = 0, x1 and x4 multiples of their gains). */
+static inline ecu_frame_t fw_chassis_x(uint8_t counter, const int16_t x[4], uint8_t fault)
+{
+    assert_int_equal(x[2], 0);
+    assert_int_equal(x[0] % FW_X1_PER_TRAVEL, 0);
+    assert_int_equal(x[3] % FW_X4_PER_WHEEL, 0);
+    return fw_chassis(counter, x[1], (int16_t)(x[3] / FW_X4_PER_WHEEL), (int16_t)(x[0] / FW_X1_PER_TRAVEL), fault);
+}
+
+/* The pressures of force F (whole N, rounded to FW_N_PER_DP): pA - pB = F / FW_N_PER_DP. */
+static inline ecu_frame_t fw_actuator_f(uint8_t counter, int32_t force, uint8_t fault)
+{
+    const int32_t dp = (force >= 0) ? ((force + (FW_N_PER_DP / 2)) / FW_N_PER_DP)
+                                    : -((-force + (FW_N_PER_DP / 2)) / FW_N_PER_DP);
+    const int32_t half = dp / 2;
+    return fw_actuator(counter, (uint16_t)(FW_P_MID + (dp - half)), (uint16_t)(FW_P_MID - half), fault);
+}
+
+/* Feed one valid pair of sensor frames with sequence number seq at time t: the pass-through
+ * estimator's readings of state x and force F. */
 static inline void fw_feed(ecu_t *e, uint32_t seq, uint32_t t_us, const int16_t x[4], int16_t force)
 {
-    ecu_frame_t c = fw_chassis((uint8_t)(seq & 15U), x[0], x[1], x[2], 0U);
-    ecu_frame_t a = fw_actuator((uint8_t)(seq & 15U), x[3], force, 0U);
+    ecu_frame_t c = fw_chassis_x((uint8_t)(seq & 15U), x, 0U);
+    ecu_frame_t a = fw_actuator_f((uint8_t)(seq & 15U), force, 0U);
     assert_int_equal(ecu_receive(e, &c, t_us), ECU_RX_ACCEPTED);
     assert_int_equal(ecu_receive(e, &a, t_us), ECU_RX_ACCEPTED);
 }

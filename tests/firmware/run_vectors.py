@@ -18,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from plant_sim.control.header import write_header  # noqa: E402
+from plant_sim.control.header import X_SCALE, write_header  # noqa: E402
 
 WARN = ["-std=c11", "-Wall", "-Wextra", "-Wconversion", "-Wsign-conversion", "-Wshadow", "-Werror"]
 
@@ -43,17 +43,30 @@ def config_for(params: str, mode: str, vector: Path, sched: bool = True) -> dict
 
 
 def end_to_end(runner: Path, cfg: dict, vector: Path) -> bool:
-    """Frames -> ecu_receive/ecu_step -> decoded ECU_ValveCmd, against the float golden model
-    (plant_sim.control.golden) started at the step the supervisor turned ACTIVE (after qualification).
-    Tolerances as the control-law check, on the bus values (N and mV integers)."""
+    """The vector's sensor readings as frames -> ecu_receive/ecu_step: the core's estimate equals
+    the vector's x_hat and F bit for bit on every step (the estimator runs from the first frame),
+    and the decoded ECU_ValveCmd matches the float golden model (plant_sim.control.golden)
+    started at the step the supervisor turned ACTIVE (after qualification), within the tolerances
+    of the control-law check, on the bus values (N and mV integers). A law-only vector (no
+    readings, tests/firmware/vectors) has no end-to-end run: said so, and not counted as one."""
     import numpy as np
     from plant_sim.control.golden import GoldenController
     out = subprocess.run([str(runner), str(vector)], capture_output=True, text=True)
+    if out.returncode == 3:
+        print(f"{vector.relative_to(ROOT)}: law-only vector (no sensor readings): no end-to-end run")
+        return True
     if out.returncode != 0:
         print(f"{vector.relative_to(ROOT)}: end-to-end run failed: {out.stderr.strip()}")
         return False
     ecu = np.loadtxt(out.stdout.splitlines(), delimiter=",", ndmin=2)
     data = np.loadtxt(vector, delimiter=",", comments="#", skiprows=2, ndmin=2)
+    want = np.column_stack([np.rint(data[:, 1:5] / np.array(X_SCALE)), data[:, 5]])
+    est_bad = np.flatnonzero(np.any(ecu[:, 4:9] != want, axis=1))
+    if est_bad.size:
+        k = int(est_bad[0])
+        print(f"{vector.relative_to(ROOT)}: end-to-end: the core's estimate differs from the vector's at "
+              f"k={k}: {ecu[k, 4:9].astype(int).tolist()} != {want[k].astype(int).tolist()} ({est_bad.size} rows)")
+        return False
     active = np.flatnonzero(ecu[:, 1] == 1)
     if active.size == 0 or np.any(ecu[active[0]:, 1] != 1):
         print(f"{vector.relative_to(ROOT)}: end-to-end: not continuously ACTIVE after qualification")
@@ -66,8 +79,9 @@ def end_to_end(runner: Path, cfg: dict, vector: Path) -> bool:
     tol_r = 1e-3 * cfg["force_limit_N"] + 1.0           # + 1 N: CMD_ForceRef is an integer
     tol_u = 1e-3 + 1e-3 * cfg["v_max_V"]
     ok = dr <= tol_r and du <= tol_u
-    print(f"{vector.relative_to(ROOT)}: end-to-end via frames, ACTIVE from k={k0}: max |dForceRef| = {dr:.0f} N "
-          f"(tol {tol_r:.1f}), max |dVoltage| = {du * 1e3:.2f} mV (tol {tol_u * 1e3:.1f}): {'PASS' if ok else 'FAIL'}")
+    print(f"{vector.relative_to(ROOT)}: end-to-end via sensor frames: estimate bit-identical on {len(ecu)} steps; "
+          f"ACTIVE from k={k0}: max |dForceRef| = {dr:.0f} N (tol {tol_r:.1f}), max |dVoltage| = {du * 1e3:.2f} mV "
+          f"(tol {tol_u * 1e3:.1f}): {'PASS' if ok else 'FAIL'}")
     return ok
 
 

@@ -1,5 +1,7 @@
-/* test_ecu.c - configuration rejection (ranges, stability bound), step output frames, status. */
+/* test_ecu.c - configuration rejection (ranges, stability bound), step output frames, status, the
+ * state estimator in the step. */
 #include "fw_test.h"
+#include "est_config.h"
 
 static ecu_config_t cfg;
 static ecu_t ecu;
@@ -129,6 +131,8 @@ static void test_config_ranges(void **state)
     REJECT(ECU_CFG_SUPERVISOR_QUAL_US, supervisor.qual_us, 10000001U);
     REJECT(ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP, supervisor.ramp_mv_per_step, 0);
     REJECT(ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP, supervisor.ramp_mv_per_step, 10001);
+    REJECT(ECU_CFG_EST_COEFFS, est.m_q26[0][0], INT32_MAX);      /* M row sum beyond 2^31 */
+    assert_int_equal(ECU_CFG_GROUP(ECU_CFG_EST_COEFFS), ECU_CFG_GROUP_EST);
     assert_int_equal(ecu_config_check(NULL), ECU_CFG_NULL);
     {   /* the first field in table order is named, with its group in the high byte */
         ecu_config_t c2 = fw_cfg();
@@ -462,6 +466,78 @@ static void test_can_health_feeds_the_supervisor(void **state)
     assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
 }
 
+/* The step's estimate: x_hat from the readings the rows hold (the pass-through estimator of
+ * fw_test.h: x1 = 8 travel, x2 = body, x4 = 4 wheel) and the force Ap (pA - pB), whole N. */
+static void test_step_estimates_from_the_readings(void **state)
+{
+    (void)state;
+    ecu_frame_t c = fw_chassis(0U, 123, -45, -67, 0U);
+    ecu_frame_t a = fw_actuator(0U, 2100U, 2000U, 0U);
+    assert_int_equal(ecu_receive(&ecu, &c, 0U), ECU_RX_ACCEPTED);
+    assert_int_equal(ecu_receive(&ecu, &a, 0U), ECU_RX_ACCEPTED);
+    (void)fw_step_checked(&ecu, 100U);
+    assert_int_equal(ecu.x_counts[0], -67 * FW_X1_PER_TRAVEL);
+    assert_int_equal(ecu.x_counts[1], 123);
+    assert_int_equal(ecu.x_counts[2], 0);
+    assert_int_equal(ecu.x_counts[3], -45 * FW_X4_PER_WHEEL);
+    assert_int_equal(ecu.f_counts, 100 * FW_N_PER_DP);
+}
+
+/* With the generated estimator (est_config.h, the seed design) the step's x_hat and force are
+ * those of est_step run alone on the same readings, step for step, bit for bit; a step with
+ * invalid inputs restarts the filter (its next step equals a fresh one's). */
+static void test_step_estimate_is_est_step(void **state)
+{
+    (void)state;
+    static const est_config_t est_cfg = EST_CONFIG_INIT;
+    ecu_config_t c = fw_cfg();
+    c.est = est_cfg;
+    static ecu_t e;
+    assert_int_equal(ecu_init(&e, &c), ECU_OK);
+    est_state_t ref;
+    assert_int_equal(est_init(&est_cfg, &ref), EST_OK);
+    int16_t x_ref[EST_NX];
+    uint32_t seq = 0U;
+    uint32_t restarts = 0U;
+    est_meas_t y = { 0, 0, 0 };
+    uint16_t pa = 0U;
+    uint16_t pb = 0U;
+    for (uint32_t k = 0U; k < 400U; k++) {
+        /* steps 200..209 get no frames: the rows time out, the inputs turn invalid */
+        if ((k < 200U) || (k >= 210U)) {
+            y.body_accel = (int16_t)((((int32_t)k * 37) % 4000) - 2000);
+            y.wheel_accel = (int16_t)((((int32_t)k * 11) % 1000) - 500);
+            y.travel = (int16_t)((((int32_t)k * 7) % 1200) - 600);
+            pa = (uint16_t)(1000U + ((k * 13U) % 2000U));
+            pb = (uint16_t)(3000U - ((k * 5U) % 2000U));
+            ecu_frame_t fc = fw_chassis((uint8_t)(seq & 15U), y.body_accel, y.wheel_accel, y.travel, 0U);
+            ecu_frame_t fa = fw_actuator((uint8_t)(seq & 15U), pa, pb, 0U);
+            seq++;
+            assert_int_equal(ecu_receive(&e, &fc, k * 1000U), ECU_RX_ACCEPTED);
+            assert_int_equal(ecu_receive(&e, &fa, k * 1000U), ECU_RX_ACCEPTED);
+        }
+        (void)ecu_step(&e, (k * 1000U) + 100U, NULL, 0U);
+        if (e.est.started) {
+            /* valid inputs: the step ran est_step on the newest readings (held through a gap
+             * shorter than the timeout) */
+            const q16_16_t f = est_force_n(&est_cfg, pa, pb);
+            (void)est_step(&est_cfg, &ref, &y, f, f, x_ref);
+            for (uint8_t i = 0U; i < EST_NX; i++) {
+                assert_int_equal(e.x_counts[i], x_ref[i]);
+            }
+            assert_int_equal(e.f_counts, fxp_q16_to_i16(f));
+        } else {
+            assert_int_equal(est_init(&est_cfg, &ref), EST_OK);
+            for (uint8_t i = 0U; i < EST_NZ; i++) {
+                assert_int_equal(e.est.z[i], 0);
+            }
+            restarts++;
+        }
+    }
+    assert_true(restarts > 0U);
+    assert_int_equal(ecu_state(&e), ECU_STATE_ACTIVE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -477,6 +553,8 @@ int main(void)
         cmocka_unit_test_setup(test_early_and_repeated_steps, setup),
         cmocka_unit_test_setup(test_port_clock_fault, setup),
         cmocka_unit_test_setup(test_can_health_feeds_the_supervisor, setup),
+        cmocka_unit_test_setup(test_step_estimates_from_the_readings, setup),
+        cmocka_unit_test_setup(test_step_estimate_is_est_step, setup),
     };
     return cmocka_run_group_tests_name("ecu", tests, NULL, NULL);
 }

@@ -63,8 +63,8 @@ static void test_dlc_and_crc(void **state)
     assert_int_equal(ecu.reject_count, 3);
     f = fw_chassis(0U, 1, 2, 3, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
-    assert_int_equal(ecu.x_counts[0], 1);
-    assert_int_equal(ecu.x_counts[2], 3);
+    assert_int_equal(ecu.meas.body_accel, 1);
+    assert_int_equal(ecu.meas.travel, 3);
 }
 
 static void test_counter_wrap_and_gaps(void **state)
@@ -104,38 +104,43 @@ static void test_sensor_fault_and_plausibility(void **state)
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
     f = fw_chassis(1U, 99, 99, 99, 1U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_SENSOR_FAULT);
-    assert_int_equal(ecu.x_counts[0], 5);             /* faulty values are not taken */
+    assert_int_equal(ecu.meas.body_accel, 5);         /* faulty values are not taken */
     assert_true(ecu.rx[ECU_RX_CHASSIS].sensor_fault);
     assert_false(rx_inputs_valid(&ecu, 0U, 1U));
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_CHS_SENSOR) != 0U);
     f = fw_actuator(0U, 1, 2, 1U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_SENSOR_FAULT);
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_ACT_SENSOR) != 0U);
-    /* implausible values: one count beyond each plausibility range of the DBC (minimum/maximum:
-     * x1 +/-0.1 m = 10000 counts, x2 +/-3 m/s = 30000 counts, F +/-30000 N), both signs */
-    const int16_t bad[6][5] = {
-        { 10001, 0, 0, 0, 0 }, { -10001, 0, 0, 0, 0 }, { 0, -30001, 0, 0, 0 }, { 0, 30001, 0, 0, 0 },
-        { 0, 0, 0, 0, 30001 }, { 0, 0, 0, 0, -30001 },
+    /* implausible values: one count beyond each plausibility range of the DBC (minimum/maximum, the
+     * parts' ranges: body accel +/-3 g = 8099 counts, wheel accel +/-50 g = 2050, travel
+     * +/-0.1 m = 1639, pressures 0..350 bar = 4096 counts), both signs where the field has them */
+    const int16_t bad_c[6][3] = {
+        { 8100, 0, 0 }, { -8100, 0, 0 }, { 0, 2051, 0 }, { 0, -2051, 0 }, { 0, 0, 1640 }, { 0, 0, -1640 },
     };
     for (uint8_t i = 0U; i < 6U; i++) {
-        ecu_frame_t c = fw_chassis((uint8_t)(2U + i), bad[i][0], bad[i][1], bad[i][2], 0U);
-        ecu_frame_t a = fw_actuator((uint8_t)(1U + i), bad[i][3], bad[i][4], 0U);
-        const ecu_rx_result_t rc = ecu_receive(&ecu, &c, 0U);
-        const ecu_rx_result_t ra = ecu_receive(&ecu, &a, 0U);
-        assert_int_equal((i < 4U) ? rc : ra, ECU_RX_IMPLAUSIBLE);
-        assert_int_equal((i < 4U) ? ra : rc, ECU_RX_ACCEPTED);
+        ecu_frame_t c = fw_chassis((uint8_t)(2U + i), bad_c[i][0], bad_c[i][1], bad_c[i][2], 0U);
+        assert_int_equal(ecu_receive(&ecu, &c, 0U), ECU_RX_IMPLAUSIBLE);
+    }
+    const uint16_t bad_a[3][2] = { { 4097U, 0U }, { 0U, 4097U }, { UINT16_MAX, UINT16_MAX } };
+    for (uint8_t i = 0U; i < 3U; i++) {
+        ecu_frame_t a = fw_actuator((uint8_t)(1U + i), bad_a[i][0], bad_a[i][1], 0U);
+        assert_int_equal(ecu_receive(&ecu, &a, 0U), ECU_RX_IMPLAUSIBLE);
     }
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_IMPLAUSIBLE) != 0U);
-    /* the limits themselves are plausible; x3 and x4 have no range beyond their int16 field
-     * (tyre deflection and wheel velocity reach the sensor rails on potholes), MAXNEG included */
-    f = fw_chassis(8U, -10000, 30000, INT16_MIN, 0U);
+    /* the limits themselves are plausible, and taken */
+    f = fw_chassis(8U, -8099, 2050, -1639, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
-    f = fw_chassis(9U, 10000, -30000, INT16_MAX, 0U);
+    f = fw_chassis(9U, 8099, -2050, 1639, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
-    f = fw_actuator(7U, INT16_MIN, -30000, 0U);
+    assert_int_equal(ecu.meas.body_accel, 8099);
+    assert_int_equal(ecu.meas.wheel_accel, -2050);
+    assert_int_equal(ecu.meas.travel, 1639);
+    f = fw_actuator(4U, 0U, 4096U, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
-    f = fw_actuator(8U, INT16_MAX, 30000, 0U);
+    f = fw_actuator(5U, 4096U, 0U, 0U);
     assert_int_equal(ecu_receive(&ecu, &f, 0U), ECU_RX_ACCEPTED);
+    assert_int_equal(ecu.p_a_counts, 4096U);
+    assert_int_equal(ecu.p_b_counts, 0U);
 }
 
 static void test_timeout_and_wrap_of_time(void **state)
@@ -193,7 +198,7 @@ static void test_stamp_behind_the_row_is_a_clock_fault(void **state)
 /* The stream of one sender: counter seq, at times t (the step after each frame at t + 100 us). */
 static void genuine(uint32_t seq, uint32_t t_us)
 {
-    const int16_t x[4] = { 100, 0, 0, 0 };
+    const int16_t x[4] = { 800, 0, 0, 0 };             /* travel reading 100 */
     fw_feed(&ecu, seq, t_us, x, 0);
 }
 
@@ -211,13 +216,13 @@ static void test_injected_jump_per_period_does_not_win(void **state)
     for (uint32_t k = 0U; k < 1000U; k++) {
         const uint32_t t = k * 1000U;
         if (k > 0U) {
-            ecu_frame_t bad = fw_chassis((uint8_t)((k + 8U) & 15U), 9999, 0, 0, 0U);
+            ecu_frame_t bad = fw_chassis((uint8_t)((k + 8U) & 15U), 0, 0, 999, 0U);
             assert_int_equal(ecu_receive(&ecu, &bad, t), ECU_RX_BAD_COUNTER);
         }
         genuine(k, t);                                    /* asserts ACCEPTED for both rows */
         assert_true(rx_inputs_valid(&ecu, t + 100U, 1U));
     }
-    assert_int_equal(ecu.x_counts[0], 100);               /* the genuine data, never 9999 */
+    assert_int_equal(ecu.meas.travel, 100);              /* the genuine data, never 999 */
     assert_int_equal(e2e_flags(), 0U);
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_COUNTER) != 0U);
 }
@@ -234,9 +239,9 @@ static void test_masquerade_is_a_sequence_conflict(void **state)
     }
     const uint32_t k = 30U;
     const uint32_t t = k * 1000U;
-    ecu_frame_t fake = fw_chassis((uint8_t)(k & 15U), -10000, 0, 0, 0U);
+    ecu_frame_t fake = fw_chassis((uint8_t)(k & 15U), 0, 0, -1000, 0U);
     assert_int_equal(ecu_receive(&ecu, &fake, t), ECU_RX_ACCEPTED);   /* first: indistinguishable */
-    ecu_frame_t real = fw_chassis((uint8_t)(k & 15U), 100, 0, 0, 0U);
+    ecu_frame_t real = fw_chassis((uint8_t)(k & 15U), 0, 0, 100, 0U);
     assert_int_equal(ecu_receive(&ecu, &real, t), ECU_RX_BAD_COUNTER);
     assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_SEQ_CONFLICT) != 0U);
     ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
@@ -245,8 +250,8 @@ static void test_masquerade_is_a_sequence_conflict(void **state)
     assert_int_equal(e2e_flags(), ECU_FAULT_CHS_E2E);      /* which input failed */
     /* the attacker keeps it up: ERROR throughout */
     for (uint32_t j = 31U; j < 100U; j++) {
-        ecu_frame_t f1 = fw_chassis((uint8_t)(j & 15U), -10000, 0, 0, 0U);
-        ecu_frame_t f2 = fw_chassis((uint8_t)(j & 15U), 100, 0, 0, 0U);
+        ecu_frame_t f1 = fw_chassis((uint8_t)(j & 15U), 0, 0, -1000, 0U);
+        ecu_frame_t f2 = fw_chassis((uint8_t)(j & 15U), 0, 0, 100, 0U);
         ecu_frame_t f3 = fw_actuator((uint8_t)(j & 15U), 0, 0, 0U);
         (void)ecu_receive(&ecu, &f1, j * 1000U);
         (void)ecu_receive(&ecu, &f2, j * 1000U);
@@ -283,9 +288,9 @@ static void test_leading_masquerade_is_a_sequence_conflict(void **state)
         uint32_t first_invalid = 0U;
         for (uint32_t k = 30U; k < 130U; k++) {
             const uint32_t t = k * 1000U;
-            ecu_frame_t fake = fw_chassis((uint8_t)((k + lead) & 15U), -10000, 0, 0, 0U);
+            ecu_frame_t fake = fw_chassis((uint8_t)((k + lead) & 15U), 0, 0, -1000, 0U);
             (void)ecu_receive(&ecu, &fake, t);
-            ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 100, 0, 0, 0U);
+            ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 100, 0U);
             ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
             (void)ecu_receive(&ecu, &c, t);
             assert_int_equal(ecu_receive(&ecu, &a, t), ECU_RX_ACCEPTED);
@@ -293,7 +298,7 @@ static void test_leading_masquerade_is_a_sequence_conflict(void **state)
             if (!ok && (first_invalid == 0U)) {
                 first_invalid = k;
             }
-            used_fake += (ok && (ecu.x_counts[0] == -10000)) ? 1U : 0U;
+            used_fake += (ok && (ecu.meas.travel == -1000)) ? 1U : 0U;
         }
         assert_int_equal(used_fake, 0U);
         if (lead < 3U) {
@@ -409,7 +414,7 @@ static void test_replay_is_rejected_or_blamed_on_its_input(void **state)
     (void)state;
     ecu_frame_t rec[16];
     for (uint32_t k = 0U; k < 16U; k++) {
-        rec[k] = fw_chassis((uint8_t)k, (int16_t)(5000 + (int16_t)k), 0, 0, 0U);
+        rec[k] = fw_chassis((uint8_t)k, 0, 0, (int16_t)(500 + (int16_t)k), 0U);
         genuine(k, k * 1000U);
         (void)rx_inputs_valid(&ecu, (k * 1000U) + 100U, 1U);
     }
@@ -418,13 +423,13 @@ static void test_replay_is_rejected_or_blamed_on_its_input(void **state)
     for (uint32_t k = 16U; k < 2000U; k++) {
         const uint32_t t = k * 1000U;
         const ecu_rx_result_t r = ecu_receive(&ecu, &rec[(k * 7U) % 16U], t);   /* replay */
-        ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 100, 0, 0, 0U);
+        ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 100, 0U);
         ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
         (void)ecu_receive(&ecu, &c, t);
         assert_int_equal(ecu_receive(&ecu, &a, t), ECU_RX_ACCEPTED);
         conflict = conflict || ((ecu_fault_flags(&ecu) & ECU_FAULT_SEQ_CONFLICT) != 0U);
         const bool ok = rx_inputs_valid(&ecu, t + 100U, 1U);
-        if ((r == ECU_RX_ACCEPTED) && ok && (ecu.x_counts[0] != 100)) {
+        if ((r == ECU_RX_ACCEPTED) && ok && (ecu.meas.travel != 100)) {
             used_replay++;
         }
         assert_true((e2e_flags() & ECU_FAULT_ACT_E2E) == 0U);

@@ -278,13 +278,12 @@ typedef enum { F_SILENT, F_CRC, F_FROZEN, F_RANGE, F_DLC, F_CHS_SENSOR, F_ACT_SE
 static void feed_faulty(fault_t f, uint32_t seq)
 {
     const uint32_t t = k * 1000U;
-    ecu_frame_t c = fw_chassis((uint8_t)(seq & 15U), x_push[0], x_push[1], x_push[2],
-                               (f == F_CHS_SENSOR) ? 1U : 0U);
-    ecu_frame_t a = fw_actuator((uint8_t)(seq & 15U), x_push[3], 0, (f == F_ACT_SENSOR) ? 1U : 0U);
+    ecu_frame_t c = fw_chassis_x((uint8_t)(seq & 15U), x_push, (f == F_CHS_SENSOR) ? 1U : 0U);
+    ecu_frame_t a = fw_actuator_f((uint8_t)(seq & 15U), 0, (f == F_ACT_SENSOR) ? 1U : 0U);
     if (f == F_CRC) {
         c.data[0] ^= 0x5AU;
     } else if (f == F_RANGE) {
-        c = fw_chassis((uint8_t)(seq & 15U), 32767, 0, 0, 0U);   /* CHS_SuspDefl beyond 0.1 m */
+        c = fw_chassis((uint8_t)(seq & 15U), 32767, 0, 0, 0U);   /* CHS_BodyAccel beyond 3 g */
     } else if (f == F_DLC) {
         a.dlc = 5U;
     } else {
@@ -451,8 +450,9 @@ static void test_masquerade_leaves_active(void **state)
 {
     (void)state;
     go_active();
-    ecu_frame_t fake = fw_chassis((uint8_t)(k & 15U), 10000, 0, 0, 0U);
-    ecu_frame_t real = fw_chassis((uint8_t)(k & 15U), -2000, 0, 0, 0U);
+    static const int16_t x_fake[4] = { 10000, 0, 0, 0 };
+    ecu_frame_t fake = fw_chassis_x((uint8_t)(k & 15U), x_fake, 0U);
+    ecu_frame_t real = fw_chassis_x((uint8_t)(k & 15U), x_push, 0U);
     ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), 0, 0, 0U);
     (void)ecu_receive(&ecu, &fake, k * 1000U);
     (void)ecu_receive(&ecu, &real, k * 1000U);
@@ -477,8 +477,8 @@ static void test_frozen_counter_within_the_campaign_bounds(void **state)
     uint32_t zero = 0U;
     for (; k < k0 + 50U; k++) {
         {
-            ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), x_push[0], 0, 0, 0U);
-            ecu_frame_t a = fw_actuator(frozen, (int16_t)k, (int16_t)(k & 7U), 0U);
+            ecu_frame_t c = fw_chassis_x((uint8_t)(k & 15U), x_push, 0U);
+            ecu_frame_t a = fw_actuator(frozen, (uint16_t)(FW_P_MID + k), (uint16_t)(FW_P_MID + (k & 7U)), 0U);
             (void)ecu_receive(&ecu, &c, k * 1000U);
             (void)ecu_receive(&ecu, &a, k * 1000U);
         }
