@@ -14,7 +14,7 @@ import numpy as np
 from plant_sim.control.fxcore import FxCore
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.sensors import Sensors
+from plant_sim.physics.sensors import StrutSensors
 from plant_sim.physics import roads
 
 rd = roads.from_spec(os.environ.get("ROAD", "iso8608:B:10:10:1"))
@@ -30,7 +30,7 @@ for s in sys.argv[1:]:
     for k0 in range(500, 9500, 450):
         for var in ("A", "B"):
             core = FxCore(s, "tdc"); core.lib.ecu_strut_active.restype = ctypes.c_bool
-            sens = Sensors(p.sensors, seed=7)
+            sens = StrutSensors(p, seed=7)
             pl = Plant(p); pl.reset(x0=st[k0][0], p_load=st[k0][1], bypass_opening=1.0)
             F, r, u, acc, act = [pl.force], [], [], [], None
             for j in range(150):

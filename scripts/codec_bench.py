@@ -18,7 +18,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from plant_sim.bus.codec import Codec  # noqa: E402
-from plant_sim.physics.sensors import Measurement  # noqa: E402
+from plant_sim.physics.sensors import StrutMeasurement  # noqa: E402
 
 
 def main(argv=None):
@@ -33,7 +33,8 @@ def main(argv=None):
         codec._tx = {n: (*t[:4], None, t[5]) for n, t in codec._tx.items()}
         codec._packer = {}
     rng = np.random.default_rng(1)
-    meas = [Measurement(x=rng.uniform(-0.02, 0.02, 4), force=float(rng.uniform(-2000, 2000)))
+    meas = [StrutMeasurement(*(float(v) for v in rng.uniform(-1, 1, 3) * (20.0, 300.0, 0.05)), 0.0,
+                             *(float(v) for v in rng.uniform(0.8e7, 1.3e7, 2)))
             for _ in range(64)]
     cmds = [codec.encode_valve_cmd(float(v), float(f), k & 0xF, k & 0xF)
             for k, (v, f) in enumerate(zip(rng.uniform(-9, 9, 64), rng.integers(-3000, 3000, 64)))]

@@ -7,13 +7,13 @@ force-loop mode). Everything else goes through the public API of firmware/core/e
 a port uses it:
 
     for each sensor sample k (t = k ms):
-        frames = Codec.encode_sensors(measurement, counter=k)        # plant_sim/bus/codec.py, from the DBC
+        frames = Codec.encode_sensors(readings, counter=k)           # plant_sim/bus/codec.py, from the DBC
         ecu_receive(frame) for both frames, at now_us = k*1000
         n = ecu_step(now_us, tx, 2)                                    # ECU_ValveCmd (+ ECU_Status)
         u = CMD_Voltage decoded (CRC checked) from the ECU_ValveCmd frame = what the valve gets
 
     core = FxCore("seed", mode="tdc")     # or mode="open_loop" (the paper's "TDC OFF")
-    r, u = core.step(meas)                # meas: plant_sim.physics.sensors.Measurement
+    r, u = core.step(meas)                # meas: plant_sim.physics.sensors.StrutMeasurement
 
 The supervisor is the real one: the first `qual_us` (20 ms) after reset the core is in INIT and
 commands 0 V, then ACTIVE. `r` is the LQR force reference at the core's full resolution
@@ -34,7 +34,7 @@ from plant_sim.bus.codec import Codec
 from plant_sim.dbcfile import value_table
 
 from plant_sim.paths import ROOT
-from plant_sim.physics.sensors import Measurement
+from plant_sim.physics.sensors import StrutMeasurement
 FXCORE_DIR = ROOT / "build" / "fxcore"
 MODES = {"tdc": 0, "open_loop": 1}
 STATES = value_table("ECU_Status", "ST_State")
@@ -177,8 +177,8 @@ class FxCore:
         return [can.Message(arbitration_id=self._tx[i].id, is_extended_id=False,
                             data=bytes(self._tx[i].data[:self._tx[i].dlc])) for i in range(n)]
 
-    def step(self, meas: Measurement, faults: Mapping[str, bool] | None = None) -> tuple[float, float]:
-        """One control period on a measurement: encode, receive, step, decode the command.
+    def step(self, meas: StrutMeasurement, faults: Mapping[str, bool] | None = None) -> tuple[float, float]:
+        """One control period on the strut's readings: encode, receive, step, decode the command.
         Returns (r [N], u [V])."""
         now = self.k * 1000
         for msg in self.codec.encode_sensors(meas, self.counter, faults):

@@ -92,8 +92,9 @@ class FixedLqgController(GoldenLqgController):
         self.inner.reset()
         self.fixed.reset()
 
-    def step_counts(self, y: Sequence[int], p_a: int, p_b: int) -> tuple[float, float]:
-        """One period on the readings in counts (as the bus carries them)."""
+    def estimate_counts(self, y: Sequence[int], p_a: int, p_b: int) -> tuple[np.ndarray, float]:
+        """The core's estimate() on readings in counts (as the bus carries them): (x_hat in SI,
+        the force in whole N) as the law gets them; no law step."""
         f = self.fixed.force_n(p_a, p_b)
         x_counts, _status = self.fixed.step(y, f, f)
         x = np.asarray(x_counts, float) * self._z_scale[:4]
@@ -102,17 +103,21 @@ class FixedLqgController(GoldenLqgController):
             x, F = self._round(x, F)
         self.x_in, self.f_in = x, F
         self.counts = [*(int(v) for v in y), p_a, p_b]
-        return self.inner.step(x, F)
+        return x, F
+
+    def estimate(self, meas: StrutMeasurement) -> tuple[np.ndarray, float]:
+        """estimate_counts of a StrutMeasurement (SI readings on the parts' LSB grids)."""
+        y = [int(v) for v in np.rint(np.asarray(meas.y, float) / self._y_lsb)]
+        return self.estimate_counts(y, int(round(meas.pressure_a / self._p_lsb)),
+                                    int(round(meas.pressure_b / self._p_lsb)))
 
     def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
-        y = [int(v) for v in np.rint(np.asarray(meas.y, float) / self._y_lsb)]
-        return self.step_counts(y, int(round(meas.pressure_a / self._p_lsb)),
-                                int(round(meas.pressure_b / self._p_lsb)))
+        return self.inner.step(*self.estimate(meas))
 
     def step(self, y: npt.ArrayLike, F: float) -> tuple[float, float]:
         counts = [int(v) for v in np.rint(np.asarray(y, float) / self._y_lsb)]
         dp = int(round(F / self._f_lsb))
-        return self.step_counts(counts, max(dp, 0), max(-dp, 0))
+        return self.inner.step(*self.estimate_counts(counts, max(dp, 0), max(-dp, 0)))
 
     @property
     def x_hat(self) -> np.ndarray:

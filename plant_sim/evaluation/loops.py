@@ -1,12 +1,13 @@
 """Closed-loop drives for the evaluation: one plant (possibly perturbed), one road, one force loop.
 
-Force loops (all driven by the same LQR reference r = sat(-K x_meas, +/-F_lim) of the NOMINAL
-design, on the same measured signals, at 1 kHz):
+Force loops (all driven by the LQR reference r = sat(-K x, +/-F_lim) of the NOMINAL design, at 1 kHz):
   * tdc        the real firmware core (fixed point, plant_sim.control.fxcore), mode TDC, fed with the CAN
-               frames of plant_sim.bus.codec exactly as on the rig; supervisor included (INIT 20 ms);
+               frames of plant_sim.bus.codec exactly as on the rig: the strut's sensor readings, from
+               which the core estimates x (est.c); supervisor included (INIT 20 ms);
   * open_loop  the same core in its open-loop mode (static inverse of the linearised actuator with
                the piston-velocity term: the paper's "TDC OFF");
-  * pi         plant_sim.control.pi_loop.PIForceLoop (float, tuned on the nominal plant);
+  * pi         plant_sim.control.pi_loop.PIForceLoop (float, tuned on the nominal plant), on the
+               full-state measurements (plant_sim.physics.sensors.Sensors), as the golden loops;
   * passive / lqr_ideal   reference runs (valve at 0 V; ideal force actuator), no force loop.
 
 Per control period k:  measure (plant_sim.physics.sensors) -> controller -> plant.step(u(k - extra_delay)).
@@ -36,7 +37,7 @@ from plant_sim.control.golden import GoldenController
 from plant_sim.control.pi_loop import PIForceLoop
 from plant_sim.physics.params import Params
 from plant_sim.physics.roads import Road, zero
-from plant_sim.physics.sensors import Measurement, SensorRangeWarning
+from plant_sim.physics.sensors import SensorRangeWarning, StrutMeasurement
 from plant_sim.sim import wk
 
 # The tracking figure every evaluation statistic and target uses: the error over the
@@ -86,7 +87,10 @@ HF_UNSTABLE = RULE.road_hf_share_min  # ... above this share a road drive is cla
 
 
 class _CoreCtl:
-    """FxCore with the attributes the drive loop records."""
+    """FxCore with the attributes the drive loop records; it reads the strut's sensors
+    (closed_loop hands it their readings, reads_strut)."""
+
+    reads_strut = True
 
     def __init__(self, variant: str, mode: str, v_max: float, f_lim: float) -> None:
         self.core = FxCore(variant, mode)
@@ -110,14 +114,15 @@ class _CoreCtl:
         """Bypass request: False = the core runs the strut passive (bypass open)."""
         return self.core.strut_active
 
-    def step(self, x: np.ndarray, F: float) -> tuple[float, float]:
-        r, u = self.core.step(Measurement(x, F))
+    def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
+        r, u = self.core.step(meas)
         self.saturated = abs(u) >= self.v_lim
         self.r_saturated = abs(r) >= self.f_lim
         return r, u
 
 
-# What make_controller builds; all three step(x_meas, force_meas) -> (r, u).
+# What make_controller builds: step_strut(readings) -> (r, u) for the core, step(x_meas, force_meas)
+# -> (r, u) for the others.
 Controller = _CoreCtl | PIForceLoop | GoldenController
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from plant_sim.bus.codec import Codec  # noqa: E402
-from plant_sim.physics.sensors import Measurement  # noqa: E402
+from plant_sim.physics.sensors import StrutMeasurement  # noqa: E402
 
 
 def raw_op(msg) -> bytes:
@@ -33,7 +33,8 @@ def main():
     for seed in range(4):
         b = bytearray()
         for k in range(60):
-            m = Measurement(x=rng.normal(0, [0.01, 0.1, 0.001, 0.3]), force=float(rng.normal(0, 200)))
+            a_s, a_u, x1 = (float(v) for v in rng.normal(0, [2.0, 30.0, 0.01]))
+            m = StrutMeasurement(a_s, a_u, x1, 0.0, *(float(v) for v in rng.normal(1.05e7, 2e5, 2)))
             faults = {"chassis": seed == 1 and 30 <= k < 35, "actuator": False}
             for f in c.encode_sensors(m, k, faults):
                 if seed == 2 and 20 <= k < 30:

@@ -18,13 +18,13 @@ def test_worst_case_frame_bits_match_canbusload_arithmetic():
 
 def _synthetic(path, n=200, drop_line=False):
     from plant_sim.bus.codec import Codec
-    from plant_sim.physics.sensors import Measurement
+    from plant_sim.physics.sensors import StrutMeasurement
     import numpy as np
     c = Codec()
     lines = []
     t = 1000.0
     for k in range(n):
-        for m in c.encode_sensors(Measurement(x=np.zeros(4), force=0.0), k):
+        for m in c.encode_sensors(StrutMeasurement(0.0, 0.0, 0.0, 0.0, 1.05e7, 1.05e7), k):
             lines.append(f"({t:.6f}) vcan0 {m.arbitration_id:03X}#{bytes(m.data).hex().upper()}")
             t += 20e-6
         tick = c.encode_tick(k)

@@ -10,7 +10,12 @@ from crccheck.crc import Crc8SaeJ1850  # independent implementation for cross-ch
 
 from plant_sim.bus.codec import AliveCounter, BusError, Codec, crc8_j1850
 from plant_sim.bus.flags import FLAG
-from plant_sim.physics.sensors import Measurement
+from plant_sim.physics.sensors import StrutMeasurement
+
+
+def _strut(body: float, wheel: float, travel: float, p_a: float, p_b: float) -> StrutMeasurement:
+    """Readings in SI (force unused by the codec)."""
+    return StrutMeasurement(body, wheel, travel, 0.0, p_a, p_b)
 
 
 @pytest.fixture(scope="module")
@@ -79,21 +84,35 @@ def test_strut_active_value_table(codec):
                                                                  1: "BYPASS_CLOSED_ACTIVE"}
 
 
-def test_chassis_known_frame(codec):
-    msg = codec.encode_chassis(0.01234, -0.5, 0.001, counter=17, fault=True)  # counter mod 16
+def test_sensor_known_frames(codec):
+    """The readings go on the bus in the parts' counts (scale = LSB), little endian, CRC'd."""
+    chs, act = codec.encode_sensors(_strut(1234 * 0.00363, -500 * 0.239, 1000 * 6.1e-5, 1229 * 8545.0,
+                                           1000 * 8545.0), counter=17, faults={"chassis": True})  # counter mod 16
     body = bytes([0x01 | 0x10, *(1234).to_bytes(2, "little", signed=True),
-                  *(-5000).to_bytes(2, "little", signed=True),
+                  *(-500).to_bytes(2, "little", signed=True),
                   *(1000).to_bytes(2, "little", signed=True)])
     want = bytes([Crc8SaeJ1850.calc(bytes([0x01, 0x01]) + body)]) + body
-    assert msg.arbitration_id == 0x101 and bytes(msg.data) == want
+    assert chs.arbitration_id == 0x101 and bytes(chs.data) == want
+    body = bytes([0x01, *(1229).to_bytes(2, "little"), *(1000).to_bytes(2, "little")])
+    want = bytes([Crc8SaeJ1850.calc(bytes([0x02, 0x01]) + body)]) + body
+    assert act.arbitration_id == 0x102 and bytes(act.data) == want
+
+
+def test_the_bus_carries_no_state(codec):
+    """No frame the ECU reads carries a state a car cannot measure: its PLANT frames hold the
+    CRC, counter, fault bit and the DBC's SensorChannel signals only."""
+    for name in ("PLANT_Chassis", "PLANT_Actuator"):
+        m = codec.db.get_message_by_name(name)
+        rest = [s.name for s in m.signals if not s.name.endswith(("_CRC", "_Counter", "_SensorFault"))]
+        assert rest and all(s.dbc.attributes["SensorChannel"].value
+                            for s in m.signals if s.name in rest)
 
 
 def test_round_trip_every_message(codec):
-    meas = Measurement(x=np.array([0.01234, -0.1234, -0.000321, 0.4562]), force=-512.0)
+    meas = _strut(-12 * 0.00363, 77 * 0.239, -321 * 6.1e-5, 2000 * 8545.0, 4096 * 8545.0)
     chs, act = codec.encode_sensors(meas, 7, faults={"actuator": True})
-    back = codec.measurement(chs, act)
-    np.testing.assert_allclose(back.x, meas.x, atol=1e-12)
-    assert back.force == meas.force
+    back = codec.readings(chs, act)
+    np.testing.assert_allclose(back, [*meas.y, meas.pressure_a, meas.pressure_b], rtol=1e-12)
     assert codec.decode(act)["ACT_SensorFault"] == 1 and codec.decode(chs)["CHS_SensorFault"] == 0
     d = codec.decode(codec.encode_valve_cmd(-9.999, 1234.0, 15, 2, strut_active=True))
     assert (d["CMD_Voltage"], d["CMD_ForceRef"], d["CMD_Counter"], d["CMD_SensorCounter"],
@@ -117,7 +136,7 @@ def test_round_trip_every_message(codec):
 
 def test_every_single_bit_flip_detected(codec):
     frames = [codec.encode_valve_cmd(2.5, 300.0, 1, 1), codec.encode_status(2, 1),
-              *codec.encode_sensors(Measurement(np.array([0.01, 0.2, 0.001, -0.3]), 90.0), 5)]
+              *codec.encode_sensors(_strut(0.5, -20.0, 0.01, 1.1e7, 1.0e7), 5)]
     for msg in frames:
         assert codec.check(msg) == []
         for byte in range(len(msg.data)):
@@ -134,7 +153,7 @@ def test_every_single_bit_flip_detected(codec):
 
 def test_frame_under_wrong_id_fails(codec):
     """The data ID in the CRC catches a payload delivered under another protected ID."""
-    chs = codec.encode_chassis(0.01, 0.1, 0.001, 3)
+    chs = codec.encode_sensors(_strut(0.5, -20.0, 0.01, 1.1e7, 1.0e7), 3)[0]
     moved = can.Message(arbitration_id=0x300, data=chs.data, is_extended_id=False)  # both 8 bytes
     assert codec.check(moved) and all("CRC" in e for e in codec.check(moved))
 
@@ -157,7 +176,7 @@ def test_encode_refuses_out_of_range(codec):
     with pytest.raises(cantools.database.errors.EncodeError):
         codec.encode_valve_cmd(12.0, 0.0, 0, 0)  # beyond the +/-10 V signal range
     with pytest.raises(BusError):
-        codec.encode_sensors(Measurement(np.zeros(4), 0.0), 0, faults={"wheel": True})
+        codec.encode_sensors(_strut(0.0, 0.0, 0.0, 0.0, 0.0), 0, faults={"wheel": True})
 
 
 def test_alive_counter_supervision():

@@ -170,18 +170,19 @@ def test_out_of_range_still_refused_with_cantools_error():
     with pytest.raises(cantools.database.errors.EncodeError, match="CMD_Voltage"):
         codec.encode_valve_cmd(10.0011, 0.0, 0, 0)
     # a sensor frame takes a reading beyond the plausibility range (the DBC's minimum/maximum,
-    # x1 +/-0.1 m) as cantools' non-strict encode does, but never one beyond the field (+/-0.32767 m)
+    # body accel +/-29.4 m/s^2) as cantools' non-strict encode does, but never one beyond the
+    # field (+/-118.9 m/s^2)
     m = codec.db.get_message_by_name("PLANT_Chassis")
-    beyond = {"CHS_CRC": 0, "CHS_Counter": 3, "CHS_SensorFault": 0, "CHS_SuspDefl": 0.25,
-              "CHS_BodyVel": -3.1, "CHS_TireDefl": 0.0}
-    got = codec.encode_chassis(0.25, -3.1, 0.0, 3)
-    assert bytes(got.data[1:]) == m.encode(beyond, strict=False)[1:]
-    with pytest.raises(cantools.database.errors.EncodeError, match="CHS_SuspDefl"):
+    beyond = {"CHS_CRC": 0, "CHS_Counter": 3, "CHS_SensorFault": 0, "CHS_BodyAccel": 50.0,
+              "CHS_WheelAccel": -600.0, "CHS_Travel": 0.0}
+    got = codec.encode_sensor_frames([50.0, -600.0, 0.0, 0.0, 0.0], 3)[0]
+    assert got[1][1:] == m.encode(beyond, strict=False)[1:]
+    with pytest.raises(cantools.database.errors.EncodeError, match="CHS_BodyAccel"):
         codec.encode("PLANT_Chassis", {k: v for k, v in beyond.items() if k != "CHS_CRC"}, counter=3)
     with pytest.raises(OverflowError, match="out of range"):
-        codec.encode_chassis(-0.3277, 0.0, 0.0, 0)
+        codec.encode_sensor_frames([-119.0, 0.0, 0.0, 0.0, 0.0], 0)
     with pytest.raises(ValueError):
-        codec.encode_chassis(math.nan, 0.0, 0.0, 0)
+        codec.encode_sensor_frames([math.nan, 0.0, 0.0, 0.0, 0.0], 0)
     # long frames decode as cantools does (excess ignored) when not verified; DLC error when verified
     msg = codec.encode_tick(5)
     long = can.Message(arbitration_id=msg.arbitration_id, data=bytes(msg.data) + b"\0",

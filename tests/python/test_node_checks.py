@@ -16,6 +16,7 @@ from plant_sim.bus.codec import Codec
 from plant_sim.bus.trace import ID_CHS, ID_CMD, ID_TICK
 from plant_sim.control.fxcore import FxCore
 from plant_sim.hil import node as nodemod
+from plant_sim.physics.sensors import StrutMeasurement
 from plant_sim.physics import roads
 
 from test_node_virtual import LockstepPort
@@ -66,7 +67,8 @@ class Attacker(threading.Thread):
                     self._send(self.codec.encode_valve_cmd(V_FORGED, 0.0, (last_cmd + 1) & 0x0F,
                                                            last_chs, strut_active=True))
                 elif self.mode == "chassis":
-                    self._send(self.codec.encode_chassis(0.0, 0.0, 0.0, (tick + 1) & 0x0F))
+                    self._send(self.codec.encode_sensors(StrutMeasurement(0.0, 0.0, 0.0, 0.0, 1.05e7, 1.05e7),
+                                                        (tick + 1) & 0x0F)[0])
 
 
 def _drive(mode: str | None, steps: int = 400):

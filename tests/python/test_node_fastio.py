@@ -8,34 +8,19 @@ from plant_sim.hil import node as nodemod
 from plant_sim.bus.codec import Codec
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.sensors import Measurement, Sensors
+from plant_sim.physics.sensors import StrutMeasurement
 
 
 def test_sensor_frames_equal_encode_sensors():
     codec = Codec()
     rng = np.random.default_rng(5)
     for k in range(300):
-        x = rng.uniform(-0.03, 0.03, 4)
-        f = float(rng.uniform(-3000, 3000))
+        v = [float(a) for a in rng.uniform(-1, 1, 3) * np.array([29.0, 480.0, 0.09])]
+        p = [float(a) for a in rng.uniform(0, 3.5e7, 2)]
         chs, act = bool(k & 1), bool(k & 2)
-        ref = codec.encode_sensors(Measurement(x=x, force=f), k & 15, {"chassis": chs, "actuator": act})
-        got = codec.encode_sensor_frames([float(v) for v in x] + [f], k & 15, chs, act)
+        ref = codec.encode_sensors(StrutMeasurement(*v, 0.0, *p), k & 15, {"chassis": chs, "actuator": act})
+        got = codec.encode_sensor_frames(v + p, k & 15, chs, act)
         assert got == [(m.arbitration_id, bytes(m.data)) for m in ref]
-
-
-def test_measure_values_is_measure_per_sample():
-    p = load_params("seed")
-    plant = Plant(p)
-    a, b = Sensors(p.sensors, 7), Sensors(p.sensors, 7)
-    rng = np.random.default_rng(7)          # the per-sample draw measure() used to make
-    for k in range(2500):                   # > one noise block
-        got = a.measure_values(plant)
-        m = b.measure(plant)
-        true = list(plant.state) + [plant.force]
-        ref = b.quantise([t + bi + s * n for t, bi, s, n in
-                          zip(true, b._bias, b._noise, rng.standard_normal(5))])
-        assert got == ref == m.x.tolist() + [m.force]
-        plant.step(2.0 * np.sin(k / 40.0), 0.3 * np.sin(k / 7.0))
 
 
 def test_raw_frames_are_python_cans():
@@ -87,15 +72,17 @@ def test_sensor_frames_positional_equal_encode_frame():
     codec = Codec()
     assert all(sp is not None for sp in codec._sensor_tx)     # the fast path is in use
     rng = np.random.default_rng(11)
-    lim = [0.32767, 3.2767, 0.032767, 6.5534, 32767.0]      # each signal's field, physical units
+    # each signal's field, physical units (pressures: unsigned, drawn symmetric so that a negative
+    # one is beyond the field too)
+    lim = [32767 * 0.00363, 32767 * 0.239, 32767 * 6.1e-5, 65535 * 8545.0, 65535 * 8545.0]
     errors = 0
     for k in range(4000):
         scale = (0.5, 1.0, 1.0001, 2.0)[k % 4]               # inside, at and beyond the field
         values = [float(v) for v in rng.uniform(-1, 1, 5) * np.array(lim) * scale]
         chs, act = bool(k & 1), bool(k & 2)
         try:
-            ref = [codec.encode_frame("PLANT_Chassis", codec._chassis_signals(*values[:3], chs), k, strict=False),
-                   codec.encode_frame("PLANT_Actuator", codec._actuator_signals(*values[3:], act), k, strict=False)]
+            ref = [codec.encode_frame("PLANT_Chassis", codec.sensor_signals(values, chs, 0), k, strict=False),
+                   codec.encode_frame("PLANT_Actuator", codec.sensor_signals(values, act, 1), k, strict=False)]
         except Exception as e:  # noqa: BLE001 - cantools' own error for a value beyond the field
             ref = type(e)
         try:
@@ -103,5 +90,5 @@ def test_sensor_frames_positional_equal_encode_frame():
         except Exception as e:  # noqa: BLE001
             got = type(e)
         assert got == ref, (values, k)
-        errors += any(abs(v) > lo for v, lo in zip(values, lim))
-    assert 100 < errors < 2000          # both paths were exercised: in the field and beyond it
+        errors += any(abs(v) > lo or (i >= 3 and v < 0) for i, (v, lo) in enumerate(zip(values, lim)))
+    assert 100 < errors < 3900          # both paths were exercised: in the field and beyond it

@@ -7,7 +7,7 @@ from plant_sim.bus import trace as tr
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG
 from plant_sim.hil import replay as rp
-from plant_sim.physics.sensors import Measurement
+from plant_sim.physics.sensors import StrutMeasurement
 
 CODEC = Codec()
 
@@ -17,7 +17,7 @@ def _frame(t, msg):
 
 
 def _sensors(t, k):
-    return [_frame(t, m) for m in CODEC.encode_sensors(Measurement(x=np.zeros(4), force=0.0), k & 15)]
+    return [_frame(t, m) for m in CODEC.encode_sensors(StrutMeasurement(0.0, 0.0, 0.0, 0.0, 1.05e7, 1.05e7), k & 15)]
 
 
 def _cmd(t, k, v, strut=1):

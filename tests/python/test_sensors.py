@@ -1,4 +1,5 @@
-"""Sensors: bias, noise, quantisation to the DBC scales, saturation counted and warned."""
+"""Sensors: the full-state comparison sensors (bias, noise, quantisation to the core's state counts,
+saturation counted and warned) and the strut's sensors against their DBC signals."""
 import dataclasses
 import warnings
 
@@ -8,10 +9,12 @@ import pytest
 
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.sensors import CHANNELS, DBC_PATH, SensorRangeWarning, Sensors
+from plant_sim.physics.sensors import (CHANNELS, DBC_PATH, SensorRangeWarning, Sensors, StrutBusError,
+                                       StrutSensors, state_counts, strut_bus, strut_channels)
 
 DB = cantools.database.load_file(str(DBC_PATH))
-SCALES = [DB.get_message_by_name(m).get_signal_by_name(s).scale for _, m, s in CHANNELS]
+COUNTS = state_counts()
+SCALES = [COUNTS[k] for _, k in CHANNELS]
 
 
 class FakePlant:
@@ -24,7 +27,7 @@ def _quiet(params):
     return dataclasses.replace(params.sensors, **zero)
 
 
-def test_noise_free_measurement_is_true_value_on_dbc_grid():
+def test_noise_free_measurement_is_true_value_on_the_count_grid():
     p = load_params("seed")
     sens = Sensors(_quiet(p), seed=0)
     plant = Plant(p)
@@ -36,7 +39,7 @@ def test_noise_free_measurement_is_true_value_on_dbc_grid():
     for t, g, s in zip(true, got, SCALES):
         assert abs(g - t) <= 0.5 * s + 1e-15  # rounded to the nearest step
         assert abs(g / s - round(g / s)) < 1e-9  # on the grid
-    assert sens.formats[0].scale == SCALES[0] == 1e-5  # read from the DBC, not duplicated
+    assert sens.formats[0].scale == SCALES[0] == 1e-5  # read from state_counts.toml, not duplicated
 
 
 def test_bias_and_noise_statistics():
@@ -68,23 +71,54 @@ def test_saturation_counted_and_warned():
     with pytest.warns(SensorRangeWarning) as rec:
         m = sens.measure(fake)
     assert len(rec) == 3
-    susp = DB.get_message_by_name("PLANT_Chassis").get_signal_by_name("CHS_SuspDefl")
-    assert m.x[0] == pytest.approx(32767 * susp.scale) and m.force == 32767.0   # the int16 rails
+    assert m.x[0] == pytest.approx(32767 * COUNTS["x1"]) and m.force == 32767.0   # the int16 rails
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # later clips are counted without a new warning
         for _ in range(9):
             sens.measure(fake)
-    assert sens.saturation_counts == {"CHS_SuspDefl": 10, "CHS_BodyVel": 0, "CHS_TireDefl": 10,
-                                      "ACT_WheelVel": 0, "ACT_Force": 10}
+    assert sens.saturation_counts == {"susp_defl": 10, "body_vel": 0, "tire_defl": 10,
+                                      "wheel_vel": 0, "force": 10}
 
 
-def test_plausibility_range_is_not_the_rail():
-    """The DBC's minimum/maximum is the ECU's plausibility range: a reading beyond it is sent as
-    read (the ECU rejects it), only the field clips."""
+class FakeStrut:
+    def __init__(self, x1: float, a_s: float, a_u: float, p_load: float) -> None:
+        self.state, self.force = (x1, 0.0, 0.0, 0.0), 0.0
+        self.sprung_accel, self.unsprung_accel, self.p_load = a_s, a_u, p_load
+
+
+def test_strut_parts_are_their_dbc_signals():
+    """Each strut channel's DBC signal (SensorChannel) has the part's LSB as its scale, its rail
+    fits the field, and the plausibility range (minimum/maximum) is the part's range: a rail
+    reading is plausible, one LSB beyond it is not."""
     p = load_params("seed")
-    sens = Sensors(_quiet(p), seed=0)
-    susp = DB.get_message_by_name("PLANT_Chassis").get_signal_by_name("CHS_SuspDefl")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        m = sens.measure(FakePlant([2 * susp.maximum, 0.0, 0.0, 0.0], 0.0))
-    assert m.x[0] == pytest.approx(2 * susp.maximum) and sens.saturation_counts["CHS_SuspDefl"] == 0
+    chans = strut_channels(p, 1e-3)
+    fmts = strut_bus(chans)
+    assert sorted(fmts) == sorted(c.name for c in chans)
+    for c in chans:
+        sig = DB.get_message_by_name("PLANT_Actuator" if c.name.startswith("pressure") else "PLANT_Chassis") \
+            .get_signal_by_name(fmts[c.name].name)
+        rail = round(c.hi / c.lsb) * c.lsb
+        assert sig.scale == pytest.approx(c.lsb, rel=1e-12)
+        assert sig.minimum <= round(c.lo / c.lsb) * c.lsb and rail <= sig.maximum + 1e-9 * c.lsb
+        assert rail + c.lsb > sig.maximum
+
+
+def test_strut_bus_mismatch_raises(tmp_path):
+    p = load_params("seed")
+    text = DBC_PATH.read_text().replace("CHS_Travel : 48|16@1- (6.1E-005,0)", "CHS_Travel : 48|16@1- (1E-005,0)")
+    bad = tmp_path / "bad.dbc"
+    bad.write_text(text)
+    with pytest.raises(StrutBusError, match="CHS_Travel"):
+        StrutSensors(p, dbc_path=bad)
+
+
+def test_strut_measure_values_is_measure():
+    """The node's per-step path gives the readings measure() gives (one noise stream)."""
+    p = load_params("seed")
+    a, b = StrutSensors(p, seed=3), StrutSensors(p, seed=3)
+    for k in range(2500):         # across a noise block
+        fake = FakeStrut(0.01 * np.sin(0.01 * k), 2.0 * np.cos(0.02 * k), 30.0 * np.sin(0.05 * k), 1e6)
+        m = a.measure(fake)
+        v = b.measure_values(fake)
+        assert [*m.y, m.pressure_a, m.pressure_b] == v
+        assert m.force == b.force(v)

@@ -19,7 +19,7 @@ from plant_sim.bus import trace
 from plant_sim.bus.codec import Codec
 from plant_sim.hil import rig
 from plant_sim.paths import DBC_PATH, ROOT
-from plant_sim.physics.sensors import Measurement
+from plant_sim.physics.sensors import StrutMeasurement
 
 STEPS = 1000
 DB = cantools.database.load_file(str(DBC_PATH))
@@ -34,7 +34,7 @@ def lockstep_trace(path: Path, steps: int = STEPS, wall_per_step: float = 4e-3) 
     for k in range(steps):
         t = t0 + k * wall_per_step
         frames = [(m.arbitration_id, bytes(m.data)) for m in
-                  c.encode_sensors(Measurement(x=np.full(4, 1e-3 * (k % 7)), force=10.0 * k), k)]
+                  c.encode_sensors(StrutMeasurement(0.1 * (k % 7), 1.0 * (k % 5), 1e-3 * (k % 7), 0.0, 1.0e7 + 1e4 * k, 1.0e7), k)]
         frames.append((trace.ID_TICK, bytes(c.encode_tick(k).data)))
         frames.append((trace.ID_CMD, bytes(c.encode_valve_cmd(0.5, 10.0, k, k).data)))
         if k % 10 == 0:

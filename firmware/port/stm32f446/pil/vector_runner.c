@@ -15,6 +15,7 @@
 #include "suspension.h"
 
 #define VR_LINE_MAX 512
+#define VR_COLS 13          /* k, x_hat[4], F, r, u, then the readings: 3 chassis, 2 pressures */
 
 typedef struct {
     uint32_t n;
@@ -87,27 +88,28 @@ static int ctx_init(vr_ctx_t *c, int open_loop, FILE *out, const vr_timing_t *t)
     return (st == ECU_OK) ? 0 : 1;
 }
 
-static void make_chassis(uint16_t data_id, ecu_frame_t *f, uint8_t counter, const int16_t x[3])
+/* y = { body accel, wheel accel, travel } in the parts' counts */
+static void make_chassis(uint16_t data_id, ecu_frame_t *f, uint8_t counter, const int16_t y[3])
 {
     struct suspension_plant_chassis_t m;
     (void)suspension_plant_chassis_init(&m);
     m.chs_counter = (uint8_t)(counter & 0xFU);
-    m.chs_susp_defl = x[0];
-    m.chs_body_vel = x[1];
-    m.chs_tire_defl = x[2];
+    m.chs_body_accel = y[0];
+    m.chs_wheel_accel = y[1];
+    m.chs_travel = y[2];
     f->id = SUSPENSION_PLANT_CHASSIS_FRAME_ID;
     f->dlc = SUSPENSION_PLANT_CHASSIS_LENGTH;
     (void)suspension_plant_chassis_pack(f->data, &m, sizeof(f->data));
     f->data[0] = ecu_crc8_e2e(data_id, &f->data[1], (uint8_t)(f->dlc - 1U));
 }
 
-static void make_actuator(uint16_t data_id, ecu_frame_t *f, uint8_t counter, int16_t x4, int16_t force)
+static void make_actuator(uint16_t data_id, ecu_frame_t *f, uint8_t counter, uint16_t p_a, uint16_t p_b)
 {
     struct suspension_plant_actuator_t m;
     (void)suspension_plant_actuator_init(&m);
     m.act_counter = (uint8_t)(counter & 0xFU);
-    m.act_wheel_vel = x4;
-    m.act_force = force;
+    m.act_pressure_a = p_a;
+    m.act_pressure_b = p_b;
     f->id = SUSPENSION_PLANT_ACTUATOR_FRAME_ID;
     f->dlc = SUSPENSION_PLANT_ACTUATOR_LENGTH;
     (void)suspension_plant_actuator_pack(f->data, &m, sizeof(f->data));
@@ -264,10 +266,10 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing)
                 break;
             }
         }
-        char *fld[8];
+        char *fld[VR_COLS];
         int nf = 0;
         char *p = line;
-        while ((nf < 8) && (p != NULL)) {
+        while ((nf < VR_COLS) && (p != NULL)) {
             fld[nf] = p;
             nf++;
             p = strchr(p, ',');
@@ -276,7 +278,7 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing)
                 p++;
             }
         }
-        if (nf < 6) {
+        if (nf < VR_COLS) {                    /* the ECU path needs the readings */
             fprintf(out, "# bad row %lu\n", (unsigned long)rows);
             rc = 4;
             break;
@@ -292,14 +294,20 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing)
             rc = 4;
             break;
         }
+        const int16_t y[3] = { to_counts(fld[8], 1.0, &ok), to_counts(fld[9], 1.0, &ok), to_counts(fld[10], 1.0, &ok) };
+        const uint16_t p_a = (uint16_t)strtoul(fld[11], NULL, 10);
+        const uint16_t p_b = (uint16_t)strtoul(fld[12], NULL, 10);
+        if (!ok) {
+            fprintf(out, "# bad reading in row %lu\n", (unsigned long)rows);
+            rc = 4;
+            break;
+        }
         ecu_frame_t chs;
         ecu_frame_t act;
-        make_chassis(c->id_chs, &chs, (uint8_t)((uint32_t)k & 0xFU), xc);
-        make_actuator(c->id_act, &act, (uint8_t)((uint32_t)k & 0xFU), x4, fc);
+        make_chassis(c->id_chs, &chs, (uint8_t)((uint32_t)k & 0xFU), y);
+        make_actuator(c->id_act, &act, (uint8_t)((uint32_t)k & 0xFU), p_a, p_b);
         run_step(c, (uint32_t)k, &chs, &act, out, timing);
-        if (nf >= 8) {
-            law_step(c, (uint32_t)k, xc, x4, fc, fld[6], fld[7], out, timing);
-        }
+        law_step(c, (uint32_t)k, xc, x4, fc, fld[6], fld[7], out, timing);
         fputc('\n', out);
         rows++;
     }
@@ -328,16 +336,18 @@ int vr_synthetic_frames(uint32_t k, ecu_frame_t *chs, ecu_frame_t *act)
     uint8_t rows = 0U;
     const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
     const int32_t big = ((k >= 2500U) && (k < 2700U)) ? 3 : 1;       /* saturation episode */
-    const int16_t xc[3] = { tri(k, 400U, 2500 * big), tri(k + 100U, 250U, 6000 * big),
-                            tri(k, 90U, 6000 * big) };
-    const int16_t x4 = tri(k + 30U, 60U, 8000 * big);
-    const int16_t fc = tri(k, 150U, 600);
+    /* readings: body, wheel accel, travel (the saturation episode drives them to the rails), and
+     * the pressures about mid-range */
+    const int16_t y[3] = { tri(k, 400U, 2500 * big), tri(k + 100U, 250U, 600 * big),
+                           tri(k, 90U, 500 * big) };
+    const uint16_t p_a = (uint16_t)(2048 + tri(k, 150U, 600));
+    const uint16_t p_b = (uint16_t)(2048 - tri(k + 40U, 150U, 600));
     uint8_t ctr = (uint8_t)(k & 0xFU);
     if ((k >= 2000U) && (k < 2003U)) {
         ctr = (uint8_t)((k + 7U) & 0xFU);                             /* counter jump */
     }
-    make_chassis((uint16_t)tab[ECU_RX_CHASSIS].data_id, chs, ctr, xc);
-    make_actuator((uint16_t)tab[ECU_RX_ACTUATOR].data_id, act, (uint8_t)(k & 0xFU), x4, fc);
+    make_chassis((uint16_t)tab[ECU_RX_CHASSIS].data_id, chs, ctr, y);
+    make_actuator((uint16_t)tab[ECU_RX_ACTUATOR].data_id, act, (uint8_t)(k & 0xFU), p_a, p_b);
     if ((k % 997U) == 500U) {
         chs->data[0] ^= 0x5AU;                                         /* bad CRC */
     }
