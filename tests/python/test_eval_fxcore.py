@@ -147,11 +147,40 @@ def test_fault_flags_above_bit_15_reach_python():
     assert core.fault_flags & FLAG["CLOCK_BACK"]
 
 
+class _QualifiedPath:
+    """The ECU's path in golden models as the core runs it: the estimate from the first sample, the
+    law (a fresh golden model) from the step the supervisor activates, passive (0 V, bypass open)
+    before it."""
+
+    reads_strut = True
+
+    def __init__(self, path: FixedLqgController, q: int) -> None:
+        self.path, self.q, self.k = path, q, 0
+
+    def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
+        x, F = self.path.estimate(meas)
+        self.k += 1
+        return self.path.inner.step(x, F) if self.k > self.q else (0.0, 0.0)
+
+    @property
+    def strut_active(self) -> bool:
+        return self.k > self.q and self.path.inner.strut_active
+
+    @property
+    def saturated(self) -> bool:
+        return self.path.inner.saturated
+
+    @property
+    def r_saturated(self) -> bool:
+        return self.path.inner.r_saturated
+
+
 def test_core_and_golden_model_open_the_bypass_on_the_same_road_step():
     """The evaluation's pothole at 20 m/s on low_leak: the core's road-step detector
     (ctl_observe_tyre, on the estimated tyre deflection) and the golden model's on the ECU's path
-    (lqg_fx: the same bit-exact estimate) ask for the passive path on the same period, and the
-    drives ride alike (accel within 0.05 % of the passive car's RMS)."""
+    (the same bit-exact estimate from the first sample, the law from the core's activation on, as
+    the supervisor starts it) ask for the passive path on the same period, and the drives ride
+    alike (accel within 0.05 % of the passive car's RMS)."""
     p = load_params("low_leak")
     cfg = design.controller_config(p)
     road = from_spec("pothole:0.04:0.5:20:3:0.5")
@@ -159,7 +188,9 @@ def test_core_and_golden_model_open_the_bypass_on_the_same_road_step():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pas = closed_loop(p, road, "passive")
-        gold = closed_loop(p, road, "lqg_fx", cfg)
+        q = int(round(FxCore("low_leak", "tdc").qual_s / road.dt))
+        gold = closed_loop(p, road, "ecu_path", cfg, controller=_QualifiedPath(
+            FixedLqgController(dict(cfg, mode="tdc"), estimator_design(p), p), q))
         core = closed_loop(p, road, "tdc_core", cfg, controller=make_controller("tdc", cfg, "low_leak"))
     first = [k_edge + int(np.argmax(~r["strut_active"][k_edge:])) for r in (gold, core)]
     assert first[0] == first[1]
