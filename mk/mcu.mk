@@ -72,7 +72,9 @@ MCU_FLASH = python3 $(MCU_TOOLS)/flash.py --flasher $(FLASHER) --elf $(MCU_ELF) 
 # Budgets (flash, RAM, stack of the STM32F446 image)
 MCU_FLASH_MAX := 32768
 MCU_RAM_MAX   := 8192
-MCU_CORE_FLASH_MAX := 8192
+# the core's own budget: 10 KiB since the ECU closes its LQR on the state estimate (issue 17): the
+# estimator est.o (~1.7 KiB of text) joined a core of ~7.1 KiB; the image stays far below 32 KiB
+MCU_CORE_FLASH_MAX := 10240
 MCU_STACK_MAX := 1024
 
 

@@ -32,7 +32,8 @@ static struct {
     uint32_t now_us, end_us, next_tick_us, ticks, serviced;
     /* sensor script: pairs of frames every period_us from first_us until stop_us */
     uint32_t first_us, period_us, stop_us, next_frame_us, seq;
-    int16_t x[4], force;
+    int16_t y[3];              /* body, wheel accel, travel readings (the parts' counts) */
+    uint16_t p_a, p_b;         /* chamber pressures (counts) */
     can_rx_item_t rxq[CAN_RXQ_LEN];
     uint32_t rx_head, rx_tail;
     clock_source_t clock;
@@ -165,8 +166,8 @@ void cpu_sleep(void)
     }
     g.now_us = t_next;
     if (frames && (g.next_frame_us == t_next)) {
-        const can_rx_item_t c = { fw_chassis((uint8_t)(g.seq & 15U), g.x[0], g.x[1], g.x[2], 0U), t_next };
-        const can_rx_item_t a = { fw_actuator((uint8_t)(g.seq & 15U), g.x[3], g.force, 0U), t_next };
+        const can_rx_item_t c = { fw_chassis((uint8_t)(g.seq & 15U), g.y[0], g.y[1], g.y[2], 0U), t_next };
+        const can_rx_item_t a = { fw_actuator((uint8_t)(g.seq & 15U), g.p_a, g.p_b, 0U), t_next };
         deliver(c);
         deliver(a);
         g.last_frame_us = t_next;
@@ -190,9 +191,11 @@ static void board_reset(uint32_t period_us, uint32_t stop_us, uint32_t end_us)
     g.stop_us = stop_us;
     g.end_us = end_us;
     g.min_step_gap_us = UINT32_MAX;
-    const int16_t x[4] = { 120, 300, -40, -250 };   /* a body moving on its spring: r != 0 */
-    memcpy(g.x, x, sizeof(x));
-    g.force = 0;
+    /* a car held 2.4 mm off its static height, the strut's force 0: the estimate, and r, != 0 */
+    const int16_t y[3] = { 120, 30, -40 };
+    memcpy(g.y, y, sizeof(y));
+    g.p_a = (uint16_t)FW_P_MID;
+    g.p_b = (uint16_t)FW_P_MID;
 }
 
 static int run(void)

@@ -42,16 +42,14 @@ if "max" in best:
     print(f"pil cycles: instructions per tick {ipt:.2f} (calibrated)")
     if "law" in best:
         print(f"pil cycles: bare control law (ctl_lqr + ctl_force_loop): max {best['law'][0] + ipt:.0f} insns, mean {best['law'][1]:.0f}")
-    print(f"pil cycles: control step (2 frames validated + LQR + TDC + pack): worst {mx:.0f} insns ({name}), mean {mean:.0f}")
+    print(f"pil cycles: control step (2 frames validated + estimator + LQR + TDC + pack): worst {mx:.0f} insns ({name}), mean {mean:.0f}")
     for cpi in (1.0, 1.5, 2.0):
         c = mx * cpi
         print(f"pil cycles:   CPI {cpi:.1f}: {c:6.0f} cycles = {c / F_CPU * 1e6:5.2f} us = {100 * c / (F_CPU * PERIOD):5.2f} % CPU at 1 kHz / 180 MHz")
     if "est" in best:
-        # the estimator is not in ecu_step yet (issue 17): its step measured alone on the
-        # estimator vectors, added to the control step's (worst + worst, mean + mean)
+        # the estimator alone on the estimator vectors (it runs inside the control step above)
         emx, emean = best["est"][0] + ipt, best["est_mean"]
-        print(f"pil cycles: estimator step (est_force_n + est_step): max {emx:.0f} insns, mean {emean:.0f}")
-        print(f"pil cycles: control step + estimator step: worst {mx + emx:.0f} insns, mean {mean + emean:.0f}")
+        print(f"pil cycles: estimator step alone (est_force_n + est_step): max {emx:.0f} insns, mean {emean:.0f}")
 
 m = re.search(r"#t port isr_sum=(\d+) isr_max=(\d+) thread_sum=(\d+) thread_max=(\d+) period_sum=(\d+) "
               r"period_max=(\d+) steps=(\d+)", text)
