@@ -224,7 +224,7 @@ class Codec:
         self._sensor_layout = tuple(
             (name, fault, {sg.name: on_bus[sg.name] for sg in self._by_name[name].signals if sg.name in on_bus})
             for name, fault in SENSOR_FRAMES)
-        self._sensor_tx = tuple(self._sensor_packer(name, fault, list(sigs))
+        self._sensor_tx = tuple(self._sensor_packer(name, fault, sigs)
                                 for name, fault, sigs in self._sensor_layout)
         tick = self._tx[TICK_MESSAGE]
         tick_p = self._packer[tick[1]]
@@ -340,15 +340,16 @@ class Codec:
         return dict(cast(Mapping[str, Any], self.db.decode_message(frame_id, data, decode_choices=False)))
 
     # ---------------------------------------------------------------- per message
-    def _sensor_packer(self, name: str, fault: str, signals: list[str]) -> tuple | None:
-        """(frame ID, CRC start state, pack_fields) of a sensor frame whose DBC signal order is
-        CRC, counter, fault bit, then its sensor signals; else None (encode_sensor_frames then
-        uses encode_frame)."""
+    def _sensor_packer(self, name: str, fault: str,
+                       signals: dict[str, int]) -> tuple[int, int, Callable[..., bytes | None], tuple[int, ...]] | None:
+        """(frame ID, CRC start state, pack_fields, the readings' indices in signal order) of a
+        sensor frame whose DBC signal order is CRC, counter, fault bit, then its sensor signals;
+        else None (encode_sensor_frames then uses encode_frame)."""
         m, fid, crc_sig, ctr_sig, _, crc_state = self._tx[name]
         p = self._packer[fid]
         if p is None or crc_state is None or [sg.name for sg in m.signals] != [crc_sig, ctr_sig, fault, *signals]:
             return None
-        return fid, crc_state, p.pack_fields
+        return fid, crc_state, p.pack_fields, tuple(signals.values())
 
     def sensor_signals(self, readings: Sequence[float], fault: bool, frame: int) -> dict[str, Any]:
         """The signal dict of sensor frame `frame` (0 PLANT_Chassis, 1 PLANT_Actuator) for the five
@@ -382,14 +383,14 @@ class Codec:
         c = counter % COUNTER_MODULO
         for i, fault in enumerate((chassis_fault, actuator_fault)):
             tx = self._sensor_tx[i]
-            data = None
             if tx is not None:
-                data = tx[2](0, c, 1 if fault else 0, *[values[j] for j in self._sensor_layout[i][2].values()])
-            if data is not None:
-                out.append((tx[0], bytes((_crc_from(tx[1], data, 1),)) + data[1:]))
-            else:
-                out.append(self.encode_frame(SENSOR_FRAMES[i][0], self.sensor_signals(values, fault, i),
-                                             counter, strict=False))
+                fid, crc_state, pack, idx = tx
+                data = pack(0, c, 1 if fault else 0, *[values[j] for j in idx])
+                if data is not None:
+                    out.append((fid, bytes((_crc_from(crc_state, data, 1),)) + data[1:]))
+                    continue
+            out.append(self.encode_frame(SENSOR_FRAMES[i][0], self.sensor_signals(values, fault, i),
+                                         counter, strict=False))
         return out
 
     def encode_valve_cmd(self, voltage: float, force_ref: float, counter: int,
