@@ -596,7 +596,7 @@ class PlantNode:
         i = k - int(round(f.start * 1000))        # samples since the attack started
         ctr = data[1] & 0x0F
         forged: list[tuple[int, bytes]] = []
-        if f.kind in ("masquerade", "masquerade_lead"):     # first, on other data (one x1 LSB)
+        if f.kind in ("masquerade", "masquerade_lead"):     # first, on other data (one LSB of the first sensor signal)
             fake = bytearray(data)
             fake[2] ^= 0x01
             lead = int(f.params.get("lead", 1)) if f.kind == "masquerade_lead" else 0
