@@ -52,7 +52,7 @@ from plant_sim.control import design
 from plant_sim.control.golden import GoldenController
 from plant_sim.physics import roads
 from plant_sim.physics.params import load_params
-from plant_sim.sim.closed_loop import SENSOR_SEED, closed_loop
+from plant_sim.sim.closed_loop import ECU_PATH, SENSOR_SEED, closed_loop
 
 from plant_sim.paths import ROOT
 DEFAULT_OUT = ROOT / "tests" / "vectors"
@@ -79,7 +79,6 @@ SCHEDULER_OFF = ("saturation",)
 HEADER_RE = re.compile(r"#\s*params=(\S+)\s+mode=(tdc|open_loop)(?:\s+sched=(on|off))?")
 
 FMT_X = ("{:.5f}", "{:.4f}", "{:.6f}", "{:.4f}")
-ECU_PATH = "lqg_fx"          # closed_loop's run of the ECU's path (estimate, then the law)
 LAW_COLUMNS = "k,x1,x2,x3,x4,F,r,u"       # a law-only vector (tests/firmware/vectors: no readings)
 COLUMNS = LAW_COLUMNS + ",body_accel,wheel_accel,travel,p_a,p_b"
 FMT_F = "{:.0f}"

@@ -1056,12 +1056,14 @@ def scorecard_of(pset: str, runs: dict[str, Any], mode: str) -> dict[str, Any]:
 def offline_reference(p: Params, road: Road, mode: str, cfg: dict[str, Any],
                       sensor_seed: int | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """Offline closed loop of `make sim` (plant_sim.sim.closed_loop, same road, same sensor seed)
-    for `mode` and passive. Cached in build/hil/offline-cache, so `make test-hil` computes it on
-    the host (native speed) before the microVM starts, and the guest only reads it."""
+    for `mode` and passive. The `mode` run is the ECU's path (closed_loop's ECU_PATH run: the
+    strut's readings, the bit-exact estimate, the golden law in `mode`), what the virtual ECU
+    runs. Cached in build/hil/offline-cache, so `make test-hil` computes it on the host (native
+    speed) before the microVM starts, and the guest only reads it."""
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
     h = hashlib.sha1(json.dumps({k: cfg[k] for k in sorted(cfg) if k != "design"}, sort_keys=True,
                                 default=str).encode()).hexdigest()[:10]
-    key = (f"{p.name}-{params_digest(p)}-{road.spec or 'road'}-{len(road)}-{mode}-{sensor_seed}-{h}"
+    key = (f"{p.name}-{params_digest(p)}-{road.spec or 'road'}-{len(road)}-{mode}-{sim.ECU_PATH}-{sensor_seed}-{h}"
            .replace(":", "_").replace("/", "_"))
     cache = HIL_OUT / "offline-cache"
     fj, fz = cache / f"{key}.json", cache / f"{key}.npz"
@@ -1074,7 +1076,8 @@ def offline_reference(p: Params, road: Road, mode: str, cfg: dict[str, Any],
     # lqr_ideal: the ideal-force LQR on the same road and sensor seed, the reference of issue 4's
     # "Ride" target (share of its RMS sprung-acceleration reduction the HIL loop keeps)
     for run in ("passive", mode, "lqr_ideal"):
-        res = sim.closed_loop(p, road, run, None if run == "passive" else cfg, sensor_seed=sensor_seed)
+        res = sim.closed_loop(p, road, sim.ECU_PATH if run == mode else run,
+                              None if run == "passive" else dict(cfg, mode=mode), sensor_seed=sensor_seed)
         name = "passive" if run == "passive" else f"{run}_offline"
         mets[name] = sim.run_metrics(p, res)
         if run == mode:

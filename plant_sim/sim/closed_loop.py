@@ -42,6 +42,7 @@ RUNS = ("passive", "lqr_ideal", "open_loop", "tdc", "failsafe")
 # closed on the state estimate from the strut's own sensors: the shipped law (golden
 # model, plant_sim.control.lqg) and the ideal-force LQR
 ESTIMATED_RUNS = ("lqg", "lqg_ideal", "lqg_fx")   # lqg_fx: the fixed-point estimator (est_golden)
+ECU_PATH = "lqg_fx"   # the firmware's path in golden models: readings -> bit-exact estimate -> law
 SENSOR_SEED = 7
 
 
