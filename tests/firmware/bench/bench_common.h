@@ -20,11 +20,11 @@ typedef struct {
 
 static bench_in_t bench_in[BENCH_STEPS];
 
-/* Read a vector CSV and repeat it up to 10 s; frames sealed like the plant does (not measured). */
+/* Read a vector CSV and repeat it up to 10 s; frames of its sensor readings (the last five
+ * columns) sealed like the plant does (not measured). */
 static int bench_load(const char *path)
 {
-    static const double scale[4] = { 1e-5, 1e-4, 1e-6, 2e-4 };
-    static double rows[BENCH_STEPS][5];
+    static int rows[BENCH_STEPS][5];
     FILE *fp = fopen(path, "r");
     char line[512];
     int n = 0;
@@ -34,10 +34,10 @@ static int bench_load(const char *path)
     }
     while ((n < BENCH_STEPS) && (fgets(line, (int)sizeof line, fp) != NULL)) {
         long k;
-        double r, u;
+        double x[4], f, r, u;
         if ((line[0] != '#') && (line[0] != 'k') &&
-            (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &k, &rows[n][0], &rows[n][1],
-                    &rows[n][2], &rows[n][3], &rows[n][4], &r, &u) == 8)) {
+            (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%d,%d,%d,%d,%d", &k, &x[0], &x[1], &x[2], &x[3], &f,
+                    &r, &u, &rows[n][0], &rows[n][1], &rows[n][2], &rows[n][3], &rows[n][4]) == 13)) {
             n++;
         }
     }
@@ -46,12 +46,11 @@ static int bench_load(const char *path)
         return -1;
     }
     for (int k = 0; k < BENCH_STEPS; k++) {
-        const double *x = rows[k % n];
-        struct suspension_plant_chassis_t c = { .chs_counter = (uint8_t)(k & 15),
-            .chs_susp_defl = (int16_t)lround(x[0] / scale[0]), .chs_body_vel = (int16_t)lround(x[1] / scale[1]),
-            .chs_tire_defl = (int16_t)lround(x[2] / scale[2]) };
-        struct suspension_plant_actuator_t a = { .act_counter = (uint8_t)(k & 15),
-            .act_wheel_vel = (int16_t)lround(x[3] / scale[3]), .act_force = (int16_t)lround(x[4]) };
+        const int *y = rows[k % n];
+        struct suspension_plant_chassis_t c = { .chs_counter = (uint8_t)(k & 15), .chs_body_accel = (int16_t)y[0],
+            .chs_wheel_accel = (int16_t)y[1], .chs_travel = (int16_t)y[2] };
+        struct suspension_plant_actuator_t a = { .act_counter = (uint8_t)(k & 15), .act_pressure_a = (uint16_t)y[3],
+            .act_pressure_b = (uint16_t)y[4] };
         bench_in[k].chs.id = SUSPENSION_PLANT_CHASSIS_FRAME_ID;
         bench_in[k].chs.dlc = SUSPENSION_PLANT_CHASSIS_LENGTH;
         (void)suspension_plant_chassis_pack(bench_in[k].chs.data, &c, SUSPENSION_PLANT_CHASSIS_LENGTH);

@@ -1,9 +1,11 @@
 /* bench_double.c - the same control step in double precision, for comparison with the
  * fixed-point core: identical frame validation (DLC, CRC, counter, fault bit, plausibility from the DBC,
- * timeout) and packing (cantools + CRC), LQR + TDC with its oscillation monitor in double per
- * docs/control-law.md. */
+ * timeout) and packing (cantools + CRC), the state estimator (est.h's filter on the generated
+ * gains, in double), LQR + TDC with its oscillation monitor in double per docs/control-law.md. */
 #include "bench_common.h"
 #include "ctl_config.h"
+#include <string.h>
+#include "est.h"
 
 typedef struct {
     double x[4], f, xm, f_prev, vrel_prev, dv_prev, ua, r, du_prev, share;
@@ -20,9 +22,94 @@ typedef struct {
     int osc_window, osc_max;
 } dbl_cfg_t;
 
+/* the estimator in double: coefficients of est_config_t scaled to reals, state in counts */
+typedef struct {
+    double delag[EST_NY], c[EST_NY][EST_NZ], dd[EST_NY], h[EST_NY], m[EST_NZ][EST_NY];
+    double phi[EST_NX][EST_NX], gam[EST_NX], e[EST_NX], kt, bt, f0, ap;
+    int lift_off;
+} dbl_est_cfg_t;
+
+typedef struct {
+    double z[EST_NZ], post[EST_NZ], y_prev[EST_NY], y[EST_NY], pa, pb;
+    int started;
+} dbl_est_t;
+
 static dbl_t d;
 static dbl_cfg_t dc;
+static dbl_est_cfg_t dec;
+static dbl_est_t de;
 static const double x_scale[4] = { 1e-5, 1e-4, 1e-6, 2e-4 };
+
+static void est_cfg_from(const est_config_t *e)
+{
+    for (unsigned i = 0U; i < EST_NY; i++) {
+        dec.delag[i] = ldexp((double)e->delag_q28[i], -28);
+        dec.dd[i] = ldexp((double)e->d_q28[i], -28);
+        dec.h[i] = ldexp((double)e->h_q28[i], -28);
+        for (unsigned j = 0U; j < EST_NZ; j++) {
+            dec.c[i][j] = ldexp((double)e->c_q28[i][j], -28);
+            dec.m[j][i] = ldexp((double)e->m_q26[j][i], -26);
+        }
+    }
+    for (unsigned i = 0U; i < EST_NX; i++) {
+        for (unsigned j = 0U; j < EST_NX; j++) {
+            dec.phi[i][j] = ldexp((double)e->phi_q30[i][j], -30);
+        }
+        dec.gam[i] = ldexp((double)e->gam_q30[i], -30);
+        dec.e[i] = ldexp((double)e->e_q30[i], -30);
+    }
+    dec.kt = ldexp((double)e->kt_q24, -24);
+    dec.bt = ldexp((double)e->bt_q24, -24);
+    dec.f0 = ldexp((double)e->f0_static_n, -16);
+    dec.ap = ldexp((double)e->ap_lsb_q16, -16);
+    dec.lift_off = e->lift_off ? 1 : 0;
+}
+
+static double est_lift(const double z[EST_NZ])
+{
+    const double v = dec.kt * z[EST_Z_X3] + dec.bt * (z[EST_Z_X4] - z[EST_Z_W]) - dec.f0;
+    return (dec.lift_off && (v > 0.0)) ? v : 0.0;
+}
+
+/* est_step in double on the newest readings: x_hat (SI) into d.x, the force into d.f */
+static void est_run(void)
+{
+    const double f = dec.ap * (de.pa - de.pb);
+    double yf[EST_NY], e[EST_NY];
+    if (!de.started) {
+        memcpy(de.y_prev, de.y, sizeof de.y);
+        de.started = 1;
+    }
+    for (unsigned i = 0U; i < EST_NY; i++) {
+        yf[i] = de.y[i] + dec.delag[i] * (de.y[i] - de.y_prev[i]);
+        de.y_prev[i] = de.y[i];
+    }
+    const double dz = est_lift(de.z);
+    for (unsigned i = 0U; i < EST_NY; i++) {
+        double pred = dec.dd[i] * f + dec.h[i] * dz;
+        for (unsigned j = 0U; j < EST_NZ; j++) {
+            pred += dec.c[i][j] * de.z[j];
+        }
+        e[i] = yf[i] - pred;
+    }
+    for (unsigned j = 0U; j < EST_NZ; j++) {
+        de.post[j] = de.z[j] + dec.m[j][0] * e[0] + dec.m[j][1] * e[1] + dec.m[j][2] * e[2];
+    }
+    const double dp = est_lift(de.post);
+    for (unsigned i = 0U; i < EST_NX; i++) {
+        double acc = de.post[i] + dec.gam[i] * (f + de.post[EST_Z_F0]) + dec.e[i] * dp;
+        for (unsigned j = 0U; j < EST_NX; j++) {
+            acc += dec.phi[i][j] * de.post[j];
+        }
+        de.z[i] = acc;
+        d.x[i] = de.post[i] * x_scale[i];
+    }
+    for (unsigned i = EST_NX; i < EST_Z_W; i++) {
+        de.z[i] = de.post[i];
+    }
+    de.z[EST_Z_W] = 0.0;
+    d.f = f;
+}
 
 static double sat(double v, double lim)
 {
@@ -45,24 +132,21 @@ static int rx(const ecu_frame_t *f, uint32_t now)
     if (row == 0) {
         struct suspension_plant_chassis_t m;
         (void)suspension_plant_chassis_unpack(&m, f->data, SUSPENSION_PLANT_CHASSIS_LENGTH);
-        const double x1 = m.chs_susp_defl * x_scale[0], x2 = m.chs_body_vel * x_scale[1];
-        const double x3 = m.chs_tire_defl * x_scale[2];
-        if ((m.chs_sensor_fault != 0U) || !suspension_plant_chassis_chs_susp_defl_is_in_range(m.chs_susp_defl) ||
-            !suspension_plant_chassis_chs_body_vel_is_in_range(m.chs_body_vel) ||
-            !suspension_plant_chassis_chs_tire_defl_is_in_range(m.chs_tire_defl)) {
+        if ((m.chs_sensor_fault != 0U) || !suspension_plant_chassis_chs_body_accel_is_in_range(m.chs_body_accel) ||
+            !suspension_plant_chassis_chs_wheel_accel_is_in_range(m.chs_wheel_accel) ||
+            !suspension_plant_chassis_chs_travel_is_in_range(m.chs_travel)) {
             return -1;
         }
-        d.x[0] = x1; d.x[1] = x2; d.x[2] = x3;
+        de.y[0] = m.chs_body_accel; de.y[1] = m.chs_wheel_accel; de.y[2] = m.chs_travel;
         d.chs_counter = m.chs_counter;
     } else {
         struct suspension_plant_actuator_t m;
         (void)suspension_plant_actuator_unpack(&m, f->data, SUSPENSION_PLANT_ACTUATOR_LENGTH);
-        const double x4 = m.act_wheel_vel * x_scale[3], fm = (double)m.act_force;
-        if ((m.act_sensor_fault != 0U) || !suspension_plant_actuator_act_wheel_vel_is_in_range(m.act_wheel_vel) ||
-            !suspension_plant_actuator_act_force_is_in_range(m.act_force)) {
+        if ((m.act_sensor_fault != 0U) || !suspension_plant_actuator_act_pressure_a_is_in_range(m.act_pressure_a) ||
+            !suspension_plant_actuator_act_pressure_b_is_in_range(m.act_pressure_b)) {
             return -1;
         }
-        d.x[3] = x4; d.f = fm;
+        de.pa = m.act_pressure_a; de.pb = m.act_pressure_b;
     }
     d.last_us[row] = now;
     return 0;
@@ -95,6 +179,16 @@ static int step(uint32_t now, ecu_frame_t *tx)
     const int ok = ((now - d.last_us[0]) <= 3500U) && ((now - d.last_us[1]) <= 3500U);
     double u = 0.0;
     d.r = 0.0;
+    if (ok) {
+        est_run();
+    } else {
+        memset(&de.z, 0, sizeof de.z);
+        de.started = 0;
+    }
+    if (ok && (d.active < 0)) {
+        d.xm = d.f; d.f_prev = d.f; d.vrel_prev = d.x[1] - d.x[3]; d.dv_prev = 0.0; d.ua = 0.0;
+        d.active = 1;
+    }
     if (ok && d.active) {
         const double vrel = d.x[1] - d.x[3];
         d.r = sat(-(dc.k[0] * d.x[0] + dc.k[1] * d.x[1] + dc.k[2] * d.x[2] + dc.k[3] * d.x[3]), dc.f_lim);
@@ -146,6 +240,7 @@ int main(int argc, char **argv)
     for (int i = 0; i < 4; i++) {
         dc.k[i] = (double)c.lqr.k_n_per_count[i] / ldexp(1.0, c.lqr.k_frac) / x_scale[i];
     }
+    est_cfg_from(&c.est);
     dc.f_lim = c.lqr.force_limit_n / 65536.0;
     dc.v_max = c.valve.v_max_mv / 1000.0;
     dc.am = c.tdc.t_over_tau_m / 1073741824.0;
@@ -168,8 +263,8 @@ int main(int argc, char **argv)
         (void)rx(&bench_in[k].chs, k * 1000U);
         (void)rx(&bench_in[k].act, k * 1000U);
         if (k == 20U) {
-            d.xm = d.f; d.f_prev = d.f; d.vrel_prev = d.x[1] - d.x[3]; d.dv_prev = 0.0; d.ua = 0.0;
-            d.active = 1;
+            /* the estimate of step 20 is made in its step(): the law starts from it there */
+            d.active = -1;
         }
         (void)step(k * 1000U + 100U, tx);
     }
