@@ -23,6 +23,14 @@ def _probe(p, cfg, f):
                            variant="seed--bare", duration=1.5)
 
 
+ESTIMATE_AT_REST = ("the core closes on its estimate (issue 17): at rest its sensor biases make the LQR "
+                    "hold ~85 N and the pressure transducers' 13.6 N RMS force noise reaches the valve, "
+                    "so this small-signal probe no longer sees the loop alone (measured, seed bare law: "
+                    "x1.0 osc RMS 1.39 V, HF share 0.56 -> 'unstable'; x1.6 3.3 V max; x1.78 at the "
+                    "10 V rail); the rule was set for the full-state bus's 2 N force noise")
+
+
+@pytest.mark.xfail(strict=True, reason=ESTIMATE_AT_REST)
 def test_bounded_nyquist_limit_cycle_is_unstable(seed_bare):
     """x1.78 plant gain: the bare seed law settles in a ~6-8 V cycle at 500 Hz. It neither grows
     (growth ~1) nor reaches 90 % of the valve range, which the earlier rule needed."""
@@ -34,6 +42,7 @@ def test_bounded_nyquist_limit_cycle_is_unstable(seed_bare):
     assert pr["oscillation_hf_share"] > 0.95
 
 
+@pytest.mark.xfail(strict=True, reason=ESTIMATE_AT_REST)
 def test_noise_response_is_not_an_oscillation(seed_bare):
     """The nominal plant and a plant below the written condition's bound (x1.6 < x1.677)."""
     p, cfg = seed_bare

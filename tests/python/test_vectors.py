@@ -36,13 +36,17 @@ def test_vector_format():
         with f.open() as fh:
             first, header, row = fh.readline(), fh.readline(), fh.readline()
         assert re.match(r"# params=(seed|low_leak) mode=(tdc|open_loop) ", first), first
-        assert header.strip() == "k,x1,x2,x3,x4,F,r,u"
+        assert header.strip() == vectors.COLUMNS
         k, *vals = row.strip().split(",")
-        assert k == "0" and len(vals) == 7
-        # inputs are whole CAN counts of the DBC scales
+        assert k == "0" and len(vals) == 12
+        # the law's inputs are whole counts of the core's state (x_hat) and whole N (F) ...
         for v, scale in zip(vals[:5], (1e-5, 1e-4, 1e-6, 2e-4, 1.0)):
             c = float(v) / scale
             assert abs(c - round(c)) < 1e-6
+        # ... the readings whole counts of the parts, within the DBC's plausibility ranges
+        y = [int(v) for v in vals[7:]]
+        assert all(-8099 <= a <= 8099 for a in y[:1]) and -2050 <= y[1] <= 2050 and -1639 <= y[2] <= 1639
+        assert all(0 <= p_ <= 4096 for p_ in y[3:])
 
 
 @pytest.mark.parametrize("scenario", ["saturation"])
