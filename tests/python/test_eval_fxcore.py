@@ -175,25 +175,38 @@ class _QualifiedPath:
         return self.path.inner.r_saturated
 
 
+POTHOLE = "pothole:0.04:0.5:20:3:0.5"     # the evaluation's pothole at 20 m/s
+
+
+def _core_on_pothole() -> tuple:
+    """(params, config, road, edge period, the core's drive) of low_leak on POTHOLE."""
+    p = load_params("low_leak")
+    cfg = design.controller_config(p)
+    road = from_spec(POTHOLE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        core = closed_loop(p, road, "tdc_core", cfg, controller=make_controller("tdc", cfg, "low_leak"))
+    return p, cfg, road, int(round(event_start(road) / road.dt)), core
+
+
+def _first_passive(res: dict, k_edge: int) -> int:
+    return k_edge + int(np.argmax(~res["strut_active"][k_edge:]))
+
+
 def test_core_and_golden_model_open_the_bypass_on_the_same_road_step():
     """The evaluation's pothole at 20 m/s on low_leak: the core's road-step detector
     (ctl_observe_tyre, on the estimated tyre deflection) and the golden model's on the ECU's path
     (the same bit-exact estimate from the first sample, the law from the core's activation on, as
     the supervisor starts it) ask for the passive path on the same period, and the drives ride
     alike (accel within 0.05 % of the passive car's RMS)."""
-    p = load_params("low_leak")
-    cfg = design.controller_config(p)
-    road = from_spec("pothole:0.04:0.5:20:3:0.5")
-    k_edge = int(round(event_start(road) / road.dt))
+    p, cfg, road, k_edge, core = _core_on_pothole()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pas = closed_loop(p, road, "passive")
         q = int(round(FxCore("low_leak", "tdc").qual_s / road.dt))
         gold = closed_loop(p, road, "ecu_path", cfg, controller=_QualifiedPath(
             FixedLqgController(dict(cfg, mode="tdc"), estimator_design(p), p), q))
-        core = closed_loop(p, road, "tdc_core", cfg, controller=make_controller("tdc", cfg, "low_leak"))
-    first = [k_edge + int(np.argmax(~r["strut_active"][k_edge:])) for r in (gold, core)]
-    assert first[0] == first[1]
+    assert _first_passive(gold, k_edge) == _first_passive(core, k_edge)
     rms = lambda r: float(np.sqrt(np.mean(r["accel"] ** 2)))
     assert abs(rms(core) - rms(gold)) <= 5e-4 * rms(pas)
 
@@ -204,12 +217,6 @@ def test_core_and_golden_model_open_the_bypass_on_the_same_road_step():
                    "1.435 vs 1.385 m/s^2 passive, 1.383 full-state): x3 is not measured, the "
                    "estimator's x3 follows the road step with the filter's lag")
 def test_the_core_opens_the_bypass_within_2_periods_of_the_road_step():
-    p = load_params("low_leak")
-    cfg = design.controller_config(p)
-    road = from_spec("pothole:0.04:0.5:20:3:0.5")
-    k_edge = int(round(event_start(road) / road.dt))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        core = closed_loop(p, road, "tdc_core", cfg, controller=make_controller("tdc", cfg, "low_leak"))
-    print(f"pothole edge k={k_edge}, core passive from k={k_edge + int(np.argmax(~core['strut_active'][k_edge:]))}")
-    assert k_edge + int(np.argmax(~core["strut_active"][k_edge:])) <= k_edge + 2
+    _, _, _, k_edge, core = _core_on_pothole()
+    print(f"pothole edge k={k_edge}, core passive from k={_first_passive(core, k_edge)}")
+    assert _first_passive(core, k_edge) <= k_edge + 2
