@@ -23,11 +23,13 @@ def _probe(p, cfg, f):
                            variant="seed--bare", duration=1.5)
 
 
-ESTIMATE_AT_REST = ("the core closes on its estimate (issue 17): at rest its sensor biases make the LQR "
-                    "hold ~85 N and the pressure transducers' 13.6 N RMS force noise reaches the valve, "
-                    "so this small-signal probe no longer sees the loop alone (measured, seed bare law: "
-                    "x1.0 osc RMS 1.39 V, HF share 0.56 -> 'unstable'; x1.6 3.3 V max; x1.78 at the "
-                    "10 V rail); the rule was set for the full-state bus's 2 N force noise")
+ESTIMATE_AT_REST = ("the core closes on its estimate (issue 17): at rest the sensors' rated biases "
+                    "(pressures, height) and the accelerometer-bias transient (2.4 s time constant, longer "
+                    "than this 1.5 s probe) make the LQR hold ~85 N, a static -1.4 V the probe's "
+                    "oscillation RMS counts (measured, seed bare law x1.0, last quarter: mean -1.39 V, "
+                    "RMS 1.41 V, HF share 0.58 -> 'unstable'; without the pressure and height biases "
+                    "-0.48 / 0.48 V); x1.6 reaches 3.3 V, x1.78 the 10 V rail. The rule was set for the "
+                    "full-state bus")
 
 
 @pytest.mark.xfail(strict=True, reason=ESTIMATE_AT_REST)
