@@ -50,12 +50,13 @@ def test_nominal_loops_are_stable_and_the_ideal_lqr_improves_comfort(res):
         assert runs["lqr_ideal"]["rms_wk_accel"] < runs["passive"]["rms_wk_accel"]
 
 
-PROBE_ON_ESTIMATE = ("the core closes on its estimate (issue 17): the small-signal probe (loops.probe) "
-                     "counts the static ~-1.4 V the LQR holds against the sensors' rated biases at rest "
-                     "(tests/python/test_eval_stability.py), so it calls stable loops unstable: measured "
-                     "in make report-ci, boundary flow_gain_factor seed 0.90 vs formula 1.68 (-46 %), "
-                     "low_leak 1.53 vs 2.09 (-27 %), one low_leak case predicted stable and probed "
-                     "unstable")
+PROBE_ON_ESTIMATE = ("the core closes on its estimate (issue 17): within the 1.5 s small-signal probe "
+                     "(loops.probe) the estimator is still learning the sensors' biases from zero, and the "
+                     "static ~-1.4 V the LQR then holds counts as oscillation "
+                     "(tests/python/test_eval_stability.py), so the probe calls stable loops unstable: "
+                     "measured in make report-ci, boundary flow_gain_factor seed 0.90 vs formula 1.68 "
+                     "(-46 %), low_leak 1.53 vs 2.09 (-27 %), one low_leak case predicted stable and "
+                     "probed unstable")
 
 
 @pytest.mark.xfail(strict=True, reason=PROBE_ON_ESTIMATE)

@@ -23,13 +23,13 @@ def _probe(p, cfg, f):
                            variant="seed--bare", duration=1.5)
 
 
-ESTIMATE_AT_REST = ("the core closes on its estimate (issue 17): at rest the sensors' rated biases "
-                    "(pressures, height) and the accelerometer-bias transient (2.4 s time constant, longer "
-                    "than this 1.5 s probe) make the LQR hold ~85 N, a static -1.4 V the probe's "
-                    "oscillation RMS counts (measured, seed bare law x1.0, last quarter: mean -1.39 V, "
-                    "RMS 1.41 V, HF share 0.58 -> 'unstable'; without the pressure and height biases "
-                    "-0.48 / 0.48 V); x1.6 reaches 3.3 V, x1.78 the 10 V rail. The rule was set for the "
-                    "full-state bus")
+ESTIMATE_AT_REST = ("the core closes on its estimate (issue 17), which starts with zero bias estimates: "
+                    "over this 1.5 s probe the sensors' rated biases are still being learnt (2.4 s time "
+                    "constant), the LQR asks for up to ~85 N and the valve sits at a static ~-1.4 V that "
+                    "the probe's oscillation RMS counts (measured, seed bare law x1.0, last quarter: mean "
+                    "-1.39 V, RMS 1.41 V, HF share 0.58 -> 'unstable'; without the pressure and height "
+                    "biases -0.48 / 0.48 V; settled, 6-8 s, r = +0.9 N); x1.6 reaches 3.3 V, x1.78 the "
+                    "10 V rail. The probe was set for the full-state bus")
 
 
 @pytest.mark.xfail(strict=True, reason=ESTIMATE_AT_REST)
