@@ -101,30 +101,29 @@ def test_slow_actuator_detunes_first_then_names_the_input_within_the_e2e_bounds(
     assert all(w & FLAG["DETUNED"] for k, w in status if k >= T0_MS + det + 10)
 
 
-def test_tolerated_actuator_loss_is_stopped_by_the_monitor():
+@pytest.mark.parametrize("params", ["seed", "low_leak", "authority"])
+def test_tolerated_actuator_loss_makes_no_limit_cycle(params):
     """Every 2nd PLANT_Actuator lost for 100 ms (the fault campaign's drop, on the actuator row):
-    E2E tolerates it by design, and on low_leak the force loop on the held samples goes into a
-    limit cycle; the oscillation monitor trips and brings the sprung acceleration down again
-    before the loss ends."""
-    res, log, _ = _drive("low_leak", dict(kind="drop", start=T0_MS / 1000, end=(T0_MS + 100) / 1000,
-                                       target="actuator", every=2), 0.8)
-    det = _first(log, "DETUNED")
+    E2E tolerates it by design and the ECU stays ACTIVE. On the full-state bus the force loop on
+    the held samples went into a limit cycle on low_leak (sprung accel RMS per 10 ms up to 15.4
+    m/s^2 from 0.81, until the monitor tripped); on the estimate (issue 17: the actuator frame
+    carries only the chamber pressures, the estimator predicts the state through the gap) no set's
+    10 ms RMS reaches 5x its level before the loss, the criterion that marked the limit cycle."""
+    res, log, _ = _drive(params, dict(kind="drop", start=T0_MS / 1000, end=(T0_MS + 100) / 1000,
+                                      target="actuator", every=2), 0.8)
     assert _first(log, "ACT_E2E") is None and all(s == "ACTIVE" for k, s, _ in log if k >= 20)
-    assert det is not None and det < 100               # before the loss ends
     acc = res["rec"]["accel"]
     rms = [float(np.sqrt(np.mean(acc[i:i + 10] ** 2))) for i in range(T0_MS, T0_MS + 100, 10)]
     before = float(np.sqrt(np.mean(acc[T0_MS - 200:T0_MS] ** 2)))
-    print(f"\nlow_leak, every 2nd actuator frame lost: DETUNED +{det} ms; sprung accel RMS per 10 ms "
+    print(f"\n{params}, every 2nd actuator frame lost: sprung accel RMS per 10 ms "
           f"{' '.join(f'{r:.1f}' for r in rms)} m/s^2 (before {before:.2f})")
-    assert max(rms) > 5 * before                       # the limit cycle the monitor is for
-    after = [r for i, r in enumerate(rms) if i * 10 > det + 10]
-    assert float(np.median(after)) < 0.25 * max(rms)   # brought down before the loss ends
+    assert max(rms) < 5 * before
 
 
-@pytest.mark.parametrize("params", ["seed", "authority"])
-def test_tolerated_actuator_loss_detunes_seed_not_authority(params):
-    """... while on seed it detunes too (a level latched until restart for a tolerated loss: the
-    open point above) and authority rides it out."""
+@pytest.mark.parametrize("params", ["seed", "low_leak", "authority"])
+def test_tolerated_actuator_loss_detunes_seed_only(params):
+    """... but on seed the monitor still detunes (a level latched until restart for a tolerated
+    loss: the open point above); low_leak and authority ride it out."""
     _, log, _ = _drive(params, dict(kind="drop", start=T0_MS / 1000, end=(T0_MS + 100) / 1000,
                                  target="actuator", every=2), 0.8)
     det = _first(log, "DETUNED")

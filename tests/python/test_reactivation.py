@@ -2,7 +2,8 @@
 kill_ecu case (tests/hil/scenarios.py: the ECU process killed at 3.0 s and started again at 3.8 s
 on low_leak and authority) as a closed loop with the real fixed-point core (a fresh ecu_init:
 INIT for the 20 ms qualification, then ACTIVE from the valve's 0 V with the bypass shutting) and
-with the golden model (a fresh instance). While the ECU is dead the plant gets 0 V with its
+with the golden law on the ECU's bit-exact estimate (plant_sim.control.lqg.FixedLqgController, a
+fresh instance). While the ECU is dead the plant gets 0 V with its
 bypass open, as the plant node does.
 
 After the restart the strut must come back as the undisturbed drive rides, for the drive's
@@ -26,11 +27,12 @@ import pytest
 
 from plant_sim.control import design
 from plant_sim.control.fxcore import FxCore
-from plant_sim.control.golden import GoldenController
+from plant_sim.control.estimator import estimator_design
+from plant_sim.control.lqg import FixedLqgController
 from plant_sim.evaluation.loops import SETTLE
 from plant_sim.physics.params import load_params
 from plant_sim.physics.roads import Road, from_spec
-from plant_sim.physics.sensors import Measurement, SensorRangeWarning
+from plant_sim.physics.sensors import SensorRangeWarning, StrutMeasurement
 from plant_sim.sim import closed_loop as sim
 
 ROAD = "iso8608:B:10:10:1"          # tests/hil/scenarios.py ROAD, driven for SAFE_STATE_DRIVE_S
@@ -41,7 +43,10 @@ SETS = ("low_leak", "authority")    # scenarios.SAFE_STATE_SETS
 
 class RestartedEcu:
     """A controller that dies at k_kill (0 V, bypass open) and runs again from scratch at
-    k_restart; `late`: from the restart on, each command reaches the valve one period late."""
+    k_restart; `late`: from the restart on, each command reaches the valve one period late. It
+    reads the strut's sensors, as the ECU does (closed_loop hands it their readings)."""
+
+    reads_strut = True
 
     def __init__(self, fresh: Callable[[], Any], fixed: bool, k_kill: int, k_restart: int,
                  late: bool = False) -> None:
@@ -56,19 +61,15 @@ class RestartedEcu:
     def strut_active(self) -> bool:
         return self._strut
 
-    def step(self, x: np.ndarray, F: float) -> tuple[float, float]:
+    def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
         k, self.k = self.k, self.k + 1
         if self.k_kill <= k < self.k_restart:
             self._strut = False
             return 0.0, 0.0
         if k == self.k_restart:
             self.ctl = self.fresh()
-        if self.fixed:
-            r, u = self.ctl.step(Measurement(x, F))
-            strut = self.ctl.strut_active and self.ctl.state == "ACTIVE"
-        else:
-            r, u = self.ctl.step(x, F)
-            strut = self.ctl.strut_active
+        r, u = self.ctl.step_strut(meas) if not self.fixed else self.ctl.step(meas)
+        strut = self.ctl.strut_active and (not self.fixed or self.ctl.state == "ACTIVE")
         if self.late and k >= self.k_restart:
             (r, u, strut), self.pending = self.pending, (r, u, strut)
         self._strut = strut
@@ -82,7 +83,8 @@ def _drive(pset: str, model: str, restart: bool = True, late: bool = False) -> d
     n = int(round(DRIVE_S / full.dt))
     road = Road(t=full.t[:n], zr=full.zr[:n], zr_dot=full.zr_dot[:n], spec=full.spec)
     fixed = model == "fixed"
-    fresh = (lambda: FxCore(pset, "tdc")) if fixed else (lambda: GoldenController(dict(cfg, mode="tdc")))
+    est = estimator_design(p)
+    fresh = (lambda: FxCore(pset, "tdc")) if fixed else (lambda: FixedLqgController(dict(cfg, mode="tdc"), est, p))
     k_kill, k_restart = (int(round(KILL_S / road.dt)), int(round(RESTART_S / road.dt))) if restart else (n, n)
     ctl = RestartedEcu(fresh, fixed, k_kill, k_restart, late)
     with warnings.catch_warnings():

@@ -14,7 +14,7 @@ from plant_sim.hil import bounds
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
 from plant_sim.physics.roads import iso8608
-from plant_sim.physics.sensors import Sensors
+from plant_sim.physics.sensors import StrutSensors
 
 SUP = supervisor.load()
 STEP_S = bounds.STEP_MS / 1000.0
@@ -23,7 +23,7 @@ STEP_S = bounds.STEP_MS / 1000.0
 def drive_then_drop(last_frame_k: int, steps: int) -> tuple[list[str], list[float]]:
     """The seed core on a rough road with valid frames up to step last_frame_k, then none."""
     p = load_params("seed")
-    core, plant, sens = FxCore("seed", "tdc"), Plant(p), Sensors(p.sensors, seed=4)
+    core, plant, sens = FxCore("seed", "tdc"), Plant(p), StrutSensors(p, seed=4)
     road = iso8608("D", 20, steps * STEP_S, seed=6)
     states, volts = [], []
     for k in range(steps):
