@@ -5,6 +5,7 @@
 #   FW_WARN    the strict warning set every C build of the core uses
 #   FW_GEN     firmware/generated       CTL_CONFIG  firmware/generated/ctl_config.h (PARAMS set)
 #   EST_CONFIG firmware/generated/est_config.h (the estimator's gains, PARAMS set)
+#   SENS_CONFIG firmware/generated/sens_config.h (the sensor monitor's thresholds, PARAMS set)
 # Targets: generated  test-firmware  test-vectors  misra  coverage  bench-step
 .PHONY: generated test-firmware test-vectors misra test-misra coverage bench-step
 
@@ -15,8 +16,9 @@ CORE_HDRS  := $(wildcard $(FW_CORE)/*.h)
 GEN_SRCS   := $(FW_GEN)/suspension.c $(FW_GEN)/suspension_flags.c $(FW_GEN)/suspension_plausibility.c
 CTL_CONFIG := $(FW_GEN)/ctl_config.h
 EST_CONFIG := $(FW_GEN)/est_config.h
+SENS_CONFIG := $(FW_GEN)/sens_config.h
 GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(FW_GEN)/suspension_plausibility.h \
-              $(CTL_CONFIG) $(EST_CONFIG)
+              $(CTL_CONFIG) $(EST_CONFIG) $(SENS_CONFIG)
 CORE_INC   := -I$(FW_CORE) -I$(FW_GEN)
 FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wstrict-prototypes \
               -Wmissing-prototypes -Wundef -Wcast-qual -Wdouble-promotion -Wfloat-equal -Werror
@@ -27,6 +29,8 @@ CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py $(wildcard
               $(wildcard plant_sim/params/*.toml)
 EST_DEPS   := plant_sim/control/est_header.py plant_sim/control/estimator.py plant_sim/physics/sensors.py \
               plant_sim/physics/quarter_car.py $(wildcard plant_sim/control/tuning/*.toml) $(wildcard plant_sim/params/*.toml)
+SENS_DEPS  := plant_sim/control/sens_monitor.py plant_sim/physics/sensors.py plant_sim/control/tuning/sensor_monitor.toml \
+              $(wildcard plant_sim/params/*.toml)
 
 TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
 
@@ -44,6 +48,10 @@ $(CTL_CONFIG): $(CTL_DEPS) | $(SETUP_STAMP)
 # the estimator's gains (firmware/core/est.h's est_config_t) from plant_sim.control.estimator
 $(EST_CONFIG): $(EST_DEPS) | $(SETUP_STAMP)
 	$(PY) -m plant_sim.control.est_header --params $(PARAMS) --header $@
+
+# the sensor monitor's thresholds (firmware/core/sens.h's sens_config_t) from [strut_sensors]
+$(SENS_CONFIG): $(SENS_DEPS) | $(SETUP_STAMP)
+	$(PY) -m plant_sim.control.sens_monitor --params $(PARAMS) --header $@
 
 generated: $(GEN_SRCS) $(GEN_HDRS)
 

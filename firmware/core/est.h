@@ -50,6 +50,7 @@
 /* indices into z */
 #define EST_Z_X3 (2U)
 #define EST_Z_X4 (3U)
+#define EST_Z_BS (4U)     /* body accelerometer bias (the sensor monitor reads it) */
 #define EST_Z_F0 (6U)
 #define EST_Z_W  (7U)
 

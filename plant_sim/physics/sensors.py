@@ -240,28 +240,86 @@ def measured_noise_sd(ch: StrutChannel) -> float:
     return math.sqrt(ch.sd ** 2 * (1.0 - p) / (1.0 + p) + ch.lsb ** 2 / 12.0)
 
 
-class StrutSensors:
-    """`StrutSensors(params, seed, T)`; `.measure(plant) -> StrutMeasurement`. The true values are
-    the plant's (plant.sprung_accel, plant.unsprung_accel, x1, Pl); the chamber pressures of a
-    symmetric servo valve are pA,B = (Ps +- Pl)/2. Each low-pass starts at its first input."""
+# Faults of a strut sensor part (the HIL campaign's sensor faults, issue 17), as data: what the
+# ECU then reads on that channel from the onset on.
+#   stuck      the reading frozen at the last one before the onset (an output register that
+#              stops updating, a frozen proof mass)
+#   drift      the part's offset ramps at `rate` (channel units per s) from the onset: a bias
+#              beyond its rating (a cracked mount, a failing reference)
+#   dropout    the part lost: the ECU reads a constant `value` (SI; default 0 = the all-zero
+#              word of a digital part whose data line is pulled low; an open analog input
+#              pulled to 0 V reads the low rail instead: value = the channel's -range)
+#   saturated  the reading at the rail of the part's range (`value` > 0: the high rail, < 0 the
+#              low one; default high)
+STRUT_FAULT_MODES = ("stuck", "drift", "dropout", "saturated")
 
-    def __init__(self, params: Params, seed: int = 0, T: float = 1e-3) -> None:
+
+class StrutFaultError(ValueError):
+    """A strut-sensor fault description names an unknown channel or mode or a bad value."""
+
+
+@dataclass(frozen=True)
+class StrutFault:
+    """One fault of one strut sensor channel (STRUT_SIGNALS) from `onset` s on (to `end` s,
+    default for the rest of the drive)."""
+    channel: str
+    mode: str
+    onset: float
+    end: float = math.inf
+    rate: float = 0.0          # drift: channel units per s
+    value: float | None = None   # dropout: the reading; saturated: its sign picks the rail
+
+    def __post_init__(self) -> None:
+        if self.channel not in STRUT_SIGNALS:
+            raise StrutFaultError(f"strut fault channel {self.channel!r}; valid: {', '.join(STRUT_SIGNALS)}")
+        if self.mode not in STRUT_FAULT_MODES:
+            raise StrutFaultError(f"strut fault mode {self.mode!r}; valid: {', '.join(STRUT_FAULT_MODES)}")
+        if not (math.isfinite(self.onset) and self.onset >= 0.0 and self.end > self.onset):
+            raise StrutFaultError(f"strut fault {self.mode} on {self.channel}: needs 0 <= onset < end, "
+                                  f"got {self.onset!r}..{self.end!r}")
+        if self.mode == "drift" and not (math.isfinite(self.rate) and self.rate != 0.0):
+            raise StrutFaultError(f"strut fault drift on {self.channel}: rate must be finite and "
+                                  f"non-zero, got {self.rate!r}")
+
+    def active(self, t: float) -> bool:
+        return self.onset <= t < self.end
+
+
+class StrutSensors:
+    """`StrutSensors(params, seed, T, faults=())`; `.measure(plant) -> StrutMeasurement`. The true
+    values are the plant's (plant.sprung_accel, plant.unsprung_accel, x1, Pl); the chamber
+    pressures of a symmetric servo valve are pA,B = (Ps +- Pl)/2. Each low-pass starts at its
+    first input. `faults`: StrutFault descriptions, applied by the sample's time k T (the first
+    measure() is k = 0); the noise drawn is the same with or without them."""
+
+    def __init__(self, params: Params, seed: int = 0, T: float = 1e-3,
+                 faults: Sequence[StrutFault] = ()) -> None:
         self.channels = strut_channels(params, T)
         self._Ap = params.actuator.Ap
         self._Ps = params.actuator.Ps
+        self._T = T
         self._rng = np.random.default_rng(seed)
         self._state: list[float] | None = None
+        self._faults = tuple(faults)
+        self._k = 0
+        self._last: list[float] = [0.0] * len(self.channels)   # the previous readings (stuck)
         self.saturation_counts: dict[str, int] = {c.name: 0 for c in self.channels}
 
     def measure(self, plant: StrutMeasured) -> StrutMeasurement:
         x1 = plant.state[0]
         P = plant.p_load
+        t = self._k * self._T
+        self._k += 1
         true = (plant.sprung_accel, plant.unsprung_accel, x1,
                 0.5 * (self._Ps + P), 0.5 * (self._Ps - P))
         noise = self._rng.standard_normal(len(self.channels))
-        raw = [t + c.bias + c.sd * n for t, c, n in zip(true, self.channels, noise)]
+        raw = [t_ + c.bias + c.sd * n for t_, c, n in zip(true, self.channels, noise)]
+        active = [f for f in self._faults if f.active(t)]
+        for f in active:
+            if f.mode == "drift":
+                raw[STRUT_SIGNALS.index(f.channel)] += f.rate * (t - f.onset)
         if self._state is None:
-            self._state = [t + c.bias for t, c in zip(true, self.channels)]
+            self._state = [t_ + c.bias for t_, c in zip(true, self.channels)]
         st = self._state
         out = []
         for i, c in enumerate(self.channels):
@@ -274,4 +332,14 @@ class StrutSensors:
                                   SensorRangeWarning, stacklevel=2)
                 self.saturation_counts[c.name] += 1
             out.append(q)
+        for f in active:
+            i = STRUT_SIGNALS.index(f.channel)
+            c = self.channels[i]
+            if f.mode == "stuck":
+                out[i] = self._last[i]
+            elif f.mode == "dropout":
+                out[i] = c.read(0.0 if f.value is None else f.value)[0]
+            elif f.mode == "saturated":
+                out[i] = c.read(c.lo if (f.value is not None and f.value < 0.0) else c.hi)[0]
+        self._last = out
         return StrutMeasurement(out[0], out[1], out[2], self._Ap * (out[3] - out[4]), out[3], out[4])

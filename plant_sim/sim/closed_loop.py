@@ -35,7 +35,7 @@ from plant_sim.control.lqg import FixedLqgController, GoldenLqgController
 from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.plant import Plant
 from plant_sim.physics.roads import Road, event_start, from_spec
-from plant_sim.physics.sensors import Sensors, StrutSensors
+from plant_sim.physics.sensors import Sensors, StrutFault, StrutSensors
 
 DEFAULT_ROAD = "iso8608:C:20:10:1"
 RUNS = ("passive", "lqr_ideal", "open_loop", "tdc", "failsafe")
@@ -52,7 +52,8 @@ def closed_loop(params: Params, road: Road, run: str, config: dict[str, Any] | N
                 sensor_seed: int = SENSOR_SEED, progress: bool = False, x0: Sequence[float] | None = None,
                 round_inputs: Callable[[np.ndarray, float], tuple[np.ndarray, float]] | None = None,
                 controller: Any = None, extra_delay: int = 0,
-                estimator: dict[str, Any] | None = None) -> dict[str, Any]:
+                estimator: dict[str, Any] | None = None,
+                strut_faults: Sequence[StrutFault] = ()) -> dict[str, Any]:
     """One closed-loop drive. run: passive | lqr_ideal | lqr_ideal_limited | open_loop | tdc |
     lqg | lqg_ideal | lqg_fx, or any other name with `controller` given. lqg / lqg_ideal / lqg_fx:
     the controller sees only the strut's sensors (StrutSensors, same sensor seed) through the
@@ -70,7 +71,9 @@ def closed_loop(params: Params, road: Road, run: str, config: dict[str, Any] | N
     controller was not designed for). A drive whose force diverges stops there (NaN after).
     estimator: the estimator design lqg / lqg_ideal use (plant_sim.control.estimator's dict;
     default: designed for `params`), e.g. one designed for the nominal sensors on a plant whose
-    sensors differ."""
+    sensors differ.
+    strut_faults: faults of the strut's sensor parts (plant_sim.physics.sensors.StrutFault) for
+    lqg / lqg_ideal / lqg_fx: the readings the estimator gets from their onsets on."""
     n = len(road)
     dt = road.dt
     hydraulic = controller is not None or run in ("open_loop", "tdc", "failsafe", "lqg", "lqg_fx")
@@ -87,7 +90,7 @@ def closed_loop(params: Params, road: Road, run: str, config: dict[str, Any] | N
     strut_sens: StrutSensors | None = None
     est: Estimator | None = None
     if controller is None and run in ESTIMATED_RUNS:
-        strut_sens = StrutSensors(params, seed=sensor_seed, T=dt)
+        strut_sens = StrutSensors(params, seed=sensor_seed, T=dt, faults=strut_faults)
         design_est = estimator if estimator is not None else estimator_design(params, T=dt)
         if run == "lqg":
             ctl = GoldenLqgController(dict(law, mode="tdc"), design_est)

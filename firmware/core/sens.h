@@ -1,0 +1,77 @@
+/*
+ * sens.h - sensor-health monitor of the strut's sensors (docs/sensor-monitor.md): one call per
+ * period on the readings the estimator gets (est_meas_t, raw counts of each part's LSB) and the
+ * estimator's state (read-only: its posterior accelerometer bias estimates b_s, b_u). Per channel
+ * (SENS_CH_*), latched until sens_init:
+ *
+ *   stuck      stuck_repeats repeats of one reading off the rail (a healthy part's noise makes
+ *              that improbable: the bound and its probability in sens_config.h)
+ *   saturated  |reading| >= rail for sat_periods periods in a row
+ *   drift      |b_s| (body) or |b_u| (wheel), Q16.16 counts, above bias_limit_q16 for
+ *              drift_periods periods in a row (the height sensor has no bias state: no drift check)
+ *   dropout    a lost part reads a constant: 0 (a digital part's all-zero word) is caught as
+ *              stuck, the rail (an open analog input) as saturated
+ *
+ * Thresholds: generated into firmware/generated/sens_config.h by plant_sim/control/sens_monitor.py
+ * from [strut_sensors] and tuning/sensor_monitor.toml; never by hand. Golden model:
+ * plant_sim/control/sens_golden.py, bit-identical (tests/vectors/sens).
+ *
+ * Wiring (ecu_step, after est_step of the same period): a SENS_FAULT makes the step's inputs
+ * invalid (ACTIVE -> DEGRADED -> FAILSAFE as for any invalid input; the latch keeps them invalid
+ * until ecu_init) and sets the sensor flag of the channel's side: body accelerometer and height
+ * sensor ECU_FAULT_CHS_SENSOR, wheel accelerometer ECU_FAULT_ACT_SENSOR (docs/sensor-monitor.md).
+ */
+#ifndef SENS_H
+#define SENS_H
+
+#include <stdint.h>
+#include <stdbool.h>
+#include "est.h"
+
+#define SENS_NCH       (3U)   /* channels, est_meas_t's order */
+#define SENS_NBIAS     (2U)   /* the first two have a bias state: z[EST_Z_BS], z[EST_Z_BS + 1] */
+#define SENS_CH_BODY   (0U)   /* body accelerometer */
+#define SENS_CH_WHEEL  (1U)   /* wheel accelerometer */
+#define SENS_CH_TRAVEL (2U)   /* height (travel) sensor */
+
+/* why a channel is faulty: bits of sens_state_t.why[ch] */
+#define SENS_WHY_STUCK     (1U)
+#define SENS_WHY_SATURATED (2U)
+#define SENS_WHY_DRIFT     (4U)
+
+typedef enum {
+    SENS_OK = 0,           /* no channel faulty */
+    SENS_FAULT = 1,        /* a channel is faulty (latched): *faulty has its bit */
+    SENS_ERR_NULL = 2,     /* a pointer argument was NULL (nothing changed) */
+    SENS_ERR_CONFIG = 3    /* a threshold outside its range (sens_init) */
+} sens_status_t;
+
+typedef struct {
+    int16_t rail[SENS_NCH];             /* counts, 1..32767: |reading| >= rail is at the rail */
+    uint16_t stuck_repeats[SENS_NCH];   /* >= 1 */
+    uint16_t sat_periods[SENS_NCH];     /* >= 1 */
+    int32_t bias_limit_q16[SENS_NBIAS]; /* Q16.16 counts of the accelerometer's LSB, > 0 */
+    uint16_t drift_periods;             /* >= 1 */
+} sens_config_t;
+
+typedef struct {
+    int16_t last[SENS_NCH];        /* the previous readings */
+    uint16_t repeats[SENS_NCH];    /* repeats of last, off the rail */
+    uint16_t at_rail[SENS_NCH];    /* periods at the rail in a row */
+    uint16_t beyond[SENS_NBIAS];   /* periods with the bias estimate beyond its limit in a row */
+    uint8_t why[SENS_NCH];         /* SENS_WHY_* found so far (latched) */
+    bool started;                  /* last valid */
+} sens_state_t;
+
+/* Check cfg's ranges and start s with nothing seen. */
+sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s);
+
+/*
+ * One period: y the readings, est the estimator's state after this period's est_step (its post).
+ * *faulty <- the mask of faulty channels (bit SENS_CH_*), latched. Returns SENS_FAULT when the
+ * mask is not 0, SENS_OK otherwise, SENS_ERR_NULL on a NULL argument (nothing changed).
+ */
+sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_meas_t *y,
+                        const est_state_t *est, uint8_t *faulty);
+
+#endif /* SENS_H */

@@ -1,0 +1,64 @@
+"""Bit-exact golden model of the sensor-health monitor (firmware/core/sens.c), in Python integers.
+
+`SensorMonitor(fx)` with fx = plant_sim.control.sens_monitor.to_fixed(params) runs sens_step
+operation for operation: the same saturating counters, comparisons and latches. Tested
+bit-identical against the C on the monitor vectors (tests/vectors/sens, plant_sim.control.sens_vectors).
+
+    mon = SensorMonitor(to_fixed(params))
+    status, faulty = mon.step((body_accel, wheel_accel, travel), (b_s_q16, b_u_q16))
+    mon.why            # per channel: SENS_WHY_* bits, latched
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+N_CH, N_BIAS = 3, 2
+UINT16_MAX = (1 << 16) - 1
+# sens_status_t, SENS_WHY_* (sens.h)
+SENS_OK, SENS_FAULT = 0, 1
+WHY_STUCK, WHY_SATURATED, WHY_DRIFT = 1, 2, 4
+WHY_NAMES = {WHY_STUCK: "stuck", WHY_SATURATED: "saturated", WHY_DRIFT: "drift"}
+
+
+def _count(cond: bool, n: int) -> int:
+    """sens.c count_if: +1 (saturating at UINT16_MAX) while cond holds, else 0."""
+    return min(n + 1, UINT16_MAX) if cond else 0
+
+
+class SensorMonitor:
+    def __init__(self, fx: Mapping[str, Any]) -> None:
+        self.fx = fx
+        self.reset()
+
+    def reset(self) -> None:
+        self.last = [0] * N_CH
+        self.repeats = [0] * N_CH
+        self.at_rail = [0] * N_CH
+        self.beyond = [0] * N_BIAS
+        self.why = [0] * N_CH
+        self.started = False
+
+    def step(self, y: Sequence[int], bias_q16: Sequence[int]) -> tuple[int, int]:
+        """(status, faulty channel mask) for one period's readings (counts) and the estimator's
+        posterior bias states b_s, b_u (Q16.16 counts)."""
+        fx = self.fx
+        mask = 0
+        for i in range(N_CH):
+            v = int(y[i])
+            rail = abs(v) >= fx["rail"][i]
+            self.at_rail[i] = _count(rail, self.at_rail[i])
+            self.repeats[i] = _count(self.started and not rail and v == self.last[i], self.repeats[i])
+            self.last[i] = v
+            if self.repeats[i] >= fx["stuck_repeats"][i]:
+                self.why[i] |= WHY_STUCK
+            if self.at_rail[i] >= fx["sat_periods"][i]:
+                self.why[i] |= WHY_SATURATED
+            if i < N_BIAS:
+                self.beyond[i] = _count(abs(int(bias_q16[i])) > fx["bias_limit_q16"][i], self.beyond[i])
+                if self.beyond[i] >= fx["drift_periods"]:
+                    self.why[i] |= WHY_DRIFT
+            if self.why[i]:
+                mask |= 1 << i
+        self.started = True
+        return (SENS_FAULT if mask else SENS_OK), mask
