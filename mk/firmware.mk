@@ -90,7 +90,8 @@ test-firmware: $(addprefix $(FW_BUILD)/strict/,$(FW_TESTS)) $(addprefix $(FW_BUI
 # ---- golden vectors ---------------------------------------------------------------------------
 test-vectors: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
 	$(PY) tests/firmware/run_vectors.py --build $(FW_BUILD)/vectors --cc $(FW_CC)
-	$(PY) -m pytest -q -p no:cacheprovider tests/firmware/test_cheader.py tests/python/test_est_golden.py
+	$(PY) -m pytest -q -p no:cacheprovider tests/firmware/test_cheader.py tests/python/test_est_golden.py \
+	  tests/python/test_sens_monitor.py
 
 # ---- MISRA C:2012 (cppcheck misra addon) -----------------------------------------------------
 MISRA_PY   := $(firstword $(wildcard /usr/share/cppcheck/addons/misra.py /usr/lib/x86_64-linux-gnu/cppcheck/addons/misra.py))

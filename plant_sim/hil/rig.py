@@ -58,6 +58,7 @@ from plant_sim.physics.roads import Road
 from plant_sim.sim import closed_loop as sim
 from plant_sim.sim import metrics as mt
 from plant_sim.sim import scorecard
+from plant_sim.hil import strut_faults
 from plant_sim.hil import targets as hil_targets
 from plant_sim.sim.plots import pyplot, save_figure
 
@@ -69,12 +70,13 @@ DEFAULT_ROAD = "iso8608:C:20:10:1"
 
 # Bounds (ms of simulated time) from firmware/core: RX timeout 3.5 ms, status every 10 ms,
 # fail-safe ramp 10 V / 0.2 V per step = 50 ms, qualification 20 ms.
-BOUND_DETECT_MS = 3.5 + 1 + 10 + 1        # flag visible in an ECU_Status
-BOUND_ZERO_V_MS = 3.5 + 1 + 50 + 1        # valve at 0 V
+RX_TIMEOUT_MS = 3.5
+BOUND_DETECT_MS = RX_TIMEOUT_MS + 1 + 10 + 1        # flag visible in an ECU_Status
+BOUND_ZERO_V_MS = RX_TIMEOUT_MS + 1 + 50 + 1        # valve at 0 V
 BOUND_RECOVER_MS = 20 + 1 + 10 + 1        # ACTIVE again in an ECU_Status after the fault clears
 # Strut passive (CMD_StrutActive = 0, bypass open) in an ECU_ValveCmd: the supervisor opens the
 # bypass on the step it leaves ACTIVE (timeout + 1 step), seen in that step's command.
-BOUND_PASSIVE_MS = 3.5 + 1 + 1
+BOUND_PASSIVE_MS = RX_TIMEOUT_MS + 1 + 1
 # Monitor: an oscillation visible within 3 periods, share > 0.4 after 17 event periods (filter
 # 2^-5: 1 - (31/32)^17 = 0.42), then the next ECU_Status.
 BOUND_DETUNE_MS = 3 + 17 + 10 + 1
@@ -88,9 +90,9 @@ E2E_TALLY_TRIP = 4
 E2E_SHARE_MS = 206
 BOUND_E2E_TALLY_RECOVER_MS = E2E_TALLY_TRIP + BOUND_RECOVER_MS
 BOUND_E2E_SHARE_MS = E2E_SHARE_MS + 1 + 10 + 1
-BOUND_E2E_SHARE_ZERO_V_MS = E2E_SHARE_MS + BOUND_ZERO_V_MS - 3.5
+BOUND_E2E_SHARE_ZERO_V_MS = E2E_SHARE_MS + BOUND_ZERO_V_MS - RX_TIMEOUT_MS
 BOUND_E2E_SHARE_RECOVER_MS = E2E_SHARE_MS + BOUND_RECOVER_MS
-BOUND_E2E_SHARE_PASSIVE_MS = E2E_SHARE_MS + BOUND_PASSIVE_MS - 3.5
+BOUND_E2E_SHARE_PASSIVE_MS = E2E_SHARE_MS + BOUND_PASSIVE_MS - RX_TIMEOUT_MS
 
 # Safe-state ride (issue 11): over a fault's safe-state window (from its 0 V step, strut passive,
 # to the fault's end) RMS sprung acceleration and RMS tyre deflection within this share of the
@@ -140,6 +142,19 @@ EXPECT: dict[str, dict[str, Any]] = {
     # checks reject it (E2E, counter, echo)
     "cmd_flood": dict(flags=0, zero_v=False),
 }
+
+
+def _strut_expect(kind: str) -> dict[str, Any]:
+    """A strut-sensor fault (plant_sim.hil.strut_faults): the ECU's sensor monitor detects it
+    within its latency, which takes the RX timeout's place in the supervisor's bounds; then the
+    reaction to any invalid input. Latched until the ECU restarts (no recovery)."""
+    extra = strut_faults.campaign_latency_ms(kind) - RX_TIMEOUT_MS
+    return dict(flags=FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"], zero_v=True, latched=True,
+                detect_ms=BOUND_DETECT_MS + extra, passive_ms=BOUND_PASSIVE_MS + extra,
+                zero_v_ms=BOUND_ZERO_V_MS + extra)
+
+
+EXPECT.update({k: _strut_expect(k) for k in strut_faults.STRUT_FAULT_KINDS})
 
 
 class RigError(RuntimeError):

@@ -120,7 +120,8 @@ def main() -> int:
         print("test-vectors: a vector perturbed by 12 mV is rejected (as it must be)")
     print(f"test-vectors: {len(vectors) - failed}/{len(vectors)} vectors within tolerance")
     est_failed = est_vectors(build, a.cc)
-    return 1 if (failed or est_failed) else 0
+    sens_failed = sens_vectors(build, a.cc)
+    return 1 if (failed or est_failed or sens_failed) else 0
 
 
 def est_vectors(build: Path, cc: str) -> int:
@@ -162,6 +163,49 @@ def est_vectors(build: Path, cc: str) -> int:
     else:
         print("test-vectors: an estimator vector off by one LSB is rejected (as it must be)")
     print(f"test-vectors: estimator {len(vectors) - failed}/{len(vectors)} vectors bit-identical (C == golden)")
+    return failed
+
+
+
+def sens_vectors(build: Path, cc: str) -> int:
+    """The sensor monitor's vectors (tests/vectors/sens): the C sens_step against the bit-exact
+    golden model's outputs, per parameter set with its generated sens_config.h (sens.c alone).
+    Returns the failures."""
+    from plant_sim.control.sens_monitor import write_header as write_sens_header
+    from plant_sim.physics.params import load_params
+    vectors = sorted((ROOT / "tests/vectors/sens").glob("*.csv"))
+    if not vectors:
+        print("test-vectors: no sensor-monitor vectors found")
+        return 1
+    exes: dict[str, Path] = {}
+    failed = 0
+    for v in vectors:
+        pset = v.open().readline().split()[1].split("=", 1)[1]
+        if pset not in exes:
+            d = build / f"sens_{pset}"
+            d.mkdir(parents=True, exist_ok=True)
+            write_sens_header(load_params(pset), d / "sens_config.h")
+            exe = d / "sens_vector_check"
+            subprocess.run([cc, *WARN, "-O2", f"-I{d}", f"-I{ROOT}/firmware/core", "-o", str(exe),
+                            str(ROOT / "tests/firmware/sens_vector_check.c"), str(ROOT / "firmware/core/sens.c")],
+                           check=True)
+            exes[pset] = exe
+        failed += subprocess.run([str(exes[pset]), str(v.relative_to(ROOT))], cwd=ROOT).returncode != 0
+    # the comparison must be able to fail: the first vector with a fault, one reason bit flipped
+    v = next(p for p in vectors if "stuck" in p.name)
+    lines = v.read_text().splitlines(keepends=True)
+    cols = lines[-1].rstrip("\n").split(",")
+    cols[-3] = str(int(cols[-3]) ^ 1)
+    lines[-1] = ",".join(cols) + "\n"
+    bad = build / "sens_perturbed.csv"
+    bad.write_text("".join(lines))
+    pset = v.open().readline().split()[1].split("=", 1)[1]
+    if subprocess.run([str(exes[pset]), str(bad)], capture_output=True).returncode == 0:
+        print("test-vectors: FAILED, a sensor-monitor vector with one reason bit flipped passed")
+        failed += 1
+    else:
+        print("test-vectors: a sensor-monitor vector with one reason bit flipped is rejected (as it must be)")
+    print(f"test-vectors: sensor monitor {len(vectors) - failed}/{len(vectors)} vectors bit-identical (C == golden)")
     return failed
 
 

@@ -1,0 +1,157 @@
+"""The sensor-health monitor's Python side (docs/sensor-monitor.md): thresholds derived from
+[strut_sensors] (the stuck bound against a Monte Carlo of the healthy part), the header, the
+golden model against the committed vectors, and the strut-sensor fault modes of StrutSensors."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from plant_sim.control import sens_monitor as sm
+from plant_sim.control import sens_vectors as sv
+from plant_sim.control.sens_golden import (SENS_FAULT, SENS_OK, WHY_DRIFT, WHY_SATURATED, WHY_STUCK,
+                                           SensorMonitor)
+from plant_sim.physics.params import load_params
+from plant_sim.physics.sensors import STRUT_SIGNALS, StrutFault, StrutFaultError, StrutSensors, strut_channels
+
+VECTORS = sorted(sv.DEFAULT_OUT.glob("*.csv"))
+
+
+@pytest.fixture(scope="module")
+def seed():
+    return load_params("seed")
+
+
+def test_vectors_exist():
+    assert len(VECTORS) == len(sv.SETS) * len(sv.SCENARIOS)
+
+
+@pytest.mark.parametrize("path", VECTORS, ids=lambda p: p.name)
+def test_golden_replays_vector_bit_for_bit(path):
+    assert sv.replay(path) is None
+
+
+@pytest.mark.parametrize("name", sm.CHANNELS)
+def test_stuck_bound_holds_for_the_healthy_part(seed, name):
+    """The repeat bound q is an upper bound of the healthy part's run tail at rest: a run of r
+    repeats is at most as frequent as q^r (1e6 samples of the part's own noise, low-pass and LSB,
+    at its rated bias plus a third of an LSB)."""
+    c = {ch.name: ch for ch in strut_channels(seed, 1e-3)}[name]
+    q = sm.repeat_probability(c)
+    rng = np.random.default_rng(3)
+    n = 1_000_000
+    s = lfilter([1.0 - c.pole], [1.0, -c.pole], c.sd * rng.standard_normal(n)) + c.bias + c.lsb / 3.0
+    r = np.round(s / c.lsb).astype(np.int64)
+    same = np.concatenate(([0], (r[1:] == r[:-1]).astype(np.int8), [0]))
+    edges = np.flatnonzero(np.diff(same))
+    runs = edges[1::2] - edges[::2]
+    for k in range(1, 8):
+        measured = (runs >= k).sum() / n
+        assert measured <= q ** k, (k, measured, q ** k)
+    th = sm.thresholds(seed)
+    reps = th["channels"][name]["stuck_repeats"]
+    assert q ** reps <= th["false_alarm_per_period"] < q ** (reps - 1)
+
+
+def test_thresholds_from_params(seed):
+    th = sm.thresholds(seed)
+    s = seed.strut_sensors
+    fx = sm.to_fixed(seed)
+    tu = sm.load_tuning()
+    assert fx["rail"] == [round(s.body_accel_range / s.body_accel_lsb), round(s.wheel_accel_range / s.wheel_accel_lsb),
+                          round(s.height_range / s.height_lsb)]
+    lim = s.body_accel_bias * (1 + tu.drift_margin)
+    assert fx["bias_limit_q16"][0] == round(lim / s.body_accel_lsb * 65536)
+    assert fx["sat_periods"] == [math.ceil(tu.sat_hold_ms)] * 3
+    assert fx["drift_periods"] == math.ceil(tu.drift_hold_ms)
+    assert th["channels"]["body_accel"]["bias_limit"] == pytest.approx(lim)
+
+
+def test_header_text(seed, tmp_path):
+    p = tmp_path / "sens_config.h"
+    sm.write_header(seed, p)
+    txt = p.read_text()
+    fx = sm.to_fixed(seed)
+    assert "GENERATED" in txt and "#define SENS_CONFIG_INIT" in txt
+    assert ".rail = { " + ", ".join(str(v) for v in fx["rail"]) + " }" in txt
+    assert f".drift_periods = {fx['drift_periods']}," in txt
+
+
+def test_bad_tuning_raises(tmp_path):
+    p = tmp_path / "m.toml"
+    p.write_text("[stuck]\nfalse_alarm_per_period = 2.0\n[saturated]\nhold_ms = 20.0\n"
+                 "[drift]\nmargin = 0.5\nhold_ms = 50.0\n")
+    with pytest.raises(sm.SensMonitorError, match="false_alarm_per_period"):
+        sm.load_tuning(p)
+    p.write_text("[stuck]\nfalse_alarm_per_period = 1e-9\n")
+    with pytest.raises(sm.SensMonitorError, match="missing key 'saturated'"):
+        sm.load_tuning(p)
+
+
+def test_cli_one_line_error(capsys, tmp_path):
+    assert sm.main(["--params", "nope", "--header", str(tmp_path / "h.h")]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nope" in err[0]
+
+
+def test_golden_monitor_verdicts(seed):
+    fx = sm.to_fixed(seed)
+    mon = SensorMonitor(fx)
+    n = fx["stuck_repeats"][0]
+    for k in range(n):                      # n readings: n - 1 repeats of the body's 5
+        assert mon.step((5, k % 2, -(k % 2)), (0, 0)) == (SENS_OK, 0)
+    assert mon.step((5, 0, 1), (0, 0)) == (SENS_FAULT, 1) and mon.why == [WHY_STUCK, 0, 0]
+    mon.reset()
+    for _ in range(fx["sat_periods"][1]):
+        st, mask = mon.step((1, -fx["rail"][1], 0), (0, fx["bias_limit_q16"][1] + 1))
+    assert mask == 2 and mon.why[1] & WHY_SATURATED
+    mon.reset()
+    for k in range(fx["drift_periods"]):
+        st, mask = mon.step((k % 2, k % 3, k % 2), (-fx["bias_limit_q16"][0] - 1, fx["bias_limit_q16"][1]))
+    assert (st, mask) == (SENS_FAULT, 1) and mon.why[0] == WHY_DRIFT
+
+
+class _Still:
+    """A plant at rest (StrutMeasured)."""
+    state = (0.0, 0.0, 0.0, 0.0)
+    force = 0.0
+    sprung_accel = 0.0
+    unsprung_accel = 0.0
+    p_load = 0.0
+
+
+def _readings(p, faults, n=200, seed=9):
+    sens = StrutSensors(p, seed=seed, T=1e-3, faults=faults)
+    return np.array([[m.body_accel, m.wheel_accel, m.travel, m.pressure_a, m.pressure_b]
+                     for m in (sens.measure(_Still()) for _ in range(n))])
+
+
+def test_strut_fault_modes(seed):
+    healthy = _readings(seed, ())
+    ch = {c.name: c for c in strut_channels(seed, 1e-3)}
+    stuck = _readings(seed, (StrutFault("body_accel", "stuck", 0.1),))
+    assert np.all(stuck[100:, 0] == healthy[99, 0]) and np.array_equal(stuck[:100], healthy[:100])
+    assert np.array_equal(stuck[:, 1:], healthy[:, 1:])      # the same noise on the other channels
+    drop = _readings(seed, (StrutFault("wheel_accel", "dropout", 0.05, end=0.15),))
+    assert np.all(drop[50:150, 1] == 0.0) and np.array_equal(drop[150:, 1], healthy[150:, 1])
+    rail = _readings(seed, (StrutFault("height", "saturated", 0.0, value=-1.0),))
+    assert np.all(rail[:, 2] == ch["height"].read(-seed.strut_sensors.height_range)[0])
+    drift = _readings(seed, (StrutFault("body_accel", "drift", 0.1, rate=10.0),))
+    assert np.array_equal(drift[:101, 0], healthy[:101, 0])
+    # the offset ramps through the part's low-pass: 10 m/s^2 per s x 0.1 s = 1 m/s^2 at the end
+    assert np.mean(drift[-5:, 0] - healthy[-5:, 0]) == pytest.approx(10.0 * 0.099, abs=0.05)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(channel="tyre", mode="stuck", onset=0.0), "channel 'tyre'"),
+    (dict(channel="body_accel", mode="frozen", onset=0.0), "mode 'frozen'"),
+    (dict(channel="body_accel", mode="stuck", onset=1.0, end=0.5), "onset < end"),
+    (dict(channel="body_accel", mode="drift", onset=0.0), "rate"),
+])
+def test_strut_fault_rejects(kw, match):
+    with pytest.raises(StrutFaultError, match=match):
+        StrutFault(**kw)
+    assert "body_accel" in STRUT_SIGNALS
