@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -127,38 +127,50 @@ def compare_float(path: str | Path) -> dict[str, np.ndarray]:
             "max": np.max(np.abs(d), axis=0), "clipped": np.array(int(np.sum(~ok)))}
 
 
+WriteVector = Callable[[Path, str, str], int]
+Replay = Callable[[Path], "tuple[int, str, str] | None"]
+
+
 def generate(out: str | Path = DEFAULT_OUT, sets: Sequence[str] = SETS,
-             scenarios: Sequence[str] = tuple(SCENARIOS)) -> list[Path]:
+             scenarios: Sequence[str] = tuple(SCENARIOS), write: WriteVector = write_vector) -> list[Path]:
+    """Write <out>/<set>_<scenario>.csv for every set and scenario with `write`."""
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for pset in sets:
         for sc in scenarios:
             p = out_dir / f"{pset}_{sc}.csv"
-            n = write_vector(p, pset, sc)
+            n = write(p, pset, sc)
             print(f"{p}: {n} rows", file=sys.stderr)
             written.append(p)
     return written
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.est_vectors", description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default=str(DEFAULT_OUT))
-    ap.add_argument("--params", nargs="+", default=list(SETS))
+def vector_main(argv: Sequence[str] | None, module: str, label: str, default_out: Path, sets: Sequence[str],
+                scenarios: Sequence[str], write: WriteVector, replay_one: Replay) -> int:
+    """The CLI of a core module's vector generator: write the vectors, or --check the committed
+    ones against the golden model."""
+    mod = sys.modules[module]
+    ap = argparse.ArgumentParser(prog=f"python -m {module}", description=(mod.__doc__ or "").split("\n")[0])
+    ap.add_argument("--out", default=str(default_out))
+    ap.add_argument("--params", nargs="+", default=list(sets))
     ap.add_argument("--check", action="store_true", help="replay the committed vectors through the golden model")
     a = ap.parse_args(argv)
     if a.check:
         files = sorted(Path(a.out).glob("*.csv"))
-        bad = {f.name: r for f in files if (r := replay(f)) is not None}
+        bad = {f.name: r for f in files if (r := replay_one(f)) is not None}
         if bad or not files:
-            print("est vectors: stale or missing (regenerate with `python -m plant_sim.control.est_vectors`): "
+            print(f"{label} vectors: stale or missing (regenerate with `python -m {module}`): "
                   + (", ".join(f"{k} {v}" for k, v in bad.items()) or "no files"))
             return 1
-        print(f"est vectors: {len(files)} up to date")
+        print(f"{label} vectors: {len(files)} up to date")
         return 0
-    generate(a.out, sets=a.params)
+    generate(a.out, sets=a.params, scenarios=scenarios, write=write)
     return 0
 
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return vector_main(argv, __name__, "est", DEFAULT_OUT, SETS, tuple(SCENARIOS), write_vector, replay)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -13,7 +13,6 @@ current thresholds (a threshold change fails until the vectors are regenerated).
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,7 +21,7 @@ import numpy as np
 
 from plant_sim.control.est_golden import FixedEstimator
 from plant_sim.control.est_header import to_fixed as est_to_fixed
-from plant_sim.control.est_vectors import to_counts
+from plant_sim.control.est_vectors import to_counts, vector_main
 from plant_sim.control.estimator import STATES, estimator_design
 from plant_sim.control.sens_golden import N_CH, SensorMonitor
 from plant_sim.control.sens_monitor import CHANNELS, to_fixed
@@ -112,37 +111,8 @@ def replay(path: str | Path) -> tuple[int, str, str] | None:
     return None
 
 
-def generate(out: str | Path = DEFAULT_OUT, sets: Sequence[str] = SETS) -> list[Path]:
-    out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for pset in sets:
-        for sc in SCENARIOS:
-            p = out_dir / f"{pset}_{sc}.csv"
-            n = write_vector(p, pset, sc)
-            print(f"{p}: {n} rows", file=sys.stderr)
-            written.append(p)
-    return written
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m plant_sim.control.sens_vectors", description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default=str(DEFAULT_OUT))
-    ap.add_argument("--params", nargs="+", default=list(SETS))
-    ap.add_argument("--check", action="store_true", help="replay the committed vectors through the golden model")
-    a = ap.parse_args(argv)
-    if a.check:
-        files = sorted(Path(a.out).glob("*.csv"))
-        bad = {f.name: r for f in files if (r := replay(f)) is not None}
-        if bad or not files:
-            print("sens vectors: stale or missing (regenerate with `python -m plant_sim.control.sens_vectors`): "
-                  + (", ".join(f"{k} {v}" for k, v in bad.items()) or "no files"))
-            return 1
-        print(f"sens vectors: {len(files)} up to date")
-        return 0
-    generate(a.out, sets=a.params)
-    return 0
-
+    return vector_main(argv, __name__, "sens", DEFAULT_OUT, SETS, tuple(SCENARIOS), write_vector, replay)
 
 if __name__ == "__main__":
     sys.exit(main())

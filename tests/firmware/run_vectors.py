@@ -124,90 +124,74 @@ def main() -> int:
     return 1 if (failed or est_failed or sens_failed) else 0
 
 
-def est_vectors(build: Path, cc: str) -> int:
-    """The estimator's vectors (tests/vectors/est): the C est_step against the bit-exact golden
-    model's outputs, per parameter set with its generated est_config.h (est.c alone: the estimator
-    needs no other core file). Returns the failures."""
-    from plant_sim.control.est_header import write_header as write_est_header
+def _vector_set(path: Path) -> str:
+    return path.open().readline().split()[1].split("=", 1)[1]
+
+
+def bit_exact_vectors(build: Path, cc: str, what: str, subdir: str, core: str, write_header, header: str,
+                      perturb) -> int:
+    """One core module's vectors (tests/vectors/<subdir>): the C module against the bit-exact golden
+    model's outputs, per parameter set with its generated header (the module alone: <core>.c and
+    tests/firmware/<core>_vector_check.c). The comparison must be able to fail: the first vector
+    perturbed by `perturb(lines)` (one output changed) must be rejected. Returns the failures."""
     from plant_sim.physics.params import load_params
-    vectors = sorted((ROOT / "tests/vectors/est").glob("*.csv"))
+    vectors = sorted((ROOT / "tests/vectors" / subdir).glob("*.csv"))
     if not vectors:
-        print("test-vectors: no estimator vectors found")
+        print(f"test-vectors: no {what} vectors found")
         return 1
     exes: dict[str, Path] = {}
     failed = 0
     for v in vectors:
-        pset = v.open().readline().split()[1].split("=", 1)[1]
+        pset = _vector_set(v)
         if pset not in exes:
-            d = build / f"est_{pset}"
+            d = build / f"{subdir}_{pset}"
             d.mkdir(parents=True, exist_ok=True)
-            write_est_header(load_params(pset), d / "est_config.h")
-            exe = d / "est_vector_check"
+            write_header(load_params(pset), d / header)
+            exe = d / f"{core}_vector_check"
             subprocess.run([cc, *WARN, "-O2", f"-I{d}", f"-I{ROOT}/firmware/core", f"-I{ROOT}/firmware/generated",
-                            "-o", str(exe), str(ROOT / "tests/firmware/est_vector_check.c"), str(ROOT / "firmware/core/est.c")],
-                           check=True)
+                            "-o", str(exe), str(ROOT / f"tests/firmware/{core}_vector_check.c"),
+                            str(ROOT / f"firmware/core/{core}.c")], check=True)
             exes[pset] = exe
         failed += subprocess.run([str(exes[pset]), str(v.relative_to(ROOT))], cwd=ROOT).returncode != 0
-    # the comparison must be able to fail: one posterior value off by one raw LSB
-    v = vectors[0]
+    v, why = perturb(vectors)
     lines = v.read_text().splitlines(keepends=True)
-    cols = lines[10].rstrip("\n").split(",")
-    cols[-1] = str(int(cols[-1]) + 1)
-    lines[10] = ",".join(cols) + "\n"
-    bad = build / "est_perturbed.csv"
-    bad.write_text("".join(lines))
-    pset = v.open().readline().split()[1].split("=", 1)[1]
-    if subprocess.run([str(exes[pset]), str(bad)], capture_output=True).returncode == 0:
-        print("test-vectors: FAILED, an estimator vector off by one LSB passed")
+    bad = build / f"{subdir}_perturbed.csv"
+    bad.write_text("".join(why(lines)))
+    if subprocess.run([str(exes[_vector_set(v)]), str(bad)], capture_output=True).returncode == 0:
+        print(f"test-vectors: FAILED, one {what} vector with {why.__doc__} passed")
         failed += 1
     else:
-        print("test-vectors: an estimator vector off by one LSB is rejected (as it must be)")
-    print(f"test-vectors: estimator {len(vectors) - failed}/{len(vectors)} vectors bit-identical (C == golden)")
+        print(f"test-vectors: one {what} vector with {why.__doc__} is rejected (as it must be)")
+    print(f"test-vectors: {what} {len(vectors) - failed}/{len(vectors)} vectors bit-identical (C == golden)")
     return failed
 
+
+def _bump_cell(lines: list[str], row: int, col: int, f) -> list[str]:
+    cols = lines[row].rstrip("\n").split(",")
+    cols[col] = str(f(int(cols[col])))
+    return lines[:row] + [",".join(cols) + "\n"] + lines[row + 1:]
+
+
+def est_vectors(build: Path, cc: str) -> int:
+    """The estimator's vectors (tests/vectors/est): est_step bit for bit, with est_config.h."""
+    from plant_sim.control.est_header import write_header as write_est_header
+
+    def off_by_one(lines: list[str]) -> list[str]:
+        """one posterior value off by one LSB"""
+        return _bump_cell(lines, 10, -1, lambda x: x + 1)
+    return bit_exact_vectors(build, cc, "estimator", "est", "est", write_est_header, "est_config.h",
+                             lambda vs: (vs[0], off_by_one))
 
 
 def sens_vectors(build: Path, cc: str) -> int:
-    """The sensor monitor's vectors (tests/vectors/sens): the C sens_step against the bit-exact
-    golden model's outputs, per parameter set with its generated sens_config.h (sens.c alone).
-    Returns the failures."""
+    """The sensor monitor's vectors (tests/vectors/sens): sens_step bit for bit, with sens_config.h."""
     from plant_sim.control.sens_monitor import write_header as write_sens_header
-    from plant_sim.physics.params import load_params
-    vectors = sorted((ROOT / "tests/vectors/sens").glob("*.csv"))
-    if not vectors:
-        print("test-vectors: no sensor-monitor vectors found")
-        return 1
-    exes: dict[str, Path] = {}
-    failed = 0
-    for v in vectors:
-        pset = v.open().readline().split()[1].split("=", 1)[1]
-        if pset not in exes:
-            d = build / f"sens_{pset}"
-            d.mkdir(parents=True, exist_ok=True)
-            write_sens_header(load_params(pset), d / "sens_config.h")
-            exe = d / "sens_vector_check"
-            subprocess.run([cc, *WARN, "-O2", f"-I{d}", f"-I{ROOT}/firmware/core", "-o", str(exe),
-                            str(ROOT / "tests/firmware/sens_vector_check.c"), str(ROOT / "firmware/core/sens.c")],
-                           check=True)
-            exes[pset] = exe
-        failed += subprocess.run([str(exes[pset]), str(v.relative_to(ROOT))], cwd=ROOT).returncode != 0
-    # the comparison must be able to fail: the first vector with a fault, one reason bit flipped
-    v = next(p for p in vectors if "stuck" in p.name)
-    lines = v.read_text().splitlines(keepends=True)
-    cols = lines[-1].rstrip("\n").split(",")
-    cols[-3] = str(int(cols[-3]) ^ 1)
-    lines[-1] = ",".join(cols) + "\n"
-    bad = build / "sens_perturbed.csv"
-    bad.write_text("".join(lines))
-    pset = v.open().readline().split()[1].split("=", 1)[1]
-    if subprocess.run([str(exes[pset]), str(bad)], capture_output=True).returncode == 0:
-        print("test-vectors: FAILED, a sensor-monitor vector with one reason bit flipped passed")
-        failed += 1
-    else:
-        print("test-vectors: a sensor-monitor vector with one reason bit flipped is rejected (as it must be)")
-    print(f"test-vectors: sensor monitor {len(vectors) - failed}/{len(vectors)} vectors bit-identical (C == golden)")
-    return failed
 
+    def flipped(lines: list[str]) -> list[str]:
+        """one reason bit flipped"""
+        return _bump_cell(lines, len(lines) - 1, -3, lambda x: x ^ 1)
+    return bit_exact_vectors(build, cc, "sensor monitor", "sens", "sens", write_sens_header, "sens_config.h",
+                             lambda vs: (next(p for p in vs if "stuck" in p.name), flipped))
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -10,6 +10,7 @@
  */
 #include <stdio.h>
 #include <stdlib.h>
+#include "csv_rows.h"
 #include "sens.h"
 #include "sens_config.h"
 
@@ -17,30 +18,11 @@
 #define N_OUT  (2 + 3)
 #define N_COLS (N_IN + N_OUT)
 
-static int parse_row(const char *line, long long v[N_COLS])
-{
-    const char *p = line;
-    for (int i = 0; i < N_COLS; i++) {
-        char *end = NULL;
-        v[i] = strtoll(p, &end, 10);
-        if (end == p) {
-            return -1;
-        }
-        p = (*end == ',') ? end + 1 : end;
-    }
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
     static const sens_config_t cfg = SENS_CONFIG_INIT;
-    if (argc != 2) {
-        fprintf(stderr, "usage: %s FILE.csv\n", argv[0]);
-        return 2;
-    }
-    FILE *fp = fopen(argv[1], "r");
+    FILE *fp = csv_open(argc, argv);
     if (fp == NULL) {
-        perror(argv[1]);
         return 2;
     }
     sens_state_t s;
@@ -54,11 +36,11 @@ int main(int argc, char **argv)
     long rows = 0, fault_rows = 0;
     int bad = 0;
     while ((bad == 0) && (fgets(line, (int)sizeof line, fp) != NULL)) {
-        if ((line[0] == '#') || (line[0] == 'k') || (line[0] == '\n')) {
+        if (csv_skip(line)) {
             continue;
         }
         long long v[N_COLS];
-        if (parse_row(line, v) != 0) {
+        if (csv_parse_row(line, v, N_COLS) != 0) {
             fprintf(stderr, "%s: bad row: %s", argv[1], line);
             fclose(fp);
             return 2;
