@@ -126,8 +126,10 @@ flash:
 # ctl_config.h, so each parameter set gets its own harness, built with the design's header for
 # that set (the vector's own configuration, docs/control-law.md), on both ARM and host.
 PIL_SETS     := $(basename $(notdir $(wildcard plant_sim/params/*.toml)))
-# the law's golden vectors, then the estimator's (tests/vectors/est: est_step bit for bit)
-PIL_VECTORS  := $(sort $(wildcard tests/vectors/*.csv)) $(sort $(wildcard tests/vectors/est/*.csv))
+# the law's golden vectors, then the estimator's (tests/vectors/est: est_step bit for bit) and the
+# sensor monitor's (tests/vectors/sens: sens_step bit for bit)
+PIL_VECTORS  := $(sort $(wildcard tests/vectors/*.csv)) $(sort $(wildcard tests/vectors/est/*.csv)) \
+                $(sort $(wildcard tests/vectors/sens/*.csv))
 PIL_QEMU     := qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -icount shift=0
 PIL_ARM_CFLAGS = $(MCU_CPU) $(MCU_WARN) -O2 -g -ffunction-sections -fdata-sections -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
 PIL_HOST_CFLAGS = $(FW_WARN) -O2 -I$(call MCU_CFG_DIR,$(1)) $(MCU_INC)
@@ -143,8 +145,12 @@ $(call MCU_CFG_DIR,$(1))/est_config.h: $(EST_DEPS) | $(SETUP_STAMP)
 	@mkdir -p $$(@D)
 	$(PY) -m plant_sim.control.est_header --params $(1) --header $$@
 
+$(call MCU_CFG_DIR,$(1))/sens_config.h: $(SENS_DEPS) | $(SETUP_STAMP)
+	@mkdir -p $$(@D)
+	$(PY) -m plant_sim.control.sens_monitor --params $(1) --header $$@
+
 $(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_STARTUP) $(PIL_RUNNER) $(MCU_DIR)/pil/mps2_an386.ld \
-        $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(1))/ctl_config.h $(call MCU_CFG_DIR,$(1))/est_config.h | $(MCU_GEN_DEPS)
+        $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(1))/ctl_config.h $(call MCU_CFG_DIR,$(1))/est_config.h $(call MCU_CFG_DIR,$(1))/sens_config.h | $(MCU_GEN_DEPS)
 	@mkdir -p $$(@D)
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/pil_arm.c -o $$(@D)/pil_arm.o
 	$(ARM_CC) $(call PIL_ARM_CFLAGS,$(1)) -c $(MCU_DIR)/pil/vector_runner.c -o $$(@D)/vector_runner.o
@@ -155,7 +161,7 @@ $(PIL_OUT)/$(1)/pil.elf: $(MCU_DIR)/pil/pil_arm.c $(PIL_STARTUP) $(PIL_RUNNER) $
 	    $$(@D)/pil_arm.o $$(@D)/vector_runner.o $$(@D)/pil_startup.o $$(@D)/crt.o $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) -o $$@
 
 $(PIL_OUT)/$(1)/pil-host: $(MCU_DIR)/pil/pil_host.c $(PIL_RUNNER) $(MCU_CORE_SRCS) $(CORE_HDRS) \
-        $(MCU_GEN_SRCS) $(call MCU_CFG_DIR,$(1))/ctl_config.h $(call MCU_CFG_DIR,$(1))/est_config.h | $(MCU_GEN_DEPS)
+        $(MCU_GEN_SRCS) $(call MCU_CFG_DIR,$(1))/ctl_config.h $(call MCU_CFG_DIR,$(1))/est_config.h $(call MCU_CFG_DIR,$(1))/sens_config.h | $(MCU_GEN_DEPS)
 	@mkdir -p $$(@D)
 	gcc $(call PIL_HOST_CFLAGS,$(1)) $(MCU_DIR)/pil/pil_host.c $(MCU_DIR)/pil/vector_runner.c \
 	    $(MCU_CORE_SRCS) $(MCU_GEN_SRCS) -o $$@
@@ -168,7 +174,7 @@ PIL_PORT_REMAP := -D'REG32(a)=(*(volatile uint32_t *)(((uint32_t)(a) & 0xFFFFFUL
 PIL_PORT_DRV  := $(addprefix $(MCU_DIR)/,can_bxcan.c timebase.c valve_dac.c bypass_gpio.c iwdg.c)
 $(PIL_OUT)/port/pil-port.elf: $(MCU_DIR)/pil/pil_port.c $(PIL_STARTUP) $(PIL_RUNNER) $(PIL_PORT_DRV) $(wildcard $(MCU_DIR)/*.h) \
         $(MCU_DIR)/pil/mps2_an386.ld $(MCU_CORE_OBJS) $(MCU_GEN_OBJS) $(call MCU_CFG_DIR,$(PARAMS))/ctl_config.h \
-        $(call MCU_CFG_DIR,$(PARAMS))/est_config.h
+        $(call MCU_CFG_DIR,$(PARAMS))/est_config.h $(call MCU_CFG_DIR,$(PARAMS))/sens_config.h
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_CPU) -std=c11 -Wall -Wextra -Werror -O2 -g -ffunction-sections -fdata-sections \
 	    -I$(call MCU_CFG_DIR,$(PARAMS)) $(MCU_INC) -DPORT_SYNC=1 $(PIL_PORT_REMAP) \

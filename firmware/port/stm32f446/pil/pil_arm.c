@@ -69,6 +69,7 @@ int main(void)
     while (tok != NULL) {
         const int r = (strcmp(tok, "--synthetic") == 0) ? vr_run_synthetic(stdout, &timing)
                       : (strstr(tok, "/est/") != NULL)    ? vr_run_est_csv(tok, stdout, &timing)
+                      : (strstr(tok, "/sens/") != NULL)   ? vr_run_sens_csv(tok, stdout, &timing)
                                                           : vr_run_csv(tok, stdout, &timing);
         if (r != 0) {
             rc = 1;

@@ -12,6 +12,8 @@
 #include "ctl_config.h"
 #include "est.h"
 #include "est_config.h"
+#include "sens.h"
+#include "sens_config.h"
 #include "suspension.h"
 
 #define VR_LINE_MAX 512
@@ -441,6 +443,75 @@ int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing)
     fprintf(out, "# est vs golden model (%lu steps): %lu values differ\n", (unsigned long)rows, (unsigned long)diff);
     if ((timing != NULL) && (timing->clock != NULL)) {
         print_stat(out, "est", &t_est);
+    }
+    fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)rows, rc);
+    return ((rc == 0) && (diff == 0U) && (rows > 0U)) ? 0 : 1;
+}
+
+/* One row of a sensor-monitor vector: k, 3 reading counts, b_s, b_u, then the golden status,
+ * faulty mask, why[3]. */
+#define VR_SENS_COLS (11)
+
+int vr_run_sens_csv(const char *path, FILE *out, const vr_timing_t *timing)
+{
+    static const sens_config_t cfg = SENS_CONFIG_INIT;
+    static sens_state_t s;
+    static est_state_t est;
+    vr_stat_t t_sens;
+    memset(&t_sens, 0, sizeof(t_sens));
+    memset(&est, 0, sizeof(est));
+    uint32_t overhead = 0U;
+    if ((timing != NULL) && (timing->clock != NULL)) {
+        const uint32_t a = timing->clock();
+        const uint32_t b = timing->clock();
+        overhead = clk_delta(timing, a, b, 0U);
+    }
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        fprintf(out, "# cannot open %s\n", path);
+        return 2;
+    }
+    const char *base = strrchr(path, '/');
+    fprintf(out, "# sens vector %s params=%s init=%d\n", (base != NULL) ? (base + 1) : path, SENS_PARAMS_NAME,
+            (int)sens_init(&cfg, &s));
+    char line[VR_LINE_MAX];
+    uint32_t rows = 0U;
+    uint32_t diff = 0U;
+    int rc = 0;
+    while (fgets(line, (int)sizeof(line), f) != NULL) {
+        if ((line[0] == '#') || (line[0] == 'k') || (line[0] == '\n')) {
+            continue;
+        }
+        long long v[VR_SENS_COLS];
+        if (parse_ints(line, v, VR_SENS_COLS) != VR_SENS_COLS) {
+            fprintf(out, "# bad row %lu\n", (unsigned long)rows);
+            rc = 4;
+            break;
+        }
+        const est_meas_t y = { (int16_t)v[1], (int16_t)v[2], (int16_t)v[3] };
+        est.post[EST_Z_BS] = (q16_16_t)v[4];
+        est.post[EST_Z_BS + 1U] = (q16_16_t)v[5];
+        uint8_t mask = 0U;
+        const uint32_t t0 = clk_now(timing);
+        const sens_status_t st = sens_step(&cfg, &s, &y, &est, &mask);
+        const uint32_t t1 = clk_now(timing);
+        if ((timing != NULL) && (timing->clock != NULL)) {
+            stat_add(&t_sens, clk_delta(timing, t0, t1, overhead), (uint32_t)v[0]);
+        }
+        fprintf(out, "%lld,%d,%u", v[0], (int)st, (unsigned)mask);
+        diff += ((long long)st != v[6]) ? 1U : 0U;
+        diff += ((long long)mask != v[7]) ? 1U : 0U;
+        for (uint8_t i = 0U; i < SENS_NCH; i++) {
+            fprintf(out, ",%u", (unsigned)s.why[i]);
+            diff += ((long long)s.why[i] != v[8U + i]) ? 1U : 0U;
+        }
+        fputc('\n', out);
+        rows++;
+    }
+    fclose(f);
+    fprintf(out, "# sens vs golden model (%lu steps): %lu values differ\n", (unsigned long)rows, (unsigned long)diff);
+    if ((timing != NULL) && (timing->clock != NULL)) {
+        print_stat(out, "sens", &t_sens);
     }
     fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)rows, rc);
     return ((rc == 0) && (diff == 0U) && (rows > 0U)) ? 0 : 1;

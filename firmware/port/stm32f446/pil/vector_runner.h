@@ -39,6 +39,13 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing);
  * (ARM): "#t est" for est_force_n + est_step. Returns 0 when every value matches. */
 int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing);
 
+/* Run one sensor-monitor vector (tests/vectors/sens, plant_sim.control.sens_vectors): sens_step
+ * per row with the set's sens_config.h (the vector's b_s, b_u as the estimator's posterior), one
+ * line per step  k,status,faulty,why[3]  and a count of the values that differ from the vector's
+ * golden columns (0 required). Timing (ARM): "#t sens" for sens_step. Returns 0 when every value
+ * matches. */
+int vr_run_sens_csv(const char *path, FILE *out, const vr_timing_t *timing);
+
 /* Run the built-in integer scenario (no vectors needed): ramps, saturation, bad CRC, counter
  * jump, actuator dropout (DEGRADED -> FAILSAFE -> requalification). Returns 0 on success. */
 int vr_run_synthetic(FILE *out, const vr_timing_t *timing);

@@ -27,7 +27,7 @@ for block in text.split("== ")[1:]:
         mean_i, max_i = s / n * ipt, mx * ipt
         if what == "rx2+step_active":
             print(f"pil cycles: {name:<26s} ACTIVE step (2 rx + step): mean {mean_i:4.0f}, max {max_i:4.0f} +/-{ipt:.0f} insns (k={k})")
-        if what in ("law", "est"):
+        if what in ("law", "est", "sens"):
             best[what] = max(best.get(what, (0, 0)), (max_i, mean_i))
             best[what + "_mean"] = max(best.get(what + "_mean", 0.0), mean_i)
         if what == "rx2+step_active":
@@ -52,6 +52,10 @@ if "max" in best:
         emx, emean = best["est"][0] + ipt, best["est_mean"]
         print(f"pil cycles: estimator step (est_force_n + est_step): max {emx:.0f} insns, mean {emean:.0f}")
         print(f"pil cycles: control step + estimator step: worst {mx + emx:.0f} insns, mean {mean + emean:.0f}")
+    if "sens" in best:
+        # the sensor monitor, measured alone on its vectors (tests/vectors/sens), not in ecu_step yet
+        smx, smean = best["sens"][0] + ipt, best["sens_mean"]
+        print(f"pil cycles: sensor monitor step (sens_step): max {smx:.0f} insns, mean {smean:.0f}")
 
 m = re.search(r"#t port isr_sum=(\d+) isr_max=(\d+) thread_sum=(\d+) thread_max=(\d+) period_sum=(\d+) "
               r"period_max=(\d+) steps=(\d+)", text)
