@@ -155,3 +155,35 @@ def test_strut_fault_rejects(kw, match):
     with pytest.raises(StrutFaultError, match=match):
         StrutFault(**kw)
     assert "body_accel" in STRUT_SIGNALS
+
+
+def test_campaign_kinds_and_bounds(seed):
+    from types import SimpleNamespace
+
+    from plant_sim.hil import rig
+    from plant_sim.hil import strut_faults as sf
+    win = [SimpleNamespace(kind="strut_drift", start=2.0, end=5.0, params={"channel": "wheel_accel"}),
+           SimpleNamespace(kind="burst", start=1.0, end=2.0, params={}),
+           SimpleNamespace(kind="strut_dropout", start=1.0, end=3.0, params={"channel": "height", "value": -0.1})]
+    got = sf.to_strut_faults(win, seed)
+    assert got == [StrutFault("wheel_accel", "drift", 2.0, 5.0, rate=seed.strut_sensors.wheel_accel_bias),
+                   StrutFault("height", "dropout", 1.0, 3.0, value=-0.1)]
+    with pytest.raises(StrutFaultError, match="no key 'chanel'"):
+        sf.strut_fault("strut_stuck", 0.0, 1.0, {"chanel": "height"})
+    with pytest.raises(StrutFaultError, match="needs a channel"):
+        sf.strut_fault("strut_stuck", 0.0, 1.0, {})
+    with pytest.raises(StrutFaultError, match="no bias state"):
+        sf.detect_latency_ms("strut_drift", "height", seed)
+    fx = sm.to_fixed(seed)
+    assert sf.detect_latency_ms("strut_stuck", "body_accel", seed) == fx["stuck_repeats"][0]
+    assert sf.detect_latency_ms("strut_saturated", "wheel_accel", seed) == fx["sat_periods"][1]
+    # a faster drift is caught sooner; the bound carries the hold
+    fast, slow = (sf.detect_latency_ms("strut_drift", "body_accel", seed, r) for r in (4.9, 0.049))
+    assert fx["drift_periods"] < fast < slow
+    for k in sf.STRUT_FAULT_KINDS:
+        e = rig.EXPECT[k]
+        extra = sf.campaign_latency_ms(k) - rig.RX_TIMEOUT_MS
+        assert e["zero_v"] and e["latched"]
+        assert e["detect_ms"] == pytest.approx(rig.BOUND_DETECT_MS + extra)
+        assert e["zero_v_ms"] == pytest.approx(rig.BOUND_ZERO_V_MS + extra)
+        assert e["passive_ms"] == pytest.approx(rig.BOUND_PASSIVE_MS + extra)
