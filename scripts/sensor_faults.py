@@ -67,7 +67,8 @@ def _params(pset: str, bias_sign: float) -> Params:
 
 def monitored(pset: str, road: str, faults: tuple[StrutFault, ...] = (), bias_sign: float = 1.0) -> dict[str, Any]:
     """One drive with the monitor on it: first verdict (period, mask, reasons) and per channel the
-    largest repeat run, rail run, |bias| / rated and run beyond the bias limit; the force F."""
+    largest repeat run off the rail, run of readings at the rail, |bias| / rated and run beyond
+    the bias limit; the force F."""
     p = _params(pset, bias_sign)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # rail clips on potholes: the monitor's business here
@@ -85,8 +86,9 @@ def monitored(pset: str, road: str, faults: tuple[StrutFault, ...] = (), bias_si
     bmax = [0.0] * N_BIAS
     for k, row in enumerate(tab):
         st, mask = mon.step([int(v) for v in row[:3]], [int(v) for v in row[3:]])
-        rep = [max(a, b) for a, b in zip(rep, mon.repeats)]
-        rail = [max(a, b) for a, b in zip(rail, mon.at_rail)]
+        at = [abs(int(v)) >= r for v, r in zip(row[:3], fx["rail"])]
+        rep = [a if at_i else max(a, b) for a, b, at_i in zip(rep, mon.repeats, at)]
+        rail = [max(a, b + 1) if at_i else a for a, b, at_i in zip(rail, mon.repeats, at)]
         beyond = [max(a, b) for a, b in zip(beyond, mon.beyond)]
         bmax = [max(bmax[i], abs(int(row[3 + i])) / lsb_q16[i] / rated[i]) for i in range(N_BIAS)]
         if st == SENS_FAULT and first is None:
@@ -152,7 +154,7 @@ def clean_table(rows: list[dict[str, Any]]) -> tuple[str, int]:
             rep = max(rs, key=lambda r: r["max_repeats"][i])
             rail = max(rs, key=lambda r: r["max_rail"][i])
             txt = (f"    {ch:<12s} longest repeat run {rep['max_repeats'][i]:3d} of {fx['stuck_repeats'][i]} ({rep['road']}); "
-                   f"longest rail run {rail['max_rail'][i]:3d} of {fx['sat_periods'][i]} ({rail['road']})")
+                   f"longest rail run {rail['max_rail'][i]:3d} of {fx['sat_repeats'][i] + 1} ({rail['road']})")
             if i < N_BIAS:
                 b = max(rs, key=lambda r: r["max_bias_rel"][i])
                 bb = max(rs, key=lambda r: r["max_beyond"][i])

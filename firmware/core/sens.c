@@ -15,18 +15,11 @@ static uint16_t count_if(bool cond, uint16_t n)
     return r;
 }
 
-/* |v| of an int32 in int64: exact for INT32_MIN. */
-static int64_t abs_wide(int32_t v)
-{
-    const int64_t w = (int64_t)v;
-    return (w < 0) ? -w : w;
-}
-
 static bool thresholds_ok(const sens_config_t *cfg)
 {
     bool ok = (cfg->drift_periods >= 1U);
     for (uint8_t i = 0U; i < SENS_NCH; i++) {
-        ok = ok && (cfg->rail[i] >= 1) && (cfg->stuck_repeats[i] >= 1U) && (cfg->sat_periods[i] >= 1U);
+        ok = ok && (cfg->rail[i] >= 1) && (cfg->stuck_repeats[i] >= 1U) && (cfg->sat_repeats[i] >= 1U);
     }
     for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
         ok = ok && (cfg->bias_limit_q16[i] > 0);
@@ -43,7 +36,6 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
         for (uint8_t i = 0U; i < SENS_NCH; i++) {
             s->last[i] = 0;
             s->repeats[i] = 0U;
-            s->at_rail[i] = 0U;
             s->why[i] = 0U;
         }
         for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
@@ -57,39 +49,58 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
     return st;
 }
 
+/* The channel's mask bit when it is faulty (latched), else 0. */
+static uint8_t channel_bit(const sens_state_t *s, uint8_t i)
+{
+    uint8_t bit = 0U;
+    if (s->why[i] != 0U) {
+        bit = (uint8_t)(1U << i);
+    }
+    return bit;
+}
+
+/* One reading: repeats of the same value counted; at the rail (|v| >= rail) sat_repeats of them
+ * are "saturated", off it stuck_repeats are "stuck". Returns the channel's mask bit when it is
+ * faulty (latched). */
+static uint8_t check_reading(const sens_config_t *cfg, sens_state_t *s, uint8_t i, int16_t v)
+{
+    const int16_t rail = cfg->rail[i];
+    const bool at_rail = (v >= rail) || (v <= (int16_t)(-rail));
+    s->repeats[i] = count_if(s->started && (v == s->last[i]), s->repeats[i]);
+    s->last[i] = v;
+    if (at_rail) {
+        if (s->repeats[i] >= cfg->sat_repeats[i]) {
+            s->why[i] |= (uint8_t)SENS_WHY_SATURATED;
+        }
+    } else if (s->repeats[i] >= cfg->stuck_repeats[i]) {
+        s->why[i] |= (uint8_t)SENS_WHY_STUCK;
+    } else {
+        /* a reading that moves */
+    }
+    return channel_bit(s, i);
+}
+
+/* One bias estimate (Q16.16 counts): beyond +-limit for drift_periods in a row is "drift". */
+static uint8_t check_bias(const sens_config_t *cfg, sens_state_t *s, uint8_t i, q16_16_t b)
+{
+    const int32_t lim = cfg->bias_limit_q16[i];
+    s->beyond[i] = count_if((b > lim) || (b < -lim), s->beyond[i]);
+    if (s->beyond[i] >= cfg->drift_periods) {
+        s->why[i] |= (uint8_t)SENS_WHY_DRIFT;
+    }
+    return channel_bit(s, i);
+}
+
 sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_meas_t *y,
                         const est_state_t *est, uint8_t *faulty)
 {
     sens_status_t st = SENS_ERR_NULL;
     if ((cfg != NULL) && (s != NULL) && (y != NULL) && (est != NULL) && (faulty != NULL)) {
-        int16_t yr[SENS_NCH];
-        yr[SENS_CH_BODY] = y->body_accel;
-        yr[SENS_CH_WHEEL] = y->wheel_accel;
-        yr[SENS_CH_TRAVEL] = y->travel;
-        uint8_t mask = 0U;
-        for (uint8_t i = 0U; i < SENS_NCH; i++) {
-            const int32_t v = (int32_t)yr[i];
-            const bool rail = (((v < 0) ? -v : v) >= (int32_t)cfg->rail[i]);
-            s->at_rail[i] = count_if(rail, s->at_rail[i]);
-            s->repeats[i] = count_if(s->started && (!rail) && (yr[i] == s->last[i]), s->repeats[i]);
-            s->last[i] = yr[i];
-            if (s->repeats[i] >= cfg->stuck_repeats[i]) {
-                s->why[i] |= (uint8_t)SENS_WHY_STUCK;
-            }
-            if (s->at_rail[i] >= cfg->sat_periods[i]) {
-                s->why[i] |= (uint8_t)SENS_WHY_SATURATED;
-            }
-            if (i < SENS_NBIAS) {
-                const bool out = (abs_wide(est->post[EST_Z_BS + i]) > (int64_t)cfg->bias_limit_q16[i]);
-                s->beyond[i] = count_if(out, s->beyond[i]);
-                if (s->beyond[i] >= cfg->drift_periods) {
-                    s->why[i] |= (uint8_t)SENS_WHY_DRIFT;
-                }
-            }
-            if (s->why[i] != 0U) {
-                mask |= (uint8_t)(1U << i);
-            }
-        }
+        uint8_t mask = check_bias(cfg, s, SENS_CH_BODY, est->post[EST_Z_BS]);
+        mask |= check_bias(cfg, s, SENS_CH_WHEEL, est->post[EST_Z_BS + 1U]);
+        mask |= check_reading(cfg, s, SENS_CH_BODY, y->body_accel);
+        mask |= check_reading(cfg, s, SENS_CH_WHEEL, y->wheel_accel);
+        mask |= check_reading(cfg, s, SENS_CH_TRAVEL, y->travel);
         s->started = true;
         *faulty = mask;
         st = (mask != 0U) ? SENS_FAULT : SENS_OK;

@@ -6,7 +6,8 @@
  *
  *   stuck      stuck_repeats repeats of one reading off the rail (a healthy part's noise makes
  *              that improbable: the bound and its probability in sens_config.h)
- *   saturated  |reading| >= rail for sat_periods periods in a row
+ *   saturated  sat_repeats repeats of one reading at the rail (|reading| >= rail: the part clips
+ *              there, so a saturated part repeats its rail reading)
  *   drift      |b_s| (body) or |b_u| (wheel), Q16.16 counts, above bias_limit_q16 for
  *              drift_periods periods in a row (the height sensor has no bias state: no drift check)
  *   dropout    a lost part reads a constant: 0 (a digital part's all-zero word) is caught as
@@ -48,16 +49,15 @@ typedef enum {
 
 typedef struct {
     int16_t rail[SENS_NCH];             /* counts, 1..32767: |reading| >= rail is at the rail */
-    uint16_t stuck_repeats[SENS_NCH];   /* >= 1 */
-    uint16_t sat_periods[SENS_NCH];     /* >= 1 */
+    uint16_t stuck_repeats[SENS_NCH];   /* >= 1, off the rail */
+    uint16_t sat_repeats[SENS_NCH];     /* >= 1, at the rail */
     int32_t bias_limit_q16[SENS_NBIAS]; /* Q16.16 counts of the accelerometer's LSB, > 0 */
     uint16_t drift_periods;             /* >= 1 */
 } sens_config_t;
 
 typedef struct {
     int16_t last[SENS_NCH];        /* the previous readings */
-    uint16_t repeats[SENS_NCH];    /* repeats of last, off the rail */
-    uint16_t at_rail[SENS_NCH];    /* periods at the rail in a row */
+    uint16_t repeats[SENS_NCH];    /* repeats of last in a row */
     uint16_t beyond[SENS_NBIAS];   /* periods with the bias estimate beyond its limit in a row */
     uint8_t why[SENS_NCH];         /* SENS_WHY_* found so far (latched) */
     bool started;                  /* last valid */

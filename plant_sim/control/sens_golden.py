@@ -34,31 +34,38 @@ class SensorMonitor:
     def reset(self) -> None:
         self.last = [0] * N_CH
         self.repeats = [0] * N_CH
-        self.at_rail = [0] * N_CH
         self.beyond = [0] * N_BIAS
         self.why = [0] * N_CH
         self.started = False
 
+    def _reading(self, i: int, v: int) -> int:
+        """sens.c check_reading."""
+        fx = self.fx
+        at_rail = v >= fx["rail"][i] or v <= -fx["rail"][i]
+        self.repeats[i] = _count(self.started and v == self.last[i], self.repeats[i])
+        self.last[i] = v
+        if at_rail:
+            if self.repeats[i] >= fx["sat_repeats"][i]:
+                self.why[i] |= WHY_SATURATED
+        elif self.repeats[i] >= fx["stuck_repeats"][i]:
+            self.why[i] |= WHY_STUCK
+        return (1 << i) if self.why[i] else 0
+
+    def _bias(self, i: int, b: int) -> int:
+        """sens.c check_bias."""
+        lim = self.fx["bias_limit_q16"][i]
+        self.beyond[i] = _count(b > lim or b < -lim, self.beyond[i])
+        if self.beyond[i] >= self.fx["drift_periods"]:
+            self.why[i] |= WHY_DRIFT
+        return (1 << i) if self.why[i] else 0
+
     def step(self, y: Sequence[int], bias_q16: Sequence[int]) -> tuple[int, int]:
         """(status, faulty channel mask) for one period's readings (counts) and the estimator's
         posterior bias states b_s, b_u (Q16.16 counts)."""
-        fx = self.fx
         mask = 0
+        for i in range(N_BIAS):
+            mask |= self._bias(i, int(bias_q16[i]))
         for i in range(N_CH):
-            v = int(y[i])
-            rail = abs(v) >= fx["rail"][i]
-            self.at_rail[i] = _count(rail, self.at_rail[i])
-            self.repeats[i] = _count(self.started and not rail and v == self.last[i], self.repeats[i])
-            self.last[i] = v
-            if self.repeats[i] >= fx["stuck_repeats"][i]:
-                self.why[i] |= WHY_STUCK
-            if self.at_rail[i] >= fx["sat_periods"][i]:
-                self.why[i] |= WHY_SATURATED
-            if i < N_BIAS:
-                self.beyond[i] = _count(abs(int(bias_q16[i])) > fx["bias_limit_q16"][i], self.beyond[i])
-                if self.beyond[i] >= fx["drift_periods"]:
-                    self.why[i] |= WHY_DRIFT
-            if self.why[i]:
-                mask |= 1 << i
+            mask |= self._reading(i, int(y[i]))
         self.started = True
         return (SENS_FAULT if mask else SENS_OK), mask

@@ -10,8 +10,9 @@ set's [strut_sensors] and tuning/sensor_monitor.toml:
              sd puts more than q = 2 Phi(LSB / (2 (1 - p) sd_w)) - 1 into one LSB's bin. So R
              repeats in a row come with at most q^R; R = ceil(ln P / ln q) for the false-alarm
              probability P per period of sensor_monitor.toml.
-  saturated  the reading at the rail (|counts| >= round(range / LSB), where the part clips) for
-             `sat_periods` = hold_ms / T.
+  saturated  the reading at the rail (|counts| >= round(range / LSB), where the part clips, so a
+             saturated part repeats its rail reading) for hold_ms: `sat_repeats` = hold_ms / T - 1
+             repeats of it.
   drift      the estimator's bias estimate of an accelerometer (est_state_t.post b_s, b_u) beyond
              rated worst bias x (1 + margin) for `drift_periods` = hold_ms / T. The height sensor
              has no bias state (its offset is not observable): no drift check.
@@ -93,7 +94,7 @@ def _periods(ms: float, T: float, name: str) -> int:
 
 def thresholds(params: Params, tuning: MonitorTuning | None = None, T: float = T_DEFAULT) -> dict[str, Any]:
     """The monitor's design: per channel q (repeat bound), stuck_repeats, rail (counts),
-    sat_periods; per accelerometer bias_limit (SI and Q16.16 counts); drift_periods."""
+    sat_periods (the hold) and sat_repeats; per accelerometer bias_limit (SI and Q16.16 counts); drift_periods."""
     tu = load_tuning() if tuning is None else tuning
     chans = {c.name: c for c in strut_channels(params, T)}
     s = params.strut_sensors
@@ -105,8 +106,10 @@ def thresholds(params: Params, tuning: MonitorTuning | None = None, T: float = T
         rail = round(c.hi / c.lsb)
         if not 1 <= rail <= INT16_MAX or not 1 <= reps <= UINT16_MAX:
             raise SensMonitorError(f"{name}: rail {rail} counts / {reps} repeats do not fit int16 / uint16")
-        out["channels"][name] = dict(q=q, stuck_repeats=reps, rail=rail,
-                                     sat_periods=_periods(tu.sat_hold_ms, T, "[saturated].hold_ms"))
+        sat = _periods(tu.sat_hold_ms, T, "[saturated].hold_ms")
+        if sat < 2:
+            raise SensMonitorError(f"[saturated].hold_ms = {tu.sat_hold_ms} ms: at least 2 periods (1 repeat)")
+        out["channels"][name] = dict(q=q, stuck_repeats=reps, rail=rail, sat_periods=sat, sat_repeats=sat - 1)
     limits = []
     for name in CHANNELS[:N_BIAS]:
         rated = abs(getattr(s, name + "_bias"))
@@ -125,7 +128,7 @@ def to_fixed(params: Params, tuning: MonitorTuning | None = None, T: float = T_D
     th = thresholds(params, tuning, T)
     ch = [th["channels"][n] for n in CHANNELS]
     return {"rail": [c["rail"] for c in ch], "stuck_repeats": [c["stuck_repeats"] for c in ch],
-            "sat_periods": [c["sat_periods"] for c in ch],
+            "sat_repeats": [c["sat_repeats"] for c in ch],
             "bias_limit_q16": [c["bias_limit_q16"] for c in ch[:N_BIAS]],
             "drift_periods": th["drift_periods"]}
 
@@ -143,7 +146,7 @@ def render(params: Params, tuning: MonitorTuning | None = None) -> str:
  * sens_config_t of firmware/core/sens.h, channels {', '.join(CHANNELS)}: rail in the parts' counts
  * (round(range / LSB)); stuck after stuck_repeats repeats off the rail (repeat bound per period {qs};
  * false alarm <= {th['false_alarm_per_period']:g} per period and channel at rest); saturated after
- * sat_periods at the rail; drift after drift_periods with |b_s|, |b_u| (Q16.16 counts) above
+ * sat_repeats repeats at the rail; drift after drift_periods with |b_s|, |b_u| (Q16.16 counts) above
  * bias_limit_q16 = rated worst bias x (1 + margin).
  */
 #ifndef SENS_CONFIG_H

@@ -120,7 +120,8 @@ static void test_dropout_zero_is_stuck(void **state)
     }
 }
 
-/* at the rail: saturated after sat_periods, never stuck; both rails, and beyond them */
+/* at the rail: saturated after sat_repeats repeats (sat_repeats + 1 readings), never stuck; both
+ * rails, and beyond them */
 static void test_saturated_not_stuck(void **state)
 {
     (void)state;
@@ -136,10 +137,9 @@ static void test_saturated_not_stuck(void **state)
             y.body_accel = INT16_MIN;   /* beyond the rail: |INT16_MIN| computed wide */
         }
         const int n = steps_to_fault(&s, &est, &y, 1000, &mask);
-        assert_int_equal(n, (int)base_cfg.sat_periods[0]);
+        assert_int_equal(n, (int)base_cfg.sat_repeats[0] + 1);
         for (unsigned ch = 0U; ch < SENS_NCH; ch++) {
-            assert_int_equal(s.repeats[ch], 0U);
-            assert_int_equal(s.why[ch], (base_cfg.sat_periods[ch] <= base_cfg.sat_periods[0]) ? SENS_WHY_SATURATED : 0U);
+            assert_int_equal(s.why[ch], (base_cfg.sat_repeats[ch] <= base_cfg.sat_repeats[0]) ? SENS_WHY_SATURATED : 0U);
         }
     }
     /* one LSB inside the rail is not at the rail: a constant there is stuck instead */
@@ -149,11 +149,10 @@ static void test_saturated_not_stuck(void **state)
     uint8_t mask = 0U;
     const est_meas_t y = { (int16_t)(base_cfg.rail[0] - 1), 0, 0 };
     assert_int_equal(run_n(&s, &est, &y, (int)base_cfg.stuck_repeats[SENS_CH_BODY] + 1, &mask), SENS_FAULT);
-    assert_int_equal(s.at_rail[SENS_CH_BODY], 0U);
     assert_int_equal(s.why[SENS_CH_BODY], SENS_WHY_STUCK);
 }
 
-/* a rail contact shorter than sat_periods (a pothole's wheel hop) leaves no verdict */
+/* a rail contact shorter than the saturation hold (a pothole's wheel hop) leaves no verdict */
 static void test_short_rail_contact_passes(void **state)
 {
     (void)state;
@@ -162,7 +161,7 @@ static void test_short_rail_contact_passes(void **state)
     start(&s, &est);
     uint8_t mask = 0U;
     for (int k = 0; k < 1000; k++) {
-        const bool hit = ((k % 100) < ((int)base_cfg.sat_periods[SENS_CH_WHEEL] - 1));
+        const bool hit = ((k % 100) < (int)base_cfg.sat_repeats[SENS_CH_WHEEL]);
         const est_meas_t y = { wiggle(0, k), hit ? base_cfg.rail[SENS_CH_WHEEL] : wiggle(0, k), wiggle(0, k) };
         assert_int_equal(sens_step(&base_cfg, &s, &y, &est, &mask), SENS_OK);
     }
@@ -185,7 +184,7 @@ static void test_drift_at_limit(void **state)
             }
             est.post[EST_Z_BS + b] = sg * (base_cfg.bias_limit_q16[b] + 1);
             int n = 0;
-            for (int k = 1; (k <= 1000) && (n == 0); k++) {
+            for (int k = 1; (k <= 4 * (int)base_cfg.drift_periods) && (n == 0); k++) {
                 /* an interruption one period before the verdict restarts the count */
                 if (k == (int)base_cfg.drift_periods) {
                     est.post[EST_Z_BS + b] = 0;
@@ -202,7 +201,7 @@ static void test_drift_at_limit(void **state)
             assert_int_equal(s.why[b], SENS_WHY_DRIFT);
         }
     }
-    /* INT32_MIN: |v| computed wide */
+    /* INT32_MIN is beyond -limit */
     sens_state_t s;
     est_state_t est;
     start(&s, &est);
@@ -234,7 +233,7 @@ static void test_counters_saturate(void **state)
         (void)sens_step(&base_cfg, &s, &y, &est, &mask);
     }
     assert_int_equal(s.repeats[SENS_CH_BODY], UINT16_MAX);
-    assert_int_equal(s.at_rail[SENS_CH_WHEEL], UINT16_MAX);
+    assert_int_equal(s.repeats[SENS_CH_WHEEL], UINT16_MAX);
     assert_int_equal(s.beyond[0], UINT16_MAX);
     assert_int_equal(s.why[SENS_CH_BODY], SENS_WHY_STUCK | SENS_WHY_DRIFT);
     assert_int_equal(s.why[SENS_CH_WHEEL], SENS_WHY_SATURATED);
@@ -251,7 +250,7 @@ static void test_config_checks(void **state)
             switch (f) {
             case 0U: c.rail[ch] = 0; break;
             case 1U: c.stuck_repeats[ch] = 0U; break;
-            case 2U: c.sat_periods[ch] = 0U; break;
+            case 2U: c.sat_repeats[ch] = 0U; break;
             case 3U: c.bias_limit_q16[ch % SENS_NBIAS] = 0; break;
             default: c.drift_periods = 0U; break;
             }

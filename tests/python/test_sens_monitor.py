@@ -65,7 +65,7 @@ def test_thresholds_from_params(seed):
                           round(s.height_range / s.height_lsb)]
     lim = s.body_accel_bias * (1 + tu.drift_margin)
     assert fx["bias_limit_q16"][0] == round(lim / s.body_accel_lsb * 65536)
-    assert fx["sat_periods"] == [math.ceil(tu.sat_hold_ms)] * 3
+    assert fx["sat_repeats"] == [math.ceil(tu.sat_hold_ms) - 1] * 3
     assert fx["drift_periods"] == math.ceil(tu.drift_hold_ms)
     assert th["channels"]["body_accel"]["bias_limit"] == pytest.approx(lim)
 
@@ -105,7 +105,7 @@ def test_golden_monitor_verdicts(seed):
         assert mon.step((5, k % 2, -(k % 2)), (0, 0)) == (SENS_OK, 0)
     assert mon.step((5, 0, 1), (0, 0)) == (SENS_FAULT, 1) and mon.why == [WHY_STUCK, 0, 0]
     mon.reset()
-    for _ in range(fx["sat_periods"][1]):
+    for _ in range(fx["sat_repeats"][1] + 1):
         st, mask = mon.step((1, -fx["rail"][1], 0), (0, fx["bias_limit_q16"][1] + 1))
     assert mask == 2 and mon.why[1] & WHY_SATURATED
     mon.reset()
@@ -176,7 +176,7 @@ def test_campaign_kinds_and_bounds(seed):
         sf.detect_latency_ms("strut_drift", "height", seed)
     fx = sm.to_fixed(seed)
     assert sf.detect_latency_ms("strut_stuck", "body_accel", seed) == fx["stuck_repeats"][0]
-    assert sf.detect_latency_ms("strut_saturated", "wheel_accel", seed) == fx["sat_periods"][1]
+    assert sf.detect_latency_ms("strut_saturated", "wheel_accel", seed) == fx["sat_repeats"][1] + 1
     # a faster drift is caught sooner; the bound carries the hold
     fast, slow = (sf.detect_latency_ms("strut_drift", "body_accel", seed, r) for r in (4.9, 0.049))
     assert fx["drift_periods"] < fast < slow
