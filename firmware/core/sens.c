@@ -49,46 +49,40 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
     return st;
 }
 
-/* The channel's mask bit when it is faulty (latched), else 0. */
-static uint8_t channel_bit(const sens_state_t *s, uint8_t i)
-{
-    uint8_t bit = 0U;
-    if (s->why[i] != 0U) {
-        bit = (uint8_t)(1U << i);
-    }
-    return bit;
-}
-
 /* One reading: repeats of the same value counted; at the rail (|v| >= rail) sat_repeats of them
- * are "saturated", off it stuck_repeats are "stuck". Returns the channel's mask bit when it is
- * faulty (latched). */
+ * are "saturated", off it stuck_repeats are "stuck". Returns the channel's reasons so far
+ * (latched). The reasons live in a local, stored once: a uint8_t store may alias any object, so
+ * updating s->why in place would make the compiler load every later field again. */
 static uint8_t check_reading(const sens_config_t *cfg, sens_state_t *s, uint8_t i, int16_t v)
 {
     const int16_t rail = cfg->rail[i];
     const bool at_rail = (v >= rail) || (v <= (int16_t)(-rail));
-    s->repeats[i] = count_if(s->started && (v == s->last[i]), s->repeats[i]);
-    s->last[i] = v;
+    const uint16_t n = count_if(s->started && (v == s->last[i]), s->repeats[i]);
+    uint8_t why = s->why[i];
     if (at_rail) {
-        if (s->repeats[i] >= cfg->sat_repeats[i]) {
-            s->why[i] |= (uint8_t)SENS_WHY_SATURATED;
+        if (n >= cfg->sat_repeats[i]) {
+            why |= (uint8_t)SENS_WHY_SATURATED;
         }
-    } else if (s->repeats[i] >= cfg->stuck_repeats[i]) {
-        s->why[i] |= (uint8_t)SENS_WHY_STUCK;
+    } else if (n >= cfg->stuck_repeats[i]) {
+        why |= (uint8_t)SENS_WHY_STUCK;
     } else {
         /* a reading that moves */
     }
-    return channel_bit(s, i);
+    s->repeats[i] = n;
+    s->last[i] = v;
+    s->why[i] = why;
+    return why;
 }
 
 /* One bias estimate (Q16.16 counts): beyond +-limit for drift_periods in a row is "drift". */
-static uint8_t check_bias(const sens_config_t *cfg, sens_state_t *s, uint8_t i, q16_16_t b)
+static void check_bias(const sens_config_t *cfg, sens_state_t *s, uint8_t i, q16_16_t b)
 {
     const int32_t lim = cfg->bias_limit_q16[i];
-    s->beyond[i] = count_if((b > lim) || (b < -lim), s->beyond[i]);
-    if (s->beyond[i] >= cfg->drift_periods) {
+    const uint16_t n = count_if((b > lim) || (b < -lim), s->beyond[i]);
+    s->beyond[i] = n;
+    if (n >= cfg->drift_periods) {
         s->why[i] |= (uint8_t)SENS_WHY_DRIFT;
     }
-    return channel_bit(s, i);
 }
 
 sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_meas_t *y,
@@ -96,11 +90,18 @@ sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_mea
 {
     sens_status_t st = SENS_ERR_NULL;
     if ((cfg != NULL) && (s != NULL) && (y != NULL) && (est != NULL) && (faulty != NULL)) {
-        uint8_t mask = check_bias(cfg, s, SENS_CH_BODY, est->post[EST_Z_BS]);
-        mask |= check_bias(cfg, s, SENS_CH_WHEEL, est->post[EST_Z_BS + 1U]);
-        mask |= check_reading(cfg, s, SENS_CH_BODY, y->body_accel);
-        mask |= check_reading(cfg, s, SENS_CH_WHEEL, y->wheel_accel);
-        mask |= check_reading(cfg, s, SENS_CH_TRAVEL, y->travel);
+        uint8_t mask = 0U;
+        check_bias(cfg, s, SENS_CH_BODY, est->post[EST_Z_BS]);
+        check_bias(cfg, s, SENS_CH_WHEEL, est->post[EST_Z_BS + 1U]);
+        if (check_reading(cfg, s, SENS_CH_BODY, y->body_accel) != 0U) {
+            mask |= (uint8_t)(1U << SENS_CH_BODY);
+        }
+        if (check_reading(cfg, s, SENS_CH_WHEEL, y->wheel_accel) != 0U) {
+            mask |= (uint8_t)(1U << SENS_CH_WHEEL);
+        }
+        if (check_reading(cfg, s, SENS_CH_TRAVEL, y->travel) != 0U) {
+            mask |= (uint8_t)(1U << SENS_CH_TRAVEL);
+        }
         s->started = true;
         *faulty = mask;
         st = (mask != 0U) ? SENS_FAULT : SENS_OK;
