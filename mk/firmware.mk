@@ -6,6 +6,7 @@
 #   FW_GEN     firmware/generated       CTL_CONFIG  firmware/generated/ctl_config.h (PARAMS set)
 #   EST_CONFIG firmware/generated/est_config.h (the estimator's gains, PARAMS set)
 #   RX_POLICY  firmware/generated/rx_policy.h (rx.c's timeout and E2E policy, every set)
+#   SENS_CONFIG firmware/generated/sens_config.h (the sensor monitor's thresholds, PARAMS set)
 # Targets: generated  test-firmware  test-vectors  misra  coverage  bench-step
 .PHONY: generated test-firmware test-vectors misra test-misra coverage bench-step
 
@@ -17,8 +18,9 @@ GEN_SRCS   := $(FW_GEN)/suspension.c $(FW_GEN)/suspension_flags.c $(FW_GEN)/susp
 CTL_CONFIG := $(FW_GEN)/ctl_config.h
 EST_CONFIG := $(FW_GEN)/est_config.h
 RX_POLICY  := $(FW_GEN)/rx_policy.h
+SENS_CONFIG := $(FW_GEN)/sens_config.h
 GEN_HDRS   := $(FW_GEN)/suspension.h $(FW_GEN)/suspension_flags.h $(FW_GEN)/suspension_plausibility.h \
-              $(CTL_CONFIG) $(EST_CONFIG) $(RX_POLICY)
+              $(CTL_CONFIG) $(EST_CONFIG) $(RX_POLICY) $(SENS_CONFIG)
 CORE_INC   := -I$(FW_CORE) -I$(FW_GEN)
 FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wstrict-prototypes \
               -Wmissing-prototypes -Wundef -Wcast-qual -Wdouble-promotion -Wfloat-equal -Werror
@@ -29,6 +31,8 @@ CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py plant_sim/
               $(wildcard plant_sim/params/*.toml)
 EST_DEPS   := plant_sim/control/est_header.py plant_sim/control/estimator.py plant_sim/physics/sensors.py \
               plant_sim/physics/quarter_car.py $(wildcard plant_sim/control/tuning/*.toml) $(wildcard plant_sim/params/*.toml)
+SENS_DEPS  := plant_sim/control/sens_monitor.py plant_sim/physics/sensors.py plant_sim/control/tuning/sensor_monitor.toml \
+              $(wildcard plant_sim/params/*.toml)
 
 TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
 
@@ -49,6 +53,10 @@ $(EST_CONFIG): $(EST_DEPS) | $(SETUP_STAMP)
 
 $(RX_POLICY): plant_sim/control/supervisor.py plant_sim/control/tuning/supervisor.toml | $(SETUP_STAMP)
 	$(PY) -m plant_sim.control.supervisor --header $@
+
+# the sensor monitor's thresholds (firmware/core/sens.h's sens_config_t) from [strut_sensors]
+$(SENS_CONFIG): $(SENS_DEPS) | $(SETUP_STAMP)
+	$(PY) -m plant_sim.control.sens_monitor --params $(PARAMS) --header $@
 
 generated: $(GEN_SRCS) $(GEN_HDRS)
 
@@ -87,7 +95,8 @@ test-firmware: $(addprefix $(FW_BUILD)/strict/,$(FW_TESTS)) $(addprefix $(FW_BUI
 # ---- golden vectors ---------------------------------------------------------------------------
 test-vectors: $(GEN_SRCS) $(GEN_HDRS) | $(SETUP_STAMP)
 	$(PY) tests/firmware/run_vectors.py --build $(FW_BUILD)/vectors --cc $(FW_CC)
-	$(PY) -m pytest -q -p no:cacheprovider tests/firmware/test_cheader.py tests/python/test_est_golden.py
+	$(PY) -m pytest -q -p no:cacheprovider tests/firmware/test_cheader.py tests/python/test_est_golden.py \
+	  tests/python/test_sens_monitor.py
 
 # ---- MISRA C:2012 (cppcheck misra addon) -----------------------------------------------------
 MISRA_PY   := $(firstword $(wildcard /usr/share/cppcheck/addons/misra.py /usr/lib/x86_64-linux-gnu/cppcheck/addons/misra.py))

@@ -58,11 +58,12 @@ from plant_sim.physics.roads import Road
 from plant_sim.sim import closed_loop as sim
 from plant_sim.sim import metrics as mt
 from plant_sim.sim import scorecard
+from plant_sim.hil import strut_faults
 from plant_sim.hil import targets as hil_targets
 from plant_sim.hil.bounds import (BOUND_DETECT_MS, BOUND_DETUNE_MS, BOUND_E2E_SHARE_MS,
                                   BOUND_E2E_SHARE_PASSIVE_MS, BOUND_E2E_SHARE_RECOVER_MS,
                                   BOUND_E2E_SHARE_ZERO_V_MS, BOUND_E2E_TALLY_RECOVER_MS, BOUND_PASSIVE_MS,
-                                  BOUND_RECOVER_MS, BOUND_ZERO_V_MS)
+                                  BOUND_RECOVER_MS, BOUND_ZERO_V_MS, TIMEOUT_MS as RX_TIMEOUT_MS)
 from plant_sim.sim.plots import pyplot, save_figure
 
 BUILD = ROOT / "build"
@@ -119,6 +120,19 @@ EXPECT: dict[str, dict[str, Any]] = {
     # checks reject it (E2E, counter, echo)
     "cmd_flood": dict(flags=0, zero_v=False),
 }
+
+
+def _strut_expect(kind: str) -> dict[str, Any]:
+    """A strut-sensor fault (plant_sim.hil.strut_faults): the ECU's sensor monitor detects it
+    within its latency, which takes the RX timeout's place in the supervisor's bounds; then the
+    reaction to any invalid input. Latched until the ECU restarts (no recovery)."""
+    extra = strut_faults.campaign_latency_ms(kind) - RX_TIMEOUT_MS
+    return dict(flags=FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"], zero_v=True, latched=True,
+                detect_ms=BOUND_DETECT_MS + extra, passive_ms=BOUND_PASSIVE_MS + extra,
+                zero_v_ms=BOUND_ZERO_V_MS + extra)
+
+
+EXPECT.update({k: _strut_expect(k) for k in strut_faults.STRUT_FAULT_KINDS})
 
 
 class RigError(RuntimeError):

@@ -1,0 +1,110 @@
+/*
+ * sens.c - sensor-health monitor (sens.h, docs/sensor-monitor.md). Integer comparisons and
+ * saturating counters only; the golden model plant_sim/control/sens_golden.py mirrors it
+ * operation for operation (tests/vectors/sens).
+ */
+#include "sens.h"
+
+/* n + 1 while cond holds (saturating at UINT16_MAX: a latched verdict needs no wrap), else 0. */
+static uint16_t count_if(bool cond, uint16_t n)
+{
+    uint16_t r = 0U;
+    if (cond) {
+        r = (n < UINT16_MAX) ? (uint16_t)(n + 1U) : n;
+    }
+    return r;
+}
+
+static bool thresholds_ok(const sens_config_t *cfg)
+{
+    bool ok = (cfg->drift_periods >= 1U);
+    for (uint8_t i = 0U; i < SENS_NCH; i++) {
+        ok = ok && (cfg->rail[i] >= 1) && (cfg->stuck_repeats[i] >= 1U) && (cfg->sat_repeats[i] >= 1U);
+    }
+    for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
+        ok = ok && (cfg->bias_limit_q16[i] > 0);
+    }
+    return ok;
+}
+
+sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
+{
+    sens_status_t st = SENS_OK;
+    if ((cfg == NULL) || (s == NULL)) {
+        st = SENS_ERR_NULL;
+    } else {
+        for (uint8_t i = 0U; i < SENS_NCH; i++) {
+            s->last[i] = 0;
+            s->repeats[i] = 0U;
+            s->why[i] = 0U;
+        }
+        for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
+            s->beyond[i] = 0U;
+        }
+        s->started = false;
+        if (!thresholds_ok(cfg)) {
+            st = SENS_ERR_CONFIG;
+        }
+    }
+    return st;
+}
+
+/* One reading: repeats of the same value counted; at the rail (|v| >= rail) sat_repeats of them
+ * are "saturated", off it stuck_repeats are "stuck". Returns the channel's reasons so far
+ * (latched). The reasons live in a local, stored once: a uint8_t store may alias any object, so
+ * updating s->why in place would make the compiler load every later field again. */
+static uint8_t check_reading(const sens_config_t *cfg, sens_state_t *s, uint8_t i, int16_t v)
+{
+    const int16_t rail = cfg->rail[i];
+    const bool at_rail = (v >= rail) || (v <= (int16_t)(-rail));
+    const uint16_t n = count_if(s->started && (v == s->last[i]), s->repeats[i]);
+    uint8_t why = s->why[i];
+    if (at_rail) {
+        if (n >= cfg->sat_repeats[i]) {
+            why |= (uint8_t)SENS_WHY_SATURATED;
+        }
+    } else if (n >= cfg->stuck_repeats[i]) {
+        why |= (uint8_t)SENS_WHY_STUCK;
+    } else {
+        /* a reading that moves */
+    }
+    s->repeats[i] = n;
+    s->last[i] = v;
+    s->why[i] = why;
+    return why;
+}
+
+/* One bias estimate (Q16.16 counts): beyond +-limit for drift_periods in a row is "drift". */
+static void check_bias(const sens_config_t *cfg, sens_state_t *s, uint8_t i, q16_16_t b)
+{
+    const int32_t lim = cfg->bias_limit_q16[i];
+    const uint16_t n = count_if((b > lim) || (b < -lim), s->beyond[i]);
+    s->beyond[i] = n;
+    if (n >= cfg->drift_periods) {
+        s->why[i] |= (uint8_t)SENS_WHY_DRIFT;
+    }
+}
+
+sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_meas_t *y,
+                        const est_state_t *est, uint8_t *faulty)
+{
+    sens_status_t st = SENS_ERR_NULL;
+    if ((cfg != NULL) && (s != NULL) && (y != NULL) && (est != NULL) && (faulty != NULL)) {
+        uint8_t mask = 0U;
+        check_bias(cfg, s, SENS_CH_BODY, est->post[EST_Z_BS]);
+        check_bias(cfg, s, SENS_CH_WHEEL, est->post[EST_Z_BS + 1U]);
+        if (check_reading(cfg, s, SENS_CH_BODY, y->body_accel) != 0U) {
+            mask |= (uint8_t)(1U << SENS_CH_BODY);
+        }
+        if (check_reading(cfg, s, SENS_CH_WHEEL, y->wheel_accel) != 0U) {
+            mask |= (uint8_t)(1U << SENS_CH_WHEEL);
+        }
+        if (check_reading(cfg, s, SENS_CH_TRAVEL, y->travel) != 0U) {
+            mask |= (uint8_t)(1U << SENS_CH_TRAVEL);
+        }
+        s->started = true;
+        *faulty = mask;
+        st = (mask != 0U) ? SENS_FAULT : SENS_OK;
+    }
+    return st;
+}
