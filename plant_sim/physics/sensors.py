@@ -392,10 +392,10 @@ class StrutSensors:
         self._k += 1
         true = [plant.sprung_accel, plant.unsprung_accel, plant.state[0],
                 0.5 * (self._Ps + P), 0.5 * (self._Ps - P)]
-        active = [f for f in self._faults if f.active(t_s)] if self._faults else []
-        for f in active:
-            if f.mode == "drift":       # the part's offset, before its low-pass
-                true[STRUT_SIGNALS.index(f.channel)] += f.rate * (t_s - f.onset)
+        active = [flt for flt in self._faults if flt.active(t_s)] if self._faults else []
+        for flt in active:
+            if flt.mode == "drift":     # the part's offset, before its low-pass
+                true[STRUT_SIGNALS.index(flt.channel)] += flt.rate * (t_s - flt.onset)
         n = len(self._chan)
         pos = self._pos
         if pos + n > len(self._block):
@@ -414,15 +414,15 @@ class StrutSensors:
             if v != f:
                 self._clipped(i, f)
             out.append(round(v / lsb) * lsb if lsb > 0.0 else v)
-        for f in active:
-            i = STRUT_SIGNALS.index(f.channel)
+        for flt in active:
+            i = STRUT_SIGNALS.index(flt.channel)
             c = self.channels[i]
-            if f.mode == "stuck":
+            if flt.mode == "stuck":
                 out[i] = self._last[i]
-            elif f.mode == "dropout":
-                out[i] = c.read(0.0 if f.value is None else f.value)[0]
-            elif f.mode == "saturated":
-                out[i] = c.read(c.lo if (f.value is not None and f.value < 0.0) else c.hi)[0]
+            elif flt.mode == "dropout":
+                out[i] = c.read(0.0 if flt.value is None else flt.value)[0]
+            elif flt.mode == "saturated":
+                out[i] = c.read(c.lo if (flt.value is not None and flt.value < 0.0) else c.hi)[0]
         self._last = out
         return out
 
