@@ -234,10 +234,16 @@ def rounded_radius(mats: dict, bits: int | None) -> float:
     return float(max(abs(np.linalg.eigvals((np.eye(N_Z) - q(mats["M"]) @ q(mats["C"])) @ Phi))))
 
 
-def explain(design: dict, params: Params, bits: Sequence[int] = (16, 20, 24, 30)) -> str:
+def time_constants(design: dict) -> list[float]:
+    """Time constants (s) of the error dynamics (I - M C) Phi, slowest first: how long the
+    estimate takes to forget its start (the first: the bias / offset modes)."""
     Phi, M, C = (np.asarray(design[k], float) for k in ("Phi", "M", "C"))
     ev = np.linalg.eigvals((np.eye(N_Z) - M @ C) @ Phi)
-    taus = sorted((-design["T_s"] / math.log(abs(e)) for e in ev if 0.0 < abs(e) < 1.0), reverse=True)
+    return sorted((-design["T_s"] / math.log(abs(e)) for e in ev if 0.0 < abs(e) < 1.0), reverse=True)
+
+
+def explain(design: dict, params: Params, bits: Sequence[int] = (16, 20, 24, 30)) -> str:
+    taus = time_constants(design)
     mats = scaled(design, params)
     lines = [f"params={params.name}  design={design['design']}",
              f"spectral radius {design['spectral_radius']:.7f}; slowest time constants "

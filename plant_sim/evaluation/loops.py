@@ -18,6 +18,7 @@ transient are left out for every loop alike).
 """
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections.abc import Sequence
@@ -32,10 +33,11 @@ from plant_sim.datafile import load_toml
 from plant_sim.sim import metrics
 from plant_sim.sim import closed_loop as sim
 from plant_sim.bus.flags import FLAG
+from plant_sim.control.estimator import estimator_design, time_constants
 from plant_sim.control.fxcore import FxCore
 from plant_sim.control.golden import GoldenController
 from plant_sim.control.pi_loop import PIForceLoop
-from plant_sim.physics.params import Params
+from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.roads import Road, zero
 from plant_sim.physics.sensors import SensorRangeWarning, StrutMeasurement
 from plant_sim.sim import wk
@@ -70,6 +72,7 @@ class StabilityRule:
     hf_cut_Hz: float
     hf_share_min: float
     road_hf_share_min: float
+    settle_time_constants: float
 
 
 def load_stability_rule(path: Path = STABILITY_FILE) -> StabilityRule:
@@ -77,7 +80,8 @@ def load_stability_rule(path: Path = STABILITY_FILE) -> StabilityRule:
         p, r = d["probe"], d["road"]
         return StabilityRule(float(p["growth_max"]), float(p["saturation_level"]),
                              float(p["oscillation_rms_min"]), float(p["hf_cut_Hz"]),
-                             float(p["hf_share_min"]), float(r["hf_share_min"]))
+                             float(p["hf_share_min"]), float(r["hf_share_min"]),
+                             float(p["settle_time_constants"]))
     return load_toml(path, build, StabilityRuleError)
 
 
@@ -230,6 +234,15 @@ def pi_tracking_error(params: Params, road: Road, cfg: dict[str, Any], kp: float
 PROBE_S = 1.0
 
 
+@functools.lru_cache(maxsize=None)
+def estimator_settle_s(pset: str, rule: StabilityRule = RULE) -> float:
+    """How long the core runs at rest before a probe's window: settle_time_constants x the
+    slowest time constant of the estimator compiled into the set's core (the bias / offset
+    modes, which start from zero: plant_sim.control.estimator.time_constants)."""
+    design = estimator_design(load_params(pset))
+    return rule.settle_time_constants * time_constants(design)[0]
+
+
 def probe(params: Params, loop: str, cfg: dict, *, variant: str = "seed",
           pi_gains: Sequence[float] | None = None, extra_delay: int = 0, duration: float = PROBE_S,
           sensor_seed: int = SENSOR_SEED, rule: StabilityRule = RULE) -> dict[str, Any]:
@@ -237,28 +250,37 @@ def probe(params: Params, loop: str, cfg: dict, *, variant: str = "seed",
     noise (the linear regime the written condition is about). A stable loop keeps the valve
     command at noise level; an unstable one grows until the valve saturates, or settles in a
     bounded oscillation near the sample rate (the orifice's gain falls with the pressure swing).
-    Unstable (stability.toml [probe]) when any of:
+    A loop that closes on the core's state estimate (the core reads the strut's sensors) first
+    runs at rest, loop closed, for estimator_settle_s of the nominal set (the estimator learns the
+    sensors' biases from zero); the window below is the `duration` after that. Unstable
+    (stability.toml [probe]) when any of, over the window:
       * growth = max |u| over the last quarter / max |u| over the second quarter > growth_max;
       * max |u| over the last quarter >= saturation_level x v_max;
       * a sustained near-Nyquist oscillation: over the last quarter, the share of the command's
-        power above hf_cut_Hz > hf_share_min and its RMS >= oscillation_rms_min x v_max;
-      * the drive diverged.
+        power above hf_cut_Hz > hf_share_min and the RMS of its deviation from its mean (the
+        oscillation; a static command is none) >= oscillation_rms_min x v_max;
+      * the drive diverged (settling included).
     Returns dict(unstable, growth, max_abs_u, oscillation_rms_V, oscillation_hf_share,
-    nyquist_oscillation, osc_persists): osc_persists: the core's monitor gave up and the ECU went
-    passive (None for loops without one)."""
-    road = zero(duration)
+    nyquist_oscillation, mean_u_V (the last quarter's mean command), osc_persists, settle_s): osc_persists: the core's monitor gave up and
+    the ECU went passive (None for loops without one)."""
+    ctl = make_controller(loop, cfg, variant, pi_gains)
+    settle = estimator_settle_s(str(cfg["params"]), rule) if getattr(ctl, "reads_strut", False) else 0.0
+    road = zero(settle + duration)
+    ks = int(round(settle / road.dt))
     res = drive(params, road, loop, cfg, variant=variant, pi_gains=pi_gains,
-                extra_delay=extra_delay, sensor_seed=sensor_seed)
-    u_cmd = np.asarray(res["u"], float)
+                extra_delay=extra_delay, sensor_seed=sensor_seed, controller=ctl)
+    u_cmd = np.asarray(res["u"], float)[ks:]
     u = np.abs(u_cmd)
     n = len(u)
     v_max = float(cfg["v_max_V"])
     early = float(np.max(u[n // 4:n // 2])) if n >= 8 else 0.0
     late = float(np.max(u[3 * n // 4:])) if n >= 8 else 0.0
     growth = late / early if early > 0 else (math.inf if late > 0 else 1.0)
-    umax = float(np.max(u[SETTLE:])) if n > SETTLE else 0.0
+    k0 = 0 if ks else SETTLE      # without settling: the core's INIT and the start transient
+    umax = float(np.max(u[k0:])) if n > k0 else 0.0
     tail = u_cmd[3 * n // 4:] if n >= 8 else u_cmd
-    osc_rms = metrics.rms(tail) if tail.size else 0.0
+    tail_mean = float(np.mean(tail)) if tail.size else 0.0
+    osc_rms = metrics.rms(tail - tail_mean) if tail.size else 0.0
     osc_hf = hf_share(tail, res["dt"], rule.hf_cut_Hz) if tail.size else 0.0
     nyquist = bool(osc_hf > rule.hf_share_min and osc_rms >= rule.oscillation_rms_min * v_max)
     finite = bool(np.all(np.isfinite(res["F"])))
@@ -267,4 +289,5 @@ def probe(params: Params, loop: str, cfg: dict, *, variant: str = "seed",
     return dict(unstable=bool(unstable), growth=float(growth), max_abs_u=umax,
                 oscillation_rms_V=float(osc_rms) if math.isfinite(osc_rms) else None,
                 oscillation_hf_share=float(osc_hf), nyquist_oscillation=nyquist,
-                osc_persists=res.get("osc_persists"))
+                mean_u_V=tail_mean if math.isfinite(tail_mean) else None,
+                osc_persists=res.get("osc_persists"), settle_s=settle)

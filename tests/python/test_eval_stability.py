@@ -5,6 +5,7 @@ import warnings
 import pytest
 
 from plant_sim.control import design, fxcore
+from plant_sim.control.estimator import estimator_design, time_constants
 from plant_sim.evaluation import loops, uncertainty as U, variants
 from plant_sim.physics.params import load_params
 
@@ -23,28 +24,41 @@ def _probe(p, cfg, f):
                            variant="seed--bare", duration=1.5)
 
 
-ESTIMATE_AT_REST = ("the core closes on its estimate (issue 17), which starts with zero bias estimates: "
-                    "over this 1.5 s probe the sensors' rated biases are still being learnt (2.4 s time "
-                    "constant), the LQR asks for up to ~85 N and the valve sits at a static ~-1.4 V that "
-                    "the probe's oscillation RMS counts (measured, seed bare law x1.0, last quarter: mean "
-                    "-1.39 V, RMS 1.41 V, HF share 0.58 -> 'unstable'; without the pressure and height "
-                    "biases -0.48 / 0.48 V; settled, 6-8 s, r = +0.9 N); x1.6 reaches 3.3 V, x1.78 the "
-                    "10 V rail. The probe was set for the full-state bus")
+NOISE_NEAR_ONSET = ("the core closes on its estimate (issue 17); the probe starts after the estimator has "
+                    "settled (loops.estimator_settle_s), but the estimated-state loop's own onset is lower "
+                    "and its noise response near it larger than on the full-state bus: measured, seed bare "
+                    "law, settled, last quarter: x1.0 0.215 V, x1.5 0.40 V, x1.6 0.78 V, x1.63 1.00 V RMS "
+                    "about the mean, unstable from x1.65 (formula x1.677). x1.6 is 2.5 % below that onset, "
+                    "where the rule's factor-2 separation (stability.toml) no longer holds")
 
 
-@pytest.mark.xfail(strict=True, reason=ESTIMATE_AT_REST)
 def test_bounded_nyquist_limit_cycle_is_unstable(seed_bare):
-    """x1.78 plant gain: the bare seed law settles in a ~6-8 V cycle at 500 Hz. It neither grows
-    (growth ~1) nor reaches 90 % of the valve range, which the earlier rule needed."""
+    """A plant gain just beyond the onset: the bare seed law settles in a bounded cycle at 500 Hz.
+    It neither grows (growth ~1) nor reaches 90 % of the valve range, which the earlier rule
+    needed. On the estimated-state core (issue 17) the onset is at x1.64-1.65 and the cycle
+    reaches the 10 V rail from x1.7 on (on the full-state bus: 6-8 V at x1.78); x1.66: 7.0 V
+    peak, 3.7 V RMS, measured."""
     p, cfg = seed_bare
-    pr = _probe(p, cfg, 1.78)
+    pr = _probe(p, cfg, 1.66)
     assert pr["growth"] < loops.RULE.growth_max
     assert pr["max_abs_u"] < loops.RULE.saturation_level * cfg["v_max_V"]
     assert pr["nyquist_oscillation"] and pr["unstable"]
     assert pr["oscillation_hf_share"] > 0.95
 
 
-@pytest.mark.xfail(strict=True, reason=ESTIMATE_AT_REST)
+def test_the_probe_starts_from_a_settled_estimate(seed_bare):
+    """At the nominal plant the probe's window is after the estimator's start-up: the static
+    command the LQR holds against the unlearnt biases (mean -1.39 V over the last quarter of the
+    first 1.5 s; settled -0.22 V, measured) is gone."""
+    p, cfg = seed_bare
+    pr = _probe(p, cfg, 1.0)
+    assert pr["settle_s"] == pytest.approx(
+        loops.RULE.settle_time_constants * time_constants(estimator_design(p))[0])
+    assert not pr["unstable"]
+    assert abs(pr["mean_u_V"]) < 0.5 * loops.RULE.oscillation_rms_min * cfg["v_max_V"], pr
+
+
+@pytest.mark.xfail(strict=True, reason=NOISE_NEAR_ONSET)
 def test_noise_response_is_not_an_oscillation(seed_bare):
     """The nominal plant and a plant below the written condition's bound (x1.6 < x1.677)."""
     p, cfg = seed_bare
