@@ -158,9 +158,16 @@ def _boundary_one(ev: Evaluation, pset: str, p: Params, cfg: dict[str, Any], key
     def pred_rho(f: float) -> float:
         return U.predict_cfg(U.perturb(p, dict(U.NOMINAL, **{key: f})).actuator, cfg, d)["spectral_radius"]
 
+    # a widened bracket's bisection comes back to the narrower bracket's ends (sqrt(f/2.25 f) =
+    # f/1.5): each factor is probed once
+    probed: dict[float, bool] = {}
+
     def unstable(*factors: float) -> list[bool]:
-        return ev.runner.map([ev.job(jobs.boundary_probe, pset, key, f, d) for f in factors],
-                             priority=cluster.CHAIN_PRIORITY)
+        new = [f for f in dict.fromkeys(factors) if f not in probed]
+        if new:
+            probed.update(zip(new, ev.runner.map([ev.job(jobs.boundary_probe, pset, key, f, d)
+                                                  for f in new], priority=cluster.CHAIN_PRIORITY)))
+        return [probed[f] for f in factors]
 
     # formula: the factor where the predicted spectral radius crosses 1. Instability lies at
     # high flow gain / low leakage: walk from the nominal plant (factor 1) in 5 % steps towards

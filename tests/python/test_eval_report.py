@@ -50,33 +50,44 @@ def test_nominal_loops_are_stable_and_the_ideal_lqr_improves_comfort(res):
         assert runs["lqr_ideal"]["rms_wk_accel"] < runs["passive"]["rms_wk_accel"]
 
 
-PROBE_ON_ESTIMATE = ("the core closes on its estimate (issue 17): within the 1.5 s small-signal probe "
-                     "(loops.probe) the estimator is still learning the sensors' biases from zero, and the "
-                     "static ~-1.4 V the LQR then holds counts as oscillation "
-                     "(tests/python/test_eval_stability.py), so the probe calls stable loops unstable: "
-                     "measured in make report-ci, boundary flow_gain_factor seed 0.90 vs formula 1.68 "
-                     "(-46 %), low_leak 1.53 vs 2.09 (-27 %), one low_leak case predicted stable and "
-                     "probed unstable")
+LOW_LEAK_ESTIMATED_LOOP = ("the core closes on its estimate (issue 17); the probe now starts from a settled "
+                           "estimate (loops.estimator_settle_s) and seed holds (make report-ci: boundary "
+                           "1.645 vs formula 1.677, -1.9 %; fp 0), but on low_leak the estimated-state loop "
+                           "is genuinely less stable than the written condition on B_hat: boundary 1.535 vs "
+                           "2.093 (-26.7 %), one case predicted stable and probed unstable. Not the probe: "
+                           "the float golden models at rest, bare law, 11 s, low_leak: full-state tdc "
+                           "stable at x1.5-2.0 (0.13-0.40 V RMS), estimated lqg unstable from x1.6 (10 V "
+                           "rail). The condition does not model the loop through the estimator")
 
 
-@pytest.mark.xfail(strict=True, reason=PROBE_ON_ESTIMATE)
-def test_no_tdc_instability_inside_the_declared_range_and_every_one_predicted(res):
-    for pset, r in res["sets"].items():
-        st = r["sweep"]["stats"]
-        # the written condition's own scope: declared gamma range, no extra delay
-        assert st["tdc"]["inside_declared_range_no_extra_delay"]["unstable"] == 0, pset
-        # nothing the (delay-extended) root test calls stable went unstable on the real core
-        assert st["tdc_prediction_vs_probe"]["fp"] == 0, pset
+# the written condition's claims per set: they hold on seed; on low_leak not (LOW_LEAK_ESTIMATED_LOOP)
+CONDITION_SETS = ("seed", pytest.param("low_leak", marks=pytest.mark.xfail(strict=True,
+                                                                         reason=LOW_LEAK_ESTIMATED_LOOP)))
 
 
-@pytest.mark.xfail(strict=True, reason=PROBE_ON_ESTIMATE)
-def test_measured_boundary_matches_the_condition_on_b_hat(res):
-    for pset, r in res["sets"].items():
-        b = r["boundary"]["flow_gain_factor_d0"]
-        assert b["measured"] is not None, pset
-        assert abs(b["rel_diff"]) <= 0.10, (pset, b)
-        ph = r["boundary"].get("phi_hat", 1.0)
-        assert b["kappa_critical"] == pytest.approx(2.0 * (1 + b["phi_at_formula"]) / (2 * ph + 1), rel=1e-3)
+def _set(res, pset):
+    if pset not in res["sets"]:
+        pytest.skip(f"{pset} not evaluated")
+    return res["sets"][pset]
+
+
+@pytest.mark.parametrize("pset", CONDITION_SETS)
+def test_no_tdc_instability_inside_the_declared_range_and_every_one_predicted(res, pset):
+    st = _set(res, pset)["sweep"]["stats"]
+    # the written condition's own scope: declared gamma range, no extra delay
+    assert st["tdc"]["inside_declared_range_no_extra_delay"]["unstable"] == 0, pset
+    # nothing the (delay-extended) root test calls stable went unstable on the real core
+    assert st["tdc_prediction_vs_probe"]["fp"] == 0, pset
+
+
+@pytest.mark.parametrize("pset", CONDITION_SETS)
+def test_measured_boundary_matches_the_condition_on_b_hat(res, pset):
+    r = _set(res, pset)
+    b = r["boundary"]["flow_gain_factor_d0"]
+    assert b["measured"] is not None, pset
+    assert abs(b["rel_diff"]) <= 0.10, (pset, b)
+    ph = r["boundary"].get("phi_hat", 1.0)
+    assert b["kappa_critical"] == pytest.approx(2.0 * (1 + b["phi_at_formula"]) / (2 * ph + 1), rel=1e-3)
 
 
 def test_tdc_beats_the_open_loop_where_the_actuator_has_authority(res):

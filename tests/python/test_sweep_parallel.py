@@ -47,13 +47,6 @@ def serial(tmp_path_factory):
     return _run(tmp_path_factory.mktemp("serial"), "--serial")
 
 
-DUPLICATE_PROBES = ("with the probe misreading the estimated-state core at rest (test_eval_report's "
-                    "PROBE_ON_ESTIMATE) the seed set's boundary search probes 2 points twice: measured in "
-                    "make report-ci, 69 computed + 2 from the store of a fresh run; which section computes "
-                    "them first depends on the workers' order")
-
-
-@pytest.mark.xfail(strict=True, reason=DUPLICATE_PROBES)
 def test_two_workers_give_the_serial_results_case_by_case(serial, tmp_path):
     par = _run(tmp_path, "--workers", "2")
     assert par["execution"]["runner"].startswith("Dask LocalCluster, 2 workers")
@@ -67,7 +60,6 @@ def test_two_workers_give_the_serial_results_case_by_case(serial, tmp_path):
     assert _comparable(par) == _comparable(serial)
 
 
-@pytest.mark.xfail(strict=True, reason=DUPLICATE_PROBES)
 def test_a_killed_sweep_resumes_computing_only_what_was_not_stored(serial, tmp_path):
     store = tmp_path / "store"
     cmd = _cmd(tmp_path, "--workers", "2", "--sets", "seed", "--store", str(store))
