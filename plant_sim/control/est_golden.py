@@ -9,6 +9,7 @@ double-precision plant_sim.control.estimator within the tolerances stated there.
     est = FixedEstimator(to_fixed(design, params))
     x_counts, status = est.step((body_accel, wheel_accel, travel), f_meas_q16, f_in_q16)
     est.post            # z+(k), Q16.16 counts (ints), as est_state_t.post
+    est.innovation      # e(k) = y~ - C z- - D F - H d, Q16.16 sensor counts (est.c innovation())
 """
 from __future__ import annotations
 
@@ -49,6 +50,7 @@ class FixedEstimator:
     def reset(self) -> None:
         self.z = [0] * N_Z           # the prior z-(k)
         self.post = [0] * N_Z        # the posterior z+(k) of the last step
+        self.innovation = [0] * N_Y  # e(k) of the last step
         self.y_prev: list[int] | None = None
         self._sat = False
 
@@ -103,4 +105,5 @@ class FixedEstimator:
                               + rshift_round(fx["e_q30"][i] * d, pf + D_FRAC - Y_FRAC))
                   for i in range(N_X)] + post[N_X:W] + [0]
         self.post = post
+        self.innovation = e
         return x, (EST_SATURATED if self._sat else EST_OK)

@@ -87,6 +87,19 @@ def test_constant_bias_at_rest_no_drift():
     assert abs(last.mean()) < 1.0 and abs(est.post[4] / 65536.0 - body) < 0.5
 
 
+def test_innovation_is_the_reading_the_prior_did_not_predict():
+    """The first step from reset: z- = 0 predicts no reading (no force, no lift-off term) and no
+    lead (each low-pass starts at its first reading), so the innovation is the reading itself in
+    Q16.16, and the correction is M times it (scripts/step_signals.py reads it)."""
+    fx, _ = _fx()
+    est = FixedEstimator(fx)
+    y = (120, -340, 55)
+    est.step(y, 0, 0)
+    assert est.innovation == [v << 16 for v in y]
+    assert est.post == [rshift_round(sum(m * e for m, e in zip(row, est.innovation)), est_header.FRAC["m"])
+                        for row in fx["m_q26"]]
+
+
 def test_header_rejects_design_without_the_cores_structure():
     p = load_params("seed")
     d = estimator_design(p)
