@@ -215,7 +215,8 @@ def test_core_and_golden_model_open_the_bypass_on_the_same_road_step():
                    "this pothole's edge 8 periods late (measured: edge k=501, passive from k=509; the "
                    "full-state x3 gave k=501), and the ride is worse than passive there (RMS accel "
                    "1.435 vs 1.385 m/s^2 passive, 1.383 full-state): x3 is not measured, the "
-                   "estimator's x3 follows the road step with the filter's lag")
+                   "estimator's x3 follows the road step with the filter's lag; no strut cue separates the "
+                   "edge from ISO A-D (docs/control-law.md, scripts/step_signals.py)")
 def test_the_core_opens_the_bypass_within_2_periods_of_the_road_step():
     _, _, _, k_edge, core = _core_on_pothole()
     print(f"pothole edge k={k_edge}, core passive from k={_first_passive(core, k_edge)}")
