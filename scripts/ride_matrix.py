@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Ride matrix: the shipped controller (LQR + TDC + mode scheduler, golden model) and the
+"""Ride matrix: the shipped controller (LQR + TDC + mode scheduler on the ECU's estimate) and the
 safe state against the passive car, on roads no tuning used.
 
     .venv/bin/python scripts/ride_matrix.py                   # report seeds 11-15, every set
@@ -10,12 +10,14 @@ safe state against the passive car, on roads no tuning used.
 
 Roads: ISO 8608 classes A-D at 10/20/30 m/s, 10 s, for each road seed, plus the evaluation's bump
 (5 cm, 2 m) and pothole (4 cm, 0.5 m) at 10 and 20 m/s. Runs per road: `passive` (the car without an
-actuator), `tdc` (the shipped controller), `failsafe` (valve at 0 V, bypass commanded open from
-t = 0), and `lqr_ideal` (ideal force; its reduction is the authority target's reference).
+actuator), the shipped controller (--ship: `lqg_fx`, the ECU's path since issue 17: the strut's
+readings in counts, the bit-exact fixed-point estimate, the golden law; `tdc`: the same law on the
+full state, what shipped before), `failsafe` (valve at 0 V, bypass commanded open from t = 0), and
+`lqr_ideal` (ideal force; its reduction is the authority target's reference).
 
 Targets per row (docs/control-law.md, "Mode scheduler"):
-  ship   tdc accel <= passive and tdc tyre <= passive + 15 %;
-  auth   authority only: tdc keeps >= 90 % of lqr_ideal's acceleration reduction (tyre as ship);
+  ship   shipped accel <= passive and shipped tyre <= passive + 15 %;
+  auth   authority only: shipped keeps >= 90 % of lqr_ideal's acceleration reduction (tyre as ship);
   safe   failsafe accel and tyre within +-10 % of passive (classes B-D and the events).
 Tuning seeds of controller.toml [scheduler]: 1, 2, 3. Golden model, 2 processes: ~2 min.
 """
@@ -52,7 +54,9 @@ SAFE_CLASSES = ("B", "C", "D")
 
 
 ONLY: tuple[str, ...] = ()   # --only: keep the roads whose spec contains one of these
-BEFORE_RUN = "tdc_before"    # --before: the shipped controller with another controller.toml
+BEFORE_RUN = "ship_before"   # --before: the shipped controller with another controller.toml
+SHIPS = ("lqg_fx", "tdc")     # --ship: the ECU's path (default), the full-state law
+SHIP = SHIPS[0]
 
 
 def roads(seeds, fresh_events: bool = False) -> list[str]:
@@ -87,7 +91,7 @@ def _rms_metrics(res, lift_deflection: float = math.inf) -> dict:
 
 
 def _job(args) -> tuple:
-    pset, spec, run, controller, estimator = args
+    pset, spec, run, controller, estimator, ship = args
     import warnings
     from plant_sim.control import design
     from plant_sim.control.estimator import estimator_design
@@ -100,22 +104,23 @@ def _job(args) -> tuple:
     cfg = None if run == "passive" else design.controller_config(params, **kw)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # sensor clips on potholes: counted in the run itself
-        res = closed_loop(params, from_spec(spec), "tdc" if run == BEFORE_RUN else run, cfg, estimator=(
+        res = closed_loop(params, from_spec(spec), ship if run == BEFORE_RUN else run, cfg, estimator=(
             estimator_design(params, path=estimator) if estimator else None))
     return pset, spec, run, _rms_metrics(res, static_tyre_deflection(params.vehicle))
 
 
-def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=("tdc", "failsafe", "lqr_ideal"), controller=None,
+def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=None, controller=None,
              workers=2, estimator=None, before=None, fresh_events=False) -> dict:
     """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set.
     controller / estimator: controller.toml / estimator.toml paths instead of the committed ones
     (the estimator's is used by the estimated-state runs). before: a controller.toml whose
     shipped controller is also driven, as run BEFORE_RUN (the same roads, the same code)."""
     specs = roads(seeds, fresh_events)
+    runs = runs or (SHIP, "failsafe", "lqr_ideal")
     if before:
         runs = tuple(runs) + (BEFORE_RUN,)
-    jobs = [(sets[0], s, "passive", None, None) for s in specs]
-    jobs += [(p, s, r, before if r == BEFORE_RUN else controller, estimator)
+    jobs = [(sets[0], s, "passive", None, None, SHIP) for s in specs]
+    jobs += [(p, s, r, before if r == BEFORE_RUN else controller, estimator, SHIP)
              for p in sets for s in specs for r in runs
              if not (r == "lqr_ideal" and p != sets[0])]   # ideal force: the vehicle only, too
     out: dict = {}
@@ -136,10 +141,10 @@ def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=("tdc", "failsafe", "lqr_ideal"
 def verdicts(pset: str, spec: str, row: dict) -> dict:
     pas = row["passive"]
     v = {}
-    if "tdc" in row:
-        t = row["tdc"]
+    if SHIP in row:
+        t = row[SHIP]
         da, dt = t["accel"] / pas["accel"] - 1.0, t["tyre"] / pas["tyre"] - 1.0
-        v.update(tdc_accel=da, tdc_tyre=dt, active_share=t["active_share"],
+        v.update(ship_accel=da, ship_tyre=dt, active_share=t["active_share"],
                  ship=bool(da <= 0.0 and dt <= SHIP_TYRE_MAX))
         if "lqr_ideal" in row:
             red = 1.0 - row["lqr_ideal"]["accel"] / pas["accel"]
@@ -168,18 +173,18 @@ def _count(counts: dict, key_prefix: tuple, v: dict, keys=("ship", "auth", "safe
 
 
 def compare(table: dict) -> str:
-    """Before (BEFORE_RUN) and after (tdc) side by side, every row whose ship or auth verdict is
+    """Before (BEFORE_RUN) and after (SHIP) side by side, every row whose ship or auth verdict is
     not met in either, accel and tyre vs passive to 0.01 %."""
     counts: dict = {}
     body = []
     for (p, s), row in table.items():
         v_after = verdicts(p, s, row)
-        v_before = verdicts(p, s, dict(row, tdc=row[BEFORE_RUN]))
+        v_before = verdicts(p, s, dict(row, **{SHIP: row[BEFORE_RUN]}))
         for tag, v in (("before", v_before), ("after", v_after)):
             _count(counts, (p, tag), v, ("ship", "auth"))
         if all(v.get(k, True) for v in (v_before, v_after) for k in ("ship", "auth")):
             continue
-        cell = lambda v: (f"{100 * v['tdc_accel']:+11.2f}% {100 * v['tdc_tyre']:+6.2f}% "
+        cell = lambda v: (f"{100 * v['ship_accel']:+11.2f}% {100 * v['ship_tyre']:+6.2f}% "
                           f"{_mark(v.get('ship')):>8s} {_mark(v.get('auth')):>8s}")
         body.append(f"{p:<10s} {s:<28s} | {cell(v_before)} | {cell(v_after)}")
     hdr = (f"{'set':<10s} {'road':<28s} | {'before accel':>12s} {'tyre':>7s} {'ship':>8s} {'auth':>8s} "
@@ -198,7 +203,7 @@ def _mark(ok) -> str:
 
 
 def render(table: dict) -> str:
-    hdr = (f"{'set':<10s} {'road':<28s} {'tdc accel':>9s} {'tyre':>7s} {'active':>6s} {'ship':>8s} "
+    hdr = (f"{'set':<10s} {'road':<28s} {SHIP + ' accel':>9s} {'tyre':>7s} {'active':>6s} {'ship':>8s} "
            f"{'LQR acc':>8s} {'share':>6s} {'auth':>8s} {'fs accel':>8s} {'fs tyre':>7s} {'safe':>8s}")
     lines = [hdr, "-" * len(hdr)]
     counts: dict = {}
@@ -207,7 +212,7 @@ def render(table: dict) -> str:
         _count(counts, (p,), v)
         share = (f"{100 * v['share']:.0f}%" if "share" in v and not math.isnan(v["share"]) else "-")
         pct = lambda k: f"{100 * v[k]:+.1f}%" if k in v and not math.isnan(v[k]) else "-"
-        lines.append(f"{p:<10s} {s:<28s} {pct('tdc_accel'):>9s} {pct('tdc_tyre'):>7s} "
+        lines.append(f"{p:<10s} {s:<28s} {pct('ship_accel'):>9s} {pct('ship_tyre'):>7s} "
                      f"{v.get('active_share', math.nan):6.2f} {_mark(v.get('ship')):>8s} "
                      f"{pct('lqr_accel'):>8s} "
                      f"{share:>6s} "
@@ -250,13 +255,13 @@ def class_name(cls: str, by: dict) -> str:
 def markdown(table: dict) -> str:
     """The table of docs/control-law.md ("Ride matrix on untuned roads"): per set and road class,
     min..max over the road seeds at each speed; the events one value each."""
-    out = ["| set | road | tdc accel | tdc tyre (max) | active | ship | share | auth | failsafe accel / tyre |",
+    out = [f"| set | road | {SHIP} accel | {SHIP} tyre (max) | active | ship | share | auth | failsafe accel / tyre |",
            "|---|---|---|---|---|---|---|---|---|"]
     for (p, cls), by in by_class(table, verdicts).items():
         cols = list(by.values())
         name = class_name(cls, by)
-        acc = " / ".join(_span([v["tdc_accel"] for v in c]) for c in cols) + " %"
-        tyre = " / ".join(f"{100 * max(v['tdc_tyre'] for v in c):+.1f}" for c in cols) + " %"
+        acc = " / ".join(_span([v["ship_accel"] for v in c]) for c in cols) + " %"
+        tyre = " / ".join(f"{100 * max(v['ship_tyre'] for v in c):+.1f}" for c in cols) + " %"
         act = " / ".join(f"{np.mean([v['active_share'] for v in c]):.2f}" for c in cols)
         ship = " / ".join(str(sum(v["ship"] for v in c)) for c in cols)
         shares = [[v["share"] for v in c if not math.isnan(v.get("share", math.nan))] for c in cols]
@@ -269,13 +274,18 @@ def markdown(table: dict) -> str:
 
 
 def main(argv=None) -> int:
+    global ONLY, SHIP
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sets", nargs="+", default=list(SETS))
     ap.add_argument("--seeds", nargs="+", type=int, default=list(REPORT_SEEDS))
     ap.add_argument("--controller", help="controller.toml to use instead of the committed one")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--runs", nargs="+", default=["tdc", "failsafe", "lqr_ideal"],
-                    help="runs besides passive (tuning: tdc alone)")
+    ap.add_argument("--ship", choices=SHIPS, default=SHIP,
+                    help="the shipped controller's run: lqg_fx, the ECU's path (default); tdc, the "
+                         "same law on the full state")
+    ap.add_argument("--runs", nargs="+", default=None,
+                    help="runs besides passive (default: the --ship run, failsafe, lqr_ideal; "
+                         "tuning: the --ship run alone)")
     ap.add_argument("--json", help="also write the rows as JSON")
     ap.add_argument("--markdown", help="also write the docs' per-class table (Markdown) here")
     ap.add_argument("--only", nargs="+", default=[], help="road-spec substrings to keep (tuning)")
@@ -284,12 +294,12 @@ def main(argv=None) -> int:
     ap.add_argument("--fresh-events", action="store_true",
                     help=f"add the event roads no choice was made on: {', '.join(FRESH_EVENTS)}")
     a = ap.parse_args(argv)
-    global ONLY
     ONLY = tuple(a.only)
+    SHIP = a.ship
     used = sorted(set(a.seeds) & set(TUNING_SEEDS))
-    print(f"ride matrix: sets {a.sets}, road seeds {a.seeds}"
+    print(f"ride matrix: sets {a.sets}, road seeds {a.seeds}, shipped controller {SHIP}"
           + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)"), flush=True)
-    table = evaluate(tuple(a.sets), tuple(a.seeds), runs=tuple(a.runs), controller=a.controller,
+    table = evaluate(tuple(a.sets), tuple(a.seeds), runs=tuple(a.runs) if a.runs else None, controller=a.controller,
                      workers=a.workers, before=a.before, fresh_events=a.fresh_events)
     print(render(table))
     if a.before:
