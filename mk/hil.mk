@@ -7,8 +7,8 @@
 #   make hil-vecu       just build the virtual ECU        make hil-kernel  just fetch the VM kernel
 # Where the host kernel has no vcan (CONFIG_CAN off) scripts/vm_run.sh boots Debian's stock kernel
 # (fetched into build/vm, never /boot) under virtme-ng + qemu TCG and runs the command there.
-.PHONY: hil hil-rt hil-faults hil-vecu hil-kernel hil-fuzz test-hil test-hil-safe hil-bench hil-trace hil-replay
-TEST_TARGETS += test-hil
+.PHONY: hil hil-rt hil-faults hil-vecu hil-kernel hil-fuzz test-vecu-frame test-hil test-hil-safe hil-bench hil-trace hil-replay
+TEST_TARGETS += test-vecu-frame test-hil
 .SECONDARY: $(BUILD)/hil/gen/seed/ctl_config.h $(BUILD)/hil/gen/low_leak/ctl_config.h $(BUILD)/hil/gen/authority/ctl_config.h $(BUILD)/hil/gen/$(PARAMS)/ctl_config.h
 
 HIL_BUILD  := $(BUILD)/hil
@@ -36,6 +36,16 @@ $(HIL_BUILD)/bin/%/vecu: $(HIL_SRCS) $(HIL_HDRS) $(CORE_SRCS) $(CORE_HDRS) $(GEN
 
 HIL_VECU := $(HIL_BUILD)/bin/$(PARAMS)/vecu
 hil-vecu: $(HIL_VECU)
+
+# The port's CAN error-report path on the host (vcan never raises a controller's report), cmocka
+# with ASan+UBSan: kernel reports taken, forged ones not, the health moved as each says.
+HIL_FRAME_TEST := $(HIL_BUILD)/test/test_vecu_frame
+$(HIL_FRAME_TEST): tests/hil/test_vecu_frame.c $(HIL_PORT)/vecu_frame.c $(HIL_HDRS) $(CORE_HDRS) $(FW_GEN)/suspension.h
+	@mkdir -p $(@D)
+	$(HIL_CC) $(HIL_WARN) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -I$(FW_CORE) -I$(FW_GEN) \
+	  -I$(HIL_PORT) -o $@ $< $(HIL_PORT)/vecu_frame.c -lcmocka
+test-vecu-frame: $(HIL_FRAME_TEST)
+	$<
 
 # The real-time check's 1 kHz frame source (plain Linux C, no core code): replays a recording.
 HIL_SOURCE := $(HIL_BUILD)/bin/frame_source

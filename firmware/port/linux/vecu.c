@@ -64,8 +64,6 @@
 
 #define PRE_TICK_BUF 64U
 #define VECU_MIN_STEP_US (ECU_STEP_PERIOD_US / 2U)   /* real time: never two sample steps closer: the core flags closer ones early */
-/* The controller error classes vecu asks the kernel for (CAN_RAW_ERR_FILTER). */
-#define VECU_ERR_MASK (CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED)
 
 typedef struct {
     uint64_t rx_frames, rx_result[8], raw_reject[6], rx_tick, rx_err_frames, rx_err_forged;
@@ -220,42 +218,6 @@ static void do_step(int s, uint32_t now_us)
                     table_name(state_names, SUSPENSION_ST_STATE_COUNT, before),
                     table_name(state_names, SUSPENSION_ST_STATE_COUNT, after), ecu_fault_flags(&ecu));
         }
-    }
-}
-
-/* An error frame the kernel itself reported for this socket: not written by another socket
- * (raw.c sets MSG_DONTROUTE on frames that came from a local socket; a controller's reports have
- * none), of the error-frame length, and only of the classes vecu asked for. */
-static int error_frame_from_kernel(const struct can_frame *cf, int msg_flags)
-{
-    return ((msg_flags & MSG_DONTROUTE) == 0) && (cf->can_dlc == CAN_ERR_DLC) &&
-           ((cf->can_id & CAN_ERR_MASK & ~(canid_t)VECU_ERR_MASK) == 0U);
-}
-
-static void handle_error_frame(const struct can_frame *cf)
-{
-    if ((cf->can_id & CAN_ERR_BUSOFF) != 0U) {
-        if (health.bus_off_count < 255U) {
-            health.bus_off_count++;
-        }
-        health_dirty = 1;
-    }
-    if ((cf->can_id & CAN_ERR_CRTL) != 0U && cf->can_dlc >= 2U) {
-        uint8_t c = cf->data[1];
-        if ((c & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) != 0U) {
-            health.error_passive = true;
-        }
-        if ((c & CAN_ERR_CRTL_ACTIVE) != 0U) {
-            health.error_passive = false;
-        }
-        if ((c & (CAN_ERR_CRTL_RX_OVERFLOW | CAN_ERR_CRTL_TX_OVERFLOW)) != 0U) {
-            health.rx_overflow = true;
-        }
-        health_dirty = 1;
-    }
-    if ((cf->can_id & CAN_ERR_RESTARTED) != 0U) {
-        health.error_passive = false;
-        health_dirty = 1;
     }
 }
 
@@ -592,9 +554,11 @@ int main(int argc, char **argv)
             }
             st.rx_frames++;
             if (n == (ssize_t)CAN_MTU && (buf.cf.can_id & CAN_ERR_FLAG) != 0U) {
-                if (error_frame_from_kernel(&buf.cf, msg.msg_flags)) {
+                if (vecu_error_from_kernel(&buf.cf, msg.msg_flags)) {
                     st.rx_err_frames++;
-                    handle_error_frame(&buf.cf);
+                    if (vecu_error_apply(&buf.cf, &health)) {
+                        health_dirty = 1;
+                    }
                 } else {
                     st.rx_err_forged++;
                 }

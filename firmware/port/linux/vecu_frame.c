@@ -2,7 +2,7 @@
 #include "vecu_frame.h"
 
 #include <string.h>
-#include <linux/can.h>
+#include <sys/socket.h>
 
 vecu_raw_result_t vecu_frame_from_raw(const void *buf, ssize_t n, ecu_frame_t *out)
 {
@@ -28,4 +28,39 @@ vecu_raw_result_t vecu_frame_from_raw(const void *buf, ssize_t n, ecu_frame_t *o
     out->dlc = cf.can_dlc;
     memcpy(out->data, cf.data, cf.can_dlc);
     return VECU_RAW_OK;
+}
+
+bool vecu_error_from_kernel(const struct can_frame *cf, int msg_flags)
+{
+    return (cf != NULL) && ((msg_flags & MSG_DONTROUTE) == 0) && (cf->can_dlc == CAN_ERR_DLC) &&
+           ((cf->can_id & CAN_ERR_MASK & (canid_t)VECU_ERR_MASK) != 0U);
+}
+
+bool vecu_error_apply(const struct can_frame *cf, ecu_can_health_t *health)
+{
+    bool changed = false;
+    if ((cf->can_id & CAN_ERR_BUSOFF) != 0U) {
+        if (health->bus_off_count < 255U) {
+            health->bus_off_count++;
+        }
+        changed = true;
+    }
+    if (((cf->can_id & CAN_ERR_CRTL) != 0U) && (cf->can_dlc >= 2U)) {
+        uint8_t c = cf->data[1];
+        if ((c & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) != 0U) {
+            health->error_passive = true;
+        }
+        if ((c & CAN_ERR_CRTL_ACTIVE) != 0U) {
+            health->error_passive = false;
+        }
+        if ((c & (CAN_ERR_CRTL_RX_OVERFLOW | CAN_ERR_CRTL_TX_OVERFLOW)) != 0U) {
+            health->rx_overflow = true;
+        }
+        changed = true;
+    }
+    if ((cf->can_id & CAN_ERR_RESTARTED) != 0U) {
+        health->error_passive = false;
+        changed = true;
+    }
+    return changed;
 }
