@@ -38,6 +38,7 @@ HIL
   make hil-bench      lockstep speed and real-time figures (benchmark, not a test; leaves build/hil/latest alone)
   make test-hil       fuzzing, then the HIL tests over vcan (microVM when needed)
   make test-hil-safe  the safe-state HIL drives alone (low_leak, authority; HIL_PYTEST_ARGS= narrows make test-hil)
+  make test-vecu-frame  the virtual ECU's CAN error-report path on the host (cmocka; vcan raises none)
   make hil-fuzz       libFuzzer + safety oracles on the frame-receive path (HIL_FUZZ_RUNS=1000000)
   make hil-vecu       build the virtual ECU alone;  make hil-kernel  fetch the microVM's kernel alone
 evaluation and checks
