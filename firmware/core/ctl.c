@@ -48,6 +48,8 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat)
 #define CTL_AGE_MAX (255U)
 /* Scheduler: periods since the last switch saturate here (>= any configured dwell). */
 #define CTL_SCHED_AGE_MAX (65535U)
+/* Loop periods since the last input fault saturate here (> any memory 2^(10+2) = 4096). */
+#define CTL_CLEAN_AGE_MAX (65535U)
 
 /* The force loop's memory from the inputs (bumpless start from ua_mv); monitor history too. */
 static void tdc_restart(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv)
@@ -136,7 +138,14 @@ void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv
 {
     ctl_reset(s, f_counts, vrel, ua_mv);
     s->detune = 0U;
+    s->detune_kept = 0U;
+    s->clean_age = (uint16_t)CTL_CLEAN_AGE_MAX;
     s->osc_persists = false;
+}
+
+void ctl_input_fault(ecu_tdc_state_t *s)
+{
+    s->clean_age = 0U;
 }
 
 /* Step 2: dxm = (T/tau_m)(r - xm). |r - xm| <= 2*force_limit < 2^32, times Q2.30 <= 1.0
@@ -177,6 +186,26 @@ static fxp_acc_t tdc_bracket(const ecu_config_t *cfg, const ecu_tdc_state_t *s,
     return fxp_clamp64(feedback + v_term, CTL_BRACKET_LIM);
 }
 
+/* The monitor's memory in periods: its share keeps e^-4 (< 2 %) of what came before it.
+ * osc_shift <= 10 (ecu_init): at most 4096. */
+static uint16_t osc_memory(const ecu_config_t *cfg)
+{
+    return (uint16_t)(4U << cfg->monitor.osc_shift);
+}
+
+/* One period of the loop (every ctl_force_loop call, passive path included): the inputs have
+ * been clean one period longer; after a memory of them a provisional level is dropped. */
+static void osc_clean_age(const ecu_config_t *cfg, ecu_tdc_state_t *s)
+{
+    if (s->clean_age < (uint16_t)CTL_CLEAN_AGE_MAX) {
+        s->clean_age++;
+        /* the period of the fault counts 1: clean_age - 1 clean periods after it */
+        if (s->clean_age == (osc_memory(cfg) + 1U)) {
+            s->detune = s->detune_kept;
+        }
+    }
+}
+
 /* Oscillation monitor, after saturation (u_a = the applied voltage of this period).
  * |du| <= 2 v_max < 2^31 in Q16.16 mV; the share stays in [0, 2^30]: each update moves it a
  * fraction 2^-osc_shift of the way to 0 or 2^30. */
@@ -205,10 +234,16 @@ static void osc_monitor(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t ua
     s->osc_share = (q2_30_t)((fxp_acc_t)s->osc_share
                              + fxp_rshift_round(target - (fxp_acc_t)s->osc_share, cfg->monitor.osc_shift));
     if (s->osc_share > cfg->monitor.osc_trip) {
+        const bool clean = (s->clean_age > osc_memory(cfg));
         if (s->detune < cfg->monitor.osc_max_level) {
             s->detune++;
-        } else {
+            if (clean) {
+                s->detune_kept = s->detune; /* an actuator finding: latched */
+            }
+        } else if (clean) {
             s->osc_persists = true;     /* the supervisor takes the valve to passive */
+        } else {
+            /* at the last level on faulty inputs: the input's own checks escalate */
         }
         s->osc_share = 0;
     }
@@ -241,6 +276,10 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
 {
     q16_16_t ua = 0;
     const bool tdc = (cfg->valve.mode == (uint8_t)ECU_MODE_TDC);
+    const bool monitor = tdc && (cfg->monitor.osc_max_level > 0U);
+    if (monitor) {
+        osc_clean_age(cfg, s);
+    }
     if (tdc && cfg->sched.sched_enabled) {
         if (sched_step(cfg, s, r_n, vrel)) {
             /* back to active: bumpless from the voltage the valve has (the last follow); the
@@ -275,7 +314,7 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
         }
         /* Step 5: anti-windup, the estimate of the next step uses the applied value */
         ua = sat_voltage(cfg, u, sat);
-        if (tdc && (cfg->monitor.osc_max_level > 0U)) {
+        if (monitor) {
             osc_monitor(cfg, s, ua);
         }
         /* Step 6: xm stays within the hull of past r (T/tau_m <= 1), so it fits Q16.16 */

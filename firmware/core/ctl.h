@@ -23,6 +23,10 @@ q16_16_t ctl_lqr(const ecu_config_t *cfg, const int16_t x_counts[4], bool *sat);
  * oscillation monitor from scratch (no de-tune). */
 void ctl_init(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_mv);
 
+/* An input fault in this period (ecu_t.rx_fault): the oscillation monitor's trips within its
+ * memory after it are provisional (ecu.h, ecu_monitor_config_t). */
+void ctl_input_fault(ecu_tdc_state_t *s);
+
 /* The same for a new active episode of an initialised state: the monitor's history restarts,
  * its de-tune level is kept (it belongs to the actuator, not to the episode); the scheduler
  * restarts active with no history (a switch allowed at once). */

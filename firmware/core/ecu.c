@@ -238,6 +238,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         ecu->last_step_us = 0U;
         ecu->stepped = false;
         ecu->inputs_void = false;
+        ecu->rx_fault = false;
         ecu->step_count = 0U;
         ecu->cmd_counter = 0U;
         ecu->status_counter = 0U;
@@ -388,6 +389,10 @@ uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
          * to be fresh */
         const bool ok = rx_ok && (!ecu->inputs_void);
         ecu->inputs_void = false;
+        if (ecu->rx_fault) {
+            ctl_input_fault(&ecu->tdc);     /* the monitor's verdicts are provisional for a while */
+            ecu->rx_fault = false;
+        }
         estimate(ecu, ok);
         sup_transition(ecu, ok, now_us);
         sup_output(ecu);

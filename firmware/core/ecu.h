@@ -163,7 +163,12 @@ typedef struct {
  * (event - share) * 2^-osc_shift; share > osc_trip halves the feedback part of the bracket
  * (the piston term stays, it is a feed-forward in volts), at most osc_max_level times,
  * latched until ecu_init; a trip at the last level sets osc_persists (ECU_FAULT_OSC_PERSISTS:
- * the supervisor goes passive). osc_max_level = 0 turns the monitor off. */
+ * the supervisor goes passive). osc_max_level = 0 turns the monitor off.
+ * The verdict needs clean inputs: a trip with an input fault (ecu_t.rx_fault: a lost sample,
+ * a rejected frame of a row, a frame-rate event) within the monitor's memory, the last
+ * 2^(osc_shift+2) periods, still halves the feedback (at most osc_max_level times, never
+ * osc_persists) but that level is provisional: not ECU_FAULT_DETUNED, and dropped back to the
+ * clean trips' level once the inputs have been clean for the same number of periods. */
 typedef struct {
     q16_16_t osc_du_thr_mv;         /* > 0 */
     q16_16_t osc_swing_mv;          /* (0, v_max], Q16.16 mV */
@@ -297,8 +302,13 @@ typedef struct {
     q2_30_t osc_share;              /* filtered event share, [0, 1] */
     uint8_t pos_age;                /* periods since u_a >= +osc_swing_mv (saturates) */
     uint8_t neg_age;                /* periods since u_a <= -osc_swing_mv (saturates) */
-    uint8_t detune;                 /* halvings of the feedback so far; kept by ctl_reset */
-    bool osc_persists;              /* tripped again at detune = osc_max_level; kept by ctl_reset */
+    uint8_t detune;                 /* halvings of the feedback applied; kept by ctl_reset */
+    uint8_t detune_kept;            /* the actuator's level: halvings from trips with clean
+                                     * inputs (latched until ctl_init; ECU_FAULT_DETUNED) */
+    uint16_t clean_age;             /* loop periods since the last input fault
+                                     * (ctl_input_fault), saturating */
+    bool osc_persists;              /* tripped again at detune = osc_max_level with clean inputs;
+                                     * kept by ctl_reset */
     /* mode scheduler (restarted by ctl_init and ctl_reset) */
     bool strut_active;              /* the core's bypass request: true = bypass closed, the strut
                                      * runs active; false = bypass open (passive path), the
@@ -334,6 +344,9 @@ typedef struct {
     bool stepped;                   /* ecu_step ran at least once */
     bool inputs_void;               /* rows forgotten since the last step (a clock fault, a
                                      * bus-off): that step's inputs are invalid */
+    bool rx_fault;                  /* an input fault since the last step (a lost sample, a
+                                     * rejected frame of a row, a frame-rate event): the
+                                     * oscillation monitor's verdict is provisional */
     uint32_t step_count;
     uint8_t cmd_counter;
     uint8_t status_counter;

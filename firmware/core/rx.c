@@ -96,14 +96,15 @@ static uint16_t rx_share(uint16_t share, bool event)
 }
 
 /* One step of the rate tally: the bucket takes frames - periods within +/-RX_RATE_SLACK; a step
- * that overflows it (either way) is an event of the rate share. */
-static void rx_rate(ecu_rx_state_t *st, uint32_t periods)
+ * that overflows it (either way) is an event of the rate share (returned). */
+static bool rx_rate(ecu_rx_state_t *st, uint32_t periods)
 {
     const int32_t b = (int32_t)st->rate_bucket + (int32_t)st->rx_in_step - (int32_t)periods;
     const int32_t held = (int32_t)fxp_clamp64((fxp_acc_t)b, (fxp_acc_t)RX_RATE_SLACK);
     const bool event = (held != b);
     st->rate_bucket = (int8_t)held;
     st->rate_share = rx_share(st->rate_share, event);
+    return event;
 }
 
 static void rx_tally_up(ecu_rx_state_t *st)
@@ -128,6 +129,7 @@ static uint8_t rx_find(uint32_t id)
 static void rx_reject(ecu_t *ecu, uint32_t flag)
 {
     ecu->fault_flags |= flag;
+    ecu->rx_fault = true;
     if (ecu->reject_count < UINT8_MAX) {
         ecu->reject_count++;
     }
@@ -170,6 +172,7 @@ static ecu_rx_result_t rx_check_counter(ecu_t *ecu, uint8_t row, const ecu_frame
         } else {
             if (delta > 1U) {
                 ecu->fault_flags |= ECU_FAULT_COUNTER_GAP;
+                ecu->rx_fault = true;
             }
             for (uint8_t i = 1U; i < delta; i++) {
                 st->loss_share = rx_share(st->loss_share, true);
@@ -320,7 +323,9 @@ bool rx_inputs_valid(ecu_t *ecu, uint32_t now_us, uint32_t periods)
             st->rate_bucket = 0;
         } else if (st->seen) {
             /* the rate tally runs while the row is alive (a timeout covers total loss) */
-            rx_rate(st, periods);
+            if (rx_rate(st, periods)) {
+                ecu->rx_fault = true;
+            }
         } else {
             /* not alive: timeout below */
         }

@@ -110,8 +110,9 @@ void sup_output(ecu_t *ecu)
     /* bypass closed only for the active strut; every other state, and a passive-path request of
      * the ride scheduler, leaves the solenoid de-energised (bypass open) this very step */
     ecu->strut_active = (ecu->state == (uint8_t)ECU_STATE_ACTIVE) && ctl_strut_active(&ecu->tdc);
-    /* the monitor's findings describe the actuator: reported in every window, in every state */
-    if (ecu->tdc.detune > 0U) {
+    /* the monitor's findings describe the actuator: reported in every window, in every state;
+     * a level learnt on faulty inputs is provisional and not an actuator finding */
+    if (ecu->tdc.detune_kept > 0U) {
         ecu->fault_flags |= ECU_FAULT_DETUNED;
     }
     if (ecu->tdc.osc_persists) {

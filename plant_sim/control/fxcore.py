@@ -109,6 +109,8 @@ def load(variant: str = "seed") -> ctypes.CDLL:
     lib.ecu_state.argtypes = [ctypes.c_void_p]
     lib.fxcore_strut_active.restype = ctypes.c_bool
     lib.fxcore_strut_active.argtypes = [ctypes.c_void_p]
+    lib.fxcore_detune.restype = ctypes.c_uint8
+    lib.fxcore_detune.argtypes = [ctypes.c_void_p]
     lib.ecu_fault_flags.restype = ctypes.c_uint32     # the 32-bit fault word (ecu.h)
     lib.ecu_fault_flags.argtypes = [ctypes.c_void_p]
     if lib.fxcore_sizeof_frame() != ctypes.sizeof(Frame):
@@ -206,6 +208,12 @@ class FxCore:
     @property
     def state(self) -> str:
         return STATES[self.lib.ecu_state(self._ecu)]
+
+    @property
+    def detune(self) -> int:
+        """Halvings of the TDC feedback the oscillation monitor applies now, provisional ones
+        (learnt on faulty inputs, not reported as DETUNED) included."""
+        return int(self.lib.fxcore_detune(self._ecu))
 
     @property
     def fault_flags(self) -> int:

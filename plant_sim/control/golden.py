@@ -18,6 +18,7 @@ import numpy.typing as npt
 MODES = ("tdc", "open_loop")
 AGE_MAX = 255            # periods since a valve limit, saturating (firmware/core/ctl.c)
 SCHED_AGE_MAX = 65535    # periods since the last mode switch, saturating (uint16 in the core)
+CLEAN_AGE_MAX = 65535    # loop periods since the last input fault, saturating (uint16)
 
 
 def _sat(v: float, lim: float) -> float:
@@ -42,7 +43,8 @@ class GoldenController:
         self.osc_trip = float(c["osc_trip"])
         self.osc_window = int(c["osc_window"])
         self.osc_swing = float(c["osc_swing"]) * self.v_max   # V
-        self.osc_alpha = 2.0 ** -int(c["osc_shift"])
+        self.osc_memory = 2 ** int(c["osc_shift"])            # periods, the filter's constant
+        self.osc_alpha = 1.0 / self.osc_memory
         self.osc_max_level = int(c["osc_max_level"])
         # mode scheduler (docs/control-law.md, "Mode scheduler"): demand in m/s of piston velocity
         # (a config without the sched_* keys, e.g. a hand-made test law, runs active throughout)
@@ -70,7 +72,9 @@ class GoldenController:
 
     def reset(self) -> None:
         self._started = False
-        self.detune = 0          # halvings of the TDC feedback (the monitor's level)
+        self.detune = 0          # halvings of the TDC feedback applied (the monitor's level)
+        self.detune_kept = 0     # of them, from trips on clean inputs (the actuator's level)
+        self.clean_age = CLEAN_AGE_MAX   # loop periods since the last input fault
         self.du_prev = 0.0
         self.osc_share = 0.0
         self.pos_age = self.neg_age = AGE_MAX
@@ -130,6 +134,12 @@ class GoldenController:
         """The oscillation monitor has halved the feedback at least once."""
         return self.detune > 0
 
+    def input_fault(self) -> None:
+        """An input fault in this period (a lost sample, a rejected frame, a frame-rate event;
+        ctl_input_fault in firmware/core/ctl.c): the monitor's trips within its memory after it
+        are provisional."""
+        self.clean_age = 0
+
     def set_applied(self, u_a: float) -> None:
         """The supervisor lowered the command (fail-safe ramp): the estimate must use what the
         valve actually got (contract step 5)."""
@@ -146,6 +156,12 @@ class GoldenController:
         r_raw = -(self.K[0] * x[0] + self.K[1] * x[1] + self.K[2] * x[2] + self.K[3] * x[3])
         r = _sat(float(r_raw), self.F_lim)
         self.r_saturated = r != r_raw
+        if self.mode == "tdc" and self.osc_max_level > 0 and self.clean_age < CLEAN_AGE_MAX:
+            # the verdict needs clean inputs for the monitor's memory (its share keeps e^-4 of
+            # what came before): a level learnt after an input fault is dropped after one
+            self.clean_age += 1
+            if self.clean_age == 4 * self.osc_memory + 1:   # the fault's own period counts 1
+                self.detune = self.detune_kept
         if self.sched_on and self.mode == "tdc":
             if self._schedule(r, vrel, float(x[2])):
                 # passive -> active: bumpless from the voltage the valve has (the last follow);
@@ -202,8 +218,11 @@ class GoldenController:
         # both ends of the swing within the window: every period of a fast swing is an event
         event = event or (self.pos_age <= self.osc_window and self.neg_age <= self.osc_window)
         self.osc_share += self.osc_alpha * ((1.0 if event else 0.0) - self.osc_share)
-        if self.osc_share > self.osc_trip and self.detune < self.osc_max_level:
-            self.detune += 1
+        if self.osc_share > self.osc_trip:
+            if self.detune < self.osc_max_level:
+                self.detune += 1
+                if self.clean_age > 4 * self.osc_memory:    # an actuator finding: kept
+                    self.detune_kept = self.detune
             self.osc_share = 0.0
         self.du_prev = du
 

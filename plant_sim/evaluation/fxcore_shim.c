@@ -20,6 +20,7 @@ const ecu_config_t *fxcore_config(uint8_t mode);
 const char *fxcore_params_name(void);
 int32_t fxcore_config_word(uint8_t mode, uint8_t field);
 bool fxcore_strut_active(const ecu_t *e);
+uint8_t fxcore_detune(const ecu_t *e);
 
 static ecu_config_t cfg_by_mode[2] = { CTL_CONFIG_INIT, CTL_CONFIG_INIT };
 
@@ -55,6 +56,13 @@ const char *fxcore_params_name(void)
 bool fxcore_strut_active(const ecu_t *e)
 {
     return (ecu_state(e) == (uint8_t)ECU_STATE_ACTIVE) && e->tdc.strut_active;
+}
+
+/* The oscillation monitor's applied level (halvings of the TDC feedback), provisional ones
+ * included; ECU_Status reports only the level learnt on clean inputs (DETUNED). */
+uint8_t fxcore_detune(const ecu_t *e)
+{
+    return e->tdc.detune;
 }
 
 /* A few compiled-in values for cross-checks from Python (0 for an unknown field):

@@ -461,6 +461,68 @@ static void test_monitor_sees_a_swing_below_the_limits(void **state)
     assert_true(umax > 9.999);                /* saturated first */
 }
 
+/* The loop of run_monitored without delay (gamma u(k) is F(k+1)), an input fault reported
+ * (ctl_input_fault) on every period before fault_end; the state after n periods in *s and,
+ * in first_kept, the first period with a kept (actuator) level (UINT32_MAX: none). */
+static void run_faulty(const ecu_config_t *c, double gamma, uint32_t n, uint32_t fault_end,
+                       ecu_tdc_state_t *s, uint32_t *first_kept)
+{
+    bool sat = false;
+    double f = 0.0;
+    *first_kept = UINT32_MAX;
+    ctl_init(s, 0, 0, 0);
+    for (uint32_t k = 0U; k < n; k++) {
+        if (k < fault_end) {
+            ctl_input_fault(s);
+        }
+        const int32_t r = (int32_t)lround(300.0 * sin(2.0 * 3.14159265358979 * 12.0 * 1e-3 * (double)k));
+        const int16_t fc = (int16_t)lround(fmax(-32768.0, fmin(32767.0, f)));
+        f = gamma * Q16F(ctl_force_loop(c, s, r * FXP_Q16_ONE, fc, 0, &sat)) / 1000.0;
+        if ((s->detune_kept > 0U) && (*first_kept == UINT32_MAX)) {
+            *first_kept = k;
+        }
+    }
+}
+
+/* Issue 14: a level learnt on faulty inputs is provisional. kappa = 3 (the Nyquist oscillation
+ * above) with an input fault every period for 300 periods: one halving settles it, but it is not
+ * the actuator's (detune_kept 0, the status's DETUNED) and it is dropped 4 * 2^osc_shift clean
+ * periods after the last fault; the oscillation then returns on clean inputs and the verdict
+ * latches. At the last level faulty inputs never set osc_persists; clean ones do. */
+static void test_monitor_level_on_faulty_inputs_is_provisional(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_cfg();
+    c.tdc.ct_n_per_vcount = 0;
+    const double g1 = 1000.0 / (Q16F(c.tdc.g_mv_per_n));
+    const uint32_t memory = 4U << c.monitor.osc_shift;
+    ecu_tdc_state_t s;
+    uint32_t kept = 0U;
+    run_faulty(&c, 3.0 * g1, 300U, 300U, &s, &kept);
+    assert_int_equal(s.detune, 1U);
+    assert_int_equal(s.detune_kept, 0U);
+    run_faulty(&c, 3.0 * g1, 300U + memory - 1U, 300U, &s, &kept);
+    assert_int_equal(s.detune, 1U);              /* one clean period short of the memory */
+    run_faulty(&c, 3.0 * g1, 300U + memory, 300U, &s, &kept);
+    assert_int_equal(s.detune, 0U);              /* dropped: full gain again */
+    run_faulty(&c, 3.0 * g1, 1500U, 300U, &s, &kept);
+    assert_int_equal(s.detune, 1U);              /* oscillating again on clean inputs: kept */
+    assert_int_equal(s.detune_kept, 1U);
+    assert_true((kept > 300U + memory) && (kept < 1500U));
+    /* a clean run latches at once (the first trip) */
+    run_faulty(&c, 3.0 * g1, 300U, 0U, &s, &kept);
+    assert_int_equal(s.detune_kept, 1U);
+    assert_true(kept < 300U);
+    /* kappa = 6 with one level allowed: 3 after it, still oscillating at the last level */
+    c.monitor.osc_max_level = 1U;
+    run_faulty(&c, 6.0 * g1, 2000U, 2000U, &s, &kept);
+    assert_int_equal(s.detune, 1U);
+    assert_false(s.osc_persists);               /* faulty inputs: the input's checks escalate */
+    run_faulty(&c, 6.0 * g1, 1000U, 0U, &s, &kept);
+    assert_int_equal(s.detune_kept, 1U);
+    assert_true(s.osc_persists);                /* clean: the actuator is given up */
+}
+
 /* De-tuned, the feedback part of the bracket is divided by 2^detune (rounded), the piston term
  * is not: it is a feed-forward in volts that does not depend on the plant gain being wrong. */
 static void test_detune_scales_the_feedback_only(void **state)
@@ -788,6 +850,7 @@ int main(void)
         cmocka_unit_test(test_monitor_detunes_a_delayed_oscillation),
         cmocka_unit_test(test_monitor_sees_a_swing_below_the_limits),
         cmocka_unit_test(test_detune_scales_the_feedback_only),
+        cmocka_unit_test(test_monitor_level_on_faulty_inputs_is_provisional),
         cmocka_unit_test(test_sched_disabled_is_always_active),
         cmocka_unit_test(test_sched_config_ranges),
         cmocka_unit_test(test_sched_fast_trip_dwell_and_restart),
