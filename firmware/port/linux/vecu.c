@@ -9,16 +9,20 @@
  *   step). The core's time is the lockstep clock of tick.h (ecu_tick_clock), monotonic by
  *   construction: k ms while the ticks run forward; a tick that repeats or goes back (plant
  *   restart, forged RIG_Tick) advances it by one period and is reported (ecu_clock_fault,
- *   ST_FltTickBack). Frames between ticks are stamped with the time of the coming step.
+ *   ST_FltTickBack). Frames between ticks are stamped with the time of the coming step. A tick's
+ *   step runs when the socket is drained or a sensor frame follows it, so RIG_Ticks queued back
+ *   to back (a flood of forged ones) are one step (ticks_coalesced): the ECU answers at most one
+ *   command per drain of them and never works off a backlog of forged ticks after a flood.
  * Real-time: a 1 kHz schedule from a timerfd on CLOCK_MONOTONIC. By default the schedule is
  *   synchronised to the sensor stream: the step runs as soon as both sensor frames of a new
  *   sample are in, and the timerfd (re-armed to last step + 1 ms + grace) runs it anyway when
  *   data is late, so the ECU never stops stepping. --free-run: a plain periodic 1 ms timerfd.
  *   A step is "missed" when the timerfd reports more than one expiry or wakes later than
- *   deadline + 200 us. Two sample-driven steps are never closer than VECU_MIN_STEP_US: a sample
- *   completed sooner (a sender faster than 1 kHz) waits for the timerfd. A sample that completes
- *   just after a timerfd step (late data: that step had nothing new) runs at once, else a late
- *   stream locks the steps behind the fallback timer and misses its samples.
+ *   deadline + 200 us. No two steps are ever closer than VECU_MIN_STEP_US, whatever ran them:
+ *   a sample completed sooner after the previous step (a sender faster than 1 kHz, or late data
+ *   just after a fallback timerfd step) waits for the timerfd, re-armed at the minimum; and
+ *   rt_step, the one entry of every real-time step, holds back any other (a free-running timer
+ *   that woke late and then on time) until the minimum has passed.
  *
  * Socket: kernel receive filters from the core's RX table (exact 11-bit IDs, data frames only;
  * RIG_Tick added in lockstep), CAN error frames for controller health (CAN_RAW_ERR_FILTER: only
@@ -67,10 +71,10 @@
 
 typedef struct {
     uint64_t rx_frames, rx_result[8], raw_reject[6], rx_tick, rx_err_frames, rx_err_forged;
-    uint64_t pre_tick_dropped;
+    uint64_t pre_tick_dropped, ticks_coalesced;
     uint64_t steps, tx_frames, tx_errors, tx_status;
     uint64_t missed_deadlines, timer_steps, sync_steps, tick_gaps, tick_backwards, early_deferred;
-    uint64_t early_steps, early_after_fallback, min_step_gap_us;
+    uint64_t early_steps, early_waits, min_step_gap_us;
     uint32_t rxq_ovfl_drops;
     int64_t max_late_us;
     uint64_t state_changes;
@@ -221,33 +225,43 @@ static void do_step(int s, uint32_t now_us)
     }
 }
 
-/* Real time: why a step runs. A fallback step of the timer (no sample came) had nothing new, so a
- * sample completing just after it runs at once (the documented exception to the minimum interval);
- * a deferred step is the timer running an early sample at the minimum interval. */
-typedef enum { RT_FALLBACK, RT_DEFERRED, RT_SAMPLE } rt_cause_t;
+/* Real time: the previous step's CLOCK_MONOTONIC time (us); 0 before the first. */
+static uint64_t rt_last_step;
 
-/* A real-time step at now (CLOCK_MONOTONIC us): counts steps closer than VECU_MIN_STEP_US to the
- * previous one (early_steps; early_after_fallback: those that are the exception above) and the
- * smallest interval, then steps the core. */
-static void rt_step(int s, uint64_t now, rt_cause_t cause)
+/* Wait (absolute CLOCK_MONOTONIC) until at_us. */
+static void sleep_until_us(uint64_t at_us)
 {
-    static uint64_t last;
-    static rt_cause_t last_cause = RT_SAMPLE;
+    const struct timespec ts = { .tv_sec = (time_t)(at_us / 1000000ULL),
+                                 .tv_nsec = (long)((at_us % 1000000ULL) * 1000ULL) };
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+    }
+}
+
+/* Every real-time step goes through here (sample, deferred, fallback and free-running timer
+ * steps): one closer than VECU_MIN_STEP_US to the previous one waits until the minimum has passed
+ * (early_waits; at most half a period), so the core never sees an early step from this port. The
+ * callers defer early samples on the timerfd first; the wait is for what is left (a free-running
+ * timer that woke late, then on time). Records the smallest interval and any step closer than
+ * the minimum (early_steps: 0 by construction; the tests check it). Returns the step's time. */
+static uint64_t rt_step(int s, uint64_t now)
+{
+    if (st.steps > 0U && now - rt_last_step < VECU_MIN_STEP_US) {
+        st.early_waits++;
+        sleep_until_us(rt_last_step + VECU_MIN_STEP_US);
+        now = mono_us();
+    }
     if (st.steps > 0U) {
-        const uint64_t gap = now - last;
+        const uint64_t gap = now - rt_last_step;
         if (gap < st.min_step_gap_us || st.steps == 1U) {
             st.min_step_gap_us = gap;
         }
         if (gap < VECU_MIN_STEP_US) {
             st.early_steps++;
-            if (cause == RT_SAMPLE && last_cause == RT_FALLBACK) {
-                st.early_after_fallback++;
-            }
         }
     }
-    last = now;
-    last_cause = cause;
+    rt_last_step = now;
     do_step(s, (uint32_t)now);
+    return now;
 }
 
 /* Writes the summary JSON to f (opened before the run) and closes it unless it is stdout.
@@ -269,13 +283,14 @@ static int write_stats(FILE *f, const char *path, const char *ifname, int lockst
     }
     const struct { const char *name; uint64_t value; } counters[] = {
         { "rx_error_frames", st.rx_err_frames }, { "rx_error_frames_forged", st.rx_err_forged },
-        { "pre_tick_dropped", st.pre_tick_dropped }, { "early_deferred", st.early_deferred },
+        { "pre_tick_dropped", st.pre_tick_dropped }, { "ticks_coalesced", st.ticks_coalesced },
+        { "early_deferred", st.early_deferred },
         { "rxq_ovfl_drops", st.rxq_ovfl_drops }, { "tx_frames", st.tx_frames },
         { "tx_errors", st.tx_errors }, { "tx_status", st.tx_status },
         { "missed_deadlines", st.missed_deadlines }, { "timer_steps", st.timer_steps },
         { "sync_steps", st.sync_steps }, { "tick_gaps", st.tick_gaps },
         { "tick_backwards", st.tick_backwards }, { "state_changes", st.state_changes },
-        { "early_steps", st.early_steps }, { "early_after_fallback", st.early_after_fallback },
+        { "early_steps", st.early_steps }, { "early_waits", st.early_waits },
         { "min_step_gap_us", st.min_step_gap_us },
     };
     for (size_t i = 0; i < sizeof counters / sizeof counters[0]; i++) {
@@ -440,10 +455,14 @@ int main(int argc, char **argv)
     /* lockstep clock (tick.h): monotonic, never the tick index alone */
     ecu_tick_clock_t clk;
     ecu_tick_clock_init(&clk);
-    uint64_t last_sync_mono = 0;   /* real time: the newest sample-driven step (VECU_MIN_STEP_US) */
     int deferred = 0;              /* real time: an early sample waits for the timer's step */
     ecu_frame_t pre[PRE_TICK_BUF];
     unsigned npre = 0;
+    /* lockstep: a RIG_Tick's step waits until the socket is drained or a sensor frame follows, so
+     * ticks queued back to back (a flood of forged ones, or a backlog) are one step, and the ECU
+     * never answers a queue of them after the flood (each still goes through the tick clock) */
+    int tick_pending = 0;
+    uint32_t tick_now = 0;
     unsigned rows_seen = 0;   /* real-time sync: bit per RX row seen since the last step */
 
     int running = 1;
@@ -497,11 +516,8 @@ int main(int argc, char **argv)
                 } else {
                     st.timer_steps++;
                 }
-                rt_step(s, now, deferred ? RT_DEFERRED : RT_FALLBACK);
-                if (deferred) {
-                    last_sync_mono = now;
-                    deferred = 0;
-                }
+                now = rt_step(s, now);
+                deferred = 0;
                 rows_seen = 0;
                 if (free_run) {
                     next_deadline += 1000U * exp;
@@ -593,7 +609,11 @@ int main(int argc, char **argv)
                 } else {
                     /* the next tick */
                 }
-                do_step(s, now);
+                if (tick_pending) {
+                    st.ticks_coalesced++;
+                }
+                tick_pending = 1;
+                tick_now = now;
                 continue;
             }
             if (lockstep && !clk.started) {
@@ -603,6 +623,10 @@ int main(int argc, char **argv)
                     st.pre_tick_dropped++;
                 }
                 continue;
+            }
+            if (tick_pending) {
+                do_step(s, tick_now);      /* the tick before this sample's frames */
+                tick_pending = 0;
             }
             uint32_t now = lockstep ? clk.now_us + ECU_STEP_PERIOD_US : (uint32_t)mono_us();
             ecu_rx_result_t r = ecu_receive(&ecu, &f, now);
@@ -617,17 +641,18 @@ int main(int argc, char **argv)
                 }
                 if (rows_seen == (1U << rows) - 1U) {
                     uint64_t t = mono_us();
-                    if (t - last_sync_mono < VECU_MIN_STEP_US) {
-                        /* too soon after the previous step: the timerfd runs it at the minimum */
+                    if (st.steps > 0U && t - rt_last_step < VECU_MIN_STEP_US) {
+                        /* too soon after the previous step, whatever ran it (a fast sender, or
+                         * late data just after a fallback step): the timerfd runs it at the
+                         * minimum, and that step is one on its data (sync_steps) */
                         st.early_deferred++;
                         deferred = 1;
                         /* next_deadline (the 1 kHz one, for missed deadlines) stays: the
                          * deferred step is early, its wake-up is not a deadline */
-                        arm_abs(tfd, last_sync_mono + VECU_MIN_STEP_US, 0U);
+                        arm_abs(tfd, rt_last_step + VECU_MIN_STEP_US, 0U);
                     } else {
                         st.sync_steps++;
-                        rt_step(s, t, RT_SAMPLE);
-                        last_sync_mono = t;
+                        t = rt_step(s, t);
                         deferred = 0;
                         rows_seen = 0;
                         next_deadline = t + 1000U + (uint64_t)grace_us;
@@ -635,6 +660,10 @@ int main(int argc, char **argv)
                     }
                 }
             }
+        }
+        if (tick_pending) {
+            do_step(s, tick_now);          /* drained: the newest tick's step */
+            tick_pending = 0;
         }
     }
     double wall = (double)(mono_us() - t_start) / 1e6;
