@@ -75,11 +75,12 @@ ATTACKS = [
     dict(kind="replay", start=3.80, end=3.90, target="chassis", lag=16),
     dict(kind="masquerade_lead", start=4.10, end=4.20, target="chassis", lead=1),
     dict(kind="cmd_flood", start=4.40, end=4.50, gap_ms=0.5),
-    # a forged tick every 5 ms of wall time (~1 per 4-20 ms simulated in the microVM: more often
-    # than the 20 ms qualification). At 1 ms the niced lockstep ECU built a queue of forged ticks
-    # it answered for 0.2-0.4 s after the flood (VM runs 3 and 4, load-dependent), and the plant
-    # node took those answers for its own (lockstep desynchronised), reaching into the next attack
-    dict(kind="tick_flood", start=4.70, end=4.80, gap_ms=5.0),
+    # a forged tick every 0.2 ms of wall time (cangen's default, 5 kHz: 37.5 % of the 1 Mbit/s bus
+    # with RIG_Tick's 75 bits, within the 53.6 % the rig's traffic leaves free). Until 2026-12-18
+    # this ran at 5 ms: at 1 ms the niced lockstep ECU built a queue of forged ticks it answered
+    # for 0.2-0.4 s after the flood (VM runs 3 and 4) and the plant node took those answers for
+    # its own; vecu now steps once per drain of queued ticks (ticks_coalesced)
+    dict(kind="tick_flood", start=4.70, end=4.80, gap_ms=0.2),
     dict(kind="tick_restart", start=5.60, end=5.61),
 ]
 

@@ -51,9 +51,10 @@ def genuine_ticks(tr, restarts):
 
 def ecu_caught_up(gen, start, horizon=500):
     """The first step from `start` on after which the ECU answers one RIG_Tick per step again:
-    during a tick flood it answers every forged tick too, and the (niced, lockstep) ECU drains
-    its queue of them after the last one is on the bus (up to ~130 ms of simulated time in the
-    microVM), so for the ECU the attack ends there."""
+    during a tick flood it answers forged ticks too (vecu: one command per drain of queued
+    ticks; until 2026-12-18 one per forged tick, and the niced lockstep ECU worked off its queue
+    of them for up to ~130-400 ms of simulated time after the last one), so for the ECU the attack
+    ends there."""
     from collections import Counter
     from plant_sim.bus.codec import Codec
     from plant_sim.bus.trace import ID_CMD, sim_step_tags
@@ -186,6 +187,26 @@ def test_tick_flood_keeps_the_strut_passive(attacks):
     first = next(j for j, d in enumerate(cmds) if int(d["CMD_StrutActive"]) == 0)
     zero = next(j for j in range(first, len(cmds)) if all(float(d["CMD_Voltage"]) == 0.0 for d in cmds[j:j + 5]))
     assert not any(int(d["CMD_StrutActive"]) for d in cmds[first:zero + 5])
+
+
+def test_tick_flood_leaves_no_backlog(attacks):
+    """A full-rate flood of forged RIG_Tick (scenarios.ATTACKS, 5 kHz): vecu steps once per drain
+    of queued ticks, so it has no queue of forged ticks to answer after the flood (before, at 1
+    kHz, it answered them for 0.2-0.4 s and desynchronised lockstep): one command per genuine
+    tick again within the qualification time of the last forged tick, every genuine tick
+    answered or counted, and the flood reported by the node."""
+    from plant_sim.bus.trace import ID_TICK
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "tick_flood")
+    end = int(round(scenarios.ATTACKS[i]["end"] * 1000))
+    caught = ecu_caught_up(attacks["gen"], end)
+    forged = sum(1 for f in attacks["trace"].frames if f.id == ID_TICK) - attacks["n_ticks"]
+    c = attacks["node"]["counters"]
+    print(f"\ntick flood: {forged} forged RIG_Tick on the bus, node saw "
+          f"{c['second_sender_frames']['RIG_Tick']} (rx_lost {c['rx_lost']}); ECU one command per "
+          f"tick again {caught - end} ms after the flood's end")
+    assert forged > 250                        # 5 kHz for >= 100 ms of wall time: 500 nominal
+    assert caught - end <= 20, caught - end
+    assert c["second_sender_frames"]["RIG_Tick"] > 0
 
 
 def test_counter_jump_before_each_genuine_frame_keeps_every_genuine_frame(attacks):
