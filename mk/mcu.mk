@@ -202,9 +202,19 @@ $(MCU_FAULT_ELF): $(MCU_DIR)/tests/fault_inject.c $(MCU_FAULT_OBJS) $(MCU_DIR)/s
 	$(ARM_CC) $(MCU_PORT_CFLAGS) -nostdlib -nostartfiles -Wl,--gc-sections -T $(MCU_DIR)/stm32f446re.ld \
 	    $< $(MCU_FAULT_OBJS) -lgcc -o $@
 
-boot-smoke: $(MCU_ELF) $(MCU_FAULT_ELF)
+# The stall image: the loop stalls in thread mode; the real stall check (timebase.c, compiled into
+# the test file with TIM6's registers in RAM: qemu does not model TIM6) must take the outputs safe
+MCU_STALL_ELF := $(MCU_OUT)/test/stall-inject.elf
+MCU_STALL_OBJS := $(filter-out %/timebase.o,$(MCU_FAULT_OBJS))
+$(MCU_STALL_ELF): $(MCU_DIR)/tests/stall_inject.c $(MCU_DIR)/timebase.c $(MCU_STALL_OBJS) $(MCU_DIR)/stm32f446re.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(MCU_PORT_CFLAGS) -nostdlib -nostartfiles -Wl,--gc-sections -T $(MCU_DIR)/stm32f446re.ld \
+	    $< $(MCU_STALL_OBJS) -lgcc -o $@
+
+boot-smoke: $(MCU_ELF) $(MCU_FAULT_ELF) $(MCU_STALL_ELF)
 	bash $(MCU_TOOLS)/boot_smoke.sh boot $(MCU_ELF) $(MCU_OUT)/$(MCU_NAME).boot-smoke.log
 	bash $(MCU_TOOLS)/boot_smoke.sh fault $(MCU_FAULT_ELF) $(MCU_OUT)/test/fault-inject.log
+	bash $(MCU_TOOLS)/boot_smoke.sh stall $(MCU_STALL_ELF) $(MCU_OUT)/test/stall-inject.log
 
 # Driver logic on the host: the real driver sources on a fake register file (REG32/REG8).
 # -Wconversion is left to the ARM build: on LP64 hosts the registers' UL constants are 64 bit.

@@ -18,15 +18,27 @@
 # an undefined instruction): exactly one exception (qemu logs the UDF as "exception 1 [Undefined
 # Instruction]", escalated to HardFault), after the BS8 and +5 V DAC writes, followed by the same
 # safe-state sequence from HardFault_Handler, which starts with BSRR = BR8 (bypass open).
+# Mode "stall" runs tests/stall_inject.c's image (bypass energised, valve +5 V, the loop reports
+# STALL_HEALTHY_TICKS ticks and refreshes the IWDG, then stalls in thread mode after a marker write
+# to GPIOB BSRR; TIM6 is emulated by SysTick, see that file): no safe state while the loop runs;
+# after the marker no IWDG refresh, exactly PORT_STALL_TICKS (board.h) TIM6 interrupts (IRQ 54,
+# exception 70), then the safe-state sequence from the stall check (BR8, PA8 output, DAC 0 V,
+# CAN off the bus, IWDG started) and no fault exception.
 set -euo pipefail
 mode=$1; elf=$2; log=$3
 mkdir -p "$(dirname "$log")"
+rm -f "$log"    # else the wait below can match the previous run's log before qemu truncates it
 qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
     -kernel "$elf" -d unimp,guest_errors,int -D "$log" 2>/dev/null &
 pid=$!
 # up to 60 s for the boot to reach the wait (it takes ~1 s; qemu starts slowly on a loaded machine)
 for _ in $(seq 1 600); do
   grep -q 'value 0x0000cccc' "$log" 2>/dev/null && break
+  # stall mode: a stall check that never fires shows as ticks going on; 50 are enough to judge
+  if [ "$mode" = stall ]; then
+    n70=$(grep -c 'pending nonsecure exception 70' "$log" 2>/dev/null || true)
+    [ "${n70:-0}" -ge 50 ] && break
+  fi
   sleep 0.1
 done
 kill "$pid" 2>/dev/null || true
@@ -39,6 +51,36 @@ byp=$(grep -E '^(DAC|GPIOA): unimplemented device write \(size 4, offset 0x0(18|
       sed 's/^Taking exception \([0-9]*\).*/EXC\1/' | tr '\n' ' ' || true)
 BR8="GPIOA@0x018=0x01000000"; BS8="GPIOA@0x018=0x00000100"; PA8_OUT="GPIOA@0x000=0x00010000"
 fail=0
+if [ "$mode" = stall ]; then
+  here=$(cd "$(dirname "$0")" && pwd)
+  stall_ticks=$(sed -n 's/^#define PORT_STALL_TICKS *(\([0-9]*\)UL).*/\1/p' "$here/../board.h")
+  [ -n "$stall_ticks" ] || { echo "boot-smoke: stall: PORT_STALL_TICKS not found in board.h"; exit 1; }
+  # one token per event: register writes (RCC's clock enables left out), TIM6 interrupts, faults
+  tok=$(grep -E 'unimplemented device write|pending nonsecure exception|Taking exception 1 ' "$log" | \
+        grep -v '^RCC: ' | \
+        sed -E 's/^(I2S2ext|IWDG): unimplemented device write \(size 4, offset 0x000, value (0x[0-9a-f]*)\)/KR=\2/;
+                s/: unimplemented device write \(size 4, offset /@/; s/, value /=/; s/\)$//;
+                s/^.*pending nonsecure exception ([0-9]+).*/EXC\1/; s/^Taking exception 1 .*/UDF/' | tr '\n' ' ')
+  MARK="GPIOB@0x018=0x00000001"
+  before=${tok%%"$MARK"*}; after=${tok#*"$MARK"}
+  [ "$before" != "$tok" ] || { echo "boot-smoke: stall: the loop never stalled (no marker)"; echo "boot-smoke: FAILED (log: $log)"; exit 1; }
+  case "$before" in *"$BS8"*"DAC@0x008=0x00000c00"*) ;; *) echo "boot-smoke: stall: bypass not energised / valve not at +5 V first"; fail=1;; esac
+  case "${before#*DAC@0x008=0x00000c00}" in *"$BR8"*|*"DAC@0x008=0x00000800"*) echo "boot-smoke: stall: safe state while the loop ran"; fail=1;; esac
+  refreshes=$(grep -o 'KR=0x0000aaaa' <<< "$before" | wc -l)
+  [ "$refreshes" -ge 5 ] || { echo "boot-smoke: stall: the loop refreshed the IWDG $refreshes times before stalling (want >= 5)"; fail=1; }
+  upto=${after%%"$BR8"*}
+  ticks=$(grep -o 'EXC70' <<< "$upto" | wc -l)
+  case "$after" in *"KR=0x0000aaaa"*) echo "boot-smoke: stall: IWDG refreshed after the stall"; fail=1;; esac
+  [ "$ticks" -eq "$stall_ticks" ] || { echo "boot-smoke: stall: $ticks TIM6 interrupts after the stall before the safe state (want PORT_STALL_TICKS = $stall_ticks)"; fail=1; }
+  want="$BR8 $PA8_OUT DAC@0x008=0x00000800 DAC@0x000=0x00000001 CAN1@0x014=0x00000000 CAN1@0x000=0x00000001 KR=0x0000cccc"
+  case "$after" in *"$want"*) ;; *) echo "boot-smoke: stall: safe-state sequence not seen after the stall: ${after:0:300}"; fail=1;; esac
+  if grep -qE 'UDF|EXC[1-6] ' <<< "$tok "; then echo "boot-smoke: stall: a fault exception was taken"; fail=1; fi
+  [ $fail -eq 0 ] || { echo "boot-smoke: FAILED (log: $log)"; exit 1; }
+  echo "boot-smoke: stall injection: loop ran $refreshes ticks (IWDG refreshed, outputs live), stalled in thread" \
+       "mode -> $ticks TIM6 ticks later the stall check (ISR) opened the bypass, DAC 0 V, CAN off bus, IWDG" \
+       "started: safe <= $stall_ticks x PORT_TICK_US after the last refresh, before the IWDG's 3.4 ms"
+  exit 0
+fi
 if [ "$mode" = fault ]; then
   case "$byp" in
     "$BR8 $PA8_OUT $BS8 "*"EXC1 $BR8 $PA8_OUT DAC@0x008=0x00000800 "*) echo "boot-smoke: fault injection: bypass energised," \
