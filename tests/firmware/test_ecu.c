@@ -538,10 +538,55 @@ static void test_step_estimate_is_est_step(void **state)
     assert_int_equal(ecu_state(&e), ECU_STATE_ACTIVE);
 }
 
+/* Issue 14: every input fault the step sees restarts the oscillation monitor's clean age (its
+ * verdicts within a memory after it are provisional, test_ctl.c): a lost sample (counter gap), a
+ * rejected frame of a row (bad CRC) and a frame-rate event (the actuator row 3 frames behind);
+ * clean steps count it up, and an ignored ID is no input fault. */
+static void test_input_faults_make_the_monitor_provisional(void **state)
+{
+    (void)state;
+    const int16_t x[4] = { 0, 0, 0, 0 };
+    uint32_t k = 0U;
+    (void)fw_run(&ecu, &k, 30U, x, 0);
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu.tdc.clean_age, UINT16_MAX);   /* clean since init (saturated) */
+    /* an ignored ID (default-deny, not counted) */
+    ecu_frame_t other = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 0U);
+    other.id = 0x050U;
+    assert_int_equal(ecu_receive(&ecu, &other, k * 1000U), ECU_RX_IGNORED);
+    (void)fw_run(&ecu, &k, 1U, x, 0);
+    assert_int_equal(ecu.tdc.clean_age, UINT16_MAX);
+    /* a lost sample: counter k skipped */
+    k++;
+    (void)fw_run(&ecu, &k, 1U, x, 0);
+    assert_int_equal(ecu.tdc.clean_age, 1U);    /* the fault's own period counts 1 */
+    (void)fw_run(&ecu, &k, 2U, x, 0);
+    assert_int_equal(ecu.tdc.clean_age, 3U);
+    /* a rejected frame of a row: bad CRC */
+    ecu_frame_t bad = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 0U);
+    bad.data[0] ^= 0xFFU;
+    assert_int_equal(ecu_receive(&ecu, &bad, k * 1000U), ECU_RX_BAD_CRC);
+    (void)fw_run(&ecu, &k, 1U, x, 0);
+    assert_int_equal(ecu.tdc.clean_age, 1U);
+    (void)fw_run(&ecu, &k, 5U, x, 0);
+    assert_int_equal(ecu.tdc.clean_age, 6U);
+    /* a frame-rate event: the actuator row sends nothing for 3 steps (held, under its timeout
+     * of 3.5 ms), the bucket of +/-2 overflows on the third */
+    for (uint32_t i = 0U; i < 3U; i++) {
+        ecu_frame_t c = fw_chassis_x((uint8_t)(k & 15U), x, 0U);
+        assert_int_equal(ecu_receive(&ecu, &c, k * 1000U), ECU_RX_ACCEPTED);
+        (void)fw_step_checked(&ecu, (k * 1000U) + 100U);
+        k++;
+    }
+    assert_int_equal(ecu_state(&ecu), ECU_STATE_ACTIVE);
+    assert_int_equal(ecu.tdc.clean_age, 1U);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_null_args, setup),
+        cmocka_unit_test_setup(test_input_faults_make_the_monitor_provisional, setup),
         cmocka_unit_test_setup(test_strut_passive_by_default, setup),
         cmocka_unit_test_setup(test_config_ranges, setup),
         cmocka_unit_test_setup(test_stability_bound_rejection, setup),
