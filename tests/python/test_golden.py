@@ -158,15 +158,20 @@ def test_piston_lead_is_the_predicted_velocity():
         assert u1 == pytest.approx(u0, rel=1e-9, abs=1e-12)
 
 
-def _monitored_run(kappa, delay=0, n=3000, **kw):
+def _monitored_run(kappa, delay=0, n=3000, fault_end=0, ctl_out=None, **kw):
     """Memoryless plant F(k+1) = gamma u(k - delay), gamma = kappa / g; a smooth 12 Hz reference
-    through the LQR row (K = [-1, 0, 0, 0]: r = x1). Returns (detune, commands)."""
+    through the LQR row (K = [-1, 0, 0, 0]: r = x1); an input fault reported in every period
+    before fault_end. Returns (detune, commands); the controller in ctl_out[0] if given."""
     cfg = _cfg(**{**dict(K=[-1.0, 0.0, 0.0, 0.0], v_max_V=10.0, tdc_gain_V_per_N=0.01, phi_hat=0.0,
                          osc_max_level=6), **kw})
     ctl = GoldenController(cfg)
+    if ctl_out is not None:
+        ctl_out.append(ctl)
     gamma = kappa / cfg["tdc_gain_V_per_N"]
     F, hist, us = 0.0, [0.0] * (delay + 1), []
     for k in range(n):
+        if k < fault_end:
+            ctl.input_fault()
         r = 300.0 * np.sin(2 * np.pi * 12.0 * k * T)
         _, u = ctl.step(np.array([r, 0.0, 0.0, 0.0]), F)
         hist.append(u)
@@ -186,3 +191,16 @@ def test_oscillation_monitor_as_the_firmware():
     assert _monitored_run(1.5, delay=1, n=4000)[0] == 1
     assert _monitored_run(6.0, delay=1, n=4000)[0] == 3
     assert _monitored_run(6.0, delay=1, n=4000, osc_max_level=2)[0] == 2
+
+
+def test_monitor_level_on_faulty_inputs_is_provisional_as_the_firmware():
+    """tests/firmware/test_ctl.c's case: with an input fault in every period before 300 the
+    halving is provisional (detune_kept 0) and dropped 4 x 2^osc_shift clean periods after the
+    last fault; the oscillation then returns and the clean trip is kept."""
+    mem = 4 * 2 ** _cfg()["osc_shift"]
+    got = []
+    assert _monitored_run(3.0, n=300, fault_end=300, ctl_out=got)[0] == 1 and got[-1].detune_kept == 0
+    assert _monitored_run(3.0, n=300 + mem - 1, fault_end=300)[0] == 1
+    assert _monitored_run(3.0, n=300 + mem, fault_end=300)[0] == 0
+    assert _monitored_run(3.0, n=1500, fault_end=300, ctl_out=got)[0] == 1 and got[-1].detune_kept == 1
+    assert _monitored_run(3.0, n=300, ctl_out=got)[0] == 1 and got[-1].detune_kept == 1
