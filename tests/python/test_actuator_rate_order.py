@@ -1,4 +1,4 @@
-"""Issue 14: a PLANT_Actuator sender at 1/3 rate (the bus test's `slow` attack) latches DETUNED before
+"""Issue 14: a PLANT_Actuator sender at 1/3 rate (the bus test's `slow` attack) de-tunes the TDC before
 its E2E error. Which should the supervisor report first, and does the ride reach the safe state
 within the bounds either way? The whole HIL loop on the host, deterministic: the plant node on
 python-can's virtual bus against the fixed-point core (test_node_virtual.LockstepPort), the core's
@@ -6,7 +6,7 @@ state and fault word read after every step.
 
 The decision (docs/firmware-core.md "E2E policy", the oscillation monitor): the order is right.
 The force loop runs on the newest actuator sample; held for 2 of 3 periods it oscillates, and the
-oscillation monitor is the only protection fast enough: it halves the TDC feedback ~45 ms in. The
+oscillation monitor is the fastest protection: it halves the TDC feedback at +59 ms. The
 E2E rate share must not trip that fast (frames bunched by jitter, the campaign's 50 % loss for
 100 ms are tolerated), so it names the input (ACT_E2E) at 119 steps, within its bound, and the
 supervisor goes to 0 V and recovers within the E2E bounds. Where E2E does not trip at all (every
