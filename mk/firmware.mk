@@ -27,12 +27,14 @@ FW_WARN    := -std=c11 -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Ws
 FW_CC      ?= gcc
 FW_BUILD   := $(BUILD)/fw
 CANTOOLS   := $(VENV)/bin/cantools
+# the parameter sets and the strut sensor parts every set shares
+PARAM_FILES := $(wildcard plant_sim/params/*.toml) $(wildcard plant_sim/params/parts/*.toml)
 CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py plant_sim/control/supervisor.py $(wildcard plant_sim/control/tuning/*.toml) \
-              $(wildcard plant_sim/params/*.toml)
+              $(PARAM_FILES)
 EST_DEPS   := plant_sim/control/est_header.py plant_sim/control/estimator.py plant_sim/physics/sensors.py \
-              plant_sim/physics/quarter_car.py $(wildcard plant_sim/control/tuning/*.toml) $(wildcard plant_sim/params/*.toml)
+              plant_sim/physics/quarter_car.py $(wildcard plant_sim/control/tuning/*.toml) $(PARAM_FILES)
 SENS_DEPS  := plant_sim/control/sens_monitor.py plant_sim/physics/sensors.py plant_sim/control/tuning/sensor_monitor.toml \
-              $(wildcard plant_sim/params/*.toml)
+              $(PARAM_FILES)
 
 TEST_TARGETS += test-firmware test-vectors misra test-misra coverage
 

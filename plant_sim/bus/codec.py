@@ -367,7 +367,7 @@ class Codec:
         faults = faults or {}
         if not faults.keys() <= _FAULT_KEYS:
             raise BusError(f"unknown fault keys {sorted(set(faults) - _FAULT_KEYS)}")
-        readings = (*meas.y, meas.pressure_a, meas.pressure_b)
+        readings = meas.readings
         return [self.encode(name, self.sensor_signals(readings, bool(faults.get(key, False)), i),
                             counter, strict=False)
                 for i, ((name, _), key) in enumerate(zip(SENSOR_FRAMES, ("chassis", "actuator")))]

@@ -10,12 +10,12 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, make_dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
-from plant_sim.paths import PARAMS_DIR
-from plant_sim.physics.ranges import outside
+from plant_sim.paths import PARAMS_DIR, STRUT_SENSORS_FILE
+from plant_sim.physics.ranges import outside, outside_of
 
 
 class ParamsError(ValueError):
@@ -74,38 +74,6 @@ class SensorParams:
     bias_force: float  # N
 
 
-# The sensor parts an active-suspension strut carries (plant_sim.physics.sensors.StrutSensors):
-# per channel the white-noise density (unit/sqrt(Hz)), the bias applied in simulation (the part's
-# rated worst case), the first-order bandwidth (Hz), the range (+-, or 0..range for the pressures)
-# and the quantisation step. Values and sources: the [strut_sensors] table of each parameter file.
-STRUT_CHANNELS = ("body_accel", "wheel_accel", "height", "pressure")
-STRUT_QUANTITIES = ("noise", "bias", "bandwidth", "range", "lsb")
-
-
-@dataclass(frozen=True)
-class StrutSensorParams:
-    body_accel_noise: float  # m/s^2/sqrt(Hz), body (sprung-mass) accelerometer
-    body_accel_bias: float  # m/s^2
-    body_accel_bandwidth: float  # Hz
-    body_accel_range: float  # m/s^2, +-
-    body_accel_lsb: float  # m/s^2
-    wheel_accel_noise: float  # m/s^2/sqrt(Hz), wheel (unsprung) accelerometer
-    wheel_accel_bias: float  # m/s^2
-    wheel_accel_bandwidth: float  # Hz
-    wheel_accel_range: float  # m/s^2, +-
-    wheel_accel_lsb: float  # m/s^2
-    height_noise: float  # m/sqrt(Hz), suspension height (travel) sensor, x1 = zs - zu
-    height_bias: float  # m
-    height_bandwidth: float  # Hz
-    height_range: float  # m, +-
-    height_lsb: float  # m
-    pressure_noise: float  # Pa/sqrt(Hz), each chamber's pressure transducer
-    pressure_bias: float  # Pa, chamber A; chamber B gets -bias (worst case for the difference)
-    pressure_bandwidth: float  # Hz
-    pressure_range: float  # Pa, 0..range (gauge)
-    pressure_lsb: float  # Pa
-
-
 @dataclass(frozen=True)
 class Params:
     name: str
@@ -141,29 +109,28 @@ for _f in fields(SensorParams):
         (_non_negative, ">= 0") if _f.name.startswith("noise_") else (_any, "finite")
     )
 
-for _f in fields(StrutSensorParams):
-    if _f.name.endswith(("_noise", "_lsb")):
-        _RULES["strut_sensors." + _f.name] = (_non_negative, ">= 0")
-    elif _f.name.endswith("_bias"):
-        _RULES["strut_sensors." + _f.name] = (_any, "finite")
-
 _TABLES: dict[str, type] = {"vehicle": Vehicle, "actuator": Actuator, "sensors": SensorParams,
-                            "bypass": Bypass, "strut_sensors": StrutSensorParams}
+                            "bypass": Bypass}
+_STRUT_TABLE = "strut_sensors"   # a set's optional overrides of the parts file
 _TOP_STRINGS = ("name", "description")
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
-def _number(where: str, key: str, value: Any) -> float:
+def _number(where: str, key: str, value: Any,
+            rule: tuple[Callable[[float], bool], str] | None = None,
+            limits: tuple[tuple[float, float], str] | None = None) -> float:
+    """A checked number: `rule` (default _RULES, else > 0) and `limits` ((min, max), the file
+    that keeps them; default ranges.toml's)."""
     # bool is an int subclass in Python; a true/false is never a physical value.
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParamsError(f"{where}: key '{key}' must be a number, got {value!r}")
     v = float(value)
     if not math.isfinite(v):
         raise ParamsError(f"{where}: key '{key}' must be finite, got {value!r}")
-    check, text = _RULES.get(key, (_positive, "> 0"))
+    check, text = rule or _RULES.get(key, (_positive, "> 0"))
     if not check(v):
         raise ParamsError(f"{where}: key '{key}' must be {text}, got {value!r}")
-    bad = outside("params", key, v)
+    bad = outside("params", key, v) if limits is None else outside_of(key, v, *limits)
     if bad:
         raise ParamsError(f"{where}: key {bad}")
     return v
@@ -185,6 +152,113 @@ def _table(where: str, data: dict[str, Any], table: str, cls: type) -> Any:
             raise ParamsError(f"{where}: missing key '{table}.{key}'")
         values[key] = _number(where, f"{table}.{key}", raw[key])
     return cls(**values)
+
+
+# The sensor parts an active-suspension strut carries (plant_sim.physics.sensors.StrutSensors):
+# per part the white-noise density (unit/sqrt(Hz)), the bias applied in simulation (the part's
+# rated worst case), the first-order bandwidth (Hz), the range (+-, or 0..range for the pressures)
+# and the quantisation step. Values, sources and physical ranges: plant_sim/params/parts/
+# strut_sensors.toml, one table per part, the same parts on every set; a set's own
+# [strut_sensors] overrides a value where its strut differs. The parts are the file's tables:
+# a new part needs no code here.
+STRUT_QUANTITIES = ("noise", "bias", "bandwidth", "range", "lsb")
+_PHYSICAL = "physical"   # a part's subtable of admissible [min, max] per quantity
+
+
+@dataclass(frozen=True)
+class StrutParts:
+    """The parts file: its channels (table order) and, per key '<channel>_<quantity>', the value
+    and its physical range."""
+    path: str
+    channels: tuple[str, ...]
+    values: dict[str, float]
+    limits: dict[str, tuple[float, float]]
+
+
+def _strut_rule(quantity: str) -> tuple[Callable[[float], bool], str]:
+    if quantity in ("noise", "lsb"):
+        return _non_negative, ">= 0"
+    if quantity == "bias":
+        return _any, "finite"
+    return _positive, "> 0"
+
+
+def _limits(where: str, key: str, raw: Any) -> tuple[float, float]:
+    if not (isinstance(raw, list) and len(raw) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in raw) and raw[0] <= raw[1]):
+        raise ParamsError(f"{where}: key '{key}' must be [min, max] (finite, min <= max), got {raw!r}")
+    return float(raw[0]), float(raw[1])
+
+
+def load_strut_parts(path: str | Path = STRUT_SENSORS_FILE) -> StrutParts:
+    """The strut sensor parts (plant_sim/params/parts/strut_sensors.toml), each value checked
+    against its sign rule and its physical range; ParamsError names the file and the key."""
+    where = str(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParamsError(f"{where}: no such strut sensor parts file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParamsError(f"{where}: not valid TOML: {exc}") from None
+    if not data:
+        raise ParamsError(f"{where}: no part (one table per part: {', '.join(STRUT_QUANTITIES)})")
+    values: dict[str, float] = {}
+    limits: dict[str, tuple[float, float]] = {}
+    for channel, raw in data.items():
+        if not (isinstance(raw, dict) and _NAME_RE.fullmatch(channel)):
+            raise ParamsError(f"{where}: key '{channel}' must be a table named as an identifier")
+        phys = raw.get(_PHYSICAL)
+        if not isinstance(phys, dict):
+            raise ParamsError(f"{where}: missing table '[{channel}.{_PHYSICAL}]'")
+        for table, allowed in ((raw, (*STRUT_QUANTITIES, _PHYSICAL)), (phys, STRUT_QUANTITIES)):
+            name = channel if table is raw else f"{channel}.{_PHYSICAL}"
+            for key in table:
+                if key not in allowed:
+                    raise ParamsError(f"{where}: unknown key '{name}.{key}'")
+            for key in STRUT_QUANTITIES:
+                if key not in table:
+                    raise ParamsError(f"{where}: missing key '{name}.{key}'")
+        for q in STRUT_QUANTITIES:
+            key = f"{channel}_{q}"
+            limits[key] = _limits(where, f"{channel}.{_PHYSICAL}.{q}", phys[q])
+            values[key] = _number(where, f"strut_sensors.{key}", raw[q], _strut_rule(q),
+                                  (limits[key], Path(path).name))
+    return StrutParts(where, tuple(data), values, limits)
+
+
+_STRUT_PARTS = load_strut_parts()
+STRUT_CHANNELS = _STRUT_PARTS.channels
+
+if TYPE_CHECKING:
+    class StrutSensorParams:
+        """The type checker's view of the dataclass made below: a float per part and quantity."""
+
+        def __getattr__(self, name: str) -> float: ...
+else:
+    # A frozen dataclass, one float field '<channel>_<quantity>' per part and quantity (the
+    # parts file's order): params.strut_sensors.body_accel_lsb, dataclasses.replace(...) work as on
+    # a hand-written one, and a new part is a new table in the parts file.
+    StrutSensorParams = make_dataclass(
+        "StrutSensorParams", [(f"{c}_{q}", float) for c in STRUT_CHANNELS for q in STRUT_QUANTITIES],
+        frozen=True)
+    StrutSensorParams.__module__ = __name__   # pickled by name (the evaluation's workers, store)
+
+
+def _strut_sensors(where: str, overrides: Any) -> StrutSensorParams:
+    """The parts file's values, with a set's [strut_sensors] overrides (each checked as there)."""
+    if not isinstance(overrides, dict):
+        raise ParamsError(f"{where}: key '{_STRUT_TABLE}' must be a table")
+    values = dict(_STRUT_PARTS.values)
+    for key, raw in overrides.items():
+        if key not in values:
+            raise ParamsError(f"{where}: unknown key '{_STRUT_TABLE}.{key}' (parts: "
+                              f"{', '.join(STRUT_CHANNELS)}; quantities: {', '.join(STRUT_QUANTITIES)})")
+        values[key] = _number(where, f"{_STRUT_TABLE}.{key}", raw,
+                              _strut_rule(key.rsplit("_", 1)[1]),
+                              (_STRUT_PARTS.limits[key], STRUT_SENSORS_FILE.name))
+    return StrutSensorParams(**values)
 
 
 def param_sets() -> list[str]:
@@ -214,7 +288,7 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
     except tomllib.TOMLDecodeError as exc:
         raise ParamsError(f"{where}: not valid TOML: {exc}") from None
     for key in data:
-        if key not in _TABLES and key not in _TOP_STRINGS:
+        if key not in _TABLES and key not in _TOP_STRINGS and key != _STRUT_TABLE:
             raise ParamsError(f"{where}: unknown key '{key}'")
     strings = {}
     for key in _TOP_STRINGS:
@@ -235,7 +309,7 @@ def load_params(name_or_path: str | Path = "seed") -> Params:
     actuator = _table(where, data, "actuator", Actuator)
     sensors = _table(where, data, "sensors", SensorParams)
     bypass = _table(where, data, "bypass", Bypass)
-    strut = _table(where, data, "strut_sensors", StrutSensorParams)
+    strut = _strut_sensors(where, data.get(_STRUT_TABLE, {}))
     # Cross-key physics: the orifice needs Ps > P0 (kv = kq/sqrt(Ps-P0)); the relief valve keeps
     # |Pl| strictly inside the supply pressure so the orifice root never changes sign.
     if not actuator.P0 < actuator.Ps:

@@ -1,4 +1,5 @@
-"""The physical ranges of parameter-set keys and road-spec fields (plant_sim/physics/ranges.toml):
+"""The physical ranges of parameter-set keys and road-spec fields (plant_sim/physics/ranges.toml;
+the strut sensor parts keep theirs beside each part, plant_sim/params/parts/strut_sensors.toml):
 one reader and one check, whose message names the value and the range."""
 from __future__ import annotations
 
@@ -24,8 +25,12 @@ def ranges(section: str) -> dict[str, tuple[float, float]]:
 
 def outside(section: str, key: str, value: float) -> str | None:
     """None if `value` is finite and within key's range, else what is wrong, one line."""
-    lo, hi = ranges(section)[key]
+    return outside_of(key, value, ranges(section)[key], PHYSICAL_RANGES.name)
+
+
+def outside_of(key: str, value: float, limits: tuple[float, float], source: str) -> str | None:
+    """outside() against `limits` (min, max) kept in the data file `source` (named in the line)."""
+    lo, hi = limits
     if math.isfinite(value) and lo <= value <= hi:
         return None
-    return (f"{key} = {value!r} is outside its physical range [{lo:g}, {hi:g}] "
-            f"({PHYSICAL_RANGES.name})")
+    return f"{key} = {value!r} is outside its physical range [{lo:g}, {hi:g}] ({source})"

@@ -222,6 +222,11 @@ class StrutMeasurement:
         """The estimator's measurement vector [zs'', zu'', x1]."""
         return (self.body_accel, self.wheel_accel, self.travel)
 
+    @property
+    def readings(self) -> tuple[float, ...]:
+        """The readings in STRUT_SIGNALS order (what the sensor frames carry)."""
+        return (self.body_accel, self.wheel_accel, self.travel, self.pressure_a, self.pressure_b)
+
 
 @dataclass(frozen=True)
 class StrutChannel:
@@ -423,7 +428,8 @@ class StrutSensors:
                 out[i] = c.read(0.0 if flt.value is None else flt.value)[0]
             elif flt.mode == "saturated":
                 out[i] = c.read(c.lo if (flt.value is not None and flt.value < 0.0) else c.hi)[0]
-        self._last = out
+        if self._faults:   # the previous readings, for a stuck part (a copy: `out` is the caller's)
+            self._last = list(out)
         return out
 
     def _clipped(self, i: int, value: float) -> None:

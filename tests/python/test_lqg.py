@@ -17,7 +17,8 @@ from plant_sim.control.estimator import (N_X, STATES, Estimator, EstimatorError,
                                          load_estimator)
 from plant_sim.control.golden import GoldenController
 from plant_sim.control.lqg import GoldenLqgController
-from plant_sim.physics.params import PARAMS_DIR, ParamsError, load_params, param_sets
+from plant_sim.paths import STRUT_SENSORS_FILE
+from plant_sim.physics.params import PARAMS_DIR, ParamsError, load_params, load_strut_parts, param_sets
 from plant_sim.physics.plant import Plant
 from plant_sim.physics.quarter_car import linear_model
 from plant_sim.physics.roads import from_spec
@@ -46,14 +47,35 @@ class FakePlant:
         self.sprung_accel, self.unsprung_accel = body, wheel
 
 
-def test_every_set_has_strut_sensors_and_a_missing_table_is_named(tmp_path):
+def test_every_set_has_the_one_parts_file_and_an_override_is_checked(tmp_path):
+    parts = load_strut_parts()
     for name in param_sets():
-        assert load_params(name).strut_sensors.body_accel_range > 0.0
-    text = (PARAMS_DIR / "seed.toml").read_text().split("[strut_sensors]")[0]
-    f = tmp_path / "bad.toml"
-    f.write_text(text)
-    with pytest.raises(ParamsError, match=r"missing table '\[strut_sensors\]'"):
-        load_params(f)
+        assert dataclasses.asdict(load_params(name).strut_sensors) == parts.values
+    seed = (PARAMS_DIR / "seed.toml").read_text()
+    f = tmp_path / "car.toml"
+    f.write_text(seed + "[strut_sensors]\nbody_accel_bias = -0.3\n")
+    got = load_params(f).strut_sensors
+    assert got.body_accel_bias == -0.3 and got.wheel_accel_bias == parts.values["wheel_accel_bias"]
+    for line, msg in [("body_accel_bais = 0.3", r"unknown key 'strut_sensors\.body_accel_bais'"),
+                      ("height_lsb = -1e-4", r"'strut_sensors\.height_lsb' must be >= 0"),
+                      ("pressure_noise = 1e9", r"strut_sensors\.pressure_noise = 1000000000\.0 is outside its "
+                                               r"physical range \[0, 1e\+06\] \(strut_sensors\.toml\)")]:
+        f.write_text(seed + f"[strut_sensors]\n{line}\n")
+        with pytest.raises(ParamsError, match=msg):
+            load_params(f)
+
+
+def test_the_parts_file_names_a_missing_or_unknown_key(tmp_path):
+    text = STRUT_SENSORS_FILE.read_text()
+    f = tmp_path / "parts.toml"
+    for old, new, msg in [("lsb = 0.239 ", "", r"missing key 'wheel_accel\.lsb'"),
+                          ("bias = [-0.1, 0.1]", "", r"missing key 'height\.physical\.bias'"),
+                          ("range = 29.4 ", "rnage = 29.4 ", r"unknown key 'body_accel\.rnage'"),
+                          ("bias = 1.0e4 ", "bias = 1.0e8 ", r"pressure_bias = 100000000\.0 is outside")]:
+        assert old in text, old
+        f.write_text(text.replace(old, new, 1))
+        with pytest.raises(ParamsError, match=msg):
+            load_strut_parts(f)
 
 
 def test_unsprung_accel_is_the_wheel_velocity_slope():
