@@ -376,6 +376,10 @@ int vr_run_synthetic(FILE *out, const vr_timing_t *timing)
 
 /* One row of an estimator vector: k, 5 input counts, then the golden status, x_hat[4], z+[8]. */
 #define VR_EST_COLS (19)
+/* One row of a sensor-monitor vector: k, 3 reading counts, b_s, b_u, then the golden status,
+ * faulty mask, why[3]. */
+#define VR_SENS_COLS (11)
+#define VR_CHECK_COLS_MAX VR_EST_COLS
 
 static int parse_ints(char *line, long long v[], int n)
 {
@@ -393,12 +397,21 @@ static int parse_ints(char *line, long long v[], int n)
     return i;
 }
 
-int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing)
+/* A unit checked row by row against its golden model's vector (est, sens): `row` steps the unit
+ * on one row v[] (timing the step alone: *t0, *t1), prints k and its outputs, and returns how
+ * many of them differ from the row's golden values. */
+typedef struct {
+    const char *name;          /* in the header, summary and timing lines */
+    const char *params;        /* the parameter set its configuration was generated for */
+    int cols;                  /* values a row holds */
+    int (*init)(void);         /* fresh state; its status goes into the header */
+    uint32_t (*row)(const long long v[], FILE *out, const vr_timing_t *timing, uint32_t *t0, uint32_t *t1);
+} vr_check_t;
+
+static int run_check_csv(const vr_check_t *u, const char *path, FILE *out, const vr_timing_t *timing)
 {
-    static const est_config_t cfg = EST_CONFIG_INIT;
-    static est_state_t s;
-    vr_stat_t t_est;
-    memset(&t_est, 0, sizeof(t_est));
+    vr_stat_t t_step;
+    memset(&t_step, 0, sizeof(t_step));
     uint32_t overhead = 0U;
     if ((timing != NULL) && (timing->clock != NULL)) {
         const uint32_t a = timing->clock();
@@ -411,8 +424,8 @@ int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing)
         return 2;
     }
     const char *base = strrchr(path, '/');
-    fprintf(out, "# est vector %s params=%s init=%d\n", (base != NULL) ? (base + 1) : path, EST_PARAMS_NAME,
-            (int)est_init(&cfg, &s));
+    fprintf(out, "# %s vector %s params=%s init=%d\n", u->name, (base != NULL) ? (base + 1) : path, u->params,
+            u->init());
     char line[VR_LINE_MAX];
     uint32_t rows = 0U;
     uint32_t diff = 0U;
@@ -421,108 +434,99 @@ int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing)
         if ((line[0] == '#') || (line[0] == 'k') || (line[0] == '\n')) {
             continue;
         }
-        long long v[VR_EST_COLS];
-        if (parse_ints(line, v, VR_EST_COLS) != VR_EST_COLS) {
+        long long v[VR_CHECK_COLS_MAX];
+        if (parse_ints(line, v, u->cols) != u->cols) {
             fprintf(out, "# bad row %lu\n", (unsigned long)rows);
             rc = 4;
             break;
         }
-        const est_meas_t y = { (int16_t)v[1], (int16_t)v[2], (int16_t)v[3] };
-        int16_t x[EST_NX];
-        const uint32_t t0 = clk_now(timing);
-        const q16_16_t fn = est_force_n(&cfg, (uint16_t)v[4], (uint16_t)v[5]);
-        const est_status_t st = est_step(&cfg, &s, &y, fn, fn, x);
-        const uint32_t t1 = clk_now(timing);
+        uint32_t t0 = 0U;
+        uint32_t t1 = 0U;
+        diff += u->row(v, out, timing, &t0, &t1);
         if ((timing != NULL) && (timing->clock != NULL)) {
-            stat_add(&t_est, clk_delta(timing, t0, t1, overhead), (uint32_t)v[0]);
-        }
-        fprintf(out, "%lld,%d", v[0], (int)st);
-        diff += ((long long)st != v[6]) ? 1U : 0U;
-        for (uint8_t i = 0U; i < EST_NX; i++) {
-            fprintf(out, ",%d", (int)x[i]);
-            diff += ((long long)x[i] != v[7U + i]) ? 1U : 0U;
-        }
-        for (uint8_t i = 0U; i < EST_NZ; i++) {
-            fprintf(out, ",%ld", (long)s.post[i]);
-            diff += ((long long)s.post[i] != v[11U + i]) ? 1U : 0U;
+            stat_add(&t_step, clk_delta(timing, t0, t1, overhead), (uint32_t)v[0]);
         }
         fputc('\n', out);
         rows++;
     }
     fclose(f);
-    fprintf(out, "# est vs golden model (%lu steps): %lu values differ\n", (unsigned long)rows, (unsigned long)diff);
+    fprintf(out, "# %s vs golden model (%lu steps): %lu values differ\n", u->name, (unsigned long)rows,
+            (unsigned long)diff);
     if ((timing != NULL) && (timing->clock != NULL)) {
-        print_stat(out, "est", &t_est);
+        print_stat(out, u->name, &t_step);
     }
     fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)rows, rc);
     return ((rc == 0) && (diff == 0U) && (rows > 0U)) ? 0 : 1;
 }
 
-/* One row of a sensor-monitor vector: k, 3 reading counts, b_s, b_u, then the golden status,
- * faulty mask, why[3]. */
-#define VR_SENS_COLS (11)
+static const est_config_t est_cfg = EST_CONFIG_INIT;
+static est_state_t est_s;
+
+static int est_check_init(void)
+{
+    return (int)est_init(&est_cfg, &est_s);
+}
+
+static uint32_t est_check_row(const long long v[], FILE *out, const vr_timing_t *timing, uint32_t *t0, uint32_t *t1)
+{
+    const est_meas_t y = { (int16_t)v[1], (int16_t)v[2], (int16_t)v[3] };
+    int16_t x[EST_NX];
+    *t0 = clk_now(timing);
+    const q16_16_t fn = est_force_n(&est_cfg, (uint16_t)v[4], (uint16_t)v[5]);
+    const est_status_t st = est_step(&est_cfg, &est_s, &y, fn, fn, x);
+    *t1 = clk_now(timing);
+    uint32_t diff = 0U;
+    fprintf(out, "%lld,%d", v[0], (int)st);
+    diff += ((long long)st != v[6]) ? 1U : 0U;
+    for (uint8_t i = 0U; i < EST_NX; i++) {
+        fprintf(out, ",%d", (int)x[i]);
+        diff += ((long long)x[i] != v[7U + i]) ? 1U : 0U;
+    }
+    for (uint8_t i = 0U; i < EST_NZ; i++) {
+        fprintf(out, ",%ld", (long)est_s.post[i]);
+        diff += ((long long)est_s.post[i] != v[11U + i]) ? 1U : 0U;
+    }
+    return diff;
+}
+
+static const sens_config_t sens_cfg = SENS_CONFIG_INIT;
+static sens_state_t sens_s;
+static est_state_t sens_est;   /* only the bias estimates b_s, b_u: the vector's */
+
+static int sens_check_init(void)
+{
+    memset(&sens_est, 0, sizeof(sens_est));
+    return (int)sens_init(&sens_cfg, &sens_s);
+}
+
+static uint32_t sens_check_row(const long long v[], FILE *out, const vr_timing_t *timing, uint32_t *t0, uint32_t *t1)
+{
+    const est_meas_t y = { (int16_t)v[1], (int16_t)v[2], (int16_t)v[3] };
+    sens_est.post[EST_Z_BS] = (q16_16_t)v[4];
+    sens_est.post[EST_Z_BS + 1U] = (q16_16_t)v[5];
+    uint8_t mask = 0U;
+    *t0 = clk_now(timing);
+    const sens_status_t st = sens_step(&sens_cfg, &sens_s, &y, &sens_est, &mask);
+    *t1 = clk_now(timing);
+    uint32_t diff = 0U;
+    fprintf(out, "%lld,%d,%u", v[0], (int)st, (unsigned)mask);
+    diff += ((long long)st != v[6]) ? 1U : 0U;
+    diff += ((long long)mask != v[7]) ? 1U : 0U;
+    for (uint8_t i = 0U; i < SENS_NCH; i++) {
+        fprintf(out, ",%u", (unsigned)sens_s.why[i]);
+        diff += ((long long)sens_s.why[i] != v[8U + i]) ? 1U : 0U;
+    }
+    return diff;
+}
+
+int vr_run_est_csv(const char *path, FILE *out, const vr_timing_t *timing)
+{
+    static const vr_check_t est = { "est", EST_PARAMS_NAME, VR_EST_COLS, est_check_init, est_check_row };
+    return run_check_csv(&est, path, out, timing);
+}
 
 int vr_run_sens_csv(const char *path, FILE *out, const vr_timing_t *timing)
 {
-    static const sens_config_t cfg = SENS_CONFIG_INIT;
-    static sens_state_t s;
-    static est_state_t est;
-    vr_stat_t t_sens;
-    memset(&t_sens, 0, sizeof(t_sens));
-    memset(&est, 0, sizeof(est));
-    uint32_t overhead = 0U;
-    if ((timing != NULL) && (timing->clock != NULL)) {
-        const uint32_t a = timing->clock();
-        const uint32_t b = timing->clock();
-        overhead = clk_delta(timing, a, b, 0U);
-    }
-    FILE *f = fopen(path, "r");
-    if (f == NULL) {
-        fprintf(out, "# cannot open %s\n", path);
-        return 2;
-    }
-    const char *base = strrchr(path, '/');
-    fprintf(out, "# sens vector %s params=%s init=%d\n", (base != NULL) ? (base + 1) : path, SENS_PARAMS_NAME,
-            (int)sens_init(&cfg, &s));
-    char line[VR_LINE_MAX];
-    uint32_t rows = 0U;
-    uint32_t diff = 0U;
-    int rc = 0;
-    while (fgets(line, (int)sizeof(line), f) != NULL) {
-        if ((line[0] == '#') || (line[0] == 'k') || (line[0] == '\n')) {
-            continue;
-        }
-        long long v[VR_SENS_COLS];
-        if (parse_ints(line, v, VR_SENS_COLS) != VR_SENS_COLS) {
-            fprintf(out, "# bad row %lu\n", (unsigned long)rows);
-            rc = 4;
-            break;
-        }
-        const est_meas_t y = { (int16_t)v[1], (int16_t)v[2], (int16_t)v[3] };
-        est.post[EST_Z_BS] = (q16_16_t)v[4];
-        est.post[EST_Z_BS + 1U] = (q16_16_t)v[5];
-        uint8_t mask = 0U;
-        const uint32_t t0 = clk_now(timing);
-        const sens_status_t st = sens_step(&cfg, &s, &y, &est, &mask);
-        const uint32_t t1 = clk_now(timing);
-        if ((timing != NULL) && (timing->clock != NULL)) {
-            stat_add(&t_sens, clk_delta(timing, t0, t1, overhead), (uint32_t)v[0]);
-        }
-        fprintf(out, "%lld,%d,%u", v[0], (int)st, (unsigned)mask);
-        diff += ((long long)st != v[6]) ? 1U : 0U;
-        diff += ((long long)mask != v[7]) ? 1U : 0U;
-        for (uint8_t i = 0U; i < SENS_NCH; i++) {
-            fprintf(out, ",%u", (unsigned)s.why[i]);
-            diff += ((long long)s.why[i] != v[8U + i]) ? 1U : 0U;
-        }
-        fputc('\n', out);
-        rows++;
-    }
-    fclose(f);
-    fprintf(out, "# sens vs golden model (%lu steps): %lu values differ\n", (unsigned long)rows, (unsigned long)diff);
-    if ((timing != NULL) && (timing->clock != NULL)) {
-        print_stat(out, "sens", &t_sens);
-    }
-    fprintf(out, "# rows=%lu rc=%d\n", (unsigned long)rows, rc);
-    return ((rc == 0) && (diff == 0U) && (rows > 0U)) ? 0 : 1;
+    static const vr_check_t sens = { "sens", SENS_PARAMS_NAME, VR_SENS_COLS, sens_check_init, sens_check_row };
+    return run_check_csv(&sens, path, out, timing);
 }
