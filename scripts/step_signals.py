@@ -36,12 +36,11 @@ from plant_sim.physics.params import load_params  # noqa: E402
 from plant_sim.physics.roads import event_start, from_spec  # noqa: E402
 from plant_sim.physics.sensors import StrutMeasurement  # noqa: E402
 from plant_sim.sim.closed_loop import closed_loop  # noqa: E402
+import ride_matrix  # noqa: E402  (scripts/: the road grid, ISO 8608 classes x speeds and the events)
 
-SETS = ("seed", "low_leak", "authority")
-CLASSES = ("A", "B", "C", "D")
-SPEEDS = (10, 20, 30)
+SETS = ride_matrix.SETS
 TUNING_SEEDS = (1, 2, 3, 4, 5)
-EVENTS = ("pothole:0.04:0.5:10:3:0.5", "pothole:0.04:0.5:20:3:0.5")
+STEP_ROADS = ("iso8608", "pothole")   # the ride matrix's roads of these kinds: a step is a pothole's edge
 DETECT_PERIODS = 2        # tests/python/test_eval_fxcore.py: passive within 2 periods of the edge
 SIGNALS = ("a_w", "da_w", "e_w", "e_t", "dtravel", "dx3_hat")
 UNITS = {"a_w": "m/s2", "da_w": "m/s2", "e_w": "m/s2", "e_t": "mm", "dtravel": "mm", "dx3_hat": "mm"}
@@ -51,14 +50,16 @@ MM = 1e3
 
 class _Recording:
     """The ECU's path (FixedLqgController) keeping each step's estimator innovation [wheel,
-    travel] (sensor counts) and estimated tyre deflection (m)."""
-
-    reads_strut = True
+    travel] (sensor counts) and estimated tyre deflection (m); the rest (reads_strut, the law's
+    flags) is the path's."""
 
     def __init__(self, path: FixedLqgController) -> None:
         self.path = path
         self.innov: list[tuple[float, float]] = []
         self.x3: list[float] = []
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.path, name)
 
     def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
         out = self.path.step_strut(meas)
@@ -66,18 +67,6 @@ class _Recording:
         self.innov.append((e[1] / Q16, e[2] / Q16))
         self.x3.append(float(self.path.x_in[2]))
         return out
-
-    @property
-    def strut_active(self) -> bool:
-        return self.path.inner.strut_active
-
-    @property
-    def saturated(self) -> bool:
-        return self.path.inner.saturated
-
-    @property
-    def r_saturated(self) -> bool:
-        return self.path.inner.r_saturated
 
 
 def _signals(pset: str, spec: str) -> dict[str, np.ndarray]:
@@ -116,8 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", nargs="+", type=int, default=list(TUNING_SEEDS))
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args(argv)
-    iso = [f"iso8608:{c}:{v}:10:{sd}" for c in CLASSES for v in SPEEDS for sd in a.seeds]
-    jobs = [(p, r) for p in a.sets for r in [*iso, *EVENTS]]
+    roads = [r for r in ride_matrix.roads(a.seeds) if r.split(":")[0] in STEP_ROADS]
+    jobs = [(p, r) for p in a.sets for r in roads]
     with ProcessPoolExecutor(max_workers=a.workers) as ex:
         res = list(ex.map(_job, jobs, chunksize=2))
     print(f"road-step signals, road seeds {a.seeds}; ISO rows: extremes over the seeds after "

@@ -150,12 +150,13 @@ def test_fault_flags_above_bit_15_reach_python():
 class _QualifiedPath:
     """The ECU's path in golden models as the core runs it: the estimate from the first sample, the
     law (a fresh golden model) from the step the supervisor activates, passive (0 V, bypass open)
-    before it."""
-
-    reads_strut = True
+    before it. The law's flags (saturated, r_saturated) are the path's."""
 
     def __init__(self, path: FixedLqgController, q: int) -> None:
         self.path, self.q, self.k = path, q, 0
+
+    def __getattr__(self, name: str):
+        return getattr(self.path, name)
 
     def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
         x, F = self.path.estimate(meas)
@@ -165,14 +166,6 @@ class _QualifiedPath:
     @property
     def strut_active(self) -> bool:
         return self.k > self.q and self.path.inner.strut_active
-
-    @property
-    def saturated(self) -> bool:
-        return self.path.inner.saturated
-
-    @property
-    def r_saturated(self) -> bool:
-        return self.path.inner.r_saturated
 
 
 POTHOLE = "pothole:0.04:0.5:20:3:0.5"     # the evaluation's pothole at 20 m/s
