@@ -4,7 +4,7 @@ with the measured actuator force as a known input.
 
 Measurements y = [zs'', zu'', x1] from the strut's sensors (plant_sim.physics.sensors.StrutSensors);
 the force F (from the chamber pressures) is the known input. Each sensor's first-order low-pass
-(pole p = exp(-2 pi f T), f its bandwidth in [strut_sensors]) is inverted before the update,
+(pole p = exp(-2 pi f T), f its bandwidth in params.strut_sensors) is inverted before the update,
 y~(k) = (y(k) - p y(k-1)) / (1 - p): the reading is the filter's state, so the inversion is exact
 up to the LSB (whose error it amplifies, in R); uninverted, the 70 Hz body accelerometer's lag
 cost ~10 points of the acceleration reduction (seed A 10 m/s: 87 -> 97 % of the full-state one). Filter state

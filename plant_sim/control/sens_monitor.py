@@ -1,8 +1,8 @@
 """Sensor-health monitor of the strut's sensors: its thresholds and the generated header
 (firmware/generated/sens_config.h for firmware/core/sens.c, docs/sensor-monitor.md).
 
-Per channel of est_meas_t (body accelerometer, wheel accelerometer, height sensor), from the parameter
-set's [strut_sensors] and tuning/sensor_monitor.toml:
+Per channel of est_meas_t (body accelerometer, wheel accelerometer, height sensor), from the strut
+sensor parts (params.strut_sensors: params/parts/strut_sensors.toml) and tuning/sensor_monitor.toml:
   stuck      `stuck_repeats` repeats of one reading off the rail. A healthy part at a constant true
              value (noise alone: the worst case) repeats its reading with at most q per period,
              whatever came before: the reading is its low-pass's state, whose innovation (1 - p) x
