@@ -7,6 +7,7 @@ import cantools
 import numpy as np
 import pytest
 
+from plant_sim.dbcfile import sensor_signals
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
 from plant_sim.physics.sensors import (CHANNELS, DBC_PATH, SensorRangeWarning, Sensors, StrutBusError,
@@ -93,10 +94,10 @@ def test_strut_parts_are_their_dbc_signals():
     p = load_params("seed")
     chans = strut_channels(p, 1e-3)
     fmts = strut_bus(chans)
+    frame = {ch: msg for msg, _, ch in sensor_signals()}     # the DBC's: which frame carries which part
     assert sorted(fmts) == sorted(c.name for c in chans)
     for c in chans:
-        sig = DB.get_message_by_name("PLANT_Actuator" if c.name.startswith("pressure") else "PLANT_Chassis") \
-            .get_signal_by_name(fmts[c.name].name)
+        sig = DB.get_message_by_name(frame[c.name]).get_signal_by_name(fmts[c.name].name)
         rail = round(c.hi / c.lsb) * c.lsb
         assert sig.scale == pytest.approx(c.lsb, rel=1e-12)
         assert sig.minimum <= round(c.lo / c.lsb) * c.lsb and rail <= sig.maximum + 1e-9 * c.lsb
