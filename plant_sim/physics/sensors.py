@@ -381,7 +381,7 @@ class StrutSensors:
 
     def measure(self, plant: StrutMeasured) -> StrutMeasurement:
         out = self.measure_values(plant)
-        return StrutMeasurement(out[0], out[1], out[2], self.force(out), out[3], out[4])
+        return StrutMeasurement(out[0], out[1], out[2], self.force(out), *out[3:])   # the rest: STRUT_SIGNALS[3:]
 
     def force(self, readings: Sequence[float]) -> float:
         """Ap (pA - pB) of a measure_values() reading, N."""

@@ -112,7 +112,7 @@ def test_round_trip_every_message(codec):
     meas = _strut(-12 * 0.00363, 77 * 0.239, -321 * 6.1e-5, 2000 * 8545.0, 4096 * 8545.0)
     chs, act = codec.encode_sensors(meas, 7, faults={"actuator": True})
     back = codec.readings(chs, act)
-    np.testing.assert_allclose(back, [*meas.y, meas.pressure_a, meas.pressure_b], rtol=1e-12)
+    np.testing.assert_allclose(back, meas.readings, rtol=1e-12)
     assert codec.decode(act)["ACT_SensorFault"] == 1 and codec.decode(chs)["CHS_SensorFault"] == 0
     d = codec.decode(codec.encode_valve_cmd(-9.999, 1234.0, 15, 2, strut_active=True))
     assert (d["CMD_Voltage"], d["CMD_ForceRef"], d["CMD_Counter"], d["CMD_SensorCounter"],

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from plant_sim.bus.codec import Codec, _Packer, crc8_j1850
-from plant_sim.physics.sensors import DBC_PATH
+from plant_sim.physics.sensors import DBC_PATH, STRUT_SIGNALS
 
 SYNTH_DBC = '''VERSION ""
 BS_:
@@ -175,14 +175,14 @@ def test_out_of_range_still_refused_with_cantools_error():
     m = codec.db.get_message_by_name("PLANT_Chassis")
     beyond = {"CHS_CRC": 0, "CHS_Counter": 3, "CHS_SensorFault": 0, "CHS_BodyAccel": 50.0,
               "CHS_WheelAccel": -600.0, "CHS_Travel": 0.0}
-    got = codec.encode_sensor_frames([50.0, -600.0, 0.0, 0.0, 0.0], 3)[0]
+    got = codec.encode_sensor_frames([50.0, -600.0] + [0.0] * (len(STRUT_SIGNALS) - 2), 3)[0]
     assert got[1][1:] == m.encode(beyond, strict=False)[1:]
     with pytest.raises(cantools.database.errors.EncodeError, match="CHS_BodyAccel"):
         codec.encode("PLANT_Chassis", {k: v for k, v in beyond.items() if k != "CHS_CRC"}, counter=3)
     with pytest.raises(OverflowError, match="out of range"):
-        codec.encode_sensor_frames([-119.0, 0.0, 0.0, 0.0, 0.0], 0)
+        codec.encode_sensor_frames([-119.0] + [0.0] * (len(STRUT_SIGNALS) - 1), 0)
     with pytest.raises(ValueError):
-        codec.encode_sensor_frames([math.nan, 0.0, 0.0, 0.0, 0.0], 0)
+        codec.encode_sensor_frames([math.nan] + [0.0] * (len(STRUT_SIGNALS) - 1), 0)
     # long frames decode as cantools does (excess ignored) when not verified; DLC error when verified
     msg = codec.encode_tick(5)
     long = can.Message(arbitration_id=msg.arbitration_id, data=bytes(msg.data) + b"\0",

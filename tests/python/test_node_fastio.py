@@ -8,18 +8,19 @@ from plant_sim.hil import node as nodemod
 from plant_sim.bus.codec import Codec
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.sensors import StrutMeasurement
+from plant_sim.dbcfile import load_dbc, sensor_signals
+from plant_sim.physics.sensors import STRUT_SIGNALS, StrutMeasurement, signal_format, strut_channels
 
 
 def test_sensor_frames_equal_encode_sensors():
     codec = Codec()
     rng = np.random.default_rng(5)
+    chans = strut_channels(load_params("seed"), 1e-3)
     for k in range(300):
-        v = [float(a) for a in rng.uniform(-1, 1, 3) * np.array([29.0, 480.0, 0.09])]
-        p = [float(a) for a in rng.uniform(0, 3.5e7, 2)]
+        v = [float(rng.uniform(c.lo, c.hi)) for c in chans]   # within each part's range
         chs, act = bool(k & 1), bool(k & 2)
-        ref = codec.encode_sensors(StrutMeasurement(*v, 0.0, *p), k & 15, {"chassis": chs, "actuator": act})
-        got = codec.encode_sensor_frames(v + p, k & 15, chs, act)
+        ref = codec.encode_sensors(StrutMeasurement(*v[:3], 0.0, *v[3:]), k & 15, {"chassis": chs, "actuator": act})
+        got = codec.encode_sensor_frames(v, k & 15, chs, act)
         assert got == [(m.arbitration_id, bytes(m.data)) for m in ref]
 
 
@@ -72,13 +73,16 @@ def test_sensor_frames_positional_equal_encode_frame():
     codec = Codec()
     assert all(sp is not None for sp in codec._sensor_tx)     # the fast path is in use
     rng = np.random.default_rng(11)
-    # each signal's field, physical units (pressures: unsigned, drawn symmetric so that a negative
-    # one is beyond the field too)
-    lim = [32767 * 0.00363, 32767 * 0.239, 32767 * 6.1e-5, 65535 * 8545.0, 65535 * 8545.0]
+    # each signal's field, physical units (an unsigned one drawn symmetric too, so that a negative
+    # value is beyond its field)
+    db = load_dbc()
+    on_bus = {ch: (msg, sig) for msg, sig, ch in sensor_signals()}
+    fmts = [signal_format(db, *on_bus[ch]) for ch in STRUT_SIGNALS]
+    lim = [f.maximum for f in fmts]
     errors = 0
     for k in range(4000):
         scale = (0.5, 1.0, 1.0001, 2.0)[k % 4]               # inside, at and beyond the field
-        values = [float(v) for v in rng.uniform(-1, 1, 5) * np.array(lim) * scale]
+        values = [float(v) for v in rng.uniform(-1, 1, len(lim)) * np.array(lim) * scale]
         chs, act = bool(k & 1), bool(k & 2)
         try:
             ref = [codec.encode_frame("PLANT_Chassis", codec.sensor_signals(values, chs, 0), k, strict=False),
@@ -90,5 +94,5 @@ def test_sensor_frames_positional_equal_encode_frame():
         except Exception as e:  # noqa: BLE001
             got = type(e)
         assert got == ref, (values, k)
-        errors += any(abs(v) > lo or (i >= 3 and v < 0) for i, (v, lo) in enumerate(zip(values, lim)))
+        errors += any(abs(v) > lo or (f.raw_min == 0 and v < 0) for v, lo, f in zip(values, lim, fmts))
     assert 100 < errors < 3900          # both paths were exercised: in the field and beyond it
