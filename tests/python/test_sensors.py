@@ -121,5 +121,5 @@ def test_strut_measure_values_is_measure():
         fake = FakeStrut(0.01 * np.sin(0.01 * k), 2.0 * np.cos(0.02 * k), 30.0 * np.sin(0.05 * k), 1e6)
         m = a.measure(fake)
         v = b.measure_values(fake)
-        assert [*m.y, m.pressure_a, m.pressure_b] == v
+        assert list(m.readings) == v
         assert m.force == b.force(v)
