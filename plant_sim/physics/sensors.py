@@ -249,13 +249,19 @@ class StrutChannel:
 STRUT_SIGNALS = ("body_accel", "wheel_accel", "height", "pressure_a", "pressure_b")
 
 
+def strut_part(channel: str) -> str:
+    """The part a channel reads (its key prefix in params.strut_sensors): both chamber pressures
+    are read by the same transducer type."""
+    return "pressure" if channel.startswith("pressure") else channel
+
+
 def strut_channels(params: Params, T: float) -> tuple[StrutChannel, ...]:
-    """The five parts of `params.strut_sensors` at sample period T (pressure B: bias of the
-    opposite sign, the worst case for the difference)."""
+    """The parts of `params.strut_sensors`, one per STRUT_SIGNALS channel, at sample period T
+    (pressure B: bias of the opposite sign, the worst case for the difference)."""
     s = params.strut_sensors
     out = []
     for name in STRUT_SIGNALS:
-        key = "pressure" if name.startswith("pressure") else name
+        key = strut_part(name)
         bias = getattr(s, key + "_bias") * (-1.0 if name == "pressure_b" else 1.0)
         rng = getattr(s, key + "_range")
         lo = 0.0 if key == "pressure" else -rng
