@@ -64,7 +64,7 @@ from plant_sim.physics import roads
 from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.plant import ActuatorKind, Plant
 from plant_sim.physics.roads import Road
-from plant_sim.physics.sensors import STRUT_SIGNALS, StrutSensors
+from plant_sim.physics.sensors import StrutSensors
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, NAMES  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
 
@@ -802,7 +802,7 @@ class PlantNode:
         # bypass_opening: the plant's bypass valve opening at the end of period k (0 closed .. 1 open)
         rec["x"] = np.zeros((n + 1, 4))       # true state at samples 0..n (as plant_sim.sim)
         rec["F"] = np.zeros(n + 1)            # true actuator force at samples 0..n
-        rec["strut_meas"] = np.zeros((n, len(STRUT_SIGNALS)))  # the readings sent (measure_values)
+        rec["strut_meas"] = np.zeros((n, len(self.sensors.channels)))  # the readings sent (measure_values)
         rec["F_meas"] = np.zeros(n)           # the measured force Ap (pA - pB) of those readings
         # The per-step loop appends one tuple of Python floats per sample to `rows` (a numpy item
         # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.
