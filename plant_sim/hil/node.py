@@ -802,7 +802,7 @@ class PlantNode:
         # bypass_opening: the plant's bypass valve opening at the end of period k (0 closed .. 1 open)
         rec["x"] = np.zeros((n + 1, 4))       # true state at samples 0..n (as plant_sim.sim)
         rec["F"] = np.zeros(n + 1)            # true actuator force at samples 0..n
-        rec["strut_meas"] = np.zeros((n, 5))  # the readings sent (StrutSensors.measure_values)
+        rec["strut_meas"] = np.zeros((n, len(self.sensors.channels)))  # the readings sent (measure_values)
         rec["F_meas"] = np.zeros(n)           # the measured force Ap (pA - pB) of those readings
         # The per-step loop appends one tuple of Python floats per sample to `rows` (a numpy item
         # assignment per value costs more, ~50x so under TCG); the arrays are filled after the loop.

@@ -222,6 +222,11 @@ class StrutMeasurement:
         """The estimator's measurement vector [zs'', zu'', x1]."""
         return (self.body_accel, self.wheel_accel, self.travel)
 
+    @property
+    def readings(self) -> tuple[float, ...]:
+        """The readings in STRUT_SIGNALS order (what the sensor frames carry)."""
+        return (self.body_accel, self.wheel_accel, self.travel, self.pressure_a, self.pressure_b)
+
 
 @dataclass(frozen=True)
 class StrutChannel:
@@ -244,13 +249,19 @@ class StrutChannel:
 STRUT_SIGNALS = ("body_accel", "wheel_accel", "height", "pressure_a", "pressure_b")
 
 
+def strut_part(channel: str) -> str:
+    """The part a channel reads (its key prefix in params.strut_sensors): both chamber pressures
+    are read by the same transducer type."""
+    return "pressure" if channel.startswith("pressure") else channel
+
+
 def strut_channels(params: Params, T: float) -> tuple[StrutChannel, ...]:
-    """The five parts of `params.strut_sensors` at sample period T (pressure B: bias of the
-    opposite sign, the worst case for the difference)."""
+    """The parts of `params.strut_sensors`, one per STRUT_SIGNALS channel, at sample period T
+    (pressure B: bias of the opposite sign, the worst case for the difference)."""
     s = params.strut_sensors
     out = []
     for name in STRUT_SIGNALS:
-        key = "pressure" if name.startswith("pressure") else name
+        key = strut_part(name)
         bias = getattr(s, key + "_bias") * (-1.0 if name == "pressure_b" else 1.0)
         rng = getattr(s, key + "_range")
         lo = 0.0 if key == "pressure" else -rng
@@ -376,7 +387,7 @@ class StrutSensors:
 
     def measure(self, plant: StrutMeasured) -> StrutMeasurement:
         out = self.measure_values(plant)
-        return StrutMeasurement(out[0], out[1], out[2], self.force(out), out[3], out[4])
+        return StrutMeasurement(out[0], out[1], out[2], self.force(out), *out[3:])   # the rest: STRUT_SIGNALS[3:]
 
     def force(self, readings: Sequence[float]) -> float:
         """Ap (pA - pB) of a measure_values() reading, N."""
@@ -423,7 +434,8 @@ class StrutSensors:
                 out[i] = c.read(0.0 if flt.value is None else flt.value)[0]
             elif flt.mode == "saturated":
                 out[i] = c.read(c.lo if (flt.value is not None and flt.value < 0.0) else c.hi)[0]
-        self._last = out
+        if self._faults:   # the previous readings, for a stuck part (a copy: `out` is the caller's)
+            self._last = list(out)
         return out
 
     def _clipped(self, i: int, value: float) -> None:
