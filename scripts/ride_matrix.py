@@ -16,7 +16,11 @@ full state, what shipped before), `failsafe` (valve at 0 V, bypass commanded ope
 `lqr_ideal` (ideal force; its reduction is the authority target's reference).
 
 Targets per row (docs/control-law.md, "Mode scheduler"):
-  ship   shipped accel <= passive and shipped tyre <= passive + 15 %;
+  ship   shipped accel <= passive and shipped tyre <= passive + 15 %; a row not met is "passive"
+         instead, counted apart, where the installed actuator cannot beat the passive car and the
+         ECU rode like it (plant_sim/sim/ride_targets.toml [passive], scorecard.passive_checks:
+         a road of the set's measured list, the sizing check's "can NOT deliver", active share
+         <= 5 %, accel within the open bypass's bound, tyre <= +15 %);
   auth   authority only: shipped keeps >= 90 % of lqr_ideal's acceleration reduction (tyre as ship);
   safe   failsafe accel and tyre within +-10 % of passive (classes B-D and the events).
 Tuning seeds of controller.toml [scheduler]: 1, 2, 3. Golden model, 2 processes: ~2 min.
@@ -35,6 +39,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
+
+from plant_sim.sim import scorecard  # noqa: E402
 
 SETS = ("seed", "low_leak", "authority")
 CLASSES = ("A", "B", "C", "D")
@@ -146,6 +152,9 @@ def verdicts(pset: str, spec: str, row: dict) -> dict:
         da, dt = t["accel"] / pas["accel"] - 1.0, t["tyre"] / pas["tyre"] - 1.0
         v.update(ship_accel=da, ship_tyre=dt, active_share=t["active_share"],
                  ship=bool(da <= 0.0 and dt <= SHIP_TYRE_MAX))
+        pc = None if v["ship"] else scorecard.passive_checks(pset, spec, da, dt, t["active_share"],
+                                                             scorecard.default_targets())
+        v["passive"] = bool(pc is not None and all(c["ok"] for c in pc))
         if "lqr_ideal" in row:
             red = 1.0 - row["lqr_ideal"]["accel"] / pas["accel"]
             v["lqr_accel"] = -red
@@ -164,12 +173,20 @@ def verdicts(pset: str, spec: str, row: dict) -> dict:
 
 
 def _count(counts: dict, key_prefix: tuple, v: dict, keys=("ship", "auth", "safe")) -> None:
-    """Tally the verdicts `keys` of one row into counts[key_prefix + (key,)] = [met, rows]."""
+    """Tally the verdicts `keys` of one row into counts[key_prefix + (key,)] = [met, rows, passive]
+    (passive: ship rows not met that are passive roads ridden passive)."""
     for key in keys:
         if key in v:
-            c = counts.setdefault(key_prefix + (key,), [0, 0])
+            c = counts.setdefault(key_prefix + (key,), [0, 0, 0])
             c[0] += int(v[key])
             c[1] += 1
+            c[2] += int(key == "ship" and v.get("passive", False))
+
+
+def _tally(key: str, c) -> str:
+    ok, n, pas = c
+    return (f"met on {ok} of {n} rows" if key != "ship" else
+            f"met on {ok}, passive on {pas}, NOT met on {n - ok - pas} of {n} rows")
 
 
 def compare(table: dict) -> str:
@@ -185,7 +202,7 @@ def compare(table: dict) -> str:
         if all(v.get(k, True) for v in (v_before, v_after) for k in ("ship", "auth")):
             continue
         cell = lambda v: (f"{100 * v['ship_accel']:+11.2f}% {100 * v['ship_tyre']:+6.2f}% "
-                          f"{_mark(v.get('ship')):>8s} {_mark(v.get('auth')):>8s}")
+                          f"{_ship_mark(v):>8s} {_mark(v.get('auth')):>8s}")
         body.append(f"{p:<10s} {s:<28s} | {cell(v_before)} | {cell(v_after)}")
     hdr = (f"{'set':<10s} {'road':<28s} | {'before accel':>12s} {'tyre':>7s} {'ship':>8s} {'auth':>8s} "
            f"| {'after accel':>11s} {'tyre':>7s} {'ship':>8s} {'auth':>8s}")
@@ -193,13 +210,19 @@ def compare(table: dict) -> str:
     for p in dict.fromkeys(p for p, _ in table):
         for key in ("ship", "auth"):
             if (p, "before", key) in counts:
-                (b, n), (a, _) = counts[(p, "before", key)], counts[(p, "after", key)]
-                lines.append(f"{p:<10s} {key:<5s} met on {b} -> {a} of {n} rows (before -> after)")
+                (b, n, bp), (a, _, ap) = counts[(p, "before", key)], counts[(p, "after", key)]
+                lines.append(f"{p:<10s} {key:<5s} met on {b} -> {a} of {n} rows (before -> after)"
+                             + (f", passive {bp} -> {ap}" if key == "ship" else ""))
     return "\n".join(lines)
 
 
 def _mark(ok) -> str:
     return "-" if ok is None else ("met" if ok else "NOT met")
+
+
+def _ship_mark(v: dict) -> str:
+    """met / passive / NOT met of the ship verdict."""
+    return "passive" if v.get("passive") else _mark(v.get("ship"))
 
 
 def render(table: dict) -> str:
@@ -213,18 +236,22 @@ def render(table: dict) -> str:
         share = (f"{100 * v['share']:.0f}%" if "share" in v and not math.isnan(v["share"]) else "-")
         pct = lambda k: f"{100 * v[k]:+.1f}%" if k in v and not math.isnan(v[k]) else "-"
         lines.append(f"{p:<10s} {s:<28s} {pct('ship_accel'):>9s} {pct('ship_tyre'):>7s} "
-                     f"{v.get('active_share', math.nan):6.2f} {_mark(v.get('ship')):>8s} "
+                     f"{v.get('active_share', math.nan):6.2f} {_ship_mark(v):>8s} "
                      f"{pct('lqr_accel'):>8s} "
                      f"{share:>6s} "
                      f"{_mark(v.get('auth')):>8s} {pct('fs_accel'):>8s} {pct('fs_tyre'):>7s} "
                      f"{_mark(v.get('safe')):>8s}"
-                     + ("  (passive path)" if v.get("ship") is False and v["active_share"] < 0.05 else ""))
+                     + ("  (passive path)" if v.get("ship") is False and not v.get("passive")
+                        and v["active_share"] < 0.05 else ""))
     lines.append("")
-    for (p, key), (ok, n) in counts.items():
-        lines.append(f"{p:<10s} {key:<5s} met on {ok} of {n} rows")
-    lines.append("(passive path): the scheduler rode >= 95 % of the drive on the open bypass, the valve "
-                 "following the piston's flow; what remains above the car without an actuator is the "
-                 "flow the valve cannot follow (beyond its capacity, and its lag)")
+    for (p, key), c in counts.items():
+        lines.append(f"{p:<10s} {key:<5s} {_tally(key, c)}")
+    lines.append("passive: not met, counted apart: a road where no always-active scaled-gain LQR beat the "
+                 "passive car on the tuning seeds (ride_targets.toml [passive.roads]) and the sizing check "
+                 "predicts the actuator cannot deliver; the ECU rode it >= 95 % passive within the open "
+                 "bypass's bound (linear passive car with bs + Ap^2 kas/(L+Lb)), tyre <= +15 %")
+    lines.append("(passive path): NOT met, the scheduler rode >= 95 % of the drive on the open bypass but "
+                 "the row fails one of those (not a passive road, or above the bound)")
     return "\n".join(lines)
 
 
@@ -263,7 +290,8 @@ def markdown(table: dict) -> str:
         acc = " / ".join(_span([v["ship_accel"] for v in c]) for c in cols) + " %"
         tyre = " / ".join(f"{100 * max(v['ship_tyre'] for v in c):+.1f}" for c in cols) + " %"
         act = " / ".join(f"{np.mean([v['active_share'] for v in c]):.2f}" for c in cols)
-        ship = " / ".join(str(sum(v["ship"] for v in c)) for c in cols)
+        ship = " / ".join(str(sum(v["ship"] for v in c))
+                          + (f" (+{n}p)" if (n := sum(v["passive"] for v in c)) else "") for c in cols)
         shares = [[v["share"] for v in c if not math.isnan(v.get("share", math.nan))] for c in cols]
         share = " / ".join(_span(x, "{:.0f}") if x else "-" for x in shares) + " %"
         auth = (" / ".join(str(sum(v["auth"] for v in c)) for c in cols) if p == "authority" else "-")

@@ -22,6 +22,11 @@ Against it:
     valve-capacity factor (kq, i.e. ksv ka or a bigger valve, leaves the demand unchanged) and the
     piston areas Ap (the demand changes with Ap: piston flow ~ Ap, leakage and compressibility
     flow ~ 1/Ap; the volume V is kept) for which it holds, with the force limit Ps Ap too.
+The passive path's bound (bypass_residual): the same linear passive car with the open bypass's
+damping (plant_sim.physics.actuator.open_bypass_damping, valve at 0 V) added to bs, against the car
+without an actuator: what the strut costs when it rides passive and the bypass carries the whole
+piston flow. The flow-follow valve takes the flow within its capacity off the bypass, so a drive on
+the passive path is expected at or below it (docs/control-law.md, "Passive roads").
 What it leaves out: lift-off of the wheel (the linear tyre pulls), the orifice's pressure drop in
 the demand itself (only in the capacity), the controller's own error and the feedback of a
 saturated actuator on the car. tests/python/test_sizing.py measures how far that puts it from a
@@ -47,7 +52,7 @@ from plant_sim.datafile import load_toml
 from plant_sim.control import design
 from plant_sim.paths import TUNING_DIR
 from plant_sim.physics import roads
-from plant_sim.physics.actuator import valve_flow_capacity
+from plant_sim.physics.actuator import open_bypass_damping, valve_flow_capacity
 from plant_sim.physics.params import Actuator, Params, load_params
 
 SIZING_FILE = TUNING_DIR / "sizing.toml"
@@ -104,6 +109,8 @@ class Spectra:
     G: np.ndarray
     vrel: np.ndarray       # complex, (m/s)/m
     force: np.ndarray      # complex, N/m (LQR; zeros for the passive car)
+    accel: np.ndarray      # complex, sprung acceleration zs'', (m/s^2)/m
+    tyre: np.ndarray       # complex, tyre deflection x3, m/m
 
     def cov(self, a: np.ndarray, b: np.ndarray) -> float:
         return float(np.trapezoid(np.real(a * np.conj(b)) * self.G, self.f))
@@ -123,7 +130,8 @@ def spectra(params: Params, road_class: str, speed: float, K: npt.ArrayLike, cfg
     eye = np.eye(4)
     for i, wi in enumerate(w):
         X[i] = np.linalg.solve(1j * wi * eye - Acl, L[:, 0]) * (1j * wi)   # road velocity = jw height
-    return Spectra(f=f, G=G, vrel=X[:, 1] - X[:, 3], force=-(X @ Kr[0]))
+    return Spectra(f=f, G=G, vrel=X[:, 1] - X[:, 3], force=-(X @ Kr[0]), accel=1j * w * X[:, 1],
+                   tyre=X[:, 2])
 
 
 def flow_demand(act: Actuator, sp: Spectra) -> np.ndarray:
@@ -158,6 +166,18 @@ def _rms(sp: Spectra, h: np.ndarray) -> float:
     return math.sqrt(max(sp.cov(h, h), 0.0))
 
 
+def bypass_residual(params: Params, road_class: str, speed: float, cfg: SizingConfig) -> dict:
+    """The passive path's bound on this road: RMS sprung acceleration and tyre deflection of the
+    linear passive car with bs + open_bypass_damping against bs, as changes (fractions)."""
+    c_b = open_bypass_damping(params.actuator, params.bypass)
+    veh = dataclasses.replace(params.vehicle, bs=params.vehicle.bs + c_b)
+    pas = spectra(params, road_class, speed, np.zeros(4), cfg)
+    byp = spectra(dataclasses.replace(params, vehicle=veh), road_class, speed, np.zeros(4), cfg)
+    return dict(bypass_damping_Nspm=c_b,
+                accel_change=_rms(byp, byp.accel) / _rms(pas, pas.accel) - 1.0,
+                tyre_change=_rms(byp, byp.tyre) / _rms(pas, pas.tyre) - 1.0)
+
+
 def check(params: Params, road_spec: str, cfg: SizingConfig | None = None) -> dict:
     cfg = cfg or load_config()
     rc, v = parse_road(road_spec)
@@ -183,6 +203,7 @@ def check(params: Params, road_spec: str, cfg: SizingConfig | None = None) -> di
     out["can_deliver"] = bool(share <= cfg.max_saturation_share and force_share <= cfg.max_saturation_share)
     out["valve_factor_needed"] = valve_factor(act, lqr, cfg)
     out["piston"] = piston_range(params, lqr, cfg)
+    out["passive_path"] = bypass_residual(params, rc, v, cfg)
     return out
 
 
@@ -241,6 +262,9 @@ def text(r: dict) -> str:
         f"({100 * pr['share_at_best']:.1f} %)"
         + (f", target met for {1e4 * pr['Ap_ok_min_m2']:.2f}-{1e4 * pr['Ap_ok_max_m2']:.2f} cm^2"
            if pr["Ap_ok_min_m2"] is not None else ", no piston area in range meets it with this valve"),
+        f"  passive path (bypass open, {r['passive_path']['bypass_damping_Nspm']:.1f} N s/m beside bs): at most "
+        f"{100 * r['passive_path']['accel_change']:+.2f} % accel, {100 * r['passive_path']['tyre_change']:+.2f} % "
+        "tyre vs passive",
     ]
     return "\n".join(lines)
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from plant_sim.physics.params import Actuator
+from plant_sim.physics.params import Actuator, Bypass
 
 # The actuator parameters as the dataclass or as a plain mapping of its field names (what the
 # metrics and the design read field by field).
@@ -103,6 +103,13 @@ def flow_demand(act: Actuator, vrel: float, force: float) -> float:
 def capacity_velocity(act: Actuator) -> float:
     """m/s, the piston velocity whose flow equals the valve's capacity (at zero force)."""
     return valve_capacity(act) / (act.Ap * act.kas)
+
+
+def open_bypass_damping(act: Actuator, bypass: Bypass) -> float:
+    """N s/m, the strut with its bypass fully open and the valve at 0 V: steady continuity with
+    q = 0 gives Pl = -Ap kas vrel / (L + Lb), so fa = Ap Pl = -(Ap^2 kas / (L + Lb)) vrel, a damper
+    in parallel with the car's bs (15 N s/m by design, docs/plant.md "Bypass valve")."""
+    return act.Ap * act.Ap * act.kas / (act.leakage + bypass.flow_coefficient)
 
 
 def leakage_velocity_per_force(act: Actuator) -> float:

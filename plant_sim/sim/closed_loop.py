@@ -292,7 +292,7 @@ def summary(pset: str, road: Road, cfg: Mapping[str, Any], mets: Mapping[str, An
     """metrics.json: road, runs (every run's metrics), the ride-first scorecard
     (plant_sim.sim.scorecard: change vs passive, one verdict per run, the outcome of the shipped
     controller), relative_to_passive and accel_reduction_retained as before."""
-    card = scorecard.scorecard(pset, mets)
+    card = scorecard.scorecard(pset, mets, road=road.spec)
     out = {"road": road_info(road), "params": pset, "runs": mets,
            "scorecard": scorecard.compact(card),
            "controller": {k: cfg[k] for k in design.CONFIG_KEYS},

@@ -13,6 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from plant_sim.physics import roads
+from plant_sim.physics.actuator import open_bypass_damping
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import BYPASS_LEVELS, Plant, reference_rhs
 
@@ -103,7 +104,7 @@ def test_open_strut_is_a_weak_damper(name):
     is a few percent of the vehicle's bs (it is 15 N s/m = 0.5 % by design)."""
     p = load_params(name)
     a, b = p.actuator, p.bypass
-    c_open = a.Ap ** 2 * a.kas / (a.leakage + b.flow_coefficient)
+    c_open = open_bypass_damping(a, b)
     assert c_open < 0.02 * p.vehicle.bs
     plant = Plant(p, DT)
     plant.reset(x0=[0.0, 0.2, 0.0, 0.0], bypass_opening=1.0)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from plant_sim.physics.params import load_params
+from plant_sim.control import sizing
 from plant_sim.sim import metrics, scorecard
 
 
@@ -87,3 +88,28 @@ def test_tracking_three_numbers():
     card = scorecard.scorecard("seed", {"passive": PAS, "tdc": dict(_m(3.2, 3.3e-3), **m)})
     assert card["runs"]["tdc"]["tracking"]["rms_force_error_reachable"] == pytest.approx(m["rms_force_error_reachable"])
     assert "rms_force_error" not in card["runs"]["tdc"]["tracking"]   # the clipped figure is not shown
+
+
+def test_passive_verdict_needs_a_passive_road_the_passive_path_and_the_bypass_bound():
+    """A controller run above the passive car is "passive" (counted apart, never "met") only on a
+    road of the set's [passive.roads], ridden >= 95 % passive, within the open bypass's bound."""
+    t = scorecard.default_targets()
+    road = "iso8608:C:20:10:11"
+    assert "C:20" in t.passive_roads["seed"]
+    bound = sizing.check(load_params("seed"), road)["passive_path"]["accel_change"]
+    assert 0.0 < bound < 0.01                       # 15 N s/m beside bs = 3000: a few tenths of a %
+    near = _m(3.25 * (1.0 + 0.5 * bound), 3.3e-3, strut_passive_share=0.99)
+    card = scorecard.scorecard("seed", {"passive": PAS, "tdc": near}, road=road)
+    v = card["runs"]["tdc"]["verdict"]
+    assert not v["met"] and v["passive"] and not card["outcome"]["met"] and card["outcome"]["passive"]
+    assert scorecard.outcome_line(card).startswith("RIDE OUTCOME [seed]: passive")
+    above = _m(3.25 * (1.0 + 1.5 * bound), 3.3e-3, strut_passive_share=0.99)
+    active = dict(near, strut_passive_share=0.90)
+    for pset, run, rd in (("seed", above, road), ("seed", active, road), ("seed", near, None),
+                          ("seed", near, "iso8608:A:20:10:11"), ("authority", near, road)):
+        v = scorecard.scorecard(pset, {"passive": PAS, "tdc": run}, road=rd)["runs"]["tdc"]["verdict"]
+        assert not v["met"] and not v["passive"], (pset, rd)
+    # a met run stays met, with no passive checks
+    v = scorecard.scorecard("seed", {"passive": PAS, "tdc": _m(3.2, 3.3e-3, strut_passive_share=1.0)},
+                            road=road)["runs"]["tdc"]["verdict"]
+    assert v["met"] and not v["passive"] and "passive_checks" not in v

@@ -103,3 +103,19 @@ def test_config_range_is_two_numbers(tmp_path):
     with pytest.raises(sizing.SizingError, match="bad value"):
         sizing.load_config(bad)
     assert sizing.load_config().valve_factor_range == (0.01, 1000.0)
+
+
+@pytest.mark.parametrize("pset", ["seed", "authority"])
+def test_passive_path_bound_matches_the_open_bypass_drive(pset):
+    """The open bypass's bound (linear passive car with bs + Ap^2 kas/(L+Lb)) against the safe-state
+    drive (bypass open, valve 0 V from t = 0) on a road where the tyre keeps contact (class A):
+    within 0.01 point of accel (measured when written, 10 s seed 11: seed / authority A 20 m/s
+    +0.270 / +0.271 % for a bound of +0.270 %; on B-C the drive's lift-off adds 0.02-0.05 point,
+    so there the bound is the stricter side)."""
+    p = load_params(pset)
+    spec = "iso8608:A:20:10:11"
+    r = sizing.check(p, spec)["passive_path"]
+    assert r["bypass_damping_Nspm"] == pytest.approx(A.open_bypass_damping(p.actuator, p.bypass))
+    m = _drive(p, spec, runs=("passive", "failsafe"))
+    meas = m["failsafe"]["rms_sprung_accel"] / m["passive"]["rms_sprung_accel"] - 1.0
+    assert 0.0 < r["accel_change"] and abs(r["accel_change"] - meas) <= 1e-4, (r["accel_change"], meas)
