@@ -18,6 +18,7 @@ _Static_assert((uint32_t)ECU_STATE_FAILSAFE == SUSPENSION_ECU_STATUS_ST_STATE_FA
 _Static_assert((uint32_t)ECU_MODE_TDC == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_TDC_CHOICE, "ST_LoopMode TDC");
 _Static_assert((uint32_t)ECU_MODE_OPEN_LOOP == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_OPEN_LOOP_CHOICE, "ST_LoopMode OPEN_LOOP");
 _Static_assert((uint32_t)ECU_MODE_PASSIVE == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_PASSIVE_CHOICE, "ST_LoopMode PASSIVE");
+_Static_assert(SENS_NCH == 3U, "ST_SensMon: sens_mon_reason reads three channels");
 
 /* ECU_Status every this many ECU_ValveCmd periods (both cycle times from the DBC). */
 #define ECU_STATUS_EVERY_STEPS (SUSPENSION_ECU_STATUS_CYCLE_TIME_MS / SUSPENSION_ECU_VALVE_CMD_CYCLE_TIME_MS)
@@ -171,6 +172,9 @@ static ecu_cfg_field_t cfg_check(const ecu_config_t *cfg)
         if ((bad == ECU_CFG_OK) && (est_check(&cfg->est) != EST_OK)) {
             bad = ECU_CFG_EST_COEFFS;
         }
+        if ((bad == ECU_CFG_OK) && (sens_check(&cfg->sens) != SENS_OK)) {
+            bad = ECU_CFG_SENS_THRESHOLDS;
+        }
     }
     return bad;
 }
@@ -223,6 +227,10 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         ecu->p_a_counts = 0U;
         ecu->p_b_counts = 0U;
         (void)est_init(&cfg->est, &ecu->est);     /* EST_OK: cfg_check ran est_check */
+        (void)sens_init(&cfg->sens, &ecu->sens);  /* SENS_OK: cfg_check ran sens_check */
+        ecu->sens_mask = 0U;
+        ecu->sens_reason = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_NONE_CHOICE;
+        ecu->sens_counter = 0U;
         for (uint8_t i = 0U; i < 4U; i++) {
             ecu->x_counts[i] = 0;
         }
@@ -289,6 +297,7 @@ static void pack_status(ecu_t *ecu, ecu_frame_t *f)
     m.st_crc = 0U;
     m.st_counter = ecu->status_counter;
     m.st_state = ecu->state;
+    m.st_sens_mon = ecu->sens_reason;
     suspension_ecu_status_flags_set(&m, ecu->fault_flags);
     m.st_reject_count = ecu->reject_count;
     m.st_fault_count = ecu->fault_count;
@@ -378,6 +387,49 @@ static void estimate(ecu_t *ecu, bool inputs_ok)
     }
 }
 
+/* ST_SensMon of a verdict: the first reason (stuck, saturated, drift) of the lowest faulty channel. */
+static uint8_t sens_mon_reason(const sens_state_t *s)
+{
+    const uint8_t why = (s->why[SENS_CH_BODY] != 0U) ? s->why[SENS_CH_BODY]
+                        : ((s->why[SENS_CH_WHEEL] != 0U) ? s->why[SENS_CH_WHEEL] : s->why[SENS_CH_TRAVEL]);
+    uint8_t r = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_DRIFT_CHOICE;
+    if ((why & (uint8_t)SENS_WHY_STUCK) != 0U) {
+        r = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_STUCK_CHOICE;
+    } else if ((why & (uint8_t)SENS_WHY_SATURATED) != 0U) {
+        r = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_SATURATED_CHOICE;
+    } else {
+        /* drift */
+    }
+    return r;
+}
+
+/*
+ * The sensor-health monitor (sens.h, docs/sensor-monitor.md) on the readings and the estimate of
+ * this step, on a step with valid inputs and a chassis frame not checked yet (a reading held over
+ * a lost frame is no repeat of the part's). Its verdict is latched until ecu_init: from it on the
+ * side's sensor flag every step (body accelerometer, height sensor: CHS_SENSOR; wheel
+ * accelerometer: ACT_SENSOR), ST_SensMon its first reason, and the step's inputs invalid.
+ */
+static bool monitor(ecu_t *ecu, bool inputs_ok)
+{
+    if (inputs_ok && (ecu->chs_counter != ecu->sens_counter)) {
+        uint8_t mask = 0U;
+        (void)sens_step(&ecu->cfg->sens, &ecu->sens, &ecu->meas, &ecu->est, &mask);
+        if ((mask != 0U) && (ecu->sens_mask == 0U)) {
+            ecu->sens_reason = sens_mon_reason(&ecu->sens);
+        }
+        ecu->sens_mask = mask;
+        ecu->sens_counter = ecu->chs_counter;
+    }
+    if ((ecu->sens_mask & (uint8_t)((1U << SENS_CH_BODY) | (1U << SENS_CH_TRAVEL))) != 0U) {
+        ecu->fault_flags |= ECU_FAULT_CHS_SENSOR;
+    }
+    if ((ecu->sens_mask & (uint8_t)(1U << SENS_CH_WHEEL)) != 0U) {
+        ecu->fault_flags |= ECU_FAULT_ACT_SENSOR;
+    }
+    return ecu->sens_mask == 0U;
+}
+
 uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
 {
     uint8_t n = 0U;
@@ -389,7 +441,8 @@ uint8_t ecu_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
         const bool ok = rx_ok && (!ecu->inputs_void);
         ecu->inputs_void = false;
         estimate(ecu, ok);
-        sup_transition(ecu, ok, now_us);
+        const bool sens_ok = monitor(ecu, ok);
+        sup_transition(ecu, ok && sens_ok, now_us);
         sup_output(ecu);
         n = emit(ecu, tx, cap);
         ecu->step_count++;

@@ -39,6 +39,7 @@
 #include "ecu_port.h"
 #include "fxp.h"
 #include "est.h"
+#include "sens.h"
 #include "suspension_flags.h"
 
 /* ---- return codes -------------------------------------------------------------------- */
@@ -65,8 +66,9 @@ typedef enum {
 /*
  * Values equal ST_State in the DBC. Transitions (evaluated once per ecu_step):
  *   INIT     -> ACTIVE    inputs valid continuously for qual_us (controller initialised then)
- *   ACTIVE   -> DEGRADED  inputs invalid: a row timed out (no valid frame for timeout_us) or
- *                         its newest frame carries the sensor-fault bit
+ *   ACTIVE   -> DEGRADED  inputs invalid: a row timed out (no valid frame for timeout_us), its
+ *                         newest frame carries the sensor-fault bit, or the sensor monitor (sens.h)
+ *                         found a strut sensor faulty (latched until ecu_init: no way back)
  *   DEGRADED -> FAILSAFE  fail-safe ramp reached 0 V (at most v_max_mv/ramp_mv_per_step steps)
  *   DEGRADED -> ACTIVE    inputs valid again for qual_us before the ramp ended (bumpless:
  *                         the controller restarts from the ramped voltage)
@@ -221,6 +223,7 @@ typedef struct {
     ecu_open_loop_config_t open_loop;
     ecu_supervisor_config_t supervisor;
     est_config_t est;               /* the state estimator (est.h), generated with the LQR */
+    sens_config_t sens;             /* the sensor-health monitor (sens.h), generated with the LQR */
 } ecu_config_t;
 
 /* ecu_config_check() result: ECU_CFG_OK or the first field out of its range, in table order
@@ -234,6 +237,7 @@ typedef struct {
 #define ECU_CFG_GROUP_OPEN_LOOP  (6U)
 #define ECU_CFG_GROUP_SUPERVISOR (7U)
 #define ECU_CFG_GROUP_EST        (8U)
+#define ECU_CFG_GROUP_SENS       (9U)
 typedef enum {
     ECU_CFG_OK = 0x0000,
     ECU_CFG_NULL = 0x0001,                      /* cfg was NULL */
@@ -265,7 +269,8 @@ typedef enum {
     ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
     ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
     ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP = 0x7002,
-    ECU_CFG_EST_COEFFS = 0x8001                 /* est_check: an accumulator could overflow */
+    ECU_CFG_EST_COEFFS = 0x8001,                /* est_check: an accumulator could overflow */
+    ECU_CFG_SENS_THRESHOLDS = 0x9001            /* sens_check: a threshold out of its range */
 } ecu_cfg_field_t;
 
 /* ---- state (allocate statically; fields are private to the core) ------------------------- */
@@ -320,6 +325,10 @@ typedef struct {
     uint16_t p_a_counts;            /* newest valid ACT_PressureA, ACT_PressureB (counts) */
     uint16_t p_b_counts;
     est_state_t est;                /* the state estimator */
+    sens_state_t sens;              /* the sensor-health monitor */
+    uint8_t sens_mask;              /* its latched verdict: faulty channels (bit SENS_CH_*) */
+    uint8_t sens_reason;            /* ST_SensMon of its first verdict */
+    uint8_t sens_counter;           /* CHS_Counter of the readings it checked last */
     int16_t x_counts[4];            /* x_hat of the last step with valid inputs (state counts) */
     int16_t f_counts;               /* Ap (pA - pB) of that step, whole N */
     uint8_t chs_counter;            /* CHS_Counter of the newest valid chassis frame */

@@ -27,6 +27,15 @@ static bool thresholds_ok(const sens_config_t *cfg)
     return ok;
 }
 
+sens_status_t sens_check(const sens_config_t *cfg)
+{
+    sens_status_t st = SENS_ERR_NULL;
+    if (cfg != NULL) {
+        st = thresholds_ok(cfg) ? SENS_OK : SENS_ERR_CONFIG;
+    }
+    return st;
+}
+
 sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
 {
     sens_status_t st = SENS_OK;
@@ -42,9 +51,7 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
             s->beyond[i] = 0U;
         }
         s->started = false;
-        if (!thresholds_ok(cfg)) {
-            st = SENS_ERR_CONFIG;
-        }
+        st = sens_check(cfg);
     }
     return st;
 }
@@ -53,20 +60,16 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
  * are "saturated", off it stuck_repeats are "stuck". Returns the channel's reasons so far
  * (latched). The reasons live in a local, stored once: a uint8_t store may alias any object, so
  * updating s->why in place would make the compiler load every later field again. */
-static uint8_t check_reading(const sens_config_t *cfg, sens_state_t *s, uint8_t i, int16_t v)
+static inline uint8_t check_reading(const sens_config_t *cfg, sens_state_t *s, uint8_t i, int16_t v)
 {
     const int16_t rail = cfg->rail[i];
     const bool at_rail = (v >= rail) || (v <= (int16_t)(-rail));
     const uint16_t n = count_if(s->started && (v == s->last[i]), s->repeats[i]);
+    const uint16_t bound = at_rail ? cfg->sat_repeats[i] : cfg->stuck_repeats[i];
+    const uint8_t reason = at_rail ? (uint8_t)SENS_WHY_SATURATED : (uint8_t)SENS_WHY_STUCK;
     uint8_t why = s->why[i];
-    if (at_rail) {
-        if (n >= cfg->sat_repeats[i]) {
-            why |= (uint8_t)SENS_WHY_SATURATED;
-        }
-    } else if (n >= cfg->stuck_repeats[i]) {
-        why |= (uint8_t)SENS_WHY_STUCK;
-    } else {
-        /* a reading that moves */
+    if (n >= bound) {
+        why |= reason;
     }
     s->repeats[i] = n;
     s->last[i] = v;

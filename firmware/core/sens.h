@@ -63,7 +63,11 @@ typedef struct {
     bool started;                  /* last valid */
 } sens_state_t;
 
-/* Check cfg's ranges and start s with nothing seen. */
+/* cfg's ranges (rail 1..32767, counts >= 1, bias limits > 0): SENS_OK, SENS_ERR_CONFIG or
+ * SENS_ERR_NULL (ecu_config_check runs it). */
+sens_status_t sens_check(const sens_config_t *cfg);
+
+/* Check cfg's ranges (sens_check) and start s with nothing seen. */
 sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s);
 
 /*

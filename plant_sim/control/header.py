@@ -28,6 +28,7 @@ from plant_sim.control import supervisor
 from plant_sim.control.est_header import c_fields
 from plant_sim.control.est_header import to_fixed as est_to_fixed
 from plant_sim.control.estimator import estimator_design
+from plant_sim.control.sens_monitor import to_fixed as sens_to_fixed
 from plant_sim.physics.params import load_params
 from plant_sim.physics.sensors import state_counts
 
@@ -205,6 +206,10 @@ def render(config: Mapping[str, Any]) -> str:
     lines.append(f"    .est = {{ /* estimator of '{name}' (plant_sim.control.est_header) */")
     params = load_params(name)
     lines.extend(f"        .{k} = {v}," for k, v in c_fields(est_to_fixed(estimator_design(params), params)))
+    lines.append("    },")
+    # the sensor monitor's thresholds of the same set (plant_sim.control.sens_monitor, sens.h)
+    lines.append(f"    .sens = {{ /* sensor monitor of '{name}' (plant_sim.control.sens_monitor) */")
+    lines.extend(f"        .{k} = {v}," for k, v in c_fields(sens_to_fixed(params)))
     lines.append("    },")
     body = "\n".join(lines)
     return f"""/*

@@ -42,6 +42,24 @@ static inline est_config_t fw_est_cfg(void)
     return e;
 }
 
+/* A sensor monitor that the hand-made scenarios (readings held constant for many steps, fw_feed)
+ * never trip: the largest repeat counts and bias limits of its ranges (65.5 s of one reading). The
+ * generated thresholds are tested in test_ecu.c (monitor tests) and test_sens.c. */
+static inline sens_config_t fw_sens_cfg(void)
+{
+    sens_config_t m;
+    for (uint8_t i = 0U; i < SENS_NCH; i++) {
+        m.rail[i] = INT16_MAX;
+        m.stuck_repeats[i] = UINT16_MAX;
+        m.sat_repeats[i] = UINT16_MAX;
+    }
+    for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
+        m.bias_limit_q16[i] = INT32_MAX;
+    }
+    m.drift_periods = UINT16_MAX;
+    return m;
+}
+
 /* Seed-like configuration (values of plant_sim.control.design for 'seed', rounded; force loop with the
  * phi_hat law: phi_hat = 0, g and cT for B_hat = 1.2 * gamma_max * (2*0 + 1)/(2T)); the
  * pass-through estimator above. */
@@ -75,6 +93,7 @@ static inline ecu_config_t fw_cfg(void)
         .supervisor = { .qual_us = 20000U, .ramp_mv_per_step = 200 },
     };
     c.est = fw_est_cfg();
+    c.sens = fw_sens_cfg();
     return c;
 }
 
