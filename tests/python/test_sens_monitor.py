@@ -105,8 +105,8 @@ def test_golden_monitor_verdicts(seed):
         assert mon.step((5, k % 2, -(k % 2)), (0, 0)) == (SENS_OK, 0)
     assert mon.step((5, 0, 1), (0, 0)) == (SENS_FAULT, 1) and mon.why == [WHY_STUCK, 0, 0]
     mon.reset()
-    for _ in range(fx["sat_repeats"][1] + 1):
-        st, mask = mon.step((1, -fx["rail"][1], 0), (0, fx["bias_limit_q16"][1] + 1))
+    for k in range(fx["sat_repeats"][1] + 1):   # the other channels move: no stuck verdict
+        st, mask = mon.step((k % 2, -fx["rail"][1], -(k % 2)), (0, fx["bias_limit_q16"][1] + 1))
     assert mask == 2 and mon.why[1] & WHY_SATURATED
     mon.reset()
     for k in range(fx["drift_periods"]):
