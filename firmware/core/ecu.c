@@ -390,8 +390,14 @@ static void estimate(ecu_t *ecu, bool inputs_ok)
 /* ST_SensMon of a verdict: the first reason (stuck, saturated, drift) of the lowest faulty channel. */
 static uint8_t sens_mon_reason(const sens_state_t *s)
 {
-    const uint8_t why = (s->why[SENS_CH_BODY] != 0U) ? s->why[SENS_CH_BODY]
-                        : ((s->why[SENS_CH_WHEEL] != 0U) ? s->why[SENS_CH_WHEEL] : s->why[SENS_CH_TRAVEL]);
+    uint8_t why = s->why[SENS_CH_TRAVEL];
+    if (s->why[SENS_CH_BODY] != 0U) {
+        why = s->why[SENS_CH_BODY];
+    } else if (s->why[SENS_CH_WHEEL] != 0U) {
+        why = s->why[SENS_CH_WHEEL];
+    } else {
+        /* the height sensor's */
+    }
     uint8_t r = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_DRIFT_CHOICE;
     if ((why & (uint8_t)SENS_WHY_STUCK) != 0U) {
         r = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_STUCK_CHOICE;

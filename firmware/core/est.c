@@ -99,11 +99,32 @@ q16_16_t est_force_n(const est_config_t *cfg, uint16_t p_a_counts, uint16_t p_b_
     return f;
 }
 
-/* int64 -> int32 saturation that records a clip in *sat. */
+/* Dot products of the filter's short rows, written out: the loops compiled as loops cost a
+ * compare and a branch per product on the Cortex-M4 (5 instructions instead of 3). Integer sums
+ * within the bounds written at each caller: exact in any order. */
+_Static_assert((EST_NY == 3U) && (EST_NX == 4U) && (EST_Z_W == (EST_NX + 3U)),
+               "dot3 / dot4: rows of M (EST_NY), Phi (EST_NX), C without w (EST_NX + 3)");
+
+static fxp_acc_t dot3(const int32_t a[3], const int32_t b[3])
+{
+    return fxp_mac(fxp_mac(fxp_mac(0, a[0], b[0]), a[1], b[1]), a[2], b[2]);
+}
+
+static fxp_acc_t dot4(const int32_t a[4], const int32_t b[4])
+{
+    return fxp_mac(fxp_mac(fxp_mac(fxp_mac(0, a[0], b[0]), a[1], b[1]), a[2], b[2]), a[3], b[3]);
+}
+
+/* int64 -> int32 saturation that records a clip in *sat (fxp_sat32's result). One test: v is in
+ * int32 iff v + 2^31, taken modulo 2^64, is below 2^32 (the usual case: no clip, one compare of
+ * the high word instead of fxp_sat32's two 64-bit compares and a third for the note). */
 static int32_t sat_note(fxp_acc_t v, bool *sat)
 {
-    const int32_t r = fxp_sat32(v);
-    if ((fxp_acc_t)r != v) {
+    int32_t r;
+    if (((uint64_t)v + (uint64_t)0x80000000U) <= (uint64_t)0xFFFFFFFFU) {
+        r = (int32_t)v;
+    } else {
+        r = (v < 0) ? (int32_t)INT32_MIN : INT32_MAX;
         *sat = true;
     }
     return r;
@@ -138,8 +159,9 @@ static int32_t lift_term(const est_config_t *cfg, const q16_16_t z[EST_NZ], bool
  */
 static fxp_acc_t delag(int32_t c_q28, int16_t y, int16_t y_prev)
 {
-    const fxp_acc_t dy = (fxp_acc_t)y - (fxp_acc_t)y_prev;
-    const fxp_acc_t lead = fxp_rshift_round(dy * (fxp_acc_t)c_q28, (uint8_t)(EST_C_FRAC - EST_Y_FRAC));
+    /* |dy| <= 2^16: int32, so the product is one 32 x 32 -> 64 multiply */
+    const int32_t dy = (int32_t)y - (int32_t)y_prev;
+    const fxp_acc_t lead = fxp_rshift_round((fxp_acc_t)dy * (fxp_acc_t)c_q28, (uint8_t)(EST_C_FRAC - EST_Y_FRAC));
     return ((fxp_acc_t)y * (fxp_acc_t)FXP_Q16_ONE) + lead;
 }
 
@@ -154,10 +176,8 @@ static void innovation(const est_config_t *cfg, const q16_16_t z[EST_NZ], const 
                        q16_16_t f_n, int32_t d_q12, int32_t e[EST_NY], bool *sat)
 {
     for (uint8_t i = 0U; i < EST_NY; i++) {
-        fxp_acc_t acc = 0;
-        for (uint8_t j = 0U; j < EST_NZ; j++) {
-            acc = fxp_mac(acc, cfg->c_q28[i][j], z[j]);
-        }
+        /* z[EST_Z_W] of the prior is 0 (w is white, predicted 0): its column adds nothing */
+        fxp_acc_t acc = dot4(&cfg->c_q28[i][0], &z[0]) + dot3(&cfg->c_q28[i][EST_NX], &z[EST_NX]);
         acc = fxp_mac(acc, cfg->d_q28[i], f_n);
         fxp_acc_t pred = fxp_rshift_round(acc, (uint8_t)EST_C_FRAC);
         if (d_q12 != 0) {
@@ -176,10 +196,7 @@ static void innovation(const est_config_t *cfg, const q16_16_t z[EST_NZ], const 
 static void correct(const est_config_t *cfg, est_state_t *s, const int32_t e[EST_NY], bool *sat)
 {
     for (uint8_t j = 0U; j < EST_NZ; j++) {
-        fxp_acc_t acc = 0;
-        for (uint8_t i = 0U; i < EST_NY; i++) {
-            acc = fxp_mac(acc, cfg->m_q26[j][i], e[i]);
-        }
+        const fxp_acc_t acc = dot3(cfg->m_q26[j], e);
         const fxp_acc_t dz = fxp_rshift_round(acc, (uint8_t)EST_M_FRAC);
         s->post[j] = sat_note((fxp_acc_t)s->z[j] + dz, sat);
     }
@@ -196,10 +213,7 @@ static void correct(const est_config_t *cfg, est_state_t *s, const int32_t e[EST
 static void predict(const est_config_t *cfg, est_state_t *s, q16_16_t f_in_n, int32_t d_q12, bool *sat)
 {
     for (uint8_t i = 0U; i < EST_NX; i++) {
-        fxp_acc_t acc = 0;
-        for (uint8_t j = 0U; j < EST_NX; j++) {
-            acc = fxp_mac(acc, cfg->phi_q30[i][j], s->post[j]);
-        }
+        fxp_acc_t acc = dot4(cfg->phi_q30[i], s->post);
         acc = fxp_mac(acc, cfg->gam_q30[i], f_in_n);
         acc = fxp_mac(acc, cfg->gam_q30[i], s->post[EST_Z_F0]);
         fxp_acc_t dz = fxp_rshift_round(acc, (uint8_t)EST_PHI_FRAC);

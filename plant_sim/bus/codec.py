@@ -404,11 +404,12 @@ class Codec:
 
     def encode_status(self, counter: int, state: int, fault_flags: int = 0, reject_count: int = 0,
                       fault_count: int = 0, loop_mode: int = 0, rx_overflow: bool = False,
-                      can_error_passive: bool = False, bus_off_count: int = 0) -> can.Message:
+                      can_error_passive: bool = False, bus_off_count: int = 0, sens_mon: int = 0) -> can.Message:
         """fault_flags: the ECU's fault word (plant_sim.bus.flags.FLAG masks), sent as the
-        ST_Flt* signals."""
+        ST_Flt* signals; sens_mon: ST_SensMon (the sensor monitor's reason, 0 = none)."""
         return self.encode("ECU_Status", {
-            **flags.signals(fault_flags, self.flags), "ST_State": state, "ST_RejectCount": reject_count,
+            **flags.signals(fault_flags, self.flags), "ST_State": state, "ST_SensMon": sens_mon,
+            "ST_RejectCount": reject_count,
             "ST_FaultCount": fault_count, "ST_LoopMode": loop_mode,
             "ST_RxOverflow": int(rx_overflow), "ST_CanErrorPassive": int(can_error_passive),
             "ST_BusOffCount": bus_off_count}, counter)

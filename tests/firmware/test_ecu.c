@@ -2,6 +2,7 @@
  * state estimator in the step. */
 #include "fw_test.h"
 #include "est_config.h"
+#include "sens_config.h"
 
 static ecu_config_t cfg;
 static ecu_t ecu;
@@ -133,6 +134,12 @@ static void test_config_ranges(void **state)
     REJECT(ECU_CFG_SUPERVISOR_RAMP_MV_PER_STEP, supervisor.ramp_mv_per_step, 10001);
     REJECT(ECU_CFG_EST_COEFFS, est.m_q26[0][0], INT32_MAX);      /* M row sum beyond 2^31 */
     assert_int_equal(ECU_CFG_GROUP(ECU_CFG_EST_COEFFS), ECU_CFG_GROUP_EST);
+    REJECT(ECU_CFG_SENS_THRESHOLDS, sens.rail[2], 0);             /* sens_check's ranges */
+    REJECT(ECU_CFG_SENS_THRESHOLDS, sens.stuck_repeats[0], 0U);
+    REJECT(ECU_CFG_SENS_THRESHOLDS, sens.bias_limit_q16[1], 0);
+    REJECT(ECU_CFG_SENS_THRESHOLDS, sens.drift_periods, 0U);
+    ACCEPT(sens.drift_periods, 1U);
+    assert_int_equal(ECU_CFG_GROUP(ECU_CFG_SENS_THRESHOLDS), ECU_CFG_GROUP_SENS);
     assert_int_equal(ecu_config_check(NULL), ECU_CFG_NULL);
     {   /* the first field in table order is named, with its group in the high byte */
         ecu_config_t c2 = fw_cfg();
@@ -538,6 +545,170 @@ static void test_step_estimate_is_est_step(void **state)
     assert_int_equal(ecu_state(&e), ECU_STATE_ACTIVE);
 }
 
+/* ---- the sensor monitor in the step (sens.h, with the generated thresholds of sens_config.h) ---- */
+static const sens_config_t sens_gen = SENS_CONFIG_INIT;
+
+/* Readings that move every step (a healthy part's noise), the body / wheel / travel channel held
+ * at hold[ch] when hold_on[ch]; pressures at F = 0. */
+typedef struct {
+    bool hold_on[SENS_NCH];
+    int16_t hold[SENS_NCH];
+} sens_feed_t;
+
+static void sens_feed(ecu_t *e, uint32_t k, const sens_feed_t *f)
+{
+    const int16_t wiggle = ((k % 2U) == 0U) ? 3 : -3;
+    const int16_t body = f->hold_on[SENS_CH_BODY] ? f->hold[SENS_CH_BODY] : (int16_t)(100 + wiggle);
+    const int16_t wheel = f->hold_on[SENS_CH_WHEEL] ? f->hold[SENS_CH_WHEEL] : (int16_t)(-20 + wiggle);
+    const int16_t travel = f->hold_on[SENS_CH_TRAVEL] ? f->hold[SENS_CH_TRAVEL] : (int16_t)(8 - wiggle);
+    ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), body, wheel, travel, 0U);
+    ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), FW_P_MID, FW_P_MID, 0U);
+    assert_int_equal(ecu_receive(e, &c, k * 1000U), ECU_RX_ACCEPTED);
+    assert_int_equal(ecu_receive(e, &a, k * 1000U), ECU_RX_ACCEPTED);
+}
+
+/* ECU_Status of a step that sent one (tx[1]) */
+static uint8_t status_sens_mon(const ecu_frame_t tx[ECU_TX_MAX])
+{
+    struct suspension_ecu_status_t m;
+    assert_int_equal(tx[1].id, SUSPENSION_ECU_STATUS_FRAME_ID);
+    assert_int_equal(suspension_ecu_status_unpack(&m, tx[1].data, SUSPENSION_ECU_STATUS_LENGTH), 0);
+    return m.st_sens_mon;
+}
+
+/* The ECU qualified on moving readings (the monitor sees no fault), steps 0..*k-1. */
+static void sens_active(ecu_t *e, ecu_config_t *c, uint32_t *k)
+{
+    *c = fw_cfg();
+    c->sens = sens_gen;
+    assert_int_equal(ecu_init(e, c), ECU_OK);
+    const sens_feed_t moving = { { false, false, false }, { 0, 0, 0 } };
+    for (*k = 0U; *k < 100U; (*k)++) {
+        sens_feed(e, *k, &moving);
+        (void)fw_step_checked(e, (*k * 1000U) + 100U);
+        assert_int_equal(ecu_fault_flags(e) & (ECU_FAULT_CHS_SENSOR | ECU_FAULT_ACT_SENSOR), 0U);
+    }
+    assert_int_equal(ecu_state(e), ECU_STATE_ACTIVE);
+}
+
+/* A body accelerometer frozen at its last reading: the verdict on its stuck_repeats-th repeat
+ * (the first frozen reading is the first repeat), on that step the strut passive (DEGRADED),
+ * CHS_SENSOR in every window from then on, ST_SensMon STUCK; latched: moving readings again do not
+ * bring the ECU back, it ramps to FAILSAFE and stays there. */
+static void test_sens_stuck_body_goes_passive_latched(void **state)
+{
+    (void)state;
+    static ecu_t e;
+    static ecu_config_t c;
+    uint32_t k = 0U;
+    sens_active(&e, &c, &k);
+    const int16_t last = (int16_t)(100 + ((((k - 1U) % 2U) == 0U) ? 3 : -3));
+    const sens_feed_t stuck = { { true, false, false }, { last, 0, 0 } };
+    const uint32_t onset = k;
+    uint32_t verdict = 0U;
+    ecu_frame_t tx[ECU_TX_MAX];
+    for (; k < onset + 200U; k++) {
+        sens_feed(&e, k, &stuck);
+        const uint8_t n = ecu_step(&e, (k * 1000U) + 100U, tx, (uint8_t)ECU_TX_MAX);
+        if ((verdict == 0U) && (ecu_state(&e) != (uint8_t)ECU_STATE_ACTIVE)) {
+            verdict = k;
+            assert_int_equal(ecu_state(&e), ECU_STATE_DEGRADED);
+            assert_false(ecu_strut_active(&e));
+        }
+        if ((verdict != 0U) && (n == 2U)) {           /* the window's flags went out in ECU_Status */
+            struct suspension_ecu_status_t m;
+            (void)suspension_ecu_status_unpack(&m, tx[1].data, SUSPENSION_ECU_STATUS_LENGTH);
+            assert_int_equal(m.st_flt_chs_sensor, 1U);
+            assert_int_equal(m.st_flt_act_sensor, 0U);
+            assert_int_equal(status_sens_mon(tx), SUSPENSION_ECU_STATUS_ST_SENS_MON_STUCK_CHOICE);
+        } else if (verdict != 0U) {
+            assert_true((ecu_fault_flags(&e) & ECU_FAULT_CHS_SENSOR) != 0U);
+            assert_int_equal(ecu_fault_flags(&e) & ECU_FAULT_ACT_SENSOR, 0U);
+        } else if (n == 2U) {
+            assert_int_equal(status_sens_mon(tx), SUSPENSION_ECU_STATUS_ST_SENS_MON_NONE_CHOICE);
+        }
+    }
+    assert_int_equal(verdict, onset + sens_gen.stuck_repeats[SENS_CH_BODY] - 1U);
+    const sens_feed_t moving = { { false, false, false }, { 0, 0, 0 } };
+    for (uint32_t i = 0U; i < 200U; i++, k++) {
+        sens_feed(&e, k, &moving);
+        (void)fw_step_checked(&e, (k * 1000U) + 100U);
+        assert_true(ecu_state(&e) != (uint8_t)ECU_STATE_ACTIVE);
+    }
+    assert_int_equal(ecu_state(&e), ECU_STATE_FAILSAFE);
+    assert_int_equal(ecu_valve_mv(&e), 0);
+}
+
+/* A wheel accelerometer at its low rail: saturated after sat_repeats repeats (the first rail
+ * reading is a change), ACT_SENSOR, ST_SensMon SATURATED. */
+static void test_sens_saturated_wheel_sets_act_sensor(void **state)
+{
+    (void)state;
+    static ecu_t e;
+    static ecu_config_t c;
+    uint32_t k = 0U;
+    sens_active(&e, &c, &k);
+    const sens_feed_t rail = { { false, true, false }, { 0, (int16_t)(-sens_gen.rail[SENS_CH_WHEEL]), 0 } };
+    const uint32_t onset = k;
+    uint32_t verdict = 0U;
+    ecu_frame_t tx[ECU_TX_MAX];
+    uint8_t reason = 0U;
+    for (; k < onset + 100U; k++) {
+        sens_feed(&e, k, &rail);
+        const uint8_t n = ecu_step(&e, (k * 1000U) + 100U, tx, (uint8_t)ECU_TX_MAX);
+        if ((verdict == 0U) && (ecu_state(&e) != (uint8_t)ECU_STATE_ACTIVE)) {
+            verdict = k;
+        }
+        if ((verdict != 0U) && (n == 2U)) {
+            struct suspension_ecu_status_t m;
+            (void)suspension_ecu_status_unpack(&m, tx[1].data, SUSPENSION_ECU_STATUS_LENGTH);
+            assert_int_equal(m.st_flt_act_sensor, 1U);
+            assert_int_equal(m.st_flt_chs_sensor, 0U);
+            reason = status_sens_mon(tx);
+        }
+    }
+    assert_int_equal(verdict, onset + sens_gen.sat_repeats[SENS_CH_WHEEL]);
+    assert_int_equal(reason, SUSPENSION_ECU_STATUS_ST_SENS_MON_SATURATED_CHOICE);
+    assert_int_equal(e.sens_mask, 1U << SENS_CH_WHEEL);
+    (void)ecu_step(&e, (k * 1000U) + 100U, NULL, 0U);                   /* no frame: flag held */
+    assert_true((ecu_fault_flags(&e) & ECU_FAULT_ACT_SENSOR) != 0U);
+    assert_int_equal(ecu_fault_flags(&e) & ECU_FAULT_CHS_SENSOR, 0U);
+}
+
+/* A step without a new chassis frame does not run the monitor: the reading the ECU holds over a
+ * lost frame is no repeat of the part's. One chassis frame in four lost (a tolerated counter
+ * gap), the travel sensor frozen: the verdict after stuck_repeats fresh frames, not steps. */
+static void test_sens_counts_fresh_frames_only(void **state)
+{
+    (void)state;
+    static ecu_t e;
+    static ecu_config_t c;
+    uint32_t k = 0U;
+    sens_active(&e, &c, &k);
+    const int16_t last = (int16_t)(8 - ((((k - 1U) % 2U) == 0U) ? 3 : -3));
+    const uint32_t onset = k;
+    uint32_t fresh = 0U;
+    uint32_t fresh_at_verdict = 0U;
+    for (; k < onset + 100U; k++) {
+        const int16_t wiggle = ((k % 2U) == 0U) ? 3 : -3;
+        if ((k % 4U) != 3U) {
+            ecu_frame_t fc = fw_chassis((uint8_t)(k & 15U), (int16_t)(100 + wiggle), (int16_t)(-20 + wiggle), last, 0U);
+            assert_int_equal(ecu_receive(&e, &fc, k * 1000U), ECU_RX_ACCEPTED);
+            fresh++;
+        }
+        ecu_frame_t fa = fw_actuator((uint8_t)(k & 15U), FW_P_MID, FW_P_MID, 0U);
+        assert_int_equal(ecu_receive(&e, &fa, k * 1000U), ECU_RX_ACCEPTED);
+        (void)ecu_step(&e, (k * 1000U) + 100U, NULL, 0U);
+        if ((fresh_at_verdict == 0U) && (e.sens_mask != 0U)) {
+            fresh_at_verdict = fresh;
+            assert_true((ecu_fault_flags(&e) & ECU_FAULT_CHS_SENSOR) != 0U);
+        }
+    }
+    assert_int_equal(fresh_at_verdict, sens_gen.stuck_repeats[SENS_CH_TRAVEL]);
+    assert_int_equal(e.sens_mask, 1U << SENS_CH_TRAVEL);
+    assert_int_equal(e.sens.why[SENS_CH_TRAVEL], SENS_WHY_STUCK);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -555,6 +726,9 @@ int main(void)
         cmocka_unit_test_setup(test_can_health_feeds_the_supervisor, setup),
         cmocka_unit_test_setup(test_step_estimates_from_the_readings, setup),
         cmocka_unit_test_setup(test_step_estimate_is_est_step, setup),
+        cmocka_unit_test_setup(test_sens_stuck_body_goes_passive_latched, setup),
+        cmocka_unit_test_setup(test_sens_saturated_wheel_sets_act_sensor, setup),
+        cmocka_unit_test_setup(test_sens_counts_fresh_frames_only, setup),
     };
     return cmocka_run_group_tests_name("ecu", tests, NULL, NULL);
 }

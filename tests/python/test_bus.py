@@ -119,7 +119,7 @@ def test_round_trip_every_message(codec):
             d["CMD_StrutActive"]) == (pytest.approx(-9.999), 1234, 15, 2, 1)
     frame = codec.encode_status(4, state=2, fault_flags=0x4000A5, reject_count=255, fault_count=3,
                                 loop_mode=1, rx_overflow=True, can_error_passive=False,
-                                bus_off_count=15)
+                                bus_off_count=15, sens_mon=2)
     st = codec.decode(frame)
     got_flags = {k: v for k, v in st.items() if k.startswith("ST_Flt")}
     assert {k for k, v in got_flags.items() if v} == {"ST_FltChsTimeout", "ST_FltDlc",
@@ -128,7 +128,7 @@ def test_round_trip_every_message(codec):
     assert len(got_flags) == len(FLAG)                     # every flag of the DBC, one signal each
     assert bytes(frame.data[2:5]) == b"\xa5\x00\x40"   # the fault word's bytes, little endian
     assert {k: v for k, v in st.items() if not k.startswith("ST_Flt")} == {
-        "ST_CRC": st["ST_CRC"], "ST_Counter": 4, "ST_State": 2,
+        "ST_CRC": st["ST_CRC"], "ST_Counter": 4, "ST_State": 2, "ST_SensMon": 2,
         "ST_RejectCount": 255, "ST_FaultCount": 3, "ST_LoopMode": 1,
         "ST_RxOverflow": 1, "ST_CanErrorPassive": 0, "ST_BusOffCount": 15}
     assert codec.decode(codec.encode_tick(65537)) == {"TICK_Index": 1}

@@ -51,11 +51,10 @@ if "max" in best:
         emx, emean = best["est"][0] + ipt, best["est_mean"]
         print(f"pil cycles: estimator step alone (est_force_n + est_step): max {emx:.0f} insns, mean {emean:.0f}")
     if "sens" in best:
-        # the sensor monitor, measured alone on its vectors (tests/vectors/sens), not in ecu_step yet:
-        # added to the control step's (worst + worst, mean + mean) for the budget it would take
+        # the sensor monitor, measured alone on its vectors (tests/vectors/sens); ecu_step runs it, so
+        # the control step above includes it
         smx, smean = best["sens"][0] + ipt, best["sens_mean"]
-        print(f"pil cycles: sensor monitor step (sens_step): max {smx:.0f} insns, mean {smean:.0f}")
-        print(f"pil cycles: control step + sensor monitor: worst {mx + smx:.0f} insns, mean {mean + smean:.0f}")
+        print(f"pil cycles: sensor monitor step alone (sens_step, part of the control step): max {smx:.0f} insns, mean {smean:.0f}")
 
 m = re.search(r"#t port isr_sum=(\d+) isr_max=(\d+) thread_sum=(\d+) thread_max=(\d+) period_sum=(\d+) "
               r"period_max=(\d+) steps=(\d+)", text)
