@@ -64,7 +64,8 @@ from plant_sim.physics import roads
 from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.plant import ActuatorKind, Plant
 from plant_sim.physics.roads import Road
-from plant_sim.physics.sensors import StrutSensors
+from plant_sim.physics.sensors import StrutFaultError, StrutSensors
+from plant_sim.hil import strut_faults
 from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, NAMES  # from the DBC
 from plant_sim.paths import DBC_PATH as DBC
 
@@ -84,7 +85,11 @@ DATA_ID = {fid: fid for fid in (ID_CMD, ID_CHS, ID_ACT, ID_STATUS)}
 # node's RIG_Tick index restarts at 0 at start and counts on from there: a plant restart).
 ATTACK_FAULTS = ("masquerade", "masquerade_lead", "counter_jump", "counter_skip", "sparse", "slow", "replay", "tick_restart")
 NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc") + ATTACK_FAULTS
-PLANT_FAULTS = ("actuator",)
+# actuator: the plant's actuator parameters scaled; strut_stuck / strut_drift / strut_dropout /
+# strut_saturated: one strut sensor part's fault (plant_sim.hil.strut_faults: its channel in the
+# params, e.g. {"kind": "strut_stuck", "start": 2, "end": 4, "channel": "body_accel"}), applied by
+# the node's StrutSensors
+PLANT_FAULTS = ("actuator",) + strut_faults.STRUT_FAULT_KINDS
 # tick_flood / cmd_flood: cangen floods RIG_Tick / ECU_ValveCmd with random data (a random-ID
 # flood that hits those IDs; a forged command is a CRC-8 match 1 time in 256)
 RIG_FAULTS = ("babble", "kill_ecu", "tick_flood", "cmd_flood")
@@ -94,7 +99,8 @@ FAULT_TARGETS = ("chassis", "actuator", "both")
 # parameter factors, checked against the actuator when the plant is built)
 FAULT_KEYS: dict[str, tuple[str, ...] | None] = {
     "babble": ("id", "gap_ms"), "tick_flood": ("gap_ms",), "cmd_flood": ("gap_ms",),
-    "counter_skip": ("step",), "replay": ("lag",), "masquerade_lead": ("lead",), "actuator": None}
+    "counter_skip": ("step",), "replay": ("lag",), "masquerade_lead": ("lead",), "actuator": None,
+    **{k: strut_faults.STRUT_FAULT_KEYS for k in strut_faults.STRUT_FAULT_KINDS}}
 COUNTER_JUMP = 8        # counter_jump's forged frames: out of the receiver's window (delta > 3)
 REPLAY_LAG = 16         # replay's default lag: the same alive counter as the genuine frame
 
@@ -223,6 +229,11 @@ def parse_faults(spec: FaultSpec) -> list[Fault]:
         if bad:
             raise FaultError(f"fault {f.kind} has no key {bad[0]!r}; its keys: kind, start, end, "
                              f"duration, target, every" + "".join(f", {k}" for k in keys))
+        if f.kind in strut_faults.STRUT_FAULT_KINDS:
+            try:        # a bad channel or value names itself here, before the drive
+                strut_faults.to_strut_faults([f])
+            except StrutFaultError as e:
+                raise FaultError(str(e)) from None
     return faults
 
 
@@ -395,7 +406,8 @@ class PlantNode:
         self.plant.discretise_levels()
         for swap_params in {id(sp): sp for sp, _ in self._plant_swaps.values()}.values():
             Plant(swap_params, dt=1e-3, actuator=actuator).discretise_levels()
-        self.sensors = StrutSensors(self.params, seed)
+        # the strut_* faults' windows are their StrutFaults' onset/end (sample k is t = k ms)
+        self.sensors = StrutSensors(self.params, seed, faults=strut_faults.to_strut_faults(self.faults, self.params))
         self.codec = _CodecAdapter()
         self.ecu_timeout_s = ecu_timeout_s          # wait for a command while the ECU is alive
         self.silent_timeout_s = silent_timeout_s    # ... and while it is silent (poll for return)
@@ -523,7 +535,7 @@ class PlantNode:
         """{step: (params, label)} at which an actuator fault swaps the plant in or back out."""
         steps: dict[int, tuple[Params, str]] = {}
         for f in self.faults:
-            if f.kind not in PLANT_FAULTS:
+            if f.kind != "actuator":      # the strut_* kinds act in StrutSensors
                 continue
             act = self.params.actuator
             bad = sorted(k for k in f.params if not hasattr(act, k))

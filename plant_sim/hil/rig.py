@@ -805,7 +805,7 @@ def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, An
 
 
 def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
-                 node_events: Sequence[dict[str, Any]]) -> list:
+                 node_events: Sequence[dict[str, Any]], p: Params | None = None) -> list:
     """Per fault window, from the trace (lockstep: simulated step = newest RIG_Tick index):
     detect_ms  first ECU_Status at/after the start reporting the expected flag(s)
     left_active_ms  first ECU_Status at/after the start with ST_State != ACTIVE
@@ -816,12 +816,16 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
     strut_closed_in_safe_state  ECU_ValveCmd frames with CMD_StrutActive = 1 from passive_ms to
                5 steps past zero_v_ms (must be 0: the strut stays passive while the valve ramps)
     recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end).
+    sens_mon   strut_* faults: ST_SensMon (its DBC name) of the first ECU_Status at/after the start
+               that reports a verdict; it must be the fault's (strut_faults.expected_reason), and
+               the flag the one of the channel's side (strut_faults.CHANNEL_FLAG).
     Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
     codec = Codec()
     tags = sim_step_tags(tr)
     st_kl: list[int] = []
     st_state_l: list[int] = []
     st_flags_l: list[int] = []
+    st_mon_l: list[int] = []
     cmd_kl: list[int] = []
     cmd_v_l: list[int] = []
     cmd_strut_l: list[int] = []
@@ -833,12 +837,13 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
             st_kl.append(k)
             st_state_l.append(int(d["ST_State"]))
             st_flags_l.append(fault_word(d))
+            st_mon_l.append(int(d["ST_SensMon"]))
         else:
             cmd_kl.append(k)
             cmd_v_l.append(int(round(float(d["CMD_Voltage"]) * 1000.0)))    # mV
             cmd_strut_l.append(int(d["CMD_StrutActive"]))
     # integer arrays even when empty (a trace without an ECU_Status or command: flags are masked)
-    st_k, st_state, st_flags = (np.array(x, dtype=np.int64) for x in (st_kl, st_state_l, st_flags_l))
+    st_k, st_state, st_flags, st_mon = (np.array(x, dtype=np.int64) for x in (st_kl, st_state_l, st_flags_l, st_mon_l))
     cmd_k, cmd_v, cmd_strut = (np.array(x, dtype=np.int64) for x in (cmd_kl, cmd_v_l, cmd_strut_l))
     reps = []
     for f in faults:
@@ -850,6 +855,8 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
                 f.target, FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"])
         elif EXPECT.get(f.kind) is _E2E_SHARE:      # the row's own E2E flag
             want = {"chassis": FLAG["CHS_E2E"], "actuator": FLAG["ACT_E2E"]}.get(f.target, want)
+        elif f.kind in strut_faults.STRUT_FAULT_KINDS:  # the flag of the channel's side
+            want = FLAG[strut_faults.CHANNEL_FLAG[str(f.params["channel"])]]
         r: dict[str, Any] = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
                                  expect_zero_v=exp["zero_v"])
         after = st_k >= ks
@@ -858,6 +865,10 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
             r["detect_ms"] = int(st_k[hit][0] - ks) if hit.any() else None
             r["flags_seen"] = int(np.bitwise_or.reduce(st_flags[(st_k >= ks) & (st_k <= ke + 60)])) \
                 if ((st_k >= ks) & (st_k <= ke + 60)).any() else 0
+        if f.kind in strut_faults.STRUT_FAULT_KINDS:
+            mon = after & (st_mon != 0)
+            r["sens_mon"] = strut_faults.SENS_MON.get(int(st_mon[mon][0])) if mon.any() else None
+            r["expected_sens_mon"] = strut_faults.expected_reason(f.kind, f.params, p)
         la = after & (st_state != 1) & (st_k < ke + 60)
         r["left_active_ms"] = int(st_k[la][0] - ks) if la.any() else None
         if f.kind == "kill_ecu":
@@ -908,6 +919,8 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
             ok &= r["left_active_ms"] is None      # tolerated faults must not degrade the ECU
         if not exp.get("latched"):
             ok &= r["recover_ms"] is not None and r["recover_ms"] <= bound_recover
+        if "expected_sens_mon" in r:
+            ok &= r["sens_mon"] == r["expected_sens_mon"]
         r["bounds_ms"] = dict(detect=bound_detect, zero_v=bound_zero_v, passive=bound_passive,
                               recover=bound_recover)
         r["ok"] = bool(ok)
@@ -1014,7 +1027,7 @@ def analyse(out: Path, p: Params, rd: Road, n: int, rec: dict[str, Any], res: di
             tracking["rms_force_ref"] = rr
             comparison[f"force_tracking_from_active_{name}"] = tracking
         comparison["silent_steps"] = res["counters"].get("silent_steps", 0)
-    freps = fault_report(tr, faults, rec, res["events"]) if faults else []
+    freps = fault_report(tr, faults, rec, res["events"], p) if faults else []
     for fr in freps:
         if fr["expect_zero_v"]:
             fr["safe_state_ride"] = safe_state_ride(p, rd, rec, fr)

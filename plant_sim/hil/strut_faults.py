@@ -21,8 +21,10 @@ from typing import Any, Protocol
 
 from plant_sim.control.estimator import estimator_design
 from plant_sim.control.sens_monitor import CHANNELS, N_BIAS, thresholds
+from plant_sim.dbcfile import value_table
 from plant_sim.physics.params import Params, load_params, param_sets
-from plant_sim.physics.sensors import STRUT_FAULT_MODES, StrutFault, StrutFaultError
+from plant_sim.physics.sensors import (STRUT_FAULT_MODES, STRUT_SIGNALS, StrutFault, StrutFaultError,
+                                       strut_channels)
 
 PREFIX = "strut_"
 STRUT_FAULT_KINDS = tuple(PREFIX + m for m in STRUT_FAULT_MODES)
@@ -30,6 +32,8 @@ STRUT_FAULT_KEYS = ("channel", "rate", "value")     # beside kind / start / end 
 # the ECU_Status flag (plant_sim.bus.flags name) each channel's verdict sets: the chassis-side
 # parts (body accelerometer, height sensor) and the strut's lower-mount part (wheel accelerometer)
 CHANNEL_FLAG = {"body_accel": "CHS_SENSOR", "height": "CHS_SENSOR", "wheel_accel": "ACT_SENSOR"}
+# ECU_Status's ST_SensMon: the monitor's reason, named by the DBC (NONE, and one per verdict)
+SENS_MON = value_table("ECU_Status", "ST_SensMon")
 
 
 class _FaultWindow(Protocol):
@@ -52,11 +56,32 @@ def strut_fault(kind: str, start: float, end: float, params: Mapping[str, Any], 
     mode = kind[len(PREFIX):]
     ch = str(params["channel"])
     rate = params.get("rate")
-    if mode == "drift" and rate is None:
+    if mode == "drift" and rate is None and ch in STRUT_SIGNALS:   # a bad channel: StrutFault names it
         rate = abs(getattr((p or load_params("seed")).strut_sensors, _param_key(ch) + "_bias"))
     value = params.get("value")
     return StrutFault(ch, mode, float(start), float(end), rate=float(rate or 0.0),
                       value=None if value is None else float(value))
+
+
+def expected_reason(kind: str, params: Mapping[str, Any], p: Params | None = None) -> str:
+    """The ST_SensMon name (the DBC's) a fault's verdict reports: its mode's, a dropout's the
+    verdict its constant reading gets (stuck off the rail, saturated at it)."""
+    mode = kind[len(PREFIX):]
+    if mode == "dropout":
+        ch = str(params["channel"])
+        rail = thresholds(p or load_params("seed"))["channels"][ch]["rail"]
+        lsb = {c.name: c for c in _channels(p)}[ch].lsb
+        value = float(params.get("value") or 0.0)
+        mode = "saturated" if abs(round(value / lsb)) >= rail else "stuck"
+    names = {v: k for k, v in SENS_MON.items()}
+    if mode.upper() not in names:
+        raise StrutFaultError(f"ST_SensMon has no value {mode.upper()!r}; the DBC's: {', '.join(SENS_MON.values())}")
+    return mode.upper()
+
+
+def _channels(p: Params | None) -> tuple[Any, ...]:
+    from_set = p or load_params("seed")
+    return strut_channels(from_set, thresholds(from_set)["T"])
 
 
 def to_strut_faults(faults: Iterable[_FaultWindow], p: Params | None = None) -> list[StrutFault]:

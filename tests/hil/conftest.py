@@ -94,6 +94,14 @@ def actuator_drive():
     return _drive("test-actuator", duration=scenarios.ACTUATOR_DRIVE_S, faults=[scenarios.ACTUATOR_FAULT])
 
 
+@pytest.fixture(scope="session")
+def strut_fault_drive():
+    """$PARAMS with each strut-sensor fault of scenarios.STRUT_FAULTS (a kill_ecu after each)."""
+    if not _vcan():
+        pytest.skip("no vcan")
+    return _drive("test-strut-faults", duration=scenarios.STRUT_DRIVE_S, faults=scenarios.STRUT_FAULTS)
+
+
 def tracking_line(r) -> str:
     """A drive's figures, ride first: the scorecard's outcome (plant_sim.sim.scorecard), accel vs
     passive and the share of the ideal LQR's reduction kept, then force tracking from the first

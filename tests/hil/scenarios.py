@@ -83,6 +83,29 @@ ATTACKS = [
     dict(kind="tick_restart", start=5.60, end=5.61),
 ]
 
+# The strut-sensor faults of issue 17 (tests/hil/test_strut_faults.py), one lockstep drive on
+# $PARAMS: the plant node's StrutSensors inject them (plant_sim.hil.strut_faults); the ECU's
+# sensor monitor must detect each on its channel, for its reason (ST_SensMon), within the
+# supervisor's bounds with the monitor's latency (plant_sim.hil.rig EXPECT). The verdict is
+# latched until the ECU restarts, so a kill_ecu (SIGKILL, restart at its end) follows every one.
+# Drift first: its latency bound assumes the estimator has tracked the part's rated bias (2.42 s
+# time constant from the ECU's start), and its window outlasts its bound (2.75 s).
+STRUT_DRIVE_S = 12.2
+_STRUT_SEQ = [
+    dict(kind="strut_drift", start=4.0, end=7.2, channel="body_accel"),       # 1 x rated per s
+    dict(kind="strut_stuck", start=7.8, end=8.0, channel="body_accel"),
+    dict(kind="strut_stuck", start=8.6, end=8.8, channel="wheel_accel"),
+    dict(kind="strut_dropout", start=9.4, end=9.6, channel="height"),          # the all-zero word
+    dict(kind="strut_saturated", start=10.2, end=10.4, channel="wheel_accel"),  # the high rail
+    dict(kind="strut_dropout", start=11.0, end=11.2, channel="body_accel", value=-29.4),  # low rail
+    dict(kind="strut_saturated", start=11.8, end=12.0, channel="height", value=-1.0),     # low rail
+]
+STRUT_FAULTS = []
+for _f in _STRUT_SEQ:
+    STRUT_FAULTS.append(_f)
+    if _f is not _STRUT_SEQ[-1]:     # restart the ECU 0.1 s after the fault ends: the latch cleared
+        STRUT_FAULTS.append(dict(kind="kill_ecu", start=round(_f["end"] + 0.1, 3), end=round(_f["end"] + 0.2, 3)))
+
 ALL_FAULTS_SPEC = __import__("json").dumps(FAULTS)
 
 if __name__ == "__main__":

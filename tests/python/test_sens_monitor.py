@@ -187,3 +187,34 @@ def test_campaign_kinds_and_bounds(seed):
         assert e["detect_ms"] == pytest.approx(rig.BOUND_DETECT_MS + extra)
         assert e["zero_v_ms"] == pytest.approx(rig.BOUND_ZERO_V_MS + extra)
         assert e["passive_ms"] == pytest.approx(rig.BOUND_PASSIVE_MS + extra)
+
+
+def test_node_parses_the_strut_faults(seed):
+    """The plant node takes the strut_* kinds in its --faults syntax (JSON and dicts), hands them
+    to its StrutSensors as StrutFaults, and rejects a bad channel or key in one line."""
+    from plant_sim.hil import node
+    from plant_sim.hil import strut_faults as sf
+    spec = ('[{"kind": "strut_stuck", "start": 1, "end": 2, "channel": "body_accel"},'
+            ' {"kind": "strut_saturated", "start": 3, "end": 4, "channel": "pressure_a", "value": -1}]')
+    faults = node.parse_faults(spec)
+    assert [f.kind for f in faults] == ["strut_stuck", "strut_saturated"]
+    assert all(k in node.PLANT_FAULTS for k in sf.STRUT_FAULT_KINDS)
+    assert sf.to_strut_faults(faults, seed) == [StrutFault("body_accel", "stuck", 1.0, 2.0),
+                                                StrutFault("pressure_a", "saturated", 3.0, 4.0, value=-1.0)]
+    with pytest.raises(node.FaultError, match="strut fault channel 'wheel'; valid: body_accel") as e:
+        node.parse_faults([{"kind": "strut_drift", "start": 1, "end": 5, "channel": "wheel"}])
+    assert "\n" not in str(e.value)
+    with pytest.raises(node.FaultError, match="no key 'rat'"):
+        node.parse_faults([{"kind": "strut_drift", "start": 1, "end": 5, "channel": "body_accel", "rat": 1}])
+
+
+def test_expected_reason_is_the_dbc_name(seed):
+    from plant_sim.dbcfile import value_table
+    from plant_sim.hil import strut_faults as sf
+    names = set(value_table("ECU_Status", "ST_SensMon").values())
+    got = {k: sf.expected_reason(k, {"channel": "body_accel"}, seed) for k in sf.STRUT_FAULT_KINDS}
+    assert got == {"strut_stuck": "STUCK", "strut_drift": "DRIFT", "strut_dropout": "STUCK",
+                   "strut_saturated": "SATURATED"} and set(got.values()) <= names
+    # a dropout that reads the rail (an open analog input at 0 V) is a saturated verdict
+    assert sf.expected_reason("strut_dropout", {"channel": "height", "value": -0.1}, seed) == "SATURATED"
+    assert sf.expected_reason("strut_dropout", {"channel": "height", "value": -0.05}, seed) == "STUCK"
