@@ -128,3 +128,26 @@ def test_node_never_applies_a_command_beyond_the_dbc_range(request):
     node._conflict_until = -1
     ok = dict(forged, CMD_Voltage=-9.99)
     assert node._check_cmd(ok, 5, st) == ok
+
+
+@pytest.mark.parametrize("fault, sig, want", [
+    (dict(kind="strut_stuck", channel="body_accel"), "CHS_BodyAccel", None),
+    (dict(kind="strut_dropout", channel="height"), "CHS_Travel", 0.0),
+    (dict(kind="strut_saturated", channel="wheel_accel", value=-1), "CHS_WheelAccel", -490.0),
+    (dict(kind="strut_saturated", channel="pressure_a"), "ACT_PressureA", 4095 * 8545.0)])
+def test_strut_faults_reach_the_bus(request, fault, sig, want):
+    """A strut-sensor fault (issue 17) acts in the node's StrutSensors: from its start the
+    channel's signal on the bus is one constant (stuck: the last reading before; dropout: 0;
+    saturated: the part's rail, within the signal's field), before it the part's noise moves it."""
+    fr = _frames(_node(fault, request.node.name), 0, KS + 50)   # StrutSensors count samples from 0
+    got = {k: CODEC.decode(_msg(d, fid)) for k, frames in fr.items() for fid, d in frames
+           if fid == (ID_ACT if sig.startswith("ACT") else ID_CHS)}
+    before = [float(got[k][sig]) for k in range(KS - 20, KS)]
+    during = [float(got[k][sig]) for k in range(KS, KS + 50)]
+    assert len(set(before)) > 1 and len(set(during)) == 1
+    assert during[0] == (before[-1] if want is None else pytest.approx(want, rel=1e-3))
+
+
+def _msg(data: bytes, fid: int):
+    import can
+    return can.Message(arbitration_id=fid, data=data, is_extended_id=False)
