@@ -99,7 +99,8 @@ def strut_fault_drive():
     """$PARAMS with each strut-sensor fault of scenarios.STRUT_FAULTS (a kill_ecu after each)."""
     if not _vcan():
         pytest.skip("no vcan")
-    return _drive("test-strut-faults", duration=scenarios.STRUT_DRIVE_S, faults=scenarios.STRUT_FAULTS)
+    return _drive("test-strut-faults", road=scenarios.STRUT_ROAD, duration=scenarios.STRUT_DRIVE_S,
+                  faults=scenarios.STRUT_FAULTS)
 
 
 def tracking_line(r) -> str:

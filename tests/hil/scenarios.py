@@ -90,6 +90,7 @@ ATTACKS = [
 # latched until the ECU restarts, so a kill_ecu (SIGKILL, restart at its end) follows every one.
 # Drift first: its latency bound assumes the estimator has tracked the part's rated bias (2.42 s
 # time constant from the ECU's start), and its window outlasts its bound (2.75 s).
+STRUT_ROAD = "iso8608:B:10:13:1"   # ROAD's class, speed and seed, 13 s long
 STRUT_DRIVE_S = 12.2
 _STRUT_SEQ = [
     dict(kind="strut_drift", start=4.0, end=7.2, channel="body_accel"),       # 1 x rated per s
