@@ -166,7 +166,11 @@ void cpu_sleep(void)
     }
     g.now_us = t_next;
     if (frames && (g.next_frame_us == t_next)) {
-        const can_rx_item_t c = { fw_chassis((uint8_t)(g.seq & 15U), g.y[0], g.y[1], g.y[2], 0U), t_next };
+        /* the parts' noise: one count up and down every frame (readings that never change are a
+         * stuck sensor to the core's monitor, sens.h) */
+        const int16_t n = ((g.seq & 1U) != 0U) ? 1 : -1;
+        const can_rx_item_t c = { fw_chassis((uint8_t)(g.seq & 15U), (int16_t)(g.y[0] + n), (int16_t)(g.y[1] - n),
+                                             (int16_t)(g.y[2] + n), 0U), t_next };
         const can_rx_item_t a = { fw_actuator((uint8_t)(g.seq & 15U), g.p_a, g.p_b, 0U), t_next };
         deliver(c);
         deliver(a);
