@@ -96,14 +96,12 @@ sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_mea
         uint8_t mask = 0U;
         check_bias(cfg, s, SENS_CH_BODY, est->post[EST_Z_BS]);
         check_bias(cfg, s, SENS_CH_WHEEL, est->post[EST_Z_BS + 1U]);
-        if (check_reading(cfg, s, SENS_CH_BODY, y->body_accel) != 0U) {
-            mask |= (uint8_t)(1U << SENS_CH_BODY);
-        }
-        if (check_reading(cfg, s, SENS_CH_WHEEL, y->wheel_accel) != 0U) {
-            mask |= (uint8_t)(1U << SENS_CH_WHEEL);
-        }
-        if (check_reading(cfg, s, SENS_CH_TRAVEL, y->travel) != 0U) {
-            mask |= (uint8_t)(1U << SENS_CH_TRAVEL);
+        /* est_meas_t's order is the channels' (SENS_CH_*): one loop, one copy of the check */
+        const int16_t yr[SENS_NCH] = { y->body_accel, y->wheel_accel, y->travel };
+        for (uint8_t i = 0U; i < SENS_NCH; i++) {
+            if (check_reading(cfg, s, i, yr[i]) != 0U) {
+                mask |= (uint8_t)(1U << i);
+            }
         }
         s->started = true;
         *faulty = mask;
