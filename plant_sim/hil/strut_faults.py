@@ -24,7 +24,7 @@ from plant_sim.control.sens_monitor import CHANNELS, N_BIAS, thresholds
 from plant_sim.dbcfile import value_table
 from plant_sim.physics.params import Params, load_params, param_sets
 from plant_sim.physics.sensors import (STRUT_FAULT_MODES, STRUT_SIGNALS, StrutFault, StrutFaultError,
-                                       strut_channels)
+                                       strut_channels, strut_part)
 
 PREFIX = "strut_"
 STRUT_FAULT_KINDS = tuple(PREFIX + m for m in STRUT_FAULT_MODES)
@@ -57,7 +57,7 @@ def strut_fault(kind: str, start: float, end: float, params: Mapping[str, Any], 
     ch = str(params["channel"])
     rate = params.get("rate")
     if mode == "drift" and rate is None and ch in STRUT_SIGNALS:   # a bad channel: StrutFault names it
-        rate = abs(getattr((p or load_params("seed")).strut_sensors, _param_key(ch) + "_bias"))
+        rate = abs(getattr((p or load_params("seed")).strut_sensors, strut_part(ch) + "_bias"))
     value = params.get("value")
     return StrutFault(ch, mode, float(start), float(end), rate=float(rate or 0.0),
                       value=None if value is None else float(value))
@@ -87,10 +87,6 @@ def _channels(p: Params | None) -> tuple[Any, ...]:
 def to_strut_faults(faults: Iterable[_FaultWindow], p: Params | None = None) -> list[StrutFault]:
     """The StrutFault descriptions of a campaign's strut_* windows (others are left out)."""
     return [strut_fault(f.kind, f.start, f.end, f.params, p) for f in faults if f.kind in STRUT_FAULT_KINDS]
-
-
-def _param_key(channel: str) -> str:
-    return "pressure" if channel.startswith("pressure") else channel
 
 
 def bias_time_constant_s(p: Params) -> float:
