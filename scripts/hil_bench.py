@@ -97,6 +97,13 @@ def identical(a: str, b: str) -> dict:
                 frames_equal=per[0] == per[1])
 
 
+def node_vs_yardstick(r: dict) -> float:
+    """A drive's node CPU per step over its ECU's + candump's (nan without the figures)."""
+    c = r["cpu_ms"] or {}
+    rest = c.get("ecu", 0.0) + c.get("candump", 0.0)
+    return c["node"] / rest if "node" in c and rest > 0 else float("nan")
+
+
 def compare(a) -> dict:
     base = baseline_tree(a.baseline)
     runs = {"baseline": [], "this": []}
@@ -110,9 +117,15 @@ def compare(a) -> dict:
                   ", ".join(f"{k} {v:.3f}" for k, v in (r["cpu_ms"] or {}).items()) +
                   " (node user {:.3f} + system {:.3f})".format(*r["node_user_sys_ms"]), flush=True)
     med = {k: statistics.median(r["wall_s"] for r in v) for k, v in runs.items()}
+    # the node's CPU per step in units of the ECU's and candump's (the same binaries in both trees'
+    # drives): the emulator's speed of the moment cancels, which a loaded host moves by 2x
+    rel = {k: statistics.median(node_vs_yardstick(r) for r in v) for k, v in runs.items()}
     same = identical(runs["baseline"][0]["out"], runs["this"][0]["out"])
     res = dict(baseline=a.baseline, pairs=a.pairs, median_wall_s=med, speedup=med["baseline"] / med["this"],
+               median_node_cpu_vs_ecu_candump=rel, node_speedup=rel["baseline"] / rel["this"],
                identical=same, runs=runs)
+    print(f"hil_bench: node CPU per step / (ECU + candump CPU per step), medians: baseline {rel['baseline']:.2f}, "
+          f"this tree {rel['this']:.2f}: the node {res['node_speedup']:.2f}x", flush=True)
     print(f"hil_bench: median {a.lockstep_s:g} s drive: baseline {a.baseline} {med['baseline']:.1f} s, this tree "
           f"{med['this']:.1f} s: {res['speedup']:.2f}x; bit-identical: records "
           f"{'yes' if not same['records_differ'] else 'NO ' + ','.join(same['records_differ'])} "
