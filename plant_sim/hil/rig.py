@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import ctypes
 import hashlib
 import json
@@ -34,6 +35,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import FrameType
@@ -804,9 +806,69 @@ def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, An
     return {**out, "all_ok": all(v["ok"] for v in out.values())}
 
 
+def genuine_ticks(tr: Trace, faults: Sequence[Fault]) -> tuple[Trace, int, int | None]:
+    """(tr with only the plant node's RIG_Tick frames, each carrying its step k, the number of
+    them, the step of the first forged one or None). The node sends index k at step k, or k - ks
+    after a tick_restart at ks (plant_sim.hil.node); any other RIG_Tick is forged (tick_flood),
+    so it does not move the simulated clock the report reads and a restarted index counts on.
+    Only for a drive with a tick_flood or tick_restart (elsewhere the trace as recorded)."""
+    if not any(f.kind in ("tick_flood", "tick_restart") for f in faults):
+        return tr, sum(1 for f in tr.frames if f.id == ID_TICK and not f.ext and not f.rtr), None
+    codec = Codec()
+    restarts = sorted(int(round(f.start * 1000)) for f in faults if f.kind == "tick_restart")
+    frames, k, first_forged = [], 0, None
+    for f in tr.frames:
+        if f.id == ID_TICK and not f.ext and not f.rtr:
+            ks = max((s for s in restarts if s <= k), default=0)
+            if codec.frame_ok(ID_TICK, f.data) and \
+                    int(codec.decode_frame(ID_TICK, f.data)["TICK_Index"]) == (k - ks) & 0xFFFF:
+                frames.append(dataclasses.replace(f, data=codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})[1]))
+                k += 1
+            elif first_forged is None:
+                first_forged = k - 1
+            continue
+        frames.append(f)
+    return dataclasses.replace(tr, frames=frames), k, first_forged
+
+
+def ecu_caught_up(gen: Trace, start: int, horizon: int = 500) -> int:
+    """The first step from `start` on after which the ECU answers one RIG_Tick per step again (gen:
+    genuine_ticks' trace). During a tick flood it also answers forged ticks (vecu: one command per
+    drain of queued ticks), so several of its commands share a step: for the ECU the flood ends
+    where that stops."""
+    codec = Codec()
+    per = Counter(int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
+                  if f.id == ID_CMD and start <= k < start + horizon and codec.frame_ok(f.id, f.data))
+    return max((k for k, n in per.items() if n > 1), default=start - 1) + 1
+
+
+def first_bad_command(gen: Trace) -> int | None:
+    """The step of the first ECU_ValveCmd that fails E2E (one the ECU did not send), or None."""
+    codec = Codec()
+    return next((int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
+                 if f.id == ID_CMD and not codec.frame_ok(f.id, f.data)), None)
+
+
+def judged_windows(gen: Trace, faults: Sequence[Fault], first_forged: int | None) -> list[Fault]:
+    """The fault windows as the ECU met them (gen, first_forged: genuine_ticks'): a cangen flood
+    starts with its first forged frame on the bus (cangen's start-up takes several simulated ms
+    after the rig launches it), a tick flood ends where the ECU answers one tick per step again."""
+    onset = {"tick_flood": first_forged, "cmd_flood": first_bad_command(gen)}
+    out = []
+    for f in faults:
+        k0 = onset.get(f.kind)
+        if k0 is not None:
+            f = dataclasses.replace(f, start=k0 / 1000)
+        if f.kind == "tick_flood":
+            f = dataclasses.replace(f, end=max(f.end, ecu_caught_up(gen, int(round(f.end * 1000))) / 1000))
+        out.append(f)
+    return out
+
+
 def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
                  node_events: Sequence[dict[str, Any]]) -> list:
-    """Per fault window, from the trace (lockstep: simulated step = newest RIG_Tick index):
+    """Per fault window, from the trace (lockstep: simulated step = newest genuine RIG_Tick's step,
+    genuine_ticks: forged ticks are left out and counted, forged_ticks; the windows judged_windows'):
     detect_ms  first ECU_Status at/after the start reporting the expected flag(s)
     left_active_ms  first ECU_Status at/after the start with ST_State != ACTIVE
     zero_v_ms  first ECU_ValveCmd at/after the start from which CMD_Voltage stays 0 for 5 steps
@@ -816,8 +878,13 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
     strut_closed_in_safe_state  ECU_ValveCmd frames with CMD_StrutActive = 1 from passive_ms to
                5 steps past zero_v_ms (must be 0: the strut stays passive while the valve ramps)
     recover_ms first ECU_Status at/after the end with ST_State == ACTIVE (counted from the end).
+    The strut check is in frame order (a tick flood makes several commands share a step).
     Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
     codec = Codec()
+    gen, n_genuine, first_forged = genuine_ticks(tr, faults)
+    forged = sum(1 for f in tr.frames if f.id == ID_TICK and not f.ext and not f.rtr) - n_genuine
+    faults = judged_windows(gen, faults, first_forged)
+    tr = gen
     tags = sim_step_tags(tr)
     st_kl: list[int] = []
     st_state_l: list[int] = []
@@ -851,7 +918,7 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
         elif EXPECT.get(f.kind) is _E2E_SHARE:      # the row's own E2E flag
             want = {"chassis": FLAG["CHS_E2E"], "actuator": FLAG["ACT_E2E"]}.get(f.target, want)
         r: dict[str, Any] = dict(kind=f.kind, target=f.target, start_ms=ks, end_ms=ke, expected_flags=want,
-                                 expect_zero_v=exp["zero_v"])
+                                 expect_zero_v=exp["zero_v"], forged_ticks=forged)
         after = st_k >= ks
         if want:
             hit = after & ((st_flags & want) != 0)
@@ -872,19 +939,18 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
                 silent = rec["ecu_alive"][ks:ke] == 0
                 r["strut_closed_in_safe_state"] = int((strut[ks:ke][silent] != 0).sum())
         else:
-            zk = None
+            zk, jz = None, 0
             sel = np.nonzero((cmd_k >= ks) & (cmd_k < ke + 60))[0]
             for j in sel:
                 w = cmd_v[j:j + 5]
                 if w.size == 5 and not np.any(w):
-                    zk = int(cmd_k[j] - ks)
+                    zk, jz = int(cmd_k[j] - ks), int(j)
                     break
             r["zero_v_ms"] = zk
             pz = sel[cmd_strut[sel] == 0]
             r["passive_ms"] = int(cmd_k[pz[0]] - ks) if pz.size else None
             if pz.size and zk is not None:
-                win = (cmd_k >= cmd_k[pz[0]]) & (cmd_k <= ks + zk + 5)
-                r["strut_closed_in_safe_state"] = int((cmd_strut[win] != 0).sum())
+                r["strut_closed_in_safe_state"] = int((cmd_strut[pz[0]:jz + 6] != 0).sum())
         rec_sel = (st_k >= ke) & (st_state == 1)
         r["recover_ms"] = int(st_k[rec_sel][0] - ke) if rec_sel.any() else None
         # verdict
@@ -1223,6 +1289,9 @@ def print_summary(out: str | os.PathLike[str], rep: dict[str, Any]) -> None:
     lines.append(f"  trace consistency: {'OK' if cons['all_ok'] else 'MISMATCH'}"
                  + ("" if cons["all_ok"] else " " + ", ".join(k for k, v in cons.items()
                                                                 if isinstance(v, dict) and not v["ok"])))
+    forged = max((f.get("forged_ticks", 0) for f in rep["hil"]["faults"]), default=0)
+    if forged:
+        lines.append(f"  faults judged on the plant node's RIG_Tick clock: {forged} forged RIG_Tick left out")
     for f in rep["hil"]["faults"]:
         lines.append(f"  fault {f['kind']:<8s} {f['target']:<8s} {f['start_ms']}-{f['end_ms']} ms: "
                      f"detect {f.get('detect_ms')} ms, left ACTIVE {f.get('left_active_ms')} ms, "

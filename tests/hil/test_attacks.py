@@ -11,7 +11,6 @@ its schedule: forged ticks are left out, a restarted index is counted on), so th
 restart do not move the clock the report reads. Where the core's trade-off says an attack does not
 lead to the safe state (+8 before each genuine frame), that is what is asserted: ACTIVE throughout,
 every genuine frame accepted (no timeout, gap or E2E flag on the row)."""
-import dataclasses
 import json
 
 import numpy as np
@@ -27,52 +26,6 @@ IDS = [f"{a['kind']}-{a.get('target', 'both')}" for a in scenarios.ATTACKS]
 REPORT_TAIL_MS = 60      # fault_report's window after a fault's end (flags_seen, 0 V, left ACTIVE)
 
 
-def genuine_ticks(tr, restarts):
-    """(tr with only the plant node's RIG_Tick frames, each carrying its step k, number of them,
-    the step of the first forged one or None). The node sends k at step k, or k - ks after a
-    tick_restart at ks; any other tick is forged."""
-    from plant_sim.bus.codec import Codec
-    from plant_sim.bus.trace import ID_TICK
-    codec = Codec()
-    frames, k, first_forged = [], 0, None
-    for f in tr.frames:
-        if f.id == ID_TICK and not f.ext and not f.rtr:
-            ks = max((s for s in restarts if s <= k), default=0)
-            if codec.frame_ok(ID_TICK, f.data) and \
-                    int(codec.decode_frame(ID_TICK, f.data)["TICK_Index"]) == (k - ks) & 0xFFFF:
-                frames.append(dataclasses.replace(f, data=codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})[1]))
-                k += 1
-            elif first_forged is None:
-                first_forged = k - 1
-            continue
-        frames.append(f)
-    return dataclasses.replace(tr, frames=frames), k, first_forged
-
-
-def ecu_caught_up(gen, start, horizon=500):
-    """The first step from `start` on after which the ECU answers one RIG_Tick per step again:
-    during a tick flood it answers forged ticks too (vecu: one command per drain of queued
-    ticks; until 2026-12-18 one per forged tick, and the niced lockstep ECU worked off its queue
-    of them for up to ~130-400 ms of simulated time after the last one), so for the ECU the attack
-    ends there."""
-    from collections import Counter
-    from plant_sim.bus.codec import Codec
-    from plant_sim.bus.trace import ID_CMD, sim_step_tags
-    codec = Codec()
-    per = Counter(int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
-                  if f.id == ID_CMD and start <= k < start + horizon and codec.frame_ok(f.id, f.data))
-    return max((k for k, n in per.items() if n > 1), default=start - 1) + 1
-
-
-def first_bad_command(gen):
-    """The step of the first ECU_ValveCmd that fails E2E (one the ECU did not send), or None."""
-    from plant_sim.bus.codec import Codec
-    from plant_sim.bus.trace import ID_CMD, sim_step_tags
-    codec = Codec()
-    return next((int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
-                 if f.id == ID_CMD and not codec.frame_ok(f.id, f.data)), None)
-
-
 @pytest.fixture(scope="module")
 def attacks():
     from plant_sim.bus import trace
@@ -84,18 +37,12 @@ def attacks():
     report = rig.analyse_dir(out, plots=False, offline=False, latest=False)
     faults = nodemod.parse_faults(scenarios.ATTACKS)
     tr = trace.read(out / "trace.log")
-    gen, n_ticks, first_tick = genuine_ticks(tr, [int(round(f.start * 1000)) for f in faults
-                                                  if f.kind == "tick_restart"])
+    gen, n_ticks, _ = rig.genuine_ticks(tr, faults)
     rec = dict(np.load(out / "plant.npz"))
     node = json.loads((out / "node.json").read_text())
-    # a flood starts when its first forged frame is on the bus (cangen's start-up in the microVM
-    # takes several simulated ms after the rig launches it at the fault's start)
-    onset = {"tick_flood": first_tick, "cmd_flood": first_bad_command(gen)}
-    judged = [dataclasses.replace(f, start=onset[f.kind] / 1000) if onset.get(f.kind) is not None else f
-              for f in faults]
-    judged = [dataclasses.replace(f, end=max(f.end, ecu_caught_up(gen, int(round(f.end * 1000))) / 1000))
-              if f.kind == "tick_flood" else f for f in judged]
-    freps = rig.fault_report(gen, judged, rec, node["events"])
+    # the rig's own report, judged on the genuine ticks in the windows the ECU met
+    # (rig.judged_windows: a flood from its first forged frame to the ECU's catching up)
+    freps = report["hil"]["faults"]
     for fr in freps:
         print(f"\nattack {fr['kind']:<12} {fr['target']:<8} {fr['start_ms']}-{fr['end_ms']} ms: detect "
               f"{fr.get('detect_ms')} ms, left ACTIVE {fr.get('left_active_ms')}, passive {fr.get('passive_ms')}, "
@@ -149,14 +96,7 @@ def test_attack_detected_named_safe_and_recovered(attacks, i):
     from plant_sim.bus.flags import FLAG
     a, fr = scenarios.ATTACKS[i], attacks["freps"][i]
     assert fr["kind"] == a["kind"]
-    if a["kind"] == "tick_flood":
-        # the ECU answers every forged tick: dozens of commands share one step's tag, so the strut
-        # check is made in frame order (test_tick_flood_keeps_the_strut_passive); the rest as any
-        b = fr["bounds_ms"]
-        assert fr["detect_ms"] <= b["detect"] and fr["passive_ms"] <= b["passive"], fr
-        assert fr["zero_v_ms"] <= b["zero_v"] and fr["recover_ms"] <= b["recover"], fr
-    else:
-        assert fr["ok"], fr
+    assert fr["ok"], fr
     seen = fr.get("flags_seen", 0)
     row = {"chassis": "CHS", "actuator": "ACT"}.get(a.get("target", "both"))
     names = {"masquerade": ["SEQ_CONFLICT", f"{row}_E2E"], "masquerade_lead": ["SEQ_CONFLICT", f"{row}_E2E"],
@@ -196,9 +136,10 @@ def test_tick_flood_leaves_no_backlog(attacks):
     tick again within the qualification time of the last forged tick, every genuine tick
     answered or counted, and the flood reported by the node."""
     from plant_sim.bus.trace import ID_TICK
+    from plant_sim.hil import rig
     i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "tick_flood")
     end = int(round(scenarios.ATTACKS[i]["end"] * 1000))
-    caught = ecu_caught_up(attacks["gen"], end)
+    caught = rig.ecu_caught_up(attacks["gen"], end)
     forged = sum(1 for f in attacks["trace"].frames if f.id == ID_TICK) - attacks["n_ticks"]
     c = attacks["node"]["counters"]
     print(f"\ntick flood: {forged} forged RIG_Tick on the bus, node saw "
