@@ -1,11 +1,14 @@
 """plant_sim.hil.rig.fault_report on traces the ECU left silent: no ECU_Status or ECU_ValveCmd at
-all (an ECU that never came up) still gives a per-fault verdict instead of a numpy TypeError."""
+all (an ECU that never came up) still gives a per-fault verdict instead of a numpy TypeError; and on
+a tick flood and a tick restart it judges the plant node's genuine ticks (issue 14)."""
 from __future__ import annotations
 
 import numpy as np
 
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.trace import Frame, Trace
+from plant_sim.bus.flags import FLAG, signals
+from plant_sim.dbcfile import value_table
 from plant_sim.hil import rig
 from plant_sim.hil.node import Fault
 
@@ -55,7 +58,6 @@ def _drive(ecu_reacts: bool = True) -> tuple[Trace, dict, int]:
     """(trace, plant record, forged ticks): ECU_ValveCmd every step, ECU_Status every 10; during
     the flood each genuine tick is followed by forged ones (random index, never the next genuine
     one), each answered with a command as vecu does."""
-    from plant_sim.bus.flags import FLAG, signals
     codec = Codec()
     rng = np.random.default_rng(3)
     ctr = {"RIG_Tick": 0, "ECU_ValveCmd": 0, "ECU_Status": 0}
@@ -75,11 +77,10 @@ def _drive(ecu_reacts: bool = True) -> tuple[Trace, dict, int]:
         put("ECU_ValveCmd", {"CMD_SensorCounter": 0, "CMD_Voltage": 0.0 if safe else 1.0,
                              "CMD_ForceRef": 0, "CMD_StrutActive": 0 if safe else 1})
         if k % 10 == 0:
-            flags = FLAG["TICK_BACK"] if safe and k < FLOOD[1] + 5 or safe and k < RESTART + 5 else 0
-            state = (3 if flood_safe else 2) if safe else 1
+            state = ("FAILSAFE" if flood_safe else "DEGRADED") if safe else "ACTIVE"
             sig = {s.name: 0 for s in codec.db.get_message_by_name("ECU_Status").signals
                    if s.name not in ("ST_CRC", "ST_Counter")}
-            sig.update(signals(flags), ST_State=state)
+            sig.update(signals(FLAG["TICK_BACK"] if safe else 0), ST_State=STATE[state])
             put("ECU_Status", sig)
 
     forged = 0
@@ -99,6 +100,7 @@ def _drive(ecu_reacts: bool = True) -> tuple[Trace, dict, int]:
     return Trace(frames, []), rec, forged
 
 
+STATE = {v: k for k, v in value_table("ECU_Status", "ST_State").items()}
 FAULTS = [Fault("tick_flood", FLOOD_LAUNCH / 1000, FLOOD[1] / 1000), Fault("tick_restart", RESTART / 1000, (RESTART + 10) / 1000)]
 
 
