@@ -73,6 +73,7 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->x3_prev = 0;
     s->x3_valid = false;
     s->road_step = false;
+    s->settle_age = 0U;
 }
 
 void ctl_observe_tyre(const ecu_config_t *cfg, ecu_tdc_state_t *s, int16_t x3_counts)
@@ -85,6 +86,14 @@ void ctl_observe_tyre(const ecu_config_t *cfg, ecu_tdc_state_t *s, int16_t x3_co
     s->road_step = s->x3_valid && (d > cfg->sched.sched_step_tc);
     s->x3_prev = x3_counts;
     s->x3_valid = true;
+}
+
+void ctl_observe_wheel(const ecu_config_t *cfg, ecu_tdc_state_t *s, int32_t innov_q16)
+{
+    /* -sched_wheel_innov >= -2^30 (ecu_init): no overflow */
+    if ((cfg->sched.sched_wheel_innov > 0) && (innov_q16 < -cfg->sched.sched_wheel_innov)) {
+        s->road_step = true;
+    }
 }
 
 bool ctl_strut_active(const ecu_tdc_state_t *s)
@@ -241,7 +250,15 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
 {
     q16_16_t ua = 0;
     const bool tdc = (cfg->valve.mode == (uint8_t)ECU_MODE_TDC);
-    if (tdc && cfg->sched.sched_enabled) {
+    const bool settling = tdc && cfg->sched.sched_enabled && (s->settle_age < cfg->sched.sched_settle);
+    if (settling) {
+        /* the estimate settling after a (re)start: bypass open, valve at 0 V (not the follow of
+         * an unsettled vrel), the scheduler's history stays empty; on the last settling period
+         * the bypass is asked shut and the activation follows */
+        s->settle_age++;
+        s->strut_active = (s->settle_age >= cfg->sched.sched_settle);
+        s->close_age = 0U;
+    } else if (tdc && cfg->sched.sched_enabled) {
         if (sched_step(cfg, s, r_n, vrel)) {
             /* back to active: bumpless from the voltage the valve has (the last follow); the
              * bypass shuts first */
@@ -251,11 +268,14 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
     } else {
         s->strut_active = true;
     }
-    const bool closing = s->strut_active && (s->close_age < cfg->sched.bypass_close_periods);
+    const bool closing = (!settling) && s->strut_active && (s->close_age < cfg->sched.bypass_close_periods);
     if (closing) {
         s->close_age++;
     }
-    if (!s->strut_active || closing) {
+    if (settling) {
+        tdc_restart(s, f_counts, vrel, 0);
+        *sat = false;
+    } else if (!s->strut_active || closing) {
         /* passive path (bypass open, no fault), or the bypass still shutting: the valve follows
          * the piston's own flow, so the bypass carries almost none and the strut is nearly
          * force-free; nothing is tracked (a clipped follow is no valve fault: sat = false) and the

@@ -36,6 +36,8 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
  * passes the piston's own flow, the strut is nearly force-free) and the loop's memory follows
  * the inputs; the same for the first cfg->bypass_close_periods periods after ctl_reset and after
  * each switch back to active (the bypass shutting); the loop then starts bumpless from it.
+ * Before all that, for the first cfg->sched.sched_settle periods after ctl_reset (scheduler on):
+ * passive at 0 V, the loop's memory following the inputs, the scheduler not run.
  * *sat <- true when the valve limit clipped u of the active loop (never on the passive path).
  */
 q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n,
@@ -46,6 +48,12 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
  * s->road_step <- |x3 - x3 of the last call| > cfg->sched.sched_step_tc (false on the first call
  * after ctl_reset / ctl_init); the next ctl_force_loop's scheduler then goes passive at once. */
 void ctl_observe_tyre(const ecu_config_t *cfg, ecu_tdc_state_t *s, int16_t x3_counts);
+
+/* The road-step detector's second cue: call after ctl_observe_tyre with the estimator's
+ * wheel-accel innovation of the same period (est_state_t.innov[1], Q16.16 counts). A value below
+ * -cfg->sched.sched_wheel_innov (the wheel falling free off a pothole's edge, which the estimated
+ * x3 shows ~8 periods late) sets s->road_step; sched_wheel_innov = 0 leaves it alone. */
+void ctl_observe_wheel(const ecu_config_t *cfg, ecu_tdc_state_t *s, int32_t innov_q16);
 
 /* The bypass request of the last ctl_force_loop: true = keep the bypass closed (strut active),
  * false = open it (passive path; ctl_force_loop returned 0 V). */

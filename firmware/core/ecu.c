@@ -106,8 +106,8 @@ static ecu_cfg_field_t cfg_monitor(const ecu_monitor_config_t *c, int32_t v_max_
     return cfg_first_out(t, ECU_CFG_ROWS(t));
 }
 
-/* Checked only when the scheduler is on (its fields are unused otherwise); sched_dwell and
- * bypass_close_periods use their whole types. */
+/* Checked only when the scheduler is on (its fields are unused otherwise); sched_dwell,
+ * sched_settle and bypass_close_periods use their whole types. */
 static ecu_cfg_field_t cfg_sched(const ecu_sched_config_t *c)
 {
     const ecu_cfg_range_t t[] = {
@@ -120,6 +120,7 @@ static ecu_cfg_field_t cfg_sched(const ecu_sched_config_t *c)
         { ECU_CFG_SCHED_ON_SHARE,      c->sched_on_share,               0,
           (c->sched_off_share > 0) ? (c->sched_off_share - 1) : 0 },
         { ECU_CFG_SCHED_STEP_TC,       c->sched_step_tc,                1, INT32_MAX },
+        { ECU_CFG_SCHED_WHEEL_INNOV,   c->sched_wheel_innov,            0, FXP_Q30_ONE },
     };
     return c->sched_enabled ? cfg_first_out(t, ECU_CFG_ROWS(t)) : ECU_CFG_OK;
 }

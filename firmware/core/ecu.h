@@ -197,6 +197,11 @@ typedef struct {
     int32_t sched_step_tc;          /* road step: passive at once when |x3(k) - x3(k-1)| exceeds
                                      * this many CHS_TireDefl counts, and each further step
                                      * restarts the passive dwell; > 0 */
+    int32_t sched_wheel_innov;      /* road step also when the estimator's wheel-accel innovation
+                                     * is below -this (Q16.16 CHS_WheelAccel counts): the wheel's
+                                     * free fall off a falling edge; 0 = off, [0, 2^30] */
+    uint16_t sched_settle;          /* periods after each ctl_reset on the passive path at 0 V
+                                     * (the estimate settling), then the activation; 0..65535 */
     uint8_t bypass_close_periods;   /* periods, 0..255 */
 } ecu_sched_config_t;
 
@@ -261,6 +266,7 @@ typedef enum {
     ECU_CFG_SCHED_OFF_SHARE = 0x5005,
     ECU_CFG_SCHED_ON_SHARE = 0x5006,
     ECU_CFG_SCHED_STEP_TC = 0x5007,
+    ECU_CFG_SCHED_WHEEL_INNOV = 0x5008,
     ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x6001,
     ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
     ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
@@ -310,7 +316,10 @@ typedef struct {
     uint8_t close_age;              /* periods since the bypass was commanded shut (saturates) */
     int16_t x3_prev;                /* tyre deflection of the last ctl_observe_tyre, counts */
     bool x3_valid;                  /* x3_prev holds an observation since ctl_reset */
-    bool road_step;                 /* the last observation was a road step (sched_step_tc) */
+    bool road_step;                 /* the last observation was a road step (sched_step_tc or
+                                     * sched_wheel_innov) */
+    uint16_t settle_age;            /* periods on the settling path since ctl_reset (saturates
+                                     * at sched_settle) */
 } ecu_tdc_state_t;
 
 typedef struct {

@@ -80,6 +80,7 @@ est_status_t est_init(const est_config_t *cfg, est_state_t *s)
         }
         for (uint8_t i = 0U; i < EST_NY; i++) {
             s->y_prev[i] = 0;
+            s->innov[i] = 0;
         }
         s->started = false;
         st = est_check(cfg);
@@ -248,9 +249,8 @@ est_status_t est_step(const est_config_t *cfg, est_state_t *s, const est_meas_t 
             y_fast[i] = delag(cfg->delag_q28[i], yr[i], s->y_prev[i]);
             s->y_prev[i] = yr[i];
         }
-        int32_t e[EST_NY];
-        innovation(cfg, s->z, y_fast, f_meas_n, lift_term(cfg, s->z, &sat), e, &sat);
-        correct(cfg, s, e, &sat);
+        innovation(cfg, s->z, y_fast, f_meas_n, lift_term(cfg, s->z, &sat), s->innov, &sat);
+        correct(cfg, s, s->innov, &sat);
         output(s, x_hat_counts, &sat);
         predict(cfg, s, f_in_n, lift_term(cfg, s->post, &sat), &sat);
         st = sat ? EST_SATURATED : EST_OK;

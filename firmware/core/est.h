@@ -88,6 +88,7 @@ typedef struct {
     q16_16_t z[EST_NZ];        /* the prior z-(k) of the next step */
     q16_16_t post[EST_NZ];     /* the posterior z+(k) of the last step */
     int16_t y_prev[EST_NY];    /* the last readings (the sensors' filter states) */
+    int32_t innov[EST_NY];     /* e(k) of the last step, Q16.16 sensor counts (0 after init) */
     bool started;              /* y_prev valid */
 } est_state_t;
 

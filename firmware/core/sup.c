@@ -89,6 +89,7 @@ void sup_output(ecu_t *ecu)
             ecu->fault_flags |= ECU_FAULT_FORCE_SAT;
         }
         ctl_observe_tyre(cfg, &ecu->tdc, ecu->x_counts[2]);
+        ctl_observe_wheel(cfg, &ecu->tdc, ecu->est.innov[1]);
         ecu->u_mv = ctl_force_loop(cfg, &ecu->tdc, ecu->r_n, ecu->f_counts,
                                    ctl_vrel(ecu->x_counts[1], ecu->x_counts[3]), &sat);
         if (sat) {

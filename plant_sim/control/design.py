@@ -44,7 +44,8 @@ CONFIG_KEYS = (
     "gamma_max_N_per_V", "phi_hat", "piston_lead", "osc_du_thr_V", "osc_swing", "osc_trip", "osc_window", "osc_shift",
     "osc_max_level", "mode",
     "sched_enabled", "sched_leak_mps_per_N", "sched_slow_mps", "sched_fast_mps", "sched_shift",
-    "sched_off_share", "sched_on_share", "sched_dwell_periods", "sched_step_m", "bypass_close_periods",
+    "sched_off_share", "sched_on_share", "sched_dwell_periods", "sched_step_m", "sched_wheel_innov_q16",
+    "sched_settle_periods", "bypass_close_periods",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
 MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": ("osc_swing", 0.05, 1.0),
@@ -55,10 +56,12 @@ MONITOR_INT = ("osc_window", "osc_shift", "osc_max_level")
 # controller.toml [scheduler.<set>] key -> (range); ratios are of the valve's capacity velocity
 SCHED_KEYS = {"slow_ratio": (0.05, 5.0), "fast_ratio": (0.05, 5.0), "filter_shift": (1, 12),
               "off_share": (1e-6, 1.0 - 1e-6), "on_share": (0.0, 1.0 - 1e-6), "dwell_s": (0.0, 60.0),
-              "step_rate_mps": (0.5, 1000.0)}
+              "step_rate_mps": (0.5, 1000.0), "wheel_innovation_mps2": (0.0, 1000.0),
+              "settle_s": (0.0, 10.0)}
 # [scheduler.<set>] keys that may be left out, and the value then used. No road-step detector:
-# 1000 m/s is 1 m of tyre deflection per period, beyond x3's +-32.8 mm count range.
-SCHED_OPTIONAL = {"step_rate_mps": 1000.0}
+# 1000 m/s is 1 m of tyre deflection per period, beyond x3's +-32.8 mm count range; no wheel
+# cue (0) and no settling periods.
+SCHED_OPTIONAL = {"step_rate_mps": 1000.0, "wheel_innovation_mps2": 0.0, "settle_s": 0.0}
 SCHED_INT = ("filter_shift",)
 MODES = ("tdc", "open_loop")
 
@@ -231,10 +234,12 @@ def _load_scheduler(path: str | Path, sch: Any) -> dict[str, dict[str, float]]:
     return out
 
 
-def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float) -> dict[str, float]:
+def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float,
+                  wheel_lsb: float) -> dict[str, float]:
     """Scheduler config keys for a parameter set (docs/control-law.md, "Mode scheduler"): the flow
     demand law of plant_sim.physics.actuator in piston-velocity units, thresholds = ratio x the valve's
-    capacity velocity. A set without a [scheduler.<set>] table runs active all the time."""
+    capacity velocity. A set without a [scheduler.<set>] table runs active all the time.
+    wheel_lsb: the wheel accelerometer's LSB (m/s^2), the unit of the estimator's innovation."""
     t = ctl.get("scheduler_by_set", {}).get(name)
     if t is None:
         t = {"enabled": False, "slow_ratio": 1.0, "fast_ratio": 1.0, "filter_shift": 1,
@@ -253,6 +258,9 @@ def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float) ->
         "sched_dwell_periods": int(round(t["dwell_s"] / T)),
         # a road step: the tyre deflection's change in one period, on its grid (whole counts)
         "sched_step_m": round(t["step_rate_mps"] * T / X3_SCALE) * X3_SCALE,
+        # the wheel cue in the estimator's unit: Q16.16 wheel-accel counts (est.c's innovation)
+        "sched_wheel_innov_q16": int(round(t["wheel_innovation_mps2"] / wheel_lsb * 65536.0)),
+        "sched_settle_periods": int(round(t["settle_s"] / T)),
     }
 
 
@@ -375,7 +383,7 @@ def controller_config(params: Params | str | Path, mode: str | None = None,
         "piston_lead": ctl["piston_lead"],
         **{name: ctl[name] for name, _, _ in MONITOR_KEYS.values()},
         "mode": mode or ctl["mode"],
-        **scheduler_for(name, act, ctl, T),
+        **scheduler_for(name, act, ctl, T, p.strut_sensors.wheel_accel_lsb),
         # every activation holds the valve at the flow-follow voltage until the bypass is shut
         "bypass_close_periods": math.ceil(p.bypass.close_time / T - 1e-9),
         # informational (not needed by the firmware)

@@ -56,6 +56,10 @@ class GoldenController:
             self.sched_on_share = float(c["sched_on_share"])
             self.sched_dwell = int(c["sched_dwell_periods"])
             self.sched_step = float(c["sched_step_m"])   # road step: |x3(k) - x3(k-1)|, m
+            # road step, second cue: the estimator's wheel-accel innovation below -this (Q16.16
+            # counts as est.c holds it; 0 = off) and the settling periods after a (re)start
+            self.sched_wheel_innov = int(c.get("sched_wheel_innov_q16", 0))
+            self.sched_settle = int(c.get("sched_settle_periods", 0))
         self.close_periods = int(c.get("bypass_close_periods", 0))
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
@@ -89,15 +93,20 @@ class GoldenController:
         self.sched_share = 0.0
         self.sched_age = SCHED_AGE_MAX
         self.close_age = 0       # periods since the bypass was commanded shut
+        self.settle_age = 0      # periods on the settling path since the (re)start
         self.x3_prev: float | None = None   # tyre deflection of the last scheduler period
 
-    def _schedule(self, r: float, vrel: float, x3: float) -> bool:
-        """One scheduler period; returns True when the strut just went from passive to active."""
-        demand = abs(vrel + self.sched_leak * r)    # piston + leakage flow, as piston velocity
-        # a road step (pothole edge, kerb): the tyre deflection moved more in one period than
-        # any ISO 8608 road moves it
+    def _observe(self, x3: float, wheel_innov: int) -> bool:
+        """The road-step detector (ctl_observe_tyre, ctl_observe_wheel): a pothole edge or a kerb.
+        The tyre deflection moved more in one period than any ISO 8608 road moves it, or the
+        wheel accelerometer reads the wheel falling free more than the estimate predicts."""
         step = self.x3_prev is not None and abs(x3 - self.x3_prev) > self.sched_step
         self.x3_prev = x3
+        return step or (self.sched_wheel_innov > 0 and wheel_innov < -self.sched_wheel_innov)
+
+    def _schedule(self, r: float, vrel: float, step: bool) -> bool:
+        """One scheduler period; returns True when the strut just went from passive to active."""
+        demand = abs(vrel + self.sched_leak * r)    # piston + leakage flow, as piston velocity
         event = demand > self.sched_slow
         self.sched_share += self.sched_alpha * ((1.0 if event else 0.0) - self.sched_share)
         self.sched_age = min(self.sched_age + 1, SCHED_AGE_MAX)
@@ -135,7 +144,10 @@ class GoldenController:
         valve actually got (contract step 5)."""
         self.u_a = float(u_a)
 
-    def step(self, x_meas: Sequence[float] | np.ndarray, force_meas: float) -> tuple[float, float]:
+    def step(self, x_meas: Sequence[float] | np.ndarray, force_meas: float,
+             wheel_innov: int = 0) -> tuple[float, float]:
+        """One period; wheel_innov: the estimator's wheel-accel innovation (Q16.16 counts, the
+        ECU's path; 0 on the full state, where the cue never fires)."""
         x = x_meas
         F = float(force_meas)
         vrel = float(x[1]) - float(x[3])
@@ -147,7 +159,17 @@ class GoldenController:
         r = _sat(float(r_raw), self.F_lim)
         self.r_saturated = r != r_raw
         if self.sched_on and self.mode == "tdc":
-            if self._schedule(r, vrel, float(x[2])):
+            step = self._observe(float(x[2]), int(wheel_innov))
+            if self.settle_age < self.sched_settle:
+                # the estimate settling after a (re)start: bypass open, valve at 0 V, no
+                # scheduler history; the last settling period asks the bypass shut
+                self.settle_age += 1
+                self.strut_active = self.settle_age >= self.sched_settle
+                self.close_age = 0
+                self.saturated = False
+                self._restart(F, vrel, 0.0)
+                return r, 0.0
+            if self._schedule(r, vrel, step):
                 # passive -> active: bumpless from the voltage the valve has (the last follow);
                 # the bypass shuts first
                 self._restart(F, vrel, self.u_a)

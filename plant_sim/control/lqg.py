@@ -112,12 +112,13 @@ class FixedLqgController(GoldenLqgController):
                                     int(round(meas.pressure_b / self._p_lsb)))
 
     def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
-        return self.inner.step(*self.estimate(meas))
+        return self.inner.step(*self.estimate(meas), wheel_innov=self.fixed.innovation[1])
 
     def step(self, y: npt.ArrayLike, F: float) -> tuple[float, float]:
         counts = [int(v) for v in np.rint(np.asarray(y, float) / self._y_lsb)]
         dp = int(round(F / self._f_lsb))
-        return self.inner.step(*self.estimate_counts(counts, max(dp, 0), max(-dp, 0)))
+        x, f = self.estimate_counts(counts, max(dp, 0), max(-dp, 0))
+        return self.inner.step(x, f, wheel_innov=self.fixed.innovation[1])
 
     @property
     def x_hat(self) -> np.ndarray:
