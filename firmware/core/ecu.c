@@ -121,6 +121,7 @@ static ecu_cfg_field_t cfg_sched(const ecu_sched_config_t *c)
           (c->sched_off_share > 0) ? (c->sched_off_share - 1) : 0 },
         { ECU_CFG_SCHED_STEP_TC,       c->sched_step_tc,                1, INT32_MAX },
         { ECU_CFG_SCHED_WHEEL_INNOV,   c->sched_wheel_innov,            0, FXP_Q30_ONE },
+        { ECU_CFG_SCHED_ZERO_SHIFT,    (int32_t)c->sched_zero_shift,    0, (int32_t)ECU_SCHED_SHIFT_MAX },
     };
     return c->sched_enabled ? cfg_first_out(t, ECU_CFG_ROWS(t)) : ECU_CFG_OK;
 }
@@ -228,6 +229,8 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
             ecu->x_counts[i] = 0;
         }
         ecu->f_counts = 0;
+        ecu->f_zero_n = 0;
+        ecu->f_zero_age = 0U;
         ecu->chs_counter = 0U;
         ctl_init(&ecu->tdc, 0, 0, 0);
         ecu->r_n = 0;
@@ -359,6 +362,32 @@ static uint8_t emit(ecu_t *ecu, ecu_frame_t *tx, uint8_t cap)
 }
 
 /*
+ * The pressures' force less its offset (docs/control-law.md, "Force zero"): over the first
+ * sched_settle estimator steps after est_init the strut is force-free (INIT and then the
+ * scheduler's settling: bypass open, valve at 0 V), so the pressure difference read there is the
+ * transducers' offset; it is learnt with 2^-sched_zero_shift (the first step takes F) and
+ * subtracted from then on. |F|, |f_zero| <= 2^31: the difference fits int64, the update int32
+ * (f_zero stays within the hull of the F read). Off with sched_zero_shift = 0, the scheduler
+ * off or the open loop (no settling).
+ */
+static q16_16_t force_zeroed(ecu_t *ecu, q16_16_t f_n)
+{
+    const ecu_sched_config_t *c = &ecu->cfg->sched;
+    const bool on = c->sched_enabled && (c->sched_zero_shift > 0U)
+                    && (ecu->cfg->valve.mode == (uint8_t)ECU_MODE_TDC);
+    if (on && (ecu->f_zero_age < c->sched_settle)) {
+        if (ecu->f_zero_age == 0U) {
+            ecu->f_zero_n = f_n;
+        } else {
+            const fxp_acc_t d = (fxp_acc_t)f_n - (fxp_acc_t)ecu->f_zero_n;
+            ecu->f_zero_n = fxp_sat32((fxp_acc_t)ecu->f_zero_n + fxp_rshift_round(d, c->sched_zero_shift));
+        }
+        ecu->f_zero_age++;
+    }
+    return on ? fxp_sat32((fxp_acc_t)f_n - (fxp_acc_t)ecu->f_zero_n) : f_n;
+}
+
+/*
  * The step's state estimate from the newest valid readings (est.h, docs/estimator.md): the filter
  * runs on every step with valid inputs, in every supervisor state, so it has settled when the
  * supervisor qualifies them; x_hat and the measured force then stand in for the state the
@@ -371,11 +400,12 @@ static void estimate(ecu_t *ecu, bool inputs_ok)
 {
     const est_config_t *ec = &ecu->cfg->est;
     if (inputs_ok) {
-        const q16_16_t f_n = est_force_n(ec, ecu->p_a_counts, ecu->p_b_counts);
+        const q16_16_t f_n = force_zeroed(ecu, est_force_n(ec, ecu->p_a_counts, ecu->p_b_counts));
         (void)est_step(ec, &ecu->est, &ecu->meas, f_n, f_n, ecu->x_counts);
         ecu->f_counts = fxp_q16_to_i16(f_n);
     } else {
         (void)est_init(ec, &ecu->est);
+        ecu->f_zero_age = 0U;
     }
 }
 

@@ -202,6 +202,10 @@ typedef struct {
                                      * free fall off a falling edge; 0 = off, [0, 2^30] */
     uint16_t sched_settle;          /* periods after each ctl_reset on the passive path at 0 V
                                      * (the estimate settling), then the activation; 0..65535 */
+    uint8_t sched_zero_shift;       /* force zero: over the first sched_settle estimator steps
+                                     * after est_init (the strut force-free: INIT, then the
+                                     * settling), f_zero <- f_zero + (F - f_zero) 2^-shift (the
+                                     * first step: F); 0 = off, else 1..12 */
     uint8_t bypass_close_periods;   /* periods, 0..255 */
 } ecu_sched_config_t;
 
@@ -267,6 +271,7 @@ typedef enum {
     ECU_CFG_SCHED_ON_SHARE = 0x5006,
     ECU_CFG_SCHED_STEP_TC = 0x5007,
     ECU_CFG_SCHED_WHEEL_INNOV = 0x5008,
+    ECU_CFG_SCHED_ZERO_SHIFT = 0x5009,
     ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x6001,
     ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
     ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
@@ -330,7 +335,9 @@ typedef struct {
     uint16_t p_b_counts;
     est_state_t est;                /* the state estimator */
     int16_t x_counts[4];            /* x_hat of the last step with valid inputs (state counts) */
-    int16_t f_counts;               /* Ap (pA - pB) of that step, whole N */
+    int16_t f_counts;               /* Ap (pA - pB) - f_zero_n of that step, whole N */
+    q16_16_t f_zero_n;              /* the pressure difference's offset, learnt force-free */
+    uint16_t f_zero_age;            /* estimator steps since est_init (saturates at sched_settle) */
     uint8_t chs_counter;            /* CHS_Counter of the newest valid chassis frame */
     ecu_tdc_state_t tdc;
     q16_16_t r_n;                   /* LQR reference of the last step */

@@ -45,7 +45,7 @@ CONFIG_KEYS = (
     "osc_max_level", "mode",
     "sched_enabled", "sched_leak_mps_per_N", "sched_slow_mps", "sched_fast_mps", "sched_shift",
     "sched_off_share", "sched_on_share", "sched_dwell_periods", "sched_step_m", "sched_wheel_innov_q16",
-    "sched_settle_periods", "bypass_close_periods",
+    "sched_settle_periods", "sched_zero_shift", "bypass_close_periods",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
 MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": ("osc_swing", 0.05, 1.0),
@@ -57,12 +57,13 @@ MONITOR_INT = ("osc_window", "osc_shift", "osc_max_level")
 SCHED_KEYS = {"slow_ratio": (0.05, 5.0), "fast_ratio": (0.05, 5.0), "filter_shift": (1, 12),
               "off_share": (1e-6, 1.0 - 1e-6), "on_share": (0.0, 1.0 - 1e-6), "dwell_s": (0.0, 60.0),
               "step_rate_mps": (0.5, 1000.0), "wheel_innovation_mps2": (0.0, 1000.0),
-              "settle_s": (0.0, 10.0)}
+              "settle_s": (0.0, 10.0), "force_zero_shift": (0, 12)}
 # [scheduler.<set>] keys that may be left out, and the value then used. No road-step detector:
 # 1000 m/s is 1 m of tyre deflection per period, beyond x3's +-32.8 mm count range; no wheel
 # cue (0) and no settling periods.
-SCHED_OPTIONAL = {"step_rate_mps": 1000.0, "wheel_innovation_mps2": 0.0, "settle_s": 0.0}
-SCHED_INT = ("filter_shift",)
+SCHED_OPTIONAL = {"step_rate_mps": 1000.0, "wheel_innovation_mps2": 0.0, "settle_s": 0.0,
+                  "force_zero_shift": 0}
+SCHED_INT = ("filter_shift", "force_zero_shift")
 MODES = ("tdc", "open_loop")
 
 
@@ -261,6 +262,7 @@ def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float,
         # the wheel cue in the estimator's unit: Q16.16 wheel-accel counts (est.c's innovation)
         "sched_wheel_innov_q16": int(round(t["wheel_innovation_mps2"] / wheel_lsb * 65536.0)),
         "sched_settle_periods": int(round(t["settle_s"] / T)),
+        "sched_zero_shift": int(t["force_zero_shift"]),
     }
 
 

@@ -60,6 +60,7 @@ class GoldenController:
             # counts as est.c holds it; 0 = off) and the settling periods after a (re)start
             self.sched_wheel_innov = int(c.get("sched_wheel_innov_q16", 0))
             self.sched_settle = int(c.get("sched_settle_periods", 0))
+            self.sched_zero_shift = int(c.get("sched_zero_shift", 0))   # ecu.c force_zeroed
         self.close_periods = int(c.get("bypass_close_periods", 0))
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])

@@ -54,7 +54,7 @@ DEFAULTS = {
     "sched_fast_mps": 1.0, "sched_shift": 1, "sched_off_share": 0.5, "sched_on_share": 0.0,
     "sched_dwell_periods": 0, "bypass_close_periods": 0,
     "sched_step_m": 1.0,                     # no road step: beyond x3's count range
-    "sched_wheel_innov_q16": 0, "sched_settle_periods": 0,
+    "sched_wheel_innov_q16": 0, "sched_settle_periods": 0, "sched_zero_shift": 0,
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
 # ecu_config_t's groups (firmware/core/ecu.h), each with its fields in declaration order
@@ -65,7 +65,7 @@ GROUPS = {
             "phi_hat", "piston_lead"),
     "monitor": ("osc_du_thr_mv", "osc_swing_mv", "osc_trip", "osc_window", "osc_shift", "osc_max_level"),
     "sched": ("sched_enabled", "sched_leak_vc_per_n", "sched_slow_vc", "sched_fast_vc", "sched_shift",
-              "sched_off_share", "sched_on_share", "sched_dwell", "sched_step_tc", "sched_wheel_innov", "sched_settle",
+              "sched_off_share", "sched_on_share", "sched_dwell", "sched_step_tc", "sched_wheel_innov", "sched_settle", "sched_zero_shift",
               "bypass_close_periods"),
     "open_loop": ("ol_gain_mv_per_n", "ol_piston_mv_per_vcount"),
     "supervisor": ("qual_us", "ramp_mv_per_step"),
@@ -130,6 +130,7 @@ def to_fixed(config: Mapping[str, Any]) -> dict[str, Any]:
         "sched_step_tc": _q(float(c["sched_step_m"]) / X_SCALE[2], 1, "sched_step", 1),
         "sched_wheel_innov": _q(c["sched_wheel_innov_q16"], 1, "sched_wheel_innov", 0, 1 << 30),
         "sched_settle": _q(c["sched_settle_periods"], 1, "sched_settle", 0, 65535),
+        "sched_zero_shift": _q(c["sched_zero_shift"], 1, "sched_zero_shift", 0, 12),
         "bypass_close_periods": _q(c["bypass_close_periods"], 1, "bypass_close_periods", 0, 255),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
@@ -191,6 +192,7 @@ def render(config: Mapping[str, Any]) -> str:
         ("sched_step_tc", str(fx["sched_step_tc"]), f"road step: passive at once when |dx3| > {float(config['sched_step_m']):.6g} m per period"),
         ("sched_wheel_innov", str(fx["sched_wheel_innov"]), "road step also when the wheel innovation < -this (Q16.16 counts; 0 = off)"),
         ("sched_settle", f"{fx['sched_settle']}U", "periods passive at 0 V after each (re)start"),
+        ("sched_zero_shift", f"{fx['sched_zero_shift']}U", "force zero over the settling steps, alpha = 2^-shift (0 = off)"),
         ("bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
         ("ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         ("ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),

@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from plant_sim.control.est_golden import FixedEstimator, q16_to_i16
+from plant_sim.control.est_golden import FixedEstimator, q16_to_i16, rshift_round, sat32
 from plant_sim.control.est_header import to_fixed
 from plant_sim.control.estimator import Estimator, count_scales
 from plant_sim.control.golden import GoldenController
@@ -84,6 +84,8 @@ class FixedLqgController(GoldenLqgController):
         self._f_lsb = params.actuator.Ap * s.pressure_lsb
         self._z_scale, _ = count_scales(params)
         self._round = round_inputs
+        self.f_zero = 0          # the force zero (ecu.c force_zeroed), Q16.16 N
+        self.f_zero_age = 0
         self.x_in = np.zeros(4)
         self.f_in = 0.0
         self.counts = [0] * 5
@@ -91,11 +93,26 @@ class FixedLqgController(GoldenLqgController):
     def reset(self) -> None:
         self.inner.reset()
         self.fixed.reset()
+        self.f_zero = 0
+        self.f_zero_age = 0
+
+    def _force_zeroed(self, f: int) -> int:
+        """ecu.c force_zeroed: over the first sched_settle steps (the strut force-free) the
+        pressure difference's offset is learnt (Q16.16 N, 2^-shift; the first step takes F),
+        then subtracted."""
+        g = self.inner
+        shift = getattr(g, "sched_zero_shift", 0) if g.sched_on else 0
+        if shift == 0 or g.mode != "tdc":
+            return f
+        if self.f_zero_age < g.sched_settle:
+            self.f_zero = f if self.f_zero_age == 0 else sat32(self.f_zero + rshift_round(f - self.f_zero, shift))
+            self.f_zero_age += 1
+        return sat32(f - self.f_zero)
 
     def estimate_counts(self, y: Sequence[int], p_a: int, p_b: int) -> tuple[np.ndarray, float]:
         """The core's estimate() on readings in counts (as the bus carries them): (x_hat in SI,
         the force in whole N) as the law gets them; no law step."""
-        f = self.fixed.force_n(p_a, p_b)
+        f = self._force_zeroed(self.fixed.force_n(p_a, p_b))
         x_counts, _status = self.fixed.step(y, f, f)
         x = np.asarray(x_counts, float) * self._z_scale[:4]
         F = float(q16_to_i16(f))
