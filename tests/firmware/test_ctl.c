@@ -585,6 +585,14 @@ static void test_sched_config_ranges(void **state)
     c.sched.sched_step_tc = 0;
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_STEP_TC);
     c = fw_sched_cfg();
+    c.sched.sched_wheel_innov = -1;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_WHEEL_INNOV);
+    c.sched.sched_wheel_innov = FXP_Q30_ONE + 1;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_WHEEL_INNOV);
+    c = fw_sched_cfg();
+    c.sched.sched_zero_shift = 13U;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_ZERO_SHIFT);
+    c = fw_sched_cfg();
     c.sched.sched_off_share = FXP_Q30_ONE;
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_OFF_SHARE);
     c.sched.sched_enabled = false;                            /* unused fields are not checked */
@@ -674,6 +682,69 @@ static void test_sched_road_step(void **state)
     ctl_reset(&s, 0, 0, 0);
     ctl_observe_tyre(&c, &s, -20000);
     assert_false(s.road_step);
+}
+
+/* The wheel cue: an innovation below -sched_wheel_innov is a road step (exactly the threshold is
+ * none); 0 switches the cue off; it only adds to the x3 detector of the same period. */
+static void test_sched_wheel_cue(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_wheel_innov = 310 * FXP_Q16_ONE;        /* ~74 m/s^2 in 0.239 m/s^2 counts */
+    ecu_tdc_state_t s;
+    bool sat = false;
+    ctl_init(&s, 0, 0, 0);
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, -c.sched.sched_wheel_innov);     /* exactly the threshold */
+    assert_false(s.road_step);
+    ctl_observe_wheel(&c, &s, c.sched.sched_wheel_innov + 1);  /* the other sign: no free fall */
+    assert_false(s.road_step);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_true(ctl_strut_active(&s));
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, -c.sched.sched_wheel_innov - 1);  /* one LSB beyond */
+    assert_true(s.road_step);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);      /* calm demand, yet passive */
+    assert_false(ctl_strut_active(&s));
+    ctl_observe_tyre(&c, &s, 0);                        /* the next period starts from x3 alone */
+    assert_false(s.road_step);
+    c.sched.sched_wheel_innov = 0;                      /* off */
+    ctl_observe_wheel(&c, &s, INT32_MIN);
+    assert_false(s.road_step);
+}
+
+/* Settling: for sched_settle periods after ctl_reset the strut rides passive with the valve at
+ * 0 V (not the flow follow), no scheduler history (a fast demand does not count), the last one
+ * asks the bypass shut; then the activation hold and the loop, as without settling. */
+static void test_sched_settle(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_settle = 5U;
+    c.sched.bypass_close_periods = 2U;
+    ecu_tdc_state_t s;
+    bool sat = true;
+    ctl_init(&s, 7, 100, 0);
+    for (uint32_t k = 0U; k < 4U; k++) {
+        ctl_observe_tyre(&c, &s, (int16_t)(k * 20000U));   /* road steps are ignored too */
+        sat = true;
+        assert_int_equal(ctl_force_loop(&c, &s, 500 * FXP_Q16_ONE, 7, 30000, &sat), 0);
+        assert_false(sat);
+        assert_false(ctl_strut_active(&s));
+    }
+    ctl_observe_tyre(&c, &s, (int16_t)(3U * 20000U));   /* the same x3: no step from here on */
+    assert_int_equal(ctl_force_loop(&c, &s, 500 * FXP_Q16_ONE, 7, 100, &sat), 0);
+    assert_true(ctl_strut_active(&s));                  /* the last settling period: shut it */
+    assert_int_equal(s.sched_share, 0);
+    /* the activation hold: the flow follow for bypass_close_periods */
+    const q16_16_t follow = (q16_16_t)(c.open_loop.ol_piston_mv_per_vcount * 100);
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 7, 100, &sat), follow);
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 7, 100, &sat), follow);
+    assert_true(ctl_strut_active(&s));
+    /* ctl_reset settles again */
+    ctl_reset(&s, 7, 100, 0);
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 7, 100, &sat), 0);
+    assert_false(ctl_strut_active(&s));
 }
 
 /* Activation: for bypass_close_periods periods after ctl_reset (and after a switch back to
@@ -792,6 +863,8 @@ int main(void)
         cmocka_unit_test(test_sched_config_ranges),
         cmocka_unit_test(test_sched_fast_trip_dwell_and_restart),
         cmocka_unit_test(test_sched_road_step),
+        cmocka_unit_test(test_sched_wheel_cue),
+        cmocka_unit_test(test_sched_settle),
         cmocka_unit_test(test_sched_matches_double_reference),
     };
     return cmocka_run_group_tests_name("ctl", tests, NULL, NULL);

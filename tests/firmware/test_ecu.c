@@ -483,6 +483,54 @@ static void test_step_estimates_from_the_readings(void **state)
     assert_int_equal(ecu.f_counts, 100 * FW_N_PER_DP);
 }
 
+/* Force zero: over the first sched_settle estimator steps the pressure difference is learnt
+ * (the first step takes it, a constant stays exact) and the estimator and the law get F less it;
+ * then a change of the pressures passes in full; an estimator restart (the rows timing out)
+ * learns afresh; zero_shift = 0 leaves F alone. */
+static void test_force_zero(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_settle = 20U;
+    c.sched.sched_zero_shift = 4U;
+    static ecu_t e;
+    assert_int_equal(ecu_init(&e, &c), ECU_OK);
+    uint32_t seq = 0U;
+    bool restarted = false;
+    for (uint32_t k = 0U; k < 100U; k++) {
+        /* 2100 - 2000 counts to k = 29, then 2150 - 2000; no frames on 60..69 */
+        const uint16_t pa = (k < 30U) ? 2100U : 2150U;
+        if ((k < 60U) || (k >= 70U)) {
+            ecu_frame_t fc = fw_chassis((uint8_t)(seq & 15U), 0, 0, 0, 0U);
+            ecu_frame_t fa = fw_actuator((uint8_t)(seq & 15U), pa, 2000U, 0U);
+            seq++;
+            assert_int_equal(ecu_receive(&e, &fc, k * 1000U), ECU_RX_ACCEPTED);
+            assert_int_equal(ecu_receive(&e, &fa, k * 1000U), ECU_RX_ACCEPTED);
+        }
+        (void)ecu_step(&e, (k * 1000U) + 100U, NULL, 0U);
+        if (k < 30U) {
+            assert_int_equal(e.f_counts, 0);
+        } else if (k < 60U) {
+            assert_int_equal(e.f_counts, 50 * FW_N_PER_DP);     /* the change, in full */
+        } else if (!e.est.started) {
+            restarted = true;                                   /* the rows timed out */
+            assert_true(e.f_zero_age == 0U);
+        } else {
+            /* held readings until the timeout, then learnt afresh at 2150 */
+            assert_int_equal(e.f_counts, restarted ? 0 : (50 * FW_N_PER_DP));
+        }
+    }
+    assert_true(restarted);
+    c.sched.sched_zero_shift = 0U;
+    assert_int_equal(ecu_init(&e, &c), ECU_OK);
+    ecu_frame_t fc = fw_chassis(0U, 0, 0, 0, 0U);
+    ecu_frame_t fa = fw_actuator(0U, 2100U, 2000U, 0U);
+    assert_int_equal(ecu_receive(&e, &fc, 0U), ECU_RX_ACCEPTED);
+    assert_int_equal(ecu_receive(&e, &fa, 0U), ECU_RX_ACCEPTED);
+    (void)ecu_step(&e, 100U, NULL, 0U);
+    assert_int_equal(e.f_counts, 100 * FW_N_PER_DP);
+}
+
 /* With the generated estimator (est_config.h, the seed design) the step's x_hat and force are
  * those of est_step run alone on the same readings, step for step, bit for bit; a step with
  * invalid inputs restarts the filter (its next step equals a fresh one's). */
@@ -555,6 +603,7 @@ int main(void)
         cmocka_unit_test_setup(test_can_health_feeds_the_supervisor, setup),
         cmocka_unit_test_setup(test_step_estimates_from_the_readings, setup),
         cmocka_unit_test_setup(test_step_estimate_is_est_step, setup),
+        cmocka_unit_test_setup(test_force_zero, setup),
     };
     return cmocka_run_group_tests_name("ecu", tests, NULL, NULL);
 }
