@@ -160,7 +160,8 @@ class _QualifiedPath:
     def step_strut(self, meas: StrutMeasurement) -> tuple[float, float]:
         x, F = self.path.estimate(meas)
         self.k += 1
-        return self.path.inner.step(x, F) if self.k > self.q else (0.0, 0.0)
+        return (self.path.inner.step(x, F, wheel_innov=self.path.fixed.innovation[1])
+                if self.k > self.q else (0.0, 0.0))
 
     @property
     def strut_active(self) -> bool:
@@ -211,13 +212,11 @@ def test_core_and_golden_model_open_the_bypass_on_the_same_road_step():
     assert abs(rms(core) - rms(gold)) <= 5e-4 * rms(pas)
 
 
-@pytest.mark.xfail(strict=True, reason="on the estimated tyre deflection the road-step detector sees "
-                   "this pothole's edge 8 periods late (measured: edge k=501, passive from k=509; the "
-                   "full-state x3 gave k=501), and the ride is worse than passive there (RMS accel "
-                   "1.435 vs 1.385 m/s^2 passive, 1.383 full-state): x3 is not measured, the "
-                   "estimator's x3 follows the road step with the filter's lag; no strut cue separates the "
-                   "edge from ISO A-D (docs/control-law.md, scripts/step_signals.py)")
 def test_the_core_opens_the_bypass_within_2_periods_of_the_road_step():
+    """The pothole's falling edge (low_leak, 20 m/s): the estimated x3 alone saw it 8 periods
+    late (k=509 for the edge at k=501); the wheel-innovation cue (ctl_observe_wheel, the wheel
+    falling free) trips within 2 periods (docs/control-law.md, "The ECU's path on bumps and
+    potholes")."""
     _, _, _, k_edge, core = _core_on_pothole()
     print(f"pothole edge k={k_edge}, core passive from k={_first_passive(core, k_edge)}")
     assert _first_passive(core, k_edge) <= k_edge + 2

@@ -116,8 +116,8 @@ def test_piston_compensation_cancels_vrel_change():
     """On the discrete linear actuator with disturbance -(c/a)(1-phi) vrel, the compensation
     value of design.controller_config (c_hat T B_hat / b_hat) cancels a vrel step exactly in
     the period after it; without it the force is knocked off. (This toy plant has no lag to
-    predict: the plain difference, piston_lead = 0.)"""
-    cfg = dict(design.controller_config("seed"), piston_lead=0.0)
+    predict: the plain difference, piston_lead = 0; no settling: the law from k = 0.)"""
+    cfg = dict(design.controller_config("seed"), piston_lead=0.0, sched_settle_periods=0)
     d = cfg["design"]
     a, b, c = d["a_per_s"], d["b_N_per_sV"], d["c_N_per_m"]
     phi = np.exp(-a * T)
