@@ -95,10 +95,12 @@ def test_shipped_controller_goes_passive_where_the_valve_cannot_deliver():
     """low_leak on class D at 30 m/s: the piston flow exceeds the valve's capacity, the scheduler
     opens the bypass (most of the drive passive, the valve following the piston's flow there) and
     the ride stays near the passive car's, where TDC alone rides +139 %; on class A at 10 m/s it
-    stays active and rides better."""
+    stays active and rides better. The first sched_settle periods ride passive at 0 V (the
+    settle after the start), the follow after them."""
     from plant_sim.physics.roads import from_spec
     params = load_params("low_leak")
     cfg = design.controller_config(params)
+    settle = cfg["sched_settle_periods"]
     out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -107,7 +109,9 @@ def test_shipped_controller_goes_passive_where_the_valve_cannot_deliver():
             pas = sim.run_metrics(params, sim.closed_loop(params, road, "passive"))
             res = sim.closed_loop(params, road, "tdc", cfg)
             m = sim.run_metrics(params, res)
+            assert not res["strut_active"][:settle - 1].any() and not res["u"][:settle].any()
             passive = ~res["strut_active"]
+            passive[:settle] = False
             xm = res["x_meas"][passive]
             follow = np.clip(cfg["open_loop_piston_V_per_mps"] * (xm[:, 1] - xm[:, 3]),
                              -params.actuator.v_max, params.actuator.v_max)
@@ -124,7 +128,8 @@ def test_road_step_goes_passive_before_the_strut_locks():
     """The evaluation's pothole (4 cm x 0.5 m) at 20 m/s on low_leak: the tyre deflection jumps
     more in one period than any ISO 8608 road moves it, the scheduler opens the bypass on the
     edge's first period (before the demand trips it) and the ride stays near the passive car's;
-    without the road-step detector the strut locks before the bypass is open (+10 %)."""
+    without the road-step detector the strut locks before the bypass is open (+10 %). (After
+    the start's settle: passive at 0 V for sched_settle periods.)"""
     from plant_sim.physics.roads import event_start, from_spec
     params = load_params("low_leak")
     cfg = design.controller_config(params)
@@ -138,7 +143,8 @@ def test_road_step_goes_passive_before_the_strut_locks():
         res_off = sim.closed_loop(params, road, "tdc", off)
     acc = sim.run_metrics(params, res)["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1.0
     acc_off = sim.run_metrics(params, res_off)["rms_sprung_accel"] / pas["rms_sprung_accel"] - 1.0
-    first_passive = int(np.argmax(~res["strut_active"]))
-    first_passive_off = int(np.argmax(~res_off["strut_active"]))
+    settle = cfg["sched_settle_periods"]
+    first_passive = settle + int(np.argmax(~res["strut_active"][settle:]))
+    first_passive_off = settle + int(np.argmax(~res_off["strut_active"][settle:]))
     assert k_edge <= first_passive <= k_edge + 2 < first_passive_off
     assert acc <= 0.005 and acc_off > 0.05
