@@ -73,8 +73,10 @@ MCU_FLASH = python3 $(MCU_TOOLS)/flash.py --flasher $(FLASHER) --elf $(MCU_ELF) 
 MCU_FLASH_MAX := 32768
 MCU_RAM_MAX   := 8192
 # the core's own budget: 10 KiB since the ECU closes its LQR on the state estimate (issue 17): the
-# estimator est.o (~1.7 KiB of text) joined a core of ~7.1 KiB; the image stays far below 32 KiB
-MCU_CORE_FLASH_MAX := 10240
+# estimator est.o (~1.7 KiB of text) joined a core of ~7.1 KiB; 11 KiB since the sensor monitor
+# (sens.o 0.5 KiB) is wired into ecu_step and the law got its start-up settle, force zero and
+# wheel cue (10.4 KiB measured); the image stays far below 32 KiB (14.0 KiB)
+MCU_CORE_FLASH_MAX := 11264
 MCU_STACK_MAX := 1024
 
 

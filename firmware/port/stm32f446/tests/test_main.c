@@ -245,7 +245,11 @@ static void test_steps_follow_the_sensor_frames(void **state)
     assert_int_equal(g.iwdg_refreshes, g.steps);
     assert_true(g.max_refresh_gap_us <= PORT_TICK_US);   /* < the IWDG's 3.4 ms at its fastest */
     assert_true(g.active_steps >= g.steps - 30U);          /* qualification 20 ms, then ACTIVE */
-    assert_true(g.nonzero_dac_steps >= g.active_steps - 10U);
+    /* the first sched_settle active periods ride the passive path at 0 V (the estimate settling
+     * after the start, ctl.c), then a valve command */
+    const ecu_config_t cfg = CTL_CONFIG_INIT;
+    assert_true((g.nonzero_dac_steps + cfg.sched.sched_settle) >= (g.active_steps - 10U));
+    assert_true(g.nonzero_dac_steps > 0U);
     assert_true(g.energised_steps > 0U);
 }
 
