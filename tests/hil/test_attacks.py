@@ -234,13 +234,18 @@ def test_random_valve_commands_are_applied_one_period_at_most(attacks):
     # in 256: none in some runs) named by the node (a second sender, or a refused counter jump),
     # within the flood only
     from plant_sim.bus.codec import Codec
-    from plant_sim.bus.trace import ID_CMD
+    from plant_sim.bus.trace import ID_CMD, sim_step_tags
     codec = Codec()
     passed_crc = sum(1 for f in attacks["gen"].frames if f.id == ID_CMD and codec.frame_ok(f.id, f.data))
     ev = [e["t"] for e in attacks["node"]["events"] if e["event"] == "cmd_counter_jump"
           or (e["event"] == "second_sender" and e["id"] == "ECU_ValveCmd")]
     print(f"cmd_flood: {passed_crc - len(cmds)} forged frame(s) passed CRC-8; node events at {ev}")
-    assert all(ks <= round(t * 1000) <= ke + REPORT_TAIL_MS for t in ev), ev
+    # cangen runs on the wall clock: in lockstep its frames can reach the bus past the scenario's
+    # window in simulated time, so the window is the span of the frames that failed E2E
+    bad = [int(k) for f, k in zip(attacks["gen"].frames, sim_step_tags(attacks["gen"]))
+           if f.id == ID_CMD and not codec.frame_ok(f.id, f.data)]
+    k0, k1 = min([ks, *bad]), max([ke, *bad])
+    assert all(k0 <= round(t * 1000) <= k1 + REPORT_TAIL_MS for t in ev), (ev, k0, k1)
     assert not ev or passed_crc > len(cmds)                    # no false alarm
     assert ev or passed_crc == len(cmds) or c["rx_lost"], ev   # every forged one seen is named
 

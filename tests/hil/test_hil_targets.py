@@ -44,7 +44,6 @@ ACTIVATION_TRANSIENT = pytest.mark.xfail(strict=True, reason="NOT met: seed's er
 # Since issue 17's phase 2b (the ECU on its estimate, the force from the two chamber pressures),
 # measured in the VM run of 2026-12-17 (fresh clone at bed02a9):
 PRESSURE_NOISE = pytest.mark.xfail(strict=True, reason="NOT met on the estimate: authority's error where reachable is 10.5 % (offline 6.7 %; 8.2 % on the full-state bus): the pressure transducers' noise in the measured force the TDC loop feeds back")
-OPEN_LOOP_BETTER = pytest.mark.xfail(strict=True, reason="on the estimate the open loop (no force feedback) tracks 24.1 % where reachable against the TDC's 28.5 % (seed, class B 10 m/s): the TDC feeds the pressure transducers' 13.6 N RMS noise back; on the full-state bus the TDC tracked better (10.4 %)")
 
 
 @ACTIVATION_TRANSIENT
@@ -71,7 +70,6 @@ def test_authority_keeps_ideal_lqr_reduction(authority_drive):
     assert ret["hil"] >= RETAINED_MIN, ret
 
 
-@OPEN_LOOP_BETTER
 def test_open_loop_tracks_worse_than_tdc(drive, open_loop_drive):
     print("\n  " + tracking_line(open_loop_drive))
     _clean_run(open_loop_drive)

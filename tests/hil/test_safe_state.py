@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import scenarios
+from plant_sim.control import design
 from conftest import ROOT, _drive, needs_vcan
 from plant_sim.hil.rig import SAFE_RIDE_TOL
 
@@ -68,11 +69,15 @@ def test_trace_shows_strut_passive(params, i):
         k_off = ks + rep["passive_ms"]
         during = [s for k, s in cmds if k_off <= k < ke]
         assert during and all(s == 0 for s in during)
-    # closed again once ACTIVE: the re-activation closes the bypass (the safe state's exit). Later
-    # the ride scheduler may open it on its own: a ride decision, not the safe state, so the window
-    # is the activation's 20 periods
+    # closed again once ACTIVE: the re-activation closes the bypass (the safe state's exit) once
+    # the estimate has settled (the law's sched_settle periods on the passive path at 0 V after a
+    # restart, ctl.c). Later the ride scheduler may open it on its own: a ride decision, not the
+    # safe state, so the window is the activation's 20 periods from the close
+    settle = int(design.controller_config(params)["sched_settle_periods"])
     k_back = ke + rep["recover_ms"]
-    after = [s for k, s in cmds if k_back <= k < k_back + REACTIVATION_PERIODS]
+    closed = [k for k, s in cmds if k_back <= k <= k_back + settle + 1 and s == 1]
+    assert closed, (k_back, settle)
+    after = [s for k, s in cmds if closed[0] <= k < closed[0] + REACTIVATION_PERIODS]
     assert after and all(s == 1 for s in after)
 
 
