@@ -237,8 +237,11 @@ def test_random_valve_commands_are_applied_one_period_at_most(attacks):
     from plant_sim.bus.trace import ID_CMD, sim_step_tags
     codec = Codec()
     passed_crc = sum(1 for f in attacks["gen"].frames if f.id == ID_CMD and codec.frame_ok(f.id, f.data))
-    ev = [e["t"] for e in attacks["node"]["events"] if e["event"] == "cmd_counter_jump"
-          or (e["event"] == "second_sender" and e["id"] == "ECU_ValveCmd")]
+    # up to the next attack: the tick flood after it makes the ECU answer forged ticks, which the
+    # node names too (judged by the tick flood's own tests)
+    k_next = min(int(round(b["start"] * 1000)) for b in scenarios.ATTACKS if b["start"] > a["start"])
+    ev = [e["t"] for e in attacks["node"]["events"] if round(e["t"] * 1000) < k_next and (
+          e["event"] == "cmd_counter_jump" or (e["event"] == "second_sender" and e["id"] == "ECU_ValveCmd"))]
     print(f"cmd_flood: {passed_crc - len(cmds)} forged frame(s) passed CRC-8; node events at {ev}")
     # cangen runs on the wall clock: in lockstep its frames can reach the bus past the scenario's
     # window in simulated time, so the window is the span of the frames that failed E2E
