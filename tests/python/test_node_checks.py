@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from plant_sim.bus.codec import Codec
-from plant_sim.bus.trace import ID_CHS, ID_CMD, ID_TICK
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_TICK
 from plant_sim.control.fxcore import FxCore
 from plant_sim.hil import node as nodemod
 from plant_sim.physics.sensors import StrutMeasurement
@@ -75,7 +75,10 @@ class Attacker(threading.Thread):
 def _drive(mode: str | None, steps: int = 400):
     channel = f"node-checks-{os.getpid()}-{mode}"
     core = FxCore("seed", mode="tdc")
-    ecu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    # the ECU's acceptance filter, as vecu sets CAN_RAW_FILTER: a flood of its own TX ID must not
+    # queue up in front of its RIG_Tick (python-can filters in software, frame by frame)
+    rx_filters = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in (ID_CHS, ID_ACT, ID_TICK)]
+    ecu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False, can_filters=rx_filters)
     port = LockstepPort(ecu_bus, core)
     attacker = Attacker(channel, mode) if mode else None
     logs: list[str] = []
