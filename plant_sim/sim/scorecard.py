@@ -235,10 +235,10 @@ def scorecard(pset: str, mets: Mapping[str, Mapping[str, Any]], targets: Targets
                          accel_reduction_retained=retained(rides[run], ideal_ride),
                          tracking=tracking(m) if t.role(run) not in ("reference", "ideal") else None)
     judged = [r for r in (t.shipped, *t.failsafe) if r in runs and runs[r]["verdict"] is not None]
-    ok = lambda r: runs[r]["verdict"]["met"] or runs[r]["verdict"]["passive"]
-    outcome = dict(runs=judged, met=bool(judged) and all(runs[r]["verdict"]["met"] for r in judged),
-                   passive=bool(judged) and all(ok(r) for r in judged)
-                   and not all(runs[r]["verdict"]["met"] for r in judged),
+    met = bool(judged) and all(runs[r]["verdict"]["met"] for r in judged)
+    passive = bool(judged) and not met and all(runs[r]["verdict"]["met"] or runs[r]["verdict"]["passive"]
+                                               for r in judged)
+    outcome = dict(runs=judged, met=met, passive=passive,
                    shipped_present=t.shipped in runs,
                    failsafe_present=any(r in runs for r in t.failsafe))
     return dict(params=pset, reference=t.reference, runs=runs, outcome=outcome)
@@ -288,8 +288,7 @@ def outcome_line(card: Mapping[str, Any], where: str = "") -> str:
                        if not o["shipped_present"] else "NOT judged: no passive run")
     parts = [f"{r} {verdict_text(runs[r]['verdict'])}" for r in o["runs"]]
     tail = "" if o["failsafe_present"] else " (no failsafe run here)"
-    word = "met" if o["met"] else "passive" if o.get("passive") else "NOT met"
-    return head + word + " <- " + " | ".join(parts) + tail
+    return head + verdict_word(o) + " <- " + " | ".join(parts) + tail
 
 
 def format_card(card: Mapping[str, Any], where: str = "") -> str:
