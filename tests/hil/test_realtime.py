@@ -111,8 +111,7 @@ def test_perturbed_source(perturbed):
     """stop: timeout flag, strut passive, 0 V, FAILSAFE within the lockstep bounds; a 20 ms hold:
     timeout, strut passive, then (natively) ACTIVE again within the lockstep bound; a 2 ms hold (below the 3.5 ms RX timeout): the ECU
     keeps stepping on its timer through it (and natively raises no timeout); 25 % fast: the ECU
-    follows the source, a step per sample (no early-step flag exists yet: if the DBC gains one,
-    it must be raised here); the ECU stopped for 20 ms: STEP_LATE in its next ECU_Status."""
+    follows the source, a step per sample, and no step is early (ST_FltStepEarly stays clear); the ECU stopped for 20 ms: STEP_LATE in its next ECU_Status."""
     kind, r = perturbed
     _every_sample_reached_the_ecu(r)
     detect, passive, zero_v, recover = _bounds(r)
@@ -142,5 +141,8 @@ def test_perturbed_source(perturbed):
     elif kind == "fast_25pct":
         e = r["ecu"]
         assert e["sync_steps"] >= LIMITS["fast_sync_share"] * r["samples"], e
-        if r["status"]["early_flag"]:
-            assert r["status"]["step_early"] > 0, r["status"]
+        # 800 us apart is 0.8 periods: not early by the DBC's ST_FltStepEarly (< 0.5 periods, the
+        # port's minimum step interval failed), and vecu's gate keeps bursts from the VM's stalls
+        # at least half a period apart, so neither the port nor the core sees an early step
+        assert e["early_steps"] == 0 and e["min_step_gap_us"] >= 500, e
+        assert r["status"]["early_flag"] and r["status"]["step_early"] == 0, r["status"]
