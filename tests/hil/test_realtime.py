@@ -11,6 +11,7 @@ supervisor's timing against the lockstep campaign's bounds (plant_sim.hil.rig BO
 ECU's own scheduling latency measured in the same replay (sensor->command p99; natively <= 200 us,
 so the lockstep bounds themselves).
 """
+import json
 import os
 
 import pytest
@@ -144,5 +145,6 @@ def test_perturbed_source(perturbed):
         # 800 us apart is 0.8 periods: not early by the DBC's ST_FltStepEarly (< 0.5 periods, the
         # port's minimum step interval failed), and vecu's gate keeps bursts from the VM's stalls
         # at least half a period apart, so neither the port nor the core sees an early step
-        assert e["early_steps"] == 0 and e["min_step_gap_us"] >= 500, e
+        port = json.loads((ROOT / "build" / "hil" / f"test-rt-{kind}" / "ecu.json").read_text())
+        assert port["early_steps"] == 0 and port["min_step_gap_us"] >= 500, port
         assert r["status"]["early_flag"] and r["status"]["step_early"] == 0, r["status"]
