@@ -1099,7 +1099,7 @@ def analyse(out: Path, p: Params, rd: Road, n: int, rec: dict[str, Any], res: di
             fr["safe_state_ride"] = safe_state_ride(p, rd, rec, fr)
     report = {
         "params": p.name, "road": sim.road_info(road_n), "mode": "realtime" if realtime else "lockstep",
-        "loop_mode": mode, "scorecard": scorecard_of(p.name, runs, mode),
+        "loop_mode": mode, "scorecard": scorecard_of(p.name, runs, mode, road_n.spec),
         "runs": runs, "relative_to_passive": rel, "accel_reduction_retained": retained,
         "controller": {k: cfg[k] for k in getattr(design, "CONFIG_KEYS", ()) if k in cfg},
         "design": cfg.get("design"), "rho": cfg.get("rho"),
@@ -1114,15 +1114,16 @@ def analyse(out: Path, p: Params, rd: Road, n: int, rec: dict[str, Any], res: di
     return report
 
 
-def scorecard_of(pset: str, runs: dict[str, Any], mode: str) -> dict[str, Any]:
+def scorecard_of(pset: str, runs: dict[str, Any], mode: str, road: str | None) -> dict[str, Any]:
     """The ride-first scorecard (plant_sim.sim.scorecard) of a HIL run: the bus run is the shipped
     controller when the ECU ran its TDC mode (else it is judged as an alternative controller), the
-    offline runs keep their roles (passive reference, ideal LQR, the same law offline)."""
+    offline runs keep their roles (passive reference, ideal LQR, the same law offline). road: the
+    drive's road spec, as `make sim` gives it, so the "passive" verdict applies the same way."""
     t = scorecard.default_targets()
     names = {"hil": t.shipped if mode == t.shipped else f"hil_{mode}", "passive": t.reference,
              "lqr_ideal_offline": t.ideal[0]}
     mets = {names.get(run, run): m for run, m in runs.items()}
-    return scorecard.compact(scorecard.scorecard(pset, mets, t))
+    return scorecard.compact(scorecard.scorecard(pset, mets, t, road=road))
 
 
 def offline_reference(p: Params, road: Road, mode: str, cfg: dict[str, Any],
