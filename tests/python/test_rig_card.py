@@ -46,7 +46,7 @@ def _sim_word(pset: str, road: str, runs: dict[str, dict[str, Any]]) -> str:
     ("seed", OFF_LIST, 0.995, "NOT met"),         # off the passive list: no excuse
     ("seed", ON_LIST, 0.90, "NOT met"),           # on the list but ridden actively 10 %
     ("low_leak", "iso8608:D:20:10:1", 0.995, "passive"),
-    ("low_leak", "iso8608:C:20:10:1", 0.995, "NOT met"),
+    ("low_leak", "iso8608:B:20:10:1", 0.995, "NOT met"),
 ])
 def test_rig_card_gives_make_sims_word(pset: str, road: str, share: float, word: str) -> None:
     runs = _hil_runs(pset, road, share)
