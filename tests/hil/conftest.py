@@ -13,6 +13,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import scenarios  # noqa: E402
+from plant_sim.sim import scorecard  # noqa: E402
 
 IFACE = os.environ.get("HIL_IFACE", "vcan0")
 PARAMS = os.environ.get("PARAMS", "seed")
@@ -117,7 +118,7 @@ def tracking_line(r) -> str:
         return "n/a" if v is None else f"{100 * v:.1f} %"
     def num(v):
         return "n/a" if v is None else f"{v:.1f} N"
-    return (f"{r['params']} {r['loop_mode']}: ride {'met' if card.get('met') else 'NOT met'}, accel vs passive "
+    return (f"{r['params']} {r['loop_mode']}: ride {scorecard.verdict_word(card or None)}, accel vs passive "
             f"{pct(rel.get('rms_sprung_accel'))}, tyre {pct(rel.get('rms_tire_deflection'))}, reduction retained "
             f"{pct(ret.get('hil'))} of the ideal LQR's (offline {pct(ret.get(r['loop_mode'] + '_offline'))}); "
             f"tracking where reachable {num(ft.get('rms_force_error_reachable'))} "
