@@ -104,3 +104,15 @@ def test_consistency_metrics_and_figures(run_dir: Path, report: dict) -> None:
     assert (run_dir / "metrics.json").exists()
     for png in ("time_traces.png", "time_traces_zoom.png", "force_tracking.png"):
         assert (run_dir / png).stat().st_size > 10_000, png
+
+
+def test_the_ride_card_judges_the_drives_road(report: dict) -> None:
+    """The card rig.analyse builds gets the drive's road, as make sim's does: C 20 is on seed's
+    passive list, so the passive-road checks are applied, with the bus run's active share (this
+    0.3 s drive is 10 % active: not passive, and its outcome says why)."""
+    v = report["scorecard"]["runs"]["tdc"]["verdict"]
+    assert not v["met"]
+    checks = {c["name"]: c for c in v["passive_checks"]}
+    assert checks["active share"]["value"] == pytest.approx(1.0 - report["runs"]["hil"]["strut_passive_share"])
+    assert v["passive"] == all(c["ok"] for c in checks.values())
+    assert "passive road:" in report["scorecard"]["outcome"]["text"]
