@@ -75,6 +75,7 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->x3_prev = 0;
     s->x3_valid = false;
     s->road_step = false;
+    s->cue_rough = 0U;
     s->settle_age = 0U;
 }
 
@@ -92,10 +93,16 @@ void ctl_observe_tyre(const ecu_config_t *cfg, ecu_tdc_state_t *s, int16_t x3_co
 
 void ctl_observe_wheel(const ecu_config_t *cfg, ecu_tdc_state_t *s, int32_t innov_q16)
 {
+    const uint32_t gate = (uint32_t)cfg->sched.sched_cue_rough;
     /* -sched_wheel_innov >= -2^30 (ecu_init): no overflow */
-    if ((cfg->sched.sched_wheel_innov > 0) && (innov_q16 < -cfg->sched.sched_wheel_innov)) {
+    if ((cfg->sched.sched_wheel_innov > 0) && (innov_q16 < -cfg->sched.sched_wheel_innov)
+        && ((gate == 0U) || (s->cue_rough < gate))) {
         s->road_step = true;
     }
+    /* |e| as uint32 (2^31 for INT32_MIN); r - r 2^-sh + |e| 2^-sh <= max(r, |e|) <= 2^31 */
+    const uint32_t a = (innov_q16 < 0) ? (0U - (uint32_t)innov_q16) : (uint32_t)innov_q16;
+    const uint32_t sh = (uint32_t)cfg->sched.sched_cue_shift & 31U;
+    s->cue_rough = (s->cue_rough - (s->cue_rough >> sh)) + (a >> sh);
 }
 
 bool ctl_strut_active(const ecu_tdc_state_t *s)
@@ -107,7 +114,8 @@ bool ctl_strut_active(const ecu_tdc_state_t *s)
  * against the thresholds (whole vcounts) in Q16.16:
  * |vrel| < 2^17 counts -> < 2^33; |leak * r| <= 2^24 * 2^31 = 2^55 before the shift, < 2^39
  * after; |d| < 2^40. The share stays in [0, 2^30] (it moves a fraction 2^-shift toward 0 or 2^30).
- * A road step (s->road_step, the last ctl_observe_tyre) goes passive at once and restarts the dwell.
+ * A road step (s->road_step, the last ctl_observe_tyre / ctl_observe_wheel) goes passive at once
+ * and restarts the dwell at sched_step_age.
  * Returns true when the strut goes from passive to active in this period. */
 static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n, int32_t vrel)
 {
@@ -129,10 +137,14 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
     if (s->strut_active) {
         if (s->road_step || (d > fast) || (dwelt && (s->sched_share > cfg->sched.sched_off_share))) {
             s->strut_active = false;
-            s->sched_age = 0U;
+            s->sched_age = s->road_step ? cfg->sched.sched_step_age : 0U;
         }
     } else if (s->road_step) {
-        s->sched_age = 0U;              /* passive for a dwell after the last road step */
+        /* passive for dwell - step_age periods after the last road step, never shortening a
+         * longer dwell */
+        if (s->sched_age > cfg->sched.sched_step_age) {
+            s->sched_age = cfg->sched.sched_step_age;
+        }
     } else if (dwelt && (s->sched_share < cfg->sched.sched_on_share)) {
         s->strut_active = true;
         s->sched_age = 0U;

@@ -37,6 +37,7 @@ _Static_assert(SENS_NCH == 3U, "ST_SensMon: sens_mon_reason reads three channels
 #define ECU_OSC_LEVEL_MAX      (8U)           /* feedback down to 1/256 */
 #define ECU_SCHED_SHIFT_MAX    (12U)          /* filter time constant up to ~4 s */
 #define ECU_SCHED_LEAK_MAX_Q16 (16777216)     /* 2^24: 256 vcounts per N */
+#define ECU_CUE_SHIFT_MAX      (10U)          /* roughness filter up to ~1 s */
 
 /* One row of a range table: the field, its value and its inclusive range. A bound computed from
  * another field uses one that an earlier table (or an earlier row's guard) has bounded. */
@@ -107,8 +108,9 @@ static ecu_cfg_field_t cfg_monitor(const ecu_monitor_config_t *c, int32_t v_max_
     return cfg_first_out(t, ECU_CFG_ROWS(t));
 }
 
-/* Checked only when the scheduler is on (its fields are unused otherwise); sched_dwell,
- * sched_settle and bypass_close_periods use their whole types. */
+/* Checked only when the scheduler is on (its fields are unused otherwise; ctl.c masks the
+ * roughness shift to 0..31 for a config that leaves it off); sched_dwell, sched_settle and
+ * bypass_close_periods use their whole types. */
 static ecu_cfg_field_t cfg_sched(const ecu_sched_config_t *c)
 {
     const ecu_cfg_range_t t[] = {
@@ -123,6 +125,9 @@ static ecu_cfg_field_t cfg_sched(const ecu_sched_config_t *c)
         { ECU_CFG_SCHED_STEP_TC,       c->sched_step_tc,                1, INT32_MAX },
         { ECU_CFG_SCHED_WHEEL_INNOV,   c->sched_wheel_innov,            0, FXP_Q30_ONE },
         { ECU_CFG_SCHED_ZERO_SHIFT,    (int32_t)c->sched_zero_shift,    0, (int32_t)ECU_SCHED_SHIFT_MAX },
+        { ECU_CFG_SCHED_CUE_ROUGH,     c->sched_cue_rough,              0, FXP_Q30_ONE },
+        { ECU_CFG_SCHED_CUE_SHIFT,     (int32_t)c->sched_cue_shift,     1, (int32_t)ECU_CUE_SHIFT_MAX },
+        { ECU_CFG_SCHED_STEP_AGE,      (int32_t)c->sched_step_age,      0, (int32_t)c->sched_dwell },
     };
     return c->sched_enabled ? cfg_first_out(t, ECU_CFG_ROWS(t)) : ECU_CFG_OK;
 }

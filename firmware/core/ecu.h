@@ -213,6 +213,14 @@ typedef struct {
                                      * after est_init (the strut force-free: INIT, then the
                                      * settling), f_zero <- f_zero + (F - f_zero) 2^-shift (the
                                      * first step: F); 0 = off, else 1..12 */
+    int32_t sched_cue_rough;        /* the wheel cue only while the filtered |innovation| (before
+                                     * this period) is below this, Q16.16 counts: a lone edge on a
+                                     * smooth road, not a rough road's lift-off; 0 = no gate,
+                                     * [0, 2^30] */
+    uint8_t sched_cue_shift;        /* that filter: r <- r - r 2^-shift + |e| 2^-shift, 1..10 */
+    uint16_t sched_step_age;        /* a road step restarts the dwell at this age (passive for
+                                     * sched_dwell - this periods after it); 0 = the whole dwell,
+                                     * [0, sched_dwell] */
     uint8_t bypass_close_periods;   /* periods, 0..255 */
 } ecu_sched_config_t;
 
@@ -281,6 +289,9 @@ typedef enum {
     ECU_CFG_SCHED_STEP_TC = 0x5007,
     ECU_CFG_SCHED_WHEEL_INNOV = 0x5008,
     ECU_CFG_SCHED_ZERO_SHIFT = 0x5009,
+    ECU_CFG_SCHED_CUE_ROUGH = 0x500A,
+    ECU_CFG_SCHED_CUE_SHIFT = 0x500B,
+    ECU_CFG_SCHED_STEP_AGE = 0x500C,
     ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x6001,
     ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
     ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
@@ -338,6 +349,7 @@ typedef struct {
     bool x3_valid;                  /* x3_prev holds an observation since ctl_reset */
     bool road_step;                 /* the last observation was a road step (sched_step_tc or
                                      * sched_wheel_innov) */
+    uint32_t cue_rough;             /* filtered |wheel innovation|, Q16.16 counts (<= 2^31) */
     uint16_t settle_age;            /* periods on the settling path since ctl_reset (saturates
                                      * at sched_settle) */
 } ecu_tdc_state_t;

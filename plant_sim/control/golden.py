@@ -63,6 +63,12 @@ class GoldenController:
             self.sched_wheel_innov = int(c.get("sched_wheel_innov_q16", 0))
             self.sched_settle = int(c.get("sched_settle_periods", 0))
             self.sched_zero_shift = int(c.get("sched_zero_shift", 0))   # ecu.c force_zeroed
+            # the wheel cue's roughness gate (Q16.16 counts of the filtered |innovation|, 0 = no
+            # gate; filter 2^-shift) and the dwell age a road step restarts at (sched_dwell - the
+            # passive window after a step; 0 = the whole dwell)
+            self.sched_cue_rough = int(c.get("sched_cue_rough_q16", 0))
+            self.sched_cue_shift = int(c.get("sched_cue_rough_shift", 1))
+            self.sched_step_age = self.sched_dwell - int(c.get("sched_step_dwell_periods", self.sched_dwell))
         self.close_periods = int(c.get("bypass_close_periods", 0))
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
@@ -100,14 +106,22 @@ class GoldenController:
         self.close_age = 0       # periods since the bypass was commanded shut
         self.settle_age = 0      # periods on the settling path since the (re)start
         self.x3_prev: float | None = None   # tyre deflection of the last scheduler period
+        self.cue_rough = 0       # filtered |wheel innovation|, Q16.16 counts (ctl.c cue_rough)
 
     def _observe(self, x3: float, wheel_innov: int) -> bool:
         """The road-step detector (ctl_observe_tyre, ctl_observe_wheel): a pothole edge or a kerb.
         The tyre deflection moved more in one period than any ISO 8608 road moves it, or the
-        wheel accelerometer reads the wheel falling free more than the estimate predicts."""
+        wheel accelerometer reads the wheel falling free more than the estimate predicts on a road
+        whose filtered |innovation| (before this period) is below the gate: a lone edge on a
+        smooth road, not a rough road's lift-off."""
         step = self.x3_prev is not None and abs(x3 - self.x3_prev) > self.sched_step
         self.x3_prev = x3
-        return step or (self.sched_wheel_innov > 0 and wheel_innov < -self.sched_wheel_innov)
+        cue = (self.sched_wheel_innov > 0 and wheel_innov < -self.sched_wheel_innov
+               and (self.sched_cue_rough == 0 or self.cue_rough < self.sched_cue_rough))
+        a = min(abs(wheel_innov), 1 << 31)
+        sh = self.sched_cue_shift
+        self.cue_rough = self.cue_rough - (self.cue_rough >> sh) + (a >> sh)
+        return step or cue
 
     def _schedule(self, r: float, vrel: float, step: bool) -> bool:
         """One scheduler period; returns True when the strut just went from passive to active."""
@@ -119,9 +133,10 @@ class GoldenController:
             if step or demand > self.sched_fast or (self.sched_age >= self.sched_dwell
                                                     and self.sched_share > self.sched_off):
                 self.strut_active = False
-                self.sched_age = 0
+                self.sched_age = self.sched_step_age if step else 0
         elif step:
-            self.sched_age = 0       # passive for a dwell after the last step
+            # passive for step_dwell after the last step (never shortening a longer dwell)
+            self.sched_age = min(self.sched_age, self.sched_step_age)
         elif self.sched_age >= self.sched_dwell and self.sched_share < self.sched_on_share:
             self.strut_active = True
             self.sched_age = 0

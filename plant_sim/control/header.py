@@ -56,6 +56,7 @@ DEFAULTS = {
     "sched_dwell_periods": 0, "bypass_close_periods": 0,
     "sched_step_m": 1.0,                     # no road step: beyond x3's count range
     "sched_wheel_innov_q16": 0, "sched_settle_periods": 0, "sched_zero_shift": 0,
+    "sched_cue_rough_q16": 0, "sched_cue_rough_shift": 1,   # no gate; sched_step_dwell_periods: the dwell
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
 # ecu_config_t's groups (firmware/core/ecu.h), each with its fields in declaration order
@@ -67,7 +68,7 @@ GROUPS = {
     "monitor": ("osc_du_thr_mv", "osc_swing_mv", "osc_trip", "osc_window", "osc_shift", "osc_max_level"),
     "sched": ("sched_enabled", "sched_leak_vc_per_n", "sched_slow_vc", "sched_fast_vc", "sched_shift",
               "sched_off_share", "sched_on_share", "sched_dwell", "sched_step_tc", "sched_wheel_innov", "sched_settle", "sched_zero_shift",
-              "bypass_close_periods"),
+              "sched_cue_rough", "sched_cue_shift", "sched_step_age", "bypass_close_periods"),
     "open_loop": ("ol_gain_mv_per_n", "ol_piston_mv_per_vcount"),
     "supervisor": ("qual_us", "ramp_mv_per_step"),
 }
@@ -132,6 +133,11 @@ def to_fixed(config: Mapping[str, Any]) -> dict[str, Any]:
         "sched_wheel_innov": _q(c["sched_wheel_innov_q16"], 1, "sched_wheel_innov", 0, 1 << 30),
         "sched_settle": _q(c["sched_settle_periods"], 1, "sched_settle", 0, 65535),
         "sched_zero_shift": _q(c["sched_zero_shift"], 1, "sched_zero_shift", 0, 12),
+        "sched_cue_rough": _q(c["sched_cue_rough_q16"], 1, "sched_cue_rough", 0, 1 << 30),
+        "sched_cue_shift": _q(c["sched_cue_rough_shift"], 1, "sched_cue_rough_shift", 1, 10),
+        "sched_step_age": _q(int(c["sched_dwell_periods"])
+                            - int(c.get("sched_step_dwell_periods", c["sched_dwell_periods"])), 1,
+                            "sched_step_age", 0, 65535),
         "bypass_close_periods": _q(c["bypass_close_periods"], 1, "bypass_close_periods", 0, 255),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
@@ -194,6 +200,9 @@ def render(config: Mapping[str, Any]) -> str:
         ("sched_wheel_innov", str(fx["sched_wheel_innov"]), "road step also when the wheel innovation < -this (Q16.16 counts; 0 = off)"),
         ("sched_settle", f"{fx['sched_settle']}U", "periods passive at 0 V after each (re)start"),
         ("sched_zero_shift", f"{fx['sched_zero_shift']}U", "force zero over the settling steps, alpha = 2^-shift (0 = off)"),
+        ("sched_cue_rough", str(fx["sched_cue_rough"]), "wheel cue only while the filtered |innovation| < this (Q16.16 counts; 0 = no gate)"),
+        ("sched_cue_shift", f"{fx['sched_cue_shift']}U", f"roughness filter alpha = 2^-{fx['sched_cue_shift']}"),
+        ("sched_step_age", f"{fx['sched_step_age']}U", "a road step restarts the dwell at this age (0 = the whole dwell)"),
         ("bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
         ("ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         ("ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),

@@ -110,6 +110,7 @@ static inline ecu_config_t fw_sched_cfg(void)
     c.sched.sched_on_share = 107374182;                      /* 0.1 */
     c.sched.sched_dwell = 50U;
     c.sched.sched_step_tc = 8000;                            /* 8 mm of tyre deflection per period */
+    c.sched.sched_cue_shift = 5U;                            /* wheel cue ungated (sched_cue_rough 0) */
     return c;
 }
 

@@ -655,6 +655,21 @@ static void test_sched_config_ranges(void **state)
     c.sched.sched_zero_shift = 13U;
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_ZERO_SHIFT);
     c = fw_sched_cfg();
+    c.sched.sched_cue_rough = -1;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CUE_ROUGH);
+    c.sched.sched_cue_rough = FXP_Q30_ONE + 1;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CUE_ROUGH);
+    c = fw_sched_cfg();
+    c.sched.sched_cue_shift = 0U;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CUE_SHIFT);
+    c.sched.sched_cue_shift = 11U;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CUE_SHIFT);
+    c = fw_sched_cfg();
+    c.sched.sched_step_age = (uint16_t)(c.sched.sched_dwell + 1U);   /* beyond the dwell */
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_STEP_AGE);
+    c.sched.sched_step_age = c.sched.sched_dwell;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_OK);
+    c = fw_sched_cfg();
     c.sched.sched_off_share = FXP_Q30_ONE;
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_OFF_SHARE);
     c.sched.sched_enabled = false;                            /* unused fields are not checked */
@@ -773,6 +788,79 @@ static void test_sched_wheel_cue(void **state)
     c.sched.sched_wheel_innov = 0;                      /* off */
     ctl_observe_wheel(&c, &s, INT32_MIN);
     assert_false(s.road_step);
+}
+
+/* The roughness gate: the cue fires only while the filtered |innovation| of the periods before is
+ * below sched_cue_rough (a lone edge on a smooth road); the filter r <- r - r/2^sh + |e|/2^sh
+ * follows |e| of either sign, INT32_MIN included, and ctl_reset empties it. */
+static void test_sched_wheel_cue_gate(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_wheel_innov = 310 * FXP_Q16_ONE;
+    c.sched.sched_cue_rough = 34 * FXP_Q16_ONE;           /* ~8 m/s^2 */
+    c.sched.sched_cue_shift = 5U;
+    ecu_tdc_state_t s;
+    ctl_init(&s, 0, 0, 0);
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, -311 * FXP_Q16_ONE);       /* smooth road before: a step */
+    assert_true(s.road_step);
+    assert_int_equal(s.cue_rough, (uint32_t)(311 * FXP_Q16_ONE) >> 5U);
+    for (uint32_t k = 0U; k < 64U; k++) {                 /* a rough road: |e| ~ 100 counts */
+        ctl_observe_tyre(&c, &s, 0);
+        ctl_observe_wheel(&c, &s, ((k & 1U) != 0U) ? (100 * FXP_Q16_ONE) : (-100 * FXP_Q16_ONE));
+    }
+    assert_true(s.cue_rough > (uint32_t)c.sched.sched_cue_rough);
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, -311 * FXP_Q16_ONE);       /* the same edge on it: no step */
+    assert_false(s.road_step);
+    c.sched.sched_cue_rough = 0;                          /* no gate */
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, -311 * FXP_Q16_ONE);
+    assert_true(s.road_step);
+    ctl_reset(&s, 0, 0, 0);
+    assert_int_equal(s.cue_rough, 0U);
+    ctl_observe_wheel(&c, &s, INT32_MIN);                 /* |e| = 2^31: no overflow */
+    assert_int_equal(s.cue_rough, (uint32_t)1U << 26U);
+}
+
+/* sched_step_age: a road step restarts the dwell at this age (passive dwell - age periods after
+ * it), from active and from passive, never shortening a longer dwell; a demand trip keeps the
+ * whole dwell. */
+static void test_sched_step_age(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_step_age = 40U;                         /* of a 50-period dwell: 10 passive */
+    ecu_tdc_state_t s;
+    bool sat = false;
+    ctl_init(&s, 0, 0, 0);
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_tyre(&c, &s, 9000);                       /* a road step */
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_false(ctl_strut_active(&s));
+    assert_int_equal(s.sched_age, 40U);
+    uint32_t n = 1U;
+    while (!ctl_strut_active(&s) && (n < 100U)) {
+        ctl_observe_tyre(&c, &s, 9000);
+        (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+        n++;
+    }
+    assert_int_equal(n, 11U);                             /* the step's period + 10 */
+    s.strut_active = false;                               /* passive early in a whole dwell */
+    s.sched_age = 3U;
+    ctl_observe_tyre(&c, &s, 0);                          /* a step: the longer dwell stays */
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_int_equal(s.sched_age, 4U);
+    s.sched_age = 45U;                                    /* late in it: back to 40 */
+    ctl_observe_tyre(&c, &s, 9000);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_int_equal(s.sched_age, 40U);
+    ctl_init(&s, 0, 0, 0);                                /* a demand trip: the whole dwell */
+    ctl_observe_tyre(&c, &s, 0);
+    (void)ctl_force_loop(&c, &s, 0, 0, 30000, &sat);
+    assert_false(ctl_strut_active(&s));
+    assert_int_equal(s.sched_age, 0U);
 }
 
 /* Settling: for sched_settle periods after ctl_reset the strut rides passive with the valve at
@@ -927,6 +1015,8 @@ int main(void)
         cmocka_unit_test(test_sched_fast_trip_dwell_and_restart),
         cmocka_unit_test(test_sched_road_step),
         cmocka_unit_test(test_sched_wheel_cue),
+        cmocka_unit_test(test_sched_wheel_cue_gate),
+        cmocka_unit_test(test_sched_step_age),
         cmocka_unit_test(test_sched_settle),
         cmocka_unit_test(test_sched_matches_double_reference),
     };
