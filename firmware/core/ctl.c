@@ -99,10 +99,13 @@ void ctl_observe_wheel(const ecu_config_t *cfg, ecu_tdc_state_t *s, int32_t inno
         && ((gate == 0U) || (s->cue_rough < gate))) {
         s->road_step = true;
     }
-    /* |e| as uint32 (2^31 for INT32_MIN); r - r 2^-sh + |e| 2^-sh <= max(r, |e|) <= 2^31 */
-    const uint32_t a = (innov_q16 < 0) ? (0U - (uint32_t)innov_q16) : (uint32_t)innov_q16;
-    const uint32_t sh = (uint32_t)cfg->sched.sched_cue_shift & 31U;
-    s->cue_rough = (s->cue_rough - (s->cue_rough >> sh)) + (a >> sh);
+    if (gate != 0U) {
+        /* the gate's filter (none without a gate): |e| as uint32 (2^31 for INT32_MIN);
+         * r - r 2^-sh + |e| 2^-sh <= max(r, |e|) <= 2^31 */
+        const uint32_t a = (innov_q16 < 0) ? (0U - (uint32_t)innov_q16) : (uint32_t)innov_q16;
+        const uint32_t sh = (uint32_t)cfg->sched.sched_cue_shift & 31U;
+        s->cue_rough = (s->cue_rough - (s->cue_rough >> sh)) + (a >> sh);
+    }
 }
 
 bool ctl_strut_active(const ecu_tdc_state_t *s)

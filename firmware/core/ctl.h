@@ -57,7 +57,7 @@ void ctl_observe_tyre(const ecu_config_t *cfg, ecu_tdc_state_t *s, int16_t x3_co
  * wheel-accel innovation of the same period (est_state_t.innov[1], Q16.16 counts). A value below
  * -cfg->sched.sched_wheel_innov (the wheel falling free off a pothole's edge, which the estimated
  * x3 shows ~8 periods late) sets s->road_step while the filtered |innovation| of the periods
- * before (s->cue_rough, updated here every call) is below sched_cue_rough (0 = no gate: a lone
+ * before (s->cue_rough, updated here every call while there is a gate) is below sched_cue_rough (0 = no gate: a lone
  * edge on a smooth road, not a rough road's lift-off); sched_wheel_innov = 0 leaves it alone. */
 void ctl_observe_wheel(const ecu_config_t *cfg, ecu_tdc_state_t *s, int32_t innov_q16);
 

@@ -118,9 +118,10 @@ class GoldenController:
         self.x3_prev = x3
         cue = (self.sched_wheel_innov > 0 and wheel_innov < -self.sched_wheel_innov
                and (self.sched_cue_rough == 0 or self.cue_rough < self.sched_cue_rough))
-        a = min(abs(wheel_innov), 1 << 31)
-        sh = self.sched_cue_shift
-        self.cue_rough = self.cue_rough - (self.cue_rough >> sh) + (a >> sh)
+        if self.sched_cue_rough:             # the gate's filter (none without a gate)
+            a = min(abs(wheel_innov), 1 << 31)
+            sh = self.sched_cue_shift
+            self.cue_rough = self.cue_rough - (self.cue_rough >> sh) + (a >> sh)
         return step or cue
 
     def _schedule(self, r: float, vrel: float, step: bool) -> bool:

@@ -818,6 +818,10 @@ static void test_sched_wheel_cue_gate(void **state)
     ctl_observe_tyre(&c, &s, 0);
     ctl_observe_wheel(&c, &s, -311 * FXP_Q16_ONE);
     assert_true(s.road_step);
+    const uint32_t kept = s.cue_rough;
+    ctl_observe_wheel(&c, &s, -100 * FXP_Q16_ONE);       /* no gate: no filter either */
+    assert_int_equal(s.cue_rough, kept);
+    c.sched.sched_cue_rough = 34 * FXP_Q16_ONE;
     ctl_reset(&s, 0, 0, 0);
     assert_int_equal(s.cue_rough, 0U);
     ctl_observe_wheel(&c, &s, INT32_MIN);                 /* |e| = 2^31: no overflow */
