@@ -76,6 +76,8 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->x3_valid = false;
     s->road_step = false;
     s->cue_rough = 0U;
+    s->contact = false;
+    s->step_armed = false;
     s->settle_age = 0U;
 }
 
@@ -99,6 +101,8 @@ void ctl_observe_wheel(const ecu_config_t *cfg, ecu_tdc_state_t *s, int32_t inno
         && ((gate == 0U) || (s->cue_rough < gate))) {
         s->road_step = true;
     }
+    /* the tyre back on the road (sched_contact_innov <= 2^30: no overflow) */
+    s->contact = (cfg->sched.sched_contact_innov > 0) && (innov_q16 > cfg->sched.sched_contact_innov);
     if (gate != 0U) {
         /* the gate's filter (none without a gate): |e| as uint32 (2^31 for INT32_MIN);
          * r - r 2^-sh + |e| 2^-sh <= max(r, |e|) <= 2^31 */
@@ -141,6 +145,7 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
         if (s->road_step || (d > fast) || (dwelt && (s->sched_share > cfg->sched.sched_off_share))) {
             s->strut_active = false;
             s->sched_age = s->road_step ? cfg->sched.sched_step_age : 0U;
+            s->step_armed = s->road_step;
         }
     } else if (s->road_step) {
         /* passive for dwell - step_age periods after the last road step, never shortening a
@@ -151,9 +156,18 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
     } else if (dwelt && (s->sched_share < cfg->sched.sched_on_share)) {
         s->strut_active = true;
         s->sched_age = 0U;
+        s->step_armed = false;
         to_active = true;
     } else {
         /* passive, and staying passive */
+    }
+    /* passive after a road step's trip: the tyre's re-contact (the far edge, or the wheel landing
+     * in the pothole) ends the window at most dwell - sched_contact_age periods later */
+    if ((!s->strut_active) && s->step_armed && s->contact) {
+        if (s->sched_age < cfg->sched.sched_contact_age) {
+            s->sched_age = cfg->sched.sched_contact_age;
+        }
+        s->step_armed = false;
     }
     return to_active;
 }

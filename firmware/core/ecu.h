@@ -221,6 +221,11 @@ typedef struct {
     uint16_t sched_step_age;        /* a road step restarts the dwell at this age (passive for
                                      * sched_dwell - this periods after it); 0 = the whole dwell,
                                      * [0, sched_dwell] */
+    int32_t sched_contact_innov;    /* the tyre back on the road: a wheel innovation above +this
+                                     * (Q16.16 counts) while passive after a road step's trip
+                                     * ends the window early (below); 0 = off, [0, 2^30] */
+    uint16_t sched_contact_age;     /* ... the dwell's age then is at least this (passive for at
+                                     * most sched_dwell - this periods more), [0, sched_dwell] */
     uint8_t bypass_close_periods;   /* periods, 0..255 */
 } ecu_sched_config_t;
 
@@ -292,6 +297,8 @@ typedef enum {
     ECU_CFG_SCHED_CUE_ROUGH = 0x500A,
     ECU_CFG_SCHED_CUE_SHIFT = 0x500B,
     ECU_CFG_SCHED_STEP_AGE = 0x500C,
+    ECU_CFG_SCHED_CONTACT_INNOV = 0x500D,
+    ECU_CFG_SCHED_CONTACT_AGE = 0x500E,
     ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x6001,
     ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
     ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
@@ -350,6 +357,8 @@ typedef struct {
     bool road_step;                 /* the last observation was a road step (sched_step_tc or
                                      * sched_wheel_innov) */
     uint32_t cue_rough;             /* filtered |wheel innovation|, Q16.16 counts (<= 2^31) */
+    bool contact;                   /* the last observation's innovation > sched_contact_innov */
+    bool step_armed;                /* passive since a road step's trip, no re-contact yet */
     uint16_t settle_age;            /* periods on the settling path since ctl_reset (saturates
                                      * at sched_settle) */
 } ecu_tdc_state_t;

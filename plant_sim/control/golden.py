@@ -69,6 +69,11 @@ class GoldenController:
             self.sched_cue_rough = int(c.get("sched_cue_rough_q16", 0))
             self.sched_cue_shift = int(c.get("sched_cue_rough_shift", 1))
             self.sched_step_age = self.sched_dwell - int(c.get("sched_step_dwell_periods", self.sched_dwell))
+            # the tyre's re-contact after a road step's trip (wheel innovation above +this, Q16.16
+            # counts, 0 = off) ends the passive window at most contact_dwell periods later
+            self.sched_contact = int(c.get("sched_contact_innov_q16", 0))
+            self.sched_contact_age = self.sched_dwell - int(c.get("sched_contact_dwell_periods",
+                                                                  self.sched_dwell))
         self.close_periods = int(c.get("bypass_close_periods", 0))
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
@@ -107,6 +112,8 @@ class GoldenController:
         self.settle_age = 0      # periods on the settling path since the (re)start
         self.x3_prev: float | None = None   # tyre deflection of the last scheduler period
         self.cue_rough = 0       # filtered |wheel innovation|, Q16.16 counts (ctl.c cue_rough)
+        self.contact = False     # the last observation's innovation above sched_contact
+        self.step_armed = False  # passive since a road step's trip, no re-contact yet
 
     def _observe(self, x3: float, wheel_innov: int) -> bool:
         """The road-step detector (ctl_observe_tyre, ctl_observe_wheel): a pothole edge or a kerb.
@@ -118,6 +125,7 @@ class GoldenController:
         self.x3_prev = x3
         cue = (self.sched_wheel_innov > 0 and wheel_innov < -self.sched_wheel_innov
                and (self.sched_cue_rough == 0 or self.cue_rough < self.sched_cue_rough))
+        self.contact = self.sched_contact > 0 and wheel_innov > self.sched_contact
         if self.sched_cue_rough:             # the gate's filter (none without a gate)
             a = min(abs(wheel_innov), 1 << 31)
             sh = self.sched_cue_shift
@@ -135,13 +143,19 @@ class GoldenController:
                                                     and self.sched_share > self.sched_off):
                 self.strut_active = False
                 self.sched_age = self.sched_step_age if step else 0
+                self.step_armed = step
         elif step:
             # passive for step_dwell after the last step (never shortening a longer dwell)
             self.sched_age = min(self.sched_age, self.sched_step_age)
         elif self.sched_age >= self.sched_dwell and self.sched_share < self.sched_on_share:
             self.strut_active = True
             self.sched_age = 0
+            self.step_armed = False
             return True
+        if not self.strut_active and self.step_armed and self.contact:
+            # the tyre back on the road: the window ends at most contact_dwell periods later
+            self.sched_age = max(self.sched_age, self.sched_contact_age)
+            self.step_armed = False
         return False
     def _restart(self, F: float, vrel: float, u_a: float) -> None:
         """The force loop's memory from the inputs, bumpless from u_a, the monitor's history

@@ -665,6 +665,14 @@ static void test_sched_config_ranges(void **state)
     c.sched.sched_cue_shift = 11U;
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CUE_SHIFT);
     c = fw_sched_cfg();
+    c.sched.sched_contact_innov = -1;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CONTACT_INNOV);
+    c.sched.sched_contact_innov = FXP_Q30_ONE + 1;
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CONTACT_INNOV);
+    c = fw_sched_cfg();
+    c.sched.sched_contact_age = (uint16_t)(c.sched.sched_dwell + 1U);
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CONTACT_AGE);
+    c = fw_sched_cfg();
     c.sched.sched_step_age = (uint16_t)(c.sched.sched_dwell + 1U);   /* beyond the dwell */
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_STEP_AGE);
     c.sched.sched_step_age = c.sched.sched_dwell;
@@ -826,6 +834,59 @@ static void test_sched_wheel_cue_gate(void **state)
     assert_int_equal(s.cue_rough, 0U);
     ctl_observe_wheel(&c, &s, INT32_MIN);                 /* |e| = 2^31: no overflow */
     assert_int_equal(s.cue_rough, (uint32_t)1U << 26U);
+}
+
+/* The tyre's re-contact (innovation above +sched_contact_innov) while passive after a road step's
+ * trip ends the window: the dwell's age at least sched_contact_age, once per trip; not after a
+ * demand trip, not while active, not with sched_contact_innov = 0. */
+static void test_sched_contact(void **state)
+{
+    (void)state;
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_step_age = 10U;                         /* of a 50-period dwell */
+    c.sched.sched_contact_innov = 400 * FXP_Q16_ONE;
+    c.sched.sched_contact_age = 45U;                      /* then 5 periods at most */
+    ecu_tdc_state_t s;
+    bool sat = false;
+    ctl_init(&s, 0, 0, 0);
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, 401 * FXP_Q16_ONE);         /* active: no window to end */
+    assert_true(s.contact);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_true(ctl_strut_active(&s));
+    assert_false(s.step_armed);
+    ctl_observe_tyre(&c, &s, 9000);                       /* a road step: armed */
+    ctl_observe_wheel(&c, &s, 0);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_false(ctl_strut_active(&s));
+    assert_true(s.step_armed);
+    ctl_observe_tyre(&c, &s, 9000);
+    ctl_observe_wheel(&c, &s, 400 * FXP_Q16_ONE);         /* exactly the threshold: no contact */
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_int_equal(s.sched_age, 11U);
+    ctl_observe_tyre(&c, &s, 9000);
+    ctl_observe_wheel(&c, &s, 401 * FXP_Q16_ONE);         /* re-contact: age 45, disarmed */
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_int_equal(s.sched_age, 45U);
+    assert_false(s.step_armed);
+    s.sched_age = 20U;                                    /* a second contact: no effect */
+    ctl_observe_tyre(&c, &s, 9000);
+    ctl_observe_wheel(&c, &s, 401 * FXP_Q16_ONE);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_int_equal(s.sched_age, 21U);
+    ctl_init(&s, 0, 0, 0);                                /* a demand trip: not armed */
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, 0);
+    (void)ctl_force_loop(&c, &s, 0, 0, 30000, &sat);
+    assert_false(ctl_strut_active(&s));
+    assert_false(s.step_armed);
+    ctl_observe_tyre(&c, &s, 0);
+    ctl_observe_wheel(&c, &s, 401 * FXP_Q16_ONE);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_int_equal(s.sched_age, 1U);
+    c.sched.sched_contact_innov = 0;                      /* off */
+    ctl_observe_wheel(&c, &s, INT32_MAX);
+    assert_false(s.contact);
 }
 
 /* sched_step_age: a road step restarts the dwell at this age (passive dwell - age periods after
@@ -1021,6 +1082,7 @@ int main(void)
         cmocka_unit_test(test_sched_wheel_cue),
         cmocka_unit_test(test_sched_wheel_cue_gate),
         cmocka_unit_test(test_sched_step_age),
+        cmocka_unit_test(test_sched_contact),
         cmocka_unit_test(test_sched_settle),
         cmocka_unit_test(test_sched_matches_double_reference),
     };

@@ -218,8 +218,8 @@ def test_the_core_opens_the_bypass_within_2_periods_of_the_road_step():
 def test_authority_pothole_short_passive_window_core_and_golden_model():
     """authority on the 10 m/s tuning pothole: the wheel cue passes its roughness gate on the level
     lead-in, the core and the golden model on the ECU's path go passive on the same period (within
-    2 of the edge) and back to active on the same period, step_dwell_s after it (not the whole
-    dwell), and both ride below the passive car (docs/control-law.md, "Authority: a gated wheel
+    2 of the edge) and back to active on the same period, at most step_dwell_s after it (not the
+    whole dwell; earlier with the tyre's re-contact), and both ride below the passive car (docs/control-law.md, "Authority: a gated wheel
     cue and a short passive window")."""
     p = load_params("authority")
     cfg = design.controller_config(p)
@@ -235,7 +235,7 @@ def test_authority_pothole_short_passive_window_core_and_golden_model():
     k_off = _first_passive(core, k_edge)
     assert k_off == _first_passive(gold, k_edge) <= k_edge + 2
     back = lambda r: k_off + int(np.argmax(r["strut_active"][k_off:]))
-    assert back(core) == back(gold) == k_off + cfg["sched_step_dwell_periods"]
+    assert back(core) == back(gold) <= k_off + cfg["sched_step_dwell_periods"]
     rms = lambda r: float(np.sqrt(np.mean(r["accel"] ** 2)))
     assert abs(rms(core) - rms(gold)) <= 5e-4 * rms(pas)
     assert rms(core) < rms(pas)
