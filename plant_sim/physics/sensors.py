@@ -11,9 +11,13 @@ the core's state counts, plant_sim/control/tuning/state_counts.toml, and quantis
 offline full-state comparison runs only: no car measures x2..x4, and no frame carries them. A
 value beyond the field is clipped to it, counted in `Sensors.saturation_counts` and reported with
 a warning (once per signal, then counted only): nothing is lost silently.
+
+Noise: every part draws from its own stream (`PartNoise`), keyed by the run's seed and the part's
+name, never by its position: a part added to the set leaves every other part's samples as they were.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import warnings
 from collections.abc import Sequence
@@ -137,6 +141,36 @@ def count_formats(path: str | Path = STATE_COUNTS_FILE) -> list[SignalFormat]:
     return [SignalFormat(key, c[k], 0.0, -half, half - 1) for key, k in CHANNELS]
 
 
+def part_stream(seed: int, name: str) -> np.random.Generator:
+    """The white-noise generator of the part `name` in the run `seed`: the run's seed as entropy, the
+    name's SHA-256 as the spawn key (a stable key: Python's hash() is salted per process)."""
+    digest = hashlib.sha256(name.encode()).digest()
+    key = tuple(int.from_bytes(digest[i:i + 4], "little") for i in range(0, len(digest), 4))
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+
+
+class PartNoise:
+    """Standard normal samples, one stream per named part (`part_stream`): `.next()` gives one
+    sample of each part, in `names` order. Drawn NOISE_BLOCK samples a part at a time (one numpy
+    call instead of one per sample: the HIL node measures every 1 ms, ~50x slower under the TCG
+    microVM); a Generator fills sequentially, so the values are those of one draw per sample."""
+
+    NOISE_BLOCK = 1000   # samples of noise drawn per part and numpy call
+
+    def __init__(self, seed: int, names: Sequence[str]) -> None:
+        self._rngs = [part_stream(seed, n) for n in names]
+        self._rows: list[list[float]] = []
+        self._pos = 0
+
+    def next(self) -> list[float]:
+        if self._pos == len(self._rows):
+            self._rows = np.column_stack([g.standard_normal(self.NOISE_BLOCK) for g in self._rngs]).tolist()
+            self._pos = 0
+        row = self._rows[self._pos]
+        self._pos += 1
+        return row
+
+
 class Sensors:
     """`Sensors(params.sensors, seed)`; `.measure(plant) -> Measurement`."""
 
@@ -145,18 +179,11 @@ class Sensors:
         self.formats = count_formats()
         self._noise = [getattr(params, "noise_" + key) for key, _ in CHANNELS]
         self._bias = [getattr(params, "bias_" + key) for key, _ in CHANNELS]
-        self._rng = np.random.default_rng(seed)
+        self._noise_draws = PartNoise(seed, [key for key, _ in CHANNELS])
         self.saturation_counts: dict[str, int] = {f.name: 0 for f in self.formats}
-        # Noise is drawn NOISE_BLOCK samples at a time (one numpy call instead of one per sample:
-        # the HIL node measures every 1 ms, ~50x slower under the TCG microVM). The Generator
-        # fills sequentially, so the values are the ones per-sample standard_normal(5) gives.
-        self._block: list[float] = []
-        self._pos = 0
         # per channel: (bias, noise sd, offset, scale, raw_min, raw_max) for measure_values
         self._chan = tuple((b, sd, f.offset, f.scale, f.raw_min, f.raw_max)
                            for b, sd, f in zip(self._bias, self._noise, self.formats))
-
-    NOISE_BLOCK = 1000   # samples of noise drawn per numpy call
 
     def quantise(self, values: list[float]) -> list[float]:
         """Saturate + quantise five values (x1..x4, force) to their signals, counting clips."""
@@ -181,19 +208,13 @@ class Sensors:
         """measure() as five floats [x1, x2, x3, x4, force] (same values, no array: the HIL node's
         per-step path). Clips are counted and warned about as in quantise()."""
         x1, x2, x3, x4 = plant.state
-        pos = self._pos
-        block = self._block
-        if pos + 5 > len(block):
-            block = self._block = self._rng.standard_normal(5 * self.NOISE_BLOCK).tolist()
-            pos = 0
-        self._pos = pos + 5
+        noise = self._noise_draws.next()
         out = []
-        for t, n, (b, sd, off, sc, lo, hi) in zip((x1, x2, x3, x4, plant.force),
-                                                  block[pos:pos + 5], self._chan):
+        for t, n, (b, sd, off, sc, lo, hi) in zip((x1, x2, x3, x4, plant.force), noise, self._chan):
             v = t + b + sd * n
             raw = round((v - off) / sc)        # SignalFormat.quantise, inlined
             if raw > hi or raw < lo:
-                return self._measure_clipped(x1, x2, x3, x4, plant.force, block[pos:pos + 5])
+                return self._measure_clipped(x1, x2, x3, x4, plant.force, noise)
             out.append(raw * sc + off)
         return out
 
@@ -364,9 +385,8 @@ class StrutSensors:
     pressures of a symmetric servo valve are pA,B = (Ps +- Pl)/2. Each low-pass starts at its
     first input. The parts are checked against their DBC signals (strut_bus). `faults`:
     StrutFault descriptions, applied by the sample's time k T (the first measure() is k = 0); the
-    noise drawn is the same with or without them."""
-
-    NOISE_BLOCK = 1000   # samples of noise drawn per numpy call (as Sensors.NOISE_BLOCK)
+    noise drawn is the same with or without them, and each channel's part has its own stream
+    (PartNoise, keyed by the channel's name)."""
 
     def __init__(self, params: Params, seed: int = 0, T: float = 1e-3,
                  dbc_path: str | Path = DBC_PATH, faults: Sequence[StrutFault] = ()) -> None:
@@ -375,10 +395,8 @@ class StrutSensors:
         self._Ap = params.actuator.Ap
         self._Ps = params.actuator.Ps
         self._T = T
-        self._rng = np.random.default_rng(seed)
+        self._noise_draws = PartNoise(seed, [c.name for c in self.channels])
         self._state: list[float] | None = None
-        self._block: list[float] = []
-        self._pos = 0
         self._chan = tuple((c.pole, 1.0 - c.pole, c.bias, c.sd, c.lo, c.hi, c.lsb) for c in self.channels)
         self._faults = tuple(faults)
         self._k = 0
@@ -396,8 +414,7 @@ class StrutSensors:
     def measure_values(self, plant: StrutMeasured) -> list[float]:
         """The five readings [body accel, wheel accel, travel, pressure A, pressure B] (SI, on each
         part's LSB grid: STRUT_SIGNALS order), as measure() gives them without the dataclass (the
-        HIL node's per-step path). Noise is drawn in blocks; the Generator fills sequentially, so
-        the values are those of one standard_normal(5) per sample."""
+        HIL node's per-step path)."""
         P = plant.p_load
         t_s = self._k * self._T
         self._k += 1
@@ -407,13 +424,7 @@ class StrutSensors:
         for flt in active:
             if flt.mode == "drift":     # the part's offset, before its low-pass
                 true[STRUT_SIGNALS.index(flt.channel)] += flt.rate * (t_s - flt.onset)
-        n = len(self._chan)
-        pos = self._pos
-        if pos + n > len(self._block):
-            self._block = self._rng.standard_normal(n * self.NOISE_BLOCK).tolist()
-            pos = 0
-        self._pos = pos + n
-        noise = self._block[pos:pos + n]
+        noise = self._noise_draws.next()
         if self._state is None:
             self._state = [t + ch[2] for t, ch in zip(true, self._chan)]
         st = self._state

@@ -10,8 +10,10 @@ import pytest
 from plant_sim.dbcfile import sensor_signals
 from plant_sim.physics.params import load_params
 from plant_sim.physics.plant import Plant
-from plant_sim.physics.sensors import (CHANNELS, DBC_PATH, SensorRangeWarning, Sensors, StrutBusError,
-                                       StrutSensors, state_counts, strut_bus, strut_channels)
+from plant_sim.physics import sensors as sensors_mod
+from plant_sim.physics.sensors import (CHANNELS, DBC_PATH, PartNoise, SensorRangeWarning, Sensors,
+                                       StrutBusError, StrutSensors, state_counts, strut_bus,
+                                       strut_channels)
 
 DB = cantools.database.load_file(str(DBC_PATH))
 COUNTS = state_counts()
@@ -114,7 +116,7 @@ def test_strut_bus_mismatch_raises(tmp_path):
 
 
 def test_strut_measure_values_is_measure():
-    """The node's per-step path gives the readings measure() gives (one noise stream)."""
+    """The node's per-step path gives the readings measure() gives (the same noise streams)."""
     p = load_params("seed")
     a, b = StrutSensors(p, seed=3), StrutSensors(p, seed=3)
     for k in range(2500):         # across a noise block
@@ -123,3 +125,45 @@ def test_strut_measure_values_is_measure():
         v = b.measure_values(fake)
         assert list(m.readings) == v
         assert m.force == b.force(v)
+
+
+def test_each_part_has_its_own_noise_stream():
+    """A part's samples depend on the run's seed and its own name only: adding parts before, between
+    or after the others (or reordering them) leaves every other part's samples bit-identical, across
+    noise blocks; another seed or another name is another stream."""
+    names = ["body_accel", "wheel_accel", "height"]
+    n = 2 * PartNoise.NOISE_BLOCK + 7
+
+    def samples(seed, parts):
+        noise = PartNoise(seed, parts)
+        rows = [noise.next() for _ in range(n)]
+        return {name: [r[i] for r in rows] for i, name in enumerate(parts)}
+
+    base = samples(11, names)
+    more = samples(11, ["a_new_part", "height", "body_accel", "another_part", "wheel_accel"])
+    for name in names:
+        assert more[name] == base[name]
+    assert samples(12, names)["height"] != base["height"]
+    assert more["a_new_part"] != base["body_accel"]
+
+
+def test_adding_a_strut_part_leaves_the_others_readings(monkeypatch):
+    """The strut's sensor set with and without one more part (a piston LVDT on x1, as a sixth
+    channel of the same kind as the height sensor): the five parts read bit-identical values, noise
+    included; the new part's own noise is drawn (its stream exists) but takes none of theirs."""
+    p = load_params("seed")
+    plain = StrutSensors(p, seed=7)
+    base_channels = sensors_mod.strut_channels
+
+    def with_lvdt(params, T):
+        chans = base_channels(params, T)
+        height = next(c for c in chans if c.name == "height")
+        return chans + (dataclasses.replace(height, name="piston_position", lsb=8e-4),)
+
+    monkeypatch.setattr(sensors_mod, "strut_channels", with_lvdt)
+    monkeypatch.setattr(sensors_mod, "strut_bus", lambda chans, dbc_path=DBC_PATH: {})  # not on this DBC
+    more = StrutSensors(p, seed=7)
+    assert [c.name for c in more.channels][-1] == "piston_position"
+    for k in range(2500):         # across a noise block
+        fake = FakeStrut(0.01 * np.sin(0.01 * k), 2.0 * np.cos(0.02 * k), 30.0 * np.sin(0.05 * k), 1e6)
+        assert more.measure_values(fake)[:5] == plain.measure_values(fake)
