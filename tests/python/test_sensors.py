@@ -148,22 +148,23 @@ def test_each_part_has_its_own_noise_stream():
 
 
 def test_adding_a_strut_part_leaves_the_others_readings(monkeypatch):
-    """The strut's sensor set with and without one more part (a piston LVDT on x1, as a sixth
-    channel of the same kind as the height sensor): the five parts read bit-identical values, noise
-    included; the new part's own noise is drawn (its stream exists) but takes none of theirs."""
+    """The strut's sensor set with and without one more part (a second height-type part on x1,
+    appended as the last channel): every other part reads bit-identical values, noise included;
+    the new part's own noise is drawn (its stream exists) but takes none of theirs."""
     p = load_params("seed")
     plain = StrutSensors(p, seed=7)
+    n = len(plain.channels)
     base_channels = sensors_mod.strut_channels
 
-    def with_lvdt(params, T):
+    def with_extra(params, T):
         chans = base_channels(params, T)
         height = next(c for c in chans if c.name == "height")
-        return chans + (dataclasses.replace(height, name="piston_position", lsb=8e-4),)
+        return chans + (dataclasses.replace(height, name="extra_height", lsb=8e-4),)
 
-    monkeypatch.setattr(sensors_mod, "strut_channels", with_lvdt)
+    monkeypatch.setattr(sensors_mod, "strut_channels", with_extra)
     monkeypatch.setattr(sensors_mod, "strut_bus", lambda chans, dbc_path=DBC_PATH: {})  # not on this DBC
     more = StrutSensors(p, seed=7)
-    assert [c.name for c in more.channels][-1] == "piston_position"
+    assert [c.name for c in more.channels] == [c.name for c in plain.channels] + ["extra_height"]
     for k in range(2500):         # across a noise block
         fake = FakeStrut(0.01 * np.sin(0.01 * k), 2.0 * np.cos(0.02 * k), 30.0 * np.sin(0.05 * k), 1e6)
-        assert more.measure_values(fake)[:5] == plain.measure_values(fake)
+        assert more.measure_values(fake)[:n] == plain.measure_values(fake)
