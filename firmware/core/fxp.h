@@ -66,22 +66,22 @@ static inline int32_t fxp_sub_sat(int32_t a, int32_t b)
  * Arithmetic right shift with round-to-nearest: floor(v / 2^sh + 1/2), 0 <= sh <= 62.
  * Requires |v| < 2^62 so that v + 2^(sh-1) cannot overflow; every caller's operands are
  * bounded well below that (documented at the call site).
+ * Branch-free on the magnitude-free offset form: u = v + 2^(sh-1) + 2^63 (mod 2^64) is the
+ * rounded value offset into [0, 2^64), so floor(u / 2^sh) = floor((v + 2^(sh-1)) / 2^sh) +
+ * 2^(63-sh) exactly (2^sh divides 2^63). q < 2^63 and the offset 2^(63-sh) <= 2^62 are int64:
+ * the result is their signed difference, no implementation-defined conversion. On the
+ * Cortex-M4 the offset is one add to the high word and the shift three instructions, no branch
+ * (issue 17: the branch on the sign and the negated path cost 3-8 instructions per rounding).
  */
 static inline fxp_acc_t fxp_rshift_round(fxp_acc_t v, uint8_t sh)
 {
     fxp_acc_t r = v;
     if (sh > 0U) {
-        const uint8_t sh1 = (uint8_t)(sh - 1U);
-        const uint64_t half_u = (uint64_t)1U << sh1;
-        const fxp_acc_t t = v + (fxp_acc_t)half_u;
-        if (t >= 0) {
-            const uint64_t q = (uint64_t)t >> sh;
-            r = (fxp_acc_t)q;
-        } else {
-            /* floor(t / 2^sh) = -(((-t) - 1) >> sh) - 1: every operand stays in range */
-            const uint64_t q = (uint64_t)(-(t + 1)) >> sh;
-            r = -(fxp_acc_t)q - 1;
-        }
+        const uint64_t half_u = (uint64_t)1U << (uint8_t)(sh - 1U);
+        const uint64_t u = ((uint64_t)v + half_u) + ((uint64_t)1U << 63U);
+        const uint64_t q = u >> sh;
+        const uint64_t off = (uint64_t)1U << (uint8_t)(63U - sh);
+        r = (fxp_acc_t)q - (fxp_acc_t)off;
     }
     return r;
 }
