@@ -52,8 +52,11 @@ MCU_CORE_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) $(MCU_INC)
 MCU_CFG_DIR = $(MCU_OUT)/gen/$(1)
 MCU_PORT_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) -I$(call MCU_CFG_DIR,$(PARAMS)) $(MCU_INC) \
                    -DPORT_LOCKSTEP=$(MCU_LOCKSTEP) -DPORT_SYNC=$(MCU_SYNC)
-# Generated cantools code: same flags minus the ones its output is not written for.
-MCU_GEN_CFLAGS  := $(filter-out -Wconversion -Wsign-conversion,$(MCU_CORE_CFLAGS))
+# Generated cantools code: same flags minus the ones its output is not written for, and minus
+# -ffreestanding: its packers clear the frame with memset(dst, 0, DLC), which GCC expands in line
+# (two stores) only with the builtins on; as a call it cost ~45 instructions per frame, ~90 of
+# the control step on a status step (issue 17, make pil). The core itself has no library call.
+MCU_GEN_CFLAGS  := $(filter-out -Wconversion -Wsign-conversion -ffreestanding,$(MCU_CORE_CFLAGS))
 MCU_LDFLAGS := $(MCU_CPU) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--print-memory-usage \
                -T $(MCU_DIR)/stm32f446re.ld -Wl,-Map=$(MCU_OUT)/$(MCU_NAME).map -Wl,--cref
 
