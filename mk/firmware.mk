@@ -29,8 +29,9 @@ FW_BUILD   := $(BUILD)/fw
 CANTOOLS   := $(VENV)/bin/cantools
 # the parameter sets and the strut sensor parts every set shares
 PARAM_FILES := $(wildcard plant_sim/params/*.toml) $(wildcard plant_sim/params/parts/*.toml)
-CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py plant_sim/control/supervisor.py $(wildcard plant_sim/control/tuning/*.toml) \
-              $(PARAM_FILES)
+# (header.py writes the sensor monitor's thresholds into CTL_CONFIG_INIT too: sens_monitor.py)
+CTL_DEPS   := plant_sim/control/header.py plant_sim/control/design.py plant_sim/control/supervisor.py \
+              plant_sim/control/sens_monitor.py $(wildcard plant_sim/control/tuning/*.toml) $(PARAM_FILES)
 EST_DEPS   := plant_sim/control/est_header.py plant_sim/control/estimator.py plant_sim/physics/sensors.py \
               plant_sim/physics/quarter_car.py $(wildcard plant_sim/control/tuning/*.toml) $(PARAM_FILES)
 SENS_DEPS  := plant_sim/control/sens_monitor.py plant_sim/physics/sensors.py plant_sim/control/tuning/sensor_monitor.toml \

@@ -12,8 +12,10 @@ strut readings as counts and the bias estimates of the bit-exact estimator (est.
    10/20/30 m/s x road seeds, bump and pothole at 10/20 m/s), every drive with the rated worst
    biases of [strut_sensors], plus 60 s drives with both accelerometer biases at + and - the
    rated worst value (scripts/lqg_matrix.py's drift road). Printed: trips, and per channel the
-   largest repeat run, rail run and |bias estimate| / rated against the thresholds.
-2. Each fault (stuck, dropout to 0 and to the rail, saturated, drift at two rates) on each channel,
+   largest repeat run, rail run and |bias estimate| / rated against the thresholds; for the chamber
+   pressures the largest |pA + pB - Ps| and the longest run beyond its limit.
+2. Each fault (stuck, dropout to 0 and to the rail, saturated, drift at two rates) on each channel
+   (the pressures drift at 10 and 1 x their rated bias per s: at 0.1 x the sum needs ~80 s),
    onset 4 s into an untuned road: the latency to the verdict against the monitor's bound
    (plant_sim.hil.strut_faults.detect_latency_ms), the reason, and the times the supervisor's
    existing reaction then gives (plant_sim.hil.rig BOUND_* with the latency in place of the RX
@@ -39,14 +41,14 @@ import numpy as np  # noqa: E402
 
 import lqg_matrix  # noqa: E402
 import ride_matrix as rm  # noqa: E402
-from plant_sim.control.sens_golden import SENS_FAULT, WHY_NAMES, SensorMonitor  # noqa: E402
-from plant_sim.control.sens_monitor import CHANNELS, N_BIAS, describe, thresholds, to_fixed  # noqa: E402
+from plant_sim.control.sens_golden import DRIFT_PSUM, N_CH, SENS_FAULT, WHY_NAMES, SensorMonitor  # noqa: E402
+from plant_sim.control.sens_monitor import CHANNELS, N_BIAS, PRESSURES, describe, thresholds, to_fixed  # noqa: E402
 from plant_sim.control.sens_vectors import monitor_inputs  # noqa: E402
 from plant_sim.hil import rig  # noqa: E402
 from plant_sim.hil import strut_faults as sf  # noqa: E402
 from plant_sim.physics.params import Params, load_params, param_sets  # noqa: E402
 from plant_sim.physics.roads import from_spec  # noqa: E402
-from plant_sim.physics.sensors import StrutFault  # noqa: E402
+from plant_sim.physics.sensors import StrutFault, strut_part  # noqa: E402
 from plant_sim.sim.closed_loop import SENSOR_SEED, closed_loop  # noqa: E402
 
 RUN = "lqg_fx"
@@ -54,6 +56,8 @@ FAULT_ROAD = "iso8608:C:20:10:11"        # untuned road seed
 DRIFT_FAULT_ROAD = "iso8608:C:20:20:11"  # drift: 16 s after the onset
 ONSET_S = 4.0
 DRIFT_RATES = (1.0, 0.1)                 # x the rated worst bias per s
+PRESSURE_DRIFT_RATES = (10.0, 1.0)       # the pressures' (8 s bound at 1 x: the 16 s after the onset hold it)
+WHY_BIT = {v.upper(): b for b, v in WHY_NAMES.items()}   # ST_SensMon name -> SENS_WHY_* bit
 # the supervisor's reaction after a verdict: the rig's bounds less their RX timeout
 REACTION_MS = {"status flag": rig.BOUND_DETECT_MS - rig.RX_TIMEOUT_MS,
                "strut passive": rig.BOUND_PASSIVE_MS - rig.RX_TIMEOUT_MS,
@@ -68,7 +72,7 @@ def _params(pset: str, bias_sign: float) -> Params:
 def monitored(pset: str, road: str, faults: tuple[StrutFault, ...] = (), bias_sign: float = 1.0) -> dict[str, Any]:
     """One drive with the monitor on it: first verdict (period, mask, reasons) and per channel the
     largest repeat run off the rail, run of readings at the rail, |bias| / rated and run beyond
-    the bias limit; the force F."""
+    the bias limit; the largest |pA + pB - Ps| (counts) and run beyond its limit; the force F."""
     p = _params(pset, bias_sign)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # rail clips on potholes: the monitor's business here
@@ -82,21 +86,26 @@ def monitored(pset: str, road: str, faults: tuple[StrutFault, ...] = (), bias_si
     first = None
     rep = [0] * len(CHANNELS)
     rail = [0] * len(CHANNELS)
-    beyond = [0] * N_BIAS
+    beyond = [0] * len(mon.beyond)
     bmax = [0.0] * N_BIAS
+    psum_max = 0.0
+    ps = thresholds(p)["pressure_sum"]
+    psum_counts = ps["psum"] / ps["lsb"]
     for k, row in enumerate(tab):
-        st, mask = mon.step([int(v) for v in row[:3]], [int(v) for v in row[3:]])
-        at = [abs(int(v)) >= r for v, r in zip(row[:3], fx["rail"])]
+        st, mask = mon.step([int(v) for v in row[:N_CH]], [int(v) for v in row[N_CH:]])
+        at = [int(v) >= r or int(v) <= lo for v, r, lo in zip(row[:N_CH], fx["rail"], fx["rail_lo"])]
         rep = [a if at_i else max(a, b) for a, b, at_i in zip(rep, mon.repeats, at)]
         rail = [max(a, b + 1) if at_i else a for a, b, at_i in zip(rail, mon.repeats, at)]
         beyond = [max(a, b) for a, b in zip(beyond, mon.beyond)]
-        bmax = [max(bmax[i], abs(int(row[3 + i])) / lsb_q16[i] / rated[i]) for i in range(N_BIAS)]
+        bmax = [max(bmax[i], abs(int(row[N_CH + i])) / lsb_q16[i] / rated[i]) for i in range(N_BIAS)]
+        i_a, i_b = (CHANNELS.index(c) for c in PRESSURES)
+        psum_max = max(psum_max, abs(int(row[i_a]) + int(row[i_b]) - psum_counts))
         if st == SENS_FAULT and first is None:
             first = dict(k=k, mask=mask, why=list(mon.why))
             if faults:
                 break                       # a fault run ends at its verdict (the rest is the safe state)
     return dict(set=pset, road=road, bias_sign=bias_sign, first=first, max_repeats=rep, max_rail=rail,
-                max_beyond=beyond, max_bias_rel=bmax, F=res["F"][:len(tab) + 1].tolist())
+                max_beyond=beyond, max_bias_rel=bmax, max_psum_counts=psum_max, F=res["F"][:len(tab) + 1].tolist())
 
 
 def _job(args: tuple) -> dict[str, Any]:
@@ -113,15 +122,19 @@ def fault_cases(p: Params) -> list[tuple[str, str, StrutFault]]:
     """(kind, label, fault) of every case on one parameter set."""
     out = []
     for ch in CHANNELS:
-        rng = getattr(p.strut_sensors, ch + "_range")
+        rng = getattr(p.strut_sensors, strut_part(ch) + "_range")
         out.append(("strut_stuck", "stuck", StrutFault(ch, "stuck", ONSET_S)))
         out.append(("strut_dropout", "dropout 0", StrutFault(ch, "dropout", ONSET_S)))
         out.append(("strut_dropout", "dropout low rail", StrutFault(ch, "dropout", ONSET_S, value=-rng)))
         out.append(("strut_saturated", "saturated high", StrutFault(ch, "saturated", ONSET_S)))
         out.append(("strut_saturated", "saturated low", StrutFault(ch, "saturated", ONSET_S, value=-1.0)))
-    for ch in CHANNELS[:N_BIAS]:
+    for ch, rates in ((c, DRIFT_RATES) for c in CHANNELS[:N_BIAS]):
         rated = abs(getattr(p.strut_sensors, ch + "_bias"))
-        for m in DRIFT_RATES:
+        for m in rates:
+            out.append(("strut_drift", f"drift {m:g} x rated/s", StrutFault(ch, "drift", ONSET_S, rate=m * rated)))
+    for ch in PRESSURES:
+        rated = abs(p.strut_sensors.pressure_bias)
+        for m in PRESSURE_DRIFT_RATES:
             out.append(("strut_drift", f"drift {m:g} x rated/s", StrutFault(ch, "drift", ONSET_S, rate=m * rated)))
     return out
 
@@ -163,6 +176,12 @@ def clean_table(rows: list[dict[str, Any]]) -> tuple[str, int]:
                         f"{b['road']} bias {b['bias_sign']:+g}), longest run beyond the limit {bb['max_beyond'][i]} of "
                         f"{fx['drift_periods']} ({bb['road']})")
             lines.append(txt)
+        ps = max(rs, key=lambda r: r["max_psum_counts"])
+        pb = max(rs, key=lambda r: r["max_beyond"][DRIFT_PSUM])
+        lim = thresholds(p)["pressure_sum"]
+        lines.append(f"    pressure sum |pA + pB - Ps| up to {ps['max_psum_counts']:.2f} counts (limit "
+                     f"{lim['limit'] / lim['lsb']:.2f}; {ps['road']}), longest run beyond the limit "
+                     f"{pb['max_beyond'][DRIFT_PSUM]} of {fx['drift_periods']} ({pb['road']})")
     return "\n".join(lines), trips
 
 
@@ -182,8 +201,10 @@ def fault_table(res: dict[str, Any]) -> tuple[str, int]:
             continue
         lat = r["first"]["k"] - k0 + 1
         why = r["first"]["why"][CHANNELS.index(f.channel)]
-        expect = {"stuck": 1, "dropout": 2 if (f.value or 0.0) < 0 else 1, "saturated": 2, "drift": 4}[f.mode]
-        ok = lat <= bound and (why & expect) != 0 and r["first"]["mask"] == 1 << CHANNELS.index(f.channel)
+        expect = WHY_BIT[sf.expected_reason(kind, {"channel": f.channel, "value": f.value}, p)]
+        # a pressure sum's drift is a verdict on both pressure channels
+        chans = PRESSURES if (f.mode == "drift" and f.channel in PRESSURES) else (f.channel,)
+        ok = lat <= bound and (why & expect) != 0 and r["first"]["mask"] == sum(1 << CHANNELS.index(c) for c in chans)
         bad += not ok
         n = min(len(r["F"]), len(ref[s]["F"]))
         dF = float(np.max(np.abs(np.asarray(r["F"][k0:n]) - np.asarray(ref[s]["F"][k0:n])))) if n > k0 else 0.0

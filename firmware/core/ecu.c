@@ -18,7 +18,6 @@ _Static_assert((uint32_t)ECU_STATE_FAILSAFE == SUSPENSION_ECU_STATUS_ST_STATE_FA
 _Static_assert((uint32_t)ECU_MODE_TDC == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_TDC_CHOICE, "ST_LoopMode TDC");
 _Static_assert((uint32_t)ECU_MODE_OPEN_LOOP == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_OPEN_LOOP_CHOICE, "ST_LoopMode OPEN_LOOP");
 _Static_assert((uint32_t)ECU_MODE_PASSIVE == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_PASSIVE_CHOICE, "ST_LoopMode PASSIVE");
-_Static_assert(SENS_NCH == 3U, "ST_SensMon: sens_mon_reason reads three channels");
 
 /* ECU_Status every this many ECU_ValveCmd periods (both cycle times from the DBC). */
 #define ECU_STATUS_EVERY_STEPS (SUSPENSION_ECU_STATUS_CYCLE_TIME_MS / SUSPENSION_ECU_VALVE_CMD_CYCLE_TIME_MS)
@@ -422,13 +421,11 @@ static void estimate(ecu_t *ecu, bool inputs_ok)
 /* ST_SensMon of a verdict: the first reason (stuck, saturated, drift) of the lowest faulty channel. */
 static uint8_t sens_mon_reason(const sens_state_t *s)
 {
-    uint8_t why = s->why[SENS_CH_TRAVEL];
-    if (s->why[SENS_CH_BODY] != 0U) {
-        why = s->why[SENS_CH_BODY];
-    } else if (s->why[SENS_CH_WHEEL] != 0U) {
-        why = s->why[SENS_CH_WHEEL];
-    } else {
-        /* the height sensor's */
+    uint8_t why = 0U;
+    for (uint8_t i = SENS_NCH; i > 0U; i--) {
+        if (s->why[i - 1U] != 0U) {
+            why = s->why[i - 1U];
+        }
     }
     uint8_t r = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_DRIFT_CHOICE;
     if ((why & (uint8_t)SENS_WHY_STUCK) != 0U) {
@@ -446,13 +443,15 @@ static uint8_t sens_mon_reason(const sens_state_t *s)
  * this step, on a step with valid inputs and a chassis frame not checked yet (a reading held over
  * a lost frame is no repeat of the part's). Its verdict is latched until ecu_init: from it on the
  * side's sensor flag every step (body accelerometer, height sensor: CHS_SENSOR; wheel
- * accelerometer: ACT_SENSOR), ST_SensMon its first reason, and the step's inputs invalid.
+ * accelerometer and the chamber pressures of PLANT_Actuator: ACT_SENSOR), ST_SensMon its first
+ * reason, and the step's inputs invalid.
  */
 static bool monitor(ecu_t *ecu, bool inputs_ok)
 {
     if (inputs_ok && (ecu->chs_counter != ecu->sens_counter)) {
         uint8_t mask = 0U;
-        (void)sens_step(&ecu->cfg->sens, &ecu->sens, &ecu->meas, &ecu->est, &mask);
+        (void)sens_step(&ecu->cfg->sens, &ecu->sens, &ecu->meas, ecu->p_a_counts, ecu->p_b_counts, &ecu->est,
+                        &mask);
         if ((mask != 0U) && (ecu->sens_mask == 0U)) {
             ecu->sens_reason = sens_mon_reason(&ecu->sens);
         }
@@ -462,7 +461,7 @@ static bool monitor(ecu_t *ecu, bool inputs_ok)
     if ((ecu->sens_mask & (uint8_t)((1U << SENS_CH_BODY) | (1U << SENS_CH_TRAVEL))) != 0U) {
         ecu->fault_flags |= ECU_FAULT_CHS_SENSOR;
     }
-    if ((ecu->sens_mask & (uint8_t)(1U << SENS_CH_WHEEL)) != 0U) {
+    if ((ecu->sens_mask & (uint8_t)((1U << SENS_CH_WHEEL) | (1U << SENS_CH_PRESS_A) | (1U << SENS_CH_PRESS_B))) != 0U) {
         ecu->fault_flags |= ECU_FAULT_ACT_SENSOR;
     }
     return ecu->sens_mask == 0U;

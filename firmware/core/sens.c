@@ -19,12 +19,13 @@ static bool thresholds_ok(const sens_config_t *cfg)
 {
     bool ok = (cfg->drift_periods >= 1U);
     for (uint8_t i = 0U; i < SENS_NCH; i++) {
-        ok = ok && (cfg->rail[i] >= 1) && (cfg->stuck_repeats[i] >= 1U) && (cfg->sat_repeats[i] >= 1U);
+        ok = ok && (cfg->rail[i] >= 1) && (cfg->rail_lo[i] < cfg->rail[i]) && (cfg->stuck_repeats[i] >= 1U)
+             && (cfg->sat_repeats[i] >= 1U);
     }
     for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
         ok = ok && (cfg->bias_limit_q16[i] > 0);
     }
-    return ok;
+    return ok && (cfg->psum_lo >= 0) && (cfg->psum_lo <= cfg->psum_hi);
 }
 
 sens_status_t sens_check(const sens_config_t *cfg)
@@ -47,7 +48,7 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
             s->repeats[i] = 0U;
             s->why[i] = 0U;
         }
-        for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
+        for (uint8_t i = 0U; i < SENS_NDRIFT; i++) {
             s->beyond[i] = 0U;
         }
         s->started = false;
@@ -56,14 +57,13 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
     return st;
 }
 
-/* One reading: repeats of the same value counted; at the rail (|v| >= rail) sat_repeats of them
+/* One reading: repeats of the same value counted; at the rail (v >= rail or v <= rail_lo) sat_repeats of them
  * are "saturated", off it stuck_repeats are "stuck". Returns the channel's reasons so far
  * (latched). The reasons live in a local, stored once: a uint8_t store may alias any object, so
  * updating s->why in place would make the compiler load every later field again. */
-static inline uint8_t check_reading(const sens_config_t *cfg, sens_state_t *s, uint8_t i, int16_t v)
+static inline uint8_t check_reading(const sens_config_t *cfg, sens_state_t *s, uint8_t i, int32_t v)
 {
-    const int16_t rail = cfg->rail[i];
-    const bool at_rail = (v >= rail) || (v <= (int16_t)(-rail));
+    const bool at_rail = (v >= (int32_t)cfg->rail[i]) || (v <= (int32_t)cfg->rail_lo[i]);
     const uint16_t n = count_if(s->started && (v == s->last[i]), s->repeats[i]);
     const uint16_t bound = at_rail ? cfg->sat_repeats[i] : cfg->stuck_repeats[i];
     const uint8_t reason = at_rail ? (uint8_t)SENS_WHY_SATURATED : (uint8_t)SENS_WHY_STUCK;
@@ -88,16 +88,37 @@ static void check_bias(const sens_config_t *cfg, sens_state_t *s, uint8_t i, q16
     }
 }
 
+/* The chamber pressures' sum against the supply: a symmetric servo valve's chambers read
+ * pA,B = (Ps +- Pl)/2, so pA + pB = Ps whatever the load; one transducer's offset moves the sum
+ * by its own size (the pair's force, Ap (pA - pB), moves as much). Outside psum_lo..psum_hi
+ * (Ps -+ the limit in whole counts: the sum of two counts is one, so the integer bounds are the
+ * exact limit) for drift_periods in a row is "drift" on both pressure channels (the sum does not
+ * say which one). Scaling and overflow: pA + pB <= 131070, int32. */
+static void check_psum(const sens_config_t *cfg, sens_state_t *s, uint16_t p_a, uint16_t p_b)
+{
+    const int32_t sum = (int32_t)p_a + (int32_t)p_b;
+    const uint16_t n = count_if((sum > cfg->psum_hi) || (sum < cfg->psum_lo), s->beyond[SENS_DRIFT_PSUM]);
+    s->beyond[SENS_DRIFT_PSUM] = n;
+    if (n >= cfg->drift_periods) {
+        s->why[SENS_CH_PRESS_A] |= (uint8_t)SENS_WHY_DRIFT;
+        s->why[SENS_CH_PRESS_B] |= (uint8_t)SENS_WHY_DRIFT;
+    }
+}
+
 sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_meas_t *y,
-                        const est_state_t *est, uint8_t *faulty)
+                        uint16_t p_a_counts, uint16_t p_b_counts, const est_state_t *est,
+                        uint8_t *faulty)
 {
     sens_status_t st = SENS_ERR_NULL;
     if ((cfg != NULL) && (s != NULL) && (y != NULL) && (est != NULL) && (faulty != NULL)) {
         uint8_t mask = 0U;
         check_bias(cfg, s, SENS_CH_BODY, est->post[EST_Z_BS]);
         check_bias(cfg, s, SENS_CH_WHEEL, est->post[EST_Z_BS + 1U]);
-        /* est_meas_t's order is the channels' (SENS_CH_*): one loop, one copy of the check */
-        const int16_t yr[SENS_NCH] = { y->body_accel, y->wheel_accel, y->travel };
+        check_psum(cfg, s, p_a_counts, p_b_counts);
+        /* est_meas_t's order, then the pressures, is the channels' (SENS_CH_*): one loop, one copy
+         * of the check */
+        const int32_t yr[SENS_NCH] = { y->body_accel, y->wheel_accel, y->travel, (int32_t)p_a_counts,
+                                       (int32_t)p_b_counts };
         for (uint8_t i = 0U; i < SENS_NCH; i++) {
             if (check_reading(cfg, s, i, yr[i]) != 0U) {
                 mask |= (uint8_t)(1U << i);

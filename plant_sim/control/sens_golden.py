@@ -5,7 +5,7 @@ operation for operation: the same saturating counters, comparisons and latches. 
 bit-identical against the C on the monitor vectors (tests/vectors/sens, plant_sim.control.sens_vectors).
 
     mon = SensorMonitor(to_fixed(params))
-    status, faulty = mon.step((body_accel, wheel_accel, travel), (b_s_q16, b_u_q16))
+    status, faulty = mon.step((body_accel, wheel_accel, travel, p_a, p_b), (b_s_q16, b_u_q16))
     mon.why            # per channel: SENS_WHY_* bits, latched
 """
 from __future__ import annotations
@@ -13,7 +13,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-N_CH, N_BIAS = 3, 2
+N_CH, N_BIAS, N_DRIFT = 5, 2, 3
+CH_PRESS_A, CH_PRESS_B, DRIFT_PSUM = 3, 4, 2
 UINT16_MAX = (1 << 16) - 1
 # sens_status_t, SENS_WHY_* (sens.h)
 SENS_OK, SENS_FAULT = 0, 1
@@ -34,14 +35,14 @@ class SensorMonitor:
     def reset(self) -> None:
         self.last = [0] * N_CH
         self.repeats = [0] * N_CH
-        self.beyond = [0] * N_BIAS
+        self.beyond = [0] * N_DRIFT
         self.why = [0] * N_CH
         self.started = False
 
     def _reading(self, i: int, v: int) -> int:
         """sens.c check_reading."""
         fx = self.fx
-        at_rail = v >= fx["rail"][i] or v <= -fx["rail"][i]
+        at_rail = v >= fx["rail"][i] or v <= fx["rail_lo"][i]
         self.repeats[i] = _count(self.started and v == self.last[i], self.repeats[i])
         self.last[i] = v
         if at_rail:
@@ -59,12 +60,22 @@ class SensorMonitor:
             self.why[i] |= WHY_DRIFT
         return (1 << i) if self.why[i] else 0
 
+    def _psum(self, p_a: int, p_b: int) -> None:
+        """sens.c check_psum."""
+        fx = self.fx
+        s = p_a + p_b
+        self.beyond[DRIFT_PSUM] = _count(s > fx["psum_hi"] or s < fx["psum_lo"], self.beyond[DRIFT_PSUM])
+        if self.beyond[DRIFT_PSUM] >= fx["drift_periods"]:
+            self.why[CH_PRESS_A] |= WHY_DRIFT
+            self.why[CH_PRESS_B] |= WHY_DRIFT
+
     def step(self, y: Sequence[int], bias_q16: Sequence[int]) -> tuple[int, int]:
-        """(status, faulty channel mask) for one period's readings (counts) and the estimator's
-        posterior bias states b_s, b_u (Q16.16 counts)."""
+        """(status, faulty channel mask) for one period's readings (counts: body, wheel, travel,
+        pressure A, pressure B) and the estimator's posterior bias states b_s, b_u (Q16.16 counts)."""
         mask = 0
         for i in range(N_BIAS):
             mask |= self._bias(i, int(bias_q16[i]))
+        self._psum(int(y[CH_PRESS_A]), int(y[CH_PRESS_B]))
         for i in range(N_CH):
             mask |= self._reading(i, int(y[i]))
         self.started = True

@@ -1,8 +1,10 @@
 """Sensor-health monitor of the strut's sensors: its thresholds and the generated header
 (firmware/generated/sens_config.h for firmware/core/sens.c, docs/sensor-monitor.md).
 
-Per channel of est_meas_t (body accelerometer, wheel accelerometer, height sensor), from the strut
-sensor parts (params.strut_sensors: params/parts/strut_sensors.toml) and tuning/sensor_monitor.toml:
+Per channel of est_meas_t (body accelerometer, wheel accelerometer, height sensor) and the two
+chamber pressure transducers, from the strut sensor parts (params.strut_sensors:
+params/parts/strut_sensors.toml), the supply pressure (params.actuator.Ps) and
+tuning/sensor_monitor.toml:
   stuck      `stuck_repeats` repeats of one reading off the rail. A healthy part at a constant true
              value (noise alone: the worst case) repeats its reading with at most q per period,
              whatever came before: the reading is its low-pass's state, whose innovation (1 - p) x
@@ -10,12 +12,15 @@ sensor parts (params.strut_sensors: params/parts/strut_sensors.toml) and tuning/
              sd puts more than q = 2 Phi(LSB / (2 (1 - p) sd_w)) - 1 into one LSB's bin. So R
              repeats in a row come with at most q^R; R = ceil(ln P / ln q) for the false-alarm
              probability P per period of sensor_monitor.toml.
-  saturated  the reading at the rail (|counts| >= round(range / LSB), where the part clips, so a
-             saturated part repeats its rail reading) for hold_ms: `sat_repeats` = hold_ms / T - 1
-             repeats of it.
+  saturated  the reading at the rail (counts >= round(range / LSB) or <= the low rail: -that, 0
+             for the 0..range pressures; the part clips there, so a saturated part repeats its
+             rail reading) for hold_ms (pressure_hold_ms for the pressures): `sat_repeats` =
+             hold_ms / T - 1 repeats of it.
   drift      the estimator's bias estimate of an accelerometer (est_state_t.post b_s, b_u) beyond
              rated worst bias x (1 + margin) for `drift_periods` = hold_ms / T. The height sensor
-             has no bias state (its offset is not observable): no drift check.
+             has no bias state (its offset is not observable): no drift check. The pressures:
+             pA + pB - Ps (a symmetric valve's chambers add up to the supply) beyond the pair's
+             rated worst sum offset (both biases of one sign) x (1 + margin), same hold.
   dropout    no check of its own: a lost part reads a constant (0, the all-zero word of a digital
              part, or the rail, an open analog input): stuck or saturated catch it.
 
@@ -40,8 +45,10 @@ from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.sensors import StrutChannel, strut_channels
 
 MONITOR_FILE = TUNING_DIR / "sensor_monitor.toml"
-CHANNELS = ("body_accel", "wheel_accel", "height")   # est_meas_t's order, SENS_CH_* of sens.h
+CHANNELS = ("body_accel", "wheel_accel", "height", "pressure_a", "pressure_b")   # SENS_CH_* of sens.h
 N_BIAS = 2          # the first two channels have a bias state in the estimator (b_s, b_u)
+PRESSURES = CHANNELS[3:]   # checked as a pair for drift (their sum), each for stuck / saturated
+INT16_MIN = -(1 << 15)
 Q16 = 1 << 16
 UINT16_MAX = (1 << 16) - 1
 INT16_MAX = (1 << 15) - 1
@@ -57,16 +64,19 @@ class SensMonitorError(ValueError):
 class MonitorTuning:
     false_alarm_per_period: float
     sat_hold_ms: float
+    sat_hold_pressure_ms: float
     drift_margin: float
     drift_hold_ms: float
 
 
 def _tuning(d: dict[str, Any]) -> MonitorTuning:
     t = MonitorTuning(float(d["stuck"]["false_alarm_per_period"]), float(d["saturated"]["hold_ms"]),
-                      float(d["drift"]["margin"]), float(d["drift"]["hold_ms"]))
+                      float(d["saturated"]["pressure_hold_ms"]), float(d["drift"]["margin"]),
+                      float(d["drift"]["hold_ms"]))
     if not 0.0 < t.false_alarm_per_period < 1.0:
         raise ValueError(f"[stuck].false_alarm_per_period must be in (0, 1), got {t.false_alarm_per_period}")
-    for name, v in (("[saturated].hold_ms", t.sat_hold_ms), ("[drift].hold_ms", t.drift_hold_ms)):
+    for name, v in (("[saturated].hold_ms", t.sat_hold_ms), ("[saturated].pressure_hold_ms", t.sat_hold_pressure_ms),
+                    ("[drift].hold_ms", t.drift_hold_ms)):
         if not (math.isfinite(v) and v > 0.0):
             raise ValueError(f"{name} must be > 0, got {v}")
     if not (math.isfinite(t.drift_margin) and t.drift_margin >= 0.0):
@@ -93,8 +103,9 @@ def _periods(ms: float, T: float, name: str) -> int:
 
 
 def thresholds(params: Params, tuning: MonitorTuning | None = None, T: float = T_DEFAULT) -> dict[str, Any]:
-    """The monitor's design: per channel q (repeat bound), stuck_repeats, rail (counts),
-    sat_periods (the hold) and sat_repeats; per accelerometer bias_limit (SI and Q16.16 counts); drift_periods."""
+    """The monitor's design: per channel q (repeat bound), stuck_repeats, rail and rail_lo (counts),
+    sat_periods (the hold) and sat_repeats; per accelerometer bias_limit (SI and Q16.16 counts); the
+    pressure pair's psum (Ps) and psum_limit (SI and Q16.16 counts); drift_periods."""
     tu = load_tuning() if tuning is None else tuning
     chans = {c.name: c for c in strut_channels(params, T)}
     s = params.strut_sensors
@@ -103,13 +114,16 @@ def thresholds(params: Params, tuning: MonitorTuning | None = None, T: float = T
         c = chans[name]
         q = repeat_probability(c)
         reps = math.ceil(math.log(tu.false_alarm_per_period) / math.log(q))
-        rail = round(c.hi / c.lsb)
-        if not 1 <= rail <= INT16_MAX or not 1 <= reps <= UINT16_MAX:
-            raise SensMonitorError(f"{name}: rail {rail} counts / {reps} repeats do not fit int16 / uint16")
-        sat = _periods(tu.sat_hold_ms, T, "[saturated].hold_ms")
+        rail, rail_lo = round(c.hi / c.lsb), round(c.lo / c.lsb)
+        if not 1 <= rail <= INT16_MAX or not INT16_MIN <= rail_lo < rail or not 1 <= reps <= UINT16_MAX:
+            raise SensMonitorError(f"{name}: rails {rail_lo}..{rail} counts / {reps} repeats do not fit int16 / uint16")
+        key, hold = (("[saturated].pressure_hold_ms", tu.sat_hold_pressure_ms) if name in PRESSURES
+                     else ("[saturated].hold_ms", tu.sat_hold_ms))
+        sat = _periods(hold, T, key)
         if sat < 2:
-            raise SensMonitorError(f"[saturated].hold_ms = {tu.sat_hold_ms} ms: at least 2 periods (1 repeat)")
-        out["channels"][name] = dict(q=q, stuck_repeats=reps, rail=rail, sat_periods=sat, sat_repeats=sat - 1)
+            raise SensMonitorError(f"{key} = {hold} ms: at least 2 periods (1 repeat)")
+        out["channels"][name] = dict(q=q, stuck_repeats=reps, rail=rail, rail_lo=rail_lo, sat_periods=sat,
+                                     sat_repeats=sat - 1)
     limits = []
     for name in CHANNELS[:N_BIAS]:
         rated = abs(getattr(s, name + "_bias"))
@@ -119,6 +133,15 @@ def thresholds(params: Params, tuning: MonitorTuning | None = None, T: float = T
             raise SensMonitorError(f"{name}: bias limit {lim:g} does not fit Q16.16 counts")
         out["channels"][name].update(bias_rated=rated, bias_limit=lim, bias_limit_q16=lim_q16)
         limits.append(lim_q16)
+    lsb_p = chans[PRESSURES[0]].lsb
+    ps_sum = params.actuator.Ps
+    psum_rated = 2.0 * abs(s.pressure_bias)       # both transducers' rated offsets of one sign
+    psum_lim = psum_rated * (1.0 + tu.drift_margin)
+    # pA + pB is a whole count: |sum - Ps| <= limit iff lo <= sum <= hi, the bounds rounded inward
+    lo, hi = math.ceil(round((ps_sum - psum_lim) / lsb_p, 9)), math.floor(round((ps_sum + psum_lim) / lsb_p, 9))
+    if not 0 <= lo <= hi <= INT32_MAX:
+        raise SensMonitorError(f"pressure sum {ps_sum:g} Pa +- {psum_lim:g} Pa: {lo}..{hi} counts, not 0 <= lo <= hi")
+    out["pressure_sum"] = dict(psum=ps_sum, rated=psum_rated, limit=psum_lim, lsb=lsb_p, lo=lo, hi=hi)
     out["drift_periods"] = _periods(tu.drift_hold_ms, T, "[drift].hold_ms")
     return out
 
@@ -127,9 +150,10 @@ def to_fixed(params: Params, tuning: MonitorTuning | None = None, T: float = T_D
     """sens_config_t's fields as Python ints (lists for the arrays); drives the golden model too."""
     th = thresholds(params, tuning, T)
     ch = [th["channels"][n] for n in CHANNELS]
-    return {"rail": [c["rail"] for c in ch], "stuck_repeats": [c["stuck_repeats"] for c in ch],
-            "sat_repeats": [c["sat_repeats"] for c in ch],
+    return {"rail": [c["rail"] for c in ch], "rail_lo": [c["rail_lo"] for c in ch],
+            "stuck_repeats": [c["stuck_repeats"] for c in ch], "sat_repeats": [c["sat_repeats"] for c in ch],
             "bias_limit_q16": [c["bias_limit_q16"] for c in ch[:N_BIAS]],
+            "psum_lo": th["pressure_sum"]["lo"], "psum_hi": th["pressure_sum"]["hi"],
             "drift_periods": th["drift_periods"]}
 
 
@@ -144,10 +168,11 @@ def render(params: Params, tuning: MonitorTuning | None = None) -> str:
  * '{params.name}' and {MONITOR_FILE.name}. Do not edit; `make` regenerates it.
  *
  * sens_config_t of firmware/core/sens.h, channels {', '.join(CHANNELS)}: rail in the parts' counts
- * (round(range / LSB)); stuck after stuck_repeats repeats off the rail (repeat bound per period {qs};
- * false alarm <= {th['false_alarm_per_period']:g} per period and channel at rest); saturated after
- * sat_repeats repeats at the rail; drift after drift_periods with |b_s|, |b_u| (Q16.16 counts) above
- * bias_limit_q16 = rated worst bias x (1 + margin).
+ * (round(range / LSB); rail_lo the low one); stuck after stuck_repeats repeats off the rail (repeat
+ * bound per period {qs}; false alarm <= {th['false_alarm_per_period']:g} per period and channel at rest);
+ * saturated after sat_repeats repeats at the rail; drift after drift_periods with |b_s|, |b_u|
+ * (Q16.16 counts) above bias_limit_q16 = rated worst bias x (1 + margin), or with pA + pB outside
+ * psum_lo..psum_hi (counts: Ps -+ 2 x rated pressure bias x (1 + margin), rounded inward).
  */
 #ifndef SENS_CONFIG_H
 #define SENS_CONFIG_H
@@ -177,10 +202,15 @@ def describe(params: Params) -> str:
     for n in CHANNELS:
         c = th["channels"][n]
         txt = (f"  {n:<12s} repeat bound q {c['q']:.4f}: stuck after {c['stuck_repeats']} repeats "
-               f"({c['stuck_repeats'] * T_ms:g} ms); rail +-{c['rail']} counts, saturated after {c['sat_periods'] * T_ms:g} ms")
+               f"({c['stuck_repeats'] * T_ms:g} ms); rails {c['rail_lo']}..{c['rail']} counts, "
+               f"saturated after {c['sat_periods'] * T_ms:g} ms")
         if "bias_limit" in c:
             txt += f"; drift: |bias| > {c['bias_limit']:.4g} (rated {c['bias_rated']:.4g}) for {th['drift_periods'] * T_ms:g} ms"
         lines.append(txt)
+    ps = th["pressure_sum"]
+    lines.append(f"  pressure sum drift: |pA + pB - {ps['psum'] / 1e5:g} bar| > {ps['limit'] / 1e5:.3g} bar "
+                 f"(rated {ps['rated'] / 1e5:.3g}; counts outside {ps['lo']}..{ps['hi']}) for "
+                 f"{th['drift_periods'] * T_ms:g} ms, on both pressure channels")
     return "\n".join(lines)
 
 

@@ -4,7 +4,8 @@
 
 Each vector is a closed-loop drive of the golden estimated-state controller (closed_loop run
 `lqg`), fault-free or with one strut-sensor fault (plant_sim.physics.sensors.StrutFault), whose
-readings are written as the raw counts the ECU reads, beside the bias estimates b_s, b_u (Q16.16
+readings (the three of est_meas_t and the two chamber pressures) are written as the raw counts
+the ECU reads, beside the bias estimates b_s, b_u (Q16.16
 raw) of the bit-exact estimator (plant_sim.control.est_golden) on them. The outputs are the
 bit-exact monitor's (plant_sim.control.sens_golden): the status, the faulty mask and each
 channel's reasons. The C core must reproduce them bit for bit (tests/firmware/run_vectors.py,
@@ -42,6 +43,11 @@ SCENARIOS: dict[str, tuple[str, tuple[StrutFault, ...]]] = {
     "dropout_wheel": (DRIVE, (StrutFault("wheel_accel", "dropout", ONSET_S),)),
     "saturated_travel": (DRIVE, (StrutFault("height", "saturated", ONSET_S, value=-1.0),)),
     "drift_body": (DRIVE, (StrutFault("body_accel", "drift", ONSET_S, rate=2.0),)),
+    "stuck_pressure_a": (DRIVE, (StrutFault("pressure_a", "stuck", ONSET_S),)),
+    "dropout_pressure_b": (DRIVE, (StrutFault("pressure_b", "dropout", ONSET_S),)),   # reads 0: the low rail
+    "saturated_pressure_a": (DRIVE, (StrutFault("pressure_a", "saturated", ONSET_S),)),
+    # 1 bar/s (10 x rated per s): the sum crosses its 0.3 bar limit 0.3 s after the onset
+    "drift_pressure_b": (DRIVE, (StrutFault("pressure_b", "drift", ONSET_S, rate=1.0e5),)),
 }
 BIAS = ("b_s", "b_u")
 COLUMNS = ("k", *CHANNELS, *BIAS, "status", "faulty", *(f"why_{c}" for c in CHANNELS))
@@ -50,7 +56,7 @@ _B0 = STATES.index("b_s")
 
 
 def inputs(params: Params, road_spec: str, faults: Sequence[StrutFault]) -> np.ndarray:
-    """(n x 5) readings (counts) and the fixed-point estimator's b_s, b_u (Q16.16 raw) of a drive."""
+    """(n x 7) readings (counts) and the fixed-point estimator's b_s, b_u (Q16.16 raw) of a drive."""
     res = closed_loop(params, roads.from_spec(road_spec), "lqg", sensor_seed=SENSOR_SEED, strut_faults=faults)
     return monitor_inputs(params, res["strut_meas"])
 
@@ -65,7 +71,7 @@ def monitor_inputs(params: Params, strut_meas: np.ndarray) -> np.ndarray:
     for k, row in enumerate(counts):
         f = est.force_n(int(row[3]), int(row[4]))
         est.step(row[:3], f, f)
-        out[k] = (*row[:3], *est.post[_B0:_B0 + len(BIAS)])
+        out[k] = (*row[:len(CHANNELS)], *est.post[_B0:_B0 + len(BIAS)])
     return out
 
 

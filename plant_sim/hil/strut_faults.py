@@ -20,7 +20,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any, Protocol
 
 from plant_sim.control.estimator import estimator_design
-from plant_sim.control.sens_monitor import CHANNELS, N_BIAS, thresholds
+from plant_sim.control.sens_monitor import CHANNELS, N_BIAS, PRESSURES, thresholds
 from plant_sim.dbcfile import value_table
 from plant_sim.physics.params import Params, load_params, param_sets
 from plant_sim.physics.sensors import (STRUT_FAULT_MODES, STRUT_SIGNALS, StrutFault, StrutFaultError,
@@ -30,8 +30,10 @@ PREFIX = "strut_"
 STRUT_FAULT_KINDS = tuple(PREFIX + m for m in STRUT_FAULT_MODES)
 STRUT_FAULT_KEYS = ("channel", "rate", "value")     # beside kind / start / end / duration
 # the ECU_Status flag (plant_sim.bus.flags name) each channel's verdict sets: the chassis-side
-# parts (body accelerometer, height sensor) and the strut's lower-mount part (wheel accelerometer)
-CHANNEL_FLAG = {"body_accel": "CHS_SENSOR", "height": "CHS_SENSOR", "wheel_accel": "ACT_SENSOR"}
+# parts (body accelerometer, height sensor), the strut's lower-mount part (wheel accelerometer) and
+# the chamber pressure transducers (PLANT_Actuator's)
+CHANNEL_FLAG = {"body_accel": "CHS_SENSOR", "height": "CHS_SENSOR", "wheel_accel": "ACT_SENSOR",
+                "pressure_a": "ACT_SENSOR", "pressure_b": "ACT_SENSOR"}
 # ECU_Status's ST_SensMon: the monitor's reason, named by the DBC (NONE, and one per verdict)
 SENS_MON = value_table("ECU_Status", "ST_SensMon")
 
@@ -69,10 +71,10 @@ def expected_reason(kind: str, params: Mapping[str, Any], p: Params | None = Non
     mode = kind[len(PREFIX):]
     if mode == "dropout":
         ch = str(params["channel"])
-        rail = thresholds(p or load_params("seed"))["channels"][ch]["rail"]
-        lsb = {c.name: c for c in _channels(p)}[ch].lsb
-        value = float(params.get("value") or 0.0)
-        mode = "saturated" if abs(round(value / lsb)) >= rail else "stuck"
+        th = thresholds(p or load_params("seed"))["channels"][ch]
+        part = {c.name: c for c in _channels(p)}[ch]
+        counts = round(part.read(float(params.get("value") or 0.0))[0] / part.lsb)
+        mode = "saturated" if (counts >= th["rail"] or counts <= th["rail_lo"]) else "stuck"
     names = {v: k for k, v in SENS_MON.items()}
     if mode.upper() not in names:
         raise StrutFaultError(f"ST_SensMon has no value {mode.upper()!r}; the DBC's: {', '.join(SENS_MON.values())}")
@@ -115,11 +117,29 @@ def drift_crossing_s(p: Params, channel: str, rate: float) -> float:
     return hi
 
 
+# the pressure sum's noise margin, in its sd: the hold counts periods beyond the limit without a
+# break, and the raw sum (no filter between the parts and the check) dips back inside while its
+# mean is within a few sd of the limit; 4 sd: a dip within a 1000-period hold <= 1000 Phi(-4) = 3 %
+PSUM_NOISE_SD = 4.0
+
+
+def pressure_drift_crossing_s(p: Params, rate: float) -> float:
+    """Onset to the pressure sum staying beyond its limit: one transducer's offset ramps at rate
+    (Pa/s) from the pair's own sum offset b_A + b_B (the plant's: opposite rated biases, 0), the
+    sum follows it at once (1 kHz parts); the worst direction, plus PSUM_NOISE_SD sd of the sum's
+    noise (each reading's low-passed white noise and its LSB's quantisation)."""
+    ps = thresholds(p)["pressure_sum"]
+    ch = [c for c in _channels(p) if c.name in PRESSURES]
+    b0 = sum(c.bias for c in ch)
+    sd = math.sqrt(sum((c.sd * (1.0 - c.pole)) ** 2 / (1.0 - c.pole ** 2) + c.lsb ** 2 / 12.0 for c in ch))
+    return (ps["limit"] + abs(b0) + PSUM_NOISE_SD * sd) / abs(rate)
+
+
 def detect_latency_ms(kind: str, channel: str, p: Params, rate: float | None = None) -> float:
     """Onset to the monitor's verdict, ms: stuck R repeats (R periods: the first stuck reading
     repeats the one before); dropout R + 1 (its first reading is a change) or, read at the rail,
-    the saturation's M; saturated M; drift the prediction drift_crossing_s + the hold (accelerometers
-    only: the height sensor has no bias state)."""
+    the saturation's M; saturated M; drift the prediction drift_crossing_s + the hold (accelerometers;
+    the pressures: pressure_drift_crossing_s + the hold; the height sensor has no bias state)."""
     th = thresholds(p)
     c = th["channels"][channel]
     T_ms = th["T"] * 1e3
@@ -130,15 +150,20 @@ def detect_latency_ms(kind: str, channel: str, p: Params, rate: float | None = N
         return max(c["stuck_repeats"] + 1, c["sat_periods"]) * T_ms
     if mode == "saturated":
         return c["sat_periods"] * T_ms
+    if channel in PRESSURES:
+        r = abs(p.strut_sensors.pressure_bias) if rate is None else rate
+        return 1e3 * pressure_drift_crossing_s(p, r) + th["drift_periods"] * T_ms
     if channel not in CHANNELS[:N_BIAS]:
         raise StrutFaultError(f"drift on {channel}: no bias state, not detected; drift channels: "
-                              f"{', '.join(CHANNELS[:N_BIAS])}")
+                              f"{', '.join((*CHANNELS[:N_BIAS], *PRESSURES))}")
     r = abs(getattr(p.strut_sensors, channel + "_bias")) if rate is None else rate
     return 1e3 * drift_crossing_s(p, channel, r) + th["drift_periods"] * T_ms
 
 
 def campaign_latency_ms(kind: str) -> float:
     """The largest detect_latency_ms of a kind over every parameter set and the channels it is
-    detected on (drift: at the default rate), the figure the campaign's bounds use."""
+    detected on (drift: the accelerometers at the default rate), the figure the campaign's bounds
+    use. A pressure drift at its default rate (the rated 0.1 bar per s) takes 4 s, beyond that
+    bound: a campaign drifts a pressure at a rate whose detect_latency_ms is within it."""
     chans = CHANNELS[:N_BIAS] if kind == PREFIX + "drift" else CHANNELS
     return max(detect_latency_ms(kind, ch, load_params(s)) for s in param_sets() for ch in chans)

@@ -50,12 +50,15 @@ static inline sens_config_t fw_sens_cfg(void)
     sens_config_t m;
     for (uint8_t i = 0U; i < SENS_NCH; i++) {
         m.rail[i] = INT16_MAX;
+        m.rail_lo[i] = INT16_MIN;
         m.stuck_repeats[i] = UINT16_MAX;
         m.sat_repeats[i] = UINT16_MAX;
     }
     for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
         m.bias_limit_q16[i] = INT32_MAX;
     }
+    m.psum_lo = 0;                   /* any pressure sum */
+    m.psum_hi = INT32_MAX;
     m.drift_periods = UINT16_MAX;
     return m;
 }

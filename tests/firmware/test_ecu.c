@@ -641,11 +641,21 @@ static void test_input_faults_make_the_monitor_provisional(void **state)
 static const sens_config_t sens_gen = SENS_CONFIG_INIT;
 
 /* Readings that move every step (a healthy part's noise), the body / wheel / travel channel held
- * at hold[ch] when hold_on[ch]; pressures at F = 0. */
+ * at hold[ch] when hold_on[ch] (hold_on of a pressure channel: that transducer held at hold[ch]);
+ * the pressures of a symmetric valve, their sum at the supply (sens_gen.psum_lo..psum_hi), moving by one
+ * count. */
 typedef struct {
     bool hold_on[SENS_NCH];
     int16_t hold[SENS_NCH];
 } sens_feed_t;
+
+/* The healthy pressures of step k: pA about half the supply, moving by one count, pB the rest of it. */
+static ecu_frame_t sens_actuator(uint32_t k)
+{
+    const uint16_t psum = (uint16_t)((sens_gen.psum_lo + sens_gen.psum_hi) / 2);
+    const uint16_t pa = (uint16_t)((psum / 2U) + (k % 2U));
+    return fw_actuator((uint8_t)(k & 15U), pa, (uint16_t)(psum - pa), 0U);
+}
 
 static void sens_feed(ecu_t *e, uint32_t k, const sens_feed_t *f)
 {
@@ -654,7 +664,13 @@ static void sens_feed(ecu_t *e, uint32_t k, const sens_feed_t *f)
     const int16_t wheel = f->hold_on[SENS_CH_WHEEL] ? f->hold[SENS_CH_WHEEL] : (int16_t)(-20 + wiggle);
     const int16_t travel = f->hold_on[SENS_CH_TRAVEL] ? f->hold[SENS_CH_TRAVEL] : (int16_t)(8 - wiggle);
     ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), body, wheel, travel, 0U);
-    ecu_frame_t a = fw_actuator((uint8_t)(k & 15U), FW_P_MID, FW_P_MID, 0U);
+    ecu_frame_t a = sens_actuator(k);
+    if (f->hold_on[SENS_CH_PRESS_A] || f->hold_on[SENS_CH_PRESS_B]) {
+        struct suspension_plant_actuator_t m;
+        assert_int_equal(suspension_plant_actuator_unpack(&m, a.data, SUSPENSION_PLANT_ACTUATOR_LENGTH), 0);
+        a = fw_actuator((uint8_t)(k & 15U), f->hold_on[SENS_CH_PRESS_A] ? (uint16_t)f->hold[SENS_CH_PRESS_A] : m.act_pressure_a,
+                        f->hold_on[SENS_CH_PRESS_B] ? (uint16_t)f->hold[SENS_CH_PRESS_B] : m.act_pressure_b, 0U);
+    }
     assert_int_equal(ecu_receive(e, &c, k * 1000U), ECU_RX_ACCEPTED);
     assert_int_equal(ecu_receive(e, &a, k * 1000U), ECU_RX_ACCEPTED);
 }
@@ -674,7 +690,7 @@ static void sens_active(ecu_t *e, ecu_config_t *c, uint32_t *k)
     *c = fw_cfg();
     c->sens = sens_gen;
     assert_int_equal(ecu_init(e, c), ECU_OK);
-    const sens_feed_t moving = { { false, false, false }, { 0, 0, 0 } };
+    const sens_feed_t moving = { { false, false, false, false, false }, { 0, 0, 0, 0, 0 } };
     for (*k = 0U; *k < 100U; (*k)++) {
         sens_feed(e, *k, &moving);
         (void)fw_step_checked(e, (*k * 1000U) + 100U);
@@ -721,7 +737,7 @@ static void test_sens_stuck_body_goes_passive_latched(void **state)
         }
     }
     assert_int_equal(verdict, onset + sens_gen.stuck_repeats[SENS_CH_BODY] - 1U);
-    const sens_feed_t moving = { { false, false, false }, { 0, 0, 0 } };
+    const sens_feed_t moving = { { false, false, false, false, false }, { 0, 0, 0, 0, 0 } };
     for (uint32_t i = 0U; i < 200U; i++, k++) {
         sens_feed(&e, k, &moving);
         (void)fw_step_checked(&e, (k * 1000U) + 100U);
@@ -731,22 +747,21 @@ static void test_sens_stuck_body_goes_passive_latched(void **state)
     assert_int_equal(ecu_valve_mv(&e), 0);
 }
 
-/* A wheel accelerometer at its low rail: saturated after sat_repeats repeats (the first rail
- * reading is a change), ACT_SENSOR, ST_SensMon SATURATED. */
-static void test_sens_saturated_wheel_sets_act_sensor(void **state)
+/* One actuator-side channel fed by f from an ACTIVE ECU: the verdict on step onset + after (the
+ * first faulty reading is a change), ACT_SENSOR and never CHS_SENSOR in every status from then on,
+ * ST_SensMon `reason`, the mask the channel's bit (or `mask`), the flag held without frames. */
+static void sens_act_verdict(const sens_feed_t *f, uint32_t after, uint8_t reason_want, uint8_t mask_want)
 {
-    (void)state;
     static ecu_t e;
     static ecu_config_t c;
     uint32_t k = 0U;
     sens_active(&e, &c, &k);
-    const sens_feed_t rail = { { false, true, false }, { 0, (int16_t)(-sens_gen.rail[SENS_CH_WHEEL]), 0 } };
     const uint32_t onset = k;
     uint32_t verdict = 0U;
     ecu_frame_t tx[ECU_TX_MAX];
     uint8_t reason = 0U;
     for (; k < onset + 100U; k++) {
-        sens_feed(&e, k, &rail);
+        sens_feed(&e, k, f);
         const uint8_t n = ecu_step(&e, (k * 1000U) + 100U, tx, (uint8_t)ECU_TX_MAX);
         if ((verdict == 0U) && (ecu_state(&e) != (uint8_t)ECU_STATE_ACTIVE)) {
             verdict = k;
@@ -759,12 +774,43 @@ static void test_sens_saturated_wheel_sets_act_sensor(void **state)
             reason = status_sens_mon(tx);
         }
     }
-    assert_int_equal(verdict, onset + sens_gen.sat_repeats[SENS_CH_WHEEL]);
-    assert_int_equal(reason, SUSPENSION_ECU_STATUS_ST_SENS_MON_SATURATED_CHOICE);
-    assert_int_equal(e.sens_mask, 1U << SENS_CH_WHEEL);
+    assert_int_equal(verdict, onset + after);
+    assert_int_equal(reason, reason_want);
+    assert_int_equal(e.sens_mask, mask_want);
     (void)ecu_step(&e, (k * 1000U) + 100U, NULL, 0U);                   /* no frame: flag held */
     assert_true((ecu_fault_flags(&e) & ECU_FAULT_ACT_SENSOR) != 0U);
     assert_int_equal(ecu_fault_flags(&e) & ECU_FAULT_CHS_SENSOR, 0U);
+}
+
+/* A wheel accelerometer at its low rail: saturated after sat_repeats repeats, ACT_SENSOR,
+ * ST_SensMon SATURATED. */
+static void test_sens_saturated_wheel_sets_act_sensor(void **state)
+{
+    (void)state;
+    const sens_feed_t rail = { { false, true, false }, { 0, (int16_t)(-sens_gen.rail[SENS_CH_WHEEL]), 0 } };
+    sens_act_verdict(&rail, sens_gen.sat_repeats[SENS_CH_WHEEL], SUSPENSION_ECU_STATUS_ST_SENS_MON_SATURATED_CHOICE,
+                     (uint8_t)(1U << SENS_CH_WHEEL));
+}
+
+/* A chamber A transducer dropped out (reads 0, its low rail): saturated after its sat_repeats,
+ * ACT_SENSOR (the pressures come with PLANT_Actuator), ST_SensMon SATURATED. */
+static void test_sens_pressure_dropout_sets_act_sensor(void **state)
+{
+    (void)state;
+    const sens_feed_t drop = { { false, false, false, true, false }, { 0, 0, 0, 0, 0 } };
+    sens_act_verdict(&drop, sens_gen.sat_repeats[SENS_CH_PRESS_A], SUSPENSION_ECU_STATUS_ST_SENS_MON_SATURATED_CHOICE,
+                     (uint8_t)(1U << SENS_CH_PRESS_A));
+}
+
+/* A chamber B transducer frozen off its rails (its sum with A within the supply's limit): stuck
+ * after its stuck_repeats, ACT_SENSOR, ST_SensMon STUCK. */
+static void test_sens_pressure_stuck_sets_act_sensor(void **state)
+{
+    (void)state;
+    const int32_t psum = (sens_gen.psum_lo + sens_gen.psum_hi) / 2;
+    const sens_feed_t frozen = { { false, false, false, false, true }, { 0, 0, 0, 0, (int16_t)(psum - (psum / 2) - 2) } };
+    sens_act_verdict(&frozen, sens_gen.stuck_repeats[SENS_CH_PRESS_B], SUSPENSION_ECU_STATUS_ST_SENS_MON_STUCK_CHOICE,
+                     (uint8_t)(1U << SENS_CH_PRESS_B));
 }
 
 /* A step without a new chassis frame does not run the monitor: the reading the ECU holds over a
@@ -788,7 +834,7 @@ static void test_sens_counts_fresh_frames_only(void **state)
             assert_int_equal(ecu_receive(&e, &fc, k * 1000U), ECU_RX_ACCEPTED);
             fresh++;
         }
-        ecu_frame_t fa = fw_actuator((uint8_t)(k & 15U), FW_P_MID, FW_P_MID, 0U);
+        ecu_frame_t fa = sens_actuator(k);
         assert_int_equal(ecu_receive(&e, &fa, k * 1000U), ECU_RX_ACCEPTED);
         (void)ecu_step(&e, (k * 1000U) + 100U, NULL, 0U);
         if ((fresh_at_verdict == 0U) && (e.sens_mask != 0U)) {
@@ -821,6 +867,8 @@ int main(void)
         cmocka_unit_test_setup(test_step_estimate_is_est_step, setup),
         cmocka_unit_test_setup(test_sens_stuck_body_goes_passive_latched, setup),
         cmocka_unit_test_setup(test_sens_saturated_wheel_sets_act_sensor, setup),
+        cmocka_unit_test_setup(test_sens_pressure_dropout_sets_act_sensor, setup),
+        cmocka_unit_test_setup(test_sens_pressure_stuck_sets_act_sensor, setup),
         cmocka_unit_test_setup(test_sens_counts_fresh_frames_only, setup),
         cmocka_unit_test_setup(test_force_zero, setup),
     };

@@ -1,8 +1,9 @@
 /* test_sens.c - the sensor-health monitor (firmware/core/sens.c) with the generated thresholds of
  * the PARAMS set (firmware/generated/sens_config.h, seed by default): no verdict on noisy readings
  * or on a bias at its limit, stuck / saturated / drift exactly at their thresholds, latched, a
- * dropout to 0 caught as stuck, the counters' saturation, the configuration checks and the NULL
- * guards. The thresholds' derivation is tested in tests/python/test_sens_monitor.py. */
+ * dropout to 0 caught as stuck, the counters' saturation, the chamber pressures (stuck, both
+ * rails, the pressure sum's drift at its limit), the configuration checks and the NULL guards.
+ * The thresholds' derivation is tested in tests/python/test_sens_monitor.py. */
 #include "fw_test.h"
 #include "sens.h"
 #include "sens_config.h"
@@ -13,6 +14,31 @@ static const sens_config_t base_cfg = SENS_CONFIG_INIT;
 static int16_t wiggle(int16_t v, int k)
 {
     return (int16_t)(v + (((k % 2) == 0) ? 1 : -1));
+}
+
+/* Healthy chamber pressures of a symmetric valve: about half the supply each, moving every period
+ * (noise), their sum in the middle of psum_lo..psum_hi (the supply's). */
+static int s_pk;
+static uint16_t psum_counts(void)
+{
+    return (uint16_t)((base_cfg.psum_lo + base_cfg.psum_hi) / 2);
+}
+
+static void healthy_press(uint16_t *p_a, uint16_t *p_b)
+{
+    const uint16_t sum = psum_counts();
+    *p_a = (uint16_t)((sum / 2U) + (((s_pk % 2) == 0) ? 1U : 0U));
+    *p_b = (uint16_t)(sum - *p_a);
+    s_pk++;
+}
+
+/* One period with healthy pressures. */
+static sens_status_t mon(sens_state_t *s, const est_meas_t *y, const est_state_t *est, uint8_t *mask)
+{
+    uint16_t p_a = 0U;
+    uint16_t p_b = 0U;
+    healthy_press(&p_a, &p_b);
+    return sens_step(&base_cfg, s, y, p_a, p_b, est, mask);
 }
 
 static void start(sens_state_t *s, est_state_t *est)
@@ -27,7 +53,7 @@ static void start(sens_state_t *s, est_state_t *est)
 static int steps_to_fault(sens_state_t *s, const est_state_t *est, const est_meas_t *y, int n, uint8_t *mask)
 {
     for (int k = 1; k <= n; k++) {
-        if (sens_step(&base_cfg, s, y, est, mask) == SENS_FAULT) {
+        if (mon(s, y, est, mask) == SENS_FAULT) {
             return k;
         }
     }
@@ -39,7 +65,7 @@ static sens_status_t run_n(sens_state_t *s, const est_state_t *est, const est_me
 {
     sens_status_t st = SENS_OK;
     for (int k = 0; k < n; k++) {
-        st = sens_step(&base_cfg, s, y, est, mask);
+        st = mon(s, y, est, mask);
     }
     return st;
 }
@@ -53,7 +79,7 @@ static void test_noisy_readings_pass(void **state)
     uint8_t mask = 0xFFU;
     for (int k = 0; k < 100000; k++) {
         const est_meas_t y = { wiggle(135, k), wiggle(21, k), wiggle(8, k) };
-        assert_int_equal(sens_step(&base_cfg, &s, &y, &est, &mask), SENS_OK);
+        assert_int_equal(mon(&s, &y, &est, &mask), SENS_OK);
         assert_int_equal(mask, 0U);
     }
 }
@@ -62,14 +88,14 @@ static void test_noisy_readings_pass(void **state)
 static void test_stuck_each_channel(void **state)
 {
     (void)state;
-    for (unsigned ch = 0U; ch < SENS_NCH; ch++) {
+    for (unsigned ch = 0U; ch < EST_NY; ch++) {
         sens_state_t s;
         est_state_t est;
         start(&s, &est);
         uint8_t mask = 0U;
         for (int k = 0; k < 100; k++) {
             const est_meas_t y = { wiggle(5, k), wiggle(-7, k), wiggle(3, k) };
-            assert_int_equal(sens_step(&base_cfg, &s, &y, &est, &mask), SENS_OK);
+            assert_int_equal(mon(&s, &y, &est, &mask), SENS_OK);
         }
         est_meas_t y = { wiggle(5, 100), wiggle(-7, 100), wiggle(3, 100) };
         int16_t *v = (ch == SENS_CH_BODY) ? &y.body_accel : ((ch == SENS_CH_WHEEL) ? &y.wheel_accel : &y.travel);
@@ -87,7 +113,7 @@ static void test_stuck_each_channel(void **state)
                 y.travel = wiggle(3, k);
             }
             k++;
-            found = (sens_step(&base_cfg, &s, &y, &est, &mask) == SENS_FAULT) ? k : 0;
+            found = (mon(&s, &y, &est, &mask) == SENS_FAULT) ? k : 0;
         }
         assert_int_equal(found, (int)base_cfg.stuck_repeats[ch] + 1);
         assert_int_equal(mask, 1U << ch);
@@ -96,7 +122,7 @@ static void test_stuck_each_channel(void **state)
         y.body_accel = 1;
         y.wheel_accel = 2;
         y.travel = 3;
-        assert_int_equal(sens_step(&base_cfg, &s, &y, &est, &mask), SENS_FAULT);
+        assert_int_equal(mon(&s, &y, &est, &mask), SENS_FAULT);
         assert_int_equal(mask, 1U << ch);
     }
 }
@@ -115,7 +141,7 @@ static void test_dropout_zero_is_stuck(void **state)
     assert_true((mask & (1U << SENS_CH_WHEEL)) != 0U);
     assert_int_equal(run_n(&s, &est, &y, (int)base_cfg.stuck_repeats[SENS_CH_BODY], &mask), SENS_FAULT);
     assert_int_equal(mask, 7U);
-    for (unsigned ch = 0U; ch < SENS_NCH; ch++) {
+    for (unsigned ch = 0U; ch < EST_NY; ch++) {
         assert_int_equal(s.why[ch], SENS_WHY_STUCK);
     }
 }
@@ -138,9 +164,10 @@ static void test_saturated_not_stuck(void **state)
         }
         const int n = steps_to_fault(&s, &est, &y, 1000, &mask);
         assert_int_equal(n, (int)base_cfg.sat_repeats[0] + 1);
-        for (unsigned ch = 0U; ch < SENS_NCH; ch++) {
+        for (unsigned ch = 0U; ch < EST_NY; ch++) {
             assert_int_equal(s.why[ch], (base_cfg.sat_repeats[ch] <= base_cfg.sat_repeats[0]) ? SENS_WHY_SATURATED : 0U);
         }
+        assert_int_equal(s.why[SENS_CH_PRESS_A] | s.why[SENS_CH_PRESS_B], 0U);   /* healthy */
     }
     /* one LSB inside the rail is not at the rail: a constant there is stuck instead */
     sens_state_t s;
@@ -163,7 +190,7 @@ static void test_short_rail_contact_passes(void **state)
     for (int k = 0; k < 1000; k++) {
         const bool hit = ((k % 100) < (int)base_cfg.sat_repeats[SENS_CH_WHEEL]);
         const est_meas_t y = { wiggle(0, k), hit ? base_cfg.rail[SENS_CH_WHEEL] : wiggle(0, k), wiggle(0, k) };
-        assert_int_equal(sens_step(&base_cfg, &s, &y, &est, &mask), SENS_OK);
+        assert_int_equal(mon(&s, &y, &est, &mask), SENS_OK);
     }
 }
 
@@ -180,7 +207,7 @@ static void test_drift_at_limit(void **state)
             est.post[EST_Z_BS + b] = sg * base_cfg.bias_limit_q16[b];
             for (int k = 0; k < 10000; k++) {
                 const est_meas_t y = { wiggle(0, k), wiggle(0, k), wiggle(0, k) };
-                assert_int_equal(sens_step(&base_cfg, &s, &y, &est, &mask), SENS_OK);
+                assert_int_equal(mon(&s, &y, &est, &mask), SENS_OK);
             }
             est.post[EST_Z_BS + b] = sg * (base_cfg.bias_limit_q16[b] + 1);
             int n = 0;
@@ -194,7 +221,7 @@ static void test_drift_at_limit(void **state)
                     /* beyond */
                 }
                 const est_meas_t y = { wiggle(0, k), wiggle(0, k), wiggle(0, k) };
-                n = (sens_step(&base_cfg, &s, &y, &est, &mask) == SENS_FAULT) ? k : 0;
+                n = (mon(&s, &y, &est, &mask) == SENS_FAULT) ? k : 0;
             }
             assert_int_equal(n, 2 * (int)base_cfg.drift_periods);
             assert_int_equal(mask, 1U << b);
@@ -212,7 +239,7 @@ static void test_drift_at_limit(void **state)
         y.body_accel = wiggle(0, (int)k);
         y.wheel_accel = wiggle(0, (int)k);
         y.travel = wiggle(0, (int)k);
-        (void)sens_step(&base_cfg, &s, &y, &est, &mask);
+        (void)mon(&s, &y, &est, &mask);
     }
     assert_int_equal(s.why[SENS_CH_BODY], SENS_WHY_DRIFT);
     /* the travel channel has no bias state: the estimator's other states are not read */
@@ -230,7 +257,7 @@ static void test_counters_saturate(void **state)
     est.post[EST_Z_BS] = INT32_MAX;
     const est_meas_t y = { 77, base_cfg.rail[SENS_CH_WHEEL], 77 };
     for (long k = 0; k < 70000L; k++) {
-        (void)sens_step(&base_cfg, &s, &y, &est, &mask);
+        (void)mon(&s, &y, &est, &mask);
     }
     assert_int_equal(s.repeats[SENS_CH_BODY], UINT16_MAX);
     assert_int_equal(s.repeats[SENS_CH_WHEEL], UINT16_MAX);
@@ -238,6 +265,134 @@ static void test_counters_saturate(void **state)
     assert_int_equal(s.why[SENS_CH_BODY], SENS_WHY_STUCK | SENS_WHY_DRIFT);
     assert_int_equal(s.why[SENS_CH_WHEEL], SENS_WHY_SATURATED);
     assert_int_equal(mask, 7U);
+}
+
+/* Readings of the three est_meas_t channels that never repeat. */
+static est_meas_t lively(int k)
+{
+    const est_meas_t y = { wiggle(5, k), wiggle(-7, k), wiggle(3, k) };
+    return y;
+}
+
+/* a pressure transducer frozen off its rails: stuck after exactly stuck_repeats repeats, on its own
+ * channel (ACT side), latched; the other's noise keeps the sum within its limit */
+static void test_pressure_stuck(void **state)
+{
+    (void)state;
+    for (unsigned ch = SENS_CH_PRESS_A; ch <= SENS_CH_PRESS_B; ch++) {
+        sens_state_t s;
+        est_state_t est;
+        start(&s, &est);
+        uint8_t mask = 0U;
+        const uint16_t sum = psum_counts();
+        int found = 0;
+        for (int k = 0; (k < 1000) && (found == 0); k++) {
+            const est_meas_t y = lively(k);
+            const uint16_t other = (uint16_t)((sum / 2U) + (uint16_t)(k % 2));
+            const uint16_t frozen = (uint16_t)(sum - (sum / 2U));
+            const uint16_t p_a = (ch == SENS_CH_PRESS_A) ? frozen : other;
+            const uint16_t p_b = (ch == SENS_CH_PRESS_A) ? other : frozen;
+            found = (sens_step(&base_cfg, &s, &y, p_a, p_b, &est, &mask) == SENS_FAULT) ? (k + 1) : 0;
+        }
+        assert_int_equal(found, (int)base_cfg.stuck_repeats[ch] + 1);
+        assert_int_equal(mask, 1U << ch);
+        assert_int_equal(s.why[ch], SENS_WHY_STUCK);
+        const est_meas_t y = lively(1001);
+        assert_int_equal(mon(&s, &y, &est, &mask), SENS_FAULT);
+        assert_int_equal(mask, 1U << ch);
+    }
+}
+
+/* a dropped-out transducer reads 0, its low rail: saturated after sat_repeats repeats (not
+ * stuck); the high rail and beyond it too; one count above 0 is off the rail: stuck instead */
+static void test_pressure_rails(void **state)
+{
+    (void)state;
+    const uint16_t rail_reading[3] = { 0U, (uint16_t)base_cfg.rail[SENS_CH_PRESS_A], UINT16_MAX };
+    for (unsigned r = 0U; r < 3U; r++) {
+        for (unsigned ch = SENS_CH_PRESS_A; ch <= SENS_CH_PRESS_B; ch++) {
+            sens_state_t s;
+            est_state_t est;
+            start(&s, &est);
+            uint8_t mask = 0U;
+            int found = 0;
+            for (int k = 0; (k < 1000) && (found == 0); k++) {
+                const est_meas_t y = lively(k);
+                uint16_t p_a = 0U;
+                uint16_t p_b = 0U;
+                healthy_press(&p_a, &p_b);
+                if (ch == SENS_CH_PRESS_A) {
+                    p_a = rail_reading[r];
+                } else {
+                    p_b = rail_reading[r];
+                }
+                found = (sens_step(&base_cfg, &s, &y, p_a, p_b, &est, &mask) == SENS_FAULT) ? (k + 1) : 0;
+            }
+            assert_int_equal(found, (int)base_cfg.sat_repeats[ch] + 1);
+            assert_int_equal(mask, 1U << ch);
+            assert_int_equal(s.why[ch], SENS_WHY_SATURATED);
+        }
+    }
+    assert_int_equal(base_cfg.rail_lo[SENS_CH_PRESS_A], 0);
+    sens_state_t s;
+    est_state_t est;
+    start(&s, &est);
+    uint8_t mask = 0U;
+    int n = 0;
+    for (int k = 0; (k < 1000) && (n == 0); k++) {
+        const est_meas_t y = lively(k);
+        n = (sens_step(&base_cfg, &s, &y, 1U, (uint16_t)(psum_counts() - 1U - (uint16_t)(k % 2)), &est, &mask)
+             == SENS_FAULT) ? (k + 1) : 0;
+    }
+    assert_int_equal(n, (int)base_cfg.stuck_repeats[SENS_CH_PRESS_A] + 1);
+    assert_int_equal(s.why[SENS_CH_PRESS_A], SENS_WHY_STUCK);
+}
+
+/* the pressure sum at its limit never trips; one raw LSB beyond it for drift_periods does, on both
+ * pressure channels; a period back inside restarts the count */
+static void test_pressure_sum_drift_at_limit(void **state)
+{
+    (void)state;
+    for (int sg = -1; sg <= 1; sg += 2) {
+        sens_state_t s;
+        est_state_t est;
+        sens_config_t c = base_cfg;
+        const uint16_t p_a = 1200U;
+        const uint16_t p_b = 1250U;
+        /* the sum exactly at the bound of its side (the other one far) */
+        c.psum_lo = (sg > 0) ? 0 : (p_a + p_b);
+        c.psum_hi = (sg > 0) ? (p_a + p_b) : INT32_MAX;
+        assert_int_equal(sens_init(&c, &s), SENS_OK);
+        for (unsigned i = 0U; i < EST_NZ; i++) {
+            est.post[i] = 0;
+        }
+        uint8_t mask = 0U;
+        for (int k = 0; k < 5000; k++) {
+            const est_meas_t y = lively(k);
+            /* the pair moves every period, its sum stays */
+            const uint16_t w = (uint16_t)(k % 2);
+            assert_int_equal(sens_step(&c, &s, &y, (uint16_t)(p_a + w), (uint16_t)(p_b - w), &est, &mask), SENS_OK);
+        }
+        if (sg > 0) {                         /* one count beyond */
+            c.psum_hi--;
+        } else {
+            c.psum_lo++;
+        }
+        int n = 0;
+        for (int k = 1; (k <= 4 * (int)c.drift_periods) && (n == 0); k++) {
+            const est_meas_t y = lively(k);
+            const uint16_t w = (uint16_t)(k % 2);
+            /* inside for one period just before the verdict: the count restarts */
+            const uint16_t back = (k == (int)c.drift_periods) ? 1U : 0U;
+            const uint16_t pb = (sg > 0) ? (uint16_t)(p_b - w - back) : (uint16_t)(p_b - w + back);
+            n = (sens_step(&c, &s, &y, (uint16_t)(p_a + w), pb, &est, &mask) == SENS_FAULT) ? k : 0;
+        }
+        assert_int_equal(n, 2 * (int)c.drift_periods);
+        assert_int_equal(mask, (1U << SENS_CH_PRESS_A) | (1U << SENS_CH_PRESS_B));
+        assert_int_equal(s.why[SENS_CH_PRESS_A], SENS_WHY_DRIFT);
+        assert_int_equal(s.why[SENS_CH_PRESS_B], SENS_WHY_DRIFT);
+        assert_int_equal(s.why[SENS_CH_BODY] | s.why[SENS_CH_WHEEL] | s.why[SENS_CH_TRAVEL], 0U);
+    }
 }
 
 static void test_config_checks(void **state)
@@ -260,6 +415,22 @@ static void test_config_checks(void **state)
     sens_config_t c = base_cfg;
     c.rail[0] = -1;
     assert_int_equal(sens_init(&c, &s), SENS_ERR_CONFIG);
+    for (unsigned ch = 0U; ch < SENS_NCH; ch++) {
+        c = base_cfg;
+        c.rail_lo[ch] = c.rail[ch];          /* the low rail must be below the high one */
+        assert_int_equal(sens_init(&c, &s), SENS_ERR_CONFIG);
+        c.rail_lo[ch] = (int16_t)(c.rail[ch] - 1);
+        assert_int_equal(sens_init(&c, &s), SENS_OK);
+    }
+    c = base_cfg;
+    c.psum_lo = -1;
+    assert_int_equal(sens_init(&c, &s), SENS_ERR_CONFIG);
+    c.psum_lo = 0;
+    assert_int_equal(sens_init(&c, &s), SENS_OK);
+    c.psum_lo = c.psum_hi;
+    assert_int_equal(sens_init(&c, &s), SENS_OK);
+    c.psum_lo = c.psum_hi + 1;
+    assert_int_equal(sens_init(&c, &s), SENS_ERR_CONFIG);
     assert_int_equal(sens_init(&base_cfg, &s), SENS_OK);
 }
 
@@ -273,11 +444,11 @@ static void test_null_guards(void **state)
     const est_meas_t y = { 0, 0, 0 };
     assert_int_equal(sens_init(NULL, &s), SENS_ERR_NULL);
     assert_int_equal(sens_init(&base_cfg, NULL), SENS_ERR_NULL);
-    assert_int_equal(sens_step(NULL, &s, &y, &est, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, NULL, &y, &est, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, &s, NULL, &est, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, &s, &y, NULL, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, &s, &y, &est, NULL), SENS_ERR_NULL);
+    assert_int_equal(sens_step(NULL, &s, &y, 1U, 2U, &est, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, NULL, &y, 1U, 2U, &est, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, &s, NULL, 1U, 2U, &est, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, &s, &y, 1U, 2U, NULL, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, &s, &y, 1U, 2U, &est, NULL), SENS_ERR_NULL);
     assert_int_equal(mask, 0xAAU);
     assert_false(s.started);
 }
@@ -288,7 +459,9 @@ int main(void)
         cmocka_unit_test(test_noisy_readings_pass), cmocka_unit_test(test_stuck_each_channel),
         cmocka_unit_test(test_dropout_zero_is_stuck), cmocka_unit_test(test_saturated_not_stuck),
         cmocka_unit_test(test_short_rail_contact_passes), cmocka_unit_test(test_drift_at_limit),
-        cmocka_unit_test(test_counters_saturate), cmocka_unit_test(test_config_checks),
+        cmocka_unit_test(test_counters_saturate), cmocka_unit_test(test_pressure_stuck),
+        cmocka_unit_test(test_pressure_rails), cmocka_unit_test(test_pressure_sum_drift_at_limit),
+        cmocka_unit_test(test_config_checks),
         cmocka_unit_test(test_null_guards),
     };
     return cmocka_run_group_tests_name("sens", tests, NULL, NULL);

@@ -61,11 +61,20 @@ def test_thresholds_from_params(seed):
     s = seed.strut_sensors
     fx = sm.to_fixed(seed)
     tu = sm.load_tuning()
+    p_rail = round(s.pressure_range / s.pressure_lsb)
     assert fx["rail"] == [round(s.body_accel_range / s.body_accel_lsb), round(s.wheel_accel_range / s.wheel_accel_lsb),
-                          round(s.height_range / s.height_lsb)]
+                          round(s.height_range / s.height_lsb), p_rail, p_rail]
+    assert fx["rail_lo"] == [-r for r in fx["rail"][:3]] + [0, 0]     # the pressures read 0..range
     lim = s.body_accel_bias * (1 + tu.drift_margin)
     assert fx["bias_limit_q16"][0] == round(lim / s.body_accel_lsb * 65536)
-    assert fx["sat_repeats"] == [math.ceil(tu.sat_hold_ms) - 1] * 3
+    assert fx["sat_repeats"] == [math.ceil(tu.sat_hold_ms) - 1] * 3 + [math.ceil(tu.sat_hold_pressure_ms) - 1] * 2
+    # the pressure sum: Ps, and both rated transducer offsets of one sign x (1 + margin)
+    plim = 2 * s.pressure_bias * (1 + tu.drift_margin)
+    assert fx["psum_lo"] == math.ceil((seed.actuator.Ps - plim) / s.pressure_lsb)
+    assert fx["psum_hi"] == math.floor((seed.actuator.Ps + plim) / s.pressure_lsb)
+    # a healthy chamber stays off both pressure rails: |Pl| <= p_relief < Ps
+    lo, hi = (seed.actuator.Ps - seed.actuator.p_relief) / 2, (seed.actuator.Ps + seed.actuator.p_relief) / 2
+    assert 0 < lo / s.pressure_lsb and hi / s.pressure_lsb < p_rail
     assert fx["drift_periods"] == math.ceil(tu.drift_hold_ms)
     assert th["channels"]["body_accel"]["bias_limit"] == pytest.approx(lim)
 
@@ -82,7 +91,7 @@ def test_header_text(seed, tmp_path):
 
 def test_bad_tuning_raises(tmp_path):
     p = tmp_path / "m.toml"
-    p.write_text("[stuck]\nfalse_alarm_per_period = 2.0\n[saturated]\nhold_ms = 20.0\n"
+    p.write_text("[stuck]\nfalse_alarm_per_period = 2.0\n[saturated]\nhold_ms = 20.0\npressure_hold_ms = 5.0\n"
                  "[drift]\nmargin = 0.5\nhold_ms = 50.0\n")
     with pytest.raises(sm.SensMonitorError, match="false_alarm_per_period"):
         sm.load_tuning(p)
@@ -100,18 +109,31 @@ def test_cli_one_line_error(capsys, tmp_path):
 def test_golden_monitor_verdicts(seed):
     fx = sm.to_fixed(seed)
     mon = SensorMonitor(fx)
+    ps = (fx["psum_lo"] + fx["psum_hi"]) // 2
+
+    def press(k):                           # a healthy pair: moving, its sum the supply's
+        return (ps // 2 + k % 2, ps - ps // 2 - k % 2)
     n = fx["stuck_repeats"][0]
     for k in range(n):                      # n readings: n - 1 repeats of the body's 5
-        assert mon.step((5, k % 2, -(k % 2)), (0, 0)) == (SENS_OK, 0)
-    assert mon.step((5, 0, 1), (0, 0)) == (SENS_FAULT, 1) and mon.why == [WHY_STUCK, 0, 0]
+        assert mon.step((5, k % 2, -(k % 2), *press(k)), (0, 0)) == (SENS_OK, 0)
+    assert mon.step((5, 0, 1, *press(n)), (0, 0)) == (SENS_FAULT, 1) and mon.why == [WHY_STUCK, 0, 0, 0, 0]
     mon.reset()
     for k in range(fx["sat_repeats"][1] + 1):   # the other channels move: no stuck verdict
-        st, mask = mon.step((k % 2, -fx["rail"][1], -(k % 2)), (0, fx["bias_limit_q16"][1] + 1))
+        st, mask = mon.step((k % 2, -fx["rail"][1], -(k % 2), *press(k)), (0, fx["bias_limit_q16"][1] + 1))
     assert mask == 2 and mon.why[1] & WHY_SATURATED
     mon.reset()
     for k in range(fx["drift_periods"]):
-        st, mask = mon.step((k % 2, k % 3, k % 2), (-fx["bias_limit_q16"][0] - 1, fx["bias_limit_q16"][1]))
+        st, mask = mon.step((k % 2, k % 3, k % 2, *press(k)), (-fx["bias_limit_q16"][0] - 1, fx["bias_limit_q16"][1]))
     assert (st, mask) == (SENS_FAULT, 1) and mon.why[0] == WHY_DRIFT
+    mon.reset()
+    for k in range(fx["sat_repeats"][3] + 1):   # a transducer dropped out to 0: its low rail
+        st, mask = mon.step((k % 2, -(k % 2), k % 2, 0, press(k)[1]), (0, 0))
+    assert (st, mask) == (SENS_FAULT, 8) and mon.why == [0, 0, 0, WHY_SATURATED, 0]
+    mon.reset()
+    off = fx["psum_hi"] - ps + 1            # the sum a count above its bound: both pressures
+    for k in range(fx["drift_periods"]):
+        st, mask = mon.step((k % 2, -(k % 2), k % 2, press(k)[0] + off, press(k)[1]), (0, 0))
+    assert (st, mask) == (SENS_FAULT, 24) and mon.why[3:] == [WHY_DRIFT, WHY_DRIFT]
 
 
 class _Still:
@@ -176,6 +198,11 @@ def test_campaign_kinds_and_bounds(seed):
         sf.detect_latency_ms("strut_drift", "height", seed)
     fx = sm.to_fixed(seed)
     assert sf.detect_latency_ms("strut_stuck", "body_accel", seed) == fx["stuck_repeats"][0]
+    assert sf.detect_latency_ms("strut_saturated", "pressure_a", seed) == fx["sat_repeats"][3] + 1
+    # the pressure sum's drift: limit + 4 sd of its noise at the rate, plus the hold
+    fast_p, slow_p = (sf.detect_latency_ms("strut_drift", "pressure_b", seed, r) for r in (1e5, 1e4))
+    assert fx["drift_periods"] < fast_p < slow_p
+    assert all(sf.CHANNEL_FLAG[c] == "ACT_SENSOR" for c in sm.PRESSURES)
     assert sf.detect_latency_ms("strut_saturated", "wheel_accel", seed) == fx["sat_repeats"][1] + 1
     # a faster drift is caught sooner; the bound carries the hold
     fast, slow = (sf.detect_latency_ms("strut_drift", "body_accel", seed, r) for r in (4.9, 0.049))
@@ -217,4 +244,6 @@ def test_expected_reason_is_the_dbc_name(seed):
                    "strut_saturated": "SATURATED"} and set(got.values()) <= names
     # a dropout that reads the rail (an open analog input at 0 V) is a saturated verdict
     assert sf.expected_reason("strut_dropout", {"channel": "height", "value": -0.1}, seed) == "SATURATED"
+    # a pressure transducer's 0 is its low rail
+    assert sf.expected_reason("strut_dropout", {"channel": "pressure_b"}, seed) == "SATURATED"
     assert sf.expected_reason("strut_dropout", {"channel": "height", "value": -0.05}, seed) == "STUCK"

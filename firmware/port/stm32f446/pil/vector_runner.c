@@ -323,6 +323,8 @@ int vr_run_csv(const char *path, FILE *out, const vr_timing_t *timing)
     return rc;
 }
 
+static const sens_config_t sens_cfg = SENS_CONFIG_INIT;
+
 /* Triangle wave in [-amp, amp] with the given period, integer only. */
 static int16_t tri(uint32_t k, uint32_t period, int32_t amp)
 {
@@ -339,11 +341,13 @@ int vr_synthetic_frames(uint32_t k, ecu_frame_t *chs, ecu_frame_t *act)
     const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
     const int32_t big = ((k >= 2500U) && (k < 2700U)) ? 3 : 1;       /* saturation episode */
     /* readings: body, wheel accel, travel (the saturation episode drives them to the rails), and
-     * the pressures about mid-range */
+     * the pressures of a symmetric valve about half the supply (pA + pB = Ps, the sensor monitor's
+     * pressure-sum check: sens_config.h psum_lo..psum_hi) */
     const int16_t y[3] = { tri(k, 400U, 2500 * big), tri(k + 100U, 250U, 600 * big),
                            tri(k, 90U, 500 * big) };
-    const uint16_t p_a = (uint16_t)(2048 + tri(k, 150U, 600));
-    const uint16_t p_b = (uint16_t)(2048 - tri(k + 40U, 150U, 600));
+    const int32_t psum = (sens_cfg.psum_lo + sens_cfg.psum_hi) / 2;
+    const uint16_t p_a = (uint16_t)((psum / 2) + tri(k, 150U, 600));
+    const uint16_t p_b = (uint16_t)(psum - (int32_t)p_a);
     uint8_t ctr = (uint8_t)(k & 0xFU);
     if ((k >= 2000U) && (k < 2003U)) {
         ctr = (uint8_t)((k + 7U) & 0xFU);                             /* counter jump */
@@ -376,9 +380,9 @@ int vr_run_synthetic(FILE *out, const vr_timing_t *timing)
 
 /* One row of an estimator vector: k, 5 input counts, then the golden status, x_hat[4], z+[8]. */
 #define VR_EST_COLS (19)
-/* One row of a sensor-monitor vector: k, 3 reading counts, b_s, b_u, then the golden status,
- * faulty mask, why[3]. */
-#define VR_SENS_COLS (11)
+/* One row of a sensor-monitor vector: k, 5 reading counts (est_meas_t's 3, pA, pB), b_s, b_u, then
+ * the golden status, faulty mask, why[5]. */
+#define VR_SENS_COLS (15)
 #define VR_CHECK_COLS_MAX VR_EST_COLS
 
 static int parse_ints(char *line, long long v[], int n)
@@ -489,7 +493,6 @@ static uint32_t est_check_row(const long long v[], FILE *out, const vr_timing_t 
     return diff;
 }
 
-static const sens_config_t sens_cfg = SENS_CONFIG_INIT;
 static sens_state_t sens_s;
 static est_state_t sens_est;   /* only the bias estimates b_s, b_u: the vector's */
 
@@ -502,19 +505,19 @@ static int sens_check_init(void)
 static uint32_t sens_check_row(const long long v[], FILE *out, const vr_timing_t *timing, uint32_t *t0, uint32_t *t1)
 {
     const est_meas_t y = { (int16_t)v[1], (int16_t)v[2], (int16_t)v[3] };
-    sens_est.post[EST_Z_BS] = (q16_16_t)v[4];
-    sens_est.post[EST_Z_BS + 1U] = (q16_16_t)v[5];
+    sens_est.post[EST_Z_BS] = (q16_16_t)v[6];
+    sens_est.post[EST_Z_BS + 1U] = (q16_16_t)v[7];
     uint8_t mask = 0U;
     *t0 = clk_now(timing);
-    const sens_status_t st = sens_step(&sens_cfg, &sens_s, &y, &sens_est, &mask);
+    const sens_status_t st = sens_step(&sens_cfg, &sens_s, &y, (uint16_t)v[4], (uint16_t)v[5], &sens_est, &mask);
     *t1 = clk_now(timing);
     uint32_t diff = 0U;
     fprintf(out, "%lld,%d,%u", v[0], (int)st, (unsigned)mask);
-    diff += ((long long)st != v[6]) ? 1U : 0U;
-    diff += ((long long)mask != v[7]) ? 1U : 0U;
+    diff += ((long long)st != v[8]) ? 1U : 0U;
+    diff += ((long long)mask != v[9]) ? 1U : 0U;
     for (uint8_t i = 0U; i < SENS_NCH; i++) {
         fprintf(out, ",%u", (unsigned)sens_s.why[i]);
-        diff += ((long long)sens_s.why[i] != v[8U + i]) ? 1U : 0U;
+        diff += ((long long)sens_s.why[i] != v[10U + i]) ? 1U : 0U;
     }
     return diff;
 }
