@@ -7,6 +7,7 @@ strut readings as counts and the bias estimates of the bit-exact estimator (est.
     .venv/bin/python scripts/sensor_faults.py                       # every set, road seeds 11-15
     .venv/bin/python scripts/sensor_faults.py --sets seed --seeds 11 --workers 2
     .venv/bin/python scripts/sensor_faults.py --faults-only | --clean-only [--json FILE]
+    .venv/bin/python scripts/sensor_faults.py --faults-only --channels pressure_a pressure_b
 
 1. Fault-free drives must not trip: scripts/ride_matrix.py's untuned roads (ISO 8608 A-D x
    10/20/30 m/s x road seeds, bump and pothole at 10/20 m/s), every drive with the rated worst
@@ -118,8 +119,8 @@ def clean_jobs(sets: list[str], seeds: list[int]) -> list[tuple]:
     return jobs
 
 
-def fault_cases(p: Params) -> list[tuple[str, str, StrutFault]]:
-    """(kind, label, fault) of every case on one parameter set."""
+def fault_cases(p: Params, channels: tuple[str, ...] = CHANNELS) -> list[tuple[str, str, StrutFault]]:
+    """(kind, label, fault) of every case on one parameter set (on `channels`)."""
     out = []
     for ch in CHANNELS:
         rng = getattr(p.strut_sensors, strut_part(ch) + "_range")
@@ -136,14 +137,16 @@ def fault_cases(p: Params) -> list[tuple[str, str, StrutFault]]:
         rated = abs(p.strut_sensors.pressure_bias)
         for m in PRESSURE_DRIFT_RATES:
             out.append(("strut_drift", f"drift {m:g} x rated/s", StrutFault(ch, "drift", ONSET_S, rate=m * rated)))
-    return out
+    return [c for c in out if c[2].channel in channels]
 
 
-def run_all(sets: list[str], seeds: list[int], workers: int, clean: bool, faulty: bool) -> dict[str, Any]:
+def run_all(sets: list[str], seeds: list[int], workers: int, clean: bool, faulty: bool,
+            channels: tuple[str, ...] = CHANNELS) -> dict[str, Any]:
     """{'clean': fault-free drives, 'ref': {set: the fault road without a fault}, 'faults':
     [((set, kind, label, fault), drive)]}."""
     cjobs: list[tuple] = clean_jobs(sets, seeds) if clean else []
-    cases = [(s, kind, label, f) for s in sets for kind, label, f in (fault_cases(load_params(s)) if faulty else [])]
+    cases = [(s, kind, label, f) for s in sets
+             for kind, label, f in (fault_cases(load_params(s), channels) if faulty else [])]
     fjobs = [(s, DRIFT_FAULT_ROAD if f.mode == "drift" else FAULT_ROAD, (f,)) for s, _, _, f in cases]
     rjobs = [(s, FAULT_ROAD) for s in sets] if faulty else []
     with ProcessPoolExecutor(max_workers=workers) as ex:
@@ -225,11 +228,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--clean-only", action="store_true")
     ap.add_argument("--faults-only", action="store_true")
+    ap.add_argument("--channels", nargs="+", default=list(CHANNELS), choices=CHANNELS, help="the fault cases' channels")
     ap.add_argument("--json", metavar="FILE", help="write every drive's figures here")
     a = ap.parse_args(argv)
     for s in a.sets:
         print(describe(load_params(s)))
-    res = run_all(a.sets, a.seeds, a.workers, clean=not a.faults_only, faulty=not a.clean_only)
+    res = run_all(a.sets, a.seeds, a.workers, clean=not a.faults_only, faulty=not a.clean_only,
+                  channels=tuple(a.channels))
     trips = bad = 0
     if res["clean"]:
         txt, trips = clean_table(res["clean"])

@@ -90,9 +90,12 @@ ATTACKS = [
 # supervisor's bounds with the monitor's latency (plant_sim.hil.rig EXPECT). The verdict is
 # latched until the ECU restarts, so a kill_ecu (SIGKILL, restart at its end) follows every one.
 # Drift first: its latency bound assumes the estimator has tracked the part's rated bias (2.42 s
-# time constant from the ECU's start), and its window outlasts its bound (2.75 s).
-STRUT_ROAD = "iso8608:B:10:13:1"   # ROAD's class, speed and seed, 13 s long
-STRUT_DRIVE_S = 12.2
+# time constant from the ECU's start), and its window outlasts its bound (2.75 s). The chamber
+# pressures last: stuck, dropout (reads 0: its low rail), the high rail, and a drift of one
+# transducer at 1 bar/s (10 x rated per s: the pair's sum leaves Ps +- 0.3 bar, bound 1.70 s,
+# within the campaign's drift bound; at the rated 0.1 bar/s it would take 8 s).
+STRUT_ROAD = "iso8608:B:10:18:1"   # ROAD's class, speed and seed, 18 s long
+STRUT_DRIVE_S = 17.2
 _STRUT_SEQ = [
     dict(kind="strut_drift", start=4.0, end=7.2, channel="body_accel"),       # 1 x rated per s
     dict(kind="strut_stuck", start=7.8, end=8.0, channel="body_accel"),
@@ -101,6 +104,10 @@ _STRUT_SEQ = [
     dict(kind="strut_saturated", start=10.2, end=10.4, channel="wheel_accel"),  # the high rail
     dict(kind="strut_dropout", start=11.0, end=11.2, channel="body_accel", value=-29.4),  # low rail
     dict(kind="strut_saturated", start=11.8, end=12.0, channel="height", value=-1.0),     # low rail
+    dict(kind="strut_stuck", start=12.6, end=12.8, channel="pressure_a"),
+    dict(kind="strut_dropout", start=13.4, end=13.6, channel="pressure_b"),      # 0 Pa: the low rail
+    dict(kind="strut_saturated", start=14.2, end=14.4, channel="pressure_a"),   # 350 bar
+    dict(kind="strut_drift", start=15.0, end=17.0, channel="pressure_b", rate=1.0e5),   # 1 bar/s
 ]
 STRUT_FAULTS = []
 for _f in _STRUT_SEQ:

@@ -3,7 +3,8 @@ plant node's StrutSensors make one part stuck, drifting, dropped out or saturate
 sensor monitor (firmware/core/sens.c in ecu_step) must, within the supervisor's bounds with the
 monitor's latency in place of the RX timeout (plant_sim.hil.rig EXPECT, strut_faults):
   detect   the flag of the channel's side (CHS_SENSOR: body accelerometer, height sensor;
-           ACT_SENSOR: wheel accelerometer) in an ECU_Status, ST_SensMon the fault's reason
+           ACT_SENSOR: wheel accelerometer, chamber pressures) in an ECU_Status, ST_SensMon the
+           fault's reason
   passive  CMD_StrutActive = 0 from the step of the verdict
   0 V      CMD_Voltage held at 0 (FAILSAFE) after the ramp
 and stay there (latched) until the ECU restarts (the kill_ecu after each fault), then qualify
@@ -65,18 +66,24 @@ def test_trace_shows_the_fault_and_the_reason(trace_frames, strut_fault_drive, i
     f = scenarios.STRUT_FAULTS[i]
     r = strut_fault_drive["hil"]["faults"][i]
     ks, ke = int(f["start"] * 1000), int(f["end"] * 1000)
-    sig = {"body_accel": "CHS_BodyAccel", "wheel_accel": "CHS_WheelAccel", "height": "CHS_Travel"}[f["channel"]]
+    frame, sig = {"body_accel": ("PLANT_Chassis", "CHS_BodyAccel"), "wheel_accel": ("PLANT_Chassis", "CHS_WheelAccel"),
+                  "height": ("PLANT_Chassis", "CHS_Travel"), "pressure_a": ("PLANT_Actuator", "ACT_PressureA"),
+                  "pressure_b": ("PLANT_Actuator", "ACT_PressureB")}[f["channel"]]
+    fid = codec.db.get_message_by_name(frame).frame_id
     # sensor frames of sample k carry the tag k-1 (they precede RIG_Tick k)
     chs = [codec.decode_frame(fr.id, fr.data) for fr, k in zip(tr.frames, tags)
-           if fr.id == 0x101 and ks <= k < ke - 1 and codec.frame_ok(fr.id, fr.data)]
-    vals = [float(d[sig]) for d in chs]
+           if fr.id == fid and ks <= k < ke - 1 and codec.frame_ok(fr.id, fr.data)]
+    # a pressure's drift shows in the pair's sum (a symmetric valve's is the supply, whatever the
+    # load: the ECU's safe state changes the load, not the sum)
+    drift_sum = f["kind"] == "strut_drift" and frame == "PLANT_Actuator"
+    vals = [float(d["ACT_PressureA"]) + float(d["ACT_PressureB"]) if drift_sum else float(d[sig]) for d in chs]
     assert len(vals) > 100
     mode = f["kind"][len(strut_faults.PREFIX):]
     if mode in ("stuck", "dropout", "saturated"):
         assert len(set(vals[1:])) == 1, sorted(set(vals))[:5]        # one constant reading
     else:   # drift: the reading's mean moves by the rate over the window
         n = len(vals) // 4
-        rate = abs(load_bias(f["channel"]))
+        rate = abs(f.get("rate") or load_bias(f["channel"]))
         assert (sum(vals[-n:]) - sum(vals[:n])) / n > 0.5 * rate * (ke - ks) / 1000.0
     k_det = ks + r["detect_ms"]
     end = (scenarios.STRUT_FAULTS[i + 1]["start"] * 1000) if i + 1 < len(scenarios.STRUT_FAULTS) else 1e9
@@ -92,4 +99,5 @@ def test_trace_shows_the_fault_and_the_reason(trace_frames, strut_fault_drive, i
 def load_bias(channel):
     from conftest import PARAMS
     from plant_sim.physics.params import load_params
-    return getattr(load_params(PARAMS).strut_sensors, channel + "_bias")
+    from plant_sim.physics.sensors import strut_part
+    return getattr(load_params(PARAMS).strut_sensors, strut_part(channel) + "_bias")
