@@ -274,27 +274,37 @@ static est_meas_t lively(int k)
     return y;
 }
 
+/* Periods until the first verdict with pressure channel ch held at `held` from a fresh start; the
+ * other transducer moves, completing the supply's sum where it can (its noise keeps the sum
+ * within its limit). */
+static int held_to_fault(unsigned ch, uint16_t held, sens_state_t *s, est_state_t *est, uint8_t *mask)
+{
+    start(s, est);
+    const int32_t rest = (int32_t)psum_counts() - (int32_t)held;
+    const int32_t other0 = ((rest > 1) && (rest < 4000)) ? rest : 1000;
+    int found = 0;
+    for (int k = 0; (k < 1000) && (found == 0); k++) {
+        const est_meas_t y = lively(k);
+        const uint16_t other = (uint16_t)(other0 - (k % 2));
+        const uint16_t p_a = (ch == SENS_CH_PRESS_A) ? held : other;
+        const uint16_t p_b = (ch == SENS_CH_PRESS_A) ? other : held;
+        found = (sens_step(&base_cfg, s, &y, p_a, p_b, est, mask) == SENS_FAULT) ? (k + 1) : 0;
+    }
+    return found;
+}
+
 /* a pressure transducer frozen off its rails: stuck after exactly stuck_repeats repeats, on its own
- * channel (ACT side), latched; the other's noise keeps the sum within its limit */
+ * channel (ACT side), latched */
 static void test_pressure_stuck(void **state)
 {
     (void)state;
     for (unsigned ch = SENS_CH_PRESS_A; ch <= SENS_CH_PRESS_B; ch++) {
         sens_state_t s;
         est_state_t est;
-        start(&s, &est);
         uint8_t mask = 0U;
         const uint16_t sum = psum_counts();
-        int found = 0;
-        for (int k = 0; (k < 1000) && (found == 0); k++) {
-            const est_meas_t y = lively(k);
-            const uint16_t other = (uint16_t)((sum / 2U) + (uint16_t)(k % 2));
-            const uint16_t frozen = (uint16_t)(sum - (sum / 2U));
-            const uint16_t p_a = (ch == SENS_CH_PRESS_A) ? frozen : other;
-            const uint16_t p_b = (ch == SENS_CH_PRESS_A) ? other : frozen;
-            found = (sens_step(&base_cfg, &s, &y, p_a, p_b, &est, &mask) == SENS_FAULT) ? (k + 1) : 0;
-        }
-        assert_int_equal(found, (int)base_cfg.stuck_repeats[ch] + 1);
+        assert_int_equal(held_to_fault(ch, (uint16_t)(sum - (sum / 2U)), &s, &est, &mask),
+                         (int)base_cfg.stuck_repeats[ch] + 1);
         assert_int_equal(mask, 1U << ch);
         assert_int_equal(s.why[ch], SENS_WHY_STUCK);
         const est_meas_t y = lively(1001);
@@ -313,22 +323,8 @@ static void test_pressure_rails(void **state)
         for (unsigned ch = SENS_CH_PRESS_A; ch <= SENS_CH_PRESS_B; ch++) {
             sens_state_t s;
             est_state_t est;
-            start(&s, &est);
             uint8_t mask = 0U;
-            int found = 0;
-            for (int k = 0; (k < 1000) && (found == 0); k++) {
-                const est_meas_t y = lively(k);
-                uint16_t p_a = 0U;
-                uint16_t p_b = 0U;
-                healthy_press(&p_a, &p_b);
-                if (ch == SENS_CH_PRESS_A) {
-                    p_a = rail_reading[r];
-                } else {
-                    p_b = rail_reading[r];
-                }
-                found = (sens_step(&base_cfg, &s, &y, p_a, p_b, &est, &mask) == SENS_FAULT) ? (k + 1) : 0;
-            }
-            assert_int_equal(found, (int)base_cfg.sat_repeats[ch] + 1);
+            assert_int_equal(held_to_fault(ch, rail_reading[r], &s, &est, &mask), (int)base_cfg.sat_repeats[ch] + 1);
             assert_int_equal(mask, 1U << ch);
             assert_int_equal(s.why[ch], SENS_WHY_SATURATED);
         }
@@ -336,15 +332,8 @@ static void test_pressure_rails(void **state)
     assert_int_equal(base_cfg.rail_lo[SENS_CH_PRESS_A], 0);
     sens_state_t s;
     est_state_t est;
-    start(&s, &est);
     uint8_t mask = 0U;
-    int n = 0;
-    for (int k = 0; (k < 1000) && (n == 0); k++) {
-        const est_meas_t y = lively(k);
-        n = (sens_step(&base_cfg, &s, &y, 1U, (uint16_t)(psum_counts() - 1U - (uint16_t)(k % 2)), &est, &mask)
-             == SENS_FAULT) ? (k + 1) : 0;
-    }
-    assert_int_equal(n, (int)base_cfg.stuck_repeats[SENS_CH_PRESS_A] + 1);
+    assert_int_equal(held_to_fault(SENS_CH_PRESS_A, 1U, &s, &est, &mask), (int)base_cfg.stuck_repeats[SENS_CH_PRESS_A] + 1);
     assert_int_equal(s.why[SENS_CH_PRESS_A], SENS_WHY_STUCK);
 }
 
