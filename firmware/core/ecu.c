@@ -36,6 +36,7 @@ _Static_assert((uint32_t)ECU_MODE_PASSIVE == SUSPENSION_ECU_STATUS_ST_LOOP_MODE_
 #define ECU_OSC_LEVEL_MAX      (8U)           /* feedback down to 1/256 */
 #define ECU_SCHED_SHIFT_MAX    (12U)          /* filter time constant up to ~4 s */
 #define ECU_SCHED_LEAK_MAX_Q16 (16777216)     /* 2^24: 256 vcounts per N */
+#define ECU_NO_COUNTER         (0xFFU)        /* no 4-bit alive counter: nothing checked yet */
 
 /* One row of a range table: the field, its value and its inclusive range. A bound computed from
  * another field uses one that an earlier table (or an earlier row's guard) has bounded. */
@@ -232,6 +233,7 @@ ecu_status_t ecu_init(ecu_t *ecu, const ecu_config_t *cfg)
         ecu->sens_mask = 0U;
         ecu->sens_reason = (uint8_t)SUSPENSION_ECU_STATUS_ST_SENS_MON_NONE_CHOICE;
         ecu->sens_counter = 0U;
+        ecu->sens_act_counter = ECU_NO_COUNTER;
         for (uint8_t i = 0U; i < 4U; i++) {
             ecu->x_counts[i] = 0;
         }
@@ -450,8 +452,11 @@ static bool monitor(ecu_t *ecu, bool inputs_ok)
 {
     if (inputs_ok && (ecu->chs_counter != ecu->sens_counter)) {
         uint8_t mask = 0U;
-        (void)sens_step(&ecu->cfg->sens, &ecu->sens, &ecu->meas, ecu->p_a_counts, ecu->p_b_counts, &ecu->est,
-                        &mask);
+        /* the pressures: read again only from a PLANT_Actuator frame not checked yet */
+        const uint8_t act = ecu->rx[ECU_RX_ACTUATOR].last_counter;
+        const sens_press_t p = { ecu->p_a_counts, ecu->p_b_counts, act != ecu->sens_act_counter };
+        (void)sens_step(&ecu->cfg->sens, &ecu->sens, &ecu->meas, &p, &ecu->est, &mask);
+        ecu->sens_act_counter = act;
         if ((mask != 0U) && (ecu->sens_mask == 0U)) {
             ecu->sens_reason = sens_mon_reason(&ecu->sens);
         }

@@ -353,6 +353,7 @@ typedef struct {
     uint8_t sens_mask;              /* its latched verdict: faulty channels (bit SENS_CH_*) */
     uint8_t sens_reason;            /* ST_SensMon of its first verdict */
     uint8_t sens_counter;           /* CHS_Counter of the readings it checked last */
+    uint8_t sens_act_counter;       /* ACT_Counter of the pressures it checked last (0xFF: none) */
     int16_t x_counts[4];            /* x_hat of the last step with valid inputs (state counts) */
     int16_t f_counts;               /* Ap (pA - pB) - f_zero_n of that step, whole N */
     q16_16_t f_zero_n;              /* the pressure difference's offset, learnt force-free */

@@ -106,22 +106,30 @@ static void check_psum(const sens_config_t *cfg, sens_state_t *s, uint16_t p_a, 
 }
 
 sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_meas_t *y,
-                        uint16_t p_a_counts, uint16_t p_b_counts, const est_state_t *est,
-                        uint8_t *faulty)
+                        const sens_press_t *p, const est_state_t *est, uint8_t *faulty)
 {
     sens_status_t st = SENS_ERR_NULL;
-    if ((cfg != NULL) && (s != NULL) && (y != NULL) && (est != NULL) && (faulty != NULL)) {
+    if ((cfg != NULL) && (s != NULL) && (y != NULL) && (p != NULL) && (est != NULL) && (faulty != NULL)) {
         uint8_t mask = 0U;
+        const bool fresh = p->fresh;
         check_bias(cfg, s, SENS_CH_BODY, est->post[EST_Z_BS]);
         check_bias(cfg, s, SENS_CH_WHEEL, est->post[EST_Z_BS + 1U]);
-        check_psum(cfg, s, p_a_counts, p_b_counts);
+        if (fresh) {
+            check_psum(cfg, s, p->p_a_counts, p->p_b_counts);
+        }
         /* est_meas_t's order, then the pressures, is the channels' (SENS_CH_*): one loop, one copy
-         * of the check */
-        const int32_t yr[SENS_NCH] = { y->body_accel, y->wheel_accel, y->travel, (int32_t)p_a_counts,
-                                       (int32_t)p_b_counts };
-        for (uint8_t i = 0U; i < SENS_NCH; i++) {
+         * of the check; the pressures only from a fresh frame */
+        const int32_t yr[SENS_NCH] = { y->body_accel, y->wheel_accel, y->travel, (int32_t)p->p_a_counts,
+                                       (int32_t)p->p_b_counts };
+        const uint8_t n = fresh ? (uint8_t)SENS_NCH : (uint8_t)SENS_CH_PRESS_A;
+        for (uint8_t i = 0U; i < n; i++) {
             if (check_reading(cfg, s, i, yr[i]) != 0U) {
                 mask |= (uint8_t)(1U << i);
+            }
+        }
+        for (uint8_t i = n; i < SENS_NCH; i++) {
+            if (s->why[i] != 0U) {
+                mask |= (uint8_t)(1U << i);   /* not read: its latched reasons */
             }
         }
         s->started = true;

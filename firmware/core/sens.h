@@ -67,6 +67,15 @@ typedef struct {
     uint16_t drift_periods;             /* >= 1 */
 } sens_config_t;
 
+/* The chamber pressures of one period (the counts est_force_n reads). fresh: from a PLANT_Actuator
+ * frame not checked before; a reading held over a lost frame is no repeat of the part's, so
+ * without it the pressure channels are not read this period (their latched reasons stay). */
+typedef struct {
+    uint16_t p_a_counts;
+    uint16_t p_b_counts;
+    bool fresh;
+} sens_press_t;
+
 typedef struct {
     int32_t last[SENS_NCH];        /* the previous readings */
     uint16_t repeats[SENS_NCH];    /* repeats of last in a row */
@@ -83,13 +92,12 @@ sens_status_t sens_check(const sens_config_t *cfg);
 sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s);
 
 /*
- * One period: y the readings, p_a_counts / p_b_counts the chamber pressures (the counts
- * est_force_n reads), est the estimator's state after this period's est_step (its post).
+ * One period: y the readings, p the chamber pressures (sens_press_t), est the estimator's state
+ * after this period's est_step (its post).
  * *faulty <- the mask of faulty channels (bit SENS_CH_*), latched. Returns SENS_FAULT when the
  * mask is not 0, SENS_OK otherwise, SENS_ERR_NULL on a NULL argument (nothing changed).
  */
 sens_status_t sens_step(const sens_config_t *cfg, sens_state_t *s, const est_meas_t *y,
-                        uint16_t p_a_counts, uint16_t p_b_counts, const est_state_t *est,
-                        uint8_t *faulty);
+                        const sens_press_t *p, const est_state_t *est, uint8_t *faulty);
 
 #endif /* SENS_H */

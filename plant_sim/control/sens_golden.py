@@ -69,14 +69,17 @@ class SensorMonitor:
             self.why[CH_PRESS_A] |= WHY_DRIFT
             self.why[CH_PRESS_B] |= WHY_DRIFT
 
-    def step(self, y: Sequence[int], bias_q16: Sequence[int]) -> tuple[int, int]:
+    def step(self, y: Sequence[int], bias_q16: Sequence[int], p_fresh: bool = True) -> tuple[int, int]:
         """(status, faulty channel mask) for one period's readings (counts: body, wheel, travel,
-        pressure A, pressure B) and the estimator's posterior bias states b_s, b_u (Q16.16 counts)."""
+        pressure A, pressure B) and the estimator's posterior bias states b_s, b_u (Q16.16 counts);
+        p_fresh False (sens_press_t.fresh): the pressures are not read this period."""
         mask = 0
         for i in range(N_BIAS):
             mask |= self._bias(i, int(bias_q16[i]))
-        self._psum(int(y[CH_PRESS_A]), int(y[CH_PRESS_B]))
+        if p_fresh:
+            self._psum(int(y[CH_PRESS_A]), int(y[CH_PRESS_B]))
         for i in range(N_CH):
-            mask |= self._reading(i, int(y[i]))
+            read = p_fresh or i < CH_PRESS_A
+            mask |= self._reading(i, int(y[i])) if read else ((1 << i) if self.why[i] else 0)
         self.started = True
         return (SENS_FAULT if mask else SENS_OK), mask

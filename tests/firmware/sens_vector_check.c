@@ -32,7 +32,8 @@ static int step(const long long *v, long long *got)
     est.post[EST_Z_BS] = (q16_16_t)v[6];
     est.post[EST_Z_BS + 1U] = (q16_16_t)v[7];
     uint8_t mask = 0U;
-    const sens_status_t st = sens_step(&cfg, &s, &y, (uint16_t)v[4], (uint16_t)v[5], &est, &mask);
+    const sens_press_t p = { (uint16_t)v[4], (uint16_t)v[5], true };
+    const sens_status_t st = sens_step(&cfg, &s, &y, &p, &est, &mask);
     got[0] = (long long)st;
     got[1] = (long long)mask;
     for (unsigned i = 0U; i < SENS_NCH; i++) {

@@ -816,6 +816,39 @@ static void test_sens_pressure_stuck_sets_act_sensor(void **state)
 /* A step without a new chassis frame does not run the monitor: the reading the ECU holds over a
  * lost frame is no repeat of the part's. One chassis frame in four lost (a tolerated counter
  * gap), the travel sensor frozen: the verdict after stuck_repeats fresh frames, not steps. */
+static void test_sens_counts_fresh_frames_only(void **state);
+
+/* Every second PLANT_Actuator frame lost for 2 x stuck_repeats steps (tolerated by the row's
+ * checks), the fresh ones with the same pressures: stuck_repeats fresh readings, one repeat short
+ * of the verdict; counted per step (the held ones too) they would be 2 x stuck_repeats - 1
+ * repeats. No verdict, ACTIVE. */
+static void test_sens_pressures_count_fresh_actuator_frames_only(void **state)
+{
+    (void)state;
+    static ecu_t e;
+    static ecu_config_t c;
+    uint32_t k = 0U;
+    sens_active(&e, &c, &k);
+    const uint16_t psum = (uint16_t)((sens_gen.psum_lo + sens_gen.psum_hi) / 2);
+    const uint32_t onset = k + (k % 2U);
+    for (; k < onset + (2U * sens_gen.stuck_repeats[SENS_CH_PRESS_A]); k++) {
+        const int16_t wiggle = ((k % 2U) == 0U) ? 3 : -3;
+        ecu_frame_t fc = fw_chassis((uint8_t)(k & 15U), (int16_t)(100 + wiggle), (int16_t)(-20 + wiggle),
+                                    (int16_t)(8 - wiggle), 0U);
+        assert_int_equal(ecu_receive(&e, &fc, k * 1000U), ECU_RX_ACCEPTED);
+        if ((k < onset) || ((k % 2U) == 0U)) {
+            ecu_frame_t fa = (k < onset) ? sens_actuator(k)
+                                         : fw_actuator((uint8_t)(k & 15U), (uint16_t)(psum / 2U),
+                                                       (uint16_t)(psum - (psum / 2U)), 0U);
+            assert_int_equal(ecu_receive(&e, &fa, k * 1000U), ECU_RX_ACCEPTED);
+        }
+        (void)ecu_step(&e, (k * 1000U) + 100U, NULL, 0U);
+        assert_int_equal(e.sens_mask, 0U);
+    }
+    assert_int_equal(e.sens.repeats[SENS_CH_PRESS_A], sens_gen.stuck_repeats[SENS_CH_PRESS_A] - 1U);
+    assert_int_equal(ecu_state(&e), ECU_STATE_ACTIVE);
+}
+
 static void test_sens_counts_fresh_frames_only(void **state)
 {
     (void)state;
@@ -870,6 +903,7 @@ int main(void)
         cmocka_unit_test_setup(test_sens_pressure_dropout_sets_act_sensor, setup),
         cmocka_unit_test_setup(test_sens_pressure_stuck_sets_act_sensor, setup),
         cmocka_unit_test_setup(test_sens_counts_fresh_frames_only, setup),
+        cmocka_unit_test_setup(test_sens_pressures_count_fresh_actuator_frames_only, setup),
         cmocka_unit_test_setup(test_force_zero, setup),
     };
     return cmocka_run_group_tests_name("ecu", tests, NULL, NULL);

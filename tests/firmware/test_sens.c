@@ -38,7 +38,8 @@ static sens_status_t mon(sens_state_t *s, const est_meas_t *y, const est_state_t
     uint16_t p_a = 0U;
     uint16_t p_b = 0U;
     healthy_press(&p_a, &p_b);
-    return sens_step(&base_cfg, s, y, p_a, p_b, est, mask);
+    const sens_press_t p = { p_a, p_b, true };
+    return sens_step(&base_cfg, s, y, &p, est, mask);
 }
 
 static void start(sens_state_t *s, est_state_t *est)
@@ -288,7 +289,8 @@ static int held_to_fault(unsigned ch, uint16_t held, sens_state_t *s, est_state_
         const uint16_t other = (uint16_t)(other0 - (k % 2));
         const uint16_t p_a = (ch == SENS_CH_PRESS_A) ? held : other;
         const uint16_t p_b = (ch == SENS_CH_PRESS_A) ? other : held;
-        found = (sens_step(&base_cfg, s, &y, p_a, p_b, est, mask) == SENS_FAULT) ? (k + 1) : 0;
+        const sens_press_t p = { p_a, p_b, true };
+        found = (sens_step(&base_cfg, s, &y, &p, est, mask) == SENS_FAULT) ? (k + 1) : 0;
     }
     return found;
 }
@@ -360,7 +362,8 @@ static void test_pressure_sum_drift_at_limit(void **state)
             const est_meas_t y = lively(k);
             /* the pair moves every period, its sum stays */
             const uint16_t w = (uint16_t)(k % 2);
-            assert_int_equal(sens_step(&c, &s, &y, (uint16_t)(p_a + w), (uint16_t)(p_b - w), &est, &mask), SENS_OK);
+            const sens_press_t p = { (uint16_t)(p_a + w), (uint16_t)(p_b - w), true };
+            assert_int_equal(sens_step(&c, &s, &y, &p, &est, &mask), SENS_OK);
         }
         if (sg > 0) {                         /* one count beyond */
             c.psum_hi--;
@@ -374,7 +377,8 @@ static void test_pressure_sum_drift_at_limit(void **state)
             /* inside for one period just before the verdict: the count restarts */
             const uint16_t back = (k == (int)c.drift_periods) ? 1U : 0U;
             const uint16_t pb = (sg > 0) ? (uint16_t)(p_b - w - back) : (uint16_t)(p_b - w + back);
-            n = (sens_step(&c, &s, &y, (uint16_t)(p_a + w), pb, &est, &mask) == SENS_FAULT) ? k : 0;
+            const sens_press_t p = { (uint16_t)(p_a + w), pb, true };
+            n = (sens_step(&c, &s, &y, &p, &est, &mask) == SENS_FAULT) ? k : 0;
         }
         assert_int_equal(n, 2 * (int)c.drift_periods);
         assert_int_equal(mask, (1U << SENS_CH_PRESS_A) | (1U << SENS_CH_PRESS_B));
@@ -382,6 +386,30 @@ static void test_pressure_sum_drift_at_limit(void **state)
         assert_int_equal(s.why[SENS_CH_PRESS_B], SENS_WHY_DRIFT);
         assert_int_equal(s.why[SENS_CH_BODY] | s.why[SENS_CH_WHEEL] | s.why[SENS_CH_TRAVEL], 0U);
     }
+}
+
+/* pressures not from a fresh frame are not read: no repeats counted, no sum checked; a latched
+ * verdict stays in the mask */
+static void test_pressure_stale_not_read(void **state)
+{
+    (void)state;
+    sens_state_t s;
+    est_state_t est;
+    start(&s, &est);
+    uint8_t mask = 0U;
+    const sens_press_t stale = { 0U, 0U, false };     /* at the rail and far off the sum */
+    for (int k = 0; k < 5000; k++) {
+        const est_meas_t y = lively(k);
+        assert_int_equal(sens_step(&base_cfg, &s, &y, &stale, &est, &mask), SENS_OK);
+    }
+    assert_int_equal(s.repeats[SENS_CH_PRESS_A] | s.beyond[SENS_DRIFT_PSUM], 0U);
+    uint8_t m2 = 0U;
+    sens_state_t s2;
+    est_state_t est2;
+    assert_int_equal(held_to_fault(SENS_CH_PRESS_B, 0U, &s2, &est2, &m2), (int)base_cfg.sat_repeats[SENS_CH_PRESS_B] + 1);
+    const est_meas_t y = lively(7);
+    assert_int_equal(sens_step(&base_cfg, &s2, &y, &stale, &est2, &m2), SENS_FAULT);
+    assert_int_equal(m2, 1U << SENS_CH_PRESS_B);
 }
 
 static void test_config_checks(void **state)
@@ -433,11 +461,13 @@ static void test_null_guards(void **state)
     const est_meas_t y = { 0, 0, 0 };
     assert_int_equal(sens_init(NULL, &s), SENS_ERR_NULL);
     assert_int_equal(sens_init(&base_cfg, NULL), SENS_ERR_NULL);
-    assert_int_equal(sens_step(NULL, &s, &y, 1U, 2U, &est, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, NULL, &y, 1U, 2U, &est, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, &s, NULL, 1U, 2U, &est, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, &s, &y, 1U, 2U, NULL, &mask), SENS_ERR_NULL);
-    assert_int_equal(sens_step(&base_cfg, &s, &y, 1U, 2U, &est, NULL), SENS_ERR_NULL);
+    const sens_press_t p = { 1U, 2U, true };
+    assert_int_equal(sens_step(NULL, &s, &y, &p, &est, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, NULL, &y, &p, &est, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, &s, NULL, &p, &est, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, &s, &y, NULL, &est, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, &s, &y, &p, NULL, &mask), SENS_ERR_NULL);
+    assert_int_equal(sens_step(&base_cfg, &s, &y, &p, &est, NULL), SENS_ERR_NULL);
     assert_int_equal(mask, 0xAAU);
     assert_false(s.started);
 }
@@ -450,6 +480,7 @@ int main(void)
         cmocka_unit_test(test_short_rail_contact_passes), cmocka_unit_test(test_drift_at_limit),
         cmocka_unit_test(test_counters_saturate), cmocka_unit_test(test_pressure_stuck),
         cmocka_unit_test(test_pressure_rails), cmocka_unit_test(test_pressure_sum_drift_at_limit),
+        cmocka_unit_test(test_pressure_stale_not_read),
         cmocka_unit_test(test_config_checks),
         cmocka_unit_test(test_null_guards),
     };

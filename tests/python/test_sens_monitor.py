@@ -134,6 +134,10 @@ def test_golden_monitor_verdicts(seed):
     for k in range(fx["drift_periods"]):
         st, mask = mon.step((k % 2, -(k % 2), k % 2, press(k)[0] + off, press(k)[1]), (0, 0))
     assert (st, mask) == (SENS_FAULT, 24) and mon.why[3:] == [WHY_DRIFT, WHY_DRIFT]
+    mon.reset()
+    for k in range(5000):                   # pressures not from a fresh frame: not read (sens_press_t.fresh)
+        assert mon.step((k % 2, -(k % 2), k % 2, 0, 0), (0, 0), p_fresh=False) == (SENS_OK, 0)
+    assert mon.repeats[3:] == [0, 0] and mon.beyond[2] == 0
 
 
 class _Still:

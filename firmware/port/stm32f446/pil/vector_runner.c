@@ -508,8 +508,9 @@ static uint32_t sens_check_row(const long long v[], FILE *out, const vr_timing_t
     sens_est.post[EST_Z_BS] = (q16_16_t)v[6];
     sens_est.post[EST_Z_BS + 1U] = (q16_16_t)v[7];
     uint8_t mask = 0U;
+    const sens_press_t p = { (uint16_t)v[4], (uint16_t)v[5], true };
     *t0 = clk_now(timing);
-    const sens_status_t st = sens_step(&sens_cfg, &sens_s, &y, (uint16_t)v[4], (uint16_t)v[5], &sens_est, &mask);
+    const sens_status_t st = sens_step(&sens_cfg, &sens_s, &y, &p, &sens_est, &mask);
     *t1 = clk_now(timing);
     uint32_t diff = 0U;
     fprintf(out, "%lld,%d,%u", v[0], (int)st, (unsigned)mask);
