@@ -171,7 +171,9 @@ void cpu_sleep(void)
         const int16_t n = ((g.seq & 1U) != 0U) ? 1 : -1;
         const can_rx_item_t c = { fw_chassis((uint8_t)(g.seq & 15U), (int16_t)(g.y[0] + n), (int16_t)(g.y[1] - n),
                                              (int16_t)(g.y[2] + n), 0U), t_next };
-        const can_rx_item_t a = { fw_actuator((uint8_t)(g.seq & 15U), g.p_a, g.p_b, 0U), t_next };
+        /* the chamber pressures of a symmetric valve: one count of noise, their sum the supply's */
+        const can_rx_item_t a = { fw_actuator((uint8_t)(g.seq & 15U), (uint16_t)(g.p_a + (uint16_t)(g.seq & 1U)),
+                                              (uint16_t)(g.p_b - (uint16_t)(g.seq & 1U)), 0U), t_next };
         deliver(c);
         deliver(a);
         g.last_frame_us = t_next;
@@ -198,8 +200,11 @@ static void board_reset(uint32_t period_us, uint32_t stop_us, uint32_t end_us)
     /* a car held 2.4 mm off its static height, the strut's force 0: the estimate, and r, != 0 */
     const int16_t y[3] = { 120, 30, -40 };
     memcpy(g.y, y, sizeof(y));
-    g.p_a = (uint16_t)FW_P_MID;
-    g.p_b = (uint16_t)FW_P_MID;
+    /* the pressures at F = 0 about half the supply (the sensor monitor's pressure sum, sens.h) */
+    static const ecu_config_t cfg = CTL_CONFIG_INIT;
+    const int32_t psum = (cfg.sens.psum_lo + cfg.sens.psum_hi) / 2;
+    g.p_a = (uint16_t)(psum / 2);
+    g.p_b = (uint16_t)(psum - (psum / 2));
 }
 
 static int run(void)
