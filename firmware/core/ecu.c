@@ -31,6 +31,7 @@ _Static_assert(SENS_NCH == 3U, "ST_SensMon: sens_mon_reason reads three channels
 #define ECU_FORCE_MAX_Q16      (32767 * FXP_Q16_ONE)  /* CMD_ForceRef range */
 #define ECU_QUAL_MAX_US        (10000000U)    /* 10 s */
 #define ECU_V_MAX_MV           (10000)        /* CMD_Voltage range */
+#define ECU_BUS_OFF_SAT        (7U)           /* ST_BusOffCount: a 3-bit field */
 #define ECU_OSC_THR_MAX_Q16    (655360000)    /* 10 000 mV: the valve range */
 #define ECU_OSC_WINDOW_MAX     (64U)          /* periods; below the age counter's 255 */
 #define ECU_OSC_SHIFT_MAX      (10U)          /* filter time constant up to ~1 s */
@@ -309,7 +310,7 @@ static void pack_status(ecu_t *ecu, ecu_frame_t *f)
     m.st_loop_mode = sup_loop_mode(ecu);
     m.st_rx_overflow = ecu->health.rx_overflow ? 1U : 0U;
     m.st_can_error_passive = ecu->health.error_passive ? 1U : 0U;
-    m.st_bus_off_count = (ecu->health.bus_off_count > 15U) ? 15U : ecu->health.bus_off_count;
+    m.st_bus_off_count = (ecu->health.bus_off_count > ECU_BUS_OFF_SAT) ? ECU_BUS_OFF_SAT : ecu->health.bus_off_count;
     f->id = SUSPENSION_ECU_STATUS_FRAME_ID;
     f->dlc = SUSPENSION_ECU_STATUS_LENGTH;
     (void)suspension_ecu_status_pack(f->data, &m, (size_t)SUSPENSION_ECU_STATUS_LENGTH);
@@ -536,6 +537,15 @@ uint8_t ecu_state(const ecu_t *ecu)
 uint32_t ecu_fault_flags(const ecu_t *ecu)
 {
     return (ecu == NULL) ? 0U : ecu->fault_flags;
+}
+
+void ecu_auth_fault(ecu_t *ecu)
+{
+    if ((ecu != NULL) && (ecu->cfg != NULL)) {
+        ecu->fault_flags |= ECU_FAULT_AUTH;
+        rx_forget(ecu);
+        ecu->inputs_void = true;
+    }
 }
 
 void ecu_clock_fault(ecu_t *ecu)

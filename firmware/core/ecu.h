@@ -434,4 +434,12 @@ uint32_t ecu_fault_flags(const ecu_t *ecu);
  */
 void ecu_clock_fault(ecu_t *ecu);
 
+/*
+ * The aggregated MAC of the plant's frames failed or is blocked (auth.h: auth_rx_blocked):
+ * latches ECU_FAULT_AUTH, forgets every row and makes the next step's inputs invalid, as a clock
+ * fault. The port calls it before every step while blocked, so the supervisor leaves ACTIVE on
+ * the next step (strut passive, ramp to 0 V) and qualifies again only after a verified window.
+ */
+void ecu_auth_fault(ecu_t *ecu);
+
 #endif /* ECU_H */

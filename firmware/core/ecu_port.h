@@ -53,7 +53,7 @@ typedef struct {
 typedef struct {
     bool rx_overflow;                 /* a receive FIFO/socket overflow since last report */
     bool error_passive;               /* controller is error passive now */
-    uint8_t bus_off_count;            /* bus-off events since start (core saturates at 15) */
+    uint8_t bus_off_count;            /* bus-off events since start (core saturates at 7, ST_BusOffCount) */
 } ecu_can_health_t;
 
 #endif /* ECU_PORT_H */

@@ -33,6 +33,7 @@ class RxPolicy:
     share_trip: float
     share_clear: float
     rate_slack: int
+    auth_miss_windows: int
 
     def timeout_us(self, period_ms: int) -> int:
         """A row's timeout for its DBC cycle time (rx.c's RX_TIMEOUT_US)."""
@@ -53,7 +54,8 @@ def _build(d: dict[str, Any]) -> Supervisor:
     s, r = d["supervisor"], d["rx"]
     rx = RxPolicy(**{k: r[k] for k in RxPolicy.__dataclass_fields__})
     ints = {k: getattr(rx, k) for k in ("timeout_periods", "timeout_slack_us", "max_delta_counter",
-                                        "tally_trip", "share_shift", "rate_slack")}
+                                        "tally_trip", "share_shift", "rate_slack",
+                                        "auth_miss_windows")}
     for k, v in ints.items():
         if not isinstance(v, int) or v < 0:
             raise ValueError(f"[rx] {k} = {v!r}: a non-negative integer")
@@ -61,6 +63,8 @@ def _build(d: dict[str, Any]) -> Supervisor:
         raise ValueError(f"[rx] max_delta_counter = {rx.max_delta_counter}: 1..14 (a 4-bit counter)")
     if not 0.0 < rx.share_clear < rx.share_trip < 1.0:
         raise ValueError(f"[rx] share_clear {rx.share_clear} < share_trip {rx.share_trip} within (0, 1)")
+    if not 1 <= rx.auth_miss_windows <= 255:
+        raise ValueError(f"[rx] auth_miss_windows = {rx.auth_miss_windows}: 1..255 windows")
     if not 1 <= rx.share_shift <= 15:
         raise ValueError(f"[rx] share_shift = {rx.share_shift}: 1..15 (a Q0.16 share)")
     if not (float(s["qual_s"]) > 0.0 and float(s["ramp_V_per_s"]) > 0.0):
@@ -83,6 +87,7 @@ def render_rx_policy(sup: Supervisor) -> str:
         ("RX_SHARE_TRIP", f"{rx.share_q16(rx.share_trip)}U", f"{rx.share_trip:g} in Q0.16: ERROR above"),
         ("RX_SHARE_CLEAR", f"{rx.share_q16(rx.share_clear)}U", f"{rx.share_clear:g} in Q0.16: VALID again below"),
         ("RX_RATE_SLACK", f"{rx.rate_slack}", "frames early or late a row may run (jitter)"),
+        ("RX_AUTH_MISS_WINDOWS", f"{rx.auth_miss_windows}U", "MAC windows of frames without a verified one: auth failure"),
     ]
     body = "\n".join(f"#define {n:<21}({v}) /* {c} */" for n, v, c in rows)
     return f"""/*

@@ -341,7 +341,7 @@ static void test_status_content(void **state)
     assert_int_equal(s.st_fault_count, 0);
     assert_int_equal(s.st_rx_overflow, 1);
     assert_int_equal(s.st_can_error_passive, 1);
-    assert_int_equal(s.st_bus_off_count, 15);             /* saturates at the 4-bit field */
+    assert_int_equal(s.st_bus_off_count, 7);              /* saturates at the 3-bit field */
     assert_int_equal(s.st_counter, 0);
     assert_int_equal(s.st_flt_dlc, 1);                    /* the flags as their own signals */
     assert_int_equal(s.st_flt_chs_timeout, 1);
