@@ -8,9 +8,9 @@
 #include "rx_policy.h"
 
 /* frames of each row in one PLANT_Auth window */
-#define AUTH_CHS_PER_WINDOW ((uint16_t)(SUSPENSION_PLANT_AUTH_CYCLE_TIME_MS / SUSPENSION_PLANT_CHASSIS_CYCLE_TIME_MS))
-#define AUTH_ACT_PER_WINDOW ((uint16_t)(SUSPENSION_PLANT_AUTH_CYCLE_TIME_MS / SUSPENSION_PLANT_ACTUATOR_CYCLE_TIME_MS))
-#define AUTH_MISS_FRAMES ((uint32_t)RX_AUTH_MISS_WINDOWS * ((uint32_t)AUTH_CHS_PER_WINDOW + (uint32_t)AUTH_ACT_PER_WINDOW))
+#define AUTH_CHS_PER_WINDOW (SUSPENSION_PLANT_AUTH_CYCLE_TIME_MS / SUSPENSION_PLANT_CHASSIS_CYCLE_TIME_MS)
+#define AUTH_ACT_PER_WINDOW (SUSPENSION_PLANT_AUTH_CYCLE_TIME_MS / SUSPENSION_PLANT_ACTUATOR_CYCLE_TIME_MS)
+#define AUTH_MISS_FRAMES (RX_AUTH_MISS_WINDOWS * (AUTH_CHS_PER_WINDOW + AUTH_ACT_PER_WINDOW))
 #define AUTH_AHEAD_MAX (0x7FFFU)    /* freshness accepted 1..this ahead of the last verified */
 
 static void copy_key(uint8_t dst[MAC_KEY_BYTES], const uint8_t src[MAC_KEY_BYTES])
@@ -23,7 +23,9 @@ static void copy_key(uint8_t dst[MAC_KEY_BYTES], const uint8_t src[MAC_KEY_BYTES
 /* The MAC's view of a frame: ID low byte, ID high byte, the payload. */
 static void absorb(mac_state_t *m, const ecu_frame_t *f)
 {
-    const uint8_t id[2] = {(uint8_t)(f->id & 0xFFU), (uint8_t)((f->id >> 8U) & 0xFFU)};
+    uint8_t id[2];
+    id[0] = (uint8_t)(f->id & 0xFFU);
+    id[1] = (uint8_t)((f->id >> 8U) & 0xFFU);
     mac_update(m, id, 2U);
     mac_update(m, f->data, (uint32_t)f->dlc);
 }
@@ -31,8 +33,11 @@ static void absorb(mac_state_t *m, const ecu_frame_t *f)
 /* The tag of the window so far with `freshness` appended (the window itself goes on). */
 static uint32_t window_tag(const mac_state_t *m, uint16_t freshness)
 {
-    mac_state_t t = *m;
-    const uint8_t fr[2] = {(uint8_t)(freshness & 0xFFU), (uint8_t)(freshness >> 8U)};
+    mac_state_t t;
+    t = *m;
+    uint8_t fr[2];
+    fr[0] = (uint8_t)(freshness & 0xFFU);
+    fr[1] = (uint8_t)(freshness >> 8U);
     mac_update(&t, fr, 2U);
     return mac_final(&t);
 }

@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 int port_parse_long(const char *prog, const char *opt, const char *text, long lo, long hi, long *out)
 {
@@ -30,4 +31,37 @@ int port_parse_double(const char *prog, const char *opt, const char *text, doubl
     }
     *out = v;
     return 0;
+}
+
+int port_read_key(const char *prog, const char *opt, const char *path, unsigned char *key, unsigned n)
+{
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        fprintf(stderr, "%s: %s %s: cannot be read (%s)\n", prog, opt, path, strerror(errno));
+        return -1;
+    }
+    char line[256];
+    int rc = -1;
+    int found = 0;
+    while (!found && fgets(line, (int)sizeof line, f) != NULL) {
+        size_t len = strcspn(line, "\r\n");
+        line[len] = '\0';
+        if (len == 0U || line[0] == '#') {
+            continue;
+        }
+        found = 1;
+        if (len == 2U * n && strspn(line, "0123456789abcdefABCDEF") == len) {
+            for (unsigned i = 0; i < n; i++) {
+                char two[3] = { line[2U * i], line[2U * i + 1U], '\0' };
+                key[i] = (unsigned char)strtoul(two, NULL, 16);
+            }
+            rc = 0;
+        }
+    }
+    fclose(f);
+    if (rc != 0) {
+        fprintf(stderr, "%s: %s %s: expected a line of %u hex digits (a %u-byte key)\n", prog, opt, path,
+                2U * n, n);
+    }
+    return rc;
 }

@@ -2,7 +2,7 @@
  * vecu.c - virtual ECU: the firmware core (firmware/core, API in ecu.h) on a SocketCAN raw socket.
  *
  *   vecu [-i IFACE] [--lockstep | --realtime [--free-run] [--grace-us N] [--duration S]]
- *        [--mode tdc|open_loop] [--stats FILE] [--rt-prio N] [-q]
+ *        [--mode tdc|open_loop] [--stats FILE] [--rt-prio N] [--auth-key FILE] [-q]
  *
  * Lockstep (default): the rig's plant sends the sensor frames of sample k, then RIG_Tick(k); the
  *   ECU runs ecu_step() when the tick arrives and sends ECU_ValveCmd (+ ECU_Status every 10th
@@ -31,6 +31,14 @@
  * counting (reported in ST_RxOverflow and the summary), every read checked for size (CAN_MTU)
  * and flags before the core sees it. Non-blocking socket: a full TX queue drops the frame and
  * counts it, it never blocks. SIGINT/SIGTERM: clean exit with a summary (stderr, --stats JSON).
+ *
+ * --auth-key FILE: the aggregated MAC (firmware/core/auth.h, docs/firmware-core.md "SecOC") with
+ *   the 8-byte key in FILE (16 hex digits; the rig's test key is plant_sim/hil/secoc_test.key; a
+ *   deployment's key lives in a secure element). PLANT_Auth joins the kernel filters; every frame
+ *   the core accepted goes to the verifier, each PLANT_Auth is checked when it arrives, and while
+ *   the verifier is blocked ecu_auth_fault() runs before every step (ST_FltAuth, strut passive,
+ *   ramp to 0 V). After the step that follows a PLANT_Auth (not a replay) the ECU sends ECU_Auth,
+ *   its tag over its ECU_ValveCmd frames since the last one. All of it outside ecu_step.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -56,6 +64,7 @@
 #include <linux/can/raw.h>
 
 #include "ecu.h"
+#include "auth.h"
 #include "ctl_config.h"
 #include "suspension_flags.h"
 #include "tick.h"
@@ -78,6 +87,7 @@ typedef struct {
     uint32_t rxq_ovfl_drops;
     int64_t max_late_us;
     uint64_t state_changes;
+    uint64_t auth_ok, auth_unverified, auth_fail, auth_replay, auth_missing, auth_sent, auth_blocked_steps;
 } stats_t;
 
 static const char *rx_names[8] = {"accepted", "ignored", "bad_dlc", "bad_crc", "bad_counter",
@@ -96,6 +106,13 @@ static ecu_t ecu;
 static ecu_config_t cfg = CTL_CONFIG_INIT;
 static stats_t st;
 static int quiet;
+/* the aggregated MAC (--auth-key): off without a key */
+static int auth_on;
+static uint8_t auth_key[MAC_KEY_BYTES];
+static auth_rx_t auth_rx;
+static auth_tx_t auth_tx;
+static int auth_reply;              /* a PLANT_Auth to answer after the next step */
+static uint16_t auth_reply_fresh;   /* its freshness */
 
 static uint64_t mono_us(void)
 {
@@ -108,7 +125,7 @@ static void usage(const char *p)
 {
     fprintf(stderr,
             "usage: %s [-i IFACE] [--lockstep | --realtime [--free-run] [--grace-us N] "
-            "[--duration S]] [--mode tdc|open_loop] [--stats FILE] [--rt-prio N] [-q]\n", p);
+            "[--duration S]] [--mode tdc|open_loop] [--stats FILE] [--rt-prio N] [--auth-key FILE] [-q]\n", p);
 }
 
 static int open_can(const char *ifname, int lockstep)
@@ -127,10 +144,15 @@ static int open_can(const char *ifname, int lockstep)
     /* Kernel acceptance filters: the core's RX table (default-deny), data frames, 11-bit only. */
     uint8_t rows = 0;
     const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
-    struct can_filter flt[ECU_RX_ROWS + 1U];
+    struct can_filter flt[ECU_RX_ROWS + 2U];
     unsigned n = 0;
     for (uint8_t i = 0; i < rows && n < ECU_RX_ROWS; i++) {
         flt[n].can_id = tab[i].id & CAN_SFF_MASK;
+        flt[n].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
+        n++;
+    }
+    if (auth_on) {
+        flt[n].can_id = SUSPENSION_PLANT_AUTH_FRAME_ID;
         flt[n].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
         n++;
     }
@@ -194,6 +216,50 @@ static void send_frames(int s, const ecu_frame_t *tx, uint8_t n)
 static ecu_can_health_t health;
 static int health_dirty;
 
+static const char *const auth_names[] = {"ok", "unverified", "FAILED", "REPLAY", "MISSING"};
+
+/* A state change of the verifier (blocked or not), logged once per change with its cause. */
+static void auth_note(uint32_t now_us, int was_blocked, auth_result_t r)
+{
+    const int blocked = auth_rx_blocked(&auth_rx) ? 1 : 0;
+    if (!quiet && blocked != was_blocked && (unsigned)r < sizeof auth_names / sizeof auth_names[0]) {
+        fprintf(stderr, "vecu: t=%" PRIu32 " us auth %s: %s\n", now_us, auth_names[r],
+                blocked ? "plant rows void until a window verifies (ST_FltAuth)" : "verified again");
+    }
+}
+
+/* One received frame: a PLANT_Auth to the verifier, any other frame to the core and, if the core
+ * accepted it, to the verifier's window (auth.h). Outside ecu_step. */
+static void vecu_rx(const ecu_frame_t *f, uint32_t now_us)
+{
+    const int was_blocked = auth_rx_blocked(&auth_rx) ? 1 : 0;
+    if (auth_on && f->id == SUSPENSION_PLANT_AUTH_FRAME_ID) {
+        uint16_t fresh = 0U;
+        const auth_result_t r = auth_rx_check(&auth_rx, f, &fresh);
+        switch (r) {
+        case AUTH_OK: st.auth_ok++; break;
+        case AUTH_UNVERIFIED: st.auth_unverified++; break;
+        case AUTH_FAIL: st.auth_fail++; break;
+        case AUTH_REPLAY: st.auth_replay++; break;
+        default: st.raw_reject[VECU_RAW_DLC]++; break;     /* a PLANT_Auth of another length */
+        }
+        if (r == AUTH_OK || r == AUTH_UNVERIFIED || r == AUTH_FAIL) {
+            auth_reply = 1;                 /* answered after the next step */
+            auth_reply_fresh = fresh;
+        }
+        auth_note(now_us, was_blocked, r);
+        return;
+    }
+    const ecu_rx_result_t r = ecu_receive(&ecu, f, now_us);
+    st.rx_result[(unsigned)r & 7U]++;
+    if (auth_on && (r == ECU_RX_ACCEPTED || r == ECU_RX_SENSOR_FAULT)) {
+        if (auth_rx_frame(&auth_rx, f) == AUTH_MISSING) {
+            st.auth_missing++;
+            auth_note(now_us, was_blocked, AUTH_MISSING);
+        }
+    }
+}
+
 static void do_step(int s, uint32_t now_us)
 {
     ecu_frame_t tx[ECU_TX_MAX];
@@ -201,9 +267,25 @@ static void do_step(int s, uint32_t now_us)
     if (health_dirty) {
         ecu_set_can_health(&ecu, &health);
     }
+    if (auth_on && auth_rx_blocked(&auth_rx)) {
+        ecu_auth_fault(&ecu);
+        st.auth_blocked_steps++;
+    }
     uint8_t n = ecu_step(&ecu, now_us, tx, ECU_TX_MAX);
     st.steps++;
     send_frames(s, tx, n);
+    if (auth_on) {
+        for (uint8_t i = 0; i < n; i++) {
+            (void)auth_tx_frame(&auth_tx, &tx[i]);
+        }
+        if (auth_reply) {
+            ecu_frame_t af;
+            auth_tx_seal(&auth_tx, auth_reply_fresh, &af);
+            send_frames(s, &af, 1U);
+            st.auth_sent++;
+            auth_reply = 0;
+        }
+    }
     if (n >= 2U) {
         st.tx_status++;
         /* the overflow bit has been reported in this status frame: clear it for the next one */
@@ -292,6 +374,9 @@ static int write_stats(FILE *f, const char *path, const char *ifname, int lockst
         { "tick_backwards", st.tick_backwards }, { "state_changes", st.state_changes },
         { "early_steps", st.early_steps }, { "early_waits", st.early_waits },
         { "min_step_gap_us", st.min_step_gap_us },
+        { "auth", (uint64_t)auth_on }, { "auth_ok", st.auth_ok }, { "auth_unverified", st.auth_unverified },
+        { "auth_fail", st.auth_fail }, { "auth_replay", st.auth_replay }, { "auth_missing", st.auth_missing },
+        { "auth_sent", st.auth_sent }, { "auth_blocked_steps", st.auth_blocked_steps },
     };
     for (size_t i = 0; i < sizeof counters / sizeof counters[0]; i++) {
         fprintf(f, "  \"%s\": %" PRIu64 ",\n", counters[i].name, counters[i].value);
@@ -334,7 +419,7 @@ int main(int argc, char **argv)
     double duration_s = 0.0;
     const char *mode = NULL;
     enum { OPT_LOCKSTEP = 256, OPT_REALTIME, OPT_FREE_RUN, OPT_GRACE, OPT_DURATION, OPT_MODE,
-           OPT_STATS, OPT_RT_PRIO };
+           OPT_STATS, OPT_RT_PRIO, OPT_AUTH_KEY };
     static const struct option opts[] = {
         { "iface", required_argument, NULL, 'i' },
         { "lockstep", no_argument, NULL, OPT_LOCKSTEP },
@@ -345,6 +430,7 @@ int main(int argc, char **argv)
         { "mode", required_argument, NULL, OPT_MODE },
         { "stats", required_argument, NULL, OPT_STATS },
         { "rt-prio", required_argument, NULL, OPT_RT_PRIO },
+        { "auth-key", required_argument, NULL, OPT_AUTH_KEY },
         { "quiet", no_argument, NULL, 'q' },
         { "help", no_argument, NULL, 'h' },
         { NULL, 0, NULL, 0 },
@@ -364,6 +450,13 @@ int main(int argc, char **argv)
         case OPT_MODE: mode = optarg; break;
         case OPT_STATS: stats_path = optarg; break;
         case OPT_RT_PRIO: bad |= port_parse_long("vecu", "--rt-prio", optarg, 0L, 99L, &rt_prio); break;
+        case OPT_AUTH_KEY:
+            if (port_read_key("vecu", "--auth-key", optarg, auth_key, MAC_KEY_BYTES) == 0) {
+                auth_on = 1;
+            } else {
+                bad = 1;
+            }
+            break;
         case 'q': quiet = 1; break;
         case 'h': usage(argv[0]); return 0;
         default: usage(argv[0]); return 2;
@@ -408,6 +501,10 @@ int main(int argc, char **argv)
                         "ecu_cfg_field_t in ecu.h); valve held at 0 V, not stepping; exiting\n",
                 (int)es, (unsigned)ecu_config_check(&cfg));
         return 3;
+    }
+    if (auth_on) {
+        auth_rx_init(&auth_rx, auth_key);
+        auth_tx_init(&auth_tx, auth_key);
     }
 
     sigset_t mask;
@@ -597,8 +694,7 @@ int main(int argc, char **argv)
                 const ecu_tick_event_t ev = ecu_tick_clock(&clk, idx, &now);
                 if (ev == ECU_TICK_FIRST) {
                     for (unsigned i = 0; i < npre; i++) {
-                        ecu_rx_result_t r = ecu_receive(&ecu, &pre[i], now);
-                        st.rx_result[(unsigned)r & 7U]++;
+                        vecu_rx(&pre[i], now);
                     }
                     npre = 0;
                 } else if (ev == ECU_TICK_BACK) {
@@ -629,8 +725,7 @@ int main(int argc, char **argv)
                 tick_pending = 0;
             }
             uint32_t now = lockstep ? clk.now_us + ECU_STEP_PERIOD_US : (uint32_t)mono_us();
-            ecu_rx_result_t r = ecu_receive(&ecu, &f, now);
-            st.rx_result[(unsigned)r & 7U]++;
+            vecu_rx(&f, now);
             if (!lockstep && !free_run) {
                 uint8_t rows = 0;
                 const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
