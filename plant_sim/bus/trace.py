@@ -45,6 +45,8 @@ _DB = load_dbc(DBC_PATH)
 ID_CMD, ID_CHS, ID_ACT, ID_STATUS, ID_TICK = (
     _DB.get_message_by_name(name).frame_id
     for name in ("ECU_ValveCmd", "PLANT_Chassis", "PLANT_Actuator", "ECU_Status", "RIG_Tick"))
+# the aggregated MAC's frames (plant_sim.bus.secoc)
+ID_ECU_AUTH, ID_PLANT_AUTH = (_DB.get_message_by_name(name).frame_id for name in ("ECU_Auth", "PLANT_Auth"))
 NAMES = {m.frame_id: m.name for m in _DB.messages}
 DLC = {m.frame_id: m.length for m in _DB.messages}
 # the lockstep clock: one RIG_Tick per simulated period (its DBC cycle time)

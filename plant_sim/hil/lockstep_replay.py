@@ -166,7 +166,9 @@ def run(trace_path: Path, vecu: Path | None, channel: str, out: Path, timeout_s:
         raise ReplayError(f"virtual ECU {vecu} not built (make hil-vecu PARAMS={scen.get('params', 'seed')})")
     ensure_iface(channel)
     out.mkdir(parents=True, exist_ok=True)
-    ecu = Proc([vecu, "-i", channel, "--lockstep", "--mode", scen.get("mode", "tdc")], out / "ecu.log")
+    # the recording's key of the aggregated MAC: the fresh ECU answers PLANT_Auth as the recorded one
+    auth = ["--auth-key", scen["auth_key"]] if scen.get("auth_key") else []
+    ecu = Proc([vecu, "-i", channel, "--lockstep", "--mode", scen.get("mode", "tdc"), *auth], out / "ecu.log")
     try:
         if not ecu.wait_log("vecu: running", ECU_START_S):
             raise ReplayError(f"virtual ECU did not start; see {out / 'ecu.log'}")

@@ -15,6 +15,12 @@ happens and when the ECU returns. Before the first valid command the bypass is c
 too (nothing received = passive), and so is a real-time node whose commands time out.
 Nothing is silently dropped: every frame sent, received, rejected (bad CRC/DLC), late or foreign
 is counted and reported in the result.
+With a key (auth_key; the rig's test key plant_sim/hil/secoc_test.key) the node runs the plant's
+side of the aggregated MAC (plant_sim.bus.secoc, docs/firmware-core.md "SecOC"): after the sensor
+frames of every 20th sample it sends PLANT_Auth, its tag over the frames it sent in the window, and
+it checks each ECU_Auth against the ECU_ValveCmd frames it accepted since the previous one and the
+freshness of its newest PLANT_Auth (counted: rx_auth_ok / unverified / fail / replay; a failure is
+reported as an event). The node counts; the ECU is the one that goes passive on a failure.
 
 Bus I/O: python-can's SocketCAN interface owns the interface (can.Bus: the CAN_RAW socket, its
 binding, the kernel receive filters for ECU_ValveCmd and ECU_Status, own-message suppression).
@@ -60,13 +66,16 @@ from cantools.typechecking import SignalValueType
 from plant_sim import console
 from plant_sim.bus import codec as bus
 from plant_sim.bus import flags
+from plant_sim.bus import secoc
+from plant_sim.control import supervisor
 from plant_sim.physics import roads
 from plant_sim.physics.params import Params, load_params
 from plant_sim.physics.plant import ActuatorKind, Plant
 from plant_sim.physics.roads import Road
 from plant_sim.physics.sensors import StrutFaultError, StrutSensors
 from plant_sim.hil import strut_faults
-from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, NAMES  # from the DBC
+from plant_sim.bus.trace import (ID_ACT, ID_CHS, ID_CMD, ID_ECU_AUTH, ID_PLANT_AUTH, ID_STATUS,  # from the DBC
+                                 ID_TICK, NAMES)
 from plant_sim.paths import DBC_PATH as DBC
 
 # E2E data ID of each protected frame = its frame ID (dbc/suspension.dbc, CM_ BO_ comments)
@@ -82,8 +91,12 @@ DATA_ID = {fid: fid for fid in (ID_CMD, ID_CHS, ID_ACT, ID_STATUS)}
 # advances `step` per frame, default 2), sparse (only every `every`-th frame sent: 2 of 3 lost
 # with every=3), slow (a sender at 1/`every` of the rate, counter +1 per frame), replay (the frame
 # the node sent `lag` samples earlier, default 16, before each genuine one), tick_restart (the
-# node's RIG_Tick index restarts at 0 at start and counts on from there: a plant restart).
-ATTACK_FAULTS = ("masquerade", "masquerade_lead", "counter_jump", "counter_skip", "sparse", "slow", "replay", "tick_restart")
+# node's RIG_Tick index restarts at 0 at start and counts on from there: a plant restart),
+# impersonate (a sender without the key: the genuine frame withheld, a forged one with its counter
+# and a valid CRC on other data in its place, so the E2E stream is perfect and only the aggregated
+# MAC can tell), auth_replay (after each genuine PLANT_Auth the previous window's is sent again).
+ATTACK_FAULTS = ("masquerade", "masquerade_lead", "counter_jump", "counter_skip", "sparse", "slow", "replay", "tick_restart",
+                 "impersonate", "auth_replay")
 NODE_FAULTS = ("drop", "burst", "crc", "freeze", "range", "sensor", "dlc") + ATTACK_FAULTS
 # actuator: the plant's actuator parameters scaled; strut_stuck / strut_drift / strut_dropout /
 # strut_saturated: one strut sensor part's fault (plant_sim.hil.strut_faults: its channel in the
@@ -346,9 +359,9 @@ DEFAULT_INTERFACE, DEFAULT_CHANNEL = SOCKETCAN, "vcan0"
 INTERFACES = tuple(sorted(can.VALID_INTERFACES))
 # what the node receives (kernel filters on SocketCAN, python-can's elsewhere): the ECU's frames,
 # and its own IDs, which only another sender can put there (own frames are not received)
-OWN_IDS = (ID_CHS, ID_ACT, ID_TICK)
+OWN_IDS = (ID_CHS, ID_ACT, ID_TICK, ID_PLANT_AUTH)
 RX_FILTERS = [{"can_id": fid, "can_mask": 0x7FF, "extended": False}
-              for fid in (ID_CMD, ID_STATUS) + OWN_IDS]
+              for fid in (ID_CMD, ID_STATUS, ID_ECU_AUTH) + OWN_IDS]
 
 
 class AdapterError(ValueError):
@@ -389,7 +402,7 @@ class PlantNode:
                  silent_timeout_s: float = 0.003,
                  log: Callable[[str], None] | None = None, progress_s: float = 1.0,
                  fast_io: bool = True, interface: str = DEFAULT_INTERFACE,
-                 bitrate: int | None = None) -> None:
+                 bitrate: int | None = None, auth_key: bytes | None = None) -> None:
         self.can = can
         self.params = load_params(params) if isinstance(params, (str, Path)) else params
         self.road = road
@@ -443,9 +456,22 @@ class PlantNode:
                       rx_cmd_behind=0, rx_cmd_resync=0, rx_cmd_late=0,
                       rx_status=0, rx_status_bad=0, rx_status_repeated=0, rx_status_extra=0,
                       rx_other=0, **({"rx_lost": 0} if self.fast_io else {}),
+                      sent_auth=0, rx_auth_ok=0, rx_auth_unverified=0, rx_auth_fail=0, rx_auth_replay=0,
+                      rx_auth_missing=0,
                       conflict_steps=0, tx_errors=0, silent_steps=0, silent_episodes=0, overruns=0,
-                      **{f"rx_frames_{NAMES[fid]}": 0 for fid in (ID_CMD, ID_STATUS) + OWN_IDS})
+                      **{f"rx_frames_{NAMES[fid]}": 0 for fid in (ID_CMD, ID_STATUS, ID_ECU_AUTH) + OWN_IDS})
         self.second_sender_frames = {NAMES[fid]: 0 for fid in (ID_CMD, ID_STATUS) + OWN_IDS}
+        # the aggregated MAC (module docstring): windows of the DBC's cycle times, the ECU side's
+        # miss bound from supervisor.toml
+        db = self.codec.codec.db
+        cyc = {fid: int(db.get_message_by_frame_id(fid).cycle_time) for fid in (ID_CHS, ID_CMD, ID_PLANT_AUTH, ID_ECU_AUTH)}
+        self.auth_window = cyc[ID_PLANT_AUTH] // cyc[ID_CHS]      # samples per PLANT_Auth
+        self._auth_tx = secoc.WindowMac(auth_key) if auth_key is not None else None
+        self._auth_rx = (secoc.WindowVerifier(auth_key, {ID_CMD: cyc[ID_ECU_AUTH] // cyc[ID_CMD]},
+                                              supervisor.load().rx.auth_miss_windows)
+                         if auth_key is not None else None)
+        self._auth_fresh = 0                      # freshness of the next PLANT_Auth
+        self._auth_sent: tuple[int, bytes] | None = None   # the newest PLANT_Auth (auth_replay's copy)
         self.events: list[dict] = []
         # receive-side state of the checks (module comment above ECHO_MAX_AGE)
         self._chs_sent_k = [-(1 << 30)] * 16     # step at which each chassis counter value was sent last
@@ -567,6 +593,9 @@ class PlantNode:
             frames = self.codec.sensors(meas, k & 0xF)
             if self._sent_history is not None:
                 self._sent_history.append(dict(frames))
+            if self._auth_tx is not None:
+                for fid, data in frames:
+                    self._auth_tx.absorb(fid, data)
             return meas, frames
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
         act_bad = any(f.kind == "sensor" and f.target in ("actuator", "both") for f in active)
@@ -610,6 +639,10 @@ class PlantNode:
                 if f.kind == "dlc" and f.hits(fid):
                     data = data[:-1]
                     self.c["short_dlc"] += 1
+            # the plant's tag covers its own frames as it sent them (what the bus or an attacker
+            # did with them after is the receiver's to find)
+            if self._auth_tx is not None:
+                self._auth_tx.absorb(fid, bytes(data))
             for f in active:
                 if f.kind in ATTACK_FAULTS and f.hits(fid):
                     forged, drop_it = self._attack(f, fid, data, k)
@@ -649,6 +682,12 @@ class PlantNode:
         elif f.kind == "counter_skip":
             step = int(f.params.get("step", 2))
             data[:] = self._resign(fid, data, (k - i) + step * i)
+        elif f.kind == "impersonate":
+            fake = bytearray(data)
+            fake[2] ^= 0x01
+            forged.append((fid, self._resign(fid, fake, ctr)))
+            self.c["attack_frames"] += 1
+            return forged, True
         elif f.kind in ("sparse", "slow"):
             if i % f.every:
                 return forged, True
@@ -674,7 +713,11 @@ class PlantNode:
             if not self.codec.check(msg):
                 c["rx_cmd_bad"] += 1
                 return None
-            return self._check_cmd(self.codec.decode(msg), k, st)
+            return self._check_cmd(self.codec.decode(msg), k, st, bytes(msg.data))
+        if fid == ID_ECU_AUTH:
+            c["rx_frames_ECU_Auth"] += 1
+            self._check_ecu_auth(msg, k)
+            return None
         if fid == ID_STATUS:
             c["rx_frames_ECU_Status"] += 1
             if not self.codec.check(msg):
@@ -702,9 +745,11 @@ class PlantNode:
         c["rx_other"] += 1
         return None
 
-    def _check_cmd(self, d: dict[str, Any], k: int, st: _RxState) -> dict[str, Any] | None:
+    def _check_cmd(self, d: dict[str, Any], k: int, st: _RxState, raw: bytes = b"") -> dict[str, Any] | None:
         """Counter, one-per-tick and sensor-echo checks of a CRC-valid ECU_ValveCmd (module
-        comment above ECHO_MAX_AGE); returns d if the command is to be applied."""
+        comment above ECHO_MAX_AGE); returns d if the command is to be applied. A command in the
+        ECU's sequence (raw: its payload) joins the window of the ECU's MAC (after a break the
+        window restarts: the ECU's frames before it are not the ones the next ECU_Auth covers)."""
         c = self.c
         # beyond the DBC's minimum/maximum: not a command the ECU sends (it clamps), so a forged
         # one that passed CRC-8 (1 random frame in 256): a second sender, never applied
@@ -740,6 +785,13 @@ class PlantNode:
         self._cmd_ctr, self._cmd_tick = ctr, tick
         if resync:
             c["rx_cmd_resync"] += 1
+        if self._auth_rx is not None:
+            if resync:
+                self._auth_rx.restart_window()
+            if self._auth_rx.absorb(ID_CMD, raw) is secoc.Verdict.MISSING:
+                c["rx_auth_missing"] += 1
+                self._report(k, "auth_ecu_missing", "no ECU_Auth verified for the commands of "
+                             f"{supervisor.load().rx.auth_miss_windows} windows")
         if self._repair and tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] != 0:
             c["rx_cmd_late"] += 1        # the ECU's answer to an earlier tick: wait on for this one's
             return None
@@ -762,6 +814,40 @@ class PlantNode:
             return None
         c["rx_cmd"] += 1
         return d
+
+    def _check_ecu_auth(self, msg: RxMessage, k: int) -> None:
+        """The ECU's aggregated MAC: its tag over the commands accepted since the previous one,
+        with the freshness of the node's newest PLANT_Auth (an older or repeated one: a replay)."""
+        rx = self._auth_rx
+        if rx is None:
+            self.c["rx_other"] += 1
+            return
+        if len(msg.data) != self.codec.codec.db.get_message_by_frame_id(ID_ECU_AUTH).length:
+            self.c["rx_auth_fail"] += 1
+            self._report(k, "auth_ecu_fail", f"ECU_Auth of {len(msg.data)} bytes")
+            return
+        d = self.codec.codec.decode_frame(ID_ECU_AUTH, bytes(msg.data))
+        v = rx.check(int(d["EAU_Tag"]), int(d["EAU_Freshness"]), expected=(self._auth_fresh - 1) % secoc.FRESHNESS_MODULO)
+        self.c[f"rx_auth_{v.value}"] += 1
+        if v in (secoc.Verdict.FAIL, secoc.Verdict.REPLAY):
+            self._report(k, f"auth_ecu_{v.value}", f"ECU_Auth {v.value}: the ECU_ValveCmd frames accepted "
+                         f"in the window are not all the ECU's" if v is secoc.Verdict.FAIL else
+                         f"ECU_Auth {v.value}: freshness {int(d['EAU_Freshness'])} answers no current PLANT_Auth")
+
+    def _send_auth(self, k: int, t: float) -> None:
+        """PLANT_Auth after the sensor frames of the window's last sample; auth_replay sends the
+        previous window's again after it."""
+        assert self._auth_tx is not None
+        fr = self._auth_fresh
+        fid, data = self.codec.codec.encode_frame("PLANT_Auth", {"PAU_Tag": self._auth_tx.seal(fr), "PAU_Freshness": fr})
+        self._auth_fresh = (fr + 1) % secoc.FRESHNESS_MODULO
+        if self._send(fid, data):
+            self.c["sent_auth"] += 1
+        prev, self._auth_sent = self._auth_sent, (fid, data)
+        if prev is not None and any(f.kind == "auth_replay" and f.active(t) for f in self._node_faults):
+            if self._send(*prev):
+                self.c["attack_frames"] += 1
+                self.c["sent_auth"] += 1
 
     def _second_sender(self, fid: int, k: int, why: str) -> None:
         """Count (and report once per ID and reason) a sign of a second sender of `fid`; for
@@ -892,6 +978,8 @@ class PlantNode:
                         self._chs_sent_k[data[1] & 0x0F] = k     # for the command's sensor echo
                     else:
                         self.c["sent_act"] += 1
+            if self._auth_tx is not None and (k + 1) % self.auth_window == 0:
+                self._send_auth(k, t)
             got = None
             if not self.realtime:
                 tick = self.codec.tick(self._tick_index(k) if self._tick_restarts else k)

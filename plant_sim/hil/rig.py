@@ -46,8 +46,9 @@ import numpy as np
 from plant_sim.bus import trace as trace_mod
 from plant_sim.bus.codec import Codec
 from plant_sim.bus.flags import FLAG, word as fault_word
-from plant_sim.bus.trace import (ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK, TICK_PERIOD_S, Trace,
-                                 sim_step_tags)
+from plant_sim.bus import secoc
+from plant_sim.bus.trace import (ID_ACT, ID_CHS, ID_CMD, ID_ECU_AUTH, ID_PLANT_AUTH, ID_STATUS, ID_TICK,
+                                 TICK_PERIOD_S, Trace, sim_step_tags)
 from plant_sim.control import design
 from plant_sim import console
 from plant_sim.hil.node import (RIG_FAULTS, SOCKETCAN, AdapterError, Fault, FaultError, FaultSpec,
@@ -70,6 +71,9 @@ from plant_sim.sim.plots import pyplot, save_figure
 
 BUILD = ROOT / "build"
 HIL_OUT = BUILD / "hil"
+# the rig's test key of the aggregated MAC (PLANT_Auth / ECU_Auth), given to vecu (--auth-key) and
+# to the plant node: public, for the rig only (a deployment's key lives in a secure element)
+SECOC_TEST_KEY = ROOT / "plant_sim" / "hil" / "secoc_test.key"
 
 # make hil's road: ISO 8608 class C at 20 m/s, 10 s, road seed 1 (a tuning seed, README)
 DEFAULT_ROAD = "iso8608:C:20:10:1"
@@ -497,10 +501,13 @@ def run(params: str | Path = "seed", road: str = DEFAULT_ROAD, duration: float |
         vecu: str | Path | None = None, name: str | None = None, sensor_seed: int | None = None,
         plots: bool = True, offline: bool = True, ecu_timeout: float = 2.0,
         out_root: str | Path = HIL_OUT, progress_s: float = 1.0, analysis: bool = True,
-        interface: str = SOCKETCAN, latest: bool = True) -> dict:
+        interface: str = SOCKETCAN, latest: bool = True,
+        auth_key: str | Path | None = SECOC_TEST_KEY) -> dict:
     """One HIL drive on SocketCAN channel `iface`; latest=False leaves build/hil/latest alone
-    (benchmarks: `make hil-trace` keeps showing the user's drive)."""
+    (benchmarks: `make hil-trace` keeps showing the user's drive). auth_key: the key file of the
+    aggregated MAC for vecu and the node (None: no PLANT_Auth / ECU_Auth on the bus)."""
     check_interface(interface)
+    key = secoc.load_key(auth_key) if auth_key is not None else None
 
     t_run0 = time.perf_counter()
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
@@ -541,6 +548,8 @@ def run(params: str | Path = "seed", road: str = DEFAULT_ROAD, duration: float |
         stats = out / (f"ecu.json" if ecu_n[0] == 1 else f"ecu-{ecu_n[0]}.json")
         argv: list[str | os.PathLike[str]] = [vecu, "-i", iface, "--realtime" if realtime else "--lockstep",
                                               "--mode", mode, "--stats", stats]
+        if auth_key is not None:
+            argv += ["--auth-key", auth_key]
         e = Proc(argv, out / "ecu.log")
         procs.append(e)
         status.running(procs)
@@ -598,7 +607,7 @@ def run(params: str | Path = "seed", road: str = DEFAULT_ROAD, duration: float |
                     _lockstep_nice(pid, LOCKSTEP_NICE["candump"])
             ecu = ecu_box["p"] = start_ecu()
             node = PlantNode(p, rd, channel=iface, realtime=realtime, seed=sensor_seed, faults=faults,
-                             ecu_timeout_s=ecu_timeout, progress_s=progress_s)
+                             ecu_timeout_s=ecu_timeout, progress_s=progress_s, auth_key=key)
             cpu0 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu.p.pid), "candump": _cpu_ns(cd.p.pid)}
             stopper.node = node
             res = node.run(duration=n / 1000, on_step=on_step)
@@ -647,6 +656,7 @@ def run(params: str | Path = "seed", road: str = DEFAULT_ROAD, duration: float |
                     realtime=realtime, mode=mode, iface=iface, vecu=str(vecu),
                     sensor_seed=sensor_seed, run_wall_s=wall, trace_drain_s=drain_s, ecu_exit=ecu_rc,
                     cpu_ms_per_step=cpu_ms,
+                    auth_key=None if auth_key is None else str(auth_key),
                     in_vm=in_vm)
     (out / "node.json").write_text(json.dumps(dict(counters=res["counters"], events=res["events"],
                                                    rig_events=rig_events, faults=res["faults"],
@@ -765,13 +775,16 @@ def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, An
     c = counters
     ecu_tx = sum(e.get("tx_frames", 0) for e in ecus)
     ecu_status = sum(e.get("tx_status", 0) for e in ecus)
+    ecu_auth = sum(e.get("auth_sent", 0) for e in ecus)
     ecu_txerr = sum(e.get("tx_errors", 0) for e in ecus)
     ecu_ovfl = sum(e.get("rxq_ovfl_drops", 0) for e in ecus)
     checks = {
         "chassis_sent_eq_trace": (c["sent_chs"], cnt.get(ID_CHS, 0)),
         "actuator_sent_eq_trace": (c["sent_act"], cnt.get(ID_ACT, 0)),
         "ticks_sent_eq_trace": (c["sent_tick"], cnt.get(ID_TICK, 0)),
-        "ecu_cmd_sent_eq_trace": (ecu_tx - ecu_status, cnt.get(ID_CMD, 0)),
+        "ecu_cmd_sent_eq_trace": (ecu_tx - ecu_status - ecu_auth, cnt.get(ID_CMD, 0)),
+        "ecu_auth_sent_eq_trace": (ecu_auth, cnt.get(ID_ECU_AUTH, 0)),
+        "plant_auth_sent_eq_trace": (c.get("sent_auth", 0), cnt.get(ID_PLANT_AUTH, 0)),
         "ecu_status_sent_eq_trace": (ecu_status, cnt.get(ID_STATUS, 0)),
         # every frame the node received, accepted or not (runs recorded before the node counted
         # them per ID: accepted + failed E2E)
@@ -784,7 +797,7 @@ def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, An
     if killed:
         # a SIGKILLed ECU writes no counters: what it sent is known only from the trace, and the
         # plant's received counts (checked above) must still equal the trace
-        for k in ("ecu_cmd_sent_eq_trace", "ecu_status_sent_eq_trace"):
+        for k in ("ecu_cmd_sent_eq_trace", "ecu_status_sent_eq_trace", "ecu_auth_sent_eq_trace"):
             out[k]["ok"] = True
             out[k]["note"] = "n/a: an ECU instance was SIGKILLed (no counters); surviving instances only"
     out["candump_drop_lines"] = dict(value=len(tr.drop_lines), ok=not tr.drop_lines)
@@ -1332,6 +1345,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--mode", default="tdc", choices=("tdc", "open_loop"))
     add_bus_arguments(ap, channel=os.environ.get("HIL_IFACE", "vcan0"))
     ap.add_argument("--vecu", default=None)
+    ap.add_argument("--auth-key", default=str(SECOC_TEST_KEY), metavar="FILE",
+                    help="key file of the aggregated MAC for vecu and the node (default: the rig's "
+                         "test key, plant_sim/hil/secoc_test.key)")
+    ap.add_argument("--no-auth", action="store_true", help="no PLANT_Auth / ECU_Auth on the bus")
     ap.add_argument("--name", default=None)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--no-offline", action="store_true")
@@ -1350,7 +1367,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Interrupted as e:      # the run directory is kept and marked incomplete (logged)
         sig = {s.name: s for s in STOP_SIGNALS}.get(str(e))
         return 128 + sig if sig else 1
-    except console.USER_ERRORS + (RigError, AdapterError, FaultError) as e:
+    except console.USER_ERRORS + (RigError, AdapterError, FaultError, secoc.SecocError) as e:
         return console.fail("plant-sim rig", e)
 
 
@@ -1361,6 +1378,8 @@ def _main(a: argparse.Namespace) -> int:
         vecu = Path(a.vecu) if a.vecu else default_vecu(a.params)
         if not vecu.exists():
             raise RigError(f"virtual ECU {vecu} not built (make hil-vecu PARAMS={p.name})")
+        if not a.no_auth:
+            secoc.load_key(a.auth_key)
         log(f"arguments OK: params {p.name}, road {a.road} ({n} samples), {len(faults)} fault(s), vecu {vecu}")
         return 0
     if a.offline_only:
@@ -1374,12 +1393,13 @@ def _main(a: argparse.Namespace) -> int:
     elif a.no_analysis:
         run(params=a.params, road=a.road, duration=a.duration, faults=a.faults, realtime=a.realtime,
             mode=a.mode, iface=a.channel, vecu=a.vecu, name=a.name, analysis=False,
-            interface=a.interface)
+            interface=a.interface, auth_key=None if a.no_auth else a.auth_key)
         return 0
     else:
         rep = run(params=a.params, road=a.road, duration=a.duration, faults=a.faults, realtime=a.realtime,
                   mode=a.mode, iface=a.channel, vecu=a.vecu, name=a.name, plots=not a.no_plots,
-                  offline=not a.no_offline, interface=a.interface)
+                  offline=not a.no_offline, interface=a.interface,
+                  auth_key=None if a.no_auth else a.auth_key)
     ok = rep["hil"]["consistency"]["all_ok"] and all(f["ok"] for f in rep["hil"]["faults"])
     return 0 if ok else 1
 

@@ -1,0 +1,153 @@
+"""The plant node's side of the aggregated MAC (plant_sim.hil.node with a key, plant_sim.bus.secoc)
+over python-can's `virtual` bus against the fixed-point core stepped as vecu --auth-key steps it:
+the port verifies each PLANT_Auth over the frames the core accepted and answers with ECU_Auth over
+its commands (here with the Python implementation; vecu's C one is the same policy, firmware/core/
+auth.c, tests/firmware/test_auth.c, and meets the node in tests/hil/test_attacks.py)."""
+from __future__ import annotations
+
+import os
+
+import can
+import pytest
+
+from plant_sim.bus import secoc
+from plant_sim.bus.codec import Codec
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_PLANT_AUTH, ID_TICK
+from plant_sim.control import supervisor
+from plant_sim.control.fxcore import FxCore
+from plant_sim.hil import node as nodemod
+from plant_sim.hil.rig import SECOC_TEST_KEY
+from plant_sim.physics import roads
+
+from test_node_checks import Attacker
+from test_node_virtual import LockstepPort
+
+ROAD = "iso8608:C:20:1:1"
+STEPS = 400
+KEY = secoc.load_key(SECOC_TEST_KEY)
+
+
+class AuthPort(LockstepPort):
+    """vecu --auth-key's order on a python-can bus: accepted frames to the verifier, PLANT_Auth
+    checked on arrival, the step, its commands to the ECU's window, ECU_Auth after the step that
+    follows a PLANT_Auth that was not a replay."""
+
+    def __init__(self, bus: can.BusABC, core: FxCore) -> None:
+        super().__init__(bus, core)
+        self.rx = secoc.WindowVerifier(KEY, {ID_CHS: 20, ID_ACT: 20}, supervisor.load().rx.auth_miss_windows)
+        self.tx = secoc.WindowMac(KEY)
+        self.codec = Codec()
+        self.verdicts: list[tuple[int, secoc.Verdict]] = []
+        self.reply: int | None = None
+
+    def run(self) -> None:
+        now_us, k = 0, -1
+        while not self.stop.is_set():
+            msg = self.bus.recv(0.05)
+            if msg is None:
+                continue
+            if msg.arbitration_id == ID_TICK:
+                k = msg.data[0] | (msg.data[1] << 8)
+                txs = self.core.tick(k * 1000)
+                for tx in txs:
+                    self.bus.send(tx)
+                    if tx.arbitration_id == ID_CMD:
+                        self.tx.absorb(ID_CMD, bytes(tx.data))
+                if self.reply is not None:
+                    self.bus.send(self.codec.encode("ECU_Auth", {"EAU_Tag": self.tx.seal(self.reply),
+                                                                 "EAU_Freshness": self.reply}))
+                    self.reply = None
+                self.steps += 1
+                now_us = (k + 1) * 1000
+            elif msg.arbitration_id == ID_PLANT_AUTH:
+                d = self.codec.decode_frame(ID_PLANT_AUTH, bytes(msg.data))
+                v = self.rx.check(int(d["PAU_Tag"]), int(d["PAU_Freshness"]))
+                self.verdicts.append((k + 1, v))
+                if v is not secoc.Verdict.REPLAY:
+                    self.reply = int(d["PAU_Freshness"])
+            elif self.core.receive(msg, now_us) == 0:
+                self.rx.absorb(msg.arbitration_id, bytes(msg.data))
+            else:
+                self.rejected += 1
+
+
+def _drive(faults=None, attacker: str | None = None):
+    channel = f"node-secoc-{os.getpid()}-{faults and faults[0]['kind']}-{attacker}"
+    core = FxCore("seed", mode="tdc")
+    flt = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in (ID_CHS, ID_ACT, ID_TICK, ID_PLANT_AUTH)]
+    ecu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False, can_filters=flt)
+    port = AuthPort(ecu_bus, core)
+    att = Attacker(channel, attacker) if attacker else None
+    logs: list[str] = []
+    node = nodemod.PlantNode("seed", roads.from_spec(ROAD), channel=channel, interface="virtual", faults=faults,
+                             log=logs.append, progress_s=0.0, ecu_timeout_s=0.5, auth_key=KEY)
+    port.start()
+    if att:
+        att.start()
+    try:
+        res = node.run(duration=STEPS / 1000)
+    finally:
+        port.stop.set()
+        port.join(5.0)
+        ecu_bus.shutdown()
+        if att:
+            att.stop.set()
+            att.join(5.0)
+            att.bus.shutdown()
+    return res, port, logs
+
+
+def test_genuine_windows_verify_both_ways():
+    res, port, _ = _drive()
+    c = res["counters"]
+    assert c["sent_auth"] == STEPS // 20 == len(port.verdicts)
+    assert [v for _, v in port.verdicts] == [secoc.Verdict.OK] * (STEPS // 20)
+    assert [k for k, _ in port.verdicts] == list(range(19, STEPS, 20))    # after sample 20 n + 19
+    # every ECU_Auth answered the newest PLANT_Auth over the commands the node accepted
+    assert c["rx_frames_ECU_Auth"] == c["rx_auth_ok"] == STEPS // 20
+    assert c["rx_auth_fail"] == c["rx_auth_replay"] == c["rx_auth_unverified"] == 0
+
+
+def test_impersonated_chassis_frames_fail_their_window_at_its_end():
+    """The genuine PLANT_Chassis withheld and a forged one in its place (same counter, valid CRC):
+    the E2E stream is perfect, the core accepts every frame; each window of the attack fails at
+    its PLANT_Auth, the ones before and after verify."""
+    res, port, _ = _drive([dict(kind="impersonate", start=0.1, end=0.2, target="chassis")])
+    assert port.rejected == 0
+    got = {k: v for k, v in port.verdicts}
+    assert all(got[k] is secoc.Verdict.FAIL for k in range(119, 200, 20))
+    assert all(got[k] is secoc.Verdict.OK for k in got if k < 100 or k >= 219)
+    assert res["counters"]["attack_frames"] == 100
+
+
+def test_replayed_plant_auth_is_rejected_by_freshness():
+    res, port, _ = _drive([dict(kind="auth_replay", start=0.1, end=0.2)])
+    rep = [k for k, v in port.verdicts if v is secoc.Verdict.REPLAY]
+    assert rep == list(range(119, 200, 20))            # one per window of the attack, each caught
+    assert all(v is secoc.Verdict.OK for _, v in port.verdicts if _ not in rep)
+    assert res["counters"]["sent_auth"] == STEPS // 20 + len(rep)
+    # the ECU answered only the genuine ones: the node saw no replayed ECU_Auth
+    assert res["counters"]["rx_auth_ok"] == STEPS // 20 and res["counters"]["rx_auth_replay"] == 0
+
+
+def test_a_second_sender_of_valve_commands_fails_the_ecus_tag_at_the_plant():
+    """A masquerader of ECU_ValveCmd (the next counter before the ECU's answer): the node takes
+    its frame into the ECU's window, the ECU's tag does not match: counted and reported."""
+    res, _, logs = _drive(attacker="masquerade")
+    c = res["counters"]
+    assert c["rx_auth_fail"] > 0 and c["rx_auth_ok"] >= 100 // 20 - 1
+    assert any(e["event"] == "auth_ecu_fail" for e in res["events"])
+    assert any("ECU_Auth fail" in s for s in logs)
+
+
+def test_without_a_key_no_mac_frame_is_sent():
+    node_kw = dict(channel=f"node-secoc-nokey-{os.getpid()}", interface="virtual", log=lambda s: None,
+                   progress_s=0.0, ecu_timeout_s=0.05)
+    node = nodemod.PlantNode("seed", roads.from_spec(ROAD), **node_kw)
+    res = node.run(duration=0.05)
+    assert res["counters"]["sent_auth"] == 0
+
+
+def test_unknown_attack_kinds_still_list_the_new_ones():
+    with pytest.raises(nodemod.FaultError, match="impersonate"):
+        nodemod.parse_faults("impersonat:0:1")
