@@ -117,20 +117,21 @@ def test_round_trip_every_message(codec):
     d = codec.decode(codec.encode_valve_cmd(-9.999, 1234.0, 15, 2, strut_active=True))
     assert (d["CMD_Voltage"], d["CMD_ForceRef"], d["CMD_Counter"], d["CMD_SensorCounter"],
             d["CMD_StrutActive"]) == (pytest.approx(-9.999), 1234, 15, 2, 1)
-    frame = codec.encode_status(4, state=2, fault_flags=0x4000A5, reject_count=255, fault_count=3,
+    frame = codec.encode_status(4, state=2, fault_flags=0x4000A5 | FLAG["AUTH"], reject_count=255, fault_count=3,
                                 loop_mode=1, rx_overflow=True, can_error_passive=False,
-                                bus_off_count=15, sens_mon=2)
+                                bus_off_count=7, sens_mon=2)
     st = codec.decode(frame)
     got_flags = {k: v for k, v in st.items() if k.startswith("ST_Flt")}
     assert {k for k, v in got_flags.items() if v} == {"ST_FltChsTimeout", "ST_FltDlc",
                                                       "ST_FltCounterGap", "ST_FltChsSensor",
-                                                      "ST_FltSeqConflict"}
+                                                      "ST_FltSeqConflict", "ST_FltAuth"}
     assert len(got_flags) == len(FLAG)                     # every flag of the DBC, one signal each
     assert bytes(frame.data[2:5]) == b"\xa5\x00\x40"   # the fault word's bytes, little endian
+    assert frame.data[7] & 0xF0 == 0x80 | (7 << 4)     # ST_FltAuth in bit 63 above ST_BusOffCount
     assert {k: v for k, v in st.items() if not k.startswith("ST_Flt")} == {
         "ST_CRC": st["ST_CRC"], "ST_Counter": 4, "ST_State": 2, "ST_SensMon": 2,
         "ST_RejectCount": 255, "ST_FaultCount": 3, "ST_LoopMode": 1,
-        "ST_RxOverflow": 1, "ST_CanErrorPassive": 0, "ST_BusOffCount": 15}
+        "ST_RxOverflow": 1, "ST_CanErrorPassive": 0, "ST_BusOffCount": 7}
     assert codec.decode(codec.encode_tick(65537)) == {"TICK_Index": 1}
 
 

@@ -26,19 +26,25 @@ DB = cantools.database.load_file(str(DBC_PATH))
 
 
 def lockstep_trace(path: Path, steps: int = STEPS, wall_per_step: float = 4e-3) -> Path:
-    """A lockstep run as candump -L records it: per sample k the plant's two sensor frames, RIG_Tick(k),
-    the ECU's ECU_ValveCmd and every 10th step its ECU_Status, on a wall clock 4x slower than the
-    simulated one (as in the microVM)."""
+    """A lockstep run as candump -L records it: per sample k the plant's two sensor frames (and every
+    20th sample PLANT_Auth), RIG_Tick(k), the ECU's ECU_ValveCmd, every 10th step its ECU_Status and
+    after each PLANT_Auth its ECU_Auth, on a wall clock 4x slower than the simulated one (as in the
+    microVM)."""
     c = Codec()
     lines, t0 = [], 1797502142.0
     for k in range(steps):
         t = t0 + k * wall_per_step
         frames = [(m.arbitration_id, bytes(m.data)) for m in
                   c.encode_sensors(StrutMeasurement(0.1 * (k % 7), 1.0 * (k % 5), 1e-3 * (k % 7), 0.0, 1.0e7 + 1e4 * k, 1.0e7), k)]
+        auth = k % 20 == 19
+        if auth:
+            frames.append(c.encode_frame("PLANT_Auth", {"PAU_Tag": k, "PAU_Freshness": k // 20}))
         frames.append((trace.ID_TICK, bytes(c.encode_tick(k).data)))
         frames.append((trace.ID_CMD, bytes(c.encode_valve_cmd(0.5, 10.0, k, k).data)))
         if k % 10 == 0:
             frames.append((trace.ID_STATUS, bytes(c.encode_status(k, 1).data)))
+        if auth:
+            frames.append(c.encode_frame("ECU_Auth", {"EAU_Tag": k, "EAU_Freshness": k // 20}))
         for i, (fid, data) in enumerate(frames):
             lines.append(f"({t + i * 3e-4:.6f}) vcan0 {fid:03X}#{data.hex().upper()}")
     path.write_text("\n".join(lines) + "\n")
@@ -82,7 +88,12 @@ def test_cantools_decode_reads_the_sim_time_copy(tmp_path: Path) -> None:
                              capture_output=True, text=True, check=True).stdout
     cmd_t = [float(m) for m in re.findall(r"^\((\d+\.\d+)\) vcan0 080#\w+ ::", out, re.M)]
     assert len(cmd_t) == 50 and "ECU_ValveCmd(" in out and "PLANT_Chassis(" in out
-    assert np.allclose(np.diff(cmd_t), 1e-3, atol=1e-6)
+    # 1 ms apart, but in a period with PLANT_Auth the command leaves the bus that frame later
+    auth_s = trace.frame_bits_worst(DB.get_message_by_name("PLANT_Auth").length) / trace.BITRATE
+    d = np.diff(cmd_t)
+    assert np.all(np.isclose(d, 1e-3, atol=1e-6) | np.isclose(d, 1e-3 + auth_s, atol=1e-6)
+                  | np.isclose(d, 1e-3 - auth_s, atol=1e-6))
+    assert np.isclose(d, 1e-3, atol=1e-6).sum() >= len(d) - 2 * (50 // 20)
 
 
 def test_cantools_plot_draws_the_sim_time_copy(tmp_path: Path) -> None:
@@ -162,8 +173,9 @@ def test_the_rigs_consistency_check_fails_on_lines_that_are_not_frames(tmp_path:
     p = lockstep_trace(tmp_path / "trace.log", steps=30)
     n = 30
     counters = dict(sent_chs=n, sent_act=n, sent_tick=n, rx_cmd=n, rx_cmd_bad=0, rx_cmd_stale=0,
-                    rx_status=n // 10, rx_status_bad=0, tx_errors=0)
-    ecus = [dict(tx_frames=n + n // 10, tx_status=n // 10, tx_errors=0, rxq_ovfl_drops=0)]
+                    rx_status=n // 10, rx_status_bad=0, tx_errors=0, sent_auth=n // 20)
+    ecus = [dict(tx_frames=n + n // 10 + n // 20, tx_status=n // 10, auth_sent=n // 20, tx_errors=0,
+                 rxq_ovfl_drops=0)]
     assert rig.consistency(trace.read(p), counters, ecus)["all_ok"]
     p.write_text(p.read_text() + "(1797502142.5) vcan0 080#GARBAGE\n")
     cons = rig.consistency(trace.read(p), counters, ecus)
@@ -197,8 +209,10 @@ def test_error_and_fd_frames_are_kept_and_flagged_never_dropped(tmp_path: Path) 
     assert out.returncode == 0 and "2 error frame(s)" in out.stdout and "1 CAN FD frame(s)" in out.stdout
     n = 30
     counters = dict(sent_chs=n, sent_act=n, sent_tick=n, rx_frames_ECU_ValveCmd=n + 1, rx_cmd=n,
-                    rx_cmd_bad=0, rx_cmd_stale=0, rx_status=n // 10, rx_status_bad=0, tx_errors=0)
-    ecus = [dict(tx_frames=n + n // 10 + 1, tx_status=n // 10, tx_errors=0, rxq_ovfl_drops=0)]
+                    rx_cmd_bad=0, rx_cmd_stale=0, rx_status=n // 10, rx_status_bad=0, tx_errors=0,
+                    sent_auth=n // 20)
+    ecus = [dict(tx_frames=n + n // 10 + n // 20 + 1, tx_status=n // 10, auth_sent=n // 20, tx_errors=0,
+                 rxq_ovfl_drops=0)]
     cons = rig.consistency(tr, counters, ecus)
     assert cons["trace_fd_frames"] == dict(value=1, ok=False) and not cons["all_ok"]
     assert cons["trace_error_frames"]["value"] == 2
