@@ -23,7 +23,7 @@
  * Every verdict but AUTH_REPLAY starts a new window. auth_rx_frame returns AUTH_MISSING (and
  * blocks) when the frames of RX_AUTH_MISS_WINDOWS windows (rx_policy.h) have arrived without a
  * verified one (a stripped PLANT_Auth, or windows kept unverifiable). While auth_rx_blocked()
- * the port calls ecu_auth_fault() before every step: the plant rows are void, the supervisor
+ * the port calls ecu_auth_fault() before every step: the step's inputs are void, the supervisor
  * ramps to 0 V with the strut passive, and it qualifies again only after a verified window.
  * Before the first verified window any freshness is ahead.
  *

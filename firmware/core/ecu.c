@@ -542,8 +542,9 @@ uint32_t ecu_fault_flags(const ecu_t *ecu)
 void ecu_auth_fault(ecu_t *ecu)
 {
     if ((ecu != NULL) && (ecu->cfg != NULL)) {
+        /* the rows' E2E state is the sender's and stays; their data is not known to be the
+         * plant's: the next step's inputs are invalid (no row is blamed) */
         ecu->fault_flags |= ECU_FAULT_AUTH;
-        rx_forget(ecu);
         ecu->inputs_void = true;
     }
 }

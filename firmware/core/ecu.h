@@ -436,9 +436,10 @@ void ecu_clock_fault(ecu_t *ecu);
 
 /*
  * The aggregated MAC of the plant's frames failed or is blocked (auth.h: auth_rx_blocked):
- * latches ECU_FAULT_AUTH, forgets every row and makes the next step's inputs invalid, as a clock
- * fault. The port calls it before every step while blocked, so the supervisor leaves ACTIVE on
- * the next step (strut passive, ramp to 0 V) and qualifies again only after a verified window.
+ * latches ECU_FAULT_AUTH and makes the next step's inputs invalid (the rows and their E2E state
+ * are kept: no row is blamed). The port calls it before every step while blocked, so the
+ * supervisor leaves ACTIVE on the next step (strut passive, ramp to 0 V), restarts the
+ * qualification on every blocked step and so qualifies again only after a verified window.
  */
 void ecu_auth_fault(ecu_t *ecu);
 

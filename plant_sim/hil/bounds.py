@@ -69,3 +69,13 @@ BOUND_E2E_SHARE_MS = E2E_SHARE_MS + STEP_MS + STATUS_MS + STEP_MS
 BOUND_E2E_SHARE_ZERO_V_MS = E2E_SHARE_MS + BOUND_ZERO_V_MS - TIMEOUT_MS
 BOUND_E2E_SHARE_RECOVER_MS = E2E_SHARE_MS + BOUND_RECOVER_MS
 BOUND_E2E_SHARE_PASSIVE_MS = E2E_SHARE_MS + BOUND_PASSIVE_MS - TIMEOUT_MS
+
+# The aggregated MAC (firmware/core/auth.h, docs/firmware-core.md "SecOC"): a window of forged
+# frames fails at its PLANT_Auth, at most one window after the attack's first frame, and the step
+# after it leaves ACTIVE (strut passive; its ECU_Status and the ramp follow as for any fault). The
+# window holding the attack's end fails too; the next verifies, then the qualification.
+AUTH_WINDOW_MS = _cycle_ms("PLANT_Auth")
+BOUND_AUTH_DETECT_MS = AUTH_WINDOW_MS + STEP_MS + STATUS_MS + STEP_MS
+BOUND_AUTH_PASSIVE_MS = AUTH_WINDOW_MS + STEP_MS + STEP_MS
+BOUND_AUTH_ZERO_V_MS = AUTH_WINDOW_MS + STEP_MS + RAMP_MS + STEP_MS
+BOUND_AUTH_RECOVER_MS = 2 * AUTH_WINDOW_MS + BOUND_RECOVER_MS

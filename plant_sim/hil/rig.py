@@ -63,7 +63,8 @@ from plant_sim.sim import metrics as mt
 from plant_sim.sim import scorecard
 from plant_sim.hil import strut_faults
 from plant_sim.hil import targets as hil_targets
-from plant_sim.hil.bounds import (BOUND_DETECT_MS, BOUND_DETUNE_MS, BOUND_E2E_SHARE_MS,
+from plant_sim.hil.bounds import (BOUND_AUTH_DETECT_MS, BOUND_AUTH_PASSIVE_MS, BOUND_AUTH_RECOVER_MS,
+                                  BOUND_AUTH_ZERO_V_MS, BOUND_DETECT_MS, BOUND_DETUNE_MS, BOUND_E2E_SHARE_MS,
                                   BOUND_E2E_SHARE_PASSIVE_MS, BOUND_E2E_SHARE_RECOVER_MS,
                                   BOUND_E2E_SHARE_ZERO_V_MS, BOUND_E2E_TALLY_RECOVER_MS, BOUND_PASSIVE_MS,
                                   BOUND_RECOVER_MS, BOUND_ZERO_V_MS, TIMEOUT_MS as RX_TIMEOUT_MS)
@@ -90,6 +91,7 @@ SAFE_RIDE_MIN_MS = 200      # shorter windows are not rated (RMS over a few whee
 _E2E_SHARE: dict[str, Any] = dict(flags=FLAG["CHS_E2E"] | FLAG["ACT_E2E"], zero_v=True, detect_ms=BOUND_E2E_SHARE_MS,
                   passive_ms=BOUND_E2E_SHARE_PASSIVE_MS, zero_v_ms=BOUND_E2E_SHARE_ZERO_V_MS,
                   recover_ms=BOUND_E2E_SHARE_RECOVER_MS)
+_MAC_RECOVER_MS = max(BOUND_E2E_TALLY_RECOVER_MS, BOUND_AUTH_RECOVER_MS)
 EXPECT: dict[str, dict[str, Any]] = {
     "drop": dict(flags=FLAG["COUNTER_GAP"], zero_v=False),      # tolerated: up to 2 lost in a row
     "burst": dict(flags=FLAG["CHS_TIMEOUT"] | FLAG["ACT_TIMEOUT"], zero_v=True),
@@ -105,11 +107,13 @@ EXPECT: dict[str, dict[str, Any]] = {
     "actuator": dict(flags=FLAG["DETUNED"], zero_v=False, latched=True, detect_ms=BOUND_DETUNE_MS),
     # the attacks of issue 14 (docs/firmware-core.md, E2E policy): a second sender of the row's
     # ID, a replay in the counter window: a sequence conflict, the row's E2E ERROR at once
-    "masquerade": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
+    # (with the rig's key the windows holding an accepted forged frame fail their MAC too, and the
+    # ECU qualifies again only after a verified window: the later of the two recoveries)
+    "masquerade": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=_MAC_RECOVER_MS),
     # ... ahead of the genuine stream: the genuine frame is then behind the newest counter, also a
     # sequence conflict (rx.c; before, the core followed the attacker, ACTIVE on its data)
-    "masquerade_lead": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
-    "replay": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=BOUND_E2E_TALLY_RECOVER_MS),
+    "masquerade_lead": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=_MAC_RECOVER_MS),
+    "replay": dict(flags=FLAG["SEQ_CONFLICT"], zero_v=True, recover_ms=_MAC_RECOVER_MS),
     # one out-of-window frame before each genuine one: rejected (COUNTER), every genuine frame
     # accepted, no fail-safe (the documented trade-off)
     "counter_jump": dict(flags=FLAG["COUNTER"], zero_v=False),
@@ -125,6 +129,14 @@ EXPECT: dict[str, dict[str, Any]] = {
     # random data on ECU_ValveCmd: not the ECU's input (its filter drops it); the plant node's
     # checks reject it (E2E, counter, echo)
     "cmd_flood": dict(flags=0, zero_v=False),
+    # a sender without the key in place of the genuine one (perfect E2E stream), and a replayed
+    # PLANT_Auth: the aggregated MAC's verdicts (the rig runs vecu with its test key)
+    "impersonate": dict(flags=FLAG["AUTH"], zero_v=True, detect_ms=BOUND_AUTH_DETECT_MS,
+                        passive_ms=BOUND_AUTH_PASSIVE_MS, zero_v_ms=BOUND_AUTH_ZERO_V_MS,
+                        recover_ms=BOUND_AUTH_RECOVER_MS),
+    "auth_replay": dict(flags=FLAG["AUTH"], zero_v=True, detect_ms=BOUND_AUTH_DETECT_MS,
+                        passive_ms=BOUND_AUTH_PASSIVE_MS, zero_v_ms=BOUND_AUTH_ZERO_V_MS,
+                        recover_ms=BOUND_AUTH_RECOVER_MS),
 }
 
 

@@ -2,8 +2,8 @@
  * test_auth.c - the aggregated MAC (mac.c: HalfSipHash-2-4 on the reference's published vectors;
  * auth.c: window verification and generation) and the supervisor's answer to an auth failure
  * (ecu_auth_fault). The vectors are read from tests/vectors/mac/halfsiphash24_32.csv, the file the
- * Python implementation is checked against too (tests/python/test_secoc.py); run from the
- * repository root, as make does.
+ * Python implementation is checked against too (tests/python/test_secoc.py); found from the
+ * repository root (make test-firmware) or from build/fw/cov (make coverage).
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,6 +43,9 @@ static void test_halfsiphash_reference_vectors(void **state)
 {
     (void)state;
     FILE *fp = fopen(VECTORS, "r");
+    if (fp == NULL) {
+        fp = fopen("../../../" VECTORS, "r");
+    }
     assert_non_null(fp);
     uint8_t msg[64];
     for (uint32_t i = 0U; i < 64U; i++) {

@@ -81,6 +81,11 @@ ATTACKS = [
     # for 0.2-0.4 s after the flood (VM runs 3 and 4) and the plant node took those answers for
     # its own; vecu now steps once per drain of queued ticks (ticks_coalesced)
     dict(kind="tick_flood", start=4.70, end=4.80, gap_ms=0.2),
+    # a sender without the key in the genuine PLANT_Chassis' place (the E2E stream perfect: only
+    # the aggregated MAC tells), five whole windows; then a replayed PLANT_Auth after each genuine
+    # one (rejected by freshness)
+    dict(kind="impersonate", start=5.00, end=5.10, target="chassis"),
+    dict(kind="auth_replay", start=5.30, end=5.40),
     dict(kind="tick_restart", start=5.60, end=5.61),
 ]
 

@@ -1,7 +1,8 @@
 """The attacks of issue 14 on the bus (one lockstep drive, scenarios.ATTACKS): a masquerading sender
 of PLANT_Chassis (with the counter the ECU expects next, and one counter ahead of it), one +8-counter frame before each genuine one, counters +2 / +3 forever, 2 of 3
 frames lost, a sender at 1/3 rate, a replay of old valid frames, random data on ECU_ValveCmd, a
-flood of random RIG_Tick frames and a restarted tick index.
+flood of random RIG_Tick frames, a sender without the key in the genuine PLANT_Chassis' place
+(impersonate: only the aggregated MAC tells), a replayed PLANT_Auth and a restarted tick index.
 
 Everything is read from the recorded trace: ECU_Status decoded with the project's codec, flags by
 their DBC names (plant_sim.bus.flags), judged by plant_sim.hil.rig.fault_report against its bounds
@@ -103,7 +104,7 @@ def test_attack_detected_named_safe_and_recovered(attacks, i):
              "replay": ["SEQ_CONFLICT", f"{row}_E2E"],
              "counter_jump": ["COUNTER"], "counter_skip": [f"{row}_E2E"], "sparse": [f"{row}_E2E"],
              "slow": [f"{row}_E2E"], "tick_flood": ["TICK_BACK"], "tick_restart": ["TICK_BACK"],
-             "cmd_flood": []}[a["kind"]]
+             "cmd_flood": [], "impersonate": ["AUTH"], "auth_replay": ["AUTH"]}[a["kind"]]
     for name in names:
         assert seen & FLAG[name], (name, hex(seen))
     if row is not None:     # the other row's input is not blamed
@@ -214,7 +215,7 @@ def test_random_valve_commands_are_applied_one_period_at_most(attacks):
     ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
     cmds = ecu_commands(attacks["gen"])
     ecus = attacks["report"]["hil"]["ecu"]
-    assert len(cmds) == sum(e["tx_frames"] - e["tx_status"] for e in ecus)
+    assert len(cmds) == sum(e["tx_frames"] - e["tx_status"] - e.get("auth_sent", 0) for e in ecus)
     ecu_v: dict[int, set] = {}       # the ECU's voltages the node may apply at step k
     for k, _, v in cmds:
         for j in range(k, k + nodemod.ECHO_MAX_AGE + 1):
@@ -259,7 +260,7 @@ def test_attack_run_trace_consistent(attacks):
     (counted per ID) or dropped by its full receive queue in a flood (rx_lost). The checks the
     rig reports as not ok are the attacks' (forged RIG_Tick / ECU_ValveCmd in the trace, second
     senders, the node's queue overflow in the floods)."""
-    from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_STATUS, ID_TICK
+    from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_ECU_AUTH, ID_PLANT_AUTH, ID_STATUS, ID_TICK
     cons = attacks["report"]["hil"]["consistency"]
     # (the tick flood can fill the ECU's socket queue too: counted, ST_RxOverflow)
     attacked = {"second_senders", "ecu_cmd_sent_eq_trace", "ticks_sent_eq_trace", "node_rx_lost",
@@ -267,7 +268,45 @@ def test_attack_run_trace_consistent(attacks):
     bad = {k: v for k, v in cons.items() if isinstance(v, dict) and not v["ok"] and k not in attacked}
     assert not bad, bad
     c = attacks["node"]["counters"]
-    ids = (ID_CMD, ID_STATUS, ID_CHS, ID_ACT, ID_TICK)
+    ids = (ID_CMD, ID_STATUS, ID_CHS, ID_ACT, ID_TICK, ID_ECU_AUTH, ID_PLANT_AUTH)
     on_bus = sum(1 for f in attacks["trace"].frames if f.id in ids and not f.ext)
     received = sum(v for k, v in c.items() if k.startswith("rx_frames_"))
-    assert received + c["rx_lost"] == on_bus - (c["sent_chs"] + c["sent_act"] + c["sent_tick"])
+    assert received + c["rx_lost"] == on_bus - (c["sent_chs"] + c["sent_act"] + c["sent_tick"] + c["sent_auth"])
+
+
+def test_impersonation_fails_its_windows_and_the_strut_goes_passive(attacks):
+    """A sender without the key in place of the genuine PLANT_Chassis (same counters, valid CRC: the
+    E2E checks see a perfect stream, no E2E flag): each attacked window's PLANT_Auth fails, the
+    first within the window + one frame, the next command passive; the valve at 0 V and the
+    ECU ACTIVE again within the MAC's bounds (rig.fault_report, plant_sim.hil.bounds BOUND_AUTH_*);
+    the ECU counts every verdict (ecu.json), the plant node every check of the ECU's tag."""
+    from plant_sim.bus.flags import FLAG
+    from plant_sim.hil.bounds import AUTH_WINDOW_MS
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "impersonate")
+    a, fr = scenarios.ATTACKS[i], attacks["freps"][i]
+    ks, ke = int(round(a["start"] * 1000)), int(round(a["end"] * 1000))
+    print(f"\nimpersonate: detect {fr['detect_ms']} ms, passive {fr['passive_ms']} ms, 0 V {fr['zero_v_ms']} ms, "
+          f"ACTIVE again {fr['recover_ms']} ms after the end")
+    assert fr["ok"], fr
+    assert fr["passive_ms"] <= AUTH_WINDOW_MS + 1        # the window + its PLANT_Auth's step
+    win = _window(attacks, i)
+    assert not any(w & (FLAG["CHS_E2E"] | FLAG["SEQ_CONFLICT"] | FLAG["COUNTER"] | FLAG["CHS_TIMEOUT"])
+                   for k, _, w in win if k < ke), "the E2E checks saw the impersonation"
+    ecus = attacks["report"]["hil"]["ecu"]
+    fails = sum(e.get("auth_fail", 0) for e in ecus)
+    assert fails >= (ke - ks) // AUTH_WINDOW_MS            # every attacked window (and the masquerades')
+    assert sum(e.get("auth_ok", 0) for e in ecus) > 0.5 * attacks["node"]["counters"]["sent_auth"]
+    c = attacks["node"]["counters"]
+    assert c["rx_auth_ok"] > 0.5 * c["sent_auth"]          # the ECU's own tags verify at the plant
+
+
+def test_replayed_plant_auth_is_rejected_by_freshness(attacks):
+    """A copy of the previous window's PLANT_Auth after each genuine one: rejected by freshness
+    (counted: auth_replay), the inputs void until the next genuine window verifies, so the strut
+    is passive for the attack and the ECU ACTIVE again within the MAC's recovery bound."""
+    i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "auth_replay")
+    a, fr = scenarios.ATTACKS[i], attacks["freps"][i]
+    assert fr["ok"], fr
+    ecus = attacks["report"]["hil"]["ecu"]
+    n = int(round((a["end"] - a["start"]) * 1000)) // 20
+    assert sum(e.get("auth_replay", 0) for e in ecus) == n

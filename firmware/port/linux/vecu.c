@@ -224,7 +224,7 @@ static void auth_note(uint32_t now_us, int was_blocked, auth_result_t r)
     const int blocked = auth_rx_blocked(&auth_rx) ? 1 : 0;
     if (!quiet && blocked != was_blocked && (unsigned)r < sizeof auth_names / sizeof auth_names[0]) {
         fprintf(stderr, "vecu: t=%" PRIu32 " us auth %s: %s\n", now_us, auth_names[r],
-                blocked ? "plant rows void until a window verifies (ST_FltAuth)" : "verified again");
+                blocked ? "the inputs void until a window verifies (ST_FltAuth)" : "verified again");
     }
 }
 
