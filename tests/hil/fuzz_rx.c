@@ -8,8 +8,12 @@
  *                           then ecu_receive stamped now
  *   op % 6 == 1  frame:     id selector, dlc, 8 data bytes, a byte whose bit 0 is "fix CRC" (byte 0
  *                           gets the correct E2E CRC, so the fuzzer reaches the counter, E2E,
- *                           plausibility and sensor checks) and bits 1..7 a signed stamp offset
- *                           (-64..63) x 100 us from now (63: 600 s ahead) -> ecu_receive
+ *                           plausibility and sensor checks; for PLANT_Auth: "fix tag", bytes
+ *                           0..3 get the window's correct tag for its freshness, so the fuzzer
+ *                           reaches AUTH_OK) and bits 1..7 a signed stamp offset (-64..63) x
+ *                           100 us from now (63: 600 s ahead) -> ecu_receive, or PLANT_Auth ->
+ *                           the aggregated MAC's verifier (auth.h) as vecu --auth-key runs it:
+ *                           every frame the core accepted joins its window
  *   op % 6 == 2  step:      16-bit time advance in us (0..65535, bit 15: x 1000) -> ecu_step
  *   op % 6 == 3  health:    overflow/passive/bus-off bits -> ecu_set_can_health
  *   op % 6 == 4  tick:      2 bytes TICK_Index -> ecu_tick_clock (ecu_clock_fault when it goes
@@ -25,6 +29,10 @@
  *              the ride scheduler's passive path may command the flow-follow voltage.)
  *   limits     |CMD_Voltage| <= v_max, CMD_Voltage = ecu_valve_mv(); state in 0..3; at most
  *              cap frames, DLC 2..8, 11-bit IDs, our own E2E CRC correct.
+ *   auth       a PLANT_Auth that fails (AUTH_FAIL, AUTH_REPLAY) or a MISSING verdict leaves the
+ *              verifier blocked; a step run while blocked (ecu_auth_fault before it, as vecu
+ *              does) is never ACTIVE; a PLANT_Auth with the window's correct tag and a fresh
+ *              freshness verifies (AUTH_OK) and unblocks.
  * Build: clang -fsanitize=fuzzer,address,undefined (mk/hil.mk, target hil-fuzz).
  */
 #include <stdbool.h>
@@ -39,6 +47,8 @@
 #include "crc8.h"
 #include "ctl_config.h"
 #include "ecu.h"
+#include "auth.h"
+#include "mac.h"
 #include "suspension.h"
 #include "tick.h"
 #include "vecu_frame.h"
@@ -65,9 +75,50 @@ typedef struct {
     int16_t prev_mv;                  /* CMD_Voltage of the previous ValveCmd */
 } shadow_t;
 
+/* the aggregated MAC's verifier of this run (vecu --auth-key), with a fixed test key */
+static auth_rx_t arx;
+static const uint8_t auth_key[MAC_KEY_BYTES] = { 0x3aU, 0x91U, 0x5cU, 0x07U, 0xe2U, 0x44U, 0xb8U, 0x6dU };
+
+/* A PLANT_Auth to the verifier; fix: its tag made the window's correct one for its freshness. */
+static void auth_frame(ecu_frame_t *f, bool fix)
+{
+    const bool was_known = arx.fresh_known;
+    const uint16_t last = arx.fresh;
+    struct suspension_plant_auth_t m;
+    const bool fits = (f->dlc == SUSPENSION_PLANT_AUTH_LENGTH)
+                      && (suspension_plant_auth_unpack(&m, f->data, f->dlc) == 0);
+    if (fix && fits) {
+        mac_state_t t = arx.mac;
+        const uint8_t fr[2] = { (uint8_t)(m.pau_freshness & 0xFFU), (uint8_t)(m.pau_freshness >> 8) };
+        mac_update(&t, fr, 2U);
+        m.pau_tag = mac_final(&t);
+        (void)suspension_plant_auth_pack(f->data, &m, f->dlc);
+    }
+    const auth_result_t r = auth_rx_check(&arx, f, NULL);
+    if ((r == AUTH_FAIL || r == AUTH_REPLAY) && !auth_rx_blocked(&arx)) {
+        abort();   /* a failure that does not block */
+    }
+    if (fix && fits) {
+        const uint16_t ahead = (uint16_t)(m.pau_freshness - last);
+        const bool fresh = !was_known || (ahead >= 1U && ahead <= 0x7FFFU);
+        if (fresh && (r != AUTH_OK || auth_rx_blocked(&arx))) {
+            abort();   /* the window's own tag, fresh, not verified */
+        }
+    }
+}
+
 static void receive(ecu_t *ecu, shadow_t *sh, const ecu_frame_t *f, uint32_t stamp_us)
 {
-    if (ecu_receive(ecu, f, stamp_us) == ECU_RX_ACCEPTED) {
+    if (f->id == SUSPENSION_PLANT_AUTH_FRAME_ID) {      /* vecu: to the verifier, not the core */
+        ecu_frame_t a = *f;
+        auth_frame(&a, false);
+        return;
+    }
+    const ecu_rx_result_t rr = ecu_receive(ecu, f, stamp_us);
+    if (rr == ECU_RX_ACCEPTED || rr == ECU_RX_SENSOR_FAULT) {
+        (void)auth_rx_frame(&arx, f);
+    }
+    if (rr == ECU_RX_ACCEPTED) {
         uint8_t rows = 0U;
         const ecu_rx_policy_t *tab = ecu_rx_table(&rows);
         for (uint8_t r = 0U; r < rows; r++) {
@@ -143,6 +194,21 @@ static void check_tx(const ecu_t *ecu, shadow_t *sh, const ecu_frame_t *tx, uint
     }
 }
 
+/* A step as vecu --auth-key runs it: ecu_auth_fault first while the verifier is blocked; such a
+ * step is never ACTIVE. */
+static uint8_t auth_step(ecu_t *ecu, uint32_t now_us, ecu_frame_t *tx, uint8_t cap)
+{
+    const bool blocked = auth_rx_blocked(&arx);
+    if (blocked) {
+        ecu_auth_fault(ecu);
+    }
+    const uint8_t n = ecu_step(ecu, now_us, tx, cap);
+    if (blocked && ecu_state(ecu) == (uint8_t)ECU_STATE_ACTIVE) {
+        abort();   /* ACTIVE on inputs the MAC did not verify */
+    }
+    return n;
+}
+
 /* 16-bit amount of ops 2 and 5: microseconds, bit 15 set: (low 15 bits) x 1 ms. */
 static uint32_t amount_us(const uint8_t *p)
 {
@@ -163,6 +229,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     shadow_t sh;
     memset(&sh, 0, sizeof sh);
+    auth_rx_init(&arx, auth_key);
     ecu_tick_clock_t clk;
     ecu_tick_clock_init(&clk);
     uint32_t now = 0;
@@ -199,13 +266,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if (size - i < 11U) {
                 return 0;
             }
-            static const uint32_t ids[8] = {0x101U, 0x102U, 0x101U, 0x102U, 0x080U, 0x300U, 0x7F0U, 0x7FFU};
+            static const uint32_t ids[8] = {0x101U, 0x102U, 0x101U, 0x102U, 0x080U, SUSPENSION_PLANT_AUTH_FRAME_ID,
+                                            0x7F0U, 0x7FFU};
             ecu_frame_t f;
             uint8_t sel = data[i];
             f.id = (sel & 0x80U) ? (uint32_t)(((uint32_t)data[i + 1] << 3) & 0x7FFU) : ids[sel & 7U];
             f.dlc = (uint8_t)(data[i + 1] % 9U);
             memcpy(f.data, &data[i + 2], 8);
-            if ((data[i + 10] & 1U) && f.dlc >= 1U) {
+            const bool fix = (data[i + 10] & 1U) != 0U;
+            if (f.id == SUSPENSION_PLANT_AUTH_FRAME_ID) {
+                auth_frame(&f, fix);
+                i += 11U;
+                break;
+            }
+            if (fix && f.dlc >= 1U) {
                 f.data[0] = ecu_crc8_e2e((uint16_t)f.id, &f.data[1], (uint8_t)(f.dlc - 1U));
             }
             const int32_t off = (int32_t)(int8_t)data[i + 10] / 2;
@@ -227,7 +301,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if (cap > ECU_TX_MAX) {
                 cap = ECU_TX_MAX;
             }
-            uint8_t n = ecu_step(&ecu, now, tx, cap);
+            uint8_t n = auth_step(&ecu, now, tx, cap);
             check_tx(&ecu, &sh, tx, n, cap, now);
             break;
         }
@@ -260,7 +334,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     ecu_clock_fault(&ecu);
                 }
                 ecu_frame_t tx[ECU_TX_MAX];
-                uint8_t n = ecu_step(&ecu, now, tx, ECU_TX_MAX);
+                uint8_t n = auth_step(&ecu, now, tx, ECU_TX_MAX);
                 check_tx(&ecu, &sh, tx, n, ECU_TX_MAX, now);
             }
             break;
