@@ -327,7 +327,8 @@ class _CodecAdapter:
 #   periods old, whose echo fits too) that comes before the ECU's answer is applied for that period:
 #   the ECU's answer then repeats its counter (second sender) and the hold starts, so a forged
 #   command is applied for one period at most, never in two consecutive ones. Telling it apart
-#   needs authentication (SecOC-style MAC with a freshness value), not built (docs/firmware-core.md).
+#   needs a per-frame MAC, which does not fit the bus; with a key the aggregated MAC catches it after
+#   the fact: the next ECU_Auth does not match the window (docs/firmware-core.md "SecOC").
 #   Trade-off: an attacker who gets one frame in per period keeps the strut passive (safe) for as
 #   long as it does.
 # - Lockstep pairing after a wait that ended without an answer (the ECU silent, restarted or late):
@@ -338,7 +339,7 @@ class _CodecAdapter:
 #   counted (rx_cmd_late), not applied, and the wait goes on for the genuine answer.
 # - A CRC-valid command with a signal beyond its DBC minimum/maximum (the ECU clamps: CMD_Voltage
 #   +/-10 V) is a forged one (random data passes CRC-8 1 time in 256): a second sender, not applied.
-# - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick) is never
+# - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick, PLANT_Auth) is never
 #   the node's (own frames are not received): a second sender of a node ID, reported.
 ECHO_MAX_AGE = 3
 CMD_BEHIND_MAX = 3      # counters behind the reference that are a second sender (rx.c's window)
