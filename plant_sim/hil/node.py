@@ -465,7 +465,12 @@ class PlantNode:
         # the aggregated MAC (module docstring): windows of the DBC's cycle times, the ECU side's
         # miss bound from supervisor.toml
         db = self.codec.codec.db
-        cyc = {fid: int(db.get_message_by_frame_id(fid).cycle_time) for fid in (ID_CHS, ID_CMD, ID_PLANT_AUTH, ID_ECU_AUTH)}
+        cyc: dict[int, int] = {}
+        for fid in (ID_CHS, ID_CMD, ID_PLANT_AUTH, ID_ECU_AUTH):
+            ms = db.get_message_by_frame_id(fid).cycle_time
+            if not ms:
+                raise bus.BusError(f"{NAMES[fid]}: no GenMsgCycleTime in the DBC")
+            cyc[fid] = int(ms)
         self.auth_window = cyc[ID_PLANT_AUTH] // cyc[ID_CHS]      # samples per PLANT_Auth
         self._auth_tx = secoc.WindowMac(auth_key) if auth_key is not None else None
         self._auth_rx = (secoc.WindowVerifier(auth_key, {ID_CMD: cyc[ID_ECU_AUTH] // cyc[ID_CMD]},
@@ -595,8 +600,8 @@ class PlantNode:
             if self._sent_history is not None:
                 self._sent_history.append(dict(frames))
             if self._auth_tx is not None:
-                for fid, data in frames:
-                    self._auth_tx.absorb(fid, data)
+                for fid, payload in frames:
+                    self._auth_tx.absorb(fid, payload)
             return meas, frames
         chs_bad = any(f.kind == "sensor" and f.target in ("chassis", "both") for f in active)
         act_bad = any(f.kind == "sensor" and f.target in ("actuator", "both") for f in active)

@@ -519,7 +519,7 @@ def run(params: str | Path = "seed", road: str = DEFAULT_ROAD, duration: float |
     (benchmarks: `make hil-trace` keeps showing the user's drive). auth_key: the key file of the
     aggregated MAC for vecu and the node (None: no PLANT_Auth / ECU_Auth on the bus)."""
     check_interface(interface)
-    key = secoc.load_key(auth_key) if auth_key is not None else None
+    mac_key = secoc.load_key(auth_key) if auth_key is not None else None
 
     t_run0 = time.perf_counter()
     sensor_seed = sim.SENSOR_SEED if sensor_seed is None else sensor_seed
@@ -619,7 +619,7 @@ def run(params: str | Path = "seed", road: str = DEFAULT_ROAD, duration: float |
                     _lockstep_nice(pid, LOCKSTEP_NICE["candump"])
             ecu = ecu_box["p"] = start_ecu()
             node = PlantNode(p, rd, channel=iface, realtime=realtime, seed=sensor_seed, faults=faults,
-                             ecu_timeout_s=ecu_timeout, progress_s=progress_s, auth_key=key)
+                             ecu_timeout_s=ecu_timeout, progress_s=progress_s, auth_key=mac_key)
             cpu0 = {"node": _cpu_ns("self"), "ecu": _cpu_ns(ecu.p.pid), "candump": _cpu_ns(cd.p.pid)}
             stopper.node = node
             res = node.run(duration=n / 1000, on_step=on_step)
