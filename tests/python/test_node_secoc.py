@@ -39,6 +39,7 @@ class AuthPort(LockstepPort):
         self.codec = Codec()
         self.verdicts: list[tuple[int, secoc.Verdict]] = []
         self.reply: int | None = None
+        self.auth_sent = 0
 
     def run(self) -> None:
         now_us, k = 0, -1
@@ -57,6 +58,7 @@ class AuthPort(LockstepPort):
                     self.bus.send(self.codec.encode("ECU_Auth", {"EAU_Tag": self.tx.seal(self.reply),
                                                                  "EAU_Freshness": self.reply}))
                     self.reply = None
+                    self.auth_sent += 1
                 self.steps += 1
                 now_us = (k + 1) * 1000
             elif msg.arbitration_id == ID_PLANT_AUTH:

@@ -1,6 +1,7 @@
 """The rig's host-side analysis (plant_sim.hil.rig.analyse_dir: what `make hil` runs after the
 microVM) on a lockstep run recorded here without vcan: the plant node over python-can's `virtual`
-interface, the fixed-point core as the ECU (test_node_virtual's port), and a third bus recording
+interface with the rig's MAC key, the fixed-point core as the ECU (test_node_secoc's port, the
+aggregated MAC as vecu --auth-key runs it), and a third bus recording
 every frame as candump -L. Checks the run directory a user gets: trace exports (ASC, BLF, the
 simulated-time copy), all 0644, the consistency check, metrics and the zoomed figure."""
 from __future__ import annotations
@@ -22,7 +23,7 @@ from plant_sim.hil import node as nodemod
 from plant_sim.hil import rig
 from plant_sim.physics import roads
 
-from test_node_virtual import LockstepPort
+from test_node_secoc import KEY, AuthPort
 
 STEPS = 300
 ROAD = "iso8608:C:20:1:1"
@@ -49,9 +50,9 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     channel = f"rig-analysis-{os.getpid()}"
     ecu_bus = can.Bus(interface="virtual", channel=channel)
     rec_bus = can.Bus(interface="virtual", channel=channel)
-    port, recorder = LockstepPort(ecu_bus, FxCore("seed", mode="tdc")), Recorder(rec_bus)
+    port, recorder = AuthPort(ecu_bus, FxCore("seed", mode="tdc")), Recorder(rec_bus)
     node = nodemod.PlantNode("seed", roads.from_spec(ROAD), channel=channel, interface="virtual",
-                             log=lambda s: None, progress_s=0.0)
+                             log=lambda s: None, progress_s=0.0, auth_key=KEY)
     port.start()
     recorder.start()
     try:
@@ -68,7 +69,8 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     os.chmod(out / "trace.log", 0o600)             # as mkstemp leaves it in the microVM
     np.savez_compressed(out / "plant.npz", **res["rec"])
     n_status = STEPS // 10
-    (out / "ecu.json").write_text(json.dumps(dict(tx_frames=port.steps + n_status, tx_status=n_status,
+    (out / "ecu.json").write_text(json.dumps(dict(tx_frames=port.steps + n_status + port.auth_sent,
+                                                  tx_status=n_status, auth_sent=port.auth_sent,
                                                   tx_errors=0, rxq_ovfl_drops=0)))
     scenario = dict(params="seed", road=ROAD, n=STEPS, faults=[], realtime=False, mode="tdc",
                     iface=channel, vecu="fxcore", sensor_seed=7, run_wall_s=res["counters"]["wall_s"],
