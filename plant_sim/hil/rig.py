@@ -804,6 +804,7 @@ def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, An
                                         cnt.get(ID_CMD, 0)),
         "plant_status_received_eq_trace": (c.get("rx_frames_ECU_Status", c["rx_status"] + c["rx_status_bad"]),
                                            cnt.get(ID_STATUS, 0)),
+        "plant_ecu_auth_received_eq_trace": (c.get("rx_frames_ECU_Auth", 0), cnt.get(ID_ECU_AUTH, 0)),
     }
     out = {k: dict(sent_or_received=a, trace=b, ok=bool(a == b)) for k, (a, b) in checks.items()}
     if killed:
