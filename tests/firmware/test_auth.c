@@ -203,6 +203,20 @@ static void test_masquerade_window_fails_and_the_strut_goes_passive(void **state
     assert_true(back <= left + (4U * WINDOW) + (2U * WINDOW) + 2U);
 }
 
+/* One sample's frames straight to the verifier (no ECU): the plant's tag covers both; lose_chs:
+ * the chassis frame never reaches the verifier. Returns the worse of the two verdicts. */
+static auth_result_t sample(plant_t *p, auth_rx_t *a, bool lose_chs)
+{
+    const ecu_frame_t c = fw_chassis((uint8_t)(p->k & 15U), 0, 0, 0, 0U);
+    const ecu_frame_t act = fw_actuator((uint8_t)(p->k & 15U), 2048U, 2048U, 0U);
+    plant_absorb(p, &c);
+    plant_absorb(p, &act);
+    const auth_result_t rc = lose_chs ? AUTH_NONE : auth_rx_frame(a, &c);
+    const auth_result_t ra = auth_rx_frame(a, &act);
+    p->k++;
+    return (rc != AUTH_NONE) ? rc : ra;
+}
+
 /* A PLANT_Auth replayed (its freshness not ahead) is rejected and blocks; it closes no window,
  * so the genuine PLANT_Auth that follows verifies the window and unblocks. Freshness wraps. */
 static void test_replayed_auth_frame_is_rejected_by_freshness(void **state)
@@ -214,41 +228,21 @@ static void test_replayed_auth_frame_is_rejected_by_freshness(void **state)
     p.fresh = 0xFFFEU;                                  /* across the 16-bit wrap */
     auth_rx_init(&a, rig_key);
     ecu_frame_t old = { 0U, 0U, { 0U } };
-    for (uint32_t i = 0U; i < (3U * WINDOW); i++) {
-        if ((p.k % WINDOW) == (WINDOW - 1U)) {
-            const ecu_frame_t c = fw_chassis((uint8_t)(p.k & 15U), 0, 0, 0, 0U);
-            const ecu_frame_t act = fw_actuator((uint8_t)(p.k & 15U), 2048U, 2048U, 0U);
-            plant_absorb(&p, &c);
-            plant_absorb(&p, &act);
-            (void)auth_rx_frame(&a, &c);
-            (void)auth_rx_frame(&a, &act);
-            old = plant_auth(&p);
-            uint16_t fr = 0U;
-            assert_int_equal(auth_rx_check(&a, &old, &fr), AUTH_OK);
-            assert_int_equal(fr, (uint16_t)(p.fresh - 1U));
-            p.k++;
-        } else {
-            const ecu_frame_t c = fw_chassis((uint8_t)(p.k & 15U), 0, 0, 0, 0U);
-            const ecu_frame_t act = fw_actuator((uint8_t)(p.k & 15U), 2048U, 2048U, 0U);
-            plant_absorb(&p, &c);
-            plant_absorb(&p, &act);
-            assert_int_equal(auth_rx_frame(&a, &c), AUTH_NONE);
-            assert_int_equal(auth_rx_frame(&a, &act), AUTH_NONE);
-            p.k++;
+    for (uint32_t w = 0U; w < 3U; w++) {
+        for (uint32_t i = 0U; i < WINDOW; i++) {
+            assert_int_equal(sample(&p, &a, false), AUTH_NONE);
         }
+        old = plant_auth(&p);
+        uint16_t fr = 0U;
+        assert_int_equal(auth_rx_check(&a, &old, &fr), AUTH_OK);
+        assert_int_equal(fr, (uint16_t)(p.fresh - 1U));
     }
     assert_int_equal(a.fresh, 0x0000U);                 /* 0xFFFE, 0xFFFF, 0x0000 verified */
     assert_int_equal(auth_rx_check(&a, &old, NULL), AUTH_REPLAY);   /* the newest, again */
     assert_true(auth_rx_blocked(&a));
     /* a genuine window after it still verifies: the replay closed nothing */
     for (uint32_t i = 0U; i < WINDOW; i++) {
-        const ecu_frame_t c = fw_chassis((uint8_t)(p.k & 15U), 0, 0, 0, 0U);
-        const ecu_frame_t act = fw_actuator((uint8_t)(p.k & 15U), 2048U, 2048U, 0U);
-        plant_absorb(&p, &c);
-        plant_absorb(&p, &act);
-        (void)auth_rx_frame(&a, &c);
-        (void)auth_rx_frame(&a, &act);
-        p.k++;
+        (void)sample(&p, &a, false);
     }
     const ecu_frame_t now = plant_auth(&p);
     assert_int_equal(auth_rx_check(&a, &now, NULL), AUTH_OK);
@@ -270,15 +264,7 @@ static void test_lost_frames_are_unverified_and_a_stripped_mac_blocks(void **sta
     plant_init(&p);
     auth_rx_init(&a, rig_key);
     for (uint32_t i = 0U; i < WINDOW; i++) {
-        const ecu_frame_t c = fw_chassis((uint8_t)(p.k & 15U), 0, 0, 0, 0U);
-        const ecu_frame_t act = fw_actuator((uint8_t)(p.k & 15U), 2048U, 2048U, 0U);
-        plant_absorb(&p, &c);
-        plant_absorb(&p, &act);
-        if (i != 7U) {
-            (void)auth_rx_frame(&a, &c);                /* one chassis frame lost */
-        }
-        (void)auth_rx_frame(&a, &act);
-        p.k++;
+        (void)sample(&p, &a, i == 7U);                  /* one chassis frame lost */
     }
     const ecu_frame_t af = plant_auth(&p);
     assert_int_equal(auth_rx_check(&a, &af, NULL), AUTH_UNVERIFIED);
@@ -286,15 +272,15 @@ static void test_lost_frames_are_unverified_and_a_stripped_mac_blocks(void **sta
     auth_result_t r = AUTH_NONE;
     uint32_t frames = 0U;
     while (r == AUTH_NONE) {
-        const ecu_frame_t c = fw_chassis((uint8_t)(frames & 15U), 0, 0, 0, 0U);
-        r = auth_rx_frame(&a, &c);
-        frames++;
+        r = sample(&p, &a, false);
+        frames += 2U;
     }
     assert_int_equal(r, AUTH_MISSING);
-    assert_int_equal(frames, RX_AUTH_MISS_WINDOWS * 2U * WINDOW - WINDOW - (WINDOW - 1U));
+    /* 39 frames since the last verified window (none) were in the unverified one: the bound's
+     * last frame is the chassis frame of the last sample */
+    assert_int_equal(frames - 1U, (RX_AUTH_MISS_WINDOWS * 2U * WINDOW) - ((2U * WINDOW) - 1U));
     assert_true(auth_rx_blocked(&a));
-    const ecu_frame_t more = fw_chassis(0U, 0, 0, 0, 0U);
-    assert_int_equal(auth_rx_frame(&a, &more), AUTH_NONE);  /* reported once, still blocked */
+    assert_int_equal(sample(&p, &a, false), AUTH_NONE);  /* reported once, still blocked */
     assert_true(auth_rx_blocked(&a));
 }
 

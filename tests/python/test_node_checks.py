@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from plant_sim.bus.codec import Codec
-from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_TICK
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_PLANT_AUTH, ID_TICK
 from plant_sim.control.fxcore import FxCore
 from plant_sim.hil import node as nodemod
 from plant_sim.physics.sensors import StrutMeasurement
@@ -72,18 +72,22 @@ class Attacker(threading.Thread):
                                                         (tick + 1) & 0x0F)[0])
 
 
-def _drive(mode: str | None, steps: int = 400):
-    channel = f"node-checks-{os.getpid()}-{mode}"
+def _drive(mode: str | None, steps: int = 400, faults: list | None = None,
+           port_cls: type[LockstepPort] = LockstepPort, auth_key: bytes | None = None):
+    """The node against port_cls over the core (with auth_key: the aggregated MAC both ways, the
+    port's filter takes PLANT_Auth as vecu --auth-key does) and the attacker `mode`."""
+    channel = f"node-checks-{os.getpid()}-{mode}-{faults and faults[0]['kind']}-{port_cls.__name__}"
     core = FxCore("seed", mode="tdc")
     # the ECU's acceptance filter, as vecu sets CAN_RAW_FILTER: a flood of its own TX ID must not
     # queue up in front of its RIG_Tick (python-can filters in software, frame by frame)
-    rx_filters = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in (ID_CHS, ID_ACT, ID_TICK)]
+    ids = (ID_CHS, ID_ACT, ID_TICK) + ((ID_PLANT_AUTH,) if auth_key is not None else ())
+    rx_filters = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in ids]
     ecu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False, can_filters=rx_filters)
-    port = LockstepPort(ecu_bus, core)
+    port = port_cls(ecu_bus, core)
     attacker = Attacker(channel, mode) if mode else None
     logs: list[str] = []
-    node = nodemod.PlantNode("seed", roads.from_spec(ROAD), channel=channel, interface="virtual",
-                             log=logs.append, progress_s=0.0, ecu_timeout_s=0.5)
+    node = nodemod.PlantNode("seed", roads.from_spec(ROAD), channel=channel, interface="virtual", faults=faults,
+                             log=logs.append, progress_s=0.0, ecu_timeout_s=0.5, auth_key=auth_key)
     port.start()
     if attacker:
         attacker.start()

@@ -12,14 +12,14 @@ import pytest
 
 from plant_sim.bus import secoc
 from plant_sim.bus.codec import Codec
-from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_PLANT_AUTH, ID_TICK
+from plant_sim.bus.trace import ID_ACT, ID_CHS, ID_CMD, ID_PLANT_AUTH
 from plant_sim.control import supervisor
 from plant_sim.control.fxcore import FxCore
 from plant_sim.hil import node as nodemod
 from plant_sim.hil.rig import SECOC_TEST_KEY
 from plant_sim.physics import roads
 
-from test_node_checks import Attacker
+from test_node_checks import _drive as node_checks_drive
 from test_node_virtual import LockstepPort
 
 ROAD = "iso8608:C:20:1:1"
@@ -41,61 +41,32 @@ class AuthPort(LockstepPort):
         self.reply: int | None = None
         self.auth_sent = 0
 
-    def run(self) -> None:
-        now_us, k = 0, -1
-        while not self.stop.is_set():
-            msg = self.bus.recv(0.05)
-            if msg is None:
-                continue
-            if msg.arbitration_id == ID_TICK:
-                k = msg.data[0] | (msg.data[1] << 8)
-                txs = self.core.tick(k * 1000)
-                for tx in txs:
-                    self.bus.send(tx)
-                    if tx.arbitration_id == ID_CMD:
-                        self.tx.absorb(ID_CMD, bytes(tx.data))
-                if self.reply is not None:
-                    self.bus.send(self.codec.encode("ECU_Auth", {"EAU_Tag": self.tx.seal(self.reply),
-                                                                 "EAU_Freshness": self.reply}))
-                    self.reply = None
-                    self.auth_sent += 1
-                self.steps += 1
-                now_us = (k + 1) * 1000
-            elif msg.arbitration_id == ID_PLANT_AUTH:
-                d = self.codec.decode_frame(ID_PLANT_AUTH, bytes(msg.data))
-                v = self.rx.check(int(d["PAU_Tag"]), int(d["PAU_Freshness"]))
-                self.verdicts.append((k + 1, v))
-                if v is not secoc.Verdict.REPLAY:
-                    self.reply = int(d["PAU_Freshness"])
-            elif self.core.receive(msg, now_us) == 0:
-                self.rx.absorb(msg.arbitration_id, bytes(msg.data))
-            else:
-                self.rejected += 1
+    def on_step(self, k: int, txs: list[can.Message]) -> None:
+        for tx in txs:
+            if tx.arbitration_id == ID_CMD:
+                self.tx.absorb(ID_CMD, bytes(tx.data))
+        if self.reply is not None:
+            self.bus.send(self.codec.encode("ECU_Auth", {"EAU_Tag": self.tx.seal(self.reply),
+                                                         "EAU_Freshness": self.reply}))
+            self.reply = None
+            self.auth_sent += 1
+
+    def on_frame(self, msg: can.Message, k: int) -> bool:
+        if msg.arbitration_id != ID_PLANT_AUTH:
+            return False
+        d = self.codec.decode_frame(ID_PLANT_AUTH, bytes(msg.data))
+        v = self.rx.check(int(d["PAU_Tag"]), int(d["PAU_Freshness"]))
+        self.verdicts.append((k + 1, v))
+        if v is not secoc.Verdict.REPLAY:
+            self.reply = int(d["PAU_Freshness"])
+        return True
+
+    def on_accepted(self, msg: can.Message) -> None:
+        self.rx.absorb(msg.arbitration_id, bytes(msg.data))
 
 
 def _drive(faults=None, attacker: str | None = None):
-    channel = f"node-secoc-{os.getpid()}-{faults and faults[0]['kind']}-{attacker}"
-    core = FxCore("seed", mode="tdc")
-    flt = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in (ID_CHS, ID_ACT, ID_TICK, ID_PLANT_AUTH)]
-    ecu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False, can_filters=flt)
-    port = AuthPort(ecu_bus, core)
-    att = Attacker(channel, attacker) if attacker else None
-    logs: list[str] = []
-    node = nodemod.PlantNode("seed", roads.from_spec(ROAD), channel=channel, interface="virtual", faults=faults,
-                             log=logs.append, progress_s=0.0, ecu_timeout_s=0.5, auth_key=KEY)
-    port.start()
-    if att:
-        att.start()
-    try:
-        res = node.run(duration=STEPS / 1000)
-    finally:
-        port.stop.set()
-        port.join(5.0)
-        ecu_bus.shutdown()
-        if att:
-            att.stop.set()
-            att.join(5.0)
-            att.bus.shutdown()
+    res, logs, _, port, _ = node_checks_drive(attacker, STEPS, faults, AuthPort, KEY)
     return res, port, logs
 
 

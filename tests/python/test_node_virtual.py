@@ -32,8 +32,16 @@ class LockstepPort(threading.Thread):
     def on_step(self, k: int, txs: list[can.Message]) -> None:
         """Called after the step on RIG_Tick k with the frames it sent (a hook for recorders)."""
 
+    def on_frame(self, msg: can.Message, k: int) -> bool:
+        """Called with every other frame before the core; True: the port took it (the core never
+        sees it). k: the newest tick's index."""
+        return False
+
+    def on_accepted(self, msg: can.Message) -> None:
+        """Called with every frame the core accepted."""
+
     def run(self) -> None:
-        now_us = 0
+        now_us, k = 0, -1
         while not self.stop.is_set():
             msg = self.bus.recv(0.05)
             if msg is None:
@@ -46,8 +54,12 @@ class LockstepPort(threading.Thread):
                 self.on_step(k, txs)
                 self.steps += 1
                 now_us = (k + 1) * 1000          # the next sample's frames come at t = (k+1) ms
+            elif self.on_frame(msg, k):
+                pass
             elif self.core.receive(msg, now_us) != 0:
                 self.rejected += 1
+            else:
+                self.on_accepted(msg)
 
 
 def test_node_runs_over_python_can_virtual_against_the_fixed_point_core() -> None:
