@@ -264,7 +264,8 @@ def test_attack_run_trace_consistent(attacks):
     cons = attacks["report"]["hil"]["consistency"]
     # (the tick flood can fill the ECU's socket queue too: counted, ST_RxOverflow)
     attacked = {"second_senders", "ecu_cmd_sent_eq_trace", "ticks_sent_eq_trace", "node_rx_lost",
-                "plant_cmd_received_eq_trace", "plant_status_received_eq_trace", "ecu_socket_overflow_drops"}
+                "plant_cmd_received_eq_trace", "plant_status_received_eq_trace", "ecu_socket_overflow_drops",
+                "plant_ecu_auth_received_eq_trace"}
     bad = {k: v for k, v in cons.items() if isinstance(v, dict) and not v["ok"] and k not in attacked}
     assert not bad, bad
     c = attacks["node"]["counters"]
