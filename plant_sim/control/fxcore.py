@@ -113,6 +113,8 @@ def load(variant: str = "seed") -> ctypes.CDLL:
     lib.fxcore_detune.argtypes = [ctypes.c_void_p]
     lib.ecu_fault_flags.restype = ctypes.c_uint32     # the 32-bit fault word (ecu.h)
     lib.ecu_fault_flags.argtypes = [ctypes.c_void_p]
+    lib.ecu_auth_fault.restype = None                 # the aggregated MAC's verdict (ecu.h)
+    lib.ecu_auth_fault.argtypes = [ctypes.c_void_p]
     if lib.fxcore_sizeof_frame() != ctypes.sizeof(Frame):
         raise FxCoreError("ecu_frame_t layout differs from plant_sim.control.fxcore.Frame")
     _libs[path] = lib
@@ -178,6 +180,10 @@ class FxCore:
         n = self.lib.ecu_step(self._ecu, now_us & 0xFFFFFFFF, self._tx, 2)
         return [can.Message(arbitration_id=self._tx[i].id, is_extended_id=False,
                             data=bytes(self._tx[i].data[:self._tx[i].dlc])) for i in range(n)]
+
+    def auth_fault(self) -> None:
+        """ecu_auth_fault: the aggregated MAC is blocked, the next step's inputs are void."""
+        self.lib.ecu_auth_fault(self._ecu)
 
     def step(self, meas: StrutMeasurement, faults: Mapping[str, bool] | None = None) -> tuple[float, float]:
         """One control period on the strut's readings: encode, receive, step, decode the command.

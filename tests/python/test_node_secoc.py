@@ -1,8 +1,9 @@
 """The plant node's side of the aggregated MAC (plant_sim.hil.node with a key, plant_sim.bus.secoc)
 over python-can's `virtual` bus against the fixed-point core stepped as vecu --auth-key steps it:
-the port verifies each PLANT_Auth over the frames the core accepted and answers with ECU_Auth over
-its commands (here with the Python implementation; vecu's C one is the same policy, firmware/core/
-auth.c, tests/firmware/test_auth.c, and meets the node in tests/hil/test_attacks.py)."""
+the port verifies each PLANT_Auth over the frames the core accepted, calls the core's
+ecu_auth_fault before every step while blocked, and answers with ECU_Auth over its commands (the
+verifier here is the Python implementation; vecu's C one is the same policy, firmware/core/auth.c,
+tests/firmware/test_auth.c, and meets the node in tests/hil/test_attacks.py)."""
 from __future__ import annotations
 
 import os
@@ -40,6 +41,10 @@ class AuthPort(LockstepPort):
         self.verdicts: list[tuple[int, secoc.Verdict]] = []
         self.reply: int | None = None
         self.auth_sent = 0
+
+    def before_step(self, k: int) -> None:
+        if self.rx.blocked:              # vecu: ecu_auth_fault before every step while blocked
+            self.core.auth_fault()
 
     def on_step(self, k: int, txs: list[can.Message]) -> None:
         for tx in txs:
@@ -124,3 +129,33 @@ def test_without_a_key_no_mac_frame_is_sent():
 def test_unknown_attack_kinds_still_list_the_new_ones():
     with pytest.raises(nodemod.FaultError, match="impersonate"):
         nodemod.parse_faults("impersonat:0:1")
+
+
+def test_impersonation_meets_the_rigs_bounds_offline(tmp_path):
+    """The HIL verdict of tests/hil/test_attacks.py on the virtual bus: a recorded trace of an
+    impersonation judged by rig.fault_report against BOUND_AUTH_* (ST_FltAuth, strut passive,
+    0 V, ACTIVE again), the fixed-point core's supervisor answering ecu_auth_fault."""
+    from plant_sim.bus import trace
+    from plant_sim.hil import rig
+    from test_rig_analysis import Recorder
+    faults = [dict(kind="impersonate", start=0.2, end=0.3, target="chassis")]
+    channel = f"node-checks-{os.getpid()}-None-impersonate-AuthPort"      # _drive's channel
+    rec_bus = can.Bus(interface="virtual", channel=channel)
+    recorder = Recorder(rec_bus)
+    recorder.start()
+    try:
+        res, port, _ = _drive(faults)
+    finally:
+        recorder.stop.set()
+        recorder.join(5.0)
+        rec_bus.shutdown()
+    path = tmp_path / "trace.log"
+    path.write_text("\n".join(recorder.lines) + "\n")
+    fr = rig.fault_report(trace.read(path), nodemod.parse_faults(faults), res["rec"], res["events"])[0]
+    print(f"\nimpersonate offline: detect {fr['detect_ms']} passive {fr['passive_ms']} 0 V {fr['zero_v_ms']} "
+          f"recover {fr['recover_ms']} ms (bounds {fr['bounds_ms']})")
+    assert fr["ok"], fr
+    # ACTIVE up to the first attacked window's PLANT_Auth (the step of sample 219 leaves it: the
+    # next ECU_Status, 220, says so); the ride scheduler may have had the bypass open before
+    assert fr["left_active_ms"] == 20 and fr["detect_ms"] == 20
+    assert [v for k, v in port.verdicts if 200 <= k < 300] == [secoc.Verdict.FAIL] * 5

@@ -32,6 +32,9 @@ class LockstepPort(threading.Thread):
     def on_step(self, k: int, txs: list[can.Message]) -> None:
         """Called after the step on RIG_Tick k with the frames it sent (a hook for recorders)."""
 
+    def before_step(self, k: int) -> None:
+        """Called on RIG_Tick k before the core's step."""
+
     def on_frame(self, msg: can.Message, k: int) -> bool:
         """Called with every other frame before the core; True: the port took it (the core never
         sees it). k: the newest tick's index."""
@@ -48,6 +51,7 @@ class LockstepPort(threading.Thread):
                 continue
             if msg.arbitration_id == ID_TICK:
                 k = msg.data[0] | (msg.data[1] << 8)
+                self.before_step(k)
                 txs = self.core.tick(k * 1000)
                 for tx in txs:
                     self.bus.send(tx)
