@@ -645,15 +645,19 @@ class PlantNode:
                 if f.kind == "dlc" and f.hits(fid):
                     data = data[:-1]
                     self.c["short_dlc"] += 1
-            # the plant's tag covers its own frames as it sent them (what the bus or an attacker
-            # did with them after is the receiver's to find)
-            if self._auth_tx is not None:
-                self._auth_tx.absorb(fid, bytes(data))
+            withheld = suppressed = False
             for f in active:
                 if f.kind in ATTACK_FAULTS and f.hits(fid):
                     forged, drop_it = self._attack(f, fid, data, k)
                     out.extend(forged)
-                    drop |= drop_it
+                    withheld |= drop_it
+                    suppressed |= drop_it and f.kind == "impersonate"
+            # the plant's tag covers the frames it sent, as sent: also those the bus lost (drop,
+            # burst) or an impersonator suppressed, not those a broken sender never sent (sparse,
+            # slow)
+            if self._auth_tx is not None and (suppressed or not withheld):
+                self._auth_tx.absorb(fid, bytes(data))
+            drop |= withheld
             if drop:
                 self.c["dropped_by_fault"] += 1
                 continue

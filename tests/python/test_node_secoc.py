@@ -159,3 +159,16 @@ def test_impersonation_meets_the_rigs_bounds_offline(tmp_path):
     # next ECU_Status, 220, says so); the ride scheduler may have had the bypass open before
     assert fr["left_active_ms"] == 20 and fr["detect_ms"] == 20
     assert [v for k, v in port.verdicts if 200 <= k < 300] == [secoc.Verdict.FAIL] * 5
+
+
+@pytest.mark.parametrize("fault", [dict(kind="counter_skip", start=0.1, end=0.2, target="chassis", step=2),
+                                   dict(kind="sparse", start=0.1, end=0.2, target="chassis", every=3)])
+def test_a_broken_senders_own_frames_still_verify(fault):
+    """The plant's tag covers the frames it sent, as sent: a sender skipping counters or sending 1
+    of 3 frames is the E2E checks' to judge; its MAC windows verify (no frame of it was forged),
+    and no window fails (the window where the counter falls back after a skip has a frame the
+    core rejected: unverified)."""
+    _, port, _ = _drive([fault])
+    got = dict(port.verdicts)
+    assert len(got) == STEPS // 20 and secoc.Verdict.FAIL not in got.values()
+    assert all(got[k] is secoc.Verdict.OK for k in range(119, 200, 20))
