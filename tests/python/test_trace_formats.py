@@ -173,7 +173,8 @@ def test_the_rigs_consistency_check_fails_on_lines_that_are_not_frames(tmp_path:
     p = lockstep_trace(tmp_path / "trace.log", steps=30)
     n = 30
     counters = dict(sent_chs=n, sent_act=n, sent_tick=n, rx_cmd=n, rx_cmd_bad=0, rx_cmd_stale=0,
-                    rx_status=n // 10, rx_status_bad=0, tx_errors=0, sent_auth=n // 20)
+                    rx_status=n // 10, rx_status_bad=0, tx_errors=0, sent_auth=n // 20,
+                    rx_frames_ECU_Auth=n // 20)
     ecus = [dict(tx_frames=n + n // 10 + n // 20, tx_status=n // 10, auth_sent=n // 20, tx_errors=0,
                  rxq_ovfl_drops=0)]
     assert rig.consistency(trace.read(p), counters, ecus)["all_ok"]
@@ -210,7 +211,7 @@ def test_error_and_fd_frames_are_kept_and_flagged_never_dropped(tmp_path: Path) 
     n = 30
     counters = dict(sent_chs=n, sent_act=n, sent_tick=n, rx_frames_ECU_ValveCmd=n + 1, rx_cmd=n,
                     rx_cmd_bad=0, rx_cmd_stale=0, rx_status=n // 10, rx_status_bad=0, tx_errors=0,
-                    sent_auth=n // 20)
+                    sent_auth=n // 20, rx_frames_ECU_Auth=n // 20)
     ecus = [dict(tx_frames=n + n // 10 + n // 20 + 1, tx_status=n // 10, auth_sent=n // 20, tx_errors=0,
                  rxq_ovfl_drops=0)]
     cons = rig.consistency(tr, counters, ecus)
