@@ -9,6 +9,7 @@ from plant_sim.bus import secoc
 from plant_sim.bus.codec import Codec
 from plant_sim.bus import trace
 from plant_sim.paths import ROOT
+from plant_sim.physics.sensors import STRUT_SIGNALS
 
 VECTORS = ROOT / "tests" / "vectors" / "mac" / "halfsiphash24_32.csv"
 KEY07 = bytes(range(8))
@@ -45,11 +46,16 @@ def test_the_rig_key_file_loads_and_bad_files_name_the_problem(tmp_path):
         secoc.load_key(tmp_path / "none")
 
 
+# a reading per strut channel (SI), 0 for a channel added later: the window is any valid traffic
+READING = {"body_accel": 0.1, "wheel_accel": 1.0, "height": 0.001, "pressure_a": 5e6, "pressure_b": 5e6}
+
+
 def _window(k0, n=20, forge=False):
     codec = Codec()
+    values = [READING.get(ch, 0.0) for ch in STRUT_SIGNALS]
     out = []
     for k in range(k0, k0 + n):
-        frames = codec.encode_sensor_frames([0.1, 1.0, 0.001, 5e6, 5e6], k & 0xF)
+        frames = codec.encode_sensor_frames(values, k & 0xF)
         if forge:
             fid, data = frames[0]
             frames[0] = (fid, data[:2] + bytes((data[2] ^ 1,)) + data[3:])
