@@ -29,10 +29,11 @@ def _recording(path):
     sample, candump -L lines, encoded by the project's codec)."""
     from plant_sim.bus.codec import Codec
     from plant_sim.bus.trace import ID_TICK
+    from plant_sim.physics.sensors import STRUT_SIGNALS
     codec = Codec()
     lines = []
     for k in range(SAMPLES):
-        frames = codec.encode_sensor_frames([0.0] * 5, k & 0xF) + [(ID_TICK, codec.encode_frame(
+        frames = codec.encode_sensor_frames([0.0] * len(STRUT_SIGNALS), k & 0xF) + [(ID_TICK, codec.encode_frame(
             "RIG_Tick", {"TICK_Index": k})[1])]
         lines += [f"({k * 1e-3 + 1e-6 * j:.6f}) {IFACE} {fid:03X}#{bytes(d).hex().upper()}"
                   for j, (fid, d) in enumerate(frames)]
