@@ -50,7 +50,13 @@ MCU_INC    := $(CORE_INC) -I$(MCU_DIR)
 # The core and generated code: exactly these flags for the flash image AND the PIL image.
 MCU_CORE_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) $(MCU_INC)
 MCU_CFG_DIR = $(MCU_OUT)/gen/$(1)
-MCU_PORT_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) -I$(call MCU_CFG_DIR,$(PARAMS)) $(MCU_INC) \
+# The aggregated MAC's key (docs/firmware-core.md "SecOC"): the rig's public test key as a generated
+# header (tools/key_header.py), main.c's provisioned constant; a deployment's key is the secure
+# element's (provisioned at end of line), never the DBC's or the repository's.
+MCU_KEY_FILE := plant_sim/hil/secoc_test.key
+MCU_KEY_DIR  := $(MCU_OUT)/gen/key
+MCU_KEY_HDR  := $(MCU_KEY_DIR)/secoc_key.h
+MCU_PORT_CFLAGS := $(MCU_CPU) $(MCU_WARN) $(MCU_OPT) -I$(call MCU_CFG_DIR,$(PARAMS)) -I$(MCU_KEY_DIR) $(MCU_INC) \
                    -DPORT_LOCKSTEP=$(MCU_LOCKSTEP) -DPORT_SYNC=$(MCU_SYNC)
 # Generated cantools code: same flags minus the ones its output is not written for, and minus
 # -ffreestanding: its packers clear the frame with memset(dst, 0, DLC), which GCC expands in line
@@ -78,8 +84,10 @@ MCU_RAM_MAX   := 8192
 # the core's own budget: 10 KiB since the ECU closes its LQR on the state estimate (issue 17): the
 # estimator est.o (~1.7 KiB of text) joined a core of ~7.1 KiB; 11 KiB since the sensor monitor
 # (sens.o 0.5 KiB) is wired into ecu_step and the law got its start-up settle, force zero and
-# wheel cue (10.4 KiB measured); the image stays far below 32 KiB (14.0 KiB)
-MCU_CORE_FLASH_MAX := 11264
+# wheel cue (10.4 KiB measured); 12 KiB since the port runs the aggregated MAC (SecOC, issue 14):
+# auth.o 580 + auth_link.o 260 + mac.o 316 B and the auth frames' packers joined a core of
+# 10,452 B (11,708 B measured, make firmware); the image stays far below 32 KiB (15.1 KiB)
+MCU_CORE_FLASH_MAX := 12288
 MCU_STACK_MAX := 1024
 
 
@@ -89,7 +97,9 @@ $(MCU_OBJ)/core/%.o: $(MCU_CORE_DIR)/%.c | $(MCU_GEN_DEPS)
 $(MCU_OBJ)/gen/%.o: $(MCU_GEN_DIR)/%.c | $(MCU_GEN_DEPS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_GEN_CFLAGS) -MMD -c $< -o $@
-$(MCU_OBJ)/port/%.o: $(MCU_DIR)/%.c $(MAKEFILE_LIST) $(call MCU_CFG_DIR,$(PARAMS))/ctl_config.h | $(MCU_GEN_DEPS)
+$(MCU_KEY_HDR): $(MCU_KEY_FILE) $(MCU_TOOLS)/key_header.py plant_sim/bus/secoc.py | $(SETUP_STAMP)
+	$(PY) $(MCU_TOOLS)/key_header.py --key $(MCU_KEY_FILE) --header $@
+$(MCU_OBJ)/port/%.o: $(MCU_DIR)/%.c $(MAKEFILE_LIST) $(call MCU_CFG_DIR,$(PARAMS))/ctl_config.h $(MCU_KEY_HDR) | $(MCU_GEN_DEPS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(MCU_PORT_CFLAGS) -MMD -c $< -o $@
 -include $(wildcard $(MCU_OBJ)/*/*.d)
@@ -195,9 +205,9 @@ pil: $(foreach s,$(PIL_SETS),$(PIL_OUT)/$(s)/pil.elf $(PIL_OUT)/$(s)/pil-host) $
 # ---- MISRA (cppcheck misra addon) over the port ------------------------------------------
 MISRA_MCU_OUT := $(BUILD)/misra-mcu
 # Reuses mk/firmware.mk's addon config (misra.json) and core suppression list.
-misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json
+misra-mcu: $(GEN_SRCS) $(GEN_HDRS) $(FW_BUILD)/misra/misra.json $(MCU_KEY_HDR)
 	@test -n "$(MISRA_PY)" || { echo "misra-mcu: misra.py not found (cppcheck addons)"; exit 1; }
-	bash $(MCU_TOOLS)/misra.sh $(MISRA_MCU_OUT) $(FW_BUILD)/misra/misra.json $(MISRA_SUPP) "$(MCU_INC)" $(MCU_PORT_SRCS)
+	bash $(MCU_TOOLS)/misra.sh $(MISRA_MCU_OUT) $(FW_BUILD)/misra/misra.json $(MISRA_SUPP) "$(MCU_INC) -I$(MCU_KEY_DIR)" $(MCU_PORT_SRCS)
 
 # Fault-injection test image: the real startup.c + drivers, a main() that faults (never flashed).
 MCU_FAULT_ELF := $(MCU_OUT)/test/fault-inject.elf
@@ -236,10 +246,10 @@ $(MCU_UNIT): $(MCU_DIR)/tests/test_drivers.c $(MCU_PORT_SRCS) $(wildcard $(MCU_D
 # design's configuration for seed (tests/test_main.c).
 MCU_MAIN_UNIT := $(BUILD)/firmware/host/test_main
 $(MCU_MAIN_UNIT): $(MCU_DIR)/tests/test_main.c $(MCU_DIR)/main.c $(wildcard $(MCU_DIR)/*.h) $(CORE_SRCS) $(CORE_HDRS) \
-        tests/firmware/fw_test.h $(call MCU_CFG_DIR,seed)/ctl_config.h | $(MCU_GEN_DEPS)
+        tests/firmware/fw_test.h $(call MCU_CFG_DIR,seed)/ctl_config.h $(MCU_KEY_HDR) | $(MCU_GEN_DEPS)
 	@mkdir -p $(@D)
 	gcc -std=c11 -Wall -Wextra -Wshadow -Werror -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
-	    -DPORT_SYNC=1 -I$(call MCU_CFG_DIR,seed) $(MCU_INC) -Itests/firmware $< $(CORE_SRCS) $(GEN_SRCS) -lcmocka -o $@
+	    -DPORT_SYNC=1 -I$(call MCU_CFG_DIR,seed) -I$(MCU_KEY_DIR) $(MCU_INC) -Itests/firmware $< $(CORE_SRCS) $(GEN_SRCS) -lcmocka -o $@
 mcu-unit: $(MCU_UNIT) $(MCU_MAIN_UNIT)
 	$(MCU_UNIT)
 	$(MCU_MAIN_UNIT)

@@ -10,6 +10,7 @@
 #include "fw_test.h"
 #include "mac.h"
 #include "auth.h"
+#include "auth_link.h"
 #include "rx_policy.h"
 
 #define VECTORS "tests/vectors/mac/halfsiphash24_32.csv"
@@ -364,6 +365,81 @@ static void test_auth_rejects_what_is_not_its_frame(void **state)
     assert_int_equal(unconfigured.fault_flags, 0U);
 }
 
+/* The ports' shared loop turn (auth_link.h, vecu and stm32f446 call it): frames to the core and
+ * the accepted ones into the window, PLANT_Auth to the verifier, ecu_auth_fault before the step
+ * while blocked, ECU_Auth after the step that follows a PLANT_Auth, with its freshness. */
+static void test_auth_link_runs_the_port_side_of_the_mac(void **state)
+{
+    (void)state;
+    plant_t p;
+    plant_t ecu_side;                               /* the node's reference tag of the commands */
+    auth_link_t l;
+    plant_init(&p);
+    plant_init(&ecu_side);
+    auth_link_init(&l, rig_key);
+    ecu_frame_t tx[ECU_TX_MAX];
+    ecu_frame_t af;
+    uint32_t sent = 0U;
+    for (uint32_t k = 0U; k < (4U * WINDOW); k++) {
+        const bool forge = (k >= (2U * WINDOW)) && (k < (3U * WINDOW));
+        const uint32_t t = k * 1000U;
+        ecu_frame_t c = fw_chassis((uint8_t)(k & 15U), 0, 0, 0, 0U);
+        const ecu_frame_t act = fw_actuator_f((uint8_t)(k & 15U), 0, 0U);
+        plant_absorb(&p, &c);
+        plant_absorb(&p, &act);
+        if (forge) {
+            c = fw_chassis((uint8_t)(k & 15U), 100, 0, 0, 0U);    /* a masquerader's, valid CRC */
+        }
+        ecu_rx_result_t r = ECU_RX_NULL;
+        assert_int_equal(auth_link_receive(&l, &ecu, &c, t, &r), AUTH_NONE);
+        assert_int_equal(r, ECU_RX_ACCEPTED);
+        assert_int_equal(auth_link_receive(&l, &ecu, &act, t, NULL), AUTH_NONE);
+        if ((k % WINDOW) == (WINDOW - 1U)) {
+            const ecu_frame_t a = plant_auth(&p);
+            assert_int_equal(auth_link_receive(&l, &ecu, &a, t, &r), forge ? AUTH_FAIL : AUTH_OK);
+            assert_int_equal(r, ECU_RX_IGNORED);
+        }
+        /* blocked from the forged window's PLANT_Auth until the next window verifies */
+        const bool blocked = (k >= ((3U * WINDOW) - 1U)) && (k < ((4U * WINDOW) - 1U));
+        assert_int_equal(auth_link_before_step(&l, &ecu), blocked);
+        (void)fw_step_checked(&ecu, t + 100U);
+        tx[0] = fw_last_cmd;
+        tx[1] = fw_chassis(0U, 0, 0, 0, 0U);                    /* not the ECU's: not absorbed */
+        plant_absorb(&ecu_side, &fw_last_cmd);
+        if (auth_link_after_step(&l, tx, 2U, &af)) {
+            struct suspension_ecu_auth_t e;
+            assert_int_equal(suspension_ecu_auth_unpack(&e, af.data, af.dlc), 0);
+            assert_int_equal(e.eau_freshness, (uint16_t)(p.fresh - 1U));
+            ecu_side.fresh = e.eau_freshness;
+            const ecu_frame_t want = plant_auth(&ecu_side);     /* the same tag over the commands */
+            assert_int_equal(e.eau_tag, (uint32_t)want.data[0] | ((uint32_t)want.data[1] << 8U)
+                                        | ((uint32_t)want.data[2] << 16U) | ((uint32_t)want.data[3] << 24U));
+            sent++;
+        }
+        if (blocked) {
+            assert_false(ecu_strut_active(&ecu));
+        }
+        if (k == ((3U * WINDOW) - 1U)) {
+            assert_true((ecu_fault_flags(&ecu) & ECU_FAULT_AUTH) != 0U);  /* on the step of the FAIL */
+        }
+    }
+    assert_int_equal(sent, 4U);                     /* every PLANT_Auth answered once */
+    assert_false(auth_rx_blocked(&l.rx));           /* the last window verified */
+    /* NULLs */
+    ecu_rx_result_t r = ECU_RX_ACCEPTED;
+    assert_int_equal(auth_link_receive(NULL, &ecu, &af, 0U, &r), AUTH_BAD_FRAME);
+    assert_int_equal(r, ECU_RX_NULL);
+    assert_int_equal(auth_link_receive(&l, NULL, &af, 0U, NULL), AUTH_BAD_FRAME);
+    assert_int_equal(auth_link_receive(&l, &ecu, NULL, 0U, NULL), AUTH_BAD_FRAME);
+    assert_false(auth_link_before_step(NULL, &ecu));
+    assert_false(auth_link_before_step(&l, NULL));
+    assert_false(auth_link_after_step(NULL, tx, 0U, &af));
+    assert_false(auth_link_after_step(&l, tx, 0U, NULL));
+    assert_false(auth_link_after_step(&l, NULL, 1U, &af));
+    auth_link_init(NULL, rig_key);
+    auth_link_init(&l, NULL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -373,6 +449,7 @@ int main(void)
         cmocka_unit_test_setup(test_lost_frames_are_unverified_and_a_stripped_mac_blocks, setup),
         cmocka_unit_test_setup(test_ecu_auth_frame_is_the_tag_of_its_commands, setup),
         cmocka_unit_test_setup(test_auth_rejects_what_is_not_its_frame, setup),
+        cmocka_unit_test_setup(test_auth_link_runs_the_port_side_of_the_mac, setup),
     };
     return cmocka_run_group_tests_name("auth", tests, NULL, NULL);
 }

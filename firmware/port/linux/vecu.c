@@ -64,7 +64,7 @@
 #include <linux/can/raw.h>
 
 #include "ecu.h"
-#include "auth.h"
+#include "auth_link.h"
 #include "ctl_config.h"
 #include "suspension_flags.h"
 #include "tick.h"
@@ -109,10 +109,7 @@ static int quiet;
 /* the aggregated MAC (--auth-key): off without a key */
 static int auth_on;
 static uint8_t auth_key[MAC_KEY_BYTES];
-static auth_rx_t auth_rx;
-static auth_tx_t auth_tx;
-static int auth_reply;              /* a PLANT_Auth to answer after the next step */
-static uint16_t auth_reply_fresh;   /* its freshness */
+static auth_link_t auth;            /* verifier, generator, the PLANT_Auth to answer */
 
 static uint64_t mono_us(void)
 {
@@ -221,7 +218,7 @@ static const char *const auth_names[] = {"ok", "unverified", "FAILED", "REPLAY",
 /* A state change of the verifier (blocked or not), logged once per change with its cause. */
 static void auth_note(uint32_t now_us, int was_blocked, auth_result_t r)
 {
-    const int blocked = auth_rx_blocked(&auth_rx) ? 1 : 0;
+    const int blocked = auth_rx_blocked(&auth.rx) ? 1 : 0;
     if (!quiet && blocked != was_blocked && (unsigned)r < sizeof auth_names / sizeof auth_names[0]) {
         fprintf(stderr, "vecu: t=%" PRIu32 " us auth %s: %s\n", now_us, auth_names[r],
                 blocked ? "the inputs void until a window verifies (ST_FltAuth)" : "verified again");
@@ -229,34 +226,31 @@ static void auth_note(uint32_t now_us, int was_blocked, auth_result_t r)
 }
 
 /* One received frame: a PLANT_Auth to the verifier, any other frame to the core and, if the core
- * accepted it, to the verifier's window (auth.h). Outside ecu_step. */
+ * accepted it, to the verifier's window (auth_link.h). Outside ecu_step. */
 static void vecu_rx(const ecu_frame_t *f, uint32_t now_us)
 {
-    const int was_blocked = auth_rx_blocked(&auth_rx) ? 1 : 0;
-    if (auth_on && f->id == SUSPENSION_PLANT_AUTH_FRAME_ID) {
-        uint16_t fresh = 0U;
-        const auth_result_t r = auth_rx_check(&auth_rx, f, &fresh);
-        switch (r) {
+    if (!auth_on) {
+        st.rx_result[(unsigned)ecu_receive(&ecu, f, now_us) & 7U]++;
+        return;
+    }
+    const int was_blocked = auth_rx_blocked(&auth.rx) ? 1 : 0;
+    ecu_rx_result_t r = ECU_RX_NULL;
+    const auth_result_t v = auth_link_receive(&auth, &ecu, f, now_us, &r);
+    if (f->id == SUSPENSION_PLANT_AUTH_FRAME_ID) {
+        switch (v) {
         case AUTH_OK: st.auth_ok++; break;
         case AUTH_UNVERIFIED: st.auth_unverified++; break;
         case AUTH_FAIL: st.auth_fail++; break;
         case AUTH_REPLAY: st.auth_replay++; break;
         default: st.raw_reject[VECU_RAW_DLC]++; break;     /* a PLANT_Auth of another length */
         }
-        if (r == AUTH_OK || r == AUTH_UNVERIFIED || r == AUTH_FAIL) {
-            auth_reply = 1;                 /* answered after the next step */
-            auth_reply_fresh = fresh;
-        }
-        auth_note(now_us, was_blocked, r);
+        auth_note(now_us, was_blocked, v);
         return;
     }
-    const ecu_rx_result_t r = ecu_receive(&ecu, f, now_us);
     st.rx_result[(unsigned)r & 7U]++;
-    if (auth_on && (r == ECU_RX_ACCEPTED || r == ECU_RX_SENSOR_FAULT)) {
-        if (auth_rx_frame(&auth_rx, f) == AUTH_MISSING) {
-            st.auth_missing++;
-            auth_note(now_us, was_blocked, AUTH_MISSING);
-        }
+    if (v == AUTH_MISSING) {
+        st.auth_missing++;
+        auth_note(now_us, was_blocked, AUTH_MISSING);
     }
 }
 
@@ -267,24 +261,16 @@ static void do_step(int s, uint32_t now_us)
     if (health_dirty) {
         ecu_set_can_health(&ecu, &health);
     }
-    if (auth_on && auth_rx_blocked(&auth_rx)) {
-        ecu_auth_fault(&ecu);
+    if (auth_on && auth_link_before_step(&auth, &ecu)) {
         st.auth_blocked_steps++;
     }
     uint8_t n = ecu_step(&ecu, now_us, tx, ECU_TX_MAX);
     st.steps++;
     send_frames(s, tx, n);
-    if (auth_on) {
-        for (uint8_t i = 0; i < n; i++) {
-            (void)auth_tx_frame(&auth_tx, &tx[i]);
-        }
-        if (auth_reply) {
-            ecu_frame_t af;
-            auth_tx_seal(&auth_tx, auth_reply_fresh, &af);
-            send_frames(s, &af, 1U);
-            st.auth_sent++;
-            auth_reply = 0;
-        }
+    ecu_frame_t af;
+    if (auth_on && auth_link_after_step(&auth, tx, n, &af)) {
+        send_frames(s, &af, 1U);
+        st.auth_sent++;
     }
     if (n >= 2U) {
         st.tx_status++;
@@ -503,8 +489,7 @@ int main(int argc, char **argv)
         return 3;
     }
     if (auth_on) {
-        auth_rx_init(&auth_rx, auth_key);
-        auth_tx_init(&auth_tx, auth_key);
+        auth_link_init(&auth, auth_key);
     }
 
     sigset_t mask;

@@ -5,8 +5,10 @@
  * STM32 runs here. The drivers themselves are tested on fake registers (test_drivers.c).
  *
  * The fakes form a small simulator: a microsecond clock, the TIM6 fallback tick (PORT_SYNC = 1:
- * PORT_TICK_US after the last re-arm), a sensor-frame script delivered into the CAN RX queue,
- * and cpu_sleep() (the loop's WFI) advancing the clock to the next event. A run ends by longjmp
+ * PORT_TICK_US after the last re-arm), a sensor-frame script delivered into the CAN RX queue
+ * with the plant's PLANT_Auth after every window's frames (its tag as the rig's node computes
+ * it, under the key main.c is built with; forged in the windows the scenario chooses), and
+ * cpu_sleep() (the loop's WFI) advancing the clock to the next event. A run ends by longjmp
  * from cpu_sleep at the scenario's end time, or from fault_safe_state (which never returns on
  * the target).
  */
@@ -49,10 +51,24 @@ static struct {
     bool stepped_after_busoff, energised_after_busoff;
     uint8_t state_after_busoff;
     uint32_t flags_after_busoff;
+    /* the aggregated MAC: the plant's running tag and window counter (freshness); windows
+     * forge_from .. forge_to - 1 carry a wrong tag; ECU_Auth frames the loop sent */
+    mac_state_t mac;
+    uint16_t fresh;
+    uint32_t forge_from, forge_to;
+    uint32_t auth_sent, auth_bad, last_auth_fresh, last_auth_step;
+    uint32_t forged_at_us, passive_at_us, zero_at_us;   /* 0: not (yet) */
+    uint8_t state_at_passive;
+    uint32_t flags_at_passive;
+    uint32_t filter_ids[8];
+    uint8_t n_filter_ids;
     event_t log[LOG_MAX];
     uint32_t nlog;
     jmp_buf out;
 } g;
+
+static const uint8_t k_key[MAC_KEY_BYTES] = SECOC_KEY_INIT;
+#define WINDOW (SUSPENSION_PLANT_AUTH_CYCLE_TIME_MS / SUSPENSION_PLANT_CHASSIS_CYCLE_TIME_MS)
 
 static void log_event(event_t e)
 {
@@ -85,7 +101,15 @@ uint32_t timebase_now_us(void) { return g.now_us; }
 uint32_t timebase_ticks(void) { return g.ticks; }
 void timebase_rearm(void) { g.next_tick_us = g.now_us + PORT_TICK_US; }
 void timebase_serviced(uint32_t ticks) { g.serviced = ticks; }
-bool can_init(const uint32_t *ids, uint8_t n) { (void)ids; (void)n; log_event(EV_CAN_INIT); return true; }
+bool can_init(const uint32_t *ids, uint8_t n)
+{
+    log_event(EV_CAN_INIT);
+    for (uint8_t i = 0U; (i < n) && (i < 8U); i++) {
+        g.filter_ids[i] = ids[i];
+    }
+    g.n_filter_ids = n;
+    return true;
+}
 void can_abort_stale(void) { }
 uint32_t can_tx_dropped(void) { return 0U; }
 void can_stop(void) { }
@@ -112,6 +136,16 @@ bool can_rx_pop(can_rx_item_t *out)
  * set to by that step (main.c sets the DAC and the solenoid before it sends). */
 bool can_send(const ecu_frame_t *frame)
 {
+    if (frame->id == SUSPENSION_ECU_AUTH_FRAME_ID) {
+        /* the ECU's tag over its commands: checked as the rig's node checks it, by the ECU's
+         * own generator (auth.c, tested against the reference in test_auth.c) */
+        struct suspension_ecu_auth_t m;
+        assert_int_equal(frame->dlc, SUSPENSION_ECU_AUTH_LENGTH);
+        assert_int_equal(suspension_ecu_auth_unpack(&m, frame->data, frame->dlc), 0);
+        g.auth_sent++;
+        g.last_auth_fresh = m.eau_freshness;
+        g.last_auth_step = g.steps;
+    }
     if (frame->id == SUSPENSION_ECU_VALVE_CMD_FRAME_ID) {
         if (g.steps > 0U) {
             const uint32_t gap = g.now_us - g.last_step_us;
@@ -136,6 +170,16 @@ bool can_send(const ecu_frame_t *frame)
         /* the solenoid is energised only in ACTIVE, and it is what the frame says */
         assert_true(!g.bypass_energised || active);
         assert_int_equal(fw_cmd_strut(frame), g.bypass_energised ? 1U : 0U);
+        if ((g.forged_at_us != 0U) && (g.now_us >= g.forged_at_us)) {
+            if ((g.passive_at_us == 0U) && !g.bypass_energised) {
+                g.passive_at_us = g.now_us;
+                g.state_at_passive = ecu_state(&s_ecu);
+                g.flags_at_passive = ecu_fault_flags(&s_ecu);
+            }
+            if ((g.zero_at_us == 0U) && (g.dac_mv == 0)) {
+                g.zero_at_us = g.now_us;
+            }
+        }
     }
     return true;
 }
@@ -154,6 +198,31 @@ static void deliver(can_rx_item_t it)
     assert_true(g.rx_head - g.rx_tail < CAN_RXQ_LEN);   /* the loop keeps up: no overflow */
     g.rxq[g.rx_head % CAN_RXQ_LEN] = it;
     g.rx_head++;
+}
+
+/* A frame the plant sent joins its window (ID low byte, ID high byte, the payload). */
+static void plant_absorb(const ecu_frame_t *f)
+{
+    const uint8_t id[2] = { (uint8_t)(f->id & 0xFFU), (uint8_t)(f->id >> 8U) };
+    mac_update(&g.mac, id, 2U);
+    mac_update(&g.mac, f->data, f->dlc);
+}
+
+/* The window's PLANT_Auth (the freshness last in the tag), forged if the scenario says so. */
+static ecu_frame_t plant_auth(void)
+{
+    const uint8_t fr[2] = { (uint8_t)(g.fresh & 0xFFU), (uint8_t)(g.fresh >> 8U) };
+    mac_update(&g.mac, fr, 2U);
+    const bool forge = (g.fresh >= g.forge_from) && (g.fresh < g.forge_to);
+    struct suspension_plant_auth_t m = { .pau_tag = mac_final(&g.mac) ^ (forge ? 1U : 0U), .pau_freshness = g.fresh };
+    ecu_frame_t f = { SUSPENSION_PLANT_AUTH_FRAME_ID, SUSPENSION_PLANT_AUTH_LENGTH, { 0U } };
+    (void)suspension_plant_auth_pack(f.data, &m, SUSPENSION_PLANT_AUTH_LENGTH);
+    if (forge && (g.forged_at_us == 0U)) {
+        g.forged_at_us = g.now_us;
+    }
+    mac_init(&g.mac, k_key);
+    g.fresh++;
+    return f;
 }
 
 /* The loop's WFI: advance the clock to the next event (a sensor pair or the TIM6 tick). */
@@ -176,6 +245,12 @@ void cpu_sleep(void)
                                               (uint16_t)(g.p_b - (uint16_t)(g.seq & 1U)), 0U), t_next };
         deliver(c);
         deliver(a);
+        plant_absorb(&c.frame);
+        plant_absorb(&a.frame);
+        if ((g.seq % WINDOW) == (WINDOW - 1U)) {
+            const can_rx_item_t au = { plant_auth(), t_next };
+            deliver(au);
+        }
         g.last_frame_us = t_next;
         g.seq++;
         g.next_frame_us += g.period_us;
@@ -197,6 +272,8 @@ static void board_reset(uint32_t period_us, uint32_t stop_us, uint32_t end_us)
     g.stop_us = stop_us;
     g.end_us = end_us;
     g.min_step_gap_us = UINT32_MAX;
+    mac_init(&g.mac, k_key);
+    g.forge_from = UINT32_MAX;
     /* a car held 2.4 mm off its static height, the strut's force 0: the estimate, and r, != 0 */
     const int16_t y[3] = { 120, 30, -40 };
     memcpy(g.y, y, sizeof(y));
@@ -354,6 +431,77 @@ static void test_repeated_bus_off_ends_at_0v_with_the_bypass_open(void **state)
     assert_true(g.frame_steps >= g.steps - 40U);           /* the data never stopped */
 }
 
+/* The aggregated MAC on the port: PLANT_Auth is in the acceptance filter list (its ID from the
+ * generated header), every window of genuine frames verifies (never blocked: ACTIVE throughout
+ * as without the MAC), and each PLANT_Auth is answered by an ECU_Auth with its freshness after
+ * the next step, through the CAN mailboxes. */
+static void test_genuine_windows_verify_and_ecu_auth_is_sent(void **state)
+{
+    (void)state;
+    board_reset(1000U, UINT32_MAX, 300000U);
+    assert_int_equal(run(), 1);
+    bool filtered = false;
+    for (uint8_t i = 0U; i < g.n_filter_ids; i++) {
+        filtered = filtered || (g.filter_ids[i] == SUSPENSION_PLANT_AUTH_FRAME_ID);
+    }
+    assert_true(filtered);
+    assert_int_equal(g.n_filter_ids, ECU_RX_ROWS + 1U);
+    assert_false(auth_rx_blocked(&s_auth.rx));
+    assert_true(s_auth.rx.fresh_known);
+    assert_int_equal(s_auth.rx.fresh, (uint16_t)(g.fresh - 1U));          /* the newest verified */
+    assert_in_range(g.auth_sent, g.fresh - 1U, g.fresh);                  /* one per PLANT_Auth */
+    assert_true(g.auth_sent >= 14U);
+    assert_in_range(g.last_auth_fresh, g.fresh - 2U, g.fresh - 1U);
+    assert_true((ecu_fault_flags(&s_ecu) & ECU_FAULT_AUTH) == 0U);
+    assert_int_equal(ecu_state(&s_ecu), (uint8_t)ECU_STATE_ACTIVE);
+    assert_true(g.active_steps >= g.steps - 30U);
+}
+
+/* A forged PLANT_Auth (wrong tag over a window of frames the ECU received in full): the strut
+ * passive on the step after it (BOUND_AUTH: <= window + 2 steps after the forged window began),
+ * ST_FltAuth, the valve ramped to 0 V within the E2E ramp (vecu's bound: 72 ms from the
+ * window's start); genuine windows after it: ACTIVE again. */
+static void test_forged_plant_auth_takes_the_strut_passive_and_0v(void **state)
+{
+    (void)state;
+    board_reset(1000U, UINT32_MAX, 400000U);
+    g.forge_from = 10U;          /* the 11th window (200-220 ms), ACTIVE with a valve command */
+    g.forge_to = 11U;
+    assert_int_equal(run(), 1);
+    assert_true(g.forged_at_us != 0U);
+    const uint32_t window_start = g.forged_at_us - ((WINDOW - 1U) * 1000U);
+    assert_true(g.passive_at_us != 0U);
+    assert_true(g.passive_at_us - window_start <= (WINDOW + 2U) * 1000U);
+    assert_true(g.passive_at_us - g.forged_at_us <= 2U * 1000U);          /* after the fact: that step */
+    assert_int_equal(g.state_at_passive, (uint8_t)ECU_STATE_DEGRADED);    /* left ACTIVE for the MAC */
+    assert_true((g.flags_at_passive & ECU_FAULT_AUTH) != 0U);
+    assert_true(g.zero_at_us != 0U);
+    assert_true(g.zero_at_us - window_start <= 72000U);
+    print_message("forged PLANT_Auth: strut passive %u us, 0 V %u us after it (the window began %u us before it)\n",
+                  (unsigned)(g.passive_at_us - g.forged_at_us), (unsigned)(g.zero_at_us - g.forged_at_us),
+                  (unsigned)(g.forged_at_us - window_start));
+    assert_true((ecu_fault_flags(&s_ecu) & ECU_FAULT_AUTH) == 0U);        /* verified again */
+    assert_int_equal(ecu_state(&s_ecu), (uint8_t)ECU_STATE_ACTIVE);
+    assert_false(auth_rx_blocked(&s_auth.rx));
+}
+
+/* A forger from 200 ms on: every window fails, the ECU never goes ACTIVE again, FAILSAFE at 0 V
+ * with the bypass open, ST_FltAuth set. */
+static void test_forged_windows_keep_the_strut_passive(void **state)
+{
+    (void)state;
+    board_reset(1000U, UINT32_MAX, 400000U);
+    g.forge_from = 10U;
+    g.forge_to = UINT32_MAX;
+    assert_int_equal(run(), 1);
+    assert_true(auth_rx_blocked(&s_auth.rx));
+    assert_int_equal(ecu_state(&s_ecu), (uint8_t)ECU_STATE_FAILSAFE);
+    assert_true((ecu_fault_flags(&s_ecu) & ECU_FAULT_AUTH) != 0U);
+    assert_int_equal(g.dac_mv, 0);
+    assert_false(g.bypass_energised);
+    assert_true(g.zero_at_us - g.forged_at_us <= 72000U);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -365,6 +513,9 @@ int main(void)
         cmocka_unit_test(test_loop_reports_ticks_to_the_stall_check),
         cmocka_unit_test(test_bus_off_opens_the_bypass_at_once),
         cmocka_unit_test(test_repeated_bus_off_ends_at_0v_with_the_bypass_open),
+        cmocka_unit_test(test_genuine_windows_verify_and_ecu_auth_is_sent),
+        cmocka_unit_test(test_forged_plant_auth_takes_the_strut_passive_and_0v),
+        cmocka_unit_test(test_forged_windows_keep_the_strut_passive),
     };
     return cmocka_run_group_tests_name("stm32f446 main.c loop (host, driver fakes)", tests, NULL, NULL);
 }
