@@ -13,6 +13,7 @@
 #include "crc8.h"
 #include "ctl.h"
 #include "suspension.h"
+#include "mac.h"
 
 /*
  * A pass-through state estimator for the suites of the supervisor, the receive path and the force
@@ -158,6 +159,29 @@ static inline ecu_frame_t fw_actuator_f(uint8_t counter, int32_t force, uint8_t 
                                     : -((-force + (FW_N_PER_DP / 2)) / FW_N_PER_DP);
     const int32_t half = dp / 2;
     return fw_actuator(counter, (uint16_t)(FW_P_MID + (dp - half)), (uint16_t)(FW_P_MID - half), fault);
+}
+
+/* A frame a sender sent joins its running tag, as the aggregated MAC reads it (auth.h): ID low
+ * byte, ID high byte, the payload. */
+static inline void fw_mac_frame(mac_state_t *m, const ecu_frame_t *f)
+{
+    const uint8_t id[2] = { (uint8_t)(f->id & 0xFFU), (uint8_t)(f->id >> 8U) };
+    mac_update(m, id, 2U);
+    mac_update(m, f->data, f->dlc);
+}
+
+/* The PLANT_Auth of the window in *m with freshness `fresh` (the rig's node's frame), its tag
+ * XOR `flip` (0: genuine, else forged); *m restarts under key for the next window. */
+static inline ecu_frame_t fw_plant_auth(mac_state_t *m, const uint8_t key[MAC_KEY_BYTES], uint16_t fresh,
+                                        uint32_t flip)
+{
+    const uint8_t fr[2] = { (uint8_t)(fresh & 0xFFU), (uint8_t)(fresh >> 8U) };
+    mac_update(m, fr, 2U);
+    struct suspension_plant_auth_t a = { .pau_tag = mac_final(m) ^ flip, .pau_freshness = fresh };
+    ecu_frame_t f = { SUSPENSION_PLANT_AUTH_FRAME_ID, SUSPENSION_PLANT_AUTH_LENGTH, { 0U } };
+    (void)suspension_plant_auth_pack(f.data, &a, SUSPENSION_PLANT_AUTH_LENGTH);
+    mac_init(m, key);
+    return f;
 }
 
 /* Feed one valid pair of sensor frames with sequence number seq at time t: the pass-through

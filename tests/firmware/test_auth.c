@@ -99,19 +99,12 @@ static void plant_init(plant_t *p)
 
 static void plant_absorb(plant_t *p, const ecu_frame_t *f)
 {
-    const uint8_t id[2] = { (uint8_t)(f->id & 0xFFU), (uint8_t)(f->id >> 8U) };
-    mac_update(&p->mac, id, 2U);
-    mac_update(&p->mac, f->data, f->dlc);
+    fw_mac_frame(&p->mac, f);
 }
 
 static ecu_frame_t plant_auth(plant_t *p)
 {
-    const uint8_t fr[2] = { (uint8_t)(p->fresh & 0xFFU), (uint8_t)(p->fresh >> 8U) };
-    mac_update(&p->mac, fr, 2U);
-    struct suspension_plant_auth_t m = { .pau_tag = mac_final(&p->mac), .pau_freshness = p->fresh };
-    ecu_frame_t f = { SUSPENSION_PLANT_AUTH_FRAME_ID, SUSPENSION_PLANT_AUTH_LENGTH, { 0U } };
-    (void)suspension_plant_auth_pack(f.data, &m, SUSPENSION_PLANT_AUTH_LENGTH);
-    mac_init(&p->mac, rig_key);
+    const ecu_frame_t f = fw_plant_auth(&p->mac, rig_key, p->fresh, 0U);
     p->fresh++;
     return f;
 }

@@ -53,8 +53,8 @@ static struct {
     uint32_t flags_after_busoff;
     /* the aggregated MAC: the plant's running tag and window counter (freshness); windows
      * forge_from .. forge_to - 1 carry a wrong tag; ECU_Auth frames the loop sent */
-    mac_state_t mac;
-    uint16_t fresh;
+    mac_state_t mac, ecu_mac;      /* the plant's window; the node's view of the ECU's */
+    uint32_t fresh;
     uint32_t forge_from, forge_to;
     uint32_t auth_sent, auth_bad, last_auth_fresh, last_auth_step;
     uint32_t forged_at_us, passive_at_us, zero_at_us;   /* 0: not (yet) */
@@ -137,16 +137,19 @@ bool can_rx_pop(can_rx_item_t *out)
 bool can_send(const ecu_frame_t *frame)
 {
     if (frame->id == SUSPENSION_ECU_AUTH_FRAME_ID) {
-        /* the ECU's tag over its commands: checked as the rig's node checks it, by the ECU's
-         * own generator (auth.c, tested against the reference in test_auth.c) */
+        /* the ECU's tag over the commands it sent since its last ECU_Auth, checked as the rig's
+         * node checks it (the same layout as PLANT_Auth: tag bytes 0..3, freshness 4..5) */
         struct suspension_ecu_auth_t m;
         assert_int_equal(frame->dlc, SUSPENSION_ECU_AUTH_LENGTH);
         assert_int_equal(suspension_ecu_auth_unpack(&m, frame->data, frame->dlc), 0);
+        const ecu_frame_t want = fw_plant_auth(&g.ecu_mac, k_key, m.eau_freshness, 0U);
+        g.auth_bad += (memcmp(want.data, frame->data, 4U) != 0) ? 1U : 0U;
         g.auth_sent++;
         g.last_auth_fresh = m.eau_freshness;
         g.last_auth_step = g.steps;
     }
     if (frame->id == SUSPENSION_ECU_VALVE_CMD_FRAME_ID) {
+        fw_mac_frame(&g.ecu_mac, frame);
         if (g.steps > 0U) {
             const uint32_t gap = g.now_us - g.last_step_us;
             if (gap < g.min_step_gap_us) {
@@ -200,27 +203,14 @@ static void deliver(can_rx_item_t it)
     g.rx_head++;
 }
 
-/* A frame the plant sent joins its window (ID low byte, ID high byte, the payload). */
-static void plant_absorb(const ecu_frame_t *f)
-{
-    const uint8_t id[2] = { (uint8_t)(f->id & 0xFFU), (uint8_t)(f->id >> 8U) };
-    mac_update(&g.mac, id, 2U);
-    mac_update(&g.mac, f->data, f->dlc);
-}
-
-/* The window's PLANT_Auth (the freshness last in the tag), forged if the scenario says so. */
+/* The window's PLANT_Auth (fw_plant_auth: the rig node's tag), forged if the scenario says so. */
 static ecu_frame_t plant_auth(void)
 {
-    const uint8_t fr[2] = { (uint8_t)(g.fresh & 0xFFU), (uint8_t)(g.fresh >> 8U) };
-    mac_update(&g.mac, fr, 2U);
     const bool forge = (g.fresh >= g.forge_from) && (g.fresh < g.forge_to);
-    struct suspension_plant_auth_t m = { .pau_tag = mac_final(&g.mac) ^ (forge ? 1U : 0U), .pau_freshness = g.fresh };
-    ecu_frame_t f = { SUSPENSION_PLANT_AUTH_FRAME_ID, SUSPENSION_PLANT_AUTH_LENGTH, { 0U } };
-    (void)suspension_plant_auth_pack(f.data, &m, SUSPENSION_PLANT_AUTH_LENGTH);
+    const ecu_frame_t f = fw_plant_auth(&g.mac, k_key, (uint16_t)g.fresh, forge ? 1U : 0U);
     if (forge && (g.forged_at_us == 0U)) {
         g.forged_at_us = g.now_us;
     }
-    mac_init(&g.mac, k_key);
     g.fresh++;
     return f;
 }
@@ -245,8 +235,8 @@ void cpu_sleep(void)
                                               (uint16_t)(g.p_b - (uint16_t)(g.seq & 1U)), 0U), t_next };
         deliver(c);
         deliver(a);
-        plant_absorb(&c.frame);
-        plant_absorb(&a.frame);
+        fw_mac_frame(&g.mac, &c.frame);
+        fw_mac_frame(&g.mac, &a.frame);
         if ((g.seq % WINDOW) == (WINDOW - 1U)) {
             const can_rx_item_t au = { plant_auth(), t_next };
             deliver(au);
@@ -273,6 +263,7 @@ static void board_reset(uint32_t period_us, uint32_t stop_us, uint32_t end_us)
     g.end_us = end_us;
     g.min_step_gap_us = UINT32_MAX;
     mac_init(&g.mac, k_key);
+    mac_init(&g.ecu_mac, k_key);
     g.forge_from = UINT32_MAX;
     /* a car held 2.4 mm off its static height, the strut's force 0: the estimate, and r, != 0 */
     const int16_t y[3] = { 120, 30, -40 };
@@ -452,6 +443,7 @@ static void test_genuine_windows_verify_and_ecu_auth_is_sent(void **state)
     assert_in_range(g.auth_sent, g.fresh - 1U, g.fresh);                  /* one per PLANT_Auth */
     assert_true(g.auth_sent >= 14U);
     assert_in_range(g.last_auth_fresh, g.fresh - 2U, g.fresh - 1U);
+    assert_int_equal(g.auth_bad, 0U);                                     /* each tag the node's */
     assert_true((ecu_fault_flags(&s_ecu) & ECU_FAULT_AUTH) == 0U);
     assert_int_equal(ecu_state(&s_ecu), (uint8_t)ECU_STATE_ACTIVE);
     assert_true(g.active_steps >= g.steps - 30U);
