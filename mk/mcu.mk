@@ -86,7 +86,8 @@ MCU_RAM_MAX   := 8192
 # (sens.o 0.5 KiB) is wired into ecu_step and the law got its start-up settle, force zero and
 # wheel cue (10.4 KiB measured); 12 KiB since the port runs the aggregated MAC (SecOC, issue 14):
 # auth.o 580 + auth_link.o 260 + mac.o 316 B and the auth frames' packers joined a core of
-# 10,452 B (11,708 B measured, make firmware); the image stays far below 32 KiB (15.1 KiB)
+# 10,452 B (11,708 B measured, make firmware; 11,920 B with MCU_LOCKSTEP=1's tick.o); the image
+# stays far below 32 KiB (15.1 KiB)
 MCU_CORE_FLASH_MAX := 12288
 MCU_STACK_MAX := 1024
 
