@@ -4,7 +4,6 @@ the TDC's bound). The ECU's oscillation monitor must see the oscillation from th
 alone, report DETUNED in ECU_Status within BOUND_DETUNE_MS, stay ACTIVE (no fail-safe: halving
 the feedback is enough here), and the valve must be quiet again; the trace shows it."""
 import numpy as np
-import pytest
 
 import scenarios
 from conftest import needs_vcan, ROOT
@@ -28,7 +27,6 @@ def test_detected_reported_and_the_ecu_stays_active(actuator_drive):
     assert r["flags_seen"] & FLAG["DETUNED"] and not r["flags_seen"] & FLAG["OSC_PERSISTS"]
 
 
-@pytest.mark.xfail(strict=True, reason="NOT met (issue 11): on the tests' class B road at 10 m/s the de-tuned loop keeps a Nyquist share of 6.0 % in its last window (bound 5 %; 4.1 % on class C at 20 m/s, where the seed strut now rides the passive path); not investigated")
 def test_the_valve_oscillated_and_is_quiet_again(actuator_drive):
     rec = np.load(ROOT / "build" / "hil" / "test-actuator" / "plant.npz")
     u = rec["u"]
@@ -43,11 +41,16 @@ def test_the_valve_oscillated_and_is_quiet_again(actuator_drive):
 
 def test_trace_shows_detuned_from_then_on(actuator_drive):
     from plant_sim.bus import trace
+    from plant_sim.bus.codec import Codec
+    from plant_sim.bus.flags import word as fault_word
     from plant_sim.hil.rig import FLAG
     tr = trace.read(ROOT / "build" / "hil" / "test-actuator" / "trace.log")
     tags = trace.sim_step_tags(tr)
     (r,) = actuator_drive["hil"]["faults"]
     k_det = r["start_ms"] + r["detect_ms"]
-    flags = [(k, fr.data[2] | (fr.data[3] << 8)) for fr, k in zip(tr.frames, tags) if fr.id == 0x300]
+    codec = Codec()     # the fault word from the DBC's ST_Flt* signals, not from byte offsets
+    flags = [(k, fault_word(codec.decode_frame(fr.id, fr.data))) for fr, k in zip(tr.frames, tags)
+             if fr.id == trace.ID_STATUS and codec.frame_ok(fr.id, fr.data)]
+    assert flags
     assert all(not f & FLAG["DETUNED"] for k, f in flags if k < r["start_ms"])
     assert all(f & FLAG["DETUNED"] for k, f in flags if k >= k_det)

@@ -46,11 +46,12 @@ def test_parse_bus_load_and_latency(tmp_path):
     tr = trace.read(_synthetic(tmp_path / "t.log"))
     assert tr.count()[0x101] == 200 and tr.count()[0x300] == 20
     bl = trace.bus_load(tr)
-    # 135 + 115 + 125 bits per ms + 135 per 10 ms = 38.85 % (the DBC's nominal budget: chassis 8,
-    # actuator 6, valve command 7 bytes every 1 ms, status 8 every 10 ms)
+    # the trace's frames: 135 + 115 + 125 bits per ms + 135 per 10 ms = 38.85 % (chassis 8, actuator
+    # 6, valve command 7 bytes every 1 ms, status 8 every 10 ms; no MAC frames: a rig without a key);
+    # the DBC's nominal adds PLANT_Auth and ECU_Auth, 115 bits each every 20 ms: 40.00 %
     assert abs(bl["bus_load_pct_sim_time"] - 38.85) < 0.01
     assert abs(bl["bus_load_pct"] - 38.85) < 0.5
-    assert abs(bl["bus_load_pct_nominal"] - 38.85) < 1e-9
+    assert abs(bl["bus_load_pct_nominal"] - 40.00) < 1e-9
     assert bl["bus_load_pct"] <= 40.0
     lat = trace.latency(tr)
     assert 90 <= lat["sensor_to_cmd_us_p50"] <= 110     # chassis -> cmd = 20 + 20 + 50 us + jitter
