@@ -101,11 +101,18 @@ def test_nominal_commands_equal_the_recording_where_timing_allows(nominal):
     assert c["timing_departure"] > 0, c     # the INIT steps at least, in the VM too
 
 
+# vecu --realtime's fallback timer without data: last step + 1 ms + its default --grace-us 300
+FALLBACK_GRACE_MS = 0.3
+
+
 def _bounds(r):
-    from plant_sim.hil import rig
+    from plant_sim.hil import bounds, rig
     lat = r["bus"]["sensor_to_cmd_us_p99"] / 1e3   # the ECU's own scheduling latency, ms
-    return (rig.BOUND_DETECT_MS + lat, rig.BOUND_PASSIVE_MS + lat, rig.BOUND_ZERO_V_MS + lat,
-            rig.BOUND_RECOVER_MS + lat)
+    # once the source has stopped, the ramp's steps run on the fallback timer, each STEP_MS +
+    # the grace apart instead of lockstep's STEP_MS (a 10 V ramp: 50 steps, 65 ms instead of 50)
+    ramp_late = bounds.RAMP_MS / bounds.STEP_MS * FALLBACK_GRACE_MS
+    return (rig.BOUND_DETECT_MS + lat, rig.BOUND_PASSIVE_MS + lat,
+            rig.BOUND_ZERO_V_MS + ramp_late + lat, rig.BOUND_RECOVER_MS + lat)
 
 
 def test_perturbed_source(perturbed):
