@@ -134,7 +134,8 @@ def test_perturbed_source(perturbed):
             if not IN_VM:       # in the VM the guest's stalls keep restarting the qualification
                 assert i["recover_ms"] is not None and i["recover_ms"] <= recover, i
     elif kind == "gap_2ms":
-        grace_ms = 1.3 + r["bus"]["sensor_to_cmd_us_p99"] / 1e3    # vecu: last step + 1 ms + 300 us
+        from plant_sim.hil import bounds
+        grace_ms = bounds.STEP_MS + FALLBACK_GRACE_MS + r["bus"]["sensor_to_cmd_us_p99"] / 1e3
         assert i["cmd_period_us_max_during"] is None or i["cmd_period_us_max_during"] / 1e3 <= grace_ms, i
         assert r["ecu"]["timer_steps"] > 0
         if not IN_VM:
