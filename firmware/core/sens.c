@@ -25,7 +25,8 @@ static bool thresholds_ok(const sens_config_t *cfg)
     for (uint8_t i = 0U; i < SENS_NBIAS; i++) {
         ok = ok && (cfg->bias_limit_q16[i] > 0);
     }
-    return ok && (cfg->psum_lo >= 0) && (cfg->psum_lo <= cfg->psum_hi);
+    return ok && (cfg->psum_lo >= 0) && (cfg->psum_lo <= cfg->psum_hi) && (cfg->psum_dev_q >= 0)
+           && (cfg->psum_learn_log2 <= SENS_PSUM_LEARN_LOG2_MAX);
 }
 
 sens_status_t sens_check(const sens_config_t *cfg)
@@ -51,6 +52,8 @@ sens_status_t sens_init(const sens_config_t *cfg, sens_state_t *s)
         for (uint8_t i = 0U; i < SENS_NDRIFT; i++) {
             s->beyond[i] = 0U;
         }
+        s->psum_acc = 0;
+        s->psum_n = 0U;
         s->started = false;
         st = sens_check(cfg);
     }
@@ -90,18 +93,31 @@ static void check_bias(const sens_config_t *cfg, sens_state_t *s, uint8_t i, q16
 
 /* The chamber pressures' sum against the supply: a symmetric servo valve's chambers read
  * pA,B = (Ps +- Pl)/2, so pA + pB = Ps whatever the load; one transducer's offset moves the sum
- * by its own size (the pair's force, Ap (pA - pB), moves as much). Outside psum_lo..psum_hi
- * (Ps -+ the limit in whole counts: the sum of two counts is one, so the integer bounds are the
- * exact limit) for drift_periods in a row is "drift" on both pressure channels (the sum does not
- * say which one). Scaling and overflow: pA + pB <= 131070, int32. */
+ * by its own size (the pair's force, Ap (pA - pB), moves as much). The ECU does not measure the
+ * supply, which its regulation keeps in a band far wider than the transducers' offsets, so the
+ * reference is learned: the mean of the first 2^psum_learn_log2 fresh sums after sens_init (acc,
+ * in 2^-n counts; no verdict before). Then a sum off it by more than psum_dev_q, or a reference
+ * outside psum_lo..psum_hi (an offset beyond the supply's band from the start), for drift_periods
+ * in a row is "drift" on both pressure channels (the sum does not say which one).
+ * Scaling and overflow: pA + pB <= 131070 < 2^17; acc and sum x 2^n <= 2^12 x 131070 < 2^30, int32. */
 static void check_psum(const sens_config_t *cfg, sens_state_t *s, uint16_t p_a, uint16_t p_b)
 {
     const int32_t sum = (int32_t)p_a + (int32_t)p_b;
-    const uint16_t n = count_if((sum > cfg->psum_hi) || (sum < cfg->psum_lo), s->beyond[SENS_DRIFT_PSUM]);
-    s->beyond[SENS_DRIFT_PSUM] = n;
-    if (n >= cfg->drift_periods) {
-        s->why[SENS_CH_PRESS_A] |= (uint8_t)SENS_WHY_DRIFT;
-        s->why[SENS_CH_PRESS_B] |= (uint8_t)SENS_WHY_DRIFT;
+    const uint16_t window = (uint16_t)(1U << cfg->psum_learn_log2);
+    if (s->psum_n < window) {
+        s->psum_acc += sum;
+        s->psum_n++;
+    } else {
+        const int32_t ref = s->psum_acc / (int32_t)window;
+        const int32_t dev = (sum * (int32_t)window) - s->psum_acc;
+        const bool off = (ref < cfg->psum_lo) || (ref > cfg->psum_hi) || (dev > cfg->psum_dev_q)
+                         || (dev < -cfg->psum_dev_q);
+        const uint16_t n = count_if(off, s->beyond[SENS_DRIFT_PSUM]);
+        s->beyond[SENS_DRIFT_PSUM] = n;
+        if (n >= cfg->drift_periods) {
+            s->why[SENS_CH_PRESS_A] |= (uint8_t)SENS_WHY_DRIFT;
+            s->why[SENS_CH_PRESS_B] |= (uint8_t)SENS_WHY_DRIFT;
+        }
     }
 }
 

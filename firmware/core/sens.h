@@ -12,8 +12,10 @@
  *   drift      |b_s| (body) or |b_u| (wheel), Q16.16 counts, above bias_limit_q16 for
  *              drift_periods periods in a row (the height sensor has no bias state: no drift
  *              check); the pressures: pA + pB (a symmetric valve's chambers add up to the supply)
- *              outside psum_lo..psum_hi for drift_periods, a verdict on both pressure channels
- *              (the sum does not say which transducer moved)
+ *              off its reference (the mean of the first 2^psum_learn_log2 fresh sums: the ECU
+ *              does not measure the supply) by more than psum_dev_q, or a reference outside
+ *              psum_lo..psum_hi (the supply's regulation band), for drift_periods, a verdict on
+ *              both pressure channels (the sum does not say which transducer moved)
  *   dropout    a lost part reads a constant: 0 (a digital part's all-zero word) is caught as
  *              stuck, the rail (an open analog input; a pressure transducer's 0) as saturated
  *
@@ -43,6 +45,7 @@
 #define SENS_CH_PRESS_A (3U)  /* chamber A pressure transducer */
 #define SENS_CH_PRESS_B (4U)  /* chamber B pressure transducer */
 #define SENS_DRIFT_PSUM (2U)  /* beyond[] of the pressure sum */
+#define SENS_PSUM_LEARN_LOG2_MAX (12U)  /* the sum's reference window: at most 2^12 sums (int32 scaling) */
 
 /* why a channel is faulty: bits of sens_state_t.why[ch] */
 #define SENS_WHY_STUCK     (1U)
@@ -62,8 +65,10 @@ typedef struct {
     uint16_t stuck_repeats[SENS_NCH];   /* >= 1, off the rail */
     uint16_t sat_repeats[SENS_NCH];     /* >= 1, at the rail */
     int32_t bias_limit_q16[SENS_NBIAS]; /* Q16.16 counts of the accelerometer's LSB, > 0 */
-    int32_t psum_lo;                    /* pA + pB of a healthy pair: psum_lo..psum_hi counts, */
-    int32_t psum_hi;                    /* 0 <= psum_lo <= psum_hi (Ps -+ the limit, rounded inward) */
+    int32_t psum_lo;                    /* the learned pA + pB reference of a healthy pair: psum_lo.. */
+    int32_t psum_hi;                    /* ..psum_hi counts, 0 <= psum_lo <= psum_hi (the supply's band) */
+    int32_t psum_dev_q;                 /* |pA + pB - reference| limit, 2^-psum_learn_log2 counts, >= 0 */
+    uint8_t psum_learn_log2;            /* the reference: the mean of 2^n fresh sums, n 0..12 */
     uint16_t drift_periods;             /* >= 1 */
 } sens_config_t;
 
@@ -81,10 +86,13 @@ typedef struct {
     uint16_t repeats[SENS_NCH];    /* repeats of last in a row */
     uint16_t beyond[SENS_NDRIFT];  /* periods beyond the drift limit in a row: b_s, b_u, pressure sum */
     uint8_t why[SENS_NCH];         /* SENS_WHY_* found so far (latched) */
+    int32_t psum_acc;              /* the sum of the first psum_n fresh pressure sums */
+    uint16_t psum_n;               /* fresh sums learned, up to 2^psum_learn_log2 */
     bool started;                  /* last valid */
 } sens_state_t;
 
-/* cfg's ranges (rail 1..32767 and rail_lo below it, counts >= 1, limits > 0, 0 <= psum_lo <= psum_hi): SENS_OK,
+/* cfg's ranges (rail 1..32767 and rail_lo below it, counts >= 1, limits > 0, 0 <= psum_lo <= psum_hi,
+ * psum_dev_q >= 0, psum_learn_log2 <= 12): SENS_OK,
  * SENS_ERR_CONFIG or SENS_ERR_NULL (ecu_config_check runs it). */
 sens_status_t sens_check(const sens_config_t *cfg);
 

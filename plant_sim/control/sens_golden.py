@@ -37,6 +37,8 @@ class SensorMonitor:
         self.repeats = [0] * N_CH
         self.beyond = [0] * N_DRIFT
         self.why = [0] * N_CH
+        self.psum_acc = 0
+        self.psum_n = 0
         self.started = False
 
     def _reading(self, i: int, v: int) -> int:
@@ -64,7 +66,15 @@ class SensorMonitor:
         """sens.c check_psum."""
         fx = self.fx
         s = p_a + p_b
-        self.beyond[DRIFT_PSUM] = _count(s > fx["psum_hi"] or s < fx["psum_lo"], self.beyond[DRIFT_PSUM])
+        window = 1 << fx["psum_learn_log2"]
+        if self.psum_n < window:            # learning the reference (the mean of the first sums)
+            self.psum_acc += s
+            self.psum_n += 1
+            return
+        ref = self.psum_acc // window       # C's division of a non-negative sum
+        dev = s * window - self.psum_acc
+        off = ref < fx["psum_lo"] or ref > fx["psum_hi"] or abs(dev) > fx["psum_dev_q"]
+        self.beyond[DRIFT_PSUM] = _count(off, self.beyond[DRIFT_PSUM])
         if self.beyond[DRIFT_PSUM] >= fx["drift_periods"]:
             self.why[CH_PRESS_A] |= WHY_DRIFT
             self.why[CH_PRESS_B] |= WHY_DRIFT

@@ -53,6 +53,7 @@ Q16 = 1 << 16
 UINT16_MAX = (1 << 16) - 1
 INT16_MAX = (1 << 15) - 1
 INT32_MAX = (1 << 31) - 1
+PSUM_LEARN_LOG2_MAX = 12   # sens.h SENS_PSUM_LEARN_LOG2_MAX
 T_DEFAULT = 1e-3
 
 
@@ -67,16 +68,17 @@ class MonitorTuning:
     sat_hold_pressure_ms: float
     drift_margin: float
     drift_hold_ms: float
+    pressure_reference_ms: float
 
 
 def _tuning(d: dict[str, Any]) -> MonitorTuning:
     t = MonitorTuning(float(d["stuck"]["false_alarm_per_period"]), float(d["saturated"]["hold_ms"]),
                       float(d["saturated"]["pressure_hold_ms"]), float(d["drift"]["margin"]),
-                      float(d["drift"]["hold_ms"]))
+                      float(d["drift"]["hold_ms"]), float(d["drift"]["pressure_reference_ms"]))
     if not 0.0 < t.false_alarm_per_period < 1.0:
         raise ValueError(f"[stuck].false_alarm_per_period must be in (0, 1), got {t.false_alarm_per_period}")
     for name, v in (("[saturated].hold_ms", t.sat_hold_ms), ("[saturated].pressure_hold_ms", t.sat_hold_pressure_ms),
-                    ("[drift].hold_ms", t.drift_hold_ms)):
+                    ("[drift].hold_ms", t.drift_hold_ms), ("[drift].pressure_reference_ms", t.pressure_reference_ms)):
         if not (math.isfinite(v) and v > 0.0):
             raise ValueError(f"{name} must be > 0, got {v}")
     if not (math.isfinite(t.drift_margin) and t.drift_margin >= 0.0):
@@ -137,11 +139,22 @@ def thresholds(params: Params, tuning: MonitorTuning | None = None, T: float = T
     ps_sum = params.actuator.Ps
     psum_rated = 2.0 * abs(s.pressure_bias)       # both transducers' rated offsets of one sign
     psum_lim = psum_rated * (1.0 + tu.drift_margin)
-    # pA + pB is a whole count: |sum - Ps| <= limit iff lo <= sum <= hi, the bounds rounded inward
-    lo, hi = math.ceil(round((ps_sum - psum_lim) / lsb_p, 9)), math.floor(round((ps_sum + psum_lim) / lsb_p, 9))
+    # the ECU does not measure the supply: it learns the sum's reference over its first periods and
+    # judges the sum against it; the reference itself must lie in the supply's regulation band
+    # (plus the pair's rated offsets), bounds rounded inward (the reference is a whole count)
+    band = ps_sum * params.actuator.supply_band + psum_rated
+    lo, hi = math.ceil(round((ps_sum - band) / lsb_p, 9)), math.floor(round((ps_sum + band) / lsb_p, 9))
     if not 0 <= lo <= hi <= INT32_MAX:
-        raise SensMonitorError(f"pressure sum {ps_sum:g} Pa +- {psum_lim:g} Pa: {lo}..{hi} counts, not 0 <= lo <= hi")
-    out["pressure_sum"] = dict(psum=ps_sum, rated=psum_rated, limit=psum_lim, lsb=lsb_p, lo=lo, hi=hi)
+        raise SensMonitorError(f"pressure sum {ps_sum:g} Pa +- {band:g} Pa: {lo}..{hi} counts, not 0 <= lo <= hi")
+    n_ref = _periods(tu.pressure_reference_ms, T, "[drift].pressure_reference_ms")
+    learn_log2 = n_ref.bit_length() - 1
+    if n_ref != 1 << learn_log2 or learn_log2 > PSUM_LEARN_LOG2_MAX:
+        raise SensMonitorError(f"[drift].pressure_reference_ms = {tu.pressure_reference_ms:g} ms is {n_ref} periods; "
+                               f"a power of two up to {1 << PSUM_LEARN_LOG2_MAX} (the core divides by shifting)")
+    # |sum x 2^n - acc| <= dev_q iff |sum - reference| <= limit (dev_q rounded down: inward)
+    dev_q = math.floor(round(psum_lim / lsb_p * n_ref, 9))
+    out["pressure_sum"] = dict(psum=ps_sum, rated=psum_rated, limit=psum_lim, lsb=lsb_p, band=band, lo=lo, hi=hi,
+                               dev_q=dev_q, learn_log2=learn_log2, reference_periods=n_ref)
     out["drift_periods"] = _periods(tu.drift_hold_ms, T, "[drift].hold_ms")
     return out
 
@@ -154,6 +167,7 @@ def to_fixed(params: Params, tuning: MonitorTuning | None = None, T: float = T_D
             "stuck_repeats": [c["stuck_repeats"] for c in ch], "sat_repeats": [c["sat_repeats"] for c in ch],
             "bias_limit_q16": [c["bias_limit_q16"] for c in ch[:N_BIAS]],
             "psum_lo": th["pressure_sum"]["lo"], "psum_hi": th["pressure_sum"]["hi"],
+            "psum_dev_q": th["pressure_sum"]["dev_q"], "psum_learn_log2": th["pressure_sum"]["learn_log2"],
             "drift_periods": th["drift_periods"]}
 
 
@@ -172,7 +186,9 @@ def render(params: Params, tuning: MonitorTuning | None = None) -> str:
  * bound per period {qs}; false alarm <= {th['false_alarm_per_period']:g} per period and channel at rest);
  * saturated after sat_repeats repeats at the rail; drift after drift_periods with |b_s|, |b_u|
  * (Q16.16 counts) above bias_limit_q16 = rated worst bias x (1 + margin), or with pA + pB outside
- * psum_lo..psum_hi (counts: Ps -+ 2 x rated pressure bias x (1 + margin), rounded inward).
+ * pA + pB off its reference (the mean of its first 2^psum_learn_log2 fresh values) by more than
+ * psum_dev_q (2^-n counts: 2 x rated pressure bias x (1 + margin)), or the reference outside
+ * psum_lo..psum_hi (counts: Ps -+ (Ps x supply_band + 2 x rated pressure bias), rounded inward).
  */
 #ifndef SENS_CONFIG_H
 #define SENS_CONFIG_H
@@ -208,8 +224,9 @@ def describe(params: Params) -> str:
             txt += f"; drift: |bias| > {c['bias_limit']:.4g} (rated {c['bias_rated']:.4g}) for {th['drift_periods'] * T_ms:g} ms"
         lines.append(txt)
     ps = th["pressure_sum"]
-    lines.append(f"  pressure sum drift: |pA + pB - {ps['psum'] / 1e5:g} bar| > {ps['limit'] / 1e5:.3g} bar "
-                 f"(rated {ps['rated'] / 1e5:.3g}; counts outside {ps['lo']}..{ps['hi']}) for "
+    lines.append(f"  pressure sum drift: |pA + pB - reference| > {ps['limit'] / 1e5:.3g} bar (rated {ps['rated'] / 1e5:.3g}; "
+                 f"the reference the mean of the first {ps['reference_periods'] * T_ms:g} ms, within "
+                 f"{ps['psum'] / 1e5:g} -+ {ps['band'] / 1e5:.3g} bar: counts {ps['lo']}..{ps['hi']}) for "
                  f"{th['drift_periods'] * T_ms:g} ms, on both pressure channels")
     return "\n".join(lines)
 

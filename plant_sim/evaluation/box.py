@@ -5,7 +5,8 @@ default_rng(seed); what each drawn factor does to the plant is plant_sim.evaluat
     chamber volume V      U(0.5, 1.5) x nominal
     leakage L             log-uniform x0.1 .. x10
     flow gain             U(0.7, 1.3) x nominal: scales the valve's orifice coefficient kv (kq)
-    supply pressure Ps    U(0.8, 1.2) x nominal, with the SAME valve: kv held, so the flow gain at
+    supply pressure Ps    U(0.8, 1.2) x nominal (within every set's [actuator] supply_band, which
+                          the sensor monitor allows), with the SAME valve: kv held, so the flow gain at
                           P0, kq = kv sqrt(Ps - P0), moves with sqrt(Ps - P0); the relief setting
                           keeps its ratio to Ps (p_relief < Ps must hold)
     sensor noise          log-uniform x0.5 .. x2 on every channel's standard deviation

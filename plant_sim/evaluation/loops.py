@@ -114,6 +114,12 @@ class _CoreCtl:
         return bool(self.core.fault_flags & FLAG["OSC_PERSISTS"])
 
     @property
+    def sensor_fault(self) -> bool:
+        """The sensor monitor has found a strut part faulty (ST_FltChsSensor / ST_FltActSensor):
+        the ECU runs the strut passive, so a drive measures the passive car, not the loop."""
+        return bool(self.core.fault_flags & (FLAG["CHS_SENSOR"] | FLAG["ACT_SENSOR"]))
+
+    @property
     def strut_active(self) -> bool:
         """Bypass request: False = the core runs the strut passive (bypass open)."""
         return self.core.strut_active
@@ -163,7 +169,7 @@ def drive(params: Params, road: Road, loop: str, cfg: dict, *, variant: str = "s
     res = sim.closed_loop(params, road, loop, cfg, sensor_seed=sensor_seed, controller=ctl,
                           extra_delay=extra_delay)
     return dict(res, loop=loop, detuned=getattr(ctl, "detuned", None),
-                osc_persists=getattr(ctl, "osc_persists", None))
+                osc_persists=getattr(ctl, "osc_persists", None), sensor_fault=getattr(ctl, "sensor_fault", None))
 
 
 def hf_share(u: npt.ArrayLike, dt: float, f_cut: float = HF_BAND_HZ) -> float:
@@ -261,8 +267,10 @@ def probe(params: Params, loop: str, cfg: dict, *, variant: str = "seed",
         oscillation; a static command is none) >= oscillation_rms_min x v_max;
       * the drive diverged (settling included).
     Returns dict(unstable, growth, max_abs_u, oscillation_rms_V, oscillation_hf_share,
-    nyquist_oscillation, mean_u_V (the last quarter's mean command), osc_persists, settle_s): osc_persists: the core's monitor gave up and
-    the ECU went passive (None for loops without one)."""
+    nyquist_oscillation, mean_u_V (the last quarter's mean command), osc_persists, sensor_fault, settle_s):
+    osc_persists: the core's monitor gave up and the ECU went passive; sensor_fault: the sensor
+    monitor tripped, the ECU went passive and the probe measured nothing (None for loops without
+    them)."""
     ctl = make_controller(loop, cfg, variant, pi_gains)
     settle = estimator_settle_s(str(cfg["params"]), rule) if getattr(ctl, "reads_strut", False) else 0.0
     road = zero(settle + duration)
@@ -290,4 +298,4 @@ def probe(params: Params, loop: str, cfg: dict, *, variant: str = "seed",
                 oscillation_rms_V=float(osc_rms) if math.isfinite(osc_rms) else None,
                 oscillation_hf_share=float(osc_hf), nyquist_oscillation=nyquist,
                 mean_u_V=tail_mean if math.isfinite(tail_mean) else None,
-                osc_persists=res.get("osc_persists"), settle_s=settle)
+                osc_persists=res.get("osc_persists"), sensor_fault=res.get("sensor_fault"), settle_s=settle)

@@ -125,14 +125,13 @@ PSUM_NOISE_SD = 4.0
 
 def pressure_drift_crossing_s(p: Params, rate: float) -> float:
     """Onset to the pressure sum staying beyond its limit: one transducer's offset ramps at rate
-    (Pa/s) from the pair's own sum offset b_A + b_B (the plant's: opposite rated biases, 0), the
-    sum follows it at once (1 kHz parts); the worst direction, plus PSUM_NOISE_SD sd of the sum's
-    noise (each reading's low-passed white noise and its LSB's quantisation)."""
+    (Pa/s) away from the sum's learned reference (the pair's own offsets are in it), the sum
+    follows it at once (1 kHz parts), plus PSUM_NOISE_SD sd of the sum's noise (each reading's
+    low-passed white noise and its LSB's quantisation). The onset after the reference's window."""
     ps = thresholds(p)["pressure_sum"]
     ch = [c for c in _channels(p) if c.name in PRESSURES]
-    b0 = sum(c.bias for c in ch)
     sd = math.sqrt(sum((c.sd * (1.0 - c.pole)) ** 2 / (1.0 - c.pole ** 2) + c.lsb ** 2 / 12.0 for c in ch))
-    return (ps["limit"] + abs(b0) + PSUM_NOISE_SD * sd) / abs(rate)
+    return (ps["limit"] + PSUM_NOISE_SD * sd) / abs(rate)
 
 
 def detect_latency_ms(kind: str, channel: str, p: Params, rate: float | None = None) -> float:

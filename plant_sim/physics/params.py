@@ -36,6 +36,7 @@ class Vehicle:
 @dataclass(frozen=True)
 class Actuator:
     Ps: float  # Pa, supply pressure
+    supply_band: float  # -, the true supply is Ps (1 +- supply_band): its regulation band
     P0: float  # Pa, operating load pressure (linearisation point, orifice coefficient kv)
     beta: float  # Pa, bulk modulus
     leakage: float  # m^5/(N s), internal leakage coefficient L

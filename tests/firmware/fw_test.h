@@ -60,6 +60,8 @@ static inline sens_config_t fw_sens_cfg(void)
     }
     m.psum_lo = 0;                   /* any pressure sum */
     m.psum_hi = INT32_MAX;
+    m.psum_dev_q = INT32_MAX;
+    m.psum_learn_log2 = 0U;
     m.drift_periods = UINT16_MAX;
     return m;
 }

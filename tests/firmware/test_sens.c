@@ -339,53 +339,83 @@ static void test_pressure_rails(void **state)
     assert_int_equal(s.why[SENS_CH_PRESS_A], SENS_WHY_STUCK);
 }
 
-/* the pressure sum at its limit never trips; one raw LSB beyond it for drift_periods does, on both
+/* n periods of the pair p_a + w, p_b - w + d (w alternating: the pair moves, its sum is
+ * p_a + p_b + d); the last status. */
+static sens_status_t press_run(const sens_config_t *c, sens_state_t *s, const est_state_t *est, uint16_t p_a,
+                               uint16_t p_b, int32_t d, int n, uint8_t *mask)
+{
+    sens_status_t st = SENS_OK;
+    for (int k = 0; k < n; k++) {
+        const est_meas_t y = lively(k);
+        const uint16_t w = (uint16_t)(k % 2);
+        const sens_press_t p = { (uint16_t)(p_a + w), (uint16_t)((int32_t)p_b - (int32_t)w + d), true };
+        st = sens_step(c, s, &y, &p, est, mask);
+    }
+    return st;
+}
+
+/* the sum's reference is learned over its first 2^psum_learn_log2 fresh sums (nothing judged
+ * then); a sum at psum_dev_q from it never trips, one count beyond for drift_periods does, on both
  * pressure channels; a period back inside restarts the count */
 static void test_pressure_sum_drift_at_limit(void **state)
 {
     (void)state;
+    const uint16_t p_a = 1200U;
+    const uint16_t p_b = 1250U;
+    const int32_t window = (int32_t)(1U << base_cfg.psum_learn_log2);
     for (int sg = -1; sg <= 1; sg += 2) {
         sens_state_t s;
         est_state_t est;
         sens_config_t c = base_cfg;
-        const uint16_t p_a = 1200U;
-        const uint16_t p_b = 1250U;
-        /* the sum exactly at the bound of its side (the other one far) */
-        c.psum_lo = (sg > 0) ? 0 : (p_a + p_b);
-        c.psum_hi = (sg > 0) ? (p_a + p_b) : INT32_MAX;
+        c.psum_lo = 0;
+        c.psum_hi = INT32_MAX;
+        c.psum_dev_q = 3 * window;            /* exactly 3 counts */
         assert_int_equal(sens_init(&c, &s), SENS_OK);
         for (unsigned i = 0U; i < EST_NZ; i++) {
             est.post[i] = 0;
         }
         uint8_t mask = 0U;
-        for (int k = 0; k < 5000; k++) {
-            const est_meas_t y = lively(k);
-            /* the pair moves every period, its sum stays */
-            const uint16_t w = (uint16_t)(k % 2);
-            const sens_press_t p = { (uint16_t)(p_a + w), (uint16_t)(p_b - w), true };
-            assert_int_equal(sens_step(&c, &s, &y, &p, &est, &mask), SENS_OK);
-        }
-        if (sg > 0) {                         /* one count beyond */
-            c.psum_hi--;
-        } else {
-            c.psum_lo++;
-        }
-        int n = 0;
-        for (int k = 1; (k <= 4 * (int)c.drift_periods) && (n == 0); k++) {
-            const est_meas_t y = lively(k);
-            const uint16_t w = (uint16_t)(k % 2);
-            /* inside for one period just before the verdict: the count restarts */
-            const uint16_t back = (k == (int)c.drift_periods) ? 1U : 0U;
-            const uint16_t pb = (sg > 0) ? (uint16_t)(p_b - w - back) : (uint16_t)(p_b - w + back);
-            const sens_press_t p = { (uint16_t)(p_a + w), pb, true };
-            n = (sens_step(&c, &s, &y, &p, &est, &mask) == SENS_FAULT) ? k : 0;
-        }
-        assert_int_equal(n, 2 * (int)c.drift_periods);
+        /* learning: a sum far off is no verdict, it is the reference */
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 0, (int)window, &mask), SENS_OK);
+        assert_int_equal(s.psum_acc, window * (int32_t)(p_a + p_b));
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 3 * sg, 5000, &mask), SENS_OK);   /* at the limit */
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 4 * sg, (int)c.drift_periods - 1, &mask), SENS_OK);
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 0, 1, &mask), SENS_OK);     /* back inside: restart */
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 4 * sg, (int)c.drift_periods - 1, &mask), SENS_OK);
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 4 * sg, 1, &mask), SENS_FAULT);
         assert_int_equal(mask, (1U << SENS_CH_PRESS_A) | (1U << SENS_CH_PRESS_B));
         assert_int_equal(s.why[SENS_CH_PRESS_A], SENS_WHY_DRIFT);
         assert_int_equal(s.why[SENS_CH_PRESS_B], SENS_WHY_DRIFT);
         assert_int_equal(s.why[SENS_CH_BODY] | s.why[SENS_CH_WHEEL] | s.why[SENS_CH_TRAVEL], 0U);
     }
+}
+
+/* a reference outside psum_lo..psum_hi (an offset beyond the supply's band from the start) is
+ * drift after the learning window and drift_periods, with the sum itself steady on it; the
+ * generated band holds the nominal supply's sum and any supply of the band */
+static void test_pressure_reference_outside_the_band(void **state)
+{
+    (void)state;
+    const int32_t window = (int32_t)(1U << base_cfg.psum_learn_log2);
+    for (int side = 0; side < 2; side++) {
+        sens_state_t s;
+        est_state_t est;
+        sens_config_t c = base_cfg;
+        const uint16_t p_a = 1200U;
+        const uint16_t p_b = 1250U;
+        c.psum_lo = (side == 0) ? (int32_t)(p_a + p_b) + 1 : 0;
+        c.psum_hi = (side == 0) ? INT32_MAX : (int32_t)(p_a + p_b) - 1;
+        assert_int_equal(sens_init(&c, &s), SENS_OK);
+        for (unsigned i = 0U; i < EST_NZ; i++) {
+            est.post[i] = 0;
+        }
+        uint8_t mask = 0U;
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 0, (int)window + (int)c.drift_periods - 1, &mask), SENS_OK);
+        assert_int_equal(press_run(&c, &s, &est, p_a, p_b, 0, 1, &mask), SENS_FAULT);
+        assert_int_equal(mask, (1U << SENS_CH_PRESS_A) | (1U << SENS_CH_PRESS_B));
+    }
+    assert_true(base_cfg.psum_lo < (int32_t)psum_counts());
+    assert_true((int32_t)psum_counts() < base_cfg.psum_hi);
 }
 
 /* pressures not from a fresh frame are not read: no repeats counted, no sum checked; a latched
@@ -402,7 +432,7 @@ static void test_pressure_stale_not_read(void **state)
         const est_meas_t y = lively(k);
         assert_int_equal(sens_step(&base_cfg, &s, &y, &stale, &est, &mask), SENS_OK);
     }
-    assert_int_equal(s.repeats[SENS_CH_PRESS_A] | s.beyond[SENS_DRIFT_PSUM], 0U);
+    assert_int_equal(s.repeats[SENS_CH_PRESS_A] | s.beyond[SENS_DRIFT_PSUM] | s.psum_n, 0U);   /* nor learned */
     uint8_t m2 = 0U;
     sens_state_t s2;
     est_state_t est2;
@@ -448,6 +478,15 @@ static void test_config_checks(void **state)
     assert_int_equal(sens_init(&c, &s), SENS_OK);
     c.psum_lo = c.psum_hi + 1;
     assert_int_equal(sens_init(&c, &s), SENS_ERR_CONFIG);
+    c = base_cfg;
+    c.psum_dev_q = -1;
+    assert_int_equal(sens_init(&c, &s), SENS_ERR_CONFIG);
+    c.psum_dev_q = 0;
+    assert_int_equal(sens_init(&c, &s), SENS_OK);
+    c.psum_learn_log2 = (uint8_t)(SENS_PSUM_LEARN_LOG2_MAX + 1U);
+    assert_int_equal(sens_init(&c, &s), SENS_ERR_CONFIG);
+    c.psum_learn_log2 = (uint8_t)SENS_PSUM_LEARN_LOG2_MAX;
+    assert_int_equal(sens_init(&c, &s), SENS_OK);
     assert_int_equal(sens_init(&base_cfg, &s), SENS_OK);
 }
 
@@ -480,6 +519,7 @@ int main(void)
         cmocka_unit_test(test_short_rail_contact_passes), cmocka_unit_test(test_drift_at_limit),
         cmocka_unit_test(test_counters_saturate), cmocka_unit_test(test_pressure_stuck),
         cmocka_unit_test(test_pressure_rails), cmocka_unit_test(test_pressure_sum_drift_at_limit),
+        cmocka_unit_test(test_pressure_reference_outside_the_band),
         cmocka_unit_test(test_pressure_stale_not_read),
         cmocka_unit_test(test_config_checks),
         cmocka_unit_test(test_null_guards),

@@ -80,6 +80,17 @@ def test_no_tdc_instability_inside_the_declared_range_and_every_one_predicted(re
     assert st["tdc_prediction_vs_probe"]["fp"] == 0, pset
 
 
+def test_no_probe_lost_its_loop_to_the_sensor_monitor(res):
+    # a probe whose ECU went passive on a sensor verdict measures the passive car, which reads as
+    # "stable" (it did so on every case while the pressure sum was judged against the nominal supply)
+    for pset, r in res["sets"].items():
+        for c in r["sweep"]["cases"]:
+            assert isinstance(c["loops"]["tdc"]["probe_bare"]["sensor_fault"], bool)   # the core's probe records it
+            for loop, m in c["loops"].items():
+                for probe in ("probe", "probe_bare"):
+                    assert (m.get(probe) or {}).get("sensor_fault") is not True, (pset, c["case"]["index"], loop, probe)
+
+
 @pytest.mark.parametrize("pset", CONDITION_SETS)
 def test_measured_boundary_matches_the_condition_on_b_hat(res, pset):
     r = _set(res, pset)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from plant_sim.evaluation import box, uncertainty as U
-from plant_sim.physics.params import load_params
+from plant_sim.physics.params import load_params, param_sets
 
 
 def test_cases_are_reproducible_and_inside_the_box():
@@ -17,6 +17,14 @@ def test_cases_are_reproducible_and_inside_the_box():
         assert 0.1 <= c["leakage_factor"] <= 10 and 0.7 <= c["flow_gain_factor"] <= 1.3
         assert 0.8 <= c["supply_factor"] <= 1.2 and c["extra_delay"] in (0, 1)
     assert {c["extra_delay"] for c in a} == {0, 1}
+
+
+def test_the_box_supply_stays_in_every_sets_regulation_band():
+    # the sensor monitor learns the pressure sum's reference within Ps (1 +- supply_band): a box
+    # case outside it would read as a transducer offset (docs/sensor-monitor.md)
+    for s in param_sets():
+        band = load_params(s).actuator.supply_band
+        assert all(abs(c["supply_factor"] - 1.0) <= band for c in box.sample_cases(200))
 
 
 def test_perturb_keeps_the_valve_and_the_relief_rule():

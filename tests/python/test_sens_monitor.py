@@ -4,6 +4,7 @@ golden model against the committed vectors, and the strut-sensor fault modes of 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -68,10 +69,15 @@ def test_thresholds_from_params(seed):
     lim = s.body_accel_bias * (1 + tu.drift_margin)
     assert fx["bias_limit_q16"][0] == round(lim / s.body_accel_lsb * 65536)
     assert fx["sat_repeats"] == [math.ceil(tu.sat_hold_ms) - 1] * 3 + [math.ceil(tu.sat_hold_pressure_ms) - 1] * 2
-    # the pressure sum: Ps, and both rated transducer offsets of one sign x (1 + margin)
+    # the pressure sum: off its learned reference by both rated transducer offsets of one sign
+    # x (1 + margin); the reference within the supply's regulation band plus those offsets
     plim = 2 * s.pressure_bias * (1 + tu.drift_margin)
-    assert fx["psum_lo"] == math.ceil((seed.actuator.Ps - plim) / s.pressure_lsb)
-    assert fx["psum_hi"] == math.floor((seed.actuator.Ps + plim) / s.pressure_lsb)
+    n_ref = 1 << fx["psum_learn_log2"]
+    assert n_ref == math.ceil(tu.pressure_reference_ms)
+    assert fx["psum_dev_q"] == math.floor(plim / s.pressure_lsb * n_ref)
+    band = seed.actuator.Ps * seed.actuator.supply_band + 2 * s.pressure_bias
+    assert fx["psum_lo"] == math.ceil((seed.actuator.Ps - band) / s.pressure_lsb)
+    assert fx["psum_hi"] == math.floor((seed.actuator.Ps + band) / s.pressure_lsb)
     # a healthy chamber stays off both pressure rails: |Pl| <= p_relief < Ps
     lo, hi = (seed.actuator.Ps - seed.actuator.p_relief) / 2, (seed.actuator.Ps + seed.actuator.p_relief) / 2
     assert 0 < lo / s.pressure_lsb and hi / s.pressure_lsb < p_rail
@@ -92,12 +98,20 @@ def test_header_text(seed, tmp_path):
 def test_bad_tuning_raises(tmp_path):
     p = tmp_path / "m.toml"
     p.write_text("[stuck]\nfalse_alarm_per_period = 2.0\n[saturated]\nhold_ms = 20.0\npressure_hold_ms = 5.0\n"
-                 "[drift]\nmargin = 0.5\nhold_ms = 50.0\n")
+                 "[drift]\nmargin = 0.5\nhold_ms = 50.0\npressure_reference_ms = 256.0\n")
     with pytest.raises(sm.SensMonitorError, match="false_alarm_per_period"):
         sm.load_tuning(p)
     p.write_text("[stuck]\nfalse_alarm_per_period = 1e-9\n")
     with pytest.raises(sm.SensMonitorError, match="missing key 'saturated'"):
         sm.load_tuning(p)
+
+
+def test_pressure_reference_window_is_a_power_of_two(seed):
+    tu = sm.load_tuning()
+    for ms in (200.0, 8192.0):              # not a power of two; beyond the core's 2^12
+        with pytest.raises(sm.SensMonitorError, match="pressure_reference_ms"):
+            sm.thresholds(seed, replace(tu, pressure_reference_ms=ms))
+    assert sm.to_fixed(seed, replace(tu, pressure_reference_ms=4096.0))["psum_learn_log2"] == 12
 
 
 def test_cli_one_line_error(capsys, tmp_path):
@@ -130,7 +144,11 @@ def test_golden_monitor_verdicts(seed):
         st, mask = mon.step((k % 2, -(k % 2), k % 2, 0, press(k)[1]), (0, 0))
     assert (st, mask) == (SENS_FAULT, 8) and mon.why == [0, 0, 0, WHY_SATURATED, 0]
     mon.reset()
-    off = fx["psum_hi"] - ps + 1            # the sum a count above its bound: both pressures
+    n_ref = 1 << fx["psum_learn_log2"]
+    for k in range(n_ref):                  # the sum's reference: learned, nothing judged
+        assert mon.step((k % 2, -(k % 2), k % 2, *press(k)), (0, 0)) == (SENS_OK, 0)
+    assert mon.psum_acc == n_ref * ps
+    off = fx["psum_dev_q"] // n_ref + 1     # the sum a count beyond its limit: both pressures
     for k in range(fx["drift_periods"]):
         st, mask = mon.step((k % 2, -(k % 2), k % 2, press(k)[0] + off, press(k)[1]), (0, 0))
     assert (st, mask) == (SENS_FAULT, 24) and mon.why[3:] == [WHY_DRIFT, WHY_DRIFT]
