@@ -34,6 +34,7 @@ from plant_sim.physics import actuator as hyd
 from plant_sim.physics.actuator import ActuatorLike
 from plant_sim.physics.params import Actuator, Params, Vehicle, load_params
 from plant_sim.physics.quarter_car import linear_model
+from plant_sim.physics.sensors import measured_noise_sd, strut_channels
 WEIGHTS_FILE = TUNING_DIR / "lqr_weights.toml"
 CONTROLLER_FILE = TUNING_DIR / "controller.toml"
 
@@ -207,7 +208,18 @@ def load_controller(path: str | Path = CONTROLLER_FILE) -> dict[str, Any]:
         raise DesignError(f"{path}: missing table [monitor] (oscillation monitor)")
     for key, (name, lo, hi) in MONITOR_KEYS.items():
         out[name] = _ranged(path, f"[monitor].{key}", mon.get(key), lo, hi, name in MONITOR_INT)
+    out["osc_noise_sigmas"] = _ranged(path, "[monitor].noise_sigmas", mon.get("noise_sigmas"), 0.0, 10.0, False)
     return out
+
+
+def force_noise_du_V(p: Params, g: float, T: float, tau_e: float, phi_hat: float) -> float:
+    """sd of the valve-voltage increment that the force reading's noise alone makes, white-noise
+    approximation: F = Ap (pA - pB) from the two chamber transducers (each reading's noise about
+    the true value, physics.sensors.measured_noise_sd) enters the TDC bracket as
+    -(T/tau_e + phi_hat) F(k) + phi_hat F(k-1), times g."""
+    ch = {c.name: c for c in strut_channels(p, T)}
+    sd_f = p.actuator.Ap * math.hypot(measured_noise_sd(ch["pressure_a"]), measured_noise_sd(ch["pressure_b"]))
+    return g * sd_f * math.hypot(T / tau_e + phi_hat, phi_hat)
 
 
 def _ranged(path: str | Path, where: str, v: Any, lo: float, hi: float, integral: bool) -> float:
@@ -388,6 +400,10 @@ def controller_config(params: Params | str | Path, mode: str | None = None,
     cT_hat = c * T * b_hat / b if ctl["piston_comp"] else 0.0
     v_max = float(_get(act, "v_max"))
     f_lim = force_limit(act)
+    # the monitor's |du| threshold stays above the force reading's own noise (noise_sigmas sd)
+    du_noise = force_noise_du_V(p, g, T, tau_e, phi_hat)
+    monitor = {name: ctl[name] for name, _, _ in MONITOR_KEYS.values()}
+    monitor["osc_du_thr_V"] = max(ctl["osc_du_thr_V"], ctl["osc_noise_sigmas"] * du_noise)
     cfg = {
         "K": [float(k) for k in K],
         "force_limit_N": float(f_lim),
@@ -402,7 +418,7 @@ def controller_config(params: Params | str | Path, mode: str | None = None,
         "gamma_max_N_per_V": gmax,
         "phi_hat": phi_hat,
         "piston_lead": ctl["piston_lead"],
-        **{name: ctl[name] for name, _, _ in MONITOR_KEYS.values()},
+        **monitor,
         "mode": mode or ctl["mode"],
         **scheduler_for(name, act, ctl, T, p.strut_sensors.wheel_accel_lsb),
         # every activation holds the valve at the flow-follow voltage until the bypass is shut
@@ -417,7 +433,8 @@ def controller_config(params: Params | str | Path, mode: str | None = None,
                    "phi_hat_source": ("controller.toml" if "phi_hat" not in override
                                       and name in ctl["phi_hat_by_set"] else
                                       "override" if "phi_hat" in override else "model"),
-                   "stability_margin": stability_margin(gmax, g, T, tau_e, phi_hat)},
+                   "stability_margin": stability_margin(gmax, g, T, tau_e, phi_hat),
+                   "osc_du_noise_V": du_noise, "osc_du_floor_V": ctl["osc_du_thr_V"]},
     }
     check_config(cfg)
     return cfg

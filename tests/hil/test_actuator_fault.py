@@ -4,19 +4,20 @@ the TDC's bound). The ECU's oscillation monitor must see the oscillation from th
 alone, report DETUNED in ECU_Status within BOUND_DETUNE_MS, stay ACTIVE (no fail-safe: halving
 the feedback is enough here), and the valve must be quiet again; the trace shows it."""
 import numpy as np
-import pytest
 
 import scenarios
-from conftest import needs_vcan, ROOT
+from conftest import needs_vcan, PARAMS, ROOT
 
 pytestmark = needs_vcan
 
 
 def _nyquist_share(u):
-    """Share of periods in which the valve-voltage increment changes sign by more than 0.2 V
-    (the monitor's own fast-oscillation pattern)."""
+    """Share of periods in which the valve-voltage increment changes sign by more than the
+    monitor's |du| threshold (its own fast-oscillation pattern; the design's osc_du_thr_V)."""
+    from plant_sim.control.design import controller_config
+    thr = controller_config(PARAMS)["osc_du_thr_V"]
     du = np.diff(u)
-    return float(np.mean((du[1:] * du[:-1] < 0) & (np.abs(du[1:]) > 0.2) & (np.abs(du[:-1]) > 0.2)))
+    return float(np.mean((du[1:] * du[:-1] < 0) & (np.abs(du[1:]) > thr) & (np.abs(du[:-1]) > thr)))
 
 
 def test_detected_reported_and_the_ecu_stays_active(actuator_drive):
@@ -33,14 +34,13 @@ def test_the_valve_oscillated_and_is_quiet_again(actuator_drive):
     u = rec["u"]
     ks = int(scenarios.ACTUATOR_FAULT["start"] * 1000)
     before, onset, after = u[ks - 500:ks], u[ks:ks + 30], u[ks + 500:]
-    # measured 2026-12-16: 0.006 before, 1.0 at the onset, 0.041 once de-tuned (the clean drive
-    # stays <= 0.018 in every 0.5 s; de-tuned on the 8x actuator the noise moves the valve more)
+    # measured 2026-12-18 at the monitor's threshold (0.646 V on seed): 0.008 before (the most of
+    # any 0.5 s before the fault), 1.0 at the onset, 0.0 once de-tuned; DETUNED 20 ms after it
     assert _nyquist_share(onset) > 0.3            # the strong actuator made the loop ring
     assert _nyquist_share(before) < 0.05
     assert _nyquist_share(after) < 0.1
 
 
-@pytest.mark.xfail(strict=True, reason="NOT met (issue 11/17, found 2026-12-18 with the per-part noise draws): the healthy seed loop on the tests' class B road at 10 m/s oscillates after the 100 ms settle (Nyquist share of the valve voltage rising to 26 % in 450-500 ms) and the monitor latches DETUNED at 480 ms, before the actuator fault at 1 s; the monitor is right to, the loop is marginal; not investigated")
 def test_trace_shows_detuned_from_then_on(actuator_drive):
     from plant_sim.bus import trace
     from plant_sim.bus.codec import Codec

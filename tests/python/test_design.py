@@ -197,6 +197,36 @@ def test_piston_lead_read_and_range_checked(tmp_path):
         design.load_controller(f)
 
 
+@pytest.mark.parametrize("pset", ["seed", "low_leak", "authority"])
+def test_monitor_threshold_stays_above_the_force_readings_noise(pset):
+    """osc_du_thr_V = max(du_threshold_V, noise_sigmas x force_noise_du_V); the noise term from the
+    chamber transducers' parts (two readings, Ap, g, the bracket's coefficients), computed here
+    apart from design.force_noise_du_V."""
+    from plant_sim.physics.params import load_params
+    from plant_sim.physics.sensors import measured_noise_sd, strut_channels
+    p = load_params(pset)
+    cfg = design.controller_config(p)
+    ctl = design.load_controller()
+    T, te, ph, g = cfg["T_s"], cfg["tau_e_s"], cfg["phi_hat"], cfg["tdc_gain_V_per_N"]
+    sd = [measured_noise_sd(c) for c in strut_channels(p, T) if c.name.startswith("pressure")]
+    sd_du = g * p.actuator.Ap * np.sqrt(sd[0] ** 2 + sd[1] ** 2) * np.sqrt((T / te + ph) ** 2 + ph ** 2)
+    assert cfg["design"]["osc_du_noise_V"] == pytest.approx(sd_du, rel=1e-12)
+    assert cfg["osc_du_thr_V"] == pytest.approx(max(ctl["osc_du_thr_V"], ctl["osc_noise_sigmas"] * sd_du), rel=1e-12)
+    assert cfg["osc_du_thr_V"] >= 3.0 * sd_du - 1e-12
+
+
+def test_monitor_noise_sigmas_read_and_range_checked(tmp_path):
+    text = design.CONTROLLER_FILE.read_text()
+    assert "\nnoise_sigmas = 3.0\n" in text
+    f = tmp_path / "c.toml"
+    for bad in ("-1.0", "11.0", '"x"'):
+        f.write_text(text.replace("\nnoise_sigmas = 3.0\n", f"\nnoise_sigmas = {bad}\n"))
+        with pytest.raises(design.DesignError, match="noise_sigmas"):
+            design.load_controller(f)
+    f.write_text(text.replace("\nnoise_sigmas = 3.0\n", "\nnoise_sigmas = 0.0\n"))
+    assert design.controller_config("seed", controller_path=f)["osc_du_thr_V"] == design.load_controller(f)["osc_du_thr_V"]
+
+
 def test_check_config_rejects_bad_time_constants():
     cfg = design.controller_config("seed")
     for k, v in (("tau_e_s", 0.5e-3), ("tau_m_s", 0.5e-3), ("tdc_gain_V_per_N", -1.0)):
