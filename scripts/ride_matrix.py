@@ -13,7 +13,9 @@ Roads: ISO 8608 classes A-D at 10/20/30 m/s, 10 s, for each road seed, plus the 
 actuator), the shipped controller (--ship: `lqg_fx`, the ECU's path since issue 17: the strut's
 readings in counts, the bit-exact fixed-point estimate, the golden law; `tdc`: the same law on the
 full state, what shipped before), `failsafe` (valve at 0 V, bypass commanded open from t = 0), and
-`lqr_ideal` (ideal force; its reduction is the authority target's reference).
+`lqr_ideal` (ideal force; its reduction is the authority target's reference). On the event roads
+the shipped run is driven with EVENT_NOISE_DRAWS sensor-noise draws (--event-draws) and scored on
+their mean; the table prints the draws' own spread beside the row.
 
 Targets per row (docs/control-law.md, "Mode scheduler"):
   ship   shipped accel <= passive and shipped tyre <= passive + 15 %; a row not met is "passive"
@@ -53,6 +55,10 @@ EVENT_SPEEDS = (10, 20)
 # events above are the same roads in tuning and report)
 FRESH_EVENTS = ("pothole:0.03:1.0:15:3:0.5", "pothole:0.06:0.8:25:3:0.5", "pothole:0.02:0.3:30:3:0.5",
                 "pothole:0.05:0.6:12:3:0.5")
+# An event row (3 s) rides near passive and its verdict moves with the sensors' noise draw: the
+# shipped run is driven with this many sensor seeds (closed_loop's default first, then the next
+# ones) and scored on the mean RMS over them; the 10 s ISO rows average the noise themselves.
+EVENT_NOISE_DRAWS = 5
 SHIP_TYRE_MAX = 0.15          # tyre deflection <= passive + 15 %
 AUTH_SHARE_MIN = 0.90         # authority keeps >= 90 % of the ideal LQR's accel reduction
 SAFE_BAND = 0.10              # safe state within +-10 % of passive
@@ -96,43 +102,66 @@ def _rms_metrics(res, lift_deflection: float = math.inf) -> dict:
     return out
 
 
+def is_event(spec: str) -> bool:
+    return not spec.startswith("iso8608:")
+
+
 def _job(args) -> tuple:
-    pset, spec, run, controller, estimator, ship = args
+    pset, spec, run, controller, estimator, ship, draw = args
     import warnings
     from plant_sim.control import design
     from plant_sim.control.estimator import estimator_design
     from plant_sim.physics.params import load_params
     from plant_sim.physics.roads import from_spec
     from plant_sim.physics.quarter_car import static_tyre_deflection
-    from plant_sim.sim.closed_loop import closed_loop
+    from plant_sim.sim.closed_loop import SENSOR_SEED, closed_loop
     params = load_params(pset)
     kw = {"controller_path": controller} if controller else {}
     cfg = None if run == "passive" else design.controller_config(params, **kw)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # sensor clips on potholes: counted in the run itself
         res = closed_loop(params, from_spec(spec), ship if run == BEFORE_RUN else run, cfg, estimator=(
-            estimator_design(params, path=estimator) if estimator else None))
+            estimator_design(params, path=estimator) if estimator else None), sensor_seed=SENSOR_SEED + draw)
     return pset, spec, run, _rms_metrics(res, static_tyre_deflection(params.vehicle))
 
 
+def _mean_of_draws(ms: list[dict]) -> dict:
+    """One run's metrics over its noise draws: each the mean (RMS values averaged), plus
+    accel_draws, the draws' own RMS accelerations."""
+    out = {k: float(np.mean([m[k] for m in ms])) for k in ms[0]}
+    if len(ms) > 1:
+        out["accel_draws"] = [m["accel"] for m in ms]
+        out["tyre_draws"] = [m["tyre"] for m in ms]
+    return out
+
+
 def evaluate(sets=SETS, seeds=REPORT_SEEDS, runs=None, controller=None,
-             workers=2, estimator=None, before=None, fresh_events=False) -> dict:
+             workers=2, estimator=None, before=None, fresh_events=False, event_draws: int = 1) -> dict:
     """{(set, spec): {run: metrics}}; the passive car is the same vehicle in every set.
     controller / estimator: controller.toml / estimator.toml paths instead of the committed ones
     (the estimator's is used by the estimated-state runs). before: a controller.toml whose
-    shipped controller is also driven, as run BEFORE_RUN (the same roads, the same code)."""
+    shipped controller is also driven, as run BEFORE_RUN (the same roads, the same code).
+    event_draws: sensor-noise draws of the shipped runs (SHIP, BEFORE_RUN) on the event roads,
+    their metrics the mean over the draws (_mean_of_draws)."""
     specs = roads(seeds, fresh_events)
     runs = runs or (SHIP, "failsafe", "lqr_ideal")
     if before:
         runs = tuple(runs) + (BEFORE_RUN,)
-    jobs = [(sets[0], s, "passive", None, None, SHIP) for s in specs]
-    jobs += [(p, s, r, before if r == BEFORE_RUN else controller, estimator, SHIP)
+
+    def draws(s: str, r: str) -> range:
+        return range(event_draws if is_event(s) and r in (SHIP, BEFORE_RUN) else 1)
+    jobs = [(sets[0], s, "passive", None, None, SHIP, 0) for s in specs]
+    jobs += [(p, s, r, before if r == BEFORE_RUN else controller, estimator, SHIP, d)
              for p in sets for s in specs for r in runs
-             if not (r == "lqr_ideal" and p != sets[0])]   # ideal force: the vehicle only, too
-    out: dict = {}
+             if not (r == "lqr_ideal" and p != sets[0])   # ideal force: the vehicle only, too
+             for d in draws(s, r)]
+    per_draw: dict = {}
     with ProcessPoolExecutor(max_workers=workers) as ex:
         for pset, spec, run, m in ex.map(_job, jobs, chunksize=2):
-            out.setdefault(spec, {})[(pset, run)] = m
+            per_draw.setdefault((spec, pset, run), []).append(m)
+    out: dict = {}
+    for (spec, pset, run), ms in per_draw.items():
+        out.setdefault(spec, {})[(pset, run)] = _mean_of_draws(ms)
     table = {}
     for p in sets:
         for s in specs:
@@ -152,6 +181,8 @@ def verdicts(pset: str, spec: str, row: dict) -> dict:
         da, dt = t["accel"] / pas["accel"] - 1.0, t["tyre"] / pas["tyre"] - 1.0
         v.update(ship_accel=da, ship_tyre=dt, active_share=t["active_share"],
                  ship=bool(da <= 0.0 and dt <= SHIP_TYRE_MAX))
+        if "accel_draws" in t:       # the noise draws' own accel vs passive (the verdict is the mean's)
+            v["ship_accel_draws"] = [a / pas["accel"] - 1.0 for a in t["accel_draws"]]
         pc = None if v["ship"] else scorecard.passive_checks(pset, spec, da, dt, t["active_share"],
                                                              scorecard.default_targets())
         v["passive"] = bool(pc is not None and all(c["ok"] for c in pc))
@@ -242,7 +273,8 @@ def render(table: dict) -> str:
                      f"{_mark(v.get('auth')):>8s} {pct('fs_accel'):>8s} {pct('fs_tyre'):>7s} "
                      f"{_mark(v.get('safe')):>8s}"
                      + ("  (passive path)" if v.get("ship") is False and not v.get("passive")
-                        and v["active_share"] < 0.05 else ""))
+                        and v["active_share"] < 0.05 else "")
+                     + (f"  draws {_span(v['ship_accel_draws'], '{:+.2f}')} %" if "ship_accel_draws" in v else ""))
     lines.append("")
     for (p, key), c in counts.items():
         lines.append(f"{p:<10s} {key:<5s} {_tally(key, c)}")
@@ -319,16 +351,22 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="+", default=[], help="road-spec substrings to keep (tuning)")
     ap.add_argument("--before", help="controller.toml of a 'before' shipped controller: also print "
                                      "the rows not met before or after, side by side")
+    ap.add_argument("--event-draws", type=int, default=EVENT_NOISE_DRAWS,
+                    help="sensor-noise draws of the shipped run on each event road, scored on their mean "
+                         f"(default {EVENT_NOISE_DRAWS}; 1: the single default draw)")
     ap.add_argument("--fresh-events", action="store_true",
                     help=f"add the event roads no choice was made on: {', '.join(FRESH_EVENTS)}")
     a = ap.parse_args(argv)
+    if a.event_draws < 1:
+        ap.error(f"--event-draws {a.event_draws}: at least 1")
     ONLY = tuple(a.only)
     SHIP = a.ship
     used = sorted(set(a.seeds) & set(TUNING_SEEDS))
     print(f"ride matrix: sets {a.sets}, road seeds {a.seeds}, shipped controller {SHIP}"
-          + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)"), flush=True)
+          + (f" (TUNING seeds {used}: not an evaluation)" if used else " (untuned)")
+          + f", event rows on the mean of {a.event_draws} sensor-noise draw(s)", flush=True)
     table = evaluate(tuple(a.sets), tuple(a.seeds), runs=tuple(a.runs) if a.runs else None, controller=a.controller,
-                     workers=a.workers, before=a.before, fresh_events=a.fresh_events)
+                     workers=a.workers, before=a.before, fresh_events=a.fresh_events, event_draws=a.event_draws)
     print(render(table))
     if a.before:
         print(f"\nbefore ({a.before}) / after ({a.controller or 'committed controller.toml'}), "
