@@ -26,7 +26,7 @@ TRACK_KEYS = ("rms_force_error_reachable", "rms_force_error_reachable_rel", "ref
               "valve_saturation_share", "hf_share", "unstable", "rms_valve_voltage", "detuned", "osc_persists")
 RIDE_KEYS = ("rms_sprung_accel", "rms_wk_accel", "rms_susp_travel", "rms_tire_deflection",
              "max_abs_accel", "max_abs_tire_deflection", "max_abs_susp_travel", "sensor_clips",
-             "plant_events")
+             "plant_events", "strut_passive_share")
 BOUNDARY_PROBE_S = 1.5     # probe length of the boundary bisection (longer than the sweep's)
 
 _CTX: dict[str, tuple[Params, dict[str, Any]]] = {}

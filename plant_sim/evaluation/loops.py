@@ -190,7 +190,7 @@ def hf_share(u: npt.ArrayLike, dt: float, f_cut: float = HF_BAND_HZ) -> float:
 def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
     """Ride, comfort, tracking, saturation and stability figures of a drive from sample k0 on.
     Tracking is plant_sim.sim.metrics.force_tracking (the HIL issue's definition) with the reachable
-    band of the TRUE actuator."""
+    band of the TRUE actuator, over the active periods (the bypass closed)."""
     dt = res["dt"]
     x = res["x"][k0 + 1:]
     acc = res["accel"][k0:]
@@ -205,7 +205,10 @@ def run_metrics(params: Params, res: dict, k0: int = SETTLE) -> dict:
     loop = res["loop"]
     if loop not in ("passive", "lqr_ideal") and finite:
         vrel = res["x"][:, 1] - res["x"][:, 3]
-        ft = metrics.force_tracking(params.actuator, res["r"][k0:], res["F"][k0:], vrel[k0:], dt)
+        # over the periods the force loop ran (bypass closed): the scheduler's passive periods
+        # track nothing, and their share is strut_passive_share (the scorecard's "passive")
+        ft = metrics.force_tracking(params.actuator, res["r"][k0:], res["F"][k0:], vrel[k0:], dt,
+                                    active=np.asarray(res["strut_active"], bool)[k0:])
         m.update(ft)
         sat = res["v_sat"][k0:] | res["r_sat"][k0:] | res["p_sat"][k0:]
         m["saturation_share"] = float(np.mean(sat))

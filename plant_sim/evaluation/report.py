@@ -285,9 +285,7 @@ def _fig_roads(out: Path, results: Mapping[str, Any], sets: Sequence[str]) -> Pa
 def summary(results: Mapping[str, Any]) -> str:
     lines = [f"evaluation ({results['form']} form), {results['runtime_s']:.0f} s"]
     for pset, r in results["sets"].items():
-        ok, n, bad = ride_outcomes(pset, r)
-        lines.append(f"  RIDE [{pset}] shipped controller (TDC) vs passive: met on {ok} of {n} drives"
-                     + (f"; NOT met on {', '.join(bad)}" if bad else ""))
+        lines.append(f"  RIDE [{pset}] shipped controller (TDC) vs passive: {ride_outcome_text(pset, r)}")
     for pset, t in results["targets"].items():
         for subset in (s for s in SUBSETS if s in t):
             d = t[subset]
@@ -386,7 +384,7 @@ def _set_section(pset: str, r: Mapping[str, Any]) -> list[str]:
                f"Ki = {pt['ki_V_per_Ns']:.4g} V/(N s) (loop gains kp = {pt['kp_loop']:.3f}, "
                f"ki = {pt['ki_loop']:.3f}); GM {pt['gm_db']:.1f} dB, PM {pt['pm_deg']:.0f} deg; "
                f"{pt['candidates']} candidates; method: {pt['method']}.", ""]
-    md += [f"### Nominal drive ({r['nominal']['road']})", ""] + ride_table(pset, r["nominal"]["runs"])
+    md += [f"### Nominal drive ({r['nominal']['road']})", ""] + ride_table(pset, r["nominal"]["runs"], r["nominal"]["road"])
     sw = r["sweep"]
     road = sw["road"] if isinstance(sw["road"], str) else (
         f"{len(sw['road'])} roads, ISO 8608 class:speed {', '.join(road_group(r) for r in sw['road'])}, "
@@ -450,7 +448,7 @@ def _set_section(pset: str, r: Mapping[str, Any]) -> list[str]:
            "max tyre mm | max travel mm | F err where reachable N | unreachable % | unclipped N | sat % |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s, runs in r["roads"].items():
-        card = scorecard.scorecard(pset, runs)
+        card = scorecard.scorecard(pset, runs, road=s)
         for loop, m in runs.items():
             c = card["runs"][loop]
             md.append(f"| {s} | {loop} | {_verdict(c)} | {_fmt(m['rms_sprung_accel'], '.3f')} "
@@ -486,7 +484,8 @@ def _mm(v: float | None) -> float | None:
 
 def _verdict(c: Mapping[str, Any]) -> str:
     v = c["verdict"]
-    return "reference" if v is None else ("met" if v["met"] else "**NOT met**")
+    word = scorecard.verdict_word(v)
+    return "reference" if v is None else ("**NOT met**" if word == "NOT met" else word)
 
 
 def _chg(c: Mapping[str, Any], key: str) -> str:
@@ -514,10 +513,12 @@ def _mean(v: Iterable[float | None]) -> float | None:
     return float(np.mean(xs)) if xs else None
 
 
-def ride_table(pset: str, runs: Mapping[str, Mapping[str, Any]], labels: Mapping[str, str] | None = None) -> list[str]:
-    """The ride-first table of one drive (plant_sim.sim.scorecard): outcome line, then per loop the
-    verdict, ride vs passive, and force tracking as reachable error / unreachable share / unclipped."""
-    card = scorecard.scorecard(pset, runs)
+def ride_table(pset: str, runs: Mapping[str, Mapping[str, Any]], road: str,
+               labels: Mapping[str, str] | None = None) -> list[str]:
+    """The ride-first table of one drive on `road` (plant_sim.sim.scorecard): outcome line, then per
+    loop the verdict, ride vs passive, and force tracking as reachable error / unreachable share /
+    unclipped."""
+    card = scorecard.scorecard(pset, runs, road=road)
     labels = labels or LABELS
     md = [scorecard.outcome_line(card), "",
           "| loop | verdict | RMS accel m/s^2 (vs passive) | a_w (Wk) m/s^2 (vs passive) | RMS tyre mm (vs passive) | "
@@ -534,17 +535,28 @@ def ride_table(pset: str, runs: Mapping[str, Mapping[str, Any]], labels: Mapping
     return md
 
 
-def ride_outcomes(pset: str, r: Mapping[str, Any]) -> tuple[int, int, list[str]]:
-    """(met, judged, not-met road specs) of the shipped controller over the nominal drive and every road."""
+def ride_outcomes(pset: str, r: Mapping[str, Any]) -> tuple[int, int, int, list[str]]:
+    """(met, passive, judged, not-met road specs) of the shipped controller over the nominal drive
+    and every road; "passive": not met on a road of the set's passive list, ridden like the passive
+    car (scorecard.passive_checks)."""
     drives = dict(r["roads"], **{r["nominal"]["road"]: r["nominal"]["runs"]})
-    bad, n = [], 0
+    bad, n, passive = [], 0, 0
     for spec, runs in drives.items():
-        card = scorecard.scorecard(pset, runs)
+        card = scorecard.scorecard(pset, runs, road=spec)
         if card["outcome"]["runs"]:
             n += 1
-            if not card["outcome"]["met"]:
+            if card["outcome"]["passive"]:
+                passive += 1
+            elif not card["outcome"]["met"]:
                 bad.append(spec)
-    return n - len(bad), n, bad
+    return n - len(bad) - passive, passive, n, bad
+
+
+def ride_outcome_text(pset: str, r: Mapping[str, Any]) -> str:
+    """"met on 3, passive on 1 of 5 drives; NOT met on <roads>" (ride_outcomes)."""
+    ok, passive, n, bad = ride_outcomes(pset, r)
+    return (f"met on {ok}, passive on {passive} of {n} drives"
+            + (f"; NOT met on {', '.join(bad)}" if bad else ""))
 
 
 LIMITS_HEAD = ["| set | gamma / nominal: min, p5, p50, p95, max (max/min) | oracle TDC error vs gamma: slope (n) | "
@@ -576,9 +588,8 @@ def doc_results(results: Mapping[str, Any]) -> str:
           + ". Full tables: build/report/report.md.", "",
           "### Ride against the passive car (plant_sim.sim.scorecard, plant_sim/sim/ride_targets.toml)", ""]
     for pset, r in results["sets"].items():
-        ok, n, bad = ride_outcomes(pset, r)
-        md.append(f"- **{pset}**: the shipped controller (TDC, core) meets the ride target on {ok} of {n} "
-                  f"drives of the nominal plant" + (f"; NOT met on {', '.join(bad)}" if bad else "") + ".")
+        md.append(f"- **{pset}**: the shipped controller (TDC, core) against the ride target on the nominal "
+                  f"plant's drives: {ride_outcome_text(pset, r)}.")
     md += ["", "### Force-loop targets (error where the reference was reachable, loops.TRACK_KEY)", "",
           "| set: subset | n | TDC nominal N | TDC p95 N | p95/nominal (<= 2) | as % of the reachable reference: "
           "nominal, p95, ratio (<= 2) | open loop p95 N (TDC <= half) | PI p95 N (TDC below) | TDC unstable / went passive |",
@@ -611,7 +622,7 @@ def doc_results(results: Mapping[str, Any]) -> str:
     md += [_limits_row(pset, r["limits"]) for pset, r in results["sets"].items() if "limits" in r]
     md += ["", "### Nominal drive (ISO 8608 C, 20 m/s): ride against the passive car first", ""]
     for pset, r in results["sets"].items():
-        md += [f"**{pset}**, {r['nominal']['road']}:", ""] + ride_table(pset, r["nominal"]["runs"]) + [""]
+        md += [f"**{pset}**, {r['nominal']['road']}:", ""] + ride_table(pset, r["nominal"]["runs"], r["nominal"]["road"]) + [""]
     seeds = results.get("options", {}).get("road_seeds")
     md += ["", "### Roads and speeds (nominal plant, road seeds never used to tune: "
            f"{', '.join(str(x) for x in seeds) if seeds else '5'}): TDC ride verdict, comfort a_w "
@@ -621,7 +632,7 @@ def doc_results(results: Mapping[str, Any]) -> str:
            "|---|---|---|---|---|---|---|---|---|---|"]
     for pset, r in results["sets"].items():
         for grp, specs in _road_groups(r["roads"]).items():
-            cards = [scorecard.scorecard(pset, r["roads"][s])["runs"].get("tdc") for s in specs]
+            cards = [scorecard.scorecard(pset, r["roads"][s], road=s)["runs"].get("tdc") for s in specs]
             cards = [c for c in cards if c]
             met = sum(bool(c["verdict"] and c["verdict"]["met"]) for c in cards)
             wa = _worst([c["ride"]["rms_sprung_accel"]["change"] for c in cards])
@@ -672,9 +683,8 @@ def readme_results(results: Mapping[str, Any]) -> str:
           "[docs/evaluation.md](docs/evaluation.md). Ride first (plant_sim.sim.scorecard): the shipped "
           "controller against the passive car on the nominal plant's drives.", ""]
     for pset, r in results["sets"].items():
-        ok, n, bad = ride_outcomes(pset, r)
-        tc = scorecard.scorecard(pset, r["nominal"]["runs"])["runs"]["tdc"]
-        md.append(f"- **{pset}**: ride target met on {ok} of {n} drives; nominal drive accel "
+        tc = scorecard.scorecard(pset, r["nominal"]["runs"], road=r["nominal"]["road"])["runs"]["tdc"]
+        md.append(f"- **{pset}**: ride target {ride_outcome_text(pset, r)}; nominal drive accel "
                   f"{_chg(tc, 'rms_sprung_accel')}, a_w {_chg(tc, 'rms_wk_accel')}, tyre "
                   f"{_chg(tc, 'rms_tire_deflection')} vs passive -> {_verdict(tc)}.")
     md += ["", "Force loop: error where the reference was reachable (N), share of periods where it was not, "

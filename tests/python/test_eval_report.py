@@ -164,3 +164,22 @@ def test_rerender_cli_gives_a_one_line_error(res, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(plain) in err and "summary:begin" in err
     assert plain.read_text() == "no markers\n"
+
+
+def test_report_cards_score_the_passive_path(res):
+    # the cards of make report take the road and the shipped run's passive share, as make sim's and
+    # make hil's do: a passive-list road ridden on the open bypass reads "passive", not NOT met
+    from plant_sim.evaluation import report
+    from plant_sim.sim import scorecard
+    n_passive = 0
+    for pset, r in res["sets"].items():
+        for spec, runs in r["roads"].items():
+            share = runs["tdc"]["strut_passive_share"]
+            assert 0.0 <= share <= 1.0, (pset, spec)
+            v = scorecard.scorecard(pset, runs, road=spec)["runs"]["tdc"]["verdict"]
+            if v["passive"]:
+                assert not v["met"] and share >= 0.95, (pset, spec, share)
+        ok, passive, n, bad = report.ride_outcomes(pset, r)
+        assert ok + passive + len(bad) == n
+        n_passive += passive
+    assert n_passive > 0      # the CI form's D 20 m/s drive is on seed's and low_leak's passive lists
