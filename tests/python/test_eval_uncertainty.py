@@ -21,10 +21,13 @@ def test_cases_are_reproducible_and_inside_the_box():
 
 def test_the_box_supply_stays_in_every_sets_regulation_band():
     # the sensor monitor learns the pressure sum's reference within Ps (1 +- supply_band): a box
-    # case outside it would read as a transducer offset (docs/sensor-monitor.md)
+    # case outside it would read as a transducer offset (docs/sensor-monitor.md); the box draws
+    # from the smallest band, and the draws span it
+    cases = box.sample_cases(200)
     for s in param_sets():
         band = load_params(s).actuator.supply_band
-        assert all(abs(c["supply_factor"] - 1.0) <= band for c in box.sample_cases(200))
+        assert all(abs(c["supply_factor"] - 1.0) <= band for c in cases)
+    assert max(abs(c["supply_factor"] - 1.0) for c in cases) > 0.9 * box.supply_band()
 
 
 def test_perturb_keeps_the_valve_and_the_relief_rule():
