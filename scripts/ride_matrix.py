@@ -103,6 +103,7 @@ def _rms_metrics(res, lift_deflection: float = math.inf) -> dict:
 
 
 def is_event(spec: str) -> bool:
+    """A bump or pothole road, not an ISO 8608 one."""
     return not spec.startswith("iso8608:")
 
 
@@ -131,7 +132,6 @@ def _mean_of_draws(ms: list[dict]) -> dict:
     out = {k: float(np.mean([m[k] for m in ms])) for k in ms[0]}
     if len(ms) > 1:
         out["accel_draws"] = [m["accel"] for m in ms]
-        out["tyre_draws"] = [m["tyre"] for m in ms]
     return out
 
 
@@ -198,7 +198,7 @@ def verdicts(pset: str, spec: str, row: dict) -> dict:
         fa, ft = f["accel"] / pas["accel"] - 1.0, f["tyre"] / pas["tyre"] - 1.0
         v.update(fs_accel=fa, fs_tyre=ft)
         kind = spec.split(":")
-        if kind[0] != "iso8608" or kind[1] in SAFE_CLASSES:
+        if is_event(spec) or kind[1] in SAFE_CLASSES:
             v["safe"] = bool(abs(fa) <= SAFE_BAND and abs(ft) <= SAFE_BAND)
     return v
 
@@ -299,8 +299,8 @@ def by_class(table: dict, verdict) -> dict:
     rows: dict = {}
     for (p, s), row in table.items():
         kind = s.split(":")
-        key = (p, kind[1] if kind[0] == "iso8608" else "events")
-        rows.setdefault(key, {}).setdefault(kind[2] if kind[0] == "iso8608" else s, []).append(
+        key = (p, "events" if is_event(s) else kind[1])
+        rows.setdefault(key, {}).setdefault(s if is_event(s) else kind[2], []).append(
             verdict(p, s, row))
     return rows
 

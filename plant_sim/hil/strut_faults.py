@@ -24,7 +24,7 @@ from plant_sim.control.sens_monitor import CHANNELS, N_BIAS, PRESSURES, threshol
 from plant_sim.dbcfile import value_table
 from plant_sim.physics.params import Params, load_params, param_sets
 from plant_sim.physics.sensors import (STRUT_FAULT_MODES, STRUT_SIGNALS, StrutFault, StrutFaultError,
-                                       strut_channels, strut_part)
+                                       measured_noise_sd, strut_channels, strut_part)
 
 PREFIX = "strut_"
 STRUT_FAULT_KINDS = tuple(PREFIX + m for m in STRUT_FAULT_MODES)
@@ -129,8 +129,7 @@ def pressure_drift_crossing_s(p: Params, rate: float) -> float:
     follows it at once (1 kHz parts), plus PSUM_NOISE_SD sd of the sum's noise (each reading's
     low-passed white noise and its LSB's quantisation). The onset after the reference's window."""
     ps = thresholds(p)["pressure_sum"]
-    ch = [c for c in _channels(p) if c.name in PRESSURES]
-    sd = math.sqrt(sum((c.sd * (1.0 - c.pole)) ** 2 / (1.0 - c.pole ** 2) + c.lsb ** 2 / 12.0 for c in ch))
+    sd = math.sqrt(sum(measured_noise_sd(c) ** 2 for c in _channels(p) if c.name in PRESSURES))
     return (ps["limit"] + PSUM_NOISE_SD * sd) / abs(rate)
 
 
