@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from plant_sim.evaluation import report
+from plant_sim.sim import scorecard
+
 RESULTS = Path(os.environ.get("EVAL_RESULTS", "build/report-ci/results.json"))
 LOOPS = ("tdc", "open_loop", "pi")
 
@@ -169,8 +172,6 @@ def test_rerender_cli_gives_a_one_line_error(res, tmp_path, capsys):
 def test_report_cards_score_the_passive_path(res):
     # the cards of make report take the road and the shipped run's passive share, as make sim's and
     # make hil's do: a passive-list road ridden on the open bypass reads "passive", not NOT met
-    from plant_sim.evaluation import report
-    from plant_sim.sim import scorecard
     n_passive = 0
     for pset, r in res["sets"].items():
         for spec, runs in r["roads"].items():
