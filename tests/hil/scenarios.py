@@ -98,9 +98,11 @@ ATTACKS = [
 # time constant from the ECU's start), and its window outlasts its bound (2.75 s). The chamber
 # pressures last: stuck, dropout (reads 0: its low rail), the high rail, and a drift of one
 # transducer at 1 bar/s (10 x rated per s: the pair's sum leaves Ps +- 0.3 bar, bound 1.70 s,
-# within the campaign's drift bound; at the rated 0.1 bar/s it would take 8 s).
-STRUT_ROAD = "iso8608:B:10:18:1"   # ROAD's class, speed and seed, 18 s long
-STRUT_DRIVE_S = 17.2
+# within the campaign's drift bound; at the rated 0.1 bar/s it would take 8 s). The wheel
+# accelerometer's drift last, 4 s (1.65 x the bias time constant) after the ECU's restart, so its
+# bias estimate has tracked the rated bias as the bound assumes.
+STRUT_ROAD = "iso8608:B:10:26:1"   # ROAD's class, speed and seed, 26 s long
+STRUT_DRIVE_S = 24.6
 _STRUT_SEQ = [
     dict(kind="strut_drift", start=4.0, end=7.2, channel="body_accel"),       # 1 x rated per s
     dict(kind="strut_stuck", start=7.8, end=8.0, channel="body_accel"),
@@ -113,6 +115,7 @@ _STRUT_SEQ = [
     dict(kind="strut_dropout", start=13.4, end=13.6, channel="pressure_b"),      # 0 Pa: the low rail
     dict(kind="strut_saturated", start=14.2, end=14.4, channel="pressure_a"),   # 350 bar
     dict(kind="strut_drift", start=15.0, end=17.0, channel="pressure_b", rate=1.0e5),   # 1 bar/s
+    dict(kind="strut_drift", start=21.2, end=24.4, channel="wheel_accel"),     # 1 x rated per s
 ]
 STRUT_FAULTS = []
 for _f in _STRUT_SEQ:
