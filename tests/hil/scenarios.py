@@ -94,13 +94,13 @@ ATTACKS = [
 # sensor monitor must detect each on its channel, for its reason (ST_SensMon), within the
 # supervisor's bounds with the monitor's latency (plant_sim.hil.rig EXPECT). The verdict is
 # latched until the ECU restarts, so a kill_ecu (SIGKILL, restart at its end) follows every one.
-# Drift first: its latency bound assumes the estimator has tracked the part's rated bias (2.42 s
-# time constant from the ECU's start), and its window outlasts its bound (2.75 s). The chamber
-# pressures last: stuck, dropout (reads 0: its low rail), the high rail, and a drift of one
-# transducer at 1 bar/s (10 x rated per s: the pair's sum leaves Ps +- 0.3 bar, bound 1.70 s,
-# within the campaign's drift bound; at the rated 0.1 bar/s it would take 8 s). The wheel
-# accelerometer's drift last, 4 s (1.65 x the bias time constant) after the ECU's restart, so its
-# bias estimate has tracked the rated bias as the bound assumes.
+# The body accelerometer's drift first: its latency bound assumes the estimator has tracked the
+# part's rated bias (2.42 s time constant from the ECU's start), and its window outlasts its bound
+# (2.75 s). The chamber pressures after the other faults: stuck, dropout (reads 0: its low rail),
+# the high rail, and a drift of one transducer at 1 bar/s (10 x rated per s: the pair's sum leaves
+# Ps +- 0.3 bar, bound 1.70 s, within the campaign's drift bound; at the rated 0.1 bar/s it would
+# take 8 s). The wheel accelerometer's drift last, 4 s (1.65 x the bias time constant) after the
+# ECU's restart, so its bias estimate has tracked the rated bias as the bound assumes.
 STRUT_ROAD = "iso8608:B:10:26:1"   # ROAD's class, speed and seed, 26 s long
 STRUT_DRIVE_S = 24.6
 _STRUT_SEQ = [
