@@ -251,8 +251,15 @@ def supervisor_timing(tr: trace_mod.Trace, codec: Codec, t_fault: float, t_clear
     # it (the ECU's timer keeps stepping while data is missing)
     period_s = PERIOD_US * 1e-6
     during = np.array([t for t, _ in cmd if t_fault - period_s <= t < end + period_s])
+
+    def steps(t_event: float | None) -> int | None:
+        """The ECU's steps (a command each) after its answer to the last sample, up to t_event: the
+        supervisor's contract counts steps, which a stalled host stretches in time but not in number."""
+        return None if t_event is None else sum(1 for t, _ in cmd if t_fault - period_s < t <= t_event) - 1
+
     return dict(detect_ms=_ms(detect, t_fault), passive_ms=_ms(passive, t_fault),
                 zero_v_ms=_ms(zero_v, t_fault), failsafe_ms=_ms(failsafe, t_fault),
+                passive_steps=steps(passive), zero_v_steps=steps(zero_v),
                 recover_ms=_ms(recover, t_clear) if t_clear is not None else None,
                 cmd_period_us_max_during=float(np.diff(during).max() * 1e6) if during.size > 1 else None,
                 step_late_flags=sum(1 for _, _, w in st if w & FLAG["STEP_LATE"]))

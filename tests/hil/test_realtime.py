@@ -125,10 +125,21 @@ def test_perturbed_source(perturbed):
     detect, passive, zero_v, recover = _bounds(r)
     i = r.get("interruption")
     if kind in ("stop", "gap_20ms"):
+        # strut passive and the ramp to 0 V in the ECU's steps (the answer to the last sample, then
+        # the millisecond bound's steps, which count from the first sample missed) and, natively,
+        # in wall time: in the VM the guest's stalls stretch the fallback timer's steps (official
+        # CI 2026-12-18: 0 V 79.8 ms against 78.1, the ECU 708 deadlines missed, one 14.7 ms late)
+        from plant_sim.hil import bounds, rig
         assert i["detect_ms"] is not None and i["detect_ms"] <= detect, i
-        assert i["passive_ms"] is not None and i["passive_ms"] <= passive, i
+        assert i["passive_steps"] is not None and \
+            i["passive_steps"] <= (rig.BOUND_PASSIVE_MS + bounds.STEP_MS) / bounds.STEP_MS, i
+        if not IN_VM:
+            assert i["passive_ms"] is not None and i["passive_ms"] <= passive, i
         if kind == "stop":
-            assert i["zero_v_ms"] is not None and i["zero_v_ms"] <= zero_v, i
+            assert i["zero_v_steps"] is not None and \
+                i["zero_v_steps"] <= (rig.BOUND_ZERO_V_MS + bounds.STEP_MS) / bounds.STEP_MS, i
+            if not IN_VM:
+                assert i["zero_v_ms"] is not None and i["zero_v_ms"] <= zero_v, i
             assert i["failsafe_ms"] is not None, i
         else:
             if not IN_VM:       # in the VM the guest's stalls keep restarting the qualification

@@ -81,4 +81,7 @@ def test_supervisor_timing_of_a_stop():
     frames.append(_status(t_fault + 31e-3, 1, state=3))                                   # FAILSAFE
     s = rp.supervisor_timing(tr.Trace(frames=frames, other_lines=[]), CODEC, t_fault, None)
     assert (s["passive_ms"], s["detect_ms"], s["zero_v_ms"], s["failsafe_ms"]) == (1.0, 9.0, 30.0, 31.0)
+    # after the answer to the last sample (4.3 ms): the passive command is the ECU's next step, 0 V
+    # the one after it, however long the host took between them
+    assert (s["passive_steps"], s["zero_v_steps"]) == (1, 2)
     assert s["recover_ms"] is None
