@@ -337,6 +337,9 @@ class _CodecAdapter:
 #   oscillates at ~170 Hz, +/-10 V within 25 ms, seen after an ECU restart in CI, 2026-12-17).
 #   Until a command echoes the chassis frame of its own tick, one that echoes an older frame is
 #   counted (rx_cmd_late), not applied, and the wait goes on for the genuine answer.
+#   The same while forged RIG_Ticks are about and CONFLICT_HOLD periods after the last one: the
+#   ECU's answers to them can leave one of its commands in flight, and taking each late answer for
+#   the next tick's kept lockstep a period behind after a flood (24 ms, official CI 2026-12-18).
 # - A CRC-valid command with a signal beyond its DBC minimum/maximum (the ECU clamps: CMD_Voltage
 #   +/-10 V) is a forged one (random data passes CRC-8 1 time in 256): a second sender, not applied.
 # - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick, PLANT_Auth) is never
@@ -487,6 +490,7 @@ class PlantNode:
         self._cmd_tick = self._st_tick = -2      # tick the newest accepted command / status answered
         self._conflict_until = -1                # no command applied before this step
         self._repair = False                     # lockstep: a wait ended unanswered, pairing unsure
+        self._tick_conflict_until = -1           # lockstep: forged RIG_Ticks, pairing unsure before this step
         self._cmd_range = {sg.name: (float(sg.minimum), float(sg.maximum)) for sg in
                            self.codec.codec.db.get_message_by_frame_id(ID_CMD).signals
                            if sg.minimum is not None and sg.maximum is not None}
@@ -802,7 +806,8 @@ class PlantNode:
                 c["rx_auth_missing"] += 1
                 self._report(k, "auth_ecu_missing", "no ECU_Auth verified for the commands of "
                              f"{supervisor.load().rx.auth_miss_windows} windows")
-        if self._repair and tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] != 0:
+        if (self._repair or (not self.realtime and k < self._tick_conflict_until)) and \
+                tick - self._chs_sent_k[int(d["CMD_SensorCounter"])] != 0:
             c["rx_cmd_late"] += 1        # the ECU's answer to an earlier tick: wait on for this one's
             return None
         # only now is it this tick's answer; a second sender's frame must not end the wait for
@@ -861,11 +866,14 @@ class PlantNode:
 
     def _second_sender(self, fid: int, k: int, why: str) -> None:
         """Count (and report once per ID and reason) a sign of a second sender of `fid`; for
-        ECU_ValveCmd, hold the passive path for CONFLICT_HOLD periods."""
+        ECU_ValveCmd, hold the passive path for CONFLICT_HOLD periods; for RIG_Tick, pair the
+        ECU's commands with their ticks by the chassis frame they echo for as long."""
         name = NAMES[fid]
         self.second_sender_frames[name] += 1
         if fid == ID_CMD:
             self._conflict_until = k + CONFLICT_HOLD
+        elif fid == ID_TICK:
+            self._tick_conflict_until = k + CONFLICT_HOLD
         self._report(k, "second_sender", f"a second sender of {name} (0x{fid:03X}): {why}"
                      + ("; no command applied while it lasts (valve 0 V, bypass open)" if fid == ID_CMD else ""),
                      id=name, why=why)
@@ -998,7 +1006,10 @@ class PlantNode:
                     self.c["sent_tick"] += 1
                 self._tick_sent = k
                 st["answered"] = False
-                timeout = self.ecu_timeout_s if alive else self.silent_timeout_s
+                # the ECU answered the tick before (applied or not: a conflict hold refuses its
+                # commands) is alive: a short wait would end before its answer on a slow host,
+                # which then lands in the next period (after a flood, official CI 2026-12-18)
+                timeout = self.ecu_timeout_s if alive or not self._repair else self.silent_timeout_s
                 end = t_send + timeout
                 while True:
                     rem = end - time.perf_counter()

@@ -161,9 +161,10 @@ def test_frames_with_the_nodes_own_id_are_a_second_sender():
     assert c["second_sender_frames"]["PLANT_Chassis"] == c["rx_frames_PLANT_Chassis"] == attacker.sent > 0
 
 
-def _scripted(answer, steps: int = 60):
+def _scripted(answer, steps: int = 60, forged_tick_at: int | None = None):
     """The node against a scripted lockstep ECU: answer(k, last_chassis_counter) -> list of
-    (counter, echo, voltage, strut) commands sent for RIG_Tick k."""
+    (counter, echo, voltage, strut) commands sent for RIG_Tick k; forged_tick_at: a RIG_Tick of
+    another sender on the bus before the answer to that tick."""
     channel = f"node-script-{os.getpid()}-{id(answer)}"
     ecu = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     codec = Codec()
@@ -179,6 +180,8 @@ def _scripted(answer, steps: int = 60):
                 last_chs = msg.data[1] & 0x0F
             elif msg.arbitration_id == ID_TICK:
                 k = msg.data[0] | (msg.data[1] << 8)
+                if k == forged_tick_at:
+                    ecu.send(codec.encode_tick(k))
                 for ctr, echo, v, strut in answer(k, last_chs):
                     ecu.send(codec.encode_valve_cmd(v, 0.0, ctr, echo, strut_active=strut))
 
@@ -294,6 +297,32 @@ def test_after_an_unanswered_tick_a_late_answer_is_not_taken_for_this_ticks():
     assert abs(rec["u"][51] - v(51)) < mv / 2 and rec["strut"][51] == 1
     assert np.allclose(rec["u"][52:80], [v(k) for k in range(52, 80)], rtol=0, atol=mv / 2)
     assert c["rx_cmd_extra"] == c["rx_cmd_repeated"] == c["conflict_steps"] == 0
+
+
+def test_after_a_forged_tick_a_late_answer_is_not_taken_for_this_ticks():
+    """The tick flood of the bus test (official CI 2026-12-18): the ECU, having answered forged
+    RIG_Ticks, ran a command behind, each answer to tick k-1 arriving after RIG_Tick k and taken
+    for its answer, for 24 periods after the flood. Here a forged RIG_Tick comes at tick 30 and
+    the 'ECU' answers tick k-1 at tick k for ticks 31-33, catching up at 34: the node applies no
+    answer to an earlier tick (rx_cmd_late), and tick 34's own command."""
+    def v(k):
+        return round(0.01 * k, 3)
+
+    def answer(k, last_chs):
+        # tick 30: its answer to the forged tick (counter 30), its own held back (31) ...
+        if 31 <= k <= 34:
+            late = [(k & 15, (last_chs - 1) & 15, v(k - 1), True)]
+            return late + ([((k + 1) & 15, last_chs, v(k), True)] if k == 34 else [])
+        return [((k + (k > 34)) & 15, last_chs, v(k), True)]
+
+    res = _scripted(answer, steps=60, forged_tick_at=30)
+    c, rec = res["counters"], res["rec"]
+    assert c["second_sender_frames"]["RIG_Tick"] == 1
+    assert c["rx_cmd_late"] == 4
+    mv = 1e-3
+    assert not any(abs(rec["u"][k] - v(k - 1)) < mv / 2 for k in range(31, 34))
+    assert abs(rec["u"][34] - v(34)) < mv / 2
+    assert np.allclose(rec["u"][35:60], [v(k) for k in range(35, 60)], rtol=0, atol=mv / 2)
 
 
 def test_a_forged_counter_jump_ahead_of_the_genuine_answer_is_never_applied():
