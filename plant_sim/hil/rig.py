@@ -170,6 +170,9 @@ def iface_up(iface: str) -> bool:
 
 # cangen floods: babble on a foreign ID (its `id`, default 050), the attacks on RIG_Tick and ECU_ValveCmd
 FLOOD_IDS: dict[str, int | None] = {"babble": None, "tick_flood": ID_TICK, "cmd_flood": ID_CMD}
+# steps after a tick flood's window in which its traces are looked for: frames cangen sent before
+# the rig stopped it, the ECU's answers to forged ticks
+FLOOD_TAIL_STEPS = 500
 
 
 def _dlc(fid: int) -> int:
@@ -832,17 +835,17 @@ def consistency(tr: Trace, counters: dict[str, Any], ecus: Sequence[dict[str, An
     return {**out, "all_ok": all(v["ok"] for v in out.values())}
 
 
-def genuine_ticks(tr: Trace, faults: Sequence[Fault]) -> tuple[Trace, int, int | None]:
+def genuine_ticks(tr: Trace, faults: Sequence[Fault]) -> tuple[Trace, int, list[int]]:
     """(tr with only the plant node's RIG_Tick frames, each carrying its step k, the number of
-    them, the step of the first forged one or None). The node sends index k at step k, or k - ks
+    them, the step of each forged one in trace order). The node sends index k at step k, or k - ks
     after a tick_restart at ks (plant_sim.hil.node); any other RIG_Tick is forged (tick_flood),
     so it does not move the simulated clock the report reads and a restarted index counts on.
     Only for a drive with a tick_flood or tick_restart (elsewhere the trace as recorded)."""
     if not any(f.kind in ("tick_flood", "tick_restart") for f in faults):
-        return tr, sum(1 for f in tr.frames if f.id == ID_TICK and not f.ext and not f.rtr), None
+        return tr, sum(1 for f in tr.frames if f.id == ID_TICK and not f.ext and not f.rtr), []
     codec = Codec()
     restarts = sorted(int(round(f.start * 1000)) for f in faults if f.kind == "tick_restart")
-    frames, k, first_forged = [], 0, None
+    frames, k, forged = [], 0, []
     for f in tr.frames:
         if f.id == ID_TICK and not f.ext and not f.rtr:
             ks = max((s for s in restarts if s <= k), default=0)
@@ -850,14 +853,14 @@ def genuine_ticks(tr: Trace, faults: Sequence[Fault]) -> tuple[Trace, int, int |
                     int(codec.decode_frame(ID_TICK, f.data)["TICK_Index"]) == (k - ks) & 0xFFFF:
                 frames.append(dataclasses.replace(f, data=codec.encode_frame("RIG_Tick", {"TICK_Index": k & 0xFFFF})[1]))
                 k += 1
-            elif first_forged is None:
-                first_forged = k - 1
+            else:
+                forged.append(k - 1)
             continue
         frames.append(f)
-    return dataclasses.replace(tr, frames=frames), k, first_forged
+    return dataclasses.replace(tr, frames=frames), k, forged
 
 
-def ecu_caught_up(gen: Trace, start: int, horizon: int = 500) -> int:
+def ecu_caught_up(gen: Trace, start: int, horizon: int = FLOOD_TAIL_STEPS) -> int:
     """The first step from `start` on after which the ECU answers one RIG_Tick per step again (gen:
     genuine_ticks' trace). During a tick flood it also answers forged ticks (vecu: one command per
     drain of queued ticks), so several of its commands share a step: for the ECU the flood ends
@@ -875,18 +878,22 @@ def first_bad_command(gen: Trace) -> int | None:
                  if f.id == ID_CMD and not codec.frame_ok(f.id, f.data)), None)
 
 
-def judged_windows(gen: Trace, faults: Sequence[Fault], first_forged: int | None) -> list[Fault]:
-    """The fault windows as the ECU met them (gen, first_forged: genuine_ticks'): a cangen flood
-    starts with its first forged frame on the bus (cangen's start-up takes several simulated ms
-    after the rig launches it), a tick flood ends where the ECU answers one tick per step again."""
-    onset = {"tick_flood": first_forged, "cmd_flood": first_bad_command(gen)}
+def judged_windows(gen: Trace, faults: Sequence[Fault], forged: Sequence[int]) -> list[Fault]:
+    """The fault windows as the ECU met them (gen, forged: genuine_ticks'): a cangen flood starts
+    with its first forged frame on the bus (cangen's start-up takes several simulated ms after the
+    rig launches it); a tick flood ends at the first genuine tick after its last forged one (a
+    frame cangen sent before the rig stopped it can come after the window's end) or where the ECU
+    answers one tick per step again, whichever is later."""
+    onset = {"tick_flood": forged[0] if forged else None, "cmd_flood": first_bad_command(gen)}
     out = []
     for f in faults:
         k0 = onset.get(f.kind)
         if k0 is not None:
             f = dataclasses.replace(f, start=k0 / 1000)
         if f.kind == "tick_flood":
-            f = dataclasses.replace(f, end=max(f.end, ecu_caught_up(gen, int(round(f.end * 1000))) / 1000))
+            ke = int(round(f.end * 1000))
+            last = max((k for k in forged if k < ke + FLOOD_TAIL_STEPS), default=ke - 1)
+            f = dataclasses.replace(f, end=max(ke, last + 1, ecu_caught_up(gen, ke)) / 1000)
         out.append(f)
     return out
 
@@ -910,9 +917,9 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
     The strut check is in frame order (a tick flood makes several commands share a step).
     Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
     codec = Codec()
-    gen, n_genuine, first_forged = genuine_ticks(tr, faults)
-    forged = sum(1 for f in tr.frames if f.id == ID_TICK and not f.ext and not f.rtr) - n_genuine
-    faults = judged_windows(gen, faults, first_forged)
+    gen, n_genuine, forged_steps = genuine_ticks(tr, faults)
+    forged = len(forged_steps)
+    faults = judged_windows(gen, faults, forged_steps)
     tr = gen
     tags = sim_step_tags(tr)
     st_kl: list[int] = []

@@ -42,7 +42,8 @@ def attacks():
     rec = dict(np.load(out / "plant.npz"))
     node = json.loads((out / "node.json").read_text())
     # the rig's own report, judged on the genuine ticks in the windows the ECU met
-    # (rig.judged_windows: a flood from its first forged frame to the ECU's catching up)
+    # (rig.judged_windows: a flood from its first forged frame to its last one or the ECU's
+    # catching up, whichever is later)
     freps = report["hil"]["faults"]
     for fr in freps:
         print(f"\nattack {fr['kind']:<12} {fr['target']:<8} {fr['start_ms']}-{fr['end_ms']} ms: detect "

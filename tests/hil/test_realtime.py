@@ -130,6 +130,11 @@ def test_perturbed_source(perturbed):
         # in wall time: in the VM the guest's stalls stretch the fallback timer's steps (official
         # CI 2026-12-18: 0 V 79.8 ms against 78.1, the ECU 708 deadlines missed, one 14.7 ms late)
         from plant_sim.hil import bounds, rig
+        # natively the ECU is ACTIVE when the stream stops; in the VM its own stalls may have
+        # timed it out before (docs/hil.md), and then the steps below come for free
+        print(f"\n{kind}: strut active before the interruption: {i['strut_active_before']}")
+        if not IN_VM:
+            assert i["strut_active_before"], i
         assert i["detect_ms"] is not None and i["detect_ms"] <= detect, i
         assert i["passive_steps"] is not None and \
             i["passive_steps"] <= (rig.BOUND_PASSIVE_MS + bounds.STEP_MS) / bounds.STEP_MS, i

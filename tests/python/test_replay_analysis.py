@@ -84,4 +84,5 @@ def test_supervisor_timing_of_a_stop():
     # after the answer to the last sample (4.3 ms): the passive command is the ECU's next step, 0 V
     # the one after it, however long the host took between them
     assert (s["passive_steps"], s["zero_v_steps"]) == (1, 2)
+    assert s["strut_active_before"]
     assert s["recover_ms"] is None
