@@ -1006,10 +1006,7 @@ class PlantNode:
                     self.c["sent_tick"] += 1
                 self._tick_sent = k
                 st["answered"] = False
-                # the ECU answered the tick before (applied or not: a conflict hold refuses its
-                # commands) is alive: a short wait would end before its answer on a slow host,
-                # which then lands in the next period (after a flood, official CI 2026-12-18)
-                timeout = self.ecu_timeout_s if alive or not self._repair else self.silent_timeout_s
+                timeout = self.ecu_timeout_s if alive else self.silent_timeout_s
                 end = t_send + timeout
                 while True:
                     rem = end - time.perf_counter()

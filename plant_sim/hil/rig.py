@@ -863,12 +863,22 @@ def genuine_ticks(tr: Trace, faults: Sequence[Fault]) -> tuple[Trace, int, list[
 def ecu_caught_up(gen: Trace, start: int, horizon: int = FLOOD_TAIL_STEPS) -> int:
     """The first step from `start` on after which the ECU answers one RIG_Tick per step again (gen:
     genuine_ticks' trace). During a tick flood it also answers forged ticks (vecu: one command per
-    drain of queued ticks), so several of its commands share a step: for the ECU the flood ends
-    where that stops."""
+    drain of queued ticks): commands beyond one per genuine tick, and for the ECU the flood ends
+    where those stop. A second command in a step after one without is not such a command but the
+    ECU's late answer to the tick before, whose wait ended first (the node waits 3 ms while it
+    counts the ECU silent, as in a flood's conflict hold: too short on a slow guest, official CI
+    2026-12-18, where a step counted so put the end 24 ms after the flood)."""
     codec = Codec()
     per = Counter(int(k) for f, k in zip(gen.frames, sim_step_tags(gen))
                   if f.id == ID_CMD and start <= k < start + horizon and codec.frame_ok(f.id, f.data))
-    return max((k for k, n in per.items() if n > 1), default=start - 1) + 1
+    owed, last = 0, start - 1          # owed: genuine ticks before this one not answered yet
+    for k in range(start, start + horizon):
+        n = per.get(k, 0)
+        answered = min(n, 1 + owed)
+        if n > answered:               # more commands than genuine ticks so far
+            last = k
+        owed += 1 - answered
+    return last + 1
 
 
 def first_bad_command(gen: Trace) -> int | None:

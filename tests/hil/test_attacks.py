@@ -135,10 +135,9 @@ def test_tick_flood_leaves_no_backlog(attacks):
     """A full-rate flood of forged RIG_Tick (scenarios.ATTACKS, 5 kHz): vecu steps once per drain
     of queued ticks, so it has no queue of forged ticks to answer after the flood (before, at 1
     kHz, it answered them for 0.2-0.4 s and desynchronised lockstep): one command per genuine
-    tick again within the qualification time of the last forged tick (the node pairs commands
-    with their ticks by the chassis frame they echo while forged ticks are about: before, a
-    command in flight left lockstep a period behind for 24 ms, official CI 2026-12-18), every
-    genuine tick answered or counted, and the flood reported by the node."""
+    tick again within the qualification time of the last forged tick (rig.ecu_caught_up: no
+    command beyond the genuine ticks; a late answer to the tick before is not one), every genuine
+    tick answered or counted, and the flood reported by the node."""
     from plant_sim.bus.trace import ID_TICK
     from plant_sim.hil import bounds, rig
     i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "tick_flood")
