@@ -338,8 +338,8 @@ class _CodecAdapter:
 #   Until a command echoes the chassis frame of its own tick, one that echoes an older frame is
 #   counted (rx_cmd_late), not applied, and the wait goes on for the genuine answer.
 #   The same while forged RIG_Ticks are about and CONFLICT_HOLD periods after the last one: the
-#   ECU's answers to them can leave one of its commands in flight, and taking each late answer for
-#   the next tick's kept lockstep a period behind after a flood (24 ms, official CI 2026-12-18).
+#   ECU's answers to them can leave one of its commands in flight, and taking each late answer
+#   for the next tick's would keep lockstep a period behind after a flood.
 # - A CRC-valid command with a signal beyond its DBC minimum/maximum (the ECU clamps: CMD_Voltage
 #   +/-10 V) is a forged one (random data passes CRC-8 1 time in 256): a second sender, not applied.
 # - A frame with one of the node's own IDs (PLANT_Chassis, PLANT_Actuator, RIG_Tick, PLANT_Auth) is never

@@ -257,12 +257,12 @@ def supervisor_timing(tr: trace_mod.Trace, codec: Codec, t_fault: float, t_clear
         supervisor's contract counts steps, which a stalled host stretches in time but not in number."""
         return None if t_event is None else sum(1 for t, _ in cmd if t_fault - period_s < t <= t_event) - 1
 
-    before = [d for t, d in cmd if t < t_fault]
+    last_before = next((d for t, d in reversed(cmd) if t < t_fault), None)
     return dict(detect_ms=_ms(detect, t_fault), passive_ms=_ms(passive, t_fault),
                 zero_v_ms=_ms(zero_v, t_fault), failsafe_ms=_ms(failsafe, t_fault),
                 passive_steps=steps(passive), zero_v_steps=steps(zero_v),
                 # the strut active at the interruption: else its passive and 0 V come for free
-                strut_active_before=bool(before) and int(before[-1]["CMD_StrutActive"]) == 1,
+                strut_active_before=last_before is not None and int(last_before["CMD_StrutActive"]) == 1,
                 recover_ms=_ms(recover, t_clear) if t_clear is not None else None,
                 cmd_period_us_max_during=float(np.diff(during).max() * 1e6) if during.size > 1 else None,
                 step_late_flags=sum(1 for _, _, w in st if w & FLAG["STEP_LATE"]))

@@ -927,7 +927,7 @@ def fault_report(tr: Trace, faults: Sequence[Fault], rec: dict[str, np.ndarray],
     The strut check is in frame order (a tick flood makes several commands share a step).
     Frames are decoded with the DBC's codec (E2E-checked; a frame that fails is not used)."""
     codec = Codec()
-    gen, n_genuine, forged_steps = genuine_ticks(tr, faults)
+    gen, _, forged_steps = genuine_ticks(tr, faults)
     forged = len(forged_steps)
     faults = judged_windows(gen, faults, forged_steps)
     tr = gen

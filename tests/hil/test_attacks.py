@@ -38,7 +38,7 @@ def attacks():
     report = rig.analyse_dir(out, plots=False, offline=False, latest=False)
     faults = nodemod.parse_faults(scenarios.ATTACKS)
     tr = trace.read(out / "trace.log")
-    gen, n_ticks, _ = rig.genuine_ticks(tr, faults)
+    gen, n_ticks, forged = rig.genuine_ticks(tr, faults)
     rec = dict(np.load(out / "plant.npz"))
     node = json.loads((out / "node.json").read_text())
     # the rig's own report, judged on the genuine ticks in the windows the ECU met
@@ -50,7 +50,8 @@ def attacks():
               f"{fr.get('detect_ms')} ms, left ACTIVE {fr.get('left_active_ms')}, passive {fr.get('passive_ms')}, "
               f"0 V {fr.get('zero_v_ms')}, recovered {fr.get('recover_ms')} ms after the end (bounds "
               f"{fr['bounds_ms']}), flags seen {fr.get('flags_seen', 0):#x}: {'ok' if fr['ok'] else 'FAIL'}")
-    return dict(report=report, trace=tr, gen=gen, n_ticks=n_ticks, freps=freps, rec=rec, node=node)
+    return dict(report=report, trace=tr, gen=gen, n_ticks=n_ticks, forged=forged, freps=freps, rec=rec,
+                node=node)
 
 
 def _status(gen):
@@ -79,10 +80,9 @@ def _window(attacks, i):
 
 
 def test_every_genuine_tick_found_and_the_flood_forged_some(attacks):
-    from plant_sim.bus.trace import ID_TICK
     c = attacks["node"]["counters"]
     assert attacks["n_ticks"] == c["sent_tick"] == c["samples"]
-    forged = sum(1 for f in attacks["trace"].frames if f.id == ID_TICK) - attacks["n_ticks"]
+    forged = len(attacks["forged"])
     assert forged > 0
     # the plant node saw them too: a second sender of its own ID, reported (those its receive
     # queue did not drop during the floods, which it counts: rx_lost)
@@ -138,12 +138,11 @@ def test_tick_flood_leaves_no_backlog(attacks):
     tick again within the qualification time of the last forged tick (rig.ecu_caught_up: no
     command beyond the genuine ticks; a late answer to the tick before is not one), every genuine
     tick answered or counted, and the flood reported by the node."""
-    from plant_sim.bus.trace import ID_TICK
     from plant_sim.hil import bounds, rig
     i = next(j for j, a in enumerate(scenarios.ATTACKS) if a["kind"] == "tick_flood")
     end = int(round(scenarios.ATTACKS[i]["end"] * 1000))
     caught = rig.ecu_caught_up(attacks["gen"], end)
-    forged = sum(1 for f in attacks["trace"].frames if f.id == ID_TICK) - attacks["n_ticks"]
+    forged = len(attacks["forged"])
     c = attacks["node"]["counters"]
     print(f"\ntick flood: {forged} forged RIG_Tick on the bus, node saw "
           f"{c['second_sender_frames']['RIG_Tick']} (rx_lost {c['rx_lost']}); ECU one command per "

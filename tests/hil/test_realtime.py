@@ -115,6 +115,13 @@ def _bounds(r):
             rig.BOUND_ZERO_V_MS + ramp_late + lat, rig.BOUND_RECOVER_MS + lat)
 
 
+def _steps_bound(bound_ms):
+    """A millisecond bound (counted from the first sample missed) in the ECU's steps after its
+    answer to the last sample, one period earlier (replay.supervisor_timing's *_steps)."""
+    from plant_sim.hil import bounds
+    return (bound_ms + bounds.STEP_MS) / bounds.STEP_MS
+
+
 def test_perturbed_source(perturbed):
     """stop: timeout flag, strut passive, 0 V, FAILSAFE within the lockstep bounds; a 20 ms hold:
     timeout, strut passive, then (natively) ACTIVE again within the lockstep bound; a 2 ms hold (below the 3.5 ms RX timeout): the ECU
@@ -125,24 +132,21 @@ def test_perturbed_source(perturbed):
     detect, passive, zero_v, recover = _bounds(r)
     i = r.get("interruption")
     if kind in ("stop", "gap_20ms"):
-        # strut passive and the ramp to 0 V in the ECU's steps (the answer to the last sample, then
-        # the millisecond bound's steps, which count from the first sample missed) and, natively,
-        # in wall time: in the VM the guest's stalls stretch the fallback timer's steps (official
-        # CI 2026-12-18: 0 V 79.8 ms against 78.1, the ECU 708 deadlines missed, one 14.7 ms late)
-        from plant_sim.hil import bounds, rig
+        # strut passive and the ramp to 0 V in the ECU's steps and, natively, in wall time: in
+        # the VM the guest's stalls stretch the fallback timer's steps (official CI 2026-12-18:
+        # 0 V 79.8 ms against 78.1, the ECU 708 deadlines missed, one 14.7 ms late)
+        from plant_sim.hil import rig
         # natively the ECU is ACTIVE when the stream stops; in the VM its own stalls may have
         # timed it out before (docs/hil.md), and then the steps below come for free
         print(f"\n{kind}: strut active before the interruption: {i['strut_active_before']}")
         if not IN_VM:
             assert i["strut_active_before"], i
         assert i["detect_ms"] is not None and i["detect_ms"] <= detect, i
-        assert i["passive_steps"] is not None and \
-            i["passive_steps"] <= (rig.BOUND_PASSIVE_MS + bounds.STEP_MS) / bounds.STEP_MS, i
+        assert i["passive_steps"] is not None and i["passive_steps"] <= _steps_bound(rig.BOUND_PASSIVE_MS), i
         if not IN_VM:
             assert i["passive_ms"] is not None and i["passive_ms"] <= passive, i
         if kind == "stop":
-            assert i["zero_v_steps"] is not None and \
-                i["zero_v_steps"] <= (rig.BOUND_ZERO_V_MS + bounds.STEP_MS) / bounds.STEP_MS, i
+            assert i["zero_v_steps"] is not None and i["zero_v_steps"] <= _steps_bound(rig.BOUND_ZERO_V_MS), i
             if not IN_VM:
                 assert i["zero_v_ms"] is not None and i["zero_v_ms"] <= zero_v, i
             assert i["failsafe_ms"] is not None, i

@@ -300,9 +300,9 @@ def test_after_an_unanswered_tick_a_late_answer_is_not_taken_for_this_ticks():
 
 
 def test_after_a_forged_tick_a_late_answer_is_not_taken_for_this_ticks():
-    """The tick flood of the bus test (official CI 2026-12-18): the ECU, having answered forged
-    RIG_Ticks, ran a command behind, each answer to tick k-1 arriving after RIG_Tick k and taken
-    for its answer, for 24 periods after the flood. Here a forged RIG_Tick comes at tick 30 and
+    """The tick flood of the bus test: an ECU that answered forged RIG_Ticks can run a command
+    behind, each answer to tick k-1 arriving after RIG_Tick k, which the node would take for tick
+    k's. Here a forged RIG_Tick comes at tick 30 and
     the 'ECU' answers tick k-1 at tick k for ticks 31-33, catching up at 34: the node applies no
     answer to an earlier tick (rx_cmd_late), and tick 34's own command."""
     def v(k):
