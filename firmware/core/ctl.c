@@ -78,6 +78,7 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
     s->cue_rough = 0U;
     s->contact = false;
     s->step_armed = false;
+    s->step_window = false;
     s->settle_age = 0U;
 }
 
@@ -146,6 +147,7 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
             s->strut_active = false;
             s->sched_age = s->road_step ? cfg->sched.sched_step_age : 0U;
             s->step_armed = s->road_step;
+            s->step_window = s->road_step;
         }
     } else if (s->road_step) {
         /* passive for dwell - step_age periods after the last road step, never shortening a
@@ -157,9 +159,13 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
         s->strut_active = true;
         s->sched_age = 0U;
         s->step_armed = false;
+        s->step_window = false;
         to_active = true;
     } else {
         /* passive, and staying passive */
+    }
+    if (s->sched_age >= cfg->sched.sched_dwell) {
+        s->step_window = false;     /* the trip's window is over: the follow again */
     }
     /* passive after a road step's trip: the tyre's re-contact (the far edge, or the wheel landing
      * in the pothole) ends the window at most dwell - sched_contact_age periods later */
@@ -348,7 +354,9 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
          * the piston's own flow, so the bypass carries almost none and the strut is nearly
          * force-free; nothing is tracked (a clipped follow is no valve fault: sat = false) and the
          * loop's memory follows the inputs, so the loop starts bumpless from the follow voltage */
-        ua = (q16_16_t)fxp_clamp64(piston_flow_voltage(cfg, vrel), valve_limit(cfg));
+        /* ... but in a road step's window 0 V: there the estimate's vrel is off by the edge and
+         * a follow of it is a force of the wrong sign; the plain open bypass rides it */
+        ua = s->step_window ? 0 : (q16_16_t)fxp_clamp64(piston_flow_voltage(cfg, vrel), valve_limit(cfg));
         tdc_restart(s, f_counts, vrel, ua);
         *sat = false;
     } else {

@@ -359,6 +359,8 @@ typedef struct {
     uint32_t cue_rough;             /* filtered |wheel innovation|, Q16.16 counts (<= 2^31) */
     bool contact;                   /* the last observation's innovation > sched_contact_innov */
     bool step_armed;                /* passive since a road step's trip, no re-contact yet */
+    bool step_window;               /* passive since a road step's trip, until active again or
+                                     * the dwell's end: the valve at 0 V, not the follow */
     uint16_t settle_age;            /* periods on the settling path since ctl_reset (saturates
                                      * at sched_settle) */
 } ecu_tdc_state_t;

@@ -114,6 +114,7 @@ class GoldenController:
         self.cue_rough = 0       # filtered |wheel innovation|, Q16.16 counts (ctl.c cue_rough)
         self.contact = False     # the last observation's innovation above sched_contact
         self.step_armed = False  # passive since a road step's trip, no re-contact yet
+        self.step_window = False  # since a road step's trip, until active or the dwell's end: 0 V
 
     def _observe(self, x3: float, wheel_innov: int) -> bool:
         """The road-step detector (ctl_observe_tyre, ctl_observe_wheel): a pothole edge or a kerb.
@@ -144,6 +145,7 @@ class GoldenController:
                 self.strut_active = False
                 self.sched_age = self.sched_step_age if step else 0
                 self.step_armed = step
+                self.step_window = step
         elif step:
             # passive for step_dwell after the last step (never shortening a longer dwell)
             self.sched_age = min(self.sched_age, self.sched_step_age)
@@ -151,7 +153,10 @@ class GoldenController:
             self.strut_active = True
             self.sched_age = 0
             self.step_armed = False
+            self.step_window = False
             return True
+        if self.sched_age >= self.sched_dwell:
+            self.step_window = False     # the trip's window is over: the follow again
         if not self.strut_active and self.step_armed and self.contact:
             # the tyre back on the road: the window ends at most contact_dwell periods later
             self.sched_age = max(self.sched_age, self.sched_contact_age)
@@ -229,7 +234,8 @@ class GoldenController:
             # piston's own flow (c/b vrel), so the bypass carries almost none and the strut is
             # nearly force-free; nothing is tracked, the loop's memory follows the measurements
             # (the loop then starts bumpless from the follow voltage)
-            u_ff = _sat(self.ol_piston * vrel, self.v_max)
+            # (the follow) - but 0 V in a road step's window, where the estimate's vrel is off
+            u_ff = 0.0 if self.step_window else _sat(self.ol_piston * vrel, self.v_max)
             self.saturated = False
             self._restart(F, vrel, u_ff)
             return r, u_ff

@@ -574,6 +574,7 @@ typedef struct {
     unsigned age;
     bool x3_valid;
     double x3_prev;
+    bool window;                    /* a road step's window: the valve at 0 V */
 } sched_ref_t;
 
 static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, double vrel, double x3)
@@ -593,13 +594,18 @@ static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, do
         if (step || (d > (double)c->sched.sched_fast_vc) || (dwelt && (s->share > c->sched.sched_off_share / 1073741824.0))) {
             s->active = false;
             s->age = 0U;
+            s->window = step;
         }
     } else if (step) {
         s->age = 0U;
     } else if (dwelt && (s->share < c->sched.sched_on_share / 1073741824.0)) {
         s->active = true;
         s->age = 0U;
+        s->window = false;
         to_active = true;
+    }
+    if (s->age >= c->sched.sched_dwell) {
+        s->window = false;
     }
     return to_active;
 }
@@ -767,6 +773,42 @@ static void test_sched_road_step(void **state)
     ctl_reset(&s, 0, 0, 0);
     ctl_observe_tyre(&c, &s, -20000);
     assert_false(s.road_step);
+}
+
+/* A road step's trip holds the valve at 0 V, not the follow of a vrel the edge has upset, until
+ * the dwell runs out (then the follow, the strut still passive on its share); a road step while
+ * passive opens no such window. */
+static void test_sched_step_window_at_zero_volts(void **state)
+{
+    (void)state;
+    const ecu_config_t c = fw_sched_cfg();
+    ecu_tdc_state_t s;
+    bool sat = true;
+    const int32_t v_slow = 6000;                       /* above slow, below fast: the share rises */
+    const q16_16_t u_follow = c.valve.v_max_mv * FXP_Q16_ONE;   /* (c/b) vrel = 10.2 V, clipped */
+    const int16_t x3_step = (int16_t)(20000 - (2 * c.sched.sched_step_tc) - 1);
+    ctl_init(&s, 0, 0, 0);
+    ctl_observe_tyre(&c, &s, 20000);
+    (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+    assert_true(ctl_strut_active(&s));
+    ctl_observe_tyre(&c, &s, x3_step);
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, v_slow, &sat), 0);
+    assert_false(ctl_strut_active(&s));
+    assert_true(s.step_window);
+    assert_false(sat);
+    for (uint32_t k = 1U; k < (uint32_t)c.sched.sched_dwell; k++) {
+        ctl_observe_tyre(&c, &s, x3_step);
+        assert_int_equal(ctl_force_loop(&c, &s, 0, 0, v_slow, &sat), 0);
+        assert_false(ctl_strut_active(&s));
+    }
+    ctl_observe_tyre(&c, &s, x3_step);                  /* the dwell's end */
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, v_slow, &sat), u_follow);   /* clipped: 10 V */
+    assert_false(ctl_strut_active(&s));
+    assert_false(s.step_window);
+    ctl_observe_tyre(&c, &s, (int16_t)(x3_step - (2 * c.sched.sched_step_tc) - 1));   /* passive */
+    assert_true(s.road_step);
+    assert_int_equal(ctl_force_loop(&c, &s, 0, 0, v_slow, &sat), u_follow);
+    assert_false(s.step_window);
 }
 
 /* The wheel cue: an innovation below -sched_wheel_innov is a road step (exactly the threshold is
@@ -1011,13 +1053,14 @@ static void test_sched_matches_double_reference(void **state)
     (void)state;
     const ecu_config_t c = fw_sched_cfg();
     ecu_tdc_state_t s;
-    sched_ref_t ref = { true, 0.0, 65535U, false, 0.0 };
+    sched_ref_t ref = { true, 0.0, 65535U, false, 0.0, false };
     int32_t x3 = 0;
     uint32_t steps = 0U;
     bool sat = false;
     uint32_t x = 12345U;
     uint32_t switches = 0U;
     uint32_t passive = 0U;
+    uint32_t windows = 0U;
     double worst = 0.0;
     ctl_init(&s, 0, 0, 0);
     for (int k = 0; k < 20000; k++) {
@@ -1043,6 +1086,8 @@ static void test_sched_matches_double_reference(void **state)
             /* the flow-follow voltage, computed in double and clipped at v_max */
             double u_ref = (c.open_loop.ol_piston_mv_per_vcount / 65536.0) * (double)vrel;
             u_ref = (u_ref > c.valve.v_max_mv) ? c.valve.v_max_mv : ((u_ref < -c.valve.v_max_mv) ? -c.valve.v_max_mv : u_ref);
+            u_ref = ref.window ? 0.0 : u_ref;                  /* a road step's window: 0 V */
+            windows += ref.window ? 1U : 0U;
             assert_true(fabs((u / 65536.0) - u_ref) < 1e-3);
             passive++;
         }
@@ -1050,8 +1095,9 @@ static void test_sched_matches_double_reference(void **state)
         const double err = fabs(s.sched_share / 1073741824.0 - ref.share);
         worst = (err > worst) ? err : worst;
     }
-    print_message("scheduler: %u switches, %u passive periods of 20000, %u road steps, share error %.3g\n",
-                  switches, passive, steps, worst);
+    print_message("scheduler: %u switches, %u passive periods of 20000 (%u at 0 V after a road step), %u road steps, share error %.3g\n",
+                  switches, passive, windows, steps, worst);
+    assert_true(windows > 0U);
     assert_true(steps >= 5U);
     assert_true(worst < 1e-6);
     assert_true(switches >= 6U);
@@ -1082,6 +1128,7 @@ int main(void)
         cmocka_unit_test(test_sched_wheel_cue),
         cmocka_unit_test(test_sched_wheel_cue_gate),
         cmocka_unit_test(test_sched_step_age),
+        cmocka_unit_test(test_sched_step_window_at_zero_volts),
         cmocka_unit_test(test_sched_contact),
         cmocka_unit_test(test_sched_settle),
         cmocka_unit_test(test_sched_matches_double_reference),
