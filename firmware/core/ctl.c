@@ -164,7 +164,7 @@ static bool sched_step(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_n
     } else {
         /* passive, and staying passive */
     }
-    if (s->sched_age >= cfg->sched.sched_dwell) {
+    if (s->sched_age >= cfg->sched.sched_step_zero_age) {
         s->step_window = false;     /* the trip's window is over: the follow again */
     }
     /* passive after a road step's trip: the tyre's re-contact (the far edge, or the wheel landing
@@ -334,8 +334,8 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
         s->close_age = 0U;
     } else if (tdc && cfg->sched.sched_enabled) {
         if (sched_step(cfg, s, r_n, vrel)) {
-            /* back to active: bumpless from the voltage the valve has (the last follow); the
-             * bypass shuts first */
+            /* back to active: bumpless from the voltage the valve has (the last follow, or 0 V
+             * from a road step's window); the bypass shuts first */
             tdc_restart(s, f_counts, vrel, s->ua_mv);
             s->close_age = 0U;
         }
@@ -354,8 +354,8 @@ q16_16_t ctl_force_loop(const ecu_config_t *cfg, ecu_tdc_state_t *s, q16_16_t r_
          * the piston's own flow, so the bypass carries almost none and the strut is nearly
          * force-free; nothing is tracked (a clipped follow is no valve fault: sat = false) and the
          * loop's memory follows the inputs, so the loop starts bumpless from the follow voltage */
-        /* ... but in a road step's window 0 V: there the estimate's vrel is off by the edge and
-         * a follow of it is a force of the wrong sign; the plain open bypass rides it */
+        /* ... but 0 V in a road step's window: the estimate's vrel is off by the edge there, and
+         * a follow of it is a force the estimate chose, not the road; the open bypass rides it */
         ua = s->step_window ? 0 : (q16_16_t)fxp_clamp64(piston_flow_voltage(cfg, vrel), valve_limit(cfg));
         tdc_restart(s, f_counts, vrel, ua);
         *sat = false;

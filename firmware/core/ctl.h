@@ -39,7 +39,9 @@ void ctl_reset(ecu_tdc_state_t *s, int16_t f_counts, int32_t vrel, q16_16_t ua_m
  * it asks for the passive path the result is the flow-follow voltage sat((c/b) vrel) (the valve
  * passes the piston's own flow, the strut is nearly force-free) and the loop's memory follows
  * the inputs; the same for the first cfg->bypass_close_periods periods after ctl_reset and after
- * each switch back to active (the bypass shutting); the loop then starts bumpless from it.
+ * each switch back to active (the bypass shutting); the loop then starts bumpless from it. After
+ * a road step's trip, until the dwell's age reaches cfg->sched.sched_step_zero_age, the passive
+ * path's result is 0 V instead (the estimate's vrel is off by the edge).
  * Before all that, for the first cfg->sched.sched_settle periods after ctl_reset (scheduler on):
  * passive at 0 V, the loop's memory following the inputs, the scheduler not run.
  * *sat <- true when the valve limit clipped u of the active loop (never on the passive path).

@@ -131,6 +131,8 @@ static ecu_cfg_field_t cfg_sched(const ecu_sched_config_t *c)
         { ECU_CFG_SCHED_STEP_AGE,      (int32_t)c->sched_step_age,      0, (int32_t)c->sched_dwell },
         { ECU_CFG_SCHED_CONTACT_INNOV, c->sched_contact_innov,          0, FXP_Q30_ONE },
         { ECU_CFG_SCHED_CONTACT_AGE,   (int32_t)c->sched_contact_age,   0, (int32_t)c->sched_dwell },
+        { ECU_CFG_SCHED_STEP_ZERO_AGE, (int32_t)c->sched_step_zero_age, (int32_t)c->sched_step_age,
+          (int32_t)c->sched_dwell },
     };
     return c->sched_enabled ? cfg_first_out(t, ECU_CFG_ROWS(t)) : ECU_CFG_OK;
 }

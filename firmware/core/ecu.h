@@ -226,6 +226,9 @@ typedef struct {
                                      * ends the window early (below); 0 = off, [0, 2^30] */
     uint16_t sched_contact_age;     /* ... the dwell's age then is at least this (passive for at
                                      * most sched_dwell - this periods more), [0, sched_dwell] */
+    uint16_t sched_step_zero_age;   /* a road step's trip holds the valve at 0 V (not the follow)
+                                     * until the dwell's age reaches this; sched_step_age = none,
+                                     * [sched_step_age, sched_dwell] */
     uint8_t bypass_close_periods;   /* periods, 0..255 */
 } ecu_sched_config_t;
 
@@ -299,6 +302,7 @@ typedef enum {
     ECU_CFG_SCHED_STEP_AGE = 0x500C,
     ECU_CFG_SCHED_CONTACT_INNOV = 0x500D,
     ECU_CFG_SCHED_CONTACT_AGE = 0x500E,
+    ECU_CFG_SCHED_STEP_ZERO_AGE = 0x500F,
     ECU_CFG_OPEN_LOOP_OL_GAIN_MV_PER_N = 0x6001,
     ECU_CFG_OPEN_LOOP_OL_PISTON_MV_PER_VCOUNT = 0x6002,
     ECU_CFG_SUPERVISOR_QUAL_US = 0x7001,
@@ -360,7 +364,8 @@ typedef struct {
     bool contact;                   /* the last observation's innovation > sched_contact_innov */
     bool step_armed;                /* passive since a road step's trip, no re-contact yet */
     bool step_window;               /* passive since a road step's trip, until active again or
-                                     * the dwell's end: the valve at 0 V, not the follow */
+                                     * the age sched_step_zero_age: the valve at 0 V, not the
+                                     * follow */
     uint16_t settle_age;            /* periods on the settling path since ctl_reset (saturates
                                      * at sched_settle) */
 } ecu_tdc_state_t;

@@ -48,7 +48,7 @@ CONFIG_KEYS = (
     "sched_off_share", "sched_on_share", "sched_dwell_periods", "sched_step_m", "sched_wheel_innov_q16",
     "sched_settle_periods", "sched_zero_shift", "sched_cue_rough_q16", "sched_cue_rough_shift",
     "sched_step_dwell_periods", "sched_contact_innov_q16", "sched_contact_dwell_periods",
-    "bypass_close_periods",
+    "sched_step_zero_periods", "bypass_close_periods",
 )
 # controller.toml [monitor] key -> controller_config key, and its range (ecu_init checks the same)
 MONITOR_KEYS = {"du_threshold_V": ("osc_du_thr_V", 1e-3, 10.0), "swing_level": ("osc_swing", 0.05, 1.0),
@@ -62,14 +62,15 @@ SCHED_KEYS = {"slow_ratio": (0.05, 5.0), "fast_ratio": (0.05, 5.0), "filter_shif
               "step_rate_mps": (0.5, 1000.0), "wheel_innovation_mps2": (0.0, 1000.0),
               "settle_s": (0.0, 10.0), "force_zero_shift": (0, 12),
               "cue_roughness_mps2": (0.0, 1000.0), "cue_roughness_shift": (1, 10), "step_dwell_s": (0.0, 60.0),
-              "contact_innovation_mps2": (0.0, 1000.0), "contact_dwell_s": (0.0, 60.0)}
+              "contact_innovation_mps2": (0.0, 1000.0), "contact_dwell_s": (0.0, 60.0),
+              "step_zero_s": (0.0, 60.0)}
 # [scheduler.<set>] keys that may be left out, and the value then used. No road-step detector:
 # 1000 m/s is 1 m of tyre deflection per period, beyond x3's +-32.8 mm count range; no wheel
 # cue (0) and no settling periods; the wheel cue on every road (no roughness gate) and a wheel-cue
 # step passive for the whole dwell (step_dwell_s: dwell_s, filled in by _load_scheduler).
 SCHED_OPTIONAL = {"step_rate_mps": 1000.0, "wheel_innovation_mps2": 0.0, "settle_s": 0.0,
                   "force_zero_shift": 0, "cue_roughness_mps2": 0.0, "cue_roughness_shift": 1,
-                  "contact_innovation_mps2": 0.0}
+                  "contact_innovation_mps2": 0.0, "step_zero_s": 0.0}
 SCHED_INT = ("filter_shift", "force_zero_shift", "cue_roughness_shift")
 MODES = ("tdc", "open_loop")
 
@@ -252,6 +253,9 @@ def _load_scheduler(path: str | Path, sch: Any) -> dict[str, dict[str, float]]:
             if not e[key] <= e["dwell_s"]:
                 raise DesignError(f"{path}: [scheduler.{name}] needs {key} <= dwell_s, got "
                                   f"{e[key]!r} > {e['dwell_s']!r}")
+        if not e["step_zero_s"] <= e["step_dwell_s"]:
+            raise DesignError(f"{path}: [scheduler.{name}] needs step_zero_s <= step_dwell_s, got "
+                              f"{e['step_zero_s']!r} > {e['step_dwell_s']!r}")
         unknown = set(t) - set(SCHED_KEYS) - {"enabled"}
         if unknown:
             raise DesignError(f"{path}: unknown key(s) [scheduler.{name}].{sorted(unknown)}")
@@ -294,6 +298,7 @@ def scheduler_for(name: str, act: Actuator, ctl: Mapping[str, Any], T: float,
         "sched_step_dwell_periods": int(round(t["step_dwell_s"] / T)),
         "sched_contact_innov_q16": int(round(t["contact_innovation_mps2"] / wheel_lsb * 65536.0)),
         "sched_contact_dwell_periods": int(round(t["contact_dwell_s"] / T)),
+        "sched_step_zero_periods": int(round(t["step_zero_s"] / T)),
     }
 
 

@@ -74,6 +74,8 @@ class GoldenController:
             self.sched_contact = int(c.get("sched_contact_innov_q16", 0))
             self.sched_contact_age = self.sched_dwell - int(c.get("sched_contact_dwell_periods",
                                                                   self.sched_dwell))
+            # a road step's trip: the valve at 0 V, not the follow, until the dwell's age is this
+            self.sched_step_zero_age = self.sched_step_age + int(c.get("sched_step_zero_periods", 0))
         self.close_periods = int(c.get("bypass_close_periods", 0))
         self.ol_gain = float(c["open_loop_gain_V_per_N"])
         self.ol_piston = float(c["open_loop_piston_V_per_mps"])
@@ -114,7 +116,7 @@ class GoldenController:
         self.cue_rough = 0       # filtered |wheel innovation|, Q16.16 counts (ctl.c cue_rough)
         self.contact = False     # the last observation's innovation above sched_contact
         self.step_armed = False  # passive since a road step's trip, no re-contact yet
-        self.step_window = False  # since a road step's trip, until active or the dwell's end: 0 V
+        self.step_window = False  # since a road step's trip, until active or step_zero_age: 0 V
 
     def _observe(self, x3: float, wheel_innov: int) -> bool:
         """The road-step detector (ctl_observe_tyre, ctl_observe_wheel): a pothole edge or a kerb.
@@ -155,7 +157,7 @@ class GoldenController:
             self.step_armed = False
             self.step_window = False
             return True
-        if self.sched_age >= self.sched_dwell:
+        if self.sched_age >= self.sched_step_zero_age:
             self.step_window = False     # the trip's window is over: the follow again
         if not self.strut_active and self.step_armed and self.contact:
             # the tyre back on the road: the window ends at most contact_dwell periods later
@@ -233,8 +235,8 @@ class GoldenController:
             # bypass open (the passive path) or still shutting: the healthy valve follows the
             # piston's own flow (c/b vrel), so the bypass carries almost none and the strut is
             # nearly force-free; nothing is tracked, the loop's memory follows the measurements
-            # (the loop then starts bumpless from the follow voltage)
-            # (the follow) - but 0 V in a road step's window, where the estimate's vrel is off
+            # (the loop then starts bumpless from the follow voltage); 0 V instead in a road
+            # step's window (sched_step_zero_age), where the estimate's vrel is off by the edge
             u_ff = 0.0 if self.step_window else _sat(self.ol_piston * vrel, self.v_max)
             self.saturated = False
             self._restart(F, vrel, u_ff)

@@ -58,6 +58,7 @@ DEFAULTS = {
     "sched_wheel_innov_q16": 0, "sched_settle_periods": 0, "sched_zero_shift": 0,
     "sched_cue_rough_q16": 0, "sched_cue_rough_shift": 1,   # no gate; sched_step_dwell_periods: the dwell
     "sched_contact_innov_q16": 0,            # no re-contact end; sched_contact_dwell_periods: the dwell
+    "sched_step_zero_periods": 0,            # the follow right after a road step's trip
 }
 MODES = {"tdc": "ECU_MODE_TDC", "open_loop": "ECU_MODE_OPEN_LOOP"}
 # ecu_config_t's groups (firmware/core/ecu.h), each with its fields in declaration order
@@ -70,7 +71,7 @@ GROUPS = {
     "sched": ("sched_enabled", "sched_leak_vc_per_n", "sched_slow_vc", "sched_fast_vc", "sched_shift",
               "sched_off_share", "sched_on_share", "sched_dwell", "sched_step_tc", "sched_wheel_innov", "sched_settle", "sched_zero_shift",
               "sched_cue_rough", "sched_cue_shift", "sched_step_age", "sched_contact_innov",
-              "sched_contact_age", "bypass_close_periods"),
+              "sched_contact_age", "sched_step_zero_age", "bypass_close_periods"),
     "open_loop": ("ol_gain_mv_per_n", "ol_piston_mv_per_vcount"),
     "supervisor": ("qual_us", "ramp_mv_per_step"),
 }
@@ -144,6 +145,9 @@ def to_fixed(config: Mapping[str, Any]) -> dict[str, Any]:
         "sched_contact_age": _q(int(c["sched_dwell_periods"])
                                 - int(c.get("sched_contact_dwell_periods", c["sched_dwell_periods"])), 1,
                                 "sched_contact_age", 0, 65535),
+        "sched_step_zero_age": _q(int(c["sched_dwell_periods"])
+                                  - int(c.get("sched_step_dwell_periods", c["sched_dwell_periods"]))
+                                  + int(c["sched_step_zero_periods"]), 1, "sched_step_zero_age", 0, 65535),
         "bypass_close_periods": _q(c["bypass_close_periods"], 1, "bypass_close_periods", 0, 255),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
@@ -211,6 +215,7 @@ def render(config: Mapping[str, Any]) -> str:
         ("sched_step_age", f"{fx['sched_step_age']}U", "a road step restarts the dwell at this age (0 = the whole dwell)"),
         ("sched_contact_innov", str(fx["sched_contact_innov"]), "re-contact after a road step's trip: wheel innovation > this (Q16.16 counts; 0 = off)"),
         ("sched_contact_age", f"{fx['sched_contact_age']}U", "... then the dwell's age is at least this"),
+        ("sched_step_zero_age", f"{fx['sched_step_zero_age']}U", "a road step's trip: valve at 0 V (not the follow) until the dwell's age is this"),
         ("bypass_close_periods", f"{fx['bypass_close_periods']}U", "activation: valve follows the piston flow while the bypass shuts"),
         ("ol_gain_mv_per_n", str(fx["ol_gain_mv_per_n"]), f"a/b = {float(config['open_loop_gain_V_per_N']):.6g} V/N"),
         ("ol_piston_mv_per_vcount", str(fx["ol_piston_mv_per_vcount"]), f"c/b = {float(config['open_loop_piston_V_per_mps']):.6g} V/(m/s)"),

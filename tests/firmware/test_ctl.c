@@ -604,7 +604,7 @@ static bool sched_ref_step(const ecu_config_t *c, sched_ref_t *s, double r_n, do
         s->window = false;
         to_active = true;
     }
-    if (s->age >= c->sched.sched_dwell) {
+    if (s->age >= c->sched.sched_step_zero_age) {
         s->window = false;
     }
     return to_active;
@@ -679,9 +679,18 @@ static void test_sched_config_ranges(void **state)
     c.sched.sched_contact_age = (uint16_t)(c.sched.sched_dwell + 1U);
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_CONTACT_AGE);
     c = fw_sched_cfg();
+    c.sched.sched_step_zero_age = (uint16_t)(c.sched.sched_dwell + 1U);   /* beyond the dwell */
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_STEP_ZERO_AGE);
+    c.sched.sched_step_zero_age = c.sched.sched_dwell;
+    c.sched.sched_step_age = (uint16_t)(c.sched.sched_dwell - 10U);
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_OK);
+    c.sched.sched_step_zero_age = (uint16_t)(c.sched.sched_step_age - 1U);   /* before the step */
+    assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_STEP_ZERO_AGE);
+    c = fw_sched_cfg();
     c.sched.sched_step_age = (uint16_t)(c.sched.sched_dwell + 1U);   /* beyond the dwell */
     assert_int_equal(ecu_config_check(&c), ECU_CFG_SCHED_STEP_AGE);
     c.sched.sched_step_age = c.sched.sched_dwell;
+    c.sched.sched_step_zero_age = c.sched.sched_dwell;              /* no window: at the step age */
     assert_int_equal(ecu_config_check(&c), ECU_CFG_OK);
     c = fw_sched_cfg();
     c.sched.sched_off_share = FXP_Q30_ONE;
@@ -776,12 +785,14 @@ static void test_sched_road_step(void **state)
 }
 
 /* A road step's trip holds the valve at 0 V, not the follow of a vrel the edge has upset, until
- * the dwell runs out (then the follow, the strut still passive on its share); a road step while
- * passive opens no such window. */
+ * the dwell's age reaches sched_step_zero_age (here the whole dwell; then the follow, the strut
+ * still passive on its share); a road step while passive opens no such window; a shorter window
+ * ends at its own age; sched_step_zero_age = sched_step_age (fw_sched_cfg's 0) is none. */
 static void test_sched_step_window_at_zero_volts(void **state)
 {
     (void)state;
-    const ecu_config_t c = fw_sched_cfg();
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_step_zero_age = c.sched.sched_dwell;
     ecu_tdc_state_t s;
     bool sat = true;
     const int32_t v_slow = 6000;                       /* above slow, below fast: the share rises */
@@ -809,6 +820,19 @@ static void test_sched_step_window_at_zero_volts(void **state)
     assert_true(s.road_step);
     assert_int_equal(ctl_force_loop(&c, &s, 0, 0, v_slow, &sat), u_follow);
     assert_false(s.step_window);
+    for (uint16_t window = 0U; window <= 20U; window += 20U) {
+        c.sched.sched_step_zero_age = window;
+        ctl_init(&s, 0, 0, 0);
+        ctl_observe_tyre(&c, &s, 20000);
+        (void)ctl_force_loop(&c, &s, 0, 0, 10, &sat);
+        for (uint32_t k = 0U; k < (uint32_t)window; k++) {
+            ctl_observe_tyre(&c, &s, x3_step);
+            assert_int_equal(ctl_force_loop(&c, &s, 0, 0, v_slow, &sat), 0);
+        }
+        ctl_observe_tyre(&c, &s, x3_step);
+        assert_int_equal(ctl_force_loop(&c, &s, 0, 0, v_slow, &sat), u_follow);
+        assert_false(ctl_strut_active(&s));
+    }
 }
 
 /* The wheel cue: an innovation below -sched_wheel_innov is a road step (exactly the threshold is
@@ -1051,7 +1075,8 @@ static void test_activation_follows_flow_while_bypass_shuts(void **state)
 static void test_sched_matches_double_reference(void **state)
 {
     (void)state;
-    const ecu_config_t c = fw_sched_cfg();
+    ecu_config_t c = fw_sched_cfg();
+    c.sched.sched_step_zero_age = 30U;
     ecu_tdc_state_t s;
     sched_ref_t ref = { true, 0.0, 65535U, false, 0.0, false };
     int32_t x3 = 0;
@@ -1095,8 +1120,8 @@ static void test_sched_matches_double_reference(void **state)
         const double err = fabs(s.sched_share / 1073741824.0 - ref.share);
         worst = (err > worst) ? err : worst;
     }
-    print_message("scheduler: %u switches, %u passive periods of 20000 (%u at 0 V after a road step), %u road steps, share error %.3g\n",
-                  switches, passive, windows, steps, worst);
+    print_message("scheduler: %u switches, %u passive periods of 20000 (%u at 0 V after a road "
+                  "step), %u road steps, share error %.3g\n", switches, passive, windows, steps, worst);
     assert_true(windows > 0U);
     assert_true(steps >= 5U);
     assert_true(worst < 1e-6);
