@@ -103,6 +103,8 @@ def to_fixed(config: Mapping[str, Any]) -> dict[str, Any]:
     if len(k_counts) != 4:
         raise HeaderError("K must have 4 entries")
     frac = _k_frac(k_counts)
+    # a road step restarts the dwell at this age; the step's 0 V window counts from it
+    step_age = int(c["sched_dwell_periods"]) - int(c.get("sched_step_dwell_periods", c["sched_dwell_periods"]))
     out = {
         "k_n_per_count": [_q(k, 1 << frac, "K") for k in k_counts],
         "k_frac": frac,
@@ -138,16 +140,13 @@ def to_fixed(config: Mapping[str, Any]) -> dict[str, Any]:
         "sched_zero_shift": _q(c["sched_zero_shift"], 1, "sched_zero_shift", 0, 12),
         "sched_cue_rough": _q(c["sched_cue_rough_q16"], 1, "sched_cue_rough", 0, 1 << 30),
         "sched_cue_shift": _q(c["sched_cue_rough_shift"], 1, "sched_cue_rough_shift", 1, 10),
-        "sched_step_age": _q(int(c["sched_dwell_periods"])
-                            - int(c.get("sched_step_dwell_periods", c["sched_dwell_periods"])), 1,
-                            "sched_step_age", 0, 65535),
+        "sched_step_age": _q(step_age, 1, "sched_step_age", 0, 65535),
         "sched_contact_innov": _q(c["sched_contact_innov_q16"], 1, "sched_contact_innov", 0, 1 << 30),
         "sched_contact_age": _q(int(c["sched_dwell_periods"])
                                 - int(c.get("sched_contact_dwell_periods", c["sched_dwell_periods"])), 1,
                                 "sched_contact_age", 0, 65535),
-        "sched_step_zero_age": _q(int(c["sched_dwell_periods"])
-                                  - int(c.get("sched_step_dwell_periods", c["sched_dwell_periods"]))
-                                  + int(c["sched_step_zero_periods"]), 1, "sched_step_zero_age", 0, 65535),
+        "sched_step_zero_age": _q(step_age + int(c["sched_step_zero_periods"]), 1, "sched_step_zero_age",
+                                  0, 65535),
         "bypass_close_periods": _q(c["bypass_close_periods"], 1, "bypass_close_periods", 0, 255),
         "ol_gain_mv_per_n": _q(float(c["open_loop_gain_V_per_N"]) * 1000.0, Q16, "ol_gain", 0, 1 << 24),
         "ol_piston_mv_per_vcount": _q(float(c["open_loop_piston_V_per_mps"]) * 1000.0 * VREL_SCALE,
